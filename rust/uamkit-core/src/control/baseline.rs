@@ -1,0 +1,193 @@
+//! The baseline "[23]" (SPEC §5b) — our documented reconstruction: the paper publishes
+//! no equations for it. An adaptive sliding-mode cascade without attitude decoupling
+//! (near-hover attitude map that ignores the disturbance estimate), without a command
+//! filter, and with an adaptive lumped-moment estimate instead of the DOB.
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    check_non_negative, check_positive, Controller, DirtyDerivative, Estimates, Measured, Nominal,
+    OuterCommand,
+};
+use crate::math::Vec3;
+use crate::trajectory::RefPoint;
+use crate::Result;
+
+/// Gains of [`Baseline`] — the proposed controller's, as the paper states.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BaselineGains {
+    /// `Λ` diagonal, 1/s.
+    pub lambda: [f64; 3],
+    /// `ρ1`.
+    pub rho1: f64,
+    /// `ε`.
+    pub epsilon: f64,
+    /// `Λ_Φ` diagonal (= k1), 1/s.
+    pub lambda_att: [f64; 3],
+    /// `K_Φ` diagonal (= k2), N·m·s/rad.
+    pub k_att: [f64; 3],
+    /// `ξ`: adaptation rate.
+    pub xi: f64,
+    /// `τ_d`: dirty-derivative time constant, s.
+    pub tau_d: f64,
+}
+
+impl Default for BaselineGains {
+    fn default() -> Self {
+        BaselineGains {
+            lambda: [3.0; 3],
+            rho1: 0.6,
+            epsilon: 0.1,
+            lambda_att: [6.0; 3],
+            k_att: [6.0; 3],
+            xi: 0.02,
+            tau_d: 0.05,
+        }
+    }
+}
+
+impl BaselineGains {
+    /// Checks every gain; `field` is the dotted prefix used in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for i in 0..3 {
+            check_positive(&format!("{field}.lambda[{i}]"), self.lambda[i])?;
+            check_positive(&format!("{field}.lambda_att[{i}]"), self.lambda_att[i])?;
+            check_positive(&format!("{field}.k_att[{i}]"), self.k_att[i])?;
+        }
+        check_positive(&format!("{field}.rho1"), self.rho1)?;
+        check_positive(&format!("{field}.epsilon"), self.epsilon)?;
+        check_non_negative(&format!("{field}.xi"), self.xi)?;
+        check_positive(&format!("{field}.tau_d"), self.tau_d)
+    }
+}
+
+/// The reconstructed baseline controller (SPEC §5b).
+#[derive(Debug, Clone)]
+pub struct Baseline {
+    gains: BaselineGains,
+    nominal: Nominal,
+    deriv: DirtyDerivative,
+    att_ref: Vec3,
+    att_ref_rate: Vec3,
+    /// Lumped position-disturbance estimate `d̂`, m/s² (W).
+    d_hat: Vec3,
+    /// Lumped moment estimate `τ̂`, N·m (B).
+    tau_hat: Vec3,
+}
+
+impl Baseline {
+    /// A controller with the given gains for the nominal model.
+    pub fn new(gains: BaselineGains, nominal: Nominal) -> Self {
+        let deriv = DirtyDerivative::new(gains.tau_d);
+        Baseline {
+            gains,
+            nominal,
+            deriv,
+            att_ref: Vec3::zeros(),
+            att_ref_rate: Vec3::zeros(),
+            d_hat: Vec3::zeros(),
+            tau_hat: Vec3::zeros(),
+        }
+    }
+}
+
+impl Controller for Baseline {
+    fn name(&self) -> &str {
+        "baseline"
+    }
+
+    fn reset(&mut self) {
+        self.deriv.reset();
+        self.att_ref = Vec3::zeros();
+        self.att_ref_rate = Vec3::zeros();
+        self.d_hat = Vec3::zeros();
+        self.tau_hat = Vec3::zeros();
+    }
+
+    fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
+        let g = &self.gains;
+        let m = self.nominal.mass;
+        let grav = self.nominal.gravity;
+        let lambda = Vec3::from(g.lambda);
+        let delta = meas.x - r.pos;
+        let delta_dot = meas.v - r.vel;
+        let s = delta_dot + lambda.component_mul(&delta);
+        let a0 = r.acc - lambda.component_mul(&delta_dot) - (g.rho1 * g.rho1 / g.epsilon) * s;
+        let thrust = m * (a0 - self.d_hat + Vec3::new(0.0, 0.0, grav)).norm();
+        let (sp, cp) = r.yaw.sin_cos();
+        let att = Vec3::new(
+            (a0.x * sp - a0.y * cp) / grav,
+            (a0.x * cp + a0.y * sp) / grav,
+            r.yaw,
+        );
+        let rate = self.deriv.update(&att, dt);
+        self.d_hat += dt * g.xi * m * s;
+        self.att_ref = att;
+        self.att_ref_rate = rate;
+        Ok(OuterCommand {
+            thrust,
+            attitude: att,
+            attitude_rate: rate,
+        })
+    }
+
+    fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
+        let g = &self.gains;
+        let m = self.nominal.mass;
+        let j = self.nominal.inertia;
+        let lam = Vec3::from(g.lambda_att);
+        let k = Vec3::from(g.k_att);
+        let e = meas.euler - self.att_ref;
+        let e_dot = meas.omega - self.att_ref_rate;
+        let s_att = e_dot + lam.component_mul(&e);
+        let jw = j.component_mul(&meas.omega);
+        let tau = j.component_mul(&(-lam.component_mul(&e_dot))) + meas.omega.cross(&jw)
+            - self.tau_hat
+            - k.component_mul(&s_att);
+        self.tau_hat += dt * g.xi * m * m * s_att;
+        Ok(tau)
+    }
+
+    fn estimates(&self) -> Estimates {
+        Estimates {
+            moment: self.tau_hat,
+            internal: self.d_hat,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::quat_from_euler;
+
+    #[test]
+    fn level_hover_and_adaptation_sign() {
+        let nominal = Nominal {
+            mass: 2.9,
+            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
+            gravity: 9.81,
+        };
+        let mut c = Baseline::new(BaselineGains::default(), nominal);
+        let mut meas = Measured {
+            t: 0.0,
+            x: Vec3::zeros(),
+            v: Vec3::zeros(),
+            q: quat_from_euler(&Vec3::zeros()),
+            euler: Vec3::zeros(),
+            omega: Vec3::zeros(),
+        };
+        let out = c
+            .outer(&meas, &RefPoint::fixed(Vec3::zeros(), 0.0), 0.01)
+            .unwrap();
+        assert!((out.thrust - 2.9 * 9.81).abs() < 1e-12);
+        assert_eq!(c.inner(&meas, 0.001).unwrap(), Vec3::zeros());
+        // A persistent positive roll error grows τ̂_1 and lowers the roll torque.
+        meas.euler.x = 0.1;
+        let t1 = c.inner(&meas, 0.001).unwrap();
+        let t2 = c.inner(&meas, 0.001).unwrap();
+        assert!(c.estimates().moment.x > 0.0);
+        assert!(t2.x < t1.x);
+    }
+}

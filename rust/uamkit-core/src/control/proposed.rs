@@ -1,0 +1,330 @@
+//! The paper's proposed controller (SPEC §5a): sliding-mode position loop with a
+//! saturated robust term and attitude decoupling; command-filtered adaptive attitude
+//! loop with a disturbance observer (DOB).
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    check_non_negative, check_positive, psi_matrix, Controller, DirtyDerivative, Estimates,
+    Measured, Nominal, OuterCommand,
+};
+use crate::math::Vec3;
+use crate::trajectory::RefPoint;
+use crate::Result;
+
+/// Gains and switches of [`Proposed`] (defaults: paper §IV-A, SPEC §5a).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ProposedGains {
+    /// `Λ` diagonal, 1/s.
+    pub lambda: [f64; 3],
+    /// `β`, m/s².
+    pub beta: f64,
+    /// `ρ1`.
+    pub rho1: f64,
+    /// `ε`.
+    pub epsilon: f64,
+    /// `k1, k3, k5`: angle-error gains (roll, pitch, yaw), 1/s.
+    pub k_angle: [f64; 3],
+    /// `k2, k4, k6`: rate-error gains (roll, pitch, yaw), N·m·s/rad.
+    pub k_rate: [f64; 3],
+    /// `ξ`: adaptation rate of `Δ̂_c`.
+    pub xi: f64,
+    /// `ν`: DOB smoothing constant.
+    pub nu: f64,
+    /// `ρ_L`: robust term on the filtered error, rad/s.
+    pub rho_l: f64,
+    /// `ρ_a`: DOB bound, N·m.
+    pub rho_a: f64,
+    /// `α`: command-filter time constant, s.
+    pub alpha: f64,
+    /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
+    pub tau_d: f64,
+    /// Command filter on (off: `ω_r = ω_rf`, `ω̇_r = 0`).
+    pub filter: bool,
+    /// Disturbance observer on (off: `f̂ = 0`).
+    pub dob: bool,
+    /// Adaptive law on (off: `Δ̂` frozen at 0).
+    pub adaptive: bool,
+}
+
+impl Default for ProposedGains {
+    fn default() -> Self {
+        ProposedGains {
+            lambda: [3.0; 3],
+            beta: 1.5,
+            rho1: 0.6,
+            epsilon: 0.1,
+            k_angle: [6.0; 3],
+            k_rate: [6.0; 3],
+            xi: 0.02,
+            nu: 0.01,
+            rho_l: 0.001,
+            rho_a: 0.4,
+            alpha: 0.01,
+            tau_d: 0.05,
+            filter: true,
+            dob: true,
+            adaptive: true,
+        }
+    }
+}
+
+impl ProposedGains {
+    /// Checks every gain; `field` is the dotted prefix used in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for i in 0..3 {
+            check_positive(&format!("{field}.lambda[{i}]"), self.lambda[i])?;
+            check_positive(&format!("{field}.k_angle[{i}]"), self.k_angle[i])?;
+            check_positive(&format!("{field}.k_rate[{i}]"), self.k_rate[i])?;
+        }
+        check_non_negative(&format!("{field}.beta"), self.beta)?;
+        check_positive(&format!("{field}.rho1"), self.rho1)?;
+        check_positive(&format!("{field}.epsilon"), self.epsilon)?;
+        check_non_negative(&format!("{field}.xi"), self.xi)?;
+        check_positive(&format!("{field}.nu"), self.nu)?;
+        check_non_negative(&format!("{field}.rho_l"), self.rho_l)?;
+        check_non_negative(&format!("{field}.rho_a"), self.rho_a)?;
+        check_positive(&format!("{field}.alpha"), self.alpha)?;
+        check_positive(&format!("{field}.tau_d"), self.tau_d)
+    }
+}
+
+/// The proposed controller of the paper (SPEC §5a).
+#[derive(Debug, Clone)]
+pub struct Proposed {
+    gains: ProposedGains,
+    nominal: Nominal,
+    deriv: DirtyDerivative,
+    /// Last attitude reference and its rate (from the outer update).
+    att_ref: Vec3,
+    att_ref_rate: Vec3,
+    /// Command-filter states `ω_r` (None before the first inner update).
+    omega_r: Option<Vec3>,
+    /// Adaptive estimates `Δ̂_c`.
+    delta_hat: Vec3,
+    /// Last DOB output `f̂`.
+    f_hat: Vec3,
+}
+
+impl Proposed {
+    /// A controller with the given gains for the nominal model.
+    pub fn new(gains: ProposedGains, nominal: Nominal) -> Self {
+        let deriv = DirtyDerivative::new(gains.tau_d);
+        Proposed {
+            gains,
+            nominal,
+            deriv,
+            att_ref: Vec3::zeros(),
+            att_ref_rate: Vec3::zeros(),
+            omega_r: None,
+            delta_hat: Vec3::zeros(),
+            f_hat: Vec3::zeros(),
+        }
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &ProposedGains {
+        &self.gains
+    }
+}
+
+impl Controller for Proposed {
+    fn name(&self) -> &str {
+        "proposed"
+    }
+
+    fn reset(&mut self) {
+        self.deriv.reset();
+        self.att_ref = Vec3::zeros();
+        self.att_ref_rate = Vec3::zeros();
+        self.omega_r = None;
+        self.delta_hat = Vec3::zeros();
+        self.f_hat = Vec3::zeros();
+    }
+
+    fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
+        let g = &self.gains;
+        let lambda = Vec3::from(g.lambda);
+        let delta = meas.x - r.pos;
+        let delta_dot = meas.v - r.vel;
+        let s = delta_dot + lambda.component_mul(&delta);
+        let sat = (s * (g.rho1 / g.epsilon)).map(|x| x.clamp(-1.0, 1.0));
+        let eta = r.acc
+            - lambda.component_mul(&delta_dot)
+            - g.beta * sat
+            - (g.rho1 * g.rho1 / g.epsilon) * s;
+        let a = eta + Vec3::new(0.0, 0.0, self.nominal.gravity);
+        let norm = a.norm();
+        let thrust = self.nominal.mass * norm;
+        let theta_r = psi_matrix(r.yaw) * a / norm;
+        let att = Vec3::new(
+            theta_r.y.clamp(-1.0, 1.0).asin(),
+            theta_r.x.atan2(theta_r.z),
+            r.yaw,
+        );
+        let rate = self.deriv.update(&att, dt);
+        self.att_ref = att;
+        self.att_ref_rate = rate;
+        Ok(OuterCommand {
+            thrust,
+            attitude: att,
+            attitude_rate: rate,
+        })
+    }
+
+    fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
+        let g = &self.gains;
+        let m = self.nominal.mass;
+        let j = self.nominal.inertia;
+        let w = meas.omega;
+        let e = meas.euler - self.att_ref;
+        let omega_rf =
+            Vec3::from_fn(|i, _| -g.k_angle[i] * e[i] - g.rho_l * sgn(e[i]) + self.att_ref_rate[i]);
+        let (omega_r, omega_r_dot) = if g.filter {
+            let wr = *self.omega_r.get_or_insert(omega_rf);
+            (wr, (omega_rf - wr) / g.alpha)
+        } else {
+            (omega_rf, Vec3::zeros())
+        };
+        let chi = w - omega_r;
+        let f_hat = if g.dob {
+            chi.map(|c| g.rho_a * g.rho_a * c / (g.rho_a * c.abs() + g.nu))
+        } else {
+            Vec3::zeros()
+        };
+        let gyro = Vec3::new(
+            (j.z - j.y) * w.y * w.z,
+            (j.x - j.z) * w.x * w.z,
+            (j.y - j.x) * w.x * w.y,
+        );
+        let tau = Vec3::from_fn(|i, _| {
+            -g.k_rate[i] * chi[i] - e[i] + gyro[i] + m * self.delta_hat[i] + j[i] * omega_r_dot[i]
+                - f_hat[i]
+        });
+        // Advance the internal state after the output (SPEC §5a).
+        if g.filter {
+            let decay = (-dt / g.alpha).exp();
+            self.omega_r = Some(omega_rf + (omega_r - omega_rf) * decay);
+        }
+        if g.adaptive {
+            self.delta_hat -= dt * g.xi * m * chi;
+        }
+        self.f_hat = f_hat;
+        Ok(tau)
+    }
+
+    fn estimates(&self) -> Estimates {
+        Estimates {
+            moment: self.f_hat,
+            internal: self.delta_hat,
+        }
+    }
+}
+
+/// `sgn` with `sgn(0) = 0`.
+#[inline]
+fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::quat_from_euler;
+
+    fn nominal() -> Nominal {
+        Nominal {
+            mass: 2.9,
+            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
+            gravity: 9.81,
+        }
+    }
+
+    fn at_rest(x: Vec3) -> Measured {
+        Measured {
+            t: 0.0,
+            x,
+            v: Vec3::zeros(),
+            q: quat_from_euler(&Vec3::zeros()),
+            euler: Vec3::zeros(),
+            omega: Vec3::zeros(),
+        }
+    }
+
+    #[test]
+    fn hover_at_reference_needs_weight_and_level_attitude() {
+        let mut c = Proposed::new(ProposedGains::default(), nominal());
+        let out = c
+            .outer(
+                &at_rest(Vec3::new(1.0, 2.0, 3.0)),
+                &RefPoint::fixed(Vec3::new(1.0, 2.0, 3.0), 0.0),
+                0.01,
+            )
+            .unwrap();
+        assert!((out.thrust - 2.9 * 9.81).abs() < 1e-12);
+        assert!(out.attitude.norm() < 1e-15);
+        let tau = c.inner(&at_rest(Vec3::new(1.0, 2.0, 3.0)), 0.001).unwrap();
+        assert!(tau.norm() < 1e-15);
+    }
+
+    #[test]
+    fn attitude_reference_reproduces_commanded_acceleration() {
+        // R(Φ_r) e3 f/m must equal η + g e3 (attitude decoupling), for nonzero yaw too.
+        let mut c = Proposed::new(ProposedGains::default(), nominal());
+        let meas = at_rest(Vec3::new(0.3, -0.2, 0.1));
+        let r = RefPoint {
+            pos: Vec3::zeros(),
+            vel: Vec3::new(0.1, 0.2, 0.0),
+            acc: Vec3::new(0.5, -0.3, 0.2),
+            yaw: 0.7,
+        };
+        let out = c.outer(&meas, &r, 0.01).unwrap();
+        let g = ProposedGains::default();
+        let lam = Vec3::from(g.lambda);
+        let delta = meas.x - r.pos;
+        let dd = meas.v - r.vel;
+        let s = dd + lam.component_mul(&delta);
+        let sat = (s * (g.rho1 / g.epsilon)).map(|x| x.clamp(-1.0, 1.0));
+        let eta = r.acc - lam.component_mul(&dd) - g.beta * sat - (g.rho1 * g.rho1 / g.epsilon) * s;
+        let want = (eta + Vec3::new(0.0, 0.0, 9.81)) * 2.9;
+        let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
+        assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
+    }
+
+    #[test]
+    fn switches_change_the_output() {
+        let mut meas = at_rest(Vec3::zeros());
+        meas.omega = Vec3::new(0.2, -0.1, 0.05);
+        meas.euler = Vec3::new(0.05, 0.02, -0.01);
+        let r = RefPoint::fixed(Vec3::new(0.2, 0.0, 0.0), 0.0);
+        let run = |g: ProposedGains| {
+            let mut c = Proposed::new(g, nominal());
+            c.outer(&meas, &r, 0.01).unwrap();
+            let mut last = Vec3::zeros();
+            let mut m = meas;
+            for k in 0..5 {
+                // A moving attitude makes ω_rf vary, so the command filter matters.
+                m.euler.x = meas.euler.x + 0.01 * k as f64;
+                last = c.inner(&m, 0.001).unwrap();
+            }
+            last
+        };
+        let full = run(ProposedGains::default());
+        for off in 0..3 {
+            let mut g = ProposedGains::default();
+            match off {
+                0 => g.filter = false,
+                1 => g.dob = false,
+                _ => g.adaptive = false,
+            }
+            assert!((run(g) - full).norm() > 1e-6, "switch {off} had no effect");
+        }
+    }
+}

@@ -1,0 +1,46 @@
+//! # uamkit-core
+//!
+//! Simulation and control of an unmanned aerial manipulator (UAM): a quadrotor
+//! carrying a serial robot arm (Craig/modified Denavit–Hartenberg chain) and a
+//! grasped payload, as specified in `SPEC.md` (reconstruction of *Robust Control for
+//! Unmanned Aerial Manipulator Under Disturbances*).
+//!
+//! Conventions (SPEC §1): SI units; world frame W is ENU with z up and gravity
+//! `-g e3`; body frame B is x forward, y left, z up, origin O at the rotor-plane centre.
+//! Attitude is a unit quaternion `[w, x, y, z]` mapping B to W; Euler angles are ZYX.
+//!
+//! Module map, one concept each:
+//! - [`arm`]: DH chain, mount, point masses, forward kinematics, joint trajectories.
+//! - [`plant`]: the 13-state rigid-body plant with both thrust-line models, actuators.
+//! - [`disturbance`]: external force/torque profiles, Dryden turbulence, gusts.
+//! - [`integrate`]: fixed-step RK4 and adaptive Dormand–Prince 5(4).
+//! - [`control`]: the controller interface and the paper's / standard controllers.
+//! - [`trajectory`]: position references with analytic derivatives.
+//! - [`scenario`]: scenarios as validated data (TOML).
+//! - [`sim`]: the multi-rate closed loop and its columnar log.
+//! - [`metrics`]: RMSE, max error, settling time, effort.
+//!
+//! ```
+//! use uamkit_core::scenario::Scenario;
+//! let mut sc = Scenario::builtin("paper-attitude-s1").unwrap();
+//! sc.duration = 0.5; // a short run
+//! let log = uamkit_core::sim::simulate(&sc).unwrap();
+//! assert_eq!(log.len(), 51);
+//! ```
+
+pub mod arm;
+pub mod control;
+pub mod disturbance;
+pub mod error;
+pub mod integrate;
+pub mod math;
+pub mod metrics;
+pub mod plant;
+pub mod scenario;
+pub mod sim;
+pub mod trajectory;
+
+pub use error::{Error, Result};
+
+/// Standard gravity used throughout (SPEC §1), m/s².
+pub const G: f64 = 9.81;

@@ -1,0 +1,243 @@
+//! Actuators between controller and plant (SPEC §3): ideal (the paper's), or an X-quad
+//! rotor model with a mixer, per-rotor thrust limits and first-order motor lag.
+
+use nalgebra::{Matrix4, Vector4};
+use serde::{Deserialize, Serialize};
+
+use super::Input;
+use crate::math::Vec3;
+use crate::{Error, Result};
+
+/// X-quad rotor model parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RotorConfig {
+    /// Distance from O to each rotor axis, m.
+    pub arm_length: f64,
+    /// Smallest rotor thrust, N.
+    pub thrust_min: f64,
+    /// Largest rotor thrust, N.
+    pub thrust_max: f64,
+    /// Yaw moment per unit thrust, m (rotor drag torque / thrust).
+    pub yaw_coefficient: f64,
+    /// Motor time constant, s (0: no lag).
+    pub time_constant: f64,
+}
+
+impl Default for RotorConfig {
+    fn default() -> Self {
+        RotorConfig {
+            arm_length: 0.225,
+            thrust_min: 0.0,
+            thrust_max: 10.0,
+            yaw_coefficient: 0.016,
+            time_constant: 0.03,
+        }
+    }
+}
+
+/// Actuator model, as data (TOML `[plant.actuators] type = "ideal" | "rotors"`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+pub enum ActuatorConfig {
+    /// The commanded thrust and torques act exactly (paper).
+    #[default]
+    Ideal,
+    /// X-quad rotors: mixer, limits, motor lag.
+    Rotors(RotorConfig),
+}
+
+impl ActuatorConfig {
+    /// Checks every field; `field` is the dotted prefix used in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        let ActuatorConfig::Rotors(r) = self else {
+            return Ok(());
+        };
+        if !(r.arm_length.is_finite() && r.arm_length > 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.arm_length"),
+                r.arm_length,
+                "a finite length > 0 m",
+            ));
+        }
+        if !(r.thrust_min.is_finite() && r.thrust_min >= 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.thrust_min"),
+                r.thrust_min,
+                "a finite thrust >= 0 N",
+            ));
+        }
+        if !(r.thrust_max.is_finite() && r.thrust_max > r.thrust_min) {
+            return Err(Error::invalid(
+                format!("{field}.thrust_max"),
+                r.thrust_max,
+                format!("a finite thrust > thrust_min = {} N", r.thrust_min),
+            ));
+        }
+        if !(r.yaw_coefficient.is_finite() && r.yaw_coefficient > 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.yaw_coefficient"),
+                r.yaw_coefficient,
+                "a finite number > 0 m",
+            ));
+        }
+        if !(r.time_constant.is_finite() && r.time_constant >= 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.time_constant"),
+                r.time_constant,
+                "a finite time >= 0 s",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Actuator state (rotor thrusts for the rotor model).
+#[derive(Debug, Clone)]
+pub struct Actuators {
+    config: ActuatorConfig,
+    mix: Matrix4<f64>,
+    unmix: Matrix4<f64>,
+    thrusts: Option<Vector4<f64>>,
+    saturated: bool,
+}
+
+impl Actuators {
+    /// Builds the actuators (validates first).
+    pub fn new(config: &ActuatorConfig) -> Result<Self> {
+        config.validate("plant.actuators")?;
+        let (mix, unmix) = match config {
+            ActuatorConfig::Ideal => (Matrix4::identity(), Matrix4::identity()),
+            ActuatorConfig::Rotors(r) => {
+                // Rotors at ±45°: front-left (CCW), back-left (CW), back-right (CCW),
+                // front-right (CW); x forward, y left. Row 0 = f, rows 1–3 = τ.
+                let l = r.arm_length / std::f64::consts::SQRT_2;
+                let pos = [(l, l), (-l, l), (-l, -l), (l, -l)];
+                let spin = [1.0, -1.0, 1.0, -1.0];
+                let mut m = Matrix4::zeros();
+                for i in 0..4 {
+                    m[(0, i)] = 1.0;
+                    m[(1, i)] = pos[i].1;
+                    m[(2, i)] = -pos[i].0;
+                    m[(3, i)] = spin[i] * r.yaw_coefficient;
+                }
+                let inv = m
+                    .try_inverse()
+                    .ok_or_else(|| Error::Numerical("rotor mixer is singular".into()))?;
+                (m, inv)
+            }
+        };
+        Ok(Actuators {
+            config: *config,
+            mix,
+            unmix,
+            thrusts: None,
+            saturated: false,
+        })
+    }
+
+    /// Back to the initial state (rotor thrusts start at the first command).
+    pub fn reset(&mut self) {
+        self.thrusts = None;
+        self.saturated = false;
+    }
+
+    /// Whether the last command hit a rotor limit.
+    pub fn saturated(&self) -> bool {
+        self.saturated
+    }
+
+    /// Current rotor thrusts, N (rotor model only).
+    pub fn rotor_thrusts(&self) -> Option<[f64; 4]> {
+        self.thrusts.map(|t| [t[0], t[1], t[2], t[3]])
+    }
+
+    /// Applies a command over the next `dt` s and returns the input the plant sees
+    /// (held over the step). Rotor model: mix, clamp, exact first-order lag update.
+    pub fn apply(&mut self, cmd: &Input, dt: f64) -> Input {
+        let ActuatorConfig::Rotors(r) = &self.config else {
+            self.saturated = false;
+            return *cmd;
+        };
+        let wrench = Vector4::new(cmd.thrust, cmd.torque.x, cmd.torque.y, cmd.torque.z);
+        let wanted = self.unmix * wrench;
+        let clamped = wanted.map(|t| t.clamp(r.thrust_min, r.thrust_max));
+        self.saturated = clamped != wanted;
+        let now = match self.thrusts {
+            None => clamped,
+            Some(prev) if r.time_constant > 0.0 => {
+                let decay = (-dt / r.time_constant).exp();
+                clamped + (prev - clamped) * decay
+            }
+            Some(_) => clamped,
+        };
+        self.thrusts = Some(now);
+        let out = self.mix * now;
+        Input {
+            thrust: out[0],
+            torque: Vec3::new(out[1], out[2], out[3]),
+        }
+    }
+
+    /// Applies rotor thrusts directly (rotor mode of the FMU), returning the wrench.
+    pub fn wrench_of(&self, thrusts: &[f64; 4]) -> Input {
+        let out = self.mix * Vector4::from(*thrusts);
+        Input {
+            thrust: out[0],
+            torque: Vec3::new(out[1], out[2], out[3]),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mixer_round_trip_and_saturation() {
+        let mut a = Actuators::new(&ActuatorConfig::Rotors(RotorConfig {
+            time_constant: 0.0,
+            ..Default::default()
+        }))
+        .unwrap();
+        let cmd = Input {
+            thrust: 20.0,
+            torque: Vec3::new(0.1, -0.2, 0.05),
+        };
+        let out = a.apply(&cmd, 0.001);
+        assert!((out.thrust - 20.0).abs() < 1e-12 && (out.torque - cmd.torque).norm() < 1e-12);
+        assert!(!a.saturated());
+        let big = Input {
+            thrust: 60.0,
+            torque: Vec3::zeros(),
+        };
+        let out = a.apply(&big, 0.001);
+        assert!(a.saturated());
+        assert!((out.thrust - 40.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn lag_is_first_order() {
+        let mut a = Actuators::new(&ActuatorConfig::Rotors(RotorConfig::default())).unwrap();
+        a.apply(
+            &Input {
+                thrust: 10.0,
+                torque: Vec3::zeros(),
+            },
+            0.001,
+        );
+        // Step to 20 N: after one time constant, 63.2% of the way.
+        let mut out = Input::default();
+        for _ in 0..30 {
+            out = a.apply(
+                &Input {
+                    thrust: 20.0,
+                    torque: Vec3::zeros(),
+                },
+                0.001,
+            );
+        }
+        let want = 20.0 - 10.0 * (-1.0f64).exp();
+        assert!((out.thrust - want).abs() < 1e-9, "{}", out.thrust);
+    }
+}

@@ -1,0 +1,635 @@
+//! The UAM plant (SPEC §3): a rigid quadrotor body with the arm's point masses and the
+//! payload, 13 states `[X, V, q, Ω]`, and two thrust-line models.
+//!
+//! Frames and units: `X` position of O (m, W), `V = Ẋ` (m/s, W), `q = [w, x, y, z]`
+//! (body to world), `Ω` body rates (rad/s, B). Inputs: total thrust `f` (N, along
+//! `+z_B`), body torques `τ` (N·m, B), external force `F_ext` on O (N, W), external pure
+//! moment `τ_ext` (N·m, B).
+
+use nalgebra::{Matrix6, Quaternion, SVector, UnitQuaternion, Vector6};
+use serde::{Deserialize, Serialize};
+
+use crate::arm::{ArmConfig, ArmKinematics, ArmModel};
+use crate::control::Measured;
+use crate::integrate::{rk4_step, Dynamics};
+use crate::math::{euler_from_quat, skew, Mat3, Vec3};
+use crate::{Error, Result};
+
+mod actuator;
+
+pub use actuator::{ActuatorConfig, Actuators, RotorConfig};
+
+/// Where the rotor thrust resultant acts (SPEC §3a/§3b).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ThrustLine {
+    /// Through the instantaneous system CoG (the paper's model, Eq. 2–3).
+    #[default]
+    ThroughCog,
+    /// At the body origin O (rigid rotor frame; gravity of the arm makes a moment).
+    AtBodyOrigin,
+}
+
+/// A grasped payload: a point mass at the last DH frame's origin from `t_grasp` on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Payload {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Time of the grasp, s (mass steps from 0 to `mass`).
+    #[serde(default)]
+    pub t_grasp: f64,
+}
+
+impl Default for Payload {
+    fn default() -> Self {
+        Payload {
+            mass: 0.0,
+            t_grasp: 0.0,
+        }
+    }
+}
+
+/// Plant parameters, as data (TOML `[plant]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantConfig {
+    /// Body mass `m_b`, kg.
+    #[serde(default = "PlantConfig::paper_body_mass")]
+    pub body_mass: f64,
+    /// Diagonal of the body inertia `J_b` about O, kg·m² (B).
+    #[serde(default = "PlantConfig::paper_inertia")]
+    pub body_inertia: [f64; 3],
+    /// Gravity, m/s².
+    #[serde(default = "PlantConfig::gravity")]
+    pub gravity: f64,
+    /// Thrust-line model.
+    #[serde(default)]
+    pub thrust_line: ThrustLine,
+    /// Ideal-attitude mode (paper §IV-B): attitude set to the reference, `Ω = 0`.
+    #[serde(default)]
+    pub ideal_attitude: bool,
+    /// Actuators.
+    #[serde(default)]
+    pub actuators: ActuatorConfig,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        PlantConfig {
+            body_mass: Self::paper_body_mass(),
+            body_inertia: Self::paper_inertia(),
+            gravity: Self::gravity(),
+            thrust_line: ThrustLine::ThroughCog,
+            ideal_attitude: false,
+            actuators: ActuatorConfig::Ideal,
+        }
+    }
+}
+
+impl PlantConfig {
+    fn paper_body_mass() -> f64 {
+        1.68
+    }
+    fn paper_inertia() -> [f64; 3] {
+        [0.0211, 0.0219, 0.0366]
+    }
+    fn gravity() -> f64 {
+        crate::G
+    }
+
+    /// Checks every field; `field` is the dotted prefix used in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        if !(self.body_mass.is_finite() && self.body_mass > 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.body_mass"),
+                self.body_mass,
+                "a finite mass > 0 kg",
+            ));
+        }
+        for i in 0..3 {
+            let v = self.body_inertia[i];
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(
+                    format!("{field}.body_inertia[{i}]"),
+                    v,
+                    "a finite inertia > 0 kg·m²",
+                ));
+            }
+        }
+        let [a, b, c] = self.body_inertia;
+        if a + b < c || a + c < b || b + c < a {
+            return Err(Error::invalid(
+                format!("{field}.body_inertia"),
+                format!("{:?}", self.body_inertia),
+                "principal moments satisfying the triangle inequality (each <= sum of the others)",
+            ));
+        }
+        if !(self.gravity.is_finite() && self.gravity >= 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.gravity"),
+                self.gravity,
+                "a finite number >= 0 m/s²",
+            ));
+        }
+        self.actuators.validate(&format!("{field}.actuators"))
+    }
+}
+
+/// The 13-component plant state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Position of O, m (W).
+    pub x: Vec3,
+    /// Velocity of O, m/s (W).
+    pub v: Vec3,
+    /// Attitude, body to world.
+    pub q: UnitQuaternion<f64>,
+    /// Body rates, rad/s (B).
+    pub omega: Vec3,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        State {
+            x: Vec3::zeros(),
+            v: Vec3::zeros(),
+            q: UnitQuaternion::identity(),
+            omega: Vec3::zeros(),
+        }
+    }
+}
+
+impl State {
+    /// As a flat vector `[X, V, q(w,x,y,z), Ω]`.
+    pub fn to_vector(&self) -> SVector<f64, 13> {
+        let q = self.q.quaternion();
+        let mut y = SVector::<f64, 13>::zeros();
+        y.fixed_rows_mut::<3>(0).copy_from(&self.x);
+        y.fixed_rows_mut::<3>(3).copy_from(&self.v);
+        y[6] = q.w;
+        y[7] = q.i;
+        y[8] = q.j;
+        y[9] = q.k;
+        y.fixed_rows_mut::<3>(10).copy_from(&self.omega);
+        y
+    }
+
+    /// From a flat vector; the quaternion is renormalised.
+    pub fn from_vector(y: &SVector<f64, 13>) -> Self {
+        State {
+            x: y.fixed_rows::<3>(0).into_owned(),
+            v: y.fixed_rows::<3>(3).into_owned(),
+            q: UnitQuaternion::from_quaternion(Quaternion::new(y[6], y[7], y[8], y[9])),
+            omega: y.fixed_rows::<3>(10).into_owned(),
+        }
+    }
+
+    /// ZYX Euler angles `[φ, θ, ψ]`, rad.
+    pub fn euler(&self) -> Vec3 {
+        euler_from_quat(self.q.quaternion())
+    }
+
+    /// What a controller measures at time `t`.
+    pub fn measured(&self, t: f64) -> Measured {
+        Measured {
+            t,
+            x: self.x,
+            v: self.v,
+            q: self.q,
+            euler: self.euler(),
+            omega: self.omega,
+        }
+    }
+
+    /// First non-finite or out-of-bound component, as `(name, value, bound)`.
+    pub fn check(&self, bounds: &StateBounds) -> Option<(String, f64, f64)> {
+        let groups: [(&str, &[f64], f64); 4] = [
+            ("X", self.x.as_slice(), bounds.position),
+            ("V", self.v.as_slice(), bounds.velocity),
+            ("q", self.q.coords.as_slice(), 1.0 + 1e-6),
+            ("omega", self.omega.as_slice(), bounds.rate),
+        ];
+        for (name, vals, bound) in groups {
+            for (i, v) in vals.iter().enumerate() {
+                if !v.is_finite() || v.abs() > bound {
+                    let idx = if name == "q" {
+                        ["x", "y", "z", "w"][i].to_string()
+                    } else {
+                        i.to_string()
+                    };
+                    return Some((format!("{name}[{idx}]"), *v, bound));
+                }
+            }
+        }
+        None
+    }
+}
+
+/// Bounds beyond which a run counts as diverged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateBounds {
+    /// |X_i| bound, m.
+    pub position: f64,
+    /// |V_i| bound, m/s.
+    pub velocity: f64,
+    /// |Ω_i| bound, rad/s.
+    pub rate: f64,
+}
+
+impl Default for StateBounds {
+    fn default() -> Self {
+        StateBounds {
+            position: 1e4,
+            velocity: 1e3,
+            rate: 1e3,
+        }
+    }
+}
+
+/// Control input held over a plant step (zero-order hold).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Input {
+    /// Total thrust `f`, N (along `+z_B`).
+    pub thrust: f64,
+    /// Body torques `τ`, N·m (B).
+    pub torque: Vec3,
+}
+
+/// Exogenous loads as a function of time and state (evaluated at RK4 stage times).
+pub trait Loads {
+    /// `(F_ext in W, N; τ_ext in B, N·m)` at time `t` (s) and state `x`.
+    fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3);
+}
+
+/// Loads held constant over a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HeldLoads {
+    /// External force on O, N (W).
+    pub force: Vec3,
+    /// External pure moment, N·m (B).
+    pub torque: Vec3,
+}
+
+impl Loads for HeldLoads {
+    fn loads(&mut self, _t: f64, _x: &State) -> (Vec3, Vec3) {
+        (self.force, self.torque)
+    }
+}
+
+/// Mass properties of the whole vehicle at one instant (B axes, relative to O).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MassProperties {
+    /// Total mass `M`, kg.
+    pub mass: f64,
+    /// CoG offset `r` from O, m (B).
+    pub cog: Vec3,
+    /// `ṙ`, m/s (relative to B).
+    pub cog_dot: Vec3,
+    /// `r̈`, m/s² (relative to B).
+    pub cog_ddot: Vec3,
+}
+
+/// The plant: parameters plus a small per-time cache of arm kinematics.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    config: PlantConfig,
+    arm: ArmModel,
+    payload: Payload,
+    j_b: Mat3,
+    cache: [(f64, Option<ArmKinematics>); 2],
+    cache_next: usize,
+}
+
+impl Plant {
+    /// Builds a plant (validates every field).
+    pub fn new(config: &PlantConfig, arm: &ArmConfig, payload: &Payload) -> Result<Self> {
+        config.validate("plant")?;
+        if !(payload.mass.is_finite() && payload.mass >= 0.0) {
+            return Err(Error::invalid(
+                "payload.mass",
+                payload.mass,
+                "a finite mass >= 0 kg",
+            ));
+        }
+        if !(payload.t_grasp.is_finite() && payload.t_grasp >= 0.0) {
+            return Err(Error::invalid(
+                "payload.t_grasp",
+                payload.t_grasp,
+                "a finite time >= 0 s",
+            ));
+        }
+        Ok(Plant {
+            config: config.clone(),
+            arm: ArmModel::new(arm)?,
+            payload: *payload,
+            j_b: Mat3::from_diagonal(&Vec3::from(config.body_inertia)),
+            cache: [(f64::NAN, None), (f64::NAN, None)],
+            cache_next: 0,
+        })
+    }
+
+    /// The plant parameters.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &ArmModel {
+        &self.arm
+    }
+
+    /// The payload.
+    pub fn payload(&self) -> &Payload {
+        &self.payload
+    }
+
+    /// Whether the payload is held at time `t` (s).
+    pub fn payload_held(&self, t: f64) -> bool {
+        self.payload.mass > 0.0 && t >= self.payload.t_grasp
+    }
+
+    /// Total mass after the grasp (body + arm + payload), kg — the controllers' `m`.
+    pub fn total_mass(&self) -> f64 {
+        self.config.body_mass + self.arm.link_masses().iter().sum::<f64>() + self.payload.mass
+    }
+
+    /// Arm kinematics at `t`, cached for the last two time points (RK4 stages share them).
+    pub fn kinematics(&mut self, t: f64) -> ArmKinematics {
+        for (ct, k) in &self.cache {
+            if *ct == t {
+                if let Some(k) = k {
+                    return *k;
+                }
+            }
+        }
+        let k = self.arm.kinematics(t);
+        self.cache[self.cache_next] = (t, Some(k));
+        self.cache_next ^= 1;
+        k
+    }
+
+    fn masses(&self, kin: &ArmKinematics, payload: bool) -> [f64; crate::arm::MAX_MASSES] {
+        let mut m = [0.0; crate::arm::MAX_MASSES];
+        let links = self.arm.link_masses();
+        m[..links.len()].copy_from_slice(links);
+        if payload {
+            m[kin.masses - 1] = self.payload.mass;
+        }
+        m
+    }
+
+    /// Mass properties at time `t` with the payload held or not.
+    pub fn mass_properties(&mut self, t: f64, payload: bool) -> MassProperties {
+        let kin = self.kinematics(t);
+        self.mass_properties_of(&kin, payload)
+    }
+
+    fn mass_properties_of(&self, kin: &ArmKinematics, payload: bool) -> MassProperties {
+        let m = self.masses(kin, payload);
+        let mut total = self.config.body_mass;
+        let (mut s0, mut s1, mut s2) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
+        for i in 0..kin.masses {
+            total += m[i];
+            s0 += m[i] * kin.rho[i];
+            s1 += m[i] * kin.rho_dot[i];
+            s2 += m[i] * kin.rho_ddot[i];
+        }
+        MassProperties {
+            mass: total,
+            cog: s0 / total,
+            cog_dot: s1 / total,
+            cog_ddot: s2 / total,
+        }
+    }
+
+    /// Accelerations `(Ẍ in W, Ω̇ in B)` for the state, inputs and loads, with arm
+    /// kinematics `kin` and the payload held or not (SPEC §3a/§3b).
+    pub fn accelerations(
+        &self,
+        kin: &ArmKinematics,
+        payload: bool,
+        s: &State,
+        u: &Input,
+        f_ext: &Vec3,
+        tau_ext: &Vec3,
+    ) -> Result<(Vec3, Vec3)> {
+        let m = self.masses(kin, payload);
+        let mp = self.mass_properties_of(kin, payload);
+        let big_m = mp.mass;
+        let g = self.config.gravity;
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let e3 = Vec3::z();
+        let w = s.omega;
+        let (r, rd, rdd) = (mp.cog, mp.cog_dot, mp.cog_ddot);
+        if self.config.ideal_attitude {
+            // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
+            let xdd = (u.thrust / big_m) * rot * e3 - g * e3 + f_ext / big_m - rot * rdd;
+            return Ok((xdd, Vec3::zeros()));
+        }
+        match self.config.thrust_line {
+            ThrustLine::ThroughCog => {
+                let mut jc = self.j_b;
+                let mut jc_dot = Mat3::zeros();
+                let mut h = Vec3::zeros();
+                let mut h_dot = Vec3::zeros();
+                let mut add = |mk: f64, d: Vec3, dd: Vec3, ddd: Vec3| {
+                    jc += mk * (Mat3::identity() * d.norm_squared() - d * d.transpose());
+                    jc_dot += mk
+                        * (Mat3::identity() * (2.0 * d.dot(&dd))
+                            - dd * d.transpose()
+                            - d * dd.transpose());
+                    h += mk * d.cross(&dd);
+                    h_dot += mk * d.cross(&ddd);
+                };
+                add(self.config.body_mass, -r, -rd, -rdd);
+                for i in 0..kin.masses {
+                    if m[i] != 0.0 {
+                        add(
+                            m[i],
+                            kin.rho[i] - r,
+                            kin.rho_dot[i] - rd,
+                            kin.rho_ddot[i] - rdd,
+                        );
+                    }
+                }
+                let rhs = u.torque + tau_ext - jc_dot * w - h_dot - w.cross(&(jc * w + h));
+                let wd = jc
+                    .cholesky()
+                    .ok_or_else(|| {
+                        Error::Numerical("system inertia J_c is not positive definite".into())
+                    })?
+                    .solve(&rhs);
+                let xdd = (u.thrust / big_m) * rot * e3 - g * e3 + f_ext / big_m
+                    - rot * (wd.cross(&r) + w.cross(&w.cross(&r)) + 2.0 * w.cross(&rd) + rdd);
+                Ok((xdd, wd))
+            }
+            ThrustLine::AtBodyOrigin => {
+                let mut sum_mb = Vec3::zeros();
+                let mut sum_rho_mb = Vec3::zeros();
+                let mut j_arm = Mat3::zeros();
+                for i in 0..kin.masses {
+                    if m[i] == 0.0 {
+                        continue;
+                    }
+                    let rho = kin.rho[i];
+                    let b =
+                        w.cross(&w.cross(&rho)) + 2.0 * w.cross(&kin.rho_dot[i]) + kin.rho_ddot[i];
+                    sum_mb += m[i] * b;
+                    sum_rho_mb += m[i] * rho.cross(&b);
+                    j_arm += m[i] * (Mat3::identity() * rho.norm_squared() - rho * rho.transpose());
+                }
+                let sr = skew(&r);
+                let mut a = Matrix6::<f64>::zeros();
+                a.fixed_view_mut::<3, 3>(0, 0)
+                    .copy_from(&(Mat3::identity() * big_m));
+                a.fixed_view_mut::<3, 3>(0, 3)
+                    .copy_from(&(-big_m * rot * sr));
+                a.fixed_view_mut::<3, 3>(3, 0)
+                    .copy_from(&(big_m * sr * rot.transpose()));
+                a.fixed_view_mut::<3, 3>(3, 3)
+                    .copy_from(&(self.j_b + j_arm));
+                let top = u.thrust * rot * e3 - big_m * g * e3 + f_ext - rot * sum_mb;
+                let bottom = u.torque + tau_ext
+                    - w.cross(&(self.j_b * w))
+                    - sum_rho_mb
+                    - big_m * r.cross(&(g * rot.transpose() * e3));
+                let mut b = Vector6::<f64>::zeros();
+                b.fixed_rows_mut::<3>(0).copy_from(&top);
+                b.fixed_rows_mut::<3>(3).copy_from(&bottom);
+                let sol = a
+                    .cholesky()
+                    .ok_or_else(|| {
+                        Error::Numerical("6×6 mass matrix is not positive definite".into())
+                    })?
+                    .solve(&b);
+                Ok((
+                    sol.fixed_rows::<3>(0).into_owned(),
+                    sol.fixed_rows::<3>(3).into_owned(),
+                ))
+            }
+        }
+    }
+
+    /// State derivative `[V, Ẍ, q̇, Ω̇]` at time `t` with held input and loads.
+    pub fn derivative(
+        &mut self,
+        t: f64,
+        s: &State,
+        u: &Input,
+        f_ext: &Vec3,
+        tau_ext: &Vec3,
+    ) -> Result<SVector<f64, 13>> {
+        let kin = self.kinematics(t);
+        let payload = self.payload_held(t);
+        let (xdd, wd) = self.accelerations(&kin, payload, s, u, f_ext, tau_ext)?;
+        Ok(compose_derivative(s, &xdd, &wd, self.config.ideal_attitude))
+    }
+
+    /// Linear momentum (N·s, W) and angular momentum about the system CoG (N·m·s, W) of
+    /// the whole vehicle at time `t` — conserved with no gravity and no inputs.
+    pub fn momentum(&mut self, t: f64, s: &State) -> (Vec3, Vec3) {
+        let kin = self.kinematics(t);
+        let payload = self.payload_held(t);
+        let m = self.masses(&kin, payload);
+        let mp = self.mass_properties_of(&kin, payload);
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let w = s.omega;
+        // Velocity (W) of a point at ρ with relative velocity ρ̇ (B): V + R(Ω×ρ + ρ̇).
+        let vel = |rho: &Vec3, rho_dot: &Vec3| s.v + rot * (w.cross(rho) + rho_dot);
+        let cog_w = s.x + rot * mp.cog;
+        let mut p = self.config.body_mass * s.v;
+        let mut l = rot * (self.j_b * w) + (s.x - cog_w).cross(&(self.config.body_mass * s.v));
+        for i in 0..kin.masses {
+            if m[i] == 0.0 {
+                continue;
+            }
+            let vi = vel(&kin.rho[i], &kin.rho_dot[i]);
+            let pos = s.x + rot * kin.rho[i];
+            p += m[i] * vi;
+            l += (pos - cog_w).cross(&(m[i] * vi));
+        }
+        (p, l)
+    }
+
+    /// One RK4 step of `h` s from `t` with the input held and the loads evaluated at the
+    /// stage times; the quaternion is renormalised after the step, and in ideal-attitude
+    /// mode nothing rotational changes. The payload is held over the whole step iff it
+    /// is held at `t` (callers split steps at `t_grasp`).
+    pub fn step<L: Loads + ?Sized>(
+        &mut self,
+        t: f64,
+        s: &State,
+        u: &Input,
+        loads: &mut L,
+        h: f64,
+    ) -> Result<State> {
+        let payload = self.payload_held(t);
+        let mut failure = None;
+        let mut rhs = PlantRhs {
+            plant: self,
+            u,
+            loads,
+            payload,
+            failure: &mut failure,
+        };
+        let y = rk4_step(&mut rhs, t, &s.to_vector(), h);
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        Ok(State::from_vector(&y))
+    }
+}
+
+/// Builds the 13-vector derivative from the accelerations.
+fn compose_derivative(s: &State, xdd: &Vec3, wd: &Vec3, ideal_attitude: bool) -> SVector<f64, 13> {
+    let mut d = SVector::<f64, 13>::zeros();
+    d.fixed_rows_mut::<3>(0).copy_from(&s.v);
+    d.fixed_rows_mut::<3>(3).copy_from(xdd);
+    if !ideal_attitude {
+        let q = s.q.quaternion();
+        let qd = q * Quaternion::from_imag(s.omega) * 0.5;
+        d[6] = qd.w;
+        d[7] = qd.i;
+        d[8] = qd.j;
+        d[9] = qd.k;
+        d.fixed_rows_mut::<3>(10).copy_from(wd);
+    }
+    d
+}
+
+/// The plant as a [`Dynamics`] system for one step (input held, payload phase fixed).
+struct PlantRhs<'a, L: Loads + ?Sized> {
+    plant: &'a mut Plant,
+    u: &'a Input,
+    loads: &'a mut L,
+    payload: bool,
+    failure: &'a mut Option<Error>,
+}
+
+impl<L: Loads + ?Sized> Dynamics<13> for PlantRhs<'_, L> {
+    fn rhs(&mut self, t: f64, y: &SVector<f64, 13>) -> SVector<f64, 13> {
+        // Stage states are not renormalised (standard RK4 on the 13-vector).
+        let s = State {
+            x: y.fixed_rows::<3>(0).into_owned(),
+            v: y.fixed_rows::<3>(3).into_owned(),
+            q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
+            omega: y.fixed_rows::<3>(10).into_owned(),
+        };
+        let (f_ext, tau_ext) = self.loads.loads(t, &s);
+        let kin = self.plant.kinematics(t);
+        match self
+            .plant
+            .accelerations(&kin, self.payload, &s, self.u, &f_ext, &tau_ext)
+        {
+            Ok((xdd, wd)) => compose_derivative(&s, &xdd, &wd, self.plant.config.ideal_attitude),
+            Err(e) => {
+                self.failure.get_or_insert(e);
+                SVector::<f64, 13>::from_element(f64::NAN)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

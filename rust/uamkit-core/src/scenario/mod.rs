@@ -1,0 +1,385 @@
+//! Scenarios as data (SPEC §6): plant, arm, payload, disturbances, trajectory, controller
+//! and gains, rates and duration, read from TOML and validated field by field.
+//!
+//! ```
+//! use uamkit_core::scenario::Scenario;
+//! let sc = Scenario::builtin("paper-position").unwrap();
+//! assert!(sc.plant.ideal_attitude);
+//! // Overrides use dotted keys and TOML values; bad ones name the field.
+//! let sc2 = sc.with_override("controller.beta", "2.0").unwrap();
+//! let err = sc.with_override("plant.body_mass", "-1").unwrap_err();
+//! assert!(err.to_string().contains("plant.body_mass"));
+//! # let _ = sc2;
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::arm::ArmConfig;
+use crate::control::ControllerConfig;
+use crate::disturbance::DisturbanceConfig;
+use crate::plant::{Payload, PlantConfig};
+use crate::trajectory::{check_finite3, TrajectoryConfig};
+use crate::{Error, Result};
+
+/// Step sizes of the multi-rate loop, s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Rates {
+    /// Plant and inner (attitude) controller step, s.
+    pub inner_dt: f64,
+    /// Outer (position) controller period, s; an integer multiple of `inner_dt`.
+    pub outer_dt: f64,
+    /// Logging period, s; an integer multiple of `outer_dt`.
+    pub log_dt: f64,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Rates {
+            inner_dt: 0.001,
+            outer_dt: 0.01,
+            log_dt: 0.01,
+        }
+    }
+}
+
+/// Initial state (SPEC §6 default: at rest at the origin, level).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Initial {
+    /// Position of O, m (W).
+    pub position: [f64; 3],
+    /// Velocity of O, m/s (W).
+    pub velocity: [f64; 3],
+    /// ZYX Euler angles, rad.
+    pub euler: [f64; 3],
+    /// Body rates, rad/s (B).
+    pub omega: [f64; 3],
+}
+
+/// A complete, validated simulation scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// One-line description.
+    #[serde(default)]
+    pub description: String,
+    /// Duration `T`, s.
+    pub duration: f64,
+    /// Step sizes.
+    #[serde(default)]
+    pub rates: Rates,
+    /// Plant parameters.
+    #[serde(default)]
+    pub plant: PlantConfig,
+    /// The arm.
+    #[serde(default)]
+    pub arm: ArmConfig,
+    /// The payload.
+    #[serde(default)]
+    pub payload: Payload,
+    /// External disturbances.
+    #[serde(default)]
+    pub disturbance: DisturbanceConfig,
+    /// Position reference.
+    #[serde(default = "paper_trajectory")]
+    pub trajectory: TrajectoryConfig,
+    /// Controller and gains.
+    #[serde(default)]
+    pub controller: ControllerConfig,
+    /// Initial state.
+    #[serde(default)]
+    pub initial: Initial,
+}
+
+fn paper_trajectory() -> TrajectoryConfig {
+    TrajectoryConfig::Paper
+}
+
+/// The shipped scenarios: `(name, TOML text)`.
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "paper-position",
+        include_str!("../../scenarios/paper-position.toml"),
+    ),
+    (
+        "paper-attitude-s1",
+        include_str!("../../scenarios/paper-attitude-s1.toml"),
+    ),
+    (
+        "paper-attitude-s2",
+        include_str!("../../scenarios/paper-attitude-s2.toml"),
+    ),
+    ("hover", include_str!("../../scenarios/hover.toml")),
+];
+
+/// Whether `x` is an integer multiple of `base` (relative tolerance 1e-9).
+fn ratio(x: f64, base: f64) -> Option<usize> {
+    let r = x / base;
+    let n = r.round();
+    ((r - n).abs() < 1e-9 * n.max(1.0) && n >= 1.0).then_some(n as usize)
+}
+
+impl Scenario {
+    /// Names of the shipped scenarios.
+    pub fn builtin_names() -> Vec<&'static str> {
+        BUILTIN.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// A shipped scenario by name.
+    pub fn builtin(name: &str) -> Result<Scenario> {
+        let (_, text) = BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .ok_or_else(|| Error::Unknown {
+                kind: "scenario".into(),
+                name: name.into(),
+                known: Self::builtin_names().join(", "),
+            })?;
+        Self::from_toml(text)
+    }
+
+    /// Parses and validates a scenario from TOML text.
+    pub fn from_toml(text: &str) -> Result<Scenario> {
+        let sc: Scenario = toml::from_str(text)
+            .map_err(|e| Error::Parse(e.to_string().trim().replace('\n', " ")))?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// Reads a scenario file (TOML).
+    pub fn from_path(path: &std::path::Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml(&text)
+    }
+
+    /// Serialises to TOML (round-trips through [`Scenario::from_toml`]).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// Number of inner steps per outer period.
+    pub fn inner_per_outer(&self) -> usize {
+        ratio(self.rates.outer_dt, self.rates.inner_dt).unwrap_or(1)
+    }
+
+    /// Number of outer periods per log row.
+    pub fn outer_per_log(&self) -> usize {
+        ratio(self.rates.log_dt, self.rates.outer_dt).unwrap_or(1)
+    }
+
+    /// Number of outer periods in the run.
+    pub fn outer_steps(&self) -> usize {
+        ratio(self.duration, self.rates.outer_dt).unwrap_or(0)
+    }
+
+    /// Checks every field; errors name the field, the value and the accepted range.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return Err(Error::invalid(
+                "duration",
+                self.duration,
+                "a finite time > 0 s",
+            ));
+        }
+        let r = &self.rates;
+        if !(r.inner_dt.is_finite() && r.inner_dt > 0.0 && r.inner_dt <= 0.1) {
+            return Err(Error::invalid(
+                "rates.inner_dt",
+                r.inner_dt,
+                "a step in (0, 0.1] s",
+            ));
+        }
+        if !(r.outer_dt.is_finite() && r.outer_dt > 0.0) || ratio(r.outer_dt, r.inner_dt).is_none()
+        {
+            return Err(Error::invalid(
+                "rates.outer_dt",
+                r.outer_dt,
+                format!(
+                    "a positive integer multiple of rates.inner_dt = {}",
+                    r.inner_dt
+                ),
+            ));
+        }
+        if !(r.log_dt.is_finite() && r.log_dt > 0.0) || ratio(r.log_dt, r.outer_dt).is_none() {
+            return Err(Error::invalid(
+                "rates.log_dt",
+                r.log_dt,
+                format!(
+                    "a positive integer multiple of rates.outer_dt = {}",
+                    r.outer_dt
+                ),
+            ));
+        }
+        if ratio(self.duration, r.log_dt).is_none() {
+            return Err(Error::invalid(
+                "duration",
+                self.duration,
+                format!("a positive integer multiple of rates.log_dt = {}", r.log_dt),
+            ));
+        }
+        if self.duration / r.inner_dt > 1e9 {
+            return Err(Error::invalid(
+                "duration",
+                self.duration,
+                "at most 1e9 inner steps",
+            ));
+        }
+        self.plant.validate("plant")?;
+        self.arm.validate("arm")?;
+        if !(self.payload.mass.is_finite() && self.payload.mass >= 0.0) {
+            return Err(Error::invalid(
+                "payload.mass",
+                self.payload.mass,
+                "a finite mass >= 0 kg",
+            ));
+        }
+        if !(self.payload.t_grasp.is_finite() && self.payload.t_grasp >= 0.0) {
+            return Err(Error::invalid(
+                "payload.t_grasp",
+                self.payload.t_grasp,
+                "a finite time >= 0 s",
+            ));
+        }
+        self.disturbance.validate("disturbance")?;
+        self.trajectory.validate("trajectory")?;
+        self.controller.validate("controller")?;
+        let i = &self.initial;
+        check_finite3("initial.position", &i.position)?;
+        check_finite3("initial.velocity", &i.velocity)?;
+        check_finite3("initial.euler", &i.euler)?;
+        check_finite3("initial.omega", &i.omega)?;
+        Ok(())
+    }
+
+    /// A copy with the controller replaced by `name`'s defaults (`proposed`, `baseline`, …).
+    pub fn with_controller(&self, name: &str) -> Result<Scenario> {
+        let mut sc = self.clone();
+        sc.controller = ControllerConfig::from_name(name)?;
+        Ok(sc)
+    }
+
+    /// A copy with one dotted `key` set to `value`, a TOML value (`1.5`, `[1, 2, 3]`,
+    /// `true`, `"at-body-origin"`; a bare word is taken as a string). The key must exist
+    /// (every field is written out, defaults included); the result is validated.
+    pub fn with_override(&self, key: &str, value: &str) -> Result<Scenario> {
+        let mut root = toml::Value::try_from(self).map_err(|e| Error::Parse(e.to_string()))?;
+        let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+            Ok(mut t) => t.remove("v").expect("just parsed"),
+            Err(_) => toml::Value::String(value.to_string()),
+        };
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(Error::invalid(
+                "key",
+                key,
+                "a dotted path such as `plant.body_mass`",
+            ));
+        }
+        let mut node = &mut root;
+        for (depth, part) in parts.iter().enumerate() {
+            let path = parts[..=depth].join(".");
+            let table = node
+                .as_table_mut()
+                .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
+            if !table.contains_key(*part) {
+                let known: Vec<&str> = table.keys().map(|k| k.as_str()).collect();
+                return Err(Error::Unknown {
+                    kind: "scenario key".into(),
+                    name: path,
+                    known: known.join(", "),
+                });
+            }
+            node = table.get_mut(*part).expect("checked");
+        }
+        // Keep floats floats: `2` given for a float field becomes 2.0.
+        *node = match (&*node, parsed) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+            (_, v) => v,
+        };
+        let text = toml::to_string(&root).map_err(|e| Error::Parse(e.to_string()))?;
+        Self::from_toml(&text).map_err(|e| match e {
+            Error::Parse(msg) => {
+                Error::invalid(key, value, format!("a value of the field's type ({msg})"))
+            }
+            other => other,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtins_parse_and_round_trip() {
+        for name in Scenario::builtin_names() {
+            let sc = Scenario::builtin(name).unwrap();
+            let again = Scenario::from_toml(&sc.to_toml()).unwrap();
+            assert_eq!(sc, again, "{name}");
+        }
+    }
+
+    #[test]
+    fn paper_scenarios_match_spec() {
+        let s1 = Scenario::builtin("paper-attitude-s1").unwrap();
+        assert_eq!(
+            s1.disturbance.force.eval(3.0),
+            crate::math::Vec3::new(0.5, 0.3, -0.2)
+        );
+        assert_eq!(
+            s1.disturbance.torque.eval(3.0),
+            crate::math::Vec3::new(0.25, 0.25, 0.10)
+        );
+        assert_eq!(s1.payload.mass, 1.0);
+        assert_eq!(s1.outer_steps(), 5000);
+        assert_eq!(s1.inner_per_outer(), 10);
+        let s2 = Scenario::builtin("paper-attitude-s2").unwrap();
+        let t = 40.0f64;
+        let want = crate::math::Vec3::new(
+            0.08 + 0.08 * (0.5 * t).sin() + 0.15,
+            0.08 * (0.5 * t).cos() + 0.10,
+            0.03 * (0.3 * t).sin() + 0.05,
+        );
+        assert!((s2.disturbance.torque.eval(t) - want).norm() < 1e-12);
+        let p = Scenario::builtin("paper-position").unwrap();
+        assert!(p.plant.ideal_attitude);
+        assert_eq!(p.disturbance.torque.eval(10.0), crate::math::Vec3::zeros());
+    }
+
+    #[test]
+    fn unknown_names_and_keys() {
+        let e = Scenario::builtin("nope").unwrap_err().to_string();
+        assert!(e.contains("paper-position"), "{e}");
+        let sc = Scenario::builtin("hover").unwrap();
+        let e = sc
+            .with_override("plant.bogus", "1")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("plant.bogus") && e.contains("body_mass"), "{e}");
+        let e = sc.with_controller("pidx").unwrap_err().to_string();
+        assert!(e.contains("proposed"), "{e}");
+        let e = Scenario::from_toml("name = 'x'\nduration = 1.0\n[controller]\ntype = 'magic'\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("magic"), "{e}");
+    }
+
+    #[test]
+    fn outer_rate_must_be_a_multiple() {
+        let sc = Scenario::builtin("hover").unwrap();
+        let e = sc
+            .with_override("rates.outer_dt", "0.0105")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("rates.outer_dt") && e.contains("multiple"),
+            "{e}"
+        );
+    }
+}
