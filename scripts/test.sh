@@ -1,10 +1,19 @@
 #!/usr/bin/env bash
-# The whole test suite: Rust formatting, lints and tests.
+# The whole test suite: installs uamkit with its test extras into .venv, then runs
+# Rust formatting, lints and tests, Python lints and type checks, and pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+echo "== install (.venv, pip install .[test])"
+bash scripts/install.sh --test
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test"
 cargo test --workspace --locked
+echo "== ruff"
+.venv/bin/ruff check python tests
+echo "== mypy"
+.venv/bin/mypy
+echo "== pytest"
+.venv/bin/python -m pytest -q

@@ -1,7 +1,8 @@
 //! Runs the three paper scenarios with both controllers and prints the RMSE table as
 //! JSON and Markdown, beside the paper's numbers (SPEC §6).
 //!
-//! `cargo run --release -p uamkit-core --example paper`
+//! `cargo run --release -p uamkit-core --example paper [-- --json PATH]`
+//! (`--json PATH` also writes the JSON table to PATH).
 //!
 //! The baseline "[23]" is our reconstruction (SPEC §5b): the paper gives no equations.
 
@@ -32,16 +33,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         rows.push((*name, *ctrl, ours, *paper));
     }
-    // JSON (hand-written: the example needs no serde_json).
-    println!("[");
+    // JSON (hand-written: the example needs no serde_json). `{:e}` prints the shortest
+    // representation that round-trips, so the numbers are exact.
+    let mut json = String::from("[\n");
     for (i, (name, ctrl, ours, paper)) in rows.iter().enumerate() {
         let comma = if i + 1 < rows.len() { "," } else { "" };
-        println!(
-            "  {{\"scenario\": \"{name}\", \"controller\": \"{ctrl}\", \"rmse\": [{:e}, {:e}, {:e}], \"paper\": [{:e}, {:e}, {:e}]}}{comma}",
+        json.push_str(&format!(
+            "  {{\"scenario\": \"{name}\", \"controller\": \"{ctrl}\", \"rmse\": [{:e}, {:e}, {:e}], \"paper\": [{:e}, {:e}, {:e}]}}{comma}\n",
             ours[0], ours[1], ours[2], paper[0], paper[1], paper[2]
-        );
+        ));
     }
-    println!("]\n");
+    json.push(']');
+    println!("{json}\n");
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--json") {
+        let path = args.get(i + 1).ok_or("--json needs a path")?;
+        std::fs::write(path, &json)?;
+    }
     println!("| scenario | controller | axis 1 | axis 2 | axis 3 | paper axis 1 | paper axis 2 | paper axis 3 |");
     println!("|---|---|---|---|---|---|---|---|");
     for (name, ctrl, ours, paper) in &rows {

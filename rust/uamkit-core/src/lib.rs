@@ -41,6 +41,8 @@ pub mod sim;
 pub mod trajectory;
 
 pub use error::{Error, Result};
+/// The linear-algebra crate of the public API (re-exported so users match versions).
+pub use nalgebra;
 
 /// Standard gravity used throughout (SPEC §1), m/s².
 pub const G: f64 = 9.81;

@@ -215,6 +215,11 @@ impl ArmModel {
         &self.link_masses
     }
 
+    /// Origin of the base frame 0 in B, m (the mount point).
+    pub fn mount_point(&self) -> Vec3 {
+        self.mount_p
+    }
+
     /// The joint trajectory.
     pub fn joint_trajectory(&self) -> &JointTrajectory {
         &self.joints

@@ -1,0 +1,321 @@
+"""uamkit — simulation and control of an unmanned aerial manipulator (UAM).
+
+A quadrotor carrying a 3-joint arm (Craig DH chain) and a grasped payload, with the
+paper's proposed robust controller, its baseline "[23]" (our reconstruction, SPEC §5b:
+the paper gives no equations for it), SE(3) and cascaded PID controllers. The physics
+and the closed loop run in Rust (``uamkit._core``); this package is the Python face.
+
+Conventions (SPEC §1): SI units; world frame ENU with z up; body frame x forward,
+y left, z up, origin at the rotor-plane centre; quaternions ``[w, x, y, z]`` body to
+world; Euler angles ZYX ``[phi, theta, psi]``. A plant state is the 13-vector
+``[X (3), V (3), q (4), Omega (3)]``.
+
+>>> import uamkit
+>>> r = uamkit.simulate("hover", duration=1.0)
+>>> r.x.shape
+(101, 3)
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uamkit import _core
+from uamkit._core import (
+    ControllerError,
+    DivergenceError,
+    NativeController,
+    NumericalError,
+    Plant,
+    RefPoint,
+    Scenario,
+    ScenarioError,
+    UamkitError,
+    arm_points,
+    euler_from_quat,
+    quat_from_euler,
+    reference,
+)
+
+__version__: str = _core.__version__
+
+__all__ = [
+    "Baseline",
+    "ControllerError",
+    "ControllerProtocol",
+    "DivergenceError",
+    "NativeController",
+    "NumericalError",
+    "Pid",
+    "Plant",
+    "Proposed",
+    "RefPoint",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "Se3",
+    "UamkitError",
+    "arm_points",
+    "controllers",
+    "euler_from_quat",
+    "load_scenario",
+    "quat_from_euler",
+    "reference",
+    "run_batch",
+    "scenarios",
+    "simulate",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+class ControllerProtocol(Protocol):
+    """What a Python controller must provide to run inside the Rust loop.
+
+    ``outer`` runs at the outer rate (100 Hz) and returns ``(thrust N, attitude
+    reference [phi, theta, psi] rad)`` or ``(thrust, attitude, attitude_rate rad/s)``;
+    ``inner`` runs at the inner rate (1 kHz) and returns body torques (N·m). ``state``
+    is the 13-vector ``[X, V, q(w,x,y,z), Omega]``. Optional: ``reset()`` and
+    ``estimates() -> (moment (3,), internal (3,))`` for logging.
+    """
+
+    def outer(self, t: float, state: FloatArray, ref: RefPoint, dt: float) -> Any: ...
+
+    def inner(self, t: float, state: FloatArray, dt: float) -> Any: ...
+
+
+class Proposed(NativeController):
+    """The paper's proposed controller (SPEC §5a), native Rust.
+
+    ``Proposed(scenario=None, **gains)``: nominal mass and inertia from the scenario
+    (default ``paper-attitude-s1``); gains by name (``beta=2.0``, ``k_rate=[6, 6, 6]``,
+    ``dob=False``, ...). Methods ``outer(t, state, ref, dt=0.01)``, ``inner(t, state,
+    dt=0.001)``, ``reset()``, ``estimates()``.
+    """
+
+    def __new__(cls, scenario: Scenario | None = None, **gains: Any) -> Proposed:
+        return super().__new__(cls, "proposed", scenario, **gains)
+
+
+class Baseline(NativeController):
+    """The baseline "[23]" — our reconstruction (SPEC §5b), native Rust."""
+
+    def __new__(cls, scenario: Scenario | None = None, **gains: Any) -> Baseline:
+        return super().__new__(cls, "baseline", scenario, **gains)
+
+
+class Se3(NativeController):
+    """Geometric SE(3) tracking control (Lee, Leok, McClamroch 2010), native Rust."""
+
+    def __new__(cls, scenario: Scenario | None = None, **gains: Any) -> Se3:
+        return super().__new__(cls, "se3", scenario, **gains)
+
+
+class Pid(NativeController):
+    """PX4-style cascaded P/PID controller, native Rust."""
+
+    def __new__(cls, scenario: Scenario | None = None, **gains: Any) -> Pid:
+        return super().__new__(cls, "pid", scenario, **gains)
+
+
+def scenarios() -> list[str]:
+    """Names of the shipped scenarios."""
+    return list(_core.builtin_scenarios())
+
+
+def controllers() -> list[str]:
+    """Names of the native controllers."""
+    return list(_core.controller_names())
+
+
+ScenarioLike = Scenario | str | os.PathLike[str]
+
+
+def load_scenario(name_or_path: ScenarioLike) -> Scenario:
+    """A shipped scenario by name, or a scenario TOML file by path.
+
+    Raises :class:`ScenarioError` naming the field, value and accepted range.
+    """
+    if isinstance(name_or_path, Scenario):
+        return name_or_path
+    text = os.fspath(name_or_path)
+    if text in _core.builtin_scenarios():
+        return Scenario.builtin(text)
+    if text.endswith(".toml") or os.sep in text or Path(text).exists():
+        return Scenario.from_path(Path(text))
+    return Scenario.builtin(text)  # raises, listing the known names
+
+
+def _with_overrides(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """Applies keyword overrides (``__`` for ``.``); values are Python values."""
+    for key, value in overrides.items():
+        sc = sc.with_override(key.replace("__", "."), _core.to_toml_literal(value))
+    return sc
+
+
+class Result:
+    """The log of one run: numpy columns at the log rate (100 Hz by default).
+
+    Columns (row-major, one row per sample): ``t`` (s); ``x``, ``x_ref`` (m, world);
+    ``v``, ``v_ref`` (m/s, world); ``q`` (n, 4) ``[w, x, y, z]``; ``euler``,
+    ``euler_ref`` (rad, ZYX; the reference is the controller's own ``Phi_r``);
+    ``omega`` (rad/s, body); ``thrust`` (N); ``torque`` (N·m, body; applied over the
+    next inner step); ``f_ext`` (N, world); ``tau_ext`` (N·m, body); ``f_hat`` (the
+    controller's external-moment estimate, N·m); ``delta_hat`` (internal estimate);
+    ``cog`` (m, body); ``mass`` (kg). With ``record_inputs=True`` also ``inner_t`` and
+    ``inner_input`` (m, 4) ``[f, tau_x, tau_y, tau_z]`` at the inner rate.
+    """
+
+    COLUMNS = (
+        "t",
+        "x",
+        "x_ref",
+        "v",
+        "v_ref",
+        "q",
+        "euler",
+        "euler_ref",
+        "omega",
+        "thrust",
+        "torque",
+        "f_ext",
+        "tau_ext",
+        "f_hat",
+        "delta_hat",
+        "cog",
+        "mass",
+    )
+
+    t: FloatArray
+    x: FloatArray
+    x_ref: FloatArray
+    v: FloatArray
+    v_ref: FloatArray
+    q: FloatArray
+    euler: FloatArray
+    euler_ref: FloatArray
+    omega: FloatArray
+    thrust: FloatArray
+    torque: FloatArray
+    f_ext: FloatArray
+    tau_ext: FloatArray
+    f_hat: FloatArray
+    delta_hat: FloatArray
+    cog: FloatArray
+    mass: FloatArray
+    inner_t: FloatArray
+    inner_input: FloatArray
+    inner_saturated: FloatArray
+
+    def __init__(self, data: Mapping[str, Any], scenario: Scenario, controller: str) -> None:
+        self._summary: dict[str, Any] = dict(data["summary"])
+        for name in (*self.COLUMNS, "inner_t", "inner_input", "inner_saturated"):
+            setattr(self, name, data[name])
+        self.scenario = scenario
+        self.controller = controller
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"Result(scenario={self.scenario.name!r}, controller={self.controller!r}, "
+            f"rows={len(self)})"
+        )
+
+    def rmse(self) -> dict[str, FloatArray]:
+        """RMSE per axis: ``position`` of ``x - x_ref`` (m), ``attitude`` of
+        ``euler - euler_ref`` (rad), over all rows (computed in Rust)."""
+        return {
+            "position": np.asarray(self._summary["position_rmse"], dtype=np.float64),
+            "attitude": np.asarray(self._summary["attitude_rmse"], dtype=np.float64),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """Every metric of the run (see ``uamkit_core::metrics::Summary``)."""
+        return dict(self._summary)
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Writes the log as CSV (vector columns split as ``x_0, x_1, x_2``)."""
+        header: list[str] = []
+        cols: list[FloatArray] = []
+        for name in self.COLUMNS:
+            col = np.asarray(getattr(self, name), dtype=np.float64)
+            if col.ndim == 1:
+                header.append(name)
+                cols.append(col[:, None])
+            else:
+                header.extend(f"{name}_{i}" for i in range(col.shape[1]))
+                cols.append(col)
+        out = Path(path)
+        np.savetxt(
+            out, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.17g"
+        )
+        return out
+
+
+def _controller_name(controller: Any) -> str:
+    if controller is None:
+        return ""
+    if isinstance(controller, str):
+        return controller
+    if isinstance(controller, NativeController):
+        return str(controller.name)
+    return type(controller).__name__
+
+
+def simulate(
+    scenario: ScenarioLike,
+    controller: str | NativeController | ControllerProtocol | None = None,
+    *,
+    record_inputs: bool = False,
+    **overrides: Any,
+) -> Result:
+    """Runs a scenario in Rust and returns its :class:`Result`.
+
+    ``scenario``: a :class:`Scenario`, a shipped name or a TOML path. ``controller``:
+    ``None`` (the scenario's own), a name (``"proposed"``, ``"baseline"``, ``"se3"``,
+    ``"pid"``), a native controller object (runs natively with its gains), or any
+    object with ``outer``/``inner`` methods (see :class:`ControllerProtocol`), which
+    runs inside the Rust loop. ``overrides``: scenario fields as keyword arguments with
+    ``__`` for ``.``, e.g. ``duration=10.0``, ``plant__thrust_line="at-body-origin"``.
+
+    Raises :class:`ScenarioError`, :class:`DivergenceError` (naming time and state) or
+    :class:`ControllerError`.
+    """
+    sc = _with_overrides(load_scenario(scenario), overrides)
+    obj: Any = None
+    if isinstance(controller, str):
+        sc = sc.with_controller(controller)
+    elif controller is not None:
+        obj = controller
+    name = _controller_name(controller) or sc.controller
+    data = _core.simulate(sc, obj, record_inputs)
+    return Result(data, sc, name)
+
+
+BatchItem = ScenarioLike | tuple[ScenarioLike, str]
+
+
+def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[Result]:
+    """Runs many scenarios in parallel in Rust (rayon, GIL released).
+
+    Each item is a scenario (object, name or path) or a ``(scenario, controller_name)``
+    pair. ``workers``: number of threads (default: all cores). Results come in input
+    order and equal sequential :func:`simulate` results exactly.
+    """
+    scs: list[Scenario] = []
+    for item in configs:
+        if isinstance(item, tuple):
+            sc = load_scenario(item[0]).with_controller(item[1])
+        else:
+            sc = load_scenario(item)
+        scs.append(sc)
+    datas = _core.run_batch(scs, workers)
+    return [Result(d, sc, sc.controller) for d, sc in zip(datas, scs, strict=True)]
