@@ -44,6 +44,24 @@ pub fn rk4_step<const N: usize, D: Dynamics<N> + ?Sized>(
     y + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }
 
+/// One classical RK4 step from `(t0, y)` to `t1`: like [`rk4_step`] with `h = t1 - t0`,
+/// but the last stage is evaluated exactly at `t1` (so consecutive steps share the time
+/// point bit for bit, and events at `t1` are hit exactly).
+#[inline]
+pub fn rk4_step_to<const N: usize, D: Dynamics<N> + ?Sized>(
+    sys: &mut D,
+    t0: f64,
+    t1: f64,
+    y: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let h = t1 - t0;
+    let k1 = sys.rhs(t0, y);
+    let k2 = sys.rhs(t0 + 0.5 * h, &(y + k1 * (0.5 * h)));
+    let k3 = sys.rhs(t0 + 0.5 * h, &(y + k2 * (0.5 * h)));
+    let k4 = sys.rhs(t1, &(y + k3 * h));
+    y + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
 /// Settings of the adaptive Dormand–Prince 5(4) integrator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DormandPrince {

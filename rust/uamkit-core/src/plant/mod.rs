@@ -6,18 +6,21 @@
 //! `+z_B`), body torques `τ` (N·m, B), external force `F_ext` on O (N, W), external pure
 //! moment `τ_ext` (N·m, B).
 
-use nalgebra::{Matrix6, Quaternion, SVector, UnitQuaternion, Vector6};
+use nalgebra::{Quaternion, SVector, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use crate::arm::{ArmConfig, ArmKinematics, ArmModel};
 use crate::control::Measured;
-use crate::integrate::{rk4_step, Dynamics};
-use crate::math::{euler_from_quat, skew, Mat3, Vec3};
+use crate::integrate::Dynamics;
+use crate::integrate::{rk4_step_to, DormandPrince, Stats};
+use crate::math::{euler_from_quat, Mat3, Vec3};
 use crate::{Error, Result};
 
 mod actuator;
+mod mass;
 
 pub use actuator::{ActuatorConfig, Actuators, RotorConfig};
+pub use mass::{MassProperties, MassTerms};
 
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -277,27 +280,15 @@ impl Loads for HeldLoads {
     }
 }
 
-/// Mass properties of the whole vehicle at one instant (B axes, relative to O).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MassProperties {
-    /// Total mass `M`, kg.
-    pub mass: f64,
-    /// CoG offset `r` from O, m (B).
-    pub cog: Vec3,
-    /// `ṙ`, m/s (relative to B).
-    pub cog_dot: Vec3,
-    /// `r̈`, m/s² (relative to B).
-    pub cog_ddot: Vec3,
-}
-
-/// The plant: parameters plus a small per-time cache of arm kinematics.
+/// The plant: parameters plus a small per-time cache of the arm's mass terms.
 #[derive(Debug, Clone)]
 pub struct Plant {
     config: PlantConfig,
     arm: ArmModel,
     payload: Payload,
     j_b: Mat3,
-    cache: [(f64, Option<ArmKinematics>); 2],
+    /// Two most recent `(time bits, payload held, terms)`; RK4 stages share time points.
+    cache: [(u64, bool, Option<MassTerms>); 2],
     cache_next: usize,
 }
 
@@ -324,7 +315,7 @@ impl Plant {
             arm: ArmModel::new(arm)?,
             payload: *payload,
             j_b: Mat3::from_diagonal(&Vec3::from(config.body_inertia)),
-            cache: [(f64::NAN, None), (f64::NAN, None)],
+            cache: [(0, false, None), (0, false, None)],
             cache_next: 0,
         })
     }
@@ -354,159 +345,86 @@ impl Plant {
         self.config.body_mass + self.arm.link_masses().iter().sum::<f64>() + self.payload.mass
     }
 
-    /// Arm kinematics at `t`, cached for the last two time points (RK4 stages share them).
-    pub fn kinematics(&mut self, t: f64) -> ArmKinematics {
-        for (ct, k) in &self.cache {
-            if *ct == t {
-                if let Some(k) = k {
-                    return *k;
+    /// Arm kinematics at time `t` (s).
+    pub fn kinematics(&self, t: f64) -> ArmKinematics {
+        self.arm.kinematics(t)
+    }
+
+    /// The arm's mass terms at `t` with the payload held or not, cached for the last two
+    /// time points (computed once per time point and shared by the RK4 stages).
+    pub fn mass_terms(&mut self, t: f64, payload: bool) -> MassTerms {
+        let key = t.to_bits();
+        for (ct, cp, terms) in &self.cache {
+            if *ct == key && *cp == payload {
+                if let Some(m) = terms {
+                    return *m;
                 }
             }
         }
-        let k = self.arm.kinematics(t);
-        self.cache[self.cache_next] = (t, Some(k));
+        let kin = self.arm.kinematics(t);
+        let m = MassTerms::new(
+            &kin,
+            self.arm.link_masses(),
+            if payload { self.payload.mass } else { 0.0 },
+            self.config.body_mass,
+            &self.j_b,
+        );
+        self.cache[self.cache_next] = (key, payload, Some(m));
         self.cache_next ^= 1;
-        k
-    }
-
-    fn masses(&self, kin: &ArmKinematics, payload: bool) -> [f64; crate::arm::MAX_MASSES] {
-        let mut m = [0.0; crate::arm::MAX_MASSES];
-        let links = self.arm.link_masses();
-        m[..links.len()].copy_from_slice(links);
-        if payload {
-            m[kin.masses - 1] = self.payload.mass;
-        }
         m
     }
 
     /// Mass properties at time `t` with the payload held or not.
     pub fn mass_properties(&mut self, t: f64, payload: bool) -> MassProperties {
-        let kin = self.kinematics(t);
-        self.mass_properties_of(&kin, payload)
+        self.mass_terms(t, payload).properties()
     }
 
-    fn mass_properties_of(&self, kin: &ArmKinematics, payload: bool) -> MassProperties {
-        let m = self.masses(kin, payload);
-        let mut total = self.config.body_mass;
-        let (mut s0, mut s1, mut s2) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
-        for i in 0..kin.masses {
-            total += m[i];
-            s0 += m[i] * kin.rho[i];
-            s1 += m[i] * kin.rho_dot[i];
-            s2 += m[i] * kin.rho_ddot[i];
-        }
-        MassProperties {
-            mass: total,
-            cog: s0 / total,
-            cog_dot: s1 / total,
-            cog_ddot: s2 / total,
-        }
-    }
-
-    /// Accelerations `(Ẍ in W, Ω̇ in B)` for the state, inputs and loads, with arm
-    /// kinematics `kin` and the payload held or not (SPEC §3a/§3b).
+    /// Accelerations `(Ẍ in W, Ω̇ in B)` for the state, inputs and loads, given the
+    /// arm's mass terms at this instant (SPEC §3a/§3b).
+    ///
+    /// Both models reduce to the system inertia about the CoG, `J_c`: §3a directly, and
+    /// §3b through the Schur complement of its 6×6 system, whose rotational block is
+    /// `J_b + J_arm + M S(r)² = J_c`; so no 6×6 factorisation is needed per evaluation.
     pub fn accelerations(
         &self,
-        kin: &ArmKinematics,
-        payload: bool,
+        mt: &MassTerms,
         s: &State,
         u: &Input,
         f_ext: &Vec3,
         tau_ext: &Vec3,
-    ) -> Result<(Vec3, Vec3)> {
-        let m = self.masses(kin, payload);
-        let mp = self.mass_properties_of(kin, payload);
-        let big_m = mp.mass;
+    ) -> (Vec3, Vec3) {
+        let big_m = mt.mass;
         let g = self.config.gravity;
         let rot = s.q.to_rotation_matrix().into_inner();
         let e3 = Vec3::z();
         let w = s.omega;
-        let (r, rd, rdd) = (mp.cog, mp.cog_dot, mp.cog_ddot);
+        let (r, rd, rdd) = (mt.cog, mt.cog_dot, mt.cog_ddot);
         if self.config.ideal_attitude {
             // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
             let xdd = (u.thrust / big_m) * rot * e3 - g * e3 + f_ext / big_m - rot * rdd;
-            return Ok((xdd, Vec3::zeros()));
+            return (xdd, Vec3::zeros());
         }
         match self.config.thrust_line {
             ThrustLine::ThroughCog => {
-                let mut jc = self.j_b;
-                let mut jc_dot = Mat3::zeros();
-                let mut h = Vec3::zeros();
-                let mut h_dot = Vec3::zeros();
-                let mut add = |mk: f64, d: Vec3, dd: Vec3, ddd: Vec3| {
-                    jc += mk * (Mat3::identity() * d.norm_squared() - d * d.transpose());
-                    jc_dot += mk
-                        * (Mat3::identity() * (2.0 * d.dot(&dd))
-                            - dd * d.transpose()
-                            - d * dd.transpose());
-                    h += mk * d.cross(&dd);
-                    h_dot += mk * d.cross(&ddd);
-                };
-                add(self.config.body_mass, -r, -rd, -rdd);
-                for i in 0..kin.masses {
-                    if m[i] != 0.0 {
-                        add(
-                            m[i],
-                            kin.rho[i] - r,
-                            kin.rho_dot[i] - rd,
-                            kin.rho_ddot[i] - rdd,
-                        );
-                    }
-                }
-                let rhs = u.torque + tau_ext - jc_dot * w - h_dot - w.cross(&(jc * w + h));
-                let wd = jc
-                    .cholesky()
-                    .ok_or_else(|| {
-                        Error::Numerical("system inertia J_c is not positive definite".into())
-                    })?
-                    .solve(&rhs);
+                let rhs =
+                    u.torque + tau_ext - mt.jc_dot * w - mt.h_dot - w.cross(&(mt.jc * w + mt.h));
+                let wd = mt.jc_inv * rhs;
                 let xdd = (u.thrust / big_m) * rot * e3 - g * e3 + f_ext / big_m
                     - rot * (wd.cross(&r) + w.cross(&w.cross(&r)) + 2.0 * w.cross(&rd) + rdd);
-                Ok((xdd, wd))
+                (xdd, wd)
             }
             ThrustLine::AtBodyOrigin => {
-                let mut sum_mb = Vec3::zeros();
-                let mut sum_rho_mb = Vec3::zeros();
-                let mut j_arm = Mat3::zeros();
-                for i in 0..kin.masses {
-                    if m[i] == 0.0 {
-                        continue;
-                    }
-                    let rho = kin.rho[i];
-                    let b =
-                        w.cross(&w.cross(&rho)) + 2.0 * w.cross(&kin.rho_dot[i]) + kin.rho_ddot[i];
-                    sum_mb += m[i] * b;
-                    sum_rho_mb += m[i] * rho.cross(&b);
-                    j_arm += m[i] * (Mat3::identity() * rho.norm_squared() - rho * rho.transpose());
-                }
-                let sr = skew(&r);
-                let mut a = Matrix6::<f64>::zeros();
-                a.fixed_view_mut::<3, 3>(0, 0)
-                    .copy_from(&(Mat3::identity() * big_m));
-                a.fixed_view_mut::<3, 3>(0, 3)
-                    .copy_from(&(-big_m * rot * sr));
-                a.fixed_view_mut::<3, 3>(3, 0)
-                    .copy_from(&(big_m * sr * rot.transpose()));
-                a.fixed_view_mut::<3, 3>(3, 3)
-                    .copy_from(&(self.j_b + j_arm));
+                // Σ m_i b_i and Σ m_i ρ_i × b_i with b_i = Ω×(Ω×ρ_i) + 2Ω×ρ̇_i + ρ̈_i.
+                let sum_mb = big_m * (w.cross(&w.cross(&r)) + 2.0 * w.cross(&rd) + rdd);
+                let sum_rho_mb = w.cross(&(mt.j_arm * w)) + 2.0 * (mt.k_arm * w) + mt.rho_x_rhoddot;
                 let top = u.thrust * rot * e3 - big_m * g * e3 + f_ext - rot * sum_mb;
                 let bottom = u.torque + tau_ext
                     - w.cross(&(self.j_b * w))
                     - sum_rho_mb
                     - big_m * r.cross(&(g * rot.transpose() * e3));
-                let mut b = Vector6::<f64>::zeros();
-                b.fixed_rows_mut::<3>(0).copy_from(&top);
-                b.fixed_rows_mut::<3>(3).copy_from(&bottom);
-                let sol = a
-                    .cholesky()
-                    .ok_or_else(|| {
-                        Error::Numerical("6×6 mass matrix is not positive definite".into())
-                    })?
-                    .solve(&b);
-                Ok((
-                    sol.fixed_rows::<3>(0).into_owned(),
-                    sol.fixed_rows::<3>(3).into_owned(),
-                ))
+                let wd = mt.jc_inv * (bottom - r.cross(&(rot.transpose() * top)));
+                let xdd = top / big_m + rot * r.cross(&wd);
+                (xdd, wd)
             }
         }
     }
@@ -520,31 +438,36 @@ impl Plant {
         f_ext: &Vec3,
         tau_ext: &Vec3,
     ) -> Result<SVector<f64, 13>> {
-        let kin = self.kinematics(t);
         let payload = self.payload_held(t);
-        let (xdd, wd) = self.accelerations(&kin, payload, s, u, f_ext, tau_ext)?;
+        let mt = self.mass_terms(t, payload);
+        let (xdd, wd) = self.accelerations(&mt, s, u, f_ext, tau_ext);
         Ok(compose_derivative(s, &xdd, &wd, self.config.ideal_attitude))
     }
 
     /// Linear momentum (N·s, W) and angular momentum about the system CoG (N·m·s, W) of
     /// the whole vehicle at time `t` — conserved with no gravity and no inputs.
+    /// Computed point by point from the kinematics (independently of [`MassTerms`]).
     pub fn momentum(&mut self, t: f64, s: &State) -> (Vec3, Vec3) {
-        let kin = self.kinematics(t);
-        let payload = self.payload_held(t);
-        let m = self.masses(&kin, payload);
-        let mp = self.mass_properties_of(&kin, payload);
+        let kin = self.arm.kinematics(t);
+        let mut m = [0.0; crate::arm::MAX_MASSES];
+        let links = self.arm.link_masses();
+        m[..links.len()].copy_from_slice(links);
+        if self.payload_held(t) {
+            m[kin.masses - 1] = self.payload.mass;
+        }
         let rot = s.q.to_rotation_matrix().into_inner();
         let w = s.omega;
-        // Velocity (W) of a point at ρ with relative velocity ρ̇ (B): V + R(Ω×ρ + ρ̇).
-        let vel = |rho: &Vec3, rho_dot: &Vec3| s.v + rot * (w.cross(rho) + rho_dot);
-        let cog_w = s.x + rot * mp.cog;
+        let total: f64 = self.config.body_mass + m.iter().sum::<f64>();
+        let cog_b: Vec3 = (0..kin.masses).map(|i| m[i] * kin.rho[i]).sum::<Vec3>() / total;
+        let cog_w = s.x + rot * cog_b;
         let mut p = self.config.body_mass * s.v;
         let mut l = rot * (self.j_b * w) + (s.x - cog_w).cross(&(self.config.body_mass * s.v));
         for i in 0..kin.masses {
             if m[i] == 0.0 {
                 continue;
             }
-            let vi = vel(&kin.rho[i], &kin.rho_dot[i]);
+            // Velocity (W) of a point at ρ with relative velocity ρ̇ (B): V + R(Ω×ρ + ρ̇).
+            let vi = s.v + rot * (w.cross(&kin.rho[i]) + kin.rho_dot[i]);
             let pos = s.x + rot * kin.rho[i];
             p += m[i] * vi;
             l += (pos - cog_w).cross(&(m[i] * vi));
@@ -552,10 +475,38 @@ impl Plant {
         (p, l)
     }
 
-    /// One RK4 step of `h` s from `t` with the input held and the loads evaluated at the
-    /// stage times; the quaternion is renormalised after the step, and in ideal-attitude
-    /// mode nothing rotational changes. The payload is held over the whole step iff it
-    /// is held at `t` (callers split steps at `t_grasp`).
+    /// One RK4 step from `t0` to `t1` with the input held and the loads evaluated at the
+    /// stage times (the last stage exactly at `t1`); the quaternion is renormalised after
+    /// the step, and in ideal-attitude mode nothing rotational changes. The payload is
+    /// held over the whole step iff it is held at `t0` (callers split steps at `t_grasp`).
+    pub fn step_to<L: Loads + ?Sized>(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        s: &State,
+        u: &Input,
+        loads: &mut L,
+    ) -> Result<State> {
+        if !(t1 > t0) || !t1.is_finite() {
+            return Err(Error::invalid(
+                "step",
+                format!("[{t0}, {t1}]"),
+                "an interval with t1 > t0, finite",
+            ));
+        }
+        let payload = self.payload_held(t0);
+        let mut rhs = PlantRhs {
+            plant: self,
+            u,
+            loads,
+            payload,
+        };
+        let y = rk4_step_to(&mut rhs, t0, t1, &s.to_vector());
+        let out = State::from_vector(&y);
+        Ok(out)
+    }
+
+    /// One RK4 step of `h` s from `t` (see [`Plant::step_to`]).
     pub fn step<L: Loads + ?Sized>(
         &mut self,
         t: f64,
@@ -564,20 +515,29 @@ impl Plant {
         loads: &mut L,
         h: f64,
     ) -> Result<State> {
-        let payload = self.payload_held(t);
-        let mut failure = None;
+        self.step_to(t, t + h, s, u, loads)
+    }
+
+    /// Integrates the plant alone from `t0` to `t1` with the adaptive Dormand–Prince
+    /// 5(4) integrator (for accuracy studies), input and loads held.
+    pub fn integrate_adaptive<L: Loads + ?Sized>(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        s: &State,
+        u: &Input,
+        loads: &mut L,
+        dp: &DormandPrince,
+    ) -> Result<(State, Stats)> {
+        let payload = self.payload_held(t0);
         let mut rhs = PlantRhs {
             plant: self,
             u,
             loads,
             payload,
-            failure: &mut failure,
         };
-        let y = rk4_step(&mut rhs, t, &s.to_vector(), h);
-        if let Some(e) = failure {
-            return Err(e);
-        }
-        Ok(State::from_vector(&y))
+        let (y, stats) = dp.integrate(&mut rhs, t0, &s.to_vector(), t1)?;
+        Ok((State::from_vector(&y), stats))
     }
 }
 
@@ -604,7 +564,6 @@ struct PlantRhs<'a, L: Loads + ?Sized> {
     u: &'a Input,
     loads: &'a mut L,
     payload: bool,
-    failure: &'a mut Option<Error>,
 }
 
 impl<L: Loads + ?Sized> Dynamics<13> for PlantRhs<'_, L> {
@@ -617,17 +576,9 @@ impl<L: Loads + ?Sized> Dynamics<13> for PlantRhs<'_, L> {
             omega: y.fixed_rows::<3>(10).into_owned(),
         };
         let (f_ext, tau_ext) = self.loads.loads(t, &s);
-        let kin = self.plant.kinematics(t);
-        match self
-            .plant
-            .accelerations(&kin, self.payload, &s, self.u, &f_ext, &tau_ext)
-        {
-            Ok((xdd, wd)) => compose_derivative(&s, &xdd, &wd, self.plant.config.ideal_attitude),
-            Err(e) => {
-                self.failure.get_or_insert(e);
-                SVector::<f64, 13>::from_element(f64::NAN)
-            }
-        }
+        let mt = self.plant.mass_terms(t, self.payload);
+        let (xdd, wd) = self.plant.accelerations(&mt, &s, self.u, &f_ext, &tau_ext);
+        compose_derivative(&s, &xdd, &wd, self.plant.config.ideal_attitude)
     }
 }
 

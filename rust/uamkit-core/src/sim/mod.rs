@@ -219,14 +219,19 @@ fn run(sc: &Scenario, setup: Setup, ctrl: &mut dyn Controller, opts: &SimOptions
             }
             break;
         }
+        // Inner grid anchored on the outer ticks: t_k + j h, ending exactly at t_{k+1}.
+        let t_next = snap((k + 1) as f64 * dt_outer, &bps);
         for j in 0..n_inner {
-            let n = k * n_inner + j;
             let t_a = if j == 0 {
                 t_k
             } else {
-                snap(n as f64 * h, &bps)
+                snap(t_k + j as f64 * h, &bps)
             };
-            let t_b = snap((n + 1) as f64 * h, &bps);
+            let t_b = if j + 1 == n_inner {
+                t_next
+            } else {
+                snap(t_k + (j + 1) as f64 * h, &bps)
+            };
             let torque = ctrl
                 .inner(&s.measured(t_a), h)
                 .map_err(|e| at_time(e, t_a))?;
@@ -256,28 +261,18 @@ fn run(sc: &Scenario, setup: Setup, ctrl: &mut dyn Controller, opts: &SimOptions
             // Split the step at any event strictly inside (t_a, t_b).
             let mut t0 = t_a;
             for &b in bps.iter().filter(|b| **b > t_a && **b < t_b) {
-                s = plant.step(
-                    t0,
-                    &s,
-                    &u,
-                    &mut StepLoads {
-                        dist: &disturbance,
-                        t_end: b,
-                    },
-                    b - t0,
-                )?;
+                let mut loads = StepLoads {
+                    dist: &disturbance,
+                    t_end: b,
+                };
+                s = plant.step_to(t0, b, &s, &u, &mut loads)?;
                 t0 = b;
             }
-            s = plant.step(
-                t0,
-                &s,
-                &u,
-                &mut StepLoads {
-                    dist: &disturbance,
-                    t_end: t_b,
-                },
-                t_b - t0,
-            )?;
+            let mut loads = StepLoads {
+                dist: &disturbance,
+                t_end: t_b,
+            };
+            s = plant.step_to(t0, t_b, &s, &u, &mut loads)?;
             if ideal {
                 s.q = quat_from_euler(&attitude);
                 s.omega = Vec3::zeros();
