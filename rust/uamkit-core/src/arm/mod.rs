@@ -10,7 +10,7 @@ use crate::{Error, Result};
 
 mod joints;
 
-pub use joints::{JointState, JointTrajectory, JointTrajectoryConfig};
+pub use joints::{Interpolation, JointState, JointTrajectory, JointTrajectoryConfig};
 
 /// Largest number of DH rows (frames) supported (static sizes, no allocation per step).
 pub const MAX_FRAMES: usize = 8;
