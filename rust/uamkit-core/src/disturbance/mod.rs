@@ -5,8 +5,20 @@
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
-use crate::trajectory::{check_finite, check_finite3};
+use crate::trajectory::spline::segment;
+use crate::trajectory::{check_count, check_finite, check_finite3, check_knots};
 use crate::Result;
+
+mod wind;
+
+pub use wind::{
+    DrydenConfig, DrydenScales, GustConfig, Wind, WindConfig, FOOT, MAX_TURBULENCE_SAMPLES,
+};
+
+/// Horizon, s, over which [`DisturbanceConfig::build`] generates turbulence; use
+/// [`DisturbanceConfig::build_for`] for longer runs (beyond the horizon the turbulence
+/// holds its last value).
+pub const DEFAULT_HORIZON: f64 = 100.0;
 
 /// A vector-valued function of time (units those of the quantity it drives).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -42,6 +54,14 @@ pub enum Profile {
         /// The summed profiles.
         terms: Vec<Profile>,
     },
+    /// User samples `values[i]` at times `t[i]` (s), linearly interpolated (continuous);
+    /// the first/last value is held before/after the samples.
+    Samples {
+        /// Sample times, s; at least 2, strictly increasing.
+        t: Vec<f64>,
+        /// One value per sample time.
+        values: Vec<[f64; 3]>,
+    },
 }
 
 impl Profile {
@@ -63,10 +83,24 @@ impl Profile {
                 phase,
             } => Vec3::from_fn(|i, _| amplitude[i] * (omega[i] * t + phase[i]).sin()),
             Profile::Sum { terms } => terms.iter().map(|p| p.eval(t)).sum(),
+            Profile::Samples { t: ts, values } => {
+                let n = ts.len();
+                if t >= ts[n - 1] {
+                    return Vec3::from(values[n - 1]);
+                }
+                if t <= ts[0] || t.is_nan() {
+                    return Vec3::from(values[0]);
+                }
+                let i = segment(ts, t);
+                let f = (t - ts[i]) / (ts[i + 1] - ts[i]);
+                let (a, b) = (Vec3::from(values[i]), Vec3::from(values[i + 1]));
+                a + f * (b - a)
+            }
         }
     }
 
-    /// Times at which the profile is discontinuous; the simulator aligns steps with them.
+    /// Times at which the profile is discontinuous; the simulator aligns steps with them
+    /// (only steps have any; samples are continuous).
     pub fn breakpoints(&self, out: &mut Vec<f64>) {
         match self {
             Profile::Step { t0, .. } => out.push(*t0),
@@ -99,6 +133,19 @@ impl Profile {
                 }
                 Ok(())
             }
+            Profile::Samples { t, values } => {
+                check_knots(&format!("{field}.t"), t)?;
+                check_count(
+                    &format!("{field}.values"),
+                    values.len(),
+                    t.len(),
+                    "sample time in `t`",
+                )?;
+                for (i, v) in values.iter().enumerate() {
+                    check_finite3(&format!("{field}.values[{i}]"), v)?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -113,20 +160,39 @@ pub struct DisturbanceConfig {
     /// External pure moment, N·m, body frame.
     #[serde(default)]
     pub torque: Profile,
+    /// Wind (none by default): adds the drag `c_d (v_wind(t) - V)` to `force`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindConfig>,
 }
 
 impl DisturbanceConfig {
     /// Checks every field; `field` is the dotted prefix used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
         self.force.validate(&format!("{field}.force"))?;
-        self.torque.validate(&format!("{field}.torque"))
+        self.torque.validate(&format!("{field}.torque"))?;
+        if let Some(w) = &self.wind {
+            w.validate(&format!("{field}.wind"))?;
+        }
+        Ok(())
     }
 
-    /// Builds the evaluable disturbance (validates first).
+    /// Builds the evaluable disturbance (validates first), generating any turbulence over
+    /// [`DEFAULT_HORIZON`] s; same as `build_for(DEFAULT_HORIZON)`.
     pub fn build(&self) -> Result<Disturbance> {
+        self.build_for(DEFAULT_HORIZON)
+    }
+
+    /// Builds the evaluable disturbance (validates first) for a run of `duration` s: any
+    /// Dryden turbulence is generated over `[0, duration]` (and held after it).
+    pub fn build_for(&self, duration: f64) -> Result<Disturbance> {
         self.validate("disturbance")?;
+        let wind = match &self.wind {
+            Some(w) => Some(w.build_for("disturbance.wind", duration)?),
+            None => None,
+        };
         Ok(Disturbance {
             config: self.clone(),
+            wind,
         })
     }
 }
@@ -135,6 +201,7 @@ impl DisturbanceConfig {
 #[derive(Debug, Clone)]
 pub struct Disturbance {
     config: DisturbanceConfig,
+    wind: Option<Wind>,
 }
 
 impl Disturbance {
@@ -142,13 +209,19 @@ impl Disturbance {
     pub fn none() -> Self {
         Disturbance {
             config: DisturbanceConfig::default(),
+            wind: None,
         }
     }
 
-    /// External force on O at time `t` (s), N, world frame; `velocity` is the vehicle's
-    /// velocity `V` (m/s, W), used by the wind drag model.
-    pub fn force(&self, t: f64, _velocity: &Vec3) -> Vec3 {
-        self.config.force.eval(t)
+    /// External force on O at time `t` (s), N, world frame: the force profile plus, with
+    /// wind, the drag `c_d (v_wind(t) - velocity)`, where `velocity` is the vehicle's
+    /// velocity `V` (m/s, W). Never allocates.
+    pub fn force(&self, t: f64, velocity: &Vec3) -> Vec3 {
+        let f = self.config.force.eval(t);
+        match &self.wind {
+            Some(w) => f + w.drag_force(t, velocity),
+            None => f,
+        }
     }
 
     /// External moment at time `t` (s), N·m, body frame.
@@ -156,7 +229,19 @@ impl Disturbance {
         self.config.torque.eval(t)
     }
 
-    /// Times at which force or torque is discontinuous.
+    /// Wind velocity `v_wind(t)` at `t` (s), m/s (W); zero without wind.
+    pub fn wind_velocity(&self, t: f64) -> Vec3 {
+        self.wind
+            .as_ref()
+            .map_or_else(Vec3::zeros, |w| w.velocity(t))
+    }
+
+    /// The built wind, if any.
+    pub fn wind(&self) -> Option<&Wind> {
+        self.wind.as_ref()
+    }
+
+    /// Times at which force or torque is discontinuous (wind is continuous).
     pub fn breakpoints(&self) -> Vec<f64> {
         let mut out = Vec::new();
         self.config.force.breakpoints(&mut out);
@@ -199,5 +284,176 @@ mod tests {
         let mut bp = vec![];
         p.breakpoints(&mut bp);
         assert_eq!(bp, vec![30.0]);
+    }
+
+    #[test]
+    fn samples_interpolate_linearly_and_hold() {
+        let p = Profile::Samples {
+            t: vec![1.0, 2.0, 4.0],
+            values: vec![[0.0, 1.0, -1.0], [2.0, 1.0, 0.0], [0.0, 0.0, 4.0]],
+        };
+        assert!(p.validate("disturbance.force").is_ok());
+        assert_eq!(p.eval(1.0), Vec3::new(0.0, 1.0, -1.0));
+        assert!((p.eval(1.25) - Vec3::new(0.5, 1.0, -0.75)).norm() < 1e-15);
+        assert_eq!(p.eval(2.0), Vec3::new(2.0, 1.0, 0.0));
+        assert!((p.eval(3.5) - Vec3::new(0.5, 0.25, 3.0)).norm() < 1e-15);
+        assert_eq!(p.eval(0.0), Vec3::new(0.0, 1.0, -1.0));
+        assert_eq!(p.eval(f64::NAN), Vec3::new(0.0, 1.0, -1.0));
+        assert_eq!(p.eval(9.0), Vec3::new(0.0, 0.0, 4.0));
+        let mut bp = vec![];
+        p.breakpoints(&mut bp);
+        assert!(bp.is_empty());
+        let sum = Profile::Sum {
+            terms: vec![
+                p.clone(),
+                Profile::Step {
+                    t0: 3.0,
+                    value: [1.0; 3],
+                },
+            ],
+        };
+        assert!((sum.eval(3.5) - Vec3::new(1.5, 1.25, 4.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn samples_validation_names_the_field() {
+        let err = |p: Profile| match p.validate("disturbance.torque") {
+            Err(crate::Error::Invalid { field, value, .. }) => (field, value),
+            other => panic!("expected invalid, got {other:?}"),
+        };
+        assert_eq!(
+            err(Profile::Samples {
+                t: vec![0.0],
+                values: vec![[0.0; 3]]
+            }),
+            ("disturbance.torque.t".into(), "1 samples".into())
+        );
+        assert_eq!(
+            err(Profile::Samples {
+                t: vec![0.0, 1.0],
+                values: vec![[0.0; 3]]
+            }),
+            ("disturbance.torque.values".into(), "1 entries".into())
+        );
+        assert_eq!(
+            err(Profile::Samples {
+                t: vec![0.0, -1.0],
+                values: vec![[0.0; 3]; 2]
+            }),
+            ("disturbance.torque.t[1]".into(), "-1".into())
+        );
+        assert_eq!(
+            err(Profile::Samples {
+                t: vec![0.0, 1.0],
+                values: vec![[0.0; 3], [0.0, 0.0, f64::INFINITY]]
+            }),
+            ("disturbance.torque.values[1][2]".into(), "inf".into())
+        );
+        let nested = Profile::Sum {
+            terms: vec![
+                Profile::Zero,
+                Profile::Samples {
+                    t: vec![],
+                    values: vec![],
+                },
+            ],
+        };
+        assert_eq!(err(nested).0, "disturbance.torque.terms[1].t");
+    }
+
+    #[test]
+    fn wind_drag_adds_to_the_force_profile() {
+        let cfg: DisturbanceConfig = toml::from_str(
+            "[force]\ntype = 'constant'\nvalue = [0.5, 0.3, -0.2]\n\
+             [wind]\nmean = [3.0, 0.0, 0.0]\n",
+        )
+        .unwrap();
+        let w = cfg.wind.as_ref().unwrap();
+        assert_eq!(w.drag_coefficient, 0.3);
+        assert!(w.dryden.is_none() && w.gust.is_none());
+        let d = cfg.build().unwrap();
+        let v = Vec3::new(1.0, -1.0, 0.5);
+        // (0.5, 0.3, -0.2) + 0.3 ((3, 0, 0) - (1, -1, 0.5)) = (1.1, 0.6, -0.35).
+        assert!((d.force(7.0, &v) - Vec3::new(1.1, 0.6, -0.35)).norm() < 1e-15);
+        assert_eq!(d.wind_velocity(7.0), Vec3::new(3.0, 0.0, 0.0));
+        assert_eq!(d.torque(7.0), Vec3::zeros());
+        assert!(d.breakpoints().is_empty());
+        // Without wind the velocity is ignored.
+        let none = Disturbance::none();
+        assert_eq!(none.force(1.0, &v), Vec3::zeros());
+        assert_eq!(none.wind_velocity(1.0), Vec3::zeros());
+    }
+
+    #[test]
+    fn build_for_covers_the_run_and_build_the_default_horizon() {
+        let cfg = DisturbanceConfig {
+            wind: Some(WindConfig {
+                dryden: Some(DrydenConfig {
+                    altitude: 10.0,
+                    w20: 8.0,
+                    airspeed: 5.0,
+                    seed: 3,
+                    dt: 0.01,
+                }),
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let short = cfg.build_for(10.0).unwrap();
+        let long = cfg.build().unwrap();
+        // Identical where both are defined; the short one holds after its horizon.
+        for &t in &[0.0, 0.005, 3.3, 9.99, 10.0] {
+            assert_eq!(short.wind_velocity(t), long.wind_velocity(t), "t={t}");
+        }
+        assert_eq!(short.wind_velocity(50.0), short.wind_velocity(10.02));
+        assert_ne!(long.wind_velocity(50.0), long.wind_velocity(10.02));
+        assert_ne!(
+            long.wind_velocity(DEFAULT_HORIZON - 1.0),
+            long.wind_velocity(DEFAULT_HORIZON)
+        );
+        let e = cfg.build_for(f64::NAN).unwrap_err().to_string();
+        assert!(e.contains("duration"), "{e}");
+        // Validation reaches the wind.
+        let mut bad = cfg.clone();
+        bad.wind.as_mut().unwrap().dryden.as_mut().unwrap().airspeed = -2.0;
+        let e = bad.build_for(10.0).unwrap_err().to_string();
+        assert!(
+            e.contains("disturbance.wind.dryden.airspeed") && e.contains("-2"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn wind_round_trips_through_toml() {
+        let cfg = DisturbanceConfig {
+            force: Profile::Samples {
+                t: vec![0.0, 1.5],
+                values: vec![[0.0; 3], [1.0, 2.0, 3.0]],
+            },
+            torque: Profile::Zero,
+            wind: Some(WindConfig {
+                mean: [1.0, 2.0, 0.0],
+                drag_coefficient: 0.25,
+                dryden: Some(DrydenConfig {
+                    altitude: 20.0,
+                    w20: 6.0,
+                    airspeed: 2.5,
+                    seed: 12345,
+                    dt: 0.002,
+                }),
+                gust: Some(GustConfig {
+                    t0: 4.0,
+                    duration: 1.5,
+                    amplitude: [1.0, 0.0, -0.5],
+                }),
+            }),
+        };
+        let text = toml::to_string(&cfg).unwrap();
+        let back: DisturbanceConfig = toml::from_str(&text).unwrap();
+        assert_eq!(back, cfg, "{text}");
+        let no_wind = DisturbanceConfig::default();
+        let text = toml::to_string(&no_wind).unwrap();
+        assert!(!text.contains("wind"), "{text}");
+        assert_eq!(toml::from_str::<DisturbanceConfig>(&text).unwrap(), no_wind);
     }
 }

@@ -65,7 +65,7 @@ impl Setup {
         };
         Ok(Setup {
             actuators: Actuators::new(&sc.plant.actuators)?,
-            disturbance: sc.disturbance.build()?,
+            disturbance: sc.disturbance.build_for(sc.duration)?,
             trajectory: sc.trajectory.build()?,
             plant,
             nominal,
