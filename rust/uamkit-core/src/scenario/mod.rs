@@ -113,6 +113,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../scenarios/paper-attitude-s2.toml"),
     ),
     ("hover", include_str!("../../scenarios/hover.toml")),
+    (
+        "gusty-circle",
+        include_str!("../../scenarios/gusty-circle.toml"),
+    ),
+    (
+        "waypoints-grasp",
+        include_str!("../../scenarios/waypoints-grasp.toml"),
+    ),
 ];
 
 /// Whether `x` is an integer multiple of `base` (relative tolerance 1e-9).
@@ -313,73 +321,4 @@ impl Scenario {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn builtins_parse_and_round_trip() {
-        for name in Scenario::builtin_names() {
-            let sc = Scenario::builtin(name).unwrap();
-            let again = Scenario::from_toml(&sc.to_toml()).unwrap();
-            assert_eq!(sc, again, "{name}");
-        }
-    }
-
-    #[test]
-    fn paper_scenarios_match_spec() {
-        let s1 = Scenario::builtin("paper-attitude-s1").unwrap();
-        assert_eq!(
-            s1.disturbance.force.eval(3.0),
-            crate::math::Vec3::new(0.5, 0.3, -0.2)
-        );
-        assert_eq!(
-            s1.disturbance.torque.eval(3.0),
-            crate::math::Vec3::new(0.25, 0.25, 0.10)
-        );
-        assert_eq!(s1.payload.mass, 1.0);
-        assert_eq!(s1.outer_steps(), 5000);
-        assert_eq!(s1.inner_per_outer(), 10);
-        let s2 = Scenario::builtin("paper-attitude-s2").unwrap();
-        let t = 40.0f64;
-        let want = crate::math::Vec3::new(
-            0.08 + 0.08 * (0.5 * t).sin() + 0.15,
-            0.08 * (0.5 * t).cos() + 0.10,
-            0.03 * (0.3 * t).sin() + 0.05,
-        );
-        assert!((s2.disturbance.torque.eval(t) - want).norm() < 1e-12);
-        let p = Scenario::builtin("paper-position").unwrap();
-        assert!(p.plant.ideal_attitude);
-        assert_eq!(p.disturbance.torque.eval(10.0), crate::math::Vec3::zeros());
-    }
-
-    #[test]
-    fn unknown_names_and_keys() {
-        let e = Scenario::builtin("nope").unwrap_err().to_string();
-        assert!(e.contains("paper-position"), "{e}");
-        let sc = Scenario::builtin("hover").unwrap();
-        let e = sc
-            .with_override("plant.bogus", "1")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("plant.bogus") && e.contains("body_mass"), "{e}");
-        let e = sc.with_controller("pidx").unwrap_err().to_string();
-        assert!(e.contains("proposed"), "{e}");
-        let e = Scenario::from_toml("name = 'x'\nduration = 1.0\n[controller]\ntype = 'magic'\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("magic"), "{e}");
-    }
-
-    #[test]
-    fn outer_rate_must_be_a_multiple() {
-        let sc = Scenario::builtin("hover").unwrap();
-        let e = sc
-            .with_override("rates.outer_dt", "0.0105")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("rates.outer_dt") && e.contains("multiple"),
-            "{e}"
-        );
-    }
-}
+mod tests;

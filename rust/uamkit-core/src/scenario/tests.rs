@@ -1,0 +1,704 @@
+//! Scenario tests: the shipped files, validation errors (property tests), round trips.
+use super::*;
+
+#[test]
+fn builtins_parse_and_round_trip() {
+    for name in Scenario::builtin_names() {
+        let sc = Scenario::builtin(name).unwrap();
+        let again = Scenario::from_toml(&sc.to_toml()).unwrap();
+        assert_eq!(sc, again, "{name}");
+    }
+}
+
+#[test]
+fn paper_scenarios_match_spec() {
+    let s1 = Scenario::builtin("paper-attitude-s1").unwrap();
+    assert_eq!(
+        s1.disturbance.force.eval(3.0),
+        crate::math::Vec3::new(0.5, 0.3, -0.2)
+    );
+    assert_eq!(
+        s1.disturbance.torque.eval(3.0),
+        crate::math::Vec3::new(0.25, 0.25, 0.10)
+    );
+    assert_eq!(s1.payload.mass, 1.0);
+    assert_eq!(s1.outer_steps(), 5000);
+    assert_eq!(s1.inner_per_outer(), 10);
+    let s2 = Scenario::builtin("paper-attitude-s2").unwrap();
+    let t = 40.0f64;
+    let want = crate::math::Vec3::new(
+        0.08 + 0.08 * (0.5 * t).sin() + 0.15,
+        0.08 * (0.5 * t).cos() + 0.10,
+        0.03 * (0.3 * t).sin() + 0.05,
+    );
+    assert!((s2.disturbance.torque.eval(t) - want).norm() < 1e-12);
+    let p = Scenario::builtin("paper-position").unwrap();
+    assert!(p.plant.ideal_attitude);
+    assert_eq!(p.disturbance.torque.eval(10.0), crate::math::Vec3::zeros());
+}
+
+#[test]
+fn unknown_names_and_keys() {
+    let e = Scenario::builtin("nope").unwrap_err().to_string();
+    assert!(e.contains("paper-position"), "{e}");
+    let sc = Scenario::builtin("hover").unwrap();
+    let e = sc
+        .with_override("plant.bogus", "1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plant.bogus") && e.contains("body_mass"), "{e}");
+    let e = sc.with_controller("pidx").unwrap_err().to_string();
+    assert!(e.contains("proposed"), "{e}");
+    let e = Scenario::from_toml("name = 'x'\nduration = 1.0\n[controller]\ntype = 'magic'\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("magic"), "{e}");
+}
+
+#[test]
+fn outer_rate_must_be_a_multiple() {
+    let sc = Scenario::builtin("hover").unwrap();
+    let e = sc
+        .with_override("rates.outer_dt", "0.0105")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("rates.outer_dt") && e.contains("multiple"),
+        "{e}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// The new scenario files.
+
+/// The new scenarios run (shortened, but past the gust and the grasp) with their default
+/// (proposed) controller without diverging, and track their references.
+#[test]
+fn new_builtins_run_without_divergence() {
+    use crate::metrics::Summary;
+    for (name, duration) in [("gusty-circle", 12.0), ("waypoints-grasp", 8.0)] {
+        let mut sc = Scenario::builtin(name).unwrap();
+        assert_eq!(sc.controller, ControllerConfig::default(), "{name}");
+        sc.duration = duration;
+        let log = crate::sim::simulate(&sc).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(log.len(), (duration / 0.01) as usize + 1, "{name}");
+        let s = Summary::of(&log);
+        assert!(
+            s.position_rmse.iter().all(|v| v.is_finite() && *v < 0.5),
+            "{name}: {s:?}"
+        );
+        let k = log.len() - 1;
+        let err = crate::sim::Log::vec3(&log.x, k) - crate::sim::Log::vec3(&log.x_ref, k);
+        assert!(err.norm() < 0.3, "{name}: final error {err:?}");
+    }
+}
+
+#[test]
+fn new_builtins_use_the_new_features() {
+    use crate::math::Vec3;
+    let gc = Scenario::builtin("gusty-circle").unwrap();
+    assert!(matches!(gc.trajectory, TrajectoryConfig::Circle { .. }));
+    let wind = gc.disturbance.wind.as_ref().unwrap();
+    assert!(wind.dryden.is_some() && wind.gust.is_some());
+    let d = gc.disturbance.build_for(gc.duration).unwrap();
+    // Turbulence makes the wind vary; the drag acts on the relative velocity.
+    assert_ne!(d.wind_velocity(1.0), d.wind_velocity(2.0));
+    let v = Vec3::new(0.1, 0.2, 0.0);
+    assert!((d.force(3.0, &v) - 0.3 * (d.wind_velocity(3.0) - v)).norm() < 1e-15);
+    // Circle starts at the origin's height offset: (0, 0, 1).
+    let r0 = gc.trajectory.build().unwrap().eval(0.0);
+    assert!((r0.pos - Vec3::new(0.0, 0.0, 1.0)).norm() < 1e-15);
+
+    let wg = Scenario::builtin("waypoints-grasp").unwrap();
+    assert_eq!(wg.payload.t_grasp, 5.0);
+    assert!(matches!(
+        wg.arm.joints,
+        crate::arm::JointTrajectoryConfig::Samples {
+            interpolation: crate::arm::Interpolation::Quintic,
+            ..
+        }
+    ));
+    // Sweeps override the seed by its dotted key; a bad one names the key.
+    let other = gc
+        .with_override("disturbance.wind.dryden.seed", "7")
+        .unwrap();
+    let d7 = other.disturbance.build_for(other.duration).unwrap();
+    assert_ne!(d7.wind_velocity(1.0), d.wind_velocity(1.0));
+    let e = gc
+        .with_override("disturbance.wind.dryden.seed", "-1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("disturbance.wind.dryden.seed"), "{e}");
+
+    let tr = wg.trajectory.build().unwrap();
+    assert_eq!(tr.eval(3.0).pos, Vec3::new(0.0, 0.0, 1.0));
+    assert_eq!(tr.eval(30.0).pos, Vec3::new(0.0, 0.0, 1.0));
+}
+
+// ---------------------------------------------------------------------------------------
+// Property tests: invalid values name the field and the value; valid scenarios round-trip.
+
+mod props {
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::arm::{Interpolation, JointTrajectoryConfig};
+    use crate::control::{BaselineGains, ProposedGains};
+    use crate::disturbance::{DrydenConfig, GustConfig, Profile, WindConfig};
+    use crate::plant::{ActuatorConfig, RotorConfig, ThrustLine};
+
+    fn base() -> Scenario {
+        Scenario::builtin("hover").unwrap()
+    }
+
+    /// A value as TOML source (`nan`, `inf` and `-0.0` included).
+    fn toml_f64(v: f64) -> String {
+        if v.is_nan() {
+            "nan".into()
+        } else if v.is_infinite() {
+            if v > 0.0 { "inf" } else { "-inf" }.into()
+        } else {
+            format!("{v:?}")
+        }
+    }
+
+    /// `r` is an `Invalid` error naming exactly `field` and `value`, and its message says so.
+    fn expect_invalid(
+        r: Result<Scenario>,
+        field: &str,
+        value: &str,
+    ) -> std::result::Result<(), TestCaseError> {
+        match r {
+            Err(e @ Error::Invalid { .. }) => {
+                let msg = e.to_string();
+                let Error::Invalid {
+                    field: f, value: v, ..
+                } = e
+                else {
+                    unreachable!()
+                };
+                prop_assert_eq!(&f, field);
+                prop_assert_eq!(&v, value);
+                prop_assert!(
+                    msg.contains(&format!("`{field}`")) && msg.contains(value),
+                    "{}",
+                    msg
+                );
+                Ok(())
+            }
+            other => Err(TestCaseError::fail(format!(
+                "expected invalid `{field}` = {value}, got {other:?}"
+            ))),
+        }
+    }
+
+    /// Validation of `sc` and of its TOML text both give the error for `field`/`value`.
+    fn check(sc: Scenario, field: &str, value: &str) -> std::result::Result<(), TestCaseError> {
+        expect_invalid(sc.validate().map(|_| sc.clone()), field, value)?;
+        expect_invalid(Scenario::from_toml(&sc.to_toml()), field, value)
+    }
+
+    /// Zero, negative or non-finite.
+    fn not_positive() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(0.0),
+            Just(-0.0),
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            -1e6..-1e-9f64,
+        ]
+    }
+
+    /// Negative or non-finite.
+    fn negative_or_non_finite() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            -1e6..-1e-9f64,
+        ]
+    }
+
+    fn non_finite() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn bad_masses(v in not_positive(), w in negative_or_non_finite(), i in 0..3usize) {
+            let mut sc = base();
+            sc.plant.body_mass = v;
+            check(sc, "plant.body_mass", &v.to_string())?;
+            let mut sc = base();
+            sc.payload.mass = w;
+            check(sc, "payload.mass", &w.to_string())?;
+            let mut sc = base();
+            sc.arm.link_masses[i] = w;
+            check(sc, &format!("arm.link_masses[{i}]"), &w.to_string())?;
+        }
+
+        #[test]
+        fn bad_inertia(v in not_positive(), i in 0..3usize, a in 0.01..0.05f64,
+                       b in 0.01..0.05f64, extra in 1e-6..1.0f64, at in 0..3usize) {
+            let mut sc = base();
+            sc.plant.body_inertia[i] = v;
+            check(sc, &format!("plant.body_inertia[{i}]"), &v.to_string())?;
+            // One moment larger than the sum of the other two.
+            let mut inertia = [a, b, a + b + extra];
+            inertia.rotate_right(at);
+            let mut sc = base();
+            sc.plant.body_inertia = inertia;
+            check(sc, "plant.body_inertia", &format!("{inertia:?}"))?;
+        }
+
+        #[test]
+        fn bad_gravity_and_times(g in negative_or_non_finite(), t in negative_or_non_finite(),
+                                 d in not_positive()) {
+            let mut sc = base();
+            sc.plant.gravity = g;
+            check(sc, "plant.gravity", &g.to_string())?;
+            let mut sc = base();
+            sc.payload.t_grasp = t;
+            check(sc, "payload.t_grasp", &t.to_string())?;
+            let mut sc = base();
+            sc.duration = d;
+            check(sc, "duration", &d.to_string())?;
+        }
+
+        #[test]
+        fn wrong_link_mass_count(n in 0..9usize) {
+            prop_assume!(n != 3);
+            let mut sc = base();
+            sc.arm.link_masses = vec![0.05; n];
+            check(sc, "arm.link_masses", &format!("{n} masses"))?;
+        }
+
+        #[test]
+        fn bad_steps(v in not_positive(), big in 0.1000001..1e3f64,
+                     inner_k in 1..20u32, k in 1..50u32, frac in 0.05..0.95f64) {
+            let mut sc = base();
+            sc.rates.inner_dt = v;
+            check(sc, "rates.inner_dt", &v.to_string())?;
+            let mut sc = base();
+            sc.rates.inner_dt = big;
+            check(sc, "rates.inner_dt", &big.to_string())?;
+            // outer_dt not an integer multiple of inner_dt.
+            let inner = 0.0005 * inner_k as f64;
+            let outer = inner * (k as f64 + frac);
+            let mut sc = base();
+            sc.rates.inner_dt = inner;
+            sc.rates.outer_dt = outer;
+            check(sc, "rates.outer_dt", &outer.to_string())?;
+            // log_dt not a multiple of outer_dt, then duration not a multiple of log_dt.
+            let mut sc = base();
+            let log = sc.rates.outer_dt * (k as f64 + frac);
+            sc.rates.log_dt = log;
+            check(sc, "rates.log_dt", &log.to_string())?;
+            let mut sc = base();
+            let dur = sc.rates.log_dt * (k as f64 + frac);
+            sc.duration = dur;
+            check(sc, "duration", &dur.to_string())?;
+            let mut sc = base();
+            sc.rates.outer_dt = v;
+            check(sc, "rates.outer_dt", &v.to_string())?;
+        }
+
+        #[test]
+        fn unknown_controller_type(name in "[a-z][a-z0-9-]{0,12}") {
+            prop_assume!(!ControllerConfig::NAMES.contains(&name.as_str()));
+            let text = format!("name = 'x'\nduration = 1.0\n[controller]\ntype = '{name}'\n");
+            match Scenario::from_toml(&text) {
+                Err(Error::Parse(msg)) => {
+                    prop_assert!(msg.contains(&format!("`{name}`")), "{}", msg);
+                    prop_assert!(msg.contains("type") && msg.contains("proposed"), "{}", msg);
+                }
+                other => prop_assert!(false, "expected a parse error, got {:?}", other),
+            }
+            // Through an override, the error names the key.
+            let e = base().with_override("controller.type", &format!("'{name}'")).unwrap_err();
+            prop_assert!(e.to_string().contains("controller.type"), "{}", e);
+        }
+
+        #[test]
+        fn bad_gains_via_override(v in not_positive(), w in negative_or_non_finite(),
+                                  which in 0..6usize, i in 0..3usize) {
+            // Strictly positive gains of the proposed controller.
+            let pos = ["rho1", "epsilon", "nu", "alpha", "tau_d", "rho1"][which];
+            let r = base().with_override(&format!("controller.{pos}"), &toml_f64(v));
+            expect_invalid(r, &format!("controller.{pos}"), &v.to_string())?;
+            // Non-negative ones.
+            let nn = ["beta", "xi", "rho_l", "rho_a", "beta", "xi"][which];
+            let r = base().with_override(&format!("controller.{nn}"), &toml_f64(w));
+            expect_invalid(r, &format!("controller.{nn}"), &w.to_string())?;
+            // Arrays name the element.
+            let arr = ["lambda", "k_angle", "k_rate", "lambda", "k_angle", "k_rate"][which];
+            let mut vals = ["1.0".to_string(), "2.0".to_string(), "3.0".to_string()];
+            vals[i] = toml_f64(v);
+            let r = base().with_override(&format!("controller.{arr}"), &format!("[{}]", vals.join(", ")));
+            expect_invalid(r, &format!("controller.{arr}[{i}]"), &v.to_string())?;
+            // The baseline's gains likewise.
+            let b = base().with_controller("baseline").unwrap();
+            let r = b.with_override("controller.epsilon", &toml_f64(v));
+            expect_invalid(r, "controller.epsilon", &v.to_string())?;
+        }
+
+        #[test]
+        fn bad_trajectories(v in not_positive(), x in non_finite(), i in 1..5usize,
+                            back in 0.0..2.0f64, n in 0..6usize) {
+            let mut sc = base();
+            sc.trajectory = TrajectoryConfig::Circle { center: [0.0, 0.0, 1.0], radius: v, omega: 0.5, yaw: 0.0 };
+            check(sc, "trajectory.radius", &v.to_string())?;
+            let mut sc = base();
+            sc.trajectory = TrajectoryConfig::FigureEight { center: [0.0, 0.0, 1.0], a: 1.0, omega: x, yaw: 0.0 };
+            check(sc, "trajectory.omega", &x.to_string())?;
+            // Times not strictly increasing at index i.
+            let mut times: Vec<f64> = (0..6).map(|k| 2.0 * k as f64).collect();
+            times[i] = times[i - 1] - back;
+            let mut sc = base();
+            sc.trajectory = TrajectoryConfig::Waypoints { points: vec![[0.0; 3]; 6], times: times.clone(), yaw: 0.0 };
+            check(sc, &format!("trajectory.times[{i}]"), &times[i].to_string())?;
+            // Length mismatch.
+            prop_assume!(n != 6);
+            let mut sc = base();
+            sc.trajectory = TrajectoryConfig::Samples {
+                t: (0..6).map(|k| k as f64).collect(),
+                pos: vec![[0.0; 3]; n],
+                yaw: 0.0,
+            };
+            check(sc, "trajectory.pos", &format!("{n} entries"))?;
+        }
+
+        #[test]
+        fn bad_joint_samples(rows in 2..6usize, bad_row in 0..6usize, width in 0..8usize) {
+            prop_assume!(width != 3 && bad_row < rows);
+            let mut angles = vec![vec![0.1; 3]; rows];
+            angles[bad_row] = vec![0.0; width];
+            let mut sc = base();
+            sc.arm.joints = JointTrajectoryConfig::Samples {
+                t: (0..rows).map(|k| k as f64).collect(),
+                angles,
+                interpolation: Interpolation::Cubic,
+            };
+            check(sc, &format!("arm.joints.angles[{bad_row}]"), &format!("{width} angles"))?;
+        }
+
+        #[test]
+        fn bad_wind(v in not_positive(), w in negative_or_non_finite(), x in non_finite(),
+                    low in 0.0..3.0f64, high in 305.0..1e4f64) {
+            let dryden = DrydenConfig { altitude: 10.0, w20: 5.0, airspeed: 3.0, seed: 1, dt: 0.001 };
+            let with = |wind: WindConfig| {
+                let mut sc = base();
+                sc.disturbance.wind = Some(wind);
+                sc
+            };
+            check(with(WindConfig { drag_coefficient: w, ..Default::default() }),
+                  "disturbance.wind.drag_coefficient", &w.to_string())?;
+            check(with(WindConfig { mean: [1.0, x, 0.0], ..Default::default() }),
+                  "disturbance.wind.mean[1]", &x.to_string())?;
+            check(with(WindConfig { dryden: Some(DrydenConfig { airspeed: v, ..dryden }), ..Default::default() }),
+                  "disturbance.wind.dryden.airspeed", &v.to_string())?;
+            for alt in [low, high, x] {
+                check(with(WindConfig { dryden: Some(DrydenConfig { altitude: alt, ..dryden }), ..Default::default() }),
+                      "disturbance.wind.dryden.altitude", &alt.to_string())?;
+            }
+            check(with(WindConfig { gust: Some(GustConfig { t0: 1.0, duration: v, amplitude: [1.0; 3] }), ..Default::default() }),
+                  "disturbance.wind.gust.duration", &v.to_string())?;
+        }
+
+        #[test]
+        fn bad_initial_state(x in non_finite(), i in 0..3usize, which in 0..4usize) {
+            let mut sc = base();
+            let name = ["position", "velocity", "euler", "omega"][which];
+            let slot = match which {
+                0 => &mut sc.initial.position,
+                1 => &mut sc.initial.velocity,
+                2 => &mut sc.initial.euler,
+                _ => &mut sc.initial.omega,
+            };
+            slot[i] = x;
+            check(sc, &format!("initial.{name}[{i}]"), &x.to_string())?;
+        }
+    }
+
+    // ----- random valid scenarios -----
+
+    fn vec3(lo: f64, hi: f64) -> impl Strategy<Value = [f64; 3]> {
+        [lo..hi, lo..hi, lo..hi]
+    }
+
+    /// Strictly increasing times starting in [0, 1), 2 to 6 of them.
+    fn times() -> impl Strategy<Value = Vec<f64>> {
+        (0.0..1.0f64, prop::collection::vec(0.01..5.0f64, 1..6)).prop_map(|(t0, gaps)| {
+            let mut t = vec![t0];
+            for g in gaps {
+                t.push(t.last().unwrap() + g);
+            }
+            t
+        })
+    }
+
+    fn leaf_profile() -> impl Strategy<Value = Profile> {
+        prop_oneof![
+            Just(Profile::Zero),
+            vec3(-2.0, 2.0).prop_map(|value| Profile::Constant { value }),
+            (0.0..50.0f64, vec3(-2.0, 2.0)).prop_map(|(t0, value)| Profile::Step { t0, value }),
+            (vec3(-1.0, 1.0), vec3(0.0, 3.0), vec3(-3.0, 3.0)).prop_map(
+                |(amplitude, omega, phase)| Profile::Sinusoid {
+                    amplitude,
+                    omega,
+                    phase
+                }
+            ),
+            times()
+                .prop_flat_map(|t| {
+                    let n = t.len();
+                    (Just(t), prop::collection::vec(vec3(-1.0, 1.0), n))
+                })
+                .prop_map(|(t, values)| Profile::Samples { t, values }),
+        ]
+    }
+
+    fn profile() -> impl Strategy<Value = Profile> {
+        prop_oneof![
+            3 => leaf_profile(),
+            1 => prop::collection::vec(leaf_profile(), 0..4).prop_map(|terms| Profile::Sum { terms }),
+        ]
+    }
+
+    fn wind() -> impl Strategy<Value = Option<WindConfig>> {
+        let dryden = (
+            3.1..300.0f64,
+            0.0..20.0f64,
+            0.1..30.0f64,
+            0..i64::MAX as u64,
+            0.0005..0.01f64,
+        )
+            .prop_map(|(altitude, w20, airspeed, seed, dt)| DrydenConfig {
+                altitude,
+                w20,
+                airspeed,
+                seed,
+                dt,
+            });
+        let gust =
+            (0.0..50.0f64, 0.1..10.0f64, vec3(-5.0, 5.0)).prop_map(|(t0, duration, amplitude)| {
+                GustConfig {
+                    t0,
+                    duration,
+                    amplitude,
+                }
+            });
+        prop::option::of(
+            (
+                vec3(-10.0, 10.0),
+                0.0..1.0f64,
+                prop::option::of(dryden),
+                prop::option::of(gust),
+            )
+                .prop_map(|(mean, drag_coefficient, dryden, gust)| WindConfig {
+                    mean,
+                    drag_coefficient,
+                    dryden,
+                    gust,
+                }),
+        )
+    }
+
+    fn trajectory() -> impl Strategy<Value = TrajectoryConfig> {
+        let yaw = -3.0..3.0f64;
+        prop_oneof![
+            Just(TrajectoryConfig::Paper),
+            (vec3(-5.0, 5.0), yaw.clone())
+                .prop_map(|(position, yaw)| TrajectoryConfig::Hover { position, yaw }),
+            (vec3(-5.0, 5.0), 0.1..5.0f64, -2.0..2.0f64, yaw.clone()).prop_map(
+                |(center, radius, omega, yaw)| TrajectoryConfig::Circle {
+                    center,
+                    radius,
+                    omega,
+                    yaw
+                }
+            ),
+            (
+                vec3(-5.0, 5.0),
+                0.1..5.0f64,
+                -2.0..2.0f64,
+                -1.0..1.0f64,
+                yaw.clone()
+            )
+                .prop_map(|(center, radius, omega, climb_rate, yaw)| {
+                    TrajectoryConfig::Helix {
+                        center,
+                        radius,
+                        omega,
+                        climb_rate,
+                        yaw,
+                    }
+                }),
+            (vec3(-5.0, 5.0), 0.1..5.0f64, -2.0..2.0f64, yaw.clone()).prop_map(
+                |(center, a, omega, yaw)| TrajectoryConfig::FigureEight {
+                    center,
+                    a,
+                    omega,
+                    yaw
+                }
+            ),
+            (times(), yaw.clone())
+                .prop_flat_map(|(times, yaw)| {
+                    let n = times.len();
+                    (
+                        Just(times),
+                        prop::collection::vec(vec3(-5.0, 5.0), n),
+                        Just(yaw),
+                    )
+                })
+                .prop_map(|(times, points, yaw)| TrajectoryConfig::Waypoints {
+                    points,
+                    times,
+                    yaw
+                }),
+            (times(), yaw)
+                .prop_flat_map(|(t, yaw)| {
+                    let n = t.len();
+                    (
+                        Just(t),
+                        prop::collection::vec(vec3(-5.0, 5.0), n),
+                        Just(yaw),
+                    )
+                })
+                .prop_map(|(t, pos, yaw)| TrajectoryConfig::Samples { t, pos, yaw }),
+        ]
+    }
+
+    fn joints() -> impl Strategy<Value = JointTrajectoryConfig> {
+        prop_oneof![
+            Just(JointTrajectoryConfig::Paper),
+            vec3(-3.0, 3.0).prop_map(|a| JointTrajectoryConfig::Fixed { angles: a.to_vec() }),
+            (times(), any::<bool>())
+                .prop_flat_map(|(t, quintic)| {
+                    let n = t.len();
+                    (
+                        Just(t),
+                        prop::collection::vec(vec3(-1.0, 1.0).prop_map(|a| a.to_vec()), n),
+                        Just(quintic),
+                    )
+                })
+                .prop_map(|(t, angles, quintic)| JointTrajectoryConfig::Samples {
+                    t,
+                    angles,
+                    interpolation: if quintic {
+                        Interpolation::Quintic
+                    } else {
+                        Interpolation::Cubic
+                    },
+                }),
+        ]
+    }
+
+    fn controller() -> impl Strategy<Value = ControllerConfig> {
+        prop_oneof![
+            (
+                vec3(0.5, 10.0),
+                0.0..5.0f64,
+                0.1..2.0f64,
+                vec3(1.0, 20.0),
+                any::<bool>()
+            )
+                .prop_map(|(lambda, beta, rho1, k_angle, dob)| {
+                    ControllerConfig::Proposed(ProposedGains {
+                        lambda,
+                        beta,
+                        rho1,
+                        k_angle,
+                        dob,
+                        ..Default::default()
+                    })
+                }),
+            (vec3(0.5, 10.0), 0.0..0.1f64, 0.01..0.2f64).prop_map(|(lambda, xi, tau_d)| {
+                ControllerConfig::Baseline(BaselineGains {
+                    lambda,
+                    xi,
+                    tau_d,
+                    ..Default::default()
+                })
+            }),
+        ]
+    }
+
+    prop_compose! {
+        fn rates()(inner in prop::sample::select(vec![0.0005, 0.001, 0.002, 0.005]),
+                   k in 1..20u32, l in 1..5u32, n in 1..2000u32) -> (Rates, f64) {
+            let outer_dt = inner * k as f64;
+            let log_dt = outer_dt * l as f64;
+            (Rates { inner_dt: inner, outer_dt, log_dt }, log_dt * n as f64)
+        }
+    }
+
+    prop_compose! {
+        fn plant()(body_mass in 0.1..10.0f64, body_inertia in vec3(0.02, 0.04),
+                   gravity in 0.0..20.0f64, cog in any::<bool>(), ideal in any::<bool>(),
+                   rotors in prop::option::of((0.1..0.5f64, 0.0..1.0f64, 5.0..20.0f64)))
+                   -> crate::plant::PlantConfig {
+            crate::plant::PlantConfig {
+                body_mass,
+                body_inertia,
+                gravity,
+                thrust_line: if cog { ThrustLine::ThroughCog } else { ThrustLine::AtBodyOrigin },
+                ideal_attitude: ideal,
+                actuators: match rotors {
+                    None => ActuatorConfig::Ideal,
+                    Some((arm_length, thrust_min, thrust_max)) => ActuatorConfig::Rotors(RotorConfig {
+                        arm_length, thrust_min, thrust_max, ..Default::default()
+                    }),
+                },
+            }
+        }
+    }
+
+    prop_compose! {
+        fn scenario()(name in "[a-z][a-z0-9-]{0,10}", description in "[ -~]{0,30}",
+                      (rates, duration) in rates(), plant in plant(),
+                      link_masses in vec3(0.0, 0.5), joints in joints(),
+                      payload_mass in 0.0..2.0f64, t_grasp in 0.0..50.0f64,
+                      force in profile(), torque in profile(), wind in wind(),
+                      trajectory in trajectory(), controller in controller(),
+                      initial in (vec3(-5.0, 5.0), vec3(-1.0, 1.0), vec3(-0.5, 0.5), vec3(-1.0, 1.0)))
+                      -> Scenario {
+            Scenario {
+                name,
+                description,
+                duration,
+                rates,
+                plant,
+                arm: crate::arm::ArmConfig { link_masses: link_masses.to_vec(), joints, ..Default::default() },
+                payload: crate::plant::Payload { mass: payload_mass, t_grasp },
+                disturbance: crate::disturbance::DisturbanceConfig { force, torque, wind },
+                trajectory,
+                controller,
+                initial: Initial {
+                    position: initial.0,
+                    velocity: initial.1,
+                    euler: initial.2,
+                    omega: initial.3,
+                },
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        #[test]
+        fn valid_scenarios_round_trip(sc in scenario()) {
+            prop_assert_eq!(sc.validate(), Ok(()));
+            let text = sc.to_toml();
+            let back = Scenario::from_toml(&text);
+            prop_assert_eq!(back.as_ref(), Ok(&sc), "{}", text);
+            // And the evaluable parts build.
+            prop_assert!(sc.trajectory.build().is_ok());
+            prop_assert!(sc.arm.joints.build().is_ok());
+        }
+    }
+}
