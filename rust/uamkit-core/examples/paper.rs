@@ -4,7 +4,7 @@
 //! `cargo run --release -p uamkit-core --example paper [-- --json PATH]`
 //! (`--json PATH` also writes the JSON table to PATH).
 //!
-//! The baseline "[23]" is our reconstruction (SPEC §5b): the paper gives no equations.
+//! The baseline "\[23\]" is our reconstruction (SPEC §5b): the paper gives no equations.
 
 use uamkit_core::metrics::Summary;
 use uamkit_core::scenario::Scenario;

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::math::{rot_x, rot_z, Mat3, Vec3};
+use crate::math::{rot_x, Mat3, Vec3};
 use crate::trajectory::check_finite;
 use crate::{Error, Result};
 
@@ -183,10 +183,28 @@ pub struct ArmKinematics {
     pub rho_ddot: [Vec3; MAX_MASSES],
 }
 
+/// `RotX(α) RotZ(θ)` in closed form, with `(cos α, sin α)` given.
+#[inline]
+fn rot_xz((ca, sa): (f64, f64), theta: f64) -> Mat3 {
+    let (st, ct) = theta.sin_cos();
+    Mat3::new(ct, -st, 0.0, ca * st, ca * ct, -sa, sa * st, sa * ct, ca)
+}
+
+#[derive(Debug, Clone, Copy)]
+struct RowConst {
+    /// `(cos α, sin α)`.
+    alpha_cs: (f64, f64),
+    offset: Vec3,
+    fixed_rot: Option<Mat3>,
+}
+
 /// The arm's geometry, evaluated by forward recursion (SPEC §2).
 #[derive(Debug, Clone)]
 pub struct ArmModel {
     dh: Vec<DhRow>,
+    /// Per row, precomputed: `RotX(α)`, the origin offset `a x̂ + d RotX(α) ẑ`, and for a
+    /// fixed row the whole constant rotation `RotX(α) RotZ(θ)`.
+    rows: Vec<RowConst>,
     mount_r: Mat3,
     mount_p: Vec3,
     link_masses: Vec<f64>,
@@ -201,7 +219,21 @@ impl ArmModel {
         let mount_r = crate::math::quat_from_euler(&Vec3::new(r, p, y))
             .to_rotation_matrix()
             .into_inner();
+        let rows = cfg
+            .dh
+            .iter()
+            .map(|row| {
+                let rx = rot_x(row.alpha);
+                RowConst {
+                    alpha_cs: (row.alpha.cos(), row.alpha.sin()),
+                    offset: Vec3::new(row.a, 0.0, 0.0) + rx * Vec3::new(0.0, 0.0, row.d),
+                    fixed_rot: (!row.joint)
+                        .then(|| rot_xz((row.alpha.cos(), row.alpha.sin()), row.theta)),
+                }
+            })
+            .collect();
         Ok(ArmModel {
+            rows,
             dh: cfg.dh.clone(),
             mount_r,
             mount_p: Vec3::from(cfg.mount.translation),
@@ -251,22 +283,24 @@ impl ArmModel {
         let mut w = Vec3::zeros();
         let mut wd = Vec3::zeros();
         let mut ji = 0;
-        for (j, row) in self.dh.iter().enumerate() {
+        for (j, (row, c)) in self.dh.iter().zip(&self.rows).enumerate() {
             // Origin of frame j: o_{j-1} + R_{j-1} (a x̂ + d RotX(α) ẑ).
-            let rx = rot_x(row.alpha);
-            let p = Vec3::new(row.a, 0.0, 0.0) + rx * Vec3::new(0.0, 0.0, row.d);
-            let r_local = rot * p;
+            let r_local = rot * c.offset;
             let o_new = o + r_local;
             let v_new = v + w.cross(&r_local);
             let a_new = a + wd.cross(&r_local) + w.cross(&w.cross(&r_local));
-            let (theta, thd, thdd) = if row.joint {
-                let out = (row.theta + js.q[ji], js.qd[ji], js.qdd[ji]);
-                ji += 1;
-                out
-            } else {
-                (row.theta, 0.0, 0.0)
+            let (thd, thdd) = match c.fixed_rot {
+                Some(fixed) => {
+                    rot *= fixed;
+                    (0.0, 0.0)
+                }
+                None => {
+                    let out = (js.qd[ji], js.qdd[ji]);
+                    rot *= rot_xz(c.alpha_cs, row.theta + js.q[ji]);
+                    ji += 1;
+                    out
+                }
             };
-            rot = rot * rx * rot_z(theta);
             let z = rot.column(2).into_owned();
             let w_new = w + thd * z;
             wd = wd + thdd * z + w.cross(&(thd * z));

@@ -1,4 +1,4 @@
-//! The baseline "[23]" (SPEC §5b) — our documented reconstruction: the paper publishes
+//! The baseline "\[23\]" (SPEC §5b) — our documented reconstruction: the paper publishes
 //! no equations for it. An adaptive sliding-mode cascade without attitude decoupling
 //! (near-hover attitude map that ignores the disturbance estimate), without a command
 //! filter, and with an adaptive lumped-moment estimate instead of the DOB.

@@ -111,7 +111,7 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
 pub enum ControllerConfig {
     /// The paper's proposed controller (SPEC §5a).
     Proposed(ProposedGains),
-    /// The reconstructed baseline "[23]" (SPEC §5b).
+    /// The reconstructed baseline "\[23\]" (SPEC §5b).
     Baseline(BaselineGains),
 }
 

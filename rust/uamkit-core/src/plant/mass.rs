@@ -66,9 +66,9 @@ impl MassTerms {
     ) -> Self {
         let mut total = body_mass;
         let (mut s0, mut s1, mut s2) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
-        let mut j_arm = Mat3::zeros();
-        let mut j_arm_dot = Mat3::zeros();
-        let mut k_arm = Mat3::zeros();
+        // Second moments S_pp = Σ m ρ ρᵀ and S_dp = Σ m ρ̇ ρᵀ give J_arm, J̇_arm and K.
+        let mut s_pp = Mat3::zeros();
+        let mut s_dp = Mat3::zeros();
         let (mut hv, mut hd) = (Vec3::zeros(), Vec3::zeros());
         let eye = Mat3::identity();
         for i in 0..kin.masses {
@@ -84,18 +84,19 @@ impl MassTerms {
             }
             let (p, pd, pdd) = (kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]);
             total += m;
-            s0 += m * p;
+            let mp = m * p;
+            s0 += mp;
             s1 += m * pd;
             s2 += m * pdd;
-            let ppt = p * p.transpose();
-            let dpt = pd * p.transpose();
-            let pp_dot = p.dot(&pd);
-            j_arm += m * (eye * p.norm_squared() - ppt);
-            j_arm_dot += m * (eye * (2.0 * pp_dot) - dpt - dpt.transpose());
-            k_arm += m * (eye * pp_dot - dpt);
-            hv += m * p.cross(&pd);
-            hd += m * p.cross(&pdd);
+            s_pp += mp * p.transpose();
+            s_dp += (m * pd) * p.transpose();
+            hv += mp.cross(&pd);
+            hd += mp.cross(&pdd);
         }
+        let tr_dp = s_dp.trace();
+        let j_arm = eye * s_pp.trace() - s_pp;
+        let j_arm_dot = eye * (2.0 * tr_dp) - s_dp - s_dp.transpose();
+        let k_arm = eye * tr_dp - s_dp;
         let (r, rd, rdd) = (s0 / total, s1 / total, s2 / total);
         let rrt = r * r.transpose();
         let rdrt = rd * r.transpose();

@@ -353,25 +353,32 @@ impl Plant {
     /// The arm's mass terms at `t` with the payload held or not, cached for the last two
     /// time points (computed once per time point and shared by the RK4 stages).
     pub fn mass_terms(&mut self, t: f64, payload: bool) -> MassTerms {
+        let i = self.mass_terms_slot(t, payload);
+        self.cache[i].2.expect("slot filled")
+    }
+
+    /// Index of the cache slot holding the mass terms at `(t, payload)`, filling it if
+    /// needed.
+    fn mass_terms_slot(&mut self, t: f64, payload: bool) -> usize {
         let key = t.to_bits();
-        for (ct, cp, terms) in &self.cache {
-            if *ct == key && *cp == payload {
-                if let Some(m) = terms {
-                    return *m;
-                }
+        for (i, (ct, cp, terms)) in self.cache.iter().enumerate() {
+            if *ct == key && *cp == payload && terms.is_some() {
+                return i;
             }
         }
         let kin = self.arm.kinematics(t);
+        let pm = if payload { self.payload.mass } else { 0.0 };
         let m = MassTerms::new(
             &kin,
             self.arm.link_masses(),
-            if payload { self.payload.mass } else { 0.0 },
+            pm,
             self.config.body_mass,
             &self.j_b,
         );
-        self.cache[self.cache_next] = (key, payload, Some(m));
+        let i = self.cache_next;
+        self.cache[i] = (key, payload, Some(m));
         self.cache_next ^= 1;
-        m
+        i
     }
 
     /// Mass properties at time `t` with the payload held or not.
@@ -487,7 +494,7 @@ impl Plant {
         u: &Input,
         loads: &mut L,
     ) -> Result<State> {
-        if !(t1 > t0) || !t1.is_finite() {
+        if t1.is_nan() || t1 <= t0 || !t1.is_finite() {
             return Err(Error::invalid(
                 "step",
                 format!("[{t0}, {t1}]"),
@@ -576,8 +583,10 @@ impl<L: Loads + ?Sized> Dynamics<13> for PlantRhs<'_, L> {
             omega: y.fixed_rows::<3>(10).into_owned(),
         };
         let (f_ext, tau_ext) = self.loads.loads(t, &s);
-        let mt = self.plant.mass_terms(t, self.payload);
-        let (xdd, wd) = self.plant.accelerations(&mt, &s, self.u, &f_ext, &tau_ext);
+        let slot = self.plant.mass_terms_slot(t, self.payload);
+        let plant = &*self.plant;
+        let mt = plant.cache[slot].2.as_ref().expect("slot filled");
+        let (xdd, wd) = plant.accelerations(mt, &s, self.u, &f_ext, &tau_ext);
         compose_derivative(&s, &xdd, &wd, self.plant.config.ideal_attitude)
     }
 }

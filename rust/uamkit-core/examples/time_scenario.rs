@@ -1,3 +1,6 @@
+//! Times `sim::simulate` of `paper-attitude-s1` (N runs, default 20); used for
+//! profiling (`valgrind --tool=callgrind target/release/examples/time_scenario 1`).
+//! `cargo run --release -p uamkit-core --example time_scenario [-- N]`
 fn main() {
     let sc = uamkit_core::scenario::Scenario::builtin("paper-attitude-s1").unwrap();
     let n: usize = std::env::args()
