@@ -14,11 +14,15 @@ use crate::Result;
 
 mod baseline;
 mod filter;
+mod pid;
 mod proposed;
+mod se3;
 
 pub use baseline::{Baseline, BaselineGains};
 pub use filter::DirtyDerivative;
+pub use pid::{Pid, PidGains};
 pub use proposed::{Proposed, ProposedGains};
+pub use se3::{se3_errors, Se3, Se3Gains};
 
 /// What a controller measures: the plant state at time `t`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,10 +56,12 @@ pub struct OuterCommand {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Estimates {
     /// Estimate of the external attitude disturbance `f_da`, N·m (B): the DOB output
-    /// `f̂` of [`Proposed`], the lumped moment estimate `τ̂` of [`Baseline`].
+    /// `f̂` of [`Proposed`], the lumped moment estimate `τ̂` of [`Baseline`], minus the
+    /// rate integrator of [`Pid`] ([`Se3`] estimates nothing).
     pub moment: Vec3,
     /// The internal-disturbance estimate: `Δ̂_c` of [`Proposed`] (m/s² per unit mass, as in
-    /// paper Eq. 32), the lumped position-disturbance estimate `d̂` (m/s², W) of [`Baseline`].
+    /// paper Eq. 32), the lumped position-disturbance estimate `d̂` (m/s², W) of [`Baseline`],
+    /// minus the velocity integrator of [`Pid`] (m/s², W).
     pub internal: Vec3,
 }
 
@@ -111,8 +117,14 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
 pub enum ControllerConfig {
     /// The paper's proposed controller (SPEC §5a).
     Proposed(ProposedGains),
-    /// The reconstructed baseline "[23]" (SPEC §5b).
+    /// The reconstructed baseline "\[23\]" (SPEC §5b).
     Baseline(BaselineGains),
+    /// Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010; SPEC §5c).
+    #[serde(rename = "se3")]
+    Se3(Se3Gains),
+    /// PX4-style cascaded P/PID (SPEC §5c).
+    #[serde(rename = "pid")]
+    Pid(PidGains),
 }
 
 impl Default for ControllerConfig {
@@ -123,13 +135,15 @@ impl Default for ControllerConfig {
 
 impl ControllerConfig {
     /// The accepted `type` names.
-    pub const NAMES: &'static [&'static str] = &["proposed", "baseline"];
+    pub const NAMES: &'static [&'static str] = &["proposed", "baseline", "se3", "pid"];
 
     /// Default configuration of the controller called `name`.
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
             "proposed" => Ok(ControllerConfig::Proposed(ProposedGains::default())),
             "baseline" => Ok(ControllerConfig::Baseline(BaselineGains::default())),
+            "se3" => Ok(ControllerConfig::Se3(Se3Gains::default())),
+            "pid" => Ok(ControllerConfig::Pid(PidGains::default())),
             _ => Err(crate::Error::Unknown {
                 kind: "controller".into(),
                 name: name.into(),
@@ -143,6 +157,8 @@ impl ControllerConfig {
         match self {
             ControllerConfig::Proposed(_) => "proposed",
             ControllerConfig::Baseline(_) => "baseline",
+            ControllerConfig::Se3(_) => "se3",
+            ControllerConfig::Pid(_) => "pid",
         }
     }
 
@@ -151,6 +167,8 @@ impl ControllerConfig {
         match self {
             ControllerConfig::Proposed(g) => g.validate(field),
             ControllerConfig::Baseline(g) => g.validate(field),
+            ControllerConfig::Se3(g) => g.validate(field),
+            ControllerConfig::Pid(g) => g.validate(field),
         }
     }
 
@@ -160,6 +178,8 @@ impl ControllerConfig {
         Ok(match self {
             ControllerConfig::Proposed(g) => Box::new(Proposed::new(g.clone(), *nominal)),
             ControllerConfig::Baseline(g) => Box::new(Baseline::new(g.clone(), *nominal)),
+            ControllerConfig::Se3(g) => Box::new(Se3::new(g.clone(), *nominal)),
+            ControllerConfig::Pid(g) => Box::new(Pid::new(g.clone(), *nominal)),
         })
     }
 }
@@ -187,4 +207,63 @@ pub(crate) fn check_non_negative(field: &str, v: f64) -> Result<()> {
 pub(crate) fn psi_matrix(psi: f64) -> crate::math::Mat3 {
     let (s, c) = psi.sin_cos();
     crate::math::Mat3::new(c, s, 0.0, s, -c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// Body rates `Ω` (rad/s, B) of a frame whose ZYX Euler angles `Φ = [φ, θ, ψ]` (rad)
+/// change at `Φ̇` (rad/s): `p = φ̇ - sθ ψ̇`, `q = cφ θ̇ + sφ cθ ψ̇`, `r = -sφ θ̇ + cφ cθ ψ̇`.
+#[inline]
+pub(crate) fn euler_rate_to_body(euler: &Vec3, rate: &Vec3) -> Vec3 {
+    let (sp, cp) = euler.x.sin_cos();
+    let (st, ct) = euler.y.sin_cos();
+    Vec3::new(
+        rate.x - st * rate.z,
+        cp * rate.y + sp * ct * rate.z,
+        -sp * rate.y + cp * ct * rate.z,
+    )
+}
+
+/// `a` wrapped into `(-π, π]`, rad.
+#[inline]
+pub(crate) fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI {
+        w + 2.0 * PI
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::quat_from_euler;
+
+    #[test]
+    fn euler_rate_map_matches_finite_difference() {
+        // Ω = vee(Rᵀ Ṙ) by central differences of R(Φ(t)), Φ(t) = Φ0 + t Φ̇.
+        let e0 = Vec3::new(0.3, -0.4, 1.1);
+        let de = Vec3::new(0.7, -0.2, 0.5);
+        let h = 1e-6;
+        let r = |t: f64| {
+            quat_from_euler(&(e0 + de * t))
+                .to_rotation_matrix()
+                .into_inner()
+        };
+        let rdot = (r(h) - r(-h)) / (2.0 * h);
+        let w = r(0.0).transpose() * rdot;
+        let fd = Vec3::new(w[(2, 1)], w[(0, 2)], w[(1, 0)]);
+        assert!((euler_rate_to_body(&e0, &de) - fd).norm() < 1e-8, "{fd:?}");
+    }
+
+    #[test]
+    fn names_round_trip_and_wrap() {
+        for name in ControllerConfig::NAMES {
+            assert_eq!(ControllerConfig::from_name(name).unwrap().name(), *name);
+        }
+        assert!((wrap_angle(3.5) - (3.5 - 2.0 * std::f64::consts::PI)).abs() < 1e-15);
+        assert_eq!(wrap_angle(std::f64::consts::PI), std::f64::consts::PI);
+        assert_eq!(wrap_angle(-std::f64::consts::PI), std::f64::consts::PI);
+        assert!((wrap_angle(-0.2) + 0.2).abs() < 1e-15);
+    }
 }

@@ -99,3 +99,153 @@ fn batch_equals_sequential() {
         assert_eq!(r.unwrap(), simulate(sc).unwrap());
     }
 }
+
+/// Largest `|X - X_d|` over the rows with `t >= t0`, m.
+fn max_error_after(log: &Log, t0: f64) -> f64 {
+    (0..log.len())
+        .filter(|&k| log.t[k] >= t0)
+        .map(|k| (Log::vec3(&log.x, k) - Log::vec3(&log.x_ref, k)).norm())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn hover_holds_with_the_standard_controllers() {
+    for ctrl in ["se3", "pid"] {
+        let sc = short("hover", 10.0).with_controller(ctrl).unwrap();
+        let log = simulate(&sc).unwrap();
+        assert_eq!(log.len(), 1001);
+        // Starts 1 m below the hover point; settled within 5 s, level at the end.
+        assert!(max_error_after(&log, 5.0) < 0.02, "{ctrl}");
+        let k = log.len() - 1;
+        assert!(
+            (Log::vec3(&log.x, k) - Vec3::new(0.0, 0.0, 1.0)).norm() < 1e-3,
+            "{ctrl}"
+        );
+        assert!(Log::vec3(&log.euler, k).norm() < 1e-3, "{ctrl}");
+    }
+}
+
+#[test]
+fn standard_controllers_track_the_paper_trajectory() {
+    // paper-attitude-s1 for 20 s: 1 kg payload on the moving arm (CoG shift), constant
+    // F_ext and τ_ext. The start is 0.5 m below X_d(0), so z's RMSE is the transient
+    // (measured: se3 x/y/z 0.033/0.003/0.073 m, pid 0.017/0.004/0.075 m). After 10 s
+    // se3 keeps the offset of its missing integral action (≈ 0.035 m), pid has none.
+    for (ctrl, steady) in [("se3", 0.05), ("pid", 0.01)] {
+        let sc = short("paper-attitude-s1", 20.0)
+            .with_controller(ctrl)
+            .unwrap();
+        let log = simulate(&sc).unwrap();
+        let s = Summary::of(&log);
+        assert!(s.position_rmse.iter().all(|v| *v < 0.1), "{ctrl}: {s:?}");
+        assert!(s.attitude_rmse.iter().all(|v| *v < 0.03), "{ctrl}: {s:?}");
+        let late = max_error_after(&log, 10.0);
+        assert!(late < steady, "{ctrl}: {late}");
+        // The other paper scenarios run too (ideal attitude; time-varying moment).
+        for name in ["paper-position", "paper-attitude-s2"] {
+            let sc = short(name, 5.0).with_controller(ctrl).unwrap();
+            let s = Summary::of(&simulate(&sc).unwrap());
+            assert!(
+                s.position_rmse.iter().all(|v| *v < 0.2),
+                "{name}/{ctrl}: {s:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn pid_integrator_removes_a_constant_force_offset() {
+    let f = [1.0, -0.6, 0.4];
+    let mut sc = short("hover", 20.0);
+    sc.disturbance.force = crate::disturbance::Profile::Constant { value: f };
+    let f = Vec3::from(f);
+    let end = |ctrl: &str| {
+        let log = simulate(&sc.with_controller(ctrl).unwrap()).unwrap();
+        let k = log.len() - 1;
+        Log::vec3(&log.x, k) - Log::vec3(&log.x_ref, k)
+    };
+    let e_pid = end("pid");
+    assert!(e_pid.norm() < 1e-3, "{e_pid:?}");
+    // Without integral action the SE(3) controller settles at e_x = F_ext / k_x.
+    let e_se3 = end("se3");
+    let want = f / crate::control::Se3Gains::default().k_x;
+    assert!(
+        (e_se3 - want).norm() < 0.05 * want.norm(),
+        "{e_se3:?} vs {want:?}"
+    );
+}
+
+#[test]
+fn standard_controllers_reset_between_runs() {
+    let opts = SimOptions::default();
+    for name in ["se3", "pid"] {
+        let sc = short("paper-attitude-s1", 2.0)
+            .with_controller(name)
+            .unwrap();
+        let setup = Setup::new(&sc).unwrap();
+        let mut ctrl = sc.controller.build(&setup.nominal).unwrap();
+        let first = simulate_with(&sc, ctrl.as_mut(), &opts).unwrap();
+        // A different run in between leaves state behind; reset() must clear it.
+        let other = short("paper-attitude-s2", 3.0);
+        simulate_with(&other, ctrl.as_mut(), &opts).unwrap();
+        let again = simulate_with(&sc, ctrl.as_mut(), &opts).unwrap();
+        assert_eq!(first, again, "{name}");
+        assert_eq!(first, simulate(&sc).unwrap(), "{name}");
+    }
+}
+
+#[test]
+fn standard_controller_options_change_the_result() {
+    let cases = [
+        ("se3", "controller.rate_feedforward", "false"),
+        ("se3", "controller.k_x", "10.0"),
+        ("pid", "controller.vel_i", "[0.0, 0.0, 0.0]"),
+        ("pid", "controller.rate_d", "[0.0, 0.0, 0.0]"),
+    ];
+    for (ctrl, key, value) in cases {
+        let base = short("paper-attitude-s1", 2.0)
+            .with_controller(ctrl)
+            .unwrap();
+        let full = Summary::of(&simulate(&base).unwrap());
+        let sc = base.with_override(key, value).unwrap();
+        let r = Summary::of(&simulate(&sc).unwrap());
+        let d: f64 = (0..3)
+            .map(|i| (r.attitude_rmse[i] - full.attitude_rmse[i]).abs())
+            .sum();
+        assert!(d > 1e-6, "{ctrl} {key} had no effect");
+    }
+}
+
+#[test]
+fn standard_controllers_as_data() {
+    let text = "name = 'x'\nduration = 1.0\n[controller]\ntype = 'se3'\nk_x = 20.0\n";
+    let sc = Scenario::from_toml(text).unwrap();
+    assert_eq!(sc.controller.name(), "se3");
+    assert_eq!(Scenario::from_toml(&sc.to_toml()).unwrap(), sc);
+    let sc = short("hover", 1.0).with_controller("pid").unwrap();
+    assert_eq!(Scenario::from_toml(&sc.to_toml()).unwrap(), sc);
+    for (ctrl, key, value) in [
+        ("se3", "controller.k_x", "-1"),
+        ("se3", "controller.k_r", "[1.0, 0.0, 1.0]"),
+        ("pid", "controller.tilt_max", "2.0"),
+        ("pid", "controller.vel_i_max", "[1.0, -1.0, 1.0]"),
+    ] {
+        let e = short("hover", 1.0)
+            .with_controller(ctrl)
+            .unwrap()
+            .with_override(key, value)
+            .unwrap_err()
+            .to_string();
+        let field = match key {
+            "controller.k_r" => "controller.k_r[1]",
+            "controller.vel_i_max" => "controller.vel_i_max[1]",
+            k => k,
+        };
+        assert!(e.contains(field), "{key}: {e}");
+    }
+    let e =
+        Scenario::from_toml("name = 'x'\nduration = 1.0\n[controller]\ntype = 'pid'\nbogus = 1\n")
+            .unwrap_err()
+            .to_string();
+    assert!(e.contains("bogus"), "{e}");
+}
