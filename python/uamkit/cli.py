@@ -1,0 +1,421 @@
+"""The ``uamkit`` command line: run scenarios, reproduce the paper, build FMUs.
+
+``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
+``uamkit reproduce [--out DIR]``, ``uamkit scenarios``,
+``uamkit fmu build [--fmi 2|3] [--model plant|controller] [--out DIR]``.
+
+Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 2 for
+bad usage or input (unknown scenario, bad ``--set``, unusable output folder) and 1 when
+the simulation (or an FMU build) fails. Progress bars go to stderr, and only when
+stderr is a terminal, unless ``--progress`` or ``--no-progress`` says otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from tqdm import tqdm
+
+import uamkit
+
+__all__ = ["CliError", "format_summary", "main", "prepare_out_dir"]
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+
+#: Units of the summary metrics (SPEC §6), for the printed table.
+_UNITS: dict[str, str] = {
+    "position_rmse": "m",
+    "position_max": "m",
+    "attitude_rmse": "rad",
+    "attitude_max": "rad",
+    "position_settling": "s",
+    "thrust_rms": "N",
+    "torque_rms": "N·m",
+    "estimate_rmse": "N·m",
+    "estimate_settling": "s",
+}
+
+
+class CliError(Exception):
+    """A failure reported as ``uamkit: error: <message>`` with exit ``status``."""
+
+    def __init__(self, message: str, status: int = EXIT_USAGE) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, ``uamkit: error: …``, exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"uamkit: error: {message} (see '{self.prog} --help')\n")
+
+
+def _one_line(message: object) -> str:
+    return " ".join(str(message).split())
+
+
+def _version() -> str:
+    return str(getattr(uamkit, "__version__", "unknown"))
+
+
+# --- helpers ----------------------------------------------------------------------
+
+
+def prepare_out_dir(path: str | Path) -> Path:
+    """Creates the output folder ``path`` if needed and checks that it is writable.
+
+    Called before any simulation runs. Raises :class:`CliError` (exit 2) when the path
+    is a file, cannot be created (e.g. it lies under a regular file) or is read-only.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"output folder '{out}' exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"cannot create output folder '{out}': {exc.strerror or exc}") from exc
+    try:
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise CliError(f"output folder '{out}' is not writable: {exc.strerror or exc}") from exc
+    return out
+
+
+def _progress_enabled(flag: bool | None) -> bool:
+    """``--progress``/``--no-progress`` if given, else whether stderr is a terminal."""
+    if flag is not None:
+        return flag
+    return sys.stderr.isatty()
+
+
+def _known_scenarios() -> list[str]:
+    return list(uamkit.scenarios())
+
+
+def _looks_like_path(text: str) -> bool:
+    return text.endswith(".toml") or os.sep in text or (os.altsep or os.sep) in text
+
+
+def load_scenario_arg(text: str) -> uamkit.Scenario:
+    """The scenario named by ``text``: a shipped name or a TOML path (exit 2 if neither)."""
+    known = _known_scenarios()
+    if text not in known:
+        if not _looks_like_path(text) and not Path(text).exists():
+            raise CliError(
+                f"unknown scenario '{text}' (known: {', '.join(known)}; or a .toml path)"
+            )
+        if not Path(text).is_file():
+            raise CliError(f"scenario file '{text}' not found")
+    try:
+        return uamkit.load_scenario(text)
+    except uamkit.UamkitError as exc:
+        raise CliError(f"scenario '{text}': {_one_line(exc)}") from exc
+
+
+def split_setting(item: str) -> tuple[str, str]:
+    """``KEY=VALUE`` → ``(KEY, VALUE)``; the key is a dotted scenario path (exit 2 if bad)."""
+    key, sep, value = item.partition("=")
+    key = key.strip()
+    if not sep:
+        raise CliError(f"--set {key}: expected KEY=VALUE, e.g. plant.body_mass=2.0 (no '=')")
+    if not key:
+        raise CliError(f"--set {item}: the key before '=' is empty")
+    if not value.strip():
+        raise CliError(f"--set {key}: the value after '=' is empty")
+    return key, value.strip()
+
+
+def apply_settings(scenario: uamkit.Scenario, items: Sequence[str]) -> uamkit.Scenario:
+    """Applies every ``--set KEY=VALUE`` in order; the error names the key (exit 2)."""
+    for item in items:
+        key, value = split_setting(item)
+        try:
+            scenario = scenario.with_override(key, value)
+        except uamkit.UamkitError as exc:
+            raise CliError(f"--set {key}={value}: {_one_line(exc)}") from exc
+    return scenario
+
+
+def _cells(value: Any) -> list[str]:
+    if value is None:
+        return ["—"]
+    if isinstance(value, str | bool | int):
+        return [str(value)]
+    try:
+        items = [float(v) for v in value]
+    except TypeError:
+        return [f"{float(value):.6g}"]
+    return [f"{v:.6g}" for v in items]
+
+
+def format_summary(summary: Mapping[str, Any], *, title: str = "") -> str:
+    """A plain-text table of a run's summary: one metric a line, axes in columns.
+
+    Vector metrics get three columns (x/y/z or φ/θ/ψ); times that never settled
+    (``None``) show as ``—``.
+    """
+    rows = [(f"{k} ({_UNITS[k]})" if k in _UNITS else k, _cells(v)) for k, v in summary.items()]
+    width = max([len(name) for name, _ in rows] + [len("metric")])
+    lines = [title] if title else []
+    lines.append(f"{'metric':<{width}}  {'axis 1':>12}  {'axis 2':>12}  {'axis 3':>12}")
+    for name, cells in rows:
+        lines.append(f"{name:<{width}}  " + "  ".join(f"{c:>12}" for c in cells))
+    return "\n".join(lines)
+
+
+def _jsonable(value: Any) -> Any:
+    """Numpy arrays and scalars as plain JSON values (non-finite floats become null)."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, str | bool) or value is None:
+        return value
+    if hasattr(value, "tolist"):
+        return _jsonable(value.tolist())
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, int):
+        return value
+    number = float(value)
+    return number if number == number and abs(number) != float("inf") else None
+
+
+# --- subcommands ------------------------------------------------------------------
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    scenario = load_scenario_arg(args.scenario)
+    if args.controller:
+        try:
+            scenario = scenario.with_controller(args.controller)
+        except uamkit.UamkitError as exc:
+            raise CliError(f"--controller {args.controller}: {_one_line(exc)}") from exc
+    scenario = apply_settings(scenario, args.set)
+    out = prepare_out_dir(args.out) if args.out is not None else None
+    stages = 1 + (3 if out is not None else 0)
+    with tqdm(total=stages, desc=f"run {scenario.name}", unit="step", file=sys.stderr,
+              disable=not _progress_enabled(args.progress), leave=False) as bar:
+        result = _simulate(scenario)
+        bar.update()
+        if out is not None:
+            written = _write_run(result, out, args.set, bar.update)
+    summary = result.summary()
+    print(format_summary(summary, title=f"scenario {scenario.name}, controller "
+                         f"{result.controller}, {len(result.t)} rows, {scenario.duration:g} s"))
+    if out is not None:
+        print(f"wrote {', '.join(p.name for p in written)} into {out}")
+    return EXIT_OK
+
+
+def _simulate(scenario: uamkit.Scenario) -> uamkit.Result:
+    """Runs one scenario; a divergence or a controller failure is exit status 1."""
+    try:
+        return uamkit.simulate(scenario)
+    except (uamkit.DivergenceError, uamkit.ControllerError) as exc:
+        raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+    except uamkit.ScenarioError as exc:
+        raise CliError(_one_line(exc)) from exc
+    except uamkit.UamkitError as exc:
+        raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+
+
+def _write_run(result: uamkit.Result, out: Path, settings: Sequence[str],
+               tick: Callable[[], object]) -> list[Path]:
+    """Writes ``log.csv``, ``summary.json``, ``scenario.toml`` and the figure set."""
+    from uamkit import plots  # matplotlib is loaded only when figures are wanted
+
+    log = out / "log.csv"
+    result.to_csv(log)
+    tick()
+    summary = out / "summary.json"
+    doc = {
+        "scenario": result.scenario.name,
+        "controller": result.controller,
+        "settings": list(settings),
+        "rows": len(result.t),
+        "summary": _jsonable(result.summary()),
+        "rmse": _jsonable(result.rmse()),
+    }
+    summary.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    toml = out / "scenario.toml"
+    toml.write_text(result.scenario.to_toml(), encoding="utf-8")
+    tick()
+    figures = plots.run_figures(result, out)
+    tick()
+    return [log, summary, toml, *figures]
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from uamkit.reproduce import reproduce
+
+    out = prepare_out_dir(args.out)
+    try:
+        folder = reproduce(out, progress=_progress_enabled(args.progress), workers=args.workers)
+    except (uamkit.DivergenceError, uamkit.ControllerError) as exc:
+        raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+    report = Path(folder) / "report.md"
+    doc = json.loads((Path(folder) / "results.json").read_text(encoding="utf-8"))
+    print(_claims_text(doc))
+    print(f"wrote figures, results.json and {report}")
+    return EXIT_OK
+
+
+def _secs(value: float | None) -> str:
+    return "never" if value is None else f"{value:.4g} s"
+
+
+def _verdict(holds: bool | None) -> str:
+    return {True: "holds", False: "does NOT hold", None: "undecided"}[holds]
+
+
+def _claims_text(doc: Mapping[str, Any]) -> str:
+    """One line per checked claim of a ``results.json`` document."""
+    lines = []
+    for t in doc["tables"]:
+        fails = t["claim_ours"]["failing_axes"]
+        extra = f" (fails on {', '.join(fails)})" if fails else ""
+        lines.append(f"Table {t['table']} ({t['scenario']}): {t['claim']}: "
+                     f"{_verdict(t['claim_ours']['holds'])}{extra}")
+    for scen, c in doc["estimate_claims"].items():
+        lines.append(f"Fig. 5 ({scen}): proposed estimate settles first: "
+                     f"{_verdict(c['holds'])} (settling: proposed {_secs(c['proposed'])}, "
+                     f"baseline {_secs(c['baseline'])})")
+    lines.append('The baseline "[23]" is our reconstruction (SPEC §5b).')
+    return "\n".join(lines)
+
+
+def _describe(name: str) -> str:
+    try:
+        return str(getattr(uamkit.load_scenario(name), "description", "") or "")
+    except uamkit.UamkitError:
+        return ""
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    names = _known_scenarios()
+    width = max((len(n) for n in names), default=0)
+    for name in names:
+        desc = _describe(name)
+        print(f"{name:<{width}}  {desc}".rstrip())
+    return EXIT_OK
+
+
+def _cmd_fmu_build(args: argparse.Namespace) -> int:
+    try:
+        fmu = importlib.import_module("uamkit.fmu")  # imported only when asked for
+    except ImportError as exc:
+        raise CliError(f"FMU support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+    out = prepare_out_dir(args.out)
+    try:
+        built = fmu.build_fmu(args.fmi, args.model, out)
+    except (uamkit.UamkitError, OSError, RuntimeError, ValueError) as exc:
+        raise CliError(f"FMU build failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+    print(f"wrote {built}" if built is not None else f"wrote the FMU into {out}")
+    return EXIT_OK
+
+
+# --- parser -----------------------------------------------------------------------
+
+
+def _progress_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="show progress bars on stderr (default: only when stderr is a "
+                   "terminal)")
+
+
+def _add_run(sub: Any) -> None:
+    p = sub.add_parser("run", help="simulate one scenario and print its summary",
+                       description="Simulate one scenario and print its summary (RMSE in m "
+                       "and rad, settling times in s, efforts in N and N·m).")
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="a shipped scenario name (see 'uamkit scenarios') or a .toml path")
+    p.add_argument("--controller", metavar="NAME",
+                   help="controller type (e.g. proposed, baseline); default: the scenario's")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="override a scenario field by dotted key with a TOML value, e.g. "
+                   "--set plant.body_mass=2.0 (repeatable)")
+    p.add_argument("--out", metavar="DIR", type=Path,
+                   help="write log.csv, summary.json, scenario.toml and figures into DIR")
+    _progress_option(p)
+    p.set_defaults(handler=_cmd_run)
+
+
+def _add_reproduce(sub: Any) -> None:
+    p = sub.add_parser("reproduce", help="run the paper's experiments and write the report",
+                       description="Run the paper's experiments (Tables 2-4, Figs. 2-5: three "
+                       "scenarios x proposed and baseline) and write figures, results.json and "
+                       "report.md. The baseline is our reconstruction (SPEC §5b).")
+    p.add_argument("--out", metavar="DIR", type=Path, default=Path("out"),
+                   help="output folder (default: out/)")
+    p.add_argument("--workers", metavar="N", type=int, default=None,
+                   help="parallel simulations (default: all cores)")
+    _progress_option(p)
+    p.set_defaults(handler=_cmd_reproduce)
+
+
+def _add_scenarios(sub: Any) -> None:
+    p = sub.add_parser("scenarios", help="list the shipped scenarios",
+                       description="List the shipped scenarios with their descriptions.")
+    p.set_defaults(handler=_cmd_scenarios)
+
+
+def _add_fmu(sub: Any) -> None:
+    p = sub.add_parser("fmu", help="FMU tools", description="FMU tools (SPEC §7).")
+    fsub = p.add_subparsers(dest="fmu_command", metavar="COMMAND", required=True)
+    b = fsub.add_parser("build", help="build an FMI Co-Simulation FMU",
+                        description="Build the plant or the controllers as an FMI 2.0 or 3.0 "
+                        "Co-Simulation FMU.")
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version (default: 2)")
+    b.add_argument("--model", choices=("plant", "controller"), default="plant",
+                   help="which model (default: plant)")
+    b.add_argument("--out", metavar="DIR", type=Path, default=Path("."),
+                   help="output folder (default: the current folder)")
+    b.set_defaults(handler=_cmd_fmu_build)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``uamkit`` argument parser with all subcommands."""
+    parser = _Parser(prog="uamkit",
+                     description="Simulation and control of an unmanned aerial manipulator "
+                     "(quadrotor + 3-joint arm + payload).")
+    parser.add_argument("--version", action="version", version=f"uamkit {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_run(sub)
+    _add_reproduce(sub)
+    _add_scenarios(sub)
+    _add_fmu(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    handler: Callable[[argparse.Namespace], int] = args.handler
+    try:
+        return handler(args)
+    except CliError as exc:
+        print(f"uamkit: error: {_one_line(exc)}", file=sys.stderr)
+        return exc.status
+    except KeyboardInterrupt:
+        print("uamkit: error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,494 @@
+"""Reproduction of the paper's §IV: Tables 2–4 and Figs. 2–5, with a Markdown report.
+
+:func:`reproduce` runs the three paper scenarios (SPEC §4, §6) with the proposed
+controller and the baseline "[23]", writes the figures, ``results.json`` (every number)
+and ``report.md`` (our RMSEs beside the paper's). Every number of ours in the report is
+computed by the run; only the paper's numbers (quoted from its tables) are constants.
+
+The baseline "[23]" is our reconstruction (SPEC §5b): the paper gives no equations for
+it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+from tqdm import tqdm
+
+import uamkit
+from uamkit import plots
+
+__all__ = [
+    "CLAIM",
+    "CONTROLLERS",
+    "EXPERIMENTS",
+    "Experiment",
+    "Row",
+    "claim_check",
+    "estimate_rows",
+    "render_report",
+    "reproduce",
+    "results_document",
+    "run_experiments",
+    "table_rows",
+]
+
+#: The two controllers compared, in table order.
+CONTROLLERS: tuple[str, str] = ("proposed", "baseline")
+
+#: The paper's claim checked on every table.
+CLAIM = "proposed < baseline on every axis"
+
+#: Said wherever the baseline appears (SPEC §5b).
+BASELINE_STATEMENT = (
+    'The baseline "[23]" is **our reconstruction** (SPEC §5b): the paper gives no '
+    "equations for the controller of [23]; it says only that [23] has no attitude "
+    "decoupling (its attitude reference Φ_0 ignores the disturbance Δ_1), no command "
+    "filter, and an adaptive law instead of the disturbance observer, with the same "
+    "gains and update rates. Our baseline is the adaptive sliding-mode cascade with "
+    "exactly those three differences; its numbers are a finding about that "
+    "reconstruction, not about the code of [23]."
+)
+
+ResultMap = dict[tuple[str, str], uamkit.Result]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One of the paper's RMSE tables and the scenario that reproduces it."""
+
+    table: int
+    figure: int
+    scenario: str
+    metric: str  # "position" (m, W) or "attitude" (rad, ZYX Euler)
+    axes: tuple[str, str, str]
+    unit: str
+    title: str
+    paper: Mapping[str, tuple[float, float, float]]
+
+
+#: The paper's Tables 2–4 (its numbers; the scenario details are ours, SPEC §4/§6).
+EXPERIMENTS: tuple[Experiment, ...] = (
+    Experiment(2, 2, "paper-position", "position", ("x", "y", "z"), "m",
+               "Position control (RMSE), ideal attitude",
+               {"proposed": (0.0485, 0.5385, 0.1676), "baseline": (0.1176, 0.5712, 0.1676)}),
+    Experiment(3, 3, "paper-attitude-s1", "attitude", ("φ", "θ", "ψ"), "rad",
+               "Attitude control (RMSE), first scenario: constant disturbance",
+               {"proposed": (0.0422, 0.0222, 6.1043e-4), "baseline": (0.0483, 0.0286, 0.0018)}),
+    Experiment(4, 4, "paper-attitude-s2", "attitude", ("φ", "θ", "ψ"), "rad",
+               "Attitude control (RMSE), second scenario: time-varying disturbance and a "
+               "step at 30 s",
+               {"proposed": (0.0311, 0.0224, 0.0012), "baseline": (0.0513, 0.0470, 0.0028)}),
+)
+
+#: What the paper says about the f_da,1 estimates of Fig. 5 (§IV-B, text).
+PAPER_ESTIMATE: Mapping[str, Mapping[str, str]] = {
+    "paper-attitude-s1": {"proposed": "≈ 10 s", "baseline": "≈ 20 s"},
+    "paper-attitude-s2": {"proposed": "\"recovers more efficiently\" (no number)",
+                          "baseline": "slower (no number)"},
+}
+
+#: Output files.
+FIGURES: Mapping[str, str] = {
+    "fig2": "fig2_position.png",
+    "fig3": "fig3_attitude_s1.png",
+    "fig4": "fig4_attitude_s2.png",
+    "fig5": "fig5_estimates.png",
+    "path3d": "path3d.png",
+}
+
+#: The scenario definitions, as fixed by SPEC §2, §4 and §6.
+SCENARIO_TEXT = """\
+Common to all three (SPEC §2, §6): duration T = 50 s; position loop at 100 Hz (Δt = 0.01 s),
+attitude loop and RK4 plant at 1 kHz (Δt = 0.001 s); samples logged at 100 Hz
+(t = 0, 0.01, …, 50 s: 5001 rows); start at rest at X = 0, level, Ω = 0; ψ_d = 0.
+Reference X_d(t) = (2 sin 0.2t, 2(1 − cos 0.2t), 1.5 − cos 0.1t) m (world frame, ENU).
+Arm joints per the paper's Eq. 48 (θ1 = 0.01πt, θ2 = 0.01π(25 − t), θ3 = 0.01π(1.2t − 60));
+body 1.68 kg + arm 0.22 kg = 1.9 kg, payload 1 kg grasped at t = 0; thrust through the
+CoG (the paper's model, SPEC §3a). F_ext = (0.5, 0.3, −0.2) N (world) in every scenario.
+
+- `paper-position` (Table 2, Fig. 2): ideal attitude (the attitude is set to the
+  controller's reference after every step, Ω = 0; paper §IV-B); τ_ext = 0.
+- `paper-attitude-s1` (Table 3, Figs. 3, 5a): full attitude dynamics;
+  τ_ext = (0.25, 0.25, 0.10) N·m constant (body frame).
+- `paper-attitude-s2` (Table 4, Figs. 4, 5b): full attitude dynamics;
+  τ_ext(t) = (0.08 + 0.08 sin 0.5t, 0.08 cos 0.5t, 0.03 sin 0.3t) N·m plus a step of
+  (0.15, 0.10, 0.05) N·m at t = 30 s (body frame).
+
+The paper gives no reference trajectory, disturbance profiles or link masses; these are
+SPEC's choices (SPEC §9.9), not the paper's.
+"""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One data row of a table: our RMSE beside the paper's for one axis and controller."""
+
+    axis: str
+    controller: str
+    ours: float
+    paper: float
+
+    @property
+    def ratio(self) -> float:
+        """ours / paper (dimensionless)."""
+        return self.ours / self.paper if self.paper else math.inf
+
+
+# --- running ----------------------------------------------------------------------
+
+
+def _chunks(items: Sequence[Any], size: int) -> Iterable[Sequence[Any]]:
+    for i in range(0, len(items), size):
+        yield items[i:i + size]
+
+
+def run_experiments(workers: int | None = None,
+                    tick: Callable[[int], object] | None = None) -> ResultMap:
+    """Runs every (scenario, controller) pair of :data:`EXPERIMENTS` with ``run_batch``.
+
+    The pairs go to Rust in chunks of ``workers`` (default: all cores), so that each
+    chunk runs in parallel and ``tick(n)`` can report progress after each chunk.
+    """
+    pairs = [(e.scenario, c) for e in EXPERIMENTS for c in CONTROLLERS]
+    size = max(1, workers or os.cpu_count() or 1)
+    results: ResultMap = {}
+    for chunk in _chunks(pairs, size):
+        batch = uamkit.run_batch(
+            [(uamkit.load_scenario(s), c) for s, c in chunk], workers=workers
+        )
+        for pair, result in zip(chunk, batch, strict=True):
+            results[pair] = result
+        if tick is not None:
+            tick(len(chunk))
+    return results
+
+
+# --- numbers ----------------------------------------------------------------------
+
+
+def table_rows(exp: Experiment, results: ResultMap) -> list[Row]:
+    """The six rows of ``exp``'s table (axis-major, then controller), RMSE from ``rmse()``."""
+    ours = {c: np.asarray(results[(exp.scenario, c)].rmse()[exp.metric], dtype=float)
+            for c in CONTROLLERS}
+    return [Row(axis, c, float(ours[c][i]), float(exp.paper[c][i]))
+            for i, axis in enumerate(exp.axes) for c in CONTROLLERS]
+
+
+def claim_check(values: Mapping[str, Sequence[float]], axes: Sequence[str]) -> dict[str, Any]:
+    """Whether ``values["proposed"][i] < values["baseline"][i]`` on every axis ``i``.
+
+    Returns ``{"holds": bool, "failing_axes": [...], "comparisons": [...]}``.
+    """
+    comps = []
+    for i, axis in enumerate(axes):
+        p, b = float(values["proposed"][i]), float(values["baseline"][i])
+        comps.append({"axis": axis, "proposed": p, "baseline": b, "holds": p < b})
+    failing = [c["axis"] for c in comps if not c["holds"]]
+    return {"holds": not failing, "failing_axes": failing, "comparisons": comps}
+
+
+def _by_controller(rows: Sequence[Row], field: str) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {c: [] for c in CONTROLLERS}
+    for r in rows:
+        out[r.controller].append(float(getattr(r, field)))
+    return out
+
+
+def _step_time(t: np.ndarray, tau1: np.ndarray, tol: float) -> float | None:
+    """Time (s) of the largest jump of ``tau1`` between two rows if it exceeds ``tol``."""
+    if len(tau1) < 2:
+        return None
+    jumps = np.abs(np.diff(tau1))
+    k = int(np.argmax(jumps))
+    return float(t[k + 1]) if jumps[k] > tol else None
+
+
+def _tail_mean(t: np.ndarray, err: np.ndarray, window: float = 10.0) -> float:
+    """Mean of ``err`` over the last ``window`` seconds of the log (same unit as ``err``)."""
+    return float(np.mean(err[t >= t[-1] - window]))
+
+
+def estimate_rows(results: ResultMap) -> list[dict[str, Any]]:
+    """Fig. 5 numbers per attitude scenario and controller, all from the runs.
+
+    ``settling`` is the run's ``estimate_settling`` (s): the time after which
+    ``|f_hat[:, 0] - tau_ext[:, 0]|`` stays within ``tolerance`` =
+    ``max(0.1 mean|tau_ext[:, 0]|, 0.01)`` N·m. Where ``tau_ext,1`` has a step larger
+    than the tolerance (found in the log), ``recovery`` = settling − step time (s).
+    """
+    rows = []
+    for exp in EXPERIMENTS:
+        if exp.metric != "attitude":
+            continue
+        for c in CONTROLLERS:
+            r = results[(exp.scenario, c)]
+            tau1 = np.asarray(r.tau_ext[:, 0], dtype=float)
+            tol = max(0.1 * float(np.mean(np.abs(tau1))), 0.01)
+            settling = r.summary().get("estimate_settling")
+            settling = None if settling is None else float(settling)
+            step = _step_time(np.asarray(r.t, dtype=float), tau1, tol)
+            recovery = (settling - step if settling is not None and step is not None
+                        and settling >= step else None)
+            rows.append({
+                "scenario": exp.scenario, "figure": "5a" if exp.table == 3 else "5b",
+                "controller": c, "settling": settling, "tolerance": tol,
+                "step_time": step, "recovery": recovery,
+                "estimate_rmse_1": float(np.asarray(r.summary()["estimate_rmse"])[0]),
+                "bias_last_10s": _tail_mean(np.asarray(r.t, dtype=float),
+                                            np.asarray(r.f_hat[:, 0], dtype=float) - tau1),
+                "paper": PAPER_ESTIMATE.get(exp.scenario, {}).get(c, "—"),
+            })
+    return rows
+
+
+def _estimate_claims(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per scenario: does the proposed estimate settle before the baseline's?
+
+    ``holds`` is ``True``/``False``, or ``None`` when neither estimate settles during the
+    run (the claim can then be neither confirmed nor refuted by settling times).
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for scen in dict.fromkeys(r["scenario"] for r in rows):
+        s = {r["controller"]: r["settling"] for r in rows if r["scenario"] == scen}
+        p, b = s.get("proposed"), s.get("baseline")
+        holds: bool | None
+        if p is None and b is None:
+            holds = None
+        else:
+            holds = p is not None and (b is None or p < b)
+        out[scen] = {"holds": holds, "proposed": p, "baseline": b}
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    """Numpy values as plain JSON (non-finite floats become null)."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, str | bool) or value is None:
+        return value
+    if hasattr(value, "tolist"):
+        return _jsonable(value.tolist())
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, int):
+        return value
+    number = float(value)
+    return number if math.isfinite(number) else None
+
+
+def results_document(results: ResultMap) -> dict[str, Any]:
+    """Every number of the reproduction as one JSON-ready document."""
+    tables = []
+    for exp in EXPERIMENTS:
+        rows = table_rows(exp, results)
+        tables.append({
+            "table": exp.table, "figure": exp.figure, "scenario": exp.scenario,
+            "metric": exp.metric, "unit": exp.unit, "title": exp.title,
+            "rows": [{"axis": r.axis, "controller": r.controller, "ours": r.ours,
+                      "paper": r.paper, "ratio": r.ratio} for r in rows],
+            "claim": CLAIM,
+            "claim_ours": claim_check(_by_controller(rows, "ours"), exp.axes),
+            "claim_paper": claim_check(_by_controller(rows, "paper"), exp.axes),
+        })
+    est = estimate_rows(results)
+    runs = [{"scenario": s, "controller": c, "rows": len(r.t), "duration": r.scenario.duration,
+             "rmse": r.rmse(), "summary": r.summary()} for (s, c), r in results.items()]
+    return cast(dict[str, Any], _jsonable({
+        "uamkit_version": str(getattr(uamkit, "__version__", "unknown")),
+        "baseline_note": "The baseline [23] is our reconstruction (SPEC §5b); the paper "
+                         "gives no equations for it.",
+        "tables": tables,
+        "estimates": est,
+        "estimate_claims": _estimate_claims(est),
+        "runs": runs,
+        "figures": dict(FIGURES),
+    }))
+
+
+# --- report -----------------------------------------------------------------------
+
+
+def fmt(value: float | None) -> str:
+    """A number as printed in the report: 4 significant digits (``—`` for none)."""
+    if value is None:
+        return "—"
+    return f"{value:.4g}"
+
+
+def _fmt_time(value: float | None) -> str:
+    """A time in s for prose (``never`` if it never settled)."""
+    return "never" if value is None else f"{fmt(value)} s"
+
+
+def _fmt_paper(value: float) -> str:
+    return f"{value:.5g}"
+
+
+def _claim_line(table: Mapping[str, Any]) -> str:
+    ours, paper = table["claim_ours"], table["claim_paper"]
+    failing = ", ".join(ours["failing_axes"])
+    verdict = "holds" if ours["holds"] else f"does not hold (fails on {failing})"
+    comps = "; ".join(f"{c['axis']}: {fmt(c['proposed'])} {'<' if c['holds'] else '≥'} "
+                      f"{fmt(c['baseline'])}" for c in ours["comparisons"])
+    in_paper = ("holds" if paper["holds"]
+                else f"does not hold strictly (fails on {', '.join(paper['failing_axes'])})")
+    return (f"**Claim \"{CLAIM}\" (Table {table['table']}): {verdict} in our run** ({comps}). "
+            f"In the paper's own numbers it {in_paper}.")
+
+
+def _table_section(table: Mapping[str, Any]) -> list[str]:
+    unit = table["unit"]
+    lines = [
+        f"## Table {table['table']} — {table['title']}",
+        "",
+        f"Scenario `{table['scenario']}`; RMSE over all rows of "
+        + ("`x − x_d` (world frame, m)." if table["metric"] == "position"
+           else "`Φ − Φ_ref` (ZYX Euler angles, rad), each controller against its own "
+                "reference (Φ_r proposed, Φ_0 baseline)."),
+        "Baseline = our reconstruction of [23] (SPEC §5b).",
+        "",
+        f"| axis | controller | ours ({unit}) | paper ({unit}) | ours / paper |",
+        "|---|---|---|---|---|",
+    ]
+    for r in table["rows"]:
+        lines.append(f"| {r['axis']} | {r['controller']} | {fmt(r['ours'])} | "
+                     f"{_fmt_paper(r['paper'])} | {r['ratio']:.3g} |")
+    fig = FIGURES[f"fig{table['figure']}"]
+    lines += ["", _claim_line(table), "",
+              f"![Fig. {table['figure']}]({fig})", ""]
+    return lines
+
+
+def _estimate_section(doc: Mapping[str, Any]) -> list[str]:
+    lines = [
+        "## Fig. 5 — estimate of f_da,1 and its convergence",
+        "",
+        "`settling`: the time after which |f̂_1 − τ_ext,1| stays within the tolerance "
+        "max(0.1 · mean|τ_ext,1|, 0.01) N·m (our `estimate_settling`; — = never settled). "
+        "`recovery`: settling minus the time of the step of τ_ext,1 found in the log. "
+        "f̂ is the DOB output for the proposed controller and the adaptive lumped-moment "
+        "estimate for the baseline (our reconstruction of [23], SPEC §5b).",
+        "",
+        "| figure | scenario | controller | settling (s) | tolerance (N·m) | step at (s) | "
+        "recovery (s) | RMSE of f̂_1 − τ_ext,1 (N·m) | mean of f̂_1 − τ_ext,1 over the last "
+        "10 s (N·m) | paper |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["estimates"]:
+        lines.append(
+            f"| {r['figure']} | {r['scenario']} | {r['controller']} | {fmt(r['settling'])} | "
+            f"{fmt(r['tolerance'])} | {fmt(r['step_time'])} | {fmt(r['recovery'])} | "
+            f"{fmt(r['estimate_rmse_1'])} | {fmt(r['bias_last_10s'])} | {r['paper']} |"
+        )
+    lines.append("")
+    for scen, c in doc["estimate_claims"].items():
+        verdict = {True: "holds in our run", False: "does not hold in our run",
+                   None: "undecided in our run: neither estimate settles"}[c["holds"]]
+        lines.append(f"**Claim \"the proposed estimate settles before the baseline's\" "
+                     f"({scen}): {verdict}** (proposed settles: "
+                     f"{_fmt_time(c['proposed'])}, baseline: {_fmt_time(c['baseline'])}).")
+        lines.append("")
+    lines += [f"![Fig. 5]({FIGURES['fig5']})", ""]
+    return lines
+
+
+def _scenario_section(results: ResultMap) -> list[str]:
+    lines = ["## Scenario definitions used", "", SCENARIO_TEXT, ""]
+    seen: set[str] = set()
+    for (name, _), r in results.items():
+        if name in seen:
+            continue
+        seen.add(name)
+        desc = str(getattr(r.scenario, "description", "") or "")
+        lines += [f"<details><summary><code>{name}</code>: {desc} "
+                  f"({len(r.t)} rows)</summary>", "", "```toml",
+                  r.scenario.to_toml().rstrip(), "```", "", "</details>", ""]
+    return lines
+
+
+def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
+    """The Markdown report of a reproduction (``doc`` from :func:`results_document`)."""
+    lines = [
+        "# Reproduction of the paper's §IV (Tables 2–4, Figs. 2–5)",
+        "",
+        f"Generated by `uamkit reproduce` (uamkit {doc['uamkit_version']}). Every number "
+        "labelled *ours* is computed by this run (also in `results.json`); the paper's "
+        "numbers are quoted from its Tables 2–4 and text. The paper's scenario details are "
+        "unknown; ours are fixed by SPEC §4/§6 (below), so the claims, not the exact "
+        "numbers, are what can be compared.",
+        "",
+        f"> {BASELINE_STATEMENT}",
+        "",
+    ]
+    for table in doc["tables"]:
+        lines += _table_section(table)
+    lines += _estimate_section(doc)
+    lines += ["## 3-D path", "",
+              "Reference and flown paths of both controllers in the first attitude scenario, "
+              "with the body and the arm (frame origins o0–o4 from `uamkit.arm_points`) drawn "
+              "at a few instants. Baseline = our reconstruction of [23] (SPEC §5b).", "",
+              f"![3-D path]({FIGURES['path3d']})", ""]
+    lines += _scenario_section(results)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+# --- figures and the whole run -----------------------------------------------------
+
+
+def _figures(results: ResultMap) -> dict[str, Callable[[], Any]]:
+    """Figure builders, keyed by :data:`FIGURES` keys (built lazily, one at a time)."""
+    def pair(scen: str) -> list[uamkit.Result]:
+        return [results[(scen, c)] for c in CONTROLLERS]
+
+    return {
+        "fig2": lambda: plots.position_figure(
+            pair("paper-position"), title="Fig. 2 — position tracking (ideal attitude)"),
+        "fig3": lambda: plots.attitude_figure(
+            pair("paper-attitude-s1"), title="Fig. 3 — attitude tracking, first scenario"),
+        "fig4": lambda: plots.attitude_figure(
+            pair("paper-attitude-s2"), title="Fig. 4 — attitude tracking, second scenario"),
+        "fig5": lambda: plots.estimate_figure(
+            {"(a) first scenario (constant τ_ext)": pair("paper-attitude-s1"),
+             "(b) second scenario (time-varying τ_ext, step at 30 s)":
+                 pair("paper-attitude-s2")},
+            title="Fig. 5 — estimate of f_da,1 by two controllers in two scenarios"),
+        "path3d": lambda: plots.path3d_figure(
+            pair("paper-attitude-s1"), title="3-D path and arm — first attitude scenario"),
+    }
+
+
+def reproduce(out_dir: str | Path, progress: bool = False,
+              workers: int | None = None) -> Path:
+    """Runs all paper experiments and writes figures, ``results.json`` and ``report.md``.
+
+    ``out_dir`` is created if needed. ``progress`` shows a tqdm bar on stderr.
+    ``workers``: parallel simulations (default: all cores). Returns ``out_dir`` as a
+    :class:`~pathlib.Path`.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
+    with tqdm(total=n_runs + len(FIGURES) + 2, desc="reproduce", unit="step",
+              file=sys.stderr, disable=not progress) as bar:
+        bar.set_postfix_str("simulating")
+        results = run_experiments(workers=workers, tick=bar.update)
+        for key, build in _figures(results).items():
+            bar.set_postfix_str(FIGURES[key])
+            plots.save(build(), out / FIGURES[key])
+            bar.update()
+        doc = results_document(results)
+        (out / "results.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n",
+                                          encoding="utf-8")
+        bar.update()
+        (out / "report.md").write_text(render_report(doc, results), encoding="utf-8")
+        bar.update()
+    return out
