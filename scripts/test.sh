@@ -13,6 +13,7 @@ echo "== cargo test"
 cargo test --workspace --locked
 echo "== ruff"
 .venv/bin/ruff check python tests
+.venv/bin/ruff format --check python tests
 echo "== mypy"
 .venv/bin/mypy
 echo "== pytest"

@@ -16,8 +16,15 @@ import uamkit
 from uamkit.cli import main
 
 PAPER_SCENARIOS = ("paper-position", "paper-attitude-s1", "paper-attitude-s2")
-RUN_FILES = ("log.csv", "summary.json", "scenario.toml", "position.png", "attitude.png",
-             "estimate.png", "path3d.png")
+RUN_FILES = (
+    "log.csv",
+    "summary.json",
+    "scenario.toml",
+    "position.png",
+    "attitude.png",
+    "estimate.png",
+    "path3d.png",
+)
 
 
 def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -41,6 +48,7 @@ def assert_one_line_error(err: str, *needles: str) -> str:
 @pytest.fixture
 def no_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
     """Makes any simulation fail the test (for errors that must come before running)."""
+
     def boom(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("a simulation ran before the input was checked")
 
@@ -62,10 +70,17 @@ def test_scenarios_lists_the_paper_scenarios(capsys: pytest.CaptureFixture[str])
     assert line.split(maxsplit=1)[1] == uamkit.load_scenario("paper-attitude-s1").description
 
 
-@pytest.mark.parametrize("argv", [
-    ["--help"], ["run", "--help"], ["reproduce", "--help"], ["scenarios", "--help"],
-    ["fmu", "--help"], ["fmu", "build", "--help"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--help"],
+        ["run", "--help"],
+        ["reproduce", "--help"],
+        ["scenarios", "--help"],
+        ["fmu", "--help"],
+        ["fmu", "build", "--help"],
+    ],
+)
 def test_help_exits_0(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
     code, out, err = run_cli(capsys, *argv)
     assert code == 0 and err == ""
@@ -78,10 +93,12 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert out.strip() == f"uamkit {uamkit.__version__}"
 
 
-@pytest.mark.parametrize("argv", [[], ["frobnicate"], ["run"], ["fmu"], ["fmu", "build",
-                                                                          "--fmi", "4"]])
-def test_bad_usage_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str],
-                                          argv: list[str]) -> None:
+@pytest.mark.parametrize(
+    "argv", [[], ["frobnicate"], ["run"], ["fmu"], ["fmu", "build", "--fmi", "4"]]
+)
+def test_bad_usage_is_one_line_and_exit_2(
+    capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
     code, out, err = run_cli(capsys, *argv)
     assert code == 2 and out == ""
     assert_one_line_error(err)
@@ -90,8 +107,7 @@ def test_bad_usage_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str],
 # --- run -------------------------------------------------------------------------
 
 
-def test_run_hover_writes_the_files(capsys: pytest.CaptureFixture[str],
-                                    tmp_path: Path) -> None:
+def test_run_hover_writes_the_files(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out_dir = tmp_path / "new" / "run"  # created, parents included
     code, out, err = run_cli(capsys, "run", "hover", "--out", str(out_dir))
     assert code == 0, err
@@ -103,7 +119,8 @@ def test_run_hover_writes_the_files(capsys: pytest.CaptureFixture[str],
     assert doc["scenario"] == "hover" and doc["controller"] == expected.controller
     assert doc["rows"] == len(expected.t)
     assert doc["summary"]["position_rmse"] == pytest.approx(
-        list(expected.summary()["position_rmse"]))
+        list(expected.summary()["position_rmse"])
+    )
     lines = (out_dir / "log.csv").read_text(encoding="utf-8").splitlines()
     assert len(lines) == len(expected.t) + 1  # header + one row per sample
     assert lines[0].split(",")[0] == "t"
@@ -114,8 +131,9 @@ def test_run_hover_writes_the_files(capsys: pytest.CaptureFixture[str],
 
 
 def test_run_prints_the_summary_table(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run_cli(capsys, "run", "paper-attitude-s1", "--controller", "baseline",
-                             "--set", "duration=2")
+    code, out, err = run_cli(
+        capsys, "run", "paper-attitude-s1", "--controller", "baseline", "--set", "duration=2"
+    )
     assert code == 0 and err == ""
     assert "controller baseline" in out and "201 rows" in out
     expected = uamkit.simulate("paper-attitude-s1", "baseline", duration=2.0).summary()
@@ -129,8 +147,9 @@ def test_run_prints_the_summary_table(capsys: pytest.CaptureFixture[str]) -> Non
 
 def test_run_from_a_toml_path(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     path = tmp_path / "short.toml"
-    path.write_text(uamkit.load_scenario("hover").with_override("duration", "1").to_toml(),
-                    encoding="utf-8")
+    path.write_text(
+        uamkit.load_scenario("hover").with_override("duration", "1").to_toml(), encoding="utf-8"
+    )
     code, out, err = run_cli(capsys, "run", str(path))
     assert code == 0, err
     assert "101 rows" in out
@@ -142,39 +161,46 @@ def test_progress_bar_on_request(capsys: pytest.CaptureFixture[str]) -> None:
     assert "run hover" in err
 
 
-@pytest.mark.parametrize("setting, key", [
-    ("plant.no_such_field=1", "plant.no_such_field"),
-    ("no_such_table.x=1", "no_such_table"),
-    ("plant.body_mass=-1", "plant.body_mass"),
-    ("plant.body_mass=heavy", "plant.body_mass"),
-    ("plant.body_mass", "plant.body_mass"),
-    ("plant.body_mass=", "plant.body_mass"),
-    ("=2.0", "=2.0"),
-])
-def test_bad_set_exits_2_naming_the_key(capsys: pytest.CaptureFixture[str], setting: str,
-                                         key: str, no_simulation: None) -> None:
+@pytest.mark.parametrize(
+    "setting, key",
+    [
+        ("plant.no_such_field=1", "plant.no_such_field"),
+        ("no_such_table.x=1", "no_such_table"),
+        ("plant.body_mass=-1", "plant.body_mass"),
+        ("plant.body_mass=heavy", "plant.body_mass"),
+        ("plant.body_mass", "plant.body_mass"),
+        ("plant.body_mass=", "plant.body_mass"),
+        ("=2.0", "=2.0"),
+    ],
+)
+def test_bad_set_exits_2_naming_the_key(
+    capsys: pytest.CaptureFixture[str], setting: str, key: str, no_simulation: None
+) -> None:
     code, out, err = run_cli(capsys, "run", "hover", "--set", setting)
     assert code == 2 and out == ""
     assert_one_line_error(err, "--set", key)
 
 
-def test_unknown_scenario_lists_the_known_names(capsys: pytest.CaptureFixture[str],
-                                                no_simulation: None) -> None:
+def test_unknown_scenario_lists_the_known_names(
+    capsys: pytest.CaptureFixture[str], no_simulation: None
+) -> None:
     code, out, err = run_cli(capsys, "run", "no-such-scenario")
     assert code == 2 and out == ""
     assert_one_line_error(err, "no-such-scenario", *uamkit.scenarios())
 
 
-def test_missing_scenario_file(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                               no_simulation: None) -> None:
+def test_missing_scenario_file(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, no_simulation: None
+) -> None:
     missing = tmp_path / "missing.toml"
     code, _, err = run_cli(capsys, "run", str(missing))
     assert code == 2
     assert_one_line_error(err, str(missing))
 
 
-def test_invalid_scenario_file(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                               no_simulation: None) -> None:
+def test_invalid_scenario_file(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, no_simulation: None
+) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\nduration = -5.0\n', encoding="utf-8")
     code, _, err = run_cli(capsys, "run", str(bad))
@@ -190,9 +216,13 @@ def test_unknown_controller(capsys: pytest.CaptureFixture[str], no_simulation: N
 
 @pytest.mark.parametrize("command", ["run", "reproduce"])
 @pytest.mark.parametrize("under", ["", "sub"])
-def test_unusable_out_dir_exits_2_before_running(capsys: pytest.CaptureFixture[str],
-                                                 tmp_path: Path, no_simulation: None,
-                                                 command: str, under: str) -> None:
+def test_unusable_out_dir_exits_2_before_running(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    no_simulation: None,
+    command: str,
+    under: str,
+) -> None:
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder\n", encoding="utf-8")
     target = blocker / under if under else blocker
@@ -203,8 +233,9 @@ def test_unusable_out_dir_exits_2_before_running(capsys: pytest.CaptureFixture[s
     assert blocker.read_text(encoding="utf-8") == "not a folder\n"
 
 
-def test_divergence_exits_1(capsys: pytest.CaptureFixture[str],
-                            monkeypatch: pytest.MonkeyPatch) -> None:
+def test_divergence_exits_1(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     def diverge(*args: Any, **kwargs: Any) -> Any:
         raise uamkit.DivergenceError("simulation diverged at t = 1.2300 s: omega[1] = inf")
 
@@ -217,8 +248,9 @@ def test_divergence_exits_1(capsys: pytest.CaptureFixture[str],
 # --- fmu build -------------------------------------------------------------------
 
 
-def test_fmu_build_calls_build_fmu(capsys: pytest.CaptureFixture[str],
-                                   monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_fmu_build_calls_build_fmu(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     calls: list[tuple[Any, ...]] = []
 
     def build_fmu(fmi_version: int, model: str, out_dir: Path) -> Path:
@@ -229,16 +261,25 @@ def test_fmu_build_calls_build_fmu(capsys: pytest.CaptureFixture[str],
     fake.build_fmu = build_fmu  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "uamkit.fmu", fake)
     monkeypatch.setattr(uamkit, "fmu", fake, raising=False)
-    code, out, err = run_cli(capsys, "fmu", "build", "--fmi", "3", "--model", "controller",
-                             "--out", str(tmp_path / "fmus"))
+    code, out, err = run_cli(
+        capsys,
+        "fmu",
+        "build",
+        "--fmi",
+        "3",
+        "--model",
+        "controller",
+        "--out",
+        str(tmp_path / "fmus"),
+    )
     assert code == 0, err
     assert calls == [(3, "controller", tmp_path / "fmus")]
     assert "uamkit_controller.fmu" in out
 
 
-def test_fmu_build_without_the_fmu_module(capsys: pytest.CaptureFixture[str],
-                                          monkeypatch: pytest.MonkeyPatch,
-                                          tmp_path: Path) -> None:
+def test_fmu_build_without_the_fmu_module(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     monkeypatch.setitem(sys.modules, "uamkit.fmu", None)  # makes the import fail
     monkeypatch.delattr(uamkit, "fmu", raising=False)
     code, out, err = run_cli(capsys, "fmu", "build", "--out", str(tmp_path))
@@ -252,13 +293,18 @@ def test_fmu_build_without_the_fmu_module(capsys: pytest.CaptureFixture[str],
 def test_console_script(tmp_path: Path) -> None:
     exe = shutil.which("uamkit", path=str(Path(sys.executable).parent))
     assert exe is not None, f"no `uamkit` console script next to {sys.executable}"
-    ok = subprocess.run([exe, "run", "hover", "--set", "duration=1", "--out",
-                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120,
-                        check=False)
+    ok = subprocess.run(
+        [exe, "run", "hover", "--set", "duration=1", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert ok.returncode == 0, ok.stderr
     assert ok.stderr == "" and "101 rows" in ok.stdout
     assert (tmp_path / "o" / "log.csv").is_file()
-    bad = subprocess.run([exe, "run", "no-such-scenario"], capture_output=True, text=True,
-                         timeout=120, check=False)
+    bad = subprocess.run(
+        [exe, "run", "no-such-scenario"], capture_output=True, text=True, timeout=120, check=False
+    )
     assert bad.returncode == 2 and bad.stdout == ""
     assert_one_line_error(bad.stderr, "no-such-scenario")

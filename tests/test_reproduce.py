@@ -41,8 +41,9 @@ def doc(out_dir: Path) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def direct() -> dict[tuple[str, str], uamkit.Result]:
     """The same runs through ``simulate`` one by one (not ``run_batch``)."""
-    return {(e.scenario, c): uamkit.simulate(e.scenario, c)
-            for e in EXPERIMENTS for c in CONTROLLERS}
+    return {
+        (e.scenario, c): uamkit.simulate(e.scenario, c) for e in EXPERIMENTS for c in CONTROLLERS
+    }
 
 
 def table_section(report: str, number: int) -> str:
@@ -59,9 +60,13 @@ def table_rows(section: str) -> list[list[str]]:
 
 
 def test_every_figure_is_a_real_png(out_dir: Path) -> None:
-    assert set(FIGURES.values()) == {"fig2_position.png", "fig3_attitude_s1.png",
-                                     "fig4_attitude_s2.png", "fig5_estimates.png",
-                                     "path3d.png"}
+    assert set(FIGURES.values()) == {
+        "fig2_position.png",
+        "fig3_attitude_s1.png",
+        "fig4_attitude_s2.png",
+        "fig5_estimates.png",
+        "path3d.png",
+    }
     for name in FIGURES.values():
         data = (out_dir / name).read_bytes()
         assert data[:8] == PNG_MAGIC, name
@@ -75,8 +80,9 @@ def test_three_tables_of_six_rows(report: str) -> None:
         assert [(r[0], r[1]) for r in rows] == [(a, c) for a in exp.axes for c in CONTROLLERS]
 
 
-def test_report_numbers_equal_simulate(report: str, doc: dict[str, Any],
-                                       direct: dict[tuple[str, str], uamkit.Result]) -> None:
+def test_report_numbers_equal_simulate(
+    report: str, doc: dict[str, Any], direct: dict[tuple[str, str], uamkit.Result]
+) -> None:
     """The report is computed: every 'ours' equals a fresh ``simulate`` of the same run."""
     for exp, table in zip(EXPERIMENTS, doc["tables"], strict=True):
         assert table["table"] == exp.table and table["scenario"] == exp.scenario
@@ -92,31 +98,35 @@ def test_report_numbers_equal_simulate(report: str, doc: dict[str, Any],
             assert float(md[4]) == pytest.approx(ours / paper, rel=1e-2)
 
 
-def test_claims_are_computed(report: str, doc: dict[str, Any],
-                             direct: dict[tuple[str, str], uamkit.Result]) -> None:
+def test_claims_are_computed(
+    report: str, doc: dict[str, Any], direct: dict[tuple[str, str], uamkit.Result]
+) -> None:
     for exp, table in zip(EXPERIMENTS, doc["tables"], strict=True):
         prop = direct[(exp.scenario, "proposed")].rmse()[exp.metric]
         base = direct[(exp.scenario, "baseline")].rmse()[exp.metric]
         holds = bool(np.all(prop < base))
         assert table["claim_ours"]["holds"] is holds
-        paper_holds = all(p < b for p, b in zip(exp.paper["proposed"], exp.paper["baseline"],
-                                                strict=True))
+        paper_holds = all(
+            p < b for p, b in zip(exp.paper["proposed"], exp.paper["baseline"], strict=True)
+        )
         assert table["claim_paper"]["holds"] is paper_holds
-        claim = [ln for ln in table_section(report, exp.table).splitlines()
-                 if ln.startswith("**Claim")]
+        claim = [
+            ln for ln in table_section(report, exp.table).splitlines() if ln.startswith("**Claim")
+        ]
         assert len(claim) == 1
         assert (": holds in our run" in claim[0]) is holds
     # The paper's own Table 2 has z equal for both controllers: not strictly smaller.
     assert doc["tables"][0]["claim_paper"]["failing_axes"] == ["z"]
 
 
-def test_estimate_settling_equals_simulate(report: str, doc: dict[str, Any],
-                                           direct: dict[tuple[str, str], uamkit.Result]
-                                           ) -> None:
+def test_estimate_settling_equals_simulate(
+    report: str, doc: dict[str, Any], direct: dict[tuple[str, str], uamkit.Result]
+) -> None:
     rows = doc["estimates"]
     assert {(r["scenario"], r["controller"]) for r in rows} == {
-        (e.scenario, c) for e in EXPERIMENTS if e.metric == "attitude" for c in CONTROLLERS}
-    section = report[report.index("## Fig. 5"):]
+        (e.scenario, c) for e in EXPERIMENTS if e.metric == "attitude" for c in CONTROLLERS
+    }
+    section = report[report.index("## Fig. 5") :]
     md_rows = table_rows(section)
     assert len(md_rows) == len(rows)
     for js, md in zip(rows, md_rows, strict=True):
@@ -129,16 +139,17 @@ def test_estimate_settling_equals_simulate(report: str, doc: dict[str, Any],
 
 
 def test_report_says_the_baseline_is_a_reconstruction(report: str) -> None:
-    assert "our reconstruction" in report[:report.index("## Table 2")]
+    assert "our reconstruction" in report[: report.index("## Table 2")]
     for exp in EXPERIMENTS:
         assert "our reconstruction" in table_section(report, exp.table)
-    assert "our reconstruction" in report[report.index("## Fig. 5"):]
+    assert "our reconstruction" in report[report.index("## Fig. 5") :]
     assert "SPEC §5b" in report
 
 
-def test_report_lists_the_scenarios(report: str, direct: dict[tuple[str, str],
-                                                              uamkit.Result]) -> None:
-    section = report[report.index("## Scenario definitions"):]
+def test_report_lists_the_scenarios(
+    report: str, direct: dict[tuple[str, str], uamkit.Result]
+) -> None:
+    section = report[report.index("## Scenario definitions") :]
     for exp in EXPERIMENTS:
         sc = direct[(exp.scenario, "proposed")].scenario
         assert f"<code>{exp.scenario}</code>" in section
@@ -148,8 +159,9 @@ def test_report_lists_the_scenarios(report: str, direct: dict[tuple[str, str],
     assert "X_d(t) = (2 sin 0.2t, 2(1 − cos 0.2t), 1.5 − cos 0.1t)" in section
 
 
-def test_results_json_holds_every_run(doc: dict[str, Any],
-                                      direct: dict[tuple[str, str], uamkit.Result]) -> None:
+def test_results_json_holds_every_run(
+    doc: dict[str, Any], direct: dict[tuple[str, str], uamkit.Result]
+) -> None:
     runs = {(r["scenario"], r["controller"]): r for r in doc["runs"]}
     assert set(runs) == set(direct)
     for key, r in runs.items():

@@ -204,15 +204,26 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = apply_settings(scenario, args.set)
     out = prepare_out_dir(args.out) if args.out is not None else None
     stages = 1 + (3 if out is not None else 0)
-    with tqdm(total=stages, desc=f"run {scenario.name}", unit="step", file=sys.stderr,
-              disable=not _progress_enabled(args.progress), leave=False) as bar:
+    with tqdm(
+        total=stages,
+        desc=f"run {scenario.name}",
+        unit="step",
+        file=sys.stderr,
+        disable=not _progress_enabled(args.progress),
+        leave=False,
+    ) as bar:
         result = _simulate(scenario)
         bar.update()
         if out is not None:
             written = _write_run(result, out, args.set, bar.update)
     summary = result.summary()
-    print(format_summary(summary, title=f"scenario {scenario.name}, controller "
-                         f"{result.controller}, {len(result.t)} rows, {scenario.duration:g} s"))
+    print(
+        format_summary(
+            summary,
+            title=f"scenario {scenario.name}, controller "
+            f"{result.controller}, {len(result.t)} rows, {scenario.duration:g} s",
+        )
+    )
     if out is not None:
         print(f"wrote {', '.join(p.name for p in written)} into {out}")
     return EXIT_OK
@@ -230,8 +241,9 @@ def _simulate(scenario: uamkit.Scenario) -> uamkit.Result:
         raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
 
 
-def _write_run(result: uamkit.Result, out: Path, settings: Sequence[str],
-               tick: Callable[[], object]) -> list[Path]:
+def _write_run(
+    result: uamkit.Result, out: Path, settings: Sequence[str], tick: Callable[[], object]
+) -> list[Path]:
     """Writes ``log.csv``, ``summary.json``, ``scenario.toml`` and the figure set."""
     from uamkit import plots  # matplotlib is loaded only when figures are wanted
 
@@ -285,12 +297,16 @@ def _claims_text(doc: Mapping[str, Any]) -> str:
     for t in doc["tables"]:
         fails = t["claim_ours"]["failing_axes"]
         extra = f" (fails on {', '.join(fails)})" if fails else ""
-        lines.append(f"Table {t['table']} ({t['scenario']}): {t['claim']}: "
-                     f"{_verdict(t['claim_ours']['holds'])}{extra}")
+        lines.append(
+            f"Table {t['table']} ({t['scenario']}): {t['claim']}: "
+            f"{_verdict(t['claim_ours']['holds'])}{extra}"
+        )
     for scen, c in doc["estimate_claims"].items():
-        lines.append(f"Fig. 5 ({scen}): proposed estimate settles first: "
-                     f"{_verdict(c['holds'])} (settling: proposed {_secs(c['proposed'])}, "
-                     f"baseline {_secs(c['baseline'])})")
+        lines.append(
+            f"Fig. 5 ({scen}): proposed estimate settles first: "
+            f"{_verdict(c['holds'])} (settling: proposed {_secs(c['proposed'])}, "
+            f"baseline {_secs(c['baseline'])})"
+        )
     lines.append('The baseline "[23]" is our reconstruction (SPEC §5b).')
     return "\n".join(lines)
 
@@ -329,67 +345,112 @@ def _cmd_fmu_build(args: argparse.Namespace) -> int:
 
 
 def _progress_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="show progress bars on stderr (default: only when stderr is a "
-                   "terminal)")
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show progress bars on stderr (default: only when stderr is a terminal)",
+    )
 
 
 def _add_run(sub: Any) -> None:
-    p = sub.add_parser("run", help="simulate one scenario and print its summary",
-                       description="Simulate one scenario and print its summary (RMSE in m "
-                       "and rad, settling times in s, efforts in N and N·m).")
-    p.add_argument("scenario", metavar="SCENARIO",
-                   help="a shipped scenario name (see 'uamkit scenarios') or a .toml path")
-    p.add_argument("--controller", metavar="NAME",
-                   help="controller type (e.g. proposed, baseline); default: the scenario's")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
-                   help="override a scenario field by dotted key with a TOML value, e.g. "
-                   "--set plant.body_mass=2.0 (repeatable)")
-    p.add_argument("--out", metavar="DIR", type=Path,
-                   help="write log.csv, summary.json, scenario.toml and figures into DIR")
+    p = sub.add_parser(
+        "run",
+        help="simulate one scenario and print its summary",
+        description="Simulate one scenario and print its summary (RMSE in m "
+        "and rad, settling times in s, efforts in N and N·m).",
+    )
+    p.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="a shipped scenario name (see 'uamkit scenarios') or a .toml path",
+    )
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="controller type (e.g. proposed, baseline); default: the scenario's",
+    )
+    p.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="override a scenario field by dotted key with a TOML value, e.g. "
+        "--set plant.body_mass=2.0 (repeatable)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        help="write log.csv, summary.json, scenario.toml and figures into DIR",
+    )
     _progress_option(p)
     p.set_defaults(handler=_cmd_run)
 
 
 def _add_reproduce(sub: Any) -> None:
-    p = sub.add_parser("reproduce", help="run the paper's experiments and write the report",
-                       description="Run the paper's experiments (Tables 2-4, Figs. 2-5: three "
-                       "scenarios x proposed and baseline) and write figures, results.json and "
-                       "report.md. The baseline is our reconstruction (SPEC §5b).")
-    p.add_argument("--out", metavar="DIR", type=Path, default=Path("out"),
-                   help="output folder (default: out/)")
-    p.add_argument("--workers", metavar="N", type=int, default=None,
-                   help="parallel simulations (default: all cores)")
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's experiments and write the report",
+        description="Run the paper's experiments (Tables 2-4, Figs. 2-5: three "
+        "scenarios x proposed and baseline) and write figures, results.json and "
+        "report.md. The baseline is our reconstruction (SPEC §5b).",
+    )
+    p.add_argument(
+        "--out", metavar="DIR", type=Path, default=Path("out"), help="output folder (default: out/)"
+    )
+    p.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help="parallel simulations (default: all cores)",
+    )
     _progress_option(p)
     p.set_defaults(handler=_cmd_reproduce)
 
 
 def _add_scenarios(sub: Any) -> None:
-    p = sub.add_parser("scenarios", help="list the shipped scenarios",
-                       description="List the shipped scenarios with their descriptions.")
+    p = sub.add_parser(
+        "scenarios",
+        help="list the shipped scenarios",
+        description="List the shipped scenarios with their descriptions.",
+    )
     p.set_defaults(handler=_cmd_scenarios)
 
 
 def _add_fmu(sub: Any) -> None:
     p = sub.add_parser("fmu", help="FMU tools", description="FMU tools (SPEC §7).")
     fsub = p.add_subparsers(dest="fmu_command", metavar="COMMAND", required=True)
-    b = fsub.add_parser("build", help="build an FMI Co-Simulation FMU",
-                        description="Build the plant or the controllers as an FMI 2.0 or 3.0 "
-                        "Co-Simulation FMU.")
-    b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                   help="FMI version (default: 2)")
-    b.add_argument("--model", choices=("plant", "controller"), default="plant",
-                   help="which model (default: plant)")
-    b.add_argument("--out", metavar="DIR", type=Path, default=Path("."),
-                   help="output folder (default: the current folder)")
+    b = fsub.add_parser(
+        "build",
+        help="build an FMI Co-Simulation FMU",
+        description="Build the plant or the controllers as an FMI 2.0 or 3.0 Co-Simulation FMU.",
+    )
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)")
+    b.add_argument(
+        "--model",
+        choices=("plant", "controller"),
+        default="plant",
+        help="which model (default: plant)",
+    )
+    b.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("."),
+        help="output folder (default: the current folder)",
+    )
     b.set_defaults(handler=_cmd_fmu_build)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``uamkit`` argument parser with all subcommands."""
-    parser = _Parser(prog="uamkit",
-                     description="Simulation and control of an unmanned aerial manipulator "
-                     "(quadrotor + 3-joint arm + payload).")
+    parser = _Parser(
+        prog="uamkit",
+        description="Simulation and control of an unmanned aerial manipulator "
+        "(quadrotor + 3-joint arm + payload).",
+    )
     parser.add_argument("--version", action="version", version=f"uamkit {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_run(sub)

@@ -51,8 +51,7 @@ DPI = 150
 
 #: Footnote on every figure that shows the baseline.
 BASELINE_NOTE = (
-    'Baseline "[23]" is our reconstruction (SPEC §5b): '
-    "the paper gives no equations for it."
+    'Baseline "[23]" is our reconstruction (SPEC §5b): the paper gives no equations for it.'
 )
 
 _COLOURS = {"proposed": "tab:blue", "baseline": "tab:orange"}
@@ -84,8 +83,9 @@ def _agg_figure(size: tuple[float, float]) -> Figure:
     return fig
 
 
-def _new_figure(n_rows: int, *, width: float = 8.0,
-                row_height: float = 2.4) -> tuple[Figure, list[Axes]]:
+def _new_figure(
+    n_rows: int, *, width: float = 8.0, row_height: float = 2.4
+) -> tuple[Figure, list[Axes]]:
     """A figure with ``n_rows`` stacked panels sharing the time axis."""
     fig = _agg_figure((width, row_height * n_rows + 1.2))
     axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)[:, 0]
@@ -111,15 +111,29 @@ def _unique_legend_entries(axes: Sequence[Axes]) -> tuple[list[Any], list[str]]:
     return list(entries.values()), list(entries.keys())
 
 
-def _legend_below(ax: Axes, handles: Sequence[Any], labels: Sequence[str], *, ncols: int,
-                  offset: float = -0.28) -> None:
+def _legend_below(
+    ax: Axes, handles: Sequence[Any], labels: Sequence[str], *, ncols: int, offset: float = -0.28
+) -> None:
     """A legend centred under ``ax`` (the constrained layout makes room for it)."""
-    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, offset),
-              ncols=min(len(labels), ncols), fontsize=8, frameon=False)
+    ax.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, offset),
+        ncols=min(len(labels), ncols),
+        fontsize=8,
+        frameon=False,
+    )
 
 
-def _finish(fig: Figure, axes: Sequence[Axes], title: str, results: Sequence[Result],
-            *, shared_legend: bool = True) -> Figure:
+def _finish(
+    fig: Figure,
+    axes: Sequence[Axes],
+    title: str,
+    results: Sequence[Result],
+    *,
+    shared_legend: bool = True,
+) -> Figure:
     """Time label, grids, legend (one for the figure, or one per panel), title, note."""
     axes[-1].set_xlabel("t (s)")
     for ax in axes:
@@ -147,11 +161,17 @@ def position_figure(results: Sequence[Result], *, title: str | None = None) -> F
     for i, ax in enumerate(axes):
         ax.plot(ref.t, ref.x_ref[:, i], "k--", lw=1.2, label="reference X_d")
         for j, r in enumerate(results):
-            ax.plot(r.t, r.x[:, i], color=_colour(r.controller, j), lw=1.1,
-                    label=controller_label(r.controller))
+            ax.plot(
+                r.t,
+                r.x[:, i],
+                color=_colour(r.controller, j),
+                lw=1.1,
+                label=controller_label(r.controller),
+            )
         ax.set_ylabel(f"{_POS_AXES[i]} (m)")
-        ax.set_title(f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis",
-                     fontsize=9, loc="left")
+        ax.set_title(
+            f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis", fontsize=9, loc="left"
+        )
     return _finish(fig, axes, title or f"Position tracking — {ref.scenario.name}", results)
 
 
@@ -168,27 +188,43 @@ def attitude_figure(results: Sequence[Result], *, title: str | None = None) -> F
         for j, r in enumerate(results):
             c = _colour(r.controller, j)
             ref_name = _ATT_REF.get(r.controller, "reference")
-            ax.plot(r.t, r.euler_ref[:, i], color=c, ls="--", lw=1.0, alpha=0.6,
-                    label=f"{controller_label(r.controller)}: reference {ref_name}")
-            ax.plot(r.t, r.euler[:, i], color=c, lw=1.1,
-                    label=f"{controller_label(r.controller)}: measured")
+            ax.plot(
+                r.t,
+                r.euler_ref[:, i],
+                color=c,
+                ls="--",
+                lw=1.0,
+                alpha=0.6,
+                label=f"{controller_label(r.controller)}: reference {ref_name}",
+            )
+            ax.plot(
+                r.t,
+                r.euler[:, i],
+                color=c,
+                lw=1.1,
+                label=f"{controller_label(r.controller)}: measured",
+            )
         ax.set_ylabel(f"{_ATT_AXES[i]} (rad)")
-        ax.set_title(f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}", fontsize=9,
-                     loc="left")
-    return _finish(fig, axes,
-                   title or f"Attitude tracking — {results[0].scenario.name}", results)
+        ax.set_title(f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}", fontsize=9, loc="left")
+    return _finish(fig, axes, title or f"Attitude tracking — {results[0].scenario.name}", results)
 
 
 def _settling_line(ax: Axes, r: Result, colour: str) -> None:
     """Marks the run's ``estimate_settling`` time (s) with a dotted vertical line."""
     ts = r.summary().get("estimate_settling")
     if ts is not None:
-        ax.axvline(float(ts), color=colour, ls=":", lw=1.0,
-                   label=f"{controller_label(r.controller)}: settled at {float(ts):.2f} s")
+        ax.axvline(
+            float(ts),
+            color=colour,
+            ls=":",
+            lw=1.0,
+            label=f"{controller_label(r.controller)}: settled at {float(ts):.2f} s",
+        )
 
 
-def estimate_figure(panels: Mapping[str, Sequence[Result]], *, axis: int = 0,
-                    title: str | None = None) -> Figure:
+def estimate_figure(
+    panels: Mapping[str, Sequence[Result]], *, axis: int = 0, title: str | None = None
+) -> Figure:
     """Disturbance-moment estimate against the truth (paper Fig. 5).
 
     One panel per entry of ``panels`` (panel title → results, e.g. both controllers in
@@ -204,17 +240,22 @@ def estimate_figure(panels: Mapping[str, Sequence[Result]], *, axis: int = 0,
     for ax, (panel_title, results) in zip(axes, panels.items(), strict=True):
         if results:
             first = results[0]
-            ax.plot(first.t, first.tau_ext[:, axis], "k--", lw=1.2,
-                    label=f"true τ_ext,{k}")
+            ax.plot(first.t, first.tau_ext[:, axis], "k--", lw=1.2, label=f"true τ_ext,{k}")
         for j, r in enumerate(results):
             c = _colour(r.controller, j)
-            ax.plot(r.t, r.f_hat[:, axis], color=c, lw=1.1,
-                    label=f"{controller_label(r.controller)}: estimate of f_da,{k}")
+            ax.plot(
+                r.t,
+                r.f_hat[:, axis],
+                color=c,
+                lw=1.1,
+                label=f"{controller_label(r.controller)}: estimate of f_da,{k}",
+            )
             _settling_line(ax, r, c)
         ax.set_ylabel(f"f_da,{k} (N·m)")
         ax.set_title(panel_title, fontsize=9, loc="left")
-    return _finish(fig, axes, title or f"Estimate of f_da,{k} (body frame)", everything,
-                   shared_legend=False)
+    return _finish(
+        fig, axes, title or f"Estimate of f_da,{k} (body frame)", everything, shared_legend=False
+    )
 
 
 def estimate_axes_figure(result: Result, *, title: str | None = None) -> Figure:
@@ -223,11 +264,15 @@ def estimate_axes_figure(result: Result, *, title: str | None = None) -> Figure:
     label = controller_label(result.controller)
     for i, ax in enumerate(axes):
         ax.plot(result.t, result.tau_ext[:, i], "k--", lw=1.2, label="true τ_ext")
-        ax.plot(result.t, result.f_hat[:, i], color=_colour(result.controller, 0), lw=1.1,
-                label=f"{label}: estimate f̂ of f_da")
+        ax.plot(
+            result.t,
+            result.f_hat[:, i],
+            color=_colour(result.controller, 0),
+            lw=1.1,
+            label=f"{label}: estimate f̂ of f_da",
+        )
         ax.set_ylabel(f"f_da,{i + 1} (N·m)")
-    return _finish(fig, axes, title or f"Moment estimate — {result.scenario.name}",
-                   [result])
+    return _finish(fig, axes, title or f"Moment estimate — {result.scenario.name}", [result])
 
 
 def quat_to_rot(q: FloatArray) -> FloatArray:
@@ -249,8 +294,7 @@ def quat_to_rot(q: FloatArray) -> FloatArray:
 
 def _arm_world(result: Result, k: int) -> FloatArray:
     """World positions (m, W) of the arm's frame origins o0..o4 at log row ``k``."""
-    p_body = np.asarray(uamkit.arm_points(result.scenario, float(result.t[k])),
-                        dtype=np.float64)
+    p_body = np.asarray(uamkit.arm_points(result.scenario, float(result.t[k])), dtype=np.float64)
     rot = quat_to_rot(result.q[k])
     return cast(FloatArray, result.x[k] + p_body @ rot.T)
 
@@ -266,8 +310,13 @@ def _rotor_cross(result: Result, k: int, arm_length: float) -> list[FloatArray]:
     return segs
 
 
-def path3d_figure(results: Sequence[Result], *, n_arm: int = 6, arm_length: float = 0.225,
-                  title: str | None = None) -> Figure:
+def path3d_figure(
+    results: Sequence[Result],
+    *,
+    n_arm: int = 6,
+    arm_length: float = 0.225,
+    title: str | None = None,
+) -> Figure:
     """3-D reference and flown paths (W, m), with the body and arm at ``n_arm`` instants.
 
     Every result's flown path is drawn; the reference ``X_d``, the body and the arm are
@@ -281,11 +330,23 @@ def path3d_figure(results: Sequence[Result], *, n_arm: int = 6, arm_length: floa
     fig = _agg_figure((7.5, 7.0))
     ax = cast("Axes3D", fig.add_subplot(projection="3d"))
     first = results[0]
-    ax.plot(first.x_ref[:, 0], first.x_ref[:, 1], first.x_ref[:, 2], "k--", lw=1.0,
-            label="reference X_d")
+    ax.plot(
+        first.x_ref[:, 0],
+        first.x_ref[:, 1],
+        first.x_ref[:, 2],
+        "k--",
+        lw=1.0,
+        label="reference X_d",
+    )
     for j, r in enumerate(results):
-        ax.plot(r.x[:, 0], r.x[:, 1], r.x[:, 2], color=_colour(r.controller, j), lw=1.2,
-                label=f"flown path ({controller_label(r.controller)})")
+        ax.plot(
+            r.x[:, 0],
+            r.x[:, 1],
+            r.x[:, 2],
+            color=_colour(r.controller, j),
+            lw=1.2,
+            label=f"flown path ({controller_label(r.controller)})",
+        )
     _draw_arm_instants(ax, first, n_arm, arm_length)
     pts = np.vstack([first.x_ref, *(r.x for r in results)])
     span = np.maximum(np.ptp(pts, axis=0), 0.5)
@@ -306,13 +367,33 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
     rows = np.unique(np.linspace(0, len(result.t) - 1, max(n_arm, 1)).round().astype(int))
     for n, k in enumerate(int(k) for k in rows):
         arm = _arm_world(result, k)
-        ax.plot(arm[:, 0], arm[:, 1], arm[:, 2], color="tab:red", lw=2.0, marker="o",
-                ms=2.5, label="arm o0–o4" if n == 0 else None)
-        ax.scatter([arm[-1, 0]], [arm[-1, 1]], [arm[-1, 2]], color="tab:purple", s=14,
-                   label="end effector / payload" if n == 0 else None)
+        ax.plot(
+            arm[:, 0],
+            arm[:, 1],
+            arm[:, 2],
+            color="tab:red",
+            lw=2.0,
+            marker="o",
+            ms=2.5,
+            label="arm o0–o4" if n == 0 else None,
+        )
+        ax.scatter(
+            [arm[-1, 0]],
+            [arm[-1, 1]],
+            [arm[-1, 2]],
+            color="tab:purple",
+            s=14,
+            label="end effector / payload" if n == 0 else None,
+        )
         for m, seg in enumerate(_rotor_cross(result, k, arm_length)):
-            ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color="0.25", lw=1.5,
-                    label="body (X-frame)" if n == 0 and m == 0 else None)
+            ax.plot(
+                seg[:, 0],
+                seg[:, 1],
+                seg[:, 2],
+                color="0.25",
+                lw=1.5,
+                label="body (X-frame)" if n == 0 and m == 0 else None,
+            )
         ax.text(arm[0, 0], arm[0, 1], arm[0, 2] + 0.15, f"{result.t[k]:.0f} s", fontsize=7)
 
 

@@ -77,23 +77,45 @@ class Experiment:
 
 #: The paper's Tables 2–4 (its numbers; the scenario details are ours, SPEC §4/§6).
 EXPERIMENTS: tuple[Experiment, ...] = (
-    Experiment(2, 2, "paper-position", "position", ("x", "y", "z"), "m",
-               "Position control (RMSE), ideal attitude",
-               {"proposed": (0.0485, 0.5385, 0.1676), "baseline": (0.1176, 0.5712, 0.1676)}),
-    Experiment(3, 3, "paper-attitude-s1", "attitude", ("φ", "θ", "ψ"), "rad",
-               "Attitude control (RMSE), first scenario: constant disturbance",
-               {"proposed": (0.0422, 0.0222, 6.1043e-4), "baseline": (0.0483, 0.0286, 0.0018)}),
-    Experiment(4, 4, "paper-attitude-s2", "attitude", ("φ", "θ", "ψ"), "rad",
-               "Attitude control (RMSE), second scenario: time-varying disturbance and a "
-               "step at 30 s",
-               {"proposed": (0.0311, 0.0224, 0.0012), "baseline": (0.0513, 0.0470, 0.0028)}),
+    Experiment(
+        2,
+        2,
+        "paper-position",
+        "position",
+        ("x", "y", "z"),
+        "m",
+        "Position control (RMSE), ideal attitude",
+        {"proposed": (0.0485, 0.5385, 0.1676), "baseline": (0.1176, 0.5712, 0.1676)},
+    ),
+    Experiment(
+        3,
+        3,
+        "paper-attitude-s1",
+        "attitude",
+        ("φ", "θ", "ψ"),
+        "rad",
+        "Attitude control (RMSE), first scenario: constant disturbance",
+        {"proposed": (0.0422, 0.0222, 6.1043e-4), "baseline": (0.0483, 0.0286, 0.0018)},
+    ),
+    Experiment(
+        4,
+        4,
+        "paper-attitude-s2",
+        "attitude",
+        ("φ", "θ", "ψ"),
+        "rad",
+        "Attitude control (RMSE), second scenario: time-varying disturbance and a step at 30 s",
+        {"proposed": (0.0311, 0.0224, 0.0012), "baseline": (0.0513, 0.0470, 0.0028)},
+    ),
 )
 
 #: What the paper says about the f_da,1 estimates of Fig. 5 (§IV-B, text).
 PAPER_ESTIMATE: Mapping[str, Mapping[str, str]] = {
     "paper-attitude-s1": {"proposed": "≈ 10 s", "baseline": "≈ 20 s"},
-    "paper-attitude-s2": {"proposed": "\"recovers more efficiently\" (no number)",
-                          "baseline": "slower (no number)"},
+    "paper-attitude-s2": {
+        "proposed": '"recovers more efficiently" (no number)',
+        "baseline": "slower (no number)",
+    },
 }
 
 #: Output files.
@@ -148,11 +170,12 @@ class Row:
 
 def _chunks(items: Sequence[Any], size: int) -> Iterable[Sequence[Any]]:
     for i in range(0, len(items), size):
-        yield items[i:i + size]
+        yield items[i : i + size]
 
 
-def run_experiments(workers: int | None = None,
-                    tick: Callable[[int], object] | None = None) -> ResultMap:
+def run_experiments(
+    workers: int | None = None, tick: Callable[[int], object] | None = None
+) -> ResultMap:
     """Runs every (scenario, controller) pair of :data:`EXPERIMENTS` with ``run_batch``.
 
     The pairs go to Rust in chunks of ``workers`` (default: all cores), so that each
@@ -162,9 +185,7 @@ def run_experiments(workers: int | None = None,
     size = max(1, workers or os.cpu_count() or 1)
     results: ResultMap = {}
     for chunk in _chunks(pairs, size):
-        batch = uamkit.run_batch(
-            [(uamkit.load_scenario(s), c) for s, c in chunk], workers=workers
-        )
+        batch = uamkit.run_batch([(uamkit.load_scenario(s), c) for s, c in chunk], workers=workers)
         for pair, result in zip(chunk, batch, strict=True):
             results[pair] = result
         if tick is not None:
@@ -177,10 +198,15 @@ def run_experiments(workers: int | None = None,
 
 def table_rows(exp: Experiment, results: ResultMap) -> list[Row]:
     """The six rows of ``exp``'s table (axis-major, then controller), RMSE from ``rmse()``."""
-    ours = {c: np.asarray(results[(exp.scenario, c)].rmse()[exp.metric], dtype=float)
-            for c in CONTROLLERS}
-    return [Row(axis, c, float(ours[c][i]), float(exp.paper[c][i]))
-            for i, axis in enumerate(exp.axes) for c in CONTROLLERS]
+    ours = {
+        c: np.asarray(results[(exp.scenario, c)].rmse()[exp.metric], dtype=float)
+        for c in CONTROLLERS
+    }
+    return [
+        Row(axis, c, float(ours[c][i]), float(exp.paper[c][i]))
+        for i, axis in enumerate(exp.axes)
+        for c in CONTROLLERS
+    ]
 
 
 def claim_check(values: Mapping[str, Sequence[float]], axes: Sequence[str]) -> dict[str, Any]:
@@ -236,17 +262,27 @@ def estimate_rows(results: ResultMap) -> list[dict[str, Any]]:
             settling = r.summary().get("estimate_settling")
             settling = None if settling is None else float(settling)
             step = _step_time(np.asarray(r.t, dtype=float), tau1, tol)
-            recovery = (settling - step if settling is not None and step is not None
-                        and settling >= step else None)
-            rows.append({
-                "scenario": exp.scenario, "figure": "5a" if exp.table == 3 else "5b",
-                "controller": c, "settling": settling, "tolerance": tol,
-                "step_time": step, "recovery": recovery,
-                "estimate_rmse_1": float(np.asarray(r.summary()["estimate_rmse"])[0]),
-                "bias_last_10s": _tail_mean(np.asarray(r.t, dtype=float),
-                                            np.asarray(r.f_hat[:, 0], dtype=float) - tau1),
-                "paper": PAPER_ESTIMATE.get(exp.scenario, {}).get(c, "—"),
-            })
+            recovery = (
+                settling - step
+                if settling is not None and step is not None and settling >= step
+                else None
+            )
+            rows.append(
+                {
+                    "scenario": exp.scenario,
+                    "figure": "5a" if exp.table == 3 else "5b",
+                    "controller": c,
+                    "settling": settling,
+                    "tolerance": tol,
+                    "step_time": step,
+                    "recovery": recovery,
+                    "estimate_rmse_1": float(np.asarray(r.summary()["estimate_rmse"])[0]),
+                    "bias_last_10s": _tail_mean(
+                        np.asarray(r.t, dtype=float), np.asarray(r.f_hat[:, 0], dtype=float) - tau1
+                    ),
+                    "paper": PAPER_ESTIMATE.get(exp.scenario, {}).get(c, "—"),
+                }
+            )
     return rows
 
 
@@ -290,28 +326,56 @@ def results_document(results: ResultMap) -> dict[str, Any]:
     tables = []
     for exp in EXPERIMENTS:
         rows = table_rows(exp, results)
-        tables.append({
-            "table": exp.table, "figure": exp.figure, "scenario": exp.scenario,
-            "metric": exp.metric, "unit": exp.unit, "title": exp.title,
-            "rows": [{"axis": r.axis, "controller": r.controller, "ours": r.ours,
-                      "paper": r.paper, "ratio": r.ratio} for r in rows],
-            "claim": CLAIM,
-            "claim_ours": claim_check(_by_controller(rows, "ours"), exp.axes),
-            "claim_paper": claim_check(_by_controller(rows, "paper"), exp.axes),
-        })
+        tables.append(
+            {
+                "table": exp.table,
+                "figure": exp.figure,
+                "scenario": exp.scenario,
+                "metric": exp.metric,
+                "unit": exp.unit,
+                "title": exp.title,
+                "rows": [
+                    {
+                        "axis": r.axis,
+                        "controller": r.controller,
+                        "ours": r.ours,
+                        "paper": r.paper,
+                        "ratio": r.ratio,
+                    }
+                    for r in rows
+                ],
+                "claim": CLAIM,
+                "claim_ours": claim_check(_by_controller(rows, "ours"), exp.axes),
+                "claim_paper": claim_check(_by_controller(rows, "paper"), exp.axes),
+            }
+        )
     est = estimate_rows(results)
-    runs = [{"scenario": s, "controller": c, "rows": len(r.t), "duration": r.scenario.duration,
-             "rmse": r.rmse(), "summary": r.summary()} for (s, c), r in results.items()]
-    return cast(dict[str, Any], _jsonable({
-        "uamkit_version": str(getattr(uamkit, "__version__", "unknown")),
-        "baseline_note": "The baseline [23] is our reconstruction (SPEC §5b); the paper "
-                         "gives no equations for it.",
-        "tables": tables,
-        "estimates": est,
-        "estimate_claims": _estimate_claims(est),
-        "runs": runs,
-        "figures": dict(FIGURES),
-    }))
+    runs = [
+        {
+            "scenario": s,
+            "controller": c,
+            "rows": len(r.t),
+            "duration": r.scenario.duration,
+            "rmse": r.rmse(),
+            "summary": r.summary(),
+        }
+        for (s, c), r in results.items()
+    ]
+    return cast(
+        dict[str, Any],
+        _jsonable(
+            {
+                "uamkit_version": str(getattr(uamkit, "__version__", "unknown")),
+                "baseline_note": "The baseline [23] is our reconstruction (SPEC §5b); the paper "
+                "gives no equations for it.",
+                "tables": tables,
+                "estimates": est,
+                "estimate_claims": _estimate_claims(est),
+                "runs": runs,
+                "figures": dict(FIGURES),
+            }
+        ),
+    )
 
 
 # --- report -----------------------------------------------------------------------
@@ -337,12 +401,19 @@ def _claim_line(table: Mapping[str, Any]) -> str:
     ours, paper = table["claim_ours"], table["claim_paper"]
     failing = ", ".join(ours["failing_axes"])
     verdict = "holds" if ours["holds"] else f"does not hold (fails on {failing})"
-    comps = "; ".join(f"{c['axis']}: {fmt(c['proposed'])} {'<' if c['holds'] else '≥'} "
-                      f"{fmt(c['baseline'])}" for c in ours["comparisons"])
-    in_paper = ("holds" if paper["holds"]
-                else f"does not hold strictly (fails on {', '.join(paper['failing_axes'])})")
-    return (f"**Claim \"{CLAIM}\" (Table {table['table']}): {verdict} in our run** ({comps}). "
-            f"In the paper's own numbers it {in_paper}.")
+    comps = "; ".join(
+        f"{c['axis']}: {fmt(c['proposed'])} {'<' if c['holds'] else '≥'} {fmt(c['baseline'])}"
+        for c in ours["comparisons"]
+    )
+    in_paper = (
+        "holds"
+        if paper["holds"]
+        else f"does not hold strictly (fails on {', '.join(paper['failing_axes'])})"
+    )
+    return (
+        f'**Claim "{CLAIM}" (Table {table["table"]}): {verdict} in our run** ({comps}). '
+        f"In the paper's own numbers it {in_paper}."
+    )
 
 
 def _table_section(table: Mapping[str, Any]) -> list[str]:
@@ -351,20 +422,24 @@ def _table_section(table: Mapping[str, Any]) -> list[str]:
         f"## Table {table['table']} — {table['title']}",
         "",
         f"Scenario `{table['scenario']}`; RMSE over all rows of "
-        + ("`x − x_d` (world frame, m)." if table["metric"] == "position"
-           else "`Φ − Φ_ref` (ZYX Euler angles, rad), each controller against its own "
-                "reference (Φ_r proposed, Φ_0 baseline)."),
+        + (
+            "`x − x_d` (world frame, m)."
+            if table["metric"] == "position"
+            else "`Φ − Φ_ref` (ZYX Euler angles, rad), each controller against its own "
+            "reference (Φ_r proposed, Φ_0 baseline)."
+        ),
         "Baseline = our reconstruction of [23] (SPEC §5b).",
         "",
         f"| axis | controller | ours ({unit}) | paper ({unit}) | ours / paper |",
         "|---|---|---|---|---|",
     ]
     for r in table["rows"]:
-        lines.append(f"| {r['axis']} | {r['controller']} | {fmt(r['ours'])} | "
-                     f"{_fmt_paper(r['paper'])} | {r['ratio']:.3g} |")
+        lines.append(
+            f"| {r['axis']} | {r['controller']} | {fmt(r['ours'])} | "
+            f"{_fmt_paper(r['paper'])} | {r['ratio']:.3g} |"
+        )
     fig = FIGURES[f"fig{table['figure']}"]
-    lines += ["", _claim_line(table), "",
-              f"![Fig. {table['figure']}]({fig})", ""]
+    lines += ["", _claim_line(table), "", f"![Fig. {table['figure']}]({fig})", ""]
     return lines
 
 
@@ -391,11 +466,16 @@ def _estimate_section(doc: Mapping[str, Any]) -> list[str]:
         )
     lines.append("")
     for scen, c in doc["estimate_claims"].items():
-        verdict = {True: "holds in our run", False: "does not hold in our run",
-                   None: "undecided in our run: neither estimate settles"}[c["holds"]]
-        lines.append(f"**Claim \"the proposed estimate settles before the baseline's\" "
-                     f"({scen}): {verdict}** (proposed settles: "
-                     f"{_fmt_time(c['proposed'])}, baseline: {_fmt_time(c['baseline'])}).")
+        verdict = {
+            True: "holds in our run",
+            False: "does not hold in our run",
+            None: "undecided in our run: neither estimate settles",
+        }[c["holds"]]
+        lines.append(
+            f'**Claim "the proposed estimate settles before the baseline\'s" '
+            f"({scen}): {verdict}** (proposed settles: "
+            f"{_fmt_time(c['proposed'])}, baseline: {_fmt_time(c['baseline'])})."
+        )
         lines.append("")
     lines += [f"![Fig. 5]({FIGURES['fig5']})", ""]
     return lines
@@ -409,9 +489,16 @@ def _scenario_section(results: ResultMap) -> list[str]:
             continue
         seen.add(name)
         desc = str(getattr(r.scenario, "description", "") or "")
-        lines += [f"<details><summary><code>{name}</code>: {desc} "
-                  f"({len(r.t)} rows)</summary>", "", "```toml",
-                  r.scenario.to_toml().rstrip(), "```", "", "</details>", ""]
+        lines += [
+            f"<details><summary><code>{name}</code>: {desc} ({len(r.t)} rows)</summary>",
+            "",
+            "```toml",
+            r.scenario.to_toml().rstrip(),
+            "```",
+            "",
+            "</details>",
+            "",
+        ]
     return lines
 
 
@@ -432,11 +519,16 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     for table in doc["tables"]:
         lines += _table_section(table)
     lines += _estimate_section(doc)
-    lines += ["## 3-D path", "",
-              "Reference and flown paths of both controllers in the first attitude scenario, "
-              "with the body and the arm (frame origins o0–o4 from `uamkit.arm_points`) drawn "
-              "at a few instants. Baseline = our reconstruction of [23] (SPEC §5b).", "",
-              f"![3-D path]({FIGURES['path3d']})", ""]
+    lines += [
+        "## 3-D path",
+        "",
+        "Reference and flown paths of both controllers in the first attitude scenario, "
+        "with the body and the arm (frame origins o0–o4 from `uamkit.arm_points`) drawn "
+        "at a few instants. Baseline = our reconstruction of [23] (SPEC §5b).",
+        "",
+        f"![3-D path]({FIGURES['path3d']})",
+        "",
+    ]
     lines += _scenario_section(results)
     return "\n".join(lines).rstrip() + "\n"
 
@@ -446,28 +538,34 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
 
 def _figures(results: ResultMap) -> dict[str, Callable[[], Any]]:
     """Figure builders, keyed by :data:`FIGURES` keys (built lazily, one at a time)."""
+
     def pair(scen: str) -> list[uamkit.Result]:
         return [results[(scen, c)] for c in CONTROLLERS]
 
     return {
         "fig2": lambda: plots.position_figure(
-            pair("paper-position"), title="Fig. 2 — position tracking (ideal attitude)"),
+            pair("paper-position"), title="Fig. 2 — position tracking (ideal attitude)"
+        ),
         "fig3": lambda: plots.attitude_figure(
-            pair("paper-attitude-s1"), title="Fig. 3 — attitude tracking, first scenario"),
+            pair("paper-attitude-s1"), title="Fig. 3 — attitude tracking, first scenario"
+        ),
         "fig4": lambda: plots.attitude_figure(
-            pair("paper-attitude-s2"), title="Fig. 4 — attitude tracking, second scenario"),
+            pair("paper-attitude-s2"), title="Fig. 4 — attitude tracking, second scenario"
+        ),
         "fig5": lambda: plots.estimate_figure(
-            {"(a) first scenario (constant τ_ext)": pair("paper-attitude-s1"),
-             "(b) second scenario (time-varying τ_ext, step at 30 s)":
-                 pair("paper-attitude-s2")},
-            title="Fig. 5 — estimate of f_da,1 by two controllers in two scenarios"),
+            {
+                "(a) first scenario (constant τ_ext)": pair("paper-attitude-s1"),
+                "(b) second scenario (time-varying τ_ext, step at 30 s)": pair("paper-attitude-s2"),
+            },
+            title="Fig. 5 — estimate of f_da,1 by two controllers in two scenarios",
+        ),
         "path3d": lambda: plots.path3d_figure(
-            pair("paper-attitude-s1"), title="3-D path and arm — first attitude scenario"),
+            pair("paper-attitude-s1"), title="3-D path and arm — first attitude scenario"
+        ),
     }
 
 
-def reproduce(out_dir: str | Path, progress: bool = False,
-              workers: int | None = None) -> Path:
+def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None = None) -> Path:
     """Runs all paper experiments and writes figures, ``results.json`` and ``report.md``.
 
     ``out_dir`` is created if needed. ``progress`` shows a tqdm bar on stderr.
@@ -477,8 +575,13 @@ def reproduce(out_dir: str | Path, progress: bool = False,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
-    with tqdm(total=n_runs + len(FIGURES) + 2, desc="reproduce", unit="step",
-              file=sys.stderr, disable=not progress) as bar:
+    with tqdm(
+        total=n_runs + len(FIGURES) + 2,
+        desc="reproduce",
+        unit="step",
+        file=sys.stderr,
+        disable=not progress,
+    ) as bar:
         bar.set_postfix_str("simulating")
         results = run_experiments(workers=workers, tick=bar.update)
         for key, build in _figures(results).items():
@@ -486,8 +589,9 @@ def reproduce(out_dir: str | Path, progress: bool = False,
             plots.save(build(), out / FIGURES[key])
             bar.update()
         doc = results_document(results)
-        (out / "results.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n",
-                                          encoding="utf-8")
+        (out / "results.json").write_text(
+            json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
+        )
         bar.update()
         (out / "report.md").write_text(render_report(doc, results), encoding="utf-8")
         bar.update()
