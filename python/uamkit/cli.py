@@ -25,6 +25,7 @@ from typing import Any, NoReturn
 from tqdm import tqdm
 
 import uamkit
+from uamkit.reproduce import jsonable
 
 __all__ = ["CliError", "format_summary", "main", "prepare_out_dir"]
 
@@ -175,22 +176,6 @@ def format_summary(summary: Mapping[str, Any], *, title: str = "") -> str:
     return "\n".join(lines)
 
 
-def _jsonable(value: Any) -> Any:
-    """Numpy arrays and scalars as plain JSON values (non-finite floats become null)."""
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, str | bool) or value is None:
-        return value
-    if hasattr(value, "tolist"):
-        return _jsonable(value.tolist())
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, int):
-        return value
-    number = float(value)
-    return number if number == number and abs(number) != float("inf") else None
-
-
 # --- subcommands ------------------------------------------------------------------
 
 
@@ -256,8 +241,8 @@ def _write_run(
         "controller": result.controller,
         "settings": list(settings),
         "rows": len(result.t),
-        "summary": _jsonable(result.summary()),
-        "rmse": _jsonable(result.rmse()),
+        "summary": jsonable(result.summary()),
+        "rmse": jsonable(result.rmse()),
     }
     summary.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     toml = out / "scenario.toml"

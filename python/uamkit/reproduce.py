@@ -305,16 +305,16 @@ def _estimate_claims(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, A
     return out
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """Numpy values as plain JSON (non-finite floats become null)."""
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, str | bool) or value is None:
         return value
     if hasattr(value, "tolist"):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, int):
         return value
     number = float(value)
@@ -363,7 +363,7 @@ def results_document(results: ResultMap) -> dict[str, Any]:
     ]
     return cast(
         dict[str, Any],
-        _jsonable(
+        jsonable(
             {
                 "uamkit_version": str(getattr(uamkit, "__version__", "unknown")),
                 "baseline_note": "The baseline [23] is our reconstruction (SPEC §5b); the paper "
