@@ -264,17 +264,31 @@ impl ArmModel {
 
     /// Kinematics for a given joint state (forward recursion, SPEC §2).
     pub fn kinematics_at(&self, js: &JointState) -> ArmKinematics {
-        let n = self.dh.len();
         let mut k = ArmKinematics {
-            frames: n,
+            frames: 0,
             origins: [Vec3::zeros(); MAX_FRAMES],
-            masses: n,
+            masses: 0,
             rho: [Vec3::zeros(); MAX_MASSES],
             rho_dot: [Vec3::zeros(); MAX_MASSES],
             rho_ddot: [Vec3::zeros(); MAX_MASSES],
         };
-        let mut vel = [Vec3::zeros(); MAX_FRAMES];
-        let mut acc = [Vec3::zeros(); MAX_FRAMES];
+        self.kinematics_into(js, &mut k);
+        k
+    }
+
+    /// Kinematics at time `t` (s) written into `k` (no allocation, no zeroing; only the
+    /// first `frames`/`masses` entries are meaningful).
+    pub fn kinematics_at_time_into(&self, t: f64, k: &mut ArmKinematics) {
+        self.kinematics_into(&self.joints.eval(t), k);
+    }
+
+    /// Kinematics for a joint state written into `k` (see [`ArmModel::kinematics_at`]).
+    pub fn kinematics_into(&self, js: &JointState, k: &mut ArmKinematics) {
+        let n = self.dh.len();
+        k.frames = n;
+        k.masses = n;
+        // Frame velocities/accelerations go into rho_dot/rho_ddot first and are turned
+        // into segment midpoints in place below.
         // Frame j-1 (start: frame 0 = mount, fixed in B).
         let mut rot = self.mount_r;
         let mut o = self.mount_p;
@@ -309,19 +323,17 @@ impl ArmModel {
             v = v_new;
             a = a_new;
             k.origins[j] = o;
-            vel[j] = v;
-            acc[j] = a;
+            k.rho_dot[j] = v;
+            k.rho_ddot[j] = a;
         }
+        // Ascending, so that entry i + 1 still holds the frame value when entry i is set.
         for i in 0..n - 1 {
             k.rho[i] = 0.5 * (k.origins[i] + k.origins[i + 1]);
-            k.rho_dot[i] = 0.5 * (vel[i] + vel[i + 1]);
-            k.rho_ddot[i] = 0.5 * (acc[i] + acc[i + 1]);
+            k.rho_dot[i] = 0.5 * (k.rho_dot[i] + k.rho_dot[i + 1]);
+            k.rho_ddot[i] = 0.5 * (k.rho_ddot[i] + k.rho_ddot[i + 1]);
         }
-        // Payload slot at the last origin.
+        // Payload slot at the last origin (its velocity/acceleration are already there).
         k.rho[n - 1] = k.origins[n - 1];
-        k.rho_dot[n - 1] = vel[n - 1];
-        k.rho_ddot[n - 1] = acc[n - 1];
-        k
     }
 }
 

@@ -290,6 +290,8 @@ pub struct Plant {
     /// Two most recent `(time bits, payload held, terms)`; RK4 stages share time points.
     cache: [(u64, bool, Option<MassTerms>); 2],
     cache_next: usize,
+    /// Scratch space for the kinematics of a cache miss.
+    scratch: ArmKinematics,
 }
 
 impl Plant {
@@ -317,6 +319,7 @@ impl Plant {
             j_b: Mat3::from_diagonal(&Vec3::from(config.body_inertia)),
             cache: [(0, false, None), (0, false, None)],
             cache_next: 0,
+            scratch: ArmModel::new(arm)?.kinematics(0.0),
         })
     }
 
@@ -366,10 +369,10 @@ impl Plant {
                 return i;
             }
         }
-        let kin = self.arm.kinematics(t);
+        self.arm.kinematics_at_time_into(t, &mut self.scratch);
         let pm = if payload { self.payload.mass } else { 0.0 };
         let m = MassTerms::new(
-            &kin,
+            &self.scratch,
             self.arm.link_masses(),
             pm,
             self.config.body_mass,
