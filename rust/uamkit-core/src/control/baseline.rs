@@ -92,6 +92,32 @@ impl Baseline {
     }
 }
 
+impl Baseline {
+    /// Number of values in [`Baseline::internal_state`].
+    pub const STATE_LEN: usize = 16;
+
+    /// The whole internal state as numbers, for snapshots (e.g. FMU state
+    /// serialisation): `[z set, z(3), Φ_0(3), Φ̇_0(3), d̂(3), τ̂(3)]`.
+    pub fn internal_state(&self) -> [f64; Self::STATE_LEN] {
+        let mut out = [0.0; Self::STATE_LEN];
+        super::proposed::put_option(&mut out[0..4], self.deriv.state());
+        out[4..7].copy_from_slice(self.att_ref.as_slice());
+        out[7..10].copy_from_slice(self.att_ref_rate.as_slice());
+        out[10..13].copy_from_slice(self.d_hat.as_slice());
+        out[13..16].copy_from_slice(self.tau_hat.as_slice());
+        out
+    }
+
+    /// Restores a state returned by [`Baseline::internal_state`].
+    pub fn set_internal_state(&mut self, s: &[f64; Self::STATE_LEN]) {
+        self.deriv.set_state(super::proposed::get_option(&s[0..4]));
+        self.att_ref = Vec3::new(s[4], s[5], s[6]);
+        self.att_ref_rate = Vec3::new(s[7], s[8], s[9]);
+        self.d_hat = Vec3::new(s[10], s[11], s[12]);
+        self.tau_hat = Vec3::new(s[13], s[14], s[15]);
+    }
+}
+
 impl Controller for Baseline {
     fn name(&self) -> &str {
         "baseline"
@@ -189,5 +215,12 @@ mod tests {
         let t2 = c.inner(&meas, 0.001).unwrap();
         assert!(c.estimates().moment.x > 0.0);
         assert!(t2.x < t1.x);
+        let mut d = Baseline::new(BaselineGains::default(), nominal);
+        d.set_internal_state(&c.internal_state());
+        assert_eq!(d.internal_state(), c.internal_state());
+        assert_eq!(
+            d.inner(&meas, 0.001).unwrap(),
+            c.inner(&meas, 0.001).unwrap()
+        );
     }
 }

@@ -21,6 +21,16 @@ impl DirtyDerivative {
         self.z = None;
     }
 
+    /// The filter state `z` (`None` before the first update), for snapshots.
+    pub fn state(&self) -> Option<Vec3> {
+        self.z
+    }
+
+    /// Restores a state returned by [`DirtyDerivative::state`].
+    pub fn set_state(&mut self, z: Option<Vec3>) {
+        self.z = z;
+    }
+
     /// Feeds the input `x` (sampled every `dt` s) and returns the derivative estimate.
     pub fn update(&mut self, x: &Vec3, dt: f64) -> Vec3 {
         let z = *self.z.get_or_insert(*x);

@@ -127,6 +127,49 @@ impl Proposed {
     pub fn gains(&self) -> &ProposedGains {
         &self.gains
     }
+
+    /// Number of values in [`Proposed::internal_state`].
+    pub const STATE_LEN: usize = 20;
+
+    /// The whole internal state as numbers, for snapshots (e.g. FMU state
+    /// serialisation): `[z set, z(3), Φ_r(3), Φ̇_r(3), ω_r set, ω_r(3), Δ̂(3), f̂(3)]`,
+    /// where a "set" flag is 1.0 when the optional state exists.
+    pub fn internal_state(&self) -> [f64; Self::STATE_LEN] {
+        let mut out = [0.0; Self::STATE_LEN];
+        put_option(&mut out[0..4], self.deriv.state());
+        out[4..7].copy_from_slice(self.att_ref.as_slice());
+        out[7..10].copy_from_slice(self.att_ref_rate.as_slice());
+        put_option(&mut out[10..14], self.omega_r);
+        out[14..17].copy_from_slice(self.delta_hat.as_slice());
+        out[17..20].copy_from_slice(self.f_hat.as_slice());
+        out
+    }
+
+    /// Restores a state returned by [`Proposed::internal_state`].
+    pub fn set_internal_state(&mut self, s: &[f64; Self::STATE_LEN]) {
+        self.deriv.set_state(get_option(&s[0..4]));
+        self.att_ref = Vec3::new(s[4], s[5], s[6]);
+        self.att_ref_rate = Vec3::new(s[7], s[8], s[9]);
+        self.omega_r = get_option(&s[10..14]);
+        self.delta_hat = Vec3::new(s[14], s[15], s[16]);
+        self.f_hat = Vec3::new(s[17], s[18], s[19]);
+    }
+}
+
+/// Writes an optional 3-vector as `[flag, x, y, z]`.
+pub(crate) fn put_option(out: &mut [f64], v: Option<Vec3>) {
+    match v {
+        Some(v) => {
+            out[0] = 1.0;
+            out[1..4].copy_from_slice(v.as_slice());
+        }
+        None => out[..4].fill(0.0),
+    }
+}
+
+/// Reads an optional 3-vector written by [`put_option`].
+pub(crate) fn get_option(s: &[f64]) -> Option<Vec3> {
+    (s[0] != 0.0).then(|| Vec3::new(s[1], s[2], s[3]))
 }
 
 impl Controller for Proposed {
@@ -296,6 +339,30 @@ mod tests {
         let want = (eta + Vec3::new(0.0, 0.0, 9.81)) * 2.9;
         let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
         assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
+    }
+
+    #[test]
+    fn internal_state_round_trip() {
+        let mut meas = at_rest(Vec3::new(0.1, 0.0, -0.2));
+        meas.omega = Vec3::new(0.2, -0.1, 0.05);
+        let r = RefPoint::fixed(Vec3::zeros(), 0.0);
+        let mut a = Proposed::new(ProposedGains::default(), nominal());
+        assert_eq!(a.internal_state(), [0.0; Proposed::STATE_LEN]);
+        a.outer(&meas, &r, 0.01).unwrap();
+        a.inner(&meas, 0.001).unwrap();
+        let mut b = Proposed::new(ProposedGains::default(), nominal());
+        b.set_internal_state(&a.internal_state());
+        assert_eq!(b.internal_state(), a.internal_state());
+        for _ in 0..3 {
+            assert_eq!(
+                a.outer(&meas, &r, 0.01).unwrap(),
+                b.outer(&meas, &r, 0.01).unwrap()
+            );
+            assert_eq!(
+                a.inner(&meas, 0.001).unwrap(),
+                b.inner(&meas, 0.001).unwrap()
+            );
+        }
     }
 
     #[test]

@@ -1,0 +1,308 @@
+//! Argument handling shared by the FMI 2 and FMI 3 entry points: typed get/set with
+//! null, size and type checks, FMU-state functions and the "unsupported" reply.
+
+use std::ffi::{c_int, c_void};
+
+use crate::instance::{guard, slice, slice_mut, Instance, Phase, Status, ANY};
+use crate::vars::Kind;
+
+/// Reads `nvr` values of type `kind` into the host array `value` (`n_values` long).
+///
+/// # Safety
+/// FMI contract: `c` an instance of ours, `vr`/`value` arrays of the given lengths.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn get_values<T>(
+    c: *mut c_void,
+    fname: &str,
+    allowed: &[Phase],
+    kind: Kind,
+    vr: *const u32,
+    nvr: usize,
+    value: *mut T,
+    n_values: usize,
+    conv: impl Fn(f64) -> T,
+) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, allowed, |inst| {
+            if n_values != nvr {
+                return inst.error(&format!(
+                    "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
+                ));
+            }
+            let vrs = match slice(inst, fname, "the value-reference array", vr, nvr) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            let out = match slice_mut(inst, fname, "the value array", value, nvr) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            let mut tmp = vec![0.0; nvr];
+            let st = inst.get(fname, vrs, kind, &mut tmp);
+            if st == Status::Ok {
+                for (o, x) in out.iter_mut().zip(tmp) {
+                    *o = conv(x);
+                }
+            }
+            st
+        })
+    }
+}
+
+/// Writes `nvr` values of type `kind` from the host array `value`.
+///
+/// # Safety
+/// As for [`get_values`].
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn set_values<T: Copy>(
+    c: *mut c_void,
+    fname: &str,
+    allowed: &[Phase],
+    kind: Kind,
+    vr: *const u32,
+    nvr: usize,
+    value: *const T,
+    n_values: usize,
+    conv: impl Fn(T) -> f64,
+) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, allowed, |inst| {
+            if n_values != nvr {
+                return inst.error(&format!(
+                    "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
+                ));
+            }
+            let vrs = match slice(inst, fname, "the value-reference array", vr, nvr) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            let vals = match slice(inst, fname, "the value array", value, nvr) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            let vals: Vec<f64> = vals.iter().map(|x| conv(*x)).collect();
+            inst.set(fname, vrs, kind, &vals)
+        })
+    }
+}
+
+/// Get or set of a type the model has no variables of: OK for zero variables, else Error.
+///
+/// # Safety
+/// As for [`get_values`].
+pub unsafe fn no_such_type(
+    c: *mut c_void,
+    fname: &str,
+    allowed: &[Phase],
+    type_name: &str,
+    vr: *const u32,
+    nvr: usize,
+) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, allowed, |inst| {
+            let vrs = match slice(inst, fname, "the value-reference array", vr, nvr) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            match vrs.first() {
+                None => Status::Ok,
+                Some(v) => inst.error(&format!(
+                    "{fname}: this model has no {type_name} variables (value reference {v})"
+                )),
+            }
+        })
+    }
+}
+
+/// An unsupported function: logs why and returns Error (whatever the state).
+///
+/// # Safety
+/// `c` NULL or an instance of ours.
+pub unsafe fn unsupported(c: *mut c_void, fname: &str, why: &str) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            inst.error(&format!("{fname} is not supported: {why}"))
+        })
+    }
+}
+
+/// `GetFMUstate`.
+///
+/// # Safety
+/// `state` NULL or a writable pointer.
+pub unsafe fn get_state(c: *mut c_void, fname: &str, state: *mut *mut c_void) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            if state.is_null() {
+                return inst.error(&format!("{fname}: the FMUstate pointer is NULL"));
+            }
+            let existing = *state;
+            match inst.save_state(existing) {
+                Ok(h) => {
+                    *state = h;
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+/// `SetFMUstate`.
+///
+/// # Safety
+/// `c` NULL or an instance of ours.
+pub unsafe fn set_state(c: *mut c_void, fname: &str, state: *mut c_void) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            if state.is_null() {
+                return inst.error(&format!("{fname}: the FMU state is NULL"));
+            }
+            let bytes = match inst.state_bytes(fname, state) {
+                Ok(b) => b.to_vec(),
+                Err(s) => return s,
+            };
+            match inst.restore(&bytes) {
+                Ok(()) => Status::Ok,
+                Err(e) => inst.error(&format!("{fname}: {e}")),
+            }
+        })
+    }
+}
+
+/// `FreeFMUstate`.
+///
+/// # Safety
+/// `state` NULL or a readable and writable pointer.
+pub unsafe fn free_state(c: *mut c_void, fname: &str, state: *mut *mut c_void) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            if state.is_null() {
+                return inst.error(&format!("{fname}: the FMUstate pointer is NULL"));
+            }
+            let st = inst.free_state(fname, *state);
+            if st == Status::Ok {
+                *state = std::ptr::null_mut();
+            }
+            st
+        })
+    }
+}
+
+/// `SerializedFMUstateSize`.
+///
+/// # Safety
+/// `size` NULL or writable.
+pub unsafe fn state_size(
+    c: *mut c_void,
+    fname: &str,
+    state: *mut c_void,
+    size: *mut usize,
+) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            if size.is_null() {
+                return inst.error(&format!("{fname}: the size pointer is NULL"));
+            }
+            match inst.state_bytes(fname, state) {
+                Ok(b) => {
+                    *size = b.len();
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+/// `SerializeFMUstate`.
+///
+/// # Safety
+/// `buf` NULL or `size` writable bytes.
+pub unsafe fn serialize(
+    c: *mut c_void,
+    fname: &str,
+    state: *mut c_void,
+    buf: *mut u8,
+    size: usize,
+) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            let bytes = match inst.state_bytes(fname, state) {
+                Ok(b) => b.to_vec(),
+                Err(s) => return s,
+            };
+            if size != bytes.len() {
+                return inst.error(&format!(
+                    "{fname}: size = {size}, the serialized state has {} bytes",
+                    bytes.len()
+                ));
+            }
+            match slice_mut(inst, fname, "the byte array", buf, size) {
+                Ok(out) => {
+                    out.copy_from_slice(&bytes);
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+/// `DeSerializeFMUstate`.
+///
+/// # Safety
+/// `bytes` NULL or `size` readable bytes; `state` NULL or writable.
+pub unsafe fn deserialize(
+    c: *mut c_void,
+    fname: &str,
+    bytes: *const u8,
+    size: usize,
+    state: *mut *mut c_void,
+) -> c_int {
+    // SAFETY: forwarded FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            if state.is_null() {
+                return inst.error(&format!("{fname}: the FMUstate pointer is NULL"));
+            }
+            let data = match slice(inst, fname, "the byte array", bytes, size) {
+                Ok(d) => d.to_vec(),
+                Err(s) => return s,
+            };
+            match inst.import_state(fname, &data) {
+                Ok(h) => {
+                    *state = h;
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+/// Frees an instance (NULL and foreign pointers are ignored).
+///
+/// # Safety
+/// `c` NULL or an instance of ours, not used afterwards.
+pub unsafe fn free_instance(c: *mut c_void) {
+    // SAFETY: forwarded FMI contract.
+    if let Some(inst) = unsafe { crate::instance::instance(c) } {
+        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            inst.log(Status::Ok, "freeInstance");
+            // SAFETY: the pointer came from Box::into_raw at instantiation.
+            let mut b = unsafe { Box::from_raw(inst as *mut Instance) };
+            b.invalidate();
+            drop(b);
+        }));
+    }
+}

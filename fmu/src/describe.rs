@@ -1,0 +1,406 @@
+//! `modelDescription.xml` (FMI 2.0 and 3.0), the FMU's `documentation/index.html` and
+//! the Markdown variable table of `docs/fmu.md`, all generated from the tables in
+//! [`crate::vars`].
+
+use crate::vars::{Causality, Kind, ModelKind, Table, Var, UNITS};
+
+/// Log categories declared in the XML and accepted by `SetDebugLogging`.
+pub const LOG_CATEGORIES: &[(&str, &str)] = &[
+    (
+        "logEvents",
+        "Life-cycle events: instantiation, initialization, reset, termination",
+    ),
+    ("logStatusWarning", "Warnings"),
+    (
+        "logStatusDiscard",
+        "Early termination (divergence, non-finite inputs)",
+    ),
+    (
+        "logStatusError",
+        "Errors: illegal call sequences, bad arguments, invalid parameters",
+    ),
+    ("logStatusFatal", "Internal failures"),
+    ("logAll", "Everything"),
+];
+
+/// XML-escapes text for attributes.
+pub fn xml_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A start value as XML text for the variable's type.
+pub fn start_text(v: &Var) -> String {
+    match v.group.kind {
+        Kind::Real => format!("{:?}", v.start),
+        Kind::Integer => format!("{}", v.start as i64),
+        Kind::Boolean => (if v.start != 0.0 { "true" } else { "false" }).to_string(),
+    }
+}
+
+fn variability(v: &Var) -> &'static str {
+    match v.group.causality {
+        Causality::Parameter => "fixed",
+        _ => match v.group.kind {
+            Kind::Real => "continuous",
+            _ => "discrete",
+        },
+    }
+}
+
+fn units_xml(table: &Table, out: &mut String) {
+    let used: Vec<&(&str, [i32; 4])> = UNITS
+        .iter()
+        .filter(|(u, _)| table.vars.iter().any(|v| v.group.unit == *u))
+        .collect();
+    if used.is_empty() {
+        return;
+    }
+    out.push_str("  <UnitDefinitions>\n");
+    for (name, exps) in used {
+        let mut attrs = String::new();
+        for (k, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
+            if *e != 0 {
+                attrs.push_str(&format!(" {k}=\"{e}\""));
+            }
+        }
+        out.push_str(&format!(
+            "    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n    </Unit>\n",
+            xml_escape(name)
+        ));
+    }
+    out.push_str("  </UnitDefinitions>\n");
+}
+
+fn categories_xml(out: &mut String) {
+    out.push_str("  <LogCategories>\n");
+    for (name, desc) in LOG_CATEGORIES {
+        out.push_str(&format!(
+            "    <Category name=\"{name}\" description=\"{}\"/>\n",
+            xml_escape(desc)
+        ));
+    }
+    out.push_str("  </LogCategories>\n");
+}
+
+/// The scalars an output depends on (`out_deps` or `init_deps`), by value reference.
+fn deps(table: &Table, bases: &[&str]) -> Vec<u32> {
+    table.vrs_of(bases)
+}
+
+fn join(v: &[u32]) -> String {
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn header(kind: ModelKind) -> String {
+    format!(
+        "modelName=\"{}\"\n  description=\"{}\"\n  generationTool=\"uamkit-fmu {}\"\n  variableNamingConvention=\"structured\"",
+        kind.model_identifier(),
+        xml_escape(kind.description()),
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
+fn default_experiment(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::Plant | ModelKind::Controller => {
+            "  <DefaultExperiment startTime=\"0.0\" stopTime=\"50.0\" stepSize=\"0.001\"/>\n"
+        }
+    }
+}
+
+/// `modelDescription.xml` for FMI 2.0 Co-Simulation.
+pub fn model_description_fmi2(kind: ModelKind) -> String {
+    let table = kind.table();
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    out.push_str(&format!(
+        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  {}\n  guid=\"{}\"\n  numberOfEventIndicators=\"0\">\n",
+        header(kind),
+        table.token
+    ));
+    out.push_str(&format!(
+        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
+        kind.model_identifier()
+    ));
+    units_xml(table, &mut out);
+    categories_xml(&mut out);
+    out.push_str(default_experiment(kind));
+    out.push_str("  <ModelVariables>\n");
+    for v in &table.vars {
+        let g = v.group;
+        out.push_str(&format!(
+            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
+            v.vr + 1,
+            xml_escape(&v.name),
+            v.vr,
+            xml_escape(g.description),
+            g.causality.as_str(),
+            variability(v)
+        ));
+        match g.causality {
+            Causality::Parameter => out.push_str(" initial=\"exact\""),
+            Causality::Output => out.push_str(" initial=\"calculated\""),
+            _ => {}
+        }
+        out.push_str(">\n      <");
+        out.push_str(match g.kind {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+        });
+        if !g.unit.is_empty() {
+            out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
+        }
+        if let Some(m) = g.min {
+            out.push_str(&format!(" min=\"{}\"", m as i64));
+        }
+        if let Some(m) = g.max {
+            out.push_str(&format!(" max=\"{}\"", m as i64));
+        }
+        if !g.start.is_empty() {
+            out.push_str(&format!(" start=\"{}\"", start_text(v)));
+        }
+        out.push_str("/>\n    </ScalarVariable>\n");
+    }
+    out.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
+    // FMI 2 refers to variables by their 1-based index in ModelVariables (= vr + 1).
+    let index = |vrs: Vec<u32>| -> Vec<u32> { vrs.into_iter().map(|x| x + 1).collect() };
+    for v in outputs(table) {
+        out.push_str(&format!(
+            "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
+            v.vr + 1,
+            join(&index(deps(table, v.group.out_deps)))
+        ));
+    }
+    out.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+    for v in outputs(table) {
+        out.push_str(&format!(
+            "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
+            v.vr + 1,
+            join(&index(deps(table, v.group.init_deps)))
+        ));
+    }
+    out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
+    out
+}
+
+fn outputs(table: &Table) -> impl Iterator<Item = &Var> {
+    table
+        .vars
+        .iter()
+        .filter(|v| v.group.causality == Causality::Output)
+}
+
+/// `modelDescription.xml` for FMI 3.0 Co-Simulation.
+pub fn model_description_fmi3(kind: ModelKind) -> String {
+    let table = kind.table();
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    out.push_str(&format!(
+        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  {}\n  instantiationToken=\"{}\">\n",
+        header(kind),
+        table.token
+    ));
+    out.push_str(&format!(
+        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
+        kind.model_identifier()
+    ));
+    units_xml(table, &mut out);
+    categories_xml(&mut out);
+    out.push_str(default_experiment(kind));
+    out.push_str("  <ModelVariables>\n");
+    for v in &table.vars {
+        let g = v.group;
+        let tag = match g.kind {
+            Kind::Real => "Float64",
+            Kind::Integer => "Int32",
+            Kind::Boolean => "Boolean",
+        };
+        out.push_str(&format!(
+            "    <{tag} name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
+            xml_escape(&v.name),
+            v.vr,
+            xml_escape(g.description),
+            g.causality.as_str(),
+            variability(v)
+        ));
+        match g.causality {
+            Causality::Parameter => out.push_str(" initial=\"exact\""),
+            Causality::Output => out.push_str(" initial=\"calculated\""),
+            _ => {}
+        }
+        if !g.unit.is_empty() {
+            out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
+        }
+        if let Some(m) = g.min {
+            out.push_str(&format!(" min=\"{}\"", m as i64));
+        }
+        if let Some(m) = g.max {
+            out.push_str(&format!(" max=\"{}\"", m as i64));
+        }
+        if !g.start.is_empty() {
+            out.push_str(&format!(" start=\"{}\"", start_text(v)));
+        }
+        out.push_str("/>\n");
+    }
+    out.push_str("  </ModelVariables>\n  <ModelStructure>\n");
+    for v in outputs(table) {
+        out.push_str(&format!(
+            "    <Output valueReference=\"{}\" dependencies=\"{}\"/>\n",
+            v.vr,
+            join(&deps(table, v.group.out_deps))
+        ));
+    }
+    for v in outputs(table) {
+        out.push_str(&format!(
+            "    <InitialUnknown valueReference=\"{}\" dependencies=\"{}\"/>\n",
+            v.vr,
+            join(&deps(table, v.group.init_deps))
+        ));
+    }
+    out.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
+    out
+}
+
+/// `modelDescription.xml` for FMI version 2 or 3.
+pub fn model_description(fmi_version: u32, kind: ModelKind) -> Option<String> {
+    match fmi_version {
+        2 => Some(model_description_fmi2(kind)),
+        3 => Some(model_description_fmi3(kind)),
+        _ => None,
+    }
+}
+
+/// The Markdown variable table of a model (one row per group), as in `docs/fmu.md`.
+pub fn markdown_table(kind: ModelKind) -> String {
+    let table = kind.table();
+    let mut out = String::from(
+        "| name | value references | type | causality | unit | start | description |\n|---|---|---|---|---|---|---|\n",
+    );
+    for g in kind.groups() {
+        let vars: Vec<&Var> = table
+            .vars
+            .iter()
+            .filter(|v| std::ptr::eq(v.group, g))
+            .collect();
+        let name = if g.len == 0 {
+            g.base.to_string()
+        } else {
+            format!("{}[1..{}]", g.base, g.len)
+        };
+        let vrs = if vars.len() == 1 {
+            vars[0].vr.to_string()
+        } else {
+            format!("{}–{}", vars[0].vr, vars[vars.len() - 1].vr)
+        };
+        let start = if g.start.is_empty() {
+            String::new()
+        } else {
+            let s: Vec<String> = vars.iter().map(|v| start_text(v)).collect();
+            if s.iter().all(|x| *x == s[0]) {
+                s[0].clone()
+            } else {
+                s.join(", ")
+            }
+        };
+        let ty = match g.kind {
+            Kind::Real => "Real/Float64",
+            Kind::Integer => "Integer/Int32",
+            Kind::Boolean => "Boolean",
+        };
+        out.push_str(&format!(
+            "| `{name}` | {vrs} | {ty} | {} | {} | {start} | {} |\n",
+            g.causality.as_str(),
+            g.unit,
+            g.description.replace('|', "\\|")
+        ));
+    }
+    out
+}
+
+fn html_escape(s: &str) -> String {
+    xml_escape(s)
+}
+
+/// `documentation/index.html` of the FMU.
+pub fn documentation_html(fmi_version: u32, kind: ModelKind) -> String {
+    let table = kind.table();
+    let mut out = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\"><title>{id}</title></head>\n<body>\n<h1>{id} (FMI {fmi_version}.0 Co-Simulation)</h1>\n<p>{desc}</p>\n<p>Token: <code>{token}</code>. Generated by uamkit-fmu {ver}.</p>\n",
+        id = kind.model_identifier(),
+        desc = html_escape(kind.description()),
+        token = table.token,
+        ver = env!("CARGO_PKG_VERSION"),
+    );
+    out.push_str(match kind {
+        ModelKind::Plant => "<p>Each communication step is integrated with fixed-step RK4 sub-steps of <code>internal_step</code> (a remainder becomes a final shorter sub-step; steps are split at <code>t_grasp</code>), inputs held over the step. If the state leaves the divergence bounds or becomes non-finite, doStep stops at the last good sub-step and returns Discard with the reason logged; the FMU then asks to terminate.</p>\n",
+        ModelKind::Controller => "<p>The controller runs its outer update every <code>outer_period</code> and its inner update every <code>inner_period</code> (on the grid k&#183;inner_period from time 0). Outputs have direct feedthrough: reading them at a communication point evaluates the updates due at that time with the current inputs; inputs are held between communication points.</p>\n",
+    });
+    out.push_str("<table border=\"1\">\n<tr><th>name</th><th>vr</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n");
+    for v in &table.vars {
+        let start = if v.group.start.is_empty() {
+            String::new()
+        } else {
+            start_text(v)
+        };
+        out.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            html_escape(&v.name),
+            v.vr,
+            v.group.causality.as_str(),
+            html_escape(v.group.unit),
+            start,
+            html_escape(v.group.description)
+        ));
+    }
+    out.push_str("</table>\n</body>\n</html>\n");
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn xml_mentions_every_variable_once() {
+        for kind in ModelKind::ALL {
+            for fmi in [2, 3] {
+                let xml = model_description(fmi, kind).unwrap();
+                for v in &kind.table().vars {
+                    let needle = format!("name=\"{}\" valueReference=\"{}\"", v.name, v.vr);
+                    assert_eq!(xml.matches(&needle).count(), 1, "{needle}");
+                }
+                assert!(xml.contains(&kind.table().token));
+                assert!(xml.contains(kind.model_identifier()));
+            }
+        }
+        assert!(model_description(1, ModelKind::Plant).is_none());
+    }
+
+    #[test]
+    fn docs_table_matches_the_rust_table() {
+        let doc = include_str!("../../docs/fmu.md");
+        for kind in ModelKind::ALL {
+            let t = markdown_table(kind);
+            assert!(
+                doc.contains(&t),
+                "docs/fmu.md is out of date for the {} model: regenerate with \
+                 `cargo run -p uamkit-fmu --bin uamkit-fmu-describe -- markdown {}`",
+                kind.name(),
+                kind.name()
+            );
+        }
+    }
+}

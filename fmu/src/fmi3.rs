@@ -1,0 +1,941 @@
+//! FMI 3.0 entry points (every function of `fmi3Functions.h`). Co-Simulation without
+//! Event Mode is implemented; Model Exchange, Scheduled Execution, clocks,
+//! configuration mode, derivatives and the types the models do not use log why and
+//! return `fmi3Error`.
+//!
+//! Safety contract of every function here: the pointers are those the FMI 3.0
+//! standard describes (NULL where it allows a check is detected and reported).
+#![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
+
+use std::ffi::{c_char, c_int, c_void};
+
+use crate::common::*;
+use crate::instance::{c_str, guard, slice, Fmi3Logger, Instance, Logger, Phase, Status, ANY};
+use crate::vars::{Causality, Kind, ModelKind};
+
+use Phase::*;
+
+const GET: &[Phase] = &[
+    Instantiated,
+    Initialization,
+    Step,
+    StepFailed,
+    Terminated,
+    Error,
+];
+const SET: &[Phase] = &[Instantiated, Initialization, Step];
+const ME: &str = "this FMU implements Co-Simulation only (no Model Exchange)";
+const SE: &str = "this FMU implements Co-Simulation only (no Scheduled Execution)";
+const CLOCKS: &str = "the model has no clocks";
+
+static VERSION: &[u8] = b"3.0\0";
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVersion() -> *const c_char {
+    VERSION.as_ptr() as *const c_char
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    c: *mut c_void,
+    logging_on: u8,
+    n_categories: usize,
+    categories: *const *const c_char,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3SetDebugLogging", ANY, |inst| {
+            let cats = match slice(
+                inst,
+                "fmi3SetDebugLogging",
+                "categories",
+                categories,
+                n_categories,
+            ) {
+                Ok(c) => c,
+                Err(s) => return s,
+            };
+            let mut names = Vec::with_capacity(cats.len());
+            for p in cats {
+                match c_str(*p) {
+                    Some(s) => names.push(s),
+                    None => {
+                        return inst.error("fmi3SetDebugLogging: a category is NULL or not UTF-8")
+                    }
+                }
+            }
+            inst.set_debug_logging(logging_on != 0, &names)
+        })
+    }
+}
+
+fn early_log(logger: Option<Fmi3Logger>, env: *mut c_void, msg: &str) {
+    let inst = Instance::new(true, ModelKind::Plant, "", Logger::Fmi3(logger, env), false);
+    inst.log(Status::Error, msg);
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+    _instance_name: *const c_char,
+    _token: *const c_char,
+    _resource_path: *const c_char,
+    _visible: u8,
+    _logging_on: u8,
+    env: *mut c_void,
+    log: Option<Fmi3Logger>,
+) -> *mut c_void {
+    let _ = std::panic::catch_unwind(|| {
+        early_log(log, env, &format!("fmi3InstantiateModelExchange: {ME}"))
+    });
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+    instance_name: *const c_char,
+    token: *const c_char,
+    _resource_path: *const c_char,
+    _visible: u8,
+    logging_on: u8,
+    event_mode_used: u8,
+    _early_return_allowed: u8,
+    _required_intermediate: *const u32,
+    n_required_intermediate: usize,
+    env: *mut c_void,
+    log: Option<Fmi3Logger>,
+    _intermediate_update: *mut c_void,
+) -> *mut c_void {
+    let result = std::panic::catch_unwind(|| {
+        // SAFETY: FMI contract: NULL or a C string.
+        let Some(name) = (unsafe { c_str(instance_name) }) else {
+            early_log(
+                log,
+                env,
+                "fmi3InstantiateCoSimulation: instanceName is NULL or not UTF-8",
+            );
+            return std::ptr::null_mut();
+        };
+        // SAFETY: as above.
+        let token = unsafe { c_str(token) }.unwrap_or_default();
+        let Some(kind) = ModelKind::ALL
+            .into_iter()
+            .find(|k| k.table().token == token)
+        else {
+            let known: Vec<String> = ModelKind::ALL
+                .iter()
+                .map(|k| format!("{} {}", k.model_identifier(), k.table().token))
+                .collect();
+            early_log(log, env, &format!(
+                "fmi3InstantiateCoSimulation: wrong instantiationToken \"{token}\" (this binary serves: {})",
+                known.join(", ")
+            ));
+            return std::ptr::null_mut();
+        };
+        if event_mode_used != 0 {
+            early_log(log, env, "fmi3InstantiateCoSimulation: eventModeUsed = true, but the FMU has no Event Mode (hasEventMode=\"false\")");
+            return std::ptr::null_mut();
+        }
+        let inst = Instance::new(true, kind, &name, Logger::Fmi3(log, env), logging_on != 0);
+        if n_required_intermediate > 0 {
+            inst.log(Status::Warning, "fmi3InstantiateCoSimulation: requiredIntermediateVariables ignored: the FMU provides no intermediate update");
+        }
+        inst.log(
+            Status::Ok,
+            &format!(
+                "fmi3InstantiateCoSimulation: {} instance \"{name}\"",
+                kind.model_identifier()
+            ),
+        );
+        Box::into_raw(Box::new(inst)) as *mut c_void
+    });
+    result.unwrap_or(std::ptr::null_mut())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+    _instance_name: *const c_char,
+    _token: *const c_char,
+    _resource_path: *const c_char,
+    _visible: u8,
+    _logging_on: u8,
+    env: *mut c_void,
+    log: Option<Fmi3Logger>,
+    _clock_update: *mut c_void,
+    _lock: *mut c_void,
+    _unlock: *mut c_void,
+) -> *mut c_void {
+    let _ = std::panic::catch_unwind(|| {
+        early_log(
+            log,
+            env,
+            &format!("fmi3InstantiateScheduledExecution: {SE}"),
+        )
+    });
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeInstance(c: *mut c_void) {
+    // SAFETY: FMI contract.
+    unsafe { free_instance(c) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterInitializationMode(
+    c: *mut c_void,
+    _tolerance_defined: u8,
+    _tolerance: f64,
+    start_time: f64,
+    stop_time_defined: u8,
+    stop_time: f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3EnterInitializationMode", &[Instantiated], |inst| {
+            let stop = (stop_time_defined != 0).then_some(stop_time);
+            let st = inst.setup("fmi3EnterInitializationMode", start_time, stop);
+            if st == Status::Ok {
+                inst.phase = Initialization;
+            }
+            st
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3ExitInitializationMode", &[Initialization], |inst| {
+            inst.exit_initialization("fmi3ExitInitializationMode")
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterEventMode(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3EnterEventMode", "hasEventMode=\"false\"") }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3Terminate", &[Step, StepFailed], |inst| {
+            inst.phase = Terminated;
+            inst.log(Status::Ok, "fmi3Terminate");
+            Status::Ok
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Reset(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { guard(c, "fmi3Reset", ANY, |inst| inst.reset()) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFloat64(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    values: *mut f64,
+    n_values: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        get_values(
+            c,
+            "fmi3GetFloat64",
+            GET,
+            Kind::Real,
+            vr,
+            nvr,
+            values,
+            n_values,
+            |x| x,
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetInt32(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    values: *mut i32,
+    n_values: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        get_values(
+            c,
+            "fmi3GetInt32",
+            GET,
+            Kind::Integer,
+            vr,
+            nvr,
+            values,
+            n_values,
+            |x| x as i32,
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBoolean(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    values: *mut u8,
+    n_values: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        get_values(
+            c,
+            "fmi3GetBoolean",
+            GET,
+            Kind::Boolean,
+            vr,
+            nvr,
+            values,
+            n_values,
+            |x| u8::from(x != 0.0),
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFloat64(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    values: *const f64,
+    n_values: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        set_values(
+            c,
+            "fmi3SetFloat64",
+            SET,
+            Kind::Real,
+            vr,
+            nvr,
+            values,
+            n_values,
+            |x| x,
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetInt32(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    values: *const i32,
+    n_values: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        set_values(
+            c,
+            "fmi3SetInt32",
+            SET,
+            Kind::Integer,
+            vr,
+            nvr,
+            values,
+            n_values,
+            f64::from,
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBoolean(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    values: *const u8,
+    n_values: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        set_values(
+            c,
+            "fmi3SetBoolean",
+            SET,
+            Kind::Boolean,
+            vr,
+            nvr,
+            values,
+            n_values,
+            |x| f64::from(u8::from(x != 0)),
+        )
+    }
+}
+
+macro_rules! no_type {
+    ($get:ident, $set:ident, $t:ty, $name:literal) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $get(
+            c: *mut c_void,
+            vr: *const u32,
+            nvr: usize,
+            _values: *mut $t,
+            _n: usize,
+        ) -> c_int {
+            // SAFETY: FMI contract.
+            unsafe { no_such_type(c, stringify!($get), GET, $name, vr, nvr) }
+        }
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(
+            c: *mut c_void,
+            vr: *const u32,
+            nvr: usize,
+            _values: *const $t,
+            _n: usize,
+        ) -> c_int {
+            // SAFETY: FMI contract.
+            unsafe { no_such_type(c, stringify!($set), SET, $name, vr, nvr) }
+        }
+    };
+}
+
+no_type!(fmi3GetFloat32, fmi3SetFloat32, f32, "Float32");
+no_type!(fmi3GetInt8, fmi3SetInt8, i8, "Int8");
+no_type!(fmi3GetUInt8, fmi3SetUInt8, u8, "UInt8");
+no_type!(fmi3GetInt16, fmi3SetInt16, i16, "Int16");
+no_type!(fmi3GetUInt16, fmi3SetUInt16, u16, "UInt16");
+no_type!(fmi3GetUInt32, fmi3SetUInt32, u32, "UInt32");
+no_type!(fmi3GetInt64, fmi3SetInt64, i64, "Int64");
+no_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
+no_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBinary(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    _sizes: *mut usize,
+    _values: *mut *const u8,
+    _n: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { no_such_type(c, "fmi3GetBinary", GET, "Binary", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBinary(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    _sizes: *const usize,
+    _values: *const *const u8,
+    _n: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { no_such_type(c, "fmi3SetBinary", SET, "Binary", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetClock(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _values: *mut u8,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetClock", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetClock(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _values: *const u8,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetClock", CLOCKS) }
+}
+
+/// The output scalars that `vr` depends on, or an error message when `vr` is no output.
+fn dependencies(inst: &Instance, vr: u32) -> Result<Vec<u32>, String> {
+    let table = inst.table();
+    match table.get(vr) {
+        Some(v) if v.group.causality == Causality::Output => Ok(table.vrs_of(v.group.out_deps)),
+        Some(v) => Err(format!(
+            "`{}` (value reference {vr}) is not an output; dependencies are declared for outputs",
+            v.name
+        )),
+        None => Err(format!("unknown value reference {vr}")),
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
+    c: *mut c_void,
+    vr: u32,
+    n: *mut usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3GetNumberOfVariableDependencies", ANY, |inst| {
+            if n.is_null() {
+                return inst.error("fmi3GetNumberOfVariableDependencies: nDependencies is NULL");
+            }
+            match dependencies(inst, vr) {
+                Ok(d) => {
+                    *n = d.len();
+                    Status::Ok
+                }
+                Err(e) => inst.error(&format!("fmi3GetNumberOfVariableDependencies: {e}")),
+            }
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetVariableDependencies(
+    c: *mut c_void,
+    dependent: u32,
+    element_indices_of_dependent: *mut usize,
+    independents: *mut u32,
+    element_indices_of_independents: *mut usize,
+    kinds: *mut c_int,
+    n: usize,
+) -> c_int {
+    let fname = "fmi3GetVariableDependencies";
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            let deps = match dependencies(inst, dependent) {
+                Ok(d) => d,
+                Err(e) => return inst.error(&format!("{fname}: {e}")),
+            };
+            if n != deps.len() {
+                return inst.error(&format!(
+                    "{fname}: nDependencies = {n}, but `{dependent}` has {} (see fmi3GetNumberOfVariableDependencies)",
+                    deps.len()
+                ));
+            }
+            let outs = (
+                crate::instance::slice_mut(
+                    inst,
+                    fname,
+                    "elementIndicesOfDependent",
+                    element_indices_of_dependent,
+                    n,
+                ),
+                crate::instance::slice_mut(inst, fname, "independents", independents, n),
+                crate::instance::slice_mut(
+                    inst,
+                    fname,
+                    "elementIndicesOfIndependents",
+                    element_indices_of_independents,
+                    n,
+                ),
+                crate::instance::slice_mut(inst, fname, "dependencyKinds", kinds, n),
+            );
+            let (Ok(a), Ok(b), Ok(d), Ok(k)) = outs else {
+                return Status::Error;
+            };
+            for i in 0..n {
+                a[i] = 0;
+                b[i] = deps[i];
+                d[i] = 0;
+                // fmi3Dependent: the controller's outputs are discrete functions of the inputs.
+                k[i] = 5;
+            }
+            Status::Ok
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFMUState(c: *mut c_void, state: *mut *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { get_state(c, "fmi3GetFMUState", state) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFMUState(c: *mut c_void, state: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { set_state(c, "fmi3SetFMUState", state) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeFMUState(c: *mut c_void, state: *mut *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { free_state(c, "fmi3FreeFMUState", state) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+    c: *mut c_void,
+    state: *mut c_void,
+    size: *mut usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { state_size(c, "fmi3SerializedFMUStateSize", state, size) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializeFMUState(
+    c: *mut c_void,
+    state: *mut c_void,
+    bytes: *mut u8,
+    size: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { serialize(c, "fmi3SerializeFMUState", state, bytes, size) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DeserializeFMUState(
+    c: *mut c_void,
+    bytes: *const u8,
+    size: usize,
+    state: *mut *mut c_void,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { deserialize(c, "fmi3DeserializeFMUState", bytes, size, state) }
+}
+
+const NO_DERIVATIVES: &str = "providesDirectionalDerivatives=\"false\" and providesAdjointDerivatives=\"false\": the plant is a black-box RK4 integrator";
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
+    c: *mut c_void,
+    _unknowns: *const u32,
+    _n_unknowns: usize,
+    _knowns: *const u32,
+    _n_knowns: usize,
+    _seed: *const f64,
+    _n_seed: usize,
+    _sensitivity: *mut f64,
+    _n_sensitivity: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetDirectionalDerivative", NO_DERIVATIVES) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetAdjointDerivative(
+    c: *mut c_void,
+    _unknowns: *const u32,
+    _n_unknowns: usize,
+    _knowns: *const u32,
+    _n_knowns: usize,
+    _seed: *const f64,
+    _n_seed: usize,
+    _sensitivity: *mut f64,
+    _n_sensitivity: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetAdjointDerivative", NO_DERIVATIVES) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        unsupported(
+            c,
+            "fmi3EnterConfigurationMode",
+            "the model has no structural parameters",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        unsupported(
+            c,
+            "fmi3ExitConfigurationMode",
+            "the model has no structural parameters",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetIntervalDecimal(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _intervals: *mut f64,
+    _qualifiers: *mut c_int,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetIntervalDecimal", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetIntervalFraction(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _counters: *mut u64,
+    _resolutions: *mut u64,
+    _qualifiers: *mut c_int,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetIntervalFraction", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetShiftDecimal(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _shifts: *mut f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetShiftDecimal", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetShiftFraction(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _counters: *mut u64,
+    _resolutions: *mut u64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetShiftFraction", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetIntervalDecimal(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _intervals: *const f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetIntervalDecimal", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetIntervalFraction(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _counters: *const u64,
+    _resolutions: *const u64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetIntervalFraction", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetShiftDecimal(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _shifts: *const f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetShiftDecimal", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetShiftFraction(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _counters: *const u64,
+    _resolutions: *const u64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetShiftFraction", CLOCKS) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        unsupported(
+            c,
+            "fmi3EvaluateDiscreteStates",
+            "providesEvaluateDiscreteStates=\"false\"",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+    c: *mut c_void,
+    _discrete_states_need_update: *mut u8,
+    _terminate: *mut u8,
+    _nominals_changed: *mut u8,
+    _values_changed: *mut u8,
+    _next_event_time_defined: *mut u8,
+    _next_event_time: *mut f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3UpdateDiscreteStates", "hasEventMode=\"false\"") }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3EnterContinuousTimeMode", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
+    c: *mut c_void,
+    _no_set: u8,
+    _enter_event_mode: *mut u8,
+    _terminate: *mut u8,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3CompletedIntegratorStep", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetTime(c: *mut c_void, _time: f64) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetTime", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetContinuousStates(
+    c: *mut c_void,
+    _x: *const f64,
+    _n: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3SetContinuousStates", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
+    c: *mut c_void,
+    _dx: *mut f64,
+    _n: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetContinuousStateDerivatives", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetEventIndicators(c: *mut c_void, _z: *mut f64, _n: usize) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetEventIndicators", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStates(c: *mut c_void, _x: *mut f64, _n: usize) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetContinuousStates", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
+    c: *mut c_void,
+    _x: *mut f64,
+    _n: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetNominalsOfContinuousStates", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: *mut c_void, _n: *mut usize) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetNumberOfEventIndicators", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: *mut c_void, _n: *mut usize) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3GetNumberOfContinuousStates", ME) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterStepMode(c: *mut c_void) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3EnterStepMode", ANY, |inst| {
+            inst.error("fmi3EnterStepMode: illegal call sequence: without Event Mode the FMU enters Step Mode at fmi3ExitInitializationMode")
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetOutputDerivatives(
+    c: *mut c_void,
+    _vr: *const u32,
+    _nvr: usize,
+    _orders: *const i32,
+    _values: *mut f64,
+    _n: usize,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        unsupported(
+            c,
+            "fmi3GetOutputDerivatives",
+            "maxOutputDerivativeOrder=\"0\"",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DoStep(
+    c: *mut c_void,
+    current_communication_point: f64,
+    communication_step_size: f64,
+    _no_set_fmu_state_prior: u8,
+    event_handling_needed: *mut u8,
+    terminate_simulation: *mut u8,
+    early_return: *mut u8,
+    last_successful_time: *mut f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe {
+        guard(c, "fmi3DoStep", &[Step], |inst| {
+            for (p, name) in [
+                (event_handling_needed.is_null(), "eventHandlingNeeded"),
+                (terminate_simulation.is_null(), "terminateSimulation"),
+                (early_return.is_null(), "earlyReturn"),
+                (last_successful_time.is_null(), "lastSuccessfulTime"),
+            ] {
+                if p {
+                    return inst.error(&format!("fmi3DoStep: {name} is NULL"));
+                }
+            }
+            let st = inst.do_step(
+                "fmi3DoStep",
+                current_communication_point,
+                communication_step_size,
+            );
+            *event_handling_needed = 0;
+            *early_return = 0;
+            *terminate_simulation = u8::from(inst.terminated_early);
+            *last_successful_time = inst.time;
+            st
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ActivateModelPartition(
+    c: *mut c_void,
+    _clock: u32,
+    _time: f64,
+) -> c_int {
+    // SAFETY: FMI contract.
+    unsafe { unsupported(c, "fmi3ActivateModelPartition", SE) }
+}

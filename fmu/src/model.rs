@@ -1,0 +1,804 @@
+//! The two models behind the FMI functions: the plant (RK4 sub-steps of a
+//! communication step) and the controllers (outer/inner updates at their own rates),
+//! both reading their parameters and inputs from, and writing their outputs to, the
+//! instance's value array laid out by [`crate::vars`].
+
+use nalgebra::{Quaternion, UnitQuaternion};
+use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
+use uamkit_core::control::{
+    Baseline, BaselineGains, Controller, Measured, Nominal, Proposed, ProposedGains,
+};
+use uamkit_core::math::{euler_from_quat, quat_from_euler, Vec3};
+use uamkit_core::plant::{
+    ActuatorConfig, Actuators, HeldLoads, Input, Payload, Plant, PlantConfig, RotorConfig, State,
+    StateBounds, ThrustLine,
+};
+use uamkit_core::trajectory::RefPoint;
+
+use crate::vars::ModelKind;
+
+/// Why a step stopped early: the last good time and the reason (logged).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stop {
+    /// Time up to which the step succeeded, s.
+    pub t_ok: f64,
+    /// Human-readable reason.
+    pub reason: String,
+}
+
+/// Relative tolerance deciding when a time is on a grid point.
+const GRID_TOL: f64 = 1e-6;
+
+fn v3(values: &[f64], at: usize) -> Vec3 {
+    Vec3::new(values[at], values[at + 1], values[at + 2])
+}
+
+fn a3(values: &[f64], at: usize) -> [f64; 3] {
+    [values[at], values[at + 1], values[at + 2]]
+}
+
+fn put3(values: &mut [f64], at: usize, v: &Vec3) {
+    values[at..at + 3].copy_from_slice(v.as_slice());
+}
+
+fn positive(name: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "invalid value for `{name}`: {v} (expected a finite number > 0)"
+        ))
+    }
+}
+
+fn finite(name: &str, v: &[f64]) -> Result<(), String> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(format!(
+                "invalid value for `{name}[{}]`: {x} (expected a finite number)",
+                i + 1
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Value layout of the plant model (first value reference of each group).
+#[derive(Debug, Clone, Copy)]
+pub struct PlantLayout {
+    f: usize,
+    tau: usize,
+    rotor: usize,
+    f_ext: usize,
+    tau_ext: usize,
+    x: usize,
+    v: usize,
+    q: usize,
+    euler: usize,
+    omega: usize,
+    cog: usize,
+    mass: usize,
+    body_mass: usize,
+    j_b: usize,
+    gravity: usize,
+    link_mass: usize,
+    dh_alpha: usize,
+    dh_a: usize,
+    dh_d: usize,
+    dh_theta: usize,
+    mount_translation: usize,
+    mount_rpy: usize,
+    joint_trajectory: usize,
+    joint_angle: usize,
+    payload_mass: usize,
+    t_grasp: usize,
+    thrust_line: usize,
+    actuators: usize,
+    rotor_arm_length: usize,
+    rotor_yaw_coefficient: usize,
+    rotor_thrust_min: usize,
+    rotor_thrust_max: usize,
+    internal_step: usize,
+    x0: usize,
+    v0: usize,
+    euler0: usize,
+    omega0: usize,
+    bound_position: usize,
+    bound_velocity: usize,
+    bound_rate: usize,
+}
+
+impl PlantLayout {
+    /// The layout from the plant table.
+    pub fn new() -> Self {
+        let t = ModelKind::Plant.table();
+        PlantLayout {
+            f: t.vr("f"),
+            tau: t.vr("tau"),
+            rotor: t.vr("rotor"),
+            f_ext: t.vr("F_ext"),
+            tau_ext: t.vr("tau_ext"),
+            x: t.vr("X"),
+            v: t.vr("V"),
+            q: t.vr("q"),
+            euler: t.vr("euler"),
+            omega: t.vr("omega"),
+            cog: t.vr("cog"),
+            mass: t.vr("mass"),
+            body_mass: t.vr("body_mass"),
+            j_b: t.vr("J_b"),
+            gravity: t.vr("gravity"),
+            link_mass: t.vr("link_mass"),
+            dh_alpha: t.vr("dh_alpha"),
+            dh_a: t.vr("dh_a"),
+            dh_d: t.vr("dh_d"),
+            dh_theta: t.vr("dh_theta"),
+            mount_translation: t.vr("mount_translation"),
+            mount_rpy: t.vr("mount_rpy"),
+            joint_trajectory: t.vr("joint_trajectory"),
+            joint_angle: t.vr("joint_angle"),
+            payload_mass: t.vr("payload_mass"),
+            t_grasp: t.vr("t_grasp"),
+            thrust_line: t.vr("thrust_line"),
+            actuators: t.vr("actuators"),
+            rotor_arm_length: t.vr("rotor_arm_length"),
+            rotor_yaw_coefficient: t.vr("rotor_yaw_coefficient"),
+            rotor_thrust_min: t.vr("rotor_thrust_min"),
+            rotor_thrust_max: t.vr("rotor_thrust_max"),
+            internal_step: t.vr("internal_step"),
+            x0: t.vr("X0"),
+            v0: t.vr("V0"),
+            euler0: t.vr("euler0"),
+            omega0: t.vr("omega0"),
+            bound_position: t.vr("bound_position"),
+            bound_velocity: t.vr("bound_velocity"),
+            bound_rate: t.vr("bound_rate"),
+        }
+    }
+}
+
+impl Default for PlantLayout {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The plant while stepping.
+#[derive(Debug, Clone)]
+pub struct PlantRun {
+    lay: PlantLayout,
+    plant: Plant,
+    /// Rotor mode: the mixer and the thrust limits.
+    rotors: Option<(Actuators, f64, f64)>,
+    /// Current state.
+    pub state: State,
+    h: f64,
+    bounds: StateBounds,
+    grasp: Option<f64>,
+}
+
+impl PlantRun {
+    /// Builds the plant from the parameters in `values` (validating them).
+    pub fn new(values: &[f64]) -> Result<PlantRun, String> {
+        let l = PlantLayout::new();
+        let val = |i: usize| values[i];
+        let rotor_mode = val(l.actuators) == 2.0;
+        let actuators = if rotor_mode {
+            ActuatorConfig::Rotors(RotorConfig {
+                arm_length: val(l.rotor_arm_length),
+                thrust_min: val(l.rotor_thrust_min),
+                thrust_max: val(l.rotor_thrust_max),
+                yaw_coefficient: val(l.rotor_yaw_coefficient),
+                time_constant: 0.0,
+            })
+        } else {
+            ActuatorConfig::Ideal
+        };
+        let config = PlantConfig {
+            body_mass: val(l.body_mass),
+            body_inertia: a3(values, l.j_b),
+            gravity: val(l.gravity),
+            thrust_line: if val(l.thrust_line) == 2.0 {
+                ThrustLine::AtBodyOrigin
+            } else {
+                ThrustLine::ThroughCog
+            },
+            ideal_attitude: false,
+            actuators,
+        };
+        let dh = (0..4)
+            .map(|j| DhRow {
+                alpha: val(l.dh_alpha + j),
+                a: val(l.dh_a + j),
+                d: val(l.dh_d + j),
+                theta: val(l.dh_theta + j),
+                joint: j < 3,
+            })
+            .collect();
+        let joints = if val(l.joint_trajectory) == 2.0 {
+            JointTrajectoryConfig::Fixed {
+                angles: a3(values, l.joint_angle).to_vec(),
+            }
+        } else {
+            JointTrajectoryConfig::Paper
+        };
+        let arm = ArmConfig {
+            dh,
+            mount: Mount {
+                translation: a3(values, l.mount_translation),
+                rpy: a3(values, l.mount_rpy),
+            },
+            link_masses: a3(values, l.link_mass).to_vec(),
+            joints,
+        };
+        let payload = Payload {
+            mass: val(l.payload_mass),
+            t_grasp: val(l.t_grasp),
+        };
+        let plant = Plant::new(&config, &arm, &payload).map_err(|e| e.to_string())?;
+        let rotors = if rotor_mode {
+            let a = Actuators::new(&actuators).map_err(|e| e.to_string())?;
+            Some((a, val(l.rotor_thrust_min), val(l.rotor_thrust_max)))
+        } else {
+            None
+        };
+        let h = positive("internal_step", val(l.internal_step))?;
+        if h > 0.1 {
+            return Err(format!(
+                "invalid value for `internal_step`: {h} (expected a step in (0, 0.1] s)"
+            ));
+        }
+        let bounds = StateBounds {
+            position: positive("bound_position", val(l.bound_position))?,
+            velocity: positive("bound_velocity", val(l.bound_velocity))?,
+            rate: positive("bound_rate", val(l.bound_rate))?,
+        };
+        for (name, at) in [
+            ("X0", l.x0),
+            ("V0", l.v0),
+            ("euler0", l.euler0),
+            ("omega0", l.omega0),
+        ] {
+            finite(name, &values[at..at + 3])?;
+        }
+        let state = State {
+            x: v3(values, l.x0),
+            v: v3(values, l.v0),
+            q: quat_from_euler(&v3(values, l.euler0)),
+            omega: v3(values, l.omega0),
+        };
+        if let Some((name, value, bound)) = state.check(&bounds) {
+            return Err(format!(
+                "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
+            ));
+        }
+        let grasp = (payload.mass > 0.0 && payload.t_grasp > 0.0).then_some(payload.t_grasp);
+        Ok(PlantRun {
+            lay: l,
+            plant,
+            rotors,
+            state,
+            h,
+            bounds,
+            grasp,
+        })
+    }
+
+    /// Writes the outputs for time `t` into `values`.
+    pub fn write_outputs(&mut self, t: f64, values: &mut [f64]) {
+        let l = self.lay;
+        let s = &self.state;
+        put3(values, l.x, &s.x);
+        put3(values, l.v, &s.v);
+        let q = s.q.quaternion();
+        values[l.q..l.q + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        put3(values, l.euler, &s.euler());
+        put3(values, l.omega, &s.omega);
+        let held = self.plant.payload_held(t);
+        let mp = self.plant.mass_properties(t, held);
+        put3(values, l.cog, &mp.cog);
+        values[l.mass] = mp.mass;
+    }
+
+    /// The input held over the step, from the input values.
+    fn input(&self, values: &[f64]) -> Result<(Input, HeldLoads), String> {
+        let l = self.lay;
+        let check = |name: &str, at: usize, n: usize| -> Result<(), String> {
+            for i in 0..n {
+                let x = values[at + i];
+                if !x.is_finite() {
+                    let full = if n == 1 {
+                        name.to_string()
+                    } else {
+                        format!("{name}[{}]", i + 1)
+                    };
+                    return Err(format!("input `{full}` is not finite ({x})"));
+                }
+            }
+            Ok(())
+        };
+        check("F_ext", l.f_ext, 3)?;
+        check("tau_ext", l.tau_ext, 3)?;
+        let u = match &self.rotors {
+            Some((mixer, lo, hi)) => {
+                check("rotor", l.rotor, 4)?;
+                let mut t = [0.0; 4];
+                for i in 0..4 {
+                    t[i] = values[l.rotor + i].clamp(*lo, *hi);
+                }
+                mixer.wrench_of(&t)
+            }
+            None => {
+                check("f", l.f, 1)?;
+                check("tau", l.tau, 3)?;
+                Input {
+                    thrust: values[l.f],
+                    torque: v3(values, l.tau),
+                }
+            }
+        };
+        let loads = HeldLoads {
+            force: v3(values, l.f_ext),
+            torque: v3(values, l.tau_ext),
+        };
+        Ok((u, loads))
+    }
+
+    /// Integrates from `t0` over `step` s with the inputs in `values` held: RK4
+    /// sub-steps of the internal step on the grid `t0 + k h`, the last one ending at
+    /// `t0 + step` exactly (a remainder becomes a shorter final sub-step), split at
+    /// `t_grasp`. On failure the state is the last good one and `Stop::t_ok` its time.
+    pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
+        let (u, mut loads) = self
+            .input(values)
+            .map_err(|reason| Stop { t_ok: t0, reason })?;
+        let t_end = t0 + step;
+        let h = self.h;
+        let mut t = t0;
+        let mut k: u64 = 0;
+        while t < t_end {
+            let grid = t0 + (k + 1) as f64 * h;
+            let mut next = if grid >= t_end - GRID_TOL * h {
+                t_end
+            } else {
+                grid
+            };
+            match self.grasp {
+                Some(g) if g > t && g < next => next = g,
+                _ => k += 1,
+            }
+            let stepped = self.plant.step(t, &self.state, &u, &mut loads, next - t);
+            let s = match stepped {
+                Ok(s) => s,
+                Err(e) => {
+                    return Err(Stop {
+                        t_ok: t,
+                        reason: format!("the plant step from t = {t} s failed: {e}"),
+                    })
+                }
+            };
+            if let Some((name, value, bound)) = s.check(&self.bounds) {
+                return Err(Stop {
+                    t_ok: t,
+                    reason: format!(
+                        "the state diverged in the sub-step from t = {t} s to {next} s: \
+                         {name} = {value:e} (bound {bound:e}); stopped at t = {t} s"
+                    ),
+                });
+            }
+            self.state = s;
+            t = next;
+        }
+        Ok(())
+    }
+
+    /// The plant state as 13 numbers (for snapshots).
+    pub fn state_vector(&self) -> [f64; 13] {
+        let y = self.state.to_vector();
+        let mut out = [0.0; 13];
+        out.copy_from_slice(y.as_slice());
+        out
+    }
+
+    /// Restores a state from [`PlantRun::state_vector`] (bit-exact: the quaternion is
+    /// not renormalised).
+    pub fn set_state_vector(&mut self, y: &[f64; 13]) {
+        self.state = State {
+            x: Vec3::new(y[0], y[1], y[2]),
+            v: Vec3::new(y[3], y[4], y[5]),
+            q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
+            omega: Vec3::new(y[10], y[11], y[12]),
+        };
+    }
+}
+
+/// Value layout of the controller model.
+#[derive(Debug, Clone, Copy)]
+pub struct CtrlLayout {
+    x: usize,
+    v: usize,
+    q: usize,
+    omega: usize,
+    x_d: usize,
+    v_d: usize,
+    a_d: usize,
+    yaw_d: usize,
+    f: usize,
+    tau: usize,
+    att_ref: usize,
+    att_ref_rate: usize,
+    f_hat: usize,
+    delta_hat: usize,
+    controller: usize,
+    mass: usize,
+    j: usize,
+    gravity: usize,
+    outer_period: usize,
+    inner_period: usize,
+    lambda: usize,
+    beta: usize,
+    rho1: usize,
+    epsilon: usize,
+    k_angle: usize,
+    k_rate: usize,
+    xi: usize,
+    nu: usize,
+    rho_l: usize,
+    rho_a: usize,
+    alpha: usize,
+    tau_d: usize,
+    filter: usize,
+    dob: usize,
+    adaptive: usize,
+    lambda_att: usize,
+    k_att: usize,
+}
+
+impl CtrlLayout {
+    /// The layout from the controller table.
+    pub fn new() -> Self {
+        let t = ModelKind::Controller.table();
+        CtrlLayout {
+            x: t.vr("X"),
+            v: t.vr("V"),
+            q: t.vr("q"),
+            omega: t.vr("omega"),
+            x_d: t.vr("X_d"),
+            v_d: t.vr("V_d"),
+            a_d: t.vr("A_d"),
+            yaw_d: t.vr("yaw_d"),
+            f: t.vr("f"),
+            tau: t.vr("tau"),
+            att_ref: t.vr("att_ref"),
+            att_ref_rate: t.vr("att_ref_rate"),
+            f_hat: t.vr("f_hat"),
+            delta_hat: t.vr("delta_hat"),
+            controller: t.vr("controller"),
+            mass: t.vr("mass"),
+            j: t.vr("J"),
+            gravity: t.vr("gravity"),
+            outer_period: t.vr("outer_period"),
+            inner_period: t.vr("inner_period"),
+            lambda: t.vr("lambda"),
+            beta: t.vr("beta"),
+            rho1: t.vr("rho1"),
+            epsilon: t.vr("epsilon"),
+            k_angle: t.vr("k_angle"),
+            k_rate: t.vr("k_rate"),
+            xi: t.vr("xi"),
+            nu: t.vr("nu"),
+            rho_l: t.vr("rho_l"),
+            rho_a: t.vr("rho_a"),
+            alpha: t.vr("alpha"),
+            tau_d: t.vr("tau_d"),
+            filter: t.vr("filter"),
+            dob: t.vr("dob"),
+            adaptive: t.vr("adaptive"),
+            lambda_att: t.vr("lambda_att"),
+            k_att: t.vr("k_att"),
+        }
+    }
+}
+
+impl Default for CtrlLayout {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// One of the paper's controllers (concrete, so that it can be cloned and snapshotted).
+#[derive(Debug, Clone)]
+pub enum Ctrl {
+    /// SPEC §5a.
+    Proposed(Proposed),
+    /// SPEC §5b.
+    Baseline(Baseline),
+}
+
+impl Ctrl {
+    fn as_dyn(&mut self) -> &mut dyn Controller {
+        match self {
+            Ctrl::Proposed(c) => c,
+            Ctrl::Baseline(c) => c,
+        }
+    }
+
+    /// The internal state (see the core's `internal_state`).
+    pub fn internal_state(&self) -> Vec<f64> {
+        match self {
+            Ctrl::Proposed(c) => c.internal_state().to_vec(),
+            Ctrl::Baseline(c) => c.internal_state().to_vec(),
+        }
+    }
+
+    /// Restores [`Ctrl::internal_state`]; false when the length does not fit.
+    pub fn set_internal_state(&mut self, s: &[f64]) -> bool {
+        match self {
+            Ctrl::Proposed(c) => match <&[f64; Proposed::STATE_LEN]>::try_from(s) {
+                Ok(a) => {
+                    c.set_internal_state(a);
+                    true
+                }
+                Err(_) => false,
+            },
+            Ctrl::Baseline(c) => match <&[f64; Baseline::STATE_LEN]>::try_from(s) {
+                Ok(a) => {
+                    c.set_internal_state(a);
+                    true
+                }
+                Err(_) => false,
+            },
+        }
+    }
+}
+
+/// Number of output values of the controller model.
+pub const CTRL_OUTPUTS: usize = 16;
+
+/// The controller, its tick cursor and its last outputs.
+#[derive(Debug, Clone)]
+pub struct CtrlCore {
+    /// The controller.
+    pub ctrl: Ctrl,
+    /// Index of the next inner tick to run (tick n is at time n·inner_period).
+    pub next_tick: u64,
+    /// Last outputs `[f, τ(3), Φ_r(3), Φ̇_r(3), f̂(3), Δ̂(3)]`.
+    pub out: [f64; CTRL_OUTPUTS],
+}
+
+/// The controller model while stepping.
+#[derive(Debug, Clone)]
+pub struct CtrlRun {
+    lay: CtrlLayout,
+    inner_dt: f64,
+    outer_dt: f64,
+    per_outer: u64,
+    /// State committed at the current time (ticks strictly before it have run).
+    pub core: CtrlCore,
+    /// The evaluation at the current time with the current inputs (lazily computed).
+    pending: Option<CtrlCore>,
+}
+
+impl CtrlRun {
+    /// Builds the controller from the parameters in `values` at start time `t0`.
+    pub fn new(values: &[f64], t0: f64) -> Result<CtrlRun, String> {
+        let l = CtrlLayout::new();
+        let val = |i: usize| values[i];
+        let inner_dt = positive("inner_period", val(l.inner_period))?;
+        let outer_dt = positive("outer_period", val(l.outer_period))?;
+        let ratio = outer_dt / inner_dt;
+        let n = ratio.round();
+        if !(n >= 1.0 && (ratio - n).abs() < 1e-9 * n && n < 1e9) {
+            return Err(format!(
+                "invalid value for `outer_period`: {outer_dt} (expected a positive integer multiple of inner_period = {inner_dt})"
+            ));
+        }
+        let nominal = Nominal {
+            mass: positive("mass", val(l.mass))?,
+            inertia: Vec3::new(
+                positive("J[1]", val(l.j))?,
+                positive("J[2]", val(l.j + 1))?,
+                positive("J[3]", val(l.j + 2))?,
+            ),
+            gravity: positive("gravity", val(l.gravity))?,
+        };
+        let ctrl = if val(l.controller) == 2.0 {
+            let g = BaselineGains {
+                lambda: a3(values, l.lambda),
+                rho1: val(l.rho1),
+                epsilon: val(l.epsilon),
+                lambda_att: a3(values, l.lambda_att),
+                k_att: a3(values, l.k_att),
+                xi: val(l.xi),
+                tau_d: val(l.tau_d),
+            };
+            g.validate("controller").map_err(|e| e.to_string())?;
+            Ctrl::Baseline(Baseline::new(g, nominal))
+        } else {
+            let g = ProposedGains {
+                lambda: a3(values, l.lambda),
+                beta: val(l.beta),
+                rho1: val(l.rho1),
+                epsilon: val(l.epsilon),
+                k_angle: a3(values, l.k_angle),
+                k_rate: a3(values, l.k_rate),
+                xi: val(l.xi),
+                nu: val(l.nu),
+                rho_l: val(l.rho_l),
+                rho_a: val(l.rho_a),
+                alpha: val(l.alpha),
+                tau_d: val(l.tau_d),
+                filter: val(l.filter) != 0.0,
+                dob: val(l.dob) != 0.0,
+                adaptive: val(l.adaptive) != 0.0,
+            };
+            g.validate("controller").map_err(|e| e.to_string())?;
+            Ctrl::Proposed(Proposed::new(g, nominal))
+        };
+        let first = (t0 / inner_dt - GRID_TOL).ceil().max(0.0) as u64;
+        let mut run = CtrlRun {
+            lay: l,
+            inner_dt,
+            outer_dt,
+            per_outer: n as u64,
+            core: CtrlCore {
+                ctrl,
+                next_tick: first,
+                out: [0.0; CTRL_OUTPUTS],
+            },
+            pending: None,
+        };
+        run.core.ctrl.as_dyn().reset();
+        Ok(run)
+    }
+
+    /// Forgets the lazily computed evaluation (after an input changed).
+    pub fn invalidate(&mut self) {
+        self.pending = None;
+    }
+
+    /// Index of the last tick at or before `t` (within the grid tolerance), or None.
+    fn last_tick_at_or_before(&self, t: f64) -> Option<u64> {
+        let n = (t / self.inner_dt + GRID_TOL).floor();
+        (n >= 0.0).then_some(n as u64)
+    }
+
+    /// Runs the ticks `core.next_tick ..= last` with the inputs in `values`.
+    fn run_ticks(
+        &self,
+        core: &mut CtrlCore,
+        last: Option<u64>,
+        values: &[f64],
+    ) -> Result<(), String> {
+        let Some(last) = last else { return Ok(()) };
+        if core.next_tick > last {
+            return Ok(());
+        }
+        let l = self.lay;
+        let meas_t = |n: u64| n as f64 * self.inner_dt;
+        let (x, v, w) = (v3(values, l.x), v3(values, l.v), v3(values, l.omega));
+        let qv = &values[l.q..l.q + 4];
+        for (name, at, n) in [
+            ("X", l.x, 3),
+            ("V", l.v, 3),
+            ("q", l.q, 4),
+            ("omega", l.omega, 3),
+            ("X_d", l.x_d, 3),
+            ("V_d", l.v_d, 3),
+            ("A_d", l.a_d, 3),
+            ("yaw_d", l.yaw_d, 1),
+        ] {
+            for i in 0..n {
+                let val = values[at + i];
+                if !val.is_finite() {
+                    return Err(format!(
+                        "input `{name}` (element {}) is not finite ({val})",
+                        i + 1
+                    ));
+                }
+            }
+        }
+        let quat = Quaternion::new(qv[0], qv[1], qv[2], qv[3]);
+        let norm = quat.norm();
+        if norm < 1e-6 {
+            return Err(format!(
+                "input quaternion q has norm {norm:e}; expected a unit quaternion"
+            ));
+        }
+        // A unit quaternion (as the plant outputs it) is used bit for bit.
+        let q = if (norm - 1.0).abs() < 1e-12 {
+            UnitQuaternion::new_unchecked(quat)
+        } else {
+            UnitQuaternion::from_quaternion(quat)
+        };
+        let euler = euler_from_quat(q.quaternion());
+        let reference = RefPoint {
+            pos: v3(values, l.x_d),
+            vel: v3(values, l.v_d),
+            acc: v3(values, l.a_d),
+            yaw: values[l.yaw_d],
+        };
+        let (outer_dt, inner_dt, per_outer) = (self.outer_dt, self.inner_dt, self.per_outer);
+        for n in core.next_tick..=last {
+            let meas = Measured {
+                t: meas_t(n),
+                x,
+                v,
+                q,
+                euler,
+                omega: w,
+            };
+            let c = core.ctrl.as_dyn();
+            if n % per_outer == 0 {
+                let cmd = c
+                    .outer(&meas, &reference, outer_dt)
+                    .map_err(|e| e.to_string())?;
+                if !cmd.thrust.is_finite() || !cmd.attitude.iter().all(|a| a.is_finite()) {
+                    return Err(format!(
+                        "non-finite outer command at t = {} s: thrust {}, attitude {:?}",
+                        meas.t, cmd.thrust, cmd.attitude
+                    ));
+                }
+                core.out[0] = cmd.thrust;
+                core.out[4..7].copy_from_slice(cmd.attitude.as_slice());
+                core.out[7..10].copy_from_slice(cmd.attitude_rate.as_slice());
+            }
+            let tau = c.inner(&meas, inner_dt).map_err(|e| e.to_string())?;
+            if !tau.iter().all(|a| a.is_finite()) {
+                return Err(format!("non-finite torque at t = {} s: {tau:?}", meas.t));
+            }
+            core.out[1..4].copy_from_slice(tau.as_slice());
+            let est = c.estimates();
+            core.out[10..13].copy_from_slice(est.moment.as_slice());
+            core.out[13..16].copy_from_slice(est.internal.as_slice());
+            core.next_tick = n + 1;
+        }
+        Ok(())
+    }
+
+    /// Evaluates the updates due at time `t` with the current inputs (without
+    /// committing them) and writes the outputs.
+    pub fn evaluate(&mut self, t: f64, values: &mut [f64]) -> Result<(), String> {
+        if self.pending.is_none() {
+            let mut core = self.core.clone();
+            self.run_ticks(&mut core, self.last_tick_at_or_before(t), values)?;
+            self.pending = Some(core);
+        }
+        let out = self.pending.as_ref().map(|c| c.out).unwrap_or_default();
+        self.write(&out, values);
+        Ok(())
+    }
+
+    fn write(&self, out: &[f64; CTRL_OUTPUTS], values: &mut [f64]) {
+        let l = self.lay;
+        values[l.f] = out[0];
+        values[l.tau..l.tau + 3].copy_from_slice(&out[1..4]);
+        values[l.att_ref..l.att_ref + 3].copy_from_slice(&out[4..7]);
+        values[l.att_ref_rate..l.att_ref_rate + 3].copy_from_slice(&out[7..10]);
+        values[l.f_hat..l.f_hat + 3].copy_from_slice(&out[10..13]);
+        values[l.delta_hat..l.delta_hat + 3].copy_from_slice(&out[13..16]);
+    }
+
+    /// One communication step from `t0` over `step` s: commits the evaluation at `t0`,
+    /// then runs the ticks inside `(t0, t0 + step)` with the inputs held, and writes
+    /// the outputs for `t0 + step`.
+    pub fn do_step(&mut self, t0: f64, step: f64, values: &mut [f64]) -> Result<(), Stop> {
+        let t_end = t0 + step;
+        let stop = |reason: String| Stop { t_ok: t0, reason };
+        if self.pending.is_none() {
+            let mut core = self.core.clone();
+            self.run_ticks(&mut core, self.last_tick_at_or_before(t0), values)
+                .map_err(stop)?;
+            self.pending = Some(core);
+        }
+        let mut core = self.pending.take().unwrap_or_else(|| self.core.clone());
+        // Ticks strictly before t_end.
+        let before_end = (t_end / self.inner_dt - GRID_TOL).ceil() - 1.0;
+        let last = (before_end >= 0.0).then_some(before_end as u64);
+        self.run_ticks(&mut core, last, values).map_err(stop)?;
+        self.core = core;
+        let out = self.core.out;
+        self.write(&out, values);
+        Ok(())
+    }
+}

@@ -1,0 +1,277 @@
+//! The serialized FMU state: a versioned little-endian byte format.
+//!
+//! ```text
+//! magic    8 bytes  "UAMKFMUS"
+//! version  u32      FORMAT_VERSION
+//! model    u32      1 = plant, 2 = controller
+//! table    u64      hash of the model's variable table (= the token's first half)
+//! length   u64      number of body bytes
+//! body              phase u8, time f64, start f64, stop flag u8, stop f64,
+//!                   terminated u8, last_ok f64, last_step u8, n u64, n × value f64,
+//!                   run tag u8 (0 none, 1 plant: 13 × f64, 2 controller: kind u8,
+//!                   next_tick u64, 16 × f64 outputs, m u64, m × f64 state)
+//! checksum u64      FNV-1a of everything before it
+//! ```
+//! A state is rejected with a clear message when any part does not fit.
+
+use crate::instance::{Instance, Phase, Run, Status};
+use crate::model::{Ctrl, CTRL_OUTPUTS};
+use crate::vars::{fnv1a, ModelKind};
+
+/// Magic bytes at the start of every serialized state.
+pub const MAGIC: &[u8; 8] = b"UAMKFMUS";
+/// Version of the byte format.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 4 + 8 + 8;
+const SEED: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// The model part of a decoded state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunState {
+    /// Not initialized.
+    None,
+    /// Plant state vector.
+    Plant([f64; 13]),
+    /// Controller cursor, outputs and internal state.
+    Ctrl {
+        /// Next inner tick.
+        next_tick: u64,
+        /// Outputs.
+        out: [f64; CTRL_OUTPUTS],
+        /// Internal state.
+        ctrl: Vec<f64>,
+    },
+}
+
+/// A decoded state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decoded {
+    /// Life-cycle state.
+    pub phase: Phase,
+    /// Time, s.
+    pub time: f64,
+    /// Start time, s.
+    pub start_time: f64,
+    /// Stop time, s.
+    pub stop_time: Option<f64>,
+    /// Early-termination flag.
+    pub terminated_early: bool,
+    /// Last successful time, s.
+    pub last_ok: f64,
+    /// Last doStep status.
+    pub last_step: Status,
+    /// Values.
+    pub values: Vec<f64>,
+    /// Model state.
+    pub run: RunState,
+}
+
+fn put_f64(out: &mut Vec<u8>, x: f64) {
+    out.extend_from_slice(&x.to_le_bytes());
+}
+fn put_u64(out: &mut Vec<u8>, x: u64) {
+    out.extend_from_slice(&x.to_le_bytes());
+}
+
+/// Serializes the instance.
+pub fn write(inst: &Instance) -> Vec<u8> {
+    let mut body = Vec::with_capacity(64 + 8 * inst.values.len());
+    body.push(inst.phase.code());
+    put_f64(&mut body, inst.time);
+    put_f64(&mut body, inst.start_time);
+    body.push(u8::from(inst.stop_time.is_some()));
+    put_f64(&mut body, inst.stop_time.unwrap_or(0.0));
+    body.push(u8::from(inst.terminated_early));
+    put_f64(&mut body, inst.last_ok);
+    body.push(inst.last_step as u8);
+    put_u64(&mut body, inst.values.len() as u64);
+    for v in &inst.values {
+        put_f64(&mut body, *v);
+    }
+    match &inst.run {
+        Run::None => body.push(0),
+        Run::Plant(p) => {
+            body.push(1);
+            for v in p.state_vector() {
+                put_f64(&mut body, v);
+            }
+        }
+        Run::Ctrl(c) => {
+            body.push(2);
+            body.push(match c.core.ctrl {
+                Ctrl::Proposed(_) => 1,
+                Ctrl::Baseline(_) => 2,
+            });
+            put_u64(&mut body, c.core.next_tick);
+            for v in c.core.out {
+                put_f64(&mut body, v);
+            }
+            let st = c.core.ctrl.internal_state();
+            put_u64(&mut body, st.len() as u64);
+            for v in st {
+                put_f64(&mut body, v);
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(HEADER + body.len() + 8);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&inst.kind.code().to_le_bytes());
+    put_u64(&mut out, inst.table().hash);
+    put_u64(&mut out, body.len() as u64);
+    out.extend_from_slice(&body);
+    let sum = fnv1a(SEED, &out);
+    put_u64(&mut out, sum);
+    out
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+        let end = self.at.checked_add(n).filter(|e| *e <= self.bytes.len());
+        let end = end.ok_or_else(|| "the state is truncated".to_string())?;
+        let s = &self.bytes[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn u8(&mut self) -> Result<u8, String> {
+        Ok(self.take(1)?[0])
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        let b = self.take(8)?;
+        Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+    }
+    fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+}
+
+/// Decodes and checks a state for a `kind` instance.
+pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
+    if bytes.len() < HEADER + 8 {
+        return Err(format!(
+            "{} bytes is too short for a uamkit FMU state (at least {})",
+            bytes.len(),
+            HEADER + 8
+        ));
+    }
+    if &bytes[..8] != MAGIC {
+        return Err("not a uamkit FMU state (wrong magic bytes)".into());
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != FORMAT_VERSION {
+        return Err(format!(
+            "unsupported state format version {version} (this FMU reads version {FORMAT_VERSION})"
+        ));
+    }
+    let model = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes"));
+    if model != kind.code() {
+        return Err(format!(
+            "the state belongs to model code {model}, this instance runs the {} model (code {})",
+            kind.name(),
+            kind.code()
+        ));
+    }
+    let hash = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
+    if hash != kind.table().hash {
+        return Err("the state was written by an FMU with a different variable table".into());
+    }
+    let len = u64::from_le_bytes(bytes[24..32].try_into().expect("8 bytes"));
+    if len != (bytes.len() - HEADER - 8) as u64 {
+        return Err(format!(
+            "the state's length field ({len}) does not match its size ({} body bytes)",
+            bytes.len() - HEADER - 8
+        ));
+    }
+    let (data, sum) = bytes.split_at(bytes.len() - 8);
+    if fnv1a(SEED, data) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
+        return Err("the state's checksum does not match (corrupted bytes)".into());
+    }
+    let mut r = Reader {
+        bytes: &data[HEADER..],
+        at: 0,
+    };
+    let phase = Phase::from_code(r.u8()?).ok_or("unknown life-cycle state code")?;
+    let time = r.f64()?;
+    let start_time = r.f64()?;
+    let has_stop = r.u8()? != 0;
+    let stop = r.f64()?;
+    let terminated_early = r.u8()? != 0;
+    let last_ok = r.f64()?;
+    let last_step = match r.u8()? {
+        0 => Status::Ok,
+        1 => Status::Warning,
+        2 => Status::Discard,
+        3 => Status::Error,
+        _ => return Err("unknown status code".into()),
+    };
+    let n = r.u64()? as usize;
+    if n != kind.table().vars.len() {
+        return Err(format!(
+            "the state holds {n} values, the model has {}",
+            kind.table().vars.len()
+        ));
+    }
+    let mut values = Vec::with_capacity(n);
+    for _ in 0..n {
+        values.push(r.f64()?);
+    }
+    let run = match r.u8()? {
+        0 => RunState::None,
+        1 if kind == ModelKind::Plant => {
+            let mut y = [0.0; 13];
+            for v in &mut y {
+                *v = r.f64()?;
+            }
+            RunState::Plant(y)
+        }
+        2 if kind == ModelKind::Controller => {
+            let _ctrl_kind = r.u8()?;
+            let next_tick = r.u64()?;
+            let mut out = [0.0; CTRL_OUTPUTS];
+            for v in &mut out {
+                *v = r.f64()?;
+            }
+            let m = r.u64()? as usize;
+            if m > 64 {
+                return Err(format!("implausible controller state length {m}"));
+            }
+            let mut ctrl = Vec::with_capacity(m);
+            for _ in 0..m {
+                ctrl.push(r.f64()?);
+            }
+            RunState::Ctrl {
+                next_tick,
+                out,
+                ctrl,
+            }
+        }
+        t => return Err(format!("unknown model-state tag {t}")),
+    };
+    if r.at != r.bytes.len() {
+        return Err("trailing bytes after the state".into());
+    }
+    let fits = match phase {
+        Phase::Instantiated | Phase::Initialization => run == RunState::None,
+        Phase::Step | Phase::StepFailed | Phase::Terminated => run != RunState::None,
+        Phase::Error => true,
+    };
+    if !fits {
+        return Err("the model state does not fit the life-cycle state".into());
+    }
+    Ok(Decoded {
+        phase,
+        time,
+        start_time,
+        stop_time: has_stop.then_some(stop),
+        terminated_early,
+        last_ok,
+        last_step,
+        values,
+        run,
+    })
+}

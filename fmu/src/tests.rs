@@ -1,0 +1,596 @@
+//! In-process tests of the C entry points (the same code the cdylib exports).
+
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::sync::Mutex;
+
+use uamkit_core::scenario::Scenario;
+use uamkit_core::sim::{simulate_opts, Log, SimOptions};
+
+use crate::fmi2::*;
+use crate::fmi3::*;
+use crate::vars::ModelKind;
+
+const OK: c_int = 0;
+const DISCARD: c_int = 2;
+const ERROR: c_int = 3;
+
+fn vr(kind: ModelKind, name: &str) -> u32 {
+    kind.table()
+        .vars
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
+        .vr
+}
+
+fn vrs(kind: ModelKind, names: &[&str]) -> Vec<u32> {
+    names.iter().map(|n| vr(kind, n)).collect()
+}
+
+/// An FMI 2 instance driven through the C functions.
+struct Fmu2 {
+    c: *mut c_void,
+    kind: ModelKind,
+}
+
+impl Fmu2 {
+    fn new(kind: ModelKind) -> Fmu2 {
+        let name = CString::new("test").unwrap();
+        let guid = CString::new(kind.table().token.clone()).unwrap();
+        let cb = Fmi2CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: std::ptr::null_mut(),
+        };
+        // SAFETY: valid arguments.
+        let c = unsafe {
+            fmi2Instantiate(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &cb, 0, 0)
+        };
+        assert!(!c.is_null());
+        Fmu2 { c, kind }
+    }
+
+    fn init(&self, start: f64) {
+        // SAFETY: live instance.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(self.c, 0, 0.0, start, 0, 0.0), OK);
+            assert_eq!(fmi2EnterInitializationMode(self.c), OK);
+            assert_eq!(fmi2ExitInitializationMode(self.c), OK);
+        }
+    }
+
+    fn set(&self, names: &[&str], vals: &[f64]) -> c_int {
+        let r = vrs(self.kind, names);
+        // SAFETY: arrays of the right length.
+        unsafe { fmi2SetReal(self.c, r.as_ptr(), r.len(), vals.as_ptr()) }
+    }
+
+    fn get(&self, names: &[&str]) -> Vec<f64> {
+        let r = vrs(self.kind, names);
+        let mut out = vec![0.0; r.len()];
+        // SAFETY: arrays of the right length.
+        let st = unsafe { fmi2GetReal(self.c, r.as_ptr(), r.len(), out.as_mut_ptr()) };
+        assert_eq!(st, OK, "get {names:?}");
+        out
+    }
+
+    fn step(&self, t: f64, h: f64) -> c_int {
+        // SAFETY: live instance.
+        unsafe { fmi2DoStep(self.c, t, h, 1) }
+    }
+
+    fn save(&self) -> *mut c_void {
+        let mut s = std::ptr::null_mut();
+        // SAFETY: live instance, writable pointer.
+        assert_eq!(unsafe { fmi2GetFMUstate(self.c, &mut s) }, OK);
+        s
+    }
+
+    fn restore(&self, s: *mut c_void) {
+        // SAFETY: live instance and state.
+        assert_eq!(unsafe { fmi2SetFMUstate(self.c, s) }, OK);
+    }
+}
+
+impl Drop for Fmu2 {
+    fn drop(&mut self) {
+        // SAFETY: instantiated by us.
+        unsafe { fmi2FreeInstance(self.c) }
+    }
+}
+
+const STATE: [&str; 13] = [
+    "X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]", "omega[1]",
+    "omega[2]", "omega[3]",
+];
+
+fn scenario() -> Scenario {
+    Scenario::builtin("paper-attitude-s1").unwrap()
+}
+
+fn native(sc: &Scenario) -> Log {
+    simulate_opts(
+        sc,
+        &SimOptions {
+            record_inputs: true,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// Largest difference of X, V, q between the log row `k` and a 13-state.
+fn row_error(log: &Log, k: usize, y: &[f64]) -> f64 {
+    let mut e: f64 = 0.0;
+    for i in 0..3 {
+        e = e.max((log.x[3 * k + i] - y[i]).abs());
+        e = e.max((log.v[3 * k + i] - y[3 + i]).abs());
+        e = e.max((log.omega[3 * k + i] - y[10 + i]).abs());
+    }
+    for i in 0..4 {
+        e = e.max((log.q[4 * k + i] - y[6 + i]).abs());
+    }
+    e
+}
+
+#[test]
+fn replaying_recorded_inputs_reproduces_the_native_run() {
+    let mut sc = scenario();
+    sc.duration = 10.0;
+    let log = native(&sc);
+    let fmu = Fmu2::new(ModelKind::Plant);
+    fmu.init(0.0);
+    assert_eq!(
+        fmu.set(
+            &[
+                "F_ext[1]",
+                "F_ext[2]",
+                "F_ext[3]",
+                "tau_ext[1]",
+                "tau_ext[2]",
+                "tau_ext[3]"
+            ],
+            &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]
+        ),
+        OK
+    );
+    let n = log.inner_t.len();
+    let mut worst: f64 = row_error(&log, 0, &fmu.get(&STATE));
+    for j in 0..n {
+        let t_a = log.inner_t[j];
+        let t_b = if j + 1 < n {
+            log.inner_t[j + 1]
+        } else {
+            (j + 1) as f64 * 0.001
+        };
+        let u = &log.inner_input[4 * j..4 * j + 4];
+        assert_eq!(fmu.set(&["f", "tau[1]", "tau[2]", "tau[3]"], u), OK);
+        assert_eq!(fmu.step(t_a, t_b - t_a), OK);
+        if (j + 1) % 10 == 0 {
+            worst = worst.max(row_error(&log, (j + 1) / 10, &fmu.get(&STATE)));
+        }
+    }
+    assert!(worst < 1e-9, "max |FMU - native| = {worst:e}");
+}
+
+/// Runs plant FMU + controller FMU (Gauss–Seidel: plant → controller → plant) over
+/// the inner steps `from..to`; records the plant state every 10 steps.
+fn closed_loop(plant: &Fmu2, ctrl: &Fmu2, from: usize, to: usize) -> Vec<Vec<f64>> {
+    let mut rows = Vec::new();
+    for n in from..to {
+        let t = if n % 10 == 0 {
+            (n / 10) as f64 * 0.01
+        } else {
+            n as f64 * 0.001
+        };
+        let t_b = (n + 1) as f64 * 0.001;
+        let y = plant.get(&STATE);
+        if n % 10 == 0 {
+            rows.push(y.clone());
+        }
+        let r = uamkit_core::trajectory::paper(t);
+        let mut inputs: Vec<f64> = y.clone();
+        inputs.extend_from_slice(r.pos.as_slice());
+        inputs.extend_from_slice(r.vel.as_slice());
+        inputs.extend_from_slice(r.acc.as_slice());
+        inputs.push(r.yaw);
+        let names = [
+            "X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]",
+            "omega[1]", "omega[2]", "omega[3]", "X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]",
+            "V_d[3]", "A_d[1]", "A_d[2]", "A_d[3]", "yaw_d",
+        ];
+        assert_eq!(ctrl.set(&names, &inputs), OK);
+        let u = ctrl.get(&["f", "tau[1]", "tau[2]", "tau[3]"]);
+        assert_eq!(plant.set(&["f", "tau[1]", "tau[2]", "tau[3]"], &u), OK);
+        assert_eq!(plant.step(t, t_b - t), OK, "plant at t = {t}");
+        assert_eq!(ctrl.step(t, t_b - t), OK, "controller at t = {t}");
+    }
+    rows
+}
+
+fn loop_pair(controller: f64) -> (Fmu2, Fmu2) {
+    let plant = Fmu2::new(ModelKind::Plant);
+    let ctrl = Fmu2::new(ModelKind::Controller);
+    plant.init(0.0);
+    let ci = vr(ModelKind::Controller, "controller");
+    let cv = controller as c_int;
+    // SAFETY: one value.
+    assert_eq!(unsafe { fmi2SetInteger(ctrl.c, &ci, 1, &cv) }, OK);
+    ctrl.init(0.0);
+    assert_eq!(
+        plant.set(
+            &[
+                "F_ext[1]",
+                "F_ext[2]",
+                "F_ext[3]",
+                "tau_ext[1]",
+                "tau_ext[2]",
+                "tau_ext[3]"
+            ],
+            &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]
+        ),
+        OK
+    );
+    (plant, ctrl)
+}
+
+#[test]
+fn plant_and_controller_fmus_reproduce_the_native_closed_loop() {
+    for (name, code) in [("proposed", 1.0), ("baseline", 2.0)] {
+        let mut sc = scenario().with_controller(name).unwrap();
+        sc.duration = 5.0;
+        let log = native(&sc);
+        let (plant, ctrl) = loop_pair(code);
+        let rows = closed_loop(&plant, &ctrl, 0, 5000);
+        let mut worst: f64 = 0.0;
+        for (k, y) in rows.iter().enumerate() {
+            worst = worst.max(row_error(&log, k, y));
+        }
+        worst = worst.max(row_error(&log, 500, &plant.get(&STATE)));
+        assert!(worst < 1e-9, "{name}: max |FMU - native| = {worst:e}");
+    }
+}
+
+#[test]
+fn state_save_restore_and_serialization_repeat_runs_exactly() {
+    let (plant, ctrl) = loop_pair(1.0);
+    closed_loop(&plant, &ctrl, 0, 2000);
+    let (sp, sc) = (plant.save(), ctrl.save());
+    let first = closed_loop(&plant, &ctrl, 2000, 5000);
+    let end1 = plant.get(&STATE);
+    plant.restore(sp);
+    ctrl.restore(sc);
+    let again = closed_loop(&plant, &ctrl, 2000, 5000);
+    assert_eq!(first, again);
+    assert_eq!(end1, plant.get(&STATE));
+
+    // Serialize both states, load them into fresh instances, continue: identical.
+    let ser = |f: &Fmu2, s: *mut c_void| -> Vec<u8> {
+        let mut size = 0usize;
+        // SAFETY: live instance and state.
+        unsafe {
+            assert_eq!(fmi2SerializedFMUstateSize(f.c, s, &mut size), OK);
+            let mut buf = vec![0u8; size];
+            assert_eq!(
+                fmi2SerializeFMUstate(f.c, s, buf.as_mut_ptr() as *mut c_char, size),
+                OK
+            );
+            buf
+        }
+    };
+    let (bp, bc) = (ser(&plant, sp), ser(&ctrl, sc));
+    let (p2, c2) = (
+        Fmu2::new(ModelKind::Plant),
+        Fmu2::new(ModelKind::Controller),
+    );
+    for (f, b) in [(&p2, &bp), (&c2, &bc)] {
+        let mut s = std::ptr::null_mut();
+        // SAFETY: valid buffer.
+        unsafe {
+            assert_eq!(
+                fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut s),
+                OK
+            );
+        }
+        f.restore(s);
+    }
+    assert_eq!(closed_loop(&p2, &c2, 2000, 5000), first);
+
+    // Corrupted, truncated and foreign states are rejected, the instance unchanged.
+    let before = p2.get(&STATE);
+    let reject = |f: &Fmu2, b: &[u8]| {
+        let mut s = std::ptr::null_mut();
+        // SAFETY: valid buffer.
+        let st =
+            unsafe { fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut s) };
+        assert_eq!(st, ERROR);
+        assert!(s.is_null());
+    };
+    let mut bad = bp.clone();
+    bad[40] ^= 1;
+    reject(&p2, &bad);
+    reject(&p2, &bp[..bp.len() - 3]);
+    let mut bad = bp.clone();
+    bad[8] = 9; // format version
+    reject(&p2, &bad);
+    reject(&p2, &bc); // a controller state into a plant
+    reject(&p2, b"not a state at all, definitely not");
+    assert_eq!(p2.get(&STATE), before);
+    // SAFETY: freeing our states; a freed state is unknown afterwards.
+    unsafe {
+        let mut s = sp;
+        assert_eq!(fmi2FreeFMUstate(plant.c, &mut s), OK);
+        assert!(s.is_null());
+        assert_eq!(fmi2SetFMUstate(plant.c, sp), ERROR);
+        let mut s = sc;
+        assert_eq!(fmi2FreeFMUstate(ctrl.c, &mut s), OK);
+    }
+}
+
+#[test]
+fn two_instances_do_not_interfere() {
+    let run = |u: f64, other: Option<&Fmu2>| -> Vec<f64> {
+        let a = Fmu2::new(ModelKind::Plant);
+        a.init(0.0);
+        for n in 0..500 {
+            let t = n as f64 * 0.002;
+            assert_eq!(a.set(&["f", "tau[1]"], &[u, 0.01 * u]), OK);
+            if let Some(b) = other {
+                assert_eq!(b.set(&["f", "tau[2]"], &[3.0 * u, -0.02]), OK);
+                assert_eq!(b.step(t, 0.002), OK);
+            }
+            assert_eq!(a.step(t, 0.002), OK);
+        }
+        a.get(&STATE)
+    };
+    let alone = run(29.0, None);
+    let b = Fmu2::new(ModelKind::Plant);
+    b.init(0.0);
+    let together = run(29.0, Some(&b));
+    assert_eq!(alone, together);
+    assert_ne!(b.get(&STATE), alone);
+}
+
+#[test]
+fn sub_steps_and_remainders_match_the_core_plant() {
+    use uamkit_core::arm::ArmConfig;
+    use uamkit_core::math::Vec3;
+    use uamkit_core::plant::{HeldLoads, Input, Payload, Plant, PlantConfig, State};
+    let fmu = Fmu2::new(ModelKind::Plant);
+    fmu.init(0.0);
+    assert_eq!(fmu.set(&["f", "tau[3]"], &[30.0, 0.01]), OK);
+    let mut plant = Plant::new(
+        &PlantConfig::default(),
+        &ArmConfig::default(),
+        &Payload {
+            mass: 1.0,
+            t_grasp: 0.0,
+        },
+    )
+    .unwrap();
+    let u = Input {
+        thrust: 30.0,
+        torque: Vec3::new(0.0, 0.0, 0.01),
+    };
+    let mut s = State::default();
+    let mut t = 0.0;
+    // Variable communication steps: multiples of 1 ms and ones with a remainder.
+    for step in [0.001, 0.01, 0.0105, 0.0037, 0.02] {
+        assert_eq!(fmu.step(t, step), OK);
+        let n = (step / 0.001 + 1e-6).floor() as usize;
+        let mut ta = t;
+        for k in 0..n {
+            let tb = if k + 1 == n && (t + step - (t + (k + 1) as f64 * 0.001)).abs() < 1e-9 {
+                t + step
+            } else {
+                t + (k + 1) as f64 * 0.001
+            };
+            s = plant
+                .step(ta, &s, &u, &mut HeldLoads::default(), tb - ta)
+                .unwrap();
+            ta = tb;
+        }
+        if ta < t + step {
+            s = plant
+                .step(ta, &s, &u, &mut HeldLoads::default(), t + step - ta)
+                .unwrap();
+        }
+        t += step;
+        let y = fmu.get(&STATE);
+        let want = s.to_vector();
+        assert_eq!(y.as_slice(), want.as_slice(), "after the step of {step} s");
+    }
+    let tv = fmu.get(&["time"])[0];
+    assert!((tv - 0.0452).abs() < 1e-15, "{tv}");
+}
+
+#[test]
+fn divergence_terminates_early_with_discard() {
+    let fmu = Fmu2::new(ModelKind::Plant);
+    fmu.init(0.0);
+    assert_eq!(fmu.set(&["tau[1]"], &[500.0]), OK);
+    assert_eq!(fmu.step(0.0, 10.0), DISCARD);
+    let mut terminated = 0;
+    let mut last = -1.0;
+    // SAFETY: live instance.
+    unsafe {
+        assert_eq!(fmi2GetBooleanStatus(fmu.c, 3, &mut terminated), OK);
+        assert_eq!(fmi2GetRealStatus(fmu.c, 2, &mut last), OK);
+    }
+    assert_eq!(terminated, 1);
+    assert!(last > 0.0 && last < 10.0, "{last}");
+    let w = fmu.get(&["omega[1]", "time"]);
+    assert!(w[0].abs() <= 1e3 && w[1] == last, "{w:?}");
+    // No further steps; terminate is allowed.
+    assert_eq!(fmu.step(last, 0.001), ERROR);
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2Terminate(fmu.c) }, OK);
+    // Non-finite inputs stop the step before it starts.
+    let g = Fmu2::new(ModelKind::Plant);
+    g.init(0.0);
+    assert_eq!(g.set(&["f"], &[f64::NAN]), OK);
+    assert_eq!(g.step(0.0, 0.01), DISCARD);
+}
+
+static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+unsafe extern "C" fn capture(
+    _env: *mut c_void,
+    status: c_int,
+    _cat: *const c_char,
+    msg: *const c_char,
+) {
+    // SAFETY: the FMU passes a valid C string.
+    let m = unsafe { CStr::from_ptr(msg) }
+        .to_string_lossy()
+        .into_owned();
+    LOG.lock().unwrap().push(format!("{status}: {m}"));
+}
+
+#[test]
+fn illegal_sequences_and_bad_arguments_are_logged_errors() {
+    let token = CString::new(ModelKind::Plant.table().token.clone()).unwrap();
+    let name = CString::new("fmi3").unwrap();
+    // SAFETY: valid arguments throughout; NULLs where the standard allows a check.
+    unsafe {
+        let c = fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            std::ptr::null(),
+            0,
+            std::ptr::null_mut(),
+            Some(capture),
+            std::ptr::null_mut(),
+        );
+        assert!(!c.is_null());
+        let (mut a, mut b, mut d, mut e) = (0u8, 0u8, 0u8, 0.0);
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 0.01, 0, &mut a, &mut b, &mut d, &mut e),
+            ERROR
+        );
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("fmi3DoStep: illegal call sequence")));
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
+        // An output cannot be set; a wrong type and unknown references are rejected.
+        let x = vr(ModelKind::Plant, "X[1]");
+        assert_eq!(fmi3SetFloat64(c, &x, 1, &1.0, 1), ERROR);
+        let tl = vr(ModelKind::Plant, "thrust_line");
+        assert_eq!(fmi3SetFloat64(c, &tl, 1, &1.0, 1), ERROR);
+        assert_eq!(fmi3SetInt32(c, &tl, 1, &7, 1), ERROR);
+        let bogus = 100_000u32;
+        let mut out = 0.0;
+        assert_eq!(fmi3GetFloat64(c, &bogus, 1, &mut out, 1), ERROR);
+        assert_eq!(fmi3GetFloat64(c, std::ptr::null(), 1, &mut out, 1), ERROR);
+        assert_eq!(fmi3GetFloat64(c, &x, 1, &mut out, 2), ERROR);
+        // Invalid parameters are reported at exit and leave initialization mode open.
+        let bm = vr(ModelKind::Plant, "body_mass");
+        assert_eq!(fmi3SetFloat64(c, &bm, 1, &-1.0, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("plant.body_mass")));
+        assert_eq!(fmi3SetFloat64(c, &bm, 1, &1.68, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        // Parameters are fixed after initialization; steps past the stop time fail.
+        assert_eq!(fmi3SetFloat64(c, &bm, 1, &1.0, 1), ERROR);
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 0.0, 0, &mut a, &mut b, &mut d, &mut e),
+            ERROR
+        );
+        assert_eq!(
+            fmi3DoStep(c, 0.0, f64::NAN, 0, &mut a, &mut b, &mut d, &mut e),
+            ERROR
+        );
+        assert_eq!(
+            fmi3DoStep(c, 0.5, 0.01, 0, &mut a, &mut b, &mut d, &mut e),
+            ERROR
+        );
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 2.0, 0, &mut a, &mut b, &mut d, &mut e),
+            ERROR
+        );
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 0.5, 0, &mut a, &mut b, &mut d, &mut e),
+            OK
+        );
+        assert!(b == 0 && e == 0.5);
+        assert_eq!(fmi3GetFloat64(c, &x, 1, &mut out, 1), OK);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("past the stop time")));
+        // Unsupported functions log why.
+        assert_eq!(fmi3EnterEventMode(c), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("hasEventMode")));
+        fmi3FreeInstance(c);
+        // NULL instances and wrong tokens.
+        assert_eq!(fmi3Terminate(std::ptr::null_mut()), ERROR);
+        let wrong = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
+        let none = fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            wrong.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            std::ptr::null(),
+            0,
+            std::ptr::null_mut(),
+            Some(capture),
+            std::ptr::null_mut(),
+        );
+        assert!(none.is_null());
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("wrong instantiationToken")));
+    }
+}
+
+#[test]
+fn printf_style_messages_are_escaped() {
+    let m = crate::instance::c_message("100% of %s\0x", true);
+    assert_eq!(m.to_str().unwrap(), "100%% of %%sx");
+    let m = crate::instance::c_message("100%", false);
+    assert_eq!(m.to_str().unwrap(), "100%");
+}
+
+#[test]
+fn describe_export_writes_the_xml() {
+    let model = CString::new("plant").unwrap();
+    // SAFETY: NULL buffer asks for the size; then a buffer of that size.
+    unsafe {
+        let need = crate::uamkit_fmu_describe(0, 2, model.as_ptr(), std::ptr::null_mut(), 0);
+        assert!(need > 1000);
+        let mut buf = vec![0 as c_char; need];
+        assert_eq!(
+            crate::uamkit_fmu_describe(0, 2, model.as_ptr(), buf.as_mut_ptr(), need),
+            need
+        );
+        let text = CStr::from_ptr(buf.as_ptr()).to_str().unwrap();
+        assert!(text.contains(&ModelKind::Plant.table().token));
+        assert_eq!(
+            crate::uamkit_fmu_describe(0, 4, model.as_ptr(), std::ptr::null_mut(), 0),
+            0
+        );
+    }
+}

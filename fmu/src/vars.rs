@@ -1,0 +1,760 @@
+//! The variable tables of the two models. One `const` table per model drives the
+//! get/set dispatch, the model code's value layout, `modelDescription.xml`, the HTML
+//! documentation, the Markdown table in `docs/fmu.md` and the GUID/instantiation token
+//! (a hash of the table), so none of them can drift from the binary.
+//!
+//! A table is a list of [`Group`]s; a group of length `n > 0` expands to the scalar
+//! variables `base[1] … base[n]` (structured naming), length 0 to the scalar `base`.
+//! Value references are the positions of the scalars in the expanded list (0 = `time`).
+
+use std::sync::LazyLock;
+
+/// Data type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// `Real` (FMI 2) / `Float64` (FMI 3).
+    Real,
+    /// `Integer` (FMI 2) / `Int32` (FMI 3); used for choices, with `min`/`max`.
+    Integer,
+    /// `Boolean`.
+    Boolean,
+}
+
+/// Causality of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// The independent variable `time`.
+    Independent,
+    /// A fixed parameter (settable before and during initialization only).
+    Parameter,
+    /// A continuous input (settable at every communication point).
+    Input,
+    /// An output (calculated).
+    Output,
+}
+
+impl Causality {
+    /// The FMI attribute value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality::Independent => "independent",
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+/// A group of variables sharing a base name, type, causality, unit and description.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Group {
+    /// Base name (`tau` for `tau[1..3]`).
+    pub base: &'static str,
+    /// Number of elements; 0 for a scalar without index.
+    pub len: usize,
+    /// Data type.
+    pub kind: Kind,
+    /// Causality.
+    pub causality: Causality,
+    /// Unit (one of [`UNITS`]), or "" for none.
+    pub unit: &'static str,
+    /// Start values: one per element, or one for all; empty for outputs and `time`.
+    pub start: &'static [f64],
+    /// Smallest accepted value (Integer choices), declared in the XML.
+    pub min: Option<f64>,
+    /// Largest accepted value (Integer choices), declared in the XML.
+    pub max: Option<f64>,
+    /// Description (units in brackets are not repeated here).
+    pub description: &'static str,
+    /// Outputs: the base names of the inputs the output depends on at a communication
+    /// point (direct feedthrough); empty: none.
+    pub out_deps: &'static [&'static str],
+    /// Outputs: the base names of the parameters and inputs the initial value depends on.
+    pub init_deps: &'static [&'static str],
+}
+
+const fn group(
+    base: &'static str,
+    len: usize,
+    kind: Kind,
+    causality: Causality,
+    unit: &'static str,
+    start: &'static [f64],
+    description: &'static str,
+) -> Group {
+    Group {
+        base,
+        len,
+        kind,
+        causality,
+        unit,
+        start,
+        min: None,
+        max: None,
+        description,
+        out_deps: &[],
+        init_deps: &[],
+    }
+}
+
+const fn param(
+    base: &'static str,
+    len: usize,
+    unit: &'static str,
+    start: &'static [f64],
+    description: &'static str,
+) -> Group {
+    group(
+        base,
+        len,
+        Kind::Real,
+        Causality::Parameter,
+        unit,
+        start,
+        description,
+    )
+}
+
+const fn input(
+    base: &'static str,
+    len: usize,
+    unit: &'static str,
+    start: &'static [f64],
+    description: &'static str,
+) -> Group {
+    group(
+        base,
+        len,
+        Kind::Real,
+        Causality::Input,
+        unit,
+        start,
+        description,
+    )
+}
+
+const fn choice(
+    base: &'static str,
+    start: &'static [f64],
+    max: f64,
+    description: &'static str,
+) -> Group {
+    let mut g = group(
+        base,
+        0,
+        Kind::Integer,
+        Causality::Parameter,
+        "",
+        start,
+        description,
+    );
+    g.min = Some(1.0);
+    g.max = Some(max);
+    g
+}
+
+const fn flag(base: &'static str, description: &'static str) -> Group {
+    group(
+        base,
+        0,
+        Kind::Boolean,
+        Causality::Parameter,
+        "",
+        &[1.0],
+        description,
+    )
+}
+
+const fn output(
+    base: &'static str,
+    len: usize,
+    unit: &'static str,
+    description: &'static str,
+    out_deps: &'static [&'static str],
+    init_deps: &'static [&'static str],
+) -> Group {
+    let mut g = group(
+        base,
+        len,
+        Kind::Real,
+        Causality::Output,
+        unit,
+        &[],
+        description,
+    );
+    g.out_deps = out_deps;
+    g.init_deps = init_deps;
+    g
+}
+
+const TIME: Group = group(
+    "time",
+    0,
+    Kind::Real,
+    Causality::Independent,
+    "s",
+    &[],
+    "Simulation time",
+);
+
+/// Parameters the arm's kinematics (and so the CoG) depend on.
+const ARM_DEPS: &[&str] = &[
+    "body_mass",
+    "link_mass",
+    "dh_alpha",
+    "dh_a",
+    "dh_d",
+    "dh_theta",
+    "mount_translation",
+    "mount_rpy",
+    "payload_mass",
+    "t_grasp",
+    "joint_trajectory",
+    "joint_angle",
+];
+const MASS_DEPS: &[&str] = &["body_mass", "link_mass", "payload_mass", "t_grasp"];
+
+/// The plant model (SPEC §2–4, §7).
+pub const PLANT: &[Group] = &[
+    TIME,
+    // Inputs.
+    input("f", 0, "N", &[0.0], "Total thrust along +z_B (ideal actuators; actuators = 1)"),
+    input("tau", 3, "N.m", &[0.0], "Body torques (B frame; ideal actuators; actuators = 1)"),
+    input("rotor", 4, "N", &[0.0], "Rotor thrusts, front-left, back-left, back-right, front-right (rotor mode; actuators = 2), clamped to [rotor_thrust_min, rotor_thrust_max]"),
+    input("F_ext", 3, "N", &[0.0], "External force on O (W frame)"),
+    input("tau_ext", 3, "N.m", &[0.0], "External pure moment (B frame)"),
+    // Outputs.
+    output("X", 3, "m", "Position of O (W frame, ENU)", &[], &["X0"]),
+    output("V", 3, "m/s", "Velocity of O (W frame)", &[], &["V0"]),
+    output("q", 4, "", "Attitude quaternion [w, x, y, z], body to world", &[], &["euler0"]),
+    output("euler", 3, "rad", "ZYX Euler angles [roll, pitch, yaw]", &[], &["euler0"]),
+    output("omega", 3, "rad/s", "Body rates [p, q, r] (B frame)", &[], &["omega0"]),
+    output("cog", 3, "m", "CoG offset from O (B frame), arm and payload included", &[], ARM_DEPS),
+    output("mass", 0, "kg", "Total mass (body, arm and payload when held)", &[], MASS_DEPS),
+    // Parameters: body.
+    param("body_mass", 0, "kg", &[1.68], "Body mass m_b"),
+    param("J_b", 3, "kg.m2", &[0.0211, 0.0219, 0.0366], "Diagonal of the body inertia about O (B frame)"),
+    param("gravity", 0, "m/s2", &[9.81], "Gravitational acceleration"),
+    // Arm (paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed tool frame).
+    param("link_mass", 3, "kg", &[0.05, 0.08, 0.09], "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4"),
+    param("dh_alpha", 4, "rad", &[0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0], "Modified DH alpha_{j-1} of row j"),
+    param("dh_a", 4, "m", &[0.03, 0.06, 0.08, 0.03], "Modified DH a_{j-1} of row j"),
+    param("dh_d", 4, "m", &[0.0], "Modified DH d_j of row j"),
+    param("dh_theta", 4, "rad", &[0.0], "Constant offset added to theta_j of row j (the whole theta_4)"),
+    param("mount_translation", 3, "m", &[0.0, 0.0, -0.05], "Position of the arm's base frame 0 in B"),
+    param("mount_rpy", 3, "rad", &[std::f64::consts::PI, 0.0, 0.0], "Rotation of frame 0 in B as ZYX Euler angles [roll, pitch, yaw]"),
+    choice("joint_trajectory", &[1.0], 2.0, "Joint motion: 1 = paper Eq. 48, 2 = fixed angles joint_angle"),
+    param("joint_angle", 3, "rad", &[0.0], "Fixed joint angles (joint_trajectory = 2)"),
+    // Payload.
+    param("payload_mass", 0, "kg", &[1.0], "Payload point mass at o4"),
+    param("t_grasp", 0, "s", &[0.0], "Time at which the payload is attached (step change of mass)"),
+    // Model choices.
+    choice("thrust_line", &[1.0], 2.0, "Thrust line: 1 = through the CoG (paper, SPEC 3a), 2 = at the body origin (SPEC 3b)"),
+    choice("actuators", &[1.0], 2.0, "Actuators: 1 = ideal (inputs f, tau), 2 = X-quad rotors (inputs rotor)"),
+    param("rotor_arm_length", 0, "m", &[0.225], "Rotor mode: distance from O to each rotor axis"),
+    param("rotor_yaw_coefficient", 0, "m", &[0.016], "Rotor mode: yaw moment per unit thrust"),
+    param("rotor_thrust_min", 0, "N", &[0.0], "Rotor mode: smallest rotor thrust"),
+    param("rotor_thrust_max", 0, "N", &[10.0], "Rotor mode: largest rotor thrust"),
+    // Integration and initial state.
+    param("internal_step", 0, "s", &[0.001], "Internal RK4 step; a communication step is split into steps of this size and a shorter remainder"),
+    param("X0", 3, "m", &[0.0], "Initial position of O (W frame)"),
+    param("V0", 3, "m/s", &[0.0], "Initial velocity of O (W frame)"),
+    param("euler0", 3, "rad", &[0.0], "Initial ZYX Euler angles"),
+    param("omega0", 3, "rad/s", &[0.0], "Initial body rates (B frame)"),
+    param("bound_position", 0, "m", &[1e4], "Divergence bound on |X_i|: beyond it doStep stops early (Discard, terminate)"),
+    param("bound_velocity", 0, "m/s", &[1e3], "Divergence bound on |V_i|"),
+    param("bound_rate", 0, "rad/s", &[1e3], "Divergence bound on |omega_i|"),
+];
+
+/// Every input of the controller model (the direct feedthrough of its outputs).
+const CTRL_INPUTS: &[&str] = &["X", "V", "q", "omega", "X_d", "V_d", "A_d", "yaw_d"];
+/// Every parameter and input of the controller model.
+const CTRL_ALL: &[&str] = &[
+    "X",
+    "V",
+    "q",
+    "omega",
+    "X_d",
+    "V_d",
+    "A_d",
+    "yaw_d",
+    "controller",
+    "mass",
+    "J",
+    "gravity",
+    "outer_period",
+    "inner_period",
+    "lambda",
+    "beta",
+    "rho1",
+    "epsilon",
+    "k_angle",
+    "k_rate",
+    "xi",
+    "nu",
+    "rho_l",
+    "rho_a",
+    "alpha",
+    "tau_d",
+    "filter",
+    "dob",
+    "adaptive",
+    "lambda_att",
+    "k_att",
+];
+
+/// The controller model (SPEC §5, §7).
+pub const CONTROLLER: &[Group] = &[
+    TIME,
+    // Inputs: measured state and reference.
+    input("X", 3, "m", &[0.0], "Measured position of O (W frame)"),
+    input("V", 3, "m/s", &[0.0], "Measured velocity of O (W frame)"),
+    input(
+        "q",
+        4,
+        "",
+        &[1.0, 0.0, 0.0, 0.0],
+        "Measured attitude quaternion [w, x, y, z] (renormalised)",
+    ),
+    input("omega", 3, "rad/s", &[0.0], "Measured body rates (B frame)"),
+    input("X_d", 3, "m", &[0.0], "Reference position (W frame)"),
+    input("V_d", 3, "m/s", &[0.0], "Reference velocity (W frame)"),
+    input("A_d", 3, "m/s2", &[0.0], "Reference acceleration (W frame)"),
+    input("yaw_d", 0, "rad", &[0.0], "Reference yaw"),
+    // Outputs.
+    output(
+        "f",
+        0,
+        "N",
+        "Total thrust command (from the last outer update)",
+        CTRL_INPUTS,
+        CTRL_ALL,
+    ),
+    output(
+        "tau",
+        3,
+        "N.m",
+        "Body torque command (from the last inner update)",
+        CTRL_INPUTS,
+        CTRL_ALL,
+    ),
+    output(
+        "att_ref",
+        3,
+        "rad",
+        "Attitude reference Phi_r (ZYX) of the last outer update",
+        CTRL_INPUTS,
+        CTRL_ALL,
+    ),
+    output(
+        "att_ref_rate",
+        3,
+        "rad/s",
+        "Rate of the attitude reference (dirty derivative)",
+        CTRL_INPUTS,
+        CTRL_ALL,
+    ),
+    output(
+        "f_hat",
+        3,
+        "N.m",
+        "External-moment estimate: DOB output (proposed) or adaptive tau_hat (baseline)",
+        CTRL_INPUTS,
+        CTRL_ALL,
+    ),
+    output(
+        "delta_hat",
+        3,
+        "",
+        "Internal-disturbance estimate: Delta_hat (proposed) or d_hat in m/s2 (baseline)",
+        CTRL_INPUTS,
+        CTRL_ALL,
+    ),
+    // Parameters.
+    choice(
+        "controller",
+        &[1.0],
+        2.0,
+        "Controller: 1 = proposed (SPEC 5a), 2 = baseline [23] (SPEC 5b)",
+    ),
+    param(
+        "mass",
+        0,
+        "kg",
+        &[2.9],
+        "Nominal total mass m (body, arm and payload)",
+    ),
+    param(
+        "J",
+        3,
+        "kg.m2",
+        &[0.0211, 0.0219, 0.0366],
+        "Nominal inertia diagonal (J_b)",
+    ),
+    param("gravity", 0, "m/s2", &[9.81], "Gravitational acceleration"),
+    param(
+        "outer_period",
+        0,
+        "s",
+        &[0.01],
+        "Period of the outer (position) update; an integer multiple of inner_period",
+    ),
+    param(
+        "inner_period",
+        0,
+        "s",
+        &[0.001],
+        "Period of the inner (attitude) update",
+    ),
+    param(
+        "lambda",
+        3,
+        "1/s",
+        &[3.0],
+        "Sliding-surface gains Lambda (both controllers)",
+    ),
+    param("beta", 0, "m/s2", &[1.5], "Proposed: robust gain beta"),
+    param(
+        "rho1",
+        0,
+        "",
+        &[0.6],
+        "Sliding-mode gain rho_1 (both controllers)",
+    ),
+    param(
+        "epsilon",
+        0,
+        "",
+        &[0.1],
+        "Boundary-layer gain epsilon (both controllers)",
+    ),
+    param(
+        "k_angle",
+        3,
+        "1/s",
+        &[6.0],
+        "Proposed: angle-error gains k1, k3, k5",
+    ),
+    param(
+        "k_rate",
+        3,
+        "N.m.s/rad",
+        &[6.0],
+        "Proposed: rate-error gains k2, k4, k6",
+    ),
+    param(
+        "xi",
+        0,
+        "",
+        &[0.02],
+        "Adaptation rate xi (both controllers)",
+    ),
+    param("nu", 0, "", &[0.01], "Proposed: DOB smoothing constant nu"),
+    param(
+        "rho_l",
+        0,
+        "rad/s",
+        &[0.001],
+        "Proposed: robust term rho_L on the filtered error",
+    ),
+    param("rho_a", 0, "N.m", &[0.4], "Proposed: DOB bound rho_a"),
+    param(
+        "alpha",
+        0,
+        "s",
+        &[0.01],
+        "Proposed: command-filter time constant alpha",
+    ),
+    param(
+        "tau_d",
+        0,
+        "s",
+        &[0.05],
+        "Dirty-derivative time constant of the attitude reference (both)",
+    ),
+    flag("filter", "Proposed: command filter on"),
+    flag("dob", "Proposed: disturbance observer on"),
+    flag("adaptive", "Proposed: adaptive law on"),
+    param(
+        "lambda_att",
+        3,
+        "1/s",
+        &[6.0],
+        "Baseline: attitude sliding gains Lambda_Phi",
+    ),
+    param(
+        "k_att",
+        3,
+        "N.m.s/rad",
+        &[6.0],
+        "Baseline: attitude gains K_Phi",
+    ),
+];
+
+/// Units used by the tables with their SI base-unit exponents `(kg, m, s, rad)`.
+pub const UNITS: &[(&str, [i32; 4])] = &[
+    ("s", [0, 0, 1, 0]),
+    ("m", [0, 1, 0, 0]),
+    ("kg", [1, 0, 0, 0]),
+    ("rad", [0, 0, 0, 1]),
+    ("N", [1, 1, -2, 0]),
+    ("N.m", [1, 2, -2, 0]),
+    ("m/s", [0, 1, -1, 0]),
+    ("m/s2", [0, 1, -2, 0]),
+    ("rad/s", [0, 0, -1, 1]),
+    ("kg.m2", [1, 2, 0, 0]),
+    ("1/s", [0, 0, -1, 0]),
+    ("N.m.s/rad", [1, 2, -1, -1]),
+];
+
+/// One scalar variable of the expanded table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Var {
+    /// Full name, e.g. `tau[2]`.
+    pub name: String,
+    /// Value reference (= position in the expanded list).
+    pub vr: u32,
+    /// The group it belongs to.
+    pub group: &'static Group,
+    /// 0-based element index in the group.
+    pub element: usize,
+    /// Start value (0 where the group has none).
+    pub start: f64,
+}
+
+/// Which model an instance runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// The UAM plant.
+    Plant,
+    /// The controllers.
+    Controller,
+}
+
+impl ModelKind {
+    /// Both models.
+    pub const ALL: [ModelKind; 2] = [ModelKind::Plant, ModelKind::Controller];
+
+    /// The short name used by the packaging (`plant`, `controller`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Plant => "plant",
+            ModelKind::Controller => "controller",
+        }
+    }
+
+    /// The FMI model identifier (file name of the shared library in the FMU).
+    pub fn model_identifier(self) -> &'static str {
+        match self {
+            ModelKind::Plant => "uamkit_plant",
+            ModelKind::Controller => "uamkit_controller",
+        }
+    }
+
+    /// One-line description.
+    pub fn description(self) -> &'static str {
+        match self {
+            ModelKind::Plant => {
+                "uamkit unmanned aerial manipulator plant: quadrotor, 3-joint DH arm, payload (RK4)"
+            }
+            ModelKind::Controller => {
+                "uamkit UAM controllers (proposed / baseline), outer and inner updates at their own rates"
+            }
+        }
+    }
+
+    /// The model's group table.
+    pub fn groups(self) -> &'static [Group] {
+        match self {
+            ModelKind::Plant => PLANT,
+            ModelKind::Controller => CONTROLLER,
+        }
+    }
+
+    /// The expanded scalar table (built once per process; immutable).
+    pub fn table(self) -> &'static Table {
+        static PLANT_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Plant));
+        static CTRL_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Controller));
+        match self {
+            ModelKind::Plant => &PLANT_TABLE,
+            ModelKind::Controller => &CTRL_TABLE,
+        }
+    }
+
+    /// Number used in serialized FMU states.
+    pub fn code(self) -> u32 {
+        match self {
+            ModelKind::Plant => 1,
+            ModelKind::Controller => 2,
+        }
+    }
+}
+
+/// The expanded scalar table of a model, with its token.
+#[derive(Debug, Clone)]
+pub struct Table {
+    /// The model.
+    pub kind: ModelKind,
+    /// Scalars in value-reference order.
+    pub vars: Vec<Var>,
+    /// GUID (FMI 2) / instantiation token (FMI 3): a hash of the table.
+    pub token: String,
+    /// The 64-bit hash behind the token (checked in serialized FMU states).
+    pub hash: u64,
+}
+
+/// 64-bit FNV-1a.
+pub fn fnv1a(seed: u64, bytes: &[u8]) -> u64 {
+    let mut h = seed;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+impl Table {
+    fn new(kind: ModelKind) -> Table {
+        let mut vars = Vec::new();
+        for g in kind.groups() {
+            let n = g.len.max(1);
+            for e in 0..n {
+                let name = if g.len == 0 {
+                    g.base.to_string()
+                } else {
+                    format!("{}[{}]", g.base, e + 1)
+                };
+                let start = match g.start.len() {
+                    0 => 0.0,
+                    1 => g.start[0],
+                    _ => g.start[e],
+                };
+                vars.push(Var {
+                    name,
+                    vr: vars.len() as u32,
+                    group: g,
+                    element: e,
+                    start,
+                });
+            }
+        }
+        // The token hashes everything an importer relies on: names, references, types,
+        // causalities, units, start values and bounds, plus the crate version.
+        let mut text = format!("{}|{}|", kind.model_identifier(), env!("CARGO_PKG_VERSION"));
+        for v in &vars {
+            text.push_str(&format!(
+                "{}|{}|{:?}|{}|{}|{:e}|{:?}|{:?}|{:?}|{:?};",
+                v.name,
+                v.vr,
+                v.group.kind,
+                v.group.causality.as_str(),
+                v.group.unit,
+                v.start,
+                v.group.min,
+                v.group.max,
+                v.group.out_deps,
+                v.group.init_deps
+            ));
+        }
+        let a = fnv1a(FNV_OFFSET, text.as_bytes());
+        let b = fnv1a(a ^ 0x9e37_79b9_7f4a_7c15, text.as_bytes());
+        let token = format!(
+            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+            a >> 32,
+            (a >> 16) & 0xffff,
+            a & 0xffff,
+            b >> 48,
+            b & 0xffff_ffff_ffff
+        );
+        Table {
+            kind,
+            vars,
+            token,
+            hash: a,
+        }
+    }
+
+    /// The first value reference of the group called `base` (panics if absent: the
+    /// model code and the table are checked against each other by the unit tests).
+    pub fn vr(&self, base: &str) -> usize {
+        self.vars
+            .iter()
+            .position(|v| v.group.base == base)
+            .unwrap_or_else(|| panic!("no variable group `{base}` in the {:?} table", self.kind))
+    }
+
+    /// The scalar with value reference `vr`, if any.
+    pub fn get(&self, vr: u32) -> Option<&Var> {
+        self.vars.get(vr as usize)
+    }
+
+    /// Start values, in value-reference order.
+    pub fn start_values(&self) -> Vec<f64> {
+        self.vars.iter().map(|v| v.start).collect()
+    }
+
+    /// Value references of the scalars of the named groups (in table order).
+    pub fn vrs_of(&self, bases: &[&str]) -> Vec<u32> {
+        self.vars
+            .iter()
+            .filter(|v| bases.contains(&v.group.base))
+            .map(|v| v.vr)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_are_consistent() {
+        for kind in ModelKind::ALL {
+            let t = kind.table();
+            let mut names = std::collections::HashSet::new();
+            for (i, v) in t.vars.iter().enumerate() {
+                assert_eq!(v.vr as usize, i);
+                assert!(names.insert(v.name.clone()), "duplicate {}", v.name);
+                let g = v.group;
+                let has_start = matches!(g.causality, Causality::Parameter | Causality::Input);
+                assert_eq!(has_start, !g.start.is_empty(), "{}", v.name);
+                assert!(
+                    g.start.len() <= 1 || g.start.len() == g.len,
+                    "{}: start values",
+                    v.name
+                );
+                assert!(
+                    g.unit.is_empty() || UNITS.iter().any(|(u, _)| *u == g.unit),
+                    "{}: unit {}",
+                    v.name,
+                    g.unit
+                );
+                for d in g.out_deps.iter().chain(g.init_deps) {
+                    let dep = t.vars.iter().find(|w| w.group.base == *d);
+                    let dep = dep.unwrap_or_else(|| panic!("{}: dependency {d}", v.name));
+                    assert!(matches!(
+                        dep.group.causality,
+                        Causality::Parameter | Causality::Input
+                    ));
+                }
+                for d in g.out_deps {
+                    assert!(t
+                        .vars
+                        .iter()
+                        .any(|w| w.group.base == *d && w.group.causality == Causality::Input));
+                }
+                if g.kind == Kind::Integer {
+                    assert!(g.min.is_some() && g.max.is_some());
+                }
+            }
+            assert_eq!(t.vars[0].name, "time");
+        }
+        assert_ne!(
+            ModelKind::Plant.table().token,
+            ModelKind::Controller.table().token
+        );
+        assert_eq!(ModelKind::Plant.table().token.len(), 38);
+    }
+}
