@@ -161,6 +161,10 @@ pub enum Run {
 /// Largest `nvr` accepted by the get/set functions (a sanity bound on host arguments).
 pub const MAX_NVR: usize = 1 << 20;
 
+/// Largest number of internal steps one doStep may take (a guard against host
+/// arguments that would stall the host for hours).
+pub const MAX_SUBSTEPS: f64 = 1e7;
+
 const MAGIC: u64 = 0x4d46_5449_4b4d_4155; // "UAMKITFM" little-endian
 
 /// One FMU instance.
@@ -546,6 +550,16 @@ impl Instance {
                     "{fname}: the step from {t} s over {h} s ends past the stop time {stop} s"
                 ));
             }
+        }
+        let per = match &self.run {
+            Run::None => return self.error(&format!("{fname}: the model is not initialized")),
+            Run::Plant(p) => p.internal_step(),
+            Run::Ctrl(c) => c.inner_period(),
+        };
+        if h / per > MAX_SUBSTEPS {
+            return self.error(&format!(
+                "{fname}: a step of {h} s needs more than {MAX_SUBSTEPS:e} internal steps of {per} s; use shorter communication steps"
+            ));
         }
         let result = match &mut self.run {
             Run::None => return self.error(&format!("{fname}: the model is not initialized")),

@@ -284,6 +284,11 @@ impl PlantRun {
         })
     }
 
+    /// The internal RK4 step, s.
+    pub fn internal_step(&self) -> f64 {
+        self.h
+    }
+
     /// Writes the outputs for time `t` into `values`.
     pub fn write_outputs(&mut self, t: f64, values: &mut [f64]) {
         let l = self.lay;
@@ -650,6 +655,11 @@ impl CtrlRun {
         };
         run.core.ctrl.as_dyn().reset();
         Ok(run)
+    }
+
+    /// The inner period, s.
+    pub fn inner_period(&self) -> f64 {
+        self.inner_dt
     }
 
     /// Forgets the lazily computed evaluation (after an input changed).
