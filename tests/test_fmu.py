@@ -1,0 +1,319 @@
+"""The FMUs (SPEC §7): validation, co-simulation against the native Rust loop, FMU
+state, two instances, robustness. Needs the FMU library installed in the package
+(``scripts/install.sh``) or a source checkout with cargo; a missing library fails
+these tests with a clear message instead of skipping them."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+import uamkit
+from uamkit.fmu import build_fmu, fmu_library
+
+ROOT = Path(__file__).resolve().parents[1]
+STATE = ["X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]",
+         "omega[1]", "omega[2]", "omega[3]"]
+DIST = {"F_ext[1]": 0.5, "F_ext[2]": 0.3, "F_ext[3]": -0.2,
+        "tau_ext[1]": 0.25, "tau_ext[2]": 0.25, "tau_ext[3]": 0.10}
+CTRL_IN = [*STATE, "X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]", "V_d[3]",
+           "A_d[1]", "A_d[2]", "A_d[3]", "yaw_d"]
+
+
+@pytest.fixture(scope="session")
+def library() -> Path:
+    try:
+        return fmu_library(build=True)
+    except (FileNotFoundError, subprocess.CalledProcessError) as e:
+        pytest.fail(f"the FMU library is missing and could not be built: {e}")
+
+
+@pytest.fixture(scope="session")
+def fmus(library: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, str], Path]:
+    out = tmp_path_factory.mktemp("fmus")
+    return {(v, m): build_fmu(v, m, out, library=library) for v in (2, 3) for m in ("plant", "controller")}
+
+
+@pytest.fixture(scope="session")
+def unzipped(fmus: dict[tuple[int, str], Path]) -> dict[tuple[int, str], str]:
+    return {k: extract(str(p)) for k, p in fmus.items()}
+
+
+class Slave:
+    """A thin wrapper over fmpy's low-level FMU2Slave/FMU3Slave with names."""
+
+    def __init__(self, unzipdir: str, name: str = "inst") -> None:
+        md = read_model_description(unzipdir)
+        self.md = md
+        self.fmi3 = md.fmiVersion.startswith("3")
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        cls: Any = FMU3Slave if self.fmi3 else FMU2Slave
+        ident = md.coSimulation.modelIdentifier
+        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident,
+                       instanceName=name)
+        self.fmu.instantiate()
+
+    def init(self, ints: dict[str, int] | None = None, reals: dict[str, float] | None = None) -> None:
+        f = self.fmu
+        if self.fmi3:
+            if ints:
+                f.setInt32([self.vr[k] for k in ints], list(ints.values()))
+            f.enterInitializationMode(startTime=0.0)
+        else:
+            if ints:
+                f.setInteger([self.vr[k] for k in ints], list(ints.values()))
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+        if reals:
+            self.set(reals)
+        f.exitInitializationMode()
+
+    def set(self, values: dict[str, float]) -> None:
+        refs = [self.vr[k] for k in values]
+        if self.fmi3:
+            self.fmu.setFloat64(refs, list(values.values()))
+        else:
+            self.fmu.setReal(refs, list(values.values()))
+
+    def get(self, names: list[str]) -> list[float]:
+        refs = [self.vr[k] for k in names]
+        return list(self.fmu.getFloat64(refs) if self.fmi3 else self.fmu.getReal(refs))
+
+    def step(self, t: float, h: float) -> None:
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def free(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def test_every_fmu_validates(fmus: dict[tuple[int, str], Path]) -> None:
+    for key, path in fmus.items():
+        problems = validate_fmu(str(path))
+        assert problems == [], f"{key}: {problems}"
+        md = read_model_description(str(path))
+        ident = f"uamkit_{key[1]}"
+        assert md.coSimulation.modelIdentifier == ident
+        names = zipfile.ZipFile(path).namelist()
+        plat = "linux64" if key[0] == 2 else "x86_64-linux"
+        assert f"binaries/{plat}/{ident}.so" in names
+        assert "documentation/index.html" in names
+        assert md.guid in zipfile.ZipFile(path).read("documentation/index.html").decode()
+        units = {v.unit for v in md.modelVariables if v.unit}
+        assert {"N", "m", "rad/s", "kg"} <= units
+
+
+def test_every_declared_function_is_exported(library: Path) -> None:
+    import fmpy
+
+    lib = ctypes.CDLL(str(library))
+    headers = Path(fmpy.__file__).parent / "c-code"
+    for header, pattern in [("fmi2Functions.h", r"#define (fmi2\w+)\s+fmi2FullName"),
+                            ("fmi3Functions.h", r"#define (fmi3\w+)\s+fmi3FullName")]:
+        names = re.findall(pattern, (headers / header).read_text())
+        assert len(names) > 30, header
+        missing = [n for n in names if not hasattr(lib, n)]
+        assert missing == [], f"{header}: not exported: {missing}"
+
+
+def test_build_fmu_rejects_bad_arguments(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="fmi_version must be one of 2, 3"):
+        build_fmu(1, "plant", tmp_path)
+    with pytest.raises(ValueError, match="model must be one of plant, controller"):
+        build_fmu(2, "arm", tmp_path)
+
+
+def _native(controller: str, duration: float) -> Any:
+    return uamkit.simulate("paper-attitude-s1", controller, duration=duration)
+
+
+def _max_err(res: Any, k: int, y: list[float]) -> float:
+    want = np.concatenate([res.x[k], res.v[k], res.q[k], res.omega[k]])
+    return float(np.max(np.abs(want - np.asarray(y))))
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_python_controller_cosimulation_matches_native(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+    """Plant FMU + the package's Proposed controller in Python vs native simulate."""
+    duration = 50.0 if fmi == 2 else 10.0
+    res = _native("proposed", duration)
+    sc = uamkit.load_scenario("paper-attitude-s1")
+    ctrl = uamkit.Proposed(sc)
+    plant = Slave(unzipped[(fmi, "plant")])
+    plant.init(reals=DIST)
+    worst = 0.0
+    thrust = 0.0
+    n_steps = round(duration / 0.001)
+    for n in range(n_steps + 1):
+        t = (n // 10) * 0.01 if n % 10 == 0 else n * 0.001
+        y = plant.get(STATE)
+        state = np.asarray(y)
+        if n % 10 == 0:
+            worst = max(worst, _max_err(res, n // 10, y))
+            if n == n_steps:
+                break
+            thrust = ctrl.outer(t, state, uamkit.reference(sc, t), 0.01)[0]
+        tau = ctrl.inner(t, state, 0.001)
+        plant.set({"f": thrust, "tau[1]": tau[0], "tau[2]": tau[1], "tau[3]": tau[2]})
+        plant.step(t, (n + 1) * 0.001 - t)
+    plant.free()
+    print(f"FMI {fmi}: max |FMU - native| over {duration} s = {worst:.3e}")
+    assert worst < 1e-9
+
+
+@pytest.mark.parametrize(("fmi", "controller"), [(2, "proposed"), (2, "baseline"), (3, "proposed")])
+def test_plant_and_controller_fmus_match_native(
+    unzipped: dict[tuple[int, str], str], fmi: int, controller: str
+) -> None:
+    duration = 50.0 if (fmi, controller) == (2, "proposed") else 5.0
+    res = _native(controller, duration)
+    sc = uamkit.load_scenario("paper-attitude-s1")
+    plant = Slave(unzipped[(fmi, "plant")], "plant")
+    ctrl = Slave(unzipped[(fmi, "controller")], "ctrl")
+    plant.init(reals=DIST)
+    ctrl.init(ints={"controller": 1 if controller == "proposed" else 2})
+    worst = 0.0
+    n_steps = round(duration / 0.001)
+    for n in range(n_steps + 1):
+        t = (n // 10) * 0.01 if n % 10 == 0 else n * 0.001
+        y = plant.get(STATE)
+        if n % 10 == 0:
+            worst = max(worst, _max_err(res, n // 10, y))
+            if n == n_steps:
+                break
+        r = uamkit.reference(sc, t)
+        ctrl.set(dict(zip(CTRL_IN, [*y, *r.pos, *r.vel, *r.acc, r.yaw], strict=True)))
+        u = ctrl.get(["f", "tau[1]", "tau[2]", "tau[3]"])
+        plant.set(dict(zip(["f", "tau[1]", "tau[2]", "tau[3]"], u, strict=True)))
+        h = (n + 1) * 0.001 - t
+        plant.step(t, h)
+        ctrl.step(t, h)
+    print(f"FMI {fmi} {controller}: max |FMU - native| over {duration} s = {worst:.3e}")
+    assert worst < 1e-9
+    plant.free()
+    ctrl.free()
+
+
+def test_replaying_recorded_inputs_reproduces_native(unzipped: dict[tuple[int, str], str]) -> None:
+    res = uamkit.simulate("paper-attitude-s1", duration=20.0, record_inputs=True)
+    plant = Slave(unzipped[(2, "plant")])
+    plant.init(reals=DIST)
+    ts, us = res.inner_t, res.inner_input
+    worst = 0.0
+    for j in range(len(ts)):
+        t_b = ts[j + 1] if j + 1 < len(ts) else (j + 1) * 0.001
+        plant.set({"f": us[j, 0], "tau[1]": us[j, 1], "tau[2]": us[j, 2], "tau[3]": us[j, 3]})
+        plant.step(ts[j], t_b - ts[j])
+        if (j + 1) % 10 == 0:
+            worst = max(worst, _max_err(res, (j + 1) // 10, plant.get(STATE)))
+    print(f"replay: max |FMU - native| over 20 s = {worst:.3e}")
+    assert worst < 1e-9
+
+
+def _hover_run(s: Slave, t0: float, t1: float) -> list[list[float]]:
+    rows = []
+    n0, n1 = round(t0 / 0.01), round(t1 / 0.01)
+    for n in range(n0, n1):
+        t = n * 0.01
+        y = s.get(STATE)
+        # a simple PD attitude hold so the state stays bounded and keeps changing
+        s.set({"f": 29.0 + 0.5 * math.sin(t), "tau[1]": -0.2 * y[10], "tau[2]": -0.2 * y[11],
+               "tau[3]": 0.01 * math.cos(t)})
+        s.step(t, 0.01)
+        rows.append(s.get(STATE))
+    return rows
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmu_state_restore_and_serialization(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+    s = Slave(unzipped[(fmi, "plant")])
+    s.init(reals=DIST)
+    _hover_run(s, 0.0, 20.0)
+    f = s.fmu
+    st = f.getFMUState() if fmi == 3 else f.getFMUstate()
+    first = _hover_run(s, 20.0, 50.0)
+    if fmi == 3:
+        f.setFMUState(st)
+    else:
+        f.setFMUstate(st)
+    again = _hover_run(s, 20.0, 50.0)
+    assert first == again
+    data = f.serializeFMUState(st) if fmi == 3 else f.serializeFMUstate(st)
+    st2 = f.deserializeFMUState(data) if fmi == 3 else f.deSerializeFMUstate(data)
+    other = Slave(unzipped[(fmi, "plant")], "other")
+    other.fmu.setFMUState(st2) if fmi == 3 else other.fmu.setFMUstate(st2)
+    assert _hover_run(other, 20.0, 50.0) == first
+    bad = bytearray(data)
+    bad[:8] = b"XXXXXXXX"
+    with pytest.raises(Exception, match="3|Error"):
+        f.deserializeFMUState(bytes(bad)) if fmi == 3 else f.deSerializeFMUstate(bytes(bad))
+    s.free()
+    other.free()
+
+
+def test_two_instances_do_not_interfere(unzipped: dict[tuple[int, str], str]) -> None:
+    def run(with_other: bool) -> list[float]:
+        a = Slave(unzipped[(2, "plant")], "a")
+        a.init()
+        b = Slave(unzipped[(2, "plant")], "b") if with_other else None
+        if b is not None:
+            b.init(reals={"tau_ext[1]": 0.3})
+        for n in range(1000):
+            a.set({"f": 30.0, "tau[3]": 0.002})
+            if b is not None:
+                b.set({"f": 10.0})
+                b.step(n * 0.005, 0.005)
+            a.step(n * 0.005, 0.005)
+        y = a.get(STATE)
+        a.free()
+        if b is not None:
+            assert b.get(STATE) != y
+            b.free()
+        return y
+
+    assert run(False) == run(True)
+
+
+def test_divergence_terminates_early(fmus: dict[tuple[int, str], Path]) -> None:
+    from fmpy import simulate_fmu
+
+    res = simulate_fmu(str(fmus[(2, "plant")]), stop_time=20.0, output_interval=0.5,
+                       start_values={"tau[1]": 200.0}, output=["omega[1]"])
+    assert res["time"][-1] < 20.0
+    assert abs(res["omega[1]"][-1]) <= 1e3
+
+
+def test_random_call_sequences_never_crash(library: Path) -> None:
+    """Thousands of random FMI call sequences in a subprocess (a crash fails the test)."""
+    cmd = [sys.executable, str(ROOT / "tests" / "fuzz_fmu.py"), "--library", str(library),
+           "--iterations", "20000", "--seed", "11", "--time-limit", "45"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, f"fuzzer exit {p.returncode}\n{p.stdout}\n{p.stderr}"
+    m = re.search(r"fuzz: (\d+) sequences", p.stdout)
+    assert m and int(m.group(1)) >= 2000, p.stdout
+
+
+def test_examples_run(unzipped: dict[tuple[int, str], str], fmus: dict[tuple[int, str], Path]) -> None:
+    sys.path.insert(0, str(ROOT / "examples" / "fmu"))
+    try:
+        import python_controller
+        import two_fmus
+    finally:
+        sys.path.pop(0)
+    err = python_controller.run(fmus[(2, "plant")], duration=2.0)
+    assert err < 1e-9
+    err = two_fmus.run(fmus[(2, "plant")], fmus[(2, "controller")], duration=2.0)
+    assert err < 1e-9
