@@ -34,8 +34,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
-I, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
-ANY = {I, N, S, F, T}
+INST, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
+ANY = {INST, N, S, F, T}
 
 NASTY = [0.0, -0.0, 1.0, -1.0, 2.0, 1e-300, -1e-300, 1e300, -1e300, math.nan, math.inf, -math.inf]
 STEPS = [0.001, 0.001, 0.01, 0.0037, 0.0105, 0.25, 0.0, -0.001, math.nan, math.inf, 1e12, 1e-12]
@@ -79,7 +79,12 @@ class Model:
         self.vars: list[tuple[int, str, str, str]] = []  # vr, type, causality, name
         for el in root.find("ModelVariables"):  # type: ignore[union-attr]
             self.vars.append(
-                (int(el.attrib["valueReference"]), el.tag, el.attrib["causality"], el.attrib["name"])
+                (
+                    int(el.attrib["valueReference"]),
+                    el.tag,
+                    el.attrib["causality"],
+                    el.attrib["name"],
+                )
             )
         self.n = len(self.vars)
 
@@ -174,10 +179,20 @@ class Fuzzer:
         sig["fmi2DeSerializeFMUstate"] = ([vp, vp, sz, vp], i)
         sig["fmi3DeserializeFMUState"] = ([vp, vp, sz, vp], i)
         for name in (
-            "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
-            "fmi2Reset", "fmi2CancelStep", "fmi2EnterEventMode", "fmi2EnterContinuousTimeMode",
-            "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3Reset", "fmi3EnterStepMode",
-            "fmi3EnterEventMode", "fmi3EnterConfigurationMode", "fmi3ExitConfigurationMode",
+            "fmi2EnterInitializationMode",
+            "fmi2ExitInitializationMode",
+            "fmi2Terminate",
+            "fmi2Reset",
+            "fmi2CancelStep",
+            "fmi2EnterEventMode",
+            "fmi2EnterContinuousTimeMode",
+            "fmi3ExitInitializationMode",
+            "fmi3Terminate",
+            "fmi3Reset",
+            "fmi3EnterStepMode",
+            "fmi3EnterEventMode",
+            "fmi3EnterConfigurationMode",
+            "fmi3ExitConfigurationMode",
             "fmi3EvaluateDiscreteStates",
         ):
             sig[name] = ([vp], i)
@@ -203,7 +218,9 @@ class Fuzzer:
             raise RuntimeError(f"{name}: no ctypes signature declared")
         return f(*args)
 
-    def expect(self, name: str, st: int, allowed: set[str], phase: str, ok: set[int], mark: int) -> None:
+    def expect(
+        self, name: str, st: int, allowed: set[str], phase: str, ok: set[int], mark: int
+    ) -> None:
         key = f"{name}:{st}"
         self.stats[key] = self.stats.get(key, 0) + 1
         if st not in (OK, DISCARD, ERROR):
@@ -222,9 +239,13 @@ class Fuzzer:
     def values(self, n: int, kind: str):
         rng = self.rng
         if kind == "real":
-            arr = (C.c_double * max(n, 1))(*[rng.choice(NASTY + [rng.gauss(0, 3)]) for _ in range(n)])
+            arr = (C.c_double * max(n, 1))(
+                *[rng.choice(NASTY + [rng.gauss(0, 3)]) for _ in range(n)]
+            )
         elif kind == "int":
-            arr = (C.c_int * max(n, 1))(*[rng.choice([0, 1, 2, 3, -1, 2**31 - 1]) for _ in range(n)])
+            arr = (C.c_int * max(n, 1))(
+                *[rng.choice([0, 1, 2, 3, -1, 2**31 - 1]) for _ in range(n)]
+            )
         elif kind == "int32":
             arr = (C.c_int32 * max(n, 1))(*[rng.choice([0, 1, 2, 3, -1]) for _ in range(n)])
         else:
@@ -252,12 +273,14 @@ class Fuzzer:
             return model, b"", False
         return model, None, False
 
-    def common_ops(self, c: int, model: Model, phase: str, v3: bool, st_time: list[float], states: list[int]):
+    def common_ops(
+        self, c: int, model: Model, phase: str, v3: bool, st_time: list[float], states: list[int]
+    ):
         """One random get/set/state operation; returns the new phase."""
         rng = self.rng
         pre = "fmi3" if v3 else "fmi2"
-        get_allowed = ({I} if v3 else set()) | {N, S, F, T}
-        set_allowed = {I, N, S}
+        get_allowed = ({INST} if v3 else set()) | {N, S, F, T}
+        set_allowed = {INST, N, S}
         mark = self.log.mark()
         op = rng.randrange(9)
         if op <= 1:  # get reals
@@ -292,7 +315,8 @@ class Fuzzer:
                 vals = self.values(n, kind)
                 st = self.call(f, c, vr_arr, n, vals, n)
             else:
-                f = f"fmi2{'Set' if rng.random() < 0.5 else 'Get'}{'Integer' if tag == 'Int32' else 'Boolean'}"
+                verb = "Set" if rng.random() < 0.5 else "Get"
+                f = f"fmi2{verb}{'Integer' if tag == 'Int32' else 'Boolean'}"
                 vals = self.values(n, "int")
                 st = self.call(f, c, vr_arr, n, vals)
             self.expect(f, st, set_allowed if "Set" in f else get_allowed, phase, {OK, ERROR}, mark)
@@ -351,11 +375,21 @@ class Fuzzer:
             return phase
         # unsupported functions always return Error and say why
         name = rng.choice(
-            ["fmi3EnterEventMode", "fmi3EnterConfigurationMode", "fmi3EvaluateDiscreteStates",
-             "fmi3GetNumberOfContinuousStates", "fmi3ExitConfigurationMode"]
+            [
+                "fmi3EnterEventMode",
+                "fmi3EnterConfigurationMode",
+                "fmi3EvaluateDiscreteStates",
+                "fmi3GetNumberOfContinuousStates",
+                "fmi3ExitConfigurationMode",
+            ]
             if v3
-            else ["fmi2EnterEventMode", "fmi2EnterContinuousTimeMode", "fmi2SetTime",
-                  "fmi2GetDerivatives", "fmi2CancelStep"]
+            else [
+                "fmi2EnterEventMode",
+                "fmi2EnterContinuousTimeMode",
+                "fmi2SetTime",
+                "fmi2GetDerivatives",
+                "fmi2CancelStep",
+            ]
         )
         f = getattr(self.lib, name)
         f.restype = C.c_int
@@ -401,7 +435,7 @@ class Fuzzer:
         m = re.search(r"the instance is in state ([A-Za-z ]+), the call", " ".join(msgs))
         name = m.group(1) if m else ""
         return {
-            "Instantiated": I,
+            "Instantiated": INST,
             "Step Complete": S,
             "Step Mode": S,
             "Step Failed": F,
@@ -415,8 +449,16 @@ class Fuzzer:
         cb = Callbacks2(self.logger2, None, None, None, None)
         name = b"fuzz" if rng.random() > 0.02 else None
         mark = self.log.mark()
-        c = self.call("fmi2Instantiate", name, 1 if rng.random() > 0.03 else 0, guid, None,
-                      C.byref(cb), 0, rng.random() < 0.5)
+        c = self.call(
+            "fmi2Instantiate",
+            name,
+            1 if rng.random() > 0.03 else 0,
+            guid,
+            None,
+            C.byref(cb),
+            0,
+            rng.random() < 0.5,
+        )
         if not (valid and name is not None) or not c:
             if c and not (valid and name is not None):
                 raise Oracle("fmi2Instantiate accepted a wrong GUID or name")
@@ -425,7 +467,7 @@ class Fuzzer:
             if c:
                 L.fmi2FreeInstance(c)
             return
-        phase: str | None = I
+        phase: str | None = INST
         states: list[int] = []
         t_now = [0.0]
         stop = None
@@ -440,14 +482,18 @@ class Fuzzer:
                 stop_def = rng.random() < 0.5
                 stop_t = rng.choice([1.0, 10.0, 0.5, math.nan])
                 st = self.call("fmi2SetupExperiment", c, 0, 0.0, start, stop_def, stop_t)
-                good = math.isfinite(start) and (not stop_def or (math.isfinite(stop_t) and stop_t >= start))
-                self.expect("fmi2SetupExperiment", st, {I}, phase, {OK} if good else {ERROR}, mark)
+                good = math.isfinite(start) and (
+                    not stop_def or (math.isfinite(stop_t) and stop_t >= start)
+                )
+                self.expect(
+                    "fmi2SetupExperiment", st, {INST}, phase, {OK} if good else {ERROR}, mark
+                )
                 if st == OK:
                     t_now[0] = start
                     stop = stop_t if stop_def else None
             elif r < 0.16:
                 st = self.call("fmi2EnterInitializationMode", c)
-                self.expect("fmi2EnterInitializationMode", st, {I}, phase, {OK}, mark)
+                self.expect("fmi2EnterInitializationMode", st, {INST}, phase, {OK}, mark)
                 if st == OK:
                     phase = N
             elif r < 0.26:
@@ -456,7 +502,11 @@ class Fuzzer:
                 if st == OK:
                     phase = S
             elif r < 0.5:
-                t = t_now[0] if rng.random() < 0.85 else rng.choice([t_now[0] + 1.0, -5.0, math.nan])
+                t = (
+                    t_now[0]
+                    if rng.random() < 0.85
+                    else rng.choice([t_now[0] + 1.0, -5.0, math.nan])
+                )
                 h = rng.choice(STEPS)
                 st = self.call("fmi2DoStep", c, t, h, 1)
                 self.expect("fmi2DoStep", st, {S}, phase, {OK, DISCARD, ERROR}, mark)
@@ -478,17 +528,19 @@ class Fuzzer:
             elif r < 0.58:
                 st = self.call("fmi2Reset", c)
                 self.expect("fmi2Reset", st, ANY, phase, {OK}, mark)
-                phase, t_now[0], stop = I, 0.0, None
+                phase, t_now[0], stop = INST, 0.0, None
             elif r < 0.62:
                 kind = rng.choice([0, 1, 2, 3, 7])
                 val = C.c_int(0)
                 dv = C.c_double(0.0)
-                fn, arg, ok_kind = rng.choice([
-                    ("fmi2GetStatus", C.byref(val), 0),
-                    ("fmi2GetRealStatus", C.byref(dv), 2),
-                    ("fmi2GetBooleanStatus", C.byref(val), 3),
-                    ("fmi2GetIntegerStatus", C.byref(val), -1),
-                ])
+                fn, arg, ok_kind = rng.choice(
+                    [
+                        ("fmi2GetStatus", C.byref(val), 0),
+                        ("fmi2GetRealStatus", C.byref(dv), 2),
+                        ("fmi2GetBooleanStatus", C.byref(val), 3),
+                        ("fmi2GetIntegerStatus", C.byref(val), -1),
+                    ]
+                )
                 if rng.random() < 0.05:
                     arg = None
                 st = self.call(fn, c, kind, arg)
@@ -513,8 +565,21 @@ class Fuzzer:
         model, token, valid = self.pick_model()
         event_mode = rng.random() < 0.03
         mark = self.log.mark()
-        c = self.call("fmi3InstantiateCoSimulation", b"fuzz3", token, None, False, rng.random() < 0.5,
-                      event_mode, False, None, 0, None, self.logger3, None)
+        c = self.call(
+            "fmi3InstantiateCoSimulation",
+            b"fuzz3",
+            token,
+            None,
+            False,
+            rng.random() < 0.5,
+            event_mode,
+            False,
+            None,
+            0,
+            None,
+            self.logger3,
+            None,
+        )
         if not valid or event_mode or not c:
             if c and (not valid or event_mode):
                 raise Oracle("fmi3InstantiateCoSimulation accepted a wrong token or event mode")
@@ -523,7 +588,7 @@ class Fuzzer:
             if c:
                 L.fmi3FreeInstance(c)
             return
-        phase: str | None = I
+        phase: str | None = INST
         states: list[int] = []
         t_now = [0.0]
         stop = None
@@ -539,9 +604,18 @@ class Fuzzer:
                 start = rng.choice([0.0, 0.0, 2.0, math.inf])
                 stop_def = rng.random() < 0.5
                 stop_t = rng.choice([1.0, 10.0, -1.0])
-                st = self.call("fmi3EnterInitializationMode", c, False, 0.0, start, stop_def, stop_t)
+                st = self.call(
+                    "fmi3EnterInitializationMode", c, False, 0.0, start, stop_def, stop_t
+                )
                 good = math.isfinite(start) and (not stop_def or stop_t >= start)
-                self.expect("fmi3EnterInitializationMode", st, {I}, phase, {OK} if good else {ERROR}, mark)
+                self.expect(
+                    "fmi3EnterInitializationMode",
+                    st,
+                    {INST},
+                    phase,
+                    {OK} if good else {ERROR},
+                    mark,
+                )
                 if st == OK:
                     phase, t_now[0] = N, start
                     stop = stop_t if stop_def else None
@@ -586,7 +660,7 @@ class Fuzzer:
                 f.restype = C.c_int
                 st = self.call("fmi3Reset", c)
                 self.expect("fmi3Reset", st, ANY, phase, {OK}, mark)
-                phase, t_now[0], stop = I, 0.0, None
+                phase, t_now[0], stop = INST, 0.0, None
             elif r < 0.61:
                 f = L.fmi3EnterStepMode
                 f.restype = C.c_int
@@ -604,16 +678,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--iterations", type=int, default=2000, help="number of call sequences")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--library", default=None, help="libuamkit_fmu.so (default: uamkit.fmu.fmu_library())")
+    ap.add_argument(
+        "--library", default=None, help="libuamkit_fmu.so (default: uamkit.fmu.fmu_library())"
+    )
     ap.add_argument("--verbose", action="store_true", help="print status counts per function")
     ap.add_argument("--time-limit", type=float, default=None, help="stop after this many seconds")
     a = ap.parse_args(argv)
     lib = a.library
     if lib is None:
-        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
-        from uamkit.fmu import fmu_library
+        try:
+            from uamkit.fmu import fmu_library
 
-        lib = str(fmu_library(build=False))
+            lib = str(fmu_library(build=False))
+        except ImportError:  # uamkit not installed: a source checkout's release build
+            lib = str(Path(__file__).resolve().parents[1] / "target/release/libuamkit_fmu.so")
     fz = Fuzzer(lib, a.seed)
     t0 = time.monotonic()
     done = 0

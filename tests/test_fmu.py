@@ -25,12 +25,42 @@ import uamkit
 from uamkit.fmu import build_fmu, fmu_library
 
 ROOT = Path(__file__).resolve().parents[1]
-STATE = ["X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]",
-         "omega[1]", "omega[2]", "omega[3]"]
-DIST = {"F_ext[1]": 0.5, "F_ext[2]": 0.3, "F_ext[3]": -0.2,
-        "tau_ext[1]": 0.25, "tau_ext[2]": 0.25, "tau_ext[3]": 0.10}
-CTRL_IN = [*STATE, "X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]", "V_d[3]",
-           "A_d[1]", "A_d[2]", "A_d[3]", "yaw_d"]
+STATE = [
+    "X[1]",
+    "X[2]",
+    "X[3]",
+    "V[1]",
+    "V[2]",
+    "V[3]",
+    "q[1]",
+    "q[2]",
+    "q[3]",
+    "q[4]",
+    "omega[1]",
+    "omega[2]",
+    "omega[3]",
+]
+DIST = {
+    "F_ext[1]": 0.5,
+    "F_ext[2]": 0.3,
+    "F_ext[3]": -0.2,
+    "tau_ext[1]": 0.25,
+    "tau_ext[2]": 0.25,
+    "tau_ext[3]": 0.10,
+}
+CTRL_IN = [
+    *STATE,
+    "X_d[1]",
+    "X_d[2]",
+    "X_d[3]",
+    "V_d[1]",
+    "V_d[2]",
+    "V_d[3]",
+    "A_d[1]",
+    "A_d[2]",
+    "A_d[3]",
+    "yaw_d",
+]
 
 
 @pytest.fixture(scope="session")
@@ -44,7 +74,11 @@ def library() -> Path:
 @pytest.fixture(scope="session")
 def fmus(library: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, str], Path]:
     out = tmp_path_factory.mktemp("fmus")
-    return {(v, m): build_fmu(v, m, out, library=library) for v in (2, 3) for m in ("plant", "controller")}
+    return {
+        (v, m): build_fmu(v, m, out, library=library)
+        for v in (2, 3)
+        for m in ("plant", "controller")
+    }
 
 
 @pytest.fixture(scope="session")
@@ -62,11 +96,14 @@ class Slave:
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         cls: Any = FMU3Slave if self.fmi3 else FMU2Slave
         ident = md.coSimulation.modelIdentifier
-        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident,
-                       instanceName=name)
+        self.fmu = cls(
+            guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name
+        )
         self.fmu.instantiate()
 
-    def init(self, ints: dict[str, int] | None = None, reals: dict[str, float] | None = None) -> None:
+    def init(
+        self, ints: dict[str, int] | None = None, reals: dict[str, float] | None = None
+    ) -> None:
         f = self.fmu
         if self.fmi3:
             if ints:
@@ -121,8 +158,10 @@ def test_every_declared_function_is_exported(library: Path) -> None:
 
     lib = ctypes.CDLL(str(library))
     headers = Path(fmpy.__file__).parent / "c-code"
-    for header, pattern in [("fmi2Functions.h", r"#define (fmi2\w+)\s+fmi2FullName"),
-                            ("fmi3Functions.h", r"#define (fmi3\w+)\s+fmi3FullName")]:
+    for header, pattern in [
+        ("fmi2Functions.h", r"#define (fmi2\w+)\s+fmi2FullName"),
+        ("fmi3Functions.h", r"#define (fmi3\w+)\s+fmi3FullName"),
+    ]:
         names = re.findall(pattern, (headers / header).read_text())
         assert len(names) > 30, header
         missing = [n for n in names if not hasattr(lib, n)]
@@ -146,7 +185,9 @@ def _max_err(res: Any, k: int, y: list[float]) -> float:
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_python_controller_cosimulation_matches_native(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+def test_python_controller_cosimulation_matches_native(
+    unzipped: dict[tuple[int, str], str], fmi: int
+) -> None:
     """Plant FMU + the package's Proposed controller in Python vs native simulate."""
     duration = 50.0 if fmi == 2 else 10.0
     res = _native("proposed", duration)
@@ -230,15 +271,23 @@ def _hover_run(s: Slave, t0: float, t1: float) -> list[list[float]]:
         t = n * 0.01
         y = s.get(STATE)
         # a simple PD attitude hold so the state stays bounded and keeps changing
-        s.set({"f": 29.0 + 0.5 * math.sin(t), "tau[1]": -0.2 * y[10], "tau[2]": -0.2 * y[11],
-               "tau[3]": 0.01 * math.cos(t)})
+        s.set(
+            {
+                "f": 29.0 + 0.5 * math.sin(t),
+                "tau[1]": -0.2 * y[10],
+                "tau[2]": -0.2 * y[11],
+                "tau[3]": 0.01 * math.cos(t),
+            }
+        )
         s.step(t, 0.01)
         rows.append(s.get(STATE))
     return rows
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_fmu_state_restore_and_serialization(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+def test_fmu_state_restore_and_serialization(
+    unzipped: dict[tuple[int, str], str], fmi: int
+) -> None:
     s = Slave(unzipped[(fmi, "plant")])
     s.init(reals=DIST)
     _hover_run(s, 0.0, 20.0)
@@ -252,9 +301,13 @@ def test_fmu_state_restore_and_serialization(unzipped: dict[tuple[int, str], str
     again = _hover_run(s, 20.0, 50.0)
     assert first == again
     data = f.serializeFMUState(st) if fmi == 3 else f.serializeFMUstate(st)
-    st2 = f.deserializeFMUState(data) if fmi == 3 else f.deSerializeFMUstate(data)
+    # FMU states belong to the instance that made them: deserialize into the other one.
     other = Slave(unzipped[(fmi, "plant")], "other")
-    other.fmu.setFMUState(st2) if fmi == 3 else other.fmu.setFMUstate(st2)
+    g = other.fmu
+    if fmi == 3:
+        g.setFMUState(g.deserializeFMUState(data))
+    else:
+        g.setFMUstate(g.deSerializeFMUstate(data))
     assert _hover_run(other, 20.0, 50.0) == first
     bad = bytearray(data)
     bad[:8] = b"XXXXXXXX"
@@ -290,23 +343,40 @@ def test_two_instances_do_not_interfere(unzipped: dict[tuple[int, str], str]) ->
 def test_divergence_terminates_early(fmus: dict[tuple[int, str], Path]) -> None:
     from fmpy import simulate_fmu
 
-    res = simulate_fmu(str(fmus[(2, "plant")]), stop_time=20.0, output_interval=0.5,
-                       start_values={"tau[1]": 200.0}, output=["omega[1]"])
+    res = simulate_fmu(
+        str(fmus[(2, "plant")]),
+        stop_time=20.0,
+        output_interval=0.5,
+        start_values={"tau[1]": 200.0},
+        output=["omega[1]"],
+    )
     assert res["time"][-1] < 20.0
     assert abs(res["omega[1]"][-1]) <= 1e3
 
 
 def test_random_call_sequences_never_crash(library: Path) -> None:
     """Thousands of random FMI call sequences in a subprocess (a crash fails the test)."""
-    cmd = [sys.executable, str(ROOT / "tests" / "fuzz_fmu.py"), "--library", str(library),
-           "--iterations", "20000", "--seed", "11", "--time-limit", "45"]
+    cmd = [
+        sys.executable,
+        str(ROOT / "tests" / "fuzz_fmu.py"),
+        "--library",
+        str(library),
+        "--iterations",
+        "20000",
+        "--seed",
+        "11",
+        "--time-limit",
+        "45",
+    ]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, f"fuzzer exit {p.returncode}\n{p.stdout}\n{p.stderr}"
     m = re.search(r"fuzz: (\d+) sequences", p.stdout)
     assert m and int(m.group(1)) >= 2000, p.stdout
 
 
-def test_examples_run(unzipped: dict[tuple[int, str], str], fmus: dict[tuple[int, str], Path]) -> None:
+def test_examples_run(
+    unzipped: dict[tuple[int, str], str], fmus: dict[tuple[int, str], Path]
+) -> None:
     sys.path.insert(0, str(ROOT / "examples" / "fmu"))
     try:
         import python_controller

@@ -24,12 +24,31 @@ from fmpy.fmi2 import FMU2Slave
 import uamkit
 from uamkit.fmu import build_fmu
 
-STATE = ["X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]",
-         "omega[1]", "omega[2]", "omega[3]"]
+STATE = [
+    "X[1]",
+    "X[2]",
+    "X[3]",
+    "V[1]",
+    "V[2]",
+    "V[3]",
+    "q[1]",
+    "q[2]",
+    "q[3]",
+    "q[4]",
+    "omega[1]",
+    "omega[2]",
+    "omega[3]",
+]
 INPUTS = ["f", "tau[1]", "tau[2]", "tau[3]"]
 # paper-attitude-s1 disturbances (SPEC §4)
-DISTURBANCE = {"F_ext[1]": 0.5, "F_ext[2]": 0.3, "F_ext[3]": -0.2,
-               "tau_ext[1]": 0.25, "tau_ext[2]": 0.25, "tau_ext[3]": 0.10}
+DISTURBANCE = {
+    "F_ext[1]": 0.5,
+    "F_ext[2]": 0.3,
+    "F_ext[3]": -0.2,
+    "tau_ext[1]": 0.25,
+    "tau_ext[2]": 0.25,
+    "tau_ext[3]": 0.10,
+}
 
 
 def run(plant_fmu: str | Path, duration: float = 50.0) -> float:
@@ -37,8 +56,12 @@ def run(plant_fmu: str | Path, duration: float = 50.0) -> float:
     unzipdir = extract(str(plant_fmu))
     md = read_model_description(unzipdir)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="plant",
+    )
     fmu.instantiate()
     sc = uamkit.load_scenario("paper-attitude-s1")
     ctrl = uamkit.Proposed(sc)
@@ -62,8 +85,15 @@ def run(plant_fmu: str | Path, duration: float = 50.0) -> float:
         fmu.setReal(input_refs, control(time, state))
         return True
 
-    res = simulate_fmu(unzipdir, stop_time=duration, output_interval=0.001, fmu_instance=fmu,
-                       start_values=start, step_finished=step_finished, output=STATE)
+    res = simulate_fmu(
+        unzipdir,
+        stop_time=duration,
+        output_interval=0.001,
+        fmu_instance=fmu,
+        start_values=start,
+        step_finished=step_finished,
+        output=STATE,
+    )
     fmu.freeInstance()
     native = uamkit.simulate("paper-attitude-s1", "proposed", duration=duration)
     got = np.column_stack([res[n] for n in STATE])[::10]

@@ -24,13 +24,42 @@ from fmpy.fmi3 import FMU3Slave
 import uamkit
 from uamkit.fmu import build_fmu
 
-STATE = ["X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]",
-         "omega[1]", "omega[2]", "omega[3]"]
-REF = ["X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]", "V_d[3]", "A_d[1]", "A_d[2]",
-       "A_d[3]", "yaw_d"]
+STATE = [
+    "X[1]",
+    "X[2]",
+    "X[3]",
+    "V[1]",
+    "V[2]",
+    "V[3]",
+    "q[1]",
+    "q[2]",
+    "q[3]",
+    "q[4]",
+    "omega[1]",
+    "omega[2]",
+    "omega[3]",
+]
+REF = [
+    "X_d[1]",
+    "X_d[2]",
+    "X_d[3]",
+    "V_d[1]",
+    "V_d[2]",
+    "V_d[3]",
+    "A_d[1]",
+    "A_d[2]",
+    "A_d[3]",
+    "yaw_d",
+]
 U = ["f", "tau[1]", "tau[2]", "tau[3]"]
-DISTURBANCE = {"F_ext[1]": 0.5, "F_ext[2]": 0.3, "F_ext[3]": -0.2,
-               "tau_ext[1]": 0.25, "tau_ext[2]": 0.25, "tau_ext[3]": 0.10}
+DISTURBANCE = {
+    "F_ext[1]": 0.5,
+    "F_ext[2]": 0.3,
+    "F_ext[3]": -0.2,
+    "tau_ext[1]": 0.25,
+    "tau_ext[2]": 0.25,
+    "tau_ext[3]": 0.10,
+}
 
 
 def _open(path: str | Path, name: str) -> tuple[Any, dict[str, int], bool]:
@@ -38,8 +67,12 @@ def _open(path: str | Path, name: str) -> tuple[Any, dict[str, int], bool]:
     md = read_model_description(unzipdir)
     fmi3 = md.fmiVersion.startswith("3")
     cls: Any = FMU3Slave if fmi3 else FMU2Slave
-    fmu = cls(guid=md.guid, unzipDirectory=unzipdir,
-              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu = cls(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=name,
+    )
     fmu.instantiate()
     if fmi3:
         fmu.enterInitializationMode(startTime=0.0)

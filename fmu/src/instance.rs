@@ -415,10 +415,12 @@ impl Instance {
         for vr in vrs {
             match self.table().get(*vr) {
                 Some(v) if v.group.kind == kind => {}
-                Some(v) => return Err(self.error(&format!(
+                Some(v) => {
+                    return Err(self.error(&format!(
                     "{fname}: value reference {vr} is `{}`, a {:?} variable, not a {kind:?} one",
                     v.name, v.group.kind
-                ))),
+                )))
+                }
                 None => {
                     return Err(self.error(&format!(
                         "{fname}: unknown value reference {vr} (this model has 0..{})",

@@ -63,6 +63,26 @@ fn finite(name: &str, v: &[f64]) -> Result<(), String> {
     Ok(())
 }
 
+/// The FMU variable name of a state component as the core names it (`omega[0]` is
+/// `omega[1]`; the core names quaternion parts `q[w|x|y|z]`, the FMU `q[1..4]`).
+pub fn fmu_state_name(core: &str) -> String {
+    let Some((base, rest)) = core.split_once('[') else {
+        return core.to_string();
+    };
+    let idx = rest.trim_end_matches(']');
+    let n = match (base, idx) {
+        ("q", "w") => 1,
+        ("q", "x") => 2,
+        ("q", "y") => 3,
+        ("q", "z") => 4,
+        (_, i) => match i.parse::<usize>() {
+            Ok(i) => i + 1,
+            Err(_) => return core.to_string(),
+        },
+    };
+    format!("{base}[{n}]")
+}
+
 /// Value layout of the plant model (first value reference of each group).
 #[derive(Debug, Clone, Copy)]
 pub struct PlantLayout {
@@ -268,6 +288,7 @@ impl PlantRun {
             omega: v3(values, l.omega0),
         };
         if let Some((name, value, bound)) = state.check(&bounds) {
+            let name = fmu_state_name(&name);
             return Err(format!(
                 "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
             ));
@@ -383,6 +404,7 @@ impl PlantRun {
                 }
             };
             if let Some((name, value, bound)) = s.check(&self.bounds) {
+                let name = fmu_state_name(&name);
                 return Err(Stop {
                     t_ok: t,
                     reason: format!(

@@ -567,6 +567,16 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
 }
 
 #[test]
+fn state_component_names_are_fmu_names() {
+    use crate::model::fmu_state_name;
+    assert_eq!(fmu_state_name("omega[0]"), "omega[1]");
+    assert_eq!(fmu_state_name("X[2]"), "X[3]");
+    assert_eq!(fmu_state_name("q[w]"), "q[1]");
+    assert_eq!(fmu_state_name("q[z]"), "q[4]");
+    assert_eq!(fmu_state_name("odd"), "odd");
+}
+
+#[test]
 fn printf_style_messages_are_escaped() {
     let m = crate::instance::c_message("100% of %s\0x", true);
     assert_eq!(m.to_str().unwrap(), "100%% of %%sx");
