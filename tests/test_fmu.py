@@ -67,7 +67,7 @@ CTRL_IN = [
 def library() -> Path:
     try:
         return fmu_library(build=True)
-    except (FileNotFoundError, subprocess.CalledProcessError) as e:
+    except (FileNotFoundError, RuntimeError) as e:
         pytest.fail(f"the FMU library is missing and could not be built: {e}")
 
 

@@ -77,7 +77,7 @@ def fmu_library(build: bool = True) -> Path:
     Order: ``$UAMKIT_FMU_LIBRARY``; the prebuilt copy shipped in the package
     (``uamkit/_fmu/libuamkit_fmu.so``); in a source checkout, ``cargo build --release
     -p uamkit-fmu`` (when ``build``) and ``target/release/libuamkit_fmu.so``.
-    Raises FileNotFoundError saying what is missing.
+    Raises FileNotFoundError saying what is missing, RuntimeError when cargo fails.
     """
     env = os.environ.get("UAMKIT_FMU_LIBRARY")
     if env:
@@ -99,7 +99,12 @@ def fmu_library(build: bool = True) -> Path:
         cargo = shutil.which("cargo")
         if cargo is None:
             raise FileNotFoundError(f"{shipped} is missing and cargo is not on PATH to build it")
-        subprocess.run([cargo, "build", "--release", "-p", "uamkit-fmu"], cwd=root, check=True)
+        try:
+            subprocess.run([cargo, "build", "--release", "-p", "uamkit-fmu"], cwd=root, check=True)
+        except subprocess.CalledProcessError as exc:
+            raise RuntimeError(
+                f"`cargo build --release -p uamkit-fmu` failed in {root} (exit {exc.returncode})"
+            ) from exc
     if not built.is_file():
         raise FileNotFoundError(f"{built} is missing: run `cargo build --release -p uamkit-fmu`")
     return built
