@@ -210,3 +210,17 @@ def test_momentum_conserved_through_python_plant() -> None:
     np.testing.assert_allclose(p1, p0, atol=1e-10)
     np.testing.assert_allclose(l1, l0, atol=1e-10)
     assert np.abs(plant.state[10:13] - [0.2, -0.1, 0.3]).max() > 1e-4  # the arm moved it
+
+
+def test_plant_from_parameters() -> None:
+    light = uamkit.Plant(payload__mass=0.0)
+    assert light.mass == pytest.approx(1.9)
+    heavy = uamkit.Plant(plant__body_mass=2.68, payload__mass=0.5)
+    assert heavy.mass == pytest.approx(3.4)
+    with pytest.raises(uamkit.ScenarioError, match="payload.mass"):
+        uamkit.Plant(payload__mass=-1.0)
+    # A free fall with no thrust: z = -g t² / 2 whatever the arm does (ThroughCog, no torque).
+    p = uamkit.Plant(arm__joints__type="paper")
+    for _ in range(500):
+        p.step([0.0, 0.0, 0.0, 0.0], 0.001)
+    assert p.state[2] + 0.5 * 9.81 * 0.5**2 == pytest.approx(0.0, abs=0.05)

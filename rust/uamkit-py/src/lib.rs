@@ -585,14 +585,22 @@ struct PyPlant {
 
 #[pymethods]
 impl PyPlant {
-    /// A plant with the scenario's plant, arm and payload (default: `paper-attitude-s1`).
+    /// A plant with the scenario's plant, arm and payload (default: `paper-attitude-s1`),
+    /// with parameters overridden by keyword (`__` for `.`), e.g.
+    /// `Plant(plant__body_mass=2.0, payload__mass=0.5, plant__thrust_line="at-body-origin")`.
     #[new]
-    #[pyo3(signature = (scenario = None))]
-    fn new(scenario: Option<&PyScenario>) -> PyResult<Self> {
-        let sc = match scenario {
+    #[pyo3(signature = (scenario = None, **params))]
+    fn new(scenario: Option<&PyScenario>, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let mut sc = match scenario {
             Some(s) => s.inner.clone(),
             None => Scenario::builtin("paper-attitude-s1").map_err(to_py)?,
         };
+        if let Some(p) = params {
+            for (k, v) in p.iter() {
+                let key = k.extract::<String>()?.replace("__", ".");
+                sc = sc.with_override(&key, &toml_literal(&v)?).map_err(to_py)?;
+            }
+        }
         let setup = sim::Setup::new(&sc).map_err(to_py)?;
         Ok(PyPlant {
             plant: setup.plant,
