@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Robustness fuzzer for the uamkit FMU library (FMI 2 and FMI 3 entry points).
+"""Robustness fuzzer for the uamkit FMU library (FMI 2 and FMI 3 entry points, every
+model it serves: plant, controller, trivial).
 
 Random call sequences with random arguments (NaN, inf, zero/negative/huge steps,
 steps past the stop time, wrong value references and types, wrong GUIDs/tokens, NULL
@@ -34,6 +35,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
+MODELS = ("plant", "controller", "trivial")
 INST, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
 ANY = {INST, N, S, F, T}
 
@@ -122,7 +124,7 @@ class Fuzzer:
     def __init__(self, lib_path: str, seed: int) -> None:
         self.lib = C.CDLL(lib_path)
         self.rng = random.Random(seed)
-        self.models = {m: Model(self.lib, m) for m in ("plant", "controller")}
+        self.models = {m: Model(self.lib, m) for m in MODELS}
         self.log = Log()
         self.logger2 = LOGGER2(self._log2)
         self.logger3 = LOGGER3(self._log3)
@@ -263,7 +265,7 @@ class Fuzzer:
 
     def pick_model(self) -> tuple[Model, bytes | None, bool]:
         rng = self.rng
-        model = self.models[rng.choice(["plant", "controller"])]
+        model = self.models[rng.choice(MODELS)]
         r = rng.random()
         if r < 0.9:
             return model, model.token, True

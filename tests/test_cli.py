@@ -248,8 +248,13 @@ def test_divergence_exits_1(
 # --- fmu build -------------------------------------------------------------------
 
 
+@pytest.mark.parametrize(("fmi", "model"), [(3, "controller"), (2, "trivial")])
 def test_fmu_build_calls_build_fmu(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    fmi: int,
+    model: str,
 ) -> None:
     calls: list[tuple[Any, ...]] = []
 
@@ -266,15 +271,15 @@ def test_fmu_build_calls_build_fmu(
         "fmu",
         "build",
         "--fmi",
-        "3",
+        str(fmi),
         "--model",
-        "controller",
+        model,
         "--out",
         str(tmp_path / "fmus"),
     )
     assert code == 0, err
-    assert calls == [(3, "controller", tmp_path / "fmus")]
-    assert "uamkit_controller.fmu" in out
+    assert calls == [(fmi, model, tmp_path / "fmus")]
+    assert f"uamkit_{model}.fmu" in out
 
 
 def test_fmu_build_without_the_fmu_module(

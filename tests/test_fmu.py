@@ -1,5 +1,6 @@
 """The FMUs (SPEC §7): validation, co-simulation against the native Rust loop, FMU
-state, two instances, robustness. Needs the FMU library installed in the package
+state, two instances, robustness, and the trivial first-order FMU (the benchmark's
+per-step reference) against its analytic response. Needs the FMU library installed in the package
 (``scripts/install.sh``) or a source checkout with cargo; a missing library fails
 these tests with a clear message instead of skipping them."""
 
@@ -61,6 +62,9 @@ CTRL_IN = [
     "A_d[3]",
     "yaw_d",
 ]
+MODELS = ("plant", "controller", "trivial")
+TRIVIAL_U = [f"u[{i}]" for i in range(1, 5)]
+TRIVIAL_Y = [f"y[{i}]" for i in range(1, 13)]
 
 
 @pytest.fixture(scope="session")
@@ -74,11 +78,7 @@ def library() -> Path:
 @pytest.fixture(scope="session")
 def fmus(library: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, str], Path]:
     out = tmp_path_factory.mktemp("fmus")
-    return {
-        (v, m): build_fmu(v, m, out, library=library)
-        for v in (2, 3)
-        for m in ("plant", "controller")
-    }
+    return {(v, m): build_fmu(v, m, out, library=library) for v in (2, 3) for m in MODELS}
 
 
 @pytest.fixture(scope="session")
@@ -150,7 +150,10 @@ def test_every_fmu_validates(fmus: dict[tuple[int, str], Path]) -> None:
         assert "documentation/index.html" in names
         assert md.guid in zipfile.ZipFile(path).read("documentation/index.html").decode()
         units = {v.unit for v in md.modelVariables if v.unit}
-        assert {"N", "m", "rad/s", "kg"} <= units
+        want = {"s"} if key[1] == "trivial" else {"N", "m", "rad/s", "kg"}
+        assert want <= units, f"{key}: {units}"
+    guids = {read_model_description(str(p)).guid for p in fmus.values()}
+    assert len(guids) == len(MODELS), "one GUID/token per model, shared by FMI 2 and 3"
 
 
 def test_every_declared_function_is_exported(library: Path) -> None:
@@ -171,7 +174,7 @@ def test_every_declared_function_is_exported(library: Path) -> None:
 def test_build_fmu_rejects_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="fmi_version must be one of 2, 3"):
         build_fmu(1, "plant", tmp_path)
-    with pytest.raises(ValueError, match="model must be one of plant, controller"):
+    with pytest.raises(ValueError, match="model must be one of plant, controller, trivial"):
         build_fmu(2, "arm", tmp_path)
 
 
@@ -387,3 +390,113 @@ def test_examples_run(
     assert err < 1e-9
     err = two_fmus.run(fmus[(2, "plant")], fmus[(2, "controller")], duration=2.0)
     assert err < 1e-9
+
+
+# --- the trivial FMU ----------------------------------------------------------------
+
+
+def _lag_step(u: float, tau: float, t: float) -> float:
+    """Step response of dy/dt = (u - y)/tau from y(0) = 0."""
+    return -u * math.expm1(-t / tau)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_trivial_fmu_validates_and_declares_its_table(
+    fmus: dict[tuple[int, str], Path], fmi: int
+) -> None:
+    path = fmus[(fmi, "trivial")]
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    assert md.coSimulation.modelIdentifier == "uamkit_trivial"
+    assert md.coSimulation.canHandleVariableCommunicationStepSize
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    by_name = {v.name: v for v in md.modelVariables}
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    assert inputs == TRIVIAL_U and outputs == TRIVIAL_Y
+    assert all(float(by_name[n].start) == 0.0 for n in TRIVIAL_U)
+    tau = by_name["tau"]
+    assert (tau.causality, tau.variability, tau.unit, float(tau.start)) == (
+        "parameter",
+        "fixed",
+        "s",
+        0.1,
+    )
+    assert [v.valueReference for v in md.modelVariables] == list(range(18))
+    # No direct feedthrough; the initial outputs depend on nothing.
+    assert [u.variable.name for u in md.outputs] == TRIVIAL_Y
+    assert all(u.dependencies == [] for u in md.outputs)
+    assert all(u.dependencies == [] for u in md.initialUnknowns)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_trivial_simulate_fmu_gives_the_analytic_step_response(
+    fmus: dict[tuple[int, str], Path], fmi: int
+) -> None:
+    from fmpy import simulate_fmu
+
+    u = [1.0, -2.0, 0.5, 3.0]
+    tau = 0.05
+    res = simulate_fmu(
+        str(fmus[(fmi, "trivial")]),
+        stop_time=0.5,
+        output_interval=0.001,
+        start_values={**dict(zip(TRIVIAL_U, u, strict=True)), "tau": tau},
+        output=TRIVIAL_Y,
+    )
+    t = np.asarray(res["time"])
+    assert len(t) == 501 and t[-1] == pytest.approx(0.5)
+    worst = 0.0
+    for i, name in enumerate(TRIVIAL_Y):
+        want = -u[i % 4] * np.expm1(-t / tau)
+        worst = max(worst, float(np.max(np.abs(np.asarray(res[name]) - want))))
+    print(f"FMI {fmi} trivial simulate_fmu: max |y - analytic| = {worst:.3e}")
+    assert worst < 1e-12
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_trivial_low_level_loop_is_exact(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+    """Variable steps: the analytic step response, then changing inputs against the exact
+    zero-order-hold recursion; the FMU state round trip repeats the run exactly."""
+    tau = 0.2
+    s = Slave(unzipped[(fmi, "trivial")], "trivial")
+    s.init(reals={"tau": tau})
+    assert s.get(TRIVIAL_Y) == [0.0] * 12
+    u = [0.3, -1.0, 2.0, 0.0]
+    s.set(dict(zip(TRIVIAL_U, u, strict=True)))
+    t = 0.0
+    worst = 0.0
+    for n in range(3000):
+        h = (0.001, 0.0037, 0.01, 0.0005)[n % 4] if n % 500 else 0.25
+        s.step(t, h)
+        t += h
+        y = s.get(TRIVIAL_Y)
+        worst = max(worst, max(abs(y[i] - _lag_step(u[i % 4], tau, t)) for i in range(12)))
+    assert worst < 1e-12, f"step response: {worst:.3e}"
+
+    def changing(s: Slave, t: float, y0: list[float], n_steps: int) -> list[list[float]]:
+        want = list(y0)
+        rows = []
+        for n in range(n_steps):
+            h = (0.001, 0.002, 0.0005)[n % 3]
+            uk = [math.sin(t), math.cos(3.0 * t), 1.0 - t, -0.25]
+            s.set(dict(zip(TRIVIAL_U, uk, strict=True)))
+            s.step(t, h)
+            t += h
+            decay = math.exp(-h / tau)
+            want = [uk[i % 4] + (want[i] - uk[i % 4]) * decay for i in range(12)]
+            y = s.get(TRIVIAL_Y)
+            assert max(abs(a - b) for a, b in zip(y, want, strict=True)) < 1e-12, t
+            rows.append(y)
+        return rows
+
+    f = s.fmu
+    y0 = s.get(TRIVIAL_Y)
+    state = f.getFMUState() if fmi == 3 else f.getFMUstate()
+    first = changing(s, t, y0, 2000)
+    if fmi == 3:
+        f.setFMUState(state)
+    else:
+        f.setFMUstate(state)
+    assert changing(s, t, y0, 2000) == first
+    s.free()

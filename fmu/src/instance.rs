@@ -6,7 +6,7 @@
 use std::ffi::{c_char, c_int, c_void, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::model::{CtrlRun, PlantRun, Stop};
+use crate::model::{CtrlRun, PlantRun, Stop, TrivialRun};
 use crate::snapshot;
 use crate::vars::{Causality, Kind, ModelKind, Table};
 
@@ -156,6 +156,8 @@ pub enum Run {
     Plant(Box<PlantRun>),
     /// The controller.
     Ctrl(Box<CtrlRun>),
+    /// The trivial model.
+    Trivial(Box<TrivialRun>),
 }
 
 /// Largest `nvr` accepted by the get/set functions (a sanity bound on host arguments).
@@ -347,6 +349,7 @@ impl Instance {
             ModelKind::Controller => {
                 Run::Ctrl(Box::new(CtrlRun::new(&self.values, self.start_time)?))
             }
+            ModelKind::Trivial => Run::Trivial(Box::new(TrivialRun::new(&self.values)?)),
         })
     }
 
@@ -359,6 +362,10 @@ impl Instance {
                 Ok(())
             }
             Run::Ctrl(c) => c.evaluate(time, values),
+            Run::Trivial(m) => {
+                m.write_outputs(values);
+                Ok(())
+            }
         }
     }
 
@@ -553,20 +560,25 @@ impl Instance {
                 ));
             }
         }
+        // The trivial model takes any step in one exact update: no internal steps.
         let per = match &self.run {
             Run::None => return self.error(&format!("{fname}: the model is not initialized")),
-            Run::Plant(p) => p.internal_step(),
-            Run::Ctrl(c) => c.inner_period(),
+            Run::Plant(p) => Some(p.internal_step()),
+            Run::Ctrl(c) => Some(c.inner_period()),
+            Run::Trivial(_) => None,
         };
-        if h / per > MAX_SUBSTEPS {
-            return self.error(&format!(
-                "{fname}: a step of {h} s needs more than {MAX_SUBSTEPS:e} internal steps of {per} s; use shorter communication steps"
-            ));
+        if let Some(per) = per {
+            if h / per > MAX_SUBSTEPS {
+                return self.error(&format!(
+                    "{fname}: a step of {h} s needs more than {MAX_SUBSTEPS:e} internal steps of {per} s; use shorter communication steps"
+                ));
+            }
         }
         let result = match &mut self.run {
             Run::None => return self.error(&format!("{fname}: the model is not initialized")),
             Run::Plant(p) => p.do_step(t, h, &self.values),
             Run::Ctrl(c) => c.do_step(t, h, &mut self.values),
+            Run::Trivial(m) => m.do_step(t, h, &mut self.values),
         };
         match result {
             Ok(()) => {
@@ -618,6 +630,7 @@ impl Instance {
         match (&mut run, &s.run) {
             (Run::None, snapshot::RunState::None) => {}
             (Run::Plant(p), snapshot::RunState::Plant(y)) => p.set_state_vector(y),
+            (Run::Trivial(m), snapshot::RunState::Trivial(y)) => m.y = *y,
             (
                 Run::Ctrl(c),
                 snapshot::RunState::Ctrl {

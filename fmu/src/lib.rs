@@ -2,10 +2,11 @@
 //!
 //! The uamkit plant and controllers as FMI 2.0 and FMI 3.0 Co-Simulation FMUs: one
 //! `cdylib` (`libuamkit_fmu.so`) exports every function of `fmi2Functions.h` and of
-//! `fmi3Functions.h`. The same binary serves both models — the plant
-//! (`uamkit_plant`) and the controllers (`uamkit_controller`) — selected by the
-//! GUID / instantiation token given at instantiation; the packaging copies it under
-//! both model identifiers.
+//! `fmi3Functions.h`. The same binary serves every model — the plant
+//! (`uamkit_plant`), the controllers (`uamkit_controller`) and a trivial first-order
+//! model (`uamkit_trivial`, the benchmark's reference for the per-step host overhead)
+//! — selected by the GUID / instantiation token given at instantiation; the packaging
+//! copies it under each model identifier.
 //!
 //! Design:
 //! - [`vars`]: one `const` variable table per model drives everything: value
@@ -15,7 +16,8 @@
 //!   Error), the copied host logger (`%` escaped for printf-style FMI 2 loggers), the
 //!   value array and FMU-state snapshots; every entry point runs under `catch_unwind`.
 //! - [`model`]: the plant (RK4 sub-steps of a communication step, early termination on
-//!   divergence) and the controllers (outer/inner updates at their own periods).
+//!   divergence), the controllers (outer/inner updates at their own periods) and the
+//!   trivial model (exact first-order lags).
 //! - [`snapshot`]: the versioned serialized FMU-state format.
 //! - [`fmi2`], [`fmi3`]: the C entry points.
 //!
@@ -39,7 +41,8 @@ use std::ffi::{c_char, c_int};
 
 use vars::ModelKind;
 
-/// The model called `name` (`plant` or `controller`; the model identifiers are accepted too).
+/// The model called `name` (`plant`, `controller` or `trivial`; the model identifiers
+/// are accepted too).
 pub fn model_by_name(name: &str) -> Option<ModelKind> {
     ModelKind::ALL
         .into_iter()

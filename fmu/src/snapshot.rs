@@ -3,19 +3,20 @@
 //! ```text
 //! magic    8 bytes  "UAMKFMUS"
 //! version  u32      FORMAT_VERSION
-//! model    u32      1 = plant, 2 = controller
+//! model    u32      1 = plant, 2 = controller, 3 = trivial
 //! table    u64      hash of the model's variable table (= the token's first half)
 //! length   u64      number of body bytes
 //! body              phase u8, time f64, start f64, stop flag u8, stop f64,
 //!                   terminated u8, last_ok f64, last_step u8, n u64, n × value f64,
 //!                   run tag u8 (0 none, 1 plant: 13 × f64, 2 controller: kind u8,
-//!                   next_tick u64, 16 × f64 outputs, m u64, m × f64 state)
+//!                   next_tick u64, 16 × f64 outputs, m u64, m × f64 state,
+//!                   3 trivial: 12 × f64)
 //! checksum u64      FNV-1a of everything before it
 //! ```
 //! A state is rejected with a clear message when any part does not fit.
 
 use crate::instance::{Instance, Phase, Run, Status};
-use crate::model::{Ctrl, CTRL_OUTPUTS};
+use crate::model::{Ctrl, CTRL_OUTPUTS, TRIVIAL_OUTPUTS};
 use crate::vars::{fnv1a, ModelKind};
 
 /// Magic bytes at the start of every serialized state.
@@ -41,6 +42,8 @@ pub enum RunState {
         /// Internal state.
         ctrl: Vec<f64>,
     },
+    /// Trivial-model state (= outputs).
+    Trivial([f64; TRIVIAL_OUTPUTS]),
 }
 
 /// A decoded state.
@@ -109,6 +112,12 @@ pub fn write(inst: &Instance) -> Vec<u8> {
             let st = c.core.ctrl.internal_state();
             put_u64(&mut body, st.len() as u64);
             for v in st {
+                put_f64(&mut body, v);
+            }
+        }
+        Run::Trivial(m) => {
+            body.push(3);
+            for v in m.y {
                 put_f64(&mut body, v);
             }
         }
@@ -249,6 +258,13 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
                 out,
                 ctrl,
             }
+        }
+        3 if kind == ModelKind::Trivial => {
+            let mut y = [0.0; TRIVIAL_OUTPUTS];
+            for v in &mut y {
+                *v = r.f64()?;
+            }
+            RunState::Trivial(y)
         }
         t => return Err(format!("unknown model-state tag {t}")),
     };

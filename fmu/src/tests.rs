@@ -604,3 +604,287 @@ fn describe_export_writes_the_xml() {
         );
     }
 }
+
+// ---- The trivial model ----
+
+const Y: [&str; 12] = [
+    "y[1]", "y[2]", "y[3]", "y[4]", "y[5]", "y[6]", "y[7]", "y[8]", "y[9]", "y[10]", "y[11]",
+    "y[12]",
+];
+const U: [&str; 4] = ["u[1]", "u[2]", "u[3]", "u[4]"];
+
+/// The step response of `dy/dt = (u - y)/tau`, `y(t0) = 0`, `u` held from `t0`.
+fn lag_step(u: f64, tau: f64, t: f64) -> f64 {
+    -u * (-t / tau).exp_m1()
+}
+
+#[test]
+fn trivial_step_response_is_the_analytic_one_for_any_step_sizes() {
+    let kind = ModelKind::Trivial;
+    for (t0, tau) in [(0.0, 0.1), (2.5, 0.05), (-1.0, 3.0)] {
+        let fmu = Fmu2::new(kind);
+        // SAFETY: live instance.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, t0, 0, 0.0), OK);
+            assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        }
+        assert_eq!(fmu.get(&["tau"]), [0.1]);
+        assert_eq!(fmu.get(&Y), [0.0; 12], "y starts at 0");
+        assert_eq!(fmu.set(&["tau"], &[tau]), OK);
+        // SAFETY: live instance.
+        assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, OK);
+        let u = [1.0, -2.0, 0.5, 3.0];
+        assert_eq!(fmu.set(&U, &u), OK);
+        let mut t = t0;
+        let mut worst: f64 = 0.0;
+        // Variable steps: repeated ones (the cached gain), alternating ones, a tiny one,
+        // a long one, and a run of 1 ms steps.
+        let mut steps = vec![
+            0.001, 0.001, 0.01, 0.0037, 1e-9, 0.0105, 0.001, 0.25, 0.0037,
+        ];
+        steps.extend(std::iter::repeat_n(0.001, 2000));
+        steps.extend([0.3, 0.02, 1.5]);
+        for h in steps {
+            assert_eq!(fmu.step(t, h), OK, "step {h} at {t}");
+            t += h;
+            let y = fmu.get(&Y);
+            for (i, yi) in y.iter().enumerate() {
+                let want = lag_step(u[i % 4], tau, t - t0);
+                worst = worst.max((yi - want).abs());
+            }
+            assert_eq!(fmu.get(&["time"]), [t]);
+        }
+        assert!(
+            worst < 1e-12,
+            "t0 = {t0}, tau = {tau}: max |y - analytic| = {worst:e}"
+        );
+    }
+}
+
+#[test]
+fn trivial_piecewise_constant_inputs_follow_the_exact_discretisation() {
+    // Through FMI 3: inputs change at every communication point; the exact solution of
+    // the lag for a piecewise-constant input is y ← u + (y - u)·exp(-h/tau) per step.
+    let kind = ModelKind::Trivial;
+    let token = CString::new(kind.table().token.clone()).unwrap();
+    let name = CString::new("trivial3").unwrap();
+    let tau = 0.2;
+    let u_vr = vrs(kind, &U);
+    let y_vr = vrs(kind, &Y);
+    let tau_vr = vr(kind, "tau");
+    // SAFETY: valid arguments throughout.
+    unsafe {
+        let c = fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            std::ptr::null(),
+            0,
+            std::ptr::null_mut(),
+            None,
+            std::ptr::null_mut(),
+        );
+        assert!(!c.is_null());
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 13.5), OK);
+        assert_eq!(fmi3SetFloat64(c, &tau_vr, 1, &tau, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        let mut want = [0.0f64; 12];
+        let mut t: f64 = 0.0;
+        let mut worst: f64 = 0.0;
+        for n in 0..3000 {
+            let h = [0.001, 0.002, 0.0005][n % 3];
+            let u = [t.sin(), (3.0 * t).cos(), 1.0 - t, 0.25];
+            assert_eq!(fmi3SetFloat64(c, u_vr.as_ptr(), 4, u.as_ptr(), 4), OK);
+            let (mut a, mut b, mut d, mut e) = (0u8, 0u8, 0u8, 0.0);
+            assert_eq!(fmi3DoStep(c, t, h, 0, &mut a, &mut b, &mut d, &mut e), OK);
+            t += h;
+            assert_eq!(e, t);
+            let decay = (-h / tau).exp();
+            for (i, w) in want.iter_mut().enumerate() {
+                *w = u[i % 4] + (*w - u[i % 4]) * decay;
+            }
+            let mut y = [0.0; 12];
+            assert_eq!(fmi3GetFloat64(c, y_vr.as_ptr(), 12, y.as_mut_ptr(), 12), OK);
+            for (yi, wi) in y.iter().zip(want) {
+                worst = worst.max((yi - wi).abs());
+            }
+        }
+        assert!(worst < 1e-12, "max |y - exact| = {worst:e}");
+        // Outputs have no direct feedthrough: fmi3GetVariableDependencies says none.
+        let mut n = 99usize;
+        assert_eq!(fmi3GetNumberOfVariableDependencies(c, y_vr[0], &mut n), OK);
+        assert_eq!(n, 0);
+        // A held input is a fixed point, exactly.
+        assert_eq!(
+            fmi3SetFloat64(c, u_vr.as_ptr(), 4, [0.7; 4].as_ptr(), 4),
+            OK
+        );
+        let (mut a, mut b, mut d, mut e) = (0u8, 0u8, 0u8, 0.0);
+        assert_eq!(fmi3DoStep(c, t, 9.0, 0, &mut a, &mut b, &mut d, &mut e), OK);
+        t += 9.0;
+        let mut y = [0.0; 12];
+        assert_eq!(fmi3GetFloat64(c, y_vr.as_ptr(), 12, y.as_mut_ptr(), 12), OK);
+        assert!(y.iter().all(|x| (x - 0.7).abs() < 1e-12), "{y:?}");
+        assert_eq!(fmi3DoStep(c, t, 0.5, 0, &mut a, &mut b, &mut d, &mut e), OK);
+        let mut y2 = [0.0; 12];
+        assert_eq!(
+            fmi3GetFloat64(c, y_vr.as_ptr(), 12, y2.as_mut_ptr(), 12),
+            OK
+        );
+        assert!(y2
+            .iter()
+            .zip(y)
+            .all(|(a, b)| (a - 0.7).abs() <= (b - 0.7).abs()));
+        // The stop time still applies.
+        assert_eq!(
+            fmi3DoStep(c, t + 0.5, 1.0, 0, &mut a, &mut b, &mut d, &mut e),
+            ERROR
+        );
+        fmi3FreeInstance(c);
+    }
+}
+
+#[test]
+fn trivial_model_has_the_common_infrastructure() {
+    let kind = ModelKind::Trivial;
+    let run = |f: &Fmu2, from: usize, to: usize| -> Vec<Vec<f64>> {
+        (from..to)
+            .map(|n| {
+                let t = n as f64 * 0.001;
+                assert_eq!(f.set(&U, &[t.sin(), t.cos(), 2.0, -t]), OK);
+                assert_eq!(f.step(t, 0.001), OK);
+                f.get(&Y)
+            })
+            .collect()
+    };
+    let fmu = Fmu2::new(kind);
+    fmu.init(0.0);
+    run(&fmu, 0, 500);
+    let s = fmu.save();
+    let first = run(&fmu, 500, 1500);
+    fmu.restore(s);
+    assert_eq!(run(&fmu, 500, 1500), first);
+
+    // Serialized into a fresh instance: identical continuation.
+    let mut size = 0usize;
+    // SAFETY: live instance and state; buffers of the stated sizes.
+    let bytes = unsafe {
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut size), OK);
+        let mut buf = vec![0u8; size];
+        assert_eq!(
+            fmi2SerializeFMUstate(fmu.c, s, buf.as_mut_ptr() as *mut c_char, size),
+            OK
+        );
+        buf
+    };
+    let other = Fmu2::new(kind);
+    let mut h = std::ptr::null_mut();
+    // SAFETY: valid buffer.
+    unsafe {
+        assert_eq!(
+            fmi2DeSerializeFMUstate(other.c, bytes.as_ptr() as *const c_char, size, &mut h),
+            OK
+        );
+    }
+    other.restore(h);
+    assert_eq!(run(&other, 500, 1500), first);
+
+    // States of the other models are rejected, and a trivial state by them.
+    let plant = Fmu2::new(ModelKind::Plant);
+    plant.init(0.0);
+    let ps = plant.save();
+    let mut psize = 0usize;
+    // SAFETY: as above.
+    let pbytes = unsafe {
+        assert_eq!(fmi2SerializedFMUstateSize(plant.c, ps, &mut psize), OK);
+        let mut buf = vec![0u8; psize];
+        assert_eq!(
+            fmi2SerializeFMUstate(plant.c, ps, buf.as_mut_ptr() as *mut c_char, psize),
+            OK
+        );
+        buf
+    };
+    for (f, b) in [(&other, &pbytes), (&plant, &bytes)] {
+        let mut h = std::ptr::null_mut();
+        // SAFETY: valid buffer.
+        let st =
+            unsafe { fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut h) };
+        assert_eq!(st, ERROR);
+        assert!(h.is_null());
+    }
+
+    // A non-finite input: Discard, the state kept at the last good time.
+    let before = fmu.get(&Y);
+    let t = fmu.get(&["time"])[0];
+    assert_eq!(fmu.set(&["u[3]"], &[f64::INFINITY]), OK);
+    assert_eq!(fmu.step(t, 0.001), DISCARD);
+    assert_eq!(fmu.get(&Y), before);
+    assert_eq!(fmu.get(&["time"]), [t]);
+    let mut terminated = 0;
+    // SAFETY: live instance.
+    unsafe { assert_eq!(fmi2GetBooleanStatus(fmu.c, 3, &mut terminated), OK) };
+    assert_eq!(terminated, 1);
+    assert_eq!(fmu.step(t, 0.001), ERROR);
+
+    // Reset: start values again; an invalid tau is refused at the end of initialization.
+    // SAFETY: live instance.
+    unsafe {
+        assert_eq!(fmi2Reset(fmu.c), OK);
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    }
+    assert_eq!(fmu.get(&["tau", "u[3]", "y[12]"]), [0.1, 0.0, 0.0]);
+    for bad in [0.0, -0.1] {
+        assert_eq!(fmu.set(&["tau"], &[bad]), OK);
+        // SAFETY: live instance.
+        assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, ERROR);
+    }
+    assert_eq!(fmu.set(&["tau"], &[f64::NAN]), ERROR);
+    assert_eq!(fmu.set(&["tau"], &[0.1]), OK);
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, OK);
+    // Outputs and the parameter are not settable in Step Mode; steps of any length are
+    // one exact update (no internal-step limit).
+    assert_eq!(fmu.set(&["y[1]"], &[1.0]), ERROR);
+    assert_eq!(fmu.set(&["tau"], &[0.2]), ERROR);
+    assert_eq!(fmu.set(&U, &[1.0; 4]), OK);
+    assert_eq!(fmu.step(0.0, 1e9), OK);
+    assert_eq!(fmu.get(&Y), [1.0; 12]);
+}
+
+#[test]
+fn a_wrong_token_lists_every_model() {
+    let name = CString::new("x").unwrap();
+    let token = CString::new("{not-a-token-of-this-binary}").unwrap();
+    // SAFETY: valid arguments.
+    let c = unsafe {
+        fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            std::ptr::null(),
+            0,
+            std::ptr::null_mut(),
+            Some(capture),
+            std::ptr::null_mut(),
+        )
+    };
+    assert!(c.is_null());
+    let log = LOG.lock().unwrap();
+    let msg = log
+        .iter()
+        .find(|m| m.contains("{not-a-token-of-this-binary}"))
+        .expect("logged");
+    for kind in ModelKind::ALL {
+        assert!(msg.contains(&kind.table().token), "{msg}");
+        assert!(msg.contains(kind.model_identifier()), "{msg}");
+    }
+}

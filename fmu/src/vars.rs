@@ -1,4 +1,4 @@
-//! The variable tables of the two models. One `const` table per model drives the
+//! The variable tables of the three models. One `const` table per model drives the
 //! get/set dispatch, the model code's value layout, `modelDescription.xml`, the HTML
 //! documentation, the Markdown table in `docs/fmu.md` and the GUID/instantiation token
 //! (a hash of the table), so none of them can drift from the binary.
@@ -491,6 +491,22 @@ pub const CONTROLLER: &[Group] = &[
     ),
 ];
 
+/// The trivial model: 12 first-order lags of 4 inputs, the floor of the per-step cost
+/// of a host driving an FMU of this crate (the benchmark's reference).
+pub const TRIVIAL: &[Group] = &[
+    TIME,
+    input("u", 4, "", &[0.0], "Inputs; y[i] follows u[((i - 1) mod 4) + 1]"),
+    output(
+        "y",
+        12,
+        "",
+        "First-order lag dy/dt = (u - y)/tau of u[((i - 1) mod 4) + 1]; 0 at the start time; exact for inputs held over a step",
+        &[],
+        &[],
+    ),
+    param("tau", 0, "s", &[0.1], "Time constant of the lags (> 0)"),
+];
+
 /// Units used by the tables with their SI base-unit exponents `(kg, m, s, rad)`.
 pub const UNITS: &[(&str, [i32; 4])] = &[
     ("s", [0, 0, 1, 0]),
@@ -529,17 +545,20 @@ pub enum ModelKind {
     Plant,
     /// The controllers.
     Controller,
+    /// The trivial first-order model (the benchmark's per-step reference).
+    Trivial,
 }
 
 impl ModelKind {
-    /// Both models.
-    pub const ALL: [ModelKind; 2] = [ModelKind::Plant, ModelKind::Controller];
+    /// Every model.
+    pub const ALL: [ModelKind; 3] = [ModelKind::Plant, ModelKind::Controller, ModelKind::Trivial];
 
-    /// The short name used by the packaging (`plant`, `controller`).
+    /// The short name used by the packaging (`plant`, `controller`, `trivial`).
     pub fn name(self) -> &'static str {
         match self {
             ModelKind::Plant => "plant",
             ModelKind::Controller => "controller",
+            ModelKind::Trivial => "trivial",
         }
     }
 
@@ -548,6 +567,7 @@ impl ModelKind {
         match self {
             ModelKind::Plant => "uamkit_plant",
             ModelKind::Controller => "uamkit_controller",
+            ModelKind::Trivial => "uamkit_trivial",
         }
     }
 
@@ -560,6 +580,9 @@ impl ModelKind {
             ModelKind::Controller => {
                 "uamkit UAM controllers (proposed / baseline), outer and inner updates at their own rates"
             }
+            ModelKind::Trivial => {
+                "uamkit trivial model: 12 exact first-order lags of 4 inputs (reference for the per-step host overhead)"
+            }
         }
     }
 
@@ -568,6 +591,7 @@ impl ModelKind {
         match self {
             ModelKind::Plant => PLANT,
             ModelKind::Controller => CONTROLLER,
+            ModelKind::Trivial => TRIVIAL,
         }
     }
 
@@ -575,9 +599,11 @@ impl ModelKind {
     pub fn table(self) -> &'static Table {
         static PLANT_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Plant));
         static CTRL_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Controller));
+        static TRIVIAL_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Trivial));
         match self {
             ModelKind::Plant => &PLANT_TABLE,
             ModelKind::Controller => &CTRL_TABLE,
+            ModelKind::Trivial => &TRIVIAL_TABLE,
         }
     }
 
@@ -586,6 +612,7 @@ impl ModelKind {
         match self {
             ModelKind::Plant => 1,
             ModelKind::Controller => 2,
+            ModelKind::Trivial => 3,
         }
     }
 }
@@ -751,10 +778,16 @@ mod tests {
             }
             assert_eq!(t.vars[0].name, "time");
         }
-        assert_ne!(
-            ModelKind::Plant.table().token,
-            ModelKind::Controller.table().token
-        );
-        assert_eq!(ModelKind::Plant.table().token.len(), 38);
+        let tokens: std::collections::HashSet<&str> = ModelKind::ALL
+            .iter()
+            .map(|k| k.table().token.as_str())
+            .collect();
+        assert_eq!(tokens.len(), ModelKind::ALL.len(), "tokens must differ");
+        let codes: std::collections::HashSet<u32> =
+            ModelKind::ALL.iter().map(|k| k.code()).collect();
+        assert_eq!(codes.len(), ModelKind::ALL.len(), "state codes must differ");
+        for kind in ModelKind::ALL {
+            assert_eq!(kind.table().token.len(), 38);
+        }
     }
 }

@@ -2,7 +2,7 @@
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
 ``uamkit reproduce [--out DIR]``, ``uamkit scenarios``,
-``uamkit fmu build [--fmi 2|3] [--model plant|controller] [--out DIR]``.
+``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``.
 
 Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 2 for
 bad usage or input (unknown scenario, bad ``--set``, unusable output folder) and 1 when
@@ -410,12 +410,15 @@ def _add_fmu(sub: Any) -> None:
     b = fsub.add_parser(
         "build",
         help="build an FMI Co-Simulation FMU",
-        description="Build the plant or the controllers as an FMI 2.0 or 3.0 Co-Simulation FMU.",
+        description=(
+            "Build the plant, the controllers or the trivial first-order model (the "
+            "benchmark's per-step reference) as an FMI 2.0 or 3.0 Co-Simulation FMU."
+        ),
     )
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)")
     b.add_argument(
         "--model",
-        choices=("plant", "controller"),
+        choices=("plant", "controller", "trivial"),
         default="plant",
         help="which model (default: plant)",
     )

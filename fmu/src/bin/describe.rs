@@ -1,11 +1,11 @@
 //! Prints the files generated from the variable tables:
-//! `uamkit-fmu-describe xml 2|3 plant|controller`, `html 2|3 MODEL`, `markdown MODEL`,
+//! `uamkit-fmu-describe xml 2|3 plant|controller|trivial`, `html 2|3 MODEL`, `markdown MODEL`,
 //! `token MODEL`.
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage =
-        "usage: uamkit-fmu-describe xml|html 2|3 plant|controller | markdown MODEL | token MODEL";
+        "usage: uamkit-fmu-describe xml|html 2|3 plant|controller|trivial | markdown MODEL | token MODEL";
     let text = match args
         .iter()
         .map(String::as_str)
