@@ -12,8 +12,8 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test"
 cargo test --workspace --locked
 echo "== ruff"
-.venv/bin/ruff check python tests
-.venv/bin/ruff format --check python tests
+.venv/bin/ruff check python tests benchmarks examples
+.venv/bin/ruff format --check python tests benchmarks examples
 echo "== mypy"
 .venv/bin/mypy
 echo "== pytest"

@@ -2,8 +2,9 @@
 //!
 //! - `arm/kinematics`: one forward recursion of the paper arm (SPEC §2).
 //! - `plant/derivative/<thrust-line>/{cached-kinematics,fresh-kinematics}`: one
-//!   `Plant::derivative` (SPEC §3a/§3b); `cached` at a repeated time (the arm-kinematics
-//!   cache hits, as for RK4 stages 2–3), `fresh` at a new time per call (cache miss).
+//!   `Plant::derivative` (SPEC §3a/§3b); `cached` at a repeated time (the plant's per-time
+//!   cache of arm kinematics and mass terms hits, as for RK4 stages 2–3), `fresh` at a new
+//!   time per call (cache miss: kinematics and mass terms recomputed).
 //! - `plant/rk4-step/<thrust-line>`: one `Plant::step` of 1 ms (4 derivatives; the time
 //!   advances per call, so two of the three stage times are new, as in the closed loop).
 //! - `control/{proposed,baseline}/{outer,inner}`: one controller update (SPEC §5).
