@@ -183,19 +183,17 @@ pub struct ArmKinematics {
     pub rho_ddot: [Vec3; MAX_MASSES],
 }
 
-/// `RotX(α) RotZ(θ)` in closed form, with `(cos α, sin α)` given.
-#[inline]
-fn rot_xz((ca, sa): (f64, f64), theta: f64) -> Mat3 {
-    let (st, ct) = theta.sin_cos();
-    Mat3::new(ct, -st, 0.0, ca * st, ca * ct, -sa, sa * st, sa * ct, ca)
-}
-
+/// Per-row constants of the recursion.
 #[derive(Debug, Clone, Copy)]
 struct RowConst {
-    /// `(cos α, sin α)`.
-    alpha_cs: (f64, f64),
+    /// `(cos α, sin α)`, or `None` when `α = 0` (the columns then pass unchanged).
+    alpha_cs: Option<(f64, f64)>,
+    /// Origin offset `a x̂ + d RotX(α) ẑ` in frame j-1.
     offset: Vec3,
-    fixed_rot: Option<Mat3>,
+    /// Whether the offset is along x only (`d = 0`).
+    offset_x_only: bool,
+    /// `(sin θ, cos θ)` of a fixed row.
+    fixed_theta: Option<(f64, f64)>,
 }
 
 /// The arm's geometry, evaluated by forward recursion (SPEC §2).
@@ -224,11 +222,12 @@ impl ArmModel {
             .iter()
             .map(|row| {
                 let rx = rot_x(row.alpha);
+                let offset = Vec3::new(row.a, 0.0, 0.0) + rx * Vec3::new(0.0, 0.0, row.d);
                 RowConst {
-                    alpha_cs: (row.alpha.cos(), row.alpha.sin()),
-                    offset: Vec3::new(row.a, 0.0, 0.0) + rx * Vec3::new(0.0, 0.0, row.d),
-                    fixed_rot: (!row.joint)
-                        .then(|| rot_xz((row.alpha.cos(), row.alpha.sin()), row.theta)),
+                    alpha_cs: (row.alpha != 0.0).then(|| (row.alpha.cos(), row.alpha.sin())),
+                    offset,
+                    offset_x_only: offset.y == 0.0 && offset.z == 0.0,
+                    fixed_theta: (!row.joint).then(|| row.theta.sin_cos()),
                 }
             })
             .collect();
@@ -289,8 +288,12 @@ impl ArmModel {
         k.masses = n;
         // Frame velocities/accelerations go into rho_dot/rho_ddot first and are turned
         // into segment midpoints in place below.
-        // Frame j-1 (start: frame 0 = mount, fixed in B).
-        let mut rot = self.mount_r;
+        // Frame j-1 (start: frame 0 = mount, fixed in B); its rotation as three columns.
+        let (mut cx, mut cy, mut cz) = (
+            self.mount_r.column(0).into_owned(),
+            self.mount_r.column(1).into_owned(),
+            self.mount_r.column(2).into_owned(),
+        );
         let mut o = self.mount_p;
         let mut v = Vec3::zeros();
         let mut a = Vec3::zeros();
@@ -299,23 +302,28 @@ impl ArmModel {
         let mut ji = 0;
         for (j, (row, c)) in self.dh.iter().zip(&self.rows).enumerate() {
             // Origin of frame j: o_{j-1} + R_{j-1} (a x̂ + d RotX(α) ẑ).
-            let r_local = rot * c.offset;
+            let r_local = if c.offset_x_only {
+                c.offset.x * cx
+            } else {
+                c.offset.x * cx + c.offset.y * cy + c.offset.z * cz
+            };
             let o_new = o + r_local;
             let v_new = v + w.cross(&r_local);
             let a_new = a + wd.cross(&r_local) + w.cross(&w.cross(&r_local));
-            let (thd, thdd) = match c.fixed_rot {
-                Some(fixed) => {
-                    rot *= fixed;
-                    (0.0, 0.0)
-                }
+            // R_j = R_{j-1} RotX(α) RotZ(θ), applied column-wise.
+            if let Some((ca, sa)) = c.alpha_cs {
+                (cy, cz) = (ca * cy + sa * cz, ca * cz - sa * cy);
+            }
+            let ((st, ct), thd, thdd) = match c.fixed_theta {
+                Some(cs) => (cs, 0.0, 0.0),
                 None => {
-                    let out = (js.qd[ji], js.qdd[ji]);
-                    rot *= rot_xz(c.alpha_cs, row.theta + js.q[ji]);
+                    let out = ((row.theta + js.q[ji]).sin_cos(), js.qd[ji], js.qdd[ji]);
                     ji += 1;
                     out
                 }
             };
-            let z = rot.column(2).into_owned();
+            (cx, cy) = (ct * cx + st * cy, ct * cy - st * cx);
+            let z = cz;
             let w_new = w + thd * z;
             wd = wd + thdd * z + w.cross(&(thd * z));
             w = w_new;

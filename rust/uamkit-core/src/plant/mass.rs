@@ -66,11 +66,11 @@ impl MassTerms {
     ) -> Self {
         let mut total = body_mass;
         let (mut s0, mut s1, mut s2) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
-        // Second moments S_pp = Σ m ρ ρᵀ and S_dp = Σ m ρ̇ ρᵀ give J_arm, J̇_arm and K.
-        let mut s_pp = Mat3::zeros();
-        let mut s_dp = Mat3::zeros();
+        // Second moments S_pp = Σ m ρ ρᵀ (symmetric: 6 entries) and S_dp = Σ m ρ̇ ρᵀ give
+        // J_arm, J̇_arm and K; written out in scalars (this runs twice per RK4 step).
+        let mut spp = [0.0f64; 6]; // xx, yy, zz, xy, xz, yz
+        let mut sdp = [[0.0f64; 3]; 3]; // sdp[i][j] = Σ m ρ̇_i ρ_j
         let (mut hv, mut hd) = (Vec3::zeros(), Vec3::zeros());
-        let eye = Mat3::identity();
         for i in 0..kin.masses {
             let m = if i < links.len() {
                 links[i]
@@ -85,27 +85,78 @@ impl MassTerms {
             let (p, pd, pdd) = (kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]);
             total += m;
             let mp = m * p;
+            let mpd = m * pd;
             s0 += mp;
-            s1 += m * pd;
+            s1 += mpd;
             s2 += m * pdd;
-            s_pp += mp * p.transpose();
-            s_dp += (m * pd) * p.transpose();
+            spp[0] += mp.x * p.x;
+            spp[1] += mp.y * p.y;
+            spp[2] += mp.z * p.z;
+            spp[3] += mp.x * p.y;
+            spp[4] += mp.x * p.z;
+            spp[5] += mp.y * p.z;
+            for (r, row) in sdp.iter_mut().enumerate() {
+                for (c, v) in row.iter_mut().enumerate() {
+                    *v += mpd[r] * p[c];
+                }
+            }
             hv += mp.cross(&pd);
             hd += mp.cross(&pdd);
         }
-        let tr_dp = s_dp.trace();
-        let j_arm = eye * s_pp.trace() - s_pp;
-        let j_arm_dot = eye * (2.0 * tr_dp) - s_dp - s_dp.transpose();
-        let k_arm = eye * tr_dp - s_dp;
+        let tr_pp = spp[0] + spp[1] + spp[2];
+        let j_arm = sym(
+            tr_pp - spp[0],
+            tr_pp - spp[1],
+            tr_pp - spp[2],
+            -spp[3],
+            -spp[4],
+            -spp[5],
+        );
+        let tr_dp = sdp[0][0] + sdp[1][1] + sdp[2][2];
+        // J̇_arm = 2 tr(S_dp) I - S_dp - S_dpᵀ (symmetric), K = tr(S_dp) I - S_dp.
+        let j_arm_dot = sym(
+            2.0 * (tr_dp - sdp[0][0]),
+            2.0 * (tr_dp - sdp[1][1]),
+            2.0 * (tr_dp - sdp[2][2]),
+            -(sdp[0][1] + sdp[1][0]),
+            -(sdp[0][2] + sdp[2][0]),
+            -(sdp[1][2] + sdp[2][1]),
+        );
+        let k_arm = Mat3::new(
+            tr_dp - sdp[0][0],
+            -sdp[0][1],
+            -sdp[0][2],
+            -sdp[1][0],
+            tr_dp - sdp[1][1],
+            -sdp[1][2],
+            -sdp[2][0],
+            -sdp[2][1],
+            tr_dp - sdp[2][2],
+        );
         let (r, rd, rdd) = (s0 / total, s1 / total, s2 / total);
-        let rrt = r * r.transpose();
-        let rdrt = rd * r.transpose();
-        let jc = j_b + j_arm - total * (eye * r.norm_squared() - rrt);
-        let jc_dot = j_arm_dot - total * (eye * (2.0 * r.dot(&rd)) - rdrt - rdrt.transpose());
+        // Parallel axes: J_c = J_b + J_arm - M(|r|² I - r rᵀ), and its rate.
+        let rr = r.norm_squared();
+        let jc = j_b + j_arm
+            - sym(
+                total * (rr - r.x * r.x),
+                total * (rr - r.y * r.y),
+                total * (rr - r.z * r.z),
+                -total * r.x * r.y,
+                -total * r.x * r.z,
+                -total * r.y * r.z,
+            );
+        let rrd = 2.0 * r.dot(&rd);
+        let jc_dot = j_arm_dot
+            - sym(
+                total * (rrd - 2.0 * rd.x * r.x),
+                total * (rrd - 2.0 * rd.y * r.y),
+                total * (rrd - 2.0 * rd.z * r.z),
+                -total * (rd.x * r.y + r.x * rd.y),
+                -total * (rd.x * r.z + r.x * rd.z),
+                -total * (rd.y * r.z + r.y * rd.z),
+            );
         // J_c ≥ J_b about any axis (point masses only add inertia), so it is invertible.
-        let jc_inv = jc
-            .try_inverse()
-            .unwrap_or_else(|| Mat3::from_element(f64::NAN));
+        let jc_inv = sym_inverse(&jc);
         MassTerms {
             mass: total,
             cog: r,
@@ -130,5 +181,43 @@ impl MassTerms {
             cog_dot: self.cog_dot,
             cog_ddot: self.cog_ddot,
         }
+    }
+}
+
+/// The symmetric matrix with diagonal `(xx, yy, zz)` and off-diagonal `xy, xz, yz`.
+#[inline]
+fn sym(xx: f64, yy: f64, zz: f64, xy: f64, xz: f64, yz: f64) -> Mat3 {
+    Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
+/// Inverse of a symmetric 3×3 matrix by its adjugate (NaN if singular).
+#[inline]
+fn sym_inverse(m: &Mat3) -> Mat3 {
+    let (a, b, c) = (m[(0, 0)], m[(1, 1)], m[(2, 2)]);
+    let (d, e, f) = (m[(0, 1)], m[(0, 2)], m[(1, 2)]);
+    let c00 = b * c - f * f;
+    let c11 = a * c - e * e;
+    let c22 = a * b - d * d;
+    let c01 = e * f - d * c;
+    let c02 = d * f - b * e;
+    let c12 = d * e - a * f;
+    let det = a * c00 + d * c01 + e * c02;
+    if det == 0.0 || !det.is_finite() {
+        return Mat3::from_element(f64::NAN);
+    }
+    sym(c00, c11, c22, c01, c02, c12) / det
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn symmetric_inverse_matches_general() {
+        let m = sym(0.05, 0.06, 0.04, 0.003, -0.002, 0.001);
+        let inv = sym_inverse(&m);
+        assert!((inv * m - Mat3::identity()).norm() < 1e-13);
+        assert!((inv - m.try_inverse().unwrap()).norm() < 1e-9);
+        assert!(sym_inverse(&Mat3::zeros()).iter().all(|v| v.is_nan()));
     }
 }

@@ -207,6 +207,15 @@ impl State {
 
     /// First non-finite or out-of-bound component, as `(name, value, bound)`.
     pub fn check(&self, bounds: &StateBounds) -> Option<(String, f64, f64)> {
+        // Fast path (every inner step): all in bounds; NaN fails every comparison.
+        let within = |v: &[f64], b: f64| v.iter().all(|x| x.abs() <= b);
+        if within(self.x.as_slice(), bounds.position)
+            && within(self.v.as_slice(), bounds.velocity)
+            && within(self.q.coords.as_slice(), 1.0 + 1e-6)
+            && within(self.omega.as_slice(), bounds.rate)
+        {
+            return None;
+        }
         let groups: [(&str, &[f64], f64); 4] = [
             ("X", self.x.as_slice(), bounds.position),
             ("V", self.v.as_slice(), bounds.velocity),
