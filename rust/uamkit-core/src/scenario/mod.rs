@@ -151,8 +151,8 @@ impl Scenario {
 
     /// Parses and validates a scenario from TOML text.
     pub fn from_toml(text: &str) -> Result<Scenario> {
-        let sc: Scenario = toml::from_str(text)
-            .map_err(|e| Error::Parse(e.to_string().trim().replace('\n', " ")))?;
+        let sc: Scenario =
+            toml::from_str(text).map_err(|e| Error::Parse(parse_message(text, &e)))?;
         sc.validate()?;
         Ok(sc)
     }
@@ -305,6 +305,7 @@ impl Scenario {
             }
             node = table.get_mut(*part).expect("checked");
         }
+        let wanted = type_word(node);
         // Keep floats floats: `2` given for a float field becomes 2.0.
         *node = match (&*node, parsed) {
             (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
@@ -313,10 +314,41 @@ impl Scenario {
         let text = toml::to_string(&root).map_err(|e| Error::Parse(e.to_string()))?;
         Self::from_toml(&text).map_err(|e| match e {
             Error::Parse(msg) => {
-                Error::invalid(key, value, format!("a value of the field's type ({msg})"))
+                // Drop the position in the generated text; keep what was wrong.
+                let what = msg.split_once("): ").map_or(msg.as_str(), |(_, w)| w);
+                Error::invalid(key, value, format!("{wanted} ({what})"))
             }
             other => other,
         })
+    }
+}
+
+/// `line L, column C: message` for a TOML or schema error in `text`.
+fn parse_message(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let start = before.rfind('\n').map_or(0, |i| i + 1);
+            let column = before.len() - start + 1;
+            let source = text[start..].lines().next().unwrap_or("").trim();
+            format!("line {line}, column {column} (`{source}`): {msg}")
+        }
+        None => msg,
+    }
+}
+
+/// What kind of TOML value the field holds, in words (for override errors).
+fn type_word(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::Float(_) => "a number",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Boolean(_) => "true or false",
+        toml::Value::String(_) => "a string of an accepted value",
+        toml::Value::Array(_) => "an array like [1.0, 2.0, 3.0]",
+        toml::Value::Table(_) => "a table",
+        toml::Value::Datetime(_) => "a date-time",
     }
 }
 
