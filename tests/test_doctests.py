@@ -1,0 +1,12 @@
+"""The examples in the package's docstrings run as tests."""
+
+from __future__ import annotations
+
+import doctest
+
+import uamkit
+
+
+def test_package_docstring_examples() -> None:
+    result = doctest.testmod(uamkit, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 2 and result.failed == 0
