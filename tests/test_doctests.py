@@ -5,8 +5,14 @@ from __future__ import annotations
 import doctest
 
 import uamkit
+import uamkit.sweep
 
 
 def test_package_docstring_examples() -> None:
     result = doctest.testmod(uamkit, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 2 and result.failed == 0
+
+
+def test_sweep_docstring_examples() -> None:
+    result = doctest.testmod(uamkit.sweep, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 2 and result.failed == 0

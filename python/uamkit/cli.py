@@ -2,7 +2,8 @@
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
 ``uamkit reproduce [--out DIR]``, ``uamkit scenarios``,
-``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``.
+``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
+``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``.
 
 Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 2 for
 bad usage or input (unknown scenario, bad ``--set``, unusable output folder) and 1 when
@@ -296,6 +297,64 @@ def _claims_text(doc: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from uamkit.sweep import parse_vary, sweep
+
+    scenario = load_scenario_arg(args.scenario)
+    if args.controller:
+        try:
+            scenario = scenario.with_controller(args.controller)
+        except uamkit.UamkitError as exc:
+            raise CliError(f"--controller {args.controller}: {_one_line(exc)}") from exc
+    scenario = apply_settings(scenario, args.set)
+    if not args.vary:
+        raise CliError("sweep needs at least one --vary KEY=LOW:HIGH (or KEY=A,B,C)")
+    if args.samples < 1:
+        raise CliError(f"--samples must be >= 1, got {args.samples}")
+    if args.workers is not None and args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
+    try:
+        vary = dict(parse_vary(item) for item in args.vary)
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    out = prepare_out_dir(args.out) if args.out is not None else None
+    try:
+        result = sweep(
+            scenario,
+            vary,
+            args.samples,
+            seed=args.seed,
+            workers=args.workers,
+            progress=_progress_enabled(args.progress),
+        )
+    except uamkit.ScenarioError as exc:
+        raise CliError(f"--vary: {_one_line(exc)}") from exc
+    stats = result.stats()
+    print(
+        f"sweep of {scenario.name}, controller {result.controller}: {len(result)} samples "
+        f"(seed {args.seed}), {result.failed} failed; varied: {', '.join(vary)}"
+    )
+    print(f"{'metric':<26}{'mean':>14}{'p95':>14}{'max':>14}")
+    for name, st in stats.items():
+        print(f"{name:<26}{st['mean']:>14.6g}{st['p95']:>14.6g}{st['max']:>14.6g}")
+    if out is not None:
+        result.to_csv(out / "sweep.csv")
+        doc = {
+            "scenario": scenario.name,
+            "controller": result.controller,
+            "samples": len(result),
+            "seed": args.seed,
+            "vary": {k: list(v) for k, v in vary.items()},
+            "failed": result.failed,
+            "stats": stats,
+            "settings": list(args.set),
+        }
+        (out / "sweep.json").write_text(json.dumps(jsonable(doc), indent=2) + "\n", "utf-8")
+        (out / "scenario.toml").write_text(scenario.to_toml(), "utf-8")
+        print(f"wrote sweep.csv, sweep.json, scenario.toml into {out}")
+    return EXIT_OK
+
+
 def _describe(name: str) -> str:
     try:
         return str(getattr(uamkit.load_scenario(name), "description", "") or "")
@@ -432,6 +491,43 @@ def _add_fmu(sub: Any) -> None:
     b.set_defaults(handler=_cmd_fmu_build)
 
 
+def _add_sweep(sub: Any) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="Monte Carlo sweep over scenario fields, run in parallel",
+        description="Sample scenario fields (uniform ranges or value lists, seeded), run "
+        "every sample in parallel in Rust and print mean / 95th percentile / max of each "
+        "metric. Diverged samples are counted, not fatal.",
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help="a shipped scenario name or a .toml path")
+    p.add_argument(
+        "--vary",
+        metavar="KEY=LOW:HIGH",
+        action="append",
+        default=[],
+        help="a field to sample: a uniform range LOW:HIGH or a list A,B,C (repeatable), "
+        "e.g. --vary payload.mass=0:1.5",
+    )
+    p.add_argument("--samples", metavar="N", type=int, default=100, help="samples (default 100)")
+    p.add_argument("--seed", metavar="S", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--controller", metavar="NAME", help="controller type; default: the scenario's")
+    p.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="fixed override applied before sampling (repeatable)",
+    )
+    p.add_argument(
+        "--workers", metavar="N", type=int, default=None, help="threads (default: all cores)"
+    )
+    p.add_argument(
+        "--out", metavar="DIR", type=Path, help="write sweep.csv, sweep.json and scenario.toml"
+    )
+    _progress_option(p)
+    p.set_defaults(handler=_cmd_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``uamkit`` argument parser with all subcommands."""
     parser = _Parser(
@@ -445,6 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_scenarios(sub)
     _add_fmu(sub)
+    _add_sweep(sub)
     return parser
 
 

@@ -811,6 +811,12 @@ fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
     put("inner_t", inner_t, 1)?;
     put("inner_input", inner_input, 4)?;
     put("inner_saturated", inner_saturated, 1)?;
+    d.set_item("summary", summary_dict(py, &summary)?)?;
+    d.set_item("rows", n)?;
+    Ok(d)
+}
+
+fn summary_dict<'py>(py: Python<'py>, summary: &Summary) -> PyResult<Bound<'py, PyDict>> {
     let s = PyDict::new(py);
     s.set_item("position_rmse", summary.position_rmse.to_vec())?;
     s.set_item("position_max", summary.position_max.to_vec())?;
@@ -821,9 +827,7 @@ fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
     s.set_item("torque_rms", summary.torque_rms.to_vec())?;
     s.set_item("estimate_rmse", summary.estimate_rmse.to_vec())?;
     s.set_item("estimate_settling", summary.estimate_settling)?;
-    d.set_item("summary", s)?;
-    d.set_item("rows", n)?;
-    Ok(d)
+    Ok(s)
 }
 
 /// Runs a scenario. `controller`: None (the scenario's own), a `NativeController`
@@ -885,13 +889,16 @@ fn simulate<'py>(
 
 /// Runs scenarios in parallel in Rust (rayon, GIL released); `workers` threads
 /// (default: all cores). Returns a list of dicts as `simulate` does; raises the first
-/// error (naming the scenario index).
+/// error (naming the scenario index), or with `return_errors` puts the exception object
+/// in that item's place. With `summary_only` each dict holds only `summary` and `rows`.
 #[pyfunction]
-#[pyo3(signature = (scenarios, workers = None))]
+#[pyo3(signature = (scenarios, workers = None, return_errors = false, summary_only = false))]
 fn run_batch<'py>(
     py: Python<'py>,
     scenarios: Vec<PyScenario>,
     workers: Option<usize>,
+    return_errors: bool,
+    summary_only: bool,
 ) -> PyResult<Bound<'py, PyList>> {
     if workers == Some(0) {
         return Err(PyValueError::new_err(
@@ -911,11 +918,22 @@ fn run_batch<'py>(
     let out = PyList::empty(py);
     for (i, r) in results.into_iter().enumerate() {
         match r {
+            Ok(log) if summary_only => {
+                let d = PyDict::new(py);
+                d.set_item("summary", summary_dict(py, &Summary::of(&log))?)?;
+                d.set_item("rows", log.len())?;
+                out.append(d)?;
+            }
             Ok(log) => out.append(log_to_dict(py, log)?)?,
             Err(e) => {
                 let err = to_py(e);
                 let msg = format!("scenario #{i}: {}", err.value(py));
-                return Err(PyErr::from_type(err.get_type(py), msg));
+                let err = PyErr::from_type(err.get_type(py), msg);
+                if return_errors {
+                    out.append(err.value(py))?;
+                } else {
+                    return Err(err);
+                }
             }
         }
     }

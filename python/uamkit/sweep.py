@@ -1,0 +1,247 @@
+"""Monte Carlo parameter sweeps (SPEC §8): sample scenario fields, run the samples in
+parallel in Rust (``run_batch``, GIL released), collect every run's metrics.
+
+>>> import uamkit
+>>> from uamkit.sweep import sweep
+>>> s = sweep("hover", {"payload.mass": (0.0, 0.5)}, samples=4, seed=1, duration=1.0)
+>>> len(s), s.params["payload.mass"].shape
+(4, (4,))
+
+A varied field is a dotted scenario key holding a number, a boolean or a string (the
+same keys as ``--set``). A range ``(low, high)`` samples uniformly in ``[low, high]``; a
+list samples its values uniformly. A sample whose run diverges or whose controller fails
+is recorded with its error (metrics NaN), not raised: finding where a controller breaks
+is what a robustness sweep is for. Invalid sampled values (a negative mass, say) are
+reported before anything runs, naming the field.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+import uamkit
+from uamkit import _core
+
+__all__ = ["SweepResult", "parse_vary", "sweep"]
+
+#: Summary metrics with three axes, and scalar ones (see ``Result.summary()``).
+VECTOR_METRICS = (
+    "position_rmse",
+    "position_max",
+    "attitude_rmse",
+    "attitude_max",
+    "torque_rms",
+    "estimate_rmse",
+)
+SCALAR_METRICS = ("position_settling", "thrust_rms", "estimate_settling")
+
+Spec = tuple[float, float] | Sequence[Any]
+
+
+def parse_vary(text: str) -> tuple[str, Spec]:
+    """``KEY=LOW:HIGH`` (a uniform range) or ``KEY=A,B,C`` (values) → ``(key, spec)``.
+
+    Values in a list are TOML literals (numbers, ``true``/``false``) or bare words
+    (strings). Raises ``ValueError`` naming the item.
+    """
+    key, sep, rest = text.partition("=")
+    key, rest = key.strip(), rest.strip()
+    if not sep or not key or not rest:
+        raise ValueError(f"--vary {text!r}: expected KEY=LOW:HIGH or KEY=A,B,C")
+    if ":" in rest:
+        lo_text, _, hi_text = rest.partition(":")
+        try:
+            low, high = float(lo_text), float(hi_text)
+        except ValueError:
+            raise ValueError(f"--vary {key}: range bounds must be numbers, got {rest!r}") from None
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(f"--vary {key}: need finite LOW <= HIGH, got {rest!r}")
+        return key, (low, high)
+    values: list[Any] = [_literal(v.strip()) for v in rest.split(",") if v.strip()]
+    if not values:
+        raise ValueError(f"--vary {key}: no values in {rest!r}")
+    return key, values
+
+
+def _literal(text: str) -> Any:
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+@dataclass
+class SweepResult:
+    """Samples and metrics of a sweep, one entry per sample (in sample order).
+
+    ``params[key]`` is the array of sampled values of each varied field; ``summaries[i]``
+    is sample i's metrics dict (``None`` if it failed) and ``errors[i]`` its error
+    message (``None`` if it ran).
+    """
+
+    scenario: uamkit.Scenario
+    controller: str
+    seed: int
+    params: dict[str, NDArray[Any]]
+    summaries: list[dict[str, Any] | None]
+    errors: list[str | None] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.summaries)
+
+    @property
+    def failed(self) -> int:
+        """Number of samples that diverged or whose controller failed."""
+        return sum(e is not None for e in self.errors)
+
+    def metric(self, name: str, axis: int | None = None) -> NDArray[np.float64]:
+        """One metric over the samples (NaN for failed samples and unsettled times)."""
+        if name not in VECTOR_METRICS + SCALAR_METRICS:
+            known = ", ".join(VECTOR_METRICS + SCALAR_METRICS)
+            raise ValueError(f"unknown metric {name!r} (known: {known})")
+        if name in VECTOR_METRICS and axis not in (0, 1, 2):
+            raise ValueError(f"metric {name!r} has three axes: give axis=0, 1 or 2")
+        out = np.full(len(self), np.nan)
+        for i, s in enumerate(self.summaries):
+            if s is None:
+                continue
+            v = s[name][axis] if axis is not None and name in VECTOR_METRICS else s[name]
+            out[i] = np.nan if v is None else float(v)
+        return out
+
+    def columns(self) -> dict[str, NDArray[Any]]:
+        """Every per-sample column: the parameters, then each metric (and axis)."""
+        cols: dict[str, NDArray[Any]] = {"sample": np.arange(len(self))}
+        cols.update(self.params)
+        cols["failed"] = np.array([e is not None for e in self.errors])
+        for name in VECTOR_METRICS:
+            for axis in range(3):
+                cols[f"{name}_{axis}"] = self.metric(name, axis)
+        for name in SCALAR_METRICS:
+            cols[name] = self.metric(name)
+        return cols
+
+    def stats(self) -> dict[str, dict[str, float]]:
+        """Mean, 95th percentile and maximum of every metric over the samples that ran."""
+        out: dict[str, dict[str, float]] = {}
+        for name, col in self.columns().items():
+            if name in ("sample", "failed") or name in self.params:
+                continue
+            ok = col[np.isfinite(col)]
+            out[name] = {
+                "mean": float(ok.mean()) if ok.size else math.nan,
+                "p95": float(np.percentile(ok, 95)) if ok.size else math.nan,
+                "max": float(ok.max()) if ok.size else math.nan,
+            }
+        return out
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Writes one row per sample (parameters, failed flag, metrics, error)."""
+        cols = self.columns()
+        names = [*cols, "error"]
+        out = Path(path)
+        with out.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            for i in range(len(self)):
+                w.writerow([_cell(cols[n][i]) for n in cols] + [self.errors[i] or ""])
+        return out
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, np.bool_ | bool):
+        return "true" if v else "false"
+    if isinstance(v, np.floating | float):
+        return repr(float(v))
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def _samples(vary: Mapping[str, Spec], n: int, rng: np.random.Generator) -> dict[str, Any]:
+    params: dict[str, NDArray[Any]] = {}
+    for key, spec in vary.items():
+        is_range = (
+            isinstance(spec, tuple)
+            and len(spec) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in spec)
+        )
+        if is_range:
+            low, high = float(spec[0]), float(spec[1])
+            if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+                raise ValueError(f"vary[{key!r}]: need finite low <= high, got {spec!r}")
+            params[key] = rng.uniform(low, high, n)
+        else:
+            values = list(spec)
+            if not values:
+                raise ValueError(f"vary[{key!r}]: no values")
+            idx = rng.integers(0, len(values), n)
+            params[key] = np.array([values[i] for i in idx], dtype=object)
+    return params
+
+
+def sweep(
+    scenario: uamkit.ScenarioLike,
+    vary: Mapping[str, Spec],
+    samples: int = 100,
+    *,
+    seed: int = 0,
+    controller: str | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+    **overrides: Any,
+) -> SweepResult:
+    """Samples ``vary`` ``samples`` times (seeded) and runs every sample in Rust.
+
+    ``scenario`` and ``overrides`` as for :func:`uamkit.simulate`; ``controller`` a
+    controller name. Same seed, same samples, same results.
+    """
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples}")
+    if not vary:
+        raise ValueError("vary must name at least one field")
+    base = uamkit._with_overrides(uamkit.load_scenario(scenario), overrides)
+    if controller is not None:
+        base = base.with_controller(controller)
+    params = _samples(vary, samples, np.random.default_rng(seed))
+    scs = []
+    for i in range(samples):
+        sc = base
+        for key, col in params.items():
+            value = col[i].item() if isinstance(col[i], np.generic) else col[i]
+            try:
+                sc = sc.with_override(key, _core.to_toml_literal(value))
+            except uamkit.ScenarioError as exc:
+                raise uamkit.ScenarioError(f"sample {i}: {exc}") from exc
+        scs.append(sc)
+    chunk = max(1, (workers or os.cpu_count() or 1) * 4)
+    summaries: list[dict[str, Any] | None] = []
+    errors: list[str | None] = []
+    with tqdm(total=samples, desc="sweep", unit="run", disable=not progress, leave=False) as bar:
+        for start in range(0, samples, chunk):
+            part = scs[start : start + chunk]
+            for j, item in enumerate(_core.run_batch(part, workers, True, True)):
+                if isinstance(item, BaseException):
+                    summaries.append(None)
+                    # run_batch numbers the scenarios of its chunk; number the sample.
+                    msg = " ".join(str(item).split()).split(": ", 1)[-1]
+                    errors.append(f"sample {start + j}: {type(item).__name__}: {msg}")
+                else:
+                    summaries.append(dict(item["summary"]))
+                    errors.append(None)
+            bar.update(len(part))
+    return SweepResult(base, base.controller, seed, params, summaries, errors)
