@@ -10,7 +10,9 @@
 use std::ffi::{c_char, c_int, c_void};
 
 use crate::common::*;
-use crate::instance::{c_str, guard, slice, Fmi3Logger, Instance, Logger, Phase, Status, ANY};
+use crate::instance::{
+    c_str, guard, set_debug_logging_call, Fmi3Logger, Instance, Logger, Phase, Status, ANY,
+};
 use crate::vars::{Causality, Kind, ModelKind};
 
 use Phase::*;
@@ -45,26 +47,13 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     // SAFETY: FMI contract.
     unsafe {
         guard(c, "fmi3SetDebugLogging", ANY, |inst| {
-            let cats = match slice(
+            set_debug_logging_call(
                 inst,
                 "fmi3SetDebugLogging",
-                "categories",
-                categories,
+                logging_on != 0,
                 n_categories,
-            ) {
-                Ok(c) => c,
-                Err(s) => return s,
-            };
-            let mut names = Vec::with_capacity(cats.len());
-            for p in cats {
-                match c_str(*p) {
-                    Some(s) => names.push(s),
-                    None => {
-                        return inst.error("fmi3SetDebugLogging: a category is NULL or not UTF-8")
-                    }
-                }
-            }
-            inst.set_debug_logging(logging_on != 0, &names)
+                categories,
+            )
         })
     }
 }

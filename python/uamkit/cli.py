@@ -180,7 +180,8 @@ def format_summary(summary: Mapping[str, Any], *, title: str = "") -> str:
 # --- subcommands ------------------------------------------------------------------
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def scenario_from_args(args: argparse.Namespace) -> uamkit.Scenario:
+    """SCENARIO, then ``--controller``, then every ``--set`` (errors exit 2)."""
     scenario = load_scenario_arg(args.scenario)
     if args.controller:
         try:
@@ -188,6 +189,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         except uamkit.UamkitError as exc:
             raise CliError(f"--controller {args.controller}: {_one_line(exc)}") from exc
     scenario = apply_settings(scenario, args.set)
+    return scenario
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    scenario = scenario_from_args(args)
     out = prepare_out_dir(args.out) if args.out is not None else None
     stages = 1 + (3 if out is not None else 0)
     with tqdm(
@@ -300,13 +306,7 @@ def _claims_text(doc: Mapping[str, Any]) -> str:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from uamkit.sweep import parse_vary, sweep
 
-    scenario = load_scenario_arg(args.scenario)
-    if args.controller:
-        try:
-            scenario = scenario.with_controller(args.controller)
-        except uamkit.UamkitError as exc:
-            raise CliError(f"--controller {args.controller}: {_one_line(exc)}") from exc
-    scenario = apply_settings(scenario, args.set)
+    scenario = scenario_from_args(args)
     if not args.vary:
         raise CliError("sweep needs at least one --vary KEY=LOW:HIGH (or KEY=A,B,C)")
     if args.samples < 1:
