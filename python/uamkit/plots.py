@@ -250,6 +250,17 @@ def estimate_figure(
                 lw=1.1,
                 label=f"{controller_label(r.controller)}: estimate of f_da,{k}",
             )
+            if r.controller == "proposed":
+                # Its torque holds + m Δ̂ − f̂: the moment it compensates in all.
+                total = r.f_hat[:, axis] - r.mass * r.delta_hat[:, axis]
+                ax.plot(
+                    r.t,
+                    total,
+                    color=c,
+                    ls=":",
+                    lw=1.0,
+                    label=f"{controller_label(r.controller)}: total compensation f̂_{k} − m Δ̂_{k}",
+                )
             _settling_line(ax, r, c)
         ax.set_ylabel(f"f_da,{k} (N·m)")
         ax.set_title(panel_title, fontsize=9, loc="left")

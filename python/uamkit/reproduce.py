@@ -280,10 +280,25 @@ def estimate_rows(results: ResultMap) -> list[dict[str, Any]]:
                     "bias_last_10s": _tail_mean(
                         np.asarray(r.t, dtype=float), np.asarray(r.f_hat[:, 0], dtype=float) - tau1
                     ),
+                    "compensation_bias_last_10s": _compensation_bias(r, tau1),
                     "paper": PAPER_ESTIMATE.get(exp.scenario, {}).get(c, "—"),
                 }
             )
     return rows
+
+
+def _compensation_bias(r: uamkit.Result, tau1: np.ndarray) -> float | None:
+    """Proposed only: mean over the last 10 s of ``f̂_1 − m Δ̂_1 − τ_ext,1`` (N·m).
+
+    The proposed torque contains ``+ m Δ̂ − f̂`` (SPEC §5a): the moment it compensates
+    is ``f̂ − m Δ̂``, shared between the DOB and the adaptive term.
+    """
+    if r.controller != "proposed":
+        return None
+    total = np.asarray(r.f_hat[:, 0], dtype=float) - np.asarray(r.mass, dtype=float) * np.asarray(
+        r.delta_hat[:, 0], dtype=float
+    )
+    return _tail_mean(np.asarray(r.t, dtype=float), total - tau1)
 
 
 def _estimate_claims(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -465,6 +480,16 @@ def _estimate_section(doc: Mapping[str, Any]) -> list[str]:
             f"{fmt(r['estimate_rmse_1'])} | {fmt(r['bias_last_10s'])} | {r['paper']} |"
         )
     lines.append("")
+    for r in doc["estimates"]:
+        if r.get("compensation_bias_last_10s") is not None:
+            lines.append(
+                f"The proposed controller's *total* moment compensation f̂_1 − m Δ̂_1 (its "
+                f"torque holds + m Δ̂ − f̂) misses τ_ext,1 by "
+                f"{fmt(r['compensation_bias_last_10s'])} N·m on average over the last 10 s "
+                f"of {r['scenario']} (f̂_1 alone: {fmt(r['bias_last_10s'])} N·m); the rest "
+                "of the moment the loop rejects is the arm's internal moment and feedback."
+            )
+            lines.append("")
     for scen, c in doc["estimate_claims"].items():
         verdict = {
             True: "holds in our run",
