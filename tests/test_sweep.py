@@ -117,3 +117,15 @@ def test_cli_sweep_bad_input_exits_2(
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("uamkit: error:") and message in err and err.count("\n") == 1
+
+
+def test_vector_components_can_be_varied() -> None:
+    key = "disturbance.torque.value[0]"
+    s = sweep("paper-attitude-s1", {key: (0.0, 0.4)}, samples=3, seed=1, duration=1.0)
+    assert s.failed == 0
+    base = uamkit.load_scenario("paper-attitude-s1").with_override("duration", "1.0")
+    for i, v in enumerate(s.params[key]):
+        direct = uamkit.simulate(base.with_override(key, repr(float(v))))
+        assert np.allclose(direct.tau_ext[:, 0], v) and np.allclose(direct.tau_ext[:, 1], 0.25)
+        summary = s.summaries[i]
+        assert summary is not None and summary["attitude_rmse"] == direct.summary()["attitude_rmse"]

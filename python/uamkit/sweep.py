@@ -8,8 +8,9 @@ parallel in Rust (``run_batch``, GIL released), collect every run's metrics.
 (4, (4,))
 
 A varied field is a dotted scenario key holding a number, a boolean or a string (the
-same keys as ``--set``). A range ``(low, high)`` samples uniformly in ``[low, high]``; a
-list samples its values uniformly. A sample whose run diverges or whose controller fails
+same keys as ``--set``; array elements by index, e.g. ``disturbance.torque.value[0]``).
+A range ``(low, high)`` samples uniformly in ``[low, high]``; a list samples its values
+uniformly. A sample whose run diverges or whose controller fails
 is recorded with its error (metrics NaN), not raised: finding where a controller breaks
 is what a robustness sweep is for. Invalid sampled values (a negative mass, say) are
 reported before anything runs, naming the field.

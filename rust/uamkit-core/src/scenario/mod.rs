@@ -273,7 +273,8 @@ impl Scenario {
     }
 
     /// A copy with one dotted `key` set to `value`, a TOML value (`1.5`, `[1, 2, 3]`,
-    /// `true`, `"at-body-origin"`; a bare word is taken as a string). The key must exist
+    /// `true`, `"at-body-origin"`; a bare word is taken as a string). Array elements are
+    /// addressed by index: `disturbance.force.value[0]`, `arm.dh[1].a`. The key must exist
     /// (every field is written out, defaults included); the result is validated.
     pub fn with_override(&self, key: &str, value: &str) -> Result<Scenario> {
         let mut root = toml::Value::try_from(self).map_err(|e| Error::Parse(e.to_string()))?;
@@ -292,10 +293,13 @@ impl Scenario {
         let mut node = &mut root;
         for (depth, part) in parts.iter().enumerate() {
             let path = parts[..=depth].join(".");
+            // `name` or `name[i]` (also `name[i][j]`): a table key, then array indices.
+            let (name, indices) = split_indices(part)
+                .ok_or_else(|| Error::invalid("key", key, "indices as `name[0]`"))?;
             let table = node
                 .as_table_mut()
                 .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
-            if !table.contains_key(*part) {
+            if !table.contains_key(name) {
                 let known: Vec<&str> = table.keys().map(|k| k.as_str()).collect();
                 return Err(Error::Unknown {
                     kind: "scenario key".into(),
@@ -303,7 +307,16 @@ impl Scenario {
                     known: known.join(", "),
                 });
             }
-            node = table.get_mut(*part).expect("checked");
+            node = table.get_mut(name).expect("checked");
+            for i in indices {
+                let array = node
+                    .as_array_mut()
+                    .ok_or_else(|| Error::invalid(&path, "(not an array)", "no index"))?;
+                let n = array.len();
+                node = array.get_mut(i).ok_or_else(|| {
+                    Error::invalid(&path, i, format!("an index below the length {n}"))
+                })?;
+            }
         }
         let wanted = type_word(node);
         // Keep floats floats: `2` given for a float field becomes 2.0.
@@ -321,6 +334,22 @@ impl Scenario {
             other => other,
         })
     }
+}
+
+/// `name[i][j]` → `("name", [i, j])`; `None` if the brackets are malformed.
+fn split_indices(part: &str) -> Option<(&str, Vec<usize>)> {
+    let Some(open) = part.find('[') else {
+        return Some((part, Vec::new()));
+    };
+    let (name, mut rest) = part.split_at(open);
+    let mut out = Vec::new();
+    while !rest.is_empty() {
+        let inner = rest.strip_prefix('[')?;
+        let close = inner.find(']')?;
+        out.push(inner[..close].trim().parse().ok()?);
+        rest = &inner[close + 1..];
+    }
+    (!name.is_empty()).then_some((name, out))
 }
 
 /// `line L, column C: message` for a TOML or schema error in `text`.

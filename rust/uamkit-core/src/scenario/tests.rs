@@ -702,3 +702,41 @@ mod props {
         }
     }
 }
+
+#[test]
+fn overrides_address_array_elements() {
+    let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+    let a = sc
+        .with_override("disturbance.torque.value[1]", "0.4")
+        .unwrap();
+    assert_eq!(
+        a.disturbance.torque.eval(0.0),
+        crate::math::Vec3::new(0.25, 0.4, 0.10)
+    );
+    let b = sc.with_override("arm.dh[2].a", "0.1").unwrap();
+    assert_eq!(b.arm.dh[2].a, 0.1);
+    assert_eq!(b.arm.dh[1].a, 0.06);
+    let e = sc
+        .with_override("disturbance.torque.value[3]", "0.4")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("disturbance.torque.value") && e.contains("length 3"),
+        "{e}"
+    );
+    let e = sc
+        .with_override("plant.body_mass[0]", "1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not an array"), "{e}");
+    let e = sc
+        .with_override("arm.dh[x].a", "1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("indices"), "{e}");
+    let e = sc
+        .with_override("payload.mass[1", "1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("indices"), "{e}");
+}
