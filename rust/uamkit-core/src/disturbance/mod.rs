@@ -99,12 +99,13 @@ impl Profile {
         }
     }
 
-    /// Times at which the profile is discontinuous; the simulator aligns steps with them
-    /// (only steps have any; samples are continuous).
+    /// Times at which the profile or its slope jumps: step times and sample knots. The
+    /// simulator ends a step at each, so that no RK4 stage sees a jump (SPEC §3).
     pub fn breakpoints(&self, out: &mut Vec<f64>) {
         match self {
             Profile::Step { t0, .. } => out.push(*t0),
             Profile::Sum { terms } => terms.iter().for_each(|p| p.breakpoints(out)),
+            Profile::Samples { t, .. } => out.extend_from_slice(t),
             _ => {}
         }
     }
@@ -241,7 +242,9 @@ impl Disturbance {
         self.wind.as_ref()
     }
 
-    /// Times at which force or torque is discontinuous (wind is continuous).
+    /// Times at which force or torque (or its slope) jumps: profile steps and sample
+    /// knots. The Dryden turbulence grid is not among them: it is a random process
+    /// linearly interpolated on its own grid, and the steps are not split at its knots.
     pub fn breakpoints(&self) -> Vec<f64> {
         let mut out = Vec::new();
         self.config.force.breakpoints(&mut out);
@@ -300,9 +303,10 @@ mod tests {
         assert_eq!(p.eval(0.0), Vec3::new(0.0, 1.0, -1.0));
         assert_eq!(p.eval(f64::NAN), Vec3::new(0.0, 1.0, -1.0));
         assert_eq!(p.eval(9.0), Vec3::new(0.0, 0.0, 4.0));
+        // The knots are kinks: the loop ends steps there.
         let mut bp = vec![];
         p.breakpoints(&mut bp);
-        assert!(bp.is_empty());
+        assert_eq!(bp, vec![1.0, 2.0, 4.0]);
         let sum = Profile::Sum {
             terms: vec![
                 p.clone(),
@@ -313,6 +317,9 @@ mod tests {
             ],
         };
         assert!((sum.eval(3.5) - Vec3::new(1.5, 1.25, 4.0)).norm() < 1e-15);
+        let mut bp = vec![];
+        sum.breakpoints(&mut bp);
+        assert_eq!(bp, vec![1.0, 2.0, 4.0, 3.0]);
     }
 
     #[test]

@@ -21,27 +21,8 @@ use crate::plant::{Payload, PlantConfig};
 use crate::trajectory::{check_finite3, TrajectoryConfig};
 use crate::{Error, Result};
 
-/// Step sizes of the multi-rate loop, s.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Rates {
-    /// Plant and inner (attitude) controller step, s.
-    pub inner_dt: f64,
-    /// Outer (position) controller period, s; an integer multiple of `inner_dt`.
-    pub outer_dt: f64,
-    /// Logging period, s; an integer multiple of `outer_dt`.
-    pub log_dt: f64,
-}
-
-impl Default for Rates {
-    fn default() -> Self {
-        Rates {
-            inner_dt: 0.001,
-            outer_dt: 0.01,
-            log_dt: 0.01,
-        }
-    }
-}
+pub use crate::sim::Rates;
+use crate::sim::schedule::ratio;
 
 /// Initial state (SPEC §6 default: at rest at the origin, level).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -123,13 +104,6 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ),
 ];
 
-/// Whether `x` is an integer multiple of `base` (relative tolerance 1e-9).
-fn ratio(x: f64, base: f64) -> Option<usize> {
-    let r = x / base;
-    let n = r.round();
-    ((r - n).abs() < 1e-9 * n.max(1.0) && n >= 1.0).then_some(n as usize)
-}
-
 impl Scenario {
     /// Names of the shipped scenarios.
     pub fn builtin_names() -> Vec<&'static str> {
@@ -188,56 +162,7 @@ impl Scenario {
 
     /// Checks every field; errors name the field, the value and the accepted range.
     pub fn validate(&self) -> Result<()> {
-        if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(Error::invalid(
-                "duration",
-                self.duration,
-                "a finite time > 0 s",
-            ));
-        }
-        let r = &self.rates;
-        if !(r.inner_dt.is_finite() && r.inner_dt > 0.0 && r.inner_dt <= 0.1) {
-            return Err(Error::invalid(
-                "rates.inner_dt",
-                r.inner_dt,
-                "a step in (0, 0.1] s",
-            ));
-        }
-        if !(r.outer_dt.is_finite() && r.outer_dt > 0.0) || ratio(r.outer_dt, r.inner_dt).is_none()
-        {
-            return Err(Error::invalid(
-                "rates.outer_dt",
-                r.outer_dt,
-                format!(
-                    "a positive integer multiple of rates.inner_dt = {}",
-                    r.inner_dt
-                ),
-            ));
-        }
-        if !(r.log_dt.is_finite() && r.log_dt > 0.0) || ratio(r.log_dt, r.outer_dt).is_none() {
-            return Err(Error::invalid(
-                "rates.log_dt",
-                r.log_dt,
-                format!(
-                    "a positive integer multiple of rates.outer_dt = {}",
-                    r.outer_dt
-                ),
-            ));
-        }
-        if ratio(self.duration, r.log_dt).is_none() {
-            return Err(Error::invalid(
-                "duration",
-                self.duration,
-                format!("a positive integer multiple of rates.log_dt = {}", r.log_dt),
-            ));
-        }
-        if self.duration / r.inner_dt > 1e9 {
-            return Err(Error::invalid(
-                "duration",
-                self.duration,
-                "at most 1e9 inner steps",
-            ));
-        }
+        self.rates.validate(Some(self.duration))?;
         self.plant.validate("plant")?;
         self.arm.validate("arm")?;
         if !(self.payload.mass.is_finite() && self.payload.mass >= 0.0) {

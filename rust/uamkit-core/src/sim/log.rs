@@ -1,14 +1,14 @@
-//! The columnar simulation log (SPEC §6): one row per `log_dt`, each column a flat
-//! row-major `Vec<f64>` (width 1, 3 or 4), so that bindings can hand them out without
-//! copying.
+//! The columnar simulation log (SPEC §6): a passive sink of [`Sample`]s, one row per
+//! `log_dt`, each column a flat row-major `Vec<f64>` (width 1, 3 or 4) so that bindings
+//! can hand them out without copying. Which columns exist, their names, units and widths
+//! come from the one table [`COLUMNS`].
 
-use crate::control::Controller;
-use crate::disturbance::Disturbance;
+use super::sample::{Sample, COLUMNS};
 use crate::math::Vec3;
-use crate::plant::{Input, Plant, State};
-use crate::trajectory::RefPoint;
+use crate::plant::Input;
 
-/// A run's log. Vector columns are `rows × 3` (quaternion `rows × 4`), row-major.
+/// A run's log. Vector columns are `rows × 3` (quaternion `rows × 4`), row-major; see
+/// [`COLUMNS`] for units and frames.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Log {
     /// Time, s.
@@ -53,36 +53,17 @@ pub struct Log {
     pub inner_saturated: Vec<f64>,
 }
 
-fn push3(col: &mut Vec<f64>, v: &Vec3) {
-    col.extend_from_slice(v.as_slice());
-}
-
 impl Log {
     /// An empty log with room for `rows` rows and `inner` inner records.
     pub fn with_capacity(rows: usize, inner: usize) -> Self {
-        let v = |w: usize| Vec::with_capacity(rows * w);
-        Log {
-            t: v(1),
-            x: v(3),
-            x_ref: v(3),
-            v: v(3),
-            v_ref: v(3),
-            q: v(4),
-            euler: v(3),
-            euler_ref: v(3),
-            omega: v(3),
-            thrust: v(1),
-            torque: v(3),
-            f_ext: v(3),
-            tau_ext: v(3),
-            f_hat: v(3),
-            delta_hat: v(3),
-            cog: v(3),
-            mass: v(1),
-            inner_t: Vec::with_capacity(inner),
-            inner_input: Vec::with_capacity(inner * 4),
-            inner_saturated: Vec::with_capacity(inner),
+        let mut log = Log::default();
+        for c in COLUMNS {
+            (c.data_mut)(&mut log).reserve_exact(rows * c.width);
         }
+        log.inner_t.reserve_exact(inner);
+        log.inner_input.reserve_exact(inner * 4);
+        log.inner_saturated.reserve_exact(inner);
+        log
     }
 
     /// Number of rows.
@@ -95,39 +76,11 @@ impl Log {
         self.t.is_empty()
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn push_row(
-        &mut self,
-        t: f64,
-        s: &State,
-        r: &RefPoint,
-        att_ref: &Vec3,
-        u: &Input,
-        ctrl: &dyn Controller,
-        dist: &Disturbance,
-        plant: &mut Plant,
-    ) {
-        self.t.push(t);
-        push3(&mut self.x, &s.x);
-        push3(&mut self.x_ref, &r.pos);
-        push3(&mut self.v, &s.v);
-        push3(&mut self.v_ref, &r.vel);
-        let q = s.q.quaternion();
-        self.q.extend_from_slice(&[q.w, q.i, q.j, q.k]);
-        push3(&mut self.euler, &s.euler());
-        push3(&mut self.euler_ref, att_ref);
-        push3(&mut self.omega, &s.omega);
-        self.thrust.push(u.thrust);
-        push3(&mut self.torque, &u.torque);
-        push3(&mut self.f_ext, &dist.force(t, &s.v));
-        push3(&mut self.tau_ext, &dist.torque(t));
-        let est = ctrl.estimates();
-        push3(&mut self.f_hat, &est.moment);
-        push3(&mut self.delta_hat, &est.internal);
-        let held = plant.payload_held(t);
-        let mp = plant.mass_properties(t, held);
-        push3(&mut self.cog, &mp.cog);
-        self.mass.push(mp.mass);
+    /// Appends one row from a sample (every column of [`COLUMNS`]).
+    pub fn record(&mut self, sample: &Sample) {
+        for c in COLUMNS {
+            (c.push)(sample, (c.data_mut)(self));
+        }
     }
 
     pub(crate) fn push_inner(&mut self, t: f64, u: &Input, saturated: bool) {
@@ -142,27 +95,12 @@ impl Log {
         Vec3::new(col[3 * k], col[3 * k + 1], col[3 * k + 2])
     }
 
-    /// Every per-row column as `(name, width, data)`, in a fixed order (CSV, bindings).
+    /// Every per-row column as `(name, width, data)`, in the order of [`COLUMNS`].
     pub fn columns(&self) -> Vec<(&'static str, usize, &[f64])> {
-        vec![
-            ("t", 1, &self.t),
-            ("x", 3, &self.x),
-            ("x_ref", 3, &self.x_ref),
-            ("v", 3, &self.v),
-            ("v_ref", 3, &self.v_ref),
-            ("q", 4, &self.q),
-            ("euler", 3, &self.euler),
-            ("euler_ref", 3, &self.euler_ref),
-            ("omega", 3, &self.omega),
-            ("thrust", 1, &self.thrust),
-            ("torque", 3, &self.torque),
-            ("f_ext", 3, &self.f_ext),
-            ("tau_ext", 3, &self.tau_ext),
-            ("f_hat", 3, &self.f_hat),
-            ("delta_hat", 3, &self.delta_hat),
-            ("cog", 3, &self.cog),
-            ("mass", 1, &self.mass),
-        ]
+        COLUMNS
+            .iter()
+            .map(|c| (c.name, c.width, (c.data)(self).as_slice()))
+            .collect()
     }
 
     /// The log as CSV text with a header row (`x_0, x_1, x_2, …` for vector columns).

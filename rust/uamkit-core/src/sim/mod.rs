@@ -1,24 +1,55 @@
-//! The multi-rate closed loop (SPEC §6) and its columnar log.
+//! The multi-rate closed loop (SPEC §6), built from open parts.
 //!
-//! For each outer index `k` (t_k = k·outer_dt): read the state, outer update with
-//! `X_d(t_k)`, (ideal attitude: set `q = q(Φ_r)`, `Ω = 0`), log every `log_dt`, then,
-//! unless it is the last index, `inner_per_outer` times: inner update, actuators, one RK4
-//! plant step with `(f, τ)` held. Disturbances are evaluated at the RK4 stage times;
-//! steps are split at disturbance steps and at `t_grasp`.
+//! For each outer index `k` (`t_k = k·outer_dt`): read the state, outer update with
+//! `X_d(t_k)`, (ideal attitude: hold `q = q(Φ_r)`, `Ω = 0`), log every `log_dt`, then,
+//! unless it is the last index, `inner_per_outer` times: inner update, actuators, one
+//! plant step with `(f, τ)` held. How a plant step is taken (event splits, left limits,
+//! ideal attitude, divergence) is the [`Stepper`]'s, shared with `uamkit.Plant` and the
+//! FMUs; the time grid is [`clock`]'s; controller updates are [`schedule`]'s.
+//!
+//! ```
+//! use uamkit_core::scenario::Scenario;
+//! use uamkit_core::sim::{Parts, SimOptions};
+//! use uamkit_core::trajectory::RefPoint;
+//! use uamkit_core::math::Vec3;
+//! use uamkit_core::plant::HeldLoads;
+//!
+//! // The paper's vehicle and controller, a reference and loads of our own.
+//! let mut sc = Scenario::builtin("hover").unwrap();
+//! sc.duration = 2.0;
+//! let parts = Parts::from_scenario(&sc)
+//!     .unwrap()
+//!     .with_reference(|t: f64| RefPoint::fixed(Vec3::new(0.0, 0.0, 1.0 + 0.1 * t), 0.0))
+//!     .with_loads(HeldLoads { force: Vec3::new(0.5, 0.0, 0.0), torque: Vec3::zeros() });
+//! let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+//! let log = parts.run(ctrl.as_mut(), &sc.rates, sc.duration, &SimOptions::default()).unwrap();
+//! assert_eq!(log.len(), 201);
+//! ```
 
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
-use crate::control::{Controller, Nominal, OuterCommand};
+use crate::control::{Controller, Nominal};
 use crate::disturbance::Disturbance;
 use crate::math::{quat_from_euler, Vec3};
-use crate::plant::{Actuators, Input, Loads, Plant, State, StateBounds};
+use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::scenario::Scenario;
 use crate::trajectory::Trajectory;
-use crate::{Error, Result};
+use crate::Result;
 
+pub mod clock;
 mod log;
+mod parts;
+mod sample;
+pub mod schedule;
+mod stepper;
 
+pub use clock::{Clock, Events, SubSteps, GRID_TOL};
 pub use log::Log;
+pub use parts::{FnLoads, LoadModel, Reference};
+pub use sample::{columns_markdown, Column, Sample, COLUMNS};
+pub use schedule::{inner_update, outer_update, Rates, Schedule};
+pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -74,6 +105,115 @@ impl Setup {
     }
 }
 
+/// The parts of a closed loop: a plant with its actuators and initial state, a reference
+/// `R` and loads `L` of any kind, and the nominal data the controller is built with.
+#[derive(Debug, Clone)]
+pub struct Parts<R, L> {
+    /// The plant.
+    pub plant: Plant,
+    /// The actuators.
+    pub actuators: Actuators,
+    /// Initial state.
+    pub initial: State,
+    /// The position reference.
+    pub reference: R,
+    /// The external loads.
+    pub loads: L,
+    /// Nominal data for the controllers.
+    pub nominal: Nominal,
+}
+
+impl Parts<Trajectory, Disturbance> {
+    /// The scenario's parts (validates the scenario).
+    pub fn from_scenario(sc: &Scenario) -> Result<Self> {
+        Ok(Setup::new(sc)?.into())
+    }
+}
+
+impl From<Setup> for Parts<Trajectory, Disturbance> {
+    fn from(s: Setup) -> Self {
+        Parts {
+            plant: s.plant,
+            actuators: s.actuators,
+            initial: s.initial,
+            reference: s.trajectory,
+            loads: s.disturbance,
+            nominal: s.nominal,
+        }
+    }
+}
+
+impl<R: Reference, L: LoadModel> Parts<R, L> {
+    /// The same parts with another reference.
+    pub fn with_reference<R2: Reference>(self, reference: R2) -> Parts<R2, L> {
+        Parts {
+            plant: self.plant,
+            actuators: self.actuators,
+            initial: self.initial,
+            reference,
+            loads: self.loads,
+            nominal: self.nominal,
+        }
+    }
+
+    /// The same parts with other loads.
+    pub fn with_loads<L2: LoadModel>(self, loads: L2) -> Parts<R, L2> {
+        Parts {
+            plant: self.plant,
+            actuators: self.actuators,
+            initial: self.initial,
+            reference: self.reference,
+            loads,
+            nominal: self.nominal,
+        }
+    }
+
+    /// Runs the closed loop with `ctrl` for `duration` s at `rates`.
+    pub fn run(
+        self,
+        ctrl: &mut dyn Controller,
+        rates: &Rates,
+        duration: f64,
+        opts: &SimOptions,
+    ) -> Result<Log> {
+        let mut log = Log::default();
+        self.run_into(ctrl, rates, duration, opts, &mut log)?;
+        Ok(log)
+    }
+
+    /// Runs the closed loop into `log`; on an error `log` holds every row logged before
+    /// it (e.g. up to a divergence).
+    pub fn run_into(
+        self,
+        ctrl: &mut dyn Controller,
+        rates: &Rates,
+        duration: f64,
+        opts: &SimOptions,
+        log: &mut Log,
+    ) -> Result<()> {
+        let schedule = Schedule::new(rates, duration)?;
+        let Parts {
+            plant,
+            mut actuators,
+            initial,
+            mut reference,
+            mut loads,
+            ..
+        } = self;
+        let mut stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
+        run_loop(
+            &mut stepper,
+            &mut actuators,
+            &mut reference,
+            &mut loads,
+            ctrl,
+            &schedule,
+            opts,
+            log,
+        )
+    }
+}
+
 /// Runs a scenario with its own controller.
 pub fn simulate(sc: &Scenario) -> Result<Log> {
     simulate_opts(sc, &SimOptions::default())
@@ -81,213 +221,126 @@ pub fn simulate(sc: &Scenario) -> Result<Log> {
 
 /// Runs a scenario with its own controller and the given options.
 pub fn simulate_opts(sc: &Scenario, opts: &SimOptions) -> Result<Log> {
-    let setup = Setup::new(sc)?;
-    let mut ctrl = sc.controller.build(&setup.nominal)?;
-    run(sc, setup, ctrl.as_mut(), opts)
+    let mut log = Log::default();
+    simulate_into(sc, None, opts, &mut log)?;
+    Ok(log)
 }
 
 /// Runs a scenario with a caller-supplied controller (its gains in the scenario are
 /// ignored).
 pub fn simulate_with(sc: &Scenario, ctrl: &mut dyn Controller, opts: &SimOptions) -> Result<Log> {
-    let setup = Setup::new(sc)?;
-    run(sc, setup, ctrl, opts)
+    let mut log = Log::default();
+    simulate_into(sc, Some(ctrl), opts, &mut log)?;
+    Ok(log)
+}
+
+/// Runs a scenario (with `ctrl`, or the scenario's own controller) into `log`; on an
+/// error `log` holds every row logged before it.
+pub fn simulate_into(
+    sc: &Scenario,
+    ctrl: Option<&mut dyn Controller>,
+    opts: &SimOptions,
+    log: &mut Log,
+) -> Result<()> {
+    let parts = Parts::from_scenario(sc)?;
+    let mut own;
+    let ctrl = match ctrl {
+        Some(c) => c,
+        None => {
+            own = sc.controller.build(&parts.nominal)?;
+            own.as_mut()
+        }
+    };
+    parts.run_into(ctrl, &sc.rates, sc.duration, opts, log)
 }
 
 /// Runs many scenarios in parallel (rayon); results in input order.
+#[cfg(feature = "parallel")]
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
     scenarios.par_iter().map(simulate).collect()
 }
 
-/// Loads from the scenario's disturbance, evaluated at stage times; a stage at the very
-/// end of a step sees the left limit, so steps starting at a discontinuity switch exactly.
-struct StepLoads<'a> {
-    dist: &'a Disturbance,
-    t_end: f64,
-}
-
-impl Loads for StepLoads<'_> {
-    fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
-        let te = if t >= self.t_end {
-            prev_float(self.t_end)
-        } else {
-            t
-        };
-        (self.dist.force(te, &x.v), self.dist.torque(te))
-    }
-}
-
-fn prev_float(t: f64) -> f64 {
-    if t > 0.0 {
-        f64::from_bits(t.to_bits() - 1)
-    } else if t == 0.0 {
-        -f64::MIN_POSITIVE
-    } else {
-        f64::from_bits(t.to_bits() + 1)
-    }
-}
-
-/// Snaps `t` to a breakpoint within 1e-9 s, so that grid times hit event times exactly.
-fn snap(t: f64, bps: &[f64]) -> f64 {
-    for &b in bps {
-        if (t - b).abs() <= 1e-9 * b.abs().max(1.0) {
-            return b;
-        }
-    }
-    t
-}
-
-fn diverged(t: f64, s: &State, bounds: &StateBounds) -> Result<()> {
-    match s.check(bounds) {
-        None => Ok(()),
-        Some((state, value, bound)) => Err(Error::Divergence {
-            t,
-            state,
-            value: format!("{value:e}"),
-            bound: format!("{bound:e}"),
-        }),
-    }
-}
-
-fn run(sc: &Scenario, setup: Setup, ctrl: &mut dyn Controller, opts: &SimOptions) -> Result<Log> {
-    let Setup {
-        mut plant,
-        mut actuators,
-        disturbance,
-        trajectory,
-        initial,
-        ..
-    } = setup;
+/// The closed loop over prepared parts (see the module docs); rows go into `log`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
+    stepper: &mut Stepper,
+    actuators: &mut Actuators,
+    reference: &mut R,
+    loads: &mut L,
+    ctrl: &mut dyn Controller,
+    schedule: &Schedule,
+    opts: &SimOptions,
+    log: &mut Log,
+) -> Result<()> {
     ctrl.reset();
     actuators.reset();
-    let h = sc.rates.inner_dt;
-    let dt_outer = sc.rates.outer_dt;
-    let n_inner = sc.inner_per_outer();
-    let n_outer = sc.outer_steps();
-    let per_log = sc.outer_per_log();
-    let ideal = sc.plant.ideal_attitude;
-    let mut bps = disturbance.breakpoints();
-    if sc.payload.mass > 0.0 && sc.payload.t_grasp > 0.0 {
-        bps.push(sc.payload.t_grasp);
+    let h = schedule.rates.inner_dt;
+    let dt_outer = schedule.rates.outer_dt;
+    let n_outer = schedule.outer_steps;
+    let rows = n_outer / schedule.outer_per_log + 1;
+    let inner = if opts.record_inputs {
+        n_outer * schedule.inner_per_outer
+    } else {
+        0
+    };
+    if log.is_empty() {
+        *log = Log::with_capacity(rows, inner);
     }
-    bps.retain(|b| *b > 0.0 && *b < sc.duration);
-    bps.sort_by(f64::total_cmp);
-
-    let mut log = Log::with_capacity(
-        n_outer / per_log + 1,
-        if opts.record_inputs {
-            n_outer * n_inner
-        } else {
-            0
-        },
-    );
-    let mut s = initial;
-    diverged(0.0, &s, &opts.bounds)?;
     let mut last_input = Input::default();
     for k in 0..=n_outer {
-        let t_k = snap(k as f64 * dt_outer, &bps);
-        let reference = trajectory.eval(t_k);
-        let OuterCommand {
-            thrust, attitude, ..
-        } = ctrl
-            .outer(&s.measured(t_k), &reference, dt_outer)
-            .map_err(|e| at_time(e, t_k))?;
-        if !thrust.is_finite() || !attitude.iter().all(|a| a.is_finite()) {
-            return Err(Error::Controller {
+        let t_k = stepper.snap(schedule.outer_time(k));
+        let r = reference.at(t_k);
+        let cmd = outer_update(ctrl, &stepper.state().measured(t_k), &r, dt_outer)?;
+        stepper.hold_attitude(&cmd.attitude);
+        let log_row = schedule.logs(k);
+        let sample = |stepper: &mut Stepper, loads: &mut L, ctrl: &dyn Controller, u: &Input| {
+            let s = *stepper.state();
+            let (f_ext, tau_ext) = loads.loads(t_k, &s);
+            let plant = stepper.plant_mut();
+            let held = plant.payload_held(t_k);
+            Sample {
                 t: t_k,
-                message: format!(
-                    "non-finite outer command: thrust {thrust}, attitude {attitude:?}"
-                ),
-            });
-        }
-        if ideal {
-            s.q = quat_from_euler(&attitude);
-            s.omega = Vec3::zeros();
-        }
-        let log_row = k % per_log == 0;
+                state: s,
+                euler: s.euler(),
+                reference: r,
+                attitude_ref: cmd.attitude,
+                input: *u,
+                f_ext,
+                tau_ext,
+                estimates: ctrl.estimates(),
+                mass: plant.mass_properties(t_k, held),
+            }
+        };
         if k == n_outer {
             if log_row {
-                log.push_row(
-                    t_k,
-                    &s,
-                    &reference,
-                    &attitude,
-                    &last_input,
-                    ctrl,
-                    &disturbance,
-                    &mut plant,
-                );
+                log.record(&sample(stepper, loads, &*ctrl, &last_input));
             }
             break;
         }
         // Inner grid anchored on the outer ticks: t_k + j h, ending exactly at t_{k+1}.
-        let t_next = snap((k + 1) as f64 * dt_outer, &bps);
-        for j in 0..n_inner {
-            let t_a = if j == 0 {
-                t_k
-            } else {
-                snap(t_k + j as f64 * h, &bps)
-            };
-            let t_b = if j + 1 == n_inner {
-                t_next
-            } else {
-                snap(t_k + (j + 1) as f64 * h, &bps)
-            };
-            let torque = ctrl
-                .inner(&s.measured(t_a), h)
-                .map_err(|e| at_time(e, t_a))?;
-            if !torque.iter().all(|v| v.is_finite()) {
-                return Err(Error::Controller {
-                    t: t_a,
-                    message: format!("non-finite torque {torque:?}"),
-                });
-            }
-            let u = actuators.apply(&Input { thrust, torque }, h);
+        let t_next = stepper.snap(schedule.outer_time(k + 1));
+        let grid = SubSteps::new(t_k, t_next, h);
+        for j in 0..grid.count() {
+            let (t_a, t_b) = stepper.substep(&grid, j);
+            let torque = inner_update(ctrl, &stepper.state().measured(t_a), h)?;
+            let u = actuators.apply(
+                &Input {
+                    thrust: cmd.thrust,
+                    torque,
+                },
+                h,
+            );
             last_input = u;
             if j == 0 && log_row {
-                log.push_row(
-                    t_k,
-                    &s,
-                    &reference,
-                    &attitude,
-                    &u,
-                    ctrl,
-                    &disturbance,
-                    &mut plant,
-                );
+                log.record(&sample(stepper, loads, &*ctrl, &u));
             }
             if opts.record_inputs {
                 log.push_inner(t_a, &u, actuators.saturated());
             }
-            // Split the step at any event strictly inside (t_a, t_b).
-            let mut t0 = t_a;
-            for &b in bps.iter().filter(|b| **b > t_a && **b < t_b) {
-                let mut loads = StepLoads {
-                    dist: &disturbance,
-                    t_end: b,
-                };
-                s = plant.step_to(t0, b, &s, &u, &mut loads)?;
-                t0 = b;
-            }
-            let mut loads = StepLoads {
-                dist: &disturbance,
-                t_end: t_b,
-            };
-            s = plant.step_to(t0, t_b, &s, &u, &mut loads)?;
-            if ideal {
-                s.q = quat_from_euler(&attitude);
-                s.omega = Vec3::zeros();
-            }
-            diverged(t_b, &s, &opts.bounds)?;
+            stepper.step(t_a, t_b, &u, loads)?;
         }
     }
-    Ok(log)
-}
-
-fn at_time(e: Error, t: f64) -> Error {
-    match e {
-        Error::Controller { message, .. } => Error::Controller { t, message },
-        other => other,
-    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Closed-loop tests of the simulator.
 
 use super::*;
+use crate::Error;
 use crate::metrics::Summary;
 
 fn short(name: &str, duration: f64) -> Scenario {

@@ -1,0 +1,250 @@
+//! One logged instant of a run ([`Sample`]) and the table of logged columns
+//! ([`COLUMNS`]): name, unit, frame, width and how to read it from a sample. The Rust
+//! log, its CSV, the Python arrays and the column reference in the docs are all made
+//! from this one table.
+
+use crate::control::Estimates;
+use crate::math::Vec3;
+use crate::plant::{Input, MassProperties, State};
+use crate::trajectory::RefPoint;
+
+use super::log::Log;
+
+/// Everything known at one tick of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// Plant state (true).
+    pub state: State,
+    /// ZYX Euler angles of `state.q`, rad.
+    pub euler: Vec3,
+    /// Position reference.
+    pub reference: RefPoint,
+    /// The controller's attitude reference `Φ_r`, rad.
+    pub attitude_ref: Vec3,
+    /// Input applied over the next inner step (after the actuators).
+    pub input: Input,
+    /// External force on O, N (W).
+    pub f_ext: Vec3,
+    /// External pure moment, N·m (B).
+    pub tau_ext: Vec3,
+    /// The controller's estimates.
+    pub estimates: Estimates,
+    /// Mass properties of the vehicle now.
+    pub mass: MassProperties,
+}
+
+/// One logged column.
+#[derive(Debug, Clone, Copy)]
+pub struct Column {
+    /// Name (CSV prefix, Python key).
+    pub name: &'static str,
+    /// Number of components per row.
+    pub width: usize,
+    /// SI unit of the components.
+    pub unit: &'static str,
+    /// Frame of a vector (`W`, `B`) or `-`.
+    pub frame: &'static str,
+    /// What it is.
+    pub doc: &'static str,
+    /// Appends the column's components of a sample to `out`.
+    pub(crate) push: fn(&Sample, &mut Vec<f64>),
+    /// The column's data in a [`Log`] (`rows × width`, row-major).
+    pub data: fn(&Log) -> &Vec<f64>,
+    pub(crate) data_mut: fn(&mut Log) -> &mut Vec<f64>,
+}
+
+fn v3(out: &mut Vec<f64>, v: &Vec3) {
+    out.extend_from_slice(v.as_slice());
+}
+
+/// The per-row columns of the log, in order.
+pub const COLUMNS: &[Column] = &[
+    Column {
+        name: "t",
+        data: |l| &l.t,
+        data_mut: |l| &mut l.t,
+        width: 1,
+        unit: "s",
+        frame: "-",
+        doc: "time",
+        push: |s, o| o.push(s.t),
+    },
+    Column {
+        name: "x",
+        data: |l| &l.x,
+        data_mut: |l| &mut l.x,
+        width: 3,
+        unit: "m",
+        frame: "W",
+        doc: "position X of the body origin O",
+        push: |s, o| v3(o, &s.state.x),
+    },
+    Column {
+        name: "x_ref",
+        data: |l| &l.x_ref,
+        data_mut: |l| &mut l.x_ref,
+        width: 3,
+        unit: "m",
+        frame: "W",
+        doc: "position reference X_d",
+        push: |s, o| v3(o, &s.reference.pos),
+    },
+    Column {
+        name: "v",
+        data: |l| &l.v,
+        data_mut: |l| &mut l.v,
+        width: 3,
+        unit: "m/s",
+        frame: "W",
+        doc: "velocity V of O",
+        push: |s, o| v3(o, &s.state.v),
+    },
+    Column {
+        name: "v_ref",
+        data: |l| &l.v_ref,
+        data_mut: |l| &mut l.v_ref,
+        width: 3,
+        unit: "m/s",
+        frame: "W",
+        doc: "velocity reference V_d",
+        push: |s, o| v3(o, &s.reference.vel),
+    },
+    Column {
+        name: "q",
+        data: |l| &l.q,
+        data_mut: |l| &mut l.q,
+        width: 4,
+        unit: "-",
+        frame: "B→W",
+        doc: "attitude quaternion, scalar first [w, x, y, z]",
+        push: |s, o| {
+            let q = s.state.q.quaternion();
+            o.extend_from_slice(&[q.w, q.i, q.j, q.k]);
+        },
+    },
+    Column {
+        name: "euler",
+        data: |l| &l.euler,
+        data_mut: |l| &mut l.euler,
+        width: 3,
+        unit: "rad",
+        frame: "-",
+        doc: "ZYX Euler angles [φ, θ, ψ] of q",
+        push: |s, o| v3(o, &s.euler),
+    },
+    Column {
+        name: "euler_ref",
+        data: |l| &l.euler_ref,
+        data_mut: |l| &mut l.euler_ref,
+        width: 3,
+        unit: "rad",
+        frame: "-",
+        doc: "the controller's attitude reference Φ_r",
+        push: |s, o| v3(o, &s.attitude_ref),
+    },
+    Column {
+        name: "omega",
+        data: |l| &l.omega,
+        data_mut: |l| &mut l.omega,
+        width: 3,
+        unit: "rad/s",
+        frame: "B",
+        doc: "body rates Ω",
+        push: |s, o| v3(o, &s.state.omega),
+    },
+    Column {
+        name: "thrust",
+        data: |l| &l.thrust,
+        data_mut: |l| &mut l.thrust,
+        width: 1,
+        unit: "N",
+        frame: "B",
+        doc: "total thrust f (along +z_B) applied over the next inner step",
+        push: |s, o| o.push(s.input.thrust),
+    },
+    Column {
+        name: "torque",
+        data: |l| &l.torque,
+        data_mut: |l| &mut l.torque,
+        width: 3,
+        unit: "N·m",
+        frame: "B",
+        doc: "control torques τ applied over the next inner step",
+        push: |s, o| v3(o, &s.input.torque),
+    },
+    Column {
+        name: "f_ext",
+        data: |l| &l.f_ext,
+        data_mut: |l| &mut l.f_ext,
+        width: 3,
+        unit: "N",
+        frame: "W",
+        doc: "external force on O (profile + wind drag)",
+        push: |s, o| v3(o, &s.f_ext),
+    },
+    Column {
+        name: "tau_ext",
+        data: |l| &l.tau_ext,
+        data_mut: |l| &mut l.tau_ext,
+        width: 3,
+        unit: "N·m",
+        frame: "B",
+        doc: "external pure moment",
+        push: |s, o| v3(o, &s.tau_ext),
+    },
+    Column {
+        name: "f_hat",
+        data: |l| &l.f_hat,
+        data_mut: |l| &mut l.f_hat,
+        width: 3,
+        unit: "N·m",
+        frame: "B",
+        doc: "the controller's external-moment estimate (DOB f̂ / baseline τ̂)",
+        push: |s, o| v3(o, &s.estimates.moment),
+    },
+    Column {
+        name: "delta_hat",
+        data: |l| &l.delta_hat,
+        data_mut: |l| &mut l.delta_hat,
+        width: 3,
+        unit: "m/s²",
+        frame: "-",
+        doc: "the controller's internal-disturbance estimate (Δ̂ / baseline d̂)",
+        push: |s, o| v3(o, &s.estimates.internal),
+    },
+    Column {
+        name: "cog",
+        data: |l| &l.cog,
+        data_mut: |l| &mut l.cog,
+        width: 3,
+        unit: "m",
+        frame: "B",
+        doc: "CoG offset r from O",
+        push: |s, o| v3(o, &s.mass.cog),
+    },
+    Column {
+        name: "mass",
+        data: |l| &l.mass,
+        data_mut: |l| &mut l.mass,
+        width: 1,
+        unit: "kg",
+        frame: "-",
+        doc: "total mass M",
+        push: |s, o| o.push(s.mass.mass),
+    },
+];
+
+/// The column reference as a Markdown table (for the docs; a test keeps
+/// `docs/model.md` in step with it).
+pub fn columns_markdown() -> String {
+    let mut out = String::from("| column | width | unit | frame | meaning |\n|---|---|---|---|---|\n");
+    for c in COLUMNS {
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} | {} |\n",
+            c.name, c.width, c.unit, c.frame, c.doc
+        ));
+    }
+    out
+}
