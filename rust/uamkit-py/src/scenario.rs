@@ -1,0 +1,198 @@
+//! `Scenario`, its reference (`RefPoint`, `reference`) and the arm geometry.
+
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+
+use uamkit_core::control::ControllerConfig;
+use uamkit_core::scenario::Scenario;
+use uamkit_core::trajectory::RefPoint;
+
+use crate::convert::{arr3, vec3_of};
+use crate::errors::to_py;
+
+/// A validated simulation scenario (see `uamkit.load_scenario`).
+#[pyclass(module = "uamkit._core", name = "Scenario", frozen, from_py_object)]
+#[derive(Clone)]
+pub(crate) struct PyScenario {
+    pub(crate) inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Parses and validates a scenario from TOML text.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        Ok(PyScenario {
+            inner: Scenario::from_toml(text).map_err(to_py)?,
+        })
+    }
+
+    /// Reads and validates a scenario file.
+    #[staticmethod]
+    fn from_path(path: std::path::PathBuf) -> PyResult<Self> {
+        Ok(PyScenario {
+            inner: Scenario::from_path(&path).map_err(to_py)?,
+        })
+    }
+
+    /// A shipped scenario by name.
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<Self> {
+        Ok(PyScenario {
+            inner: Scenario::builtin(name).map_err(to_py)?,
+        })
+    }
+
+    /// Scenario name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// One-line description.
+    #[getter]
+    fn description(&self) -> String {
+        self.inner.description.clone()
+    }
+
+    /// Duration, s.
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration
+    }
+
+    /// The controller type name (`proposed`, `baseline`, ...).
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.inner.controller.name()
+    }
+
+    /// The scenario as TOML text (round-trips through `from_toml`).
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// A copy with one dotted key set to a TOML value (`"1.5"`, `"[1, 2, 3]"`, `"true"`).
+    fn with_override(&self, key: &str, value: &str) -> PyResult<Self> {
+        Ok(PyScenario {
+            inner: self.inner.with_override(key, value).map_err(to_py)?,
+        })
+    }
+
+    /// A copy with the controller replaced by the named controller's defaults.
+    fn with_controller(&self, name: &str) -> PyResult<Self> {
+        Ok(PyScenario {
+            inner: self.inner.with_controller(name).map_err(to_py)?,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario(name={:?}, duration={}, controller={:?})",
+            self.inner.name,
+            self.inner.duration,
+            self.inner.controller.name()
+        )
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.inner == other.inner
+    }
+}
+
+/// Names of the shipped scenarios.
+#[pyfunction]
+pub(crate) fn builtin_scenarios() -> Vec<&'static str> {
+    Scenario::builtin_names()
+}
+
+/// Known controller type names.
+#[pyfunction]
+pub(crate) fn controller_names() -> Vec<&'static str> {
+    ControllerConfig::NAMES.to_vec()
+}
+
+// ---------------------------------------------------------------- references
+
+/// One reference sample handed to Python controllers: `pos`, `vel`, `acc` (m, m/s, m/s²,
+/// world frame) and `yaw` (rad).
+#[pyclass(module = "uamkit._core", name = "RefPoint", frozen)]
+pub(crate) struct PyRefPoint {
+    pub(crate) inner: RefPoint,
+}
+
+#[pymethods]
+impl PyRefPoint {
+    #[new]
+    #[pyo3(signature = (pos, vel = None, acc = None, yaw = 0.0))]
+    fn new(
+        pos: Vec<f64>,
+        vel: Option<Vec<f64>>,
+        acc: Option<Vec<f64>>,
+        yaw: f64,
+    ) -> PyResult<Self> {
+        let z = vec![0.0; 3];
+        Ok(PyRefPoint {
+            inner: RefPoint {
+                pos: vec3_of("pos", &pos)?,
+                vel: vec3_of("vel", vel.as_deref().unwrap_or(&z))?,
+                acc: vec3_of("acc", acc.as_deref().unwrap_or(&z))?,
+                yaw,
+            },
+        })
+    }
+    /// Reference position `X_d`, m (W).
+    #[getter]
+    fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        arr3(py, &self.inner.pos)
+    }
+    /// Reference velocity, m/s (W).
+    #[getter]
+    fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        arr3(py, &self.inner.vel)
+    }
+    /// Reference acceleration, m/s² (W).
+    #[getter]
+    fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        arr3(py, &self.inner.acc)
+    }
+    /// Reference yaw `ψ_d`, rad.
+    #[getter]
+    fn yaw(&self) -> f64 {
+        self.inner.yaw
+    }
+    fn __repr__(&self) -> String {
+        let r = &self.inner;
+        format!(
+            "RefPoint(pos={:?}, vel={:?}, acc={:?}, yaw={})",
+            r.pos.as_slice(),
+            r.vel.as_slice(),
+            r.acc.as_slice(),
+            r.yaw
+        )
+    }
+}
+
+/// The scenario's reference at time `t` (s).
+#[pyfunction]
+pub(crate) fn reference(scenario: &PyScenario, t: f64) -> PyResult<PyRefPoint> {
+    let tr = scenario.inner.trajectory.build().map_err(to_py)?;
+    Ok(PyRefPoint { inner: tr.eval(t) })
+}
+
+/// Body-frame positions (m) of the arm's mount point and frame origins at time `t` (s).
+#[pyfunction]
+pub(crate) fn arm_points<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    t: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let arm = uamkit_core::arm::ArmModel::new(&scenario.inner.arm).map_err(to_py)?;
+    let k = arm.kinematics(t);
+    let mut flat = arm.mount_point().as_slice().to_vec();
+    for o in &k.origins[..k.frames] {
+        flat.extend_from_slice(o.as_slice());
+    }
+    let n = flat.len() / 3;
+    Ok(flat.into_pyarray(py).reshape([n, 3])?.into_any())
+}
