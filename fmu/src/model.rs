@@ -14,7 +14,9 @@ use uamkit_core::plant::{
     ActuatorConfig, Actuators, HeldLoads, Input, Payload, Plant, PlantConfig, RotorConfig, State,
     StateBounds, ThrustLine,
 };
+use uamkit_core::sim::{Stepper, SubSteps, GRID_TOL};
 use uamkit_core::trajectory::RefPoint;
+use uamkit_core::Error;
 
 use crate::vars::ModelKind;
 
@@ -26,9 +28,6 @@ pub struct Stop {
     /// Human-readable reason.
     pub reason: String,
 }
-
-/// Relative tolerance deciding when a time is on a grid point.
-const GRID_TOL: f64 = 1e-6;
 
 fn v3(values: &[f64], at: usize) -> Vec3 {
     Vec3::new(values[at], values[at + 1], values[at + 2])
@@ -188,14 +187,11 @@ impl Default for PlantLayout {
 #[derive(Debug, Clone)]
 pub struct PlantRun {
     lay: PlantLayout,
-    plant: Plant,
+    /// The plant, its state and the core's stepping rules (event splits, divergence).
+    stepper: Stepper,
     /// Rotor mode: the mixer and the thrust limits.
     rotors: Option<(Actuators, f64, f64)>,
-    /// Current state.
-    pub state: State,
     h: f64,
-    bounds: StateBounds,
-    grasp: Option<f64>,
 }
 
 impl PlantRun {
@@ -288,22 +284,32 @@ impl PlantRun {
             q: quat_from_euler(&v3(values, l.euler0)),
             omega: v3(values, l.omega0),
         };
-        if let Some((name, value, bound)) = state.check(&bounds) {
-            let name = fmu_state_name(&name);
-            return Err(format!(
-                "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
-            ));
-        }
-        let grasp = (payload.mass > 0.0 && payload.t_grasp > 0.0).then_some(payload.t_grasp);
+        let stepper = match Stepper::new(plant, state, Vec::new(), 0.0, f64::INFINITY, bounds) {
+            Ok(s) => s,
+            Err(Error::Divergence {
+                state: name,
+                value,
+                bound,
+                ..
+            }) => {
+                let name = fmu_state_name(&name);
+                return Err(format!(
+                    "the initial state is outside the divergence bounds: {name} = {value} (bound {bound})"
+                ));
+            }
+            Err(e) => return Err(e.to_string()),
+        };
         Ok(PlantRun {
             lay: l,
-            plant,
+            stepper,
             rotors,
-            state,
             h,
-            bounds,
-            grasp,
         })
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        self.stepper.state()
     }
 
     /// The internal RK4 step, s.
@@ -314,15 +320,16 @@ impl PlantRun {
     /// Writes the outputs for time `t` into `values`.
     pub fn write_outputs(&mut self, t: f64, values: &mut [f64]) {
         let l = self.lay;
-        let s = &self.state;
+        let s = *self.stepper.state();
         put3(values, l.x, &s.x);
         put3(values, l.v, &s.v);
         let q = s.q.quaternion();
         values[l.q..l.q + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
         put3(values, l.euler, &s.euler());
         put3(values, l.omega, &s.omega);
-        let held = self.plant.payload_held(t);
-        let mp = self.plant.mass_properties(t, held);
+        let plant = self.stepper.plant_mut();
+        let held = plant.payload_held(t);
+        let mp = plant.mass_properties(t, held);
         put3(values, l.cog, &mp.cog);
         values[l.mass] = mp.mass;
     }
@@ -373,56 +380,47 @@ impl PlantRun {
 
     /// Integrates from `t0` over `step` s with the inputs in `values` held: RK4
     /// sub-steps of the internal step on the grid `t0 + k h`, the last one ending at
-    /// `t0 + step` exactly (a remainder becomes a shorter final sub-step), split at
-    /// `t_grasp`. On failure the state is the last good one and `Stop::t_ok` its time.
+    /// `t0 + step` exactly (the core's [`SubSteps`]), each split at `t_grasp` by the
+    /// core's [`Stepper`]. On failure the state is the last good one and `Stop::t_ok` its
+    /// time.
     pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
         let (u, mut loads) = self
             .input(values)
             .map_err(|reason| Stop { t_ok: t0, reason })?;
-        let t_end = t0 + step;
-        let h = self.h;
-        let mut t = t0;
-        let mut k: u64 = 0;
-        while t < t_end {
-            let grid = t0 + (k + 1) as f64 * h;
-            let mut next = if grid >= t_end - GRID_TOL * h {
-                t_end
-            } else {
-                grid
-            };
-            match self.grasp {
-                Some(g) if g > t && g < next => next = g,
-                _ => k += 1,
-            }
-            let stepped = self.plant.step(t, &self.state, &u, &mut loads, next - t);
-            let s = match stepped {
-                Ok(s) => s,
+        let grid = SubSteps::new(t0, t0 + step, self.h);
+        for j in 0..grid.count() {
+            let (t, next) = self.stepper.substep(&grid, j);
+            match self.stepper.step(t, next, &u, &mut loads) {
+                Ok(()) => {}
+                Err(Error::Divergence {
+                    state: name,
+                    value,
+                    bound,
+                    ..
+                }) => {
+                    let name = fmu_state_name(&name);
+                    return Err(Stop {
+                        t_ok: t,
+                        reason: format!(
+                            "the state diverged in the sub-step from t = {t} s to {next} s: \
+                             {name} = {value} (bound {bound}); stopped at t = {t} s"
+                        ),
+                    });
+                }
                 Err(e) => {
                     return Err(Stop {
                         t_ok: t,
                         reason: format!("the plant step from t = {t} s failed: {e}"),
                     })
                 }
-            };
-            if let Some((name, value, bound)) = s.check(&self.bounds) {
-                let name = fmu_state_name(&name);
-                return Err(Stop {
-                    t_ok: t,
-                    reason: format!(
-                        "the state diverged in the sub-step from t = {t} s to {next} s: \
-                         {name} = {value:e} (bound {bound:e}); stopped at t = {t} s"
-                    ),
-                });
             }
-            self.state = s;
-            t = next;
         }
         Ok(())
     }
 
     /// The plant state as 13 numbers (for snapshots).
     pub fn state_vector(&self) -> [f64; 13] {
-        let y = self.state.to_vector();
+        let y = self.stepper.state().to_vector();
         let mut out = [0.0; 13];
         out.copy_from_slice(y.as_slice());
         out
@@ -431,12 +429,12 @@ impl PlantRun {
     /// Restores a state from [`PlantRun::state_vector`] (bit-exact: the quaternion is
     /// not renormalised).
     pub fn set_state_vector(&mut self, y: &[f64; 13]) {
-        self.state = State {
+        self.stepper.set_state(State {
             x: Vec3::new(y[0], y[1], y[2]),
             v: Vec3::new(y[3], y[4], y[5]),
             q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
             omega: Vec3::new(y[10], y[11], y[12]),
-        };
+        });
     }
 }
 

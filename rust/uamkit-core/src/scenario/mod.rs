@@ -21,8 +21,8 @@ use crate::plant::{Payload, PlantConfig};
 use crate::trajectory::{check_finite3, TrajectoryConfig};
 use crate::{Error, Result};
 
-pub use crate::sim::Rates;
 use crate::sim::schedule::ratio;
+pub use crate::sim::Rates;
 
 /// Initial state (SPEC §6 default: at rest at the origin, level).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

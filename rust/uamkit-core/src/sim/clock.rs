@@ -5,9 +5,17 @@
 //! Every front end (the closed loop, `uamkit.Plant`, the plant and controller FMUs) asks
 //! this module where a step starts and ends.
 
-/// Relative tolerance (in units of the step size, or of the time itself for snapping to
-/// events) under which two times are the same grid point. The one tolerance of the grid.
-pub const GRID_TOL: f64 = 1e-9;
+/// The one tolerance of the time grid, in units of the step `h`: two times closer than
+/// `GRID_TOL·h` are the same grid point (a grid time that close to an event is the event;
+/// a remainder that short at the end of an interval is no sub-step of its own). Large
+/// enough to absorb a master's accumulated communication times (FMI), small enough never
+/// to merge two real grid points.
+pub const GRID_TOL: f64 = 1e-6;
+
+/// Tolerance of [`ratio`](super::schedule::ratio) (rates that must be integer multiples of
+/// each other), relative: tighter than [`GRID_TOL`], so that the remainder of any accepted
+/// ratio is absorbed by the grid.
+pub const RATIO_TOL: f64 = 1e-9;
 
 /// Sorted event times (s) at which a plant step must end: no RK4 stage of a step sees a
 /// discontinuity of the loads or of the mass (SPEC §3).
@@ -36,13 +44,13 @@ impl Events {
         &self.times
     }
 
-    /// `t` itself, or the event within `GRID_TOL·max(|event|, 1)` of it, so that grid
-    /// times that should coincide with an event are exactly the event.
-    pub fn snap(&self, t: f64) -> f64 {
+    /// `t` itself, or the event within `GRID_TOL·h` of it (`h`: the step of the grid `t`
+    /// is on, s), so that grid times that should coincide with an event are exactly it.
+    pub fn snap(&self, t: f64, h: f64) -> f64 {
         let i = self.times.partition_point(|e| *e < t);
         for j in [i.wrapping_sub(1), i] {
             if let Some(&e) = self.times.get(j) {
-                if (t - e).abs() <= GRID_TOL * e.abs().max(1.0) {
+                if (t - e).abs() <= GRID_TOL * h {
                     return e;
                 }
             }
@@ -95,7 +103,7 @@ impl SubSteps {
         } else if j >= self.n {
             self.t_end
         } else {
-            events.snap(self.t0 + j as f64 * self.h)
+            events.snap(self.t0 + j as f64 * self.h, self.h)
         }
     }
 
@@ -183,9 +191,10 @@ mod tests {
     fn grid_points_snap_to_events_and_events_are_found_inside() {
         let ev = Events::new(vec![5.0, 2.5, f64::NAN, 2.5, 100.0], 0.0, 50.0);
         assert_eq!(ev.times(), &[2.5, 5.0]);
-        assert_eq!(ev.snap(2.5 + 1e-12), 2.5);
-        assert_eq!(ev.snap(5.0 - 1e-12), 5.0);
-        assert_eq!(ev.snap(2.6), 2.6);
+        assert_eq!(ev.snap(2.5 + 1e-12, 0.001), 2.5);
+        assert_eq!(ev.snap(5.0 - 1e-12, 0.001), 5.0);
+        assert_eq!(ev.snap(5.0 - 1e-8, 0.001), 5.0 - 1e-8);
+        assert_eq!(ev.snap(2.6, 0.001), 2.6);
         assert_eq!(ev.inside(2.0, 5.0), &[2.5]);
         assert_eq!(ev.inside(2.5, 5.0), &[] as &[f64]);
         assert_eq!(ev.inside(0.0, 6.0), &[2.5, 5.0]);

@@ -44,7 +44,7 @@ mod sample;
 pub mod schedule;
 mod stepper;
 
-pub use clock::{Clock, Events, SubSteps, GRID_TOL};
+pub use clock::{Clock, Events, SubSteps, GRID_TOL, RATIO_TOL};
 pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::{columns_markdown, Column, Sample, COLUMNS};
@@ -288,7 +288,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     }
     let mut last_input = Input::default();
     for k in 0..=n_outer {
-        let t_k = stepper.snap(schedule.outer_time(k));
+        let t_k = stepper.snap(schedule.outer_time(k), h);
         let r = reference.at(t_k);
         let cmd = outer_update(ctrl, &stepper.state().measured(t_k), &r, dt_outer)?;
         stepper.hold_attitude(&cmd.attitude);
@@ -318,7 +318,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
             break;
         }
         // Inner grid anchored on the outer ticks: t_k + j h, ending exactly at t_{k+1}.
-        let t_next = stepper.snap(schedule.outer_time(k + 1));
+        let t_next = stepper.snap(schedule.outer_time(k + 1), h);
         let grid = SubSteps::new(t_k, t_next, h);
         for j in 0..grid.count() {
             let (t_a, t_b) = stepper.substep(&grid, j);

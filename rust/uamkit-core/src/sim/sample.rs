@@ -239,7 +239,8 @@ pub const COLUMNS: &[Column] = &[
 /// The column reference as a Markdown table (for the docs; a test keeps
 /// `docs/model.md` in step with it).
 pub fn columns_markdown() -> String {
-    let mut out = String::from("| column | width | unit | frame | meaning |\n|---|---|---|---|---|\n");
+    let mut out =
+        String::from("| column | width | unit | frame | meaning |\n|---|---|---|---|---|\n");
     for c in COLUMNS {
         out.push_str(&format!(
             "| `{}` | {} | {} | {} | {} |\n",

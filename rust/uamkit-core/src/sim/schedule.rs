@@ -32,11 +32,12 @@ impl Default for Rates {
 }
 
 /// `x / base` when `x` is a positive integer multiple of `base` (relative tolerance
-/// [`GRID_TOL`](super::GRID_TOL)), else `None`.
+/// [`RATIO_TOL`](super::clock::RATIO_TOL)), else `None`.
 pub fn ratio(x: f64, base: f64) -> Option<usize> {
     let r = x / base;
     let n = r.round();
-    ((r - n).abs() < super::GRID_TOL * n.max(1.0) && n >= 1.0 && n < 1e15).then_some(n as usize)
+    ((r - n).abs() < super::clock::RATIO_TOL * n.max(1.0) && n >= 1.0 && n < 1e15)
+        .then_some(n as usize)
 }
 
 /// The largest number of inner steps a run may have.

@@ -156,9 +156,9 @@ impl Stepper {
         grid.bounds(j, &self.events)
     }
 
-    /// `t` snapped to an event within the grid tolerance.
-    pub fn snap(&self, t: f64) -> f64 {
-        self.events.snap(t)
+    /// `t` snapped to an event within the grid tolerance of a grid of step `h` (s).
+    pub fn snap(&self, t: f64, h: f64) -> f64 {
+        self.events.snap(t, h)
     }
 
     /// One step from `t0` to `t1` (s) with the input `u` held and `loads` evaluated at
@@ -245,7 +245,8 @@ mod tests {
         let mut one = make();
         one.step(0.0, 0.021, &u, &mut HeldLoads::default()).unwrap();
         let mut two = make();
-        two.step(0.0, 0.0105, &u, &mut HeldLoads::default()).unwrap();
+        two.step(0.0, 0.0105, &u, &mut HeldLoads::default())
+            .unwrap();
         two.step(0.0105, 0.021, &u, &mut HeldLoads::default())
             .unwrap();
         assert_eq!(one.state(), two.state());

@@ -1,8 +1,8 @@
 //! Closed-loop tests of the simulator.
 
 use super::*;
-use crate::Error;
 use crate::metrics::Summary;
+use crate::Error;
 
 fn short(name: &str, duration: f64) -> Scenario {
     let mut sc = Scenario::builtin(name).unwrap();
