@@ -73,6 +73,29 @@ def test_plant_step_reproduces_simulate_from_logged_inputs() -> None:
     np.testing.assert_allclose(s[:, 10:13], r.omega, atol=1e-9, rtol=0)
 
 
+def test_plant_step_reproduces_simulate_in_ideal_attitude_mode() -> None:
+    # paper-position: ideal attitude, constant F_ext. The loop holds q(Φ_r) from each
+    # outer tick; Plant.step(attitude=Φ_r) does the same through the same core stepper.
+    r = uamkit.simulate("paper-position", duration=3.0, record_inputs=True)
+    plant = uamkit.Plant(r.scenario)
+    assert plant.ideal_attitude
+    plant.reset()
+    states = [plant.state]
+    for k in range(300):
+        for j in range(10):
+            att = r.euler_ref[k] if j == 0 else None
+            plant.step(r.inner_input[10 * k + j], 0.001, f_ext=[0.5, 0.3, -0.2], attitude=att)
+        states.append(plant.state)
+    s = np.array(states)
+    np.testing.assert_allclose(s[:, 0:3], r.x, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(s[:, 3:6], r.v, atol=1e-9, rtol=0)
+    # Through outer period k the attitude is the held q(Φ_r(t_k)), logged at row k.
+    np.testing.assert_allclose(s[1:, 6:10], r.q[:-1], atol=1e-12, rtol=0)
+    assert np.all(s[:, 10:13] == 0.0)
+    with pytest.raises(ValueError, match="plant.ideal_attitude = false"):
+        uamkit.Plant().step([20.0, 0.0, 0.0, 0.0], 0.001, attitude=[0.0, 0.0, 0.0])
+
+
 def test_native_controller_objects_in_a_python_loop_match_simulate() -> None:
     sc = uamkit.load_scenario("paper-attitude-s1")
     r = uamkit.simulate(sc, duration=3.0)

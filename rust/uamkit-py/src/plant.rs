@@ -5,20 +5,30 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use uamkit_core::plant::{Plant, State};
+use uamkit_core::math::Vec3;
+use uamkit_core::plant::{Plant, State, StateBounds};
 use uamkit_core::scenario::Scenario;
-use uamkit_core::sim;
+use uamkit_core::sim::{self, Clock, Stepper};
 
-use crate::convert::{arr3, check_dt, input_of, loads_of, state_array, state_of, toml_literal};
-use crate::errors::{to_py, DivergenceError};
+use crate::convert::{
+    arr3, check_dt, input_of, loads_of, state_array, state_of, toml_literal, vec3_of,
+};
+use crate::errors::to_py;
 use crate::scenario::PyScenario;
 
-/// The UAM plant for user-written loops (SPEC §3).
+/// The UAM plant for user-written loops (SPEC §3). It steps through the core's
+/// [`Stepper`], so splits at the grasp, ideal attitude and the divergence check are the
+/// closed loop's own; its time comes from an integer step counter ([`Clock`]).
 #[pyclass(module = "uamkit._core", name = "Plant")]
 pub(crate) struct PyPlant {
-    plant: Plant,
-    state: State,
-    t: f64,
+    stepper: Stepper,
+    clock: Clock,
+}
+
+impl PyPlant {
+    fn plant(&mut self) -> &mut Plant {
+        self.stepper.plant_mut()
+    }
 }
 
 #[pymethods]
@@ -40,15 +50,23 @@ impl PyPlant {
             }
         }
         let setup = sim::Setup::new(&sc).map_err(to_py)?;
+        let stepper = Stepper::new(
+            setup.plant,
+            setup.initial,
+            Vec::new(),
+            0.0,
+            f64::INFINITY,
+            StateBounds::default(),
+        )
+        .map_err(to_py)?;
         Ok(PyPlant {
-            plant: setup.plant,
-            state: setup.initial,
-            t: 0.0,
+            stepper,
+            clock: Clock::new(0.0),
         })
     }
 
     /// Sets the state `[X, V, q(w,x,y,z), Ω]` (default: at rest, level, at the origin)
-    /// and the time `t` (s).
+    /// and the time `t` (s); forgets any held ideal attitude.
     #[pyo3(signature = (state = None, t = 0.0))]
     fn reset(&mut self, state: Option<Vec<f64>>, t: f64) -> PyResult<()> {
         if !(t.is_finite() && t >= 0.0) {
@@ -56,18 +74,21 @@ impl PyPlant {
                 "t must be a finite time >= 0 s, got {t}"
             )));
         }
-        self.state = match state {
+        let s = match state {
             Some(v) => state_of(&v)?,
             None => State::default(),
         };
-        self.t = t;
+        self.stepper.reset(s);
+        self.clock = Clock::new(t);
         Ok(())
     }
 
     /// Advances by `dt` s with `u = [f, τx, τy, τz]` (N, N·m, body) and external force
-    /// `f_ext` (N, world) / moment `tau_ext` (N·m, body) held (one RK4 step; split at
-    /// `t_grasp`). Returns the new state.
-    #[pyo3(signature = (u, dt, f_ext = None, tau_ext = None))]
+    /// `f_ext` (N, world) / moment `tau_ext` (N·m, body) held: one RK4 step, split at
+    /// `t_grasp`. In ideal-attitude mode, `attitude` (ZYX Euler angles `Φ_r`, rad) sets
+    /// the attitude with `Ω = 0` and is held until the next one, exactly as the closed
+    /// loop does at each outer tick. Returns the new state.
+    #[pyo3(signature = (u, dt, f_ext = None, tau_ext = None, attitude = None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -75,30 +96,27 @@ impl PyPlant {
         dt: f64,
         f_ext: Option<Vec<f64>>,
         tau_ext: Option<Vec<f64>>,
+        attitude: Option<Vec<f64>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         check_dt(dt)?;
         let input = input_of(&u)?;
         let mut loads = loads_of(f_ext, tau_ext)?;
-        let tg = self.plant.payload().t_grasp;
-        let mut s = self.state;
-        let (t0, t1) = (self.t, self.t + dt);
-        let result = py.detach(|| -> uamkit_core::Result<State> {
-            if self.plant.payload().mass > 0.0 && tg > t0 && tg < t1 {
-                s = self.plant.step(t0, &s, &input, &mut loads, tg - t0)?;
-                self.plant.step(tg, &s, &input, &mut loads, t1 - tg)
-            } else {
-                self.plant.step(t0, &s, &input, &mut loads, dt)
+        if let Some(a) = attitude {
+            let a = vec3_of("attitude", &a)?;
+            if !self.stepper.ideal_attitude() {
+                return Err(PyValueError::new_err(format!(
+                    "attitude {a:?} is the ideal-attitude reference; this plant has \
+                     plant.ideal_attitude = false (expected attitude=None)"
+                )));
             }
-        });
-        let s = result.map_err(to_py)?;
-        if let Some((name, value, bound)) = s.check(&Default::default()) {
-            return Err(DivergenceError::new_err(format!(
-                "simulation diverged at t = {t1:.4} s: {name} = {value:e} (bound {bound:e})"
-            )));
+            self.stepper.hold_attitude(&a);
         }
-        self.state = s;
-        self.t = t1;
-        Ok(state_array(py, &self.state))
+        let (t0, t1) = (self.clock.now(), self.clock.peek(dt));
+        let stepper = &mut self.stepper;
+        py.detach(|| stepper.step(t0, t1, &input, &mut loads))
+            .map_err(to_py)?;
+        self.clock.advance(dt);
+        Ok(state_array(py, self.stepper.state()))
     }
 
     /// The state derivative (13,) at the current time and state for held inputs.
@@ -112,9 +130,10 @@ impl PyPlant {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let input = input_of(&u)?;
         let loads = loads_of(f_ext, tau_ext)?;
+        let (t, s) = (self.clock.now(), *self.stepper.state());
         let d = self
-            .plant
-            .derivative(self.t, &self.state, &input, &loads.force, &loads.torque)
+            .plant()
+            .derivative(t, &s, &input, &loads.force, &loads.torque)
             .map_err(to_py)?;
         Ok(d.as_slice().to_vec().into_pyarray(py))
     }
@@ -122,33 +141,42 @@ impl PyPlant {
     /// State `[X, V, q(w,x,y,z), Ω]` (13,).
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        state_array(py, &self.state)
+        state_array(py, self.stepper.state())
     }
 
     /// Time, s.
     #[getter]
     fn t(&self) -> f64 {
-        self.t
+        self.clock.now()
+    }
+
+    /// Whether the plant is in ideal-attitude mode (`plant.ideal_attitude`).
+    #[getter]
+    fn ideal_attitude(&self) -> bool {
+        self.stepper.ideal_attitude()
     }
 
     /// ZYX Euler angles, rad.
     #[getter]
     fn euler<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        arr3(py, &self.state.euler())
+        arr3(py, &self.stepper.state().euler())
     }
 
     /// Total mass now, kg.
     #[getter]
     fn mass(&mut self) -> f64 {
-        let held = self.plant.payload_held(self.t);
-        self.plant.mass_properties(self.t, held).mass
+        let t = self.clock.now();
+        let held = self.plant().payload_held(t);
+        self.plant().mass_properties(t, held).mass
     }
 
     /// CoG offset from O now, m (body frame).
     #[getter]
     fn cog<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let held = self.plant.payload_held(self.t);
-        arr3(py, &self.plant.mass_properties(self.t, held).cog)
+        let t = self.clock.now();
+        let held = self.plant().payload_held(t);
+        let cog: Vec3 = self.plant().mass_properties(t, held).cog;
+        arr3(py, &cog)
     }
 
     /// Linear momentum (N·s, W) and angular momentum about the CoG (N·m·s, W).
@@ -156,7 +184,8 @@ impl PyPlant {
         &mut self,
         py: Python<'py>,
     ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let (p, l) = self.plant.momentum(self.t, &self.state);
+        let (t, s) = (self.clock.now(), *self.stepper.state());
+        let (p, l) = self.plant().momentum(t, &s);
         (arr3(py, &p), arr3(py, &l))
     }
 }

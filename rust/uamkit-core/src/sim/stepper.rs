@@ -104,6 +104,12 @@ impl Stepper {
         &self.state
     }
 
+    /// Starts over from `s`: replaces the state and forgets any held attitude.
+    pub fn reset(&mut self, s: State) {
+        self.state = s;
+        self.held = None;
+    }
+
     /// Replaces the state (e.g. restoring a snapshot), bit for bit.
     pub fn set_state(&mut self, s: State) {
         self.state = s;
