@@ -17,57 +17,16 @@ pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py,
     let d = PyDict::new(py);
     let n = log.len();
     let summary = Summary::of(&log);
-    let Log {
-        t,
-        x,
-        x_ref,
-        v,
-        v_ref,
-        q,
-        euler,
-        euler_ref,
-        omega,
-        thrust,
-        torque,
-        f_ext,
-        tau_ext,
-        f_hat,
-        delta_hat,
-        cog,
-        mass,
-        inner_t,
-        inner_input,
-        inner_saturated,
-    } = log;
-    let put = |name: &str, data: Vec<f64>, width: usize| -> PyResult<()> {
+    // Names and widths come from the core's column table (`uamkit_core::sim::COLUMNS`).
+    for (name, width, data) in log.into_columns() {
         let rows = data.len() / width;
         let arr = data.into_pyarray(py);
         if width == 1 {
-            d.set_item(name, arr)
+            d.set_item(name, arr)?;
         } else {
-            d.set_item(name, arr.reshape([rows, width])?)
+            d.set_item(name, arr.reshape([rows, width])?)?;
         }
-    };
-    put("t", t, 1)?;
-    put("x", x, 3)?;
-    put("x_ref", x_ref, 3)?;
-    put("v", v, 3)?;
-    put("v_ref", v_ref, 3)?;
-    put("q", q, 4)?;
-    put("euler", euler, 3)?;
-    put("euler_ref", euler_ref, 3)?;
-    put("omega", omega, 3)?;
-    put("thrust", thrust, 1)?;
-    put("torque", torque, 3)?;
-    put("f_ext", f_ext, 3)?;
-    put("tau_ext", tau_ext, 3)?;
-    put("f_hat", f_hat, 3)?;
-    put("delta_hat", delta_hat, 3)?;
-    put("cog", cog, 3)?;
-    put("mass", mass, 1)?;
-    put("inner_t", inner_t, 1)?;
-    put("inner_input", inner_input, 4)?;
-    put("inner_saturated", inner_saturated, 1)?;
+    }
     d.set_item("summary", summary_dict(py, &summary)?)?;
     d.set_item("rows", n)?;
     Ok(d)

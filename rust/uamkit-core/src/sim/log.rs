@@ -103,6 +103,20 @@ impl Log {
             .collect()
     }
 
+    /// The log taken apart without copying: every per-row column of [`COLUMNS`] with its
+    /// data, then the inner-rate record as `inner_t` (1), `inner_input` (4) and
+    /// `inner_saturated` (1).
+    pub fn into_columns(mut self) -> Vec<(&'static str, usize, Vec<f64>)> {
+        let mut out: Vec<_> = COLUMNS
+            .iter()
+            .map(|c| (c.name, c.width, std::mem::take((c.data_mut)(&mut self))))
+            .collect();
+        out.push(("inner_t", 1, self.inner_t));
+        out.push(("inner_input", 4, self.inner_input));
+        out.push(("inner_saturated", 1, self.inner_saturated));
+        out
+    }
+
     /// The log as CSV text with a header row (`x_0, x_1, x_2, …` for vector columns).
     pub fn to_csv(&self) -> String {
         let cols = self.columns();

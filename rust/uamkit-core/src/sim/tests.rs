@@ -250,3 +250,86 @@ fn standard_controllers_as_data() {
             .to_string();
     assert!(e.contains("bogus"), "{e}");
 }
+
+#[test]
+fn the_docs_list_the_logged_columns() {
+    // docs/model.md carries the column table between its markers, generated from COLUMNS.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/model.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let begin = "<!-- columns:begin -->\n";
+    let end = "<!-- columns:end -->";
+    let a = text.find(begin).expect("begin marker") + begin.len();
+    let b = text.find(end).expect("end marker");
+    let table = columns_markdown();
+    if std::env::var("UAMKIT_BLESS").is_ok() {
+        let new = format!("{}{}{}", &text[..a], table, &text[b..]);
+        std::fs::write(path, new).unwrap();
+        return;
+    }
+    assert_eq!(
+        &text[a..b],
+        table,
+        "docs/model.md is out of date: run `UAMKIT_BLESS=1 cargo test -p uamkit-core the_docs_list`"
+    );
+}
+
+#[test]
+fn log_columns_follow_the_table() {
+    let log = simulate(&short("hover", 0.05)).unwrap();
+    let cols = log.columns();
+    assert_eq!(cols.len(), COLUMNS.len());
+    for ((name, width, data), c) in cols.iter().zip(COLUMNS) {
+        assert_eq!((*name, *width), (c.name, c.width));
+        assert_eq!(data.len(), log.len() * c.width, "{name}");
+    }
+    let header = log.to_csv().lines().next().unwrap().to_string();
+    let n: usize = COLUMNS.iter().map(|c| c.width).sum();
+    assert_eq!(header.split(',').count(), n);
+}
+
+#[test]
+fn custom_reference_and_loads_plug_into_the_loop() {
+    // The scenario's own parts through the generic path reproduce simulate bit for bit ...
+    let sc = short("paper-attitude-s1", 1.0);
+    let direct = simulate(&sc).unwrap();
+    let parts = Parts::from_scenario(&sc).unwrap();
+    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+    let generic = parts
+        .run(ctrl.as_mut(), &sc.rates, sc.duration, &SimOptions::default())
+        .unwrap();
+    assert_eq!(direct, generic);
+    // ... and a closure reference with loads of our own is flown: hover at 2 m against a
+    // constant 1 N push along x.
+    let sc = short("hover", 10.0);
+    let parts = Parts::from_scenario(&sc)
+        .unwrap()
+        .with_reference(|_t: f64| crate::trajectory::RefPoint::fixed(Vec3::new(0.0, 0.0, 2.0), 0.0))
+        .with_loads(FnLoads::new(
+            |_t: f64, _s: &State| (Vec3::new(1.0, 0.0, 0.0), Vec3::zeros()),
+            vec![],
+        ));
+    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+    let log = parts
+        .run(ctrl.as_mut(), &sc.rates, sc.duration, &SimOptions::default())
+        .unwrap();
+    let k = log.len() - 1;
+    assert!((Log::vec3(&log.x, k) - Vec3::new(0.0, 0.0, 2.0)).norm() < 0.05);
+    assert_eq!(Log::vec3(&log.f_ext, k), Vec3::new(1.0, 0.0, 0.0));
+}
+
+#[test]
+fn a_failed_run_keeps_the_rows_before_the_failure() {
+    let mut sc = short("paper-attitude-s1", 10.0);
+    sc.rates = crate::scenario::Rates {
+        inner_dt: 0.02,
+        outer_dt: 0.2,
+        log_dt: 0.2,
+    };
+    let mut log = Log::default();
+    let err = simulate_into(&sc, None, &SimOptions::default(), &mut log).unwrap_err();
+    let Error::Divergence { t, .. } = err else {
+        panic!("expected divergence, got {err:?}")
+    };
+    assert!(!log.is_empty());
+    assert!(*log.t.last().unwrap() <= t);
+}
