@@ -1,5 +1,6 @@
 //! Prescribed joint trajectories `θ(t)`, `θ̇(t)`, `θ̈(t)` (SPEC §2: the servos are ideal).
 
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use crate::trajectory::{check_count, check_finite, check_knots, Piecewise};
@@ -21,8 +22,9 @@ pub struct JointState {
 }
 
 /// How [`JointTrajectoryConfig::Samples`] interpolates between samples.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
 pub enum Interpolation {
     /// Natural cubic spline per joint (C2, zero acceleration at the first and last sample).
     #[default]
@@ -36,8 +38,9 @@ pub enum Interpolation {
 }
 
 /// A joint trajectory, as data (TOML `[arm.joints] type = "..."`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields))]
 pub enum JointTrajectoryConfig {
     /// Paper Eq. 48: `θ1 = 0.01π t`, `θ2 = 0.01π(25 - t)`, `θ3 = 0.01π(1.2 t - 60)` (3 joints).
     #[default]
@@ -56,7 +59,7 @@ pub enum JointTrajectoryConfig {
         /// One row of joint angles (rad) per sample time, each as long as the arm has joints.
         angles: Vec<Vec<f64>>,
         /// `"cubic"` (default) or `"quintic"`.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         interpolation: Interpolation,
     },
 }
@@ -299,6 +302,7 @@ mod tests {
         assert_eq!(js, JointState::default());
     }
 
+    #[cfg(feature = "scenario")]
     #[test]
     fn samples_parse_from_toml() {
         let cfg: JointTrajectoryConfig = toml::from_str(

@@ -1,129 +1,29 @@
-//! Controllers (SPEC §5): one interface, an outer (position) update at the outer rate
-//! (100 Hz by default) that returns the total thrust and an attitude reference, and an
-//! inner (attitude) update at the inner rate (1 kHz) that returns body torques.
+//! Controllers (SPEC §5): the [`uamkit_control`] crate re-exported — one interface
+//! ([`Controller`]), an outer (position) update at the outer rate (100 Hz by default) that
+//! returns the total thrust and an attitude reference, and an inner (attitude) update at
+//! the inner rate (1 kHz) that returns body torques — plus the scenario-facing
+//! [`ControllerConfig`] that selects and configures a controller from data.
 //!
-//! Every controller is discrete-time with explicit internal state and [`Controller::reset`];
-//! no update allocates.
+//! Every controller is discrete-time with explicit internal state, [`Controller::reset`]
+//! and snapshot/restore ([`Controller::save_state`], [`Controller::restore_state`]); no
+//! update allocates.
 
-use nalgebra::UnitQuaternion;
-use serde::{Deserialize, Serialize};
-
-use crate::math::Vec3;
-use crate::trajectory::RefPoint;
-use crate::Result;
-
-mod baseline;
-mod filter;
-mod pid;
-mod proposed;
-mod se3;
-
-pub use baseline::{Baseline, BaselineGains};
-pub use filter::DirtyDerivative;
-pub use pid::{Pid, PidGains};
-pub use proposed::{Proposed, ProposedGains};
-pub use se3::{se3_errors, Se3, Se3Gains};
-
-/// What a controller measures: the plant state at time `t`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measured {
-    /// Time, s.
-    pub t: f64,
-    /// Position of O, m (W).
-    pub x: Vec3,
-    /// Velocity of O, m/s (W).
-    pub v: Vec3,
-    /// Attitude, body to world.
-    pub q: UnitQuaternion<f64>,
-    /// ZYX Euler angles `[φ, θ, ψ]`, rad, derived from `q` (SPEC §1).
-    pub euler: Vec3,
-    /// Body rates `[p, q, r]`, rad/s (B).
-    pub omega: Vec3,
-}
-
-/// Output of an outer (position) update.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OuterCommand {
-    /// Total thrust `f`, N, along `+z_B`.
-    pub thrust: f64,
-    /// Attitude reference `Φ_r = [φ_r, θ_r, ψ_r]`, rad (ZYX).
-    pub attitude: Vec3,
-    /// Its rate `Φ̇_r`, rad/s (dirty derivative for the paper controllers).
-    pub attitude_rate: Vec3,
-}
-
-/// Disturbance estimates a controller exposes for logging (zero where not estimated).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Estimates {
-    /// Estimate of the external attitude disturbance `f_da`, N·m (B): the DOB output
-    /// `f̂` of [`Proposed`], the lumped moment estimate `τ̂` of [`Baseline`], minus the
-    /// rate integrator of [`Pid`] ([`Se3`] estimates nothing).
-    pub moment: Vec3,
-    /// The internal-disturbance estimate: `Δ̂_c` of [`Proposed`] (m/s² per unit mass, as in
-    /// paper Eq. 32), the lumped position-disturbance estimate `d̂` (m/s², W) of [`Baseline`],
-    /// minus the velocity integrator of [`Pid`] (m/s², W).
-    pub internal: Vec3,
-}
-
-/// Nominal model data a controller is built with (SPEC §5: `m = M`, `J = J_b`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Nominal {
-    /// Total mass including arm and payload, kg.
-    pub mass: f64,
-    /// Diagonal of the body inertia `J_b`, kg·m² (B).
-    pub inertia: Vec3,
-    /// Gravity, m/s².
-    pub gravity: f64,
-}
-
-/// The controller interface of the multi-rate loop (SPEC §6).
-pub trait Controller: Send {
-    /// Short name, e.g. `proposed`.
-    fn name(&self) -> &str;
-    /// Back to the initial internal state.
-    fn reset(&mut self);
-    /// Outer update with the measured state and the reference; `dt` is the outer period, s.
-    fn outer(&mut self, meas: &Measured, reference: &RefPoint, dt: f64) -> Result<OuterCommand>;
-    /// Inner update with the measured state; returns body torques `τ`, N·m (B).
-    /// `dt` is the inner period, s. Uses the attitude reference of the last outer update.
-    fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3>;
-    /// Current disturbance estimates (for logging).
-    fn estimates(&self) -> Estimates {
-        Estimates::default()
-    }
-}
-
-impl<C: Controller + ?Sized> Controller for Box<C> {
-    fn name(&self) -> &str {
-        (**self).name()
-    }
-    fn reset(&mut self) {
-        (**self).reset()
-    }
-    fn outer(&mut self, meas: &Measured, reference: &RefPoint, dt: f64) -> Result<OuterCommand> {
-        (**self).outer(meas, reference, dt)
-    }
-    fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
-        (**self).inner(meas, dt)
-    }
-    fn estimates(&self) -> Estimates {
-        (**self).estimates()
-    }
-}
+pub use uamkit_control::*;
 
 /// A controller and its gains, as data (TOML `[controller] type = "..."`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case")]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
 pub enum ControllerConfig {
     /// The paper's proposed controller (SPEC §5a).
     Proposed(ProposedGains),
     /// The reconstructed baseline "\[23\]" (SPEC §5b).
     Baseline(BaselineGains),
     /// Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010; SPEC §5c).
-    #[serde(rename = "se3")]
+    #[cfg_attr(feature = "scenario", serde(rename = "se3"))]
     Se3(Se3Gains),
     /// PX4-style cascaded P/PID (SPEC §5c).
-    #[serde(rename = "pid")]
+    #[cfg_attr(feature = "scenario", serde(rename = "pid"))]
     Pid(PidGains),
 }
 
@@ -138,7 +38,7 @@ impl ControllerConfig {
     pub const NAMES: &'static [&'static str] = &["proposed", "baseline", "se3", "pid"];
 
     /// Default configuration of the controller called `name`.
-    pub fn from_name(name: &str) -> Result<Self> {
+    pub fn from_name(name: &str) -> crate::Result<Self> {
         match name {
             "proposed" => Ok(ControllerConfig::Proposed(ProposedGains::default())),
             "baseline" => Ok(ControllerConfig::Baseline(BaselineGains::default())),
@@ -162,19 +62,21 @@ impl ControllerConfig {
         }
     }
 
-    /// Checks every gain; `field` is the dotted prefix used in error messages.
-    pub fn validate(&self, field: &str) -> Result<()> {
-        match self {
-            ControllerConfig::Proposed(g) => g.validate(field),
-            ControllerConfig::Baseline(g) => g.validate(field),
-            ControllerConfig::Se3(g) => g.validate(field),
-            ControllerConfig::Pid(g) => g.validate(field),
-        }
+    /// Checks every gain; `field` is the dotted prefix used in error messages (the
+    /// scenario's `controller`).
+    pub fn validate(&self, field: &str) -> crate::Result<()> {
+        let r = match self {
+            ControllerConfig::Proposed(g) => g.validate(),
+            ControllerConfig::Baseline(g) => g.validate(),
+            ControllerConfig::Se3(g) => g.validate(),
+            ControllerConfig::Pid(g) => g.validate(),
+        };
+        r.map_err(|e| from_control(e, field))
     }
 
     /// Builds the controller for the given nominal model (validates first).
-    pub fn build(&self, nominal: &Nominal) -> Result<Box<dyn Controller>> {
-        self.validate("controller")?;
+    pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
+        self.validate(uamkit_control::FIELD_PREFIX)?;
         Ok(match self {
             ControllerConfig::Proposed(g) => Box::new(Proposed::new(g.clone(), *nominal)),
             ControllerConfig::Baseline(g) => Box::new(Baseline::new(g.clone(), *nominal)),
@@ -184,86 +86,97 @@ impl ControllerConfig {
     }
 }
 
-/// Checks that `v` is finite and strictly positive.
-pub(crate) fn check_positive(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(crate::Error::invalid(field, v, "a finite number > 0"))
+/// A control-crate error as a core error, gain names under the dotted prefix `field`:
+/// an invalid gain becomes [`crate::Error::Invalid`] (`field.name[i]`); every other error
+/// is raised by a running controller and becomes [`crate::Error::Controller`] with
+/// `t = NaN`, which the closed loop replaces by the time of the failing update.
+pub fn from_control(e: uamkit_control::Error, field: &str) -> crate::Error {
+    match e {
+        uamkit_control::Error::InvalidGain {
+            field: name,
+            index,
+            value,
+            expected,
+        } => {
+            let path = match index {
+                Some(i) => format!("{field}.{name}[{i}]"),
+                None => format!("{field}.{name}"),
+            };
+            crate::Error::invalid(path, value, expected)
+        }
+        other => crate::Error::Controller {
+            t: f64::NAN,
+            message: other.to_string(),
+        },
     }
 }
 
-/// Checks that `v` is finite and non-negative.
-pub(crate) fn check_non_negative(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(crate::Error::invalid(field, v, "a finite number >= 0"))
-    }
-}
-
-/// `Ψ(ψ)` of SPEC §5a, so that `R e3 = Ψ Θ`.
-#[inline]
-pub(crate) fn psi_matrix(psi: f64) -> crate::math::Mat3 {
-    let (s, c) = psi.sin_cos();
-    crate::math::Mat3::new(c, s, 0.0, s, -c, 0.0, 0.0, 0.0, 1.0)
-}
-
-/// Body rates `Ω` (rad/s, B) of a frame whose ZYX Euler angles `Φ = [φ, θ, ψ]` (rad)
-/// change at `Φ̇` (rad/s): `p = φ̇ - sθ ψ̇`, `q = cφ θ̇ + sφ cθ ψ̇`, `r = -sφ θ̇ + cφ cθ ψ̇`.
-#[inline]
-pub(crate) fn euler_rate_to_body(euler: &Vec3, rate: &Vec3) -> Vec3 {
-    let (sp, cp) = euler.x.sin_cos();
-    let (st, ct) = euler.y.sin_cos();
-    Vec3::new(
-        rate.x - st * rate.z,
-        cp * rate.y + sp * ct * rate.z,
-        -sp * rate.y + cp * ct * rate.z,
-    )
-}
-
-/// `a` wrapped into `(-π, π]`, rad.
-#[inline]
-pub(crate) fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::PI;
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if w <= -PI {
-        w + 2.0 * PI
-    } else {
-        w
+impl From<uamkit_control::Error> for crate::Error {
+    /// [`from_control`] with the scenario's `controller` prefix.
+    fn from(e: uamkit_control::Error) -> Self {
+        from_control(e, uamkit_control::FIELD_PREFIX)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::quat_from_euler;
 
     #[test]
-    fn euler_rate_map_matches_finite_difference() {
-        // Ω = vee(Rᵀ Ṙ) by central differences of R(Φ(t)), Φ(t) = Φ0 + t Φ̇.
-        let e0 = Vec3::new(0.3, -0.4, 1.1);
-        let de = Vec3::new(0.7, -0.2, 0.5);
-        let h = 1e-6;
-        let r = |t: f64| {
-            quat_from_euler(&(e0 + de * t))
-                .to_rotation_matrix()
-                .into_inner()
-        };
-        let rdot = (r(h) - r(-h)) / (2.0 * h);
-        let w = r(0.0).transpose() * rdot;
-        let fd = Vec3::new(w[(2, 1)], w[(0, 2)], w[(1, 0)]);
-        assert!((euler_rate_to_body(&e0, &de) - fd).norm() < 1e-8, "{fd:?}");
-    }
-
-    #[test]
-    fn names_round_trip_and_wrap() {
+    fn names_round_trip() {
         for name in ControllerConfig::NAMES {
             assert_eq!(ControllerConfig::from_name(name).unwrap().name(), *name);
         }
-        assert!((wrap_angle(3.5) - (3.5 - 2.0 * std::f64::consts::PI)).abs() < 1e-15);
-        assert_eq!(wrap_angle(std::f64::consts::PI), std::f64::consts::PI);
-        assert_eq!(wrap_angle(-std::f64::consts::PI), std::f64::consts::PI);
-        assert!((wrap_angle(-0.2) + 0.2).abs() < 1e-15);
+        let e = ControllerConfig::from_name("lqr").unwrap_err().to_string();
+        assert_eq!(e, "unknown controller `lqr` (known: proposed, baseline, se3, pid)");
+    }
+
+    #[test]
+    fn control_errors_keep_their_messages() {
+        let cfg = ControllerConfig::Proposed(ProposedGains {
+            rho1: -1.0,
+            ..Default::default()
+        });
+        let e = cfg.validate("controller").unwrap_err();
+        assert_eq!(
+            e,
+            crate::Error::invalid("controller.rho1", -1.0, "a finite number > 0")
+        );
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `controller.rho1`: -1 (expected a finite number > 0)"
+        );
+        // The control crate prints the same text on its own.
+        let ControllerConfig::Proposed(g) = cfg else {
+            unreachable!()
+        };
+        assert_eq!(g.validate().unwrap_err().to_string(), e.to_string());
+        let cfg = ControllerConfig::Pid(PidGains {
+            rate_i_max: [1.0, -2.0, 1.0],
+            ..Default::default()
+        });
+        assert_eq!(
+            cfg.validate("x.controller").unwrap_err().to_string(),
+            "invalid value for `x.controller.rate_i_max[1]`: -2 (expected a finite number >= 0)"
+        );
+        assert!(cfg.build(&Nominal {
+            mass: 1.0,
+            inertia: crate::math::Vec3::new(0.01, 0.01, 0.02),
+            gravity: 9.81
+        })
+        .is_err());
+        // Runtime errors become controller errors (the loop fills in the time).
+        let e: crate::Error = uamkit_control::Error::StateLength {
+            expected: 16,
+            got: 2,
+        }
+        .into();
+        match e {
+            crate::Error::Controller { t, message } => {
+                assert!(t.is_nan());
+                assert_eq!(message, "controller state has 2 values, expected 16");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -2,6 +2,7 @@
 //! pure moment `τ_ext` in the body frame B (N·m), each a composable [`Profile`] of time,
 //! plus optional wind (Dryden turbulence, 1-cosine gust) turned into a force by linear drag.
 
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
@@ -21,8 +22,9 @@ pub use wind::{
 pub const DEFAULT_HORIZON: f64 = 100.0;
 
 /// A vector-valued function of time (units those of the quantity it drives).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields))]
 pub enum Profile {
     /// Always zero.
     #[default]
@@ -46,7 +48,7 @@ pub enum Profile {
         /// Angular frequency per axis, rad/s.
         omega: [f64; 3],
         /// Phase per axis, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         phase: [f64; 3],
     },
     /// The sum of the terms.
@@ -151,17 +153,18 @@ impl Profile {
 }
 
 /// Disturbance configuration of a scenario (TOML `[disturbance]`).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct DisturbanceConfig {
     /// External force on O, N, world frame.
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub force: Profile,
     /// External pure moment, N·m, body frame.
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub torque: Profile,
     /// Wind (none by default): adds the drag `c_d (v_wind(t) - V)` to `force`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "scenario", serde(default, skip_serializing_if = "Option::is_none"))]
     pub wind: Option<WindConfig>,
 }
 
@@ -361,6 +364,7 @@ mod tests {
         assert_eq!(err(nested).0, "disturbance.torque.terms[1].t");
     }
 
+    #[cfg(feature = "scenario")]
     #[test]
     fn wind_drag_adds_to_the_force_profile() {
         let cfg: DisturbanceConfig = toml::from_str(
@@ -423,6 +427,7 @@ mod tests {
         );
     }
 
+    #[cfg(feature = "scenario")]
     #[test]
     fn wind_round_trips_through_toml() {
         let cfg = DisturbanceConfig {

@@ -15,6 +15,7 @@
 //! every platform and dependency version). Between grid points the series is linearly
 //! interpolated (continuous in `t`); before 0 and after the grid it is held.
 
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
@@ -28,20 +29,21 @@ pub const FOOT: f64 = 0.3048;
 pub const MAX_TURBULENCE_SAMPLES: usize = 10_000_000;
 
 /// Wind, as data (TOML `[disturbance.wind]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct WindConfig {
     /// Mean wind velocity, m/s (W).
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub mean: [f64; 3],
     /// Linear drag coefficient `c_d`, N·s/m (`F = c_d (v_wind - V)`); default 0.3.
-    #[serde(default = "WindConfig::default_drag")]
+    #[cfg_attr(feature = "scenario", serde(default = "WindConfig::default_drag"))]
     pub drag_coefficient: f64,
     /// Dryden turbulence (none by default).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "scenario", serde(default, skip_serializing_if = "Option::is_none"))]
     pub dryden: Option<DrydenConfig>,
     /// 1-cosine gust (none by default).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "scenario", serde(default, skip_serializing_if = "Option::is_none"))]
     pub gust: Option<GustConfig>,
 }
 
@@ -109,8 +111,9 @@ impl WindConfig {
 
 /// Dryden turbulence parameters (MIL-F-8785C low-altitude model, TOML
 /// `[disturbance.wind.dryden]`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct DrydenConfig {
     /// Altitude `h` above ground, m; the low-altitude model's range 10–1000 ft
     /// (3.048–304.8 m).
@@ -121,10 +124,10 @@ pub struct DrydenConfig {
     /// scales into time scales (`T = L/V`).
     pub airspeed: f64,
     /// Seed of the white-noise generator (0 ≤ seed ≤ 2⁶³ - 1, so it fits a TOML integer).
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub seed: u64,
     /// Grid step of the generated series, s (default 0.001).
-    #[serde(default = "DrydenConfig::default_dt")]
+    #[cfg_attr(feature = "scenario", serde(default = "DrydenConfig::default_dt"))]
     pub dt: f64,
 }
 
@@ -141,6 +144,7 @@ impl DrydenConfig {
     /// Default grid step, s.
     pub const DEFAULT_DT: f64 = 0.001;
 
+    #[cfg(feature = "scenario")]
     fn default_dt() -> f64 {
         Self::DEFAULT_DT
     }
@@ -205,8 +209,9 @@ impl DrydenConfig {
 
 /// A 1-cosine gust (TOML `[disturbance.wind.gust]`):
 /// `v = A/2 (1 - cos(2π (t - t0)/duration))` for `t0 ≤ t ≤ t0 + duration`, zero otherwise.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct GustConfig {
     /// Start time, s.
     pub t0: f64,

@@ -1,6 +1,7 @@
 //! Metrics (SPEC §6): RMSE per axis, max error, settling time, control effort and the
 //! disturbance-estimate error, computed from a [`Log`].
 
+#[cfg(feature = "scenario")]
 use serde::Serialize;
 
 use crate::sim::Log;
@@ -50,7 +51,8 @@ pub fn axis(col: &[f64], i: usize) -> Vec<f64> {
 }
 
 /// The standard summary of a run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize))]
 pub struct Summary {
     /// RMSE of `X - X_d` per axis, m.
     pub position_rmse: [f64; 3],

@@ -2,6 +2,7 @@
 //! rotor model with a mixer, per-rotor thrust limits and first-order motor lag.
 
 use nalgebra::{Matrix4, Vector4};
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use super::Input;
@@ -9,8 +10,9 @@ use crate::math::Vec3;
 use crate::{Error, Result};
 
 /// X-quad rotor model parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
 pub struct RotorConfig {
     /// Distance from O to each rotor axis, m.
     pub arm_length: f64,
@@ -37,8 +39,9 @@ impl Default for RotorConfig {
 }
 
 /// Actuator model, as data (TOML `[plant.actuators] type = "ideal" | "rotors"`).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
 pub enum ActuatorConfig {
     /// The commanded thrust and torques act exactly (paper).
     #[default]

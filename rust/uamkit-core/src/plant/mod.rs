@@ -7,6 +7,7 @@
 //! moment `τ_ext` (N·m, B).
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion};
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use crate::arm::{ArmConfig, ArmKinematics, ArmModel};
@@ -23,8 +24,9 @@ pub use actuator::{ActuatorConfig, Actuators, RotorConfig};
 pub use mass::{MassProperties, MassTerms};
 
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
 pub enum ThrustLine {
     /// Through the instantaneous system CoG (the paper's model, Eq. 2–3).
     #[default]
@@ -34,13 +36,14 @@ pub enum ThrustLine {
 }
 
 /// A grasped payload: a point mass at the last DH frame's origin from `t_grasp` on.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct Payload {
     /// Mass, kg.
     pub mass: f64,
     /// Time of the grasp, s (mass steps from 0 to `mass`).
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub t_grasp: f64,
 }
 
@@ -54,26 +57,27 @@ impl Default for Payload {
 }
 
 /// Plant parameters, as data (TOML `[plant]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct PlantConfig {
     /// Body mass `m_b`, kg.
-    #[serde(default = "PlantConfig::paper_body_mass")]
+    #[cfg_attr(feature = "scenario", serde(default = "PlantConfig::paper_body_mass"))]
     pub body_mass: f64,
     /// Diagonal of the body inertia `J_b` about O, kg·m² (B).
-    #[serde(default = "PlantConfig::paper_inertia")]
+    #[cfg_attr(feature = "scenario", serde(default = "PlantConfig::paper_inertia"))]
     pub body_inertia: [f64; 3],
     /// Gravity, m/s².
-    #[serde(default = "PlantConfig::gravity")]
+    #[cfg_attr(feature = "scenario", serde(default = "PlantConfig::gravity"))]
     pub gravity: f64,
     /// Thrust-line model.
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub thrust_line: ThrustLine,
     /// Ideal-attitude mode (paper §IV-B): attitude set to the reference, `Ω = 0`.
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub ideal_attitude: bool,
     /// Actuators.
-    #[serde(default)]
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub actuators: ActuatorConfig,
 }
 

@@ -6,6 +6,7 @@
 //! plant step with `(f, τ)` held. Disturbances are evaluated at the RK4 stage times;
 //! steps are split at disturbance steps and at `t_grasp`.
 
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 use crate::control::{Controller, Nominal, OuterCommand};
@@ -94,6 +95,7 @@ pub fn simulate_with(sc: &Scenario, ctrl: &mut dyn Controller, opts: &SimOptions
 }
 
 /// Runs many scenarios in parallel (rayon); results in input order.
+#[cfg(feature = "parallel")]
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
     scenarios.par_iter().map(simulate).collect()
 }
@@ -283,8 +285,8 @@ fn run(sc: &Scenario, setup: Setup, ctrl: &mut dyn Controller, opts: &SimOptions
     Ok(log)
 }
 
-fn at_time(e: Error, t: f64) -> Error {
-    match e {
+fn at_time(e: impl Into<Error>, t: f64) -> Error {
+    match e.into() {
         Error::Controller { message, .. } => Error::Controller { t, message },
         other => other,
     }

@@ -3,6 +3,7 @@
 //! All positions are in the world frame W (ENU, m); velocities in m/s, accelerations
 //! in m/s²; yaw `ψ_d` in rad.
 
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
@@ -12,47 +13,27 @@ pub mod spline;
 
 pub use spline::{check_knots, Piecewise};
 
-/// One sample of a reference: position, velocity, acceleration (W) and yaw.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RefPoint {
-    /// `X_d`, m (W).
-    pub pos: Vec3,
-    /// `Ẋ_d`, m/s (W).
-    pub vel: Vec3,
-    /// `Ẍ_d`, m/s² (W).
-    pub acc: Vec3,
-    /// `ψ_d`, rad.
-    pub yaw: f64,
-}
-
-impl RefPoint {
-    /// A motionless reference at `pos` with yaw `yaw`.
-    pub fn fixed(pos: Vec3, yaw: f64) -> Self {
-        RefPoint {
-            pos,
-            vel: Vec3::zeros(),
-            acc: Vec3::zeros(),
-            yaw,
-        }
-    }
-}
+/// One sample of a reference: position, velocity, acceleration (W) and yaw (defined in
+/// [`uamkit_control`], where the controllers take it).
+pub use uamkit_control::RefPoint;
 
 /// A reference trajectory, as data (TOML: `[trajectory] type = "..."`).
 ///
 /// Every variant has analytic first and second derivatives. Positions are in the world
 /// frame W (ENU, z up), m; times in s; yaw `ψ_d` in rad (held constant).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields))]
 pub enum TrajectoryConfig {
     /// The paper reference `X_d = (2 sin 0.2t, 2(1 - cos 0.2t), 1.5 - cos 0.1t)`, `ψ_d = 0`.
     Paper,
     /// Hold a fixed position (m, W) and yaw (rad).
     Hover {
         /// Position, m (W).
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         position: [f64; 3],
         /// Yaw, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         yaw: f64,
     },
     /// A horizontal circle `X_d = center + radius (cos ωt, sin ωt, 0)`: at
@@ -65,7 +46,7 @@ pub enum TrajectoryConfig {
         /// Angular rate `ω`, rad/s (sign = direction).
         omega: f64,
         /// Yaw, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         yaw: f64,
     },
     /// A helix: the [`TrajectoryConfig::Circle`] plus a vertical climb,
@@ -80,7 +61,7 @@ pub enum TrajectoryConfig {
         /// Vertical rate, m/s (W, + up).
         climb_rate: f64,
         /// Yaw, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         yaw: f64,
     },
     /// A figure eight (the 1:2 Lissajous curve, lemniscate of Gerono) in the horizontal
@@ -94,7 +75,7 @@ pub enum TrajectoryConfig {
         /// Angular rate `ω`, rad/s.
         omega: f64,
         /// Yaw, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         yaw: f64,
     },
     /// Waypoints `points[i]` (m, W) reached at `times[i]` (s), joined by minimum-jerk
@@ -106,7 +87,7 @@ pub enum TrajectoryConfig {
         /// Arrival times, s; strictly increasing, one per point.
         times: Vec<f64>,
         /// Yaw, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         yaw: f64,
     },
     /// User samples `pos[i]` (m, W) at `t[i]` (s), interpolated by a natural cubic spline
@@ -118,7 +99,7 @@ pub enum TrajectoryConfig {
         /// Positions, m (W); one per time.
         pos: Vec<[f64; 3]>,
         /// Yaw, rad.
-        #[serde(default)]
+        #[cfg_attr(feature = "scenario", serde(default))]
         yaw: f64,
     },
 }
@@ -742,6 +723,7 @@ mod tests {
         assert!(e.to_string().contains("x.trajectory.yaw"), "{e}");
     }
 
+    #[cfg(feature = "scenario")]
     #[test]
     fn new_variants_parse_from_toml() {
         let cfg: TrajectoryConfig = toml::from_str(

@@ -35,7 +35,7 @@ impl DirtyDerivative {
     pub fn update(&mut self, x: &Vec3, dt: f64) -> Vec3 {
         let z = *self.z.get_or_insert(*x);
         let rate = (x - z) / self.tau;
-        let a = 1.0 - (-dt / self.tau).exp();
+        let a = 1.0 - crate::math::exp(-dt / self.tau);
         self.z = Some(z + a * (x - z));
         rate
     }

@@ -2,19 +2,17 @@
 //! saturated robust term and attitude decoupling; command-filtered adaptive attitude
 //! loop with a disturbance observer (DOB).
 
-use serde::{Deserialize, Serialize};
-
-use super::{
-    check_non_negative, check_positive, psi_matrix, Controller, DirtyDerivative, Estimates,
-    Measured, Nominal, OuterCommand,
+use crate::error::{check_non_negative, check_positive};
+use crate::math::{asin, atan2, exp, psi_matrix, Vec3};
+use crate::{
+    check_state, get3, get_option, put3, put_option, sgn, Controller, DirtyDerivative, Estimates,
+    Measured, Nominal, OuterCommand, RefPoint, Result,
 };
-use crate::math::Vec3;
-use crate::trajectory::RefPoint;
-use crate::Result;
 
 /// Gains and switches of [`Proposed`] (defaults: paper §IV-A, SPEC §5a).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct ProposedGains {
     /// `Λ` diagonal, 1/s.
     pub lambda: [f64; 3],
@@ -71,22 +69,23 @@ impl Default for ProposedGains {
 }
 
 impl ProposedGains {
-    /// Checks every gain; `field` is the dotted prefix used in error messages.
-    pub fn validate(&self, field: &str) -> Result<()> {
+    /// Checks every gain; the first bad one is an [`crate::Error::InvalidGain`] naming it.
+    pub fn validate(&self) -> Result<()> {
         for i in 0..3 {
-            check_positive(&format!("{field}.lambda[{i}]"), self.lambda[i])?;
-            check_positive(&format!("{field}.k_angle[{i}]"), self.k_angle[i])?;
-            check_positive(&format!("{field}.k_rate[{i}]"), self.k_rate[i])?;
+            let k = Some(i as u8);
+            check_positive("lambda", k, self.lambda[i])?;
+            check_positive("k_angle", k, self.k_angle[i])?;
+            check_positive("k_rate", k, self.k_rate[i])?;
         }
-        check_non_negative(&format!("{field}.beta"), self.beta)?;
-        check_positive(&format!("{field}.rho1"), self.rho1)?;
-        check_positive(&format!("{field}.epsilon"), self.epsilon)?;
-        check_non_negative(&format!("{field}.xi"), self.xi)?;
-        check_positive(&format!("{field}.nu"), self.nu)?;
-        check_non_negative(&format!("{field}.rho_l"), self.rho_l)?;
-        check_non_negative(&format!("{field}.rho_a"), self.rho_a)?;
-        check_positive(&format!("{field}.alpha"), self.alpha)?;
-        check_positive(&format!("{field}.tau_d"), self.tau_d)
+        check_non_negative("beta", None, self.beta)?;
+        check_positive("rho1", None, self.rho1)?;
+        check_positive("epsilon", None, self.epsilon)?;
+        check_non_negative("xi", None, self.xi)?;
+        check_positive("nu", None, self.nu)?;
+        check_non_negative("rho_l", None, self.rho_l)?;
+        check_non_negative("rho_a", None, self.rho_a)?;
+        check_positive("alpha", None, self.alpha)?;
+        check_positive("tau_d", None, self.tau_d)
     }
 }
 
@@ -128,48 +127,10 @@ impl Proposed {
         &self.gains
     }
 
-    /// Number of values in [`Proposed::internal_state`].
+    /// Number of values of the internal state ([`Controller::state_len`]):
+    /// `[z set, z(3), Φ_r(3), Φ̇_r(3), ω_r set, ω_r(3), Δ̂(3), f̂(3)]`, where a "set" flag
+    /// is 1.0 when the optional state exists.
     pub const STATE_LEN: usize = 20;
-
-    /// The whole internal state as numbers, for snapshots (e.g. FMU state
-    /// serialisation): `[z set, z(3), Φ_r(3), Φ̇_r(3), ω_r set, ω_r(3), Δ̂(3), f̂(3)]`,
-    /// where a "set" flag is 1.0 when the optional state exists.
-    pub fn internal_state(&self) -> [f64; Self::STATE_LEN] {
-        let mut out = [0.0; Self::STATE_LEN];
-        put_option(&mut out[0..4], self.deriv.state());
-        out[4..7].copy_from_slice(self.att_ref.as_slice());
-        out[7..10].copy_from_slice(self.att_ref_rate.as_slice());
-        put_option(&mut out[10..14], self.omega_r);
-        out[14..17].copy_from_slice(self.delta_hat.as_slice());
-        out[17..20].copy_from_slice(self.f_hat.as_slice());
-        out
-    }
-
-    /// Restores a state returned by [`Proposed::internal_state`].
-    pub fn set_internal_state(&mut self, s: &[f64; Self::STATE_LEN]) {
-        self.deriv.set_state(get_option(&s[0..4]));
-        self.att_ref = Vec3::new(s[4], s[5], s[6]);
-        self.att_ref_rate = Vec3::new(s[7], s[8], s[9]);
-        self.omega_r = get_option(&s[10..14]);
-        self.delta_hat = Vec3::new(s[14], s[15], s[16]);
-        self.f_hat = Vec3::new(s[17], s[18], s[19]);
-    }
-}
-
-/// Writes an optional 3-vector as `[flag, x, y, z]`.
-pub(crate) fn put_option(out: &mut [f64], v: Option<Vec3>) {
-    match v {
-        Some(v) => {
-            out[0] = 1.0;
-            out[1..4].copy_from_slice(v.as_slice());
-        }
-        None => out[..4].fill(0.0),
-    }
-}
-
-/// Reads an optional 3-vector written by [`put_option`].
-pub(crate) fn get_option(s: &[f64]) -> Option<Vec3> {
-    (s[0] != 0.0).then(|| Vec3::new(s[1], s[2], s[3]))
 }
 
 impl Controller for Proposed {
@@ -202,8 +163,8 @@ impl Controller for Proposed {
         let thrust = self.nominal.mass * norm;
         let theta_r = psi_matrix(r.yaw) * a / norm;
         let att = Vec3::new(
-            theta_r.y.clamp(-1.0, 1.0).asin(),
-            theta_r.x.atan2(theta_r.z),
+            asin(theta_r.y.clamp(-1.0, 1.0)),
+            atan2(theta_r.x, theta_r.z),
             r.yaw,
         );
         let rate = self.deriv.update(&att, dt);
@@ -232,7 +193,7 @@ impl Controller for Proposed {
         };
         let chi = w - omega_r;
         let f_hat = if g.dob {
-            chi.map(|c| g.rho_a * g.rho_a * c / (g.rho_a * c.abs() + g.nu))
+            chi.map(|c| g.rho_a * g.rho_a * c / (g.rho_a * crate::math::abs(c) + g.nu))
         } else {
             Vec3::zeros()
         };
@@ -247,7 +208,7 @@ impl Controller for Proposed {
         });
         // Advance the internal state after the output (SPEC §5a).
         if g.filter {
-            let decay = (-dt / g.alpha).exp();
+            let decay = exp(-dt / g.alpha);
             self.omega_r = Some(omega_rf + (omega_r - omega_rf) * decay);
         }
         if g.adaptive {
@@ -263,17 +224,30 @@ impl Controller for Proposed {
             internal: self.delta_hat,
         }
     }
-}
 
-/// `sgn` with `sgn(0) = 0`.
-#[inline]
-fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
+    fn state_len(&self) -> usize {
+        Self::STATE_LEN
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        let out = &mut out[..Self::STATE_LEN];
+        put_option(&mut out[0..4], self.deriv.state());
+        put3(&mut out[4..7], &self.att_ref);
+        put3(&mut out[7..10], &self.att_ref_rate);
+        put_option(&mut out[10..14], self.omega_r);
+        put3(&mut out[14..17], &self.delta_hat);
+        put3(&mut out[17..20], &self.f_hat);
+    }
+
+    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
+        check_state(s, Self::STATE_LEN)?;
+        self.deriv.set_state(get_option(&s[0..4]));
+        self.att_ref = get3(&s[4..7]);
+        self.att_ref_rate = get3(&s[7..10]);
+        self.omega_r = get_option(&s[10..14]);
+        self.delta_hat = get3(&s[14..17]);
+        self.f_hat = get3(&s[17..20]);
+        Ok(())
     }
 }
 
@@ -339,30 +313,6 @@ mod tests {
         let want = (eta + Vec3::new(0.0, 0.0, 9.81)) * 2.9;
         let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
         assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
-    }
-
-    #[test]
-    fn internal_state_round_trip() {
-        let mut meas = at_rest(Vec3::new(0.1, 0.0, -0.2));
-        meas.omega = Vec3::new(0.2, -0.1, 0.05);
-        let r = RefPoint::fixed(Vec3::zeros(), 0.0);
-        let mut a = Proposed::new(ProposedGains::default(), nominal());
-        assert_eq!(a.internal_state(), [0.0; Proposed::STATE_LEN]);
-        a.outer(&meas, &r, 0.01).unwrap();
-        a.inner(&meas, 0.001).unwrap();
-        let mut b = Proposed::new(ProposedGains::default(), nominal());
-        b.set_internal_state(&a.internal_state());
-        assert_eq!(b.internal_state(), a.internal_state());
-        for _ in 0..3 {
-            assert_eq!(
-                a.outer(&meas, &r, 0.01).unwrap(),
-                b.outer(&meas, &r, 0.01).unwrap()
-            );
-            assert_eq!(
-                a.inner(&meas, 0.001).unwrap(),
-                b.inner(&meas, 0.001).unwrap()
-            );
-        }
     }
 
     #[test]

@@ -40,15 +40,12 @@
 //! The controller has no integral action: a constant external force leaves a position
 //! offset `≈ F_ext/k_x` and a constant external moment an attitude offset `≈ τ_ext/k_R`.
 
-use serde::{Deserialize, Serialize};
-
-use super::{
-    check_positive, euler_rate_to_body, Controller, DirtyDerivative, Measured, Nominal,
-    OuterCommand,
+use crate::error::check_positive;
+use crate::math::{euler_from_matrix, euler_rate_to_body, sin_cos, Mat3, Vec3};
+use crate::{
+    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Measured,
+    Nominal, OuterCommand, RefPoint, Result,
 };
-use crate::math::{Mat3, Vec3};
-use crate::trajectory::RefPoint;
-use crate::Result;
 
 /// Nominal total mass the default gains are scaled to, kg (1.9 kg UAM + 1 kg payload).
 pub const RULE_MASS: f64 = 2.9;
@@ -64,8 +61,9 @@ pub const RULE_ATT_FACTOR: f64 = 10.0;
 pub const RULE_ZETA_R: f64 = 1.0;
 
 /// Gains of [`Se3`] (defaults: [`Se3Gains::from_rule`] with the `RULE_*` constants).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct Se3Gains {
     /// Position gain `k_x`, N/m.
     pub k_x: f64,
@@ -118,15 +116,16 @@ impl Se3Gains {
         }
     }
 
-    /// Checks every gain; `field` is the dotted prefix used in error messages.
-    pub fn validate(&self, field: &str) -> Result<()> {
-        check_positive(&format!("{field}.k_x"), self.k_x)?;
-        check_positive(&format!("{field}.k_v"), self.k_v)?;
+    /// Checks every gain; the first bad one is an [`crate::Error::InvalidGain`] naming it.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("k_x", None, self.k_x)?;
+        check_positive("k_v", None, self.k_v)?;
         for i in 0..3 {
-            check_positive(&format!("{field}.k_r[{i}]"), self.k_r[i])?;
-            check_positive(&format!("{field}.k_omega[{i}]"), self.k_omega[i])?;
+            let k = Some(i as u8);
+            check_positive("k_r", k, self.k_r[i])?;
+            check_positive("k_omega", k, self.k_omega[i])?;
         }
-        check_positive(&format!("{field}.tau_d"), self.tau_d)
+        check_positive("tau_d", None, self.tau_d)
     }
 }
 
@@ -140,17 +139,6 @@ pub fn se3_errors(r: &Mat3, r_d: &Mat3, omega: &Vec3, omega_d: &Vec3) -> (Vec3, 
     let e_r = 0.5 * Vec3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)]);
     let e_w = omega - r.transpose() * (r_d * omega_d);
     (e_r, e_w)
-}
-
-/// ZYX Euler angles `[φ, θ, ψ]` (rad) of a rotation matrix `R = Rz(ψ) Ry(θ) Rx(φ)`; the
-/// same branch as [`crate::math::euler_from_quat`].
-#[inline]
-fn euler_of(r: &Mat3) -> Vec3 {
-    Vec3::new(
-        r[(2, 1)].atan2(r[(2, 2)]),
-        (-r[(2, 0)]).clamp(-1.0, 1.0).asin(),
-        r[(1, 0)].atan2(r[(0, 0)]),
-    )
 }
 
 /// The geometric SE(3) tracking controller (module docs; SPEC §5c).
@@ -187,6 +175,10 @@ impl Se3 {
     pub fn desired_attitude(&self) -> &Mat3 {
         &self.r_d
     }
+
+    /// Number of values of the internal state ([`Controller::state_len`]):
+    /// `[z set, z(3), R_d (9, column-major), Ω_d(3)]`.
+    pub const STATE_LEN: usize = 16;
 }
 
 impl Controller for Se3 {
@@ -217,7 +209,7 @@ impl Controller for Se3 {
         } else {
             self.r_d.column(2).into_owned()
         };
-        let (s, c) = r.yaw.sin_cos();
+        let (s, c) = sin_cos(r.yaw);
         let cross = b3d.cross(&Vec3::new(c, s, 0.0));
         let n = cross.norm();
         let b2d = if n > 1e-9 {
@@ -227,7 +219,7 @@ impl Controller for Se3 {
         };
         let b1d = b2d.cross(&b3d);
         self.r_d = Mat3::from_columns(&[b1d, b2d, b3d]);
-        let att = euler_of(&self.r_d);
+        let att = euler_from_matrix(&self.r_d);
         let rate = self.deriv.update(&att, dt);
         self.omega_d = if g.rate_feedforward {
             euler_rate_to_body(&att, &rate)
@@ -250,6 +242,25 @@ impl Controller for Se3 {
         let k_r = Vec3::from(g.k_r);
         let k_w = Vec3::from(g.k_omega);
         Ok(-k_r.component_mul(&e_r) - k_w.component_mul(&e_w) + w.cross(&j.component_mul(&w)))
+    }
+
+    fn state_len(&self) -> usize {
+        Self::STATE_LEN
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        let out = &mut out[..Self::STATE_LEN];
+        put_option(&mut out[0..4], self.deriv.state());
+        out[4..13].copy_from_slice(self.r_d.as_slice());
+        put3(&mut out[13..16], &self.omega_d);
+    }
+
+    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
+        check_state(s, Self::STATE_LEN)?;
+        self.deriv.set_state(get_option(&s[0..4]));
+        self.r_d = Mat3::from_column_slice(&s[4..13]);
+        self.omega_d = get3(&s[13..16]);
+        Ok(())
     }
 }
 
@@ -285,7 +296,7 @@ mod tests {
         assert!((g.k_v - 2.0 * 2.9 * 3.0).abs() < 1e-12);
         assert!((g.k_r[0] - 0.0211 * 900.0).abs() < 1e-12);
         assert!((g.k_omega[2] - 2.0 * 0.0366 * 30.0).abs() < 1e-12);
-        g.validate("controller").unwrap();
+        g.validate().unwrap();
     }
 
     #[test]
@@ -451,15 +462,15 @@ mod tests {
             k_v: -1.0,
             ..Default::default()
         };
-        let e = g.validate("controller").unwrap_err().to_string();
+        let e = g.validate().unwrap_err().to_string();
         assert!(e.contains("controller.k_v"), "{e}");
         g.k_v = 1.0;
         g.k_omega[1] = f64::NAN;
-        let e = g.validate("controller").unwrap_err().to_string();
+        let e = g.validate().unwrap_err().to_string();
         assert!(e.contains("controller.k_omega[1]"), "{e}");
         g.k_omega[1] = 1.0;
         g.tau_d = 0.0;
-        let e = g.validate("controller").unwrap_err().to_string();
+        let e = g.validate().unwrap_err().to_string();
         assert!(e.contains("controller.tau_d"), "{e}");
     }
 }

@@ -3,19 +3,17 @@
 //! (near-hover attitude map that ignores the disturbance estimate), without a command
 //! filter, and with an adaptive lumped-moment estimate instead of the DOB.
 
-use serde::{Deserialize, Serialize};
-
-use super::{
-    check_non_negative, check_positive, Controller, DirtyDerivative, Estimates, Measured, Nominal,
-    OuterCommand,
+use crate::error::{check_non_negative, check_positive};
+use crate::math::{sin_cos, Vec3};
+use crate::{
+    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Estimates,
+    Measured, Nominal, OuterCommand, RefPoint, Result,
 };
-use crate::math::Vec3;
-use crate::trajectory::RefPoint;
-use crate::Result;
 
 /// Gains of [`Baseline`] — the proposed controller's, as the paper states.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct BaselineGains {
     /// `Λ` diagonal, 1/s.
     pub lambda: [f64; 3],
@@ -48,17 +46,18 @@ impl Default for BaselineGains {
 }
 
 impl BaselineGains {
-    /// Checks every gain; `field` is the dotted prefix used in error messages.
-    pub fn validate(&self, field: &str) -> Result<()> {
+    /// Checks every gain; the first bad one is an [`crate::Error::InvalidGain`] naming it.
+    pub fn validate(&self) -> Result<()> {
         for i in 0..3 {
-            check_positive(&format!("{field}.lambda[{i}]"), self.lambda[i])?;
-            check_positive(&format!("{field}.lambda_att[{i}]"), self.lambda_att[i])?;
-            check_positive(&format!("{field}.k_att[{i}]"), self.k_att[i])?;
+            let k = Some(i as u8);
+            check_positive("lambda", k, self.lambda[i])?;
+            check_positive("lambda_att", k, self.lambda_att[i])?;
+            check_positive("k_att", k, self.k_att[i])?;
         }
-        check_positive(&format!("{field}.rho1"), self.rho1)?;
-        check_positive(&format!("{field}.epsilon"), self.epsilon)?;
-        check_non_negative(&format!("{field}.xi"), self.xi)?;
-        check_positive(&format!("{field}.tau_d"), self.tau_d)
+        check_positive("rho1", None, self.rho1)?;
+        check_positive("epsilon", None, self.epsilon)?;
+        check_non_negative("xi", None, self.xi)?;
+        check_positive("tau_d", None, self.tau_d)
     }
 }
 
@@ -93,28 +92,13 @@ impl Baseline {
 }
 
 impl Baseline {
-    /// Number of values in [`Baseline::internal_state`].
+    /// Number of values of the internal state ([`Controller::state_len`]):
+    /// `[z set, z(3), Φ_0(3), Φ̇_0(3), d̂(3), τ̂(3)]`.
     pub const STATE_LEN: usize = 16;
 
-    /// The whole internal state as numbers, for snapshots (e.g. FMU state
-    /// serialisation): `[z set, z(3), Φ_0(3), Φ̇_0(3), d̂(3), τ̂(3)]`.
-    pub fn internal_state(&self) -> [f64; Self::STATE_LEN] {
-        let mut out = [0.0; Self::STATE_LEN];
-        super::proposed::put_option(&mut out[0..4], self.deriv.state());
-        out[4..7].copy_from_slice(self.att_ref.as_slice());
-        out[7..10].copy_from_slice(self.att_ref_rate.as_slice());
-        out[10..13].copy_from_slice(self.d_hat.as_slice());
-        out[13..16].copy_from_slice(self.tau_hat.as_slice());
-        out
-    }
-
-    /// Restores a state returned by [`Baseline::internal_state`].
-    pub fn set_internal_state(&mut self, s: &[f64; Self::STATE_LEN]) {
-        self.deriv.set_state(super::proposed::get_option(&s[0..4]));
-        self.att_ref = Vec3::new(s[4], s[5], s[6]);
-        self.att_ref_rate = Vec3::new(s[7], s[8], s[9]);
-        self.d_hat = Vec3::new(s[10], s[11], s[12]);
-        self.tau_hat = Vec3::new(s[13], s[14], s[15]);
+    /// The gains.
+    pub fn gains(&self) -> &BaselineGains {
+        &self.gains
     }
 }
 
@@ -141,7 +125,7 @@ impl Controller for Baseline {
         let s = delta_dot + lambda.component_mul(&delta);
         let a0 = r.acc - lambda.component_mul(&delta_dot) - (g.rho1 * g.rho1 / g.epsilon) * s;
         let thrust = m * (a0 - self.d_hat + Vec3::new(0.0, 0.0, grav)).norm();
-        let (sp, cp) = r.yaw.sin_cos();
+        let (sp, cp) = sin_cos(r.yaw);
         let att = Vec3::new(
             (a0.x * sp - a0.y * cp) / grav,
             (a0.x * cp + a0.y * sp) / grav,
@@ -181,6 +165,29 @@ impl Controller for Baseline {
             internal: self.d_hat,
         }
     }
+
+    fn state_len(&self) -> usize {
+        Self::STATE_LEN
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        let out = &mut out[..Self::STATE_LEN];
+        put_option(&mut out[0..4], self.deriv.state());
+        put3(&mut out[4..7], &self.att_ref);
+        put3(&mut out[7..10], &self.att_ref_rate);
+        put3(&mut out[10..13], &self.d_hat);
+        put3(&mut out[13..16], &self.tau_hat);
+    }
+
+    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
+        check_state(s, Self::STATE_LEN)?;
+        self.deriv.set_state(get_option(&s[0..4]));
+        self.att_ref = get3(&s[4..7]);
+        self.att_ref_rate = get3(&s[7..10]);
+        self.d_hat = get3(&s[10..13]);
+        self.tau_hat = get3(&s[13..16]);
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -216,8 +223,12 @@ mod tests {
         assert!(c.estimates().moment.x > 0.0);
         assert!(t2.x < t1.x);
         let mut d = Baseline::new(BaselineGains::default(), nominal);
-        d.set_internal_state(&c.internal_state());
-        assert_eq!(d.internal_state(), c.internal_state());
+        let mut s = [0.0; Baseline::STATE_LEN];
+        c.save_state(&mut s);
+        d.restore_state(&s).unwrap();
+        let mut s2 = [1.0; Baseline::STATE_LEN];
+        d.save_state(&mut s2);
+        assert_eq!(s, s2);
         assert_eq!(
             d.inner(&meas, 0.001).unwrap(),
             c.inner(&meas, 0.001).unwrap()

@@ -44,19 +44,19 @@
 //! that clamp: the rate P term then carries the rest as a steady attitude error (raise
 //! `rate_i_max` to ≈ 2.5 N·m to absorb it).
 
-use serde::{Deserialize, Serialize};
-
-use super::{
-    check_non_negative, check_positive, euler_rate_to_body, psi_matrix, wrap_angle, Controller,
-    DirtyDerivative, Estimates, Measured, Nominal, OuterCommand,
+use crate::error::{check_non_negative, check_positive};
+use crate::math::{
+    asin, atan2, euler_rate_to_body, hypot, psi_matrix, sqrt, tan, wrap_angle, Vec3,
 };
-use crate::math::Vec3;
-use crate::trajectory::RefPoint;
-use crate::{Error, Result};
+use crate::{
+    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Error,
+    Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
+};
 
 /// Gains and limits of [`Pid`] (defaults: the gain rule of the module docs).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct PidGains {
     /// `K_pos`: position P gain per W axis, 1/s (m/s of velocity setpoint per m of error).
     pub pos_p: [f64; 3],
@@ -113,7 +113,7 @@ impl Default for PidGains {
             vel_d_tau: 0.05,
             vel_max_xy: 5.0,
             vel_max_z: 2.0,
-            tilt_max: std::f64::consts::FRAC_PI_4,
+            tilt_max: core::f64::consts::FRAC_PI_4,
             thrust_min: 0.2,
             thrust_max: 2.0,
             att_p: [10.0; 3],
@@ -129,49 +129,54 @@ impl Default for PidGains {
 }
 
 impl PidGains {
-    /// Checks every gain and limit; `field` is the dotted prefix used in error messages.
-    pub fn validate(&self, field: &str) -> Result<()> {
+    /// Checks every gain and limit; the first bad one is an [`Error::InvalidGain`] naming
+    /// it.
+    pub fn validate(&self) -> Result<()> {
         for i in 0..3 {
-            check_positive(&format!("{field}.pos_p[{i}]"), self.pos_p[i])?;
-            check_positive(&format!("{field}.vel_p[{i}]"), self.vel_p[i])?;
-            check_non_negative(&format!("{field}.vel_i[{i}]"), self.vel_i[i])?;
-            check_non_negative(&format!("{field}.vel_d[{i}]"), self.vel_d[i])?;
-            check_non_negative(&format!("{field}.vel_i_max[{i}]"), self.vel_i_max[i])?;
-            check_positive(&format!("{field}.att_p[{i}]"), self.att_p[i])?;
-            check_positive(&format!("{field}.rate_max[{i}]"), self.rate_max[i])?;
-            check_positive(&format!("{field}.rate_p[{i}]"), self.rate_p[i])?;
-            check_non_negative(&format!("{field}.rate_i[{i}]"), self.rate_i[i])?;
-            check_non_negative(&format!("{field}.rate_d[{i}]"), self.rate_d[i])?;
-            check_non_negative(&format!("{field}.rate_i_max[{i}]"), self.rate_i_max[i])?;
+            let k = Some(i as u8);
+            check_positive("pos_p", k, self.pos_p[i])?;
+            check_positive("vel_p", k, self.vel_p[i])?;
+            check_non_negative("vel_i", k, self.vel_i[i])?;
+            check_non_negative("vel_d", k, self.vel_d[i])?;
+            check_non_negative("vel_i_max", k, self.vel_i_max[i])?;
+            check_positive("att_p", k, self.att_p[i])?;
+            check_positive("rate_max", k, self.rate_max[i])?;
+            check_positive("rate_p", k, self.rate_p[i])?;
+            check_non_negative("rate_i", k, self.rate_i[i])?;
+            check_non_negative("rate_d", k, self.rate_d[i])?;
+            check_non_negative("rate_i_max", k, self.rate_i_max[i])?;
         }
-        check_positive(&format!("{field}.vel_d_tau"), self.vel_d_tau)?;
-        check_positive(&format!("{field}.vel_max_xy"), self.vel_max_xy)?;
-        check_positive(&format!("{field}.vel_max_z"), self.vel_max_z)?;
-        check_positive(&format!("{field}.tilt_max"), self.tilt_max)?;
-        if self.tilt_max >= std::f64::consts::FRAC_PI_2 {
-            return Err(Error::invalid(
-                format!("{field}.tilt_max"),
+        check_positive("vel_d_tau", None, self.vel_d_tau)?;
+        check_positive("vel_max_xy", None, self.vel_max_xy)?;
+        check_positive("vel_max_z", None, self.vel_max_z)?;
+        check_positive("tilt_max", None, self.tilt_max)?;
+        if self.tilt_max >= core::f64::consts::FRAC_PI_2 {
+            return Err(Error::invalid_gain(
+                "tilt_max",
+                None,
                 self.tilt_max,
                 "a tilt in (0, π/2) rad",
             ));
         }
-        check_positive(&format!("{field}.thrust_min"), self.thrust_min)?;
+        check_positive("thrust_min", None, self.thrust_min)?;
         if self.thrust_min >= 1.0 {
-            return Err(Error::invalid(
-                format!("{field}.thrust_min"),
+            return Err(Error::invalid_gain(
+                "thrust_min",
+                None,
                 self.thrust_min,
                 "a fraction of the hover thrust in (0, 1)",
             ));
         }
         if !(self.thrust_max.is_finite() && self.thrust_max > 1.0) {
-            return Err(Error::invalid(
-                format!("{field}.thrust_max"),
+            return Err(Error::invalid_gain(
+                "thrust_max",
+                None,
                 self.thrust_max,
                 "a finite multiple of the hover thrust > 1",
             ));
         }
-        check_positive(&format!("{field}.rate_d_tau"), self.rate_d_tau)?;
-        check_positive(&format!("{field}.tau_d"), self.tau_d)
+        check_positive("rate_d_tau", None, self.rate_d_tau)?;
+        check_positive("tau_d", None, self.tau_d)
     }
 }
 
@@ -215,6 +220,10 @@ impl Pid {
         &self.gains
     }
 
+    /// Number of values of the internal state ([`Controller::state_len`]): the three
+    /// filters `[set, z(3)]` (`Φ̇_r`, velocity, rate), then `Φ_r(3), Φ̇_r(3), I_v(3), I_r(3)`.
+    pub const STATE_LEN: usize = 24;
+
     /// The thrust-vector limits of the module docs applied to the specific-thrust vector
     /// `a = a_sp + g e3` (m/s², W).
     fn limit_thrust_vector(&self, mut a: Vec3) -> Vec3 {
@@ -222,8 +231,8 @@ impl Pid {
         let grav = self.nominal.gravity;
         let a_max = g.thrust_max * grav;
         a.z = a.z.clamp(g.thrust_min * grav, a_max);
-        let h_max = (a.z * g.tilt_max.tan()).min((a_max * a_max - a.z * a.z).max(0.0).sqrt());
-        let h = a.x.hypot(a.y);
+        let h_max = (a.z * tan(g.tilt_max)).min(sqrt((a_max * a_max - a.z * a.z).max(0.0)));
+        let h = hypot(a.x, a.y);
         if h > h_max {
             let k = h_max / h;
             a.x *= k;
@@ -236,7 +245,7 @@ impl Pid {
 /// `v` with its horizontal part limited to norm `xy` and its vertical part to `±z`.
 #[inline]
 fn clamp_velocity(mut v: Vec3, xy: f64, z: f64) -> Vec3 {
-    let h = v.x.hypot(v.y);
+    let h = hypot(v.x, v.y);
     if h > xy {
         v.x *= xy / h;
         v.y *= xy / h;
@@ -282,8 +291,8 @@ impl Controller for Pid {
         let thrust = self.nominal.mass * norm;
         let theta_r = psi_matrix(r.yaw) * a / norm;
         let att = Vec3::new(
-            theta_r.y.clamp(-1.0, 1.0).asin(),
-            theta_r.x.atan2(theta_r.z),
+            asin(theta_r.y.clamp(-1.0, 1.0)),
+            atan2(theta_r.x, theta_r.z),
             r.yaw,
         );
         let rate = self.deriv.update(&att, dt);
@@ -330,6 +339,33 @@ impl Controller for Pid {
             moment: -self.rate_int,
             internal: -self.vel_int,
         }
+    }
+
+    fn state_len(&self) -> usize {
+        Self::STATE_LEN
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        let out = &mut out[..Self::STATE_LEN];
+        put_option(&mut out[0..4], self.deriv.state());
+        put_option(&mut out[4..8], self.vel_deriv.state());
+        put_option(&mut out[8..12], self.rate_deriv.state());
+        put3(&mut out[12..15], &self.att_ref);
+        put3(&mut out[15..18], &self.att_ref_rate);
+        put3(&mut out[18..21], &self.vel_int);
+        put3(&mut out[21..24], &self.rate_int);
+    }
+
+    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
+        check_state(s, Self::STATE_LEN)?;
+        self.deriv.set_state(get_option(&s[0..4]));
+        self.vel_deriv.set_state(get_option(&s[4..8]));
+        self.rate_deriv.set_state(get_option(&s[8..12]));
+        self.att_ref = get3(&s[12..15]);
+        self.att_ref_rate = get3(&s[15..18]);
+        self.vel_int = get3(&s[18..21]);
+        self.rate_int = get3(&s[21..24]);
+        Ok(())
     }
 }
 
@@ -520,9 +556,9 @@ mod tests {
         for (field, set) in cases {
             let mut g = PidGains::default();
             set(&mut g);
-            let e = g.validate("controller").unwrap_err().to_string();
+            let e = g.validate().unwrap_err().to_string();
             assert!(e.contains(field), "{field}: {e}");
         }
-        PidGains::default().validate("controller").unwrap();
+        PidGains::default().validate().unwrap();
     }
 }

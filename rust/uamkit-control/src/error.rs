@@ -1,0 +1,118 @@
+//! The crate's single error type: `Copy`, no allocation, `core::error::Error`.
+
+use core::fmt;
+
+/// Every fallible operation of `uamkit-control` returns this error.
+///
+/// The messages match those uamkit prints for a scenario's `[controller]` table, e.g.
+/// ``invalid value for `controller.rho1`: -1 (expected a finite number > 0)``.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// A gain or limit is out of its accepted range.
+    InvalidGain {
+        /// The gain's field name in its gains struct, e.g. `rho1` or `k_rate`.
+        field: &'static str,
+        /// The array element, for array-valued gains such as `k_rate[1]`.
+        index: Option<u8>,
+        /// The value that was given.
+        value: f64,
+        /// The accepted range, in words.
+        expected: &'static str,
+    },
+    /// A state slice given to [`crate::Controller::restore_state`] (or a buffer given to
+    /// [`crate::Controller::save_state`]'s callers) has the wrong length.
+    StateLength {
+        /// Length the controller needs, see [`crate::Controller::state_len`].
+        expected: usize,
+        /// Length that was given.
+        got: usize,
+    },
+    /// A number that must be finite is not.
+    NonFinite {
+        /// What the number is, e.g. `controller state`.
+        what: &'static str,
+        /// Its position, where it is one element of a slice or vector.
+        index: Option<usize>,
+        /// The value (NaN or ±inf).
+        value: f64,
+    },
+    /// A user-supplied controller failed; the caller that raised this keeps the details
+    /// (e.g. the Python exception of a controller written in Python).
+    External,
+}
+
+impl Error {
+    /// Builds an [`Error::InvalidGain`].
+    pub const fn invalid_gain(
+        field: &'static str,
+        index: Option<u8>,
+        value: f64,
+        expected: &'static str,
+    ) -> Self {
+        Error::InvalidGain {
+            field,
+            index,
+            value,
+            expected,
+        }
+    }
+}
+
+/// The dotted prefix of gain names in messages (the scenario's `[controller]` table).
+pub const FIELD_PREFIX: &str = "controller";
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Error::InvalidGain {
+                field,
+                index,
+                value,
+                expected,
+            } => {
+                write!(f, "invalid value for `{FIELD_PREFIX}.{field}")?;
+                if let Some(i) = index {
+                    write!(f, "[{i}]")?;
+                }
+                write!(f, "`: {value} (expected {expected})")
+            }
+            Error::StateLength { expected, got } => write!(
+                f,
+                "controller state has {got} values, expected {expected}"
+            ),
+            Error::NonFinite { what, index, value } => {
+                write!(f, "non-finite {what}")?;
+                if let Some(i) = index {
+                    write!(f, "[{i}]")?;
+                }
+                write!(f, ": {value}")
+            }
+            Error::External => f.write_str("the user-supplied controller failed"),
+        }
+    }
+}
+
+impl core::error::Error for Error {}
+
+/// Checks that `v` is finite and strictly positive.
+pub(crate) fn check_positive(field: &'static str, index: Option<u8>, v: f64) -> Result<(), Error> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid_gain(field, index, v, "a finite number > 0"))
+    }
+}
+
+/// Checks that `v` is finite and non-negative.
+pub(crate) fn check_non_negative(
+    field: &'static str,
+    index: Option<u8>,
+    v: f64,
+) -> Result<(), Error> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid_gain(field, index, v, "a finite number >= 0"))
+    }
+}
