@@ -634,14 +634,19 @@ impl Instance {
             (
                 Run::Ctrl(c),
                 snapshot::RunState::Ctrl {
+                    kind,
                     next_tick,
                     out,
                     ctrl,
                 },
             ) => {
-                if !c.core.ctrl.set_internal_state(ctrl) {
+                if *kind != c.core.ctrl.code() {
                     return Err("the controller state does not fit the controller type".into());
                 }
+                c.core
+                    .ctrl
+                    .set_internal_state(ctrl)
+                    .map_err(|e| format!("the controller state does not fit: {e}"))?;
                 c.core.next_tick = *next_tick;
                 c.core.out = *out;
             }

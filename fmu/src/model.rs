@@ -7,7 +7,8 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
 use uamkit_core::control::{
-    Baseline, BaselineGains, Controller, Measured, Nominal, Proposed, ProposedGains,
+    Baseline, BaselineGains, Controller, Measured, Nominal, Pid, PidGains, Proposed,
+    ProposedGains, Se3, Se3Gains,
 };
 use uamkit_core::math::{euler_from_quat, quat_from_euler, Vec3};
 use uamkit_core::plant::{
@@ -480,6 +481,29 @@ pub struct CtrlLayout {
     adaptive: usize,
     lambda_att: usize,
     k_att: usize,
+    k_x: usize,
+    k_v: usize,
+    k_r: usize,
+    k_omega: usize,
+    rate_feedforward: usize,
+    pos_p: usize,
+    vel_p: usize,
+    vel_i: usize,
+    vel_d: usize,
+    vel_i_max: usize,
+    vel_d_tau: usize,
+    vel_max_xy: usize,
+    vel_max_z: usize,
+    tilt_max: usize,
+    thrust_min: usize,
+    thrust_max: usize,
+    att_p: usize,
+    rate_max: usize,
+    rate_p: usize,
+    rate_i: usize,
+    rate_d: usize,
+    rate_i_max: usize,
+    rate_d_tau: usize,
 }
 
 impl CtrlLayout {
@@ -524,6 +548,29 @@ impl CtrlLayout {
             adaptive: t.vr("adaptive"),
             lambda_att: t.vr("lambda_att"),
             k_att: t.vr("k_att"),
+            k_x: t.vr("k_x"),
+            k_v: t.vr("k_v"),
+            k_r: t.vr("k_r"),
+            k_omega: t.vr("k_omega"),
+            rate_feedforward: t.vr("rate_feedforward"),
+            pos_p: t.vr("pos_p"),
+            vel_p: t.vr("vel_p"),
+            vel_i: t.vr("vel_i"),
+            vel_d: t.vr("vel_d"),
+            vel_i_max: t.vr("vel_i_max"),
+            vel_d_tau: t.vr("vel_d_tau"),
+            vel_max_xy: t.vr("vel_max_xy"),
+            vel_max_z: t.vr("vel_max_z"),
+            tilt_max: t.vr("tilt_max"),
+            thrust_min: t.vr("thrust_min"),
+            thrust_max: t.vr("thrust_max"),
+            att_p: t.vr("att_p"),
+            rate_max: t.vr("rate_max"),
+            rate_p: t.vr("rate_p"),
+            rate_i: t.vr("rate_i"),
+            rate_d: t.vr("rate_d"),
+            rate_i_max: t.vr("rate_i_max"),
+            rate_d_tau: t.vr("rate_d_tau"),
         }
     }
 }
@@ -534,49 +581,64 @@ impl Default for CtrlLayout {
     }
 }
 
-/// One of the paper's controllers (concrete, so that it can be cloned and snapshotted).
+/// One of the controllers (concrete, so that it can be cloned and snapshotted).
 #[derive(Debug, Clone)]
 pub enum Ctrl {
-    /// SPEC §5a.
+    /// SPEC §5a (`controller` = 1).
     Proposed(Proposed),
-    /// SPEC §5b.
+    /// SPEC §5b (`controller` = 2).
     Baseline(Baseline),
+    /// Geometric SE(3), SPEC §5c (`controller` = 3).
+    Se3(Se3),
+    /// PX4-style cascaded PID, SPEC §5c (`controller` = 4).
+    Pid(Pid),
 }
 
 impl Ctrl {
-    fn as_dyn(&mut self) -> &mut dyn Controller {
+    /// The controller through its interface.
+    pub fn as_dyn(&self) -> &dyn Controller {
         match self {
             Ctrl::Proposed(c) => c,
             Ctrl::Baseline(c) => c,
+            Ctrl::Se3(c) => c,
+            Ctrl::Pid(c) => c,
         }
     }
 
-    /// The internal state (see the core's `internal_state`).
+    /// The controller through its interface, mutably.
+    pub fn as_dyn_mut(&mut self) -> &mut dyn Controller {
+        match self {
+            Ctrl::Proposed(c) => c,
+            Ctrl::Baseline(c) => c,
+            Ctrl::Se3(c) => c,
+            Ctrl::Pid(c) => c,
+        }
+    }
+
+    /// The value of the `controller` parameter that selects this controller (1–4).
+    pub fn code(&self) -> u8 {
+        match self {
+            Ctrl::Proposed(_) => 1,
+            Ctrl::Baseline(_) => 2,
+            Ctrl::Se3(_) => 3,
+            Ctrl::Pid(_) => 4,
+        }
+    }
+
+    /// The internal state ([`Controller::save_state`]).
     pub fn internal_state(&self) -> Vec<f64> {
-        match self {
-            Ctrl::Proposed(c) => c.internal_state().to_vec(),
-            Ctrl::Baseline(c) => c.internal_state().to_vec(),
-        }
+        let c = self.as_dyn();
+        let mut s = vec![0.0; c.state_len()];
+        c.save_state(&mut s);
+        s
     }
 
-    /// Restores [`Ctrl::internal_state`]; false when the length does not fit.
-    pub fn set_internal_state(&mut self, s: &[f64]) -> bool {
-        match self {
-            Ctrl::Proposed(c) => match <&[f64; Proposed::STATE_LEN]>::try_from(s) {
-                Ok(a) => {
-                    c.set_internal_state(a);
-                    true
-                }
-                Err(_) => false,
-            },
-            Ctrl::Baseline(c) => match <&[f64; Baseline::STATE_LEN]>::try_from(s) {
-                Ok(a) => {
-                    c.set_internal_state(a);
-                    true
-                }
-                Err(_) => false,
-            },
-        }
+    /// Restores [`Ctrl::internal_state`] ([`Controller::restore_state`]: exact length,
+    /// finite values).
+    pub fn set_internal_state(&mut self, s: &[f64]) -> Result<(), String> {
+        self.as_dyn_mut()
+            .restore_state(s)
+            .map_err(|e| e.to_string())
     }
 }
 
@@ -630,38 +692,84 @@ impl CtrlRun {
             ),
             gravity: positive("gravity", val(l.gravity))?,
         };
-        let ctrl = if val(l.controller) == 2.0 {
-            let g = BaselineGains {
-                lambda: a3(values, l.lambda),
-                rho1: val(l.rho1),
-                epsilon: val(l.epsilon),
-                lambda_att: a3(values, l.lambda_att),
-                k_att: a3(values, l.k_att),
-                xi: val(l.xi),
-                tau_d: val(l.tau_d),
-            };
-            g.validate("controller").map_err(|e| e.to_string())?;
-            Ctrl::Baseline(Baseline::new(g, nominal))
-        } else {
-            let g = ProposedGains {
-                lambda: a3(values, l.lambda),
-                beta: val(l.beta),
-                rho1: val(l.rho1),
-                epsilon: val(l.epsilon),
-                k_angle: a3(values, l.k_angle),
-                k_rate: a3(values, l.k_rate),
-                xi: val(l.xi),
-                nu: val(l.nu),
-                rho_l: val(l.rho_l),
-                rho_a: val(l.rho_a),
-                alpha: val(l.alpha),
-                tau_d: val(l.tau_d),
-                filter: val(l.filter) != 0.0,
-                dob: val(l.dob) != 0.0,
-                adaptive: val(l.adaptive) != 0.0,
-            };
-            g.validate("controller").map_err(|e| e.to_string())?;
-            Ctrl::Proposed(Proposed::new(g, nominal))
+        let flag = |i: usize| val(i) != 0.0;
+        let ctrl = match val(l.controller) {
+            1.0 => {
+                let g = ProposedGains {
+                    lambda: a3(values, l.lambda),
+                    beta: val(l.beta),
+                    rho1: val(l.rho1),
+                    epsilon: val(l.epsilon),
+                    k_angle: a3(values, l.k_angle),
+                    k_rate: a3(values, l.k_rate),
+                    xi: val(l.xi),
+                    nu: val(l.nu),
+                    rho_l: val(l.rho_l),
+                    rho_a: val(l.rho_a),
+                    alpha: val(l.alpha),
+                    tau_d: val(l.tau_d),
+                    filter: flag(l.filter),
+                    dob: flag(l.dob),
+                    adaptive: flag(l.adaptive),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Proposed(Proposed::new(g, nominal))
+            }
+            2.0 => {
+                let g = BaselineGains {
+                    lambda: a3(values, l.lambda),
+                    rho1: val(l.rho1),
+                    epsilon: val(l.epsilon),
+                    lambda_att: a3(values, l.lambda_att),
+                    k_att: a3(values, l.k_att),
+                    xi: val(l.xi),
+                    tau_d: val(l.tau_d),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Baseline(Baseline::new(g, nominal))
+            }
+            3.0 => {
+                let g = Se3Gains {
+                    k_x: val(l.k_x),
+                    k_v: val(l.k_v),
+                    k_r: a3(values, l.k_r),
+                    k_omega: a3(values, l.k_omega),
+                    tau_d: val(l.tau_d),
+                    rate_feedforward: flag(l.rate_feedforward),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Se3(Se3::new(g, nominal))
+            }
+            4.0 => {
+                let g = PidGains {
+                    pos_p: a3(values, l.pos_p),
+                    vel_p: a3(values, l.vel_p),
+                    vel_i: a3(values, l.vel_i),
+                    vel_d: a3(values, l.vel_d),
+                    vel_i_max: a3(values, l.vel_i_max),
+                    vel_d_tau: val(l.vel_d_tau),
+                    vel_max_xy: val(l.vel_max_xy),
+                    vel_max_z: val(l.vel_max_z),
+                    tilt_max: val(l.tilt_max),
+                    thrust_min: val(l.thrust_min),
+                    thrust_max: val(l.thrust_max),
+                    att_p: a3(values, l.att_p),
+                    rate_max: a3(values, l.rate_max),
+                    rate_p: a3(values, l.rate_p),
+                    rate_i: a3(values, l.rate_i),
+                    rate_d: a3(values, l.rate_d),
+                    rate_i_max: a3(values, l.rate_i_max),
+                    rate_d_tau: val(l.rate_d_tau),
+                    tau_d: val(l.tau_d),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Pid(Pid::new(g, nominal))
+            }
+            other => {
+                return Err(format!(
+                    "invalid value for `controller`: {other} (expected 1 = proposed, 2 = baseline, 3 = se3 or 4 = pid)"
+                ))
+            }
         };
         let first = (t0 / inner_dt - GRID_TOL).ceil().max(0.0) as u64;
         let mut run = CtrlRun {
@@ -676,7 +784,7 @@ impl CtrlRun {
             },
             pending: None,
         };
-        run.core.ctrl.as_dyn().reset();
+        run.core.ctrl.as_dyn_mut().reset();
         Ok(run)
     }
 
@@ -761,7 +869,7 @@ impl CtrlRun {
                 euler,
                 omega: w,
             };
-            let c = core.ctrl.as_dyn();
+            let c = core.ctrl.as_dyn_mut();
             if n % per_outer == 0 {
                 let cmd = c
                     .outer(&meas, &reference, outer_dt)

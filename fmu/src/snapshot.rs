@@ -8,7 +8,8 @@
 //! length   u64      number of body bytes
 //! body              phase u8, time f64, start f64, stop flag u8, stop f64,
 //!                   terminated u8, last_ok f64, last_step u8, n u64, n × value f64,
-//!                   run tag u8 (0 none, 1 plant: 13 × f64, 2 controller: kind u8,
+//!                   run tag u8 (0 none, 1 plant: 13 × f64, 2 controller: kind u8
+//!                   (1 proposed, 2 baseline, 3 se3, 4 pid),
 //!                   next_tick u64, 16 × f64 outputs, m u64, m × f64 state,
 //!                   3 trivial: 12 × f64)
 //! checksum u64      FNV-1a of everything before it
@@ -16,7 +17,7 @@
 //! A state is rejected with a clear message when any part does not fit.
 
 use crate::instance::{Instance, Phase, Run, Status};
-use crate::model::{Ctrl, CTRL_OUTPUTS, TRIVIAL_OUTPUTS};
+use crate::model::{CTRL_OUTPUTS, TRIVIAL_OUTPUTS};
 use crate::vars::{fnv1a, ModelKind};
 
 /// Magic bytes at the start of every serialized state.
@@ -35,6 +36,9 @@ pub enum RunState {
     Plant([f64; 13]),
     /// Controller cursor, outputs and internal state.
     Ctrl {
+        /// Controller kind (the `controller` parameter: 1 proposed, 2 baseline, 3 se3,
+        /// 4 pid).
+        kind: u8,
         /// Next inner tick.
         next_tick: u64,
         /// Outputs.
@@ -101,10 +105,7 @@ pub fn write(inst: &Instance) -> Vec<u8> {
         }
         Run::Ctrl(c) => {
             body.push(2);
-            body.push(match c.core.ctrl {
-                Ctrl::Proposed(_) => 1,
-                Ctrl::Baseline(_) => 2,
-            });
+            body.push(c.core.ctrl.code());
             put_u64(&mut body, c.core.next_tick);
             for v in c.core.out {
                 put_f64(&mut body, v);
@@ -239,7 +240,7 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
             RunState::Plant(y)
         }
         2 if kind == ModelKind::Controller => {
-            let _ctrl_kind = r.u8()?;
+            let kind = r.u8()?;
             let next_tick = r.u64()?;
             let mut out = [0.0; CTRL_OUTPUTS];
             for v in &mut out {
@@ -254,6 +255,7 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
                 ctrl.push(r.f64()?);
             }
             RunState::Ctrl {
+                kind,
                 next_tick,
                 out,
                 ctrl,

@@ -238,7 +238,12 @@ fn loop_pair(controller: f64) -> (Fmu2, Fmu2) {
 
 #[test]
 fn plant_and_controller_fmus_reproduce_the_native_closed_loop() {
-    for (name, code) in [("proposed", 1.0), ("baseline", 2.0)] {
+    for (name, code) in [
+        ("proposed", 1.0),
+        ("baseline", 2.0),
+        ("se3", 3.0),
+        ("pid", 4.0),
+    ] {
         let mut sc = scenario().with_controller(name).unwrap();
         sc.duration = 5.0;
         let log = native(&sc);
@@ -326,6 +331,243 @@ fn state_save_restore_and_serialization_repeat_runs_exactly() {
         assert_eq!(fmi2SetFMUstate(plant.c, sp), ERROR);
         let mut s = sc;
         assert_eq!(fmi2FreeFMUstate(ctrl.c, &mut s), OK);
+    }
+}
+
+/// Measured state and reference of the controller FMU's inputs at inner tick `n`
+/// (varying, so that every internal state of the controllers moves).
+fn ctrl_inputs(n: usize) -> Vec<f64> {
+    let t = n as f64 * 0.001;
+    let e = uamkit_core::math::Vec3::new(0.05 * (3.0 * t).sin(), -0.03, 0.2 + 0.1 * t);
+    let q = uamkit_core::math::quat_from_euler(&e);
+    let r = uamkit_core::trajectory::paper(t);
+    let mut v = vec![
+        0.1 * t.sin(),
+        0.05,
+        0.8 + 0.1 * t,
+        0.1 * t.cos(),
+        0.0,
+        0.1,
+        q.w,
+        q.i,
+        q.j,
+        q.k,
+        0.2 * (5.0 * t).sin(),
+        -0.1,
+        0.05,
+    ];
+    v.extend_from_slice(r.pos.as_slice());
+    v.extend_from_slice(r.vel.as_slice());
+    v.extend_from_slice(r.acc.as_slice());
+    v.push(r.yaw);
+    v
+}
+
+const CTRL_IN: [&str; 23] = [
+    "X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]", "omega[1]",
+    "omega[2]", "omega[3]", "X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]", "V_d[3]", "A_d[1]",
+    "A_d[2]", "A_d[3]", "yaw_d",
+];
+const CTRL_OUT: [&str; 16] = [
+    "f",
+    "tau[1]",
+    "tau[2]",
+    "tau[3]",
+    "att_ref[1]",
+    "att_ref[2]",
+    "att_ref[3]",
+    "att_ref_rate[1]",
+    "att_ref_rate[2]",
+    "att_ref_rate[3]",
+    "f_hat[1]",
+    "f_hat[2]",
+    "f_hat[3]",
+    "delta_hat[1]",
+    "delta_hat[2]",
+    "delta_hat[3]",
+];
+
+/// Steps a controller FMU over the inner ticks `from..to` (one tick per step): sets the
+/// inputs of tick n at t_n, reads the outputs (the updates of tick n, direct
+/// feedthrough), steps. Returns every output, as bits.
+fn ctrl_run(ctrl: &Fmu2, from: usize, to: usize) -> Vec<u64> {
+    let mut out = Vec::new();
+    for n in from..to {
+        assert_eq!(ctrl.set(&CTRL_IN, &ctrl_inputs(n)), OK);
+        out.extend(ctrl.get(&CTRL_OUT).iter().map(|v| v.to_bits()));
+        assert_eq!(ctrl.step(n as f64 * 0.001, 0.001), OK, "tick {n}");
+    }
+    out
+}
+
+fn ctrl_fmu(code: c_int, params: &[(&str, f64)]) -> Fmu2 {
+    let ctrl = Fmu2::new(ModelKind::Controller);
+    let ci = vr(ModelKind::Controller, "controller");
+    // SAFETY: one value.
+    assert_eq!(unsafe { fmi2SetInteger(ctrl.c, &ci, 1, &code) }, OK);
+    for (name, v) in params {
+        assert_eq!(ctrl.set(&[name], &[*v]), OK, "{name}");
+    }
+    ctrl.init(0.0);
+    ctrl
+}
+
+#[test]
+fn controller_fmu_matches_the_native_controllers_bit_for_bit() {
+    use uamkit_core::control::{
+        Baseline, BaselineGains, Controller, Measured, Nominal, Pid, PidGains, Proposed,
+        ProposedGains, RefPoint, Se3, Se3Gains,
+    };
+    use uamkit_core::math::Vec3;
+    let nominal = Nominal {
+        mass: 2.9,
+        inertia: Vec3::new(0.0211, 0.0219, 0.0366),
+        gravity: 9.81,
+    };
+    // Non-default gains through the FMU parameters, the same gains natively.
+    let se3 = Se3Gains {
+        k_x: 20.0,
+        k_r: [15.0, 16.0, 30.0],
+        ..Default::default()
+    };
+    let pid = PidGains {
+        vel_i: [1.0, 1.5, 2.5],
+        rate_d: [0.2; 3],
+        tilt_max: 0.6,
+        ..Default::default()
+    };
+    let cases: Vec<(c_int, Vec<(&str, f64)>, Box<dyn Controller>)> = vec![
+        (
+            1,
+            vec![],
+            Box::new(Proposed::new(ProposedGains::default(), nominal)),
+        ),
+        (
+            2,
+            vec![],
+            Box::new(Baseline::new(BaselineGains::default(), nominal)),
+        ),
+        (
+            3,
+            vec![
+                ("k_x", 20.0),
+                ("k_r[1]", 15.0),
+                ("k_r[2]", 16.0),
+                ("k_r[3]", 30.0),
+            ],
+            Box::new(Se3::new(se3, nominal)),
+        ),
+        (
+            4,
+            vec![
+                ("vel_i[1]", 1.0),
+                ("vel_i[2]", 1.5),
+                ("vel_i[3]", 2.5),
+                ("rate_d[1]", 0.2),
+                ("rate_d[2]", 0.2),
+                ("rate_d[3]", 0.2),
+                ("tilt_max", 0.6),
+            ],
+            Box::new(Pid::new(pid, nominal)),
+        ),
+    ];
+    for (code, params, mut native) in cases {
+        let fmu = ctrl_fmu(code, &params);
+        let got = ctrl_run(&fmu, 0, 300);
+        let mut want = Vec::new();
+        let mut out = [0.0; 16];
+        for n in 0..300 {
+            let u = ctrl_inputs(n);
+            let v3 = |i: usize| Vec3::new(u[i], u[i + 1], u[i + 2]);
+            let q = nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
+                u[6], u[7], u[8], u[9],
+            ));
+            let m = Measured::new(n as f64 * 0.001, v3(0), v3(3), q, v3(10));
+            let r = RefPoint {
+                pos: v3(13),
+                vel: v3(16),
+                acc: v3(19),
+                yaw: u[22],
+            };
+            if n % 10 == 0 {
+                let c = native.outer(&m, &r, 0.01).unwrap();
+                out[0] = c.thrust;
+                out[4..7].copy_from_slice(c.attitude.as_slice());
+                out[7..10].copy_from_slice(c.attitude_rate.as_slice());
+            }
+            out[1..4].copy_from_slice(native.inner(&m, 0.001).unwrap().as_slice());
+            let e = native.estimates();
+            out[10..13].copy_from_slice(e.moment.as_slice());
+            out[13..16].copy_from_slice(e.internal.as_slice());
+            want.extend(out.iter().map(|v| v.to_bits()));
+        }
+        assert_eq!(got.len(), want.len());
+        let first_diff = got.iter().zip(&want).position(|(a, b)| a != b);
+        assert_eq!(
+            first_diff.map(|i| (i, f64::from_bits(got[i]), f64::from_bits(want[i]))),
+            None,
+            "controller {code}"
+        );
+        // The gains reached the FMU: default gains give another run.
+        if !params.is_empty() {
+            assert_ne!(ctrl_run(&ctrl_fmu(code, &[]), 0, 300), got, "controller {code}");
+        }
+    }
+}
+
+#[test]
+fn controller_fmu_state_save_restore_for_every_controller() {
+    for code in 1..=4 {
+        let ctrl = ctrl_fmu(code, &[]);
+        ctrl_run(&ctrl, 0, 137);
+        let s = ctrl.save();
+        let first = ctrl_run(&ctrl, 137, 400);
+        ctrl.restore(s);
+        assert_eq!(ctrl_run(&ctrl, 137, 400), first, "controller {code}");
+        // Serialized into a fresh instance: the same continuation.
+        let mut size = 0usize;
+        // SAFETY: live instance and state; the buffer has `size` bytes.
+        let buf = unsafe {
+            assert_eq!(fmi2SerializedFMUstateSize(ctrl.c, s, &mut size), OK);
+            let mut buf = vec![0u8; size];
+            assert_eq!(
+                fmi2SerializeFMUstate(ctrl.c, s, buf.as_mut_ptr() as *mut c_char, size),
+                OK
+            );
+            buf
+        };
+        let fresh = Fmu2::new(ModelKind::Controller);
+        let mut s2 = std::ptr::null_mut();
+        // SAFETY: valid buffer.
+        unsafe {
+            assert_eq!(
+                fmi2DeSerializeFMUstate(fresh.c, buf.as_ptr() as *const c_char, buf.len(), &mut s2),
+                OK
+            );
+        }
+        fresh.restore(s2);
+        assert_eq!(ctrl_run(&fresh, 137, 400), first, "controller {code}");
+        // A state whose controller kind byte is changed does not fit (checksum fixed up).
+        // Header 32 bytes, body: 44 bytes, the values, the run tag, then the kind.
+        let kind_at = 32 + 44 + 8 * ModelKind::Controller.table().vars.len() + 1;
+        let mut bad = buf.clone();
+        assert_eq!(bad[kind_at], code as u8);
+        bad[kind_at] = if code == 2 { 3 } else { 2 };
+        let n = bad.len() - 8;
+        let sum = crate::vars::fnv1a(0xcbf2_9ce4_8422_2325, &bad[..n]);
+        bad[n..].copy_from_slice(&sum.to_le_bytes());
+        let mut s3 = std::ptr::null_mut();
+        // SAFETY: valid buffer.
+        let st = unsafe {
+            fmi2DeSerializeFMUstate(fresh.c, bad.as_ptr() as *const c_char, bad.len(), &mut s3)
+        };
+        // Decoding succeeds (the bytes are well-formed); setting it fails and leaves the
+        // instance as it was.
+        assert_eq!(st, OK);
+        let before = fresh.get(&CTRL_OUT);
+        // SAFETY: a state of this instance.
+        assert_eq!(unsafe { fmi2SetFMUstate(fresh.c, s3) }, ERROR);
+        assert_eq!(fresh.get(&CTRL_OUT), before);
     }
 }
 

@@ -8,6 +8,9 @@
 //! Value references are the positions of the scalars in the expanded list (0 = `time`).
 
 use std::sync::LazyLock;
+use uamkit_core::control::{
+    RULE_ATT_FACTOR, RULE_INERTIA, RULE_MASS, RULE_OMEGA_X, RULE_ZETA_R, RULE_ZETA_X,
+};
 
 /// Data type of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -301,7 +304,34 @@ const CTRL_ALL: &[&str] = &[
     "adaptive",
     "lambda_att",
     "k_att",
+    "k_x",
+    "k_v",
+    "k_r",
+    "k_omega",
+    "rate_feedforward",
+    "pos_p",
+    "vel_p",
+    "vel_i",
+    "vel_d",
+    "vel_i_max",
+    "vel_d_tau",
+    "vel_max_xy",
+    "vel_max_z",
+    "tilt_max",
+    "thrust_min",
+    "thrust_max",
+    "att_p",
+    "rate_max",
+    "rate_p",
+    "rate_i",
+    "rate_d",
+    "rate_i_max",
+    "rate_d_tau",
 ];
+
+/// SE(3) default attitude bandwidth `ω_R = n ω_x`, rad/s (the gain rule of
+/// `uamkit_control::Se3Gains::from_rule`, evaluated in the same order).
+const SE3_W_R: f64 = RULE_ATT_FACTOR * RULE_OMEGA_X;
 
 /// The controller model (SPEC §5, §7).
 pub const CONTROLLER: &[Group] = &[
@@ -358,7 +388,7 @@ pub const CONTROLLER: &[Group] = &[
         "f_hat",
         3,
         "N.m",
-        "External-moment estimate: DOB output (proposed) or adaptive tau_hat (baseline)",
+        "External-moment estimate: DOB output (proposed), adaptive tau_hat (baseline), 0 (se3), minus the rate integrator (pid)",
         CTRL_INPUTS,
         CTRL_ALL,
     ),
@@ -366,7 +396,7 @@ pub const CONTROLLER: &[Group] = &[
         "delta_hat",
         3,
         "",
-        "Internal-disturbance estimate: Delta_hat (proposed) or d_hat in m/s2 (baseline)",
+        "Internal-disturbance estimate: Delta_hat (proposed), d_hat in m/s2 (baseline), 0 (se3), minus the velocity integrator in m/s2 (pid)",
         CTRL_INPUTS,
         CTRL_ALL,
     ),
@@ -374,8 +404,8 @@ pub const CONTROLLER: &[Group] = &[
     choice(
         "controller",
         &[1.0],
-        2.0,
-        "Controller: 1 = proposed (SPEC 5a), 2 = baseline [23] (SPEC 5b)",
+        4.0,
+        "Controller: 1 = proposed (SPEC 5a), 2 = baseline [23] (SPEC 5b), 3 = geometric SE(3), 4 = PX4-style cascaded PID (SPEC 5c)",
     ),
     param(
         "mass",
@@ -411,7 +441,7 @@ pub const CONTROLLER: &[Group] = &[
         3,
         "1/s",
         &[3.0],
-        "Sliding-surface gains Lambda (both controllers)",
+        "Proposed and baseline: sliding-surface gains Lambda",
     ),
     param("beta", 0, "m/s2", &[1.5], "Proposed: robust gain beta"),
     param(
@@ -419,14 +449,14 @@ pub const CONTROLLER: &[Group] = &[
         0,
         "",
         &[0.6],
-        "Sliding-mode gain rho_1 (both controllers)",
+        "Proposed and baseline: sliding-mode gain rho_1",
     ),
     param(
         "epsilon",
         0,
         "",
         &[0.1],
-        "Boundary-layer gain epsilon (both controllers)",
+        "Proposed and baseline: boundary-layer gain epsilon",
     ),
     param(
         "k_angle",
@@ -447,7 +477,7 @@ pub const CONTROLLER: &[Group] = &[
         0,
         "",
         &[0.02],
-        "Adaptation rate xi (both controllers)",
+        "Proposed and baseline: adaptation rate xi",
     ),
     param("nu", 0, "", &[0.01], "Proposed: DOB smoothing constant nu"),
     param(
@@ -470,7 +500,7 @@ pub const CONTROLLER: &[Group] = &[
         0,
         "s",
         &[0.05],
-        "Dirty-derivative time constant of the attitude reference (both)",
+        "Dirty-derivative time constant of the attitude reference (every controller)",
     ),
     flag("filter", "Proposed: command filter on"),
     flag("dob", "Proposed: disturbance observer on"),
@@ -488,6 +518,174 @@ pub const CONTROLLER: &[Group] = &[
         "N.m.s/rad",
         &[6.0],
         "Baseline: attitude gains K_Phi",
+    ),
+    // SE(3) (defaults: the gain rule for m = 2.9 kg, J = J_b, omega_x = 3 rad/s, n = 10).
+    param(
+        "k_x",
+        0,
+        "N/m",
+        &[RULE_MASS * RULE_OMEGA_X * RULE_OMEGA_X],
+        "SE(3): position gain k_x",
+    ),
+    param(
+        "k_v",
+        0,
+        "N.s/m",
+        &[2.0 * RULE_ZETA_X * RULE_MASS * RULE_OMEGA_X],
+        "SE(3): velocity gain k_v",
+    ),
+    param(
+        "k_r",
+        3,
+        "N.m/rad",
+        &[
+            RULE_INERTIA[0] * SE3_W_R * SE3_W_R,
+            RULE_INERTIA[1] * SE3_W_R * SE3_W_R,
+            RULE_INERTIA[2] * SE3_W_R * SE3_W_R,
+        ],
+        "SE(3): attitude gains k_R per body axis",
+    ),
+    param(
+        "k_omega",
+        3,
+        "N.m.s/rad",
+        &[
+            2.0 * RULE_ZETA_R * RULE_INERTIA[0] * SE3_W_R,
+            2.0 * RULE_ZETA_R * RULE_INERTIA[1] * SE3_W_R,
+            2.0 * RULE_ZETA_R * RULE_INERTIA[2] * SE3_W_R,
+        ],
+        "SE(3): angular-rate gains k_Omega per body axis",
+    ),
+    flag(
+        "rate_feedforward",
+        "SE(3): desired body rates Omega_d from the dirty derivative in e_Omega",
+    ),
+    // PID (defaults: the gain rule of SPEC 5c).
+    param(
+        "pos_p",
+        3,
+        "1/s",
+        &[1.5],
+        "PID: position P gains K_pos per W axis",
+    ),
+    param(
+        "vel_p",
+        3,
+        "1/s",
+        &[4.0],
+        "PID: velocity P gains K_vp per W axis",
+    ),
+    param(
+        "vel_i",
+        3,
+        "1/s2",
+        &[2.0],
+        "PID: velocity I gains K_vi per W axis",
+    ),
+    param(
+        "vel_d",
+        3,
+        "",
+        &[0.1],
+        "PID: velocity D gains K_vd per W axis (on the measured acceleration)",
+    ),
+    param(
+        "vel_i_max",
+        3,
+        "m/s2",
+        &[2.0],
+        "PID: clamp of the velocity integrator term per W axis",
+    ),
+    param(
+        "vel_d_tau",
+        0,
+        "s",
+        &[0.05],
+        "PID: time constant of the velocity dirty derivative",
+    ),
+    param(
+        "vel_max_xy",
+        0,
+        "m/s",
+        &[5.0],
+        "PID: limit of the horizontal speed setpoint",
+    ),
+    param(
+        "vel_max_z",
+        0,
+        "m/s",
+        &[2.0],
+        "PID: limit of the vertical speed setpoint",
+    ),
+    param(
+        "tilt_max",
+        0,
+        "rad",
+        &[core::f64::consts::FRAC_PI_4],
+        "PID: tilt limit of the thrust vector, in (0, pi/2)",
+    ),
+    param(
+        "thrust_min",
+        0,
+        "",
+        &[0.2],
+        "PID: minimum vertical thrust, in units of the hover thrust m g (in (0, 1))",
+    ),
+    param(
+        "thrust_max",
+        0,
+        "",
+        &[2.0],
+        "PID: maximum total thrust, in units of the hover thrust m g (> 1)",
+    ),
+    param(
+        "att_p",
+        3,
+        "1/s",
+        &[10.0],
+        "PID: attitude P gains K_att per Euler angle",
+    ),
+    param(
+        "rate_max",
+        3,
+        "rad/s",
+        &[3.8, 3.8, 3.5],
+        "PID: body-rate setpoint limits per body axis",
+    ),
+    param(
+        "rate_p",
+        3,
+        "1/s",
+        &[40.0],
+        "PID: body-rate P gains K_rp per body axis (scaled by J)",
+    ),
+    param(
+        "rate_i",
+        3,
+        "1/s2",
+        &[400.0],
+        "PID: body-rate I gains K_ri per body axis (scaled by J)",
+    ),
+    param(
+        "rate_d",
+        3,
+        "",
+        &[0.1],
+        "PID: body-rate D gains K_rd per body axis (scaled by J, on the measured angular acceleration)",
+    ),
+    param(
+        "rate_i_max",
+        3,
+        "N.m",
+        &[1.0],
+        "PID: clamp of the rate integrator term per body axis",
+    ),
+    param(
+        "rate_d_tau",
+        0,
+        "s",
+        &[0.005],
+        "PID: time constant of the body-rate dirty derivative",
     ),
 ];
 
@@ -521,6 +719,10 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("kg.m2", [1, 2, 0, 0]),
     ("1/s", [0, 0, -1, 0]),
     ("N.m.s/rad", [1, 2, -1, -1]),
+    ("N/m", [1, 0, -2, 0]),
+    ("N.s/m", [1, 0, -1, 0]),
+    ("N.m/rad", [1, 2, -2, -1]),
+    ("1/s2", [0, 0, -2, 0]),
 ];
 
 /// One scalar variable of the expanded table.
@@ -578,7 +780,7 @@ impl ModelKind {
                 "uamkit unmanned aerial manipulator plant: quadrotor, 3-joint DH arm, payload (RK4)"
             }
             ModelKind::Controller => {
-                "uamkit UAM controllers (proposed / baseline), outer and inner updates at their own rates"
+                "uamkit UAM controllers (proposed / baseline / SE(3) / PID), outer and inner updates at their own rates"
             }
             ModelKind::Trivial => {
                 "uamkit trivial model: 12 exact first-order lags of 4 inputs (reference for the per-step host overhead)"
