@@ -11,6 +11,8 @@ echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test"
 cargo test --workspace --locked
+echo "== cargo build uamkit-core without default features (what the FMU links)"
+cargo build -p uamkit-core --no-default-features --locked
 echo "== ruff"
 .venv/bin/ruff check python tests benchmarks examples
 .venv/bin/ruff format --check python tests benchmarks examples

@@ -1,0 +1,111 @@
+//! The crate stays `no_std` without `alloc`: no dependency may have its `std` or `alloc`
+//! feature enabled, and no crate known to need std may be in the tree. Checked on the
+//! resolved dependency graph (`cargo tree`, normal edges only, no dev-dependencies), and,
+//! where a bare-metal target is installed, by building for it.
+
+use std::path::Path;
+use std::process::Command;
+
+fn cargo() -> Command {
+    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")));
+    c
+}
+
+/// Crates that require std (or an allocator) whatever their features.
+const NEEDS_STD: &[&str] = &[
+    "rayon",
+    "rayon-core",
+    "crossbeam-utils",
+    "crossbeam-deque",
+    "toml",
+    "serde_json",
+    "matrixmultiply",
+];
+
+/// The offending lines of `cargo tree -e features,normal` output, if any.
+pub fn violations(tree: &str) -> Vec<String> {
+    let mut bad = Vec::new();
+    for line in tree.lines() {
+        let item = line.trim_start_matches(|c: char| !c.is_ascii_alphanumeric());
+        let name = item.split_whitespace().next().unwrap_or("");
+        if item.contains("feature \"std\"") || item.contains("feature \"alloc\"") {
+            bad.push(line.trim().to_string());
+        } else if NEEDS_STD.contains(&name) && !item.contains("feature") {
+            bad.push(line.trim().to_string());
+        }
+    }
+    bad
+}
+
+#[test]
+fn dependency_tree_has_no_std() {
+    let out = cargo()
+        .args([
+            "tree",
+            "-p",
+            "uamkit-control",
+            "-e",
+            "features,normal",
+            "--offline",
+        ])
+        .output()
+        .expect("run cargo tree");
+    assert!(
+        out.status.success(),
+        "cargo tree failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let tree = String::from_utf8(out.stdout).unwrap();
+    assert!(tree.contains("nalgebra feature \"libm\""), "{tree}");
+    let bad = violations(&tree);
+    assert!(
+        bad.is_empty(),
+        "uamkit-control must stay no_std without alloc, but:\n{}\n\n{tree}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn the_check_catches_std() {
+    // Lines as cargo prints them when a dependency turns std on.
+    let tree = "uamkit-control v0.1.0\n└── nalgebra feature \"std\"\n    ├── nalgebra v0.35.0\n    │   ├── matrixmultiply v0.3.11\n";
+    assert_eq!(
+        violations(tree),
+        ["└── nalgebra feature \"std\"", "│   ├── matrixmultiply v0.3.11"]
+    );
+    assert!(violations("uamkit-control v0.1.0\n└── libm feature \"default\"\n").is_empty());
+}
+
+#[test]
+fn builds_for_a_bare_metal_target_when_installed() {
+    let installed = Command::new("rustup")
+        .args(["target", "list", "--installed"])
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    let Some(target) = installed
+        .lines()
+        .map(str::trim)
+        .find(|t| t.contains("-none"))
+    else {
+        eprintln!(
+            "skipped: no bare-metal target installed (rustup target list --installed: {:?}); \
+             install e.g. thumbv7em-none-eabihf to build uamkit-control for it",
+            installed.split_whitespace().collect::<Vec<_>>()
+        );
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("uamkit-control-{target}"));
+    let out = cargo()
+        .args(["build", "-p", "uamkit-control", "--offline", "--target", target])
+        .arg("--target-dir")
+        .arg(&dir)
+        .output()
+        .expect("run cargo build");
+    assert!(
+        out.status.success(),
+        "cargo build --target {target} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
