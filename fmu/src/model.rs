@@ -582,6 +582,8 @@ impl Default for CtrlLayout {
 }
 
 /// One of the controllers (concrete, so that it can be cloned and snapshotted).
+// One per instance (inside a boxed run): the variants' size difference does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Ctrl {
     /// SPEC §5a (`controller` = 1).

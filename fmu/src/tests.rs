@@ -436,7 +436,8 @@ fn controller_fmu_matches_the_native_controllers_bit_for_bit() {
         tilt_max: 0.6,
         ..Default::default()
     };
-    let cases: Vec<(c_int, Vec<(&str, f64)>, Box<dyn Controller>)> = vec![
+    type Case<'a> = (c_int, Vec<(&'a str, f64)>, Box<dyn Controller>);
+    let cases: Vec<Case> = vec![
         (
             1,
             vec![],

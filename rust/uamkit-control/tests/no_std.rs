@@ -29,9 +29,10 @@ pub fn violations(tree: &str) -> Vec<String> {
     for line in tree.lines() {
         let item = line.trim_start_matches(|c: char| !c.is_ascii_alphanumeric());
         let name = item.split_whitespace().next().unwrap_or("");
-        if item.contains("feature \"std\"") || item.contains("feature \"alloc\"") {
-            bad.push(line.trim().to_string());
-        } else if NEEDS_STD.contains(&name) && !item.contains("feature") {
+        let std_feature =
+            item.contains("feature \"std\"") || item.contains("feature \"alloc\"");
+        let std_crate = NEEDS_STD.contains(&name) && !item.contains("feature");
+        if std_feature || std_crate {
             bad.push(line.trim().to_string());
         }
     }
