@@ -7,8 +7,8 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
 use uamkit_core::control::{
-    Baseline, BaselineGains, Controller, Measured, Nominal, Pid, PidGains, Proposed,
-    ProposedGains, Se3, Se3Gains,
+    Baseline, BaselineGains, Controller, Measured, Nominal, Pid, PidGains, Proposed, ProposedGains,
+    Se3, Se3Gains,
 };
 use uamkit_core::math::{euler_from_quat, quat_from_euler, Vec3};
 use uamkit_core::plant::{

@@ -511,7 +511,11 @@ fn controller_fmu_matches_the_native_controllers_bit_for_bit() {
         );
         // The gains reached the FMU: default gains give another run.
         if !params.is_empty() {
-            assert_ne!(ctrl_run(&ctrl_fmu(code, &[]), 0, 300), got, "controller {code}");
+            assert_ne!(
+                ctrl_run(&ctrl_fmu(code, &[]), 0, 300),
+                got,
+                "controller {code}"
+            );
         }
     }
 }

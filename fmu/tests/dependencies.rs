@@ -31,7 +31,14 @@ fn no_toml_serde_or_rayon() {
         .collect();
     assert!(names.contains(&"uamkit-core"), "{tree}");
     assert!(names.contains(&"uamkit-control"), "{tree}");
-    for banned in ["toml", "serde", "serde_core", "serde_derive", "rayon", "rayon-core"] {
+    for banned in [
+        "toml",
+        "serde",
+        "serde_core",
+        "serde_derive",
+        "rayon",
+        "rayon-core",
+    ] {
         assert!(
             !names.contains(&banned),
             "`{banned}` is in the FMU's dependency tree:\n{tree}"

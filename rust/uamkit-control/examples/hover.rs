@@ -16,9 +16,13 @@ use uamkit_control::{Controller, Measured, Nominal, Proposed, ProposedGains, Ref
 /// (rad/s, B).
 #[derive(Debug, Clone, Copy)]
 pub struct Body {
+    /// Position, m (W).
     pub x: Vec3,
+    /// Velocity, m/s (W).
     pub v: Vec3,
+    /// Attitude, body to world.
     pub q: UnitQuaternion<f64>,
+    /// Body rates, rad/s (B).
     pub omega: Vec3,
 }
 

@@ -77,10 +77,9 @@ impl fmt::Display for Error {
                 }
                 write!(f, "`: {value} (expected {expected})")
             }
-            Error::StateLength { expected, got } => write!(
-                f,
-                "controller state has {got} values, expected {expected}"
-            ),
+            Error::StateLength { expected, got } => {
+                write!(f, "controller state has {got} values, expected {expected}")
+            }
             Error::NonFinite { what, index, value } => {
                 write!(f, "non-finite {what}")?;
                 if let Some(i) = index {

@@ -60,8 +60,8 @@ pub use filter::DirtyDerivative;
 pub use pid::{Pid, PidGains};
 pub use proposed::{Proposed, ProposedGains};
 pub use se3::{
-    se3_errors, Se3, Se3Gains, RULE_ATT_FACTOR, RULE_INERTIA, RULE_MASS, RULE_OMEGA_X,
-    RULE_ZETA_R, RULE_ZETA_X,
+    se3_errors, Se3, Se3Gains, RULE_ATT_FACTOR, RULE_INERTIA, RULE_MASS, RULE_OMEGA_X, RULE_ZETA_R,
+    RULE_ZETA_X,
 };
 
 /// The linear-algebra crate of the public API (re-exported so users match versions).

@@ -202,7 +202,13 @@ mod tests {
         assert_eq!(wrap_angle(PI), PI);
         assert_eq!(wrap_angle(-PI), PI);
         assert!((wrap_angle(-0.2) + 0.2).abs() < 1e-15);
-        for (a, b) in [(7.5, 2.0), (-7.5, 2.0), (-0.0, 3.0), (-6.0, 3.0), (1e-3, 7.0)] {
+        for (a, b) in [
+            (7.5, 2.0),
+            (-7.5, 2.0),
+            (-0.0, 3.0),
+            (-6.0, 3.0),
+            (1e-3, 7.0),
+        ] {
             assert_eq!(rem_euclid(a, b), f64::rem_euclid(a, b), "{a} {b}");
         }
     }

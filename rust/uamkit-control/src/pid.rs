@@ -49,8 +49,8 @@ use crate::math::{
     asin, atan2, euler_rate_to_body, hypot, psi_matrix, sqrt, tan, wrap_angle, Vec3,
 };
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Error,
-    Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Error, Estimates,
+    Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Gains and limits of [`Pid`] (defaults: the gain rule of the module docs).

@@ -17,7 +17,11 @@ fn meas(k: usize, j: usize) -> Measured {
     let s = 0.01 * k as f64 + 0.001 * j as f64;
     Measured::new(
         s,
-        Vec3::new(0.2 * libm::sin(s), -0.1 + 0.05 * s, 0.9 + 0.1 * libm::cos(2.0 * s)),
+        Vec3::new(
+            0.2 * libm::sin(s),
+            -0.1 + 0.05 * s,
+            0.9 + 0.1 * libm::cos(2.0 * s),
+        ),
         Vec3::new(0.1 * libm::cos(s), 0.05, -0.02 * s),
         quat_from_euler(&Vec3::new(0.03 * libm::sin(3.0 * s), -0.02, 0.1 + 0.2 * s)),
         Vec3::new(0.2 * libm::sin(5.0 * s), -0.1, 0.05 * libm::cos(s)),
@@ -225,13 +229,10 @@ fn error_messages() {
 #[test]
 fn measured_new_derives_the_euler_angles() {
     let e = Vec3::new(0.2, -0.3, 2.5);
-    let m = Measured::new(
-        1.5,
-        Vec3::x(),
-        Vec3::y(),
-        quat_from_euler(&e),
-        Vec3::z(),
-    );
+    let m = Measured::new(1.5, Vec3::x(), Vec3::y(), quat_from_euler(&e), Vec3::z());
     assert!((m.euler - e).norm() < 1e-12, "{:?}", m.euler);
-    assert_eq!((m.t, m.x, m.v, m.omega), (1.5, Vec3::x(), Vec3::y(), Vec3::z()));
+    assert_eq!(
+        (m.t, m.x, m.v, m.omega),
+        (1.5, Vec3::x(), Vec3::y(), Vec3::z())
+    );
 }

@@ -29,8 +29,7 @@ pub fn violations(tree: &str) -> Vec<String> {
     for line in tree.lines() {
         let item = line.trim_start_matches(|c: char| !c.is_ascii_alphanumeric());
         let name = item.split_whitespace().next().unwrap_or("");
-        let std_feature =
-            item.contains("feature \"std\"") || item.contains("feature \"alloc\"");
+        let std_feature = item.contains("feature \"std\"") || item.contains("feature \"alloc\"");
         let std_crate = NEEDS_STD.contains(&name) && !item.contains("feature");
         if std_feature || std_crate {
             bad.push(line.trim().to_string());
@@ -73,7 +72,10 @@ fn the_check_catches_std() {
     let tree = "uamkit-control v0.1.0\n└── nalgebra feature \"std\"\n    ├── nalgebra v0.35.0\n    │   ├── matrixmultiply v0.3.11\n";
     assert_eq!(
         violations(tree),
-        ["└── nalgebra feature \"std\"", "│   ├── matrixmultiply v0.3.11"]
+        [
+            "└── nalgebra feature \"std\"",
+            "│   ├── matrixmultiply v0.3.11"
+        ]
     );
     assert!(violations("uamkit-control v0.1.0\n└── libm feature \"default\"\n").is_empty());
 }
@@ -99,7 +101,14 @@ fn builds_for_a_bare_metal_target_when_installed() {
     };
     let dir = std::env::temp_dir().join(format!("uamkit-control-{target}"));
     let out = cargo()
-        .args(["build", "-p", "uamkit-control", "--offline", "--target", target])
+        .args([
+            "build",
+            "-p",
+            "uamkit-control",
+            "--offline",
+            "--target",
+            target,
+        ])
         .arg("--target-dir")
         .arg(&dir)
         .output()

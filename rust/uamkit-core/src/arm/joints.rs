@@ -40,7 +40,10 @@ pub enum Interpolation {
 /// A joint trajectory, as data (TOML `[arm.joints] type = "..."`).
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields))]
+#[cfg_attr(
+    feature = "scenario",
+    serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
+)]
 pub enum JointTrajectoryConfig {
     /// Paper Eq. 48: `θ1 = 0.01π t`, `θ2 = 0.01π(25 - t)`, `θ3 = 0.01π(1.2 t - 60)` (3 joints).
     #[default]

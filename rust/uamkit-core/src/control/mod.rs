@@ -128,7 +128,10 @@ mod tests {
             assert_eq!(ControllerConfig::from_name(name).unwrap().name(), *name);
         }
         let e = ControllerConfig::from_name("lqr").unwrap_err().to_string();
-        assert_eq!(e, "unknown controller `lqr` (known: proposed, baseline, se3, pid)");
+        assert_eq!(
+            e,
+            "unknown controller `lqr` (known: proposed, baseline, se3, pid)"
+        );
     }
 
     #[test]
@@ -159,12 +162,13 @@ mod tests {
             cfg.validate("x.controller").unwrap_err().to_string(),
             "invalid value for `x.controller.rate_i_max[1]`: -2 (expected a finite number >= 0)"
         );
-        assert!(cfg.build(&Nominal {
-            mass: 1.0,
-            inertia: crate::math::Vec3::new(0.01, 0.01, 0.02),
-            gravity: 9.81
-        })
-        .is_err());
+        assert!(cfg
+            .build(&Nominal {
+                mass: 1.0,
+                inertia: crate::math::Vec3::new(0.01, 0.01, 0.02),
+                gravity: 9.81
+            })
+            .is_err());
         // Runtime errors become controller errors (the loop fills in the time).
         let e: crate::Error = uamkit_control::Error::StateLength {
             expected: 16,

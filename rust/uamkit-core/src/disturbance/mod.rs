@@ -24,7 +24,10 @@ pub const DEFAULT_HORIZON: f64 = 100.0;
 /// A vector-valued function of time (units those of the quantity it drives).
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields))]
+#[cfg_attr(
+    feature = "scenario",
+    serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
+)]
 pub enum Profile {
     /// Always zero.
     #[default]
@@ -164,7 +167,10 @@ pub struct DisturbanceConfig {
     #[cfg_attr(feature = "scenario", serde(default))]
     pub torque: Profile,
     /// Wind (none by default): adds the drag `c_d (v_wind(t) - V)` to `force`.
-    #[cfg_attr(feature = "scenario", serde(default, skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(
+        feature = "scenario",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
     pub wind: Option<WindConfig>,
 }
 

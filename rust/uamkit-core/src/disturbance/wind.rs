@@ -40,10 +40,16 @@ pub struct WindConfig {
     #[cfg_attr(feature = "scenario", serde(default = "WindConfig::default_drag"))]
     pub drag_coefficient: f64,
     /// Dryden turbulence (none by default).
-    #[cfg_attr(feature = "scenario", serde(default, skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(
+        feature = "scenario",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
     pub dryden: Option<DrydenConfig>,
     /// 1-cosine gust (none by default).
-    #[cfg_attr(feature = "scenario", serde(default, skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(
+        feature = "scenario",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
     pub gust: Option<GustConfig>,
 }
 

@@ -23,7 +23,10 @@ pub use uamkit_control::RefPoint;
 /// frame W (ENU, z up), m; times in s; yaw `ψ_d` in rad (held constant).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields))]
+#[cfg_attr(
+    feature = "scenario",
+    serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
+)]
 pub enum TrajectoryConfig {
     /// The paper reference `X_d = (2 sin 0.2t, 2(1 - cos 0.2t), 1.5 - cos 0.1t)`, `ψ_d = 0`.
     Paper,
