@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::metrics::Summary;
+use crate::Error;
 
 fn short(name: &str, duration: f64) -> Scenario {
     let mut sc = Scenario::builtin(name).unwrap();
