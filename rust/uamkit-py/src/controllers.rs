@@ -28,11 +28,32 @@ pub(crate) struct PyController {
 }
 
 impl PyController {
-    fn fail(&mut self, t: f64, e: PyErr) -> Error {
-        let message = e.to_string().replace('\n', " ");
+    /// Keeps the Python exception (the caller reports it, with its message, as the
+    /// cause) and tells the loop that the controller failed.
+    fn fail(&mut self, e: PyErr) -> uamkit_core::control::Error {
         self.error = Some(e);
-        Error::Controller { t, message }
+        uamkit_core::control::Error::External
     }
+}
+
+/// The loop's error for a failed Python controller whose exception is `cause`: the
+/// controller error at its time, with the exception's message (on one line).
+pub(crate) fn python_failure(e: Error, cause: &PyErr) -> Error {
+    match e {
+        Error::Controller { t, .. } => Error::Controller {
+            t,
+            message: cause.to_string().replace('\n', " "),
+        },
+        other => other,
+    }
+}
+
+/// A native controller's error at time `t` (s), as the Python exception.
+fn native_failure(e: uamkit_core::control::Error, t: f64) -> PyErr {
+    to_py(match Error::from(e) {
+        Error::Controller { message, .. } => Error::Controller { t, message },
+        other => other,
+    })
 }
 
 pub(crate) fn measured_args<'py>(py: Python<'py>, m: &Measured) -> Bound<'py, PyArray1<f64>> {
@@ -63,9 +84,14 @@ impl Controller for PyController {
         }
     }
 
-    fn outer(&mut self, m: &Measured, r: &RefPoint, dt: f64) -> uamkit_core::Result<OuterCommand> {
+    fn outer(
+        &mut self,
+        m: &Measured,
+        r: &RefPoint,
+        dt: f64,
+    ) -> uamkit_core::control::Result<OuterCommand> {
         if let Some(e) = self.error.take() {
-            return Err(self.fail(m.t, e));
+            return Err(self.fail(e));
         }
         let out = Python::attach(|py| -> PyResult<OuterCommand> {
             let rp = Py::new(py, PyRefPoint { inner: *r })?;
@@ -100,10 +126,10 @@ impl Controller for PyController {
                 attitude_rate: rate,
             })
         });
-        out.map_err(|e| self.fail(m.t, e))
+        out.map_err(|e| self.fail(e))
     }
 
-    fn inner(&mut self, m: &Measured, dt: f64) -> uamkit_core::Result<Vec3> {
+    fn inner(&mut self, m: &Measured, dt: f64) -> uamkit_core::control::Result<Vec3> {
         let out = Python::attach(|py| -> PyResult<Vec3> {
             let res = self
                 .obj
@@ -111,7 +137,7 @@ impl Controller for PyController {
                 .call_method1("inner", (m.t, measured_args(py, m), dt))?;
             vec3_of("inner() torque", &res.extract::<Vec<f64>>()?)
         });
-        out.map_err(|e| self.fail(m.t, e))
+        out.map_err(|e| self.fail(e))
     }
 
     fn estimates(&self) -> Estimates {
@@ -206,7 +232,10 @@ impl PyNativeController {
     ) -> PyResult<OuterOut<'py>> {
         check_dt(dt)?;
         let m = state_of(&state)?.measured(t);
-        let out = self.ctrl().outer(&m, &reference.inner, dt).map_err(to_py)?;
+        let out = self
+            .ctrl()
+            .outer(&m, &reference.inner, dt)
+            .map_err(|e| native_failure(e, t))?;
         Ok((
             out.thrust,
             arr3(py, &out.attitude),
@@ -225,7 +254,11 @@ impl PyNativeController {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         check_dt(dt)?;
         let m = state_of(&state)?.measured(t);
-        Ok(arr3(py, &self.ctrl().inner(&m, dt).map_err(to_py)?))
+        let tau = self
+            .ctrl()
+            .inner(&m, dt)
+            .map_err(|e| native_failure(e, t))?;
+        Ok(arr3(py, &tau))
     }
 
     /// `(moment estimate N·m (3,), internal estimate (3,))`.

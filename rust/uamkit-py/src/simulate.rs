@@ -9,7 +9,7 @@ use uamkit_core::metrics::Summary;
 use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::{self, Log, SimOptions};
 
-use crate::controllers::{PyController, PyNativeController};
+use crate::controllers::{python_failure, PyController, PyNativeController};
 use crate::errors::{to_py, ControllerError};
 use crate::scenario::PyScenario;
 
@@ -93,8 +93,15 @@ pub(crate) fn simulate<'py>(
                 match r {
                     Ok(log) => log,
                     Err(e) => {
+                        // A failed Python controller: its exception (kept by the
+                        // binding) gives the message and is the cause.
+                        let cause = pc.error.take();
+                        let e = match &cause {
+                            Some(c) => python_failure(e, c),
+                            None => e,
+                        };
                         let err = to_py(e);
-                        if let Some(cause) = pc.error.take() {
+                        if let Some(cause) = cause {
                             err.set_cause(py, Some(cause));
                         }
                         return Err(err);
