@@ -42,12 +42,10 @@ pub mod disturbance;
 pub mod error;
 pub mod integrate;
 pub mod math;
-#[cfg(feature = "scenario")]
 pub mod metrics;
 pub mod plant;
 #[cfg(feature = "scenario")]
 pub mod scenario;
-#[cfg(feature = "scenario")]
 pub mod sim;
 pub mod trajectory;
 

@@ -8,6 +8,7 @@
 //! FMUs; the time grid is [`clock`]'s; controller updates are [`schedule`]'s.
 //!
 //! ```
+//! # #[cfg(feature = "scenario")] {
 //! use uamkit_core::scenario::Scenario;
 //! use uamkit_core::sim::{Parts, SimOptions};
 //! use uamkit_core::trajectory::RefPoint;
@@ -24,18 +25,22 @@
 //! let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
 //! let log = parts.run(ctrl.as_mut(), &sc.rates, sc.duration, &SimOptions::default()).unwrap();
 //! assert_eq!(log.len(), 201);
+//! # }
 //! ```
 
 #[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 use crate::control::{Controller, Nominal};
-use crate::disturbance::Disturbance;
-use crate::math::{quat_from_euler, Vec3};
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
-use crate::scenario::Scenario;
-use crate::trajectory::Trajectory;
 use crate::Result;
+#[cfg(feature = "scenario")]
+use crate::{
+    disturbance::Disturbance,
+    math::{quat_from_euler, Vec3},
+    scenario::Scenario,
+    trajectory::Trajectory,
+};
 
 pub mod clock;
 mod log;
@@ -60,6 +65,7 @@ pub struct SimOptions {
     pub bounds: StateBounds,
 }
 
+#[cfg(feature = "scenario")]
 /// Everything a run needs, built (and validated) from a [`Scenario`].
 #[derive(Debug, Clone)]
 pub struct Setup {
@@ -77,6 +83,7 @@ pub struct Setup {
     pub initial: State,
 }
 
+#[cfg(feature = "scenario")]
 impl Setup {
     /// Builds every part of the scenario (validating it).
     pub fn new(sc: &Scenario) -> Result<Setup> {
@@ -123,6 +130,7 @@ pub struct Parts<R, L> {
     pub nominal: Nominal,
 }
 
+#[cfg(feature = "scenario")]
 impl Parts<Trajectory, Disturbance> {
     /// The scenario's parts (validates the scenario).
     pub fn from_scenario(sc: &Scenario) -> Result<Self> {
@@ -130,6 +138,7 @@ impl Parts<Trajectory, Disturbance> {
     }
 }
 
+#[cfg(feature = "scenario")]
 impl From<Setup> for Parts<Trajectory, Disturbance> {
     fn from(s: Setup) -> Self {
         Parts {
@@ -214,11 +223,13 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
     }
 }
 
+#[cfg(feature = "scenario")]
 /// Runs a scenario with its own controller.
 pub fn simulate(sc: &Scenario) -> Result<Log> {
     simulate_opts(sc, &SimOptions::default())
 }
 
+#[cfg(feature = "scenario")]
 /// Runs a scenario with its own controller and the given options.
 pub fn simulate_opts(sc: &Scenario, opts: &SimOptions) -> Result<Log> {
     let mut log = Log::default();
@@ -226,6 +237,7 @@ pub fn simulate_opts(sc: &Scenario, opts: &SimOptions) -> Result<Log> {
     Ok(log)
 }
 
+#[cfg(feature = "scenario")]
 /// Runs a scenario with a caller-supplied controller (its gains in the scenario are
 /// ignored).
 pub fn simulate_with(sc: &Scenario, ctrl: &mut dyn Controller, opts: &SimOptions) -> Result<Log> {
@@ -234,6 +246,7 @@ pub fn simulate_with(sc: &Scenario, ctrl: &mut dyn Controller, opts: &SimOptions
     Ok(log)
 }
 
+#[cfg(feature = "scenario")]
 /// Runs a scenario (with `ctrl`, or the scenario's own controller) into `log`; on an
 /// error `log` holds every row logged before it.
 pub fn simulate_into(
@@ -343,5 +356,5 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     Ok(())
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "scenario"))]
 mod tests;

@@ -2,6 +2,7 @@
 //! outer controller, and one controller update with its output checks. The closed loop
 //! and the controller FMU both run their controllers through these functions.
 
+#[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Controller, Measured, OuterCommand};
@@ -10,8 +11,9 @@ use crate::trajectory::RefPoint;
 use crate::{Error, Result};
 
 /// Step sizes of the multi-rate loop, s.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
 pub struct Rates {
     /// Plant and inner (attitude) controller step, s.
     pub inner_dt: f64,
@@ -36,7 +38,7 @@ impl Default for Rates {
 pub fn ratio(x: f64, base: f64) -> Option<usize> {
     let r = x / base;
     let n = r.round();
-    ((r - n).abs() < super::clock::RATIO_TOL * n.max(1.0) && n >= 1.0 && n < 1e15)
+    ((r - n).abs() < super::clock::RATIO_TOL * n.max(1.0) && (1.0..1e15).contains(&n))
         .then_some(n as usize)
 }
 

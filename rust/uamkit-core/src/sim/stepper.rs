@@ -205,7 +205,7 @@ impl Stepper {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "scenario"))]
 mod tests {
     use super::*;
     use crate::plant::HeldLoads;

@@ -295,7 +295,12 @@ fn custom_reference_and_loads_plug_into_the_loop() {
     let parts = Parts::from_scenario(&sc).unwrap();
     let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
     let generic = parts
-        .run(ctrl.as_mut(), &sc.rates, sc.duration, &SimOptions::default())
+        .run(
+            ctrl.as_mut(),
+            &sc.rates,
+            sc.duration,
+            &SimOptions::default(),
+        )
         .unwrap();
     assert_eq!(direct, generic);
     // ... and a closure reference with loads of our own is flown: hover at 2 m against a
@@ -310,7 +315,12 @@ fn custom_reference_and_loads_plug_into_the_loop() {
         ));
     let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
     let log = parts
-        .run(ctrl.as_mut(), &sc.rates, sc.duration, &SimOptions::default())
+        .run(
+            ctrl.as_mut(),
+            &sc.rates,
+            sc.duration,
+            &SimOptions::default(),
+        )
         .unwrap();
     let k = log.len() - 1;
     assert!((Log::vec3(&log.x, k) - Vec3::new(0.0, 0.0, 2.0)).norm() < 0.05);
