@@ -15,7 +15,7 @@ use uamkit_core::plant::{
     ActuatorConfig, Actuators, HeldLoads, Input, Payload, Plant, PlantConfig, RotorConfig, State,
     StateBounds, ThrustLine,
 };
-use uamkit_core::sim::{Stepper, SubSteps, GRID_TOL};
+use uamkit_core::sim::{self, Stepper, SubSteps, GRID_TOL};
 use uamkit_core::trajectory::RefPoint;
 use uamkit_core::Error;
 
@@ -676,13 +676,12 @@ impl CtrlRun {
         let val = |i: usize| values[i];
         let inner_dt = positive("inner_period", val(l.inner_period))?;
         let outer_dt = positive("outer_period", val(l.outer_period))?;
-        let ratio = outer_dt / inner_dt;
-        let n = ratio.round();
-        if !(n >= 1.0 && (ratio - n).abs() < 1e-9 * n && n < 1e9) {
+        let Some(n) = sim::schedule::ratio(outer_dt, inner_dt).filter(|n| *n < 1_000_000_000)
+        else {
             return Err(format!(
                 "invalid value for `outer_period`: {outer_dt} (expected a positive integer multiple of inner_period = {inner_dt})"
             ));
-        }
+        };
         let nominal = Nominal {
             mass: positive("mass", val(l.mass))?,
             inertia: Vec3::new(
@@ -870,24 +869,15 @@ impl CtrlRun {
                 omega: w,
             };
             let c = core.ctrl.as_dyn_mut();
+            // The core's controller updates: the same output checks as the closed loop.
             if n % per_outer == 0 {
-                let cmd = c
-                    .outer(&meas, &reference, outer_dt)
-                    .map_err(|e| e.to_string())?;
-                if !cmd.thrust.is_finite() || !cmd.attitude.iter().all(|a| a.is_finite()) {
-                    return Err(format!(
-                        "non-finite outer command at t = {} s: thrust {}, attitude {:?}",
-                        meas.t, cmd.thrust, cmd.attitude
-                    ));
-                }
+                let cmd =
+                    sim::outer_update(c, &meas, &reference, outer_dt).map_err(|e| e.to_string())?;
                 core.out[0] = cmd.thrust;
                 core.out[4..7].copy_from_slice(cmd.attitude.as_slice());
                 core.out[7..10].copy_from_slice(cmd.attitude_rate.as_slice());
             }
-            let tau = c.inner(&meas, inner_dt).map_err(|e| e.to_string())?;
-            if !tau.iter().all(|a| a.is_finite()) {
-                return Err(format!("non-finite torque at t = {} s: {tau:?}", meas.t));
-            }
+            let tau = sim::inner_update(c, &meas, inner_dt).map_err(|e| e.to_string())?;
             core.out[1..4].copy_from_slice(tau.as_slice());
             let est = c.estimates();
             core.out[10..13].copy_from_slice(est.moment.as_slice());
