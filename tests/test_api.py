@@ -247,3 +247,48 @@ def test_plant_from_parameters() -> None:
     for _ in range(500):
         p.step([0.0, 0.0, 0.0, 0.0], 0.001)
     assert p.state[2] + 0.5 * 9.81 * 0.5**2 == pytest.approx(0.0, abs=0.05)
+
+
+def test_callable_reference_and_disturbance_replace_the_scenarios() -> None:
+    # The scenario's own trajectory and disturbance given back as callables: same run.
+    sc = uamkit.load_scenario("paper-attitude-s1")
+    direct = uamkit.simulate(sc, duration=2.0)
+    torque = [0.25, 0.25, 0.10]  # paper-attitude-s1's constant moment
+    force = [0.5, 0.3, -0.2]
+
+    def ref(t: float) -> uamkit.RefPoint:
+        return uamkit.reference(direct.scenario, t)
+
+    def dist(t: float, state: NDArray[np.float64]) -> tuple[list[float], list[float]]:
+        assert state.shape == (13,)
+        return force, torque
+
+    via = uamkit.simulate(sc, duration=2.0, reference=ref, disturbance=dist)
+    np.testing.assert_array_equal(via.x, direct.x)
+    np.testing.assert_array_equal(via.tau_ext, direct.tau_ext)
+    # A hover reference of our own at 2 m with a 1 N push along x is flown.
+    hover = uamkit.simulate(
+        "hover",
+        duration=10.0,
+        reference=lambda t: uamkit.RefPoint([0.0, 0.0, 2.0]),
+        disturbance=lambda t, s: ([1.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+    )
+    assert np.linalg.norm(hover.x[-1] - [0.0, 0.0, 2.0]) < 0.05
+    np.testing.assert_array_equal(hover.f_ext[-1], [1.0, 0.0, 0.0])
+
+
+def test_a_raising_callable_propagates_as_itself() -> None:
+    class Boom(RuntimeError):
+        pass
+
+    def dist(t: float, state: NDArray[np.float64]) -> tuple[list[float], list[float]]:
+        if t > 0.5:
+            raise Boom(f"no wind data at t = {t}")
+        return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+
+    with pytest.raises(Boom, match="no wind data"):
+        uamkit.simulate("hover", duration=2.0, disturbance=dist)
+    with pytest.raises(TypeError, match="must return a uamkit.RefPoint"):
+        uamkit.simulate("hover", duration=1.0, reference=lambda t: (0.0, 0.0, 1.0))
+    with pytest.raises(TypeError, match="reference must be callable"):
+        uamkit.simulate("hover", duration=1.0, reference=3.0)  # type: ignore[arg-type]

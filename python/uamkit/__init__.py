@@ -19,7 +19,7 @@ world; Euler angles ZYX ``[phi, theta, psi]``. A plant state is the 13-vector
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -275,6 +275,8 @@ def simulate(
     controller: str | NativeController | ControllerProtocol | None = None,
     *,
     record_inputs: bool = False,
+    reference: Callable[[float], RefPoint] | None = None,
+    disturbance: Callable[[float, NDArray[np.float64]], tuple[Any, Any]] | None = None,
     **overrides: Any,
 ) -> Result:
     """Runs a scenario in Rust and returns its :class:`Result`.
@@ -286,6 +288,12 @@ def simulate(
     runs inside the Rust loop. ``overrides``: scenario fields as keyword arguments with
     ``__`` for ``.``, e.g. ``duration=10.0``, ``plant__thrust_line="at-body-origin"``.
 
+    ``reference``: a callable ``t -> RefPoint`` replacing the scenario's trajectory;
+    ``disturbance``: a callable ``(t, state) -> (f_ext, tau_ext)`` (N in W, N·m in B)
+    replacing the scenario's disturbance, evaluated at the RK4 stage times (so it should
+    be continuous in ``t``; the scenario's own profiles declare their jumps). An exception
+    raised by either ends the run and propagates as itself.
+
     Raises :class:`ScenarioError`, :class:`DivergenceError` (naming time and state) or
     :class:`ControllerError`.
     """
@@ -296,7 +304,7 @@ def simulate(
     elif controller is not None:
         obj = controller
     name = _controller_name(controller) or sc.controller
-    data = _core.simulate(sc, obj, record_inputs)
+    data = _core.simulate(sc, obj, record_inputs, reference, disturbance)
     return Result(data, sc, name)
 
 

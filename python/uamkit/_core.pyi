@@ -1,7 +1,7 @@
 """Type stubs of the Rust extension ``uamkit._core`` (pyo3)."""
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
@@ -97,7 +97,11 @@ def reference(scenario: Scenario, t: float) -> RefPoint: ...
 def arm_points(scenario: Scenario, t: float) -> _F: ...
 def to_toml_literal(value: Any) -> str: ...
 def simulate(
-    scenario: Scenario, controller: Any = None, record_inputs: bool = False
+    scenario: Scenario,
+    controller: Any = None,
+    record_inputs: bool = False,
+    reference: Callable[[float], RefPoint] | None = None,
+    disturbance: Callable[[float, _F], tuple[_Vec, _Vec]] | None = None,
 ) -> dict[str, Any]: ...
 def run_batch(
     scenarios: list[Scenario],

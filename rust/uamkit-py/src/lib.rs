@@ -13,6 +13,7 @@ mod controllers;
 mod convert;
 mod errors;
 mod math;
+mod parts;
 mod plant;
 mod scenario;
 mod simulate;

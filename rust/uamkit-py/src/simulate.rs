@@ -9,8 +9,11 @@ use uamkit_core::metrics::Summary;
 use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::{self, Log, SimOptions};
 
+use uamkit_core::control::Controller;
+
 use crate::controllers::{python_failure, PyController, PyNativeController};
 use crate::errors::{to_py, ControllerError};
+use crate::parts::{take, AnyLoads, AnyReference, ErrorSlot, PyLoads, PyReference};
 use crate::scenario::PyScenario;
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
@@ -51,66 +54,116 @@ pub(crate) fn summary_dict<'py>(
 
 /// Runs a scenario. `controller`: None (the scenario's own), a `NativeController`
 /// (its configuration runs natively), or any object with `outer`/`inner` methods.
-/// Returns a dict of numpy columns plus `summary`.
+/// `reference`: None (the scenario's trajectory) or a callable `t -> RefPoint`;
+/// `disturbance`: None (the scenario's) or a callable `(t, state) -> (f_ext, tau_ext)`
+/// (N in W, N·m in B), evaluated at the RK4 stage times. Returns a dict of numpy columns
+/// plus `summary`.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller = None, record_inputs = false))]
+#[pyo3(signature = (scenario, controller = None, record_inputs = false, reference = None, disturbance = None))]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     controller: Option<&Bound<'py, PyAny>>,
     record_inputs: bool,
+    reference: Option<&Bound<'py, PyAny>>,
+    disturbance: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = SimOptions {
         record_inputs,
         ..Default::default()
     };
     let mut sc = scenario.inner.clone();
-    let log = match controller {
-        None => py
-            .detach(|| sim::simulate_opts(&sc, &opts))
-            .map_err(to_py)?,
-        Some(obj) => {
-            if let Ok(native) = obj.cast::<PyNativeController>() {
-                sc.controller = native.borrow().config.clone();
-                py.detach(|| sim::simulate_opts(&sc, &opts))
-                    .map_err(to_py)?
-            } else {
-                for m in ["outer", "inner"] {
-                    if !obj.hasattr(m)? {
-                        return Err(ControllerError::new_err(format!(
-                            "controller object {} has no `{m}` method (needs outer(t, state, ref, dt) and inner(t, state, dt))",
-                            obj.repr()?
-                        )));
-                    }
-                }
-                let name = obj.get_type().name()?.to_string();
-                let mut pc = PyController {
-                    obj: obj.clone().unbind(),
-                    name,
-                    error: None,
-                };
-                let r = py.detach(|| sim::simulate_with(&sc, &mut pc, &opts));
-                match r {
-                    Ok(log) => log,
-                    Err(e) => {
-                        // A failed Python controller: its exception (kept by the
-                        // binding) gives the message and is the cause.
-                        let cause = pc.error.take();
-                        let e = match &cause {
-                            Some(c) => python_failure(e, c),
-                            None => e,
-                        };
-                        let err = to_py(e);
-                        if let Some(cause) = cause {
-                            err.set_cause(py, Some(cause));
-                        }
-                        return Err(err);
-                    }
+    let mut pc: Option<PyController> = None;
+    if let Some(obj) = controller {
+        if let Ok(native) = obj.cast::<PyNativeController>() {
+            sc.controller = native.borrow().config.clone();
+        } else {
+            for m in ["outer", "inner"] {
+                if !obj.hasattr(m)? {
+                    return Err(ControllerError::new_err(format!(
+                        "controller object {} has no `{m}` method (needs outer(t, state, ref, dt) and inner(t, state, dt))",
+                        obj.repr()?
+                    )));
                 }
             }
+            pc = Some(PyController {
+                obj: obj.clone().unbind(),
+                name: obj.get_type().name()?.to_string(),
+                error: None,
+            });
+        }
+    }
+    for (name, f) in [("reference", reference), ("disturbance", disturbance)] {
+        if let Some(f) = f {
+            if !f.is_callable() {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "{name} must be callable, got {}",
+                    f.get_type().name()?
+                )));
+            }
+        }
+    }
+    let sim::Parts {
+        plant,
+        actuators,
+        initial,
+        reference: trajectory,
+        loads: dist,
+        nominal,
+    } = sim::Parts::from_scenario(&sc).map_err(to_py)?;
+    let slot = ErrorSlot::default();
+    let parts = sim::Parts {
+        plant,
+        actuators,
+        initial,
+        reference: match reference {
+            None => AnyReference::Builtin(trajectory),
+            Some(f) => AnyReference::Python(PyReference {
+                f: f.clone().unbind(),
+                error: slot.clone(),
+            }),
+        },
+        loads: match disturbance {
+            None => AnyLoads::Builtin(dist),
+            Some(f) => AnyLoads::Python(PyLoads {
+                f: f.clone().unbind(),
+                error: slot.clone(),
+            }),
+        },
+        nominal,
+    };
+    let mut own;
+    let ctrl: &mut dyn Controller = match pc.as_mut() {
+        Some(c) => c,
+        None => {
+            own = sc.controller.build(&nominal).map_err(to_py)?;
+            own.as_mut()
         }
     };
-    log_to_dict(py, log)
+    let mut log = Log::default();
+    let r = py.detach(|| parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log));
+    match r {
+        Ok(()) => log_to_dict(py, log),
+        Err(e) => {
+            // A failed Python part (controller, reference, disturbance): its exception
+            // (kept by the binding) is raised as the cause, with its message.
+            let cause = pc.as_mut().and_then(|c| c.error.take());
+            let e = match &cause {
+                Some(c) => python_failure(e, c),
+                None => e,
+            };
+            if cause.is_none() {
+                if let Some(c) = take(&slot) {
+                    return Err(c);
+                }
+            }
+            let err = to_py(e);
+            if let Some(cause) = cause {
+                err.set_cause(py, Some(cause));
+            }
+            Err(err)
+        }
+    }
 }
 
 /// Runs scenarios in parallel in Rust (rayon, GIL released); `workers` threads

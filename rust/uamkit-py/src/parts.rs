@@ -1,0 +1,139 @@
+//! Python callables as the loop's open parts: a reference `t -> RefPoint` and loads
+//! `(t, state) -> (F_ext, τ_ext)`, plugged into the core's `Reference`/`LoadModel`
+//! traits. A callable that raises ends the run: it returns NaN to the loop (which then
+//! stops at that time) and keeps the exception, which the caller raises in its place.
+
+use std::sync::{Arc, Mutex};
+
+use pyo3::prelude::*;
+
+use uamkit_core::disturbance::Disturbance;
+use uamkit_core::math::Vec3;
+use uamkit_core::plant::{Loads, State};
+use uamkit_core::sim::{LoadModel, Reference};
+use uamkit_core::trajectory::{RefPoint, Trajectory};
+
+use crate::convert::{state_array, vec3_of};
+use crate::scenario::PyRefPoint;
+
+fn nan3() -> Vec3 {
+    Vec3::repeat(f64::NAN)
+}
+
+/// Where a callable leaves its exception (shared with the caller, who raises it).
+pub(crate) type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
+
+fn failed(slot: &ErrorSlot) -> bool {
+    slot.lock().map(|e| e.is_some()).unwrap_or(true)
+}
+
+fn keep(slot: &ErrorSlot, e: PyErr) {
+    if let Ok(mut s) = slot.lock() {
+        s.get_or_insert(e);
+    }
+}
+
+/// The first exception left in `slot`, if any.
+pub(crate) fn take(slot: &ErrorSlot) -> Option<PyErr> {
+    slot.lock().ok().and_then(|mut s| s.take())
+}
+
+/// A Python reference callable `f(t) -> RefPoint`.
+pub(crate) struct PyReference {
+    pub(crate) f: Py<PyAny>,
+    pub(crate) error: ErrorSlot,
+}
+
+impl PyReference {
+    fn call(&self, t: f64) -> PyResult<RefPoint> {
+        Python::attach(|py| {
+            let r = self.f.bind(py).call1((t,))?;
+            match r.cast::<PyRefPoint>() {
+                Ok(p) => Ok(p.get().inner),
+                Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "reference({t}) must return a uamkit.RefPoint, got {}",
+                    r.get_type().name()?
+                ))),
+            }
+        })
+    }
+}
+
+/// The scenario's trajectory or a Python callable.
+pub(crate) enum AnyReference {
+    Builtin(Trajectory),
+    Python(PyReference),
+}
+
+impl Reference for AnyReference {
+    fn at(&mut self, t: f64) -> RefPoint {
+        match self {
+            AnyReference::Builtin(tr) => tr.eval(t),
+            AnyReference::Python(p) => {
+                if failed(&p.error) {
+                    return RefPoint::fixed(nan3(), f64::NAN);
+                }
+                p.call(t).unwrap_or_else(|e| {
+                    keep(&p.error, e);
+                    RefPoint::fixed(nan3(), f64::NAN)
+                })
+            }
+        }
+    }
+}
+
+/// A Python loads callable `f(t, state) -> (f_ext[3] in W, N; tau_ext[3] in B, N·m)`.
+pub(crate) struct PyLoads {
+    pub(crate) f: Py<PyAny>,
+    pub(crate) error: ErrorSlot,
+}
+
+impl PyLoads {
+    fn call(&self, t: f64, x: &State) -> PyResult<(Vec3, Vec3)> {
+        Python::attach(|py| {
+            let r = self.f.bind(py).call1((t, state_array(py, x)))?;
+            let (f, tau): (Vec<f64>, Vec<f64>) = r.extract().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "disturbance({t}, state) must return (f_ext[3], tau_ext[3])"
+                ))
+            })?;
+            Ok((
+                vec3_of("disturbance() f_ext", &f)?,
+                vec3_of("disturbance() tau_ext", &tau)?,
+            ))
+        })
+    }
+}
+
+/// The scenario's disturbance or a Python callable.
+pub(crate) enum AnyLoads {
+    Builtin(Disturbance),
+    Python(PyLoads),
+}
+
+impl Loads for AnyLoads {
+    fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
+        match self {
+            AnyLoads::Builtin(d) => d.loads(t, x),
+            AnyLoads::Python(p) => {
+                if failed(&p.error) {
+                    return (nan3(), nan3());
+                }
+                p.call(t, x).unwrap_or_else(|e| {
+                    keep(&p.error, e);
+                    (nan3(), nan3())
+                })
+            }
+        }
+    }
+}
+
+impl LoadModel for AnyLoads {
+    fn events(&self) -> Vec<f64> {
+        match self {
+            AnyLoads::Builtin(d) => d.events(),
+            AnyLoads::Python(_) => Vec::new(),
+        }
+    }
+}
+
