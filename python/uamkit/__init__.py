@@ -28,19 +28,21 @@ from numpy.typing import NDArray
 
 from uamkit import _core
 from uamkit._core import (
-    ControllerError,
-    DivergenceError,
     NativeController,
-    NumericalError,
     Plant,
     RefPoint,
     Scenario,
-    ScenarioError,
-    UamkitError,
     arm_points,
     euler_from_quat,
     quat_from_euler,
     reference,
+)
+from uamkit.errors import (
+    ControllerError,
+    DivergenceError,
+    NumericalError,
+    ScenarioError,
+    UamkitError,
 )
 
 __version__: str = _core.__version__

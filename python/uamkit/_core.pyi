@@ -7,17 +7,18 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+# The exception classes are defined in Python (uamkit.errors) and re-exported here.
+from uamkit.errors import ControllerError as ControllerError
+from uamkit.errors import DivergenceError as DivergenceError
+from uamkit.errors import NumericalError as NumericalError
+from uamkit.errors import ScenarioError as ScenarioError
+from uamkit.errors import UamkitError as UamkitError
+
 _F = NDArray[np.float64]
 _Vec = Sequence[float] | _F
 _T = TypeVar("_T", bound="NativeController")
 
 __version__: str
-
-class UamkitError(Exception): ...
-class ScenarioError(UamkitError): ...
-class DivergenceError(UamkitError): ...
-class ControllerError(UamkitError): ...
-class NumericalError(UamkitError): ...
 
 class Scenario:
     @staticmethod

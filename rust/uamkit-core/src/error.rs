@@ -3,7 +3,11 @@
 use thiserror::Error;
 
 /// Every fallible operation of `uamkit-core` returns this error.
+///
+/// Non-exhaustive: new kinds may be added, so matches outside this crate need a
+/// wildcard arm.
 #[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Error {
     /// A configuration value is out of its accepted range.
     #[error("invalid value for `{field}`: {value} (expected {expected})")]
@@ -28,17 +32,21 @@ pub enum Error {
         /// Comma-separated list of accepted names.
         known: String,
     },
-    /// The simulation diverged: a state became non-finite or left its bound.
-    #[error("simulation diverged at t = {t:.4} s: {state} = {value} (bound {bound})")]
+    /// The simulation diverged: a state component became non-finite or left its bound.
+    /// Build it with [`Error::divergence`].
+    #[error("simulation diverged at t = {t:.4} s: {variable} = {value:e} (bound {bound:e})")]
     Divergence {
-        /// Simulation time, s.
+        /// Simulation time at which the diverged state was found, s.
         t: f64,
-        /// Name of the offending state component, e.g. `omega[1]`.
-        state: String,
-        /// Its value, formatted.
-        value: String,
-        /// The bound it broke, formatted.
-        bound: String,
+        /// Name of the offending state component, e.g. `omega[1]`, `X[2]`, `q[w]`.
+        variable: String,
+        /// Its value (unit of the component: m, m/s, 1 or rad/s); may be non-finite.
+        value: f64,
+        /// The bound it broke (|value| > bound, or non-finite), same unit.
+        bound: f64,
+        /// The full state at the divergence, `[X (m, W), V (m/s, W), q (w, x, y, z),
+        /// Ω (rad/s, B)]` (boxed to keep `Result<T>` small: clippy `result_large_err`).
+        state: Box<[f64; 13]>,
     },
     /// A user-supplied controller failed.
     #[error("controller error at t = {t:.4} s: {message}")]
@@ -75,6 +83,68 @@ impl Error {
             field: field.into(),
             value: value.to_string(),
             expected: expected.into(),
+        }
+    }
+
+    /// Builds an [`Error::Divergence`]: at time `t` (s) the state component `variable`
+    /// had `value`, beyond `bound` (or non-finite); `state` is the full state
+    /// `[X, V, q (w, x, y, z), Ω]`.
+    pub fn divergence(
+        t: f64,
+        variable: impl Into<String>,
+        value: f64,
+        bound: f64,
+        state: [f64; 13],
+    ) -> Self {
+        Error::Divergence {
+            t,
+            variable: variable.into(),
+            value,
+            bound,
+            state: Box::new(state),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn divergence_message_formats_the_numbers_as_before() {
+        let mut state = [0.0; 13];
+        state[11] = 1234.5;
+        let e = Error::divergence(1.23456, "omega[1]", 1234.5, 1e3, state);
+        // The text the string-carrying variant printed: `{t:.4}`, `{value:e}`, `{bound:e}`.
+        assert_eq!(
+            e.to_string(),
+            "simulation diverged at t = 1.2346 s: omega[1] = 1.2345e3 (bound 1e3)"
+        );
+        let nan = Error::divergence(0.5, "X[0]", f64::NAN, 1e4, [f64::NAN; 13]);
+        assert_eq!(
+            nan.to_string(),
+            "simulation diverged at t = 0.5000 s: X[0] = NaN (bound 1e4)"
+        );
+        let inf = Error::divergence(2.0, "V[2]", f64::NEG_INFINITY, 1e3, [0.0; 13]);
+        assert_eq!(
+            inf.to_string(),
+            "simulation diverged at t = 2.0000 s: V[2] = -inf (bound 1e3)"
+        );
+        match e {
+            Error::Divergence {
+                t,
+                variable,
+                value,
+                bound,
+                state: s,
+            } => {
+                assert_eq!(
+                    (t, variable.as_str(), value, bound),
+                    (1.23456, "omega[1]", 1234.5, 1e3)
+                );
+                assert_eq!(*s, state);
+            }
+            other => panic!("expected Divergence, got {other:?}"),
         }
     }
 }

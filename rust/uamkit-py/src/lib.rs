@@ -4,7 +4,7 @@
 //! control and bookkeeping live in the core crate. Long runs release the GIL; log
 //! columns are handed to numpy without copying (`PyArray::from_vec` takes the buffer).
 //!
-//! Layout: [`errors`] (exception types, core error → `PyErr`), [`convert`] (vectors,
+//! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, `RefPoint`, arm geometry),
 //! [`plant`] (`Plant`), [`controllers`] (Python and native controllers), [`simulate`]
 //! (`simulate`, `run_batch`, log → dict) and [`math`] (Euler/quaternion helpers).
@@ -22,11 +22,6 @@ use pyo3::prelude::*;
 #[pymodule]
 mod _core {
     use super::*;
-
-    #[pymodule_export]
-    use crate::errors::{
-        ControllerError, DivergenceError, NumericalError, ScenarioError, UamkitError,
-    };
 
     #[pymodule_export]
     use crate::scenario::{
@@ -50,6 +45,8 @@ mod _core {
 
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        // The exception classes live in Python (`uamkit.errors`); re-exported here.
+        crate::errors::add_exceptions(m)?;
         m.add("__version__", env!("CARGO_PKG_VERSION"))
     }
 }

@@ -8,9 +8,10 @@ use pyo3::types::PyDict;
 use uamkit_core::plant::{Plant, State};
 use uamkit_core::scenario::Scenario;
 use uamkit_core::sim;
+use uamkit_core::Error;
 
 use crate::convert::{arr3, check_dt, input_of, loads_of, state_array, state_of, toml_literal};
-use crate::errors::{to_py, DivergenceError};
+use crate::errors::to_py;
 use crate::scenario::PyScenario;
 
 /// The UAM plant for user-written loops (SPEC §3).
@@ -92,8 +93,12 @@ impl PyPlant {
         });
         let s = result.map_err(to_py)?;
         if let Some((name, value, bound)) = s.check(&Default::default()) {
-            return Err(DivergenceError::new_err(format!(
-                "simulation diverged at t = {t1:.4} s: {name} = {value:e} (bound {bound:e})"
+            return Err(to_py(Error::divergence(
+                t1,
+                name,
+                value,
+                bound,
+                s.to_vector().into(),
             )));
         }
         self.state = s;

@@ -10,7 +10,7 @@ use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::{self, Log, SimOptions};
 
 use crate::controllers::{PyController, PyNativeController};
-use crate::errors::{to_py, ControllerError};
+use crate::errors::{controller_error, to_py, to_py_prefixed};
 use crate::scenario::PyScenario;
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
@@ -118,10 +118,14 @@ pub(crate) fn simulate<'py>(
             } else {
                 for m in ["outer", "inner"] {
                     if !obj.hasattr(m)? {
-                        return Err(ControllerError::new_err(format!(
-                            "controller object {} has no `{m}` method (needs outer(t, state, ref, dt) and inner(t, state, dt))",
-                            obj.repr()?
-                        )));
+                        return Err(controller_error(
+                            py,
+                            format!(
+                                "controller object {} has no `{m}` method (needs outer(t, state, ref, dt) and inner(t, state, dt))",
+                                obj.repr()?
+                            ),
+                            None,
+                        ));
                     }
                 }
                 let name = obj.get_type().name()?.to_string();
@@ -186,9 +190,7 @@ pub(crate) fn run_batch<'py>(
             }
             Ok(log) => out.append(log_to_dict(py, log)?)?,
             Err(e) => {
-                let err = to_py(e);
-                let msg = format!("scenario #{i}: {}", err.value(py));
-                let err = PyErr::from_type(err.get_type(py), msg);
+                let err = to_py_prefixed(e, &format!("scenario #{i}: "));
                 if return_errors {
                     out.append(err.value(py))?;
                 } else {

@@ -139,12 +139,13 @@ fn snap(t: f64, bps: &[f64]) -> f64 {
 fn diverged(t: f64, s: &State, bounds: &StateBounds) -> Result<()> {
     match s.check(bounds) {
         None => Ok(()),
-        Some((state, value, bound)) => Err(Error::Divergence {
+        Some((variable, value, bound)) => Err(Error::divergence(
             t,
-            state,
-            value: format!("{value:e}"),
-            bound: format!("{bound:e}"),
-        }),
+            variable,
+            value,
+            bound,
+            s.to_vector().into(),
+        )),
     }
 }
 

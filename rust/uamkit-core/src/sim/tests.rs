@@ -66,7 +66,7 @@ fn divergence_names_time_and_state() {
         log_dt: 0.2,
     };
     match simulate(&sc) {
-        Err(Error::Divergence { t, state, .. }) => assert!(t > 0.0 && !state.is_empty()),
+        Err(Error::Divergence { t, variable, .. }) => assert!(t > 0.0 && !variable.is_empty()),
         other => panic!("expected divergence, got {:?}", other.map(|l| l.len())),
     }
 }
