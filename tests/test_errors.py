@@ -3,8 +3,10 @@ attributes, keep their messages and hierarchy, and survive pickling."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import doctest
 import math
+import multiprocessing
 import pickle
 import re
 import tempfile
@@ -264,6 +266,27 @@ def test_exceptions_pickle_with_their_attributes() -> None:
     assert back_div.variable == "V[0]" and back_div.state is not None
     assert back_div.state[3] == back_div.value
     assert pickle.loads(pickle.dumps(bad.value)).field == "plant.body_mass"
+
+
+def _diverge_in_worker(force: float) -> None:
+    uamkit.simulate(pushed_hover(force))
+
+
+def test_exceptions_cross_process_boundaries() -> None:
+    """A worker process's DivergenceError arrives in the parent with its attributes."""
+    here = divergence_of(lambda: _diverge_in_worker(FORCE))
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=ctx) as pool:
+        there = pool.submit(_diverge_in_worker, FORCE).exception(timeout=60)
+    assert isinstance(there, uamkit.DivergenceError) and str(there) == str(here)
+    assert (there.time, there.variable, there.value, there.bound) == (
+        here.time,
+        here.variable,
+        here.value,
+        here.bound,
+    )
+    assert there.state is not None and here.state is not None
+    np.testing.assert_array_equal(there.state, here.state)
 
 
 def test_hierarchy_and_hand_made_exceptions() -> None:

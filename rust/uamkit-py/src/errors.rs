@@ -17,7 +17,7 @@ use uamkit_core::Error;
 const ERRORS_MODULE: &str = "uamkit.errors";
 
 /// Names of the exception classes, re-exported by `uamkit._core`.
-pub(crate) const EXCEPTION_NAMES: [&str; 5] = [
+const EXCEPTION_NAMES: [&str; 5] = [
     "UamkitError",
     "ScenarioError",
     "DivergenceError",
