@@ -288,14 +288,14 @@ impl PlantRun {
         let stepper = match Stepper::new(plant, state, Vec::new(), 0.0, f64::INFINITY, bounds) {
             Ok(s) => s,
             Err(Error::Divergence {
-                state: name,
+                variable,
                 value,
                 bound,
                 ..
             }) => {
-                let name = fmu_state_name(&name);
+                let name = fmu_state_name(&variable);
                 return Err(format!(
-                    "the initial state is outside the divergence bounds: {name} = {value} (bound {bound})"
+                    "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
                 ));
             }
             Err(e) => return Err(e.to_string()),
@@ -394,17 +394,17 @@ impl PlantRun {
             match self.stepper.step(t, next, &u, &mut loads) {
                 Ok(()) => {}
                 Err(Error::Divergence {
-                    state: name,
+                    variable,
                     value,
                     bound,
                     ..
                 }) => {
-                    let name = fmu_state_name(&name);
+                    let name = fmu_state_name(&variable);
                     return Err(Stop {
                         t_ok: t,
                         reason: format!(
                             "the state diverged in the sub-step from t = {t} s to {next} s: \
-                             {name} = {value} (bound {bound}); stopped at t = {t} s"
+                             {name} = {value:e} (bound {bound:e}); stopped at t = {t} s"
                         ),
                     });
                 }

@@ -28,19 +28,21 @@ from numpy.typing import NDArray
 
 from uamkit import _core
 from uamkit._core import (
-    ControllerError,
-    DivergenceError,
     NativeController,
-    NumericalError,
     Plant,
     RefPoint,
     Scenario,
-    ScenarioError,
-    UamkitError,
     arm_points,
     euler_from_quat,
     quat_from_euler,
     reference,
+)
+from uamkit.errors import (
+    ControllerError,
+    DivergenceError,
+    NumericalError,
+    ScenarioError,
+    UamkitError,
 )
 
 __version__: str = _core.__version__
@@ -304,7 +306,12 @@ def simulate(
     elif controller is not None:
         obj = controller
     name = _controller_name(controller) or sc.controller
-    data = _core.simulate(sc, obj, record_inputs, reference, disturbance)
+    try:
+        data = _core.simulate(sc, obj, record_inputs, reference, disturbance)
+    except DivergenceError as e:
+        if isinstance(e.result, dict):
+            e.result = Result(e.result, sc, name)
+        raise
     return Result(data, sc, name)
 
 

@@ -136,4 +136,3 @@ impl LoadModel for AnyLoads {
         }
     }
 }
-

@@ -12,7 +12,7 @@ use uamkit_core::sim::{self, Log, SimOptions};
 use uamkit_core::control::Controller;
 
 use crate::controllers::{python_failure, PyController, PyNativeController};
-use crate::errors::{to_py, ControllerError};
+use crate::errors::{controller_error, to_py, to_py_prefixed};
 use crate::parts::{take, AnyLoads, AnyReference, ErrorSlot, PyLoads, PyReference};
 use crate::scenario::PyScenario;
 
@@ -80,10 +80,14 @@ pub(crate) fn simulate<'py>(
         } else {
             for m in ["outer", "inner"] {
                 if !obj.hasattr(m)? {
-                    return Err(ControllerError::new_err(format!(
-                        "controller object {} has no `{m}` method (needs outer(t, state, ref, dt) and inner(t, state, dt))",
-                        obj.repr()?
-                    )));
+                    return Err(controller_error(
+                        py,
+                        format!(
+                            "controller object {} has no `{m}` method (needs outer(t, state, ref, dt) and inner(t, state, dt))",
+                            obj.repr()?
+                        ),
+                        None,
+                    ));
                 }
             }
             pc = Some(PyController {
@@ -157,9 +161,14 @@ pub(crate) fn simulate<'py>(
                     return Err(c);
                 }
             }
+            let diverged = matches!(e, uamkit_core::Error::Divergence { .. });
             let err = to_py(e);
             if let Some(cause) = cause {
                 err.set_cause(py, Some(cause));
+            }
+            if diverged {
+                // The log up to the divergence (uamkit.simulate wraps it in a Result).
+                err.value(py).setattr("result", log_to_dict(py, log)?)?;
             }
             Err(err)
         }
@@ -205,9 +214,7 @@ pub(crate) fn run_batch<'py>(
             }
             Ok(log) => out.append(log_to_dict(py, log)?)?,
             Err(e) => {
-                let err = to_py(e);
-                let msg = format!("scenario #{i}: {}", err.value(py));
-                let err = PyErr::from_type(err.get_type(py), msg);
+                let err = to_py_prefixed(e, &format!("scenario #{i}: "));
                 if return_errors {
                     out.append(err.value(py))?;
                 } else {

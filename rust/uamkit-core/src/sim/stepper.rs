@@ -52,12 +52,12 @@ fn prev_float(t: f64) -> f64 {
 pub fn check_divergence(t: f64, s: &State, bounds: &StateBounds) -> Result<()> {
     match s.check(bounds) {
         None => Ok(()),
-        Some((variable, value, bound)) => Err(Error::Divergence {
-            t,
-            state: variable,
-            value: format!("{value:e}"),
-            bound: format!("{bound:e}"),
-        }),
+        Some((variable, value, bound)) => {
+            let y = s.to_vector();
+            let mut state = [0.0; 13];
+            state.copy_from_slice(y.as_slice());
+            Err(Error::divergence(t, variable, value, bound, state))
+        }
     }
 }
 
@@ -294,9 +294,12 @@ mod tests {
             torque: Vec3::zeros(),
         };
         match st.step(0.0, 0.01, &u, &mut HeldLoads::default()) {
-            Err(Error::Divergence { t, state, .. }) => {
+            Err(Error::Divergence {
+                t, variable, state, ..
+            }) => {
                 assert_eq!(t, 0.01);
-                assert_eq!(state, "V[2]");
+                assert_eq!(variable, "V[2]");
+                assert!(state[5] > 1e3, "the state at the divergence: {state:?}");
             }
             other => panic!("expected divergence, got {other:?}"),
         }
