@@ -43,7 +43,7 @@
 //! assert!(c.restore_state(&buf[..n - 1]).is_err());
 //! ```
 
-#![cfg_attr(not(test), no_std)]
+#![cfg_attr(not(any(test, feature = "std")), no_std)]
 
 pub mod math;
 

@@ -1,6 +1,8 @@
 //! Small geometric helpers: skew matrices, quaternions, ZYX Euler angles (SPEC §1), and
-//! the scalar functions of `libm` under the names the controllers use (the crate is
-//! `no_std`, so `f64::sin` and friends are not available).
+//! the scalar functions the controllers use: `libm`'s without the `std` feature (the
+//! crate is `no_std`, so `f64::sin` and friends are not available), the platform's
+//! (`f64::sin`, …) with it, so that `uamkit-core`, which enables `std`, computes exactly
+//! what it computed before the controllers moved here.
 //!
 //! Frames: rotations and quaternions map the body frame B to the world frame W; angles
 //! are in rad.
@@ -18,48 +20,72 @@ pub const PI: f64 = core::f64::consts::PI;
 /// `(sin a, cos a)` of an angle `a` in rad.
 #[inline]
 pub fn sin_cos(a: f64) -> (f64, f64) {
+    #[cfg(feature = "std")]
+    return a.sin_cos();
+    #[cfg(not(feature = "std"))]
     (libm::sin(a), libm::cos(a))
 }
 
 /// Four-quadrant arctangent of `y / x`, rad in `[-π, π]`.
 #[inline]
 pub fn atan2(y: f64, x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return y.atan2(x);
+    #[cfg(not(feature = "std"))]
     libm::atan2(y, x)
 }
 
 /// Arcsine, rad in `[-π/2, π/2]` (NaN outside `[-1, 1]`).
 #[inline]
 pub fn asin(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return x.asin();
+    #[cfg(not(feature = "std"))]
     libm::asin(x)
 }
 
 /// Tangent of an angle in rad.
 #[inline]
 pub fn tan(a: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return a.tan();
+    #[cfg(not(feature = "std"))]
     libm::tan(a)
 }
 
 /// `e^x`.
 #[inline]
 pub fn exp(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return x.exp();
+    #[cfg(not(feature = "std"))]
     libm::exp(x)
 }
 
 /// Square root (NaN for negative input).
 #[inline]
 pub fn sqrt(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return x.sqrt();
+    #[cfg(not(feature = "std"))]
     libm::sqrt(x)
 }
 
 /// `sqrt(x² + y²)` without undue overflow.
 #[inline]
 pub fn hypot(x: f64, y: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return x.hypot(y);
+    #[cfg(not(feature = "std"))]
     libm::hypot(x, y)
 }
 
 /// `|x|`.
 #[inline]
 pub fn abs(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    return x.abs();
+    #[cfg(not(feature = "std"))]
     libm::fabs(x)
 }
 
