@@ -13,7 +13,14 @@ import pytest
 
 import uamkit
 from uamkit.plots import quat_to_rot
-from uamkit.reproduce import CONTROLLERS, EXPERIMENTS, FIGURES, reproduce
+from uamkit.reproduce import (
+    ANIMATION,
+    ANIMATION_OPTIONS,
+    CONTROLLERS,
+    EXPERIMENTS,
+    FIGURES,
+    reproduce,
+)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -71,6 +78,18 @@ def test_every_figure_is_a_real_png(out_dir: Path) -> None:
         data = (out_dir / name).read_bytes()
         assert data[:8] == PNG_MAGIC, name
         assert len(data) > 10_000, name
+
+
+def test_s1_animation_is_a_gif_linked_from_the_report(out_dir: Path, report: str) -> None:
+    from PIL import Image
+
+    from uamkit.animate import n_frames
+
+    with Image.open(out_dir / ANIMATION) as im:
+        assert im.format == "GIF"
+        assert im.size == tuple(ANIMATION_OPTIONS["size"])
+        assert im.n_frames == n_frames(50.0, 5, 5.0) == 51
+    assert f"![flight, scenario 1]({ANIMATION})" in report
 
 
 def test_three_tables_of_six_rows(report: str) -> None:

@@ -259,6 +259,17 @@ class Result:
         )
         return out
 
+    def animate(
+        self, out: str | os.PathLike[str], *, progress: bool = False, **options: Any
+    ) -> Path:
+        """Renders this run as a 3-D animation into ``out`` (``.gif`` or ``.mp4``), drawn
+        from the logged columns only; ``options`` as :class:`uamkit.animate.Options`
+        (``fps=10``, ``speed=1.0``, ``size=(800, 450)`` px, ``camera="follow"``, ...).
+        mp4 needs ``pip install 'uamkit[animation]'``."""
+        from uamkit import animate  # matplotlib's animation machinery only when asked
+
+        return animate.render(self, out, animate.Options(**options), progress=progress)
+
 
 def _controller_name(controller: Any) -> str:
     if controller is None:

@@ -27,6 +27,8 @@ import uamkit
 from uamkit import plots
 
 __all__ = [
+    "ANIMATION",
+    "ANIMATION_OPTIONS",
     "CLAIM",
     "CONTROLLERS",
     "EXPERIMENTS",
@@ -125,6 +127,16 @@ FIGURES: Mapping[str, str] = {
     "fig4": "fig4_attitude_s2.png",
     "fig5": "fig5_estimates.png",
     "path3d": "path3d.png",
+}
+
+#: The short animation of scenario s1 (proposed controller) written beside the figures.
+ANIMATION = "flight_s1.gif"
+#: Its rendering: the 50 s run at 5x speed, 5 frames per second (51 frames, 10 s).
+ANIMATION_OPTIONS: Mapping[str, Any] = {
+    "fps": 5,
+    "speed": 5.0,
+    "size": (480, 270),
+    "camera": "fixed",
 }
 
 #: The scenario definitions, as fixed by SPEC §2, §4 and §6.
@@ -553,6 +565,16 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
         "",
         f"![3-D path]({FIGURES['path3d']})",
         "",
+        "## Animation",
+        "",
+        f"[`{ANIMATION}`]({ANIMATION}): the first attitude scenario flown by the proposed "
+        f"controller, {ANIMATION_OPTIONS['speed']:g}x real time at "
+        f"{ANIMATION_OPTIONS['fps']} frames/s, drawn from the logged run: body and "
+        "rotors, arm and payload (from `uamkit.arm_points`), reference and flown path, "
+        "disturbance arrows, position and attitude errors.",
+        "",
+        f"![flight, scenario 1]({ANIMATION})",
+        "",
     ]
     lines += _scenario_section(results)
     return "\n".join(lines).rstrip() + "\n"
@@ -591,7 +613,8 @@ def _figures(results: ResultMap) -> dict[str, Callable[[], Any]]:
 
 
 def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None = None) -> Path:
-    """Runs all paper experiments and writes figures, ``results.json`` and ``report.md``.
+    """Runs all paper experiments and writes figures, the s1 animation
+    (:data:`ANIMATION`), ``results.json`` and ``report.md``.
 
     ``out_dir`` is created if needed. ``progress`` shows a tqdm bar on stderr.
     ``workers``: parallel simulations (default: all cores). Returns ``out_dir`` as a
@@ -601,7 +624,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     out.mkdir(parents=True, exist_ok=True)
     n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
     with tqdm(
-        total=n_runs + len(FIGURES) + 2,
+        total=n_runs + len(FIGURES) + 3,
         desc="reproduce",
         unit="step",
         file=sys.stderr,
@@ -613,6 +636,12 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
             bar.update()
+        from uamkit.animate import Options, render
+
+        bar.set_postfix_str(ANIMATION)
+        opts = Options(**ANIMATION_OPTIONS)
+        render(results[("paper-attitude-s1", "proposed")], out / ANIMATION, opts)
+        bar.update()
         doc = results_document(results)
         (out / "results.json").write_text(
             json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"

@@ -1,0 +1,711 @@
+"""Animations of a logged run: the body, the arm, the payload and the disturbances in 3-D.
+
+:func:`render` turns one :class:`uamkit.Result` into a GIF (Pillow) or MP4 (the ffmpeg
+binary shipped by ``imageio-ffmpeg``; no system ffmpeg needed). :func:`render_run` does
+the same for a run folder written by ``uamkit run … --out DIR`` (``log.csv`` +
+``scenario.toml``), and is the piece a report calls to show the flight of one logged run
+(e.g. the worst sample of a campaign).
+
+What a frame shows (SPEC §1 frames; positions in m):
+
+* the 3-D scene in the world frame W (ENU, z up): the reference path ``x_ref`` (dashed),
+  the flown trail ``x`` up to the frame's time, the body as an X-frame with four rotor
+  discs (half-diagonal ``plant.actuators.arm_length``, 0.225 m for ideal actuators, which
+  have no geometry), the arm links through the DH frame origins ``o0 … on``, and the
+  payload at ``on`` while it is held;
+* the external force ``f_ext`` (N, W) and torque ``tau_ext`` (N·m, body frame B, drawn
+  rotated into W) as arrows from the body origin, scaled so that the run's largest value
+  has a fixed length;
+* a time overlay (simulated time and the speed-up) and two side panels with the position
+  error ``x - x_ref`` (m) and the attitude error ``euler - euler_ref`` (rad, wrapped to
+  ``[-π, π)``) up to the frame's time.
+
+Frames are drawn from logged data only: frame ``i`` shows log row ``k(i)``, the row
+nearest to ``t_0 + i · speed / fps``. The arm points come from the core's forward
+kinematics (:func:`uamkit.arm_points`, body frame) at the logged time ``t[k]`` — the joints
+are prescribed functions of time, so this is not a re-simulation — and are moved to W with
+the logged pose: ``p_W = x[k] + R(q[k]) p_B``.
+
+>>> n_frames(duration=50.0, fps=10, speed=1.0)
+501
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+import uamkit
+from uamkit.plots import controller_label, quat_to_rot
+
+if TYPE_CHECKING:
+    from matplotlib.lines import Line2D
+    from matplotlib.text import Text
+    from mpl_toolkits.mplot3d.art3d import Line3D  # type: ignore[import-untyped,unused-ignore]
+    from mpl_toolkits.mplot3d.axes3d import Axes3D  # type: ignore[import-untyped,unused-ignore]
+    from PIL import Image as PILImage
+
+__all__ = [
+    "FORMATS",
+    "FPS_RANGE",
+    "SIZE_RANGE",
+    "SPEED_RANGE",
+    "AnimationError",
+    "FlightAnimation",
+    "Options",
+    "check_output",
+    "frame_rows",
+    "frame_times",
+    "load_run",
+    "n_frames",
+    "render",
+    "render_run",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Output formats by file extension.
+FORMATS: tuple[str, ...] = (".gif", ".mp4")
+#: Accepted frame rates, frames per second (inclusive).
+FPS_RANGE: tuple[int, int] = (1, 60)
+#: Accepted speed-ups (simulated seconds per video second), exclusive lower bound.
+SPEED_RANGE: tuple[float, float] = (0.0, 1000.0)
+#: Accepted frame width and height, pixels (inclusive).
+SIZE_RANGE: tuple[int, int] = (64, 4096)
+#: Rendering resolution, dots per inch (the frame size is given in pixels).
+_DPI = 100.0
+#: Rotor-disc radius as a fraction of the rotor arm's half-diagonal (drawing only).
+_ROTOR_RADIUS = 0.45
+#: Longest arrow, as a fraction of the camera's half-span.
+_ARROW_FRACTION = 0.45
+
+_POS_AXES = ("x", "y", "z")
+_ATT_AXES = ("φ", "θ", "ψ")
+_AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+_C_TRAIL = "tab:blue"
+_C_ARM = "tab:red"
+_C_PAYLOAD = "tab:purple"
+_C_BODY = "0.2"
+_C_ROTOR = "tab:gray"
+_C_FORCE = "tab:orange"
+_C_TORQUE = "tab:green"
+
+
+class AnimationError(ValueError):
+    """Bad input to an animation: the message names the field, the value and the range."""
+
+
+@dataclass(frozen=True)
+class Options:
+    """How to render: ``fps`` (frames per video second), ``speed`` (simulated seconds per
+    video second; 1 = real time), ``size`` (width, height) in pixels, ``camera``
+    (``"follow"``: centred on the body with half-span ``span`` m; ``"fixed"``: the whole
+    flight), ``start``/``end`` (simulated time window, s; default the whole log)."""
+
+    fps: int = 10
+    speed: float = 1.0
+    size: tuple[int, int] = (800, 450)
+    camera: str = "fixed"
+    span: float = 0.75
+    start: float | None = None
+    end: float | None = None
+
+    def check(self, prefix: str = "") -> None:
+        """Raises :class:`AnimationError` for a value out of its range; the message names
+        the field as ``prefix + name`` (the CLI passes ``"--"``)."""
+        lo, hi = FPS_RANGE
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not lo <= self.fps <= hi:
+            raise AnimationError(
+                f"{prefix}fps must be an integer in [{lo}, {hi}] frames per second, got {self.fps}"
+            )
+        slo, shi = SPEED_RANGE
+        if not (math.isfinite(self.speed) and slo < self.speed <= shi):
+            raise AnimationError(
+                f"{prefix}speed must be in ({slo:g}, {shi:g}] (1 = real time), got {self.speed:g}"
+            )
+        zlo, zhi = SIZE_RANGE
+        w, h = self.size
+        if not (zlo <= w <= zhi and zlo <= h <= zhi):
+            raise AnimationError(
+                f"{prefix}size must be WIDTHxHEIGHT with each in [{zlo}, {zhi}] pixels, got {w}x{h}"
+            )
+        if self.camera not in ("follow", "fixed"):
+            raise AnimationError(f"{prefix}camera must be 'follow' or 'fixed', got '{self.camera}'")
+        if not (math.isfinite(self.span) and self.span > 0.0):
+            raise AnimationError(f"{prefix}span must be > 0 m, got {self.span:g}")
+
+
+def n_frames(duration: float, fps: int, speed: float) -> int:
+    """Frames of an animation of ``duration`` simulated seconds: one at ``t_0`` and one
+    every ``speed / fps`` s up to and including the end (to 1e-9 of a frame)."""
+    return int(math.floor(duration * fps / speed + 1e-9)) + 1
+
+
+def frame_times(t0: float, duration: float, fps: int, speed: float) -> FloatArray:
+    """Simulated time (s) of every frame: ``t0 + i · speed / fps``."""
+    i = np.arange(n_frames(duration, fps, speed), dtype=np.float64)
+    times: FloatArray = t0 + i * (speed / fps)
+    return times
+
+
+def frame_rows(t_log: FloatArray, times: FloatArray) -> NDArray[np.intp]:
+    """Index of the log row nearest to each frame time (ties go to the earlier row)."""
+    t = np.asarray(t_log, dtype=np.float64)
+    j = np.clip(np.searchsorted(t, times), 1, len(t) - 1)
+    earlier = (times - t[j - 1]) <= (t[j] - times)
+    return cast(NDArray[np.intp], np.where(earlier, j - 1, j))
+
+
+def check_output(
+    path: str | os.PathLike[str],
+    size: tuple[int, int] | None = None,
+    *,
+    field: str = "output",
+    size_field: str = "size",
+) -> str:
+    """The format (``".gif"`` or ``".mp4"``) of output ``path``; raises
+    :class:`AnimationError` for another extension, or an odd mp4 ``size`` (H.264 with
+    4:2:0 chroma needs even dimensions). ``field``/``size_field`` name the inputs in the
+    message."""
+    ext = Path(path).suffix.lower()
+    if ext not in FORMATS:
+        shown = ext or "(none)"
+        raise AnimationError(
+            f"{field} {os.fspath(path)}: unsupported format '{shown}' "
+            f"(accepted: {', '.join(FORMATS)})"
+        )
+    if ext == ".mp4" and size is not None and (size[0] % 2 or size[1] % 2):
+        raise AnimationError(
+            f"{size_field} {size[0]}x{size[1]}: mp4 needs an even width and height (pixels)"
+        )
+    return ext
+
+
+# --- run folders ------------------------------------------------------------------
+
+
+def load_run(run_dir: str | os.PathLike[str]) -> uamkit.Result:
+    """The :class:`uamkit.Result` logged in ``run_dir`` by ``uamkit run … --out DIR``.
+
+    Reads ``log.csv`` (the columns of :meth:`uamkit.Result.to_csv`), ``scenario.toml``
+    and, if present, ``summary.json`` (metrics and controller name). Nothing is
+    simulated. Raises :class:`AnimationError` for a missing folder or file or a log
+    without the columns an animation needs.
+    """
+    folder = Path(run_dir)
+    if not folder.is_dir():
+        raise AnimationError(f"run folder '{folder}' not found")
+    log, toml = folder / "log.csv", folder / "scenario.toml"
+    for needed in (log, toml):
+        if not needed.is_file():
+            raise AnimationError(
+                f"run folder '{folder}' has no {needed.name} "
+                f"(write one with 'uamkit run SCENARIO --out {folder}')"
+            )
+    with log.open(encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    table = np.loadtxt(log, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
+    if table.shape[0] == 0 or table.shape[1] != len(header):
+        raise AnimationError(f"'{log}': expected rows of {len(header)} numbers, got none")
+    index = {name: i for i, name in enumerate(header)}
+    data: dict[str, Any] = {}
+    for name in uamkit.Result.COLUMNS:
+        if name in index:
+            data[name] = np.ascontiguousarray(table[:, index[name]])
+            continue
+        cols: list[int] = []
+        while f"{name}_{len(cols)}" in index:
+            cols.append(index[f"{name}_{len(cols)}"])
+        if not cols:
+            raise AnimationError(f"'{log}': column '{name}' missing")
+        data[name] = np.ascontiguousarray(table[:, cols])
+    summary_path = folder / "summary.json"
+    doc: dict[str, Any] = {}
+    if summary_path.is_file():
+        doc = dict(json.loads(summary_path.read_text(encoding="utf-8")))
+    data["summary"] = dict(doc.get("summary", {}))
+    data["inner_t"] = np.zeros(0)
+    data["inner_input"] = np.zeros((0, 4))
+    data["inner_saturated"] = np.zeros(0)
+    try:
+        scenario = uamkit.Scenario.from_path(toml)
+    except uamkit.UamkitError as exc:
+        raise AnimationError(f"'{toml}': {' '.join(str(exc).split())}") from exc
+    controller = str(doc.get("controller") or scenario.controller)
+    return uamkit.Result(data, scenario, controller)
+
+
+# --- geometry ---------------------------------------------------------------------
+
+
+def _rotor_arm_length(scenario: uamkit.Scenario) -> float:
+    """Half-diagonal of the X-frame, m: ``plant.actuators.arm_length`` for the rotor
+    model, 0.225 m (the rotor model's default) for ideal actuators."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+
+        doc = tomllib.loads(scenario.to_toml())
+        act = doc.get("plant", {}).get("actuators", {})
+        if isinstance(act, dict) and act.get("type") == "rotors" and "arm_length" in act:
+            return float(act["arm_length"])
+    return 0.225
+
+
+def _base_mass(scenario: uamkit.Scenario) -> float:
+    """Mass without the payload, kg (from the core's plant with ``payload.mass = 0``)."""
+    return float(uamkit.Plant(scenario.with_override("payload.mass", "0.0")).mass)
+
+
+def _wrap(angle: FloatArray) -> FloatArray:
+    wrapped: FloatArray = (angle + np.pi) % (2.0 * np.pi) - np.pi
+    return wrapped
+
+
+def _arrow_segments(base: FloatArray, vec: FloatArray) -> list[FloatArray]:
+    """A 3-D arrow from ``base`` along ``vec`` as line segments (shaft and two barbs)."""
+    n = float(np.linalg.norm(vec))
+    if n < 1e-12:
+        return []
+    tip = base + vec
+    u = vec / n
+    side = np.cross(u, [0.0, 0.0, 1.0])
+    if np.linalg.norm(side) < 1e-6:
+        side = np.cross(u, [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    head = 0.25 * n
+    segs = [np.array([base, tip])]
+    for s in (1.0, -1.0):
+        segs.append(np.array([tip, tip - head * u + s * 0.5 * head * side]))
+    return segs
+
+
+# --- the animation ----------------------------------------------------------------
+
+
+class FlightAnimation:
+    """The figure of a flight animation and its per-frame update.
+
+    ``FlightAnimation(result, options)`` builds the figure (Agg canvas, no pyplot);
+    :meth:`draw_frame` sets every artist to frame ``i``. The artists are attributes, so
+    their data can be checked: ``arm_line`` (o0 … on in W), ``payload_marker``,
+    ``trail``, ``body_lines``, ``rotor_lines``, ``arrows`` (and the world-frame segments
+    last drawn, ``arrow_segments``: shaft from the body origin, then two barbs),
+    ``time_text``,
+    ``pos_lines``, ``att_lines``.
+    """
+
+    def __init__(self, result: uamkit.Result, options: Options | None = None) -> None:
+        opts = options or Options()
+        opts.check()
+        self.result, self.options = result, opts
+        t = np.asarray(result.t, dtype=np.float64)
+        if t.shape[0] < 1:
+            raise AnimationError("the run has no log rows")
+        t0 = float(t[0]) if opts.start is None else float(opts.start)
+        t1 = float(t[-1]) if opts.end is None else float(opts.end)
+        if not (float(t[0]) <= t0 < t1 <= float(t[-1]) + 1e-9) and not (t0 == t1 == float(t[0])):
+            raise AnimationError(
+                f"time window [{t0:g}, {t1:g}] s must lie within the log "
+                f"[{float(t[0]):g}, {float(t[-1]):g}] s with start < end"
+            )
+        self.times = frame_times(t0, t1 - t0, opts.fps, opts.speed)
+        self.rows = frame_rows(t, self.times)
+        step = opts.speed / opts.fps
+        self._decimals = max(1, math.ceil(-math.log10(step) - 1e-9)) if step < 1 else 1
+        self._x = np.asarray(result.x, dtype=np.float64)
+        self._rot = quat_to_rot(np.asarray(result.q, dtype=np.float64))
+        self._arm_length = _rotor_arm_length(result.scenario)
+        mass = np.asarray(result.mass, dtype=np.float64)
+        self._held = mass > _base_mass(result.scenario) + 1e-9
+        self._t = t
+        self._build_figure()
+
+    def __len__(self) -> int:
+        return int(self.times.shape[0])
+
+    # figure ------------------------------------------------------------------
+
+    def _build_figure(self) -> None:
+        r, opts = self.result, self.options
+        w, h = opts.size
+        # +0.25 px: the canvas and the writers truncate inches × dpi to whole pixels.
+        fig = Figure(figsize=((w + 0.25) / _DPI, (h + 0.25) / _DPI), dpi=_DPI)
+        FigureCanvasAgg(fig)
+        self.figure = fig
+        fs = float(np.clip(h / 50.0, 5.0, 10.0))
+        self._fs = fs
+        ax = cast("Axes3D", fig.add_axes((0.0, 0.07, 0.6, 0.93), projection="3d"))
+        self.ax3d = ax
+        x_ref = np.asarray(r.x_ref, dtype=np.float64)
+        ax.plot(*x_ref.T, "k--", lw=0.8, label="reference")
+        (self.trail,) = ax.plot([], [], [], color=_C_TRAIL, lw=1.2, label="flown")
+        self.body_lines: list[Line3D] = [
+            ax.plot([], [], [], color=_C_BODY, lw=1.8)[0] for _ in range(2)
+        ]
+        self.rotor_lines: list[Line3D] = [
+            ax.plot([], [], [], color=_C_ROTOR, lw=1.0)[0] for _ in range(4)
+        ]
+        (self.arm_line,) = ax.plot(
+            [], [], [], color=_C_ARM, lw=2.0, marker="o", ms=2.5, label="arm"
+        )
+        (self.payload_marker,) = ax.plot(
+            [], [], [], color=_C_PAYLOAD, ls="", marker="o", ms=6.0, label="payload", zorder=5
+        )
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection  # type: ignore[import-untyped,unused-ignore]
+
+        # One degenerate segment each: add_collection3d needs points (limits are set below).
+        empty = [np.zeros((2, 3))]
+        self.arrows = {
+            "force": Line3DCollection(empty, colors=_C_FORCE, linewidths=1.6, label="f_ext"),
+            "torque": Line3DCollection(empty, colors=_C_TORQUE, linewidths=1.6, label="τ_ext"),
+        }
+        for coll in self.arrows.values():
+            ax.add_collection3d(coll)
+        self._setup_limits(x_ref)
+        f_max = float(np.max(np.linalg.norm(r.f_ext, axis=1), initial=0.0))
+        tau_max = float(np.max(np.linalg.norm(r.tau_ext, axis=1), initial=0.0))
+        reach = _ARROW_FRACTION * self._half
+        self._f_scale = reach / f_max if f_max > 0 else 0.0
+        self._tau_scale = reach / tau_max if tau_max > 0 else 0.0
+        self.arrows["force"].set_label(f"f_ext ≤ {f_max:.3g} N" if f_max > 0 else "_f_ext")
+        self.arrows["torque"].set_label(f"τ_ext ≤ {tau_max:.3g} N·m" if tau_max > 0 else "_tau_ext")
+        ax.set_xlabel("x (m)", fontsize=fs, labelpad=-4)
+        ax.set_ylabel("y (m)", fontsize=fs, labelpad=-4)
+        ax.set_zlabel("z (m)", fontsize=fs, labelpad=-4)
+        ax.tick_params(labelsize=fs * 0.8, pad=-2)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few tick labels: text is costly
+            axis.set_major_locator(MaxNLocator(4))
+        handles, labels = ax.get_legend_handles_labels()
+        fig.legend(
+            handles,
+            labels,
+            loc="lower center",
+            ncols=len(labels),
+            fontsize=fs * 0.8,
+            frameon=False,
+            handlelength=1.5,
+            columnspacing=1.0,
+        )
+        title = f"{r.scenario.name} — {controller_label(r.controller)}"
+        ax.text2D(0.02, 0.97, title, transform=ax.transAxes, fontsize=fs, va="top")
+        self.time_text: Text = ax.text2D(
+            0.02, 0.90, "", transform=ax.transAxes, fontsize=fs, va="top", family="monospace"
+        )
+        self.pos_lines = self._panel(
+            (0.68, 0.62, 0.30, 0.31),
+            np.asarray(r.x - r.x_ref, dtype=np.float64),
+            _POS_AXES,
+            "position error (m)",
+        )
+        self._att_err = _wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
+        self.att_lines = self._panel(
+            (0.68, 0.19, 0.30, 0.31), self._att_err, _ATT_AXES, "attitude error (rad)"
+        )
+        self._pos_err = np.asarray(r.x - r.x_ref, dtype=np.float64)
+
+    def _panel(
+        self,
+        rect: tuple[float, float, float, float],
+        err: FloatArray,
+        names: Sequence[str],
+        title: str,
+    ) -> list[Line2D]:
+        fig, fs = self.figure, self._fs
+        ax = fig.add_axes(rect)
+        lo = float(self.times[0])
+        hi = float(self.times[-1]) if len(self.times) > 1 else lo + 1.0
+        ax.set_xlim(lo, hi)
+        rows = slice(int(self.rows[0]), int(self.rows[-1]) + 1)
+        m = float(np.max(np.abs(err[rows]), initial=0.0))
+        m = m * 1.1 if m > 0 else 1e-3
+        ax.set_ylim(-m, m)
+        ax.set_title(title, fontsize=fs)
+        ax.set_xlabel("t (s)", fontsize=fs * 0.85, labelpad=1)
+        ax.tick_params(labelsize=fs * 0.75)
+        ax.grid(True, lw=0.4, color="0.85")
+        lines = [
+            ax.plot([], [], color=c, lw=0.9, label=n)[0]
+            for c, n in zip(_AXIS_COLOURS, names, strict=True)
+        ]
+        ax.legend(loc="upper right", fontsize=fs * 0.7, ncols=3, frameon=False)
+        return lines
+
+    def _setup_limits(self, x_ref: FloatArray) -> None:
+        opts = self.options
+        if opts.camera == "follow":
+            self._half = float(opts.span)
+        else:
+            rows = slice(int(self.rows[0]), int(self.rows[-1]) + 1)
+            pts = np.vstack([x_ref[rows], self._x[rows]])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            self._centre = 0.5 * (lo + hi)
+            self._half = float(max(0.5 * np.max(hi - lo), 0.0) + 0.6)
+            self._set_limits(self._centre)
+        self.ax3d.set_box_aspect((1.0, 1.0, 1.0))
+
+    def _set_limits(self, centre: FloatArray) -> None:
+        h = self._half
+        self.ax3d.set_xlim(centre[0] - h, centre[0] + h)
+        self.ax3d.set_ylim(centre[1] - h, centre[1] + h)
+        self.ax3d.set_zlim(centre[2] - h, centre[2] + h)
+
+    # frames ------------------------------------------------------------------
+
+    def arm_world(self, k: int) -> FloatArray:
+        """World positions (m) of the mount o0 and the DH frame origins o1 … on at log
+        row ``k``: the core's :func:`uamkit.arm_points` at ``t[k]``, moved by the pose."""
+        p_body = np.asarray(uamkit.arm_points(self.result.scenario, float(self._t[k])))
+        return cast(FloatArray, self._x[k] + p_body @ self._rot[k].T)
+
+    def draw_frame(self, i: int) -> None:
+        """Sets every artist to frame ``i`` (log row ``rows[i]``)."""
+        k = int(self.rows[i])
+        x, rot = self._x[k], self._rot[k]
+        if self.options.camera == "follow":
+            self._set_limits(x)
+        self.trail.set_data_3d(*self._x[int(self.rows[0]) : k + 1].T)
+        d = self._arm_length / math.sqrt(2.0)
+        corners = np.array([[d, d, 0.0], [-d, -d, 0.0], [d, -d, 0.0], [-d, d, 0.0]])
+        world = x + corners @ rot.T
+        self.body_lines[0].set_data_3d(*world[0:2].T)
+        self.body_lines[1].set_data_3d(*world[2:4].T)
+        phi = np.linspace(0.0, 2.0 * np.pi, 17)
+        radius = _ROTOR_RADIUS * self._arm_length
+        circle = np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros_like(phi)], 1)
+        for line, c in zip(self.rotor_lines, corners, strict=True):
+            line.set_data_3d(*(x + (c + circle) @ rot.T).T)
+        arm = self.arm_world(k)
+        self.arm_line.set_data_3d(*arm.T)
+        if self._held[k]:
+            self.payload_marker.set_data_3d([arm[-1, 0]], [arm[-1, 1]], [arm[-1, 2]])
+        else:
+            self.payload_marker.set_data_3d([], [], [])
+        f = np.asarray(self.result.f_ext[k], dtype=np.float64) * self._f_scale
+        tau = rot @ np.asarray(self.result.tau_ext[k], dtype=np.float64) * self._tau_scale
+        self.arrow_segments = {
+            "force": _arrow_segments(x, f),
+            "torque": _arrow_segments(x, tau),
+        }
+        for name, segs in self.arrow_segments.items():
+            self.arrows[name].set_segments(segs)
+        speed = self.options.speed
+        rate = "real time" if speed == 1.0 else f"×{speed:g}"
+        self.time_text.set_text(f"t = {self.times[i]:.{self._decimals}f} s  ({rate})")
+        rows = slice(int(self.rows[0]), k + 1)
+        for j, line in enumerate(self.pos_lines):
+            line.set_data(self._t[rows], self._pos_err[rows, j])
+        for j, line in enumerate(self.att_lines):
+            line.set_data(self._t[rows], self._att_err[rows, j])
+
+    def _dynamic(self) -> tuple[list[Any], list[Any]]:
+        """The artists that change per frame: (3-D scene, 2-D overlay and panels)."""
+        scene: list[Any] = [
+            self.trail,
+            *self.body_lines,
+            *self.rotor_lines,
+            self.arm_line,
+            self.payload_marker,
+            *self.arrows.values(),
+        ]
+        return scene, [self.time_text, *self.pos_lines, *self.att_lines]
+
+    def _prepare(self) -> None:
+        """Draws the static background once (blitting): the panels' axes, ticks and
+        legends, the figure legend and, with a fixed camera, the whole 3-D scene but its
+        moving parts. With a following camera the 3-D axes are redrawn every frame."""
+        scene, overlay = self._dynamic()
+        follow = self.options.camera == "follow"
+        for a in overlay:
+            a.set_animated(True)
+        for a in scene:
+            a.set_animated(not follow)
+        self.ax3d.set_visible(not follow)
+        canvas: Any = self.figure.canvas  # FigureCanvasAgg (its blitting API is untyped)
+        canvas.draw()
+        self._background = canvas.copy_from_bbox(self.figure.bbox)
+        self.ax3d.set_visible(True)
+
+    def frame_rgb(self, i: int) -> NDArray[np.uint8]:
+        """Frame ``i`` rendered, as an ``(height, width, 3)`` RGB array (uint8)."""
+        if getattr(self, "_background", None) is None:
+            self._prepare()
+        self.draw_frame(i)
+        canvas: Any = self.figure.canvas  # FigureCanvasAgg (its blitting API is untyped)
+        canvas.restore_region(self._background)
+        scene, overlay = self._dynamic()
+        if self.options.camera == "follow":
+            self.ax3d.draw(canvas.get_renderer())
+        else:
+            for a in scene:
+                if hasattr(a, "do_3d_projection"):
+                    a.do_3d_projection()
+                self.ax3d.draw_artist(a)
+        for a in overlay:
+            cast(Any, a.axes).draw_artist(a)
+        rgb: NDArray[np.uint8] = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+        return rgb
+
+
+# --- writers ----------------------------------------------------------------------
+
+
+def _palette_image() -> PILImage.Image:
+    """A fixed 256-entry GIF palette: greys, and every drawing colour blended with white
+    (anti-aliasing). One palette for all frames keeps colours steady and lets Pillow
+    store only the changed part of each frame."""
+    from matplotlib.colors import to_rgb
+    from PIL import Image
+
+    bases = [_C_TRAIL, _C_ARM, _C_PAYLOAD, _C_FORCE, _C_TORQUE, *_AXIS_COLOURS, _C_ROTOR]
+    colours: list[tuple[int, int, int]] = []
+    for g in np.linspace(0.0, 1.0, 40):
+        v = round(255 * float(g))
+        colours.append((v, v, v))
+    for name in dict.fromkeys(bases):
+        rgb = np.array(to_rgb(name))
+        for a in np.linspace(1.0, 0.1, 18):
+            c = a * rgb + (1.0 - a)
+            colours.append((round(255 * c[0]), round(255 * c[1]), round(255 * c[2])))
+    unique = list(dict.fromkeys(colours))[:256]
+    flat = [v for c in unique for v in c]
+    flat += [0] * (768 - len(flat))
+    pal = Image.new("P", (1, 1))
+    pal.putpalette(flat)
+    return pal
+
+
+class _GifSink:
+    """GIF encoding with Pillow: every frame quantised to one fixed palette (1 byte per
+    pixel kept until the file is written)."""
+
+    def __init__(self, path: Path, fps: int) -> None:
+        self.path, self.fps = path, fps
+        self._palette = _palette_image()
+        self._frames: list[PILImage.Image] = []
+
+    def add(self, rgb: NDArray[np.uint8]) -> None:
+        from PIL import Image
+
+        img = Image.fromarray(rgb)
+        self._frames.append(img.quantize(palette=self._palette, dither=Image.Dither.NONE))
+
+    def close(self) -> None:
+        first, *rest = self._frames
+        first.save(
+            self.path,
+            format="GIF",
+            save_all=True,
+            append_images=rest,
+            duration=1000.0 / self.fps,
+            loop=0,
+            optimize=False,
+        )
+
+
+class _Mp4Sink:
+    """H.264 MP4 encoding by the ffmpeg binary of imageio-ffmpeg (frames piped as RGB)."""
+
+    def __init__(self, path: Path, fps: int, size: tuple[int, int]) -> None:
+        import imageio_ffmpeg
+
+        self._gen = imageio_ffmpeg.write_frames(
+            str(path),
+            size,
+            fps=fps,
+            codec="libx264",
+            pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p",
+            quality=6,
+            macro_block_size=2,
+        )
+        self._gen.send(None)
+
+    def add(self, rgb: NDArray[np.uint8]) -> None:
+        self._gen.send(np.ascontiguousarray(rgb))
+
+    def close(self) -> None:
+        self._gen.close()
+
+
+def _check_ffmpeg() -> None:
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise AnimationError(
+            "mp4 output needs imageio-ffmpeg: pip install 'uamkit[animation]' (or write a .gif)"
+        ) from exc
+    imageio_ffmpeg.get_ffmpeg_exe()
+
+
+def render(
+    result: uamkit.Result,
+    out: str | os.PathLike[str],
+    options: Options | None = None,
+    *,
+    progress: bool = False,
+) -> Path:
+    """Renders the flight of ``result`` into ``out`` (``.gif`` or ``.mp4``).
+
+    ``options``: see :class:`Options` (fps, speed, size in pixels, camera, time window).
+    ``progress`` shows a tqdm bar on stderr. Returns the path written. Raises
+    :class:`AnimationError` for bad options or an unsupported extension (before any
+    drawing).
+
+    Frames are composed by blitting (the static background is drawn once) and piped to
+    the encoder: Pillow for GIF, the ffmpeg binary of imageio-ffmpeg for MP4 (H.264,
+    yuv420p). matplotlib's own movie writers re-render the whole figure per frame.
+    """
+    opts = options or Options()
+    opts.check()
+    ext = check_output(out, opts.size)
+    path = Path(out)
+    if ext == ".mp4":
+        _check_ffmpeg()
+    anim = FlightAnimation(result, opts)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sink: _GifSink | _Mp4Sink = (
+        _GifSink(path, opts.fps) if ext == ".gif" else _Mp4Sink(path, opts.fps, opts.size)
+    )
+    with tqdm(
+        total=len(anim),
+        desc=f"render {path.name}",
+        unit="frame",
+        file=sys.stderr,
+        disable=not progress,
+        leave=False,
+    ) as bar:
+        try:
+            for i in range(len(anim)):
+                sink.add(anim.frame_rgb(i))
+                bar.update()
+        finally:
+            sink.close()
+    return path
+
+
+def render_run(
+    run_dir: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    options: Options | None = None,
+    *,
+    progress: bool = False,
+) -> Path:
+    """Renders the run logged in ``run_dir`` (see :func:`load_run`) into ``out``: the
+    flight of one logged run, for a report. Nothing is re-simulated."""
+    opts = options or Options()
+    opts.check()
+    check_output(out, opts.size)
+    return render(load_run(run_dir), out, opts, progress=progress)

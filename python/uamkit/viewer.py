@@ -1,0 +1,205 @@
+"""A live or recorded 3-D view of a run with `rerun <https://rerun.io>`_ (optional extra).
+
+:func:`log_run` logs one :class:`uamkit.Result` — drawn from the logged data only, like
+:mod:`uamkit.animate` — to a ``.rrd`` file (open it later with ``rerun FILE.rrd``) or to
+a running rerun viewer. Install with ``pip install 'uamkit[rerun]'``.
+
+Entities (timeline ``t``, simulated seconds; positions in m, SPEC §1 frames):
+
+* ``world/reference``: the reference path ``x_ref`` (static line strip, W);
+* ``world/uam``: the body pose, one transform per log row (translation ``x``, rotation
+  ``q``: body B to world W); everything under it is in B;
+* ``world/uam/frame``: the X-frame and four rotor discs (static, B);
+* ``world/uam/arm``: the arm through the mount and the DH frame origins, from the core's
+  :func:`uamkit.arm_points` at each logged time (B), and ``world/uam/payload`` at the
+  last origin while the payload is held;
+* ``world/uam/tau_ext``: the external torque (N·m, B) as an arrow; ``world/f_ext``:
+  the external force (N, W) as an arrow from the body origin;
+* ``world/trail``: the flown path up to ``t`` (W);
+* time series ``errors/position/{x,y,z}`` (m), ``errors/attitude/{phi,theta,psi}``
+  (rad), ``inputs/thrust`` (N), ``disturbance/f_ext/{x,y,z}`` (N),
+  ``disturbance/tau_ext/{x,y,z}`` (N·m).
+
+Arrows are scaled so that the run's largest force (torque) is 0.5 m long; the scales
+(m/N, m/(N·m)) are logged as text in ``info``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+import uamkit
+
+__all__ = ["DEFAULT_URL", "check_destination", "log_run"]
+
+FloatArray = NDArray[np.float64]
+
+#: Where ``--rerun viewer`` connects: a viewer started with ``rerun`` on this machine.
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+_URL_SCHEMES = ("rerun://", "rerun+http://", "rerun+https://")
+#: Arm points and the trail are logged at most this often, Hz (poses: every row).
+_ARM_RATE = 20.0
+_TRAIL_RATE = 5.0
+_ARROW_LENGTH = 0.5
+
+
+def _import_rerun() -> Any:
+    try:
+        import rerun
+    except ImportError as exc:
+        raise RuntimeError("rerun logging needs rerun-sdk: pip install 'uamkit[rerun]'") from exc
+    return rerun
+
+
+def check_destination(dest: str, *, field: str = "destination") -> str:
+    """``"file"`` for a ``.rrd`` path, ``"url"`` for ``viewer`` or a rerun URL; raises
+    :class:`uamkit.animate.AnimationError` for anything else or when rerun-sdk is not
+    installed."""
+    from uamkit.animate import AnimationError
+
+    if dest.lower().endswith(".rrd"):
+        kind = "file"
+    elif dest == "viewer" or dest.startswith(_URL_SCHEMES):
+        kind = "url"
+    else:
+        raise AnimationError(
+            f"{field} {dest}: expected a .rrd file, 'viewer' or a URL starting with "
+            f"{', '.join(_URL_SCHEMES)}"
+        )
+    try:
+        _import_rerun()
+    except RuntimeError as exc:
+        raise AnimationError(f"{field} {dest}: {exc}") from exc
+    return kind
+
+
+def _decimate(t: FloatArray, rate: float) -> NDArray[np.intp]:
+    """Rows at most ``rate`` Hz apart (always the first and the last)."""
+    step = max(1, int(round(1.0 / (rate * max(float(np.median(np.diff(t))), 1e-12)))))
+    rows = np.arange(0, len(t), step)
+    if rows[-1] != len(t) - 1:
+        rows = np.append(rows, len(t) - 1)
+    return cast(NDArray[np.intp], rows)
+
+
+def _frame_strips(arm_length: float) -> list[FloatArray]:
+    """The X-frame (two diagonals) and four rotor circles in B, m."""
+    d = arm_length / math.sqrt(2.0)
+    corners = np.array([[d, d, 0.0], [-d, -d, 0.0], [d, -d, 0.0], [-d, d, 0.0]])
+    strips: list[FloatArray] = [corners[0:2], corners[2:4]]
+    phi = np.linspace(0.0, 2.0 * np.pi, 25)
+    r = 0.45 * arm_length
+    circle = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
+    strips += [c + circle for c in corners]
+    return strips
+
+
+def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = "uamkit") -> str:
+    """Logs ``result`` to ``dest``: a ``.rrd`` file path, ``"viewer"`` (a viewer on this
+    machine, :data:`DEFAULT_URL`) or a ``rerun+http://…/proxy`` URL. Returns where it
+    went. Works offline for files (no viewer needed)."""
+    from uamkit.animate import _base_mass, _rotor_arm_length, _wrap
+
+    rr = _import_rerun()
+    text = os.fspath(dest)
+    kind = check_destination(text)
+    rec = rr.RecordingStream(application_id=name)
+    if kind == "file":
+        Path(text).parent.mkdir(parents=True, exist_ok=True)
+        rec.save(text)
+    else:
+        rec.connect_grpc(DEFAULT_URL if text == "viewer" else text)
+    t = np.asarray(result.t, dtype=np.float64)
+    x = np.asarray(result.x, dtype=np.float64)
+    q = np.asarray(result.q, dtype=np.float64)
+    sc = result.scenario
+    times = [rr.TimeColumn("t", duration=t)]
+
+    rec.log("info", rr.TextDocument(_info_text(result)), static=True)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log("world/reference", rr.LineStrips3D([result.x_ref], colors=[(0, 0, 0)]), static=True)
+    rec.log(
+        "world/uam/frame",
+        rr.LineStrips3D(_frame_strips(_rotor_arm_length(sc)), colors=[(60, 60, 60)]),
+        static=True,
+    )
+    rec.send_columns(
+        "world/uam",
+        indexes=times,
+        columns=rr.Transform3D.columns(translation=x, quaternion=q[:, [1, 2, 3, 0]]),
+    )
+
+    f_ext = np.asarray(result.f_ext, dtype=np.float64)
+    tau_ext = np.asarray(result.tau_ext, dtype=np.float64)
+    f_scale, tau_scale = _arrow_scales(f_ext, tau_ext)
+    rec.send_columns(
+        "world/f_ext",
+        indexes=times,
+        columns=rr.Arrows3D.columns(origins=x, vectors=f_ext * f_scale),
+    )
+    rec.send_columns(
+        "world/uam/tau_ext",
+        indexes=times,
+        columns=rr.Arrows3D.columns(origins=np.zeros_like(x), vectors=tau_ext * tau_scale),
+    )
+
+    held = np.asarray(result.mass, dtype=np.float64) > _base_mass(sc) + 1e-9
+    for k in _decimate(t, _ARM_RATE):
+        rec.set_time("t", duration=float(t[k]))
+        pts = np.asarray(uamkit.arm_points(sc, float(t[k])), dtype=np.float64)
+        rec.log("world/uam/arm", rr.LineStrips3D([pts], colors=[(214, 39, 40)]))
+        tip = [pts[-1]] if held[k] else np.zeros((0, 3))
+        rec.log("world/uam/payload", rr.Points3D(tip, radii=0.03, colors=[(148, 103, 189)]))
+    for k in _decimate(t, _TRAIL_RATE):
+        rec.set_time("t", duration=float(t[k]))
+        rec.log("world/trail", rr.LineStrips3D([x[: k + 1]], colors=[(31, 119, 180)]))
+
+    series = {
+        "errors/position": (x - np.asarray(result.x_ref), ("x", "y", "z")),
+        "errors/attitude": (
+            _wrap(np.asarray(result.euler - result.euler_ref, dtype=np.float64)),
+            ("phi", "theta", "psi"),
+        ),
+        "disturbance/f_ext": (f_ext, ("x", "y", "z")),
+        "disturbance/tau_ext": (tau_ext, ("x", "y", "z")),
+    }
+    for path, (values, names) in series.items():
+        for j, axis in enumerate(names):
+            rec.send_columns(
+                f"{path}/{axis}", indexes=times, columns=rr.Scalars.columns(scalars=values[:, j])
+            )
+    rec.send_columns(
+        "inputs/thrust",
+        indexes=times,
+        columns=rr.Scalars.columns(scalars=np.asarray(result.thrust, dtype=np.float64)),
+    )
+    rec.flush()
+    if kind == "file":
+        rec.disconnect()
+    return text if kind == "file" else (DEFAULT_URL if text == "viewer" else text)
+
+
+def _arrow_scales(f_ext: FloatArray, tau_ext: FloatArray) -> tuple[float, float]:
+    f_max = float(np.max(np.linalg.norm(f_ext, axis=1), initial=0.0))
+    tau_max = float(np.max(np.linalg.norm(tau_ext, axis=1), initial=0.0))
+    return (
+        _ARROW_LENGTH / f_max if f_max > 0 else 0.0,
+        _ARROW_LENGTH / tau_max if tau_max > 0 else 0.0,
+    )
+
+
+def _info_text(result: uamkit.Result) -> str:
+    f_scale, tau_scale = _arrow_scales(
+        np.asarray(result.f_ext, dtype=np.float64), np.asarray(result.tau_ext, dtype=np.float64)
+    )
+    return (
+        f"scenario {result.scenario.name}, controller {result.controller}, "
+        f"{len(result.t)} rows\n"
+        f"arrow scales: f_ext {f_scale:.4g} m/N (W), tau_ext {tau_scale:.4g} m/(N·m) (B)"
+    )
