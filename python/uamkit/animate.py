@@ -405,14 +405,14 @@ class FlightAnimation:
             0.02, 0.90, "", transform=ax.transAxes, fontsize=fs, va="top", family="monospace"
         )
         self.pos_lines = self._panel(
-            (0.68, 0.62, 0.30, 0.31),
+            (0.68, 0.64, 0.30, 0.28),
             np.asarray(r.x - r.x_ref, dtype=np.float64),
             _POS_AXES,
             "position error (m)",
         )
         self._att_err = _wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
         self.att_lines = self._panel(
-            (0.68, 0.19, 0.30, 0.31), self._att_err, _ATT_AXES, "attitude error (rad)"
+            (0.68, 0.20, 0.30, 0.28), self._att_err, _ATT_AXES, "attitude error (rad)"
         )
         self._pos_err = np.asarray(r.x - r.x_ref, dtype=np.float64)
 
