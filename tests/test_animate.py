@@ -359,3 +359,34 @@ def test_cli_rerun_file(run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFix
     assert main(["animate", str(run_dir), "--rerun", str(out)]) == 0, capsys.readouterr().err
     assert f"logged the run to {out}" in capsys.readouterr().out
     assert out.stat().st_size > 10_000
+
+
+def test_cli_rerun_viewer_not_running_is_one_line(
+    grasp: uamkit.Result, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("rerun")
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    monkeypatch.setattr(uamkit, "simulate", lambda *a, **k: grasp)
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    assert main(["animate", "hover", "--rerun", url]) == 1
+    line = one_line_error(capsys.readouterr().err)
+    assert line.startswith(
+        f"uamkit: error: --rerun {url}: no rerun viewer at 127.0.0.1:{port} (start one with "
+        "'rerun')"
+    ), line
+
+
+def test_bad_log_is_a_clear_error(tmp_path: Path, run_dir: Path) -> None:
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "scenario.toml").write_bytes((run_dir / "scenario.toml").read_bytes())
+    (bad / "log.csv").write_text("t,x_0\n0.0,abc\n", encoding="utf-8")
+    with pytest.raises(AnimationError, match=r"log.csv': not a uamkit log"):
+        load_run(bad)
+    (bad / "log.csv").write_text("t,x_0\n0.0,1.0\n", encoding="utf-8")
+    with pytest.raises(AnimationError, match=r"column 'x_ref' missing"):
+        load_run(bad)

@@ -264,9 +264,9 @@ class Result:
     ) -> Path:
         """Renders this run as a 3-D animation into ``out`` (``.gif`` or ``.mp4``), drawn
         from the logged columns only; ``options`` as :class:`uamkit.animate.Options`
-        (``fps=10``, ``speed=1.0``, ``size=(800, 450)`` px, ``camera="follow"``, ...).
-        mp4 needs ``pip install 'uamkit[animation]'``."""
-        from uamkit import animate  # matplotlib's animation machinery only when asked
+        (``fps=10``, ``speed=1.0``, ``size=(800, 450)`` px, ``camera="fixed"`` or
+        ``"follow"``, ...). mp4 needs ``pip install 'uamkit[animation]'``."""
+        from uamkit import animate  # the animation code is loaded only when asked
 
         return animate.render(self, out, animate.Options(**options), progress=progress)
 

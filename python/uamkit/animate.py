@@ -112,8 +112,9 @@ class AnimationError(ValueError):
 class Options:
     """How to render: ``fps`` (frames per video second), ``speed`` (simulated seconds per
     video second; 1 = real time), ``size`` (width, height) in pixels, ``camera``
-    (``"follow"``: centred on the body with half-span ``span`` m; ``"fixed"``: the whole
-    flight), ``start``/``end`` (simulated time window, s; default the whole log)."""
+    (``"fixed"``, the default: a cube around the whole flight; ``"follow"``: centred on
+    the body with half-span ``span`` m, slower as the 3-D axes are redrawn every frame),
+    ``start``/``end`` (simulated time window, s; default the whole log)."""
 
     fps: int = 10
     speed: float = 1.0
@@ -217,7 +218,10 @@ def load_run(run_dir: str | os.PathLike[str]) -> uamkit.Result:
             )
     with log.open(encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
-    table = np.loadtxt(log, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
+    try:
+        table = np.loadtxt(log, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
+    except ValueError as exc:
+        raise AnimationError(f"'{log}': not a uamkit log ({' '.join(str(exc).split())})") from exc
     if table.shape[0] == 0 or table.shape[1] != len(header):
         raise AnimationError(f"'{log}': expected rows of {len(header)} numbers, got none")
     index = {name: i for i, name in enumerate(header)}
@@ -602,6 +606,9 @@ class _GifSink:
         img = Image.fromarray(rgb)
         self._frames.append(img.quantize(palette=self._palette, dither=Image.Dither.NONE))
 
+    def abort(self) -> None:
+        self._frames.clear()
+
     def close(self) -> None:
         first, *rest = self._frames
         first.save(
@@ -637,6 +644,9 @@ class _Mp4Sink:
         self._gen.send(np.ascontiguousarray(rgb))
 
     def close(self) -> None:
+        self._gen.close()
+
+    def abort(self) -> None:
         self._gen.close()
 
 
@@ -691,8 +701,11 @@ def render(
             for i in range(len(anim)):
                 sink.add(anim.frame_rgb(i))
                 bar.update()
-        finally:
-            sink.close()
+        except BaseException:
+            sink.abort()
+            path.unlink(missing_ok=True)  # no half-written file
+            raise
+        sink.close()
     return path
 
 

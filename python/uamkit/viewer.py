@@ -28,8 +28,10 @@ from __future__ import annotations
 
 import math
 import os
+import socket
 from pathlib import Path
 from typing import Any, cast
+from urllib.parse import urlsplit
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,6 +81,21 @@ def check_destination(dest: str, *, field: str = "destination") -> str:
     return kind
 
 
+def _probe(url: str, timeout: float = 2.0) -> None:
+    """Raises :class:`ConnectionError` unless something listens at ``url``'s host and port
+    (rerun's own client would retry for seconds and then log errors at shutdown)."""
+    parts = urlsplit(url)
+    host = parts.hostname or "127.0.0.1"
+    port = parts.port or 9876
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ConnectionError(
+            f"no rerun viewer at {host}:{port} (start one with 'rerun'): {exc.strerror or exc}"
+        ) from exc
+
+
 def _decimate(t: FloatArray, rate: float) -> NDArray[np.intp]:
     """Rows at most ``rate`` Hz apart (always the first and the last)."""
     step = max(1, int(round(1.0 / (rate * max(float(np.median(np.diff(t))), 1e-12)))))
@@ -109,6 +126,8 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
     rr = _import_rerun()
     text = os.fspath(dest)
     kind = check_destination(text)
+    if kind == "url":
+        _probe(DEFAULT_URL if text == "viewer" else text)
     rec = rr.RecordingStream(application_id=name)
     if kind == "file":
         Path(text).parent.mkdir(parents=True, exist_ok=True)
@@ -180,8 +199,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
         columns=rr.Scalars.columns(scalars=np.asarray(result.thrust, dtype=np.float64)),
     )
     rec.flush()
-    if kind == "file":
-        rec.disconnect()
+    rec.disconnect()  # flushes and closes the file or the connection
     return text if kind == "file" else (DEFAULT_URL if text == "viewer" else text)
 
 
