@@ -390,3 +390,20 @@ def test_bad_log_is_a_clear_error(tmp_path: Path, run_dir: Path) -> None:
     (bad / "log.csv").write_text("t,x_0\n0.0,1.0\n", encoding="utf-8")
     with pytest.raises(AnimationError, match=r"column 'x_ref' missing"):
         load_run(bad)
+
+
+def test_body_frame_has_the_rotor_geometry() -> None:
+    sc = uamkit.load_scenario("hover").with_override(
+        "plant.actuators", '{type = "rotors", arm_length = 0.3}'
+    )
+    r = uamkit.simulate(sc, duration=0.5)
+    anim = FlightAnimation(r, Options(fps=2, size=(100, 80)))
+    anim.draw_frame(1)
+    k = int(anim.rows[1])
+    for line in anim.body_lines:  # the two diagonals, centred on the body origin
+        p = np.asarray(line.get_data_3d()).T
+        assert np.linalg.norm(p[0] - p[1]) == pytest.approx(0.6, abs=1e-12)
+        np.testing.assert_allclose(0.5 * (p[0] + p[1]), r.x[k], atol=1e-12)
+        # in the body's x-y plane: perpendicular to the body z axis
+        z_b = world(r, k, np.array([0.0, 0.0, 1.0])) - r.x[k]
+        assert abs(np.dot(p[0] - p[1], z_b)) < 1e-12

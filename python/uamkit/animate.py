@@ -351,7 +351,7 @@ class FlightAnimation:
         self.figure = fig
         fs = float(np.clip(h / 50.0, 5.0, 10.0))
         self._fs = fs
-        ax = cast("Axes3D", fig.add_axes((0.0, 0.07, 0.6, 0.93), projection="3d"))
+        ax = cast("Axes3D", fig.add_axes((0.0, 0.09, 0.6, 0.91), projection="3d"))
         self.ax3d = ax
         x_ref = np.asarray(r.x_ref, dtype=np.float64)
         ax.plot(*x_ref.T, "k--", lw=0.8, label="reference")
