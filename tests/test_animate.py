@@ -264,6 +264,11 @@ def test_cli_animates_a_run_folder(
             ["hover", "--out", "f.mp4", "--size", "641x480"],
             "--size 641x480: mp4 needs an even width and height (pixels)",
         ),
+        (
+            ["hover", "--out", "f.gif", "--fps", "60"],
+            "--fps 60: a GIF plays at most 50 frames per second (its frame delays are whole "
+            "centiseconds); write an .mp4",
+        ),
         (["hover"], "animate needs --out FILE.gif|FILE.mp4 and/or --rerun FILE.rrd|viewer"),
         (
             ["hover", "--rerun", "out.txt"],

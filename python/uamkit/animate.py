@@ -61,6 +61,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FORMATS",
     "FPS_RANGE",
+    "GIF_MAX_FPS",
     "SIZE_RANGE",
     "SPEED_RANGE",
     "AnimationError",
@@ -81,6 +82,8 @@ FloatArray = NDArray[np.float64]
 FORMATS: tuple[str, ...] = (".gif", ".mp4")
 #: Accepted frame rates, frames per second (inclusive).
 FPS_RANGE: tuple[int, int] = (1, 60)
+#: Highest GIF frame rate (delays are whole centiseconds; players slow down shorter ones).
+GIF_MAX_FPS = 50
 #: Accepted speed-ups (simulated seconds per video second), exclusive lower bound.
 SPEED_RANGE: tuple[float, float] = (0.0, 1000.0)
 #: Accepted frame width and height, pixels (inclusive).
@@ -174,12 +177,15 @@ def check_output(
     path: str | os.PathLike[str],
     size: tuple[int, int] | None = None,
     *,
+    fps: int | None = None,
     field: str = "output",
     size_field: str = "size",
+    fps_field: str = "fps",
 ) -> str:
     """The format (``".gif"`` or ``".mp4"``) of output ``path``; raises
-    :class:`AnimationError` for another extension, or an odd mp4 ``size`` (H.264 with
-    4:2:0 chroma needs even dimensions). ``field``/``size_field`` name the inputs in the
+    :class:`AnimationError` for another extension, an odd mp4 ``size`` (H.264 with
+    4:2:0 chroma needs even dimensions) or a GIF ``fps`` above 50 (GIF frame delays are
+    whole centiseconds). ``field``/``size_field``/``fps_field`` name the inputs in the
     message."""
     ext = Path(path).suffix.lower()
     if ext not in FORMATS:
@@ -191,6 +197,11 @@ def check_output(
     if ext == ".mp4" and size is not None and (size[0] % 2 or size[1] % 2):
         raise AnimationError(
             f"{size_field} {size[0]}x{size[1]}: mp4 needs an even width and height (pixels)"
+        )
+    if ext == ".gif" and fps is not None and fps > GIF_MAX_FPS:
+        raise AnimationError(
+            f"{fps_field} {fps}: a GIF plays at most {GIF_MAX_FPS} frames per second "
+            "(its frame delays are whole centiseconds); write an .mp4"
         )
     return ext
 
@@ -307,8 +318,7 @@ class FlightAnimation:
     their data can be checked: ``arm_line`` (o0 … on in W), ``payload_marker``,
     ``trail``, ``body_lines``, ``rotor_lines``, ``arrows`` (and the world-frame segments
     last drawn, ``arrow_segments``: shaft from the body origin, then two barbs),
-    ``time_text``,
-    ``pos_lines``, ``att_lines``.
+    ``time_text``, ``pos_lines``, ``att_lines``.
     """
 
     def __init__(self, result: uamkit.Result, options: Options | None = None) -> None:
@@ -680,7 +690,7 @@ def render(
     """
     opts = options or Options()
     opts.check()
-    ext = check_output(out, opts.size)
+    ext = check_output(out, opts.size, fps=opts.fps)
     path = Path(out)
     if ext == ".mp4":
         _check_ffmpeg()
@@ -720,5 +730,5 @@ def render_run(
     flight of one logged run, for a report. Nothing is re-simulated."""
     opts = options or Options()
     opts.check()
-    check_output(out, opts.size)
+    check_output(out, opts.size, fps=opts.fps)
     return render(load_run(run_dir), out, opts, progress=progress)

@@ -325,7 +325,14 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         if args.out is None and args.rerun is None:
             raise CliError("animate needs --out FILE.gif|FILE.mp4 and/or --rerun FILE.rrd|viewer")
         if args.out is not None:
-            check_output(args.out, opts.size, field="--out", size_field="--size")
+            check_output(
+                args.out,
+                opts.size,
+                fps=opts.fps,
+                field="--out",
+                size_field="--size",
+                fps_field="--fps",
+            )
             prepare_out_dir(args.out.parent if str(args.out.parent) else Path("."))
         if args.rerun is not None:
             from uamkit.viewer import check_destination
