@@ -158,10 +158,10 @@ def test_arm_tip_and_payload_match_the_core_kinematics(grasp: uamkit.Result) -> 
         t = float(grasp.t[k])
         assert abs(t - anim.times[i]) < 1e-9  # frames at 0.5 s fall on 100 Hz log rows
         core = np.asarray(uamkit.arm_points(grasp.scenario, t))
-        drawn = np.asarray(anim.arm_line.get_data_3d()).T
+        drawn = np.asarray(anim.arm_line.get_data_3d()).T + anim.origin
         assert drawn.shape == core.shape
         np.testing.assert_allclose(drawn, world(grasp, k, core), atol=1e-12)
-        payload = np.asarray(anim.payload_marker.get_data_3d()).T
+        payload = np.asarray(anim.payload_marker.get_data_3d()).T + anim.origin
         if t >= T_GRASP:
             np.testing.assert_allclose(payload, drawn[-1:], atol=0)
         else:
@@ -172,7 +172,7 @@ def test_arm_tip_and_payload_match_the_core_kinematics(grasp: uamkit.Result) -> 
 
 
 def test_disturbance_arrows_errors_and_camera() -> None:
-    r = uamkit.simulate("paper-attitude-s1", duration=1.0)
+    r = uamkit.simulate("paper-attitude-s1", duration=6.0)  # the reference leaves the view
     anim = FlightAnimation(r, Options(fps=10, size=(200, 150), camera="follow", span=0.8))
     anim.draw_frame(7)
     k = int(anim.rows[7])
@@ -190,11 +190,20 @@ def test_disturbance_arrows_errors_and_camera() -> None:
     t, ex = anim.pos_lines[0].get_data()
     assert np.asarray(t)[-1] == r.t[k]
     assert np.asarray(ex)[-1] == pytest.approx(r.x[k, 0] - r.x_ref[k, 0])
-    for lim, c in zip(
-        (anim.ax3d.get_xlim(), anim.ax3d.get_ylim(), anim.ax3d.get_zlim()), x, strict=True
-    ):
-        assert 0.5 * (lim[0] + lim[1]) == pytest.approx(c)
-        assert lim[1] - lim[0] == pytest.approx(1.6)
+    # the following camera: body-centred scene, fixed ±span axes, the body at the centre
+    np.testing.assert_array_equal(anim.origin, x)
+    for lim in (anim.ax3d.get_xlim(), anim.ax3d.get_ylim(), anim.ax3d.get_zlim()):
+        assert lim == pytest.approx((-0.8, 0.8))
+    arm = np.asarray(anim.arm_line.get_data_3d()).T
+    core = np.asarray(uamkit.arm_points(r.scenario, float(r.t[k])))
+    np.testing.assert_allclose(arm + x, world(r, k, core), atol=1e-12)
+    # the reference, clipped to the cube: exactly the logged points inside it, in order
+    ref = np.asarray(anim.ref_line.get_data_3d()).T
+    shown = ref[~np.isnan(ref[:, 0])] + x
+    rel = np.asarray(r.x_ref) - x
+    inside = np.all(np.abs(rel) <= 0.8, axis=1)
+    assert 0 < inside.sum() < len(inside)
+    np.testing.assert_allclose(shown, np.asarray(r.x_ref)[inside], atol=1e-12)
 
 
 # --- run folders: from the log only -------------------------------------------------

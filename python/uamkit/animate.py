@@ -115,8 +115,8 @@ class AnimationError(ValueError):
 class Options:
     """How to render: ``fps`` (frames per video second), ``speed`` (simulated seconds per
     video second; 1 = real time), ``size`` (width, height) in pixels, ``camera``
-    (``"fixed"``, the default: a cube around the whole flight; ``"follow"``: centred on
-    the body with half-span ``span`` m, slower as the 3-D axes are redrawn every frame),
+    (``"fixed"``, the default: a cube around the whole flight; ``"follow"``: a cube of
+    half-span ``span`` m centred on the body, axes in body-centred coordinates),
     ``start``/``end`` (simulated time window, s; default the whole log)."""
 
     fps: int = 10
@@ -315,7 +315,8 @@ class FlightAnimation:
 
     ``FlightAnimation(result, options)`` builds the figure (Agg canvas, no pyplot);
     :meth:`draw_frame` sets every artist to frame ``i``. The artists are attributes, so
-    their data can be checked: ``arm_line`` (o0 … on in W), ``payload_marker``,
+    their data can be checked (in scene coordinates, world minus ``origin``, see
+    :meth:`draw_frame`): ``arm_line`` (o0 … on), ``ref_line``, ``payload_marker``,
     ``trail``, ``body_lines``, ``rotor_lines``, ``arrows`` (and the world-frame segments
     last drawn, ``arrow_segments``: shaft from the body origin, then two barbs),
     ``time_text``, ``pos_lines``, ``att_lines``.
@@ -364,7 +365,8 @@ class FlightAnimation:
         ax = cast("Axes3D", fig.add_axes((0.0, 0.09, 0.6, 0.91), projection="3d"))
         self.ax3d = ax
         x_ref = np.asarray(r.x_ref, dtype=np.float64)
-        ax.plot(*x_ref.T, "k--", lw=0.8, label="reference")
+        self._x_ref = x_ref
+        (self.ref_line,) = ax.plot(*x_ref.T, "k--", lw=0.8, label="reference")
         (self.trail,) = ax.plot([], [], [], color=_C_TRAIL, lw=1.2, label="flown")
         self.body_lines: list[Line3D] = [
             ax.plot([], [], [], color=_C_BODY, lw=1.8)[0] for _ in range(2)
@@ -396,9 +398,10 @@ class FlightAnimation:
         self._tau_scale = reach / tau_max if tau_max > 0 else 0.0
         self.arrows["force"].set_label(f"f_ext ≤ {f_max:.3g} N" if f_max > 0 else "_f_ext")
         self.arrows["torque"].set_label(f"τ_ext ≤ {tau_max:.3g} N·m" if tau_max > 0 else "_tau_ext")
-        ax.set_xlabel("x (m)", fontsize=fs, labelpad=-4)
-        ax.set_ylabel("y (m)", fontsize=fs, labelpad=-4)
-        ax.set_zlabel("z (m)", fontsize=fs, labelpad=-4)
+        rel = " − body" if opts.camera == "follow" else ""
+        ax.set_xlabel(f"x{rel} (m)", fontsize=fs, labelpad=-4)
+        ax.set_ylabel(f"y{rel} (m)", fontsize=fs, labelpad=-4)
+        ax.set_zlabel(f"z{rel} (m)", fontsize=fs, labelpad=-4)
         ax.tick_params(labelsize=fs * 0.8, pad=-2)
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few tick labels: text is costly
             axis.set_major_locator(MaxNLocator(4))
@@ -461,6 +464,7 @@ class FlightAnimation:
         opts = self.options
         if opts.camera == "follow":
             self._half = float(opts.span)
+            self._set_limits(np.zeros(3))
         else:
             rows = slice(int(self.rows[0]), int(self.rows[-1]) + 1)
             pts = np.vstack([x_ref[rows], self._x[rows]])
@@ -485,23 +489,33 @@ class FlightAnimation:
         return cast(FloatArray, self._x[k] + p_body @ self._rot[k].T)
 
     def draw_frame(self, i: int) -> None:
-        """Sets every artist to frame ``i`` (log row ``rows[i]``)."""
+        """Sets every artist to frame ``i`` (log row ``rows[i]``).
+
+        Artists hold scene coordinates ``p_W - origin`` (m): ``origin`` is zero with the
+        fixed camera and the body position ``x[k]`` with the following one (the axes then
+        stay put, in body-centred coordinates, and the world moves past them).
+        """
         k = int(self.rows[i])
         x, rot = self._x[k], self._rot[k]
-        if self.options.camera == "follow":
-            self._set_limits(x)
-        self.trail.set_data_3d(*self._x[int(self.rows[0]) : k + 1].T)
+        follow = self.options.camera == "follow"
+        self.origin = x.copy() if follow else np.zeros(3)
+        o = self.origin
+        trail = self._x[int(self.rows[0]) : k + 1] - o
+        if follow:
+            self.ref_line.set_data_3d(*self._inside(self._x_ref - o).T)
+            trail = self._inside(trail)
+        self.trail.set_data_3d(*trail.T)
         d = self._arm_length / math.sqrt(2.0)
         corners = np.array([[d, d, 0.0], [-d, -d, 0.0], [d, -d, 0.0], [-d, d, 0.0]])
-        world = x + corners @ rot.T
-        self.body_lines[0].set_data_3d(*world[0:2].T)
-        self.body_lines[1].set_data_3d(*world[2:4].T)
+        body = x - o + corners @ rot.T
+        self.body_lines[0].set_data_3d(*body[0:2].T)
+        self.body_lines[1].set_data_3d(*body[2:4].T)
         phi = np.linspace(0.0, 2.0 * np.pi, 17)
         radius = _ROTOR_RADIUS * self._arm_length
         circle = np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros_like(phi)], 1)
         for line, c in zip(self.rotor_lines, corners, strict=True):
-            line.set_data_3d(*(x + (c + circle) @ rot.T).T)
-        arm = self.arm_world(k)
+            line.set_data_3d(*(x - o + (c + circle) @ rot.T).T)
+        arm = self.arm_world(k) - o
         self.arm_line.set_data_3d(*arm.T)
         if self._held[k]:
             self.payload_marker.set_data_3d([arm[-1, 0]], [arm[-1, 1]], [arm[-1, 2]])
@@ -514,19 +528,33 @@ class FlightAnimation:
             "torque": _arrow_segments(x, tau),
         }
         for name, segs in self.arrow_segments.items():
-            self.arrows[name].set_segments(segs)
+            self.arrows[name].set_segments([seg - o for seg in segs])
         speed = self.options.speed
         rate = "real time" if speed == 1.0 else f"×{speed:g}"
-        self.time_text.set_text(f"t = {self.times[i]:.{self._decimals}f} s  ({rate})")
+        text = f"t = {self.times[i]:.{self._decimals}f} s  ({rate})"
+        if follow:
+            text += f"\nbody at ({x[0]:.2f}, {x[1]:.2f}, {x[2]:.2f}) m"
+        self.time_text.set_text(text)
         rows = slice(int(self.rows[0]), k + 1)
         for j, line in enumerate(self.pos_lines):
             line.set_data(self._t[rows], self._pos_err[rows, j])
         for j, line in enumerate(self.att_lines):
             line.set_data(self._t[rows], self._att_err[rows, j])
 
+    def _inside(self, pts: FloatArray) -> FloatArray:
+        """The points of the polyline ``pts`` inside the view cube, a NaN row (a break in
+        the line) wherever points outside were left out."""
+        idx = np.flatnonzero(np.all(np.abs(pts) <= self._half, axis=1))
+        if idx.size == 0:
+            return np.zeros((0, 3))
+        breaks = np.flatnonzero(np.diff(idx) > 1) + 1
+        out: FloatArray = np.insert(pts[idx], breaks, np.nan, axis=0)
+        return out
+
     def _dynamic(self) -> tuple[list[Any], list[Any]]:
         """The artists that change per frame: (3-D scene, 2-D overlay and panels)."""
-        scene: list[Any] = [
+        scene: list[Any] = [self.ref_line] if self.options.camera == "follow" else []
+        scene += [
             self.trail,
             *self.body_lines,
             *self.rotor_lines,
@@ -538,19 +566,14 @@ class FlightAnimation:
 
     def _prepare(self) -> None:
         """Draws the static background once (blitting): the panels' axes, ticks and
-        legends, the figure legend and, with a fixed camera, the whole 3-D scene but its
-        moving parts. With a following camera the 3-D axes are redrawn every frame."""
+        legends, the figure legend, the 3-D axes (fixed limits with either camera) and,
+        with the fixed camera, the reference path."""
         scene, overlay = self._dynamic()
-        follow = self.options.camera == "follow"
-        for a in overlay:
+        for a in (*scene, *overlay):
             a.set_animated(True)
-        for a in scene:
-            a.set_animated(not follow)
-        self.ax3d.set_visible(not follow)
         canvas: Any = self.figure.canvas  # FigureCanvasAgg (its blitting API is untyped)
         canvas.draw()
         self._background = canvas.copy_from_bbox(self.figure.bbox)
-        self.ax3d.set_visible(True)
 
     def frame_rgb(self, i: int) -> NDArray[np.uint8]:
         """Frame ``i`` rendered, as an ``(height, width, 3)`` RGB array (uint8)."""
@@ -560,13 +583,10 @@ class FlightAnimation:
         canvas: Any = self.figure.canvas  # FigureCanvasAgg (its blitting API is untyped)
         canvas.restore_region(self._background)
         scene, overlay = self._dynamic()
-        if self.options.camera == "follow":
-            self.ax3d.draw(canvas.get_renderer())
-        else:
-            for a in scene:
-                if hasattr(a, "do_3d_projection"):
-                    a.do_3d_projection()
-                self.ax3d.draw_artist(a)
+        for a in scene:
+            if hasattr(a, "do_3d_projection"):
+                a.do_3d_projection()
+            self.ax3d.draw_artist(a)
         for a in overlay:
             cast(Any, a.axes).draw_artist(a)
         rgb: NDArray[np.uint8] = np.asarray(canvas.buffer_rgba())[..., :3].copy()

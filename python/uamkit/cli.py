@@ -654,8 +654,8 @@ def _add_animate(sub: Any) -> None:
         "--camera",
         choices=("follow", "fixed"),
         default="fixed",
-        help="show the whole flight (default) or follow the body (slower: the 3-D axes "
-        "are redrawn every frame)",
+        help="show the whole flight (default) or follow the body (a cube of half-width "
+        "--span around it, in body-centred coordinates)",
     )
     p.add_argument(
         "--span",
