@@ -21,17 +21,26 @@ pub struct JointState {
 }
 
 /// How [`JointTrajectoryConfig::Samples`] interpolates between samples.
+///
+/// Both schemes start and end **at rest**: the rate (rad/s) and the acceleration
+/// (rad/s²) are zero at the first and the last sample, where the trajectory joins the
+/// held end angles. So angle, rate and acceleration are continuous for all `t`, also
+/// across the first and last sample (C2 everywhere): the arm neither starts nor stops
+/// with a jerk of infinite size, and the vehicle's total momentum is continuous.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Interpolation {
-    /// Natural cubic spline per joint (C2, zero acceleration at the first and last sample).
+    /// C2 spline per joint, rest to rest: cubic on every interior segment, quartic on
+    /// the first and last segment (the extra degree carries the zero end rate and zero
+    /// end acceleration); with only two samples the single segment is the quintic
+    /// minimum-jerk blend (equations at `rest_to_rest_cubic`).
     #[default]
     Cubic,
     /// Piecewise quintic per joint through the samples, with rates and accelerations at the
-    /// samples estimated by finite differences (C2): interior rates by the three-point
-    /// non-uniform derivative, interior accelerations by the second divided difference
-    /// (both exact for quadratics), zero acceleration and the secant rate at the first and
-    /// last sample. See [`crate::trajectory::Piecewise::quintic_fd`].
+    /// interior samples estimated by finite differences (C2): the three-point non-uniform
+    /// derivative and the second divided difference (both exact for quadratics, so
+    /// segments between two interior samples reproduce quadratic data exactly); zero rate
+    /// and acceleration at the first and last sample.
     Quintic,
 }
 
@@ -48,8 +57,9 @@ pub enum JointTrajectoryConfig {
         angles: Vec<f64>,
     },
     /// User samples: `angles[i][j]` (rad) is joint `j` at time `t[i]` (s), interpolated per
-    /// joint ([`Interpolation`]); outside `[t[0], t[last]]` the end angles are held with
-    /// zero rate and acceleration.
+    /// joint ([`Interpolation`]) from rest at `t[0]` to rest at `t[last]`; outside
+    /// `[t[0], t[last]]` the end angles are held with zero rate and acceleration, which
+    /// the interpolant joins continuously (C2).
     Samples {
         /// Sample times, s; at least 2, strictly increasing.
         t: Vec<f64>,
@@ -142,13 +152,92 @@ impl JointTrajectoryConfig {
             } => {
                 let flat: Vec<f64> = angles.iter().flatten().copied().collect();
                 Kind::Samples(match interpolation {
-                    Interpolation::Cubic => Piecewise::natural_cubic(t, &flat, n),
-                    Interpolation::Quintic => Piecewise::quintic_fd(t, &flat, n),
+                    Interpolation::Cubic => rest_to_rest_cubic(t, &flat, n),
+                    Interpolation::Quintic => rest_to_rest_quintic(t, &flat, n),
                 })
             }
         };
         Ok(JointTrajectory { n, kind })
     }
+}
+
+/// Knot rates and accelerations of the rest-to-rest C2 spline through `values` (laid out
+/// like [`Piecewise::natural_cubic`]'s: `values[i * dim + c]` is channel `c` at knot
+/// `t[i]`), returned as the [`Piecewise::quintic_hermite`] through them (which
+/// reproduces each segment's polynomial exactly, being of higher degree).
+///
+/// With `h_i = t_{i+1} - t_i`, secants `d_i = (y_{i+1} - y_i)/h_i` and the knot
+/// accelerations `M_i` (`M_0 = M_{n-1} = 0`):
+/// - interior segments are cubics, rate `d_i - h_i (2 M_i + M_{i+1})/6` at `t_i` and
+///   `d_i + h_i (M_i + 2 M_{i+1})/6` at `t_{i+1}`;
+/// - the first segment is the quartic `y_0 + c_3 τ³ + c_4 τ⁴` (zero rate and
+///   acceleration at `t_0`, acceleration `M_1` at `t_1`), whose rate at `t_1` is
+///   `2 d_0 + h_0 M_1/6`; the last segment mirrors it, rate `2 d_{n-2} - h_{n-2} M_{n-2}/6`
+///   at `t_{n-2}`;
+/// - equal rates at the interior knots give the tridiagonal system, for `1 ≤ i ≤ n-2`,
+///   `h_{i-1} M_{i-1} + (e_i h_{i-1} + f_i h_i) M_i + h_i M_{i+1} = 6 (g_i d_i - k_i d_{i-1})`
+///   with `e_1 = 1, k_1 = 2` (else 2 and 1) and `f_{n-2} = 1, g_{n-2} = 2` (else 2 and 1),
+///   the terms in `M_0`, `M_{n-1}` absent: strictly diagonally dominant, solved by the
+///   Thomas algorithm.
+///
+/// With two knots there is no unknown and the one segment is the minimum-jerk quintic.
+pub(crate) fn rest_to_rest_cubic(t: &[f64], values: &[f64], dim: usize) -> Piecewise {
+    let n = t.len();
+    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut v = vec![0.0; values.len()];
+    let mut a = vec![0.0; values.len()];
+    let (mut cp, mut dp) = (vec![0.0; n], vec![0.0; n]);
+    for c in 0..dim {
+        let d = |i: usize| (values[(i + 1) * dim + c] - values[i * dim + c]) / h[i];
+        // Forward sweep over the unknowns M_1 … M_{n-2} (cp, dp indexed by knot).
+        for i in 1..n - 1 {
+            let first = i == 1;
+            let last = i == n - 2;
+            let lower = if first { 0.0 } else { h[i - 1] };
+            let diag =
+                if first { h[0] } else { 2.0 * h[i - 1] } + if last { h[i] } else { 2.0 * h[i] };
+            let upper = if last { 0.0 } else { h[i] };
+            let rhs = 6.0
+                * (if last { 2.0 } else { 1.0 } * d(i) - if first { 2.0 } else { 1.0 } * d(i - 1));
+            let denom = diag - lower * cp[i - 1];
+            cp[i] = upper / denom;
+            dp[i] = (rhs - lower * dp[i - 1]) / denom;
+        }
+        // Back substitution (a[(n-1)·dim + c] = M_{n-1} = 0 stays zero).
+        for i in (1..n - 1).rev() {
+            a[i * dim + c] = dp[i] - cp[i] * a[(i + 1) * dim + c];
+        }
+        // Rates at the interior knots, from the segment to their right.
+        for i in 1..n - 1 {
+            let (mi, hi) = (a[i * dim + c], h[i]);
+            v[i * dim + c] = if i == n - 2 {
+                2.0 * d(i) - hi * mi / 6.0
+            } else {
+                d(i) - hi * (2.0 * mi + a[(i + 1) * dim + c]) / 6.0
+            };
+        }
+    }
+    Piecewise::quintic_hermite(t, values, &v, &a, dim)
+}
+
+/// Quintic segments through `values` (layout as in [`rest_to_rest_cubic`]) with the
+/// finite-difference rates `v_i = (h_i d_{i-1} + h_{i-1} d_i)/(h_{i-1} + h_i)` and
+/// accelerations `a_i = 2 (d_i - d_{i-1})/(h_{i-1} + h_i)` at the interior knots, and zero
+/// rate and acceleration at the first and last knot.
+pub(crate) fn rest_to_rest_quintic(t: &[f64], values: &[f64], dim: usize) -> Piecewise {
+    let n = t.len();
+    let mut v = vec![0.0; values.len()];
+    let mut a = vec![0.0; values.len()];
+    for c in 0..dim {
+        let h = |i: usize| t[i + 1] - t[i];
+        let d = |i: usize| (values[(i + 1) * dim + c] - values[i * dim + c]) / h(i);
+        for i in 1..n - 1 {
+            let (h0, h1) = (h(i - 1), h(i));
+            v[i * dim + c] = (h1 * d(i - 1) + h0 * d(i)) / (h0 + h1);
+            a[i * dim + c] = 2.0 * (d(i) - d(i - 1)) / (h0 + h1);
+        }
+    }
+    Piecewise::quintic_hermite(t, values, &v, &a, dim)
 }
 
 /// What [`JointTrajectory::eval`] evaluates, precomputed by [`JointTrajectoryConfig::build`].
@@ -259,25 +348,118 @@ mod tests {
         }
     }
 
+    /// `(q, q̇, q̈)` of joint `j` at `t`.
+    fn at(jt: &JointTrajectory, t: f64, j: usize) -> (f64, f64, f64) {
+        let js = jt.eval(t);
+        (js.q[j], js.qd[j], js.qdd[j])
+    }
+
     #[test]
-    fn cubic_is_natural_and_quintic_is_exact_for_quadratics() {
-        let (_, _, jt) = samples(Interpolation::Cubic);
-        let (s, e) = (jt.eval(0.0), jt.eval(8.0));
-        assert!(s.qdd[..3]
-            .iter()
-            .chain(&e.qdd[..3])
-            .all(|a| a.abs() < 1e-12));
-        // Joint 2 is the linear -0.2 t + 0.5: both schemes reproduce it exactly.
+    fn both_schemes_start_and_end_at_rest_and_are_c2_across_the_ends() {
         for interp in [Interpolation::Cubic, Interpolation::Quintic] {
-            let (_, _, jt) = samples(interp);
-            for &t in &[0.2, 2.7, 7.5] {
-                let js = jt.eval(t);
-                assert!((js.q[1] - (-0.2 * t + 0.5)).abs() < 1e-13, "{interp:?}");
-                assert!((js.qd[1] + 0.2).abs() < 1e-13, "{interp:?}");
-                assert!(js.qdd[1].abs() < 1e-12, "{interp:?}");
+            let (t, angles, jt) = samples(interp);
+            for (knot, row) in [(t[0], &angles[0]), (t[5], &angles[5])] {
+                for j in 0..3 {
+                    let (q, qd, qdd) = at(&jt, knot, j);
+                    assert!((q - row[j]).abs() < 1e-12, "{interp:?} j{j} t={knot}");
+                    assert!(
+                        qd.abs() < 1e-12 && qdd.abs() < 1e-11,
+                        "{interp:?} j{j} t={knot}"
+                    );
+                    // Continuous across the knot: one side is the held end angle.
+                    let e = 1e-7;
+                    let (l, r) = (at(&jt, knot - e, j), at(&jt, knot + e, j));
+                    assert!((l.0 - r.0).abs() < 1e-12, "{interp:?} q j{j} t={knot}");
+                    assert!((l.1 - r.1).abs() < 1e-9, "{interp:?} qd j{j} t={knot}");
+                    assert!((l.2 - r.2).abs() < 1e-5, "{interp:?} qdd j{j} t={knot}");
+                }
+            }
+            // C2 at every interior knot as well.
+            for &knot in &t[1..5] {
+                for j in 0..3 {
+                    let (l, r) = (at(&jt, knot - 1e-9, j), at(&jt, knot + 1e-9, j));
+                    assert!((l.1 - r.1).abs() < 1e-7, "{interp:?} qd j{j} t={knot}");
+                    assert!((l.2 - r.2).abs() < 1e-6, "{interp:?} qdd j{j} t={knot}");
+                }
+            }
+            // The arm really moves between the ends (the rest conditions are not vacuous).
+            assert!(at(&jt, 0.5, 1).1.abs() > 0.05, "{interp:?}");
+            // Constant data stays constant.
+            let c = JointTrajectoryConfig::Samples {
+                t: t.clone(),
+                angles: vec![vec![0.4, -0.1]; 6],
+                interpolation: interp,
+            }
+            .build()
+            .unwrap();
+            for &x in &[0.3, 2.7, 7.9] {
+                assert_eq!((at(&c, x, 0).0, at(&c, x, 1).0), (0.4, -0.1), "{interp:?}");
             }
         }
-        // Joint 3 is the quadratic 0.05 t² - 0.1: quintic exact on interior segments.
+    }
+
+    #[test]
+    fn cubic_is_cubic_inside_and_quartic_on_the_end_segments() {
+        // q̈ is linear on interior segments (cubic) and quadratic, not linear, on the first
+        // and last (quartic): with C2, interpolation and the rest conditions this fixes the
+        // spline uniquely.
+        let (t, _, jt) = samples(Interpolation::Cubic);
+        for seg in 0..5 {
+            let (t0, h) = (t[seg], t[seg + 1] - t[seg]);
+            let acc = |s: f64| at(&jt, t0 + s * h, 0).2;
+            // Third difference of q̈ on a uniform grid vanishes for quadratics; the second
+            // vanishes for lines.
+            let (a1, a2, a3, a4) = (acc(0.2), acc(0.4), acc(0.6), acc(0.8));
+            let second = a1 - 2.0 * a2 + a3;
+            let third = a4 - 3.0 * a3 + 3.0 * a2 - a1;
+            assert!(
+                third.abs() < 1e-10,
+                "segment {seg}: third difference {third}"
+            );
+            if seg == 0 || seg == 4 {
+                assert!(
+                    second.abs() > 1e-4,
+                    "segment {seg} is not quartic: {second}"
+                );
+            } else {
+                assert!(second.abs() < 1e-10, "segment {seg} is not cubic: {second}");
+            }
+        }
+        // Three samples: the middle acceleration is M_1 = 12 (d_1 - d_0)/(h_0 + h_1).
+        let jt = JointTrajectoryConfig::Samples {
+            t: vec![0.0, 1.0, 3.0],
+            angles: vec![vec![0.0], vec![1.0], vec![0.0]],
+            interpolation: Interpolation::Cubic,
+        }
+        .build()
+        .unwrap();
+        assert!((at(&jt, 1.0, 0).2 - 12.0 * (-0.5 - 1.0) / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn two_samples_are_the_minimum_jerk_blend() {
+        for interp in [Interpolation::Cubic, Interpolation::Quintic] {
+            let jt = JointTrajectoryConfig::Samples {
+                t: vec![1.0, 3.0],
+                angles: vec![vec![0.2], vec![-0.6]],
+                interpolation: interp,
+            }
+            .build()
+            .unwrap();
+            for &x in &[1.3, 2.0, 2.9] {
+                let s: f64 = (x - 1.0) / 2.0;
+                let blend = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+                let want = 0.2 - 0.8 * blend;
+                assert!((at(&jt, x, 0).0 - want).abs() < 1e-13, "{interp:?} t={x}");
+            }
+        }
+    }
+
+    #[test]
+    fn quintic_is_exact_for_quadratics_between_interior_samples() {
+        // Joint 3 is the quadratic 0.05 t² - 0.1; segments [1, 2.5], [2.5, 3], [3, 5] lie
+        // between interior samples, whose finite-difference rates and accelerations are
+        // exact for quadratics.
         let (_, _, jt) = samples(Interpolation::Quintic);
         for &t in &[1.2, 2.6, 4.0] {
             let js = jt.eval(t);
@@ -285,6 +467,8 @@ mod tests {
             assert!((js.qd[2] - 0.1 * t).abs() < 1e-12, "t={t}");
             assert!((js.qdd[2] - 0.1).abs() < 1e-11, "t={t}");
         }
+        // ... and the interior knots carry the exact rate: 0.1 t at t = 2.5.
+        assert!((at(&jt, 2.5, 2).1 - 0.25).abs() < 1e-12);
     }
 
     #[test]

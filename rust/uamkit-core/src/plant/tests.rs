@@ -230,3 +230,64 @@ fn invalid_parameters_name_their_field() {
         .to_string();
     assert!(e.contains("triangle"), "{e}");
 }
+
+/// Largest deviation of the linear and angular momentum from their initial values over a
+/// run with gravity 0 and no inputs (1 ms RK4 steps from `t0` for `steps` steps).
+fn momentum_drift(p: &mut Plant, t0: f64, steps: usize) -> (f64, f64, Vec3, Vec3) {
+    let mut s = State {
+        x: Vec3::new(0.1, -0.2, 0.3),
+        v: Vec3::new(0.2, 0.1, -0.1),
+        q: quat_from_euler(&Vec3::new(0.1, -0.2, 0.3)),
+        omega: Vec3::new(0.3, -0.2, 0.5),
+    };
+    let h = 1e-3;
+    let (p0, l0) = p.momentum(t0, &s);
+    let (mut dp, mut dl) = (0.0f64, 0.0f64);
+    for k in 0..steps {
+        let t = t0 + k as f64 * h;
+        s = p
+            .step(t, &s, &Input::default(), &mut HeldLoads::default(), h)
+            .unwrap();
+        let (p1, l1) = p.momentum(t0 + (k + 1) as f64 * h, &s);
+        dp = dp.max((p1 - p0).norm());
+        dl = dl.max((l1 - l0).norm());
+    }
+    (dp, dl, p0, l0)
+}
+
+#[test]
+fn momentum_is_conserved_across_the_ends_of_a_sampled_joint_trajectory() {
+    use crate::arm::Interpolation;
+    // Samples from 0.1 s to 0.7 s; the run (0 to 1 s) crosses the start (the arm leaves
+    // its held first angles) and the end (it comes to rest at the last ones).
+    for interpolation in [Interpolation::Cubic, Interpolation::Quintic] {
+        for line in [ThrustLine::ThroughCog, ThrustLine::AtBodyOrigin] {
+            let joints = JointTrajectoryConfig::Samples {
+                t: vec![0.1, 0.3, 0.45, 0.7],
+                angles: vec![
+                    vec![0.0, 0.2, -0.3],
+                    vec![0.6, -0.4, 0.5],
+                    vec![0.9, 0.3, 0.1],
+                    vec![0.4, 0.8, -0.6],
+                ],
+                interpolation,
+            };
+            let mut p = plant(line, 0.0, joints, 1.0);
+            // The arm really moves fast near the end (rates of order 1 rad/s).
+            let js = p.arm().joint_trajectory().eval(0.6);
+            assert!(js.qd[..3].iter().any(|r| r.abs() > 0.5), "{js:?}");
+            let (dp, dl, p0, l0) = momentum_drift(&mut p, 0.0, 1000);
+            eprintln!(
+                "{interpolation:?} {line:?}: max |Δp| = {dp:.3e} N·s, max |ΔL| = {dl:.3e} N·m·s"
+            );
+            assert!(
+                dp < 1e-9 * p0.norm().max(1.0),
+                "{interpolation:?} {line:?}: linear momentum drifts {dp:e}"
+            );
+            assert!(
+                dl < 1e-9 * l0.norm().max(1.0),
+                "{interpolation:?} {line:?}: angular momentum drifts {dl:e}"
+            );
+        }
+    }
+}
