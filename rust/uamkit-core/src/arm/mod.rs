@@ -9,6 +9,8 @@ use crate::trajectory::check_finite;
 use crate::{Error, Result};
 
 mod joints;
+#[cfg(test)]
+pub(crate) mod reference_tests;
 
 pub use joints::{Interpolation, JointState, JointTrajectory, JointTrajectoryConfig};
 

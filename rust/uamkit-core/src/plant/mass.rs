@@ -210,7 +210,144 @@ fn sym_inverse(m: &Mat3) -> Mat3 {
 
 #[cfg(test)]
 mod tests {
+    use proptest::prelude::*;
+
     use super::*;
+    use crate::arm::reference_tests::{arm_and_state, fd5, joint_path, points, reference_points};
+    use crate::arm::{ArmConfig, ArmModel, JointState};
+
+    /// Every point mass (the body at O first), by SPEC §3a's definitions relative to the
+    /// CoG, from the reference positions alone: `(M, r, J_c)` at the joint path's `s`.
+    fn reference_cog_inertia(
+        cfg: &ArmConfig,
+        js: &JointState,
+        s: f64,
+        masses: &[f64],
+        j_b: &Mat3,
+    ) -> (f64, Vec3, Mat3) {
+        let p = points(cfg, &joint_path(js, s));
+        let total: f64 = masses.iter().sum();
+        let r = (1..masses.len())
+            .map(|k| masses[k] * p[k - 1])
+            .sum::<Vec3>()
+            / total;
+        let mut jc = *j_b;
+        for (k, &m) in masses.iter().enumerate() {
+            let d = if k == 0 { -r } else { p[k - 1] - r };
+            jc += m * (d.norm_squared() * Mat3::identity() - d * d.transpose());
+        }
+        (total, r, jc)
+    }
+
+    fn close(a: &Mat3, b: &Mat3, tol: f64) -> bool {
+        (a - b).norm() <= tol * (1.0 + b.norm())
+    }
+
+    fn close3(a: &Vec3, b: &Vec3, tol: f64) -> bool {
+        (a - b).norm() <= tol * (1.0 + b.norm())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// `M`, `r` and its derivatives, `J_c`, `J̇_c`, `h`, `ḣ`, `J_arm`, `K` and
+        /// `Σ m ρ × ρ̈` equal point-mass sums over the homogeneous-transform reference
+        /// (time derivatives by finite differences), for random arms, link masses, payloads,
+        /// body masses and inertias.
+        #[test]
+        fn mass_terms_match_point_mass_sums(
+            (cfg, js) in arm_and_state(),
+            payload in prop_oneof![Just(0.0), 0.0..2.0f64],
+            body in 0.5..3.0f64,
+            jb in prop::array::uniform3(0.01..0.1f64),
+        ) {
+            let arm = ArmModel::new(&cfg).unwrap();
+            let kin = arm.kinematics_at(&js);
+            let j_b = Mat3::from_diagonal(&Vec3::from(jb));
+            let mt = MassTerms::new(&kin, arm.link_masses(), payload, body, &j_b);
+            // Masses: body, links, then the payload slot.
+            let mut masses = vec![body];
+            masses.extend_from_slice(&cfg.link_masses);
+            masses.push(payload);
+            let (p, v, a) = reference_points(&cfg, &js);
+            let arm_m = &masses[1..];
+            let h = 1e-3;
+            let (total, r, jc) = reference_cog_inertia(&cfg, &js, 0.0, &masses, &j_b);
+            let (_, rd, rdd) = fd5(|s| {
+                let (_, r, _) = reference_cog_inertia(&cfg, &js, s, &masses, &j_b);
+                vec![r.x, r.y, r.z]
+            }, h);
+            let (rd, rdd) = (Vec3::from_column_slice(&rd), Vec3::from_column_slice(&rdd));
+            let (_, jcd, _) = fd5(|s| {
+                reference_cog_inertia(&cfg, &js, s, &masses, &j_b).2.as_slice().to_vec()
+            }, h);
+            let jcd = Mat3::from_column_slice(&jcd);
+            prop_assert!((mt.mass - total).abs() < 1e-14 * total, "M {} vs {total}", mt.mass);
+            prop_assert!(close3(&mt.cog, &r, 1e-13), "r {:?} vs {r:?}", mt.cog);
+            prop_assert!(close3(&mt.cog_dot, &rd, 1e-9), "ṙ {:?} vs {rd:?}", mt.cog_dot);
+            prop_assert!(close3(&mt.cog_ddot, &rdd, 2e-7), "r̈ {:?} vs {rdd:?}", mt.cog_ddot);
+            prop_assert!(close(&mt.jc, &jc, 1e-13), "J_c {} vs {jc}", mt.jc);
+            prop_assert!(close(&mt.jc_dot, &jcd, 1e-9), "J̇_c {} vs {jcd}", mt.jc_dot);
+            prop_assert!(close(&(mt.jc_inv * jc), &Mat3::identity(), 1e-10));
+            // h, ḣ relative to the CoG (the body at O moves with ḋ_b = -ṙ).
+            let (mut hv, mut hd) = (body * (-r).cross(&(-rd)), body * (-r).cross(&(-rdd)));
+            let (mut j_arm, mut k_arm, mut rxa) = (Mat3::zeros(), Mat3::zeros(), Vec3::zeros());
+            for (i, &m) in arm_m.iter().enumerate() {
+                let (d, dd, ddd) = (p[i] - r, v[i] - rd, a[i] - rdd);
+                hv += m * d.cross(&dd);
+                hd += m * d.cross(&ddd);
+                j_arm += m * (p[i].norm_squared() * Mat3::identity() - p[i] * p[i].transpose());
+                k_arm += m * (p[i].dot(&v[i]) * Mat3::identity() - v[i] * p[i].transpose());
+                rxa += m * p[i].cross(&a[i]);
+            }
+            prop_assert!(close3(&mt.h, &hv, 1e-9), "h {:?} vs {hv:?}", mt.h);
+            prop_assert!(close3(&mt.h_dot, &hd, 2e-7), "ḣ {:?} vs {hd:?}", mt.h_dot);
+            prop_assert!(close(&mt.j_arm, &j_arm, 1e-13), "J_arm {} vs {j_arm}", mt.j_arm);
+            prop_assert!(close(&mt.k_arm, &k_arm, 1e-9), "K {} vs {k_arm}", mt.k_arm);
+            prop_assert!(close3(&mt.rho_x_rhoddot, &rxa, 2e-7), "Σρ×ρ̈ {:?} vs {rxa:?}",
+                         mt.rho_x_rhoddot);
+            let props = mt.properties();
+            prop_assert_eq!(
+                (props.mass, props.cog, props.cog_dot, props.cog_ddot),
+                (mt.mass, mt.cog, mt.cog_dot, mt.cog_ddot)
+            );
+        }
+    }
+
+    #[test]
+    fn the_payload_sits_at_the_last_origin() {
+        // One row: no link masses, only the payload slot at o_1.
+        let cfg = ArmConfig {
+            dh: vec![crate::arm::DhRow {
+                alpha: 0.4,
+                a: 0.2,
+                d: -0.1,
+                theta: 0.3,
+                joint: false,
+            }],
+            link_masses: vec![],
+            joints: crate::arm::JointTrajectoryConfig::Fixed { angles: vec![] },
+            ..Default::default()
+        };
+        let arm = ArmModel::new(&cfg).unwrap();
+        let kin = arm.kinematics(0.0);
+        let o1 = kin.origins[0];
+        let mt = MassTerms::new(&kin, arm.link_masses(), 2.0, 1.0, &Mat3::identity());
+        assert!((mt.mass - 3.0).abs() < 1e-15);
+        assert!((mt.cog - o1 * 2.0 / 3.0).norm() < 1e-15);
+        let jarm = 2.0 * (o1.norm_squared() * Mat3::identity() - o1 * o1.transpose());
+        assert!((mt.j_arm - jarm).norm() < 1e-15);
+        // Nothing moves: every rate term is zero.
+        assert_eq!(
+            (mt.h, mt.h_dot, mt.cog_dot),
+            (Vec3::zeros(), Vec3::zeros(), Vec3::zeros())
+        );
+        assert_eq!(mt.jc_dot, Mat3::zeros());
+        // Without the payload only the body is left: CoG at O, J_c = J_b.
+        let bare = MassTerms::new(&kin, arm.link_masses(), 0.0, 1.0, &Mat3::identity());
+        assert_eq!((bare.mass, bare.cog), (1.0, Vec3::zeros()));
+        assert!((bare.jc - Mat3::identity()).norm() < 1e-15);
+    }
 
     #[test]
     fn symmetric_inverse_matches_general() {
