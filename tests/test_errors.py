@@ -260,7 +260,7 @@ def test_exceptions_pickle_with_their_attributes() -> None:
         assert type(back) is type(e) and str(back) == str(e) and back.args == e.args
         keys = set(vars(e))
         assert set(vars(back)) == keys
-        for k in keys:
+        for k in keys - {"result"}:  # the run's Result stays behind (see the class docs)
             np.testing.assert_array_equal(getattr(back, k), getattr(e, k))
     back_div = pickle.loads(pickle.dumps(div))
     assert back_div.variable == "V[0]" and back_div.state is not None
@@ -321,18 +321,15 @@ def test_rust_exp_matches_the_known_formatting() -> None:
 
 
 def test_divergence_keeps_the_result_up_to_the_divergence() -> None:
-    sc = uamkit.load_scenario("paper-attitude-s1").with_override("rates.inner_dt", "0.02")
-    sc = sc.with_override("rates.outer_dt", "0.2").with_override("rates.log_dt", "0.2")
-    e = divergence_of(lambda: uamkit.simulate(sc, duration=10.0))
-    assert e.time is not None
+    # ~3.8 kN along x: |V_x| passes 1e3 m/s after ~0.5 s, ~50 rows in.
+    e = divergence_of(lambda: uamkit.simulate(pushed_hover(3.8e3)))
+    assert e.time is not None and 0.3 < e.time < 1.0
     r = e.result
     assert isinstance(r, uamkit.Result)
-    assert 0 < r.t.shape[0] < 51
-    assert r.t[-1] <= e.time
-    # The rows are the run's own: the same as a shorter run that ends before the failure.
-    short = uamkit.simulate(sc, duration=float(r.t[-1]) if r.t[-1] > 0 else 0.2)
-    n = min(short.t.shape[0], r.t.shape[0])
-    np.testing.assert_array_equal(short.x[:n], r.x[:n])
+    assert r.t[-1] <= e.time < r.t[-1] + 0.01 + 1e-12
+    # The rows are the run's own: a run that stops before the divergence has them too.
+    short = uamkit.simulate(pushed_hover(3.8e3), duration=0.3)
+    np.testing.assert_array_equal(short.x, r.x[: short.t.shape[0]])
     # Pickling leaves the result behind, keeps the rest.
     back = pickle.loads(pickle.dumps(e))
     assert back.result is None and back.time == e.time
