@@ -106,6 +106,7 @@ impl PyLoads {
 }
 
 /// The scenario's disturbance or a Python callable.
+#[allow(clippy::large_enum_variant)] // one per run, on the stack of the caller
 pub(crate) enum AnyLoads {
     Builtin(Disturbance),
     Python(PyLoads),
