@@ -15,7 +15,7 @@ use uamkit_core::plant::{
     ActuatorConfig, Actuators, HeldLoads, Input, Payload, Plant, PlantConfig, RotorConfig, State,
     StateBounds, ThrustLine,
 };
-use uamkit_core::sim::{self, Stepper, SubSteps, GRID_TOL};
+use uamkit_core::sim::{self, Stepper, SubSteps, Ticks};
 use uamkit_core::trajectory::RefPoint;
 use uamkit_core::Error;
 
@@ -770,7 +770,7 @@ impl CtrlRun {
                 ))
             }
         };
-        let first = (t0 / inner_dt - GRID_TOL).ceil().max(0.0) as u64;
+        let first = Ticks { h: inner_dt }.first_at_or_after(t0);
         let mut run = CtrlRun {
             lay: l,
             inner_dt,
@@ -799,8 +799,7 @@ impl CtrlRun {
 
     /// Index of the last tick at or before `t` (within the grid tolerance), or None.
     fn last_tick_at_or_before(&self, t: f64) -> Option<u64> {
-        let n = (t / self.inner_dt + GRID_TOL).floor();
-        (n >= 0.0).then_some(n as u64)
+        Ticks { h: self.inner_dt }.last_at_or_before(t)
     }
 
     /// Runs the ticks `core.next_tick ..= last` with the inputs in `values`.
@@ -924,8 +923,7 @@ impl CtrlRun {
         }
         let mut core = self.pending.take().unwrap_or_else(|| self.core.clone());
         // Ticks strictly before t_end.
-        let before_end = (t_end / self.inner_dt - GRID_TOL).ceil() - 1.0;
-        let last = (before_end >= 0.0).then_some(before_end as u64);
+        let last = Ticks { h: self.inner_dt }.last_before(t_end);
         self.run_ticks(&mut core, last, values).map_err(stop)?;
         self.core = core;
         let out = self.core.out;

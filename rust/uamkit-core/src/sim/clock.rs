@@ -113,6 +113,33 @@ impl SubSteps {
     }
 }
 
+/// Ticks `n` at `n·h` (s) of a fixed grid seen from arbitrary times (an FMU master's
+/// communication points), each decision within [`GRID_TOL`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ticks {
+    /// The tick period, s.
+    pub h: f64,
+}
+
+impl Ticks {
+    /// The first tick at or after `t` (s).
+    pub fn first_at_or_after(&self, t: f64) -> u64 {
+        (t / self.h - GRID_TOL).ceil().max(0.0) as u64
+    }
+
+    /// The last tick at or before `t` (s), if any.
+    pub fn last_at_or_before(&self, t: f64) -> Option<u64> {
+        let n = (t / self.h + GRID_TOL).floor();
+        (n >= 0.0).then_some(n as u64)
+    }
+
+    /// The last tick strictly before `t` (s), if any.
+    pub fn last_before(&self, t: f64) -> Option<u64> {
+        let n = (t / self.h - GRID_TOL).ceil() - 1.0;
+        (n >= 0.0).then_some(n as u64)
+    }
+}
+
 /// A clock for a caller that steps by `dt` at a time (`uamkit.Plant`): `t = anchor + n·dt`
 /// with an integer `n`, re-anchored whenever `dt` changes, so that a long run of equal
 /// steps never accumulates rounding.
@@ -199,6 +226,19 @@ mod tests {
         assert_eq!(ev.inside(2.5, 5.0), &[] as &[f64]);
         assert_eq!(ev.inside(0.0, 6.0), &[2.5, 5.0]);
         assert_eq!(ev.inside(6.0, 7.0), &[] as &[f64]);
+    }
+
+    #[test]
+    fn ticks_seen_from_accumulated_times() {
+        let ticks = Ticks { h: 0.001 };
+        // 0.1 accumulated by a master in 100 steps of 0.001 is not exactly 0.1.
+        let t: f64 = (0..100).map(|_| 0.001).sum();
+        assert_ne!(t, 0.1);
+        assert_eq!(ticks.last_at_or_before(t), Some(100));
+        assert_eq!(ticks.first_at_or_after(t), 100);
+        assert_eq!(ticks.last_before(t), Some(99));
+        assert_eq!(ticks.last_before(0.0), None);
+        assert_eq!(ticks.first_at_or_after(0.0005), 1);
     }
 
     #[test]

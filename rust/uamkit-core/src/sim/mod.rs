@@ -49,7 +49,7 @@ mod sample;
 pub mod schedule;
 mod stepper;
 
-pub use clock::{Clock, Events, SubSteps, GRID_TOL, RATIO_TOL};
+pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::{columns_markdown, Column, Sample, COLUMNS};
