@@ -401,8 +401,8 @@ def test_bad_log_is_a_clear_error(tmp_path: Path, run_dir: Path) -> None:
     (bad / "log.csv").write_text("t,x_0\n0.0,abc\n", encoding="utf-8")
     with pytest.raises(AnimationError, match=r"log.csv': not a uamkit log"):
         load_run(bad)
-    (bad / "log.csv").write_text("t,x_0\n0.0,1.0\n", encoding="utf-8")
-    with pytest.raises(AnimationError, match=r"column 'x_ref' missing"):
+    (bad / "log.csv").write_text("t,x_x,x_y,x_z\n0.0,1.0,2.0,3.0\n", encoding="utf-8")
+    with pytest.raises(AnimationError, match=r"column 'x_ref_x' missing"):
         load_run(bad)
 
 

@@ -49,7 +49,7 @@ def test_result_columns_and_csv(tmp_path: Path) -> None:
     assert np.allclose(r.tau_ext, [0.25, 0.25, 0.10]) and np.allclose(r.mass, 2.9)
     path = r.to_csv(tmp_path / "log.csv")
     data = np.genfromtxt(path, delimiter=",", names=True)
-    assert np.array_equal(data["x_2"], r.x[:, 2]) and np.array_equal(data["t"], r.t)
+    assert np.array_equal(data["x_z"], r.x[:, 2]) and np.array_equal(data["t"], r.t)
 
 
 def test_plant_step_reproduces_simulate_from_logged_inputs() -> None:

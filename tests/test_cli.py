@@ -126,7 +126,7 @@ def test_run_hover_writes_the_files(capsys: pytest.CaptureFixture[str], tmp_path
     assert lines[0].split(",")[0] == "t"
     reloaded = uamkit.load_scenario(str(out_dir / "scenario.toml"))
     assert reloaded.to_toml() == expected.scenario.to_toml()
-    assert "position_rmse (m)" in out and "scenario hover" in out
+    assert "position_rmse_x (m)" in out and "scenario hover" in out
     assert (out_dir / "path3d.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -137,8 +137,11 @@ def test_run_prints_the_summary_table(capsys: pytest.CaptureFixture[str]) -> Non
     assert code == 0 and err == ""
     assert "controller baseline" in out and "201 rows" in out
     expected = uamkit.simulate("paper-attitude-s1", "baseline", duration=2.0).summary()
-    row = next(line for line in out.splitlines() if line.startswith("attitude_rmse (rad)"))
-    numbers = [float(v) for v in row.split()[2:]]
+    # One line per axis, named as in CSV and sweep files (attitude_rmse_phi, ...).
+    rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("attitude_rmse")}
+    names = ["attitude_rmse_phi", "attitude_rmse_theta", "attitude_rmse_psi"]
+    assert sorted(rows) == sorted(names)
+    numbers = [float(rows[n].split()[-1]) for n in names]
     assert numbers == pytest.approx(list(expected["attitude_rmse"]), rel=1e-5)
     settling = next(line for line in out.splitlines() if line.startswith("estimate_settling"))
     if expected["estimate_settling"] is None:

@@ -52,7 +52,7 @@ def test_failed_samples_are_recorded_not_raised() -> None:
         assert s.params["controller.epsilon"][i] == 1e-5
         assert "DivergenceError" in str(s.errors[i]) and f"sample {i}:" in str(s.errors[i])
         assert np.isnan(s.metric("attitude_rmse", 0)[i])
-    assert np.isfinite(s.stats()["attitude_rmse_0"]["mean"])
+    assert np.isfinite(s.stats()["attitude_rmse_phi"]["mean"])
 
 
 def test_bad_inputs_name_the_field() -> None:
@@ -92,13 +92,13 @@ def test_cli_sweep_writes_csv_and_json(tmp_path: Path, capsys: pytest.CaptureFix
     )
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert "5 samples" in captured.out and "position_rmse_2" in captured.out
+    assert "5 samples" in captured.out and "position_rmse_z" in captured.out
     rows = list(csv.DictReader((out / "sweep.csv").open(encoding="utf-8")))
     assert len(rows) == 5 and all(r["failed"] == "false" for r in rows)
     doc = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
     assert doc["samples"] == 5 and doc["failed"] == 0
     direct = uamkit.simulate("hover", duration=1.0, payload__mass=float(rows[0]["payload.mass"]))
-    assert float(rows[0]["position_rmse_2"]) == direct.rmse()["position"][2]
+    assert float(rows[0]["position_rmse_z"]) == direct.rmse()["position"][2]
 
 
 @pytest.mark.parametrize(

@@ -64,6 +64,8 @@ __all__ = [
     "Se3",
     "UamkitError",
     "arm_points",
+    "columns",
+    "component_names",
     "controllers",
     "euler_from_quat",
     "load_scenario",
@@ -154,11 +156,38 @@ def load_scenario(name_or_path: ScenarioLike) -> Scenario:
     return Scenario.builtin(text)  # raises, listing the known names
 
 
-def _with_overrides(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """Applies keyword overrides (``__`` for ``.``); values are Python values."""
-    for key, value in overrides.items():
-        sc = sc.with_override(key.replace("__", "."), _core.to_toml_literal(value))
-    return sc
+def _with_overrides(
+    sc: Scenario,
+    overrides: Mapping[str, Any],
+    controller: str | NativeController | None = None,
+) -> Scenario:
+    """The one override rule (``Scenario.with_overrides`` in the Rust core): the controller
+    type first (``controller`` or a ``controller__type`` override; a native controller
+    brings its gains), then every override (``__`` for ``.``, Python values), then one
+    validation — so the order of ``overrides`` never matters."""
+    items = [(key.replace("__", "."), _core.to_toml_literal(v)) for key, v in overrides.items()]
+    return sc.with_overrides(controller, items)
+
+
+def columns() -> list[dict[str, Any]]:
+    """The logged columns, from the core's one table (``uamkit_core::sim::COLUMNS``): a
+    dict per column with ``name``, ``width``, ``unit`` (SI), ``frame`` (``W``, ``B``,
+    ``B→W`` or ``-``), ``doc`` and ``components`` (see :func:`component_names`)."""
+    return [dict(c) for c in _core.columns()]
+
+
+_COMPONENTS: dict[str, list[str]] = {c["name"]: list(c["components"]) for c in _core.columns()}
+
+
+def component_names(column: str) -> list[str]:
+    """The one naming of a column's components, in CSV and Parquet files, sweep tables and
+    the CLI: the name itself for a scalar (``t``), else ``{column}_{axis}``: ``x_x, x_y,
+    x_z`` for vectors, ``q_w, q_x, q_y, q_z`` for the quaternion (scalar first, body to
+    world) and ``euler_phi, euler_theta, euler_psi`` for ZYX Euler angles."""
+    try:
+        return list(_COMPONENTS[column])
+    except KeyError:
+        raise ValueError(f"unknown column {column!r} (known: {', '.join(_COMPONENTS)})") from None
 
 
 class Result:
@@ -243,22 +272,84 @@ class Result:
         """Every metric of the run (see ``uamkit_core::metrics::Summary``)."""
         return dict(self._summary)
 
-    def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Writes the log as CSV (vector columns split as ``x_0, x_1, x_2``)."""
+    def _table(self) -> tuple[list[str], FloatArray]:
+        """Component names (:func:`component_names`) and the rows × components matrix."""
         header: list[str] = []
         cols: list[FloatArray] = []
         for name in self.COLUMNS:
             col = np.asarray(getattr(self, name), dtype=np.float64)
-            if col.ndim == 1:
-                header.append(name)
-                cols.append(col[:, None])
-            else:
-                header.extend(f"{name}_{i}" for i in range(col.shape[1]))
-                cols.append(col)
+            header.extend(component_names(name))
+            cols.append(col[:, None] if col.ndim == 1 else col)
+        return header, np.hstack(cols)
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Writes the log as CSV, one column per component (:func:`component_names`:
+        ``t, x_x, x_y, x_z, …, q_w, q_x, q_y, q_z, euler_phi, …``); the same header as the
+        core's ``Log::to_csv``."""
+        header, table = self._table()
         out = Path(path)
-        np.savetxt(
-            out, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.17g"
+        np.savetxt(out, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+        return out
+
+    def units(self) -> dict[str, dict[str, str]]:
+        """Per component column: ``unit``, ``frame``, ``doc`` and ``column`` (its log
+        column), from the core's column table."""
+        out: dict[str, dict[str, str]] = {}
+        for c in _core.columns():
+            for comp in c["components"]:
+                out[comp] = {
+                    "unit": c["unit"],
+                    "frame": c["frame"],
+                    "doc": c["doc"],
+                    "column": c["name"],
+                }
+        return out
+
+    def to_pandas(self) -> Any:
+        """The log as a ``pandas.DataFrame``, one column per component (the CSV's names);
+        ``df.attrs["units"]`` maps each column to its SI unit, ``df.attrs["columns"]`` to
+        its unit, frame and meaning; ``df.attrs["scenario"]`` is the scenario TOML.
+        Needs ``pip install 'uamkit[parquet]'``."""
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError("to_pandas needs pandas: pip install 'uamkit[parquet]'") from exc
+        header, table = self._table()
+        df = pd.DataFrame(table, columns=header)
+        meta = self.units()
+        df.attrs["units"] = {k: v["unit"] for k, v in meta.items()}
+        df.attrs["columns"] = meta
+        df.attrs["scenario"] = self.scenario.to_toml()
+        df.attrs["controller"] = self.controller
+        return df
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        """Writes the log as Parquet, one float64 column per component (the CSV's names);
+        each field's metadata holds ``unit``, ``frame``, ``doc`` and ``column``, the file's
+        metadata the scenario TOML (``uamkit.scenario``) and ``uamkit.controller``. Needs
+        ``pip install 'uamkit[parquet]'``."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError("to_parquet needs pyarrow: pip install 'uamkit[parquet]'") from exc
+        header, table = self._table()
+        meta = self.units()
+        fields = [
+            pa.field(name, pa.float64(), metadata={k: v for k, v in meta[name].items()})
+            for name in header
+        ]
+        schema = pa.schema(
+            fields,
+            metadata={
+                "uamkit.scenario": self.scenario.to_toml(),
+                "uamkit.controller": self.controller,
+                "uamkit.quaternion": "q_w, q_x, q_y, q_z: scalar first, body to world",
+            },
         )
+        arrays = [pa.array(np.ascontiguousarray(table[:, i])) for i in range(len(header))]
+        out = Path(path)
+        pq.write_table(pa.Table.from_arrays(arrays, schema=schema), out)
         return out
 
     def animate(
@@ -310,13 +401,13 @@ def simulate(
     Raises :class:`ScenarioError`, :class:`DivergenceError` (naming time and state) or
     :class:`ControllerError`.
     """
-    sc = _with_overrides(load_scenario(scenario), overrides)
     obj: Any = None
-    if isinstance(controller, str):
-        sc = sc.with_controller(controller)
-    elif controller is not None:
+    if isinstance(controller, str | NativeController):
+        sc = _with_overrides(load_scenario(scenario), overrides, controller)
+    else:
+        sc = _with_overrides(load_scenario(scenario), overrides)
         obj = controller
-    name = _controller_name(controller) or sc.controller
+    name = sc.controller if obj is None else _controller_name(obj)
     try:
         data = _core.simulate(sc, obj, record_inputs, reference, disturbance)
     except DivergenceError as e:
@@ -326,22 +417,71 @@ def simulate(
     return Result(data, sc, name)
 
 
-BatchItem = ScenarioLike | tuple[ScenarioLike, str]
+BatchController = str | NativeController | ControllerProtocol | None
+BatchItem = (
+    ScenarioLike
+    | tuple[ScenarioLike, BatchController]
+    | tuple[ScenarioLike, BatchController, Mapping[str, Any]]
+)
+
+
+def _batch_item(item: Any) -> tuple[Scenario, Any]:
+    """One batch item → (scenario with the rule applied, Python controller object or None)."""
+    if not isinstance(item, tuple):
+        return load_scenario(item), None
+    if len(item) not in (2, 3):
+        raise TypeError(
+            "expected a scenario, (scenario, controller) or (scenario, controller, overrides), "
+            f"got a tuple of {len(item)}"
+        )
+    controller = item[1]
+    overrides: Mapping[str, Any] = item[2] if len(item) == 3 else {}
+    if not isinstance(overrides, Mapping):
+        raise TypeError(f"overrides must be a mapping, got {type(overrides).__name__}")
+    if controller is None or isinstance(controller, str | NativeController):
+        return _with_overrides(load_scenario(item[0]), overrides, controller), None
+    for method in ("outer", "inner"):
+        if not callable(getattr(controller, method, None)):
+            raise TypeError(
+                f"controller {controller!r} is neither a name, a NativeController nor an "
+                f"object with outer/inner methods (no `{method}`)"
+            )
+    return _with_overrides(load_scenario(item[0]), overrides), controller
 
 
 def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[Result]:
     """Runs many scenarios in parallel in Rust (rayon, GIL released).
 
-    Each item is a scenario (object, name or path) or a ``(scenario, controller_name)``
-    pair. ``workers``: number of threads (default: all cores). Results come in input
-    order and equal sequential :func:`simulate` results exactly.
+    Each item is a scenario (object, name or path), ``(scenario, controller)`` or
+    ``(scenario, controller, overrides)``: ``controller`` a name, a native controller
+    object with its gains (``Se3(k_x=5.0)``), a Python controller object (these items run
+    one after another, holding the GIL) or ``None``; ``overrides`` a mapping as the
+    keyword arguments of :func:`simulate` (``{"controller.k_x": 5.0}`` or
+    ``{"controller__k_x": 5.0}``), applied by the same rule. ``workers``: number of threads
+    (default: all cores). Results come in input order and equal sequential
+    :func:`simulate` results exactly. A bad item's error names its index
+    (``scenario #3: ...``).
     """
-    scs: list[Scenario] = []
-    for item in configs:
-        if isinstance(item, tuple):
-            sc = load_scenario(item[0]).with_controller(item[1])
-        else:
-            sc = load_scenario(item)
-        scs.append(sc)
-    datas = _core.run_batch(scs, workers)
-    return [Result(d, sc, sc.controller) for d, sc in zip(datas, scs, strict=True)]
+    prepared: list[tuple[Scenario, Any]] = []
+    for i, item in enumerate(configs):
+        try:
+            prepared.append(_batch_item(item))
+        except (UamkitError, TypeError, ValueError) as exc:
+            exc.args = (f"scenario #{i}: {exc}",)
+            raise
+    native = [i for i, (_, obj) in enumerate(prepared) if obj is None]
+    datas: list[Any] = [None] * len(prepared)
+    outs = _core.run_batch([prepared[i][0] for i in native], workers, False, False, native)
+    for i, d in zip(native, outs, strict=True):
+        datas[i] = d
+    for i, (sc, obj) in enumerate(prepared):
+        if obj is not None:
+            try:
+                datas[i] = _core.simulate(sc, obj)
+            except UamkitError as exc:
+                exc.args = (f"scenario #{i}: {exc}",)
+                raise
+    return [
+        Result(d, sc, sc.controller if obj is None else _controller_name(obj))
+        for d, (sc, obj) in zip(datas, prepared, strict=True)
+    ]

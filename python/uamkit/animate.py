@@ -238,15 +238,12 @@ def load_run(run_dir: str | os.PathLike[str]) -> uamkit.Result:
     index = {name: i for i, name in enumerate(header)}
     data: dict[str, Any] = {}
     for name in uamkit.Result.COLUMNS:
-        if name in index:
-            data[name] = np.ascontiguousarray(table[:, index[name]])
-            continue
-        cols: list[int] = []
-        while f"{name}_{len(cols)}" in index:
-            cols.append(index[f"{name}_{len(cols)}"])
-        if not cols:
-            raise AnimationError(f"'{log}': column '{name}' missing")
-        data[name] = np.ascontiguousarray(table[:, cols])
+        names = uamkit.component_names(name)  # the CSV's header: t, x_x, …, q_w, …
+        missing = [n for n in names if n not in index]
+        if missing:
+            raise AnimationError(f"'{log}': column '{missing[0]}' missing")
+        cols = [index[n] for n in names]
+        data[name] = np.ascontiguousarray(table[:, cols[0]] if len(cols) == 1 else table[:, cols])
     summary_path = folder / "summary.json"
     doc: dict[str, Any] = {}
     if summary_path.is_file():

@@ -140,15 +140,30 @@ def split_setting(item: str) -> tuple[str, str]:
     return key, value.strip()
 
 
-def apply_settings(scenario: uamkit.Scenario, items: Sequence[str]) -> uamkit.Scenario:
-    """Applies every ``--set KEY=VALUE`` in order; the error names the key (exit 2)."""
-    for item in items:
-        key, value = split_setting(item)
-        try:
-            scenario = scenario.with_override(key, value)
-        except uamkit.UamkitError as exc:
-            raise CliError(f"--set {key}={value}: {_one_line(exc)}") from exc
-    return scenario
+def _blame(message: str, pairs: Sequence[tuple[str, str]], controller: str | None) -> str:
+    """The flag an override error is about: the first ``--set`` whose key (or a leading
+    part of it) the message names, else ``--controller``, else ``--set``."""
+    for key, value in pairs:
+        parts = key.split(".")
+        if any(".".join(parts[: i + 1]) in message for i in range(len(parts))):
+            return f"--set {key}={value}"
+    if controller:
+        return f"--controller {controller}"
+    return "--set"
+
+
+def apply_settings(
+    scenario: uamkit.Scenario, items: Sequence[str], controller: str | None = None
+) -> uamkit.Scenario:
+    """``--controller`` and every ``--set KEY=VALUE`` by the one override rule (the type
+    first, then every setting, then one validation; order never matters). The error
+    names the flag and the key (exit 2)."""
+    pairs = [split_setting(item) for item in items]
+    try:
+        return scenario.with_overrides(controller, pairs)
+    except uamkit.UamkitError as exc:
+        msg = _one_line(exc)
+        raise CliError(f"{_blame(msg, pairs, controller)}: {msg}") from exc
 
 
 def _cells(value: Any) -> list[str]:
@@ -164,17 +179,26 @@ def _cells(value: Any) -> list[str]:
 
 
 def format_summary(summary: Mapping[str, Any], *, title: str = "") -> str:
-    """A plain-text table of a run's summary: one metric a line, axes in columns.
-
-    Vector metrics get three columns (x/y/z or φ/θ/ψ); times that never settled
-    (``None``) show as ``—``.
+    """A plain-text table of a run's summary: one value a line, each axis of a vector
+    metric on its own line under the one component naming (``position_rmse_x``,
+    ``attitude_rmse_phi``; see :func:`uamkit.sweep.metric_columns`); times that never
+    settled (``None``) show as ``—``.
     """
-    rows = [(f"{k} ({_UNITS[k]})" if k in _UNITS else k, _cells(v)) for k, v in summary.items()]
+    from uamkit.sweep import metric_columns
+
+    rows: list[tuple[str, str]] = []
+    for key, value in summary.items():
+        cells = _cells(value)
+        names = metric_columns(key) if len(cells) > 1 else [key]
+        if len(names) != len(cells):
+            names = [f"{key}_{i}" for i in range(len(cells))]
+        unit = f" ({_UNITS[key]})" if key in _UNITS else ""
+        rows.extend((f"{n}{unit}", c) for n, c in zip(names, cells, strict=True))
     width = max([len(name) for name, _ in rows] + [len("metric")])
     lines = [title] if title else []
-    lines.append(f"{'metric':<{width}}  {'axis 1':>12}  {'axis 2':>12}  {'axis 3':>12}")
-    for name, cells in rows:
-        lines.append(f"{name:<{width}}  " + "  ".join(f"{c:>12}" for c in cells))
+    lines.append(f"{'metric':<{width}}  {'value':>12}")
+    for name, cell in rows:
+        lines.append(f"{name:<{width}}  {cell:>12}")
     return "\n".join(lines)
 
 
@@ -182,15 +206,9 @@ def format_summary(summary: Mapping[str, Any], *, title: str = "") -> str:
 
 
 def scenario_from_args(args: argparse.Namespace) -> uamkit.Scenario:
-    """SCENARIO, then ``--controller``, then every ``--set`` (errors exit 2)."""
-    scenario = load_scenario_arg(args.scenario)
-    if args.controller:
-        try:
-            scenario = scenario.with_controller(args.controller)
-        except uamkit.UamkitError as exc:
-            raise CliError(f"--controller {args.controller}: {_one_line(exc)}") from exc
-    scenario = apply_settings(scenario, args.set)
-    return scenario
+    """SCENARIO, then ``--controller`` and every ``--set`` by the one override rule: the
+    scenario file's own controller type keeps its gains (errors exit 2)."""
+    return apply_settings(load_scenario_arg(args.scenario), args.set, args.controller or None)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

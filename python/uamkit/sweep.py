@@ -33,7 +33,7 @@ from tqdm import tqdm
 import uamkit
 from uamkit import _core
 
-__all__ = ["SweepResult", "parse_vary", "sweep"]
+__all__ = ["SweepResult", "metric_columns", "parse_vary", "sweep"]
 
 #: Summary metrics with three axes, and scalar ones (see ``Result.summary()``).
 VECTOR_METRICS = (
@@ -45,6 +45,26 @@ VECTOR_METRICS = (
     "estimate_rmse",
 )
 SCALAR_METRICS = ("position_settling", "thrust_rms", "estimate_settling")
+#: The log column whose axes a vector metric has (its components' names).
+METRIC_AXES = {
+    "position_rmse": "x",
+    "position_max": "x",
+    "attitude_rmse": "euler",
+    "attitude_max": "euler",
+    "torque_rms": "torque",
+    "estimate_rmse": "f_hat",
+}
+
+
+def metric_columns(name: str) -> list[str]:
+    """The per-axis names of a metric in sweep tables and the CLI, by the one component
+    naming of :func:`uamkit.component_names`: ``position_rmse_x, position_rmse_y,
+    position_rmse_z``; ``attitude_rmse_phi, …``; a scalar metric is its own name."""
+    if name not in METRIC_AXES:
+        return [name]
+    column = METRIC_AXES[name]
+    return [f"{name}_{c[len(column) + 1 :]}" for c in uamkit.component_names(column)]
+
 
 Spec = tuple[float, float] | Sequence[Any]
 
@@ -132,8 +152,8 @@ class SweepResult:
         cols.update(self.params)
         cols["failed"] = np.array([e is not None for e in self.errors])
         for name in VECTOR_METRICS:
-            for axis in range(3):
-                cols[f"{name}_{axis}"] = self.metric(name, axis)
+            for axis, column in enumerate(metric_columns(name)):
+                cols[column] = self.metric(name, axis)
         for name in SCALAR_METRICS:
             cols[name] = self.metric(name)
         return cols
@@ -201,7 +221,7 @@ def sweep(
     samples: int = 100,
     *,
     seed: int = 0,
-    controller: str | None = None,
+    controller: str | uamkit.NativeController | None = None,
     workers: int | None = None,
     progress: bool = False,
     **overrides: Any,
@@ -209,25 +229,27 @@ def sweep(
     """Samples ``vary`` ``samples`` times (seeded) and runs every sample in Rust.
 
     ``scenario`` and ``overrides`` as for :func:`uamkit.simulate`; ``controller`` a
-    controller name. Same seed, same samples, same results.
+    controller name or a native controller object with its gains; the overrides and the
+    sampled fields apply to it (the one override rule of :func:`uamkit.simulate`). Same
+    seed, same samples, same results.
     """
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples}")
     if not vary:
         raise ValueError("vary must name at least one field")
-    base = uamkit._with_overrides(uamkit.load_scenario(scenario), overrides)
-    if controller is not None:
-        base = base.with_controller(controller)
+    base = uamkit._with_overrides(uamkit.load_scenario(scenario), overrides, controller)
     params = _samples(vary, samples, np.random.default_rng(seed))
     scs = []
     for i in range(samples):
-        sc = base
+        # Every sampled field at once, by the one override rule (order never matters).
+        items = []
         for key, col in params.items():
             value = col[i].item() if isinstance(col[i], np.generic) else col[i]
-            try:
-                sc = sc.with_override(key, _core.to_toml_literal(value))
-            except uamkit.ScenarioError as exc:
-                raise uamkit.ScenarioError(f"sample {i}: {exc}") from exc
+            items.append((key, _core.to_toml_literal(value)))
+        try:
+            sc = base.with_overrides(None, items)
+        except uamkit.ScenarioError as exc:
+            raise uamkit.ScenarioError(f"sample {i}: {exc}") from exc
         scs.append(sc)
     chunk = max(1, (workers or os.cpu_count() or 1) * 4)
     summaries: list[dict[str, Any] | None] = []

@@ -39,7 +39,7 @@ mod _core {
     use crate::convert::to_toml_literal;
 
     #[pymodule_export]
-    use crate::simulate::{run_batch, simulate};
+    use crate::simulate::{columns, run_batch, simulate};
 
     #[pymodule_export]
     use crate::math::{euler_from_quat, quat_from_euler_py};

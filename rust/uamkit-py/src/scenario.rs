@@ -7,6 +7,7 @@ use uamkit_core::control::ControllerConfig;
 use uamkit_core::scenario::Scenario;
 use uamkit_core::trajectory::RefPoint;
 
+use crate::controllers::PyNativeController;
 use crate::convert::{arr3, vec3_of};
 use crate::errors::to_py;
 
@@ -79,10 +80,41 @@ impl PyScenario {
         })
     }
 
-    /// A copy with the controller replaced by the named controller's defaults.
+    /// A copy running the named controller: another type starts from its defaults, the
+    /// scenario's own type keeps its gains.
     fn with_controller(&self, name: &str) -> PyResult<Self> {
         Ok(PyScenario {
             inner: self.inner.with_controller(name).map_err(to_py)?,
+        })
+    }
+
+    /// The override rule of every front end: the controller type first (`controller`, a
+    /// name or a `NativeController` whose gains are taken, or a `controller.type`
+    /// override), then every `(dotted key, TOML value)` override, then one validation.
+    #[pyo3(signature = (controller = None, overrides = Vec::new()))]
+    fn with_overrides(
+        &self,
+        controller: Option<&Bound<'_, PyAny>>,
+        overrides: Vec<(String, String)>,
+    ) -> PyResult<Self> {
+        let mut base = self.inner.clone();
+        let mut name: Option<String> = None;
+        if let Some(c) = controller {
+            if let Ok(native) = c.cast::<PyNativeController>() {
+                base.controller = native.borrow().config.clone();
+            } else if let Ok(s) = c.extract::<String>() {
+                name = Some(s);
+            } else {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "controller must be a name or a NativeController, got {}",
+                    c.get_type().name()?
+                )));
+            }
+        }
+        Ok(PyScenario {
+            inner: base
+                .with_overrides(name.as_deref(), &overrides)
+                .map_err(to_py)?,
         })
     }
 

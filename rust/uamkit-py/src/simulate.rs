@@ -179,19 +179,31 @@ pub(crate) fn simulate<'py>(
 /// (default: all cores). Returns a list of dicts as `simulate` does; raises the first
 /// error (naming the scenario index), or with `return_errors` puts the exception object
 /// in that item's place. With `summary_only` each dict holds only `summary` and `rows`.
+/// `indices`: the number each scenario's error is named by (default: its position), for
+/// callers that run a part of their items here.
 #[pyfunction]
-#[pyo3(signature = (scenarios, workers = None, return_errors = false, summary_only = false))]
+#[pyo3(signature = (scenarios, workers = None, return_errors = false, summary_only = false, indices = None))]
 pub(crate) fn run_batch<'py>(
     py: Python<'py>,
     scenarios: Vec<PyScenario>,
     workers: Option<usize>,
     return_errors: bool,
     summary_only: bool,
+    indices: Option<Vec<usize>>,
 ) -> PyResult<Bound<'py, PyList>> {
     if workers == Some(0) {
         return Err(PyValueError::new_err(
             "workers must be >= 1 (or None for all cores)",
         ));
+    }
+    if let Some(ix) = &indices {
+        if ix.len() != scenarios.len() {
+            return Err(PyValueError::new_err(format!(
+                "indices must have one entry per scenario ({}), got {}",
+                scenarios.len(),
+                ix.len()
+            )));
+        }
     }
     let scs: Vec<Scenario> = scenarios.into_iter().map(|s| s.inner).collect();
     let results = py.detach(|| -> Result<Vec<uamkit_core::Result<Log>>, String> {
@@ -214,7 +226,8 @@ pub(crate) fn run_batch<'py>(
             }
             Ok(log) => out.append(log_to_dict(py, log)?)?,
             Err(e) => {
-                let err = to_py_prefixed(e, &format!("scenario #{i}: "));
+                let n = indices.as_ref().map_or(i, |ix| ix[i]);
+                let err = to_py_prefixed(e, &format!("scenario #{n}: "));
                 if return_errors {
                     out.append(err.value(py))?;
                 } else {
@@ -222,6 +235,27 @@ pub(crate) fn run_batch<'py>(
                 }
             }
         }
+    }
+    Ok(out)
+}
+
+/// The logged columns, from the core's one table (`uamkit_core::sim::COLUMNS`), in log
+/// order: dicts of `name`, `width`, `unit` (SI), `frame` (`W`, `B`, `B→W` or `-`), `doc`
+/// and `components`, the names of the components in files and tables: `[name]` for a
+/// scalar, `x_x, x_y, x_z` for a vector, `q_w, q_x, q_y, q_z` for the scalar-first
+/// quaternion, `euler_phi, euler_theta, euler_psi` for ZYX Euler angles.
+#[pyfunction]
+pub(crate) fn columns(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let out = PyList::empty(py);
+    for c in sim::COLUMNS {
+        let d = PyDict::new(py);
+        d.set_item("name", c.name)?;
+        d.set_item("width", c.width)?;
+        d.set_item("unit", c.unit)?;
+        d.set_item("frame", c.frame)?;
+        d.set_item("doc", c.doc)?;
+        d.set_item("components", c.component_names())?;
+        out.append(d)?;
     }
     Ok(out)
 }

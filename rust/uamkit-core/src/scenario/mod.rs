@@ -124,9 +124,19 @@ impl Scenario {
     }
 
     /// Parses and validates a scenario from TOML text.
+    ///
+    /// Every fixed-length array (`plant.body_inertia`, `initial.position`,
+    /// `arm.mount.position`, `disturbance.wind.mean`, …) must have exactly its length:
+    /// serde reads the first `N` elements of a longer array and would drop the rest, so
+    /// the parsed scenario is compared with the text and an array that lost elements is
+    /// an error naming the field, the value and the expected length.
     pub fn from_toml(text: &str) -> Result<Scenario> {
         let sc: Scenario =
             toml::from_str(text).map_err(|e| Error::Parse(parse_message(text, &e)))?;
+        let given: toml::Value =
+            toml::from_str(text).map_err(|e| Error::Parse(parse_message(text, &e)))?;
+        let kept = toml::Value::try_from(&sc).map_err(|e| Error::Parse(e.to_string()))?;
+        check_lengths(&given, &kept, "")?;
         sc.validate()?;
         Ok(sc)
     }
@@ -190,74 +200,211 @@ impl Scenario {
         Ok(())
     }
 
-    /// A copy with the controller replaced by `name`'s defaults (`proposed`, `baseline`, …).
+    /// A copy running the controller `name` (`proposed`, `baseline`, …), by the override
+    /// rule of [`Scenario::with_overrides`]: a different type starts from that type's
+    /// defaults, the type the scenario already has keeps its gains.
     pub fn with_controller(&self, name: &str) -> Result<Scenario> {
-        let mut sc = self.clone();
-        sc.controller = ControllerConfig::from_name(name)?;
-        Ok(sc)
+        self.with_overrides::<&str, &str>(Some(name), &[])
     }
 
-    /// A copy with one dotted `key` set to `value`, a TOML value (`1.5`, `[1, 2, 3]`,
-    /// `true`, `"at-body-origin"`; a bare word is taken as a string). Array elements are
-    /// addressed by index: `disturbance.force.value[0]`, `arm.dh[1].a`. The key must exist
-    /// (every field is written out, defaults included); the result is validated.
+    /// A copy with one dotted `key` set to `value` (see [`Scenario::with_overrides`]).
     pub fn with_override(&self, key: &str, value: &str) -> Result<Scenario> {
+        self.with_overrides(None, &[(key, value)])
+    }
+
+    /// The one override rule of every front end (Python, CLI, sweep, batch).
+    ///
+    /// 1. The controller type is chosen first: `controller` if given, else a
+    ///    `controller.type` entry of `overrides` (giving both with different types is an
+    ///    error). A type other than the scenario's starts from its defaults; the type the
+    ///    scenario already has keeps the scenario's gains.
+    /// 2. Every other override is then set, each `key` a dotted path and each `value` a
+    ///    TOML value (`1.5`, `[1, 2, 3]`, `true`, `"at-body-origin"`; a bare word is
+    ///    taken as a string). Array elements are addressed by index:
+    ///    `disturbance.force.value[0]`, `arm.dh[1].a`. The key must exist (every field is
+    ///    written out, defaults included); a key given twice is an error.
+    /// 3. The result is validated once, so the order of the overrides never matters
+    ///    (e.g. `rates.outer_dt` and `rates.log_dt` may be raised in either order).
+    ///
+    /// A value of the wrong type is reported against its own key.
+    pub fn with_overrides<K: AsRef<str>, V: AsRef<str>>(
+        &self,
+        controller: Option<&str>,
+        overrides: &[(K, V)],
+    ) -> Result<Scenario> {
         let mut root = toml::Value::try_from(self).map_err(|e| Error::Parse(e.to_string()))?;
-        let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
-            Ok(mut t) => t.remove("v").expect("just parsed"),
-            Err(_) => toml::Value::String(value.to_string()),
-        };
-        let parts: Vec<&str> = key.split('.').collect();
-        if parts.iter().any(|p| p.is_empty()) {
-            return Err(Error::invalid(
-                "key",
-                key,
-                "a dotted path such as `plant.body_mass`",
-            ));
-        }
-        let mut node = &mut root;
-        for (depth, part) in parts.iter().enumerate() {
-            let path = parts[..=depth].join(".");
-            // `name` or `name[i]` (also `name[i][j]`): a table key, then array indices.
-            let (name, indices) = split_indices(part)
-                .ok_or_else(|| Error::invalid("key", key, "indices as `name[0]`"))?;
-            let table = node
-                .as_table_mut()
-                .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
-            if !table.contains_key(name) {
-                let known: Vec<&str> = table.keys().map(|k| k.as_str()).collect();
-                return Err(Error::Unknown {
-                    kind: "scenario key".into(),
-                    name: path,
-                    known: known.join(", "),
-                });
+        let mut ty: Option<String> = controller.map(str::to_string);
+        let mut rest: Vec<(&str, &str)> = Vec::with_capacity(overrides.len());
+        for (i, (k, v)) in overrides.iter().enumerate() {
+            let (k, v) = (k.as_ref().trim(), v.as_ref().trim());
+            if overrides[..i].iter().any(|(p, _)| p.as_ref().trim() == k) {
+                return Err(Error::invalid("key", k, "each key given once"));
             }
-            node = table.get_mut(name).expect("checked");
-            for i in indices {
-                let array = node
-                    .as_array_mut()
-                    .ok_or_else(|| Error::invalid(&path, "(not an array)", "no index"))?;
-                let n = array.len();
-                node = array.get_mut(i).ok_or_else(|| {
-                    Error::invalid(&path, i, format!("an index below the length {n}"))
+            if k == "controller.type" {
+                let name = match parse_value(v) {
+                    toml::Value::String(s) => s,
+                    _ => return Err(Error::invalid(k, v, "a controller name")),
+                };
+                if let Some(prev) = ty.as_deref().filter(|p| *p != name) {
+                    return Err(Error::invalid(
+                        k,
+                        &name,
+                        format!("the controller type chosen already ({prev}), or none"),
+                    ));
+                }
+                ty = Some(name);
+            } else {
+                rest.push((k, v));
+            }
+        }
+        if let Some(name) = ty.as_deref() {
+            if name != self.controller.name() {
+                let fresh = ControllerConfig::from_name(name).map_err(|e| match e {
+                    // Named as the override key when the type came from one.
+                    Error::Unknown { name, known, .. } if controller.is_none() => Error::Unknown {
+                        kind: "controller.type".into(),
+                        name,
+                        known,
+                    },
+                    other => other,
                 })?;
+                let table = root.as_table_mut().expect("a scenario is a table");
+                table.insert(
+                    "controller".into(),
+                    toml::Value::try_from(&fresh).map_err(|e| Error::Parse(e.to_string()))?,
+                );
             }
         }
-        let wanted = type_word(node);
-        // Keep floats floats: `2` given for a float field becomes 2.0.
-        *node = match (&*node, parsed) {
-            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
-            (_, v) => v,
-        };
-        let text = toml::to_string(&root).map_err(|e| Error::Parse(e.to_string()))?;
-        Self::from_toml(&text).map_err(|e| match e {
-            Error::Parse(msg) => {
-                // Drop the position in the generated text; keep what was wrong.
-                let what = msg.split_once("): ").map_or(msg.as_str(), |(_, w)| w);
-                Error::invalid(key, value, format!("{wanted} ({what})"))
+        let typed = root.clone();
+        let mut wanted = Vec::with_capacity(rest.len());
+        for (k, v) in &rest {
+            wanted.push(set_key(&mut root, k, v)?);
+        }
+        match Self::from_value(root) {
+            Err(Error::Parse(msg)) => {
+                // Blame the first override that fails on its own.
+                for ((k, v), w) in rest.iter().zip(&wanted) {
+                    let mut one = typed.clone();
+                    set_key(&mut one, k, v)?;
+                    if let Err(Error::Parse(m)) = Self::from_value(one) {
+                        let what = m.split_once("): ").map_or(m.as_str(), |(_, w)| w);
+                        return Err(Error::invalid(*k, v, format!("{w} ({what})")));
+                    }
+                }
+                Err(Error::Parse(msg))
             }
             other => other,
-        })
+        }
+    }
+
+    /// Deserialises and validates a scenario from a TOML value tree.
+    fn from_value(root: toml::Value) -> Result<Scenario> {
+        let text = toml::to_string(&root).map_err(|e| Error::Parse(e.to_string()))?;
+        Self::from_toml(&text)
+    }
+}
+
+/// `value` as TOML (`1.5`, `[1, 2]`, `true`, `"s"`); a bare word is a string.
+fn parse_value(value: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").expect("just parsed"),
+        Err(_) => toml::Value::String(value.to_string()),
+    }
+}
+
+/// Sets the dotted `key` of `root` to the TOML `value`; returns what the field held, in
+/// words (for errors). The key must exist.
+fn set_key(root: &mut toml::Value, key: &str, value: &str) -> Result<&'static str> {
+    let parsed = parse_value(value);
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(Error::invalid(
+            "key",
+            key,
+            "a dotted path such as `plant.body_mass`",
+        ));
+    }
+    let mut node = root;
+    for (depth, part) in parts.iter().enumerate() {
+        let path = parts[..=depth].join(".");
+        // `name` or `name[i]` (also `name[i][j]`): a table key, then array indices.
+        let (name, indices) = split_indices(part)
+            .ok_or_else(|| Error::invalid("key", key, "indices as `name[0]`"))?;
+        let table = node
+            .as_table_mut()
+            .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
+        if !table.contains_key(name) {
+            let known: Vec<&str> = table.keys().map(|k| k.as_str()).collect();
+            return Err(Error::Unknown {
+                kind: "scenario key".into(),
+                name: path,
+                known: known.join(", "),
+            });
+        }
+        node = table.get_mut(name).expect("checked");
+        for i in indices {
+            let array = node
+                .as_array_mut()
+                .ok_or_else(|| Error::invalid(&path, "(not an array)", "no index"))?;
+            let n = array.len();
+            node = array.get_mut(i).ok_or_else(|| {
+                Error::invalid(&path, i, format!("an index below the length {n}"))
+            })?;
+        }
+    }
+    let wanted = type_word(node);
+    // Keep floats floats: `2` given for a float field becomes 2.0.
+    *node = match (&*node, parsed) {
+        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+        (toml::Value::Array(old), toml::Value::Array(new))
+            if !old.is_empty() && old.iter().all(|v| v.is_float()) =>
+        {
+            toml::Value::Array(
+                new.into_iter()
+                    .map(|v| match v {
+                        toml::Value::Integer(i) => toml::Value::Float(i as f64),
+                        v => v,
+                    })
+                    .collect(),
+            )
+        }
+        (_, v) => v,
+    };
+    Ok(wanted)
+}
+
+/// Errors on the first array of `given` (the text as written) whose length differs from
+/// the same array in `kept` (the parsed scenario written back): a fixed-length field that
+/// was given too many elements. `path` is the dotted path of `given`.
+fn check_lengths(given: &toml::Value, kept: &toml::Value, path: &str) -> Result<()> {
+    match (given, kept) {
+        (toml::Value::Table(g), toml::Value::Table(k)) => {
+            for (key, gv) in g {
+                if let Some(kv) = k.get(key) {
+                    let sub = if path.is_empty() {
+                        key.clone()
+                    } else {
+                        format!("{path}.{key}")
+                    };
+                    check_lengths(gv, kv, &sub)?;
+                }
+            }
+            Ok(())
+        }
+        (toml::Value::Array(g), toml::Value::Array(k)) => {
+            if g.len() != k.len() {
+                return Err(Error::invalid(
+                    path,
+                    given,
+                    format!("an array of exactly {} entries (got {})", k.len(), g.len()),
+                ));
+            }
+            for (i, (gv, kv)) in g.iter().zip(k).enumerate() {
+                check_lengths(gv, kv, &format!("{path}[{i}]"))?;
+            }
+            Ok(())
+        }
+        _ => Ok(()),
     }
 }
 

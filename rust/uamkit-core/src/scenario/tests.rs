@@ -740,3 +740,225 @@ fn overrides_address_array_elements() {
         .to_string();
     assert!(e.contains("indices"), "{e}");
 }
+
+// ------------------------------------------------- the override rule (issue 9, item 1)
+
+fn gains_of(sc: &Scenario) -> toml::Value {
+    toml::Value::try_from(&sc.controller).unwrap()
+}
+
+#[test]
+fn override_rule_type_first_then_gains() {
+    let sc = Scenario::builtin("hover").unwrap();
+    // A gain of a named controller is kept (it used to be reset by the type change).
+    let b = sc
+        .with_overrides(Some("baseline"), &[("controller.rho1", "5.0")])
+        .unwrap();
+    match &b.controller {
+        ControllerConfig::Baseline(g) => assert_eq!(g.rho1, 5.0),
+        other => panic!("{other:?}"),
+    }
+    // A gain that exists only in the named type (se3's k_x) is accepted; integer to float.
+    let s = sc
+        .with_overrides(Some("se3"), &[("controller.k_x", "5")])
+        .unwrap();
+    match &s.controller {
+        ControllerConfig::Se3(g) => assert_eq!(g.k_x, 5.0),
+        other => panic!("{other:?}"),
+    }
+    // `controller.type` as an override switches the type, in any position of the list.
+    for ov in [
+        [("controller.type", "se3"), ("controller.k_x", "5")],
+        [("controller.k_x", "5"), ("controller.type", "\"se3\"")],
+    ] {
+        assert_eq!(sc.with_overrides(None, &ov).unwrap(), s);
+    }
+    // Both ways of choosing must agree.
+    let e = sc
+        .with_overrides(Some("pid"), &[("controller.type", "se3")])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controller.type") && e.contains("pid"), "{e}");
+    let e = sc
+        .with_overrides::<&str, &str>(Some("magic"), &[])
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "unknown controller `magic` (known: proposed, baseline, se3, pid)"
+    );
+    let e = sc
+        .with_overrides(None, &[("controller.type", "magic")])
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "unknown controller.type `magic` (known: proposed, baseline, se3, pid)"
+    );
+    // A key given twice is an error, not "last one wins".
+    let e = sc
+        .with_overrides(None, &[("duration", "2"), ("duration", "3")])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("duration") && e.contains("once"), "{e}");
+}
+
+#[test]
+fn choosing_the_files_type_keeps_its_gains() {
+    let tuned = Scenario::builtin("hover")
+        .unwrap()
+        .with_override("controller.beta", "3.5")
+        .unwrap();
+    let same = tuned.with_controller("proposed").unwrap();
+    assert_eq!(gains_of(&same), gains_of(&tuned));
+    // Another type starts from its defaults; back again gives the defaults, not the file's.
+    let other = tuned.with_controller("baseline").unwrap();
+    assert_eq!(
+        other.controller,
+        ControllerConfig::from_name("baseline").unwrap()
+    );
+    let back = other.with_controller("proposed").unwrap();
+    assert_eq!(
+        back.controller,
+        ControllerConfig::from_name("proposed").unwrap()
+    );
+}
+
+#[test]
+fn override_order_never_matters_and_validation_is_once() {
+    let sc = Scenario::builtin("hover").unwrap();
+    // Raising outer_dt above log_dt one at a time is invalid in one of the orders.
+    assert!(sc.with_override("rates.outer_dt", "0.02").is_err());
+    let a = [("rates.outer_dt", "0.02"), ("rates.log_dt", "0.04")];
+    let b = [("rates.log_dt", "0.04"), ("rates.outer_dt", "0.02")];
+    let ra = sc.with_overrides(None, &a).unwrap();
+    let rb = sc.with_overrides(None, &b).unwrap();
+    assert_eq!(ra, rb);
+    assert_eq!((ra.rates.outer_dt, ra.rates.log_dt), (0.02, 0.04));
+    // The final scenario is still validated; a wrong type is reported on its own key.
+    let e = sc
+        .with_overrides(None, &[("duration", "2"), ("plant.body_mass", "\"heavy\"")])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plant.body_mass") && e.contains("heavy"), "{e}");
+    let e = sc
+        .with_overrides(None, &[("rates.outer_dt", "0.0105"), ("duration", "2")])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("rates.outer_dt") && e.contains("multiple"),
+        "{e}"
+    );
+}
+
+// ------------------------------------------- fixed-length fields (issue 9, item 3)
+
+#[test]
+fn fixed_length_fields_reject_extra_elements_naming_the_field() {
+    let base = "name = 'x'\nduration = 1.0\n";
+    let cases = [
+        (
+            "[plant]\nbody_inertia = [0.1, 0.1, 0.2, 9.0]\n",
+            "plant.body_inertia",
+            3,
+            4,
+        ),
+        (
+            "[initial]\nposition = [0.0, 0.0, 1.0, 5.0]\n",
+            "initial.position",
+            3,
+            4,
+        ),
+        (
+            "[initial]\nvelocity = [0.0, 0.0, 1.0, 5.0, 6.0]\n",
+            "initial.velocity",
+            3,
+            5,
+        ),
+        (
+            "[initial]\neuler = [0.0, 0.0, 0.0, 0.0]\n",
+            "initial.euler",
+            3,
+            4,
+        ),
+        (
+            "[initial]\nomega = [0.0, 0.0, 0.0, 0.0]\n",
+            "initial.omega",
+            3,
+            4,
+        ),
+        (
+            "[arm.mount]\nrpy = [0.0, 0.0, 0.0]\ntranslation = [0.0, 0.0, -0.1, 1.0]\n",
+            "arm.mount.translation",
+            3,
+            4,
+        ),
+        (
+            "[arm.mount]\ntranslation = [0.0, 0.0, 0.0]\nrpy = [0.0, 0.0, 0.0, 0.0]\n",
+            "arm.mount.rpy",
+            3,
+            4,
+        ),
+        (
+            "[disturbance.wind]\nmean = [1.0, 0.0, 0.0, 2.0]\n",
+            "disturbance.wind.mean",
+            3,
+            4,
+        ),
+    ];
+    for (table, field, n, got) in cases {
+        let e = Scenario::from_toml(&format!("{base}{table}")).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, Error::Invalid { .. }), "{msg}");
+        assert!(
+            msg.contains(field)
+                && msg.contains(&format!("exactly {n} entries (got {got})"))
+                && msg.contains("[0.") | msg.contains("[1."),
+            "{msg}"
+        );
+        // The exact-length version of the same file parses.
+        let ok = table.replace(", 9.0]", "]").replace(", 5.0, 6.0]", "]");
+        let ok = if ok == table {
+            ok.rsplit_once(", ")
+                .map(|(a, _)| format!("{a}]\n"))
+                .unwrap()
+        } else {
+            ok
+        };
+        Scenario::from_toml(&format!("{base}{ok}")).unwrap_or_else(|e| panic!("{ok}: {e}"));
+    }
+}
+
+#[test]
+fn overrides_reject_extra_elements_naming_the_key() {
+    let sc = Scenario::builtin("gusty-circle").unwrap();
+    for key in [
+        "plant.body_inertia",
+        "initial.position",
+        "arm.mount.translation",
+        "disturbance.wind.mean",
+    ] {
+        let e = sc
+            .with_override(key, "[0.1, 0.1, 0.1, 0.1]")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!(
+                "invalid value for `{key}`: [0.1, 0.1, 0.1, 0.1] (expected an array of \
+                 exactly 3 entries (got 4))"
+            )
+        );
+        sc.with_override(key, "[0.1, 0.1, 0.1]").unwrap();
+        // Too short is an error naming the key too.
+        let e = sc.with_override(key, "[0.1, 0.1]").unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains('3'), "{e}");
+    }
+    // Inside a tagged table (a trajectory) serde checks the length itself; the error
+    // gives the line of the table.
+    let text = "name = 'x'\nduration = 1.0\n[trajectory]\ntype = 'waypoints'\n\
+                points = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0, 7.0]]\ntimes = [0.0, 1.0]\n";
+    let msg = Scenario::from_toml(text).unwrap_err().to_string();
+    assert!(
+        msg.contains("[trajectory]") && msg.contains("invalid length 4, expected 3"),
+        "{msg}"
+    );
+}

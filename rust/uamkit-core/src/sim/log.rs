@@ -117,20 +117,14 @@ impl Log {
         out
     }
 
-    /// The log as CSV text with a header row (`x_0, x_1, x_2, …` for vector columns).
+    /// The log as CSV text with a header row: the component names of the column table
+    /// ([`Column::component_names`](super::sample::Column::component_names): `t, x_x, x_y,
+    /// x_z, …, q_w, q_x, q_y, q_z, euler_phi, …`).
     pub fn to_csv(&self) -> String {
         let cols = self.columns();
         let mut out = String::new();
-        let header: Vec<String> = cols
-            .iter()
-            .flat_map(|(n, w, _)| {
-                if *w == 1 {
-                    vec![n.to_string()]
-                } else {
-                    (0..*w).map(|i| format!("{n}_{i}")).collect()
-                }
-            })
-            .collect();
+        // Component names from the column table (`x_x, …, q_w, …, euler_phi, …`).
+        let header: Vec<String> = COLUMNS.iter().flat_map(|c| c.component_names()).collect();
         out.push_str(&header.join(","));
         out.push('\n');
         for k in 0..self.len() {

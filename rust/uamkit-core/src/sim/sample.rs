@@ -48,11 +48,40 @@ pub struct Column {
     pub frame: &'static str,
     /// What it is.
     pub doc: &'static str,
+    /// Names of the components (`width` of them; empty for a scalar): `x, y, z` for a
+    /// vector, `w, x, y, z` for the quaternion (scalar first), `phi, theta, psi` for ZYX
+    /// Euler angles. See [`Column::component_names`].
+    pub components: &'static [&'static str],
     /// Appends the column's components of a sample to `out`.
     pub(crate) push: fn(&Sample, &mut Vec<f64>),
     /// The column's data in a [`Log`] (`rows × width`, row-major).
     pub data: fn(&Log) -> &Vec<f64>,
     pub(crate) data_mut: fn(&mut Log) -> &mut Vec<f64>,
+}
+
+/// Components of a 3-vector.
+pub const XYZ: &[&str] = &["x", "y", "z"];
+/// Components of a quaternion, scalar first.
+pub const WXYZ: &[&str] = &["w", "x", "y", "z"];
+/// Components of ZYX Euler angles `[φ, θ, ψ]`.
+pub const EULER: &[&str] = &["phi", "theta", "psi"];
+
+impl Column {
+    /// The one naming of a column's components, used by the CSV and Parquet files, the
+    /// sweep tables and the CLI: the column name for a scalar, else `{name}_{component}`
+    /// (`x_x, x_y, x_z`; `q_w, q_x, q_y, q_z`; `euler_phi, euler_theta, euler_psi`).
+    pub fn component_names(&self) -> Vec<String> {
+        component_names(self.name, self.components)
+    }
+}
+
+/// `name` for no components, else `{name}_{c}` for each component `c`.
+pub fn component_names(name: &str, components: &[&str]) -> Vec<String> {
+    if components.is_empty() {
+        vec![name.to_string()]
+    } else {
+        components.iter().map(|c| format!("{name}_{c}")).collect()
+    }
 }
 
 fn v3(out: &mut Vec<f64>, v: &Vec3) {
@@ -66,6 +95,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.t,
         data_mut: |l| &mut l.t,
         width: 1,
+        components: &[],
         unit: "s",
         frame: "-",
         doc: "time",
@@ -76,6 +106,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.x,
         data_mut: |l| &mut l.x,
         width: 3,
+        components: XYZ,
         unit: "m",
         frame: "W",
         doc: "position X of the body origin O",
@@ -86,6 +117,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.x_ref,
         data_mut: |l| &mut l.x_ref,
         width: 3,
+        components: XYZ,
         unit: "m",
         frame: "W",
         doc: "position reference X_d",
@@ -96,6 +128,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.v,
         data_mut: |l| &mut l.v,
         width: 3,
+        components: XYZ,
         unit: "m/s",
         frame: "W",
         doc: "velocity V of O",
@@ -106,6 +139,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.v_ref,
         data_mut: |l| &mut l.v_ref,
         width: 3,
+        components: XYZ,
         unit: "m/s",
         frame: "W",
         doc: "velocity reference V_d",
@@ -116,6 +150,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.q,
         data_mut: |l| &mut l.q,
         width: 4,
+        components: WXYZ,
         unit: "-",
         frame: "B→W",
         doc: "attitude quaternion, scalar first [w, x, y, z]",
@@ -129,6 +164,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.euler,
         data_mut: |l| &mut l.euler,
         width: 3,
+        components: EULER,
         unit: "rad",
         frame: "-",
         doc: "ZYX Euler angles [φ, θ, ψ] of q",
@@ -139,6 +175,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.euler_ref,
         data_mut: |l| &mut l.euler_ref,
         width: 3,
+        components: EULER,
         unit: "rad",
         frame: "-",
         doc: "the controller's attitude reference Φ_r",
@@ -149,6 +186,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.omega,
         data_mut: |l| &mut l.omega,
         width: 3,
+        components: XYZ,
         unit: "rad/s",
         frame: "B",
         doc: "body rates Ω",
@@ -159,6 +197,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.thrust,
         data_mut: |l| &mut l.thrust,
         width: 1,
+        components: &[],
         unit: "N",
         frame: "B",
         doc: "total thrust f (along +z_B) applied over the next inner step",
@@ -169,6 +208,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.torque,
         data_mut: |l| &mut l.torque,
         width: 3,
+        components: XYZ,
         unit: "N·m",
         frame: "B",
         doc: "control torques τ applied over the next inner step",
@@ -179,6 +219,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.f_ext,
         data_mut: |l| &mut l.f_ext,
         width: 3,
+        components: XYZ,
         unit: "N",
         frame: "W",
         doc: "external force on O (profile + wind drag)",
@@ -189,6 +230,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.tau_ext,
         data_mut: |l| &mut l.tau_ext,
         width: 3,
+        components: XYZ,
         unit: "N·m",
         frame: "B",
         doc: "external pure moment",
@@ -199,6 +241,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.f_hat,
         data_mut: |l| &mut l.f_hat,
         width: 3,
+        components: XYZ,
         unit: "N·m",
         frame: "B",
         doc: "the controller's external-moment estimate (DOB f̂ / baseline τ̂)",
@@ -209,6 +252,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.delta_hat,
         data_mut: |l| &mut l.delta_hat,
         width: 3,
+        components: XYZ,
         unit: "m/s²",
         frame: "-",
         doc: "the controller's internal-disturbance estimate (Δ̂ / baseline d̂)",
@@ -219,6 +263,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.cog,
         data_mut: |l| &mut l.cog,
         width: 3,
+        components: XYZ,
         unit: "m",
         frame: "B",
         doc: "CoG offset r from O",
@@ -229,6 +274,7 @@ pub const COLUMNS: &[Column] = &[
         data: |l| &l.mass,
         data_mut: |l| &mut l.mass,
         width: 1,
+        components: &[],
         unit: "kg",
         frame: "-",
         doc: "total mass M",
@@ -248,4 +294,45 @@ pub fn columns_markdown() -> String {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod component_tests {
+    use super::*;
+
+    #[test]
+    fn every_column_names_each_component_once() {
+        let mut seen = std::collections::HashSet::new();
+        for c in COLUMNS {
+            let names = c.component_names();
+            assert_eq!(names.len(), c.width, "{}", c.name);
+            assert_eq!(c.components.len(), if c.width == 1 { 0 } else { c.width });
+            for n in names {
+                assert!(seen.insert(n.clone()), "{n} twice");
+            }
+        }
+        let q = COLUMNS.iter().find(|c| c.name == "q").unwrap();
+        assert_eq!(q.component_names(), ["q_w", "q_x", "q_y", "q_z"]);
+        let e = COLUMNS.iter().find(|c| c.name == "euler").unwrap();
+        assert_eq!(
+            e.component_names(),
+            ["euler_phi", "euler_theta", "euler_psi"]
+        );
+    }
+
+    #[test]
+    fn the_csv_header_is_the_component_names() {
+        let sc = crate::scenario::Scenario::builtin("hover")
+            .unwrap()
+            .with_override("duration", "0.05")
+            .unwrap();
+        let log = crate::sim::simulate(&sc).unwrap();
+        let csv = log.to_csv();
+        let header = csv.lines().next().unwrap();
+        assert!(header.starts_with("t,x_x,x_y,x_z,x_ref_x,"), "{header}");
+        assert!(header.contains(",q_w,q_x,q_y,q_z,euler_phi,euler_theta,euler_psi,"));
+        let n: usize = COLUMNS.iter().map(|c| c.width).sum();
+        assert_eq!(header.split(',').count(), n);
+        assert_eq!(csv.lines().nth(1).unwrap().split(',').count(), n);
+    }
 }
