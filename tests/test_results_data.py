@@ -146,3 +146,50 @@ def test_run_summary_json_is_unchanged_and_cli_prints_named_axes(tmp_path: Path)
     assert "position_rmse_z (m)" in out.stdout and "axis 1" not in out.stdout
     doc = json.loads((tmp_path / "o" / "summary.json").read_text(encoding="utf-8"))
     assert len(doc["summary"]["position_rmse"]) == 3
+
+
+#: The plant FMU's variable (docs/fmu.md) for each log column it has; component i
+#: (0-based) of a column is the FMU's element [i + 1].
+FMU_NAMES = {
+    "t": "time",
+    "x": "X",
+    "v": "V",
+    "q": "q",
+    "euler": "euler",
+    "omega": "omega",
+    "thrust": "f",
+    "torque": "tau",
+    "f_ext": "F_ext",
+    "tau_ext": "tau_ext",
+    "cog": "cog",
+    "mass": "mass",
+}
+
+
+def results_table() -> str:
+    """The column table of docs/results.md, from the core's table."""
+    lines = [
+        "| column | components | unit | frame | plant FMU | meaning |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in uamkit.columns():
+        comps = ", ".join(f"`{n}`" for n in c["components"])
+        fmu = FMU_NAMES.get(c["name"])
+        if fmu is None:
+            fmu_cell = "—"
+        elif c["width"] == 1:
+            fmu_cell = f"`{fmu}`"
+        else:
+            fmu_cell = f"`{fmu}[1]`…`{fmu}[{c['width']}]`"
+        lines.append(
+            f"| `{c['name']}` | {comps} | {c['unit']} | {c['frame']} | {fmu_cell} | {c['doc']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def test_docs_results_table_is_in_sync() -> None:
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "results.md").read_text("utf-8")
+    begin, end = "<!-- columns: begin -->\n", "<!-- columns: end -->"
+    assert begin in doc and end in doc
+    table = doc.split(begin, 1)[1].split(end, 1)[0]
+    assert table == results_table(), "regenerate docs/results.md from tests/test_results_data.py"
