@@ -17,6 +17,8 @@
 #                    the mutated file). E.g. `-p uamkit-core --lib -- arm:: plant::` runs
 #                    only the arm and plant unit tests (about 10 s instead of minutes).
 #   MUTANTS_OUT      output directory (default target/mutants; reports in mutants.out/)
+#   MUTANTS_ARGS     further cargo-mutants options, e.g. `--re rest_to_rest` (only the
+#                    mutants whose name matches) or `--exclude-re '::fmt'`
 #
 # Exit status: 0 when every mutant was caught (or unviable), 2 when some were missed,
 # other values on errors (as cargo-mutants reports them).
@@ -95,8 +97,13 @@ run_cargo_mutants() {
   ensure_cargo_mutants
   local args=(--timeout "$timeout" -o "$out")
   [ -n "${MUTANTS_SHARD:-}" ] && args+=(--shard "$MUTANTS_SHARD")
+  if [ -n "${MUTANTS_ARGS:-}" ]; then
+    local extra=()
+    read -r -a extra <<<"$MUTANTS_ARGS"
+    args+=("${extra[@]}")
+  fi
   if [ "$list" = 1 ]; then
-    cargo mutants --list "$@"
+    cargo mutants --list "${args[@]}" "$@"
     return 0
   fi
   # Reuse this tree's build products in the scratch copy (a fresh copy would rebuild

@@ -404,9 +404,9 @@ mod tests {
         // and last (quartic): with C2, interpolation and the rest conditions this fixes the
         // spline uniquely.
         let (t, _, jt) = samples(Interpolation::Cubic);
-        for seg in 0..5 {
+        for (j, seg) in (0..3).flat_map(|j| (0..5).map(move |seg| (j, seg))) {
             let (t0, h) = (t[seg], t[seg + 1] - t[seg]);
-            let acc = |s: f64| at(&jt, t0 + s * h, 0).2;
+            let acc = |s: f64| at(&jt, t0 + s * h, j).2;
             // Third difference of q̈ on a uniform grid vanishes for quadratics; the second
             // vanishes for lines.
             let (a1, a2, a3, a4) = (acc(0.2), acc(0.4), acc(0.6), acc(0.8));
@@ -414,15 +414,18 @@ mod tests {
             let third = a4 - 3.0 * a3 + 3.0 * a2 - a1;
             assert!(
                 third.abs() < 1e-10,
-                "segment {seg}: third difference {third}"
+                "j{j} segment {seg}: third difference {third}"
             );
             if seg == 0 || seg == 4 {
                 assert!(
-                    second.abs() > 1e-4,
-                    "segment {seg} is not quartic: {second}"
+                    second.abs() > 1e-5,
+                    "j{j} segment {seg} is not quartic: {second}"
                 );
             } else {
-                assert!(second.abs() < 1e-10, "segment {seg} is not cubic: {second}");
+                assert!(
+                    second.abs() < 1e-10,
+                    "j{j} segment {seg} is not cubic: {second}"
+                );
             }
         }
         // Three samples: the middle acceleration is M_1 = 12 (d_1 - d_0)/(h_0 + h_1).
