@@ -356,5 +356,13 @@ mod tests {
         assert!((inv * m - Mat3::identity()).norm() < 1e-13);
         assert!((inv - m.try_inverse().unwrap()).norm() < 1e-9);
         assert!(sym_inverse(&Mat3::zeros()).iter().all(|v| v.is_nan()));
+        // Singular but not zero (some cofactors nonzero: a plain division would give ±inf),
+        // and non-finite: NaN everywhere, so a bad inertia cannot pass for a finite one.
+        let singular = sym(1.0, 1.0, 0.0, 0.0, 0.0, 0.0);
+        assert!(sym_inverse(&singular).iter().all(|v| v.is_nan()));
+        let rank_one = sym(1.0, 1.0, 1.0, 1.0, 1.0, 1.0);
+        assert!(sym_inverse(&rank_one).iter().all(|v| v.is_nan()));
+        let infinite = sym(f64::INFINITY, 1.0, 1.0, 0.0, 0.0, 0.0);
+        assert!(sym_inverse(&infinite).iter().all(|v| v.is_nan()));
     }
 }
