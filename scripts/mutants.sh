@@ -17,6 +17,8 @@
 #                    the mutated file). E.g. `-p uamkit-core --lib -- arm:: plant::` runs
 #                    only the arm and plant unit tests (about 10 s instead of minutes).
 #   MUTANTS_OUT      output directory (default target/mutants; reports in mutants.out/)
+#   MUTMUT_TESTS     pytest arguments for every Python mutant (default: tests), e.g.
+#                    `tests/test_sweep.py`
 #   MUTANTS_ARGS     further cargo-mutants options, e.g. `--re rest_to_rest` (only the
 #                    mutants whose name matches) or `--exclude-re '::fmt'`
 #
@@ -34,7 +36,7 @@ in_diff=0
 files=()
 
 usage() {
-  sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'
   exit "${1:-0}"
 }
 
@@ -151,7 +153,7 @@ run_mutmut() {
   rm -f .mutmut-cache
   PYTHONPATH=python .venv/bin/python -m mutmut run --paths-to-mutate "$paths" \
     --tests-dir tests \
-    --runner "env PYTHONPATH=python .venv/bin/python -m pytest -x -q -p no:cacheprovider tests" \
+    --runner "env PYTHONPATH=python .venv/bin/python -m pytest -x -q -p no:cacheprovider ${MUTMUT_TESTS:-tests}" \
     --simple-output || rc=$?
   .venv/bin/python -m mutmut results || true
   rm -f .mutmut-cache
