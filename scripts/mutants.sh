@@ -148,15 +148,15 @@ run_mutmut() {
     echo "$*"
   )
   local rc=0
-  # mutmut's own cache lives in .mutmut-cache (gitignored by the caller's choice; it is
-  # deleted here so that every run starts from the files as they are).
+  # mutmut's results live in .mutmut-cache (untracked): cleared before each run so that
+  # it starts from the files as they are, kept after it for `mutmut show <id>`.
   rm -f .mutmut-cache
   PYTHONPATH=python .venv/bin/python -m mutmut run --paths-to-mutate "$paths" \
     --tests-dir tests \
     --runner "env PYTHONPATH=python .venv/bin/python -m pytest -x -q -p no:cacheprovider ${MUTMUT_TESTS:-tests}" \
     --simple-output || rc=$?
   .venv/bin/python -m mutmut results || true
-  rm -f .mutmut-cache
+  echo "== mutmut: '.venv/bin/python -m mutmut show <id>' shows a mutant; delete .mutmut-cache when done"
   cleanup_links
   trap - EXIT
   # mutmut 2's exit status is a bit field: 1 a fatal error, 2 surviving mutants, 4
