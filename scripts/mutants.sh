@@ -17,6 +17,10 @@
 #                    the mutated file). E.g. `-p uamkit-core --lib -- arm:: plant::` runs
 #                    only the arm and plant unit tests (about 10 s instead of minutes).
 #   MUTANTS_OUT      output directory (default target/mutants; reports in mutants.out/)
+#   MUTMUT_TESTS     pytest arguments for every Python mutant (default: tests), e.g.
+#                    `tests/test_sweep.py`
+#   MUTANTS_ARGS     further cargo-mutants options, e.g. `--re rest_to_rest` (only the
+#                    mutants whose name matches) or `--exclude-re '::fmt'`
 #
 # Exit status: 0 when every mutant was caught (or unviable), 2 when some were missed,
 # other values on errors (as cargo-mutants reports them).
@@ -32,7 +36,7 @@ in_diff=0
 files=()
 
 usage() {
-  sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'
   exit "${1:-0}"
 }
 
@@ -95,8 +99,13 @@ run_cargo_mutants() {
   ensure_cargo_mutants
   local args=(--timeout "$timeout" -o "$out")
   [ -n "${MUTANTS_SHARD:-}" ] && args+=(--shard "$MUTANTS_SHARD")
+  if [ -n "${MUTANTS_ARGS:-}" ]; then
+    local extra=()
+    read -r -a extra <<<"$MUTANTS_ARGS"
+    args+=("${extra[@]}")
+  fi
   if [ "$list" = 1 ]; then
-    cargo mutants --list "$@"
+    cargo mutants --list "${args[@]}" "$@"
     return 0
   fi
   # Reuse this tree's build products in the scratch copy (a fresh copy would rebuild
@@ -139,15 +148,15 @@ run_mutmut() {
     echo "$*"
   )
   local rc=0
-  # mutmut's own cache lives in .mutmut-cache (gitignored by the caller's choice; it is
-  # deleted here so that every run starts from the files as they are).
+  # mutmut's results live in .mutmut-cache (untracked): cleared before each run so that
+  # it starts from the files as they are, kept after it for `mutmut show <id>`.
   rm -f .mutmut-cache
   PYTHONPATH=python .venv/bin/python -m mutmut run --paths-to-mutate "$paths" \
     --tests-dir tests \
-    --runner "env PYTHONPATH=python .venv/bin/python -m pytest -x -q -p no:cacheprovider tests" \
+    --runner "env PYTHONPATH=python .venv/bin/python -m pytest -x -q -p no:cacheprovider ${MUTMUT_TESTS:-tests}" \
     --simple-output || rc=$?
   .venv/bin/python -m mutmut results || true
-  rm -f .mutmut-cache
+  echo "== mutmut: '.venv/bin/python -m mutmut show <id>' shows a mutant; delete .mutmut-cache when done"
   cleanup_links
   trap - EXIT
   # mutmut 2's exit status is a bit field: 1 a fatal error, 2 surviving mutants, 4
