@@ -138,16 +138,19 @@ def controllers() -> list[str]:
     return list(_core.controller_names())
 
 
-ScenarioLike = Scenario | str | os.PathLike[str]
+ScenarioLike = Scenario | str | os.PathLike[str] | Mapping[str, Any]
 
 
 def load_scenario(name_or_path: ScenarioLike) -> Scenario:
-    """A shipped scenario by name, or a scenario TOML file by path.
+    """A shipped scenario by name, a scenario TOML file by path, or a scenario as data: a
+    mapping with the tables and keys of the TOML file (``Scenario.from_dict``).
 
     Raises :class:`ScenarioError` naming the field, value and accepted range.
     """
     if isinstance(name_or_path, Scenario):
         return name_or_path
+    if isinstance(name_or_path, Mapping):
+        return Scenario.from_dict(dict(name_or_path))
     text = os.fspath(name_or_path)
     if text in _core.builtin_scenarios():
         return Scenario.builtin(text)
@@ -385,7 +388,8 @@ def simulate(
 ) -> Result:
     """Runs a scenario in Rust and returns its :class:`Result`.
 
-    ``scenario``: a :class:`Scenario`, a shipped name or a TOML path. ``controller``:
+    ``scenario``: a :class:`Scenario`, a shipped name, a TOML path or a dict (the TOML
+    file's tables and keys, see :meth:`Scenario.from_dict`). ``controller``:
     ``None`` (the scenario's own), a name (``"proposed"``, ``"baseline"``, ``"se3"``,
     ``"pid"``), a native controller object (runs natively with its gains), or any
     object with ``outer``/``inner`` methods (see :class:`ControllerProtocol`), which

@@ -2,6 +2,7 @@
 
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 use uamkit_core::control::ControllerConfig;
 use uamkit_core::scenario::Scenario;
@@ -34,6 +35,31 @@ impl PyScenario {
         Ok(PyScenario {
             inner: Scenario::from_path(&path).map_err(to_py)?,
         })
+    }
+
+    /// Parses and validates a scenario from a dict of plain Python values (nested dicts
+    /// for tables; lists, tuples or numpy arrays for arrays; `float`, `int`, `bool`,
+    /// `str`), the same tree as the TOML file: it is written out as TOML and read by
+    /// `from_toml`, so the validation and its errors are those of a file.
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let root = toml_of_py(d.as_any(), "")?;
+        let text = toml::to_string(&root).map_err(|e| {
+            to_py(uamkit_core::Error::Parse(format!(
+                "the dict is not a scenario table: {e}"
+            )))
+        })?;
+        Ok(PyScenario {
+            inner: Scenario::from_toml(&text).map_err(to_py)?,
+        })
+    }
+
+    /// The scenario as a dict of plain Python values, every field written out (defaults
+    /// included); round-trips through `from_dict`.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let root = toml::Value::try_from(&self.inner)
+            .map_err(|e| to_py(uamkit_core::Error::Parse(e.to_string())))?;
+        py_of_toml(py, &root)
     }
 
     /// A shipped scenario by name.
@@ -130,6 +156,97 @@ impl PyScenario {
     fn __eq__(&self, other: &Self) -> bool {
         self.inner == other.inner
     }
+}
+
+/// `v` (at the dotted `path`, for errors) as a TOML value: a dict is a table (string
+/// keys), a list, tuple or anything with `tolist()` (numpy arrays) an array, and `bool`,
+/// `int`, `float` and `str` (numpy scalars included) the scalars. `None` and any other
+/// object are a `ScenarioError` naming the path.
+fn toml_of_py(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
+    let sub = |key: &str| {
+        if path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        }
+    };
+    let field = if path.is_empty() { "scenario" } else { path };
+    let invalid =
+        |what: String, expected: &str| to_py(uamkit_core::Error::invalid(field, what, expected));
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, item) in d.iter() {
+            let key: String = k.extract().map_err(|_| {
+                invalid(
+                    k.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
+                    "string keys",
+                )
+            })?;
+            let value = toml_of_py(&item, &sub(&key))?;
+            table.insert(key, value);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return v
+            .extract::<i64>()
+            .map(toml::Value::Integer)
+            .map_err(|_| invalid(v.to_string(), "an integer within the 64-bit range"));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let mut items = Vec::new();
+        for (i, item) in v.try_iter()?.enumerate() {
+            items.push(toml_of_py(&item?, &format!("{field}[{i}]"))?);
+        }
+        return Ok(toml::Value::Array(items));
+    }
+    // numpy arrays and scalars (`np.float64` is a float already; `np.int64`, `np.bool_`
+    // and arrays are not): their `tolist()` is plain Python.
+    if !v.is_none() {
+        if let Ok(plain) = v.call_method0("tolist") {
+            if !plain.is(v) {
+                return toml_of_py(&plain, path);
+            }
+        }
+    }
+    let what = v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
+    Err(invalid(
+        what,
+        "a dict, list, tuple, numpy array, bool, int, float or str (TOML has no None)",
+    ))
+}
+
+/// A TOML value as plain Python: tables → `dict`, arrays → `list`, scalars → `float`,
+/// `int`, `bool`, `str` (a date-time → its TOML text).
+fn py_of_toml<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        toml::Value::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, item) in t {
+                d.set_item(k, py_of_toml(py, item)?)?;
+            }
+            d.into_any()
+        }
+        toml::Value::Array(a) => {
+            let items: PyResult<Vec<Bound<'py, PyAny>>> =
+                a.iter().map(|item| py_of_toml(py, item)).collect();
+            PyList::new(py, items?)?.into_any()
+        }
+        toml::Value::Float(f) => PyFloat::new(py, *f).into_any(),
+        toml::Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+        toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
+        toml::Value::String(s) => PyString::new(py, s).into_any(),
+        toml::Value::Datetime(d) => PyString::new(py, &d.to_string()).into_any(),
+    })
 }
 
 /// Names of the shipped scenarios.

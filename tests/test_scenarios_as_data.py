@@ -1,0 +1,139 @@
+"""Scenarios as data (issue 9, item 4): dict scenarios.
+
+``Scenario.from_dict`` writes the dict out as TOML and reads it by ``Scenario.from_toml``,
+so a dict scenario is validated exactly like a file; ``Scenario.to_dict`` is the TOML
+tree of the scenario with every field written out.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+import tomllib
+
+import uamkit
+from uamkit import Scenario
+
+
+@pytest.mark.parametrize("name", uamkit.scenarios())
+def test_every_shipped_scenario_round_trips_through_a_dict(name: str) -> None:
+    sc = Scenario.builtin(name)
+    d = sc.to_dict()
+    # Two independent paths to the same tree: the binding's conversion and tomllib.
+    assert d == tomllib.loads(sc.to_toml())
+    back = Scenario.from_dict(d)
+    assert back == sc
+    assert back.to_toml() == sc.to_toml()
+    # Every field is written out, defaults included.
+    assert set(d) >= {"name", "duration", "rates", "plant", "arm", "payload", "controller"}
+
+
+def test_a_dict_is_the_same_scenario_as_the_same_toml_text() -> None:
+    d: dict[str, Any] = {
+        "name": "dict-hover",
+        "duration": 2.0,
+        "plant": {"body_mass": 1.2, "ideal_attitude": False},
+        "trajectory": {"type": "hover", "position": [0.0, 0.0, 1.0]},
+        "controller": {"type": "se3", "k_x": 5},
+    }
+    text = """
+name = "dict-hover"
+duration = 2.0
+[plant]
+body_mass = 1.2
+ideal_attitude = false
+[trajectory]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[controller]
+type = "se3"
+k_x = 5.0
+"""
+    sc = Scenario.from_dict(d)
+    assert sc == Scenario.from_toml(text)
+    assert sc.controller == "se3"
+    assert sc.to_dict()["controller"]["k_x"] == 5.0
+    # Fields left out take their defaults, as in a file.
+    assert sc.to_dict()["rates"] == Scenario.builtin("hover").to_dict()["rates"]
+
+
+def test_numpy_values_and_tuples_are_plain_values() -> None:
+    base = Scenario.builtin("hover").to_dict()
+    lists = dict(base, plant=dict(base["plant"], body_inertia=[0.02, 0.03, 0.04]))
+    arrays = dict(
+        base,
+        plant=dict(base["plant"], body_inertia=np.array([0.02, 0.03, 0.04])),
+        duration=np.float64(base["duration"]),
+    )
+    tuples = dict(base, plant=dict(base["plant"], body_inertia=(0.02, 0.03, 0.04)))
+    sc = Scenario.from_dict(lists)
+    assert Scenario.from_dict(arrays) == sc
+    assert Scenario.from_dict(tuples) == sc
+    assert sc.to_dict()["plant"]["body_inertia"] == [0.02, 0.03, 0.04]
+    seeded = dict(base, arm=dict(base["arm"], link_masses=np.array([0.1, 0.1, 0.05])))
+    assert Scenario.from_dict(seeded).to_dict()["arm"]["link_masses"] == [0.1, 0.1, 0.05]
+
+
+def test_simulate_and_run_batch_take_a_dict() -> None:
+    d = Scenario.builtin("hover").to_dict()
+    d["duration"] = 1.0
+    by_dict = uamkit.simulate(d)
+    by_name = uamkit.simulate("hover", duration=1.0)
+    assert by_dict.scenario == by_name.scenario
+    np.testing.assert_array_equal(by_dict.x, by_name.x)
+    # Overrides and a controller apply to a dict scenario as to any other.
+    se3 = uamkit.simulate(d, "se3", controller__k_x=5.0)
+    default_se3 = tomllib.loads(uamkit.Se3().config_toml())["controller"]
+    assert se3.scenario.to_dict()["controller"] == dict(default_se3, k_x=5.0)
+    (batched,) = uamkit.run_batch([d])
+    np.testing.assert_array_equal(batched.x, by_dict.x)
+    assert uamkit.load_scenario(d) == by_dict.scenario
+
+
+def test_a_bad_value_is_the_error_of_the_same_file() -> None:
+    d = Scenario.builtin("hover").to_dict()
+    d["plant"]["body_mass"] = -1.0
+    with pytest.raises(uamkit.ScenarioError) as from_dict:
+        Scenario.from_dict(d)
+    assert from_dict.value.field == "plant.body_mass"
+    assert from_dict.value.value == "-1"
+    text = Scenario.builtin("hover").to_toml().replace("body_mass = ", "body_mass = -1.0 #")
+    with pytest.raises(uamkit.ScenarioError) as from_toml:
+        Scenario.from_toml(text)
+    assert str(from_dict.value) == str(from_toml.value)
+    assert str(from_dict.value).startswith("invalid value for `plant.body_mass`: -1 (expected")
+
+
+def test_unknown_keys_wrong_types_and_lengths_name_the_field() -> None:
+    d = Scenario.builtin("hover").to_dict()
+    with pytest.raises(uamkit.ScenarioError, match=r"unknown field `bodymass`"):
+        Scenario.from_dict(dict(d, plant=dict(d["plant"], bodymass=1.0)))
+    with pytest.raises(uamkit.ScenarioError, match=r'duration = "long"'):
+        Scenario.from_dict(dict(d, duration="long"))
+    with pytest.raises(uamkit.ScenarioError) as too_long:
+        Scenario.from_dict(dict(d, initial=dict(d["initial"], position=[0.0, 0.0, 1.0, 2.0])))
+    assert too_long.value.field == "initial.position"
+    assert "exactly 3 entries (got 4)" in str(too_long.value)
+
+
+def test_values_toml_cannot_hold_name_their_path() -> None:
+    d = Scenario.builtin("waypoints-grasp").to_dict()
+    d["payload"]["mass"] = None
+    with pytest.raises(uamkit.ScenarioError) as none:
+        Scenario.from_dict(d)
+    assert none.value.field == "payload.mass"
+    assert none.value.value == "None"
+    assert "TOML has no None" in str(none.value)
+    d = Scenario.builtin("waypoints-grasp").to_dict()
+    d["arm"]["dh"][1]["a"] = object()
+    with pytest.raises(uamkit.ScenarioError) as obj:
+        Scenario.from_dict(d)
+    assert obj.value.field == "arm.dh[1].a"
+    with pytest.raises(uamkit.ScenarioError) as key:
+        Scenario.from_dict({"name": "k", "duration": 1.0, "plant": {1: 2.0}})
+    assert key.value.field == "plant"
+    assert key.value.expected == "string keys"
+    with pytest.raises(uamkit.ScenarioError, match=r"missing field `duration`"):
+        Scenario.from_dict({"name": "no-duration"})
