@@ -7,6 +7,7 @@ tree of the scenario with every field written out.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 import tomllib
 
 import uamkit
-from uamkit import Scenario
+from uamkit import Scenario, cli
 
 
 @pytest.mark.parametrize("name", uamkit.scenarios())
@@ -137,3 +138,73 @@ def test_values_toml_cannot_hold_name_their_path() -> None:
     assert key.value.expected == "string keys"
     with pytest.raises(uamkit.ScenarioError, match=r"missing field `duration`"):
         Scenario.from_dict({"name": "no-duration"})
+
+
+# ---------------------------------------------------------------- the JSON Schema
+
+
+def _resolve(schema: dict[str, Any], node: dict[str, Any]) -> dict[str, Any]:
+    ref = node.get("$ref")
+    if ref is None:
+        return node
+    return dict(
+        schema["$defs"][ref.rsplit("/", 1)[-1]], **{k: v for k, v in node.items() if k != "$ref"}
+    )
+
+
+def test_the_schema_is_the_rust_scenario_type() -> None:
+    schema = uamkit.scenario_schema()
+    assert schema["title"] == "Scenario"
+    assert schema["type"] == "object"
+    assert schema["additionalProperties"] is False  # deny_unknown_fields
+    assert sorted(schema["required"]) == ["duration", "name"]
+    assert set(schema["properties"]) == set(Scenario.builtin("hover").to_dict())
+    # Doc comments are the descriptions, with their units.
+    plant = _resolve(schema, schema["properties"]["plant"])
+    assert plant["properties"]["body_mass"]["description"] == "Body mass `m_b`, kg."
+    inertia = plant["properties"]["body_inertia"]
+    assert (inertia["minItems"], inertia["maxItems"]) == (3, 3)
+    dryden = schema["$defs"]["DrydenConfig"]["properties"]["seed"]
+    assert dryden["type"] == "integer" and dryden["minimum"] == 0
+
+
+def test_the_schema_defaults_are_the_defaults_of_a_loaded_scenario() -> None:
+    # Two independent paths: the serde defaults as the schema states them, and the
+    # fields a minimal dict scenario is given when loaded.
+    schema = uamkit.scenario_schema()
+    loaded = Scenario.from_dict({"name": "minimal", "duration": 1.0}).to_dict()
+    defaults = {k: p["default"] for k, p in schema["properties"].items() if "default" in p}
+    assert set(defaults) == set(loaded) - {"name", "duration"}
+    for key, value in defaults.items():
+        assert loaded[key] == value, key
+
+
+@pytest.mark.parametrize("name", uamkit.scenarios())
+def test_every_shipped_scenario_satisfies_the_schema(name: str) -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.Draft202012Validator(uamkit.scenario_schema()).validate(
+        Scenario.builtin(name).to_dict()
+    )
+
+
+def test_the_schema_rejects_what_the_loader_rejects() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    validator = jsonschema.Draft202012Validator(uamkit.scenario_schema())
+    d = Scenario.builtin("hover").to_dict()
+    bad = [
+        dict(d, plant=dict(d["plant"], bodymass=1.0)),  # unknown field
+        dict(d, duration="long"),  # wrong type
+        dict(d, initial=dict(d["initial"], position=[0.0, 0.0])),  # wrong length
+        dict(d, trajectory={"type": "spiral"}),  # unknown variant
+        dict(d, controller=dict(d["controller"], type="magic")),
+        {"name": "no-duration"},  # missing required field
+    ]
+    for item in bad:
+        assert not validator.is_valid(item), item
+        with pytest.raises(uamkit.ScenarioError):
+            Scenario.from_dict(item)
+
+
+def test_uamkit_schema_prints_the_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["schema"]) == 0
+    assert json.loads(capsys.readouterr().out) == uamkit.scenario_schema()

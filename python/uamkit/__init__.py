@@ -18,6 +18,7 @@ world; Euler angles ZYX ``[phi, theta, psi]``. A plant state is the 13-vector
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -72,6 +73,7 @@ __all__ = [
     "quat_from_euler",
     "reference",
     "run_batch",
+    "scenario_schema",
     "scenarios",
     "simulate",
 ]
@@ -157,6 +159,14 @@ def load_scenario(name_or_path: ScenarioLike) -> Scenario:
     if text.endswith(".toml") or os.sep in text or Path(text).exists():
         return Scenario.from_path(Path(text))
     return Scenario.builtin(text)  # raises, listing the known names
+
+
+def scenario_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a scenario, generated from the Rust types: every
+    field's type, default and description (with its unit). It describes both the TOML
+    file and :meth:`Scenario.to_dict`; ``uamkit schema`` prints it."""
+    schema: dict[str, Any] = json.loads(_core.scenario_schema())
+    return schema
 
 
 def _with_overrides(

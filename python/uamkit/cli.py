@@ -1,7 +1,7 @@
 """The ``uamkit`` command line: run scenarios, reproduce the paper, build FMUs.
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
-``uamkit reproduce [--out DIR]``, ``uamkit scenarios``,
+``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
@@ -475,6 +475,11 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_schema(args: argparse.Namespace) -> int:
+    print(uamkit._core.scenario_schema())
+    return EXIT_OK
+
+
 def _cmd_fmu_build(args: argparse.Namespace) -> int:
     try:
         fmu = importlib.import_module("uamkit.fmu")  # imported only when asked for
@@ -565,6 +570,16 @@ def _add_scenarios(sub: Any) -> None:
         description="List the shipped scenarios with their descriptions.",
     )
     p.set_defaults(handler=_cmd_scenarios)
+
+
+def _add_schema(sub: Any) -> None:
+    p = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of a scenario",
+        description="Print the JSON Schema (draft 2020-12) of a scenario, generated from "
+        "the Rust configuration types.",
+    )
+    p.set_defaults(handler=_cmd_schema)
 
 
 def _add_fmu(sub: Any) -> None:
@@ -704,6 +719,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_reproduce(sub)
     _add_scenarios(sub)
+    _add_schema(sub)
     _add_fmu(sub)
     _add_sweep(sub)
     _add_animate(sub)

@@ -13,6 +13,7 @@ use crate::{
 /// Gains of [`Baseline`] — the proposed controller's, as the paper states.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct BaselineGains {
     /// `Λ` diagonal, 1/s.

@@ -56,6 +56,7 @@ use crate::{
 /// Gains and limits of [`Pid`] (defaults: the gain rule of the module docs).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct PidGains {
     /// `K_pos`: position P gain per W axis, 1/s (m/s of velocity setpoint per m of error).

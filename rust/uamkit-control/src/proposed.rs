@@ -12,6 +12,7 @@ use crate::{
 /// Gains and switches of [`Proposed`] (defaults: paper §IV-A, SPEC §5a).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct ProposedGains {
     /// `Λ` diagonal, 1/s.

@@ -63,6 +63,7 @@ pub const RULE_ZETA_R: f64 = 1.0;
 /// Gains of [`Se3`] (defaults: [`Se3Gains::from_rule`] with the `RULE_*` constants).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct Se3Gains {
     /// Position gain `k_x`, N/m.

@@ -26,7 +26,8 @@ mod _core {
 
     #[pymodule_export]
     use crate::scenario::{
-        arm_points, builtin_scenarios, controller_names, reference, PyRefPoint, PyScenario,
+        arm_points, builtin_scenarios, controller_names, reference, scenario_schema, PyRefPoint,
+        PyScenario,
     };
 
     #[pymodule_export]

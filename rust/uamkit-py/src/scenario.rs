@@ -255,6 +255,16 @@ pub(crate) fn builtin_scenarios() -> Vec<&'static str> {
     Scenario::builtin_names()
 }
 
+/// The JSON Schema (draft 2020-12) of a scenario, as pretty-printed JSON text: generated
+/// from the Rust configuration types (`schemars`), the doc comments as descriptions (with
+/// their units), the serde defaults as `default`. Describes the TOML file and
+/// `Scenario.to_dict()` alike.
+#[pyfunction]
+pub(crate) fn scenario_schema() -> String {
+    let schema = schemars::schema_for!(Scenario);
+    format!("{:#}", schema.as_value())
+}
+
 /// Known controller type names.
 #[pyfunction]
 pub(crate) fn controller_names() -> Vec<&'static str> {

@@ -30,6 +30,7 @@ pub struct JointState {
 /// with a jerk of infinite size, and the vehicle's total momentum is continuous.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
 pub enum Interpolation {
     /// C2 spline per joint, rest to rest: cubic on every interior segment, quartic on
@@ -49,6 +50,7 @@ pub enum Interpolation {
 /// A joint trajectory, as data (TOML `[arm.joints] type = "..."`).
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "scenario",
     serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)

@@ -25,6 +25,7 @@ pub const MAX_MASSES: usize = MAX_FRAMES;
 /// One row of a modified-DH table: `T_{j-1,j} = RotX(α_{j-1}) TransX(a_{j-1}) RotZ(θ_j) TransZ(d_j)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct DhRow {
     /// `α_{j-1}`, rad.
@@ -50,6 +51,7 @@ fn yes() -> bool {
 /// Mount of the arm's base frame 0 in the body frame B.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct Mount {
     /// Translation of frame 0's origin, m (B).
@@ -61,6 +63,7 @@ pub struct Mount {
 /// The arm, as data (TOML `[arm]`).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct ArmConfig {
     /// DH table (paper Table 1 by default).

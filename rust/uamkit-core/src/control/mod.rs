@@ -13,6 +13,7 @@ pub use uamkit_control::*;
 /// A controller and its gains, as data (TOML `[controller] type = "..."`).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
 pub enum ControllerConfig {
     /// The paper's proposed controller (SPEC §5a).

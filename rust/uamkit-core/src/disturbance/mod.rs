@@ -24,6 +24,7 @@ pub const DEFAULT_HORIZON: f64 = 100.0;
 /// A vector-valued function of time (units those of the quantity it drives).
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "scenario",
     serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
@@ -159,6 +160,7 @@ impl Profile {
 /// Disturbance configuration of a scenario (TOML `[disturbance]`).
 #[derive(Debug, Clone, Default, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct DisturbanceConfig {
     /// External force on O, N, world frame.

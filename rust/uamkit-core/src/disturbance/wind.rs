@@ -31,6 +31,7 @@ pub const MAX_TURBULENCE_SAMPLES: usize = 10_000_000;
 /// Wind, as data (TOML `[disturbance.wind]`).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct WindConfig {
     /// Mean wind velocity, m/s (W).
@@ -119,6 +120,7 @@ impl WindConfig {
 /// `[disturbance.wind.dryden]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct DrydenConfig {
     /// Altitude `h` above ground, m; the low-altitude model's range 10–1000 ft
@@ -217,6 +219,7 @@ impl DrydenConfig {
 /// `v = A/2 (1 - cos(2π (t - t0)/duration))` for `t0 ≤ t ≤ t0 + duration`, zero otherwise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct GustConfig {
     /// Start time, s.

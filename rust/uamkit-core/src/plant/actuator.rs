@@ -12,6 +12,7 @@ use crate::{Error, Result};
 /// X-quad rotor model parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
 pub struct RotorConfig {
     /// Distance from O to each rotor axis, m.
@@ -41,6 +42,7 @@ impl Default for RotorConfig {
 /// Actuator model, as data (TOML `[plant.actuators] type = "ideal" | "rotors"`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
 pub enum ActuatorConfig {
     /// The commanded thrust and torques act exactly (paper).

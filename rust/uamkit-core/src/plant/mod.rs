@@ -26,6 +26,7 @@ pub use mass::{MassProperties, MassTerms};
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
 pub enum ThrustLine {
     /// Through the instantaneous system CoG (the paper's model, Eq. 2–3).
@@ -38,6 +39,7 @@ pub enum ThrustLine {
 /// A grasped payload: a point mass at the last DH frame's origin from `t_grasp` on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct Payload {
     /// Mass, kg.
@@ -59,6 +61,7 @@ impl Default for Payload {
 /// Plant parameters, as data (TOML `[plant]`).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
 pub struct PlantConfig {
     /// Body mass `m_b`, kg.

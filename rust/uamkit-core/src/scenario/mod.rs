@@ -26,6 +26,7 @@ pub use crate::sim::Rates;
 
 /// Initial state (SPEC §6 default: at rest at the origin, level).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct Initial {
     /// Position of O, m (W).
@@ -40,6 +41,7 @@ pub struct Initial {
 
 /// A complete, validated simulation scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Short name.

@@ -13,6 +13,7 @@ use crate::{Error, Result};
 /// Step sizes of the multi-rate loop, s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
 pub struct Rates {
     /// Plant and inner (attitude) controller step, s.

@@ -23,6 +23,7 @@ pub use uamkit_control::RefPoint;
 /// frame W (ENU, z up), m; times in s; yaw `ψ_d` in rad (held constant).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "scenario",
     serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
