@@ -8,6 +8,8 @@ tree of the scenario with every field written out.
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -16,6 +18,7 @@ import tomllib
 
 import uamkit
 from uamkit import Scenario, cli
+from uamkit.schema_docs import REGENERATE, render
 
 
 @pytest.mark.parametrize("name", uamkit.scenarios())
@@ -208,3 +211,45 @@ def test_the_schema_rejects_what_the_loader_rejects() -> None:
 def test_uamkit_schema_prints_the_schema(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["schema"]) == 0
     assert json.loads(capsys.readouterr().out) == uamkit.scenario_schema()
+    assert cli.main(["schema", "--markdown"]) == 0
+    assert capsys.readouterr().out == render()
+
+
+# ---------------------------------------------------------------- docs/scenarios.md
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
+
+
+def test_docs_scenarios_md_is_generated_from_the_schema() -> None:
+    assert DOC.read_text(encoding="utf-8") == render(), (
+        f"docs/scenarios.md is out of date: regenerate it with `{REGENERATE}`"
+    )
+
+
+def _leaves(value: Any, path: str) -> list[str]:
+    """Dotted paths of every field of a scenario dict (array elements as `[i]`)."""
+    if isinstance(value, dict):
+        out = []
+        for k, v in value.items():
+            out += _leaves(v, f"{path}.{k}" if path else k)
+        return out
+    if isinstance(value, list) and value and isinstance(value[0], (dict, list)):
+        return [p for v in value for p in _leaves(v, path + "[i]")]
+    return [path]
+
+
+def test_docs_scenarios_md_lists_every_field_of_every_shipped_scenario() -> None:
+    text = DOC.read_text(encoding="utf-8")
+    listed = set(re.findall(r"^\| `([^`]+)` \|", text, flags=re.M))
+    for name in uamkit.scenarios():
+        for path in _leaves(Scenario.builtin(name).to_dict(), ""):
+            if path.endswith(".type") or path.endswith("[i]"):
+                continue  # the type tag heads its section; matrix rows are their parent
+            # A sum's terms are profiles again: listed once, at the sum's own path.
+            path = path.replace(".terms[i]", "")
+            assert path in listed, (name, path)
+    for profile in ("disturbance.force", "disturbance.torque"):
+        assert f"### `{profile}.terms[i]`\n\nAs `{profile}`." in text
+    # Fields of types no shipped scenario uses are listed as well.
+    for path in ["disturbance.wind.dryden.w20", "controller.rate_p", "trajectory.climb_rate"]:
+        assert path in listed, path

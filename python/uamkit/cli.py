@@ -1,7 +1,7 @@
 """The ``uamkit`` command line: run scenarios, reproduce the paper, build FMUs.
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
-``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema``,
+``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit.reproduce import jsonable
+from uamkit.schema_docs import render as render_scenario_docs
 
 __all__ = ["CliError", "format_summary", "main", "prepare_out_dir"]
 
@@ -476,7 +477,10 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
-    print(uamkit._core.scenario_schema())
+    if args.markdown:
+        sys.stdout.write(render_scenario_docs())
+    else:
+        print(uamkit._core.scenario_schema())
     return EXIT_OK
 
 
@@ -577,7 +581,13 @@ def _add_schema(sub: Any) -> None:
         "schema",
         help="print the JSON Schema of a scenario",
         description="Print the JSON Schema (draft 2020-12) of a scenario, generated from "
-        "the Rust configuration types.",
+        "the Rust configuration types; with --markdown, the field reference "
+        "docs/scenarios.md rendered from it.",
+    )
+    p.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the field reference (Markdown) instead of the schema",
     )
     p.set_defaults(handler=_cmd_schema)
 
