@@ -139,6 +139,10 @@ def test_values_toml_cannot_hold_name_their_path() -> None:
         Scenario.from_dict({"name": "k", "duration": 1.0, "plant": {1: 2.0}})
     assert key.value.field == "plant"
     assert key.value.expected == "string keys"
+    loop: dict[str, Any] = {"name": "loop", "duration": 1.0}
+    loop["plant"] = loop
+    with pytest.raises(uamkit.ScenarioError, match=r"nested too deeply.*at most 64 levels"):
+        Scenario.from_dict(loop)
     with pytest.raises(uamkit.ScenarioError, match=r"missing field `duration`"):
         Scenario.from_dict({"name": "no-duration"})
 

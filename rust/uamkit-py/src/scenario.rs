@@ -43,7 +43,7 @@ impl PyScenario {
     /// `from_toml`, so the validation and its errors are those of a file.
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let root = toml_of_py(d.as_any(), "")?;
+        let root = toml_of_py(d.as_any(), "", 0)?;
         let text = toml::to_string(&root).map_err(|e| {
             to_py(uamkit_core::Error::Parse(format!(
                 "the dict is not a scenario table: {e}"
@@ -158,11 +158,16 @@ impl PyScenario {
     }
 }
 
+/// The deepest nesting of tables and arrays `Scenario.from_dict` follows (a scenario needs
+/// well under 10; sums of disturbance profiles nest one level per sum).
+const MAX_DEPTH: usize = 64;
+
 /// `v` (at the dotted `path`, for errors) as a TOML value: a dict is a table (string
 /// keys), a list, tuple or anything with `tolist()` (numpy arrays) an array, and `bool`,
 /// `int`, `float` and `str` (numpy scalars included) the scalars. `None` and any other
-/// object are a `ScenarioError` naming the path.
-fn toml_of_py(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
+/// object are a `ScenarioError` naming the path, and so is nesting deeper than
+/// [`MAX_DEPTH`] (a dict or list that contains itself).
+fn toml_of_py(v: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<toml::Value> {
     let sub = |key: &str| {
         if path.is_empty() {
             key.to_string()
@@ -173,6 +178,12 @@ fn toml_of_py(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
     let field = if path.is_empty() { "scenario" } else { path };
     let invalid =
         |what: String, expected: &str| to_py(uamkit_core::Error::invalid(field, what, expected));
+    if depth > MAX_DEPTH {
+        return Err(invalid(
+            "(nested too deeply)".into(),
+            &format!("at most {MAX_DEPTH} levels of tables and arrays (a dict or list containing itself?)"),
+        ));
+    }
     if let Ok(d) = v.cast::<PyDict>() {
         let mut table = toml::Table::new();
         for (k, item) in d.iter() {
@@ -182,7 +193,7 @@ fn toml_of_py(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
                     "string keys",
                 )
             })?;
-            let value = toml_of_py(&item, &sub(&key))?;
+            let value = toml_of_py(&item, &sub(&key), depth + 1)?;
             table.insert(key, value);
         }
         return Ok(toml::Value::Table(table));
@@ -205,7 +216,7 @@ fn toml_of_py(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let mut items = Vec::new();
         for (i, item) in v.try_iter()?.enumerate() {
-            items.push(toml_of_py(&item?, &format!("{field}[{i}]"))?);
+            items.push(toml_of_py(&item?, &format!("{field}[{i}]"), depth + 1)?);
         }
         return Ok(toml::Value::Array(items));
     }
@@ -214,7 +225,7 @@ fn toml_of_py(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
     if !v.is_none() {
         if let Ok(plain) = v.call_method0("tolist") {
             if !plain.is(v) {
-                return toml_of_py(&plain, path);
+                return toml_of_py(&plain, path, depth + 1);
             }
         }
     }
