@@ -1,7 +1,7 @@
 """The ``uamkit`` command line: run scenarios, reproduce the paper, build FMUs.
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
-``uamkit reproduce [--out DIR]``, ``uamkit scenarios``,
+``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit.reproduce import jsonable
+from uamkit.schema_docs import render as render_scenario_docs
 
 __all__ = ["CliError", "format_summary", "main", "prepare_out_dir"]
 
@@ -475,6 +476,14 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_schema(args: argparse.Namespace) -> int:
+    if args.markdown:
+        sys.stdout.write(render_scenario_docs())
+    else:
+        print(uamkit._core.scenario_schema())
+    return EXIT_OK
+
+
 def _cmd_fmu_build(args: argparse.Namespace) -> int:
     try:
         fmu = importlib.import_module("uamkit.fmu")  # imported only when asked for
@@ -565,6 +574,22 @@ def _add_scenarios(sub: Any) -> None:
         description="List the shipped scenarios with their descriptions.",
     )
     p.set_defaults(handler=_cmd_scenarios)
+
+
+def _add_schema(sub: Any) -> None:
+    p = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of a scenario",
+        description="Print the JSON Schema (draft 2020-12) of a scenario, generated from "
+        "the Rust configuration types; with --markdown, the field reference "
+        "docs/scenarios.md rendered from it.",
+    )
+    p.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the field reference (Markdown) instead of the schema",
+    )
+    p.set_defaults(handler=_cmd_schema)
 
 
 def _add_fmu(sub: Any) -> None:
@@ -704,6 +729,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_reproduce(sub)
     _add_scenarios(sub)
+    _add_schema(sub)
     _add_fmu(sub)
     _add_sweep(sub)
     _add_animate(sub)
