@@ -56,8 +56,12 @@ def test_failed_samples_are_recorded_not_raised() -> None:
 
 
 def test_bad_inputs_name_the_field() -> None:
-    with pytest.raises(uamkit.ScenarioError, match=r"sample 0: .*payload\.mass"):
+    with pytest.raises(uamkit.ScenarioError, match=r"sample 0: .*payload\.mass") as bad:
         sweep("hover", {"payload.mass": (-1.0, -0.5)}, samples=3)
+    # The sample's error keeps the field, the value and the range as attributes.
+    assert bad.value.field == "payload.mass"
+    assert bad.value.value is not None and float(bad.value.value) < 0.0
+    assert bad.value.expected == "a finite mass >= 0 kg"
     with pytest.raises(uamkit.ScenarioError, match="plant.bogus"):
         sweep("hover", {"plant.bogus": (0.0, 1.0)}, samples=2)
     with pytest.raises(ValueError, match="samples"):

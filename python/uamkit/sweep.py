@@ -249,7 +249,9 @@ def sweep(
         try:
             sc = base.with_overrides(None, items)
         except uamkit.ScenarioError as exc:
-            raise uamkit.ScenarioError(f"sample {i}: {exc}") from exc
+            raise uamkit.ScenarioError(
+                f"sample {i}: {exc}", field=exc.field, value=exc.value, expected=exc.expected
+            ) from exc
         scs.append(sc)
     chunk = max(1, (workers or os.cpu_count() or 1) * 4)
     summaries: list[dict[str, Any] | None] = []
