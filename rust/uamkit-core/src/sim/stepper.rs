@@ -144,17 +144,18 @@ impl Stepper {
     /// `Ω = 0`, held until the next call. Without ideal attitude it does nothing.
     pub fn hold_attitude(&mut self, attitude: &Vec3) {
         if self.ideal_attitude() {
-            let q = quat_from_euler(attitude);
-            self.held = Some(q);
-            self.apply_hold();
+            self.held = Some(quat_from_euler(attitude));
+            self.state = self.with_hold(self.state);
         }
     }
 
-    fn apply_hold(&mut self) {
+    /// `s` with the held attitude (if any) and `Ω = 0`.
+    fn with_hold(&self, mut s: State) -> State {
         if let Some(q) = self.held {
-            self.state.q = q;
-            self.state.omega = Vec3::zeros();
+            s.q = q;
+            s.omega = Vec3::zeros();
         }
+        s
     }
 
     /// `(start, end)` of sub-step `j` of `grid`, s (snapped to the events).
@@ -179,13 +180,7 @@ impl Stepper {
     ) -> Result<()> {
         let mut s = self.state;
         let mut a = t0;
-        let n_inside = self.events.inside(t0, t1).len();
-        for i in 0..=n_inside {
-            let b = if i < n_inside {
-                self.events.inside(t0, t1)[i]
-            } else {
-                t1
-            };
+        for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
             let mut ll = LeftLimit {
                 inner: &mut *loads,
                 t_end: b,
@@ -193,12 +188,7 @@ impl Stepper {
             s = self.plant.step_to(a, b, &s, u, &mut ll)?;
             a = b;
         }
-        if self.ideal_attitude() {
-            if let Some(q) = self.held {
-                s.q = q;
-                s.omega = Vec3::zeros();
-            }
-        }
+        let s = self.with_hold(s);
         check_divergence(t1, &s, &self.bounds)?;
         self.state = s;
         Ok(())
