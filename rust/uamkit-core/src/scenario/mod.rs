@@ -21,7 +21,6 @@ use crate::plant::{Payload, PlantConfig};
 use crate::trajectory::{check_finite3, TrajectoryConfig};
 use crate::{Error, Result};
 
-use crate::sim::schedule::ratio;
 pub use crate::sim::Rates;
 
 /// Initial state (SPEC §6 default: at rest at the origin, level).
@@ -157,19 +156,10 @@ impl Scenario {
         toml::to_string(self).expect("a scenario always serialises")
     }
 
-    /// Number of inner steps per outer period.
-    pub fn inner_per_outer(&self) -> usize {
-        ratio(self.rates.outer_dt, self.rates.inner_dt).unwrap_or(1)
-    }
-
-    /// Number of outer periods per log row.
-    pub fn outer_per_log(&self) -> usize {
-        ratio(self.rates.log_dt, self.rates.outer_dt).unwrap_or(1)
-    }
-
-    /// Number of outer periods in the run.
-    pub fn outer_steps(&self) -> usize {
-        ratio(self.duration, self.rates.outer_dt).unwrap_or(0)
+    /// The run's tick counts (inner steps per outer period, outer periods per log row and
+    /// in the run), validating the rates and the duration.
+    pub fn schedule(&self) -> Result<crate::sim::Schedule> {
+        crate::sim::Schedule::new(&self.rates, self.duration)
     }
 
     /// Checks every field; errors name the field, the value and the accepted range.

@@ -22,8 +22,8 @@ fn paper_scenarios_match_spec() {
         crate::math::Vec3::new(0.25, 0.25, 0.10)
     );
     assert_eq!(s1.payload.mass, 1.0);
-    assert_eq!(s1.outer_steps(), 5000);
-    assert_eq!(s1.inner_per_outer(), 10);
+    assert_eq!(s1.schedule().unwrap().outer_steps, 5000);
+    assert_eq!(s1.schedule().unwrap().inner_per_outer, 10);
     let s2 = Scenario::builtin("paper-attitude-s2").unwrap();
     let t = 40.0f64;
     let want = crate::math::Vec3::new(
