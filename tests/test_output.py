@@ -1,0 +1,155 @@
+"""The output rules: atomic files, staged result folders, nothing partial left behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uamkit.output import (
+    MANIFEST,
+    OutputFolderError,
+    read_manifest,
+    staged_folder,
+    write_atomic,
+)
+
+
+def _names(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_write_atomic_replaces_and_leaves_no_temporary(tmp_path: Path) -> None:
+    target = tmp_path / "a.txt"
+    write_atomic(target, "old")
+    write_atomic(target, b"new")
+    assert target.read_text() == "new"
+    assert _names(tmp_path) == ["a.txt"]
+
+
+def test_write_atomic_failure_keeps_the_old_file(tmp_path: Path) -> None:
+    target = tmp_path / "a.txt"
+    write_atomic(target, "old")
+
+    with pytest.raises(TypeError):
+        write_atomic(target, 42)  # type: ignore[arg-type]
+    assert target.read_text() == "old"
+    assert _names(tmp_path) == ["a.txt"]
+
+
+def test_staged_folder_writes_manifest_last_and_lists_files(tmp_path: Path) -> None:
+    out = tmp_path / "res"
+    with staged_folder(out, kind="run", info={"scenario": "hover"}) as st:
+        assert not out.exists()  # nothing visible until the block succeeds
+        (st / "log.csv").write_text("t\n")
+        (st / "figs").mkdir()
+        (st / "figs" / "a.png").write_bytes(b"x")
+    doc = read_manifest(out)
+    assert doc is not None
+    assert doc["files"] == ["figs/a.png", "log.csv"]
+    assert (doc["kind"], doc["status"], doc["scenario"]) == ("run", "complete", "hover")
+    assert _names(tmp_path) == ["res"]
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("boom"), KeyboardInterrupt()])
+def test_failure_inside_keeps_the_previous_result(tmp_path: Path, exc: BaseException) -> None:
+    out = tmp_path / "res"
+    with staged_folder(out, kind="run") as st:
+        (st / "log.csv").write_text("first\n")
+    before = (out / MANIFEST).read_text()
+    with pytest.raises(type(exc)), staged_folder(out, kind="run") as st:
+        (st / "log.csv").write_text("second, half-writ")
+        (st / "other.png").write_bytes(b"x")
+        raise exc
+    assert (out / "log.csv").read_text() == "first\n"
+    assert (out / MANIFEST).read_text() == before
+    assert _names(out) == ["log.csv", MANIFEST]
+    assert _names(tmp_path) == ["res"]  # no staging folder left
+
+
+def test_a_new_result_replaces_every_old_file(tmp_path: Path) -> None:
+    out = tmp_path / "res"
+    with staged_folder(out, kind="run") as st:
+        (st / "fig_old.png").write_bytes(b"x")
+    with staged_folder(out, kind="run", info={"status": "diverged"}) as st:
+        (st / "log.csv").write_text("t\n")
+    assert _names(out) == ["log.csv", MANIFEST]
+    assert read_manifest(out)["status"] == "diverged"  # type: ignore[index]
+
+
+def test_foreign_files_are_never_replaced(tmp_path: Path) -> None:
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(OutputFolderError) as info, staged_folder(out, kind="run"):
+        pass
+    assert str(info.value) == (
+        f"output folder '{out}' holds files uamkit did not write (notes.txt); "
+        "choose a new or empty folder, or remove them"
+    )
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_a_file_or_the_current_folder_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "f").write_text("")
+    with pytest.raises(OutputFolderError, match="exists and is not a folder"):
+        with staged_folder(tmp_path / "f", kind="run"):
+            pass
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(OutputFolderError, match="is the current folder or holds it"):
+        with staged_folder(".", kind="run"):
+            pass
+
+
+def test_staging_of_a_killed_process_is_cleaned(tmp_path: Path) -> None:
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    stale = tmp_path / f".res.uamkit-staging-{dead.stdout.strip()}-abcd"
+    stale.mkdir()
+    (stale / "log.csv").write_text("partial")
+    with staged_folder(tmp_path / "res", kind="run") as st:
+        (st / "log.csv").write_text("t\n")
+    assert _names(tmp_path) == ["res"]
+
+
+def test_full_disk_leaves_the_previous_result(tmp_path: Path) -> None:
+    """A file-size limit makes writes fail with EFBIG, as a full disk fails with ENOSPC."""
+    out = tmp_path / "res"
+    with staged_folder(out, kind="run") as st:
+        (st / "log.csv").write_text("first\n")
+    code = f"""
+import resource, signal, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (1000, 1000))
+from uamkit.output import staged_folder, write_atomic
+try:
+    with staged_folder({str(out)!r}, kind="run") as st:
+        write_atomic(st / "log.csv", "x" * 100_000)
+except OSError as exc:
+    print(exc.errno)
+    sys.exit(0)
+sys.exit(1)
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout) == 27  # EFBIG
+    assert (out / "log.csv").read_text() == "first\n"
+    assert _names(tmp_path) == ["res"]
+    assert json.loads((out / MANIFEST).read_text())["files"] == ["log.csv"]
+
+
+def test_manifest_missing_means_not_a_result(tmp_path: Path) -> None:
+    assert read_manifest(tmp_path) is None
+    (tmp_path / MANIFEST).write_text("{not json")
+    assert read_manifest(tmp_path) is None
+    os.remove(tmp_path / MANIFEST)
