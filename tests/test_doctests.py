@@ -16,3 +16,10 @@ def test_package_docstring_examples() -> None:
 def test_sweep_docstring_examples() -> None:
     result = doctest.testmod(uamkit.sweep, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 2 and result.failed == 0
+
+
+def test_output_docstring_examples() -> None:
+    import uamkit.output
+
+    result = doctest.testmod(uamkit.output, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 4 and result.failed == 0
