@@ -146,6 +146,7 @@ def test_estimate_settling_equals_simulate(
         (e.scenario, c) for e in EXPERIMENTS if e.metric == "attitude" for c in CONTROLLERS
     }
     section = report[report.index("## Fig. 5") :]
+    section = section[: section.index("\n## ")]
     md_rows = table_rows(section)
     assert len(md_rows) == len(rows)
     for js, md in zip(rows, md_rows, strict=True):
@@ -202,3 +203,27 @@ def test_quat_to_rot_is_zyx() -> None:
     q = np.asarray(uamkit.quat_from_euler([phi, theta, psi]))
     assert np.allclose(quat_to_rot(q), rz @ ry @ rx, atol=1e-12)
     assert quat_to_rot(np.stack([q, q])).shape == (2, 3, 3)
+
+
+def test_robustness_check_is_in_the_report_and_agrees_with_direct_runs(
+    doc: dict[str, Any], report: str, direct: dict[tuple[str, str], uamkit.Result]
+) -> None:
+    from uamkit import claims
+
+    rob = doc["robustness"]
+    assert [t["table"] for t in rob["tables"]] == [e.table for e in EXPERIMENTS]
+    for exp, table in zip(EXPERIMENTS, rob["tables"], strict=True):
+        rows = {r["variant"]: r for r in table["variants"]}
+        assert list(rows) == [v.key for v in claims.VARIANTS]
+        # the SPEC variant is the reproduction itself
+        for c in CONTROLLERS:
+            want = direct[(exp.scenario, c)].rmse()[exp.metric]
+            assert rows["spec"][c]["rmse"] == list(want)
+        # one variant, re-run here through simulate, gives the same numbers
+        for c in CONTROLLERS:
+            sc = claims.variant_scenario(claims.VARIANTS[-1], exp.scenario, c)
+            want = uamkit.simulate(sc).rmse()[exp.metric]
+            assert rows[claims.VARIANTS[-1].key][c]["rmse"] == list(want)
+        assert table["holds_in"] == sum(r["holds"] for r in rows.values())
+        assert f"### Table {exp.table} (`{exp.scenario}`): the claim holds in " in report
+    assert "## How robust are the claims?" in report

@@ -707,6 +707,7 @@ impl CtrlRun {
                     rho_a: val(l.rho_a),
                     alpha: val(l.alpha),
                     tau_d: val(l.tau_d),
+                    derivative_form: Default::default(),
                     filter: flag(l.filter),
                     dob: flag(l.dob),
                     adaptive: flag(l.adaptive),
@@ -723,6 +724,7 @@ impl CtrlRun {
                     k_att: a3(values, l.k_att),
                     xi: val(l.xi),
                     tau_d: val(l.tau_d),
+                    derivative_form: Default::default(),
                 };
                 g.validate().map_err(|e| e.to_string())?;
                 Ctrl::Baseline(Baseline::new(g, nominal))
@@ -734,6 +736,7 @@ impl CtrlRun {
                     k_r: a3(values, l.k_r),
                     k_omega: a3(values, l.k_omega),
                     tau_d: val(l.tau_d),
+                    derivative_form: Default::default(),
                     rate_feedforward: flag(l.rate_feedforward),
                 };
                 g.validate().map_err(|e| e.to_string())?;
@@ -760,6 +763,7 @@ impl CtrlRun {
                     rate_i_max: a3(values, l.rate_i_max),
                     rate_d_tau: val(l.rate_d_tau),
                     tau_d: val(l.tau_d),
+                    derivative_form: Default::default(),
                 };
                 g.validate().map_err(|e| e.to_string())?;
                 Ctrl::Pid(Pid::new(g, nominal))

@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 import uamkit
-from uamkit import plots
+from uamkit import claims, plots
 
 __all__ = [
     "ANIMATION",
@@ -348,8 +348,26 @@ def jsonable(value: Any) -> Any:
     return number if math.isfinite(number) else None
 
 
-def results_document(results: ResultMap) -> dict[str, Any]:
-    """Every number of the reproduction as one JSON-ready document."""
+def robustness(
+    results: ResultMap, workers: int | None = None, tick: Callable[[int], object] | None = None
+) -> dict[str, Any]:
+    """The paper's table claims re-checked under :data:`uamkit.claims.VARIANTS`
+    (``results`` are the SPEC runs, reused for the first variant)."""
+    rmse = claims.run_variants(
+        [(e.scenario, e.metric) for e in EXPERIMENTS],
+        CONTROLLERS,
+        workers=workers,
+        tick=tick,
+        skip=results,
+    )
+    return claims.robustness_document(rmse, [(e.table, e.scenario, e.axes) for e in EXPERIMENTS])
+
+
+def results_document(
+    results: ResultMap, robustness: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """Every number of the reproduction as one JSON-ready document (with the claims'
+    robustness check of :func:`robustness` when given)."""
     tables = []
     for exp in EXPERIMENTS:
         rows = table_rows(exp, results)
@@ -400,6 +418,7 @@ def results_document(results: ResultMap) -> dict[str, Any]:
                 "estimate_claims": _estimate_claims(est),
                 "runs": runs,
                 "figures": dict(FIGURES),
+                **({"robustness": robustness} if robustness is not None else {}),
             }
         ),
     )
@@ -556,6 +575,8 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     for table in doc["tables"]:
         lines += _table_section(table)
     lines += _estimate_section(doc)
+    if "robustness" in doc:
+        lines += claims.robustness_section(doc["robustness"])
     lines += [
         "## 3-D path",
         "",
@@ -622,7 +643,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
+    n_runs = len(EXPERIMENTS) * len(CONTROLLERS) * len(claims.VARIANTS)
     with tqdm(
         total=n_runs + len(FIGURES) + 3,
         desc="reproduce",
@@ -632,6 +653,8 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     ) as bar:
         bar.set_postfix_str("simulating")
         results = run_experiments(workers=workers, tick=bar.update)
+        bar.set_postfix_str("robustness of the claims")
+        checked = robustness(results, workers=workers, tick=bar.update)
         for key, build in _figures(results).items():
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
@@ -642,7 +665,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
         opts = Options(**ANIMATION_OPTIONS)
         render(results[("paper-attitude-s1", "proposed")], out / ANIMATION, opts)
         bar.update()
-        doc = results_document(results)
+        doc = results_document(results, checked)
         (out / "results.json").write_text(
             json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
         )

@@ -6,8 +6,8 @@
 use crate::error::{check_non_negative, check_positive};
 use crate::math::{sin_cos, Vec3};
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Estimates,
-    Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, get3, get_option, put3, put_option, Controller, DerivativeForm, DirtyDerivative,
+    Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Gains of [`Baseline`] — the proposed controller's, as the paper states.
@@ -30,6 +30,8 @@ pub struct BaselineGains {
     pub xi: f64,
     /// `τ_d`: dirty-derivative time constant, s.
     pub tau_d: f64,
+    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+    pub derivative_form: DerivativeForm,
 }
 
 impl Default for BaselineGains {
@@ -42,6 +44,7 @@ impl Default for BaselineGains {
             k_att: [6.0; 3],
             xi: 0.02,
             tau_d: 0.05,
+            derivative_form: DerivativeForm::OutputFirst,
         }
     }
 }
@@ -79,7 +82,7 @@ pub struct Baseline {
 impl Baseline {
     /// A controller with the given gains for the nominal model.
     pub fn new(gains: BaselineGains, nominal: Nominal) -> Self {
-        let deriv = DirtyDerivative::new(gains.tau_d);
+        let deriv = DirtyDerivative::with_form(gains.tau_d, gains.derivative_form);
         Baseline {
             gains,
             nominal,

@@ -2,18 +2,42 @@
 
 use crate::math::Vec3;
 
-/// Dirty derivative `Φ̇_r = (Φ_r - z)/τ_d` with `z ← z + (1 - e^{-Δt/τ_d})(Φ_r - z)`,
-/// `z(0) = Φ_r(0)`. The output uses the current `z`; the state advances after.
+/// The order of output and state update in a [`DirtyDerivative`] step.
+///
+/// SPEC §5a fixes [`DerivativeForm::OutputFirst`]; the paper does not say which form it
+/// used, so the other one is offered for robustness checks of its claims.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum DerivativeForm {
+    /// `Φ̇_k = (Φ_k − z_k)/τ_d`, then `z_{k+1} = z_k + a(Φ_k − z_k)` (SPEC §5a).
+    #[default]
+    OutputFirst,
+    /// `z_{k+1} = z_k + a(Φ_k − z_k)`, then `Φ̇_k = (Φ_k − z_{k+1})/τ_d`: the discrete
+    /// form of the filter `τ_d ż = Φ − z` read after its update (smaller by `1 − a`).
+    AdvanceFirst,
+}
+
+/// Dirty derivative `Φ̇_r = (Φ_r - z)/τ_d` with `z ← z + a(Φ_r - z)`,
+/// `a = 1 - e^{-Δt/τ_d}`, `z(0) = Φ_r(0)`. By default ([`DerivativeForm::OutputFirst`])
+/// the output uses the current `z` and the state advances after.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DirtyDerivative {
     tau: f64,
+    form: DerivativeForm,
     z: Option<Vec3>,
 }
 
 impl DirtyDerivative {
-    /// A filter with time constant `tau` (s).
+    /// A filter with time constant `tau` (s), output first (SPEC §5a).
     pub fn new(tau: f64) -> Self {
-        DirtyDerivative { tau, z: None }
+        DirtyDerivative::with_form(tau, DerivativeForm::OutputFirst)
+    }
+
+    /// A filter with time constant `tau` (s) and the given step order.
+    pub fn with_form(tau: f64, form: DerivativeForm) -> Self {
+        DirtyDerivative { tau, form, z: None }
     }
 
     /// Forgets the state; the next update re-initialises `z` to its input.
@@ -34,10 +58,13 @@ impl DirtyDerivative {
     /// Feeds the input `x` (sampled every `dt` s) and returns the derivative estimate.
     pub fn update(&mut self, x: &Vec3, dt: f64) -> Vec3 {
         let z = *self.z.get_or_insert(*x);
-        let rate = (x - z) / self.tau;
         let a = 1.0 - crate::math::exp(-dt / self.tau);
-        self.z = Some(z + a * (x - z));
-        rate
+        let next = z + a * (x - z);
+        self.z = Some(next);
+        match self.form {
+            DerivativeForm::OutputFirst => (x - z) / self.tau,
+            DerivativeForm::AdvanceFirst => (x - next) / self.tau,
+        }
     }
 }
 
@@ -61,5 +88,24 @@ mod tests {
         assert!((rate - want).norm() < 1e-9, "{rate:?} vs {want:?}");
         let mut g = DirtyDerivative::new(0.05);
         assert_eq!(g.update(&c, dt), Vec3::zeros());
+    }
+
+    #[test]
+    fn advance_first_is_output_first_times_one_minus_a() {
+        // Both forms share the state; the advance-first output is the output-first one
+        // read after the update: (x − z − a(x − z))/τ = (1 − a)(x − z)/τ.
+        let (tau, dt): (f64, f64) = (0.05, 0.01);
+        let a = 1.0 - (-dt / tau).exp();
+        let mut f = DirtyDerivative::new(tau);
+        let mut g = DirtyDerivative::with_form(tau, DerivativeForm::AdvanceFirst);
+        for k in 0..50 {
+            let x = Vec3::new((0.1 * k as f64).sin(), 0.02 * k as f64, -1.0);
+            let (rf, rg) = (f.update(&x, dt), g.update(&x, dt));
+            assert_eq!(f.state(), g.state());
+            assert!(
+                (rg - rf * (1.0 - a)).norm() <= 1e-12 * (1.0 + rf.norm()),
+                "k={k}"
+            );
+        }
     }
 }

@@ -56,7 +56,7 @@ mod se3;
 
 pub use baseline::{Baseline, BaselineGains};
 pub use error::{Error, FIELD_PREFIX};
-pub use filter::DirtyDerivative;
+pub use filter::{DerivativeForm, DirtyDerivative};
 pub use pid::{Pid, PidGains};
 pub use proposed::{Proposed, ProposedGains};
 pub use se3::{

@@ -49,8 +49,8 @@ use crate::math::{
     asin, atan2, euler_rate_to_body, hypot, psi_matrix, sqrt, tan, wrap_angle, Vec3,
 };
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Error, Estimates,
-    Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, get3, get_option, put3, put_option, Controller, DerivativeForm, DirtyDerivative,
+    Error, Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Gains and limits of [`Pid`] (defaults: the gain rule of the module docs).
@@ -101,6 +101,8 @@ pub struct PidGains {
     pub rate_d_tau: f64,
     /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
     pub tau_d: f64,
+    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+    pub derivative_form: DerivativeForm,
 }
 
 impl Default for PidGains {
@@ -125,6 +127,7 @@ impl Default for PidGains {
             rate_i_max: [1.0; 3],
             rate_d_tau: 0.005,
             tau_d: 0.05,
+            derivative_form: DerivativeForm::OutputFirst,
         }
     }
 }
@@ -204,7 +207,7 @@ impl Pid {
     /// A controller with the given gains and limits for the nominal model.
     pub fn new(gains: PidGains, nominal: Nominal) -> Self {
         Pid {
-            deriv: DirtyDerivative::new(gains.tau_d),
+            deriv: DirtyDerivative::with_form(gains.tau_d, gains.derivative_form),
             vel_deriv: DirtyDerivative::new(gains.vel_d_tau),
             rate_deriv: DirtyDerivative::new(gains.rate_d_tau),
             gains,

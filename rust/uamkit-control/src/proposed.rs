@@ -5,8 +5,8 @@
 use crate::error::{check_non_negative, check_positive};
 use crate::math::{asin, atan2, exp, psi_matrix, Vec3};
 use crate::{
-    check_state, get3, get_option, put3, put_option, sgn, Controller, DirtyDerivative, Estimates,
-    Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, get3, get_option, put3, put_option, sgn, Controller, DerivativeForm,
+    DirtyDerivative, Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Gains and switches of [`Proposed`] (defaults: paper §IV-A, SPEC §5a).
@@ -39,6 +39,8 @@ pub struct ProposedGains {
     pub alpha: f64,
     /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
     pub tau_d: f64,
+    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+    pub derivative_form: DerivativeForm,
     /// Command filter on (off: `ω_r = ω_rf`, `ω̇_r = 0`).
     pub filter: bool,
     /// Disturbance observer on (off: `f̂ = 0`).
@@ -62,6 +64,7 @@ impl Default for ProposedGains {
             rho_a: 0.4,
             alpha: 0.01,
             tau_d: 0.05,
+            derivative_form: DerivativeForm::OutputFirst,
             filter: true,
             dob: true,
             adaptive: true,
@@ -110,7 +113,7 @@ pub struct Proposed {
 impl Proposed {
     /// A controller with the given gains for the nominal model.
     pub fn new(gains: ProposedGains, nominal: Nominal) -> Self {
-        let deriv = DirtyDerivative::new(gains.tau_d);
+        let deriv = DirtyDerivative::with_form(gains.tau_d, gains.derivative_form);
         Proposed {
             gains,
             nominal,

@@ -43,8 +43,8 @@
 use crate::error::check_positive;
 use crate::math::{euler_from_matrix, euler_rate_to_body, sin_cos, Mat3, Vec3};
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DirtyDerivative, Measured,
-    Nominal, OuterCommand, RefPoint, Result,
+    check_state, get3, get_option, put3, put_option, Controller, DerivativeForm, DirtyDerivative,
+    Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Nominal total mass the default gains are scaled to, kg (1.9 kg UAM + 1 kg payload).
@@ -76,6 +76,8 @@ pub struct Se3Gains {
     pub k_omega: [f64; 3],
     /// Dirty-derivative time constant for `Φ̇_r` (and hence `Ω_d`), s.
     pub tau_d: f64,
+    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+    pub derivative_form: DerivativeForm,
     /// Use `Ω_d` from the dirty derivative in `e_Ω` (off: `Ω_d = 0`).
     pub rate_feedforward: bool,
 }
@@ -113,6 +115,7 @@ impl Se3Gains {
             k_r: inertia.map(|j| j * w_r * w_r),
             k_omega: inertia.map(|j| 2.0 * zeta_r * j * w_r),
             tau_d: 0.05,
+            derivative_form: DerivativeForm::OutputFirst,
             rate_feedforward: true,
         }
     }
@@ -157,7 +160,7 @@ pub struct Se3 {
 impl Se3 {
     /// A controller with the given gains for the nominal model.
     pub fn new(gains: Se3Gains, nominal: Nominal) -> Self {
-        let deriv = DirtyDerivative::new(gains.tau_d);
+        let deriv = DirtyDerivative::with_form(gains.tau_d, gains.derivative_form);
         Se3 {
             gains,
             nominal,
