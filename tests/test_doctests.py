@@ -18,8 +18,10 @@ def test_sweep_docstring_examples() -> None:
     assert result.attempted >= 2 and result.failed == 0
 
 
-def test_output_docstring_examples() -> None:
+def test_output_and_claims_docstring_examples() -> None:
+    import uamkit.claims
     import uamkit.output
 
-    result = doctest.testmod(uamkit.output, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted >= 4 and result.failed == 0
+    for module, least in ((uamkit.output, 4), (uamkit.claims, 1)):
+        result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+        assert result.attempted >= least and result.failed == 0, module.__name__
