@@ -14,6 +14,12 @@ uniformly. A sample whose run diverges or whose controller fails
 is recorded with its error (metrics NaN), not raised: finding where a controller breaks
 is what a robustness sweep is for. Invalid sampled values (a negative mass, say) are
 reported before anything runs, naming the field.
+
+A sweep is the one-controller, in-memory front of the campaigns of :mod:`uamkit.study`
+(``uamkit study run``: several controllers on the same samples, Latin hypercube and
+Sobol sampling, a resumable Parquet dataset, Dask, a report): the samples are drawn by
+the same code (:func:`uamkit.study.sampling.draw`, plain Monte Carlo) and the metric
+columns are named by the same rule (:mod:`uamkit.study.metrics`).
 """
 
 from __future__ import annotations
@@ -32,39 +38,18 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit import _core
+from uamkit.study.metrics import SCALAR_METRICS, VECTOR_METRICS, metric_columns
+from uamkit.study.sampling import draw
+from uamkit.study.spec import Distribution
 
-__all__ = ["SweepResult", "metric_columns", "parse_vary", "sweep"]
-
-#: Summary metrics with three axes, and scalar ones (see ``Result.summary()``).
-VECTOR_METRICS = (
-    "position_rmse",
-    "position_max",
-    "attitude_rmse",
-    "attitude_max",
-    "torque_rms",
-    "estimate_rmse",
-)
-SCALAR_METRICS = ("position_settling", "thrust_rms", "estimate_settling")
-#: The log column whose axes a vector metric has (its components' names).
-METRIC_AXES = {
-    "position_rmse": "x",
-    "position_max": "x",
-    "attitude_rmse": "euler",
-    "attitude_max": "euler",
-    "torque_rms": "torque",
-    "estimate_rmse": "f_hat",
-}
-
-
-def metric_columns(name: str) -> list[str]:
-    """The per-axis names of a metric in sweep tables and the CLI, by the one component
-    naming of :func:`uamkit.component_names`: ``position_rmse_x, position_rmse_y,
-    position_rmse_z``; ``attitude_rmse_phi, …``; a scalar metric is its own name."""
-    if name not in METRIC_AXES:
-        return [name]
-    column = METRIC_AXES[name]
-    return [f"{name}_{c[len(column) + 1 :]}" for c in uamkit.component_names(column)]
-
+__all__ = [
+    "SCALAR_METRICS",
+    "VECTOR_METRICS",
+    "SweepResult",
+    "metric_columns",
+    "parse_vary",
+    "sweep",
+]
 
 Spec = tuple[float, float] | Sequence[Any]
 
@@ -193,8 +178,10 @@ def _cell(v: Any) -> Any:
     return v.item() if isinstance(v, np.generic) else v
 
 
-def _samples(vary: Mapping[str, Spec], n: int, rng: np.random.Generator) -> dict[str, Any]:
-    params: dict[str, NDArray[Any]] = {}
+def _samples(vary: Mapping[str, Spec], n: int, seed: int) -> dict[str, Any]:
+    """The sweep's samples by the campaigns' sampling (:func:`uamkit.study.sampling.draw`,
+    plain Monte Carlo): a range is a uniform distribution, a list a choice."""
+    dists: list[Distribution] = []
     for key, spec in vary.items():
         is_range = (
             isinstance(spec, tuple)
@@ -205,14 +192,13 @@ def _samples(vary: Mapping[str, Spec], n: int, rng: np.random.Generator) -> dict
             low, high = float(spec[0]), float(spec[1])
             if not (math.isfinite(low) and math.isfinite(high) and low <= high):
                 raise ValueError(f"vary[{key!r}]: need finite low <= high, got {spec!r}")
-            params[key] = rng.uniform(low, high, n)
+            dists.append(Distribution(key, "uniform", low=low, high=high))
         else:
-            values = list(spec)
+            values = tuple(spec)
             if not values:
                 raise ValueError(f"vary[{key!r}]: no values")
-            idx = rng.integers(0, len(values), n)
-            params[key] = np.array([values[i] for i in idx], dtype=object)
-    return params
+            dists.append(Distribution(key, "choice", values=values))
+    return draw(dists, n, seed=seed, method="random")
 
 
 def sweep(
@@ -238,7 +224,7 @@ def sweep(
     if not vary:
         raise ValueError("vary must name at least one field")
     base = uamkit._with_overrides(uamkit.load_scenario(scenario), overrides, controller)
-    params = _samples(vary, samples, np.random.default_rng(seed))
+    params = _samples(vary, samples, seed)
     scs = []
     for i in range(samples):
         # Every sampled field at once, by the one override rule (order never matters).

@@ -1,0 +1,180 @@
+"""Campaigns: paired controller comparisons over sampled scenarios, chunked, resumable,
+on one machine or a Dask cluster, with a report (``docs/study.md``).
+
+>>> import tempfile, pathlib
+>>> from uamkit import study
+>>> campaign = {
+...     "name": "demo", "scenario": "hover", "controllers": ["proposed", "se3"],
+...     "samples": 4, "chunk_size": 2, "set": {"duration": 0.5},
+...     "vary": {"payload.mass": {"distribution": "uniform", "low": 0.0, "high": 0.5}},
+... }
+>>> out = pathlib.Path(tempfile.mkdtemp()) / "demo"
+>>> summary = study.run(campaign, out)
+>>> summary.rows, summary.chunks_run, summary.status
+(8, 2, 'complete')
+
+The pieces: :mod:`~uamkit.study.spec` (the campaign as data, validated),
+:mod:`~uamkit.study.sampling` (Monte Carlo, Latin hypercube, Sobol; the same samples
+for every controller), :mod:`~uamkit.study.execution` (chunks through the Rust
+``run_batch``; backends ``local`` and ``dask``), :mod:`~uamkit.study.storage` (the
+Parquet dataset and its manifest, resume), :mod:`~uamkit.study.report` (success rates,
+distributions, paired differences, worst samples, sensitivity).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from uamkit.study.execution import (
+    BACKENDS,
+    ChunkTask,
+    StudyRunError,
+    chunk_tasks,
+    rerun_command,
+    run_chunk,
+    run_chunks,
+    validate_samples,
+)
+from uamkit.study.report import write_report
+from uamkit.study.sampling import draw
+from uamkit.study.spec import Campaign, CampaignError, builtin_campaigns, load, parse
+from uamkit.study.storage import CampaignFolder, read_rows
+
+__all__ = [
+    "BACKENDS",
+    "Campaign",
+    "CampaignError",
+    "RunSummary",
+    "StudyRunError",
+    "builtin_campaigns",
+    "load",
+    "parse",
+    "read_rows",
+    "rerun_command",
+    "run",
+    "run_chunk",
+    "write_report",
+]
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What :func:`run` did: ``chunks_run`` now, ``chunks_skipped`` (finished before, on
+    resume), ``rows`` in the dataset, ``failed`` rows (a run that diverged or whose
+    controller failed), the folder's ``status``."""
+
+    folder: Path
+    chunks_run: int
+    chunks_skipped: int
+    rows: int
+    failed: int
+    status: str
+
+
+def run(
+    campaign: Campaign | Mapping[str, Any] | str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    backend: str = "local",
+    scheduler: str | None = None,
+    client: Any = None,
+    workers: int | None = None,
+    threads: int | None = None,
+    chunk_size: int | None = None,
+    samples: int | None = None,
+    resume: bool = False,
+    processes: bool = True,
+    progress: bool = False,
+) -> RunSummary:
+    """Runs ``campaign`` (a :class:`Campaign`, dict, shipped name or TOML path) into the
+    folder ``out``.
+
+    ``backend``: ``"local"`` (this process; ``workers`` rayon threads per chunk, default
+    all cores) or ``"dask"`` (``client``: a ``distributed.Client``; else ``scheduler``: a
+    scheduler address such as ``tcp://10.0.0.1:8786``; else a ``LocalCluster`` of
+    ``workers`` processes (threads with ``processes=False``) on 127.0.0.1). ``threads``:
+    rayon threads per chunk on a Dask worker (default 1). ``chunk_size`` / ``samples``
+    override the campaign's. ``resume``: continue the campaign in ``out``, skipping the
+    finished chunks. Every finished chunk is on disk before the next is started; an
+    interruption keeps them. Raises :class:`CampaignError`,
+    :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
+    """
+    spec = load(campaign)
+    changes: dict[str, Any] = {}
+    if chunk_size is not None:
+        if chunk_size < 1:
+            raise CampaignError(
+                f"invalid value for `chunk_size`: {chunk_size} (expected an integer >= 1)",
+                field="chunk_size",
+                value=str(chunk_size),
+                expected="an integer >= 1",
+            )
+        changes["chunk_size"] = chunk_size
+    if samples is not None:
+        if samples < 1:
+            raise CampaignError(
+                f"invalid value for `samples`: {samples} (expected an integer >= 1)",
+                field="samples",
+                value=str(samples),
+                expected="an integer >= 1",
+            )
+        changes["samples"] = samples
+    if workers is not None and workers < 1:
+        raise CampaignError(
+            f"invalid value for `workers`: {workers} (expected an integer >= 1)",
+            field="workers",
+            value=str(workers),
+            expected="an integer >= 1",
+        )
+    if backend not in BACKENDS:
+        raise StudyRunError(f"unknown backend '{backend}' (known: local, dask)", usage=True)
+    spec = dataclasses.replace(spec, **changes)
+    params = draw(spec.vary, spec.samples, seed=spec.seed, method=spec.method)
+    validate_samples(spec, params)  # every sampled scenario is valid before anything runs
+    folder = CampaignFolder(out)
+    finished = folder.open(spec, resume=resume)
+    per_chunk = (threads or 1) if backend == "dask" else workers
+    todo = [t for t in chunk_tasks(spec, params, per_chunk) if t.index not in finished]
+    counts = {"rows": 0, "failed": 0}
+    with tqdm(
+        total=folder.manifest["n_chunks"],
+        initial=len(finished),
+        desc=f"campaign {spec.name}",
+        unit="chunk",
+        file=sys.stderr,
+        disable=not progress,
+        leave=False,
+    ) as bar:
+
+        def done(task: ChunkTask, cols: dict[str, list[Any]]) -> None:
+            folder.write_chunk(task.index, task.start, cols)
+            counts["failed"] += sum(e is not None for e in cols["error_type"])
+            bar.update()
+
+        run_chunks(
+            todo,
+            done,
+            backend=backend,
+            scheduler=scheduler,
+            client=client,
+            workers=workers,
+            processes=processes,
+        )
+    folder.finish()
+    rows = sum(int(c["rows"]) for c in folder.manifest["chunks"].values())
+    return RunSummary(
+        folder=Path(out),
+        chunks_run=len(todo),
+        chunks_skipped=len(finished),
+        rows=rows,
+        failed=counts["failed"],
+        status=str(folder.manifest["status"]),
+    )

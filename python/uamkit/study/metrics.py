@@ -1,0 +1,136 @@
+"""The metrics of a run as table columns (SPEC §6), the one naming used by campaigns,
+sweeps and the CLI.
+
+A run's :meth:`uamkit.Result.summary` has vector metrics (three axes) and scalar ones.
+In a table every axis is its own float64 column, named by
+:func:`uamkit.component_names`: ``position_rmse_x``, ``attitude_max_theta``, …; a
+scalar metric is its own column (``thrust_rms``). A settling time that never settled
+and every metric of a run that failed is NaN.
+
+A *metric* in a campaign (success criteria, report) is a column name or a vector
+metric's name, which stands for its largest axis (``position_max`` = the largest of
+``position_max_x/y/z``, m).
+
+>>> metric_columns("attitude_rmse")
+['attitude_rmse_phi', 'attitude_rmse_theta', 'attitude_rmse_psi']
+>>> import numpy as np
+>>> cols = {"position_max_x": np.array([0.1]), "position_max_y": np.array([0.3]),
+...         "position_max_z": np.array([0.2])}
+>>> metric_values(cols, "position_max").tolist()
+[0.3]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+import uamkit
+
+__all__ = [
+    "METRIC_AXES",
+    "METRIC_UNITS",
+    "SCALAR_METRICS",
+    "VECTOR_METRICS",
+    "all_columns",
+    "known_metrics",
+    "metric_columns",
+    "metric_values",
+    "summary_row",
+]
+
+#: Summary metrics with three axes, and scalar ones (see ``Result.summary()``).
+VECTOR_METRICS = (
+    "position_rmse",
+    "position_max",
+    "attitude_rmse",
+    "attitude_max",
+    "torque_rms",
+    "estimate_rmse",
+)
+SCALAR_METRICS = ("position_settling", "thrust_rms", "estimate_settling")
+#: The log column whose axes a vector metric has (its components' names).
+METRIC_AXES = {
+    "position_rmse": "x",
+    "position_max": "x",
+    "attitude_rmse": "euler",
+    "attitude_max": "euler",
+    "torque_rms": "torque",
+    "estimate_rmse": "f_hat",
+}
+#: SI unit of each metric.
+METRIC_UNITS = {
+    "position_rmse": "m",
+    "position_max": "m",
+    "attitude_rmse": "rad",
+    "attitude_max": "rad",
+    "position_settling": "s",
+    "thrust_rms": "N",
+    "torque_rms": "N·m",
+    "estimate_rmse": "N·m",
+    "estimate_settling": "s",
+}
+
+
+def metric_columns(name: str) -> list[str]:
+    """The per-axis column names of a metric (:func:`uamkit.component_names`):
+    ``position_rmse_x, position_rmse_y, position_rmse_z``; ``attitude_rmse_phi, …``; a
+    scalar metric is its own name."""
+    if name not in METRIC_AXES:
+        return [name]
+    column = METRIC_AXES[name]
+    return [f"{name}_{c[len(column) + 1 :]}" for c in uamkit.component_names(column)]
+
+
+def all_columns() -> list[str]:
+    """Every metric column of a result table, in order."""
+    out: list[str] = []
+    for name in VECTOR_METRICS:
+        out.extend(metric_columns(name))
+    out.extend(SCALAR_METRICS)
+    return out
+
+
+def known_metrics() -> list[str]:
+    """Every name a campaign may use as a metric: vector metrics, then every column."""
+    return [*VECTOR_METRICS, *all_columns()]
+
+
+def metric_unit(name: str) -> str:
+    """The SI unit of a metric or column name (``""`` if unknown)."""
+    for base, unit in METRIC_UNITS.items():
+        if name == base or name in metric_columns(base):
+            return unit
+    return ""
+
+
+def summary_row(summary: Mapping[str, Any] | None) -> dict[str, float]:
+    """One run's summary as metric columns (NaN for ``None``: a failed run or a time
+    that never settled)."""
+    row: dict[str, float] = {}
+    for name in VECTOR_METRICS:
+        values = summary[name] if summary is not None else [None, None, None]
+        for column, v in zip(metric_columns(name), values, strict=True):
+            row[column] = math.nan if v is None else float(v)
+    for name in SCALAR_METRICS:
+        v = summary[name] if summary is not None else None
+        row[name] = math.nan if v is None else float(v)
+    return row
+
+
+def metric_values(columns: Mapping[str, NDArray[Any]], name: str) -> NDArray[np.float64]:
+    """The values of metric ``name`` over the rows of ``columns``: the column itself, or
+    for a vector metric the largest of its axes (NaN if any axis is NaN)."""
+    if name in METRIC_AXES:
+        stacked = np.vstack(
+            [np.asarray(columns[c], dtype=np.float64) for c in metric_columns(name)]
+        )
+        out: NDArray[np.float64] = stacked.max(axis=0)  # NaN propagates
+        return out
+    if name not in columns:
+        raise ValueError(f"unknown metric {name!r} (known: {', '.join(known_metrics())})")
+    return np.asarray(columns[name], dtype=np.float64)
