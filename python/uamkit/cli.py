@@ -4,7 +4,9 @@
 ``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
-``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
+``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``,
+``uamkit study run CAMPAIGN --out DIR [--backend local|dask] [--scheduler ADDR] [--resume]``,
+``uamkit study report DIR [--animate-worst]``, ``uamkit study list``.
 
 Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 2 for
 bad usage or input (unknown scenario, bad ``--set``, unusable output folder) and 1 when
@@ -460,6 +462,88 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _study_error(exc: BaseException) -> CliError:
+    """A campaign error as a CLI error: bad input (the campaign, the folder, the
+    scheduler address) exits 2, a failure while running exits 1."""
+    from uamkit.output import OutputFolderError
+    from uamkit.study import CampaignError, StudyRunError
+
+    if isinstance(exc, StudyRunError):
+        return CliError(_one_line(exc), EXIT_USAGE if exc.usage else EXIT_FAILURE)
+    if isinstance(exc, CampaignError | OutputFolderError | uamkit.ScenarioError):
+        return CliError(_one_line(exc))
+    if isinstance(exc, OSError):
+        return CliError(
+            f"writing the campaign failed: {exc.strerror or exc}; the finished chunks are "
+            "kept (continue with --resume)",
+            EXIT_FAILURE,
+        )
+    return CliError(_one_line(exc), EXIT_FAILURE)
+
+
+def _cmd_study_run(args: argparse.Namespace) -> int:
+    from uamkit import study
+    from uamkit.output import OutputFolderError
+
+    if args.scheduler is not None and args.backend != "dask":
+        raise CliError("--scheduler needs --backend dask")
+    for flag in ("workers", "chunk_size", "samples"):
+        value = getattr(args, flag)
+        if value is not None and value < 1:
+            raise CliError(f"--{flag.replace('_', '-')} must be an integer >= 1, got {value}")
+    try:
+        summary = study.run(
+            args.campaign,
+            args.out,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            chunk_size=args.chunk_size,
+            samples=args.samples,
+            resume=args.resume,
+            progress=_progress_enabled(args.progress),
+        )
+    except (study.CampaignError, study.StudyRunError, OutputFolderError, OSError) as exc:
+        raise _study_error(exc) from exc
+    except uamkit.ScenarioError as exc:
+        raise _study_error(exc) from exc
+    skipped = f", {summary.chunks_skipped} finished before" if summary.chunks_skipped else ""
+    print(
+        f"campaign {args.campaign}: {summary.chunks_run} chunks run{skipped}; {summary.rows} "
+        f"rows, {summary.failed} runs failed in this call; status {summary.status}; "
+        f"dataset in {args.out}"
+    )
+    return EXIT_OK
+
+
+def _cmd_study_report(args: argparse.Namespace) -> int:
+    from uamkit import study
+    from uamkit.output import OutputFolderError
+
+    if not Path(args.folder).is_dir():
+        raise CliError(f"campaign folder '{args.folder}' not found")
+    try:
+        path = study.write_report(args.folder, animate_worst=args.animate_worst)
+    except (study.CampaignError, OutputFolderError, OSError) as exc:
+        raise _study_error(exc) from exc
+    doc = json.loads(path.with_name("report.json").read_text(encoding="utf-8"))
+    for label, c in doc["controllers"].items():
+        lo, hi = c["success_ci"]
+        rate = "—" if c["success_rate"] is None else f"{c['success_rate']:.3f}"
+        ci = "—" if lo is None else f"[{lo:.3f}, {hi:.3f}]"
+        print(f"{label}: success {c['successes']}/{c['runs']} = {rate}, 95 % CI {ci}")
+    print(f"wrote {path} and its figures")
+    return EXIT_OK
+
+
+def _cmd_study_list(args: argparse.Namespace) -> int:
+    from uamkit import study
+
+    for name in study.builtin_campaigns():
+        print(f"{name}  {study.load(name).description}".rstrip())
+    return EXIT_OK
+
+
 def _describe(name: str) -> str:
     try:
         return str(getattr(uamkit.load_scenario(name), "description", "") or "")
@@ -657,6 +741,75 @@ def _add_sweep(sub: Any) -> None:
     p.set_defaults(handler=_cmd_sweep)
 
 
+def _add_study(sub: Any) -> None:
+    p = sub.add_parser(
+        "study",
+        help="campaigns: controllers compared on the same sampled scenarios",
+        description="Campaigns (docs/study.md): several controllers on the same sampled "
+        "scenarios, run in chunks into a resumable Parquet dataset, locally or on Dask, "
+        "and a report with confidence intervals.",
+    )
+    ssub = p.add_subparsers(dest="study_command", metavar="COMMAND", required=True)
+    r = ssub.add_parser(
+        "run",
+        help="run a campaign into a folder",
+        description="Run a campaign (a shipped name, see 'uamkit study list', or a TOML "
+        "file) into DIR: every finished chunk is appended to DIR/data/ and recorded in "
+        "DIR/manifest.json; --resume continues a killed campaign without redoing or "
+        "duplicating a finished chunk. Runs that diverge are rows with their error.",
+    )
+    r.add_argument("campaign", metavar="CAMPAIGN", help="a shipped campaign name or a .toml path")
+    r.add_argument("--out", metavar="DIR", type=Path, required=True, help="campaign folder")
+    r.add_argument(
+        "--backend",
+        choices=("local", "dask"),
+        default="local",
+        help="local: this process, rayon threads (default); dask: a dask.distributed cluster",
+    )
+    r.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        help="Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
+    )
+    r.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        help="local: threads per chunk (default all cores); dask LocalCluster: worker "
+        "processes (default 2)",
+    )
+    r.add_argument(
+        "--chunk-size", metavar="N", type=int, help="samples per chunk (default: the campaign's)"
+    )
+    r.add_argument(
+        "--samples", metavar="N", type=int, help="number of samples (default: the campaign's)"
+    )
+    r.add_argument("--resume", action="store_true", help="continue the campaign already in DIR")
+    _progress_option(r)
+    r.set_defaults(handler=_cmd_study_run)
+    rep = ssub.add_parser(
+        "report",
+        help="write the report of a campaign folder",
+        description="Write DIR/report/ (report.md, report.json, box and ECDF figures) from "
+        "the finished chunks of a campaign folder: success rates with Wilson intervals, "
+        "paired differences with bootstrap intervals, the worst samples with the command "
+        "that re-runs each, a sensitivity table.",
+    )
+    rep.add_argument("folder", metavar="DIR", help="a campaign folder ('uamkit study run --out')")
+    rep.add_argument(
+        "--animate-worst",
+        action="store_true",
+        help="also re-simulate the worst sample and render it as report/worst.gif",
+    )
+    rep.set_defaults(handler=_cmd_study_report)
+    ls = ssub.add_parser(
+        "list",
+        help="list the shipped campaigns",
+        description="List the shipped campaigns with their descriptions.",
+    )
+    ls.set_defaults(handler=_cmd_study_list)
+
+
 def _add_animate(sub: Any) -> None:
     p = sub.add_parser(
         "animate",
@@ -732,6 +885,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_schema(sub)
     _add_fmu(sub)
     _add_sweep(sub)
+    _add_study(sub)
     _add_animate(sub)
     return parser
 
