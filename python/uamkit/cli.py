@@ -501,6 +501,7 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
             chunk_size=args.chunk_size,
             samples=args.samples,
             resume=args.resume,
+            timeout=args.connect_timeout,
             progress=_progress_enabled(args.progress),
         )
     except (study.CampaignError, study.StudyRunError, OutputFolderError, OSError) as exc:
@@ -770,6 +771,13 @@ def _add_study(sub: Any) -> None:
         "--scheduler",
         metavar="ADDR",
         help="Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
+    )
+    r.add_argument(
+        "--connect-timeout",
+        metavar="S",
+        type=float,
+        default=10.0,
+        help="how long to wait for the Dask scheduler, s (default 10)",
     )
     r.add_argument(
         "--workers",

@@ -23,6 +23,7 @@ distributions, paired differences, worst samples, sensitivity).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import sys
@@ -38,6 +39,7 @@ from uamkit.study.execution import (
     ChunkTask,
     StudyRunError,
     chunk_tasks,
+    dask_client,
     rerun_command,
     run_chunk,
     run_chunks,
@@ -92,20 +94,23 @@ def run(
     samples: int | None = None,
     resume: bool = False,
     processes: bool = True,
+    timeout: float = 10.0,
     progress: bool = False,
 ) -> RunSummary:
     """Runs ``campaign`` (a :class:`Campaign`, dict, shipped name or TOML path) into the
-    folder ``out``.
+        folder ``out``.
 
-    ``backend``: ``"local"`` (this process; ``workers`` rayon threads per chunk, default
-    all cores) or ``"dask"`` (``client``: a ``distributed.Client``; else ``scheduler``: a
-    scheduler address such as ``tcp://10.0.0.1:8786``; else a ``LocalCluster`` of
-    ``workers`` processes (threads with ``processes=False``) on 127.0.0.1). ``threads``:
-    rayon threads per chunk on a Dask worker (default 1). ``chunk_size`` / ``samples``
-    override the campaign's. ``resume``: continue the campaign in ``out``, skipping the
-    finished chunks. Every finished chunk is on disk before the next is started; an
-    interruption keeps them. Raises :class:`CampaignError`,
-    :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
+        ``backend``: ``"local"`` (this process; ``workers`` rayon threads per chunk, default
+        all cores) or ``"dask"`` (``client``: a ``distributed.Client``; else ``scheduler``: a
+        scheduler address such as ``tcp://10.0.0.1:8786``; else a ``LocalCluster`` of
+        ``workers`` processes (threads with ``processes=False``) on 127.0.0.1); ``timeout``: how
+    long to wait for the scheduler, s; it is reached before the folder is touched).
+    ``threads``:
+        rayon threads per chunk on a Dask worker (default 1). ``chunk_size`` / ``samples``
+        override the campaign's. ``resume``: continue the campaign in ``out``, skipping the
+        finished chunks. Every finished chunk is on disk before the next is started; an
+        interruption keeps them. Raises :class:`CampaignError`,
+        :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
     changes: dict[str, Any] = {}
@@ -136,39 +141,38 @@ def run(
         )
     if backend not in BACKENDS:
         raise StudyRunError(f"unknown backend '{backend}' (known: local, dask)", usage=True)
+    if backend == "local" and (scheduler is not None or client is not None):
+        raise StudyRunError("a scheduler or a client needs backend 'dask'", usage=True)
     spec = dataclasses.replace(spec, **changes)
     params = draw(spec.vary, spec.samples, seed=spec.seed, method=spec.method)
     validate_samples(spec, params)  # every sampled scenario is valid before anything runs
-    folder = CampaignFolder(out)
-    finished = folder.open(spec, resume=resume)
-    per_chunk = (threads or 1) if backend == "dask" else workers
-    todo = [t for t in chunk_tasks(spec, params, per_chunk) if t.index not in finished]
-    counts = {"rows": 0, "failed": 0}
-    with tqdm(
-        total=folder.manifest["n_chunks"],
-        initial=len(finished),
-        desc=f"campaign {spec.name}",
-        unit="chunk",
-        file=sys.stderr,
-        disable=not progress,
-        leave=False,
-    ) as bar:
+    with contextlib.ExitStack() as stack:
+        if backend == "dask":  # reach the scheduler before the folder is touched
+            client = stack.enter_context(
+                dask_client(scheduler, client, workers, processes, timeout)
+            )
+        folder = CampaignFolder(out)
+        finished = folder.open(spec, resume=resume)
+        per_chunk = (threads or 1) if backend == "dask" else workers
+        todo = [t for t in chunk_tasks(spec, params, per_chunk) if t.index not in finished]
+        counts = {"failed": 0}
+        with tqdm(
+            total=folder.manifest["n_chunks"],
+            initial=len(finished),
+            desc=f"campaign {spec.name}",
+            unit="chunk",
+            file=sys.stderr,
+            disable=not progress,
+            leave=False,
+        ) as bar:
 
-        def done(task: ChunkTask, cols: dict[str, list[Any]]) -> None:
-            folder.write_chunk(task.index, task.start, cols)
-            counts["failed"] += sum(e is not None for e in cols["error_type"])
-            bar.update()
+            def done(task: ChunkTask, cols: dict[str, list[Any]]) -> None:
+                folder.write_chunk(task.index, task.start, cols)
+                counts["failed"] += sum(e is not None for e in cols["error_type"])
+                bar.update()
 
-        run_chunks(
-            todo,
-            done,
-            backend=backend,
-            scheduler=scheduler,
-            client=client,
-            workers=workers,
-            processes=processes,
-        )
-    folder.finish()
+            run_chunks(todo, done, client=client)
+        folder.finish()
     rows = sum(int(c["rows"]) for c in folder.manifest["chunks"].values())
     return RunSummary(
         folder=Path(out),

@@ -45,6 +45,7 @@ __all__ = [
     "ChunkTask",
     "StudyRunError",
     "chunk_tasks",
+    "dask_client",
     "override_items",
     "rerun_command",
     "run_chunk",
@@ -227,9 +228,18 @@ def _run_local(tasks: Sequence[ChunkTask], done: Done) -> None:
 
 
 @contextlib.contextmanager
-def _dask_client(
-    scheduler: str | None, client: Any, workers: int | None, processes: bool
+def dask_client(
+    scheduler: str | None = None,
+    client: Any = None,
+    workers: int | None = None,
+    processes: bool = True,
+    timeout: float = 10.0,
 ) -> Iterator[Any]:
+    """A ``distributed.Client``: ``client`` itself if given; else connected to
+    ``scheduler`` (waiting at most ``timeout`` s; :class:`StudyRunError` with
+    ``usage=True`` if it cannot be reached); else of a new ``LocalCluster`` of
+    ``workers`` (default 2) single-threaded workers on 127.0.0.1 (processes, or threads
+    with ``processes=False``), closed on exit."""
     if client is not None:
         yield client
         return
@@ -241,7 +251,7 @@ def _dask_client(
         ) from exc
     if scheduler is not None:
         try:
-            made = Client(scheduler, timeout="10s")
+            made = Client(scheduler, timeout=f"{timeout}s")
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise StudyRunError(
                 f"cannot reach the Dask scheduler at '{scheduler}': {' '.join(str(exc).split())}",
@@ -296,24 +306,11 @@ def _run_dask(tasks: Sequence[ChunkTask], done: Done, client: Any) -> None:
             pending.add(submit(queue.pop(0)))
 
 
-def run_chunks(
-    tasks: Sequence[ChunkTask],
-    done: Done,
-    *,
-    backend: str = "local",
-    scheduler: str | None = None,
-    client: Any = None,
-    workers: int | None = None,
-    processes: bool = True,
-) -> None:
-    """Runs ``tasks`` on ``backend`` and calls ``done(task, rows)`` in this process as each
-    chunk finishes (in order for ``local``, as they complete for ``dask``)."""
-    if backend not in BACKENDS:
-        raise StudyRunError(f"unknown backend '{backend}' (known: local, dask)", usage=True)
-    if backend == "local":
-        if scheduler is not None or client is not None:
-            raise StudyRunError("a scheduler or client needs backend 'dask'", usage=True)
+def run_chunks(tasks: Sequence[ChunkTask], done: Done, *, client: Any = None) -> None:
+    """Runs ``tasks`` and calls ``done(task, rows)`` in this process as each chunk
+    finishes: here, in order, without a ``client`` (backend ``local``); on the Dask
+    cluster of ``client`` (see :func:`dask_client`), as they complete, otherwise."""
+    if client is None:
         _run_local(tasks, done)
-        return
-    with _dask_client(scheduler, client, workers, processes) as c:
-        _run_dask(tasks, done, c)
+    else:
+        _run_dask(tasks, done, client)

@@ -412,7 +412,11 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
     fixed = {k for k, _ in settings}
     for d in vary:
         if d.key in fixed:
-            raise _bad(f"vary.{d.key}", "a table", "a field not also fixed in `set`")
+            raise CampaignError(
+                f"field `{d.key}` is both in `vary` and in `set`; a field is varied or fixed",
+                field=f"vary.{d.key}",
+                expected="a field not also fixed in `set`",
+            )
     raw_success = doc.get("success", [])
     if not isinstance(raw_success, list):
         raise _bad("success", raw_success, "a list of {metric, max} tables")
