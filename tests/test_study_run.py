@@ -117,11 +117,11 @@ def test_the_rerun_command_reproduces_the_row(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from uamkit.cli import build_parser, scenario_from_args
+    from uamkit.study.report import analyse
 
     study.run(s1(samples=2), tmp_path / "c")
-    study.write_report(tmp_path / "c")
-    res = json.loads((tmp_path / "c" / "report" / "report.json").read_text())
-    _, cols = study.read_rows(tmp_path / "c")
+    doc, cols = study.read_rows(tmp_path / "c")
+    res = analyse(study.parse(doc["campaign"]), cols)
     assert len(res["worst"]) == 5
     for n, w in enumerate(res["worst"]):
         argv = shlex.split(w["command"])
@@ -404,3 +404,23 @@ def test_cli_run_report_and_list(tmp_path: Path, capsys: pytest.CaptureFixture[s
         )[0]
         == 0
     )
+
+
+def test_readme_campaign_commands_parse() -> None:
+    """The README's campaign commands (run by hand, too slow for CI) are valid CLI calls."""
+    import re
+
+    from uamkit.cli import build_parser
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Campaigns", 1)[1].split("\n## ", 1)[0]
+    block = re.findall(r"```bash\n(.*?)```", section, flags=re.S)[0]
+    commands = []
+    for line in block.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if "uamkit study" in line and not line.startswith("diff"):
+            argv = shlex.split(line[line.index("uamkit study") :])
+            commands.append(build_parser().parse_args(argv[1:]))
+    assert [c.study_command for c in commands] == ["run", "run", "run", "report"]
+    assert commands[1].resume and commands[2].backend == "dask"
+    assert {c.campaign for c in commands[:3]} == {"paper-s1-payload"}

@@ -198,7 +198,10 @@ class CampaignFolder:
             ],
             "sha256": hashlib.sha256(data).hexdigest(),
         }
-        self.manifest["files"] = sorted(c["file"] for c in self.manifest["chunks"].values())
+        # listed in chunk order, whatever order they finished in (Dask)
+        chunks = self.manifest["chunks"]
+        self.manifest["chunks"] = {k: chunks[k] for k in sorted(chunks, key=int)}
+        self.manifest["files"] = sorted(c["file"] for c in chunks.values())
         self._write_manifest()
 
     def finish(self) -> None:
