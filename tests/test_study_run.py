@@ -358,18 +358,8 @@ def test_cli_run_report_and_list(tmp_path: Path, capsys: pytest.CaptureFixture[s
     code, stdout, _ = cli(capsys, "study", "list")
     assert code == 0 and stdout.startswith("gusty-wind") and "paper-s1-payload" in stdout
     out = tmp_path / "p"
-    code, stdout, err = cli(
-        capsys,
-        "study",
-        "run",
-        "paper-s1-payload",
-        "--out",
-        str(out),
-        "--samples",
-        "4",
-        "--chunk-size",
-        "2",
-    )
+    run = ["study", "run", "paper-s1-payload", "--out", str(out), "--samples", "4"]
+    code, stdout, err = cli(capsys, *run, "--chunk-size", "2")
     assert code == 0, err
     assert "2 chunks run; 16 rows" in stdout and "status complete" in stdout
     code, stdout, err = cli(capsys, "study", "report", str(out), "--animate-worst")
@@ -388,22 +378,7 @@ def test_cli_run_report_and_list(tmp_path: Path, capsys: pytest.CaptureFixture[s
     # a second report replaces the first, and the campaign can still be resumed
     assert cli(capsys, "study", "report", str(out))[0] == 0
     assert not (report / "worst.gif").exists()
-    assert (
-        cli(
-            capsys,
-            "study",
-            "run",
-            "paper-s1-payload",
-            "--out",
-            str(out),
-            "--samples",
-            "4",
-            "--chunk-size",
-            "2",
-            "--resume",
-        )[0]
-        == 0
-    )
+    assert cli(capsys, *run, "--chunk-size", "2", "--resume")[0] == 0
 
 
 def test_readme_campaign_commands_parse() -> None:

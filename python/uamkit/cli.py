@@ -31,6 +31,7 @@ from tqdm import tqdm
 import uamkit
 from uamkit.reproduce import jsonable
 from uamkit.schema_docs import render as render_scenario_docs
+from uamkit.study.metrics import METRIC_UNITS
 
 __all__ = ["CliError", "format_summary", "main", "prepare_out_dir"]
 
@@ -39,17 +40,7 @@ EXIT_FAILURE = 1
 EXIT_USAGE = 2
 
 #: Units of the summary metrics (SPEC §6), for the printed table.
-_UNITS: dict[str, str] = {
-    "position_rmse": "m",
-    "position_max": "m",
-    "attitude_rmse": "rad",
-    "attitude_max": "rad",
-    "position_settling": "s",
-    "thrust_rms": "N",
-    "torque_rms": "N·m",
-    "estimate_rmse": "N·m",
-    "estimate_settling": "s",
-}
+_UNITS: dict[str, str] = METRIC_UNITS
 
 
 class CliError(Exception):

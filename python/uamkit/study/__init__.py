@@ -113,32 +113,17 @@ def run(
         :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
-    changes: dict[str, Any] = {}
-    if chunk_size is not None:
-        if chunk_size < 1:
+    for name, value in (("chunk_size", chunk_size), ("samples", samples), ("workers", workers)):
+        if value is not None and value < 1:
             raise CampaignError(
-                f"invalid value for `chunk_size`: {chunk_size} (expected an integer >= 1)",
-                field="chunk_size",
-                value=str(chunk_size),
+                f"invalid value for `{name}`: {value} (expected an integer >= 1)",
+                field=name,
+                value=str(value),
                 expected="an integer >= 1",
             )
-        changes["chunk_size"] = chunk_size
-    if samples is not None:
-        if samples < 1:
-            raise CampaignError(
-                f"invalid value for `samples`: {samples} (expected an integer >= 1)",
-                field="samples",
-                value=str(samples),
-                expected="an integer >= 1",
-            )
-        changes["samples"] = samples
-    if workers is not None and workers < 1:
-        raise CampaignError(
-            f"invalid value for `workers`: {workers} (expected an integer >= 1)",
-            field="workers",
-            value=str(workers),
-            expected="an integer >= 1",
-        )
+    changes: dict[str, Any] = {
+        k: v for k, v in (("chunk_size", chunk_size), ("samples", samples)) if v is not None
+    }
     if backend not in BACKENDS:
         raise StudyRunError(f"unknown backend '{backend}' (known: local, dask)", usage=True)
     if backend == "local" and (scheduler is not None or client is not None):

@@ -27,7 +27,7 @@ import math
 import os
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -79,28 +79,10 @@ _DIST_FIELDS = {
 _REPORT = ("metrics", "reference", "bootstrap", "worst")
 
 
-class CampaignError(uamkit.UamkitError):
-    """An invalid campaign: ``field`` (dotted path), ``value`` (as text) and ``expected``
-    (the accepted range in words), as :class:`uamkit.ScenarioError` has them."""
-
-    def __init__(
-        self,
-        *args: object,
-        field: str | None = None,
-        value: str | None = None,
-        expected: str | None = None,
-    ) -> None:
-        super().__init__(*args)
-        self.field = field
-        self.value = value
-        self.expected = expected
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (_rebuild, (str(self), self.field, self.value, self.expected))
-
-
-def _rebuild(msg: str, f: str | None, v: str | None, e: str | None) -> CampaignError:
-    return CampaignError(msg, field=f, value=v, expected=e)
+class CampaignError(uamkit.ScenarioError):
+    """An invalid campaign: ``field`` (dotted path, ``vary.payload.mass.low``), ``value``
+    (as text) and ``expected`` (the accepted range in words), the attributes of
+    :class:`uamkit.ScenarioError` (a campaign is a scenario's input, too)."""
 
 
 def _text(value: Any) -> str:
@@ -224,7 +206,6 @@ class Campaign:
     reference: str = ""
     bootstrap: int = 2000
     worst: int = 5
-    extra: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @property
     def keys(self) -> list[str]:

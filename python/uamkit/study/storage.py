@@ -30,7 +30,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uamkit.output import MANIFEST, MANIFEST_VERSION, OutputFolderError, read_manifest, write_atomic
+from uamkit.output import (
+    MANIFEST,
+    MANIFEST_VERSION,
+    OutputFolderError,
+    _pid_alive,
+    read_manifest,
+    write_atomic,
+)
 from uamkit.study.metrics import all_columns
 from uamkit.study.spec import Campaign
 
@@ -171,7 +178,7 @@ class CampaignFolder:
         """Removes temporary chunk files of killed writers (``.chunk-….part-PID-…``)."""
         for p in (self.path / DATA).glob(".chunk-*.part-*"):
             pid = p.name.rsplit(".part-", 1)[1].split("-", 1)[0]
-            if pid.isdigit() and not _alive(int(pid)):
+            if pid.isdigit() and not _pid_alive(int(pid)):
                 with contextlib.suppress(OSError):
                     p.unlink()
 
@@ -209,16 +216,6 @@ class CampaignFolder:
         if len(self.manifest["chunks"]) == self.manifest["n_chunks"]:
             self.manifest["status"] = "complete"
             self._write_manifest()
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def read_rows(folder: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
