@@ -221,7 +221,7 @@ def test_local_and_dask_are_bit_identical(tmp_path: Path) -> None:
     study.run(doc, tmp_path / "local")
     with (
         LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0"
         ) as cluster,
         Client(cluster) as client,
     ):
@@ -268,7 +268,7 @@ def test_a_dead_workers_chunk_is_retried(tmp_path: Path) -> None:
     marker.write_text("")
     with (
         LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as cluster,
         Client(cluster) as client,
     ):
@@ -399,3 +399,43 @@ def test_readme_campaign_commands_parse() -> None:
     assert [c.study_command for c in commands] == ["run", "run", "run", "report"]
     assert commands[1].resume and commands[2].backend == "dask"
     assert {c.campaign for c in commands[:3]} == {"paper-s1-payload"}
+
+
+def test_a_full_disk_keeps_the_finished_chunks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import errno
+
+    from uamkit.study import storage
+
+    real = storage.write_atomic
+    written: list[str] = []
+
+    def full_after_two(path: str | Path, data: str | bytes) -> Path:
+        if str(path).endswith(".parquet"):
+            written.append(str(path))
+            if len(written) == 2:
+                raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, data)
+
+    camp = tmp_path / "c.toml"
+    camp.write_text(
+        'name = "disk"\nscenario = "hover"\ncontrollers = ["proposed"]\nsamples = 6\n'
+        'chunk_size = 2\n[set]\nduration = 0.5\n[vary."payload.mass"]\n'
+        'distribution = "uniform"\nlow = 0.0\nhigh = 1.0\n'
+    )
+    out = tmp_path / "o"
+    monkeypatch.setattr(storage, "write_atomic", full_after_two)
+    code, _, err = cli(capsys, "study", "run", str(camp), "--out", str(out))
+    assert code == 1 and err == (
+        "uamkit: error: writing the campaign failed: No space left on device; the finished "
+        "chunks are kept (continue with --resume)\n"
+    )
+    doc = read_manifest(out)
+    assert doc is not None and list(doc["chunks"]) == ["0"] and doc["status"] == "incomplete"
+    assert sorted(p.name for p in (out / "data").iterdir()) == ["chunk-00000.parquet"]
+    monkeypatch.setattr(storage, "write_atomic", real)
+    code, stdout, err = cli(capsys, "study", "run", str(camp), "--out", str(out), "--resume")
+    assert code == 0 and "2 chunks run, 1 finished before" in stdout, err
+    study.run(camp, tmp_path / "whole")
+    assert chunk_digests(out) == chunk_digests(tmp_path / "whole")
