@@ -340,3 +340,13 @@ def test_report_numbers_match_an_independent_computation(
     assert (
         "Wilson" in md and "bootstrap" in md and "uamkit run paper-attitude-s1 --controller" in md
     )
+
+
+@pytest.mark.parametrize("name", ["", ".spec", ".sampling", ".metrics", ".stats"])
+def test_docstring_examples(name: str) -> None:
+    import doctest
+    import importlib
+
+    module = importlib.import_module(f"uamkit.study{name}")
+    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 1 and result.failed == 0

@@ -189,6 +189,9 @@ def test_resume_after_sigkill_finishes_without_duplicates(
     doc = read_manifest(out)
     assert doc is not None and doc["status"] == "incomplete" and len(doc["chunks"]) < 12
     assert len(doc["chunks"]) >= done_at_kill
+    # the report of an incomplete campaign covers its finished chunks and says so
+    study.write_report(out)
+    assert "**The campaign is incomplete" in (out / "report" / "report.md").read_text()
     # without --resume the folder is refused, naming what is in it
     code, _, err = cli(capsys, "study", "run", str(camp), "--out", str(out))
     assert code == 2 and "pass --resume" in err and err.count("\n") == 1
@@ -248,7 +251,7 @@ class KillOnce:
         pass
 
     def transition(self, key: Any, start: str, finish: str, **kwargs: Any) -> None:
-        if finish == "executing" and "uamkit-study-chunk" in str(key):
+        if finish == "executing" and "-chunk-" in str(key):
             try:
                 os.unlink(self.marker)
             except FileNotFoundError:

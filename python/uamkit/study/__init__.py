@@ -156,7 +156,7 @@ def run(
                 counts["failed"] += sum(e is not None for e in cols["error_type"])
                 bar.update()
 
-            run_chunks(todo, done, client=client)
+            run_chunks(todo, done, client=client, tag=spec.identity()[:12])
         folder.finish()
     rows = sum(int(c["rows"]) for c in folder.manifest["chunks"].values())
     return RunSummary(

@@ -273,7 +273,7 @@ def dask_client(
         yield made
 
 
-def _run_dask(tasks: Sequence[ChunkTask], done: Done, client: Any) -> None:
+def _run_dask(tasks: Sequence[ChunkTask], done: Done, client: Any, tag: str) -> None:
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
@@ -284,7 +284,7 @@ def _run_dask(tasks: Sequence[ChunkTask], done: Done, client: Any) -> None:
 
     def submit(task: ChunkTask) -> Any:
         fut = client.submit(
-            run_chunk, task, key=f"uamkit-study-chunk-{task.index}", pure=False, retries=2
+            run_chunk, task, key=f"uamkit-study-{tag}-chunk-{task.index}", pure=False, retries=2
         )
         by_key[fut.key] = task
         return fut
@@ -306,11 +306,14 @@ def _run_dask(tasks: Sequence[ChunkTask], done: Done, client: Any) -> None:
             pending.add(submit(queue.pop(0)))
 
 
-def run_chunks(tasks: Sequence[ChunkTask], done: Done, *, client: Any = None) -> None:
+def run_chunks(
+    tasks: Sequence[ChunkTask], done: Done, *, client: Any = None, tag: str = "campaign"
+) -> None:
     """Runs ``tasks`` and calls ``done(task, rows)`` in this process as each chunk
     finishes: here, in order, without a ``client`` (backend ``local``); on the Dask
-    cluster of ``client`` (see :func:`dask_client`), as they complete, otherwise."""
+    cluster of ``client`` (see :func:`dask_client`), as they complete, otherwise. ``tag``
+    makes the task keys unique on a shared cluster (``uamkit-study-TAG-chunk-K``)."""
     if client is None:
         _run_local(tasks, done)
     else:
-        _run_dask(tasks, done, client)
+        _run_dask(tasks, done, client, tag)
