@@ -478,7 +478,9 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
 
     if args.scheduler is not None and args.backend != "dask":
         raise CliError("--scheduler needs --backend dask")
-    for flag in ("workers", "chunk_size", "samples"):
+    if not args.connect_timeout > 0:
+        raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+    for flag in ("workers", "threads", "chunk_size", "samples"):
         value = getattr(args, flag)
         if value is not None and value < 1:
             raise CliError(f"--{flag.replace('_', '-')} must be an integer >= 1, got {value}")
@@ -489,6 +491,7 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
             backend=args.backend,
             scheduler=args.scheduler,
             workers=args.workers,
+            threads=args.threads,
             chunk_size=args.chunk_size,
             samples=args.samples,
             resume=args.resume,
@@ -776,6 +779,12 @@ def _add_study(sub: Any) -> None:
         type=int,
         help="local: threads per chunk (default all cores); dask LocalCluster: worker "
         "processes (default 2)",
+    )
+    r.add_argument(
+        "--threads",
+        metavar="N",
+        type=int,
+        help="dask: rayon threads per chunk on a worker (default 1: one chunk per worker thread)",
     )
     r.add_argument(
         "--chunk-size", metavar="N", type=int, help="samples per chunk (default: the campaign's)"

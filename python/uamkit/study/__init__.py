@@ -113,7 +113,8 @@ def run(
         :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
-    for name, value in (("chunk_size", chunk_size), ("samples", samples), ("workers", workers)):
+    checked = (("chunk_size", chunk_size), ("samples", samples), ("workers", workers))
+    for name, value in (*checked, ("threads", threads)):
         if value is not None and value < 1:
             raise CampaignError(
                 f"invalid value for `{name}`: {value} (expected an integer >= 1)",
