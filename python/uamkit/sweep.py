@@ -19,7 +19,8 @@ A sweep is the one-controller, in-memory front of the campaigns of :mod:`uamkit.
 (``uamkit study run``: several controllers on the same samples, Latin hypercube and
 Sobol sampling, a resumable Parquet dataset, Dask, a report): the samples are drawn by
 the same code (:func:`uamkit.study.sampling.draw`, plain Monte Carlo) and the metric
-columns are named by the same rule (:mod:`uamkit.study.metrics`).
+columns are named by the same rule (:mod:`uamkit.study.metrics`), and a sample's values
+become overrides by the same function (:func:`uamkit.study.execution.sample_items`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit import _core
+from uamkit.study.execution import sample_items
 from uamkit.study.metrics import SCALAR_METRICS, VECTOR_METRICS, metric_columns
 from uamkit.study.sampling import draw
 from uamkit.study.spec import Distribution
@@ -228,10 +230,7 @@ def sweep(
     scs = []
     for i in range(samples):
         # Every sampled field at once, by the one override rule (order never matters).
-        items = []
-        for key, col in params.items():
-            value = col[i].item() if isinstance(col[i], np.generic) else col[i]
-            items.append((key, _core.to_toml_literal(value)))
+        items = sample_items(list(params), [col[i] for col in params.values()])
         try:
             sc = base.with_overrides(None, items)
         except uamkit.ScenarioError as exc:

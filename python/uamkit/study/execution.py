@@ -50,6 +50,7 @@ __all__ = [
     "rerun_command",
     "run_chunk",
     "run_chunks",
+    "sample_items",
     "sample_scenario",
     "validate_samples",
 ]
@@ -74,6 +75,12 @@ def _py(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
+def sample_items(keys: Sequence[str], values: Sequence[Any]) -> list[tuple[str, str]]:
+    """One sample's values as overrides (dotted key, TOML literal; floats in their
+    shortest round-trip form), for ``Scenario.with_overrides`` (campaigns and sweeps)."""
+    return [(k, _core.to_toml_literal(_py(v))) for k, v in zip(keys, values, strict=True)]
+
+
 def override_items(
     controller: ControllerSpec,
     settings: Sequence[tuple[str, str]],
@@ -84,8 +91,7 @@ def override_items(
     controller's gains (``controller.NAME``), then the sampled values."""
     items = list(settings)
     items += [(f"controller.{k}", _core.to_toml_literal(v)) for k, v in controller.gains]
-    items += [(k, _core.to_toml_literal(_py(v))) for k, v in zip(keys, values, strict=True)]
-    return items
+    return items + sample_items(keys, values)
 
 
 def sample_scenario(
