@@ -209,9 +209,16 @@ def test_resume_after_sigkill_finishes_without_duplicates(
     # the same bytes as an uninterrupted run
     study.run(camp, tmp_path / "whole")
     assert chunk_digests(out) == chunk_digests(tmp_path / "whole")
-    # resuming a complete campaign runs nothing
-    again = study.run(camp, out, resume=True)
+    # resuming a complete campaign runs nothing; new success criteria are recorded
+    edited = study.load(camp).to_doc()
+    edited["success"] = [{"metric": "thrust_rms", "max": 0.0}]
+    again = study.run(edited, out, resume=True)
     assert (again.chunks_run, again.chunks_skipped) == (0, 12)
+    assert chunk_digests(out) == chunk_digests(tmp_path / "whole")
+    study.write_report(out)
+    res = json.loads((out / "report" / "report.json").read_text())
+    assert res["criteria"] == [{"metric": "thrust_rms", "max": 0.0}]
+    assert res["controllers"]["pid"]["successes"] == 0
     # a different campaign is refused
     with pytest.raises(uamkit.UamkitError, match="holds a different campaign"):
         study.run(camp, out, resume=True, samples=25)

@@ -124,7 +124,7 @@ class CampaignFolder:
             raise OutputFolderError(
                 f"output folder '{self.path}' exists and is not a folder", path=str(self.path)
             )
-        if self.path.is_dir() and any(self.path.iterdir()):
+        if self.path.is_dir() and not self._fresh():
             doc = read_manifest(self.path)
             if doc is None or doc.get("kind") != KIND:
                 self._check_entries()  # names the foreign files
@@ -149,7 +149,11 @@ class CampaignFolder:
                     "varied fields, samples, seed, method or chunk size); choose a new folder",
                     path=str(self.path),
                 )
+            # name, description, success criteria and report options may have changed
+            # (they do not change the rows): the manifest records the campaign as resumed.
+            doc["campaign"] = campaign.to_doc()
             self.manifest = doc
+            self._write_manifest()
             self._remove_partials()
             return {int(k) for k in chunks}
         try:
@@ -173,6 +177,14 @@ class CampaignFolder:
         }
         self._write_manifest()
         return set()
+
+    def _fresh(self) -> bool:
+        """Empty, or only the empty ``data/`` of a run killed before its first manifest."""
+        entries = list(self.path.iterdir())
+        if not entries:
+            return True
+        data = self.path / DATA
+        return [p.name for p in entries] == [DATA] and data.is_dir() and not any(data.iterdir())
 
     def _remove_partials(self) -> None:
         """Removes temporary chunk files of killed writers (``.chunk-….part-PID-…``)."""
