@@ -230,7 +230,8 @@ def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) ->
             v = values[cols["controller"] == label]
             data.append(np.sort(v[np.isfinite(v)]))
         ax = box.add_subplot(1, n, j + 1)
-        ax.boxplot([d if d.size else [np.nan] for d in data], tick_labels=labels)
+        ax.boxplot([d if d.size else [np.nan] for d in data])
+        ax.set_xticks(range(1, len(labels) + 1), labels)
         ax.set_title(m)
         ax.set_ylabel(f"{m} ({unit})" if unit else m)
         ax.tick_params(axis="x", labelrotation=30)
@@ -243,7 +244,8 @@ def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) ->
         for crit in campaign.success:
             if crit.metric == m:
                 ax2.axvline(crit.max, color="k", ls=":", lw=1, label="success bound")
-        ax2.legend(fontsize=7)
+        if ax2.get_legend_handles_labels()[0]:
+            ax2.legend(fontsize=7)
     save(box, out / "metrics-box.png")
     save(ecdf, out / "metrics-ecdf.png")
     return ["metrics-box.png", "metrics-ecdf.png"]
