@@ -8,7 +8,7 @@ What it holds, per controller (label):
   finished (no divergence, no controller failure) and meets every success criterion
   (``metric <= max``; a metric that is NaN, e.g. never settled, fails);
 - the **distribution** of each report metric over the samples that finished: median,
-  95th percentile, maximum; a box plot (``metrics-box.png``) and the ECDFs
+  95th percentile, maximum; box plots over violins (``metrics-box.png``) and the ECDFs
   (``metrics-ecdf.png``);
 - **paired differences** against the reference controller: per sample, controller minus
   reference, over the samples where both finished; the mean with a seeded 95 %
@@ -230,6 +230,9 @@ def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) ->
             v = values[cols["controller"] == label]
             data.append(np.sort(v[np.isfinite(v)]))
         ax = box.add_subplot(1, n, j + 1)
+        filled = [(k + 1, d) for k, d in enumerate(data) if d.size > 1 and d[0] != d[-1]]
+        if filled:  # the distribution's shape behind the box
+            ax.violinplot([d for _, d in filled], [p for p, _ in filled], showextrema=False)
         ax.boxplot([d if d.size else [np.nan] for d in data])
         ax.set_xticks(range(1, len(labels) + 1), labels)
         ax.set_title(m)
