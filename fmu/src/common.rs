@@ -3,7 +3,8 @@
 
 use std::ffi::{c_int, c_void};
 
-use crate::instance::{guard, slice, slice_mut, Instance, Phase, Status, ANY};
+use crate::ffi::{guard, slice, slice_mut};
+use crate::instance::{Instance, Phase, Status, ANY};
 use crate::vars::Kind;
 
 /// Reads `nvr` values of type `kind` into the host array `value` (`n_values` long).
@@ -22,7 +23,10 @@ pub unsafe fn get_values<T>(
     n_values: usize,
     conv: impl Fn(f64) -> T,
 ) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, allowed, |inst| {
             if n_values != nvr {
@@ -66,7 +70,10 @@ pub unsafe fn set_values<T: Copy>(
     n_values: usize,
     conv: impl Fn(T) -> f64,
 ) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, allowed, |inst| {
             if n_values != nvr {
@@ -100,7 +107,8 @@ pub unsafe fn no_such_type(
     vr: *const u32,
     nvr: usize,
 ) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: by this function's contract `categories` is NULL or `n` readable
+    // pointers; `slice` checks NULL and alignment.
     unsafe {
         guard(c, fname, allowed, |inst| {
             let vrs = match slice(inst, fname, "the value-reference array", vr, nvr) {
@@ -122,7 +130,10 @@ pub unsafe fn no_such_type(
 /// # Safety
 /// `c` NULL or an instance of ours.
 pub unsafe fn unsupported(c: *mut c_void, fname: &str, why: &str) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             inst.error(&format!("{fname} is not supported: {why}"))
@@ -135,7 +146,10 @@ pub unsafe fn unsupported(c: *mut c_void, fname: &str, why: &str) -> c_int {
 /// # Safety
 /// `state` NULL or a writable pointer.
 pub unsafe fn get_state(c: *mut c_void, fname: &str, state: *mut *mut c_void) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             if state.is_null() {
@@ -158,7 +172,10 @@ pub unsafe fn get_state(c: *mut c_void, fname: &str, state: *mut *mut c_void) ->
 /// # Safety
 /// `c` NULL or an instance of ours.
 pub unsafe fn set_state(c: *mut c_void, fname: &str, state: *mut c_void) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             if state.is_null() {
@@ -181,7 +198,10 @@ pub unsafe fn set_state(c: *mut c_void, fname: &str, state: *mut c_void) -> c_in
 /// # Safety
 /// `state` NULL or a readable and writable pointer.
 pub unsafe fn free_state(c: *mut c_void, fname: &str, state: *mut *mut c_void) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             if state.is_null() {
@@ -206,7 +226,10 @@ pub unsafe fn state_size(
     state: *mut c_void,
     size: *mut usize,
 ) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             if size.is_null() {
@@ -234,7 +257,10 @@ pub unsafe fn serialize(
     buf: *mut u8,
     size: usize,
 ) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             let bytes = match inst.state_bytes(fname, state) {
@@ -269,7 +295,10 @@ pub unsafe fn deserialize(
     size: usize,
     state: *mut *mut c_void,
 ) -> c_int {
-    // SAFETY: forwarded FMI contract.
+    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
+    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
+    // they check NULL, alignment and the instance magic, and the out-pointers are
+    // checked for NULL before they are written.
     unsafe {
         guard(c, fname, ANY, |inst| {
             if state.is_null() {
@@ -295,8 +324,9 @@ pub unsafe fn deserialize(
 /// # Safety
 /// `c` NULL or an instance of ours, not used afterwards.
 pub unsafe fn free_instance(c: *mut c_void) {
-    // SAFETY: forwarded FMI contract.
-    if let Some(inst) = unsafe { crate::instance::instance(c) } {
+    // SAFETY: `c` is NULL or an instantiate result the host has not freed (this
+    // function's contract); `instance` checks NULL, alignment and the magic.
+    if let Some(inst) = unsafe { crate::ffi::instance(c) } {
         let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             inst.log(Status::Ok, "freeInstance");
             // SAFETY: the pointer came from Box::into_raw at instantiation.

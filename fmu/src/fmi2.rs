@@ -9,10 +9,10 @@
 
 use std::ffi::{c_char, c_int, c_void};
 
-use crate::common::*;
-use crate::instance::{
-    c_str, guard, set_debug_logging_call, Fmi2Logger, Instance, Logger, Phase, Status, ANY,
-};
+use crate::common::no_such_type;
+use crate::entry::{shared_entry_points, unsupported_entry_points};
+use crate::ffi::{c_str, guard};
+use crate::instance::{Fmi2Logger, Instance, Logger, Phase, Status, ANY};
 use crate::vars::{Kind, ModelKind};
 
 use Phase::*;
@@ -74,15 +74,17 @@ pub unsafe extern "C" fn fmi2Instantiate(
     logging_on: c_int,
 ) -> *mut c_void {
     let result = std::panic::catch_unwind(|| {
-        // SAFETY: FMI contract: NULL or valid pointers.
+        // SAFETY: `functions` is NULL or points to the host's fmi2CallbackFunctions, which
+        // outlive this call; the fields are copied out here and the pointer is not kept.
         let (logger, env) = match unsafe { functions.as_ref() } {
             Some(f) => (f.logger, f.component_environment),
             None => (None, std::ptr::null_mut()),
         };
-        // SAFETY: as above.
+        // SAFETY: NULL or a NUL-terminated string alive for this call; `c_str` copies it.
         let name = unsafe { c_str(instance_name) };
         let Some(name) = name else {
-            // SAFETY: copied callback.
+            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
+            // from its callback struct; the callback is valid for the whole call.
             unsafe {
                 early_log(
                     logger,
@@ -97,7 +99,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return std::ptr::null_mut();
         }
         if fmu_type != 1 {
-            // SAFETY: copied callback.
+            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
+            // from its callback struct; the callback is valid for the whole call.
             unsafe {
                 early_log(
                     logger,
@@ -108,14 +111,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
             };
             return std::ptr::null_mut();
         }
-        // SAFETY: as above.
+        // SAFETY: NULL or a NUL-terminated string alive for this call; `c_str` copies it.
         let guid = unsafe { c_str(guid) }.unwrap_or_default();
         let Some(kind) = ModelKind::ALL.into_iter().find(|k| k.table().token == guid) else {
             let known: Vec<String> = ModelKind::ALL
                 .iter()
                 .map(|k| format!("{} {}", k.model_identifier(), k.table().token))
                 .collect();
-            // SAFETY: copied callback.
+            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
+            // from its callback struct; the callback is valid for the whole call.
             unsafe {
                 early_log(
                     logger,
@@ -149,33 +153,6 @@ pub unsafe extern "C" fn fmi2Instantiate(
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
-    // SAFETY: FMI contract.
-    unsafe { free_instance(c) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetDebugLogging(
-    c: *mut c_void,
-    logging_on: c_int,
-    n_categories: usize,
-    categories: *const *const c_char,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        guard(c, "fmi2SetDebugLogging", ANY, |inst| {
-            set_debug_logging_call(
-                inst,
-                "fmi2SetDebugLogging",
-                logging_on != 0,
-                n_categories,
-                categories,
-            )
-        })
-    }
-}
-
-#[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: *mut c_void,
     _tolerance_defined: c_int,
@@ -184,7 +161,8 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stop_time_defined: c_int,
     stop_time: f64,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi2SetupExperiment", &[Instantiated], |inst| {
             let stop = (stop_time_defined != 0).then_some(stop_time);
@@ -195,109 +173,13 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi2EnterInitializationMode", &[Instantiated], |inst| {
             inst.phase = Initialization;
             Status::Ok
         })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        guard(c, "fmi2ExitInitializationMode", &[Initialization], |inst| {
-            inst.exit_initialization("fmi2ExitInitializationMode")
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        guard(c, "fmi2Terminate", &[Step, StepFailed], |inst| {
-            inst.phase = Terminated;
-            inst.log(Status::Ok, "fmi2Terminate");
-            Status::Ok
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { guard(c, "fmi2Reset", ANY, |inst| inst.reset()) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    value: *mut f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        get_values(
-            c,
-            "fmi2GetReal",
-            GET,
-            Kind::Real,
-            vr,
-            nvr,
-            value,
-            nvr,
-            |x| x,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    value: *mut c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        get_values(
-            c,
-            "fmi2GetInteger",
-            GET,
-            Kind::Integer,
-            vr,
-            nvr,
-            value,
-            nvr,
-            |x| x as c_int,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    value: *mut c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        get_values(
-            c,
-            "fmi2GetBoolean",
-            GET,
-            Kind::Boolean,
-            vr,
-            nvr,
-            value,
-            nvr,
-            |x| c_int::from(x != 0.0),
-        )
     }
 }
 
@@ -308,77 +190,9 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     _value: *mut *const c_char,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
+    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
     unsafe { no_such_type(c, "fmi2GetString", GET, "String", vr, nvr) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    value: *const f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        set_values(
-            c,
-            "fmi2SetReal",
-            SET_REAL,
-            Kind::Real,
-            vr,
-            nvr,
-            value,
-            nvr,
-            |x| x,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    value: *const c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        set_values(
-            c,
-            "fmi2SetInteger",
-            SET_REAL,
-            Kind::Integer,
-            vr,
-            nvr,
-            value,
-            nvr,
-            f64::from,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    value: *const c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        set_values(
-            c,
-            "fmi2SetBoolean",
-            SET_REAL,
-            Kind::Boolean,
-            vr,
-            nvr,
-            value,
-            nvr,
-            |x| f64::from(u8::from(x != 0)),
-        )
-    }
 }
 
 #[no_mangle]
@@ -388,203 +202,9 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     _value: *const *const c_char,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
+    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
     unsafe { no_such_type(c, "fmi2SetString", SET_REAL, "String", vr, nvr) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { get_state(c, "fmi2GetFMUstate", state) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { set_state(c, "fmi2SetFMUstate", state) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { free_state(c, "fmi2FreeFMUstate", state) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-    c: *mut c_void,
-    state: *mut c_void,
-    size: *mut usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { state_size(c, "fmi2SerializedFMUstateSize", state, size) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
-    c: *mut c_void,
-    state: *mut c_void,
-    bytes: *mut c_char,
-    size: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { serialize(c, "fmi2SerializeFMUstate", state, bytes as *mut u8, size) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-    c: *mut c_void,
-    bytes: *const c_char,
-    size: usize,
-    state: *mut *mut c_void,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        deserialize(
-            c,
-            "fmi2DeSerializeFMUstate",
-            bytes as *const u8,
-            size,
-            state,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-    c: *mut c_void,
-    _v_unknown: *const u32,
-    _n_unknown: usize,
-    _v_known: *const u32,
-    _n_known: usize,
-    _dv_known: *const f64,
-    _dv_unknown: *mut f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi2GetDirectionalDerivative",
-            "providesDirectionalDerivative=\"false\": the plant is a black-box RK4 integrator",
-        )
-    }
-}
-
-// ---- Model Exchange (not provided) ----
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterEventMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2EnterEventMode", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2NewDiscreteStates(c: *mut c_void, _info: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2NewDiscreteStates", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2EnterContinuousTimeMode", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
-    c: *mut c_void,
-    _no_set_prior: c_int,
-    _enter_event_mode: *mut c_int,
-    _terminate: *mut c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2CompletedIntegratorStep", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetTime(c: *mut c_void, _time: f64) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2SetTime", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetContinuousStates(
-    c: *mut c_void,
-    _x: *const f64,
-    _nx: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2SetContinuousStates", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetDerivatives(c: *mut c_void, _dx: *mut f64, _nx: usize) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2GetDerivatives", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetEventIndicators(c: *mut c_void, _z: *mut f64, _ni: usize) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2GetEventIndicators", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetContinuousStates(
-    c: *mut c_void,
-    _x: *mut f64,
-    _nx: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2GetContinuousStates", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
-    c: *mut c_void,
-    _x: *mut f64,
-    _nx: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi2GetNominalsOfContinuousStates", ME) }
-}
-
-// ---- Co-Simulation ----
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _order: *const c_int,
-    _value: *const f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi2SetRealInputDerivatives",
-            "canInterpolateInputs=\"false\": inputs are held constant over a step",
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _order: *const c_int,
-    _value: *mut f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi2GetRealOutputDerivatives",
-            "maxOutputDerivativeOrder=\"0\"",
-        )
-    }
 }
 
 #[no_mangle]
@@ -594,7 +214,8 @@ pub unsafe extern "C" fn fmi2DoStep(
     communication_step_size: f64,
     _no_set_fmu_state_prior: c_int,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi2DoStep", &[Step], |inst| {
             inst.do_step(
@@ -608,7 +229,9 @@ pub unsafe extern "C" fn fmi2DoStep(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    // Out-pointers are checked for NULL before they are written.
     unsafe {
         guard(c, "fmi2CancelStep", ANY, |inst| {
             inst.error("fmi2CancelStep: illegal call sequence: doStep is synchronous, no step is in progress")
@@ -618,7 +241,9 @@ pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> c_int {
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, kind: c_int, value: *mut c_int) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    // Out-pointers are checked for NULL before they are written.
     unsafe {
         guard(c, "fmi2GetStatus", STATUS, |inst| {
             if value.is_null() {
@@ -639,7 +264,9 @@ pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, kind: c_int, value: *mut 
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: *mut c_void, kind: c_int, value: *mut f64) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    // Out-pointers are checked for NULL before they are written.
     unsafe {
         guard(c, "fmi2GetRealStatus", STATUS, |inst| {
             if value.is_null() {
@@ -664,7 +291,8 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
     kind: c_int,
     _value: *mut c_int,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi2GetIntegerStatus", STATUS, |inst| {
             inst.error(&format!("fmi2GetIntegerStatus: status kind {kind} is not available (the standard defines no Integer status)"))
@@ -678,7 +306,9 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
     kind: c_int,
     value: *mut c_int,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    // Out-pointers are checked for NULL before they are written.
     unsafe {
         guard(c, "fmi2GetBooleanStatus", STATUS, |inst| {
             if value.is_null() {
@@ -703,10 +333,53 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     kind: c_int,
     _value: *mut *const c_char,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    // Out-pointers are checked for NULL before they are written.
     unsafe {
         guard(c, "fmi2GetStringStatus", STATUS, |inst| {
             inst.error(&format!("fmi2GetStringStatus: status kind {kind} is not available (fmi2PendingStatus needs an asynchronous step)"))
         })
     }
+}
+
+shared_entry_points! {
+    values: fmi2,
+    boolean: c_int,
+    byte: c_char,
+    get_in: GET,
+    set_in: SET_REAL,
+    FreeInstance: fmi2FreeInstance,
+    Reset: fmi2Reset,
+    Terminate: fmi2Terminate,
+    ExitInitializationMode: fmi2ExitInitializationMode,
+    SetDebugLogging: fmi2SetDebugLogging,
+    GetFloat64: fmi2GetReal,
+    GetInt32: fmi2GetInteger,
+    GetBoolean: fmi2GetBoolean,
+    SetFloat64: fmi2SetReal,
+    SetInt32: fmi2SetInteger,
+    SetBoolean: fmi2SetBoolean,
+    GetFMUState: fmi2GetFMUstate,
+    SetFMUState: fmi2SetFMUstate,
+    FreeFMUState: fmi2FreeFMUstate,
+    SerializedFMUStateSize: fmi2SerializedFMUstateSize,
+    SerializeFMUState: fmi2SerializeFMUstate,
+    DeserializeFMUState: fmi2DeSerializeFMUstate,
+}
+
+unsupported_entry_points! {
+    fmi2GetDirectionalDerivative(_v_unknown: *const u32, _n_unknown: usize, _v_known: *const u32, _n_known: usize, _dv_known: *const f64, _dv_unknown: *mut f64) => "providesDirectionalDerivative=\"false\": the plant is a black-box RK4 integrator";
+    fmi2EnterEventMode() => ME;
+    fmi2NewDiscreteStates(_info: *mut c_void) => ME;
+    fmi2EnterContinuousTimeMode() => ME;
+    fmi2CompletedIntegratorStep(_no_set_prior: c_int, _enter_event_mode: *mut c_int, _terminate: *mut c_int) => ME;
+    fmi2SetTime(_time: f64) => ME;
+    fmi2SetContinuousStates(_x: *const f64, _nx: usize) => ME;
+    fmi2GetDerivatives(_dx: *mut f64, _nx: usize) => ME;
+    fmi2GetEventIndicators(_z: *mut f64, _ni: usize) => ME;
+    fmi2GetContinuousStates(_x: *mut f64, _nx: usize) => ME;
+    fmi2GetNominalsOfContinuousStates(_x: *mut f64, _nx: usize) => ME;
+    fmi2SetRealInputDerivatives(_vr: *const u32, _nvr: usize, _order: *const c_int, _value: *const f64) => "canInterpolateInputs=\"false\": inputs are held constant over a step";
+    fmi2GetRealOutputDerivatives(_vr: *const u32, _nvr: usize, _order: *const c_int, _value: *mut f64) => "maxOutputDerivativeOrder=\"0\"";
 }

@@ -9,10 +9,10 @@
 
 use std::ffi::{c_char, c_int, c_void};
 
-use crate::common::*;
-use crate::instance::{
-    c_str, guard, set_debug_logging_call, Fmi3Logger, Instance, Logger, Phase, Status, ANY,
-};
+use crate::common::no_such_type;
+use crate::entry::{shared_entry_points, unsupported_entry_points};
+use crate::ffi::{c_str, guard};
+use crate::instance::{Fmi3Logger, Instance, Logger, Phase, Status, ANY};
 use crate::vars::{Causality, Kind, ModelKind};
 
 use Phase::*;
@@ -35,27 +35,6 @@ static VERSION: &[u8] = b"3.0\0";
 #[no_mangle]
 pub extern "C" fn fmi3GetVersion() -> *const c_char {
     VERSION.as_ptr() as *const c_char
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetDebugLogging(
-    c: *mut c_void,
-    logging_on: u8,
-    n_categories: usize,
-    categories: *const *const c_char,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        guard(c, "fmi3SetDebugLogging", ANY, |inst| {
-            set_debug_logging_call(
-                inst,
-                "fmi3SetDebugLogging",
-                logging_on != 0,
-                n_categories,
-                categories,
-            )
-        })
-    }
 }
 
 fn early_log(logger: Option<Fmi3Logger>, env: *mut c_void, msg: &str) {
@@ -95,7 +74,8 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     _intermediate_update: *mut c_void,
 ) -> *mut c_void {
     let result = std::panic::catch_unwind(|| {
-        // SAFETY: FMI contract: NULL or a C string.
+        // SAFETY: `instance_name` is NULL (reported) or a NUL-terminated string the host
+        // keeps alive for this call; `c_str` copies it.
         let Some(name) = (unsafe { c_str(instance_name) }) else {
             early_log(
                 log,
@@ -104,7 +84,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             );
             return std::ptr::null_mut();
         };
-        // SAFETY: as above.
+        // SAFETY: NULL or a NUL-terminated string alive for this call; `c_str` copies it.
         let token = unsafe { c_str(token) }.unwrap_or_default();
         let Some(kind) = ModelKind::ALL
             .into_iter()
@@ -164,12 +144,6 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3FreeInstance(c: *mut c_void) {
-    // SAFETY: FMI contract.
-    unsafe { free_instance(c) }
-}
-
-#[no_mangle]
 pub unsafe extern "C" fn fmi3EnterInitializationMode(
     c: *mut c_void,
     _tolerance_defined: u8,
@@ -178,7 +152,8 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     stop_time_defined: u8,
     stop_time: f64,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi3EnterInitializationMode", &[Instantiated], |inst| {
             let stop = (stop_time_defined != 0).then_some(stop_time);
@@ -188,184 +163,6 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
             }
             st
         })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        guard(c, "fmi3ExitInitializationMode", &[Initialization], |inst| {
-            inst.exit_initialization("fmi3ExitInitializationMode")
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterEventMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3EnterEventMode", "hasEventMode=\"false\"") }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        guard(c, "fmi3Terminate", &[Step, StepFailed], |inst| {
-            inst.phase = Terminated;
-            inst.log(Status::Ok, "fmi3Terminate");
-            Status::Ok
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3Reset(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { guard(c, "fmi3Reset", ANY, |inst| inst.reset()) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    values: *mut f64,
-    n_values: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        get_values(
-            c,
-            "fmi3GetFloat64",
-            GET,
-            Kind::Real,
-            vr,
-            nvr,
-            values,
-            n_values,
-            |x| x,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetInt32(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    values: *mut i32,
-    n_values: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        get_values(
-            c,
-            "fmi3GetInt32",
-            GET,
-            Kind::Integer,
-            vr,
-            nvr,
-            values,
-            n_values,
-            |x| x as i32,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetBoolean(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    values: *mut u8,
-    n_values: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        get_values(
-            c,
-            "fmi3GetBoolean",
-            GET,
-            Kind::Boolean,
-            vr,
-            nvr,
-            values,
-            n_values,
-            |x| u8::from(x != 0.0),
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFloat64(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    values: *const f64,
-    n_values: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        set_values(
-            c,
-            "fmi3SetFloat64",
-            SET,
-            Kind::Real,
-            vr,
-            nvr,
-            values,
-            n_values,
-            |x| x,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetInt32(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    values: *const i32,
-    n_values: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        set_values(
-            c,
-            "fmi3SetInt32",
-            SET,
-            Kind::Integer,
-            vr,
-            nvr,
-            values,
-            n_values,
-            f64::from,
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetBoolean(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    values: *const u8,
-    n_values: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        set_values(
-            c,
-            "fmi3SetBoolean",
-            SET,
-            Kind::Boolean,
-            vr,
-            nvr,
-            values,
-            n_values,
-            |x| f64::from(u8::from(x != 0)),
-        )
     }
 }
 
@@ -379,7 +176,8 @@ macro_rules! no_type {
             _values: *mut $t,
             _n: usize,
         ) -> c_int {
-            // SAFETY: FMI contract.
+            // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
+            // NULL (reported when `nvr > 0`) or `nvr` readable value references.
             unsafe { no_such_type(c, stringify!($get), GET, $name, vr, nvr) }
         }
         #[no_mangle]
@@ -390,7 +188,8 @@ macro_rules! no_type {
             _values: *const $t,
             _n: usize,
         ) -> c_int {
-            // SAFETY: FMI contract.
+            // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
+            // NULL (reported when `nvr > 0`) or `nvr` readable value references.
             unsafe { no_such_type(c, stringify!($set), SET, $name, vr, nvr) }
         }
     };
@@ -415,7 +214,8 @@ pub unsafe extern "C" fn fmi3GetBinary(
     _values: *mut *const u8,
     _n: usize,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
+    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
     unsafe { no_such_type(c, "fmi3GetBinary", GET, "Binary", vr, nvr) }
 }
 
@@ -428,30 +228,9 @@ pub unsafe extern "C" fn fmi3SetBinary(
     _values: *const *const u8,
     _n: usize,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
+    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
     unsafe { no_such_type(c, "fmi3SetBinary", SET, "Binary", vr, nvr) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetClock(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _values: *mut u8,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetClock", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetClock(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _values: *const u8,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetClock", CLOCKS) }
 }
 
 /// The output scalars that `vr` depends on, or an error message when `vr` is no output.
@@ -473,7 +252,8 @@ pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
     vr: u32,
     n: *mut usize,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi3GetNumberOfVariableDependencies", ANY, |inst| {
             if n.is_null() {
@@ -501,7 +281,8 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
     n: usize,
 ) -> c_int {
     let fname = "fmi3GetVariableDependencies";
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, fname, ANY, |inst| {
             let deps = match dependencies(inst, dependent) {
@@ -515,22 +296,22 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
                 ));
             }
             let outs = (
-                crate::instance::slice_mut(
+                crate::ffi::slice_mut(
                     inst,
                     fname,
                     "elementIndicesOfDependent",
                     element_indices_of_dependent,
                     n,
                 ),
-                crate::instance::slice_mut(inst, fname, "independents", independents, n),
-                crate::instance::slice_mut(
+                crate::ffi::slice_mut(inst, fname, "independents", independents, n),
+                crate::ffi::slice_mut(
                     inst,
                     fname,
                     "elementIndicesOfIndependents",
                     element_indices_of_independents,
                     n,
                 ),
-                crate::instance::slice_mut(inst, fname, "dependencyKinds", kinds, n),
+                crate::ffi::slice_mut(inst, fname, "dependencyKinds", kinds, n),
             );
             let (Ok(a), Ok(b), Ok(d), Ok(k)) = outs else {
                 return Status::Error;
@@ -547,337 +328,16 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
     }
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFMUState(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { get_state(c, "fmi3GetFMUState", state) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFMUState(c: *mut c_void, state: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { set_state(c, "fmi3SetFMUState", state) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3FreeFMUState(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { free_state(c, "fmi3FreeFMUState", state) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
-    c: *mut c_void,
-    state: *mut c_void,
-    size: *mut usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { state_size(c, "fmi3SerializedFMUStateSize", state, size) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializeFMUState(
-    c: *mut c_void,
-    state: *mut c_void,
-    bytes: *mut u8,
-    size: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { serialize(c, "fmi3SerializeFMUState", state, bytes, size) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3DeserializeFMUState(
-    c: *mut c_void,
-    bytes: *const u8,
-    size: usize,
-    state: *mut *mut c_void,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { deserialize(c, "fmi3DeserializeFMUState", bytes, size, state) }
-}
-
 const NO_DERIVATIVES: &str = "providesDirectionalDerivatives=\"false\" and providesAdjointDerivatives=\"false\": the plant is a black-box RK4 integrator";
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
-    c: *mut c_void,
-    _unknowns: *const u32,
-    _n_unknowns: usize,
-    _knowns: *const u32,
-    _n_knowns: usize,
-    _seed: *const f64,
-    _n_seed: usize,
-    _sensitivity: *mut f64,
-    _n_sensitivity: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetDirectionalDerivative", NO_DERIVATIVES) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetAdjointDerivative(
-    c: *mut c_void,
-    _unknowns: *const u32,
-    _n_unknowns: usize,
-    _knowns: *const u32,
-    _n_knowns: usize,
-    _seed: *const f64,
-    _n_seed: usize,
-    _sensitivity: *mut f64,
-    _n_sensitivity: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetAdjointDerivative", NO_DERIVATIVES) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi3EnterConfigurationMode",
-            "the model has no structural parameters",
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi3ExitConfigurationMode",
-            "the model has no structural parameters",
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetIntervalDecimal(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _intervals: *mut f64,
-    _qualifiers: *mut c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetIntervalDecimal", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetIntervalFraction(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _counters: *mut u64,
-    _resolutions: *mut u64,
-    _qualifiers: *mut c_int,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetIntervalFraction", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetShiftDecimal(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _shifts: *mut f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetShiftDecimal", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetShiftFraction(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _counters: *mut u64,
-    _resolutions: *mut u64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetShiftFraction", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetIntervalDecimal(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _intervals: *const f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetIntervalDecimal", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetIntervalFraction(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _counters: *const u64,
-    _resolutions: *const u64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetIntervalFraction", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetShiftDecimal(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _shifts: *const f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetShiftDecimal", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetShiftFraction(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _counters: *const u64,
-    _resolutions: *const u64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetShiftFraction", CLOCKS) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi3EvaluateDiscreteStates",
-            "providesEvaluateDiscreteStates=\"false\"",
-        )
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
-    c: *mut c_void,
-    _discrete_states_need_update: *mut u8,
-    _terminate: *mut u8,
-    _nominals_changed: *mut u8,
-    _values_changed: *mut u8,
-    _next_event_time_defined: *mut u8,
-    _next_event_time: *mut f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3UpdateDiscreteStates", "hasEventMode=\"false\"") }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3EnterContinuousTimeMode", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
-    c: *mut c_void,
-    _no_set: u8,
-    _enter_event_mode: *mut u8,
-    _terminate: *mut u8,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3CompletedIntegratorStep", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetTime(c: *mut c_void, _time: f64) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetTime", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetContinuousStates(
-    c: *mut c_void,
-    _x: *const f64,
-    _n: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3SetContinuousStates", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
-    c: *mut c_void,
-    _dx: *mut f64,
-    _n: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetContinuousStateDerivatives", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetEventIndicators(c: *mut c_void, _z: *mut f64, _n: usize) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetEventIndicators", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetContinuousStates(c: *mut c_void, _x: *mut f64, _n: usize) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetContinuousStates", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
-    c: *mut c_void,
-    _x: *mut f64,
-    _n: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetNominalsOfContinuousStates", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: *mut c_void, _n: *mut usize) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetNumberOfEventIndicators", ME) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: *mut c_void, _n: *mut usize) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3GetNumberOfContinuousStates", ME) }
-}
-
-#[no_mangle]
 pub unsafe extern "C" fn fmi3EnterStepMode(c: *mut c_void) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
     unsafe {
         guard(c, "fmi3EnterStepMode", ANY, |inst| {
             inst.error("fmi3EnterStepMode: illegal call sequence: without Event Mode the FMU enters Step Mode at fmi3ExitInitializationMode")
         })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetOutputDerivatives(
-    c: *mut c_void,
-    _vr: *const u32,
-    _nvr: usize,
-    _orders: *const i32,
-    _values: *mut f64,
-    _n: usize,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe {
-        unsupported(
-            c,
-            "fmi3GetOutputDerivatives",
-            "maxOutputDerivativeOrder=\"0\"",
-        )
     }
 }
 
@@ -892,7 +352,9 @@ pub unsafe extern "C" fn fmi3DoStep(
     early_return: *mut u8,
     last_successful_time: *mut f64,
 ) -> c_int {
-    // SAFETY: FMI contract.
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    // Out-pointers are checked for NULL before they are written.
     unsafe {
         guard(c, "fmi3DoStep", &[Step], |inst| {
             for (p, name) in [
@@ -919,12 +381,59 @@ pub unsafe extern "C" fn fmi3DoStep(
     }
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ActivateModelPartition(
-    c: *mut c_void,
-    _clock: u32,
-    _time: f64,
-) -> c_int {
-    // SAFETY: FMI contract.
-    unsafe { unsupported(c, "fmi3ActivateModelPartition", SE) }
+shared_entry_points! {
+    values: fmi3,
+    boolean: u8,
+    byte: u8,
+    get_in: GET,
+    set_in: SET,
+    FreeInstance: fmi3FreeInstance,
+    Reset: fmi3Reset,
+    Terminate: fmi3Terminate,
+    ExitInitializationMode: fmi3ExitInitializationMode,
+    SetDebugLogging: fmi3SetDebugLogging,
+    GetFloat64: fmi3GetFloat64,
+    GetInt32: fmi3GetInt32,
+    GetBoolean: fmi3GetBoolean,
+    SetFloat64: fmi3SetFloat64,
+    SetInt32: fmi3SetInt32,
+    SetBoolean: fmi3SetBoolean,
+    GetFMUState: fmi3GetFMUState,
+    SetFMUState: fmi3SetFMUState,
+    FreeFMUState: fmi3FreeFMUState,
+    SerializedFMUStateSize: fmi3SerializedFMUStateSize,
+    SerializeFMUState: fmi3SerializeFMUState,
+    DeserializeFMUState: fmi3DeserializeFMUState,
+}
+
+unsupported_entry_points! {
+    fmi3EnterEventMode() => "hasEventMode=\"false\"";
+    fmi3GetClock(_vr: *const u32, _nvr: usize, _values: *mut u8) => CLOCKS;
+    fmi3SetClock(_vr: *const u32, _nvr: usize, _values: *const u8) => CLOCKS;
+    fmi3GetDirectionalDerivative(_unknowns: *const u32, _n_unknowns: usize, _knowns: *const u32, _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64, _n_sensitivity: usize) => NO_DERIVATIVES;
+    fmi3GetAdjointDerivative(_unknowns: *const u32, _n_unknowns: usize, _knowns: *const u32, _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64, _n_sensitivity: usize) => NO_DERIVATIVES;
+    fmi3EnterConfigurationMode() => "the model has no structural parameters";
+    fmi3ExitConfigurationMode() => "the model has no structural parameters";
+    fmi3GetIntervalDecimal(_vr: *const u32, _nvr: usize, _intervals: *mut f64, _qualifiers: *mut c_int) => CLOCKS;
+    fmi3GetIntervalFraction(_vr: *const u32, _nvr: usize, _counters: *mut u64, _resolutions: *mut u64, _qualifiers: *mut c_int) => CLOCKS;
+    fmi3GetShiftDecimal(_vr: *const u32, _nvr: usize, _shifts: *mut f64) => CLOCKS;
+    fmi3GetShiftFraction(_vr: *const u32, _nvr: usize, _counters: *mut u64, _resolutions: *mut u64) => CLOCKS;
+    fmi3SetIntervalDecimal(_vr: *const u32, _nvr: usize, _intervals: *const f64) => CLOCKS;
+    fmi3SetIntervalFraction(_vr: *const u32, _nvr: usize, _counters: *const u64, _resolutions: *const u64) => CLOCKS;
+    fmi3SetShiftDecimal(_vr: *const u32, _nvr: usize, _shifts: *const f64) => CLOCKS;
+    fmi3SetShiftFraction(_vr: *const u32, _nvr: usize, _counters: *const u64, _resolutions: *const u64) => CLOCKS;
+    fmi3EvaluateDiscreteStates() => "providesEvaluateDiscreteStates=\"false\"";
+    fmi3UpdateDiscreteStates(_discrete_states_need_update: *mut u8, _terminate: *mut u8, _nominals_changed: *mut u8, _values_changed: *mut u8, _next_event_time_defined: *mut u8, _next_event_time: *mut f64) => "hasEventMode=\"false\"";
+    fmi3EnterContinuousTimeMode() => ME;
+    fmi3CompletedIntegratorStep(_no_set: u8, _enter_event_mode: *mut u8, _terminate: *mut u8) => ME;
+    fmi3SetTime(_time: f64) => ME;
+    fmi3SetContinuousStates(_x: *const f64, _n: usize) => ME;
+    fmi3GetContinuousStateDerivatives(_dx: *mut f64, _n: usize) => ME;
+    fmi3GetEventIndicators(_z: *mut f64, _n: usize) => ME;
+    fmi3GetContinuousStates(_x: *mut f64, _n: usize) => ME;
+    fmi3GetNominalsOfContinuousStates(_x: *mut f64, _n: usize) => ME;
+    fmi3GetNumberOfEventIndicators(_n: *mut usize) => ME;
+    fmi3GetNumberOfContinuousStates(_n: *mut usize) => ME;
+    fmi3GetOutputDerivatives(_vr: *const u32, _nvr: usize, _orders: *const i32, _values: *mut f64, _n: usize) => "maxOutputDerivativeOrder=\"0\"";
+    fmi3ActivateModelPartition(_clock: u32, _time: f64) => SE;
 }

@@ -4,8 +4,8 @@
 //! copied at instantiation.
 
 use std::ffi::{c_char, c_int, c_void, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
 
+use crate::ffi::{c_str, slice};
 use crate::model::{CtrlRun, PlantRun, Stop, TrivialRun};
 use crate::snapshot;
 use crate::vars::{Causality, Kind, ModelKind, Table};
@@ -232,6 +232,11 @@ impl Instance {
         }
     }
 
+    /// Whether this is a live instance (its magic matches; cleared when freed).
+    pub fn is_live(&self) -> bool {
+        self.magic == MAGIC
+    }
+
     /// Marks the instance as freed (its magic no longer matches).
     pub fn invalidate(&mut self) {
         self.magic = 0;
@@ -273,7 +278,8 @@ impl Instance {
             }
             Logger::Fmi3(Some(f), env) => {
                 let m = c_message(msg, false);
-                // SAFETY: as above.
+                // SAFETY: the host gave this callback and `env` at instantiation for logging; both
+                // message strings are NUL-terminated `CString`s that outlive the call.
                 unsafe { f(env, status.code(), cat.as_ptr(), m.as_ptr()) }
             }
             _ => {}
@@ -727,71 +733,6 @@ impl Instance {
     }
 }
 
-/// The instance behind a host pointer, or None for NULL or a pointer that is not one of
-/// ours (magic check; the host must not pass freed or foreign pointers).
-///
-/// # Safety
-/// `ptr` must be NULL or a pointer returned by an instantiate function and not freed.
-pub unsafe fn instance<'a>(ptr: *mut c_void) -> Option<&'a mut Instance> {
-    if ptr.is_null() || (ptr as usize) % std::mem::align_of::<Instance>() != 0 {
-        return None;
-    }
-    let p = ptr as *mut Instance;
-    // SAFETY: by the caller's contract `p` points to a live Instance; the magic check
-    // catches pointers of the wrong kind (e.g. an FMU state passed as an instance).
-    unsafe {
-        if (*p).magic != MAGIC {
-            return None;
-        }
-        Some(&mut *p)
-    }
-}
-
-/// Runs `f` on the instance behind `ptr` with panics caught: a panic is logged, the
-/// instance goes to state Error and the call returns Error. NULL or foreign pointers
-/// return Error.
-///
-/// # Safety
-/// As for [`instance`].
-pub unsafe fn guard(
-    ptr: *mut c_void,
-    fname: &str,
-    allowed: &[Phase],
-    f: impl FnOnce(&mut Instance) -> Status,
-) -> c_int {
-    // SAFETY: forwarded contract.
-    let Some(inst) = (unsafe { instance(ptr) }) else {
-        return Status::Error.code();
-    };
-    let raw: *mut Instance = inst;
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: `raw` is the live instance; no other reference is used meanwhile.
-        let inst = unsafe { &mut *raw };
-        if let Err(s) = inst.check(fname, allowed) {
-            return s;
-        }
-        f(inst)
-    }));
-    match result {
-        Ok(s) => s.code(),
-        Err(payload) => {
-            // SAFETY: the closure's borrow ended with the unwind.
-            let inst = unsafe { &mut *raw };
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            inst.phase = Phase::Error;
-            inst.log(
-                Status::Error,
-                &format!("{fname}: internal error, the instance is now unusable (reset or free it): {what}"),
-            );
-            Status::Error.code()
-        }
-    }
-}
-
 /// The body of `fmi2SetDebugLogging` / `fmi3SetDebugLogging`: reads the category
 /// names, then switches logging.
 ///
@@ -804,7 +745,8 @@ pub unsafe fn set_debug_logging_call(
     n: usize,
     categories: *const *const c_char,
 ) -> Status {
-    // SAFETY: forwarded contract.
+    // SAFETY: by this function's contract `categories` is NULL or `n` readable
+    // pointers; `slice` checks NULL and alignment.
     let cats = match unsafe { slice(inst, fname, "categories", categories, n) } {
         Ok(c) => c,
         Err(s) => return s,
@@ -818,78 +760,4 @@ pub unsafe fn set_debug_logging_call(
         }
     }
     inst.set_debug_logging(on, &names)
-}
-
-/// Reads a C string argument (None for NULL or invalid UTF-8).
-///
-/// # Safety
-/// `p` must be NULL or a NUL-terminated string.
-pub unsafe fn c_str(p: *const c_char) -> Option<String> {
-    if p.is_null() {
-        return None;
-    }
-    // SAFETY: caller's contract.
-    unsafe { std::ffi::CStr::from_ptr(p) }
-        .to_str()
-        .ok()
-        .map(|s| s.to_string())
-}
-
-/// A host array as a slice, with null and size checks (`n == 0` gives an empty slice
-/// whatever the pointer).
-///
-/// # Safety
-/// For `n > 0`, `p` must point to `n` readable elements.
-pub unsafe fn slice<'a, T>(
-    inst: &Instance,
-    fname: &str,
-    what: &str,
-    p: *const T,
-    n: usize,
-) -> Result<&'a [T], Status> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(inst.error(&format!("{fname}: {what} is NULL")));
-    }
-    if n > MAX_NVR {
-        return Err(inst.error(&format!(
-            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
-        )));
-    }
-    if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
-    }
-    // SAFETY: non-null, aligned, and by the caller's contract `n` elements long.
-    Ok(unsafe { std::slice::from_raw_parts(p, n) })
-}
-
-/// A host output array as a mutable slice, with the same checks as [`slice`].
-///
-/// # Safety
-/// For `n > 0`, `p` must point to `n` writable elements.
-pub unsafe fn slice_mut<'a, T>(
-    inst: &Instance,
-    fname: &str,
-    what: &str,
-    p: *mut T,
-    n: usize,
-) -> Result<&'a mut [T], Status> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(inst.error(&format!("{fname}: {what} is NULL")));
-    }
-    if n > MAX_NVR {
-        return Err(inst.error(&format!(
-            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
-        )));
-    }
-    if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
-    }
-    // SAFETY: as for `slice`.
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }

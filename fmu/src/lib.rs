@@ -15,11 +15,17 @@
 //! - [`instance`]: the state machine ("illegal call sequence" is logged and returned as
 //!   Error), the copied host logger (`%` escaped for printf-style FMI 2 loggers), the
 //!   value array and FMU-state snapshots; every entry point runs under `catch_unwind`.
-//! - [`model`]: the plant (RK4 sub-steps of a communication step, early termination on
-//!   divergence), the controllers (outer/inner updates at their own periods) and the
-//!   trivial model (exact first-order lags).
+//! - [`model`]: one file per model, each a thin shell over the core: `model/plant.rs`
+//!   (the core's `Stepper` over the core's `SubSteps` grid, early termination on
+//!   divergence), `model/controller.rs` (the core's controllers on the core's `Ticks`
+//!   grid) and `model/trivial.rs` (exact first-order lags).
 //! - [`snapshot`]: the versioned serialized FMU-state format.
-//! - [`fmi2`], [`fmi3`]: the C entry points.
+//! - [`ffi`]: the only place host pointers become references (NULL, alignment, length
+//!   and magic checks; each `unsafe` block states the invariant it relies on).
+//! - [`fmi2`], [`fmi3`]: the C entry points. Those the versions share (life cycle,
+//!   typed get/set, FMU state) are generated for both from one definition, the
+//!   `shared_entry_points!` macro of `entry.rs`; the unsupported ones from a
+//!   `name(arguments) => reason` list (`unsupported_entry_points!`).
 //!
 //! Besides the FMI functions, the library exports [`uamkit_fmu_describe`], which the
 //! Python packaging calls to write `modelDescription.xml` and `documentation/index.html`
@@ -27,6 +33,8 @@
 
 pub mod common;
 pub mod describe;
+mod entry;
+pub mod ffi;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
@@ -76,8 +84,9 @@ pub unsafe extern "C" fn uamkit_fmu_describe(
     len: usize,
 ) -> usize {
     std::panic::catch_unwind(|| {
-        // SAFETY: caller's contract.
-        let Some(model) = (unsafe { instance::c_str(model) }) else {
+        // SAFETY: `model` is NULL or a NUL-terminated string (this function's contract);
+        // `c_str` copies it.
+        let Some(model) = (unsafe { ffi::c_str(model) }) else {
             return 0;
         };
         let Some(text) = describe_text(what, fmi_version.max(0) as u32, &model) else {

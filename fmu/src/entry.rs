@@ -1,0 +1,274 @@
+//! The entry points FMI 2 and FMI 3 share, generated for both versions from one
+//! definition ([`shared_entry_points!`]), and the "unsupported function" generator
+//! ([`unsupported_entry_points!`]). The two versions differ only in names, in the C
+//! type of a Boolean (`fmi2Boolean` = `int`, `fmi3Boolean` = `bool`), in the byte type
+//! of serialized states (`char` / `uint8_t`), in FMI 3's extra `nValues` argument of
+//! get/set and in the states a get is allowed in; everything else is this one body.
+//!
+//! Every generated function forwards raw host pointers to the helpers of
+//! [`crate::common`], which check them ([`crate::ffi`]) before any use. The `unsafe`
+//! block in each generated body relies on one invariant, stated at the block: the
+//! pointers are the host's, of the types and lengths the FMI header declares for this
+//! function; the helpers check NULL, alignment and the instance magic, and treat the
+//! lengths as given by the host.
+
+/// Generates one version's instance life-cycle, typed get/set and FMU-state entry
+/// points. The names on the left are the FMI 3 spellings; each is given the version's
+/// exported name.
+macro_rules! shared_entry_points {
+    (
+        values: $nv:tt,
+        boolean: $bool:ty,
+        byte: $byte:ty,
+        get_in: $get_in:expr,
+        set_in: $set_in:expr,
+        FreeInstance: $free:ident,
+        Reset: $reset:ident,
+        Terminate: $terminate:ident,
+        ExitInitializationMode: $exit:ident,
+        SetDebugLogging: $debug:ident,
+        GetFloat64: $get_real:ident,
+        GetInt32: $get_int:ident,
+        GetBoolean: $get_bool:ident,
+        SetFloat64: $set_real:ident,
+        SetInt32: $set_int:ident,
+        SetBoolean: $set_bool:ident,
+        GetFMUState: $get_state:ident,
+        SetFMUState: $set_state:ident,
+        FreeFMUState: $free_state:ident,
+        SerializedFMUStateSize: $state_size:ident,
+        SerializeFMUState: $serialize:ident,
+        DeserializeFMUState: $deserialize:ident $(,)?
+    ) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $free(c: *mut c_void) {
+            // SAFETY: `c` is NULL or a pointer this library returned from instantiate
+            // and the host does not use again; `free_instance` ignores NULL and pointers
+            // without our magic.
+            unsafe { $crate::common::free_instance(c) }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $debug(
+            c: *mut c_void,
+            logging_on: $bool,
+            n_categories: usize,
+            categories: *const *const c_char,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`);
+            // `categories` is NULL or `n_categories` pointers to C strings, each checked
+            // for NULL by `set_debug_logging_call`.
+            unsafe {
+                $crate::ffi::guard(c, stringify!($debug), $crate::instance::ANY, |inst| {
+                    $crate::instance::set_debug_logging_call(
+                        inst,
+                        stringify!($debug),
+                        logging_on != 0,
+                        n_categories,
+                        categories,
+                    )
+                })
+            }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $exit(c: *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`).
+            unsafe {
+                $crate::ffi::guard(c, stringify!($exit), &[Phase::Initialization], |inst| {
+                    inst.exit_initialization(stringify!($exit))
+                })
+            }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $terminate(c: *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`).
+            unsafe {
+                $crate::ffi::guard(
+                    c,
+                    stringify!($terminate),
+                    &[Phase::Step, Phase::StepFailed],
+                    |inst| {
+                        inst.phase = Phase::Terminated;
+                        inst.log(Status::Ok, stringify!($terminate));
+                        Status::Ok
+                    },
+                )
+            }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $reset(c: *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`).
+            unsafe {
+                $crate::ffi::guard(c, stringify!($reset), $crate::instance::ANY, |inst| {
+                    inst.reset()
+                })
+            }
+        }
+
+        shared_entry_points!(@get $nv, $get_real, $get_in, Real, f64, |x| x);
+        shared_entry_points!(@get $nv, $get_int, $get_in, Integer, i32, |x| x as i32);
+        shared_entry_points!(@get $nv, $get_bool, $get_in, Boolean, $bool, |x| <$bool>::from(x != 0.0));
+        shared_entry_points!(@set $nv, $set_real, $set_in, Real, f64, |x| x);
+        shared_entry_points!(@set $nv, $set_int, $set_in, Integer, i32, f64::from);
+        shared_entry_points!(@set $nv, $set_bool, $set_in, Boolean, $bool, |x| f64::from(u8::from(x != 0)));
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $get_state(c: *mut c_void, state: *mut *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `state` is NULL (reported) or
+            // a writable pointer holding NULL or a handle this instance made.
+            unsafe { $crate::common::get_state(c, stringify!($get_state), state) }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $set_state(c: *mut c_void, state: *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `state` is only compared with
+            // the instance's own handles, never dereferenced unless it is one of them.
+            unsafe { $crate::common::set_state(c, stringify!($set_state), state) }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $free_state(c: *mut c_void, state: *mut *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `state` is NULL (reported) or
+            // a readable and writable pointer to a handle.
+            unsafe { $crate::common::free_state(c, stringify!($free_state), state) }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $state_size(
+            c: *mut c_void,
+            state: *mut c_void,
+            size: *mut usize,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `size` is NULL (reported) or
+            // writable; `state` is looked up among the instance's handles.
+            unsafe { $crate::common::state_size(c, stringify!($state_size), state, size) }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $serialize(
+            c: *mut c_void,
+            state: *mut c_void,
+            bytes: *mut $byte,
+            size: usize,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `bytes` is NULL (reported) or
+            // `size` writable bytes (`char` and `uint8_t` have the same layout).
+            unsafe {
+                $crate::common::serialize(c, stringify!($serialize), state, bytes as *mut u8, size)
+            }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $deserialize(
+            c: *mut c_void,
+            bytes: *const $byte,
+            size: usize,
+            state: *mut *mut c_void,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `bytes` is NULL (reported) or
+            // `size` readable bytes; `state` NULL (reported) or writable.
+            unsafe {
+                $crate::common::deserialize(
+                    c,
+                    stringify!($deserialize),
+                    bytes as *const u8,
+                    size,
+                    state,
+                )
+            }
+        }
+    };
+    (@get fmi2, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: *mut c_void,
+            vr: *const u32,
+            nvr: usize,
+            value: *mut $t,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `vr` and `value` are NULL
+            // (reported when `nvr > 0`) or arrays of `nvr` elements (FMI 2 has no
+            // separate value count).
+            unsafe {
+                $crate::common::get_values(
+                    c, stringify!($name), $in, Kind::$kind, vr, nvr, value, nvr, $conv,
+                )
+            }
+        }
+    };
+    (@get fmi3, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: *mut c_void,
+            vr: *const u32,
+            nvr: usize,
+            values: *mut $t,
+            n_values: usize,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `vr` is NULL (reported) or
+            // `nvr` elements and `values` NULL or `n_values` elements; `nValues` must
+            // equal `nvr` (checked before either array is read).
+            unsafe {
+                $crate::common::get_values(
+                    c, stringify!($name), $in, Kind::$kind, vr, nvr, values, n_values, $conv,
+                )
+            }
+        }
+    };
+    (@set fmi2, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: *mut c_void,
+            vr: *const u32,
+            nvr: usize,
+            value: *const $t,
+        ) -> c_int {
+            // SAFETY: as for the getters: NULL (reported) or arrays of `nvr` elements.
+            unsafe {
+                $crate::common::set_values(
+                    c, stringify!($name), $in, Kind::$kind, vr, nvr, value, nvr, $conv,
+                )
+            }
+        }
+    };
+    (@set fmi3, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: *mut c_void,
+            vr: *const u32,
+            nvr: usize,
+            values: *const $t,
+            n_values: usize,
+        ) -> c_int {
+            // SAFETY: as for the getters: `vr` of `nvr`, `values` of `n_values` elements
+            // (equal lengths checked first), NULL reported.
+            unsafe {
+                $crate::common::set_values(
+                    c, stringify!($name), $in, Kind::$kind, vr, nvr, values, n_values, $conv,
+                )
+            }
+        }
+    };
+}
+
+/// Generates functions that log why they are not supported and return Error, from a
+/// list `name(arguments) => reason;`. The first argument, the instance, is implicit.
+macro_rules! unsupported_entry_points {
+    ($($name:ident($($arg:ident: $t:ty),* $(,)?) => $why:expr;)*) => {
+        $(
+            #[no_mangle]
+            pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $t),*) -> c_int {
+                $(let _ = $arg;)*
+                // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`);
+                // no other argument is read.
+                unsafe { $crate::common::unsupported(c, stringify!($name), $why) }
+            }
+        )*
+    };
+}
+
+pub(crate) use shared_entry_points;
+pub(crate) use unsupported_entry_points;

@@ -1,0 +1,508 @@
+//! The controller FMU (`uamkit_controller`, SPEC §5): the core's controllers, their
+//! outer and inner updates ([`sim::outer_update`], [`sim::inner_update`]) run on the
+//! core's tick grid ([`Ticks`]) with the core's period ratio rule.
+
+use nalgebra::{Quaternion, UnitQuaternion};
+use uamkit_core::control::{
+    Baseline, BaselineGains, Controller, Measured, Nominal, Pid, PidGains, Proposed, ProposedGains,
+    Se3, Se3Gains,
+};
+use uamkit_core::math::{euler_from_quat, Vec3};
+use uamkit_core::sim::{self, Ticks};
+use uamkit_core::trajectory::RefPoint;
+
+use super::{a3, positive, v3, Stop};
+use crate::vars::ModelKind;
+
+/// Value layout of the controller model.
+#[derive(Debug, Clone, Copy)]
+pub struct CtrlLayout {
+    x: usize,
+    v: usize,
+    q: usize,
+    omega: usize,
+    x_d: usize,
+    v_d: usize,
+    a_d: usize,
+    yaw_d: usize,
+    f: usize,
+    tau: usize,
+    att_ref: usize,
+    att_ref_rate: usize,
+    f_hat: usize,
+    delta_hat: usize,
+    controller: usize,
+    mass: usize,
+    j: usize,
+    gravity: usize,
+    outer_period: usize,
+    inner_period: usize,
+    lambda: usize,
+    beta: usize,
+    rho1: usize,
+    epsilon: usize,
+    k_angle: usize,
+    k_rate: usize,
+    xi: usize,
+    nu: usize,
+    rho_l: usize,
+    rho_a: usize,
+    alpha: usize,
+    tau_d: usize,
+    filter: usize,
+    dob: usize,
+    adaptive: usize,
+    lambda_att: usize,
+    k_att: usize,
+    k_x: usize,
+    k_v: usize,
+    k_r: usize,
+    k_omega: usize,
+    rate_feedforward: usize,
+    pos_p: usize,
+    vel_p: usize,
+    vel_i: usize,
+    vel_d: usize,
+    vel_i_max: usize,
+    vel_d_tau: usize,
+    vel_max_xy: usize,
+    vel_max_z: usize,
+    tilt_max: usize,
+    thrust_min: usize,
+    thrust_max: usize,
+    att_p: usize,
+    rate_max: usize,
+    rate_p: usize,
+    rate_i: usize,
+    rate_d: usize,
+    rate_i_max: usize,
+    rate_d_tau: usize,
+}
+
+impl CtrlLayout {
+    /// The layout from the controller table.
+    pub fn new() -> Self {
+        let t = ModelKind::Controller.table();
+        CtrlLayout {
+            x: t.vr("X"),
+            v: t.vr("V"),
+            q: t.vr("q"),
+            omega: t.vr("omega"),
+            x_d: t.vr("X_d"),
+            v_d: t.vr("V_d"),
+            a_d: t.vr("A_d"),
+            yaw_d: t.vr("yaw_d"),
+            f: t.vr("f"),
+            tau: t.vr("tau"),
+            att_ref: t.vr("att_ref"),
+            att_ref_rate: t.vr("att_ref_rate"),
+            f_hat: t.vr("f_hat"),
+            delta_hat: t.vr("delta_hat"),
+            controller: t.vr("controller"),
+            mass: t.vr("mass"),
+            j: t.vr("J"),
+            gravity: t.vr("gravity"),
+            outer_period: t.vr("outer_period"),
+            inner_period: t.vr("inner_period"),
+            lambda: t.vr("lambda"),
+            beta: t.vr("beta"),
+            rho1: t.vr("rho1"),
+            epsilon: t.vr("epsilon"),
+            k_angle: t.vr("k_angle"),
+            k_rate: t.vr("k_rate"),
+            xi: t.vr("xi"),
+            nu: t.vr("nu"),
+            rho_l: t.vr("rho_l"),
+            rho_a: t.vr("rho_a"),
+            alpha: t.vr("alpha"),
+            tau_d: t.vr("tau_d"),
+            filter: t.vr("filter"),
+            dob: t.vr("dob"),
+            adaptive: t.vr("adaptive"),
+            lambda_att: t.vr("lambda_att"),
+            k_att: t.vr("k_att"),
+            k_x: t.vr("k_x"),
+            k_v: t.vr("k_v"),
+            k_r: t.vr("k_r"),
+            k_omega: t.vr("k_omega"),
+            rate_feedforward: t.vr("rate_feedforward"),
+            pos_p: t.vr("pos_p"),
+            vel_p: t.vr("vel_p"),
+            vel_i: t.vr("vel_i"),
+            vel_d: t.vr("vel_d"),
+            vel_i_max: t.vr("vel_i_max"),
+            vel_d_tau: t.vr("vel_d_tau"),
+            vel_max_xy: t.vr("vel_max_xy"),
+            vel_max_z: t.vr("vel_max_z"),
+            tilt_max: t.vr("tilt_max"),
+            thrust_min: t.vr("thrust_min"),
+            thrust_max: t.vr("thrust_max"),
+            att_p: t.vr("att_p"),
+            rate_max: t.vr("rate_max"),
+            rate_p: t.vr("rate_p"),
+            rate_i: t.vr("rate_i"),
+            rate_d: t.vr("rate_d"),
+            rate_i_max: t.vr("rate_i_max"),
+            rate_d_tau: t.vr("rate_d_tau"),
+        }
+    }
+}
+
+impl Default for CtrlLayout {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// One of the controllers (concrete, so that it can be cloned and snapshotted).
+// One per instance (inside a boxed run): the variants' size difference does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum Ctrl {
+    /// SPEC §5a (`controller` = 1).
+    Proposed(Proposed),
+    /// SPEC §5b (`controller` = 2).
+    Baseline(Baseline),
+    /// Geometric SE(3), SPEC §5c (`controller` = 3).
+    Se3(Se3),
+    /// PX4-style cascaded PID, SPEC §5c (`controller` = 4).
+    Pid(Pid),
+}
+
+impl Ctrl {
+    /// The controller through its interface.
+    pub fn as_dyn(&self) -> &dyn Controller {
+        match self {
+            Ctrl::Proposed(c) => c,
+            Ctrl::Baseline(c) => c,
+            Ctrl::Se3(c) => c,
+            Ctrl::Pid(c) => c,
+        }
+    }
+
+    /// The controller through its interface, mutably.
+    pub fn as_dyn_mut(&mut self) -> &mut dyn Controller {
+        match self {
+            Ctrl::Proposed(c) => c,
+            Ctrl::Baseline(c) => c,
+            Ctrl::Se3(c) => c,
+            Ctrl::Pid(c) => c,
+        }
+    }
+
+    /// The value of the `controller` parameter that selects this controller (1–4).
+    pub fn code(&self) -> u8 {
+        match self {
+            Ctrl::Proposed(_) => 1,
+            Ctrl::Baseline(_) => 2,
+            Ctrl::Se3(_) => 3,
+            Ctrl::Pid(_) => 4,
+        }
+    }
+
+    /// The internal state ([`Controller::save_state`]).
+    pub fn internal_state(&self) -> Vec<f64> {
+        let c = self.as_dyn();
+        let mut s = vec![0.0; c.state_len()];
+        c.save_state(&mut s);
+        s
+    }
+
+    /// Restores [`Ctrl::internal_state`] ([`Controller::restore_state`]: exact length,
+    /// finite values).
+    pub fn set_internal_state(&mut self, s: &[f64]) -> Result<(), String> {
+        self.as_dyn_mut()
+            .restore_state(s)
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Number of output values of the controller model.
+pub const CTRL_OUTPUTS: usize = 16;
+
+/// The controller, its tick cursor and its last outputs.
+#[derive(Debug, Clone)]
+pub struct CtrlCore {
+    /// The controller.
+    pub ctrl: Ctrl,
+    /// Index of the next inner tick to run (tick n is at time n·inner_period).
+    pub next_tick: u64,
+    /// Last outputs `[f, τ(3), Φ_r(3), Φ̇_r(3), f̂(3), Δ̂(3)]`.
+    pub out: [f64; CTRL_OUTPUTS],
+}
+
+/// The controller model while stepping.
+#[derive(Debug, Clone)]
+pub struct CtrlRun {
+    lay: CtrlLayout,
+    inner_dt: f64,
+    outer_dt: f64,
+    per_outer: u64,
+    /// State committed at the current time (ticks strictly before it have run).
+    pub core: CtrlCore,
+    /// The evaluation at the current time with the current inputs (lazily computed).
+    pending: Option<CtrlCore>,
+}
+
+impl CtrlRun {
+    /// Builds the controller from the parameters in `values` at start time `t0`.
+    pub fn new(values: &[f64], t0: f64) -> Result<CtrlRun, String> {
+        let l = CtrlLayout::new();
+        let val = |i: usize| values[i];
+        let inner_dt = positive("inner_period", val(l.inner_period))?;
+        let outer_dt = positive("outer_period", val(l.outer_period))?;
+        let Some(n) = sim::schedule::ratio(outer_dt, inner_dt).filter(|n| *n < 1_000_000_000)
+        else {
+            return Err(format!(
+                "invalid value for `outer_period`: {outer_dt} (expected a positive integer multiple of inner_period = {inner_dt})"
+            ));
+        };
+        let nominal = Nominal {
+            mass: positive("mass", val(l.mass))?,
+            inertia: Vec3::new(
+                positive("J[1]", val(l.j))?,
+                positive("J[2]", val(l.j + 1))?,
+                positive("J[3]", val(l.j + 2))?,
+            ),
+            gravity: positive("gravity", val(l.gravity))?,
+        };
+        let flag = |i: usize| val(i) != 0.0;
+        let ctrl = match val(l.controller) {
+            1.0 => {
+                let g = ProposedGains {
+                    lambda: a3(values, l.lambda),
+                    beta: val(l.beta),
+                    rho1: val(l.rho1),
+                    epsilon: val(l.epsilon),
+                    k_angle: a3(values, l.k_angle),
+                    k_rate: a3(values, l.k_rate),
+                    xi: val(l.xi),
+                    nu: val(l.nu),
+                    rho_l: val(l.rho_l),
+                    rho_a: val(l.rho_a),
+                    alpha: val(l.alpha),
+                    tau_d: val(l.tau_d),
+                    filter: flag(l.filter),
+                    dob: flag(l.dob),
+                    adaptive: flag(l.adaptive),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Proposed(Proposed::new(g, nominal))
+            }
+            2.0 => {
+                let g = BaselineGains {
+                    lambda: a3(values, l.lambda),
+                    rho1: val(l.rho1),
+                    epsilon: val(l.epsilon),
+                    lambda_att: a3(values, l.lambda_att),
+                    k_att: a3(values, l.k_att),
+                    xi: val(l.xi),
+                    tau_d: val(l.tau_d),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Baseline(Baseline::new(g, nominal))
+            }
+            3.0 => {
+                let g = Se3Gains {
+                    k_x: val(l.k_x),
+                    k_v: val(l.k_v),
+                    k_r: a3(values, l.k_r),
+                    k_omega: a3(values, l.k_omega),
+                    tau_d: val(l.tau_d),
+                    rate_feedforward: flag(l.rate_feedforward),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Se3(Se3::new(g, nominal))
+            }
+            4.0 => {
+                let g = PidGains {
+                    pos_p: a3(values, l.pos_p),
+                    vel_p: a3(values, l.vel_p),
+                    vel_i: a3(values, l.vel_i),
+                    vel_d: a3(values, l.vel_d),
+                    vel_i_max: a3(values, l.vel_i_max),
+                    vel_d_tau: val(l.vel_d_tau),
+                    vel_max_xy: val(l.vel_max_xy),
+                    vel_max_z: val(l.vel_max_z),
+                    tilt_max: val(l.tilt_max),
+                    thrust_min: val(l.thrust_min),
+                    thrust_max: val(l.thrust_max),
+                    att_p: a3(values, l.att_p),
+                    rate_max: a3(values, l.rate_max),
+                    rate_p: a3(values, l.rate_p),
+                    rate_i: a3(values, l.rate_i),
+                    rate_d: a3(values, l.rate_d),
+                    rate_i_max: a3(values, l.rate_i_max),
+                    rate_d_tau: val(l.rate_d_tau),
+                    tau_d: val(l.tau_d),
+                };
+                g.validate().map_err(|e| e.to_string())?;
+                Ctrl::Pid(Pid::new(g, nominal))
+            }
+            other => {
+                return Err(format!(
+                    "invalid value for `controller`: {other} (expected 1 = proposed, 2 = baseline, 3 = se3 or 4 = pid)"
+                ))
+            }
+        };
+        let first = Ticks { h: inner_dt }.first_at_or_after(t0);
+        let mut run = CtrlRun {
+            lay: l,
+            inner_dt,
+            outer_dt,
+            per_outer: n as u64,
+            core: CtrlCore {
+                ctrl,
+                next_tick: first,
+                out: [0.0; CTRL_OUTPUTS],
+            },
+            pending: None,
+        };
+        run.core.ctrl.as_dyn_mut().reset();
+        Ok(run)
+    }
+
+    /// The inner period, s.
+    pub fn inner_period(&self) -> f64 {
+        self.inner_dt
+    }
+
+    /// Forgets the lazily computed evaluation (after an input changed).
+    pub fn invalidate(&mut self) {
+        self.pending = None;
+    }
+
+    /// Index of the last tick at or before `t` (within the grid tolerance), or None.
+    fn last_tick_at_or_before(&self, t: f64) -> Option<u64> {
+        Ticks { h: self.inner_dt }.last_at_or_before(t)
+    }
+
+    /// Runs the ticks `core.next_tick ..= last` with the inputs in `values`.
+    fn run_ticks(
+        &self,
+        core: &mut CtrlCore,
+        last: Option<u64>,
+        values: &[f64],
+    ) -> Result<(), String> {
+        let Some(last) = last else { return Ok(()) };
+        if core.next_tick > last {
+            return Ok(());
+        }
+        let l = self.lay;
+        let meas_t = |n: u64| n as f64 * self.inner_dt;
+        let (x, v, w) = (v3(values, l.x), v3(values, l.v), v3(values, l.omega));
+        let qv = &values[l.q..l.q + 4];
+        for (name, at, n) in [
+            ("X", l.x, 3),
+            ("V", l.v, 3),
+            ("q", l.q, 4),
+            ("omega", l.omega, 3),
+            ("X_d", l.x_d, 3),
+            ("V_d", l.v_d, 3),
+            ("A_d", l.a_d, 3),
+            ("yaw_d", l.yaw_d, 1),
+        ] {
+            for i in 0..n {
+                let val = values[at + i];
+                if !val.is_finite() {
+                    return Err(format!(
+                        "input `{name}` (element {}) is not finite ({val})",
+                        i + 1
+                    ));
+                }
+            }
+        }
+        let quat = Quaternion::new(qv[0], qv[1], qv[2], qv[3]);
+        let norm = quat.norm();
+        if norm < 1e-6 {
+            return Err(format!(
+                "input quaternion q has norm {norm:e}; expected a unit quaternion"
+            ));
+        }
+        // A unit quaternion (as the plant outputs it) is used bit for bit.
+        let q = if (norm - 1.0).abs() < 1e-12 {
+            UnitQuaternion::new_unchecked(quat)
+        } else {
+            UnitQuaternion::from_quaternion(quat)
+        };
+        let euler = euler_from_quat(q.quaternion());
+        let reference = RefPoint {
+            pos: v3(values, l.x_d),
+            vel: v3(values, l.v_d),
+            acc: v3(values, l.a_d),
+            yaw: values[l.yaw_d],
+        };
+        let (outer_dt, inner_dt, per_outer) = (self.outer_dt, self.inner_dt, self.per_outer);
+        for n in core.next_tick..=last {
+            let meas = Measured {
+                t: meas_t(n),
+                x,
+                v,
+                q,
+                euler,
+                omega: w,
+            };
+            let c = core.ctrl.as_dyn_mut();
+            // The core's controller updates: the same output checks as the closed loop.
+            if n % per_outer == 0 {
+                let cmd =
+                    sim::outer_update(c, &meas, &reference, outer_dt).map_err(|e| e.to_string())?;
+                core.out[0] = cmd.thrust;
+                core.out[4..7].copy_from_slice(cmd.attitude.as_slice());
+                core.out[7..10].copy_from_slice(cmd.attitude_rate.as_slice());
+            }
+            let tau = sim::inner_update(c, &meas, inner_dt).map_err(|e| e.to_string())?;
+            core.out[1..4].copy_from_slice(tau.as_slice());
+            let est = c.estimates();
+            core.out[10..13].copy_from_slice(est.moment.as_slice());
+            core.out[13..16].copy_from_slice(est.internal.as_slice());
+            core.next_tick = n + 1;
+        }
+        Ok(())
+    }
+
+    /// Evaluates the updates due at time `t` with the current inputs (without
+    /// committing them) and writes the outputs.
+    pub fn evaluate(&mut self, t: f64, values: &mut [f64]) -> Result<(), String> {
+        if self.pending.is_none() {
+            let mut core = self.core.clone();
+            self.run_ticks(&mut core, self.last_tick_at_or_before(t), values)?;
+            self.pending = Some(core);
+        }
+        let out = self.pending.as_ref().map(|c| c.out).unwrap_or_default();
+        self.write(&out, values);
+        Ok(())
+    }
+
+    fn write(&self, out: &[f64; CTRL_OUTPUTS], values: &mut [f64]) {
+        let l = self.lay;
+        values[l.f] = out[0];
+        values[l.tau..l.tau + 3].copy_from_slice(&out[1..4]);
+        values[l.att_ref..l.att_ref + 3].copy_from_slice(&out[4..7]);
+        values[l.att_ref_rate..l.att_ref_rate + 3].copy_from_slice(&out[7..10]);
+        values[l.f_hat..l.f_hat + 3].copy_from_slice(&out[10..13]);
+        values[l.delta_hat..l.delta_hat + 3].copy_from_slice(&out[13..16]);
+    }
+
+    /// One communication step from `t0` over `step` s: commits the evaluation at `t0`,
+    /// then runs the ticks inside `(t0, t0 + step)` with the inputs held, and writes
+    /// the outputs for `t0 + step`.
+    pub fn do_step(&mut self, t0: f64, step: f64, values: &mut [f64]) -> Result<(), Stop> {
+        let t_end = t0 + step;
+        let stop = |reason: String| Stop { t_ok: t0, reason };
+        if self.pending.is_none() {
+            let mut core = self.core.clone();
+            self.run_ticks(&mut core, self.last_tick_at_or_before(t0), values)
+                .map_err(stop)?;
+            self.pending = Some(core);
+        }
+        let mut core = self.pending.take().unwrap_or_else(|| self.core.clone());
+        // Ticks strictly before t_end.
+        let last = Ticks { h: self.inner_dt }.last_before(t_end);
+        self.run_ticks(&mut core, last, values).map_err(stop)?;
+        self.core = core;
+        let out = self.core.out;
+        self.write(&out, values);
+        Ok(())
+    }
+}

@@ -1,0 +1,370 @@
+//! The plant FMU (`uamkit_plant`, SPEC §2–4): the core's [`Stepper`] advanced over the
+//! core's [`SubSteps`] grid of each communication step, inputs held.
+
+use nalgebra::{Quaternion, UnitQuaternion};
+use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
+use uamkit_core::math::{quat_from_euler, Vec3};
+use uamkit_core::plant::{
+    ActuatorConfig, Actuators, HeldLoads, Input, Payload, Plant, PlantConfig, RotorConfig, State,
+    StateBounds, ThrustLine,
+};
+use uamkit_core::sim::{Stepper, SubSteps};
+use uamkit_core::Error;
+
+use super::{a3, finite, fmu_state_name, positive, put3, v3, Stop};
+use crate::vars::ModelKind;
+
+/// Value layout of the plant model (first value reference of each group).
+#[derive(Debug, Clone, Copy)]
+pub struct PlantLayout {
+    f: usize,
+    tau: usize,
+    rotor: usize,
+    f_ext: usize,
+    tau_ext: usize,
+    x: usize,
+    v: usize,
+    q: usize,
+    euler: usize,
+    omega: usize,
+    cog: usize,
+    mass: usize,
+    body_mass: usize,
+    j_b: usize,
+    gravity: usize,
+    link_mass: usize,
+    dh_alpha: usize,
+    dh_a: usize,
+    dh_d: usize,
+    dh_theta: usize,
+    mount_translation: usize,
+    mount_rpy: usize,
+    joint_trajectory: usize,
+    joint_angle: usize,
+    payload_mass: usize,
+    t_grasp: usize,
+    thrust_line: usize,
+    actuators: usize,
+    rotor_arm_length: usize,
+    rotor_yaw_coefficient: usize,
+    rotor_thrust_min: usize,
+    rotor_thrust_max: usize,
+    internal_step: usize,
+    x0: usize,
+    v0: usize,
+    euler0: usize,
+    omega0: usize,
+    bound_position: usize,
+    bound_velocity: usize,
+    bound_rate: usize,
+}
+
+impl PlantLayout {
+    /// The layout from the plant table.
+    pub fn new() -> Self {
+        let t = ModelKind::Plant.table();
+        PlantLayout {
+            f: t.vr("f"),
+            tau: t.vr("tau"),
+            rotor: t.vr("rotor"),
+            f_ext: t.vr("F_ext"),
+            tau_ext: t.vr("tau_ext"),
+            x: t.vr("X"),
+            v: t.vr("V"),
+            q: t.vr("q"),
+            euler: t.vr("euler"),
+            omega: t.vr("omega"),
+            cog: t.vr("cog"),
+            mass: t.vr("mass"),
+            body_mass: t.vr("body_mass"),
+            j_b: t.vr("J_b"),
+            gravity: t.vr("gravity"),
+            link_mass: t.vr("link_mass"),
+            dh_alpha: t.vr("dh_alpha"),
+            dh_a: t.vr("dh_a"),
+            dh_d: t.vr("dh_d"),
+            dh_theta: t.vr("dh_theta"),
+            mount_translation: t.vr("mount_translation"),
+            mount_rpy: t.vr("mount_rpy"),
+            joint_trajectory: t.vr("joint_trajectory"),
+            joint_angle: t.vr("joint_angle"),
+            payload_mass: t.vr("payload_mass"),
+            t_grasp: t.vr("t_grasp"),
+            thrust_line: t.vr("thrust_line"),
+            actuators: t.vr("actuators"),
+            rotor_arm_length: t.vr("rotor_arm_length"),
+            rotor_yaw_coefficient: t.vr("rotor_yaw_coefficient"),
+            rotor_thrust_min: t.vr("rotor_thrust_min"),
+            rotor_thrust_max: t.vr("rotor_thrust_max"),
+            internal_step: t.vr("internal_step"),
+            x0: t.vr("X0"),
+            v0: t.vr("V0"),
+            euler0: t.vr("euler0"),
+            omega0: t.vr("omega0"),
+            bound_position: t.vr("bound_position"),
+            bound_velocity: t.vr("bound_velocity"),
+            bound_rate: t.vr("bound_rate"),
+        }
+    }
+}
+
+impl Default for PlantLayout {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The plant while stepping.
+#[derive(Debug, Clone)]
+pub struct PlantRun {
+    lay: PlantLayout,
+    /// The plant, its state and the core's stepping rules (event splits, divergence).
+    stepper: Stepper,
+    /// Rotor mode: the mixer and the thrust limits.
+    rotors: Option<(Actuators, f64, f64)>,
+    h: f64,
+}
+
+impl PlantRun {
+    /// Builds the plant from the parameters in `values` (validating them).
+    pub fn new(values: &[f64]) -> Result<PlantRun, String> {
+        let l = PlantLayout::new();
+        let val = |i: usize| values[i];
+        let rotor_mode = val(l.actuators) == 2.0;
+        let actuators = if rotor_mode {
+            ActuatorConfig::Rotors(RotorConfig {
+                arm_length: val(l.rotor_arm_length),
+                thrust_min: val(l.rotor_thrust_min),
+                thrust_max: val(l.rotor_thrust_max),
+                yaw_coefficient: val(l.rotor_yaw_coefficient),
+                time_constant: 0.0,
+            })
+        } else {
+            ActuatorConfig::Ideal
+        };
+        let config = PlantConfig {
+            body_mass: val(l.body_mass),
+            body_inertia: a3(values, l.j_b),
+            gravity: val(l.gravity),
+            thrust_line: if val(l.thrust_line) == 2.0 {
+                ThrustLine::AtBodyOrigin
+            } else {
+                ThrustLine::ThroughCog
+            },
+            ideal_attitude: false,
+            actuators,
+        };
+        let dh = (0..4)
+            .map(|j| DhRow {
+                alpha: val(l.dh_alpha + j),
+                a: val(l.dh_a + j),
+                d: val(l.dh_d + j),
+                theta: val(l.dh_theta + j),
+                joint: j < 3,
+            })
+            .collect();
+        let joints = if val(l.joint_trajectory) == 2.0 {
+            JointTrajectoryConfig::Fixed {
+                angles: a3(values, l.joint_angle).to_vec(),
+            }
+        } else {
+            JointTrajectoryConfig::Paper
+        };
+        let arm = ArmConfig {
+            dh,
+            mount: Mount {
+                translation: a3(values, l.mount_translation),
+                rpy: a3(values, l.mount_rpy),
+            },
+            link_masses: a3(values, l.link_mass).to_vec(),
+            joints,
+        };
+        let payload = Payload {
+            mass: val(l.payload_mass),
+            t_grasp: val(l.t_grasp),
+        };
+        let plant = Plant::new(&config, &arm, &payload).map_err(|e| e.to_string())?;
+        let rotors = if rotor_mode {
+            let a = Actuators::new(&actuators).map_err(|e| e.to_string())?;
+            Some((a, val(l.rotor_thrust_min), val(l.rotor_thrust_max)))
+        } else {
+            None
+        };
+        let h = positive("internal_step", val(l.internal_step))?;
+        if h > 0.1 {
+            return Err(format!(
+                "invalid value for `internal_step`: {h} (expected a step in (0, 0.1] s)"
+            ));
+        }
+        let bounds = StateBounds {
+            position: positive("bound_position", val(l.bound_position))?,
+            velocity: positive("bound_velocity", val(l.bound_velocity))?,
+            rate: positive("bound_rate", val(l.bound_rate))?,
+        };
+        for (name, at) in [
+            ("X0", l.x0),
+            ("V0", l.v0),
+            ("euler0", l.euler0),
+            ("omega0", l.omega0),
+        ] {
+            finite(name, &values[at..at + 3])?;
+        }
+        let state = State {
+            x: v3(values, l.x0),
+            v: v3(values, l.v0),
+            q: quat_from_euler(&v3(values, l.euler0)),
+            omega: v3(values, l.omega0),
+        };
+        let stepper = match Stepper::new(plant, state, Vec::new(), 0.0, f64::INFINITY, bounds) {
+            Ok(s) => s,
+            Err(Error::Divergence {
+                variable,
+                value,
+                bound,
+                ..
+            }) => {
+                let name = fmu_state_name(&variable);
+                return Err(format!(
+                    "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
+                ));
+            }
+            Err(e) => return Err(e.to_string()),
+        };
+        Ok(PlantRun {
+            lay: l,
+            stepper,
+            rotors,
+            h,
+        })
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        self.stepper.state()
+    }
+
+    /// The internal RK4 step, s.
+    pub fn internal_step(&self) -> f64 {
+        self.h
+    }
+
+    /// Writes the outputs for time `t` into `values`.
+    pub fn write_outputs(&mut self, t: f64, values: &mut [f64]) {
+        let l = self.lay;
+        let s = *self.stepper.state();
+        put3(values, l.x, &s.x);
+        put3(values, l.v, &s.v);
+        let q = s.q.quaternion();
+        values[l.q..l.q + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        put3(values, l.euler, &s.euler());
+        put3(values, l.omega, &s.omega);
+        let plant = self.stepper.plant_mut();
+        let held = plant.payload_held(t);
+        let mp = plant.mass_properties(t, held);
+        put3(values, l.cog, &mp.cog);
+        values[l.mass] = mp.mass;
+    }
+
+    /// The input held over the step, from the input values.
+    fn input(&self, values: &[f64]) -> Result<(Input, HeldLoads), String> {
+        let l = self.lay;
+        let check = |name: &str, at: usize, n: usize| -> Result<(), String> {
+            for i in 0..n {
+                let x = values[at + i];
+                if !x.is_finite() {
+                    let full = if n == 1 {
+                        name.to_string()
+                    } else {
+                        format!("{name}[{}]", i + 1)
+                    };
+                    return Err(format!("input `{full}` is not finite ({x})"));
+                }
+            }
+            Ok(())
+        };
+        check("F_ext", l.f_ext, 3)?;
+        check("tau_ext", l.tau_ext, 3)?;
+        let u = match &self.rotors {
+            Some((mixer, lo, hi)) => {
+                check("rotor", l.rotor, 4)?;
+                let mut t = [0.0; 4];
+                for i in 0..4 {
+                    t[i] = values[l.rotor + i].clamp(*lo, *hi);
+                }
+                mixer.wrench_of(&t)
+            }
+            None => {
+                check("f", l.f, 1)?;
+                check("tau", l.tau, 3)?;
+                Input {
+                    thrust: values[l.f],
+                    torque: v3(values, l.tau),
+                }
+            }
+        };
+        let loads = HeldLoads {
+            force: v3(values, l.f_ext),
+            torque: v3(values, l.tau_ext),
+        };
+        Ok((u, loads))
+    }
+
+    /// Integrates from `t0` over `step` s with the inputs in `values` held: RK4
+    /// sub-steps of the internal step on the grid `t0 + k h`, the last one ending at
+    /// `t0 + step` exactly (the core's [`SubSteps`]), each split at `t_grasp` by the
+    /// core's [`Stepper`]. On failure the state is the last good one and `Stop::t_ok` its
+    /// time.
+    pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
+        let (u, mut loads) = self
+            .input(values)
+            .map_err(|reason| Stop { t_ok: t0, reason })?;
+        let grid = SubSteps::new(t0, t0 + step, self.h);
+        for j in 0..grid.count() {
+            let (t, next) = self.stepper.substep(&grid, j);
+            match self.stepper.step(t, next, &u, &mut loads) {
+                Ok(()) => {}
+                Err(Error::Divergence {
+                    variable,
+                    value,
+                    bound,
+                    ..
+                }) => {
+                    let name = fmu_state_name(&variable);
+                    return Err(Stop {
+                        t_ok: t,
+                        reason: format!(
+                            "the state diverged in the sub-step from t = {t} s to {next} s: \
+                             {name} = {value:e} (bound {bound:e}); stopped at t = {t} s"
+                        ),
+                    });
+                }
+                Err(e) => {
+                    return Err(Stop {
+                        t_ok: t,
+                        reason: format!("the plant step from t = {t} s failed: {e}"),
+                    })
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant state as 13 numbers (for snapshots).
+    pub fn state_vector(&self) -> [f64; 13] {
+        let y = self.stepper.state().to_vector();
+        let mut out = [0.0; 13];
+        out.copy_from_slice(y.as_slice());
+        out
+    }
+
+    /// Restores a state from [`PlantRun::state_vector`] (bit-exact: the quaternion is
+    /// not renormalised).
+    pub fn set_state_vector(&mut self, y: &[f64; 13]) {
+        self.stepper.set_state(State {
+            x: Vec3::new(y[0], y[1], y[2]),
+            v: Vec3::new(y[3], y[4], y[5]),
+            q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
+            omega: Vec3::new(y[10], y[11], y[12]),
+        });
+    }
+}
