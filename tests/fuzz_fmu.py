@@ -169,7 +169,7 @@ class Fuzzer:
         for t in ("Real", "Integer", "Boolean"):
             sig[f"fmi2Get{t}"] = get_set2
             sig[f"fmi2Set{t}"] = get_set2
-        for t in ("Float64", "Int32", "Boolean"):
+        for t in ("Float64", "Int32", "Int64", "Boolean"):
             sig[f"fmi3Get{t}"] = get_set3
             sig[f"fmi3Set{t}"] = get_set3
         for pre, st in (("fmi2", "FMUstate"), ("fmi3", "FMUState")):
@@ -250,6 +250,10 @@ class Fuzzer:
             )
         elif kind == "int32":
             arr = (C.c_int32 * max(n, 1))(*[rng.choice([0, 1, 2, 3, -1]) for _ in range(n)])
+        elif kind == "int64":
+            arr = (C.c_int64 * max(n, 1))(
+                *[rng.choice([0, 1, 2, 3, 4, 5, -1, 2**62]) for _ in range(n)]
+            )
         else:
             arr = (C.c_bool * max(n, 1))(*[rng.random() < 0.5 for _ in range(n)])
         return arr
@@ -306,19 +310,24 @@ class Fuzzer:
             st = self.call(f, *args)
             self.expect(f, st, set_allowed, phase, {OK, ERROR}, mark)
             return phase
-        if op == 4:  # integers / booleans
-            tag = rng.choice(["Int32", "Boolean"])
-            vrs = vr_array(rng, model, tag)
+        if op == 4:  # enumerations (FMI 3: Int64; no Int32 variables) / booleans
+            tag = rng.choice(
+                ["Enumeration", "Boolean", "Int32"] if v3 else ["Enumeration", "Boolean"]
+            )
+            vrs = vr_array(rng, model, "Enumeration" if tag == "Int32" else tag)
             n = len(vrs)
             vr_arr = (C.c_uint32 * max(n, 1))(*vrs)
             if v3:
-                kind = "int32" if tag == "Int32" else "bool"
-                f = f"fmi3{'Set' if rng.random() < 0.5 else 'Get'}{tag}"
+                kind = {"Enumeration": "int64", "Int32": "int32", "Boolean": "bool"}[tag]
+                fn_type = "Int64" if tag == "Enumeration" else tag
+                f = f"fmi3{'Set' if rng.random() < 0.5 else 'Get'}{fn_type}"
                 vals = self.values(n, kind)
                 st = self.call(f, c, vr_arr, n, vals, n)
+                if tag == "Int32" and n > 0 and st != ERROR:
+                    raise Oracle(f"{f} on a model without Int32 variables returned {st}")
             else:
                 verb = "Set" if rng.random() < 0.5 else "Get"
-                f = f"fmi2{verb}{'Integer' if tag == 'Int32' else 'Boolean'}"
+                f = f"fmi2{verb}{'Integer' if tag == 'Enumeration' else 'Boolean'}"
                 vals = self.values(n, "int")
                 st = self.call(f, c, vr_arr, n, vals)
             self.expect(f, st, set_allowed if "Set" in f else get_allowed, phase, {OK, ERROR}, mark)

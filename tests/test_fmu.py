@@ -107,7 +107,7 @@ class Slave:
         f = self.fmu
         if self.fmi3:
             if ints:
-                f.setInt32([self.vr[k] for k in ints], list(ints.values()))
+                f.setInt64([self.vr[k] for k in ints], list(ints.values()))
             f.enterInitializationMode(startTime=0.0)
         else:
             if ints:
@@ -500,3 +500,84 @@ def test_trivial_low_level_loop_is_exact(unzipped: dict[tuple[int, str], str], f
         f.setFMUstate(state)
     assert changing(s, t, y0, 2000) == first
     s.free()
+
+
+# --- defaults that work, declared ranges, enumerations, display units ---------------
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("model", MODELS)
+def test_default_experiment_runs_to_its_stop_time(
+    fmus: dict[tuple[int, str], Path], fmi: int, model: str
+) -> None:
+    """``simulate_fmu`` with no arguments: the whole default experiment, no Discard."""
+    from fmpy import simulate_fmu
+
+    path = str(fmus[(fmi, model)])
+    md = read_model_description(path)
+    stop = float(md.defaultExperiment.stopTime)
+    res = simulate_fmu(path)
+    assert float(res["time"][-1]) == pytest.approx(stop, abs=1e-9), (fmi, model)
+    if model == "plant":
+        # Start values trim the default vehicle to hover: f = M g at t = 0 ...
+        by_name = {v.name: v for v in md.modelVariables}
+        s = Slave(extract(path), "trim")
+        s.init()
+        (mass,) = s.get(["mass"])
+        s.free()
+        g = float(by_name["gravity"].start)
+        assert float(by_name["f"].start) == pytest.approx(mass * g, rel=1e-15)
+        assert all(
+            float(by_name[f"rotor[{i}]"].start) * 4 == float(by_name["f"].start)
+            for i in range(1, 5)
+        )
+        # ... and the open-loop run (the arm moving by Eq. 48) stays within the bounds.
+        bound = float(by_name["bound_position"].start)
+        assert max(abs(float(res[f"X[{i}]"][-1])) for i in (1, 2, 3)) < bound / 10
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_choices_are_enumerations_ranges_and_degrees_are_declared(
+    fmus: dict[tuple[int, str], Path], fmi: int
+) -> None:
+    import xml.etree.ElementTree as ET
+
+    want_items = {
+        ("plant", "joint_trajectory"): ["paper", "fixed"],
+        ("plant", "thrust_line"): ["through_cog", "at_body_origin"],
+        ("plant", "actuators"): ["ideal", "rotors"],
+        ("controller", "controller"): ["proposed", "baseline", "se3", "pid"],
+    }
+    for (model, name), items in want_items.items():
+        md = read_model_description(str(fmus[(fmi, model)]))
+        v = next(v for v in md.modelVariables if v.name == name)
+        assert v.type == "Enumeration", (fmi, model, name, v.type)
+        assert v.declaredType is not None
+        assert [i.name for i in v.declaredType.items] == items
+        assert [int(i.value) for i in v.declaredType.items] == list(range(1, len(items) + 1))
+    md = read_model_description(str(fmus[(fmi, "plant")]))
+    by_name = {v.name: v for v in md.modelVariables}
+    assert by_name["euler[1]"].displayUnit == "deg" and by_name["omega[1]"].displayUnit == "deg/s"
+    assert by_name["mount_rpy[1]"].displayUnit == "deg"
+    assert float(by_name["body_mass"].min) == 0.0 and by_name["body_mass"].max is None
+    assert (float(by_name["internal_step"].min), float(by_name["internal_step"].max)) == (0.0, 0.1)
+    xml = zipfile.ZipFile(fmus[(fmi, "plant")]).read("modelDescription.xml").decode()
+    unit = ET.fromstring(xml).find("UnitDefinitions/Unit[@name='rad']/DisplayUnit")
+    assert unit is not None and unit.attrib["name"] == "deg"
+    assert float(unit.attrib["factor"]) == pytest.approx(180.0 / math.pi, rel=1e-15)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_values_outside_the_declared_range_are_refused_at_the_set(
+    unzipped: dict[tuple[int, str], str], fmi: int
+) -> None:
+    s = Slave(unzipped[(fmi, "plant")], "range")
+    with pytest.raises(Exception, match="3|Error"):
+        s.set({"body_mass": -1.0})
+    with pytest.raises(Exception, match="3|Error"):
+        s.set({"internal_step": 0.5})
+    s.set({"body_mass": 2.0, "internal_step": 0.002})
+    ref = [s.vr["thrust_line"]]
+    with pytest.raises(Exception, match="3|Error"):
+        s.fmu.setInt64(ref, [3]) if fmi == 3 else s.fmu.setInteger(ref, [3])
+    s.fmu.freeInstance()

@@ -74,12 +74,102 @@ fn units_xml(table: &Table, out: &mut String) {
                 attrs.push_str(&format!(" {k}=\"{e}\""));
             }
         }
+        let display = match display_unit(name) {
+            Some(d) => format!(
+                "      <DisplayUnit name=\"{d}\" factor=\"{:?}\"/>\n",
+                180.0 / std::f64::consts::PI
+            ),
+            None => String::new(),
+        };
         out.push_str(&format!(
-            "    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n    </Unit>\n",
+            "    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n{display}    </Unit>\n",
             xml_escape(name)
         ));
     }
     out.push_str("  </UnitDefinitions>\n");
+}
+
+/// The display unit of angles and angular rates (degrees), None for other units.
+pub fn display_unit(unit: &str) -> Option<&'static str> {
+    match unit {
+        "rad" => Some("deg"),
+        "rad/s" => Some("deg/s"),
+        _ => None,
+    }
+}
+
+/// The enumeration type name of a choice parameter (`thrust_line` -> `ThrustLine`).
+pub fn type_name(base: &str) -> String {
+    base.split('_')
+        .map(|w| {
+            let mut c = w.chars();
+            match c.next() {
+                Some(f) => f.to_uppercase().collect::<String>() + c.as_str(),
+                None => String::new(),
+            }
+        })
+        .collect()
+}
+
+/// The choice parameters of a table (one group each, in table order).
+fn choices(kind: ModelKind) -> impl Iterator<Item = &'static crate::vars::Group> {
+    kind.groups().iter().filter(|g| !g.items.is_empty())
+}
+
+/// `TypeDefinitions` with one enumeration type per choice parameter.
+fn types_xml(kind: ModelKind, fmi3: bool, out: &mut String) {
+    if choices(kind).next().is_none() {
+        return;
+    }
+    out.push_str("  <TypeDefinitions>\n");
+    for g in choices(kind) {
+        let name = type_name(g.base);
+        if fmi3 {
+            out.push_str(&format!("    <EnumerationType name=\"{name}\">\n"));
+        } else {
+            out.push_str(&format!(
+                "    <SimpleType name=\"{name}\">\n      <Enumeration>\n"
+            ));
+        }
+        let pad = if fmi3 { "      " } else { "        " };
+        for (i, item) in g.items.iter().enumerate() {
+            out.push_str(&format!(
+                "{pad}<Item name=\"{}\" value=\"{}\"/>\n",
+                xml_escape(item),
+                i + 1
+            ));
+        }
+        if fmi3 {
+            out.push_str("    </EnumerationType>\n");
+        } else {
+            out.push_str("      </Enumeration>\n    </SimpleType>\n");
+        }
+    }
+    out.push_str("  </TypeDefinitions>\n");
+}
+
+/// The `min`/`max` (and for angles `displayUnit`) attributes of a variable.
+fn range_attrs(v: &Var) -> String {
+    let g = v.group;
+    let num = |x: f64| match g.kind {
+        Kind::Integer => format!("{}", x as i64),
+        _ => format!("{x:?}"),
+    };
+    let mut out = String::new();
+    if g.kind == Kind::Real {
+        if let Some(d) = display_unit(g.unit) {
+            out.push_str(&format!(" displayUnit=\"{d}\""));
+        }
+    }
+    if g.items.is_empty() {
+        if let Some(m) = g.min {
+            out.push_str(&format!(" min=\"{}\"", num(m)));
+        }
+        if let Some(m) = g.max {
+            out.push_str(&format!(" max=\"{}\"", num(m)));
+        }
+    }
+    out
 }
 
 fn categories_xml(out: &mut String) {
@@ -139,6 +229,7 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         kind.model_identifier()
     ));
     units_xml(table, &mut out);
+    types_xml(kind, false, &mut out);
     categories_xml(&mut out);
     out.push_str(default_experiment(kind));
     out.push_str("  <ModelVariables>\n");
@@ -161,18 +252,17 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         out.push_str(">\n      <");
         out.push_str(match g.kind {
             Kind::Real => "Real",
+            Kind::Integer if !g.items.is_empty() => "Enumeration",
             Kind::Integer => "Integer",
             Kind::Boolean => "Boolean",
         });
+        if !g.items.is_empty() {
+            out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
+        }
         if !g.unit.is_empty() {
             out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
         }
-        if let Some(m) = g.min {
-            out.push_str(&format!(" min=\"{}\"", m as i64));
-        }
-        if let Some(m) = g.max {
-            out.push_str(&format!(" max=\"{}\"", m as i64));
-        }
+        out.push_str(&range_attrs(v));
         if !g.start.is_empty() {
             out.push_str(&format!(" start=\"{}\"", start_text(v)));
         }
@@ -221,6 +311,7 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         kind.model_identifier()
     ));
     units_xml(table, &mut out);
+    types_xml(kind, true, &mut out);
     categories_xml(&mut out);
     out.push_str(default_experiment(kind));
     out.push_str("  <ModelVariables>\n");
@@ -228,7 +319,8 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         let g = v.group;
         let tag = match g.kind {
             Kind::Real => "Float64",
-            Kind::Integer => "Int32",
+            Kind::Integer if !g.items.is_empty() => "Enumeration",
+            Kind::Integer => "Int64",
             Kind::Boolean => "Boolean",
         };
         out.push_str(&format!(
@@ -244,15 +336,13 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
             Causality::Output => out.push_str(" initial=\"calculated\""),
             _ => {}
         }
+        if !g.items.is_empty() {
+            out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
+        }
         if !g.unit.is_empty() {
             out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
         }
-        if let Some(m) = g.min {
-            out.push_str(&format!(" min=\"{}\"", m as i64));
-        }
-        if let Some(m) = g.max {
-            out.push_str(&format!(" max=\"{}\"", m as i64));
-        }
+        out.push_str(&range_attrs(v));
         if !g.start.is_empty() {
             out.push_str(&format!(" start=\"{}\"", start_text(v)));
         }
@@ -290,7 +380,7 @@ pub fn model_description(fmi_version: u32, kind: ModelKind) -> Option<String> {
 pub fn markdown_table(kind: ModelKind) -> String {
     let table = kind.table();
     let mut out = String::from(
-        "| name | value references | type | causality | unit | start | description |\n|---|---|---|---|---|---|---|\n",
+        "| name | value references | type | causality | unit | start | range | description |\n|---|---|---|---|---|---|---|---|\n",
     );
     for g in kind.groups() {
         let vars: Vec<&Var> = table
@@ -320,13 +410,33 @@ pub fn markdown_table(kind: ModelKind) -> String {
         };
         let ty = match g.kind {
             Kind::Real => "Real/Float64",
-            Kind::Integer => "Integer/Int32",
+            Kind::Integer if !g.items.is_empty() => "Enumeration",
+            Kind::Integer => "Integer/Int64",
             Kind::Boolean => "Boolean",
         };
+        let num = |x: f64| format!("{x:?}");
+        let range = if !g.items.is_empty() {
+            g.items
+                .iter()
+                .enumerate()
+                .map(|(i, n)| format!("{} = {n}", i + 1))
+                .collect::<Vec<_>>()
+                .join(", ")
+        } else {
+            match (g.min, g.max) {
+                (Some(a), Some(b)) => format!("[{}, {}]", num(a), num(b)),
+                (Some(a), None) => format!("≥ {}", num(a)),
+                (None, Some(b)) => format!("≤ {}", num(b)),
+                (None, None) => String::new(),
+            }
+        };
+        let unit = match display_unit(g.unit) {
+            Some(d) if g.kind == Kind::Real => format!("{} (shown in {d})", g.unit),
+            _ => g.unit.to_string(),
+        };
         out.push_str(&format!(
-            "| `{name}` | {vrs} | {ty} | {} | {} | {start} | {} |\n",
+            "| `{name}` | {vrs} | {ty} | {} | {unit} | {start} | {range} | {} |\n",
             g.causality.as_str(),
-            g.unit,
             g.description.replace('|', "\\|")
         ));
     }

@@ -13,12 +13,12 @@
 //! lengths as given by the host.
 
 /// Generates one version's instance life-cycle, typed get/set and FMU-state entry
-/// points. The names on the left are the FMI 3 spellings; each is given the version's
-/// exported name.
+/// points. Each slot on the left is given the version's exported name.
 macro_rules! shared_entry_points {
     (
         values: $nv:tt,
         boolean: $bool:ty,
+        integer: $int:ty,
         byte: $byte:ty,
         get_in: $get_in:expr,
         set_in: $set_in:expr,
@@ -28,10 +28,10 @@ macro_rules! shared_entry_points {
         ExitInitializationMode: $exit:ident,
         SetDebugLogging: $debug:ident,
         GetFloat64: $get_real:ident,
-        GetInt32: $get_int:ident,
+        GetInteger: $get_int:ident,
         GetBoolean: $get_bool:ident,
         SetFloat64: $set_real:ident,
-        SetInt32: $set_int:ident,
+        SetInteger: $set_int:ident,
         SetBoolean: $set_bool:ident,
         GetFMUState: $get_state:ident,
         SetFMUState: $set_state:ident,
@@ -109,10 +109,10 @@ macro_rules! shared_entry_points {
         }
 
         shared_entry_points!(@get $nv, $get_real, $get_in, Real, f64, |x| x);
-        shared_entry_points!(@get $nv, $get_int, $get_in, Integer, i32, |x| x as i32);
+        shared_entry_points!(@get $nv, $get_int, $get_in, Integer, $int, |x| x as $int);
         shared_entry_points!(@get $nv, $get_bool, $get_in, Boolean, $bool, |x| <$bool>::from(x != 0.0));
         shared_entry_points!(@set $nv, $set_real, $set_in, Real, f64, |x| x);
-        shared_entry_points!(@set $nv, $set_int, $set_in, Integer, i32, f64::from);
+        shared_entry_points!(@set $nv, $set_int, $set_in, Integer, $int, |x| x as f64);
         shared_entry_points!(@set $nv, $set_bool, $set_in, Boolean, $bool, |x| f64::from(u8::from(x != 0)));
 
         #[no_mangle]

@@ -201,7 +201,7 @@ no_type!(fmi3GetUInt8, fmi3SetUInt8, u8, "UInt8");
 no_type!(fmi3GetInt16, fmi3SetInt16, i16, "Int16");
 no_type!(fmi3GetUInt16, fmi3SetUInt16, u16, "UInt16");
 no_type!(fmi3GetUInt32, fmi3SetUInt32, u32, "UInt32");
-no_type!(fmi3GetInt64, fmi3SetInt64, i64, "Int64");
+no_type!(fmi3GetInt32, fmi3SetInt32, i32, "Int32");
 no_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
 no_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
 
@@ -384,6 +384,7 @@ pub unsafe extern "C" fn fmi3DoStep(
 shared_entry_points! {
     values: fmi3,
     boolean: u8,
+    integer: i64,
     byte: u8,
     get_in: GET,
     set_in: SET,
@@ -393,10 +394,10 @@ shared_entry_points! {
     ExitInitializationMode: fmi3ExitInitializationMode,
     SetDebugLogging: fmi3SetDebugLogging,
     GetFloat64: fmi3GetFloat64,
-    GetInt32: fmi3GetInt32,
+    GetInteger: fmi3GetInt64,
     GetBoolean: fmi3GetBoolean,
     SetFloat64: fmi3SetFloat64,
-    SetInt32: fmi3SetInt32,
+    SetInteger: fmi3SetInt64,
     SetBoolean: fmi3SetBoolean,
     GetFMUState: fmi3GetFMUState,
     SetFMUState: fmi3SetFMUState,

@@ -504,15 +504,30 @@ impl Instance {
                 ));
             }
             if g.causality == Causality::Parameter {
+                let outside = g.min.is_some_and(|m| *x < m) || g.max.is_some_and(|m| *x > m);
                 let bad = match g.kind {
-                    Kind::Real => !x.is_finite(),
-                    Kind::Integer => g.min.is_some_and(|m| *x < m) || g.max.is_some_and(|m| *x > m),
+                    Kind::Real => !x.is_finite() || outside,
+                    Kind::Integer => outside,
                     Kind::Boolean => false,
                 };
                 if bad {
+                    let what = if g.kind == Kind::Integer {
+                        "an integer"
+                    } else {
+                        "a finite number"
+                    };
+                    let num = |v: f64| {
+                        if g.kind == Kind::Integer {
+                            format!("{}", v as i64)
+                        } else {
+                            format!("{v:?}")
+                        }
+                    };
                     let expected = match (g.min, g.max) {
-                        (Some(a), Some(b)) => format!("an integer in [{a}, {b}]"),
-                        _ => "a finite number".to_string(),
+                        (Some(a), Some(b)) => format!("{what} in [{}, {}]", num(a), num(b)),
+                        (Some(a), None) => format!("{what} >= {}", num(a)),
+                        (None, Some(b)) => format!("{what} <= {}", num(b)),
+                        (None, None) => what.to_string(),
                     };
                     return self.error(&format!(
                         "{fname}: invalid value {x} for `{}` (expected {expected})",

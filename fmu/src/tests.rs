@@ -733,7 +733,21 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         assert_eq!(fmi3SetFloat64(c, &x, 1, &1.0, 1), ERROR);
         let tl = vr(ModelKind::Plant, "thrust_line");
         assert_eq!(fmi3SetFloat64(c, &tl, 1, &1.0, 1), ERROR);
-        assert_eq!(fmi3SetInt32(c, &tl, 1, &7, 1), ERROR);
+        // The choices are enumerations, set through Int64 (FMI 3); Int32 has no variables.
+        assert_eq!(fmi3SetInt32(c, &tl, 1, &1, 1), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("fmi3SetInt32: this model has no Int32 variables")));
+        assert_eq!(fmi3SetInt64(c, &tl, 1, &7, 1), ERROR);
+        assert!(LOG.lock().unwrap().iter().any(
+            |m| m.contains("invalid value 7 for `thrust_line` (expected an integer in [1, 2])")
+        ));
+        assert_eq!(fmi3SetInt64(c, &tl, 1, &1, 1), OK);
+        let mut got = 0i64;
+        assert_eq!(fmi3GetInt64(c, &tl, 1, &mut got, 1), OK);
+        assert_eq!(got, 1);
         let bogus = 100_000u32;
         let mut out = 0.0;
         assert_eq!(fmi3GetFloat64(c, &bogus, 1, &mut out, 1), ERROR);
@@ -741,7 +755,21 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         assert_eq!(fmi3GetFloat64(c, &x, 1, &mut out, 2), ERROR);
         // Invalid parameters are reported at exit and leave initialization mode open.
         let bm = vr(ModelKind::Plant, "body_mass");
-        assert_eq!(fmi3SetFloat64(c, &bm, 1, &-1.0, 1), OK);
+        // Below the declared min: rejected at the set, naming the bound.
+        assert_eq!(fmi3SetFloat64(c, &bm, 1, &-1.0, 1), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m
+                .contains("invalid value -1 for `body_mass` (expected a finite number >= 0.0)")));
+        let step = vr(ModelKind::Plant, "internal_step");
+        assert_eq!(fmi3SetFloat64(c, &step, 1, &0.5, 1), ERROR);
+        assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
+            "invalid value 0.5 for `internal_step` (expected a finite number in [0.0, 0.1])"
+        )));
+        // Within the declared range but rejected by the core: reported at exit.
+        assert_eq!(fmi3SetFloat64(c, &bm, 1, &0.0, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
         assert!(LOG
             .lock()
@@ -1085,11 +1113,12 @@ fn trivial_model_has_the_common_infrastructure() {
         assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
     }
     assert_eq!(fmu.get(&["tau", "u[3]", "y[12]"]), [0.1, 0.0, 0.0]);
-    for bad in [0.0, -0.1] {
-        assert_eq!(fmu.set(&["tau"], &[bad]), OK);
-        // SAFETY: live instance.
-        assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, ERROR);
-    }
+    // 0 is within the declared min (0) but not > 0: refused at exit.
+    assert_eq!(fmu.set(&["tau"], &[0.0]), OK);
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, ERROR);
+    // Below the declared min or not finite: refused at the set.
+    assert_eq!(fmu.set(&["tau"], &[-0.1]), ERROR);
     assert_eq!(fmu.set(&["tau"], &[f64::NAN]), ERROR);
     assert_eq!(fmu.set(&["tau"], &[0.1]), OK);
     // SAFETY: live instance.

@@ -63,17 +63,40 @@ pub struct Group {
     pub unit: &'static str,
     /// Start values: one per element, or one for all; empty for outputs and `time`.
     pub start: &'static [f64],
-    /// Smallest accepted value (Integer choices), declared in the XML.
+    /// Smallest accepted value (parameters), declared in the XML as `min` and checked
+    /// by every set.
     pub min: Option<f64>,
-    /// Largest accepted value (Integer choices), declared in the XML.
+    /// Largest accepted value (parameters), declared in the XML as `max` and checked
+    /// by every set.
     pub max: Option<f64>,
     /// Description (units in brackets are not repeated here).
     pub description: &'static str,
+    /// Choices (Integer parameters): the item names of the values `1..=n`, declared as
+    /// an enumeration type (FMI 2 `SimpleType`, FMI 3 `EnumerationType`, get/set
+    /// through `fmi3GetInt64`/`fmi3SetInt64`); empty for other variables.
+    pub items: &'static [&'static str],
     /// Outputs: the base names of the inputs the output depends on at a communication
     /// point (direct feedthrough); empty: none.
     pub out_deps: &'static [&'static str],
     /// Outputs: the base names of the parameters and inputs the initial value depends on.
     pub init_deps: &'static [&'static str],
+}
+
+impl Group {
+    /// The same group with the smallest accepted value `m` (inclusive).
+    pub const fn at_least(self, m: f64) -> Group {
+        let mut g = self;
+        g.min = Some(m);
+        g
+    }
+
+    /// The same group with the accepted range `[lo, hi]` (inclusive).
+    pub const fn within(self, lo: f64, hi: f64) -> Group {
+        let mut g = self;
+        g.min = Some(lo);
+        g.max = Some(hi);
+        g
+    }
 }
 
 const fn group(
@@ -95,6 +118,7 @@ const fn group(
         min: None,
         max: None,
         description,
+        items: &[],
         out_deps: &[],
         init_deps: &[],
     }
@@ -139,7 +163,7 @@ const fn input(
 const fn choice(
     base: &'static str,
     start: &'static [f64],
-    max: f64,
+    items: &'static [&'static str],
     description: &'static str,
 ) -> Group {
     let mut g = group(
@@ -152,7 +176,8 @@ const fn choice(
         description,
     );
     g.min = Some(1.0);
-    g.max = Some(max);
+    g.max = Some(items.len() as f64);
+    g.items = items;
     g
 }
 
@@ -217,13 +242,26 @@ const ARM_DEPS: &[&str] = &[
 ];
 const MASS_DEPS: &[&str] = &["body_mass", "link_mass", "payload_mass", "t_grasp"];
 
+/// Default body mass m_b, kg (paper Table 1).
+const BODY_MASS: f64 = 1.68;
+/// Default link point masses, kg (paper Table 1).
+const LINK_MASSES: [f64; 3] = [0.05, 0.08, 0.09];
+/// Default payload mass, kg.
+const PAYLOAD_MASS: f64 = 1.0;
+/// Default gravitational acceleration, m/s².
+const GRAVITY: f64 = 9.81;
+/// Hover thrust `M g` of the default vehicle (body, links and the payload held from
+/// t = 0), N: the start value of `f`, so that the default experiment hovers.
+pub const HOVER_THRUST: f64 =
+    (BODY_MASS + LINK_MASSES[0] + LINK_MASSES[1] + LINK_MASSES[2] + PAYLOAD_MASS) * GRAVITY;
+
 /// The plant model (SPEC §2–4, §7).
 pub const PLANT: &[Group] = &[
     TIME,
     // Inputs.
-    input("f", 0, "N", &[0.0], "Total thrust along +z_B (ideal actuators; actuators = 1)"),
+    input("f", 0, "N", &[HOVER_THRUST], "Total thrust along +z_B (ideal actuators; actuators = 1); starts at the hover thrust of the default vehicle, M g"),
     input("tau", 3, "N.m", &[0.0], "Body torques (B frame; ideal actuators; actuators = 1)"),
-    input("rotor", 4, "N", &[0.0], "Rotor thrusts, front-left, back-left, back-right, front-right (rotor mode; actuators = 2), clamped to [rotor_thrust_min, rotor_thrust_max]"),
+    input("rotor", 4, "N", &[HOVER_THRUST / 4.0], "Rotor thrusts, front-left, back-left, back-right, front-right (rotor mode; actuators = 2), clamped to [rotor_thrust_min, rotor_thrust_max]; start at a quarter of the default hover thrust each"),
     input("F_ext", 3, "N", &[0.0], "External force on O (W frame)"),
     input("tau_ext", 3, "N.m", &[0.0], "External pure moment (B frame)"),
     // Outputs.
@@ -235,38 +273,38 @@ pub const PLANT: &[Group] = &[
     output("cog", 3, "m", "CoG offset from O (B frame), arm and payload included", &[], ARM_DEPS),
     output("mass", 0, "kg", "Total mass (body, arm and payload when held)", &[], MASS_DEPS),
     // Parameters: body.
-    param("body_mass", 0, "kg", &[1.68], "Body mass m_b"),
-    param("J_b", 3, "kg.m2", &[0.0211, 0.0219, 0.0366], "Diagonal of the body inertia about O (B frame)"),
-    param("gravity", 0, "m/s2", &[9.81], "Gravitational acceleration"),
+    param("body_mass", 0, "kg", &[BODY_MASS], "Body mass m_b").at_least(0.0),
+    param("J_b", 3, "kg.m2", &[0.0211, 0.0219, 0.0366], "Diagonal of the body inertia about O (B frame)").at_least(0.0),
+    param("gravity", 0, "m/s2", &[GRAVITY], "Gravitational acceleration").at_least(0.0),
     // Arm (paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed tool frame).
-    param("link_mass", 3, "kg", &[0.05, 0.08, 0.09], "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4"),
+    param("link_mass", 3, "kg", &LINK_MASSES, "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4").at_least(0.0),
     param("dh_alpha", 4, "rad", &[0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0], "Modified DH alpha_{j-1} of row j"),
     param("dh_a", 4, "m", &[0.03, 0.06, 0.08, 0.03], "Modified DH a_{j-1} of row j"),
     param("dh_d", 4, "m", &[0.0], "Modified DH d_j of row j"),
     param("dh_theta", 4, "rad", &[0.0], "Constant offset added to theta_j of row j (the whole theta_4)"),
     param("mount_translation", 3, "m", &[0.0, 0.0, -0.05], "Position of the arm's base frame 0 in B"),
     param("mount_rpy", 3, "rad", &[std::f64::consts::PI, 0.0, 0.0], "Rotation of frame 0 in B as ZYX Euler angles [roll, pitch, yaw]"),
-    choice("joint_trajectory", &[1.0], 2.0, "Joint motion: 1 = paper Eq. 48, 2 = fixed angles joint_angle"),
+    choice("joint_trajectory", &[1.0], &["paper", "fixed"], "Joint motion: 1 = paper Eq. 48, 2 = fixed angles joint_angle"),
     param("joint_angle", 3, "rad", &[0.0], "Fixed joint angles (joint_trajectory = 2)"),
     // Payload.
-    param("payload_mass", 0, "kg", &[1.0], "Payload point mass at o4"),
-    param("t_grasp", 0, "s", &[0.0], "Time at which the payload is attached (step change of mass)"),
+    param("payload_mass", 0, "kg", &[PAYLOAD_MASS], "Payload point mass at o4").at_least(0.0),
+    param("t_grasp", 0, "s", &[0.0], "Time at which the payload is attached (step change of mass)").at_least(0.0),
     // Model choices.
-    choice("thrust_line", &[1.0], 2.0, "Thrust line: 1 = through the CoG (paper, SPEC 3a), 2 = at the body origin (SPEC 3b)"),
-    choice("actuators", &[1.0], 2.0, "Actuators: 1 = ideal (inputs f, tau), 2 = X-quad rotors (inputs rotor)"),
-    param("rotor_arm_length", 0, "m", &[0.225], "Rotor mode: distance from O to each rotor axis"),
-    param("rotor_yaw_coefficient", 0, "m", &[0.016], "Rotor mode: yaw moment per unit thrust"),
-    param("rotor_thrust_min", 0, "N", &[0.0], "Rotor mode: smallest rotor thrust"),
-    param("rotor_thrust_max", 0, "N", &[10.0], "Rotor mode: largest rotor thrust"),
+    choice("thrust_line", &[1.0], &["through_cog", "at_body_origin"], "Thrust line: 1 = through the CoG (paper, SPEC 3a), 2 = at the body origin (SPEC 3b)"),
+    choice("actuators", &[1.0], &["ideal", "rotors"], "Actuators: 1 = ideal (inputs f, tau), 2 = X-quad rotors (inputs rotor)"),
+    param("rotor_arm_length", 0, "m", &[0.225], "Rotor mode: distance from O to each rotor axis").at_least(0.0),
+    param("rotor_yaw_coefficient", 0, "m", &[0.016], "Rotor mode: yaw moment per unit thrust").at_least(0.0),
+    param("rotor_thrust_min", 0, "N", &[0.0], "Rotor mode: smallest rotor thrust").at_least(0.0),
+    param("rotor_thrust_max", 0, "N", &[10.0], "Rotor mode: largest rotor thrust").at_least(0.0),
     // Integration and initial state.
-    param("internal_step", 0, "s", &[0.001], "Internal RK4 step; a communication step is split into steps of this size and a shorter remainder"),
+    param("internal_step", 0, "s", &[0.001], "Internal RK4 step; a communication step is split into steps of this size and a shorter remainder").within(0.0, 0.1),
     param("X0", 3, "m", &[0.0], "Initial position of O (W frame)"),
     param("V0", 3, "m/s", &[0.0], "Initial velocity of O (W frame)"),
     param("euler0", 3, "rad", &[0.0], "Initial ZYX Euler angles"),
     param("omega0", 3, "rad/s", &[0.0], "Initial body rates (B frame)"),
-    param("bound_position", 0, "m", &[1e4], "Divergence bound on |X_i|: beyond it doStep stops early (Discard, terminate)"),
-    param("bound_velocity", 0, "m/s", &[1e3], "Divergence bound on |V_i|"),
-    param("bound_rate", 0, "rad/s", &[1e3], "Divergence bound on |omega_i|"),
+    param("bound_position", 0, "m", &[1e4], "Divergence bound on |X_i|: beyond it doStep stops early (Discard, terminate)").at_least(0.0),
+    param("bound_velocity", 0, "m/s", &[1e3], "Divergence bound on |V_i|").at_least(0.0),
+    param("bound_rate", 0, "rad/s", &[1e3], "Divergence bound on |omega_i|").at_least(0.0),
 ];
 
 /// Every input of the controller model (the direct feedthrough of its outputs).
@@ -404,7 +442,7 @@ pub const CONTROLLER: &[Group] = &[
     choice(
         "controller",
         &[1.0],
-        4.0,
+        &["proposed", "baseline", "se3", "pid"],
         "Controller: 1 = proposed (SPEC 5a), 2 = baseline [23] (SPEC 5b), 3 = geometric SE(3), 4 = PX4-style cascaded PID (SPEC 5c)",
     ),
     param(
@@ -413,95 +451,95 @@ pub const CONTROLLER: &[Group] = &[
         "kg",
         &[2.9],
         "Nominal total mass m (body, arm and payload)",
-    ),
+    ).at_least(0.0),
     param(
         "J",
         3,
         "kg.m2",
         &[0.0211, 0.0219, 0.0366],
         "Nominal inertia diagonal (J_b)",
-    ),
-    param("gravity", 0, "m/s2", &[9.81], "Gravitational acceleration"),
+    ).at_least(0.0),
+    param("gravity", 0, "m/s2", &[9.81], "Gravitational acceleration").at_least(0.0),
     param(
         "outer_period",
         0,
         "s",
         &[0.01],
         "Period of the outer (position) update; an integer multiple of inner_period",
-    ),
+    ).at_least(0.0),
     param(
         "inner_period",
         0,
         "s",
         &[0.001],
         "Period of the inner (attitude) update",
-    ),
+    ).at_least(0.0),
     param(
         "lambda",
         3,
         "1/s",
         &[3.0],
         "Proposed and baseline: sliding-surface gains Lambda",
-    ),
-    param("beta", 0, "m/s2", &[1.5], "Proposed: robust gain beta"),
+    ).at_least(0.0),
+    param("beta", 0, "m/s2", &[1.5], "Proposed: robust gain beta").at_least(0.0),
     param(
         "rho1",
         0,
         "",
         &[0.6],
         "Proposed and baseline: sliding-mode gain rho_1",
-    ),
+    ).at_least(0.0),
     param(
         "epsilon",
         0,
         "",
         &[0.1],
         "Proposed and baseline: boundary-layer gain epsilon",
-    ),
+    ).at_least(0.0),
     param(
         "k_angle",
         3,
         "1/s",
         &[6.0],
         "Proposed: angle-error gains k1, k3, k5",
-    ),
+    ).at_least(0.0),
     param(
         "k_rate",
         3,
         "N.m.s/rad",
         &[6.0],
         "Proposed: rate-error gains k2, k4, k6",
-    ),
+    ).at_least(0.0),
     param(
         "xi",
         0,
         "",
         &[0.02],
         "Proposed and baseline: adaptation rate xi",
-    ),
-    param("nu", 0, "", &[0.01], "Proposed: DOB smoothing constant nu"),
+    ).at_least(0.0),
+    param("nu", 0, "", &[0.01], "Proposed: DOB smoothing constant nu").at_least(0.0),
     param(
         "rho_l",
         0,
         "rad/s",
         &[0.001],
         "Proposed: robust term rho_L on the filtered error",
-    ),
-    param("rho_a", 0, "N.m", &[0.4], "Proposed: DOB bound rho_a"),
+    ).at_least(0.0),
+    param("rho_a", 0, "N.m", &[0.4], "Proposed: DOB bound rho_a").at_least(0.0),
     param(
         "alpha",
         0,
         "s",
         &[0.01],
         "Proposed: command-filter time constant alpha",
-    ),
+    ).at_least(0.0),
     param(
         "tau_d",
         0,
         "s",
         &[0.05],
         "Dirty-derivative time constant of the attitude reference (every controller)",
-    ),
+    ).at_least(0.0),
     flag("filter", "Proposed: command filter on"),
     flag("dob", "Proposed: disturbance observer on"),
     flag("adaptive", "Proposed: adaptive law on"),
@@ -511,14 +549,14 @@ pub const CONTROLLER: &[Group] = &[
         "1/s",
         &[6.0],
         "Baseline: attitude sliding gains Lambda_Phi",
-    ),
+    ).at_least(0.0),
     param(
         "k_att",
         3,
         "N.m.s/rad",
         &[6.0],
         "Baseline: attitude gains K_Phi",
-    ),
+    ).at_least(0.0),
     // SE(3) (defaults: the gain rule for m = 2.9 kg, J = J_b, omega_x = 3 rad/s, n = 10).
     param(
         "k_x",
@@ -526,14 +564,14 @@ pub const CONTROLLER: &[Group] = &[
         "N/m",
         &[RULE_MASS * RULE_OMEGA_X * RULE_OMEGA_X],
         "SE(3): position gain k_x",
-    ),
+    ).at_least(0.0),
     param(
         "k_v",
         0,
         "N.s/m",
         &[2.0 * RULE_ZETA_X * RULE_MASS * RULE_OMEGA_X],
         "SE(3): velocity gain k_v",
-    ),
+    ).at_least(0.0),
     param(
         "k_r",
         3,
@@ -544,7 +582,7 @@ pub const CONTROLLER: &[Group] = &[
             RULE_INERTIA[2] * SE3_W_R * SE3_W_R,
         ],
         "SE(3): attitude gains k_R per body axis",
-    ),
+    ).at_least(0.0),
     param(
         "k_omega",
         3,
@@ -555,7 +593,7 @@ pub const CONTROLLER: &[Group] = &[
             2.0 * RULE_ZETA_R * RULE_INERTIA[2] * SE3_W_R,
         ],
         "SE(3): angular-rate gains k_Omega per body axis",
-    ),
+    ).at_least(0.0),
     flag(
         "rate_feedforward",
         "SE(3): desired body rates Omega_d from the dirty derivative in e_Omega",
@@ -567,126 +605,126 @@ pub const CONTROLLER: &[Group] = &[
         "1/s",
         &[1.5],
         "PID: position P gains K_pos per W axis",
-    ),
+    ).at_least(0.0),
     param(
         "vel_p",
         3,
         "1/s",
         &[4.0],
         "PID: velocity P gains K_vp per W axis",
-    ),
+    ).at_least(0.0),
     param(
         "vel_i",
         3,
         "1/s2",
         &[2.0],
         "PID: velocity I gains K_vi per W axis",
-    ),
+    ).at_least(0.0),
     param(
         "vel_d",
         3,
         "",
         &[0.1],
         "PID: velocity D gains K_vd per W axis (on the measured acceleration)",
-    ),
+    ).at_least(0.0),
     param(
         "vel_i_max",
         3,
         "m/s2",
         &[2.0],
         "PID: clamp of the velocity integrator term per W axis",
-    ),
+    ).at_least(0.0),
     param(
         "vel_d_tau",
         0,
         "s",
         &[0.05],
         "PID: time constant of the velocity dirty derivative",
-    ),
+    ).at_least(0.0),
     param(
         "vel_max_xy",
         0,
         "m/s",
         &[5.0],
         "PID: limit of the horizontal speed setpoint",
-    ),
+    ).at_least(0.0),
     param(
         "vel_max_z",
         0,
         "m/s",
         &[2.0],
         "PID: limit of the vertical speed setpoint",
-    ),
+    ).at_least(0.0),
     param(
         "tilt_max",
         0,
         "rad",
         &[core::f64::consts::FRAC_PI_4],
         "PID: tilt limit of the thrust vector, in (0, pi/2)",
-    ),
+    ).within(0.0, std::f64::consts::FRAC_PI_2),
     param(
         "thrust_min",
         0,
         "",
         &[0.2],
         "PID: minimum vertical thrust, in units of the hover thrust m g (in (0, 1))",
-    ),
+    ).within(0.0, 1.0),
     param(
         "thrust_max",
         0,
         "",
         &[2.0],
         "PID: maximum total thrust, in units of the hover thrust m g (> 1)",
-    ),
+    ).at_least(1.0),
     param(
         "att_p",
         3,
         "1/s",
         &[10.0],
         "PID: attitude P gains K_att per Euler angle",
-    ),
+    ).at_least(0.0),
     param(
         "rate_max",
         3,
         "rad/s",
         &[3.8, 3.8, 3.5],
         "PID: body-rate setpoint limits per body axis",
-    ),
+    ).at_least(0.0),
     param(
         "rate_p",
         3,
         "1/s",
         &[40.0],
         "PID: body-rate P gains K_rp per body axis (scaled by J)",
-    ),
+    ).at_least(0.0),
     param(
         "rate_i",
         3,
         "1/s2",
         &[400.0],
         "PID: body-rate I gains K_ri per body axis (scaled by J)",
-    ),
+    ).at_least(0.0),
     param(
         "rate_d",
         3,
         "",
         &[0.1],
         "PID: body-rate D gains K_rd per body axis (scaled by J, on the measured angular acceleration)",
-    ),
+    ).at_least(0.0),
     param(
         "rate_i_max",
         3,
         "N.m",
         &[1.0],
         "PID: clamp of the rate integrator term per body axis",
-    ),
+    ).at_least(0.0),
     param(
         "rate_d_tau",
         0,
         "s",
         &[0.005],
         "PID: time constant of the body-rate dirty derivative",
-    ),
+    ).at_least(0.0),
 ];
 
 /// The trivial model: 12 first-order lags of 4 inputs, the floor of the per-step cost
@@ -702,7 +740,7 @@ pub const TRIVIAL: &[Group] = &[
         &[],
         &[],
     ),
-    param("tau", 0, "s", &[0.1], "Time constant of the lags (> 0)"),
+    param("tau", 0, "s", &[0.1], "Time constant of the lags (> 0)").at_least(0.0),
 ];
 
 /// Units used by the tables with their SI base-unit exponents `(kg, m, s, rad)`.
@@ -870,11 +908,12 @@ impl Table {
             }
         }
         // The token hashes everything an importer relies on: names, references, types,
-        // causalities, units, start values and bounds, plus the crate version.
+        // causalities, units, start values, bounds and enumeration items, plus the crate
+        // version.
         let mut text = format!("{}|{}|", kind.model_identifier(), env!("CARGO_PKG_VERSION"));
         for v in &vars {
             text.push_str(&format!(
-                "{}|{}|{:?}|{}|{}|{:e}|{:?}|{:?}|{:?}|{:?};",
+                "{}|{}|{:?}|{}|{}|{:e}|{:?}|{:?}|{:?}|{:?}|{:?};",
                 v.name,
                 v.vr,
                 v.group.kind,
@@ -884,7 +923,8 @@ impl Table {
                 v.group.min,
                 v.group.max,
                 v.group.out_deps,
-                v.group.init_deps
+                v.group.init_deps,
+                v.group.items
             ));
         }
         let a = fnv1a(FNV_OFFSET, text.as_bytes());
