@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Robustness fuzzer for the uamkit FMU library (FMI 2 and FMI 3 entry points, every
-model it serves: plant, controller, trivial).
+model it serves: plant, controller, trivial, reference).
 
 Random call sequences with random arguments (NaN, inf, zero/negative/huge steps,
 steps past the stop time, wrong value references and types, wrong GUIDs/tokens, NULL
@@ -35,7 +35,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
-MODELS = ("plant", "controller", "trivial")
+MODELS = ("plant", "controller", "trivial", "reference")
 INST, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
 ANY = {INST, N, S, F, T}
 

@@ -62,7 +62,7 @@ CTRL_IN = [
     "A_d[3]",
     "yaw_d",
 ]
-MODELS = ("plant", "controller", "trivial")
+MODELS = ("plant", "controller", "trivial", "reference")
 TRIVIAL_U = [f"u[{i}]" for i in range(1, 5)]
 TRIVIAL_Y = [f"y[{i}]" for i in range(1, 13)]
 
@@ -150,7 +150,10 @@ def test_every_fmu_validates(fmus: dict[tuple[int, str], Path]) -> None:
         assert "documentation/index.html" in names
         assert md.guid in zipfile.ZipFile(path).read("documentation/index.html").decode()
         units = {v.unit for v in md.modelVariables if v.unit}
-        want = {"s"} if key[1] == "trivial" else {"N", "m", "rad/s", "kg"}
+        want = {
+            "trivial": {"s"},
+            "reference": {"m", "m/s", "m/s2", "rad", "rad/s"},
+        }.get(key[1], {"N", "m", "rad/s", "kg"})
         assert want <= units, f"{key}: {units}"
     guids = {read_model_description(str(p)).guid for p in fmus.values()}
     assert len(guids) == len(MODELS), "one GUID/token per model, shared by FMI 2 and 3"
@@ -174,7 +177,9 @@ def test_every_declared_function_is_exported(library: Path) -> None:
 def test_build_fmu_rejects_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="fmi_version must be one of 2, 3"):
         build_fmu(1, "plant", tmp_path)
-    with pytest.raises(ValueError, match="model must be one of plant, controller, trivial"):
+    with pytest.raises(
+        ValueError, match="model must be one of plant, controller, trivial, reference"
+    ):
         build_fmu(2, "arm", tmp_path)
 
 
@@ -581,3 +586,90 @@ def test_values_outside_the_declared_range_are_refused_at_the_set(
     with pytest.raises(Exception, match="3|Error"):
         s.fmu.setInt64(ref, [3]) if fmi == 3 else s.fmu.setInteger(ref, [3])
     s.fmu.freeInstance()
+
+
+# --- the reference FMU ----------------------------------------------------------------
+
+REF_OUT = [*(f"X_d[{i}]" for i in (1, 2, 3)), *(f"V_d[{i}]" for i in (1, 2, 3))]
+REF_OUT += [*(f"A_d[{i}]" for i in (1, 2, 3)), "yaw_d"]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_reference_fmu_equals_the_core_reference(
+    fmus: dict[tuple[int, str], Path], fmi: int
+) -> None:
+    """simulate_fmu of the reference FMU (default: the paper reference) against the
+    package's ``uamkit.reference`` of the paper scenarios, to 1e-12."""
+    from fmpy import simulate_fmu
+
+    res = simulate_fmu(str(fmus[(fmi, "reference")]), stop_time=50.0, output=REF_OUT)
+    sc = uamkit.load_scenario("paper-attitude-s1")
+    worst = 0.0
+    for k in range(0, len(res), 97):
+        t = float(res["time"][k])
+        r = uamkit.reference(sc, t)
+        want = [*r.pos, *r.vel, *r.acc, r.yaw]
+        worst = max(
+            worst, max(abs(float(res[n][k]) - w) for n, w in zip(REF_OUT, want, strict=True))
+        )
+    print(f"FMI {fmi} reference FMU vs core: {worst:.3e}")
+    assert worst < 1e-12
+    assert float(res["time"][-1]) == pytest.approx(50.0)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_reference_fmu_circle_and_waypoints(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+    """The circle against its closed form; waypoints pass through their points at
+    their times with zero velocity (minimum-jerk segments)."""
+    s = Slave(unzipped[(fmi, "reference")], "circle")
+    s.init(ints={"trajectory": 3}, reals={"radius": 2.0, "omega": 0.5, "center[3]": 1.5})
+    t = 0.0
+    for n in range(1, 400):
+        h = (0.01, 0.037, 0.2)[n % 3]
+        s.step(t, h)
+        t += h
+        x, y, z, vx, vy, _, ax, ay, _, _ = s.get(REF_OUT)
+        c, sn = math.cos(0.5 * t), math.sin(0.5 * t)
+        assert abs(x - 2.0 * c) < 1e-12 and abs(y - 2.0 * sn) < 1e-12 and z == 1.5
+        assert abs(vx + sn) < 1e-12 and abs(vy - c) < 1e-12
+        assert abs(ax + 0.5 * c) < 1e-12 and abs(ay + 0.5 * sn) < 1e-12
+    s.free()
+    w = Slave(unzipped[(fmi, "reference")], "waypoints")
+    w.init(ints={"trajectory": 6, "waypoint_count": 3})
+    t = 0.0
+    for target, point in [(5.0, (1.0, 0.0, 1.0)), (10.0, (1.0, 1.0, 1.0))]:
+        while t < target - 1e-9:
+            w.step(t, 0.25)
+            t += 0.25
+        out = w.get(REF_OUT)
+        assert max(abs(a - b) for a, b in zip(out[:3], point, strict=True)) < 1e-12
+        assert max(abs(v) for v in out[3:6]) < 1e-12
+    w.free()
+
+
+def test_reference_fmu_state_restore_and_two_instances(
+    unzipped: dict[tuple[int, str], str],
+) -> None:
+    a = Slave(unzipped[(3, "reference")], "a")
+    a.init(ints={"trajectory": 5})
+    b = Slave(unzipped[(3, "reference")], "b")
+    b.init()
+    for n in range(100):
+        a.step(n * 0.05, 0.05)
+        b.step(n * 0.05, 0.05)
+    state = a.fmu.getFMUState()
+    first = []
+    for n in range(100, 200):
+        a.step(n * 0.05, 0.05)
+        first.append(a.get(REF_OUT))
+    blob = a.fmu.serializeFMUState(state)
+    a.fmu.setFMUState(a.fmu.deserializeFMUState(blob))
+    again = []
+    for n in range(100, 200):
+        a.step(n * 0.05, 0.05)
+        again.append(a.get(REF_OUT))
+    assert first == again
+    r = uamkit.reference(uamkit.load_scenario("paper-attitude-s1"), 5.0)
+    assert b.get(["X_d[1]", "X_d[2]", "X_d[3]"]) == pytest.approx(list(r.pos), abs=1e-12)
+    a.free()
+    b.free()

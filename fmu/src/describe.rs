@@ -206,7 +206,7 @@ fn header(kind: ModelKind) -> String {
 
 fn default_experiment(kind: ModelKind) -> &'static str {
     match kind {
-        ModelKind::Plant | ModelKind::Controller => {
+        ModelKind::Plant | ModelKind::Controller | ModelKind::Reference => {
             "  <DefaultExperiment startTime=\"0.0\" stopTime=\"50.0\" stepSize=\"0.001\"/>\n"
         }
         ModelKind::Trivial => {
@@ -461,6 +461,7 @@ pub fn documentation_html(fmi_version: u32, kind: ModelKind) -> String {
         ModelKind::Plant => "<p>Each communication step is integrated with fixed-step RK4 sub-steps of <code>internal_step</code> (a remainder becomes a final shorter sub-step; steps are split at <code>t_grasp</code>), inputs held over the step. If the state leaves the divergence bounds or becomes non-finite, doStep stops at the last good sub-step and returns Discard with the reason logged; the FMU then asks to terminate.</p>\n",
         ModelKind::Controller => "<p>The controller runs its outer update every <code>outer_period</code> and its inner update every <code>inner_period</code> (on the grid k&#183;inner_period from time 0). Outputs have direct feedthrough: reading them at a communication point evaluates the updates due at that time with the current inputs; inputs are held between communication points.</p>\n",
         ModelKind::Trivial => "<p>A tiny first-order system built with the same FMU code as the plant and the controllers, the reference for the per-step cost of a host: <code>y[i]</code> follows <code>u[((i - 1) mod 4) + 1]</code> with <code>dy/dt = (u - y)/tau</code>, advanced over each communication step by the exact solution for inputs held over the step (any step size, no internal steps). <code>y</code> starts at 0. A non-finite input makes doStep return Discard.</p>\n",
+        ModelKind::Reference => "<p>The shipped position references of the core (paper, hover, circle, helix, figure eight, minimum-jerk waypoints), chosen by <code>trajectory</code>. The outputs at a communication point t are the reference and its analytic derivatives at t, exactly what the native closed loop samples; connect <code>X_d</code>, <code>V_d</code>, <code>A_d</code>, <code>yaw_d</code> to the controller FMU's inputs of the same names. No state, no inputs; any step size.</p>\n",
     });
     out.push_str("<table border=\"1\">\n<tr><th>name</th><th>vr</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n");
     for v in &table.vars {

@@ -6,9 +6,10 @@
 use std::ffi::{c_char, c_int, c_void, CString};
 
 use crate::ffi::{c_str, slice};
-use crate::model::{CtrlRun, PlantRun, Stop, TrivialRun};
+use crate::model::{CtrlRun, PlantRun, ReferenceRun, Stop, TrivialRun};
 use crate::snapshot;
 use crate::vars::{Causality, Kind, ModelKind, Table};
+use uamkit_core::disturbance::DEFAULT_HORIZON;
 
 /// Status codes (identical in FMI 2 and FMI 3 for the values used here).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -158,6 +159,8 @@ pub enum Run {
     Ctrl(Box<CtrlRun>),
     /// The trivial model.
     Trivial(Box<TrivialRun>),
+    /// The reference model.
+    Reference(Box<ReferenceRun>),
 }
 
 /// Largest `nvr` accepted by the get/set functions (a sanity bound on host arguments).
@@ -351,11 +354,18 @@ impl Instance {
     /// Builds the model run from the current values.
     fn build_run(&self) -> Result<Run, String> {
         Ok(match self.kind {
-            ModelKind::Plant => Run::Plant(Box::new(PlantRun::new(&self.values)?)),
+            ModelKind::Plant => Run::Plant(Box::new(PlantRun::new(
+                &self.values,
+                match self.stop_time {
+                    Some(stop) if stop > 0.0 => stop,
+                    _ => DEFAULT_HORIZON,
+                },
+            )?)),
             ModelKind::Controller => {
                 Run::Ctrl(Box::new(CtrlRun::new(&self.values, self.start_time)?))
             }
             ModelKind::Trivial => Run::Trivial(Box::new(TrivialRun::new(&self.values)?)),
+            ModelKind::Reference => Run::Reference(Box::new(ReferenceRun::new(&self.values)?)),
         })
     }
 
@@ -370,6 +380,10 @@ impl Instance {
             Run::Ctrl(c) => c.evaluate(time, values),
             Run::Trivial(m) => {
                 m.write_outputs(values);
+                Ok(())
+            }
+            Run::Reference(r) => {
+                r.write_outputs(time, values);
                 Ok(())
             }
         }
@@ -581,12 +595,13 @@ impl Instance {
                 ));
             }
         }
-        // The trivial model takes any step in one exact update: no internal steps.
+        // The trivial and reference models take any step in one exact update: no internal
+        // steps.
         let per = match &self.run {
             Run::None => return self.error(&format!("{fname}: the model is not initialized")),
             Run::Plant(p) => Some(p.internal_step()),
             Run::Ctrl(c) => Some(c.inner_period()),
-            Run::Trivial(_) => None,
+            Run::Trivial(_) | Run::Reference(_) => None,
         };
         if let Some(per) = per {
             if h / per > MAX_SUBSTEPS {
@@ -600,6 +615,7 @@ impl Instance {
             Run::Plant(p) => p.do_step(t, h, &self.values),
             Run::Ctrl(c) => c.do_step(t, h, &mut self.values),
             Run::Trivial(m) => m.do_step(t, h, &mut self.values),
+            Run::Reference(r) => r.do_step(t, h, &mut self.values),
         };
         match result {
             Ok(()) => {
@@ -642,9 +658,11 @@ impl Instance {
             _ => {
                 let saved = std::mem::replace(&mut self.values, s.values.clone());
                 let start = std::mem::replace(&mut self.start_time, s.start_time);
+                let stop = std::mem::replace(&mut self.stop_time, s.stop_time);
                 let built = self.build_run();
                 self.values = saved;
                 self.start_time = start;
+                self.stop_time = stop;
                 built.map_err(|e| format!("the state's parameters are invalid: {e}"))?
             }
         };
@@ -652,6 +670,8 @@ impl Instance {
             (Run::None, snapshot::RunState::None) => {}
             (Run::Plant(p), snapshot::RunState::Plant(y)) => p.set_state_vector(y),
             (Run::Trivial(m), snapshot::RunState::Trivial(y)) => m.y = *y,
+            // Stateless: the saved outputs are those at the saved time.
+            (Run::Reference(_), snapshot::RunState::Reference) => {}
             (
                 Run::Ctrl(c),
                 snapshot::RunState::Ctrl {

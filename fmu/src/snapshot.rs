@@ -3,7 +3,7 @@
 //! ```text
 //! magic    8 bytes  "UAMKFMUS"
 //! version  u32      FORMAT_VERSION
-//! model    u32      1 = plant, 2 = controller, 3 = trivial
+//! model    u32      1 = plant, 2 = controller, 3 = trivial, 4 = reference
 //! table    u64      hash of the model's variable table (= the token's first half)
 //! length   u64      number of body bytes
 //! body              phase u8, time f64, start f64, stop flag u8, stop f64,
@@ -11,7 +11,7 @@
 //!                   run tag u8 (0 none, 1 plant: 13 × f64, 2 controller: kind u8
 //!                   (1 proposed, 2 baseline, 3 se3, 4 pid),
 //!                   next_tick u64, 16 × f64 outputs, m u64, m × f64 state,
-//!                   3 trivial: 12 × f64)
+//!                   3 trivial: 12 × f64, 4 reference: nothing)
 //! checksum u64      FNV-1a of everything before it
 //! ```
 //! A state is rejected with a clear message when any part does not fit.
@@ -48,6 +48,8 @@ pub enum RunState {
     },
     /// Trivial-model state (= outputs).
     Trivial([f64; TRIVIAL_OUTPUTS]),
+    /// The reference model (stateless: its outputs are a function of time).
+    Reference,
 }
 
 /// A decoded state.
@@ -122,6 +124,7 @@ pub fn write(inst: &Instance) -> Vec<u8> {
                 put_f64(&mut body, v);
             }
         }
+        Run::Reference(_) => body.push(4),
     }
     let mut out = Vec::with_capacity(HEADER + body.len() + 8);
     out.extend_from_slice(MAGIC);
@@ -268,6 +271,7 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
             }
             RunState::Trivial(y)
         }
+        4 if kind == ModelKind::Reference => RunState::Reference,
         t => return Err(format!("unknown model-state tag {t}")),
     };
     if r.at != r.bytes.len() {

@@ -1164,3 +1164,348 @@ fn a_wrong_token_lists_every_model() {
         assert!(msg.contains(kind.model_identifier()), "{msg}");
     }
 }
+
+// --- the reference model ---------------------------------------------------------
+
+/// An FMI 2 reference instance in Initialization Mode with `reals` and `trajectory` set;
+/// `exit` is the status of exitInitializationMode.
+fn reference_fmu(trajectory: i32, reals: &[(&str, f64)]) -> (Fmu2, c_int) {
+    let fmu = Fmu2::new(ModelKind::Reference);
+    let tr = vr(ModelKind::Reference, "trajectory");
+    // SAFETY: live instance, arrays of length 1.
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        assert_eq!(fmi2SetInteger(fmu.c, &tr, 1, &trajectory), OK);
+    }
+    for (name, x) in reals {
+        assert_eq!(fmu.set(&[name], &[*x]), OK, "{name}");
+    }
+    // SAFETY: live instance.
+    let exit = unsafe { fmi2ExitInitializationMode(fmu.c) };
+    (fmu, exit)
+}
+
+/// Named real parameter values.
+type Params = Vec<(&'static str, f64)>;
+
+const REF_OUT: [&str; 10] = [
+    "X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]", "V_d[3]", "A_d[1]", "A_d[2]", "A_d[3]",
+    "yaw_d",
+];
+
+#[test]
+fn reference_outputs_equal_the_core_trajectories() {
+    use uamkit_core::trajectory::TrajectoryConfig;
+    let cases: Vec<(i32, Params, TrajectoryConfig)> = vec![
+        (1, vec![], TrajectoryConfig::Paper),
+        (
+            2,
+            vec![("center[1]", 0.5), ("center[2]", -1.0), ("yaw", 0.3)],
+            TrajectoryConfig::Hover {
+                position: [0.5, -1.0, 1.0],
+                yaw: 0.3,
+            },
+        ),
+        (
+            3,
+            vec![("radius", 2.0), ("omega", -0.7), ("center[3]", 2.0)],
+            TrajectoryConfig::Circle {
+                center: [0.0, 0.0, 2.0],
+                radius: 2.0,
+                omega: -0.7,
+                yaw: 0.0,
+            },
+        ),
+        (
+            4,
+            vec![("radius", 1.5), ("omega", 0.4), ("climb_rate", 0.25)],
+            TrajectoryConfig::Helix {
+                center: [0.0, 0.0, 1.0],
+                radius: 1.5,
+                omega: 0.4,
+                climb_rate: 0.25,
+                yaw: 0.0,
+            },
+        ),
+        (
+            5,
+            vec![("a", 3.0), ("omega", 0.3), ("yaw", -0.2)],
+            TrajectoryConfig::FigureEight {
+                center: [0.0, 0.0, 1.0],
+                a: 3.0,
+                omega: 0.3,
+                yaw: -0.2,
+            },
+        ),
+        (
+            6,
+            vec![],
+            TrajectoryConfig::Waypoints {
+                points: vec![
+                    [0.0, 0.0, 1.0],
+                    [1.0, 0.0, 1.0],
+                    [1.0, 1.0, 1.0],
+                    [0.0, 1.0, 1.0],
+                ],
+                times: vec![0.0, 5.0, 10.0, 15.0],
+                yaw: 0.0,
+            },
+        ),
+    ];
+    for (code, reals, config) in cases {
+        let core = config.build().unwrap();
+        let (fmu, exit) = reference_fmu(code, &reals);
+        assert_eq!(exit, OK, "trajectory {code}");
+        let mut t = 0.0;
+        let mut worst: f64 = 0.0;
+        for n in 0..4000 {
+            if n > 0 {
+                let h = [0.001, 0.0037, 0.01, 0.25][n % 4];
+                assert_eq!(fmu.step(t, h), OK);
+                t += h;
+            }
+            let want = core.eval(t);
+            let got = fmu.get(&REF_OUT);
+            let want = [
+                want.pos[0],
+                want.pos[1],
+                want.pos[2],
+                want.vel[0],
+                want.vel[1],
+                want.vel[2],
+                want.acc[0],
+                want.acc[1],
+                want.acc[2],
+                want.yaw,
+            ];
+            for (a, b) in got.iter().zip(want) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        assert!(worst <= 1e-12, "trajectory {code}: {worst:e}");
+        assert!(t > 100.0);
+    }
+}
+
+#[test]
+fn reference_parameters_are_checked_with_the_fmu_names() {
+    let cases: [(i32, Params, &str); 3] = [
+        (3, vec![("radius", 0.0)], "`radius`"),
+        (5, vec![("a", 0.0)], "`a`"),
+        (6, vec![("waypoint_t[3]", 5.0)], "`waypoint_t"),
+    ];
+    let token = CString::new(ModelKind::Reference.table().token.clone()).unwrap();
+    let name = CString::new("reference").unwrap();
+    for (code, reals, field) in cases {
+        let tr = vr(ModelKind::Reference, "trajectory");
+        // SAFETY: valid arguments; live instance, arrays of length 1.
+        unsafe {
+            let c = fmi3InstantiateCoSimulation(
+                name.as_ptr(),
+                token.as_ptr(),
+                std::ptr::null(),
+                0,
+                0,
+                0,
+                0,
+                std::ptr::null(),
+                0,
+                std::ptr::null_mut(),
+                Some(capture),
+                std::ptr::null_mut(),
+            );
+            assert!(!c.is_null());
+            assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!(fmi3SetInt64(c, &tr, 1, &i64::from(code), 1), OK);
+            for (name, x) in &reals {
+                let r = vr(ModelKind::Reference, name);
+                assert_eq!(fmi3SetFloat64(c, &r, 1, x, 1), OK);
+            }
+            assert_eq!(fmi3ExitInitializationMode(c), ERROR, "{field}");
+            fmi3FreeInstance(c);
+        }
+        let log = LOG.lock().unwrap();
+        assert!(
+            log.iter()
+                .any(|m| m.contains("fmi3ExitInitializationMode") && m.contains(field)),
+            "{field}: {log:?}"
+        );
+    }
+}
+
+#[test]
+fn reference_state_save_restore_and_two_instances() {
+    let (a, exit) = reference_fmu(4, &[("radius", 1.0)]);
+    assert_eq!(exit, OK);
+    let (b, exit) = reference_fmu(1, &[]);
+    assert_eq!(exit, OK);
+    for n in 0..100 {
+        assert_eq!(a.step(n as f64 * 0.01, 0.01), OK);
+        assert_eq!(b.step(n as f64 * 0.01, 0.01), OK);
+    }
+    let s = a.save();
+    let first: Vec<Vec<f64>> = (100..200)
+        .map(|n| {
+            assert_eq!(a.step(n as f64 * 0.01, 0.01), OK);
+            a.get(&REF_OUT)
+        })
+        .collect();
+    a.restore(s);
+    assert_eq!(a.get(&["time"]), [1.0]);
+    let again: Vec<Vec<f64>> = (100..200)
+        .map(|n| {
+            assert_eq!(a.step(n as f64 * 0.01, 0.01), OK);
+            a.get(&REF_OUT)
+        })
+        .collect();
+    assert_eq!(first, again);
+    // The other instance is the paper reference, untouched by the helix one.
+    let p = uamkit_core::trajectory::paper(b.get(&["time"])[0]);
+    assert_eq!(b.get(&["X_d[1]", "yaw_d"]), [p.pos[0], 0.0]);
+}
+
+// --- the plant's built-in disturbances ---------------------------------------------
+
+/// Plant FMU parameters describing `sc`'s disturbance: scenario 2's torque (constant,
+/// one sinusoid, one step) and constant force, with wind, Dryden turbulence and a gust.
+fn disturbance_params() -> Vec<(&'static str, f64)> {
+    vec![
+        ("force_constant[1]", 0.5),
+        ("force_constant[2]", 0.3),
+        ("force_constant[3]", -0.2),
+        ("torque_constant[1]", 0.08),
+        ("torque_sin1_amplitude[1]", 0.08),
+        ("torque_sin1_amplitude[2]", 0.08),
+        ("torque_sin1_amplitude[3]", 0.03),
+        ("torque_sin1_omega[1]", 0.5),
+        ("torque_sin1_omega[2]", 0.5),
+        ("torque_sin1_omega[3]", 0.3),
+        ("torque_sin1_phase[2]", std::f64::consts::FRAC_PI_2),
+        ("torque_step_time", 1.2345),
+        ("torque_step[1]", 0.15),
+        ("torque_step[2]", 0.10),
+        ("torque_step[3]", 0.05),
+        ("wind_mean[1]", 1.5),
+        ("wind_mean[2]", -0.5),
+        ("drag_coefficient", 0.4),
+        ("dryden_altitude", 20.0),
+        ("dryden_w20", 6.0),
+        ("dryden_airspeed", 4.0),
+        ("dryden_dt", 0.002),
+        ("gust_t0", 0.7),
+        ("gust_duration", 0.8),
+        ("gust_amplitude[1]", 2.0),
+        ("gust_amplitude[3]", -1.0),
+    ]
+}
+
+#[test]
+fn plant_disturbance_parameters_reproduce_the_native_scenario_without_inputs() {
+    use uamkit_core::disturbance::{DrydenConfig, GustConfig, Profile, WindConfig};
+    let mut sc = Scenario::builtin("paper-attitude-s2").unwrap();
+    sc.duration = 2.5;
+    let Profile::Sum { terms } = &mut sc.disturbance.torque else {
+        panic!("scenario 2's torque is a sum")
+    };
+    let Some(Profile::Step { t0, .. }) = terms.last_mut() else {
+        panic!("scenario 2's torque ends with a step")
+    };
+    *t0 = 1.2345;
+    sc.disturbance.wind = Some(WindConfig {
+        mean: [1.5, -0.5, 0.0],
+        drag_coefficient: 0.4,
+        dryden: Some(DrydenConfig {
+            altitude: 20.0,
+            w20: 6.0,
+            airspeed: 4.0,
+            seed: 77,
+            dt: 0.002,
+        }),
+        gust: Some(GustConfig {
+            t0: 0.7,
+            duration: 0.8,
+            amplitude: [2.0, 0.0, -1.0],
+        }),
+    });
+    let log = native(&sc);
+    let plant = Fmu2::new(ModelKind::Plant);
+    let ctrl = Fmu2::new(ModelKind::Controller);
+    ctrl.init(0.0);
+    let flags = vrs(ModelKind::Plant, &["wind", "dryden", "gust"]);
+    let seed = vr(ModelKind::Plant, "dryden_seed");
+    // SAFETY: live instance, arrays of the given lengths.
+    unsafe {
+        assert_eq!(
+            fmi2SetupExperiment(plant.c, 0, 0.0, 0.0, 1, sc.duration),
+            OK
+        );
+        assert_eq!(fmi2EnterInitializationMode(plant.c), OK);
+        assert_eq!(
+            fmi2SetBoolean(plant.c, flags.as_ptr(), 3, [1; 3].as_ptr()),
+            OK
+        );
+        assert_eq!(fmi2SetInteger(plant.c, &seed, 1, &77), OK);
+    }
+    for (name, x) in disturbance_params() {
+        assert_eq!(plant.set(&[name], &[x]), OK, "{name}");
+    }
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2ExitInitializationMode(plant.c) }, OK);
+    // No F_ext / tau_ext inputs: the plant evaluates the disturbance itself.
+    let rows = closed_loop(&plant, &ctrl, 0, 2500);
+    let mut worst: f64 = 0.0;
+    for (k, y) in rows.iter().enumerate() {
+        worst = worst.max(row_error(&log, k, y));
+    }
+    worst = worst.max(row_error(&log, 250, &plant.get(&STATE)));
+    assert!(worst < 1e-9, "max |FMU - native| = {worst:e}");
+    // The disturbance matters: without it the run is far from the native one.
+    let bare = Fmu2::new(ModelKind::Plant);
+    let ctrl2 = Fmu2::new(ModelKind::Controller);
+    bare.init(0.0);
+    ctrl2.init(0.0);
+    let rows = closed_loop(&bare, &ctrl2, 0, 2500);
+    assert!(row_error(&log, 249, &rows[249]) > 1e-4);
+}
+
+#[test]
+fn plant_disturbance_parameters_are_checked_by_the_core_with_fmu_names() {
+    let token = CString::new(ModelKind::Plant.table().token.clone()).unwrap();
+    let name = CString::new("dist").unwrap();
+    let flags = vrs(ModelKind::Plant, &["wind", "gust"]);
+    let dur = vr(ModelKind::Plant, "gust_duration");
+    // SAFETY: valid arguments; live instance, arrays of the given lengths.
+    unsafe {
+        let c = fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            std::ptr::null(),
+            0,
+            std::ptr::null_mut(),
+            Some(capture),
+            std::ptr::null_mut(),
+        );
+        assert!(!c.is_null());
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 10.0), OK);
+        assert_eq!(
+            fmi3SetBoolean(c, flags.as_ptr(), 2, [1u8; 2].as_ptr(), 2),
+            OK
+        );
+        assert_eq!(fmi3SetFloat64(c, &dur, 1, &0.0, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("fmi3ExitInitializationMode") && m.contains("`gust_duration`")));
+        assert_eq!(fmi3SetFloat64(c, &dur, 1, &0.5, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        fmi3FreeInstance(c);
+    }
+}

@@ -181,6 +181,38 @@ const fn choice(
     g
 }
 
+const fn integer(
+    base: &'static str,
+    start: &'static [f64],
+    min: f64,
+    max: f64,
+    description: &'static str,
+) -> Group {
+    group(
+        base,
+        0,
+        Kind::Integer,
+        Causality::Parameter,
+        "",
+        start,
+        description,
+    )
+    .within(min, max)
+}
+
+/// A Boolean parameter that starts false.
+const fn flag_off(base: &'static str, description: &'static str) -> Group {
+    group(
+        base,
+        0,
+        Kind::Boolean,
+        Causality::Parameter,
+        "",
+        &[0.0],
+        description,
+    )
+}
+
 const fn flag(base: &'static str, description: &'static str) -> Group {
     group(
         base,
@@ -305,6 +337,39 @@ pub const PLANT: &[Group] = &[
     param("bound_position", 0, "m", &[1e4], "Divergence bound on |X_i|: beyond it doStep stops early (Discard, terminate)").at_least(0.0),
     param("bound_velocity", 0, "m/s", &[1e3], "Divergence bound on |V_i|").at_least(0.0),
     param("bound_rate", 0, "rad/s", &[1e3], "Divergence bound on |omega_i|").at_least(0.0),
+    // Disturbances (SPEC §4), evaluated by the core at every RK4 stage (steps split at the
+    // step times) and added to the inputs F_ext, tau_ext. All zero by default.
+    param("force_constant", 3, "N", &[0.0], "Disturbance force on O (W frame): constant part"),
+    param("force_sin1_amplitude", 3, "N", &[0.0], "Disturbance force: first sinusoid a_i sin(w_i t + phi_i), amplitude per W axis"),
+    param("force_sin1_omega", 3, "rad/s", &[0.0], "Disturbance force: first sinusoid, angular frequency per axis"),
+    param("force_sin1_phase", 3, "rad", &[0.0], "Disturbance force: first sinusoid, phase per axis"),
+    param("force_sin2_amplitude", 3, "N", &[0.0], "Disturbance force: second sinusoid, amplitude per W axis"),
+    param("force_sin2_omega", 3, "rad/s", &[0.0], "Disturbance force: second sinusoid, angular frequency per axis"),
+    param("force_sin2_phase", 3, "rad", &[0.0], "Disturbance force: second sinusoid, phase per axis"),
+    param("force_step_time", 0, "s", &[0.0], "Disturbance force: time of the step"),
+    param("force_step", 3, "N", &[0.0], "Disturbance force: step added from force_step_time on (W frame)"),
+    param("torque_constant", 3, "N.m", &[0.0], "Disturbance moment (B frame): constant part"),
+    param("torque_sin1_amplitude", 3, "N.m", &[0.0], "Disturbance moment: first sinusoid a_i sin(w_i t + phi_i), amplitude per B axis"),
+    param("torque_sin1_omega", 3, "rad/s", &[0.0], "Disturbance moment: first sinusoid, angular frequency per axis"),
+    param("torque_sin1_phase", 3, "rad", &[0.0], "Disturbance moment: first sinusoid, phase per axis"),
+    param("torque_sin2_amplitude", 3, "N.m", &[0.0], "Disturbance moment: second sinusoid, amplitude per B axis"),
+    param("torque_sin2_omega", 3, "rad/s", &[0.0], "Disturbance moment: second sinusoid, angular frequency per axis"),
+    param("torque_sin2_phase", 3, "rad", &[0.0], "Disturbance moment: second sinusoid, phase per axis"),
+    param("torque_step_time", 0, "s", &[0.0], "Disturbance moment: time of the step"),
+    param("torque_step", 3, "N.m", &[0.0], "Disturbance moment: step added from torque_step_time on (B frame)"),
+    flag_off("wind", "Wind on: adds the linear drag drag_coefficient (v_wind - V) to the force, v_wind = wind_mean + Dryden turbulence + gust"),
+    param("wind_mean", 3, "m/s", &[0.0], "Wind: mean velocity (W frame)"),
+    param("drag_coefficient", 0, "N.s/m", &[0.3], "Wind: linear drag coefficient c_d").at_least(0.0),
+    flag_off("dryden", "Wind: Dryden turbulence (MIL-F-8785C low altitude, seeded, deterministic) on; generated over [0, stop time] (100 s without a positive stop time) and held after it"),
+    param("dryden_altitude", 0, "m", &[10.0], "Dryden: altitude above ground (10-1000 ft)").within(3.048, 304.8),
+    param("dryden_w20", 0, "m/s", &[5.0], "Dryden: wind speed at 20 ft, sets sigma_w = 0.1 W20").at_least(0.0),
+    param("dryden_airspeed", 0, "m/s", &[5.0], "Dryden: airspeed of the frozen-field model (> 0)").at_least(0.0),
+    integer("dryden_seed", &[0.0], 0.0, 2147483647.0, "Dryden: seed of the white-noise generator"),
+    param("dryden_dt", 0, "s", &[0.001], "Dryden: grid step of the generated series").within(0.0, 1.0),
+    flag_off("gust", "Wind: 1-cosine gust on"),
+    param("gust_t0", 0, "s", &[1.0], "Gust: start time"),
+    param("gust_duration", 0, "s", &[1.0], "Gust: length (> 0)").at_least(0.0),
+    param("gust_amplitude", 3, "m/s", &[0.0], "Gust: peak velocity (W frame), reached at gust_t0 + gust_duration/2"),
 ];
 
 /// Every input of the controller model (the direct feedthrough of its outputs).
@@ -743,6 +808,47 @@ pub const TRIVIAL: &[Group] = &[
     param("tau", 0, "s", &[0.1], "Time constant of the lags (> 0)").at_least(0.0),
 ];
 
+/// Largest number of waypoints of the reference model's `waypoints` trajectory.
+pub const MAX_WAYPOINTS: usize = 8;
+
+/// Every parameter of the reference model (its outputs' initial values depend on them).
+const REF_PARAMS: &[&str] = &[
+    "trajectory",
+    "center",
+    "radius",
+    "omega",
+    "climb_rate",
+    "a",
+    "yaw",
+    "waypoint_count",
+    "waypoint_x",
+    "waypoint_y",
+    "waypoint_z",
+    "waypoint_t",
+];
+
+/// The reference model (SPEC §6): the core's shipped position references with their
+/// analytic derivatives; the outputs are the controller model's reference inputs.
+pub const REFERENCE: &[Group] = &[
+    TIME,
+    output("X_d", 3, "m", "Reference position (W frame, ENU) at the current time", &[], REF_PARAMS),
+    output("V_d", 3, "m/s", "Reference velocity (W frame), the analytic derivative of X_d", &[], REF_PARAMS),
+    output("A_d", 3, "m/s2", "Reference acceleration (W frame), the analytic second derivative of X_d", &[], REF_PARAMS),
+    output("yaw_d", 0, "rad", "Reference yaw", &[], REF_PARAMS),
+    choice("trajectory", &[1.0], &["paper", "hover", "circle", "helix", "figure_eight", "waypoints"], "Reference: paper = (2 sin 0.2t, 2(1 - cos 0.2t), 1.5 - cos 0.1t) with yaw 0; hover = hold center; circle = center + radius (cos omega t, sin omega t, 0); helix = circle + (0, 0, climb_rate t); figure_eight = center + (a sin omega t, (a/2) sin 2 omega t, 0); waypoints = minimum-jerk segments through the first waypoint_count waypoints"),
+    param("center", 3, "m", &[0.0, 0.0, 1.0], "Hover: the position held; circle, helix, figure eight: the centre (W frame)"),
+    param("radius", 0, "m", &[1.0], "Circle, helix: radius (> 0)").at_least(0.0),
+    param("omega", 0, "rad/s", &[0.5], "Circle, helix, figure eight: angular rate (sign = direction)"),
+    param("climb_rate", 0, "m/s", &[0.1], "Helix: vertical rate (+ up)"),
+    param("a", 0, "m", &[1.0], "Figure eight: half-width along x (> 0)").at_least(0.0),
+    param("yaw", 0, "rad", &[0.0], "Reference yaw of every trajectory but paper (whose yaw is 0)"),
+    integer("waypoint_count", &[4.0], 2.0, MAX_WAYPOINTS as f64, "Waypoints: how many of the waypoints below are used (the first ones)"),
+    param("waypoint_x", MAX_WAYPOINTS, "m", &[0.0, 1.0, 1.0, 0.0, 0.0, -1.0, -1.0, 0.0], "Waypoints: x of each waypoint (W frame)"),
+    param("waypoint_y", MAX_WAYPOINTS, "m", &[0.0, 0.0, 1.0, 1.0, 0.0, 0.0, -1.0, -1.0], "Waypoints: y of each waypoint (W frame)"),
+    param("waypoint_z", MAX_WAYPOINTS, "m", &[1.0], "Waypoints: z of each waypoint (W frame)"),
+    param("waypoint_t", MAX_WAYPOINTS, "s", &[0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0], "Waypoints: arrival time of each waypoint, strictly increasing over the waypoints used; the first waypoint is held before its time, the last one after"),
+];
+
 /// Units used by the tables with their SI base-unit exponents `(kg, m, s, rad)`.
 pub const UNITS: &[(&str, [i32; 4])] = &[
     ("s", [0, 0, 1, 0]),
@@ -787,11 +893,18 @@ pub enum ModelKind {
     Controller,
     /// The trivial first-order model (the benchmark's per-step reference).
     Trivial,
+    /// The reference trajectories (the controller's reference inputs).
+    Reference,
 }
 
 impl ModelKind {
     /// Every model.
-    pub const ALL: [ModelKind; 3] = [ModelKind::Plant, ModelKind::Controller, ModelKind::Trivial];
+    pub const ALL: [ModelKind; 4] = [
+        ModelKind::Plant,
+        ModelKind::Controller,
+        ModelKind::Trivial,
+        ModelKind::Reference,
+    ];
 
     /// The short name used by the packaging (`plant`, `controller`, `trivial`).
     pub fn name(self) -> &'static str {
@@ -799,6 +912,7 @@ impl ModelKind {
             ModelKind::Plant => "plant",
             ModelKind::Controller => "controller",
             ModelKind::Trivial => "trivial",
+            ModelKind::Reference => "reference",
         }
     }
 
@@ -808,6 +922,7 @@ impl ModelKind {
             ModelKind::Plant => "uamkit_plant",
             ModelKind::Controller => "uamkit_controller",
             ModelKind::Trivial => "uamkit_trivial",
+            ModelKind::Reference => "uamkit_reference",
         }
     }
 
@@ -823,6 +938,9 @@ impl ModelKind {
             ModelKind::Trivial => {
                 "uamkit trivial model: 12 exact first-order lags of 4 inputs (reference for the per-step host overhead)"
             }
+            ModelKind::Reference => {
+                "uamkit reference trajectories (paper, hover, circle, helix, figure eight, waypoints): X_d, V_d, A_d, yaw_d for the controller"
+            }
         }
     }
 
@@ -832,6 +950,7 @@ impl ModelKind {
             ModelKind::Plant => PLANT,
             ModelKind::Controller => CONTROLLER,
             ModelKind::Trivial => TRIVIAL,
+            ModelKind::Reference => REFERENCE,
         }
     }
 
@@ -840,10 +959,12 @@ impl ModelKind {
         static PLANT_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Plant));
         static CTRL_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Controller));
         static TRIVIAL_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Trivial));
+        static REF_TABLE: LazyLock<Table> = LazyLock::new(|| Table::new(ModelKind::Reference));
         match self {
             ModelKind::Plant => &PLANT_TABLE,
             ModelKind::Controller => &CTRL_TABLE,
             ModelKind::Trivial => &TRIVIAL_TABLE,
+            ModelKind::Reference => &REF_TABLE,
         }
     }
 
@@ -853,6 +974,7 @@ impl ModelKind {
             ModelKind::Plant => 1,
             ModelKind::Controller => 2,
             ModelKind::Trivial => 3,
+            ModelKind::Reference => 4,
         }
     }
 }

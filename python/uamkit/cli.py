@@ -2,7 +2,7 @@
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
 ``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
-``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
+``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial|reference] [--out DIR]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
 
@@ -599,14 +599,15 @@ def _add_fmu(sub: Any) -> None:
         "build",
         help="build an FMI Co-Simulation FMU",
         description=(
-            "Build the plant, the controllers or the trivial first-order model (the "
-            "benchmark's per-step reference) as an FMI 2.0 or 3.0 Co-Simulation FMU."
+            "Build the plant, the controllers, the reference trajectories or the trivial "
+            "first-order model (the benchmark's per-step reference) as an FMI 2.0 or 3.0 "
+            "Co-Simulation FMU."
         ),
     )
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)")
     b.add_argument(
         "--model",
-        choices=("plant", "controller", "trivial"),
+        choices=("plant", "controller", "trivial", "reference"),
         default="plant",
         help="which model (default: plant)",
     )

@@ -433,6 +433,9 @@ impl CtrlRun {
             yaw: values[l.yaw_d],
         };
         let (outer_dt, inner_dt, per_outer) = (self.outer_dt, self.inner_dt, self.per_outer);
+        // The internal state after each tick: it must stay finite, or a saved FMU state
+        // could not be restored (the core's `restore_state` accepts finite values only).
+        let mut internal = vec![0.0; core.ctrl.as_dyn().state_len()];
         for n in core.next_tick..=last {
             let meas = Measured {
                 t: meas_t(n),
@@ -456,6 +459,14 @@ impl CtrlRun {
             let est = c.estimates();
             core.out[10..13].copy_from_slice(est.moment.as_slice());
             core.out[13..16].copy_from_slice(est.internal.as_slice());
+            c.save_state(&mut internal);
+            if let Some(i) = internal.iter().position(|x| !x.is_finite()) {
+                return Err(format!(
+                    "the controller's internal state is not finite after the update at t = {} s (state[{i}] = {}); the parameters or inputs are out of its working range",
+                    meas_t(n),
+                    internal[i]
+                ));
+            }
             core.next_tick = n + 1;
         }
         Ok(())

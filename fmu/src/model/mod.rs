@@ -2,15 +2,18 @@
 //! core: [`plant`] (the core's [`uamkit_core::sim::Stepper`] over the sub-step grid of a
 //! communication step), [`controller`] (the core's controllers on the core's tick grid,
 //! [`uamkit_core::sim::Ticks`]) and [`trivial`] (exact first-order lags, the per-step cost
-//! floor). Each reads its parameters and inputs from, and writes its outputs to, the
+//! floor) and [`reference`] (the core's trajectories evaluated at the FMU's time). Each
+//! reads its parameters and inputs from, and writes its outputs to, the
 //! instance's value array laid out by [`crate::vars`].
 
 pub mod controller;
 pub mod plant;
+pub mod reference;
 pub mod trivial;
 
 pub use controller::{Ctrl, CtrlCore, CtrlLayout, CtrlRun, CTRL_OUTPUTS};
 pub use plant::{PlantLayout, PlantRun};
+pub use reference::{ReferenceLayout, ReferenceRun};
 pub use trivial::{TrivialLayout, TrivialRun, TRIVIAL_INPUTS, TRIVIAL_OUTPUTS};
 
 use uamkit_core::math::Vec3;

@@ -3,10 +3,13 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
+use uamkit_core::disturbance::{
+    Disturbance, DisturbanceConfig, DrydenConfig, GustConfig, Profile, WindConfig,
+};
 use uamkit_core::math::{quat_from_euler, Vec3};
 use uamkit_core::plant::{
-    ActuatorConfig, Actuators, HeldLoads, Input, Payload, Plant, PlantConfig, RotorConfig, State,
-    StateBounds, ThrustLine,
+    ActuatorConfig, Actuators, HeldLoads, Input, Loads, Payload, Plant, PlantConfig, RotorConfig,
+    State, StateBounds, ThrustLine,
 };
 use uamkit_core::sim::{Stepper, SubSteps};
 use uamkit_core::Error;
@@ -57,6 +60,27 @@ pub struct PlantLayout {
     bound_position: usize,
     bound_velocity: usize,
     bound_rate: usize,
+    force_constant: usize,
+    force_sin: [(usize, usize, usize); 2],
+    force_step_time: usize,
+    force_step: usize,
+    torque_constant: usize,
+    torque_sin: [(usize, usize, usize); 2],
+    torque_step_time: usize,
+    torque_step: usize,
+    wind: usize,
+    wind_mean: usize,
+    drag_coefficient: usize,
+    dryden: usize,
+    dryden_altitude: usize,
+    dryden_w20: usize,
+    dryden_airspeed: usize,
+    dryden_seed: usize,
+    dryden_dt: usize,
+    gust: usize,
+    gust_t0: usize,
+    gust_duration: usize,
+    gust_amplitude: usize,
 }
 
 impl PlantLayout {
@@ -104,6 +128,39 @@ impl PlantLayout {
             bound_position: t.vr("bound_position"),
             bound_velocity: t.vr("bound_velocity"),
             bound_rate: t.vr("bound_rate"),
+            force_constant: t.vr("force_constant"),
+            force_sin: [1, 2].map(|k| {
+                (
+                    t.vr(&format!("force_sin{k}_amplitude")),
+                    t.vr(&format!("force_sin{k}_omega")),
+                    t.vr(&format!("force_sin{k}_phase")),
+                )
+            }),
+            force_step_time: t.vr("force_step_time"),
+            force_step: t.vr("force_step"),
+            torque_constant: t.vr("torque_constant"),
+            torque_sin: [1, 2].map(|k| {
+                (
+                    t.vr(&format!("torque_sin{k}_amplitude")),
+                    t.vr(&format!("torque_sin{k}_omega")),
+                    t.vr(&format!("torque_sin{k}_phase")),
+                )
+            }),
+            torque_step_time: t.vr("torque_step_time"),
+            torque_step: t.vr("torque_step"),
+            wind: t.vr("wind"),
+            wind_mean: t.vr("wind_mean"),
+            drag_coefficient: t.vr("drag_coefficient"),
+            dryden: t.vr("dryden"),
+            dryden_altitude: t.vr("dryden_altitude"),
+            dryden_w20: t.vr("dryden_w20"),
+            dryden_airspeed: t.vr("dryden_airspeed"),
+            dryden_seed: t.vr("dryden_seed"),
+            dryden_dt: t.vr("dryden_dt"),
+            gust: t.vr("gust"),
+            gust_t0: t.vr("gust_t0"),
+            gust_duration: t.vr("gust_duration"),
+            gust_amplitude: t.vr("gust_amplitude"),
         }
     }
 }
@@ -111,6 +168,114 @@ impl PlantLayout {
 impl Default for PlantLayout {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+/// One disturbance channel as the core's [`Profile`]: the sum, in this order, of the
+/// constant part, the two sinusoids and the step, leaving out the parts that are zero
+/// (so that a run without them is bit for bit the one without the parameters).
+fn profile(
+    values: &[f64],
+    constant: usize,
+    sin: &[(usize, usize, usize); 2],
+    step_time: usize,
+    step: usize,
+) -> Profile {
+    let nonzero = |at: usize| a3(values, at).iter().any(|x| *x != 0.0);
+    let mut terms = Vec::new();
+    if nonzero(constant) {
+        terms.push(Profile::Constant {
+            value: a3(values, constant),
+        });
+    }
+    for (amp, omega, phase) in sin {
+        if nonzero(*amp) {
+            terms.push(Profile::Sinusoid {
+                amplitude: a3(values, *amp),
+                omega: a3(values, *omega),
+                phase: a3(values, *phase),
+            });
+        }
+    }
+    if nonzero(step) {
+        terms.push(Profile::Step {
+            t0: values[step_time],
+            value: a3(values, step),
+        });
+    }
+    match terms.len() {
+        0 => Profile::Zero,
+        1 => terms.pop().unwrap_or_default(),
+        _ => Profile::Sum { terms },
+    }
+}
+
+/// The core's disturbance configuration described by the plant parameters in `values`
+/// (None when every disturbance parameter leaves the loads at zero).
+pub fn disturbance_config(values: &[f64]) -> Option<DisturbanceConfig> {
+    let l = PlantLayout::new();
+    let force = profile(
+        values,
+        l.force_constant,
+        &l.force_sin,
+        l.force_step_time,
+        l.force_step,
+    );
+    let torque = profile(
+        values,
+        l.torque_constant,
+        &l.torque_sin,
+        l.torque_step_time,
+        l.torque_step,
+    );
+    let on = |at: usize| values[at] != 0.0;
+    let wind = on(l.wind).then(|| WindConfig {
+        mean: a3(values, l.wind_mean),
+        drag_coefficient: values[l.drag_coefficient],
+        dryden: on(l.dryden).then(|| DrydenConfig {
+            altitude: values[l.dryden_altitude],
+            w20: values[l.dryden_w20],
+            airspeed: values[l.dryden_airspeed],
+            seed: values[l.dryden_seed] as u64,
+            dt: values[l.dryden_dt],
+        }),
+        gust: on(l.gust).then(|| GustConfig {
+            t0: values[l.gust_t0],
+            duration: values[l.gust_duration],
+            amplitude: a3(values, l.gust_amplitude),
+        }),
+    });
+    let config = DisturbanceConfig {
+        force,
+        torque,
+        wind,
+    };
+    (config != DisturbanceConfig::default()).then_some(config)
+}
+
+/// The core's error message with its field names turned into the FMU's parameter names
+/// (`disturbance.wind.dryden.altitude` -> `dryden_altitude`).
+fn fmu_message(core: &str) -> String {
+    core.replace("`disturbance.wind.dryden.", "`dryden_")
+        .replace("`disturbance.wind.gust.", "`gust_")
+        .replace("`disturbance.wind.mean", "`wind_mean")
+        .replace("`disturbance.wind.", "`")
+        .replace("`disturbance.", "`")
+}
+
+/// The loads of an RK4 stage: the built-in disturbance at the stage's time and state
+/// plus the inputs `F_ext`, `tau_ext` held over the step.
+struct StageLoads<'a> {
+    disturbance: &'a Disturbance,
+    held: HeldLoads,
+}
+
+impl Loads for StageLoads<'_> {
+    fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
+        (
+            self.disturbance.force(t, &x.v) + self.held.force,
+            self.disturbance.torque(t) + self.held.torque,
+        )
     }
 }
 
@@ -122,12 +287,15 @@ pub struct PlantRun {
     stepper: Stepper,
     /// Rotor mode: the mixer and the thrust limits.
     rotors: Option<(Actuators, f64, f64)>,
+    /// The built-in disturbance (SPEC §4), None when its parameters are all zero.
+    disturbance: Option<Disturbance>,
     h: f64,
 }
 
 impl PlantRun {
-    /// Builds the plant from the parameters in `values` (validating them).
-    pub fn new(values: &[f64]) -> Result<PlantRun, String> {
+    /// Builds the plant from the parameters in `values` (validating them); any Dryden
+    /// turbulence is generated over `[0, horizon]` s (the stop time).
+    pub fn new(values: &[f64], horizon: f64) -> Result<PlantRun, String> {
         let l = PlantLayout::new();
         let val = |i: usize| values[i];
         let rotor_mode = val(l.actuators) == 2.0;
@@ -215,7 +383,18 @@ impl PlantRun {
             q: quat_from_euler(&v3(values, l.euler0)),
             omega: v3(values, l.omega0),
         };
-        let stepper = match Stepper::new(plant, state, Vec::new(), 0.0, f64::INFINITY, bounds) {
+        let disturbance = match disturbance_config(values) {
+            Some(c) => Some(
+                c.build_for(horizon)
+                    .map_err(|e| fmu_message(&e.to_string()))?,
+            ),
+            None => None,
+        };
+        let events = disturbance
+            .as_ref()
+            .map(Disturbance::breakpoints)
+            .unwrap_or_default();
+        let stepper = match Stepper::new(plant, state, events, 0.0, f64::INFINITY, bounds) {
             Ok(s) => s,
             Err(Error::Divergence {
                 variable,
@@ -234,6 +413,7 @@ impl PlantRun {
             lay: l,
             stepper,
             rotors,
+            disturbance,
             h,
         })
     }
@@ -321,7 +501,19 @@ impl PlantRun {
         let grid = SubSteps::new(t0, t0 + step, self.h);
         for j in 0..grid.count() {
             let (t, next) = self.stepper.substep(&grid, j);
-            match self.stepper.step(t, next, &u, &mut loads) {
+            let stepped = match &self.disturbance {
+                None => self.stepper.step(t, next, &u, &mut loads),
+                Some(d) => self.stepper.step(
+                    t,
+                    next,
+                    &u,
+                    &mut StageLoads {
+                        disturbance: d,
+                        held: loads,
+                    },
+                ),
+            };
+            match stepped {
                 Ok(()) => {}
                 Err(Error::Divergence {
                     variable,
