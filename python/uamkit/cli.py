@@ -3,6 +3,7 @@
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
 ``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial|reference] [--out DIR]``,
+``uamkit fmu system SCENARIO [--controller NAME] [--fmi 2|3] [--out DIR] [--run]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
 
@@ -592,6 +593,35 @@ def _add_schema(sub: Any) -> None:
     p.set_defaults(handler=_cmd_schema)
 
 
+def _cmd_fmu_system(args: argparse.Namespace) -> int:
+    try:
+        ssp = importlib.import_module("uamkit.ssp")  # imported only when asked for
+    except ImportError as exc:
+        raise CliError(f"SSP support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+    out = prepare_out_dir(args.out)
+    try:
+        path = ssp.write_system(
+            args.scenario, out, controller=args.controller, fmi_version=args.fmi
+        )
+    except (uamkit.UamkitError, OSError, RuntimeError, ValueError) as exc:
+        raise CliError(f"SSP system failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+    print(f"wrote {path}")
+    if args.run:
+        try:
+            cosim = ssp.simulate_system(path).rmse()
+        except Exception as exc:  # fmpy reports FMU errors as plain Exception
+            raise CliError(f"co-simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+        native = uamkit.simulate(args.scenario, args.controller).rmse()
+        worst = 0.0
+        for key, unit in (("position", "m"), ("attitude", "rad")):
+            a, b = cosim[key], native[key]
+            worst = max(worst, max(abs(x - y) / abs(y) for x, y in zip(a, b, strict=True)))
+            print(f"{key} RMSE, co-simulation: {' '.join(f'{x:.6e}' for x in a)} {unit}")
+            print(f"{key} RMSE, native:        {' '.join(f'{y:.6e}' for y in b)} {unit}")
+        print(f"largest relative difference: {worst:.3e}")
+    return EXIT_OK
+
+
 def _add_fmu(sub: Any) -> None:
     p = sub.add_parser("fmu", help="FMU tools", description="FMU tools (SPEC §7).")
     fsub = p.add_subparsers(dest="fmu_command", metavar="COMMAND", required=True)
@@ -619,6 +649,36 @@ def _add_fmu(sub: Any) -> None:
         help="output folder (default: the current folder)",
     )
     b.set_defaults(handler=_cmd_fmu_build)
+    y = fsub.add_parser(
+        "system",
+        help="write a scenario as an SSP system of FMUs",
+        description=(
+            "Write SCENARIO as an SSP 1.0 system, OUT/SCENARIO.ssp: the reference, "
+            "controller and plant FMUs wired together, the scenario's parameters as an "
+            "SSV parameter set, its stop time and step sizes. With --run, co-simulate "
+            "it (uamkit.ssp.simulate_system: fmpy FMUs, Gauss-Seidel master) and print "
+            "its RMSE next to the native run's."
+        ),
+    )
+    y.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML path")
+    y.add_argument(
+        "--controller",
+        choices=("proposed", "baseline", "se3", "pid"),
+        default=None,
+        help="controller (default: the scenario's)",
+    )
+    y.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)")
+    y.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("."),
+        help="output folder (default: the current folder)",
+    )
+    y.add_argument(
+        "--run", action="store_true", help="co-simulate the system and compare with native"
+    )
+    y.set_defaults(handler=_cmd_fmu_system)
 
 
 def _add_sweep(sub: Any) -> None:

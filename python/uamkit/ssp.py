@@ -1,0 +1,727 @@
+"""A whole uamkit experiment as an SSP system (System Structure and Parameterization 1.0).
+
+:func:`write_system` turns a scenario into ``<scenario>.ssp``: ``SystemStructure.ssd``
+wiring the reference FMU → controller FMU → plant FMU (plant outputs back to the
+controller), the three FMUs under ``resources/``, and an SSV parameter set
+(``resources/<scenario>.ssv``) holding every parameter the scenario fixes — the plant's
+mass, inertia, arm, payload, initial state and disturbances (SPEC §4, as plant
+parameters), the controller's type, gains, nominal model and periods, the reference's
+trajectory. The SSD's ``DefaultExperiment`` carries the scenario's start and stop time;
+its annotation ``org.uamkit.cosimulation`` the communication step (the inner period),
+the macro step (the outer period) and the log interval.
+
+:func:`simulate_system` co-simulates such an ``.ssp`` with fmpy's FMU classes. It is a
+small documented master, not fmpy's ``fmpy.ssp.simulation.simulate_ssp``: that runner
+(fmpy 0.3) drives FMI 1/2 FMUs only, steps every component before exchanging values
+(a Jacobi scheme, which delays the controller's direct feedthrough by one step), uses
+one step size, passes no stop time, and leaves SSV bindings to the caller. This master
+reads the file with fmpy's own parser (``fmpy.ssp.ssd.read_ssd``, validated against the
+SSP 1.0 schema, SSV bindings included) and runs a Gauss–Seidel scheme at each
+communication point: read the outputs of the components without direct feedthrough
+(reference, plant), set the inputs of those with it (the controller) and read their
+outputs, set the remaining inputs, then ``doStep`` every component — the order in which
+the native loop (SPEC §6) evaluates the same functions, so it reproduces the native run
+(paper-attitude-s1 and -s2: RMSE equal to 1e-6 relative, states to 1e-9).
+
+>>> from uamkit.ssp import simulate_system, write_system
+>>> path = write_system("paper-attitude-s1", "out")          # doctest: +SKIP
+>>> simulate_system(path).rmse()                               # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+import numpy.typing as npt
+
+import uamkit
+from uamkit.fmu import build_fmu, fmu_library, model_description, model_identifier
+
+__all__ = [
+    "ANNOTATION",
+    "COMPONENTS",
+    "SystemResult",
+    "connections",
+    "simulate_system",
+    "system_parameters",
+    "write_system",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: The components of a uamkit system, by name, with the model each one runs.
+COMPONENTS: dict[str, str] = {
+    "reference": "reference",
+    "controller": "controller",
+    "plant": "plant",
+}
+#: Type of the SSD annotation with the co-simulation settings.
+ANNOTATION = "org.uamkit.cosimulation"
+_NS_ANNOTATION = "urn:uamkit:ssp:1"
+_NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+_STATE = ["X", "V", "q", "omega"]
+_SIZES = {"X": 3, "V": 3, "q": 4, "omega": 3, "X_d": 3, "V_d": 3, "A_d": 3, "yaw_d": 0}
+_SIZES.update({"f": 0, "tau": 3})
+
+
+def _names(base: str) -> list[str]:
+    n = _SIZES[base]
+    return [base] if n == 0 else [f"{base}[{i}]" for i in range(1, n + 1)]
+
+
+def connections() -> list[tuple[str, str, str, str]]:
+    """The wiring as ``(start element, start connector, end element, end connector)``:
+    reference ``X_d``, ``V_d``, ``A_d``, ``yaw_d`` → controller; plant ``X``, ``V``,
+    ``q``, ``omega`` → controller; controller ``f``, ``tau`` → plant."""
+    out: list[tuple[str, str, str, str]] = []
+    for base in ("X_d", "V_d", "A_d", "yaw_d"):
+        out += [("reference", n, "controller", n) for n in _names(base)]
+    for base in _STATE:
+        out += [("plant", n, "controller", n) for n in _names(base)]
+    for base in ("f", "tau"):
+        out += [("controller", n, "plant", n) for n in _names(base)]
+    return out
+
+
+def _unsupported(field_name: str, value: object, why: str) -> ValueError:
+    return ValueError(f"cannot write an SSP system: `{field_name}` = {value!r}: {why}")
+
+
+def _vec(prefix: str, values: Sequence[float]) -> dict[str, float]:
+    return {f"{prefix}[{i}]": float(v) for i, v in enumerate(values, start=1)}
+
+
+def _profile(channel: str, profile: Mapping[str, Any], field_name: str) -> dict[str, float]:
+    """A SPEC §4 profile as the plant's ``<channel>_*`` parameters: at most one constant,
+    two sinusoids and one step (summed in that order, as the plant sums them)."""
+    kind = profile.get("type", "zero")
+    terms = list(profile["terms"]) if kind == "sum" else [profile]
+    out: dict[str, float] = {}
+    n_const = n_sin = n_step = 0
+    order = {"constant": 0, "sinusoid": 1, "step": 2, "zero": -1}
+    last = -1
+    for k, term in enumerate(terms):
+        t = term.get("type", "zero")
+        here = f"{field_name}.terms[{k}]" if kind == "sum" else field_name
+        if t not in order:
+            raise _unsupported(
+                here + ".type", t, "the plant FMU has constant, sinusoid and step parts only"
+            )
+        if t == "zero":
+            continue
+        if order[t] < last:
+            raise _unsupported(
+                here + ".type", t, "the plant FMU sums constant, sinusoids, step in that order"
+            )
+        last = order[t]
+        if t == "constant":
+            n_const += 1
+            if n_const > 1:
+                raise _unsupported(here, term, "the plant FMU has one constant part")
+            out.update(_vec(f"{channel}_constant", term["value"]))
+        elif t == "sinusoid":
+            n_sin += 1
+            if n_sin > 2:
+                raise _unsupported(here, term, "the plant FMU has two sinusoids per channel")
+            out.update(_vec(f"{channel}_sin{n_sin}_amplitude", term["amplitude"]))
+            out.update(_vec(f"{channel}_sin{n_sin}_omega", term["omega"]))
+            out.update(_vec(f"{channel}_sin{n_sin}_phase", term.get("phase", [0.0] * 3)))
+        else:
+            n_step += 1
+            if n_step > 1:
+                raise _unsupported(here, term, "the plant FMU has one step per channel")
+            out[f"{channel}_step_time"] = float(term["t0"])
+            out.update(_vec(f"{channel}_step", term["value"]))
+    return out
+
+
+def _plant(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
+    p, arm, payload, init = d["plant"], d["arm"], d["payload"], d["initial"]
+    if p.get("ideal_attitude", False):
+        raise _unsupported(
+            "plant.ideal_attitude",
+            True,
+            "the plant FMU integrates the full attitude dynamics (the ideal-attitude mode "
+            "needs the controller's reference inside the plant)",
+        )
+    out: dict[str, float | int | bool | str] = {
+        "body_mass": float(p["body_mass"]),
+        "gravity": float(p["gravity"]),
+        "payload_mass": float(payload["mass"]),
+        "t_grasp": float(payload["t_grasp"]),
+        "internal_step": float(d["rates"]["inner_dt"]),
+    }
+    out.update(_vec("J_b", p["body_inertia"]))
+    lines = {"through-cog": "through_cog", "at-body-origin": "at_body_origin"}
+    if p["thrust_line"] not in lines:
+        raise _unsupported("plant.thrust_line", p["thrust_line"], "not a plant FMU choice")
+    out["thrust_line"] = lines[p["thrust_line"]]
+    act = p["actuators"]
+    if act["type"] == "ideal":
+        out["actuators"] = "ideal"
+    elif act["type"] == "rotors" and float(act.get("time_constant", 0.0)) == 0.0:
+        out["actuators"] = "rotors"
+        out["rotor_arm_length"] = float(act["arm_length"])
+        out["rotor_yaw_coefficient"] = float(act["yaw_coefficient"])
+        out["rotor_thrust_min"] = float(act["thrust_min"])
+        out["rotor_thrust_max"] = float(act["thrust_max"])
+    else:
+        raise _unsupported(
+            "plant.actuators", act, "the plant FMU has ideal actuators or lag-free rotors"
+        )
+    dh = arm["dh"]
+    if len(dh) != 4 or [bool(r["joint"]) for r in dh] != [True, True, True, False]:
+        raise _unsupported("arm.dh", dh, "the plant FMU has 3 joints and a fixed tool row")
+    for j, row in enumerate(dh, start=1):
+        for key in ("alpha", "a", "d", "theta"):
+            out[f"dh_{key}[{j}]"] = float(row[key])
+    out.update(_vec("mount_translation", arm["mount"]["translation"]))
+    out.update(_vec("mount_rpy", arm["mount"]["rpy"]))
+    out.update(_vec("link_mass", arm["link_masses"]))
+    joints = arm["joints"]
+    if joints["type"] == "paper":
+        out["joint_trajectory"] = "paper"
+    elif joints["type"] == "fixed":
+        out["joint_trajectory"] = "fixed"
+        out.update(_vec("joint_angle", joints["angles"]))
+    else:
+        raise _unsupported(
+            "arm.joints.type", joints["type"], "the plant FMU has the paper and fixed joints"
+        )
+    out.update(_vec("X0", init["position"]))
+    out.update(_vec("V0", init["velocity"]))
+    out.update(_vec("euler0", init["euler"]))
+    out.update(_vec("omega0", init["omega"]))
+    dist = d.get("disturbance", {})
+    out.update(_profile("force", dist.get("force", {"type": "zero"}), "disturbance.force"))
+    out.update(_profile("torque", dist.get("torque", {"type": "zero"}), "disturbance.torque"))
+    wind = dist.get("wind")
+    if wind is not None:
+        out["wind"] = True
+        out.update(_vec("wind_mean", wind.get("mean", [0.0, 0.0, 0.0])))
+        out["drag_coefficient"] = float(wind.get("drag_coefficient", 0.3))
+        dr = wind.get("dryden")
+        if dr is not None:
+            seed = int(dr.get("seed", 0))
+            if not 0 <= seed <= 2**31 - 1:
+                raise _unsupported(
+                    "disturbance.wind.dryden.seed", seed, "the plant FMU takes seeds < 2^31"
+                )
+            out["dryden"] = True
+            out["dryden_altitude"] = float(dr["altitude"])
+            out["dryden_w20"] = float(dr["w20"])
+            out["dryden_airspeed"] = float(dr["airspeed"])
+            out["dryden_seed"] = seed
+            out["dryden_dt"] = float(dr.get("dt", 0.001))
+        g = wind.get("gust")
+        if g is not None:
+            out["gust"] = True
+            out["gust_t0"] = float(g["t0"])
+            out["gust_duration"] = float(g["duration"])
+            out.update(_vec("gust_amplitude", g["amplitude"]))
+    return out
+
+
+def _controller(
+    d: Mapping[str, Any], ctrl_vars: Mapping[str, _Var]
+) -> dict[str, float | int | bool | str]:
+    c, p, rates = d["controller"], d["plant"], d["rates"]
+    links = sum(float(m) for m in d["arm"]["link_masses"])
+    # The native loop's nominal model: the plant's total mass, body inertia, gravity.
+    mass = float(p["body_mass"]) + links + float(d["payload"]["mass"])
+    out: dict[str, float | int | bool | str] = {
+        "controller": str(c["type"]),
+        "mass": mass,
+        "gravity": float(p["gravity"]),
+        "outer_period": float(rates["outer_dt"]),
+        "inner_period": float(rates["inner_dt"]),
+    }
+    out.update(_vec("J", p["body_inertia"]))
+    for key, value in c.items():
+        if key == "type":
+            continue
+        if isinstance(value, list):
+            names = [f"{key}[{i}]" for i in range(1, len(value) + 1)]
+            if not all(n in ctrl_vars for n in names):
+                raise _unsupported(f"controller.{key}", value, "no such controller FMU parameter")
+            out.update(dict(zip(names, (float(v) for v in value), strict=True)))
+        elif key in ctrl_vars:
+            out[key] = value if isinstance(value, bool) else float(value)
+        else:
+            raise _unsupported(f"controller.{key}", value, "no such controller FMU parameter")
+    return out
+
+
+def _reference(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
+    tr = d["trajectory"]
+    kind = tr["type"]
+    out: dict[str, float | int | bool | str] = {}
+    names = {
+        "paper": "paper",
+        "hover": "hover",
+        "circle": "circle",
+        "helix": "helix",
+        "figure-eight": "figure_eight",
+        "waypoints": "waypoints",
+    }
+    if kind not in names:
+        raise _unsupported("trajectory.type", kind, f"the reference FMU has {', '.join(names)}")
+    out["trajectory"] = names[kind]
+    if kind == "hover":
+        out.update(_vec("center", tr.get("position", [0.0, 0.0, 0.0])))
+    if kind in ("circle", "helix", "figure-eight"):
+        out.update(_vec("center", tr["center"]))
+        out["omega"] = float(tr["omega"])
+    if kind in ("circle", "helix"):
+        out["radius"] = float(tr["radius"])
+    if kind == "helix":
+        out["climb_rate"] = float(tr["climb_rate"])
+    if kind == "figure-eight":
+        out["a"] = float(tr["a"])
+    if kind == "waypoints":
+        pts, times = tr["points"], tr["times"]
+        if len(pts) > 8:
+            raise _unsupported("trajectory.points", len(pts), "the reference FMU has 8 waypoints")
+        out["waypoint_count"] = len(pts)
+        for i, (pt, t) in enumerate(zip(pts, times, strict=True), start=1):
+            out[f"waypoint_x[{i}]"], out[f"waypoint_y[{i}]"] = float(pt[0]), float(pt[1])
+            out[f"waypoint_z[{i}]"], out[f"waypoint_t[{i}]"] = float(pt[2]), float(t)
+    if kind != "paper":
+        out["yaw"] = float(tr.get("yaw", 0.0))
+    return out
+
+
+@dataclass
+class _Var:
+    name: str
+    vr: int
+    kind: str  # Real, Integer, Enumeration, Boolean
+    causality: str
+    items: dict[str, int] = field(default_factory=dict)
+
+
+def _variables(fmi_version: int, model: str, library: Path) -> dict[str, _Var]:
+    root = ET.fromstring(model_description(fmi_version, model, library=library))
+    types: dict[str, dict[str, int]] = {}
+    for t in root.iter():
+        if t.tag in ("EnumerationType", "SimpleType"):
+            types[t.attrib["name"]] = {
+                i.attrib["name"]: int(i.attrib["value"]) for i in t.iter("Item")
+            }
+    out: dict[str, _Var] = {}
+    mv = root.find("ModelVariables")
+    for v in [] if mv is None else list(mv):
+        el = v if fmi_version == 3 else v[0]
+        kind = {"Float64": "Real", "Int64": "Integer", "Int32": "Integer"}.get(el.tag, el.tag)
+        items = types.get(el.attrib.get("declaredType", ""), {})
+        out[v.attrib["name"]] = _Var(
+            v.attrib["name"], int(v.attrib["valueReference"]), kind, v.attrib["causality"], items
+        )
+    return out
+
+
+def system_parameters(
+    scenario: str | os.PathLike[str] | uamkit.Scenario,
+    controller: str | None = None,
+) -> dict[str, dict[str, float | int | bool | str]]:
+    """The FMU parameters that reproduce ``scenario`` (with ``controller`` if given), per
+    component: ``{"plant": {...}, "controller": {...}, "reference": {...}}``; choices
+    by item name. Raises ValueError naming the scenario field the FMUs cannot represent.
+    """
+    sc = uamkit.load_scenario(scenario)
+    if controller is not None:
+        sc = sc.with_controller(controller)
+    d = sc.to_dict()
+    if d.get("sensors"):
+        raise _unsupported("sensors", d["sensors"], "the FMUs see the true state")
+    lib = fmu_library()
+    ctrl_vars = _variables(2, "controller", lib)
+    return {
+        "reference": _reference(d),
+        "controller": _controller(d, ctrl_vars),
+        "plant": _plant(d),
+    }
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def _ssv(
+    name: str,
+    params: Mapping[str, Mapping[str, float | int | bool | str]],
+    variables: Mapping[str, Mapping[str, _Var]],
+) -> str:
+    rows = []
+    for comp, values in params.items():
+        for var, value in values.items():
+            v = variables[comp].get(var)
+            if v is None or v.causality != "parameter":
+                raise ValueError(f"{comp}.{var} is not a parameter of the {comp} FMU")
+            full = quoteattr(f"{comp}.{var}")
+            if v.items:
+                if str(value) not in v.items:
+                    raise ValueError(
+                        f"{comp}.{var} = {value!r}: expected one of {', '.join(v.items)}"
+                    )
+                el = f"<ssv:Enumeration value={quoteattr(str(value))}/>"
+            elif v.kind == "Boolean":
+                el = f'<ssv:Boolean value="{"true" if value else "false"}"/>'
+            elif v.kind == "Integer":
+                el = f'<ssv:Integer value="{int(value)}"/>'
+            else:
+                el = f'<ssv:Real value="{_fmt(float(value))}"/>'
+            rows.append(f"    <ssv:Parameter name={full}>{el}</ssv:Parameter>")
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        f'<ssv:ParameterSet xmlns:ssv="{_NS["ssv"]}" version="1.0" name={quoteattr(name)}>\n'
+        "  <ssv:Parameters>\n" + "\n".join(rows) + "\n  </ssv:Parameters>\n</ssv:ParameterSet>\n"
+    )
+
+
+def _ssd(
+    name: str,
+    description: str,
+    ssv: str,
+    variables: Mapping[str, Mapping[str, _Var]],
+    start: float,
+    stop: float,
+    step: float,
+    macro: float,
+    log: float,
+) -> str:
+    wired: dict[str, set[str]] = {c: set() for c in COMPONENTS}
+    for a, ca, b, cb in connections():
+        wired[a].add(ca)
+        wired[b].add(cb)
+    parts = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<ssd:SystemStructureDescription xmlns:ssd="{_NS["ssd"]}" xmlns:ssc="{_NS["ssc"]}" '
+        f'version="1.0" name={quoteattr(name)} generationTool="uamkit">',
+        f'  <ssd:System name="{escape(name)}" description={quoteattr(description)}>',
+        "    <ssd:ParameterBindings>",
+        f'      <ssd:ParameterBinding source="resources/{ssv}"/>',
+        "    </ssd:ParameterBindings>",
+        "    <ssd:Elements>",
+    ]
+    for comp, model in COMPONENTS.items():
+        parts.append(
+            f'      <ssd:Component name="{comp}" type="application/x-fmu-sharedlibrary" '
+            f'source="resources/{model_identifier(model)}.fmu">'
+        )
+        parts.append("        <ssd:Connectors>")
+        for v in variables[comp].values():
+            if v.name in wired[comp]:
+                parts.append(
+                    f'          <ssd:Connector name="{escape(v.name)}" kind="{v.causality}">'
+                    "<ssc:Real/></ssd:Connector>"
+                )
+        parts.append("        </ssd:Connectors>")
+        parts.append("      </ssd:Component>")
+    parts.append("    </ssd:Elements>")
+    parts.append("    <ssd:Connections>")
+    for a, ca, b, cb in connections():
+        parts.append(
+            f'      <ssd:Connection startElement="{a}" startConnector="{escape(ca)}" '
+            f'endElement="{b}" endConnector="{escape(cb)}"/>'
+        )
+    parts.append("    </ssd:Connections>")
+    parts.append("  </ssd:System>")
+    parts.append(f'  <ssd:DefaultExperiment startTime="{_fmt(start)}" stopTime="{_fmt(stop)}">')
+    parts.append("    <ssd:Annotations>")
+    parts.append(f'      <ssc:Annotation type="{ANNOTATION}">')
+    parts.append(
+        f'        <uamkit:CoSimulation xmlns:uamkit="{_NS_ANNOTATION}" '
+        f'stepSize="{_fmt(step)}" macroStepSize="{_fmt(macro)}" logInterval="{_fmt(log)}" '
+        'master="Gauss-Seidel: outputs without feedthrough, feedthrough components in '
+        'order, remaining inputs, then doStep"/>'
+    )
+    parts.append("      </ssc:Annotation>")
+    parts.append("    </ssd:Annotations>")
+    parts.append("  </ssd:DefaultExperiment>")
+    parts.append("</ssd:SystemStructureDescription>")
+    return "\n".join(parts) + "\n"
+
+
+def write_system(
+    scenario: str | os.PathLike[str] | uamkit.Scenario,
+    out_dir: str | os.PathLike[str] = ".",
+    *,
+    controller: str | None = None,
+    fmi_version: int = 2,
+    library: str | os.PathLike[str] | None = None,
+) -> Path:
+    """Writes ``<scenario name>.ssp`` (``-<controller>`` appended when ``controller`` is
+    given) into ``out_dir`` and returns its path: the SSD, the reference, controller and
+    plant FMUs (FMI ``fmi_version``) under ``resources/`` and the scenario's SSV
+    parameter set. Raises ValueError for a scenario the FMUs cannot represent (ideal
+    attitude, sensors, sampled profiles, ...), naming the field."""
+    sc = uamkit.load_scenario(scenario)
+    if controller is not None:
+        sc = sc.with_controller(controller)
+    lib = Path(library) if library is not None else fmu_library()
+    d = sc.to_dict()
+    params = system_parameters(sc)
+    variables = {c: _variables(fmi_version, m, lib) for c, m in COMPONENTS.items()}
+    rates = d["rates"]
+    step, macro, log = float(rates["inner_dt"]), float(rates["outer_dt"]), float(rates["log_dt"])
+    name = sc.name + (f"-{controller}" if controller is not None else "")
+    ssv_name = f"{sc.name}.ssv"
+    ssd = _ssd(name, sc.description, ssv_name, variables, 0.0, float(sc.duration), step, macro, log)
+    ssv = _ssv(sc.name, params, variables)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    target = out / f"{name}.ssp"
+    tmp = target.with_suffix(".ssp.part")
+    with tempfile.TemporaryDirectory() as work:
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd)
+            zf.writestr(f"resources/{ssv_name}", ssv)
+            for model in COMPONENTS.values():
+                fmu = build_fmu(fmi_version, model, work, library=lib)
+                zf.write(fmu, f"resources/{model_identifier(model)}.fmu")
+    tmp.replace(target)
+    return target
+
+
+@dataclass
+class SystemResult:
+    """Values of a co-simulated system at the log times: ``t`` (s) and one column per
+    connector (``"plant.X[1]"``, ``"controller.att_ref[2]"``, ...)."""
+
+    t: FloatArray
+    columns: dict[str, FloatArray]
+
+    def __getitem__(self, name: str) -> FloatArray:
+        return self.columns[name]
+
+    def rmse(self) -> dict[str, FloatArray]:
+        """RMSE per axis as the native ``Result.rmse`` computes it: ``position`` of
+        ``plant.X - reference.X_d`` (m), ``attitude`` of ``plant.euler -
+        controller.att_ref`` (rad), over every log row."""
+
+        def rmse3(a: str, b: str) -> FloatArray:
+            e = np.stack([self[f"{a}[{i}]"] - self[f"{b}[{i}]"] for i in (1, 2, 3)], axis=1)
+            out: FloatArray = np.sqrt(np.mean(e * e, axis=0))
+            return out
+
+        return {
+            "position": rmse3("plant.X", "reference.X_d"),
+            "attitude": rmse3("plant.euler", "controller.att_ref"),
+        }
+
+
+class _Component:
+    """One FMU of the system behind fmpy's low-level slave classes."""
+
+    def __init__(self, name: str, unzipdir: str) -> None:
+        from fmpy import read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+
+        md = read_model_description(unzipdir)
+        self.name = name
+        self.fmi3 = md.fmiVersion.startswith("3")
+        self.vars = {v.name: v for v in md.modelVariables}
+        cls: Any = FMU3Slave if self.fmi3 else FMU2Slave
+        self.fmu: Any = cls(
+            guid=md.guid,
+            unzipDirectory=unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.feedthrough = any(u.dependencies for u in md.outputs)
+
+    def vr(self, names: Sequence[str]) -> list[int]:
+        return [self.vars[n].valueReference for n in names]
+
+    def set_parameter(self, name: str, kind: str, text: str) -> None:
+        v = self.vars.get(name)
+        if v is None:
+            raise ValueError(f"the SSV parameter {self.name}.{name} is not a variable of the FMU")
+        ref = [v.valueReference]
+        if kind == "Real":
+            self.set_real(ref, [float(text)])
+        elif kind == "Boolean":
+            self.fmu.setBoolean(ref, [text.strip().lower() in ("true", "1")])
+        else:
+            if kind == "Enumeration":
+                items = {i.name: int(i.value) for i in v.declaredType.items}
+                if text not in items:
+                    raise ValueError(
+                        f"{self.name}.{name} = {text!r}: expected one of {', '.join(items)}"
+                    )
+                value = items[text]
+            else:
+                value = int(text)
+            if self.fmi3:
+                self.fmu.setInt64(ref, [value])
+            else:
+                self.fmu.setInteger(ref, [value])
+
+    def set_real(self, refs: list[int], values: list[float]) -> None:
+        if self.fmi3:
+            self.fmu.setFloat64(refs, values)
+        else:
+            self.fmu.setReal(refs, values)
+
+    def get_real(self, refs: list[int]) -> list[float]:
+        return list(self.fmu.getFloat64(refs) if self.fmi3 else self.fmu.getReal(refs))
+
+
+def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = None) -> SystemResult:
+    """Co-simulates a uamkit ``.ssp`` (from :func:`write_system`) from its
+    ``DefaultExperiment`` start time to ``stop_time`` (default: its stop time) with the
+    Gauss–Seidel master described in the module docs; returns the connectors and the
+    plant's ``euler`` at the log times."""
+    from fmpy import extract
+    from fmpy.ssp.ssd import read_ssd
+
+    ssp = str(ssp)
+    ssd = read_ssd(ssp, validate=True)
+    with zipfile.ZipFile(ssp) as zf:
+        root = ET.fromstring(zf.read("SystemStructure.ssd"))
+    exp = root.find("ssd:DefaultExperiment", _NS)
+    if exp is None:
+        raise ValueError(f"{ssp}: SystemStructure.ssd has no DefaultExperiment")
+    cosim = exp.find(
+        f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/{{{_NS_ANNOTATION}}}CoSimulation",
+        _NS,
+    )
+    if cosim is None:
+        raise ValueError(f"{ssp}: the DefaultExperiment has no {ANNOTATION} annotation")
+    start = float(exp.attrib.get("startTime", "0"))
+    stop = float(stop_time if stop_time is not None else exp.attrib["stopTime"])
+    h = float(cosim.attrib["stepSize"])
+    macro = float(cosim.attrib["macroStepSize"])
+    log = float(cosim.attrib["logInterval"])
+    per_macro = round(macro / h)
+    per_log = round(log / h)
+    if not (math.isclose(per_macro * h, macro) and math.isclose(per_log * h, log)):
+        raise ValueError(f"{ssp}: macroStepSize and logInterval must be multiples of stepSize")
+    unzip = extract(ssp)
+    try:
+        comps: dict[str, _Component] = {}
+        for el in ssd.system.elements:
+            comps[el.name] = _Component(el.name, extract(os.path.join(unzip, el.source)))
+        params = [
+            (p.name, p.type, p.value)
+            for b in ssd.system.parameterBindings
+            for ps in b.parameterValues
+            for p in ps.parameters
+        ]
+        for c in comps.values():
+            f = c.fmu
+            f.instantiate()
+            if c.fmi3:
+                f.enterInitializationMode(startTime=start, stopTime=stop)
+            else:
+                f.setupExperiment(startTime=start, stopTime=stop)
+                f.enterInitializationMode()
+            for name, kind, value in params:
+                comp, _, var = name.partition(".")
+                if comp == c.name:
+                    c.set_parameter(var, kind, value)
+            f.exitInitializationMode()
+        wires = [
+            (x.startElement, x.startConnector, x.endElement, x.endConnector)
+            for x in ssd.system.connections
+        ]
+        return _run(comps, wires, start, stop, h, per_macro, per_log)
+    finally:
+        shutil.rmtree(unzip, ignore_errors=True)
+
+
+def _run(
+    comps: Mapping[str, _Component],
+    wires: Sequence[tuple[str, str, str, str]],
+    start: float,
+    stop: float,
+    h: float,
+    per_macro: int,
+    per_log: int,
+) -> SystemResult:
+    # Outputs read from each component (connected ones, plus the plant's euler for the
+    # attitude RMSE), and inputs set on each, with where each input comes from.
+    outs: dict[str, list[str]] = {n: [] for n in comps}
+    ins: dict[str, list[tuple[str, str]]] = {n: [] for n in comps}
+    in_names: dict[str, list[str]] = {n: [] for n in comps}
+    for a, ca, b, cb in wires:
+        if ca not in outs[a]:
+            outs[a].append(ca)
+        ins[b].append((a, ca))
+        in_names[b].append(cb)
+    if "plant" in comps:
+        outs["plant"] += [n for n in ("euler[1]", "euler[2]", "euler[3]") if n not in outs["plant"]]
+    if "controller" in comps:
+        outs["controller"] += [f"att_ref[{i}]" for i in (1, 2, 3)]
+    out_vr = {n: comps[n].vr(outs[n]) for n in comps}
+    in_vr = {n: comps[n].vr(in_names[n]) for n in comps}
+    # Feedthrough components in dependency order (a simple topological sort).
+    order: list[str] = []
+    pending = [n for n in comps if comps[n].feedthrough]
+    while pending:
+        ready = [
+            n
+            for n in pending
+            if all(a not in pending or a == n for a, _ in ins[n] if comps[a].feedthrough)
+        ]
+        if not ready:
+            raise ValueError(f"an algebraic loop between {', '.join(pending)}")
+        order += ready
+        pending = [n for n in pending if n not in ready]
+    plain = [n for n in comps if not comps[n].feedthrough]
+    value: dict[tuple[str, str], float] = {}
+
+    def read(n: str) -> None:
+        for name, x in zip(outs[n], comps[n].get_real(out_vr[n]), strict=True):
+            value[(n, name)] = x
+
+    def write(n: str) -> None:
+        if ins[n]:
+            comps[n].set_real(in_vr[n], [value[src] for src in ins[n]])
+
+    n_steps = round((stop - start) / h)
+    rows: list[list[float]] = []
+    keys = [(n, name) for n in comps for name in outs[n]]
+    times: list[float] = []
+    for n in range(n_steps + 1):
+        k, j = divmod(n, per_macro)
+        t = start + k * (per_macro * h) + j * h
+        for name in plain:
+            read(name)
+        for name in order:
+            write(name)
+            read(name)
+        for name in plain:
+            write(name)
+        if n % per_log == 0:
+            times.append(t)
+            rows.append([value[key] for key in keys])
+        if n == n_steps:
+            break
+        k2, j2 = divmod(n + 1, per_macro)
+        t_next = start + k2 * (per_macro * h) + j2 * h
+        for c in comps.values():
+            c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
+    for c in comps.values():
+        c.fmu.terminate()
+        c.fmu.freeInstance()
+    data = np.asarray(rows, dtype=np.float64)
+    columns = {f"{a}.{b}": data[:, i] for i, (a, b) in enumerate(keys)}
+    return SystemResult(t=np.asarray(times, dtype=np.float64), columns=columns)
