@@ -673,3 +673,41 @@ def test_reference_fmu_state_restore_and_two_instances(
     assert b.get(["X_d[1]", "X_d[2]", "X_d[3]"]) == pytest.approx(list(r.pos), abs=1e-12)
     a.free()
     b.free()
+
+
+# --- platforms ------------------------------------------------------------------------
+
+
+def test_platform_folders_and_library_names_follow_the_standards(tmp_path: Path) -> None:
+    from uamkit.fmu import binary_path, host_platform, library_name
+
+    assert host_platform("Linux", "x86_64") == "x86_64-linux"
+    assert host_platform("Darwin", "arm64") == "aarch64-darwin"
+    assert host_platform("Windows", "AMD64") == "x86_64-windows"
+    assert host_platform("Linux", "aarch64") == "aarch64-linux"
+    with pytest.raises(RuntimeError, match="no FMI platform for SunOS sparc"):
+        host_platform("SunOS", "sparc")
+    assert binary_path(2, "plant", "x86_64-linux") == "binaries/linux64/uamkit_plant.so"
+    assert binary_path(3, "plant", "x86_64-linux") == "binaries/x86_64-linux/uamkit_plant.so"
+    assert binary_path(2, "controller", "x86_64-windows") == "binaries/win64/uamkit_controller.dll"
+    assert binary_path(3, "reference", "aarch64-darwin") == (
+        "binaries/aarch64-darwin/uamkit_reference.dylib"
+    )
+    assert binary_path(2, "plant", "x86_64-darwin") == "binaries/darwin64/uamkit_plant.dylib"
+    with pytest.raises(ValueError, match="FMI 2.0 defines no binaries folder for aarch64-linux"):
+        binary_path(2, "plant", "aarch64-linux")
+    with pytest.raises(ValueError, match="platform must be one of"):
+        binary_path(3, "plant", "riscv-linux")
+    assert library_name("x86_64-linux") == "libuamkit_fmu.so"
+    assert library_name("x86_64-windows") == "uamkit_fmu.dll"
+    assert library_name("aarch64-darwin") == "libuamkit_fmu.dylib"
+    # A library cross-compiled for another platform is packaged under that platform's
+    # folder and suffix, with the XML of this machine's library.
+    fake = tmp_path / "uamkit_fmu.dll"
+    fake.write_bytes(b"MZ not really a DLL")
+    path = build_fmu(3, "plant", tmp_path, library=fake, platform_tuple="x86_64-windows")
+    with zipfile.ZipFile(path) as zf:
+        assert zf.read("binaries/x86_64-windows/uamkit_plant.dll") == fake.read_bytes()
+        assert b"uamkit_plant" in zf.read("modelDescription.xml")
+    with pytest.raises(ValueError, match="pass library="):
+        build_fmu(3, "plant", tmp_path, platform_tuple="x86_64-windows")

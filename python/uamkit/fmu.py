@@ -29,16 +29,91 @@ from pathlib import Path
 __all__ = [
     "FMI_VERSIONS",
     "MODELS",
+    "PLATFORMS",
+    "binary_path",
     "build_fmu",
     "fmu_library",
+    "host_platform",
+    "library_name",
     "model_description",
     "model_identifier",
 ]
 
 FMI_VERSIONS: tuple[int, ...] = (2, 3)
 MODELS: tuple[str, ...] = ("plant", "controller", "trivial", "reference")
-LIBRARY_NAME = "libuamkit_fmu.so"
-_PLATFORM_DIR = {2: "linux64", 3: "x86_64-linux"}
+#: FMI 3 platform tuples (``<arch>-<os>``) this module knows, with the FMI 2 folder
+#: (None where FMI 2.0 §2.1 names none) and the shared-library suffix of each (FMI 3.0
+#: §2.5.1.4). Apple-silicon FMI 2 FMUs conventionally use ``darwin64`` too.
+PLATFORMS: dict[str, tuple[str | None, str]] = {
+    "x86_64-linux": ("linux64", ".so"),
+    "x86-linux": ("linux32", ".so"),
+    "aarch64-linux": (None, ".so"),
+    "x86_64-windows": ("win64", ".dll"),
+    "x86-windows": ("win32", ".dll"),
+    "aarch64-windows": (None, ".dll"),
+    "x86_64-darwin": ("darwin64", ".dylib"),
+    "aarch64-darwin": ("darwin64", ".dylib"),
+}
+_ARCH = {
+    "x86_64": "x86_64",
+    "amd64": "x86_64",
+    "i386": "x86",
+    "i686": "x86",
+    "x86": "x86",
+    "aarch64": "aarch64",
+    "arm64": "aarch64",
+}
+_OS = {"linux": "linux", "windows": "windows", "darwin": "darwin"}
+
+
+def host_platform(system: str | None = None, machine: str | None = None) -> str:
+    """The FMI 3 platform tuple of this machine (or of ``system``/``machine`` as
+    :func:`platform.system`/:func:`platform.machine` spell them), e.g. ``x86_64-linux``,
+    ``aarch64-darwin``, ``x86_64-windows``. Raises RuntimeError for a platform FMI names
+    no folder for."""
+    sysname = (system if system is not None else platform.system()).lower()
+    mach = (machine if machine is not None else platform.machine()).lower()
+    if sysname not in _OS or mach not in _ARCH:
+        raise RuntimeError(
+            f"no FMI platform for {system or platform.system()} {machine or platform.machine()} "
+            f"(known: {', '.join(PLATFORMS)})"
+        )
+    return f"{_ARCH[mach]}-{_OS[sysname]}"
+
+
+def binary_path(fmi_version: int, model: str, platform_tuple: str | None = None) -> str:
+    """Where the model's shared library goes inside the FMU: FMI 2
+    ``binaries/linux64/uamkit_plant.so`` / ``win64/….dll`` / ``darwin64/….dylib``, FMI 3
+    ``binaries/x86_64-linux/uamkit_plant.so`` etc., for ``platform_tuple`` (default: this
+    machine's, :func:`host_platform`)."""
+    fmi = _check_fmi(fmi_version)
+    plat = platform_tuple if platform_tuple is not None else host_platform()
+    if plat not in PLATFORMS:
+        raise ValueError(f"platform must be one of {', '.join(PLATFORMS)}, got {plat!r}")
+    folder2, suffix = PLATFORMS[plat]
+    if fmi == 2 and folder2 is None:
+        raise ValueError(f"FMI 2.0 defines no binaries folder for {plat}: build an FMI 3 FMU")
+    folder = folder2 if fmi == 2 else plat
+    return f"binaries/{folder}/{model_identifier(model)}{suffix}"
+
+
+def library_name(platform_tuple: str | None = None) -> str:
+    """File name cargo gives the ``uamkit-fmu`` cdylib on a platform:
+    ``libuamkit_fmu.so`` (Linux), ``libuamkit_fmu.dylib`` (macOS), ``uamkit_fmu.dll``
+    (Windows)."""
+    plat = platform_tuple if platform_tuple is not None else host_platform()
+    suffix = PLATFORMS[plat][1] if plat in PLATFORMS else ".so"
+    return ("uamkit_fmu" if suffix == ".dll" else "libuamkit_fmu") + suffix
+
+
+def _host_library_name() -> str:
+    try:
+        return library_name()
+    except RuntimeError:
+        return "libuamkit_fmu.so"
+
+
+LIBRARY_NAME = _host_library_name()
 
 
 def model_identifier(model: str) -> str:
@@ -143,23 +218,35 @@ def build_fmu(
     out_dir: str | os.PathLike[str] = ".",
     *,
     library: str | os.PathLike[str] | None = None,
+    platform_tuple: str | None = None,
 ) -> Path:
     """Builds ``uamkit_<model>_fmi<version>.fmu`` in ``out_dir`` and returns its path.
 
     ``fmi_version``: 2 or 3 (Co-Simulation). ``model``: ``"plant"``,
     ``"controller"``, ``"trivial"`` or ``"reference"``. ``library``: a specific
-    ``libuamkit_fmu.so`` (default: see :func:`fmu_library`). The FMU holds ``modelDescription.xml``,
-    ``binaries/linux64/<id>.so`` (FMI 2) or ``binaries/x86_64-linux/<id>.so`` (FMI 3),
-    and ``documentation/index.html``. Raises ValueError for bad arguments.
+    ``uamkit-fmu`` shared library (default: see :func:`fmu_library`). The FMU holds
+    ``modelDescription.xml``, the library at :func:`binary_path` (the platform folder
+    and suffix of this machine, e.g. ``binaries/linux64/uamkit_plant.so`` for FMI 2 and
+    ``binaries/x86_64-linux/uamkit_plant.so`` for FMI 3 on x86_64 Linux) and
+    ``documentation/index.html``.
+
+    ``platform_tuple`` packages a library cross-compiled for another platform (an FMI 3
+    tuple from :data:`PLATFORMS`, e.g. ``"x86_64-windows"`` for a ``uamkit_fmu.dll``
+    from ``cargo build --release -p uamkit-fmu --target x86_64-pc-windows-gnu``): the
+    ``library`` is then only copied, and the XML is generated by this machine's library
+    (:func:`fmu_library`), which must come from the same source. Raises ValueError for
+    bad arguments.
     """
     fmi = _check_fmi(fmi_version)
     mdl = _check_model(model)
-    if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
-        raise RuntimeError(
-            f"FMUs are built for x86_64 Linux only, not {platform.system()} {platform.machine()}"
-        )
+    host = host_platform()
+    plat = host if platform_tuple is None else platform_tuple
+    inside = binary_path(fmi, mdl, plat)
+    if plat != host and library is None:
+        raise ValueError(f"platform_tuple={plat!r} is not this machine's ({host}): pass library=")
     lib_path = Path(library) if library is not None else fmu_library()
-    lib = ctypes.CDLL(str(lib_path))
+    describer = lib_path if plat == host else fmu_library()
+    lib = ctypes.CDLL(str(describer))
     xml = _describe(lib, 0, fmi, mdl)
     html = _describe(lib, 1, fmi, mdl)
     ident = model_identifier(mdl)
@@ -169,7 +256,7 @@ def build_fmu(
     tmp = target.with_suffix(".fmu.part")
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("modelDescription.xml", xml)
-        zf.write(lib_path, f"binaries/{_PLATFORM_DIR[fmi]}/{ident}.so")
+        zf.write(lib_path, inside)
         zf.writestr("documentation/index.html", html)
     tmp.replace(target)
     return target
