@@ -10,9 +10,6 @@ fi
 extras=""
 [ "${1:-}" = "--test" ] && extras="[test]"
 .venv/bin/python -m pip install -q --upgrade "pip>=23" >/dev/null
-# The FMU library (uamkit-fmu cdylib) ships inside the package: build it and copy it to
-# python/uamkit/_fmu/ before the wheel is built (pyproject's [tool.maturin] include).
-cargo build --release --locked -p uamkit-fmu
-mkdir -p python/uamkit/_fmu
-cp target/release/libuamkit_fmu.so python/uamkit/_fmu/libuamkit_fmu.so
+# The package's build backend (scripts/uamkit_build_backend.py) builds the FMU library
+# (uamkit-fmu cdylib) and puts it into the wheel next to the extension.
 .venv/bin/python -m pip install -q ".${extras}"
