@@ -96,6 +96,32 @@ pub unsafe fn c_str(p: *const c_char) -> Option<String> {
         .map(|s| s.to_string())
 }
 
+/// The checks every host array gets before it becomes a slice: NULL (for `n > 0`),
+/// the length bound [`MAX_NVR`] and alignment for `T`. `Ok(false)` for an empty array.
+fn check_array<T>(
+    inst: &Instance,
+    fname: &str,
+    what: &str,
+    p: *const T,
+    n: usize,
+) -> Result<bool, Status> {
+    if n == 0 {
+        return Ok(false);
+    }
+    if p.is_null() {
+        return Err(inst.error(&format!("{fname}: {what} is NULL")));
+    }
+    if n > MAX_NVR {
+        return Err(inst.error(&format!(
+            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
+        )));
+    }
+    if (p as usize) % std::mem::align_of::<T>() != 0 {
+        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
+    }
+    Ok(true)
+}
+
 /// A host array as a slice, with null and size checks (`n == 0` gives an empty slice
 /// whatever the pointer).
 ///
@@ -108,19 +134,8 @@ pub unsafe fn slice<'a, T>(
     p: *const T,
     n: usize,
 ) -> Result<&'a [T], Status> {
-    if n == 0 {
+    if !check_array(inst, fname, what, p, n)? {
         return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(inst.error(&format!("{fname}: {what} is NULL")));
-    }
-    if n > MAX_NVR {
-        return Err(inst.error(&format!(
-            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
-        )));
-    }
-    if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
     }
     // SAFETY: `p` is non-NULL and aligned (checked above), `0 < n <= MAX_NVR`, and by
     // this function's contract `p` has `n` readable elements that the host does not
@@ -139,19 +154,8 @@ pub unsafe fn slice_mut<'a, T>(
     p: *mut T,
     n: usize,
 ) -> Result<&'a mut [T], Status> {
-    if n == 0 {
+    if !check_array(inst, fname, what, p.cast_const(), n)? {
         return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(inst.error(&format!("{fname}: {what} is NULL")));
-    }
-    if n > MAX_NVR {
-        return Err(inst.error(&format!(
-            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
-        )));
-    }
-    if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
     }
     // SAFETY: `p` is non-NULL and aligned (checked above), `0 < n <= MAX_NVR`, and by
     // this function's contract `p` has `n` writable elements not aliased by any other

@@ -683,6 +683,31 @@ fn divergence_terminates_early_with_discard() {
 
 static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
+/// An FMI 3 Co-Simulation instance (no event mode) logging into [`LOG`]; NULL when the
+/// token is refused.
+///
+/// # Safety
+/// The instance returned must be freed once with `fmi3FreeInstance` and not used after.
+unsafe fn fmi3_capturing(name: &CStr, token: &CStr) -> *mut c_void {
+    // SAFETY: valid C strings; NULL where the standard allows it; `capture` logs.
+    unsafe {
+        fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            std::ptr::null(),
+            0,
+            std::ptr::null_mut(),
+            Some(capture),
+            std::ptr::null_mut(),
+        )
+    }
+}
+
 unsafe extern "C" fn capture(
     _env: *mut c_void,
     status: c_int,
@@ -702,20 +727,7 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
     let name = CString::new("fmi3").unwrap();
     // SAFETY: valid arguments throughout; NULLs where the standard allows a check.
     unsafe {
-        let c = fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            Some(capture),
-            std::ptr::null_mut(),
-        );
+        let c = fmi3_capturing(&name, &token);
         assert!(!c.is_null());
         let (mut a, mut b, mut d, mut e) = (0u8, 0u8, 0u8, 0.0);
         assert_eq!(
@@ -1137,22 +1149,7 @@ fn a_wrong_token_lists_every_model() {
     let name = CString::new("x").unwrap();
     let token = CString::new("{not-a-token-of-this-binary}").unwrap();
     // SAFETY: valid arguments.
-    let c = unsafe {
-        fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            Some(capture),
-            std::ptr::null_mut(),
-        )
-    };
+    let c = unsafe { fmi3_capturing(&name, &token) };
     assert!(c.is_null());
     let log = LOG.lock().unwrap();
     let msg = log
@@ -1301,20 +1298,7 @@ fn reference_parameters_are_checked_with_the_fmu_names() {
         let tr = vr(ModelKind::Reference, "trajectory");
         // SAFETY: valid arguments; live instance, arrays of length 1.
         unsafe {
-            let c = fmi3InstantiateCoSimulation(
-                name.as_ptr(),
-                token.as_ptr(),
-                std::ptr::null(),
-                0,
-                0,
-                0,
-                0,
-                std::ptr::null(),
-                0,
-                std::ptr::null_mut(),
-                Some(capture),
-                std::ptr::null_mut(),
-            );
+            let c = fmi3_capturing(&name, &token);
             assert!(!c.is_null());
             assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
             assert_eq!(fmi3SetInt64(c, &tr, 1, &i64::from(code), 1), OK);
@@ -1477,20 +1461,7 @@ fn plant_disturbance_parameters_are_checked_by_the_core_with_fmu_names() {
     let dur = vr(ModelKind::Plant, "gust_duration");
     // SAFETY: valid arguments; live instance, arrays of the given lengths.
     unsafe {
-        let c = fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            Some(capture),
-            std::ptr::null_mut(),
-        );
+        let c = fmi3_capturing(&name, &token);
         assert!(!c.is_null());
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 10.0), OK);
         assert_eq!(

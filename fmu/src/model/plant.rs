@@ -87,6 +87,13 @@ impl PlantLayout {
     /// The layout from the plant table.
     pub fn new() -> Self {
         let t = ModelKind::Plant.table();
+        // (amplitude, omega, phase) of the two sinusoids of a disturbance channel.
+        let sinusoids = |channel: &str| {
+            [1, 2].map(|k| {
+                let at = |part: &str| t.vr(&format!("{channel}_sin{k}_{part}"));
+                (at("amplitude"), at("omega"), at("phase"))
+            })
+        };
         PlantLayout {
             f: t.vr("f"),
             tau: t.vr("tau"),
@@ -129,23 +136,11 @@ impl PlantLayout {
             bound_velocity: t.vr("bound_velocity"),
             bound_rate: t.vr("bound_rate"),
             force_constant: t.vr("force_constant"),
-            force_sin: [1, 2].map(|k| {
-                (
-                    t.vr(&format!("force_sin{k}_amplitude")),
-                    t.vr(&format!("force_sin{k}_omega")),
-                    t.vr(&format!("force_sin{k}_phase")),
-                )
-            }),
+            force_sin: sinusoids("force"),
             force_step_time: t.vr("force_step_time"),
             force_step: t.vr("force_step"),
             torque_constant: t.vr("torque_constant"),
-            torque_sin: [1, 2].map(|k| {
-                (
-                    t.vr(&format!("torque_sin{k}_amplitude")),
-                    t.vr(&format!("torque_sin{k}_omega")),
-                    t.vr(&format!("torque_sin{k}_phase")),
-                )
-            }),
+            torque_sin: sinusoids("torque"),
             torque_step_time: t.vr("torque_step_time"),
             torque_step: t.vr("torque_step"),
             wind: t.vr("wind"),
