@@ -1480,3 +1480,70 @@ fn plant_disturbance_parameters_are_checked_by_the_core_with_fmu_names() {
         fmi3FreeInstance(c);
     }
 }
+
+#[test]
+fn plant_disturbance_survives_state_save_restore_and_serialization() {
+    let make = || {
+        let plant = Fmu2::new(ModelKind::Plant);
+        let flags = vrs(ModelKind::Plant, &["wind", "dryden", "gust"]);
+        // SAFETY: live instance, arrays of the given lengths.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(plant.c, 0, 0.0, 0.0, 1, 3.0), OK);
+            assert_eq!(fmi2EnterInitializationMode(plant.c), OK);
+            assert_eq!(
+                fmi2SetBoolean(plant.c, flags.as_ptr(), 3, [1; 3].as_ptr()),
+                OK
+            );
+        }
+        for (name, x) in disturbance_params() {
+            assert_eq!(plant.set(&[name], &[x]), OK, "{name}");
+        }
+        // SAFETY: live instance.
+        assert_eq!(unsafe { fmi2ExitInitializationMode(plant.c) }, OK);
+        plant
+    };
+    let run = |p: &Fmu2, from: usize, to: usize| -> Vec<Vec<f64>> {
+        (from..to)
+            .map(|n| {
+                let y = p.get(&STATE);
+                // A PD hold so that the state keeps changing but stays bounded.
+                let u = [28.449, -0.3 * y[10], -0.3 * y[11], -0.3 * y[12]];
+                assert_eq!(p.set(&["f", "tau[1]", "tau[2]", "tau[3]"], &u), OK);
+                assert_eq!(p.step(n as f64 * 0.01, 0.01), OK);
+                p.get(&STATE)
+            })
+            .collect()
+    };
+    let a = make();
+    run(&a, 0, 40);
+    let s = a.save();
+    let first = run(&a, 40, 120);
+    a.restore(s);
+    assert_eq!(run(&a, 40, 120), first);
+    // Serialized into a fresh instance (its own parameters at their defaults): the
+    // state's parameters and stop time rebuild the same disturbance and turbulence.
+    let mut size = 0usize;
+    // SAFETY: live instance and state, buffers of the reported size.
+    let bytes = unsafe {
+        assert_eq!(fmi2SerializedFMUstateSize(a.c, s, &mut size), OK);
+        let mut buf = vec![0 as c_char; size];
+        assert_eq!(fmi2SerializeFMUstate(a.c, s, buf.as_mut_ptr(), size), OK);
+        buf
+    };
+    let b = Fmu2::new(ModelKind::Plant);
+    let mut t = std::ptr::null_mut();
+    // SAFETY: live instance, buffer of `size` bytes.
+    unsafe {
+        assert_eq!(
+            fmi2DeSerializeFMUstate(b.c, bytes.as_ptr(), size, &mut t),
+            OK
+        );
+        assert_eq!(fmi2SetFMUstate(b.c, t), OK);
+    }
+    assert_eq!(run(&b, 40, 120), first);
+    // Different from the same run without the disturbance.
+    let bare = Fmu2::new(ModelKind::Plant);
+    bare.init(0.0);
+    run(&bare, 0, 40);
+    assert_ne!(run(&bare, 40, 120), first);
+}
