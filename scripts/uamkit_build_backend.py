@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import platform
+import re
 import shutil
 import subprocess
 import sys
@@ -39,6 +40,22 @@ def _library_name() -> str:
     return "libuamkit_fmu.so"
 
 
+def _ensure_fmu_member() -> bool:
+    """In an unpacked sdist, put ``fmu`` back into the workspace members (True when it
+    did): maturin's sdist keeps only the crates the extension depends on (and trims
+    ``Cargo.lock`` to them), and the FMU crate inherits its version and lints from the
+    workspace."""
+    manifest = ROOT / "Cargo.toml"
+    text = manifest.read_text(encoding="utf-8")
+    m = re.search(r"^members\s*=\s*\[(.*?)\]", text, flags=re.S | re.M)
+    if m is None or re.search(r"[\"']fmu[\"']", m.group(1)) or not (ROOT / "fmu").is_dir():
+        return False
+    members = m.group(1).rstrip().rstrip(",")
+    fixed = text[: m.start(1)] + members + ', "fmu"' + text[m.end(1) :]
+    manifest.write_text(fixed, encoding="utf-8")
+    return True
+
+
 def build_fmu_library() -> Path:
     """Builds the FMU library (release) and copies it to ``python/uamkit/_fmu/``;
     returns the copy. Raises RuntimeError when cargo is missing or fails."""
@@ -48,7 +65,10 @@ def build_fmu_library() -> Path:
             "building uamkit needs cargo (Rust) on PATH: it compiles the extension and the "
             "FMU library (crate uamkit-fmu)"
         )
-    cmd = [cargo, "build", "--release", "--locked", "-p", "uamkit-fmu"]
+    # A checkout builds exactly what Cargo.lock pins; an sdist's trimmed lock file gains
+    # the FMU crate's entry (its dependencies are the extension's).
+    locked = [] if _ensure_fmu_member() else ["--locked"]
+    cmd = [cargo, "build", "--release", *locked, "-p", "uamkit-fmu"]
     done = subprocess.run(cmd, cwd=ROOT, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"`{' '.join(cmd[1:])}` failed in {ROOT} (exit {done.returncode})")
