@@ -4,11 +4,12 @@
 //! copied at instantiation.
 
 use std::ffi::{c_char, c_int, c_void, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::model::{CtrlRun, PlantRun, Stop, TrivialRun};
+use crate::ffi::{c_str, slice};
+use crate::model::{CtrlRun, PlantRun, ReferenceRun, Stop, TrivialRun};
 use crate::snapshot;
 use crate::vars::{Causality, Kind, ModelKind, Table};
+use uamkit_core::disturbance::DEFAULT_HORIZON;
 
 /// Status codes (identical in FMI 2 and FMI 3 for the values used here).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -158,6 +159,8 @@ pub enum Run {
     Ctrl(Box<CtrlRun>),
     /// The trivial model.
     Trivial(Box<TrivialRun>),
+    /// The reference model.
+    Reference(Box<ReferenceRun>),
 }
 
 /// Largest `nvr` accepted by the get/set functions (a sanity bound on host arguments).
@@ -232,6 +235,11 @@ impl Instance {
         }
     }
 
+    /// Whether this is a live instance (its magic matches; cleared when freed).
+    pub fn is_live(&self) -> bool {
+        self.magic == MAGIC
+    }
+
     /// Marks the instance as freed (its magic no longer matches).
     pub fn invalidate(&mut self) {
         self.magic = 0;
@@ -273,7 +281,8 @@ impl Instance {
             }
             Logger::Fmi3(Some(f), env) => {
                 let m = c_message(msg, false);
-                // SAFETY: as above.
+                // SAFETY: the host gave this callback and `env` at instantiation for logging; both
+                // message strings are NUL-terminated `CString`s that outlive the call.
                 unsafe { f(env, status.code(), cat.as_ptr(), m.as_ptr()) }
             }
             _ => {}
@@ -345,11 +354,18 @@ impl Instance {
     /// Builds the model run from the current values.
     fn build_run(&self) -> Result<Run, String> {
         Ok(match self.kind {
-            ModelKind::Plant => Run::Plant(Box::new(PlantRun::new(&self.values)?)),
+            ModelKind::Plant => Run::Plant(Box::new(PlantRun::new(
+                &self.values,
+                match self.stop_time {
+                    Some(stop) if stop > 0.0 => stop,
+                    _ => DEFAULT_HORIZON,
+                },
+            )?)),
             ModelKind::Controller => {
                 Run::Ctrl(Box::new(CtrlRun::new(&self.values, self.start_time)?))
             }
             ModelKind::Trivial => Run::Trivial(Box::new(TrivialRun::new(&self.values)?)),
+            ModelKind::Reference => Run::Reference(Box::new(ReferenceRun::new(&self.values)?)),
         })
     }
 
@@ -364,6 +380,10 @@ impl Instance {
             Run::Ctrl(c) => c.evaluate(time, values),
             Run::Trivial(m) => {
                 m.write_outputs(values);
+                Ok(())
+            }
+            Run::Reference(r) => {
+                r.write_outputs(time, values);
                 Ok(())
             }
         }
@@ -498,15 +518,30 @@ impl Instance {
                 ));
             }
             if g.causality == Causality::Parameter {
+                let outside = g.min.is_some_and(|m| *x < m) || g.max.is_some_and(|m| *x > m);
                 let bad = match g.kind {
-                    Kind::Real => !x.is_finite(),
-                    Kind::Integer => g.min.is_some_and(|m| *x < m) || g.max.is_some_and(|m| *x > m),
+                    Kind::Real => !x.is_finite() || outside,
+                    Kind::Integer => outside,
                     Kind::Boolean => false,
                 };
                 if bad {
+                    let what = if g.kind == Kind::Integer {
+                        "an integer"
+                    } else {
+                        "a finite number"
+                    };
+                    let num = |v: f64| {
+                        if g.kind == Kind::Integer {
+                            format!("{}", v as i64)
+                        } else {
+                            format!("{v:?}")
+                        }
+                    };
                     let expected = match (g.min, g.max) {
-                        (Some(a), Some(b)) => format!("an integer in [{a}, {b}]"),
-                        _ => "a finite number".to_string(),
+                        (Some(a), Some(b)) => format!("{what} in [{}, {}]", num(a), num(b)),
+                        (Some(a), None) => format!("{what} >= {}", num(a)),
+                        (None, Some(b)) => format!("{what} <= {}", num(b)),
+                        (None, None) => what.to_string(),
                     };
                     return self.error(&format!(
                         "{fname}: invalid value {x} for `{}` (expected {expected})",
@@ -560,12 +595,13 @@ impl Instance {
                 ));
             }
         }
-        // The trivial model takes any step in one exact update: no internal steps.
+        // The trivial and reference models take any step in one exact update: no internal
+        // steps.
         let per = match &self.run {
             Run::None => return self.error(&format!("{fname}: the model is not initialized")),
             Run::Plant(p) => Some(p.internal_step()),
             Run::Ctrl(c) => Some(c.inner_period()),
-            Run::Trivial(_) => None,
+            Run::Trivial(_) | Run::Reference(_) => None,
         };
         if let Some(per) = per {
             if h / per > MAX_SUBSTEPS {
@@ -579,6 +615,7 @@ impl Instance {
             Run::Plant(p) => p.do_step(t, h, &self.values),
             Run::Ctrl(c) => c.do_step(t, h, &mut self.values),
             Run::Trivial(m) => m.do_step(t, h, &mut self.values),
+            Run::Reference(r) => r.do_step(t, h, &mut self.values),
         };
         match result {
             Ok(()) => {
@@ -621,9 +658,11 @@ impl Instance {
             _ => {
                 let saved = std::mem::replace(&mut self.values, s.values.clone());
                 let start = std::mem::replace(&mut self.start_time, s.start_time);
+                let stop = std::mem::replace(&mut self.stop_time, s.stop_time);
                 let built = self.build_run();
                 self.values = saved;
                 self.start_time = start;
+                self.stop_time = stop;
                 built.map_err(|e| format!("the state's parameters are invalid: {e}"))?
             }
         };
@@ -631,6 +670,8 @@ impl Instance {
             (Run::None, snapshot::RunState::None) => {}
             (Run::Plant(p), snapshot::RunState::Plant(y)) => p.set_state_vector(y),
             (Run::Trivial(m), snapshot::RunState::Trivial(y)) => m.y = *y,
+            // Stateless: the saved outputs are those at the saved time.
+            (Run::Reference(_), snapshot::RunState::Reference) => {}
             (
                 Run::Ctrl(c),
                 snapshot::RunState::Ctrl {
@@ -727,71 +768,6 @@ impl Instance {
     }
 }
 
-/// The instance behind a host pointer, or None for NULL or a pointer that is not one of
-/// ours (magic check; the host must not pass freed or foreign pointers).
-///
-/// # Safety
-/// `ptr` must be NULL or a pointer returned by an instantiate function and not freed.
-pub unsafe fn instance<'a>(ptr: *mut c_void) -> Option<&'a mut Instance> {
-    if ptr.is_null() || (ptr as usize) % std::mem::align_of::<Instance>() != 0 {
-        return None;
-    }
-    let p = ptr as *mut Instance;
-    // SAFETY: by the caller's contract `p` points to a live Instance; the magic check
-    // catches pointers of the wrong kind (e.g. an FMU state passed as an instance).
-    unsafe {
-        if (*p).magic != MAGIC {
-            return None;
-        }
-        Some(&mut *p)
-    }
-}
-
-/// Runs `f` on the instance behind `ptr` with panics caught: a panic is logged, the
-/// instance goes to state Error and the call returns Error. NULL or foreign pointers
-/// return Error.
-///
-/// # Safety
-/// As for [`instance`].
-pub unsafe fn guard(
-    ptr: *mut c_void,
-    fname: &str,
-    allowed: &[Phase],
-    f: impl FnOnce(&mut Instance) -> Status,
-) -> c_int {
-    // SAFETY: forwarded contract.
-    let Some(inst) = (unsafe { instance(ptr) }) else {
-        return Status::Error.code();
-    };
-    let raw: *mut Instance = inst;
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: `raw` is the live instance; no other reference is used meanwhile.
-        let inst = unsafe { &mut *raw };
-        if let Err(s) = inst.check(fname, allowed) {
-            return s;
-        }
-        f(inst)
-    }));
-    match result {
-        Ok(s) => s.code(),
-        Err(payload) => {
-            // SAFETY: the closure's borrow ended with the unwind.
-            let inst = unsafe { &mut *raw };
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            inst.phase = Phase::Error;
-            inst.log(
-                Status::Error,
-                &format!("{fname}: internal error, the instance is now unusable (reset or free it): {what}"),
-            );
-            Status::Error.code()
-        }
-    }
-}
-
 /// The body of `fmi2SetDebugLogging` / `fmi3SetDebugLogging`: reads the category
 /// names, then switches logging.
 ///
@@ -804,7 +780,8 @@ pub unsafe fn set_debug_logging_call(
     n: usize,
     categories: *const *const c_char,
 ) -> Status {
-    // SAFETY: forwarded contract.
+    // SAFETY: by this function's contract `categories` is NULL or `n` readable
+    // pointers; `slice` checks NULL and alignment.
     let cats = match unsafe { slice(inst, fname, "categories", categories, n) } {
         Ok(c) => c,
         Err(s) => return s,
@@ -818,78 +795,4 @@ pub unsafe fn set_debug_logging_call(
         }
     }
     inst.set_debug_logging(on, &names)
-}
-
-/// Reads a C string argument (None for NULL or invalid UTF-8).
-///
-/// # Safety
-/// `p` must be NULL or a NUL-terminated string.
-pub unsafe fn c_str(p: *const c_char) -> Option<String> {
-    if p.is_null() {
-        return None;
-    }
-    // SAFETY: caller's contract.
-    unsafe { std::ffi::CStr::from_ptr(p) }
-        .to_str()
-        .ok()
-        .map(|s| s.to_string())
-}
-
-/// A host array as a slice, with null and size checks (`n == 0` gives an empty slice
-/// whatever the pointer).
-///
-/// # Safety
-/// For `n > 0`, `p` must point to `n` readable elements.
-pub unsafe fn slice<'a, T>(
-    inst: &Instance,
-    fname: &str,
-    what: &str,
-    p: *const T,
-    n: usize,
-) -> Result<&'a [T], Status> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(inst.error(&format!("{fname}: {what} is NULL")));
-    }
-    if n > MAX_NVR {
-        return Err(inst.error(&format!(
-            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
-        )));
-    }
-    if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
-    }
-    // SAFETY: non-null, aligned, and by the caller's contract `n` elements long.
-    Ok(unsafe { std::slice::from_raw_parts(p, n) })
-}
-
-/// A host output array as a mutable slice, with the same checks as [`slice`].
-///
-/// # Safety
-/// For `n > 0`, `p` must point to `n` writable elements.
-pub unsafe fn slice_mut<'a, T>(
-    inst: &Instance,
-    fname: &str,
-    what: &str,
-    p: *mut T,
-    n: usize,
-) -> Result<&'a mut [T], Status> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(inst.error(&format!("{fname}: {what} is NULL")));
-    }
-    if n > MAX_NVR {
-        return Err(inst.error(&format!(
-            "{fname}: {n} elements is more than the {MAX_NVR} accepted"
-        )));
-    }
-    if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(inst.error(&format!("{fname}: {what} is misaligned")));
-    }
-    // SAFETY: as for `slice`.
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
