@@ -59,6 +59,13 @@ pub enum Error {
     /// A numerical failure (singular matrix, step size underflow, ...).
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// The run was cancelled (Ctrl-C, SIGTERM, a [`crate::sim::Cancel`] token) at the
+    /// simulated time `t`, s.
+    #[error("interrupted at t = {t:.4} s")]
+    Interrupted {
+        /// Simulated time reached when the cancellation was seen, s.
+        t: f64,
+    },
     /// File input/output.
     #[error("i/o error on `{path}`: {message}")]
     Io {

@@ -42,6 +42,8 @@ use crate::{
     trajectory::Trajectory,
 };
 
+pub mod budget;
+mod cancel;
 pub mod clock;
 mod log;
 mod parts;
@@ -49,6 +51,7 @@ mod sample;
 pub mod schedule;
 mod stepper;
 
+pub use cancel::Cancel;
 pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
@@ -57,12 +60,14 @@ pub use schedule::{inner_update, outer_update, Rates, Schedule};
 pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOptions {
     /// Also record the input applied at every inner step (`Log::inner_*`).
     pub record_inputs: bool,
     /// Divergence bounds.
     pub bounds: StateBounds,
+    /// Polled once per outer period; once set, the run returns `Error::Interrupted`.
+    pub cancel: Cancel,
 }
 
 #[cfg(feature = "scenario")]
@@ -270,7 +275,24 @@ pub fn simulate_into(
 /// Runs many scenarios in parallel (rayon); results in input order.
 #[cfg(feature = "parallel")]
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
-    scenarios.par_iter().map(simulate).collect()
+    run_batch_cancellable(scenarios, &Cancel::never())
+}
+
+/// [`run_batch`] that stops when `cancel` is set: every sample not finished by then is
+/// `Err(Error::Interrupted)` (checked before each sample and once per outer period).
+#[cfg(feature = "parallel")]
+pub fn run_batch_cancellable(scenarios: &[Scenario], cancel: &Cancel) -> Vec<Result<Log>> {
+    let opts = SimOptions {
+        cancel: cancel.clone(),
+        ..SimOptions::default()
+    };
+    scenarios
+        .par_iter()
+        .map(|sc| {
+            cancel.check(0.0)?;
+            simulate_opts(sc, &opts)
+        })
+        .collect()
 }
 
 /// The closed loop over prepared parts (see the module docs); rows go into `log`.
@@ -297,11 +319,13 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
         0
     };
     if log.is_empty() {
+        budget::check(schedule, opts.record_inputs)?;
         *log = Log::with_capacity(rows, inner);
     }
     let mut last_input = Input::default();
     for k in 0..=n_outer {
         let t_k = stepper.snap(schedule.outer_time(k), h);
+        opts.cancel.check(t_k)?;
         let r = reference.at(t_k);
         let cmd = outer_update(ctrl, &stepper.state().measured(t_k), &r, dt_outer)?;
         stepper.hold_attitude(&cmd.attitude);
