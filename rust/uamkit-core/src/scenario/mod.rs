@@ -189,7 +189,14 @@ impl Scenario {
         check_finite3("initial.velocity", &i.velocity)?;
         check_finite3("initial.euler", &i.euler)?;
         check_finite3("initial.omega", &i.omega)?;
-        Ok(())
+        // A state already beyond the divergence bounds would "diverge" at t = 0.
+        let b = crate::plant::StateBounds::default();
+        check_within("initial.position", &i.position, b.position, "m")?;
+        check_within("initial.velocity", &i.velocity, b.velocity, "m/s")?;
+        check_within("initial.omega", &i.omega, b.rate, "rad/s")?;
+        let gains =
+            toml::Value::try_from(&self.controller).map_err(|e| Error::Parse(e.to_string()))?;
+        check_gain_magnitudes(&gains, "controller")
     }
 
     /// A copy running the controller `name` (`proposed`, `baseline`, …), by the override
@@ -294,6 +301,49 @@ impl Scenario {
         let text = toml::to_string(&root).map_err(|e| Error::Parse(e.to_string()))?;
         Self::from_toml(&text)
     }
+}
+
+/// The largest magnitude a controller gain may have: far above any useful gain (the
+/// shipped ones are below 1e3), far below where the commands overflow `f64`.
+pub const MAX_GAIN: f64 = 1e6;
+
+/// Every number of the controller table `v` (at the dotted `path`) is at most
+/// [`MAX_GAIN`] in magnitude; the first that is not is an error naming it.
+fn check_gain_magnitudes(v: &toml::Value, path: &str) -> Result<()> {
+    match v {
+        toml::Value::Float(x) if x.abs() > MAX_GAIN => Err(Error::invalid(
+            path,
+            format!("{x:e}"),
+            "a gain of magnitude <= 1e6 (larger gains overflow the commands)",
+        )),
+        toml::Value::Integer(x) if x.unsigned_abs() as f64 > MAX_GAIN => Err(Error::invalid(
+            path,
+            x,
+            "a gain of magnitude <= 1e6 (larger gains overflow the commands)",
+        )),
+        toml::Value::Table(t) => t
+            .iter()
+            .try_for_each(|(k, x)| check_gain_magnitudes(x, &format!("{path}.{k}"))),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_gain_magnitudes(x, &format!("{path}[{i}]"))),
+        _ => Ok(()),
+    }
+}
+
+/// Each component of `v` (finite, checked before) is within the divergence `bound`.
+fn check_within(field: &str, v: &[f64; 3], bound: f64, unit: &str) -> Result<()> {
+    for (i, x) in v.iter().enumerate() {
+        if x.abs() > bound {
+            return Err(Error::invalid(
+                format!("{field}[{i}]"),
+                x,
+                format!("|value| <= {bound:e} {unit} (the divergence bound of a run)"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// `value` as TOML (`1.5`, `[1, 2]`, `true`, `"s"`); a bare word is a string.
@@ -416,16 +466,57 @@ fn split_indices(part: &str) -> Option<(&str, Vec<usize>)> {
     (!name.is_empty()).then_some((name, out))
 }
 
-/// `line L, column C: message` for a TOML or schema error in `text`.
+/// The most characters of a source line a parse error quotes.
+pub const EXCERPT_CHARS: usize = 60;
+
+/// `line` trimmed, cut to [`EXCERPT_CHARS`] characters (`…` marks a cut).
+fn excerpt(line: &str) -> String {
+    let line = line.trim();
+    match line.char_indices().nth(EXCERPT_CHARS) {
+        Some((cut, _)) => format!("{}…", &line[..cut]),
+        None => line.to_string(),
+    }
+}
+
+/// Where the key `name` of an "unknown field `name`" error is written: serde reports
+/// unknown keys of a tagged table (the controller's gains, a trajectory) at the table's
+/// header, so the key is looked for at the start of a line from the span on, up to the
+/// next table header.
+fn unknown_key_at(text: &str, span: &std::ops::Range<usize>, msg: &str) -> Option<usize> {
+    let name = msg.strip_prefix("unknown field `")?.split('`').next()?;
+    let region = text.get(span.start..)?;
+    let mut offset = span.start;
+    for (i, line) in region.split_inclusive('\n').enumerate() {
+        let body = line.trim_start();
+        if i > 0 && body.starts_with('[') {
+            break;
+        }
+        if let Some(rest) = body.strip_prefix(name) {
+            if rest.trim_start().starts_with('=') {
+                return Some(offset + (line.len() - body.len()));
+            }
+        }
+        offset += line.len();
+    }
+    None
+}
+
+/// `line L, column C (`excerpt`): message` for a TOML or schema error in `text`; the
+/// excerpt of the line is at most [`EXCERPT_CHARS`] characters.
 fn parse_message(text: &str, e: &toml::de::Error) -> String {
     let msg = e.message().trim().replace('\n', " ");
     match e.span() {
         Some(span) => {
-            let before = &text[..span.start.min(text.len())];
+            let at = unknown_key_at(text, &span, &msg).unwrap_or(span.start);
+            let mut at = at.min(text.len());
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            let before = &text[..at];
             let line = before.matches('\n').count() + 1;
             let start = before.rfind('\n').map_or(0, |i| i + 1);
-            let column = before.len() - start + 1;
-            let source = text[start..].lines().next().unwrap_or("").trim();
+            let column = before[start..].chars().count() + 1;
+            let source = excerpt(text[start..].lines().next().unwrap_or(""));
             format!("line {line}, column {column} (`{source}`): {msg}")
         }
         None => msg,

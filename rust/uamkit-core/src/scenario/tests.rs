@@ -962,3 +962,118 @@ fn overrides_reject_extra_elements_naming_the_key() {
         "{msg}"
     );
 }
+
+// ------------------------------------------------ reliability (issue 11)
+
+#[test]
+fn an_initial_state_beyond_the_divergence_bounds_is_invalid_input() {
+    let sc = Scenario::builtin("hover").unwrap();
+    let cases = [
+        (
+            "initial.position",
+            "[0.0, 2e4, 1.0]",
+            "initial.position[1]",
+            "1e4 m",
+        ),
+        (
+            "initial.velocity",
+            "[0.0, 0.0, -1e3001]",
+            "initial.velocity[2]",
+            "",
+        ),
+        (
+            "initial.velocity",
+            "[5e3, 0.0, 0.0]",
+            "initial.velocity[0]",
+            "1e3 m/s",
+        ),
+        (
+            "initial.omega",
+            "[0.0, 1001.0, 0.0]",
+            "initial.omega[1]",
+            "1e3 rad/s",
+        ),
+    ];
+    for (key, value, field, bound) in cases {
+        let e = sc.with_override(key, value).unwrap_err();
+        let msg = e.to_string();
+        if bound.is_empty() {
+            assert!(msg.contains(key), "{msg}");
+            continue;
+        }
+        assert!(
+            matches!(&e, Error::Invalid { field: f, .. } if f == field),
+            "{msg}"
+        );
+        assert!(
+            msg.contains(&format!("|value| <= {bound} (the divergence bound")),
+            "{msg}"
+        );
+    }
+    // Exactly at the bound is accepted (the run's own check is `> bound`).
+    sc.with_override("initial.omega", "[1000.0, -1000.0, 0.0]")
+        .unwrap();
+}
+
+#[test]
+fn huge_gains_are_invalid_input_naming_the_gain() {
+    let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+    let e = sc.with_override("controller.beta", "1e300").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid value for `controller.beta`: 1e300 (expected a gain of magnitude <= 1e6 \
+         (larger gains overflow the commands))"
+    );
+    let e = sc
+        .with_override("controller.k_rate", "[6.0, 2e7, 6.0]")
+        .unwrap_err();
+    assert!(
+        matches!(&e, Error::Invalid { field, .. } if field == "controller.k_rate[1]"),
+        "{e}"
+    );
+    sc.with_override("controller.beta", "1e6").unwrap();
+    // Every shipped scenario's gains are well inside the bound.
+    for name in Scenario::builtin_names() {
+        Scenario::builtin(name).unwrap();
+    }
+}
+
+#[test]
+fn a_typo_in_a_gain_is_reported_at_its_own_line() {
+    let text = "name = 'x'\nduration = 1.0\n[controller]\ntype = 'proposed'\nbeta = 1.0\n\
+                  \u{20}\u{20}betta = 2.0\n";
+    let msg = Scenario::from_toml(text).unwrap_err().to_string();
+    assert!(
+        msg.starts_with(
+            "cannot parse scenario: line 6, column 3 (`betta = 2.0`): unknown field `betta`"
+        ),
+        "{msg}"
+    );
+    let text = "name = 'x'\nduration = 1.0\n[controller]\ntype = 'proposed'\nbeta = 1.0\nrho1 = 0.5\nbetaa = 2.0\n";
+    let msg = Scenario::from_toml(text).unwrap_err().to_string();
+    assert!(
+        msg.starts_with("cannot parse scenario: line 7, column 1 (`betaa = 2.0`)"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn parse_errors_quote_a_bounded_excerpt_of_the_line() {
+    let long: Vec<String> = (0..10_000).map(|i| format!("{i}.0")).collect();
+    let text = format!(
+        "name = 'x'\nduration = 1.0\nbogus = [{}]\n",
+        long.join(", ")
+    );
+    let msg = Scenario::from_toml(&text).unwrap_err().to_string();
+    assert!(msg.len() < 300, "{} chars: {}", msg.len(), &msg[..300]);
+    assert!(
+        msg.contains("line 3, column 1 (`bogus = [0.0, 1.0,"),
+        "{msg}"
+    );
+    assert!(msg.contains("…`)"), "{msg}");
+    // A short line is quoted whole.
+    let msg = Scenario::from_toml("name = 'x'\nduration = 'long'\n")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("(`duration = 'long'`)"), "{msg}");
+}
