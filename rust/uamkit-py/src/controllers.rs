@@ -16,7 +16,9 @@ use uamkit_core::sim;
 use uamkit_core::trajectory::RefPoint;
 use uamkit_core::Error;
 
-use crate::convert::{arr3, check_dt, state_array, state_of, toml_literal, vec3_of};
+use crate::convert::{
+    arr3, check_dt, finite, floats, real, state_array, state_of, toml_literal, vec3_arg,
+};
 use crate::errors::to_py;
 use crate::scenario::{PyRefPoint, PyScenario};
 
@@ -25,9 +27,70 @@ pub(crate) struct PyController {
     pub(crate) obj: Py<PyAny>,
     pub(crate) name: String,
     pub(crate) error: Option<PyErr>,
+    /// The failure of `estimates()` (called through `&self`): raised by the next update,
+    /// or by the caller after the run (the last row's estimates).
+    pub(crate) estimates_error: std::sync::Mutex<Option<PyErr>>,
 }
 
 impl PyController {
+    /// A Python controller object `obj` (with `outer`/`inner` methods).
+    pub(crate) fn new(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(PyController {
+            obj: obj.clone().unbind(),
+            name: obj.get_type().name()?.to_string(),
+            error: None,
+            estimates_error: std::sync::Mutex::new(None),
+        })
+    }
+
+    /// The first failure of the controller (an update, `reset()` or `estimates()`).
+    pub(crate) fn take_error(&mut self) -> Option<PyErr> {
+        self.error
+            .take()
+            .or_else(|| self.estimates_error.get_mut().map_or(None, |e| e.take()))
+    }
+
+    /// `estimates()` of the Python object, checked: two sequences of 3 finite reals.
+    fn call_estimates(&self, py: Python<'_>) -> PyResult<Estimates> {
+        let o = self.obj.bind(py);
+        if !o.hasattr("estimates")? {
+            return Ok(Estimates::default());
+        }
+        let res = o.call_method0("estimates").map_err(|e| {
+            if crate::simulate::is_control_flow(py, &e) {
+                return e; // KeyboardInterrupt, SystemExit: as themselves
+            }
+            let named = pyo3::exceptions::PyRuntimeError::new_err(format!(
+                "estimates() raised {}",
+                e.to_string().replace('\n', " ")
+            ));
+            named.set_cause(py, Some(e));
+            named
+        })?;
+        let shape_error = || {
+            PyValueError::new_err(
+                "estimates() must return (moment[3], internal[3]) of finite numbers",
+            )
+        };
+        let items: Vec<Bound<'_, PyAny>> = if res.is_instance_of::<pyo3::types::PyString>() {
+            return Err(shape_error());
+        } else {
+            res.try_iter()
+                .map_err(|_| shape_error())?
+                .collect::<PyResult<_>>()?
+        };
+        if items.len() != 2 {
+            return Err(PyValueError::new_err(format!(
+                "estimates() must return 2 items (moment[3], internal[3]), got {}",
+                items.len()
+            )));
+        }
+        Ok(Estimates {
+            moment: vec3_arg("estimates()[0] (moment)", &items[0])?,
+            internal: vec3_arg("estimates()[1] (internal)", &items[1])?,
+        })
+    }
+
     /// Keeps the Python exception (the caller reports it, with its message, as the
     /// cause) and tells the loop that the controller failed.
     fn fail(&mut self, e: PyErr) -> uamkit_core::control::Error {
@@ -90,7 +153,7 @@ impl Controller for PyController {
         r: &RefPoint,
         dt: f64,
     ) -> uamkit_core::control::Result<OuterCommand> {
-        if let Some(e) = self.error.take() {
+        if let Some(e) = self.take_error() {
             return Err(self.fail(e));
         }
         let out = Python::attach(|py| -> PyResult<OuterCommand> {
@@ -108,10 +171,10 @@ impl Controller for PyController {
                     items.len()
                 )));
             }
-            let thrust: f64 = items[0].extract()?;
-            let att = vec3_of("outer() attitude", &items[1].extract::<Vec<f64>>()?)?;
+            let thrust = real("outer() thrust", &items[0])?;
+            let att = vec3_arg("outer() attitude", &items[1])?;
             let rate = if items.len() == 3 {
-                vec3_of("outer() attitude_rate", &items[2].extract::<Vec<f64>>()?)?
+                vec3_arg("outer() attitude_rate", &items[2])?
             } else {
                 Vec3::zeros()
             };
@@ -130,29 +193,39 @@ impl Controller for PyController {
     }
 
     fn inner(&mut self, m: &Measured, dt: f64) -> uamkit_core::control::Result<Vec3> {
+        if let Some(e) = self.take_error() {
+            return Err(self.fail(e));
+        }
         let out = Python::attach(|py| -> PyResult<Vec3> {
             let res = self
                 .obj
                 .bind(py)
                 .call_method1("inner", (m.t, measured_args(py, m), dt))?;
-            vec3_of("inner() torque", &res.extract::<Vec<f64>>()?)
+            vec3_arg("inner() torque", &res)
         });
         out.map_err(|e| self.fail(e))
     }
 
     fn estimates(&self) -> Estimates {
-        Python::attach(|py| -> PyResult<Estimates> {
-            let o = self.obj.bind(py);
-            if !o.hasattr("estimates")? {
-                return Ok(Estimates::default());
+        // A failure is kept (the first one) and logged as NaN, never as zeros; the next
+        // update (or the caller, after the last row) raises it.
+        let mut slot = self
+            .estimates_error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        if slot.is_some() {
+            return Estimates {
+                moment: Vec3::repeat(f64::NAN),
+                internal: Vec3::repeat(f64::NAN),
+            };
+        }
+        Python::attach(|py| self.call_estimates(py)).unwrap_or_else(|e| {
+            *slot = Some(e);
+            Estimates {
+                moment: Vec3::repeat(f64::NAN),
+                internal: Vec3::repeat(f64::NAN),
             }
-            let (a, b): (Vec<f64>, Vec<f64>) = o.call_method0("estimates")?.extract()?;
-            Ok(Estimates {
-                moment: vec3_of("estimates()[0]", &a)?,
-                internal: vec3_of("estimates()[1]", &b)?,
-            })
         })
-        .unwrap_or_default()
     }
 }
 
@@ -226,12 +299,13 @@ impl PyNativeController {
         &mut self,
         py: Python<'py>,
         t: f64,
-        state: Vec<f64>,
+        state: &Bound<'py, PyAny>,
         reference: &PyRefPoint,
         dt: f64,
     ) -> PyResult<OuterOut<'py>> {
         check_dt(dt)?;
-        let m = state_of(&state)?.measured(t);
+        let t = finite("t", t, "time in s")?;
+        let m = state_of(&floats("state", state)?)?.measured(t);
         let out = self
             .ctrl()
             .outer(&m, &reference.inner, dt)
@@ -249,11 +323,12 @@ impl PyNativeController {
         &mut self,
         py: Python<'py>,
         t: f64,
-        state: Vec<f64>,
+        state: &Bound<'py, PyAny>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         check_dt(dt)?;
-        let m = state_of(&state)?.measured(t);
+        let t = finite("t", t, "time in s")?;
+        let m = state_of(&floats("state", state)?)?.measured(t);
         let tau = self
             .ctrl()
             .inner(&m, dt)

@@ -1,12 +1,126 @@
 //! Conversions between Python values and core types (vectors, states, inputs, loads)
 //! and the TOML literal of a Python value.
+//!
+//! The one place where numbers coming from Python are checked: [`floats`] reads a
+//! sequence of real numbers (a complex value, a string or a non-number is a `TypeError`
+//! naming the argument, never a silent cast), [`vec3_of`] / [`vec3_arg`] add the length
+//! and finiteness, [`finite`] checks a scalar, [`quat_of`] a non-zero finite quaternion.
 
 use numpy::{IntoPyArray, PyArray1};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyComplex, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 use uamkit_core::math::Vec3;
 use uamkit_core::plant::{HeldLoads, Input, State};
+
+/// The real numbers of the sequence `obj` (a list, tuple or numpy array) as `f64`; the
+/// error names `name`. Complex values (Python or numpy, whose complex scalars subclass
+/// `complex`), strings and non-numbers are a `TypeError`.
+pub(crate) fn floats(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a sequence of real numbers, got a str"
+        )));
+    }
+    let plain = obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>();
+    if !plain && kind_of(obj).as_deref() == Some("c") {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be real numbers, got a complex array"
+        )));
+    }
+    let iter = obj.try_iter().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name} must be a sequence of real numbers, got {}",
+            type_name(obj)
+        ))
+    })?;
+    let mut out = Vec::new();
+    for item in iter {
+        out.push(real(&format!("{name}[{}]", out.len()), &item?)?);
+    }
+    Ok(out)
+}
+
+/// One real number `name` (an `int`, `float`, `bool` or numpy real scalar); a complex
+/// value, a string or a non-number is a `TypeError` naming `name`.
+pub(crate) fn real(name: &str, item: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if item.is_instance_of::<PyFloat>() || item.is_instance_of::<PyInt>() {
+        // `float`, `int`, `bool` and `numpy.float64` (a `float` subclass): the fast path.
+        return item.extract();
+    }
+    if item.is_instance_of::<PyComplex>() || kind_of(item).as_deref() == Some("c") {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a real number, got the complex {}",
+            item.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        )));
+    }
+    if item.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a real number, got a str"
+        )));
+    }
+    item.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name} must be a real number, got {}",
+            type_name(item)
+        ))
+    })
+}
+
+/// The numpy dtype kind of `o` (`"c"` for complex), if it has one.
+fn kind_of(o: &Bound<'_, PyAny>) -> Option<String> {
+    let kind = o.getattr("dtype").ok()?.getattr("kind").ok()?;
+    kind.extract::<String>().ok()
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "?".into(), |n| n.to_string())
+}
+
+/// A finite scalar argument `name` (unit in `what`, e.g. "time in s").
+pub(crate) fn finite(name: &str, x: f64, what: &str) -> PyResult<f64> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{name} must be a finite {what}, got {x}"
+        )))
+    }
+}
+
+/// A 3-vector argument: [`floats`] then [`vec3_of`].
+pub(crate) fn vec3_arg(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec3> {
+    vec3_of(name, &floats(name, obj)?)
+}
+
+/// A quaternion `[w, x, y, z]` argument, finite and of norm > 1e-9, normalised.
+pub(crate) fn quat_of(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<uamkit_core::nalgebra::UnitQuaternion<f64>> {
+    let q = floats(name, obj)?;
+    if q.len() != 4 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have 4 entries [w, x, y, z], got {}",
+            q.len()
+        )));
+    }
+    if !q.iter().all(|x| x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be finite, got {q:?}"
+        )));
+    }
+    let raw = uamkit_core::nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
+    if raw.norm() <= 1e-9 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be a non-zero quaternion (norm > 1e-9), got {q:?}"
+        )));
+    }
+    Ok(uamkit_core::nalgebra::UnitQuaternion::from_quaternion(raw))
+}
 
 pub(crate) fn vec3_of(name: &str, v: &[f64]) -> PyResult<Vec3> {
     if v.len() != 3 {

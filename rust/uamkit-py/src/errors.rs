@@ -75,6 +75,10 @@ pub(crate) fn to_py_prefixed(e: Error, prefix: &str) -> PyErr {
 }
 
 fn to_py_with_message(e: Error, message: String) -> PyErr {
+    if let Error::Interrupted { .. } = e {
+        // A cancelled run (the signal's own exception is raised where there is one).
+        return pyo3::exceptions::PyKeyboardInterrupt::new_err(message);
+    }
     Python::attach(|py| {
         let kwargs = PyDict::new(py);
         match attributes(py, e, &kwargs) {

@@ -9,7 +9,7 @@ use uamkit_core::scenario::Scenario;
 use uamkit_core::trajectory::RefPoint;
 
 use crate::controllers::PyNativeController;
-use crate::convert::{arr3, vec3_of};
+use crate::convert::{arr3, finite, vec3_arg};
 use crate::errors::to_py;
 
 /// A validated simulation scenario (see `uamkit.load_scenario`).
@@ -296,18 +296,20 @@ impl PyRefPoint {
     #[new]
     #[pyo3(signature = (pos, vel = None, acc = None, yaw = 0.0))]
     fn new(
-        pos: Vec<f64>,
-        vel: Option<Vec<f64>>,
-        acc: Option<Vec<f64>>,
+        pos: &Bound<'_, PyAny>,
+        vel: Option<&Bound<'_, PyAny>>,
+        acc: Option<&Bound<'_, PyAny>>,
         yaw: f64,
     ) -> PyResult<Self> {
-        let z = vec![0.0; 3];
+        let opt = |name: &str, v: Option<&Bound<'_, PyAny>>| {
+            v.map_or(Ok(uamkit_core::math::Vec3::zeros()), |v| vec3_arg(name, v))
+        };
         Ok(PyRefPoint {
             inner: RefPoint {
-                pos: vec3_of("pos", &pos)?,
-                vel: vec3_of("vel", vel.as_deref().unwrap_or(&z))?,
-                acc: vec3_of("acc", acc.as_deref().unwrap_or(&z))?,
-                yaw,
+                pos: vec3_arg("pos", pos)?,
+                vel: opt("vel", vel)?,
+                acc: opt("acc", acc)?,
+                yaw: finite("yaw", yaw, "angle in rad")?,
             },
         })
     }
@@ -346,6 +348,7 @@ impl PyRefPoint {
 /// The scenario's reference at time `t` (s).
 #[pyfunction]
 pub(crate) fn reference(scenario: &PyScenario, t: f64) -> PyResult<PyRefPoint> {
+    let t = finite("t", t, "time in s")?;
     let tr = scenario.inner.trajectory.build().map_err(to_py)?;
     Ok(PyRefPoint { inner: tr.eval(t) })
 }
@@ -357,6 +360,7 @@ pub(crate) fn arm_points<'py>(
     scenario: &PyScenario,
     t: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let t = finite("t", t, "time in s")?;
     let arm = uamkit_core::arm::ArmModel::new(&scenario.inner.arm).map_err(to_py)?;
     let k = arm.kinematics(t);
     let mut flat = arm.mount_point().as_slice().to_vec();

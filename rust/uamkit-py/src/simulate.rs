@@ -7,7 +7,7 @@ use pyo3::types::{PyDict, PyList};
 
 use uamkit_core::metrics::Summary;
 use uamkit_core::scenario::Scenario;
-use uamkit_core::sim::{self, Log, SimOptions};
+use uamkit_core::sim::{self, Cancel, Log, SimOptions};
 
 use uamkit_core::control::Controller;
 
@@ -15,6 +15,74 @@ use crate::controllers::{python_failure, PyController, PyNativeController};
 use crate::errors::{controller_error, to_py, to_py_prefixed};
 use crate::parts::{take, AnyLoads, AnyReference, ErrorSlot, PyLoads, PyReference};
 use crate::scenario::PyScenario;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// How often the calling thread looks for signals while native work runs.
+const SIGNAL_POLL: Duration = Duration::from_millis(10);
+
+/// The one way native work runs from Python: `work` runs on a worker thread with the
+/// GIL released while this (the calling, usually main) thread polls
+/// `py.check_signals()` every [`SIGNAL_POLL`]. When a signal handler raises
+/// (`KeyboardInterrupt` on Ctrl-C, whatever a SIGTERM handler raises), `cancel` is set,
+/// the work stops at its next check (one outer period) and the handler's exception is
+/// returned after the worker has finished, in place of the work's result. Python
+/// callbacks inside `work` (controllers, references, disturbances) take the GIL on the
+/// worker thread as they need it.
+pub(crate) fn interruptible<T: Send>(
+    py: Python<'_>,
+    cancel: &Cancel,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    let done = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let caller = std::thread::current();
+        let done = &done;
+        let worker = s.spawn(move || {
+            // Marks the end even if `work` panics (the guard runs while unwinding).
+            struct Done<'a>(&'a AtomicBool, std::thread::Thread);
+            impl Drop for Done<'_> {
+                fn drop(&mut self) {
+                    self.0.store(true, Ordering::Release);
+                    self.1.unpark();
+                }
+            }
+            let _done = Done(done, caller);
+            work()
+        });
+        let mut raised: Option<PyErr> = None;
+        loop {
+            let finished = py.detach(|| {
+                if !done.load(Ordering::Acquire) {
+                    std::thread::park_timeout(SIGNAL_POLL);
+                }
+                done.load(Ordering::Acquire)
+            });
+            if finished {
+                break;
+            }
+            if raised.is_none() {
+                if let Err(e) = py.check_signals() {
+                    cancel.cancel();
+                    raised = Some(e);
+                }
+            }
+        }
+        // Joined without the GIL: the worker may still hold or want it.
+        let out = py.detach(|| worker.join());
+        let out = out.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        match raised {
+            Some(e) => Err(e),
+            None => Ok(out),
+        }
+    })
+}
+
+/// `e` is a `KeyboardInterrupt`, `SystemExit` or another `BaseException` that is not an
+/// `Exception`: raised as itself, never wrapped.
+pub(crate) fn is_control_flow(py: Python<'_>, e: &PyErr) -> bool {
+    !e.is_instance_of::<PyException>(py)
+}
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -70,6 +138,7 @@ pub(crate) fn simulate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = SimOptions {
         record_inputs,
+        cancel: Cancel::new(),
         ..Default::default()
     };
     let mut sc = scenario.inner.clone();
@@ -90,11 +159,7 @@ pub(crate) fn simulate<'py>(
                     ));
                 }
             }
-            pc = Some(PyController {
-                obj: obj.clone().unbind(),
-                name: obj.get_type().name()?.to_string(),
-                error: None,
-            });
+            pc = Some(PyController::new(obj)?);
         }
     }
     for (name, f) in [("reference", reference), ("disturbance", disturbance)] {
@@ -145,13 +210,36 @@ pub(crate) fn simulate<'py>(
         }
     };
     let mut log = Log::default();
-    let r = py.detach(|| parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log));
+    let cancel = opts.cancel.clone();
+    let r = interruptible(py, &cancel, || {
+        parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log)
+    })?;
+    // The last row's `estimates()` may have failed after the last update.
+    let r = match (r, pc.as_mut()) {
+        (Ok(()), Some(c)) => match c.take_error() {
+            Some(e) => {
+                c.error = Some(e);
+                Err(uamkit_core::Error::Controller {
+                    t: sc.duration,
+                    message: String::new(),
+                })
+            }
+            None => Ok(()),
+        },
+        (r, _) => r,
+    };
     match r {
         Ok(()) => log_to_dict(py, log),
         Err(e) => {
             // A failed Python part (controller, reference, disturbance): its exception
-            // (kept by the binding) is raised as the cause, with its message.
-            let cause = pc.as_mut().and_then(|c| c.error.take());
+            // (kept by the binding) is raised as the cause, with its message; a
+            // KeyboardInterrupt or SystemExit raised inside it propagates as itself.
+            let cause = pc.as_mut().and_then(|c| c.take_error());
+            if let Some(c) = &cause {
+                if is_control_flow(py, c) {
+                    return Err(c.clone_ref(py));
+                }
+            }
             let e = match &cause {
                 Some(c) => python_failure(e, c),
                 None => e,
@@ -206,14 +294,19 @@ pub(crate) fn run_batch<'py>(
         }
     }
     let scs: Vec<Scenario> = scenarios.into_iter().map(|s| s.inner).collect();
-    let results = py.detach(|| -> Result<Vec<uamkit_core::Result<Log>>, String> {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(w) = workers {
-            b = b.num_threads(w);
-        }
-        let pool = b.build().map_err(|e| e.to_string())?;
-        Ok(pool.install(|| sim::run_batch(&scs)))
-    });
+    let cancel = Cancel::new();
+    let results = interruptible(
+        py,
+        &cancel,
+        || -> Result<Vec<uamkit_core::Result<Log>>, String> {
+            let mut b = rayon::ThreadPoolBuilder::new();
+            if let Some(w) = workers {
+                b = b.num_threads(w);
+            }
+            let pool = b.build().map_err(|e| e.to_string())?;
+            Ok(pool.install(|| sim::run_batch_cancellable(&scs, &cancel)))
+        },
+    )?;
     let results = results.map_err(PyException::new_err)?;
     let out = PyList::empty(py);
     for (i, r) in results.into_iter().enumerate() {
