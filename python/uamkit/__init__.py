@@ -45,6 +45,7 @@ from uamkit.errors import (
     ScenarioError,
     UamkitError,
 )
+from uamkit.output import atomic_path
 
 __version__: str = _core.__version__
 
@@ -301,7 +302,8 @@ class Result:
         core's ``Log::to_csv``."""
         header, table = self._table()
         out = Path(path)
-        np.savetxt(out, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+        with atomic_path(out) as tmp:  # a full disk never leaves a truncated CSV
+            np.savetxt(tmp, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
         return out
 
     def units(self) -> dict[str, dict[str, str]]:
@@ -362,7 +364,8 @@ class Result:
         )
         arrays = [pa.array(np.ascontiguousarray(table[:, i])) for i in range(len(header))]
         out = Path(path)
-        pq.write_table(pa.Table.from_arrays(arrays, schema=schema), out)
+        with atomic_path(out) as tmp:
+            pq.write_table(pa.Table.from_arrays(arrays, schema=schema), tmp)
         return out
 
     def animate(
@@ -476,6 +479,11 @@ def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[
     :func:`simulate` results exactly. A bad item's error names its index
     (``scenario #3: ...``).
     """
+    if isinstance(configs, str | bytes | os.PathLike | Mapping | Scenario):
+        raise TypeError(
+            "run_batch takes an iterable of scenarios (e.g. a list), got a single "
+            f"{type(configs).__name__} {configs!r:.60}; write run_batch([...])"
+        )
     prepared: list[tuple[Scenario, Any]] = []
     for i, item in enumerate(configs):
         try:

@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import uamkit
+from uamkit.output import atomic_path
 from uamkit.plots import controller_label, quat_to_rot
 
 if TYPE_CHECKING:
@@ -713,26 +714,28 @@ def render(
         _check_ffmpeg()
     anim = FlightAnimation(result, opts)
     path.parent.mkdir(parents=True, exist_ok=True)
-    sink: _GifSink | _Mp4Sink = (
-        _GifSink(path, opts.fps) if ext == ".gif" else _Mp4Sink(path, opts.fps, opts.size)
-    )
-    with tqdm(
-        total=len(anim),
-        desc=f"render {path.name}",
-        unit="frame",
-        file=sys.stderr,
-        disable=not progress,
-        leave=False,
-    ) as bar:
-        try:
-            for i in range(len(anim)):
-                sink.add(anim.frame_rgb(i))
-                bar.update()
-        except BaseException:
-            sink.abort()
-            path.unlink(missing_ok=True)  # no half-written file
-            raise
-        sink.close()
+    # Encoded into a hidden sibling and renamed over `path` at the end: an interruption
+    # or a full disk leaves the previous file (or none), never a half-written one.
+    with atomic_path(path) as tmp:
+        sink: _GifSink | _Mp4Sink = (
+            _GifSink(tmp, opts.fps) if ext == ".gif" else _Mp4Sink(tmp, opts.fps, opts.size)
+        )
+        with tqdm(
+            total=len(anim),
+            desc=f"render {path.name}",
+            unit="frame",
+            file=sys.stderr,
+            disable=not progress,
+            leave=False,
+        ) as bar:
+            try:
+                for i in range(len(anim)):
+                    sink.add(anim.frame_rgb(i))
+                    bar.update()
+            except BaseException:
+                sink.abort()
+                raise
+            sink.close()
     return path
 
 

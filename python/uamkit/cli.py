@@ -6,35 +6,52 @@
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``.
 
-Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 2 for
-bad usage or input (unknown scenario, bad ``--set``, unusable output folder) and 1 when
-the simulation (or an FMU build) fails. Progress bars go to stderr, and only when
-stderr is a terminal, unless ``--progress`` or ``--no-progress`` says otherwise.
+Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 0 on
+success, 2 for bad usage or input (unknown scenario, bad ``--set``, ``--workers 0``, an
+unusable output folder), 1 when the simulation fails (divergence, controller failure,
+an FMU build) or writing fails (full disk, permission), 130 after Ctrl-C (SIGINT,
+``uamkit: interrupted``) and 143 after SIGTERM (``uamkit: terminated``). Results are
+written through :mod:`uamkit.output`: an interrupted or failed command leaves the
+previous result folder as it was and no partial files. Progress bars go to stderr, and
+only when stderr is a terminal, unless ``--progress`` or ``--no-progress`` says otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import os
+import signal
 import sys
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
+from types import FrameType
 from typing import Any, NoReturn
 
 from tqdm import tqdm
 
 import uamkit
-from uamkit.reproduce import jsonable
+from uamkit.output import OutputFolderError, check_replaceable, staged_folder, write_atomic
 from uamkit.schema_docs import render as render_scenario_docs
 
-__all__ = ["CliError", "format_summary", "main", "prepare_out_dir"]
+__all__ = ["CliError", "Terminated", "format_summary", "main", "prepare_out_dir"]
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
+#: Exit status after Ctrl-C (SIGINT): 128 + 2.
+EXIT_INTERRUPTED = 130
+#: Exit status after SIGTERM: 128 + 15.
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised by the CLI's SIGTERM handler: handled like Ctrl-C (every native run stops
+    within milliseconds, staged output is removed), then exit 143."""
+
 
 #: Units of the summary metrics (SPEC §6), for the printed table.
 _UNITS: dict[str, str] = {
@@ -63,6 +80,14 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"uamkit: error: {message} (see '{self.prog} --help')\n")
+
+
+def jsonable(value: Any) -> Any:
+    """:func:`uamkit.reproduce.jsonable`, imported when needed (it loads matplotlib, which
+    would slow every command's start)."""
+    from uamkit.reproduce import jsonable as convert
+
+    return convert(value)
 
 
 def _one_line(message: object) -> str:
@@ -95,6 +120,48 @@ def prepare_out_dir(path: str | Path) -> Path:
     except OSError as exc:
         raise CliError(f"output folder '{out}' is not writable: {exc.strerror or exc}") from exc
     return out
+
+
+def prepare_result_dir(path: str | Path) -> Path:
+    """Checks, before anything runs, that ``path`` can become a result folder (see
+    :func:`uamkit.output.check_replaceable`) and that its parent can be written; returns
+    it. Nothing is created but the parent. Errors are :class:`CliError` (exit 2)."""
+    try:
+        out = check_replaceable(path)
+    except OutputFolderError as exc:
+        raise CliError(_one_line(exc)) from exc
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(
+            f"cannot create output folder '{path}': {exc.strerror or exc} ('{parent}')"
+        ) from exc
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise CliError(
+            f"output folder '{path}': cannot write into '{parent}': {exc.strerror or exc}"
+        ) from exc
+    return out
+
+
+@contextlib.contextmanager
+def _writing(what: str | Path) -> Iterator[None]:
+    """A failed write (full disk, permission, a file-size limit) as one line, exit 1;
+    the previous result is intact (the writers stage everything)."""
+    try:
+        yield
+    except OutputFolderError as exc:
+        raise CliError(_one_line(exc)) from exc
+    except OSError as exc:
+        reason = exc.strerror or _one_line(exc)
+        raise CliError(
+            f"writing '{what}' failed: {reason}; nothing was written and any previous "
+            "result there is intact",
+            EXIT_FAILURE,
+        ) from exc
 
 
 def _progress_enabled(flag: bool | None) -> bool:
@@ -130,6 +197,11 @@ def load_scenario_arg(text: str) -> uamkit.Scenario:
 
 def split_setting(item: str) -> tuple[str, str]:
     """``KEY=VALUE`` → ``(KEY, VALUE)``; the key is a dotted scenario path (exit 2 if bad)."""
+    if "\n" in item or "\r" in item:
+        shown = item.splitlines()[0] if item.splitlines() else ""
+        raise CliError(
+            f"--set {shown}...: the setting holds a line break; give one KEY=VALUE per --set"
+        )
     key, sep, value = item.partition("=")
     key = key.strip()
     if not sep:
@@ -209,13 +281,18 @@ def format_summary(summary: Mapping[str, Any], *, title: str = "") -> str:
 def scenario_from_args(args: argparse.Namespace) -> uamkit.Scenario:
     """SCENARIO, then ``--controller`` and every ``--set`` by the one override rule: the
     scenario file's own controller type keeps its gains (errors exit 2)."""
-    return apply_settings(load_scenario_arg(args.scenario), args.set, args.controller or None)
+    controller = args.controller
+    if controller is not None and not controller.strip():
+        known = ", ".join(uamkit.controllers())
+        raise CliError(f"--controller: the name is empty (known: {known})")
+    return apply_settings(load_scenario_arg(args.scenario), args.set, controller)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
-    out = prepare_out_dir(args.out) if args.out is not None else None
+    out = prepare_result_dir(args.out) if args.out is not None else None
     stages = 1 + (3 if out is not None else 0)
+    failure: str | None = None
     with tqdm(
         total=stages,
         desc=f"run {scenario.name}",
@@ -224,10 +301,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
         disable=not _progress_enabled(args.progress),
         leave=False,
     ) as bar:
-        result = _simulate(scenario)
+        if out is None:
+            result = _simulate(scenario)
+        else:
+            result, failure = _simulate_or_partial(scenario)
         bar.update()
         if out is not None:
-            written = _write_run(result, out, args.set, bar.update)
+            info: dict[str, Any] = {"scenario": scenario.name, "controller": result.controller}
+            if failure is not None:
+                info.update(status="diverged", error=failure)
+            with _writing(out), staged_folder(out, kind="run", info=info) as stage:
+                written = _write_run(result, stage, args.set, bar.update, failure)
+    if failure is not None:
+        print(
+            f"wrote the partial log ({len(result.t)} rows up to the divergence): "
+            f"{', '.join(p.name for p in written)} into {out} (marked diverged)"
+        )
+        raise CliError(failure, EXIT_FAILURE)
     summary = result.summary()
     print(
         format_summary(
@@ -253,12 +343,27 @@ def _simulate(scenario: uamkit.Scenario) -> uamkit.Result:
         raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
 
 
-def _write_run(
-    result: uamkit.Result, out: Path, settings: Sequence[str], tick: Callable[[], object]
-) -> list[Path]:
-    """Writes ``log.csv``, ``summary.json``, ``scenario.toml`` and the figure set."""
-    from uamkit import plots  # matplotlib is loaded only when figures are wanted
+def _simulate_or_partial(scenario: uamkit.Scenario) -> tuple[uamkit.Result, str | None]:
+    """:func:`_simulate`, but a diverged run gives its partial log and the error line."""
+    try:
+        return _simulate(scenario), None
+    except CliError as exc:
+        cause = exc.__cause__
+        if isinstance(cause, uamkit.DivergenceError) and isinstance(cause.result, uamkit.Result):
+            return cause.result, str(exc)
+        raise
 
+
+def _write_run(
+    result: uamkit.Result,
+    out: Path,
+    settings: Sequence[str],
+    tick: Callable[[], object],
+    failure: str | None = None,
+) -> list[Path]:
+    """Writes ``log.csv``, ``summary.json``, ``scenario.toml`` and the figure set into the
+    (staging) folder ``out``; a diverged run (``failure``) gets no figures and its
+    ``summary.json`` says ``"status": "diverged"`` with the error."""
     log = out / "log.csv"
     result.to_csv(log)
     tick()
@@ -266,15 +371,21 @@ def _write_run(
     doc = {
         "scenario": result.scenario.name,
         "controller": result.controller,
+        "status": "complete" if failure is None else "diverged",
+        "error": failure,
         "settings": list(settings),
         "rows": len(result.t),
         "summary": jsonable(result.summary()),
         "rmse": jsonable(result.rmse()),
     }
-    summary.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    write_atomic(summary, json.dumps(doc, indent=2) + "\n")
     toml = out / "scenario.toml"
-    toml.write_text(result.scenario.to_toml(), encoding="utf-8")
+    write_atomic(toml, result.scenario.to_toml())
     tick()
+    if failure is not None:
+        return [log, summary, toml]
+    from uamkit import plots  # matplotlib is loaded only when figures are wanted
+
     figures = plots.run_figures(result, out)
     tick()
     return [log, summary, toml, *figures]
@@ -283,9 +394,10 @@ def _write_run(
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from uamkit.reproduce import reproduce
 
-    out = prepare_out_dir(args.out)
+    out = prepare_result_dir(args.out)
     try:
-        folder = reproduce(out, progress=_progress_enabled(args.progress), workers=args.workers)
+        with _writing(out):
+            folder = reproduce(out, progress=_progress_enabled(args.progress), workers=args.workers)
     except (uamkit.DivergenceError, uamkit.ControllerError) as exc:
         raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
     report = Path(folder) / "report.md"
@@ -414,15 +526,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     if not args.vary:
         raise CliError("sweep needs at least one --vary KEY=LOW:HIGH (or KEY=A,B,C)")
-    if args.samples < 1:
-        raise CliError(f"--samples must be >= 1, got {args.samples}")
-    if args.workers is not None and args.workers < 1:
-        raise CliError(f"--workers must be >= 1, got {args.workers}")
     try:
         vary = dict(parse_vary(item) for item in args.vary)
     except ValueError as exc:
         raise CliError(str(exc)) from exc
-    out = prepare_out_dir(args.out) if args.out is not None else None
+    out = prepare_result_dir(args.out) if args.out is not None else None
     try:
         result = sweep(
             scenario,
@@ -443,7 +551,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     for name, st in stats.items():
         print(f"{name:<26}{st['mean']:>14.6g}{st['p95']:>14.6g}{st['max']:>14.6g}")
     if out is not None:
-        result.to_csv(out / "sweep.csv")
         doc = {
             "scenario": scenario.name,
             "controller": result.controller,
@@ -454,8 +561,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             "stats": stats,
             "settings": list(args.set),
         }
-        (out / "sweep.json").write_text(json.dumps(jsonable(doc), indent=2) + "\n", "utf-8")
-        (out / "scenario.toml").write_text(scenario.to_toml(), "utf-8")
+        info = {"scenario": scenario.name, "samples": len(result), "failed": result.failed}
+        with _writing(out), staged_folder(out, kind="sweep", info=info) as stage:
+            result.to_csv(stage / "sweep.csv")
+            write_atomic(stage / "sweep.json", json.dumps(jsonable(doc), indent=2) + "\n")
+            write_atomic(stage / "scenario.toml", scenario.to_toml())
         print(f"wrote sweep.csv, sweep.json, scenario.toml into {out}")
     return EXIT_OK
 
@@ -499,6 +609,25 @@ def _cmd_fmu_build(args: argparse.Namespace) -> int:
 
 
 # --- parser -----------------------------------------------------------------------
+
+
+def _at_least(low: int) -> Callable[[str], int]:
+    """An argparse ``type``: an integer >= ``low`` (else one ``uamkit: error:`` line,
+    exit 2, naming the option and the value)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected an integer >= {low}, got '{text}'"
+            ) from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {low}"
+    return parse
 
 
 def _progress_option(p: argparse.ArgumentParser) -> None:
@@ -559,7 +688,7 @@ def _add_reproduce(sub: Any) -> None:
     p.add_argument(
         "--workers",
         metavar="N",
-        type=int,
+        type=_at_least(1),
         default=None,
         help="parallel simulations (default: all cores)",
     )
@@ -637,7 +766,9 @@ def _add_sweep(sub: Any) -> None:
         help="a field to sample: a uniform range LOW:HIGH or a list A,B,C (repeatable), "
         "e.g. --vary payload.mass=0:1.5",
     )
-    p.add_argument("--samples", metavar="N", type=int, default=100, help="samples (default 100)")
+    p.add_argument(
+        "--samples", metavar="N", type=_at_least(1), default=100, help="samples (default 100)"
+    )
     p.add_argument("--seed", metavar="S", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--controller", metavar="NAME", help="controller type; default: the scenario's")
     p.add_argument(
@@ -648,7 +779,11 @@ def _add_sweep(sub: Any) -> None:
         help="fixed override applied before sampling (repeatable)",
     )
     p.add_argument(
-        "--workers", metavar="N", type=int, default=None, help="threads (default: all cores)"
+        "--workers",
+        metavar="N",
+        type=_at_least(1),
+        default=None,
+        help="threads (default: all cores)",
     )
     p.add_argument(
         "--out", metavar="DIR", type=Path, help="write sweep.csv, sweep.json and scenario.toml"
@@ -736,8 +871,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``) for the duration:
+    native runs stop within milliseconds and staged output is removed, as for Ctrl-C.
+    Only the main thread can install handlers; elsewhere this does nothing."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    """Runs the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status:
+    0, 1 (the run or the writing failed), 2 (bad input), 130 (Ctrl-C), 143 (SIGTERM)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -745,13 +901,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     handler: Callable[[argparse.Namespace], int] = args.handler
     try:
-        return handler(args)
+        with _sigterm_as_interrupt():
+            return handler(args)
     except CliError as exc:
         print(f"uamkit: error: {_one_line(exc)}", file=sys.stderr)
         return exc.status
+    except Terminated:
+        print("uamkit: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("uamkit: error: interrupted", file=sys.stderr)
-        return 130
+        print("uamkit: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

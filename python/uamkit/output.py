@@ -50,6 +50,7 @@ from uamkit.errors import UamkitError
 __all__ = [
     "MANIFEST",
     "OutputFolderError",
+    "atomic_path",
     "check_replaceable",
     "read_manifest",
     "staged_folder",
@@ -92,27 +93,53 @@ def _fsync_dir(folder: Path) -> None:
             os.close(fd)
 
 
-def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Writes ``data`` (text is UTF-8) to ``path`` all or nothing; returns the path.
+def _fsync_file(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
-    The bytes go to a hidden sibling, are flushed with ``fsync`` and renamed over
-    ``path``. Any failure (``OSError`` such as a full disk, ``KeyboardInterrupt``)
-    removes the sibling and re-raises; ``path`` keeps its previous content.
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yields a hidden temporary sibling of ``path`` for a writer that wants a file name
+    (``numpy.savetxt``, ``savefig``, Pillow, ffmpeg, pyarrow); when the block ends
+    without an error the file is flushed to disk and renamed over ``path``.
+
+    The temporary name keeps the suffix of ``path`` (``.x.part-PID-HEX.png``), so writers
+    that pick the format by extension still do. Any failure (an exception,
+    ``KeyboardInterrupt``, a full disk) removes it and re-raises; ``path`` keeps its
+    previous content. The one rule behind :func:`write_atomic`.
     """
     target = Path(path)
-    payload = data.encode("utf-8") if isinstance(data, str) else data
     tmp = _tmp_sibling(target, ".part-")
+    tmp = tmp.with_name(tmp.name + target.suffix)
     try:
-        with open(tmp, "xb") as fh:
-            fh.write(payload)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield tmp
+        if not tmp.is_file():
+            raise OSError(f"the writer of '{target}' wrote no file")
+        _fsync_file(tmp)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
     _fsync_dir(target.parent)
+
+
+def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
+    """Writes ``data`` (text is UTF-8) to ``path`` all or nothing; returns the path.
+
+    The bytes go to a hidden sibling (:func:`atomic_path`), are flushed with ``fsync``
+    and renamed over ``path``. Any failure (``OSError`` such as a full disk,
+    ``KeyboardInterrupt``) removes the sibling and re-raises; ``path`` keeps its
+    previous content.
+    """
+    target = Path(path)
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    with atomic_path(target) as tmp, open(tmp, "xb") as fh:
+        fh.write(payload)
     return target
 
 

@@ -409,10 +409,16 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
 
 
 def save(fig: Figure, path: str | Path, *, dpi: int = DPI) -> Path:
-    """Writes ``fig`` as a PNG at ``dpi`` (creating the parent folder) and returns the path."""
+    """Writes ``fig`` as a PNG at ``dpi`` (creating the parent folder) and returns the path.
+
+    The file is written atomically (:func:`uamkit.output.atomic_path`): a full disk or an
+    interruption leaves the previous file, never a truncated PNG."""
+    from uamkit.output import atomic_path
+
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, format="png")
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
     return out
 
 

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit import plots
+from uamkit.output import staged_folder, write_atomic
 
 __all__ = [
     "ANIMATION",
@@ -616,12 +617,21 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     """Runs all paper experiments and writes figures, the s1 animation
     (:data:`ANIMATION`), ``results.json`` and ``report.md``.
 
-    ``out_dir`` is created if needed. ``progress`` shows a tqdm bar on stderr.
+    ``out_dir`` is a result folder (:func:`uamkit.output.staged_folder`, kind
+    ``"reproduce"``): everything is written into a staging sibling and swapped in with
+    its manifest at the end, so an interrupted or failed reproduction leaves the previous
+    result intact and no partial files. ``progress`` shows a tqdm bar on stderr.
     ``workers``: parallel simulations (default: all cores). Returns ``out_dir`` as a
     :class:`~pathlib.Path`.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    final = Path(out_dir)
+    with staged_folder(final, kind="reproduce") as out:
+        _reproduce_into(out, progress, workers)
+    return final
+
+
+def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
+    """The body of :func:`reproduce`, writing into the (staging) folder ``out``."""
     n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
     with tqdm(
         total=n_runs + len(FIGURES) + 3,
@@ -643,10 +653,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
         render(results[("paper-attitude-s1", "proposed")], out / ANIMATION, opts)
         bar.update()
         doc = results_document(results)
-        (out / "results.json").write_text(
-            json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
-        )
+        write_atomic(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
         bar.update()
-        (out / "report.md").write_text(render_report(doc, results), encoding="utf-8")
+        write_atomic(out / "report.md", render_report(doc, results))
         bar.update()
-    return out

@@ -19,6 +19,7 @@ reported before anything runs, naming the field.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -32,6 +33,7 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit import _core
+from uamkit.output import write_atomic
 
 __all__ = ["SweepResult", "metric_columns", "parse_vary", "sweep"]
 
@@ -176,13 +178,12 @@ class SweepResult:
         """Writes one row per sample (parameters, failed flag, metrics, error)."""
         cols = self.columns()
         names = [*cols, "error"]
-        out = Path(path)
-        with out.open("w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(names)
-            for i in range(len(self)):
-                w.writerow([_cell(cols[n][i]) for n in cols] + [self.errors[i] or ""])
-        return out
+        buf = io.StringIO(newline="")
+        w = csv.writer(buf)
+        w.writerow(names)
+        for i in range(len(self)):
+            w.writerow([_cell(cols[n][i]) for n in cols] + [self.errors[i] or ""])
+        return write_atomic(path, buf.getvalue())
 
 
 def _cell(v: Any) -> Any:
