@@ -423,3 +423,48 @@ def test_python_controller_outputs_never_crash(outer: Any, inner: Any, estimates
 def test_core_columns_cover_the_row_bytes() -> None:
     """The Python column table and the core's agree on the width (the budget's basis)."""
     assert ROW_BYTES == 8 * sum(len(c["components"]) or 1 for c in _core.columns())
+
+
+# --- 2. a signal during a native run ----------------------------------------------------
+
+
+class _Alarm(Exception):
+    pass
+
+
+def _raise_alarm(signum: int, frame: object) -> None:
+    raise _Alarm()
+
+
+LONG = {"duration": 20000.0, "rates__log_dt": 1.0}  # ~10 s of native work, 20001 rows
+
+
+@pytest.mark.parametrize(
+    "run",
+    [
+        lambda: uamkit.simulate("hover", **LONG),
+        # A Python controller (the GIL taken per call): 500 s is ~5 s of work.
+        lambda: uamkit.simulate("hover", _Hover(), duration=500.0, rates__log_dt=1.0),
+        lambda: uamkit.run_batch([("hover", None, LONG)] * 3, workers=2),
+    ],
+    ids=["simulate", "python-controller", "run_batch"],
+)
+def test_a_signal_handler_stops_a_native_run_within_milliseconds(run: Any) -> None:
+    """Whatever the handler raises (here a plain exception from SIGALRM; Ctrl-C's
+    KeyboardInterrupt alike) comes out of the run, which stops at once."""
+    import signal
+    import time
+
+    previous = signal.signal(signal.SIGALRM, _raise_alarm)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        start = time.monotonic()
+        with pytest.raises(_Alarm):
+            run()
+        took = time.monotonic() - start
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    assert 0.3 <= took < 0.8, f"{took:.3f} s"
+    # The next run is not cancelled (a fresh flag per call).
+    assert len(uamkit.simulate("hover", duration=0.1)) == 11
