@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 import uamkit
-from uamkit import plots
+from uamkit import claims, plots
 from uamkit.output import staged_folder, write_atomic
 
 __all__ = [
@@ -349,8 +349,26 @@ def jsonable(value: Any) -> Any:
     return number if math.isfinite(number) else None
 
 
-def results_document(results: ResultMap) -> dict[str, Any]:
-    """Every number of the reproduction as one JSON-ready document."""
+def robustness(
+    results: ResultMap, workers: int | None = None, tick: Callable[[int], object] | None = None
+) -> dict[str, Any]:
+    """The paper's table claims re-checked under :data:`uamkit.claims.VARIANTS`
+    (``results`` are the SPEC runs, reused for the first variant)."""
+    rmse = claims.run_variants(
+        [(e.scenario, e.metric) for e in EXPERIMENTS],
+        CONTROLLERS,
+        workers=workers,
+        tick=tick,
+        skip=results,
+    )
+    return claims.robustness_document(rmse, [(e.table, e.scenario, e.axes) for e in EXPERIMENTS])
+
+
+def results_document(
+    results: ResultMap, robustness: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """Every number of the reproduction as one JSON-ready document (with the claims'
+    robustness check of :func:`robustness` when given)."""
     tables = []
     for exp in EXPERIMENTS:
         rows = table_rows(exp, results)
@@ -401,6 +419,7 @@ def results_document(results: ResultMap) -> dict[str, Any]:
                 "estimate_claims": _estimate_claims(est),
                 "runs": runs,
                 "figures": dict(FIGURES),
+                **({"robustness": robustness} if robustness is not None else {}),
             }
         ),
     )
@@ -557,6 +576,8 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     for table in doc["tables"]:
         lines += _table_section(table)
     lines += _estimate_section(doc)
+    if "robustness" in doc:
+        lines += claims.robustness_section(doc["robustness"])
     lines += [
         "## 3-D path",
         "",
@@ -632,7 +653,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
 
 def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
     """The body of :func:`reproduce`, writing into the (staging) folder ``out``."""
-    n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
+    n_runs = len(EXPERIMENTS) * len(CONTROLLERS) * len(claims.VARIANTS)
     with tqdm(
         total=n_runs + len(FIGURES) + 3,
         desc="reproduce",
@@ -642,6 +663,8 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
     ) as bar:
         bar.set_postfix_str("simulating")
         results = run_experiments(workers=workers, tick=bar.update)
+        bar.set_postfix_str("robustness of the claims")
+        checked = robustness(results, workers=workers, tick=bar.update)
         for key, build in _figures(results).items():
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
@@ -652,7 +675,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         opts = Options(**ANIMATION_OPTIONS)
         render(results[("paper-attitude-s1", "proposed")], out / ANIMATION, opts)
         bar.update()
-        doc = results_document(results)
+        doc = results_document(results, checked)
         write_atomic(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
         bar.update()
         write_atomic(out / "report.md", render_report(doc, results))
