@@ -13,6 +13,7 @@ import pytest
 from uamkit.output import (
     MANIFEST,
     OutputFolderError,
+    atomic_path,
     read_manifest,
     staged_folder,
     write_atomic,
@@ -153,3 +154,23 @@ def test_manifest_missing_means_not_a_result(tmp_path: Path) -> None:
     (tmp_path / MANIFEST).write_text("{not json")
     assert read_manifest(tmp_path) is None
     os.remove(tmp_path / MANIFEST)
+
+
+def test_atomic_path_keeps_the_suffix_and_the_old_file_on_failure(tmp_path: Path) -> None:
+    target = tmp_path / "fig.png"
+    target.write_bytes(b"old")
+    seen: list[Path] = []
+    with pytest.raises(KeyboardInterrupt), atomic_path(target) as tmp:
+        seen.append(tmp)
+        assert tmp.parent == tmp_path and tmp.name.startswith(".fig.png.part-")
+        assert tmp.suffix == ".png"  # writers that choose the format by extension
+        tmp.write_bytes(b"half")
+        raise KeyboardInterrupt
+    assert target.read_bytes() == b"old" and not seen[0].exists()
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(b"new")
+    assert target.read_bytes() == b"new"
+    with pytest.raises(OSError, match="wrote no file"), atomic_path(target):
+        pass
+    assert target.read_bytes() == b"new"
+    assert _names(tmp_path) == ["fig.png"]
