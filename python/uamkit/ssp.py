@@ -546,6 +546,7 @@ class _Component:
             instanceName=name,
         )
         self.feedthrough = any(u.dependencies for u in md.outputs)
+        self.live = False  # instantiated and not yet freed
 
     def vr(self, names: Sequence[str]) -> list[int]:
         return [self.vars[n].valueReference for n in names]
@@ -615,10 +616,12 @@ def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = No
     if not (math.isclose(per_macro * h, macro) and math.isclose(per_log * h, log)):
         raise ValueError(f"{ssp}: macroStepSize and logInterval must be multiples of stepSize")
     unzip = extract(ssp)
+    dirs = [unzip]
+    comps: dict[str, _Component] = {}
     try:
-        comps: dict[str, _Component] = {}
         for el in ssd.system.elements:
-            comps[el.name] = _Component(el.name, extract(os.path.join(unzip, el.source)))
+            dirs.append(extract(os.path.join(unzip, el.source)))
+            comps[el.name] = _Component(el.name, dirs[-1])
         params = [
             (p.name, p.type, p.value)
             for b in ssd.system.parameterBindings
@@ -628,6 +631,7 @@ def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = No
         for c in comps.values():
             f = c.fmu
             f.instantiate()
+            c.live = True
             if c.fmi3:
                 f.enterInitializationMode(startTime=start, stopTime=stop)
             else:
@@ -644,7 +648,11 @@ def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = No
         ]
         return _run(comps, wires, start, stop, h, per_macro, per_log)
     finally:
-        shutil.rmtree(unzip, ignore_errors=True)
+        for c in comps.values():
+            if c.live:
+                c.fmu.freeInstance()
+        for d in dirs:
+            shutil.rmtree(d, ignore_errors=True)
 
 
 def _run(
@@ -721,7 +729,6 @@ def _run(
             c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
     for c in comps.values():
         c.fmu.terminate()
-        c.fmu.freeInstance()
     data = np.asarray(rows, dtype=np.float64)
     columns = {f"{a}.{b}": data[:, i] for i, (a, b) in enumerate(keys)}
     return SystemResult(t=np.asarray(times, dtype=np.float64), columns=columns)
