@@ -1547,3 +1547,46 @@ fn plant_disturbance_survives_state_save_restore_and_serialization() {
     run(&bare, 0, 40);
     assert_ne!(run(&bare, 40, 120), first);
 }
+
+#[test]
+fn controller_derivative_form_matches_the_native_choice() {
+    let mut sc = scenario()
+        .with_override("controller.derivative_form", "advance-first")
+        .unwrap();
+    sc.duration = 1.0;
+    let log = native(&sc);
+    let plant = Fmu2::new(ModelKind::Plant);
+    let ctrl = Fmu2::new(ModelKind::Controller);
+    let form = vr(ModelKind::Controller, "derivative_form");
+    // SAFETY: live instance, one value.
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(ctrl.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(ctrl.c), OK);
+        assert_eq!(fmi2SetInteger(ctrl.c, &form, 1, &2), OK);
+        assert_eq!(fmi2ExitInitializationMode(ctrl.c), OK);
+    }
+    plant.init(0.0);
+    let ext = [
+        "F_ext[1]",
+        "F_ext[2]",
+        "F_ext[3]",
+        "tau_ext[1]",
+        "tau_ext[2]",
+        "tau_ext[3]",
+    ];
+    assert_eq!(plant.set(&ext, &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]), OK);
+    let rows = closed_loop(&plant, &ctrl, 0, 1000);
+    let worst = rows
+        .iter()
+        .enumerate()
+        .map(|(k, y)| row_error(&log, k, y))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-9,
+        "advance-first: max |FMU - native| = {worst:e}"
+    );
+    // The default (output first) is a different run.
+    let (p2, c2) = loop_pair(1.0);
+    let other = closed_loop(&p2, &c2, 0, 1000);
+    assert!(row_error(&log, 99, &other[99]) > 1e-9);
+}

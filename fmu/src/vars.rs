@@ -430,6 +430,7 @@ const CTRL_ALL: &[&str] = &[
     "rate_d",
     "rate_i_max",
     "rate_d_tau",
+    "derivative_form",
 ];
 
 /// SE(3) default attitude bandwidth `ω_R = n ω_x`, rad/s (the gain rule of
@@ -790,6 +791,12 @@ pub const CONTROLLER: &[Group] = &[
         &[0.005],
         "PID: time constant of the body-rate dirty derivative",
     ).at_least(0.0),
+    choice(
+        "derivative_form",
+        &[1.0],
+        &["output_first", "advance_first"],
+        "Step order of the attitude-reference dirty derivative (every controller): output_first = (Phi - z)/tau_d, then z updated (SPEC 5a); advance_first = z updated first (robustness checks)",
+    ),
 ];
 
 /// The trivial model: 12 first-order lags of 4 inputs, the floor of the per-step cost

@@ -260,6 +260,13 @@ def _controller(
             if not all(n in ctrl_vars for n in names):
                 raise _unsupported(f"controller.{key}", value, "no such controller FMU parameter")
             out.update(dict(zip(names, (float(v) for v in value), strict=True)))
+        elif key in ctrl_vars and ctrl_vars[key].items:
+            item = str(value).replace("-", "_")  # kebab-case scenario, snake_case item
+            if item not in ctrl_vars[key].items:
+                raise _unsupported(
+                    f"controller.{key}", value, f"expected one of {', '.join(ctrl_vars[key].items)}"
+                )
+            out[key] = item
         elif key in ctrl_vars:
             out[key] = value if isinstance(value, bool) else float(value)
         else:

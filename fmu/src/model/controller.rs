@@ -4,8 +4,8 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::control::{
-    Baseline, BaselineGains, Controller, Measured, Nominal, Pid, PidGains, Proposed, ProposedGains,
-    Se3, Se3Gains,
+    Baseline, BaselineGains, Controller, DerivativeForm, Measured, Nominal, Pid, PidGains,
+    Proposed, ProposedGains, Se3, Se3Gains,
 };
 use uamkit_core::math::{euler_from_quat, Vec3};
 use uamkit_core::sim::{self, Ticks};
@@ -77,6 +77,7 @@ pub struct CtrlLayout {
     rate_d: usize,
     rate_i_max: usize,
     rate_d_tau: usize,
+    derivative_form: usize,
 }
 
 impl CtrlLayout {
@@ -144,6 +145,7 @@ impl CtrlLayout {
             rate_d: t.vr("rate_d"),
             rate_i_max: t.vr("rate_i_max"),
             rate_d_tau: t.vr("rate_d_tau"),
+            derivative_form: t.vr("derivative_form"),
         }
     }
 }
@@ -267,6 +269,11 @@ impl CtrlRun {
             gravity: positive("gravity", val(l.gravity))?,
         };
         let flag = |i: usize| val(i) != 0.0;
+        let form = if val(l.derivative_form) == 2.0 {
+            DerivativeForm::AdvanceFirst
+        } else {
+            DerivativeForm::OutputFirst
+        };
         let ctrl = match val(l.controller) {
             1.0 => {
                 let g = ProposedGains {
@@ -282,7 +289,7 @@ impl CtrlRun {
                     rho_a: val(l.rho_a),
                     alpha: val(l.alpha),
                     tau_d: val(l.tau_d),
-                    derivative_form: Default::default(),
+                    derivative_form: form,
                     filter: flag(l.filter),
                     dob: flag(l.dob),
                     adaptive: flag(l.adaptive),
@@ -299,7 +306,7 @@ impl CtrlRun {
                     k_att: a3(values, l.k_att),
                     xi: val(l.xi),
                     tau_d: val(l.tau_d),
-                    derivative_form: Default::default(),
+                    derivative_form: form,
                 };
                 g.validate().map_err(|e| e.to_string())?;
                 Ctrl::Baseline(Baseline::new(g, nominal))
@@ -311,7 +318,7 @@ impl CtrlRun {
                     k_r: a3(values, l.k_r),
                     k_omega: a3(values, l.k_omega),
                     tau_d: val(l.tau_d),
-                    derivative_form: Default::default(),
+                    derivative_form: form,
                     rate_feedforward: flag(l.rate_feedforward),
                 };
                 g.validate().map_err(|e| e.to_string())?;
@@ -338,7 +345,7 @@ impl CtrlRun {
                     rate_i_max: a3(values, l.rate_i_max),
                     rate_d_tau: val(l.rate_d_tau),
                     tau_d: val(l.tau_d),
-                    derivative_form: Default::default(),
+                    derivative_form: form,
                 };
                 g.validate().map_err(|e| e.to_string())?;
                 Ctrl::Pid(Pid::new(g, nominal))
