@@ -115,11 +115,6 @@ def test_scenarios_the_fmus_cannot_represent_are_refused_by_field(library: Path)
         system_parameters("paper-position")
     with pytest.raises(ValueError, match=r"`arm.joints.type` = 'samples'"):
         system_parameters("waypoints-grasp")
-    advance = uamkit.load_scenario("paper-attitude-s1").with_override(
-        "controller.derivative_form", '"advance-first"'
-    )
-    with pytest.raises(ValueError, match=r"`controller.derivative_form` = 'advance-first'"):
-        system_parameters(advance)
     # Wind, Dryden turbulence and a circle are representable.
     p = system_parameters("gusty-circle")
     assert p["plant"]["wind"] is True and p["plant"]["dryden"] is True

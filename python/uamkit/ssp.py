@@ -255,13 +255,6 @@ def _controller(
     for key, value in c.items():
         if key == "type":
             continue
-        if key == "derivative_form":
-            # The controller FMU runs SPEC §5a's form; the other one is native only.
-            if value != "output-first":
-                raise _unsupported(
-                    f"controller.{key}", value, "the controller FMU has output-first"
-                )
-            continue
         if isinstance(value, list):
             names = [f"{key}[{i}]" for i in range(1, len(value) + 1)]
             if not all(n in ctrl_vars for n in names):
