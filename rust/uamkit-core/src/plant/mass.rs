@@ -54,6 +54,84 @@ pub struct MassTerms {
     pub rho_x_rhoddot: Vec3,
 }
 
+/// The arm's own share of the mass terms at one instant: the point-mass sums over the
+/// link masses (B axes, relative to O) and the kinematics of the payload slot — all that
+/// [`MassTerms`] needs from the arm's kinematics. It depends on time and the arm only
+/// (not on the payload mass, the body or the state), so runs that share the arm and the
+/// time grid can share it (`sim::batch`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSums {
+    /// `Σ m_i ρ_i`, kg·m.
+    pub s0: Vec3,
+    /// `Σ m_i ρ̇_i`, kg·m/s.
+    pub s1: Vec3,
+    /// `Σ m_i ρ̈_i`, kg·m/s².
+    pub s2: Vec3,
+    /// `S_pp = Σ m_i ρ_i ρ_iᵀ` as `[xx, yy, zz, xy, xz, yz]`, kg·m².
+    pub spp: [f64; 6],
+    /// `S_dp[r][c] = Σ m_i ρ̇_{i,r} ρ_{i,c}`, kg·m²/s.
+    pub sdp: [[f64; 3]; 3],
+    /// `Σ m_i ρ_i × ρ̇_i`, kg·m²/s.
+    pub hv: Vec3,
+    /// `Σ m_i ρ_i × ρ̈_i`, N·m.
+    pub hd: Vec3,
+    /// Payload slot (last DH origin): position (m), velocity (m/s), acceleration (m/s²),
+    /// relative to B; `None` for an arm without a payload slot.
+    pub payload: Option<[Vec3; 3]>,
+}
+
+impl ArmSums {
+    /// The sums for the kinematics `kin` and the link masses (kg, one per segment).
+    pub fn new(kin: &ArmKinematics, links: &[f64]) -> Self {
+        let mut a = ArmSums {
+            s0: Vec3::zeros(),
+            s1: Vec3::zeros(),
+            s2: Vec3::zeros(),
+            spp: [0.0; 6],
+            sdp: [[0.0; 3]; 3],
+            hv: Vec3::zeros(),
+            hd: Vec3::zeros(),
+            payload: None,
+        };
+        for i in 0..kin.masses {
+            if i >= links.len() {
+                if i == kin.masses - 1 {
+                    a.payload = Some([kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]]);
+                }
+                continue;
+            }
+            a.add(links[i], &kin.rho[i], &kin.rho_dot[i], &kin.rho_ddot[i]);
+        }
+        a
+    }
+
+    /// Adds a point mass `m` (kg) at `p` moving with `pd`, `pdd` (relative to B).
+    #[inline]
+    fn add(&mut self, m: f64, p: &Vec3, pd: &Vec3, pdd: &Vec3) {
+        if m == 0.0 {
+            return;
+        }
+        let mp = m * p;
+        let mpd = m * pd;
+        self.s0 += mp;
+        self.s1 += mpd;
+        self.s2 += m * pdd;
+        self.spp[0] += mp.x * p.x;
+        self.spp[1] += mp.y * p.y;
+        self.spp[2] += mp.z * p.z;
+        self.spp[3] += mp.x * p.y;
+        self.spp[4] += mp.x * p.z;
+        self.spp[5] += mp.y * p.z;
+        for (r, row) in self.sdp.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v += mpd[r] * p[c];
+            }
+        }
+        self.hv += mp.cross(pd);
+        self.hd += mp.cross(pdd);
+    }
+}
+
 impl MassTerms {
     /// Terms for the kinematics `kin`, link masses, payload mass at the last slot (0 when
     /// not held), body mass and body inertia `J_b`.
@@ -64,45 +142,44 @@ impl MassTerms {
         body_mass: f64,
         j_b: &Mat3,
     ) -> Self {
+        Self::from_sums(&ArmSums::new(kin, links), links, payload, body_mass, j_b)
+    }
+
+    /// Terms from the arm's sums (see [`ArmSums`]; `links` are the link masses they were
+    /// made with, kg), the payload mass at the payload slot (kg, 0 when not held), the body
+    /// mass (kg) and `J_b` (kg·m², B). Equal bit for bit to [`MassTerms::new`] on the
+    /// kinematics the sums came from.
+    pub fn from_sums(
+        sums: &ArmSums,
+        links: &[f64],
+        payload: f64,
+        body_mass: f64,
+        j_b: &Mat3,
+    ) -> Self {
+        // Masses summed in the order body, links, payload.
         let mut total = body_mass;
-        let (mut s0, mut s1, mut s2) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
-        // Second moments S_pp = Σ m ρ ρᵀ (symmetric: 6 entries) and S_dp = Σ m ρ̇ ρᵀ give
-        // J_arm, J̇_arm and K; written out in scalars (this runs twice per RK4 step).
-        let mut spp = [0.0f64; 6]; // xx, yy, zz, xy, xz, yz
-        let mut sdp = [[0.0f64; 3]; 3]; // sdp[i][j] = Σ m ρ̇_i ρ_j
-        let (mut hv, mut hd) = (Vec3::zeros(), Vec3::zeros());
-        for i in 0..kin.masses {
-            let m = if i < links.len() {
-                links[i]
-            } else if i == kin.masses - 1 {
-                payload
-            } else {
-                0.0
-            };
-            if m == 0.0 {
-                continue;
+        for &m in links {
+            if m != 0.0 {
+                total += m;
             }
-            let (p, pd, pdd) = (kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]);
-            total += m;
-            let mp = m * p;
-            let mpd = m * pd;
-            s0 += mp;
-            s1 += mpd;
-            s2 += m * pdd;
-            spp[0] += mp.x * p.x;
-            spp[1] += mp.y * p.y;
-            spp[2] += mp.z * p.z;
-            spp[3] += mp.x * p.y;
-            spp[4] += mp.x * p.z;
-            spp[5] += mp.y * p.z;
-            for (r, row) in sdp.iter_mut().enumerate() {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v += mpd[r] * p[c];
-                }
-            }
-            hv += mp.cross(&pd);
-            hd += mp.cross(&pdd);
         }
+        let mut a = *sums;
+        if let Some([p, pd, pdd]) = &sums.payload {
+            if payload != 0.0 {
+                total += payload;
+                a.add(payload, p, pd, pdd);
+            }
+        }
+        let ArmSums {
+            s0,
+            s1,
+            s2,
+            spp,
+            sdp,
+            hv,
+            hd,
+            ..
+        } = a;
         let tr_pp = spp[0] + spp[1] + spp[2];
         let j_arm = sym(
             tr_pp - spp[0],

@@ -6,6 +6,8 @@
 //! `+z_B`), body torques `τ` (N·m, B), external force `F_ext` on O (N, W), external pure
 //! moment `τ_ext` (N·m, B).
 
+use std::sync::Arc;
+
 use nalgebra::{Quaternion, SVector, UnitQuaternion};
 #[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
@@ -19,9 +21,11 @@ use crate::{Error, Result};
 
 mod actuator;
 mod mass;
+mod table;
 
 pub use actuator::{ActuatorConfig, Actuators, RotorConfig};
-pub use mass::{MassProperties, MassTerms};
+pub use mass::{ArmSums, MassProperties, MassTerms};
+pub use table::{ArmRecorder, ArmTable};
 
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -308,6 +312,15 @@ pub struct Plant {
     cache_next: usize,
     /// Scratch space for the kinematics of a cache miss.
     scratch: ArmKinematics,
+    /// Shared arm sums of another run with the same arm and grid, and where to look next.
+    table: Option<Arc<ArmTable>>,
+    table_hint: usize,
+    /// Where to record the arm sums this plant computes.
+    recorder: Option<ArmRecorder>,
+    /// The arm as configured (to check a shared table against).
+    arm_config: ArmConfig,
+    /// Time points at which the arm's kinematics were computed (not taken from a table).
+    arm_evaluations: u64,
 }
 
 impl Plant {
@@ -336,6 +349,11 @@ impl Plant {
             cache: [(0, false, None), (0, false, None)],
             cache_next: 0,
             scratch: ArmModel::new(arm)?.kinematics(0.0),
+            table: None,
+            table_hint: 0,
+            recorder: None,
+            arm_config: arm.clone(),
+            arm_evaluations: 0,
         })
     }
 
@@ -385,10 +403,10 @@ impl Plant {
                 return i;
             }
         }
-        self.arm.kinematics_at_time_into(t, &mut self.scratch);
+        let sums = self.arm_sums(t);
         let pm = if payload { self.payload.mass } else { 0.0 };
-        let m = MassTerms::new(
-            &self.scratch,
+        let m = MassTerms::from_sums(
+            &sums,
             self.arm.link_masses(),
             pm,
             self.config.body_mass,
@@ -398,6 +416,53 @@ impl Plant {
         self.cache[i] = (key, payload, Some(m));
         self.cache_next ^= 1;
         i
+    }
+
+    /// The arm's sums at time `t` (s): from the shared table if it holds `t`, else
+    /// computed (and recorded if a recorder is attached).
+    fn arm_sums(&mut self, t: f64) -> ArmSums {
+        if let Some(table) = &self.table {
+            if let Some(s) = table.get(t, &mut self.table_hint) {
+                return *s;
+            }
+        }
+        self.arm.kinematics_at_time_into(t, &mut self.scratch);
+        self.arm_evaluations += 1;
+        let sums = ArmSums::new(&self.scratch, self.arm.link_masses());
+        if let Some(r) = &self.recorder {
+            r.push(t, &sums);
+        }
+        sums
+    }
+
+    /// Uses `table` for the arm's sums at the times it holds, so this plant skips the
+    /// arm's kinematics there (the numbers are the same with or without it). Errors if
+    /// the table was recorded with another arm.
+    pub fn share_arm_table(&mut self, table: Arc<ArmTable>) -> Result<()> {
+        if table.arm() != &self.arm_config {
+            return Err(Error::invalid(
+                "arm",
+                "a shared arm table recorded with another arm",
+                "a table recorded by a plant with the same [arm] (Plant::record_arm_sums)",
+            ));
+        }
+        self.table = Some(table);
+        self.table_hint = 0;
+        Ok(())
+    }
+
+    /// How many time points this plant has evaluated the arm's kinematics at itself
+    /// (cache misses not served by a shared table).
+    pub fn arm_evaluations(&self) -> u64 {
+        self.arm_evaluations
+    }
+
+    /// Records the arm's sums at every time point this plant computes from now on; the
+    /// returned handle makes the [`ArmTable`] of them (for [`Plant::share_arm_table`]).
+    pub fn record_arm_sums(&mut self) -> ArmRecorder {
+        let r = ArmRecorder::new(self.arm_config.clone());
+        self.recorder = Some(r.clone());
+        r
     }
 
     /// Mass properties at time `t` with the payload held or not.

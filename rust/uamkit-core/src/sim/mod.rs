@@ -28,9 +28,6 @@
 //! # }
 //! ```
 
-#[cfg(feature = "parallel")]
-use rayon::prelude::*;
-
 use crate::control::{Controller, Nominal};
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::Result;
@@ -42,6 +39,8 @@ use crate::{
     trajectory::Trajectory,
 };
 
+#[cfg(feature = "parallel")]
+pub mod batch;
 pub mod clock;
 mod log;
 mod parts;
@@ -49,6 +48,8 @@ mod sample;
 pub mod schedule;
 mod stepper;
 
+#[cfg(feature = "parallel")]
+pub use batch::run_batch;
 pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
@@ -265,12 +266,6 @@ pub fn simulate_into(
         }
     };
     parts.run_into(ctrl, &sc.rates, sc.duration, opts, log)
-}
-
-/// Runs many scenarios in parallel (rayon); results in input order.
-#[cfg(feature = "parallel")]
-pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
-    scenarios.par_iter().map(simulate).collect()
 }
 
 /// The closed loop over prepared parts (see the module docs); rows go into `log`.
