@@ -12,6 +12,7 @@ use crate::{Error, Result};
 mod joints;
 #[cfg(test)]
 pub(crate) mod reference_tests;
+mod trig;
 
 pub use joints::{Interpolation, JointState, JointTrajectory, JointTrajectoryConfig};
 
@@ -327,7 +328,7 @@ impl ArmModel {
             let ((st, ct), thd, thdd) = match c.fixed_theta {
                 Some(cs) => (cs, 0.0, 0.0),
                 None => {
-                    let out = ((row.theta + js.q[ji]).sin_cos(), js.qd[ji], js.qdd[ji]);
+                    let out = (trig::sin_cos(row.theta + js.q[ji]), js.qd[ji], js.qdd[ji]);
                     ji += 1;
                     out
                 }

@@ -282,7 +282,16 @@ fn sym_inverse(m: &Mat3) -> Mat3 {
     if det == 0.0 || !det.is_finite() {
         return Mat3::from_element(f64::NAN);
     }
-    sym(c00, c11, c22, c01, c02, c12) / det
+    // One division, six products (a division costs several products' time).
+    let inv = 1.0 / det;
+    sym(
+        c00 * inv,
+        c11 * inv,
+        c22 * inv,
+        c01 * inv,
+        c02 * inv,
+        c12 * inv,
+    )
 }
 
 #[cfg(test)]
