@@ -319,8 +319,9 @@ impl ArmModel {
                 c.offset.x * cx + c.offset.y * cy + c.offset.z * cz
             };
             let o_new = o + r_local;
-            let v_new = v + w.cross(&r_local);
-            let a_new = a + wd.cross(&r_local) + w.cross(&w.cross(&r_local));
+            let wr = w.cross(&r_local);
+            let v_new = v + wr;
+            let a_new = a + wd.cross(&r_local) + w.cross(&wr);
             // R_j = R_{j-1} RotX(α) RotZ(θ), applied column-wise.
             if let Some((ca, sa)) = c.alpha_cs {
                 (cy, cz) = (ca * cy + sa * cz, ca * cz - sa * cy);

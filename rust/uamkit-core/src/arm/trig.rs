@@ -53,8 +53,8 @@ fn kernel(r: f64) -> (f64, f64) {
 /// `(sin x, cos x)` of an angle `x` (rad), as `f64::sin_cos` (within 2 ulp).
 #[inline]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    // NaN and ±inf fail the comparison and take libm's path.
-    if !(x.abs() <= FAST_MAX) {
+    // NaN and ±inf take libm's path.
+    if !x.is_finite() || x.abs() > FAST_MAX {
         return x.sin_cos();
     }
     let shifted = x * FRAC_2_PI + ROUND;

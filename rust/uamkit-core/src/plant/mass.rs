@@ -54,13 +54,10 @@ pub struct MassTerms {
     pub rho_x_rhoddot: Vec3,
 }
 
-/// The arm's own share of the mass terms at one instant: the point-mass sums over the
-/// link masses (B axes, relative to O) and the kinematics of the payload slot — all that
-/// [`MassTerms`] needs from the arm's kinematics. It depends on time and the arm only
-/// (not on the payload mass, the body or the state), so runs that share the arm and the
-/// time grid can share it (`sim::batch`).
+/// Point-mass moments about O (B axes) of a set of masses `m_i` at `ρ_i` moving with
+/// `ρ̇_i`, `ρ̈_i` relative to B.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmSums {
+pub struct Moments {
     /// `Σ m_i ρ_i`, kg·m.
     pub s0: Vec3,
     /// `Σ m_i ρ̇_i`, kg·m/s.
@@ -75,15 +72,12 @@ pub struct ArmSums {
     pub hv: Vec3,
     /// `Σ m_i ρ_i × ρ̈_i`, N·m.
     pub hd: Vec3,
-    /// Payload slot (last DH origin): position (m), velocity (m/s), acceleration (m/s²),
-    /// relative to B; `None` for an arm without a payload slot.
-    pub payload: Option<[Vec3; 3]>,
 }
 
-impl ArmSums {
-    /// The sums for the kinematics `kin` and the link masses (kg, one per segment).
-    pub fn new(kin: &ArmKinematics, links: &[f64]) -> Self {
-        let mut a = ArmSums {
+impl Moments {
+    /// No mass.
+    pub fn zero() -> Self {
+        Moments {
             s0: Vec3::zeros(),
             s1: Vec3::zeros(),
             s2: Vec3::zeros(),
@@ -91,23 +85,13 @@ impl ArmSums {
             sdp: [[0.0; 3]; 3],
             hv: Vec3::zeros(),
             hd: Vec3::zeros(),
-            payload: None,
-        };
-        for i in 0..kin.masses {
-            if i >= links.len() {
-                if i == kin.masses - 1 {
-                    a.payload = Some([kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]]);
-                }
-                continue;
-            }
-            a.add(links[i], &kin.rho[i], &kin.rho_dot[i], &kin.rho_ddot[i]);
         }
-        a
     }
 
-    /// Adds a point mass `m` (kg) at `p` moving with `pd`, `pdd` (relative to B).
-    #[inline]
-    fn add(&mut self, m: f64, p: &Vec3, pd: &Vec3, pdd: &Vec3) {
+    /// Adds a point mass `m` (kg) at `p` (m) moving with `pd` (m/s), `pdd` (m/s²);
+    /// nothing for `m = 0`.
+    #[inline(always)]
+    pub fn add(&mut self, m: f64, p: &Vec3, pd: &Vec3, pdd: &Vec3) {
         if m == 0.0 {
             return;
         }
@@ -129,6 +113,40 @@ impl ArmSums {
         }
         self.hv += mp.cross(pd);
         self.hd += mp.cross(pdd);
+    }
+}
+
+/// The arm's own share of the mass terms at one instant: the moments of the link masses
+/// and the kinematics of the payload slot — all that [`MassTerms`] needs from the arm's
+/// kinematics. It depends on time and the arm only (not on the payload mass, the body or
+/// the state), so runs that share the arm and the time grid can share it (`sim::batch`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSums {
+    /// Moments of the link masses, relative to O.
+    pub links: Moments,
+    /// Payload slot (last DH origin): position (m), velocity (m/s), acceleration (m/s²),
+    /// relative to B; `None` for an arm without a payload slot.
+    pub payload: Option<[Vec3; 3]>,
+}
+
+impl ArmSums {
+    /// The sums for the kinematics `kin` and the link masses (kg, one per segment).
+    pub fn new(kin: &ArmKinematics, links: &[f64]) -> Self {
+        let mut a = ArmSums {
+            links: Moments::zero(),
+            payload: None,
+        };
+        for i in 0..kin.masses {
+            if i >= links.len() {
+                if i == kin.masses - 1 {
+                    a.payload = Some([kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]]);
+                }
+                continue;
+            }
+            a.links
+                .add(links[i], &kin.rho[i], &kin.rho_dot[i], &kin.rho_ddot[i]);
+        }
+        a
     }
 }
 
@@ -156,6 +174,38 @@ impl MassTerms {
         body_mass: f64,
         j_b: &Mat3,
     ) -> Self {
+        let mut m = MassTerms::zeroed();
+        m.set_from_sums(sums, links, payload, body_mass, j_b);
+        m
+    }
+
+    /// All terms zero (a placeholder to [`MassTerms::set_from_sums`] into).
+    pub fn zeroed() -> Self {
+        MassTerms {
+            mass: 0.0,
+            cog: Vec3::zeros(),
+            cog_dot: Vec3::zeros(),
+            cog_ddot: Vec3::zeros(),
+            jc: Mat3::zeros(),
+            jc_inv: Mat3::zeros(),
+            jc_dot: Mat3::zeros(),
+            h: Vec3::zeros(),
+            h_dot: Vec3::zeros(),
+            j_arm: Mat3::zeros(),
+            k_arm: Mat3::zeros(),
+            rho_x_rhoddot: Vec3::zeros(),
+        }
+    }
+
+    /// [`MassTerms::from_sums`] written into `self` (no copy of the terms or the sums).
+    pub fn set_from_sums(
+        &mut self,
+        sums: &ArmSums,
+        links: &[f64],
+        payload: f64,
+        body_mass: f64,
+        j_b: &Mat3,
+    ) {
         // Masses summed in the order body, links, payload.
         let mut total = body_mass;
         for &m in links {
@@ -163,14 +213,14 @@ impl MassTerms {
                 total += m;
             }
         }
-        let mut a = *sums;
+        let mut mo = sums.links;
         if let Some([p, pd, pdd]) = &sums.payload {
             if payload != 0.0 {
                 total += payload;
-                a.add(payload, p, pd, pdd);
+                mo.add(payload, p, pd, pdd);
             }
         }
-        let ArmSums {
+        let Moments {
             s0,
             s1,
             s2,
@@ -178,8 +228,7 @@ impl MassTerms {
             sdp,
             hv,
             hd,
-            ..
-        } = a;
+        } = mo;
         let tr_pp = spp[0] + spp[1] + spp[2];
         let j_arm = sym(
             tr_pp - spp[0],
@@ -210,7 +259,9 @@ impl MassTerms {
             -sdp[2][1],
             tr_dp - sdp[2][2],
         );
-        let (r, rd, rdd) = (s0 / total, s1 / total, s2 / total);
+        // One division; the CoG and its rates by the reciprocal.
+        let inv_total = 1.0 / total;
+        let (r, rd, rdd) = (s0 * inv_total, s1 * inv_total, s2 * inv_total);
         // Parallel axes: J_c = J_b + J_arm - M(|r|² I - r rᵀ), and its rate.
         let rr = r.norm_squared();
         let jc = j_b + j_arm
@@ -233,21 +284,18 @@ impl MassTerms {
                 -total * (rd.y * r.z + r.y * rd.z),
             );
         // J_c ≥ J_b about any axis (point masses only add inertia), so it is invertible.
-        let jc_inv = sym_inverse(&jc);
-        MassTerms {
-            mass: total,
-            cog: r,
-            cog_dot: rd,
-            cog_ddot: rdd,
-            jc,
-            jc_inv,
-            jc_dot,
-            h: hv - total * r.cross(&rd),
-            h_dot: hd - total * r.cross(&rdd),
-            j_arm,
-            k_arm,
-            rho_x_rhoddot: hd,
-        }
+        self.jc_inv = sym_inverse(&jc);
+        self.mass = total;
+        self.cog = r;
+        self.cog_dot = rd;
+        self.cog_ddot = rdd;
+        self.jc = jc;
+        self.jc_dot = jc_dot;
+        self.h = hv - total * r.cross(&rd);
+        self.h_dot = hd - total * r.cross(&rdd);
+        self.j_arm = j_arm;
+        self.k_arm = k_arm;
+        self.rho_x_rhoddot = hd;
     }
 
     /// Mass, CoG and its derivatives.

@@ -24,7 +24,7 @@ mod mass;
 mod table;
 
 pub use actuator::{ActuatorConfig, Actuators, RotorConfig};
-pub use mass::{ArmSums, MassProperties, MassTerms};
+pub use mass::{ArmSums, MassProperties, MassTerms, Moments};
 pub use table::{ArmRecorder, ArmTable};
 
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
@@ -307,8 +307,9 @@ pub struct Plant {
     arm: ArmModel,
     payload: Payload,
     j_b: Mat3,
-    /// Two most recent `(time bits, payload held, terms)`; RK4 stages share time points.
-    cache: [(u64, bool, Option<MassTerms>); 2],
+    /// The two most recent `(time bits, payload held, filled, terms)`, written in place;
+    /// RK4 stages share time points.
+    cache: [(u64, bool, bool, MassTerms); 2],
     cache_next: usize,
     /// Scratch space for the kinematics of a cache miss.
     scratch: ArmKinematics,
@@ -346,7 +347,10 @@ impl Plant {
             arm: ArmModel::new(arm)?,
             payload: *payload,
             j_b: Mat3::from_diagonal(&Vec3::from(config.body_inertia)),
-            cache: [(0, false, None), (0, false, None)],
+            cache: [
+                (0, false, false, MassTerms::zeroed()),
+                (0, false, false, MassTerms::zeroed()),
+            ],
             cache_next: 0,
             scratch: ArmModel::new(arm)?.kinematics(0.0),
             table: None,
@@ -391,48 +395,49 @@ impl Plant {
     /// time points (computed once per time point and shared by the RK4 stages).
     pub fn mass_terms(&mut self, t: f64, payload: bool) -> MassTerms {
         let i = self.mass_terms_slot(t, payload);
-        self.cache[i].2.expect("slot filled")
+        self.cache[i].3
     }
 
     /// Index of the cache slot holding the mass terms at `(t, payload)`, filling it if
     /// needed.
     fn mass_terms_slot(&mut self, t: f64, payload: bool) -> usize {
         let key = t.to_bits();
-        for (i, (ct, cp, terms)) in self.cache.iter().enumerate() {
-            if *ct == key && *cp == payload && terms.is_some() {
+        for (i, (ct, cp, filled, _)) in self.cache.iter().enumerate() {
+            if *ct == key && *cp == payload && *filled {
                 return i;
             }
         }
-        let sums = self.arm_sums(t);
+        let i = self.cache_next;
+        self.cache_next ^= 1;
         let pm = if payload { self.payload.mass } else { 0.0 };
-        let m = MassTerms::from_sums(
-            &sums,
+        // The sums: borrowed from the shared table if it holds `t`, else computed.
+        let shared = match &self.table {
+            Some(table) => table.get(t, &mut self.table_hint),
+            None => None,
+        };
+        let computed;
+        let sums = match shared {
+            Some(s) => s,
+            None => {
+                self.arm.kinematics_at_time_into(t, &mut self.scratch);
+                self.arm_evaluations += 1;
+                computed = ArmSums::new(&self.scratch, self.arm.link_masses());
+                if let Some(r) = &self.recorder {
+                    r.push(t, &computed);
+                }
+                &computed
+            }
+        };
+        let slot = &mut self.cache[i];
+        slot.3.set_from_sums(
+            sums,
             self.arm.link_masses(),
             pm,
             self.config.body_mass,
             &self.j_b,
         );
-        let i = self.cache_next;
-        self.cache[i] = (key, payload, Some(m));
-        self.cache_next ^= 1;
+        (slot.0, slot.1, slot.2) = (key, payload, true);
         i
-    }
-
-    /// The arm's sums at time `t` (s): from the shared table if it holds `t`, else
-    /// computed (and recorded if a recorder is attached).
-    fn arm_sums(&mut self, t: f64) -> ArmSums {
-        if let Some(table) = &self.table {
-            if let Some(s) = table.get(t, &mut self.table_hint) {
-                return *s;
-            }
-        }
-        self.arm.kinematics_at_time_into(t, &mut self.scratch);
-        self.arm_evaluations += 1;
-        let sums = ArmSums::new(&self.scratch, self.arm.link_masses());
-        if let Some(r) = &self.recorder {
-            r.push(t, &sums);
-        }
-        sums
     }
 
     /// Uses `table` for the arm's sums at the times it holds, so this plant skips the
@@ -485,14 +490,18 @@ impl Plant {
         tau_ext: &Vec3,
     ) -> (Vec3, Vec3) {
         let big_m = mt.mass;
+        // One division per evaluation; the rest multiplies by 1/M.
+        let inv_m = 1.0 / big_m;
         let g = self.config.gravity;
         let rot = s.q.to_rotation_matrix().into_inner();
         let e3 = Vec3::z();
+        // The thrust direction +z_B in W (R e3).
+        let z_b: Vec3 = rot.column(2).into_owned();
         let w = s.omega;
         let (r, rd, rdd) = (mt.cog, mt.cog_dot, mt.cog_ddot);
         if self.config.ideal_attitude {
             // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
-            let xdd = (u.thrust / big_m) * rot * e3 - g * e3 + f_ext / big_m - rot * rdd;
+            let xdd = (u.thrust * inv_m) * z_b - g * e3 + f_ext * inv_m - rot * rdd;
             return (xdd, Vec3::zeros());
         }
         match self.config.thrust_line {
@@ -500,21 +509,24 @@ impl Plant {
                 let rhs =
                     u.torque + tau_ext - mt.jc_dot * w - mt.h_dot - w.cross(&(mt.jc * w + mt.h));
                 let wd = mt.jc_inv * rhs;
-                let xdd = (u.thrust / big_m) * rot * e3 - g * e3 + f_ext / big_m
-                    - rot * (wd.cross(&r) + w.cross(&w.cross(&r)) + 2.0 * w.cross(&rd) + rdd);
+                let wr = w.cross(&r);
+                let xdd = (u.thrust * inv_m) * z_b - g * e3 + f_ext * inv_m
+                    - rot * (wd.cross(&r) + w.cross(&wr) + 2.0 * w.cross(&rd) + rdd);
                 (xdd, wd)
             }
             ThrustLine::AtBodyOrigin => {
                 // Σ m_i b_i and Σ m_i ρ_i × b_i with b_i = Ω×(Ω×ρ_i) + 2Ω×ρ̇_i + ρ̈_i.
                 let sum_mb = big_m * (w.cross(&w.cross(&r)) + 2.0 * w.cross(&rd) + rdd);
                 let sum_rho_mb = w.cross(&(mt.j_arm * w)) + 2.0 * (mt.k_arm * w) + mt.rho_x_rhoddot;
-                let top = u.thrust * rot * e3 - big_m * g * e3 + f_ext - rot * sum_mb;
+                let top = u.thrust * z_b - big_m * g * e3 + f_ext - rot * sum_mb;
+                // Rᵀ e3: the third row of R.
+                let up_b: Vec3 = rot.row(2).transpose();
                 let bottom = u.torque + tau_ext
                     - w.cross(&(self.j_b * w))
                     - sum_rho_mb
-                    - big_m * r.cross(&(g * rot.transpose() * e3));
+                    - big_m * r.cross(&(g * up_b));
                 let wd = mt.jc_inv * (bottom - r.cross(&(rot.transpose() * top)));
-                let xdd = top / big_m + rot * r.cross(&wd);
+                let xdd = top * inv_m + rot * r.cross(&wd);
                 (xdd, wd)
             }
         }
@@ -669,7 +681,7 @@ impl<L: Loads + ?Sized> Dynamics<13> for PlantRhs<'_, L> {
         let (f_ext, tau_ext) = self.loads.loads(t, &s);
         let slot = self.plant.mass_terms_slot(t, self.payload);
         let plant = &*self.plant;
-        let mt = plant.cache[slot].2.as_ref().expect("slot filled");
+        let mt = &plant.cache[slot].3;
         let (xdd, wd) = plant.accelerations(mt, &s, self.u, &f_ext, &tau_ext);
         compose_derivative(&s, &xdd, &wd, self.plant.config.ideal_attitude)
     }
