@@ -13,7 +13,15 @@ Measures, in one run and on one machine:
     controller against a trivial FMU with the same call pattern (set 4 inputs, doStep, get
     12 outputs), FMI 2 and FMI 3 (needs ``uamkit.fmu``; skipped with the reason otherwise);
 (e) ``uamkit.run_batch`` of 200 scenarios (paper-attitude-s1 shortened to 5 s) with 1 and 2
-    worker threads.
+    worker threads;
+(f) the floor of issue 14: a std-only Rust RK4 of a bare 12-state quadrotor with a PD
+    controller (``benchmarks/floor/``, 5 000 steps at 0.01 s), compiled here with ``rustc``
+    and run as a subprocess; uamkit's inner step is reported as a multiple of its step;
+(g) a campaign: 1 000 samples of paper-attitude-s1 (shortened) varying the payload mass and
+    the disturbance, as one ``run_batch`` (2 workers) against the same 1 000 scenarios run
+    one by one with ``uamkit.simulate`` in this process;
+(h) the Python-controller hook: a do-nothing Python controller in the Rust loop against the
+    native controller, per inner step; and the log's memory per simulated second.
 
 It prints a table and writes ``BENCHMARKS.md`` at the repository root: figures, ratios
 against the baselines measured in the same run, the issue's targets with
@@ -66,6 +74,9 @@ TARGET_STEP_US = 0.5
 TARGET_NUMPY_RATIO = 500.0
 TARGET_FMU_RATIO = 1.2
 TARGET_BATCH_SPEEDUP = 1.8
+TARGET_FLOOR_RATIO = 2.0
+TARGET_CAMPAIGN_SPEEDUP = 5.0
+CAMPAIGN_DURATION = 5.0
 
 ANCHORS = (
     "std-only Rust RK4 of a bare 12-state quadrotor: 0.15–0.3 µs/step",
@@ -596,6 +607,161 @@ def bench_batch(n: int, duration: float, repeats: int) -> dict[int, Figure]:
     }
 
 
+# --- (f) the floor -------------------------------------------------------------------------
+
+
+@dataclass
+class Floor:
+    """The floor program's figures: median and fastest ns per step over its repeats."""
+
+    ns_median: float
+    ns_min: float
+    repeats: int
+    steps: int
+    dt: float
+    rustc: str
+
+
+def bench_floor(repeats: int) -> Floor | str:
+    """Compiles ``benchmarks/floor/main.rs`` with ``rustc -C opt-level=3`` into a temporary
+    directory and runs it; checks that its PD loop reached the target (so the figure is of
+    a working closed loop). Returns the reason as a string if ``rustc`` is missing."""
+    import json
+
+    src = HERE / "floor" / "main.rs"
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / "floor"
+        cmd = ["rustc", "-C", "opt-level=3", "-C", "codegen-units=1", str(src), "-o", str(exe)]
+        try:
+            subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300)
+        except (OSError, subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+            return f"could not build the floor ({' '.join(cmd)}): {exc}"
+        out = subprocess.run(
+            [str(exe), str(repeats)], check=True, capture_output=True, text=True, timeout=600
+        )
+    data = json.loads(out.stdout)
+    final = data["final_state"]
+    target = (1.0, -0.5, 2.0)
+    if max(abs(final[i] - target[i]) for i in range(3)) > 1e-6:
+        raise RuntimeError(f"the floor's PD loop did not reach {target}: {final[:3]}")
+    return Floor(
+        float(data["ns_per_step_median"]),
+        float(data["ns_per_step_min"]),
+        int(data["repeats"]),
+        int(data["steps"]),
+        float(data["dt"]),
+        _cmd(["rustc", "--version"]),
+    )
+
+
+# --- (g) campaign --------------------------------------------------------------------------
+
+
+def campaign_scenarios(n: int, duration: float, seed: int = 14) -> list[uamkit.Scenario]:
+    """``n`` samples of paper-attitude-s1 cut to ``duration`` s: payload mass uniform in
+    [0.5, 1.5] kg, each component of the constant ``F_ext`` uniform in [-1, 1] N and of
+    ``tau_ext`` in [-0.3, 0.3] N·m (the arm is not varied)."""
+    rng = np.random.default_rng(seed)
+    base = uamkit.load_scenario("paper-attitude-s1").with_override("duration", repr(duration))
+    out = []
+    for _ in range(n):
+        items = [("payload.mass", repr(float(rng.uniform(0.5, 1.5))))]
+        for i, f in enumerate(rng.uniform(-1.0, 1.0, 3)):
+            items.append((f"disturbance.force.value[{i}]", repr(float(f))))
+        for i, tq in enumerate(rng.uniform(-0.3, 0.3, 3)):
+            items.append((f"disturbance.torque.value[{i}]", repr(float(tq))))
+        out.append(base.with_overrides(None, items))
+    return out
+
+
+@dataclass
+class Campaign:
+    """One campaign measurement: the same scenarios as single runs and as batches."""
+
+    n: int
+    duration: float
+    single: list[float]
+    batch: dict[int, list[float]]
+    max_diff: float
+
+    @property
+    def speedup(self) -> float:
+        return statistics.median(self.single) / statistics.median(self.batch[2])
+
+
+def bench_campaign(n: int, duration: float, repeats: int) -> Campaign:
+    """``n`` samples (:func:`campaign_scenarios`) as ``n`` sequential ``uamkit.simulate``
+    calls and as one ``uamkit.run_batch`` with 1 and with 2 workers, alternating (one
+    untimed warm-up each); also checks that both give the same ``x`` for every sample."""
+    scs = campaign_scenarios(n, duration)
+    single: list[float] = []
+    batch: dict[int, list[float]] = {1: [], 2: []}
+    ones = [uamkit.simulate(sc) for sc in scs]
+    many = uamkit.run_batch(scs, workers=2)
+    max_diff = max(float(np.max(np.abs(a.x - b.x))) for a, b in zip(ones, many, strict=True))
+    del ones, many
+    uamkit.run_batch(scs, workers=1)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for sc in scs:
+            uamkit.simulate(sc)
+        single.append(time.perf_counter() - t0)
+        for w in (1, 2):
+            t0 = time.perf_counter()
+            uamkit.run_batch(scs, workers=w)
+            batch[w].append(time.perf_counter() - t0)
+    return Campaign(n, duration, single, batch, max_diff)
+
+
+# --- (h) Python hook and log memory --------------------------------------------------------
+
+
+class _DoNothing:
+    """A Python controller that returns constants: hover thrust, level attitude, no torque."""
+
+    def __init__(self, thrust: float) -> None:
+        self.thrust = thrust
+        self.zero = np.zeros(3)
+
+    def outer(self, t: float, state: Any, ref: Any, dt: float) -> tuple[float, FloatArray]:
+        return self.thrust, self.zero
+
+    def inner(self, t: float, state: Any, dt: float) -> FloatArray:
+        return self.zero
+
+
+def bench_python_hook(duration: float, repeats: int) -> tuple[float, float, float]:
+    """(native µs/step, do-nothing Python controller µs/step, overhead µs/step) on
+    ``hover`` for ``duration`` s, medians of alternating runs."""
+    sc = uamkit.load_scenario("hover").with_override("duration", repr(duration))
+    mass = float(uamkit.simulate(sc).mass[0])
+    ctrl = _DoNothing(mass * 9.81)
+    steps = round(duration / INNER_DT)
+    native: list[float] = []
+    python: list[float] = []
+    uamkit.simulate(sc, ctrl)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        uamkit.simulate(sc)
+        native.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        uamkit.simulate(sc, ctrl)
+        python.append(time.perf_counter() - t0)
+    n_us = statistics.median(native) / steps * 1e6
+    p_us = statistics.median(python) / steps * 1e6
+    return n_us, p_us, p_us - n_us
+
+
+def log_memory(duration: float) -> tuple[float, int]:
+    """(bytes of the result's NumPy columns per simulated second, floats per row) of a
+    ``duration``-s run of paper-attitude-s1 at the default 100 Hz log rate."""
+    res = uamkit.simulate("paper-attitude-s1", duration=duration)
+    names = [c["name"] for c in uamkit.columns()]
+    total = sum(np.asarray(getattr(res, n)).nbytes for n in names)
+    width = sum(int(c["width"]) for c in uamkit.columns())
+    return total / duration, width
+
+
 # --- report --------------------------------------------------------------------------------
 
 
@@ -689,6 +855,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("(e) uamkit.run_batch ...")
     batch = bench_batch(200, 5.0, 2 if quick else 7)
     speedup = batch[1].seconds / batch[2].seconds
+    print("(f) the floor: std-only Rust RK4 of a bare quadrotor with PD ...")
+    floor = bench_floor(51 if quick else 401)
+    if isinstance(floor, str):
+        print(f"floor skipped: {floor}")
+    print("(g) campaign: 1 000 samples as single runs and as one run_batch ...")
+    camp = bench_campaign(200 if quick else 1000, CAMPAIGN_DURATION, 1 if quick else 3)
+    print("(h) Python-controller hook and log memory ...")
+    hook = bench_python_hook(1.0 if quick else 2.0, 3 if quick else 7)
+    log_bytes, log_width = log_memory(10.0)
 
     np_ratio = np_fig.per_step_us / s1.per_step_us
     ivp_ratio = ivp_fig.per_step_us / s1.per_step_us
@@ -747,7 +922,88 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         )
 
+    camp_steps = camp.n * round(camp.duration / INNER_DT)
+    camp_single = statistics.median(camp.single)
+    rows.append(
+        (
+            f"{camp.n:,} single runs (uamkit.simulate, one after another)",
+            _fmt_s(camp_single),
+            _fmt_us(camp_single / camp_steps * 1e6),
+            f"paper-attitude-s1 shortened to {camp.duration:g} s, payload mass and "
+            "disturbance sampled",
+        )
+    )
+    for w in (1, 2):
+        t_batch = statistics.median(camp.batch[w])
+        rows.append(
+            (
+                f"campaign: uamkit.run_batch of the same {camp.n:,}, {w} worker"
+                + ("s" if w > 1 else ""),
+                _fmt_s(t_batch),
+                _fmt_us(t_batch / camp_steps * 1e6),
+                f"{camp_single / t_batch:.2f}× faster than the single runs; same `x` as the single "
+                f"runs to {camp.max_diff:.1e} m",
+            )
+        )
+    floor_ratio: float | None = None
+    floor_ratio_fastest: float | None = None
+    if isinstance(floor, Floor):
+        floor_ratio = s1.per_step_us * 1e3 / floor.ns_median
+        # Fastest against fastest: the least disturbed runs of both (a loaded machine
+        # preempts the 50 ms scenario runs more often than the 0.5 ms floor runs).
+        floor_ratio_fastest = min(s1.samples) / s1.steps * 1e9 / floor.ns_min
+        rows.append(
+            (
+                "floor: std-only Rust RK4, bare 12-state quadrotor + PD",
+                "—",
+                _fmt_us(floor.ns_median / 1e3),
+                f"{floor.steps:,} steps at {floor.dt:g} s, median of {floor.repeats} runs "
+                f"(fastest {_fmt_us(floor.ns_min / 1e3)}); uamkit paper-attitude-s1 step = "
+                f"{floor_ratio:.2f}× this",
+            )
+        )
+    rows.append(
+        (
+            "Python controller hook (do-nothing Python controller, hover)",
+            "—",
+            _fmt_us(hook[2]),
+            f"overhead per inner step: {_fmt_us(hook[1])} with the Python controller vs "
+            f"{_fmt_us(hook[0])} native",
+        )
+    )
+    rows.append(
+        (
+            "log memory",
+            "—",
+            "—",
+            f"{log_bytes / 1024:.1f} KiB per simulated second ({log_width} floats per row "
+            "at 100 Hz, NumPy columns of the result)",
+        )
+    )
+
     targets: list[tuple[str, str, str]] = []
+    if floor_ratio is not None and floor_ratio_fastest is not None and isinstance(floor, Floor):
+        targets.append(
+            (
+                f"inner step ≤ {TARGET_FLOOR_RATIO:g}× the bare-quadrotor floor",
+                f"{floor_ratio:.2f}× ({s1.per_step_us:.3f} µs vs {floor.ns_median / 1e3:.3f} µs, "
+                f"medians; fastest run against fastest run {floor_ratio_fastest:.2f}×)",
+                _status(floor_ratio <= TARGET_FLOOR_RATIO),
+            )
+        )
+    else:
+        targets.append(
+            (f"inner step ≤ {TARGET_FLOOR_RATIO:g}× the bare-quadrotor floor", str(floor), "")
+        )
+    targets.append(
+        (
+            f"campaign of {camp.n:,} samples ≥ {TARGET_CAMPAIGN_SPEEDUP:g}× faster than "
+            f"{camp.n:,} single runs",
+            f"{camp.speedup:.2f}× ({_fmt_s(statistics.median(camp.batch[2]))} on 2 workers vs "
+            f"{_fmt_s(camp_single)})",
+            _status(camp.speedup >= TARGET_CAMPAIGN_SPEEDUP),
+        )
+    )
     targets.append(
         (
             f"one paper scenario ≤ {TARGET_SCENARIO_MS:g} ms single-threaded",
@@ -900,7 +1156,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         "`get` split is timed separately in open loop (hover input).\n"
         "- *run_batch*: 200 copies of paper-attitude-s1 shortened to 5 s (5 000 inner "
         "steps each), `workers=1` vs `workers=2` alternating run by run, results "
-        "converted to NumPy; per step = time / (200 × 5 000)."
+        "converted to NumPy; per step = time / (200 × 5 000). The 200 copies share the "
+        "arm table (`sim::batch`), as do the campaign's samples.\n"
+        "- *floor*: `benchmarks/floor/quadrotor.rs` (std only, nothing of uamkit): state "
+        "`[x, v, ZYX Euler angles, body rates]`, Newton–Euler with `Φ̇ = W(Φ) ω`, a PD "
+        "position loop with small-angle attitude references and a PD attitude loop, "
+        "classical RK4, 5 000 steps at 0.01 s per run; compiled by this script with "
+        "`rustc -C opt-level=3 -C codegen-units=1` and run as a subprocess, median "
+        "ns per step over its runs. The ratio divides uamkit's paper-attitude-s1 "
+        "per-step time (row (a), through the Python API) by it.\n"
+        f"- *campaign*: {camp.n:,} samples of paper-attitude-s1 shortened to "
+        f"{camp.duration:g} s, payload mass uniform in [0.5, 1.5] kg, `F_ext` components in "
+        "[-1, 1] N, `tau_ext` components in [-0.3, 0.3] N·m (seed 14; the arm is not "
+        "varied); *single runs*: a Python loop of `uamkit.simulate` over the same "
+        "scenario objects; *campaign*: one `uamkit.run_batch(scenarios, workers=w)`; "
+        "both return full results as NumPy arrays. Single runs and batches alternate, "
+        "median of the repeats.\n"
+        "- *Python controller hook*: `hover` for 2 s with a Python object whose `outer` "
+        "returns the hover thrust and a level attitude and whose `inner` returns zeros, "
+        "against the same run with the native Proposed controller; the difference per "
+        "inner step is what the hook costs (one `inner` call per step, one `outer` per "
+        "ten).\n"
+        "- *log memory*: the bytes of every NumPy column of a 10 s paper-attitude-s1 result "
+        "divided by 10 s."
     )
     analysis = HERE / "ANALYSIS.md"
     if analysis.exists():
