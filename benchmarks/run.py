@@ -191,6 +191,8 @@ class Figure:
     steps: int
     note: str = ""
     samples: list[float] = field(default_factory=list)
+    # CPU seconds of the calling thread per sample (time.thread_time), where measured.
+    cpu_samples: list[float] = field(default_factory=list)
 
     @property
     def per_step_us(self) -> float:
@@ -203,12 +205,20 @@ def bench_simulate(repeats: int) -> dict[str, Figure]:
         sc = uamkit.load_scenario(name)
         steps = round(sc.duration / INNER_DT)
 
-        def run(sc: uamkit.Scenario = sc) -> None:
+        uamkit.simulate(sc)
+        samples: list[float] = []
+        cpu: list[float] = []
+        for _ in range(repeats):
+            c0, t0 = time.thread_time(), time.perf_counter()
             uamkit.simulate(sc)
-
-        samples = timed(run, repeats)
+            samples.append(time.perf_counter() - t0)
+            cpu.append(time.thread_time() - c0)
         out[name] = Figure(
-            f"uamkit.simulate {name}", statistics.median(samples), steps, samples=samples
+            f"uamkit.simulate {name}",
+            statistics.median(samples),
+            steps,
+            samples=samples,
+            cpu_samples=cpu,
         )
     return out
 
@@ -616,6 +626,7 @@ class Floor:
 
     ns_median: float
     ns_min: float
+    cpu_ns_mean: float | None
     repeats: int
     steps: int
     dt: float
@@ -647,6 +658,7 @@ def bench_floor(repeats: int) -> Floor | str:
     return Floor(
         float(data["ns_per_step_median"]),
         float(data["ns_per_step_min"]),
+        None if data["cpu_ns_per_step_mean"] is None else float(data["cpu_ns_per_step_mean"]),
         int(data["repeats"]),
         int(data["steps"]),
         float(data["dt"]),
@@ -683,6 +695,15 @@ class Campaign:
     single: list[float]
     batch: dict[int, list[float]]
     max_diff: float
+    # CPU seconds of the whole process (all threads) per repetition, same keys.
+    single_cpu: list[float] = field(default_factory=list)
+    batch_cpu: dict[int, list[float]] = field(default_factory=dict)
+
+    @property
+    def work_ratio(self) -> float:
+        """CPU of the single runs over CPU of the 2-worker batch: the work sharing saves,
+        whatever the other processes on the machine do."""
+        return statistics.median(self.single_cpu) / statistics.median(self.batch_cpu[2])
 
     @property
     def speedup(self) -> float:
@@ -701,16 +722,20 @@ def bench_campaign(n: int, duration: float, repeats: int) -> Campaign:
     max_diff = max(float(np.max(np.abs(a.x - b.x))) for a, b in zip(ones, many, strict=True))
     del ones, many
     uamkit.run_batch(scs, workers=1)
+    single_cpu: list[float] = []
+    batch_cpu: dict[int, list[float]] = {1: [], 2: []}
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         for sc in scs:
             uamkit.simulate(sc)
         single.append(time.perf_counter() - t0)
+        single_cpu.append(time.process_time() - c0)
         for w in (1, 2):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             uamkit.run_batch(scs, workers=w)
             batch[w].append(time.perf_counter() - t0)
-    return Campaign(n, duration, single, batch, max_diff)
+            batch_cpu[w].append(time.process_time() - c0)
+    return Campaign(n, duration, single, batch, max_diff, single_cpu, batch_cpu)
 
 
 # --- (h) Python hook and log memory --------------------------------------------------------
@@ -947,11 +972,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     floor_ratio: float | None = None
     floor_ratio_fastest: float | None = None
+    floor_ratio_cpu: float | None = None
     if isinstance(floor, Floor):
         floor_ratio = s1.per_step_us * 1e3 / floor.ns_median
         # Fastest against fastest: the least disturbed runs of both (a loaded machine
         # preempts the 50 ms scenario runs more often than the 0.5 ms floor runs).
         floor_ratio_fastest = min(s1.samples) / s1.steps * 1e9 / floor.ns_min
+        if floor.cpu_ns_mean and s1.cpu_samples:
+            # CPU time against CPU time: not inflated by time slices of other processes.
+            floor_ratio_cpu = statistics.median(s1.cpu_samples) / s1.steps * 1e9 / floor.cpu_ns_mean
         rows.append(
             (
                 "floor: std-only Rust RK4, bare 12-state quadrotor + PD",
@@ -987,7 +1016,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             (
                 f"inner step ≤ {TARGET_FLOOR_RATIO:g}× the bare-quadrotor floor",
                 f"{floor_ratio:.2f}× ({s1.per_step_us:.3f} µs vs {floor.ns_median / 1e3:.3f} µs, "
-                f"medians; fastest run against fastest run {floor_ratio_fastest:.2f}×)",
+                f"medians; fastest run against fastest run {floor_ratio_fastest:.2f}×"
+                + (
+                    f"; CPU time per step against CPU time per step {floor_ratio_cpu:.2f}×"
+                    if floor_ratio_cpu is not None
+                    else ""
+                )
+                + ")",
                 _status(floor_ratio <= TARGET_FLOOR_RATIO),
             )
         )
@@ -1000,7 +1035,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"campaign of {camp.n:,} samples ≥ {TARGET_CAMPAIGN_SPEEDUP:g}× faster than "
             f"{camp.n:,} single runs",
             f"{camp.speedup:.2f}× ({_fmt_s(statistics.median(camp.batch[2]))} on 2 workers vs "
-            f"{_fmt_s(camp_single)})",
+            f"{_fmt_s(camp_single)}); CPU-seconds: the batch does {camp.work_ratio:.2f}× less "
+            "work",
             _status(camp.speedup >= TARGET_CAMPAIGN_SPEEDUP),
         )
     )
@@ -1164,14 +1200,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         "classical RK4, 5 000 steps at 0.01 s per run; compiled by this script with "
         "`rustc -C opt-level=3 -C codegen-units=1` and run as a subprocess, median "
         "ns per step over its runs. The ratio divides uamkit's paper-attitude-s1 "
-        "per-step time (row (a), through the Python API) by it.\n"
+        "per-step time (row (a), through the Python API) by it; the *CPU-time* ratio "
+        "divides the CPU time of the thread that ran `uamkit.simulate` "
+        "(`time.thread_time`) by the floor's own thread CPU time "
+        "(`/proc/thread-self/schedstat` over all its runs), which time slices taken by "
+        "other processes do not inflate.\n"
         f"- *campaign*: {camp.n:,} samples of paper-attitude-s1 shortened to "
         f"{camp.duration:g} s, payload mass uniform in [0.5, 1.5] kg, `F_ext` components in "
         "[-1, 1] N, `tau_ext` components in [-0.3, 0.3] N·m (seed 14; the arm is not "
         "varied); *single runs*: a Python loop of `uamkit.simulate` over the same "
         "scenario objects; *campaign*: one `uamkit.run_batch(scenarios, workers=w)`; "
         "both return full results as NumPy arrays. Single runs and batches alternate, "
-        "median of the repeats.\n"
+        "median of the repeats. *CPU-seconds*: `time.process_time` (all threads of this "
+        "process) of the single runs over that of the 2-worker batch — the work the "
+        "shared arm table saves, independent of the machine's load.\n"
         "- *Python controller hook*: `hover` for 2 s with a Python object whose `outer` "
         "returns the hover thrust and a level attitude and whose `inner` returns zeros, "
         "against the same run with the native Proposed controller; the difference per "
