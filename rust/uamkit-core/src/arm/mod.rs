@@ -12,6 +12,7 @@ use crate::{Error, Result};
 mod joints;
 #[cfg(test)]
 pub(crate) mod reference_tests;
+mod trig;
 
 pub use joints::{Interpolation, JointState, JointTrajectory, JointTrajectoryConfig};
 
@@ -318,8 +319,9 @@ impl ArmModel {
                 c.offset.x * cx + c.offset.y * cy + c.offset.z * cz
             };
             let o_new = o + r_local;
-            let v_new = v + w.cross(&r_local);
-            let a_new = a + wd.cross(&r_local) + w.cross(&w.cross(&r_local));
+            let wr = w.cross(&r_local);
+            let v_new = v + wr;
+            let a_new = a + wd.cross(&r_local) + w.cross(&wr);
             // R_j = R_{j-1} RotX(α) RotZ(θ), applied column-wise.
             if let Some((ca, sa)) = c.alpha_cs {
                 (cy, cz) = (ca * cy + sa * cz, ca * cz - sa * cy);
@@ -327,7 +329,7 @@ impl ArmModel {
             let ((st, ct), thd, thdd) = match c.fixed_theta {
                 Some(cs) => (cs, 0.0, 0.0),
                 None => {
-                    let out = ((row.theta + js.q[ji]).sin_cos(), js.qd[ji], js.qdd[ji]);
+                    let out = (trig::sin_cos(row.theta + js.q[ji]), js.qd[ji], js.qdd[ji]);
                     ji += 1;
                     out
                 }

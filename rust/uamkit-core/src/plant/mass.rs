@@ -54,6 +54,102 @@ pub struct MassTerms {
     pub rho_x_rhoddot: Vec3,
 }
 
+/// Point-mass moments about O (B axes) of a set of masses `m_i` at `ρ_i` moving with
+/// `ρ̇_i`, `ρ̈_i` relative to B.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moments {
+    /// `Σ m_i ρ_i`, kg·m.
+    pub s0: Vec3,
+    /// `Σ m_i ρ̇_i`, kg·m/s.
+    pub s1: Vec3,
+    /// `Σ m_i ρ̈_i`, kg·m/s².
+    pub s2: Vec3,
+    /// `S_pp = Σ m_i ρ_i ρ_iᵀ` as `[xx, yy, zz, xy, xz, yz]`, kg·m².
+    pub spp: [f64; 6],
+    /// `S_dp[r][c] = Σ m_i ρ̇_{i,r} ρ_{i,c}`, kg·m²/s.
+    pub sdp: [[f64; 3]; 3],
+    /// `Σ m_i ρ_i × ρ̇_i`, kg·m²/s.
+    pub hv: Vec3,
+    /// `Σ m_i ρ_i × ρ̈_i`, N·m.
+    pub hd: Vec3,
+}
+
+impl Moments {
+    /// No mass.
+    pub fn zero() -> Self {
+        Moments {
+            s0: Vec3::zeros(),
+            s1: Vec3::zeros(),
+            s2: Vec3::zeros(),
+            spp: [0.0; 6],
+            sdp: [[0.0; 3]; 3],
+            hv: Vec3::zeros(),
+            hd: Vec3::zeros(),
+        }
+    }
+
+    /// Adds a point mass `m` (kg) at `p` (m) moving with `pd` (m/s), `pdd` (m/s²);
+    /// nothing for `m = 0`.
+    #[inline(always)]
+    pub fn add(&mut self, m: f64, p: &Vec3, pd: &Vec3, pdd: &Vec3) {
+        if m == 0.0 {
+            return;
+        }
+        let mp = m * p;
+        let mpd = m * pd;
+        self.s0 += mp;
+        self.s1 += mpd;
+        self.s2 += m * pdd;
+        self.spp[0] += mp.x * p.x;
+        self.spp[1] += mp.y * p.y;
+        self.spp[2] += mp.z * p.z;
+        self.spp[3] += mp.x * p.y;
+        self.spp[4] += mp.x * p.z;
+        self.spp[5] += mp.y * p.z;
+        for (r, row) in self.sdp.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v += mpd[r] * p[c];
+            }
+        }
+        self.hv += mp.cross(pd);
+        self.hd += mp.cross(pdd);
+    }
+}
+
+/// The arm's own share of the mass terms at one instant: the moments of the link masses
+/// and the kinematics of the payload slot — all that [`MassTerms`] needs from the arm's
+/// kinematics. It depends on time and the arm only (not on the payload mass, the body or
+/// the state), so runs that share the arm and the time grid can share it (`sim::batch`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSums {
+    /// Moments of the link masses, relative to O.
+    pub links: Moments,
+    /// Payload slot (last DH origin): position (m), velocity (m/s), acceleration (m/s²),
+    /// relative to B; `None` for an arm without a payload slot.
+    pub payload: Option<[Vec3; 3]>,
+}
+
+impl ArmSums {
+    /// The sums for the kinematics `kin` and the link masses (kg, one per segment).
+    pub fn new(kin: &ArmKinematics, links: &[f64]) -> Self {
+        let mut a = ArmSums {
+            links: Moments::zero(),
+            payload: None,
+        };
+        for i in 0..kin.masses {
+            if i >= links.len() {
+                if i == kin.masses - 1 {
+                    a.payload = Some([kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]]);
+                }
+                continue;
+            }
+            a.links
+                .add(links[i], &kin.rho[i], &kin.rho_dot[i], &kin.rho_ddot[i]);
+        }
+        a
+    }
+}
+
 impl MassTerms {
     /// Terms for the kinematics `kin`, link masses, payload mass at the last slot (0 when
     /// not held), body mass and body inertia `J_b`.
@@ -64,45 +160,75 @@ impl MassTerms {
         body_mass: f64,
         j_b: &Mat3,
     ) -> Self {
-        let mut total = body_mass;
-        let (mut s0, mut s1, mut s2) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
-        // Second moments S_pp = Σ m ρ ρᵀ (symmetric: 6 entries) and S_dp = Σ m ρ̇ ρᵀ give
-        // J_arm, J̇_arm and K; written out in scalars (this runs twice per RK4 step).
-        let mut spp = [0.0f64; 6]; // xx, yy, zz, xy, xz, yz
-        let mut sdp = [[0.0f64; 3]; 3]; // sdp[i][j] = Σ m ρ̇_i ρ_j
-        let (mut hv, mut hd) = (Vec3::zeros(), Vec3::zeros());
-        for i in 0..kin.masses {
-            let m = if i < links.len() {
-                links[i]
-            } else if i == kin.masses - 1 {
-                payload
-            } else {
-                0.0
-            };
-            if m == 0.0 {
-                continue;
-            }
-            let (p, pd, pdd) = (kin.rho[i], kin.rho_dot[i], kin.rho_ddot[i]);
-            total += m;
-            let mp = m * p;
-            let mpd = m * pd;
-            s0 += mp;
-            s1 += mpd;
-            s2 += m * pdd;
-            spp[0] += mp.x * p.x;
-            spp[1] += mp.y * p.y;
-            spp[2] += mp.z * p.z;
-            spp[3] += mp.x * p.y;
-            spp[4] += mp.x * p.z;
-            spp[5] += mp.y * p.z;
-            for (r, row) in sdp.iter_mut().enumerate() {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v += mpd[r] * p[c];
-                }
-            }
-            hv += mp.cross(&pd);
-            hd += mp.cross(&pdd);
+        Self::from_sums(&ArmSums::new(kin, links), links, payload, body_mass, j_b)
+    }
+
+    /// Terms from the arm's sums (see [`ArmSums`]; `links` are the link masses they were
+    /// made with, kg), the payload mass at the payload slot (kg, 0 when not held), the body
+    /// mass (kg) and `J_b` (kg·m², B). Equal bit for bit to [`MassTerms::new`] on the
+    /// kinematics the sums came from.
+    pub fn from_sums(
+        sums: &ArmSums,
+        links: &[f64],
+        payload: f64,
+        body_mass: f64,
+        j_b: &Mat3,
+    ) -> Self {
+        let mut m = MassTerms::zeroed();
+        m.set_from_sums(sums, links, payload, body_mass, j_b);
+        m
+    }
+
+    /// All terms zero (a placeholder to [`MassTerms::set_from_sums`] into).
+    pub fn zeroed() -> Self {
+        MassTerms {
+            mass: 0.0,
+            cog: Vec3::zeros(),
+            cog_dot: Vec3::zeros(),
+            cog_ddot: Vec3::zeros(),
+            jc: Mat3::zeros(),
+            jc_inv: Mat3::zeros(),
+            jc_dot: Mat3::zeros(),
+            h: Vec3::zeros(),
+            h_dot: Vec3::zeros(),
+            j_arm: Mat3::zeros(),
+            k_arm: Mat3::zeros(),
+            rho_x_rhoddot: Vec3::zeros(),
         }
+    }
+
+    /// [`MassTerms::from_sums`] written into `self` (no copy of the terms or the sums).
+    pub fn set_from_sums(
+        &mut self,
+        sums: &ArmSums,
+        links: &[f64],
+        payload: f64,
+        body_mass: f64,
+        j_b: &Mat3,
+    ) {
+        // Masses summed in the order body, links, payload.
+        let mut total = body_mass;
+        for &m in links {
+            if m != 0.0 {
+                total += m;
+            }
+        }
+        let mut mo = sums.links;
+        if let Some([p, pd, pdd]) = &sums.payload {
+            if payload != 0.0 {
+                total += payload;
+                mo.add(payload, p, pd, pdd);
+            }
+        }
+        let Moments {
+            s0,
+            s1,
+            s2,
+            spp,
+            sdp,
+            hv,
+            hd,
+        } = mo;
         let tr_pp = spp[0] + spp[1] + spp[2];
         let j_arm = sym(
             tr_pp - spp[0],
@@ -133,7 +259,9 @@ impl MassTerms {
             -sdp[2][1],
             tr_dp - sdp[2][2],
         );
-        let (r, rd, rdd) = (s0 / total, s1 / total, s2 / total);
+        // One division; the CoG and its rates by the reciprocal.
+        let inv_total = 1.0 / total;
+        let (r, rd, rdd) = (s0 * inv_total, s1 * inv_total, s2 * inv_total);
         // Parallel axes: J_c = J_b + J_arm - M(|r|² I - r rᵀ), and its rate.
         let rr = r.norm_squared();
         let jc = j_b + j_arm
@@ -156,21 +284,18 @@ impl MassTerms {
                 -total * (rd.y * r.z + r.y * rd.z),
             );
         // J_c ≥ J_b about any axis (point masses only add inertia), so it is invertible.
-        let jc_inv = sym_inverse(&jc);
-        MassTerms {
-            mass: total,
-            cog: r,
-            cog_dot: rd,
-            cog_ddot: rdd,
-            jc,
-            jc_inv,
-            jc_dot,
-            h: hv - total * r.cross(&rd),
-            h_dot: hd - total * r.cross(&rdd),
-            j_arm,
-            k_arm,
-            rho_x_rhoddot: hd,
-        }
+        self.jc_inv = sym_inverse(&jc);
+        self.mass = total;
+        self.cog = r;
+        self.cog_dot = rd;
+        self.cog_ddot = rdd;
+        self.jc = jc;
+        self.jc_dot = jc_dot;
+        self.h = hv - total * r.cross(&rd);
+        self.h_dot = hd - total * r.cross(&rdd);
+        self.j_arm = j_arm;
+        self.k_arm = k_arm;
+        self.rho_x_rhoddot = hd;
     }
 
     /// Mass, CoG and its derivatives.
@@ -205,7 +330,16 @@ fn sym_inverse(m: &Mat3) -> Mat3 {
     if det == 0.0 || !det.is_finite() {
         return Mat3::from_element(f64::NAN);
     }
-    sym(c00, c11, c22, c01, c02, c12) / det
+    // One division, six products (a division costs several products' time).
+    let inv = 1.0 / det;
+    sym(
+        c00 * inv,
+        c11 * inv,
+        c22 * inv,
+        c01 * inv,
+        c02 * inv,
+        c12 * inv,
+    )
 }
 
 #[cfg(test)]

@@ -28,9 +28,6 @@
 //! # }
 //! ```
 
-#[cfg(feature = "parallel")]
-use rayon::prelude::*;
-
 use crate::control::{Controller, Nominal};
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::Result;
@@ -42,6 +39,8 @@ use crate::{
     trajectory::Trajectory,
 };
 
+#[cfg(feature = "parallel")]
+pub mod batch;
 pub mod budget;
 mod cancel;
 pub mod clock;
@@ -51,6 +50,8 @@ mod sample;
 pub mod schedule;
 mod stepper;
 
+#[cfg(feature = "parallel")]
+pub use batch::{run_batch, run_batch_cancellable};
 pub use cancel::Cancel;
 pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 pub use log::Log;
@@ -270,29 +271,6 @@ pub fn simulate_into(
         }
     };
     parts.run_into(ctrl, &sc.rates, sc.duration, opts, log)
-}
-
-/// Runs many scenarios in parallel (rayon); results in input order.
-#[cfg(feature = "parallel")]
-pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
-    run_batch_cancellable(scenarios, &Cancel::never())
-}
-
-/// [`run_batch`] that stops when `cancel` is set: every sample not finished by then is
-/// `Err(Error::Interrupted)` (checked before each sample and once per outer period).
-#[cfg(feature = "parallel")]
-pub fn run_batch_cancellable(scenarios: &[Scenario], cancel: &Cancel) -> Vec<Result<Log>> {
-    let opts = SimOptions {
-        cancel: cancel.clone(),
-        ..SimOptions::default()
-    };
-    scenarios
-        .par_iter()
-        .map(|sc| {
-            cancel.check(0.0)?;
-            simulate_opts(sc, &opts)
-        })
-        .collect()
 }
 
 /// The closed loop over prepared parts (see the module docs); rows go into `log`.
