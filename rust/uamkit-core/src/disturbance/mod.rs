@@ -15,6 +15,7 @@ mod wind;
 pub use wind::{
     DrydenConfig, DrydenScales, GustConfig, Wind, WindConfig, FOOT, MAX_TURBULENCE_SAMPLES,
 };
+pub(crate) use wind::{Normal, SplitMix64};
 
 /// Horizon, s, over which [`DisturbanceConfig::build`] generates turbulence; use
 /// [`DisturbanceConfig::build_for`] for longer runs (beyond the horizon the turbulence

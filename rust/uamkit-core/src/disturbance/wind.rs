@@ -482,16 +482,16 @@ impl SecondOrder {
 /// SplitMix64 (Steele, Lea, Flood 2014): the crate's own generator, so seeded series
 /// never change with a dependency version.
 #[derive(Debug, Clone)]
-struct SplitMix64 {
+pub(crate) struct SplitMix64 {
     state: u64,
 }
 
 impl SplitMix64 {
-    fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         SplitMix64 { state: seed }
     }
 
-    fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.state;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -500,27 +500,27 @@ impl SplitMix64 {
     }
 
     /// Uniform in (0, 1] (53 random bits).
-    fn uniform(&mut self) -> f64 {
+    pub(crate) fn uniform(&mut self) -> f64 {
         ((self.next_u64() >> 11) as f64 + 1.0) * (1.0 / (1u64 << 53) as f64)
     }
 }
 
 /// Standard normal samples by the Box–Muller transform (pairs; the second is kept).
 #[derive(Debug, Clone)]
-struct Normal {
+pub(crate) struct Normal {
     rng: SplitMix64,
     spare: Option<f64>,
 }
 
 impl Normal {
-    fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         Normal {
             rng: SplitMix64::new(seed),
             spare: None,
         }
     }
 
-    fn sample(&mut self) -> f64 {
+    pub(crate) fn sample(&mut self) -> f64 {
         if let Some(s) = self.spare.take() {
             return s;
         }

@@ -18,6 +18,7 @@ use crate::arm::ArmConfig;
 use crate::control::ControllerConfig;
 use crate::disturbance::DisturbanceConfig;
 use crate::plant::{Payload, PlantConfig};
+use crate::sim::sensors::SensorsConfig;
 use crate::trajectory::{check_finite3, TrajectoryConfig};
 use crate::{Error, Result};
 
@@ -74,6 +75,10 @@ pub struct Scenario {
     /// Initial state.
     #[serde(default)]
     pub initial: Initial,
+    /// Sensors between the plant and the controllers (SPEC §10); absent, the controllers
+    /// see the true state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorsConfig>,
 }
 
 fn paper_trajectory() -> TrajectoryConfig {
@@ -189,6 +194,9 @@ impl Scenario {
         check_finite3("initial.velocity", &i.velocity)?;
         check_finite3("initial.euler", &i.euler)?;
         check_finite3("initial.omega", &i.omega)?;
+        if let Some(s) = &self.sensors {
+            s.validate("sensors", self.rates.inner_dt)?;
+        }
         Ok(())
     }
 
@@ -325,6 +333,17 @@ fn set_key(root: &mut toml::Value, key: &str, value: &str) -> Result<&'static st
         let table = node
             .as_table_mut()
             .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
+        if !table.contains_key(name) && parts[0] == "sensors" {
+            // The `[sensors]` table and its sub-tables are optional, their fields default
+            // to the profile's: a missing one is created (deserialisation then rejects
+            // unknown names against the key).
+            let fresh = if depth + 1 < parts.len() {
+                toml::Value::Table(toml::Table::new())
+            } else {
+                parsed.clone()
+            };
+            table.insert(name.to_string(), fresh);
+        }
         if !table.contains_key(name) {
             let known: Vec<&str> = table.keys().map(|k| k.as_str()).collect();
             return Err(Error::Unknown {

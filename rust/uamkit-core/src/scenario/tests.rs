@@ -683,6 +683,7 @@ mod props {
                     euler: initial.2,
                     omega: initial.3,
                 },
+                sensors: None,
             }
         }
     }

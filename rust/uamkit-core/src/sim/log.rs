@@ -45,6 +45,18 @@ pub struct Log {
     pub cog: Vec<f64>,
     /// Total mass, kg.
     pub mass: Vec<f64>,
+    /// Measured position the controllers saw, m (W).
+    pub x_m: Vec<f64>,
+    /// Measured velocity, m/s (W).
+    pub v_m: Vec<f64>,
+    /// Measured or estimated attitude quaternion `[w, x, y, z]`.
+    pub q_m: Vec<f64>,
+    /// ZYX Euler angles of `q_m`, rad.
+    pub euler_m: Vec<f64>,
+    /// Measured body rates, rad/s (B).
+    pub omega_m: Vec<f64>,
+    /// Accelerometer specific force, m/s² (B).
+    pub acc_m: Vec<f64>,
     /// Inner-rate record (with `SimOptions::record_inputs`): step start times, s.
     pub inner_t: Vec<f64>,
     /// Inner-rate record: `[f, τx, τy, τz]` applied over each step (N, N·m).

@@ -32,14 +32,12 @@
 use rayon::prelude::*;
 
 use crate::control::{Controller, Nominal};
+use crate::math::Vec3;
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::Result;
 #[cfg(feature = "scenario")]
 use crate::{
-    disturbance::Disturbance,
-    math::{quat_from_euler, Vec3},
-    scenario::Scenario,
-    trajectory::Trajectory,
+    disturbance::Disturbance, math::quat_from_euler, scenario::Scenario, trajectory::Trajectory,
 };
 
 pub mod clock;
@@ -47,6 +45,7 @@ mod log;
 mod parts;
 mod sample;
 pub mod schedule;
+pub mod sensors;
 mod stepper;
 
 pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
@@ -54,6 +53,7 @@ pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::{columns_markdown, Column, Sample, COLUMNS};
 pub use schedule::{inner_update, outer_update, Rates, Schedule};
+pub use sensors::{Reading, SensorSpec, Sensors};
 pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.
@@ -81,6 +81,8 @@ pub struct Setup {
     pub nominal: Nominal,
     /// Initial state.
     pub initial: State,
+    /// The sensors (`None`: the controllers see the true state).
+    pub sensors: Option<SensorSpec>,
 }
 
 #[cfg(feature = "scenario")]
@@ -101,7 +103,12 @@ impl Setup {
             q: quat_from_euler(&Vec3::from(i.euler)),
             omega: Vec3::from(i.omega),
         };
+        let sensors = match &sc.sensors {
+            Some(c) => Some(c.validate("sensors", sc.rates.inner_dt)?),
+            None => None,
+        };
         Ok(Setup {
+            sensors,
             actuators: Actuators::new(&sc.plant.actuators)?,
             disturbance: sc.disturbance.build_for(sc.duration)?,
             trajectory: sc.trajectory.build()?,
@@ -128,6 +135,8 @@ pub struct Parts<R, L> {
     pub loads: L,
     /// Nominal data for the controllers.
     pub nominal: Nominal,
+    /// The sensors between plant and controllers (`None`: the true state, no delay).
+    pub sensors: Option<SensorSpec>,
 }
 
 #[cfg(feature = "scenario")]
@@ -148,6 +157,7 @@ impl From<Setup> for Parts<Trajectory, Disturbance> {
             reference: s.trajectory,
             loads: s.disturbance,
             nominal: s.nominal,
+            sensors: s.sensors,
         }
     }
 }
@@ -162,6 +172,7 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             reference,
             loads: self.loads,
             nominal: self.nominal,
+            sensors: self.sensors,
         }
     }
 
@@ -174,6 +185,7 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             reference: self.reference,
             loads,
             nominal: self.nominal,
+            sensors: self.sensors,
         }
     }
 
@@ -207,8 +219,14 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             initial,
             mut reference,
             mut loads,
+            sensors,
             ..
         } = self;
+        let gravity = plant.config().gravity;
+        let mut sensors = match sensors {
+            Some(spec) => Some(Sensors::new(&spec, rates.inner_dt, 0.0, gravity)?),
+            None => None,
+        };
         let mut stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
         run_loop(
             &mut stepper,
@@ -218,6 +236,7 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             ctrl,
             &schedule,
             opts,
+            sensors.as_mut(),
             log,
         )
     }
@@ -273,7 +292,39 @@ pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
     scenarios.par_iter().map(simulate).collect()
 }
 
+/// The reading at tick `t` (s): the sensors' (sampled now, delivered by their latency)
+/// or, without sensors, the true state with the true specific force. `u_prev` is the
+/// input held over the step that ends at `t` (the accelerometer's `Ẍ`).
+fn sense<L: LoadModel + ?Sized>(
+    sensors: Option<&mut Sensors>,
+    stepper: &mut Stepper,
+    loads: &mut L,
+    t: f64,
+    u_prev: &Input,
+) -> Result<Reading> {
+    let xdd = stepper.acceleration(t, u_prev, loads)?;
+    let s = *stepper.state();
+    match sensors {
+        Some(se) => se.measure(t, &s, &xdd),
+        None => {
+            let g = stepper.plant().config().gravity;
+            Ok(Reading {
+                measured: s.measured(t),
+                gyro: s.omega,
+                accel: s.q.inverse_transform_vector(&(xdd + g * Vec3::z())),
+            })
+        }
+    }
+}
+
 /// The closed loop over prepared parts (see the module docs); rows go into `log`.
+///
+/// With `sensors`, the controllers see [`Sensors::measure`] at every inner tick (the
+/// outer update and the first inner update of a period share the tick's reading);
+/// without, the true state. In ideal-attitude mode the attitude is the controller's
+/// command, not a sensed state: after the hold the reading's attitude and rates are the
+/// held ones, as without sensors. Each logged row keeps the reading of its tick
+/// ([`Sample::sensed`]); the metrics stay against the true state.
 #[allow(clippy::too_many_arguments)]
 pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     stepper: &mut Stepper,
@@ -283,6 +334,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     ctrl: &mut dyn Controller,
     schedule: &Schedule,
     opts: &SimOptions,
+    mut sensors: Option<&mut Sensors>,
     log: &mut Log,
 ) -> Result<()> {
     ctrl.reset();
@@ -303,10 +355,41 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     for k in 0..=n_outer {
         let t_k = stepper.snap(schedule.outer_time(k), h);
         let r = reference.at(t_k);
-        let cmd = outer_update(ctrl, &stepper.state().measured(t_k), &r, dt_outer)?;
-        stepper.hold_attitude(&cmd.attitude);
         let log_row = schedule.logs(k);
-        let sample = |stepper: &mut Stepper, loads: &mut L, ctrl: &dyn Controller, u: &Input| {
+        // The tick's reading: needed by the controllers with sensors, by the log without.
+        let mut reading = if sensors.is_some() || log_row {
+            Some(sense(
+                sensors.as_deref_mut(),
+                stepper,
+                loads,
+                t_k,
+                &last_input,
+            )?)
+        } else {
+            None
+        };
+        let outer_meas = match (&sensors, &reading) {
+            (Some(_), Some(rd)) => rd.measured,
+            _ => stepper.state().measured(t_k),
+        };
+        let cmd = outer_update(ctrl, &outer_meas, &r, dt_outer)?;
+        stepper.hold_attitude(&cmd.attitude);
+        if let Some(rd) = reading.as_mut().filter(|_| stepper.ideal_attitude()) {
+            let held = stepper.state();
+            let m = rd.measured;
+            rd.measured = State {
+                x: m.x,
+                v: m.v,
+                q: held.q,
+                omega: held.omega,
+            }
+            .measured(t_k);
+        }
+        let sample = |stepper: &mut Stepper,
+                      loads: &mut L,
+                      ctrl: &dyn Controller,
+                      u: &Input,
+                      sensed: Reading| {
             let s = *stepper.state();
             let (f_ext, tau_ext) = loads.loads(t_k, &s);
             let plant = stepper.plant_mut();
@@ -322,11 +405,12 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
                 tau_ext,
                 estimates: ctrl.estimates(),
                 mass: plant.mass_properties(t_k, held),
+                sensed,
             }
         };
         if k == n_outer {
-            if log_row {
-                log.record(&sample(stepper, loads, &*ctrl, &last_input));
+            if let Some(rd) = reading.filter(|_| log_row) {
+                log.record(&sample(stepper, loads, &*ctrl, &last_input, rd));
             }
             break;
         }
@@ -335,7 +419,14 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
         let grid = SubSteps::new(t_k, t_next, h);
         for j in 0..grid.count() {
             let (t_a, t_b) = stepper.substep(&grid, j);
-            let torque = inner_update(ctrl, &stepper.state().measured(t_a), h)?;
+            let meas = match sensors.as_deref_mut() {
+                None => stepper.state().measured(t_a),
+                Some(_) if j == 0 => {
+                    reading.map_or_else(|| stepper.state().measured(t_a), |r| r.measured)
+                }
+                Some(se) => sense(Some(se), stepper, loads, t_a, &last_input)?.measured,
+            };
+            let torque = inner_update(ctrl, &meas, h)?;
             let u = actuators.apply(
                 &Input {
                     thrust: cmd.thrust,
@@ -344,8 +435,10 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
                 h,
             );
             last_input = u;
-            if j == 0 && log_row {
-                log.record(&sample(stepper, loads, &*ctrl, &u));
+            if j == 0 {
+                if let Some(rd) = reading.filter(|_| log_row) {
+                    log.record(&sample(stepper, loads, &*ctrl, &u, rd));
+                }
             }
             if opts.record_inputs {
                 log.push_inner(t_a, &u, actuators.saturated());

@@ -9,6 +9,7 @@ use crate::plant::{Input, MassProperties, State};
 use crate::trajectory::RefPoint;
 
 use super::log::Log;
+use super::sensors::Reading;
 
 /// Everything known at one tick of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +34,9 @@ pub struct Sample {
     pub estimates: Estimates,
     /// Mass properties of the vehicle now.
     pub mass: MassProperties,
+    /// What the controllers were given at this tick (the sensors' reading, delivered
+    /// after its latency; without sensors, the true state and specific force).
+    pub sensed: Reading,
 }
 
 /// One logged column.
@@ -279,6 +283,75 @@ pub const COLUMNS: &[Column] = &[
         frame: "-",
         doc: "total mass M",
         push: |s, o| o.push(s.mass.mass),
+    },
+    Column {
+        name: "x_m",
+        data: |l| &l.x_m,
+        data_mut: |l| &mut l.x_m,
+        width: 3,
+        components: XYZ,
+        unit: "m",
+        frame: "W",
+        doc: "measured position X_m the controllers see (= x without [sensors])",
+        push: |s, o| v3(o, &s.sensed.measured.x),
+    },
+    Column {
+        name: "v_m",
+        data: |l| &l.v_m,
+        data_mut: |l| &mut l.v_m,
+        width: 3,
+        components: XYZ,
+        unit: "m/s",
+        frame: "W",
+        doc: "measured velocity V_m the controllers see (= v without [sensors])",
+        push: |s, o| v3(o, &s.sensed.measured.v),
+    },
+    Column {
+        name: "q_m",
+        data: |l| &l.q_m,
+        data_mut: |l| &mut l.q_m,
+        width: 4,
+        components: WXYZ,
+        unit: "-",
+        frame: "B→W",
+        doc: "measured or estimated attitude the controllers see, [w, x, y, z] (= q without [sensors])",
+        push: |s, o| {
+            let q = s.sensed.measured.q.quaternion();
+            o.extend_from_slice(&[q.w, q.i, q.j, q.k]);
+        },
+    },
+    Column {
+        name: "euler_m",
+        data: |l| &l.euler_m,
+        data_mut: |l| &mut l.euler_m,
+        width: 3,
+        components: EULER,
+        unit: "rad",
+        frame: "-",
+        doc: "ZYX Euler angles of q_m (= euler without [sensors])",
+        push: |s, o| v3(o, &s.sensed.measured.euler),
+    },
+    Column {
+        name: "omega_m",
+        data: |l| &l.omega_m,
+        data_mut: |l| &mut l.omega_m,
+        width: 3,
+        components: XYZ,
+        unit: "rad/s",
+        frame: "B",
+        doc: "measured body rates the controllers see: gyro, less the estimator's bias in `estimated` mode (= omega without [sensors])",
+        push: |s, o| v3(o, &s.sensed.measured.omega),
+    },
+    Column {
+        name: "acc_m",
+        data: |l| &l.acc_m,
+        data_mut: |l| &mut l.acc_m,
+        width: 3,
+        components: XYZ,
+        unit: "m/s²",
+        frame: "B",
+        doc: "accelerometer: specific force Rᵀ(Ẍ + g e3) at O, delivered now (without [sensors]: the true one)",
+        push: |s, o| v3(o, &s.sensed.accel),
     },
 ];
 

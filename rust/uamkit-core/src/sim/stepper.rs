@@ -158,6 +158,21 @@ impl Stepper {
         s
     }
 
+    /// `Ẍ` of O (m/s², W) at time `t` (s) for the current state with the input `u` held
+    /// and `loads` evaluated at `t`: the translational rows of the plant derivative, for
+    /// the accelerometer (SPEC §10). The state is not changed.
+    pub fn acceleration<L: Loads + ?Sized>(
+        &mut self,
+        t: f64,
+        u: &Input,
+        loads: &mut L,
+    ) -> Result<Vec3> {
+        let s = self.state;
+        let (f_ext, tau_ext) = loads.loads(t, &s);
+        let d = self.plant.derivative(t, &s, u, &f_ext, &tau_ext)?;
+        Ok(Vec3::new(d[3], d[4], d[5]))
+    }
+
     /// `(start, end)` of sub-step `j` of `grid`, s (snapped to the events).
     pub fn substep(&self, grid: &SubSteps, j: u64) -> (f64, f64) {
         grid.bounds(j, &self.events)

@@ -1,0 +1,414 @@
+//! The `[sensors]` table of a scenario (SPEC §10): a named [`Profile`] and per-field
+//! overrides ([`SensorsConfig`]), resolved into plain parameters ([`SensorSpec`]) and
+//! validated field by field against the run's inner step.
+
+#[cfg(feature = "scenario")]
+use serde::{Deserialize, Serialize};
+
+use super::profiles::Profile;
+use crate::sim::schedule::ratio;
+use crate::{Error, Result};
+
+/// How the controllers' attitude is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub enum AttitudeMode {
+    /// The attitude source: the true attitude turned by a small random rotation
+    /// `exp([n_R]×)`, `n_R ~ N(0, σ_R² I)` (rad, B), at the source's rate.
+    #[default]
+    #[cfg_attr(feature = "scenario", serde(rename = "truth+noise"))]
+    TruthNoise,
+    /// The [`Mahony`](super::Mahony) filter on the gyro and accelerometer, with yaw from
+    /// the attitude source; initialised at the true attitude.
+    #[cfg_attr(feature = "scenario", serde(rename = "estimated"))]
+    Estimated,
+}
+
+/// Resolved parameters of a three-axis inertial sensor (gyro: rad/s; accelerometer:
+/// m/s²), sampled at the inner rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InertialSpec {
+    /// White-noise density `σ`, unit/√Hz (per-sample standard deviation `σ/√Δt`).
+    pub noise_density: f64,
+    /// Bias random-walk density `σ_b`, unit/√s (`b ← b + N(0, σ_b² Δt)`).
+    pub bias_walk: f64,
+    /// Initial bias `b₀`, unit (B).
+    pub bias0: [f64; 3],
+    /// Quantisation step, unit; 0 = none.
+    pub quantization: f64,
+    /// Saturation `|y_i| ≤ s`, unit; 0 = none.
+    pub saturation: f64,
+    /// Latency `d`, s (a multiple of the inner step).
+    pub latency: f64,
+    /// Extra latency, uniform in `0..=jitter` inner steps per sample.
+    pub jitter: u32,
+}
+
+/// Resolved parameters of the position/velocity source (motion capture, GNSS).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionSpec {
+    /// Sample rate, Hz; 0 = every inner step.
+    pub rate: f64,
+    /// Position noise `σ_p`, m per axis (W).
+    pub sigma_position: f64,
+    /// Velocity noise `σ_v`, m/s per axis (W).
+    pub sigma_velocity: f64,
+    /// Probability that a sample is lost (the last one is held), in [0, 1).
+    pub dropout: f64,
+    /// Latency `d`, s.
+    pub latency: f64,
+    /// Extra latency, uniform in `0..=jitter` inner steps per sample.
+    pub jitter: u32,
+}
+
+/// Resolved parameters of the attitude source and estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeSpec {
+    /// `truth+noise` or `estimated`.
+    pub mode: AttitudeMode,
+    /// Rate of the attitude source, Hz; 0 = every inner step.
+    pub rate: f64,
+    /// Attitude-source noise `σ_R`, rad per axis (B).
+    pub sigma: f64,
+    /// Mahony proportional gain `k_p`, 1/s.
+    pub k_p: f64,
+    /// Mahony integral gain `k_i`, 1/s².
+    pub k_i: f64,
+    /// Latency of the attitude source `d`, s.
+    pub latency: f64,
+    /// Extra latency, uniform in `0..=jitter` inner steps per sample.
+    pub jitter: u32,
+}
+
+/// Every sensor parameter, resolved from a profile and the scenario's overrides.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorSpec {
+    /// Seed of the sensor streams.
+    pub seed: u64,
+    /// Gyro, rad/s.
+    pub gyro: InertialSpec,
+    /// Accelerometer (specific force), m/s².
+    pub accel: InertialSpec,
+    /// Position/velocity source.
+    pub position: PositionSpec,
+    /// Attitude source and estimator.
+    pub attitude: AttitudeSpec,
+}
+
+/// Overrides of an inertial sensor's profile values (absent = the profile's).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+pub struct InertialConfig {
+    /// White-noise density σ: rad/s/√Hz (gyro), m/s²/√Hz (accelerometer); >= 0.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub noise_density: Option<f64>,
+    /// Bias random-walk density σ_b: rad/s/√s (gyro), m/s²/√s (accelerometer); >= 0.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub bias_walk: Option<f64>,
+    /// Initial bias b₀ (B): rad/s (gyro), m/s² (accelerometer).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub bias0: Option<[f64; 3]>,
+    /// Quantisation step (units of the sensor); 0 = none.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub quantization: Option<f64>,
+    /// Saturation limit per axis (units of the sensor); 0 = none.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub saturation: Option<f64>,
+    /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub latency: Option<f64>,
+    /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub jitter: Option<u32>,
+}
+
+/// Overrides of the position/velocity source's profile values.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+pub struct PositionConfig {
+    /// Sample rate, Hz (its period a multiple of `rates.inner_dt`); 0 = every inner step.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub rate: Option<f64>,
+    /// Position noise σ_p per axis, m (W).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub sigma_position: Option<f64>,
+    /// Velocity noise σ_v per axis, m/s (W).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub sigma_velocity: Option<f64>,
+    /// Probability that a sample is lost (the last one is held), in [0, 1).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub dropout: Option<f64>,
+    /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub latency: Option<f64>,
+    /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub jitter: Option<u32>,
+}
+
+/// Overrides of the attitude source's and estimator's profile values.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+pub struct AttitudeConfig {
+    /// `"truth+noise"` (the attitude source) or `"estimated"` (Mahony filter).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub mode: Option<AttitudeMode>,
+    /// Rate of the attitude source, Hz (its period a multiple of `rates.inner_dt`);
+    /// 0 = every inner step.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub rate: Option<f64>,
+    /// Attitude-source noise σ_R per axis, rad (B).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub sigma: Option<f64>,
+    /// Mahony proportional gain k_p, 1/s.
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub k_p: Option<f64>,
+    /// Mahony integral (gyro-bias) gain k_i, 1/s².
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub k_i: Option<f64>,
+    /// Latency of the attitude source, s: a multiple of `rates.inner_dt` in [0, 1].
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub latency: Option<f64>,
+    /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
+    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    pub jitter: Option<u32>,
+}
+
+/// The `[sensors]` table: a profile, a seed and overrides of the profile's values.
+/// Present, the controllers see measurements; absent, they see the true state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+pub struct SensorsConfig {
+    /// The preset the fields below override: `ideal`, `mocap-lab` or `gnss-imu`.
+    pub profile: Profile,
+    /// Seed of the sensor noise, dropout and jitter streams (0 ≤ seed ≤ 2⁶³ − 1).
+    pub seed: u64,
+    /// Gyro (rad/s, B), at the inner rate.
+    pub gyro: InertialConfig,
+    /// Accelerometer (specific force at O, m/s², B), at the inner rate.
+    pub accel: InertialConfig,
+    /// Position/velocity source (W).
+    pub position: PositionConfig,
+    /// Attitude source and estimator.
+    pub attitude: AttitudeConfig,
+}
+
+fn pick<T: Copy>(o: Option<T>, d: T) -> T {
+    o.unwrap_or(d)
+}
+
+impl InertialConfig {
+    fn over(&self, p: &InertialSpec) -> InertialSpec {
+        InertialSpec {
+            noise_density: pick(self.noise_density, p.noise_density),
+            bias_walk: pick(self.bias_walk, p.bias_walk),
+            bias0: pick(self.bias0, p.bias0),
+            quantization: pick(self.quantization, p.quantization),
+            saturation: pick(self.saturation, p.saturation),
+            latency: pick(self.latency, p.latency),
+            jitter: pick(self.jitter, p.jitter),
+        }
+    }
+}
+
+impl SensorsConfig {
+    /// The profile's values with the given fields in their place (not validated).
+    pub fn resolve(&self) -> SensorSpec {
+        let p = self.profile.spec();
+        let (po, ao) = (&self.position, &self.attitude);
+        SensorSpec {
+            seed: self.seed,
+            gyro: self.gyro.over(&p.gyro),
+            accel: self.accel.over(&p.accel),
+            position: PositionSpec {
+                rate: pick(po.rate, p.position.rate),
+                sigma_position: pick(po.sigma_position, p.position.sigma_position),
+                sigma_velocity: pick(po.sigma_velocity, p.position.sigma_velocity),
+                dropout: pick(po.dropout, p.position.dropout),
+                latency: pick(po.latency, p.position.latency),
+                jitter: pick(po.jitter, p.position.jitter),
+            },
+            attitude: AttitudeSpec {
+                mode: pick(ao.mode, p.attitude.mode),
+                rate: pick(ao.rate, p.attitude.rate),
+                sigma: pick(ao.sigma, p.attitude.sigma),
+                k_p: pick(ao.k_p, p.attitude.k_p),
+                k_i: pick(ao.k_i, p.attitude.k_i),
+                latency: pick(ao.latency, p.attitude.latency),
+                jitter: pick(ao.jitter, p.attitude.jitter),
+            },
+        }
+    }
+
+    /// Resolves and validates against the inner step `inner_dt` (s); errors name the
+    /// field (`{field}.gyro.noise_density`, …), the value and the accepted range.
+    pub fn validate(&self, field: &str, inner_dt: f64) -> Result<SensorSpec> {
+        if self.seed > i64::MAX as u64 {
+            return Err(Error::invalid(
+                format!("{field}.seed"),
+                self.seed,
+                "an integer in [0, 9223372036854775807]",
+            ));
+        }
+        let spec = self.resolve();
+        spec.validate(field, inner_dt)?;
+        Ok(spec)
+    }
+}
+
+/// Largest accepted latency, s.
+pub const MAX_LATENCY: f64 = 1.0;
+/// Largest accepted jitter, inner steps.
+pub const MAX_JITTER: u32 = 1000;
+
+/// `x` in `[0, max]` and finite, else the error for `field`.
+fn in_range(field: &str, x: f64, max: f64, unit: &str) -> Result<()> {
+    if x.is_finite() && (0.0..=max).contains(&x) {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            x,
+            format!("a finite value in [0, {max}] {unit}"),
+        ))
+    }
+}
+
+/// The number of inner steps `h` in a latency `d` (s), validated.
+pub fn latency_steps(field: &str, d: f64, h: f64) -> Result<u64> {
+    let bad = || {
+        Error::invalid(
+            field,
+            d,
+            format!("a multiple of rates.inner_dt = {h} s in [0, {MAX_LATENCY}] s"),
+        )
+    };
+    if !(d.is_finite() && (0.0..=MAX_LATENCY).contains(&d)) {
+        return Err(bad());
+    }
+    if d == 0.0 {
+        return Ok(0);
+    }
+    ratio(d, h).map(|n| n as u64).ok_or_else(bad)
+}
+
+/// The number of inner steps `h` in the period of a rate (Hz; 0 = every step), validated.
+pub fn period_steps(field: &str, rate: f64, h: f64) -> Result<u64> {
+    if rate == 0.0 {
+        return Ok(1);
+    }
+    let max = 1.0 / h;
+    let bad = || {
+        Error::invalid(
+            field,
+            rate,
+            format!(
+                "0 (every inner step) or a rate in (0, {max}] Hz whose period is a \
+                 multiple of rates.inner_dt = {h} s"
+            ),
+        )
+    };
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(bad());
+    }
+    ratio(1.0 / rate, h).map(|n| n as u64).ok_or_else(bad)
+}
+
+fn check_jitter(field: &str, j: u32) -> Result<()> {
+    if j <= MAX_JITTER {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            j,
+            format!("an integer number of inner steps in [0, {MAX_JITTER}]"),
+        ))
+    }
+}
+
+impl InertialSpec {
+    fn validate(&self, field: &str, h: f64, unit: &str, max: f64) -> Result<()> {
+        in_range(
+            &format!("{field}.noise_density"),
+            self.noise_density,
+            max,
+            &format!("{unit}/√Hz"),
+        )?;
+        in_range(
+            &format!("{field}.bias_walk"),
+            self.bias_walk,
+            max,
+            &format!("{unit}/√s"),
+        )?;
+        for (i, b) in self.bias0.iter().enumerate() {
+            if !(b.is_finite() && b.abs() <= max) {
+                return Err(Error::invalid(
+                    format!("{field}.bias0[{i}]"),
+                    b,
+                    format!("a finite value in [-{max}, {max}] {unit}"),
+                ));
+            }
+        }
+        in_range(
+            &format!("{field}.quantization"),
+            self.quantization,
+            max,
+            &format!("{unit} (0 = none)"),
+        )?;
+        if !(self.saturation.is_finite() && self.saturation >= 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.saturation"),
+                self.saturation,
+                format!("0 (none) or a finite limit > 0 {unit}"),
+            ));
+        }
+        latency_steps(&format!("{field}.latency"), self.latency, h)?;
+        check_jitter(&format!("{field}.jitter"), self.jitter)
+    }
+}
+
+impl SensorSpec {
+    /// Checks every value against its range and the inner step `h` (s).
+    pub fn validate(&self, field: &str, h: f64) -> Result<()> {
+        self.gyro
+            .validate(&format!("{field}.gyro"), h, "rad/s", 10.0)?;
+        self.accel
+            .validate(&format!("{field}.accel"), h, "m/s²", 100.0)?;
+        let p = &self.position;
+        let f = format!("{field}.position");
+        period_steps(&format!("{f}.rate"), p.rate, h)?;
+        in_range(&format!("{f}.sigma_position"), p.sigma_position, 100.0, "m")?;
+        in_range(
+            &format!("{f}.sigma_velocity"),
+            p.sigma_velocity,
+            100.0,
+            "m/s",
+        )?;
+        if !(p.dropout.is_finite() && (0.0..1.0).contains(&p.dropout)) {
+            return Err(Error::invalid(
+                format!("{f}.dropout"),
+                p.dropout,
+                "a probability in [0, 1)",
+            ));
+        }
+        latency_steps(&format!("{f}.latency"), p.latency, h)?;
+        check_jitter(&format!("{f}.jitter"), p.jitter)?;
+        let a = &self.attitude;
+        let f = format!("{field}.attitude");
+        period_steps(&format!("{f}.rate"), a.rate, h)?;
+        in_range(&format!("{f}.sigma"), a.sigma, 1.0, "rad")?;
+        in_range(&format!("{f}.k_p"), a.k_p, 1000.0, "1/s")?;
+        in_range(&format!("{f}.k_i"), a.k_i, 1000.0, "1/s²")?;
+        latency_steps(&format!("{f}.latency"), a.latency, h)?;
+        check_jitter(&format!("{f}.jitter"), a.jitter)
+    }
+}
