@@ -6,7 +6,7 @@
 //!
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, `RefPoint`, arm geometry),
-//! [`plant`] (`Plant`), [`controllers`] (Python and native controllers), [`simulate`]
+//! [`plant`] (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python and native controllers), [`simulate`]
 //! (`simulate`, `run_batch`, log → dict) and [`math`] (Euler/quaternion helpers).
 
 mod controllers;
@@ -16,6 +16,7 @@ mod math;
 mod parts;
 mod plant;
 mod scenario;
+mod sensors;
 mod simulate;
 
 use pyo3::prelude::*;
@@ -35,6 +36,9 @@ mod _core {
 
     #[pymodule_export]
     use crate::plant::PyPlant;
+
+    #[pymodule_export]
+    use crate::sensors::PySensors;
 
     #[pymodule_export]
     use crate::convert::to_toml_literal;

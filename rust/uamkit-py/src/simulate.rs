@@ -114,6 +114,7 @@ pub(crate) fn simulate<'py>(
         reference: trajectory,
         loads: dist,
         nominal,
+        sensors,
     } = sim::Parts::from_scenario(&sc).map_err(to_py)?;
     let slot = ErrorSlot::default();
     let parts = sim::Parts {
@@ -135,6 +136,7 @@ pub(crate) fn simulate<'py>(
             }),
         },
         nominal,
+        sensors,
     };
     let mut own;
     let ctrl: &mut dyn Controller = match pc.as_mut() {

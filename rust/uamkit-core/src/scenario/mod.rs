@@ -99,6 +99,18 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "paper-attitude-s2",
         include_str!("../../scenarios/paper-attitude-s2.toml"),
     ),
+    (
+        "paper-attitude-s1-mocap",
+        include_str!("../../scenarios/paper-attitude-s1-mocap.toml"),
+    ),
+    (
+        "paper-attitude-s2-mocap",
+        include_str!("../../scenarios/paper-attitude-s2-mocap.toml"),
+    ),
+    (
+        "paper-attitude-s1-gnss",
+        include_str!("../../scenarios/paper-attitude-s1-gnss.toml"),
+    ),
     ("hover", include_str!("../../scenarios/hover.toml")),
     (
         "gusty-circle",

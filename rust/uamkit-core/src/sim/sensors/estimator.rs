@@ -19,7 +19,7 @@ pub struct AttitudeEstimate {
 
 /// An attitude estimator driven once per inner step by the delivered (delayed) sensor
 /// samples. Implementations must not allocate in [`AttitudeEstimator::update`].
-pub trait AttitudeEstimator: std::fmt::Debug + Send {
+pub trait AttitudeEstimator: std::fmt::Debug + Send + Sync {
     /// Starts over at attitude `q0` (B to W) with no bias estimate.
     fn reset(&mut self, q0: UnitQuaternion<f64>);
 
@@ -117,7 +117,7 @@ impl AttitudeEstimator for Mahony {
         self.bias -= self.k_i * e * dt;
         let omega = gyro - self.bias;
         let corrected = omega + self.k_p * e;
-        self.q = self.q * UnitQuaternion::from_scaled_axis(corrected * dt);
+        self.q *= UnitQuaternion::from_scaled_axis(corrected * dt);
         self.q.renormalize();
         AttitudeEstimate { q: self.q, omega }
     }
