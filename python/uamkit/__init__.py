@@ -33,6 +33,7 @@ from uamkit._core import (
     Plant,
     RefPoint,
     Scenario,
+    Sensors,
     arm_points,
     euler_from_quat,
     quat_from_euler,
@@ -63,6 +64,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Se3",
+    "Sensors",
     "UamkitError",
     "arm_points",
     "columns",
@@ -212,7 +214,10 @@ class Result:
     ``omega`` (rad/s, body); ``thrust`` (N); ``torque`` (N·m, body; applied over the
     next inner step); ``f_ext`` (N, world); ``tau_ext`` (N·m, body); ``f_hat`` (the
     controller's external-moment estimate, N·m); ``delta_hat`` (internal estimate);
-    ``cog`` (m, body); ``mass`` (kg). With ``record_inputs=True`` also ``inner_t`` and
+    ``cog`` (m, body); ``mass`` (kg); what the controllers saw (SPEC §10; equal to the
+    truth without ``[sensors]``): ``x_m`` (m, world), ``v_m`` (m/s, world), ``q_m``,
+    ``euler_m`` (rad), ``omega_m`` (rad/s, body) and the accelerometer's specific force
+    ``acc_m`` (m/s², body). With ``record_inputs=True`` also ``inner_t`` and
     ``inner_input`` (m, 4) ``[f, tau_x, tau_y, tau_z]`` at the inner rate.
     """
 
@@ -234,6 +239,12 @@ class Result:
         "delta_hat",
         "cog",
         "mass",
+        "x_m",
+        "v_m",
+        "q_m",
+        "euler_m",
+        "omega_m",
+        "acc_m",
     )
 
     t: FloatArray
@@ -253,6 +264,12 @@ class Result:
     delta_hat: FloatArray
     cog: FloatArray
     mass: FloatArray
+    x_m: FloatArray
+    v_m: FloatArray
+    q_m: FloatArray
+    euler_m: FloatArray
+    omega_m: FloatArray
+    acc_m: FloatArray
     inner_t: FloatArray
     inner_input: FloatArray
     inner_saturated: FloatArray

@@ -149,10 +149,27 @@ def _finish(
     return fig
 
 
-def position_figure(results: Sequence[Result], *, title: str | None = None) -> Figure:
+def _overlay(ax: Axes, r: Result, column: str, i: int, colour: str) -> None:
+    """The measured stream ``column`` (SPEC §10: what the controller saw) as thin dots."""
+    ax.plot(
+        r.t,
+        getattr(r, column)[:, i],
+        color=colour,
+        ls=":",
+        lw=0.8,
+        alpha=0.8,
+        label=f"{controller_label(r.controller)}: sensed",
+    )
+
+
+def position_figure(
+    results: Sequence[Result], *, title: str | None = None, measured: bool = False
+) -> Figure:
     """Position tracking per axis (paper Fig. 2): x, y, z (W, m) against ``X_d``.
 
     The reference is drawn once, from the first result (all paper runs share ``X_d``).
+    With ``measured=True`` the position the controllers saw (``x_m``, SPEC §10) is
+    overlaid, dotted, on each true trace.
     """
     if not results:
         raise ValueError("position_figure needs at least one result")
@@ -168,6 +185,8 @@ def position_figure(results: Sequence[Result], *, title: str | None = None) -> F
                 lw=1.1,
                 label=controller_label(r.controller),
             )
+            if measured:
+                _overlay(ax, r, "x_m", i, _colour(r.controller, j))
         ax.set_ylabel(f"{_POS_AXES[i]} (m)")
         ax.set_title(
             f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis", fontsize=9, loc="left"
@@ -175,11 +194,15 @@ def position_figure(results: Sequence[Result], *, title: str | None = None) -> F
     return _finish(fig, axes, title or f"Position tracking — {ref.scenario.name}", results)
 
 
-def attitude_figure(results: Sequence[Result], *, title: str | None = None) -> Figure:
+def attitude_figure(
+    results: Sequence[Result], *, title: str | None = None, measured: bool = False
+) -> Figure:
     """Attitude tracking per axis (paper Figs. 3–4): φ, θ, ψ (rad, ZYX Euler).
 
     Each controller is drawn against its *own* attitude reference (``Φ_r`` for the
     proposed controller, ``Φ_0`` for the baseline), as in the RMSE of Tables 3–4.
+    With ``measured=True`` the attitude the controllers saw (``euler_m``: sensed or
+    estimated, SPEC §10) is overlaid, dotted.
     """
     if not results:
         raise ValueError("attitude_figure needs at least one result")
@@ -204,6 +227,8 @@ def attitude_figure(results: Sequence[Result], *, title: str | None = None) -> F
                 lw=1.1,
                 label=f"{controller_label(r.controller)}: measured",
             )
+            if measured:
+                _overlay(ax, r, "euler_m", i, c)
         ax.set_ylabel(f"{_ATT_AXES[i]} (rad)")
         ax.set_title(f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}", fontsize=9, loc="left")
     return _finish(fig, axes, title or f"Attitude tracking — {results[0].scenario.name}", results)

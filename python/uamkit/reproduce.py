@@ -32,6 +32,7 @@ __all__ = [
     "CLAIM",
     "CONTROLLERS",
     "EXPERIMENTS",
+    "SENSING",
     "Experiment",
     "Row",
     "claim_check",
@@ -40,6 +41,9 @@ __all__ = [
     "reproduce",
     "results_document",
     "run_experiments",
+    "run_sensing",
+    "sensing_rows",
+    "sensing_section",
     "table_rows",
 ]
 
@@ -109,6 +113,14 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         "Attitude control (RMSE), second scenario: time-varying disturbance and a step at 30 s",
         {"proposed": (0.0311, 0.0224, 0.0012), "baseline": (0.0513, 0.0470, 0.0028)},
     ),
+)
+
+#: The runs of the section "With sensing" (SPEC §10): each sensed scenario and the
+#: ideal-sensing scenario it is a copy of.
+SENSING: tuple[tuple[str, str], ...] = (
+    ("paper-attitude-s1-mocap", "paper-attitude-s1"),
+    ("paper-attitude-s2-mocap", "paper-attitude-s2"),
+    ("paper-attitude-s1-gnss", "paper-attitude-s1"),
 )
 
 #: What the paper says about the f_da,1 estimates of Fig. 5 (§IV-B, text).
@@ -555,6 +567,8 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     ]
     for table in doc["tables"]:
         lines += _table_section(table)
+    if doc.get("sensing"):
+        lines += sensing_section(doc["sensing"])
     lines += _estimate_section(doc)
     lines += [
         "## 3-D path",
@@ -578,6 +592,103 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     ]
     lines += _scenario_section(results)
     return "\n".join(lines).rstrip() + "\n"
+
+
+# --- with sensing (SPEC §10) -------------------------------------------------------
+
+
+SensedMap = dict[tuple[str, str], uamkit.Result | uamkit.DivergenceError]
+
+
+def run_sensing() -> SensedMap:
+    """Runs every (sensed scenario, controller) pair of :data:`SENSING`; a run that
+    diverges is kept as its :class:`uamkit.DivergenceError` (reported, not hidden)."""
+    out: SensedMap = {}
+    for scen, _ in SENSING:
+        for c in CONTROLLERS:
+            try:
+                out[(scen, c)] = uamkit.simulate(scen, c)
+            except uamkit.DivergenceError as e:
+                out[(scen, c)] = e
+    return out
+
+
+def sensing_rows(sensed: SensedMap, ideal: ResultMap) -> list[dict[str, Any]]:
+    """One row per sensed run: its attitude and position RMSE (against the true state)
+    beside the same controller's on the ideal-sensing twin scenario; a diverged run has
+    no RMSE and the time of its divergence."""
+    rows = []
+    for scen, twin in SENSING:
+        profile = str(uamkit.load_scenario(scen).to_dict()["sensors"]["profile"])
+        for c in CONTROLLERS:
+            r, base = sensed[(scen, c)], ideal[(twin, c)]
+            if isinstance(r, uamkit.Result):
+                att, pos, t_div, msg = r.rmse()["attitude"], r.rmse()["position"], None, None
+            else:
+                att, pos, t_div, msg = None, None, r.time, str(r)
+            rows.append(
+                {
+                    "scenario": scen,
+                    "ideal_scenario": twin,
+                    "profile": profile,
+                    "controller": c,
+                    "diverged_at": t_div,
+                    "diverged": msg,
+                    "attitude_rmse": att,
+                    "position_rmse": pos,
+                    "attitude_rmse_ideal": base.rmse()["attitude"],
+                    "position_rmse_ideal": base.rmse()["position"],
+                }
+            )
+    return cast(list[dict[str, Any]], jsonable(rows))
+
+
+def sensing_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The report's section "With sensing": the RMSE table and the claim per scenario."""
+
+    def triple(v: Sequence[float] | None, row: Mapping[str, Any]) -> str:
+        if v is None:
+            return f"diverged at t = {fmt(row['diverged_at'])} s"
+        return " / ".join(fmt(x) for x in v)
+
+    lines = [
+        "## With sensing (SPEC §10)",
+        "",
+        "The controllers see measurements instead of the true state: a MEMS IMU "
+        "(ICM-42688-P class) at 1 kHz, a Mahony attitude estimate, and motion capture "
+        "(`mocap-lab`: 1 mm, 100 Hz, 5 ms) or GNSS (`gnss-imu`: 0.3 m, 10 Hz, 100 ms) for "
+        "position and velocity (profiles and sources in docs/model.md, Sensing). The RMSE "
+        "is against the true state, as in Tables 2–4; *ideal* is the same controller on "
+        "the scenario without `[sensors]`. Baseline = our reconstruction of [23] "
+        "(SPEC §5b).",
+        "",
+        "| scenario | profile | controller | attitude φ / θ / ψ (rad) | ideal sensing (rad) "
+        "| position x / y / z (m) | ideal sensing (m) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['scenario']} | {r['profile']} | {r['controller']} | "
+            f"{triple(r['attitude_rmse'], r)} | {triple(r['attitude_rmse_ideal'], r)} | "
+            f"{triple(r['position_rmse'], r)} | {triple(r['position_rmse_ideal'], r)} |"
+        )
+    lines.append("")
+    for scen, _ in SENSING:
+        mine = [r for r in rows if r["scenario"] == scen]
+        diverged = [r["controller"] for r in mine if r["attitude_rmse"] is None]
+        if diverged:
+            verdict = f"undecided: {' and '.join(diverged)} diverged"
+        else:
+            values = {r["controller"]: r["attitude_rmse"] for r in mine}
+            check = claim_check(values, ("φ", "θ", "ψ"))
+            verdict = (
+                "holds"
+                if check["holds"]
+                else f"does not hold (fails on {', '.join(check['failing_axes'])})"
+            )
+        lines.append(f'**Claim "{CLAIM}" on the attitude with sensing ({scen}): {verdict}.**')
+        lines.append("")
+    return lines
 
 
 # --- figures and the whole run -----------------------------------------------------
@@ -622,7 +733,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
+    n_runs = (len(EXPERIMENTS) + len(SENSING)) * len(CONTROLLERS)
     with tqdm(
         total=n_runs + len(FIGURES) + 3,
         desc="reproduce",
@@ -632,6 +743,8 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     ) as bar:
         bar.set_postfix_str("simulating")
         results = run_experiments(workers=workers, tick=bar.update)
+        sensed = run_sensing()
+        bar.update(len(sensed))
         for key, build in _figures(results).items():
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
@@ -643,6 +756,7 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
         render(results[("paper-attitude-s1", "proposed")], out / ANIMATION, opts)
         bar.update()
         doc = results_document(results)
+        doc["sensing"] = sensing_rows(sensed, results)
         (out / "results.json").write_text(
             json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
         )

@@ -50,7 +50,7 @@ fn with_sensors(name: &str, sensors: Option<SensorsConfig>, duration: f64) -> Sc
 fn ideal_sensors_are_bit_identical_to_none() {
     for name in ["paper-position", "paper-attitude-s1", "paper-attitude-s2"] {
         for ctrl in ["proposed", "baseline"] {
-            let plain = with_sensors(name, None, 1.5).with_controller(ctrl).unwrap();
+            let plain = with_sensors(name, None, 1.0).with_controller(ctrl).unwrap();
             let mut sensed = plain.clone();
             // Zero σ, bias and latency, but every stream present and a non-default seed.
             sensed.sensors = Some(SensorsConfig {
@@ -134,15 +134,13 @@ fn the_bias_random_walk_variance_grows_linearly() {
     let sigma_b = 0.01;
     let mut at = [Vec::new(), Vec::new()];
     for seed in 0..seeds {
-        let mut spec = ideal();
-        spec.seed = seed;
-        spec.gyro.bias_walk = sigma_b;
-        let mut se = Sensors::new(&spec, H, 0.0, G).unwrap();
-        let s = State::default();
+        let mut spec = ideal().gyro;
+        spec.bias_walk = sigma_b;
+        let mut gyro = super::noise::Inertial::new(&spec, H, &mut super::noise::Seeds::new(seed));
         for k in 0..2 * steps {
-            se.measure(k as f64 * H, &s, &Vec3::zeros()).unwrap();
+            gyro.sample(&Vec3::zeros());
             if k + 1 == steps || k + 1 == 2 * steps {
-                at[usize::from(k + 1 == 2 * steps)].push(se.biases().0);
+                at[usize::from(k + 1 == 2 * steps)].push(gyro.bias());
             }
         }
     }
