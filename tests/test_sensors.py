@@ -173,3 +173,49 @@ def test_plots_overlay_the_measured_streams() -> None:
     assert len(pos) == 1 and np.array_equal(np.asarray(pos[0].get_ydata()), r.x_m[:, 0])
     assert len(att) == 1 and np.array_equal(np.asarray(att[0].get_ydata()), r.euler_m[:, 0])
     assert _sensed_lines(plots.position_figure([r])) == []
+
+
+class GyroOnly:
+    """A user estimator: dead reckoning on the gyro, counting its calls."""
+
+    def __init__(self) -> None:
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+        self.resets = 0
+        self.updates = 0
+        self.references = 0
+
+    def reset(self, q0: list[float]) -> None:
+        self.q = np.asarray(q0, dtype=float)
+        self.resets += 1
+
+    def update(
+        self, dt: float, gyro: list[float], accel: list[float], reference: list[float] | None
+    ) -> tuple[list[float], list[float]]:
+        self.updates += 1
+        self.references += reference is not None
+        return list(self.q), list(gyro)
+
+
+def test_a_python_estimator_replaces_mahony() -> None:
+    sc = uamkit.load_scenario("paper-attitude-s1-mocap")
+    est = GyroOnly()
+    s = uamkit.Sensors(sc, est)
+    level = [0.0] * 6 + [1.0, 0.0, 0.0, 0.0] + [0.3, 0.0, 0.0]
+    for n in range(25):
+        r = s.measure_state(0.001 * n, level, [0.0, 0.0, 0.0])
+        assert np.array_equal(r["q"], [1.0, 0.0, 0.0, 0.0])
+        assert np.array_equal(r["omega"], r["gyro"])
+    # Reset once at the first tick, then one update per tick; the 100 Hz mocap attitude,
+    # 5 ms late, arrives at ticks 5 and 15.
+    assert (est.resets, est.updates, est.references) == (1, 24, 2)
+
+    class Broken(GyroOnly):
+        def update(self, *args: object) -> tuple[list[float], list[float]]:
+            raise RuntimeError("filter diverged")
+
+    s = uamkit.Sensors(sc, Broken())
+    s.measure_state(0.0, level, [0.0, 0.0, 0.0])
+    with pytest.raises(RuntimeError, match="filter diverged"):
+        s.measure_state(0.001, level, [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="truth\\+noise"):
+        uamkit.Sensors(uamkit.load_scenario("hover"), GyroOnly())

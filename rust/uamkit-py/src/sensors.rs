@@ -6,11 +6,103 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use uamkit_core::math::Vec3;
+use uamkit_core::nalgebra::{Quaternion, UnitQuaternion};
+use uamkit_core::sim::sensors::{AttitudeEstimate, AttitudeEstimator, AttitudeMode};
 use uamkit_core::sim::{Reading, Sensors};
 
 use crate::convert::{arr3, state_array, state_of, vec3_of};
 use crate::errors::to_py;
+use crate::parts::{take, ErrorSlot};
 use crate::scenario::PyScenario;
+
+fn quat_list(q: &UnitQuaternion<f64>) -> Vec<f64> {
+    let q = q.quaternion();
+    vec![q.w, q.i, q.j, q.k]
+}
+
+/// A Python attitude estimator: an object with `reset(q0)` and
+/// `update(dt, gyro, accel, reference) -> (q[4], omega[3])` (quaternions `[w, x, y, z]`,
+/// body to world; `reference` is `None` between attitude-source samples). An exception
+/// is kept and raised by `measure`; the estimate then holds.
+#[derive(Debug)]
+struct PyEstimator {
+    obj: Py<PyAny>,
+    error: ErrorSlot,
+    last: AttitudeEstimate,
+}
+
+impl PyEstimator {
+    fn keep(&self, e: PyErr) {
+        if let Ok(mut slot) = self.error.lock() {
+            slot.get_or_insert(e);
+        }
+    }
+
+    fn call(
+        &self,
+        dt: f64,
+        gyro: &Vec3,
+        accel: &Vec3,
+        reference: Option<&UnitQuaternion<f64>>,
+    ) -> PyResult<AttitudeEstimate> {
+        Python::attach(|py| {
+            let out = self.obj.bind(py).call_method1(
+                "update",
+                (
+                    dt,
+                    gyro.as_slice().to_vec(),
+                    accel.as_slice().to_vec(),
+                    reference.map(quat_list),
+                ),
+            )?;
+            let (q, w): (Vec<f64>, Vec<f64>) = out.extract().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(
+                    "estimator.update must return (q[4] as [w, x, y, z], omega[3])",
+                )
+            })?;
+            let omega = vec3_of("estimator omega", &w)?;
+            if q.len() != 4 || !q.iter().all(|x| x.is_finite()) || q.iter().all(|x| *x == 0.0) {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "estimator q must be 4 finite entries [w, x, y, z], not all zero, got {q:?}"
+                )));
+            }
+            let q = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+            Ok(AttitudeEstimate { q, omega })
+        })
+    }
+}
+
+impl AttitudeEstimator for PyEstimator {
+    fn reset(&mut self, q0: UnitQuaternion<f64>) {
+        self.last = AttitudeEstimate {
+            q: q0,
+            omega: Vec3::zeros(),
+        };
+        let r = Python::attach(|py| {
+            self.obj
+                .bind(py)
+                .call_method1("reset", (quat_list(&q0),))
+                .map(|_| ())
+        });
+        if let Err(e) = r {
+            self.keep(e);
+        }
+    }
+
+    fn update(
+        &mut self,
+        dt: f64,
+        gyro: &Vec3,
+        accel: &Vec3,
+        reference: Option<&UnitQuaternion<f64>>,
+    ) -> AttitudeEstimate {
+        match self.call(dt, gyro, accel, reference) {
+            Ok(e) => self.last = e,
+            Err(e) => self.keep(e),
+        }
+        self.last
+    }
+}
 
 /// SPEC §10 sensing for a user-written loop: built from a scenario's `[sensors]` table
 /// (absent: the `ideal` profile), its inner step and gravity. Call `measure` once per
@@ -18,6 +110,7 @@ use crate::scenario::PyScenario;
 #[pyclass(module = "uamkit._core", name = "Sensors")]
 pub(crate) struct PySensors {
     inner: Sensors,
+    error: ErrorSlot,
 }
 
 /// A reading as a dict of numpy arrays.
@@ -45,14 +138,35 @@ fn reading_dict<'py>(py: Python<'py>, r: &Reading) -> PyResult<Bound<'py, PyDict
 
 #[pymethods]
 impl PySensors {
-    /// The sensors of `scenario` (its `[sensors]` table; absent: profile `ideal`).
+    /// The sensors of `scenario` (its `[sensors]` table; absent: profile `ideal`). In
+    /// `estimated` attitude mode, `estimator` (an object with `reset(q0)` and
+    /// `update(dt, gyro, accel, reference) -> (q, omega)`) replaces the Mahony filter.
     #[new]
-    fn new(scenario: &PyScenario) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, estimator = None))]
+    fn new(scenario: &PyScenario, estimator: Option<Py<PyAny>>) -> PyResult<Self> {
         let sc = &scenario.inner;
         let cfg = sc.sensors.unwrap_or_default();
         let spec = cfg.validate("sensors", sc.rates.inner_dt).map_err(to_py)?;
-        let inner = Sensors::new(&spec, sc.rates.inner_dt, 0.0, sc.plant.gravity).map_err(to_py)?;
-        Ok(PySensors { inner })
+        let mut inner =
+            Sensors::new(&spec, sc.rates.inner_dt, 0.0, sc.plant.gravity).map_err(to_py)?;
+        let error = ErrorSlot::default();
+        if let Some(obj) = estimator {
+            if spec.attitude.mode != AttitudeMode::Estimated {
+                return Err(pyo3::exceptions::PyValueError::new_err(
+                    "estimator is for sensors.attitude.mode = \"estimated\"; this \
+                     scenario's is \"truth+noise\" (expected estimator=None)",
+                ));
+            }
+            inner = inner.with_estimator(Box::new(PyEstimator {
+                obj,
+                error: error.clone(),
+                last: AttitudeEstimate {
+                    q: UnitQuaternion::identity(),
+                    omega: Vec3::zeros(),
+                },
+            }));
+        }
+        Ok(PySensors { inner, error })
     }
 
     /// The inner step the sensors are sampled at, s.
@@ -85,6 +199,9 @@ impl PySensors {
         let s = state_of(&state)?;
         let a = vec3_of("acceleration", &acceleration)?;
         let r = self.inner.measure(t, &s, &a).map_err(to_py)?;
+        if let Some(e) = take(&self.error) {
+            return Err(e);
+        }
         reading_dict(py, &r)
     }
 

@@ -427,3 +427,56 @@ fn profile_fields_are_overridden_and_round_trip() {
         .to_string();
     assert!(e.contains("sensors.gyro.noise"), "{e}");
 }
+
+#[test]
+fn a_user_estimator_replaces_mahony() {
+    /// Dead reckoning on the gyro alone, counting its updates.
+    #[derive(Debug)]
+    struct Gyro {
+        q: UnitQuaternion<f64>,
+        updates: usize,
+    }
+    impl AttitudeEstimator for Gyro {
+        fn reset(&mut self, q0: UnitQuaternion<f64>) {
+            self.q = q0;
+        }
+        fn update(
+            &mut self,
+            dt: f64,
+            gyro: &Vec3,
+            _accel: &Vec3,
+            _reference: Option<&UnitQuaternion<f64>>,
+        ) -> AttitudeEstimate {
+            self.updates += 1;
+            self.q *= UnitQuaternion::from_scaled_axis(gyro * dt);
+            AttitudeEstimate {
+                q: self.q,
+                omega: *gyro,
+            }
+        }
+    }
+    let mut spec = ideal();
+    spec.attitude.mode = AttitudeMode::Estimated;
+    let est = Gyro {
+        q: UnitQuaternion::identity(),
+        updates: 0,
+    };
+    let mut se = Sensors::new(&spec, H, 0.0, G)
+        .unwrap()
+        .with_estimator(Box::new(est));
+    // A constant 0.5 rad/s roll from level: the estimate is the integral, exactly as the
+    // composition of the per-step rotations.
+    let mut want = UnitQuaternion::identity();
+    for k in 0..100 {
+        let t = k as f64 * H;
+        let s = State {
+            omega: Vec3::new(0.5, 0.0, 0.0),
+            ..State::default()
+        };
+        let r = se.measure(t, &s, &Vec3::zeros()).unwrap();
+        if k > 0 {
+            want *= UnitQuaternion::from_scaled_axis(Vec3::new(0.5, 0.0, 0.0) * H);
+        }
+        assert_eq!(r.measured.q, want, "tick {k}");
+    }
+}
