@@ -161,7 +161,7 @@ impl Sensors {
         if let Some(last) = repeat {
             return Ok(last);
         }
-        if !(r.is_finite() && n == self.next as f64 && (r - n).abs() < 1e-6) {
+        if !(r.is_finite() && n == self.next as f64 && (r - n).abs() < 1e-3) {
             return Err(Error::invalid(
                 "sensors.measure t",
                 t,
