@@ -40,6 +40,8 @@ use crate::{
     disturbance::Disturbance, math::quat_from_euler, scenario::Scenario, trajectory::Trajectory,
 };
 
+pub mod budget;
+mod cancel;
 pub mod clock;
 mod log;
 mod parts;
@@ -48,6 +50,7 @@ pub mod schedule;
 pub mod sensors;
 mod stepper;
 
+pub use cancel::Cancel;
 pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
@@ -57,12 +60,14 @@ pub use sensors::{Reading, SensorSpec, Sensors};
 pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOptions {
     /// Also record the input applied at every inner step (`Log::inner_*`).
     pub record_inputs: bool,
     /// Divergence bounds.
     pub bounds: StateBounds,
+    /// Polled once per outer period; once set, the run returns `Error::Interrupted`.
+    pub cancel: Cancel,
 }
 
 #[cfg(feature = "scenario")]
@@ -289,7 +294,24 @@ pub fn simulate_into(
 /// Runs many scenarios in parallel (rayon); results in input order.
 #[cfg(feature = "parallel")]
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
-    scenarios.par_iter().map(simulate).collect()
+    run_batch_cancellable(scenarios, &Cancel::never())
+}
+
+/// [`run_batch`] that stops when `cancel` is set: every sample not finished by then is
+/// `Err(Error::Interrupted)` (checked before each sample and once per outer period).
+#[cfg(feature = "parallel")]
+pub fn run_batch_cancellable(scenarios: &[Scenario], cancel: &Cancel) -> Vec<Result<Log>> {
+    let opts = SimOptions {
+        cancel: cancel.clone(),
+        ..SimOptions::default()
+    };
+    scenarios
+        .par_iter()
+        .map(|sc| {
+            cancel.check(0.0)?;
+            simulate_opts(sc, &opts)
+        })
+        .collect()
 }
 
 /// The reading at tick `t` (s): the sensors' (sampled now, delivered by their latency)
@@ -349,11 +371,13 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
         0
     };
     if log.is_empty() {
+        budget::check(schedule, opts.record_inputs)?;
         *log = Log::with_capacity(rows, inner);
     }
     let mut last_input = Input::default();
     for k in 0..=n_outer {
         let t_k = stepper.snap(schedule.outer_time(k), h);
+        opts.cancel.check(t_k)?;
         let r = reference.at(t_k);
         let log_row = schedule.logs(k);
         // The tick's reading: needed by the controllers with sensors, by the log without.
