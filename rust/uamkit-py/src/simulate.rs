@@ -179,6 +179,7 @@ pub(crate) fn simulate<'py>(
         reference: trajectory,
         loads: dist,
         nominal,
+        sensors,
     } = sim::Parts::from_scenario(&sc).map_err(to_py)?;
     let slot = ErrorSlot::default();
     let parts = sim::Parts {
@@ -200,6 +201,7 @@ pub(crate) fn simulate<'py>(
             }),
         },
         nominal,
+        sensors,
     };
     let mut own;
     let ctrl: &mut dyn Controller = match pc.as_mut() {
