@@ -53,6 +53,7 @@ mod filter;
 mod pid;
 mod proposed;
 mod se3;
+pub mod tuning;
 
 pub use baseline::{Baseline, BaselineGains};
 pub use error::{Error, FIELD_PREFIX};

@@ -7,7 +7,7 @@
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, `RefPoint`, arm geometry),
 //! [`plant`] (`Plant`), [`controllers`] (Python and native controllers), [`simulate`]
-//! (`simulate`, `run_batch`, log → dict) and [`math`] (Euler/quaternion helpers).
+//! (`simulate`, `run_batch`, log → dict), [`tuning`] (gain metadata) and [`math`] (Euler/quaternion helpers).
 
 mod controllers;
 mod convert;
@@ -17,6 +17,7 @@ mod parts;
 mod plant;
 mod scenario;
 mod simulate;
+mod tuning;
 
 use pyo3::prelude::*;
 
@@ -41,6 +42,9 @@ mod _core {
 
     #[pymodule_export]
     use crate::simulate::{columns, run_batch, simulate};
+
+    #[pymodule_export]
+    use crate::tuning::gain_metadata;
 
     #[pymodule_export]
     use crate::math::{euler_from_quat, quat_from_euler_py};
