@@ -276,6 +276,11 @@ def _write_run(
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from uamkit.reproduce import reproduce
 
+    for flag in ("tuned_trials", "tuned_samples"):
+        if getattr(args, flag) < 1:
+            raise CliError(
+                f"--{flag.replace('_', '-')} must be an integer >= 1, got {getattr(args, flag)}"
+            )
     out = prepare_out_dir(args.out)
     try:
         folder = reproduce(out, progress=_progress_enabled(args.progress), workers=args.workers)
@@ -284,8 +289,33 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     report = Path(folder) / "report.md"
     doc = json.loads((Path(folder) / "results.json").read_text(encoding="utf-8"))
     print(_claims_text(doc))
+    if args.tuned:
+        _reproduce_tuned(args, Path(folder))
     print(f"wrote figures, results.json and {report}")
     return EXIT_OK
+
+
+def _reproduce_tuned(args: argparse.Namespace, folder: Path) -> None:
+    """The tuned section of ``uamkit reproduce --tuned`` (docs/tuning.md)."""
+    from uamkit import tune
+    from uamkit.reproduce import tuned_section
+
+    try:
+        doc = tuned_section(
+            folder,
+            trials=args.tuned_trials,
+            samples=args.tuned_samples,
+            validate=args.tuned_samples,
+            workers=args.workers,
+        )
+    except (tune.TuneError, uamkit.ScenarioError) as exc:
+        raise CliError(_one_line(exc)) from exc
+    for c, v in doc["controllers"].items():
+        print(
+            f"tuned {c}: objective {v['tuning']['best']:.4g} (paper gains "
+            f"{v['tuning']['defaults']:.4g}); validation {v['validation']['best']:.4g} "
+            f"(paper gains {v['validation']['defaults']:.4g})"
+        )
 
 
 def _parse_size(text: str) -> tuple[int, int]:
@@ -624,6 +654,106 @@ def _add_run(sub: Any) -> None:
     p.set_defaults(handler=_cmd_run)
 
 
+def _tune_controller(text: str) -> str | type:
+    """A native controller's name, or ``module:Class`` (a Python class with ``tunable``)."""
+    if ":" not in text:
+        return text
+    import importlib
+
+    module, _, name = text.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise CliError(f"cannot load controller class '{text}': {_one_line(exc)}") from exc
+    if not isinstance(cls, type):
+        raise CliError(f"'{text}' is not a class")
+    return cls
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from uamkit import tune
+    from uamkit.output import OutputFolderError
+
+    try:
+        ranges = dict(tune.parse_range(r) for r in args.range)
+        gains = None if args.gains is None else [g for g in args.gains.split(",") if g]
+        result = tune.tune(
+            _tune_controller(args.controller),
+            out=args.out,
+            campaign=args.campaign,
+            scenario=args.scenario,
+            trials=args.trials,
+            samples=args.samples,
+            validate=args.validate,
+            seed=args.seed,
+            sampler=args.sampler,
+            gains=gains,
+            ranges=ranges,
+            parallel=args.parallel,
+            resume=args.resume,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=_progress_enabled(args.progress),
+        )
+    except (tune.TuneError, OutputFolderError, uamkit.ScenarioError) as exc:
+        raise CliError(_one_line(exc)) from exc
+    except Exception as exc:
+        from uamkit.study import StudyRunError
+
+        if isinstance(exc, StudyRunError):
+            raise _study_error(exc) from exc
+        raise
+    print(
+        f"tune {args.controller}: {result.trials} trials ({result.ran} now); objective on the "
+        f"tuning samples: best {result.best.value:.6g}, defaults {result.defaults.value:.6g}; "
+        f"on the validation samples: best {result.validation_best.value:.6g}, defaults "
+        f"{result.validation_defaults.value:.6g}; report in {result.report}"
+    )
+    return EXIT_OK
+
+
+def _add_tune(sub: Any) -> None:
+    p = sub.add_parser(
+        "tune",
+        help="tune a controller's gains (optuna)",
+        description="Tune a controller's gains with optuna on a fixed set of campaign "
+        "samples (docs/tuning.md): trial 0 runs the defaults; the best gains are "
+        "validated on fresh samples.",
+    )
+    p.add_argument(
+        "controller",
+        metavar="CONTROLLER",
+        help="proposed, baseline, se3, pid, or module:Class (a Python class with `tunable`)",
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--campaign", metavar="FILE|NAME", help="a campaign file or shipped name")
+    src.add_argument("--scenario", metavar="SCENARIO", help="one scenario (a single sample)")
+    p.add_argument("--trials", metavar="N", type=int, required=True, help="finished trials")
+    p.add_argument("--samples", metavar="K", type=int, default=None, help="tuning samples (16)")
+    p.add_argument(
+        "--validate", metavar="K2", type=int, default=None, help="fresh validation samples (K)"
+    )
+    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    p.add_argument("--resume", action="store_true", help="continue the study in DIR")
+    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help="default: tpe")
+    p.add_argument("--seed", metavar="S", type=int, default=0, help="sampling and sampler seed")
+    p.add_argument("--gains", metavar="A,B", default=None, help="gains to tune (default: all)")
+    p.add_argument(
+        "--range",
+        metavar="NAME=LOW:HIGH[:SCALE]",
+        action="append",
+        default=[],
+        help="a gain's search range (scale log or linear); repeatable",
+    )
+    p.add_argument("--parallel", metavar="N", type=int, default=1, help="trials per batch")
+    p.add_argument("--backend", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", metavar="ADDR", default=None, help="Dask scheduler address")
+    p.add_argument("--workers", metavar="N", type=int, default=None, help="rayon threads")
+    _progress_option(p)
+    p.set_defaults(handler=_cmd_tune)
+
+
 def _add_reproduce(sub: Any) -> None:
     p = sub.add_parser(
         "reproduce",
@@ -642,6 +772,13 @@ def _add_reproduce(sub: Any) -> None:
         default=None,
         help="parallel simulations (default: all cores)",
     )
+    p.add_argument(
+        "--tuned",
+        action="store_true",
+        help="also tune both controllers with the same budget and re-run the experiments",
+    )
+    p.add_argument("--tuned-trials", metavar="N", type=int, default=50, help="default: 50")
+    p.add_argument("--tuned-samples", metavar="K", type=int, default=16, help="default: 16")
     _progress_option(p)
     p.set_defaults(handler=_cmd_reproduce)
 
@@ -894,6 +1031,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fmu(sub)
     _add_sweep(sub)
     _add_study(sub)
+    _add_tune(sub)
     _add_animate(sub)
     return parser
 

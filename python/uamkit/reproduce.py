@@ -39,8 +39,10 @@ __all__ = [
     "render_report",
     "reproduce",
     "results_document",
+    "render_tuned_section",
     "run_experiments",
     "table_rows",
+    "tuned_section",
 ]
 
 #: The two controllers compared, in table order.
@@ -650,3 +652,137 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
         (out / "report.md").write_text(render_report(doc, results), encoding="utf-8")
         bar.update()
     return out
+
+
+# --- tuned comparison (uamkit reproduce --tuned) ----------------------------------
+
+#: The tuning campaign of the tuned section: the first attitude scenario with the payload
+#: and the roll/pitch disturbance torques varied (as the shipped `paper-s1-payload`).
+TUNED_CAMPAIGN: dict[str, Any] = {
+    "name": "paper-s1-tuning",
+    "scenario": "paper-attitude-s1",
+    "controllers": list(CONTROLLERS),
+    "samples": 16,
+    "seed": 2024,
+    "vary": {
+        "payload.mass": {"distribution": "uniform", "low": 0.0, "high": 1.5},
+        "disturbance.torque.value[0]": {"distribution": "uniform", "low": 0.0, "high": 0.4},
+        "disturbance.torque.value[1]": {"distribution": "uniform", "low": 0.0, "high": 0.4},
+    },
+}
+
+#: The objective of both tunings: mean over the samples of the largest attitude RMSE axis.
+TUNED_OBJECTIVE: dict[str, Any] = {"metric": "attitude_rmse", "statistic": "mean"}
+
+
+def tuned_section(
+    out_dir: str | Path,
+    trials: int = 50,
+    samples: int = 16,
+    validate: int = 16,
+    seed: int = 0,
+    workers: int | None = None,
+) -> dict[str, Any]:
+    """Tunes the proposed controller and the baseline with the same budget (``trials`` on
+    ``samples`` samples of :data:`TUNED_CAMPAIGN`, objective :data:`TUNED_OBJECTIVE`,
+    TPE with ``seed``), re-runs the three paper experiments with the tuned gains, and
+    appends a section to ``out_dir/report.md``; the tuning folders are
+    ``out_dir/tuned-proposed`` and ``out_dir/tuned-baseline``, the numbers
+    ``out_dir/tuned.json``. Returns that document."""
+    from uamkit import tune
+    from uamkit.output import write_atomic
+
+    out = Path(out_dir)
+    tuned: dict[str, tune.TuneResult] = {}
+    for c in CONTROLLERS:
+        tuned[c] = tune.tune(
+            c,
+            campaign=TUNED_CAMPAIGN,
+            objective=TUNED_OBJECTIVE,
+            out=out / f"tuned-{c}",
+            trials=trials,
+            samples=samples,
+            validate=validate,
+            seed=seed,
+            workers=workers,
+            resume=True,
+        )
+    items = [
+        (e.scenario, c, {f"controller.{k}": v for k, v in tuned[c].best_gains.items()})
+        for e in EXPERIMENTS
+        for c in CONTROLLERS
+    ]
+    runs = uamkit.run_batch([(uamkit.load_scenario(s), c, o) for s, c, o in items], workers=workers)
+    results: ResultMap = {(s, c): r for (s, c, _), r in zip(items, runs, strict=True)}
+    tables = []
+    for exp in EXPERIMENTS:
+        rows = table_rows(exp, results)
+        values = _by_controller(rows, "ours")
+        tables.append(
+            {"scenario": exp.scenario, "metric": exp.metric, "axes": list(exp.axes),
+             "tuned": values, "claim": claim_check(values, exp.axes)}
+        )  # fmt: skip
+    doc: dict[str, Any] = {
+        "budget": {"trials": trials, "samples": samples, "validate": validate, "seed": seed},
+        "campaign": TUNED_CAMPAIGN["name"],
+        "objective": TUNED_OBJECTIVE,
+        "controllers": {
+            c: {
+                "tuning": {"defaults": r.defaults.value, "best": r.best.value},
+                "validation": {
+                    "defaults": r.validation_defaults.value,
+                    "best": r.validation_best.value,
+                },
+                "best_toml": (r.report / "best.toml").read_text(encoding="utf-8"),
+            }
+            for c, r in tuned.items()
+        },
+        "tables": tables,
+    }
+    write_atomic(out / "tuned.json", json.dumps(jsonable(doc), indent=2) + "\n")
+    report = out / "report.md"
+    old = report.read_text(encoding="utf-8") if report.exists() else ""
+    write_atomic(report, old.rstrip() + "\n\n" + render_tuned_section(doc))
+    return doc
+
+
+def render_tuned_section(doc: Mapping[str, Any]) -> str:
+    """The Markdown of the tuned section (``doc`` from :func:`tuned_section`)."""
+    b = doc["budget"]
+    lines = [
+        "## Tuned comparison (`uamkit reproduce --tuned`)",
+        "",
+        f"Both controllers tuned with the same budget: {b['trials']} TPE trials (seed "
+        f"{b['seed']}, trial 0 = the paper's gains) on the same {b['samples']} samples of "
+        f"`{doc['campaign']}` (scenario 1, payload 0–1.5 kg, roll/pitch torque 0–0.4 N·m), "
+        f"objective: {doc['objective']['statistic']} of the largest attitude RMSE axis "
+        f"(rad); validated on {b['validate']} fresh samples. Baseline = our "
+        "reconstruction of [23] (SPEC §5b).",
+        "",
+        "| controller | tuning: paper gains | tuning: tuned | validation: paper gains | "
+        "validation: tuned |",
+        "|---|---|---|---|---|",
+    ]
+    for c, v in doc["controllers"].items():
+        lines.append(
+            f"| {c} | {fmt(v['tuning']['defaults'])} | {fmt(v['tuning']['best'])} | "
+            f"{fmt(v['validation']['defaults'])} | {fmt(v['validation']['best'])} |"
+        )
+    lines += ["", "The paper's experiments re-run with the tuned gains (RMSE):", ""]
+    for t in doc["tables"]:
+        claim = t["claim"]
+        verdict = (
+            "holds"
+            if claim["holds"]
+            else f"does not hold (fails on {', '.join(claim['failing_axes'])})"
+        )
+        lines += [f'`{t["scenario"]}` ({t["metric"]}): claim "{CLAIM}" {verdict}.', ""]
+        lines += ["| axis | proposed (tuned) | baseline (tuned) |", "|---|---|---|"]
+        for i, axis in enumerate(t["axes"]):
+            lines.append(
+                f"| {axis} | {fmt(t['tuned']['proposed'][i])} | {fmt(t['tuned']['baseline'][i])} |"
+            )
+        lines.append("")
+    for c, v in doc["controllers"].items():
+        lines += [f"Tuned gains of {c}:", "", "```toml", v["best_toml"].rstrip(), "```", ""]
+    return "\n".join(lines)

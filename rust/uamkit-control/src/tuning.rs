@@ -55,7 +55,8 @@ impl GainKind {
 pub struct GainSpec {
     /// The serde field name (`controller.NAME` in a scenario).
     pub name: &'static str,
-    /// SI unit of the value (`"1"` for a dimensionless one, `""` for a switch).
+    /// SI unit of the value (`"1"` for a dimensionless one; `""` for a switch and for
+    /// the gains SPEC gives no unit: `ρ1`, `ε`, `ξ`, `ν`).
     pub unit: &'static str,
     /// Float, per-axis vector or switch.
     pub kind: GainKind,
@@ -69,7 +70,13 @@ pub struct GainSpec {
     pub tuned: bool,
 }
 
-const fn g(name: &'static str, unit: &'static str, kind: GainKind, low: f64, high: f64) -> GainSpec {
+const fn g(
+    name: &'static str,
+    unit: &'static str,
+    kind: GainKind,
+    low: f64,
+    high: f64,
+) -> GainSpec {
     GainSpec {
         name,
         unit,
@@ -110,12 +117,12 @@ use GainKind::{Float, Vector3};
 pub const PROPOSED: &[GainSpec] = &[
     g("lambda", "1/s", Vector3, 0.3, 30.0),
     g("beta", "m/s²", Float, 0.05, 15.0),
-    g("rho1", "1", Float, 0.06, 6.0),
-    g("epsilon", "1", Float, 0.01, 1.0),
+    g("rho1", "", Float, 0.06, 6.0),
+    g("epsilon", "", Float, 0.01, 1.0),
     g("k_angle", "1/s", Vector3, 0.6, 60.0),
     g("k_rate", "N·m·s/rad", Vector3, 0.6, 60.0),
-    g("xi", "1", Float, 0.002, 0.2),
-    g("nu", "s", Float, 0.001, 0.1),
+    g("xi", "", Float, 0.002, 0.2),
+    g("nu", "", Float, 0.001, 0.1),
     g("rho_l", "rad/s", Float, 0.0001, 0.01),
     linear(g("rho_a", "N·m", Float, 0.0, 1.0)),
     g("alpha", "s", Float, 0.002, 0.05),
@@ -128,11 +135,11 @@ pub const PROPOSED: &[GainSpec] = &[
 /// [`crate::BaselineGains`]: the same ranges as the proposed controller's shared gains.
 pub const BASELINE: &[GainSpec] = &[
     g("lambda", "1/s", Vector3, 0.3, 30.0),
-    g("rho1", "1", Float, 0.06, 6.0),
-    g("epsilon", "1", Float, 0.01, 1.0),
+    g("rho1", "", Float, 0.06, 6.0),
+    g("epsilon", "", Float, 0.01, 1.0),
     g("lambda_att", "1/s", Vector3, 0.6, 60.0),
     g("k_att", "N·m·s/rad", Vector3, 0.6, 60.0),
-    g("xi", "1", Float, 0.002, 0.2),
+    g("xi", "", Float, 0.002, 0.2),
     g("tau_d", "s", Float, 0.01, 0.25),
 ];
 
@@ -199,15 +206,26 @@ mod tests {
     fn check(table: &[GainSpec], fields: &[(&str, V)]) {
         let names: Vec<&str> = table.iter().map(|s| s.name).collect();
         let expected: Vec<&str> = fields.iter().map(|(n, _)| *n).collect();
-        assert_eq!(names, expected, "the table lists exactly the struct's fields, in order");
+        assert_eq!(
+            names, expected,
+            "the table lists exactly the struct's fields, in order"
+        );
         for (spec, (_, value)) in table.iter().zip(fields) {
             assert!(spec.low < spec.high, "{}: empty range", spec.name);
-            assert!(spec.scale == Scale::Linear || spec.low > 0.0, "{}: log range", spec.name);
+            assert!(
+                spec.scale == Scale::Linear || spec.low > 0.0,
+                "{}: log range",
+                spec.name
+            );
             let values: Vec<f64> = match (*value, spec.kind) {
                 (V::F(x), GainKind::Float) => vec![x],
                 (V::A(a), GainKind::Vector3) => a.to_vec(),
                 (V::B(b), GainKind::Switch) => {
-                    assert!(!spec.tuned, "{}: a switch is not tuned by default", spec.name);
+                    assert!(
+                        !spec.tuned,
+                        "{}: a switch is not tuned by default",
+                        spec.name
+                    );
                     vec![f64::from(u8::from(b))]
                 }
                 (v, k) => panic!("{}: kind {k:?} does not match the field {v:?}", spec.name),

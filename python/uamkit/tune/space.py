@@ -1,0 +1,200 @@
+"""The search space: which gains are tuned, over which range and scale.
+
+A native controller's gains come with tuning metadata (``uamkit._core.gain_metadata``,
+defined beside the gains structs in ``rust/uamkit-control/src/tuning.rs``): unit, kind
+(float, per-axis vector, switch), a documented default range and scale, and whether it
+is tuned by default. A per-axis vector is searched per axis: ``lambda[0]``,
+``lambda[1]``, ``lambda[2]`` (each a scenario key ``controller.lambda[0]``). A Python
+controller class declares ``tunable = {"kp": (0.1, 10.0, "log"), ...}`` (floats only;
+its constructor takes them as keyword arguments).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from uamkit import _core
+from uamkit.tune.errors import TuneError
+
+__all__ = ["GainInfo", "Param", "gain_info", "parse_range", "ranges_markdown", "search_space"]
+
+SCALES = ("log", "linear")
+
+
+@dataclass(frozen=True)
+class GainInfo:
+    """One gain's metadata: ``kind`` is ``"float"``, ``"vector3"`` or ``"switch"``;
+    ``low``/``high`` the default range (per axis), ``scale`` ``"log"`` or ``"linear"``."""
+
+    name: str
+    unit: str
+    kind: str
+    low: float
+    high: float
+    scale: str
+    tuned: bool
+
+
+@dataclass(frozen=True)
+class Param:
+    """One searched parameter: ``name`` is the gain, with ``[i]`` for a vector's axis
+    (the optuna parameter name and the ``controller.`` override key); a switch is a
+    categorical ``False``/``True``."""
+
+    name: str
+    gain: str
+    low: float
+    high: float
+    scale: str
+    switch: bool = False
+
+    def to_doc(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "low": self.low,
+            "high": self.high,
+            "scale": "switch" if self.switch else self.scale,
+        }
+
+
+def gain_info(controller: str | type) -> list[GainInfo]:
+    """The tuning metadata of a native controller (by name) or a Python controller class
+    (its ``tunable`` attribute)."""
+    if isinstance(controller, str):
+        if controller not in _core.controller_names():
+            raise TuneError(
+                f"unknown controller '{controller}' "
+                f"(known: {', '.join(_core.controller_names())}, or a Python class with "
+                "`tunable`)"
+            )
+        return [GainInfo(**d) for d in _core.gain_metadata(controller)]
+    tunable = getattr(controller, "tunable", None)
+    if not isinstance(tunable, Mapping) or not tunable:
+        raise TuneError(
+            f"controller class {controller.__name__} declares no `tunable` parameters "
+            '(expected a class attribute such as tunable = {"kp": (0.1, 10.0, "log")})'
+        )
+    out = []
+    for name, spec in tunable.items():
+        low, high, scale = _range_tuple(f"{controller.__name__}.tunable", name, spec)
+        out.append(GainInfo(str(name), "", "float", low, high, scale, True))
+    return out
+
+
+def _range_tuple(where: str, name: str, spec: Any) -> tuple[float, float, str]:
+    ok = isinstance(spec, Sequence) and not isinstance(spec, str) and len(spec) in (2, 3)
+    if not ok:
+        raise TuneError(
+            f"invalid range for gain `{name}` in {where}: {spec!r} "
+            "(expected (low, high) or (low, high, 'log'|'linear'))"
+        )
+    low, high = spec[0], spec[1]
+    scale = spec[2] if len(spec) == 3 else None
+    return _check_range(name, low, high, scale, default_scale="linear")
+
+
+def _check_range(
+    name: str, low: Any, high: Any, scale: Any, default_scale: str
+) -> tuple[float, float, str]:
+    scale = default_scale if scale is None else scale
+    text = f"{low}:{high}:{scale}"
+    if scale not in SCALES:
+        raise TuneError(f"invalid range for gain `{name}`: {text} (expected scale log or linear)")
+    numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (low, high))
+    if not numbers or not (math.isfinite(low) and math.isfinite(high)) or not low < high:
+        raise TuneError(
+            f"invalid range for gain `{name}`: {text} (expected finite numbers, low < high)"
+        )
+    if scale == "log" and low <= 0:
+        raise TuneError(
+            f"invalid range for gain `{name}`: {text} (expected 0 < low < high for a log scale)"
+        )
+    return float(low), float(high), str(scale)
+
+
+def _known(infos: Sequence[GainInfo]) -> str:
+    return ", ".join(i.name for i in infos)
+
+
+def search_space(
+    controller: str | type,
+    gains: Iterable[str] | None = None,
+    ranges: Mapping[str, Any] | None = None,
+) -> list[Param]:
+    """The parameters searched for ``controller``: ``gains`` (names; default: every gain
+    tuned by default; a switch only when named) with the default ranges, replaced by
+    ``ranges`` (``{"k_x": (1.0, 50.0)}`` keeps the default scale, ``(1.0, 50.0, "log")``
+    sets it; a gain in ``ranges`` is tuned). Unknown names and bad ranges raise
+    :class:`TuneError`."""
+    infos = gain_info(controller)
+    by_name = {i.name: i for i in infos}
+    ranges = dict(ranges or {})
+    chosen = [i.name for i in infos if i.tuned] if gains is None else list(gains)
+    for name in [*chosen, *ranges]:
+        if name not in by_name:
+            label = controller if isinstance(controller, str) else controller.__name__
+            raise TuneError(f"unknown gain `{name}` of controller {label} (known: {_known(infos)})")
+    chosen += [n for n in ranges if n not in chosen]
+    if not chosen:
+        raise TuneError("no gain to tune (expected at least one gain name)")
+    params: list[Param] = []
+    for info in infos:  # the struct's order, whatever the order given
+        if info.name not in chosen:
+            continue
+        if info.kind == "switch":
+            if info.name in ranges:
+                raise TuneError(
+                    f"invalid range for gain `{info.name}`: {ranges[info.name]!r} "
+                    "(a switch is searched over false/true; give no range)"
+                )
+            params.append(Param(info.name, info.name, 0.0, 1.0, "linear", switch=True))
+            continue
+        low, high, scale = info.low, info.high, info.scale
+        if info.name in ranges:
+            spec = ranges[info.name]
+            if isinstance(spec, Sequence) and not isinstance(spec, str) and len(spec) == 2:
+                low, high, scale = _check_range(info.name, spec[0], spec[1], None, info.scale)
+            else:
+                low, high, scale = _range_tuple("ranges", info.name, spec)
+        names = [f"{info.name}[{k}]" for k in range(3)] if info.kind == "vector3" else [info.name]
+        params += [Param(n, info.name, low, high, scale) for n in names]
+    return params
+
+
+def parse_range(text: str) -> tuple[str, tuple[Any, ...]]:
+    """``NAME=LOW:HIGH[:SCALE]`` (the CLI's ``--range``) → ``(name, (low, high[, scale]))``."""
+    name, sep, rest = text.partition("=")
+    parts = rest.split(":")
+    if not sep or not name or len(parts) not in (2, 3):
+        raise TuneError(f"invalid --range {text!r} (expected NAME=LOW:HIGH or NAME=LOW:HIGH:log)")
+    try:
+        low, high = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise TuneError(
+            f"invalid range for gain `{name}`: {rest} (expected finite numbers, low < high)"
+        ) from None
+    return name, (low, high, parts[2]) if len(parts) == 3 else (low, high)
+
+
+def ranges_markdown() -> str:
+    """The default ranges of every native controller as Markdown tables (the ranges
+    section of ``docs/tuning.md`` is this text; a test keeps them in sync)."""
+    lines: list[str] = []
+    for controller in _core.controller_names():
+        lines += [
+            f"**{controller}**",
+            "",
+            "| gain | unit | kind | default range | scale | tuned by default |",
+            "|---|---|---|---|---|---|",
+        ]
+        for i in gain_info(controller):
+            rng = "false / true" if i.kind == "switch" else f"{i.low:g} – {i.high:g}"
+            scale = "—" if i.kind == "switch" else i.scale
+            unit = i.unit if i.unit else "—"
+            tuned = "yes" if i.tuned else "no"
+            lines.append(f"| `{i.name}` | {unit} | {i.kind} | {rng} | {scale} | {tuned} |")
+        lines.append("")
+    return "\n".join(lines)
