@@ -124,6 +124,7 @@ def test_objective_scores_failures_penalties_and_statistics() -> None:
     assert p95.statistic_of(np.asarray(expected)) == pytest.approx(np.percentile(expected, 95))
 
 
+@pytest.mark.filterwarnings("ignore:Fixed parameter k_x:UserWarning")  # defaults outside
 def test_a_diverging_trial_is_scored_not_fatal(tmp_path: Path) -> None:
     base = base_campaign(CAMPAIGN, None)
     samples = sample_set(base, 2, 0, "se3")
@@ -324,3 +325,35 @@ def test_reproduce_tuned_section_tunes_both_with_the_same_budget(tmp_path: Path)
     text = (tmp_path / "report.md").read_text()
     assert text.startswith("# report\n") and "## Tuned comparison" in text
     assert main(["reproduce", "--tuned", "--tuned-trials", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_the_docstring_example_runs() -> None:
+    import doctest
+
+    import uamkit.tune
+
+    result = doctest.testmod(uamkit.tune, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 3 and result.failed == 0
+
+
+def test_cli_errors_exit_2_with_one_line_and_the_module_is_callable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uamkit.cli import main
+
+    argv = ["tune", "se3", "--scenario", "hover", "--trials", "2", "--out", str(tmp_path / "o")]
+    assert main([*argv, "--gains", "k_x,k_q"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "uamkit: error: unknown gain `k_q` of controller se3 (known: k_x, k_v, k_r, k_omega, "
+        "tau_d, rate_feedforward)\n"
+    )
+    assert main([*argv, "--range", "k_x=1:2:cubic"]) == 2
+    assert "expected scale log or linear" in capsys.readouterr().err
+    assert main([*argv, "--samples", "3"]) == 2
+    assert "a scenario without varied fields is one sample" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()  # nothing written for bad input
+    r = uamkit.tune(  # type: ignore[operator]
+        "se3", scenario="hover", out=tmp_path / "ok", trials=2, gains=["k_x"]
+    )
+    assert r.trials == 2

@@ -1,12 +1,13 @@
 """The ``uamkit`` command line: run scenarios, reproduce the paper, build FMUs.
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
-``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
+``uamkit reproduce [--out DIR] [--tuned]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial] [--out DIR]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``,
 ``uamkit study run CAMPAIGN --out DIR [--backend local|dask] [--scheduler ADDR] [--resume]``,
-``uamkit study report DIR [--animate-worst]``, ``uamkit study list``.
+``uamkit study report DIR [--animate-worst]``, ``uamkit study list``,
+``uamkit tune CONTROLLER --campaign FILE|NAME|--scenario SCENARIO --trials N --out DIR``.
 
 Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 2 for
 bad usage or input (unknown scenario, bad ``--set``, unusable output folder) and 1 when

@@ -14,6 +14,9 @@ same objective (``docs/tuning.md``).
 >>> result.trials, result.best.value <= result.defaults.value
 (3, True)
 
+The module itself is callable: ``uamkit.tune(...)`` (after ``import uamkit.tune``) is
+:func:`tune`.
+
 The pieces: :mod:`~uamkit.tune.space` (gain metadata, search ranges),
 :mod:`~uamkit.tune.objective` (the statistic and penalties), :mod:`~uamkit.tune.samples`
 (the fixed sample sets), :mod:`~uamkit.tune.evaluate` (trials through the campaign
@@ -31,6 +34,7 @@ import json
 import math
 import os
 import sys
+import types
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -329,3 +333,13 @@ def _score_doc(s: Score) -> dict[str, Any]:
 def base_scenario_type(campaign: Campaign) -> str:
     """The controller type of the campaign's scenario (a Python class runs in its place)."""
     return str(uamkit.load_scenario(campaign.scenario).controller)
+
+
+class _CallableModule(types.ModuleType):
+    """``uamkit.tune(...)`` calls :func:`tune` (the module stays a module)."""
+
+    def __call__(self, controller: str | type, **kwargs: Any) -> TuneResult:
+        return tune(controller, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
