@@ -357,3 +357,12 @@ def test_cli_errors_exit_2_with_one_line_and_the_module_is_callable(
         "se3", scenario="hover", out=tmp_path / "ok", trials=2, gains=["k_x"]
     )
     assert r.trials == 2
+
+
+def test_cmaes_is_seeded_too(tmp_path: Path) -> None:
+    a = _tiny(tmp_path / "a", sampler="cmaes", trials=4)
+    b = _tiny(tmp_path / "b", sampler="cmaes", trials=4)
+    assert _trials(tmp_path / "a") == _trials(tmp_path / "b")
+    assert a.best.value <= a.defaults.value
+    with pytest.raises(tune.TuneError, match=r"^invalid value for `sampler`: 'grid' \(expected"):
+        _tiny(tmp_path / "c", sampler="grid")
