@@ -363,6 +363,6 @@ def test_cmaes_is_seeded_too(tmp_path: Path) -> None:
     a = _tiny(tmp_path / "a", sampler="cmaes", trials=4)
     b = _tiny(tmp_path / "b", sampler="cmaes", trials=4)
     assert _trials(tmp_path / "a") == _trials(tmp_path / "b")
-    assert a.best.value <= a.defaults.value
+    assert a.best_gains == b.best_gains and a.best.value <= a.defaults.value
     with pytest.raises(tune.TuneError, match=r"^invalid value for `sampler`: 'grid' \(expected"):
         _tiny(tmp_path / "c", sampler="grid")
