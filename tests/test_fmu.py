@@ -62,7 +62,7 @@ CTRL_IN = [
     "A_d[3]",
     "yaw_d",
 ]
-MODELS = ("plant", "controller", "trivial")
+MODELS = ("plant", "controller", "trivial", "reference")
 TRIVIAL_U = [f"u[{i}]" for i in range(1, 5)]
 TRIVIAL_Y = [f"y[{i}]" for i in range(1, 13)]
 
@@ -107,7 +107,7 @@ class Slave:
         f = self.fmu
         if self.fmi3:
             if ints:
-                f.setInt32([self.vr[k] for k in ints], list(ints.values()))
+                f.setInt64([self.vr[k] for k in ints], list(ints.values()))
             f.enterInitializationMode(startTime=0.0)
         else:
             if ints:
@@ -150,7 +150,10 @@ def test_every_fmu_validates(fmus: dict[tuple[int, str], Path]) -> None:
         assert "documentation/index.html" in names
         assert md.guid in zipfile.ZipFile(path).read("documentation/index.html").decode()
         units = {v.unit for v in md.modelVariables if v.unit}
-        want = {"s"} if key[1] == "trivial" else {"N", "m", "rad/s", "kg"}
+        want = {
+            "trivial": {"s"},
+            "reference": {"m", "m/s", "m/s2", "rad", "rad/s"},
+        }.get(key[1], {"N", "m", "rad/s", "kg"})
         assert want <= units, f"{key}: {units}"
     guids = {read_model_description(str(p)).guid for p in fmus.values()}
     assert len(guids) == len(MODELS), "one GUID/token per model, shared by FMI 2 and 3"
@@ -174,7 +177,9 @@ def test_every_declared_function_is_exported(library: Path) -> None:
 def test_build_fmu_rejects_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="fmi_version must be one of 2, 3"):
         build_fmu(1, "plant", tmp_path)
-    with pytest.raises(ValueError, match="model must be one of plant, controller, trivial"):
+    with pytest.raises(
+        ValueError, match="model must be one of plant, controller, trivial, reference"
+    ):
         build_fmu(2, "arm", tmp_path)
 
 
@@ -500,3 +505,209 @@ def test_trivial_low_level_loop_is_exact(unzipped: dict[tuple[int, str], str], f
         f.setFMUstate(state)
     assert changing(s, t, y0, 2000) == first
     s.free()
+
+
+# --- defaults that work, declared ranges, enumerations, display units ---------------
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("model", MODELS)
+def test_default_experiment_runs_to_its_stop_time(
+    fmus: dict[tuple[int, str], Path], fmi: int, model: str
+) -> None:
+    """``simulate_fmu`` with no arguments: the whole default experiment, no Discard."""
+    from fmpy import simulate_fmu
+
+    path = str(fmus[(fmi, model)])
+    md = read_model_description(path)
+    stop = float(md.defaultExperiment.stopTime)
+    res = simulate_fmu(path)
+    assert float(res["time"][-1]) == pytest.approx(stop, abs=1e-9), (fmi, model)
+    if model == "plant":
+        # Start values trim the default vehicle to hover: f = M g at t = 0 ...
+        by_name = {v.name: v for v in md.modelVariables}
+        s = Slave(extract(path), "trim")
+        s.init()
+        (mass,) = s.get(["mass"])
+        s.free()
+        g = float(by_name["gravity"].start)
+        assert float(by_name["f"].start) == pytest.approx(mass * g, rel=1e-15)
+        assert all(
+            float(by_name[f"rotor[{i}]"].start) * 4 == float(by_name["f"].start)
+            for i in range(1, 5)
+        )
+        # ... and the open-loop run (the arm moving by Eq. 48) stays within the bounds.
+        bound = float(by_name["bound_position"].start)
+        assert max(abs(float(res[f"X[{i}]"][-1])) for i in (1, 2, 3)) < bound / 10
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_choices_are_enumerations_ranges_and_degrees_are_declared(
+    fmus: dict[tuple[int, str], Path], fmi: int
+) -> None:
+    import xml.etree.ElementTree as ET
+
+    want_items = {
+        ("plant", "joint_trajectory"): ["paper", "fixed"],
+        ("plant", "thrust_line"): ["through_cog", "at_body_origin"],
+        ("plant", "actuators"): ["ideal", "rotors"],
+        ("controller", "controller"): ["proposed", "baseline", "se3", "pid"],
+    }
+    for (model, name), items in want_items.items():
+        md = read_model_description(str(fmus[(fmi, model)]))
+        v = next(v for v in md.modelVariables if v.name == name)
+        assert v.type == "Enumeration", (fmi, model, name, v.type)
+        assert v.declaredType is not None
+        assert [i.name for i in v.declaredType.items] == items
+        assert [int(i.value) for i in v.declaredType.items] == list(range(1, len(items) + 1))
+    md = read_model_description(str(fmus[(fmi, "plant")]))
+    by_name = {v.name: v for v in md.modelVariables}
+    assert by_name["euler[1]"].displayUnit == "deg" and by_name["omega[1]"].displayUnit == "deg/s"
+    assert by_name["mount_rpy[1]"].displayUnit == "deg"
+    assert float(by_name["body_mass"].min) == 0.0 and by_name["body_mass"].max is None
+    assert (float(by_name["internal_step"].min), float(by_name["internal_step"].max)) == (0.0, 0.1)
+    xml = zipfile.ZipFile(fmus[(fmi, "plant")]).read("modelDescription.xml").decode()
+    unit = ET.fromstring(xml).find("UnitDefinitions/Unit[@name='rad']/DisplayUnit")
+    assert unit is not None and unit.attrib["name"] == "deg"
+    assert float(unit.attrib["factor"]) == pytest.approx(180.0 / math.pi, rel=1e-15)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_values_outside_the_declared_range_are_refused_at_the_set(
+    unzipped: dict[tuple[int, str], str], fmi: int
+) -> None:
+    s = Slave(unzipped[(fmi, "plant")], "range")
+    with pytest.raises(Exception, match="3|Error"):
+        s.set({"body_mass": -1.0})
+    with pytest.raises(Exception, match="3|Error"):
+        s.set({"internal_step": 0.5})
+    s.set({"body_mass": 2.0, "internal_step": 0.002})
+    ref = [s.vr["thrust_line"]]
+    with pytest.raises(Exception, match="3|Error"):
+        s.fmu.setInt64(ref, [3]) if fmi == 3 else s.fmu.setInteger(ref, [3])
+    s.fmu.freeInstance()
+
+
+# --- the reference FMU ----------------------------------------------------------------
+
+REF_OUT = [*(f"X_d[{i}]" for i in (1, 2, 3)), *(f"V_d[{i}]" for i in (1, 2, 3))]
+REF_OUT += [*(f"A_d[{i}]" for i in (1, 2, 3)), "yaw_d"]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_reference_fmu_equals_the_core_reference(
+    fmus: dict[tuple[int, str], Path], fmi: int
+) -> None:
+    """simulate_fmu of the reference FMU (default: the paper reference) against the
+    package's ``uamkit.reference`` of the paper scenarios, to 1e-12."""
+    from fmpy import simulate_fmu
+
+    res = simulate_fmu(str(fmus[(fmi, "reference")]), stop_time=50.0, output=REF_OUT)
+    sc = uamkit.load_scenario("paper-attitude-s1")
+    worst = 0.0
+    for k in range(0, len(res), 97):
+        t = float(res["time"][k])
+        r = uamkit.reference(sc, t)
+        want = [*r.pos, *r.vel, *r.acc, r.yaw]
+        worst = max(
+            worst, max(abs(float(res[n][k]) - w) for n, w in zip(REF_OUT, want, strict=True))
+        )
+    print(f"FMI {fmi} reference FMU vs core: {worst:.3e}")
+    assert worst < 1e-12
+    assert float(res["time"][-1]) == pytest.approx(50.0)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_reference_fmu_circle_and_waypoints(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+    """The circle against its closed form; waypoints pass through their points at
+    their times with zero velocity (minimum-jerk segments)."""
+    s = Slave(unzipped[(fmi, "reference")], "circle")
+    s.init(ints={"trajectory": 3}, reals={"radius": 2.0, "omega": 0.5, "center[3]": 1.5})
+    t = 0.0
+    for n in range(1, 400):
+        h = (0.01, 0.037, 0.2)[n % 3]
+        s.step(t, h)
+        t += h
+        x, y, z, vx, vy, _, ax, ay, _, _ = s.get(REF_OUT)
+        c, sn = math.cos(0.5 * t), math.sin(0.5 * t)
+        assert abs(x - 2.0 * c) < 1e-12 and abs(y - 2.0 * sn) < 1e-12 and z == 1.5
+        assert abs(vx + sn) < 1e-12 and abs(vy - c) < 1e-12
+        assert abs(ax + 0.5 * c) < 1e-12 and abs(ay + 0.5 * sn) < 1e-12
+    s.free()
+    w = Slave(unzipped[(fmi, "reference")], "waypoints")
+    w.init(ints={"trajectory": 6, "waypoint_count": 3})
+    t = 0.0
+    for target, point in [(5.0, (1.0, 0.0, 1.0)), (10.0, (1.0, 1.0, 1.0))]:
+        while t < target - 1e-9:
+            w.step(t, 0.25)
+            t += 0.25
+        out = w.get(REF_OUT)
+        assert max(abs(a - b) for a, b in zip(out[:3], point, strict=True)) < 1e-12
+        assert max(abs(v) for v in out[3:6]) < 1e-12
+    w.free()
+
+
+def test_reference_fmu_state_restore_and_two_instances(
+    unzipped: dict[tuple[int, str], str],
+) -> None:
+    a = Slave(unzipped[(3, "reference")], "a")
+    a.init(ints={"trajectory": 5})
+    b = Slave(unzipped[(3, "reference")], "b")
+    b.init()
+    for n in range(100):
+        a.step(n * 0.05, 0.05)
+        b.step(n * 0.05, 0.05)
+    state = a.fmu.getFMUState()
+    first = []
+    for n in range(100, 200):
+        a.step(n * 0.05, 0.05)
+        first.append(a.get(REF_OUT))
+    blob = a.fmu.serializeFMUState(state)
+    a.fmu.setFMUState(a.fmu.deserializeFMUState(blob))
+    again = []
+    for n in range(100, 200):
+        a.step(n * 0.05, 0.05)
+        again.append(a.get(REF_OUT))
+    assert first == again
+    r = uamkit.reference(uamkit.load_scenario("paper-attitude-s1"), 5.0)
+    assert b.get(["X_d[1]", "X_d[2]", "X_d[3]"]) == pytest.approx(list(r.pos), abs=1e-12)
+    a.free()
+    b.free()
+
+
+# --- platforms ------------------------------------------------------------------------
+
+
+def test_platform_folders_and_library_names_follow_the_standards(tmp_path: Path) -> None:
+    from uamkit.fmu import binary_path, host_platform, library_name
+
+    assert host_platform("Linux", "x86_64") == "x86_64-linux"
+    assert host_platform("Darwin", "arm64") == "aarch64-darwin"
+    assert host_platform("Windows", "AMD64") == "x86_64-windows"
+    assert host_platform("Linux", "aarch64") == "aarch64-linux"
+    with pytest.raises(RuntimeError, match="no FMI platform for SunOS sparc"):
+        host_platform("SunOS", "sparc")
+    assert binary_path(2, "plant", "x86_64-linux") == "binaries/linux64/uamkit_plant.so"
+    assert binary_path(3, "plant", "x86_64-linux") == "binaries/x86_64-linux/uamkit_plant.so"
+    assert binary_path(2, "controller", "x86_64-windows") == "binaries/win64/uamkit_controller.dll"
+    assert binary_path(3, "reference", "aarch64-darwin") == (
+        "binaries/aarch64-darwin/uamkit_reference.dylib"
+    )
+    assert binary_path(2, "plant", "x86_64-darwin") == "binaries/darwin64/uamkit_plant.dylib"
+    with pytest.raises(ValueError, match="FMI 2.0 defines no binaries folder for aarch64-linux"):
+        binary_path(2, "plant", "aarch64-linux")
+    with pytest.raises(ValueError, match="platform must be one of"):
+        binary_path(3, "plant", "riscv-linux")
+    assert library_name("x86_64-linux") == "libuamkit_fmu.so"
+    assert library_name("x86_64-windows") == "uamkit_fmu.dll"
+    assert library_name("aarch64-darwin") == "libuamkit_fmu.dylib"
+    # A library cross-compiled for another platform is packaged under that platform's
+    # folder and suffix, with the XML of this machine's library.
+    fake = tmp_path / "uamkit_fmu.dll"
+    fake.write_bytes(b"MZ not really a DLL")
+    path = build_fmu(3, "plant", tmp_path, library=fake, platform_tuple="x86_64-windows")
+    with zipfile.ZipFile(path) as zf:
+        assert zf.read("binaries/x86_64-windows/uamkit_plant.dll") == fake.read_bytes()
+        assert b"uamkit_plant" in zf.read("modelDescription.xml")
+    with pytest.raises(ValueError, match="pass library="):
+        build_fmu(3, "plant", tmp_path, platform_tuple="x86_64-windows")

@@ -41,6 +41,9 @@ def test_metadata_lists_exactly_the_gains_of_the_scenario_table(controller: str)
     names = [d["name"] for d in _core.gain_metadata(controller)]
     assert sorted(names) == sorted(k for k in table if k != "type")
     for d in _core.gain_metadata(controller):
+        if d["kind"] == "choice":
+            assert table[d["name"]] in d["choices"] and not d["tuned"]
+            continue
         values = np.atleast_1d(np.asarray(table[d["name"]], dtype=float))
         assert d["kind"] == {1: "float", 3: "vector3"}.get(len(values), "?") or (
             d["kind"] == "switch" and isinstance(table[d["name"]], bool)
@@ -55,8 +58,10 @@ def test_unknown_controller_and_gain_are_named() -> None:
         tune.search_space("se3", ["k_x", "k_q"])
     assert str(e.value) == (
         "unknown gain `k_q` of controller se3 (known: k_x, k_v, k_r, k_omega, tau_d, "
-        "rate_feedforward)"
+        "derivative_form, rate_feedforward)"
     )
+    space = tune.search_space("se3", ["k_x", "derivative_form"])
+    assert space[1].choices == ("output-first", "advance-first")
 
 
 @pytest.mark.parametrize(
@@ -346,7 +351,7 @@ def test_cli_errors_exit_2_with_one_line_and_the_module_is_callable(
     err = capsys.readouterr().err
     assert err == (
         "uamkit: error: unknown gain `k_q` of controller se3 (known: k_x, k_v, k_r, k_omega, "
-        "tau_d, rate_feedforward)\n"
+        "tau_d, derivative_form, rate_feedforward)\n"
     )
     assert main([*argv, "--range", "k_x=1:2:cubic"]) == 2
     assert "expected scale log or linear" in capsys.readouterr().err
@@ -366,3 +371,19 @@ def test_cmaes_is_seeded_too(tmp_path: Path) -> None:
     assert a.best_gains == b.best_gains and a.best.value <= a.defaults.value
     with pytest.raises(tune.TuneError, match=r"^invalid value for `sampler`: 'grid' \(expected"):
         _tiny(tmp_path / "c", sampler="grid")
+
+
+def test_a_result_folder_with_a_listed_subfolder_is_replaceable(tmp_path: Path) -> None:
+    """reproduce --tuned keeps its studies in subfolders of the result folder."""
+    from uamkit.output import OutputFolderError, staged_folder
+
+    out = tmp_path / "r"
+    for _ in range(2):  # the second write replaces the first, subfolder and all
+        with staged_folder(out, kind="reproduce") as tmp:
+            (tmp / "tuned-se3" / "report").mkdir(parents=True)
+            (tmp / "tuned-se3" / "report" / "best.toml").write_text("[controller]\n")
+    (out / "tuned-se3" / "mine.txt").write_text("not uamkit's")
+    with pytest.raises(OutputFolderError, match=r"holds files uamkit did not write \(tuned-se3\)"):
+        with staged_folder(out, kind="reproduce"):
+            pass
+    assert (out / "tuned-se3" / "mine.txt").exists()

@@ -108,7 +108,8 @@ def arm_points(scenario: Scenario, t: float) -> _F: ...
 def to_toml_literal(value: Any) -> str: ...
 
 # Tuning metadata (rust/uamkit-control/src/tuning.rs): one dict per gain with name, unit,
-# kind ("float" | "vector3" | "switch"), low, high, scale ("log" | "linear"), tuned.
+# kind ("float" | "vector3" | "switch" | "choice"), low, high, scale ("log" | "linear"), tuned,
+# choices (the options of a choice, else empty).
 def gain_metadata(controller: str) -> list[dict[str, Any]]: ...
 def simulate(
     scenario: Scenario,

@@ -24,7 +24,8 @@ import numpy as np
 from tqdm import tqdm
 
 import uamkit
-from uamkit import plots
+from uamkit import claims, plots
+from uamkit.output import staged_folder, write_atomic
 
 __all__ = [
     "ANIMATION",
@@ -350,8 +351,26 @@ def jsonable(value: Any) -> Any:
     return number if math.isfinite(number) else None
 
 
-def results_document(results: ResultMap) -> dict[str, Any]:
-    """Every number of the reproduction as one JSON-ready document."""
+def robustness(
+    results: ResultMap, workers: int | None = None, tick: Callable[[int], object] | None = None
+) -> dict[str, Any]:
+    """The paper's table claims re-checked under :data:`uamkit.claims.VARIANTS`
+    (``results`` are the SPEC runs, reused for the first variant)."""
+    rmse = claims.run_variants(
+        [(e.scenario, e.metric) for e in EXPERIMENTS],
+        CONTROLLERS,
+        workers=workers,
+        tick=tick,
+        skip=results,
+    )
+    return claims.robustness_document(rmse, [(e.table, e.scenario, e.axes) for e in EXPERIMENTS])
+
+
+def results_document(
+    results: ResultMap, robustness: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """Every number of the reproduction as one JSON-ready document (with the claims'
+    robustness check of :func:`robustness` when given)."""
     tables = []
     for exp in EXPERIMENTS:
         rows = table_rows(exp, results)
@@ -402,6 +421,7 @@ def results_document(results: ResultMap) -> dict[str, Any]:
                 "estimate_claims": _estimate_claims(est),
                 "runs": runs,
                 "figures": dict(FIGURES),
+                **({"robustness": robustness} if robustness is not None else {}),
             }
         ),
     )
@@ -558,6 +578,8 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     for table in doc["tables"]:
         lines += _table_section(table)
     lines += _estimate_section(doc)
+    if "robustness" in doc:
+        lines += claims.robustness_section(doc["robustness"])
     lines += [
         "## 3-D path",
         "",
@@ -614,17 +636,34 @@ def _figures(results: ResultMap) -> dict[str, Callable[[], Any]]:
     }
 
 
-def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None = None) -> Path:
+def reproduce(
+    out_dir: str | Path,
+    progress: bool = False,
+    workers: int | None = None,
+    tuned: Mapping[str, int] | None = None,
+) -> Path:
     """Runs all paper experiments and writes figures, the s1 animation
     (:data:`ANIMATION`), ``results.json`` and ``report.md``.
 
-    ``out_dir`` is created if needed. ``progress`` shows a tqdm bar on stderr.
-    ``workers``: parallel simulations (default: all cores). Returns ``out_dir`` as a
-    :class:`~pathlib.Path`.
+    ``out_dir`` is a result folder (:func:`uamkit.output.staged_folder`, kind
+    ``"reproduce"``): everything is written into a staging sibling and swapped in with
+    its manifest at the end, so an interrupted or failed reproduction leaves the previous
+    result intact and no partial files. ``progress`` shows a tqdm bar on stderr.
+    ``workers``: parallel simulations (default: all cores). ``tuned``: also the tuned
+    section (:func:`tuned_section`, its ``trials``/``samples``/``validate``/``seed``
+    keywords), in the same folder. Returns ``out_dir`` as a :class:`~pathlib.Path`.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    n_runs = len(EXPERIMENTS) * len(CONTROLLERS)
+    final = Path(out_dir)
+    with staged_folder(final, kind="reproduce") as out:
+        _reproduce_into(out, progress, workers)
+        if tuned is not None:
+            tuned_section(out, workers=workers, **tuned)
+    return final
+
+
+def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
+    """The body of :func:`reproduce`, writing into the (staging) folder ``out``."""
+    n_runs = len(EXPERIMENTS) * len(CONTROLLERS) * len(claims.VARIANTS)
     with tqdm(
         total=n_runs + len(FIGURES) + 3,
         desc="reproduce",
@@ -634,6 +673,8 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
     ) as bar:
         bar.set_postfix_str("simulating")
         results = run_experiments(workers=workers, tick=bar.update)
+        bar.set_postfix_str("robustness of the claims")
+        checked = robustness(results, workers=workers, tick=bar.update)
         for key, build in _figures(results).items():
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
@@ -644,14 +685,11 @@ def reproduce(out_dir: str | Path, progress: bool = False, workers: int | None =
         opts = Options(**ANIMATION_OPTIONS)
         render(results[("paper-attitude-s1", "proposed")], out / ANIMATION, opts)
         bar.update()
-        doc = results_document(results)
-        (out / "results.json").write_text(
-            json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
-        )
+        doc = results_document(results, checked)
+        write_atomic(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
         bar.update()
-        (out / "report.md").write_text(render_report(doc, results), encoding="utf-8")
+        write_atomic(out / "report.md", render_report(doc, results))
         bar.update()
-    return out
 
 
 # --- tuned comparison (uamkit reproduce --tuned) ----------------------------------
@@ -690,7 +728,6 @@ def tuned_section(
     ``out_dir/tuned-proposed`` and ``out_dir/tuned-baseline``, the numbers
     ``out_dir/tuned.json``. Returns that document."""
     from uamkit import tune
-    from uamkit.output import write_atomic
 
     out = Path(out_dir)
     tuned: dict[str, tune.TuneResult] = {}

@@ -90,6 +90,8 @@ def _suggest(trial: optuna.Trial, space: Sequence[Param]) -> dict[str, Any]:
     for p in space:
         if p.switch:
             out[p.name] = trial.suggest_categorical(p.name, [False, True])
+        elif p.choices:
+            out[p.name] = trial.suggest_categorical(p.name, list(p.choices))
         else:
             out[p.name] = trial.suggest_float(p.name, p.low, p.high, log=p.scale == "log")
     return out

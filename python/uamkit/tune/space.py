@@ -26,8 +26,9 @@ SCALES = ("log", "linear")
 
 @dataclass(frozen=True)
 class GainInfo:
-    """One gain's metadata: ``kind`` is ``"float"``, ``"vector3"`` or ``"switch"``;
-    ``low``/``high`` the default range (per axis), ``scale`` ``"log"`` or ``"linear"``."""
+    """One gain's metadata: ``kind`` is ``"float"``, ``"vector3"``, ``"switch"`` or
+    ``"choice"``; ``low``/``high`` the default range (per axis), ``scale`` ``"log"`` or
+    ``"linear"``; ``choices`` the options of a choice."""
 
     name: str
     unit: str
@@ -36,13 +37,14 @@ class GainInfo:
     high: float
     scale: str
     tuned: bool
+    choices: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
 class Param:
     """One searched parameter: ``name`` is the gain, with ``[i]`` for a vector's axis
     (the optuna parameter name and the ``controller.`` override key); a switch is a
-    categorical ``False``/``True``."""
+    categorical ``False``/``True``, a choice a categorical over ``choices``."""
 
     name: str
     gain: str
@@ -50,8 +52,11 @@ class Param:
     high: float
     scale: str
     switch: bool = False
+    choices: tuple[str, ...] = ()
 
     def to_doc(self) -> dict[str, Any]:
+        if self.choices:
+            return {"name": self.name, "choices": list(self.choices)}
         return {
             "name": self.name,
             "low": self.low,
@@ -70,7 +75,10 @@ def gain_info(controller: str | type) -> list[GainInfo]:
                 f"(known: {', '.join(_core.controller_names())}, or a Python class with "
                 "`tunable`)"
             )
-        return [GainInfo(**d) for d in _core.gain_metadata(controller)]
+        return [
+            GainInfo(**{**d, "choices": tuple(d["choices"])})
+            for d in _core.gain_metadata(controller)
+        ]
     tunable = getattr(controller, "tunable", None)
     if not isinstance(tunable, Mapping) or not tunable:
         raise TuneError(
@@ -144,13 +152,19 @@ def search_space(
     for info in infos:  # the struct's order, whatever the order given
         if info.name not in chosen:
             continue
-        if info.kind == "switch":
+        if info.kind in ("switch", "choice"):
+            over = "false/true" if info.kind == "switch" else "/".join(info.choices)
             if info.name in ranges:
                 raise TuneError(
                     f"invalid range for gain `{info.name}`: {ranges[info.name]!r} "
-                    "(a switch is searched over false/true; give no range)"
+                    f"(a {info.kind} is searched over {over}; give no range)"
                 )
-            params.append(Param(info.name, info.name, 0.0, 1.0, "linear", switch=True))
+            switch = info.kind == "switch"
+            params.append(
+                Param(
+                    info.name, info.name, 0.0, 1.0, "linear", switch, () if switch else info.choices
+                )
+            )
             continue
         low, high, scale = info.low, info.high, info.scale
         if info.name in ranges:
@@ -191,8 +205,12 @@ def ranges_markdown() -> str:
             "|---|---|---|---|---|---|",
         ]
         for i in gain_info(controller):
-            rng = "false / true" if i.kind == "switch" else f"{i.low:g} – {i.high:g}"
-            scale = "—" if i.kind == "switch" else i.scale
+            rng = f"{i.low:g} – {i.high:g}"
+            if i.kind == "switch":
+                rng = "false / true"
+            elif i.kind == "choice":
+                rng = " / ".join(f"`{c}`" for c in i.choices)
+            scale = i.scale if i.kind in ("float", "vector3") else "—"
             unit = i.unit if i.unit else "—"
             tuned = "yes" if i.tuned else "no"
             lines.append(f"| `{i.name}` | {unit} | {i.kind} | {rng} | {scale} | {tuned} |")

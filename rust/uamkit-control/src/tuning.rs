@@ -6,8 +6,8 @@
 //! in the struct's field order; the names are the serde field names (the scenario's
 //! `controller.*` keys). A per-axis vector ([`GainKind::Vector3`]) is searched per axis
 //! (`lambda[0]`, `lambda[1]`, `lambda[2]`), each over the same range. Switches
-//! ([`GainKind::Switch`]) and the vehicle limits of [`PID`] are listed but not tuned by
-//! default. No allocation: the tables are `'static` data.
+//! ([`GainKind::Switch`]), choices ([`GainKind::Choice`]: the derivative form) and the
+//! vehicle limits of [`PID`] are listed but not tuned by default. No allocation: the tables are `'static` data.
 
 /// How a gain is searched.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,15 +37,18 @@ pub enum GainKind {
     Vector3,
     /// An on/off switch (`low = 0`, `high = 1`; never tuned by default).
     Switch,
+    /// One of the named options in [`GainSpec::choices`] (never tuned by default).
+    Choice,
 }
 
 impl GainKind {
-    /// `"float"`, `"vector3"` or `"switch"`.
+    /// `"float"`, `"vector3"`, `"switch"` or `"choice"`.
     pub const fn name(self) -> &'static str {
         match self {
             GainKind::Float => "float",
             GainKind::Vector3 => "vector3",
             GainKind::Switch => "switch",
+            GainKind::Choice => "choice",
         }
     }
 }
@@ -66,8 +69,10 @@ pub struct GainSpec {
     pub high: f64,
     /// Search scale.
     pub scale: Scale,
-    /// Searched by default (`false` for switches and vehicle limits).
+    /// Searched by default (`false` for switches, choices and vehicle limits).
     pub tuned: bool,
+    /// The options of a [`GainKind::Choice`] (their serde names; empty otherwise).
+    pub choices: &'static [&'static str],
 }
 
 const fn g(
@@ -85,6 +90,7 @@ const fn g(
         high,
         scale: Scale::Log,
         tuned: true,
+        choices: &[],
     }
 }
 
@@ -107,8 +113,21 @@ const fn switch(name: &'static str) -> GainSpec {
         high: 1.0,
         scale: Scale::Linear,
         tuned: false,
+        choices: &[],
     }
 }
+
+/// The step order of the `Φ̇_r` dirty derivative ([`crate::DerivativeForm`]).
+const DERIVATIVE_FORM: GainSpec = GainSpec {
+    name: "derivative_form",
+    unit: "",
+    kind: GainKind::Choice,
+    low: 0.0,
+    high: 1.0,
+    scale: Scale::Linear,
+    tuned: false,
+    choices: &["output-first", "advance-first"],
+};
 
 use GainKind::{Float, Vector3};
 
@@ -127,6 +146,7 @@ pub const PROPOSED: &[GainSpec] = &[
     linear(g("rho_a", "N·m", Float, 0.0, 1.0)),
     g("alpha", "s", Float, 0.002, 0.05),
     g("tau_d", "s", Float, 0.01, 0.25),
+    DERIVATIVE_FORM,
     switch("filter"),
     switch("dob"),
     switch("adaptive"),
@@ -141,6 +161,7 @@ pub const BASELINE: &[GainSpec] = &[
     g("k_att", "N·m·s/rad", Vector3, 0.6, 60.0),
     g("xi", "", Float, 0.002, 0.2),
     g("tau_d", "s", Float, 0.01, 0.25),
+    DERIVATIVE_FORM,
 ];
 
 /// [`crate::Se3Gains`]: about a decade either side of the gain rule's defaults
@@ -151,6 +172,7 @@ pub const SE3: &[GainSpec] = &[
     g("k_r", "N·m/rad", Vector3, 2.0, 300.0),
     g("k_omega", "N·m·s/rad", Vector3, 0.1, 20.0),
     g("tau_d", "s", Float, 0.01, 0.25),
+    DERIVATIVE_FORM,
     switch("rate_feedforward"),
 ];
 
@@ -176,6 +198,7 @@ pub const PID: &[GainSpec] = &[
     fixed(g("rate_i_max", "N·m", Vector3, 0.1, 10.0)),
     g("rate_d_tau", "s", Float, 0.0005, 0.05),
     g("tau_d", "s", Float, 0.01, 0.25),
+    DERIVATIVE_FORM,
 ];
 
 /// The table of a native controller by its scenario name (`"proposed"`, `"baseline"`,
@@ -193,7 +216,7 @@ pub fn gain_table(controller: &str) -> Option<&'static [GainSpec]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{BaselineGains, PidGains, ProposedGains, Se3Gains};
+    use crate::{BaselineGains, DerivativeForm, PidGains, ProposedGains, Se3Gains};
 
     /// A field's default as up to three numbers (a switch as 0/1).
     #[derive(Debug, Clone, Copy)]
@@ -201,6 +224,15 @@ mod tests {
         F(f64),
         A([f64; 3]),
         B(bool),
+        C(DerivativeForm),
+    }
+
+    /// The serde name of a derivative form (as in a scenario).
+    fn form_name(f: DerivativeForm) -> &'static str {
+        match f {
+            DerivativeForm::OutputFirst => "output-first",
+            DerivativeForm::AdvanceFirst => "advance-first",
+        }
     }
 
     fn check(table: &[GainSpec], fields: &[(&str, V)]) {
@@ -227,6 +259,23 @@ mod tests {
                         spec.name
                     );
                     vec![f64::from(u8::from(b))]
+                }
+                (V::C(c), GainKind::Choice) => {
+                    assert!(
+                        !spec.tuned,
+                        "{}: a choice is not tuned by default",
+                        spec.name
+                    );
+                    let all = [DerivativeForm::OutputFirst, DerivativeForm::AdvanceFirst];
+                    let names: Vec<&str> = all.into_iter().map(form_name).collect();
+                    assert_eq!(
+                        spec.choices,
+                        names.as_slice(),
+                        "{}: every option",
+                        spec.name
+                    );
+                    assert!(spec.choices.contains(&form_name(c)));
+                    vec![]
                 }
                 (v, k) => panic!("{}: kind {k:?} does not match the field {v:?}", spec.name),
             };
@@ -259,6 +308,7 @@ mod tests {
             rho_a,
             alpha,
             tau_d,
+            derivative_form,
             filter,
             dob,
             adaptive,
@@ -278,6 +328,7 @@ mod tests {
                 ("rho_a", V::F(rho_a)),
                 ("alpha", V::F(alpha)),
                 ("tau_d", V::F(tau_d)),
+                ("derivative_form", V::C(derivative_form)),
                 ("filter", V::B(filter)),
                 ("dob", V::B(dob)),
                 ("adaptive", V::B(adaptive)),
@@ -295,6 +346,7 @@ mod tests {
             k_att,
             xi,
             tau_d,
+            derivative_form,
         } = BaselineGains::default();
         check(
             BASELINE,
@@ -306,6 +358,7 @@ mod tests {
                 ("k_att", V::A(k_att)),
                 ("xi", V::F(xi)),
                 ("tau_d", V::F(tau_d)),
+                ("derivative_form", V::C(derivative_form)),
             ],
         );
     }
@@ -318,6 +371,7 @@ mod tests {
             k_r,
             k_omega,
             tau_d,
+            derivative_form,
             rate_feedforward,
         } = Se3Gains::default();
         check(
@@ -328,6 +382,7 @@ mod tests {
                 ("k_r", V::A(k_r)),
                 ("k_omega", V::A(k_omega)),
                 ("tau_d", V::F(tau_d)),
+                ("derivative_form", V::C(derivative_form)),
                 ("rate_feedforward", V::B(rate_feedforward)),
             ],
         );
@@ -355,6 +410,7 @@ mod tests {
             rate_i_max,
             rate_d_tau,
             tau_d,
+            derivative_form,
         } = PidGains::default();
         check(
             PID,
@@ -378,6 +434,7 @@ mod tests {
                 ("rate_i_max", V::A(rate_i_max)),
                 ("rate_d_tau", V::F(rate_d_tau)),
                 ("tau_d", V::F(tau_d)),
+                ("derivative_form", V::C(derivative_form)),
             ],
         );
     }
@@ -385,7 +442,7 @@ mod tests {
     #[test]
     fn tables_by_name() {
         assert_eq!(gain_table("se3"), Some(SE3));
-        assert_eq!(gain_table("pid").map(<[GainSpec]>::len), Some(19));
+        assert_eq!(gain_table("pid").map(<[GainSpec]>::len), Some(20));
         assert_eq!(gain_table("lqr"), None);
     }
 }

@@ -7,8 +7,9 @@ use uamkit_core::control::tuning::{gain_table, GainKind};
 
 /// The tuning metadata of a native controller's gains, in the gains struct's field
 /// order: one dict per gain with `name`, `unit`, `kind` (`"float"`, `"vector3"`,
-/// `"switch"`), `low`, `high` (the default search range, per axis for a vector),
-/// `scale` (`"log"` or `"linear"`) and `tuned` (searched by default). An unknown
+/// `"switch"`, `"choice"`), `low`, `high` (the default search range, per axis for a
+/// vector), `scale` (`"log"` or `"linear"`), `tuned` (searched by default) and
+/// `choices` (the options of a choice, else empty). An unknown
 /// controller raises `ValueError` naming the known ones.
 #[pyfunction]
 pub fn gain_metadata<'py>(py: Python<'py>, controller: &str) -> PyResult<Vec<Bound<'py, PyDict>>> {
@@ -28,6 +29,7 @@ pub fn gain_metadata<'py>(py: Python<'py>, controller: &str) -> PyResult<Vec<Bou
             d.set_item("high", s.high)?;
             d.set_item("scale", s.scale.name())?;
             d.set_item("tuned", s.tuned)?;
+            d.set_item("choices", s.choices.to_vec())?;
             Ok(d)
         })
         .collect()

@@ -28,9 +28,6 @@
 //! # }
 //! ```
 
-#[cfg(feature = "parallel")]
-use rayon::prelude::*;
-
 use crate::control::{Controller, Nominal};
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::Result;
@@ -42,6 +39,10 @@ use crate::{
     trajectory::Trajectory,
 };
 
+#[cfg(feature = "parallel")]
+pub mod batch;
+pub mod budget;
+mod cancel;
 pub mod clock;
 mod log;
 mod parts;
@@ -49,6 +50,9 @@ mod sample;
 pub mod schedule;
 mod stepper;
 
+#[cfg(feature = "parallel")]
+pub use batch::{run_batch, run_batch_cancellable};
+pub use cancel::Cancel;
 pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 pub use log::Log;
 pub use parts::{FnLoads, LoadModel, Reference};
@@ -57,12 +61,14 @@ pub use schedule::{inner_update, outer_update, Rates, Schedule};
 pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOptions {
     /// Also record the input applied at every inner step (`Log::inner_*`).
     pub record_inputs: bool,
     /// Divergence bounds.
     pub bounds: StateBounds,
+    /// Polled once per outer period; once set, the run returns `Error::Interrupted`.
+    pub cancel: Cancel,
 }
 
 #[cfg(feature = "scenario")]
@@ -267,12 +273,6 @@ pub fn simulate_into(
     parts.run_into(ctrl, &sc.rates, sc.duration, opts, log)
 }
 
-/// Runs many scenarios in parallel (rayon); results in input order.
-#[cfg(feature = "parallel")]
-pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
-    scenarios.par_iter().map(simulate).collect()
-}
-
 /// The closed loop over prepared parts (see the module docs); rows go into `log`.
 #[allow(clippy::too_many_arguments)]
 pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
@@ -297,11 +297,13 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
         0
     };
     if log.is_empty() {
+        budget::check(schedule, opts.record_inputs)?;
         *log = Log::with_capacity(rows, inner);
     }
     let mut last_input = Input::default();
     for k in 0..=n_outer {
         let t_k = stepper.snap(schedule.outer_time(k), h);
+        opts.cancel.check(t_k)?;
         let r = reference.at(t_k);
         let cmd = outer_update(ctrl, &stepper.state().measured(t_k), &r, dt_outer)?;
         stepper.hold_attitude(&cmd.attitude);
