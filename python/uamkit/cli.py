@@ -1,13 +1,14 @@
 """The ``uamkit`` command line: run scenarios, reproduce the paper, build FMUs.
 
 ``uamkit run SCENARIO [--controller NAME] [--set KEY=VALUE ...] [--out DIR]``,
-``uamkit reproduce [--out DIR]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
+``uamkit reproduce [--out DIR] [--tuned]``, ``uamkit scenarios``, ``uamkit schema [--markdown]``,
 ``uamkit fmu build [--fmi 2|3] [--model plant|controller|trivial|reference] [--out DIR]``,
 ``uamkit fmu system SCENARIO [--controller NAME] [--fmi 2|3] [--out DIR] [--run]``,
 ``uamkit sweep SCENARIO --vary KEY=LOW:HIGH [--vary ...] [--samples N] [--out DIR]``,
 ``uamkit animate RUN_DIR|SCENARIO [--out FILE.gif|FILE.mp4] [--fps N] [--speed X] [--rerun DEST]``,
 ``uamkit study run CAMPAIGN --out DIR [--backend local|dask] [--scheduler ADDR] [--resume]``,
-``uamkit study report DIR [--animate-worst]``, ``uamkit study list``.
+``uamkit study report DIR [--animate-worst]``, ``uamkit study list``,
+``uamkit tune CONTROLLER --campaign FILE|NAME|--scenario SCENARIO --trials N --out DIR``.
 
 Errors are one line on stderr, ``uamkit: error: <message>``; the exit status is 0 on
 success, 2 for bad usage or input (unknown scenario, bad ``--set``, ``--workers 0``, an
@@ -388,17 +389,41 @@ def _write_run(
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from uamkit.reproduce import reproduce
 
+    for flag in ("tuned_trials", "tuned_samples"):
+        if getattr(args, flag) < 1:
+            raise CliError(
+                f"--{flag.replace('_', '-')} must be an integer >= 1, got {getattr(args, flag)}"
+            )
+    tuned = None
+    if args.tuned:
+        n, k = args.tuned_trials, args.tuned_samples
+        tuned = {"trials": n, "samples": k, "validate": k}
     out = prepare_result_dir(args.out)
     try:
         with _writing(out):
-            folder = reproduce(out, progress=_progress_enabled(args.progress), workers=args.workers)
+            folder = reproduce(
+                out, progress=_progress_enabled(args.progress), workers=args.workers, tuned=tuned
+            )
     except (uamkit.DivergenceError, uamkit.ControllerError) as exc:
         raise CliError(f"simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
     report = Path(folder) / "report.md"
     doc = json.loads((Path(folder) / "results.json").read_text(encoding="utf-8"))
     print(_claims_text(doc))
+    if args.tuned:
+        _reproduce_tuned(args, Path(folder))
     print(f"wrote figures, results.json and {report}")
     return EXIT_OK
+
+
+def _reproduce_tuned(args: argparse.Namespace, folder: Path) -> None:
+    """Prints the tuned section's numbers (``uamkit reproduce --tuned``, docs/tuning.md)."""
+    doc = json.loads((folder / "tuned.json").read_text(encoding="utf-8"))
+    for c, v in doc["controllers"].items():
+        print(
+            f"tuned {c}: objective {v['tuning']['best']:.4g} (paper gains "
+            f"{v['tuning']['defaults']:.4g}); validation {v['validation']['best']:.4g} "
+            f"(paper gains {v['validation']['defaults']:.4g})"
+        )
 
 
 def _parse_size(text: str) -> tuple[int, int]:
@@ -754,6 +779,106 @@ def _add_run(sub: Any) -> None:
     p.set_defaults(handler=_cmd_run)
 
 
+def _tune_controller(text: str) -> str | type:
+    """A native controller's name, or ``module:Class`` (a Python class with ``tunable``)."""
+    if ":" not in text:
+        return text
+    import importlib
+
+    module, _, name = text.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise CliError(f"cannot load controller class '{text}': {_one_line(exc)}") from exc
+    if not isinstance(cls, type):
+        raise CliError(f"'{text}' is not a class")
+    return cls
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from uamkit import tune
+    from uamkit.output import OutputFolderError
+
+    try:
+        ranges = dict(tune.parse_range(r) for r in args.range)
+        gains = None if args.gains is None else [g for g in args.gains.split(",") if g]
+        result = tune.tune(
+            _tune_controller(args.controller),
+            out=args.out,
+            campaign=args.campaign,
+            scenario=args.scenario,
+            trials=args.trials,
+            samples=args.samples,
+            validate=args.validate,
+            seed=args.seed,
+            sampler=args.sampler,
+            gains=gains,
+            ranges=ranges,
+            parallel=args.parallel,
+            resume=args.resume,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=_progress_enabled(args.progress),
+        )
+    except (tune.TuneError, OutputFolderError, uamkit.ScenarioError) as exc:
+        raise CliError(_one_line(exc)) from exc
+    except Exception as exc:
+        from uamkit.study import StudyRunError
+
+        if isinstance(exc, StudyRunError):
+            raise _study_error(exc) from exc
+        raise
+    print(
+        f"tune {args.controller}: {result.trials} trials ({result.ran} now); objective on the "
+        f"tuning samples: best {result.best.value:.6g}, defaults {result.defaults.value:.6g}; "
+        f"on the validation samples: best {result.validation_best.value:.6g}, defaults "
+        f"{result.validation_defaults.value:.6g}; report in {result.report}"
+    )
+    return EXIT_OK
+
+
+def _add_tune(sub: Any) -> None:
+    p = sub.add_parser(
+        "tune",
+        help="tune a controller's gains (optuna)",
+        description="Tune a controller's gains with optuna on a fixed set of campaign "
+        "samples (docs/tuning.md): trial 0 runs the defaults; the best gains are "
+        "validated on fresh samples.",
+    )
+    p.add_argument(
+        "controller",
+        metavar="CONTROLLER",
+        help="proposed, baseline, se3, pid, or module:Class (a Python class with `tunable`)",
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--campaign", metavar="FILE|NAME", help="a campaign file or shipped name")
+    src.add_argument("--scenario", metavar="SCENARIO", help="one scenario (a single sample)")
+    p.add_argument("--trials", metavar="N", type=int, required=True, help="finished trials")
+    p.add_argument("--samples", metavar="K", type=int, default=None, help="tuning samples (16)")
+    p.add_argument(
+        "--validate", metavar="K2", type=int, default=None, help="fresh validation samples (K)"
+    )
+    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    p.add_argument("--resume", action="store_true", help="continue the study in DIR")
+    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help="default: tpe")
+    p.add_argument("--seed", metavar="S", type=int, default=0, help="sampling and sampler seed")
+    p.add_argument("--gains", metavar="A,B", default=None, help="gains to tune (default: all)")
+    p.add_argument(
+        "--range",
+        metavar="NAME=LOW:HIGH[:SCALE]",
+        action="append",
+        default=[],
+        help="a gain's search range (scale log or linear); repeatable",
+    )
+    p.add_argument("--parallel", metavar="N", type=int, default=1, help="trials per batch")
+    p.add_argument("--backend", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", metavar="ADDR", default=None, help="Dask scheduler address")
+    p.add_argument("--workers", metavar="N", type=int, default=None, help="rayon threads")
+    _progress_option(p)
+    p.set_defaults(handler=_cmd_tune)
+
+
 def _add_reproduce(sub: Any) -> None:
     p = sub.add_parser(
         "reproduce",
@@ -772,6 +897,13 @@ def _add_reproduce(sub: Any) -> None:
         default=None,
         help="parallel simulations (default: all cores)",
     )
+    p.add_argument(
+        "--tuned",
+        action="store_true",
+        help="also tune both controllers with the same budget and re-run the experiments",
+    )
+    p.add_argument("--tuned-trials", metavar="N", type=int, default=50, help="default: 50")
+    p.add_argument("--tuned-samples", metavar="K", type=int, default=16, help="default: 16")
     _progress_option(p)
     p.set_defaults(handler=_cmd_reproduce)
 
@@ -1090,6 +1222,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fmu(sub)
     _add_sweep(sub)
     _add_study(sub)
+    _add_tune(sub)
     _add_animate(sub)
     return parser
 

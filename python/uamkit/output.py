@@ -176,6 +176,15 @@ def _remove_stale(final: Path) -> None:
                         shutil.rmtree(entry, ignore_errors=True)
 
 
+def _all_listed(path: Path, root: Path, listed: set[str]) -> bool:
+    """Whether ``path`` is a subfolder whose every file the manifest lists (a result
+    folder may hold subfolders, e.g. the tuning studies of ``reproduce --tuned``)."""
+    if not path.is_dir() or path.is_symlink():
+        return False
+    files = [q.relative_to(root).as_posix() for q in path.rglob("*") if not q.is_dir()]
+    return bool(files) and all(f in listed for f in files)
+
+
 def check_replaceable(final: str | Path) -> Path:
     """Checks that ``final`` is absent, empty or a uamkit result; returns it.
 
@@ -198,7 +207,7 @@ def check_replaceable(final: str | Path) -> Path:
         return out
     manifest = read_manifest(out)
     listed = set(manifest.get("files", [])) | {MANIFEST} if manifest else set()
-    foreign = sorted(names - listed)
+    foreign = sorted(n for n in names - listed if not _all_listed(out / n, out, listed))
     if foreign:
         shown = ", ".join(foreign[:5]) + (
             f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""

@@ -6,8 +6,9 @@
 //!
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, `RefPoint`, arm geometry),
-//! [`plant`] (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python and native controllers), [`simulate`]
-//! (`simulate`, `run_batch`, log → dict) and [`math`] (Euler/quaternion helpers).
+//! [`plant`] (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python and native
+//! controllers), [`simulate`] (`simulate`, `run_batch`, log → dict), [`tuning`] (gain
+//! metadata) and [`math`] (Euler/quaternion helpers).
 
 mod controllers;
 mod convert;
@@ -18,6 +19,7 @@ mod plant;
 mod scenario;
 mod sensors;
 mod simulate;
+mod tuning;
 
 use pyo3::prelude::*;
 
@@ -45,6 +47,9 @@ mod _core {
 
     #[pymodule_export]
     use crate::simulate::{columns, run_batch, simulate};
+
+    #[pymodule_export]
+    use crate::tuning::gain_metadata;
 
     #[pymodule_export]
     use crate::math::{euler_from_quat, quat_from_euler_py};
