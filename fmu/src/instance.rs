@@ -149,7 +149,7 @@ pub const ANY: &[Phase] = &[
 ];
 
 /// The running model (after exitInitializationMode).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub enum Run {
     /// Not initialized.
     None,
@@ -169,6 +169,12 @@ pub const MAX_NVR: usize = 1 << 20;
 /// Largest number of internal steps one doStep may take (a guard against host
 /// arguments that would stall the host for hours).
 pub const MAX_SUBSTEPS: f64 = 1e7;
+/// The error of `GetFMUstate` with the plant's sensors on: the sensor streams' state
+/// (generators, biases, delay lines, estimator) is not part of the serialized FMU state,
+/// so a restored run could not repeat bit for bit.
+pub const SENSING_STATE: &str = "GetFMUState: FMU states are not supported with sensing on \
+     (sensor_profile is not off): the sensor streams' state (generators, biases, delay \
+     lines, estimator) is not saved; set sensor_profile = off to use FMU states";
 
 const MAGIC: u64 = 0x4d46_5449_4b4d_4155; // "UAMKITFM" little-endian
 
@@ -356,6 +362,7 @@ impl Instance {
         Ok(match self.kind {
             ModelKind::Plant => Run::Plant(Box::new(PlantRun::new(
                 &self.values,
+                self.start_time,
                 match self.stop_time {
                     Some(stop) if stop > 0.0 => stop,
                     _ => DEFAULT_HORIZON,
@@ -666,6 +673,13 @@ impl Instance {
                 built.map_err(|e| format!("the state's parameters are invalid: {e}"))?
             }
         };
+        if let Run::Plant(p) = &run {
+            if p.sensing() {
+                return Err(format!(
+                    "the state's parameters have sensing on: {SENSING_STATE}"
+                ));
+            }
+        }
         match (&mut run, &s.run) {
             (Run::None, snapshot::RunState::None) => {}
             (Run::Plant(p), snapshot::RunState::Plant(y)) => p.set_state_vector(y),
@@ -707,6 +721,11 @@ impl Instance {
 
     /// Stores a new FMU state (or overwrites `existing`, one of ours) and returns its handle.
     pub fn save_state(&mut self, existing: *mut c_void) -> Result<*mut c_void, Status> {
+        if let Run::Plant(p) = &self.run {
+            if p.sensing() {
+                return Err(self.error(SENSING_STATE));
+            }
+        }
         let bytes = self.serialize();
         if existing.is_null() {
             self.states.push(Box::new(bytes));

@@ -3,6 +3,8 @@
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::sync::Mutex;
 
+use nalgebra::{Quaternion, UnitQuaternion};
+
 use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::{simulate_opts, Log, SimOptions};
 
@@ -1589,4 +1591,268 @@ fn controller_derivative_form_matches_the_native_choice() {
     let (p2, c2) = loop_pair(1.0);
     let other = closed_loop(&p2, &c2, 0, 1000);
     assert!(row_error(&log, 99, &other[99]) > 1e-9);
+}
+
+// ---- Measured outputs (issue 12 item 5) ----
+
+const MEASURED: [&str; 16] = [
+    "X_m[1]",
+    "X_m[2]",
+    "X_m[3]",
+    "V_m[1]",
+    "V_m[2]",
+    "V_m[3]",
+    "q_m[1]",
+    "q_m[2]",
+    "q_m[3]",
+    "q_m[4]",
+    "omega_m[1]",
+    "omega_m[2]",
+    "omega_m[3]",
+    "acc_m[1]",
+    "acc_m[2]",
+    "acc_m[3]",
+];
+
+/// The paper-s1 constant disturbance as the plant's built-in disturbance parameters.
+const S1_LOADS: ([&str; 6], [f64; 6]) = (
+    [
+        "force_constant[1]",
+        "force_constant[2]",
+        "force_constant[3]",
+        "torque_constant[1]",
+        "torque_constant[2]",
+        "torque_constant[3]",
+    ],
+    [0.5, 0.3, -0.2, 0.25, 0.25, 0.10],
+);
+
+impl Fmu2 {
+    /// Sets integer values (FMI 2: enumerations too).
+    fn set_int(&self, names: &[&str], vals: &[c_int]) -> c_int {
+        let r = vrs(self.kind, names);
+        // SAFETY: arrays of the right length.
+        unsafe { fmi2SetInteger(self.c, r.as_ptr(), r.len(), vals.as_ptr()) }
+    }
+
+    /// Initialises at t = 0 with the integer and real values set in initialization mode;
+    /// returns the status of `fmi2ExitInitializationMode`.
+    fn init_with(&self, ints: &[(&str, c_int)], reals: &[(&str, f64)]) -> c_int {
+        // SAFETY: live instance.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!(fmi2EnterInitializationMode(self.c), OK);
+        }
+        for (n, v) in ints {
+            assert_eq!(self.set_int(&[n], &[*v]), OK, "{n}");
+        }
+        for (n, v) in reals {
+            assert_eq!(self.set(&[n], &[*v]), OK, "{n}");
+        }
+        // SAFETY: live instance.
+        unsafe { fmi2ExitInitializationMode(self.c) }
+    }
+}
+
+/// A plant FMU with the paper-s1 disturbance and the sensing
+/// parameters `ints`.
+fn sensing_plant(ints: &[(&str, c_int)]) -> Fmu2 {
+    let plant = Fmu2::new(ModelKind::Plant);
+    let reals: Vec<(&str, f64)> = S1_LOADS.0.iter().copied().zip(S1_LOADS.1).collect();
+    assert_eq!(plant.init_with(ints, &reals), OK);
+    plant
+}
+
+/// The plant FMU in closed loop with the scenario's NATIVE controller fed the plant's
+/// MEASURED outputs, over the inner steps `0..n` in the native loop's order (the
+/// reading at `t_a`; at an outer tick the outer update; the inner update; the plant
+/// step); returns every 10th step the plant's true state followed by its measured
+/// outputs, and the same after the last step.
+fn sensed_loop(plant: &Fmu2, sc: &Scenario, n: usize) -> Vec<Vec<f64>> {
+    use uamkit_core::math::Vec3;
+    use uamkit_core::plant::State;
+    use uamkit_core::sim::{inner_update, outer_update, Parts};
+    let parts = Parts::from_scenario(sc).unwrap();
+    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+    ctrl.reset();
+    let mut rows = Vec::new();
+    let row = |plant: &Fmu2| {
+        let mut y = plant.get(&STATE);
+        y.extend(plant.get(&MEASURED));
+        y
+    };
+    let mut thrust = 0.0;
+    // The native grid: t_k + j h on the outer ticks t_k = k dt (the core's SubSteps).
+    let at = |k: usize| {
+        let (outer, j) = (k / 10, k % 10);
+        let t_k = outer as f64 * 0.01;
+        if j == 0 {
+            t_k
+        } else {
+            t_k + j as f64 * 0.001
+        }
+    };
+    for k in 0..n {
+        let (t, t_b) = (at(k), at(k + 1));
+        let y = row(plant);
+        let m = State {
+            x: Vec3::new(y[13], y[14], y[15]),
+            v: Vec3::new(y[16], y[17], y[18]),
+            q: UnitQuaternion::new_unchecked(Quaternion::new(y[19], y[20], y[21], y[22])),
+            omega: Vec3::new(y[23], y[24], y[25]),
+        }
+        .measured(t);
+        if k % 10 == 0 {
+            rows.push(y);
+            let r = uamkit_core::trajectory::paper(t);
+            thrust = outer_update(ctrl.as_mut(), &m, &r, 0.01).unwrap().thrust;
+        }
+        let tau = inner_update(ctrl.as_mut(), &m, 0.001).unwrap();
+        let u = [thrust, tau.x, tau.y, tau.z];
+        assert_eq!(plant.set(&["f", "tau[1]", "tau[2]", "tau[3]"], &u), OK);
+        assert_eq!(plant.step(t, t_b - t), OK, "plant at t = {t}");
+    }
+    rows.push(row(plant));
+    rows
+}
+
+/// Largest difference between log row `k` (true state, then the measured columns
+/// `x_m`, `v_m`, `q_m`, `omega_m`, `acc_m`) and a row of [`sensed_loop`].
+fn sensed_row_error(log: &Log, k: usize, y: &[f64]) -> f64 {
+    let mut e = row_error(log, k, y);
+    for (col, at, n) in [
+        (&log.x_m, 13, 3),
+        (&log.v_m, 16, 3),
+        (&log.q_m, 19, 4),
+        (&log.omega_m, 23, 3),
+        (&log.acc_m, 26, 3),
+    ] {
+        for i in 0..n {
+            e = e.max((col[n * k + i] - y[at + i]).abs());
+        }
+    }
+    e
+}
+
+#[test]
+fn plant_fmu_with_mocap_sensing_reproduces_the_native_sensed_loop() {
+    let mut sc = Scenario::builtin("paper-attitude-s1-mocap").unwrap();
+    sc.duration = 2.0;
+    let log = native(&sc);
+    let plant = sensing_plant(&[("sensor_profile", 3), ("sensor_seed", 1)]);
+    let rows = sensed_loop(&plant, &sc, 2000);
+    assert_eq!(rows.len(), 201);
+    let mut worst: f64 = 0.0;
+    let mut noise: f64 = 0.0;
+    for (k, y) in rows.iter().enumerate() {
+        worst = worst.max(sensed_row_error(&log, k, y));
+        noise = noise.max((y[13] - y[0]).abs());
+    }
+    // Bit for bit (the same core sensors on the same grid times), so well within 1e-9.
+    assert!(worst == 0.0, "max |FMU - native| = {worst:e}");
+    // The measured outputs are not the truth (1 mm position noise, 5 ms latency).
+    assert!(noise > 1e-4, "X_m - X at most {noise:e}");
+}
+
+#[test]
+fn without_sensing_the_measured_outputs_are_the_truth() {
+    let mut sc = scenario();
+    sc.duration = 0.5;
+    let log = native(&sc);
+    let plant = sensing_plant(&[]);
+    let ideal = sensing_plant(&[("sensor_profile", 2), ("sensor_seed", 7)]);
+    let rows = sensed_loop(&plant, &sc, 500);
+    let ideal_rows = sensed_loop(&ideal, &sc, 500);
+    let mut worst: f64 = 0.0;
+    for (k, (y, yi)) in rows.iter().zip(&ideal_rows).enumerate() {
+        // Exactly the true state; the profile `ideal` is bit for bit the same.
+        assert_eq!(&y[13..26], &y[..13], "row {k}");
+        assert_eq!(y, yi, "row {k}: ideal profile");
+        // acc_m is the native log's true specific force.
+        worst = worst.max(sensed_row_error(&log, k, y));
+    }
+    assert!(worst == 0.0, "max |FMU - native| = {worst:e}");
+    // At t = 0 no thrust has been applied yet: the first reading is nearly free fall.
+    assert!(rows[0][28].abs() < 1.0, "acc_m[3] = {}", rows[0][28]);
+}
+
+#[test]
+fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
+    let token = CString::new(ModelKind::Plant.table().token.clone()).unwrap();
+    let name = CString::new("sense").unwrap();
+    let profile = vr(ModelKind::Plant, "sensor_profile");
+    let latency = vr(ModelKind::Plant, "position_latency");
+    let sigma = vr(ModelKind::Plant, "sigma_position");
+    // SAFETY: valid arguments; live instance, arrays of the given lengths.
+    unsafe {
+        let c = fmi3_capturing(&name, &token);
+        assert!(!c.is_null());
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 10.0), OK);
+        assert_eq!(fmi3SetInt64(c, &profile, 1, &3, 1), OK);
+        // Below the declared minimum -1: refused by the set.
+        assert_eq!(fmi3SetFloat64(c, &sigma, 1, &-2.0, 1), ERROR);
+        // In range but not a multiple of internal_step: refused by the core's validation.
+        assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.0025, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("fmi3ExitInitializationMode")
+                && m.contains("`position_latency`")
+                && m.contains("0.0025")));
+        // A negative value other than -1 is the core's error, named by the FMU variable.
+        assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
+        assert_eq!(fmi3SetFloat64(c, &sigma, 1, &-0.5, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("`sigma_position`") && m.contains("-0.5")));
+        assert_eq!(fmi3SetFloat64(c, &sigma, 1, &0.001, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        // A step off the internal grid is refused (the sensors tick on it).
+        let mut st = std::ptr::null_mut();
+        assert_eq!(fmi3GetFMUState(c, &mut st), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("not supported with sensing on")));
+        let (mut ev, mut term, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 0.0015, 1, &mut ev, &mut term, &mut early, &mut last),
+            DISCARD
+        );
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("with sensing on") && m.contains("multiples of internal_step")));
+        fmi3FreeInstance(c);
+    }
+}
+
+#[test]
+fn fmu_states_with_sensing_on_are_refused_and_work_without() {
+    let plant = sensing_plant(&[("sensor_profile", 3)]);
+    assert_eq!(plant.step(0.0, 0.01), OK);
+    let mut s = std::ptr::null_mut();
+    // SAFETY: live instance, writable pointer.
+    assert_eq!(unsafe { fmi2GetFMUstate(plant.c, &mut s) }, ERROR);
+    assert!(s.is_null());
+    // Sensing off: save, run, restore and rerun repeat bit for bit, measured outputs
+    // included.
+    let plant = sensing_plant(&[]);
+    assert_eq!(plant.step(0.0, 0.01), OK);
+    let saved = plant.save();
+    let run = |p: &Fmu2| {
+        assert_eq!(p.set(&["f"], &[30.0]), OK);
+        assert_eq!(p.step(0.01, 0.02), OK);
+        p.get(&MEASURED)
+    };
+    let first = run(&plant);
+    plant.restore(saved);
+    assert_eq!(run(&plant), first);
 }

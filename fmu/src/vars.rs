@@ -273,6 +273,73 @@ const ARM_DEPS: &[&str] = &[
     "joint_angle",
 ];
 const MASS_DEPS: &[&str] = &["body_mass", "link_mass", "payload_mass", "t_grasp"];
+/// Parameters the initial measured state depends on.
+const SENSE_DEPS: &[&str] = &[
+    "X0",
+    "V0",
+    "euler0",
+    "omega0",
+    "internal_step",
+    "sensor_profile",
+    "sensor_seed",
+    "sigma_gyro",
+    "sigma_accel",
+    "sigma_position",
+    "sigma_velocity",
+    "position_rate",
+    "position_latency",
+];
+/// Parameters and inputs the initial accelerometer reading depends on (the plant's
+/// derivative at the start, with zero input and the external and disturbance loads).
+const SENSE_ALL_DEPS: &[&str] = &[
+    "F_ext",
+    "tau_ext",
+    "X0",
+    "V0",
+    "euler0",
+    "omega0",
+    "internal_step",
+    "sensor_profile",
+    "sensor_seed",
+    "sigma_accel",
+    "body_mass",
+    "J_b",
+    "gravity",
+    "link_mass",
+    "dh_alpha",
+    "dh_a",
+    "dh_d",
+    "dh_theta",
+    "mount_translation",
+    "mount_rpy",
+    "payload_mass",
+    "t_grasp",
+    "joint_trajectory",
+    "joint_angle",
+    "thrust_line",
+    "force_constant",
+    "force_sin1_amplitude",
+    "force_sin1_omega",
+    "force_sin1_phase",
+    "force_sin2_amplitude",
+    "force_sin2_omega",
+    "force_sin2_phase",
+    "force_step_time",
+    "force_step",
+    "wind",
+    "wind_mean",
+    "drag_coefficient",
+    "dryden",
+    "dryden_altitude",
+    "dryden_w20",
+    "dryden_airspeed",
+    "dryden_seed",
+    "dryden_dt",
+    "gust",
+    "gust_t0",
+    "gust_duration",
+    "gust_amplitude",
+];
 
 /// Default body mass m_b, kg (paper Table 1).
 const BODY_MASS: f64 = 1.68;
@@ -370,6 +437,23 @@ pub const PLANT: &[Group] = &[
     param("gust_t0", 0, "s", &[1.0], "Gust: start time"),
     param("gust_duration", 0, "s", &[1.0], "Gust: length (> 0)").at_least(0.0),
     param("gust_amplitude", 3, "m/s", &[0.0], "Gust: peak velocity (W frame), reached at gust_t0 + gust_duration/2"),
+    // Sensing (SPEC 10): the core's sensor set after every internal sub-step; the overrides
+    // below replace the profile's value unless they are -1.
+    choice("sensor_profile", &[1.0], &["off", "ideal", "mocap_lab", "gnss_imu"], "Measured outputs X_m ... acc_m: 1 = off (the truth), 2 = ideal (every sigma, bias and latency zero), 3 = mocap_lab, 4 = gnss_imu (docs/model.md, Sensing); with 2-4 every communication step must be a multiple of internal_step and FMU states are not supported"),
+    integer("sensor_seed", &[0.0], 0.0, 2147483647.0, "Sensing: seed of the sensor streams"),
+    param("sigma_gyro", 0, "", &[-1.0], "Sensing override: gyro white-noise density, rad/s/sqrt(Hz), in [0, 10]; -1 = the profile's").within(-1.0, 10.0),
+    param("sigma_accel", 0, "", &[-1.0], "Sensing override: accelerometer white-noise density, m/s2/sqrt(Hz), in [0, 100]; -1 = the profile's").within(-1.0, 100.0),
+    param("sigma_position", 0, "m", &[-1.0], "Sensing override: position noise per axis (W frame), in [0, 100]; -1 = the profile's").within(-1.0, 100.0),
+    param("sigma_velocity", 0, "m/s", &[-1.0], "Sensing override: velocity noise per axis (W frame), in [0, 100]; -1 = the profile's").within(-1.0, 100.0),
+    param("position_rate", 0, "", &[-1.0], "Sensing override: rate of the position/velocity source, Hz (0 = every internal step; the period a multiple of internal_step); -1 = the profile's").within(-1.0, 1e6),
+    param("position_latency", 0, "s", &[-1.0], "Sensing override: latency of the position/velocity source, a multiple of internal_step in [0, 1]; -1 = the profile's").within(-1.0, 1.0),
+    // Measured outputs (after the parameters: the value references before them are
+    // those of the FMU without sensing).
+    output("X_m", 3, "m", "Measured position of O (W frame): the core sensors' position source; = X with sensor_profile = off", &[], SENSE_DEPS),
+    output("V_m", 3, "m/s", "Measured velocity of O (W frame); = V with sensor_profile = off", &[], SENSE_DEPS),
+    output("q_m", 4, "", "Measured (truth+noise) or estimated (Mahony) attitude quaternion [w, x, y, z], body to world; = q with sensor_profile = off", &[], SENSE_DEPS),
+    output("omega_m", 3, "rad/s", "Measured body rates (B frame): the delivered gyro, less the estimator's bias estimate in estimated mode; = omega with sensor_profile = off", &[], SENSE_DEPS),
+    output("acc_m", 3, "m/s2", "Accelerometer: specific force R^T (X'' + g e3) at O (B frame), X'' the plant's derivative with the input of the last sub-step (zero input at the start); the true one with sensor_profile = off", &[], SENSE_ALL_DEPS),
 ];
 
 /// Every input of the controller model (the direct feedthrough of its outputs).

@@ -11,7 +11,8 @@ use uamkit_core::plant::{
     ActuatorConfig, Actuators, HeldLoads, Input, Loads, Payload, Plant, PlantConfig, RotorConfig,
     State, StateBounds, ThrustLine,
 };
-use uamkit_core::sim::{Stepper, SubSteps};
+use uamkit_core::sim::sensors::{Profile as SensorProfile, Reading, SensorSpec, Sensors};
+use uamkit_core::sim::{Stepper, SubSteps, GRID_TOL};
 use uamkit_core::Error;
 
 use super::{a3, finite, fmu_state_name, positive, put3, v3, Stop};
@@ -32,6 +33,11 @@ pub struct PlantLayout {
     omega: usize,
     cog: usize,
     mass: usize,
+    x_m: usize,
+    v_m: usize,
+    q_m: usize,
+    omega_m: usize,
+    acc_m: usize,
     body_mass: usize,
     j_b: usize,
     gravity: usize,
@@ -81,6 +87,14 @@ pub struct PlantLayout {
     gust_t0: usize,
     gust_duration: usize,
     gust_amplitude: usize,
+    sensor_profile: usize,
+    sensor_seed: usize,
+    sigma_gyro: usize,
+    sigma_accel: usize,
+    sigma_position: usize,
+    sigma_velocity: usize,
+    position_rate: usize,
+    position_latency: usize,
 }
 
 impl PlantLayout {
@@ -107,6 +121,11 @@ impl PlantLayout {
             omega: t.vr("omega"),
             cog: t.vr("cog"),
             mass: t.vr("mass"),
+            x_m: t.vr("X_m"),
+            v_m: t.vr("V_m"),
+            q_m: t.vr("q_m"),
+            omega_m: t.vr("omega_m"),
+            acc_m: t.vr("acc_m"),
             body_mass: t.vr("body_mass"),
             j_b: t.vr("J_b"),
             gravity: t.vr("gravity"),
@@ -156,6 +175,14 @@ impl PlantLayout {
             gust_t0: t.vr("gust_t0"),
             gust_duration: t.vr("gust_duration"),
             gust_amplitude: t.vr("gust_amplitude"),
+            sensor_profile: t.vr("sensor_profile"),
+            sensor_seed: t.vr("sensor_seed"),
+            sigma_gyro: t.vr("sigma_gyro"),
+            sigma_accel: t.vr("sigma_accel"),
+            sigma_position: t.vr("sigma_position"),
+            sigma_velocity: t.vr("sigma_velocity"),
+            position_rate: t.vr("position_rate"),
+            position_latency: t.vr("position_latency"),
         }
     }
 }
@@ -258,6 +285,57 @@ fn fmu_message(core: &str) -> String {
         .replace("`disturbance.", "`")
 }
 
+/// The value of a sensing override parameter meaning "the profile's value".
+pub const PROFILE_VALUE: f64 = -1.0;
+
+/// The FMU parameter of each overridable field of the core's `[sensors]` table.
+const SENSOR_FIELDS: [(&str, &str); 6] = [
+    ("sensors.gyro.noise_density", "sigma_gyro"),
+    ("sensors.accel.noise_density", "sigma_accel"),
+    ("sensors.position.sigma_position", "sigma_position"),
+    ("sensors.position.sigma_velocity", "sigma_velocity"),
+    ("sensors.position.rate", "position_rate"),
+    ("sensors.position.latency", "position_latency"),
+];
+
+/// The core's sensor parameters described by the plant parameters in `values`: the
+/// profile `sensor_profile` with the overrides that are not [`PROFILE_VALUE`] (None for
+/// `sensor_profile = off`). Not validated here: [`Sensors::new`] does it.
+pub fn sensor_spec(values: &[f64]) -> Option<SensorSpec> {
+    let l = PlantLayout::new();
+    let profile = match values[l.sensor_profile] as i64 {
+        2 => SensorProfile::Ideal,
+        3 => SensorProfile::MocapLab,
+        4 => SensorProfile::GnssImu,
+        _ => return None,
+    };
+    let mut spec = profile.spec();
+    spec.seed = values[l.sensor_seed] as u64;
+    let set = |field: &mut f64, at: usize| {
+        if values[at] != PROFILE_VALUE {
+            *field = values[at];
+        }
+    };
+    set(&mut spec.gyro.noise_density, l.sigma_gyro);
+    set(&mut spec.accel.noise_density, l.sigma_accel);
+    set(&mut spec.position.sigma_position, l.sigma_position);
+    set(&mut spec.position.sigma_velocity, l.sigma_velocity);
+    set(&mut spec.position.rate, l.position_rate);
+    set(&mut spec.position.latency, l.position_latency);
+    Some(spec)
+}
+
+/// The core's sensor error message with its field names turned into the FMU's
+/// parameter names (`sensors.position.rate` -> `position_rate`; a field that is no FMU
+/// parameter is named as the profile's field: `sensor_profile` field `gyro.latency`).
+fn sensor_message(core: &str) -> String {
+    let mut m = core.to_string();
+    for (field, name) in SENSOR_FIELDS {
+        m = m.replace(&format!("`{field}`"), &format!("`{name}`"));
+    }
+    m.replace("`sensors.", "`sensor_profile` field `")
+}
+
 /// The loads of an RK4 stage: the built-in disturbance at the stage's time and state
 /// plus the inputs `F_ext`, `tau_ext` held over the step.
 struct StageLoads<'a> {
@@ -275,7 +353,7 @@ impl Loads for StageLoads<'_> {
 }
 
 /// The plant while stepping.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct PlantRun {
     lay: PlantLayout,
     /// The plant, its state and the core's stepping rules (event splits, divergence).
@@ -285,12 +363,21 @@ pub struct PlantRun {
     /// The built-in disturbance (SPEC §4), None when its parameters are all zero.
     disturbance: Option<Disturbance>,
     h: f64,
+    /// Start time of the run, s (the sensors' first tick).
+    start: f64,
+    /// The core's sensor set (SPEC §10), None with `sensor_profile = off`.
+    sensors: Option<Sensors>,
+    /// The last reading (the measured outputs): the sensors' at the last sub-step's end,
+    /// or without sensors the true state and specific force there.
+    reading: Reading,
 }
 
 impl PlantRun {
-    /// Builds the plant from the parameters in `values` (validating them); any Dryden
-    /// turbulence is generated over `[0, horizon]` s (the stop time).
-    pub fn new(values: &[f64], horizon: f64) -> Result<PlantRun, String> {
+    /// Builds the plant from the parameters in `values` (validating them) for a run from
+    /// `start` s; any Dryden turbulence is generated over `[0, horizon]` s (the stop
+    /// time). The first reading is taken at `start` with zero input (none applied yet)
+    /// and the loads at `start` (disturbance and the inputs `F_ext`, `tau_ext`).
+    pub fn new(values: &[f64], start: f64, horizon: f64) -> Result<PlantRun, String> {
         let l = PlantLayout::new();
         let val = |i: usize| values[i];
         let rotor_mode = val(l.actuators) == 2.0;
@@ -404,13 +491,66 @@ impl PlantRun {
             }
             Err(e) => return Err(e.to_string()),
         };
-        Ok(PlantRun {
+        let sensors = match sensor_spec(values) {
+            Some(spec) => Some(
+                Sensors::new(&spec, h, start, val(l.gravity))
+                    .map_err(|e| sensor_message(&e.to_string()))?,
+            ),
+            None => None,
+        };
+        let s = *stepper.state();
+        let mut run = PlantRun {
             lay: l,
             stepper,
             rotors,
             disturbance,
             h,
-        })
+            start,
+            sensors,
+            reading: Reading {
+                measured: s.measured(start),
+                gyro: s.omega,
+                accel: Vec3::zeros(),
+            },
+        };
+        let (_, held) = run.input(values)?;
+        run.sense(start, &Input::default(), held)
+            .map_err(|e| format!("the first sensor reading at t = {start} s failed: {e}"))?;
+        Ok(run)
+    }
+
+    /// Whether the core's sensors run (`sensor_profile` is not `off`).
+    pub fn sensing(&self) -> bool {
+        self.sensors.is_some()
+    }
+
+    /// The reading at the tick `t` (s) of the current state, with the input `u` held over
+    /// the sub-step that ends at `t` and the loads at `t` (the native loop's rule).
+    fn sense(&mut self, t: f64, u: &Input, mut held: HeldLoads) -> Result<(), Error> {
+        let xdd = match &self.disturbance {
+            None => self.stepper.acceleration(t, u, &mut held)?,
+            Some(d) => self.stepper.acceleration(
+                t,
+                u,
+                &mut StageLoads {
+                    disturbance: d,
+                    held,
+                },
+            )?,
+        };
+        let s = *self.stepper.state();
+        self.reading = match self.sensors.as_mut() {
+            Some(se) => se.measure(t, &s, &xdd)?,
+            None => {
+                let g = self.stepper.plant().config().gravity;
+                Reading {
+                    measured: s.measured(t),
+                    gyro: s.omega,
+                    accel: s.q.inverse_transform_vector(&(xdd + g * Vec3::z())),
+                }
+            }
+        };
+        Ok(())
     }
 
     /// The current state.
@@ -438,6 +578,13 @@ impl PlantRun {
         let mp = plant.mass_properties(t, held);
         put3(values, l.cog, &mp.cog);
         values[l.mass] = mp.mass;
+        let m = &self.reading.measured;
+        put3(values, l.x_m, &m.x);
+        put3(values, l.v_m, &m.v);
+        let q = m.q.quaternion();
+        values[l.q_m..l.q_m + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        put3(values, l.omega_m, &m.omega);
+        put3(values, l.acc_m, &self.reading.accel);
     }
 
     /// The input held over the step, from the input values.
@@ -487,13 +634,32 @@ impl PlantRun {
     /// Integrates from `t0` over `step` s with the inputs in `values` held: RK4
     /// sub-steps of the internal step on the grid `t0 + k h`, the last one ending at
     /// `t0 + step` exactly (the core's [`SubSteps`]), each split at `t_grasp` by the
-    /// core's [`Stepper`]. On failure the state is the last good one and `Stop::t_ok` its
+    /// core's [`Stepper`]. With sensors, the core's [`Sensors::measure`] after every
+    /// sub-step (with that sub-step's input), so every sub-step must end on the sensors'
+    /// grid `start + n h`; without, the true reading at the end of the step. On failure
+    /// the state is the last good one, the reading the one there, and `Stop::t_ok` its
     /// time.
     pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
         let (u, mut loads) = self
             .input(values)
             .map_err(|reason| Stop { t_ok: t0, reason })?;
         let grid = SubSteps::new(t0, t0 + step, self.h);
+        if self.sensors.is_some() {
+            // The sensors tick on `start + n h`: the step must end on that grid (its
+            // start does, by induction).
+            let r = (t0 + step - self.start) / self.h;
+            if (r - r.round()).abs() > GRID_TOL {
+                return Err(Stop {
+                    t_ok: t0,
+                    reason: format!(
+                        "with sensing on (sensor_profile is not off) a communication step must \
+                         end on the grid start + n internal_step = {} + n {} s; the step from \
+                         {t0} s over {step} s does not (use multiples of internal_step)",
+                        self.start, self.h
+                    ),
+                });
+            }
+        }
         for j in 0..grid.count() {
             let (t, next) = self.stepper.substep(&grid, j);
             let stepped = match &self.disturbance {
@@ -531,6 +697,12 @@ impl PlantRun {
                         reason: format!("the plant step from t = {t} s failed: {e}"),
                     })
                 }
+            }
+            if self.sensors.is_some() || j + 1 == grid.count() {
+                self.sense(next, &u, loads).map_err(|e| Stop {
+                    t_ok: next,
+                    reason: format!("the sensor reading at t = {next} s failed: {e}"),
+                })?;
             }
         }
         Ok(())
