@@ -325,6 +325,38 @@ def test_fmu_state_restore_and_serialization(
     other.free()
 
 
+MEASURED = [
+    *(f"X_m[{i}]" for i in (1, 2, 3)),
+    *(f"V_m[{i}]" for i in (1, 2, 3)),
+    *(f"q_m[{i}]" for i in (1, 2, 3, 4)),
+    *(f"omega_m[{i}]" for i in (1, 2, 3)),
+]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_plant_measured_outputs_through_fmpy(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+    """Sensing off: the measured outputs are the true state exactly; mocap_lab: close to
+    it (1 mm, 0.01 m/s noise, Mahony attitude) but not equal; FMU states refused."""
+    off = Slave(unzipped[(fmi, "plant")], "off")
+    off.init(reals=DIST)
+    mocap = Slave(unzipped[(fmi, "plant")], "mocap")
+    mocap.init(ints={"sensor_profile": 3}, reals=DIST)
+    _hover_run(off, 0.0, 2.0)
+    _hover_run(mocap, 0.0, 2.0)
+    assert off.get(MEASURED) == off.get(STATE)
+    truth, meas = np.array(mocap.get(STATE)), np.array(mocap.get(MEASURED))
+    assert np.all(np.abs(meas[:3] - truth[:3]) < 0.01)
+    assert np.any(meas[:3] != truth[:3])
+    assert abs(np.linalg.norm(meas[6:10]) - 1.0) < 1e-12
+    acc = np.array(mocap.get(["acc_m[1]", "acc_m[2]", "acc_m[3]"]))
+    assert 5.0 < acc[2] < 15.0, acc
+    f = mocap.fmu
+    with pytest.raises(Exception, match="3|Error"):
+        f.getFMUState() if fmi == 3 else f.getFMUstate()
+    off.free()
+    mocap.free()
+
+
 def test_two_instances_do_not_interfere(unzipped: dict[tuple[int, str], str]) -> None:
     def run(with_other: bool) -> list[float]:
         a = Slave(unzipped[(2, "plant")], "a")

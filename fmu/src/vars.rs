@@ -289,33 +289,28 @@ const SENSE_DEPS: &[&str] = &[
     "position_rate",
     "position_latency",
 ];
-/// Parameters and inputs the initial accelerometer reading depends on (the plant's
-/// derivative at the start, with zero input and the external and disturbance loads).
-const SENSE_ALL_DEPS: &[&str] = &[
+/// The concatenation of `a` and `b` (`N = a.len() + b.len()`), for dependency lists.
+const fn join<const N: usize>(a: &[&'static str], b: &[&'static str]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < a.len() {
+        out[i] = a[i];
+        i += 1;
+    }
+    let mut j = 0;
+    while j < b.len() {
+        out[i + j] = b[j];
+        j += 1;
+    }
+    out
+}
+/// The loads in the initial accelerometer reading (the plant's derivative at the start,
+/// with zero input): the inputs and the disturbance parameters, and the body's.
+const LOAD_DEPS: &[&str] = &[
     "F_ext",
     "tau_ext",
-    "X0",
-    "V0",
-    "euler0",
-    "omega0",
-    "internal_step",
-    "sensor_profile",
-    "sensor_seed",
-    "sigma_accel",
-    "body_mass",
     "J_b",
     "gravity",
-    "link_mass",
-    "dh_alpha",
-    "dh_a",
-    "dh_d",
-    "dh_theta",
-    "mount_translation",
-    "mount_rpy",
-    "payload_mass",
-    "t_grasp",
-    "joint_trajectory",
-    "joint_angle",
     "thrust_line",
     "force_constant",
     "force_sin1_amplitude",
@@ -340,6 +335,12 @@ const SENSE_ALL_DEPS: &[&str] = &[
     "gust_duration",
     "gust_amplitude",
 ];
+/// The sensing parameters and the loads.
+const SENSE_LOAD_DEPS: &[&str] =
+    &join::<{ SENSE_DEPS.len() + LOAD_DEPS.len() }>(SENSE_DEPS, LOAD_DEPS);
+/// Every parameter and input the initial accelerometer reading depends on.
+const SENSE_ALL_DEPS: &[&str] =
+    &join::<{ ARM_DEPS.len() + SENSE_LOAD_DEPS.len() }>(ARM_DEPS, SENSE_LOAD_DEPS);
 
 /// Default body mass m_b, kg (paper Table 1).
 const BODY_MASS: f64 = 1.68;

@@ -674,6 +674,12 @@ impl PlantRun {
                     },
                 ),
             };
+            if stepped.is_err() && self.sensors.is_none() && j > 0 {
+                // Without sensors the reading is the truth at the state kept (`t`, the
+                // end of the last good sub-step, with its input); should that fail too,
+                // the reading of the last communication point stays.
+                let _ = self.sense(t, &u, loads);
+            }
             match stepped {
                 Ok(()) => {}
                 Err(Error::Divergence {
