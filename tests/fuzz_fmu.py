@@ -238,6 +238,20 @@ class Fuzzer:
         if st == ERROR and not self.log.since(mark):
             raise Oracle(f"{name} returned Error without a log message")
 
+    def sensing_on(self, c: int, model: Model, v3: bool) -> bool:
+        """Whether the plant's `sensor_profile` is not `off` (1)."""
+        vrs = [v[0] for v in model.vars if v[3] == "sensor_profile"]
+        if not vrs:
+            return False
+        vr = (C.c_uint32 * 1)(vrs[0])
+        if v3:
+            out64 = (C.c_int64 * 1)(0)
+            st = self.call("fmi3GetInt64", c, vr, 1, out64, 1)
+            return st == OK and out64[0] != 1
+        out32 = (C.c_int32 * 1)(0)
+        st = self.call("fmi2GetInteger", c, vr, 1, out32)
+        return st == OK and out32[0] != 1
+
     def values(self, n: int, kind: str):
         rng = self.rng
         if kind == "real":
@@ -335,6 +349,11 @@ class Fuzzer:
         if op == 5:  # FMU state: get / set / free / serialize round trip
             stp = C.c_void_p(None)
             st = self.call(f"{pre}Get{'FMUState' if v3 else 'FMUstate'}", c, C.byref(stp))
+            if st == ERROR and self.sensing_on(c, model, v3):
+                # The plant refuses FMU states with its sensors on (docs/fmu.md).
+                if not any("not supported with sensing on" in m for m in self.log.since(mark)):
+                    raise Oracle("GetFMUstate with sensing on: no 'not supported' message")
+                return phase
             self.expect("GetFMUstate", st, ANY, phase, {OK}, mark)
             states.append(stp.value or 0)
             size = C.c_size_t(0)

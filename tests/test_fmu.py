@@ -334,7 +334,9 @@ MEASURED = [
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_plant_measured_outputs_through_fmpy(unzipped: dict[tuple[int, str], str], fmi: int) -> None:
+def test_plant_measured_outputs_through_fmpy(
+    unzipped: dict[tuple[int, str], str], fmi: int
+) -> None:
     """Sensing off: the measured outputs are the true state exactly; mocap_lab: close to
     it (1 mm, 0.01 m/s noise, Mahony attitude) but not equal; FMU states refused."""
     off = Slave(unzipped[(fmi, "plant")], "off")
@@ -345,7 +347,9 @@ def test_plant_measured_outputs_through_fmpy(unzipped: dict[tuple[int, str], str
     _hover_run(mocap, 0.0, 2.0)
     assert off.get(MEASURED) == off.get(STATE)
     truth, meas = np.array(mocap.get(STATE)), np.array(mocap.get(MEASURED))
-    assert np.all(np.abs(meas[:3] - truth[:3]) < 0.01)
+    # The position sample is up to 5 ms latency + 10 ms (100 Hz) old, with 1 mm noise.
+    speed = float(np.linalg.norm(truth[3:6]))
+    assert np.all(np.abs(meas[:3] - truth[:3]) < 0.02 * speed + 0.01), (meas, truth)
     assert np.any(meas[:3] != truth[:3])
     assert abs(np.linalg.norm(meas[6:10]) - 1.0) < 1e-12
     acc = np.array(mocap.get(["acc_m[1]", "acc_m[2]", "acc_m[3]"]))

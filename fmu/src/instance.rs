@@ -682,7 +682,10 @@ impl Instance {
         }
         match (&mut run, &s.run) {
             (Run::None, snapshot::RunState::None) => {}
-            (Run::Plant(p), snapshot::RunState::Plant(y)) => p.set_state_vector(y),
+            (Run::Plant(p), snapshot::RunState::Plant(y)) => {
+                p.set_state_vector(y);
+                p.set_reading(s.time, &s.values);
+            }
             (Run::Trivial(m), snapshot::RunState::Trivial(y)) => m.y = *y,
             // Stateless: the saved outputs are those at the saved time.
             (Run::Reference(_), snapshot::RunState::Reference) => {}

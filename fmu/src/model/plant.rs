@@ -513,7 +513,17 @@ impl PlantRun {
                 accel: Vec3::zeros(),
             },
         };
-        let (_, held) = run.input(values)?;
+        let held = HeldLoads {
+            force: v3(values, l.f_ext),
+            torque: v3(values, l.tau_ext),
+        };
+        if run.sensing() {
+            // A non-finite load would enter the sensors' streams for good (without
+            // sensors the reading is just the truth, and doStep refuses such inputs).
+            for (name, at) in [("F_ext", l.f_ext), ("tau_ext", l.tau_ext)] {
+                finite(name, &values[at..at + 3])?;
+            }
+        }
         run.sense(start, &Input::default(), held)
             .map_err(|e| format!("the first sensor reading at t = {start} s failed: {e}"))?;
         Ok(run)
@@ -720,6 +730,25 @@ impl PlantRun {
         let mut out = [0.0; 13];
         out.copy_from_slice(y.as_slice());
         out
+    }
+
+    /// Restores the last reading (sensing off) at time `t` (s) from the measured outputs
+    /// in `values` (of a saved state), so that the outputs after an early stop in the next step's first
+    /// sub-step are the saved ones.
+    pub fn set_reading(&mut self, t: f64, values: &[f64]) {
+        let l = self.lay;
+        let q = &values[l.q_m..l.q_m + 4];
+        let s = State {
+            x: v3(values, l.x_m),
+            v: v3(values, l.v_m),
+            q: UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3])),
+            omega: v3(values, l.omega_m),
+        };
+        self.reading = Reading {
+            measured: s.measured(t),
+            gyro: s.omega,
+            accel: v3(values, l.acc_m),
+        };
     }
 
     /// Restores a state from [`PlantRun::state_vector`] (bit-exact: the quaternion is
