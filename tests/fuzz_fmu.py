@@ -353,6 +353,9 @@ class Fuzzer:
                 # The plant refuses FMU states with its sensors on (docs/fmu.md).
                 if not any("not supported with sensing on" in m for m in self.log.since(mark)):
                     raise Oracle("GetFMUstate with sensing on: no 'not supported' message")
+                self.stats["GetFMUstate:refused(sensing)"] = (
+                    self.stats.get("GetFMUstate:refused(sensing)", 0) + 1
+                )
                 return phase
             self.expect("GetFMUstate", st, ANY, phase, {OK}, mark)
             states.append(stp.value or 0)
