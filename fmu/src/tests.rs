@@ -672,6 +672,8 @@ fn divergence_terminates_early_with_discard() {
     assert!(last > 0.0 && last < 10.0, "{last}");
     let w = fmu.get(&["omega[1]", "time"]);
     assert!(w[0].abs() <= 1e3 && w[1] == last, "{w:?}");
+    // Without sensing the measured outputs are the state kept, not the last reading.
+    assert_eq!(fmu.get(&MEASURED[..13]), fmu.get(&STATE));
     // No further steps; terminate is allowed.
     assert_eq!(fmu.step(last, 0.001), ERROR);
     // SAFETY: live instance.
