@@ -1801,8 +1801,20 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
             .unwrap()
             .iter()
             .any(|m| m.contains("fmi3ExitInitializationMode")
-                && m.contains("`position_latency`")
-                && m.contains("0.0025")));
+                && m.contains(
+                    "invalid value for `position_latency`: 0.0025 (expected a multiple of \
+                     internal_step = 0.001 s in [0, 1] s)"
+                )));
+        // A profile field the FMU does not expose is named as the profile's.
+        let step = vr(ModelKind::Plant, "internal_step");
+        assert_eq!(fmi3SetFloat64(c, &step, 1, &0.002, 1), OK);
+        assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
+            "invalid value for `sensor_profile` field `gyro.latency`: 0.001 (expected a multiple \
+             of internal_step = 0.002 s"
+        )));
+        assert_eq!(fmi3SetFloat64(c, &step, 1, &0.001, 1), OK);
         // A negative value other than -1 is the core's error, named by the FMU variable.
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
         assert_eq!(fmi3SetFloat64(c, &sigma, 1, &-0.5, 1), OK);

@@ -326,14 +326,17 @@ pub fn sensor_spec(values: &[f64]) -> Option<SensorSpec> {
 }
 
 /// The core's sensor error message with its field names turned into the FMU's
-/// parameter names (`sensors.position.rate` -> `position_rate`; a field that is no FMU
-/// parameter is named as the profile's field: `sensor_profile` field `gyro.latency`).
+/// parameter names (`sensors.position.rate` -> `position_rate`, `rates.inner_dt` ->
+/// `internal_step`; a field that is no FMU parameter is named as the profile's field:
+/// `sensor_profile` field `gyro.latency`).
 fn sensor_message(core: &str) -> String {
     let mut m = core.to_string();
     for (field, name) in SENSOR_FIELDS {
         m = m.replace(&format!("`{field}`"), &format!("`{name}`"));
     }
     m.replace("`sensors.", "`sensor_profile` field `")
+        .replace("rates.inner_dt", "internal_step")
+        .replace("inner step", "internal step")
 }
 
 /// The loads of an RK4 stage: the built-in disturbance at the stage's time and state
