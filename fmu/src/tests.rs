@@ -1779,6 +1779,32 @@ fn without_sensing_the_measured_outputs_are_the_truth() {
 }
 
 #[test]
+fn plant_errors_of_the_core_name_fmu_variables() {
+    let token = CString::new(ModelKind::Plant.table().token.clone()).unwrap();
+    let name = CString::new("inertia").unwrap();
+    let refs = vrs(ModelKind::Plant, &["J_b[1]", "J_b[2]", "J_b[3]"]);
+    // SAFETY: valid arguments; live instance, arrays of the given lengths.
+    unsafe {
+        let c = fmi3_capturing(&name, &token);
+        assert!(!c.is_null());
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 10.0), OK);
+        // Each moment is in range, together they break the triangle inequality: the
+        // core's check, reported with the FMU's variable name.
+        assert_eq!(
+            fmi3SetFloat64(c, refs.as_ptr(), 3, [0.01, 0.01, 0.05].as_ptr(), 3),
+            OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(LOG
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.contains("invalid value for `J_b`") && !m.contains("plant.body_inertia")));
+        fmi3FreeInstance(c);
+    }
+}
+
+#[test]
 fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
     let token = CString::new(ModelKind::Plant.table().token.clone()).unwrap();
     let name = CString::new("sense").unwrap();

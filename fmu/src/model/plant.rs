@@ -276,13 +276,58 @@ pub fn disturbance_config(values: &[f64]) -> Option<DisturbanceConfig> {
 }
 
 /// The core's error message with its field names turned into the FMU's parameter names
-/// (`disturbance.wind.dryden.altitude` -> `dryden_altitude`).
+/// (`disturbance.wind.dryden.altitude` -> `dryden_altitude`, `plant.body_inertia[0]` ->
+/// `J_b[1]`: scenario indices count from 0, FMU array elements from 1).
 fn fmu_message(core: &str) -> String {
-    core.replace("`disturbance.wind.dryden.", "`dryden_")
+    let msg = core
+        .replace("`disturbance.wind.dryden.", "`dryden_")
         .replace("`disturbance.wind.gust.", "`gust_")
         .replace("`disturbance.wind.mean", "`wind_mean")
         .replace("`disturbance.wind.", "`")
-        .replace("`disturbance.", "`")
+        .replace("`disturbance.", "`");
+    match msg.split('`').nth(1) {
+        Some(key) => match plant_variable(key) {
+            Some(name) => msg.replacen(&format!("`{key}`"), &format!("`{name}`"), 1),
+            None => msg,
+        },
+        None => msg,
+    }
+}
+
+/// The FMU variable of a scenario key of the plant, arm or payload (`None`: not one).
+fn plant_variable(key: &str) -> Option<String> {
+    const NAMES: [(&str, &str); 8] = [
+        ("plant.body_mass", "body_mass"),
+        ("plant.body_inertia", "J_b"),
+        ("plant.gravity", "gravity"),
+        ("arm.link_masses", "link_mass"),
+        ("arm.mount.translation", "mount_translation"),
+        ("arm.mount.rpy", "mount_rpy"),
+        ("payload.mass", "payload_mass"),
+        ("payload.t_grasp", "t_grasp"),
+    ];
+    // `base[i]` or `base[j].column` (the DH table: `arm.dh[j].alpha` -> `dh_alpha[j+1]`).
+    let (base, rest) = match key.find('[') {
+        Some(i) => (&key[..i], Some(&key[i + 1..])),
+        None => (key, None),
+    };
+    let index = |r: &str| -> Option<(usize, String)> {
+        let close = r.find(']')?;
+        Some((r[..close].parse().ok()?, r[close + 1..].to_string()))
+    };
+    if base == "arm.dh" {
+        let (j, tail) = index(rest?)?;
+        let column = tail.strip_prefix('.')?;
+        return Some(format!("dh_{column}[{}]", j + 1));
+    }
+    let name = NAMES.iter().find(|(k, _)| *k == base)?.1;
+    match rest {
+        None => Some(name.to_string()),
+        Some(r) => {
+            let (i, tail) = index(r)?;
+            tail.is_empty().then(|| format!("{name}[{}]", i + 1))
+        }
+    }
 }
 
 /// The value of a sensing override parameter meaning "the profile's value".
@@ -436,9 +481,9 @@ impl PlantRun {
             mass: val(l.payload_mass),
             t_grasp: val(l.t_grasp),
         };
-        let plant = Plant::new(&config, &arm, &payload).map_err(|e| e.to_string())?;
+        let plant = Plant::new(&config, &arm, &payload).map_err(|e| fmu_message(&e.to_string()))?;
         let rotors = if rotor_mode {
-            let a = Actuators::new(&actuators).map_err(|e| e.to_string())?;
+            let a = Actuators::new(&actuators).map_err(|e| fmu_message(&e.to_string()))?;
             Some((a, val(l.rotor_thrust_min), val(l.rotor_thrust_max)))
         } else {
             None
@@ -763,5 +808,41 @@ impl PlantRun {
             q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
             omega: Vec3::new(y[10], y[11], y[12]),
         });
+    }
+}
+
+#[cfg(test)]
+mod message_tests {
+    use super::{fmu_message, plant_variable};
+
+    #[test]
+    fn scenario_keys_become_fmu_variables() {
+        assert_eq!(
+            plant_variable("plant.body_inertia[0]").as_deref(),
+            Some("J_b[1]")
+        );
+        assert_eq!(plant_variable("plant.body_inertia").as_deref(), Some("J_b"));
+        assert_eq!(
+            plant_variable("arm.dh[2].alpha").as_deref(),
+            Some("dh_alpha[3]")
+        );
+        assert_eq!(
+            plant_variable("arm.link_masses[1]").as_deref(),
+            Some("link_mass[2]")
+        );
+        assert_eq!(
+            plant_variable("payload.t_grasp").as_deref(),
+            Some("t_grasp")
+        );
+        assert_eq!(plant_variable("plant.thrust_line"), None);
+        assert_eq!(plant_variable("arm.dh[x].alpha"), None);
+        assert_eq!(
+            fmu_message("invalid value for `plant.body_inertia`: [1.0, 1.0, 3.0] (expected x)"),
+            "invalid value for `J_b`: [1.0, 1.0, 3.0] (expected x)"
+        );
+        assert_eq!(
+            fmu_message("invalid value for `disturbance.wind.gust.start`: -1 (expected y)"),
+            "invalid value for `gust_start`: -1 (expected y)"
+        );
     }
 }
