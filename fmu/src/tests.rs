@@ -784,14 +784,15 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
             "invalid value 0.5 for `internal_step` (expected a finite number in [0.0, 0.1])"
         )));
-        // Within the declared range but rejected by the core: reported at exit.
+        // Within the declared range but rejected by the core: reported at exit, by the
+        // FMU's variable name (not the scenario key `plant.body_mass`).
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &0.0, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
         assert!(LOG
             .lock()
             .unwrap()
             .iter()
-            .any(|m| m.contains("plant.body_mass")));
+            .any(|m| m.contains("invalid value for `body_mass`: 0")));
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &1.68, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         // Parameters are fixed after initialization; steps past the stop time fail.
