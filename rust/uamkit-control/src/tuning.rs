@@ -441,8 +441,26 @@ mod tests {
 
     #[test]
     fn tables_by_name() {
+        assert_eq!(gain_table("proposed"), Some(PROPOSED));
+        assert_eq!(gain_table("baseline"), Some(BASELINE));
         assert_eq!(gain_table("se3"), Some(SE3));
         assert_eq!(gain_table("pid").map(<[GainSpec]>::len), Some(20));
         assert_eq!(gain_table("lqr"), None);
+        assert_ne!(PROPOSED, BASELINE);
+    }
+
+    #[test]
+    fn names_are_the_ones_the_bindings_publish() {
+        assert_eq!([Scale::Linear.name(), Scale::Log.name()], ["linear", "log"]);
+        let kinds = [
+            GainKind::Float,
+            GainKind::Vector3,
+            GainKind::Switch,
+            GainKind::Choice,
+        ];
+        assert_eq!(
+            kinds.map(GainKind::name),
+            ["float", "vector3", "switch", "choice"]
+        );
     }
 }
