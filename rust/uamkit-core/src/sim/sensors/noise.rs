@@ -117,3 +117,42 @@ impl Inertial {
         y
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(bias0: [f64; 3], quantization: f64, saturation: f64) -> InertialSpec {
+        InertialSpec {
+            noise_density: 0.0,
+            bias_walk: 0.0,
+            bias0,
+            quantization,
+            saturation,
+            latency: 0.0,
+            jitter: 0,
+        }
+    }
+
+    #[test]
+    fn bias_then_quantisation_then_saturation_exactly() {
+        // No noise: the output is the hand-computed chain clamp(round((x + b)/q) q, ±s).
+        let mut s = Inertial::new(&spec([0.1, -0.2, 0.3], 0.25, 1.0), 1e-3, &mut Seeds::new(7));
+        let got = s.sample(&Vec3::new(0.2, 0.3, 0.9));
+        // 0.3 → 0.25, 0.1 → 0.0 (round(0.4) = 0), 1.2 → 1.25 → clamped to 1.0
+        assert_eq!(got, Vec3::new(0.25, 0.0, 1.0));
+        let got = s.sample(&Vec3::new(-3.0, -0.1, 0.0));
+        // -2.9 → -3.0 → clamped -1.0; -0.3 → -0.25; 0.3 → 0.25
+        assert_eq!(got, Vec3::new(-1.0, -0.25, 0.25));
+        assert_eq!(s.bias(), Vec3::new(0.1, -0.2, 0.3)); // no walk: constant
+    }
+
+    #[test]
+    fn zero_quantisation_and_saturation_leave_the_biased_value() {
+        let mut s = Inertial::new(&spec([0.5, 0.0, -0.5], 0.0, 0.0), 1e-3, &mut Seeds::new(1));
+        assert_eq!(
+            s.sample(&Vec3::new(10.0, 1.0, 2.0)),
+            Vec3::new(10.5, 1.0, 1.5)
+        );
+    }
+}
