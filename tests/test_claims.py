@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -55,15 +57,29 @@ def test_bad_derivative_form_is_one_clear_error() -> None:
         sc.with_override("controller.derivative_form", '"sideways"')
 
 
-def test_document_margins_and_verdicts_from_given_numbers() -> None:
-    rmse = {}
+def _synthetic() -> dict[str, Any]:
+    rmse: dict[tuple[str, str, str], dict[str, Any]] = {}
     for v in claims.VARIANTS:
         bad = v.key == "exact-plant"
         rmse[(v.key, "s", "proposed")] = {"rmse": [0.5, 2.0 if bad else 0.9, 0.1]}
         rmse[(v.key, "s", "baseline")] = {"rmse": [1.0, 1.0, 0.4]}
     rmse[("tau-d-half", "s", "baseline")] = {"error": "diverged at t = 3 s"}
     rmse[("tau-d-double", "s", "proposed")] = {"error": "diverged at t = 4 s"}
-    doc = claims.robustness_document(rmse, [(3, "s", ("φ", "θ", "ψ"))])
+    return claims.robustness_document(rmse, [(3, "s", ("φ", "θ", "ψ"))])
+
+
+def test_cli_prints_in_how_many_variants_each_claim_holds() -> None:
+    from uamkit.cli import _claims_text
+
+    text = _claims_text({"tables": [], "estimate_claims": {}, "robustness": _synthetic()})
+    assert (
+        "Table 3 under variations: holds in 6 of 8 (fails: exact plant (thrust at O); τ_d × 2)"
+        in text
+    )
+
+
+def test_document_margins_and_verdicts_from_given_numbers() -> None:
+    doc = _synthetic()
     (table,) = doc["tables"]
     assert (table["holds_in"], table["of"]) == (len(claims.VARIANTS) - 2, len(claims.VARIANTS))
     rows = {r["variant"]: r for r in table["variants"]}

@@ -529,6 +529,12 @@ def _claims_text(doc: Mapping[str, Any]) -> str:
             f"Table {t['table']} ({t['scenario']}): {t['claim']}: "
             f"{_verdict(t['claim_ours']['holds'])}{extra}"
         )
+    for t in doc.get("robustness", {}).get("tables", []):
+        failing = [r["label"] for r in t["variants"] if not r["holds"]]
+        extra = f" (fails: {'; '.join(failing)})" if failing else ""
+        lines.append(
+            f"Table {t['table']} under variations: holds in {t['holds_in']} of {t['of']}{extra}"
+        )
     for scen, c in doc["estimate_claims"].items():
         lines.append(
             f"Fig. 5 ({scen}): proposed estimate settles first: "
