@@ -174,3 +174,23 @@ def test_atomic_path_keeps_the_suffix_and_the_old_file_on_failure(tmp_path: Path
         pass
     assert target.read_bytes() == b"new"
     assert _names(tmp_path) == ["fig.png"]
+
+
+def test_stale_parts_of_dead_writers_are_removed_live_ones_kept(tmp_path: Path) -> None:
+    from uamkit.output import remove_stale_parts
+
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    stale = tmp_path / f".chunk-00001.parquet.part-{dead}-abcd.parquet"
+    live = tmp_path / f".chunk-00002.parquet.part-{os.getpid()}-abcd.parquet"
+    other = tmp_path / f".report.md.part-{dead}-abcd.md"
+    for p in (stale, live, other):
+        p.write_text("x")
+    remove_stale_parts(tmp_path, "chunk-")
+    assert _names(tmp_path) == sorted([live.name, other.name])
+    remove_stale_parts(tmp_path)
+    assert _names(tmp_path) == [live.name]

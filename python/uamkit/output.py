@@ -53,6 +53,7 @@ __all__ = [
     "atomic_path",
     "check_replaceable",
     "read_manifest",
+    "remove_stale_parts",
     "staged_folder",
     "write_atomic",
 ]
@@ -163,17 +164,36 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _writer_gone(name: str, prefix: str, tag: str) -> bool:
+    """Whether ``name`` is a temporary ``{prefix}{tag}PID-HEX…`` of a dead process."""
+    if not name.startswith(prefix + tag):
+        return False
+    pid_text = name[len(prefix + tag) :].split("-", 1)[0]
+    return pid_text.isdigit() and not _pid_alive(int(pid_text))
+
+
 def _remove_stale(final: Path) -> None:
     """Removes staging/old siblings of ``final`` left by processes that are gone."""
     prefix = f".{final.name}"
     with contextlib.suppress(OSError):
         for entry in final.parent.iterdir():
+            if any(_writer_gone(entry.name, prefix, tag) for tag in (_STAGING, _OLD)):
+                shutil.rmtree(entry, ignore_errors=True)
+
+
+def remove_stale_parts(folder: str | os.PathLike[str], stem: str = "") -> None:
+    """Removes the temporary files of :func:`write_atomic`/:func:`atomic_path` in
+    ``folder`` whose writer process is gone (``stem``: only those of files whose name
+    starts with it, e.g. ``"chunk-"``)."""
+    with contextlib.suppress(OSError):
+        for entry in Path(folder).iterdir():
             name = entry.name
-            for tag in (_STAGING, _OLD):
-                if name.startswith(prefix + tag):
-                    pid_text = name[len(prefix + tag) :].split("-", 1)[0]
-                    if pid_text.isdigit() and not _pid_alive(int(pid_text)):
-                        shutil.rmtree(entry, ignore_errors=True)
+            if not name.startswith(f".{stem}") or ".part-" not in name:
+                continue
+            prefix = name[: name.index(".part-")]
+            if entry.is_file() and _writer_gone(name, prefix, ".part-"):
+                with contextlib.suppress(OSError):
+                    entry.unlink()
 
 
 def _all_listed(path: Path, root: Path, listed: set[str]) -> bool:

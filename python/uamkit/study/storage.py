@@ -17,7 +17,6 @@ is ever counted twice. Only one process may write a campaign folder at a time.
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import hashlib
 import io
@@ -34,8 +33,8 @@ from uamkit.output import (
     MANIFEST,
     MANIFEST_VERSION,
     OutputFolderError,
-    _pid_alive,
     read_manifest,
+    remove_stale_parts,
     write_atomic,
 )
 from uamkit.study.metrics import all_columns
@@ -188,11 +187,7 @@ class CampaignFolder:
 
     def _remove_partials(self) -> None:
         """Removes temporary chunk files of killed writers (``.chunk-….part-PID-…``)."""
-        for p in (self.path / DATA).glob(".chunk-*.part-*"):
-            pid = p.name.rsplit(".part-", 1)[1].split("-", 1)[0]
-            if pid.isdigit() and not _pid_alive(int(pid)):
-                with contextlib.suppress(OSError):
-                    p.unlink()
+        remove_stale_parts(self.path / DATA, "chunk-")
 
     # --- writing ---------------------------------------------------------------------
 
