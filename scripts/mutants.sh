@@ -13,6 +13,9 @@
 #   MUTANTS_JOBS     parallel cargo-mutants jobs (default 1: the machine is shared)
 #   MUTANTS_TIMEOUT  test timeout per mutant, s (default 120)
 #   MUTANTS_SHARD    run one shard only, e.g. 0/2 (default: all mutants)
+#   MUTANTS_SHARDING how shards are cut: slice (consecutive ranges, the default) or
+#                    round-robin (mutant i on shard i % n: a systematic sample of 1 in n
+#                    spread over every file, what the crate-wide scores use)
 #   MUTANTS_TESTS    cargo test arguments for every mutant (default: the whole package of
 #                    the mutated file). E.g. `-p uamkit-core --lib -- arm:: plant::` runs
 #                    only the arm and plant unit tests (about 10 s instead of minutes).
@@ -36,7 +39,7 @@ in_diff=0
 files=()
 
 usage() {
-  sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'
   exit "${1:-0}"
 }
 
@@ -99,6 +102,7 @@ run_cargo_mutants() {
   ensure_cargo_mutants
   local args=(--timeout "$timeout" -o "$out")
   [ -n "${MUTANTS_SHARD:-}" ] && args+=(--shard "$MUTANTS_SHARD")
+  [ -n "${MUTANTS_SHARDING:-}" ] && args+=(--sharding "$MUTANTS_SHARDING")
   if [ -n "${MUTANTS_ARGS:-}" ]; then
     local extra=()
     read -r -a extra <<<"$MUTANTS_ARGS"
