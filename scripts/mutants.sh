@@ -19,6 +19,10 @@
 #   MUTANTS_TESTS    cargo test arguments for every mutant (default: the whole package of
 #                    the mutated file). E.g. `-p uamkit-core --lib -- arm:: plant::` runs
 #                    only the arm and plant unit tests (about 10 s instead of minutes).
+#   MUTANTS_IN_PLACE 1: mutate the files in this tree and build in its target/ (no copy,
+#                    no rebuild of the dependencies; what .ci/run uses on its throwaway
+#                    clone). An interrupted run can leave a mutated file: not for a tree
+#                    with work in it (default: a scratch copy of the tree)
 #   MUTANTS_OUT      output directory (default target/mutants; reports in mutants.out/)
 #   MUTMUT_TESTS     pytest arguments for every Python mutant (default: tests), e.g.
 #                    `tests/test_sweep.py`
@@ -39,7 +43,7 @@ in_diff=0
 files=()
 
 usage() {
-  sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,33p' "$0" | sed 's/^# \{0,1\}//'
   exit "${1:-0}"
 }
 
@@ -112,14 +116,18 @@ run_cargo_mutants() {
     cargo mutants --list "${args[@]}" "$@"
     return 0
   fi
-  # Reuse this tree's build products in the scratch copy (a fresh copy would rebuild
-  # every dependency first).
-  [ -d target/debug ] && args+=(--copy-target=true)
+  if [ "${MUTANTS_IN_PLACE:-0}" = 1 ]; then
+    args+=(--in-place) # one tree: one job
+  else
+    args+=(--jobs "$jobs")
+    # Reuse this tree's build products in the scratch copy.
+    [ -d target/debug ] && args+=(--copy-target=true)
+  fi
   local rc=0
   if [ ${#test_args[@]} -gt 0 ]; then
-    cargo mutants --jobs "$jobs" "${args[@]}" "$@" -- "${test_args[@]}" || rc=$?
+    cargo mutants "${args[@]}" "$@" -- "${test_args[@]}" || rc=$?
   else
-    cargo mutants --jobs "$jobs" "${args[@]}" "$@" || rc=$?
+    cargo mutants "${args[@]}" "$@" || rc=$?
   fi
   echo "== cargo-mutants report: $out/mutants.out/ (missed.txt, caught.txt, outcomes.json)"
   return "$rc"

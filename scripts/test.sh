@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: installs uamkit with its test extras into .venv, then runs
-# Rust formatting, lints and tests, Python lints and type checks, and pytest.
+# Rust formatting, lints and tests, Python lints and type checks, pytest, and mutation
+# testing of the Rust lines the commit under test changed (within a budget; TESTING.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "== install (.venv, pip install .[test])"
@@ -20,3 +21,5 @@ echo "== mypy"
 .venv/bin/mypy
 echo "== pytest"
 .venv/bin/python -m pytest -q
+echo "== mutation testing of the Rust code this commit changed (scripts/mutants-ci.sh)"
+bash scripts/mutants-ci.sh
