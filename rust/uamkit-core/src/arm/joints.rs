@@ -483,6 +483,25 @@ mod tests {
     }
 
     #[test]
+    fn the_paper_trajectory_is_eq_48() {
+        // θ1 = 0.01π t, θ2 = 0.01π (25 - t), θ3 = 0.01π (1.2 t - 60): at t = 10 s,
+        // (0.1π, 0.15π, -0.48π) rad, constant rates (0.01π, -0.01π, 0.012π) rad/s.
+        let jt = JointTrajectoryConfig::Paper.build().unwrap();
+        let pi = std::f64::consts::PI;
+        let js = jt.eval(10.0);
+        assert_eq!(js.n, 3);
+        let want = [0.1 * pi, 0.15 * pi, -0.48 * pi];
+        let rates = [0.01 * pi, -0.01 * pi, 0.012 * pi];
+        for j in 0..3 {
+            assert!((js.q[j] - want[j]).abs() < 1e-15, "j{j}: {}", js.q[j]);
+            assert!((js.qd[j] - rates[j]).abs() < 1e-17, "j{j}: {}", js.qd[j]);
+            assert_eq!(js.qdd[j], 0.0);
+        }
+        assert!((jt.eval(0.0).q[1] - 0.25 * pi).abs() < 1e-15);
+        assert!((jt.eval(50.0).q[2]).abs() < 1e-15);
+    }
+
+    #[test]
     fn samples_for_an_arm_without_joints() {
         let c = JointTrajectoryConfig::Samples {
             t: vec![0.0, 1.0],

@@ -93,7 +93,9 @@ mod tests {
             assert!(s.is_nan() && c.is_nan(), "{x}");
         }
         // Beyond the fast range libm answers, exactly.
-        assert_eq!(sin_cos(3.0e5), 3.0e5f64.sin_cos());
+        for x in [3.0e5, -1.0e5 - 1e-6, 1.0e10, -1.0e17, 1.0e300] {
+            assert_eq!(sin_cos(x), x.sin_cos(), "{x}");
+        }
     }
 
     #[test]

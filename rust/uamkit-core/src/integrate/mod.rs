@@ -265,4 +265,253 @@ mod tests {
             .integrate(&mut f, 1.0, &Vector2::new(1.0, 0.0), 0.5)
             .is_err());
     }
+
+    /// `ẏ = p(t)` with `p` the cubic `1 + t + t² + t³`: `y(t) = t + t²/2 + t³/3 + t⁴/4`.
+    fn cubic(t: f64, _y: &SVector<f64, 1>) -> SVector<f64, 1> {
+        SVector::<f64, 1>::new(1.0 + t + t * t + t * t * t)
+    }
+
+    fn cubic_integral(t: f64) -> f64 {
+        t + t * t / 2.0 + t.powi(3) / 3.0 + t.powi(4) / 4.0
+    }
+
+    #[test]
+    fn rk4_is_simpson_and_exact_for_cubics_in_t() {
+        // For ẏ = p(t) RK4 is Simpson's rule, exact for cubics: the stage times must be
+        // t, t + h/2 (twice) and t + h.
+        let mut f = cubic;
+        let (mut y, mut y_to) = (SVector::<f64, 1>::zeros(), SVector::<f64, 1>::zeros());
+        let h = 0.25;
+        for i in 0..8 {
+            let t = -1.0 + i as f64 * h;
+            y = rk4_step(&mut f, t, &y, h);
+            y_to = rk4_step_to(&mut f, t, t + h, &y_to);
+        }
+        let want = cubic_integral(1.0) - cubic_integral(-1.0);
+        assert!((y[0] - want).abs() < 1e-14, "{} vs {want}", y[0]);
+        assert!((y_to[0] - want).abs() < 1e-14, "{} vs {want}", y_to[0]);
+        // A quartic is not integrated exactly (the test above is not vacuous).
+        let mut q = |t: f64, _y: &SVector<f64, 1>| SVector::<f64, 1>::new(5.0 * t.powi(4));
+        let one = rk4_step(&mut q, 0.0, &SVector::<f64, 1>::zeros(), 1.0);
+        assert!((one[0] - 1.0).abs() > 1e-3);
+    }
+
+    #[test]
+    fn rk4_step_to_is_rk4_step_of_t1_minus_t0() {
+        // A non-autonomous, y-dependent system: both forms are the same method.
+        let mut f = |t: f64, y: &Vector2<f64>| Vector2::new(y[1] * t.cos(), -y[0] + t * t);
+        let y0 = Vector2::new(0.3, -1.2);
+        for (t0, t1) in [(0.0, 0.1), (2.5, 2.75), (-1.0, -0.5)] {
+            let a = rk4_step(&mut f, t0, &y0, t1 - t0);
+            let b = rk4_step_to(&mut f, t0, t1, &y0);
+            assert!((a - b).norm() < 1e-15, "{a:?} vs {b:?}");
+        }
+        // The last stage is evaluated at t1 itself, bit for bit.
+        let mut last = f64::NAN;
+        let mut g = |t: f64, y: &Vector2<f64>| {
+            last = t;
+            *y
+        };
+        let (t0, t1) = (0.1, 0.3);
+        rk4_step_to(&mut g, t0, t1, &y0);
+        assert_eq!(last.to_bits(), t1.to_bits());
+    }
+
+    #[test]
+    fn rk4_converges_at_fourth_order_on_a_time_varying_system() {
+        // ẏ = cos(t) y: y = exp(sin t).
+        let err = |h: f64| {
+            let mut f = |t: f64, y: &SVector<f64, 1>| y * t.cos();
+            let mut y = SVector::<f64, 1>::new(1.0);
+            let n = (4.0 / h).round() as usize;
+            for i in 0..n {
+                y = rk4_step_to(&mut f, i as f64 * h, (i + 1) as f64 * h, &y);
+            }
+            (y[0] - 4.0f64.sin().exp()).abs()
+        };
+        let ratio = err(0.04) / err(0.02);
+        assert!((ratio - 16.0).abs() < 1.0, "ratio {ratio}");
+    }
+
+    /// Dormand–Prince with every step accepted (tolerances so loose that the error never
+    /// exceeds them) and the step size fixed at `h` (`h_initial = h_max = h`).
+    fn fixed_step(h: f64) -> DormandPrince {
+        DormandPrince {
+            rtol: 1e30,
+            atol: 1e30,
+            h_initial: h,
+            h_max: h,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn dopri_fixed_step_is_fifth_order() {
+        // y = exp(sin t) on [0, 4]: halving the step divides the error by 2⁵.
+        let err = |h: f64| {
+            let mut f = |t: f64, y: &SVector<f64, 1>| y * t.cos();
+            let (y, stats) = fixed_step(h)
+                .integrate(&mut f, 0.0, &SVector::<f64, 1>::new(1.0), 4.0)
+                .unwrap();
+            assert_eq!(stats.rejected, 0);
+            assert_eq!(stats.accepted, (4.0 / h).round() as usize);
+            assert_eq!(stats.evaluations, 1 + 6 * stats.accepted);
+            (y[0] - 4.0f64.sin().exp()).abs()
+        };
+        let ratio = err(0.0625) / err(0.03125);
+        assert!((ratio - 32.0).abs() < 3.0, "ratio {ratio}");
+        // The same for a two-dimensional, coupled, time-varying system.
+        let err2 = |h: f64| {
+            // x = (cos(t²/2), -sin(t²/2)): ẋ = t (x₁, -x₀).
+            let mut f = |t: f64, y: &Vector2<f64>| Vector2::new(t * y[1], -t * y[0]);
+            let (y, _) = fixed_step(h)
+                .integrate(&mut f, 0.0, &Vector2::new(1.0, 0.0), 2.0)
+                .unwrap();
+            (y - Vector2::new(2.0f64.cos(), -(2.0f64.sin()))).norm()
+        };
+        let ratio = err2(0.0625) / err2(0.03125);
+        assert!((ratio - 32.0).abs() < 3.0, "ratio {ratio}");
+    }
+
+    #[test]
+    fn dopri_quadrature_is_exact_for_quartics() {
+        // For ẏ = p(t) the 5th-order solution is a quadrature rule of degree 4 with the
+        // nodes C and the weights b.
+        let mut f = |t: f64, _y: &SVector<f64, 1>| SVector::<f64, 1>::new(5.0 * t.powi(4) - 1.0);
+        let (y, _) = fixed_step(0.5)
+            .integrate(&mut f, -1.0, &SVector::<f64, 1>::new(2.0), 1.5)
+            .unwrap();
+        let want = 2.0 + (1.5f64.powi(5) - 1.5) - (-1.0 + 1.0);
+        assert!((y[0] - want).abs() < 1e-13, "{} vs {want}", y[0]);
+    }
+
+    #[test]
+    fn dopri_error_estimate_vanishes_for_cubics() {
+        // The embedded 4th-order solution is exact for ẏ = cubic in t too, so the error
+        // estimate is zero up to rounding: no step is rejected and each step grows by the
+        // largest factor, 5, from h_initial = 1e-3 to h_max = 0.1. On [0, 2]: 1e-3, 5e-3,
+        // 0.025 (t = 0.031), then 0.1 until the last, shortened step: 3 + 20 steps.
+        let dp = DormandPrince::default();
+        let mut f = cubic;
+        let (y, stats) = dp
+            .integrate(&mut f, 0.0, &SVector::<f64, 1>::zeros(), 2.0)
+            .unwrap();
+        assert!((y[0] - cubic_integral(2.0)).abs() < 1e-13);
+        assert_eq!(
+            stats,
+            Stats {
+                accepted: 23,
+                rejected: 0,
+                evaluations: 1 + 6 * 23,
+            }
+        );
+        // A first step longer than the interval is cut to it (one step, exact).
+        let long = DormandPrince {
+            h_initial: 5.0,
+            h_max: 5.0,
+            ..dp
+        };
+        let (y, stats) = long
+            .integrate(&mut f, -1.0, &SVector::<f64, 1>::zeros(), 1.0)
+            .unwrap();
+        assert!((y[0] - (cubic_integral(1.0) - cubic_integral(-1.0))).abs() < 1e-14);
+        assert_eq!((stats.accepted, stats.rejected), (1, 0));
+        // A first step shorter than the interval is h_initial, also for t0 < 0 or t0 > 1.
+        for (t0, t1) in [(-1.0, 1.0), (10.0, 12.0)] {
+            let first = DormandPrince {
+                h_initial: 1.5,
+                h_max: 1.5,
+                ..dp
+            };
+            let (y, stats) = first
+                .integrate(&mut f, t0, &SVector::<f64, 1>::zeros(), t1)
+                .unwrap();
+            let want = cubic_integral(t1) - cubic_integral(t0);
+            assert!(
+                (y[0] - want).abs() < 1e-12 * want.abs(),
+                "{} vs {want}",
+                y[0]
+            );
+            // 1.5, then the remaining 0.5.
+            assert_eq!((stats.accepted, stats.rejected), (2, 0), "[{t0}, {t1}]");
+        }
+    }
+
+    #[test]
+    fn dopri_rejects_a_first_step_that_is_too_long_and_still_meets_the_tolerance() {
+        let dp = DormandPrince {
+            rtol: 1e-10,
+            atol: 1e-12,
+            h_initial: 2.0,
+            h_max: 2.0,
+            ..Default::default()
+        };
+        let mut f = osc;
+        let (y, stats) = dp
+            .integrate(&mut f, 0.0, &Vector2::new(1.0, 0.0), 10.0)
+            .unwrap();
+        assert!(stats.rejected >= 1, "{stats:?}");
+        assert_eq!(stats.evaluations, 1 + 6 * (stats.accepted + stats.rejected));
+        assert!((y - Vector2::new(10f64.cos(), -(10f64.sin()))).norm() < 1e-8);
+    }
+
+    #[test]
+    fn dopri_tolerance_is_atol_plus_rtol_times_y() {
+        // With |y| = 0.5 (to within 1e-9) a relative tolerance r acts as the absolute
+        // tolerance 0.5 r: (atol a, rtol r) takes the steps of (atol a + 0.5 r, rtol 0).
+        let run = |atol: f64, rtol: f64| {
+            let mut f =
+                |t: f64, _y: &SVector<f64, 1>| SVector::<f64, 1>::new(1e-9 * (5.0 * t).cos());
+            DormandPrince {
+                atol,
+                rtol,
+                h_initial: 0.1,
+                h_max: 1.0,
+                ..Default::default()
+            }
+            .integrate(&mut f, 0.0, &SVector::<f64, 1>::new(0.5), 20.0)
+            .unwrap()
+        };
+        let (ya, a) = run(1e-18, 1e-18);
+        let (yb, b) = run(1.5e-18, 0.0);
+        assert_eq!((a.accepted, a.rejected), (b.accepted, b.rejected));
+        assert!((ya - yb).norm() < 1e-15);
+        // ... and fewer steps than the relative tolerance alone (the scale is the sum).
+        let (_, c) = run(0.0, 1e-18);
+        assert!(c.accepted > a.accepted, "{c:?} vs {a:?}");
+    }
+
+    #[test]
+    fn dopri_gives_up_with_the_reason() {
+        let mut f = osc;
+        let few = DormandPrince {
+            max_steps: 3,
+            ..Default::default()
+        };
+        let e = few
+            .integrate(&mut f, 0.0, &Vector2::new(1.0, 0.0), 10.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("Dormand–Prince: more than 3 steps"), "{e}");
+        // ẏ = y² from y(0) = 1 blows up at t = 1: the step shrinks below h_min first.
+        let mut blow = |_t: f64, y: &SVector<f64, 1>| y * y[0];
+        let dp = DormandPrince {
+            max_steps: 100_000,
+            ..Default::default()
+        };
+        let e = dp
+            .integrate(&mut blow, 0.0, &SVector::<f64, 1>::new(1.0), 2.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("Dormand–Prince: step size underflow at t = 0.99"),
+            "{e}"
+        );
+        // An empty or reversed interval names t1.
+        let e = dp
+            .integrate(&mut f, 1.0, &Vector2::new(1.0, 0.0), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("t1") && e.contains("a time > t0 = 1"), "{e}");
+    }
 }

@@ -245,4 +245,118 @@ mod tests {
         let want = 20.0 - 10.0 * (-1.0f64).exp();
         assert!((out.thrust - want).abs() < 1e-9, "{}", out.thrust);
     }
+
+    fn rotors(time_constant: f64) -> Actuators {
+        Actuators::new(&ActuatorConfig::Rotors(RotorConfig {
+            time_constant,
+            ..Default::default()
+        }))
+        .unwrap()
+    }
+
+    fn thrust(f: f64) -> Input {
+        Input {
+            thrust: f,
+            torque: Vec3::zeros(),
+        }
+    }
+
+    #[test]
+    fn each_rotor_pushes_up_at_its_corner_and_twists_by_its_spin() {
+        // Rotor i at (x, y) = (±l, ±l), l = 0.225/√2, thrust 1 N along +z_B: force 1 N,
+        // torque (x, y, 0) × (0, 0, 1) = (y, -x, 0) plus ±0.016 N·m of yaw.
+        let a = rotors(0.0);
+        let l = 0.225 / std::f64::consts::SQRT_2;
+        let corners = [(l, l, 1.0), (-l, l, -1.0), (-l, -l, 1.0), (l, -l, -1.0)];
+        for (i, (x, y, spin)) in corners.into_iter().enumerate() {
+            let mut t = [0.0; 4];
+            t[i] = 1.0;
+            let w = a.wrench_of(&t);
+            assert!((w.thrust - 1.0).abs() < 1e-15, "rotor {i}");
+            let want = Vec3::new(y, -x, spin * 0.016);
+            assert!(
+                (w.torque - want).norm() < 1e-15,
+                "rotor {i}: {:?}",
+                w.torque
+            );
+        }
+        // Linear in the thrusts.
+        let w = a.wrench_of(&[1.0, 2.0, 3.0, 4.0]);
+        assert!((w.thrust - 10.0).abs() < 1e-14);
+        let want = Vec3::new(
+            l * (1.0 + 2.0 - 3.0 - 4.0),
+            -l * (1.0 - 2.0 - 3.0 + 4.0),
+            0.016 * (1.0 - 2.0 + 3.0 - 4.0),
+        );
+        assert!((w.torque - want).norm() < 1e-15);
+    }
+
+    #[test]
+    fn the_rotor_thrusts_are_the_inverse_mix_of_the_command() {
+        let mut a = rotors(0.0);
+        assert_eq!(a.rotor_thrusts(), None);
+        // Pure thrust: a quarter on each rotor.
+        a.apply(&thrust(20.0), 0.01);
+        let t = a.rotor_thrusts().unwrap();
+        assert!(t.iter().all(|x| (x - 5.0).abs() < 1e-14), "{t:?}");
+        // With torques: the rotor thrusts mix back to the command.
+        let cmd = Input {
+            thrust: 18.0,
+            torque: Vec3::new(0.2, -0.1, 0.03),
+        };
+        let out = a.apply(&cmd, 0.01);
+        let t = a.rotor_thrusts().unwrap();
+        let back = a.wrench_of(&t);
+        assert!(
+            (back.thrust - cmd.thrust).abs() < 1e-13 && (back.torque - cmd.torque).norm() < 1e-13
+        );
+        assert_eq!(out, back);
+        assert!(t.iter().any(|&x| (x - 4.5).abs() > 0.1), "{t:?}");
+    }
+
+    #[test]
+    fn saturation_at_and_beyond_the_rotor_limits() {
+        let mut a = rotors(0.0);
+        // 4 × 10 N is the limit: just below it nothing is clamped, just above it is.
+        let out = a.apply(&thrust(40.0 - 1e-9), 0.01);
+        assert!(!a.saturated());
+        assert!((out.thrust - (40.0 - 1e-9)).abs() < 1e-12);
+        let out = a.apply(&thrust(40.0 + 1e-9), 0.01);
+        assert!(a.saturated());
+        assert!((out.thrust - 40.0).abs() < 1e-12);
+        // Zero thrust is the lower limit (not saturated); below it is.
+        a.apply(&thrust(1e-9), 0.01);
+        assert!(!a.saturated());
+        let out = a.apply(&thrust(-1.0), 0.01);
+        assert!(a.saturated());
+        assert_eq!(out.thrust, 0.0);
+        // The ideal actuators pass anything and never saturate.
+        let mut ideal = Actuators::new(&ActuatorConfig::Ideal).unwrap();
+        let cmd = Input {
+            thrust: 1e6,
+            torque: Vec3::new(-5.0, 3.0, 1.0),
+        };
+        assert_eq!(ideal.apply(&cmd, 0.01), cmd);
+        assert!(!ideal.saturated() && ideal.rotor_thrusts().is_none());
+    }
+
+    #[test]
+    fn reset_restarts_the_lag_at_the_next_command() {
+        let mut a = rotors(0.03);
+        a.apply(&thrust(10.0), 0.001);
+        a.apply(&thrust(40.0 + 1.0), 0.001);
+        assert!(a.saturated());
+        // One lag step from 2.5 N per rotor towards 10 N: exactly the first-order update.
+        let t = a.rotor_thrusts().unwrap()[0];
+        let want = 10.0 + (2.5 - 10.0) * (-0.001f64 / 0.03).exp();
+        assert!((t - want).abs() < 1e-12, "{t} vs {want}");
+        a.reset();
+        assert!(!a.saturated());
+        assert_eq!(a.rotor_thrusts(), None);
+        // The first command after a reset acts at once (no lag from the old thrusts).
+        let out = a.apply(&thrust(20.0), 0.001);
+        let t = a.rotor_thrusts().unwrap();
+        assert!(t.iter().all(|x| (x - 5.0).abs() < 1e-14), "{t:?}");
+        assert!((out.thrust - 20.0).abs() < 1e-12);
+    }
 }

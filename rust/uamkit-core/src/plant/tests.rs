@@ -291,3 +291,391 @@ fn momentum_is_conserved_across_the_ends_of_a_sampled_joint_trajectory() {
         }
     }
 }
+
+/// `(field, value)` of an `Error::Invalid`.
+fn invalid(r: Result<()>) -> (String, String) {
+    match r {
+        Err(Error::Invalid { field, value, .. }) => (field, value),
+        other => panic!("expected an invalid field, got {other:?}"),
+    }
+}
+
+#[test]
+fn plant_validation_at_and_beyond_every_limit() {
+    let with = |f: &dyn Fn(&mut PlantConfig)| {
+        let mut c = PlantConfig::default();
+        f(&mut c);
+        c.validate("plant")
+    };
+    assert!(with(&|_| {}).is_ok());
+    for m in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let (field, _) = invalid(with(&|c| c.body_mass = m));
+        assert_eq!(field, "plant.body_mass");
+    }
+    for i in 0..3 {
+        for v in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+            let (field, _) = invalid(with(&|c| c.body_inertia[i] = v));
+            assert_eq!(field, format!("plant.body_inertia[{i}]"));
+        }
+    }
+    // The triangle inequality holds with equality (a flat body: each moment the sum of
+    // the other two), and fails just beyond it, for each of the three moments.
+    for k in 0..3 {
+        let mut j = [0.01, 0.01, 0.01];
+        j[k] = 0.02;
+        assert!(with(&|c| c.body_inertia = j).is_ok(), "{j:?}");
+        j[k] = 0.020001;
+        let (field, value) = invalid(with(&|c| c.body_inertia = j));
+        assert_eq!(
+            (field.as_str(), value),
+            ("plant.body_inertia", format!("{j:?}"))
+        );
+    }
+    assert!(with(&|c| c.gravity = 0.0).is_ok());
+    for g in [-1e-9, f64::NAN, f64::INFINITY] {
+        assert_eq!(invalid(with(&|c| c.gravity = g)).0, "plant.gravity");
+    }
+    // The actuators are checked under the plant's prefix.
+    let (field, value) = invalid(with(&|c| {
+        c.actuators = ActuatorConfig::Rotors(RotorConfig {
+            arm_length: -0.5,
+            ..Default::default()
+        })
+    }));
+    assert_eq!(
+        (field.as_str(), value.as_str()),
+        ("plant.actuators.arm_length", "-0.5")
+    );
+}
+
+#[test]
+fn rotor_validation_at_and_beyond_every_limit() {
+    let with = |f: &dyn Fn(&mut RotorConfig)| {
+        let mut r = RotorConfig::default();
+        f(&mut r);
+        ActuatorConfig::Rotors(r).validate("act")
+    };
+    assert!(with(&|_| {}).is_ok());
+    assert!(ActuatorConfig::Ideal.validate("act").is_ok());
+    let bad = |f: &dyn Fn(&mut RotorConfig)| invalid(with(f)).0;
+    for v in [0.0, -0.1, f64::NAN, f64::INFINITY] {
+        assert_eq!(bad(&|r| r.arm_length = v), "act.arm_length");
+        assert_eq!(bad(&|r| r.yaw_coefficient = v), "act.yaw_coefficient");
+    }
+    assert!(with(&|r| r.thrust_min = 0.0).is_ok());
+    for v in [-0.1, f64::NAN, f64::INFINITY] {
+        assert_eq!(bad(&|r| r.thrust_min = v), "act.thrust_min");
+        assert_eq!(bad(&|r| r.time_constant = v), "act.time_constant");
+    }
+    assert!(with(&|r| r.time_constant = 0.0).is_ok());
+    // thrust_max must exceed thrust_min: equal fails, just above passes.
+    assert!(with(&|r| (r.thrust_min, r.thrust_max) = (2.0, 2.0 + 1e-12)).is_ok());
+    for v in [2.0, 1.0, f64::NAN, f64::INFINITY] {
+        let e = with(&|r| (r.thrust_min, r.thrust_max) = (2.0, v));
+        assert_eq!(invalid(e).0, "act.thrust_max", "{v}");
+    }
+    // A zero yaw coefficient is rejected by the check, not by a singular mixer later.
+    let e = Actuators::new(&ActuatorConfig::Rotors(RotorConfig {
+        yaw_coefficient: 0.0,
+        ..Default::default()
+    }))
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("plant.actuators.yaw_coefficient"),
+        "{e}"
+    );
+}
+
+#[test]
+fn state_check_names_the_first_component_out_of_bounds() {
+    let b = StateBounds::default();
+    let ok = State {
+        x: Vec3::new(1e4, -1e4, 0.0),
+        v: Vec3::new(-1e3, 0.0, 1e3),
+        q: quat_from_euler(&Vec3::new(0.3, -0.2, 1.0)),
+        omega: Vec3::new(1e3, -1e3, 0.0),
+    };
+    // Every bound is inclusive.
+    assert_eq!(ok.check(&b), None);
+    let case = |f: &dyn Fn(&mut State)| {
+        let mut s = ok;
+        f(&mut s);
+        s.check(&b)
+    };
+    assert_eq!(
+        case(&|s| s.x.y = -1.5e4),
+        Some(("X[1]".to_string(), -1.5e4, 1e4))
+    );
+    assert_eq!(
+        case(&|s| s.v.z = 1000.5),
+        Some(("V[2]".to_string(), 1000.5, 1e3))
+    );
+    assert_eq!(
+        case(&|s| s.omega.x = -1e3 - 1e-9),
+        Some(("omega[0]".to_string(), -1e3 - 1e-9, 1e3))
+    );
+    // The first one in the order X, V, q, Ω is named.
+    assert_eq!(
+        case(&|s| {
+            s.omega.z = 2e3;
+            s.v.x = 3e3;
+        }),
+        Some(("V[0]".to_string(), 3e3, 1e3))
+    );
+    // Non-finite values fail whatever the bound.
+    let (name, value, bound) = case(&|s| s.v.y = f64::NAN).unwrap();
+    assert_eq!((name.as_str(), bound), ("V[1]", 1e3));
+    assert!(value.is_nan());
+    assert_eq!(
+        case(&|s| s.x.z = f64::NEG_INFINITY),
+        Some(("X[2]".to_string(), f64::NEG_INFINITY, 1e4))
+    );
+    // The quaternion's components are named x, y, z, w (bound 1 + 1e-6).
+    let q = |w, i, j, k| UnitQuaternion::new_unchecked(Quaternion::new(w, i, j, k));
+    assert_eq!(
+        case(&|s| s.q = q(1.1, 0.0, 0.0, 0.0)),
+        Some(("q[w]".to_string(), 1.1, 1.0 + 1e-6))
+    );
+    assert_eq!(
+        case(&|s| s.q = q(0.0, 0.0, -1.0 - 2e-6, 0.0)),
+        Some(("q[y]".to_string(), -1.0 - 2e-6, 1.0 + 1e-6))
+    );
+    assert_eq!(case(&|s| s.q = q(0.0, 0.0, 0.0, 1.0 + 1e-7)), None);
+}
+
+#[test]
+fn step_to_rejects_an_empty_reversed_or_infinite_interval() {
+    let mut p = plant(ThrustLine::ThroughCog, 9.81, fixed(), 0.0);
+    let s = State::default();
+    for (t0, t1) in [
+        (1.0, 0.5),
+        (1.0, 1.0),
+        (0.0, f64::NAN),
+        (0.0, f64::INFINITY),
+    ] {
+        let e = p
+            .step_to(t0, t1, &s, &Input::default(), &mut HeldLoads::default())
+            .unwrap_err();
+        match e {
+            Error::Invalid { field, value, .. } => {
+                assert_eq!((field.as_str(), value), ("step", format!("[{t0}, {t1}]")));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    // step(t, h) is step_to(t, t + h).
+    let u = Input {
+        thrust: 30.0,
+        torque: Vec3::new(0.01, 0.0, -0.02),
+    };
+    let a = p
+        .step(2.0, &s, &u, &mut HeldLoads::default(), 0.01)
+        .unwrap();
+    let b = p
+        .step_to(2.0, 2.01, &s, &u, &mut HeldLoads::default())
+        .unwrap();
+    assert_eq!(a, b);
+    assert!(a.v.z > 0.0);
+}
+
+#[test]
+fn momentum_equals_the_mass_terms_cog_velocity_and_angular_momentum() {
+    // p = M (V + R (Ω×r + ṙ)) and L = R (J_c Ω + h) about the CoG: the mass terms (sums
+    // about O) against the point-by-point momentum, before and after the grasp.
+    let cfg = PlantConfig::default();
+    let mut p = Plant::new(
+        &cfg,
+        &ArmConfig::default(),
+        &Payload {
+            mass: 0.4,
+            t_grasp: 2.0,
+        },
+    )
+    .unwrap();
+    let s = State {
+        x: Vec3::new(0.5, -1.0, 2.0),
+        v: Vec3::new(0.3, 0.2, -0.4),
+        q: quat_from_euler(&Vec3::new(0.2, -0.3, 0.7)),
+        omega: Vec3::new(0.4, -0.6, 0.9),
+    };
+    for t in [1.0, 3.5, 30.0] {
+        let held = p.payload_held(t);
+        let mt = p.mass_terms(t, held);
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let want_p = mt.mass * (s.v + rot * (s.omega.cross(&mt.cog) + mt.cog_dot));
+        let want_l = rot * (mt.jc * s.omega + mt.h);
+        let (lin, ang) = p.momentum(t, &s);
+        assert!(
+            (lin - want_p).norm() < 1e-13 * want_p.norm(),
+            "t {t}: {lin:?} vs {want_p:?}"
+        );
+        assert!(
+            (ang - want_l).norm() < 1e-13 * want_l.norm(),
+            "t {t}: {ang:?} vs {want_l:?}"
+        );
+        // The mass is the plant's total (with the payload only once held).
+        let m = if held {
+            p.total_mass()
+        } else {
+            p.total_mass() - 0.4
+        };
+        assert!((mt.mass - m).abs() < 1e-14);
+    }
+    assert_eq!(
+        *p.payload(),
+        Payload {
+            mass: 0.4,
+            t_grasp: 2.0
+        }
+    );
+}
+
+#[test]
+fn ideal_attitude_moves_the_cog_as_a_point_mass_and_freezes_the_rotation() {
+    // With the rotation frozen the CoG X + R r obeys M Ẍ_c = f R e3 - M g e3 + F: a
+    // parabola, while the arm moves r inside the vehicle.
+    let cfg = PlantConfig {
+        ideal_attitude: true,
+        ..Default::default()
+    };
+    let payload = Payload {
+        mass: 0.3,
+        t_grasp: 0.0,
+    };
+    let mut p = Plant::new(&cfg, &ArmConfig::default(), &payload).unwrap();
+    let s0 = State {
+        x: Vec3::new(1.0, 2.0, -0.5),
+        v: Vec3::new(0.1, -0.2, 0.3),
+        q: quat_from_euler(&Vec3::new(0.15, -0.1, 0.6)),
+        omega: Vec3::new(0.2, 0.1, -0.3),
+    };
+    let u = Input {
+        thrust: 25.0,
+        torque: Vec3::new(0.3, -0.2, 0.1),
+    };
+    let mut loads = HeldLoads {
+        force: Vec3::new(0.4, -0.3, 0.2),
+        torque: Vec3::new(0.5, 0.5, -0.5),
+    };
+    let rot = s0.q.to_rotation_matrix().into_inner();
+    let t0 = 10.0;
+    let mp0 = p.mass_properties(t0, true);
+    let m = mp0.mass;
+    let xc0 = s0.x + rot * mp0.cog;
+    let vc0 = s0.v + rot * mp0.cog_dot;
+    let acc = u.thrust / m * (rot * Vec3::z()) - 9.81 * Vec3::z() + loads.force / m;
+    let d = p
+        .derivative(t0, &s0, &u, &loads.force, &loads.torque)
+        .unwrap();
+    assert_eq!(
+        d.fixed_rows::<7>(6).into_owned(),
+        SVector::<f64, 7>::zeros()
+    );
+    let mut s = s0;
+    let h = 0.01;
+    for k in 0..100 {
+        let t = t0 + k as f64 * h;
+        s = p.step_to(t, t + h, &s, &u, &mut loads).unwrap();
+        let tk = t + h;
+        let mp = p.mass_properties(tk, true);
+        let xc = s.x + rot * mp.cog;
+        let el = tk - t0;
+        let want = xc0 + vc0 * el + 0.5 * acc * el * el;
+        assert!((xc - want).norm() < 1e-11, "t {tk}: {xc:?} vs {want:?}");
+    }
+    // The arm moved (r changed) and the attitude and rates did not.
+    assert!((p.mass_properties(t0 + 1.0, true).cog - mp0.cog).norm() > 1e-4);
+    assert!(s.q.angle_to(&s0.q) < 1e-15);
+    assert_eq!(s.omega, s0.omega);
+}
+
+#[test]
+fn the_mass_terms_of_the_last_two_time_points_are_cached() {
+    let mut p = plant(
+        ThrustLine::ThroughCog,
+        9.81,
+        JointTrajectoryConfig::Paper,
+        1.0,
+    );
+    let (a, b, c) = (0.5, 0.75, 1.0);
+    let ma = p.mass_terms(a, true);
+    p.mass_terms(b, true);
+    assert_eq!(p.arm_evaluations(), 2);
+    // a and b are both held: no new kinematics, the same terms.
+    assert_eq!(p.mass_terms(a, true), ma);
+    p.mass_terms(b, true);
+    assert_eq!(p.arm_evaluations(), 2);
+    // c replaces the older of the two (a); b stays.
+    p.mass_terms(c, true);
+    p.mass_terms(b, true);
+    assert_eq!(p.arm_evaluations(), 3);
+    assert_eq!(p.mass_terms(a, true), ma);
+    assert_eq!(p.arm_evaluations(), 4);
+    // The payload phase is part of the key.
+    let without = p.mass_terms(a, false);
+    assert!((ma.mass - without.mass - 1.0).abs() < 1e-15);
+}
+
+#[test]
+fn a_recorded_arm_table_gives_the_same_numbers_without_the_kinematics() {
+    let arm = ArmConfig::default();
+    let cfg = PlantConfig::default();
+    let payload = Payload {
+        mass: 0.5,
+        t_grasp: 0.0,
+    };
+    let mut rec = Plant::new(&cfg, &arm, &payload).unwrap();
+    let recorder = rec.record_arm_sums();
+    // Three distinct time points, 0.3 twice (recomputed after it left the cache).
+    let times = [0.3, 0.1, 0.2, 0.1, 0.3];
+    for t in times {
+        rec.mass_terms(t, true);
+    }
+    assert_eq!(rec.arm_evaluations(), 4);
+    let table = recorder.table();
+    assert_eq!(table.len(), 3);
+    assert!(!table.is_empty());
+    assert!(table.bytes() >= 3 * (std::mem::size_of::<f64>() + std::mem::size_of::<ArmSums>()));
+    assert_eq!(table.arm(), &arm);
+    // The recorder starts empty again.
+    let empty = recorder.table();
+    assert_eq!((empty.len(), empty.is_empty()), (0, true));
+    // Lookups by exact time, in any order and with any hint, give the sums at that time.
+    let model = ArmModel::new(&arm).unwrap();
+    let sums = |t: f64| ArmSums::new(&model.kinematics(t), model.link_masses());
+    for order in [[0.1, 0.2, 0.3], [0.3, 0.2, 0.1], [0.2, 0.3, 0.1]] {
+        for start in [0, 1, 2, 3, 7, usize::MAX] {
+            let mut hint = start;
+            for t in order {
+                assert_eq!(table.get(t, &mut hint), Some(&sums(t)), "{order:?} {start}");
+            }
+        }
+    }
+    let mut hint = 0;
+    for t in [0.0, 0.15, 0.35, 0.1 + 1e-17 + 1e-16] {
+        assert_eq!(table.get(t, &mut hint), None, "{t}");
+    }
+    // Another plant (other body, payload) with the table: the same terms, bit for bit,
+    // and kinematics only at a time the table does not hold.
+    let other_cfg = PlantConfig {
+        body_mass: 2.5,
+        ..Default::default()
+    };
+    let other_payload = Payload {
+        mass: 0.2,
+        t_grasp: 0.0,
+    };
+    let mut shared = Plant::new(&other_cfg, &arm, &other_payload).unwrap();
+    let mut alone = Plant::new(&other_cfg, &arm, &other_payload).unwrap();
+    shared.share_arm_table(Arc::new(table.clone())).unwrap();
+    for t in [0.1, 0.2, 0.3, 0.25] {
+        assert_eq!(shared.mass_terms(t, true), alone.mass_terms(t, true), "{t}");
+    }
+    assert_eq!(shared.arm_evaluations(), 1);
+    assert_eq!(alone.arm_evaluations(), 4);
+    // A table of another arm is refused.
+    let mut other_arm = arm.clone();
+    other_arm.link_masses[1] = 0.1;
+    let mut p = Plant::new(&cfg, &other_arm, &payload).unwrap();
+    assert_eq!(invalid(p.share_arm_table(Arc::new(table))).0, "arm");
+}
