@@ -334,13 +334,15 @@ mod tests {
     }
 
     /// Dormand–Prince with every step accepted (tolerances so loose that the error never
-    /// exceeds them) and the step size fixed at `h` (`h_initial = h_max = h`).
+    /// exceeds them) and the step size fixed at `h` (`h_initial = h_max = h_min = h`: a
+    /// step at the smallest allowed size is no underflow).
     fn fixed_step(h: f64) -> DormandPrince {
         DormandPrince {
             rtol: 1e30,
             atol: 1e30,
             h_initial: h,
             h_max: h,
+            h_min: h,
             ..Default::default()
         }
     }

@@ -330,6 +330,10 @@ mod tests {
         let out = a.apply(&thrust(-1.0), 0.01);
         assert!(a.saturated());
         assert_eq!(out.thrust, 0.0);
+        // Without lag the command acts at once, also over a zero-length step.
+        a.apply(&thrust(8.0), 0.0);
+        let t = a.rotor_thrusts().unwrap();
+        assert!(t.iter().all(|x| (x - 2.0).abs() < 1e-14), "{t:?}");
         // The ideal actuators pass anything and never saturate.
         let mut ideal = Actuators::new(&ActuatorConfig::Ideal).unwrap();
         let cmd = Input {

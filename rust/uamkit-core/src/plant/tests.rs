@@ -618,7 +618,10 @@ fn the_mass_terms_of_the_last_two_time_points_are_cached() {
 
 #[test]
 fn a_recorded_arm_table_gives_the_same_numbers_without_the_kinematics() {
-    let arm = ArmConfig::default();
+    let arm = ArmConfig {
+        link_masses: vec![0.05, 0.07, 0.11],
+        ..Default::default()
+    };
     let cfg = PlantConfig::default();
     let payload = Payload {
         mass: 0.5,
@@ -635,7 +638,13 @@ fn a_recorded_arm_table_gives_the_same_numbers_without_the_kinematics() {
     let table = recorder.table();
     assert_eq!(table.len(), 3);
     assert!(!table.is_empty());
-    assert!(table.bytes() >= 3 * (std::mem::size_of::<f64>() + std::mem::size_of::<ArmSums>()));
+    // The entries' memory: at least the 3 entries, at most twice that (spare capacity).
+    let entry = std::mem::size_of::<f64>() + std::mem::size_of::<ArmSums>();
+    assert!(
+        (3 * entry..=6 * entry).contains(&table.bytes()),
+        "{}",
+        table.bytes()
+    );
     assert_eq!(table.arm(), &arm);
     // The recorder starts empty again.
     let empty = recorder.table();
@@ -678,4 +687,81 @@ fn a_recorded_arm_table_gives_the_same_numbers_without_the_kinematics() {
     other_arm.link_masses[1] = 0.1;
     let mut p = Plant::new(&cfg, &other_arm, &payload).unwrap();
     assert_eq!(invalid(p.share_arm_table(Arc::new(table))).0, "arm");
+}
+
+#[test]
+fn accessors_return_what_the_plant_was_built_with() {
+    let cfg = PlantConfig {
+        body_mass: 2.0,
+        gravity: 3.7,
+        ..Default::default()
+    };
+    let arm = ArmConfig {
+        joints: fixed(),
+        ..Default::default()
+    };
+    let p = Plant::new(&cfg, &arm, &Payload::default()).unwrap();
+    assert_eq!(p.config(), &cfg);
+    let model = ArmModel::new(&arm).unwrap();
+    assert_eq!(p.kinematics(1.5), model.kinematics(1.5));
+    assert_eq!(p.arm().kinematics(0.0), model.kinematics(0.0));
+    // No payload mass: nothing is ever held.
+    assert!(!p.payload_held(0.0) && !p.payload_held(100.0));
+    assert!((p.total_mass() - (2.0 + 0.05 + 0.08 + 0.09)).abs() < 1e-15);
+}
+
+#[test]
+fn adaptive_and_fixed_step_integration_of_the_plant_agree() {
+    // Two integrators on the same plant (moving arm, payload, rotated, spinning): RK4 with
+    // 1 ms steps and Dormand–Prince at tight tolerances agree to RK4's error.
+    let mut p = plant(
+        ThrustLine::AtBodyOrigin,
+        9.81,
+        JointTrajectoryConfig::Paper,
+        0.5,
+    );
+    let s0 = State {
+        x: Vec3::new(0.1, -0.2, 0.3),
+        v: Vec3::new(0.2, 0.1, -0.1),
+        q: quat_from_euler(&Vec3::new(0.1, -0.2, 0.3)),
+        omega: Vec3::new(0.3, -0.2, 0.5),
+    };
+    let u = Input {
+        thrust: 25.0,
+        torque: Vec3::new(0.01, -0.02, 0.005),
+    };
+    let mut loads = HeldLoads {
+        force: Vec3::new(0.2, 0.0, -0.1),
+        torque: Vec3::new(0.0, 0.01, 0.0),
+    };
+    let (t0, t1) = (3.0, 3.5);
+    let dp = DormandPrince {
+        rtol: 1e-11,
+        atol: 1e-13,
+        ..Default::default()
+    };
+    let (a, stats) = p
+        .integrate_adaptive(t0, t1, &s0, &u, &mut loads, &dp)
+        .unwrap();
+    assert!(stats.accepted > 5, "{stats:?}");
+    let mut s = s0;
+    let h = 1e-3;
+    for k in 0..500 {
+        let t = t0 + k as f64 * h;
+        s = p
+            .step_to(t, t0 + (k + 1) as f64 * h, &s, &u, &mut loads)
+            .unwrap();
+    }
+    // (RK4's own error here is a few 1e-10.)
+    assert!((a.x - s.x).norm() < 1e-9, "{:?} vs {:?}", a.x, s.x);
+    assert!((a.v - s.v).norm() < 2e-9, "{:?} vs {:?}", a.v, s.v);
+    assert!(
+        (a.omega - s.omega).norm() < 2e-9,
+        "{:?} vs {:?}",
+        a.omega,
+        s.omega
+    );
+    assert!(a.q.angle_to(&s.q) < 1e-9);
+    // ... and the motion is not trivial.
+    assert!((a.x - s0.x).norm() > 0.1 && (a.omega - s0.omega).norm() > 1e-3);
 }
