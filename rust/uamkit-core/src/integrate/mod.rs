@@ -226,6 +226,16 @@ mod tests {
     use super::*;
     use nalgebra::Vector2;
 
+    /// The default settings with a step budget far above what the problems here need
+    /// (at most a few thousand steps), so that a wrong method fails fast instead of
+    /// taking 10⁷ steps.
+    fn bounded() -> DormandPrince {
+        DormandPrince {
+            max_steps: 20_000,
+            ..Default::default()
+        }
+    }
+
     /// Harmonic oscillator ẍ = -x: exact solution (cos t, -sin t).
     fn osc(_t: f64, y: &Vector2<f64>) -> Vector2<f64> {
         Vector2::new(y[1], -y[0])
@@ -253,7 +263,7 @@ mod tests {
         let dp = DormandPrince {
             rtol: 1e-10,
             atol: 1e-12,
-            ..Default::default()
+            ..bounded()
         };
         let mut f = osc;
         let (y, stats) = dp
@@ -343,7 +353,7 @@ mod tests {
             h_initial: h,
             h_max: h,
             h_min: h,
-            ..Default::default()
+            ..bounded()
         }
     }
 
@@ -393,7 +403,7 @@ mod tests {
         // estimate is zero up to rounding: no step is rejected and each step grows by the
         // largest factor, 5, from h_initial = 1e-3 to h_max = 0.1. On [0, 2]: 1e-3, 5e-3,
         // 0.025 (t = 0.031), then 0.1 until the last, shortened step: 3 + 20 steps.
-        let dp = DormandPrince::default();
+        let dp = bounded();
         let mut f = cubic;
         let (y, stats) = dp
             .integrate(&mut f, 0.0, &SVector::<f64, 1>::zeros(), 2.0)
@@ -446,7 +456,7 @@ mod tests {
             atol: 1e-12,
             h_initial: 2.0,
             h_max: 2.0,
-            ..Default::default()
+            ..bounded()
         };
         let mut f = osc;
         let (y, stats) = dp
@@ -469,7 +479,7 @@ mod tests {
                 rtol,
                 h_initial: 0.1,
                 h_max: 1.0,
-                ..Default::default()
+                ..bounded()
             }
             .integrate(&mut f, 0.0, &SVector::<f64, 1>::new(0.5), 20.0)
             .unwrap()
@@ -488,7 +498,7 @@ mod tests {
         let mut f = osc;
         let few = DormandPrince {
             max_steps: 3,
-            ..Default::default()
+            ..bounded()
         };
         let e = few
             .integrate(&mut f, 0.0, &Vector2::new(1.0, 0.0), 10.0)
@@ -497,10 +507,7 @@ mod tests {
         assert!(e.contains("Dormand–Prince: more than 3 steps"), "{e}");
         // ẏ = y² from y(0) = 1 blows up at t = 1: the step shrinks below h_min first.
         let mut blow = |_t: f64, y: &SVector<f64, 1>| y * y[0];
-        let dp = DormandPrince {
-            max_steps: 100_000,
-            ..Default::default()
-        };
+        let dp = bounded();
         let e = dp
             .integrate(&mut blow, 0.0, &SVector::<f64, 1>::new(1.0), 2.0)
             .unwrap_err()

@@ -735,15 +735,18 @@ fn adaptive_and_fixed_step_integration_of_the_plant_agree() {
         torque: Vec3::new(0.0, 0.01, 0.0),
     };
     let (t0, t1) = (3.0, 3.5);
+    // (A step budget far above the few hundred steps needed: a wrong integrator fails
+    // fast.)
     let dp = DormandPrince {
         rtol: 1e-11,
         atol: 1e-13,
+        max_steps: 20_000,
         ..Default::default()
     };
     let (a, stats) = p
         .integrate_adaptive(t0, t1, &s0, &u, &mut loads, &dp)
         .unwrap();
-    assert!(stats.accepted > 5, "{stats:?}");
+    assert!(stats.accepted > 5 && stats.accepted < 2000, "{stats:?}");
     let mut s = s0;
     let h = 1e-3;
     for k in 0..500 {
