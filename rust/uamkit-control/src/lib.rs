@@ -288,4 +288,6 @@ pub(crate) fn sgn(x: f64) -> f64 {
 }
 
 #[cfg(test)]
+mod reference_tests;
+#[cfg(test)]
 mod tests;
