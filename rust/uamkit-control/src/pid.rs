@@ -456,6 +456,26 @@ mod tests {
     }
 
     #[test]
+    fn a_vertical_demand_beyond_the_thrust_limit_stays_vertical() {
+        // At a_z = T_max g the horizontal budget is 0 and there is no horizontal demand:
+        // nothing is scaled (no 0/0).
+        let c = Pid::new(PidGains::default(), nominal());
+        let a = c.limit_thrust_vector(Vec3::new(0.0, 0.0, 100.0));
+        assert_eq!(a, Vec3::new(0.0, 0.0, 2.0 * 9.81));
+        // A horizontal demand exactly at the tilt limit is kept as it is.
+        let a = c.limit_thrust_vector(Vec3::new(0.6 * 9.81, 0.8 * 9.81, 9.81));
+        assert!(
+            (a - Vec3::new(0.6 * 9.81, 0.8 * 9.81, 9.81)).norm() < 1e-12,
+            "{a:?}"
+        );
+        // A zero horizontal speed limit holds the horizontal setpoint at 0, not NaN.
+        let v = clamp_velocity(Vec3::new(0.0, 0.0, 1.0), 0.0, 0.5);
+        assert_eq!(v, Vec3::new(0.0, 0.0, 0.5));
+        let v = clamp_velocity(Vec3::new(3.0, 4.0, -0.2), 5.0, 0.5);
+        assert_eq!(v, Vec3::new(3.0, 4.0, -0.2));
+    }
+
+    #[test]
     fn integrators_are_clamped() {
         // A constant altitude error (level attitude reference) and a constant attitude
         // error wind the integrators up to their clamps.

@@ -1129,3 +1129,76 @@ fn pid_gain_limits() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// SE(3): the degenerate desired frames of the module docs.
+
+/// An SE(3) controller with unit gains for a unit mass in free space (`g = 0`): the
+/// desired force is exactly `Ẍ_d` when the measurement is at the reference.
+fn se3_free_space() -> Se3 {
+    let nom = Nominal {
+        mass: 1.0,
+        inertia: Vec3::new(0.02, 0.03, 0.04),
+        gravity: 0.0,
+    };
+    Se3::new(Se3Gains::default(), nom)
+}
+
+fn se3_force(c: &mut Se3, force: Vec3, yaw: f64) -> OuterCommand {
+    let m = Measured::new(
+        0.0,
+        Vec3::zeros(),
+        Vec3::zeros(),
+        UnitQuaternion::identity(),
+        Vec3::zeros(),
+    );
+    let r = RefPoint {
+        pos: Vec3::zeros(),
+        vel: Vec3::zeros(),
+        acc: force,
+        yaw,
+    };
+    c.outer(&m, &r, 0.01).unwrap()
+}
+
+#[test]
+fn se3_without_a_force_keeps_the_thrust_axis() {
+    let mut c = se3_free_space();
+    se3_force(&mut c, Vec3::new(0.3, -0.2, 1.0), 0.4);
+    let before = *c.desired_attitude();
+    // |F| = 0 (free fall commanded): b3d is the previous one; the heading is the new one.
+    let out = se3_force(&mut c, Vec3::zeros(), -0.9);
+    let rd = *c.desired_attitude();
+    assert_eq!(out.thrust, 0.0);
+    assert_eq!(rd.column(2), before.column(2));
+    assert!((rd.transpose() * rd - Mat3::identity()).norm() < 1e-12);
+    let b1d = Vec3::new((-0.9f64).cos(), (-0.9f64).sin(), 0.0);
+    assert!(rd.column(1).dot(&b1d).abs() < 1e-12);
+    // The same at |F| = 1e-9 (the threshold of "no force"), not beyond it.
+    se3_force(&mut c, Vec3::new(0.3, -0.2, 1.0), 0.4);
+    let before = *c.desired_attitude();
+    se3_force(&mut c, Vec3::new(0.0, 0.0, 1e-9), 0.4);
+    assert_eq!(c.desired_attitude().column(2), before.column(2));
+    se3_force(&mut c, Vec3::new(0.0, 0.0, 2e-9), 0.4);
+    assert_eq!(c.desired_attitude().column(2), Vec3::z());
+}
+
+#[test]
+fn se3_with_the_force_along_the_heading_keeps_the_second_axis() {
+    let mut c = se3_free_space();
+    // Level at yaw 0: b2d = e2. Then a horizontal force along the heading e1 (90° tilt):
+    // b3d × b1d = 0, b2d stays e2 and b1d = b2d × b3d = -e3.
+    se3_force(&mut c, Vec3::z(), 0.0);
+    se3_force(&mut c, Vec3::x(), 0.0);
+    let rd = *c.desired_attitude();
+    assert!((rd - Mat3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0)).norm() < 1e-15);
+    // From a level frame at yaw 0.5, b2d = (-sin 0.5, cos 0.5, 0) is kept while
+    // |b3d × b1d| ≤ 1e-9: F = (1, 0, 1e-9) gives exactly 1e-9; twice that is used.
+    se3_force(&mut c, Vec3::z(), 0.5);
+    let b2_prev = c.desired_attitude().column(1).into_owned();
+    assert!((b2_prev - Vec3::new(-(0.5f64.sin()), 0.5f64.cos(), 0.0)).norm() < 1e-15);
+    se3_force(&mut c, Vec3::new(1.0, 0.0, 1e-9), 0.0);
+    assert_eq!(c.desired_attitude().column(1), b2_prev);
+    se3_force(&mut c, Vec3::new(1.0, 0.0, 2e-9), 0.0);
+    assert_eq!(c.desired_attitude().column(1), Vec3::y());
+}
