@@ -1202,3 +1202,63 @@ fn se3_with_the_force_along_the_heading_keeps_the_second_axis() {
     se3_force(&mut c, Vec3::new(1.0, 0.0, 2e-9), 0.0);
     assert_eq!(c.desired_attitude().column(1), Vec3::y());
 }
+
+// ---------------------------------------------------------------------------------------
+// Construction: names, gains, the SE(3) gain rule.
+
+#[test]
+fn controllers_keep_their_gains_and_names() {
+    let mut rng = Rng(11);
+    let nom = random_nominal(&mut rng);
+    let g = random_proposed_gains(&mut rng);
+    let c = Proposed::new(g.clone(), nom);
+    assert_eq!((c.gains(), c.name()), (&g, "proposed"));
+    let g = BaselineGains {
+        lambda: rng.arr(0.5, 10.0),
+        xi: 0.3,
+        ..Default::default()
+    };
+    let c = Baseline::new(g.clone(), nom);
+    assert_eq!((c.gains(), c.name()), (&g, "baseline"));
+    let g = Se3Gains {
+        k_r: rng.arr(2.0, 50.0),
+        rate_feedforward: false,
+        ..Default::default()
+    };
+    let c = Se3::new(g.clone(), nom);
+    assert_eq!((c.gains(), c.name()), (&g, "se3"));
+    let g = PidGains {
+        rate_p: rng.arr(10.0, 80.0),
+        tilt_max: 0.3,
+        ..Default::default()
+    };
+    let c = Pid::new(g.clone(), nom);
+    assert_eq!((c.gains(), c.name()), (&g, "pid"));
+}
+
+#[test]
+fn se3_gain_rule_for_any_vehicle() {
+    // k_x = m ω_x², k_v = 2 ζ_x m ω_x; ω_R = n ω_x, k_R,i = J_i ω_R², k_Ω,i = 2 ζ_R J_i ω_R.
+    let mut rng = Rng(12);
+    for _ in 0..20 {
+        let (m, w, zx, n, zr) = (
+            rng.range(0.5, 5.0),
+            rng.range(1.0, 6.0),
+            rng.range(0.3, 2.0),
+            rng.range(3.0, 15.0),
+            rng.range(0.3, 2.0),
+        );
+        let j = rng.arr(0.01, 0.1);
+        let g = Se3Gains::from_rule(m, j, w, zx, n, zr);
+        assert!(close(g.k_x, m * w.powi(2), 1e-14));
+        assert!(close(g.k_v, 2.0 * zx * m * w, 1e-14));
+        for i in 0..3 {
+            assert!(close(g.k_r[i], j[i] * (n * w).powi(2), 1e-14));
+            assert!(close(g.k_omega[i], 2.0 * zr * j[i] * n * w, 1e-14));
+        }
+        assert_eq!(
+            (g.tau_d, g.derivative_form, g.rate_feedforward),
+            (0.05, DerivativeForm::OutputFirst, true)
+        );
+    }
+}
