@@ -879,6 +879,34 @@ fn wrapped_angles_are_in_the_half_open_interval() {
         assert!(wrap_angle(a) > 0.0);
     }
     assert_eq!(wrap_angle(0.0), 0.0);
+    // On its own range (-π, π] the wrap moves no angle by a turn, not even at the ends:
+    // the float just above -π stays there (to rounding), π stays π.
+    let above_minus_pi = f64::from_bits((-PI).to_bits() - 1);
+    assert!(above_minus_pi > -PI);
+    for a in [
+        above_minus_pi,
+        -3.0,
+        -1e-20,
+        0.0,
+        1e-20,
+        2.5,
+        f64::from_bits(PI.to_bits() - 1),
+        PI,
+    ] {
+        assert!(
+            (wrap_angle(a) - a).abs() < 1e-15,
+            "{a} -> {}",
+            wrap_angle(a)
+        );
+    }
+    for _ in 0..500 {
+        let a = rng.range(-PI, PI);
+        assert!(
+            (wrap_angle(a) - a).abs() < 1e-15,
+            "{a} -> {}",
+            wrap_angle(a)
+        );
+    }
 }
 
 // ---------------------------------------------------------------------------------------
