@@ -1290,3 +1290,50 @@ fn se3_gain_rule_for_any_vehicle() {
         );
     }
 }
+
+#[test]
+fn reset_returns_every_controller_to_its_initial_state() {
+    // After a run, reset() leaves the state a fresh controller has, and the next run is
+    // the fresh controller's bit for bit.
+    let mut rng = Rng(13);
+    let nom = random_nominal(&mut rng);
+    let make = || -> [std::boxed::Box<dyn Controller>; 4] {
+        [
+            std::boxed::Box::new(Proposed::new(ProposedGains::default(), nom)),
+            std::boxed::Box::new(Baseline::new(BaselineGains::default(), nom)),
+            std::boxed::Box::new(Se3::new(Se3Gains::default(), nom)),
+            std::boxed::Box::new(Pid::new(PidGains::default(), nom)),
+        ]
+    };
+    let inputs: Vec<(Measured, RefPoint)> = (0..5)
+        .map(|k| (random_meas(&mut rng, 0.01 * k as f64), random_ref(&mut rng)))
+        .collect();
+    let run = |c: &mut dyn Controller| -> Vec<u64> {
+        let mut bits = Vec::new();
+        for (m, r) in &inputs {
+            let o = c.outer(m, r, 0.01).unwrap();
+            let tau = c.inner(m, 0.001).unwrap();
+            let e = c.estimates();
+            bits.push(o.thrust.to_bits());
+            for v in [o.attitude, o.attitude_rate, tau, e.moment, e.internal] {
+                bits.extend(v.iter().map(|x| x.to_bits()));
+            }
+        }
+        bits
+    };
+    for (mut c, mut fresh) in make().into_iter().zip(make()) {
+        let n = c.state_len();
+        let mut initial = std::vec![f64::NAN; n];
+        fresh.save_state(&mut initial);
+        let first = run(c.as_mut());
+        let mut after = std::vec![f64::NAN; n];
+        c.save_state(&mut after);
+        assert_ne!(after, initial, "{}", c.name());
+        c.reset();
+        c.save_state(&mut after);
+        assert_eq!(after, initial, "{}", c.name());
+        assert_eq!(c.estimates(), Estimates::default(), "{}", c.name());
+        assert_eq!(run(c.as_mut()), first, "{}", c.name());
+        assert_eq!(run(fresh.as_mut()), first, "{}", c.name());
+    }
+}
