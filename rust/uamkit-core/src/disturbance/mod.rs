@@ -443,6 +443,212 @@ mod tests {
         );
     }
 
+    #[test]
+    fn step_switches_exactly_at_its_time() {
+        let p = Profile::Step {
+            t0: 2.5,
+            value: [1.0, -2.0, 0.5],
+        };
+        let before = 2.5f64.next_down();
+        assert_eq!(p.eval(before), Vec3::zeros());
+        assert_eq!(p.eval(2.5), Vec3::new(1.0, -2.0, 0.5));
+        assert_eq!(p.eval(1e9), Vec3::new(1.0, -2.0, 0.5));
+        assert_eq!(p.eval(-1e9), Vec3::zeros());
+    }
+
+    #[test]
+    fn sinusoid_is_per_axis() {
+        let p = Profile::Sinusoid {
+            amplitude: [1.0, -0.5, 2.0],
+            omega: [3.0, 0.25, 1.0],
+            phase: [0.0, 1.0, -0.5],
+        };
+        for t in [0.0f64, 0.3, 2.0, 7.7] {
+            let want = Vec3::new(
+                (3.0 * t).sin(),
+                -0.5 * (0.25 * t + 1.0).sin(),
+                2.0 * (t - 0.5).sin(),
+            );
+            assert!((p.eval(t) - want).norm() < 1e-15, "t={t}");
+        }
+        // A quarter period after a zero crossing: the amplitude.
+        assert!((p.eval(std::f64::consts::FRAC_PI_6).x - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn samples_are_exact_at_every_knot_and_linear_between() {
+        let p = Profile::Samples {
+            t: vec![-1.0, 0.5, 0.75, 3.0],
+            values: vec![
+                [1.0, 0.0, 0.0],
+                [4.0, -3.0, 1.0],
+                [0.0, 0.0, 2.0],
+                [1.0, 1.0, 1.0],
+            ],
+        };
+        let Profile::Samples { t, values } = &p else {
+            unreachable!()
+        };
+        for (ti, v) in t.iter().zip(values) {
+            assert_eq!(p.eval(*ti), Vec3::from(*v), "t={ti}");
+        }
+        for w in 0..3 {
+            let (a, b) = (Vec3::from(values[w]), Vec3::from(values[w + 1]));
+            for f in [0.25, 0.5, 0.9] {
+                let tt = t[w] + f * (t[w + 1] - t[w]);
+                assert!((p.eval(tt) - (a + f * (b - a))).norm() < 1e-14, "t={tt}");
+            }
+        }
+    }
+
+    #[test]
+    fn validate_names_the_force_the_torque_and_the_wind() {
+        let field = |cfg: &DisturbanceConfig| match cfg.validate("x.disturbance") {
+            Err(crate::Error::Invalid { field, value, .. }) => (field, value),
+            other => panic!("expected invalid, got {other:?}"),
+        };
+        let bad_force = DisturbanceConfig {
+            force: Profile::Step {
+                t0: f64::NAN,
+                value: [0.0; 3],
+            },
+            ..Default::default()
+        };
+        assert_eq!(
+            field(&bad_force),
+            ("x.disturbance.force.t0".into(), "NaN".into())
+        );
+        let e = bad_force.build().unwrap_err().to_string();
+        assert!(e.contains("disturbance.force.t0"), "{e}");
+        let bad_torque = DisturbanceConfig {
+            torque: Profile::Sum {
+                terms: vec![
+                    Profile::Constant { value: [1.0; 3] },
+                    Profile::Sinusoid {
+                        amplitude: [1.0; 3],
+                        omega: [1.0, f64::INFINITY, 1.0],
+                        phase: [0.0; 3],
+                    },
+                ],
+            },
+            ..Default::default()
+        };
+        assert_eq!(
+            field(&bad_torque),
+            (
+                "x.disturbance.torque.terms[1].omega[1]".into(),
+                "inf".into()
+            )
+        );
+        assert!(bad_torque.build_for(5.0).is_err());
+        let bad_wind = DisturbanceConfig {
+            wind: Some(WindConfig {
+                mean: [0.0, f64::NAN, 0.0],
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        assert_eq!(
+            field(&bad_wind),
+            ("x.disturbance.wind.mean[1]".into(), "NaN".into())
+        );
+        // Every other profile field is checked too.
+        let cases: [(Profile, &str); 5] = [
+            (
+                Profile::Constant {
+                    value: [0.0, 0.0, f64::NAN],
+                },
+                "x.disturbance.force.value[2]",
+            ),
+            (
+                Profile::Step {
+                    t0: 1.0,
+                    value: [f64::NEG_INFINITY, 0.0, 0.0],
+                },
+                "x.disturbance.force.value[0]",
+            ),
+            (
+                Profile::Sinusoid {
+                    amplitude: [0.0, f64::NAN, 0.0],
+                    omega: [0.0; 3],
+                    phase: [0.0; 3],
+                },
+                "x.disturbance.force.amplitude[1]",
+            ),
+            (
+                Profile::Sinusoid {
+                    amplitude: [0.0; 3],
+                    omega: [0.0; 3],
+                    phase: [0.0, 0.0, f64::INFINITY],
+                },
+                "x.disturbance.force.phase[2]",
+            ),
+            (
+                Profile::Samples {
+                    t: vec![0.0, 1.0],
+                    values: vec![[f64::NAN, 0.0, 0.0], [0.0; 3]],
+                },
+                "x.disturbance.force.values[0][0]",
+            ),
+        ];
+        for (force, name) in cases {
+            let cfg = DisturbanceConfig {
+                force,
+                ..Default::default()
+            };
+            assert_eq!(field(&cfg).0, name);
+        }
+        assert!(DisturbanceConfig::default().validate("d").is_ok());
+    }
+
+    #[test]
+    fn built_disturbance_evaluates_force_torque_and_breakpoints() {
+        let cfg = DisturbanceConfig {
+            force: Profile::Sum {
+                terms: vec![
+                    Profile::Step {
+                        t0: 3.0,
+                        value: [1.0, 0.0, 0.0],
+                    },
+                    Profile::Step {
+                        t0: 1.0,
+                        value: [0.0, 2.0, 0.0],
+                    },
+                ],
+            },
+            torque: Profile::Samples {
+                t: vec![0.5, 1.0, 3.0],
+                values: vec![[0.0; 3], [0.2, -0.4, 0.0], [0.2, 0.0, 0.6]],
+            },
+            wind: None,
+        };
+        let d = cfg.build().unwrap();
+        let v = Vec3::new(5.0, 5.0, 5.0);
+        assert_eq!(d.force(0.5, &v), Vec3::zeros());
+        assert_eq!(d.force(2.0, &v), Vec3::new(0.0, 2.0, 0.0));
+        assert_eq!(d.force(3.0, &v), Vec3::new(1.0, 2.0, 0.0));
+        assert_eq!(d.torque(1.0), Vec3::new(0.2, -0.4, 0.0));
+        assert!((d.torque(2.0) - Vec3::new(0.2, -0.2, 0.3)).norm() < 1e-15);
+        assert_eq!(d.torque(9.0), Vec3::new(0.2, 0.0, 0.6));
+        assert!(d.wind().is_none());
+        assert_eq!(d.wind_velocity(2.0), Vec3::zeros());
+        // Sorted, each time once.
+        assert_eq!(d.breakpoints(), vec![0.5, 1.0, 3.0]);
+        let windy = DisturbanceConfig {
+            wind: Some(WindConfig {
+                mean: [1.0, 2.0, 3.0],
+                drag_coefficient: 0.5,
+                ..Default::default()
+            }),
+            ..cfg
+        };
+        let d = windy.build().unwrap();
+        let w = d.wind().expect("a wind");
+        assert_eq!(w.velocity(4.0), Vec3::new(1.0, 2.0, 3.0));
+        // Profile plus drag 0.5 ((1, 2, 3) - (5, 5, 5)).
+        assert_eq!(d.force(4.0, &v), Vec3::new(-1.0, 0.5, -1.0));
+    }
+
     #[cfg(feature = "scenario")]
     #[test]
     fn wind_round_trips_through_toml() {

@@ -858,4 +858,354 @@ mod tests {
             .to_string();
         assert!(e.contains("disturbance.wind.dryden.dt"), "{e}");
     }
+
+    #[test]
+    fn validation_limits_are_exact() {
+        let ok = dryden(0);
+        let valid = |d: DrydenConfig| d.validate("d").is_ok();
+        let (lo, hi) = (10.0 * FOOT, 1000.0 * FOOT);
+        assert!(valid(DrydenConfig { altitude: lo, ..ok }));
+        assert!(valid(DrydenConfig { altitude: hi, ..ok }));
+        for altitude in [lo.next_down(), hi.next_up(), f64::INFINITY, f64::NAN] {
+            assert!(!valid(DrydenConfig { altitude, ..ok }), "{altitude}");
+        }
+        assert_eq!(
+            DrydenConfig {
+                altitude: 2.0,
+                ..ok
+            }
+            .validate("w.dryden")
+            .unwrap_err()
+            .to_string(),
+            "invalid value for `w.dryden.altitude`: 2 (expected an altitude in \
+             [3.048, 304.8] m (10–1000 ft, MIL-F-8785C low altitude))"
+        );
+        assert!(valid(DrydenConfig { w20: 0.0, ..ok }));
+        for w20 in [-1e-300, f64::INFINITY, f64::NAN] {
+            assert!(!valid(DrydenConfig { w20, ..ok }), "{w20}");
+        }
+        assert!(valid(DrydenConfig {
+            airspeed: f64::MIN_POSITIVE,
+            ..ok
+        }));
+        for airspeed in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            assert!(!valid(DrydenConfig { airspeed, ..ok }), "{airspeed}");
+        }
+        let max = i64::MAX as u64;
+        assert!(valid(DrydenConfig { seed: max, ..ok }));
+        assert_eq!(
+            DrydenConfig {
+                seed: max + 1,
+                ..ok
+            }
+            .validate("w.dryden")
+            .unwrap_err()
+            .to_string(),
+            "invalid value for `w.dryden.seed`: 9223372036854775808 (expected an integer \
+             in [0, 9223372036854775807])"
+        );
+        assert!(valid(DrydenConfig { dt: 1.0, ..ok }));
+        assert!(valid(DrydenConfig {
+            dt: f64::MIN_POSITIVE,
+            ..ok
+        }));
+        for dt in [0.0, -0.5, 1.0f64.next_up(), 2.0, f64::INFINITY] {
+            assert!(!valid(DrydenConfig { dt, ..ok }), "{dt}");
+        }
+        // Wind: drag coefficient >= 0 and finite.
+        let drag = |c: f64| {
+            WindConfig {
+                drag_coefficient: c,
+                ..Default::default()
+            }
+            .validate("w")
+        };
+        assert!(drag(0.0).is_ok());
+        for c in [f64::INFINITY, f64::NAN, -1e-300] {
+            assert!(drag(c).is_err(), "{c}");
+        }
+        // Gust: finite start, finite duration > 0, finite amplitude.
+        let gust = |t0: f64, duration: f64, amplitude: [f64; 3]| {
+            GustConfig {
+                t0,
+                duration,
+                amplitude,
+            }
+            .validate("w.gust")
+        };
+        assert!(gust(-5.0, f64::MIN_POSITIVE, [1.0; 3]).is_ok());
+        let named = |r: Result<()>| match r {
+            Err(Error::Invalid { field, .. }) => field,
+            other => panic!("expected invalid, got {other:?}"),
+        };
+        assert_eq!(named(gust(0.0, f64::INFINITY, [1.0; 3])), "w.gust.duration");
+        assert_eq!(named(gust(0.0, -1.0, [1.0; 3])), "w.gust.duration");
+        assert_eq!(named(gust(f64::NAN, 1.0, [1.0; 3])), "w.gust.t0");
+        assert_eq!(
+            named(gust(0.0, 1.0, [1.0, 1.0, f64::NAN])),
+            "w.gust.amplitude[2]"
+        );
+        // The wind checks its gust and its turbulence.
+        let w = WindConfig {
+            gust: Some(GustConfig {
+                t0: f64::INFINITY,
+                duration: 1.0,
+                amplitude: [0.0; 3],
+            }),
+            ..Default::default()
+        };
+        assert_eq!(named(w.validate("w")), "w.gust.t0");
+        let w = WindConfig {
+            dryden: Some(DrydenConfig { w20: -1.0, ..ok }),
+            ..Default::default()
+        };
+        assert_eq!(named(w.validate("w")), "w.dryden.w20");
+    }
+
+    #[test]
+    fn generation_needs_a_positive_duration_and_a_bounded_grid() {
+        let cfg = DrydenConfig {
+            dt: 1.0,
+            ..dryden(1)
+        };
+        let mean = Vec3::new(1.0, 0.0, 0.0);
+        for (duration, value) in [
+            (0.0, "0"),
+            (-1.0, "-1"),
+            (f64::INFINITY, "inf"),
+            (f64::NAN, "NaN"),
+        ] {
+            match Turbulence::generate(&cfg, &mean, duration, "w.dryden") {
+                Err(Error::Invalid {
+                    field, value: v, ..
+                }) => {
+                    assert_eq!((field.as_str(), v.as_str()), ("duration", value));
+                }
+                other => panic!("duration {duration}: {other:?}"),
+            }
+        }
+        // One step beyond the largest grid (MAX + 1 points).
+        let over = (MAX_TURBULENCE_SAMPLES - 1) as f64;
+        match Turbulence::generate(&cfg, &mean, over, "w.dryden") {
+            Err(Error::Invalid { field, value, .. }) => {
+                assert_eq!((field.as_str(), value.as_str()), ("w.dryden.dt", "1"));
+            }
+            other => panic!("{other:?}"),
+        }
+        // The smallest durations: two grid points (0 and dt) plus the one after.
+        let tb = Turbulence::generate(&cfg, &mean, 1e-9, "w.dryden").unwrap();
+        assert_eq!(tb.samples.len(), 3);
+        let tb = Turbulence::generate(&cfg, &mean, 1.0, "w.dryden").unwrap();
+        assert_eq!(tb.samples.len(), 3);
+        let tb = Turbulence::generate(&cfg, &mean, 1.5, "w.dryden").unwrap();
+        assert_eq!(tb.samples.len(), 4);
+    }
+
+    /// The series is the three filters' outputs laid out on the documented triad: `u`
+    /// along the horizontal mean wind, `v = ẑ × û`, `w = ẑ`, each filter driven by its own
+    /// normal stream (seeded in the order u, v, w from the configuration's seed), the first
+    /// sample being the filters' stationary start.
+    #[test]
+    fn generation_lays_the_filters_on_the_triad() {
+        let cfg = dryden(77);
+        let sc = cfg.scales();
+        // Mean wind (3, 4, 2): û = (0.6, 0.8, 0), v̂ = (-0.8, 0.6, 0).
+        let tb = turbulence(&cfg, [3.0, 4.0, 2.0], 3.0);
+        let mut seeds = SplitMix64::new(77);
+        let mut nu = Normal::new(seeds.next_u64());
+        let mut nv = Normal::new(seeds.next_u64());
+        let mut nw = Normal::new(seeds.next_u64());
+        let t = |i: usize| sc.length[i] / cfg.airspeed;
+        let mut fu = FirstOrder::new(sc.sigma[0], t(0), cfg.dt, &mut nu);
+        let mut fv = SecondOrder::new(sc.sigma[1], t(1), cfg.dt, &mut nv);
+        let mut fw = SecondOrder::new(sc.sigma[2], t(2), cfg.dt, &mut nw);
+        assert_eq!(tb.samples.len(), 302);
+        for (k, s) in tb.samples.iter().enumerate() {
+            if k > 0 {
+                fu.step(&mut nu);
+                fv.step(&mut nv);
+                fw.step(&mut nw);
+            }
+            let (u, v, w) = (fu.output(), fv.output(), fw.output());
+            let want = [0.6 * u - 0.8 * v, 0.8 * u + 0.6 * v, w];
+            for i in 0..3 {
+                assert!(
+                    (s[i] - want[i]).abs() < 1e-14,
+                    "k={k}, axis {i}: {s:?} vs {want:?}"
+                );
+            }
+        }
+        // A vertical-only mean wind has no horizontal direction: û = +x.
+        assert_eq!(
+            axes(&Vec3::new(0.0, 0.0, -3.0)),
+            [Vec3::x(), Vec3::y(), Vec3::z()]
+        );
+        // Horizontal speeds up to 1e-12 m/s count as none; above it they set û.
+        assert_eq!(axes(&Vec3::new(0.0, 1e-12, 0.0))[0], Vec3::x());
+        assert_eq!(axes(&Vec3::new(0.0, 2e-12, 0.0))[0], Vec3::y());
+        assert_eq!(axes(&Vec3::new(0.0, -2e-12, 5.0))[1], Vec3::x());
+    }
+
+    /// The `u` filter is the exact first-order discretisation of the module docs:
+    /// `x_0 = σ n_0`, `x_k = a x_{k-1} + σ √(1 - a²) n_k`, `a = exp(-dt/T)`.
+    #[test]
+    fn first_order_is_the_exact_gauss_markov_recursion() {
+        let (sigma, t, dt) = (1.7, 0.8, 0.05);
+        let mut n = Normal::new(99);
+        let mut draws = Normal::new(99);
+        let mut f = FirstOrder::new(sigma, t, dt, &mut n);
+        let a = (-dt / t).exp();
+        let mut x = sigma * draws.sample();
+        assert_eq!(f.output(), x);
+        for k in 1..200 {
+            f.step(&mut n);
+            x = a * x + sigma * (1.0 - a * a).sqrt() * draws.sample();
+            assert!(
+                (f.output() - x).abs() < 1e-12,
+                "k={k}: {} vs {x}",
+                f.output()
+            );
+        }
+        // Without noise it decays by a per step: that is the pole -1/T.
+        let mut quiet = FirstOrder {
+            x: 2.0,
+            a: f.a,
+            gain: 0.0,
+        };
+        quiet.step(&mut n);
+        assert!((quiet.output() - 2.0 * (-dt / t).exp()).abs() < 1e-15);
+    }
+
+    /// The `v`/`w` filter: `Φ = e^{A dt}` (checked against the power series of the
+    /// matrix exponential), the state advanced by `x ← Φ x + L η` with the Cholesky factor
+    /// of `Q` and two fresh normals per step, the output `y = C x`, `C = [p², √3 p]`, and
+    /// the DC gain of `G(s) = (p² + √3 p s)/(s + p)²` equal to 1 (a constant state input
+    /// `B u` settles at `y = u`).
+    #[test]
+    fn second_order_is_the_documented_realisation() {
+        let (sigma, t, dt) = (0.9, 0.3, 0.07);
+        let p = 1.0 / t;
+        let mut n = Normal::new(5);
+        let mut draws = Normal::new(5);
+        let mut f = SecondOrder::new(sigma, t, dt, &mut n);
+        // e^{A dt} by its power series.
+        let a = [[0.0, dt], [-p * p * dt, -2.0 * p * dt]];
+        let mut term = [[1.0, 0.0], [0.0, 1.0]];
+        let mut exp = term;
+        for k in 1..40 {
+            let mut next = [[0.0; 2]; 2];
+            for i in 0..2 {
+                for j in 0..2 {
+                    next[i][j] = (term[i][0] * a[0][j] + term[i][1] * a[1][j]) / k as f64;
+                }
+            }
+            term = next;
+            for i in 0..2 {
+                for j in 0..2 {
+                    exp[i][j] += term[i][j];
+                }
+            }
+        }
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((f.phi[i][j] - exp[i][j]).abs() < 1e-14, "Φ[{i}][{j}]");
+            }
+        }
+        assert!((f.c[0] - p * p).abs() < 1e-12 && (f.c[1] - 3f64.sqrt() * p).abs() < 1e-12);
+        // Stationary start: x_0 = (√(q/4p³) n_0, √(q/4p) n_1), q = σ² T.
+        let q = sigma * sigma * t;
+        let mut x = [
+            (q / (4.0 * p * p * p)).sqrt() * draws.sample(),
+            (q / (4.0 * p)).sqrt() * draws.sample(),
+        ];
+        assert_eq!(f.x, x);
+        let (phi, l) = (f.phi, f.chol);
+        for k in 1..100 {
+            f.step(&mut n);
+            let (e1, e2) = (draws.sample(), draws.sample());
+            x = [
+                phi[0][0] * x[0] + phi[0][1] * x[1] + l[0][0] * e1,
+                phi[1][0] * x[0] + phi[1][1] * x[1] + l[1][0] * e1 + l[1][1] * e2,
+            ];
+            for i in 0..2 {
+                assert!((f.x[i] - x[i]).abs() < 1e-12, "k={k}, x{i}");
+            }
+            let y = p * p * x[0] + 3f64.sqrt() * p * x[1];
+            assert!(
+                (f.output() - y).abs() < 1e-12,
+                "k={k}: {} vs {y}",
+                f.output()
+            );
+        }
+        // DC gain: with B u held, the state settles at x = -A⁻¹ B u = (u/p², 0).
+        let still = SecondOrder {
+            x: [0.25 / (p * p), 0.0],
+            ..f.clone()
+        };
+        assert!((still.output() - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn uniform_carries_53_bits_and_normals_come_in_box_muller_pairs() {
+        let two53 = (1u64 << 53) as f64;
+        let (mut u, mut bits) = (SplitMix64::new(2024), SplitMix64::new(2024));
+        for _ in 0..1000 {
+            let x = u.uniform();
+            // x = (k + 1) / 2⁵³ with k the top 53 bits of the next output.
+            assert_eq!(x * two53, (bits.next_u64() >> 11) as f64 + 1.0);
+        }
+        let mut n = Normal::new(31);
+        let mut r = SplitMix64::new(31);
+        for _ in 0..500 {
+            let (z1, z2) = (n.sample(), n.sample());
+            let (u1, u2) = (r.uniform(), r.uniform());
+            let rad = (-2.0 * u1.ln()).sqrt();
+            let ang = 2.0 * std::f64::consts::PI * u2;
+            assert!((z1 - rad * ang.cos()).abs() < 1e-15, "{z1}");
+            assert!((z2 - rad * ang.sin()).abs() < 1e-15, "{z2}");
+        }
+    }
+
+    #[test]
+    fn velocity_is_mean_plus_turbulence_plus_gust() {
+        let gust = GustConfig {
+            t0: 1.0,
+            duration: 2.0,
+            amplitude: [0.0, 2.0, 0.0],
+        };
+        let w = WindConfig {
+            mean: [4.0, -1.0, 0.5],
+            drag_coefficient: 0.2,
+            dryden: Some(dryden(8)),
+            gust: Some(gust),
+        }
+        .build_for("w", 5.0)
+        .unwrap();
+        let direct = turbulence(&dryden(8), [4.0, -1.0, 0.5], 5.0);
+        let mean = Vec3::new(4.0, -1.0, 0.5);
+        for &t in &[0.0, 0.5, 1.7, 2.0, 3.33, 4.0] {
+            let turb = w.turbulence(t);
+            assert_eq!(turb, direct.eval(t), "t={t}");
+            assert!(turb.norm() > 0.0);
+            let want = mean + turb + gust.eval(t);
+            assert!((w.velocity(t) - want).norm() < 1e-14, "t={t}");
+            let vel = Vec3::new(1.0, 2.0, 3.0);
+            assert!((w.drag_force(t, &vel) - 0.2 * (want - vel)).norm() < 1e-14);
+        }
+    }
+
+    #[cfg(feature = "scenario")]
+    #[test]
+    fn toml_defaults_are_the_documented_ones() {
+        let w: WindConfig = toml::from_str(
+            "mean = [1.0, 0.0, 0.0]\n[dryden]\naltitude = 10.0\nw20 = 5.0\nairspeed = 3.0\n",
+        )
+        .unwrap();
+        assert_eq!(w.drag_coefficient, WindConfig::DEFAULT_DRAG);
+        assert_eq!(WindConfig::DEFAULT_DRAG, 0.3);
+        let d = w.dryden.unwrap();
+        assert_eq!((d.dt, d.seed), (0.001, 0));
+        assert_eq!(DrydenConfig::DEFAULT_DT, 0.001);
+        assert_eq!(WindConfig::default().drag_coefficient, 0.3);
+    }
 }

@@ -121,4 +121,135 @@ mod tests {
         assert_eq!(settling_time(&t, &[1.0, 0.5, 0.01, 0.2], 0.1), None);
         assert_eq!(settling_time(&t, &[0.0; 4], 0.1), Some(0.0));
     }
+
+    #[test]
+    fn settling_counts_the_tolerance_itself_as_inside() {
+        let t = [0.5, 1.5, 2.5];
+        // |e| = tol is settled; the first sample above tol is not.
+        assert_eq!(settling_time(&t, &[1.0, 0.1, -0.1], 0.1), Some(1.5));
+        assert_eq!(settling_time(&t, &[1.0, 0.1, 0.1 + 1e-12], 0.1), None);
+        assert_eq!(settling_time(&t, &[0.1, -0.1, 0.1], 0.1), Some(0.5));
+        // No samples: nothing settles.
+        assert_eq!(settling_time(&[], &[], 0.1), None);
+        // Empty columns: zero RMSE and zero max.
+        assert_eq!(rmse3(&[]), [0.0; 3]);
+        assert_eq!(max_abs3(&[]), [0.0; 3]);
+    }
+
+    #[test]
+    fn diff_and_axis_by_hand() {
+        assert_eq!(
+            diff(&[3.0, -1.0, 0.5], &[1.0, 2.0, 0.25]),
+            vec![2.0, -3.0, 0.25]
+        );
+        let col = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        assert_eq!(axis(&col, 0), vec![1.0, 4.0]);
+        assert_eq!(axis(&col, 1), vec![2.0, 5.0]);
+        assert_eq!(axis(&col, 2), vec![3.0, 6.0]);
+    }
+
+    /// Four rows; every quantity computed by hand from its definition.
+    #[test]
+    fn summary_of_a_small_log_by_hand() {
+        let t = vec![0.0, 0.5, 1.25, 2.0];
+        let offset = [1.0, -1.0, 2.0];
+        // Position errors: the norm leaves 0.05 m for good after row 1
+        // (|(0.03, 0.03, 0.03)| = 0.052 > 0.05, |(0.028, 0.028, 0.028)| = 0.0485).
+        let e_x = [
+            [3.0, 4.0, 12.0],
+            [0.03, 0.03, 0.03],
+            [0.028, 0.028, 0.028],
+            [0.001, -0.002, 0.002],
+        ];
+        let x_ref: Vec<f64> = (0..4).flat_map(|_| offset).collect();
+        let x: Vec<f64> = e_x
+            .iter()
+            .flat_map(|e| [e[0] + offset[0], e[1] + offset[1], e[2] + offset[2]])
+            .collect();
+        let e_a = [
+            [0.1, -0.2, 0.0],
+            [0.0, 0.1, 0.3],
+            [-0.3, 0.0, 0.0],
+            [0.2, 0.2, -0.1],
+        ];
+        let euler_ref = vec![0.5; 12];
+        let euler: Vec<f64> = e_a.iter().flatten().map(|e| e + 0.5).collect();
+        let thrust = vec![1.0, 2.0, 3.0, 4.0];
+        let torque = vec![
+            0.1, 0.0, -0.2, //
+            0.1, 0.4, 0.0, //
+            -0.1, 0.0, 0.2, //
+            -0.1, 0.0, 0.0,
+        ];
+        // True roll moment alternating ±2 N·m: mean |τ_ext,1| = 2, tolerance 0.2 N·m.
+        let tau_ext = vec![
+            2.0, 0.5, 0.0, //
+            -2.0, 0.5, 0.0, //
+            2.0, 0.5, 0.0, //
+            -2.0, 0.5, 0.0,
+        ];
+        // Roll estimate errors 1, 0.3, 0.1, 0.15: settled (≤ 0.2) from row 2 on.
+        let e_f = [
+            [1.0, 0.0, 0.0],
+            [0.3, 0.1, 0.0],
+            [0.1, -0.1, 0.0],
+            [0.15, 0.0, 0.0],
+        ];
+        let f_hat: Vec<f64> = e_f
+            .iter()
+            .zip(tau_ext.chunks_exact(3))
+            .flat_map(|(e, tau)| [e[0] + tau[0], e[1] + tau[1], e[2] + tau[2]])
+            .collect();
+        let log = Log {
+            t: t.clone(),
+            x,
+            x_ref,
+            euler,
+            euler_ref,
+            thrust,
+            torque: torque.clone(),
+            tau_ext,
+            f_hat,
+            ..Default::default()
+        };
+        let s = Summary::of(&log);
+        let rms =
+            |col: &dyn Fn(usize) -> f64| ((0..4).map(|k| col(k).powi(2)).sum::<f64>() / 4.0).sqrt();
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        for i in 0..3 {
+            assert!(close(s.position_rmse[i], rms(&|k| e_x[k][i])), "{s:?}");
+            assert!(close(s.attitude_rmse[i], rms(&|k| e_a[k][i])), "{s:?}");
+            assert!(close(s.torque_rms[i], rms(&|k| torque[3 * k + i])), "{s:?}");
+            assert!(close(s.estimate_rmse[i], rms(&|k| e_f[k][i])), "{s:?}");
+        }
+        for (got, want) in s.position_max.iter().zip([3.0, 4.0, 12.0]) {
+            assert!(close(*got, want), "{s:?}");
+        }
+        for (got, want) in s.attitude_max.iter().zip([0.3, 0.2, 0.3]) {
+            assert!(close(*got, want), "{s:?}");
+        }
+        // RMS thrust sqrt((1 + 4 + 9 + 16)/4) = sqrt(7.5).
+        assert!(close(s.thrust_rms, 7.5f64.sqrt()), "{s:?}");
+        assert_eq!(s.position_settling, Some(1.25));
+        assert_eq!(s.estimate_settling, Some(1.25));
+        // The estimate tolerance is never below 0.01 N·m: with τ_ext = 0 the same errors
+        // settle only when they are within 0.01 (never, here).
+        let quiet = Log {
+            tau_ext: vec![0.0; 12],
+            f_hat: e_f.iter().flatten().copied().collect(),
+            ..log.clone()
+        };
+        assert_eq!(Summary::of(&quiet).estimate_settling, None);
+        let small = Log {
+            tau_ext: vec![0.0; 12],
+            f_hat: vec![
+                1.0, 0.0, 0.0, //
+                0.011, 0.0, 0.0, //
+                0.01, 0.0, 0.0, //
+                -0.01, 0.0, 0.0,
+            ],
+            ..log
+        };
+        assert_eq!(Summary::of(&small).estimate_settling, Some(1.25));
+    }
 }

@@ -631,6 +631,13 @@ mod tests {
             Some("NaN"),
         );
         expect_invalid(
+            circle(f64::INFINITY, 1.0).build(),
+            "trajectory.radius",
+            Some("inf"),
+        );
+        // The smallest positive radius is a radius.
+        assert!(circle(f64::MIN_POSITIVE, 1.0).build().is_ok());
+        expect_invalid(
             circle(1.0, f64::INFINITY).build(),
             "trajectory.omega",
             Some("inf"),

@@ -341,4 +341,196 @@ mod tests {
             .to_string();
         assert!(e.contains("a.t[2]") && e.contains("0.5"), "{e}");
     }
+
+    /// Every channel of a `dim`-channel curve at `t`.
+    fn eval_all(pw: &Piecewise, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let d = pw.dim();
+        let (mut p, mut v, mut a) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        pw.eval(t, &mut p, &mut v, &mut a);
+        (p, v, a)
+    }
+
+    /// Value, rate and acceleration continuous across every interior knot (one-sided
+    /// evaluations `1e-12` s either side), in every channel.
+    fn assert_c2(pw: &Piecewise) {
+        let k = pw.knots();
+        for &x in &k[1..k.len() - 1] {
+            let (l, r) = (eval_all(pw, x - 1e-12), eval_all(pw, x + 1e-12));
+            for c in 0..pw.dim() {
+                assert!((l.0[c] - r.0[c]).abs() < 1e-9, "C0 at {x}, channel {c}");
+                assert!(
+                    (l.1[c] - r.1[c]).abs() < 1e-8,
+                    "C1 at {x}, channel {c}: {l:?} {r:?}"
+                );
+                assert!(
+                    (l.2[c] - r.2[c]).abs() < 1e-7,
+                    "C2 at {x}, channel {c}: {l:?} {r:?}"
+                );
+            }
+        }
+    }
+
+    /// Non-uniform knots and three unrelated channels, laid out `values[i * 3 + c]`.
+    fn three_channels() -> (Vec<f64>, Vec<f64>) {
+        let t = vec![-1.0, -0.2, 0.5, 1.7, 2.0, 3.6];
+        let values = t
+            .iter()
+            .flat_map(|&x: &f64| [(1.3 * x).sin(), 0.5 * x * x - x, (0.7 * x).exp()])
+            .collect();
+        (t, values)
+    }
+
+    #[test]
+    fn natural_cubic_in_three_channels_interpolates_and_is_c2() {
+        let (t, y) = three_channels();
+        let pw = Piecewise::natural_cubic(&t, &y, 3);
+        assert_eq!(pw.dim(), 3);
+        assert_eq!(pw.knots(), &t[..]);
+        for (i, &x) in t.iter().enumerate() {
+            let (p, _, a) = eval_all(&pw, x);
+            for c in 0..3 {
+                assert!((p[c] - y[3 * i + c]).abs() < 1e-12, "knot {i}, channel {c}");
+            }
+            // Natural ends: zero second derivative at the first and last knot.
+            if i == 0 || i == t.len() - 1 {
+                assert!(a.iter().all(|a| a.abs() < 1e-12), "knot {i}: {a:?}");
+            }
+        }
+        assert_c2(&pw);
+        // Each channel is the spline of that channel alone.
+        for c in 0..3 {
+            let yc: Vec<f64> = (0..t.len()).map(|i| y[3 * i + c]).collect();
+            let one = Piecewise::natural_cubic(&t, &yc, 1);
+            for &x in &[-0.9, 0.0, 0.5, 1.0, 1.9, 3.0] {
+                let (all, single) = (eval_all(&pw, x), eval1(&one, x));
+                assert!((all.0[c] - single.0).abs() < 1e-12, "x={x}, c={c}");
+                assert!((all.1[c] - single.1).abs() < 1e-12, "x={x}, c={c}");
+                assert!((all.2[c] - single.2).abs() < 1e-12, "x={x}, c={c}");
+            }
+        }
+        // At the last knot the curve still moves (its left-hand rate); only after it is
+        // the end value held with zero rate.
+        let end = *t.last().unwrap();
+        let (at, before) = (eval_all(&pw, end), eval_all(&pw, end - 1e-12));
+        for c in 0..3 {
+            assert!(at.1[c].abs() > 1e-3, "channel {c}: {at:?}");
+            assert!((at.1[c] - before.1[c]).abs() < 1e-8);
+        }
+        let after = eval_all(&pw, end + 1e-9);
+        assert_eq!(after.0, y[15..].to_vec());
+        assert_eq!((after.1, after.2), (vec![0.0; 3], vec![0.0; 3]));
+        // Before the first knot: the first value, at rest.
+        let before = eval_all(&pw, -1.5);
+        assert_eq!(before.0, y[..3].to_vec());
+        assert_eq!((before.1, before.2), (vec![0.0; 3], vec![0.0; 3]));
+    }
+
+    #[test]
+    fn natural_cubic_on_two_knots_is_the_chord() {
+        let pw = Piecewise::natural_cubic(&[1.0, 3.0], &[2.0, -1.0, 5.0, 0.0], 2);
+        let (p, v, a) = eval_all(&pw, 1.5);
+        assert!(
+            (p[0] - 2.75).abs() < 1e-15 && (p[1] - (-0.75)).abs() < 1e-15,
+            "{p:?}"
+        );
+        assert!(
+            (v[0] - 1.5).abs() < 1e-15 && (v[1] - 0.5).abs() < 1e-15,
+            "{v:?}"
+        );
+        assert_eq!(a, vec![0.0, 0.0]);
+    }
+
+    #[test]
+    fn quintic_hermite_matches_the_data_at_every_knot_in_every_channel() {
+        let t = [0.0, 0.5, 1.7, 2.0];
+        let p = [1.0, -1.0, 2.0, 0.5, -0.5, 3.0, 0.0, 1.0];
+        let v = [0.3, 2.0, -1.0, 0.0, 1.5, -0.7, 0.2, 0.4];
+        let a = [0.0, -2.0, 4.0, 1.0, -3.0, 0.5, 2.5, -1.0];
+        let pw = Piecewise::quintic_hermite(&t, &p, &v, &a, 2);
+        for (i, &x) in t.iter().enumerate() {
+            // Approach each knot from inside each segment it bounds.
+            let sides: &[f64] = match i {
+                0 => &[0.0],
+                3 => &[-1e-12],
+                _ => &[-1e-12, 0.0],
+            };
+            for &dx in sides {
+                let got = eval_all(&pw, x + dx);
+                for c in 0..2 {
+                    let j = 2 * i + c;
+                    assert!((got.0[c] - p[j]).abs() < 1e-9, "p at knot {i}{dx:+}, c={c}");
+                    assert!((got.1[c] - v[j]).abs() < 1e-8, "v at knot {i}{dx:+}, c={c}");
+                    assert!((got.2[c] - a[j]).abs() < 1e-7, "a at knot {i}{dx:+}, c={c}");
+                }
+            }
+        }
+        assert_c2(&pw);
+        let after = eval_all(&pw, 2.5);
+        assert_eq!(after.0, vec![0.0, 1.0]);
+        assert_eq!((after.1, after.2), (vec![0.0; 2], vec![0.0; 2]));
+    }
+
+    #[test]
+    fn min_jerk_stops_at_every_knot_in_every_channel() {
+        let t = [0.0, 2.0, 2.5];
+        let y = [0.0, 1.0, 4.0, -2.0, 5.0, 5.0];
+        let pw = Piecewise::min_jerk(&t, &y, 2);
+        for (i, &x) in t.iter().enumerate() {
+            let (p, v, a) = eval_all(&pw, x);
+            assert_eq!(p, vec![y[2 * i], y[2 * i + 1]], "knot {i}");
+            assert!(
+                v.iter().chain(&a).all(|z| z.abs() < 1e-12),
+                "knot {i}: {v:?} {a:?}"
+            );
+        }
+        // Midpoint of a segment: half way, at 1.875 times the mean rate.
+        let (p, v, _) = eval_all(&pw, 1.0);
+        assert!(
+            (p[0] - 2.0).abs() < 1e-12 && (p[1] - (-0.5)).abs() < 1e-12,
+            "{p:?}"
+        );
+        assert!((v[0] - 1.875 * 2.0).abs() < 1e-12 && (v[1] - 1.875 * -1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn quintic_fd_in_two_channels_reproduces_lines_and_interior_quadratics() {
+        // Channel 0 linear (exact everywhere), channel 1 quadratic (exact on interior
+        // segments); the ends have zero curvature and the secant rates.
+        let t = [0.0, 0.4, 1.0, 1.9, 2.5, 4.0];
+        let lin = |x: f64| 3.0 - 2.0 * x;
+        let quad = |x: f64| 1.0 + 2.0 * x - 0.75 * x * x;
+        let y: Vec<f64> = t.iter().flat_map(|&x| [lin(x), quad(x)]).collect();
+        let pw = Piecewise::quintic_fd(&t, &y, 2);
+        for &x in &[0.0, 0.1, 0.4, 0.9, 1.5, 2.2, 3.0, 3.9, 4.0] {
+            let (p, v, a) = eval_all(&pw, x);
+            assert!((p[0] - lin(x)).abs() < 1e-12, "x={x}");
+            assert!((v[0] + 2.0).abs() < 1e-12, "x={x}: {v:?}");
+            assert!(a[0].abs() < 1e-11, "x={x}: {a:?}");
+        }
+        for &x in &[0.4, 0.5, 1.3, 2.2, 2.5] {
+            let (p, v, a) = eval_all(&pw, x);
+            assert!((p[1] - quad(x)).abs() < 1e-12, "x={x}");
+            assert!((v[1] - (2.0 - 1.5 * x)).abs() < 1e-12, "x={x}");
+            assert!((a[1] + 1.5).abs() < 1e-11, "x={x}: {a:?}");
+        }
+        let (_, v0, a0) = eval_all(&pw, 0.0);
+        let (_, v1, a1) = eval_all(&pw, 4.0);
+        assert!(
+            (v0[1] - (quad(0.4) - quad(0.0)) / 0.4).abs() < 1e-12,
+            "{v0:?}"
+        );
+        assert!(
+            (v1[1] - (quad(4.0) - quad(2.5)) / 1.5).abs() < 1e-12,
+            "{v1:?}"
+        );
+        assert!(
+            a0.iter().chain(&a1).all(|a| a.abs() < 1e-12),
+            "{a0:?} {a1:?}"
+        );
+        assert_c2(&pw);
+        for (i, &x) in t.iter().enumerate() {
+            let (p, _, _) = eval_all(&pw, x);
+            assert!((p[1] - y[2 * i + 1]).abs() < 1e-12, "knot {i}");
+        }
+    }
 }
