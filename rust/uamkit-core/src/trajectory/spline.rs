@@ -342,6 +342,24 @@ mod tests {
         assert!(e.contains("a.t[2]") && e.contains("0.5"), "{e}");
     }
 
+    #[test]
+    #[should_panic(expected = "at least one channel")]
+    fn no_channels_is_refused() {
+        Piecewise::natural_cubic(&[0.0, 1.0], &[], 0);
+    }
+
+    #[test]
+    #[should_panic(expected = "at least two knots")]
+    fn one_knot_is_refused() {
+        Piecewise::min_jerk(&[0.0], &[1.0], 1);
+    }
+
+    #[test]
+    #[should_panic(expected = "values must be n_knots × dim")]
+    fn values_of_the_wrong_length_are_refused() {
+        Piecewise::quintic_fd(&[0.0, 1.0, 2.0], &[1.0, 2.0, 3.0, 4.0], 2);
+    }
+
     /// Every channel of a `dim`-channel curve at `t`.
     fn eval_all(pw: &Piecewise, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let d = pw.dim();
