@@ -296,22 +296,29 @@ struct Turbulence {
 }
 
 impl Turbulence {
-    fn generate(cfg: &DrydenConfig, mean: &Vec3, duration: f64, field: &str) -> Result<Self> {
+    /// The number of grid points covering `[0, duration]` s with step `dt` s, one point
+    /// beyond each end (`ceil(duration / dt) + 2`), or the error naming `{field}.dt` when
+    /// that exceeds [`MAX_TURBULENCE_SAMPLES`].
+    fn grid_len(duration: f64, dt: f64, field: &str) -> Result<usize> {
         if !(duration.is_finite() && duration > 0.0) {
             return Err(Error::invalid("duration", duration, "a finite time > 0 s"));
         }
-        let steps = (duration / cfg.dt).ceil();
+        let steps = (duration / dt).ceil();
         if steps + 2.0 > MAX_TURBULENCE_SAMPLES as f64 {
             return Err(Error::invalid(
                 format!("{field}.dt"),
-                cfg.dt,
+                dt,
                 format!(
                     "a grid step giving at most {MAX_TURBULENCE_SAMPLES} points over \
                      duration = {duration} s"
                 ),
             ));
         }
-        let n = steps as usize + 2;
+        Ok(steps as usize + 2)
+    }
+
+    fn generate(cfg: &DrydenConfig, mean: &Vec3, duration: f64, field: &str) -> Result<Self> {
+        let n = Self::grid_len(duration, cfg.dt, field)?;
         let sc = cfg.scales();
         let v = cfg.airspeed;
         let mut seeds = SplitMix64::new(cfg.seed);
@@ -999,6 +1006,33 @@ mod tests {
         assert_eq!(tb.samples.len(), 3);
         let tb = Turbulence::generate(&cfg, &mean, 1.5, "w.dryden").unwrap();
         assert_eq!(tb.samples.len(), 4);
+    }
+
+    /// The grid cap at and beyond its limit, without generating the series: with dt = 1 s
+    /// a duration of MAX − 2 s gives exactly MAX points (accepted), one more second gives
+    /// MAX + 1 (refused, naming `{field}.dt`, its value and the limit); a duration just
+    /// above a whole number of steps adds one point (ceil).
+    #[test]
+    fn grid_len_at_and_beyond_the_cap() {
+        let max = MAX_TURBULENCE_SAMPLES;
+        let at = (max - 2) as f64;
+        assert_eq!(Turbulence::grid_len(at, 1.0, "w.dryden").unwrap(), max);
+        assert_eq!(Turbulence::grid_len(at - 1.0, 1.0, "w").unwrap(), max - 1);
+        assert_eq!(Turbulence::grid_len(at * 2.0, 2.0, "w").unwrap(), max);
+        match Turbulence::grid_len(at + 1.0, 1.0, "w.dryden") {
+            Err(e @ Error::Invalid { .. }) => assert_eq!(
+                e.to_string(),
+                format!(
+                    "invalid value for `w.dryden.dt`: 1 (expected a grid step giving at \
+                     most {max} points over duration = {} s)",
+                    at + 1.0
+                )
+            ),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(Turbulence::grid_len(10.0, 4.0, "w").unwrap(), 5);
+        assert_eq!(Turbulence::grid_len(8.0, 4.0, "w").unwrap(), 4);
+        assert_eq!(Turbulence::grid_len(8.5, 4.0, "w").unwrap(), 5);
     }
 
     /// The series is the three filters' outputs laid out on the documented triad: `u`
