@@ -1213,6 +1213,10 @@ fn se3_without_a_force_keeps_the_thrust_axis() {
 
 #[test]
 fn se3_with_the_force_along_the_heading_keeps_the_second_axis() {
+    let is_rotation = |rd: &Mat3| {
+        (rd.transpose() * rd - Mat3::identity()).norm() < 1e-14
+            && (rd.determinant() - 1.0).abs() < 1e-14
+    };
     let mut c = se3_free_space();
     // Level at yaw 0: b2d = e2. Then a horizontal force along the heading e1 (90° tilt):
     // b3d × b1d = 0, b2d stays e2 and b1d = b2d × b3d = -e3.
@@ -1220,15 +1224,30 @@ fn se3_with_the_force_along_the_heading_keeps_the_second_axis() {
     se3_force(&mut c, Vec3::x(), 0.0);
     let rd = *c.desired_attitude();
     assert!((rd - Mat3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0)).norm() < 1e-15);
-    // From a level frame at yaw 0.5, b2d = (-sin 0.5, cos 0.5, 0) is kept while
-    // |b3d × b1d| ≤ 1e-9: F = (1, 0, 1e-9) gives exactly 1e-9; twice that is used.
+    // From a level frame at yaw 0.5, b2d = (-sin 0.5, cos 0.5, 0) is kept, made ⊥ the new
+    // b3d, while |b3d × b1d| ≤ 1e-9: F = (1, 0, 1e-9) gives exactly 1e-9; twice that is
+    // the regular case, b2d = e2 exactly.
     se3_force(&mut c, Vec3::z(), 0.5);
     let b2_prev = c.desired_attitude().column(1).into_owned();
     assert!((b2_prev - Vec3::new(-(0.5f64.sin()), 0.5f64.cos(), 0.0)).norm() < 1e-15);
-    se3_force(&mut c, Vec3::new(1.0, 0.0, 1e-9), 0.0);
-    assert_eq!(c.desired_attitude().column(1), b2_prev);
+    let f = Vec3::new(1.0, 0.0, 1e-9);
+    se3_force(&mut c, f, 0.0);
+    let rd = *c.desired_attitude();
+    let b3 = f.normalize();
+    let want = (b2_prev - b3 * b2_prev.dot(&b3)).normalize();
+    assert!((rd.column(1) - want).norm() < 1e-15, "{}", rd.column(1));
+    assert!(rd.column(1).z > 1e-10, "the kept axis, not the regular e2");
+    assert!(is_rotation(&rd), "{rd}");
     se3_force(&mut c, Vec3::new(1.0, 0.0, 2e-9), 0.0);
     assert_eq!(c.desired_attitude().column(1), Vec3::y());
+    // The previous b2d along the new b3d as well (level at yaw 0, then F along e2 with the
+    // heading e2): b2d = b3d × b1_prev = e2 × e1 = -e3, R_d = [e1, -e3, e2].
+    se3_force(&mut c, Vec3::z(), 0.0);
+    se3_force(&mut c, Vec3::y(), std::f64::consts::FRAC_PI_2);
+    let rd = *c.desired_attitude();
+    let want = Mat3::from_columns(&[Vec3::x(), -Vec3::z(), Vec3::y()]);
+    assert!((rd - want).norm() < 1e-15, "{rd}");
+    assert!(is_rotation(&rd), "{rd}");
 }
 
 // ---------------------------------------------------------------------------------------

@@ -206,7 +206,8 @@ impl Controller for Se3 {
         let rot = meas.q.to_rotation_matrix().into_inner();
         let thrust = force.dot(&(rot * e3));
         // Desired frame. Degenerate cases keep the previous R_d's axes: |F| = 0 (free fall
-        // commanded) keeps b3d; b3d ∥ b1d (90° tilt towards the heading) keeps b2d.
+        // commanded) keeps b3d; b3d ∥ b1d (90° tilt towards the heading) keeps b2d, made
+        // perpendicular to the new b3d (Gram–Schmidt) so that R_d stays a rotation.
         let norm = force.norm();
         let b3d = if norm > 1e-9 {
             force / norm
@@ -219,7 +220,7 @@ impl Controller for Se3 {
         let b2d = if n > 1e-9 {
             cross / n
         } else {
-            self.r_d.column(1).into_owned()
+            kept_second_axis(&self.r_d, &b3d)
         };
         let b1d = b2d.cross(&b3d);
         self.r_d = Mat3::from_columns(&[b1d, b2d, b3d]);
@@ -265,6 +266,22 @@ impl Controller for Se3 {
         self.r_d = Mat3::from_column_slice(&s[4..13]);
         self.omega_d = get3(&s[13..16]);
         Ok(())
+    }
+}
+
+/// The second axis of the desired frame when `b3d ∥ b1d` (90° tilt towards the heading):
+/// the previous `b2d` projected onto the plane ⊥ `b3d` and normalised; if that is
+/// along `b3d` too, `b3d × b1` of the previous frame (⊥ `b3d`, since the previous `b1` ⊥
+/// the previous `b2`). Either way `[b2d × b3d, b2d, b3d]` is a rotation.
+fn kept_second_axis(prev: &Mat3, b3d: &Vec3) -> Vec3 {
+    let b2 = prev.column(1).into_owned();
+    let p = b2 - b3d * b2.dot(b3d);
+    let n = p.norm();
+    if n > 1e-9 {
+        p / n
+    } else {
+        let q = b3d.cross(&prev.column(0).into_owned());
+        q / q.norm()
     }
 }
 
