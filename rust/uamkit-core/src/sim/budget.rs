@@ -182,6 +182,123 @@ mod tests {
     }
 
     #[test]
+    fn sizes_in_words_at_each_unit_boundary() {
+        assert_eq!(size_words(0), "0 B");
+        assert_eq!(size_words((1 << 20) - 1), "1048575 B");
+        assert_eq!(size_words(1 << 20), "1.000 MiB");
+        assert_eq!(size_words(3 << 19), "1.500 MiB");
+        assert_eq!(size_words((1 << 30) - (1 << 20)), "1023.000 MiB");
+        assert_eq!(size_words(1 << 30), "1.000 GiB");
+        assert_eq!(size_words(5 << 29), "2.500 GiB");
+    }
+
+    #[test]
+    fn the_estimate_is_what_a_run_writes_and_the_message_is_exact() {
+        // Independent path: a run with a log row every 3 outer periods and the inputs
+        // recorded holds exactly the rows and inner records the estimate counts.
+        let mut sc = crate::scenario::Scenario::builtin("hover").unwrap();
+        sc.rates = Rates {
+            inner_dt: 0.002,
+            outer_dt: 0.01,
+            log_dt: 0.03,
+        };
+        sc.duration = 0.12;
+        let s = sc.schedule().unwrap();
+        let b = LogBudget::of(&s, true);
+        assert_eq!((b.rows, b.inner), (5, 60));
+        let opts = crate::sim::SimOptions {
+            record_inputs: true,
+            ..Default::default()
+        };
+        let log = crate::sim::simulate_opts(&sc, &opts).unwrap();
+        assert_eq!(log.len() as u64, b.rows);
+        assert_eq!(log.inner_t.len() as u64, b.inner);
+        assert_eq!(b.bytes, 5 * row_bytes() + 60 * 48);
+        assert_eq!(LogBudget::of(&s, false).bytes, 5 * row_bytes());
+        assert_eq!(LogBudget::of(&s, false).inner, 0);
+        // At the limit it fits; one byte less is the error, word for word.
+        assert_eq!(b.check(b.bytes), Ok(()));
+        assert_eq!(
+            b.check(b.bytes - 1).unwrap_err().to_string(),
+            format!(
+                "invalid value for `duration`: 0.12 (expected a run whose log fits in {} B \
+                 (set UAMKIT_MAX_LOG_BYTES in bytes to raise it): 5 rows at rates.log_dt = \
+                 0.03 s × {} B + 60 inner records at rates.inner_dt = 0.002 s × 48 B = {} B; \
+                 shorten the run or raise rates.log_dt)",
+                b.bytes - 1,
+                row_bytes(),
+                b.bytes
+            )
+        );
+        let plain = LogBudget::of(&s, false);
+        assert_eq!(
+            plain.check(plain.bytes - 1).unwrap_err().to_string(),
+            format!(
+                "invalid value for `duration`: 0.12 (expected a run whose log fits in {} B \
+                 (set UAMKIT_MAX_LOG_BYTES in bytes to raise it): 5 rows at rates.log_dt = \
+                 0.03 s × {} B = {} B; shorten the run or raise rates.log_dt)",
+                plain.bytes - 1,
+                row_bytes(),
+                plain.bytes
+            )
+        );
+    }
+
+    /// Run in a child process by `the_limit_comes_from_the_environment` (the variable is
+    /// process-wide: setting it here would race with the other tests' runs).
+    #[test]
+    #[ignore = "run by the_limit_comes_from_the_environment in a child process"]
+    fn limit_in_a_child_process() {
+        let s = Schedule::new(&Rates::default(), 2.0).unwrap();
+        println!("LIMIT={:?} CHECK={:?}", limit(), check(&s, false).is_ok());
+    }
+
+    #[test]
+    fn the_limit_comes_from_the_environment() {
+        let child = |value: Option<&str>| {
+            let mut cmd = std::process::Command::new(std::env::current_exe().unwrap());
+            cmd.args([
+                "--exact",
+                "sim::budget::tests::limit_in_a_child_process",
+                "--ignored",
+                "--nocapture",
+                "--test-threads=1",
+            ]);
+            match value {
+                Some(v) => cmd.env(LIMIT_ENV, v),
+                None => cmd.env_remove(LIMIT_ENV),
+            };
+            let out = cmd.output().unwrap();
+            assert!(out.status.success(), "{out:?}");
+            let text = String::from_utf8(out.stdout).unwrap();
+            text.lines()
+                .find_map(|l| l.split_once("LIMIT=").map(|(_, r)| r))
+                .unwrap_or_else(|| panic!("no LIMIT line in {text}"))
+                .to_string()
+        };
+        let bytes = LogBudget::of(&Schedule::new(&Rates::default(), 2.0).unwrap(), false).bytes;
+        assert_eq!(DEFAULT_LIMIT, 4 * 1024 * 1024 * 1024);
+        assert_eq!(child(None), format!("Ok({DEFAULT_LIMIT}) CHECK=true"));
+        assert_eq!(child(Some("1")), "Ok(1) CHECK=false");
+        assert_eq!(
+            child(Some(&format!(" {bytes} "))),
+            format!("Ok({bytes}) CHECK=true")
+        );
+        assert_eq!(
+            child(Some(&(bytes - 1).to_string())),
+            format!("Ok({}) CHECK=false", bytes - 1)
+        );
+        for bad in ["0", "-5", "1.5e9", "lots", ""] {
+            let e = Error::invalid(
+                LIMIT_ENV,
+                format!("{bad:?}"),
+                "a positive integer number of bytes",
+            );
+            assert_eq!(child(Some(bad)), format!("Err({e:?}) CHECK=false"));
+        }
+    }
+
+    #[test]
     fn a_run_beyond_the_default_limit_is_rejected_before_allocating() {
         // 1e6 s at 100 Hz: 1e8 rows of several hundred bytes, tens of GB.
         let mut sc = crate::scenario::Scenario::builtin("hover").unwrap();

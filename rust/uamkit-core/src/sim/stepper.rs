@@ -291,6 +291,47 @@ mod tests {
     }
 
     #[test]
+    fn the_left_limit_is_just_below_the_end_of_the_step() {
+        // The float just below t: nothing lies between it and t.
+        for t in [1.0, 0.01, 1e-300, -1.0, -0.01, 123.456] {
+            let p = prev_float(t);
+            assert!(p < t, "{t}");
+            assert_eq!(f64::from_bits(p.to_bits().wrapping_add(1)).max(t), t, "{t}");
+            assert!(t - p <= t.abs() * f64::EPSILON, "{t}");
+        }
+        let p = prev_float(0.0);
+        assert!(p < 0.0 && p > -1e-300, "{p}");
+        // A step that ends at a jump at t = 0 (a start before 0: an FMU's negative start
+        // time) sees the value before it, like any other.
+        struct JumpAtZero;
+        impl Loads for JumpAtZero {
+            fn loads(&mut self, t: f64, _x: &State) -> (Vec3, Vec3) {
+                let f = if t >= 0.0 { 100.0 } else { 0.0 };
+                (Vec3::new(f, 0.0, 0.0), Vec3::zeros())
+            }
+        }
+        let sc = Scenario::builtin("hover").unwrap();
+        let setup = Setup::new(&sc).unwrap();
+        let mut st = Stepper::new(
+            setup.plant,
+            setup.initial,
+            vec![],
+            -0.01,
+            1.0,
+            StateBounds::default(),
+        )
+        .unwrap();
+        let u = Input {
+            thrust: 0.0,
+            torque: Vec3::zeros(),
+        };
+        st.step(-0.01, 0.0, &u, &mut JumpAtZero).unwrap();
+        assert_eq!(st.state().v.x, 0.0);
+        st.step(0.0, 0.01, &u, &mut JumpAtZero).unwrap();
+        assert!(st.state().v.x > 0.0);
+    }
+
+    #[test]
     fn divergence_is_reported_and_not_committed() {
         let mut st = stepper("hover");
         let before = *st.state();

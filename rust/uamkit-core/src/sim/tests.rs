@@ -343,3 +343,74 @@ fn a_failed_run_keeps_the_rows_before_the_failure() {
     assert!(!log.is_empty());
     assert!(*log.t.last().unwrap() <= t);
 }
+
+#[test]
+fn the_log_is_allocated_once_with_exactly_its_rows_and_taken_apart_without_loss() {
+    // A row every 2 outer periods and the inputs recorded: 0.1 s is 6 rows, 100 records.
+    let mut sc = short("hover", 0.1);
+    sc.rates.log_dt = 0.02;
+    let opts = SimOptions {
+        record_inputs: true,
+        ..Default::default()
+    };
+    let log = simulate_opts(&sc, &opts).unwrap();
+    assert_eq!((log.len(), log.inner_t.len()), (6, 100));
+    // Reserved up front for exactly what the run writes: no column grew or has room left.
+    for (name, _, data) in log.columns() {
+        let col = COLUMNS.iter().find(|c| c.name == name).unwrap();
+        assert_eq!((col.data)(&log).capacity(), data.len(), "{name}");
+    }
+    assert_eq!(log.inner_t.capacity(), 100);
+    assert_eq!(log.inner_input.capacity(), 400);
+    assert_eq!(log.inner_saturated.capacity(), 100);
+    // Row k of a width-3 column is its elements 3k .. 3k+3.
+    for k in 0..log.len() {
+        assert_eq!(
+            Log::vec3(&log.x, k),
+            Vec3::new(log.x[3 * k], log.x[3 * k + 1], log.x[3 * k + 2])
+        );
+    }
+    let cols: Vec<(&str, usize, Vec<f64>)> = log
+        .columns()
+        .into_iter()
+        .map(|(n, w, d)| (n, w, d.to_vec()))
+        .collect();
+    // The CSV holds every value of every row, bit for bit, under the component names.
+    let csv = log.to_csv();
+    let mut lines = csv.lines();
+    let header: Vec<String> = COLUMNS.iter().flat_map(|c| c.component_names()).collect();
+    assert_eq!(lines.next().unwrap(), header.join(","));
+    for k in 0..log.len() {
+        let row: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let want: Vec<f64> = cols
+            .iter()
+            .flat_map(|(_, w, d)| d[k * w..(k + 1) * w].to_vec())
+            .collect();
+        assert_eq!(row.len(), header.len());
+        assert!(
+            row.iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "row {k}"
+        );
+    }
+    assert_eq!(lines.next(), None);
+    let (t, input, sat) = (
+        log.inner_t.clone(),
+        log.inner_input.clone(),
+        log.inner_saturated.clone(),
+    );
+    let parts = log.into_columns();
+    assert_eq!(parts.len(), cols.len() + 3);
+    for (a, b) in parts.iter().zip(&cols) {
+        assert_eq!(a, b);
+    }
+    assert_eq!(parts[cols.len()], ("inner_t", 1, t));
+    assert_eq!(parts[cols.len() + 1], ("inner_input", 4, input));
+    assert_eq!(parts[cols.len() + 2], ("inner_saturated", 1, sat));
+}
