@@ -1078,3 +1078,80 @@ fn parse_errors_quote_a_bounded_excerpt_of_the_line() {
         .to_string();
     assert!(msg.contains("(`duration = 'long'`)"), "{msg}");
 }
+
+#[test]
+fn the_builtins_are_the_shipped_files_and_files_load_like_text() {
+    // Independent path: the names are the files of scenarios/.
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios");
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter_map(|n| n.strip_suffix(".toml").map(str::to_string))
+        .collect();
+    files.sort();
+    let mut names: Vec<String> = Scenario::builtin_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
+    names.sort();
+    assert_eq!(names, files);
+    for name in Scenario::builtin_names() {
+        let path = std::path::PathBuf::from(dir).join(format!("{name}.toml"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let sc = Scenario::from_path(&path).unwrap();
+        assert_eq!(sc, Scenario::from_toml(&text).unwrap(), "{name}");
+        assert_eq!(sc, Scenario::builtin(name).unwrap(), "{name}");
+    }
+    let missing = std::path::Path::new(dir).join("no-such-scenario.toml");
+    match Scenario::from_path(&missing) {
+        Err(Error::Io { path, message }) => {
+            assert_eq!(path, missing.display().to_string());
+            assert!(!message.is_empty());
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn an_override_of_a_missing_key_names_the_key_and_the_known_ones() {
+    let sc = Scenario::builtin("hover").unwrap();
+    match sc.with_override("plant.bogus", "1") {
+        Err(Error::Unknown { kind, name, known }) => {
+            assert_eq!(
+                (kind.as_str(), name.as_str()),
+                ("scenario key", "plant.bogus")
+            );
+            let mut want: Vec<String> = toml::Value::try_from(&sc.plant)
+                .unwrap()
+                .as_table()
+                .unwrap()
+                .keys()
+                .cloned()
+                .collect();
+            want.sort();
+            let mut got: Vec<&str> = known.split(", ").collect();
+            got.sort();
+            assert_eq!(got, want);
+        }
+        other => panic!("{other:?}"),
+    }
+    // A missing table of the optional `[sensors]` is created instead.
+    let sc = sc
+        .with_override("sensors.position.dropout", "0.25")
+        .unwrap();
+    assert_eq!(sc.sensors.unwrap().position.dropout, Some(0.25));
+    // An override sets exactly its key: the rest of the scenario is unchanged.
+    let base = Scenario::builtin("hover").unwrap();
+    let mut want = base.clone();
+    want.plant.body_mass = 2.5;
+    assert_eq!(base.with_override("plant.body_mass", "2.5").unwrap(), want);
+    // `2` for a float field, `[1, 0, 2]` for a float array: the numbers as floats.
+    want.plant.body_mass = 2.0;
+    assert_eq!(base.with_override("plant.body_mass", "2").unwrap(), want);
+    let mut want = base.clone();
+    want.initial.position = [1.0, 0.0, 2.0];
+    assert_eq!(
+        base.with_override("initial.position", "[1, 0, 2]").unwrap(),
+        want
+    );
+}

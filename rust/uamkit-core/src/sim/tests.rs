@@ -414,3 +414,52 @@ fn the_log_is_allocated_once_with_exactly_its_rows_and_taken_apart_without_loss(
     assert_eq!(parts[cols.len() + 1], ("inner_input", 4, input));
     assert_eq!(parts[cols.len() + 2], ("inner_saturated", 1, sat));
 }
+
+#[test]
+fn without_sensors_the_accelerometer_reads_the_true_specific_force() {
+    // The hover vehicle (arm fixed, no payload, no loads) is a rigid body under its
+    // thrust: the specific force is f/M along z_B, with f the input held over the step
+    // that ends at the tick (none yet at tick 0: free fall, specific force 0).
+    let sc = short("hover", 0.1);
+    let opts = SimOptions {
+        record_inputs: true,
+        ..Default::default()
+    };
+    let log = simulate_opts(&sc, &opts).unwrap();
+    assert!(
+        Log::vec3(&log.acc_m, 0).norm() < 1e-9,
+        "{:?}",
+        Log::vec3(&log.acc_m, 0)
+    );
+    for k in 1..log.len() {
+        let f = log.inner_input[4 * (10 * k - 1)];
+        let want = Vec3::new(0.0, 0.0, f / log.mass[k]);
+        let a = Log::vec3(&log.acc_m, k);
+        assert!(
+            (a - want).norm() < 1e-3 * want.norm(),
+            "row {k}: {a:?} vs {want:?}"
+        );
+    }
+}
+
+#[test]
+fn load_models_list_their_jumps() {
+    // Continuous loads have none; a disturbance lists its breakpoints; loads from a
+    // function list what they were given.
+    assert!(crate::plant::HeldLoads::default().events().is_empty());
+    let sc = Scenario::builtin("paper-attitude-s2").unwrap();
+    let d = Setup::new(&sc).unwrap().disturbance;
+    assert_eq!(d.breakpoints(), [30.0]);
+    assert_eq!(d.events(), [30.0]);
+    let f = FnLoads::new(
+        |_t: f64, _s: &State| (Vec3::zeros(), Vec3::zeros()),
+        vec![0.25, 2.0],
+    );
+    assert_eq!(f.events(), [0.25, 2.0]);
+    // The loads of a disturbance are its force and torque at (t, state).
+    use crate::plant::Loads;
+    let mut d = d;
+    let s = State::default();
+    assert_eq!(d.loads(3.0, &s), (d.force(3.0, &s.v), d.torque(3.0)));
+    assert_ne!(d.loads(3.0, &s), (Vec3::zeros(), Vec3::zeros()));
+}
