@@ -463,3 +463,61 @@ fn load_models_list_their_jumps() {
     assert_eq!(d.loads(3.0, &s), (d.force(3.0, &s.v), d.torque(3.0)));
     assert_ne!(d.loads(3.0, &s), (Vec3::zeros(), Vec3::zeros()));
 }
+
+#[test]
+fn a_cancelled_run_stops_at_the_next_outer_period_with_the_rows_before() {
+    // The reference sets the flag at the tick t = 0.05 s; the loop polls it at the start
+    // of every outer period, so it finishes that period and stops at t = 0.06 s.
+    let sc = short("hover", 1.0);
+    let cancel = Cancel::new();
+    let flag = cancel.clone();
+    let traj = sc.trajectory.build().unwrap();
+    let parts = Parts::from_scenario(&sc)
+        .unwrap()
+        .with_reference(move |t: f64| {
+            if t >= 0.05 {
+                flag.cancel();
+            }
+            traj.eval(t)
+        });
+    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+    let opts = SimOptions {
+        cancel,
+        ..Default::default()
+    };
+    let mut log = Log::default();
+    let e = parts
+        .run_into(ctrl.as_mut(), &sc.rates, sc.duration, &opts, &mut log)
+        .unwrap_err();
+    assert_eq!(e, Error::Interrupted { t: 6.0 * 0.01 });
+    assert_eq!(log.t, (0..6).map(|k| k as f64 * 0.01).collect::<Vec<_>>());
+    // The rows it kept are those of the uncancelled run.
+    let full = simulate(&short("hover", 0.1)).unwrap();
+    for c in COLUMNS {
+        assert_eq!(
+            (c.data)(&log)[..],
+            (c.data)(&full)[..6 * c.width],
+            "{}",
+            c.name
+        );
+    }
+}
+
+#[test]
+fn a_cancelled_batch_returns_interrupted_for_every_sample() {
+    let scs: Vec<Scenario> = ["hover", "paper-attitude-s1"]
+        .iter()
+        .map(|n| short(n, 0.05))
+        .collect();
+    let cancel = Cancel::new();
+    let ok = run_batch_cancellable(&scs, &cancel);
+    for (sc, r) in scs.iter().zip(ok) {
+        assert_eq!(r.unwrap(), simulate(sc).unwrap());
+    }
+    cancel.cancel();
+    let out = run_batch_cancellable(&scs, &cancel);
+    assert_eq!(out.len(), 2);
+    for r in out {
+        assert_eq!(r.unwrap_err(), Error::Interrupted { t: 0.0 });
+    }
+}
