@@ -1155,3 +1155,18 @@ fn an_override_of_a_missing_key_names_the_key_and_the_known_ones() {
         want
     );
 }
+
+#[test]
+fn an_unknown_key_is_looked_for_in_its_own_table_only() {
+    // Quoted, the key is not found at the start of a line of its table: the error points
+    // at the table's header, not at the same name in the next table.
+    let text = "name = 'x'\nduration = 1.0\n[controller]\ntype = 'proposed'\n\"betta\" = 2.0\n\
+                [initial]\nbetta = 1.0\n";
+    let msg = Scenario::from_toml(text).unwrap_err().to_string();
+    assert!(
+        msg.starts_with(
+            "cannot parse scenario: line 3, column 1 (`[controller]`): unknown field `betta`"
+        ),
+        "{msg}"
+    );
+}
