@@ -122,3 +122,65 @@ impl AttitudeEstimator for Mahony {
         AttitudeEstimate { q: self.q, omega }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn angles_wrap_into_the_half_open_interval() {
+        assert_eq!(wrap(0.0), 0.0);
+        assert_eq!(wrap(0.5), 0.5);
+        assert_eq!(wrap(-0.5), -0.5);
+        assert_eq!(wrap(PI), PI);
+        assert_eq!(wrap(-PI), PI);
+        assert!((wrap(1.5 * PI) + 0.5 * PI).abs() < 1e-15);
+        assert!((wrap(-1.5 * PI) - 0.5 * PI).abs() < 1e-15);
+        assert!((wrap(6.0) - (6.0 - 2.0 * PI)).abs() < 1e-15);
+        assert!((wrap(2.0 * PI + 0.25) - 0.25).abs() < 1e-15);
+        assert!((wrap(-7.0) - (-7.0 + 2.0 * PI)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_yaw_turns_the_short_way_to_the_source() {
+        // Level, gyro silent: only the yaw error acts, and it turns the estimate the short
+        // way (across ±π when that is shorter) at the rate k_p.
+        let g = 9.81 * Vec3::z();
+        for (from, to) in [(0.0, 0.3), (0.3, 0.0), (-3.0, 3.0), (3.0, -3.0)] {
+            let src = UnitQuaternion::from_euler_angles(0.0, 0.0, to);
+            let mut m = Mahony::new(2.0, 0.0, UnitQuaternion::from_euler_angles(0.0, 0.0, from));
+            let gap = |q: &UnitQuaternion<f64>| wrap(to - euler_from_quat(q.quaternion()).z);
+            let mut prev = gap(&UnitQuaternion::from_euler_angles(0.0, 0.0, from));
+            for _ in 0..100 {
+                let e = m.update(0.001, &Vec3::zeros(), &g, Some(&src));
+                let now = gap(&e.q);
+                assert!(now.abs() < prev.abs() && now * prev > 0.0, "{from} -> {to}");
+                prev = now;
+            }
+            // 0.1 s at k_p = 2 /s: the gap shrinks by e^{-0.2}.
+            let start = wrap(to - from);
+            assert!(
+                (prev / start - (-0.2f64).exp()).abs() < 1e-3,
+                "{prev} of {start}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_bias_estimate_integrates_the_error_against_it() {
+        // A constant gyro bias b with k_p = 0: the estimate drifts by b, the error then
+        // grows against the drift and b̂ follows it with the sign that cancels it.
+        let g = 9.81 * Vec3::z();
+        let b = Vec3::new(0.02, 0.0, 0.0);
+        let mut m = Mahony::new(0.0, 1.0, UnitQuaternion::identity());
+        let mut first = None;
+        for _ in 0..200 {
+            let e = m.update(0.001, &b, &g, None);
+            first.get_or_insert(e.omega);
+        }
+        // The first step had no error yet: ω̂ = ω_m.
+        assert_eq!(first.unwrap(), b);
+        assert!(m.bias().x > 0.0, "{:?}", m.bias());
+    }
+}
