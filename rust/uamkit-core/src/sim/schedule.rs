@@ -317,10 +317,10 @@ mod tests {
             _: &RefPoint,
             _: f64,
         ) -> uamkit_control::Result<OuterCommand> {
-            self.cmd.clone()
+            self.cmd
         }
         fn inner(&mut self, _: &Measured, _: f64) -> uamkit_control::Result<Vec3> {
-            self.torque.clone()
+            self.torque
         }
     }
 
