@@ -343,3 +343,181 @@ fn a_failed_run_keeps_the_rows_before_the_failure() {
     assert!(!log.is_empty());
     assert!(*log.t.last().unwrap() <= t);
 }
+
+#[test]
+fn the_log_is_allocated_once_with_exactly_its_rows_and_taken_apart_without_loss() {
+    // A row every 2 outer periods and the inputs recorded: 0.1 s is 6 rows, 100 records.
+    let mut sc = short("hover", 0.1);
+    sc.rates.log_dt = 0.02;
+    let opts = SimOptions {
+        record_inputs: true,
+        ..Default::default()
+    };
+    let log = simulate_opts(&sc, &opts).unwrap();
+    assert_eq!((log.len(), log.inner_t.len()), (6, 100));
+    // Reserved up front for exactly what the run writes: no column grew or has room left.
+    for (name, _, data) in log.columns() {
+        let col = COLUMNS.iter().find(|c| c.name == name).unwrap();
+        assert_eq!((col.data)(&log).capacity(), data.len(), "{name}");
+    }
+    assert_eq!(log.inner_t.capacity(), 100);
+    assert_eq!(log.inner_input.capacity(), 400);
+    assert_eq!(log.inner_saturated.capacity(), 100);
+    // Row k of a width-3 column is its elements 3k .. 3k+3.
+    for k in 0..log.len() {
+        assert_eq!(
+            Log::vec3(&log.x, k),
+            Vec3::new(log.x[3 * k], log.x[3 * k + 1], log.x[3 * k + 2])
+        );
+    }
+    let cols: Vec<(&str, usize, Vec<f64>)> = log
+        .columns()
+        .into_iter()
+        .map(|(n, w, d)| (n, w, d.to_vec()))
+        .collect();
+    // The CSV holds every value of every row, bit for bit, under the component names.
+    let csv = log.to_csv();
+    let mut lines = csv.lines();
+    let header: Vec<String> = COLUMNS.iter().flat_map(|c| c.component_names()).collect();
+    assert_eq!(lines.next().unwrap(), header.join(","));
+    for k in 0..log.len() {
+        let row: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let want: Vec<f64> = cols
+            .iter()
+            .flat_map(|(_, w, d)| d[k * w..(k + 1) * w].to_vec())
+            .collect();
+        assert_eq!(row.len(), header.len());
+        assert!(
+            row.iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "row {k}"
+        );
+    }
+    assert_eq!(lines.next(), None);
+    let (t, input, sat) = (
+        log.inner_t.clone(),
+        log.inner_input.clone(),
+        log.inner_saturated.clone(),
+    );
+    let parts = log.into_columns();
+    assert_eq!(parts.len(), cols.len() + 3);
+    for (a, b) in parts.iter().zip(&cols) {
+        assert_eq!(a, b);
+    }
+    assert_eq!(parts[cols.len()], ("inner_t", 1, t));
+    assert_eq!(parts[cols.len() + 1], ("inner_input", 4, input));
+    assert_eq!(parts[cols.len() + 2], ("inner_saturated", 1, sat));
+}
+
+#[test]
+fn without_sensors_the_accelerometer_reads_the_true_specific_force() {
+    // The hover vehicle (arm fixed, no payload, no loads) is a rigid body under its
+    // thrust: the specific force is f/M along z_B, with f the input held over the step
+    // that ends at the tick (none yet at tick 0: free fall, specific force 0).
+    let sc = short("hover", 0.1);
+    let opts = SimOptions {
+        record_inputs: true,
+        ..Default::default()
+    };
+    let log = simulate_opts(&sc, &opts).unwrap();
+    assert!(
+        Log::vec3(&log.acc_m, 0).norm() < 1e-9,
+        "{:?}",
+        Log::vec3(&log.acc_m, 0)
+    );
+    for k in 1..log.len() {
+        let f = log.inner_input[4 * (10 * k - 1)];
+        let want = Vec3::new(0.0, 0.0, f / log.mass[k]);
+        let a = Log::vec3(&log.acc_m, k);
+        assert!(
+            (a - want).norm() < 1e-3 * want.norm(),
+            "row {k}: {a:?} vs {want:?}"
+        );
+    }
+}
+
+#[test]
+fn load_models_list_their_jumps() {
+    // Continuous loads have none; a disturbance lists its breakpoints; loads from a
+    // function list what they were given.
+    assert!(crate::plant::HeldLoads::default().events().is_empty());
+    let sc = Scenario::builtin("paper-attitude-s2").unwrap();
+    let d = Setup::new(&sc).unwrap().disturbance;
+    assert_eq!(d.breakpoints(), [30.0]);
+    assert_eq!(d.events(), [30.0]);
+    let f = FnLoads::new(
+        |_t: f64, _s: &State| (Vec3::zeros(), Vec3::zeros()),
+        vec![0.25, 2.0],
+    );
+    assert_eq!(f.events(), [0.25, 2.0]);
+    // The loads of a disturbance are its force and torque at (t, state).
+    use crate::plant::Loads;
+    let mut d = d;
+    let s = State::default();
+    assert_eq!(d.loads(3.0, &s), (d.force(3.0, &s.v), d.torque(3.0)));
+    assert_ne!(d.loads(3.0, &s), (Vec3::zeros(), Vec3::zeros()));
+}
+
+#[test]
+fn a_cancelled_run_stops_at_the_next_outer_period_with_the_rows_before() {
+    // The reference sets the flag at the tick t = 0.05 s; the loop polls it at the start
+    // of every outer period, so it finishes that period and stops at t = 0.06 s.
+    let sc = short("hover", 1.0);
+    let cancel = Cancel::new();
+    let flag = cancel.clone();
+    let traj = sc.trajectory.build().unwrap();
+    let parts = Parts::from_scenario(&sc)
+        .unwrap()
+        .with_reference(move |t: f64| {
+            if t >= 0.05 {
+                flag.cancel();
+            }
+            traj.eval(t)
+        });
+    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+    let opts = SimOptions {
+        cancel,
+        ..Default::default()
+    };
+    let mut log = Log::default();
+    let e = parts
+        .run_into(ctrl.as_mut(), &sc.rates, sc.duration, &opts, &mut log)
+        .unwrap_err();
+    assert_eq!(e, Error::Interrupted { t: 6.0 * 0.01 });
+    assert_eq!(log.t, (0..6).map(|k| k as f64 * 0.01).collect::<Vec<_>>());
+    // The rows it kept are those of the uncancelled run.
+    let full = simulate(&short("hover", 0.1)).unwrap();
+    for c in COLUMNS {
+        assert_eq!(
+            (c.data)(&log)[..],
+            (c.data)(&full)[..6 * c.width],
+            "{}",
+            c.name
+        );
+    }
+}
+
+#[test]
+fn a_cancelled_batch_returns_interrupted_for_every_sample() {
+    let scs: Vec<Scenario> = ["hover", "paper-attitude-s1"]
+        .iter()
+        .map(|n| short(n, 0.05))
+        .collect();
+    let cancel = Cancel::new();
+    let ok = run_batch_cancellable(&scs, &cancel);
+    for (sc, r) in scs.iter().zip(ok) {
+        assert_eq!(r.unwrap(), simulate(sc).unwrap());
+    }
+    cancel.cancel();
+    let out = run_batch_cancellable(&scs, &cancel);
+    assert_eq!(out.len(), 2);
+    for r in out {
+        assert_eq!(r.unwrap_err(), Error::Interrupted { t: 0.0 });
+    }
+}
