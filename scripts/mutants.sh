@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Mutation testing (see TESTING.md): cargo-mutants for the Rust crates, mutmut for the
+# Mutation testing (see TESTING.md): cargo-mutants for the Rust crates, mutmut 3 for the
 # Python package. Not part of CI: run it by hand before a release and on every change to
 # the physics. Installs the tools on demand (cargo-mutants with `cargo install --locked`,
 # mutmut into .venv).
@@ -19,11 +19,23 @@
 #   MUTANTS_TESTS    cargo test arguments for every mutant (default: the whole package of
 #                    the mutated file). E.g. `-p uamkit-core --lib -- arm:: plant::` runs
 #                    only the arm and plant unit tests (about 10 s instead of minutes).
-#   MUTANTS_OUT      output directory (default target/mutants; reports in mutants.out/)
-#   MUTMUT_TESTS     pytest arguments for every Python mutant (default: tests), e.g.
-#                    `tests/test_sweep.py`
+#   MUTANTS_OUT      output directory (default target/mutants; reports in mutants.out/,
+#                    Python: in mutmut/, see below)
+#   MUTMUT_SAMPLE    Python: run a seeded random sample of the files' mutants, START:COUNT
+#                    of one shuffled list (e.g. 0:500; 500:500 is a disjoint second
+#                    sample); default: all of them
+#   MUTMUT_SEED      the seed of that shuffle (default 17)
+#   MUTMUT_RESET=1   Python: start from scratch (delete mutmut's work folder and results)
 #   MUTANTS_ARGS     further cargo-mutants options, e.g. `--re rest_to_rest` (only the
 #                    mutants whose name matches) or `--exclude-re '::fmt'`
+#
+# Python files: mutmut 3 ([tool.mutmut] in pyproject.toml) in the staging folder
+# $MUTANTS_OUT/mutmut, against the sources with the installed package's compiled
+# extension (run `bash scripts/install.sh --test` first). Reports: summary.txt (counts),
+# missed.txt (survived and untested mutants), status.tsv (every selected mutant);
+# `.venv/bin/python -m mutmut show NAME` run in that folder shows one. A rerun tests the
+# selected mutants again and reuses mutmut's map of which tests reach which function
+# (MUTMUT_RESET=1 starts from scratch).
 #
 # Exit status: 0 when every mutant was caught (or unviable), 2 when some were missed,
 # other values on errors (as cargo-mutants reports them).
@@ -39,7 +51,7 @@ in_diff=0
 files=()
 
 usage() {
-  sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,41p' "$0" | sed 's/^# \{0,1\}//'
   exit "${1:-0}"
 }
 
@@ -83,11 +95,10 @@ ensure_mutmut() {
     echo "mutants.sh: .venv is missing; run 'bash scripts/install.sh --test' first" >&2
     exit 1
   fi
-  # mutmut 2 takes the files and the runner on the command line and mutates in place;
-  # mutmut 3 needs a configuration section in pyproject.toml and a src layout.
-  if ! .venv/bin/python -c 'import mutmut' >/dev/null 2>&1; then
-    echo "== installing mutmut into .venv"
-    .venv/bin/python -m pip install -q 'mutmut>=2.5,<3'
+  if ! .venv/bin/python -c 'import mutmut, sys; sys.exit(int(mutmut.__version__.split(".")[0]) < 3)' \
+    >/dev/null 2>&1; then
+    echo "== installing mutmut 3 into .venv"
+    .venv/bin/python -m pip install -q 'mutmut>=3.10,<4'
   fi
 }
 
@@ -128,46 +139,114 @@ run_cargo_mutants() {
 run_mutmut() {
   # "$@": Python files under python/uamkit.
   ensure_mutmut
-  local site so link=()
-  # The tests import uamkit; point them at the sources being mutated, with the compiled
-  # extension of the installed package linked in beside them (gitignored, removed after).
-  site=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
-  for so in "$site"/uamkit/_core*.so; do
-    [ -e "$so" ] || continue
-    if [ ! -e "python/uamkit/$(basename "$so")" ]; then
-      ln -s "$so" "python/uamkit/$(basename "$so")"
-      link+=("python/uamkit/$(basename "$so")")
-    fi
+  local repo stage site py f mod rc=0
+  repo=$(pwd)
+  py="$repo/.venv/bin/python"
+  mkdir -p "$out"
+  stage="$(cd "$out" && pwd)/mutmut"
+  [ "${MUTMUT_RESET:-0}" = 1 ] && rm -rf "$stage"
+  mkdir -p "$stage"
+  # mutmut wants the package under src/ and reads its configuration and the test inputs
+  # from the folder it runs in: a staging folder of links (it copies them into mutants/).
+  ln -sfn "$repo/python" "$stage/src"
+  for f in tests pyproject.toml docs README.md benchmarks examples; do
+    ln -sfn "$repo/$f" "$stage/$f"
   done
-  if [ -d "$site/uamkit/_fmu" ] && [ ! -e python/uamkit/_fmu/libuamkit_fmu.so ]; then
-    mkdir -p python/uamkit/_fmu
-    ln -s "$site/uamkit/_fmu/libuamkit_fmu.so" python/uamkit/_fmu/libuamkit_fmu.so
-    link+=(python/uamkit/_fmu/libuamkit_fmu.so)
+  # The compiled extension and the FMU library of the installed package, beside the
+  # mutated sources (mutmut copies only what is under python/ and skips what exists).
+  site=$("$py" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+  mkdir -p "$stage/mutants/src/uamkit/_fmu"
+  for f in "$site"/uamkit/_core*.so; do
+    [ -e "$f" ] && ln -sfn "$f" "$stage/mutants/src/uamkit/$(basename "$f")"
+  done
+  if [ -e "$site/uamkit/_fmu/libuamkit_fmu.so" ]; then
+    ln -sfn "$site/uamkit/_fmu/libuamkit_fmu.so" "$stage/mutants/src/uamkit/_fmu/"
   fi
-  cleanup_links() { [ ${#link[@]} -gt 0 ] && rm -f "${link[@]}"; return 0; }
-  trap cleanup_links EXIT
-  local paths
-  paths=$(
-    IFS=,
-    echo "$*"
-  )
-  local rc=0
-  # mutmut's results live in .mutmut-cache (untracked): cleared before each run so that
-  # it starts from the files as they are, kept after it for `mutmut show <id>`.
-  rm -f .mutmut-cache
-  PYTHONPATH=python .venv/bin/python -m mutmut run --paths-to-mutate "$paths" \
-    --tests-dir tests \
-    --runner "env PYTHONPATH=python .venv/bin/python -m pytest -x -q -p no:cacheprovider ${MUTMUT_TESTS:-tests}" \
-    --simple-output || rc=$?
-  .venv/bin/python -m mutmut results || true
-  echo "== mutmut: '.venv/bin/python -m mutmut show <id>' shows a mutant; delete .mutmut-cache when done"
-  cleanup_links
-  trap - EXIT
-  # mutmut 2's exit status is a bit field: 1 a fatal error, 2 surviving mutants, 4
-  # survivors by timeout, 8 suspicious (slow) mutants.
-  if [ $((rc & 1)) -ne 0 ]; then return 1; fi
-  if [ $((rc & 14)) -ne 0 ]; then return 2; fi
-  return 0
+  # mutmut names a mutant module.x_function__mutmut_N (xǁClassǁmethod for methods).
+  local patterns=()
+  for f in "$@"; do
+    case "$f" in
+      python/uamkit/*.py) ;;
+      *)
+        echo "mutants.sh: $f: mutmut mutates python/uamkit/**/*.py only" >&2
+        return 64
+        ;;
+    esac
+    mod=${f#python/}
+    mod=${mod%.py}
+    mod=${mod//\//.}
+    mod=${mod%.__init__}
+    patterns+=("$mod.x[_ǁ]*")
+  done
+  # Subprocesses the tests start (`python -m uamkit.cli`) import the mutated copy too;
+  # mutmut hands them the active mutant in MUTANT_UNDER_TEST.
+  export PYTHONPATH="$stage/mutants/src"
+  # Generate the mutants (no tests run) and select this run's names: every mutant of the
+  # files, or MUTMUT_SAMPLE=START:COUNT of their seeded shuffle.
+  (cd "$stage" && MUTMUT_SAMPLE=${MUTMUT_SAMPLE:-} MUTMUT_SEED=${MUTMUT_SEED:-17} \
+    "$py" - "${patterns[@]}" >"$stage/generate.log") <<'PY' || return 1
+import fnmatch, json, os, random, sys
+from pathlib import Path
+
+from mutmut.__main__ import create_mutants
+from mutmut.mutation.trampoline import set_mutant_under_test
+from mutmut.utils.file_utils import copy_also_copy_files, copy_src_dir, setup_source_paths
+
+set_mutant_under_test("mutant_generation")
+copy_src_dir()
+copy_also_copy_files()
+setup_source_paths()
+create_mutants(1)
+names = sorted(
+    key
+    for meta in Path("mutants/src").rglob("*.py.meta")
+    for key in json.loads(meta.read_text("utf-8"))["exit_code_by_key"]
+    if any(fnmatch.fnmatchcase(key, p) for p in sys.argv[1:])
+)
+sample = os.environ["MUTMUT_SAMPLE"]
+if sample:
+    start, count = (int(x) for x in sample.split(":"))
+    random.Random(int(os.environ["MUTMUT_SEED"])).shuffle(names)
+    names = sorted(names[start : start + count])
+print(f"== mutmut: {len(names)} mutants selected", file=sys.stderr)
+Path("selected.txt").write_text("".join(f"{n}\n" for n in names), "utf-8")
+PY
+  local names=()
+  mapfile -t names <"$stage/selected.txt"
+  if [ ${#names[@]} -eq 0 ]; then
+    echo "mutants.sh: no Python mutants in $*" >&2
+    return 0
+  fi
+  (cd "$stage" && "$py" -m mutmut run --max-children "$jobs" "${names[@]}") >"$stage/run.log" 2>&1 || rc=$?
+  # mutmut prints a progress line per mutant: keep the end of the log in view.
+  tail -c 2000 "$stage/run.log" | tr '\r' '\n' | tail -n 25
+  (cd "$stage" && "$py" -) <<'PY' || { [ "$rc" = 0 ] && rc=1; }
+import collections, json, sys
+from pathlib import Path
+
+from mutmut.stats import status_by_exit_code
+
+selected = set(Path("selected.txt").read_text("utf-8").split())
+code = {}
+for meta in Path("mutants/src").rglob("*.py.meta"):
+    code.update(json.loads(meta.read_text("utf-8"))["exit_code_by_key"])
+status = {name: status_by_exit_code[code.get(name)] for name in sorted(selected)}
+with open("status.tsv", "w", encoding="utf-8") as f:
+    f.writelines(f"{name}\t{s}\n" for name, s in status.items())
+missed = [n for n, s in status.items() if s in ("survived", "no tests")]
+Path("missed.txt").write_text("".join(f"{n}\n" for n in missed), "utf-8")
+counts = collections.Counter(status.values())
+caught = counts["killed"] + counts["timeout"] + counts["segfault"]
+viable = caught + len(missed)
+lines = [f"{s}: {n}" for s, n in sorted(counts.items())]
+lines.append(f"score: {caught}/{viable} = {100 * caught / max(viable, 1):.1f} %")
+Path("summary.txt").write_text("\n".join(lines) + "\n", "utf-8")
+print("\n".join(lines))
+sys.exit(2 if missed or set(counts) - {"killed", "timeout", "segfault"} else 0)
+PY
+  echo "== mutmut report: $stage/ (summary.txt, missed.txt, status.tsv, run.log);" \
+    "'cd $stage && $py -m mutmut show NAME' shows one"
+  return "$rc"
 }
 
 rs=()
