@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from uamkit.cli import _claims_text
+import pytest
+
+import uamkit
+from uamkit.cli import _claims_text, main
 
 
 def test_claims_text_is_one_exact_line_per_claim() -> None:
@@ -54,3 +57,16 @@ def test_claims_text_is_one_exact_line_per_claim() -> None:
         "(settling: proposed 1.235 s, baseline 10 s)",
         'The baseline "[23]" is our reconstruction (SPEC §5b).',
     ]
+
+
+def test_sweep_prints_its_exact_summary_and_header(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["sweep", "hover", "--vary", "payload.mass=0:0.5", "--vary", "payload.t_grasp=0:1"]
+    code = main([*argv, "--samples", "2", "--seed", "3", "--set", "duration=0.2"])
+    out = capsys.readouterr().out.splitlines()
+    assert code == 0
+    ctrl = uamkit.load_scenario("hover").to_dict()["controller"]["type"]
+    assert out[0] == (
+        f"sweep of hover, controller {ctrl}: 2 samples (seed 3), 0 failed; "
+        "varied: payload.mass, payload.t_grasp"
+    )
+    assert out[1] == f"{'metric':<26}{'mean':>14}{'p95':>14}{'max':>14}"
