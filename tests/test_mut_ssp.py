@@ -45,6 +45,10 @@ def test_wind_without_a_mean_is_still_air_with_the_default_drag() -> None:
     assert p["wind"] is True
     assert [p[f"wind_mean[{i}]"] for i in (1, 2, 3)] == [0.0, 0.0, 0.0]
     assert p["drag_coefficient"] == 0.3
+    d["disturbance"] = {"wind": {"mean": [1.0, -2.0, 0.5], "drag_coefficient": 0.7}}
+    p = ssp._plant(d)
+    assert [p[f"wind_mean[{i}]"] for i in (1, 2, 3)] == [1.0, -2.0, 0.5]
+    assert p["drag_coefficient"] == 0.7
 
 
 def test_an_arm_without_its_fixed_tool_row_is_refused_by_field() -> None:
