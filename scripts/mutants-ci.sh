@@ -9,7 +9,7 @@
 # mutant), then the ones those missed run again with all of the crate's unit tests (the
 # doctests, minutes in a debug build, are left to a run by hand). A mutant
 # that is still missed fails the step, unless it is listed in .cargo/mutants-equivalent.txt
-# (file and mutation, without the line number; TESTING.md gives the reason for each).
+# (its name as `cargo mutants --list` prints it; TESTING.md gives the reason for each).
 #
 # Environment:
 #   MUTANTS_CI_MAX   most mutants the step runs (default 20); above it the step prints how
@@ -55,9 +55,6 @@ core_filters() {
   echo "${filters[*]-}"
 }
 
-# A missed mutant's name without its line and column, the form of the equivalent list.
-strip_position() { sed -E 's/^([^:]+):[0-9]+:[0-9]+: /\1: /'; }
-
 crates=()
 total=0
 mkdir -p "$out_root"
@@ -92,15 +89,19 @@ for crate in "${crates[@]}"; do
   out="$out_root/$crate"
   rm -rf "$out"
   if [ "$crate" = uamkit-core ]; then
+    # The unit tests only, built alone (`--cargo-arg=--lib`: no examples, benches or
+    # doctests built for every mutant).
+    lib="--cargo-arg=--lib"
     read -r -a filters <<<"$(core_filters "${files[@]}")"
-    narrow="-p uamkit-core --lib"
+    narrow="-p uamkit-core"
     [ ${#filters[@]} -gt 0 ] && narrow="$narrow -- ${filters[*]}"
   else
+    lib=""
     narrow="-p $crate"
   fi
-  echo "mutants-ci: $crate: stage 1, tests: $narrow"
+  echo "mutants-ci: $crate: stage 1, tests: $narrow $lib"
   rc=0
-  MUTANTS_OUT=$out MUTANTS_TESTS=$narrow MUTANTS_ARGS="--in-diff $patch" \
+  MUTANTS_OUT=$out MUTANTS_TESTS=$narrow MUTANTS_ARGS="--in-diff $patch $lib" \
     bash scripts/mutants.sh "${files[@]}" || rc=$?
   if [ "$rc" -ne 0 ] && [ "$rc" -ne 2 ]; then
     echo "mutants-ci: cargo-mutants failed (exit $rc)" >&2
@@ -109,7 +110,7 @@ for crate in "${crates[@]}"; do
   if [ "$rc" -eq 2 ]; then
     echo "mutants-ci: $crate: stage 2, the missed ones with all of the crate's unit tests"
     rc=0
-    MUTANTS_OUT=$out MUTANTS_TIMEOUT=300 MUTANTS_TESTS="-p $crate --lib" MUTANTS_ARGS="--in-diff $patch --iterate --baseline skip" \
+    MUTANTS_OUT=$out MUTANTS_TIMEOUT=300 MUTANTS_TESTS="-p $crate" MUTANTS_ARGS="--in-diff $patch --iterate --baseline skip $lib" \
       bash scripts/mutants.sh "${files[@]}" || rc=$?
     if [ "$rc" -ne 0 ] && [ "$rc" -ne 2 ]; then
       echo "mutants-ci: cargo-mutants failed (exit $rc)" >&2
@@ -122,7 +123,7 @@ for crate in "${crates[@]}"; do
   fi
   missed="$out/mutants.out/missed.txt"
   [ -s "$missed" ] || continue
-  unlisted=$(strip_position <"$missed" | grep -v -x -F -f <(grep -v -E '^(#|$)' "$equivalent" || true) || true)
+  unlisted=$(grep -v -x -F -f <(grep -v -E '^(#|$)' "$equivalent" || true) "$missed" || true)
   if [ -n "$unlisted" ]; then
     echo "mutants-ci: $crate: missed mutants (kill them with a test, or list them as equivalent in $equivalent with the reason in TESTING.md):" >&2
     echo "$unlisted" | sed 's/^/  /' >&2
