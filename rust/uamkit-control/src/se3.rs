@@ -13,6 +13,10 @@
 //! Φ_r  = ZYX Euler angles of R_d,   Φ̇_r = dirty derivative of Φ_r (τ_d)
 //! Ω_d  = E(Φ_r) Φ̇_r                                    (body rates of R_d, rad/s, in R_d axes)
 //! ```
+//! Degenerate desired frames keep the previous `R_d`'s axes: `|F| ≤ 1e-9` N keeps `b3d`;
+//! `|b3d × b1d| ≤ 1e-9` (90° tilt towards the heading) keeps `b2d`, made perpendicular to
+//! the new `b3d`, so that `R_d` is always a rotation.
+//!
 //! Inner update (attitude, at the inner rate):
 //! ```text
 //! e_R = ½ vee(R_dᵀ R - Rᵀ R_d),   e_Ω = Ω - Rᵀ R_d Ω_d
