@@ -99,10 +99,12 @@ ensure_mutmut() {
     echo "mutants.sh: .venv is missing; run 'bash scripts/install.sh --test' first" >&2
     exit 1
   fi
-  if ! .venv/bin/python -c 'import mutmut, sys; sys.exit(int(mutmut.__version__.split(".")[0]) < 3)' \
+  # Pinned: run_mutmut drives mutmut's own functions (create_mutants, the trampoline, the
+  # source copy), which are not a public API and may change in any release.
+  if ! .venv/bin/python -c 'import mutmut, sys; sys.exit(mutmut.__version__ != "3.10.0")' \
     >/dev/null 2>&1; then
-    echo "== installing mutmut 3 into .venv"
-    .venv/bin/python -m pip install -q 'mutmut>=3.10,<4'
+    echo "== installing mutmut 3.10.0 into .venv"
+    .venv/bin/python -m pip install -q 'mutmut==3.10.0'
   fi
 }
 
