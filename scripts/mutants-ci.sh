@@ -62,9 +62,7 @@ for crate in uamkit-core uamkit-control; do
   mapfile -t files < <(changed_files "$crate")
   [ ${#files[@]} -gt 0 ] || continue
   git diff "$base" -- "${files[@]}" >"$out_root/$crate.patch"
-  args=()
-  for f in "${files[@]}"; do args+=("$f"); done
-  n=$(MUTANTS_ARGS="--in-diff $out_root/$crate.patch" bash scripts/mutants.sh --list "${args[@]}" | grep -c . || true)
+  n=$(MUTANTS_ARGS="--in-diff $out_root/$crate.patch" bash scripts/mutants.sh --list "${files[@]}" | grep -c . || true)
   echo "mutants-ci: $crate: ${#files[@]} file(s) changed since $base, $n mutant(s) in the changed lines"
   if [ "$n" -gt 0 ]; then
     crates+=("$crate")
