@@ -30,6 +30,10 @@
 #                    sample); default: all of them
 #   MUTMUT_SEED      the seed of that shuffle (default 17)
 #   MUTMUT_RESET=1   Python: start from scratch (delete mutmut's work folder and results)
+#   MUTMUT_TESTS     Python: the test files or node ids mutmut may run, instead of all of
+#                    tests/ (e.g. `tests/test_cli.py tests/test_mut_cli.py`): a module's
+#                    mutants against its own tests, minutes instead of an hour. The
+#                    package score uses the default.
 #   MUTANTS_ARGS     further cargo-mutants options, e.g. `--re rest_to_rest` (only the
 #                    mutants whose name matches) or `--exclude-re '::fmt'`
 #
@@ -55,7 +59,7 @@ in_diff=0
 files=()
 
 usage() {
-  sed -n '2,45p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,49p' "$0" | sed 's/^# \{0,1\}//'
   exit "${1:-0}"
 }
 
@@ -160,8 +164,25 @@ run_mutmut() {
   # from the folder it runs in: a staging folder of links (it copies them into mutants/).
   ln -sfn "$repo/python" "$stage/src"
   for f in tests pyproject.toml docs README.md benchmarks examples; do
+    rm -f "$stage/$f"
     ln -sfn "$repo/$f" "$stage/$f"
   done
+  if [ -n "${MUTMUT_TESTS:-}" ]; then
+    # The same configuration with the test selection narrowed to MUTMUT_TESTS (the
+    # deselections stay: they name tests, not files).
+    rm -f "$stage/pyproject.toml"
+    MUTMUT_TESTS=$MUTMUT_TESTS "$py" - "$repo/pyproject.toml" "$stage/pyproject.toml" <<'PY' || return 1
+import json, os, sys
+from pathlib import Path
+
+text = Path(sys.argv[1]).read_text("utf-8")
+line = '\n    "tests",\n'
+if text.count(line) != 1:
+    sys.exit("mutants.sh: [tool.mutmut] in pyproject.toml has no single '\"tests\",' entry")
+paths = "".join(f"\n    {json.dumps(t)}," for t in os.environ["MUTMUT_TESTS"].split())
+Path(sys.argv[2]).write_text(text.replace(line, paths + "\n"), "utf-8")
+PY
+  fi
   # The compiled extension and the FMU library of the installed package, beside the
   # mutated sources (mutmut copies only what is under python/ and skips what exists).
   site=$("$py" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
@@ -191,6 +212,8 @@ run_mutmut() {
   # Subprocesses the tests start (`python -m uamkit.cli`) import the mutated copy too;
   # mutmut hands them the active mutant in MUTANT_UNDER_TEST.
   export PYTHONPATH="$stage/mutants/src"
+  # type_check_command runs mypy (the .venv's) over the mutants before any test.
+  export PATH="$repo/.venv/bin:$PATH"
   # Generate the mutants (no tests run) and select this run's names: every mutant of the
   # files, or MUTMUT_SAMPLE=START:COUNT of their seeded shuffle.
   (cd "$stage" && MUTMUT_SAMPLE=${MUTMUT_SAMPLE:-} MUTMUT_SEED=${MUTMUT_SEED:-17} \
@@ -246,13 +269,14 @@ with open("status.tsv", "w", encoding="utf-8") as f:
 missed = [n for n, s in status.items() if s in ("survived", "no tests")]
 Path("missed.txt").write_text("".join(f"{n}\n" for n in missed), "utf-8")
 counts = collections.Counter(status.values())
-caught = counts["killed"] + counts["timeout"] + counts["segfault"]
+caught_as = ("killed", "timeout", "segfault", "caught by type check")
+caught = sum(counts[s] for s in caught_as)
 viable = caught + len(missed)
 lines = [f"{s}: {n}" for s, n in sorted(counts.items())]
 lines.append(f"score: {caught}/{viable} = {100 * caught / max(viable, 1):.1f} %")
 Path("summary.txt").write_text("\n".join(lines) + "\n", "utf-8")
 print("\n".join(lines))
-sys.exit(2 if missed or set(counts) - {"killed", "timeout", "segfault"} else 0)
+sys.exit(2 if missed or set(counts) - set(caught_as) else 0)
 PY
   echo "== mutmut report: $stage/ (summary.txt, missed.txt, status.tsv, run.log);" \
     "'cd $stage && $py -m mutmut show NAME' shows one"
