@@ -172,18 +172,16 @@ def _plant(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
         raise _unsupported("plant.thrust_line", p["thrust_line"], "not a plant FMU choice")
     out["thrust_line"] = lines[p["thrust_line"]]
     act = p["actuators"]
-    if act["type"] == "ideal":
-        out["actuators"] = "ideal"
-    elif act["type"] == "rotors" and float(act.get("time_constant", 0.0)) == 0.0:
-        out["actuators"] = "rotors"
-        out["rotor_arm_length"] = float(act["arm_length"])
-        out["rotor_yaw_coefficient"] = float(act["yaw_coefficient"])
-        out["rotor_thrust_min"] = float(act["thrust_min"])
-        out["rotor_thrust_max"] = float(act["thrust_max"])
-    else:
+    # The plant FMU's rotor mode takes rotor thrusts (rotor[1..4]) and ignores f and tau,
+    # the controller FMU's outputs: a system with rotors would fly open loop.
+    if act["type"] != "ideal":
         raise _unsupported(
-            "plant.actuators", act, "the plant FMU has ideal actuators or lag-free rotors"
+            "plant.actuators",
+            act,
+            "the controller FMU outputs f and tau, which the plant FMU takes with ideal "
+            "actuators only (its rotor mode takes rotor thrusts)",
         )
+    out["actuators"] = "ideal"
     dh = arm["dh"]
     if len(dh) != 4 or [bool(r["joint"]) for r in dh] != [True, True, True, False]:
         raise _unsupported("arm.dh", dh, "the plant FMU has 3 joints and a fixed tool row")
