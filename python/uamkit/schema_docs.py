@@ -270,7 +270,7 @@ class _Renderer:
             listing = ", ".join(f'`"{t}"`' for t in tags if t)
             self.sections.append(
                 f"{title}\n\n{description}\n\nOne of these types, chosen by "
-                f"`{path}.type` ({listing}):".replace("\n\n\n", "\n\n")
+                f"`{path}.type` ({listing}):".replace("\n\n\n\n", "\n\n")
             )
             nested: list[tuple[str, Node]] = []
             for variant in variants:
