@@ -347,6 +347,12 @@ def test_unusable_experiments_are_refused_with_the_file_named(
     )
     with pytest.raises(ValueError, match="has no org.uamkit.cosimulation annotation"):
         ssp.simulate_system(other)
+    # The archive is validated against the SSP 1.0 schema before it is run.
+    bogus = _edit_ssd(
+        rich_system, tmp_path, lambda s: s.replace("<ssd:System ", '<ssd:System bogus="1" ')
+    )
+    with pytest.raises(Exception, match="Failed to validate SystemStructure.ssd"):
+        ssp.simulate_system(bogus)
     msg = "macroStepSize and logInterval must be multiples of stepSize"
     for old, new in [
         ('macroStepSize="0.005"', 'macroStepSize="0.0055"'),
@@ -660,6 +666,8 @@ def test_the_ssd_describes_the_system_the_scenario_and_the_master(
         "resources/uamkit_reference.fmu",
     ]
     assert not list(rich_system.parent.glob("*.part"))
+    with zipfile.ZipFile(rich_system) as zf:
+        assert all(i.compress_type == zipfile.ZIP_DEFLATED for i in zf.infolist())
     assert root.tag == f"{{{NS['ssd']}}}SystemStructureDescription"
     assert root.attrib == {"version": "1.0", "name": "rich", "generationTool": "uamkit"}
     system = root.find("ssd:System", NS)
@@ -733,7 +741,7 @@ def test_connections_wire_reference_and_plant_into_the_controller_and_back() -> 
 
 
 def test_write_system_names_the_archive_and_uses_the_given_library(
-    tmp_path: Path, library: Path
+    tmp_path: Path, library: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = ssp.write_system("hover", tmp_path / "new" / "dir", controller="se3", library=library)
     assert path == tmp_path / "new" / "dir" / "hover-se3.ssp"
@@ -751,6 +759,28 @@ def test_write_system_names_the_archive_and_uses_the_given_library(
     }
     assert values["controller.controller"] == "se3"
     assert values["controller.k_x"] == repr(HOVER_SE3["k_x"])
+    # The given library builds the FMUs and describes their variables.
+    copy_lib = tmp_path / "copy" / "libuamkit_fmu.so"
+    copy_lib.parent.mkdir()
+    shutil.copyfile(library, copy_lib)
+    used: list[object] = []
+    build, describe = ssp.build_fmu, ssp.model_description
+
+    def spy_build(*a: Any, **kw: Any) -> Path:
+        used.append(("build", kw["library"]))
+        return build(*a, **kw)
+
+    def spy_describe(*a: Any, **kw: Any) -> str:
+        used.append(("describe", kw["library"]))
+        return describe(*a, **kw)
+
+    monkeypatch.setattr(ssp, "build_fmu", spy_build)
+    monkeypatch.setattr(ssp, "model_description", spy_describe)
+    ssp.write_system("hover", tmp_path / "copy", fmi_version=3, library=str(copy_lib))
+    # (system_parameters reads the controller's variables from the default library)
+    assert (
+        used == [("describe", library)] + [("describe", copy_lib)] * 3 + [("build", copy_lib)] * 3
+    )
     missing = tmp_path / "missing.so"
     with pytest.raises(OSError):
         ssp.write_system("hover", tmp_path, library=missing)
