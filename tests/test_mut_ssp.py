@@ -191,13 +191,20 @@ def library() -> Path:
 
 
 @pytest.fixture(scope="module")
-def fmi2_models(library: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def unpacked(rich_system: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """The rich system's FMUs (FMI 2), unzipped."""
+    out = tmp_path_factory.mktemp("unpacked")
+    with zipfile.ZipFile(rich_system) as zf:
+        return {
+            m: extract(extract_fmu(zf, f"uamkit_{m}", out), unzipdir=str(out / m))
+            for m in ("reference", "controller", "plant")
+        }
+
+
+@pytest.fixture(scope="module")
+def fmi2_models(unpacked: dict[str, str]) -> dict[str, Any]:
     """fmpy's reading of the FMI 2 model descriptions (the second path to the variables)."""
-    out = tmp_path_factory.mktemp("md")
-    return {
-        m: read_model_description(str(build_fmu(2, m, out, library=library)))
-        for m in ("reference", "controller", "plant")
-    }
+    return {m: read_model_description(d) for m, d in unpacked.items()}
 
 
 @pytest.fixture(scope="module")
@@ -561,12 +568,10 @@ def test_a_component_sets_every_kind_of_ssv_parameter(
         shutil.rmtree(d, ignore_errors=True)
 
 
-def test_only_the_controller_has_direct_feedthrough(library: Path, tmp_path: Path) -> None:
-    for model, want in [("controller", True), ("reference", False), ("trivial", False)]:
-        d = extract(str(build_fmu(2, model, tmp_path, library=library)))
-        c = ssp._Component(model, d)
-        assert (c.name, c.feedthrough, c.live) == (model, want, False)
-        shutil.rmtree(d, ignore_errors=True)
+def test_only_the_controller_has_direct_feedthrough(unpacked: dict[str, str]) -> None:
+    for model, want in [("controller", True), ("reference", False), ("plant", False)]:
+        c = ssp._Component(model, unpacked[model])
+        assert (c.name, c.feedthrough, c.live, c.fmi3) == (model, want, False, False)
 
 
 def test_variables_agree_with_fmpy_for_both_fmi_versions(
