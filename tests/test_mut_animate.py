@@ -100,7 +100,8 @@ def world(result: uamkit.Result, k: int, p_body: np.ndarray) -> np.ndarray:
 
 
 def data3d(line: Any) -> np.ndarray:
-    return np.asarray(line.get_data_3d(), dtype=np.float64).T
+    out: np.ndarray = np.asarray(line.get_data_3d(), dtype=np.float64).T
+    return out
 
 
 def message(exc: pytest.ExceptionInfo[BaseException]) -> str:
