@@ -632,7 +632,9 @@ def test_render_progress_errors_and_atomicity(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     render(hover, tmp_path / "p.gif", Options(fps=2, size=(64, 64)), progress=True)
-    assert "render p.gif" in capsys.readouterr().err
+    progress = capsys.readouterr().err
+    assert "render p.gif:" in progress and "/2 [" in progress and "frame/s" in progress
+    assert progress.split("\r")[-2].strip() == ""  # the bar is cleared at the end
     render(hover, tmp_path / "q.gif", Options(fps=2, size=(64, 64)))
     assert capsys.readouterr().err == ""
     with pytest.raises(AnimationError, match=r"^fps must be an integer"):

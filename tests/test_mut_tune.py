@@ -1042,7 +1042,9 @@ def test_tune_dask_backend_reaches_the_evaluation(
 
 
 def test_the_module_is_callable(tmp_path: Path, fake_evaluate: FakeEvaluate) -> None:
-    r = tune_module("se3", campaign=CAMPAIGN, out=tmp_path / "m", trials=1, samples=1,
-                    gains=["k_x"])  # fmt: skip
+    r = tune_module("se3", campaign=CAMPAIGN, out=tmp_path / "m", trials=1, gains=["k_x"])
     assert isinstance(r, tune.TuneResult) and r.trials == 1
     assert isinstance(tune_module, type(sys))
+    # a campaign's default: 16 samples, validated on as many
+    assert [(c["seed"], c["samples"]) for c in fake_evaluate.calls] == [(0, 16), (1, 16)]
+    assert r.best.samples == 16 and r.validation_best.samples == 16
