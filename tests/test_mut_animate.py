@@ -245,9 +245,9 @@ def test_load_run_messages(run_folder: Path, tmp_path: Path) -> None:
     (f / "scenario.toml").write_text("duration = -1.0\n[rates\n", encoding="utf-8")
     with pytest.raises(AnimationError) as info:
         load_run(f)
-    text = message(info)
-    assert text.startswith(f"'{f / 'scenario.toml'}': ") and "\n" not in text, text
-    assert len(text) > len(f"'{f / 'scenario.toml'}': ") + 5
+    with pytest.raises(uamkit.UamkitError) as core:
+        uamkit.Scenario.from_path(f / "scenario.toml")
+    assert message(info) == f"'{f / 'scenario.toml'}': {' '.join(str(core.value).split())}"
     (f / "scenario.toml").write_bytes((run_folder / "scenario.toml").read_bytes())
     log = f / "log.csv"
     header = (run_folder / "log.csv").read_text(encoding="utf-8").splitlines()[0]
@@ -400,6 +400,8 @@ def test_fixed_camera_frames_the_whole_window(rich: uamkit.Result) -> None:
     ):
         assert lim == pytest.approx((c - half, c + half), abs=1e-12)
     assert anim._half == pytest.approx(half, abs=1e-12)
+    aspect = np.asarray(anim.ax3d.get_box_aspect())
+    np.testing.assert_allclose(aspect / aspect[0], [1.0, 1.0, 1.0])  # a cube: not distorted
     anim.draw_frame(3)
     np.testing.assert_array_equal(anim.origin, np.zeros(3))
     np.testing.assert_array_equal(data3d(anim.trail), rich.x[20:51])

@@ -390,6 +390,34 @@ class Hovering:
         return self._c.inner(t, state, dt)
 
 
+def test_evaluate_options_reach_the_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    tevaluate: Any = sys.modules["uamkit.tune.evaluate"]  # the package's `evaluate` is the function
+    seen: dict[str, Any] = {}
+    chunk_tasks, run_chunks = tevaluate.chunk_tasks, tevaluate.run_chunks
+
+    def tasks(spec: Any, params: Any, workers: Any) -> Any:
+        seen["spec"], seen["workers"] = spec, workers
+        return chunk_tasks(spec, params, workers)
+
+    def run(tasks: Any, done: Any, *, client: Any, tag: str) -> Any:
+        seen["client"], seen["tag"], seen["tasks"] = client, tag, len(tasks)
+        return run_chunks(tasks, done, client=client, tag=tag)
+
+    monkeypatch.setattr(tevaluate, "chunk_tasks", tasks)
+    monkeypatch.setattr(tevaluate, "run_chunks", run)
+    samples = sample_set(base_campaign(CAMPAIGN, None), 2, 0, "se3")
+    evaluate(samples, "se3", [{"k_x": 5.0, "rate_feedforward": True}], workers=1, tag="abc")
+    assert (seen["workers"], seen["client"], seen["tag"], seen["tasks"]) == (1, None, "abc", 1)
+    spec = seen["spec"]
+    assert spec.samples == 2 and spec.chunk_size == 2  # default: one chunk of every sample
+    assert [(c.label, c.type, c.gains) for c in spec.controllers] == [
+        ("trial-0", "se3", (("k_x", 5.0), ("rate_feedforward", True)))
+    ]
+    evaluate(samples, "se3", [{}], chunk_size=1)
+    assert seen["spec"].chunk_size == 1 and seen["tasks"] == 2 and seen["tag"] == "tune"
+    assert seen["workers"] is None
+
+
 def test_evaluate_python_class_rows() -> None:
     samples = sample_set(base_campaign(CAMPAIGN, None), 2, 0, "se3")
     (cols,) = evaluate(samples, Failing, [{"gain": 0.5}])
@@ -551,8 +579,17 @@ def test_samplers_and_study_storage(tmp_path: Path) -> None:
     assert study.direction == optuna.study.StudyDirection.MINIMIZE
     study.optimize(lambda t: t.suggest_float("a", 0.0, 1.0), n_trials=2)
     assert (tmp_path / "journal.log").is_file()
+    assert isinstance(study.sampler, optuna.samplers.TPESampler)
     again = tsearch.open_study(tmp_path, "cmaes", 0)
-    assert len(again.trials) == 2
+    assert len(again.trials) == 2 and isinstance(again.sampler, optuna.samplers.CmaEsSampler)
+    # the seed reaches the sampler: two studies with one seed suggest the same
+    suggested = []
+    for name in ("s1", "s2"):
+        (tmp_path / name).mkdir()
+        s = tsearch.open_study(tmp_path / name, "tpe", 11)
+        s.optimize(lambda t: t.suggest_float("a", 0.0, 1.0), n_trials=12)
+        suggested.append([t.params["a"] for t in s.trials])
+    assert suggested[0] == suggested[1]
     # seeded: the same first suggestions
     a = tsearch._sampler("tpe", 5)
     b = tsearch._sampler("tpe", 5)
@@ -624,8 +661,12 @@ def _doc(**over: Any) -> dict[str, Any]:
 
 
 def test_render_markdown_states_the_results() -> None:
-    lines = treport.render_markdown(_doc()).splitlines()
+    text = treport.render_markdown(_doc())
+    assert text.endswith("\n\n![convergence](convergence.png)\n")
+    lines = text.splitlines()
     assert lines[0] == "# Tuning se3"
+    blank = [i for i, line in enumerate(lines) if not line]
+    assert blank == [1, 3, 8, 10, 17, 19, 24]
     assert lines[2] == (
         "4 trials (tpe, seed 3) on 2 samples of `tiny`; objective: mean of `position_rmse` "
         "(failed run scores 1.0; effort 0.5·torque_rms + 0.0·thrust_rms; saturation "
@@ -687,6 +728,7 @@ def test_write_report_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     np.testing.assert_array_equal(trial_line.get_xdata(), [0, 1, 2, 3])
     np.testing.assert_array_equal(trial_line.get_ydata(), [0.5, np.nan, 0.25, 0.375])
     np.testing.assert_array_equal(best_line.get_ydata(), [0.5, 0.5, 0.25, 0.25])
+    assert best_line.get_drawstyle() == "steps-post"  # the best so far holds until beaten
     assert list(default_line.get_ydata()) == [0.25, 0.25]
     assert ax.get_xlabel() == "trial" and ax.get_ylabel() == "objective"
     assert ax.get_yscale() == "log"

@@ -358,33 +358,85 @@ class FlightAnimation:
         fig = Figure(figsize=((w + 0.25) / _DPI, (h + 0.25) / _DPI), dpi=_DPI)
         FigureCanvasAgg(fig)
         self.figure = fig
-        fs = float(np.clip(h / 50.0, 5.0, 10.0))
+        fs = float(np.clip(h / 50.0, 5.0, 10.0))  # pragma: no mutate
         self._fs = fs
-        ax = cast("Axes3D", fig.add_axes((0.0, 0.09, 0.6, 0.91), projection="3d"))
+        rect = (0.0, 0.09, 0.6, 0.91)  # pragma: no mutate
+        ax = cast("Axes3D", fig.add_axes(rect, projection="3d"))
         self.ax3d = ax
         x_ref = np.asarray(r.x_ref, dtype=np.float64)
         self._x_ref = x_ref
-        (self.ref_line,) = ax.plot(*x_ref.T, "k--", lw=0.8, label="reference")
-        (self.trail,) = ax.plot([], [], [], color=_C_TRAIL, lw=1.2, label="flown")
+        (self.ref_line,) = ax.plot(
+            *x_ref.T,
+            "k--",  # pragma: no mutate
+            lw=0.8,  # pragma: no mutate
+            label="reference",
+        )
+        (self.trail,) = ax.plot(
+            [],
+            [],
+            [],
+            color=_C_TRAIL,
+            lw=1.2,  # pragma: no mutate
+            label="flown",
+        )
         self.body_lines: list[Line3D] = [
-            ax.plot([], [], [], color=_C_BODY, lw=1.8)[0] for _ in range(2)
+            ax.plot(
+                [],
+                [],
+                [],
+                color=_C_BODY,
+                lw=1.8,  # pragma: no mutate
+            )[0]
+            for _ in range(2)
         ]
         self.rotor_lines: list[Line3D] = [
-            ax.plot([], [], [], color=_C_ROTOR, lw=1.0)[0] for _ in range(4)
+            ax.plot(
+                [],
+                [],
+                [],
+                color=_C_ROTOR,
+                lw=1.0,  # pragma: no mutate
+            )[0]
+            for _ in range(4)
         ]
         (self.arm_line,) = ax.plot(
-            [], [], [], color=_C_ARM, lw=2.0, marker="o", ms=2.5, label="arm"
+            [],
+            [],
+            [],
+            color=_C_ARM,
+            lw=2.0,  # pragma: no mutate
+            marker="o",  # pragma: no mutate
+            ms=2.5,  # pragma: no mutate
+            label="arm",
         )
         (self.payload_marker,) = ax.plot(
-            [], [], [], color=_C_PAYLOAD, ls="", marker="o", ms=6.0, label="payload", zorder=5
+            [],
+            [],
+            [],
+            color=_C_PAYLOAD,
+            ls="",
+            marker="o",  # pragma: no mutate
+            ms=6.0,  # pragma: no mutate
+            label="payload",
+            zorder=5,  # pragma: no mutate
         )
         from mpl_toolkits.mplot3d.art3d import Line3DCollection  # type: ignore[import-untyped,unused-ignore]
 
         # One degenerate segment each: add_collection3d needs points (limits are set below).
         empty = [np.zeros((2, 3))]
         self.arrows = {
-            "force": Line3DCollection(empty, colors=_C_FORCE, linewidths=1.6, label="f_ext"),
-            "torque": Line3DCollection(empty, colors=_C_TORQUE, linewidths=1.6, label="τ_ext"),
+            "force": Line3DCollection(
+                empty,
+                colors=_C_FORCE,
+                linewidths=1.6,  # pragma: no mutate
+                label="f_ext",
+            ),
+            "torque": Line3DCollection(
+                empty,
+                colors=_C_TORQUE,
+                linewidths=1.6,  # pragma: no mutate
+                label="τ_ext",
+            ),
         }
         for coll in self.arrows.values():
             ax.add_collection3d(coll)
@@ -397,37 +449,51 @@ class FlightAnimation:
         self.arrows["force"].set_label(f"f_ext ≤ {f_max:.3g} N" if f_max > 0 else "_f_ext")
         self.arrows["torque"].set_label(f"τ_ext ≤ {tau_max:.3g} N·m" if tau_max > 0 else "_tau_ext")
         rel = " − body" if opts.camera == "follow" else ""
-        ax.set_xlabel(f"x{rel} (m)", fontsize=fs, labelpad=-4)
-        ax.set_ylabel(f"y{rel} (m)", fontsize=fs, labelpad=-4)
-        ax.set_zlabel(f"z{rel} (m)", fontsize=fs, labelpad=-4)
-        ax.tick_params(labelsize=fs * 0.8, pad=-2)
+        label_style = {"fontsize": fs, "labelpad": -4}  # pragma: no mutate
+        ax.set_xlabel(f"x{rel} (m)", **label_style)
+        ax.set_ylabel(f"y{rel} (m)", **label_style)
+        ax.set_zlabel(f"z{rel} (m)", **label_style)
+        ax.tick_params(labelsize=fs * 0.8, pad=-2)  # pragma: no mutate
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few tick labels: text is costly
-            axis.set_major_locator(MaxNLocator(4))
+            axis.set_major_locator(MaxNLocator(4))  # pragma: no mutate
         handles, labels = ax.get_legend_handles_labels()
         fig.legend(
             handles,
             labels,
-            loc="lower center",
-            ncols=len(labels),
-            fontsize=fs * 0.8,
-            frameon=False,
-            handlelength=1.5,
-            columnspacing=1.0,
+            loc="lower center",  # pragma: no mutate
+            ncols=len(labels),  # pragma: no mutate
+            fontsize=fs * 0.8,  # pragma: no mutate
+            frameon=False,  # pragma: no mutate
+            handlelength=1.5,  # pragma: no mutate
+            columnspacing=1.0,  # pragma: no mutate
         )
         title = f"{r.scenario.name} — {controller_label(r.controller)}"
-        ax.text2D(0.02, 0.97, title, transform=ax.transAxes, fontsize=fs, va="top")
+        text_style = {"transform": ax.transAxes, "fontsize": fs, "va": "top"}  # pragma: no mutate
+        ax.text2D(
+            0.02,  # pragma: no mutate
+            0.97,  # pragma: no mutate
+            title,
+            **text_style,
+        )
         self.time_text: Text = ax.text2D(
-            0.02, 0.90, "", transform=ax.transAxes, fontsize=fs, va="top", family="monospace"
+            0.02,  # pragma: no mutate
+            0.90,  # pragma: no mutate
+            "",
+            family="monospace",  # pragma: no mutate
+            **text_style,
         )
         self.pos_lines = self._panel(
-            (0.68, 0.64, 0.30, 0.28),
+            (0.68, 0.64, 0.30, 0.28),  # pragma: no mutate
             np.asarray(r.x - r.x_ref, dtype=np.float64),
             _POS_AXES,
             "position error (m)",
         )
         self._att_err = _wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
         self.att_lines = self._panel(
-            (0.68, 0.20, 0.30, 0.28), self._att_err, _ATT_AXES, "attitude error (rad)"
+            (0.68, 0.20, 0.30, 0.28),  # pragma: no mutate
+            self._att_err,
+            _ATT_AXES,
+            "attitude error (rad)",
         )
         self._pos_err = np.asarray(r.x - r.x_ref, dtype=np.float64)
 
@@ -447,15 +513,33 @@ class FlightAnimation:
         m = float(np.max(np.abs(err[rows]), initial=0.0))
         m = m * 1.1 if m > 0 else 1e-3
         ax.set_ylim(-m, m)
-        ax.set_title(title, fontsize=fs)
-        ax.set_xlabel("t (s)", fontsize=fs * 0.85, labelpad=1)
-        ax.tick_params(labelsize=fs * 0.75)
-        ax.grid(True, lw=0.4, color="0.85")
+        ax.set_title(
+            title,
+            fontsize=fs,  # pragma: no mutate
+        )
+        ax.set_xlabel(
+            "t (s)",
+            fontsize=fs * 0.85,  # pragma: no mutate
+            labelpad=1,  # pragma: no mutate
+        )
+        ax.tick_params(labelsize=fs * 0.75)  # pragma: no mutate
+        ax.grid(True, lw=0.4, color="0.85")  # pragma: no mutate
         lines = [
-            ax.plot([], [], color=c, lw=0.9, label=n)[0]
+            ax.plot(
+                [],
+                [],
+                color=c,
+                lw=0.9,  # pragma: no mutate
+                label=n,
+            )[0]
             for c, n in zip(_AXIS_COLOURS, names, strict=True)
         ]
-        ax.legend(loc="upper right", fontsize=fs * 0.7, ncols=3, frameon=False)
+        ax.legend(
+            loc="upper right",  # pragma: no mutate
+            fontsize=fs * 0.7,  # pragma: no mutate
+            ncols=3,  # pragma: no mutate
+            frameon=False,  # pragma: no mutate
+        )
         return lines
 
     def _setup_limits(self, x_ref: FloatArray) -> None:
@@ -663,7 +747,7 @@ class _Mp4Sink:
             codec="libx264",
             pix_fmt_in="rgb24",
             pix_fmt_out="yuv420p",
-            quality=6,
+            quality=6,  # pragma: no mutate
             macro_block_size=2,
         )
         self._gen.send(None)

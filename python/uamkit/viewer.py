@@ -142,10 +142,20 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
 
     rec.log("info", rr.TextDocument(_info_text(result)), static=True)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    rec.log("world/reference", rr.LineStrips3D([result.x_ref], colors=[(0, 0, 0)]), static=True)
+    rec.log(
+        "world/reference",
+        rr.LineStrips3D(
+            [result.x_ref],
+            colors=[(0, 0, 0)],  # pragma: no mutate
+        ),
+        static=True,
+    )
     rec.log(
         "world/uam/frame",
-        rr.LineStrips3D(_frame_strips(_rotor_arm_length(sc)), colors=[(60, 60, 60)]),
+        rr.LineStrips3D(
+            _frame_strips(_rotor_arm_length(sc)),
+            colors=[(60, 60, 60)],  # pragma: no mutate
+        ),
         static=True,
     )
     rec.send_columns(
@@ -172,12 +182,31 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
     for k in _decimate(t, _ARM_RATE):
         rec.set_time("t", duration=float(t[k]))
         pts = np.asarray(uamkit.arm_points(sc, float(t[k])), dtype=np.float64)
-        rec.log("world/uam/arm", rr.LineStrips3D([pts], colors=[(214, 39, 40)]))
+        rec.log(
+            "world/uam/arm",
+            rr.LineStrips3D(
+                [pts],
+                colors=[(214, 39, 40)],  # pragma: no mutate
+            ),
+        )
         tip = [pts[-1]] if held[k] else np.zeros((0, 3))
-        rec.log("world/uam/payload", rr.Points3D(tip, radii=0.03, colors=[(148, 103, 189)]))
+        rec.log(
+            "world/uam/payload",
+            rr.Points3D(
+                tip,
+                radii=0.03,  # pragma: no mutate
+                colors=[(148, 103, 189)],  # pragma: no mutate
+            ),
+        )
     for k in _decimate(t, _TRAIL_RATE):
         rec.set_time("t", duration=float(t[k]))
-        rec.log("world/trail", rr.LineStrips3D([x[: k + 1]], colors=[(31, 119, 180)]))
+        rec.log(
+            "world/trail",
+            rr.LineStrips3D(
+                [x[: k + 1]],
+                colors=[(31, 119, 180)],  # pragma: no mutate
+            ),
+        )
 
     series = {
         "errors/position": (x - np.asarray(result.x_ref), ("x", "y", "z")),

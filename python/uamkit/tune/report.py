@@ -84,10 +84,23 @@ def _convergence_png(path: Path, values: Sequence[float], default: float | None)
     finite = np.where(np.isfinite(v), v, np.nan)
     best = np.fmin.accumulate(np.where(np.isfinite(v), v, np.inf))
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    ax.plot(np.arange(len(v)), finite, "o", ms=3, alpha=0.6, label="trial")
+    ax.plot(
+        np.arange(len(v)),
+        finite,
+        "o",  # pragma: no mutate
+        ms=3,  # pragma: no mutate
+        alpha=0.6,  # pragma: no mutate
+        label="trial",
+    )
     ax.step(np.arange(len(v)), best, where="post", label="best so far")
     if default is not None:
-        ax.axhline(default, color="grey", ls="--", lw=1, label="defaults (trial 0)")
+        ax.axhline(
+            default,
+            color="grey",  # pragma: no mutate
+            ls="--",  # pragma: no mutate
+            lw=1,  # pragma: no mutate
+            label="defaults (trial 0)",
+        )
     ax.set_xlabel("trial")
     ax.set_ylabel("objective")
     if np.all(finite[np.isfinite(finite)] > 0):
