@@ -773,6 +773,13 @@ def test_importances() -> None:
     assert sum(imp.values()) == pytest.approx(1.0) and imp["a"] > imp["b"]
     assert all(type(v) is float for v in imp.values())
     assert treport.importances(study, 0) == imp  # seeded
+    # an objective of exactly 0 is a finished, finite trial (it was once taken for none)
+    zero = _study()
+    for a in (0.0, 1.0):
+        zero.enqueue_trial({"a": a})
+    zero.optimize(lambda t: t.suggest_float("a", 0.0, 1.0), n_trials=2)
+    assert [t.value for t in zero.trials] == [0.0, 1.0]
+    assert treport.importances(zero, 0) == {"a": 1.0}
 
 
 def test_importances_failure_is_a_reason(monkeypatch: pytest.MonkeyPatch) -> None:

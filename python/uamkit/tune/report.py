@@ -63,7 +63,7 @@ def importances(study: optuna.Study, seed: int) -> dict[str, float] | str:
     from optuna.importance import FanovaImportanceEvaluator, get_param_importances
 
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    finite = [t for t in complete if math.isfinite(t.value or math.inf)]
+    finite = [t for t in complete if t.value is not None and math.isfinite(t.value)]
     if len(finite) < 2:
         return "needs at least 2 finished trials"
     try:
