@@ -843,6 +843,13 @@ def test_campaign_tune_table_and_strip(tmp_path: Path) -> None:
     assert stripped.name == "file" and stripped.vary[0].key == "payload.mass"
     assert tune_module._strip_tune({**CAMPAIGN, "tune": {}}) == CAMPAIGN
     assert tune_module._strip_tune(CAMPAIGN) is CAMPAIGN
+    # a relative scenario path is the campaign file's neighbour, wherever the cwd is
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "s.toml").write_text(uamkit.load_scenario("hover").to_toml(), encoding="utf-8")
+    text = path.read_text(encoding="utf-8").replace('scenario = "hover"', 'scenario = "s.toml"')
+    (sub / "c.toml").write_text(text, encoding="utf-8")
+    assert tune_module._strip_tune(sub / "c.toml").scenario == str((sub / "s.toml").resolve())
     (tmp_path / "plain.toml").write_text('name = "p"\n', encoding="utf-8")
     assert tune_module._strip_tune(tmp_path / "plain.toml") == tmp_path / "plain.toml"
     obj = Objective(statistic="median")
