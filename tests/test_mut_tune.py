@@ -933,7 +933,9 @@ def test_tune_plumbing(
         gains=["k_x", "k_v"], ranges={"k_x": (5.0, 200.0)}, parallel=2, workers=1,
         chunk_size=2, objective={"divergence": 4.0}, progress=True,
     )  # fmt: skip
-    assert "tune se3" in capsys.readouterr().err
+    bar = capsys.readouterr().err
+    assert "\rtune se3:   0%|" in bar and "| 0/6 [" in bar and "trial/s]" in bar
+    assert bar.split("\r")[-2].strip() == ""  # cleared at the end
     config = json.loads((out / "tune.json").read_text())
     space = [
         {"name": "k_x", "low": 5.0, "high": 200.0, "scale": "log"},
@@ -1014,8 +1016,9 @@ def test_tune_plumbing(
     r2 = tune.tune(
         "se3", campaign=CAMPAIGN, out=out, trials=7, samples=3, validate=2, seed=2,
         gains=["k_x", "k_v"], ranges={"k_x": (5.0, 200.0)}, parallel=2, workers=1,
-        chunk_size=2, objective={"divergence": 4.0}, resume=True,
+        chunk_size=2, objective={"divergence": 4.0}, resume=True, progress=True,
     )  # fmt: skip
+    assert "| 6/7 [" in capsys.readouterr().err  # the bar starts at the trials kept
     assert (r2.trials, r2.ran) == (7, 1)
     assert [c["n"] for c in calls] == [1, 2] and calls[0]["gains"][0] != SE3_DEFAULTS
 
