@@ -625,6 +625,15 @@ def test_gif_file_uses_the_fixed_palette_and_loops(hover: uamkit.Result, tmp_pat
             used |= {tuple(c) for c in np.asarray(im.convert("RGB")).reshape(-1, 3).tolist()}
     allowed = {tuple(pal[i : i + 3]) for i in range(0, 768, 3)}
     assert used <= allowed and len(used) > 2
+    # no dithering: each pixel's colour depends on its own rendered colour only
+    rendered = FlightAnimation(hover, Options(fps=4, size=(64, 64))).frame_rgb(1)
+    with Image.open(path) as im:
+        im.seek(1)
+        decoded = np.asarray(im.convert("RGB"))
+    mapping: dict[tuple[int, ...], set[tuple[int, ...]]] = {}
+    for a, b in zip(rendered.reshape(-1, 3).tolist(), decoded.reshape(-1, 3).tolist(), strict=True):
+        mapping.setdefault(tuple(a), set()).add(tuple(b))
+    assert len(mapping) > 20 and all(len(v) == 1 for v in mapping.values())
 
 
 def test_render_progress_errors_and_atomicity(
