@@ -474,6 +474,6 @@ def load(source: str | os.PathLike[str] | Mapping[str, Any] | Campaign) -> Campa
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise CampaignError(f"campaign file '{path}': {exc}", value=str(path)) from exc
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError) as exc:  # unreadable, or not UTF-8 text
         raise CampaignError(f"cannot read campaign file '{path}': {exc}", value=str(path)) from exc
     return parse(doc, base=path.parent)
