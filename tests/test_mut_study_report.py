@@ -528,7 +528,10 @@ def test_the_figures_show_every_metric_and_controller(
 
     saved: dict[str, Any] = {}
     monkeypatch.setattr(uamkit.plots, "save", lambda fig, path: saved.__setitem__(path.name, fig))
-    names = rep._figures(campaign(), arrays(row_lists()), tmp_path)
+    cols = arrays(row_lists())
+    # position_settling: proposed 1, 2, 2 (a violin); pid 2, 2 (one value: no violin)
+    cols["position_settling"] = np.array([1, 2, 2, 2, 2, NAN, NAN, NAN, NAN, NAN, NAN])
+    names = rep._figures(campaign(), cols, tmp_path)
     assert names == ["metrics-box.png", "metrics-ecdf.png"] == list(saved)
     box, ecdf = saved["metrics-box.png"].axes, saved["metrics-ecdf.png"].axes
     assert len(box) == len(ecdf) == 3
@@ -542,7 +545,9 @@ def test_the_figures_show_every_metric_and_controller(
         assert [t.get_text() for t in a.get_xticklabels()] == ["proposed", "pid"]
         assert list(a.get_xticks()) == [1, 2]
     # violins only behind a spread-out distribution (not one value, not none)
-    assert len(box[0].collections) == 2 and len(box[2].collections) == 0
+    assert len(box[0].collections) == 2 and len(box[2].collections) == 1
+    assert box[2].collections[0].get_paths()[0].get_extents().x0 > 0.5  # behind proposed
+    assert box[2].collections[0].get_paths()[0].get_extents().x1 < 1.5
     assert [a.get_xlabel() for a in ecdf] == [
         "thrust_rms (N)",
         "position_max (m)",
@@ -558,8 +563,10 @@ def test_the_figures_show_every_metric_and_controller(
     assert list(lines["success bound"].get_xdata()) == [1.0, 1.0]
     legend = ecdf[0].get_legend()
     assert [t.get_text() for t in legend.get_texts()] == ["proposed", "pid", "success bound"]
-    # position_settling: only proposed has a value; no bound on that metric
-    assert [ln.get_label() for ln in ecdf[2].get_lines()] == ["proposed"]
+    # no bound on position_settling
+    assert [ln.get_label() for ln in ecdf[2].get_lines()] == ["proposed", "pid"]
+    x, y = ecdf[2].get_lines()[0].get_data()
+    assert list(x) == [1, 2, 2] and list(y) == pytest.approx([1 / 3, 2 / 3, 1.0])
     assert ecdf[1].get_legend() is not None and len(ecdf[1].get_lines()) == 2
 
 
