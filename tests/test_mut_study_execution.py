@@ -507,3 +507,45 @@ def test_run_dask_options_reach_the_client_and_chunks(
     with pytest.raises(ex.StudyRunError):
         study.run(doc(), tmp_path / "q", backend="dask", scheduler="tcp://h:1")
     assert not (tmp_path / "q").exists()
+
+
+def test_run_progress_bar(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    made: list[dict[str, Any]] = []
+    updates: list[int] = []
+
+    class Bar:
+        def __init__(self, **kw: Any) -> None:
+            made.append(kw)
+
+        def __enter__(self) -> Bar:
+            return self
+
+        def __exit__(self, *exc: Any) -> None:
+            pass
+
+        def update(self, n: int = 1) -> None:
+            updates.append(n)
+
+    monkeypatch.setattr(study, "tqdm", Bar)
+    study.run(doc(), tmp_path / "o", progress=True)
+    assert made == [
+        {
+            "total": 3,
+            "initial": 0,
+            "desc": "campaign ex",
+            "unit": "chunk",
+            "file": sys.stderr,
+            "disable": False,
+            "leave": False,
+        }
+    ]
+    assert updates == [1, 1, 1]
+    m = read_manifest(tmp_path / "o")
+    assert m is not None
+    del m["chunks"]["2"]
+    (tmp_path / "o" / "manifest.json").write_text(__import__("json").dumps(m))
+    study.run(doc(), tmp_path / "o", resume=True)
+    assert made[-1]["initial"] == 2 and made[-1]["total"] == 3 and made[-1]["disable"] is True
+    assert updates == [1, 1, 1, 1]

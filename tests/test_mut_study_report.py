@@ -612,3 +612,45 @@ def test_animate_worst_renders_the_worst_sample(
     w = {"controller": "proposed", "params": {"controller.epsilon": 1e-5}}
     assert rep._animate(c, {"worst": [w]}, tmp_path) is None
     assert len(calls) == 1
+
+
+def test_report_json_text_and_the_animation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(rep, "_figures", lambda campaign, cols, out: ["metrics-box.png"])
+    c = campaign(report={"metrics": ["thrust_rms"], "worst": 1, "bootstrap": 100})
+    make_folder(tmp_path / "c", c)
+    seen: list[tuple[str, Path]] = []
+
+    def animate(campaign: Campaign, res: dict[str, Any], out: Path) -> str | None:
+        seen.append((res["worst"][0]["controller"], out))
+        (out / "worst.gif").write_bytes(b"GIF89a")
+        return "worst.gif"
+
+    monkeypatch.setattr(rep, "_animate", animate)
+    rep.write_report(tmp_path / "c")
+    assert seen == []  # only when asked
+    md = rep.write_report(tmp_path / "c", animate_worst=True).read_text(encoding="utf-8")
+    assert len(seen) == 1 and seen[0][0] == "pid" and seen[0][1] != tmp_path / "c" / "report"
+    assert "![metrics-box.png](metrics-box.png)\n![worst.gif](worst.gif)\n" in md
+    assert (tmp_path / "c" / "report" / "worst.gif").read_bytes() == b"GIF89a"
+    text = (tmp_path / "c" / "report" / "report.json").read_text(encoding="utf-8")
+    assert text == json.dumps(json.loads(text), indent=2) + "\n"
+    monkeypatch.setattr(rep, "_animate", lambda campaign, res, out: None)
+    md = rep.write_report(tmp_path / "c", animate_worst=True).read_text(encoding="utf-8")
+    assert "worst.gif" not in md and not (tmp_path / "c" / "report" / "worst.gif").exists()
+
+
+def test_worst_sample_lines_of_successes_and_parameters() -> None:
+    c = campaign(report={"metrics": ["thrust_rms"], "worst": 11})
+    res = rep.analyse(c, arrays(row_lists()))
+    res["worst"][4]["params"] = {"payload.mass": 0.123456789, "plant.thrust_line": 3}
+    doc = {"chunks": {"0": {}}, "n_chunks": 2, "status": "complete"}
+    md = rep._markdown(c, doc, res, [])
+    assert (
+        "- sample 2, `pid` (success): `thrust_rms` = 1 N; `payload.mass` = 0.123457, "
+        "`plant.thrust_line` = 3\n"
+    ) in md
+    assert "- sample 0, `proposed` (success): `thrust_rms` = 0.5 N; `payload.mass` = 0.1, " in md
+    assert "Status: **complete** (1 of 2 chunks)." in md
+    assert "incomplete" not in md

@@ -388,7 +388,9 @@ def test_a_field_both_varied_and_fixed() -> None:
     )
 
 
-def test_an_unknown_scenario_lists_the_shipped_ones(tmp_path: Path) -> None:
+def test_an_unknown_scenario_lists_the_shipped_ones(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     known = ", ".join(uamkit.scenarios())
     expected = f"a shipped scenario ({known}) or a .toml file"
     check(error(doc(scenario="nowhere")), *invalid("scenario", '"nowhere"', expected))
@@ -401,6 +403,9 @@ def test_an_unknown_scenario_lists_the_shipped_ones(tmp_path: Path) -> None:
     assert c.scenario == str((tmp_path / "s.toml").resolve())
     c = parse(doc(scenario=str(tmp_path / "s.toml")), base="/nonexistent")
     assert c.scenario == str((tmp_path / "s.toml").resolve())
+    # a relative path found from the cwd is recorded absolute
+    monkeypatch.chdir(tmp_path)
+    assert parse(doc(scenario="s.toml")).scenario == str((tmp_path / "s.toml").resolve())
     # a folder is not a scenario file
     check(
         error(doc(scenario=str(tmp_path))),

@@ -233,3 +233,34 @@ def test_sweep_errors_are_numbered_by_sample_across_chunks(
     t = sw.sweep("hover", {"payload.mass": (0.0, 0.2)}, samples=2, controller=native, duration=0.3)
     assert t.controller == "se3" and t.failed == 0
     assert t.scenario.to_dict()["controller"]["k_x"] == 9.0
+
+
+class Bar:
+    """Stands in for tqdm, recording how the bar is made and advanced."""
+
+    made: list[dict[str, Any]] = []
+    updates: list[int] = []
+
+    def __init__(self, **kw: Any) -> None:
+        Bar.made.append(kw)
+
+    def __enter__(self) -> Bar:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        pass
+
+    def update(self, n: int = 1) -> None:
+        Bar.updates.append(n)
+
+
+def test_the_progress_bar_counts_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    Bar.made, Bar.updates = [], []
+    monkeypatch.setattr(sw, "tqdm", Bar)
+    sw.sweep("hover", {"payload.mass": (0.0, 0.2)}, samples=6, workers=1, duration=0.2)
+    assert Bar.made == [
+        {"total": 6, "desc": "sweep", "unit": "run", "disable": True, "leave": False}
+    ]
+    assert Bar.updates == [4, 2]  # chunks of 4 runs per worker
+    sw.sweep("hover", {"payload.mass": (0.0, 0.2)}, samples=1, duration=0.2, progress=True)
+    assert Bar.made[-1]["disable"] is False and Bar.updates[-1] == 1
