@@ -474,6 +474,53 @@ def test_report_markdown_lines(written: tuple[Path, str, dict[str, Any]]) -> Non
         f"| `payload.mass` | pid | 3 / 5 | {g(s['rho_failure'])} | {g(s['rho_metric'])} | "
         f"{g(md_['mean'])} | [{g(md_['ci'][0])}, {g(md_['ci'][1])}] |"
     ) in lines
+    # the blocks are apart: a blank line around every heading, before the figures and
+    # between the intro lines
+    for i, line in enumerate(lines):
+        if line.startswith("## "):
+            assert lines[i - 1] == "" and lines[i + 1] == "", line
+    assert (
+        "|\n\n![metrics-box.png](metrics-box.png)\n![metrics-ecdf.png](metrics-ecdf.png)\n\n"
+        "## Paired differences"
+    ) in md
+    assert md.count("  ```\n- sample") == 3 and "  ```\n\n## Sensitivity" in md
+    intro = lines.index("## Success rate")
+    assert lines[5:intro] == [
+        "",
+        "Varied fields: `payload.mass` (uniform on [0, 1]), `plant.thrust_line` (one of a, b)",
+        "",
+        "Success: the run finished (no divergence, no controller failure) and `thrust_rms` ≤ 1 N.",
+        "",
+    ]
+    assert lines[intro : intro + 6] == [
+        "## Success rate",
+        "",
+        "95 % Wilson score intervals.",
+        "",
+        "| controller | runs | failed (error) | successes | rate | 95 % CI |",
+        "|---|---:|---:|---:|---:|---|",
+    ]
+    dist = lines.index("## Metric distributions")
+    assert lines[dist : dist + 6] == [
+        "## Metric distributions",
+        "",
+        "Over the runs that finished.",
+        "",
+        "| controller | metric | finite | median | p95 | max |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    paired = lines.index("## Paired differences against `proposed`")
+    assert lines[paired + 3 : paired + 6] == [
+        "",
+        "| controller | metric | pairs | mean difference | 95 % CI |",
+        "|---|---|---:|---:|---|",
+    ]
+    worst = lines.index("## Worst samples")
+    assert lines[worst + 3] == "" and lines[worst + 4].startswith("- sample 4, ")
+    assert lines[worst + 5 : worst + 9] == ["", "  ```bash", lines[worst + 7], "  ```"]
+    sens = lines.index("## Sensitivity: which varied fields drive failure")
+    assert lines[sens + 3] == "" and lines[sens + 5].startswith("|---|")
+    assert lines[-1] == "" and lines[-2].startswith("| `plant.thrust_line` | pid |")
     # every worst sample has its command block, in order
     assert md.count("  ```bash\n") == 4
     assert lines[lines.index("## Worst samples") + 4].startswith("- sample 4, `pid` (failure)")
@@ -642,7 +689,10 @@ def test_report_json_text_and_the_animation(
 
 
 def test_worst_sample_lines_of_successes_and_parameters() -> None:
-    c = campaign(report={"metrics": ["thrust_rms"], "worst": 11})
+    c = campaign(
+        report={"metrics": ["thrust_rms"], "worst": 11},
+        success=[{"metric": "thrust_rms", "max": 1.0}, {"metric": "position_max", "max": 2.5}],
+    )
     res = rep.analyse(c, arrays(row_lists()))
     res["worst"][4]["params"] = {"payload.mass": 0.123456789, "plant.thrust_line": 3}
     doc = {"chunks": {"0": {}}, "n_chunks": 2, "status": "complete"}
@@ -653,4 +703,8 @@ def test_worst_sample_lines_of_successes_and_parameters() -> None:
     ) in md
     assert "- sample 0, `proposed` (success): `thrust_rms` = 0.5 N; `payload.mass` = 0.1, " in md
     assert "Status: **complete** (1 of 2 chunks)." in md
+    assert (
+        "Success: the run finished (no divergence, no controller failure) and `thrust_rms` "
+        "≤ 1 N and `position_max` ≤ 2.5 m.\n"
+    ) in md
     assert "incomplete" not in md
