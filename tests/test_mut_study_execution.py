@@ -17,9 +17,10 @@ import pytest
 
 import uamkit
 from uamkit import study
-from uamkit.output import read_manifest
+from uamkit.output import OutputFolderError, read_manifest
 from uamkit.study import execution as ex
 from uamkit.study.metrics import all_columns, summary_row
+from uamkit.study.sampling import draw
 from uamkit.study.spec import CampaignError, ControllerSpec, parse
 
 SOFT = ControllerSpec("soft", "se3", (("k_x", 4.0), ("k_v", [1.0, 2.0, 3.0])))
@@ -439,6 +440,11 @@ def test_run_local_options_reach_the_chunks(
     m = read_manifest(tmp_path / "o")
     assert m is not None and (m["campaign"]["samples"], m["campaign"]["chunk_size"]) == (3, 1)
     assert m["n_chunks"] == 3 and m["status"] == "complete"
+    # the rows hold the campaign's seeded draws
+    spec = parse(doc(samples=3, chunk_size=1))
+    params = draw(spec.vary, 3, seed=4, method="lhs")
+    _, cols = study.read_rows(tmp_path / "o")
+    assert cols["payload.mass"].tolist() == np.repeat(params["payload.mass"], 2).tolist()
     assert capsys.readouterr().err == ""  # no progress bar unless asked
     # resume: only the missing chunk runs; failed rows are counted
     m["chunks"].pop("1")
@@ -463,10 +469,15 @@ def test_run_counts_failed_rows(tmp_path: Path) -> None:
         set={"duration": 0.5},
         vary={"controller.epsilon": {"distribution": "choice", "values": [0.1, 1e-5]}},
     )
+    d["seed"] = 1  # epsilon 1e-5 (diverges) on samples 0, 1 and 3: both chunks have failures
     s = study.run(d, tmp_path / "o", chunk_size=3)
     _, cols = study.read_rows(tmp_path / "o")
-    bad = int(sum(e is not None for e in cols["error_type"]))
-    assert 0 < bad < 4 and s.failed == bad and (s.rows, s.chunks_run) == (4, 2)
+    assert cols["controller.epsilon"].tolist() == [1e-5, 1e-5, 0.1, 1e-5]
+    assert [e is not None for e in cols["error_type"]] == [True, True, False, True]
+    assert s.failed == 3 and (s.rows, s.chunks_run) == (4, 2)
+    # a second run into the same folder needs resume
+    with pytest.raises(OutputFolderError, match="pass --resume to continue it"):
+        study.run(d, tmp_path / "o", chunk_size=3)
 
 
 def test_run_dask_options_reach_the_client_and_chunks(
