@@ -125,7 +125,9 @@ def percentile(values: list[float], q: float) -> float:
     return v[lo] + (pos - lo) * (v[min(lo + 1, len(v) - 1)] - v[lo])
 
 
-@pytest.fixture(scope="module")
+# Function-scoped fixtures: mutmut maps a function to the tests that call it, and a
+# module-scoped fixture's calls would count for its first test only.
+@pytest.fixture
 def res() -> dict[str, Any]:
     return rep.analyse(campaign(), arrays(row_lists()))
 
@@ -367,32 +369,20 @@ def make_folder(path: Path, c: Campaign, chunks: tuple[int, ...] = (0, 1)) -> No
     folder.finish()
 
 
-@pytest.fixture(scope="module")
-def written(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, dict[str, Any]]:
-    path = tmp_path_factory.mktemp("report") / "c"
+def test_report_folder_json_and_markdown(tmp_path: Path) -> None:
+    path = tmp_path / "c"
     make_folder(path, campaign())
-    md = rep.write_report(path)
-    assert md == path / "report" / "report.md"
-    return (
-        path,
-        md.read_text(encoding="utf-8"),
-        json.loads((path / "report" / "report.json").read_text()),
-    )
-
-
-def test_report_json_is_the_analysis_plus_status(written: tuple[Path, str, dict[str, Any]]) -> None:
-    path, _, doc = written
+    written = rep.write_report(path)
+    assert written == path / "report" / "report.md"
+    md = written.read_text(encoding="utf-8")
+    res = json.loads((path / "report" / "report.json").read_text())
     _, cols = read_rows(path)
     expected = json.loads(json.dumps(rep.analyse(campaign(), cols)))
-    assert doc == {**expected, "status": "complete", "chunks": [2, 2]}
+    assert res == {**expected, "status": "complete", "chunks": [2, 2]}
     manifest = json.loads((path / "report" / "manifest.json").read_text())
     assert manifest["kind"] == "study-report" and manifest["campaign"] == "rep"
     assert manifest["identity"] == campaign().identity()
     assert manifest["files"] == ["metrics-box.png", "metrics-ecdf.png", "report.json", "report.md"]
-
-
-def test_report_markdown_lines(written: tuple[Path, str, dict[str, Any]]) -> None:
-    _, md, res = written
     lines = md.split("\n")
     assert md.endswith("\n") and not md.endswith("\n\n")
     assert lines[:5] == [
