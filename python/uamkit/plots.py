@@ -210,7 +210,8 @@ def attitude_figure(
     for i, ax in enumerate(axes):
         for j, r in enumerate(results):
             c = _colour(r.controller, j)
-            ref_name = _ATT_REF.get(r.controller, "reference")
+            ref_name = _ATT_REF.get(r.controller)
+            ref_label = f"reference {ref_name}" if ref_name else "reference"
             ax.plot(
                 r.t,
                 r.euler_ref[:, i],
@@ -218,14 +219,14 @@ def attitude_figure(
                 ls="--",
                 lw=1.0,
                 alpha=0.6,
-                label=f"{controller_label(r.controller)}: reference {ref_name}",
+                label=f"{controller_label(r.controller)}: {ref_label}",
             )
             ax.plot(
                 r.t,
                 r.euler[:, i],
                 color=c,
                 lw=1.1,
-                label=f"{controller_label(r.controller)}: measured",
+                label=f"{controller_label(r.controller)}: true attitude",
             )
             if measured:
                 _overlay(ax, r, "euler_m", i, c)
