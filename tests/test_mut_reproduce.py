@@ -993,6 +993,11 @@ def test_reproduce_progress_counts_every_step_and_tuned_goes_into_the_folder(
     # 6 SPEC runs, 42 variant runs, 6 sensed runs, 5 figures, the gif, the two files
     n = 6 + 42 + 6 + 5 + 1 + 2
     assert "reproduce: 100%" in err and f"{n}/{n}" in err
+    # what it is doing, in order, on the bar (unit: steps)
+    doing = ["simulating", "robustness of the claims", "with sensing", *R.FIGURES.values()]
+    where = [err.index(d) for d in doing]
+    assert where == sorted(where), err
+    assert re.search(r"(step/s|s/step), flight_s1\.gif\]$", err.rstrip()), err[-200:]
     ((stage, workers, kw),) = seen["tuned"]
     assert stage.parent == tmp_path and stage != out and workers is None
     assert kw == {"trials": 3, "seed": 1}
