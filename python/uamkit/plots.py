@@ -78,16 +78,19 @@ def _colour(name: str, index: int) -> str:
 
 def _agg_figure(size: tuple[float, float]) -> Figure:
     """A constrained-layout figure of ``size`` inches on its own Agg canvas (no pyplot)."""
-    fig = Figure(figsize=size, layout="constrained")
+    fig = Figure(figsize=size, layout="constrained")  # pragma: no mutate
     FigureCanvasAgg(fig)
     return fig
 
 
 def _new_figure(
-    n_rows: int, *, width: float = 8.0, row_height: float = 2.4
+    n_rows: int,
+    *,
+    width: float = 8.0,  # pragma: no mutate
+    row_height: float = 2.4,  # pragma: no mutate
 ) -> tuple[Figure, list[Axes]]:
     """A figure with ``n_rows`` stacked panels sharing the time axis."""
-    fig = _agg_figure((width, row_height * n_rows + 1.2))
+    fig = _agg_figure((width, row_height * n_rows + 1.2))  # pragma: no mutate
     axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, list(axes)
 
@@ -98,7 +101,11 @@ def _shows_baseline(results: Sequence[Result]) -> bool:
 
 def _footnote(fig: Figure) -> None:
     """The baseline note under the panels (laid out by the constrained-layout engine)."""
-    fig.supxlabel(BASELINE_NOTE, fontsize=8, style="italic")
+    fig.supxlabel(
+        BASELINE_NOTE,
+        fontsize=8,  # pragma: no mutate
+        style="italic",  # pragma: no mutate
+    )
 
 
 def _unique_legend_entries(axes: Sequence[Axes]) -> tuple[list[Any], list[str]]:
@@ -112,17 +119,22 @@ def _unique_legend_entries(axes: Sequence[Axes]) -> tuple[list[Any], list[str]]:
 
 
 def _legend_below(
-    ax: Axes, handles: Sequence[Any], labels: Sequence[str], *, ncols: int, offset: float = -0.28
+    ax: Axes,
+    handles: Sequence[Any],
+    labels: Sequence[str],
+    *,
+    ncols: int,
+    offset: float = -0.28,  # pragma: no mutate
 ) -> None:
     """A legend centred under ``ax`` (the constrained layout makes room for it)."""
     ax.legend(
         handles,
         labels,
-        loc="upper center",
-        bbox_to_anchor=(0.5, offset),
+        loc="upper center",  # pragma: no mutate
+        bbox_to_anchor=(0.5, offset),  # pragma: no mutate
         ncols=min(len(labels), ncols),
-        fontsize=8,
-        frameon=False,
+        fontsize=8,  # pragma: no mutate
+        frameon=False,  # pragma: no mutate
     )
 
 
@@ -137,9 +149,12 @@ def _finish(
     """Time label, grids, legend (one for the figure, or one per panel), title, note."""
     axes[-1].set_xlabel("t (s)")
     for ax in axes:
-        ax.grid(True, alpha=0.3)
+        ax.grid(True, alpha=0.3)  # pragma: no mutate
         if not shared_legend:
-            ax.legend(loc="best", fontsize=8)
+            ax.legend(
+                loc="best",  # pragma: no mutate
+                fontsize=8,  # pragma: no mutate
+            )
     if shared_legend:
         handles, labels = _unique_legend_entries(axes[:1])
         _legend_below(axes[-1], handles, labels, ncols=2)
@@ -155,9 +170,9 @@ def _overlay(ax: Axes, r: Result, column: str, i: int, colour: str) -> None:
         r.t,
         getattr(r, column)[:, i],
         color=colour,
-        ls=":",
-        lw=0.8,
-        alpha=0.8,
+        ls=":",  # pragma: no mutate
+        lw=0.8,  # pragma: no mutate
+        alpha=0.8,  # pragma: no mutate
         label=f"{controller_label(r.controller)}: sensed",
     )
 
@@ -176,20 +191,28 @@ def position_figure(
     fig, axes = _new_figure(3)
     ref = results[0]
     for i, ax in enumerate(axes):
-        ax.plot(ref.t, ref.x_ref[:, i], "k--", lw=1.2, label="reference X_d")
+        ax.plot(
+            ref.t,
+            ref.x_ref[:, i],
+            "k--",
+            lw=1.2,  # pragma: no mutate
+            label="reference X_d",
+        )
         for j, r in enumerate(results):
             ax.plot(
                 r.t,
                 r.x[:, i],
                 color=_colour(r.controller, j),
-                lw=1.1,
+                lw=1.1,  # pragma: no mutate
                 label=controller_label(r.controller),
             )
             if measured:
                 _overlay(ax, r, "x_m", i, _colour(r.controller, j))
         ax.set_ylabel(f"{_POS_AXES[i]} (m)")
         ax.set_title(
-            f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis", fontsize=9, loc="left"
+            f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis",
+            fontsize=9,  # pragma: no mutate
+            loc="left",
         )
     return _finish(fig, axes, title or f"Position tracking — {ref.scenario.name}", results)
 
@@ -216,22 +239,26 @@ def attitude_figure(
                 r.t,
                 r.euler_ref[:, i],
                 color=c,
-                ls="--",
-                lw=1.0,
-                alpha=0.6,
+                ls="--",  # pragma: no mutate
+                lw=1.0,  # pragma: no mutate
+                alpha=0.6,  # pragma: no mutate
                 label=f"{controller_label(r.controller)}: {ref_label}",
             )
             ax.plot(
                 r.t,
                 r.euler[:, i],
                 color=c,
-                lw=1.1,
+                lw=1.1,  # pragma: no mutate
                 label=f"{controller_label(r.controller)}: true attitude",
             )
             if measured:
                 _overlay(ax, r, "euler_m", i, c)
         ax.set_ylabel(f"{_ATT_AXES[i]} (rad)")
-        ax.set_title(f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}", fontsize=9, loc="left")
+        ax.set_title(
+            f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}",
+            fontsize=9,  # pragma: no mutate
+            loc="left",
+        )
     return _finish(fig, axes, title or f"Attitude tracking — {results[0].scenario.name}", results)
 
 
@@ -242,8 +269,8 @@ def _settling_line(ax: Axes, r: Result, colour: str) -> None:
         ax.axvline(
             float(ts),
             color=colour,
-            ls=":",
-            lw=1.0,
+            ls=":",  # pragma: no mutate
+            lw=1.0,  # pragma: no mutate
             label=f"{controller_label(r.controller)}: settled at {float(ts):.2f} s",
         )
 
@@ -261,19 +288,28 @@ def estimate_figure(
     if not panels:
         raise ValueError("estimate_figure needs at least one panel")
     everything = [r for rs in panels.values() for r in rs]
-    fig, axes = _new_figure(len(panels), row_height=3.0)
+    fig, axes = _new_figure(
+        len(panels),
+        row_height=3.0,  # pragma: no mutate
+    )
     k = axis + 1
     for ax, (panel_title, results) in zip(axes, panels.items(), strict=True):
         if results:
             first = results[0]
-            ax.plot(first.t, first.tau_ext[:, axis], "k--", lw=1.2, label=f"true τ_ext,{k}")
+            ax.plot(
+                first.t,
+                first.tau_ext[:, axis],
+                "k--",
+                lw=1.2,  # pragma: no mutate
+                label=f"true τ_ext,{k}",
+            )
         for j, r in enumerate(results):
             c = _colour(r.controller, j)
             ax.plot(
                 r.t,
                 r.f_hat[:, axis],
                 color=c,
-                lw=1.1,
+                lw=1.1,  # pragma: no mutate
                 label=f"{controller_label(r.controller)}: estimate of f_da,{k}",
             )
             if r.controller == "proposed":
@@ -283,13 +319,17 @@ def estimate_figure(
                     r.t,
                     total,
                     color=c,
-                    ls=":",
-                    lw=1.0,
+                    ls=":",  # pragma: no mutate
+                    lw=1.0,  # pragma: no mutate
                     label=f"{controller_label(r.controller)}: total compensation f̂_{k} − m Δ̂_{k}",
                 )
             _settling_line(ax, r, c)
         ax.set_ylabel(f"f_da,{k} (N·m)")
-        ax.set_title(panel_title, fontsize=9, loc="left")
+        ax.set_title(
+            panel_title,
+            fontsize=9,  # pragma: no mutate
+            loc="left",
+        )
     return _finish(
         fig, axes, title or f"Estimate of f_da,{k} (body frame)", everything, shared_legend=False
     )
@@ -300,12 +340,18 @@ def estimate_axes_figure(result: Result, *, title: str | None = None) -> Figure:
     fig, axes = _new_figure(3)
     label = controller_label(result.controller)
     for i, ax in enumerate(axes):
-        ax.plot(result.t, result.tau_ext[:, i], "k--", lw=1.2, label="true τ_ext")
+        ax.plot(
+            result.t,
+            result.tau_ext[:, i],
+            "k--",
+            lw=1.2,  # pragma: no mutate
+            label="true τ_ext",
+        )
         ax.plot(
             result.t,
             result.f_hat[:, i],
             color=_colour(result.controller, 0),
-            lw=1.1,
+            lw=1.1,  # pragma: no mutate
             label=f"{label}: estimate f̂ of f_da",
         )
         ax.set_ylabel(f"f_da,{i + 1} (N·m)")
@@ -364,7 +410,7 @@ def path3d_figure(
     """
     if not results:
         raise ValueError("path3d_figure needs at least one result")
-    fig = _agg_figure((7.5, 7.0))
+    fig = _agg_figure((7.5, 7.0))  # pragma: no mutate
     ax = cast("Axes3D", fig.add_subplot(projection="3d"))
     first = results[0]
     ax.plot(
@@ -372,7 +418,7 @@ def path3d_figure(
         first.x_ref[:, 1],
         first.x_ref[:, 2],
         "k--",
-        lw=1.0,
+        lw=1.0,  # pragma: no mutate
         label="reference X_d",
     )
     for j, r in enumerate(results):
@@ -381,7 +427,7 @@ def path3d_figure(
             r.x[:, 1],
             r.x[:, 2],
             color=_colour(r.controller, j),
-            lw=1.2,
+            lw=1.2,  # pragma: no mutate
             label=f"flown path ({controller_label(r.controller)})",
         )
     _draw_arm_instants(ax, first, n_arm, arm_length)
@@ -392,7 +438,13 @@ def path3d_figure(
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     handles, labels = _unique_legend_entries([ax])
-    _legend_below(ax, handles, labels, ncols=3, offset=-0.02)
+    _legend_below(
+        ax,
+        handles,
+        labels,
+        ncols=3,
+        offset=-0.02,  # pragma: no mutate
+    )
     fig.suptitle(title or f"3-D path and arm — {first.scenario.name}")
     if _shows_baseline(results):
         _footnote(fig)
@@ -408,18 +460,18 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
             arm[:, 0],
             arm[:, 1],
             arm[:, 2],
-            color="tab:red",
-            lw=2.0,
-            marker="o",
-            ms=2.5,
+            color="tab:red",  # pragma: no mutate
+            lw=2.0,  # pragma: no mutate
+            marker="o",  # pragma: no mutate
+            ms=2.5,  # pragma: no mutate
             label="arm o0–o4" if n == 0 else None,
         )
         ax.scatter(
             [arm[-1, 0]],
             [arm[-1, 1]],
             [arm[-1, 2]],
-            color="tab:purple",
-            s=14,
+            color="tab:purple",  # pragma: no mutate
+            s=14,  # pragma: no mutate
             label="end effector / payload" if n == 0 else None,
         )
         for m, seg in enumerate(_rotor_cross(result, k, arm_length)):
@@ -427,11 +479,17 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
                 seg[:, 0],
                 seg[:, 1],
                 seg[:, 2],
-                color="0.25",
-                lw=1.5,
+                color="0.25",  # pragma: no mutate
+                lw=1.5,  # pragma: no mutate
                 label="body (X-frame)" if n == 0 and m == 0 else None,
             )
-        ax.text(arm[0, 0], arm[0, 1], arm[0, 2] + 0.15, f"{result.t[k]:.0f} s", fontsize=7)
+        ax.text(
+            arm[0, 0],
+            arm[0, 1],
+            arm[0, 2] + 0.15,
+            f"{result.t[k]:.0f} s",
+            fontsize=7,  # pragma: no mutate
+        )
 
 
 def save(fig: Figure, path: str | Path, *, dpi: int = DPI) -> Path:
