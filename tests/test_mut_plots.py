@@ -363,7 +363,9 @@ def test_path3d_figure(s1: list[uamkit.Result]) -> None:
     for coll, k in zip(ax.collections, rows, strict=True):
         pts = np.array(coll._offsets3d).ravel()  # type: ignore[attr-defined]
         assert np.allclose(pts, plots._arm_world(p, k)[-1])
-    assert [c.get_label() for c in ax.collections][0] == "end effector / payload"
+    marks = [str(c.get_label()) for c in ax.collections]
+    assert marks[0] == "end effector / payload"
+    assert all(m.startswith("_") for m in marks[1:]), marks  # one legend entry
     assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x (m)", "y (m)", "z (m)")
     assert legend_texts(ax) == [
         "reference X_d",

@@ -361,7 +361,8 @@ def test_robustness_reuses_the_spec_runs_and_builds_the_document(
 # --- results.json -------------------------------------------------------------------
 
 
-def test_results_document_tables(doc: dict[str, Any], results: ResultMap) -> None:
+def test_results_document_tables(results: ResultMap) -> None:
+    doc = R.results_document(results)
     assert [t["table"] for t in doc["tables"]] == [2, 3, 4]
     for exp, t in zip(R.EXPERIMENTS, doc["tables"], strict=True):
         assert {k: t[k] for k in ("table", "figure", "scenario", "metric", "unit", "title")} == {
@@ -394,7 +395,8 @@ def test_results_document_tables(doc: dict[str, Any], results: ResultMap) -> Non
     assert doc["tables"][1]["claim_paper"]["holds"] is True
 
 
-def test_results_document_runs_estimates_and_keys(doc: dict[str, Any], results: ResultMap) -> None:
+def test_results_document_runs_estimates_and_keys(results: ResultMap) -> None:
+    doc = R.results_document(results)  # not the fixture: mutmut maps calls to the test
     assert list(doc) == [
         "uamkit_version",
         "baseline_note",
