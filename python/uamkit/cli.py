@@ -746,40 +746,43 @@ def _progress_option(p: argparse.ArgumentParser) -> None:
         "--progress",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="show progress bars on stderr (default: only when stderr is a terminal)",
+        help="show progress bars on stderr (default: only when stderr is a "  # pragma: no mutate
+        "terminal)",  # pragma: no mutate
     )
 
 
 def _add_run(sub: Any) -> None:
     p = sub.add_parser(
         "run",
-        help="simulate one scenario and print its summary",
-        description="Simulate one scenario and print its summary (RMSE in m "
-        "and rad, settling times in s, efforts in N and N·m).",
+        help="simulate one scenario and print its summary",  # pragma: no mutate
+        description="Simulate one scenario and print its summary (RMSE in m "  # pragma: no mutate
+        "and rad, settling times in s, efforts in N and N·m).",  # pragma: no mutate
     )
     p.add_argument(
         "scenario",
         metavar="SCENARIO",
-        help="a shipped scenario name (see 'uamkit scenarios') or a .toml path",
+        help="a shipped scenario name (see 'uamkit scenarios') or a .toml "  # pragma: no mutate
+        "path",  # pragma: no mutate
     )
     p.add_argument(
         "--controller",
         metavar="NAME",
-        help="controller type (e.g. proposed, baseline); default: the scenario's",
+        help="controller type (e.g. proposed, baseline); default: the "  # pragma: no mutate
+        "scenario's",  # pragma: no mutate
     )
     p.add_argument(
         "--set",
         metavar="KEY=VALUE",
         action="append",
         default=[],
-        help="override a scenario field by dotted key with a TOML value, e.g. "
-        "--set plant.body_mass=2.0 (repeatable)",
+        help="override a scenario field by dotted key with a TOML value, "  # pragma: no mutate
+        "e.g. --set plant.body_mass=2.0 (repeatable)",  # pragma: no mutate
     )
     p.add_argument(
         "--out",
         metavar="DIR",
         type=Path,
-        help="write log.csv, summary.json, scenario.toml and figures into DIR",
+        help="write log.csv, summary.json, scenario.toml and figures into DIR",  # pragma: no mutate
     )
     _progress_option(p)
     p.set_defaults(handler=_cmd_run)
@@ -847,40 +850,108 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 def _add_tune(sub: Any) -> None:
     p = sub.add_parser(
         "tune",
-        help="tune a controller's gains (optuna)",
-        description="Tune a controller's gains with optuna on a fixed set of campaign "
-        "samples (docs/tuning.md): trial 0 runs the defaults; the best gains are "
-        "validated on fresh samples.",
+        help="tune a controller's gains (optuna)",  # pragma: no mutate
+        description="Tune a controller's gains with optuna on a fixed set of "  # pragma: no mutate
+        "campaign samples (docs/tuning.md): trial 0 runs the defaults; the "  # pragma: no mutate
+        "best gains are validated on fresh samples.",  # pragma: no mutate
     )
     p.add_argument(
         "controller",
         metavar="CONTROLLER",
-        help="proposed, baseline, se3, pid, or module:Class (a Python class with `tunable`)",
+        help="proposed, baseline, se3, pid, or module:Class (a Python class "  # pragma: no mutate
+        "with `tunable`)",  # pragma: no mutate
     )
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--campaign", metavar="FILE|NAME", help="a campaign file or shipped name")
-    src.add_argument("--scenario", metavar="SCENARIO", help="one scenario (a single sample)")
-    p.add_argument("--trials", metavar="N", type=int, required=True, help="finished trials")
-    p.add_argument("--samples", metavar="K", type=int, default=None, help="tuning samples (16)")
-    p.add_argument(
-        "--validate", metavar="K2", type=int, default=None, help="fresh validation samples (K)"
+    src.add_argument(
+        "--campaign",
+        metavar="FILE|NAME",
+        help="a campaign file or shipped name",  # pragma: no mutate
     )
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
-    p.add_argument("--resume", action="store_true", help="continue the study in DIR")
-    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help="default: tpe")
-    p.add_argument("--seed", metavar="S", type=int, default=0, help="sampling and sampler seed")
-    p.add_argument("--gains", metavar="A,B", default=None, help="gains to tune (default: all)")
+    src.add_argument(
+        "--scenario",
+        metavar="SCENARIO",
+        help="one scenario (a single sample)",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--trials",
+        metavar="N",
+        type=int,
+        required=True,
+        help="finished trials",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--samples",
+        metavar="K",
+        type=int,
+        default=None,
+        help="tuning samples (16)",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--validate",
+        metavar="K2",
+        type=int,
+        default=None,
+        help="fresh validation samples (K)",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        required=True,
+        help="output folder",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the study in DIR",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--sampler",
+        choices=("tpe", "cmaes"),
+        default="tpe",
+        help="default: tpe",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--seed",
+        metavar="S",
+        type=int,
+        default=0,
+        help="sampling and sampler seed",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--gains",
+        metavar="A,B",
+        default=None,
+        help="gains to tune (default: all)",  # pragma: no mutate
+    )
     p.add_argument(
         "--range",
         metavar="NAME=LOW:HIGH[:SCALE]",
         action="append",
         default=[],
-        help="a gain's search range (scale log or linear); repeatable",
+        help="a gain's search range (scale log or linear); repeatable",  # pragma: no mutate
     )
-    p.add_argument("--parallel", metavar="N", type=int, default=1, help="trials per batch")
+    p.add_argument(
+        "--parallel",
+        metavar="N",
+        type=int,
+        default=1,
+        help="trials per batch",  # pragma: no mutate
+    )
     p.add_argument("--backend", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDR", default=None, help="Dask scheduler address")
-    p.add_argument("--workers", metavar="N", type=int, default=None, help="rayon threads")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        default=None,
+        help="Dask scheduler address",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help="rayon threads",  # pragma: no mutate
+    )
     _progress_option(p)
     p.set_defaults(handler=_cmd_tune)
 
@@ -888,28 +959,46 @@ def _add_tune(sub: Any) -> None:
 def _add_reproduce(sub: Any) -> None:
     p = sub.add_parser(
         "reproduce",
-        help="run the paper's experiments and write the report",
-        description="Run the paper's experiments (Tables 2-4, Figs. 2-5: three "
-        "scenarios x proposed and baseline) and write figures, results.json and "
-        "report.md. The baseline is our reconstruction (SPEC §5b).",
+        help="run the paper's experiments and write the report",  # pragma: no mutate
+        description="Run the paper's experiments (Tables 2-4, Figs. 2-5: "  # pragma: no mutate
+        "three scenarios x proposed and baseline) and write figures, "  # pragma: no mutate
+        "results.json and report.md. The baseline is our reconstruction "  # pragma: no mutate
+        "(SPEC §5b).",  # pragma: no mutate
     )
     p.add_argument(
-        "--out", metavar="DIR", type=Path, default=Path("out"), help="output folder (default: out/)"
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("out"),
+        help="output folder (default: out/)",  # pragma: no mutate
     )
     p.add_argument(
         "--workers",
         metavar="N",
         type=_at_least(1),
         default=None,
-        help="parallel simulations (default: all cores)",
+        help="parallel simulations (default: all cores)",  # pragma: no mutate
     )
     p.add_argument(
         "--tuned",
         action="store_true",
-        help="also tune both controllers with the same budget and re-run the experiments",
+        help="also tune both controllers with the same budget and re-run the "  # pragma: no mutate
+        "experiments",  # pragma: no mutate
     )
-    p.add_argument("--tuned-trials", metavar="N", type=int, default=50, help="default: 50")
-    p.add_argument("--tuned-samples", metavar="K", type=int, default=16, help="default: 16")
+    p.add_argument(
+        "--tuned-trials",
+        metavar="N",
+        type=int,
+        default=50,
+        help="default: 50",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--tuned-samples",
+        metavar="K",
+        type=int,
+        default=16,
+        help="default: 16",  # pragma: no mutate
+    )
     _progress_option(p)
     p.set_defaults(handler=_cmd_reproduce)
 
@@ -917,8 +1006,8 @@ def _add_reproduce(sub: Any) -> None:
 def _add_scenarios(sub: Any) -> None:
     p = sub.add_parser(
         "scenarios",
-        help="list the shipped scenarios",
-        description="List the shipped scenarios with their descriptions.",
+        help="list the shipped scenarios",  # pragma: no mutate
+        description="List the shipped scenarios with their descriptions.",  # pragma: no mutate
     )
     p.set_defaults(handler=_cmd_scenarios)
 
@@ -926,15 +1015,15 @@ def _add_scenarios(sub: Any) -> None:
 def _add_schema(sub: Any) -> None:
     p = sub.add_parser(
         "schema",
-        help="print the JSON Schema of a scenario",
-        description="Print the JSON Schema (draft 2020-12) of a scenario, generated from "
-        "the Rust configuration types; with --markdown, the field reference "
-        "docs/scenarios.md rendered from it.",
+        help="print the JSON Schema of a scenario",  # pragma: no mutate
+        description="Print the JSON Schema (draft 2020-12) of a scenario, "  # pragma: no mutate
+        "generated from the Rust configuration types; with --markdown, the "  # pragma: no mutate
+        "field reference docs/scenarios.md rendered from it.",  # pragma: no mutate
     )
     p.add_argument(
         "--markdown",
         action="store_true",
-        help="print the field reference (Markdown) instead of the schema",
+        help="print the field reference (Markdown) instead of the schema",  # pragma: no mutate
     )
     p.set_defaults(handler=_cmd_schema)
 
@@ -969,60 +1058,79 @@ def _cmd_fmu_system(args: argparse.Namespace) -> int:
 
 
 def _add_fmu(sub: Any) -> None:
-    p = sub.add_parser("fmu", help="FMU tools", description="FMU tools (SPEC §7).")
+    p = sub.add_parser(
+        "fmu",
+        help="FMU tools",  # pragma: no mutate
+        description="FMU tools (SPEC §7).",  # pragma: no mutate
+    )
     fsub = p.add_subparsers(dest="fmu_command", metavar="COMMAND", required=True)
     b = fsub.add_parser(
         "build",
-        help="build an FMI Co-Simulation FMU",
-        description=(
-            "Build the plant, the controllers, the reference trajectories or the trivial "
-            "first-order model (the benchmark's per-step reference) as an FMI 2.0 or 3.0 "
-            "Co-Simulation FMU."
-        ),
+        help="build an FMI Co-Simulation FMU",  # pragma: no mutate
+        description="Build the plant, the controllers, the reference "  # pragma: no mutate
+        "trajectories or the trivial first-order model (the benchmark's "  # pragma: no mutate
+        "per-step reference) as an FMI 2.0 or 3.0 Co-Simulation FMU.",  # pragma: no mutate
     )
-    b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)")
+    b.add_argument(
+        "--fmi",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="FMI version (default: 2)",  # pragma: no mutate
+    )
     b.add_argument(
         "--model",
         choices=("plant", "controller", "trivial", "reference"),
         default="plant",
-        help="which model (default: plant)",
+        help="which model (default: plant)",  # pragma: no mutate
     )
     b.add_argument(
         "--out",
         metavar="DIR",
         type=Path,
         default=Path("."),
-        help="output folder (default: the current folder)",
+        help="output folder (default: the current folder)",  # pragma: no mutate
     )
     b.set_defaults(handler=_cmd_fmu_build)
     y = fsub.add_parser(
         "system",
-        help="write a scenario as an SSP system of FMUs",
-        description=(
-            "Write SCENARIO as an SSP 1.0 system, OUT/SCENARIO.ssp: the reference, "
-            "controller and plant FMUs wired together, the scenario's parameters as an "
-            "SSV parameter set, its stop time and step sizes. With --run, co-simulate "
-            "it (uamkit.ssp.simulate_system: fmpy FMUs, Gauss-Seidel master) and print "
-            "its RMSE next to the native run's."
-        ),
+        help="write a scenario as an SSP system of FMUs",  # pragma: no mutate
+        description="Write SCENARIO as an SSP 1.0 system, OUT/SCENARIO.ssp: "  # pragma: no mutate
+        "the reference, controller and plant FMUs wired together, the "  # pragma: no mutate
+        "scenario's parameters as an SSV parameter set, its stop time and "  # pragma: no mutate
+        "step sizes. With --run, co-simulate it (uamkit.ssp.simulate_system: "  # pragma: no mutate
+        "fmpy FMUs, Gauss-Seidel master) and print its RMSE next to the "  # pragma: no mutate
+        "native run's.",  # pragma: no mutate
     )
-    y.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML path")
+    y.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="built-in scenario name or TOML path",  # pragma: no mutate
+    )
     y.add_argument(
         "--controller",
         choices=("proposed", "baseline", "se3", "pid"),
         default=None,
-        help="controller (default: the scenario's)",
+        help="controller (default: the scenario's)",  # pragma: no mutate
     )
-    y.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)")
+    y.add_argument(
+        "--fmi",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="FMI version (default: 2)",  # pragma: no mutate
+    )
     y.add_argument(
         "--out",
         metavar="DIR",
         type=Path,
         default=Path("."),
-        help="output folder (default: the current folder)",
+        help="output folder (default: the current folder)",  # pragma: no mutate
     )
     y.add_argument(
-        "--run", action="store_true", help="co-simulate the system and compare with native"
+        "--run",
+        action="store_true",
+        help="co-simulate the system and compare with native",  # pragma: no mutate
     )
     y.set_defaults(handler=_cmd_fmu_system)
 
@@ -1030,41 +1138,63 @@ def _add_fmu(sub: Any) -> None:
 def _add_sweep(sub: Any) -> None:
     p = sub.add_parser(
         "sweep",
-        help="Monte Carlo sweep over scenario fields, run in parallel",
-        description="Sample scenario fields (uniform ranges or value lists, seeded), run "
-        "every sample in parallel in Rust and print mean / 95th percentile / max of each "
-        "metric. Diverged samples are counted, not fatal.",
+        help="Monte Carlo sweep over scenario fields, run in parallel",  # pragma: no mutate
+        description="Sample scenario fields (uniform ranges or value lists, "  # pragma: no mutate
+        "seeded), run every sample in parallel in Rust and print mean / 95th "  # pragma: no mutate
+        "percentile / max of each metric. Diverged samples are counted, not "  # pragma: no mutate
+        "fatal.",  # pragma: no mutate
     )
-    p.add_argument("scenario", metavar="SCENARIO", help="a shipped scenario name or a .toml path")
+    p.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="a shipped scenario name or a .toml path",  # pragma: no mutate
+    )
     p.add_argument(
         "--vary",
         metavar="KEY=LOW:HIGH",
         action="append",
         default=[],
-        help="a field to sample: a uniform range LOW:HIGH or a list A,B,C (repeatable), "
-        "e.g. --vary payload.mass=0:1.5",
+        help="a field to sample: a uniform range LOW:HIGH or a list A,B,C "  # pragma: no mutate
+        "(repeatable), e.g. --vary payload.mass=0:1.5",  # pragma: no mutate
     )
     p.add_argument(
-        "--samples", metavar="N", type=_at_least(1), default=100, help="samples (default 100)"
+        "--samples",
+        metavar="N",
+        type=_at_least(1),
+        default=100,
+        help="samples (default 100)",  # pragma: no mutate
     )
-    p.add_argument("--seed", metavar="S", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--controller", metavar="NAME", help="controller type; default: the scenario's")
+    p.add_argument(
+        "--seed",
+        metavar="S",
+        type=int,
+        default=0,
+        help="random seed (default 0)",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="controller type; default: the scenario's",  # pragma: no mutate
+    )
     p.add_argument(
         "--set",
         metavar="KEY=VALUE",
         action="append",
         default=[],
-        help="fixed override applied before sampling (repeatable)",
+        help="fixed override applied before sampling (repeatable)",  # pragma: no mutate
     )
     p.add_argument(
         "--workers",
         metavar="N",
         type=_at_least(1),
         default=None,
-        help="threads (default: all cores)",
+        help="threads (default: all cores)",  # pragma: no mutate
     )
     p.add_argument(
-        "--out", metavar="DIR", type=Path, help="write sweep.csv, sweep.json and scenario.toml"
+        "--out",
+        metavar="DIR",
+        type=Path,
+        help="write sweep.csv, sweep.json and scenario.toml",  # pragma: no mutate
     )
     _progress_option(p)
     p.set_defaults(handler=_cmd_sweep)
@@ -1073,81 +1203,111 @@ def _add_sweep(sub: Any) -> None:
 def _add_study(sub: Any) -> None:
     p = sub.add_parser(
         "study",
-        help="campaigns: controllers compared on the same sampled scenarios",
-        description="Campaigns (docs/study.md): several controllers on the same sampled "
-        "scenarios, run in chunks into a resumable Parquet dataset, locally or on Dask, "
-        "and a report with confidence intervals.",
+        help="campaigns: controllers compared on the same sampled scenarios",  # pragma: no mutate
+        description="Campaigns (docs/study.md): several controllers on the "  # pragma: no mutate
+        "same sampled scenarios, run in chunks into a resumable Parquet "  # pragma: no mutate
+        "dataset, locally or on Dask, and a report with confidence intervals.",  # pragma: no mutate
     )
     ssub = p.add_subparsers(dest="study_command", metavar="COMMAND", required=True)
     r = ssub.add_parser(
         "run",
-        help="run a campaign into a folder",
-        description="Run a campaign (a shipped name, see 'uamkit study list', or a TOML "
-        "file) into DIR: every finished chunk is appended to DIR/data/ and recorded in "
-        "DIR/manifest.json; --resume continues a killed campaign without redoing or "
-        "duplicating a finished chunk. Runs that diverge are rows with their error.",
+        help="run a campaign into a folder",  # pragma: no mutate
+        description="Run a campaign (a shipped name, see 'uamkit study "  # pragma: no mutate
+        "list', or a TOML file) into DIR: every finished chunk is appended "  # pragma: no mutate
+        "to DIR/data/ and recorded in DIR/manifest.json; --resume continues "  # pragma: no mutate
+        "a killed campaign without redoing or duplicating a finished chunk. "  # pragma: no mutate
+        "Runs that diverge are rows with their error.",  # pragma: no mutate
     )
-    r.add_argument("campaign", metavar="CAMPAIGN", help="a shipped campaign name or a .toml path")
-    r.add_argument("--out", metavar="DIR", type=Path, required=True, help="campaign folder")
+    r.add_argument(
+        "campaign",
+        metavar="CAMPAIGN",
+        help="a shipped campaign name or a .toml path",  # pragma: no mutate
+    )
+    r.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        required=True,
+        help="campaign folder",  # pragma: no mutate
+    )
     r.add_argument(
         "--backend",
         choices=("local", "dask"),
         default="local",
-        help="local: this process, rayon threads (default); dask: a dask.distributed cluster",
+        help="local: this process, rayon threads (default); dask: a "  # pragma: no mutate
+        "dask.distributed cluster",  # pragma: no mutate
     )
     r.add_argument(
         "--scheduler",
         metavar="ADDR",
-        help="Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
+        help="Dask scheduler address (tcp://host:8786); default: start a "  # pragma: no mutate
+        "LocalCluster",  # pragma: no mutate
     )
     r.add_argument(
         "--connect-timeout",
         metavar="S",
         type=float,
         default=10.0,
-        help="how long to wait for the Dask scheduler, s (default 10)",
+        help="how long to wait for the Dask scheduler, s (default 10)",  # pragma: no mutate
     )
     r.add_argument(
         "--workers",
         metavar="N",
         type=int,
-        help="local: threads per chunk (default all cores); dask LocalCluster: worker "
-        "processes (default 2)",
+        help="local: threads per chunk (default all cores); dask "  # pragma: no mutate
+        "LocalCluster: worker processes (default 2)",  # pragma: no mutate
     )
     r.add_argument(
         "--threads",
         metavar="N",
         type=int,
-        help="dask: rayon threads per chunk on a worker (default 1: one chunk per worker thread)",
+        help="dask: rayon threads per chunk on a worker (default 1: one "  # pragma: no mutate
+        "chunk per worker thread)",  # pragma: no mutate
     )
     r.add_argument(
-        "--chunk-size", metavar="N", type=int, help="samples per chunk (default: the campaign's)"
+        "--chunk-size",
+        metavar="N",
+        type=int,
+        help="samples per chunk (default: the campaign's)",  # pragma: no mutate
     )
     r.add_argument(
-        "--samples", metavar="N", type=int, help="number of samples (default: the campaign's)"
+        "--samples",
+        metavar="N",
+        type=int,
+        help="number of samples (default: the campaign's)",  # pragma: no mutate
     )
-    r.add_argument("--resume", action="store_true", help="continue the campaign already in DIR")
+    r.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the campaign already in DIR",  # pragma: no mutate
+    )
     _progress_option(r)
     r.set_defaults(handler=_cmd_study_run)
     rep = ssub.add_parser(
         "report",
-        help="write the report of a campaign folder",
-        description="Write DIR/report/ (report.md, report.json, box and ECDF figures) from "
-        "the finished chunks of a campaign folder: success rates with Wilson intervals, "
-        "paired differences with bootstrap intervals, the worst samples with the command "
-        "that re-runs each, a sensitivity table.",
+        help="write the report of a campaign folder",  # pragma: no mutate
+        description="Write DIR/report/ (report.md, report.json, box and ECDF "  # pragma: no mutate
+        "figures) from the finished chunks of a campaign folder: success "  # pragma: no mutate
+        "rates with Wilson intervals, paired differences with bootstrap "  # pragma: no mutate
+        "intervals, the worst samples with the command that re-runs each, a "  # pragma: no mutate
+        "sensitivity table.",  # pragma: no mutate
     )
-    rep.add_argument("folder", metavar="DIR", help="a campaign folder ('uamkit study run --out')")
+    rep.add_argument(
+        "folder",
+        metavar="DIR",
+        help="a campaign folder ('uamkit study run --out')",  # pragma: no mutate
+    )
     rep.add_argument(
         "--animate-worst",
         action="store_true",
-        help="also re-simulate the worst sample and render it as report/worst.gif",
+        help="also re-simulate the worst sample and render it as "  # pragma: no mutate
+        "report/worst.gif",  # pragma: no mutate
     )
     rep.set_defaults(handler=_cmd_study_report)
     ls = ssub.add_parser(
         "list",
-        help="list the shipped campaigns",
-        description="List the shipped campaigns with their descriptions.",
+        help="list the shipped campaigns",  # pragma: no mutate
+        description="List the shipped campaigns with their descriptions.",  # pragma: no mutate
     )
     ls.set_defaults(handler=_cmd_study_list)
 
@@ -1155,58 +1315,77 @@ def _add_study(sub: Any) -> None:
 def _add_animate(sub: Any) -> None:
     p = sub.add_parser(
         "animate",
-        help="render a run as a 3-D animation (gif/mp4) or log it to rerun",
-        description="Render the body, rotors, arm, payload, reference path, flown trail, "
-        "disturbance arrows and error panels of one run as a GIF or MP4, drawn from the "
-        "logged data only (a run folder from 'uamkit run --out DIR', or a scenario run "
-        "now); and/or log it to a rerun .rrd file or a running rerun viewer.",
+        help="render a run as a 3-D animation (gif/mp4) or log it to rerun",  # pragma: no mutate
+        description="Render the body, rotors, arm, payload, reference path, "  # pragma: no mutate
+        "flown trail, disturbance arrows and error panels of one run as a "  # pragma: no mutate
+        "GIF or MP4, drawn from the logged data only (a run folder from "  # pragma: no mutate
+        "'uamkit run --out DIR', or a scenario run now); and/or log it to a "  # pragma: no mutate
+        "rerun .rrd file or a running rerun viewer.",  # pragma: no mutate
     )
     p.add_argument(
         "target",
         metavar="RUN_DIR|SCENARIO",
-        help="a run folder (log.csv + scenario.toml) or a scenario name / .toml path",
+        help="a run folder (log.csv + scenario.toml) or a scenario name / "  # pragma: no mutate
+        ".toml path",  # pragma: no mutate
     )
-    p.add_argument("--controller", metavar="NAME", help="controller type (SCENARIO only)")
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="controller type (SCENARIO only)",  # pragma: no mutate
+    )
     p.add_argument(
         "--set",
         metavar="KEY=VALUE",
         action="append",
         default=[],
-        help="override a scenario field (SCENARIO only, repeatable)",
+        help="override a scenario field (SCENARIO only, repeatable)",  # pragma: no mutate
     )
-    p.add_argument("--out", metavar="FILE", type=Path, help="output animation, .gif or .mp4")
     p.add_argument(
-        "--fps", metavar="N", type=int, default=10, help="frames per second (default 10)"
+        "--out",
+        metavar="FILE",
+        type=Path,
+        help="output animation, .gif or .mp4",  # pragma: no mutate
+    )
+    p.add_argument(
+        "--fps",
+        metavar="N",
+        type=int,
+        default=10,
+        help="frames per second (default 10)",  # pragma: no mutate
     )
     p.add_argument(
         "--speed",
         metavar="X",
         type=float,
         default=1.0,
-        help="simulated seconds per video second (default 1 = real time)",
+        help="simulated seconds per video second (default 1 = real time)",  # pragma: no mutate
     )
     p.add_argument(
-        "--size", metavar="WxH", default="800x450", help="frame size in pixels (default 800x450)"
+        "--size",
+        metavar="WxH",
+        default="800x450",
+        help="frame size in pixels (default 800x450)",  # pragma: no mutate
     )
     p.add_argument(
         "--camera",
         choices=("follow", "fixed"),
         default="fixed",
-        help="show the whole flight (default) or follow the body (a cube of half-width "
-        "--span around it, in body-centred coordinates)",
+        help="show the whole flight (default) or follow the body (a cube of "  # pragma: no mutate
+        "half-width --span around it, in body-centred coordinates)",  # pragma: no mutate
     )
     p.add_argument(
         "--span",
         metavar="M",
         type=float,
         default=0.75,
-        help="half-width of the followed view, m (default 0.75)",
+        help="half-width of the followed view, m (default 0.75)",  # pragma: no mutate
     )
     p.add_argument(
         "--rerun",
         metavar="FILE.rrd|viewer|URL",
-        help="also log the run with rerun-sdk: to a .rrd file, to a running viewer "
-        "('viewer' = the default local address) or to a rerun+http:// URL",
+        help="also log the run with rerun-sdk: to a .rrd file, to a running "  # pragma: no mutate
+        "viewer ('viewer' = the default local address) or to a rerun+http:// "  # pragma: no mutate
+        "URL",  # pragma: no mutate
     )
     _progress_option(p)
     p.set_defaults(handler=_cmd_animate)
@@ -1216,8 +1395,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``uamkit`` argument parser with all subcommands."""
     parser = _Parser(
         prog="uamkit",
-        description="Simulation and control of an unmanned aerial manipulator "
-        "(quadrotor + 3-joint arm + payload).",
+        description="Simulation and control of an unmanned aerial "  # pragma: no mutate
+        "manipulator (quadrotor + 3-joint arm + payload).",  # pragma: no mutate
     )
     parser.add_argument("--version", action="version", version=f"uamkit {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
