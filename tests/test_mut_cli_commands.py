@@ -262,7 +262,9 @@ def test_sweep_options_reach_the_sweep_and_the_files(
         f"{n:<26}{s['mean']:>14.6g}{s['p95']:>14.6g}{s['max']:>14.6g}" for n, s in stats.items()
     ]
     assert lines[-1] == f"wrote sweep.csv, sweep.json, scenario.toml into {out_dir}"
-    doc = json.loads((out_dir / "sweep.json").read_text(encoding="utf-8"))
+    text = (out_dir / "sweep.json").read_text(encoding="utf-8")
+    doc = json.loads(text)
+    assert text == json.dumps(doc, indent=2) + "\n"
     assert doc == {
         "scenario": "hover",
         "controller": "se3",
@@ -1028,8 +1030,22 @@ def test_animate_refusals(
     empty = tmp_path / "empty"
     empty.mkdir()
     assert str(empty) in refused(str(empty), "--out", gif)
-    assert "--fps" in refused("hover", "--out", gif, "--fps", "0")
-    assert "--out" in refused("hover", "--out", str(tmp_path / "a.avi"))
+    lo, hi = uamkit.animate.FPS_RANGE
+    assert refused("hover", "--out", gif, "--fps", "0") == (
+        f"--fps must be an integer in [{lo}, {hi}] frames per second, got 0"
+    )
+    avi = str(tmp_path / "a.avi")
+    assert refused("hover", "--out", avi) == (
+        f"--out {avi}: unsupported format '.avi' (accepted: {', '.join(uamkit.animate.FORMATS)})"
+    )
+    mp4 = str(tmp_path / "a.mp4")
+    assert refused("hover", "--out", mp4, "--size", "101x100") == (
+        "--size 101x100: mp4 needs an even width and height (pixels)"
+    )
+    top = uamkit.animate.GIF_MAX_FPS + 1
+    assert refused("hover", "--out", gif, "--fps", str(top)).startswith(
+        f"--fps {top}: a GIF plays at most"
+    )
     blocker = tmp_path / "blocker"
     blocker.write_text("x")
     assert refused("hover", "--out", str(blocker / "a.gif")) == (
@@ -1053,6 +1069,35 @@ def test_animate_simulation_failure(
     monkeypatch.setattr(uamkit, "simulate", raiser(uamkit.DivergenceError("gone")))
     code, out, err = run_cli(capsys, "animate", "hover", "--out", str(tmp_path / "a.gif"))
     assert (code, out, err) == (1, "", "uamkit: error: simulation failed: gone\n")
+
+
+def test_progress_defaults_to_whether_stderr_is_a_terminal(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from uamkit import study
+
+    rec = Recorder(study_summary())
+    monkeypatch.setattr(study, "run", rec)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert run_cli(capsys, "study", "run", "g", "--out", "o")[0] == 0
+    assert run_cli(capsys, "study", "run", "g", "--out", "o", "--no-progress")[0] == 0
+    assert [kwargs["progress"] for _, kwargs in rec.calls] == [True, False]
+
+
+def test_parsed_command_names() -> None:
+    parser = cli.build_parser()
+    ns = parser.parse_args(["study", "list"])
+    assert (ns.command, ns.study_command) == ("study", "list")
+    ns = parser.parse_args(["fmu", "system", "hover"])
+    assert (ns.command, ns.fmu_command, ns.scenario) == ("fmu", "system", "hover")
+    ns = parser.parse_args(["run", "hover"])
+    assert (ns.command, ns.scenario, ns.set, ns.controller, ns.out) == (
+        "run",
+        "hover",
+        [],
+        None,
+        None,
+    )
 
 
 def test_parse_size() -> None:

@@ -34,7 +34,11 @@ def error_of(fn: Any, *args: Any, **kwargs: Any) -> CliError:
     return info.value
 
 
+_TEMP_DIRS: list[Any] = []
+
+
 def _refuse_tempfile(*args: Any, **kwargs: Any) -> Any:
+    _TEMP_DIRS.append(kwargs.get("dir"))
     raise OSError(errno.EACCES, "Permission denied")
 
 
@@ -63,11 +67,13 @@ def test_prepare_out_dir_creates_parents_and_refuses_files(tmp_path: Path) -> No
 
 def test_prepare_out_dir_read_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_tempfile)
+    _TEMP_DIRS.clear()
     exc = error_of(cli.prepare_out_dir, tmp_path)
     assert (str(exc), exc.status) == (
         f"output folder '{tmp_path}' is not writable: Permission denied",
         2,
     )
+    assert _TEMP_DIRS == [tmp_path]  # the probe is written into the folder itself
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_bare)
     exc = error_of(cli.prepare_out_dir, tmp_path)
     assert str(exc) == f"output folder '{tmp_path}' is not writable: no reason given"
@@ -82,9 +88,10 @@ def test_prepare_out_dir_mkdir_failure_without_strerror(
 
 
 def test_prepare_result_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    target = tmp_path / "p" / "res"
+    target = tmp_path / "p" / "q" / "res"
     assert cli.prepare_result_dir(str(target)) == target
-    assert (tmp_path / "p").is_dir() and not target.exists()  # only the parent is made
+    assert target.parent.is_dir() and not target.exists()  # only the parent is made
+    assert cli.prepare_result_dir(target) == target  # the parent exists now
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
@@ -99,11 +106,13 @@ def test_prepare_result_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
         2,
     )
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_tempfile)
+    _TEMP_DIRS.clear()
     exc = error_of(cli.prepare_result_dir, str(target))
     assert (str(exc), exc.status) == (
         f"output folder '{target}': cannot write into '{target.parent}': Permission denied",
         2,
     )
+    assert _TEMP_DIRS == [target.parent]
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_bare)
     exc = error_of(cli.prepare_result_dir, str(target))
     assert str(exc) == (
@@ -250,6 +259,7 @@ def test_format_summary_exact() -> None:
         "ok": True,
         "label": "x",
         "pair": [1.0, 2.0],
+        "position_max": 2.0,
     }
     text = cli.format_summary(summary, title="T")
     width = len("position_settling (s)")
@@ -264,6 +274,7 @@ def test_format_summary_exact() -> None:
         ("label", "x"),
         ("pair_0", "1"),
         ("pair_1", "2"),
+        ("position_max (m)", "2"),
     ]
     expected = ["T", f"{'metric':<{width}}  {'value':>12}"]
     expected += [f"{name:<{width}}  {cell:>12}" for name, cell in rows]
@@ -319,7 +330,9 @@ def test_run_prints_exact_lines_and_writes_the_run(
     assert result.controller == "se3" and len(result.t) == len(expected.t)
     assert stage.parent == tmp_path and stage != out_dir  # the staging folder
     assert out == f"{table}\nwrote {', '.join(names)} into {out_dir}\n"
-    doc = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
+    text = (out_dir / "summary.json").read_text(encoding="utf-8")
+    doc = json.loads(text)
+    assert text == json.dumps(doc, indent=2) + "\n"
     assert doc == {
         "scenario": "hover",
         "controller": "se3",
