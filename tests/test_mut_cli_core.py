@@ -659,3 +659,12 @@ def test_jsonable_is_the_reproduce_one() -> None:
 def test_one_line() -> None:
     assert cli._one_line("a\n  b\tc ") == "a b c"
     assert cli._one_line(ValueError("x\ny")) == "x y"
+
+
+def test_the_parser_itself_exits_2_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        cli.build_parser().parse_args(["frobnicate"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uamkit: error: argument COMMAND: invalid choice: 'frobnicate'")
+    assert err.endswith(" (see 'uamkit --help')\n") and err.count("\n") == 1
