@@ -681,6 +681,22 @@ def test_tune_defaults(
     ]
 
 
+def test_tune_scheduler_needs_dask(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import uamkit.tune
+
+    rec = Recorder(tune_result(tmp_path))
+    monkeypatch.setattr(uamkit.tune, "tune", rec)
+    argv = ["tune", "pid", "--scenario", "hover", "--out", "t", "--trials", "2"]
+    argv += ["--scheduler", "tcp://h:1"]
+    code, out, err = run_cli(capsys, *argv)
+    assert (code, out, err) == (2, "", "uamkit: error: --scheduler needs --backend dask\n")
+    assert rec.calls == []
+    code, _, _ = run_cli(capsys, *argv, "--backend", "dask")
+    assert code == 0 and rec.calls[0][1]["scheduler"] == "tcp://h:1"
+
+
 def test_tune_controller_class(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:

@@ -407,7 +407,8 @@ def test_run_refuses_counts_below_one(name: str, tmp_path: Path) -> None:
 def test_run_refuses_backends(tmp_path: Path) -> None:
     with pytest.raises(ex.StudyRunError) as e:
         study.run(doc(), tmp_path / "o", backend="spark")
-    assert str(e.value) == "unknown backend 'spark' (known: local, dask)" and e.value.usage
+    assert str(e.value) == "invalid value for `backend`: 'spark' (expected local or dask)"
+    assert e.value.usage
     for kw in ({"scheduler": "tcp://h:1"}, {"client": object()}):
         with pytest.raises(ex.StudyRunError) as e:
             study.run(doc(), tmp_path / "o", **kw)
@@ -560,3 +561,16 @@ def test_run_progress_bar(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
     study.run(doc(), tmp_path / "o", resume=True)
     assert made[-1]["initial"] == 2 and made[-1]["total"] == 3 and made[-1]["disable"] is True
     assert updates == [1, 1, 1, 1]
+
+
+def test_backend_problem_is_the_one_rule() -> None:
+    assert ex.backend_problem("local", None, None) is None
+    assert ex.backend_problem("dask", None, None) is None
+    assert ex.backend_problem("dask", "tcp://h:1", object()) is None
+    assert ex.backend_problem("Dask", None, None) == (
+        "invalid value for `backend`: 'Dask' (expected local or dask)"
+    )
+    for scheduler, client in (("tcp://h:1", None), (None, object()), ("tcp://h:1", 1)):
+        assert ex.backend_problem("local", scheduler, client) == (
+            "a scheduler or a client needs backend 'dask'"
+        )

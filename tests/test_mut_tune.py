@@ -811,6 +811,8 @@ def test_importances_failure_is_a_reason(monkeypatch: pytest.MonkeyPatch) -> Non
         ({"seed": 1.0}, "invalid value for `seed`: 1.0 (expected an integer >= 0)"),
         ({"sampler": "grid"}, "invalid value for `sampler`: 'grid' (expected one of tpe, cmaes)"),
         ({"backend": "ray"}, "invalid value for `backend`: 'ray' (expected local or dask)"),
+        ({"scheduler": "tcp://h:1"}, "a scheduler or a client needs backend 'dask'"),
+        ({"client": object()}, "a scheduler or a client needs backend 'dask'"),
         ({"campaign": {**CAMPAIGN, "tune": 3}}, "invalid value for `tune`: 3 (expected a table)"),
         ({"campaign": {**CAMPAIGN, "tune": {"metric": "x"}}}, "invalid value for `tune.metric`: "
          "'x' (expected a metric: " + ", ".join(known_metrics()) + ")"),
@@ -1095,9 +1097,9 @@ def test_tune_dask_backend_reaches_the_evaluation(
     assert [(c["client"], c["workers"]) for c in fake_evaluate.calls] == [("CLIENT", 1)] * 2
     fake_evaluate.calls.clear()
     tune.tune("se3", campaign=CAMPAIGN, out=tmp_path / "l", trials=1, samples=1, gains=["k_x"],
-              client="MINE", workers=2)  # fmt: skip
-    assert [(c["client"], c["workers"]) for c in fake_evaluate.calls] == [("MINE", 2)] * 2
-    assert len(opened) == 2
+              backend="dask", client="MINE", workers=2)  # fmt: skip
+    assert opened[2:] == [(None, "MINE", 2), ("closed",)]
+    assert [(c["client"], c["workers"]) for c in fake_evaluate.calls] == [("CLIENT", 1)] * 2
 
 
 def test_the_module_is_callable(tmp_path: Path, fake_evaluate: FakeEvaluate) -> None:

@@ -614,12 +614,17 @@ def _study_error(exc: BaseException) -> CliError:
     return CliError(_one_line(exc), EXIT_FAILURE)
 
 
+def _check_scheduler(args: argparse.Namespace) -> None:
+    """``--scheduler`` only with ``--backend dask`` (``study run``, ``tune``)."""
+    if args.scheduler is not None and args.backend != "dask":
+        raise CliError("--scheduler needs --backend dask")
+
+
 def _cmd_study_run(args: argparse.Namespace) -> int:
     from uamkit import study
     from uamkit.output import OutputFolderError
 
-    if args.scheduler is not None and args.backend != "dask":
-        raise CliError("--scheduler needs --backend dask")
+    _check_scheduler(args)
     if not args.connect_timeout > 0:
         raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
     for flag in ("workers", "threads", "chunk_size", "samples"):
@@ -808,6 +813,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from uamkit import tune
     from uamkit.output import OutputFolderError
 
+    _check_scheduler(args)
     try:
         ranges = dict(tune.parse_range(r) for r in args.range)
         gains = None if args.gains is None else [g for g in args.gains.split(",") if g]

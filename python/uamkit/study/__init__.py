@@ -38,6 +38,7 @@ from uamkit.study.execution import (
     BACKENDS,
     ChunkTask,
     StudyRunError,
+    backend_problem,
     chunk_tasks,
     dask_client,
     rerun_command,
@@ -125,10 +126,9 @@ def run(
     changes: dict[str, Any] = {
         k: v for k, v in (("chunk_size", chunk_size), ("samples", samples)) if v is not None
     }
-    if backend not in BACKENDS:
-        raise StudyRunError(f"unknown backend '{backend}' (known: local, dask)", usage=True)
-    if backend == "local" and (scheduler is not None or client is not None):
-        raise StudyRunError("a scheduler or a client needs backend 'dask'", usage=True)
+    problem = backend_problem(backend, scheduler, client)
+    if problem is not None:
+        raise StudyRunError(problem, usage=True)
     spec = dataclasses.replace(spec, **changes)
     params = draw(spec.vary, spec.samples, seed=spec.seed, method=spec.method)
     validate_samples(spec, params)  # every sampled scenario is valid before anything runs

@@ -44,6 +44,7 @@ __all__ = [
     "BACKENDS",
     "ChunkTask",
     "StudyRunError",
+    "backend_problem",
     "chunk_tasks",
     "dask_client",
     "override_items",
@@ -56,6 +57,18 @@ __all__ = [
 ]
 
 BACKENDS = ("local", "dask")
+
+
+def backend_problem(backend: str, scheduler: str | None, client: Any) -> str | None:
+    """What is wrong with a choice of backend (``study.run``'s and ``tune``'s), or ``None``.
+
+    ``backend`` one of :data:`BACKENDS`; a Dask ``scheduler`` address or ``client`` only
+    with ``"dask"`` (with ``"local"`` they would be silently ignored)."""
+    if backend not in BACKENDS:
+        return f"invalid value for `backend`: {backend!r} (expected local or dask)"
+    if backend == "local" and (scheduler is not None or client is not None):
+        return "a scheduler or a client needs backend 'dask'"
+    return None
 
 
 class StudyRunError(uamkit.UamkitError):

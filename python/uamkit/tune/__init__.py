@@ -48,7 +48,7 @@ else:  # pragma: no cover - Python 3.10
 from tqdm import tqdm
 
 import uamkit
-from uamkit.study.execution import dask_client
+from uamkit.study.execution import backend_problem, dask_client
 from uamkit.study.spec import Campaign
 from uamkit.tune.errors import TuneError
 from uamkit.tune.evaluate import evaluate
@@ -205,8 +205,9 @@ def tune(
         raise TuneError(f"invalid value for `seed`: {seed!r} (expected an integer >= 0)")
     if sampler not in SAMPLERS:
         raise TuneError(f"invalid value for `sampler`: {sampler!r} (expected one of tpe, cmaes)")
-    if backend not in ("local", "dask"):
-        raise TuneError(f"invalid value for `backend`: {backend!r} (expected local or dask)")
+    problem = backend_problem(backend, scheduler, client)
+    if problem is not None:
+        raise TuneError(problem)
     obj = _objective_doc(_campaign_tune_table(campaign), objective)
     base = base_campaign(_strip_tune(campaign) if campaign is not None else None, scenario)
     space = search_space(controller, gains, ranges)
