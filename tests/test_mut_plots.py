@@ -297,6 +297,11 @@ def test_quat_to_rot_against_axis_angle() -> None:
     # a quarter turn about z takes the body x axis to the world y axis
     q = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
     assert np.allclose(plots.quat_to_rot(q) @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    # single-precision input is computed in double precision, from the values given
+    q32 = np.array(qs, dtype=np.float32)
+    got32 = plots.quat_to_rot(q32)
+    assert got32.dtype == np.float64
+    assert np.array_equal(got32, plots.quat_to_rot(q32.astype(np.float64)))
 
 
 def test_arm_and_body_in_the_world_frame(s1: list[uamkit.Result]) -> None:
@@ -418,6 +423,8 @@ def test_save_writes_a_png_at_the_resolution(tmp_path: Path) -> None:
     with Image.open(out) as im:
         assert im.size == (100, 50)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "c.png"]  # no temporary left
+    deep = plots.save(fig, tmp_path / "d" / "e" / "f.png")  # every missing parent is made
+    assert deep.is_file() and deep.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_run_figures_writes_the_four_figures_of_one_run(

@@ -1127,3 +1127,55 @@ def test_system_parameters_take_the_controller_and_refuse_sensors() -> None:
         ValueError, match=_refused("sensors", sensors, "the FMUs see the true state")
     ):
         ssp.system_parameters("paper-attitude-s1-mocap")
+
+
+def test_the_plant_names_the_disturbance_field_it_refuses() -> None:
+    sin = {"type": "sinusoid", "amplitude": [1.0, 1.0, 1.0], "omega": [2.0, 2.0, 2.0]}
+    why = "the plant FMU has two sinusoids per channel"
+    for channel in ("force", "torque"):
+        d = _hover()
+        d["disturbance"] = {channel: {"type": "sum", "terms": [sin, sin, sin]}}
+        field = f"disturbance.{channel}.terms[2]"
+        with pytest.raises(ValueError, match=_refused(field, sin, why)):
+            ssp._plant(d)
+
+
+def test_a_written_system_is_deflated(tmp_path: Path) -> None:
+    path = ssp.write_system(uamkit.Scenario.from_dict(_hover()), tmp_path)
+    with zipfile.ZipFile(path) as zf:
+        infos = zf.infolist()
+    assert infos and all(i.compress_type == zipfile.ZIP_DEFLATED for i in infos)
+
+
+def test_variables_of_every_fmi3_type(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    xml = """<fmiModelDescription fmiVersion="3.0">
+  <TypeDefinitions>
+    <EnumerationType name="Mode">
+      <Item name="a" value="1"/><Item name="b" value="2"/>
+    </EnumerationType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <Float64 name="x" valueReference="1" causality="output"/>
+    <Int64 name="n" valueReference="2" causality="parameter"/>
+    <Int32 name="k" valueReference="3" causality="parameter"/>
+    <Boolean name="on" valueReference="4" causality="parameter"/>
+    <Enumeration name="mode" valueReference="5" causality="parameter" declaredType="Mode"/>
+  </ModelVariables>
+</fmiModelDescription>"""
+    seen: list[tuple[int, str, Path]] = []
+
+    def fake(fmi: int, model: str, library: Path) -> str:
+        seen.append((fmi, model, library))
+        return xml
+
+    monkeypatch.setattr(ssp, "model_description", fake)
+    got = ssp._variables(3, "plant", tmp_path)
+    assert seen == [(3, "plant", tmp_path)]
+    assert {n: (v.vr, v.kind, v.causality) for n, v in got.items()} == {
+        "x": (1, "Real", "output"),
+        "n": (2, "Integer", "parameter"),
+        "k": (3, "Integer", "parameter"),
+        "on": (4, "Boolean", "parameter"),
+        "mode": (5, "Enumeration", "parameter"),
+    }
+    assert got["mode"].items == {"a": 1, "b": 2} and got["x"].items == {}

@@ -540,6 +540,20 @@ def test_run_trials_batches_defaults_and_attributes() -> None:
     assert sum(t.user_attrs["defaults"] for t in tsearch.complete_trials(study)) == 1
 
 
+def test_only_the_first_trial_with_the_defaults_gains_is_the_defaults_trial() -> None:
+    study = _study()
+
+    def ev(gain_sets: Sequence[Mapping[str, Any]]) -> list[tuple[float, dict[str, Any]]]:
+        return [(_value(g), {}) for g in gain_sets]
+
+    assert tsearch.run_trials(study, SPACE, DEFAULTS, 1, 1, ev) == 1
+    study.enqueue_trial(DEFAULTS)  # the same gains asked again (a user's enqueue, a sampler)
+    assert tsearch.run_trials(study, SPACE, DEFAULTS, 2, 1, ev) == 1
+    done = tsearch.complete_trials(study)
+    assert [t.params for t in done] == [DEFAULTS, DEFAULTS]
+    assert [t.user_attrs["defaults"] for t in done] == [True, False]
+
+
 def test_run_trials_fails_running_trials_and_keeps_a_waiting_defaults_trial() -> None:
     study = _study()
     study.enqueue_trial(DEFAULTS)

@@ -559,7 +559,7 @@ def _scenario_section(results: ResultMap) -> list[str]:
         if name in seen:
             continue
         seen.add(name)
-        desc = str(getattr(r.scenario, "description", "") or "")
+        desc = r.scenario.description
         lines += [
             f"<details><summary><code>{name}</code>: {desc} ({len(r.t)} rows)</summary>",
             "",
