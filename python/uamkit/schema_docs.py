@@ -268,10 +268,8 @@ class _Renderer:
         if variants is not None:
             tags = [self.tag(self.resolve(v)[0]) for v in variants]
             listing = ", ".join(f'`"{t}"`' for t in tags if t)
-            self.sections.append(
-                f"{title}\n\n{description}\n\nOne of these types, chosen by "
-                f"`{path}.type` ({listing}):".replace("\n\n\n\n", "\n\n")
-            )
+            choice = f"One of these types, chosen by `{path}.type` ({listing}):"
+            self.sections.append("\n\n".join(p for p in (title, description, choice) if p))
             nested: list[tuple[str, Node]] = []
             for variant in variants:
                 v, _ = self.resolve(variant)
