@@ -19,7 +19,7 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 
 import uamkit
-from uamkit import animate
+from uamkit import animate, geometry
 from uamkit.animate import (
     AnimationError,
     FlightAnimation,
@@ -277,13 +277,13 @@ def test_load_run_messages(run_folder: Path, tmp_path: Path) -> None:
 
 
 def test_rotor_arm_length_and_base_mass(rich: uamkit.Result) -> None:
-    assert animate._rotor_arm_length(rich.scenario) == ARM_LENGTH
+    assert geometry.rotor_arm_length(rich.scenario) == ARM_LENGTH
     hover = uamkit.load_scenario("hover")
-    assert animate._rotor_arm_length(hover) == 0.225  # ideal actuators
+    assert geometry.rotor_arm_length(hover) == 0.225  # ideal actuators
     no_length = hover.with_override("plant.actuators", '{type = "rotors"}')
-    assert animate._rotor_arm_length(no_length) == 0.225  # the rotor model's default
+    assert geometry.rotor_arm_length(no_length) == 0.225  # the rotor model's default
     # body 1.68 kg + links 0.05 + 0.08 + 0.09 kg, without the 0.5 kg payload
-    assert animate._base_mass(rich.scenario) == pytest.approx(1.9, abs=1e-12)
+    assert geometry.base_mass(rich.scenario) == pytest.approx(1.9, abs=1e-12)
     assert float(rich.mass[0]) == pytest.approx(1.9) and float(rich.mass[-1]) == pytest.approx(2.4)
 
 
@@ -292,15 +292,15 @@ def test_wrap_to_minus_pi_pi() -> None:
     expected = np.array(
         [0.0, -math.pi, -math.pi, -0.5 * math.pi, 0.5 * math.pi, 7.0 - 2 * math.pi, -0.25]
     )
-    np.testing.assert_allclose(animate._wrap(a), expected, atol=1e-12)
+    np.testing.assert_allclose(geometry.wrap(a), expected, atol=1e-12)
 
 
 def test_arrow_segments_shaft_and_barbs() -> None:
     base = np.array([1.0, 2.0, 3.0])
-    assert animate._arrow_segments(base, np.zeros(3)) == []
-    assert animate._arrow_segments(base, np.array([1e-13, 0.0, 0.0])) == []
+    assert geometry.arrow_segments(base, np.zeros(3)) == []
+    assert geometry.arrow_segments(base, np.array([1e-13, 0.0, 0.0])) == []
     for vec in (np.array([3.0, 0.0, 4.0]), np.array([0.0, 0.0, -2.0]), np.array([0.0, 1e-7, 2.0])):
-        segs = animate._arrow_segments(base, vec)
+        segs = geometry.arrow_segments(base, vec)
         assert len(segs) == 3
         n = float(np.linalg.norm(vec))
         u = vec / n
@@ -316,11 +316,11 @@ def test_arrow_segments_shaft_and_barbs() -> None:
             assert float(np.linalg.norm(side)) == pytest.approx(0.125 * n, abs=1e-12)
         np.testing.assert_allclose(barbs[0] + barbs[1], 2.0 * (tip - 0.25 * n * u), atol=1e-12)
     # a vertical arrow: the barbs spread along ±y (u × x̂)
-    segs = animate._arrow_segments(base, np.array([0.0, 0.0, 2.0]))
+    segs = geometry.arrow_segments(base, np.array([0.0, 0.0, 2.0]))
     np.testing.assert_allclose(segs[1][1], base + [0.0, 0.25, 1.5], atol=1e-12)
     np.testing.assert_allclose(segs[2][1], base + [0.0, -0.25, 1.5], atol=1e-12)
     # a horizontal one along x: along ∓y (u × ẑ = -ŷ)
-    segs = animate._arrow_segments(np.zeros(3), np.array([4.0, 0.0, 0.0]))
+    segs = geometry.arrow_segments(np.zeros(3), np.array([4.0, 0.0, 0.0]))
     np.testing.assert_allclose(segs[1][1], [3.0, -0.5, 0.0], atol=1e-12)
     np.testing.assert_allclose(segs[2][1], [3.0, 0.5, 0.0], atol=1e-12)
 
@@ -495,7 +495,7 @@ def test_disturbance_arrows_are_scaled_to_the_largest(rich: uamkit.Result, camer
     tau_w = rotation(rich, k).apply(rich.tau_ext[k])
     for name, vec, top in (("force", rich.f_ext[k], f_max), ("torque", tau_w, tau_max)):
         segs = anim.arrow_segments[name]
-        expected = animate._arrow_segments(x, np.asarray(vec) * (reach / top))
+        expected = geometry.arrow_segments(x, np.asarray(vec) * (reach / top))
         assert len(segs) == 3
         for s, e in zip(segs, expected, strict=True):
             np.testing.assert_allclose(s, e, atol=1e-12)

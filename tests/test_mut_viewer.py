@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import uamkit
-from uamkit import viewer
+from uamkit import geometry, viewer
 from uamkit.animate import AnimationError
 
 ARM_LENGTH = 0.3
@@ -341,7 +341,7 @@ def test_decimate_keeps_first_and_last() -> None:
 
 
 def test_frame_strips_geometry() -> None:
-    strips = viewer._frame_strips(ARM_LENGTH)
+    strips = geometry.frame_strips(ARM_LENGTH)
     assert len(strips) == 6
     d = ARM_LENGTH / math.sqrt(2.0)
     corners = np.array([[d, d, 0.0], [-d, -d, 0.0], [d, -d, 0.0], [-d, d, 0.0]])

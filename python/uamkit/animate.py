@@ -49,6 +49,14 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import uamkit
+from uamkit.geometry import (
+    arrow_segments,
+    base_mass,
+    frame_corners,
+    rotor_arm_length,
+    rotor_circle,
+    wrap,
+)
 from uamkit.output import atomic_path
 from uamkit.plots import controller_label, quat_to_rot
 
@@ -91,8 +99,6 @@ SPEED_RANGE: tuple[float, float] = (0.0, 1000.0)
 SIZE_RANGE: tuple[int, int] = (64, 4096)
 #: Rendering resolution, dots per inch (the frame size is given in pixels).
 _DPI = 100.0
-#: Rotor-disc radius as a fraction of the rotor arm's half-diagonal (drawing only).
-_ROTOR_RADIUS = 0.45
 #: Longest arrow, as a fraction of the camera's half-span.
 _ARROW_FRACTION = 0.45
 
@@ -261,50 +267,6 @@ def load_run(run_dir: str | os.PathLike[str]) -> uamkit.Result:
     return uamkit.Result(data, scenario, controller)
 
 
-# --- geometry ---------------------------------------------------------------------
-
-
-def _rotor_arm_length(scenario: uamkit.Scenario) -> float:
-    """Half-diagonal of the X-frame, m: ``plant.actuators.arm_length`` for the rotor
-    model, 0.225 m (the rotor model's default) for ideal actuators."""
-    if sys.version_info >= (3, 11):
-        import tomllib
-
-        doc = tomllib.loads(scenario.to_toml())
-        act = doc.get("plant", {}).get("actuators", {})
-        if isinstance(act, dict) and act.get("type") == "rotors" and "arm_length" in act:
-            return float(act["arm_length"])
-    return 0.225
-
-
-def _base_mass(scenario: uamkit.Scenario) -> float:
-    """Mass without the payload, kg (from the core's plant with ``payload.mass = 0``)."""
-    return float(uamkit.Plant(scenario.with_override("payload.mass", "0.0")).mass)
-
-
-def _wrap(angle: FloatArray) -> FloatArray:
-    wrapped: FloatArray = (angle + np.pi) % (2.0 * np.pi) - np.pi
-    return wrapped
-
-
-def _arrow_segments(base: FloatArray, vec: FloatArray) -> list[FloatArray]:
-    """A 3-D arrow from ``base`` along ``vec`` as line segments (shaft and two barbs)."""
-    n = float(np.linalg.norm(vec))
-    if n < 1e-12:
-        return []
-    tip = base + vec
-    u = vec / n
-    side = np.cross(u, [0.0, 0.0, 1.0])
-    if np.linalg.norm(side) < 1e-6:
-        side = np.cross(u, [1.0, 0.0, 0.0])
-    side /= np.linalg.norm(side)
-    head = 0.25 * n
-    segs = [np.array([base, tip])]
-    for s in (1.0, -1.0):
-        segs.append(np.array([tip, tip - head * u + s * 0.5 * head * side]))
-    return segs
-
-
 # --- the animation ----------------------------------------------------------------
 
 
@@ -340,9 +302,9 @@ class FlightAnimation:
         self._decimals = max(1, math.ceil(-math.log10(step) - 1e-9)) if step < 1 else 1
         self._x = np.asarray(result.x, dtype=np.float64)
         self._rot = quat_to_rot(np.asarray(result.q, dtype=np.float64))
-        self._arm_length = _rotor_arm_length(result.scenario)
+        self._arm_length = rotor_arm_length(result.scenario)
         mass = np.asarray(result.mass, dtype=np.float64)
-        self._held = mass > _base_mass(result.scenario) + 1e-9
+        self._held = mass > base_mass(result.scenario) + 1e-9
         self._t = t
         self._build_figure()
 
@@ -488,7 +450,7 @@ class FlightAnimation:
             _POS_AXES,
             "position error (m)",
         )
-        self._att_err = _wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
+        self._att_err = wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
         self.att_lines = self._panel(
             (0.68, 0.20, 0.30, 0.28),  # pragma: no mutate
             self._att_err,
@@ -587,14 +549,11 @@ class FlightAnimation:
             self.ref_line.set_data_3d(*self._inside(self._x_ref - o).T)
             trail = self._inside(trail)
         self.trail.set_data_3d(*trail.T)
-        d = self._arm_length / math.sqrt(2.0)
-        corners = np.array([[d, d, 0.0], [-d, -d, 0.0], [d, -d, 0.0], [-d, d, 0.0]])
+        corners = frame_corners(self._arm_length)
         body = x - o + corners @ rot.T
         self.body_lines[0].set_data_3d(*body[0:2].T)
         self.body_lines[1].set_data_3d(*body[2:4].T)
-        phi = np.linspace(0.0, 2.0 * np.pi, 17)
-        radius = _ROTOR_RADIUS * self._arm_length
-        circle = np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros_like(phi)], 1)
+        circle = rotor_circle(self._arm_length, 17)
         for line, c in zip(self.rotor_lines, corners, strict=True):
             line.set_data_3d(*(x - o + (c + circle) @ rot.T).T)
         arm = self.arm_world(k) - o
@@ -606,8 +565,8 @@ class FlightAnimation:
         f = np.asarray(self.result.f_ext[k], dtype=np.float64) * self._f_scale
         tau = rot @ np.asarray(self.result.tau_ext[k], dtype=np.float64) * self._tau_scale
         self.arrow_segments = {
-            "force": _arrow_segments(x, f),
-            "torque": _arrow_segments(x, tau),
+            "force": arrow_segments(x, f),
+            "torque": arrow_segments(x, tau),
         }
         for name, segs in self.arrow_segments.items():
             self.arrows[name].set_segments([seg - o for seg in segs])

@@ -26,7 +26,6 @@ Arrows are scaled so that the run's largest force (torque) is 0.5 m long; the sc
 
 from __future__ import annotations
 
-import math
 import os
 import socket
 from pathlib import Path
@@ -37,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import uamkit
+from uamkit.geometry import base_mass, frame_strips, rotor_arm_length, wrap
 
 __all__ = ["DEFAULT_URL", "check_destination", "log_run"]
 
@@ -105,24 +105,10 @@ def _decimate(t: FloatArray, rate: float) -> NDArray[np.intp]:
     return cast(NDArray[np.intp], rows)
 
 
-def _frame_strips(arm_length: float) -> list[FloatArray]:
-    """The X-frame (two diagonals) and four rotor circles in B, m."""
-    d = arm_length / math.sqrt(2.0)
-    corners = np.array([[d, d, 0.0], [-d, -d, 0.0], [d, -d, 0.0], [-d, d, 0.0]])
-    strips: list[FloatArray] = [corners[0:2], corners[2:4]]
-    phi = np.linspace(0.0, 2.0 * np.pi, 25)
-    r = 0.45 * arm_length
-    circle = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
-    strips += [c + circle for c in corners]
-    return strips
-
-
 def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = "uamkit") -> str:
     """Logs ``result`` to ``dest``: a ``.rrd`` file path, ``"viewer"`` (a viewer on this
     machine, :data:`DEFAULT_URL`) or a ``rerun+http://…/proxy`` URL. Returns where it
     went. Works offline for files (no viewer needed)."""
-    from uamkit.animate import _base_mass, _rotor_arm_length, _wrap
-
     rr = _import_rerun()
     text = os.fspath(dest)
     kind = check_destination(text)
@@ -153,7 +139,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
     rec.log(
         "world/uam/frame",
         rr.LineStrips3D(
-            _frame_strips(_rotor_arm_length(sc)),
+            frame_strips(rotor_arm_length(sc)),
             colors=[(60, 60, 60)],  # pragma: no mutate
         ),
         static=True,
@@ -178,7 +164,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
         columns=rr.Arrows3D.columns(origins=np.zeros_like(x), vectors=tau_ext * tau_scale),
     )
 
-    held = np.asarray(result.mass, dtype=np.float64) > _base_mass(sc) + 1e-9
+    held = np.asarray(result.mass, dtype=np.float64) > base_mass(sc) + 1e-9
     for k in _decimate(t, _ARM_RATE):
         rec.set_time("t", duration=float(t[k]))
         pts = np.asarray(uamkit.arm_points(sc, float(t[k])), dtype=np.float64)
@@ -211,7 +197,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
     series = {
         "errors/position": (x - np.asarray(result.x_ref), ("x", "y", "z")),
         "errors/attitude": (
-            _wrap(np.asarray(result.euler - result.euler_ref, dtype=np.float64)),
+            wrap(np.asarray(result.euler - result.euler_ref, dtype=np.float64)),
             ("phi", "theta", "psi"),
         ),
         "disturbance/f_ext": (f_ext, ("x", "y", "z")),
