@@ -37,6 +37,7 @@
 //! ```
 
 pub mod arm;
+pub mod clock;
 pub mod control;
 pub mod disturbance;
 pub mod error;
@@ -46,6 +47,7 @@ pub mod metrics;
 pub mod plant;
 #[cfg(feature = "scenario")]
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub mod trajectory;
 

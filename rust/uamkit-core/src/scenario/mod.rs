@@ -18,11 +18,11 @@ use crate::arm::ArmConfig;
 use crate::control::ControllerConfig;
 use crate::disturbance::DisturbanceConfig;
 use crate::plant::{Payload, PlantConfig};
-use crate::sim::sensors::SensorsConfig;
+use crate::sensors::SensorsConfig;
 use crate::trajectory::{check_finite3, TrajectoryConfig};
 use crate::{Error, Result};
 
-pub use crate::sim::Rates;
+pub use crate::clock::schedule::Rates;
 
 /// Initial state (SPEC §6 default: at rest at the origin, level).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -175,8 +175,8 @@ impl Scenario {
 
     /// The run's tick counts (inner steps per outer period, outer periods per log row and
     /// in the run), validating the rates and the duration.
-    pub fn schedule(&self) -> Result<crate::sim::Schedule> {
-        crate::sim::Schedule::new(&self.rates, self.duration)
+    pub fn schedule(&self) -> Result<crate::clock::schedule::Schedule> {
+        crate::clock::schedule::Schedule::new(&self.rates, self.duration)
     }
 
     /// Checks every field; errors name the field, the value and the accepted range.

@@ -19,8 +19,8 @@
 //! assert!(e.starts_with("invalid value for `duration`: 1000000 (expected a run"), "{e}");
 //! ```
 
-use super::sample::COLUMNS;
-use super::schedule::Schedule;
+use super::log::COLUMNS;
+use crate::clock::schedule::Schedule;
 use crate::{Error, Result};
 
 /// The default limit of a run's log, bytes (4 GiB).

@@ -41,23 +41,24 @@ use crate::{
 pub mod batch;
 pub mod budget;
 mod cancel;
-pub mod clock;
 mod log;
 mod parts;
 mod sample;
-pub mod schedule;
-pub mod sensors;
 mod stepper;
 
+pub use crate::clock::schedule::{inner_update, outer_update, Rates, Schedule};
+/// The time grid, the rates and the controller updates (moved to [`crate::clock`]).
+pub use crate::clock::{self, schedule};
+pub use crate::clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
+/// The sensor models (moved to [`crate::sensors`]).
+pub use crate::sensors;
+pub use crate::sensors::{Reading, SensorSpec, Sensors};
 #[cfg(feature = "parallel")]
 pub use batch::{run_batch, run_batch_cancellable};
 pub use cancel::Cancel;
-pub use clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
-pub use log::Log;
+pub use log::{columns_markdown, Column, Log, COLUMNS};
 pub use parts::{FnLoads, LoadModel, Reference};
-pub use sample::{columns_markdown, Column, Sample, COLUMNS};
-pub use schedule::{inner_update, outer_update, Rates, Schedule};
-pub use sensors::{Reading, SensorSpec, Sensors};
+pub use sample::Sample;
 pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.

@@ -3,7 +3,10 @@
 //! hit exactly, and one tolerance decides when two times are the same.
 //!
 //! Every front end (the closed loop, `uamkit.Plant`, the plant and controller FMUs) asks
-//! this module where a step starts and ends.
+//! this module where a step starts and ends; [`schedule`] says which ticks update
+//! which controller.
+
+pub mod schedule;
 
 /// The one tolerance of the time grid, in units of the step `h`: two times closer than
 /// `GRID_TOL·h` are the same grid point (a grid time that close to an event is the event;
@@ -12,7 +15,7 @@
 /// to merge two real grid points.
 pub const GRID_TOL: f64 = 1e-6;
 
-/// Tolerance of [`ratio`](super::schedule::ratio) (rates that must be integer multiples of
+/// Tolerance of [`ratio`](schedule::ratio) (rates that must be integer multiples of
 /// each other), relative: tighter than [`GRID_TOL`], so that the remainder of any accepted
 /// ratio is absorbed by the grid.
 pub const RATIO_TOL: f64 = 1e-9;

@@ -24,7 +24,7 @@
 #[cfg(feature = "scenario")]
 use serde::{Deserialize, Serialize};
 
-use super::config::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
+use super::spec::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
 
 /// A named preset of every sensor value (see the module docs for the sources).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

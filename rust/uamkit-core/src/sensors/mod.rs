@@ -38,14 +38,16 @@ mod estimator;
 mod noise;
 mod profiles;
 mod set;
+mod spec;
 
 pub use config::{
-    latency_steps, period_steps, AttitudeConfig, AttitudeMode, AttitudeSpec, InertialConfig,
-    InertialSpec, PositionConfig, PositionSpec, SensorSpec, SensorsConfig, MAX_JITTER, MAX_LATENCY,
+    latency_steps, period_steps, AttitudeConfig, InertialConfig, PositionConfig, SensorsConfig,
+    MAX_JITTER, MAX_LATENCY,
 };
 pub use estimator::{AttitudeEstimate, AttitudeEstimator, Mahony};
 pub use profiles::Profile;
 pub use set::{Reading, Sensors};
+pub use spec::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
 
 #[cfg(all(test, feature = "scenario"))]
 mod tests;

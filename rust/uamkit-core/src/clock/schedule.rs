@@ -35,11 +35,11 @@ impl Default for Rates {
 }
 
 /// `x / base` when `x` is a positive integer multiple of `base` (relative tolerance
-/// [`RATIO_TOL`](super::clock::RATIO_TOL)), else `None`.
+/// [`RATIO_TOL`](super::RATIO_TOL)), else `None`.
 pub fn ratio(x: f64, base: f64) -> Option<usize> {
     let r = x / base;
     let n = r.round();
-    ((r - n).abs() < super::clock::RATIO_TOL * n.max(1.0) && (1.0..1e15).contains(&n))
+    ((r - n).abs() < super::RATIO_TOL * n.max(1.0) && (1.0..1e15).contains(&n))
         .then_some(n as usize)
 }
 

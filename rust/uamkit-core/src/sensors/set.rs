@@ -4,10 +4,11 @@
 
 use nalgebra::UnitQuaternion;
 
-use super::config::{latency_steps, period_steps, AttitudeMode, SensorSpec};
+use super::config::{latency_steps, period_steps};
 use super::delay::DelayLine;
 use super::estimator::{AttitudeEstimator, Mahony};
 use super::noise::{Gauss3, Inertial, Seeds, Uniform};
+use super::spec::{AttitudeMode, SensorSpec};
 use crate::control::Measured;
 use crate::math::Vec3;
 use crate::plant::State;
@@ -163,7 +164,7 @@ impl Sensors {
         }
         // A tick is a grid time up to the grid's one tolerance (an event-snapped time is
         // within GRID_TOL·h of its grid point; the factor 2 absorbs the division's round-off).
-        let on_grid = (r - n).abs() <= 2.0 * crate::sim::GRID_TOL;
+        let on_grid = (r - n).abs() <= 2.0 * crate::clock::GRID_TOL;
         if !(r.is_finite() && n == self.next as f64 && on_grid) {
             return Err(Error::invalid(
                 "sensors.measure t",

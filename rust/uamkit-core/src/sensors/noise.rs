@@ -5,7 +5,7 @@
 use crate::disturbance::{Normal, SplitMix64};
 use crate::math::Vec3;
 
-use super::config::InertialSpec;
+use super::spec::InertialSpec;
 
 /// Mixed into the scenario seed so that the sensor streams never coincide with the
 /// Dryden turbulence streams drawn from the same seed.
