@@ -1042,7 +1042,11 @@ def _cmd_fmu_system(args: argparse.Namespace) -> int:
     out = prepare_out_dir(args.out)
     try:
         path = ssp.write_system(
-            args.scenario, out, controller=args.controller, fmi_version=args.fmi
+            args.scenario,
+            out,
+            controller=args.controller,
+            fmi_version=args.fmi,
+            enumerations=args.enumerations,
         )
     except (uamkit.UamkitError, OSError, RuntimeError, ValueError) as exc:
         raise CliError(f"SSP system failed: {_one_line(exc)}", EXIT_FAILURE) from exc
@@ -1103,8 +1107,8 @@ def _add_fmu(sub: Any) -> None:
         help="write a scenario as an SSP system of FMUs",  # pragma: no mutate
         description="Write SCENARIO as an SSP 1.0 system, OUT/SCENARIO.ssp: "  # pragma: no mutate
         "the reference, controller and plant FMUs wired together, the "  # pragma: no mutate
-        "scenario's parameters as an SSV parameter set, its stop time and "  # pragma: no mutate
-        "step sizes. With --run, co-simulate it (uamkit.ssp.simulate_system: "  # pragma: no mutate
+        "scenario's parameters as one SSV parameter set per component, its "  # pragma: no mutate
+        "stop time and step sizes. With --run, co-simulate it (uamkit.ssp.simulate_system: "  # pragma: no mutate
         "fmpy FMUs, Gauss-Seidel master) and print its RMSE next to the "  # pragma: no mutate
         "native run's.",  # pragma: no mutate
     )
@@ -1132,6 +1136,13 @@ def _add_fmu(sub: Any) -> None:
         type=Path,
         default=Path("."),
         help="output folder (default: the current folder)",  # pragma: no mutate
+    )
+    y.add_argument(
+        "--enumerations",
+        choices=("integer", "enumeration"),
+        default="integer",
+        help="write enumeration parameters as ssv:Integer item values, item "  # pragma: no mutate
+        "name in a comment (default), or as ssv:Enumeration item names",  # pragma: no mutate
     )
     y.add_argument(
         "--run",

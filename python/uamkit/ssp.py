@@ -2,26 +2,38 @@
 
 :func:`write_system` turns a scenario into ``<scenario>.ssp``: ``SystemStructure.ssd``
 wiring the reference FMU → controller FMU → plant FMU (plant outputs back to the
-controller), the three FMUs under ``resources/``, and an SSV parameter set
-(``resources/<scenario>.ssv``) holding every parameter the scenario fixes — the plant's
-mass, inertia, arm, payload, initial state and disturbances (SPEC §4, as plant
-parameters), the controller's type, gains, nominal model and periods, the reference's
-trajectory. The SSD's ``DefaultExperiment`` carries the scenario's start and stop time;
-its annotation ``org.uamkit.cosimulation`` the communication step (the inner period),
-the macro step (the outer period) and the log interval.
+controller), the three FMUs under ``resources/``, and one SSV parameter set per
+component (``resources/<component>.ssv``, see :func:`ssv_path`), bound at that
+component and named after the system, with every parameter the scenario fixes under
+the name the FMU declares — the plant's mass, inertia, arm, payload, initial state and
+disturbances (SPEC §4, as plant parameters), the controller's type, gains, nominal
+model and periods, the reference's trajectory. Reals carry their unit (``ssc:Units``
+in the SSV and the SSD); enumerations are ``ssv:Integer`` item values with the item
+name in an XML comment (or ``ssv:Enumeration`` item names, ``enumerations=
+"enumeration"``). The SSD's ``DefaultExperiment`` carries the scenario's start and
+stop time, the Open Simulation Platform annotation (``com.opensimulationplatform``:
+``osp:FixedStepAlgorithm baseStepSize``) the communication step (the inner period),
+and uamkit's annotation ``org.uamkit.cosimulation`` the macro step (the outer period)
+and the log interval. This is the layout independent masters apply: libcosim
+(libcosimpy) ignores bindings on the system and refuses ``ssv:Enumeration`` values.
 
 :func:`simulate_system` co-simulates such an ``.ssp`` with fmpy's FMU classes. It is a
 small documented master, not fmpy's ``fmpy.ssp.simulation.simulate_ssp``: that runner
-(fmpy 0.3) drives FMI 1/2 FMUs only, steps every component before exchanging values
-(a Jacobi scheme, which delays the controller's direct feedthrough by one step), uses
-one step size, passes no stop time, and leaves SSV bindings to the caller. This master
-reads the file with fmpy's own parser (``fmpy.ssp.ssd.read_ssd``, validated against the
-SSP 1.0 schema, SSV bindings included) and runs a Gauss–Seidel scheme at each
-communication point: read the outputs of the components without direct feedthrough
-(reference, plant), set the inputs of those with it (the controller) and read their
-outputs, set the remaining inputs, then ``doStep`` every component — the order in which
-the native loop (SPEC §6) evaluates the same functions, so it reproduces the native run
-(paper-attitude-s1 and -s2: RMSE equal to 1e-6 relative, states to 1e-9).
+(fmpy 0.3) drives FMI 1/2 FMUs only, starts every connector at 0, uses one step size,
+passes no stop time, and leaves SSV bindings to the caller. This master reads the file
+with fmpy's own parser (``fmpy.ssp.ssd.read_ssd``, validated against the SSP 1.0
+schema, SSV files included) and applies what independent masters apply, one parameter
+set bound at each component (a system-level binding is refused, see
+:func:`_bindings`). Its default scheme is Gauss–Seidel at each communication point:
+read the outputs of the components without direct feedthrough (reference, plant), set
+the inputs of those with it (the controller) and read their outputs, set the remaining
+inputs, then ``doStep`` every component — the order in which the native loop (SPEC §6)
+evaluates the same functions, so it reproduces the native run (paper-attitude-s1 and
+-s2: RMSE equal to 1e-6 relative, states to 1e-9). ``algorithm="jacobi"`` runs
+libcosim's fixed-step order instead: after the consistent exchange at the start time,
+``doStep`` every component, then read every output and set every input, so the
+controller's direct feedthrough reaches the plant one step late; libcosim's run of the
+same archive matches it to rounding (≈1e-14 on the states over 50 s).
 
 >>> from uamkit.ssp import simulate_system, write_system
 >>> path = write_system("paper-attitude-s1", "out")          # doctest: +SKIP
@@ -49,11 +61,15 @@ import uamkit
 from uamkit.fmu import build_fmu, fmu_library, model_description, model_identifier
 
 __all__ = [
+    "ALGORITHMS",
     "ANNOTATION",
     "COMPONENTS",
+    "ENUMERATIONS",
+    "OSP_ANNOTATION",
     "SystemResult",
     "connections",
     "simulate_system",
+    "ssv_path",
     "system_parameters",
     "write_system",
 ]
@@ -66,13 +82,23 @@ COMPONENTS: dict[str, str] = {
     "controller": "controller",
     "plant": "plant",
 }
-#: Type of the SSD annotation with the co-simulation settings.
+#: Type of the SSD annotation with uamkit's own settings (macro step, log interval).
 ANNOTATION = "org.uamkit.cosimulation"
+#: Type of the Open Simulation Platform's SSD annotation, which carries the
+#: communication step (``osp:FixedStepAlgorithm baseStepSize``) as libcosim reads it.
+OSP_ANNOTATION = "com.opensimulationplatform"
+#: How enumeration parameters are written: ``ssv:Integer`` item values (the FMI 2 and 3
+#: representation of an enumeration; the item name in an XML comment) or
+#: ``ssv:Enumeration`` item names.
+ENUMERATIONS = ("integer", "enumeration")
+#: The master algorithms of :func:`simulate_system`.
+ALGORITHMS = ("gauss-seidel", "jacobi")
 _NS_ANNOTATION = "urn:uamkit:ssp:1"
 _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 _STATE = ["X", "V", "q", "omega"]
 _SIZES = {"X": 3, "V": 3, "q": 4, "omega": 3, "X_d": 3, "V_d": 3, "A_d": 3, "yaw_d": 0}
@@ -82,6 +108,11 @@ _SIZES.update({"f": 0, "tau": 3})
 def _names(base: str) -> list[str]:
     n = _SIZES[base]
     return [base] if n == 0 else [f"{base}[{i}]" for i in range(1, n + 1)]
+
+
+def ssv_path(component: str) -> str:
+    """Where ``component``'s parameter set lives in the archive: ``resources/<component>.ssv``."""
+    return f"resources/{component}.ssv"
 
 
 def connections() -> list[tuple[str, str, str, str]]:
@@ -318,24 +349,46 @@ class _Var:
     kind: str  # Real, Integer, Enumeration, Boolean
     causality: str
     items: dict[str, int] = field(default_factory=dict)
+    #: The variable's unit ("" for none) and that unit's ``BaseUnit`` attributes as the
+    #: model description declares them (``{"kg": "1", "m": "2", "s": "-2"}``).
+    unit: str = ""
+    base_unit: dict[str, str] = field(default_factory=dict)
 
 
 def _variables(fmi_version: int, model: str, library: Path) -> dict[str, _Var]:
     root = ET.fromstring(model_description(fmi_version, model, library=library))
     types: dict[str, dict[str, int]] = {}
+    type_units: dict[str, str] = {}
     for t in root.iter():
         if t.tag in ("EnumerationType", "SimpleType"):
             types[t.attrib["name"]] = {
                 i.attrib["name"]: int(i.attrib["value"]) for i in t.iter("Item")
             }
+        if "name" in t.attrib and "unit" in t.attrib:  # an FMI 3 type with a unit
+            type_units[t.attrib["name"]] = t.attrib["unit"]
+        for el in t:  # an FMI 2 SimpleType's <Real unit="...">
+            if t.tag == "SimpleType" and "unit" in el.attrib:
+                type_units[t.attrib["name"]] = el.attrib["unit"]
+    units: dict[str, dict[str, str]] = {}
+    for u in root.iter("Unit"):
+        base = u.find("BaseUnit")
+        units[u.attrib["name"]] = {} if base is None else dict(base.attrib)
     out: dict[str, _Var] = {}
     mv = root.find("ModelVariables")
     for v in [] if mv is None else list(mv):
         el = v if fmi_version == 3 else v[0]
         kind = {"Float64": "Real", "Int64": "Integer", "Int32": "Integer"}.get(el.tag, el.tag)
-        items = types.get(el.attrib.get("declaredType", ""), {})
+        declared = el.attrib.get("declaredType", "")
+        items = types.get(declared, {})
+        unit = el.attrib.get("unit", type_units.get(declared, ""))
         out[v.attrib["name"]] = _Var(
-            v.attrib["name"], int(v.attrib["valueReference"]), kind, v.attrib["causality"], items
+            v.attrib["name"],
+            int(v.attrib["valueReference"]),
+            kind,
+            v.attrib["causality"],
+            items,
+            unit,
+            units.get(unit, {}) if unit else {},
         )
     return out
 
@@ -367,42 +420,81 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+def _units_xml(prefix: str, used: Mapping[str, Mapping[str, str]], indent: str) -> list[str]:
+    """``<{prefix}:Units>`` defining each unit in ``used`` (name → BaseUnit attributes)."""
+    if not used:
+        return []
+    rows = [f"{indent}<{prefix}:Units>"]
+    for name, base in used.items():
+        attrs = "".join(f" {k}={quoteattr(v)}" for k, v in base.items())
+        rows.append(
+            f"{indent}  <ssc:Unit name={quoteattr(name)}><ssc:BaseUnit{attrs}/></ssc:Unit>"
+        )
+    rows.append(f"{indent}</{prefix}:Units>")
+    return rows
+
+
 def _ssv(
     name: str,
-    params: Mapping[str, Mapping[str, float | int | bool | str]],
-    variables: Mapping[str, Mapping[str, _Var]],
+    component: str,
+    values: Mapping[str, float | int | bool | str],
+    variables: Mapping[str, _Var],
+    *,
+    enumerations: str = "integer",
 ) -> str:
+    """The parameter set ``name`` of one component: ``values`` by the names the FMU
+    declares, each as its FMU kind, reals with their unit (defined under ``ssv:Units``);
+    enumerations as ``ssv:Integer`` item values with the item name in a comment
+    (``enumerations="integer"``) or as ``ssv:Enumeration`` item names
+    (``"enumeration"``)."""
+    if enumerations not in ENUMERATIONS:
+        raise ValueError(
+            f"enumerations = {enumerations!r}: expected one of {', '.join(ENUMERATIONS)}"
+        )
     rows = []
-    for comp, values in params.items():
-        for var, value in values.items():
-            v = variables[comp].get(var)
-            if v is None or v.causality != "parameter":
-                raise ValueError(f"{comp}.{var} is not a parameter of the {comp} FMU")
-            full = quoteattr(f"{comp}.{var}")
-            if v.items:
-                if str(value) not in v.items:
-                    raise ValueError(
-                        f"{comp}.{var} = {value!r}: expected one of {', '.join(v.items)}"
-                    )
+    used: dict[str, dict[str, str]] = {}
+    for var, value in values.items():
+        v = variables.get(var)
+        if v is None or v.causality != "parameter":
+            raise ValueError(f"{component}.{var} is not a parameter of the {component} FMU")
+        if v.items:
+            if str(value) not in v.items:
+                raise ValueError(
+                    f"{component}.{var} = {value!r}: expected one of {', '.join(v.items)}"
+                )
+            if enumerations == "enumeration":
                 el = f"<ssv:Enumeration value={quoteattr(str(value))}/>"
-            elif v.kind == "Boolean":
-                el = f'<ssv:Boolean value="{"true" if value else "false"}"/>'
-            elif v.kind == "Integer":
-                el = f'<ssv:Integer value="{int(value)}"/>'
             else:
-                el = f'<ssv:Real value="{_fmt(float(value))}"/>'
-            rows.append(f"    <ssv:Parameter name={full}>{el}</ssv:Parameter>")
-    return (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        f'<ssv:ParameterSet xmlns:ssv="{_NS["ssv"]}" version="1.0" name={quoteattr(name)}>\n'
-        "  <ssv:Parameters>\n" + "\n".join(rows) + "\n  </ssv:Parameters>\n</ssv:ParameterSet>\n"
+                el = f'<ssv:Integer value="{v.items[str(value)]}"/><!-- {value} -->'
+        elif v.kind == "Boolean":
+            el = f'<ssv:Boolean value="{"true" if value else "false"}"/>'
+        elif v.kind == "Integer":
+            el = f'<ssv:Integer value="{int(value)}"/>'
+        else:
+            unit = ""
+            if v.unit:
+                unit = f" unit={quoteattr(v.unit)}"
+                used[v.unit] = v.base_unit
+            el = f'<ssv:Real value="{_fmt(float(value))}"{unit}/>'
+        rows.append(f"    <ssv:Parameter name={quoteattr(var)}>{el}</ssv:Parameter>")
+    return "\n".join(
+        [
+            '<?xml version="1.0" encoding="UTF-8"?>',
+            f'<ssv:ParameterSet xmlns:ssv="{_NS["ssv"]}" xmlns:ssc="{_NS["ssc"]}" '
+            f'version="1.0" name={quoteattr(name)}>',
+            "  <ssv:Parameters>",
+            *rows,
+            "  </ssv:Parameters>",
+            *_units_xml("ssv", used, "  "),
+            "</ssv:ParameterSet>",
+            "",
+        ]
     )
 
 
 def _ssd(
     name: str,
     description: str,
-    ssv: str,
     variables: Mapping[str, Mapping[str, _Var]],
     start: float,
     stop: float,
@@ -414,14 +506,13 @@ def _ssd(
     for a, ca, b, cb in connections():
         wired[a].add(ca)
         wired[b].add(cb)
+    used: dict[str, dict[str, str]] = {}
     parts = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<ssd:SystemStructureDescription xmlns:ssd="{_NS["ssd"]}" xmlns:ssc="{_NS["ssc"]}" '
-        f'version="1.0" name={quoteattr(name)} generationTool="uamkit">',
+        f'xmlns:osp="{_NS["osp"]}" version="1.0" name={quoteattr(name)} '
+        'generationTool="uamkit">',
         f'  <ssd:System name="{escape(name)}" description={quoteattr(description)}>',
-        "    <ssd:ParameterBindings>",
-        f'      <ssd:ParameterBinding source="resources/{ssv}"/>',
-        "    </ssd:ParameterBindings>",
         "    <ssd:Elements>",
     ]
     for comp, model in COMPONENTS.items():
@@ -432,11 +523,18 @@ def _ssd(
         parts.append("        <ssd:Connectors>")
         for v in variables[comp].values():
             if v.name in wired[comp]:
+                unit = ""
+                if v.unit:
+                    unit = f" unit={quoteattr(v.unit)}"
+                    used[v.unit] = v.base_unit
                 parts.append(
                     f'          <ssd:Connector name="{escape(v.name)}" kind="{v.causality}">'
-                    "<ssc:Real/></ssd:Connector>"
+                    f"<ssc:Real{unit}/></ssd:Connector>"
                 )
         parts.append("        </ssd:Connectors>")
+        parts.append("        <ssd:ParameterBindings>")
+        parts.append(f'          <ssd:ParameterBinding source="{ssv_path(comp)}"/>')
+        parts.append("        </ssd:ParameterBindings>")
         parts.append("      </ssd:Component>")
     parts.append("    </ssd:Elements>")
     parts.append("    <ssd:Connections>")
@@ -447,12 +545,22 @@ def _ssd(
         )
     parts.append("    </ssd:Connections>")
     parts.append("  </ssd:System>")
+    parts += _units_xml("ssd", used, "  ")
     parts.append(f'  <ssd:DefaultExperiment startTime="{_fmt(start)}" stopTime="{_fmt(stop)}">')
     parts.append("    <ssd:Annotations>")
+    # libcosim reads the osp prefix literally (no namespace resolution) and takes every
+    # child of osp:Algorithm, attributes included, for an algorithm: the namespace is
+    # declared on the root element.
+    parts.append(f'      <ssc:Annotation type="{OSP_ANNOTATION}">')
+    parts.append(
+        f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{_fmt(step)}"/>'
+        "</osp:Algorithm>"
+    )
+    parts.append("      </ssc:Annotation>")
     parts.append(f'      <ssc:Annotation type="{ANNOTATION}">')
     parts.append(
         f'        <uamkit:CoSimulation xmlns:uamkit="{_NS_ANNOTATION}" '
-        f'stepSize="{_fmt(step)}" macroStepSize="{_fmt(macro)}" logInterval="{_fmt(log)}" '
+        f'macroStepSize="{_fmt(macro)}" logInterval="{_fmt(log)}" '
         'master="Gauss-Seidel: outputs without feedthrough, feedthrough components in '
         'order, remaining inputs, then doStep"/>'
     )
@@ -470,12 +578,20 @@ def write_system(
     controller: str | None = None,
     fmi_version: int = 2,
     library: str | os.PathLike[str] | None = None,
+    enumerations: str = "integer",
 ) -> Path:
     """Writes ``<scenario name>.ssp`` (``-<controller>`` appended when ``controller`` is
     given) into ``out_dir`` and returns its path: the SSD, the reference, controller and
-    plant FMUs (FMI ``fmi_version``) under ``resources/`` and the scenario's SSV
-    parameter set. Raises ValueError for a scenario the FMUs cannot represent (ideal
-    attitude, sensors, sampled profiles, ...), naming the field."""
+    plant FMUs (FMI ``fmi_version``) under ``resources/`` and one parameter set per
+    component, ``resources/<component>.ssv``, named after the system and bound at that
+    component. Enumeration parameters are ``ssv:Integer`` item values (the item name in
+    an XML comment) or, with ``enumerations="enumeration"``, ``ssv:Enumeration`` item
+    names. Raises ValueError for a scenario the FMUs cannot represent (ideal attitude,
+    sensors, sampled profiles, ...), naming the field."""
+    if enumerations not in ENUMERATIONS:
+        raise ValueError(
+            f"enumerations = {enumerations!r}: expected one of {', '.join(ENUMERATIONS)}"
+        )
     sc = uamkit.load_scenario(scenario)
     if controller is not None:
         sc = sc.with_controller(controller)
@@ -486,9 +602,10 @@ def write_system(
     rates = d["rates"]
     step, macro, log = float(rates["inner_dt"]), float(rates["outer_dt"]), float(rates["log_dt"])
     name = sc.name + (f"-{controller}" if controller is not None else "")
-    ssv_name = f"{sc.name}.ssv"
-    ssd = _ssd(name, sc.description, ssv_name, variables, 0.0, float(sc.duration), step, macro, log)
-    ssv = _ssv(sc.name, params, variables)
+    ssd = _ssd(name, sc.description, variables, 0.0, float(sc.duration), step, macro, log)
+    ssvs = {
+        c: _ssv(name, c, params[c], variables[c], enumerations=enumerations) for c in COMPONENTS
+    }
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     target = out / f"{name}.ssp"
@@ -496,7 +613,8 @@ def write_system(
     with tempfile.TemporaryDirectory() as work:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("SystemStructure.ssd", ssd)
-            zf.writestr(f"resources/{ssv_name}", ssv)
+            for comp, text in ssvs.items():
+                zf.writestr(ssv_path(comp), text)
             for model in COMPONENTS.values():
                 fmu = build_fmu(fmi_version, model, work, library=lib)
                 zf.write(fmu, f"resources/{model_identifier(model)}.fmu")
@@ -566,8 +684,12 @@ class _Component:
         elif kind == "Boolean":
             self.fmu.setBoolean(ref, [text.strip().lower() in ("true", "1")])
         else:
+            items = (
+                {i.name: int(i.value) for i in v.declaredType.items}
+                if v.type == "Enumeration"
+                else {}
+            )
             if kind == "Enumeration":
-                items = {i.name: int(i.value) for i in v.declaredType.items}
                 if text not in items:
                     raise ValueError(
                         f"{self.name}.{name} = {text!r}: expected one of {', '.join(items)}"
@@ -575,6 +697,11 @@ class _Component:
                 value = items[text]
             else:
                 value = int(text)
+                if items and value not in items.values():
+                    choices = ", ".join(f"{i} ({n})" for n, i in items.items())
+                    raise ValueError(
+                        f"{self.name}.{name} = {value}: expected one of {choices}"
+                    )
             if self.fmi3:
                 self.fmu.setInt64(ref, [value])
             else:
@@ -590,36 +717,90 @@ class _Component:
         return list(self.fmu.getFloat64(refs) if self.fmi3 else self.fmu.getReal(refs))
 
 
-def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = None) -> SystemResult:
+def _bindings(ssp: str, ssd: Any) -> dict[str, list[tuple[str, str, str]]]:
+    """The parameters bound at each component, ``(name, kind, value text)``, read as
+    libcosim reads them: one ``ssd:ParameterBinding`` per component (an SSV file or
+    inline ``ssd:ParameterValues``), names as the FMU declares them. A binding on the
+    system, a second binding on a component, a ``prefix`` or a binding with both a
+    file and inline values are refused: masters apply them differently (libcosim
+    ignores the system's bindings and applies only a component's first set)."""
+    system = ssd.system
+    if system.parameterBindings:
+        raise ValueError(
+            f"{ssp}: the system {system.name} binds parameters at the system level "
+            "(ssd:System/ssd:ParameterBindings), which libcosim ignores; bind one "
+            "parameter set at each component (ssd:Component/ssd:ParameterBindings)"
+        )
+    out: dict[str, list[tuple[str, str, str]]] = {}
+    for el in system.elements:
+        out[el.name] = []
+        if not el.parameterBindings:
+            continue
+        where = f"{ssp}: component {el.name}"
+        if len(el.parameterBindings) > 1:
+            raise ValueError(
+                f"{where} has {len(el.parameterBindings)} parameter bindings; "
+                "expected one (libcosim applies only the first)"
+            )
+        (b,) = el.parameterBindings
+        if b.prefix:
+            raise ValueError(
+                f"{where}: ParameterBinding prefix = {b.prefix!r}: expected none "
+                "(libcosim ignores it; name the variables as the FMU declares them)"
+            )
+        if len(b.parameterValues) != 1:
+            raise ValueError(
+                f"{where}: the ParameterBinding has {len(b.parameterValues)} parameter "
+                "sets; expected one, a source file or inline ssd:ParameterValues"
+            )
+        out[el.name] = [(p.name, p.type, p.value) for p in b.parameterValues[0].parameters]
+    return out
+
+
+def simulate_system(
+    ssp: str | os.PathLike[str],
+    *,
+    stop_time: float | None = None,
+    algorithm: str = "gauss-seidel",
+) -> SystemResult:
     """Co-simulates a uamkit ``.ssp`` (from :func:`write_system`) from its
-    ``DefaultExperiment`` start time to ``stop_time`` (default: its stop time) with the
-    Gauss–Seidel master described in the module docs; returns the connectors and the
-    plant's ``euler`` at the log times."""
+    ``DefaultExperiment`` start time to ``stop_time`` (default: its stop time) at the
+    ``osp:FixedStepAlgorithm`` step, with the parameter set bound at each component
+    and the master ``algorithm`` described in the module docs (``"gauss-seidel"``, the
+    native loop's order, or ``"jacobi"``, libcosim's fixed-step order); returns the
+    connectors and the plant's ``euler`` at the log times."""
     from fmpy import extract
     from fmpy.ssp.ssd import read_ssd
 
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm = {algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
     ssp = str(ssp)
     ssd = read_ssd(ssp, validate=True)
+    params = _bindings(ssp, ssd)
     with zipfile.ZipFile(ssp) as zf:
         root = ET.fromstring(zf.read("SystemStructure.ssd"))
     exp = root.find("ssd:DefaultExperiment", _NS)
     if exp is None:
         raise ValueError(f"{ssp}: SystemStructure.ssd has no DefaultExperiment")
-    cosim = exp.find(
-        f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/{{{_NS_ANNOTATION}}}CoSimulation",
-        _NS,
-    )
+    ann = "ssd:Annotations/ssc:Annotation[@type='{}']/{}"
+    fixed = exp.find(ann.format(OSP_ANNOTATION, "osp:Algorithm/osp:FixedStepAlgorithm"), _NS)
+    if fixed is None:
+        raise ValueError(
+            f"{ssp}: the DefaultExperiment has no {OSP_ANNOTATION} annotation with an "
+            "osp:FixedStepAlgorithm"
+        )
+    cosim = exp.find(ann.format(ANNOTATION, f"{{{_NS_ANNOTATION}}}CoSimulation"), _NS)
     if cosim is None:
         raise ValueError(f"{ssp}: the DefaultExperiment has no {ANNOTATION} annotation")
     start = float(exp.attrib.get("startTime", "0"))
     stop = float(stop_time if stop_time is not None else exp.attrib["stopTime"])
-    h = float(cosim.attrib["stepSize"])
+    h = float(fixed.attrib["baseStepSize"])
     macro = float(cosim.attrib["macroStepSize"])
     log = float(cosim.attrib["logInterval"])
     per_macro = round(macro / h)
     per_log = round(log / h)
     if not (math.isclose(per_macro * h, macro) and math.isclose(per_log * h, log)):
-        raise ValueError(f"{ssp}: macroStepSize and logInterval must be multiples of stepSize")
+        raise ValueError(f"{ssp}: macroStepSize and logInterval must be multiples of baseStepSize")
     unzip = extract(ssp)
     dirs = [unzip]
     comps: dict[str, _Component] = {}
@@ -627,12 +808,6 @@ def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = No
         for el in ssd.system.elements:
             dirs.append(extract(os.path.join(unzip, el.source)))
             comps[el.name] = _Component(el.name, dirs[-1])
-        params = [
-            (p.name, p.type, p.value)
-            for b in ssd.system.parameterBindings
-            for ps in b.parameterValues
-            for p in ps.parameters
-        ]
         for c in comps.values():
             f = c.fmu
             f.instantiate()
@@ -642,16 +817,16 @@ def simulate_system(ssp: str | os.PathLike[str], *, stop_time: float | None = No
             else:
                 f.setupExperiment(startTime=start, stopTime=stop)
                 f.enterInitializationMode()
-            for name, kind, value in params:
-                comp, _, var = name.partition(".")
-                if comp == c.name:
-                    c.set_parameter(var, kind, value)
+            for name, kind, value in params[c.name]:
+                c.set_parameter(name, kind, value)
             f.exitInitializationMode()
         wires = [
             (x.startElement, x.startConnector, x.endElement, x.endConnector)
             for x in ssd.system.connections
         ]
-        return _run(comps, wires, start, stop, h, per_macro, per_log)
+        return _run(
+            comps, wires, start, stop, h, per_macro, per_log, jacobi=algorithm == "jacobi"
+        )
     finally:
         for c in comps.values():
             if c.live:
@@ -668,6 +843,8 @@ def _run(
     h: float,
     per_macro: int,
     per_log: int,
+    *,
+    jacobi: bool = False,
 ) -> SystemResult:
     # Outputs read from each component (connected ones, plus the plant's euler for the
     # attitude RMSE), and inputs set on each, with where each input comes from.
@@ -716,13 +893,16 @@ def _run(
     for n in range(n_steps + 1):
         k, j = divmod(n, per_macro)
         t = start + k * (per_macro * h) + j * h
-        for name in plain:
-            read(name)
-        for name in order:
-            write(name)
-            read(name)
-        for name in plain:
-            write(name)
+        if n == 0 or not jacobi:
+            # Gauss-Seidel: this communication point's outputs reach every input (at
+            # the start time also for Jacobi: libcosim iterates the initial exchange).
+            for name in plain:
+                read(name)
+            for name in order:
+                write(name)
+                read(name)
+            for name in plain:
+                write(name)
         if n % per_log == 0:
             times.append(t)
             rows.append([value[key] for key in keys])
@@ -732,6 +912,13 @@ def _run(
         t_next = start + k2 * (per_macro * h) + j2 * h
         for c in comps.values():
             c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
+        if jacobi:
+            # Jacobi: every output as it stands after the step, then every input; a
+            # feedthrough component's outputs were computed from the previous inputs.
+            for name in comps:
+                read(name)
+            for name in comps:
+                write(name)
     for c in comps.values():
         c.fmu.terminate()
     data = np.asarray(rows, dtype=np.float64)
