@@ -1,7 +1,8 @@
 """SSP systems (issue 13): ``uamkit fmu system`` / :func:`uamkit.ssp.write_system` writes
-a schema-valid SSP 1.0 archive (reference → controller → plant, SSV parameters, stop
-time and step sizes from the scenario), and co-simulating it reproduces the native
-run: the paper attitude scenarios with both paper controllers, FMI 2 and FMI 3."""
+a schema-valid SSP 1.0 archive (reference → controller → plant, one SSV parameter set
+bound at each component, stop time and step sizes from the scenario), and co-simulating
+it reproduces the native run: the paper attitude scenarios with both paper controllers,
+FMI 2 and FMI 3."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from uamkit.ssp import ANNOTATION, connections, simulate_system, system_paramete
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 
 
@@ -69,9 +71,10 @@ def test_the_archive_is_schema_valid_and_carries_the_scenario(
     ssd = read_ssd(str(path), validate=True)  # SSP 1.0 schema, SSV included
     names = zipfile.ZipFile(path).namelist()
     assert "SystemStructure.ssd" in names
-    assert "resources/paper-attitude-s2.ssv" in names
-    comps = {e.name: e.source for e in ssd.system.elements}
-    assert comps == {
+    for comp in ("reference", "controller", "plant"):
+        assert f"resources/{comp}.ssv" in names
+    comps = {e.name: e for e in ssd.system.elements}
+    assert {n: e.source for n, e in comps.items()} == {
         "reference": "resources/uamkit_reference.fmu",
         "controller": "resources/uamkit_controller.fmu",
         "plant": "resources/uamkit_plant.fmu",
@@ -84,30 +87,38 @@ def test_the_archive_is_schema_valid_and_carries_the_scenario(
     assert ("controller", "tau[3]", "plant", "tau[3]") in wired
     assert ("reference", "yaw_d", "controller", "yaw_d") in wired
     with zipfile.ZipFile(path) as zf:
-        for src in comps.values():
-            fmu = tmp_path / Path(src).name
-            fmu.write_bytes(zf.read(src))
-            assert validate_fmu(str(fmu)) == [], src
+        for e in comps.values():
+            fmu = tmp_path / Path(e.source).name
+            fmu.write_bytes(zf.read(e.source))
+            assert validate_fmu(str(fmu)) == [], e.source
         root = ET.fromstring(zf.read("SystemStructure.ssd"))
     exp = root.find("ssd:DefaultExperiment", NS)
     assert exp is not None and float(exp.attrib["stopTime"]) == 50.0
+    fixed = exp.find(
+        "ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+        "/osp:Algorithm/osp:FixedStepAlgorithm",
+        NS,
+    )
+    assert fixed is not None and float(fixed.attrib["baseStepSize"]) == 0.001
     cosim = exp.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/*", NS)
-    assert cosim is not None
-    assert (float(cosim.attrib["stepSize"]), float(cosim.attrib["macroStepSize"])) == (0.001, 0.01)
-    params = {
-        p.name: (p.type, p.value)
-        for b in ssd.system.parameterBindings
-        for ps in b.parameterValues
-        for p in ps.parameters
-    }
+    assert cosim is not None and float(cosim.attrib["macroStepSize"]) == 0.01
+    # No system-level binding: one parameter set per component, FMU names, with units.
+    assert ssd.system.parameterBindings == []
+    params = {}
+    for name, e in comps.items():
+        (binding,) = e.parameterBindings
+        assert binding.source == f"resources/{name}.ssv"
+        (ps,) = binding.parameterValues
+        assert ps.name == "paper-attitude-s2"
+        params.update({(name, p.name): (p.type, p.value, p.unit) for p in ps.parameters})
     # Scenario 2's moment: constant + sinusoid + step at 30 s, as plant parameters.
-    assert params["plant.torque_step_time"] == ("Real", "30.0")
-    assert params["plant.torque_sin1_phase[2]"] == ("Real", repr(np.pi / 2))
-    assert params["plant.force_constant[3]"] == ("Real", "-0.2")
-    assert params["controller.controller"] == ("Enumeration", "proposed")
-    assert params["controller.mass"] == ("Real", "2.9")
-    assert params["reference.trajectory"] == ("Enumeration", "paper")
-    assert params["plant.internal_step"] == ("Real", "0.001")
+    assert params["plant", "torque_step_time"] == ("Real", "30.0", "s")
+    assert params["plant", "torque_sin1_phase[2]"] == ("Real", repr(np.pi / 2), "rad")
+    assert params["plant", "force_constant[3]"] == ("Real", "-0.2", "N")
+    assert params["controller", "controller"] == ("Integer", "1", None)  # proposed
+    assert params["controller", "mass"] == ("Real", "2.9", "kg")
+    assert params["reference", "trajectory"] == ("Integer", "1", None)  # paper
+    assert params["plant", "internal_step"] == ("Real", "0.001", "s")
 
 
 def test_scenarios_the_fmus_cannot_represent_are_refused_by_field(library: Path) -> None:

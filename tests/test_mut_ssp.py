@@ -33,6 +33,7 @@ NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 UAMKIT_NS = "urn:uamkit:ssp:1"
 MASTER = (
@@ -344,6 +345,36 @@ def test_unusable_experiments_are_refused_with_the_file_named(
     ):
         ssp.simulate_system(bad)
     bad = _edit_ssd(rich_system, tmp_path, drop("ssd:Annotations"))
+    msg = (
+        f"{bad}: the DefaultExperiment has no com.opensimulationplatform annotation with an "
+        "osp:FixedStepAlgorithm"
+    )
+    with pytest.raises(ValueError, match=re.escape(msg)):
+        ssp.simulate_system(bad)
+    no_osp = _edit_ssd(
+        rich_system,
+        tmp_path,
+        lambda s: s.replace('type="com.opensimulationplatform"', 'type="org.other"'),
+    )
+    with pytest.raises(ValueError, match="has no com.opensimulationplatform annotation"):
+        ssp.simulate_system(no_osp)
+    no_fixed = _edit_ssd(
+        rich_system,
+        tmp_path,
+        lambda s: s.replace("osp:FixedStepAlgorithm ", "osp:OtherAlgorithm "),
+    )
+    with pytest.raises(ValueError, match="annotation with an osp:FixedStepAlgorithm"):
+        ssp.simulate_system(no_fixed)
+    bad = _edit_ssd(
+        rich_system,
+        tmp_path,
+        lambda s: re.sub(
+            r'\s*<ssc:Annotation type="org.uamkit.cosimulation">.*?</ssc:Annotation>',
+            "",
+            s,
+            flags=re.S,
+        ),
+    )
     msg = f"{bad}: the DefaultExperiment has no org.uamkit.cosimulation annotation"
     with pytest.raises(ValueError, match=re.escape(msg)):
         ssp.simulate_system(bad)
@@ -360,7 +391,7 @@ def test_unusable_experiments_are_refused_with_the_file_named(
     )
     with pytest.raises(Exception, match="Failed to validate SystemStructure.ssd"):
         ssp.simulate_system(bogus)
-    msg = "macroStepSize and logInterval must be multiples of stepSize"
+    msg = "macroStepSize and logInterval must be multiples of baseStepSize"
     for old, new in [
         ('macroStepSize="0.005"', 'macroStepSize="0.0055"'),
         ('logInterval="0.01"', 'logInterval="0.0125"'),
@@ -418,12 +449,12 @@ def test_components_are_freed_and_unpacked_folders_removed(
         rich_system,
         tmp_path,
         lambda s: s.replace(
-            '"controller.controller"><ssv:Enumeration value="proposed"/>',
-            '"controller.controller"><ssv:Enumeration value="magic"/>',
+            '"controller"><ssv:Integer value="1"/><!-- proposed -->',
+            '"controller"><ssv:Integer value="9"/>',
         ),
-        entry="resources/rich.ssv",
+        entry="resources/controller.ssv",
     )
-    msg = "controller.controller = 'magic': expected one of proposed, baseline, se3, pid"
+    msg = "controller.controller = 9: expected one of 1 (proposed), 2 (baseline), 3 (se3), 4 (pid)"
     with pytest.raises(ValueError, match=re.escape(msg)):
         ssp.simulate_system(bad)
     assert freed == ["reference", "controller"] and terminated == []
@@ -587,50 +618,92 @@ def test_variables_agree_with_fmpy_for_both_fmi_versions(
                 if v.type == "Enumeration"
                 else {}
             )
-            want = ssp._Var(v.name, v.valueReference, v.type, v.causality, items)
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+            base: dict[str, str] = {}
+            if unit:
+                (u,) = [u for u in md.unitDefinitions if u.name == unit]
+                dims = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                base = {k: str(getattr(u.baseUnit, k)) for k in dims if getattr(u.baseUnit, k)}
+                assert (u.baseUnit.factor, u.baseUnit.offset) == (1.0, 0.0)
+            want = ssp._Var(v.name, v.valueReference, v.type, v.causality, items, unit or "", base)
             assert two[v.name] == want, v.name
             assert three[v.name] == want, v.name
+    # Units the tests below rely on.
+    plant = ssp._variables(2, "plant", library)
+    assert (plant["body_mass"].unit, plant["body_mass"].base_unit) == ("kg", {"kg": "1"})
+    assert plant["tau[1]"].base_unit == {"kg": "1", "m": "2", "s": "-2"}
+    assert (plant["dryden_seed"].unit, plant["wind"].unit) == ("", "")
 
 
 # ------------------------------------------------------------------ the SSV set
+
+
+def _xml(text: bytes | str) -> ET.Element:
+    """Parsed with the comments kept (the item names of enumeration parameters)."""
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    parser.feed(text)
+    return parser.close()
 
 
 def test_the_ssv_carries_every_parameter_with_the_fmus_kind_and_value(
     rich_system: Path, fmi2_models: dict[str, Any]
 ) -> None:
     params = ssp.system_parameters(uamkit.Scenario.from_dict(_rich()))
-    with zipfile.ZipFile(rich_system) as zf:
-        root = ET.fromstring(zf.read("resources/rich.ssv"))
-    assert root.tag == f"{{{NS['ssv']}}}ParameterSet"
-    assert (root.attrib["version"], root.attrib["name"]) == ("1.0", "rich")
-    rows = root.findall("ssv:Parameters/ssv:Parameter", NS)
-    got = {}
-    for p in rows:
-        (el,) = list(p)
-        got[p.attrib["name"]] = (el.tag.split("}")[1], el.attrib["value"])
-    want = {}
+    got: dict[tuple[str, str], tuple[str, str, str | None, str | None]] = {}
+    want: dict[tuple[str, str], tuple[str, str, str | None, str | None]] = {}
     for comp, values in params.items():
+        with zipfile.ZipFile(rich_system) as zf:
+            root = _xml(zf.read(f"resources/{comp}.ssv"))
+        assert root.tag == f"{{{NS['ssv']}}}ParameterSet"
+        assert (root.attrib["version"], root.attrib["name"]) == ("1.0", "rich")
+        rows = root.findall("ssv:Parameters/ssv:Parameter", NS)
+        for p in rows:
+            el, *comment = list(p)
+            assert len(comment) <= 1
+            text = comment[0].text if comment else None
+            assert all(c.tag is ET.Comment for c in comment)
+            got[comp, p.attrib["name"]] = (
+                el.tag.split("}")[1],
+                el.attrib["value"],
+                el.attrib.get("unit"),
+                text,
+            )
         by_name = {v.name: v for v in fmi2_models[comp].modelVariables}
+        used = set()
         for name, value in values.items():
             v = by_name[name]
             assert v.causality == "parameter", (comp, name)
             if v.type == "Enumeration":
-                text = str(value)
-                assert text in [i.name for i in v.declaredType.items]
+                items = {i.name: i.value for i in v.declaredType.items}
+                want[comp, name] = ("Integer", str(items[str(value)]), None, f" {value} ")
             elif v.type == "Boolean":
-                text = "true" if value else "false"
+                want[comp, name] = ("Boolean", "true" if value else "false", None, None)
             elif v.type == "Integer":
-                text = str(int(value))
+                want[comp, name] = ("Integer", str(int(value)), None, None)
             else:
-                text = repr(float(value))
-            want[f"{comp}.{name}"] = (v.type, text)
-    assert len(rows) == len(want) == sum(len(v) for v in params.values())
+                want[comp, name] = ("Real", repr(float(value)), v.unit, None)
+                used.add(v.unit)
+        assert len(rows) == len(values)
+        # Every unit the reals use is defined, with the FMU's base unit, once.
+        units = {
+            u.attrib["name"]: {k: int(x) for k, x in u[0].attrib.items()}
+            for u in root.findall("ssv:Units/ssc:Unit", NS)
+        }
+        assert len(root.findall("ssv:Units/ssc:Unit", NS)) == len(units)
+        defs = {u.name: u.baseUnit for u in fmi2_models[comp].unitDefinitions}
+        assert set(units) == used - {None}
+        for name, base in units.items():
+            assert {k: getattr(defs[name], k) for k in base} == base
+            assert all(
+                getattr(defs[name], k) == 0 for k in ("kg", "m", "s", "rad") if k not in base
+            )
     assert got == want
-    assert got["plant.wind"] == ("Boolean", "true")
-    assert got["controller.filter"] == ("Boolean", "false")
-    assert got["plant.dryden_seed"] == ("Integer", "7")
-    assert got["controller.derivative_form"] == ("Enumeration", "advance_first")
-    assert got["plant.thrust_line"] == ("Enumeration", "at_body_origin")
+    assert got["plant", "wind"] == ("Boolean", "true", None, None)
+    assert got["controller", "filter"] == ("Boolean", "false", None, None)
+    assert got["plant", "dryden_seed"] == ("Integer", "7", None, None)
+    assert got["controller", "derivative_form"] == ("Integer", "2", None, " advance_first ")
+    assert got["plant", "thrust_line"] == ("Integer", "2", None, " at_body_origin ")
+    assert got["plant", "body_mass"][2] == "kg"
 
 
 def test_the_ssv_refuses_what_the_fmus_do_not_have(library: Path) -> None:
@@ -638,20 +711,48 @@ def test_the_ssv_refuses_what_the_fmus_do_not_have(library: Path) -> None:
     with pytest.raises(
         ValueError, match=r"^plant\.rotor_count is not a parameter of the plant FMU$"
     ):
-        ssp._ssv("x", {"plant": {"rotor_count": 4}}, variables)
+        ssp._ssv("x", "plant", {"rotor_count": 4}, variables["plant"])
     with pytest.raises(ValueError, match=r"^plant\.X\[1\] is not a parameter of the plant FMU$"):
-        ssp._ssv("x", {"plant": {"X[1]": 0.0}}, variables)
+        ssp._ssv("x", "plant", {"X[1]": 0.0}, variables["plant"])
     msg = (
         r"^reference\.trajectory = 'spiral': expected one of paper, hover, circle, helix, "
         r"figure_eight, waypoints$"
     )
-    with pytest.raises(ValueError, match=msg):
-        ssp._ssv("x", {"reference": {"trajectory": "spiral"}}, variables)
-    text = ssp._ssv("a<b", {"reference": {"waypoint_count": 3.0, "omega": 2}}, variables)
+    for form in ssp.ENUMERATIONS:
+        with pytest.raises(ValueError, match=msg):
+            ssp._ssv(
+                "x",
+                "reference",
+                {"trajectory": "spiral"},
+                variables["reference"],
+                enumerations=form,
+            )
+    with pytest.raises(
+        ValueError, match=r"^enumerations = 'int': expected one of integer, enumeration$"
+    ):
+        ssp._ssv("x", "reference", {"omega": 1.0}, variables["reference"], enumerations="int")
+    values = {"waypoint_count": 3.0, "omega": 2, "trajectory": "circle"}
+    text = ssp._ssv("a<b", "reference", values, variables["reference"])
     root = ET.fromstring(text)
     assert root.attrib["name"] == "a<b"
-    values = [list(p)[0].attrib["value"] for p in root.iter(f"{{{NS['ssv']}}}Parameter")]
-    assert values == ["3", "2.0"]
+    rows = list(root.iter(f"{{{NS['ssv']}}}Parameter"))
+    assert [p.attrib["name"] for p in rows] == ["waypoint_count", "omega", "trajectory"]
+    assert [list(p)[0].attrib for p in rows] == [
+        {"value": "3"},
+        {"value": "2.0", "unit": "rad/s"},
+        {"value": "3"},
+    ]
+    assert "<!-- circle -->" in text
+    assert [(u.attrib, u[0].attrib) for u in root.findall("ssv:Units/ssc:Unit", NS)] == [
+        ({"name": "rad/s"}, {"s": "-1", "rad": "1"})
+    ]
+    named = ssp._ssv("n", "reference", values, variables["reference"], enumerations="enumeration")
+    assert [list(p)[0].attrib for p in ET.fromstring(named).iter(f"{{{NS['ssv']}}}Parameter")][
+        2
+    ] == {"value": "circle"}
+    assert "<!--" not in named
+    # No real with a unit, no ssv:Units.
+    assert "Units" not in ssp._ssv("n", "reference", {"waypoint_count": 1}, variables["reference"])
 
 
 # ------------------------------------------------------------------ the SSD
@@ -665,7 +766,9 @@ def test_the_ssd_describes_the_system_the_scenario_and_the_master(
         root = ET.fromstring(zf.read("SystemStructure.ssd"))
     assert names == [
         "SystemStructure.ssd",
-        "resources/rich.ssv",
+        "resources/controller.ssv",
+        "resources/plant.ssv",
+        "resources/reference.ssv",
         "resources/uamkit_controller.fmu",
         "resources/uamkit_plant.fmu",
         "resources/uamkit_reference.fmu",
@@ -678,14 +781,20 @@ def test_the_ssd_describes_the_system_the_scenario_and_the_master(
     system = root.find("ssd:System", NS)
     assert system is not None
     assert system.attrib == {"name": "rich", "description": 'Rich & "quoted" <system>'}
-    bindings = system.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS)
-    assert [b.attrib for b in bindings] == [{"source": "resources/rich.ssv"}]
+    # Parameters are bound at each component, none at the system.
+    assert system.find("ssd:ParameterBindings", NS) is None
+    assert [ssp.ssv_path(c) for c in ssp.COMPONENTS] == [
+        "resources/reference.ssv",
+        "resources/controller.ssv",
+        "resources/plant.ssv",
+    ]
     wired: dict[str, set[str]] = {"reference": set(), "controller": set(), "plant": set()}
     for a, ca, b, cb in ssp.connections():
         wired[a].add(ca)
         wired[b].add(cb)
     comps = system.findall("ssd:Elements/ssd:Component", NS)
     assert [c.attrib["name"] for c in comps] == ["reference", "controller", "plant"]
+    units_used: set[str] = set()
     for c in comps:
         name = c.attrib["name"]
         assert c.attrib == {
@@ -693,16 +802,35 @@ def test_the_ssd_describes_the_system_the_scenario_and_the_master(
             "type": "application/x-fmu-sharedlibrary",
             "source": f"resources/uamkit_{name}.fmu",
         }
+        assert [e.tag.split("}")[1] for e in c] == ["Connectors", "ParameterBindings"]
+        bindings = c.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS)
+        assert [b.attrib for b in bindings] == [{"source": f"resources/{name}.ssv"}]
+        assert list(bindings[0]) == []
         connectors = c.findall("ssd:Connectors/ssd:Connector", NS)
-        want = [
-            {"name": v.name, "kind": v.causality}
-            for v in fmi2_models[name].modelVariables
-            if v.name in wired[name]
-        ]
+        want_vars = [v for v in fmi2_models[name].modelVariables if v.name in wired[name]]
+        want = [{"name": v.name, "kind": v.causality} for v in want_vars]
         assert [x.attrib for x in connectors] == want
         assert len(want) == len(wired[name])
-        for x in connectors:
-            assert [e.tag for e in x] == [f"{{{NS['ssc']}}}Real"]
+        for x, v in zip(connectors, want_vars, strict=True):
+            unit = {} if v.unit is None else {"unit": v.unit}  # the quaternion has none
+            assert [(e.tag, e.attrib) for e in x] == [(f"{{{NS['ssc']}}}Real", unit)]
+            units_used.update(unit.values())
+    # Every unit the connectors use is defined once, with the FMUs' base unit.
+    units = root.findall("ssd:Units/ssc:Unit", NS)
+    defs = {u.name: u.baseUnit for m in fmi2_models.values() for u in m.unitDefinitions}
+    assert sorted(u.attrib["name"] for u in units) == sorted(units_used)
+    assert units_used >= {"m", "m/s", "m/s2", "rad", "rad/s", "N", "N.m"}
+    for u in units:
+        (base,) = list(u)
+        assert base.tag == f"{{{NS['ssc']}}}BaseUnit"
+        want_base = {
+            k: str(getattr(defs[u.attrib["name"]], k))
+            for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+            if getattr(defs[u.attrib["name"]], k)
+        }
+        assert base.attrib == want_base
+    # ssd:Units sits between the system and the experiment (the schema's order).
+    assert [e.tag.split("}")[1] for e in root] == ["System", "Units", "DefaultExperiment"]
     conns = system.findall("ssd:Connections/ssd:Connection", NS)
     assert [
         (
@@ -717,12 +845,19 @@ def test_the_ssd_describes_the_system_the_scenario_and_the_master(
     exp = root.find("ssd:DefaultExperiment", NS)
     assert exp is not None and exp.attrib == {"startTime": "0.0", "stopTime": "0.6"}
     ann = exp.findall("ssd:Annotations/ssc:Annotation", NS)
-    assert [a.attrib for a in ann] == [{"type": ssp.ANNOTATION}]
+    assert [a.attrib for a in ann] == [{"type": ssp.OSP_ANNOTATION}, {"type": ssp.ANNOTATION}]
     assert ssp.ANNOTATION == "org.uamkit.cosimulation"
-    (cosim,) = list(ann[0])
+    assert ssp.OSP_ANNOTATION == "com.opensimulationplatform"
+    # The step as libcosim reads it: osp:Algorithm/osp:FixedStepAlgorithm, no attribute
+    # on osp:Algorithm (libcosim would take one for an unknown algorithm).
+    (algorithm,) = list(ann[0])
+    assert (algorithm.tag, algorithm.attrib) == (f"{{{NS['osp']}}}Algorithm", {})
+    (fixed,) = list(algorithm)
+    assert fixed.tag == f"{{{NS['osp']}}}FixedStepAlgorithm"
+    assert fixed.attrib == {"baseStepSize": "0.001"}
+    (cosim,) = list(ann[1])
     assert cosim.tag == f"{{{UAMKIT_NS}}}CoSimulation"
     assert cosim.attrib == {
-        "stepSize": "0.001",
         "macroStepSize": "0.005",
         "logInterval": "0.01",
         "master": MASTER,
@@ -752,18 +887,18 @@ def test_write_system_names_the_archive_and_uses_the_given_library(
     assert path == tmp_path / "new" / "dir" / "hover-se3.ssp"
     with zipfile.ZipFile(path) as zf:
         root = ET.fromstring(zf.read("SystemStructure.ssd"))
-        ssv = ET.fromstring(zf.read("resources/hover.ssv"))
+        ssv = ET.fromstring(zf.read("resources/controller.ssv"))
         fmu = extract_fmu(zf, "uamkit_controller", tmp_path)
     assert root.attrib["name"] == "hover-se3"
-    assert ssv.attrib["name"] == "hover"
+    assert ssv.attrib["name"] == "hover-se3"
     exp = root.find("ssd:DefaultExperiment", NS)
     assert exp is not None and exp.attrib["stopTime"] == "10.0"
     assert read_model_description(fmu).fmiVersion == "2.0"
     values = {
         p.attrib["name"]: list(p)[0].attrib["value"] for p in ssv.iter(f"{{{NS['ssv']}}}Parameter")
     }
-    assert values["controller.controller"] == "se3"
-    assert values["controller.k_x"] == repr(HOVER_SE3["k_x"])
+    assert values["controller"] == "3"  # se3
+    assert values["k_x"] == repr(HOVER_SE3["k_x"])
     # The given library builds the FMUs and describes their variables.
     copy_lib = tmp_path / "copy" / "libuamkit_fmu.so"
     copy_lib.parent.mkdir()

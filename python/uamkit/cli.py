@@ -1108,9 +1108,9 @@ def _add_fmu(sub: Any) -> None:
         description="Write SCENARIO as an SSP 1.0 system, OUT/SCENARIO.ssp: "  # pragma: no mutate
         "the reference, controller and plant FMUs wired together, the "  # pragma: no mutate
         "scenario's parameters as one SSV parameter set per component, its "  # pragma: no mutate
-        "stop time and step sizes. With --run, co-simulate it (uamkit.ssp.simulate_system: "  # pragma: no mutate
-        "fmpy FMUs, Gauss-Seidel master) and print its RMSE next to the "  # pragma: no mutate
-        "native run's.",  # pragma: no mutate
+        "stop time and step sizes. With --run, co-simulate it "  # pragma: no mutate
+        "(uamkit.ssp.simulate_system: fmpy FMUs, Gauss-Seidel master) "  # pragma: no mutate
+        "and print its RMSE next to the native run's.",  # pragma: no mutate
     )
     y.add_argument(
         "scenario",

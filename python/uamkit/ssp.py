@@ -427,9 +427,7 @@ def _units_xml(prefix: str, used: Mapping[str, Mapping[str, str]], indent: str) 
     rows = [f"{indent}<{prefix}:Units>"]
     for name, base in used.items():
         attrs = "".join(f" {k}={quoteattr(v)}" for k, v in base.items())
-        rows.append(
-            f"{indent}  <ssc:Unit name={quoteattr(name)}><ssc:BaseUnit{attrs}/></ssc:Unit>"
-        )
+        rows.append(f"{indent}  <ssc:Unit name={quoteattr(name)}><ssc:BaseUnit{attrs}/></ssc:Unit>")
     rows.append(f"{indent}</{prefix}:Units>")
     return rows
 
@@ -699,9 +697,7 @@ class _Component:
                 value = int(text)
                 if items and value not in items.values():
                     choices = ", ".join(f"{i} ({n})" for n, i in items.items())
-                    raise ValueError(
-                        f"{self.name}.{name} = {value}: expected one of {choices}"
-                    )
+                    raise ValueError(f"{self.name}.{name} = {value}: expected one of {choices}")
             if self.fmi3:
                 self.fmu.setInt64(ref, [value])
             else:
@@ -824,9 +820,7 @@ def simulate_system(
             (x.startElement, x.startConnector, x.endElement, x.endConnector)
             for x in ssd.system.connections
         ]
-        return _run(
-            comps, wires, start, stop, h, per_macro, per_log, jacobi=algorithm == "jacobi"
-        )
+        return _run(comps, wires, start, stop, h, per_macro, per_log, jacobi=algorithm == "jacobi")
     finally:
         for c in comps.values():
             if c.live:
