@@ -842,10 +842,14 @@ def test_fmu_system_writes_and_compares(
     native = Recorder(FakeRmse([1.0, 2.0, 2.0], [0.1, 0.2, 0.3]))
     monkeypatch.setattr(uamkit, "simulate", native)
     argv = ["fmu", "system", "paper-attitude-s1", "--controller", "pid", "--fmi", "3"]
+    argv += ["--enumerations", "enumeration"]
     code, out, err = run_cli(capsys, *argv, "--out", str(tmp_path), "--run")
     assert (code, err) == (0, "")
     assert write.calls == [
-        (("paper-attitude-s1", tmp_path), {"controller": "pid", "fmi_version": 3})
+        (
+            ("paper-attitude-s1", tmp_path),
+            {"controller": "pid", "fmi_version": 3, "enumerations": "enumeration"},
+        )
     ]
     assert cosim.calls == [((ssp_path,), {})]
     assert native.calls == [(("paper-attitude-s1", "pid"), {})]
@@ -875,7 +879,9 @@ def test_fmu_system_defaults_without_run(
     cosim = Recorder(raiser(AssertionError("no co-simulation without --run")))
     fake_module(monkeypatch, "ssp", write_system=write, simulate_system=cosim)
     assert run_cli(capsys, "fmu", "system", "hover") == (0, "wrote hover.ssp\n", "")
-    assert write.calls == [(("hover", Path(".")), {"controller": None, "fmi_version": 2})]
+    assert write.calls == [
+        (("hover", Path(".")), {"controller": None, "fmi_version": 2, "enumerations": "integer"})
+    ]
 
 
 def test_fmu_system_failures(

@@ -526,7 +526,7 @@ USAGES = {
     ("fmu", "build"): "usage: uamkit fmu build [-h] [--fmi {2,3}] "
     "[--model {plant,controller,trivial,reference}] [--out DIR]",
     ("fmu", "system"): "usage: uamkit fmu system [-h] [--controller {proposed,baseline,se3,pid}] "
-    "[--fmi {2,3}] [--out DIR] [--run] SCENARIO",
+    "[--fmi {2,3}] [--out DIR] [--enumerations {integer,enumeration}] [--run] SCENARIO",
     ("sweep",): "usage: uamkit sweep [-h] [--vary KEY=LOW:HIGH] [--samples N] [--seed S] "
     "[--controller NAME] [--set KEY=VALUE] [--workers N] [--out DIR] "
     "[--progress | --no-progress] SCENARIO",
