@@ -9,7 +9,6 @@ wheels are x86-64 Linux only)."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
 import sys
@@ -29,8 +28,21 @@ from uamkit import ssp
 from uamkit.cli import main as cli_main
 from uamkit.fmu import fmu_library
 
-HAVE_LIBCOSIM = importlib.util.find_spec("libcosimpy") is not None
-needs_libcosim = pytest.mark.skipif(not HAVE_LIBCOSIM, reason="libcosimpy is not installed")
+
+def _libcosim_missing() -> str:
+    """Why libcosim cannot run here ("" when it can): not installed, or its library
+    does not load on this platform."""
+    try:
+        from libcosimpy._internal import libcosimc
+
+        libcosimc()
+    except (ImportError, OSError) as e:
+        return f"libcosimpy is not usable here: {e}"
+    return ""
+
+
+LIBCOSIM_MISSING = _libcosim_missing()
+needs_libcosim = pytest.mark.skipif(bool(LIBCOSIM_MISSING), reason=LIBCOSIM_MISSING)
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
 #: The FMU start values of the enumeration parameters (item names).
 ENUM_DEFAULTS = {
