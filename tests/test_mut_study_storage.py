@@ -245,9 +245,10 @@ def test_refusals_name_the_folder_and_why(tmp_path: Path) -> None:
     (other / "data" / "chunk-00000.parquet").write_bytes(b"")
     (other / "manifest.json").write_text(json.dumps({"kind": "sweep"}))
     e = refused(other, c, resume=True)
-    assert str(e) == (
-        f"output folder '{other}' is not a campaign folder (no study manifest); choose a new "
-        "or empty folder"
+    assert str(e) == (  # issue 28: the refusal names both kinds
+        f"output folder '{other}' holds a sweep result ('uamkit sweep'), not a campaign "
+        "('uamkit study run'): a folder of kind 'sweep' is never replaced by one of kind "
+        "'study'; choose a new or empty folder"
     )
     (other / "manifest.json").unlink()
     assert "is not a campaign folder (no study manifest)" in str(refused(other, c, resume=True))
@@ -262,9 +263,9 @@ def test_refusals_name_the_folder_and_why(tmp_path: Path) -> None:
         "to continue it, or choose a new folder"
     )
     e = refused(camp, campaign(samples=8), resume=True)
-    assert str(e) == (
-        f"output folder '{camp}' holds a different campaign ('store': another scenario, "
-        "controllers, varied fields, samples, seed, method or chunk size); choose a new folder"
+    assert str(e) == (  # issue 28: the refusal names the field that differs
+        f"output folder '{camp}' holds a different campaign ('store'): its `samples` "
+        "(stored 7, now 8) differs; choose a new folder"
     )
     (camp / "data" / "extra.csv").write_text("")
     e = refused(camp, c, resume=True)
@@ -295,5 +296,5 @@ def test_read_rows_refusals(tmp_path: Path) -> None:
     chunk.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))
     with pytest.raises(OutputFolderError) as e:
         read_rows(path)
-    assert str(e.value) == f"chunk file '{chunk}' does not match its checksum in the manifest"
+    assert str(e.value) == f"chunk file '{chunk}': checksum mismatch"
     assert e.value.path == str(path)

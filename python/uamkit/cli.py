@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import importlib
 import json
 import os
@@ -117,12 +118,13 @@ def prepare_out_dir(path: str | Path) -> Path:
     return out
 
 
-def prepare_result_dir(path: str | Path) -> Path:
-    """Checks, before anything runs, that ``path`` can become a result folder (see
-    :func:`uamkit.output.check_replaceable`) and that its parent can be written; returns
-    it. Nothing is created but the parent. Errors are :class:`CliError` (exit 2)."""
+def prepare_result_dir(path: str | Path, kind: str = "run") -> Path:
+    """Checks, before anything runs, that ``path`` can become a result folder of ``kind``
+    (see :func:`uamkit.output.check_replaceable`: never a folder of another kind) and
+    that its parent can be written; returns it. Nothing is created but the parent.
+    Errors are :class:`CliError` (exit 2)."""
     try:
-        out = check_replaceable(path)
+        out = check_replaceable(path, kind)
     except OutputFolderError as exc:
         raise CliError(_one_line(exc)) from exc
     parent = out.parent
@@ -285,7 +287,7 @@ def scenario_from_args(args: argparse.Namespace) -> uamkit.Scenario:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
-    out = prepare_result_dir(args.out) if args.out is not None else None
+    out = prepare_result_dir(args.out, "run") if args.out is not None else None
     stages = 1 + (3 if out is not None else 0)
     failure: str | None = None
     with tqdm(
@@ -398,7 +400,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.tuned:
         n, k = args.tuned_trials, args.tuned_samples
         tuned = {"trials": n, "samples": k, "validate": k}
-    out = prepare_result_dir(args.out)
+    out = prepare_result_dir(args.out, "reproduce")
     try:
         with _writing(out):
             folder = reproduce(
@@ -555,7 +557,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         vary = dict(parse_vary(item) for item in args.vary)
     except ValueError as exc:
         raise CliError(str(exc)) from exc
-    out = prepare_result_dir(args.out) if args.out is not None else None
+    out = prepare_result_dir(args.out, "sweep") if args.out is not None else None
     try:
         result = sweep(
             scenario,
@@ -666,8 +668,14 @@ def _cmd_study_report(args: argparse.Namespace) -> int:
         raise CliError(f"campaign folder '{args.folder}' not found")
     try:
         path = study.write_report(args.folder, animate_worst=args.animate_worst)
-    except (study.CampaignError, OutputFolderError, OSError) as exc:
+    except (study.CampaignError, OutputFolderError) as exc:
         raise _study_error(exc) from exc
+    except OSError as exc:  # the campaign is only read: its chunks are never at stake
+        raise CliError(
+            f"writing the report into '{args.folder}' failed: {exc.strerror or exc}; the "
+            "campaign and any previous report are intact",
+            EXIT_USAGE if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS) else EXIT_FAILURE,
+        ) from exc
     doc = json.loads(path.with_name("report.json").read_text(encoding="utf-8"))
     for label, c in doc["controllers"].items():
         lo, hi = c["success_ci"]

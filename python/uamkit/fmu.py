@@ -26,6 +26,8 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+from uamkit.output import atomic_path, remove_stale_parts
+
 __all__ = [
     "FMI_VERSIONS",
     "MODELS",
@@ -253,10 +255,14 @@ def build_fmu(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     target = out / f"{ident}_fmi{fmi}.fmu"
-    tmp = target.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+    remove_stale_parts(out, target.name)  # the temporaries of killed builds
+    # a hidden temporary sibling, renamed over the target when complete; removed on any
+    # failure (a full disk, Ctrl-C): the previous FMU stays intact, nothing half-written
+    with (
+        atomic_path(target) as tmp,
+        zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf,
+    ):
         zf.writestr("modelDescription.xml", xml)
         zf.write(lib_path, inside)
         zf.writestr("documentation/index.html", html)
-    tmp.replace(target)
     return target

@@ -20,8 +20,21 @@ leaves the previous result under ``.NAME.uamkit-old-*`` beside an absent folder,
 a mixed one. Staging folders of killed processes (SIGKILL) are removed by the next
 write to the same folder.
 
-A folder that holds files uamkit did not write (no manifest, or files the manifest does
-not list) is never replaced: :class:`OutputFolderError` names the files.
+**Kinds.** Every result folder records its kind: ``manifest.json``'s ``kind`` (``"run"``,
+``"sweep"``, ``"reproduce"``, ``"study"`` for a campaign, ``"study-report"``,
+``"tune-report"``) or, for a tuning folder, ``tune.json``'s ``kind`` (``"tune"``); see
+:data:`KINDS` and :func:`folder_kind`. A command replaces only a folder of its own kind
+(:func:`check_replaceable`); a folder of another kind, or a non-empty folder without a
+recognisable kind, is refused with one line naming the folder and both kinds. A folder
+that holds files uamkit did not write (no manifest, or files the manifest does not
+list) is never replaced: :class:`OutputFolderError` names the files.
+
+**One writer.** :func:`writer_lock` takes an exclusive ``flock`` on ``.NAME.uamkit-lock``
+beside the folder (beside, so that the swap does not remove it) for as long as a
+command writes it; a second process that wants to write the same folder is refused at
+once (:class:`OutputFolderError`, ``uamkit: error: … is being written by another uamkit
+process (pid …)``, exit 2). The lock file holds the writer's pid and is removed on
+release; the kernel drops the lock of a killed process.
 
 >>> import tempfile, pathlib
 >>> root = pathlib.Path(tempfile.mkdtemp())
@@ -37,6 +50,8 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import errno
+import fcntl
 import json
 import os
 import secrets
@@ -48,14 +63,18 @@ from typing import Any
 from uamkit.errors import UamkitError
 
 __all__ = [
+    "KINDS",
     "MANIFEST",
     "OutputFolderError",
     "atomic_path",
+    "check_kind",
     "check_replaceable",
+    "folder_kind",
     "read_manifest",
     "remove_stale_parts",
     "staged_folder",
     "write_atomic",
+    "writer_lock",
 ]
 
 #: Name of the file written last into every result folder.
@@ -64,6 +83,23 @@ MANIFEST = "manifest.json"
 MANIFEST_VERSION = 1
 _STAGING = ".uamkit-staging-"
 _OLD = ".uamkit-old-"
+_LOCK = ".uamkit-lock"
+#: The longest file name a folder may have: its temporary siblings
+#: (``.NAME.uamkit-staging-PID-HEX``, 34 bytes more) must fit in 255 bytes.
+NAME_MAX = 255 - 34
+
+#: The kinds of folder uamkit writes, and what each holds (used in the refusals).
+KINDS: dict[str, str] = {
+    "run": "a run result ('uamkit run')",
+    "sweep": "a sweep result ('uamkit sweep')",
+    "reproduce": "a reproduction ('uamkit reproduce')",
+    "study": "a campaign ('uamkit study run')",
+    "study-report": "a campaign report ('uamkit study report')",
+    "tune": "a tuning study ('uamkit tune')",
+    "tune-report": "a tuning report ('uamkit tune')",
+}
+#: The file that records the kind of a tuning folder (it has no ``manifest.json``).
+_TUNE_CONFIG = "tune.json"
 
 
 class OutputFolderError(UamkitError):
@@ -205,12 +241,13 @@ def _all_listed(path: Path, root: Path, listed: set[str]) -> bool:
     return bool(files) and all(f in listed for f in files)
 
 
-def check_replaceable(final: str | Path) -> Path:
-    """Checks that ``final`` is absent, empty or a uamkit result; returns it.
+def _describe(kind: str) -> str:
+    return KINDS.get(kind, f"a folder of kind '{kind}'")
 
-    Raises :class:`OutputFolderError` for a regular file, or a folder with files the
-    manifest does not list (they would be lost by the swap).
-    """
+
+def _checked_path(final: str | os.PathLike[str]) -> Path:
+    """``final`` made absolute; refuses the current folder (or one that holds it) and a
+    name too long for uamkit's temporary siblings (:data:`NAME_MAX` bytes)."""
     out = Path(os.path.abspath(final))
     here = Path.cwd()
     if out == here or out in here.parents:
@@ -218,26 +255,170 @@ def check_replaceable(final: str | Path) -> Path:
             f"output folder '{final}' is the current folder or holds it; name a subfolder",
             path=str(final),
         )
+    size = len(os.fsencode(out.name))
+    if size > NAME_MAX:
+        raise OutputFolderError(
+            f"output folder name '{out.name[:40]}…' is too long ({size} bytes; at most "
+            f"{NAME_MAX}, uamkit writes temporary names beside it); choose a shorter name",
+            path=str(final),
+        )
+    return out
+
+
+def folder_kind(path: str | os.PathLike[str]) -> str | None:
+    """The kind a folder records (see the module doc): the ``kind`` of its
+    ``manifest.json``, else of its ``tune.json``; ``None`` when it records none (absent,
+    not a folder, no such file, unreadable or not a JSON object with a string ``kind``)."""
+    folder = Path(path)
+    doc = read_manifest(folder)
+    if doc is None:
+        try:
+            raw = json.loads((folder / _TUNE_CONFIG).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        doc = raw if isinstance(raw, dict) else None
+    kind = doc.get("kind") if doc is not None else None
+    return kind if isinstance(kind, str) and kind else None
+
+
+def _visible(out: Path) -> list[str]:
+    """The names in folder ``out`` (an unreadable folder raises :class:`OutputFolderError`)."""
+    try:
+        return sorted(p.name for p in out.iterdir())
+    except OSError as exc:
+        raise OutputFolderError(
+            f"cannot read output folder '{out}': {exc.strerror or exc}", path=str(out)
+        ) from exc
+
+
+def _foreign(out: Path, names: list[str], shown_as: str) -> OutputFolderError:
+    shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+    return OutputFolderError(
+        f"output folder '{shown_as}' holds files uamkit did not write ({shown}); "
+        "choose a new or empty folder, or remove them",
+        path=shown_as,
+    )
+
+
+def check_kind(final: str | os.PathLike[str], kind: str) -> Path:
+    """Checks that ``final`` is absent, empty or a folder of ``kind``; returns it made
+    absolute. For the commands that continue a folder (``study run --resume``,
+    ``tune --resume``). Raises :class:`OutputFolderError` for a file, a folder of another
+    kind (the message names both kinds) or a non-empty folder that records no kind."""
+    out = _checked_path(final)
     if out.exists() and not out.is_dir():
         raise OutputFolderError(f"output folder '{out}' exists and is not a folder", path=str(out))
     if not out.is_dir():
         return out
-    names = {p.name for p in out.iterdir()}
+    names = _visible(out)
+    if not names:
+        return out
+    found = folder_kind(out)
+    if found is None:
+        raise _foreign(out, names, str(out))
+    if found != kind:
+        raise OutputFolderError(
+            f"output folder '{out}' holds {_describe(found)}, not {_describe(kind)}: a "
+            f"folder of kind '{found}' is never replaced by one of kind '{kind}'; "
+            "choose a new or empty folder",
+            path=str(out),
+        )
+    return out
+
+
+def check_replaceable(final: str | os.PathLike[str], kind: str) -> Path:
+    """Checks that ``final`` may become a result folder of ``kind``; returns it made
+    absolute.
+
+    ``final`` may be absent, empty, or a uamkit result of the same ``kind`` whose every
+    file its manifest lists (it is then replaced whole). Raises
+    :class:`OutputFolderError` for a regular file, a folder of another kind (see
+    :func:`check_kind`), or a folder with files the manifest does not list (they would
+    be lost by the swap).
+    """
+    out = check_kind(final, kind)
+    if not out.is_dir():
+        return out
+    names = set(_visible(out))
     if not names:
         return out
     manifest = read_manifest(out)
     listed = set(manifest.get("files", [])) | {MANIFEST} if manifest else set()
     foreign = sorted(n for n in names - listed if not _all_listed(out / n, out, listed))
     if foreign:
-        shown = ", ".join(foreign[:5]) + (
-            f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""
-        )
-        raise OutputFolderError(
-            f"output folder '{out}' holds files uamkit did not write ({shown}); "
-            "choose a new or empty folder, or remove them",
-            path=str(out),
-        )
+        raise _foreign(out, foreign, str(out))
     return out
+
+
+def _lock_holder(fd: int) -> str:
+    with contextlib.suppress(OSError, ValueError):
+        text = os.pread(fd, 32, 0).decode("ascii").strip()
+        if text.isdigit():
+            return text
+    return "unknown"
+
+
+@contextlib.contextmanager
+def writer_lock(final: str | os.PathLike[str]) -> Iterator[Path]:
+    """Holds the writer lock of folder ``final`` for the block; yields ``final`` made
+    absolute. Creates the parent folder.
+
+    The lock is an exclusive ``flock`` on ``.NAME.uamkit-lock`` beside the folder; it is
+    never waited for: a second writer gets :class:`OutputFolderError` ("… is being
+    written by another uamkit process (pid …)") at once. Released (and the lock file
+    removed) when the block ends, however it ends; a killed process's lock is released
+    by the kernel. A file system without ``flock`` support is written unlocked. A lock
+    file that cannot be created (a read-only parent) is an :class:`OutputFolderError`.
+    """
+    out = _checked_path(final)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    lock = out.with_name(f".{out.name}{_LOCK}")
+    fd = _acquire(lock, out)
+    try:
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
+        yield out
+    finally:
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(lock)
+            os.close(fd)
+
+
+def _acquire(lock: Path, out: Path) -> int | None:
+    """The descriptor of ``lock``, locked; ``None`` where ``flock`` is not supported."""
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as exc:
+            raise OutputFolderError(
+                f"output folder '{out}': cannot write into '{lock.parent}': {exc.strerror or exc}",
+                path=str(out),
+            ) from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            busy = exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES)
+            holder = _lock_holder(fd)
+            os.close(fd)
+            if not busy:
+                return None  # no flock on this file system: written unlocked
+            raise OutputFolderError(
+                f"output folder '{out}' is being written by another uamkit process "
+                f"(pid {holder}); wait for it to finish, or choose another folder",
+                path=str(out),
+            ) from None
+        # A releasing writer removes the file after its last use: lock only the file
+        # that is still at the path, or two writers could hold two different files.
+        try:
+            st, mine = os.stat(lock), os.fstat(fd)
+            if (st.st_dev, st.st_ino) == (mine.st_dev, mine.st_ino):
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
 
 
 @contextlib.contextmanager
@@ -246,33 +427,36 @@ def staged_folder(
 ) -> Iterator[Path]:
     """Yields a staging folder; on success it replaces ``final`` with a manifest.
 
-    ``kind`` names what the folder holds (``"run"``, ``"sweep"``, ``"reproduce"``, …);
-    ``info`` goes into the manifest (e.g. ``{"status": "diverged"}`` overrides the
-    default status ``"complete"``). Files written into the staging folder are listed
-    in the manifest (sorted, relative paths). The staging folder is removed on any
-    exception, which is re-raised; ``final`` is then unchanged.
+    ``kind`` names what the folder holds (one of :data:`KINDS`): ``final`` must be
+    absent, empty or a folder of the same kind (:func:`check_replaceable`). ``info`` goes
+    into the manifest (e.g. ``{"status": "diverged"}`` overrides the default status
+    ``"complete"``). Files written into the staging folder are listed in the manifest
+    (sorted, relative paths). The writer lock of ``final`` (:func:`writer_lock`) is held
+    for the block. The staging folder is removed on any exception, which is re-raised;
+    ``final`` is then unchanged.
     """
-    out = check_replaceable(final)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale(out)
-    stage = _tmp_sibling(out, _STAGING)
-    stage.mkdir()
-    try:
-        yield stage
-        files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
-        doc: dict[str, Any] = {
-            "uamkit_manifest": MANIFEST_VERSION,
-            "kind": kind,
-            "status": "complete",
-            "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "files": files,
-        }
-        doc.update(info or {})
-        write_atomic(stage / MANIFEST, json.dumps(doc, indent=2) + "\n")
-        _swap_in(stage, out)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
+    check_replaceable(final, kind)  # before anything is created
+    with writer_lock(final) as out:
+        check_replaceable(out, kind)  # again, now that no other writer can change it
+        _remove_stale(out)
+        stage = _tmp_sibling(out, _STAGING)
+        stage.mkdir()
+        try:
+            yield stage
+            files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
+            doc: dict[str, Any] = {
+                "uamkit_manifest": MANIFEST_VERSION,
+                "kind": kind,
+                "status": "complete",
+                "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                "files": files,
+            }
+            doc.update(info or {})
+            write_atomic(stage / MANIFEST, json.dumps(doc, indent=2) + "\n")
+            _swap_in(stage, out)
+        except BaseException:
+            shutil.rmtree(stage, ignore_errors=True)
+            raise
 
 
 def _swap_in(stage: Path, out: Path) -> None:

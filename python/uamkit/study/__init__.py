@@ -27,7 +27,7 @@ import contextlib
 import dataclasses
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,6 +82,10 @@ class RunSummary:
     status: str
 
 
+def _to_stderr(line: str) -> None:
+    print(f"uamkit: {line}", file=sys.stderr, flush=True)
+
+
 def run(
     campaign: Campaign | Mapping[str, Any] | str | os.PathLike[str],
     out: str | os.PathLike[str],
@@ -97,6 +101,7 @@ def run(
     processes: bool = True,
     timeout: float = 10.0,
     progress: bool = False,
+    notice: Callable[[str], None] | None = None,
 ) -> RunSummary:
     """Runs ``campaign`` (a :class:`Campaign`, dict, shipped name or TOML path) into the
         folder ``out``.
@@ -109,8 +114,14 @@ def run(
     ``threads``:
         rayon threads per chunk on a Dask worker (default 1). ``chunk_size`` / ``samples``
         override the campaign's. ``resume``: continue the campaign in ``out``, skipping the
-        finished chunks. Every finished chunk is on disk before the next is started; an
-        interruption keeps them. Raises :class:`CampaignError`,
+        finished chunks; every listed chunk is verified first and a bad one (missing,
+        truncated, a checksum or an entry that does not match) is computed again, with a
+        line passed to ``notice`` (default: printed to stderr), e.g. ``chunk 3: checksum
+        mismatch, recomputing``. The campaign may differ from the stored one only in what
+        does not change the rows (compared by meaning: ``50`` is ``50.0``). Every
+        finished chunk is on disk before the next is started; an interruption keeps
+        them. The folder is locked against a second writer for the whole call
+        (:func:`uamkit.output.writer_lock`). Raises :class:`CampaignError`,
         :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
@@ -138,7 +149,8 @@ def run(
                 dask_client(scheduler, client, workers, processes, timeout)
             )
         folder = CampaignFolder(out)
-        finished = folder.open(spec, resume=resume)
+        stack.enter_context(folder.lock())
+        finished = folder.open(spec, resume=resume, notice=notice or _to_stderr)
         per_chunk = (threads or 1) if backend == "dask" else workers
         todo = [t for t in chunk_tasks(spec, params, per_chunk) if t.index not in finished]
         counts = {"failed": 0}
@@ -159,12 +171,11 @@ def run(
 
             run_chunks(todo, done, client=client, tag=spec.identity()[:12])
         folder.finish()
-    rows = sum(int(c["rows"]) for c in folder.manifest["chunks"].values())
     return RunSummary(
         folder=Path(out),
         chunks_run=len(todo),
         chunks_skipped=len(finished),
-        rows=rows,
+        rows=folder.rows(),
         failed=counts["failed"],
         status=str(folder.manifest["status"]),
     )

@@ -26,6 +26,7 @@ import json
 import math
 import os
 import sys
+import unicodedata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +49,7 @@ __all__ = [
     "Criterion",
     "Distribution",
     "builtin_campaigns",
+    "difference",
     "load",
     "parse",
 ]
@@ -133,6 +135,15 @@ def _string(name: str, value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise _bad(name, value, "a non-empty string")
     return value
+
+
+def _one_line(name: str, value: Any) -> str:
+    """A non-empty string without line breaks or other control characters (it is a
+    heading and a table cell of the report)."""
+    text = _string(name, value)
+    if any(unicodedata.category(ch) == "Cc" for ch in text):
+        raise _bad(name, text, "one line of text without control characters")
+    return text
 
 
 def _table(name: str, value: Any) -> Mapping[str, Any]:
@@ -262,6 +273,69 @@ class Campaign:
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+#: The fields of :meth:`Campaign.to_doc` that determine the rows (what
+#: :meth:`Campaign.identity` hashes), in the order :func:`difference` reports them.
+IDENTITY_FIELDS = (
+    "scenario",
+    "set",
+    "controllers",
+    "vary",
+    "samples",
+    "seed",
+    "method",
+    "chunk_size",
+)
+#: A key one table has and the other lacks (shown as ``none``).
+_ABSENT = object()
+
+
+def _shown(value: Any) -> str:
+    text = "none" if value is _ABSENT else json.dumps(value, sort_keys=True)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _first_difference(a: Any, b: Any, path: str) -> tuple[str, Any, Any] | None:
+    """The first place where ``a`` and ``b`` differ in meaning: tables key by key
+    (in any order), lists item by item, numbers by value (``50 == 50.0``; a boolean is
+    not a number), anything else by equality and type."""
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        for key in [*a, *(k for k in b if k not in a)]:
+            sub = f"{path}.{key}" if path else str(key)
+            found = _first_difference(a.get(key, _ABSENT), b.get(key, _ABSENT), sub)
+            if found is not None:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return (path, a, b)
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            found = _first_difference(x, y, f"{path}[{i}]")
+            if found is not None:
+                return found
+        return None
+    numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (a, b))
+    if numbers and a == b:
+        return None
+    if not numbers and type(a) is type(b) and a == b:
+        return None
+    return (path, a, b)
+
+
+def difference(stored: Campaign, now: Campaign) -> str | None:
+    """``None`` when the two campaigns give the same rows by meaning (every field of
+    :data:`IDENTITY_FIELDS` equal, numbers by value: ``duration = 50`` is
+    ``duration = 50.0``); else the first field that differs, with both values, e.g.
+    ``"`set.duration` (stored 50, now 60)"``. A scenario file's content is not compared
+    (:meth:`Campaign.identity` is)."""
+    a, b = stored.to_doc(), now.to_doc()
+    for field in IDENTITY_FIELDS:
+        found = _first_difference(a[field], b[field], field)
+        if found is not None:
+            where, x, y = found
+            return f"`{where}` (stored {_shown(x)}, now {_shown(y)})"
+    return None
+
+
 def _distribution(key: str, raw: Any) -> Distribution:
     where = f"vary.{key}"
     spec = _table(where, raw)
@@ -323,7 +397,7 @@ def _controller(i: int, raw: Any, known: Sequence[str]) -> ControllerSpec:
     kind = spec.get("type")
     if kind not in known:
         raise _bad(f"{where}.type", kind, f"one of {', '.join(known)}")
-    label = _string(f"{where}.label", spec.get("label", kind))
+    label = _one_line(f"{where}.label", spec.get("label", kind))
     gains = _table(f"{where}.gains", spec.get("gains", {}))
     items = tuple((str(k), v) for k, v in gains.items())
     for k, v in items:
@@ -354,7 +428,7 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
     for req in ("name", "scenario", "controllers", "samples", "vary"):
         if req not in doc:
             raise CampaignError(f"missing field `{req}`", field=req)
-    name = _string("name", doc["name"])
+    name = _one_line("name", doc["name"])
     description = doc.get("description", "")
     if not isinstance(description, str):
         raise _bad("description", description, "a string")
