@@ -503,18 +503,18 @@ def test_remove_stale_parts_of_files(tmp_path: Path) -> None:
 
 
 def test_check_replaceable_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    assert output.check_replaceable(tmp_path / "new") == tmp_path / "new"
+    assert output.check_replaceable(tmp_path / "new", "run") == tmp_path / "new"
     (tmp_path / "empty").mkdir()
-    assert output.check_replaceable(tmp_path / "empty") == tmp_path / "empty"
+    assert output.check_replaceable(tmp_path / "empty", "run") == tmp_path / "empty"
     (tmp_path / "file").write_text("")
     with pytest.raises(OutputFolderError) as e:
-        output.check_replaceable(tmp_path / "file")
+        output.check_replaceable(tmp_path / "file", "run")
     assert str(e.value) == f"output folder '{tmp_path / 'file'}' exists and is not a folder"
     assert e.value.path == str(tmp_path / "file")
     monkeypatch.chdir(tmp_path / "empty")
     for given in (".", str(tmp_path)):
         with pytest.raises(OutputFolderError) as e:
-            output.check_replaceable(given)
+            output.check_replaceable(given, "run")
         assert str(e.value) == (
             f"output folder '{given}' is the current folder or holds it; name a subfolder"
         )
@@ -525,7 +525,7 @@ def test_check_replaceable_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     for i in range(7):
         (many / f"f{i}").write_text("")
     with pytest.raises(OutputFolderError) as e:
-        output.check_replaceable("many")
+        output.check_replaceable("many", "run")
     assert str(e.value) == (
         f"output folder '{many}' holds files uamkit did not write (f0, f1, f2, f3, f4 and 2 "
         "more); choose a new or empty folder, or remove them"
@@ -534,7 +534,7 @@ def test_check_replaceable_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     for i in range(2, 7):
         (many / f"f{i}").unlink()
     with pytest.raises(OutputFolderError, match=r"did not write \(f0, f1\);"):
-        output.check_replaceable(many)
+        output.check_replaceable(many, "run")
 
 
 def test_check_replaceable_accepts_what_its_manifest_lists(tmp_path: Path) -> None:
@@ -542,23 +542,23 @@ def test_check_replaceable_accepts_what_its_manifest_lists(tmp_path: Path) -> No
     (out / "sub" / "deep").mkdir(parents=True)
     (out / "sub" / "deep" / "a.txt").write_text("")
     (out / "log.csv").write_text("")
-    manifest = {"files": ["log.csv", "sub/deep/a.txt"]}
+    manifest = {"kind": "run", "files": ["log.csv", "sub/deep/a.txt"]}
     (out / "manifest.json").write_text(json.dumps(manifest))
-    assert output.check_replaceable(out) == out
+    assert output.check_replaceable(out, "run") == out
     (out / "sub" / "b.txt").write_text("")  # a file in the subfolder the manifest omits
     with pytest.raises(OutputFolderError, match=r"\(sub\)"):
-        output.check_replaceable(out)
+        output.check_replaceable(out, "run")
     (out / "sub" / "b.txt").unlink()
     (out / "emptydir").mkdir()  # a folder with no files at all is not listed either
     with pytest.raises(OutputFolderError, match=r"\(emptydir\)"):
-        output.check_replaceable(out)
+        output.check_replaceable(out, "run")
     (out / "emptydir").rmdir()
-    (out / "manifest.json").write_text('{"files": []}')  # a manifest that lists nothing
+    (out / "manifest.json").write_text('{"kind": "run", "files": []}')  # lists nothing
     with pytest.raises(OutputFolderError, match=r"\(log.csv, sub\);"):
-        output.check_replaceable(out)
+        output.check_replaceable(out, "run")
     (out / "manifest.json").write_text("{}")  # an empty object is no manifest
     with pytest.raises(OutputFolderError, match=r"\(log.csv, manifest.json, sub\);"):
-        output.check_replaceable(out)
+        output.check_replaceable(out, "run")
 
 
 def test_all_listed(tmp_path: Path) -> None:
@@ -592,7 +592,7 @@ def test_staged_folder_manifest(tmp_path: Path) -> None:
     assert written.tzinfo is not None and written.microsecond == 0
     assert before <= written <= dt.datetime.now(dt.timezone.utc)
     assert _names(out.parent) == ["res"]
-    with output.staged_folder(out, kind="run"):
+    with output.staged_folder(out, kind="sweep"):  # the same kind replaces it (issue 28)
         pass
     assert output.read_manifest(out)["status"] == "complete"  # type: ignore[index]
     assert output.read_manifest(out)["files"] == []  # type: ignore[index]

@@ -562,10 +562,25 @@ def test_study_report_refusals(
     afile.write_text("x")
     code, _, err = run_cli(capsys, "study", "report", str(afile))
     assert (code, err) == (2, f"uamkit: error: campaign folder '{afile}' not found\n")
-    for exc, status, message in _study_errors()[2:4] + _study_errors()[5:]:
+    for exc, status, message in _study_errors()[2:4]:
         monkeypatch.setattr(study, "write_report", raiser(exc))
         code, out, err = run_cli(capsys, "study", "report", str(tmp_path))
         assert (code, out, err) == (status, "", f"uamkit: error: {message or exc}\n")
+    # a failed write of the report never speaks of the campaign's chunks (issue 28)
+    kept = "the campaign and any previous report are intact"
+    for exc, status, reason in (
+        (OSError(errno.ENOSPC, "No space left on device"), 1, "No space left on device"),
+        (OSError("quota"), 1, "quota"),
+        (OSError(errno.EROFS, "Read-only file system"), 2, "Read-only file system"),
+        (PermissionError(errno.EACCES, "Permission denied"), 2, "Permission denied"),
+    ):
+        monkeypatch.setattr(study, "write_report", raiser(exc))
+        code, out, err = run_cli(capsys, "study", "report", str(tmp_path))
+        assert (code, out, err) == (
+            status,
+            "",
+            f"uamkit: error: writing the report into '{tmp_path}' failed: {reason}; {kept}\n",
+        )
 
 
 def test_study_list_exact(capsys: pytest.CaptureFixture[str]) -> None:

@@ -194,3 +194,176 @@ def test_stale_parts_of_dead_writers_are_removed_live_ones_kept(tmp_path: Path) 
     assert _names(tmp_path) == sorted([live.name, other.name])
     remove_stale_parts(tmp_path)
     assert _names(tmp_path) == [live.name]
+
+
+# --- kinds and the writer lock (issue 28) ---------------------------------------------
+
+
+def _result(out: Path, kind: str) -> Path:
+    with staged_folder(out, kind=kind) as st:
+        (st / "a.txt").write_text(kind)
+    return out
+
+
+def test_folder_kind_reads_the_manifest_or_tune_json(tmp_path: Path) -> None:
+    from uamkit.output import KINDS, folder_kind
+
+    assert set(KINDS) == {"run", "sweep", "reproduce", "study", "study-report", "tune"} | {
+        "tune-report"
+    }
+    assert folder_kind(tmp_path / "absent") is None
+    assert folder_kind(_result(tmp_path / "s", "sweep")) == "sweep"
+    tune = tmp_path / "t"
+    tune.mkdir()
+    (tune / "tune.json").write_text(json.dumps({"kind": "tune"}))
+    assert folder_kind(tune) == "tune"
+    odd = tmp_path / "odd"
+    odd.mkdir()
+    for text in ("[1]", '{"kind": 3}', '{"kind": ""}', "{"):
+        (odd / MANIFEST).write_text(text)
+        assert folder_kind(odd) is None, text
+
+
+@pytest.mark.parametrize("old", ["study", "sweep", "tune", "reproduce"])
+def test_a_folder_of_another_kind_is_never_replaced(tmp_path: Path, old: str) -> None:
+    from uamkit.output import check_replaceable
+
+    out = tmp_path / "res"
+    if old == "tune":
+        out.mkdir()
+        (out / "tune.json").write_text(json.dumps({"kind": "tune"}))
+    else:
+        _result(out, old)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    what = {
+        "study": "a campaign ('uamkit study run')",
+        "sweep": "a sweep result ('uamkit sweep')",
+        "tune": "a tuning study ('uamkit tune')",
+        "reproduce": "a reproduction ('uamkit reproduce')",
+    }[old]
+    expected = (
+        f"output folder '{out}' holds {what}, not a run result ('uamkit run'): a folder of "
+        f"kind '{old}' is never replaced by one of kind 'run'; choose a new or empty folder"
+    )
+    with pytest.raises(OutputFolderError) as info:
+        check_replaceable(out, "run")
+    assert str(info.value) == expected and info.value.path == str(out)
+    with pytest.raises(OutputFolderError) as info, staged_folder(out, kind="run"):
+        raise AssertionError("never reached")
+    assert str(info.value) == expected
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _names(tmp_path) == ["res"]  # no staging folder, no lock file left
+
+
+def test_same_kind_replaced_empty_and_absent_accepted(tmp_path: Path) -> None:
+    from uamkit.output import check_kind, check_replaceable
+
+    out = _result(tmp_path / "res", "sweep")
+    assert check_replaceable(out, "sweep") == out
+    _result(out, "sweep")  # replaced whole, as before
+    assert (out / "a.txt").read_text() == "sweep"
+    (tmp_path / "empty").mkdir()
+    assert check_replaceable(tmp_path / "empty", "run") == tmp_path / "empty"
+    assert check_kind(tmp_path / "none", "study") == tmp_path / "none"
+    # a non-empty folder that records no kind: its files are named
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("")
+    with pytest.raises(OutputFolderError, match=r"holds files uamkit did not write \(notes.txt\)"):
+        check_kind(tmp_path / "mine", "study")
+
+
+def test_an_output_name_too_long_for_the_temporaries_is_refused(tmp_path: Path) -> None:
+    from uamkit.output import NAME_MAX, check_replaceable, writer_lock
+
+    assert NAME_MAX == 221
+    ok = tmp_path / ("a" * NAME_MAX)
+    _result(ok, "run")  # the longest name works: its staging sibling fits in 255 bytes
+    assert read_manifest(ok) is not None
+    long = tmp_path / ("b" * 300)
+    expected = (
+        f"output folder name '{'b' * 40}…' is too long (300 bytes; at most 221, uamkit writes "
+        "temporary names beside it); choose a shorter name"
+    )
+    for attempt in (
+        lambda: check_replaceable(long, "run"),
+        lambda: writer_lock(long).__enter__(),
+    ):
+        with pytest.raises(OutputFolderError) as info:
+            attempt()
+        assert str(info.value) == expected
+    assert _names(tmp_path) == [ok.name]
+
+
+def test_a_second_writer_is_refused_and_the_lock_released(tmp_path: Path) -> None:
+    from uamkit.output import writer_lock
+
+    out = tmp_path / "res"
+    with writer_lock(out) as held:
+        assert held == out
+        lock = tmp_path / ".res.uamkit-lock"
+        assert lock.read_text() == f"{os.getpid()}\n"
+        # flock locks belong to an open file: a second open in this process conflicts
+        # exactly as another process would
+        expected = (
+            f"output folder '{out}' is being written by another uamkit process (pid "
+            f"{os.getpid()}); wait for it to finish, or choose another folder"
+        )
+        with pytest.raises(OutputFolderError) as info, writer_lock(out):
+            raise AssertionError("never reached")
+        assert str(info.value) == expected
+        with pytest.raises(OutputFolderError, match="is being written by another"):
+            with staged_folder(out, kind="run"):
+                raise AssertionError("never reached")
+        assert not out.exists()
+    assert _names(tmp_path) == []  # released: the lock file is gone
+    with pytest.raises(RuntimeError), writer_lock(out):
+        raise RuntimeError("boom")
+    with writer_lock(out):  # released after a failure too
+        pass
+    assert _names(tmp_path) == []
+
+
+def test_a_lock_that_cannot_be_created_is_one_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import errno
+
+    import uamkit.output as output
+
+    real = os.open
+
+    def read_only(path: str, flags: int, mode: int = 0o777) -> int:
+        if str(path).endswith(".uamkit-lock"):
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return real(path, flags, mode)
+
+    monkeypatch.setattr(output.os, "open", read_only)
+    with pytest.raises(OutputFolderError) as info, output.writer_lock(tmp_path / "res"):
+        raise AssertionError("never reached")
+    assert str(info.value) == (
+        f"output folder '{tmp_path / 'res'}': cannot write into '{tmp_path}': Permission denied"
+    )
+
+
+def test_a_lock_held_by_another_process(tmp_path: Path) -> None:
+    out = tmp_path / "res"
+    code = (
+        "import sys, time\nfrom uamkit.output import writer_lock\n"
+        f"with writer_lock({str(out)!r}):\n"
+        "    print('locked', flush=True)\n    sys.stdin.readline()\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert child.stdout is not None and child.stdin is not None
+    try:
+        assert child.stdout.readline() == "locked\n"
+        with pytest.raises(OutputFolderError) as info, staged_folder(out, kind="run"):
+            raise AssertionError("never reached")
+        assert f"is being written by another uamkit process (pid {child.pid});" in str(info.value)
+    finally:
+        child.stdin.close()
+        child.wait(timeout=60)
+    assert child.returncode == 0
+    _result(out, "run")  # released when the holder exits
+    assert _names(tmp_path) == ["res"]

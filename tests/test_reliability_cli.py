@@ -60,10 +60,15 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
-def _copy(src: Path, dst: Path) -> Path:
+def _copy(src: Path, dst: Path, kind: str = "run") -> Path:
+    """A copy of result folder ``src`` recorded as of ``kind`` (a command replaces only a
+    folder of its own kind, issue 28)."""
     dst.mkdir()
     for p in src.iterdir():
         (dst / p.name).write_bytes(p.read_bytes())
+    doc = read_manifest(dst)
+    assert doc is not None
+    (dst / MANIFEST).write_text(json.dumps({**doc, "kind": kind}, indent=2) + "\n")
     return dst
 
 
@@ -111,7 +116,7 @@ def _interrupt(argv: list[str], sig: int, after: float) -> tuple[int, str, float
 def test_a_signal_stops_a_native_run_at_once_and_keeps_the_old_result(
     tmp_path: Path, old_run: Path, command: list[str], sig: int, status: int, line: str
 ) -> None:
-    out = _copy(old_run, tmp_path / "res")
+    out = _copy(old_run, tmp_path / "res", kind=command[0])
     before = _snapshot(out)
     code, err, took = _interrupt([*command, "--out", str(out)], sig, after=1.0)
     assert (code, err.strip()) == (status, line)
@@ -163,7 +168,7 @@ def _small_files(limit: int = 2000) -> Callable[[], None]:
 def test_a_full_disk_is_one_line_exit_1_and_keeps_the_old_result(
     tmp_path: Path, old_run: Path, command: list[str]
 ) -> None:
-    out = _copy(old_run, tmp_path / "res")  # any uamkit result may be replaced
+    out = _copy(old_run, tmp_path / "res", kind=command[0])  # a result of the same kind
     before = _snapshot(out)
     proc = _cli(*command, "--out", str(out), preexec=_small_files())
     assert proc.returncode == 1, proc.stderr
