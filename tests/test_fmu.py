@@ -747,3 +747,34 @@ def test_platform_folders_and_library_names_follow_the_standards(tmp_path: Path)
         assert b"uamkit_plant" in zf.read("modelDescription.xml")
     with pytest.raises(ValueError, match="pass library="):
         build_fmu(3, "plant", tmp_path, platform_tuple="x86_64-windows")
+
+
+def test_a_full_disk_during_build_leaves_no_partial_file(library: Path, tmp_path: Path) -> None:
+    """Issue 28: a file-size limit (as a full disk) while the FMU is zipped: one line,
+    exit 1, the previous FMU byte for byte, no temporary file left."""
+    import os
+    import resource
+    import signal
+
+    out = tmp_path / "F"
+    old = build_fmu(2, "plant", out)
+    before = old.read_bytes()
+
+    def small_files() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4000, 4000))
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "uamkit.cli", "fmu", "build", "--fmi", "2", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=small_files,
+        env={**os.environ, "UAMKIT_FMU_LIBRARY": str(library)},
+    )
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uamkit: error: FMU build failed: "), lines
+    assert "File too large" in lines[0]
+    assert sorted(p.name for p in out.iterdir()) == [old.name]  # no .part, no temporary
+    assert old.read_bytes() == before

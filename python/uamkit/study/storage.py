@@ -54,7 +54,7 @@ from uamkit.output import (
     writer_lock,
 )
 from uamkit.study.metrics import all_columns
-from uamkit.study.spec import Campaign, CampaignError, difference, parse
+from uamkit.study.spec import IDENTITY_FIELDS, Campaign, CampaignError, difference, parse
 
 __all__ = ["CampaignFolder", "ChunkError", "KIND", "check_chunk", "check_manifest", "read_rows"]
 
@@ -291,6 +291,12 @@ def check_chunk(
     return table
 
 
+def _rows_fields(campaign: Campaign) -> dict[str, Any]:
+    """The fields of ``campaign.to_doc()`` that determine the rows."""
+    doc = campaign.to_doc()
+    return {k: doc[k] for k in IDENTITY_FIELDS}
+
+
 class CampaignFolder:
     """The output folder of one campaign; see the module doc for the layout."""
 
@@ -386,8 +392,10 @@ class CampaignFolder:
                 )
             self._check_identity(doc, stored, campaign)
             # name, description, success criteria and report options may have changed
-            # (they do not change the rows): the manifest records the campaign as resumed.
-            doc["campaign"] = campaign.to_doc()
+            # (they do not change the rows): the manifest records the campaign as resumed,
+            # with the stored form of what determines the rows (``50`` stays ``50`` when
+            # resumed with ``50.0``), so that it still matches the stored identity.
+            doc["campaign"] = {**campaign.to_doc(), **_rows_fields(stored)}
             doc["chunks"] = dict(self._verified(stored, doc, notice))
             doc["files"] = sorted(c["file"] for c in doc["chunks"].values())
             if len(doc["chunks"]) < doc["n_chunks"]:
