@@ -43,10 +43,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uamkit.output import (
-    KINDS,
     MANIFEST,
     MANIFEST_VERSION,
     OutputFolderError,
+    check_kind,
     folder_kind,
     read_manifest,
     remove_stale_parts,
@@ -366,14 +366,8 @@ class CampaignFolder:
         if self.path.is_dir() and not self._fresh():
             doc = read_manifest(self.path)
             if doc is None or doc.get("kind") != KIND:
-                kind = folder_kind(self.path)
-                if kind in KINDS:
-                    raise OutputFolderError(
-                        f"output folder '{self.path}' holds {KINDS[str(kind)]}, not "
-                        f"{KINDS[KIND]}: a folder of kind '{kind}' is never replaced by one "
-                        f"of kind '{KIND}'; choose a new or empty folder",
-                        path=str(self.path),
-                    )
+                if folder_kind(self.path) is not None:
+                    check_kind(self.path, KIND)  # a folder of another kind: names both
                 self._check_entries()  # names the foreign files
                 raise OutputFolderError(
                     f"output folder '{self.path}' is not a campaign folder (no study manifest); "
