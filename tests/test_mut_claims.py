@@ -119,7 +119,7 @@ def test_run_variants_runs_what_is_not_given_in_chunks(monkeypatch: pytest.Monke
     assert [len(c[0]) for c in calls] == [8, 8] and calls[0][1] is None
     calls.clear()
     monkeypatch.setattr(claims.os, "cpu_count", lambda: None)
-    claims.run_variants([("paper-position", "position")], ["proposed"], workers=0)
+    claims.run_variants([("paper-position", "position")], ["proposed"], workers=None)
     assert [len(c[0]) for c in calls] == [4, 4]
 
 

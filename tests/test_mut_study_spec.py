@@ -268,7 +268,7 @@ def test_the_first_missing_field_is_named_first() -> None:
 
 TOP = (
     "name, description, scenario, set, controllers, samples, seed, method, chunk_size, vary, "
-    "success, report"
+    "success, report, tune"
 )
 
 

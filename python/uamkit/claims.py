@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 import uamkit
-from uamkit import _core
+from uamkit import _core, limits
 
 __all__ = [
     "VARIANTS",
@@ -128,6 +128,8 @@ def run_variants(
     ``outcome = {"rmse": [x, y, z]}``, or ``{"error": message}`` for a run that fails
     (a divergence is a finding of the check, not a failure of it).
     """
+    if workers is not None:
+        limits.check("workers", workers, limits.WORKERS)
     skip = skip or {}
     todo: list[tuple[Key, uamkit.Scenario]] = []
     out: dict[Key, Outcome] = {}

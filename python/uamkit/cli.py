@@ -389,11 +389,7 @@ def _write_run(
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from uamkit.reproduce import reproduce
 
-    for flag in ("tuned_trials", "tuned_samples"):
-        if getattr(args, flag) < 1:
-            raise CliError(
-                f"--{flag.replace('_', '-')} must be an integer >= 1, got {getattr(args, flag)}"
-            )
+    _check_counts(args, ("tuned_trials", "tuned_samples"))
     tuned = None
     if args.tuned:
         n, k = args.tuned_trials, args.tuned_samples
@@ -614,6 +610,24 @@ def _study_error(exc: BaseException) -> CliError:
     return CliError(_one_line(exc), EXIT_FAILURE)
 
 
+def _check_counts(args: argparse.Namespace, flags: Sequence[str]) -> None:
+    """Every count option given (``--workers``, ``--samples``, …) inside its bound of
+    :mod:`uamkit.limits`, before anything is created or started (exit 2)."""
+    from uamkit import limits
+
+    bounds = {
+        "workers": limits.WORKERS, "threads": limits.THREADS, "chunk_size": limits.CHUNK_SIZE,
+        "samples": limits.SAMPLES, "validate": limits.SAMPLES, "trials": limits.TRIALS,
+        "parallel": limits.PARALLEL, "tuned_trials": limits.TRIALS,
+        "tuned_samples": limits.SAMPLES,
+    }  # fmt: skip
+    for flag in flags:
+        value = getattr(args, flag)
+        expected = None if value is None else bounds[flag].expected(value)
+        if expected is not None:
+            raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
+
+
 def _check_scheduler(args: argparse.Namespace) -> None:
     """``--scheduler`` only with ``--backend dask`` (``study run``, ``tune``)."""
     if args.scheduler is not None and args.backend != "dask":
@@ -627,10 +641,7 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
     _check_scheduler(args)
     if not args.connect_timeout > 0:
         raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
-    for flag in ("workers", "threads", "chunk_size", "samples"):
-        value = getattr(args, flag)
-        if value is not None and value < 1:
-            raise CliError(f"--{flag.replace('_', '-')} must be an integer >= 1, got {value}")
+    _check_counts(args, ("workers", "threads", "chunk_size", "samples"))
     try:
         summary = study.run(
             args.campaign,
@@ -746,6 +757,25 @@ def _at_least(low: int) -> Callable[[str], int]:
     return parse
 
 
+def _count(bound_name: str) -> Callable[[str], int]:
+    """An argparse ``type``: an integer inside the bound ``bound_name`` of
+    :mod:`uamkit.limits` (else one ``uamkit: error:`` line, exit 2)."""
+    from uamkit import limits
+
+    bound: limits.Bound = getattr(limits, bound_name)
+    at_least = _at_least(bound.lo)
+
+    def parse(text: str) -> int:
+        value = at_least(text)
+        expected = bound.expected(value)
+        if expected is not None:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
+        return value
+
+    parse.__name__ = f"integer in [{bound.lo}, {bound.hi}]"
+    return parse
+
+
 def _progress_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--progress",
@@ -814,8 +844,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from uamkit.output import OutputFolderError
 
     _check_scheduler(args)
+    _check_counts(args, ("trials", "samples", "validate", "parallel", "workers"))
     try:
-        ranges = dict(tune.parse_range(r) for r in args.range)
+        ranges = tune.parse_ranges(args.range)
         gains = None if args.gains is None else [g for g in args.gains.split(",") if g]
         result = tune.tune(
             _tune_controller(args.controller),
@@ -838,6 +869,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         )
     except (tune.TuneError, OutputFolderError, uamkit.ScenarioError) as exc:
         raise CliError(_one_line(exc)) from exc
+    except OSError as exc:  # a full disk, a file-size limit: the journal keeps its trials
+        where = f" '{exc.filename}'" if exc.filename else ""
+        raise CliError(
+            f"writing the tuning study{where} failed: {exc.strerror or _one_line(exc)}; the "
+            f"finished trials are kept in '{args.out}' (continue with --resume)",
+            EXIT_FAILURE,
+        ) from exc
     except Exception as exc:
         from uamkit.study import StudyRunError
 
@@ -981,7 +1019,7 @@ def _add_reproduce(sub: Any) -> None:
     p.add_argument(
         "--workers",
         metavar="N",
-        type=_at_least(1),
+        type=_count("WORKERS"),
         default=None,
         help="parallel simulations (default: all cores)",  # pragma: no mutate
     )
@@ -1034,6 +1072,13 @@ def _add_schema(sub: Any) -> None:
     p.set_defaults(handler=_cmd_schema)
 
 
+def _relative(x: float, y: float) -> float:
+    """``|x − y| / |y|`` (0 when equal; relative to ``|x|`` when ``y`` is 0: no 0/0)."""
+    if x == y:
+        return 0.0
+    return float(abs(x - y) / (abs(y) or abs(x)))
+
+
 def _cmd_fmu_system(args: argparse.Namespace) -> int:
     try:
         ssp = importlib.import_module("uamkit.ssp")  # imported only when asked for
@@ -1044,6 +1089,8 @@ def _cmd_fmu_system(args: argparse.Namespace) -> int:
         path = ssp.write_system(
             args.scenario, out, controller=args.controller, fmi_version=args.fmi
         )
+    except uamkit.ScenarioError as exc:  # an unknown or malformed scenario: bad input
+        raise CliError(_one_line(exc)) from exc
     except (uamkit.UamkitError, OSError, RuntimeError, ValueError) as exc:
         raise CliError(f"SSP system failed: {_one_line(exc)}", EXIT_FAILURE) from exc
     print(f"wrote {path}")
@@ -1056,7 +1103,7 @@ def _cmd_fmu_system(args: argparse.Namespace) -> int:
         worst = 0.0
         for key, unit in (("position", "m"), ("attitude", "rad")):
             a, b = cosim[key], native[key]
-            worst = max(worst, max(abs(x - y) / abs(y) for x, y in zip(a, b, strict=True)))
+            worst = max(worst, max(_relative(x, y) for x, y in zip(a, b, strict=True)))
             print(f"{key} RMSE, co-simulation: {' '.join(f'{x:.6e}' for x in a)} {unit}")
             print(f"{key} RMSE, native:        {' '.join(f'{y:.6e}' for y in b)} {unit}")
         print(f"largest relative difference: {worst:.3e}")
@@ -1166,7 +1213,7 @@ def _add_sweep(sub: Any) -> None:
     p.add_argument(
         "--samples",
         metavar="N",
-        type=_at_least(1),
+        type=_count("SAMPLES"),
         default=100,
         help="samples (default 100)",  # pragma: no mutate
     )
@@ -1192,7 +1239,7 @@ def _add_sweep(sub: Any) -> None:
     p.add_argument(
         "--workers",
         metavar="N",
-        type=_at_least(1),
+        type=_count("WORKERS"),
         default=None,
         help="threads (default: all cores)",  # pragma: no mutate
     )

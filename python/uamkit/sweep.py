@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import uamkit
-from uamkit import _core
+from uamkit import _core, limits
 from uamkit.output import write_atomic
 from uamkit.study.execution import sample_items
 from uamkit.study.metrics import SCALAR_METRICS, VECTOR_METRICS, metric_columns
@@ -226,6 +226,9 @@ def sweep(
         raise ValueError(f"samples must be >= 1, got {samples}")
     if not vary:
         raise ValueError("vary must name at least one field")
+    limits.check("samples", samples, limits.SAMPLES)  # before anything is drawn
+    if workers is not None:
+        limits.check("workers", workers, limits.WORKERS)
     base = uamkit._with_overrides(uamkit.load_scenario(scenario), overrides, controller)
     params = _samples(vary, samples, seed)
     scs = []

@@ -34,6 +34,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from uamkit import limits
 from uamkit.study.execution import (
     BACKENDS,
     ChunkTask,
@@ -114,15 +115,20 @@ def run(
         :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
-    checked = (("chunk_size", chunk_size), ("samples", samples), ("workers", workers))
-    for name, value in (*checked, ("threads", threads)):
-        if value is not None and value < 1:
-            raise CampaignError(
-                f"invalid value for `{name}`: {value} (expected an integer >= 1)",
-                field=name,
-                value=str(value),
-                expected="an integer >= 1",
-            )
+    checked = (
+        ("chunk_size", chunk_size, limits.CHUNK_SIZE),
+        ("samples", samples, limits.SAMPLES),
+        ("workers", workers, limits.WORKERS),
+        ("threads", threads, limits.THREADS),
+    )
+    for name, value, bound in checked:  # before anything is drawn or started
+        if value is not None and bound.expected(value) is not None:
+            try:
+                limits.check(name, value, bound)
+            except limits.LimitError as exc:
+                raise CampaignError(
+                    str(exc), field=exc.field, value=exc.value, expected=exc.expected
+                ) from None
     changes: dict[str, Any] = {
         k: v for k, v in (("chunk_size", chunk_size), ("samples", samples)) if v is not None
     }

@@ -37,7 +37,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 import uamkit
-from uamkit import _core
+from uamkit import _core, limits
 from uamkit.study.metrics import known_metrics
 
 __all__ = [
@@ -69,6 +69,7 @@ _TOP = (
     "vary",
     "success",
     "report",
+    "tune",
 )
 _DIST_FIELDS = {
     "uniform": ("distribution", "low", "high"),
@@ -127,6 +128,16 @@ def _integer(name: str, value: Any, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise _bad(name, value, f"an integer >= {low}")
     return int(value)
+
+
+def _count(name: str, value: Any, bound: limits.Bound) -> int:
+    """An integer inside ``bound`` (:mod:`uamkit.limits`: the one table of counts)."""
+    try:
+        return limits.check(name, _integer(name, value, bound.lo), bound)
+    except limits.LimitError as exc:
+        raise CampaignError(
+            str(exc), field=exc.field, value=exc.value, expected=exc.expected
+        ) from None
 
 
 def _string(name: str, value: Any) -> str:
@@ -354,6 +365,7 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
     for req in ("name", "scenario", "controllers", "samples", "vary"):
         if req not in doc:
             raise CampaignError(f"missing field `{req}`", field=req)
+    _table("tune", doc.get("tune", {}))  # the objective of `uamkit tune` (docs/tuning.md)
     name = _string("name", doc["name"])
     description = doc.get("description", "")
     if not isinstance(description, str):
@@ -380,12 +392,12 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
     for i, label in enumerate(labels):
         if labels.index(label) != i:
             raise _bad(f"controllers[{i}].label", label, "a label no other controller has")
-    samples = _integer("samples", doc["samples"], 1)
+    samples = _count("samples", doc["samples"], limits.SAMPLES)
     seed = _integer("seed", doc.get("seed", 0), 0)
     method = doc.get("method", "lhs")
     if method not in METHODS:
         raise _bad("method", method, f"one of {', '.join(METHODS)}")
-    chunk_size = _integer("chunk_size", doc.get("chunk_size", 25), 1)
+    chunk_size = _count("chunk_size", doc.get("chunk_size", 25), limits.CHUNK_SIZE)
     vary_raw = _table("vary", doc["vary"])
     if not vary_raw:
         raise _bad("vary", vary_raw, "at least one varied field")

@@ -48,6 +48,7 @@ else:  # pragma: no cover - Python 3.10
 from tqdm import tqdm
 
 import uamkit
+from uamkit import limits
 from uamkit.study.execution import backend_problem, dask_client
 from uamkit.study.spec import Campaign
 from uamkit.tune.errors import TuneError
@@ -57,7 +58,14 @@ from uamkit.tune.objective import Objective, Score, parse_objective
 from uamkit.tune.report import best_toml, grouped, importances, write_report
 from uamkit.tune.samples import base_campaign, sample_set
 from uamkit.tune.search import SAMPLERS, complete_trials, gains_of, open_study, run_trials
-from uamkit.tune.space import GainInfo, Param, gain_info, parse_range, search_space
+from uamkit.tune.space import (
+    GainInfo,
+    Param,
+    gain_info,
+    parse_range,
+    parse_ranges,
+    search_space,
+)
 
 __all__ = [
     "SAMPLERS",
@@ -71,6 +79,7 @@ __all__ = [
     "gain_info",
     "parse_objective",
     "parse_range",
+    "parse_ranges",
     "search_space",
     "tune",
 ]
@@ -119,6 +128,20 @@ def default_gains(
     return out
 
 
+def _check_defaults_inside(space: Sequence[Param], defaults: Mapping[str, Any]) -> None:
+    """Trial 0 runs the defaults, the reference the best gains are compared to: a range
+    that excludes a default is refused (optuna would run it outside its search space
+    with a warning, and its importances would not hold)."""
+    for p in space:
+        value = defaults[p.name]
+        if p.switch or p.choices or p.low <= value <= p.high:
+            continue
+        raise TuneError(
+            f"invalid range for gain `{p.name}`: {p.low!r}:{p.high!r}:{p.scale} (expected a "
+            f"range holding its default {value:.6g}: trial 0 runs the defaults)"
+        )
+
+
 def _controller_id(controller: str | type) -> str:
     if isinstance(controller, str):
         return controller
@@ -155,9 +178,12 @@ def _strip_tune(campaign: Any) -> Any:
     return campaign
 
 
-def _positive(name: str, value: int | None) -> None:
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-        raise TuneError(f"invalid value for `{name}`: {value!r} (expected an integer >= 1)")
+def _count(name: str, value: int | None, bound: limits.Bound) -> None:
+    """A count inside its bound (:mod:`uamkit.limits`), checked before anything is
+    drawn, created or started; ``None`` is the default."""
+    expected = None if value is None else bound.expected(value)
+    if expected is not None:
+        raise TuneError(f"invalid value for `{name}`: {value!r} (expected {expected})")
 
 
 def tune(
@@ -198,9 +224,15 @@ def tune(
     ``scheduler`` or a ``LocalCluster``), ``chunk_size`` samples per task; ``resume``
     continues the study in ``out``. Raises :class:`TuneError` (bad input).
     """
-    for name, value in (("trials", trials), ("parallel", parallel), ("samples", samples)):
-        _positive(name, value)
-    _positive("validate", validate)
+    for name, value, bound in (
+        ("trials", trials, limits.TRIALS),
+        ("parallel", parallel, limits.PARALLEL),
+        ("samples", samples, limits.SAMPLES),
+        ("validate", validate, limits.SAMPLES),
+        ("workers", workers, limits.WORKERS),
+        ("chunk_size", chunk_size, limits.CHUNK_SIZE),
+    ):
+        _count(name, value, bound)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise TuneError(f"invalid value for `seed`: {seed!r} (expected an integer >= 0)")
     if sampler not in SAMPLERS:
@@ -217,6 +249,7 @@ def tune(
     tuning_set = sample_set(base, k, seed, ctype)
     validation_set = sample_set(base, k_val, seed + 1, ctype)
     defaults = default_gains(controller, base, space)
+    _check_defaults_inside(space, defaults)
     identity = base.to_doc()
     identity.pop("controllers", None)
     for key in ("samples", "chunk_size", "name", "description", "success", "report"):

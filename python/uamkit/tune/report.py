@@ -70,7 +70,10 @@ def importances(study: optuna.Study, seed: int) -> dict[str, float] | str:
         out = get_param_importances(study, evaluator=FanovaImportanceEvaluator(seed=seed))
     except (ImportError, RuntimeError, ValueError) as exc:  # scikit-learn missing, …
         return " ".join(str(exc).split())
-    return {k: float(v) for k, v in out.items()}
+    values = {k: float(v) for k, v in out.items()}
+    if not all(math.isfinite(v) for v in values.values()):
+        return "fANOVA found no variance to explain"
+    return values
 
 
 def _convergence_png(path: Path, values: Sequence[float], default: float | None) -> None:

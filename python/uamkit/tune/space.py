@@ -16,10 +16,19 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import uamkit
 from uamkit import _core
 from uamkit.tune.errors import TuneError
 
-__all__ = ["GainInfo", "Param", "gain_info", "parse_range", "ranges_markdown", "search_space"]
+__all__ = [
+    "GainInfo",
+    "Param",
+    "gain_info",
+    "parse_range",
+    "parse_ranges",
+    "ranges_markdown",
+    "search_space",
+]
 
 SCALES = ("log", "linear")
 
@@ -173,6 +182,8 @@ def search_space(
                 low, high, scale = _check_range(info.name, spec[0], spec[1], None, info.scale)
             else:
                 low, high, scale = _range_tuple("ranges", info.name, spec)
+            if isinstance(controller, str):
+                _check_accepted(controller, info, low, high, scale)
         names = [f"{info.name}[{k}]" for k in range(3)] if info.kind == "vector3" else [info.name]
         params += [Param(n, info.name, low, high, scale) for n in names]
     return params
@@ -191,6 +202,44 @@ def parse_range(text: str) -> tuple[str, tuple[Any, ...]]:
             f"invalid range for gain `{name}`: {rest} (expected finite numbers, low < high)"
         ) from None
     return name, (low, high, parts[2]) if len(parts) == 3 else (low, high)
+
+
+def parse_ranges(texts: Iterable[str]) -> dict[str, tuple[Any, ...]]:
+    """Every ``--range`` (:func:`parse_range`), by gain; a gain given twice is refused
+    (one range per gain: which one was meant?)."""
+    out: dict[str, tuple[Any, ...]] = {}
+    given: dict[str, str] = {}
+    for text in texts:
+        name, spec = parse_range(text)
+        if name in out:
+            raise TuneError(
+                f"--range given twice for gain `{name}`: {given[name]!r} and {text!r} "
+                "(expected one range per gain)"
+            )
+        out[name], given[name] = spec, text
+    return out
+
+
+def _check_accepted(controller: str, info: GainInfo, low: float, high: float, scale: str) -> None:
+    """Both ends of a native gain's range pass the controller's own gain rules (the
+    validation of a scenario's ``[controller]`` table, as ``--set controller.K=V``):
+    a trial never stops at a gain the controller refuses."""
+    keys = [f"{info.name}[{k}]" for k in range(3)] if info.kind == "vector3" else [info.name]
+    carrier = uamkit.load_scenario("hover")
+    for value in (low, high):
+        try:
+            carrier.with_overrides(
+                controller, [(f"controller.{k}", _core.to_toml_literal(value)) for k in keys]
+            )
+        except uamkit.ScenarioError as exc:
+            raise TuneError(
+                f"invalid range for gain `{info.name}`: {low!r}:{high!r}:{scale} (expected "
+                f"values the controller accepts: {exc.expected or _one_line(exc)})"
+            ) from None
+
+
+def _one_line(message: object) -> str:
+    return " ".join(str(message).split())
 
 
 def ranges_markdown() -> str:
