@@ -53,7 +53,7 @@ from uamkit.study.execution import backend_problem, dask_client
 from uamkit.study.spec import Campaign
 from uamkit.tune.errors import TuneError
 from uamkit.tune.evaluate import evaluate
-from uamkit.tune.folder import open_folder
+from uamkit.tune.folder import open_folder, record_finished
 from uamkit.tune.objective import Objective, Score, parse_objective
 from uamkit.tune.report import best_toml, grouped, importances, write_report
 from uamkit.tune.samples import base_campaign, sample_set
@@ -293,7 +293,12 @@ def tune(
             total=trials, initial=min(before, trials), desc=f"tune {config['controller']}",
             unit="trial", file=sys.stderr, disable=not progress, leave=False,
         ) as bar:  # fmt: skip
-            ran = run_trials(study, space, defaults, trials, parallel, trial_eval, bar.update)
+
+            def told(batch: int) -> None:  # the batch is in the journal: record it
+                record_finished(folder, len(complete_trials(study)))
+                bar.update(batch)
+
+            ran = run_trials(study, space, defaults, trials, parallel, trial_eval, told)
         done = complete_trials(study)
         best_trial = min(done, key=lambda t: (t.value, t.number))
         default_trial = next(t for t in done if t.user_attrs.get("defaults"))

@@ -3,8 +3,10 @@
 ```
 DIR/tune.json      kind "tune": the controller, the campaign's identity, the objective,
                    the search space, the seeds, sample counts and sampler (atomic write)
-DIR/journal.log    the optuna study (JournalStorage, append-only: an interruption
-                   keeps every finished trial)
+                   and, after every batch, how many trials have finished
+DIR/journal.log    the optuna study (:mod:`uamkit.tune.journal`, append-only: an
+                   interruption or a full disk keeps every finished trial; verified on
+                   resume)
 DIR/report/        best.toml, convergence.png, importance.csv, trials.csv,
                    report.md, result.json (one staged folder, written at the end)
 ```
@@ -25,11 +27,21 @@ from typing import Any
 from uamkit.output import write_atomic
 from uamkit.tune.errors import TuneError
 
-__all__ = ["CONFIG", "JOURNAL", "REPORT", "open_folder"]
+__all__ = [
+    "CONFIG",
+    "FINISHED",
+    "JOURNAL",
+    "REPORT",
+    "open_folder",
+    "record_finished",
+    "recorded_finished",
+]
 
 CONFIG = "tune.json"
 JOURNAL = "journal.log"
 REPORT = "report"
+#: The key of ``tune.json`` that records the finished trials (not part of the identity).
+FINISHED = "finished"
 _OURS = {CONFIG, JOURNAL, f"{JOURNAL}.lock", REPORT}
 
 
@@ -39,8 +51,11 @@ def open_folder(out: str | os.PathLike[str], config: Mapping[str, Any], resume: 
     folder = Path(out)
     if folder.exists() and not folder.is_dir():
         raise TuneError(f"output folder '{folder}' is a file (expected a folder)")
-    folder.mkdir(parents=True, exist_ok=True)
-    names = {p.name for p in folder.iterdir() if not p.name.startswith(".")}
+    try:  # an unusable folder is bad input, as for `uamkit run --out`
+        folder.mkdir(parents=True, exist_ok=True)
+        names = {p.name for p in folder.iterdir() if not p.name.startswith(".")}
+    except OSError as exc:
+        raise TuneError(f"cannot create output folder '{folder}': {exc.strerror or exc}") from exc
     foreign = sorted(names - _OURS)
     if foreign:
         raise TuneError(
@@ -49,7 +64,7 @@ def open_folder(out: str | os.PathLike[str], config: Mapping[str, Any], resume: 
         )
     path = folder / CONFIG
     if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
+        old = _read_config(path)
         if not resume:
             raise TuneError(
                 f"output folder '{folder}' already holds a tuning study "
@@ -64,5 +79,49 @@ def open_folder(out: str | os.PathLike[str], config: Mapping[str, Any], resume: 
         return folder
     if JOURNAL in names:
         raise TuneError(f"output folder '{folder}' holds a journal without {CONFIG}")
-    write_atomic(path, json.dumps(dict(config), indent=2, sort_keys=True) + "\n")
+    try:
+        write_atomic(path, json.dumps(dict(config), indent=2, sort_keys=True) + "\n")
+    except OSError as exc:
+        raise TuneError(f"output folder '{folder}' is not writable: {exc.strerror or exc}") from exc
     return folder
+
+
+def _read_config(path: Path) -> dict[str, Any]:
+    """``tune.json``, verified to be a JSON object (else one line, bad input)."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else " ".join(str(exc).split())
+        raise TuneError(
+            f"cannot read '{path}': {reason} (expected the study's identity, as written by "
+            "uamkit tune)"
+        ) from None
+    if not isinstance(doc, dict) or doc.get("kind") != "tune":
+        raise TuneError(
+            f"cannot read '{path}': not a tuning study's identity (expected a JSON object "
+            'with "kind": "tune")'
+        )
+    return doc
+
+
+def recorded_finished(folder: Path) -> int:
+    """The finished trials ``tune.json`` records (0 before the first batch)."""
+    if not (folder / CONFIG).exists():
+        return 0
+    value = _read_config(folder / CONFIG).get(FINISHED, 0)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise TuneError(
+            f"cannot read '{folder / CONFIG}': `{FINISHED}` is {json.dumps(value)} (expected an "
+            "integer >= 0)"
+        )
+    return value
+
+
+def record_finished(folder: Path, finished: int) -> None:
+    """Records in ``tune.json`` that ``finished`` trials are in the journal (atomic): a
+    journal found holding fewer on resume is refused."""
+    path = folder / CONFIG
+    doc = _read_config(path)
+    if doc.get(FINISHED) != finished:
+        doc[FINISHED] = finished
+        write_atomic(path, json.dumps(doc, indent=2, sort_keys=True) + "\n")

@@ -23,7 +23,8 @@ from typing import Any
 import optuna
 
 from uamkit.tune.errors import TuneError
-from uamkit.tune.folder import JOURNAL
+from uamkit.tune.folder import JOURNAL, recorded_finished
+from uamkit.tune.journal import JournalError, check_finished, open_journal
 from uamkit.tune.space import Param
 
 __all__ = ["SAMPLERS", "complete_trials", "gains_of", "open_study", "run_trials"]
@@ -42,19 +43,30 @@ def _sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
 
 
 def open_study(folder: Path, sampler: str, seed: int) -> optuna.Study:
-    """The study stored in ``folder`` (created if new)."""
+    """The study stored in ``folder`` (created if new), its journal verified
+    (:func:`uamkit.tune.journal.open_journal`; a record optuna cannot replay is refused
+    with its line)."""
     from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = JournalStorage(JournalFileBackend(str(folder / JOURNAL)))
-    return optuna.create_study(
-        study_name="uamkit-tune",
-        storage=storage,
-        sampler=_sampler(sampler, seed),
-        direction="minimize",
-        load_if_exists=True,
-    )
+    finished = recorded_finished(folder)
+    journal = open_journal(folder / JOURNAL, finished)
+    try:
+        study = optuna.create_study(
+            study_name="uamkit-tune",
+            storage=JournalStorage(journal),
+            sampler=_sampler(sampler, seed),
+            direction="minimize",
+            load_if_exists=True,
+        )
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError, AssertionError) as exc:
+        raise JournalError(
+            f"tuning journal '{journal.path}' line {journal.last_read + 1} cannot be replayed "
+            f"({type(exc).__name__}: {' '.join(str(exc).split())}); expected the records "
+            "optuna wrote"
+        ) from None
+    check_finished(journal, len(complete_trials(study)), finished)
+    return study
 
 
 def complete_trials(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
