@@ -32,6 +32,7 @@ the logged pose: ``p_W = x[k] + R(q[k]) p_B``.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -49,6 +50,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import uamkit
+from uamkit import limits
 from uamkit.output import atomic_path
 from uamkit.plots import controller_label, quat_to_rot
 
@@ -228,14 +230,31 @@ def load_run(run_dir: str | os.PathLike[str]) -> uamkit.Result:
                 f"run folder '{folder}' has no {needed.name} "
                 f"(write one with 'uamkit run SCENARIO --out {folder}')"
             )
-    with log.open(encoding="utf-8") as fh:
-        header = fh.readline().strip().split(",")
     try:
-        table = np.loadtxt(log, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
+        text = log.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise AnimationError(f"'{log}': not a uamkit log (not UTF-8 text)") from None
+    except OSError as exc:
+        raise AnimationError(f"'{log}': cannot be read ({exc.strerror or exc})") from None
+    first, _, body = text.partition("\n")
+    header = first.strip().split(",")
+    if not body.strip():
+        raise AnimationError(f"'{log}': expected rows of {len(header)} numbers, got none")
+    try:
+        table = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=np.float64)
     except ValueError as exc:
         raise AnimationError(f"'{log}': not a uamkit log ({' '.join(str(exc).split())})") from exc
-    if table.shape[0] == 0 or table.shape[1] != len(header):
-        raise AnimationError(f"'{log}': expected rows of {len(header)} numbers, got none")
+    if table.shape[1] != len(header):
+        raise AnimationError(
+            f"'{log}': expected rows of {len(header)} numbers, got {table.shape[1]}"
+        )
+    bad = np.argwhere(~np.isfinite(table))
+    if bad.size:
+        row, col = (int(i) for i in bad[0])
+        raise AnimationError(
+            f"'{log}': line {row + 2}, column '{header[col]}' is {float(table[row, col])!r} "
+            "(expected finite numbers, as uamkit run writes)"
+        )
     index = {name: i for i, name in enumerate(header)}
     data: dict[str, Any] = {}
     for name in uamkit.Result.COLUMNS:
@@ -333,6 +352,13 @@ class FlightAnimation:
             raise AnimationError(
                 f"time window [{t0:g}, {t1:g}] s must lie within the log "
                 f"[{float(t[0]):g}, {float(t[-1]):g}] s with start < end"
+            )
+        frames = n_frames(t1 - t0, opts.fps, opts.speed)
+        if limits.FRAMES.expected(frames) is not None:  # before any frame is allocated
+            raise AnimationError(
+                f"speed {opts.speed:g} at {opts.fps} fps over {t1 - t0:g} s gives {frames} "
+                f"frames (expected at most {limits.FRAMES.hi}, {limits.FRAMES.meaning}: "
+                "a larger speed, a lower fps or a shorter window)"
             )
         self.times = frame_times(t0, t1 - t0, opts.fps, opts.speed)
         self.rows = frame_rows(t, self.times)

@@ -106,8 +106,13 @@ def _convergence_png(path: Path, values: Sequence[float], default: float | None)
         )
     ax.set_xlabel("trial")
     ax.set_ylabel("objective")
-    if np.all(finite[np.isfinite(finite)] > 0):
+    shown = finite[np.isfinite(finite)]
+    log = bool(shown.size) and bool(np.all(shown > 0))
+    if log:
         ax.set_yscale("log")
+    if shown.size and shown.min() == shown.max():  # one value: limits around it, no 0-height axis
+        v0 = float(shown[0])
+        ax.set_ylim(*((v0 / 2, v0 * 2) if log else (v0 - 1, v0 + 1)))
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100)
