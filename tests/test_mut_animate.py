@@ -9,6 +9,7 @@ import json
 import math
 import shutil
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -253,14 +254,15 @@ def test_load_run_messages(run_folder: Path, tmp_path: Path) -> None:
     header = (run_folder / "log.csv").read_text(encoding="utf-8").splitlines()[0]
     n = len(header.split(","))
     log.write_text(header + "\n", encoding="utf-8")
-    with pytest.warns(UserWarning):  # numpy: an empty input file
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an empty log: no numpy warning, one error
         with pytest.raises(AnimationError) as info:
             load_run(f)
     assert message(info) == f"'{log}': expected rows of {n} numbers, got none"
     log.write_text("t,x_x,x_y\n0.0,1.0\n", encoding="utf-8")
     with pytest.raises(AnimationError) as info:
         load_run(f)
-    assert message(info) == f"'{log}': expected rows of 3 numbers, got none"
+    assert message(info) == f"'{log}': expected rows of 3 numbers, got 2"
     log.write_text("t,x_x\n0.0,abc\n", encoding="utf-8")
     with pytest.raises(AnimationError) as info:
         load_run(f)

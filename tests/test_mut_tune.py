@@ -960,7 +960,7 @@ def test_tune_plumbing(
     assert config == {
         "kind": "tune", "controller": "se3", "campaign": config["campaign"],
         "objective": Objective(divergence=4.0).to_doc(), "space": space, "samples": 3,
-        "validate": 2, "seed": 2, "sampler": "tpe", "parallel": 2,
+        "validate": 2, "seed": 2, "sampler": "tpe", "parallel": 2, "finished": 6,
     }  # fmt: skip
     assert len(config["campaign"]) == 64
     # the evaluations: 3 batches of trials (2, 2, 2) on the tuning set, then validation

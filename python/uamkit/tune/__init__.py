@@ -128,20 +128,6 @@ def default_gains(
     return out
 
 
-def _check_defaults_inside(space: Sequence[Param], defaults: Mapping[str, Any]) -> None:
-    """Trial 0 runs the defaults, the reference the best gains are compared to: a range
-    that excludes a default is refused (optuna would run it outside its search space
-    with a warning, and its importances would not hold)."""
-    for p in space:
-        value = defaults[p.name]
-        if p.switch or p.choices or p.low <= value <= p.high:
-            continue
-        raise TuneError(
-            f"invalid range for gain `{p.name}`: {p.low!r}:{p.high!r}:{p.scale} (expected a "
-            f"range holding its default {value:.6g}: trial 0 runs the defaults)"
-        )
-
-
 def _controller_id(controller: str | type) -> str:
     if isinstance(controller, str):
         return controller
@@ -249,7 +235,6 @@ def tune(
     tuning_set = sample_set(base, k, seed, ctype)
     validation_set = sample_set(base, k_val, seed + 1, ctype)
     defaults = default_gains(controller, base, space)
-    _check_defaults_inside(space, defaults)
     identity = base.to_doc()
     identity.pop("controllers", None)
     for key in ("samples", "chunk_size", "name", "description", "success", "report"):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -67,7 +68,9 @@ def importances(study: optuna.Study, seed: int) -> dict[str, float] | str:
     if len(finite) < 2:
         return "needs at least 2 finished trials"
     try:
-        out = get_param_importances(study, evaluator=FanovaImportanceEvaluator(seed=seed))
+        with warnings.catch_warnings():  # a parameter without variance: NaN, refused below
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out = get_param_importances(study, evaluator=FanovaImportanceEvaluator(seed=seed))
     except (ImportError, RuntimeError, ValueError) as exc:  # scikit-learn missing, …
         return " ".join(str(exc).split())
     values = {k: float(v) for k, v in out.items()}

@@ -16,6 +16,7 @@ import contextlib
 import math
 import signal
 import threading
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -132,7 +133,11 @@ def run_trials(
     ran = 0
     while len(done) + ran < trials:
         batch = min(parallel, trials - len(done) - ran)
-        with _storage_write():
+        with _storage_write(), warnings.catch_warnings():
+            # Trial 0 runs the defaults even where a given range excludes them (they are
+            # the reference the best is compared to): optuna's warning about a fixed
+            # parameter outside its distribution says nothing new (docs/tuning.md).
+            warnings.filterwarnings("ignore", "Fixed parameter .* is out of range", UserWarning)
             asked = [study.ask() for _ in range(batch)]
             gain_sets = [_suggest(t, space) for t in asked]
         results = evaluate(gain_sets)
