@@ -421,3 +421,80 @@ def test_body_frame_has_the_rotor_geometry() -> None:
         # in the body's x-y plane: perpendicular to the body z axis
         z_b = world(r, k, np.array([0.0, 0.0, 1.0])) - r.x[k]
         assert abs(np.dot(p[0] - p[1], z_b)) < 1e-12
+
+
+# --- issue 28: a damaged log and too many frames are one line, exit 2 ----------------
+
+
+def _damaged(run_dir: Path, tmp_path: Path, log: bytes) -> Path:
+    folder = tmp_path / "damaged"
+    folder.mkdir()
+    (folder / "scenario.toml").write_bytes((run_dir / "scenario.toml").read_bytes())
+    (folder / "log.csv").write_bytes(log)
+    return folder
+
+
+def test_cli_a_binary_log_is_one_line(
+    run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], no_simulation: None
+) -> None:
+    folder = _damaged(run_dir, tmp_path, bytes(range(256)) * 8)
+    assert main(["animate", str(folder), "--out", str(tmp_path / "f.gif")]) == 2
+    assert capsys.readouterr().err == (
+        f"uamkit: error: '{folder / 'log.csv'}': not a uamkit log (not UTF-8 text)\n"
+    )
+    assert not (tmp_path / "f.gif").exists()
+
+
+@pytest.mark.parametrize("cell", ["nan", "inf", "-inf"])
+def test_cli_a_non_finite_cell_is_one_line(
+    run_dir: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    no_simulation: None,
+    cell: str,
+) -> None:
+    lines = (run_dir / "log.csv").read_text(encoding="utf-8").splitlines()
+    cells = lines[3].split(",")
+    cells[2] = cell  # x_y of the third row
+    lines[3] = ",".join(cells)
+    folder = _damaged(run_dir, tmp_path, ("\n".join(lines) + "\n").encode())
+    assert main(["animate", str(folder), "--out", str(tmp_path / "f.gif")]) == 2
+    assert capsys.readouterr().err == (
+        f"uamkit: error: '{folder / 'log.csv'}': line 4, column 'x_y' is {float(cell)!r} "
+        "(expected finite numbers, as uamkit run writes)\n"
+    )
+
+
+def test_cli_an_empty_log_warns_nothing(
+    run_dir: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    no_simulation: None,
+    recwarn: pytest.WarningsRecorder,
+) -> None:
+    header = (run_dir / "log.csv").read_text(encoding="utf-8").splitlines()[0]
+    folder = _damaged(run_dir, tmp_path, (header + "\n").encode())
+    assert main(["animate", str(folder), "--out", str(tmp_path / "f.gif")]) == 2
+    n = len(header.split(","))
+    assert capsys.readouterr().err == (
+        f"uamkit: error: '{folder / 'log.csv'}': expected rows of {n} numbers, got none\n"
+    )
+    assert not recwarn.list
+
+
+def test_cli_frames_are_bounded_before_allocation(
+    run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], no_simulation: None
+) -> None:
+    argv = ["animate", str(run_dir), "--out", str(tmp_path / "f.gif"), "--speed", "1e-9"]
+    assert main(argv) == 2
+    frames = n_frames(GRASP_DURATION, 10, 1e-9)
+    assert frames > 10**9
+    assert capsys.readouterr().err == (
+        f"uamkit: error: speed 1e-09 at 10 fps over 6 s gives {frames} frames (expected at "
+        "most 100000, the most frames of one animation: a larger speed, a lower fps or a "
+        "shorter window)\n"
+    )
+    assert not (tmp_path / "f.gif").exists()
+    # the bound itself: 100000 frames are accepted (nothing is rendered here)
+    speed = GRASP_DURATION * 10 / (100_000 - 1)
+    assert n_frames(GRASP_DURATION, 10, speed) == 100_000

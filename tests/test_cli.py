@@ -316,3 +316,50 @@ def test_console_script(tmp_path: Path) -> None:
     )
     assert bad.returncode == 2 and bad.stdout == ""
     assert_one_line_error(bad.stderr, "no-such-scenario")
+
+
+# --- issue 28: `fmu system` bad input exits 2; no 0/0 in the comparison ------------------
+
+
+def test_fmu_system_bad_scenario_is_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "f"
+    assert main(["fmu", "system", "nope", "--out", str(out)]) == 2
+    known = ", ".join(uamkit.scenarios())
+    assert capsys.readouterr().err == (
+        f"uamkit: error: unknown scenario `nope` (known: {known})\n"
+    )
+    bad = tmp_path / "bad.toml"
+    bad.write_text("x = [", encoding="utf-8")
+    assert main(["fmu", "system", str(bad), "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        "uamkit: error: cannot parse scenario: line 1, column 6 (`x = [`): unclosed array, "
+        "expected `]`\n"
+    )
+    text = uamkit.load_scenario("hover").to_toml()
+    start = text.index("body_inertia = [")
+    end = text.index("]", start) + 1
+    four = tmp_path / "four.toml"
+    four.write_text(text[:start] + "body_inertia = [0.02, 0.02, 0.04, 1.0]" + text[end:])
+    assert main(["fmu", "system", str(four), "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        "uamkit: error: invalid value for `plant.body_inertia`: [0.02, 0.02, 0.04, 1.0] "
+        "(expected an array of exactly 3 entries (got 4))\n"
+    )
+    assert not list(out.iterdir())
+
+
+def test_fmu_system_relative_difference_has_no_zero_division() -> None:
+    import warnings
+
+    import numpy as np
+
+    from uamkit.cli import _relative
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _relative(np.float64(0.0), np.float64(0.0)) == 0.0
+        assert _relative(np.float64(1e-9), np.float64(0.0)) == 1.0
+        assert _relative(np.float64(1.5), np.float64(1.0)) == 0.5
+        assert _relative(0.25, 0.5) == 0.5

@@ -1,0 +1,117 @@
+"""Search ranges (uamkit.tune.space): a range must lie inside what the controller
+accepts (its own gain rules), a gain gets one --range, and a range that excludes a
+default keeps trial 0 at the defaults without optuna's warning."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import pytest
+
+from uamkit import tune
+from uamkit.cli import main
+
+
+def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize(
+    ("controller", "ranges", "message"),
+    [
+        (
+            "se3",
+            {"k_x": (-10.0, -1.0, "linear")},
+            "invalid range for gain `k_x`: -10.0:-1.0:linear (expected values the controller "
+            "accepts: a finite number > 0)",
+        ),
+        (
+            "se3",
+            {"k_r": (0.0, 5.0, "linear")},
+            "invalid range for gain `k_r`: 0.0:5.0:linear (expected values the controller "
+            "accepts: a finite number > 0)",
+        ),
+        (
+            "se3",
+            {"k_x": (1.0, 1e9)},
+            "invalid range for gain `k_x`: 1.0:1000000000.0:log (expected values the controller "
+            "accepts: a gain of magnitude <= 1e6 (larger gains overflow the commands))",
+        ),
+        (
+            "proposed",
+            {"rho_a": (-1.0, 1.0)},
+            "invalid range for gain `rho_a`: -1.0:1.0:linear (expected values the controller "
+            "accepts: a finite number >= 0)",
+        ),
+    ],
+)
+def test_a_range_outside_the_gain_rules_is_refused(
+    controller: str, ranges: dict[str, tuple[float, ...]], message: str
+) -> None:
+    with pytest.raises(tune.TuneError) as e:
+        tune.search_space(controller, None, ranges)
+    assert str(e.value) == message
+
+
+def test_an_accepted_range_is_searched_as_given() -> None:
+    space = tune.search_space("proposed", ["rho_a"], {"rho_a": (0.0, 0.5)})
+    assert [(p.name, p.low, p.high, p.scale) for p in space] == [("rho_a", 0.0, 0.5, "linear")]
+
+
+def test_cli_negative_range_is_refused_before_any_trial(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "t"
+    argv = ["tune", "se3", "--scenario", "hover", "--trials", "3", "--out", str(out)]
+    code, stdout, err = run_cli(capsys, *argv, "--range", "k_x=-10:-1:linear")
+    assert (code, stdout) == (2, "")
+    assert err == (
+        "uamkit: error: invalid range for gain `k_x`: -10.0:-1.0:linear (expected values the "
+        "controller accepts: a finite number > 0)\n"
+    )
+    assert not out.exists()
+
+
+def test_a_repeated_range_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(tune.TuneError) as e:
+        tune.parse_ranges(["k_x=1:2", "k_v=1:2", "k_x=3:4:log"])
+    assert str(e.value) == (
+        "--range given twice for gain `k_x`: 'k_x=1:2' and 'k_x=3:4:log' (expected one range "
+        "per gain)"
+    )
+    assert tune.parse_ranges(["k_x=1:2", "k_v=3:4:log"]) == {
+        "k_x": (1.0, 2.0),
+        "k_v": (3.0, 4.0, "log"),
+    }
+    out = tmp_path / "t"
+    code, _, err = run_cli(capsys, "tune", "se3", "--scenario", "hover", "--trials", "2",
+                           "--out", str(out), "--range", "k_x=5:50", "--range", "k_x=6:60")  # fmt: skip
+    assert code == 2
+    assert err == (
+        "uamkit: error: --range given twice for gain `k_x`: 'k_x=5:50' and 'k_x=6:60' "
+        "(expected one range per gain)\n"
+    )
+    assert not out.exists()
+
+
+def test_a_range_excluding_the_default_runs_the_defaults_without_warnings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "t"
+    argv = ["tune", "se3", "--scenario", "hover", "--trials", "3", "--gains", "k_x",
+            "--range", "k_x=50:100", "--out", str(out)]  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code, stdout, err = run_cli(capsys, *argv)
+    assert code == 0, err
+    assert err == ""
+    doc = json.loads((out / "report" / "result.json").read_text())
+    assert doc["default_gains"]["k_x"] < 50.0  # trial 0: the defaults, outside the range
+    rows = (out / "report" / "trials.csv").read_text().splitlines()[1:]
+    values = [float(r.split(",")[3]) for r in rows]
+    assert values[0] == doc["default_gains"]["k_x"]
+    assert all(50.0 <= v <= 100.0 for v in values[1:])
