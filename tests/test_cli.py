@@ -327,9 +327,7 @@ def test_fmu_system_bad_scenario_is_exit_2(
     out = tmp_path / "f"
     assert main(["fmu", "system", "nope", "--out", str(out)]) == 2
     known = ", ".join(uamkit.scenarios())
-    assert capsys.readouterr().err == (
-        f"uamkit: error: unknown scenario `nope` (known: {known})\n"
-    )
+    assert capsys.readouterr().err == (f"uamkit: error: unknown scenario `nope` (known: {known})\n")
     bad = tmp_path / "bad.toml"
     bad.write_text("x = [", encoding="utf-8")
     assert main(["fmu", "system", str(bad), "--out", str(out)]) == 2

@@ -102,9 +102,7 @@ def test_sweep_bounds_samples_and_workers() -> None:
         ),
     ],
 )
-def test_study_run_bounds_its_counts(
-    tmp_path: Path, kwargs: dict[str, Any], message: str
-) -> None:
+def test_study_run_bounds_its_counts(tmp_path: Path, kwargs: dict[str, Any], message: str) -> None:
     with pytest.raises(CampaignError) as e:
         study.run(CAMPAIGN, tmp_path / "o", **kwargs)
     assert str(e.value) == message

@@ -109,8 +109,7 @@ def test_a_cut_last_line_is_dropped_with_a_notice(
         ),
         (
             lambda lines: [*lines, b'{"op_code": 4, "worker_id": "w"}'],
-            "line {n} cannot be replayed (KeyError: 'study_id'); expected the records optuna "
-            "wrote",
+            "line {n} cannot be replayed (KeyError: 'study_id'); expected the records optuna wrote",
         ),
     ],
     ids=["garbage", "binary", "not-an-object", "bad-op", "no-worker", "unreplayable"],
@@ -187,7 +186,8 @@ def test_a_folder_in_place_of_the_journal_or_a_cut_tune_json(
         f"uamkit: error: cannot read '{config}': not a tuning study's identity (expected a JSON "
         'object with "kind": "tune")\n'
     )
-    config.write_text(json.dumps({**json.loads((study3 / "tune.json").read_text()), "finished": -1}))
+    stored = json.loads((study3 / "tune.json").read_text())
+    config.write_text(json.dumps({**stored, "finished": -1}))
     code, _, err = resume(capsys, out)
     assert err == (
         f"uamkit: error: cannot read '{config}': `finished` is -1 (expected an integer >= 0)\n"

@@ -88,8 +88,8 @@ def test_a_repeated_range_is_refused(tmp_path: Path, capsys: pytest.CaptureFixtu
         "k_v": (3.0, 4.0, "log"),
     }
     out = tmp_path / "t"
-    code, _, err = run_cli(capsys, "tune", "se3", "--scenario", "hover", "--trials", "2",
-                           "--out", str(out), "--range", "k_x=5:50", "--range", "k_x=6:60")  # fmt: skip
+    argv = ["tune", "se3", "--scenario", "hover", "--trials", "2", "--out", str(out)]
+    code, _, err = run_cli(capsys, *argv, "--range", "k_x=5:50", "--range", "k_x=6:60")
     assert code == 2
     assert err == (
         "uamkit: error: --range given twice for gain `k_x`: 'k_x=5:50' and 'k_x=6:60' "
