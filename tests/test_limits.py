@@ -242,3 +242,10 @@ def test_cli_reproduce_workers(capsys: pytest.CaptureFixture[str], tmp_path: Pat
     assert code == 2
     assert err == f"uamkit: error: --tuned-samples must be {SAMPLES_HI}, got 1000000000\n"
     assert not (tmp_path / "r").exists()
+
+
+def test_docstring_examples() -> None:
+    import doctest
+
+    result = doctest.testmod(limits, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 2 and result.failed == 0
