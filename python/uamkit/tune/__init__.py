@@ -48,16 +48,24 @@ else:  # pragma: no cover - Python 3.10
 from tqdm import tqdm
 
 import uamkit
+from uamkit import limits
 from uamkit.study.execution import backend_problem, dask_client
 from uamkit.study.spec import Campaign
 from uamkit.tune.errors import TuneError
 from uamkit.tune.evaluate import evaluate
-from uamkit.tune.folder import open_folder
+from uamkit.tune.folder import open_folder, record_finished
 from uamkit.tune.objective import Objective, Score, parse_objective
 from uamkit.tune.report import best_toml, grouped, importances, write_report
 from uamkit.tune.samples import base_campaign, sample_set
 from uamkit.tune.search import SAMPLERS, complete_trials, gains_of, open_study, run_trials
-from uamkit.tune.space import GainInfo, Param, gain_info, parse_range, search_space
+from uamkit.tune.space import (
+    GainInfo,
+    Param,
+    gain_info,
+    parse_range,
+    parse_ranges,
+    search_space,
+)
 
 __all__ = [
     "SAMPLERS",
@@ -71,6 +79,7 @@ __all__ = [
     "gain_info",
     "parse_objective",
     "parse_range",
+    "parse_ranges",
     "search_space",
     "tune",
 ]
@@ -155,9 +164,12 @@ def _strip_tune(campaign: Any) -> Any:
     return campaign
 
 
-def _positive(name: str, value: int | None) -> None:
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-        raise TuneError(f"invalid value for `{name}`: {value!r} (expected an integer >= 1)")
+def _count(name: str, value: int | None, bound: limits.Bound) -> None:
+    """A count inside its bound (:mod:`uamkit.limits`), checked before anything is
+    drawn, created or started; ``None`` is the default."""
+    expected = None if value is None else bound.expected(value)
+    if expected is not None:
+        raise TuneError(f"invalid value for `{name}`: {value!r} (expected {expected})")
 
 
 def tune(
@@ -198,9 +210,15 @@ def tune(
     ``scheduler`` or a ``LocalCluster``), ``chunk_size`` samples per task; ``resume``
     continues the study in ``out``. Raises :class:`TuneError` (bad input).
     """
-    for name, value in (("trials", trials), ("parallel", parallel), ("samples", samples)):
-        _positive(name, value)
-    _positive("validate", validate)
+    for name, value, bound in (
+        ("trials", trials, limits.TRIALS),
+        ("parallel", parallel, limits.PARALLEL),
+        ("samples", samples, limits.SAMPLES),
+        ("validate", validate, limits.SAMPLES),
+        ("workers", workers, limits.WORKERS),
+        ("chunk_size", chunk_size, limits.CHUNK_SIZE),
+    ):
+        _count(name, value, bound)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise TuneError(f"invalid value for `seed`: {seed!r} (expected an integer >= 0)")
     if sampler not in SAMPLERS:
@@ -260,7 +278,12 @@ def tune(
             total=trials, initial=min(before, trials), desc=f"tune {config['controller']}",
             unit="trial", file=sys.stderr, disable=not progress, leave=False,
         ) as bar:  # fmt: skip
-            ran = run_trials(study, space, defaults, trials, parallel, trial_eval, bar.update)
+
+            def told(batch: int) -> None:  # the batch is in the journal: record it
+                record_finished(folder, len(complete_trials(study)))
+                bar.update(batch)
+
+            ran = run_trials(study, space, defaults, trials, parallel, trial_eval, told)
         done = complete_trials(study)
         best_trial = min(done, key=lambda t: (t.value, t.number))
         default_trial = next(t for t in done if t.user_attrs.get("defaults"))

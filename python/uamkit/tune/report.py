@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -67,10 +68,15 @@ def importances(study: optuna.Study, seed: int) -> dict[str, float] | str:
     if len(finite) < 2:
         return "needs at least 2 finished trials"
     try:
-        out = get_param_importances(study, evaluator=FanovaImportanceEvaluator(seed=seed))
+        with warnings.catch_warnings():  # a parameter without variance: NaN, refused below
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out = get_param_importances(study, evaluator=FanovaImportanceEvaluator(seed=seed))
     except (ImportError, RuntimeError, ValueError) as exc:  # scikit-learn missing, …
         return " ".join(str(exc).split())
-    return {k: float(v) for k, v in out.items()}
+    values = {k: float(v) for k, v in out.items()}
+    if not all(math.isfinite(v) for v in values.values()):
+        return "fANOVA found no variance to explain"
+    return values
 
 
 def _convergence_png(path: Path, values: Sequence[float], default: float | None) -> None:
@@ -103,8 +109,13 @@ def _convergence_png(path: Path, values: Sequence[float], default: float | None)
         )
     ax.set_xlabel("trial")
     ax.set_ylabel("objective")
-    if np.all(finite[np.isfinite(finite)] > 0):
+    shown = finite[np.isfinite(finite)]
+    log = bool(shown.size) and bool(np.all(shown > 0))
+    if log:
         ax.set_yscale("log")
+    if shown.size and shown.min() == shown.max():  # one value: limits around it, no 0-height axis
+        v0 = float(shown[0])
+        ax.set_ylim(*((v0 / 2, v0 * 2) if log else (v0 - 1, v0 + 1)))
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100)
