@@ -49,6 +49,7 @@ from tqdm import tqdm
 
 import uamkit
 from uamkit import limits
+from uamkit.output import writer_lock
 from uamkit.study.execution import backend_problem, dask_client
 from uamkit.study.spec import Campaign
 from uamkit.tune.errors import TuneError
@@ -255,6 +256,7 @@ def tune(
         if backend == "dask":
             client = stack.enter_context(dask_client(scheduler, client, workers))
             workers = 1
+        stack.enter_context(writer_lock(out))  # one writer per folder (uamkit.output)
         folder = open_folder(out, config, resume)
         study = open_study(folder, sampler, seed)
 

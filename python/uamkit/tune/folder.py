@@ -13,7 +13,8 @@ DIR/report/        best.toml, convergence.png, importance.csv, trials.csv,
 
 ``--resume`` continues the study in ``DIR`` when ``tune.json`` matches (everything but
 the number of trials); without it a folder that holds a study is refused, and so is a
-folder with files uamkit did not write.
+folder of another kind (:func:`uamkit.output.check_kind`) or with files uamkit did not
+write. The run holds the folder's writer lock (:func:`uamkit.output.writer_lock`).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from uamkit.output import write_atomic
+from uamkit.output import check_kind, folder_kind, write_atomic
 from uamkit.tune.errors import TuneError
 
 __all__ = [
@@ -56,6 +57,8 @@ def open_folder(out: str | os.PathLike[str], config: Mapping[str, Any], resume: 
         names = {p.name for p in folder.iterdir() if not p.name.startswith(".")}
     except OSError as exc:
         raise TuneError(f"cannot create output folder '{folder}': {exc.strerror or exc}") from exc
+    if folder_kind(folder) not in (None, "tune"):  # a campaign, a run, ...: never replaced
+        check_kind(folder, "tune")
     foreign = sorted(names - _OURS)
     if foreign:
         raise TuneError(
