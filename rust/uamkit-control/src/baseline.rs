@@ -3,65 +3,34 @@
 //! (near-hover attitude map that ignores the disturbance estimate), without a command
 //! filter, and with an adaptive lumped-moment estimate instead of the DOB.
 
-use crate::error::{check_non_negative, check_positive};
+use crate::catalogue::{Rule, Tune};
 use crate::math::{sin_cos, Vec3};
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DerivativeForm, DirtyDerivative,
-    Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
+    OuterCommand, RefPoint, Result, StateIn, StateOut,
 };
 
-/// Gains of [`Baseline`] — the proposed controller's, as the paper states.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct BaselineGains {
-    /// `Λ` diagonal, 1/s.
-    pub lambda: [f64; 3],
-    /// `ρ1`.
-    pub rho1: f64,
-    /// `ε`.
-    pub epsilon: f64,
-    /// `Λ_Φ` diagonal (= k1), 1/s.
-    pub lambda_att: [f64; 3],
-    /// `K_Φ` diagonal (= k2), N·m·s/rad.
-    pub k_att: [f64; 3],
-    /// `ξ`: adaptation rate.
-    pub xi: f64,
-    /// `τ_d`: dirty-derivative time constant, s.
-    pub tau_d: f64,
-    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
-    pub derivative_form: DerivativeForm,
-}
-
-impl Default for BaselineGains {
-    fn default() -> Self {
-        BaselineGains {
-            lambda: [3.0; 3],
-            rho1: 0.6,
-            epsilon: 0.1,
-            lambda_att: [6.0; 3],
-            k_att: [6.0; 3],
-            xi: 0.02,
-            tau_d: 0.05,
-            derivative_form: DerivativeForm::OutputFirst,
-        }
-    }
-}
-
-impl BaselineGains {
-    /// Checks every gain; the first bad one is an [`crate::Error::InvalidGain`] naming it.
-    pub fn validate(&self) -> Result<()> {
-        for i in 0..3 {
-            let k = Some(i as u8);
-            check_positive("lambda", k, self.lambda[i])?;
-            check_positive("lambda_att", k, self.lambda_att[i])?;
-            check_positive("k_att", k, self.k_att[i])?;
-        }
-        check_positive("rho1", None, self.rho1)?;
-        check_positive("epsilon", None, self.epsilon)?;
-        check_non_negative("xi", None, self.xi)?;
-        check_positive("tau_d", None, self.tau_d)
+crate::gains! {
+    /// Gains of [`Baseline`] — the proposed controller's, as the paper states (tuning
+    /// ranges: those of the proposed controller's shared gains).
+    pub struct BaselineGains {
+        /// `Λ` diagonal, 1/s.
+        lambda: vector = [3.0; 3], "1/s", Rule::Positive, Tune::log(0.3, 30.0);
+        /// `ρ1`.
+        rho1: float = 0.6, "", Rule::Positive, Tune::log(0.06, 6.0);
+        /// `ε`.
+        epsilon: float = 0.1, "", Rule::Positive, Tune::log(0.01, 1.0);
+        /// `Λ_Φ` diagonal (= k1), 1/s.
+        lambda_att: vector = [6.0; 3], "1/s", Rule::Positive, Tune::log(0.6, 60.0);
+        /// `K_Φ` diagonal (= k2), N·m·s/rad.
+        k_att: vector = [6.0; 3], "N·m·s/rad", Rule::Positive, Tune::log(0.6, 60.0);
+        /// `ξ`: adaptation rate.
+        xi: float = 0.02, "", Rule::NonNegative, Tune::log(0.002, 0.2);
+        /// `τ_d`: dirty-derivative time constant, s.
+        tau_d: float = 0.05, "s", Rule::Positive, Tune::log(0.01, 0.25);
+        /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+        derivative_form: (choice DerivativeForm) = DerivativeForm::OutputFirst, "",
+            Rule::Any, Tune::OPTION;
     }
 }
 
@@ -175,21 +144,24 @@ impl Controller for Baseline {
     }
 
     fn save_state(&self, out: &mut [f64]) {
-        let out = &mut out[..Self::STATE_LEN];
-        put_option(&mut out[0..4], self.deriv.state());
-        put3(&mut out[4..7], &self.att_ref);
-        put3(&mut out[7..10], &self.att_ref_rate);
-        put3(&mut out[10..13], &self.d_hat);
-        put3(&mut out[13..16], &self.tau_hat);
+        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
+        w.option(self.deriv.state())
+            .vec3(&self.att_ref)
+            .vec3(&self.att_ref_rate)
+            .vec3(&self.d_hat)
+            .vec3(&self.tau_hat);
+        debug_assert_eq!(w.len(), Self::STATE_LEN);
     }
 
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
-        self.deriv.set_state(get_option(&s[0..4]));
-        self.att_ref = get3(&s[4..7]);
-        self.att_ref_rate = get3(&s[7..10]);
-        self.d_hat = get3(&s[10..13]);
-        self.tau_hat = get3(&s[13..16]);
+        let mut r = StateIn::new(s);
+        self.deriv.set_state(r.option());
+        self.att_ref = r.vec3();
+        self.att_ref_rate = r.vec3();
+        self.d_hat = r.vec3();
+        self.tau_hat = r.vec3();
+        debug_assert_eq!(r.len(), Self::STATE_LEN);
         Ok(())
     }
 }

@@ -20,6 +20,16 @@ pub enum Error {
         /// The accepted range, in words.
         expected: &'static str,
     },
+    /// A gain passes its rule but is larger in magnitude than
+    /// [`crate::catalogue::MAX_GAIN`] (its value is printed in exponent form, `2e6`).
+    GainTooLarge {
+        /// The gain's field name in its gains struct.
+        field: &'static str,
+        /// The array element, for array-valued gains.
+        index: Option<u8>,
+        /// The value that was given.
+        value: f64,
+    },
     /// A state slice given to [`crate::Controller::restore_state`] (or a buffer given to
     /// [`crate::Controller::save_state`]'s callers) has the wrong length.
     StateLength {
@@ -77,6 +87,21 @@ impl fmt::Display for Error {
                 }
                 write!(f, "`: {value} (expected {expected})")
             }
+            Error::GainTooLarge {
+                field,
+                index,
+                value,
+            } => {
+                write!(f, "invalid value for `{FIELD_PREFIX}.{field}")?;
+                if let Some(i) = index {
+                    write!(f, "[{i}]")?;
+                }
+                write!(
+                    f,
+                    "`: {value:e} (expected {})",
+                    crate::catalogue::MAX_GAIN_TEXT
+                )
+            }
             Error::StateLength { expected, got } => {
                 write!(f, "controller state has {got} values, expected {expected}")
             }
@@ -93,25 +118,3 @@ impl fmt::Display for Error {
 }
 
 impl core::error::Error for Error {}
-
-/// Checks that `v` is finite and strictly positive.
-pub(crate) fn check_positive(field: &'static str, index: Option<u8>, v: f64) -> Result<(), Error> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid_gain(field, index, v, "a finite number > 0"))
-    }
-}
-
-/// Checks that `v` is finite and non-negative.
-pub(crate) fn check_non_negative(
-    field: &'static str,
-    index: Option<u8>,
-    v: f64,
-) -> Result<(), Error> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid_gain(field, index, v, "a finite number >= 0"))
-    }
-}

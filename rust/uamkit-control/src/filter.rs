@@ -19,6 +19,23 @@ pub enum DerivativeForm {
     AdvanceFirst,
 }
 
+impl crate::catalogue::Choice for DerivativeForm {
+    /// The serde names, by discriminant.
+    const NAMES: &'static [&'static str] = &["output-first", "advance-first"];
+
+    fn index(self) -> usize {
+        self as usize
+    }
+
+    fn from_index(index: usize) -> Option<Self> {
+        match index {
+            0 => Some(DerivativeForm::OutputFirst),
+            1 => Some(DerivativeForm::AdvanceFirst),
+            _ => None,
+        }
+    }
+}
+
 /// Dirty derivative `Φ̇_r = (Φ_r - z)/τ_d` with `z ← z + a(Φ_r - z)`,
 /// `a = 1 - e^{-Δt/τ_d}`, `z(0) = Φ_r(0)`. By default ([`DerivativeForm::OutputFirst`])
 /// the output uses the current `z` and the state advances after.

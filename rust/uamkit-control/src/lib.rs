@@ -47,6 +47,10 @@
 
 pub mod math;
 
+#[macro_use]
+pub mod catalogue;
+pub mod registry;
+
 mod baseline;
 mod error;
 mod filter;
@@ -56,6 +60,7 @@ mod se3;
 pub mod tuning;
 
 pub use baseline::{Baseline, BaselineGains};
+pub use catalogue::{GainSpec, Gains, MAX_GAIN};
 pub use error::{Error, FIELD_PREFIX};
 pub use filter::{DerivativeForm, DirtyDerivative};
 pub use pid::{Pid, PidGains};
@@ -273,6 +278,82 @@ pub(crate) fn put3(out: &mut [f64], v: &Vec3) {
 /// Reads a 3-vector from `s[..3]`.
 pub(crate) fn get3(s: &[f64]) -> Vec3 {
     Vec3::new(s[0], s[1], s[2])
+}
+
+/// A cursor writing a controller's internal state in order ([`Controller::save_state`]):
+/// each value goes to the next free slots, so no offset is written by hand.
+pub(crate) struct StateOut<'a> {
+    out: &'a mut [f64],
+    at: usize,
+}
+
+impl<'a> StateOut<'a> {
+    /// A cursor at the start of `out`.
+    pub(crate) fn new(out: &'a mut [f64]) -> Self {
+        StateOut { out, at: 0 }
+    }
+
+    /// Writes the values of `v`.
+    pub(crate) fn slice(&mut self, v: &[f64]) -> &mut Self {
+        self.out[self.at..self.at + v.len()].copy_from_slice(v);
+        self.at += v.len();
+        self
+    }
+
+    /// Writes a 3-vector.
+    pub(crate) fn vec3(&mut self, v: &Vec3) -> &mut Self {
+        put3(&mut self.out[self.at..self.at + 3], v);
+        self.at += 3;
+        self
+    }
+
+    /// Writes an optional 3-vector as `[flag, x, y, z]` (flag 1.0 when present, all
+    /// zero when absent).
+    pub(crate) fn option(&mut self, v: Option<Vec3>) -> &mut Self {
+        put_option(&mut self.out[self.at..self.at + 4], v);
+        self.at += 4;
+        self
+    }
+
+    /// The number of values written.
+    pub(crate) fn len(&self) -> usize {
+        self.at
+    }
+}
+
+/// A cursor reading a state written by [`StateOut`], value by value in the same order.
+pub(crate) struct StateIn<'a> {
+    s: &'a [f64],
+    at: usize,
+}
+
+impl<'a> StateIn<'a> {
+    /// A cursor at the start of `s`.
+    pub(crate) fn new(s: &'a [f64]) -> Self {
+        StateIn { s, at: 0 }
+    }
+
+    /// The next `n` values.
+    pub(crate) fn slice(&mut self, n: usize) -> &'a [f64] {
+        let v = &self.s[self.at..self.at + n];
+        self.at += n;
+        v
+    }
+
+    /// The next 3-vector.
+    pub(crate) fn vec3(&mut self) -> Vec3 {
+        get3(self.slice(3))
+    }
+
+    /// The next optional 3-vector (`[flag, x, y, z]`).
+    pub(crate) fn option(&mut self) -> Option<Vec3> {
+        get_option(self.slice(4))
+    }
+
+    /// The number of values read.
+    pub(crate) fn len(&self) -> usize {
+        self.at
+    }
 }
 
 /// `sgn` with `sgn(0) = 0`.

@@ -44,143 +44,81 @@
 //! that clamp: the rate P term then carries the rest as a steady attitude error (raise
 //! `rate_i_max` to ≈ 2.5 N·m to absorb it).
 
-use crate::error::{check_non_negative, check_positive};
+use crate::catalogue::{Rule, Tune};
 use crate::math::{
     asin, atan2, euler_rate_to_body, hypot, psi_matrix, sqrt, tan, wrap_angle, Vec3,
 };
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DerivativeForm, DirtyDerivative,
-    Error, Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
+    OuterCommand, RefPoint, Result, StateIn, StateOut,
 };
 
-/// Gains and limits of [`Pid`] (defaults: the gain rule of the module docs).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct PidGains {
-    /// `K_pos`: position P gain per W axis, 1/s (m/s of velocity setpoint per m of error).
-    pub pos_p: [f64; 3],
-    /// `K_vp`: velocity P gain per W axis, 1/s (m/s² per m/s).
-    pub vel_p: [f64; 3],
-    /// `K_vi`: velocity I gain per W axis, 1/s² (m/s² per m/s·s).
-    pub vel_i: [f64; 3],
-    /// `K_vd`: velocity D gain per W axis, dimensionless (m/s² per m/s²), on the measured
-    /// acceleration minus the reference acceleration.
-    pub vel_d: [f64; 3],
-    /// `I_v,max`: clamp of the velocity integrator term per W axis, m/s².
-    pub vel_i_max: [f64; 3],
-    /// `τ_vd`: time constant of the velocity dirty derivative, s.
-    pub vel_d_tau: f64,
-    /// `v_max,xy`: limit of the horizontal speed setpoint, m/s.
-    pub vel_max_xy: f64,
-    /// `v_max,z`: limit of the vertical speed setpoint, m/s.
-    pub vel_max_z: f64,
-    /// `θ_max`: tilt limit of the thrust vector from `+z_W`, rad (in (0, π/2)).
-    pub tilt_max: f64,
-    /// `T_min`: minimum vertical thrust component, in units of the hover thrust `m g`.
-    pub thrust_min: f64,
-    /// `T_max`: maximum total thrust, in units of the hover thrust `m g` (> 1).
-    pub thrust_max: f64,
-    /// `K_att`: attitude P gain per Euler angle (roll, pitch, yaw), 1/s.
-    pub att_p: [f64; 3],
-    /// `Ω_max`: body-rate setpoint limit per body axis, rad/s.
-    pub rate_max: [f64; 3],
-    /// `K_rp`: body-rate P gain per body axis, 1/s (scaled by `J_i`: N·m per rad/s is
-    /// `J_i K_rp`).
-    pub rate_p: [f64; 3],
-    /// `K_ri`: body-rate I gain per body axis, 1/s² (scaled by `J_i`).
-    pub rate_i: [f64; 3],
-    /// `K_rd`: body-rate D gain per body axis, dimensionless (scaled by `J_i`), on the
-    /// measured angular acceleration.
-    pub rate_d: [f64; 3],
-    /// `I_r,max`: clamp of the rate integrator term per body axis, N·m (see the module
-    /// docs for the `AtBodyOrigin` plant).
-    pub rate_i_max: [f64; 3],
-    /// `τ_rd`: time constant of the body-rate dirty derivative, s.
-    pub rate_d_tau: f64,
-    /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
-    pub tau_d: f64,
-    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
-    pub derivative_form: DerivativeForm,
-}
-
-impl Default for PidGains {
-    fn default() -> Self {
-        PidGains {
-            pos_p: [1.5; 3],
-            vel_p: [4.0; 3],
-            vel_i: [2.0; 3],
-            vel_d: [0.1; 3],
-            vel_i_max: [2.0; 3],
-            vel_d_tau: 0.05,
-            vel_max_xy: 5.0,
-            vel_max_z: 2.0,
-            tilt_max: core::f64::consts::FRAC_PI_4,
-            thrust_min: 0.2,
-            thrust_max: 2.0,
-            att_p: [10.0; 3],
-            rate_max: [3.8, 3.8, 3.5],
-            rate_p: [40.0; 3],
-            rate_i: [400.0; 3],
-            rate_d: [0.1; 3],
-            rate_i_max: [1.0; 3],
-            rate_d_tau: 0.005,
-            tau_d: 0.05,
-            derivative_form: DerivativeForm::OutputFirst,
-        }
-    }
-}
-
-impl PidGains {
-    /// Checks every gain and limit; the first bad one is an [`Error::InvalidGain`] naming
-    /// it.
-    pub fn validate(&self) -> Result<()> {
-        for i in 0..3 {
-            let k = Some(i as u8);
-            check_positive("pos_p", k, self.pos_p[i])?;
-            check_positive("vel_p", k, self.vel_p[i])?;
-            check_non_negative("vel_i", k, self.vel_i[i])?;
-            check_non_negative("vel_d", k, self.vel_d[i])?;
-            check_non_negative("vel_i_max", k, self.vel_i_max[i])?;
-            check_positive("att_p", k, self.att_p[i])?;
-            check_positive("rate_max", k, self.rate_max[i])?;
-            check_positive("rate_p", k, self.rate_p[i])?;
-            check_non_negative("rate_i", k, self.rate_i[i])?;
-            check_non_negative("rate_d", k, self.rate_d[i])?;
-            check_non_negative("rate_i_max", k, self.rate_i_max[i])?;
-        }
-        check_positive("vel_d_tau", None, self.vel_d_tau)?;
-        check_positive("vel_max_xy", None, self.vel_max_xy)?;
-        check_positive("vel_max_z", None, self.vel_max_z)?;
-        check_positive("tilt_max", None, self.tilt_max)?;
-        if self.tilt_max >= core::f64::consts::FRAC_PI_2 {
-            return Err(Error::invalid_gain(
-                "tilt_max",
-                None,
-                self.tilt_max,
-                "a tilt in (0, π/2) rad",
-            ));
-        }
-        check_positive("thrust_min", None, self.thrust_min)?;
-        if self.thrust_min >= 1.0 {
-            return Err(Error::invalid_gain(
-                "thrust_min",
-                None,
-                self.thrust_min,
-                "a fraction of the hover thrust in (0, 1)",
-            ));
-        }
-        if !(self.thrust_max.is_finite() && self.thrust_max > 1.0) {
-            return Err(Error::invalid_gain(
-                "thrust_max",
-                None,
-                self.thrust_max,
-                "a finite multiple of the hover thrust > 1",
-            ));
-        }
-        check_positive("rate_d_tau", None, self.rate_d_tau)?;
-        check_positive("tau_d", None, self.tau_d)
+crate::gains! {
+    /// Gains and limits of [`Pid`] (defaults: the gain rule of the module docs). The loop
+    /// gains are tuned; the speed, tilt, thrust, rate and integrator limits describe the
+    /// vehicle and are not tuned by default.
+    pub struct PidGains {
+        /// `K_pos`: position P gain per W axis, 1/s (m/s of velocity setpoint per m of error).
+        pos_p: vector = [1.5; 3], "1/s", Rule::Positive, Tune::log(0.15, 15.0);
+        /// `K_vp`: velocity P gain per W axis, 1/s (m/s² per m/s).
+        vel_p: vector = [4.0; 3], "1/s", Rule::Positive, Tune::log(0.4, 40.0);
+        /// `K_vi`: velocity I gain per W axis, 1/s² (m/s² per m/s·s).
+        vel_i: vector = [2.0; 3], "1/s²", Rule::NonNegative, Tune::log(0.2, 20.0);
+        /// `K_vd`: velocity D gain per W axis, dimensionless (m/s² per m/s²), on the measured
+        /// acceleration minus the reference acceleration.
+        vel_d: vector = [0.1; 3], "1", Rule::NonNegative, Tune::log(0.01, 1.0);
+        /// `I_v,max`: clamp of the velocity integrator term per W axis, m/s².
+        vel_i_max: vector = [2.0; 3], "m/s²", Rule::NonNegative, Tune::log(0.2, 20.0).fixed();
+        /// `τ_vd`: time constant of the velocity dirty derivative, s.
+        vel_d_tau: float = 0.05, "s", Rule::Positive, Tune::log(0.005, 0.5);
+        /// `v_max,xy`: limit of the horizontal speed setpoint, m/s.
+        vel_max_xy: float = 5.0, "m/s", Rule::Positive, Tune::log(0.5, 50.0).fixed();
+        /// `v_max,z`: limit of the vertical speed setpoint, m/s.
+        vel_max_z: float = 2.0, "m/s", Rule::Positive, Tune::log(0.2, 20.0).fixed();
+        /// `θ_max`: tilt limit of the thrust vector from `+z_W`, rad (in (0, π/2)).
+        tilt_max: float = core::f64::consts::FRAC_PI_4, "rad",
+            Rule::PositiveBelow {
+                max: core::f64::consts::FRAC_PI_2,
+                expected: "a tilt in (0, π/2) rad",
+            },
+            Tune::linear(0.1, 1.5).fixed();
+        /// `T_min`: minimum vertical thrust component, in units of the hover thrust `m g`.
+        thrust_min: float = 0.2, "1",
+            Rule::PositiveBelow {
+                max: 1.0,
+                expected: "a fraction of the hover thrust in (0, 1)",
+            },
+            Tune::linear(0.0, 0.9).fixed();
+        /// `T_max`: maximum total thrust, in units of the hover thrust `m g` (> 1).
+        thrust_max: float = 2.0, "1",
+            Rule::Above {
+                min: 1.0,
+                expected: "a finite multiple of the hover thrust > 1",
+            },
+            Tune::linear(1.1, 4.0).fixed();
+        /// `K_att`: attitude P gain per Euler angle (roll, pitch, yaw), 1/s.
+        att_p: vector = [10.0; 3], "1/s", Rule::Positive, Tune::log(1.0, 100.0);
+        /// `Ω_max`: body-rate setpoint limit per body axis, rad/s.
+        rate_max: vector = [3.8, 3.8, 3.5], "rad/s", Rule::Positive,
+            Tune::log(0.4, 40.0).fixed();
+        /// `K_rp`: body-rate P gain per body axis, 1/s (scaled by `J_i`: N·m per rad/s is
+        /// `J_i K_rp`).
+        rate_p: vector = [40.0; 3], "1/s", Rule::Positive, Tune::log(4.0, 400.0);
+        /// `K_ri`: body-rate I gain per body axis, 1/s² (scaled by `J_i`).
+        rate_i: vector = [400.0; 3], "1/s²", Rule::NonNegative, Tune::log(40.0, 4000.0);
+        /// `K_rd`: body-rate D gain per body axis, dimensionless (scaled by `J_i`), on the
+        /// measured angular acceleration.
+        rate_d: vector = [0.1; 3], "1", Rule::NonNegative, Tune::log(0.01, 1.0);
+        /// `I_r,max`: clamp of the rate integrator term per body axis, N·m (see the module
+        /// docs for the `AtBodyOrigin` plant).
+        rate_i_max: vector = [1.0; 3], "N·m", Rule::NonNegative, Tune::log(0.1, 10.0).fixed();
+        /// `τ_rd`: time constant of the body-rate dirty derivative, s.
+        rate_d_tau: float = 0.005, "s", Rule::Positive, Tune::log(0.0005, 0.05);
+        /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
+        tau_d: float = 0.05, "s", Rule::Positive, Tune::log(0.01, 0.25);
+        /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+        derivative_form: (choice DerivativeForm) = DerivativeForm::OutputFirst, "",
+            Rule::Any, Tune::OPTION;
     }
 }
 
@@ -350,25 +288,28 @@ impl Controller for Pid {
     }
 
     fn save_state(&self, out: &mut [f64]) {
-        let out = &mut out[..Self::STATE_LEN];
-        put_option(&mut out[0..4], self.deriv.state());
-        put_option(&mut out[4..8], self.vel_deriv.state());
-        put_option(&mut out[8..12], self.rate_deriv.state());
-        put3(&mut out[12..15], &self.att_ref);
-        put3(&mut out[15..18], &self.att_ref_rate);
-        put3(&mut out[18..21], &self.vel_int);
-        put3(&mut out[21..24], &self.rate_int);
+        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
+        w.option(self.deriv.state())
+            .option(self.vel_deriv.state())
+            .option(self.rate_deriv.state())
+            .vec3(&self.att_ref)
+            .vec3(&self.att_ref_rate)
+            .vec3(&self.vel_int)
+            .vec3(&self.rate_int);
+        debug_assert_eq!(w.len(), Self::STATE_LEN);
     }
 
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
-        self.deriv.set_state(get_option(&s[0..4]));
-        self.vel_deriv.set_state(get_option(&s[4..8]));
-        self.rate_deriv.set_state(get_option(&s[8..12]));
-        self.att_ref = get3(&s[12..15]);
-        self.att_ref_rate = get3(&s[15..18]);
-        self.vel_int = get3(&s[18..21]);
-        self.rate_int = get3(&s[21..24]);
+        let mut r = StateIn::new(s);
+        self.deriv.set_state(r.option());
+        self.vel_deriv.set_state(r.option());
+        self.rate_deriv.set_state(r.option());
+        self.att_ref = r.vec3();
+        self.att_ref_rate = r.vec3();
+        self.vel_int = r.vec3();
+        self.rate_int = r.vec3();
+        debug_assert_eq!(r.len(), Self::STATE_LEN);
         Ok(())
     }
 }

@@ -2,94 +2,50 @@
 //! saturated robust term and attitude decoupling; command-filtered adaptive attitude
 //! loop with a disturbance observer (DOB).
 
-use crate::error::{check_non_negative, check_positive};
+use crate::catalogue::{Rule, Tune};
 use crate::math::{asin, atan2, exp, psi_matrix, Vec3};
 use crate::{
-    check_state, get3, get_option, put3, put_option, sgn, Controller, DerivativeForm,
-    DirtyDerivative, Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, sgn, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
+    OuterCommand, RefPoint, Result, StateIn, StateOut,
 };
 
-/// Gains and switches of [`Proposed`] (defaults: paper §IV-A, SPEC §5a).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct ProposedGains {
-    /// `Λ` diagonal, 1/s.
-    pub lambda: [f64; 3],
-    /// `β`, m/s².
-    pub beta: f64,
-    /// `ρ1`.
-    pub rho1: f64,
-    /// `ε`.
-    pub epsilon: f64,
-    /// `k1, k3, k5`: angle-error gains (roll, pitch, yaw), 1/s.
-    pub k_angle: [f64; 3],
-    /// `k2, k4, k6`: rate-error gains (roll, pitch, yaw), N·m·s/rad.
-    pub k_rate: [f64; 3],
-    /// `ξ`: adaptation rate of `Δ̂_c`.
-    pub xi: f64,
-    /// `ν`: DOB smoothing constant.
-    pub nu: f64,
-    /// `ρ_L`: robust term on the filtered error, rad/s.
-    pub rho_l: f64,
-    /// `ρ_a`: DOB bound, N·m.
-    pub rho_a: f64,
-    /// `α`: command-filter time constant, s.
-    pub alpha: f64,
-    /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
-    pub tau_d: f64,
-    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
-    pub derivative_form: DerivativeForm,
-    /// Command filter on (off: `ω_r = ω_rf`, `ω̇_r = 0`).
-    pub filter: bool,
-    /// Disturbance observer on (off: `f̂ = 0`).
-    pub dob: bool,
-    /// Adaptive law on (off: `Δ̂` frozen at 0).
-    pub adaptive: bool,
-}
-
-impl Default for ProposedGains {
-    fn default() -> Self {
-        ProposedGains {
-            lambda: [3.0; 3],
-            beta: 1.5,
-            rho1: 0.6,
-            epsilon: 0.1,
-            k_angle: [6.0; 3],
-            k_rate: [6.0; 3],
-            xi: 0.02,
-            nu: 0.01,
-            rho_l: 0.001,
-            rho_a: 0.4,
-            alpha: 0.01,
-            tau_d: 0.05,
-            derivative_form: DerivativeForm::OutputFirst,
-            filter: true,
-            dob: true,
-            adaptive: true,
-        }
-    }
-}
-
-impl ProposedGains {
-    /// Checks every gain; the first bad one is an [`crate::Error::InvalidGain`] naming it.
-    pub fn validate(&self) -> Result<()> {
-        for i in 0..3 {
-            let k = Some(i as u8);
-            check_positive("lambda", k, self.lambda[i])?;
-            check_positive("k_angle", k, self.k_angle[i])?;
-            check_positive("k_rate", k, self.k_rate[i])?;
-        }
-        check_non_negative("beta", None, self.beta)?;
-        check_positive("rho1", None, self.rho1)?;
-        check_positive("epsilon", None, self.epsilon)?;
-        check_non_negative("xi", None, self.xi)?;
-        check_positive("nu", None, self.nu)?;
-        check_non_negative("rho_l", None, self.rho_l)?;
-        check_non_negative("rho_a", None, self.rho_a)?;
-        check_positive("alpha", None, self.alpha)?;
-        check_positive("tau_d", None, self.tau_d)
+crate::gains! {
+    /// Gains and switches of [`Proposed`] (defaults: paper §IV-A, SPEC §5a). Tuning
+    /// ranges: one decade either side of the paper's gains, the DOB bound from 0 (linear).
+    pub struct ProposedGains {
+        /// `Λ` diagonal, 1/s.
+        lambda: vector = [3.0; 3], "1/s", Rule::Positive, Tune::log(0.3, 30.0);
+        /// `β`, m/s².
+        beta: float = 1.5, "m/s²", Rule::NonNegative, Tune::log(0.05, 15.0);
+        /// `ρ1`.
+        rho1: float = 0.6, "", Rule::Positive, Tune::log(0.06, 6.0);
+        /// `ε`.
+        epsilon: float = 0.1, "", Rule::Positive, Tune::log(0.01, 1.0);
+        /// `k1, k3, k5`: angle-error gains (roll, pitch, yaw), 1/s.
+        k_angle: vector = [6.0; 3], "1/s", Rule::Positive, Tune::log(0.6, 60.0);
+        /// `k2, k4, k6`: rate-error gains (roll, pitch, yaw), N·m·s/rad.
+        k_rate: vector = [6.0; 3], "N·m·s/rad", Rule::Positive, Tune::log(0.6, 60.0);
+        /// `ξ`: adaptation rate of `Δ̂_c`.
+        xi: float = 0.02, "", Rule::NonNegative, Tune::log(0.002, 0.2);
+        /// `ν`: DOB smoothing constant.
+        nu: float = 0.01, "", Rule::Positive, Tune::log(0.001, 0.1);
+        /// `ρ_L`: robust term on the filtered error, rad/s.
+        rho_l: float = 0.001, "rad/s", Rule::NonNegative, Tune::log(0.0001, 0.01);
+        /// `ρ_a`: DOB bound, N·m.
+        rho_a: float = 0.4, "N·m", Rule::NonNegative, Tune::linear(0.0, 1.0);
+        /// `α`: command-filter time constant, s.
+        alpha: float = 0.01, "s", Rule::Positive, Tune::log(0.002, 0.05);
+        /// `τ_d`: dirty-derivative time constant for `Φ̇_r`, s.
+        tau_d: float = 0.05, "s", Rule::Positive, Tune::log(0.01, 0.25);
+        /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+        derivative_form: (choice DerivativeForm) = DerivativeForm::OutputFirst, "",
+            Rule::Any, Tune::OPTION;
+        /// Command filter on (off: `ω_r = ω_rf`, `ω̇_r = 0`).
+        filter: switch = true, "", Rule::Any, Tune::OPTION;
+        /// Disturbance observer on (off: `f̂ = 0`).
+        dob: switch = true, "", Rule::Any, Tune::OPTION;
+        /// Adaptive law on (off: `Δ̂` frozen at 0).
+        adaptive: switch = true, "", Rule::Any, Tune::OPTION;
     }
 }
 
@@ -234,23 +190,26 @@ impl Controller for Proposed {
     }
 
     fn save_state(&self, out: &mut [f64]) {
-        let out = &mut out[..Self::STATE_LEN];
-        put_option(&mut out[0..4], self.deriv.state());
-        put3(&mut out[4..7], &self.att_ref);
-        put3(&mut out[7..10], &self.att_ref_rate);
-        put_option(&mut out[10..14], self.omega_r);
-        put3(&mut out[14..17], &self.delta_hat);
-        put3(&mut out[17..20], &self.f_hat);
+        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
+        w.option(self.deriv.state())
+            .vec3(&self.att_ref)
+            .vec3(&self.att_ref_rate)
+            .option(self.omega_r)
+            .vec3(&self.delta_hat)
+            .vec3(&self.f_hat);
+        debug_assert_eq!(w.len(), Self::STATE_LEN);
     }
 
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
-        self.deriv.set_state(get_option(&s[0..4]));
-        self.att_ref = get3(&s[4..7]);
-        self.att_ref_rate = get3(&s[7..10]);
-        self.omega_r = get_option(&s[10..14]);
-        self.delta_hat = get3(&s[14..17]);
-        self.f_hat = get3(&s[17..20]);
+        let mut r = StateIn::new(s);
+        self.deriv.set_state(r.option());
+        self.att_ref = r.vec3();
+        self.att_ref_rate = r.vec3();
+        self.omega_r = r.option();
+        self.delta_hat = r.vec3();
+        self.f_hat = r.vec3();
+        debug_assert_eq!(r.len(), Self::STATE_LEN);
         Ok(())
     }
 }

@@ -44,11 +44,11 @@
 //! The controller has no integral action: a constant external force leaves a position
 //! offset `≈ F_ext/k_x` and a constant external moment an attitude offset `≈ τ_ext/k_R`.
 
-use crate::error::check_positive;
+use crate::catalogue::{Rule, Tune};
 use crate::math::{euler_from_matrix, euler_rate_to_body, sin_cos, Mat3, Vec3};
 use crate::{
-    check_state, get3, get_option, put3, put_option, Controller, DerivativeForm, DirtyDerivative,
-    Measured, Nominal, OuterCommand, RefPoint, Result,
+    check_state, Controller, DerivativeForm, DirtyDerivative, Measured, Nominal, OuterCommand,
+    RefPoint, Result, StateIn, StateOut,
 };
 
 /// Nominal total mass the default gains are scaled to, kg (1.9 kg UAM + 1 kg payload).
@@ -64,38 +64,40 @@ pub const RULE_ATT_FACTOR: f64 = 10.0;
 /// Default attitude-loop damping ratio `ζ_R`.
 pub const RULE_ZETA_R: f64 = 1.0;
 
-/// Gains of [`Se3`] (defaults: [`Se3Gains::from_rule`] with the `RULE_*` constants).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct Se3Gains {
-    /// Position gain `k_x`, N/m.
-    pub k_x: f64,
-    /// Velocity gain `k_v`, N·s/m.
-    pub k_v: f64,
-    /// Attitude gains `k_R` per body axis, N·m/rad.
-    pub k_r: [f64; 3],
-    /// Angular-rate gains `k_Ω` per body axis, N·m·s/rad.
-    pub k_omega: [f64; 3],
-    /// Dirty-derivative time constant for `Φ̇_r` (and hence `Ω_d`), s.
-    pub tau_d: f64,
-    /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
-    pub derivative_form: DerivativeForm,
-    /// Use `Ω_d` from the dirty derivative in `e_Ω` (off: `Ω_d = 0`).
-    pub rate_feedforward: bool,
-}
+/// SE(3) default attitude bandwidth `ω_R = n ω_x`, rad/s (the gain rule's).
+const RULE_W_R: f64 = RULE_ATT_FACTOR * RULE_OMEGA_X;
 
-impl Default for Se3Gains {
-    fn default() -> Self {
-        Se3Gains::from_rule(
-            RULE_MASS,
-            RULE_INERTIA,
-            RULE_OMEGA_X,
-            RULE_ZETA_X,
-            RULE_ATT_FACTOR,
-            RULE_ZETA_R,
-        )
+crate::gains! {
+    /// Gains of [`Se3`] (defaults: [`Se3Gains::from_rule`] with the `RULE_*` constants,
+    /// written out as constants in the same order of operations). Tuning ranges: about
+    /// a decade either side of the defaults (`k_x = 26.1`, `k_v = 17.4`, `k_R ≈ 19–33`,
+    /// `k_Ω ≈ 1.3–2.2`).
+    pub struct Se3Gains {
+        /// Position gain `k_x`, N/m.
+        k_x: float = RULE_MASS * RULE_OMEGA_X * RULE_OMEGA_X, "N/m", Rule::Positive,
+            Tune::log(2.0, 200.0);
+        /// Velocity gain `k_v`, N·s/m.
+        k_v: float = 2.0 * RULE_ZETA_X * RULE_MASS * RULE_OMEGA_X, "N·s/m", Rule::Positive,
+            Tune::log(1.5, 150.0);
+        /// Attitude gains `k_R` per body axis, N·m/rad.
+        k_r: vector = [
+            RULE_INERTIA[0] * RULE_W_R * RULE_W_R,
+            RULE_INERTIA[1] * RULE_W_R * RULE_W_R,
+            RULE_INERTIA[2] * RULE_W_R * RULE_W_R,
+        ], "N·m/rad", Rule::Positive, Tune::log(2.0, 300.0);
+        /// Angular-rate gains `k_Ω` per body axis, N·m·s/rad.
+        k_omega: vector = [
+            2.0 * RULE_ZETA_R * RULE_INERTIA[0] * RULE_W_R,
+            2.0 * RULE_ZETA_R * RULE_INERTIA[1] * RULE_W_R,
+            2.0 * RULE_ZETA_R * RULE_INERTIA[2] * RULE_W_R,
+        ], "N·m·s/rad", Rule::Positive, Tune::log(0.1, 20.0);
+        /// Dirty-derivative time constant for `Φ̇_r` (and hence `Ω_d`), s.
+        tau_d: float = 0.05, "s", Rule::Positive, Tune::log(0.01, 0.25);
+        /// Step order of the `Φ̇_r` dirty derivative (default: output first, SPEC §5a).
+        derivative_form: (choice DerivativeForm) = DerivativeForm::OutputFirst, "",
+            Rule::Any, Tune::OPTION;
+        /// Use `Ω_d` from the dirty derivative in `e_Ω` (off: `Ω_d = 0`).
+        rate_feedforward: switch = true, "", Rule::Any, Tune::OPTION;
     }
 }
 
@@ -118,22 +120,8 @@ impl Se3Gains {
             k_v: 2.0 * zeta_x * mass * omega_x,
             k_r: inertia.map(|j| j * w_r * w_r),
             k_omega: inertia.map(|j| 2.0 * zeta_r * j * w_r),
-            tau_d: 0.05,
-            derivative_form: DerivativeForm::OutputFirst,
-            rate_feedforward: true,
+            ..Se3Gains::default()
         }
-    }
-
-    /// Checks every gain; the first bad one is an [`crate::Error::InvalidGain`] naming it.
-    pub fn validate(&self) -> Result<()> {
-        check_positive("k_x", None, self.k_x)?;
-        check_positive("k_v", None, self.k_v)?;
-        for i in 0..3 {
-            let k = Some(i as u8);
-            check_positive("k_r", k, self.k_r[i])?;
-            check_positive("k_omega", k, self.k_omega[i])?;
-        }
-        check_positive("tau_d", None, self.tau_d)
     }
 }
 
@@ -258,17 +246,20 @@ impl Controller for Se3 {
     }
 
     fn save_state(&self, out: &mut [f64]) {
-        let out = &mut out[..Self::STATE_LEN];
-        put_option(&mut out[0..4], self.deriv.state());
-        out[4..13].copy_from_slice(self.r_d.as_slice());
-        put3(&mut out[13..16], &self.omega_d);
+        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
+        w.option(self.deriv.state())
+            .slice(self.r_d.as_slice())
+            .vec3(&self.omega_d);
+        debug_assert_eq!(w.len(), Self::STATE_LEN);
     }
 
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
-        self.deriv.set_state(get_option(&s[0..4]));
-        self.r_d = Mat3::from_column_slice(&s[4..13]);
-        self.omega_d = get3(&s[13..16]);
+        let mut r = StateIn::new(s);
+        self.deriv.set_state(r.option());
+        self.r_d = Mat3::from_column_slice(r.slice(9));
+        self.omega_d = r.vec3();
+        debug_assert_eq!(r.len(), Self::STATE_LEN);
         Ok(())
     }
 }
@@ -294,6 +285,23 @@ mod tests {
     use super::*;
     use crate::math::{quat_from_euler, skew};
     use nalgebra::Rotation3;
+
+    #[test]
+    fn the_default_gains_are_the_gain_rule_bit_for_bit() {
+        let rule = Se3Gains::from_rule(
+            RULE_MASS,
+            RULE_INERTIA,
+            RULE_OMEGA_X,
+            RULE_ZETA_X,
+            RULE_ATT_FACTOR,
+            RULE_ZETA_R,
+        );
+        assert_eq!(Se3Gains::default(), rule);
+        let other = Se3Gains::from_rule(2.0, [0.1, 0.2, 0.3], 2.0, 0.7, 5.0, 0.9);
+        assert_eq!(other.k_x, 8.0);
+        assert!((other.k_omega[2] - 2.0 * 0.9 * 0.3 * 10.0).abs() < 1e-12);
+        assert_eq!(other.tau_d, 0.05);
+    }
 
     fn nominal() -> Nominal {
         Nominal {

@@ -8,82 +8,107 @@
 //! and snapshot/restore ([`Controller::save_state`], [`Controller::restore_state`]); no
 //! update allocates.
 
+pub use uamkit_control::catalogue::MAX_GAIN_TEXT;
 pub use uamkit_control::*;
 
-/// A controller and its gains, as data (TOML `[controller] type = "..."`).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
-pub enum ControllerConfig {
-    /// The paper's proposed controller (SPEC §5a).
-    Proposed(ProposedGains),
-    /// The reconstructed baseline "\[23\]" (SPEC §5b).
-    Baseline(BaselineGains),
-    /// Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010; SPEC §5c).
-    #[cfg_attr(feature = "scenario", serde(rename = "se3"))]
-    Se3(Se3Gains),
-    /// PX4-style cascaded P/PID (SPEC §5c).
-    #[cfg_attr(feature = "scenario", serde(rename = "pid"))]
-    Pid(PidGains),
+macro_rules! controller_config {
+    ($(
+        $(#[doc = $doc:literal])*
+        $variant:ident {
+            name: $name:literal,
+            code: $code:literal,
+            label: $label:literal,
+            gains: $gains:path,
+            controller: $ctrl:path $(,)?
+        },
+    )*) => {
+        /// A controller and its gains, as data (TOML `[controller] type = "..."`).
+        #[derive(Debug, Clone, PartialEq)]
+        #[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+        #[cfg_attr(feature = "scenario", serde(tag = "type"))]
+        pub enum ControllerConfig {
+            $(
+                $(#[doc = $doc])*
+                #[cfg_attr(feature = "scenario", serde(rename = $name))]
+                $variant($gains),
+            )*
+        }
+
+        impl ControllerConfig {
+            /// The accepted `type` names (the registry's, [`uamkit_control::registry`]).
+            pub const NAMES: &'static [&'static str] = &[$($name),*];
+
+            /// Default configuration of the controller called `name`.
+            pub fn from_name(name: &str) -> crate::Result<Self> {
+                match name {
+                    $( $name => Ok(ControllerConfig::$variant(<$gains>::default())), )*
+                    _ => Err(crate::Error::Unknown {
+                        kind: "controller".into(),
+                        name: name.into(),
+                        known: Self::NAMES.join(", "),
+                    }),
+                }
+            }
+
+            /// The `type` name.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $( ControllerConfig::$variant(_) => $name, )*
+                }
+            }
+
+            /// The catalogue of the gains of this controller type, in field order.
+            pub fn gains(&self) -> &'static [GainSpec] {
+                match self {
+                    $( ControllerConfig::$variant(_) => <$gains>::GAINS, )*
+                }
+            }
+
+            /// Checks every gain with the catalogue's rules, then the magnitude cap
+            /// ([`MAX_GAIN`]); `field` is the dotted prefix used in error messages (the
+            /// scenario's `controller`).
+            pub fn validate(&self, field: &str) -> crate::Result<()> {
+                let r = match self {
+                    $( ControllerConfig::$variant(g) => Gains::check(g), )*
+                };
+                r.map_err(|e| from_control(e, field))
+            }
+
+            /// [`ControllerConfig::validate`] in two parts, the rules of every gain then
+            /// the magnitude cap of every gain (a scenario checks the cap after its
+            /// other fields).
+            pub(crate) fn validate_rules(&self, field: &str) -> crate::Result<()> {
+                let r = match self {
+                    $( ControllerConfig::$variant(g) => Gains::validate(g), )*
+                };
+                r.map_err(|e| from_control(e, field))
+            }
+
+            /// The magnitude cap part of [`ControllerConfig::validate`].
+            pub(crate) fn check_magnitudes(&self, field: &str) -> crate::Result<()> {
+                let r = match self {
+                    $( ControllerConfig::$variant(g) => Gains::check_magnitudes(g), )*
+                };
+                r.map_err(|e| from_control(e, field))
+            }
+
+            /// Builds the controller for the given nominal model (validates first).
+            pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
+                self.validate(uamkit_control::FIELD_PREFIX)?;
+                Ok(match self {
+                    $( ControllerConfig::$variant(g) => Box::new(<$ctrl>::new(g.clone(), *nominal)), )*
+                })
+            }
+        }
+    };
 }
+
+uamkit_control::for_each_controller!(controller_config);
 
 impl Default for ControllerConfig {
     fn default() -> Self {
         ControllerConfig::Proposed(ProposedGains::default())
-    }
-}
-
-impl ControllerConfig {
-    /// The accepted `type` names.
-    pub const NAMES: &'static [&'static str] = &["proposed", "baseline", "se3", "pid"];
-
-    /// Default configuration of the controller called `name`.
-    pub fn from_name(name: &str) -> crate::Result<Self> {
-        match name {
-            "proposed" => Ok(ControllerConfig::Proposed(ProposedGains::default())),
-            "baseline" => Ok(ControllerConfig::Baseline(BaselineGains::default())),
-            "se3" => Ok(ControllerConfig::Se3(Se3Gains::default())),
-            "pid" => Ok(ControllerConfig::Pid(PidGains::default())),
-            _ => Err(crate::Error::Unknown {
-                kind: "controller".into(),
-                name: name.into(),
-                known: Self::NAMES.join(", "),
-            }),
-        }
-    }
-
-    /// The `type` name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            ControllerConfig::Proposed(_) => "proposed",
-            ControllerConfig::Baseline(_) => "baseline",
-            ControllerConfig::Se3(_) => "se3",
-            ControllerConfig::Pid(_) => "pid",
-        }
-    }
-
-    /// Checks every gain; `field` is the dotted prefix used in error messages (the
-    /// scenario's `controller`).
-    pub fn validate(&self, field: &str) -> crate::Result<()> {
-        let r = match self {
-            ControllerConfig::Proposed(g) => g.validate(),
-            ControllerConfig::Baseline(g) => g.validate(),
-            ControllerConfig::Se3(g) => g.validate(),
-            ControllerConfig::Pid(g) => g.validate(),
-        };
-        r.map_err(|e| from_control(e, field))
-    }
-
-    /// Builds the controller for the given nominal model (validates first).
-    pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
-        self.validate(uamkit_control::FIELD_PREFIX)?;
-        Ok(match self {
-            ControllerConfig::Proposed(g) => Box::new(Proposed::new(g.clone(), *nominal)),
-            ControllerConfig::Baseline(g) => Box::new(Baseline::new(g.clone(), *nominal)),
-            ControllerConfig::Se3(g) => Box::new(Se3::new(g.clone(), *nominal)),
-            ControllerConfig::Pid(g) => Box::new(Pid::new(g.clone(), *nominal)),
-        })
     }
 }
 
@@ -104,6 +129,17 @@ pub fn from_control(e: uamkit_control::Error, field: &str) -> crate::Error {
                 None => format!("{field}.{name}"),
             };
             crate::Error::invalid(path, value, expected)
+        }
+        uamkit_control::Error::GainTooLarge {
+            field: name,
+            index,
+            value,
+        } => {
+            let path = match index {
+                Some(i) => format!("{field}.{name}[{i}]"),
+                None => format!("{field}.{name}"),
+            };
+            crate::Error::invalid(path, format!("{value:e}"), MAX_GAIN_TEXT)
         }
         other => crate::Error::Controller {
             t: f64::NAN,

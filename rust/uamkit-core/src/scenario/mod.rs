@@ -200,7 +200,7 @@ impl Scenario {
         }
         self.disturbance.validate("disturbance")?;
         self.trajectory.validate("trajectory")?;
-        self.controller.validate("controller")?;
+        self.controller.validate_rules("controller")?;
         let i = &self.initial;
         check_finite3("initial.position", &i.position)?;
         check_finite3("initial.velocity", &i.velocity)?;
@@ -214,9 +214,7 @@ impl Scenario {
         if let Some(s) = &self.sensors {
             s.validate("sensors", self.rates.inner_dt)?;
         }
-        let gains =
-            toml::Value::try_from(&self.controller).map_err(|e| Error::Parse(e.to_string()))?;
-        check_gain_magnitudes(&gains, "controller")
+        self.controller.check_magnitudes("controller")
     }
 
     /// A copy running the controller `name` (`proposed`, `baseline`, …), by the override
@@ -323,34 +321,9 @@ impl Scenario {
     }
 }
 
-/// The largest magnitude a controller gain may have: far above any useful gain (the
-/// shipped ones are below 1e3), far below where the commands overflow `f64`.
-pub const MAX_GAIN: f64 = 1e6;
-
-/// Every number of the controller table `v` (at the dotted `path`) is at most
-/// [`MAX_GAIN`] in magnitude; the first that is not is an error naming it.
-fn check_gain_magnitudes(v: &toml::Value, path: &str) -> Result<()> {
-    match v {
-        toml::Value::Float(x) if x.abs() > MAX_GAIN => Err(Error::invalid(
-            path,
-            format!("{x:e}"),
-            "a gain of magnitude <= 1e6 (larger gains overflow the commands)",
-        )),
-        toml::Value::Integer(x) if x.unsigned_abs() as f64 > MAX_GAIN => Err(Error::invalid(
-            path,
-            x,
-            "a gain of magnitude <= 1e6 (larger gains overflow the commands)",
-        )),
-        toml::Value::Table(t) => t
-            .iter()
-            .try_for_each(|(k, x)| check_gain_magnitudes(x, &format!("{path}.{k}"))),
-        toml::Value::Array(a) => a
-            .iter()
-            .enumerate()
-            .try_for_each(|(i, x)| check_gain_magnitudes(x, &format!("{path}[{i}]"))),
-        _ => Ok(()),
-    }
-}
+/// The largest magnitude a controller gain may have (the catalogue's,
+/// [`uamkit_control::catalogue::MAX_GAIN`], checked by [`ControllerConfig::validate`]).
+pub use crate::control::MAX_GAIN;
 
 /// Each component of `v` (finite, checked before) is within the divergence `bound`.
 fn check_within(field: &str, v: &[f64; 3], bound: f64, unit: &str) -> Result<()> {
