@@ -422,6 +422,18 @@ pub fn markdown_table(kind: ModelKind) -> String {
                 .map(|(i, n)| format!("{} = {n}", i + 1))
                 .collect::<Vec<_>>()
                 .join(", ")
+        } else if let Some(spec) = g.gain.filter(|_| g.kind == Kind::Real) {
+            // A controller gain: its catalogue rule, exclusive ends as `(`, `)`.
+            match (spec.rule.min(), spec.rule.max()) {
+                (Some(a), Some(b)) => format!(
+                    "{}{}, {}{}",
+                    if a.exclusive { "(" } else { "[" },
+                    num(a.value),
+                    num(b.value),
+                    if b.exclusive { ")" } else { "]" }
+                ),
+                _ => String::new(),
+            }
         } else {
             match (g.min, g.max) {
                 (Some(a), Some(b)) => format!("[{}, {}]", num(a), num(b)),

@@ -524,7 +524,14 @@ impl Instance {
                     v.name
                 ));
             }
-            if g.causality == Causality::Parameter {
+            if let Some(spec) = g.gain.filter(|_| g.kind == Kind::Real) {
+                // A controller gain: the catalogue's rule, with the scenario's message
+                // (also the exclusive bounds the declared `min`/`max` cannot state).
+                let index = (g.len > 0).then_some(v.element as u8);
+                if let Err(e) = spec.rule.check(spec.name, index, *x) {
+                    return self.error(&format!("{fname}: {e}"));
+                }
+            } else if g.causality == Causality::Parameter {
                 let outside = g.min.is_some_and(|m| *x < m) || g.max.is_some_and(|m| *x > m);
                 let bad = match g.kind {
                     Kind::Real => !x.is_finite() || outside,

@@ -1897,3 +1897,134 @@ fn fmu_states_with_sensing_on_are_refused_and_work_without() {
     plant.restore(saved);
     assert_eq!(run(&plant), first);
 }
+
+#[test]
+fn controller_gains_are_refused_at_the_set_with_the_scenario_message() {
+    // The scenario path refuses rho1 = 2e6 (the magnitude cap) and rho1 = 0 (`> 0`, which
+    // FMI's inclusive `min` cannot state); the FMU refuses both at the set, with the same
+    // message, and keeps the old value.
+    let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+    let scenario_error =
+        |key: &str, value: &str| sc.with_override(key, value).unwrap_err().to_string();
+    let cases = [
+        ("rho1", 2e6, scenario_error("controller.rho1", "2e6")),
+        ("rho1", 0.0, scenario_error("controller.rho1", "0.0")),
+        (
+            "lambda[2]",
+            -1.0,
+            scenario_error("controller.lambda[1]", "-1.0"),
+        ),
+    ];
+    assert_eq!(
+        cases[0].2,
+        "invalid value for `controller.rho1`: 2e6 (expected a gain of magnitude <= 1e6 \
+         (larger gains overflow the commands))"
+    );
+    assert_eq!(
+        cases[1].2,
+        "invalid value for `controller.rho1`: 0 (expected a finite number > 0)"
+    );
+    let token = CString::new(ModelKind::Controller.table().token.clone()).unwrap();
+    let name = CString::new("gains").unwrap();
+    // SAFETY: valid arguments; the instance is freed at the end.
+    unsafe {
+        let c = fmi3_capturing(&name, &token);
+        assert!(!c.is_null());
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
+        for (var, value, message) in &cases {
+            let r = vr(ModelKind::Controller, var);
+            assert_eq!(fmi3SetFloat64(c, &r, 1, value, 1), ERROR, "{var} = {value}");
+            let want = format!("fmi3SetFloat64: {message}");
+            assert!(
+                LOG.lock().unwrap().iter().any(|m| m.ends_with(&want)),
+                "{want} not logged"
+            );
+        }
+        // Within the rule: accepted (1e6 itself is allowed, as in a scenario).
+        let r = vr(ModelKind::Controller, "rho1");
+        assert_eq!(fmi3SetFloat64(c, &r, 1, &1e6, 1), OK);
+        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.6, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        fmi3FreeInstance(c);
+    }
+    // FMI 2: the same check on fmi2SetReal (the SE(3) gain k_x below -1e6: the rule
+    // `> 0` speaks first, as in a scenario).
+    let fmu = Fmu2::new(ModelKind::Controller);
+    assert_eq!(fmu.set(&["rho1"], &[2e6]), ERROR);
+    assert_eq!(fmu.set(&["k_x"], &[-2e6]), ERROR);
+    assert_eq!(
+        fmu.set(&["tilt_max"], &[std::f64::consts::FRAC_PI_2]),
+        ERROR
+    );
+    assert_eq!(fmu.set(&["thrust_max"], &[1.0]), ERROR);
+    assert_eq!(fmu.set(&["thrust_max"], &[1.5]), OK);
+}
+
+#[test]
+fn controller_gain_variables_are_the_catalogue() {
+    use uamkit_core::control::catalogue::{GainKind, Value};
+    use uamkit_core::control::registry::KINDS;
+    let t = ModelKind::Controller.table();
+    let gains = crate::vars::controller_gains();
+    // Every gain of every controller has its variable, with its default as start value,
+    // its unit and the bounds of its rule.
+    for k in KINDS {
+        for spec in k.gains {
+            let g = t.vars[t.vr(spec.name)].group;
+            let declared = g.gain.expect("a gain variable");
+            assert_eq!(
+                (
+                    declared.name,
+                    declared.kind,
+                    declared.default,
+                    declared.rule
+                ),
+                (spec.name, spec.kind, spec.default, spec.rule)
+            );
+            assert_eq!(g.unit, crate::vars::fmi_unit(spec.unit), "{}", spec.name);
+            let (len, start): (usize, Vec<f64>) = match spec.default {
+                Value::Float(x) => (0, vec![x]),
+                Value::Vector3(a) => (3, a.to_vec()),
+                Value::Switch(b) => (0, vec![f64::from(u8::from(b))]),
+                Value::Choice(i) => (0, vec![(i + 1) as f64]),
+            };
+            assert_eq!(g.len, len, "{}", spec.name);
+            assert_eq!(g.start, start.as_slice(), "{}", spec.name);
+            if matches!(spec.kind, GainKind::Float | GainKind::Vector3) {
+                assert_eq!(g.min, spec.rule.min().map(|b| b.value), "{}", spec.name);
+                assert_eq!(g.max, spec.rule.max().map(|b| b.value), "{}", spec.name);
+                assert!(g.max.unwrap() <= uamkit_core::control::MAX_GAIN);
+            }
+            let users = &gains.iter().find(|(s, _)| s.name == spec.name).unwrap().1;
+            let who = if users.len() == KINDS.len() {
+                "Every controller"
+            } else {
+                k.label
+            };
+            assert!(
+                g.description.contains(who),
+                "{}: {}",
+                spec.name,
+                g.description
+            );
+        }
+    }
+    // ... and nothing else follows the shared parameters: the gain groups are the
+    // catalogue's names, once each, in the order the value references had before the
+    // catalogue (the choices last).
+    let names: Vec<&str> = gains.iter().map(|(s, _)| s.name).collect();
+    let first = t.vr("lambda");
+    let after: Vec<&str> = ModelKind::Controller
+        .groups()
+        .iter()
+        .filter(|g| g.gain.is_some())
+        .map(|g| g.base)
+        .collect();
+    assert_eq!(after, names);
+    assert_eq!(
+        (first, t.vr("rho1"), t.vr("k_x"), t.vr("derivative_form")),
+        (48, 52, 75, 124)
+    );
+    assert_eq!(t.vars.len(), 125);
+    assert_eq!(names.last(), Some(&"derivative_form"));
+}

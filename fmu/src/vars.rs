@@ -8,9 +8,8 @@
 //! Value references are the positions of the scalars in the expanded list (0 = `time`).
 
 use std::sync::LazyLock;
-use uamkit_core::control::{
-    RULE_ATT_FACTOR, RULE_INERTIA, RULE_MASS, RULE_OMEGA_X, RULE_ZETA_R, RULE_ZETA_X,
-};
+use uamkit_core::control::catalogue::{GainKind, GainSpec, Value};
+use uamkit_core::control::registry::{self, ControllerKind};
 
 /// Data type of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,6 +79,9 @@ pub struct Group {
     pub out_deps: &'static [&'static str],
     /// Outputs: the base names of the parameters and inputs the initial value depends on.
     pub init_deps: &'static [&'static str],
+    /// The controller model's gains: the catalogue entry, whose rule (with the bounds
+    /// FMI's inclusive `min`/`max` cannot state: `> 0`, `< π/2`) every set checks.
+    pub gain: Option<&'static GainSpec>,
 }
 
 impl Group {
@@ -121,6 +123,7 @@ const fn group(
         items: &[],
         out_deps: &[],
         init_deps: &[],
+        gain: None,
     }
 }
 
@@ -459,71 +462,10 @@ pub const PLANT: &[Group] = &[
 
 /// Every input of the controller model (the direct feedthrough of its outputs).
 const CTRL_INPUTS: &[&str] = &["X", "V", "q", "omega", "X_d", "V_d", "A_d", "yaw_d"];
-/// Every parameter and input of the controller model.
-const CTRL_ALL: &[&str] = &[
-    "X",
-    "V",
-    "q",
-    "omega",
-    "X_d",
-    "V_d",
-    "A_d",
-    "yaw_d",
-    "controller",
-    "mass",
-    "J",
-    "gravity",
-    "outer_period",
-    "inner_period",
-    "lambda",
-    "beta",
-    "rho1",
-    "epsilon",
-    "k_angle",
-    "k_rate",
-    "xi",
-    "nu",
-    "rho_l",
-    "rho_a",
-    "alpha",
-    "tau_d",
-    "filter",
-    "dob",
-    "adaptive",
-    "lambda_att",
-    "k_att",
-    "k_x",
-    "k_v",
-    "k_r",
-    "k_omega",
-    "rate_feedforward",
-    "pos_p",
-    "vel_p",
-    "vel_i",
-    "vel_d",
-    "vel_i_max",
-    "vel_d_tau",
-    "vel_max_xy",
-    "vel_max_z",
-    "tilt_max",
-    "thrust_min",
-    "thrust_max",
-    "att_p",
-    "rate_max",
-    "rate_p",
-    "rate_i",
-    "rate_d",
-    "rate_i_max",
-    "rate_d_tau",
-    "derivative_form",
-];
 
-/// SE(3) default attitude bandwidth `ω_R = n ω_x`, rad/s (the gain rule of
-/// `uamkit_control::Se3Gains::from_rule`, evaluated in the same order).
-const SE3_W_R: f64 = RULE_ATT_FACTOR * RULE_OMEGA_X;
-
-/// The controller model (SPEC §5, §7).
-pub const CONTROLLER: &[Group] = &[
+/// The controller model (SPEC §5, §7): the inputs, outputs and shared parameters below,
+/// then one parameter per gain name of the catalogue ([`controller_gains`]).
+const CONTROLLER_HEAD: &[Group] = &[
     TIME,
     // Inputs: measured state and reference.
     input("X", 3, "m", &[0.0], "Measured position of O (W frame)"),
@@ -547,7 +489,7 @@ pub const CONTROLLER: &[Group] = &[
         "N",
         "Total thrust command (from the last outer update)",
         CTRL_INPUTS,
-        CTRL_ALL,
+        &[],
     ),
     output(
         "tau",
@@ -555,7 +497,7 @@ pub const CONTROLLER: &[Group] = &[
         "N.m",
         "Body torque command (from the last inner update)",
         CTRL_INPUTS,
-        CTRL_ALL,
+        &[],
     ),
     output(
         "att_ref",
@@ -563,7 +505,7 @@ pub const CONTROLLER: &[Group] = &[
         "rad",
         "Attitude reference Phi_r (ZYX) of the last outer update",
         CTRL_INPUTS,
-        CTRL_ALL,
+        &[],
     ),
     output(
         "att_ref_rate",
@@ -571,7 +513,7 @@ pub const CONTROLLER: &[Group] = &[
         "rad/s",
         "Rate of the attitude reference (dirty derivative)",
         CTRL_INPUTS,
-        CTRL_ALL,
+        &[],
     ),
     output(
         "f_hat",
@@ -579,7 +521,7 @@ pub const CONTROLLER: &[Group] = &[
         "N.m",
         "External-moment estimate: DOB output (proposed), adaptive tau_hat (baseline), 0 (se3), minus the rate integrator (pid)",
         CTRL_INPUTS,
-        CTRL_ALL,
+        &[],
     ),
     output(
         "delta_hat",
@@ -587,15 +529,11 @@ pub const CONTROLLER: &[Group] = &[
         "",
         "Internal-disturbance estimate: Delta_hat (proposed), d_hat in m/s2 (baseline), 0 (se3), minus the velocity integrator in m/s2 (pid)",
         CTRL_INPUTS,
-        CTRL_ALL,
+        &[],
     ),
     // Parameters.
-    choice(
-        "controller",
-        &[1.0],
-        &["proposed", "baseline", "se3", "pid"],
-        "Controller: 1 = proposed (SPEC 5a), 2 = baseline [23] (SPEC 5b), 3 = geometric SE(3), 4 = PX4-style cascaded PID (SPEC 5c)",
-    ),
+    // Items and description from the registry (`controller_groups`).
+    choice("controller", &[1.0], &[], ""),
     param(
         "mass",
         0,
@@ -625,264 +563,142 @@ pub const CONTROLLER: &[Group] = &[
         &[0.001],
         "Period of the inner (attitude) update",
     ).at_least(0.0),
-    param(
-        "lambda",
-        3,
-        "1/s",
-        &[3.0],
-        "Proposed and baseline: sliding-surface gains Lambda",
-    ).at_least(0.0),
-    param("beta", 0, "m/s2", &[1.5], "Proposed: robust gain beta").at_least(0.0),
-    param(
-        "rho1",
-        0,
-        "",
-        &[0.6],
-        "Proposed and baseline: sliding-mode gain rho_1",
-    ).at_least(0.0),
-    param(
-        "epsilon",
-        0,
-        "",
-        &[0.1],
-        "Proposed and baseline: boundary-layer gain epsilon",
-    ).at_least(0.0),
-    param(
-        "k_angle",
-        3,
-        "1/s",
-        &[6.0],
-        "Proposed: angle-error gains k1, k3, k5",
-    ).at_least(0.0),
-    param(
-        "k_rate",
-        3,
-        "N.m.s/rad",
-        &[6.0],
-        "Proposed: rate-error gains k2, k4, k6",
-    ).at_least(0.0),
-    param(
-        "xi",
-        0,
-        "",
-        &[0.02],
-        "Proposed and baseline: adaptation rate xi",
-    ).at_least(0.0),
-    param("nu", 0, "", &[0.01], "Proposed: DOB smoothing constant nu").at_least(0.0),
-    param(
-        "rho_l",
-        0,
-        "rad/s",
-        &[0.001],
-        "Proposed: robust term rho_L on the filtered error",
-    ).at_least(0.0),
-    param("rho_a", 0, "N.m", &[0.4], "Proposed: DOB bound rho_a").at_least(0.0),
-    param(
-        "alpha",
-        0,
-        "s",
-        &[0.01],
-        "Proposed: command-filter time constant alpha",
-    ).at_least(0.0),
-    param(
-        "tau_d",
-        0,
-        "s",
-        &[0.05],
-        "Dirty-derivative time constant of the attitude reference (every controller)",
-    ).at_least(0.0),
-    flag("filter", "Proposed: command filter on"),
-    flag("dob", "Proposed: disturbance observer on"),
-    flag("adaptive", "Proposed: adaptive law on"),
-    param(
-        "lambda_att",
-        3,
-        "1/s",
-        &[6.0],
-        "Baseline: attitude sliding gains Lambda_Phi",
-    ).at_least(0.0),
-    param(
-        "k_att",
-        3,
-        "N.m.s/rad",
-        &[6.0],
-        "Baseline: attitude gains K_Phi",
-    ).at_least(0.0),
-    // SE(3) (defaults: the gain rule for m = 2.9 kg, J = J_b, omega_x = 3 rad/s, n = 10).
-    param(
-        "k_x",
-        0,
-        "N/m",
-        &[RULE_MASS * RULE_OMEGA_X * RULE_OMEGA_X],
-        "SE(3): position gain k_x",
-    ).at_least(0.0),
-    param(
-        "k_v",
-        0,
-        "N.s/m",
-        &[2.0 * RULE_ZETA_X * RULE_MASS * RULE_OMEGA_X],
-        "SE(3): velocity gain k_v",
-    ).at_least(0.0),
-    param(
-        "k_r",
-        3,
-        "N.m/rad",
-        &[
-            RULE_INERTIA[0] * SE3_W_R * SE3_W_R,
-            RULE_INERTIA[1] * SE3_W_R * SE3_W_R,
-            RULE_INERTIA[2] * SE3_W_R * SE3_W_R,
-        ],
-        "SE(3): attitude gains k_R per body axis",
-    ).at_least(0.0),
-    param(
-        "k_omega",
-        3,
-        "N.m.s/rad",
-        &[
-            2.0 * RULE_ZETA_R * RULE_INERTIA[0] * SE3_W_R,
-            2.0 * RULE_ZETA_R * RULE_INERTIA[1] * SE3_W_R,
-            2.0 * RULE_ZETA_R * RULE_INERTIA[2] * SE3_W_R,
-        ],
-        "SE(3): angular-rate gains k_Omega per body axis",
-    ).at_least(0.0),
-    flag(
-        "rate_feedforward",
-        "SE(3): desired body rates Omega_d from the dirty derivative in e_Omega",
-    ),
-    // PID (defaults: the gain rule of SPEC 5c).
-    param(
-        "pos_p",
-        3,
-        "1/s",
-        &[1.5],
-        "PID: position P gains K_pos per W axis",
-    ).at_least(0.0),
-    param(
-        "vel_p",
-        3,
-        "1/s",
-        &[4.0],
-        "PID: velocity P gains K_vp per W axis",
-    ).at_least(0.0),
-    param(
-        "vel_i",
-        3,
-        "1/s2",
-        &[2.0],
-        "PID: velocity I gains K_vi per W axis",
-    ).at_least(0.0),
-    param(
-        "vel_d",
-        3,
-        "",
-        &[0.1],
-        "PID: velocity D gains K_vd per W axis (on the measured acceleration)",
-    ).at_least(0.0),
-    param(
-        "vel_i_max",
-        3,
-        "m/s2",
-        &[2.0],
-        "PID: clamp of the velocity integrator term per W axis",
-    ).at_least(0.0),
-    param(
-        "vel_d_tau",
-        0,
-        "s",
-        &[0.05],
-        "PID: time constant of the velocity dirty derivative",
-    ).at_least(0.0),
-    param(
-        "vel_max_xy",
-        0,
-        "m/s",
-        &[5.0],
-        "PID: limit of the horizontal speed setpoint",
-    ).at_least(0.0),
-    param(
-        "vel_max_z",
-        0,
-        "m/s",
-        &[2.0],
-        "PID: limit of the vertical speed setpoint",
-    ).at_least(0.0),
-    param(
-        "tilt_max",
-        0,
-        "rad",
-        &[core::f64::consts::FRAC_PI_4],
-        "PID: tilt limit of the thrust vector, in (0, pi/2)",
-    ).within(0.0, std::f64::consts::FRAC_PI_2),
-    param(
-        "thrust_min",
-        0,
-        "",
-        &[0.2],
-        "PID: minimum vertical thrust, in units of the hover thrust m g (in (0, 1))",
-    ).within(0.0, 1.0),
-    param(
-        "thrust_max",
-        0,
-        "",
-        &[2.0],
-        "PID: maximum total thrust, in units of the hover thrust m g (> 1)",
-    ).at_least(1.0),
-    param(
-        "att_p",
-        3,
-        "1/s",
-        &[10.0],
-        "PID: attitude P gains K_att per Euler angle",
-    ).at_least(0.0),
-    param(
-        "rate_max",
-        3,
-        "rad/s",
-        &[3.8, 3.8, 3.5],
-        "PID: body-rate setpoint limits per body axis",
-    ).at_least(0.0),
-    param(
-        "rate_p",
-        3,
-        "1/s",
-        &[40.0],
-        "PID: body-rate P gains K_rp per body axis (scaled by J)",
-    ).at_least(0.0),
-    param(
-        "rate_i",
-        3,
-        "1/s2",
-        &[400.0],
-        "PID: body-rate I gains K_ri per body axis (scaled by J)",
-    ).at_least(0.0),
-    param(
-        "rate_d",
-        3,
-        "",
-        &[0.1],
-        "PID: body-rate D gains K_rd per body axis (scaled by J, on the measured angular acceleration)",
-    ).at_least(0.0),
-    param(
-        "rate_i_max",
-        3,
-        "N.m",
-        &[1.0],
-        "PID: clamp of the rate integrator term per body axis",
-    ).at_least(0.0),
-    param(
-        "rate_d_tau",
-        0,
-        "s",
-        &[0.005],
-        "PID: time constant of the body-rate dirty derivative",
-    ).at_least(0.0),
-    choice(
-        "derivative_form",
-        &[1.0],
-        &["output_first", "advance_first"],
-        "Step order of the attitude-reference dirty derivative (every controller): output_first = (Phi - z)/tau_d, then z updated (SPEC 5a); advance_first = z updated first (robustness checks)",
-    ),
 ];
+
+/// The gains of the controller model: every gain name of the registry's controllers
+/// once, in registry and field order, the choices (the derivative form) last; each with
+/// the controllers that read it (a gain shared by two controllers is declared alike by
+/// both, a test of `uamkit_control::registry`).
+pub fn controller_gains() -> Vec<(&'static GainSpec, Vec<&'static ControllerKind>)> {
+    let mut out: Vec<(&'static GainSpec, Vec<&'static ControllerKind>)> = Vec::new();
+    for choices in [false, true] {
+        for k in registry::KINDS {
+            for g in k.gains {
+                if (g.kind == GainKind::Choice) != choices {
+                    continue;
+                }
+                match out.iter_mut().find(|(s, _)| s.name == g.name) {
+                    Some((_, users)) => users.push(k),
+                    None => out.push((g, vec![k])),
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The FMI unit of a catalogue unit (`N·m·s/rad` → `N.m.s/rad`, `m/s²` → `m/s2`,
+/// dimensionless `1` → none).
+pub fn fmi_unit(unit: &str) -> String {
+    if unit == "1" {
+        return String::new();
+    }
+    unit.replace('·', ".").replace('²', "2")
+}
+
+/// The FMU description of a gain: the controllers that read it, then its doc comment
+/// (without Markdown code marks).
+fn gain_description(spec: &GainSpec, users: &[&ControllerKind]) -> String {
+    let who = if users.len() == registry::KINDS.len() {
+        "Every controller".to_string()
+    } else {
+        let labels: Vec<&str> = users.iter().map(|k| k.label).collect();
+        match labels.split_last() {
+            Some((last, [])) => last.to_string(),
+            Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+            None => String::new(),
+        }
+    };
+    let doc = spec.doc.replace('`', "");
+    // "Command filter on" reads "Proposed: command filter on" (not "Position gain k_x"'s
+    // symbols, which stay as they are).
+    let mut chars = doc.chars();
+    let doc = match (chars.next(), chars.next()) {
+        (Some(a), Some(b)) if a.is_ascii_uppercase() && b.is_ascii_lowercase() => {
+            a.to_ascii_lowercase().to_string() + &doc[1..]
+        }
+        _ => doc,
+    };
+    format!("{who}: {doc}")
+}
+
+fn leak<T>(v: Vec<T>) -> &'static [T] {
+    Vec::leak(v)
+}
+
+fn leak_str(s: String) -> &'static str {
+    String::leak(s)
+}
+
+/// The controller model's groups: [`CONTROLLER_HEAD`] with the registry's `controller`
+/// choice, then one group per gain of [`controller_gains`] (built once).
+fn controller_groups() -> Vec<Group> {
+    let gains = controller_gains();
+    let mut params: Vec<&'static str> = CTRL_INPUTS.to_vec();
+    params.extend(
+        CONTROLLER_HEAD
+            .iter()
+            .filter(|g| g.causality == Causality::Parameter)
+            .map(|g| g.base),
+    );
+    params.extend(gains.iter().map(|(s, _)| s.name));
+    let all: &'static [&'static str] = leak(params);
+    let names: Vec<&'static str> = registry::KINDS.iter().map(|k| k.name).collect();
+    let codes: Vec<String> = registry::KINDS
+        .iter()
+        .map(|k| format!("{} = {}", k.code, k.name))
+        .collect();
+    let mut out: Vec<Group> = CONTROLLER_HEAD
+        .iter()
+        .map(|g| {
+            let mut g = *g;
+            if g.causality == Causality::Output {
+                g.init_deps = all;
+            }
+            if g.base == "controller" {
+                g = choice("controller", &[1.0], leak(names.clone()), "");
+                g.description = leak_str(format!(
+                    "Controller: {} (docs/controllers.md)",
+                    codes.join(", ")
+                ));
+            }
+            g
+        })
+        .collect();
+    for (spec, users) in &gains {
+        let description = leak_str(gain_description(spec, users));
+        let unit = leak_str(fmi_unit(spec.unit));
+        let mut g = match spec.default {
+            Value::Float(x) => param(spec.name, 0, unit, leak(vec![x]), description),
+            Value::Vector3(a) => param(spec.name, 3, unit, leak(a.to_vec()), description),
+            Value::Switch(b) => {
+                let mut g = flag(spec.name, description);
+                g.start = leak(vec![f64::from(u8::from(b))]);
+                g
+            }
+            Value::Choice(i) => {
+                let items: Vec<&'static str> = spec
+                    .choices
+                    .iter()
+                    .map(|c| leak_str(c.replace('-', "_")))
+                    .collect();
+                choice(
+                    spec.name,
+                    leak(vec![(i + 1) as f64]),
+                    leak(items),
+                    description,
+                )
+            }
+        };
+        if g.kind == Kind::Real {
+            g.min = spec.rule.min().map(|b| b.value);
+            g.max = spec.rule.max().map(|b| b.value);
+        }
+        g.gain = Some(spec);
+        out.push(g);
+    }
+    out
+}
 
 /// The trivial model: 12 first-order lags of 4 inputs, the floor of the per-step cost
 /// of a host driving an FMU of this crate (the benchmark's reference).
@@ -1040,7 +856,10 @@ impl ModelKind {
     pub fn groups(self) -> &'static [Group] {
         match self {
             ModelKind::Plant => PLANT,
-            ModelKind::Controller => CONTROLLER,
+            ModelKind::Controller => {
+                static GROUPS: LazyLock<Vec<Group>> = LazyLock::new(controller_groups);
+                &GROUPS
+            }
             ModelKind::Trivial => TRIVIAL,
             ModelKind::Reference => REFERENCE,
         }

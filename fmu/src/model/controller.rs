@@ -3,10 +3,9 @@
 //! core's tick grid ([`Ticks`]) with the core's period ratio rule.
 
 use nalgebra::{Quaternion, UnitQuaternion};
-use uamkit_core::control::{
-    Baseline, BaselineGains, Controller, DerivativeForm, Measured, Nominal, Pid, PidGains,
-    Proposed, ProposedGains, Se3, Se3Gains,
-};
+use uamkit_core::control::catalogue::{GainKind, Gains, Value};
+use uamkit_core::control::registry;
+use uamkit_core::control::{Controller, Measured, Nominal};
 use uamkit_core::math::{euler_from_quat, Vec3};
 use uamkit_core::sim::{self, Ticks};
 use uamkit_core::trajectory::RefPoint;
@@ -14,7 +13,8 @@ use uamkit_core::trajectory::RefPoint;
 use super::{a3, positive, v3, Stop};
 use crate::vars::ModelKind;
 
-/// Value layout of the controller model.
+/// Value layout of the controller model: the inputs, outputs and shared parameters
+/// (the gains are read by name from the catalogue, [`read_gains`]).
 #[derive(Debug, Clone, Copy)]
 pub struct CtrlLayout {
     x: usize,
@@ -37,47 +37,6 @@ pub struct CtrlLayout {
     gravity: usize,
     outer_period: usize,
     inner_period: usize,
-    lambda: usize,
-    beta: usize,
-    rho1: usize,
-    epsilon: usize,
-    k_angle: usize,
-    k_rate: usize,
-    xi: usize,
-    nu: usize,
-    rho_l: usize,
-    rho_a: usize,
-    alpha: usize,
-    tau_d: usize,
-    filter: usize,
-    dob: usize,
-    adaptive: usize,
-    lambda_att: usize,
-    k_att: usize,
-    k_x: usize,
-    k_v: usize,
-    k_r: usize,
-    k_omega: usize,
-    rate_feedforward: usize,
-    pos_p: usize,
-    vel_p: usize,
-    vel_i: usize,
-    vel_d: usize,
-    vel_i_max: usize,
-    vel_d_tau: usize,
-    vel_max_xy: usize,
-    vel_max_z: usize,
-    tilt_max: usize,
-    thrust_min: usize,
-    thrust_max: usize,
-    att_p: usize,
-    rate_max: usize,
-    rate_p: usize,
-    rate_i: usize,
-    rate_d: usize,
-    rate_i_max: usize,
-    rate_d_tau: usize,
-    derivative_form: usize,
 }
 
 impl CtrlLayout {
@@ -105,49 +64,28 @@ impl CtrlLayout {
             gravity: t.vr("gravity"),
             outer_period: t.vr("outer_period"),
             inner_period: t.vr("inner_period"),
-            lambda: t.vr("lambda"),
-            beta: t.vr("beta"),
-            rho1: t.vr("rho1"),
-            epsilon: t.vr("epsilon"),
-            k_angle: t.vr("k_angle"),
-            k_rate: t.vr("k_rate"),
-            xi: t.vr("xi"),
-            nu: t.vr("nu"),
-            rho_l: t.vr("rho_l"),
-            rho_a: t.vr("rho_a"),
-            alpha: t.vr("alpha"),
-            tau_d: t.vr("tau_d"),
-            filter: t.vr("filter"),
-            dob: t.vr("dob"),
-            adaptive: t.vr("adaptive"),
-            lambda_att: t.vr("lambda_att"),
-            k_att: t.vr("k_att"),
-            k_x: t.vr("k_x"),
-            k_v: t.vr("k_v"),
-            k_r: t.vr("k_r"),
-            k_omega: t.vr("k_omega"),
-            rate_feedforward: t.vr("rate_feedforward"),
-            pos_p: t.vr("pos_p"),
-            vel_p: t.vr("vel_p"),
-            vel_i: t.vr("vel_i"),
-            vel_d: t.vr("vel_d"),
-            vel_i_max: t.vr("vel_i_max"),
-            vel_d_tau: t.vr("vel_d_tau"),
-            vel_max_xy: t.vr("vel_max_xy"),
-            vel_max_z: t.vr("vel_max_z"),
-            tilt_max: t.vr("tilt_max"),
-            thrust_min: t.vr("thrust_min"),
-            thrust_max: t.vr("thrust_max"),
-            att_p: t.vr("att_p"),
-            rate_max: t.vr("rate_max"),
-            rate_p: t.vr("rate_p"),
-            rate_i: t.vr("rate_i"),
-            rate_d: t.vr("rate_d"),
-            rate_i_max: t.vr("rate_i_max"),
-            rate_d_tau: t.vr("rate_d_tau"),
-            derivative_form: t.vr("derivative_form"),
         }
     }
+}
+
+/// The gains `G` from the FMU parameters in `values` (each catalogue entry from the
+/// variable of its name), checked with the catalogue's rules and magnitude cap.
+pub fn read_gains<G: Gains>(values: &[f64]) -> Result<G, String> {
+    let t = ModelKind::Controller.table();
+    let mut g = G::default();
+    for (i, spec) in G::GAINS.iter().enumerate() {
+        let at = t.vr(spec.name);
+        let value = match spec.kind {
+            GainKind::Float => Value::Float(values[at]),
+            GainKind::Vector3 => Value::Vector3(a3(values, at)),
+            GainKind::Switch => Value::Switch(values[at] != 0.0),
+            // The enumeration's items are 1-based (checked at the set).
+            GainKind::Choice => Value::Choice((values[at] as usize).saturating_sub(1)),
+        };
+        g.set(i, value).map_err(|e| e.to_string())?;
+    }
+    g.check().map_err(|e| e.to_string())?;
+    Ok(g)
 }
 
 impl Default for CtrlLayout {
@@ -156,52 +94,74 @@ impl Default for CtrlLayout {
     }
 }
 
-/// One of the controllers (concrete, so that it can be cloned and snapshotted).
-// One per instance (inside a boxed run): the variants' size difference does not matter.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone)]
-pub enum Ctrl {
-    /// SPEC §5a (`controller` = 1).
-    Proposed(Proposed),
-    /// SPEC §5b (`controller` = 2).
-    Baseline(Baseline),
-    /// Geometric SE(3), SPEC §5c (`controller` = 3).
-    Se3(Se3),
-    /// PX4-style cascaded PID, SPEC §5c (`controller` = 4).
-    Pid(Pid),
+macro_rules! ctrl_enum {
+    ($(
+        $(#[doc = $doc:literal])*
+        $variant:ident {
+            name: $name:literal,
+            code: $code:literal,
+            label: $label:literal,
+            gains: $gains:path,
+            controller: $ctrl:path $(,)?
+        },
+    )*) => {
+        /// One of the controllers of the registry (concrete, so that it can be cloned
+        /// and snapshotted); the `controller` parameter is its registry code.
+        // One per instance (inside a boxed run): the variants' size difference does not
+        // matter.
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Debug, Clone)]
+        pub enum Ctrl {
+            $( $(#[doc = $doc])* $variant($ctrl), )*
+        }
+
+        impl Ctrl {
+            /// The controller through its interface.
+            pub fn as_dyn(&self) -> &dyn Controller {
+                match self {
+                    $( Ctrl::$variant(c) => c, )*
+                }
+            }
+
+            /// The controller through its interface, mutably.
+            pub fn as_dyn_mut(&mut self) -> &mut dyn Controller {
+                match self {
+                    $( Ctrl::$variant(c) => c, )*
+                }
+            }
+
+            /// The value of the `controller` parameter that selects this controller.
+            pub fn code(&self) -> u8 {
+                match self {
+                    $( Ctrl::$variant(_) => $code, )*
+                }
+            }
+
+            /// The controller selected by the `controller` parameter (`code`), with its
+            /// gains read from `values`.
+            pub fn build(code: f64, values: &[f64], nominal: Nominal) -> Result<Ctrl, String> {
+                $(
+                    if code == f64::from($code) {
+                        let g: $gains = read_gains(values)?;
+                        return Ok(Ctrl::$variant(<$ctrl>::new(g, nominal)));
+                    }
+                )*
+                let known: Vec<String> = registry::KINDS
+                    .iter()
+                    .map(|k| format!("{} = {}", k.code, k.name))
+                    .collect();
+                Err(format!(
+                    "invalid value for `controller`: {code} (expected {})",
+                    known.join(", ")
+                ))
+            }
+        }
+    };
 }
 
+uamkit_core::control::for_each_controller!(ctrl_enum);
+
 impl Ctrl {
-    /// The controller through its interface.
-    pub fn as_dyn(&self) -> &dyn Controller {
-        match self {
-            Ctrl::Proposed(c) => c,
-            Ctrl::Baseline(c) => c,
-            Ctrl::Se3(c) => c,
-            Ctrl::Pid(c) => c,
-        }
-    }
-
-    /// The controller through its interface, mutably.
-    pub fn as_dyn_mut(&mut self) -> &mut dyn Controller {
-        match self {
-            Ctrl::Proposed(c) => c,
-            Ctrl::Baseline(c) => c,
-            Ctrl::Se3(c) => c,
-            Ctrl::Pid(c) => c,
-        }
-    }
-
-    /// The value of the `controller` parameter that selects this controller (1–4).
-    pub fn code(&self) -> u8 {
-        match self {
-            Ctrl::Proposed(_) => 1,
-            Ctrl::Baseline(_) => 2,
-            Ctrl::Se3(_) => 3,
-            Ctrl::Pid(_) => 4,
-        }
-    }
-
     /// The internal state ([`Controller::save_state`]).
     pub fn internal_state(&self) -> Vec<f64> {
         let c = self.as_dyn();
@@ -268,94 +228,7 @@ impl CtrlRun {
             ),
             gravity: positive("gravity", val(l.gravity))?,
         };
-        let flag = |i: usize| val(i) != 0.0;
-        let form = if val(l.derivative_form) == 2.0 {
-            DerivativeForm::AdvanceFirst
-        } else {
-            DerivativeForm::OutputFirst
-        };
-        let ctrl = match val(l.controller) {
-            1.0 => {
-                let g = ProposedGains {
-                    lambda: a3(values, l.lambda),
-                    beta: val(l.beta),
-                    rho1: val(l.rho1),
-                    epsilon: val(l.epsilon),
-                    k_angle: a3(values, l.k_angle),
-                    k_rate: a3(values, l.k_rate),
-                    xi: val(l.xi),
-                    nu: val(l.nu),
-                    rho_l: val(l.rho_l),
-                    rho_a: val(l.rho_a),
-                    alpha: val(l.alpha),
-                    tau_d: val(l.tau_d),
-                    derivative_form: form,
-                    filter: flag(l.filter),
-                    dob: flag(l.dob),
-                    adaptive: flag(l.adaptive),
-                };
-                g.validate().map_err(|e| e.to_string())?;
-                Ctrl::Proposed(Proposed::new(g, nominal))
-            }
-            2.0 => {
-                let g = BaselineGains {
-                    lambda: a3(values, l.lambda),
-                    rho1: val(l.rho1),
-                    epsilon: val(l.epsilon),
-                    lambda_att: a3(values, l.lambda_att),
-                    k_att: a3(values, l.k_att),
-                    xi: val(l.xi),
-                    tau_d: val(l.tau_d),
-                    derivative_form: form,
-                };
-                g.validate().map_err(|e| e.to_string())?;
-                Ctrl::Baseline(Baseline::new(g, nominal))
-            }
-            3.0 => {
-                let g = Se3Gains {
-                    k_x: val(l.k_x),
-                    k_v: val(l.k_v),
-                    k_r: a3(values, l.k_r),
-                    k_omega: a3(values, l.k_omega),
-                    tau_d: val(l.tau_d),
-                    derivative_form: form,
-                    rate_feedforward: flag(l.rate_feedforward),
-                };
-                g.validate().map_err(|e| e.to_string())?;
-                Ctrl::Se3(Se3::new(g, nominal))
-            }
-            4.0 => {
-                let g = PidGains {
-                    pos_p: a3(values, l.pos_p),
-                    vel_p: a3(values, l.vel_p),
-                    vel_i: a3(values, l.vel_i),
-                    vel_d: a3(values, l.vel_d),
-                    vel_i_max: a3(values, l.vel_i_max),
-                    vel_d_tau: val(l.vel_d_tau),
-                    vel_max_xy: val(l.vel_max_xy),
-                    vel_max_z: val(l.vel_max_z),
-                    tilt_max: val(l.tilt_max),
-                    thrust_min: val(l.thrust_min),
-                    thrust_max: val(l.thrust_max),
-                    att_p: a3(values, l.att_p),
-                    rate_max: a3(values, l.rate_max),
-                    rate_p: a3(values, l.rate_p),
-                    rate_i: a3(values, l.rate_i),
-                    rate_d: a3(values, l.rate_d),
-                    rate_i_max: a3(values, l.rate_i_max),
-                    rate_d_tau: val(l.rate_d_tau),
-                    tau_d: val(l.tau_d),
-                    derivative_form: form,
-                };
-                g.validate().map_err(|e| e.to_string())?;
-                Ctrl::Pid(Pid::new(g, nominal))
-            }
-            other => {
-                return Err(format!(
-                    "invalid value for `controller`: {other} (expected 1 = proposed, 2 = baseline, 3 = se3 or 4 = pid)"
-                ))
-            }
-        };
+        let ctrl = Ctrl::build(val(l.controller), values, nominal)?;
         let first = Ticks { h: inner_dt }.first_at_or_after(t0);
         let mut run = CtrlRun {
             lay: l,

@@ -78,6 +78,7 @@ macro_rules! controller_config {
             /// [`ControllerConfig::validate`] in two parts, the rules of every gain then
             /// the magnitude cap of every gain (a scenario checks the cap after its
             /// other fields).
+            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
             pub(crate) fn validate_rules(&self, field: &str) -> crate::Result<()> {
                 let r = match self {
                     $( ControllerConfig::$variant(g) => Gains::validate(g), )*
@@ -86,6 +87,7 @@ macro_rules! controller_config {
             }
 
             /// The magnitude cap part of [`ControllerConfig::validate`].
+            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
             pub(crate) fn check_magnitudes(&self, field: &str) -> crate::Result<()> {
                 let r = match self {
                     $( ControllerConfig::$variant(g) => Gains::check_magnitudes(g), )*
