@@ -259,8 +259,18 @@ impl PyNativeController {
         };
         let mut sc = base.with_controller(kind).map_err(to_py)?;
         if let Some(g) = gains {
+            // The keywords are the catalogue's gain names of this controller.
+            let known = sc.controller.gains();
             for (k, v) in g.iter() {
                 let key: String = k.extract()?;
+                if !known.iter().any(|s| s.name == key) {
+                    let names: Vec<&str> = known.iter().map(|s| s.name).collect();
+                    return Err(to_py(Error::Unknown {
+                        kind: format!("{} gain", sc.controller.name()),
+                        name: key,
+                        known: names.join(", "),
+                    }));
+                }
                 sc = sc
                     .with_override(&format!("controller.{key}"), &toml_literal(&v)?)
                     .map_err(to_py)?;

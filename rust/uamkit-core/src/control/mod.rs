@@ -114,6 +114,78 @@ impl Default for ControllerConfig {
     }
 }
 
+/// The catalogue table of `docs/controllers.md`: one section per controller of the
+/// registry, one row per gain with its kind, default, unit, accepted range (the rule and
+/// the magnitude cap), tuning range and scale, and doc
+/// (`cargo run -p uamkit-core --example catalogue` prints it).
+pub fn catalogue_markdown() -> String {
+    use uamkit_control::catalogue::{Bound, GainKind, Value};
+    let num = |x: f64| {
+        if x == MAX_GAIN {
+            "1e6".to_string()
+        } else {
+            format!("{x}")
+        }
+    };
+    let range = |lo: Option<Bound>, hi: Option<Bound>| match (lo, hi) {
+        (Some(a), Some(b)) => format!(
+            "{}{}, {}{}",
+            if a.exclusive { "(" } else { "[" },
+            num(a.value),
+            num(b.value),
+            if b.exclusive { ")" } else { "]" }
+        ),
+        _ => "any".to_string(),
+    };
+    let mut out = String::new();
+    for k in uamkit_control::registry::KINDS {
+        out.push_str(&format!(
+            "### `{}` (code {}, {})\n\n{}\n\n",
+            k.name, k.code, k.label, k.title
+        ));
+        out.push_str("| gain | kind | default | unit | accepted | tuning | meaning |\n");
+        out.push_str("|---|---|---|---|---|---|---|\n");
+        for g in k.gains {
+            let default = match g.default {
+                Value::Float(x) => format!("{x}"),
+                Value::Vector3(a) => format!("[{}, {}, {}]", a[0], a[1], a[2]),
+                Value::Switch(b) => format!("{b}"),
+                Value::Choice(i) => format!("\"{}\"", g.choices[i]),
+            };
+            let accepted = match g.kind {
+                GainKind::Choice => g
+                    .choices
+                    .iter()
+                    .map(|c| format!("\"{c}\""))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                GainKind::Switch => "true, false".to_string(),
+                _ => range(g.rule.min(), g.rule.max()),
+            };
+            let tuning = if matches!(g.kind, GainKind::Float | GainKind::Vector3) {
+                format!(
+                    "{} {}–{}{}",
+                    g.scale.name(),
+                    g.low,
+                    g.high,
+                    if g.tuned { "" } else { " (not by default)" }
+                )
+            } else {
+                "not tuned".to_string()
+            };
+            out.push_str(&format!(
+                "| `{}` | {} | `{default}` | {} | {accepted} | {tuning} | {} |\n",
+                g.name,
+                g.kind.name(),
+                g.unit,
+                g.doc.replace('|', "\\|")
+            ));
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// A control-crate error as a core error, gain names under the dotted prefix `field`:
 /// an invalid gain becomes [`crate::Error::Invalid`] (`field.name[i]`); every other error
 /// is raised by a running controller and becomes [`crate::Error::Controller`] with
@@ -160,6 +232,119 @@ impl From<uamkit_control::Error> for crate::Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_docs_catalogue_table_is_the_catalogue() {
+        let doc = include_str!("../../../../docs/controllers.md");
+        let begin = "<!-- catalogue: begin -->\n";
+        let end = "<!-- catalogue: end -->";
+        let a = doc.find(begin).expect("the begin marker") + begin.len();
+        let b = doc.find(end).expect("the end marker");
+        assert_eq!(
+            &doc[a..b],
+            catalogue_markdown(),
+            "docs/controllers.md is out of date: regenerate the catalogue table with \
+             `cargo run -p uamkit-core --example catalogue`"
+        );
+        // Every gain of every controller is a row of its section.
+        for k in uamkit_control::registry::KINDS {
+            let section = &doc[doc.find(&format!("### `{}`", k.name)).unwrap()..];
+            for g in k.gains {
+                assert!(section.contains(&format!("| `{}` |", g.name)), "{}", g.name);
+            }
+        }
+    }
+
+    #[test]
+    fn the_scenario_docs_list_the_catalogue() {
+        // docs/scenarios.md (rendered from the schema) has one section per controller,
+        // whose rows are the catalogue's gains, in field order, with their ranges.
+        let doc = include_str!("../../../../docs/scenarios.md");
+        for k in uamkit_control::registry::KINDS {
+            let head = format!("#### `controller` with `type = \"{}\"`", k.name);
+            let at = doc
+                .find(&head)
+                .unwrap_or_else(|| panic!("no section {head}"));
+            let section = &doc[at + head.len()..];
+            let section = &section[..section.find("\n#").unwrap_or(section.len())];
+            let rows: Vec<&str> = section
+                .lines()
+                .filter_map(|l| l.strip_prefix("| `controller."))
+                .filter_map(|l| l.split('`').next())
+                .collect();
+            let names: Vec<&str> = k.gains.iter().map(|g| g.name).collect();
+            assert_eq!(rows, names, "docs/scenarios.md, {}", k.name);
+        }
+        assert!(doc.contains("| `controller.rho1` | number | `0.6` | > 0.0, ≤ 1000000.0 |"));
+    }
+
+    #[cfg(feature = "schema")]
+    #[test]
+    fn the_schema_lists_the_catalogue_with_its_bounds() {
+        let schema = schemars::schema_for!(ControllerConfig);
+        let v = schema.as_value();
+        for k in uamkit_control::registry::KINDS {
+            let variant = v["oneOf"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|o| o["properties"]["type"]["const"] == k.name)
+                .unwrap_or_else(|| panic!("no variant {}", k.name));
+            // The struct's fields are inlined beside the `type` tag.
+            let props = variant["properties"].as_object().unwrap();
+            let names: Vec<&str> = props
+                .keys()
+                .map(String::as_str)
+                .filter(|k| *k != "type")
+                .collect();
+            let want: Vec<&str> = k.gains.iter().map(|g| g.name).collect();
+            assert_eq!(names, want, "{}", k.name);
+            for g in k.gains {
+                let p = &props[g.name];
+                let p = if p["type"] == "array" { &p["items"] } else { p };
+                if let Some(b) = g.rule.min() {
+                    let key = if b.exclusive {
+                        "exclusiveMinimum"
+                    } else {
+                        "minimum"
+                    };
+                    assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
+                }
+                if let Some(b) = g.rule.max() {
+                    let key = if b.exclusive {
+                        "exclusiveMaximum"
+                    } else {
+                        "maximum"
+                    };
+                    assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_config_is_the_registry() {
+        let names: Vec<&str> = uamkit_control::registry::KINDS
+            .iter()
+            .map(|k| k.name)
+            .collect();
+        assert_eq!(ControllerConfig::NAMES, names.as_slice());
+        for k in uamkit_control::registry::KINDS {
+            let c = ControllerConfig::from_name(k.name).unwrap();
+            assert_eq!(c.gains(), k.gains);
+            c.validate("controller").unwrap();
+        }
+        // The cap of the catalogue, after the rules, with the scenario's message.
+        let c = ControllerConfig::Proposed(ProposedGains {
+            rho1: 2e6,
+            ..Default::default()
+        });
+        assert_eq!(
+            c.validate("controller").unwrap_err().to_string(),
+            "invalid value for `controller.rho1`: 2e6 (expected a gain of magnitude <= 1e6 \
+             (larger gains overflow the commands))"
+        );
+    }
 
     #[test]
     fn names_round_trip() {
