@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -293,3 +294,31 @@ def test_a_raising_callable_propagates_as_itself() -> None:
         uamkit.simulate("hover", duration=1.0, reference=lambda t: (0.0, 0.0, 1.0))
     with pytest.raises(TypeError, match="reference must be callable"):
         uamkit.simulate("hover", duration=1.0, reference=3.0)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("cls", "name"),
+    [
+        (uamkit.Proposed, "proposed"),
+        (uamkit.Baseline, "baseline"),
+        (uamkit.Se3, "se3"),
+        (uamkit.Pid, "pid"),
+    ],
+)
+def test_native_controller_keywords_are_the_catalogue(cls: Any, name: str) -> None:
+    """A native controller class accepts exactly its catalogue's gains as keywords."""
+    import tomllib
+
+    names = [d["name"] for d in uamkit._core.gain_metadata(name)]
+    with pytest.raises(uamkit.ScenarioError) as e:
+        cls(no_such_gain=1.0)
+    assert str(e.value) == f"unknown {name} gain `no_such_gain` (known: {', '.join(names)})"
+    # Every catalogue name is a keyword: the defaults given back build the same controller.
+    table = tomllib.loads(cls().config_toml())["controller"]
+    assert sorted(k for k in table if k != "type") == sorted(names)
+    given = {k: v for k, v in table.items() if k != "type"}
+    assert cls(**given).config_toml() == cls().config_toml()
+    # The magnitude cap of the catalogue, with the scenario's message.
+    real = next(d["name"] for d in uamkit._core.gain_metadata(name) if d["kind"] == "float")
+    with pytest.raises(uamkit.ScenarioError, match=rf"controller\.{real}`: 2e6 \(expected a gain"):
+        cls(**{real: 2e6})
