@@ -150,9 +150,10 @@ macro_rules! ctrl_enum {
                     .iter()
                     .map(|k| format!("{} = {}", k.code, k.name))
                     .collect();
+                let (last, rest) = known.split_last().expect("a controller");
                 Err(format!(
-                    "invalid value for `controller`: {code} (expected {})",
-                    known.join(", ")
+                    "invalid value for `controller`: {code} (expected {} or {last})",
+                    rest.join(", ")
                 ))
             }
         }
