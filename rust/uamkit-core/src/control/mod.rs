@@ -8,25 +8,105 @@
 //! and snapshot/restore ([`Controller::save_state`], [`Controller::restore_state`]); no
 //! update allocates.
 
+pub use uamkit_control::catalogue::MAX_GAIN_TEXT;
 pub use uamkit_control::*;
 
-/// A controller and its gains, as data (TOML `[controller] type = "..."`).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
-pub enum ControllerConfig {
-    /// The paper's proposed controller (SPEC §5a).
-    Proposed(ProposedGains),
-    /// The reconstructed baseline "\[23\]" (SPEC §5b).
-    Baseline(BaselineGains),
-    /// Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010; SPEC §5c).
-    #[cfg_attr(feature = "scenario", serde(rename = "se3"))]
-    Se3(Se3Gains),
-    /// PX4-style cascaded P/PID (SPEC §5c).
-    #[cfg_attr(feature = "scenario", serde(rename = "pid"))]
-    Pid(PidGains),
+macro_rules! controller_config {
+    ($(
+        $(#[doc = $doc:literal])*
+        $variant:ident {
+            name: $name:literal,
+            code: $code:literal,
+            label: $label:literal,
+            gains: $gains:path,
+            controller: $ctrl:path $(,)?
+        },
+    )*) => {
+        /// A controller and its gains, as data (TOML `[controller] type = "..."`).
+        #[derive(Debug, Clone, PartialEq)]
+        #[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+        #[cfg_attr(feature = "scenario", serde(tag = "type"))]
+        pub enum ControllerConfig {
+            $(
+                $(#[doc = $doc])*
+                #[cfg_attr(feature = "scenario", serde(rename = $name))]
+                $variant($gains),
+            )*
+        }
+
+        impl ControllerConfig {
+            /// The accepted `type` names (the registry's, [`uamkit_control::registry`]).
+            pub const NAMES: &'static [&'static str] = &[$($name),*];
+
+            /// Default configuration of the controller called `name`.
+            pub fn from_name(name: &str) -> crate::Result<Self> {
+                match name {
+                    $( $name => Ok(ControllerConfig::$variant(<$gains>::default())), )*
+                    _ => Err(crate::Error::Unknown {
+                        kind: "controller".into(),
+                        name: name.into(),
+                        known: Self::NAMES.join(", "),
+                    }),
+                }
+            }
+
+            /// The `type` name.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $( ControllerConfig::$variant(_) => $name, )*
+                }
+            }
+
+            /// The catalogue of the gains of this controller type, in field order.
+            pub fn gains(&self) -> &'static [GainSpec] {
+                match self {
+                    $( ControllerConfig::$variant(_) => <$gains>::GAINS, )*
+                }
+            }
+
+            /// Checks every gain with the catalogue's rules, then the magnitude cap
+            /// ([`MAX_GAIN`]); `field` is the dotted prefix used in error messages (the
+            /// scenario's `controller`).
+            pub fn validate(&self, field: &str) -> crate::Result<()> {
+                let r = match self {
+                    $( ControllerConfig::$variant(g) => Gains::check(g), )*
+                };
+                r.map_err(|e| from_control(e, field))
+            }
+
+            /// [`ControllerConfig::validate`] in two parts, the rules of every gain then
+            /// the magnitude cap of every gain (a scenario checks the cap after its
+            /// other fields).
+            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
+            pub(crate) fn validate_rules(&self, field: &str) -> crate::Result<()> {
+                let r = match self {
+                    $( ControllerConfig::$variant(g) => Gains::validate(g), )*
+                };
+                r.map_err(|e| from_control(e, field))
+            }
+
+            /// The magnitude cap part of [`ControllerConfig::validate`].
+            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
+            pub(crate) fn check_magnitudes(&self, field: &str) -> crate::Result<()> {
+                let r = match self {
+                    $( ControllerConfig::$variant(g) => Gains::check_magnitudes(g), )*
+                };
+                r.map_err(|e| from_control(e, field))
+            }
+
+            /// Builds the controller for the given nominal model (validates first).
+            pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
+                self.validate(uamkit_control::FIELD_PREFIX)?;
+                Ok(match self {
+                    $( ControllerConfig::$variant(g) => Box::new(<$ctrl>::new(g.clone(), *nominal)), )*
+                })
+            }
+        }
+    };
 }
+
+uamkit_control::for_each_controller!(controller_config);
 
 impl Default for ControllerConfig {
     fn default() -> Self {
@@ -34,57 +114,76 @@ impl Default for ControllerConfig {
     }
 }
 
-impl ControllerConfig {
-    /// The accepted `type` names.
-    pub const NAMES: &'static [&'static str] = &["proposed", "baseline", "se3", "pid"];
-
-    /// Default configuration of the controller called `name`.
-    pub fn from_name(name: &str) -> crate::Result<Self> {
-        match name {
-            "proposed" => Ok(ControllerConfig::Proposed(ProposedGains::default())),
-            "baseline" => Ok(ControllerConfig::Baseline(BaselineGains::default())),
-            "se3" => Ok(ControllerConfig::Se3(Se3Gains::default())),
-            "pid" => Ok(ControllerConfig::Pid(PidGains::default())),
-            _ => Err(crate::Error::Unknown {
-                kind: "controller".into(),
-                name: name.into(),
-                known: Self::NAMES.join(", "),
-            }),
+/// The catalogue table of `docs/controllers.md`: one section per controller of the
+/// registry, one row per gain with its kind, default, unit, accepted range (the rule and
+/// the magnitude cap), tuning range and scale, and doc
+/// (`cargo run -p uamkit-core --example catalogue` prints it).
+pub fn catalogue_markdown() -> String {
+    use uamkit_control::catalogue::{Bound, GainKind, Value};
+    let num = |x: f64| {
+        if x == MAX_GAIN {
+            "1e6".to_string()
+        } else {
+            format!("{x}")
         }
-    }
-
-    /// The `type` name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            ControllerConfig::Proposed(_) => "proposed",
-            ControllerConfig::Baseline(_) => "baseline",
-            ControllerConfig::Se3(_) => "se3",
-            ControllerConfig::Pid(_) => "pid",
+    };
+    let range = |lo: Option<Bound>, hi: Option<Bound>| match (lo, hi) {
+        (Some(a), Some(b)) => format!(
+            "{}{}, {}{}",
+            if a.exclusive { "(" } else { "[" },
+            num(a.value),
+            num(b.value),
+            if b.exclusive { ")" } else { "]" }
+        ),
+        _ => "any".to_string(),
+    };
+    let mut out = String::new();
+    for k in uamkit_control::registry::KINDS {
+        out.push_str(&format!(
+            "### `{}` (code {}, {})\n\n{}\n\n",
+            k.name, k.code, k.label, k.title
+        ));
+        out.push_str("| gain | kind | default | unit | accepted | tuning | meaning |\n");
+        out.push_str("|---|---|---|---|---|---|---|\n");
+        for g in k.gains {
+            let default = match g.default {
+                Value::Float(x) => format!("{x}"),
+                Value::Vector3(a) => format!("[{}, {}, {}]", a[0], a[1], a[2]),
+                Value::Switch(b) => format!("{b}"),
+                Value::Choice(i) => format!("\"{}\"", g.choices[i]),
+            };
+            let accepted = match g.kind {
+                GainKind::Choice => g
+                    .choices
+                    .iter()
+                    .map(|c| format!("\"{c}\""))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                GainKind::Switch => "true, false".to_string(),
+                _ => range(g.rule.min(), g.rule.max()),
+            };
+            let tuning = if matches!(g.kind, GainKind::Float | GainKind::Vector3) {
+                format!(
+                    "{} {}–{}{}",
+                    g.scale.name(),
+                    g.low,
+                    g.high,
+                    if g.tuned { "" } else { " (not by default)" }
+                )
+            } else {
+                "not tuned".to_string()
+            };
+            out.push_str(&format!(
+                "| `{}` | {} | `{default}` | {} | {accepted} | {tuning} | {} |\n",
+                g.name,
+                g.kind.name(),
+                g.unit,
+                g.doc.replace('|', "\\|")
+            ));
         }
+        out.push('\n');
     }
-
-    /// Checks every gain; `field` is the dotted prefix used in error messages (the
-    /// scenario's `controller`).
-    pub fn validate(&self, field: &str) -> crate::Result<()> {
-        let r = match self {
-            ControllerConfig::Proposed(g) => g.validate(),
-            ControllerConfig::Baseline(g) => g.validate(),
-            ControllerConfig::Se3(g) => g.validate(),
-            ControllerConfig::Pid(g) => g.validate(),
-        };
-        r.map_err(|e| from_control(e, field))
-    }
-
-    /// Builds the controller for the given nominal model (validates first).
-    pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
-        self.validate(uamkit_control::FIELD_PREFIX)?;
-        Ok(match self {
-            ControllerConfig::Proposed(g) => Box::new(Proposed::new(g.clone(), *nominal)),
-            ControllerConfig::Baseline(g) => Box::new(Baseline::new(g.clone(), *nominal)),
-            ControllerConfig::Se3(g) => Box::new(Se3::new(g.clone(), *nominal)),
-            ControllerConfig::Pid(g) => Box::new(Pid::new(g.clone(), *nominal)),
-        })
-    }
+    out
 }
 
 /// A control-crate error as a core error, gain names under the dotted prefix `field`:
@@ -105,6 +204,17 @@ pub fn from_control(e: uamkit_control::Error, field: &str) -> crate::Error {
             };
             crate::Error::invalid(path, value, expected)
         }
+        uamkit_control::Error::GainTooLarge {
+            field: name,
+            index,
+            value,
+        } => {
+            let path = match index {
+                Some(i) => format!("{field}.{name}[{i}]"),
+                None => format!("{field}.{name}"),
+            };
+            crate::Error::invalid(path, format!("{value:e}"), MAX_GAIN_TEXT)
+        }
         other => crate::Error::Controller {
             t: f64::NAN,
             message: other.to_string(),
@@ -122,6 +232,119 @@ impl From<uamkit_control::Error> for crate::Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_docs_catalogue_table_is_the_catalogue() {
+        let doc = include_str!("../../../../docs/controllers.md");
+        let begin = "<!-- catalogue: begin -->\n";
+        let end = "<!-- catalogue: end -->";
+        let a = doc.find(begin).expect("the begin marker") + begin.len();
+        let b = doc.find(end).expect("the end marker");
+        assert_eq!(
+            &doc[a..b],
+            catalogue_markdown(),
+            "docs/controllers.md is out of date: regenerate the catalogue table with \
+             `cargo run -p uamkit-core --example catalogue`"
+        );
+        // Every gain of every controller is a row of its section.
+        for k in uamkit_control::registry::KINDS {
+            let section = &doc[doc.find(&format!("### `{}`", k.name)).unwrap()..];
+            for g in k.gains {
+                assert!(section.contains(&format!("| `{}` |", g.name)), "{}", g.name);
+            }
+        }
+    }
+
+    #[test]
+    fn the_scenario_docs_list_the_catalogue() {
+        // docs/scenarios.md (rendered from the schema) has one section per controller,
+        // whose rows are the catalogue's gains, in field order, with their ranges.
+        let doc = include_str!("../../../../docs/scenarios.md");
+        for k in uamkit_control::registry::KINDS {
+            let head = format!("#### `controller` with `type = \"{}\"`", k.name);
+            let at = doc
+                .find(&head)
+                .unwrap_or_else(|| panic!("no section {head}"));
+            let section = &doc[at + head.len()..];
+            let section = &section[..section.find("\n#").unwrap_or(section.len())];
+            let rows: Vec<&str> = section
+                .lines()
+                .filter_map(|l| l.strip_prefix("| `controller."))
+                .filter_map(|l| l.split('`').next())
+                .collect();
+            let names: Vec<&str> = k.gains.iter().map(|g| g.name).collect();
+            assert_eq!(rows, names, "docs/scenarios.md, {}", k.name);
+        }
+        assert!(doc.contains("| `controller.rho1` | number | `0.6` | > 0.0, ≤ 1000000.0 |"));
+    }
+
+    #[cfg(feature = "schema")]
+    #[test]
+    fn the_schema_lists_the_catalogue_with_its_bounds() {
+        let schema = schemars::schema_for!(ControllerConfig);
+        let v = schema.as_value();
+        for k in uamkit_control::registry::KINDS {
+            let variant = v["oneOf"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|o| o["properties"]["type"]["const"] == k.name)
+                .unwrap_or_else(|| panic!("no variant {}", k.name));
+            // The struct's fields are inlined beside the `type` tag.
+            let props = variant["properties"].as_object().unwrap();
+            let names: Vec<&str> = props
+                .keys()
+                .map(String::as_str)
+                .filter(|k| *k != "type")
+                .collect();
+            let want: Vec<&str> = k.gains.iter().map(|g| g.name).collect();
+            assert_eq!(names, want, "{}", k.name);
+            for g in k.gains {
+                let p = &props[g.name];
+                let p = if p["type"] == "array" { &p["items"] } else { p };
+                if let Some(b) = g.rule.min() {
+                    let key = if b.exclusive {
+                        "exclusiveMinimum"
+                    } else {
+                        "minimum"
+                    };
+                    assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
+                }
+                if let Some(b) = g.rule.max() {
+                    let key = if b.exclusive {
+                        "exclusiveMaximum"
+                    } else {
+                        "maximum"
+                    };
+                    assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_config_is_the_registry() {
+        let names: Vec<&str> = uamkit_control::registry::KINDS
+            .iter()
+            .map(|k| k.name)
+            .collect();
+        assert_eq!(ControllerConfig::NAMES, names.as_slice());
+        for k in uamkit_control::registry::KINDS {
+            let c = ControllerConfig::from_name(k.name).unwrap();
+            assert_eq!(c.gains(), k.gains);
+            c.validate("controller").unwrap();
+        }
+        // The cap of the catalogue, after the rules, with the scenario's message.
+        let c = ControllerConfig::Proposed(ProposedGains {
+            rho1: 2e6,
+            ..Default::default()
+        });
+        assert_eq!(
+            c.validate("controller").unwrap_err().to_string(),
+            "invalid value for `controller.rho1`: 2e6 (expected a gain of magnitude <= 1e6 \
+             (larger gains overflow the commands))"
+        );
+    }
 
     #[test]
     fn names_round_trip() {
