@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import uamkit
-from uamkit import limits
+from uamkit import limits, style
 from uamkit.geometry import (
     arrow_segments,
     base_mass,
@@ -346,17 +346,17 @@ class FlightAnimation:
         fig = Figure(figsize=((w + 0.25) / _DPI, (h + 0.25) / _DPI), dpi=_DPI)
         FigureCanvasAgg(fig)
         self.figure = fig
-        fs = float(np.clip(h / 50.0, 5.0, 10.0))  # pragma: no mutate
+        fs = float(np.clip(h / style.ANIM_FONT_PX_PER_POINT, *style.ANIM_FONT_RANGE))
         self._fs = fs
-        rect = (0.0, 0.09, 0.6, 0.91)  # pragma: no mutate
-        ax = cast("Axes3D", fig.add_axes(rect, projection="3d"))
+        # font sizes, pt, by use
+        self._font = {use: fs * scale for use, scale in style.ANIM_FONT_SCALE.items()}
+        ax = cast("Axes3D", fig.add_axes(style.ANIM_SCENE_RECT, projection="3d"))
         self.ax3d = ax
         x_ref = np.asarray(r.x_ref, dtype=np.float64)
         self._x_ref = x_ref
         (self.ref_line,) = ax.plot(
             *x_ref.T,
-            "k--",  # pragma: no mutate
-            lw=0.8,  # pragma: no mutate
+            **style.ANIM_REFERENCE,
             label="reference",
         )
         (self.trail,) = ax.plot(
@@ -364,7 +364,7 @@ class FlightAnimation:
             [],
             [],
             color=_C_TRAIL,
-            lw=1.2,  # pragma: no mutate
+            **style.ANIM_TRAIL,
             label="flown",
         )
         self.body_lines: list[Line3D] = [
@@ -373,7 +373,7 @@ class FlightAnimation:
                 [],
                 [],
                 color=_C_BODY,
-                lw=1.8,  # pragma: no mutate
+                **style.ANIM_BODY,
             )[0]
             for _ in range(2)
         ]
@@ -383,7 +383,7 @@ class FlightAnimation:
                 [],
                 [],
                 color=_C_ROTOR,
-                lw=1.0,  # pragma: no mutate
+                **style.ANIM_ROTOR,
             )[0]
             for _ in range(4)
         ]
@@ -392,9 +392,7 @@ class FlightAnimation:
             [],
             [],
             color=_C_ARM,
-            lw=2.0,  # pragma: no mutate
-            marker="o",  # pragma: no mutate
-            ms=2.5,  # pragma: no mutate
+            **style.ANIM_ARM,
             label="arm",
         )
         (self.payload_marker,) = ax.plot(
@@ -403,10 +401,8 @@ class FlightAnimation:
             [],
             color=_C_PAYLOAD,
             ls="",
-            marker="o",  # pragma: no mutate
-            ms=6.0,  # pragma: no mutate
+            **style.ANIM_PAYLOAD,
             label="payload",
-            zorder=5,  # pragma: no mutate
         )
         from mpl_toolkits.mplot3d.art3d import Line3DCollection  # type: ignore[import-untyped,unused-ignore]
 
@@ -416,13 +412,13 @@ class FlightAnimation:
             "force": Line3DCollection(
                 empty,
                 colors=_C_FORCE,
-                linewidths=1.6,  # pragma: no mutate
+                **style.ANIM_ARROW,
                 label="f_ext",
             ),
             "torque": Line3DCollection(
                 empty,
                 colors=_C_TORQUE,
-                linewidths=1.6,  # pragma: no mutate
+                **style.ANIM_ARROW,
                 label="τ_ext",
             ),
         }
@@ -437,48 +433,44 @@ class FlightAnimation:
         self.arrows["force"].set_label(f"f_ext ≤ {f_max:.3g} N" if f_max > 0 else "_f_ext")
         self.arrows["torque"].set_label(f"τ_ext ≤ {tau_max:.3g} N·m" if tau_max > 0 else "_tau_ext")
         rel = " − body" if opts.camera == "follow" else ""
-        label_style = {"fontsize": fs, "labelpad": -4}  # pragma: no mutate
-        ax.set_xlabel(f"x{rel} (m)", **label_style)
-        ax.set_ylabel(f"y{rel} (m)", **label_style)
-        ax.set_zlabel(f"z{rel} (m)", **label_style)
-        ax.tick_params(labelsize=fs * 0.8, pad=-2)  # pragma: no mutate
+        ax.set_xlabel(f"x{rel} (m)", fontsize=fs, **style.ANIM_AXIS_LABEL)
+        ax.set_ylabel(f"y{rel} (m)", fontsize=fs, **style.ANIM_AXIS_LABEL)
+        ax.set_zlabel(f"z{rel} (m)", fontsize=fs, **style.ANIM_AXIS_LABEL)
+        ax.tick_params(labelsize=self._font["ticks"], **style.ANIM_TICKS)
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few tick labels: text is costly
-            axis.set_major_locator(MaxNLocator(4))  # pragma: no mutate
+            axis.set_major_locator(MaxNLocator(style.ANIM_MAX_TICKS))
         handles, labels = ax.get_legend_handles_labels()
         fig.legend(
             handles,
             labels,
-            loc="lower center",  # pragma: no mutate
-            ncols=len(labels),  # pragma: no mutate
-            fontsize=fs * 0.8,  # pragma: no mutate
-            frameon=False,  # pragma: no mutate
-            handlelength=1.5,  # pragma: no mutate
-            columnspacing=1.0,  # pragma: no mutate
+            ncols=len(labels),
+            fontsize=self._font["legend"],
+            **style.ANIM_LEGEND,
         )
         title = f"{r.scenario.name} — {controller_label(r.controller)}"
-        text_style = {"transform": ax.transAxes, "fontsize": fs, "va": "top"}  # pragma: no mutate
         ax.text2D(
-            0.02,  # pragma: no mutate
-            0.97,  # pragma: no mutate
+            *style.ANIM_TITLE_XY,
             title,
-            **text_style,
+            transform=ax.transAxes,
+            fontsize=fs,
+            **style.ANIM_TITLE_TEXT,
         )
         self.time_text: Text = ax.text2D(
-            0.02,  # pragma: no mutate
-            0.90,  # pragma: no mutate
+            *style.ANIM_TIME_XY,
             "",
-            family="monospace",  # pragma: no mutate
-            **text_style,
+            transform=ax.transAxes,
+            fontsize=fs,
+            **style.ANIM_TIME_TEXT,
         )
         self.pos_lines = self._panel(
-            (0.68, 0.64, 0.30, 0.28),  # pragma: no mutate
+            style.ANIM_POSITION_PANEL,
             np.asarray(r.x - r.x_ref, dtype=np.float64),
             _POS_AXES,
             "position error (m)",
         )
         self._att_err = wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
         self.att_lines = self._panel(
-            (0.68, 0.20, 0.30, 0.28),  # pragma: no mutate
+            style.ANIM_ATTITUDE_PANEL,
             self._att_err,
             _ATT_AXES,
             "attitude error (rad)",
@@ -492,7 +484,7 @@ class FlightAnimation:
         names: Sequence[str],
         title: str,
     ) -> list[Line2D]:
-        fig, fs = self.figure, self._fs
+        fig, fs, font = self.figure, self._fs, self._font
         ax = fig.add_axes(rect)
         lo = float(self.times[0])
         hi = float(self.times[-1]) if len(self.times) > 1 else lo + 1.0
@@ -501,33 +493,15 @@ class FlightAnimation:
         m = float(np.max(np.abs(err[rows]), initial=0.0))
         m = m * 1.1 if m > 0 else 1e-3
         ax.set_ylim(-m, m)
-        ax.set_title(
-            title,
-            fontsize=fs,  # pragma: no mutate
-        )
-        ax.set_xlabel(
-            "t (s)",
-            fontsize=fs * 0.85,  # pragma: no mutate
-            labelpad=1,  # pragma: no mutate
-        )
-        ax.tick_params(labelsize=fs * 0.75)  # pragma: no mutate
-        ax.grid(True, lw=0.4, color="0.85")  # pragma: no mutate
+        ax.set_title(title, fontsize=fs)
+        ax.set_xlabel("t (s)", fontsize=font["panel_xlabel"], **style.ANIM_PANEL_XLABEL)
+        ax.tick_params(labelsize=font["panel_ticks"])
+        ax.grid(True, **style.ANIM_PANEL_GRID)
         lines = [
-            ax.plot(
-                [],
-                [],
-                color=c,
-                lw=0.9,  # pragma: no mutate
-                label=n,
-            )[0]
+            ax.plot([], [], color=c, **style.ANIM_PANEL_TRACE, label=n)[0]
             for c, n in zip(_AXIS_COLOURS, names, strict=True)
         ]
-        ax.legend(
-            loc="upper right",  # pragma: no mutate
-            fontsize=fs * 0.7,  # pragma: no mutate
-            ncols=3,  # pragma: no mutate
-            frameon=False,  # pragma: no mutate
-        )
+        ax.legend(fontsize=font["panel_legend"], **style.ANIM_PANEL_LEGEND)
         return lines
 
     def _setup_limits(self, x_ref: FloatArray) -> None:
@@ -732,7 +706,7 @@ class _Mp4Sink:
             codec="libx264",
             pix_fmt_in="rgb24",
             pix_fmt_out="yuv420p",
-            quality=6,  # pragma: no mutate
+            quality=style.MP4_QUALITY,
             macro_block_size=2,
         )
         self._gen.send(None)

@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 import uamkit
+from uamkit import style
 
 if TYPE_CHECKING:
     from mpl_toolkits.mplot3d.axes3d import Axes3D  # type: ignore[import-untyped,unused-ignore]
@@ -78,7 +79,7 @@ def _colour(name: str, index: int) -> str:
 
 def _agg_figure(size: tuple[float, float]) -> Figure:
     """A constrained-layout figure of ``size`` inches on its own Agg canvas (no pyplot)."""
-    fig = Figure(figsize=size, layout="constrained")  # pragma: no mutate
+    fig = Figure(figsize=size, **style.FIGURE_LAYOUT)
     FigureCanvasAgg(fig)
     return fig
 
@@ -86,11 +87,11 @@ def _agg_figure(size: tuple[float, float]) -> Figure:
 def _new_figure(
     n_rows: int,
     *,
-    width: float = 8.0,  # pragma: no mutate
-    row_height: float = 2.4,  # pragma: no mutate
+    width: float = style.PANELS_WIDTH,
+    row_height: float = style.PANEL_HEIGHT,
 ) -> tuple[Figure, list[Axes]]:
-    """A figure with ``n_rows`` stacked panels sharing the time axis."""
-    fig = _agg_figure((width, row_height * n_rows + 1.2))  # pragma: no mutate
+    """A figure with ``n_rows`` stacked panels sharing the time axis (sizes in inches)."""
+    fig = _agg_figure((width, row_height * n_rows + style.PANELS_EXTRA_HEIGHT))
     axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, list(axes)
 
@@ -101,11 +102,7 @@ def _shows_baseline(results: Sequence[Result]) -> bool:
 
 def _footnote(fig: Figure) -> None:
     """The baseline note under the panels (laid out by the constrained-layout engine)."""
-    fig.supxlabel(
-        BASELINE_NOTE,
-        fontsize=8,  # pragma: no mutate
-        style="italic",  # pragma: no mutate
-    )
+    fig.supxlabel(BASELINE_NOTE, **style.FOOTNOTE)
 
 
 def _unique_legend_entries(axes: Sequence[Axes]) -> tuple[list[Any], list[str]]:
@@ -124,18 +121,11 @@ def _legend_below(
     labels: Sequence[str],
     *,
     ncols: int,
-    offset: float = -0.28,  # pragma: no mutate
+    place: style.Style = style.LEGEND_BELOW_PANELS,
 ) -> None:
-    """A legend centred under ``ax`` (the constrained layout makes room for it)."""
-    ax.legend(
-        handles,
-        labels,
-        loc="upper center",  # pragma: no mutate
-        bbox_to_anchor=(0.5, offset),  # pragma: no mutate
-        ncols=min(len(labels), ncols),
-        fontsize=8,  # pragma: no mutate
-        frameon=False,  # pragma: no mutate
-    )
+    """A legend centred under ``ax`` (the constrained layout makes room for it), placed
+    and styled by ``place``."""
+    ax.legend(handles, labels, ncols=min(len(labels), ncols), **place)
 
 
 def _finish(
@@ -149,12 +139,9 @@ def _finish(
     """Time label, grids, legend (one for the figure, or one per panel), title, note."""
     axes[-1].set_xlabel("t (s)")
     for ax in axes:
-        ax.grid(True, alpha=0.3)  # pragma: no mutate
+        ax.grid(True, **style.GRID)
         if not shared_legend:
-            ax.legend(
-                loc="best",  # pragma: no mutate
-                fontsize=8,  # pragma: no mutate
-            )
+            ax.legend(**style.PANEL_LEGEND)
     if shared_legend:
         handles, labels = _unique_legend_entries(axes[:1])
         _legend_below(axes[-1], handles, labels, ncols=2)
@@ -170,9 +157,7 @@ def _overlay(ax: Axes, r: Result, column: str, i: int, colour: str) -> None:
         r.t,
         getattr(r, column)[:, i],
         color=colour,
-        ls=":",  # pragma: no mutate
-        lw=0.8,  # pragma: no mutate
-        alpha=0.8,  # pragma: no mutate
+        **style.SENSED,
         label=f"{controller_label(r.controller)}: sensed",
     )
 
@@ -195,7 +180,7 @@ def position_figure(
             ref.t,
             ref.x_ref[:, i],
             "k--",
-            lw=1.2,  # pragma: no mutate
+            **style.REFERENCE,
             label="reference X_d",
         )
         for j, r in enumerate(results):
@@ -203,7 +188,7 @@ def position_figure(
                 r.t,
                 r.x[:, i],
                 color=_colour(r.controller, j),
-                lw=1.1,  # pragma: no mutate
+                **style.TRACE,
                 label=controller_label(r.controller),
             )
             if measured:
@@ -211,7 +196,7 @@ def position_figure(
         ax.set_ylabel(f"{_POS_AXES[i]} (m)")
         ax.set_title(
             f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis",
-            fontsize=9,  # pragma: no mutate
+            **style.PANEL_TITLE,
             loc="left",
         )
     return _finish(fig, axes, title or f"Position tracking — {ref.scenario.name}", results)
@@ -239,16 +224,14 @@ def attitude_figure(
                 r.t,
                 r.euler_ref[:, i],
                 color=c,
-                ls="--",  # pragma: no mutate
-                lw=1.0,  # pragma: no mutate
-                alpha=0.6,  # pragma: no mutate
+                **style.ATTITUDE_REFERENCE,
                 label=f"{controller_label(r.controller)}: {ref_label}",
             )
             ax.plot(
                 r.t,
                 r.euler[:, i],
                 color=c,
-                lw=1.1,  # pragma: no mutate
+                **style.TRACE,
                 label=f"{controller_label(r.controller)}: true attitude",
             )
             if measured:
@@ -256,7 +239,7 @@ def attitude_figure(
         ax.set_ylabel(f"{_ATT_AXES[i]} (rad)")
         ax.set_title(
             f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}",
-            fontsize=9,  # pragma: no mutate
+            **style.PANEL_TITLE,
             loc="left",
         )
     return _finish(fig, axes, title or f"Attitude tracking — {results[0].scenario.name}", results)
@@ -269,8 +252,7 @@ def _settling_line(ax: Axes, r: Result, colour: str) -> None:
         ax.axvline(
             float(ts),
             color=colour,
-            ls=":",  # pragma: no mutate
-            lw=1.0,  # pragma: no mutate
+            **style.SETTLING,
             label=f"{controller_label(r.controller)}: settled at {float(ts):.2f} s",
         )
 
@@ -288,10 +270,7 @@ def estimate_figure(
     if not panels:
         raise ValueError("estimate_figure needs at least one panel")
     everything = [r for rs in panels.values() for r in rs]
-    fig, axes = _new_figure(
-        len(panels),
-        row_height=3.0,  # pragma: no mutate
-    )
+    fig, axes = _new_figure(len(panels), row_height=style.ESTIMATE_PANEL_HEIGHT)
     k = axis + 1
     for ax, (panel_title, results) in zip(axes, panels.items(), strict=True):
         if results:
@@ -300,7 +279,7 @@ def estimate_figure(
                 first.t,
                 first.tau_ext[:, axis],
                 "k--",
-                lw=1.2,  # pragma: no mutate
+                **style.REFERENCE,
                 label=f"true τ_ext,{k}",
             )
         for j, r in enumerate(results):
@@ -309,7 +288,7 @@ def estimate_figure(
                 r.t,
                 r.f_hat[:, axis],
                 color=c,
-                lw=1.1,  # pragma: no mutate
+                **style.TRACE,
                 label=f"{controller_label(r.controller)}: estimate of f_da,{k}",
             )
             if r.controller == "proposed":
@@ -319,15 +298,14 @@ def estimate_figure(
                     r.t,
                     total,
                     color=c,
-                    ls=":",  # pragma: no mutate
-                    lw=1.0,  # pragma: no mutate
+                    **style.COMPENSATION,
                     label=f"{controller_label(r.controller)}: total compensation f̂_{k} − m Δ̂_{k}",
                 )
             _settling_line(ax, r, c)
         ax.set_ylabel(f"f_da,{k} (N·m)")
         ax.set_title(
             panel_title,
-            fontsize=9,  # pragma: no mutate
+            **style.PANEL_TITLE,
             loc="left",
         )
     return _finish(
@@ -344,14 +322,14 @@ def estimate_axes_figure(result: Result, *, title: str | None = None) -> Figure:
             result.t,
             result.tau_ext[:, i],
             "k--",
-            lw=1.2,  # pragma: no mutate
+            **style.REFERENCE,
             label="true τ_ext",
         )
         ax.plot(
             result.t,
             result.f_hat[:, i],
             color=_colour(result.controller, 0),
-            lw=1.1,  # pragma: no mutate
+            **style.TRACE,
             label=f"{label}: estimate f̂ of f_da",
         )
         ax.set_ylabel(f"f_da,{i + 1} (N·m)")
@@ -410,7 +388,7 @@ def path3d_figure(
     """
     if not results:
         raise ValueError("path3d_figure needs at least one result")
-    fig = _agg_figure((7.5, 7.0))  # pragma: no mutate
+    fig = _agg_figure(style.PATH3D_SIZE)
     ax = cast("Axes3D", fig.add_subplot(projection="3d"))
     first = results[0]
     ax.plot(
@@ -418,7 +396,7 @@ def path3d_figure(
         first.x_ref[:, 1],
         first.x_ref[:, 2],
         "k--",
-        lw=1.0,  # pragma: no mutate
+        **style.PATH_REFERENCE,
         label="reference X_d",
     )
     for j, r in enumerate(results):
@@ -427,7 +405,7 @@ def path3d_figure(
             r.x[:, 1],
             r.x[:, 2],
             color=_colour(r.controller, j),
-            lw=1.2,  # pragma: no mutate
+            **style.PATH_FLOWN,
             label=f"flown path ({controller_label(r.controller)})",
         )
     _draw_arm_instants(ax, first, n_arm, arm_length)
@@ -438,13 +416,7 @@ def path3d_figure(
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     handles, labels = _unique_legend_entries([ax])
-    _legend_below(
-        ax,
-        handles,
-        labels,
-        ncols=3,
-        offset=-0.02,  # pragma: no mutate
-    )
+    _legend_below(ax, handles, labels, ncols=3, place=style.LEGEND_BELOW_3D)
     fig.suptitle(title or f"3-D path and arm — {first.scenario.name}")
     if _shows_baseline(results):
         _footnote(fig)
@@ -460,18 +432,14 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
             arm[:, 0],
             arm[:, 1],
             arm[:, 2],
-            color="tab:red",  # pragma: no mutate
-            lw=2.0,  # pragma: no mutate
-            marker="o",  # pragma: no mutate
-            ms=2.5,  # pragma: no mutate
+            **style.PATH_ARM,
             label="arm o0–o4" if n == 0 else None,
         )
         ax.scatter(
             [arm[-1, 0]],
             [arm[-1, 1]],
             [arm[-1, 2]],
-            color="tab:purple",  # pragma: no mutate
-            s=14,  # pragma: no mutate
+            **style.PATH_END_EFFECTOR,
             label="end effector / payload" if n == 0 else None,
         )
         for m, seg in enumerate(_rotor_cross(result, k, arm_length)):
@@ -479,8 +447,7 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
                 seg[:, 0],
                 seg[:, 1],
                 seg[:, 2],
-                color="0.25",  # pragma: no mutate
-                lw=1.5,  # pragma: no mutate
+                **style.PATH_BODY,
                 label="body (X-frame)" if n == 0 and m == 0 else None,
             )
         ax.text(
@@ -488,7 +455,7 @@ def _draw_arm_instants(ax: Axes3D, result: Result, n_arm: int, arm_length: float
             arm[0, 1],
             arm[0, 2] + 0.15,
             f"{result.t[k]:.0f} s",
-            fontsize=7,  # pragma: no mutate
+            **style.PATH_INSTANT_LABEL,
         )
 
 

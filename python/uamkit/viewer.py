@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import uamkit
+from uamkit import style
 from uamkit.geometry import base_mass, frame_strips, rotor_arm_length, wrap
 
 __all__ = ["DEFAULT_URL", "check_destination", "log_run"]
@@ -132,7 +133,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
         "world/reference",
         rr.LineStrips3D(
             [result.x_ref],
-            colors=[(0, 0, 0)],  # pragma: no mutate
+            **style.VIEWER_REFERENCE,
         ),
         static=True,
     )
@@ -140,7 +141,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
         "world/uam/frame",
         rr.LineStrips3D(
             frame_strips(rotor_arm_length(sc)),
-            colors=[(60, 60, 60)],  # pragma: no mutate
+            **style.VIEWER_FRAME,
         ),
         static=True,
     )
@@ -172,7 +173,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
             "world/uam/arm",
             rr.LineStrips3D(
                 [pts],
-                colors=[(214, 39, 40)],  # pragma: no mutate
+                **style.VIEWER_ARM,
             ),
         )
         tip = [pts[-1]] if held[k] else np.zeros((0, 3))
@@ -180,8 +181,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
             "world/uam/payload",
             rr.Points3D(
                 tip,
-                radii=0.03,  # pragma: no mutate
-                colors=[(148, 103, 189)],  # pragma: no mutate
+                **style.VIEWER_PAYLOAD,
             ),
         )
     for k in _decimate(t, _TRAIL_RATE):
@@ -190,7 +190,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
             "world/trail",
             rr.LineStrips3D(
                 [x[: k + 1]],
-                colors=[(31, 119, 180)],  # pragma: no mutate
+                **style.VIEWER_TRAIL,
             ),
         )
 

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import uamkit
+from uamkit import style
 from uamkit.output import staged_folder
 from uamkit.study.execution import rerun_command, sample_scenario, shell_command
 from uamkit.study.metrics import metric_unit, metric_values
@@ -209,10 +210,6 @@ def _sensitivity(
 
 # --- figures and Markdown ---------------------------------------------------------------
 
-# Styling only (what the figures show is tested; how it looks is not behaviour).
-_VIOLIN: dict[str, Any] = {"showextrema": False}  # pragma: no mutate
-_BOUND_STYLE: dict[str, Any] = {"color": "k", "ls": ":", "lw": 1}  # pragma: no mutate
-
 
 def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) -> list[str]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -222,9 +219,10 @@ def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) ->
 
     n = len(campaign.metrics)
     labels = campaign.labels
-    box = Figure(figsize=(4.0 * n, 3.6), layout="constrained")  # pragma: no mutate
+    size = (style.CAMPAIGN_PANEL_WIDTH * n, style.CAMPAIGN_HEIGHT)  # in
+    box = Figure(figsize=size, **style.FIGURE_LAYOUT)
     FigureCanvasAgg(box)
-    ecdf = Figure(figsize=(4.0 * n, 3.6), layout="constrained")  # pragma: no mutate
+    ecdf = Figure(figsize=size, **style.FIGURE_LAYOUT)
     FigureCanvasAgg(ecdf)
     for j, m in enumerate(campaign.metrics):
         unit = metric_unit(m)
@@ -236,12 +234,12 @@ def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) ->
         ax = box.add_subplot(1, n, j + 1)
         filled = [(k + 1, d) for k, d in enumerate(data) if d.size > 1 and d[0] != d[-1]]
         if filled:  # the distribution's shape behind the box
-            ax.violinplot([d for _, d in filled], [p for p, _ in filled], **_VIOLIN)
+            ax.violinplot([d for _, d in filled], [p for p, _ in filled], **style.CAMPAIGN_VIOLIN)
         ax.boxplot([d if d.size else [np.nan] for d in data])
         ax.set_xticks(range(1, len(labels) + 1), labels)
         ax.set_title(m)
         ax.set_ylabel(f"{m} ({unit})" if unit else m)
-        ax.tick_params(axis="x", labelrotation=30)  # pragma: no mutate
+        ax.tick_params(**style.CAMPAIGN_XTICKS)
         ax2 = ecdf.add_subplot(1, n, j + 1)
         for label, d in zip(labels, data, strict=True):
             if d.size:
@@ -250,9 +248,9 @@ def _figures(campaign: Campaign, cols: Mapping[str, NDArray[Any]], out: Path) ->
         ax2.set_ylabel("fraction of samples ≤ x")
         for crit in campaign.success:
             if crit.metric == m:
-                ax2.axvline(crit.max, label="success bound", **_BOUND_STYLE)
+                ax2.axvline(crit.max, label="success bound", **style.CAMPAIGN_BOUND)
         if ax2.get_legend_handles_labels()[0]:
-            ax2.legend(fontsize=7)  # pragma: no mutate
+            ax2.legend(**style.CAMPAIGN_LEGEND)
     save(box, out / "metrics-box.png")
     save(ecdf, out / "metrics-ecdf.png")
     return ["metrics-box.png", "metrics-ecdf.png"]

@@ -22,7 +22,7 @@ from typing import Any
 
 import optuna
 
-from uamkit import _core
+from uamkit import _core, style
 from uamkit.output import staged_folder
 from uamkit.tune.space import Param
 
@@ -93,18 +93,14 @@ def _convergence_png(path: Path, values: Sequence[float], default: float | None)
     ax.plot(
         np.arange(len(v)),
         finite,
-        "o",  # pragma: no mutate
-        ms=3,  # pragma: no mutate
-        alpha=0.6,  # pragma: no mutate
+        **style.TUNE_TRIAL,
         label="trial",
     )
     ax.step(np.arange(len(v)), best, where="post", label="best so far")
     if default is not None:
         ax.axhline(
             default,
-            color="grey",  # pragma: no mutate
-            ls="--",  # pragma: no mutate
-            lw=1,  # pragma: no mutate
+            **style.TUNE_DEFAULTS,
             label="defaults (trial 0)",
         )
     ax.set_xlabel("trial")
