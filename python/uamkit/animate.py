@@ -496,7 +496,7 @@ class FlightAnimation:
         ax.set_title(title, fontsize=fs)
         ax.set_xlabel("t (s)", fontsize=font["panel_xlabel"], **style.ANIM_PANEL_XLABEL)
         ax.tick_params(labelsize=font["panel_ticks"])
-        ax.grid(True, **style.ANIM_PANEL_GRID)
+        ax.grid(**style.ANIM_PANEL_GRID)
         lines = [
             ax.plot([], [], color=c, **style.ANIM_PANEL_TRACE, label=n)[0]
             for c, n in zip(_AXIS_COLOURS, names, strict=True)

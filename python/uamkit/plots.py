@@ -139,7 +139,7 @@ def _finish(
     """Time label, grids, legend (one for the figure, or one per panel), title, note."""
     axes[-1].set_xlabel("t (s)")
     for ax in axes:
-        ax.grid(True, **style.GRID)
+        ax.grid(**style.GRID)
         if not shared_legend:
             ax.legend(**style.PANEL_LEGEND)
     if shared_legend:

@@ -46,7 +46,7 @@ PATH3D_SIZE: Final = (7.5, 7.0)
 #: The baseline footnote under the panels.
 FOOTNOTE: Final[Style] = MappingProxyType({"fontsize": 8, "style": "italic"})
 #: Background grid of every time panel.
-GRID: Final[Style] = MappingProxyType({"alpha": 0.3})
+GRID: Final[Style] = MappingProxyType({"visible": True, "alpha": 0.3})
 #: Title of one panel (placed at its left edge by the figure code).
 PANEL_TITLE: Final[Style] = MappingProxyType({"fontsize": 9})
 #: A legend inside one panel (figures whose panels show different curves).
@@ -143,7 +143,7 @@ ANIM_TIME_TEXT: Final[Style] = MappingProxyType({"family": "monospace", "va": "t
 #: The time label of an error panel.
 ANIM_PANEL_XLABEL: Final[Style] = MappingProxyType({"labelpad": 1})
 #: The grid of an error panel.
-ANIM_PANEL_GRID: Final[Style] = MappingProxyType({"lw": 0.4, "color": "0.85"})
+ANIM_PANEL_GRID: Final[Style] = MappingProxyType({"visible": True, "lw": 0.4, "color": "0.85"})
 #: One error trace of a panel.
 ANIM_PANEL_TRACE: Final[Style] = MappingProxyType({"lw": 0.9})
 #: The legend of an error panel.
