@@ -63,7 +63,7 @@ def test_animation_fonts_scale_with_the_frame_height(
     (legend,) = anim.figure.legends
     assert {t.get_fontsize() for t in legend.get_texts()} == {base * scale["legend"]}
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        assert axis.get_major_locator()._nbins == style.ANIM_MAX_TICKS  # type: ignore[attr-defined]
+        assert axis.get_major_locator()._nbins == style.ANIM_MAX_TICKS
     panels = [a for a in anim.figure.axes if a is not ax]
     assert len(panels) == 2
     for panel in panels:
