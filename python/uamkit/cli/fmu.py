@@ -1,0 +1,134 @@
+"""``uamkit fmu build [--fmi 2|3] [--model ...] [--out DIR]`` (one FMI Co-Simulation FMU)
+and ``uamkit fmu system SCENARIO [--controller NAME] [--fmi 2|3] [--out DIR] [--run]``
+(a scenario as an SSP system of FMUs, optionally co-simulated against the native run)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from pathlib import Path
+from typing import Any
+
+import uamkit
+from uamkit.cli.common import EXIT_FAILURE, EXIT_OK, CliError, Texts, _one_line, prepare_out_dir
+
+TEXTS = Texts(help="FMU tools", description="FMU tools (SPEC §7).")
+
+BUILD_TEXTS = Texts(
+    help="build an FMI Co-Simulation FMU",
+    description="Build the plant, the controllers, the reference trajectories or the "
+    "trivial first-order model (the benchmark's per-step reference) as an FMI 2.0 or 3.0 "
+    "Co-Simulation FMU.",
+    args={
+        "--fmi": "FMI version (default: 2)",
+        "--model": "which model (default: plant)",
+        "--out": "output folder (default: the current folder)",
+    },
+)
+
+SYSTEM_TEXTS = Texts(
+    help="write a scenario as an SSP system of FMUs",
+    description="Write SCENARIO as an SSP 1.0 system, OUT/SCENARIO.ssp: the reference, "
+    "controller and plant FMUs wired together, the scenario's parameters as one SSV "
+    "parameter set per component, its stop time and step sizes. With --run, co-simulate "
+    "it (uamkit.ssp.simulate_system: fmpy FMUs, Gauss-Seidel master) and print its RMSE "
+    "next to the native run's.",
+    args={
+        "scenario": "built-in scenario name or TOML path",
+        "--controller": "controller (default: the scenario's)",
+        "--fmi": "FMI version (default: 2)",
+        "--out": "output folder (default: the current folder)",
+        "--enumerations": "write enumeration parameters as ssv:Integer item values, item "
+        "name in a comment (default), or as ssv:Enumeration item names",
+        "--run": "co-simulate the system and compare with native",
+    },
+)
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("fmu", help=TEXTS.help, description=TEXTS.description)
+    fsub = p.add_subparsers(dest="fmu_command", metavar="COMMAND", required=True)
+    b = fsub.add_parser("build", help=BUILD_TEXTS.help, description=BUILD_TEXTS.description)
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help=BUILD_TEXTS["--fmi"])
+    b.add_argument(
+        "--model",
+        choices=("plant", "controller", "trivial", "reference"),
+        default="plant",
+        help=BUILD_TEXTS["--model"],
+    )
+    b.add_argument("--out", metavar="DIR", type=Path, default=Path("."), help=BUILD_TEXTS["--out"])
+    b.set_defaults(handler=_cmd_fmu_build)
+    y = fsub.add_parser("system", help=SYSTEM_TEXTS.help, description=SYSTEM_TEXTS.description)
+    y.add_argument("scenario", metavar="SCENARIO", help=SYSTEM_TEXTS["scenario"])
+    y.add_argument(
+        "--controller",
+        choices=("proposed", "baseline", "se3", "pid"),
+        default=None,
+        help=SYSTEM_TEXTS["--controller"],
+    )
+    y.add_argument("--fmi", type=int, choices=(2, 3), default=2, help=SYSTEM_TEXTS["--fmi"])
+    y.add_argument("--out", metavar="DIR", type=Path, default=Path("."), help=SYSTEM_TEXTS["--out"])
+    y.add_argument(
+        "--enumerations",
+        choices=("integer", "enumeration"),
+        default="integer",
+        help=SYSTEM_TEXTS["--enumerations"],
+    )
+    y.add_argument("--run", action="store_true", help=SYSTEM_TEXTS["--run"])
+    y.set_defaults(handler=_cmd_fmu_system)
+
+
+def _cmd_fmu_build(args: argparse.Namespace) -> int:
+    try:
+        fmu = importlib.import_module("uamkit.fmu")  # imported only when asked for
+    except ImportError as exc:
+        raise CliError(f"FMU support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+    out = prepare_out_dir(args.out)
+    try:
+        built = fmu.build_fmu(args.fmi, args.model, out)
+    except (uamkit.UamkitError, OSError, RuntimeError, ValueError) as exc:
+        raise CliError(f"FMU build failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+    print(f"wrote {built}" if built is not None else f"wrote the FMU into {out}")
+    return EXIT_OK
+
+
+def _relative(x: float, y: float) -> float:
+    """``|x − y| / |y|`` (0 when equal; relative to ``|x|`` when ``y`` is 0: no 0/0)."""
+    if x == y:
+        return 0.0
+    return float(abs(x - y) / (abs(y) or abs(x)))
+
+
+def _cmd_fmu_system(args: argparse.Namespace) -> int:
+    try:
+        ssp = importlib.import_module("uamkit.ssp")  # imported only when asked for
+    except ImportError as exc:
+        raise CliError(f"SSP support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+    out = prepare_out_dir(args.out)
+    try:
+        path = ssp.write_system(
+            args.scenario,
+            out,
+            controller=args.controller,
+            fmi_version=args.fmi,
+            enumerations=args.enumerations,
+        )
+    except uamkit.ScenarioError as exc:  # an unknown or malformed scenario: bad input
+        raise CliError(_one_line(exc)) from exc
+    except (uamkit.UamkitError, OSError, RuntimeError, ValueError) as exc:
+        raise CliError(f"SSP system failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+    print(f"wrote {path}")
+    if args.run:
+        try:
+            cosim = ssp.simulate_system(path).rmse()
+        except Exception as exc:  # fmpy reports FMU errors as plain Exception
+            raise CliError(f"co-simulation failed: {_one_line(exc)}", EXIT_FAILURE) from exc
+        native = uamkit.simulate(args.scenario, args.controller).rmse()
+        worst = 0.0
+        for key, unit in (("position", "m"), ("attitude", "rad")):
+            a, b = cosim[key], native[key]
+            worst = max(worst, max(_relative(x, y) for x, y in zip(a, b, strict=True)))
+            print(f"{key} RMSE, co-simulation: {' '.join(f'{x:.6e}' for x in a)} {unit}")
+            print(f"{key} RMSE, native:        {' '.join(f'{y:.6e}' for y in b)} {unit}")
+        print(f"largest relative difference: {worst:.3e}")
+    return EXIT_OK

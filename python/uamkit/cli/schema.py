@@ -1,0 +1,33 @@
+"""``uamkit schema [--markdown]``: the scenario's JSON Schema, or its field reference."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import uamkit
+from uamkit.cli.common import EXIT_OK, Texts
+from uamkit.schema_docs import render as render_scenario_docs
+
+TEXTS = Texts(
+    help="print the JSON Schema of a scenario",
+    description="Print the JSON Schema (draft 2020-12) of a scenario, generated from the "
+    "Rust configuration types; with --markdown, the field reference docs/scenarios.md "
+    "rendered from it.",
+    args={"--markdown": "print the field reference (Markdown) instead of the schema"},
+)
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("schema", help=TEXTS.help, description=TEXTS.description)
+    p.add_argument("--markdown", action="store_true", help=TEXTS["--markdown"])
+    p.set_defaults(handler=_cmd_schema)
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    if args.markdown:
+        sys.stdout.write(render_scenario_docs())
+    else:
+        print(uamkit._core.scenario_schema())
+    return EXIT_OK

@@ -1,0 +1,172 @@
+"""``uamkit study run CAMPAIGN --out DIR [--backend local|dask] [--resume]``,
+``uamkit study report DIR [--animate-worst]`` and ``uamkit study list``: campaigns
+(docs/study.md) run into a resumable folder, their report, the shipped campaigns."""
+
+from __future__ import annotations
+
+import argparse
+import errno
+import json
+from pathlib import Path
+from typing import Any
+
+import uamkit
+from uamkit.cli.common import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    EXIT_USAGE,
+    CliError,
+    Texts,
+    _check_counts,
+    _check_scheduler,
+    _progress_enabled,
+    _progress_option,
+    _study_error,
+)
+from uamkit.output import OutputFolderError
+
+TEXTS = Texts(
+    help="campaigns: controllers compared on the same sampled scenarios",
+    description="Campaigns (docs/study.md): several controllers on the same sampled "
+    "scenarios, run in chunks into a resumable Parquet dataset, locally or on Dask, and a "
+    "report with confidence intervals.",
+)
+
+RUN_TEXTS = Texts(
+    help="run a campaign into a folder",
+    description="Run a campaign (a shipped name, see 'uamkit study list', or a TOML file) "
+    "into DIR: every finished chunk is appended to DIR/data/ and recorded in "
+    "DIR/manifest.json; --resume continues a killed campaign without redoing or "
+    "duplicating a finished chunk. Runs that diverge are rows with their error.",
+    args={
+        "campaign": "a shipped campaign name or a .toml path",
+        "--out": "campaign folder",
+        "--backend": "local: this process, rayon threads (default); dask: a dask.distributed "
+        "cluster",
+        "--scheduler": "Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
+        "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
+        "--workers": "local: threads per chunk (default all cores); dask LocalCluster: "
+        "worker processes (default 2)",
+        "--threads": "dask: rayon threads per chunk on a worker (default 1: one chunk per "
+        "worker thread)",
+        "--chunk-size": "samples per chunk (default: the campaign's)",
+        "--samples": "number of samples (default: the campaign's)",
+        "--resume": "continue the campaign already in DIR",
+    },
+)
+
+REPORT_TEXTS = Texts(
+    help="write the report of a campaign folder",
+    description="Write DIR/report/ (report.md, report.json, box and ECDF figures) from the "
+    "finished chunks of a campaign folder: success rates with Wilson intervals, paired "
+    "differences with bootstrap intervals, the worst samples with the command that re-runs "
+    "each, a sensitivity table.",
+    args={
+        "folder": "a campaign folder ('uamkit study run --out')",
+        "--animate-worst": "also re-simulate the worst sample and render it as report/worst.gif",
+    },
+)
+
+LIST_TEXTS = Texts(
+    help="list the shipped campaigns",
+    description="List the shipped campaigns with their descriptions.",
+)
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("study", help=TEXTS.help, description=TEXTS.description)
+    ssub = p.add_subparsers(dest="study_command", metavar="COMMAND", required=True)
+    r = ssub.add_parser("run", help=RUN_TEXTS.help, description=RUN_TEXTS.description)
+    r.add_argument("campaign", metavar="CAMPAIGN", help=RUN_TEXTS["campaign"])
+    r.add_argument("--out", metavar="DIR", type=Path, required=True, help=RUN_TEXTS["--out"])
+    r.add_argument(
+        "--backend", choices=("local", "dask"), default="local", help=RUN_TEXTS["--backend"]
+    )
+    r.add_argument("--scheduler", metavar="ADDR", help=RUN_TEXTS["--scheduler"])
+    r.add_argument(
+        "--connect-timeout",
+        metavar="S",
+        type=float,
+        default=10.0,
+        help=RUN_TEXTS["--connect-timeout"],
+    )
+    r.add_argument("--workers", metavar="N", type=int, help=RUN_TEXTS["--workers"])
+    r.add_argument("--threads", metavar="N", type=int, help=RUN_TEXTS["--threads"])
+    r.add_argument("--chunk-size", metavar="N", type=int, help=RUN_TEXTS["--chunk-size"])
+    r.add_argument("--samples", metavar="N", type=int, help=RUN_TEXTS["--samples"])
+    r.add_argument("--resume", action="store_true", help=RUN_TEXTS["--resume"])
+    _progress_option(r)
+    r.set_defaults(handler=_cmd_study_run)
+    rep = ssub.add_parser("report", help=REPORT_TEXTS.help, description=REPORT_TEXTS.description)
+    rep.add_argument("folder", metavar="DIR", help=REPORT_TEXTS["folder"])
+    rep.add_argument("--animate-worst", action="store_true", help=REPORT_TEXTS["--animate-worst"])
+    rep.set_defaults(handler=_cmd_study_report)
+    ls = ssub.add_parser("list", help=LIST_TEXTS.help, description=LIST_TEXTS.description)
+    ls.set_defaults(handler=_cmd_study_list)
+
+
+def _cmd_study_run(args: argparse.Namespace) -> int:
+    from uamkit import study
+
+    _check_scheduler(args)
+    if not args.connect_timeout > 0:
+        raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+    _check_counts(args, ("workers", "threads", "chunk_size", "samples"))
+    try:
+        summary = study.run(
+            args.campaign,
+            args.out,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            threads=args.threads,
+            chunk_size=args.chunk_size,
+            samples=args.samples,
+            resume=args.resume,
+            timeout=args.connect_timeout,
+            progress=_progress_enabled(args.progress),
+        )
+    except (study.CampaignError, study.StudyRunError, OutputFolderError, OSError) as exc:
+        raise _study_error(exc) from exc
+    except uamkit.ScenarioError as exc:
+        raise _study_error(exc) from exc
+    skipped = f", {summary.chunks_skipped} finished before" if summary.chunks_skipped else ""
+    print(
+        f"campaign {args.campaign}: {summary.chunks_run} chunks run{skipped}; {summary.rows} "
+        f"rows, {summary.failed} runs failed in this call; status {summary.status}; "
+        f"dataset in {args.out}"
+    )
+    return EXIT_OK
+
+
+def _cmd_study_report(args: argparse.Namespace) -> int:
+    from uamkit import study
+
+    if not Path(args.folder).is_dir():
+        raise CliError(f"campaign folder '{args.folder}' not found")
+    try:
+        path = study.write_report(args.folder, animate_worst=args.animate_worst)
+    except (study.CampaignError, OutputFolderError) as exc:
+        raise _study_error(exc) from exc
+    except OSError as exc:  # the campaign is only read: its chunks are never at stake
+        raise CliError(
+            f"writing the report into '{args.folder}' failed: {exc.strerror or exc}; the "
+            "campaign and any previous report are intact",
+            EXIT_USAGE if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS) else EXIT_FAILURE,
+        ) from exc
+    doc = json.loads(path.with_name("report.json").read_text(encoding="utf-8"))
+    for label, c in doc["controllers"].items():
+        lo, hi = c["success_ci"]
+        rate = "—" if c["success_rate"] is None else f"{c['success_rate']:.3f}"
+        ci = "—" if lo is None else f"[{lo:.3f}, {hi:.3f}]"
+        print(f"{label}: success {c['successes']}/{c['runs']} = {rate}, 95 % CI {ci}")
+    print(f"wrote {path} and its figures")
+    return EXIT_OK
+
+
+def _cmd_study_list(args: argparse.Namespace) -> int:
+    from uamkit import study
+
+    for name in study.builtin_campaigns():
+        print(f"{name}  {study.load(name).description}".rstrip())
+    return EXIT_OK
