@@ -69,7 +69,7 @@ def _synthetic() -> dict[str, Any]:
 
 
 def test_cli_prints_in_how_many_variants_each_claim_holds() -> None:
-    from uamkit.cli import _claims_text
+    from uamkit.cli.reproduce import _claims_text
 
     text = _claims_text({"tables": [], "estimate_claims": {}, "robustness": _synthetic()})
     assert (

@@ -353,7 +353,7 @@ def test_fmu_system_relative_difference_has_no_zero_division() -> None:
 
     import numpy as np
 
-    from uamkit.cli import _relative
+    from uamkit.cli.fmu import _relative
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -7,7 +7,8 @@ from typing import Any
 import pytest
 
 import uamkit
-from uamkit.cli import _claims_text, main
+from uamkit.cli import main
+from uamkit.cli.reproduce import _claims_text
 
 
 def test_claims_text_is_one_exact_line_per_claim() -> None:

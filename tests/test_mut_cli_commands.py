@@ -15,7 +15,10 @@ import pytest
 
 import uamkit
 from uamkit import cli
-from uamkit.cli import CliError, main
+from uamkit.cli import animate as cli_animate
+from uamkit.cli import common, main
+from uamkit.cli import reproduce as cli_reproduce
+from uamkit.cli.common import CliError
 from uamkit.output import OutputFolderError, read_manifest
 from uamkit.schema_docs import render as render_scenario_docs
 
@@ -127,7 +130,7 @@ def test_reproduce_defaults_and_lines(
     assert (code, err) == (0, "")
     dest = tmp_path / "out"
     assert rec.calls == [((dest,), {"progress": False, "workers": None, "tuned": None})]
-    claims = cli._claims_text(RESULTS)
+    claims = cli_reproduce._claims_text(RESULTS)
     assert out == f"{claims}\nwrote figures, results.json and {dest / 'report.md'}\n"
 
 
@@ -141,7 +144,7 @@ def test_reproduce_options_reach_the_run(
     assert (code, err) == (0, "")
     tuned = {"trials": 1, "samples": 2, "validate": 2}
     assert rec.calls == [((dest,), {"progress": True, "workers": 3, "tuned": tuned})]
-    claims = cli._claims_text(RESULTS).split("\n")
+    claims = cli_reproduce._claims_text(RESULTS).split("\n")
     assert out.splitlines() == [
         *claims,
         "tuned proposed: objective 0.1235 (paper gains 0.5); validation 0.25 (paper gains 1.5)",
@@ -220,13 +223,13 @@ def test_claims_text_without_robustness() -> None:
         ],
         "estimate_claims": {"s": {"holds": False, "proposed": 3.0, "baseline": None}},
     }
-    assert cli._claims_text(doc).split("\n") == [
+    assert cli_reproduce._claims_text(doc).split("\n") == [
         "Table 2 (s): c: undecided (fails on x)",
         "Fig. 5 (s): proposed estimate settles first: does NOT hold "
         "(settling: proposed 3 s, baseline never)",
         'The baseline "[23]" is our reconstruction (SPEC §5b).',
     ]
-    assert cli._verdict(True) == "holds" and cli._secs(0.0) == "0 s"
+    assert cli_reproduce._verdict(True) == "holds" and cli_reproduce._secs(0.0) == "0 s"
 
 
 # --- sweep ---------------------------------------------------------------------------------
@@ -272,7 +275,7 @@ def test_sweep_options_reach_the_sweep_and_the_files(
         "seed": 7,
         "vary": {"payload.mass": [0.0, 0.5], "plant.body_mass": [1.5, 2.0]},
         "failed": 0,
-        "stats": json.loads(json.dumps(cli.jsonable(stats))),
+        "stats": json.loads(json.dumps(common.jsonable(stats))),
         "settings": ["duration=0.1"],
     }
     rows = (out_dir / "sweep.csv").read_text(encoding="utf-8").splitlines()
@@ -512,7 +515,7 @@ def test_study_run_errors(
 
 
 def test_study_error_of_anything_else_is_a_failure() -> None:
-    exc = cli._study_error(RuntimeError("odd\n thing"))
+    exc = common._study_error(RuntimeError("odd\n thing"))
     assert (str(exc), exc.status) == ("odd thing", 1)
 
 
@@ -1138,6 +1141,6 @@ def test_parsed_command_names() -> None:
 
 
 def test_parse_size() -> None:
-    assert cli._parse_size("64x4096") == (64, 4096)
+    assert cli_animate._parse_size("64x4096") == (64, 4096)
     with pytest.raises(CliError):
-        cli._parse_size("1x")
+        cli_animate._parse_size("1x")

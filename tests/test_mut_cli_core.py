@@ -16,7 +16,10 @@ import pytest
 
 import uamkit
 from uamkit import cli
-from uamkit.cli import CliError, main
+from uamkit.cli import common, main, scenario_args
+from uamkit.cli import run as cli_run
+from uamkit.cli import scenarios as cli_scenarios
+from uamkit.cli.common import CliError
 from uamkit.output import OutputFolderError, read_manifest
 
 PUSH = 'disturbance.force={type = "constant", value = [1e4, 0.0, 0.0]}'
@@ -50,15 +53,15 @@ def _refuse_bare(*args: Any, **kwargs: Any) -> Any:
 
 
 def test_prepare_out_dir_creates_parents_and_refuses_files(tmp_path: Path) -> None:
-    made = cli.prepare_out_dir(str(tmp_path / "a" / "b"))
+    made = common.prepare_out_dir(str(tmp_path / "a" / "b"))
     assert made == tmp_path / "a" / "b" and made.is_dir()
-    assert cli.prepare_out_dir(made) == made  # an existing folder is fine
+    assert common.prepare_out_dir(made) == made  # an existing folder is fine
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    exc = error_of(cli.prepare_out_dir, blocker)
+    exc = error_of(common.prepare_out_dir, blocker)
     assert (str(exc), exc.status) == (f"output folder '{blocker}' exists and is not a folder", 2)
     under = blocker / "sub"
-    exc = error_of(cli.prepare_out_dir, under)
+    exc = error_of(common.prepare_out_dir, under)
     assert (str(exc), exc.status) == (
         f"cannot create output folder '{under}': Not a directory",
         2,
@@ -68,14 +71,14 @@ def test_prepare_out_dir_creates_parents_and_refuses_files(tmp_path: Path) -> No
 def test_prepare_out_dir_read_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_tempfile)
     _TEMP_DIRS.clear()
-    exc = error_of(cli.prepare_out_dir, tmp_path)
+    exc = error_of(common.prepare_out_dir, tmp_path)
     assert (str(exc), exc.status) == (
         f"output folder '{tmp_path}' is not writable: Permission denied",
         2,
     )
     assert _TEMP_DIRS == [tmp_path]  # the probe is written into the folder itself
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_bare)
-    exc = error_of(cli.prepare_out_dir, tmp_path)
+    exc = error_of(common.prepare_out_dir, tmp_path)
     assert str(exc) == f"output folder '{tmp_path}' is not writable: no reason given"
 
 
@@ -83,38 +86,38 @@ def test_prepare_out_dir_mkdir_failure_without_strerror(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(Path, "mkdir", _refuse_bare)
-    exc = error_of(cli.prepare_out_dir, tmp_path / "new")
+    exc = error_of(common.prepare_out_dir, tmp_path / "new")
     assert str(exc) == f"cannot create output folder '{tmp_path / 'new'}': no reason given"
 
 
 def test_prepare_result_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     target = tmp_path / "p" / "q" / "res"
-    assert cli.prepare_result_dir(str(target)) == target
+    assert common.prepare_result_dir(str(target)) == target
     assert target.parent.is_dir() and not target.exists()  # only the parent is made
-    assert cli.prepare_result_dir(target) == target  # the parent exists now
+    assert common.prepare_result_dir(target) == target  # the parent exists now
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
-    exc = error_of(cli.prepare_result_dir, foreign)
+    exc = error_of(common.prepare_result_dir, foreign)
     assert exc.status == 2 and "notes.txt" in str(exc) and "\n" not in str(exc)
     blocker = tmp_path / "file"
     blocker.write_text("x")
     under = blocker / "res"
-    exc = error_of(cli.prepare_result_dir, under)
+    exc = error_of(common.prepare_result_dir, under)
     assert (str(exc), exc.status) == (
         f"cannot create output folder '{under}': File exists ('{blocker}')",
         2,
     )
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_tempfile)
     _TEMP_DIRS.clear()
-    exc = error_of(cli.prepare_result_dir, str(target))
+    exc = error_of(common.prepare_result_dir, str(target))
     assert (str(exc), exc.status) == (
         f"output folder '{target}': cannot write into '{target.parent}': Permission denied",
         2,
     )
     assert _TEMP_DIRS == [target.parent]
     monkeypatch.setattr(tempfile, "TemporaryFile", _refuse_bare)
-    exc = error_of(cli.prepare_result_dir, str(target))
+    exc = error_of(common.prepare_result_dir, str(target))
     assert str(exc) == (
         f"output folder '{target}': cannot write into '{target.parent}': no reason given"
     )
@@ -125,27 +128,27 @@ def test_prepare_result_dir_mkdir_without_strerror(
 ) -> None:
     monkeypatch.setattr(Path, "mkdir", _refuse_bare)
     target = tmp_path / "new" / "res"
-    exc = error_of(cli.prepare_result_dir, target)
+    exc = error_of(common.prepare_result_dir, target)
     assert str(exc) == (
         f"cannot create output folder '{target}': no reason given ('{tmp_path / 'new'}')"
     )
 
 
 def test_writing_turns_failures_into_one_line() -> None:
-    with pytest.raises(CliError) as info, cli._writing("out/x"):
+    with pytest.raises(CliError) as info, common._writing("out/x"):
         raise OSError(errno.ENOSPC, "No space left on device")
     assert (str(info.value), info.value.status) == (
         "writing 'out/x' failed: No space left on device; nothing was written and any "
         "previous result there is intact",
         1,
     )
-    with pytest.raises(CliError) as info, cli._writing(Path("o")):
+    with pytest.raises(CliError) as info, common._writing(Path("o")):
         raise OSError("two\n  lines")
     assert str(info.value).startswith("writing 'o' failed: two lines; nothing")
-    with pytest.raises(CliError) as info, cli._writing("o"):
+    with pytest.raises(CliError) as info, common._writing("o"):
         raise OutputFolderError("folder 'o'\n  holds files")
     assert (str(info.value), info.value.status) == ("folder 'o' holds files", 2)
-    with cli._writing("o"):
+    with common._writing("o"):
         pass  # no failure, no error
 
 
@@ -158,40 +161,41 @@ def test_progress_enabled(monkeypatch: pytest.MonkeyPatch) -> None:
             return self.tty
 
     monkeypatch.setattr(sys, "stderr", Tty(True))
-    assert cli._progress_enabled(None) is True
-    assert cli._progress_enabled(False) is False
+    assert common._progress_enabled(None) is True
+    assert common._progress_enabled(False) is False
     monkeypatch.setattr(sys, "stderr", Tty(False))
-    assert cli._progress_enabled(None) is False
-    assert cli._progress_enabled(True) is True
+    assert common._progress_enabled(None) is False
+    assert common._progress_enabled(True) is True
 
 
 # --- scenario arguments ------------------------------------------------------------------
 
 
 def test_looks_like_path() -> None:
-    assert cli._looks_like_path("x.toml")
-    assert cli._looks_like_path("dir/x")
-    assert not cli._looks_like_path("hover")
-    assert not cli._looks_like_path("x.tom")
+    assert scenario_args._looks_like_path("x.toml")
+    assert scenario_args._looks_like_path("dir/x")
+    assert not scenario_args._looks_like_path("hover")
+    assert not scenario_args._looks_like_path("x.tom")
 
 
 def test_load_scenario_arg_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    assert cli.load_scenario_arg("hover").name == "hover"
+    assert scenario_args.load_scenario_arg("hover").name == "hover"
     known = ", ".join(uamkit.scenarios())
-    exc = error_of(cli.load_scenario_arg, "nope")
+    exc = error_of(scenario_args.load_scenario_arg, "nope")
     assert (str(exc), exc.status) == (
         f"unknown scenario 'nope' (known: {known}; or a .toml path)",
         2,
     )
     for missing in ("gone.toml", str(tmp_path / "gone"), str(tmp_path)):
-        exc = error_of(cli.load_scenario_arg, missing)
+        exc = error_of(scenario_args.load_scenario_arg, missing)
         assert (str(exc), exc.status) == (f"scenario file '{missing}' not found", 2)
     # a bare name that exists as a file in the current folder is loaded as a file
     monkeypatch.chdir(tmp_path)
     Path("mine").write_text(uamkit.load_scenario("hover").to_toml(), encoding="utf-8")
-    assert cli.load_scenario_arg("mine").to_toml() == uamkit.load_scenario("hover").to_toml()
+    loaded = scenario_args.load_scenario_arg("mine")
+    assert loaded.to_toml() == uamkit.load_scenario("hover").to_toml()
     Path("bad.toml").write_text('name = "bad"\nduration = -5.0\n', encoding="utf-8")
-    exc = error_of(cli.load_scenario_arg, "bad.toml")
+    exc = error_of(scenario_args.load_scenario_arg, "bad.toml")
     assert exc.status == 2 and str(exc).startswith("scenario 'bad.toml': ")
     assert "duration" in str(exc) and "\n" not in str(exc)
 
@@ -211,32 +215,32 @@ def test_load_scenario_arg_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     ],
 )
 def test_split_setting_messages(item: str, message: str) -> None:
-    exc = error_of(cli.split_setting, item)
+    exc = error_of(scenario_args.split_setting, item)
     assert (str(exc), exc.status) == (message, 2)
 
 
 def test_split_setting_strips() -> None:
-    assert cli.split_setting(" plant.body_mass = 2.0 ") == ("plant.body_mass", "2.0")
-    assert cli.split_setting("a=b=c") == ("a", "b=c")
+    assert scenario_args.split_setting(" plant.body_mass = 2.0 ") == ("plant.body_mass", "2.0")
+    assert scenario_args.split_setting("a=b=c") == ("a", "b=c")
 
 
 def test_blame_names_the_flag() -> None:
     pairs = [("duration", "1"), ("plant.body_mass", "-1")]
-    assert cli._blame("bad `plant` table", pairs, "se3") == "--set plant.body_mass=-1"
-    assert cli._blame("plant.body_mass < 0", pairs, None) == "--set plant.body_mass=-1"
-    assert cli._blame("duration bad", pairs, None) == "--set duration=1"
-    assert cli._blame("unknown gain", pairs, "se3") == "--controller se3"
-    assert cli._blame("unknown gain", pairs, "") == "--set"
-    assert cli._blame("unknown gain", [], None) == "--set"
+    assert scenario_args._blame("bad `plant` table", pairs, "se3") == "--set plant.body_mass=-1"
+    assert scenario_args._blame("plant.body_mass < 0", pairs, None) == "--set plant.body_mass=-1"
+    assert scenario_args._blame("duration bad", pairs, None) == "--set duration=1"
+    assert scenario_args._blame("unknown gain", pairs, "se3") == "--controller se3"
+    assert scenario_args._blame("unknown gain", pairs, "") == "--set"
+    assert scenario_args._blame("unknown gain", [], None) == "--set"
 
 
 def test_apply_settings_error_names_flag_and_key() -> None:
     hover = uamkit.load_scenario("hover")
-    exc = error_of(cli.apply_settings, hover, ["plant.body_mass=-1"])
+    exc = error_of(scenario_args.apply_settings, hover, ["plant.body_mass=-1"])
     assert exc.status == 2 and str(exc).startswith("--set plant.body_mass=-1: ")
-    exc = error_of(cli.apply_settings, hover, [], "no-such")
+    exc = error_of(scenario_args.apply_settings, hover, [], "no-such")
     assert str(exc).startswith("--controller no-such: ")
-    done = cli.apply_settings(hover, ["duration=0.5"], "baseline")
+    done = scenario_args.apply_settings(hover, ["duration=0.5"], "baseline")
     assert done.duration == 0.5 and done.to_dict()["controller"]["type"] == "baseline"
 
 
@@ -261,7 +265,7 @@ def test_format_summary_exact() -> None:
         "pair": [1.0, 2.0],
         "position_max": 2.0,
     }
-    text = cli.format_summary(summary, title="T")
+    text = cli_run.format_summary(summary, title="T")
     width = len("position_settling (s)")
     rows = [
         ("position_rmse_x (m)", "1"),
@@ -280,7 +284,7 @@ def test_format_summary_exact() -> None:
     expected += [f"{name:<{width}}  {cell:>12}" for name, cell in rows]
     assert text.split("\n") == expected
     # no title: no title line; the width is at least that of "metric"
-    assert cli.format_summary({"a": 1.0}).split("\n") == [
+    assert cli_run.format_summary({"a": 1.0}).split("\n") == [
         f"{'metric':<6}  {'value':>12}",
         f"{'a':<6}  {'1':>12}",
     ]
@@ -324,7 +328,7 @@ def test_run_prints_exact_lines_and_writes_the_run(
     assert (code, err) == (0, "")
     expected = uamkit.simulate("hover", "se3", duration=0.3)
     title = f"scenario hover, controller se3, {len(expected.t)} rows, 0.3 s"
-    table = cli.format_summary(expected.summary(), title=title)
+    table = cli_run.format_summary(expected.summary(), title=title)
     names = ["log.csv", "summary.json", "scenario.toml", "fig.png"]
     [(result, stage)] = calls
     assert result.controller == "se3" and len(result.t) == len(expected.t)
@@ -358,7 +362,7 @@ def test_run_without_out_prints_only_the_table(capsys: pytest.CaptureFixture[str
     expected = uamkit.simulate("hover", duration=0.1)
     title = f"scenario hover, controller {expected.controller}, 11 rows, 0.1 s"
     assert (code, err) == (0, "")
-    assert out == cli.format_summary(expected.summary(), title=title) + "\n"
+    assert out == cli_run.format_summary(expected.summary(), title=title) + "\n"
 
 
 class FakeBar:
@@ -394,7 +398,7 @@ def test_run_progress_bar_counts_its_stages(
 ) -> None:
     monkeypatch.chdir(tmp_path)
     fake_figures(monkeypatch)
-    monkeypatch.setattr(cli, "tqdm", FakeBar)
+    monkeypatch.setattr(cli_run, "tqdm", FakeBar)
     FakeBar.made = []
     code, _, _ = run_cli(capsys, "run", "hover", "--set", "duration=0.1", flag, *extra)
     assert code == 0
@@ -507,7 +511,7 @@ def test_usage_errors_are_one_exact_line(
 
 
 def test_at_least() -> None:
-    parse = cli._at_least(3)
+    parse = common._at_least(3)
     assert parse("3") == 3 and parse(" 7 ") == 7
     with pytest.raises(Exception, match=r"^expected an integer >= 3, got 2$"):
         parse("2")
@@ -560,9 +564,9 @@ def test_usage_synopsis(
 
 
 def test_version_line(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
-    assert cli._version() == uamkit.__version__
+    assert common._version() == uamkit.__version__
     monkeypatch.delattr(uamkit, "__version__")
-    assert cli._version() == "unknown"
+    assert common._version() == "unknown"
     assert run_cli(capsys, "--version") == (0, "uamkit unknown\n", "")
 
 
@@ -580,7 +584,7 @@ def _handler_raising(exc: BaseException) -> Any:
     ("exc", "status", "err"),
     [
         (KeyboardInterrupt(), 130, "uamkit: interrupted\n"),
-        (cli.Terminated(), 143, "uamkit: terminated\n"),
+        (common.Terminated(), 143, "uamkit: terminated\n"),
         (CliError("two\n lines"), 2, "uamkit: error: two lines\n"),
         (CliError("bad", 1), 1, "uamkit: error: bad\n"),
     ],
@@ -592,15 +596,15 @@ def test_main_maps_exceptions_to_statuses(
     status: int,
     err: str,
 ) -> None:
-    monkeypatch.setattr(cli, "_cmd_scenarios", _handler_raising(exc))
+    monkeypatch.setattr(cli_scenarios, "_cmd_scenarios", _handler_raising(exc))
     assert run_cli(capsys, "scenarios") == (status, "", err)
 
 
 def test_constants() -> None:
-    assert (cli.EXIT_OK, cli.EXIT_FAILURE, cli.EXIT_USAGE) == (0, 1, 2)
-    assert (cli.EXIT_INTERRUPTED, cli.EXIT_TERMINATED) == (128 + 2, 128 + 15)
+    assert (common.EXIT_OK, common.EXIT_FAILURE, common.EXIT_USAGE) == (0, 1, 2)
+    assert (common.EXIT_INTERRUPTED, common.EXIT_TERMINATED) == (128 + 2, 128 + 15)
     assert CliError("x").status == 2
-    assert issubclass(cli.Terminated, KeyboardInterrupt)
+    assert issubclass(common.Terminated, KeyboardInterrupt)
 
 
 def test_sigterm_raises_terminated_while_a_command_runs(
@@ -616,14 +620,14 @@ def test_sigterm_raises_terminated_while_a_command_runs(
         installed(signal.SIGTERM, None)
         return 0
 
-    monkeypatch.setattr(cli, "_cmd_scenarios", handler)
+    monkeypatch.setattr(cli_scenarios, "_cmd_scenarios", handler)
     assert run_cli(capsys, "scenarios") == (143, "", "uamkit: terminated\n")
-    assert seen == [cli._raise_terminated]
+    assert seen == [common._raise_terminated]
     assert signal.getsignal(signal.SIGTERM) == before  # restored
 
 
 def test_sigterm_handler_off_the_main_thread(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(cli, "_cmd_scenarios", lambda args: 7)
+    monkeypatch.setattr(cli_scenarios, "_cmd_scenarios", lambda args: 7)
     codes: list[int] = []
     worker = threading.Thread(target=lambda: codes.append(main(["scenarios"])))
     worker.start()
@@ -635,7 +639,7 @@ def test_non_integer_parser_exit_is_usage(monkeypatch: pytest.MonkeyPatch) -> No
     def parse_args(self: Any, argv: Any = None) -> Any:
         raise SystemExit("a message")
 
-    monkeypatch.setattr(cli._Parser, "parse_args", parse_args)
+    monkeypatch.setattr(common._Parser, "parse_args", parse_args)
     assert main(["scenarios"]) == 2
 
 
@@ -650,15 +654,15 @@ def test_main_reads_sys_argv(
 def test_jsonable_is_the_reproduce_one() -> None:
     import numpy as np
 
-    assert cli.jsonable({"a": np.array([1.0, 2.0]), "b": (1, None)}) == {
+    assert common.jsonable({"a": np.array([1.0, 2.0]), "b": (1, None)}) == {
         "a": [1.0, 2.0],
         "b": [1, None],
     }
 
 
 def test_one_line() -> None:
-    assert cli._one_line("a\n  b\tc ") == "a b c"
-    assert cli._one_line(ValueError("x\ny")) == "x y"
+    assert common._one_line("a\n  b\tc ") == "a b c"
+    assert common._one_line(ValueError("x\ny")) == "x y"
 
 
 def test_the_parser_itself_exits_2_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:

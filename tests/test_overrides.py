@@ -16,6 +16,7 @@ import tomllib
 
 import uamkit
 from uamkit import cli
+from uamkit.cli import scenario_args
 from uamkit.sweep import sweep
 
 
@@ -71,12 +72,12 @@ def test_choosing_the_files_type_keeps_its_gains(tmp_path: Path) -> None:
     path.write_text(tuned.to_toml(), encoding="utf-8")
     assert gains(uamkit.simulate(path, "proposed", duration=0.5).scenario)["beta"] == 3.5
     # The CLI: `--controller proposed` keeps the file's gains, another type resets them.
-    kept = cli.apply_settings(uamkit.load_scenario(path), ["duration=0.5"], "proposed")
+    kept = scenario_args.apply_settings(uamkit.load_scenario(path), ["duration=0.5"], "proposed")
     assert gains(kept)["beta"] == 3.5
-    other = cli.apply_settings(uamkit.load_scenario(path), [], "baseline")
+    other = scenario_args.apply_settings(uamkit.load_scenario(path), [], "baseline")
     assert gains(other) == gains(uamkit.load_scenario("hover").with_controller("baseline"))
     # The CLI gains of another type, after --controller, on any order of --set.
-    se3 = cli.apply_settings(uamkit.load_scenario(path), ["controller.k_x=5"], "se3")
+    se3 = scenario_args.apply_settings(uamkit.load_scenario(path), ["controller.k_x=5"], "se3")
     assert gains(se3)["k_x"] == 5.0
 
 
@@ -98,7 +99,8 @@ def test_rate_overrides_in_either_order() -> None:
     assert len(a) == 26  # 1 s at 0.04 s, both ends
     np.testing.assert_array_equal(a.x, b.x)
     settings = ["rates.log_dt=0.04", "rates.outer_dt=0.02"]
-    assert cli.apply_settings(sc, settings) == cli.apply_settings(sc, settings[::-1])
+    apply = scenario_args.apply_settings
+    assert apply(sc, settings) == apply(sc, settings[::-1])
 
 
 def test_sweep_applies_the_gain_to_the_named_controller() -> None:

@@ -19,7 +19,8 @@ from hypothesis import strategies as st
 
 import uamkit
 from uamkit import _core
-from uamkit.cli import CliError, apply_settings, split_setting
+from uamkit.cli.common import CliError
+from uamkit.cli.scenario_args import apply_settings, split_setting
 
 settings.register_profile(
     "ci", max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow]

@@ -14,6 +14,7 @@ import pytest
 
 import uamkit
 from uamkit import cli
+from uamkit.cli import run as cli_run
 from uamkit.sweep import metric_columns, sweep
 
 pd = pytest.importorskip("pandas")
@@ -127,7 +128,7 @@ def test_sweep_and_cli_name_axes_the_same_way(tmp_path: Path) -> None:
         assert name in cols
     np.testing.assert_array_equal(cols["attitude_rmse_theta"], s.metric("attitude_rmse", 1))
     r = uamkit.simulate("hover", duration=0.3)
-    text = cli.format_summary(r.summary())
+    text = cli_run.format_summary(r.summary())
     names = [line.split()[0] for line in text.splitlines()[1:]]
     assert "position_rmse_x" in names and "attitude_rmse_phi" in names
     assert "position_settling" in names

@@ -116,7 +116,8 @@ def test_a_diverging_sample_is_a_row_with_its_error(tmp_path: Path) -> None:
 def test_the_rerun_command_reproduces_the_row(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from uamkit.cli import build_parser, scenario_from_args
+    from uamkit.cli import build_parser
+    from uamkit.cli.scenario_args import scenario_from_args
     from uamkit.study.report import analyse
 
     study.run(s1(samples=2), tmp_path / "c")
