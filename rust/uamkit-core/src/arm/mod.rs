@@ -9,6 +9,7 @@ use crate::math::{rot_x, Mat3, Vec3};
 use crate::trajectory::check_finite;
 use crate::{Error, Result};
 
+pub mod frames;
 mod joints;
 #[cfg(test)]
 pub(crate) mod reference_tests;

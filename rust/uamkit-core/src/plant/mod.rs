@@ -20,6 +20,7 @@ use crate::math::{euler_from_quat, Mat3, Vec3};
 use crate::{Error, Result};
 
 mod actuator;
+pub mod floating;
 mod mass;
 mod table;
 

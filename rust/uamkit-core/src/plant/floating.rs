@@ -1,0 +1,879 @@
+//! The torque-actuated arm (SPEC §11): the UAM as a floating-base multibody with `6 + n`
+//! degrees of freedom, the joint angles being states driven by joint torques.
+//!
+//! Coordinates `ξ = (X, q, θ)` and velocities `ν = (V, Ω, θ̇)`: `X` position of O (m, W),
+//! `V = Ẋ` (m/s, W), `q = [w, x, y, z]` body to world (the convention of [`State`]), `Ω`
+//! body rates (rad/s, B), `θ`, `θ̇` the actuated joints (rad, rad/s) in DH-row order. The
+//! state vector has `13 + 2n` entries `[X, V, q, Ω, θ, θ̇]`.
+//!
+//! Bodies (SPEC §2, §11): the base (mass `m_b` at O, inertia `J_b` about O, B axes); link
+//! point masses at the segment midpoints, each with an optional rotational inertia
+//! (diagonal in its link frame, about the point mass; point mass `i` moves with frame
+//! `i`, see [`crate::arm::frames`]); the payload, a point mass at the last frame's origin
+//! while held. The equations of motion are
+//!
+//! ```text
+//! M(q, θ) ν̇ + c(ξ, ν) = Q
+//! ```
+//!
+//! with `M` the mass matrix of the kinetic energy `T = ½ νᵀ M ν` plus the joint armature
+//! `I_a,j` on joint `j`'s diagonal entry, `c` the Coriolis, centrifugal and gravity terms,
+//! and `Q` the generalized forces of the thrust `f R e3` at O (W), the control torque `τ`
+//! and `τ_ext` (B) on the base, `F_ext` at O (W), and per joint the internal torque
+//! `τ_j - b_j θ̇_j - τ_c,j tanh(θ̇_j / ω_c) + τ_lim,j` ([`JointDrive::internal_torque`])
+//! about the joint axis, on the link with its reaction on the preceding body (so it only
+//! enters joint `j`'s row of `Q`).
+//!
+//! `M` and `c` are assembled by Kane's method from the arm's Jacobians
+//! ([`ArmFrames`]): with `P_i` the partial velocities of point mass `i` (B axes) in body
+//! form `(Rᵀ V, Ω, θ̇) ↦ Rᵀ V + Ω × ρ_i + J_i θ̇`, `M_body = Σ m_i P_iᵀ P_i + Σ A_fᵀ I_f A_f +
+//! diag(m_b I, J_b, I_a)` and `c_body = Σ P_iᵀ m_i (a_i⁰ + g Rᵀ e3) + Σ A_fᵀ (I_f α_f⁰ + ω_f
+//! × I_f ω_f) + (0, Ω × J_b Ω, 0)`, where `a_i⁰ = Ω×(Ω×ρ_i) + 2 Ω×ρ̇_i + ρ̈_i|_{θ̈=0}` and
+//! `α_f⁰ = ω̇_f|_{θ̈=0} + Ω × ω_f` are the accelerations at `ν̇ = 0`. The rows of `V` are
+//! then rotated to W (`M = Pᵀ M_body P` with `P = diag(Rᵀ, I, I)`), so the top-left block
+//! is `M_total I` and the base block is exactly SPEC §3b's. The system is solved by a
+//! Cholesky factorisation on fixed-size arrays (no allocation).
+
+use nalgebra::{Quaternion, SVector, UnitQuaternion};
+
+use super::{compose_derivative, Payload, PlantConfig, State, ThrustLine};
+use crate::arm::frames::ArmFrames;
+use crate::arm::{ArmConfig, ArmModel, JointState, MAX_JOINTS, MAX_MASSES};
+use crate::math::{skew, Mat3, Vec3};
+use crate::{Error, Result};
+
+/// Largest number of degrees of freedom: 6 for the base plus [`MAX_JOINTS`].
+pub const MAX_DOF: usize = 6 + MAX_JOINTS;
+/// Largest state dimension `13 + 2 n`.
+pub const MAX_STATE: usize = 13 + 2 * MAX_JOINTS;
+/// Rate scale `ω_c` of the smoothed Coulomb friction `τ_c tanh(θ̇ / ω_c)`, rad/s (SPEC §11).
+pub const COULOMB_RATE: f64 = 0.01;
+
+/// A joint's soft limits: beyond `[lower, upper]` a spring–damper pushes the joint back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lower limit, rad.
+    pub lower: f64,
+    /// Upper limit, rad.
+    pub upper: f64,
+    /// Spring stiffness `k_lim` beyond a limit, N·m/rad.
+    pub stiffness: f64,
+    /// Damping `c_lim` beyond a limit, N·m·s/rad.
+    pub damping: f64,
+}
+
+/// One joint's drive (SPEC §11): torque limit, armature, friction and optional limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointDrive {
+    /// `τ_max`, N·m: applied torque `clamp(τ_cmd, ±τ_max)` (`inf` for no limit).
+    pub torque_max: f64,
+    /// Armature `I_a` (reflected rotor inertia), kg·m², added to the joint's diagonal of `M`.
+    pub armature: f64,
+    /// Viscous friction `b`, N·m·s/rad.
+    pub viscous: f64,
+    /// Coulomb friction `τ_c`, N·m (smoothed by `tanh(θ̇ / ω_c)`, [`COULOMB_RATE`]).
+    pub coulomb: f64,
+    /// Soft joint limits, if any.
+    pub limits: Option<JointLimits>,
+}
+
+impl Default for JointDrive {
+    /// An ideal drive: no torque limit, no armature, no friction, no limits.
+    fn default() -> Self {
+        JointDrive {
+            torque_max: f64::INFINITY,
+            armature: 0.0,
+            viscous: 0.0,
+            coulomb: 0.0,
+            limits: None,
+        }
+    }
+}
+
+impl JointDrive {
+    /// Applied drive torque for the command `command` (N·m): `clamp(command, ±τ_max)`.
+    #[inline]
+    pub fn apply(&self, command: f64) -> f64 {
+        command.clamp(-self.torque_max, self.torque_max)
+    }
+
+    /// Whether the command (N·m) exceeds the torque limit (the drive saturates).
+    #[inline]
+    pub fn saturates(&self, command: f64) -> bool {
+        command.abs() > self.torque_max
+    }
+
+    /// Friction torque at the joint rate `theta_dot` (rad/s), N·m:
+    /// `-b θ̇ - τ_c tanh(θ̇ / ω_c)`.
+    #[inline]
+    pub fn friction(&self, theta_dot: f64) -> f64 {
+        let mut t = -self.viscous * theta_dot;
+        if self.coulomb != 0.0 {
+            t -= self.coulomb * (theta_dot / COULOMB_RATE).tanh();
+        }
+        t
+    }
+
+    /// Joint-limit torque at `theta` (rad), `theta_dot` (rad/s), N·m: zero within the
+    /// limits; beyond one, the spring–damper `-k (θ - limit) - c θ̇`, which only pushes
+    /// back (it never pulls the joint further out: the stop cannot stick).
+    #[inline]
+    pub fn limit_torque(&self, theta: f64, theta_dot: f64) -> f64 {
+        match &self.limits {
+            Some(l) if theta > l.upper => {
+                (-l.stiffness * (theta - l.upper) - l.damping * theta_dot).min(0.0)
+            }
+            Some(l) if theta < l.lower => {
+                (-l.stiffness * (theta - l.lower) - l.damping * theta_dot).max(0.0)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Whether `theta` (rad) is beyond a limit (the limit is in contact).
+    #[inline]
+    pub fn at_limit(&self, theta: f64) -> bool {
+        matches!(&self.limits, Some(l) if theta > l.upper || theta < l.lower)
+    }
+
+    /// The joint's generalized force for the applied drive torque `applied` (N·m) at
+    /// `theta` (rad), `theta_dot` (rad/s): drive plus friction plus limit torque, N·m.
+    #[inline]
+    pub fn internal_torque(&self, applied: f64, theta: f64, theta_dot: f64) -> f64 {
+        applied + self.friction(theta_dot) + self.limit_torque(theta, theta_dot)
+    }
+
+    /// Checks every field; `field` is the dotted prefix (e.g. `arm.drive`), `j` the joint.
+    pub fn validate(&self, field: &str, j: usize) -> Result<()> {
+        if self.torque_max.is_nan() || self.torque_max <= 0.0 {
+            return Err(Error::invalid(
+                format!("{field}.torque_max[{j}]"),
+                self.torque_max,
+                "a torque > 0 N·m (inf for no limit)",
+            ));
+        }
+        for (name, v, unit) in [
+            ("armature", self.armature, "kg·m²"),
+            ("viscous", self.viscous, "N·m·s/rad"),
+            ("coulomb", self.coulomb, "N·m"),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    format!("{field}.{name}[{j}]"),
+                    v,
+                    format!("a finite number >= 0 {unit}"),
+                ));
+            }
+        }
+        if let Some(l) = &self.limits {
+            if !(l.lower.is_finite() && l.upper.is_finite() && l.lower < l.upper) {
+                return Err(Error::invalid(
+                    format!("{field}.limits[{j}]"),
+                    format!("[{}, {}]", l.lower, l.upper),
+                    "finite [lower, upper] with lower < upper, rad",
+                ));
+            }
+            for (name, v, unit) in [
+                ("limit_stiffness", l.stiffness, "N·m/rad"),
+                ("limit_damping", l.damping, "N·m·s/rad"),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(Error::invalid(
+                        format!("{field}.{name}[{j}]"),
+                        v,
+                        format!("a finite number >= 0 {unit}"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The `13 + 2n` state of the actuated plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloatingState {
+    /// Position of O, m (W).
+    pub x: Vec3,
+    /// Velocity of O, m/s (W).
+    pub v: Vec3,
+    /// Attitude, body to world.
+    pub q: UnitQuaternion<f64>,
+    /// Body rates, rad/s (B).
+    pub omega: Vec3,
+    /// Number of joints `n`.
+    pub n: usize,
+    /// Joint angles (the first `n`), rad.
+    pub theta: [f64; MAX_JOINTS],
+    /// Joint rates (the first `n`), rad/s.
+    pub theta_dot: [f64; MAX_JOINTS],
+}
+
+impl FloatingState {
+    /// The base state `base` with joint angles `theta` (rad) and rates `theta_dot`
+    /// (rad/s), one per joint (at most [`MAX_JOINTS`]).
+    pub fn new(base: &State, theta: &[f64], theta_dot: &[f64]) -> Result<Self> {
+        if theta.len() > MAX_JOINTS {
+            return Err(Error::invalid(
+                "theta",
+                format!("{} angles", theta.len()),
+                format!("at most {MAX_JOINTS} joint angles"),
+            ));
+        }
+        if theta_dot.len() != theta.len() {
+            return Err(Error::invalid(
+                "theta_dot",
+                format!("{} rates", theta_dot.len()),
+                format!("{} rates, one per joint angle", theta.len()),
+            ));
+        }
+        let mut s = FloatingState {
+            x: base.x,
+            v: base.v,
+            q: base.q,
+            omega: base.omega,
+            n: theta.len(),
+            theta: [0.0; MAX_JOINTS],
+            theta_dot: [0.0; MAX_JOINTS],
+        };
+        s.theta[..theta.len()].copy_from_slice(theta);
+        s.theta_dot[..theta.len()].copy_from_slice(theta_dot);
+        Ok(s)
+    }
+
+    /// The 13-component base state `[X, V, q, Ω]`.
+    pub fn base(&self) -> State {
+        State {
+            x: self.x,
+            v: self.v,
+            q: self.q,
+            omega: self.omega,
+        }
+    }
+
+    /// State dimension `13 + 2n`.
+    pub fn dimension(&self) -> usize {
+        13 + 2 * self.n
+    }
+
+    /// As a flat vector `[X, V, q(w,x,y,z), Ω, θ (n), θ̇ (n)]`, zero beyond `13 + 2n`.
+    pub fn to_vector(&self) -> SVector<f64, MAX_STATE> {
+        let mut y = SVector::<f64, MAX_STATE>::zeros();
+        y.fixed_rows_mut::<13>(0)
+            .copy_from(&self.base().to_vector());
+        for j in 0..self.n {
+            y[13 + j] = self.theta[j];
+            y[13 + self.n + j] = self.theta_dot[j];
+        }
+        y
+    }
+
+    /// From a flat vector with `n` joints (see [`FloatingState::to_vector`]); the
+    /// quaternion is renormalised.
+    pub fn from_vector(y: &SVector<f64, MAX_STATE>, n: usize) -> Self {
+        let mut s = Self::from_stage_vector(y, n);
+        s.q = UnitQuaternion::from_quaternion(*s.q.quaternion());
+        s
+    }
+
+    /// From a flat vector with `n` joints without renormalising the quaternion (an RK4
+    /// stage state).
+    pub fn from_stage_vector(y: &SVector<f64, MAX_STATE>, n: usize) -> Self {
+        let mut s = FloatingState {
+            x: y.fixed_rows::<3>(0).into_owned(),
+            v: y.fixed_rows::<3>(3).into_owned(),
+            q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
+            omega: y.fixed_rows::<3>(10).into_owned(),
+            n,
+            theta: [0.0; MAX_JOINTS],
+            theta_dot: [0.0; MAX_JOINTS],
+        };
+        for j in 0..n {
+            s.theta[j] = y[13 + j];
+            s.theta_dot[j] = y[13 + n + j];
+        }
+        s
+    }
+
+    /// The joint state `(θ, θ̇, θ̈ = 0)`.
+    fn joints(&self) -> JointState {
+        JointState {
+            n: self.n,
+            q: self.theta,
+            qd: self.theta_dot,
+            qdd: [0.0; MAX_JOINTS],
+        }
+    }
+}
+
+/// Inputs held over a step of the actuated plant, with the external loads.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FloatingInput {
+    /// Total thrust `f`, N (along `+z_B`, at O).
+    pub thrust: f64,
+    /// Control torque `τ` on the base, N·m (B).
+    pub torque: Vec3,
+    /// Applied drive torques `τ_j` (after the torque limit, [`JointDrive::apply`]), N·m;
+    /// friction and limit torques are added from the state.
+    pub joint_torque: [f64; MAX_JOINTS],
+    /// External force `F_ext` on O, N (W).
+    pub force: Vec3,
+    /// External pure moment `τ_ext` on the base, N·m (B).
+    pub ext_torque: Vec3,
+}
+
+/// Accelerations `ν̇` of the actuated plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloatingAccel {
+    /// `V̇ = Ẍ`, m/s² (W).
+    pub v_dot: Vec3,
+    /// `Ω̇`, rad/s² (B).
+    pub omega_dot: Vec3,
+    /// Number of joints.
+    pub n: usize,
+    /// `θ̈` (the first `n`), rad/s².
+    pub theta_ddot: [f64; MAX_JOINTS],
+}
+
+/// Momentum of the whole vehicle (bodies only; the armature is a reflected inertia on
+/// the joint coordinate, not a body, and carries none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloatingMomentum {
+    /// Linear momentum, N·s (W).
+    pub linear: Vec3,
+    /// Angular momentum about the world origin, N·m·s (W).
+    pub angular: Vec3,
+    /// System CoG, m (W).
+    pub cog: Vec3,
+}
+
+impl FloatingMomentum {
+    /// Angular momentum about the fixed world point `point` (m, W), N·m·s (W):
+    /// `L_0 - point × p`; about the CoG with `point = cog`.
+    pub fn about(&self, point: &Vec3) -> Vec3 {
+        self.angular - point.cross(&self.linear)
+    }
+}
+
+/// The assembled equations `M ν̇ + c = Q` at one state, with the frames they came from
+/// and the factorisation buffer: the scratch space of [`FloatingBase`] (no allocation).
+#[derive(Debug, Clone)]
+pub struct FloatingSystem {
+    /// Degrees of freedom `6 + n`.
+    pub dof: usize,
+    /// The arm's frames at `(θ, θ̇, θ̈ = 0)`.
+    pub frames: ArmFrames,
+    /// `M`, symmetric (the first `dof` rows and columns), for `ν = (V (W), Ω (B), θ̇)`:
+    /// kg, kg·m, kg·m² by block.
+    pub mass: [[f64; MAX_DOF]; MAX_DOF],
+    /// `c`: Coriolis, centrifugal and gravity terms, N (W rows), N·m (B rows, joint rows).
+    pub bias: [f64; MAX_DOF],
+    /// Cholesky factor `L` (lower triangle) of the last solve.
+    factor: [[f64; MAX_DOF]; MAX_DOF],
+}
+
+impl Default for FloatingSystem {
+    fn default() -> Self {
+        FloatingSystem {
+            dof: 0,
+            frames: ArmFrames::zeroed(),
+            mass: [[0.0; MAX_DOF]; MAX_DOF],
+            bias: [0.0; MAX_DOF],
+            factor: [[0.0; MAX_DOF]; MAX_DOF],
+        }
+    }
+}
+
+impl FloatingSystem {
+    /// Solves `M_dd x = b` for the leading `d × d` block of `M` (`d ≤ dof`) by Cholesky
+    /// factorisation, `b` overwritten with `x`. Returns `false` (and leaves `b` NaN) if
+    /// the block is not positive definite.
+    pub fn solve_leading(&mut self, d: usize, b: &mut [f64; MAX_DOF]) -> bool {
+        let (a, l) = (&self.mass, &mut self.factor);
+        for i in 0..d {
+            for j in 0..=i {
+                let mut s = a[i][j];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k];
+                }
+                if i == j {
+                    if !(s > 0.0 && s.is_finite()) {
+                        b[..d].fill(f64::NAN);
+                        return false;
+                    }
+                    l[i][i] = s.sqrt();
+                } else {
+                    l[i][j] = s / l[j][j];
+                }
+            }
+        }
+        // L y = b, then Lᵀ x = y.
+        for i in 0..d {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i][k] * b[k];
+            }
+            b[i] = s / l[i][i];
+        }
+        for i in (0..d).rev() {
+            let mut s = b[i];
+            for k in i + 1..d {
+                s -= l[k][i] * b[k];
+            }
+            b[i] = s / l[i][i];
+        }
+        true
+    }
+}
+
+/// The actuated UAM (SPEC §11): body, arm with link masses and inertias, joint drives and
+/// payload. Thrust acts at O (SPEC §3b's rigid rotor frame).
+#[derive(Debug, Clone)]
+pub struct FloatingBase {
+    arm: ArmModel,
+    n: usize,
+    body_mass: f64,
+    j_b: Mat3,
+    gravity: f64,
+    /// Link point masses, kg (the payload slot zero).
+    link_masses: [f64; MAX_MASSES],
+    /// Diagonal link inertias in their link frames, kg·m².
+    link_inertias: [Vec3; MAX_MASSES],
+    drives: [JointDrive; MAX_JOINTS],
+    payload: Payload,
+}
+
+impl FloatingBase {
+    /// Builds the model (validates every field). `link_inertias` holds one diagonal per
+    /// link mass (kg·m², in the link frame, about the point mass) or is empty for none;
+    /// `drives` one per joint or is empty for ideal drives. Refuses `plant.thrust_line =
+    /// "through-cog"` and `plant.ideal_attitude` (SPEC §11: those idealisations have no
+    /// joint reactions).
+    pub fn new(
+        plant: &PlantConfig,
+        arm: &ArmConfig,
+        link_inertias: &[[f64; 3]],
+        drives: &[JointDrive],
+        payload: &Payload,
+    ) -> Result<Self> {
+        plant.validate("plant")?;
+        if plant.thrust_line != ThrustLine::AtBodyOrigin {
+            return Err(Error::invalid(
+                "plant.thrust_line",
+                "\"through-cog\"",
+                "\"at-body-origin\" with arm.actuation = \"torque\" (a thrust line through \
+                 the moving CoG has no joint reactions)",
+            ));
+        }
+        if plant.ideal_attitude {
+            return Err(Error::invalid(
+                "plant.ideal_attitude",
+                true,
+                "false with arm.actuation = \"torque\" (a frozen attitude takes no joint \
+                 reactions)",
+            ));
+        }
+        if !(payload.mass.is_finite() && payload.mass >= 0.0) {
+            return Err(Error::invalid(
+                "payload.mass",
+                payload.mass,
+                "a finite mass >= 0 kg",
+            ));
+        }
+        if !(payload.t_grasp.is_finite() && payload.t_grasp >= 0.0) {
+            return Err(Error::invalid(
+                "payload.t_grasp",
+                payload.t_grasp,
+                "a finite time >= 0 s",
+            ));
+        }
+        let model = ArmModel::new(arm)?;
+        let n = model.joint_count();
+        let segments = arm.link_masses.len();
+        if !link_inertias.is_empty() && link_inertias.len() != segments {
+            return Err(Error::invalid(
+                "arm.link_inertias",
+                format!("{} inertias", link_inertias.len()),
+                format!("{segments} inertias, one per link mass (or none)"),
+            ));
+        }
+        let mut inertias = [Vec3::zeros(); MAX_MASSES];
+        for (i, d) in link_inertias.iter().enumerate() {
+            for (k, v) in d.iter().enumerate() {
+                if !(v.is_finite() && *v >= 0.0) {
+                    return Err(Error::invalid(
+                        format!("arm.link_inertias[{i}][{k}]"),
+                        v,
+                        "a finite inertia >= 0 kg·m²",
+                    ));
+                }
+            }
+            let [a, b, c] = *d;
+            if a + b < c || a + c < b || b + c < a {
+                return Err(Error::invalid(
+                    format!("arm.link_inertias[{i}]"),
+                    format!("{d:?}"),
+                    "principal moments satisfying the triangle inequality (each <= sum of \
+                     the others)",
+                ));
+            }
+            inertias[i] = Vec3::from(*d);
+        }
+        if !drives.is_empty() && drives.len() != n {
+            return Err(Error::invalid(
+                "arm.drive",
+                format!("{} drives", drives.len()),
+                format!("{n} drives, one per joint (or none for ideal drives)"),
+            ));
+        }
+        let mut dr = [JointDrive::default(); MAX_JOINTS];
+        for (j, d) in drives.iter().enumerate() {
+            d.validate("arm.drive", j)?;
+            dr[j] = *d;
+        }
+        let mut masses = [0.0; MAX_MASSES];
+        masses[..segments].copy_from_slice(&arm.link_masses);
+        Ok(FloatingBase {
+            arm: model,
+            n,
+            body_mass: plant.body_mass,
+            j_b: Mat3::from_diagonal(&Vec3::from(plant.body_inertia)),
+            gravity: plant.gravity,
+            link_masses: masses,
+            link_inertias: inertias,
+            drives: dr,
+            payload: *payload,
+        })
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &ArmModel {
+        &self.arm
+    }
+
+    /// Number of joints `n`.
+    pub fn joint_count(&self) -> usize {
+        self.n
+    }
+
+    /// Degrees of freedom `6 + n`.
+    pub fn dof(&self) -> usize {
+        6 + self.n
+    }
+
+    /// The drive of joint `j`.
+    pub fn drive(&self, j: usize) -> &JointDrive {
+        &self.drives[j]
+    }
+
+    /// The payload.
+    pub fn payload(&self) -> &Payload {
+        &self.payload
+    }
+
+    /// Whether the payload is held at time `t` (s).
+    pub fn payload_held(&self, t: f64) -> bool {
+        self.payload.mass > 0.0 && t >= self.payload.t_grasp
+    }
+
+    /// Total mass with the payload held or not, kg.
+    pub fn total_mass(&self, held: bool) -> f64 {
+        let mut m = self.body_mass + self.link_masses.iter().sum::<f64>();
+        if held {
+            m += self.payload.mass;
+        }
+        m
+    }
+
+    /// Point mass `i` (kg): a link mass, or the payload in the last slot while held.
+    #[inline]
+    fn mass(&self, i: usize, frames: usize, held: bool) -> f64 {
+        if i == frames - 1 {
+            if held {
+                self.payload.mass
+            } else {
+                0.0
+            }
+        } else {
+            self.link_masses[i]
+        }
+    }
+
+    /// Assembles `M` and `c` at the state `s` with the payload held or not into `sys`.
+    pub fn assemble(&self, s: &FloatingState, held: bool, sys: &mut FloatingSystem) {
+        let n = self.n;
+        let dof = 6 + n;
+        sys.dof = dof;
+        self.arm.frames_into(&s.joints(), &mut sys.frames);
+        let f = &sys.frames;
+        let (m, c) = (&mut sys.mass, &mut sys.bias);
+        for row in m.iter_mut().take(dof) {
+            row[..dof].fill(0.0);
+        }
+        c[..dof].fill(0.0);
+        let rot = s.q.to_rotation_matrix().into_inner();
+        // g Rᵀ e3: gravity's "upward" acceleration in B (the third row of R).
+        let g_up: Vec3 = self.gravity * rot.row(2).transpose();
+        let w = s.omega;
+        // Body form: rows a_O = Rᵀ V̇ (B), Ω̇ (B), θ̈.
+        let mut s0 = Vec3::zeros();
+        let mut total = self.body_mass;
+        let mut m_ww = self.j_b;
+        let mut c_a = self.body_mass * g_up;
+        let mut c_w = w.cross(&(self.j_b * w));
+        let mut m_ak = [Vec3::zeros(); MAX_JOINTS];
+        let mut m_wk = [Vec3::zeros(); MAX_JOINTS];
+        let frames = f.frames;
+        for i in 0..f.kin.masses {
+            let mi = self.mass(i, frames, held);
+            if mi == 0.0 {
+                continue;
+            }
+            let p = f.kin.rho[i];
+            let a0 = w.cross(&w.cross(&p)) + 2.0 * w.cross(&f.kin.rho_dot[i]) + f.kin.rho_ddot[i];
+            // Inertia plus gravity at ν̇ = 0 (B).
+            let fi = mi * (a0 + g_up);
+            total += mi;
+            s0 += mi * p;
+            m_ww += mi * (p.norm_squared() * Mat3::identity() - p * p.transpose());
+            c_a += fi;
+            c_w += p.cross(&fi);
+            for k in 0..f.moved_by[i] {
+                let jk = f.jac[i][k];
+                m_ak[k] += mi * jk;
+                m_wk[k] += mi * p.cross(&jk);
+                c[6 + k] += jk.dot(&fi);
+                for l in 0..=k {
+                    m[6 + l][6 + k] += mi * f.jac[i][l].dot(&jk);
+                }
+            }
+        }
+        for fr in 0..frames.min(MAX_MASSES) {
+            let d = self.link_inertias[fr];
+            if d == Vec3::zeros() {
+                continue;
+            }
+            let r = f.rot[fr];
+            let ib = r * Mat3::from_diagonal(&d) * r.transpose();
+            let wf = w + f.omega[fr];
+            let alpha0 = f.omega_dot[fr] + w.cross(&f.omega[fr]);
+            let tq = ib * alpha0 + wf.cross(&(ib * wf));
+            m_ww += ib;
+            c_w += tq;
+            for k in 0..f.moved_by[fr] {
+                let iz = ib * f.axis[k];
+                m_wk[k] += iz;
+                c[6 + k] += f.axis[k].dot(&tq);
+                for l in 0..=k {
+                    m[6 + l][6 + k] += f.axis[l].dot(&iz);
+                }
+            }
+        }
+        for k in 0..n {
+            m[6 + k][6 + k] += self.drives[k].armature;
+        }
+        // Rows of V in W: M_VV = M_total I, M_VΩ = -R S(Σ m ρ), M_Vθ = R Σ m J, c_V = R c_a.
+        let m_vw = -(rot * skew(&s0));
+        let c_v = rot * c_a;
+        for r in 0..3 {
+            m[r][r] = total;
+            c[r] = c_v[r];
+            c[3 + r] = c_w[r];
+            for col in 0..3 {
+                m[r][3 + col] = m_vw[(r, col)];
+                m[3 + r][3 + col] = m_ww[(r, col)];
+            }
+        }
+        for k in 0..n {
+            let v = rot * m_ak[k];
+            for r in 0..3 {
+                m[r][6 + k] = v[r];
+                m[3 + r][6 + k] = m_wk[k][r];
+            }
+        }
+        // Mirror the upper triangle.
+        for r in 0..dof {
+            for col in 0..r {
+                m[r][col] = m[col][r];
+            }
+        }
+    }
+
+    /// Generalized forces `Q` (without gravity, which is in `c`): `f R e3 + F_ext` (N, W),
+    /// `τ + τ_ext` (N·m, B) and each joint's internal torque (N·m).
+    pub fn generalized_forces(&self, s: &FloatingState, u: &FloatingInput) -> [f64; MAX_DOF] {
+        let mut q = [0.0; MAX_DOF];
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let fv = u.thrust * rot.column(2).into_owned() + u.force;
+        let tw = u.torque + u.ext_torque;
+        for r in 0..3 {
+            q[r] = fv[r];
+            q[3 + r] = tw[r];
+        }
+        for j in 0..self.n {
+            q[6 + j] =
+                self.drives[j].internal_torque(u.joint_torque[j], s.theta[j], s.theta_dot[j]);
+        }
+        q
+    }
+
+    /// Forward dynamics: `ν̇` at the state `s` for the input `u`, with the payload held or
+    /// not; `sys` is scratch space (left holding `M`, `c` and the frames). NaN
+    /// accelerations if `M` is not positive definite (a joint with neither armature nor
+    /// anything to move).
+    pub fn accelerations(
+        &self,
+        s: &FloatingState,
+        u: &FloatingInput,
+        held: bool,
+        sys: &mut FloatingSystem,
+    ) -> FloatingAccel {
+        self.assemble(s, held, sys);
+        let mut b = self.generalized_forces(s, u);
+        let dof = sys.dof;
+        for (bi, ci) in b.iter_mut().zip(&sys.bias).take(dof) {
+            *bi -= ci;
+        }
+        sys.solve_leading(dof, &mut b);
+        self.accel_from(&b)
+    }
+
+    /// The accelerations in a solution vector `[V̇, Ω̇, θ̈]`.
+    fn accel_from(&self, b: &[f64; MAX_DOF]) -> FloatingAccel {
+        let mut theta_ddot = [0.0; MAX_JOINTS];
+        theta_ddot[..self.n].copy_from_slice(&b[6..6 + self.n]);
+        FloatingAccel {
+            v_dot: Vec3::new(b[0], b[1], b[2]),
+            omega_dot: Vec3::new(b[3], b[4], b[5]),
+            n: self.n,
+            theta_ddot,
+        }
+    }
+
+    /// Inverse dynamics of the joints for a prescribed `θ̈` (rad/s²): the base
+    /// accelerations from the base rows of `M ν̇ + c = Q` with `θ̈` given (SPEC §3b's
+    /// system, with the link inertias), and the joint generalized forces that produce that
+    /// motion (N·m, drive plus friction plus limit torques; `u.joint_torque` is not used).
+    pub fn prescribed_joint_motion(
+        &self,
+        s: &FloatingState,
+        u: &FloatingInput,
+        held: bool,
+        theta_ddot: &[f64; MAX_JOINTS],
+        sys: &mut FloatingSystem,
+    ) -> (FloatingAccel, [f64; MAX_JOINTS]) {
+        self.assemble(s, held, sys);
+        let q = self.generalized_forces(s, u);
+        let n = self.n;
+        let mut b = [0.0; MAX_DOF];
+        for r in 0..6 {
+            let mut v = q[r] - sys.bias[r];
+            for k in 0..n {
+                v -= sys.mass[r][6 + k] * theta_ddot[k];
+            }
+            b[r] = v;
+        }
+        sys.solve_leading(6, &mut b);
+        b[6..6 + n].copy_from_slice(&theta_ddot[..n]);
+        let mut tau = [0.0; MAX_JOINTS];
+        for (k, t) in tau.iter_mut().enumerate().take(n) {
+            let row = &sys.mass[6 + k];
+            *t = sys.bias[6 + k] + (0..6 + n).map(|c| row[c] * b[c]).sum::<f64>();
+        }
+        (self.accel_from(&b), tau)
+    }
+
+    /// State derivative `[V, V̇, q̇, Ω̇, θ̇, θ̈]` (zero beyond `13 + 2n`), with
+    /// `q̇ = ½ q ⊗ (0, Ω)` as the prescribed plant.
+    pub fn derivative(
+        &self,
+        s: &FloatingState,
+        u: &FloatingInput,
+        held: bool,
+        sys: &mut FloatingSystem,
+    ) -> SVector<f64, MAX_STATE> {
+        let a = self.accelerations(s, u, held, sys);
+        let base = compose_derivative(&s.base(), &a.v_dot, &a.omega_dot, false);
+        let mut d = SVector::<f64, MAX_STATE>::zeros();
+        d.fixed_rows_mut::<13>(0).copy_from(&base);
+        let n = self.n;
+        for j in 0..n {
+            d[13 + j] = s.theta_dot[j];
+            d[13 + n + j] = a.theta_ddot[j];
+        }
+        d
+    }
+
+    /// Kinetic energy `T`, J, summed body by body (independently of `M`): translation and
+    /// rotation of the base, of every point mass, the rotation of every link inertia, and
+    /// the armature's `½ I_a θ̇²`.
+    pub fn kinetic_energy(&self, s: &FloatingState, held: bool) -> f64 {
+        let f = self.arm.frames(&s.joints());
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let v_b = rot.transpose() * s.v;
+        let w = s.omega;
+        let mut t = 0.5 * (self.body_mass * s.v.norm_squared() + w.dot(&(self.j_b * w)));
+        for i in 0..f.kin.masses {
+            let mi = self.mass(i, f.frames, held);
+            let vi = v_b + w.cross(&f.kin.rho[i]) + f.kin.rho_dot[i];
+            t += 0.5 * mi * vi.norm_squared();
+            if i < f.frames - 1 {
+                let wf = w + f.omega[i];
+                let ib =
+                    f.rot[i] * Mat3::from_diagonal(&self.link_inertias[i]) * f.rot[i].transpose();
+                t += 0.5 * wf.dot(&(ib * wf));
+            }
+        }
+        for j in 0..self.n {
+            t += 0.5 * self.drives[j].armature * s.theta_dot[j] * s.theta_dot[j];
+        }
+        t
+    }
+
+    /// Gravitational potential energy `Σ m g z` of every mass, J (zero at `z = 0`).
+    pub fn potential_energy(&self, s: &FloatingState, held: bool) -> f64 {
+        let f = self.arm.frames(&s.joints());
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let mut e = self.body_mass * s.x.z;
+        for i in 0..f.kin.masses {
+            let mi = self.mass(i, f.frames, held);
+            e += mi * (s.x + rot * f.kin.rho[i]).z;
+        }
+        self.gravity * e
+    }
+
+    /// Linear momentum, angular momentum about the world origin and the CoG, body by body
+    /// (see [`FloatingMomentum`]).
+    pub fn momentum(&self, s: &FloatingState, held: bool) -> FloatingMomentum {
+        let f = self.arm.frames(&s.joints());
+        let rot = s.q.to_rotation_matrix().into_inner();
+        let w = s.omega;
+        let mut total = self.body_mass;
+        let mut p = self.body_mass * s.v;
+        let mut l = s.x.cross(&(self.body_mass * s.v)) + rot * (self.j_b * w);
+        let mut mx = self.body_mass * s.x;
+        for i in 0..f.kin.masses {
+            let mi = self.mass(i, f.frames, held);
+            let pos = s.x + rot * f.kin.rho[i];
+            let vi = s.v + rot * (w.cross(&f.kin.rho[i]) + f.kin.rho_dot[i]);
+            total += mi;
+            mx += mi * pos;
+            p += mi * vi;
+            l += pos.cross(&(mi * vi));
+            if i < f.frames - 1 {
+                let wf = w + f.omega[i];
+                let ib =
+                    f.rot[i] * Mat3::from_diagonal(&self.link_inertias[i]) * f.rot[i].transpose();
+                l += rot * (ib * wf);
+            }
+        }
+        FloatingMomentum {
+            linear: p,
+            angular: l,
+            cog: mx / total,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
