@@ -316,6 +316,60 @@ proptest! {
         }
     }
 
+    /// The joint rows against Lagrange's equations (θ are true coordinates, and `V`, `Ω`
+    /// do not depend on them): `d/dt (M ν)_θ - ∂T/∂θ + ∂V/∂θ = Q_θ` along the forward
+    /// dynamics' `ν̇`, with `Ṁ` by central differences along the derivative and `∂T/∂θ`,
+    /// `∂V/∂θ` by central differences of the body-by-body energies — an independent
+    /// check of the Coriolis, centrifugal, gyroscopic and gravity terms of the joint rows.
+    #[test]
+    fn joint_rows_satisfy_lagrange_equations(
+        (cfg, js, base, u, inertias, armature, pm) in scene()
+    ) {
+        let model = FloatingBase::new(
+            &plant_config(9.81), &cfg, &inertias, &drives_with(&armature, js.n), &payload(pm),
+        ).unwrap();
+        let s = floating_state(&base, &js);
+        let (n, d) = (s.n, model.dof());
+        let mut sys = FloatingSystem::default();
+        let a = model.accelerations(&s, &u, true, &mut sys);
+        let m0 = sys.mass;
+        let mut acc = [0.0; MAX_DOF];
+        for r in 0..3 {
+            acc[r] = a.v_dot[r];
+            acc[3 + r] = a.omega_dot[r];
+        }
+        acc[6..6 + n].copy_from_slice(&a.theta_ddot[..n]);
+        let y = s.to_vector();
+        let dy = model.derivative(&s, &u, true, &mut sys);
+        let h = 1e-6;
+        let mut mass_at = |y: &SVector<f64, MAX_STATE>| {
+            model.assemble(&FloatingState::from_vector(y, n), true, &mut sys);
+            sys.mass
+        };
+        let (mp, mm) = (mass_at(&(y + dy * h)), mass_at(&(y - dy * h)));
+        let v = nu(&s);
+        let q = model.generalized_forces(&s, &u);
+        for k in 0..n {
+            let r = 6 + k;
+            let mut terms = [0.0; 4];
+            for c in 0..d {
+                terms[0] += m0[r][c] * acc[c];
+                terms[1] += (mp[r][c] - mm[r][c]) / (2.0 * h) * v[c];
+            }
+            let (mut sp, mut sm) = (s, s);
+            sp.theta[k] += h;
+            sm.theta[k] -= h;
+            terms[2] = -(model.kinetic_energy(&sp, true) - model.kinetic_energy(&sm, true))
+                / (2.0 * h);
+            terms[3] = (model.potential_energy(&sp, true) - model.potential_energy(&sm, true))
+                / (2.0 * h);
+            let lhs: f64 = terms.iter().sum();
+            let scale = 1e-3 + terms.iter().map(|t| t.abs()).sum::<f64>() + q[r].abs();
+            prop_assert!((lhs - q[r]).abs() <= 1e-6 * scale,
+                         "joint {}: Lagrange {} ({:?}) vs Q {}", k, lhs, terms, q[r]);
+        }
+    }
+
     /// `d(T + V)/dt = Q·ν` at random states: the energy's rate along the derivative (by
     /// central differences) equals the power of the thrust, the torques, the external
     /// loads and the joint torques (friction included).
