@@ -28,11 +28,12 @@
 //! ([`ArmFrames`]): with `P_i` the partial velocities of point mass `i` (B axes) in body
 //! form `(Rᵀ V, Ω, θ̇) ↦ Rᵀ V + Ω × ρ_i + J_i θ̇`, `M_body = Σ m_i P_iᵀ P_i + Σ A_fᵀ I_f A_f +
 //! diag(m_b I, J_b, I_a)` and `c_body = Σ P_iᵀ m_i (a_i⁰ + g Rᵀ e3) + Σ A_fᵀ (I_f α_f⁰ + ω_f
-//! × I_f ω_f) + (0, Ω × J_b Ω, 0)`, where `a_i⁰ = Ω×(Ω×ρ_i) + 2 Ω×ρ̇_i + ρ̈_i|_{θ̈=0}` and
-//! `α_f⁰ = ω̇_f|_{θ̈=0} + Ω × ω_f` are the accelerations at `ν̇ = 0`. The rows of `V` are
-//! then rotated to W (`M = Pᵀ M_body P` with `P = diag(Rᵀ, I, I)`), so the top-left block
-//! is `M_total I` and the base block is exactly SPEC §3b's. The system is solved by a
-//! Cholesky factorisation on fixed-size arrays (no allocation).
+//! × I_f ω_f) + (0, Ω × J_b Ω, 0)`, where `A_f` are link `f`'s angular partial velocities,
+//! `a_i⁰ = Ω×(Ω×ρ_i) + 2 Ω×ρ̇_i + ρ̈_i|_{θ̈=0}` and `α_f⁰ = ω̇_f|_{θ̈=0} + Ω × ω_f` the
+//! accelerations at `ν̇ = 0`, `I_f` link `f`'s inertia in B axes and `ω_f` its angular
+//! velocity (B axes). For `ν` with `V` in W, `M = Pᵀ M_body P` with `P = diag(Rᵀ, I, I)`:
+//! the top-left block is `m I` (`m` the total mass) and the base block is exactly SPEC
+//! §3b's. The solve eliminates `V̇` and factors the rest (see [`FloatingSystem`]).
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion};
 
@@ -355,21 +356,42 @@ impl FloatingMomentum {
     }
 }
 
+/// Size of the reduced system in `(Ω̇, θ̈)` left after eliminating `V̇`.
+const MAX_REDUCED: usize = 3 + MAX_JOINTS;
+
 /// The assembled equations `M ν̇ + c = Q` at one state, with the frames they came from
-/// and the factorisation buffer: the scratch space of [`FloatingBase`] (no allocation).
+/// and the factorisation: the scratch space of [`FloatingBase`] (no allocation).
+///
+/// Stored in body form (rows of `a_O = Rᵀ V̇` in B), where the blocks do not depend on the
+/// attitude: `M_body = [[m I, X], [Xᵀ, C]]` with `m` the total mass, `X` (3 × (3+n)) the
+/// coupling of `a_O` with `(Ω̇, θ̈)` — `X = [-S(Σ m_i ρ_i), Σ m_i J_i]` — and `C` the block
+/// of `(Ω, θ̇)`. [`FloatingSystem::mass_matrix`] and [`FloatingSystem::bias`] give `M` and
+/// `c` for `ν = (V (W), Ω (B), θ̇)`. Solves eliminate `a_O` (the block `m I` is trivial)
+/// and factor the Schur complement `C - Xᵀ X / m` (for the base rows alone its leading
+/// 3 × 3 block is the inertia about the CoG, SPEC §3b's `J_c`) as `L D Lᵀ`, the square-root
+/// free Cholesky factorisation, on fixed-size arrays.
 #[derive(Debug, Clone)]
 pub struct FloatingSystem {
     /// Degrees of freedom `6 + n`.
     pub dof: usize,
     /// The arm's frames at `(θ, θ̇, θ̈ = 0)`.
     pub frames: ArmFrames,
-    /// `M`, symmetric (the first `dof` rows and columns), for `ν = (V (W), Ω (B), θ̇)`:
-    /// kg, kg·m, kg·m² by block.
-    pub mass: [[f64; MAX_DOF]; MAX_DOF],
-    /// `c`: Coriolis, centrifugal and gravity terms, N (W rows), N·m (B rows, joint rows).
-    pub bias: [f64; MAX_DOF],
-    /// Cholesky factor `L` (lower triangle) of the last solve.
-    factor: [[f64; MAX_DOF]; MAX_DOF],
+    /// `R`, body to world.
+    rot: Mat3,
+    /// Total mass `m`, kg.
+    total: f64,
+    /// Columns of `X` (B axes): kg·m for `Ω`, kg·m/rad for the joints.
+    coupling: [Vec3; MAX_REDUCED],
+    /// `C`, symmetric: kg·m² by entry.
+    inertia: [[f64; MAX_REDUCED]; MAX_REDUCED],
+    /// `c` of the `a_O` rows, N (B).
+    bias_a: Vec3,
+    /// `c` of the `(Ω, θ̇)` rows, N·m.
+    bias_r: [f64; MAX_REDUCED],
+    /// Unit lower factor `L` (strict lower part) of the last factorisation.
+    factor: [[f64; MAX_REDUCED]; MAX_REDUCED],
+    /// `1 / D` of the last factorisation.
+    inv_d: [f64; MAX_REDUCED],
 }
 
 impl Default for FloatingSystem {
@@ -377,52 +399,125 @@ impl Default for FloatingSystem {
         FloatingSystem {
             dof: 0,
             frames: ArmFrames::zeroed(),
-            mass: [[0.0; MAX_DOF]; MAX_DOF],
-            bias: [0.0; MAX_DOF],
-            factor: [[0.0; MAX_DOF]; MAX_DOF],
+            rot: Mat3::identity(),
+            total: 0.0,
+            coupling: [Vec3::zeros(); MAX_REDUCED],
+            inertia: [[0.0; MAX_REDUCED]; MAX_REDUCED],
+            bias_a: Vec3::zeros(),
+            bias_r: [0.0; MAX_REDUCED],
+            factor: [[0.0; MAX_REDUCED]; MAX_REDUCED],
+            inv_d: [0.0; MAX_REDUCED],
         }
     }
 }
 
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 impl FloatingSystem {
-    /// Solves `M_dd x = b` for the leading `d × d` block of `M` (`d ≤ dof`) by Cholesky
-    /// factorisation, `b` overwritten with `x`. Returns `false` (and leaves `b` NaN) if
-    /// the block is not positive definite.
-    pub fn solve_leading(&mut self, d: usize, b: &mut [f64; MAX_DOF]) -> bool {
-        let (a, l) = (&self.mass, &mut self.factor);
-        for i in 0..d {
-            for j in 0..=i {
-                let mut s = a[i][j];
-                for k in 0..j {
-                    s -= l[i][k] * l[j][k];
-                }
-                if i == j {
-                    if !(s > 0.0 && s.is_finite()) {
-                        b[..d].fill(f64::NAN);
-                        return false;
-                    }
-                    l[i][i] = s.sqrt();
-                } else {
-                    l[i][j] = s / l[j][j];
-                }
+    /// The mass matrix `M` for `ν = (V (W), Ω (B), θ̇)` (the first `dof` rows and columns;
+    /// kg, kg·m, kg·m² by block): `M = Pᵀ M_body P` with `P = diag(Rᵀ, I, I)`.
+    pub fn mass_matrix(&self) -> [[f64; MAX_DOF]; MAX_DOF] {
+        let mut m = [[0.0; MAX_DOF]; MAX_DOF];
+        let r = self.dof - 3;
+        for i in 0..3 {
+            m[i][i] = self.total;
+        }
+        for c in 0..r {
+            let v = self.rot * self.coupling[c];
+            for i in 0..3 {
+                m[i][3 + c] = v[i];
+                m[3 + c][i] = v[i];
+            }
+            for k in 0..r {
+                m[3 + c][3 + k] = self.inertia[c][k];
             }
         }
-        // L y = b, then Lᵀ x = y.
+        m
+    }
+
+    /// The bias `c` (Coriolis, centrifugal and gravity terms) for the rows of `ν`: N (W)
+    /// for `V`, N·m for `Ω` (B) and the joints.
+    pub fn bias(&self) -> [f64; MAX_DOF] {
+        let mut c = [0.0; MAX_DOF];
+        let v = self.rot * self.bias_a;
+        c[..3].copy_from_slice(v.as_slice());
+        c[3..self.dof].copy_from_slice(&self.bias_r[..self.dof - 3]);
+        c
+    }
+
+    /// Factors the leading `d × d` block of the Schur complement `C - Xᵀ X / m` as
+    /// `L D Lᵀ`; `false` if it is not positive definite.
+    fn factor_reduced(&mut self, d: usize) -> bool {
+        let d = d.min(MAX_REDUCED);
+        let inv_m = 1.0 / self.total;
         for i in 0..d {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= l[i][k] * b[k];
+            let xi = self.coupling[i];
+            let mut row = [0.0; MAX_REDUCED];
+            for (j, v) in row.iter_mut().enumerate().take(i + 1) {
+                *v = self.inertia[i][j] - xi.dot(&self.coupling[j]) * inv_m;
             }
-            b[i] = s / l[i][i];
+            // t_j = L_ij D_j, then L_ij = t_j / D_j.
+            let mut t = [0.0; MAX_REDUCED];
+            for j in 0..i {
+                let tj = row[j] - dot(&t[..j], &self.factor[j][..j]);
+                t[j] = tj;
+                row[j] = tj * self.inv_d[j];
+            }
+            let di = row[i] - dot(&t[..i], &row[..i]);
+            if !(di > 0.0 && di.is_finite()) {
+                return false;
+            }
+            self.inv_d[i] = 1.0 / di;
+            self.factor[i] = row;
+        }
+        true
+    }
+
+    /// Solves with the last factorisation of the leading `d × d` block, `b` overwritten.
+    fn solve_factored(&self, d: usize, b: &mut [f64; MAX_REDUCED]) {
+        let d = d.min(MAX_REDUCED);
+        for i in 0..d {
+            b[i] -= dot(&self.factor[i][..i], &b[..i]);
+        }
+        for i in 0..d {
+            b[i] *= self.inv_d[i];
         }
         for i in (0..d).rev() {
             let mut s = b[i];
             for k in i + 1..d {
-                s -= l[k][i] * b[k];
+                s -= self.factor[k][i] * b[k];
             }
-            b[i] = s / l[i][i];
+            b[i] = s;
         }
-        true
+    }
+
+    /// Solves the body-form system for the unknowns `a_O` and the first `d` reduced
+    /// unknowns, given `beta_a` (N, B) and `beta_r` (the right-hand sides, with any known
+    /// reduced unknowns' columns already moved over): `(a_O, x_r)`, NaN if not positive
+    /// definite.
+    fn solve_body(
+        &mut self,
+        d: usize,
+        beta_a: &Vec3,
+        beta_r: &[f64; MAX_REDUCED],
+    ) -> (Vec3, [f64; MAX_REDUCED]) {
+        let inv_m = 1.0 / self.total;
+        let mut x = [0.0; MAX_REDUCED];
+        if !self.factor_reduced(d) {
+            return (Vec3::from_element(f64::NAN), [f64::NAN; MAX_REDUCED]);
+        }
+        for c in 0..d {
+            x[c] = beta_r[c] - self.coupling[c].dot(beta_a) * inv_m;
+        }
+        self.solve_factored(d, &mut x);
+        let mut a = *beta_a;
+        for c in 0..d {
+            a -= self.coupling[c] * x[c];
+        }
+        (a * inv_m, x)
     }
 }
 
@@ -602,20 +697,20 @@ impl FloatingBase {
     /// Assembles `M` and `c` at the state `s` with the payload held or not into `sys`.
     pub fn assemble(&self, s: &FloatingState, held: bool, sys: &mut FloatingSystem) {
         let n = self.n;
-        let dof = 6 + n;
-        sys.dof = dof;
+        let r = 3 + n;
+        sys.dof = 6 + n;
         self.arm.frames_into(&s.joints(), &mut sys.frames);
-        let f = &sys.frames;
-        let (m, c) = (&mut sys.mass, &mut sys.bias);
-        for row in m.iter_mut().take(dof) {
-            row[..dof].fill(0.0);
-        }
-        c[..dof].fill(0.0);
         let rot = s.q.to_rotation_matrix().into_inner();
+        sys.rot = rot;
+        let f = &sys.frames;
+        let (c, cr, x) = (&mut sys.inertia, &mut sys.bias_r, &mut sys.coupling);
+        for row in c.iter_mut().take(r) {
+            row[..r].fill(0.0);
+        }
+        cr[..r].fill(0.0);
         // g Rᵀ e3: gravity's "upward" acceleration in B (the third row of R).
         let g_up: Vec3 = self.gravity * rot.row(2).transpose();
         let w = s.omega;
-        // Body form: rows a_O = Rᵀ V̇ (B), Ω̇ (B), θ̈.
         let mut s0 = Vec3::zeros();
         let mut total = self.body_mass;
         let mut m_ww = self.j_b;
@@ -638,13 +733,15 @@ impl FloatingBase {
             m_ww += mi * (p.norm_squared() * Mat3::identity() - p * p.transpose());
             c_a += fi;
             c_w += p.cross(&fi);
+            let jac = &f.jac[i];
             for k in 0..f.moved_by[i] {
-                let jk = f.jac[i][k];
-                m_ak[k] += mi * jk;
-                m_wk[k] += mi * p.cross(&jk);
-                c[6 + k] += jk.dot(&fi);
+                let jk = jac[k];
+                let mjk = mi * jk;
+                m_ak[k] += mjk;
+                m_wk[k] += p.cross(&mjk);
+                cr[3 + k] += jk.dot(&fi);
                 for l in 0..=k {
-                    m[6 + l][6 + k] += mi * f.jac[i][l].dot(&jk);
+                    c[3 + l][3 + k] += jac[l].dot(&mjk);
                 }
             }
         }
@@ -653,8 +750,8 @@ impl FloatingBase {
             if d == Vec3::zeros() {
                 continue;
             }
-            let r = f.rot[fr];
-            let ib = r * Mat3::from_diagonal(&d) * r.transpose();
+            let rf = f.rot[fr];
+            let ib = rf * Mat3::from_diagonal(&d) * rf.transpose();
             let wf = w + f.omega[fr];
             let alpha0 = f.omega_dot[fr] + w.cross(&f.omega[fr]);
             let tq = ib * alpha0 + wf.cross(&(ib * wf));
@@ -663,40 +760,36 @@ impl FloatingBase {
             for k in 0..f.moved_by[fr] {
                 let iz = ib * f.axis[k];
                 m_wk[k] += iz;
-                c[6 + k] += f.axis[k].dot(&tq);
+                cr[3 + k] += f.axis[k].dot(&tq);
                 for l in 0..=k {
-                    m[6 + l][6 + k] += f.axis[l].dot(&iz);
+                    c[3 + l][3 + k] += f.axis[l].dot(&iz);
                 }
             }
         }
         for k in 0..n {
-            m[6 + k][6 + k] += self.drives[k].armature;
-        }
-        // Rows of V in W: M_VV = M_total I, M_VΩ = -R S(Σ m ρ), M_Vθ = R Σ m J, c_V = R c_a.
-        let m_vw = -(rot * skew(&s0));
-        let c_v = rot * c_a;
-        for r in 0..3 {
-            m[r][r] = total;
-            c[r] = c_v[r];
-            c[3 + r] = c_w[r];
-            for col in 0..3 {
-                m[r][3 + col] = m_vw[(r, col)];
-                m[3 + r][3 + col] = m_ww[(r, col)];
+            c[3 + k][3 + k] += self.drives[k].armature;
+            x[3 + k] = m_ak[k];
+            for i in 0..3 {
+                c[i][3 + k] = m_wk[k][i];
             }
         }
-        for k in 0..n {
-            let v = rot * m_ak[k];
-            for r in 0..3 {
-                m[r][6 + k] = v[r];
-                m[3 + r][6 + k] = m_wk[k][r];
+        // X's rotation columns: -S(Σ m ρ).
+        let ms = -skew(&s0);
+        for i in 0..3 {
+            x[i] = ms.column(i).into_owned();
+            cr[i] = c_w[i];
+            for k in 0..3 {
+                c[i][k] = m_ww[(i, k)];
             }
         }
         // Mirror the upper triangle.
-        for r in 0..dof {
-            for col in 0..r {
-                m[r][col] = m[col][r];
+        for i in 0..r {
+            for k in 0..i {
+                c[i][k] = c[k][i];
             }
         }
+        sys.total = total;
+        sys.bias_a = c_a;
     }
 
     /// Generalized forces `Q` (without gravity, which is in `c`): `f R e3 + F_ext` (N, W),
@@ -717,6 +810,23 @@ impl FloatingBase {
         q
     }
 
+    /// The body-form right-hand sides `Q - c` of an assembled system: `Rᵀ Q_V - c_a`
+    /// (N, B) and the `(Ω, θ̇)` rows.
+    fn right_hand_side(
+        &self,
+        s: &FloatingState,
+        u: &FloatingInput,
+        sys: &FloatingSystem,
+    ) -> (Vec3, [f64; MAX_REDUCED]) {
+        let q = self.generalized_forces(s, u);
+        let beta_a = sys.rot.transpose() * Vec3::new(q[0], q[1], q[2]) - sys.bias_a;
+        let mut beta_r = [0.0; MAX_REDUCED];
+        for i in 0..3 + self.n {
+            beta_r[i] = q[3 + i] - sys.bias_r[i];
+        }
+        (beta_a, beta_r)
+    }
+
     /// Forward dynamics: `ν̇` at the state `s` for the input `u`, with the payload held or
     /// not; `sys` is scratch space (left holding `M`, `c` and the frames). NaN
     /// accelerations if `M` is not positive definite (a joint with neither armature nor
@@ -729,22 +839,13 @@ impl FloatingBase {
         sys: &mut FloatingSystem,
     ) -> FloatingAccel {
         self.assemble(s, held, sys);
-        let mut b = self.generalized_forces(s, u);
-        let dof = sys.dof;
-        for (bi, ci) in b.iter_mut().zip(&sys.bias).take(dof) {
-            *bi -= ci;
-        }
-        sys.solve_leading(dof, &mut b);
-        self.accel_from(&b)
-    }
-
-    /// The accelerations in a solution vector `[V̇, Ω̇, θ̈]`.
-    fn accel_from(&self, b: &[f64; MAX_DOF]) -> FloatingAccel {
+        let (beta_a, beta_r) = self.right_hand_side(s, u, sys);
+        let (a, x) = sys.solve_body(3 + self.n, &beta_a, &beta_r);
         let mut theta_ddot = [0.0; MAX_JOINTS];
-        theta_ddot[..self.n].copy_from_slice(&b[6..6 + self.n]);
+        theta_ddot[..self.n].copy_from_slice(&x[3..3 + self.n]);
         FloatingAccel {
-            v_dot: Vec3::new(b[0], b[1], b[2]),
-            omega_dot: Vec3::new(b[3], b[4], b[5]),
+            v_dot: sys.rot * a,
+            omega_dot: Vec3::new(x[0], x[1], x[2]),
             n: self.n,
             theta_ddot,
         }
@@ -763,24 +864,33 @@ impl FloatingBase {
         sys: &mut FloatingSystem,
     ) -> (FloatingAccel, [f64; MAX_JOINTS]) {
         self.assemble(s, held, sys);
-        let q = self.generalized_forces(s, u);
         let n = self.n;
-        let mut b = [0.0; MAX_DOF];
-        for r in 0..6 {
-            let mut v = q[r] - sys.bias[r];
-            for k in 0..n {
-                v -= sys.mass[r][6 + k] * theta_ddot[k];
+        let (mut beta_a, mut beta_r) = self.right_hand_side(s, u, sys);
+        for k in 0..n {
+            let t = theta_ddot[k];
+            beta_a -= sys.coupling[3 + k] * t;
+            for i in 0..3 {
+                beta_r[i] -= sys.inertia[i][3 + k] * t;
             }
-            b[r] = v;
         }
-        sys.solve_leading(6, &mut b);
-        b[6..6 + n].copy_from_slice(&theta_ddot[..n]);
+        let (a, x) = sys.solve_body(3, &beta_a, &beta_r);
         let mut tau = [0.0; MAX_JOINTS];
         for (k, t) in tau.iter_mut().enumerate().take(n) {
-            let row = &sys.mass[6 + k];
-            *t = sys.bias[6 + k] + (0..6 + n).map(|c| row[c] * b[c]).sum::<f64>();
+            let row = &sys.inertia[3 + k];
+            *t = sys.bias_r[3 + k]
+                + sys.coupling[3 + k].dot(&a)
+                + dot(&row[..3], &x[..3])
+                + dot(&row[3..3 + n], &theta_ddot[..n]);
         }
-        (self.accel_from(&b), tau)
+        let mut td = [0.0; MAX_JOINTS];
+        td[..n].copy_from_slice(&theta_ddot[..n]);
+        let acc = FloatingAccel {
+            v_dot: sys.rot * a,
+            omega_dot: Vec3::new(x[0], x[1], x[2]),
+            n,
+            theta_ddot: td,
+        };
+        (acc, tau)
     }
 
     /// State derivative `[V, V̇, q̇, Ω̇, θ̇, θ̈]` (zero beyond `13 + 2n`), with

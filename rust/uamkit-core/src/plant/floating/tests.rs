@@ -205,6 +205,29 @@ fn floating_state(base: &State, js: &JointState) -> FloatingState {
     FloatingState::new(base, &js.q[..js.n], &js.qd[..js.n]).unwrap()
 }
 
+/// Whether the leading `d × d` block is positive definite (plain Cholesky).
+fn positive_definite(m: &[[f64; MAX_DOF]; MAX_DOF], d: usize) -> bool {
+    let mut l = [[0.0; MAX_DOF]; MAX_DOF];
+    for i in 0..d {
+        for j in 0..=i {
+            let s = m[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
+            if i == j {
+                if s <= 0.0 {
+                    return false;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    true
+}
+
+fn dot_row(row: &[f64; MAX_DOF], v: &[f64; MAX_DOF], d: usize) -> f64 {
+    (0..d).map(|c| row[c] * v[c]).sum()
+}
+
 fn max_abs(m: &[[f64; MAX_DOF]; MAX_DOF], d: usize) -> f64 {
     (0..d)
         .flat_map(|r| (0..d).map(move |c| (r, c)))
@@ -230,16 +253,16 @@ proptest! {
         model.assemble(&s, true, &mut sys);
         let d = model.dof();
         prop_assert_eq!(sys.dof, d);
-        let scale = max_abs(&sys.mass, d);
+        let mass = sys.mass_matrix();
+        let scale = max_abs(&mass, d);
         for r in 0..d {
             for c in 0..d {
-                prop_assert_eq!(sys.mass[r][c], sys.mass[c][r]);
+                prop_assert_eq!(mass[r][c], mass[c][r]);
             }
         }
-        let mut b = [1.0; MAX_DOF];
-        prop_assert!(sys.solve_leading(d, &mut b), "M not positive definite");
+        prop_assert!(positive_definite(&mass, d), "M not positive definite");
         let t = model.kinetic_energy(&s, true);
-        let tq = 0.5 * quad_form(&sys.mass, &nu(&s), d);
+        let tq = 0.5 * quad_form(&mass, &nu(&s), d);
         prop_assert!((t - tq).abs() <= 1e-12 * (1.0 + t), "T {t} vs ½νᵀMν {tq}");
         let energy = |v: &[f64; MAX_DOF]| model.kinetic_energy(&with_nu(&s, v), true);
         let unit = |r: usize| {
@@ -249,14 +272,14 @@ proptest! {
         };
         for r in 0..d {
             let tr = energy(&unit(r));
-            prop_assert!((2.0 * tr - sys.mass[r][r]).abs() <= 1e-13 * scale,
-                         "M[{}][{}] {} vs {}", r, r, sys.mass[r][r], 2.0 * tr);
+            prop_assert!((2.0 * tr - mass[r][r]).abs() <= 1e-13 * scale,
+                         "M[{}][{}] {} vs {}", r, r, mass[r][r], 2.0 * tr);
             for c in 0..r {
                 let mut e = unit(r);
                 e[c] = 1.0;
                 let m_rc = energy(&e) - tr - energy(&unit(c));
-                prop_assert!((m_rc - sys.mass[r][c]).abs() <= 1e-13 * scale,
-                             "M[{}][{}] {} vs {}", r, c, sys.mass[r][c], m_rc);
+                prop_assert!((m_rc - mass[r][c]).abs() <= 1e-13 * scale,
+                             "M[{}][{}] {} vs {}", r, c, mass[r][c], m_rc);
             }
         }
     }
@@ -332,7 +355,7 @@ proptest! {
         let (n, d) = (s.n, model.dof());
         let mut sys = FloatingSystem::default();
         let a = model.accelerations(&s, &u, true, &mut sys);
-        let m0 = sys.mass;
+        let m0 = sys.mass_matrix();
         let mut acc = [0.0; MAX_DOF];
         for r in 0..3 {
             acc[r] = a.v_dot[r];
@@ -344,11 +367,19 @@ proptest! {
         let h = 1e-6;
         let mut mass_at = |y: &SVector<f64, MAX_STATE>| {
             model.assemble(&FloatingState::from_vector(y, n), true, &mut sys);
-            sys.mass
+            sys.mass_matrix()
         };
         let (mp, mm) = (mass_at(&(y + dy * h)), mass_at(&(y - dy * h)));
         let v = nu(&s);
         let q = model.generalized_forces(&s, &u);
+        // The solve: M ν̇ + c = Q in the rows of ν (W for V).
+        model.assemble(&s, true, &mut sys);
+        let c = sys.bias();
+        for r in 0..d {
+            let lhs = dot_row(&m0[r], &acc, d) + c[r];
+            let scale = 1.0 + q[r].abs() + c[r].abs();
+            prop_assert!((lhs - q[r]).abs() <= 1e-9 * scale, "row {}: Mν̇ + c {} vs Q {}", r, lhs, q[r]);
+        }
         for k in 0..n {
             let r = 6 + k;
             let mut terms = [0.0; 4];
@@ -671,10 +702,11 @@ fn a_coaxial_link_by_hand() {
     assert!((a.omega_dot - Vec3::new(0.0, 0.0, wdz)).norm() < 1e-12 * wdz.abs());
     assert!(a.v_dot.norm() < 1e-15, "{a:?}");
     // The mass matrix by hand: M_θθ = I_z + I_a, M_Ωzθ = I_z, M_ΩzΩz = J_z + I_z.
-    assert!((sys.mass[6][6] - (iz + ia)).abs() < 1e-15);
-    assert!((sys.mass[5][6] - iz).abs() < 1e-15);
-    assert!((sys.mass[5][5] - (jz + iz)).abs() < 1e-15);
-    assert!((sys.mass[0][0] - 1.88).abs() < 1e-14);
+    let mass = sys.mass_matrix();
+    assert!((mass[6][6] - (iz + ia)).abs() < 1e-15);
+    assert!((mass[5][6] - iz).abs() < 1e-15);
+    assert!((mass[5][5] - (jz + iz)).abs() < 1e-15);
+    assert!((mass[0][0] - 1.88).abs() < 1e-14);
 }
 
 #[test]
