@@ -206,16 +206,16 @@ mod tests {
                 prop_assert!((f.rot[j] - r).norm() < 1e-13, "R_{} {} vs {}", j, f.rot[j], r);
             }
             // Jacobians by central differences of the reference positions.
-            let h = 1e-6;
+            let h = 1e-3;
             for k in 0..js.n {
-                let mut qp = q.to_vec();
-                let mut qm = q.to_vec();
-                qp[k] += h;
-                qm[k] -= h;
-                let (pp, pm) = (points(&cfg, &qp), points(&cfg, &qm));
+                let moved = |e: f64| {
+                    let mut qe = q.to_vec();
+                    qe[k] += e;
+                    points(&cfg, &qe)
+                };
                 for i in 0..f.kin.masses {
-                    let fd = (pp[i] - pm[i]) / (2.0 * h);
-                    prop_assert!((f.jac[i][k] - fd).norm() < 1e-8,
+                    let fd = d5(|e| moved(e)[i], h);
+                    prop_assert!((f.jac[i][k] - fd).norm() < 1e-10 * (1.0 + fd.norm()),
                                  "J[{}][{}] {:?} vs {:?}", i, k, f.jac[i][k], fd);
                 }
             }
@@ -223,28 +223,32 @@ mod tests {
                 let v: Vec3 = (0..js.n).map(|k| f.jac[i][k] * js.qd[k]).sum();
                 prop_assert!((v - f.kin.rho_dot[i]).norm() < 1e-12 * (1.0 + v.norm()));
             }
-            // ω_j from the rotation's rate along the joint path.
-            let s = 1e-6;
-            let (rp, rm) = (
-                reference_rotations(&cfg, &joint_path(&js, s)),
-                reference_rotations(&cfg, &joint_path(&js, -s)),
-            );
+            // ω_j from the rotation's rate along the joint path, ω̇_j from ω's.
+            // (A shorter step: the path's rates reach 16 rad/s.)
+            let h = 1e-4;
             for j in 0..cfg.dh.len() {
-                let wm = (rp[j] - rm[j]) / (2.0 * s) * rots[j].transpose();
+                let rate = d5m(|s| reference_rotations(&cfg, &joint_path(&js, s))[j], h);
+                let wm = rate * rots[j].transpose();
                 let w = Vec3::new(wm[(2, 1)], wm[(0, 2)], wm[(1, 0)]);
-                prop_assert!((w - f.omega[j]).norm() < 1e-7, "ω_{} {:?} vs {:?}", j, f.omega[j], w);
+                prop_assert!((w - f.omega[j]).norm() < 1e-9 * (1.0 + w.norm()),
+                             "ω_{} {:?} vs {:?}", j, f.omega[j], w);
                 let ang: Vec3 = (0..js.n).map(|k| f.angular_jac(j, k) * js.qd[k]).sum();
                 prop_assert!((ang - f.omega[j]).norm() < 1e-12 * (1.0 + ang.norm()));
-                // The angular acceleration by differences of ω along the joint path.
-                let (fp, fm) = (
-                    arm.frames(&path_state(&js, s)),
-                    arm.frames(&path_state(&js, -s)),
-                );
-                let wd = (fp.omega[j] - fm.omega[j]) / (2.0 * s);
-                prop_assert!((wd - f.omega_dot[j]).norm() < 1e-6 * (1.0 + wd.norm()),
+                let wd = d5(|s| arm.frames(&path_state(&js, s)).omega[j], h);
+                prop_assert!((wd - f.omega_dot[j]).norm() < 1e-9 * (1.0 + wd.norm()),
                              "ω̇_{} {:?} vs {:?}", j, f.omega_dot[j], wd);
             }
         }
+    }
+
+    /// Five-point central difference at 0 of a vector function (error `O(h⁴)`).
+    fn d5<F: Fn(f64) -> Vec3>(f: F, h: f64) -> Vec3 {
+        (f(-2.0 * h) - 8.0 * f(-h) + 8.0 * f(h) - f(2.0 * h)) / (12.0 * h)
+    }
+
+    /// [`d5`] of a matrix function.
+    fn d5m<F: Fn(f64) -> Mat3>(f: F, h: f64) -> Mat3 {
+        (f(-2.0 * h) - 8.0 * f(-h) + 8.0 * f(h) - f(2.0 * h)) / (12.0 * h)
     }
 
     /// The joint state at `s` along the path `q + q̇ s + q̈ s²/2` (rates `q̇ + q̈ s`).

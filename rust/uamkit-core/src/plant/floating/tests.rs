@@ -228,6 +228,21 @@ fn dot_row(row: &[f64; MAX_DOF], v: &[f64; MAX_DOF], d: usize) -> f64 {
     (0..d).map(|c| row[c] * v[c]).sum()
 }
 
+/// The derivative at 0 of `f` by the five-point central difference with step `h`
+/// (error `O(h⁴)`).
+fn d5<F: FnMut(f64) -> f64>(mut f: F, h: f64) -> f64 {
+    (f(-2.0 * h) - 8.0 * f(-h) + 8.0 * f(h) - f(2.0 * h)) / (12.0 * h)
+}
+
+/// The position part `(V, q̇, θ̇)` of a state derivative (the rates of `V`, `Ω`, `θ̇` zeroed).
+fn positions_only(dy: &SVector<f64, MAX_STATE>, n: usize) -> SVector<f64, MAX_STATE> {
+    let mut p = *dy;
+    for i in (3..6).chain(10..13).chain(13 + n..13 + 2 * n) {
+        p[i] = 0.0;
+    }
+    p
+}
+
 fn max_abs(m: &[[f64; MAX_DOF]; MAX_DOF], d: usize) -> f64 {
     (0..d)
         .flat_map(|r| (0..d).map(move |c| (r, c)))
@@ -341,9 +356,10 @@ proptest! {
 
     /// The joint rows against Lagrange's equations (θ are true coordinates, and `V`, `Ω`
     /// do not depend on them): `d/dt (M ν)_θ - ∂T/∂θ + ∂V/∂θ = Q_θ` along the forward
-    /// dynamics' `ν̇`, with `Ṁ` by central differences along the derivative and `∂T/∂θ`,
-    /// `∂V/∂θ` by central differences of the body-by-body energies — an independent
-    /// check of the Coriolis, centrifugal, gyroscopic and gravity terms of the joint rows.
+    /// dynamics' `ν̇`, with `Ṁ` by differences along the motion and `∂T/∂θ`, `∂V/∂θ` by
+    /// differences of the body-by-body energies (positions only move: every difference is
+    /// well conditioned) — an independent check of the Coriolis, centrifugal, gyroscopic
+    /// and gravity terms of the joint rows. Also the solve: `M ν̇ + c = Q` in every row.
     #[test]
     fn joint_rows_satisfy_lagrange_equations(
         (cfg, js, base, u, inertias, armature, pm) in scene()
@@ -355,55 +371,57 @@ proptest! {
         let (n, d) = (s.n, model.dof());
         let mut sys = FloatingSystem::default();
         let a = model.accelerations(&s, &u, true, &mut sys);
-        let m0 = sys.mass_matrix();
+        let (m0, c) = (sys.mass_matrix(), sys.bias());
         let mut acc = [0.0; MAX_DOF];
         for r in 0..3 {
             acc[r] = a.v_dot[r];
             acc[3 + r] = a.omega_dot[r];
         }
         acc[6..6 + n].copy_from_slice(&a.theta_ddot[..n]);
-        let y = s.to_vector();
-        let dy = model.derivative(&s, &u, true, &mut sys);
-        let h = 1e-6;
-        let mut mass_at = |y: &SVector<f64, MAX_STATE>| {
-            model.assemble(&FloatingState::from_vector(y, n), true, &mut sys);
-            sys.mass_matrix()
-        };
-        let (mp, mm) = (mass_at(&(y + dy * h)), mass_at(&(y - dy * h)));
         let v = nu(&s);
         let q = model.generalized_forces(&s, &u);
-        // The solve: M ν̇ + c = Q in the rows of ν (W for V).
-        model.assemble(&s, true, &mut sys);
-        let c = sys.bias();
         for r in 0..d {
             let lhs = dot_row(&m0[r], &acc, d) + c[r];
-            let scale = 1.0 + q[r].abs() + c[r].abs();
-            prop_assert!((lhs - q[r]).abs() <= 1e-9 * scale, "row {}: Mν̇ + c {} vs Q {}", r, lhs, q[r]);
+            let scale = 1.0 + q[r].abs() + c[r].abs()
+                + (0..d).map(|k| (m0[r][k] * acc[k]).abs()).sum::<f64>();
+            prop_assert!((lhs - q[r]).abs() <= 1e-12 * scale,
+                         "row {}: Mν̇ + c {} vs Q {}", r, lhs, q[r]);
         }
+        let dy = positions_only(&model.derivative(&s, &u, true, &mut sys), n);
+        let energy = (model.kinetic_energy(&s, true), model.potential_energy(&s, true));
+        let y = s.to_vector();
+        let h = 3e-4;
         for k in 0..n {
             let r = 6 + k;
             let mut terms = [0.0; 4];
-            for c in 0..d {
-                terms[0] += m0[r][c] * acc[c];
-                terms[1] += (mp[r][c] - mm[r][c]) / (2.0 * h) * v[c];
+            for col in 0..d {
+                terms[0] += m0[r][col] * acc[col];
             }
-            let (mut sp, mut sm) = (s, s);
-            sp.theta[k] += h;
-            sm.theta[k] -= h;
-            terms[2] = -(model.kinetic_energy(&sp, true) - model.kinetic_energy(&sm, true))
-                / (2.0 * h);
-            terms[3] = (model.potential_energy(&sp, true) - model.potential_energy(&sm, true))
-                / (2.0 * h);
+            terms[1] = d5(|e| {
+                model.assemble(&FloatingState::from_vector(&(y + dy * e), n), true, &mut sys);
+                dot_row(&sys.mass_matrix()[r], &v, d)
+            }, h);
+            let at = |e: f64| {
+                let mut x = s;
+                x.theta[k] += e;
+                x
+            };
+            terms[2] = -d5(|e| model.kinetic_energy(&at(e), true), h);
+            terms[3] = d5(|e| model.potential_energy(&at(e), true), h);
             let lhs: f64 = terms.iter().sum();
-            let scale = 1e-3 + terms.iter().map(|t| t.abs()).sum::<f64>() + q[r].abs();
-            prop_assert!((lhs - q[r]).abs() <= 1e-6 * scale,
+            // The energies' own size bounds the rounding of their differences.
+            let scale = 1e-3 + terms.iter().map(|t| t.abs()).sum::<f64>() + q[r].abs()
+                + 0.1 * (energy.0 + energy.1.abs());
+            prop_assert!((lhs - q[r]).abs() <= 1e-8 * scale,
                          "joint {}: Lagrange {} ({:?}) vs Q {}", k, lhs, terms, q[r]);
         }
     }
 
-    /// `d(T + V)/dt = Q·ν` at random states: the energy's rate along the derivative (by
-    /// central differences) equals the power of the thrust, the torques, the external
-    /// loads and the joint torques (friction included).
+    /// `d(T + V)/dt = Q·ν` at random states: the energy's rate along the motion equals the
+    /// power of the thrust, the torques, the external loads and the joint torques
+    /// (friction included). The rate is split so that every difference is well
+    /// conditioned: `T` is quadratic in `ν`, so the central difference along `ν̇` is exact
+    /// (to rounding) at any step; the rest moves the positions only (`ξ̇ = (V, q̇, θ̇)`).
     #[test]
     fn energy_rate_is_the_power_of_the_generalized_forces(
         (cfg, js, base, u, inertias, armature, pm) in scene(),
@@ -420,19 +438,26 @@ proptest! {
         let mut sys = FloatingSystem::default();
         let y = s.to_vector();
         let dy = model.derivative(&s, &u, true, &mut sys);
-        let energy = |y: &SVector<f64, MAX_STATE>| {
-            let s = FloatingState::from_vector(y, n);
-            model.kinetic_energy(&s, true) + model.potential_energy(&s, true)
+        let (dpos, dvel) = (positions_only(&dy, n), dy - positions_only(&dy, n));
+        let kinetic = |y: &SVector<f64, MAX_STATE>| {
+            model.kinetic_energy(&FloatingState::from_vector(y, n), true)
         };
-        let h = 1e-5;
-        let rate = (energy(&(y + dy * h)) - energy(&(y - dy * h))) / (2.0 * h);
+        let hv = 1.0 / (1.0 + dvel.amax());
+        let rate_v = (kinetic(&(y + dvel * hv)) - kinetic(&(y - dvel * hv))) / (2.0 * hv);
+        let rate_p = d5(|e| {
+            let x = FloatingState::from_vector(&(y + dpos * e), n);
+            model.kinetic_energy(&x, true) + model.potential_energy(&x, true)
+        }, 3e-4);
+        let rate = rate_v + rate_p;
         let q = model.generalized_forces(&s, &u);
         let v = nu(&s);
         let terms: Vec<f64> = (0..model.dof()).map(|r| q[r] * v[r]).collect();
         let power: f64 = terms.iter().sum();
         let scale = 1.0 + terms.iter().map(|t| t.abs()).sum::<f64>()
-            + model.kinetic_energy(&s, true);
-        prop_assert!((rate - power).abs() <= 1e-7 * scale, "dE/dt {rate} vs Q·ν {power}");
+            + rate_v.abs() + rate_p.abs() + model.kinetic_energy(&s, true)
+            + model.potential_energy(&s, true).abs();
+        prop_assert!((rate - power).abs() <= 1e-9 * scale,
+                     "dE/dt {rate} ({rate_v} + {rate_p}) vs Q·ν {power}");
     }
 }
 
