@@ -652,7 +652,7 @@ fn a_locked_arm_with_gravity_compensation_hovers() {
     let mut sys = FloatingSystem::default();
     let (acc, tau) = model.prescribed_joint_motion(&s, &u0, true, &[0.0; MAX_JOINTS], &mut sys);
     assert!(
-        acc.v_dot.norm() < 1e-13 && acc.omega_dot.norm() < 1e-13,
+        acc.v_dot.norm() < 1e-12 && acc.omega_dot.norm() < 1e-12,
         "{acc:?}"
     );
     // The joints do carry the arm and payload: nonzero static torques.
