@@ -418,9 +418,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 impl FloatingSystem {
     /// The mass matrix `M` for `ν = (V (W), Ω (B), θ̇)` (the first `dof` rows and columns;
-    /// kg, kg·m, kg·m² by block): `M = Pᵀ M_body P` with `P = diag(Rᵀ, I, I)`.
+    /// kg, kg·m, kg·m² by block): `M = Pᵀ M_body P` with `P = diag(Rᵀ, I, I)`. All zero
+    /// before the first [`FloatingBase::assemble`].
     pub fn mass_matrix(&self) -> [[f64; MAX_DOF]; MAX_DOF] {
         let mut m = [[0.0; MAX_DOF]; MAX_DOF];
+        if self.dof == 0 {
+            return m;
+        }
         let r = self.dof - 3;
         for i in 0..3 {
             m[i][i] = self.total;
@@ -439,9 +443,13 @@ impl FloatingSystem {
     }
 
     /// The bias `c` (Coriolis, centrifugal and gravity terms) for the rows of `ν`: N (W)
-    /// for `V`, N·m for `Ω` (B) and the joints.
+    /// for `V`, N·m for `Ω` (B) and the joints. All zero before the first
+    /// [`FloatingBase::assemble`].
     pub fn bias(&self) -> [f64; MAX_DOF] {
         let mut c = [0.0; MAX_DOF];
+        if self.dof == 0 {
+            return c;
+        }
         let v = self.rot * self.bias_a;
         c[..3].copy_from_slice(v.as_slice());
         c[3..self.dof].copy_from_slice(&self.bias_r[..self.dof - 3]);

@@ -1005,6 +1005,14 @@ fn a_singular_mass_matrix_gives_nan() {
 }
 
 #[test]
+fn an_unassembled_system_is_all_zero() {
+    let sys = FloatingSystem::default();
+    assert_eq!(sys.dof, 0);
+    assert!(sys.mass_matrix().iter().flatten().all(|v| *v == 0.0));
+    assert!(sys.bias().iter().all(|v| *v == 0.0));
+}
+
+#[test]
 fn accessors() {
     let model = FloatingBase::new(
         &plant_config(9.81),
