@@ -548,7 +548,8 @@ pub struct FloatingBase {
 
 impl FloatingBase {
     /// Builds the model (validates every field). `link_inertias` holds one diagonal per
-    /// link mass (kg·m², in the link frame, about the point mass) or is empty for none;
+    /// link mass (kg·m², about the point mass) or is empty for none: entry `i` in the axes
+    /// of frame `i` (DH row `i`, 0-based), the frame link mass `i` (segment `i`) is fixed in;
     /// `drives` one per joint or is empty for ideal drives. Refuses `plant.thrust_line =
     /// "through-cog"` and `plant.ideal_attitude` (SPEC §11: those idealisations have no
     /// joint reactions).

@@ -732,6 +732,15 @@ fn a_coaxial_link_by_hand() {
     assert!((mass[5][6] - iz).abs() < 1e-15);
     assert!((mass[5][5] - (jz + iz)).abs() < 1e-15);
     assert!((mass[0][0] - 1.88).abs() < 1e-14);
+    // The link inertia turns with its frame (RotZ(0.4)): J_b,x + I_xx c² + I_yy s², and
+    // (I_xx - I_yy) s c off the diagonal.
+    let (sn, cs) = 0.4f64.sin_cos();
+    assert!((mass[3][3] - (0.0211 + 2e-3 * cs * cs + 1.5e-3 * sn * sn)).abs() < 1e-15);
+    assert!(
+        (mass[3][4] - 0.5e-3 * sn * cs).abs() < 1e-15,
+        "{}",
+        mass[3][4]
+    );
 }
 
 #[test]
