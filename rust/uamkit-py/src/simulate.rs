@@ -117,6 +117,10 @@ pub(crate) fn summary_dict<'py>(
     s.set_item("torque_rms", summary.torque_rms.to_vec())?;
     s.set_item("estimate_rmse", summary.estimate_rmse.to_vec())?;
     s.set_item("estimate_settling", summary.estimate_settling)?;
+    s.set_item("torque_variation", summary.torque_variation.to_vec())?;
+    s.set_item("torque_diff_rms", summary.torque_diff_rms.to_vec())?;
+    s.set_item("saturation_fraction", summary.saturation_fraction)?;
+    s.set_item("saturation_longest", summary.saturation_longest)?;
     Ok(s)
 }
 
@@ -136,12 +140,13 @@ pub(crate) fn simulate<'py>(
     reference: Option<&Bound<'py, PyAny>>,
     disturbance: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let mut sc = scenario.inner.clone();
     let opts = SimOptions {
         record_inputs,
         cancel: Cancel::new(),
         ..Default::default()
-    };
-    let mut sc = scenario.inner.clone();
+    }
+    .for_scenario(&sc);
     let mut pc: Option<PyController> = None;
     if let Some(obj) = controller {
         if let Ok(native) = obj.cast::<PyNativeController>() {

@@ -1,10 +1,16 @@
 //! Metrics (SPEC §6): RMSE per axis, max error, settling time, control effort and the
-//! disturbance-estimate error, computed from a [`Log`].
+//! disturbance-estimate error, computed from a [`Log`]; and the study metrics of §6b:
+//! the metric window `[metrics] from`, torque chatter and actuator saturation (measured
+//! at the inner rate by the loop, [`InnerStats`]).
 
 #[cfg(feature = "scenario")]
 use serde::Serialize;
 
 use crate::sim::Log;
+
+mod inner;
+
+pub use inner::{in_window, InnerStats, WINDOW_TOL};
 
 /// Root-mean-square per axis of a `rows × 3` error.
 pub fn rmse3(err: &[f64]) -> [f64; 3] {
@@ -50,7 +56,20 @@ pub fn axis(col: &[f64], i: usize) -> Vec<f64> {
     col.iter().skip(i).step_by(3).copied().collect()
 }
 
-/// The standard summary of a run.
+/// The first row of `t` (s, increasing) in the metric window starting at `from` (s).
+pub fn window_start(t: &[f64], from: f64) -> usize {
+    t.partition_point(|&tk| !in_window(tk, from))
+}
+
+/// The rows `k0..` of a column of `width` values a row (empty past its end).
+pub fn rows_from(col: &[f64], width: usize, k0: usize) -> &[f64] {
+    &col[(width * k0).min(col.len())..]
+}
+
+/// The standard summary of a run. Every RMSE, maximum and effort metric is over the
+/// rows in the metric window `t ≥ T0` (`[metrics] from`, SPEC §6b; `T0 = 0`: every row,
+/// the paper's metrics), the chatter and saturation metrics over the inner steps that
+/// start in it; the settling times are measured from `t = 0` over every row.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(Serialize))]
 pub struct Summary {
@@ -73,11 +92,24 @@ pub struct Summary {
     /// Settling time of the roll moment estimate into 10% of the true mean |τ_ext,1|
     /// (or 0.01 N·m if that is smaller), s (paper Fig. 5).
     pub estimate_settling: Option<f64>,
+    /// Chatter: total variation of the commanded torque per second per axis, at the
+    /// inner rate, N·m/s ([`InnerStats::torque_variation`]).
+    pub torque_variation: [f64; 3],
+    /// RMS of the first difference of the commanded torque per axis, at the inner rate,
+    /// N·m ([`InnerStats::torque_diff_rms`]).
+    pub torque_diff_rms: [f64; 3],
+    /// Fraction of the inner steps with an actuator limit active, in [0, 1].
+    pub saturation_fraction: f64,
+    /// Longest interval of consecutive saturated inner steps, s.
+    pub saturation_longest: f64,
 }
 
 impl Summary {
-    /// Computes the summary of a log.
+    /// Computes the summary of a log, over its metric window
+    /// ([`InnerStats::from`] of `log.inner_stats`).
     pub fn of(log: &Log) -> Summary {
+        let inner = &log.inner_stats;
+        let k0 = window_start(&log.t, inner.from());
         let e_x = diff(&log.x, &log.x_ref);
         let e_a = diff(&log.euler, &log.euler_ref);
         let e_f = diff(&log.f_hat, &log.tau_ext);
@@ -86,20 +118,31 @@ impl Summary {
             .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt())
             .collect();
         let n = log.len().max(1) as f64;
-        let thrust_rms = (log.thrust.iter().map(|f| f * f).sum::<f64>() / n).sqrt();
+        let thrust = rows_from(&log.thrust, 1, k0);
+        let n_window = thrust.len().max(1) as f64;
+        let thrust_rms = (thrust.iter().map(|f| f * f).sum::<f64>() / n_window).sqrt();
         let tau1 = axis(&log.tau_ext, 0);
         let mean_abs = tau1.iter().map(|v| v.abs()).sum::<f64>() / n;
         let tol = (0.1 * mean_abs).max(0.01);
+        let (e_xw, e_aw, e_fw) = (
+            rows_from(&e_x, 3, k0),
+            rows_from(&e_a, 3, k0),
+            rows_from(&e_f, 3, k0),
+        );
         Summary {
-            position_rmse: rmse3(&e_x),
-            position_max: max_abs3(&e_x),
-            attitude_rmse: rmse3(&e_a),
-            attitude_max: max_abs3(&e_a),
+            position_rmse: rmse3(e_xw),
+            position_max: max_abs3(e_xw),
+            attitude_rmse: rmse3(e_aw),
+            attitude_max: max_abs3(e_aw),
             position_settling: settling_time(&log.t, &norm, 0.05),
             thrust_rms,
-            torque_rms: rmse3(&log.torque),
-            estimate_rmse: rmse3(&e_f),
+            torque_rms: rmse3(rows_from(&log.torque, 3, k0)),
+            estimate_rmse: rmse3(e_fw),
             estimate_settling: settling_time(&log.t, &axis(&e_f, 0), tol),
+            torque_variation: inner.torque_variation(),
+            torque_diff_rms: inner.torque_diff_rms(),
+            saturation_fraction: inner.saturation_fraction(),
+            saturation_longest: inner.saturation_longest(),
         }
     }
 }
@@ -251,5 +294,72 @@ mod tests {
             ..log
         };
         assert_eq!(Summary::of(&small).estimate_settling, Some(1.25));
+    }
+
+    /// The window keeps the rows with `t ≥ T0` for every RMSE, maximum and effort
+    /// metric, by hand; the settling times still count from the first row.
+    #[test]
+    fn the_window_drops_the_rows_before_it() {
+        let t = vec![0.0, 1.0, 2.0, 3.0];
+        // A large start-up error on row 0, then small ones.
+        let x = vec![
+            3.0, -4.0, 12.0, //
+            0.1, 0.0, 0.0, //
+            0.0, -0.2, 0.0, //
+            0.0, 0.0, 0.03,
+        ];
+        let thrust = vec![100.0, 3.0, 4.0, 0.0];
+        let torque = vec![
+            9.0, 9.0, 9.0, //
+            1.0, 0.0, 0.0, //
+            -1.0, 2.0, 0.0, //
+            1.0, 0.0, 0.0,
+        ];
+        let log = Log {
+            t: t.clone(),
+            x,
+            x_ref: vec![0.0; 12],
+            euler: vec![0.0; 12],
+            euler_ref: vec![0.0; 12],
+            thrust,
+            torque,
+            tau_ext: vec![0.0; 12],
+            f_hat: vec![0.0; 12],
+            ..Default::default()
+        };
+        let whole = Summary::of(&log);
+        assert_eq!(whole.position_max, [3.0, 4.0, 12.0]);
+        for from in [0.5, 1.0, 1.0 - 1e-12] {
+            let w = Summary::of(&Log {
+                inner_stats: InnerStats::new(from),
+                ..log.clone()
+            });
+            // Rows 1..3: x errors (0.1, 0, 0), (0, -0.2, 0), (0, 0, 0.03).
+            let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+            assert!(close(w.position_rmse[0], (0.01f64 / 3.0).sqrt()), "{w:?}");
+            assert!(close(w.position_rmse[1], (0.04f64 / 3.0).sqrt()), "{w:?}");
+            assert!(close(w.position_rmse[2], (0.0009f64 / 3.0).sqrt()), "{w:?}");
+            assert_eq!(w.position_max, [0.1, 0.2, 0.03]);
+            // RMS thrust sqrt((9 + 16 + 0)/3), torque x sqrt(3/3), y sqrt(4/3).
+            assert!(close(w.thrust_rms, (25.0f64 / 3.0).sqrt()), "{w:?}");
+            assert!(close(w.torque_rms[0], 1.0) && close(w.torque_rms[1], (4.0f64 / 3.0).sqrt()));
+            assert_eq!(w.torque_rms[2], 0.0);
+            // Settling from t = 0 as without the window: |e| ≤ 0.05 from row 3 on.
+            assert_eq!(w.position_settling, Some(3.0));
+            assert_eq!(w.position_settling, whole.position_settling);
+        }
+        // Past the last row: the window is empty, every windowed metric zero.
+        assert_eq!(window_start(&t, 3.5), 4);
+        let empty = Summary::of(&Log {
+            inner_stats: InnerStats::new(3.5),
+            ..log.clone()
+        });
+        assert_eq!(empty.position_rmse, [0.0; 3]);
+        assert_eq!(empty.thrust_rms, 0.0);
+        assert_eq!(window_start(&t, 0.0), 0);
+        assert_eq!(window_start(&t, 2.0), 2);
+        assert_eq!(window_start(&t, 2.0 + 1e-6), 3);
+        assert_eq!(rows_from(&[1.0, 2.0, 3.0, 4.0], 2, 1), &[3.0, 4.0]);
+        assert!(rows_from(&[1.0, 2.0], 3, 5).is_empty());
     }
 }

@@ -23,6 +23,9 @@ use crate::trajectory::{check_finite3, TrajectoryConfig};
 use crate::{Error, Result};
 
 pub use crate::sim::Rates;
+pub use metrics::MetricsConfig;
+
+mod metrics;
 
 /// Initial state (SPEC §6 default: at rest at the origin, level).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -79,6 +82,9 @@ pub struct Scenario {
     /// see the true state.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensors: Option<SensorsConfig>,
+    /// The window of the metrics (SPEC §6b); absent, the whole run.
+    #[serde(default, skip_serializing_if = "MetricsConfig::is_default")]
+    pub metrics: MetricsConfig,
 }
 
 fn paper_trajectory() -> TrajectoryConfig {
@@ -214,6 +220,7 @@ impl Scenario {
         if let Some(s) = &self.sensors {
             s.validate("sensors", self.rates.inner_dt)?;
         }
+        self.metrics.validate("metrics", self.duration)?;
         let gains =
             toml::Value::try_from(&self.controller).map_err(|e| Error::Parse(e.to_string()))?;
         check_gain_magnitudes(&gains, "controller")
@@ -374,6 +381,10 @@ fn parse_value(value: &str) -> toml::Value {
     }
 }
 
+/// The top-level tables a scenario's TOML may leave out (written only when set), whose
+/// keys an override may still name.
+const OPTIONAL_TABLES: &[&str] = &["sensors", "metrics"];
+
 /// Sets the dotted `key` of `root` to the TOML `value`; returns what the field held, in
 /// words (for errors). The key must exist.
 fn set_key(root: &mut toml::Value, key: &str, value: &str) -> Result<&'static str> {
@@ -395,10 +406,10 @@ fn set_key(root: &mut toml::Value, key: &str, value: &str) -> Result<&'static st
         let table = node
             .as_table_mut()
             .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
-        if !table.contains_key(name) && parts[0] == "sensors" {
+        if !table.contains_key(name) && OPTIONAL_TABLES.contains(&parts[0]) {
             // The `[sensors]` table and its sub-tables are optional, their fields default
-            // to the profile's: a missing one is created (deserialisation then rejects
-            // unknown names against the key).
+            // to the profile's, and so is `[metrics]`: a missing one is created
+            // (deserialisation then rejects unknown names against the key).
             let fresh = if depth + 1 < parts.len() {
                 toml::Value::Table(toml::Table::new())
             } else {

@@ -664,6 +664,7 @@ mod props {
                       payload_mass in 0.0..2.0f64, t_grasp in 0.0..50.0f64,
                       force in profile(), torque in profile(), wind in wind(),
                       trajectory in trajectory(), controller in controller(),
+                      window in 0.0..1.0f64,
                       initial in (vec3(-5.0, 5.0), vec3(-1.0, 1.0), vec3(-0.5, 0.5), vec3(-1.0, 1.0)))
                       -> Scenario {
             Scenario {
@@ -684,6 +685,7 @@ mod props {
                     omega: initial.3,
                 },
                 sensors: None,
+                metrics: super::MetricsConfig { from: window * duration },
             }
         }
     }

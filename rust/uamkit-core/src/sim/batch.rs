@@ -47,7 +47,12 @@ fn run_one(sc: &Scenario, share: Share<'_>, opts: &SimOptions) -> Result<Log> {
         Share::Use(table) => parts.plant.share_arm_table(Arc::clone(table))?,
     }
     let mut ctrl = sc.controller.build(&parts.nominal)?;
-    let out = parts.run(ctrl.as_mut(), &sc.rates, sc.duration, opts);
+    let out = parts.run(
+        ctrl.as_mut(),
+        &sc.rates,
+        sc.duration,
+        &opts.for_scenario(sc),
+    );
     if let (Share::Record(slot), Some(r)) = (share, recorder) {
         *slot = Some(Arc::new(r.table()));
     }

@@ -5,6 +5,7 @@
 
 use super::sample::{Sample, COLUMNS};
 use crate::math::Vec3;
+use crate::metrics::InnerStats;
 use crate::plant::Input;
 
 /// A run's log. Vector columns are `rows × 3` (quaternion `rows × 4`), row-major; see
@@ -63,6 +64,9 @@ pub struct Log {
     pub inner_input: Vec<f64>,
     /// Inner-rate record: 1.0 where a rotor limit was hit.
     pub inner_saturated: Vec<f64>,
+    /// The study metrics accumulated at every inner step of the metric window (SPEC
+    /// §6b; always, not a column): the window start and the chatter and saturation sums.
+    pub inner_stats: InnerStats,
 }
 
 impl Log {

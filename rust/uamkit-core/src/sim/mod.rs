@@ -30,6 +30,7 @@
 
 use crate::control::{Controller, Nominal};
 use crate::math::Vec3;
+use crate::metrics::InnerStats;
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::Result;
 #[cfg(feature = "scenario")]
@@ -69,6 +70,21 @@ pub struct SimOptions {
     pub bounds: StateBounds,
     /// Polled once per outer period; once set, the run returns `Error::Interrupted`.
     pub cancel: Cancel,
+    /// Start `T0` of the metric window (SPEC §6b), s: the run's [`Log::inner_stats`]
+    /// count the inner steps from `T0` on. The scenario's `[metrics] from` by
+    /// [`SimOptions::for_scenario`]; 0 (the default): the whole run.
+    pub metrics_from: f64,
+}
+
+#[cfg(feature = "scenario")]
+impl SimOptions {
+    /// These options with the metric window of `sc` (`[metrics] from`).
+    pub fn for_scenario(&self, sc: &Scenario) -> SimOptions {
+        SimOptions {
+            metrics_from: sc.metrics.from,
+            ..self.clone()
+        }
+    }
 }
 
 #[cfg(feature = "scenario")]
@@ -272,8 +288,9 @@ pub fn simulate_with(sc: &Scenario, ctrl: &mut dyn Controller, opts: &SimOptions
 }
 
 #[cfg(feature = "scenario")]
-/// Runs a scenario (with `ctrl`, or the scenario's own controller) into `log`; on an
-/// error `log` holds every row logged before it.
+/// Runs a scenario (with `ctrl`, or the scenario's own controller) into `log`, its
+/// metric window the scenario's (`[metrics] from`, in place of `opts.metrics_from`); on
+/// an error `log` holds every row logged before it.
 pub fn simulate_into(
     sc: &Scenario,
     ctrl: Option<&mut dyn Controller>,
@@ -289,7 +306,7 @@ pub fn simulate_into(
             own.as_mut()
         }
     };
-    parts.run_into(ctrl, &sc.rates, sc.duration, opts, log)
+    parts.run_into(ctrl, &sc.rates, sc.duration, &opts.for_scenario(sc), log)
 }
 
 /// The reading at tick `t` (s): the sensors' (sampled now, delivered by their latency)
@@ -351,6 +368,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     if log.is_empty() {
         budget::check(schedule, opts.record_inputs)?;
         *log = Log::with_capacity(rows, inner);
+        log.inner_stats = InnerStats::new(opts.metrics_from);
     }
     let mut last_input = Input::default();
     for k in 0..=n_outer {
@@ -446,6 +464,8 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
                 log.push_inner(t_a, &u, actuators.saturated());
             }
             stepper.step(t_a, t_b, &u, loads)?;
+            log.inner_stats
+                .push(t_a, t_b, torque.into(), actuators.saturated());
         }
     }
     Ok(())
@@ -453,3 +473,6 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
 
 #[cfg(all(test, feature = "scenario"))]
 mod tests;
+
+#[cfg(all(test, feature = "scenario", feature = "parallel"))]
+mod metrics_tests;
