@@ -1,6 +1,6 @@
 """The campaign statistics, sampling and metric columns against independent computations:
-scipy.stats.qmc with the same seed, unbatched bootstrap references, scipy's Wilson and
-Spearman, hand-derived inverse CDFs (found by mutation testing)."""
+scipy.stats.qmc with the same seed, scipy's seeded BCa bootstrap, Wilson and Spearman,
+hand-derived inverse CDFs (found by mutation testing)."""
 
 from __future__ import annotations
 
@@ -37,17 +37,28 @@ def test_wilson_limits_and_levels() -> None:
             assert hi == pytest.approx(ci.high, abs=1e-12)
 
 
-# --- bootstrap: the same draws as an unbatched reference -------------------------------
+# --- bootstrap: scipy's seeded BCa interval ---------------------------------------------
 
 
-def test_bootstrap_mean_is_the_seeded_percentile_bootstrap() -> None:
+def _bca(data: tuple[np.ndarray, ...], statistic, resamples: int, seed: int, level: float):  # type: ignore[no-untyped-def]
+    ci = sps.bootstrap(
+        data,
+        statistic,
+        n_resamples=resamples,
+        confidence_level=level,
+        method="BCa",
+        rng=np.random.default_rng(seed),
+    ).confidence_interval
+    return ci.low, ci.high
+
+
+def test_bootstrap_mean_is_the_seeded_bca_bootstrap() -> None:
     x = np.random.default_rng(3).normal(1.0, 2.0, 37)
     for resamples, level in ((600, 0.95), (100, 0.9), (256, 0.95), (257, 0.8)):
-        rng = np.random.default_rng(11)
-        means = x[rng.integers(0, x.size, (resamples, x.size))].mean(axis=1)
-        lo, hi = np.quantile(means, [0.5 - level / 2, 0.5 + level / 2])
+        lo, hi = _bca((x,), np.mean, resamples, 11, level)
         got = bootstrap_mean(x, resamples=resamples, seed=11, level=level)
-        assert got == (pytest.approx(x.mean(), abs=1e-15), lo, hi)
+        assert got[0] == pytest.approx(x.mean(), abs=1e-15)
+        assert got[1:] == pytest.approx((lo, hi), rel=1e-12)
     assert bootstrap_mean(x, seed=11) == bootstrap_mean(x, resamples=2000, seed=11, level=0.95)
     assert bootstrap_mean(x) == bootstrap_mean(x, seed=0)
     assert all(math.isnan(v) for v in bootstrap_mean(np.array([])))
@@ -57,13 +68,15 @@ def test_bootstrap_mean_is_the_seeded_percentile_bootstrap() -> None:
 def test_bootstrap_mean_difference_resamples_each_group() -> None:
     rng0 = np.random.default_rng(5)
     a, b = rng0.normal(1.0, 1.0, 23), rng0.normal(0.0, 1.0, 9)
+
+    def diff(u: np.ndarray, v: np.ndarray, axis: int = -1) -> np.ndarray:
+        return np.asarray(u.mean(axis=axis) - v.mean(axis=axis))
+
     for resamples, level in ((700, 0.95), (300, 0.9)):
-        rng = np.random.default_rng(2)
-        ma = a[rng.integers(0, a.size, (resamples, a.size))].mean(axis=1)
-        mb = b[rng.integers(0, b.size, (resamples, b.size))].mean(axis=1)
-        lo, hi = np.quantile(ma - mb, [0.5 - level / 2, 0.5 + level / 2])
+        lo, hi = _bca((a, b), diff, resamples, 2, level)
         got = bootstrap_mean_difference(a, b, resamples=resamples, seed=2, level=level)
-        assert got == (pytest.approx(a.mean() - b.mean(), abs=1e-15), lo, hi)
+        assert got[0] == pytest.approx(a.mean() - b.mean(), abs=1e-15)
+        assert got[1:] == pytest.approx((lo, hi), rel=1e-12)
     assert bootstrap_mean_difference(a, b) == bootstrap_mean_difference(
         a, b, resamples=2000, seed=0, level=0.95
     )
@@ -179,7 +192,13 @@ def test_metric_columns_and_units() -> None:
         cols = [f"{name}_{a}" for a in axes[metrics.METRIC_AXES[name]]]
         assert metrics.metric_columns(name) == cols
         expected += cols
-    expected += ["position_settling", "thrust_rms", "estimate_settling"]
+    expected += [
+        "position_settling",
+        "thrust_rms",
+        "estimate_settling",
+        "saturation_fraction",
+        "saturation_longest",
+    ]
     assert metrics.all_columns() == expected
     assert metrics.known_metrics() == [*metrics.VECTOR_METRICS, *expected]
     assert metrics.metric_columns("thrust_rms") == ["thrust_rms"]
@@ -193,6 +212,10 @@ def test_metric_columns_and_units() -> None:
         "torque_rms_y": "N·m",
         "estimate_rmse": "N·m",
         "estimate_settling": "s",
+        "torque_variation_x": "N·m/s",
+        "torque_diff_rms": "N·m",
+        "saturation_fraction": "-",
+        "saturation_longest": "s",
         "speed": "",
         "position_rmse_w": "",
     }

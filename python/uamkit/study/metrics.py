@@ -1,7 +1,9 @@
 """The metrics of a run as table columns (SPEC §6), the one naming used by campaigns,
 sweeps and the CLI.
 
-A run's :meth:`uamkit.Result.summary` has vector metrics (three axes) and scalar ones.
+A run's :meth:`uamkit.Result.summary` has vector metrics (three axes) and scalar ones
+(:data:`METRIC_DOCS` says what each is; SPEC §6 and, for the study metrics, §6b: the
+window ``[metrics] from``, torque chatter and saturation, measured at the inner rate).
 In a table every axis is its own float64 column, named by
 :func:`uamkit.component_names`: ``position_rmse_x``, ``attitude_max_theta``, …; a
 scalar metric is its own column (``thrust_rms``). A settling time that never settled
@@ -33,6 +35,7 @@ import uamkit
 
 __all__ = [
     "METRIC_AXES",
+    "METRIC_DOCS",
     "METRIC_UNITS",
     "SCALAR_METRICS",
     "VECTOR_METRICS",
@@ -40,6 +43,7 @@ __all__ = [
     "known_metrics",
     "metric_columns",
     "metric_values",
+    "metrics_markdown",
     "summary_row",
 ]
 
@@ -51,8 +55,16 @@ VECTOR_METRICS = (
     "attitude_max",
     "torque_rms",
     "estimate_rmse",
+    "torque_variation",
+    "torque_diff_rms",
 )
-SCALAR_METRICS = ("position_settling", "thrust_rms", "estimate_settling")
+SCALAR_METRICS = (
+    "position_settling",
+    "thrust_rms",
+    "estimate_settling",
+    "saturation_fraction",
+    "saturation_longest",
+)
 #: The log column whose axes a vector metric has (its components' names).
 METRIC_AXES = {
     "position_rmse": "x",
@@ -61,6 +73,8 @@ METRIC_AXES = {
     "attitude_max": "euler",
     "torque_rms": "torque",
     "estimate_rmse": "f_hat",
+    "torque_variation": "torque",
+    "torque_diff_rms": "torque",
 }
 #: SI unit of each metric.
 METRIC_UNITS = {
@@ -73,6 +87,46 @@ METRIC_UNITS = {
     "torque_rms": "N·m",
     "estimate_rmse": "N·m",
     "estimate_settling": "s",
+    "torque_variation": "N·m/s",
+    "torque_diff_rms": "N·m",
+    "saturation_fraction": "-",
+    "saturation_longest": "s",
+}
+#: What each metric is (docs/results.md's metric table). "Window": the rows (inner
+#: steps) with ``t ≥ [metrics] from``, every row without the table.
+METRIC_DOCS = {
+    "position_rmse": "RMSE of the position error X - X_d per axis over the window (Table 2)",
+    "position_max": "largest absolute position error per axis over the window",
+    "attitude_rmse": (
+        "RMSE of Φ - Φ_r per axis over the window, against the controller's own reference"
+        " Φ_r (Tables 3-4; not comparable across controllers whose references differ)"
+    ),
+    "attitude_max": "largest absolute Φ - Φ_r per axis over the window",
+    "torque_rms": "RMS of the applied torque per axis over the window (effort)",
+    "estimate_rmse": (
+        "RMSE of the moment estimate f̂ against the true external moment per axis over the window"
+    ),
+    "torque_variation": (
+        "chatter: total variation of the commanded torque per second per axis,"
+        " Σ|τ_{k+1} - τ_k| / T over the inner steps of the window"
+    ),
+    "torque_diff_rms": (
+        "chatter: RMS of the first difference τ_{k+1} - τ_k of the commanded torque per"
+        " axis over the inner steps of the window"
+    ),
+    "position_settling": (
+        "settling time of |X - X_d| into 0.05 m, from t = 0 (NaN: never settled)"
+    ),
+    "thrust_rms": "RMS of the applied thrust over the window (effort)",
+    "estimate_settling": (
+        "settling time of the roll moment estimate into 10 % of the mean |τ_ext,1|"
+        " (at least 0.01 N·m), from t = 0 (Fig. 5; NaN: never settled)"
+    ),
+    "saturation_fraction": (
+        "fraction of the inner steps of the window in which an actuator limit (rotor"
+        " thrust) was active"
+    ),
+    "saturation_longest": "longest run of consecutive saturated inner steps in the window",
 }
 
 
@@ -110,14 +164,18 @@ def metric_unit(name: str) -> str:
 
 def summary_row(summary: Mapping[str, Any] | None) -> dict[str, float]:
     """One run's summary as metric columns (NaN for ``None``: a failed run or a time
-    that never settled)."""
+    that never settled; NaN too for a metric the summary lacks, one written before the
+    metric existed)."""
+    got: Mapping[str, Any] = summary if summary is not None else {}
     row: dict[str, float] = {}
     for name in VECTOR_METRICS:
-        values = summary[name] if summary is not None else [None, None, None]
+        values = got.get(name)
+        if values is None:
+            values = [None, None, None]
         for column, v in zip(metric_columns(name), values, strict=True):
             row[column] = math.nan if v is None else float(v)
     for name in SCALAR_METRICS:
-        v = summary[name] if summary is not None else None
+        v = got.get(name)
         row[name] = math.nan if v is None else float(v)
     return row
 
@@ -134,3 +192,14 @@ def metric_values(columns: Mapping[str, NDArray[Any]], name: str) -> NDArray[np.
     if name not in columns:
         raise ValueError(f"unknown metric {name!r} (known: {', '.join(known_metrics())})")
     return np.asarray(columns[name], dtype=np.float64)
+
+
+def metrics_markdown() -> str:
+    """The metric table of ``docs/results.md``: every summary metric with its table
+    columns, unit and meaning, in the order of :func:`all_columns`."""
+    lines = ["| metric | columns | unit | meaning |", "|---|---|---|---|"]
+    for name in (*VECTOR_METRICS, *SCALAR_METRICS):
+        columns = ", ".join(f"`{c}`" for c in metric_columns(name))
+        meaning = METRIC_DOCS[name].replace("|", "\\|")  # a bar inside a cell
+        lines.append(f"| `{name}` | {columns} | {METRIC_UNITS[name]} | {meaning} |")
+    return "\n".join(lines) + "\n"

@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
-/// The metric window (SPEC §6b). The `[metrics]` table: absent, or `from = 0`, every
-/// metric is over the whole run (the paper's metrics).
+/// The `[metrics]` table: where the metrics of a run start. Absent, or `from = 0`,
+/// every metric is over the whole run (the paper's metrics).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(default, deny_unknown_fields)]

@@ -82,7 +82,7 @@ pub struct Scenario {
     /// see the true state.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensors: Option<SensorsConfig>,
-    /// The window of the metrics (SPEC §6b); absent, the whole run.
+    /// The window of the metrics (SPEC §6b); absent, every metric is over the whole run.
     #[serde(default, skip_serializing_if = "MetricsConfig::is_default")]
     pub metrics: MetricsConfig,
 }
