@@ -12,7 +12,7 @@ import pytest
 from scipy import stats as sps
 from scipy.stats import qmc
 
-from uamkit.study import metrics, sampling
+from uamkit.study import metrics, sampling, stats
 from uamkit.study.spec import Distribution
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference, ranks, spearman, wilson
 
@@ -45,6 +45,7 @@ def _bca(data: tuple[np.ndarray, ...], statistic, resamples: int, seed: int, lev
         data,
         statistic,
         n_resamples=resamples,
+        batch=stats._BATCH,  # the draws depend on the batch for two samples
         confidence_level=level,
         method="BCa",
         rng=np.random.default_rng(seed),

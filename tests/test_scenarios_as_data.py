@@ -165,9 +165,14 @@ def test_the_schema_is_the_rust_scenario_type() -> None:
     assert schema["type"] == "object"
     assert schema["additionalProperties"] is False  # deny_unknown_fields
     assert sorted(schema["required"]) == ["duration", "name"]
-    # Every table is written out except `sensors`, whose absence means "no sensors".
-    assert set(schema["properties"]) == set(Scenario.builtin("hover").to_dict()) | {"sensors"}
-    assert set(schema["properties"]) == set(Scenario.builtin("paper-attitude-s1-mocap").to_dict())
+    # Every table is written out except `sensors`, whose absence means "no sensors", and
+    # `metrics`, whose absence (the default window) means "the whole run".
+    hover = set(Scenario.builtin("hover").to_dict())
+    assert set(schema["properties"]) == hover | {"sensors", "metrics"}
+    mocap = set(Scenario.builtin("paper-attitude-s1-mocap").to_dict())
+    assert set(schema["properties"]) == mocap | {"metrics"}
+    windowed = Scenario.builtin("hover").with_override("metrics.from", "1.0").to_dict()
+    assert set(schema["properties"]) == set(windowed) | {"sensors"}
     # Doc comments are the descriptions, with their units.
     plant = _resolve(schema, schema["properties"]["plant"])
     assert plant["properties"]["body_mass"]["description"] == "Body mass `m_b`, kg."

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
+from uamkit.study import stats
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference, ranks, spearman, wilson
 
 #: Repetitions of each coverage experiment.
@@ -49,6 +50,7 @@ def test_bootstrap_mean_is_scipys_seeded_bca_interval() -> None:
         (x,),
         np.mean,
         n_resamples=999,
+        batch=stats._BATCH,
         confidence_level=0.9,
         method="BCa",
         rng=np.random.default_rng(5),
@@ -100,9 +102,9 @@ def test_bootstrap_edge_cases() -> None:
     assert bootstrap_mean(np.array([2.5])) == (2.5, 2.5, 2.5)
     assert bootstrap_mean(np.full(6, -1.0)) == (-1.0, -1.0, -1.0)
     # Two-valued paired differences (success 0/1): always a finite interval around the mean.
-    for d in ([0.0, -1.0, 0.0, 0.0, -1.0], [0.0] * 9 + [-1.0], [1.0, 0.0]):
-        m, lo, hi = bootstrap_mean(np.array(d), resamples=200, seed=7)
-        assert math.isfinite(lo) and math.isfinite(hi) and lo <= m <= hi and lo < hi, d
+    for pairs in ([0.0, -1.0, 0.0, 0.0, -1.0], [0.0] * 9 + [-1.0], [1.0, 0.0]):
+        m, lo, hi = bootstrap_mean(np.array(pairs), resamples=200, seed=7)
+        assert math.isfinite(lo) and math.isfinite(hi) and lo <= m <= hi and lo < hi, pairs
     a = np.random.default_rng(1).normal(0.0, 1.0, 12)
     for x, y in ((a, np.array([])), (np.array([]), a)):
         assert all(math.isnan(v) for v in bootstrap_mean_difference(x, y))
