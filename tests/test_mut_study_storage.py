@@ -185,7 +185,8 @@ def test_one_controller_chunks_and_finish(tmp_path: Path) -> None:
     assert doc is not None and doc["status"] == "complete" and doc == folder.manifest
     _, cols = read_rows(tmp_path / "c")
     assert cols["error_type"].tolist() == [None, "DivergenceError", None, None]
-    assert np.isnan(cols["thrust_rms"][1]) and cols["thrust_rms"][0] == 0.019
+    j = 0.001 * all_columns().index("thrust_rms")  # the value rows() gives sample 0
+    assert np.isnan(cols["thrust_rms"][1]) and cols["thrust_rms"][0] == j
 
 
 def test_resume_keeps_the_chunks_and_removes_partial_files(tmp_path: Path) -> None:

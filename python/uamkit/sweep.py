@@ -129,9 +129,11 @@ class SweepResult:
             raise ValueError(f"metric {name!r} has three axes: give axis=0, 1 or 2")
         out = np.full(len(self), np.nan)
         for i, s in enumerate(self.summaries):
-            if s is None:
-                continue
-            v = s[name][axis] if axis is not None and name in VECTOR_METRICS else s[name]
+            # NaN for a failed sample, and for a metric its summary lacks (one written
+            # before the metric existed), as in uamkit.study.metrics.summary_row.
+            v = None if s is None else s.get(name)
+            if v is not None and axis is not None and name in VECTOR_METRICS:
+                v = v[axis]
             out[i] = np.nan if v is None else float(v)
         return out
 

@@ -32,7 +32,7 @@ impl MetricsConfig {
             return Err(Error::invalid(
                 format!("{field}.from"),
                 self.from,
-                format!("a time in [0, {duration}) s (before the end of the run, duration = {duration} s)"),
+                format!("a time in [0, {duration}) s (before the end of the run)"),
             ));
         }
         Ok(())
@@ -52,7 +52,7 @@ mod tests {
             let e = ok(bad).unwrap_err().to_string();
             assert!(e.contains("metrics.from"), "{e}");
             assert!(
-                e.contains("a time in [0, 50) s (before the end of the run, duration = 50 s)"),
+                e.contains("a time in [0, 50) s (before the end of the run)"),
                 "{e}"
             );
         }
