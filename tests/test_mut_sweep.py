@@ -98,6 +98,7 @@ def summary(scale: float, settled: float | None = 1.0) -> dict[str, Any]:
         name: [scale * (i + 1) + j for j in range(3)] for i, name in enumerate(VECTOR_METRICS)
     }
     s.update({"position_settling": settled, "thrust_rms": 10 * scale, "estimate_settling": 2.0})
+    s.update({"saturation_fraction": 0.25 * scale, "saturation_longest": 0.5 * scale})
     return s
 
 

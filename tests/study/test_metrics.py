@@ -145,3 +145,14 @@ def test_docs_results_metric_table_is_in_sync() -> None:
     assert table == metrics.metrics_markdown(), (
         "regenerate docs/results.md's metric table from uamkit.study.metrics.metrics_markdown()"
     )
+
+
+def test_a_sweep_of_summaries_without_the_new_metrics_gives_nan() -> None:
+    s = sweep("hover", {"duration": [0.3, 0.5]}, samples=2)
+    for summ in s.summaries:
+        assert summ is not None
+        for name in (*NEW_VECTOR, *NEW_SCALAR):
+            del summ[name]
+    assert np.isnan(s.metric("torque_variation", 0)).all()
+    assert np.isnan(s.metric("saturation_fraction")).all()
+    assert np.isfinite(s.metric("thrust_rms")).all()
