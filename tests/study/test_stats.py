@@ -34,12 +34,15 @@ def test_wilson_is_scipys_interval() -> None:
             assert wilson(k, n, level) == (k / n, ci.low, ci.high)
 
 
-def test_wilson_covers_the_true_rate_at_its_level() -> None:
+@pytest.mark.parametrize("level", [0.8, 0.95])
+def test_wilson_covers_the_true_rate_at_its_level(level: float) -> None:
     rng = np.random.default_rng(2024)
-    lo_band, hi_band = coverage_band(0.95)
+    lo_band, hi_band = coverage_band(level)
     for p, n in ((0.5, 20), (0.9, 40), (0.3, 100)):
-        ks = rng.binomial(n, p, REPS)
-        covered = sum(wilson(int(k), n)[1] <= p <= wilson(int(k), n)[2] for k in ks)
+        covered = 0
+        for k in rng.binomial(n, p, REPS):
+            _, lo, hi = wilson(int(k), n, level)
+            covered += lo <= p <= hi
         assert lo_band <= covered <= hi_band, (p, n, covered)
 
 
@@ -72,14 +75,15 @@ def test_bootstrap_mean_is_scipys_seeded_bca_interval() -> None:
     assert got[1:] != pytest.approx((pct.low, pct.high), rel=1e-6)
 
 
-def test_bootstrap_mean_covers_the_true_mean_at_its_level() -> None:
+@pytest.mark.parametrize("level", [0.8, 0.95])
+def test_bootstrap_mean_covers_the_true_mean_at_its_level(level: float) -> None:
     # A skewed distribution (exponential, mean 2), 30 samples a repetition.
     rng = np.random.default_rng(7)
-    lo_band, hi_band = coverage_band(0.95)
+    lo_band, hi_band = coverage_band(level)
     covered = 0
     for rep in range(REPS):
         x = rng.exponential(2.0, 30)
-        _, lo, hi = bootstrap_mean(x, resamples=400, seed=rep)
+        _, lo, hi = bootstrap_mean(x, resamples=400, seed=rep, level=level)
         covered += lo <= 2.0 <= hi
     assert lo_band <= covered <= hi_band, covered
 
