@@ -432,34 +432,50 @@ class _Alarm(Exception):
     pass
 
 
+class _AlarmInterrupt(KeyboardInterrupt):
+    """A handler's exception that is not an ``Exception`` (as the CLI's ``Terminated``)."""
+
+
 def _raise_alarm(signum: int, frame: object) -> None:
     raise _Alarm()
+
+
+def _raise_alarm_interrupt(signum: int, frame: object) -> None:
+    raise _AlarmInterrupt()
 
 
 LONG = {"duration": 20000.0, "rates__log_dt": 1.0}  # ~10 s of native work, 20001 rows
 
 
 @pytest.mark.parametrize(
-    "run",
+    ("run", "raised"),
     [
-        lambda: uamkit.simulate("hover", **LONG),
-        # A Python controller (the GIL taken per call): 500 s is ~5 s of work.
-        lambda: uamkit.simulate("hover", _Hover(), duration=500.0, rates__log_dt=1.0),
-        lambda: uamkit.run_batch([("hover", None, LONG)] * 3, workers=2),
+        (lambda: uamkit.simulate("hover", **LONG), _Alarm),
+        (lambda: uamkit.run_batch([("hover", None, LONG)] * 3, workers=2), _Alarm),
+        # A Python controller (runs on this thread): 500 s is ~5 s of work. A handler's
+        # plain exception raised while the controller's own code runs is that code's
+        # failure (a ControllerError), so the handler raises a KeyboardInterrupt here.
+        (
+            lambda: uamkit.simulate("hover", _Hover(), duration=500.0, rates__log_dt=1.0),
+            _AlarmInterrupt,
+        ),
     ],
-    ids=["simulate", "python-controller", "run_batch"],
+    ids=["simulate", "run_batch", "python-controller"],
 )
-def test_a_signal_handler_stops_a_native_run_within_milliseconds(run: Any) -> None:
+def test_a_signal_handler_stops_a_native_run_within_milliseconds(
+    run: Any, raised: type[BaseException]
+) -> None:
     """Whatever the handler raises (here a plain exception from SIGALRM; Ctrl-C's
-    KeyboardInterrupt alike) comes out of the run, which stops at once."""
+    KeyboardInterrupt alike) comes out of a native run, which stops at once."""
     import signal
     import time
 
-    previous = signal.signal(signal.SIGALRM, _raise_alarm)
+    handler = _raise_alarm if raised is _Alarm else _raise_alarm_interrupt
+    previous = signal.signal(signal.SIGALRM, handler)
     try:
         signal.setitimer(signal.ITIMER_REAL, 0.3)
         start = time.monotonic()
-        with pytest.raises(_Alarm):
+        with pytest.raises(raised):
             run()
         took = time.monotonic() - start
     finally:

@@ -20,6 +20,7 @@ use crate::convert::{
     arr3, check_dt, finite, floats, real, state_array, state_of, toml_literal, vec3_arg,
 };
 use crate::errors::to_py;
+use crate::interrupt::Signals;
 use crate::scenario::{PyRefPoint, PyScenario};
 
 /// A controller written in Python, driven from the Rust loop.
@@ -30,16 +31,20 @@ pub(crate) struct PyController {
     /// The failure of `estimates()` (called through `&self`): raised by the next update,
     /// or by the caller after the run (the last row's estimates).
     pub(crate) estimates_error: std::sync::Mutex<Option<PyErr>>,
+    /// The run's signal state: every update first runs the pending handlers.
+    pub(crate) signals: Signals,
 }
 
 impl PyController {
-    /// A Python controller object `obj` (with `outer`/`inner` methods).
-    pub(crate) fn new(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+    /// A Python controller object `obj` (with `outer`/`inner` methods) in a run whose
+    /// signal state is `signals`.
+    pub(crate) fn new(obj: &Bound<'_, PyAny>, signals: Signals) -> PyResult<Self> {
         Ok(PyController {
             obj: obj.clone().unbind(),
             name: obj.get_type().name()?.to_string(),
             error: None,
             estimates_error: std::sync::Mutex::new(None),
+            signals,
         })
     }
 
@@ -57,7 +62,7 @@ impl PyController {
             return Ok(Estimates::default());
         }
         let res = o.call_method0("estimates").map_err(|e| {
-            if crate::simulate::is_control_flow(py, &e) {
+            if crate::interrupt::is_control_flow(py, &e) {
                 return e; // KeyboardInterrupt, SystemExit: as themselves
             }
             let named = pyo3::exceptions::PyRuntimeError::new_err(format!(
@@ -88,6 +93,48 @@ impl PyController {
         Ok(Estimates {
             moment: vec3_arg("estimates()[0] (moment)", &items[0])?,
             internal: vec3_arg("estimates()[1] (internal)", &items[1])?,
+        })
+    }
+
+    /// `outer()` of the Python object, its result checked: thrust and attitude (and
+    /// rate) real, finite, of 3 entries.
+    fn call_outer(
+        &self,
+        py: Python<'_>,
+        m: &Measured,
+        r: &RefPoint,
+        dt: f64,
+    ) -> PyResult<OuterCommand> {
+        let rp = Py::new(py, PyRefPoint { inner: *r })?;
+        let res = self
+            .obj
+            .bind(py)
+            .call_method1("outer", (m.t, measured_args(py, m), rp, dt))?;
+        let items: Vec<Bound<'_, PyAny>> = res.extract().map_err(|_| {
+            PyValueError::new_err("outer() must return (thrust, attitude[3]) or (thrust, attitude[3], attitude_rate[3])")
+        })?;
+        if !(items.len() == 2 || items.len() == 3) {
+            return Err(PyValueError::new_err(format!(
+                "outer() must return 2 or 3 items (thrust, attitude[, attitude_rate]), got {}",
+                items.len()
+            )));
+        }
+        let thrust = real("outer() thrust", &items[0])?;
+        let att = vec3_arg("outer() attitude", &items[1])?;
+        let rate = if items.len() == 3 {
+            vec3_arg("outer() attitude_rate", &items[2])?
+        } else {
+            Vec3::zeros()
+        };
+        if !thrust.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "outer() thrust must be finite, got {thrust}"
+            )));
+        }
+        Ok(OuterCommand {
+            thrust,
+            attitude: att,
+            attitude_rate: rate,
         })
     }
 
@@ -156,54 +203,36 @@ impl Controller for PyController {
         if let Some(e) = self.take_error() {
             return Err(self.fail(e));
         }
-        let out = Python::attach(|py| -> PyResult<OuterCommand> {
-            let rp = Py::new(py, PyRefPoint { inner: *r })?;
-            let res = self
-                .obj
-                .bind(py)
-                .call_method1("outer", (m.t, measured_args(py, m), rp, dt))?;
-            let items: Vec<Bound<'_, PyAny>> = res.extract().map_err(|_| {
-                PyValueError::new_err("outer() must return (thrust, attitude[3]) or (thrust, attitude[3], attitude_rate[3])")
-            })?;
-            if !(items.len() == 2 || items.len() == 3) {
-                return Err(PyValueError::new_err(format!(
-                    "outer() must return 2 or 3 items (thrust, attitude[, attitude_rate]), got {}",
-                    items.len()
-                )));
+        let out = Python::attach(|py| -> Option<PyResult<OuterCommand>> {
+            if !self.signals.check(py) {
+                return None;
             }
-            let thrust = real("outer() thrust", &items[0])?;
-            let att = vec3_arg("outer() attitude", &items[1])?;
-            let rate = if items.len() == 3 {
-                vec3_arg("outer() attitude_rate", &items[2])?
-            } else {
-                Vec3::zeros()
-            };
-            if !thrust.is_finite() {
-                return Err(PyValueError::new_err(format!(
-                    "outer() thrust must be finite, got {thrust}"
-                )));
-            }
-            Ok(OuterCommand {
-                thrust,
-                attitude: att,
-                attitude_rate: rate,
-            })
+            Some(self.call_outer(py, m, r, dt))
         });
-        out.map_err(|e| self.fail(e))
+        match out {
+            Some(out) => out.map_err(|e| self.fail(e)),
+            None => Err(uamkit_core::control::Error::External),
+        }
     }
 
     fn inner(&mut self, m: &Measured, dt: f64) -> uamkit_core::control::Result<Vec3> {
         if let Some(e) = self.take_error() {
             return Err(self.fail(e));
         }
-        let out = Python::attach(|py| -> PyResult<Vec3> {
+        let out = Python::attach(|py| -> Option<PyResult<Vec3>> {
+            if !self.signals.check(py) {
+                return None;
+            }
             let res = self
                 .obj
                 .bind(py)
-                .call_method1("inner", (m.t, measured_args(py, m), dt))?;
-            vec3_arg("inner() torque", &res)
+                .call_method1("inner", (m.t, measured_args(py, m), dt));
+            Some(res.and_then(|res| vec3_arg("inner() torque", &res)))
         });
-        out.map_err(|e| self.fail(e))
+        match out {
+            Some(out) => out.map_err(|e| self.fail(e)),
+            None => Err(uamkit_core::control::Error::External),
+        }
     }
 
     fn estimates(&self) -> Estimates {

@@ -7,12 +7,14 @@
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, `RefPoint`, arm geometry),
 //! [`plant`] (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python and native
-//! controllers), [`simulate`] (`simulate`, `run_batch`, log → dict), [`tuning`] (gain
-//! metadata) and [`math`] (Euler/quaternion helpers).
+//! controllers), [`simulate`] (`simulate`, `run_batch`, log → dict), [`interrupt`] (how
+//! runs answer signals), [`tuning`] (gain metadata) and [`math`] (Euler/quaternion
+//! helpers).
 
 mod controllers;
 mod convert;
 mod errors;
+mod interrupt;
 mod math;
 mod parts;
 mod plant;

@@ -2,6 +2,8 @@
 //! `(t, state) -> (F_ext, τ_ext)`, plugged into the core's `Reference`/`LoadModel`
 //! traits. A callable that raises ends the run: it returns NaN to the loop (which then
 //! stops at that time) and keeps the exception, which the caller raises in its place.
+//! Each call first runs the pending signal handlers ([`Signals::check`]); after a
+//! handler raised, the callable is not called again.
 
 use std::sync::{Arc, Mutex};
 
@@ -13,7 +15,8 @@ use uamkit_core::plant::{Loads, State};
 use uamkit_core::sim::{LoadModel, Reference};
 use uamkit_core::trajectory::{RefPoint, Trajectory};
 
-use crate::convert::{state_array, vec3_of};
+use crate::convert::{state_array, vec3_arg};
+use crate::interrupt::Signals;
 use crate::scenario::PyRefPoint;
 
 fn nan3() -> Vec3 {
@@ -27,7 +30,8 @@ fn failed(slot: &ErrorSlot) -> bool {
     slot.lock().map(|e| e.is_some()).unwrap_or(true)
 }
 
-fn keep(slot: &ErrorSlot, e: PyErr) {
+/// Keeps `e` in `slot` unless an earlier exception is there.
+pub(crate) fn keep(slot: &ErrorSlot, e: PyErr) {
     if let Ok(mut s) = slot.lock() {
         s.get_or_insert(e);
     }
@@ -42,20 +46,29 @@ pub(crate) fn take(slot: &ErrorSlot) -> Option<PyErr> {
 pub(crate) struct PyReference {
     pub(crate) f: Py<PyAny>,
     pub(crate) error: ErrorSlot,
+    pub(crate) signals: Signals,
 }
 
 impl PyReference {
-    fn call(&self, t: f64) -> PyResult<RefPoint> {
+    /// `None`: a signal handler raised (kept by [`Signals`]).
+    fn call(&self, t: f64) -> Option<PyResult<RefPoint>> {
         Python::attach(|py| {
-            let r = self.f.bind(py).call1((t,))?;
-            match r.cast::<PyRefPoint>() {
-                Ok(p) => Ok(p.get().inner),
-                Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                    "reference({t}) must return a uamkit.RefPoint, got {}",
-                    r.get_type().name()?
-                ))),
+            if !self.signals.check(py) {
+                return None;
             }
+            Some(self.eval(py, t))
         })
+    }
+
+    fn eval(&self, py: Python<'_>, t: f64) -> PyResult<RefPoint> {
+        let r = self.f.bind(py).call1((t,))?;
+        match r.cast::<PyRefPoint>() {
+            Ok(p) => Ok(p.get().inner),
+            Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "reference({t}) must return a uamkit.RefPoint, got {}",
+                r.get_type().name()?
+            ))),
+        }
     }
 }
 
@@ -73,10 +86,14 @@ impl Reference for AnyReference {
                 if failed(&p.error) {
                     return RefPoint::fixed(nan3(), f64::NAN);
                 }
-                p.call(t).unwrap_or_else(|e| {
-                    keep(&p.error, e);
-                    RefPoint::fixed(nan3(), f64::NAN)
-                })
+                match p.call(t) {
+                    Some(Ok(r)) => r,
+                    Some(Err(e)) => {
+                        keep(&p.error, e);
+                        RefPoint::fixed(nan3(), f64::NAN)
+                    }
+                    None => RefPoint::fixed(nan3(), f64::NAN),
+                }
             }
         }
     }
@@ -86,22 +103,32 @@ impl Reference for AnyReference {
 pub(crate) struct PyLoads {
     pub(crate) f: Py<PyAny>,
     pub(crate) error: ErrorSlot,
+    pub(crate) signals: Signals,
 }
 
 impl PyLoads {
-    fn call(&self, t: f64, x: &State) -> PyResult<(Vec3, Vec3)> {
+    /// `None`: a signal handler raised (kept by [`Signals`]).
+    fn call(&self, t: f64, x: &State) -> Option<PyResult<(Vec3, Vec3)>> {
         Python::attach(|py| {
-            let r = self.f.bind(py).call1((t, state_array(py, x)))?;
-            let (f, tau): (Vec<f64>, Vec<f64>) = r.extract().map_err(|_| {
-                pyo3::exceptions::PyTypeError::new_err(format!(
-                    "disturbance({t}, state) must return (f_ext[3], tau_ext[3])"
-                ))
-            })?;
-            Ok((
-                vec3_of("disturbance() f_ext", &f)?,
-                vec3_of("disturbance() tau_ext", &tau)?,
-            ))
+            if !self.signals.check(py) {
+                return None;
+            }
+            Some(self.eval(py, t, x))
         })
+    }
+
+    /// The loads the callable returns, read by [`vec3_arg`] (real, finite, 3 entries).
+    fn eval(&self, py: Python<'_>, t: f64, x: &State) -> PyResult<(Vec3, Vec3)> {
+        let r = self.f.bind(py).call1((t, state_array(py, x)))?;
+        let (f, tau): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "disturbance({t}, state) must return (f_ext[3], tau_ext[3])"
+            ))
+        })?;
+        Ok((
+            vec3_arg("disturbance() f_ext", &f)?,
+            vec3_arg("disturbance() tau_ext", &tau)?,
+        ))
     }
 }
 
@@ -120,10 +147,14 @@ impl Loads for AnyLoads {
                 if failed(&p.error) {
                     return (nan3(), nan3());
                 }
-                p.call(t, x).unwrap_or_else(|e| {
-                    keep(&p.error, e);
-                    (nan3(), nan3())
-                })
+                match p.call(t, x) {
+                    Some(Ok(l)) => l,
+                    Some(Err(e)) => {
+                        keep(&p.error, e);
+                        (nan3(), nan3())
+                    }
+                    None => (nan3(), nan3()),
+                }
             }
         }
     }

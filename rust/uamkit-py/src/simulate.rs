@@ -13,76 +13,9 @@ use uamkit_core::control::Controller;
 
 use crate::controllers::{python_failure, PyController, PyNativeController};
 use crate::errors::{controller_error, to_py, to_py_prefixed};
+use crate::interrupt::{interruptible, is_control_flow, on_calling_thread, Signals};
 use crate::parts::{take, AnyLoads, AnyReference, ErrorSlot, PyLoads, PyReference};
 use crate::scenario::PyScenario;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
-
-/// How often the calling thread looks for signals while native work runs.
-const SIGNAL_POLL: Duration = Duration::from_millis(10);
-
-/// The one way native work runs from Python: `work` runs on a worker thread with the
-/// GIL released while this (the calling, usually main) thread polls
-/// `py.check_signals()` every [`SIGNAL_POLL`]. When a signal handler raises
-/// (`KeyboardInterrupt` on Ctrl-C, whatever a SIGTERM handler raises), `cancel` is set,
-/// the work stops at its next check (one outer period) and the handler's exception is
-/// returned after the worker has finished, in place of the work's result. Python
-/// callbacks inside `work` (controllers, references, disturbances) take the GIL on the
-/// worker thread as they need it.
-pub(crate) fn interruptible<T: Send>(
-    py: Python<'_>,
-    cancel: &Cancel,
-    work: impl FnOnce() -> T + Send,
-) -> PyResult<T> {
-    let done = AtomicBool::new(false);
-    std::thread::scope(|s| {
-        let caller = std::thread::current();
-        let done = &done;
-        let worker = s.spawn(move || {
-            // Marks the end even if `work` panics (the guard runs while unwinding).
-            struct Done<'a>(&'a AtomicBool, std::thread::Thread);
-            impl Drop for Done<'_> {
-                fn drop(&mut self) {
-                    self.0.store(true, Ordering::Release);
-                    self.1.unpark();
-                }
-            }
-            let _done = Done(done, caller);
-            work()
-        });
-        let mut raised: Option<PyErr> = None;
-        loop {
-            let finished = py.detach(|| {
-                if !done.load(Ordering::Acquire) {
-                    std::thread::park_timeout(SIGNAL_POLL);
-                }
-                done.load(Ordering::Acquire)
-            });
-            if finished {
-                break;
-            }
-            if raised.is_none() {
-                if let Err(e) = py.check_signals() {
-                    cancel.cancel();
-                    raised = Some(e);
-                }
-            }
-        }
-        // Joined without the GIL: the worker may still hold or want it.
-        let out = py.detach(|| worker.join());
-        let out = out.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        match raised {
-            Some(e) => Err(e),
-            None => Ok(out),
-        }
-    })
-}
-
-/// `e` is a `KeyboardInterrupt`, `SystemExit` or another `BaseException` that is not an
-/// `Exception`: raised as itself, never wrapped.
-pub(crate) fn is_control_flow(py: Python<'_>, e: &PyErr) -> bool {
-    !e.is_instance_of::<PyException>(py)
-}
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -142,6 +75,7 @@ pub(crate) fn simulate<'py>(
         ..Default::default()
     };
     let mut sc = scenario.inner.clone();
+    let signals = Signals::new(opts.cancel.clone());
     let mut pc: Option<PyController> = None;
     if let Some(obj) = controller {
         if let Ok(native) = obj.cast::<PyNativeController>() {
@@ -159,7 +93,7 @@ pub(crate) fn simulate<'py>(
                     ));
                 }
             }
-            pc = Some(PyController::new(obj)?);
+            pc = Some(PyController::new(obj, signals.clone())?);
         }
     }
     for (name, f) in [("reference", reference), ("disturbance", disturbance)] {
@@ -191,6 +125,7 @@ pub(crate) fn simulate<'py>(
             Some(f) => AnyReference::Python(PyReference {
                 f: f.clone().unbind(),
                 error: slot.clone(),
+                signals: signals.clone(),
             }),
         },
         loads: match disturbance {
@@ -198,11 +133,13 @@ pub(crate) fn simulate<'py>(
             Some(f) => AnyLoads::Python(PyLoads {
                 f: f.clone().unbind(),
                 error: slot.clone(),
+                signals: signals.clone(),
             }),
         },
         nominal,
         sensors,
     };
+    let calls_python = pc.is_some() || reference.is_some() || disturbance.is_some();
     let mut own;
     let ctrl: &mut dyn Controller = match pc.as_mut() {
         Some(c) => c,
@@ -213,9 +150,14 @@ pub(crate) fn simulate<'py>(
     };
     let mut log = Log::default();
     let cancel = opts.cancel.clone();
-    let r = interruptible(py, &cancel, || {
-        parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log)
-    })?;
+    let run = || parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log);
+    // Python callbacks run on this thread, where signal handlers can act while they block
+    // (see `crate::interrupt`); native work runs beside a polling thread.
+    let r = if calls_python {
+        on_calling_thread(py, &signals, run)?
+    } else {
+        interruptible(py, &cancel, run)?
+    };
     // The last row's `estimates()` may have failed after the last update.
     let r = match (r, pc.as_mut()) {
         (Ok(()), Some(c)) => match c.take_error() {
