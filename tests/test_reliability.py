@@ -447,18 +447,29 @@ def _raise_alarm_interrupt(signum: int, frame: object) -> None:
 LONG = {"duration": 20000.0, "rates__log_dt": 1.0}  # ~10 s of native work, 20001 rows
 
 
+class _Delegating:
+    """A Python controller that hovers for ever: the native controller's commands."""
+
+    def __init__(self) -> None:
+        self.native = uamkit.Proposed(uamkit.load_scenario("hover"))
+
+    def outer(self, t: float, state: Any, ref: Any, dt: float) -> Any:
+        return self.native.outer(t, state, ref, dt)
+
+    def inner(self, t: float, state: Any, dt: float) -> Any:
+        return self.native.inner(t, state, dt)
+
+
 @pytest.mark.parametrize(
     ("run", "raised"),
     [
         (lambda: uamkit.simulate("hover", **LONG), _Alarm),
         (lambda: uamkit.run_batch([("hover", None, LONG)] * 3, workers=2), _Alarm),
-        # A Python controller (runs on this thread): 500 s is ~5 s of work. A handler's
-        # plain exception raised while the controller's own code runs is that code's
-        # failure (a ControllerError), so the handler raises a KeyboardInterrupt here.
-        (
-            lambda: uamkit.simulate("hover", _Hover(), duration=500.0, rates__log_dt=1.0),
-            _AlarmInterrupt,
-        ),
+        # A Python controller (runs on this thread; a native one inside keeps it hovering):
+        # 20000 s is far more than 0.3 s of work. A handler's plain exception raised while
+        # the controller's own code runs is that code's failure (a ControllerError), so
+        # the handler raises a KeyboardInterrupt here.
+        (lambda: uamkit.simulate("hover", _Delegating(), **LONG), _AlarmInterrupt),
     ],
     ids=["simulate", "run_batch", "python-controller"],
 )

@@ -112,10 +112,24 @@ def test_a_bad_value_is_the_error_of_the_same_file() -> None:
 
 def test_unknown_keys_wrong_types_and_lengths_name_the_field() -> None:
     d = Scenario.builtin("hover").to_dict()
-    with pytest.raises(uamkit.ScenarioError, match=r"unknown field `bodymass`"):
+    # Named by their dotted field, never by a line of a TOML text the user never saw.
+    with pytest.raises(uamkit.ScenarioError) as unknown:
         Scenario.from_dict(dict(d, plant=dict(d["plant"], bodymass=1.0)))
-    with pytest.raises(uamkit.ScenarioError, match=r'duration = "long"'):
+    assert str(unknown.value) == (
+        "unknown scenario key `plant.bodymass` (known: body_mass, body_inertia, gravity, "
+        "thrust_line, ideal_attitude, actuators)"
+    )
+    with pytest.raises(uamkit.ScenarioError) as wrong:
         Scenario.from_dict(dict(d, duration="long"))
+    assert str(wrong.value) == (
+        'invalid value for `duration`: "long" (expected a value of the field\'s type '
+        '(invalid type: string "long", expected f64))'
+    )
+    assert wrong.value.field == "duration"
+    with pytest.raises(uamkit.ScenarioError) as deep:
+        Scenario.from_dict(dict(d, plant=dict(d["plant"], thrust_line=3)))
+    assert deep.value.field == "plant.thrust_line"
+    assert "line" not in str(deep.value).replace("thrust_line", "")
     with pytest.raises(uamkit.ScenarioError) as too_long:
         Scenario.from_dict(dict(d, initial=dict(d["initial"], position=[0.0, 0.0, 1.0, 2.0])))
     assert too_long.value.field == "initial.position"

@@ -156,7 +156,12 @@ def load_scenario(name_or_path: ScenarioLike) -> Scenario:
         return name_or_path
     if isinstance(name_or_path, Mapping):
         return Scenario.from_dict(dict(name_or_path))
-    text = os.fspath(name_or_path)
+    text = os.fspath(name_or_path) if isinstance(name_or_path, str | os.PathLike) else None
+    if not isinstance(text, str):
+        raise TypeError(
+            "scenario must be a Scenario, a shipped name, a TOML path (str or os.PathLike "
+            f"of str) or a dict, got {type(name_or_path).__name__} {name_or_path!r:.60}"
+        )
     if text in _core.builtin_scenarios():
         return Scenario.builtin(text)
     if text.endswith(".toml") or os.sep in text or Path(text).exists():
@@ -179,10 +184,11 @@ def _with_overrides(
 ) -> Scenario:
     """The one override rule (``Scenario.with_overrides`` in the Rust core): the controller
     type first (``controller`` or a ``controller__type`` override; a native controller
-    brings its gains), then every override (``__`` for ``.``, Python values), then one
-    validation — so the order of ``overrides`` never matters."""
-    items = [(key.replace("__", "."), _core.to_toml_literal(v)) for key, v in overrides.items()]
-    return sc.with_overrides(controller, items)
+    brings its gains), then every override (``__`` for ``.``, Python values converted
+    straight to scenario values, no TOML text), then one validation — so the order of
+    ``overrides`` never matters."""
+    items = [(key.replace("__", "."), v) for key, v in overrides.items()]
+    return sc.with_override_values(controller, items)
 
 
 def columns() -> list[dict[str, Any]]:

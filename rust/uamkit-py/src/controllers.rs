@@ -17,7 +17,7 @@ use uamkit_core::trajectory::RefPoint;
 use uamkit_core::Error;
 
 use crate::convert::{
-    arr3, check_dt, finite, floats, real, state_array, state_of, toml_literal, vec3_arg,
+    arr3, check_dt, finite, floats, override_values, real, state_array, state_of, vec3_arg,
 };
 use crate::errors::to_py;
 use crate::interrupt::Signals;
@@ -286,15 +286,14 @@ impl PyNativeController {
             Some(s) => s.inner.clone(),
             None => Scenario::builtin("paper-attitude-s1").map_err(to_py)?,
         };
-        let mut sc = base.with_controller(kind).map_err(to_py)?;
-        if let Some(g) = gains {
-            for (k, v) in g.iter() {
-                let key: String = k.extract()?;
-                sc = sc
-                    .with_override(&format!("controller.{key}"), &toml_literal(&v)?)
-                    .map_err(to_py)?;
-            }
-        }
+        // The controller type, then every gain, then one validation (the override rule).
+        let values = match gains {
+            Some(g) => override_values(g.iter(), |k| format!("controller.{k}"))?,
+            None => Vec::new(),
+        };
+        let sc = base
+            .with_override_values(Some(kind), &values)
+            .map_err(to_py)?;
         let setup = sim::Setup::new(&sc).map_err(to_py)?;
         let ctrl = sc.controller.build(&setup.nominal).map_err(to_py)?;
         Ok(PyNativeController {

@@ -1,5 +1,6 @@
 //! Conversions between Python values and core types (vectors, states, inputs, loads)
-//! and the TOML literal of a Python value.
+//! and Python values as scenario values ([`scenario_value`], the one conversion of
+//! `Scenario.from_dict` and of overrides given as Python values).
 //!
 //! The one place where numbers coming from Python are checked: [`floats`] reads a
 //! sequence of real numbers (a complex value, a string or a non-number is a `TypeError`
@@ -9,7 +10,9 @@
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyComplex, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{
+    PyBool, PyBytes, PyComplex, PyDict, PyFloat, PyInt, PyList, PySequence, PyString, PyTuple,
+};
 
 use uamkit_core::math::Vec3;
 use uamkit_core::plant::{HeldLoads, Input, State};
@@ -52,7 +55,7 @@ pub(crate) fn real(name: &str, item: &Bound<'_, PyAny>) -> PyResult<f64> {
     if item.is_instance_of::<PyComplex>() || kind_of(item).as_deref() == Some("c") {
         return Err(PyTypeError::new_err(format!(
             "{name} must be a real number, got the complex {}",
-            item.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+            complex_repr(item)
         )));
     }
     if item.is_instance_of::<PyString>() {
@@ -66,6 +69,15 @@ pub(crate) fn real(name: &str, item: &Bound<'_, PyAny>) -> PyResult<f64> {
             type_name(item)
         ))
     })
+}
+
+/// `repr(complex(o))` of a complex scalar `o` (Python or numpy): numpy's complex
+/// scalars are shown as Python's (`(2+5j)`, not `np.complex128(2+5j)`).
+fn complex_repr(o: &Bound<'_, PyAny>) -> String {
+    o.call_method0("__complex__")
+        .and_then(|c| c.repr())
+        .or_else(|_| o.repr())
+        .map_or_else(|_| "?".into(), |r| r.to_string())
 }
 
 /// The numpy dtype kind of `o` (`"c"` for complex), if it has one.
@@ -176,7 +188,9 @@ pub(crate) fn check_dt(dt: f64) -> PyResult<()> {
     }
 }
 
-pub(crate) fn input_of(u: &[f64]) -> PyResult<Input> {
+/// The input `u = [f, tau_x, tau_y, tau_z]` (N, N·m, body): 4 finite real numbers.
+pub(crate) fn input_of(u: &Bound<'_, PyAny>) -> PyResult<Input> {
+    let u = floats("u", u)?;
     if u.len() != 4 {
         return Err(PyValueError::new_err(format!(
             "u must have 4 entries [f, tau_x, tau_y, tau_z], got {}",
@@ -194,48 +208,170 @@ pub(crate) fn input_of(u: &[f64]) -> PyResult<Input> {
     })
 }
 
-pub(crate) fn loads_of(f_ext: Option<Vec<f64>>, tau_ext: Option<Vec<f64>>) -> PyResult<HeldLoads> {
+/// Held loads: `f_ext` (N, world) and `tau_ext` (N·m, body), each 3 finite real numbers
+/// or `None` (zero).
+pub(crate) fn loads_of(
+    f_ext: Option<&Bound<'_, PyAny>>,
+    tau_ext: Option<&Bound<'_, PyAny>>,
+) -> PyResult<HeldLoads> {
     Ok(HeldLoads {
         force: f_ext
-            .map(|v| vec3_of("f_ext", &v))
+            .map(|v| vec3_arg("f_ext", v))
             .transpose()?
             .unwrap_or_else(Vec3::zeros),
         torque: tau_ext
-            .map(|v| vec3_of("tau_ext", &v))
+            .map(|v| vec3_arg("tau_ext", v))
             .transpose()?
             .unwrap_or_else(Vec3::zeros),
     })
 }
 
-pub(crate) fn toml_literal(v: &Bound<'_, PyAny>) -> PyResult<String> {
-    if let Ok(b) = v.extract::<bool>() {
-        return Ok(b.to_string());
+/// The deepest nesting of tables and arrays a scenario value may have (a scenario needs
+/// well under 10; sums of disturbance profiles nest one level per sum).
+pub(crate) const MAX_DEPTH: usize = 64;
+
+/// The most characters of a value an error quotes.
+const SHOWN_CHARS: usize = 60;
+
+/// `repr(v)`, cut to [`SHOWN_CHARS`] characters (`…` marks a cut).
+fn shown(v: &Bound<'_, PyAny>) -> String {
+    let r = v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
+    match r.char_indices().nth(SHOWN_CHARS) {
+        Some((cut, _)) => format!("{}…", &r[..cut]),
+        None => r,
     }
-    if let Ok(i) = v.extract::<i64>() {
-        return Ok(i.to_string());
+}
+
+/// The one conversion of a Python value to a scenario value (the value of the dotted
+/// `field`, for errors), used by `Scenario.from_dict` and by every override given as a
+/// Python value: a dict is a table (string keys); a list, tuple, other sequence or
+/// anything with `tolist()` (numpy arrays and scalars) an array or its scalar; `bool`,
+/// `int` (64-bit), `float` and `str` the scalars, and any other object with `__index__`
+/// or `__float__` an integer or a float. A complex number (Python or numpy, scalar or in
+/// an array), `None`, `bytes` and anything else are a `ScenarioError` naming the field,
+/// and so is nesting deeper than [`MAX_DEPTH`] (a dict or list that contains itself).
+pub(crate) fn scenario_value(
+    field: &str,
+    v: &Bound<'_, PyAny>,
+    depth: usize,
+) -> PyResult<toml::Value> {
+    let field = if field.is_empty() { "scenario" } else { field };
+    let invalid = |expected: &str| {
+        crate::errors::to_py(uamkit_core::Error::invalid(field, shown(v), expected))
+    };
+    let complex = || {
+        crate::errors::to_py(uamkit_core::Error::invalid(
+            field,
+            complex_repr(v),
+            "a real number (TOML has no complex numbers)",
+        ))
+    };
+    if depth > MAX_DEPTH {
+        return Err(crate::errors::to_py(uamkit_core::Error::invalid(
+            field,
+            "(nested too deeply)",
+            format!("at most {MAX_DEPTH} levels of tables and arrays (a dict or list containing itself?)"),
+        )));
     }
-    if let Ok(f) = v.extract::<f64>() {
-        return Ok(if f.is_finite() {
-            format!("{f:?}")
-        } else if f.is_nan() {
-            "nan".into()
-        } else if f > 0.0 {
-            "inf".into()
+    if v.is_instance_of::<PyComplex>() {
+        return Err(complex());
+    }
+    let sub = |key: &str| {
+        if field == "scenario" {
+            key.to_string()
         } else {
-            "-inf".into()
-        });
+            format!("{field}.{key}")
+        }
+    };
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, item) in d.iter() {
+            let key: String = k.extract().map_err(|_| {
+                crate::errors::to_py(uamkit_core::Error::invalid(field, shown(&k), "string keys"))
+            })?;
+            let value = scenario_value(&sub(&key), &item, depth + 1)?;
+            table.insert(key, value);
+        }
+        return Ok(toml::Value::Table(table));
     }
-    if let Ok(s) = v.extract::<String>() {
-        return Ok(toml::Value::String(s).to_string());
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
     }
-    if let Ok(list) = v.extract::<Vec<Bound<'_, PyAny>>>() {
-        let items: PyResult<Vec<String>> = list.iter().map(toml_literal).collect();
-        return Ok(format!("[{}]", items?.join(", ")));
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
     }
-    Err(PyValueError::new_err(format!(
-        "cannot express {} as a scenario value",
-        v.repr()?
-    )))
+    if v.is_instance_of::<PyInt>() {
+        return v
+            .extract::<i64>()
+            .map(toml::Value::Integer)
+            .map_err(|_| invalid("an integer within the 64-bit range"));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    let array = |items: Bound<'_, pyo3::types::PyIterator>| -> PyResult<toml::Value> {
+        let mut out = Vec::new();
+        for (i, item) in items.enumerate() {
+            out.push(scenario_value(&format!("{field}[{i}]"), &item?, depth + 1)?);
+        }
+        Ok(toml::Value::Array(out))
+    };
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        return array(v.try_iter()?);
+    }
+    if v.is_none() || v.is_instance_of::<PyBytes>() {
+        return Err(invalid(
+            "a number, bool, string, list or dict (TOML has no None and no bytes)",
+        ));
+    }
+    // numpy arrays and scalars (`np.float64` is a float already; `np.int64`, `np.bool_`,
+    // complex ones and arrays are not): their `tolist()` is plain Python.
+    if let Ok(plain) = v.call_method0("tolist") {
+        if !plain.is(v) {
+            return scenario_value(field, &plain, depth + 1);
+        }
+    }
+    if v.hasattr("__index__")? {
+        if let Ok(i) = v.extract::<i64>() {
+            return Ok(toml::Value::Integer(i));
+        }
+        return Err(invalid("an integer within the 64-bit range"));
+    }
+    if v.hasattr("__float__")? {
+        if let Ok(f) = v.extract::<f64>() {
+            return Ok(toml::Value::Float(f));
+        }
+    }
+    if let Ok(seq) = v.cast::<PySequence>() {
+        return array(seq.try_iter()?);
+    }
+    Err(invalid(
+        "a number, bool, string, list or dict (TOML has no None and no bytes)",
+    ))
+}
+
+/// `(dotted key, Python value)` pairs as override values for
+/// `Scenario::with_override_values`, each converted by [`scenario_value`] with its key as
+/// the field (`key_of` turns a given key into the dotted key, e.g. `__` into `.`).
+pub(crate) fn override_values<'py>(
+    items: impl IntoIterator<Item = (Bound<'py, PyAny>, Bound<'py, PyAny>)>,
+    key_of: impl Fn(&str) -> String,
+) -> PyResult<Vec<(String, uamkit_core::scenario::OverrideValue)>> {
+    items
+        .into_iter()
+        .map(|(k, v)| {
+            let key = key_of(&k.extract::<String>()?);
+            let value = scenario_value(&key, &v, 0)?;
+            Ok((key, uamkit_core::scenario::OverrideValue::new(value)))
+        })
+        .collect()
+}
+
+/// The TOML literal text of a Python value (the core's `literal` of [`scenario_value`]).
+pub(crate) fn toml_literal(v: &Bound<'_, PyAny>) -> PyResult<String> {
+    Ok(uamkit_core::scenario::literal(&scenario_value(
+        "value", v, 0,
+    )?))
 }
 
 /// Converts a Python value to TOML literal text (for `Scenario.with_override`).

@@ -11,7 +11,8 @@ use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::{self, Clock, Stepper};
 
 use crate::convert::{
-    arr3, check_dt, input_of, loads_of, state_array, state_of, toml_literal, vec3_of,
+    arr3, check_dt, floats, input_of, loads_of, override_values, real, state_array, state_of,
+    vec3_arg,
 };
 use crate::errors::to_py;
 use crate::scenario::PyScenario;
@@ -44,10 +45,8 @@ impl PyPlant {
             None => Scenario::builtin("paper-attitude-s1").map_err(to_py)?,
         };
         if let Some(p) = params {
-            for (k, v) in p.iter() {
-                let key = k.extract::<String>()?.replace("__", ".");
-                sc = sc.with_override(&key, &toml_literal(&v)?).map_err(to_py)?;
-            }
+            let values = override_values(p.iter(), |k| k.replace("__", "."))?;
+            sc = sc.with_override_values(None, &values).map_err(to_py)?;
         }
         let setup = sim::Setup::new(&sc).map_err(to_py)?;
         let stepper = Stepper::new(
@@ -67,15 +66,20 @@ impl PyPlant {
 
     /// Sets the state `[X, V, q(w,x,y,z), Ω]` (default: at rest, level, at the origin)
     /// and the time `t` (s); forgets any held ideal attitude.
-    #[pyo3(signature = (state = None, t = 0.0))]
-    fn reset(&mut self, state: Option<Vec<f64>>, t: f64) -> PyResult<()> {
+    #[pyo3(signature = (state = None, t = None))]
+    fn reset(
+        &mut self,
+        state: Option<&Bound<'_, PyAny>>,
+        t: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let t = t.map_or(Ok(0.0), |t| real("t", t))?;
         if !(t.is_finite() && t >= 0.0) {
             return Err(PyValueError::new_err(format!(
                 "t must be a finite time >= 0 s, got {t}"
             )));
         }
         let s = match state {
-            Some(v) => state_of(&v)?,
+            Some(v) => state_of(&floats("state", v)?)?,
             None => State::default(),
         };
         self.stepper.reset(s);
@@ -92,17 +96,18 @@ impl PyPlant {
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        u: Vec<f64>,
-        dt: f64,
-        f_ext: Option<Vec<f64>>,
-        tau_ext: Option<Vec<f64>>,
-        attitude: Option<Vec<f64>>,
+        u: &Bound<'py, PyAny>,
+        dt: &Bound<'py, PyAny>,
+        f_ext: Option<&Bound<'py, PyAny>>,
+        tau_ext: Option<&Bound<'py, PyAny>>,
+        attitude: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let dt = real("dt", dt)?;
         check_dt(dt)?;
-        let input = input_of(&u)?;
+        let input = input_of(u)?;
         let mut loads = loads_of(f_ext, tau_ext)?;
         if let Some(a) = attitude {
-            let a = vec3_of("attitude", &a)?;
+            let a = vec3_arg("attitude", a)?;
             if !self.stepper.ideal_attitude() {
                 return Err(PyValueError::new_err(format!(
                     "attitude {a:?} is the ideal-attitude reference; this plant has \
@@ -124,11 +129,11 @@ impl PyPlant {
     fn derivative<'py>(
         &mut self,
         py: Python<'py>,
-        u: Vec<f64>,
-        f_ext: Option<Vec<f64>>,
-        tau_ext: Option<Vec<f64>>,
+        u: &Bound<'py, PyAny>,
+        f_ext: Option<&Bound<'py, PyAny>>,
+        tau_ext: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let input = input_of(&u)?;
+        let input = input_of(u)?;
         let loads = loads_of(f_ext, tau_ext)?;
         let (t, s) = (self.clock.now(), *self.stepper.state());
         let d = self

@@ -2,14 +2,14 @@
 
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString};
 
 use uamkit_core::control::ControllerConfig;
 use uamkit_core::scenario::Scenario;
 use uamkit_core::trajectory::RefPoint;
 
 use crate::controllers::PyNativeController;
-use crate::convert::{arr3, finite, vec3_arg};
+use crate::convert::{arr3, finite, override_values, scenario_value, vec3_arg};
 use crate::errors::to_py;
 
 /// A validated simulation scenario (see `uamkit.load_scenario`).
@@ -17,6 +17,29 @@ use crate::errors::to_py;
 #[derive(Clone)]
 pub(crate) struct PyScenario {
     pub(crate) inner: Scenario,
+}
+
+impl PyScenario {
+    /// The scenario an override call starts from and the controller type it asks for:
+    /// `controller` a name (returned), a `NativeController` (its configuration, gains
+    /// included, taken) or `None`.
+    fn typed(&self, controller: Option<&Bound<'_, PyAny>>) -> PyResult<(Scenario, Option<String>)> {
+        let mut base = self.inner.clone();
+        let mut name: Option<String> = None;
+        if let Some(c) = controller {
+            if let Ok(native) = c.cast::<PyNativeController>() {
+                base.controller = native.borrow().config.clone();
+            } else if let Ok(s) = c.extract::<String>() {
+                name = Some(s);
+            } else {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "controller must be a name or a NativeController, got {}",
+                    c.get_type().name()?
+                )));
+            }
+        }
+        Ok((base, name))
+    }
 }
 
 #[pymethods]
@@ -39,18 +62,13 @@ impl PyScenario {
 
     /// Parses and validates a scenario from a dict of plain Python values (nested dicts
     /// for tables; lists, tuples or numpy arrays for arrays; `float`, `int`, `bool`,
-    /// `str`), the same tree as the TOML file: it is written out as TOML and read by
-    /// `from_toml`, so the validation and its errors are those of a file.
+    /// `str`), the same tree as the TOML file, converted value by value
+    /// (`convert::scenario_value`) and validated as a file is; errors name the field.
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let root = toml_of_py(d.as_any(), "", 0)?;
-        let text = toml::to_string(&root).map_err(|e| {
-            to_py(uamkit_core::Error::Parse(format!(
-                "the dict is not a scenario table: {e}"
-            )))
-        })?;
+        let root = scenario_value("", d.as_any(), 0)?;
         Ok(PyScenario {
-            inner: Scenario::from_toml(&text).map_err(to_py)?,
+            inner: Scenario::from_data(root).map_err(to_py)?,
         })
     }
 
@@ -123,23 +141,29 @@ impl PyScenario {
         controller: Option<&Bound<'_, PyAny>>,
         overrides: Vec<(String, String)>,
     ) -> PyResult<Self> {
-        let mut base = self.inner.clone();
-        let mut name: Option<String> = None;
-        if let Some(c) = controller {
-            if let Ok(native) = c.cast::<PyNativeController>() {
-                base.controller = native.borrow().config.clone();
-            } else if let Ok(s) = c.extract::<String>() {
-                name = Some(s);
-            } else {
-                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                    "controller must be a name or a NativeController, got {}",
-                    c.get_type().name()?
-                )));
-            }
-        }
+        let (base, name) = self.typed(controller)?;
         Ok(PyScenario {
             inner: base
                 .with_overrides(name.as_deref(), &overrides)
+                .map_err(to_py)?,
+        })
+    }
+
+    /// [`Self::with_overrides`] with Python values (`[(dotted key, value)]`, e.g.
+    /// `[("plant.body_mass", 2.0)]`), converted straight to scenario values
+    /// (`convert::scenario_value`, the key naming the field): the same rule and errors,
+    /// no TOML text.
+    #[pyo3(signature = (controller = None, overrides = Vec::new()))]
+    fn with_override_values(
+        &self,
+        controller: Option<&Bound<'_, PyAny>>,
+        overrides: Vec<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
+    ) -> PyResult<Self> {
+        let (base, name) = self.typed(controller)?;
+        let values = override_values(overrides, str::to_string)?;
+        Ok(PyScenario {
+            inner: base
+                .with_override_values(name.as_deref(), &values)
                 .map_err(to_py)?,
         })
     }
@@ -156,84 +180,6 @@ impl PyScenario {
     fn __eq__(&self, other: &Self) -> bool {
         self.inner == other.inner
     }
-}
-
-/// The deepest nesting of tables and arrays `Scenario.from_dict` follows (a scenario needs
-/// well under 10; sums of disturbance profiles nest one level per sum).
-const MAX_DEPTH: usize = 64;
-
-/// `v` (at the dotted `path`, for errors) as a TOML value: a dict is a table (string
-/// keys), a list, tuple or anything with `tolist()` (numpy arrays) an array, and `bool`,
-/// `int`, `float` and `str` (numpy scalars included) the scalars. `None` and any other
-/// object are a `ScenarioError` naming the path, and so is nesting deeper than
-/// [`MAX_DEPTH`] (a dict or list that contains itself).
-fn toml_of_py(v: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<toml::Value> {
-    let sub = |key: &str| {
-        if path.is_empty() {
-            key.to_string()
-        } else {
-            format!("{path}.{key}")
-        }
-    };
-    let field = if path.is_empty() { "scenario" } else { path };
-    let invalid =
-        |what: String, expected: &str| to_py(uamkit_core::Error::invalid(field, what, expected));
-    if depth > MAX_DEPTH {
-        return Err(invalid(
-            "(nested too deeply)".into(),
-            &format!("at most {MAX_DEPTH} levels of tables and arrays (a dict or list containing itself?)"),
-        ));
-    }
-    if let Ok(d) = v.cast::<PyDict>() {
-        let mut table = toml::Table::new();
-        for (k, item) in d.iter() {
-            let key: String = k.extract().map_err(|_| {
-                invalid(
-                    k.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
-                    "string keys",
-                )
-            })?;
-            let value = toml_of_py(&item, &sub(&key), depth + 1)?;
-            table.insert(key, value);
-        }
-        return Ok(toml::Value::Table(table));
-    }
-    if v.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(v.extract()?));
-    }
-    if v.is_instance_of::<PyString>() {
-        return Ok(toml::Value::String(v.extract()?));
-    }
-    if v.is_instance_of::<PyInt>() {
-        return v
-            .extract::<i64>()
-            .map(toml::Value::Integer)
-            .map_err(|_| invalid(v.to_string(), "an integer within the 64-bit range"));
-    }
-    if v.is_instance_of::<PyFloat>() {
-        return Ok(toml::Value::Float(v.extract()?));
-    }
-    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
-        let mut items = Vec::new();
-        for (i, item) in v.try_iter()?.enumerate() {
-            items.push(toml_of_py(&item?, &format!("{field}[{i}]"), depth + 1)?);
-        }
-        return Ok(toml::Value::Array(items));
-    }
-    // numpy arrays and scalars (`np.float64` is a float already; `np.int64`, `np.bool_`
-    // and arrays are not): their `tolist()` is plain Python.
-    if !v.is_none() {
-        if let Ok(plain) = v.call_method0("tolist") {
-            if !plain.is(v) {
-                return toml_of_py(&plain, path, depth + 1);
-            }
-        }
-    }
-    let what = v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
-    Err(invalid(
-        what,
-        "a dict, list, tuple, numpy array, bool, int, float or str (TOML has no None)",
-    ))
 }
 
 /// A TOML value as plain Python: tables → `dict`, arrays → `list`, scalars → `float`,

@@ -10,7 +10,7 @@ use uamkit_core::nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::sim::sensors::{AttitudeEstimate, AttitudeEstimator, AttitudeMode};
 use uamkit_core::sim::{Reading, Sensors};
 
-use crate::convert::{arr3, state_array, state_of, vec3_of};
+use crate::convert::{arr3, floats, real, state_array, state_of, vec3_arg, vec3_of};
 use crate::errors::to_py;
 use crate::parts::{take, ErrorSlot};
 use crate::scenario::PyScenario;
@@ -192,12 +192,13 @@ impl PySensors {
     fn measure_state<'py>(
         &mut self,
         py: Python<'py>,
-        t: f64,
-        state: Vec<f64>,
-        acceleration: Vec<f64>,
+        t: &Bound<'py, PyAny>,
+        state: &Bound<'py, PyAny>,
+        acceleration: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let s = state_of(&state)?;
-        let a = vec3_of("acceleration", &acceleration)?;
+        let t = real("t", t)?;
+        let s = state_of(&floats("state", state)?)?;
+        let a = vec3_arg("acceleration", acceleration)?;
         let r = self.inner.measure(t, &s, &a).map_err(to_py)?;
         if let Some(e) = take(&self.error) {
             return Err(e);
@@ -213,15 +214,16 @@ impl PySensors {
         &mut self,
         py: Python<'py>,
         plant: &Bound<'py, PyAny>,
-        u: Vec<f64>,
-        f_ext: Option<Vec<f64>>,
-        tau_ext: Option<Vec<f64>>,
+        u: &Bound<'py, PyAny>,
+        f_ext: Option<&Bound<'py, PyAny>>,
+        tau_ext: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let t: f64 = plant.getattr("t")?.extract()?;
-        let state: Vec<f64> = plant.getattr("state")?.extract()?;
+        let t = plant.getattr("t")?;
+        let state = plant.getattr("state")?;
         let d = plant.call_method1("derivative", (u, f_ext, tau_ext))?;
         let d = d.cast_into::<PyArray1<f64>>()?.to_vec()?;
         let xdd = Vec3::new(d[3], d[4], d[5]);
-        self.measure_state(py, t, state, xdd.as_slice().to_vec())
+        let xdd = numpy::IntoPyArray::into_pyarray(xdd.as_slice().to_vec(), py);
+        self.measure_state(py, &t, &state, xdd.as_any())
     }
 }

@@ -1,9 +1,9 @@
 //! `simulate`, `run_batch` and the conversion of logs and summaries to dicts.
 
 use numpy::{IntoPyArray, PyArrayMethods};
-use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyInt, PyList};
 
 use uamkit_core::metrics::Summary;
 use uamkit_core::scenario::Scenario;
@@ -207,27 +207,69 @@ pub(crate) fn simulate<'py>(
     }
 }
 
+/// Most worker threads a batch may ask for (far above any machine's cores; a larger
+/// number only spends memory and time creating threads).
+pub(crate) const MAX_WORKERS: u64 = 1024;
+
+/// Most scenarios one `run_batch` call takes (the callers that run more, sweeps and
+/// campaigns, give them in chunks); checked before any scenario is read.
+pub(crate) const MAX_BATCH: usize = 100_000;
+
+/// The `workers` argument: `None` (all cores) or an integer from 1 to [`MAX_WORKERS`];
+/// anything else is one error naming the field, the value and the range.
+fn workers_of(workers: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    let Some(w) = workers.filter(|w| !w.is_none()) else {
+        return Ok(None);
+    };
+    let range = format!("an integer from 1 to {MAX_WORKERS} (or None for all cores)");
+    if !w.is_instance_of::<PyInt>() || w.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "workers must be {range}, got {}",
+            w.repr()?
+        )));
+    }
+    match w.extract::<u64>() {
+        Ok(n) if (1..=MAX_WORKERS).contains(&n) => Ok(Some(n as usize)),
+        _ => Err(PyValueError::new_err(format!(
+            "workers must be {range}, got {}",
+            w.repr()?
+        ))),
+    }
+}
+
 /// Runs scenarios in parallel in Rust (rayon, GIL released); `workers` threads
-/// (default: all cores). Returns a list of dicts as `simulate` does; raises the first
-/// error (naming the scenario index), or with `return_errors` puts the exception object
-/// in that item's place. With `summary_only` each dict holds only `summary` and `rows`.
-/// `indices`: the number each scenario's error is named by (default: its position), for
-/// callers that run a part of their items here.
+/// (default: all cores; at most [`MAX_WORKERS`]). Returns a list of dicts as `simulate`
+/// does; raises the first error (naming the scenario index), or with `return_errors`
+/// puts the exception object in that item's place. With `summary_only` each dict holds
+/// only `summary` and `rows`. `indices`: the number each scenario's error is named by
+/// (default: its position), for callers that run a part of their items here. At most
+/// [`MAX_BATCH`] scenarios per call.
 #[pyfunction]
 #[pyo3(signature = (scenarios, workers = None, return_errors = false, summary_only = false, indices = None))]
 pub(crate) fn run_batch<'py>(
     py: Python<'py>,
-    scenarios: Vec<PyScenario>,
-    workers: Option<usize>,
+    scenarios: &Bound<'py, PyAny>,
+    workers: Option<&Bound<'py, PyAny>>,
     return_errors: bool,
     summary_only: bool,
     indices: Option<Vec<usize>>,
 ) -> PyResult<Bound<'py, PyList>> {
-    if workers == Some(0) {
-        return Err(PyValueError::new_err(
-            "workers must be >= 1 (or None for all cores)",
-        ));
+    let workers = workers_of(workers)?;
+    let n = scenarios.len().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "scenarios must be a list of Scenario objects, got {}",
+            scenarios
+                .get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        ))
+    })?;
+    if n > MAX_BATCH {
+        return Err(PyValueError::new_err(format!(
+            "scenarios must hold at most {MAX_BATCH} scenarios per call (run more in chunks), got {n}"
+        )));
     }
+    let scenarios: Vec<PyScenario> = scenarios.extract()?;
     if let Some(ix) = &indices {
         if ix.len() != scenarios.len() {
             return Err(PyValueError::new_err(format!(
