@@ -19,6 +19,8 @@ echo "== ruff"
 .venv/bin/ruff format --check python tests benchmarks examples
 echo "== mypy"
 .venv/bin/mypy
+echo "== stubtest (python/uamkit/_core.pyi against the compiled module)"
+.venv/bin/python -m mypy.stubtest uamkit._core
 echo "== pytest"
 .venv/bin/python -m pytest -q
 echo "== mutation testing of the Rust code this commit changed (scripts/mutants-ci.sh)"

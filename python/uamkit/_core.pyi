@@ -2,7 +2,9 @@
 
 import os
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import Any, TypeVar, final
+
+from typing_extensions import disjoint_base
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +22,33 @@ _T = TypeVar("_T", bound="NativeController")
 
 __version__: str
 
+__all__ = [
+    "arm_points",
+    "builtin_scenarios",
+    "controller_names",
+    "reference",
+    "scenario_schema",
+    "RefPoint",
+    "Scenario",
+    "NativeController",
+    "Plant",
+    "Sensors",
+    "to_toml_literal",
+    "columns",
+    "run_batch",
+    "simulate",
+    "gain_metadata",
+    "euler_from_quat",
+    "quat_from_euler",
+    "UamkitError",
+    "ScenarioError",
+    "DivergenceError",
+    "ControllerError",
+    "NumericalError",
+    "__version__",
+]
+
+@final
 class Scenario:
     @staticmethod
     def from_toml(text: str) -> Scenario: ...
@@ -46,11 +75,17 @@ class Scenario:
         controller: str | NativeController | None = None,
         overrides: list[tuple[str, str]] = ...,
     ) -> Scenario: ...
+    def with_override_values(
+        self,
+        controller: str | NativeController | None = None,
+        overrides: Sequence[tuple[str, Any]] = ...,
+    ) -> Scenario: ...
 
+@final
 class RefPoint:
-    def __init__(
-        self, pos: _Vec, vel: _Vec | None = None, acc: _Vec | None = None, yaw: float = 0.0
-    ) -> None: ...
+    def __new__(
+        cls, pos: _Vec, vel: _Vec | None = None, acc: _Vec | None = None, yaw: float = 0.0
+    ) -> RefPoint: ...
     @property
     def pos(self) -> _F: ...
     @property
@@ -60,6 +95,7 @@ class RefPoint:
     @property
     def yaw(self) -> float: ...
 
+@disjoint_base
 class NativeController:
     def __new__(cls: type[_T], kind: str, scenario: Scenario | None = None, **gains: Any) -> _T: ...
     @property
@@ -74,9 +110,10 @@ class NativeController:
     def estimates(self) -> tuple[_F, _F]: ...
     def config_toml(self) -> str: ...
 
+@final
 class Plant:
-    def __init__(self, scenario: Scenario | None = None, **params: Any) -> None: ...
-    def reset(self, state: _Vec | None = None, t: float = 0.0) -> None: ...
+    def __new__(cls, scenario: Scenario | None = None, **params: Any) -> Plant: ...
+    def reset(self, state: _Vec | None = None, t: float | None = None) -> None: ...
     def step(
         self,
         u: _Vec,
@@ -100,10 +137,11 @@ class Plant:
     def cog(self) -> _F: ...
     def momentum(self) -> tuple[_F, _F]: ...
 
+@final
 class Sensors:
     """SPEC §10 sensing for a user-written loop (the closed loop's own streams)."""
 
-    def __init__(self, scenario: Scenario, estimator: Any = None) -> None: ...
+    def __new__(cls, scenario: Scenario, estimator: Any = None) -> Sensors: ...
     @property
     def dt(self) -> float: ...
     def biases(self) -> tuple[_F, _F]: ...
@@ -135,7 +173,7 @@ def simulate(
     disturbance: Callable[[float, _F], tuple[_Vec, _Vec]] | None = None,
 ) -> dict[str, Any]: ...
 def run_batch(
-    scenarios: list[Scenario],
+    scenarios: Sequence[Scenario],
     workers: int | None = None,
     return_errors: bool = False,
     summary_only: bool = False,
