@@ -96,6 +96,31 @@ def test_plant_inputs_refuse_complex_arrays_as_lists_are_refused(u: Any) -> None
     plant.step(np.array([18.6, 0, 0, 0], dtype=np.float32), np.float64(0.001))
 
 
+STATE = [0.0] * 6 + [1.0, 0.0, 0.0, 0.0] + [0.0] * 3
+
+
+@pytest.mark.parametrize("value", COMPLEX_SCALARS)
+def test_scalar_arguments_refuse_complex_naming_the_argument(value: Any) -> None:
+    hover = uamkit.load_scenario("hover")
+    ref = uamkit.RefPoint([0.0, 0.0, 1.0])
+    calls = {
+        "yaw": lambda: uamkit.RefPoint([0.0, 0.0, 1.0], yaw=value),
+        "t": lambda: uamkit.Proposed().inner(value, STATE),
+        "dt": lambda: uamkit.Proposed().outer(0.0, STATE, ref, dt=value),
+    }
+    calls_t = [lambda: uamkit.reference(hover, value), lambda: uamkit.arm_points(hover, value)]
+    with _no_warning():
+        for name, call in [*calls.items(), *(("t", c) for c in calls_t)]:
+            with pytest.raises(TypeError) as info:
+                call()
+            assert str(info.value) == f"{name} must be a real number, got the complex (2+5j)"
+    # The defaults are unchanged.
+    assert uamkit.RefPoint([0.0, 0.0, 1.0]).yaw == 0.0
+    assert np.array_equal(
+        uamkit.Proposed().inner(0.0, STATE), uamkit.Proposed().inner(0.0, STATE, 0.001)
+    )
+
+
 @contextlib.contextmanager
 def _no_warning() -> Iterator[None]:
     """Fails on any warning inside (a ComplexWarning means a silent cast happened)."""

@@ -4,10 +4,9 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar, final
 
-from typing_extensions import disjoint_base
-
 import numpy as np
 from numpy.typing import NDArray
+from typing_extensions import disjoint_base
 
 # The exception classes are defined in Python (uamkit.errors) and re-exported here.
 from uamkit.errors import ControllerError as ControllerError

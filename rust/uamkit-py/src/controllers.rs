@@ -17,7 +17,8 @@ use uamkit_core::trajectory::RefPoint;
 use uamkit_core::Error;
 
 use crate::convert::{
-    arr3, check_dt, finite, floats, override_values, real, state_array, state_of, vec3_arg,
+    arr3, check_dt, finite, floats, override_values, real, real_or_default, state_array, state_of,
+    vec3_arg,
 };
 use crate::errors::to_py;
 use crate::interrupt::Signals;
@@ -322,15 +323,19 @@ impl PyNativeController {
 
     /// Outer (position) update: state `[X, V, q(w,x,y,z), Ω]` (13,), reference, period
     /// `dt` (s). Returns `(thrust N, attitude reference Φ_r rad (3,), Φ̇_r rad/s (3,))`.
-    #[pyo3(signature = (t, state, reference, dt = 0.01))]
+    #[pyo3(
+        signature = (t, state, reference, dt = None),
+        text_signature = "($self, t, state, reference, dt=0.01)"
+    )]
     fn outer<'py>(
         &mut self,
         py: Python<'py>,
-        t: f64,
+        t: &Bound<'py, PyAny>,
         state: &Bound<'py, PyAny>,
         reference: &PyRefPoint,
-        dt: f64,
+        dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<OuterOut<'py>> {
+        let (t, dt) = (real("t", t)?, real_or_default("dt", dt, 0.01)?);
         check_dt(dt)?;
         let t = finite("t", t, "time in s")?;
         let m = state_of(&floats("state", state)?)?.measured(t);
@@ -346,14 +351,18 @@ impl PyNativeController {
     }
 
     /// Inner (attitude) update: state (13,), period `dt` (s). Returns torques τ, N·m (B).
-    #[pyo3(signature = (t, state, dt = 0.001))]
+    #[pyo3(
+        signature = (t, state, dt = None),
+        text_signature = "($self, t, state, dt=0.001)"
+    )]
     fn inner<'py>(
         &mut self,
         py: Python<'py>,
-        t: f64,
+        t: &Bound<'py, PyAny>,
         state: &Bound<'py, PyAny>,
-        dt: f64,
+        dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (t, dt) = (real("t", t)?, real_or_default("dt", dt, 0.001)?);
         check_dt(dt)?;
         let t = finite("t", t, "time in s")?;
         let m = state_of(&floats("state", state)?)?.measured(t);

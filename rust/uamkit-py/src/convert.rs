@@ -48,27 +48,37 @@ pub(crate) fn floats(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
 /// One real number `name` (an `int`, `float`, `bool` or numpy real scalar); a complex
 /// value, a string or a non-number is a `TypeError` naming `name`.
 pub(crate) fn real(name: &str, item: &Bound<'_, PyAny>) -> PyResult<f64> {
+    real_or(item).map_err(|what| PyTypeError::new_err(format!("{name} {what}")))
+}
+
+/// `item` as a real number, or what is wrong with it (`must be a real number, got …`).
+fn real_or(item: &Bound<'_, PyAny>) -> Result<f64, String> {
     if item.is_instance_of::<PyFloat>() || item.is_instance_of::<PyInt>() {
         // `float`, `int`, `bool` and `numpy.float64` (a `float` subclass): the fast path.
-        return item.extract();
+        return item
+            .extract()
+            .map_err(|e: PyErr| format!("must be a real number ({e})"));
     }
     if item.is_instance_of::<PyComplex>() || kind_of(item).as_deref() == Some("c") {
-        return Err(PyTypeError::new_err(format!(
-            "{name} must be a real number, got the complex {}",
+        return Err(format!(
+            "must be a real number, got the complex {}",
             complex_repr(item)
-        )));
+        ));
     }
     if item.is_instance_of::<PyString>() {
-        return Err(PyTypeError::new_err(format!(
-            "{name} must be a real number, got a str"
-        )));
+        return Err("must be a real number, got a str".into());
     }
-    item.extract().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "{name} must be a real number, got {}",
-            type_name(item)
-        ))
-    })
+    item.extract()
+        .map_err(|_| format!("must be a real number, got {}", type_name(item)))
+}
+
+/// An optional real-number argument `name` (see [`real`]), `default` when absent.
+pub(crate) fn real_or_default(
+    name: &str,
+    item: Option<&Bound<'_, PyAny>>,
+    default: f64,
+) -> PyResult<f64> {
+    item.map_or(Ok(default), |item| real(name, item))
 }
 
 /// `repr(complex(o))` of a complex scalar `o` (Python or numpy): numpy's complex

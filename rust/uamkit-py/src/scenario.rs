@@ -9,7 +9,9 @@ use uamkit_core::scenario::Scenario;
 use uamkit_core::trajectory::RefPoint;
 
 use crate::controllers::PyNativeController;
-use crate::convert::{arr3, finite, override_values, scenario_value, vec3_arg};
+use crate::convert::{
+    arr3, finite, override_values, real, real_or_default, scenario_value, vec3_arg,
+};
 use crate::errors::to_py;
 
 /// A validated simulation scenario (see `uamkit.load_scenario`).
@@ -240,12 +242,15 @@ pub(crate) struct PyRefPoint {
 #[pymethods]
 impl PyRefPoint {
     #[new]
-    #[pyo3(signature = (pos, vel = None, acc = None, yaw = 0.0))]
+    #[pyo3(
+        signature = (pos, vel = None, acc = None, yaw = None),
+        text_signature = "(pos, vel=None, acc=None, yaw=0.0)"
+    )]
     fn new(
         pos: &Bound<'_, PyAny>,
         vel: Option<&Bound<'_, PyAny>>,
         acc: Option<&Bound<'_, PyAny>>,
-        yaw: f64,
+        yaw: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let opt = |name: &str, v: Option<&Bound<'_, PyAny>>| {
             v.map_or(Ok(uamkit_core::math::Vec3::zeros()), |v| vec3_arg(name, v))
@@ -255,7 +260,7 @@ impl PyRefPoint {
                 pos: vec3_arg("pos", pos)?,
                 vel: opt("vel", vel)?,
                 acc: opt("acc", acc)?,
-                yaw: finite("yaw", yaw, "angle in rad")?,
+                yaw: finite("yaw", real_or_default("yaw", yaw, 0.0)?, "angle in rad")?,
             },
         })
     }
@@ -293,8 +298,8 @@ impl PyRefPoint {
 
 /// The scenario's reference at time `t` (s).
 #[pyfunction]
-pub(crate) fn reference(scenario: &PyScenario, t: f64) -> PyResult<PyRefPoint> {
-    let t = finite("t", t, "time in s")?;
+pub(crate) fn reference(scenario: &PyScenario, t: &Bound<'_, PyAny>) -> PyResult<PyRefPoint> {
+    let t = finite("t", real("t", t)?, "time in s")?;
     let tr = scenario.inner.trajectory.build().map_err(to_py)?;
     Ok(PyRefPoint { inner: tr.eval(t) })
 }
@@ -304,9 +309,9 @@ pub(crate) fn reference(scenario: &PyScenario, t: f64) -> PyResult<PyRefPoint> {
 pub(crate) fn arm_points<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    t: f64,
+    t: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let t = finite("t", t, "time in s")?;
+    let t = finite("t", real("t", t)?, "time in s")?;
     let arm = uamkit_core::arm::ArmModel::new(&scenario.inner.arm).map_err(to_py)?;
     let k = arm.kinematics(t);
     let mut flat = arm.mount_point().as_slice().to_vec();
