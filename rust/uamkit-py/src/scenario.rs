@@ -161,6 +161,10 @@ impl PyScenario {
         controller: Option<&Bound<'_, PyAny>>,
         overrides: Vec<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
     ) -> PyResult<Self> {
+        if controller.is_none() && overrides.is_empty() {
+            // Nothing to change: a `Scenario` object is validated when it is made.
+            return Ok(self.clone());
+        }
         let (base, name) = self.typed(controller)?;
         let values = override_values(overrides, str::to_string)?;
         Ok(PyScenario {

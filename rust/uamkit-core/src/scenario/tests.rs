@@ -1170,3 +1170,99 @@ fn an_unknown_key_is_looked_for_in_its_own_table_only() {
         "{msg}"
     );
 }
+
+// ------------------------------------------------ overrides as values, data (issue 23)
+
+#[test]
+fn value_overrides_are_the_text_overrides() {
+    let sc = Scenario::builtin("waypoints-grasp").unwrap();
+    let cases: [(&str, &str); 5] = [
+        ("payload.mass", "0.25"),
+        ("plant.body_inertia", "[0.02, 0.02, 0.035]"),
+        ("arm.dh[1].a", "0.2"),
+        ("plant.thrust_line", "\"at-body-origin\""),
+        ("duration", "3"),
+    ];
+    let text: Vec<(&str, &str)> = cases.to_vec();
+    let values: Vec<(&str, OverrideValue)> = cases
+        .iter()
+        .map(|(k, v)| (*k, OverrideValue::new(OverrideValue::parse(v).value)))
+        .collect();
+    let by_text = sc.with_overrides(Some("se3"), &text).unwrap();
+    assert_eq!(
+        sc.with_override_values(Some("se3"), &values).unwrap(),
+        by_text
+    );
+    assert_eq!(by_text.duration, 3.0); // an integer for a float field stays a float
+                                       // Errors show the value's TOML literal, as the text form shows the text.
+    let bad = [(
+        "plant.body_mass",
+        OverrideValue::new(toml::Value::String("heavy".into())),
+    )];
+    assert_eq!(
+        sc.with_override_values(None, &bad).unwrap_err().to_string(),
+        sc.with_override("plant.body_mass", "\"heavy\"")
+            .unwrap_err()
+            .to_string()
+    );
+}
+
+#[test]
+fn literals_parse_back_to_their_values() {
+    for v in [
+        toml::Value::Float(0.1),
+        toml::Value::Float(1e-300),
+        toml::Value::Float(f64::INFINITY),
+        toml::Value::Float(f64::NEG_INFINITY),
+        toml::Value::Integer(i64::MIN),
+        toml::Value::Boolean(true),
+        toml::Value::String("a \"quoted\"\nline".into()),
+        toml::Value::Array(vec![toml::Value::Float(2.0), toml::Value::Integer(3)]),
+    ] {
+        assert_eq!(
+            OverrideValue::parse(&literal(&v)).value,
+            v,
+            "{}",
+            literal(&v)
+        );
+    }
+    assert_eq!(literal(&toml::Value::Float(2.0)), "2.0");
+    assert!(OverrideValue::parse("nan")
+        .value
+        .as_float()
+        .unwrap()
+        .is_nan());
+}
+
+#[test]
+fn data_errors_name_the_field_not_a_line() {
+    let mut root = toml::Value::try_from(Scenario::builtin("waypoints-grasp").unwrap()).unwrap();
+    root["arm"]["dh"][1]
+        .as_table_mut()
+        .unwrap()
+        .insert("a".into(), toml::Value::String("long".into()));
+    let e = Scenario::from_data(root.clone()).unwrap_err();
+    assert!(
+        matches!(&e, Error::Invalid { field, value, .. } if field == "arm.dh[1].a" && value == "\"long\""),
+        "{e}"
+    );
+    assert!(!e.to_string().contains("line"), "{e}");
+    let mut unknown = root.clone();
+    unknown["arm"]["dh"][1]["a"] = toml::Value::Float(0.1);
+    unknown["plant"]
+        .as_table_mut()
+        .unwrap()
+        .insert("bodymass".into(), toml::Value::Float(1.0));
+    let e = Scenario::from_data(unknown).unwrap_err().to_string();
+    assert!(
+        e.starts_with("unknown scenario key `plant.bodymass` (known: body_mass, "),
+        "{e}"
+    );
+    // A missing field names itself.
+    let mut missing = toml::Table::new();
+    missing.insert("name".into(), toml::Value::String("m".into()));
+    let e = Scenario::from_data(toml::Value::Table(missing))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("missing field `duration`"), "{e}");
+}
