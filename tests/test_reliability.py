@@ -119,6 +119,31 @@ def test_interrupts_inside_reference_and_disturbance_callables(
         uamkit.simulate("hover", disturbance=dist, duration=0.2)
 
 
+class _Strict(_Hover):
+    """A Python controller that fails (a plain exception) on a NaN reference."""
+
+    def outer(self, t: float, state: Any, ref: Any, dt: float) -> Any:
+        if not np.all(np.isfinite(ref.pos)):
+            raise ValueError("NaN reference")
+        return super().outer(t, state, ref, dt)
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, SystemExit])
+def test_an_interrupt_in_a_reference_outranks_the_controller_failure_it_causes(
+    exc: type[BaseException],
+) -> None:
+    """The reference's interrupt comes first (the controller then fails on the NaN it
+    left): the interrupt propagates as itself, never as that ControllerError."""
+
+    def ref(t: float) -> uamkit.RefPoint:
+        if t > 0.03:
+            raise exc()
+        return uamkit.RefPoint([0.0, 0.0, 1.0])
+
+    with pytest.raises(exc):
+        uamkit.simulate("hover", _Strict(), reference=ref, duration=0.2)
+
+
 # --- 4. silent drops ------------------------------------------------------------------
 
 

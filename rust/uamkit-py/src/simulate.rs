@@ -158,6 +158,11 @@ pub(crate) fn simulate<'py>(
     } else {
         interruptible(py, &cancel, run)?
     };
+    // A reference or disturbance callable that raised: its exception, as itself, before
+    // anything else (it came first: a controller failing afterwards saw the NaN it left).
+    if let Some(c) = take(&slot) {
+        return Err(c);
+    }
     // The last row's `estimates()` may have failed after the last update.
     let r = match (r, pc.as_mut()) {
         (Ok(()), Some(c)) => match c.take_error() {
@@ -188,11 +193,6 @@ pub(crate) fn simulate<'py>(
                 Some(c) => python_failure(e, c),
                 None => e,
             };
-            if cause.is_none() {
-                if let Some(c) = take(&slot) {
-                    return Err(c);
-                }
-            }
             let diverged = matches!(e, uamkit_core::Error::Divergence { .. });
             let err = to_py(e);
             if let Some(cause) = cause {
