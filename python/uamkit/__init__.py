@@ -438,6 +438,10 @@ def simulate(
     be continuous in ``t``; the scenario's own profiles declare their jumps). An exception
     raised by either ends the run and propagates as itself.
 
+    Python callbacks run on the calling thread: Ctrl-C (or a SIGTERM handler) stops the run
+    at once while a callback sleeps or spins in Python code, otherwise within one callback
+    return; ``KeyboardInterrupt`` and ``SystemExit`` always propagate as themselves.
+
     Raises :class:`ScenarioError`, :class:`DivergenceError` (naming time and state) or
     :class:`ControllerError`.
     """
@@ -497,8 +501,8 @@ def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[
     object with its gains (``Se3(k_x=5.0)``), a Python controller object (these items run
     one after another, holding the GIL) or ``None``; ``overrides`` a mapping as the
     keyword arguments of :func:`simulate` (``{"controller.k_x": 5.0}`` or
-    ``{"controller__k_x": 5.0}``), applied by the same rule. ``workers``: number of threads
-    (default: all cores). Results come in input order and equal sequential
+    ``{"controller__k_x": 5.0}``), applied by the same rule. ``workers``: number of threads,
+    1 to 1024 (default ``None``: all cores). Results come in input order and equal sequential
     :func:`simulate` results exactly. A bad item's error names its index
     (``scenario #3: ...``).
     """
