@@ -156,7 +156,12 @@ def load_scenario(name_or_path: ScenarioLike) -> Scenario:
         return name_or_path
     if isinstance(name_or_path, Mapping):
         return Scenario.from_dict(dict(name_or_path))
-    text = os.fspath(name_or_path)
+    text = os.fspath(name_or_path) if isinstance(name_or_path, str | os.PathLike) else None
+    if not isinstance(text, str):
+        raise TypeError(
+            "scenario must be a Scenario, a shipped name, a TOML path (str or os.PathLike "
+            f"of str) or a dict, got {type(name_or_path).__name__} {name_or_path!r:.60}"
+        )
     if text in _core.builtin_scenarios():
         return Scenario.builtin(text)
     if text.endswith(".toml") or os.sep in text or Path(text).exists():
@@ -179,10 +184,11 @@ def _with_overrides(
 ) -> Scenario:
     """The one override rule (``Scenario.with_overrides`` in the Rust core): the controller
     type first (``controller`` or a ``controller__type`` override; a native controller
-    brings its gains), then every override (``__`` for ``.``, Python values), then one
-    validation — so the order of ``overrides`` never matters."""
-    items = [(key.replace("__", "."), _core.to_toml_literal(v)) for key, v in overrides.items()]
-    return sc.with_overrides(controller, items)
+    brings its gains), then every override (``__`` for ``.``, Python values converted
+    straight to scenario values, no TOML text), then one validation — so the order of
+    ``overrides`` never matters."""
+    items = [(key.replace("__", "."), v) for key, v in overrides.items()]
+    return sc.with_override_values(controller, items)
 
 
 def columns() -> list[dict[str, Any]]:
@@ -432,6 +438,10 @@ def simulate(
     be continuous in ``t``; the scenario's own profiles declare their jumps). An exception
     raised by either ends the run and propagates as itself.
 
+    Python callbacks run on the calling thread: Ctrl-C (or a SIGTERM handler) stops the run
+    at once while a callback sleeps or spins in Python code, otherwise within one callback
+    return; ``KeyboardInterrupt`` and ``SystemExit`` always propagate as themselves.
+
     Raises :class:`ScenarioError`, :class:`DivergenceError` (naming time and state) or
     :class:`ControllerError`.
     """
@@ -491,8 +501,8 @@ def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[
     object with its gains (``Se3(k_x=5.0)``), a Python controller object (these items run
     one after another, holding the GIL) or ``None``; ``overrides`` a mapping as the
     keyword arguments of :func:`simulate` (``{"controller.k_x": 5.0}`` or
-    ``{"controller__k_x": 5.0}``), applied by the same rule. ``workers``: number of threads
-    (default: all cores). Results come in input order and equal sequential
+    ``{"controller__k_x": 5.0}``), applied by the same rule. ``workers``: number of threads,
+    1 to 1024 (default ``None``: all cores). Results come in input order and equal sequential
     :func:`simulate` results exactly. A bad item's error names its index
     (``scenario #3: ...``).
     """

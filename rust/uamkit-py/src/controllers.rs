@@ -17,9 +17,11 @@ use uamkit_core::trajectory::RefPoint;
 use uamkit_core::Error;
 
 use crate::convert::{
-    arr3, check_dt, finite, floats, real, state_array, state_of, toml_literal, vec3_arg,
+    arr3, check_dt, finite, floats, override_values, real, real_or_default, state_array, state_of,
+    vec3_arg,
 };
 use crate::errors::to_py;
+use crate::interrupt::Signals;
 use crate::scenario::{PyRefPoint, PyScenario};
 
 /// A controller written in Python, driven from the Rust loop.
@@ -30,16 +32,20 @@ pub(crate) struct PyController {
     /// The failure of `estimates()` (called through `&self`): raised by the next update,
     /// or by the caller after the run (the last row's estimates).
     pub(crate) estimates_error: std::sync::Mutex<Option<PyErr>>,
+    /// The run's signal state: every update first runs the pending handlers.
+    pub(crate) signals: Signals,
 }
 
 impl PyController {
-    /// A Python controller object `obj` (with `outer`/`inner` methods).
-    pub(crate) fn new(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+    /// A Python controller object `obj` (with `outer`/`inner` methods) in a run whose
+    /// signal state is `signals`.
+    pub(crate) fn new(obj: &Bound<'_, PyAny>, signals: Signals) -> PyResult<Self> {
         Ok(PyController {
             obj: obj.clone().unbind(),
             name: obj.get_type().name()?.to_string(),
             error: None,
             estimates_error: std::sync::Mutex::new(None),
+            signals,
         })
     }
 
@@ -57,7 +63,7 @@ impl PyController {
             return Ok(Estimates::default());
         }
         let res = o.call_method0("estimates").map_err(|e| {
-            if crate::simulate::is_control_flow(py, &e) {
+            if crate::interrupt::is_control_flow(py, &e) {
                 return e; // KeyboardInterrupt, SystemExit: as themselves
             }
             let named = pyo3::exceptions::PyRuntimeError::new_err(format!(
@@ -88,6 +94,48 @@ impl PyController {
         Ok(Estimates {
             moment: vec3_arg("estimates()[0] (moment)", &items[0])?,
             internal: vec3_arg("estimates()[1] (internal)", &items[1])?,
+        })
+    }
+
+    /// `outer()` of the Python object, its result checked: thrust and attitude (and
+    /// rate) real, finite, of 3 entries.
+    fn call_outer(
+        &self,
+        py: Python<'_>,
+        m: &Measured,
+        r: &RefPoint,
+        dt: f64,
+    ) -> PyResult<OuterCommand> {
+        let rp = Py::new(py, PyRefPoint { inner: *r })?;
+        let res = self
+            .obj
+            .bind(py)
+            .call_method1("outer", (m.t, measured_args(py, m), rp, dt))?;
+        let items: Vec<Bound<'_, PyAny>> = res.extract().map_err(|_| {
+            PyValueError::new_err("outer() must return (thrust, attitude[3]) or (thrust, attitude[3], attitude_rate[3])")
+        })?;
+        if !(items.len() == 2 || items.len() == 3) {
+            return Err(PyValueError::new_err(format!(
+                "outer() must return 2 or 3 items (thrust, attitude[, attitude_rate]), got {}",
+                items.len()
+            )));
+        }
+        let thrust = real("outer() thrust", &items[0])?;
+        let att = vec3_arg("outer() attitude", &items[1])?;
+        let rate = if items.len() == 3 {
+            vec3_arg("outer() attitude_rate", &items[2])?
+        } else {
+            Vec3::zeros()
+        };
+        if !thrust.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "outer() thrust must be finite, got {thrust}"
+            )));
+        }
+        Ok(OuterCommand {
+            thrust,
+            attitude: att,
+            attitude_rate: rate,
         })
     }
 
@@ -156,54 +204,36 @@ impl Controller for PyController {
         if let Some(e) = self.take_error() {
             return Err(self.fail(e));
         }
-        let out = Python::attach(|py| -> PyResult<OuterCommand> {
-            let rp = Py::new(py, PyRefPoint { inner: *r })?;
-            let res = self
-                .obj
-                .bind(py)
-                .call_method1("outer", (m.t, measured_args(py, m), rp, dt))?;
-            let items: Vec<Bound<'_, PyAny>> = res.extract().map_err(|_| {
-                PyValueError::new_err("outer() must return (thrust, attitude[3]) or (thrust, attitude[3], attitude_rate[3])")
-            })?;
-            if !(items.len() == 2 || items.len() == 3) {
-                return Err(PyValueError::new_err(format!(
-                    "outer() must return 2 or 3 items (thrust, attitude[, attitude_rate]), got {}",
-                    items.len()
-                )));
+        let out = Python::attach(|py| -> Option<PyResult<OuterCommand>> {
+            if !self.signals.check(py) {
+                return None;
             }
-            let thrust = real("outer() thrust", &items[0])?;
-            let att = vec3_arg("outer() attitude", &items[1])?;
-            let rate = if items.len() == 3 {
-                vec3_arg("outer() attitude_rate", &items[2])?
-            } else {
-                Vec3::zeros()
-            };
-            if !thrust.is_finite() {
-                return Err(PyValueError::new_err(format!(
-                    "outer() thrust must be finite, got {thrust}"
-                )));
-            }
-            Ok(OuterCommand {
-                thrust,
-                attitude: att,
-                attitude_rate: rate,
-            })
+            Some(self.call_outer(py, m, r, dt))
         });
-        out.map_err(|e| self.fail(e))
+        match out {
+            Some(out) => out.map_err(|e| self.fail(e)),
+            None => Err(uamkit_core::control::Error::External),
+        }
     }
 
     fn inner(&mut self, m: &Measured, dt: f64) -> uamkit_core::control::Result<Vec3> {
         if let Some(e) = self.take_error() {
             return Err(self.fail(e));
         }
-        let out = Python::attach(|py| -> PyResult<Vec3> {
+        let out = Python::attach(|py| -> Option<PyResult<Vec3>> {
+            if !self.signals.check(py) {
+                return None;
+            }
             let res = self
                 .obj
                 .bind(py)
-                .call_method1("inner", (m.t, measured_args(py, m), dt))?;
-            vec3_arg("inner() torque", &res)
+                .call_method1("inner", (m.t, measured_args(py, m), dt));
+            Some(res.and_then(|res| vec3_arg("inner() torque", &res)))
         });
-        out.map_err(|e| self.fail(e))
+        match out {
+            Some(out) => out.map_err(|e| self.fail(e)),
+            None => Err(uamkit_core::control::Error::External),
+        }
     }
 
     fn estimates(&self) -> Estimates {
@@ -257,25 +287,33 @@ impl PyNativeController {
             Some(s) => s.inner.clone(),
             None => Scenario::builtin("paper-attitude-s1").map_err(to_py)?,
         };
-        let mut sc = base.with_controller(kind).map_err(to_py)?;
+        // The keywords are the catalogue's gain names of this controller.
         if let Some(g) = gains {
-            // The keywords are the catalogue's gain names of this controller.
-            let known = sc.controller.gains();
-            for (k, v) in g.iter() {
+            let known = base
+                .with_controller(kind)
+                .map_err(to_py)?
+                .controller
+                .gains();
+            for (k, _) in g.iter() {
                 let key: String = k.extract()?;
                 if !known.iter().any(|s| s.name == key) {
                     let names: Vec<&str> = known.iter().map(|s| s.name).collect();
                     return Err(to_py(Error::Unknown {
-                        kind: format!("{} gain", sc.controller.name()),
+                        kind: format!("{kind} gain"),
                         name: key,
                         known: names.join(", "),
                     }));
                 }
-                sc = sc
-                    .with_override(&format!("controller.{key}"), &toml_literal(&v)?)
-                    .map_err(to_py)?;
             }
         }
+        // The controller type, then every gain, then one validation (the override rule).
+        let values = match gains {
+            Some(g) => override_values(g.iter(), |k| format!("controller.{k}"))?,
+            None => Vec::new(),
+        };
+        let sc = base
+            .with_override_values(Some(kind), &values)
+            .map_err(to_py)?;
         let setup = sim::Setup::new(&sc).map_err(to_py)?;
         let ctrl = sc.controller.build(&setup.nominal).map_err(to_py)?;
         Ok(PyNativeController {
@@ -304,15 +342,19 @@ impl PyNativeController {
 
     /// Outer (position) update: state `[X, V, q(w,x,y,z), Ω]` (13,), reference, period
     /// `dt` (s). Returns `(thrust N, attitude reference Φ_r rad (3,), Φ̇_r rad/s (3,))`.
-    #[pyo3(signature = (t, state, reference, dt = 0.01))]
+    #[pyo3(
+        signature = (t, state, reference, dt = None),
+        text_signature = "($self, t, state, reference, dt=0.01)"
+    )]
     fn outer<'py>(
         &mut self,
         py: Python<'py>,
-        t: f64,
+        t: &Bound<'py, PyAny>,
         state: &Bound<'py, PyAny>,
         reference: &PyRefPoint,
-        dt: f64,
+        dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<OuterOut<'py>> {
+        let (t, dt) = (real("t", t)?, real_or_default("dt", dt, 0.01)?);
         check_dt(dt)?;
         let t = finite("t", t, "time in s")?;
         let m = state_of(&floats("state", state)?)?.measured(t);
@@ -328,14 +370,18 @@ impl PyNativeController {
     }
 
     /// Inner (attitude) update: state (13,), period `dt` (s). Returns torques τ, N·m (B).
-    #[pyo3(signature = (t, state, dt = 0.001))]
+    #[pyo3(
+        signature = (t, state, dt = None),
+        text_signature = "($self, t, state, dt=0.001)"
+    )]
     fn inner<'py>(
         &mut self,
         py: Python<'py>,
-        t: f64,
+        t: &Bound<'py, PyAny>,
         state: &Bound<'py, PyAny>,
-        dt: f64,
+        dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (t, dt) = (real("t", t)?, real_or_default("dt", dt, 0.001)?);
         check_dt(dt)?;
         let t = finite("t", t, "time in s")?;
         let m = state_of(&floats("state", state)?)?.measured(t);

@@ -1,9 +1,9 @@
 //! `simulate`, `run_batch` and the conversion of logs and summaries to dicts.
 
 use numpy::{IntoPyArray, PyArrayMethods};
-use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyInt, PyList};
 
 use uamkit_core::metrics::Summary;
 use uamkit_core::scenario::Scenario;
@@ -13,76 +13,9 @@ use uamkit_core::control::Controller;
 
 use crate::controllers::{python_failure, PyController, PyNativeController};
 use crate::errors::{controller_error, to_py, to_py_prefixed};
+use crate::interrupt::{interruptible, is_control_flow, on_calling_thread, Signals};
 use crate::parts::{take, AnyLoads, AnyReference, ErrorSlot, PyLoads, PyReference};
 use crate::scenario::PyScenario;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
-
-/// How often the calling thread looks for signals while native work runs.
-const SIGNAL_POLL: Duration = Duration::from_millis(10);
-
-/// The one way native work runs from Python: `work` runs on a worker thread with the
-/// GIL released while this (the calling, usually main) thread polls
-/// `py.check_signals()` every [`SIGNAL_POLL`]. When a signal handler raises
-/// (`KeyboardInterrupt` on Ctrl-C, whatever a SIGTERM handler raises), `cancel` is set,
-/// the work stops at its next check (one outer period) and the handler's exception is
-/// returned after the worker has finished, in place of the work's result. Python
-/// callbacks inside `work` (controllers, references, disturbances) take the GIL on the
-/// worker thread as they need it.
-pub(crate) fn interruptible<T: Send>(
-    py: Python<'_>,
-    cancel: &Cancel,
-    work: impl FnOnce() -> T + Send,
-) -> PyResult<T> {
-    let done = AtomicBool::new(false);
-    std::thread::scope(|s| {
-        let caller = std::thread::current();
-        let done = &done;
-        let worker = s.spawn(move || {
-            // Marks the end even if `work` panics (the guard runs while unwinding).
-            struct Done<'a>(&'a AtomicBool, std::thread::Thread);
-            impl Drop for Done<'_> {
-                fn drop(&mut self) {
-                    self.0.store(true, Ordering::Release);
-                    self.1.unpark();
-                }
-            }
-            let _done = Done(done, caller);
-            work()
-        });
-        let mut raised: Option<PyErr> = None;
-        loop {
-            let finished = py.detach(|| {
-                if !done.load(Ordering::Acquire) {
-                    std::thread::park_timeout(SIGNAL_POLL);
-                }
-                done.load(Ordering::Acquire)
-            });
-            if finished {
-                break;
-            }
-            if raised.is_none() {
-                if let Err(e) = py.check_signals() {
-                    cancel.cancel();
-                    raised = Some(e);
-                }
-            }
-        }
-        // Joined without the GIL: the worker may still hold or want it.
-        let out = py.detach(|| worker.join());
-        let out = out.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        match raised {
-            Some(e) => Err(e),
-            None => Ok(out),
-        }
-    })
-}
-
-/// `e` is a `KeyboardInterrupt`, `SystemExit` or another `BaseException` that is not an
-/// `Exception`: raised as itself, never wrapped.
-pub(crate) fn is_control_flow(py: Python<'_>, e: &PyErr) -> bool {
-    !e.is_instance_of::<PyException>(py)
-}
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -147,6 +80,7 @@ pub(crate) fn simulate<'py>(
         ..Default::default()
     }
     .for_scenario(&sc);
+    let signals = Signals::new(opts.cancel.clone());
     let mut pc: Option<PyController> = None;
     if let Some(obj) = controller {
         if let Ok(native) = obj.cast::<PyNativeController>() {
@@ -164,7 +98,7 @@ pub(crate) fn simulate<'py>(
                     ));
                 }
             }
-            pc = Some(PyController::new(obj)?);
+            pc = Some(PyController::new(obj, signals.clone())?);
         }
     }
     for (name, f) in [("reference", reference), ("disturbance", disturbance)] {
@@ -196,6 +130,7 @@ pub(crate) fn simulate<'py>(
             Some(f) => AnyReference::Python(PyReference {
                 f: f.clone().unbind(),
                 error: slot.clone(),
+                signals: signals.clone(),
             }),
         },
         loads: match disturbance {
@@ -203,11 +138,13 @@ pub(crate) fn simulate<'py>(
             Some(f) => AnyLoads::Python(PyLoads {
                 f: f.clone().unbind(),
                 error: slot.clone(),
+                signals: signals.clone(),
             }),
         },
         nominal,
         sensors,
     };
+    let calls_python = pc.is_some() || reference.is_some() || disturbance.is_some();
     let mut own;
     let ctrl: &mut dyn Controller = match pc.as_mut() {
         Some(c) => c,
@@ -218,9 +155,19 @@ pub(crate) fn simulate<'py>(
     };
     let mut log = Log::default();
     let cancel = opts.cancel.clone();
-    let r = interruptible(py, &cancel, || {
-        parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log)
-    })?;
+    let run = || parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log);
+    // Python callbacks run on this thread, where signal handlers can act while they block
+    // (see `crate::interrupt`); native work runs beside a polling thread.
+    let r = if calls_python {
+        on_calling_thread(py, &signals, run)?
+    } else {
+        interruptible(py, &cancel, run)?
+    };
+    // A reference or disturbance callable that raised: its exception, as itself, before
+    // anything else (it came first: a controller failing afterwards saw the NaN it left).
+    if let Some(c) = take(&slot) {
+        return Err(c);
+    }
     // The last row's `estimates()` may have failed after the last update.
     let r = match (r, pc.as_mut()) {
         (Ok(()), Some(c)) => match c.take_error() {
@@ -251,11 +198,6 @@ pub(crate) fn simulate<'py>(
                 Some(c) => python_failure(e, c),
                 None => e,
             };
-            if cause.is_none() {
-                if let Some(c) = take(&slot) {
-                    return Err(c);
-                }
-            }
             let diverged = matches!(e, uamkit_core::Error::Divergence { .. });
             let err = to_py(e);
             if let Some(cause) = cause {
@@ -270,27 +212,69 @@ pub(crate) fn simulate<'py>(
     }
 }
 
+/// Most worker threads a batch may ask for (far above any machine's cores; a larger
+/// number only spends memory and time creating threads).
+pub(crate) const MAX_WORKERS: u64 = 1024;
+
+/// Most scenarios one `run_batch` call takes (the callers that run more, sweeps and
+/// campaigns, give them in chunks); checked before any scenario is read.
+pub(crate) const MAX_BATCH: usize = 100_000;
+
+/// The `workers` argument: `None` (all cores) or an integer from 1 to [`MAX_WORKERS`];
+/// anything else is one error naming the field, the value and the range.
+fn workers_of(workers: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    let Some(w) = workers.filter(|w| !w.is_none()) else {
+        return Ok(None);
+    };
+    let range = format!("an integer from 1 to {MAX_WORKERS} (or None for all cores)");
+    if !w.is_instance_of::<PyInt>() || w.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "workers must be {range}, got {}",
+            w.repr()?
+        )));
+    }
+    match w.extract::<u64>() {
+        Ok(n) if (1..=MAX_WORKERS).contains(&n) => Ok(Some(n as usize)),
+        _ => Err(PyValueError::new_err(format!(
+            "workers must be {range}, got {}",
+            w.repr()?
+        ))),
+    }
+}
+
 /// Runs scenarios in parallel in Rust (rayon, GIL released); `workers` threads
-/// (default: all cores). Returns a list of dicts as `simulate` does; raises the first
-/// error (naming the scenario index), or with `return_errors` puts the exception object
-/// in that item's place. With `summary_only` each dict holds only `summary` and `rows`.
-/// `indices`: the number each scenario's error is named by (default: its position), for
-/// callers that run a part of their items here.
+/// (default: all cores; at most [`MAX_WORKERS`]). Returns a list of dicts as `simulate`
+/// does; raises the first error (naming the scenario index), or with `return_errors`
+/// puts the exception object in that item's place. With `summary_only` each dict holds
+/// only `summary` and `rows`. `indices`: the number each scenario's error is named by
+/// (default: its position), for callers that run a part of their items here. At most
+/// [`MAX_BATCH`] scenarios per call.
 #[pyfunction]
 #[pyo3(signature = (scenarios, workers = None, return_errors = false, summary_only = false, indices = None))]
 pub(crate) fn run_batch<'py>(
     py: Python<'py>,
-    scenarios: Vec<PyScenario>,
-    workers: Option<usize>,
+    scenarios: &Bound<'py, PyAny>,
+    workers: Option<&Bound<'py, PyAny>>,
     return_errors: bool,
     summary_only: bool,
     indices: Option<Vec<usize>>,
 ) -> PyResult<Bound<'py, PyList>> {
-    if workers == Some(0) {
-        return Err(PyValueError::new_err(
-            "workers must be >= 1 (or None for all cores)",
-        ));
+    let workers = workers_of(workers)?;
+    let n = scenarios.len().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "scenarios must be a list of Scenario objects, got {}",
+            scenarios
+                .get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        ))
+    })?;
+    if n > MAX_BATCH {
+        return Err(PyValueError::new_err(format!(
+            "scenarios must hold at most {MAX_BATCH} scenarios per call (run more in chunks), got {n}"
+        )));
     }
+    let scenarios: Vec<PyScenario> = scenarios.extract()?;
     if let Some(ix) = &indices {
         if ix.len() != scenarios.len() {
             return Err(PyValueError::new_err(format!(
