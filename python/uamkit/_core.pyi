@@ -144,3 +144,51 @@ def run_batch(
 def columns() -> list[dict[str, Any]]: ...
 def euler_from_quat(q: _Vec) -> _F: ...
 def quat_from_euler(euler: _Vec) -> _F: ...
+
+# uamkit.envs (rust/uamkit-py/src/envs.rs): N vehicles of one task, stepped in one call.
+class Fleet:
+    def __init__(
+        self,
+        scenario: Scenario,
+        num_envs: int,
+        *,
+        action: str,
+        control_dt: float,
+        duration: float,
+        target: tuple[float, float, float] | None,
+        target_yaw: float,
+        torque_max: tuple[float, float, float],
+        rate_max: tuple[float, float, float],
+        bounds: tuple[float, float, float],
+        max_distance: float,
+        max_tilt: float,
+        weights: tuple[float, float, float, float, float, float],
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def max_steps(self) -> int: ...
+    @property
+    def initial_state(self) -> _F: ...
+    def state(self, i: int) -> _F: ...
+    def time(self, i: int) -> float: ...
+    def done(self, i: int) -> bool: ...
+    def hover_thrust(self, i: int) -> float: ...
+    def reset(
+        self,
+        i: int,
+        obs: _F,
+        scenario: Scenario | None = None,
+        state: list[float] | None = None,
+        seed: int | None = None,
+    ) -> None: ...
+    def step(
+        self,
+        actions: _F,
+        obs: _F,
+        reward: _F,
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+    ) -> None: ...

@@ -228,6 +228,27 @@ impl Pid {
     /// filters `[set, z(3)]` (`Φ̇_r`, velocity, rate), then `Φ_r(3), Φ̇_r(3), I_v(3), I_r(3)`.
     pub const STATE_LEN: usize = 24;
 
+    /// The body-rate PID of the inner update alone (module docs, from `e_Ω` on): the
+    /// torque `τ` (N·m, B) that drives the measured rates `omega` (rad/s, B) to the set
+    /// point `omega_sp` (rad/s, B; not clamped here), advancing the rate filter and
+    /// integrator by `dt` s. The inner update calls it with its attitude loop's `Ω_sp`;
+    /// a "collective thrust + body rates" command (`uamkit.envs`) calls it directly.
+    pub fn rate_torque(&mut self, omega_sp: &Vec3, omega: &Vec3, dt: f64) -> Vec3 {
+        let g = &self.gains;
+        let j = self.nominal.inertia;
+        let e_w = omega_sp - omega;
+        let omega_dot = self.rate_deriv.update(omega, dt);
+        let tau = j.component_mul(
+            &(Vec3::from(g.rate_p).component_mul(&e_w)
+                - Vec3::from(g.rate_d).component_mul(&omega_dot)),
+        ) + self.rate_int;
+        self.rate_int = clamp3(
+            self.rate_int + dt * j.component_mul(&Vec3::from(g.rate_i).component_mul(&e_w)),
+            &g.rate_i_max,
+        );
+        tau
+    }
+
     /// The thrust-vector limits of the module docs applied to the specific-thrust vector
     /// `a = a_sp + g e3` (m/s², W).
     fn limit_thrust_vector(&self, mut a: Vec3) -> Vec3 {
@@ -317,22 +338,11 @@ impl Controller for Pid {
 
     fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
         let g = &self.gains;
-        let j = self.nominal.inertia;
         let mut e_att = self.att_ref - meas.euler;
         e_att.z = wrap_angle(e_att.z);
         let euler_rate_sp = self.att_ref_rate + Vec3::from(g.att_p).component_mul(&e_att);
         let omega_sp = clamp3(euler_rate_to_body(&meas.euler, &euler_rate_sp), &g.rate_max);
-        let e_w = omega_sp - meas.omega;
-        let omega_dot = self.rate_deriv.update(&meas.omega, dt);
-        let tau = j.component_mul(
-            &(Vec3::from(g.rate_p).component_mul(&e_w)
-                - Vec3::from(g.rate_d).component_mul(&omega_dot)),
-        ) + self.rate_int;
-        self.rate_int = clamp3(
-            self.rate_int + dt * j.component_mul(&Vec3::from(g.rate_i).component_mul(&e_w)),
-            &g.rate_i_max,
-        );
-        Ok(tau)
+        Ok(self.rate_torque(&omega_sp, &meas.omega, dt))
     }
 
     /// `moment = -I_r` (N·m, B): at a steady state the rate integrator cancels the

@@ -12,6 +12,7 @@
 
 mod controllers;
 mod convert;
+mod envs;
 mod errors;
 mod math;
 mod parts;
@@ -38,6 +39,9 @@ mod _core {
 
     #[pymodule_export]
     use crate::plant::PyPlant;
+
+    #[pymodule_export]
+    use crate::envs::PyFleet;
 
     #[pymodule_export]
     use crate::sensors::PySensors;

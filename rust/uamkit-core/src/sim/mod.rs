@@ -41,6 +41,8 @@ use crate::{
 pub mod batch;
 pub mod budget;
 mod cancel;
+#[cfg(feature = "scenario")]
+pub mod fleet;
 mod log;
 mod parts;
 mod sample;

@@ -1,0 +1,916 @@
+//! A fleet: `N` independent vehicles of one scenario structure, stepped together with
+//! one action per vehicle — the engine of `uamkit.envs` (docs/envs.md).
+//!
+//! Each vehicle is the closed loop's own machinery without its controller: a
+//! [`Stepper`] (event splits, left limits, divergence bounds), the scenario's
+//! [`Disturbance`], its [`Sensors`] (when the scenario has `[sensors]`), its
+//! [`Actuators`] and, for the body-rate action, the cascaded PID's rate loop
+//! ([`Pid::rate_torque`]). One control step of `control_dt` s holds the action and covers
+//! `control_dt / inner_dt` inner steps on the closed loop's grid ([`SubSteps`]):
+//!
+//! - `wrench`: `f = (1 + a₀) m g` (N; `a₀ = 0` is the exact hover thrust of the nominal
+//!   total mass `m`), `τ_i = a_i τ_max,i` (N·m, B);
+//! - `rotors` (`plant.actuators.type = "rotors"`): rotor thrust
+//!   `T_i = T_min + (a_i + 1)/2 (T_max - T_min)` (N), through the rotor model (mixer,
+//!   limits, motor lag);
+//! - `rates`: `f` as for `wrench`, body-rate set point `Ω_sp,i = a_i Ω_max,i` (rad/s, B)
+//!   tracked at every inner step by the PID's rate loop on the measured rates.
+//!
+//! Actions are clipped to `[-1, 1]`. After the step the vehicle is observed, rewarded and
+//! checked: see [`FleetSpec`] for the observation, reward and termination. Vehicles are
+//! independent, so stepping `N` of them equals stepping each alone, bit for bit, in any
+//! order and on any number of threads.
+
+use super::{check_divergence, Setup, Stepper};
+use crate::clock::schedule::ratio;
+use crate::clock::SubSteps;
+use crate::control::{ControllerConfig, Measured, Pid, PidGains, RefPoint};
+use crate::disturbance::{Disturbance, DisturbanceConfig};
+use crate::math::{wrap_angle, Vec3};
+use crate::plant::{ActuatorConfig, Actuators, Input, State, StateBounds};
+use crate::scenario::Scenario;
+use crate::sensors::{SensorSpec, Sensors};
+use crate::trajectory::Trajectory;
+use crate::{Error, Result};
+
+/// Components of one action.
+pub const ACTION_DIM: usize = 4;
+
+/// Observation components before the arm's joint angles (see [`FleetSpec`]).
+pub const STATE_OBS: usize = 14;
+
+/// What an action commands (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionKind {
+    /// Normalised collective thrust + body torques.
+    Wrench,
+    /// Normalised rotor thrusts (needs the rotor actuator model).
+    Rotors,
+    /// Normalised collective thrust + body-rate set points (the PID's rate loop).
+    Rates,
+}
+
+impl ActionKind {
+    /// The accepted names.
+    pub const NAMES: &'static [&'static str] = &["wrench", "rotors", "rates"];
+
+    /// The kind called `name` (`field`: the name in errors).
+    pub fn from_name(field: &str, name: &str) -> Result<Self> {
+        match name {
+            "wrench" => Ok(ActionKind::Wrench),
+            "rotors" => Ok(ActionKind::Rotors),
+            "rates" => Ok(ActionKind::Rates),
+            _ => Err(Error::invalid(
+                field,
+                format!("{name:?}"),
+                "one of \"wrench\", \"rotors\", \"rates\"",
+            )),
+        }
+    }
+}
+
+/// Reward weights: `r = alive - position‖e_X‖ - velocity‖e_V‖ - tilt·θ - rate‖Ω‖ -
+/// action‖a‖²` per control step, on the true state (`e_X = X - X_d` in m, `e_V = V - Ẋ_d`
+/// in m/s, `θ` the angle between `z_B` and `z_W` in rad, `Ω` in rad/s, `a` the clipped
+/// action).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// Reward per step survived.
+    pub alive: f64,
+    /// Per m of position error.
+    pub position: f64,
+    /// Per m/s of velocity error.
+    pub velocity: f64,
+    /// Per rad of tilt.
+    pub tilt: f64,
+    /// Per rad/s of body rate.
+    pub rate: f64,
+    /// Per unit of squared action norm.
+    pub action: f64,
+}
+
+/// The task of every vehicle of a fleet.
+///
+/// Observation (`STATE_OBS + joints` values), all *measured* (what the controllers see:
+/// the sensors' output when the scenario has `[sensors]`, else the true state):
+/// `[X - X_d (m, W), V - Ẋ_d (m/s, W), q (w, x, y, z; body to world, w ≥ 0),
+/// Ω (rad/s, B), wrap(ψ - ψ_d) (rad), arm joint angles (rad)]`.
+///
+/// Termination: a state beyond `bounds` (the core's divergence check; the state stays
+/// the last one inside), `‖X - X_d‖ > max_distance` or tilt `> max_tilt` (true state).
+/// Truncation: `duration / control_dt` steps taken without termination.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetSpec {
+    /// What an action commands.
+    pub action: ActionKind,
+    /// Control step, s (a multiple of the scenario's `rates.inner_dt`).
+    pub control_dt: f64,
+    /// Episode length, s (a multiple of `control_dt`).
+    pub duration: f64,
+    /// The fixed target `(X_d in m, W; ψ_d in rad)`; `None`: the scenario's trajectory.
+    pub target: Option<([f64; 3], f64)>,
+    /// Body torque at `|a_i| = 1`, N·m (`wrench`).
+    pub torque_max: [f64; 3],
+    /// Body-rate set point at `|a_i| = 1`, rad/s (`rates`).
+    pub rate_max: [f64; 3],
+    /// Divergence bounds (terminate).
+    pub bounds: StateBounds,
+    /// Largest position error before termination, m (`inf`: none).
+    pub max_distance: f64,
+    /// Largest tilt before termination, rad (`inf`: none).
+    pub max_tilt: f64,
+    /// Reward weights.
+    pub weights: Weights,
+}
+
+fn positive(field: &str, v: f64, unit: &str) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            v,
+            format!("a finite number > 0 {unit}"),
+        ))
+    }
+}
+
+fn limit(field: &str, v: f64, unit: &str) -> Result<()> {
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            v,
+            format!("a number > 0 {unit} (inf: no limit)"),
+        ))
+    }
+}
+
+impl FleetSpec {
+    /// Checks every field against the scenario's inner step `inner_dt` (s); errors name
+    /// `task.<field>`.
+    pub fn validate(&self, inner_dt: f64) -> Result<()> {
+        positive("task.control_dt", self.control_dt, "s")?;
+        if ratio(self.control_dt, inner_dt).is_none() {
+            return Err(Error::invalid(
+                "task.control_dt",
+                self.control_dt,
+                format!("a whole multiple of the scenario's rates.inner_dt = {inner_dt} s"),
+            ));
+        }
+        positive("task.duration", self.duration, "s")?;
+        if ratio(self.duration, self.control_dt).is_none() {
+            return Err(Error::invalid(
+                "task.duration",
+                self.duration,
+                format!(
+                    "a whole multiple of task.control_dt = {} s",
+                    self.control_dt
+                ),
+            ));
+        }
+        if let Some((p, yaw)) = &self.target {
+            for (i, x) in p.iter().enumerate() {
+                if !x.is_finite() {
+                    return Err(Error::invalid(
+                        format!("task.target[{i}]"),
+                        x,
+                        "a finite position in m",
+                    ));
+                }
+            }
+            if !yaw.is_finite() {
+                return Err(Error::invalid(
+                    "task.target_yaw",
+                    yaw,
+                    "a finite angle in rad",
+                ));
+            }
+        }
+        for i in 0..3 {
+            positive(&format!("task.torque_max[{i}]"), self.torque_max[i], "N·m")?;
+            positive(&format!("task.rate_max[{i}]"), self.rate_max[i], "rad/s")?;
+        }
+        let b = &self.bounds;
+        positive("task.bounds.position", b.position, "m")?;
+        positive("task.bounds.velocity", b.velocity, "m/s")?;
+        positive("task.bounds.rate", b.rate, "rad/s")?;
+        limit("task.max_distance", self.max_distance, "m")?;
+        limit("task.max_tilt", self.max_tilt, "rad")?;
+        let w = &self.weights;
+        for (name, v) in [
+            ("alive", w.alive),
+            ("position", w.position),
+            ("velocity", w.velocity),
+            ("tilt", w.tilt),
+            ("rate", w.rate),
+            ("action", w.action),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::invalid(
+                    format!("task.weights.{name}"),
+                    v,
+                    "a finite number",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Control steps per episode.
+    pub fn steps(&self) -> u64 {
+        ratio(self.duration, self.control_dt).unwrap_or(1) as u64
+    }
+}
+
+/// What one control step of one vehicle returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// The reward.
+    pub reward: f64,
+    /// Ended by the task (bounds, distance, tilt).
+    pub terminated: bool,
+    /// Ended by the time limit.
+    pub truncated: bool,
+}
+
+/// The structure every vehicle of a fleet shares (checked at each rebuild).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Structure {
+    joints: usize,
+    inner_dt: f64,
+    rotors: bool,
+}
+
+impl Structure {
+    fn of(sc: &Scenario) -> Self {
+        Structure {
+            joints: sc.arm.joint_count(),
+            inner_dt: sc.rates.inner_dt,
+            rotors: matches!(sc.plant.actuators, ActuatorConfig::Rotors(_)),
+        }
+    }
+}
+
+/// One vehicle (module docs).
+#[derive(Debug)]
+struct Vehicle {
+    stepper: Stepper,
+    disturbance_config: DisturbanceConfig,
+    disturbance: Disturbance,
+    reference: Option<Trajectory>,
+    sensor_spec: Option<SensorSpec>,
+    sensors: Option<Sensors>,
+    actuators: Actuators,
+    rates: Option<Pid>,
+    initial: State,
+    /// `m g` of the nominal total mass, N.
+    hover: f64,
+    /// Rotor thrust limits, N.
+    rotor_range: (f64, f64),
+    h: f64,
+    /// Control steps taken.
+    k: u64,
+    last_input: Input,
+    measured: Measured,
+    done: bool,
+}
+
+/// SplitMix64's output function: a second seed from `seed` (for the turbulence).
+fn mix(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl Vehicle {
+    /// A vehicle of scenario `sc` for `spec` (validated by the caller), not yet started.
+    fn new(sc: &Scenario, spec: &FleetSpec) -> Result<Self> {
+        if sc.plant.ideal_attitude {
+            return Err(Error::invalid(
+                "plant.ideal_attitude",
+                true,
+                "false (the env commands thrust and torques or rates, not an attitude)",
+            ));
+        }
+        let rotor_range = match (&sc.plant.actuators, spec.action) {
+            (ActuatorConfig::Rotors(r), _) => (r.thrust_min, r.thrust_max),
+            (ActuatorConfig::Ideal, ActionKind::Rotors) => {
+                return Err(Error::invalid(
+                    "plant.actuators.type",
+                    "\"ideal\"",
+                    "\"rotors\" for the rotor-thrust action (task.action = \"rotors\")",
+                ))
+            }
+            (ActuatorConfig::Ideal, _) => (0.0, 0.0),
+        };
+        let setup = Setup::new(sc)?;
+        let h = sc.rates.inner_dt;
+        let rates = (spec.action == ActionKind::Rates).then(|| {
+            let gains = match &sc.controller {
+                ControllerConfig::Pid(g) => g.clone(),
+                _ => PidGains::default(),
+            };
+            Pid::new(gains, setup.nominal)
+        });
+        let disturbance = sc.disturbance.build_for(spec.duration)?;
+        let hover = setup.nominal.mass * setup.nominal.gravity;
+        let stepper = Stepper::new(
+            setup.plant,
+            setup.initial,
+            disturbance.breakpoints(),
+            0.0,
+            spec.duration,
+            spec.bounds,
+        )?;
+        let measured = setup.initial.measured(0.0);
+        Ok(Vehicle {
+            stepper,
+            disturbance_config: sc.disturbance.clone(),
+            disturbance,
+            reference: spec.target.is_none().then_some(setup.trajectory),
+            sensor_spec: setup.sensors,
+            sensors: None,
+            actuators: setup.actuators,
+            rates,
+            initial: setup.initial,
+            hover,
+            rotor_range,
+            h,
+            k: 0,
+            last_input: Input::default(),
+            measured,
+            done: true,
+        })
+    }
+
+    /// Starts an episode at `initial` (default: the scenario's initial state) at `t = 0`,
+    /// with `seed` for the sensors and the turbulence (default: the scenario's seeds).
+    fn start(&mut self, spec: &FleetSpec, initial: Option<State>, seed: Option<u64>) -> Result<()> {
+        let s = initial.unwrap_or(self.initial);
+        check_divergence(0.0, &s, &spec.bounds)?;
+        if let Some(seed) = seed {
+            let wind_seed = mix(seed) & (i64::MAX as u64);
+            if let Some(d) = self
+                .disturbance_config
+                .wind
+                .as_mut()
+                .and_then(|w| w.dryden.as_mut())
+            {
+                d.seed = wind_seed;
+                self.disturbance = self.disturbance_config.build_for(spec.duration)?;
+            }
+            if let Some(sp) = self.sensor_spec.as_mut() {
+                sp.seed = seed & (i64::MAX as u64);
+            }
+        }
+        let g = self.stepper.plant().config().gravity;
+        self.sensors = match &self.sensor_spec {
+            Some(sp) => Some(Sensors::new(sp, self.h, 0.0, g)?),
+            None => None,
+        };
+        self.stepper.reset(s);
+        self.actuators.reset();
+        if let Some(p) = self.rates.as_mut() {
+            crate::control::Controller::reset(p);
+        }
+        self.k = 0;
+        self.last_input = Input::default();
+        self.measured = self.measure(0.0)?;
+        self.done = false;
+        Ok(())
+    }
+
+    /// What the controllers see at tick `t` (s): the sensors' reading (one call per inner
+    /// tick, in order) or the true state.
+    fn measure(&mut self, t: f64) -> Result<Measured> {
+        match self.sensors.as_mut() {
+            Some(se) => {
+                let xdd = self
+                    .stepper
+                    .acceleration(t, &self.last_input, &mut self.disturbance)?;
+                Ok(se.measure(t, self.stepper.state(), &xdd)?.measured)
+            }
+            None => Ok(self.stepper.state().measured(t)),
+        }
+    }
+
+    /// The reference at `t` (s).
+    fn reference(&self, spec: &FleetSpec, t: f64) -> RefPoint {
+        match (&spec.target, &self.reference) {
+            (Some((p, yaw)), _) => RefPoint::fixed(Vec3::from(*p), *yaw),
+            (None, Some(tr)) => tr.eval(t),
+            (None, None) => RefPoint::fixed(self.initial.x, 0.0),
+        }
+    }
+
+    /// The time now, s.
+    fn time(&self, spec: &FleetSpec) -> f64 {
+        self.stepper.snap(self.k as f64 * spec.control_dt, self.h)
+    }
+
+    /// Writes the observation (module docs of [`FleetSpec`]) into `out`.
+    fn observe(&self, spec: &FleetSpec, out: &mut [f64]) {
+        let t = self.time(spec);
+        let r = self.reference(spec, t);
+        let m = &self.measured;
+        let q = m.q.quaternion();
+        let sign = if q.w < 0.0 { -1.0 } else { 1.0 };
+        let ex = m.x - r.pos;
+        let ev = m.v - r.vel;
+        let head = [
+            ex.x,
+            ex.y,
+            ex.z,
+            ev.x,
+            ev.y,
+            ev.z,
+            sign * q.w,
+            sign * q.i,
+            sign * q.j,
+            sign * q.k,
+            m.omega.x,
+            m.omega.y,
+            m.omega.z,
+            wrap_angle(m.euler.z - r.yaw),
+        ];
+        out[..STATE_OBS].copy_from_slice(&head);
+        let js = self.stepper.plant().arm().joint_trajectory().eval(t);
+        let n = out.len() - STATE_OBS;
+        out[STATE_OBS..].copy_from_slice(&js.q[..n]);
+    }
+
+    /// One control step with action `a` (any real numbers; clipped to `[-1, 1]`).
+    fn step(&mut self, spec: &FleetSpec, a: &[f64]) -> Result<Outcome> {
+        let a: [f64; ACTION_DIM] = std::array::from_fn(|i| a[i].clamp(-1.0, 1.0));
+        let thrust = (1.0 + a[0]) * self.hover;
+        let (lo, hi) = self.rotor_range;
+        let command = match spec.action {
+            ActionKind::Wrench => Some(Input {
+                thrust,
+                torque: Vec3::from_fn(|i, _| a[i + 1] * spec.torque_max[i]),
+            }),
+            ActionKind::Rotors => {
+                let t = a.map(|x| lo + 0.5 * (x + 1.0) * (hi - lo));
+                Some(self.actuators.wrench_of(&t))
+            }
+            ActionKind::Rates => None,
+        };
+        let omega_sp = Vec3::from_fn(|i, _| a[i + 1] * spec.rate_max[i]);
+        let t_k = self.time(spec);
+        let t_next = self
+            .stepper
+            .snap((self.k + 1) as f64 * spec.control_dt, self.h);
+        let grid = SubSteps::new(t_k, t_next, self.h);
+        let mut diverged = false;
+        for j in 0..grid.count() {
+            let (t_a, t_b) = self.stepper.substep(&grid, j);
+            if j > 0 && (self.sensors.is_some() || self.rates.is_some()) {
+                self.measured = self.measure(t_a)?;
+            }
+            let cmd = match (command, self.rates.as_mut()) {
+                (Some(c), _) => c,
+                (None, Some(pid)) => Input {
+                    thrust,
+                    torque: pid.rate_torque(&omega_sp, &self.measured.omega, self.h),
+                },
+                (None, None) => Input::default(),
+            };
+            let u = self.actuators.apply(&cmd, self.h);
+            self.last_input = u;
+            match self.stepper.step(t_a, t_b, &u, &mut self.disturbance) {
+                Ok(()) => {}
+                Err(Error::Divergence { .. }) => {
+                    diverged = true;
+                    break;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        self.k += 1;
+        // The tick's reading, shared with the first inner step of the next control step;
+        // after a divergence the sensors' tick sequence is broken: the true state.
+        self.measured = if diverged {
+            self.stepper.state().measured(t_next)
+        } else {
+            self.measure(t_next)?
+        };
+        let s = *self.stepper.state();
+        let r = self.reference(spec, t_next);
+        let e_x = (s.x - r.pos).norm();
+        let e_v = (s.v - r.vel).norm();
+        let c = s.q.quaternion();
+        let cos_tilt = 1.0 - 2.0 * (c.i * c.i + c.j * c.j);
+        let tilt = cos_tilt.clamp(-1.0, 1.0).acos();
+        let w = &spec.weights;
+        let a2: f64 = a.iter().map(|x| x * x).sum();
+        let reward = w.alive
+            - w.position * e_x
+            - w.velocity * e_v
+            - w.tilt * tilt
+            - w.rate * s.omega.norm()
+            - w.action * a2;
+        let terminated = diverged || e_x > spec.max_distance || tilt > spec.max_tilt;
+        let truncated = !terminated && self.k >= spec.steps();
+        self.done = terminated || truncated;
+        Ok(Outcome {
+            reward,
+            terminated,
+            truncated,
+        })
+    }
+}
+
+/// `N` vehicles of one scenario structure (module docs).
+#[derive(Debug)]
+pub struct Fleet {
+    spec: FleetSpec,
+    structure: Structure,
+    template: Vehicle,
+    vehicles: Vec<Vehicle>,
+}
+
+impl Fleet {
+    /// `n ≥ 1` vehicles of scenario `sc` for the task `spec` (validates both). Every
+    /// vehicle must be [reset](Fleet::reset) before its first step.
+    pub fn new(sc: &Scenario, spec: FleetSpec, n: usize) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::invalid("num_envs", n, "an integer >= 1"));
+        }
+        sc.validate()?;
+        spec.validate(sc.rates.inner_dt)?;
+        let template = Vehicle::new(sc, &spec)?;
+        let vehicles = (0..n)
+            .map(|_| Vehicle::new(sc, &spec))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Fleet {
+            structure: Structure::of(sc),
+            spec,
+            template,
+            vehicles,
+        })
+    }
+
+    /// Number of vehicles.
+    pub fn len(&self) -> usize {
+        self.vehicles.len()
+    }
+
+    /// Whether there are no vehicles (never: a fleet has at least one).
+    pub fn is_empty(&self) -> bool {
+        self.vehicles.is_empty()
+    }
+
+    /// The task.
+    pub fn spec(&self) -> &FleetSpec {
+        &self.spec
+    }
+
+    /// Values per observation: [`STATE_OBS`] + the arm's joints.
+    pub fn obs_dim(&self) -> usize {
+        STATE_OBS + self.structure.joints
+    }
+
+    /// The scenario's initial state (for the vehicles built from the fleet's scenario).
+    pub fn initial(&self) -> State {
+        self.template.initial
+    }
+
+    /// `m g` of the nominal total mass of vehicle `i`, N (the thrust at `a₀ = 0`).
+    pub fn hover_thrust(&self, i: usize) -> Result<f64> {
+        Ok(self.vehicle(i)?.hover)
+    }
+
+    /// The true state of vehicle `i`.
+    pub fn state(&self, i: usize) -> Result<State> {
+        Ok(*self.vehicle(i)?.stepper.state())
+    }
+
+    /// The time of vehicle `i`, s.
+    pub fn time(&self, i: usize) -> Result<f64> {
+        Ok(self.vehicle(i)?.time(&self.spec))
+    }
+
+    /// Whether vehicle `i` ended its episode (or never started one).
+    pub fn done(&self, i: usize) -> Result<bool> {
+        Ok(self.vehicle(i)?.done)
+    }
+
+    fn vehicle(&self, i: usize) -> Result<&Vehicle> {
+        let n = self.vehicles.len();
+        self.vehicles
+            .get(i)
+            .ok_or_else(|| Error::invalid("index", i, format!("a vehicle index in [0, {}]", n - 1)))
+    }
+
+    /// Starts a new episode of vehicle `i` and writes its observation into `obs`
+    /// ([`Fleet::obs_dim`] values). `scenario`: a new scenario of the same structure
+    /// (domain randomisation; default: the fleet's); `initial`: the initial state
+    /// (default: the scenario's); `seed`: the sensors' and turbulence's seed of the
+    /// episode (default: the scenario's).
+    pub fn reset(
+        &mut self,
+        i: usize,
+        scenario: Option<&Scenario>,
+        initial: Option<State>,
+        seed: Option<u64>,
+        obs: &mut [f64],
+    ) -> Result<()> {
+        self.vehicle(i)?;
+        self.check_obs_len(obs.len(), 1)?;
+        let mut v = match scenario {
+            None => self.template.clone_fresh(),
+            Some(sc) => {
+                let st = Structure::of(sc);
+                if st != self.structure {
+                    return Err(Error::invalid(
+                        "scenario",
+                        format!(
+                            "{} joints, inner_dt {} s, rotors {}",
+                            st.joints, st.inner_dt, st.rotors
+                        ),
+                        format!(
+                            "the fleet's structure: {} joints, inner_dt {} s, rotors {}",
+                            self.structure.joints, self.structure.inner_dt, self.structure.rotors
+                        ),
+                    ));
+                }
+                Vehicle::new(sc, &self.spec)?
+            }
+        };
+        v.start(&self.spec, initial, seed)?;
+        v.observe(&self.spec, obs);
+        self.vehicles[i] = v;
+        Ok(())
+    }
+
+    fn check_obs_len(&self, len: usize, rows: usize) -> Result<()> {
+        let want = rows * self.obs_dim();
+        if len != want {
+            return Err(Error::invalid(
+                "obs",
+                format!("{len} values"),
+                format!("{rows} × {} values", self.obs_dim()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Steps every running vehicle by one control step: `actions` is `N × 4` (row-major),
+    /// `obs` `N × obs_dim`, the others `N`. Vehicles that ended (or never started) are
+    /// skipped and their slots left as they were. With the `parallel` feature the
+    /// vehicles are spread over rayon's threads in chunks; the results do not depend on it.
+    /// Errors: a non-finite action (naming its index), wrong lengths, or a numerical
+    /// failure of the plant (the other vehicles may have stepped).
+    pub fn step(
+        &mut self,
+        actions: &[f64],
+        obs: &mut [f64],
+        reward: &mut [f64],
+        terminated: &mut [bool],
+        truncated: &mut [bool],
+    ) -> Result<()> {
+        let n = self.vehicles.len();
+        if actions.len() != n * ACTION_DIM {
+            return Err(Error::invalid(
+                "actions",
+                format!("{} values", actions.len()),
+                format!("{n} × {ACTION_DIM} values"),
+            ));
+        }
+        if let Some(k) = actions.iter().position(|a| !a.is_finite()) {
+            return Err(Error::invalid(
+                format!("actions[{}, {}]", k / ACTION_DIM, k % ACTION_DIM),
+                actions[k],
+                "a finite number (clipped to [-1, 1])",
+            ));
+        }
+        self.check_obs_len(obs.len(), n)?;
+        for (name, len) in [
+            ("reward", reward.len()),
+            ("terminated", terminated.len()),
+            ("truncated", truncated.len()),
+        ] {
+            if len != n {
+                return Err(Error::invalid(
+                    name,
+                    format!("{len} values"),
+                    format!("{n} values"),
+                ));
+            }
+        }
+        let d = self.obs_dim();
+        let spec = &self.spec;
+        let one = |(((((v, a), o), r), te), tr): Slot<'_>| -> Result<()> {
+            if v.done {
+                return Ok(());
+            }
+            let out = v.step(spec, a)?;
+            v.observe(spec, o);
+            *r = out.reward;
+            *te = out.terminated;
+            *tr = out.truncated;
+            Ok(())
+        };
+        #[cfg(feature = "parallel")]
+        if n >= PARALLEL_MIN {
+            use rayon::prelude::*;
+            let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(8);
+            return self
+                .vehicles
+                .par_iter_mut()
+                .zip(actions.par_chunks(ACTION_DIM))
+                .zip(obs.par_chunks_mut(d))
+                .zip(reward.par_iter_mut())
+                .zip(terminated.par_iter_mut())
+                .zip(truncated.par_iter_mut())
+                .with_min_len(chunk)
+                .try_for_each(one);
+        }
+        self.vehicles
+            .iter_mut()
+            .zip(actions.chunks(ACTION_DIM))
+            .zip(obs.chunks_mut(d))
+            .zip(reward.iter_mut())
+            .zip(terminated.iter_mut())
+            .zip(truncated.iter_mut())
+            .try_for_each(one)
+    }
+}
+
+/// One vehicle's share of a step: the vehicle, its action, its observation row, reward
+/// and flags.
+type Slot<'a> = (
+    (
+        (((&'a mut Vehicle, &'a [f64]), &'a mut [f64]), &'a mut f64),
+        &'a mut bool,
+    ),
+    &'a mut bool,
+);
+
+/// Fewer vehicles than this are stepped on the calling thread.
+#[cfg(feature = "parallel")]
+const PARALLEL_MIN: usize = 16;
+
+impl Vehicle {
+    /// A copy of a built, unstarted vehicle (the template), for a new episode.
+    fn clone_fresh(&self) -> Vehicle {
+        Vehicle {
+            stepper: self.stepper.clone(),
+            disturbance_config: self.disturbance_config.clone(),
+            disturbance: self.disturbance.clone(),
+            reference: self.reference.clone(),
+            sensor_spec: self.sensor_spec,
+            sensors: None,
+            actuators: self.actuators.clone(),
+            rates: self.rates.clone(),
+            initial: self.initial,
+            hover: self.hover,
+            rotor_range: self.rotor_range,
+            h: self.h,
+            k: 0,
+            last_input: Input::default(),
+            measured: self.measured,
+            done: true,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(action: ActionKind) -> FleetSpec {
+        FleetSpec {
+            action,
+            control_dt: 0.01,
+            duration: 1.0,
+            target: Some(([0.0, 0.0, 1.0], 0.0)),
+            torque_max: [1.0, 1.0, 0.5],
+            rate_max: [3.0, 3.0, 2.0],
+            bounds: StateBounds::default(),
+            max_distance: f64::INFINITY,
+            max_tilt: f64::INFINITY,
+            weights: Weights {
+                alive: 1.0,
+                position: 1.0,
+                velocity: 0.1,
+                tilt: 0.1,
+                rate: 0.01,
+                action: 0.01,
+            },
+        }
+    }
+
+    fn run(fleet: &mut Fleet, steps: usize, action: &[f64]) -> Vec<f64> {
+        let n = fleet.len();
+        let d = fleet.obs_dim();
+        let mut obs = vec![0.0; n * d];
+        for i in 0..n {
+            fleet
+                .reset(i, None, None, Some(i as u64), &mut obs[i * d..(i + 1) * d])
+                .unwrap();
+        }
+        let (mut r, mut te, mut tr) = (vec![0.0; n], vec![false; n], vec![false; n]);
+        for _ in 0..steps {
+            fleet
+                .step(action, &mut obs, &mut r, &mut te, &mut tr)
+                .unwrap();
+        }
+        obs
+    }
+
+    #[test]
+    fn exact_hover_thrust_holds_the_hover() {
+        // The hover scenario starts at rest at the origin; the target is there too.
+        let sc = Scenario::builtin("hover").unwrap();
+        let mut sp = spec(ActionKind::Wrench);
+        sp.target = Some(([0.0; 3], 0.0));
+        let mut f = Fleet::new(&sc, sp, 1).unwrap();
+        let obs = run(&mut f, 100, &[0.0; 4]);
+        let s = f.state(0).unwrap();
+        assert!(s.x.norm() < 1e-9 && s.v.norm() < 1e-9, "{:?}", s.x);
+        assert!(obs[..3].iter().all(|e| e.abs() < 1e-9), "{obs:?}");
+        assert_eq!(f.time(0).unwrap(), 1.0);
+        assert!(f.done(0).unwrap());
+    }
+
+    #[test]
+    fn a_fleet_equals_its_vehicles_alone_bit_for_bit() {
+        let sc = Scenario::builtin("paper-attitude-s1-mocap").unwrap();
+        for kind in [ActionKind::Wrench, ActionKind::Rates] {
+            let n = 20;
+            let actions: Vec<f64> = (0..n * 4)
+                .map(|k| ((k * 37) % 11) as f64 / 20.0 - 0.25)
+                .collect();
+            let mut all = Fleet::new(&sc, spec(kind), n).unwrap();
+            let together = run(&mut all, 30, &actions);
+            let d = all.obs_dim();
+            for i in [0, 7, 19] {
+                let mut one = Fleet::new(&sc, spec(kind), 1).unwrap();
+                let mut obs = vec![0.0; d];
+                one.reset(0, None, None, Some(i as u64), &mut obs).unwrap();
+                let (mut r, mut te, mut tr) = ([0.0], [false], [false]);
+                for _ in 0..30 {
+                    one.step(
+                        &actions[i * 4..i * 4 + 4],
+                        &mut obs,
+                        &mut r,
+                        &mut te,
+                        &mut tr,
+                    )
+                    .unwrap();
+                }
+                assert_eq!(
+                    &together[i * d..(i + 1) * d],
+                    &obs[..],
+                    "{kind:?} vehicle {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_divergence_bound_terminates() {
+        let sc = Scenario::builtin("hover").unwrap();
+        let mut sp = spec(ActionKind::Wrench);
+        sp.bounds.position = 1.5;
+        let mut f = Fleet::new(&sc, sp, 1).unwrap();
+        let d = f.obs_dim();
+        let mut obs = vec![0.0; d];
+        f.reset(0, None, None, None, &mut obs).unwrap();
+        let (mut r, mut te, mut tr) = ([0.0], [false], [false]);
+        let mut steps = 0;
+        while !te[0] && steps < 100 {
+            f.step(&[1.0, 0.0, 0.0, 0.0], &mut obs, &mut r, &mut te, &mut tr)
+                .unwrap();
+            steps += 1;
+        }
+        assert!(te[0] && !tr[0], "after {steps} steps");
+        // The last state is the last one inside the bound.
+        let z = f.state(0).unwrap().x.z;
+        assert!(z <= 1.5 && z > 1.4, "{z}");
+        // Full thrust (2 m g) from rest at the origin: z = g t²/2 reaches 1.5 m at
+        // t = √(3/g) ≈ 0.553 s, in the 56th step of 0.01 s.
+        assert_eq!(steps, 56);
+    }
+
+    #[test]
+    fn bad_specs_name_the_field() {
+        let sc = Scenario::builtin("hover").unwrap();
+        let mut sp = spec(ActionKind::Wrench);
+        sp.control_dt = 0.0015;
+        let e = Fleet::new(&sc, sp, 1).unwrap_err().to_string();
+        assert!(e.contains("task.control_dt") && e.contains("0.0015"), "{e}");
+        let e = Fleet::new(&sc, spec(ActionKind::Rotors), 1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("plant.actuators.type"), "{e}");
+        let e = Fleet::new(&sc, spec(ActionKind::Wrench), 0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("num_envs"), "{e}");
+    }
+}
