@@ -207,3 +207,15 @@ def test_bad_actions_and_seeds_name_the_problem() -> None:
         env.step(a)
     with pytest.raises(uamkit.ScenarioError, match="a list of 3 seeds"):
         env.reset(seed=[1, 2])
+
+
+def test_the_shipped_tasks_are_registered_with_gymnasium() -> None:
+    import uamkit.envs
+
+    assert set(uamkit.envs.IDS) <= set(gym.registry)
+    env = gym.make("uamkit/Hover-v0", duration=0.5)
+    assert isinstance(env.unwrapped, UamEnv) and env.unwrapped.task.duration == 0.5
+    obs, _ = env.reset(seed=2)
+    assert np.array_equal(obs, UamEnv("hover", duration=0.5).reset(seed=2)[0])
+    vec = gym.make_vec("uamkit/HoldArm-v0", num_envs=3)
+    assert isinstance(vec, UamVecEnv) and vec.num_envs == 3 and vec.task.name == "hold-arm"

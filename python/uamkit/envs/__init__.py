@@ -9,12 +9,31 @@
 Every step is the core's (``uamkit._core.Fleet``): the scenario's plant, arm, payload,
 disturbances and sensors, the divergence bounds as termination. A vector env of ``N``
 equals ``N`` single envs seeded ``seed + i``, bit for bit.
+
+Importing this module registers the shipped tasks with gymnasium as
+``uamkit/Hover-v0``, ``uamkit/Track-v0`` and ``uamkit/HoldArm-v0``
+(``gymnasium.make(id, **task_fields)``; ``gymnasium.make_vec(id, num_envs)`` builds a
+:class:`UamVecEnv`).
 """
 
 from __future__ import annotations
+
+import gymnasium
 
 from uamkit.envs.env import UamEnv
 from uamkit.envs.task import TASKS, Spread, Task, Weights, task
 from uamkit.envs.vector import UamVecEnv
 
-__all__ = ["TASKS", "Spread", "Task", "UamEnv", "UamVecEnv", "Weights", "task"]
+__all__ = ["IDS", "TASKS", "Spread", "Task", "UamEnv", "UamVecEnv", "Weights", "task"]
+
+IDS = {"uamkit/Hover-v0": "hover", "uamkit/Track-v0": "track", "uamkit/HoldArm-v0": "hold-arm"}
+"""The gymnasium ids of the shipped tasks."""
+
+for _id, _name in IDS.items():
+    if _id not in gymnasium.registry:
+        gymnasium.register(
+            id=_id,
+            entry_point="uamkit.envs:UamEnv",
+            vector_entry_point="uamkit.envs:UamVecEnv",
+            kwargs={"task": _name},
+        )
