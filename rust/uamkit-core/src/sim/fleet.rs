@@ -542,9 +542,7 @@ impl Fleet {
         sc.validate()?;
         spec.validate(sc.rates.inner_dt)?;
         let template = Vehicle::new(sc, &spec)?;
-        let vehicles = (0..n)
-            .map(|_| Vehicle::new(sc, &spec))
-            .collect::<Result<Vec<_>>>()?;
+        let vehicles = (0..n).map(|_| template.clone_fresh()).collect();
         Ok(Fleet {
             structure: Structure::of(sc),
             spec,
@@ -895,6 +893,109 @@ mod tests {
         // Full thrust (2 m g) from rest at the origin: z = g t²/2 reaches 1.5 m at
         // t = √(3/g) ≈ 0.553 s, in the 56th step of 0.01 s.
         assert_eq!(steps, 56);
+    }
+
+    #[test]
+    fn ended_vehicles_are_skipped_until_reset() {
+        let sc = Scenario::builtin("hover").unwrap();
+        let mut sp = spec(ActionKind::Wrench);
+        sp.duration = 0.02;
+        let mut f = Fleet::new(&sc, sp, 2).unwrap();
+        let d = f.obs_dim();
+        let mut obs = vec![0.0; 2 * d];
+        // Never started: skipped, slots untouched.
+        let (mut r, mut te, mut tr) = ([7.0; 2], [false; 2], [false; 2]);
+        f.reset(1, None, None, None, &mut obs[d..]).unwrap();
+        f.step(&[0.0; 8], &mut obs, &mut r, &mut te, &mut tr)
+            .unwrap();
+        assert_eq!(r[0], 7.0);
+        assert!(r[1] < 7.0 && !tr[1]);
+        f.step(&[0.0; 8], &mut obs, &mut r, &mut te, &mut tr)
+            .unwrap();
+        assert!(tr[1] && !te[1] && f.done(1).unwrap());
+        assert_eq!(f.time(1).unwrap(), 0.02);
+        let before = f.state(1).unwrap();
+        f.step(&[1.0; 8], &mut obs, &mut r, &mut te, &mut tr)
+            .unwrap();
+        assert_eq!(f.state(1).unwrap(), before);
+        f.reset(1, None, None, None, &mut obs[d..]).unwrap();
+        assert_eq!(f.time(1).unwrap(), 0.0);
+        assert!(!f.done(1).unwrap());
+    }
+
+    #[test]
+    fn the_rotor_action_drives_the_rotor_model() {
+        let mut sc = Scenario::builtin("hover").unwrap();
+        sc.plant.actuators = ActuatorConfig::Rotors(Default::default());
+        let mut f = Fleet::new(&sc, spec(ActionKind::Rotors), 1).unwrap();
+        let hover = f.hover_thrust(0).unwrap();
+        // Rotors in [0, 10] N: each at m g / 4.
+        let a = 2.0 * (hover / 4.0) / 10.0 - 1.0;
+        run(&mut f, 50, &[a; 4]);
+        let s = f.state(0).unwrap();
+        assert!(s.x.norm() < 1e-9 && s.omega.norm() < 1e-9, "{s:?}");
+        // All rotors at their maximum: 40 N up.
+        run(&mut f, 10, &[1.0; 4]);
+        let s = f.state(0).unwrap();
+        assert!(
+            s.v.z > 0.9 * (40.0 / (hover / 9.81) - 9.81) * 0.1,
+            "{:?}",
+            s.v
+        );
+    }
+
+    #[test]
+    fn resets_check_their_arguments() {
+        let sc = Scenario::builtin("hover").unwrap();
+        let mut f = Fleet::new(&sc, spec(ActionKind::Wrench), 2).unwrap();
+        let d = f.obs_dim();
+        let e = f.reset(2, None, None, None, &mut vec![0.0; d]).unwrap_err();
+        assert!(e.to_string().contains("[0, 1]"), "{e}");
+        let e = f
+            .reset(0, None, None, None, &mut vec![0.0; d + 1])
+            .unwrap_err();
+        assert!(e.to_string().contains("1 × 17 values"), "{e}");
+        let other = Scenario::builtin("paper-attitude-s1").unwrap();
+        f.reset(0, Some(&other), None, None, &mut vec![0.0; d])
+            .unwrap();
+        let mut rot = sc.clone();
+        rot.plant.actuators = ActuatorConfig::Rotors(Default::default());
+        let e = f
+            .reset(0, Some(&rot), None, None, &mut vec![0.0; d])
+            .unwrap_err();
+        assert!(e.to_string().contains("rotors true"), "{e}");
+        let far = State {
+            x: Vec3::new(2e4, 0.0, 0.0),
+            ..State::default()
+        };
+        let e = f
+            .reset(0, None, Some(far), None, &mut vec![0.0; d])
+            .unwrap_err();
+        assert!(matches!(e, Error::Divergence { .. }), "{e}");
+        let mut obs = vec![0.0; 2 * d];
+        let (mut r, mut te, mut tr) = ([0.0; 2], [false; 2], [false; 2]);
+        let mut a = [0.0; 8];
+        a[6] = f64::NAN;
+        let e = f.step(&a, &mut obs, &mut r, &mut te, &mut tr).unwrap_err();
+        assert!(e.to_string().contains("actions[1, 2]"), "{e}");
+    }
+
+    #[test]
+    fn the_episode_seed_drives_the_sensors() {
+        let sc = Scenario::builtin("paper-attitude-s1-mocap").unwrap();
+        let mut f = Fleet::new(&sc, spec(ActionKind::Wrench), 1).unwrap();
+        let d = f.obs_dim();
+        let mut first = |seed| {
+            let mut obs = vec![0.0; d];
+            f.reset(0, None, None, Some(seed), &mut obs).unwrap();
+            let (mut r, mut te, mut tr) = ([0.0], [false], [false]);
+            f.step(&[0.0; 4], &mut obs, &mut r, &mut te, &mut tr)
+                .unwrap();
+            obs
+        };
+        let (a, b, c) = (first(1), first(2), first(1));
+        assert_eq!(a, c);
+        assert_ne!(a[..3], b[..3]);
     }
 
     #[test]
