@@ -48,18 +48,23 @@ def test_check_env_passes_for_every_action_kind(changes: dict[str, object]) -> N
 
 def test_the_spaces_and_the_observation_layout() -> None:
     env = UamEnv("hold-arm")
-    # 14 state values + the arm's 3 joint angles.
-    assert env.observation_space.shape == (17,)
+    # 14 state values + the arm's 3 joint angles and 3 joint rates.
+    assert env.observation_space.shape == (20,)
     assert env.observation_space.dtype == np.float64
     assert env.action_space.shape == (4,)
     assert (env.action_space.low == -1).all() and (env.action_space.high == 1).all()
     obs, info = env.reset(seed=0)
     assert info == {}
-    # A unit quaternion with w >= 0, and the joint angles of Eq. 48 at t = 0.
+    # A unit quaternion with w >= 0, and the joint angles and rates of Eq. 48 at t = 0...
     assert math.isclose(float(np.linalg.norm(obs[6:10])), 1.0, rel_tol=1e-12)
     assert obs[6] >= 0
     k = 0.01 * math.pi
-    np.testing.assert_allclose(obs[14:], [0.0, 25 * k, -60 * k], atol=1e-12)
+    np.testing.assert_allclose(obs[14:17], [0.0, 25 * k, -60 * k], atol=1e-12)
+    np.testing.assert_allclose(obs[17:], [k, -k, 1.2 * k], atol=1e-15)
+    # ...and at t = 0.3 s after 30 steps.
+    for _ in range(30):
+        obs = env.step(np.zeros(4))[0]
+    np.testing.assert_allclose(obs[14:17], [0.3 * k, 24.7 * k, -59.64 * k], atol=1e-12)
 
 
 def test_episodes_are_reproducible_from_a_seed() -> None:

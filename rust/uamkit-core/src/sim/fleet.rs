@@ -91,10 +91,11 @@ pub struct Weights {
 
 /// The task of every vehicle of a fleet.
 ///
-/// Observation (`STATE_OBS + joints` values), all *measured* (what the controllers see:
+/// Observation (`STATE_OBS + 2 joints` values), all *measured* (what the controllers see:
 /// the sensors' output when the scenario has `[sensors]`, else the true state):
 /// `[X - X_d (m, W), V - Ẋ_d (m/s, W), q (w, x, y, z; body to world, w ≥ 0),
-/// Ω (rad/s, B), wrap(ψ - ψ_d) (rad), arm joint angles (rad)]`.
+/// Ω (rad/s, B), wrap(ψ - ψ_d) (rad), arm joint angles (rad), arm joint rates (rad/s)]`
+/// (the arm's prescribed joint states at the time of the observation).
 ///
 /// Termination: a state beyond `bounds` (the core's divergence check; the state stays
 /// the last one inside), `‖X - X_d‖ > max_distance` or tilt `> max_tilt` (true state).
@@ -438,8 +439,9 @@ impl Vehicle {
         ];
         out[..STATE_OBS].copy_from_slice(&head);
         let js = self.stepper.plant().arm().joint_trajectory().eval(t);
-        let n = out.len() - STATE_OBS;
-        out[STATE_OBS..].copy_from_slice(&js.q[..n]);
+        let n = (out.len() - STATE_OBS) / 2;
+        out[STATE_OBS..STATE_OBS + n].copy_from_slice(&js.q[..n]);
+        out[STATE_OBS + n..].copy_from_slice(&js.qd[..n]);
     }
 
     /// One control step with action `a` (any real numbers; clipped to `[-1, 1]`).
@@ -566,9 +568,9 @@ impl Fleet {
         &self.spec
     }
 
-    /// Values per observation: [`STATE_OBS`] + the arm's joints.
+    /// Values per observation: [`STATE_OBS`] + the arm's joint angles and rates.
     pub fn obs_dim(&self) -> usize {
-        STATE_OBS + self.structure.joints
+        STATE_OBS + 2 * self.structure.joints
     }
 
     /// The scenario's initial state (for the vehicles built from the fleet's scenario).
@@ -954,7 +956,7 @@ mod tests {
         let e = f
             .reset(0, None, None, None, &mut vec![0.0; d + 1])
             .unwrap_err();
-        assert!(e.to_string().contains("1 × 17 values"), "{e}");
+        assert!(e.to_string().contains("1 × 20 values"), "{e}");
         let other = Scenario::builtin("paper-attitude-s1").unwrap();
         f.reset(0, Some(&other), None, None, &mut vec![0.0; d])
             .unwrap();
