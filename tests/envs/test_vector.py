@@ -135,6 +135,7 @@ def test_reset_seeds_like_gymnasium() -> None:
     env = UamVecEnv(NOISY, 3)
     a = env.reset(seed=5)[0]
     b = env.reset(seed=[5, 6, 7])[0]
+    assert np.array_equal(a, env.reset(seed=np.int64(5))[0])
     c = UamVecEnv(NOISY, 3).reset(seed=5)[0]
     assert np.array_equal(a, b) and np.array_equal(a, c)
     assert not np.array_equal(a[0], a[1])

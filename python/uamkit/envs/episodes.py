@@ -45,7 +45,10 @@ class Episodes:
 
     def __init__(self, task: Task, num_envs: int) -> None:
         task.validate()
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
+            raise bad("num_envs", num_envs, "an integer >= 1")
+        num_envs = int(num_envs)
+        if num_envs < 1:
             raise bad("num_envs", num_envs, "an integer >= 1")
         self.task = task
         items = list(task.overrides)

@@ -53,7 +53,7 @@ class UamVecEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.task = make_task(task, changes)
         self._episodes = Episodes(self.task, num_envs)
         self.fleet = self._episodes.fleet
-        self.num_envs = num_envs
+        self.num_envs = num_envs = self._episodes.num_envs
         self.metadata = {"autoreset_mode": mode, "render_modes": []}
         self.render_mode = None
         self.single_observation_space = self._episodes.observation_space
@@ -84,8 +84,8 @@ class UamVecEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         n = self.num_envs
         if seed is None:
             seeds: list[int | None] = [None] * n
-        elif isinstance(seed, int):
-            seeds = [seed + i for i in range(n)]
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
         else:
             seeds = list(seed)
             if len(seeds) != n:
@@ -95,8 +95,8 @@ class UamVecEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             mask = np.asarray(options["reset_mask"], dtype=bool)
             if mask.shape != (n,):
                 raise bad("reset_mask", options["reset_mask"], f"{n} booleans")
-        if isinstance(seed, int):
-            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        if isinstance(seed, int | np.integer):
+            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
         for i in np.flatnonzero(mask):
             self._start(int(i), seeds[i])
         self._autoreset[mask] = False
