@@ -67,6 +67,7 @@ class UamVecEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._terminated = np.zeros(n, dtype=bool)
         self._truncated = np.zeros(n, dtype=bool)
         self._autoreset = np.zeros(n, dtype=bool)
+        self._pending = False  # any sub-env to reset at the next step (NEXT_STEP)
         self._rngs: list[np.random.Generator | None] = [None] * n
 
     def _out(self, a: NDArray[Any]) -> NDArray[Any]:
@@ -100,6 +101,7 @@ class UamVecEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         for i in np.flatnonzero(mask):
             self._start(int(i), seeds[i])
         self._autoreset[mask] = False
+        self._pending = bool(self._autoreset.any())
         return self._out(self._obs), {}
 
     def _start(self, i: int, seed: int | None) -> None:
@@ -119,12 +121,14 @@ class UamVecEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         infos: dict[str, Any] = {}
         mode = self.metadata["autoreset_mode"]
         if mode == AutoresetMode.NEXT_STEP:
-            for i in np.flatnonzero(self._autoreset):
-                self._start(int(i), None)
-            rew[self._autoreset] = 0.0
-            te[self._autoreset] = False
-            tr[self._autoreset] = False
+            if self._pending:
+                for i in np.flatnonzero(self._autoreset):
+                    self._start(int(i), None)
+                rew[self._autoreset] = 0.0
+                te[self._autoreset] = False
+                tr[self._autoreset] = False
             np.logical_or(te, tr, out=self._autoreset)
+            self._pending = bool(self._autoreset.any())
         elif mode == AutoresetMode.SAME_STEP:
             for i in np.flatnonzero(te | tr):
                 final = {"final_obs": obs[i].copy(), "final_info": {}}
