@@ -220,3 +220,17 @@ def test_the_shipped_tasks_are_registered_with_gymnasium() -> None:
     assert np.array_equal(obs, UamEnv("hover", duration=0.5).reset(seed=2)[0])
     vec = gym.make_vec("uamkit/HoldArm-v0", num_envs=3)
     assert isinstance(vec, UamVecEnv) and vec.num_envs == 3 and vec.task.name == "hold-arm"
+
+
+def test_too_many_turbulent_vehicles_for_the_memory_limit_is_an_error(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Each track vehicle holds its own Dryden series: 10 s at 1 ms, 240,048 bytes.
+    monkeypatch.setenv("UAMKIT_MAX_LOG_BYTES", str(240_048 * 10))
+    UamVecEnv("track", 9)
+    with pytest.raises(uamkit.ScenarioError) as e:
+        UamVecEnv("track", 10)
+    assert e.value.field == "num_envs" and e.value.value == "10"
+    assert str(e.value).startswith(
+        "invalid value for `num_envs`: 10 (expected at most 9 vehicles: each holds 0.2 MB"
+    )

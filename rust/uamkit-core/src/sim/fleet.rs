@@ -544,6 +544,7 @@ impl Fleet {
         sc.validate()?;
         spec.validate(sc.rates.inner_dt)?;
         let template = Vehicle::new(sc, &spec)?;
+        check_memory(&sc.disturbance, &spec, n, super::budget::limit()?)?;
         let vehicles = (0..n).map(|_| template.clone_fresh()).collect();
         Ok(Fleet {
             structure: Structure::of(sc),
@@ -738,6 +739,37 @@ impl Fleet {
             .zip(truncated.iter_mut())
             .try_for_each(one)
     }
+}
+
+/// Bytes of the Dryden series one vehicle holds over an episode of `duration` s (three
+/// `f64` per grid point of `dt`; none without turbulence).
+fn turbulence_bytes(cfg: &DisturbanceConfig, duration: f64) -> u64 {
+    match cfg.wind.as_ref().and_then(|w| w.dryden.as_ref()) {
+        Some(d) => ((duration / d.dt).ceil() as u64 + 2) * 24,
+        None => 0,
+    }
+}
+
+/// `n` vehicles (and the template) must fit the run allocation limit (`limit` bytes,
+/// [`super::budget::limit`]): an error on `num_envs` instead of an aborted allocation.
+fn check_memory(cfg: &DisturbanceConfig, spec: &FleetSpec, n: usize, limit: u64) -> Result<()> {
+    let per = turbulence_bytes(cfg, spec.duration);
+    if per == 0 || per.saturating_mul(n as u64 + 1) <= limit {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        "num_envs",
+        n,
+        format!(
+            "at most {} vehicles: each holds {:.1} MB of Dryden turbulence over \
+             task.duration = {} s (limit {} bytes, {})",
+            (limit / per).saturating_sub(1),
+            per as f64 / 1e6,
+            spec.duration,
+            limit,
+            super::budget::LIMIT_ENV
+        ),
+    ))
 }
 
 /// One vehicle's share of a step: the vehicle, its action, its observation row, reward
@@ -998,6 +1030,25 @@ mod tests {
         let (a, b, c) = (first(1), first(2), first(1));
         assert_eq!(a, c);
         assert_ne!(a[..3], b[..3]);
+    }
+
+    #[test]
+    fn the_turbulence_of_all_vehicles_must_fit_the_limit() {
+        let sc = Scenario::builtin("gusty-circle").unwrap();
+        let mut sp = spec(ActionKind::Wrench);
+        sp.duration = 10.0;
+        // 10 s at 1 ms: 10,002 points of 24 bytes per vehicle.
+        assert_eq!(turbulence_bytes(&sc.disturbance, 10.0), 240_048);
+        assert!(check_memory(&sc.disturbance, &sp, 99, 240_048 * 100).is_ok());
+        let e = check_memory(&sc.disturbance, &sp, 100, 240_048 * 100)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("invalid value for `num_envs`: 100 (expected at most 99 vehicles"),
+            "{e}"
+        );
+        let calm = Scenario::builtin("hover").unwrap();
+        assert!(check_memory(&calm.disturbance, &sp, 1 << 40, 1).is_ok());
     }
 
     #[test]
