@@ -33,7 +33,7 @@ def run(env: UamEnv, actions: np.ndarray, seed: int) -> list[tuple[object, ...]]
 @pytest.mark.filterwarnings("ignore::UserWarning")
 @pytest.mark.parametrize("name", sorted(TASKS))
 def test_check_env_passes_for_every_shipped_task(name: str) -> None:
-    check_env(UamEnv(name), skip_render_check=True)
+    check_env(UamEnv(name))
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
@@ -43,7 +43,7 @@ def test_check_env_passes_for_every_shipped_task(name: str) -> None:
     ids=["rates", "rotors"],
 )
 def test_check_env_passes_for_every_action_kind(changes: dict[str, object]) -> None:
-    check_env(UamEnv("hover", **changes), skip_render_check=True)
+    check_env(UamEnv("hover", **changes))
 
 
 def test_the_spaces_and_the_observation_layout() -> None:
