@@ -105,8 +105,25 @@ class Task:
     vary: str | None = None
 
     def validate(self) -> None:
-        """Checks the fields the core does not (the rest is checked when the env is
-        built); raises :class:`~uamkit.ScenarioError` naming ``task.<field>``."""
+        """Checks the fields' kinds and what the core does not check (the values are
+        checked when the env is built); raises :class:`~uamkit.ScenarioError` naming
+        ``task.<field>``."""
+        for name in ("control_dt", "duration", "target_yaw", "max_distance", "max_tilt"):
+            if not _real(getattr(self, name)):
+                raise bad(f"task.{name}", getattr(self, name), "a number")
+        for name in ("torque_max", "rate_max", "bounds"):
+            if not _triple(getattr(self, name)):
+                raise bad(f"task.{name}", getattr(self, name), "3 numbers")
+        if self.target is not None and not _triple(self.target):
+            raise bad("task.target", self.target, "None or 3 numbers (m, W)")
+        if not isinstance(self.action, str):
+            raise bad("task.action", self.action, "one of 'wrench', 'rotors', 'rates'")
+        if not isinstance(self.weights, Weights) or not all(
+            _real(w) for w in self.weights.as_tuple()
+        ):
+            raise bad("task.weights", self.weights, "a uamkit.envs.Weights of numbers")
+        if not isinstance(self.initial, Spread):
+            raise bad("task.initial", self.initial, "a uamkit.envs.Spread")
         if self.reference not in REFERENCES:
             raise bad("task.reference", self.reference, "one of 'point', 'scenario'")
         if self.target is not None and self.reference != "point":
@@ -115,6 +132,14 @@ class Task:
         for i, item in enumerate(self.overrides):
             if not (isinstance(item, tuple) and len(item) == 2):
                 raise bad(f"task.overrides[{i}]", item, "a (dotted key, TOML literal) pair")
+
+
+def _real(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _triple(v: Any) -> bool:
+    return isinstance(v, tuple | list) and len(v) == 3 and all(_real(x) for x in v)
 
 
 TASKS: dict[str, Task] = {
