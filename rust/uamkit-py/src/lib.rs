@@ -13,6 +13,7 @@
 
 mod controllers;
 mod convert;
+mod envs;
 mod errors;
 mod interrupt;
 mod math;
@@ -40,6 +41,9 @@ mod _core {
 
     #[pymodule_export]
     use crate::plant::PyPlant;
+
+    #[pymodule_export]
+    use crate::envs::PyFleet;
 
     #[pymodule_export]
     use crate::sensors::PySensors;
