@@ -7,10 +7,8 @@
 use serde::Serialize;
 
 use crate::sim::Log;
-
-mod inner;
-
-pub use inner::{in_window, InnerStats, WINDOW_TOL};
+/// The inner-rate accumulator the loop keeps in its log (in [`crate::sim`]).
+pub use crate::sim::{in_window, InnerStats, WINDOW_TOL};
 
 /// Root-mean-square per axis of a `rows × 3` error.
 pub fn rmse3(err: &[f64]) -> [f64; 3] {

@@ -5,9 +5,9 @@
 //! column from a sample): the Rust log, its CSV, the Python arrays and the column
 //! reference in the docs are all made from it.
 
+use super::inner_stats::InnerStats;
 use super::sample::Sample;
 use crate::math::Vec3;
-use crate::metrics::InnerStats;
 use crate::plant::Input;
 
 /// A run's log. Vector columns are `rows × 3` (quaternion `rows × 4`), row-major; see

@@ -30,7 +30,6 @@
 
 use crate::control::{Controller, Nominal};
 use crate::math::Vec3;
-use crate::metrics::InnerStats;
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
 use crate::Result;
 #[cfg(feature = "scenario")]
@@ -44,6 +43,7 @@ pub mod budget;
 mod cancel;
 #[cfg(feature = "scenario")]
 pub mod fleet;
+mod inner_stats;
 mod log;
 mod parts;
 mod sample;
@@ -59,6 +59,7 @@ pub use crate::sensors::{Reading, SensorSpec, Sensors};
 #[cfg(feature = "parallel")]
 pub use batch::{run_batch, run_batch_cancellable};
 pub use cancel::Cancel;
+pub use inner_stats::{in_window, InnerStats, WINDOW_TOL};
 pub use log::{columns_markdown, Column, Log, COLUMNS};
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::Sample;
