@@ -19,14 +19,13 @@
 //! never a `ControllerError`, a failed batch row or nothing.
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 
 use uamkit_core::sim::Cancel;
-
-use crate::parts::{keep, take, ErrorSlot};
 
 /// How often the calling thread looks for signals while native work runs.
 pub(crate) const SIGNAL_POLL: Duration = Duration::from_millis(10);
@@ -157,4 +156,19 @@ pub(crate) fn interruptible<T: Send>(
             None => Ok(out),
         }
     })
+}
+
+/// Where a callable leaves its exception (shared with the caller, who raises it).
+pub(crate) type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
+
+/// Keeps `e` in `slot` unless an earlier exception is there.
+pub(crate) fn keep(slot: &ErrorSlot, e: PyErr) {
+    if let Ok(mut s) = slot.lock() {
+        s.get_or_insert(e);
+    }
+}
+
+/// The first exception left in `slot`, if any.
+pub(crate) fn take(slot: &ErrorSlot) -> Option<PyErr> {
+    slot.lock().ok().and_then(|mut s| s.take())
 }

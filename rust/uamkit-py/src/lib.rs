@@ -5,9 +5,10 @@
 //! columns are handed to numpy without copying (`PyArray::from_vec` takes the buffer).
 //!
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
-//! states, inputs, TOML literals), [`scenario`] (`Scenario`, `RefPoint`, arm geometry),
-//! [`plant`] (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python and native
-//! controllers), [`simulate`] (`simulate`, `run_batch`, log → dict), [`interrupt`] (how
+//! states, inputs, TOML literals), [`scenario`] (`Scenario`, arm geometry) and
+//! [`scenario_methods`] (its Python methods), [`refpoint`] (`RefPoint`), [`plant`]
+//! (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python controllers), [`native`]
+//! (`NativeController`), [`simulate`] (`simulate`, `run_batch`, log → dict), [`interrupt`] (how
 //! runs answer signals), [`tuning`] (gain metadata) and [`math`] (Euler/quaternion
 //! helpers).
 
@@ -17,9 +18,12 @@ mod envs;
 mod errors;
 mod interrupt;
 mod math;
+mod native;
 mod parts;
 mod plant;
+mod refpoint;
 mod scenario;
+mod scenario_methods;
 mod sensors;
 mod simulate;
 mod tuning;
@@ -32,12 +36,14 @@ mod _core {
 
     #[pymodule_export]
     use crate::scenario::{
-        arm_points, builtin_scenarios, controller_names, reference, scenario_schema, PyRefPoint,
-        PyScenario,
+        arm_points, builtin_scenarios, controller_names, reference, scenario_schema, PyScenario,
     };
 
     #[pymodule_export]
-    use crate::controllers::PyNativeController;
+    use crate::refpoint::PyRefPoint;
+
+    #[pymodule_export]
+    use crate::native::PyNativeController;
 
     #[pymodule_export]
     use crate::plant::PyPlant;

@@ -5,8 +5,6 @@
 //! Each call first runs the pending signal handlers ([`Signals::check`]); after a
 //! handler raised, the callable is not called again.
 
-use std::sync::{Arc, Mutex};
-
 use pyo3::prelude::*;
 
 use uamkit_core::disturbance::Disturbance;
@@ -16,30 +14,15 @@ use uamkit_core::sim::{LoadModel, Reference};
 use uamkit_core::trajectory::{RefPoint, Trajectory};
 
 use crate::convert::{state_array, vec3_arg};
-use crate::interrupt::Signals;
-use crate::scenario::PyRefPoint;
+use crate::interrupt::{keep, ErrorSlot, Signals};
+use crate::refpoint::PyRefPoint;
 
 fn nan3() -> Vec3 {
     Vec3::repeat(f64::NAN)
 }
 
-/// Where a callable leaves its exception (shared with the caller, who raises it).
-pub(crate) type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
-
 fn failed(slot: &ErrorSlot) -> bool {
     slot.lock().map(|e| e.is_some()).unwrap_or(true)
-}
-
-/// Keeps `e` in `slot` unless an earlier exception is there.
-pub(crate) fn keep(slot: &ErrorSlot, e: PyErr) {
-    if let Ok(mut s) = slot.lock() {
-        s.get_or_insert(e);
-    }
-}
-
-/// The first exception left in `slot`, if any.
-pub(crate) fn take(slot: &ErrorSlot) -> Option<PyErr> {
-    slot.lock().ok().and_then(|mut s| s.take())
 }
 
 /// A Python reference callable `f(t) -> RefPoint`.

@@ -12,7 +12,7 @@ use uamkit_core::sim::{Reading, Sensors};
 
 use crate::convert::{arr3, floats, real, state_array, state_of, vec3_arg, vec3_of};
 use crate::errors::to_py;
-use crate::parts::{take, ErrorSlot};
+use crate::interrupt::{take, ErrorSlot};
 use crate::scenario::PyScenario;
 
 fn quat_list(q: &UnitQuaternion<f64>) -> Vec<f64> {

@@ -11,10 +11,12 @@ use uamkit_core::sim::{self, Cancel, Log, SimOptions};
 
 use uamkit_core::control::Controller;
 
-use crate::controllers::{python_failure, PyController, PyNativeController};
+use crate::controllers::{python_failure, PyController};
 use crate::errors::{controller_error, to_py, to_py_prefixed};
 use crate::interrupt::{interruptible, is_control_flow, on_calling_thread, Signals};
-use crate::parts::{take, AnyLoads, AnyReference, ErrorSlot, PyLoads, PyReference};
+use crate::interrupt::{take, ErrorSlot};
+use crate::native::PyNativeController;
+use crate::parts::{AnyLoads, AnyReference, PyLoads, PyReference};
 use crate::scenario::PyScenario;
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
