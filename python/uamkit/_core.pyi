@@ -31,6 +31,7 @@ __all__ = [
     "Scenario",
     "NativeController",
     "Plant",
+    "Fleet",
     "Sensors",
     "to_toml_literal",
     "columns",
@@ -183,9 +184,10 @@ def euler_from_quat(q: _Vec) -> _F: ...
 def quat_from_euler(euler: _Vec) -> _F: ...
 
 # uamkit.envs (rust/uamkit-py/src/envs.rs): N vehicles of one task, stepped in one call.
+@final
 class Fleet:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         scenario: Scenario,
         num_envs: int,
         *,
@@ -200,7 +202,7 @@ class Fleet:
         max_distance: float,
         max_tilt: float,
         weights: tuple[float, float, float, float, float, float],
-    ) -> None: ...
+    ) -> Fleet: ...
     @property
     def num_envs(self) -> int: ...
     @property
