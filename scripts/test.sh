@@ -14,6 +14,8 @@ echo "== cargo test"
 cargo test --workspace --locked
 echo "== cargo build uamkit-core without default features (what the FMU links)"
 cargo build -p uamkit-core --no-default-features --locked
+echo "== cargo build uamkit-core with serde only (the derives without scenarios)"
+cargo build -p uamkit-core --no-default-features --features serde --locked
 echo "== ruff"
 .venv/bin/ruff check python tests benchmarks examples
 .venv/bin/ruff format --check python tests benchmarks examples

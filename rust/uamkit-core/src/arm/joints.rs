@@ -1,6 +1,6 @@
 //! Prescribed joint trajectories `θ(t)`, `θ̇(t)`, `θ̈(t)` (SPEC §2: the servos are ideal).
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::trajectory::{check_count, check_finite, check_knots, Piecewise};
@@ -29,9 +29,9 @@ pub struct JointState {
 /// across the first and last sample (C2 everywhere): the arm neither starts nor stops
 /// with a jerk of infinite size, and the vehicle's total momentum is continuous.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Interpolation {
     /// C2 spline per joint, rest to rest: cubic on every interior segment, quartic on
     /// the first and last segment (the extra degree carries the zero end rate and zero
@@ -49,10 +49,10 @@ pub enum Interpolation {
 
 /// A joint trajectory, as data (TOML `[arm.joints] type = "..."`).
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(
-    feature = "scenario",
+    feature = "serde",
     serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
 )]
 pub enum JointTrajectoryConfig {
@@ -74,7 +74,7 @@ pub enum JointTrajectoryConfig {
         /// One row of joint angles (rad) per sample time, each as long as the arm has joints.
         angles: Vec<Vec<f64>>,
         /// `"cubic"` (default) or `"quintic"`.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         interpolation: Interpolation,
     },
 }

@@ -2,7 +2,7 @@
 //! the body, with point masses at the segment midpoints and the payload at the last
 //! frame's origin. Kinematics are relative to the body frame B, expressed in B axes.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::{rot_x, Mat3, Vec3};
@@ -26,35 +26,35 @@ pub const MAX_MASSES: usize = MAX_FRAMES;
 
 /// One row of a modified-DH table: `T_{j-1,j} = RotX(α_{j-1}) TransX(a_{j-1}) RotZ(θ_j) TransZ(d_j)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct DhRow {
     /// `α_{j-1}`, rad.
     pub alpha: f64,
     /// `a_{j-1}`, m.
     pub a: f64,
     /// `d_j`, m.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub d: f64,
     /// Constant offset added to `θ_j`, rad (the whole `θ_j` for a fixed row).
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub theta: f64,
     /// Whether `θ_j` is an actuated joint (driven by the joint trajectory).
-    #[cfg_attr(feature = "scenario", serde(default = "yes"))]
+    #[cfg_attr(feature = "serde", serde(default = "yes"))]
     pub joint: bool,
 }
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 fn yes() -> bool {
     true
 }
 
 /// Mount of the arm's base frame 0 in the body frame B.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Mount {
     /// Translation of frame 0's origin, m (B).
     pub translation: [f64; 3],
@@ -64,21 +64,21 @@ pub struct Mount {
 
 /// The arm, as data (TOML `[arm]`).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct ArmConfig {
     /// DH table (paper Table 1 by default).
-    #[cfg_attr(feature = "scenario", serde(default = "ArmConfig::table1"))]
+    #[cfg_attr(feature = "serde", serde(default = "ArmConfig::table1"))]
     pub dh: Vec<DhRow>,
     /// Mount of frame 0 in B.
-    #[cfg_attr(feature = "scenario", serde(default = "ArmConfig::paper_mount"))]
+    #[cfg_attr(feature = "serde", serde(default = "ArmConfig::paper_mount"))]
     pub mount: Mount,
     /// Point masses at the midpoints of the segments `o1–o2, o2–o3, …`, kg.
-    #[cfg_attr(feature = "scenario", serde(default = "ArmConfig::paper_masses"))]
+    #[cfg_attr(feature = "serde", serde(default = "ArmConfig::paper_masses"))]
     pub link_masses: Vec<f64>,
     /// Joint trajectory.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub joints: JointTrajectoryConfig,
 }
 

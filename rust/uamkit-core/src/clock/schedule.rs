@@ -2,7 +2,7 @@
 //! outer controller, and one controller update with its output checks. The closed loop
 //! and the controller FMU both run their controllers through these functions.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Controller, Measured, OuterCommand};
@@ -12,9 +12,9 @@ use crate::{Error, Result};
 
 /// Step sizes of the multi-rate loop, s.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct Rates {
     /// Plant and inner (attitude) controller step, s.
     pub inner_dt: f64,

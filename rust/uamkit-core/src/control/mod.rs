@@ -24,13 +24,13 @@ macro_rules! controller_config {
     )*) => {
         /// A controller and its gains, as data (TOML `[controller] type = "..."`).
         #[derive(Debug, Clone, PartialEq)]
-        #[cfg_attr(feature = "scenario", derive(serde::Serialize, serde::Deserialize))]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
         #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-        #[cfg_attr(feature = "scenario", serde(tag = "type"))]
+        #[cfg_attr(feature = "serde", serde(tag = "type"))]
         pub enum ControllerConfig {
             $(
                 $(#[doc = $doc])*
-                #[cfg_attr(feature = "scenario", serde(rename = $name))]
+                #[cfg_attr(feature = "serde", serde(rename = $name))]
                 $variant($gains),
             )*
         }

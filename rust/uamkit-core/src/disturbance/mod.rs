@@ -2,7 +2,7 @@
 //! pure moment `τ_ext` in the body frame B (N·m), each a composable [`Profile`] of time,
 //! plus optional wind (Dryden turbulence, 1-cosine gust) turned into a force by linear drag.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
@@ -24,10 +24,10 @@ pub const DEFAULT_HORIZON: f64 = 100.0;
 
 /// A vector-valued function of time (units those of the quantity it drives).
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(
-    feature = "scenario",
+    feature = "serde",
     serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
 )]
 pub enum Profile {
@@ -53,7 +53,7 @@ pub enum Profile {
         /// Angular frequency per axis, rad/s.
         omega: [f64; 3],
         /// Phase per axis, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         phase: [f64; 3],
     },
     /// The sum of the terms.
@@ -160,19 +160,19 @@ impl Profile {
 
 /// Disturbance configuration of a scenario (TOML `[disturbance]`).
 #[derive(Debug, Clone, Default, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct DisturbanceConfig {
     /// External force on O, N, world frame.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub force: Profile,
     /// External pure moment, N·m, body frame.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub torque: Profile,
     /// Wind (none by default): adds the drag `c_d (v_wind(t) - V)` to `force`.
     #[cfg_attr(
-        feature = "scenario",
+        feature = "serde",
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub wind: Option<WindConfig>,

@@ -15,7 +15,7 @@
 //! every platform and dependency version). Between grid points the series is linearly
 //! interpolated (continuous in `t`); before 0 and after the grid it is held.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
@@ -30,25 +30,25 @@ pub const MAX_TURBULENCE_SAMPLES: usize = 10_000_000;
 
 /// Wind, as data (TOML `[disturbance.wind]`).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct WindConfig {
     /// Mean wind velocity, m/s (W).
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub mean: [f64; 3],
     /// Linear drag coefficient `c_d`, N·s/m (`F = c_d (v_wind - V)`); default 0.3.
-    #[cfg_attr(feature = "scenario", serde(default = "WindConfig::default_drag"))]
+    #[cfg_attr(feature = "serde", serde(default = "WindConfig::default_drag"))]
     pub drag_coefficient: f64,
     /// Dryden turbulence (none by default).
     #[cfg_attr(
-        feature = "scenario",
+        feature = "serde",
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub dryden: Option<DrydenConfig>,
     /// 1-cosine gust (none by default).
     #[cfg_attr(
-        feature = "scenario",
+        feature = "serde",
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub gust: Option<GustConfig>,
@@ -119,9 +119,9 @@ impl WindConfig {
 /// Dryden turbulence parameters (MIL-F-8785C low-altitude model, TOML
 /// `[disturbance.wind.dryden]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct DrydenConfig {
     /// Altitude `h` above ground, m; the low-altitude model's range 10–1000 ft
     /// (3.048–304.8 m).
@@ -132,10 +132,10 @@ pub struct DrydenConfig {
     /// scales into time scales (`T = L/V`).
     pub airspeed: f64,
     /// Seed of the white-noise generator (0 ≤ seed ≤ 2⁶³ - 1, so it fits a TOML integer).
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub seed: u64,
     /// Grid step of the generated series, s (default 0.001).
-    #[cfg_attr(feature = "scenario", serde(default = "DrydenConfig::default_dt"))]
+    #[cfg_attr(feature = "serde", serde(default = "DrydenConfig::default_dt"))]
     pub dt: f64,
 }
 
@@ -152,7 +152,7 @@ impl DrydenConfig {
     /// Default grid step, s.
     pub const DEFAULT_DT: f64 = 0.001;
 
-    #[cfg(feature = "scenario")]
+    #[cfg(feature = "serde")]
     fn default_dt() -> f64 {
         Self::DEFAULT_DT
     }
@@ -218,9 +218,9 @@ impl DrydenConfig {
 /// A 1-cosine gust (TOML `[disturbance.wind.gust]`):
 /// `v = A/2 (1 - cos(2π (t - t0)/duration))` for `t0 ≤ t ≤ t0 + duration`, zero otherwise.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct GustConfig {
     /// Start time, s.
     pub t0: f64,

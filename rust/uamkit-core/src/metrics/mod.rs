@@ -3,7 +3,7 @@
 //! the metric window `[metrics] from`, torque chatter and actuator saturation (measured
 //! at the inner rate by the loop, [`InnerStats`]).
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::Serialize;
 
 use crate::sim::Log;
@@ -69,7 +69,7 @@ pub fn rows_from(col: &[f64], width: usize, k0: usize) -> &[f64] {
 /// the paper's metrics), the chatter and saturation metrics over the inner steps that
 /// start in it; the settling times are measured from `t = 0` over every row.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize))]
+#[cfg_attr(feature = "serde", derive(Serialize))]
 pub struct Summary {
     /// RMSE of `X - X_d` per axis, m.
     pub position_rmse: [f64; 3],

@@ -2,7 +2,7 @@
 //! rotor model with a mixer, per-rotor thrust limits and first-order motor lag.
 
 use nalgebra::{Matrix4, Vector4};
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use super::Input;
@@ -11,9 +11,9 @@ use crate::{Error, Result};
 
 /// X-quad rotor model parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct RotorConfig {
     /// Distance from O to each rotor axis, m.
     pub arm_length: f64,
@@ -41,9 +41,9 @@ impl Default for RotorConfig {
 
 /// Actuator model, as data (TOML `[plant.actuators] type = "ideal" | "rotors"`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(tag = "type", rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", serde(tag = "type", rename_all = "kebab-case"))]
 pub enum ActuatorConfig {
     /// The commanded thrust and torques act exactly (paper).
     #[default]

@@ -9,7 +9,7 @@
 use std::sync::Arc;
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion};
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::arm::{ArmConfig, ArmKinematics, ArmModel};
@@ -30,9 +30,9 @@ pub use table::{ArmRecorder, ArmTable};
 
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum ThrustLine {
     /// Through the instantaneous system CoG (the paper's model, Eq. 2–3).
     #[default]
@@ -43,14 +43,14 @@ pub enum ThrustLine {
 
 /// A grasped payload: a point mass at the last DH frame's origin from `t_grasp` on.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Payload {
     /// Mass, kg.
     pub mass: f64,
     /// Time of the grasp, s (mass steps from 0 to `mass`).
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub t_grasp: f64,
 }
 
@@ -65,27 +65,27 @@ impl Default for Payload {
 
 /// Plant parameters, as data (TOML `[plant]`).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct PlantConfig {
     /// Body mass `m_b`, kg.
-    #[cfg_attr(feature = "scenario", serde(default = "PlantConfig::paper_body_mass"))]
+    #[cfg_attr(feature = "serde", serde(default = "PlantConfig::paper_body_mass"))]
     pub body_mass: f64,
     /// Diagonal of the body inertia `J_b` about O, kg·m² (B).
-    #[cfg_attr(feature = "scenario", serde(default = "PlantConfig::paper_inertia"))]
+    #[cfg_attr(feature = "serde", serde(default = "PlantConfig::paper_inertia"))]
     pub body_inertia: [f64; 3],
     /// Gravity, m/s².
-    #[cfg_attr(feature = "scenario", serde(default = "PlantConfig::gravity"))]
+    #[cfg_attr(feature = "serde", serde(default = "PlantConfig::gravity"))]
     pub gravity: f64,
     /// Thrust-line model.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub thrust_line: ThrustLine,
     /// Ideal-attitude mode (paper §IV-B): attitude set to the reference, `Ω = 0`.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub ideal_attitude: bool,
     /// Actuators.
-    #[cfg_attr(feature = "scenario", serde(default))]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub actuators: ActuatorConfig,
 }
 

@@ -2,7 +2,7 @@
 //! overrides ([`SensorsConfig`]), resolved into plain parameters ([`SensorSpec`]) and
 //! validated field by field against the run's inner step.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use super::profiles::Profile;
@@ -12,95 +12,95 @@ use crate::{Error, Result};
 
 /// Overrides of an inertial sensor's profile values (absent = the profile's).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct InertialConfig {
     /// White-noise density σ: rad/s/√Hz (gyro), m/s²/√Hz (accelerometer); >= 0.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub noise_density: Option<f64>,
     /// Bias random-walk density σ_b: rad/s/√s (gyro), m/s²/√s (accelerometer); >= 0.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub bias_walk: Option<f64>,
     /// Initial bias b₀ (B): rad/s (gyro), m/s² (accelerometer).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub bias0: Option<[f64; 3]>,
     /// Quantisation step (units of the sensor); 0 = none.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub quantization: Option<f64>,
     /// Saturation limit per axis (units of the sensor); 0 = none.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub saturation: Option<f64>,
     /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub latency: Option<f64>,
     /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub jitter: Option<u32>,
 }
 
 /// Overrides of the position/velocity source's profile values.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct PositionConfig {
     /// Sample rate, Hz (its period a multiple of `rates.inner_dt`); 0 = every inner step.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub rate: Option<f64>,
     /// Position noise σ_p per axis, m (W).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub sigma_position: Option<f64>,
     /// Velocity noise σ_v per axis, m/s (W).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub sigma_velocity: Option<f64>,
     /// Probability that a sample is lost (the last one is held), in [0, 1).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub dropout: Option<f64>,
     /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub latency: Option<f64>,
     /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub jitter: Option<u32>,
 }
 
 /// Overrides of the attitude source's and estimator's profile values.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct AttitudeConfig {
     /// `"truth+noise"` (the attitude source) or `"estimated"` (Mahony filter).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub mode: Option<AttitudeMode>,
     /// Rate of the attitude source, Hz (its period a multiple of `rates.inner_dt`);
     /// 0 = every inner step.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub rate: Option<f64>,
     /// Attitude-source noise σ_R per axis, rad (B).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub sigma: Option<f64>,
     /// Mahony proportional gain k_p, 1/s.
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub k_p: Option<f64>,
     /// Mahony integral (gyro-bias) gain k_i, 1/s².
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub k_i: Option<f64>,
     /// Latency of the attitude source, s: a multiple of `rates.inner_dt` in [0, 1].
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub latency: Option<f64>,
     /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
-    #[cfg_attr(feature = "scenario", serde(skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub jitter: Option<u32>,
 }
 
 /// The `[sensors]` table: a profile, a seed and overrides of the profile's values.
 /// Present, the controllers see measurements; absent, they see the true state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct SensorsConfig {
     /// The preset the fields below override: `ideal`, `mocap-lab` or `gnss-imu`.
     pub profile: Profile,

@@ -21,16 +21,16 @@
 //!   latency (PX4's default `EKF2_GPS_DELAY` is 110 ms), 1 % of fixes lost; yaw from a
 //!   magnetometer-aided heading at 50 Hz with ≈ 1° (0.02 rad) noise.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use super::spec::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
 
 /// A named preset of every sensor value (see the module docs for the sources).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "scenario", serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Profile {
     /// No noise, bias or latency, every stream at the inner rate, attitude `truth+noise`
     /// with σ_R = 0: the controllers see the true state, bit for bit.

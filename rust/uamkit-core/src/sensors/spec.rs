@@ -3,22 +3,22 @@
 //! the sensor models ([`Sensors`](super::Sensors)) run on. Plain data: no validation, no
 //! serde beyond [`AttitudeMode`]'s name.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// How the controllers' attitude is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum AttitudeMode {
     /// The attitude source: the true attitude turned by a small random rotation
     /// `exp([n_R]×)`, `n_R ~ N(0, σ_R² I)` (rad, B), at the source's rate.
     #[default]
-    #[cfg_attr(feature = "scenario", serde(rename = "truth+noise"))]
+    #[cfg_attr(feature = "serde", serde(rename = "truth+noise"))]
     TruthNoise,
     /// The [`Mahony`](super::Mahony) filter on the gyro and accelerometer, with yaw from
     /// the attitude source; initialised at the true attitude.
-    #[cfg_attr(feature = "scenario", serde(rename = "estimated"))]
+    #[cfg_attr(feature = "serde", serde(rename = "estimated"))]
     Estimated,
 }
 

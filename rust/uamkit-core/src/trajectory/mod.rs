@@ -3,7 +3,7 @@
 //! All positions are in the world frame W (ENU, m); velocities in m/s, accelerations
 //! in m/s²; yaw `ψ_d` in rad.
 
-#[cfg(feature = "scenario")]
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
@@ -22,10 +22,10 @@ pub use uamkit_control::RefPoint;
 /// Every variant has analytic first and second derivatives. Positions are in the world
 /// frame W (ENU, z up), m; times in s; yaw `ψ_d` in rad (held constant).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "scenario", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(
-    feature = "scenario",
+    feature = "serde",
     serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
 )]
 pub enum TrajectoryConfig {
@@ -34,10 +34,10 @@ pub enum TrajectoryConfig {
     /// Hold a fixed position (m, W) and yaw (rad).
     Hover {
         /// Position, m (W).
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         position: [f64; 3],
         /// Yaw, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         yaw: f64,
     },
     /// A horizontal circle `X_d = center + radius (cos ωt, sin ωt, 0)`: at
@@ -50,7 +50,7 @@ pub enum TrajectoryConfig {
         /// Angular rate `ω`, rad/s (sign = direction).
         omega: f64,
         /// Yaw, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         yaw: f64,
     },
     /// A helix: the [`TrajectoryConfig::Circle`] plus a vertical climb,
@@ -65,7 +65,7 @@ pub enum TrajectoryConfig {
         /// Vertical rate, m/s (W, + up).
         climb_rate: f64,
         /// Yaw, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         yaw: f64,
     },
     /// A figure eight (the 1:2 Lissajous curve, lemniscate of Gerono) in the horizontal
@@ -79,7 +79,7 @@ pub enum TrajectoryConfig {
         /// Angular rate `ω`, rad/s.
         omega: f64,
         /// Yaw, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         yaw: f64,
     },
     /// Waypoints `points[i]` (m, W) reached at `times[i]` (s), joined by minimum-jerk
@@ -91,7 +91,7 @@ pub enum TrajectoryConfig {
         /// Arrival times, s; strictly increasing, one per point.
         times: Vec<f64>,
         /// Yaw, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         yaw: f64,
     },
     /// User samples `pos[i]` (m, W) at `t[i]` (s), interpolated by a natural cubic spline
@@ -103,7 +103,7 @@ pub enum TrajectoryConfig {
         /// Positions, m (W); one per time.
         pos: Vec<[f64; 3]>,
         /// Yaw, rad.
-        #[cfg_attr(feature = "scenario", serde(default))]
+        #[cfg_attr(feature = "serde", serde(default))]
         yaw: f64,
     },
 }
