@@ -577,20 +577,7 @@ impl FloatingBase {
                  reactions)",
             ));
         }
-        if !(payload.mass.is_finite() && payload.mass >= 0.0) {
-            return Err(Error::invalid(
-                "payload.mass",
-                payload.mass,
-                "a finite mass >= 0 kg",
-            ));
-        }
-        if !(payload.t_grasp.is_finite() && payload.t_grasp >= 0.0) {
-            return Err(Error::invalid(
-                "payload.t_grasp",
-                payload.t_grasp,
-                "a finite time >= 0 s",
-            ));
-        }
+        payload.validate()?;
         let model = ArmModel::new(arm)?;
         let n = model.joint_count();
         let segments = arm.link_masses.len();

@@ -54,6 +54,28 @@ pub struct Payload {
     pub t_grasp: f64,
 }
 
+impl Payload {
+    /// Checks the mass (finite, >= 0 kg) and the grasp time (finite, >= 0 s); errors name
+    /// `payload.mass` / `payload.t_grasp`, the value and the range.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.mass.is_finite() && self.mass >= 0.0) {
+            return Err(Error::invalid(
+                "payload.mass",
+                self.mass,
+                "a finite mass >= 0 kg",
+            ));
+        }
+        if !(self.t_grasp.is_finite() && self.t_grasp >= 0.0) {
+            return Err(Error::invalid(
+                "payload.t_grasp",
+                self.t_grasp,
+                "a finite time >= 0 s",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for Payload {
     fn default() -> Self {
         Payload {
@@ -329,20 +351,7 @@ impl Plant {
     /// Builds a plant (validates every field).
     pub fn new(config: &PlantConfig, arm: &ArmConfig, payload: &Payload) -> Result<Self> {
         config.validate("plant")?;
-        if !(payload.mass.is_finite() && payload.mass >= 0.0) {
-            return Err(Error::invalid(
-                "payload.mass",
-                payload.mass,
-                "a finite mass >= 0 kg",
-            ));
-        }
-        if !(payload.t_grasp.is_finite() && payload.t_grasp >= 0.0) {
-            return Err(Error::invalid(
-                "payload.t_grasp",
-                payload.t_grasp,
-                "a finite time >= 0 s",
-            ));
-        }
+        payload.validate()?;
         Ok(Plant {
             config: config.clone(),
             arm: ArmModel::new(arm)?,
