@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 import uamkit
-from uamkit import _core, output
+from uamkit import _core, api, output
 from uamkit.output import OutputFolderError
+from uamkit.runs.overrides import with_overrides
 
 # --- discovery, scenarios ---------------------------------------------------------
 
@@ -91,7 +92,7 @@ def test_scenario_schema_is_the_cores() -> None:
 
 def test_overrides_rule_double_underscore_and_python_values() -> None:
     sc = uamkit.load_scenario("paper-attitude-s1")
-    got = uamkit._with_overrides(
+    got = with_overrides(
         sc,
         {"plant__body_mass": 2.0, "controller.tau_d": 0.07, "initial__position": [1, 2, 3]},
         "proposed",
@@ -99,10 +100,10 @@ def test_overrides_rule_double_underscore_and_python_values() -> None:
     assert got["plant"]["body_mass"] == 2.0
     assert got["controller"]["tau_d"] == 0.07 and got["controller"]["type"] == "proposed"
     assert got["initial"]["position"] == [1.0, 2.0, 3.0]
-    same = uamkit._with_overrides(sc, {"duration": 3.0}).to_dict()
+    same = with_overrides(sc, {"duration": 3.0}).to_dict()
     assert same["duration"] == 3.0 and same["controller"]["type"] == sc.controller
     # the controller type first, then the overrides: a gain of the new type is accepted
-    se3 = uamkit._with_overrides(sc, {"controller__k_x": 4.0}, "se3").to_dict()
+    se3 = with_overrides(sc, {"controller__k_x": 4.0}, "se3").to_dict()
     assert (se3["controller"]["type"], se3["controller"]["k_x"]) == ("se3", 4.0)
 
 
@@ -236,10 +237,10 @@ class Hold:
 
 
 def test_controller_names() -> None:
-    assert uamkit._controller_name(None) == ""
-    assert uamkit._controller_name("pid") == "pid"
-    assert uamkit._controller_name(uamkit.Baseline()) == "baseline"
-    assert uamkit._controller_name(Hold()) == "Hold"
+    assert api._controller_name(None) == ""
+    assert api._controller_name("pid") == "pid"
+    assert api._controller_name(uamkit.Baseline()) == "baseline"
+    assert api._controller_name(Hold()) == "Hold"
 
 
 def test_simulate_with_every_kind_of_controller() -> None:
@@ -279,16 +280,16 @@ def test_divergence_carries_the_partial_result() -> None:
 
 def test_batch_item_errors_are_exact() -> None:
     with pytest.raises(TypeError) as e:
-        uamkit._batch_item(("hover",))
+        api._batch_item(("hover",))
     assert str(e.value) == (
         "expected a scenario, (scenario, controller) or (scenario, controller, overrides), "
         "got a tuple of 1"
     )
     with pytest.raises(TypeError) as e:
-        uamkit._batch_item(("hover", None, {}, 4))
+        api._batch_item(("hover", None, {}, 4))
     assert str(e.value).endswith("got a tuple of 4")
     with pytest.raises(TypeError) as e:
-        uamkit._batch_item(("hover", "pid", [("duration", 1.0)]))
+        api._batch_item(("hover", "pid", [("duration", 1.0)]))
     assert str(e.value) == "overrides must be a mapping, got list"
 
     class NoInner:
@@ -298,7 +299,7 @@ def test_batch_item_errors_are_exact() -> None:
             return "<NoInner>"
 
     with pytest.raises(TypeError) as e:
-        uamkit._batch_item(("hover", NoInner()))
+        api._batch_item(("hover", NoInner()))
     assert str(e.value) == (
         "controller <NoInner> is neither a name, a NativeController nor an object with "
         "outer/inner methods (no `inner`)"
@@ -312,20 +313,20 @@ def test_batch_item_errors_are_exact() -> None:
             return "<NC>"
 
     with pytest.raises(TypeError, match=r"\(no `outer`\)$"):
-        uamkit._batch_item(("hover", NotCallable()))
+        api._batch_item(("hover", NotCallable()))
 
 
 def test_batch_items_of_every_form() -> None:
-    sc, obj = uamkit._batch_item("hover")
+    sc, obj = api._batch_item("hover")
     assert (sc.name, obj) == ("hover", None)
-    sc, obj = uamkit._batch_item(("hover", None))
+    sc, obj = api._batch_item(("hover", None))
     assert sc.controller == uamkit.load_scenario("hover").controller and obj is None
-    sc, obj = uamkit._batch_item(("hover", "se3", {"duration": 2.0}))
+    sc, obj = api._batch_item(("hover", "se3", {"duration": 2.0}))
     assert (sc.controller, sc.duration, obj) == ("se3", 2.0, None)
-    sc, obj = uamkit._batch_item(("hover", uamkit.Pid()))
+    sc, obj = api._batch_item(("hover", uamkit.Pid()))
     assert sc.controller == "pid" and obj is None
     hold = Hold()
-    sc, obj = uamkit._batch_item(("hover", hold, {"duration": 1.5}))
+    sc, obj = api._batch_item(("hover", hold, {"duration": 1.5}))
     assert obj is hold and sc.duration == 1.5
 
 

@@ -10,6 +10,7 @@ import pytest
 
 import uamkit
 from uamkit import _core, claims
+from uamkit.runs import batch
 
 KEYS = [v.key for v in claims.VARIANTS]
 
@@ -114,11 +115,11 @@ def test_run_variants_runs_what_is_not_given_in_chunks(monkeypatch: pytest.Monke
 
     # default: 4 per core; no core count: 4 at a time; no tick needed
     calls.clear()
-    monkeypatch.setattr(claims.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(batch.os, "cpu_count", lambda: 2)
     claims.run_variants([("paper-position", "position")], ["proposed", "baseline"])
     assert [len(c[0]) for c in calls] == [8, 8] and calls[0][1] is None
     calls.clear()
-    monkeypatch.setattr(claims.os, "cpu_count", lambda: None)
+    monkeypatch.setattr(batch.os, "cpu_count", lambda: None)
     claims.run_variants([("paper-position", "position")], ["proposed"], workers=None)
     assert [len(c[0]) for c in calls] == [4, 4]
 

@@ -18,9 +18,10 @@ import pytest
 import uamkit
 from uamkit import study
 from uamkit.output import OutputFolderError, read_manifest
+from uamkit.runs import backends, batch, overrides
+from uamkit.runs.metrics import all_columns, summary_row
+from uamkit.runs.sampling import draw
 from uamkit.study import execution as ex
-from uamkit.study.metrics import all_columns, summary_row
-from uamkit.study.sampling import draw
 from uamkit.study.spec import CampaignError, ControllerSpec, parse
 
 SOFT = ControllerSpec("soft", "se3", (("k_x", 4.0), ("k_v", [1.0, 2.0, 3.0])))
@@ -45,14 +46,16 @@ def doc(**changes: Any) -> dict[str, Any]:
 
 
 def test_overrides_in_order_as_toml_literals() -> None:
-    assert ex.sample_items(
+    assert overrides.sample_items(
         ["a", "b", "c", "d", "e"],
         [np.float64(0.1), np.int64(3), np.bool_(True), "x", 1.5],
     ) == [("a", "0.1"), ("b", "3"), ("c", "true"), ("d", '"x"'), ("e", "1.5")]
-    assert ex._py(np.float64(0.5)) == 0.5 and type(ex._py(np.float64(0.5))) is float
-    assert type(ex._py(np.int64(2))) is int and ex._py("s") == "s"
+    assert (
+        overrides.plain(np.float64(0.5)) == 0.5 and type(overrides.plain(np.float64(0.5))) is float
+    )
+    assert type(overrides.plain(np.int64(2))) is int and overrides.plain("s") == "s"
     with pytest.raises(ValueError):
-        ex.sample_items(["a"], [1.0, 2.0])
+        overrides.sample_items(["a"], [1.0, 2.0])
     assert ex.override_items(SOFT, [("duration", "1.0")], ["payload.mass"], [0.25]) == [
         ("duration", "1.0"),
         ("controller.k_x", "4.0"),
@@ -93,20 +96,20 @@ def test_the_rerun_command() -> None:
 
 
 def test_error_texts() -> None:
-    assert ex._error_text(ValueError("scenario #3: simulation  diverged\n  at t")) == (
+    assert batch._error_text(ValueError("scenario #3: simulation  diverged\n  at t")) == (
         "simulation diverged at t"
     )
-    assert ex._error_text(ValueError("scenario #3 without colon")) == "scenario #3 without colon"
-    assert ex._error_text(ValueError("other: scenario #1: x")) == "other: scenario #1: x"
-    assert ex._error_text(ValueError("scenario #1: a: b")) == "a: b"
+    assert batch._error_text(ValueError("scenario #3 without colon")) == "scenario #3 without colon"
+    assert batch._error_text(ValueError("other: scenario #1: x")) == "other: scenario #1: x"
+    assert batch._error_text(ValueError("scenario #1: a: b")) == "a: b"
 
 
 def test_study_run_error_pickles_with_its_usage() -> None:
-    e = ex.StudyRunError("boom")
+    e = backends.StudyRunError("boom")
     assert e.usage is False and str(e) == "boom" and isinstance(e, uamkit.UamkitError)
-    u = pickle.loads(pickle.dumps(ex.StudyRunError("bad address", usage=True)))
-    assert type(u) is ex.StudyRunError and str(u) == "bad address" and u.usage is True
-    assert ex.BACKENDS == ("local", "dask")
+    u = pickle.loads(pickle.dumps(backends.StudyRunError("bad address", usage=True)))
+    assert type(u) is backends.StudyRunError and str(u) == "bad address" and u.usage is True
+    assert backends.BACKENDS == ("local", "dask")
 
 
 def test_chunk_tasks_cover_the_samples_in_order() -> None:
@@ -287,7 +290,7 @@ def test_dask_default_tag_and_dead_workers(monkeypatch: pytest.MonkeyPatch) -> N
     client = FakeClient({"a": 1}, fail_on=1)
     monkeypatch.setattr(distributed, "as_completed", lambda futs: FakeAsCompleted(client, futs))
     done: list[int] = []
-    with pytest.raises(ex.StudyRunError) as e:
+    with pytest.raises(backends.StudyRunError) as e:
         ex.run_chunks(tasks(3), lambda t, rows: done.append(t.index), client=client)
     assert done == [0]
     killed = client.futures[1].fail
@@ -333,7 +336,7 @@ def fake_distributed(monkeypatch: pytest.MonkeyPatch) -> type[Recorder]:
 
 
 def test_dask_client_of_a_local_cluster(fake_distributed: type[Recorder]) -> None:
-    with ex.dask_client() as c:
+    with backends.dask_client() as c:
         assert c.kind == "Client"
     cluster_kw = {
         "n_workers": 2,
@@ -348,24 +351,24 @@ def test_dask_client_of_a_local_cluster(fake_distributed: type[Recorder]) -> Non
     assert kind == "Client" and args[0].kind == "LocalCluster" and kw == {}
     assert sorted(fake_distributed.closed) == ["Client", "LocalCluster"]
     fake_distributed.made.clear()
-    with ex.dask_client(workers=3, processes=False):
+    with backends.dask_client(workers=3, processes=False):
         pass
     assert fake_distributed.made[0][2] == {**cluster_kw, "n_workers": 3, "processes": False}
 
 
 def test_dask_client_of_a_scheduler(fake_distributed: type[Recorder]) -> None:
-    with ex.dask_client("tcp://h:1", timeout=2.5) as c:
+    with backends.dask_client("tcp://h:1", timeout=2.5) as c:
         assert c.kind == "Client"
     assert fake_distributed.made == [("Client", ("tcp://h:1",), {"timeout": "2.5s"})]
     assert fake_distributed.closed == ["Client"]
     fake_distributed.made.clear()
-    with ex.dask_client("tcp://h:1"):
+    with backends.dask_client("tcp://h:1"):
         pass
     assert fake_distributed.made[0][2] == {"timeout": "10.0s"}
     for exc in (OSError("no\n  route"), TimeoutError("no route"), ValueError("x"), TypeError("y")):
         fake_distributed.fail = exc
-        with pytest.raises(ex.StudyRunError) as e:
-            with ex.dask_client("tcp://h:1"):
+        with pytest.raises(backends.StudyRunError) as e:
+            with backends.dask_client("tcp://h:1"):
                 pass
         assert e.value.usage is True
         assert (
@@ -374,7 +377,7 @@ def test_dask_client_of_a_scheduler(fake_distributed: type[Recorder]) -> None:
         )
     # a client of your own is used as it is, whatever else is given
     mine = object()
-    with ex.dask_client("tcp://h:1", mine, 5) as c:
+    with backends.dask_client("tcp://h:1", mine, 5) as c:
         assert c is mine
 
 
@@ -382,13 +385,13 @@ def test_dask_client_without_distributed(monkeypatch: pytest.MonkeyPatch) -> Non
     import sys
 
     monkeypatch.setitem(sys.modules, "distributed", None)
-    with pytest.raises(ex.StudyRunError) as e:
-        with ex.dask_client():
+    with pytest.raises(backends.StudyRunError) as e:
+        with backends.dask_client():
             pass
     assert str(e.value) == "backend 'dask' needs dask.distributed: pip install 'uamkit[dask]'"
     assert e.value.usage is True
     mine = object()
-    with ex.dask_client(client=mine) as c:  # no import needed
+    with backends.dask_client(client=mine) as c:  # no import needed
         assert c is mine
 
 
@@ -405,12 +408,12 @@ def test_run_refuses_counts_below_one(name: str, tmp_path: Path) -> None:
 
 
 def test_run_refuses_backends(tmp_path: Path) -> None:
-    with pytest.raises(ex.StudyRunError) as e:
+    with pytest.raises(backends.StudyRunError) as e:
         study.run(doc(), tmp_path / "o", backend="spark")
     assert str(e.value) == "invalid value for `backend`: 'spark' (expected local or dask)"
     assert e.value.usage
     for kw in ({"scheduler": "tcp://h:1"}, {"client": object()}):
-        with pytest.raises(ex.StudyRunError) as e:
+        with pytest.raises(backends.StudyRunError) as e:
             study.run(doc(), tmp_path / "o", **kw)
         assert str(e.value) == "a scheduler or a client needs backend 'dask'" and e.value.usage
     assert not (tmp_path / "o").exists()
@@ -513,10 +516,10 @@ def test_run_dask_options_reach_the_client_and_chunks(
     assert [t.threads for t in recorded["tasks"]] == [2, 2, 2]
 
     def unreachable(*args: Any) -> Iterator[Any]:
-        raise ex.StudyRunError("cannot reach", usage=True)
+        raise backends.StudyRunError("cannot reach", usage=True)
 
     monkeypatch.setattr(study, "dask_client", unreachable)
-    with pytest.raises(ex.StudyRunError):
+    with pytest.raises(backends.StudyRunError):
         study.run(doc(), tmp_path / "q", backend="dask", scheduler="tcp://h:1")
     assert not (tmp_path / "q").exists()
 
@@ -564,13 +567,13 @@ def test_run_progress_bar(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
 
 
 def test_backend_problem_is_the_one_rule() -> None:
-    assert ex.backend_problem("local", None, None) is None
-    assert ex.backend_problem("dask", None, None) is None
-    assert ex.backend_problem("dask", "tcp://h:1", object()) is None
-    assert ex.backend_problem("Dask", None, None) == (
+    assert backends.backend_problem("local", None, None) is None
+    assert backends.backend_problem("dask", None, None) is None
+    assert backends.backend_problem("dask", "tcp://h:1", object()) is None
+    assert backends.backend_problem("Dask", None, None) == (
         "invalid value for `backend`: 'Dask' (expected local or dask)"
     )
     for scheduler, client in (("tcp://h:1", None), (None, object()), ("tcp://h:1", 1)):
-        assert ex.backend_problem("local", scheduler, client) == (
+        assert backends.backend_problem("local", scheduler, client) == (
             "a scheduler or a client needs backend 'dask'"
         )

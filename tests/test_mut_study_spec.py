@@ -12,14 +12,14 @@ from typing import Any
 import pytest
 
 import uamkit
+from uamkit.runs.metrics import known_metrics
+from uamkit.runs.sampling import Distribution
 from uamkit.study import spec
-from uamkit.study.metrics import known_metrics
 from uamkit.study.spec import (
     Campaign,
     CampaignError,
     ControllerSpec,
     Criterion,
-    Distribution,
     builtin_campaigns,
     load,
     parse,

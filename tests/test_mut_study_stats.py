@@ -12,8 +12,9 @@ import pytest
 from scipy import stats as sps
 from scipy.stats import qmc
 
-from uamkit.study import metrics, sampling, stats
-from uamkit.study.spec import Distribution
+from uamkit.runs import metrics, sampling
+from uamkit.runs.sampling import Distribution
+from uamkit.study import stats
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference, ranks, spearman, wilson
 
 # --- Wilson ----------------------------------------------------------------------------

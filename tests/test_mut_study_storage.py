@@ -16,8 +16,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from uamkit.output import OutputFolderError, read_manifest
+from uamkit.runs.metrics import all_columns
 from uamkit.study import storage
-from uamkit.study.metrics import all_columns
 from uamkit.study.spec import Campaign, parse
 from uamkit.study.storage import CampaignFolder, read_rows
 

@@ -14,9 +14,8 @@ import pytest
 
 import uamkit
 from uamkit import sweep as sw
-from uamkit.study.metrics import SCALAR_METRICS, VECTOR_METRICS, all_columns
-from uamkit.study.sampling import draw
-from uamkit.study.spec import Distribution
+from uamkit.runs.metrics import SCALAR_METRICS, VECTOR_METRICS, all_columns
+from uamkit.runs.sampling import Distribution, draw
 
 
 @pytest.mark.parametrize(

@@ -24,7 +24,7 @@ import tomllib
 
 import uamkit
 from uamkit import _core, tune
-from uamkit.study.metrics import all_columns, known_metrics
+from uamkit.runs.metrics import all_columns, known_metrics
 from uamkit.tune import folder as tfolder
 from uamkit.tune import report as treport
 from uamkit.tune import search as tsearch

@@ -13,8 +13,9 @@ from scipy import stats as sps
 
 from uamkit import study
 from uamkit.cli import main
-from uamkit.study import sampling
-from uamkit.study.spec import CampaignError, Distribution, parse
+from uamkit.runs import sampling
+from uamkit.runs.sampling import Distribution
+from uamkit.study.spec import CampaignError, parse
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference, spearman, wilson
 
 
@@ -342,11 +343,15 @@ def test_report_numbers_match_an_independent_computation(
     )
 
 
-@pytest.mark.parametrize("name", ["", ".spec", ".sampling", ".metrics", ".stats"])
+@pytest.mark.parametrize(
+    "name",
+    ["uamkit.study", "uamkit.study.spec", "uamkit.runs.sampling", "uamkit.runs.metrics"]
+    + ["uamkit.study.stats"],
+)
 def test_docstring_examples(name: str) -> None:
     import doctest
     import importlib
 
-    module = importlib.import_module(f"uamkit.study{name}")
+    module = importlib.import_module(name)
     result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 1 and result.failed == 0

@@ -27,7 +27,6 @@ controller is; negative: worse). The baseline "[23]" is our reconstruction (SPEC
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,7 +34,9 @@ from typing import Any
 import numpy as np
 
 import uamkit
-from uamkit import _core, limits
+from uamkit import limits
+from uamkit.runs.batch import chunk_size, summaries
+from uamkit.runs.overrides import with_overrides
 
 __all__ = [
     "VARIANTS",
@@ -109,7 +110,7 @@ def variant_scenario(variant: Variant, scenario: str, controller: str) -> uamkit
         xd0 = np.asarray(uamkit.reference(sc, 0.0).pos, dtype=float)
         start = xd0 + variant.initial_error * (x0 - xd0)
         overrides["initial.position"] = [float(v) for v in start]
-    return uamkit._with_overrides(sc, overrides, controller)
+    return with_overrides(sc, overrides, controller)
 
 
 def run_variants(
@@ -143,18 +144,13 @@ def run_variants(
                     out[key] = {"rmse": [float(x) for x in rmse]}
                 else:
                     todo.append((key, variant_scenario(v, scenario, c)))
-    size = max(1, workers or os.cpu_count() or 1) * 4
-    for i in range(0, len(todo), size):
-        chunk = todo[i : i + size]
-        items = _core.run_batch([sc for _, sc in chunk], workers, True, True)
-        for (key, _), item in zip(chunk, items, strict=True):
-            if isinstance(item, BaseException):
-                out[key] = {"error": " ".join(str(item).split()).split(": ", 1)[-1]}
-            else:
-                rmse = item["summary"][f"{metric_of[key[1]]}_rmse"]
-                out[key] = {"rmse": [float(x) for x in rmse]}
-        if tick is not None:
-            tick(len(chunk))
+    rows = summaries([sc for _, sc in todo], workers, chunk=chunk_size(workers), tick=tick)
+    for (key, _), row in zip(todo, rows, strict=True):
+        if row.summary is None:
+            out[key] = {"error": row.error}
+        else:
+            rmse = row.summary[f"{metric_of[key[1]]}_rmse"]
+            out[key] = {"rmse": [float(x) for x in rmse]}
     return out
 
 

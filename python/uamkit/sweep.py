@@ -18,9 +18,10 @@ reported before anything runs, naming the field.
 A sweep is the one-controller, in-memory front of the campaigns of :mod:`uamkit.study`
 (``uamkit study run``: several controllers on the same samples, Latin hypercube and
 Sobol sampling, a resumable Parquet dataset, Dask, a report): the samples are drawn by
-the same code (:func:`uamkit.study.sampling.draw`, plain Monte Carlo) and the metric
-columns are named by the same rule (:mod:`uamkit.study.metrics`), and a sample's values
-become overrides by the same function (:func:`uamkit.study.execution.sample_items`).
+the same code (:func:`uamkit.runs.sampling.draw`, plain Monte Carlo), the metric
+columns are named by the same rule (:mod:`uamkit.runs.metrics`), a sample's values
+become overrides by the same function (:func:`uamkit.runs.overrides.sample_items`) and
+the runs go through the same batch (:func:`uamkit.runs.batch.summaries`).
 """
 
 from __future__ import annotations
@@ -39,12 +40,12 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import uamkit
-from uamkit import _core, limits
+from uamkit import limits
 from uamkit.output import write_atomic
-from uamkit.study.execution import sample_items
-from uamkit.study.metrics import SCALAR_METRICS, VECTOR_METRICS, metric_columns
-from uamkit.study.sampling import draw
-from uamkit.study.spec import Distribution
+from uamkit.runs.batch import chunk_size, summaries
+from uamkit.runs.metrics import SCALAR_METRICS, VECTOR_METRICS, metric_columns
+from uamkit.runs.overrides import sample_items, with_overrides
+from uamkit.runs.sampling import Distribution, draw
 
 __all__ = [
     "SCALAR_METRICS",
@@ -130,7 +131,7 @@ class SweepResult:
         out = np.full(len(self), np.nan)
         for i, s in enumerate(self.summaries):
             # NaN for a failed sample, and for a metric its summary lacks (one written
-            # before the metric existed), as in uamkit.study.metrics.summary_row.
+            # before the metric existed), as in uamkit.runs.metrics.summary_row.
             v = None if s is None else s.get(name)
             if v is not None and axis is not None and name in VECTOR_METRICS:
                 v = v[axis]
@@ -184,7 +185,7 @@ def _cell(v: Any) -> Any:
 
 
 def _samples(vary: Mapping[str, Spec], n: int, seed: int) -> dict[str, Any]:
-    """The sweep's samples by the campaigns' sampling (:func:`uamkit.study.sampling.draw`,
+    """The sweep's samples by the campaigns' sampling (:func:`uamkit.runs.sampling.draw`,
     plain Monte Carlo): a range is a uniform distribution, a list a choice."""
     dists: list[Distribution] = []
     for key, spec in vary.items():
@@ -231,7 +232,7 @@ def sweep(
     limits.check("samples", samples, limits.SAMPLES)  # before anything is drawn
     if workers is not None:
         limits.check("workers", workers, limits.WORKERS)
-    base = uamkit._with_overrides(uamkit.load_scenario(scenario), overrides, controller)
+    base = with_overrides(uamkit.load_scenario(scenario), overrides, controller)
     params = _samples(vary, samples, seed)
     scs = []
     for i in range(samples):
@@ -244,20 +245,10 @@ def sweep(
                 f"sample {i}: {exc}", field=exc.field, value=exc.value, expected=exc.expected
             ) from exc
         scs.append(sc)
-    chunk = max(1, (workers or os.cpu_count() or 1) * 4)
-    summaries: list[dict[str, Any] | None] = []
-    errors: list[str | None] = []
     with tqdm(total=samples, desc="sweep", unit="run", disable=not progress, leave=False) as bar:
-        for start in range(0, samples, chunk):
-            part = scs[start : start + chunk]
-            for j, item in enumerate(_core.run_batch(part, workers, True, True)):
-                if isinstance(item, BaseException):
-                    summaries.append(None)
-                    # run_batch numbers the scenarios of its chunk; number the sample.
-                    msg = " ".join(str(item).split()).split(": ", 1)[-1]
-                    errors.append(f"sample {start + j}: {type(item).__name__}: {msg}")
-                else:
-                    summaries.append(dict(item["summary"]))
-                    errors.append(None)
-            bar.update(len(part))
-    return SweepResult(base, base.controller, seed, params, summaries, errors)
+        rows = summaries(scs, workers, chunk=chunk_size(workers), tick=bar.update)
+    errors = [
+        None if not r.failed else f"sample {i}: {r.error_type}: {r.error}"
+        for i, r in enumerate(rows)
+    ]
+    return SweepResult(base, base.controller, seed, params, [r.summary for r in rows], errors)

@@ -1,5 +1,5 @@
 """The study metrics of SPEC §6b reach every table of runs through the one naming rule
-(uamkit.study.metrics): Result.summary(), campaign rows, sweeps, the tuning objective's
+(uamkit.runs.metrics): Result.summary(), campaign rows, sweeps, the tuning objective's
 names and docs/results.md; the metric window `[metrics] from` changes the metrics and
 only them."""
 
@@ -13,7 +13,7 @@ import pytest
 
 import uamkit
 from uamkit import study
-from uamkit.study import metrics
+from uamkit.runs import metrics
 from uamkit.sweep import sweep
 from uamkit.tune.errors import TuneError
 from uamkit.tune.objective import parse_objective
@@ -143,7 +143,7 @@ def test_docs_results_metric_table_is_in_sync() -> None:
     assert begin in doc and end in doc
     table = doc.split(begin, 1)[1].split(end, 1)[0]
     assert table == metrics.metrics_markdown(), (
-        "regenerate docs/results.md's metric table from uamkit.study.metrics.metrics_markdown()"
+        "regenerate docs/results.md's metric table from uamkit.runs.metrics.metrics_markdown()"
     )
 
 

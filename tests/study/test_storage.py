@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from uamkit.output import OutputFolderError, read_manifest
-from uamkit.study.metrics import all_columns
+from uamkit.runs.metrics import all_columns
 from uamkit.study.spec import Campaign, parse
 from uamkit.study.storage import CampaignFolder, ChunkError, read_rows
 

@@ -28,7 +28,7 @@ from uamkit.cli.common import (
 )
 from uamkit.cli.scenario_args import _simulate, _simulate_or_partial, scenario_from_args
 from uamkit.output import staged_folder, write_atomic
-from uamkit.study.metrics import METRIC_UNITS
+from uamkit.runs.metrics import METRIC_UNITS
 
 TEXTS = Texts(
     help="simulate one scenario and print its summary",

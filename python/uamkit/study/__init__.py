@@ -14,9 +14,10 @@ on one machine or a Dask cluster, with a report (``docs/study.md``).
 (8, 2, 'complete')
 
 The pieces: :mod:`~uamkit.study.spec` (the campaign as data, validated),
-:mod:`~uamkit.study.sampling` (Monte Carlo, Latin hypercube, Sobol; the same samples
-for every controller), :mod:`~uamkit.study.execution` (chunks through the Rust
-``run_batch``; backends ``local`` and ``dask``), :mod:`~uamkit.study.storage` (the
+:mod:`~uamkit.study.execution` (a campaign's samples as chunks of runs), on the engine
+layer :mod:`uamkit.runs` (sampling: Monte Carlo, Latin hypercube, Sobol, the same samples
+for every controller; the Rust batch; metric columns; backends ``local`` and ``dask``),
+:mod:`~uamkit.study.storage` (the
 Parquet dataset and its manifest, resume), :mod:`~uamkit.study.report` (success rates,
 distributions, paired differences, worst samples, sensitivity).
 """
@@ -35,36 +36,47 @@ from typing import Any
 from tqdm import tqdm
 
 from uamkit import limits
+from uamkit.runs.backends import BACKENDS, StudyRunError, backend_problem, dask_client
+from uamkit.runs.sampling import draw
 from uamkit.study.execution import (
-    BACKENDS,
     ChunkTask,
-    StudyRunError,
-    backend_problem,
     chunk_tasks,
-    dask_client,
     rerun_command,
     run_chunk,
     run_chunks,
+    sample_scenario,
     validate_samples,
 )
 from uamkit.study.report import write_report
-from uamkit.study.sampling import draw
-from uamkit.study.spec import Campaign, CampaignError, builtin_campaigns, load, parse
+from uamkit.study.spec import (
+    Campaign,
+    CampaignError,
+    ControllerSpec,
+    builtin_campaigns,
+    load,
+    parse,
+)
 from uamkit.study.storage import CampaignFolder, read_rows
 
 __all__ = [
     "BACKENDS",
     "Campaign",
     "CampaignError",
+    "ChunkTask",
+    "ControllerSpec",
     "RunSummary",
     "StudyRunError",
     "builtin_campaigns",
+    "chunk_tasks",
     "load",
     "parse",
     "read_rows",
     "rerun_command",
     "run",
     "run_chunk",
+    "run_chunks",
+    "sample_scenario",
+    "validate_samples",
     "write_report",
 ]
 

@@ -41,8 +41,8 @@ from numpy.typing import NDArray
 import uamkit
 from uamkit import style
 from uamkit.output import staged_folder
+from uamkit.runs.metrics import metric_unit, metric_values
 from uamkit.study.execution import rerun_command, sample_scenario, shell_command
-from uamkit.study.metrics import metric_unit, metric_values
 from uamkit.study.spec import Campaign, parse
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference, spearman, wilson
 from uamkit.study.storage import REPORT, read_rows

@@ -39,7 +39,8 @@ else:  # pragma: no cover - Python 3.10
 
 import uamkit
 from uamkit import _core, limits
-from uamkit.study.metrics import known_metrics
+from uamkit.runs.metrics import known_metrics
+from uamkit.runs.sampling import Distribution
 
 __all__ = [
     "METHODS",
@@ -47,7 +48,6 @@ __all__ = [
     "Campaign",
     "ControllerSpec",
     "Criterion",
-    "Distribution",
     "builtin_campaigns",
     "difference",
     "load",
@@ -161,29 +161,6 @@ def _table(name: str, value: Any) -> Mapping[str, Any]:
     if not isinstance(value, Mapping):
         raise _bad(name, value, "a table")
     return value
-
-
-@dataclass(frozen=True)
-class Distribution:
-    """How one scenario field is sampled. ``kind``: ``uniform`` on ``[low, high]``,
-    ``normal`` (``mean``, ``std`` >= 0), ``log-uniform`` on ``[low, high]`` (0 < low),
-    ``choice`` (equally likely ``values``: numbers, booleans or strings of one type)."""
-
-    key: str
-    kind: str
-    low: float = 0.0
-    high: float = 0.0
-    mean: float = 0.0
-    std: float = 0.0
-    values: tuple[Any, ...] = ()
-
-    def to_doc(self) -> dict[str, Any]:
-        """The TOML/dict form."""
-        if self.kind == "choice":
-            return {"distribution": self.kind, "values": list(self.values)}
-        if self.kind == "normal":
-            return {"distribution": self.kind, "mean": self.mean, "std": self.std}
-        return {"distribution": self.kind, "low": self.low, "high": self.high}
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,7 @@ from uamkit.output import (
     write_atomic,
     writer_lock,
 )
-from uamkit.study.metrics import all_columns
+from uamkit.runs.metrics import all_columns
 from uamkit.study.spec import IDENTITY_FIELDS, Campaign, CampaignError, difference, parse
 
 __all__ = ["CampaignFolder", "ChunkError", "KIND", "check_chunk", "check_manifest", "read_rows"]

@@ -50,8 +50,8 @@ from tqdm import tqdm
 import uamkit
 from uamkit import limits
 from uamkit.output import writer_lock
-from uamkit.study.execution import backend_problem, dask_client
-from uamkit.study.spec import Campaign
+from uamkit.runs.backends import backend_problem, dask_client
+from uamkit.study import Campaign
 from uamkit.tune.errors import TuneError
 from uamkit.tune.evaluate import evaluate
 from uamkit.tune.folder import open_folder, record_finished
@@ -159,7 +159,7 @@ def _strip_tune(campaign: Any) -> Any:
     if isinstance(campaign, str | os.PathLike) and Path(campaign).is_file():
         doc = tomllib.loads(Path(campaign).read_text(encoding="utf-8"))
         if "tune" in doc:
-            from uamkit.study.spec import parse
+            from uamkit.study import parse
 
             return parse({k: v for k, v in doc.items() if k != "tune"}, base=Path(campaign).parent)
     return campaign

@@ -2,7 +2,7 @@
 
 A batch of trials is one campaign whose controllers are the trials (labels
 ``trial-K``, the same controller type, each with its gains as ``controller.*``
-overrides): it runs through :func:`uamkit.study.execution.run_chunks`, so the local
+overrides): it runs through :func:`uamkit.study.run_chunks`, so the local
 backend (rayon) and Dask work as for ``uamkit study``, and a run that diverges is a row
 with its error, not an exception. A Python controller class runs in this process, one
 run after another (each run a fresh instance with the trial's keyword arguments, and
@@ -18,14 +18,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import uamkit
-from uamkit.study.execution import (
-    ChunkTask,
-    chunk_tasks,
-    run_chunks,
-    sample_scenario,
-)
-from uamkit.study.metrics import all_columns, summary_row
-from uamkit.study.spec import ControllerSpec
+from uamkit.runs.metrics import all_columns, summary_row
+from uamkit.study import ChunkTask, ControllerSpec, chunk_tasks, run_chunks, sample_scenario
 from uamkit.tune.samples import SampleSet
 
 __all__ = ["evaluate"]

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uamkit.study.metrics import known_metrics, metric_values
+from uamkit.runs.metrics import known_metrics, metric_values
 from uamkit.tune.errors import TuneError
 
 __all__ = ["STATISTICS", "Objective", "Score", "parse_objective"]

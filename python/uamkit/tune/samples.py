@@ -20,9 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 import uamkit
-from uamkit.study.execution import validate_samples
-from uamkit.study.sampling import draw
-from uamkit.study.spec import Campaign, ControllerSpec, load
+from uamkit.runs.sampling import draw
+from uamkit.study import Campaign, ControllerSpec, load, validate_samples
 from uamkit.tune.errors import TuneError
 
 __all__ = ["SampleSet", "base_campaign", "sample_set"]

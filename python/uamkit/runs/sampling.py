@@ -1,5 +1,5 @@
-"""Drawing a campaign's samples: one parameter row per sample, the same rows for every
-controller (a paired comparison).
+"""Drawing samples (campaigns, sweeps, tuning sample sets): one parameter row per
+sample, the same rows for every controller (a paired comparison).
 
 The samples are first drawn in the unit hypercube ``[0, 1)^d`` (one dimension per varied
 field), seeded with ``numpy.random.default_rng(seed)``:
@@ -15,7 +15,6 @@ Each dimension is then mapped through its distribution's inverse CDF: ``uniform`
 ``mean + std Φ⁻¹(u)``; ``choice`` ``values[floor(u k)]`` of ``k`` values. The inverse
 CDF keeps the stratification of LHS and Sobol in every distribution.
 
->>> from uamkit.study.spec import Distribution
 >>> d = [Distribution("payload.mass", "uniform", low=0.0, high=1.5)]
 >>> rows = draw(d, 4, seed=1, method="lhs")
 >>> sorted(int(m // 0.375) for m in rows["payload.mass"])
@@ -27,14 +26,36 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from uamkit.study.spec import Distribution
+__all__ = ["Distribution", "draw", "unit_samples"]
 
-__all__ = ["draw", "unit_samples"]
+
+@dataclass(frozen=True)
+class Distribution:
+    """How one scenario field is sampled. ``kind``: ``uniform`` on ``[low, high]``,
+    ``normal`` (``mean``, ``std`` >= 0), ``log-uniform`` on ``[low, high]`` (0 < low),
+    ``choice`` (equally likely ``values``: numbers, booleans or strings of one type)."""
+
+    key: str
+    kind: str
+    low: float = 0.0
+    high: float = 0.0
+    mean: float = 0.0
+    std: float = 0.0
+    values: tuple[Any, ...] = ()
+
+    def to_doc(self) -> dict[str, Any]:
+        """The TOML/dict form."""
+        if self.kind == "choice":
+            return {"distribution": self.kind, "values": list(self.values)}
+        if self.kind == "normal":
+            return {"distribution": self.kind, "mean": self.mean, "std": self.std}
+        return {"distribution": self.kind, "low": self.low, "high": self.high}
 
 
 def unit_samples(n: int, d: int, *, seed: int, method: str) -> NDArray[np.float64]:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-import uamkit
+from uamkit.result import component_names
 
 __all__ = [
     "METRIC_AXES",
@@ -137,7 +137,7 @@ def metric_columns(name: str) -> list[str]:
     if name not in METRIC_AXES:
         return [name]
     column = METRIC_AXES[name]
-    return [f"{name}_{c[len(column) + 1 :]}" for c in uamkit.component_names(column)]
+    return [f"{name}_{c[len(column) + 1 :]}" for c in component_names(column)]
 
 
 def all_columns() -> list[str]:
