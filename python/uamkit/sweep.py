@@ -247,8 +247,8 @@ def sweep(
         scs.append(sc)
     with tqdm(total=samples, desc="sweep", unit="run", disable=not progress, leave=False) as bar:
         rows = summaries(scs, workers, chunk=chunk_size(workers), tick=bar.update)
+    # the batch numbers nothing; the error names the sample
     errors = [
-        None if not r.failed else f"sample {i}: {r.error_type}: {r.error}"
-        for i, r in enumerate(rows)
+        f"sample {i}: {r.error_type}: {r.error}" if r.failed else None for i, r in enumerate(rows)
     ]
     return SweepResult(base, base.controller, seed, params, [r.summary for r in rows], errors)
