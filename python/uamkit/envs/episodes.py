@@ -8,7 +8,7 @@ At every reset of a vehicle, from its generator ``rng`` (``numpy.random.Generato
    turbulence of the episode; the core derives the turbulence's seed from it);
 2. with a ``vary`` campaign, one sample of its ``vary`` table: ``draw(vary, 1,
    seed=rng.integers(0, 2**63), method="random")`` applied to the task's scenario by the
-   campaign's one override rule (``uamkit.study``);
+   campaign's one override rule (``uamkit.runs``);
 3. with an initial spread, ``rng.uniform(-1, 1, 12)`` scaled by the half-widths and
    added to the initial position, velocity, ZYX angles and body rates.
 """
@@ -94,8 +94,8 @@ class Episodes:
         initial = self.initial
         spread = self.task.initial
         if self.vary:
-            from uamkit.study.execution import sample_items
-            from uamkit.study.sampling import draw
+            from uamkit.runs.overrides import sample_items
+            from uamkit.runs.sampling import draw
 
             rows = draw(self.vary, 1, seed=int(rng.integers(0, 2**63)), method="random")
             keys = [d.key for d in self.vary]
