@@ -75,6 +75,7 @@ class Model:
     """Variables and token of one model, read from the library's own XML."""
 
     def __init__(self, lib: C.CDLL, model: str) -> None:
+        self.name = model
         xml = describe(lib, 3, model)
         root = ET.fromstring(xml)
         self.token = root.attrib["instantiationToken"].encode()
@@ -482,16 +483,23 @@ class Fuzzer:
         cb = Callbacks2(self.logger2, None, None, None, None)
         name = b"fuzz" if rng.random() > 0.02 else None
         mark = self.log.mark()
+        fmu_type = 1 if rng.random() > 0.03 else 0
         c = self.call(
             "fmi2Instantiate",
             name,
-            1 if rng.random() > 0.03 else 0,
+            fmu_type,
             guid,
             None,
             C.byref(cb),
             0,
             rng.random() < 0.5,
         )
+        if fmu_type == 0 and c and valid and name is not None:
+            # Model Exchange (the plant only; its sequences are not fuzzed here)
+            if model.name != "plant":
+                raise Oracle(f"fmi2Instantiate gave {model.name} a Model Exchange instance")
+            L.fmi2FreeInstance(c)
+            return
         if not (valid and name is not None) or not c:
             if c and not (valid and name is not None):
                 raise Oracle("fmi2Instantiate accepted a wrong GUID or name")

@@ -58,10 +58,10 @@ fn variability(v: &Var) -> &'static str {
     }
 }
 
-fn units_xml(table: &Table, out: &mut String) {
+fn units_xml(table: &Table, extra: &[&str], out: &mut String) {
     let used: Vec<&(&str, [i32; 4])> = UNITS
         .iter()
-        .filter(|(u, _)| table.vars.iter().any(|v| v.group.unit == *u))
+        .filter(|(u, _)| table.vars.iter().any(|v| v.group.unit == *u) || extra.contains(u))
         .collect();
     if used.is_empty() {
         return;
@@ -224,11 +224,19 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         header(kind),
         table.token
     ));
+    if kind == ModelKind::Plant {
+        out.push_str(&format!(
+            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
+            kind.model_identifier()
+        ));
+    }
     out.push_str(&format!(
         "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
         kind.model_identifier()
     ));
-    units_xml(table, &mut out);
+    let derivatives = crate::me::derivatives(kind);
+    let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
+    units_xml(table, &extra, &mut out);
     types_xml(kind, false, &mut out);
     categories_xml(&mut out);
     out.push_str(default_experiment(kind));
@@ -268,6 +276,22 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         }
         out.push_str("/>\n    </ScalarVariable>\n");
     }
+    for d in &derivatives {
+        out.push_str(&format!(
+            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real",
+            d.vr + 1,
+            xml_escape(&d.name),
+            d.vr,
+            xml_escape(&d.description),
+        ));
+        if !d.unit.is_empty() {
+            out.push_str(&format!(" unit=\"{}\"", xml_escape(&d.unit)));
+        }
+        out.push_str(&format!(
+            " derivative=\"{}\"/>\n    </ScalarVariable>\n",
+            d.state_vr + 1
+        ));
+    }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
     // FMI 2 refers to variables by their 1-based index in ModelVariables (= vr + 1).
     let index = |vrs: Vec<u32>| -> Vec<u32> { vrs.into_iter().map(|x| x + 1).collect() };
@@ -278,13 +302,30 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
             join(&index(deps(table, v.group.out_deps)))
         ));
     }
-    out.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+    out.push_str("    </Outputs>\n");
+    if !derivatives.is_empty() {
+        out.push_str("    <Derivatives>\n");
+        for d in &derivatives {
+            out.push_str(&format!(
+                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
+                d.vr + 1,
+                join(&index(d.dependencies.clone()))
+            ));
+        }
+        out.push_str("    </Derivatives>\n");
+    }
+    out.push_str("    <InitialUnknowns>\n");
     for v in outputs(table) {
         out.push_str(&format!(
             "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
             v.vr + 1,
             join(&index(deps(table, v.group.init_deps)))
         ));
+    }
+    // The derivatives' initial values depend on the start state, the inputs and most
+    // parameters: no `dependencies` attribute (= on every known).
+    for d in &derivatives {
+        out.push_str(&format!("      <Unknown index=\"{}\"/>\n", d.vr + 1));
     }
     out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     out
@@ -310,7 +351,7 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
         kind.model_identifier()
     ));
-    units_xml(table, &mut out);
+    units_xml(table, &[], &mut out);
     types_xml(kind, true, &mut out);
     categories_xml(&mut out);
     out.push_str(default_experiment(kind));

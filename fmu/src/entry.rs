@@ -88,7 +88,12 @@ macro_rules! shared_entry_points {
                 $crate::ffi::guard(
                     c,
                     stringify!($terminate),
-                    &[Phase::Step, Phase::StepFailed],
+                    &[
+                        Phase::Step,
+                        Phase::StepFailed,
+                        Phase::Event,
+                        Phase::Continuous,
+                    ],
                     |inst| {
                         inst.phase = Phase::Terminated;
                         inst.log(Status::Ok, stringify!($terminate));

@@ -1,6 +1,6 @@
-//! FMI 2.0 entry points (every function of `fmi2Functions.h`). Co-Simulation is
-//! implemented; Model Exchange functions and the unsupported optional ones log why and
-//! return `fmi2Error`.
+//! FMI 2.0 entry points (every function of `fmi2Functions.h`). Co-Simulation for every
+//! model, Model Exchange for the plant (the bodies in [`crate::me`]); the unsupported
+//! optional functions log why and return `fmi2Error`.
 //!
 //! Safety contract of every function here: the pointers are those the FMI 2.0
 //! standard describes (NULL where it allows a check is detected and reported; a
@@ -11,16 +11,25 @@ use std::ffi::{c_char, c_int, c_void};
 
 use crate::common::no_such_type;
 use crate::entry::{shared_entry_points, unsupported_entry_points};
-use crate::ffi::{c_str, guard};
+use crate::ffi::{c_str, guard, slice, slice_mut};
 use crate::instance::{Fmi2Logger, Instance, Logger, Phase, Status, ANY};
+use crate::me::GET_STATES;
 use crate::vars::{Kind, ModelKind};
 
 use Phase::*;
 
-const GET: &[Phase] = &[Initialization, Step, StepFailed, Terminated, Error];
-const SET_REAL: &[Phase] = &[Instantiated, Initialization, Step];
+const GET: &[Phase] = &[
+    Initialization,
+    Step,
+    StepFailed,
+    Terminated,
+    Error,
+    Event,
+    Continuous,
+];
+const SET_REAL: &[Phase] = &[Instantiated, Initialization, Step, Event, Continuous];
 const STATUS: &[Phase] = &[Step, StepFailed, Terminated];
-const ME: &str = "this FMU implements Co-Simulation only (no Model Exchange)";
+const SET_TIME: &[Phase] = &[Event, Continuous];
 
 /// `fmi2CallbackFunctions`.
 #[repr(C)]
@@ -98,7 +107,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         if functions.is_null() {
             return std::ptr::null_mut();
         }
-        if fmu_type != 1 {
+        if fmu_type != 0 && fmu_type != 1 {
             // SAFETY: `logger` and `env` are the host's own callback and environment, copied
             // from its callback struct; the callback is valid for the whole call.
             unsafe {
@@ -106,7 +115,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
                     logger,
                     env,
                     &name,
-                    &format!("fmi2Instantiate: fmuType = {fmu_type}: {ME}"),
+                    &format!(
+                        "fmi2Instantiate: fmuType = {fmu_type} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)"
+                    ),
                 )
             };
             return std::ptr::null_mut();
@@ -133,13 +144,30 @@ pub unsafe extern "C" fn fmi2Instantiate(
             };
             return std::ptr::null_mut();
         };
-        let inst = Instance::new(
+        if fmu_type == 0 && kind != ModelKind::Plant {
+            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
+            // from its callback struct; the callback is valid for the whole call.
+            unsafe {
+                early_log(
+                    logger,
+                    env,
+                    &name,
+                    &format!(
+                        "fmi2Instantiate: fmuType = fmi2ModelExchange: {} is Co-Simulation only (Model Exchange: uamkit_plant)",
+                        kind.model_identifier()
+                    ),
+                )
+            };
+            return std::ptr::null_mut();
+        }
+        let mut inst = Instance::new(
             false,
             kind,
             &name,
             Logger::Fmi2(logger, env),
             logging_on != 0,
         );
+        inst.me = fmu_type == 0;
         inst.log(
             Status::Ok,
             &format!(
@@ -371,16 +399,174 @@ shared_entry_points! {
 
 unsupported_entry_points! {
     fmi2GetDirectionalDerivative(_v_unknown: *const u32, _n_unknown: usize, _v_known: *const u32, _n_known: usize, _dv_known: *const f64, _dv_unknown: *mut f64) => "providesDirectionalDerivative=\"false\": the plant is a black-box RK4 integrator";
-    fmi2EnterEventMode() => ME;
-    fmi2NewDiscreteStates(_info: *mut c_void) => ME;
-    fmi2EnterContinuousTimeMode() => ME;
-    fmi2CompletedIntegratorStep(_no_set_prior: c_int, _enter_event_mode: *mut c_int, _terminate: *mut c_int) => ME;
-    fmi2SetTime(_time: f64) => ME;
-    fmi2SetContinuousStates(_x: *const f64, _nx: usize) => ME;
-    fmi2GetDerivatives(_dx: *mut f64, _nx: usize) => ME;
-    fmi2GetEventIndicators(_z: *mut f64, _ni: usize) => ME;
-    fmi2GetContinuousStates(_x: *mut f64, _nx: usize) => ME;
-    fmi2GetNominalsOfContinuousStates(_x: *mut f64, _nx: usize) => ME;
     fmi2SetRealInputDerivatives(_vr: *const u32, _nvr: usize, _order: *const c_int, _value: *const f64) => "canInterpolateInputs=\"false\": inputs are held constant over a step";
     fmi2GetRealOutputDerivatives(_vr: *const u32, _nvr: usize, _order: *const c_int, _value: *mut f64) => "maxOutputDerivativeOrder=\"0\"";
+}
+
+/// `fmi2EventInfo`.
+#[repr(C)]
+#[derive(Debug)]
+pub struct Fmi2EventInfo {
+    /// `newDiscreteStatesNeeded`.
+    pub new_discrete_states_needed: c_int,
+    /// `terminateSimulation`.
+    pub terminate_simulation: c_int,
+    /// `nominalsOfContinuousStatesChanged`.
+    pub nominals_changed: c_int,
+    /// `valuesOfContinuousStatesChanged`.
+    pub values_changed: c_int,
+    /// `nextEventTimeDefined`.
+    pub next_event_time_defined: c_int,
+    /// `nextEventTime`, s.
+    pub next_event_time: f64,
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterEventMode(c: *mut c_void) -> c_int {
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    unsafe {
+        guard(c, "fmi2EnterEventMode", &[Continuous], |inst| {
+            inst.me_enter_event_mode("fmi2EnterEventMode")
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: *mut c_void, info: *mut Fmi2EventInfo) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `info` is
+    // NULL (reported) or the host's writable fmi2EventInfo, written only after the
+    // NULL check.
+    unsafe {
+        guard(c, "fmi2NewDiscreteStates", &[Event], |inst| {
+            if info.is_null() {
+                return inst.error("fmi2NewDiscreteStates: fmi2EventInfo is NULL");
+            }
+            match inst.me_new_discrete_states("fmi2NewDiscreteStates") {
+                Ok(e) => {
+                    *info = Fmi2EventInfo {
+                        new_discrete_states_needed: 0,
+                        terminate_simulation: c_int::from(e.terminate),
+                        nominals_changed: 0,
+                        values_changed: 0,
+                        next_event_time_defined: c_int::from(e.next_event.is_some()),
+                        next_event_time: e.next_event.unwrap_or(0.0),
+                    };
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: *mut c_void) -> c_int {
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    unsafe {
+        guard(c, "fmi2EnterContinuousTimeMode", &[Event], |inst| {
+            inst.me_enter_continuous("fmi2EnterContinuousTimeMode")
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: *mut c_void,
+    _no_set_fmu_state_prior: c_int,
+    enter_event_mode: *mut c_int,
+    terminate_simulation: *mut c_int,
+) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); the two
+    // out-pointers are NULL (reported) or writable, written only after the NULL checks.
+    unsafe {
+        guard(c, "fmi2CompletedIntegratorStep", &[Continuous], |inst| {
+            if enter_event_mode.is_null() || terminate_simulation.is_null() {
+                return inst.error(
+                    "fmi2CompletedIntegratorStep: enterEventMode or terminateSimulation is NULL",
+                );
+            }
+            match inst.me_completed_step("fmi2CompletedIntegratorStep") {
+                Ok(stop) => {
+                    *enter_event_mode = 0;
+                    *terminate_simulation = c_int::from(stop);
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetTime(c: *mut c_void, time: f64) -> c_int {
+    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
+    // host has not freed; `guard` checks NULL, alignment and the magic before use.
+    unsafe {
+        guard(c, "fmi2SetTime", SET_TIME, |inst| {
+            inst.me_set_time("fmi2SetTime", time)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(
+    c: *mut c_void,
+    x: *const f64,
+    nx: usize,
+) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `x` is NULL
+    // (reported when `nx > 0`) or `nx` readable values (`slice` checks NULL and alignment).
+    unsafe {
+        guard(
+            c,
+            "fmi2SetContinuousStates",
+            &[Continuous],
+            |inst| match slice(inst, "fmi2SetContinuousStates", "x", x, nx) {
+                Ok(x) => inst.me_set_states("fmi2SetContinuousStates", x),
+                Err(s) => s,
+            },
+        )
+    }
+}
+
+/// Generates the ME getters of an array of `n` reals: the host's array is checked, then
+/// filled by the named `Instance` method.
+macro_rules! me_getter {
+    ($name:ident, $what:literal, $method:ident) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: *mut c_void, x: *mut f64, n: usize) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `x`
+            // is NULL (reported when `n > 0`) or `n` writable values (`slice_mut` checks
+            // NULL and alignment).
+            unsafe {
+                guard(c, stringify!($name), GET_STATES, |inst| {
+                    match slice_mut(inst, stringify!($name), $what, x, n) {
+                        Ok(x) => inst.$method(stringify!($name), x),
+                        Err(s) => s,
+                    }
+                })
+            }
+        }
+    };
+}
+
+me_getter!(fmi2GetContinuousStates, "x", me_get_states);
+me_getter!(fmi2GetDerivatives, "derivatives", me_get_derivatives);
+me_getter!(
+    fmi2GetNominalsOfContinuousStates,
+    "x_nominal",
+    me_get_nominals
+);
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(c: *mut c_void, _z: *mut f64, ni: usize) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `z` is not
+    // read or written (the model has no event indicators, `ni` must be 0).
+    unsafe {
+        guard(c, "fmi2GetEventIndicators", GET_STATES, |inst| {
+            inst.me_get_event_indicators("fmi2GetEventIndicators", ni)
+        })
+    }
 }

@@ -96,6 +96,10 @@ pub enum Phase {
     Terminated,
     /// After an internal failure: only reset, free, state and get calls remain.
     Error,
+    /// Model Exchange: Event Mode.
+    Event,
+    /// Model Exchange: Continuous-Time Mode.
+    Continuous,
 }
 
 impl Phase {
@@ -108,6 +112,8 @@ impl Phase {
             Phase::StepFailed => 3,
             Phase::Terminated => 4,
             Phase::Error => 5,
+            Phase::Event => 6,
+            Phase::Continuous => 7,
         }
     }
 
@@ -120,6 +126,8 @@ impl Phase {
             3 => Phase::StepFailed,
             4 => Phase::Terminated,
             5 => Phase::Error,
+            6 => Phase::Event,
+            7 => Phase::Continuous,
             _ => return None,
         })
     }
@@ -134,6 +142,8 @@ impl Phase {
             (Phase::StepFailed, true) => "Step Discarded",
             (Phase::Terminated, _) => "Terminated",
             (Phase::Error, _) => "Error",
+            (Phase::Event, _) => "Event Mode",
+            (Phase::Continuous, _) => "Continuous-Time Mode",
         }
     }
 }
@@ -146,6 +156,8 @@ pub const ANY: &[Phase] = &[
     Phase::StepFailed,
     Phase::Terminated,
     Phase::Error,
+    Phase::Event,
+    Phase::Continuous,
 ];
 
 /// The running model (after exitInitializationMode).
@@ -169,6 +181,13 @@ pub const MAX_NVR: usize = 1 << 20;
 /// Largest number of internal steps one doStep may take (a guard against host
 /// arguments that would stall the host for hours).
 pub const MAX_SUBSTEPS: f64 = 1e7;
+
+/// The error of Model Exchange with the plant's sensors on.
+pub const ME_SENSING: &str = "Model Exchange needs sensor_profile = off: the sensors \
+     (noise streams, latencies, the position rate) tick on the Co-Simulation grid \
+     start + n internal_step, which a Model Exchange integrator does not follow; use \
+     Co-Simulation for sensing";
+
 /// The error of `GetFMUstate` with the plant's sensors on: the sensor streams' state
 /// (generators, biases, delay lines, estimator) is not part of the serialized FMU state,
 /// so a restored run could not repeat bit for bit.
@@ -184,6 +203,8 @@ pub struct Instance {
     magic: u64,
     /// FMI 3 (else FMI 2).
     pub fmi3: bool,
+    /// Model Exchange (else Co-Simulation); only the plant offers it.
+    pub me: bool,
     /// The model.
     pub kind: ModelKind,
     /// Instance name as given (C string for the FMI 2 logger).
@@ -223,6 +244,7 @@ impl Instance {
         Instance {
             magic: MAGIC,
             fmi3,
+            me: false,
             kind,
             name: c_message(name, false),
             logger,
@@ -358,7 +380,7 @@ impl Instance {
     }
 
     /// Builds the model run from the current values.
-    fn build_run(&self) -> Result<Run, String> {
+    pub(crate) fn build_run(&self) -> Result<Run, String> {
         Ok(match self.kind {
             ModelKind::Plant => Run::Plant(Box::new(PlantRun::new(
                 &self.values,
@@ -374,6 +396,15 @@ impl Instance {
             ModelKind::Trivial => Run::Trivial(Box::new(TrivialRun::new(&self.values)?)),
             ModelKind::Reference => Run::Reference(Box::new(ReferenceRun::new(&self.values)?)),
         })
+    }
+
+    /// [`Instance::refresh`], or in Model Exchange the plant's outputs for the current
+    /// continuous state, inputs and time.
+    fn refresh_run(&mut self, run: &mut Run) -> Result<(), String> {
+        match (self.me, run) {
+            (true, Run::Plant(p)) => p.me_outputs(self.time, &mut self.values),
+            (_, run) => Self::refresh(run, self.time, &mut self.values),
+        }
     }
 
     /// Writes the outputs of `run` at the current time into `values`.
@@ -402,13 +433,18 @@ impl Instance {
             Ok(r) => r,
             Err(e) => return self.error(&format!("{fname}: {e}")),
         };
+        if let (true, Run::Plant(p)) = (self.me, &run) {
+            if p.sensing() {
+                return self.error(&format!("{fname}: {ME_SENSING}"));
+            }
+        }
         self.time = self.start_time;
-        if let Err(e) = Self::refresh(&mut run, self.time, &mut self.values) {
+        if let Err(e) = self.refresh_run(&mut run) {
             return self.error(&format!("{fname}: {e}"));
         }
         self.run = run;
         self.last_ok = self.time;
-        self.phase = Phase::Step;
+        self.phase = if self.me { Phase::Event } else { Phase::Step };
         self.log(
             Status::Ok,
             &format!("{fname}: initialized at t = {} s", self.time),
@@ -439,6 +475,12 @@ impl Instance {
                 Err(e) => Err(e),
             },
             Phase::Step => Self::refresh(&mut self.run, self.time, &mut self.values),
+            Phase::Event | Phase::Continuous => {
+                let mut run = std::mem::replace(&mut self.run, Run::None);
+                let r = self.refresh_run(&mut run);
+                self.run = run;
+                r
+            }
             _ => Ok(()),
         };
         result.map_err(|e| self.error(&format!("{fname}: cannot compute the outputs: {e}")))
@@ -468,6 +510,12 @@ impl Instance {
 
     /// Reads the values of `vrs` (all of type `kind`) into `out`.
     pub fn get(&mut self, fname: &str, vrs: &[u32], kind: Kind, out: &mut [f64]) -> Status {
+        if vrs
+            .iter()
+            .any(|vr| crate::me::is_derivative(self.kind, *vr))
+        {
+            return self.me_get_with_derivatives(fname, vrs, kind, out);
+        }
         if let Err(s) = self.lookup(fname, vrs, kind) {
             return s;
         }
@@ -504,7 +552,11 @@ impl Instance {
                 (g.causality, self.phase),
                 (
                     Causality::Input,
-                    Phase::Instantiated | Phase::Initialization | Phase::Step
+                    Phase::Instantiated
+                        | Phase::Initialization
+                        | Phase::Step
+                        | Phase::Event
+                        | Phase::Continuous
                 ) | (
                     Causality::Parameter,
                     Phase::Instantiated | Phase::Initialization
@@ -716,6 +768,23 @@ impl Instance {
                 c.core.out = *out;
             }
             _ => return Err("the model state does not fit the model".into()),
+        }
+        let me_phase = matches!(s.phase, Phase::Event | Phase::Continuous);
+        let cs_phase = matches!(s.phase, Phase::Step | Phase::StepFailed);
+        if (self.me && cs_phase) || (!self.me && me_phase) {
+            return Err(format!(
+                "the state was saved by an instance of the other interface (it is in state {}; \
+                 this instance is {})",
+                s.phase.name(self.fmi3),
+                if self.me {
+                    "Model Exchange"
+                } else {
+                    "Co-Simulation"
+                }
+            ));
+        }
+        if let Run::Plant(p) = &mut run {
+            p.me_sync(s.time);
         }
         self.phase = s.phase;
         self.time = s.time;

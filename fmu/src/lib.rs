@@ -2,7 +2,8 @@
 //!
 //! The uamkit plant and controllers as FMI 2.0 and FMI 3.0 Co-Simulation FMUs: one
 //! `cdylib` (`libuamkit_fmu.so`) exports every function of `fmi2Functions.h` and of
-//! `fmi3Functions.h`. The same binary serves every model — the plant
+//! `fmi3Functions.h`; the plant also offers FMI 2.0 Model Exchange ([`me`]). The same
+//! binary serves every model — the plant
 //! (`uamkit_plant`), the controllers (`uamkit_controller`) and a trivial first-order
 //! model (`uamkit_trivial`, the benchmark's reference for the per-step host overhead)
 //! — selected by the GUID / instantiation token given at instantiation; the packaging
@@ -38,12 +39,15 @@ pub mod ffi;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
+pub mod me;
 pub mod model;
 pub mod snapshot;
 pub mod vars;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_me;
 
 use std::ffi::{c_char, c_int};
 

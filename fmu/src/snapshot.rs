@@ -280,6 +280,8 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
     let fits = match phase {
         Phase::Instantiated | Phase::Initialization => run == RunState::None,
         Phase::Step | Phase::StepFailed | Phase::Terminated => run != RunState::None,
+        // Model Exchange: only the plant.
+        Phase::Event | Phase::Continuous => matches!(run, RunState::Plant(_)),
         Phase::Error => true,
     };
     if !fits {

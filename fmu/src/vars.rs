@@ -775,6 +775,8 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("N.s/m", [1, 0, -1, 0]),
     ("N.m/rad", [1, 2, -2, -1]),
     ("1/s2", [0, 0, -2, 0]),
+    // The Model Exchange derivative of Ω (`crate::me::derivatives`).
+    ("rad/s2", [0, 0, -2, 1]),
 ];
 
 /// One scalar variable of the expanded table.

@@ -418,6 +418,25 @@ pub struct PlantRun {
     /// The last reading (the measured outputs): the sensors' at the last sub-step's end,
     /// or without sensors the true state and specific force there.
     reading: Reading,
+    /// Model Exchange: the index of the first event (of the stepper's) not yet handled
+    /// in Event Mode.
+    me_event: usize,
+}
+
+/// Model Exchange: a time within this tolerance (relative, at least absolute for
+/// `|t| < 1` s) after an event is at the event (hosts compute event times in floating
+/// point).
+pub const ME_EVENT_TOL: f64 = 1e-9;
+
+/// The largest float below `t`.
+fn prev_float(t: f64) -> f64 {
+    if t > 0.0 {
+        f64::from_bits(t.to_bits() - 1)
+    } else if t == 0.0 {
+        -f64::MIN_POSITIVE
+    } else {
+        f64::from_bits(t.to_bits() + 1)
+    }
 }
 
 impl PlantRun {
@@ -560,7 +579,9 @@ impl PlantRun {
                 gyro: s.omega,
                 accel: Vec3::zeros(),
             },
+            me_event: 0,
         };
+        run.me_sync(start);
         let held = HeldLoads {
             force: v3(values, l.f_ext),
             torque: v3(values, l.tau_ext),
@@ -770,6 +791,108 @@ impl PlantRun {
             }
         }
         Ok(())
+    }
+
+    /// Model Exchange: the time at which the model is evaluated for the host's time `t`
+    /// (s). Mirrors the left-limit rule of the core's stepper: up to a time event not yet
+    /// handled in Event Mode the model sees the left limit there (no jump of the mass or
+    /// the loads before the event is announced), after it the new value.
+    fn me_time(&self, t: f64) -> f64 {
+        let times = self.stepper.events().times();
+        let t = match self.me_event.checked_sub(1).and_then(|i| times.get(i)) {
+            // at (or within the event tolerance below) a handled event: the right value
+            Some(&e) if t < e => e,
+            _ => t,
+        };
+        match times.get(self.me_event) {
+            Some(&e) if t >= e => prev_float(e),
+            _ => t,
+        }
+    }
+
+    /// Model Exchange: the derivative of the 13 continuous states (X, V, q, Ω: the
+    /// layout of [`State::to_vector`]) at the host's time `t` (s) with the inputs in
+    /// `values`: the core's [`Plant::derivative`] (the function every RK4 stage of the
+    /// Co-Simulation calls) with the built-in disturbance at `t` and the inputs `F_ext`,
+    /// `tau_ext`. Also refreshes the reading (the measured outputs: the truth at `t`,
+    /// the specific force from this derivative).
+    pub fn me_derivative(&mut self, t: f64, values: &[f64]) -> Result<[f64; 13], String> {
+        let te = self.me_time(t);
+        let (d, accel) = self.derivative_at(te, values)?;
+        let s = *self.stepper.state();
+        self.reading = Reading {
+            measured: s.measured(t),
+            gyro: s.omega,
+            accel,
+        };
+        Ok(d)
+    }
+
+    /// The derivative of the 13 continuous states at time `te` (s, as the model sees
+    /// it) for the current state and the inputs in `values`, and the specific force
+    /// there (m/s², B); nothing changes (a Co-Simulation get of `der(...)` reads it at
+    /// the communication point).
+    pub fn derivative_at(&mut self, te: f64, values: &[f64]) -> Result<([f64; 13], Vec3), String> {
+        let t = te;
+        let (u, held) = self.input(values)?;
+        let s = *self.stepper.state();
+        let (f_ext, tau_ext) = match &self.disturbance {
+            None => (held.force, held.torque),
+            Some(d) => (d.force(te, &s.v) + held.force, d.torque(te) + held.torque),
+        };
+        let d = self
+            .stepper
+            .plant_mut()
+            .derivative(te, &s, &u, &f_ext, &tau_ext)
+            .map_err(|e| format!("the plant derivative at t = {t} s failed: {e}"))?;
+        let g = self.stepper.plant().config().gravity;
+        let xdd = Vec3::new(d[3], d[4], d[5]);
+        let mut out = [0.0; 13];
+        out.copy_from_slice(d.as_slice());
+        Ok((out, s.q.inverse_transform_vector(&(xdd + g * Vec3::z()))))
+    }
+
+    /// Model Exchange: the outputs at the host's time `t` (s) for the current state and
+    /// inputs (the mass properties at the evaluation time of [`PlantRun::me_derivative`]).
+    pub fn me_outputs(&mut self, t: f64, values: &mut [f64]) -> Result<(), String> {
+        self.me_derivative(t, values)?;
+        let te = self.me_time(t);
+        self.write_outputs(te, values);
+        Ok(())
+    }
+
+    /// Model Exchange, Event Mode at the host's time `t` (s): every event at or before
+    /// `t` (within [`ME_EVENT_TOL`]) is handled from now on; returns the next time event
+    /// (the payload grasp, a disturbance step or sample knot: the events the
+    /// Co-Simulation grid splits at), None when there is none.
+    pub fn me_event_update(&mut self, t: f64) -> Option<f64> {
+        let times = self.stepper.events().times();
+        let tol = ME_EVENT_TOL * t.abs().max(1.0);
+        while times.get(self.me_event).is_some_and(|e| *e <= t + tol) {
+            self.me_event += 1;
+        }
+        times.get(self.me_event).copied()
+    }
+
+    /// Model Exchange: forgets which events were handled and handles those strictly
+    /// before `t` (s) (a restored FMU state; the start of a run).
+    pub fn me_sync(&mut self, t: f64) {
+        self.me_event = self.stepper.events().times().partition_point(|e| *e < t);
+    }
+
+    /// Model Exchange, completed integrator step: renormalises the quaternion (as every
+    /// Co-Simulation RK4 step does) and checks the divergence bounds; the error names the
+    /// variable, its value and its bound.
+    pub fn me_completed_step(&mut self, t: f64) -> Result<(), String> {
+        let s = State::from_vector(&self.stepper.state().to_vector());
+        self.stepper.set_state(s);
+        match s.check(self.stepper.bounds()) {
+            None => Ok(()),
+            Some((variable, value, bound)) => Err(format!(
+                "the state diverged at t = {t} s: {} = {value:e} (bound {bound:e})",
+                fmu_state_name(&variable)
+            )),
+        }
     }
 
     /// The plant state as 13 numbers (for snapshots).

@@ -1,0 +1,363 @@
+//! Model Exchange (FMI 2.0) of the plant: the version-independent operations on an
+//! [`Instance`] behind `fmi2SetTime`, `fmi2GetDerivatives`, `fmi2NewDiscreteStates`, ….
+//! The 13 continuous states are the core's [`State`](uamkit_core::plant::State) vector
+//! (X, V in m, m/s, W; q = (w, x, y, z); Ω in rad/s, B), their derivatives the core's
+//! plant derivative (see [`crate::model::PlantRun::me_derivative`]); the time events are
+//! the events the Co-Simulation grid splits at (payload grasp, disturbance steps and
+//! sample knots). No event indicators: the prescribed arm has no state events.
+
+use crate::instance::{Instance, Phase, Run, Status};
+
+/// Number of continuous states of the plant.
+pub const NX: usize = 13;
+
+/// Nominal values of the continuous states (all 1: positions of metres, velocities of
+/// m/s, a unit quaternion and rates of rad/s; the paper's flights stay within a few of
+/// each).
+pub const NOMINALS: [f64; NX] = [1.0; NX];
+
+/// The phases in which the continuous states, derivatives and nominals can be read
+/// (FMI 2.0 §3.2.3; in Initialization Mode they are those of the start values).
+pub const GET_STATES: &[Phase] = &[
+    Phase::Initialization,
+    Phase::Event,
+    Phase::Continuous,
+    Phase::Terminated,
+    Phase::Error,
+];
+
+/// The FMI 2 event information `fmi2NewDiscreteStates` reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventInfo {
+    /// The next time event, s (None: none).
+    pub next_event: Option<f64>,
+    /// Whether the model asks to terminate.
+    pub terminate: bool,
+}
+
+impl Instance {
+    /// Errors unless this is a Model Exchange instance.
+    fn me_only(&self, fname: &str) -> Result<(), Status> {
+        if self.me {
+            Ok(())
+        } else {
+            Err(self.error(&format!(
+                "{fname}: this instance was instantiated for Co-Simulation; Model Exchange \
+                 functions need an instance of fmuType = ModelExchange"
+            )))
+        }
+    }
+
+    /// Errors unless `n` is the number of continuous states.
+    fn me_count(&self, fname: &str, what: &str, n: usize, expected: usize) -> Result<(), Status> {
+        if n == expected {
+            Ok(())
+        } else {
+            Err(self.error(&format!(
+                "{fname}: {what} = {n}, but this model has {expected} (the plant's {NX} \
+                 continuous states X, V, q, omega; no event indicators)"
+            )))
+        }
+    }
+
+    /// Calls `f` on the plant run: the running one, or in Initialization Mode one built
+    /// from the current parameters (the start state).
+    fn with_plant<T>(
+        &mut self,
+        fname: &str,
+        f: impl FnOnce(&mut crate::model::PlantRun, f64, &mut [f64]) -> Result<T, String>,
+    ) -> Result<T, Status> {
+        let mut built;
+        let (run, time) = if self.phase == Phase::Initialization {
+            built = match self.build_run() {
+                Ok(r) => r,
+                Err(e) => return Err(self.error(&format!("{fname}: {e}"))),
+            };
+            (&mut built, self.start_time)
+        } else {
+            (&mut self.run, self.time)
+        };
+        let Run::Plant(p) = run else {
+            return Err(self.error(&format!("{fname}: the model is not initialized")));
+        };
+        match f(p, time, &mut self.values) {
+            Ok(x) => Ok(x),
+            Err(e) => Err(self.error(&format!("{fname}: {e}"))),
+        }
+    }
+
+    /// `SetTime`: the time of the next evaluations, s (finite).
+    pub fn me_set_time(&mut self, fname: &str, t: f64) -> Status {
+        if let Err(s) = self.me_only(fname) {
+            return s;
+        }
+        if !t.is_finite() {
+            return self.error(&format!("{fname}: time = {t} is not finite"));
+        }
+        self.time = t;
+        Status::Ok
+    }
+
+    /// `GetContinuousStates` into `x` (13 values).
+    pub fn me_get_states(&mut self, fname: &str, x: &mut [f64]) -> Status {
+        if let Err(s) = self
+            .me_only(fname)
+            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
+        {
+            return s;
+        }
+        match self.with_plant(fname, |p, _, _| Ok(p.state_vector())) {
+            Ok(y) => {
+                x.copy_from_slice(&y);
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    /// `SetContinuousStates` from `x` (13 finite values), bit for bit (the quaternion is
+    /// renormalised only at completed integrator steps).
+    pub fn me_set_states(&mut self, fname: &str, x: &[f64]) -> Status {
+        if let Err(s) = self
+            .me_only(fname)
+            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
+        {
+            return s;
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return self.error(&format!(
+                "{fname}: x[{i}] = {} is not finite (continuous states must be finite)",
+                x[i]
+            ));
+        }
+        let mut y = [0.0; NX];
+        y.copy_from_slice(x);
+        match self.with_plant(fname, |p, _, _| {
+            p.set_state_vector(&y);
+            Ok(())
+        }) {
+            Ok(()) => Status::Ok,
+            Err(s) => s,
+        }
+    }
+
+    /// `GetDerivatives` into `dx` (13 values) at the current time, state and inputs.
+    pub fn me_get_derivatives(&mut self, fname: &str, dx: &mut [f64]) -> Status {
+        if let Err(s) = self
+            .me_only(fname)
+            .and_then(|_| self.me_count(fname, "nx", dx.len(), NX))
+        {
+            return s;
+        }
+        match self.with_plant(fname, |p, t, values| p.me_derivative(t, values)) {
+            Ok(d) => {
+                dx.copy_from_slice(&d);
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    /// `GetNominalsOfContinuousStates` into `x` (13 values).
+    pub fn me_get_nominals(&mut self, fname: &str, x: &mut [f64]) -> Status {
+        if let Err(s) = self
+            .me_only(fname)
+            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
+        {
+            return s;
+        }
+        x.copy_from_slice(&NOMINALS);
+        Status::Ok
+    }
+
+    /// `GetEventIndicators`: the plant has none (`ni` must be 0).
+    pub fn me_get_event_indicators(&mut self, fname: &str, ni: usize) -> Status {
+        match self
+            .me_only(fname)
+            .and_then(|_| self.me_count(fname, "ni", ni, 0))
+        {
+            Ok(()) => Status::Ok,
+            Err(s) => s,
+        }
+    }
+
+    /// `EnterEventMode` (from Continuous-Time Mode).
+    pub fn me_enter_event_mode(&mut self, fname: &str) -> Status {
+        if let Err(s) = self.me_only(fname) {
+            return s;
+        }
+        self.phase = Phase::Event;
+        Status::Ok
+    }
+
+    /// `NewDiscreteStates` (Event Mode): handles the events at the current time and
+    /// reports the next one.
+    pub fn me_new_discrete_states(&mut self, fname: &str) -> Result<EventInfo, Status> {
+        self.me_only(fname)?;
+        let t = self.time;
+        let next = self.with_plant(fname, |p, _, _| Ok(p.me_event_update(t)))?;
+        self.log(
+            Status::Ok,
+            &format!("{fname}: event at t = {t} s; next time event: {next:?}"),
+        );
+        Ok(EventInfo {
+            next_event: next,
+            terminate: false,
+        })
+    }
+
+    /// `EnterContinuousTimeMode` (from Event Mode).
+    pub fn me_enter_continuous(&mut self, fname: &str) -> Status {
+        if let Err(s) = self.me_only(fname) {
+            return s;
+        }
+        self.phase = Phase::Continuous;
+        Status::Ok
+    }
+
+    /// `CompletedIntegratorStep`: renormalises the quaternion and checks the divergence
+    /// bounds; returns whether the simulation must terminate (a diverged state, logged
+    /// as a warning). Never asks for an event (no step events).
+    pub fn me_completed_step(&mut self, fname: &str) -> Result<bool, Status> {
+        self.me_only(fname)?;
+        let t = self.time;
+        let diverged = self.with_plant(fname, |p, _, _| Ok(p.me_completed_step(t).err()))?;
+        match diverged {
+            None => {
+                self.last_ok = t;
+                Ok(false)
+            }
+            Some(reason) => {
+                self.terminated_early = true;
+                self.log(
+                    Status::Warning,
+                    &format!("{fname}: terminate the simulation at t = {t} s: {reason}"),
+                );
+                Ok(true)
+            }
+        }
+    }
+}
+
+/// One derivative variable of the model description (`der(X[1])`, …): not in the
+/// variable table (its value references follow the table's, so the Co-Simulation
+/// variables and the token are unchanged), gettable through `fmi2GetReal` in both
+/// interfaces (Co-Simulation: at the communication point).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Derivative {
+    /// `der(<state>)`.
+    pub name: String,
+    /// Its value reference.
+    pub vr: u32,
+    /// The value reference of its state.
+    pub state_vr: u32,
+    /// Unit (the state's per second).
+    pub unit: String,
+    /// Description.
+    pub description: String,
+    /// The value references it depends on (states and inputs).
+    pub dependencies: Vec<u32>,
+}
+
+/// The state groups of the plant in the order of the state vector, with the unit of
+/// their derivatives.
+const STATES: [(&str, &str); 4] = [
+    ("X", "m/s"),
+    ("V", "m/s2"),
+    ("q", "1/s"),
+    ("omega", "rad/s2"),
+];
+
+/// The inputs of the plant (every derivative of V and Ω depends on them).
+const INPUTS: [&str; 5] = ["f", "tau", "rotor", "F_ext", "tau_ext"];
+
+/// The derivative variables of `kind` (empty unless the plant), in state-vector order.
+pub fn derivatives(kind: crate::vars::ModelKind) -> Vec<Derivative> {
+    if kind != crate::vars::ModelKind::Plant {
+        return Vec::new();
+    }
+    let table = kind.table();
+    let base = table.vars.len() as u32;
+    let all_states = table.vrs_of(&STATES.map(|(b, _)| b));
+    let mut out = Vec::with_capacity(NX);
+    for (group, unit) in STATES {
+        let vrs = table.vrs_of(&[group]);
+        for (i, state_vr) in vrs.iter().enumerate() {
+            let dependencies = match group {
+                // Ẋ = V
+                "X" => vec![table.vrs_of(&["V"])[i]],
+                // q̇ = q ⊗ (0, Ω) / 2
+                "q" => table.vrs_of(&["q", "omega"]),
+                // V̇, Ω̇: the whole state (the loads depend on V, the dynamics on q, Ω) and
+                // every input.
+                _ => {
+                    let mut d = all_states.clone();
+                    d.extend(table.vrs_of(&INPUTS));
+                    d.sort_unstable();
+                    d
+                }
+            };
+            let state = &table.vars[*state_vr as usize];
+            out.push(Derivative {
+                name: format!("der({})", state.name),
+                vr: base + out.len() as u32,
+                state_vr: *state_vr,
+                unit: unit.to_string(),
+                description: format!("Time derivative of {} (Model Exchange)", state.name),
+                dependencies,
+            });
+        }
+    }
+    out
+}
+
+/// Whether `vr` is a derivative variable of `kind` (see [`derivatives`]).
+pub fn is_derivative(kind: crate::vars::ModelKind, vr: u32) -> bool {
+    let n = kind.table().vars.len();
+    kind == crate::vars::ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX
+}
+
+impl Instance {
+    /// `GetReal` of value references among which are derivative variables: those from
+    /// the derivative at the current time, the others as every get.
+    pub fn me_get_with_derivatives(
+        &mut self,
+        fname: &str,
+        vrs: &[u32],
+        kind: crate::vars::Kind,
+        out: &mut [f64],
+    ) -> Status {
+        if kind != crate::vars::Kind::Real {
+            let vr = vrs.iter().find(|vr| is_derivative(self.kind, **vr));
+            return self.error(&format!(
+                "{fname}: value reference {} is a derivative, a Real variable, not a {kind:?} one",
+                vr.copied().unwrap_or_default()
+            ));
+        }
+        let mut dx = [0.0; NX];
+        if self.me {
+            let s = self.me_get_derivatives(fname, &mut dx);
+            if s != Status::Ok {
+                return s;
+            }
+        } else {
+            // Co-Simulation: the derivative at the communication point, nothing changed.
+            match self.with_plant(fname, |p, t, values| p.derivative_at(t, values)) {
+                Ok((d, _)) => dx = d,
+                Err(s) => return s,
+            }
+        }
+        let n = self.table().vars.len();
+        for (o, vr) in out.iter_mut().zip(vrs) {
+            if is_derivative(self.kind, *vr) {
+                *o = dx[*vr as usize - n];
+            } else {
+                let s = self.get(fname, &[*vr], kind, std::slice::from_mut(o));
+                if s != Status::Ok {
+                    return s;
+                }
+            }
+        }
+        Status::Ok
+    }
+}
