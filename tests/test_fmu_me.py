@@ -1,4 +1,4 @@
-"""FMI 2.0 Model Exchange of the plant FMU, run by fmpy's own integrators (CVode, Euler)
+"""FMI 2.0 and 3.0 Model Exchange of the plant FMU, run by fmpy's own integrators (CVode, Euler)
 against the native uamkit run: recorded controller inputs replayed as piecewise-constant
 input signals, a payload grasp and a disturbance step as time events."""
 
@@ -28,9 +28,9 @@ T_STEP = 1.2345
 DURATION = 4.0
 
 
-@pytest.fixture(scope="module")
-def plant(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(build_fmu(2, "plant", tmp_path_factory.mktemp("me")))
+@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+def plant(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> str:
+    return str(build_fmu(request.param, "plant", tmp_path_factory.mktemp("me")))
 
 
 def _case(name: str) -> dict[str, Any]:
@@ -114,7 +114,8 @@ def test_the_model_description_declares_both_interfaces(plant: str) -> None:
     assert deps["der(q[1])"] == {*STATE[6:]}
     assert {*INPUTS, "F_ext[1]", *STATE} <= deps["der(V[3])"]
     # the other models stay Co-Simulation only
-    ctrl = build_fmu(2, "controller", Path(plant).parent)
+    fmi = 3 if md.fmiVersion.startswith("3") else 2
+    ctrl = build_fmu(fmi, "controller", Path(plant).parent)
     assert read_model_description(str(ctrl)).modelExchange is None
 
 

@@ -605,7 +605,7 @@ def test_only_the_controller_has_direct_feedthrough(unpacked: dict[str, str]) ->
         assert (c.name, c.feedthrough, c.live, c.fmi3) == (model, want, False, False)
 
 
-#: The plant's continuous states (their derivatives are FMI 2 Model Exchange variables).
+#: The plant's continuous states (their derivatives are Model Exchange variables).
 _STATE = [
     *(f"X[{i}]" for i in (1, 2, 3)),
     *(f"V[{i}]" for i in (1, 2, 3)),
@@ -620,14 +620,11 @@ def test_variables_agree_with_fmpy_for_both_fmi_versions(
     for model, md in fmi2_models.items():
         two = ssp._variables(2, model, library)
         three = ssp._variables(3, model, library)
-        assert list(two) == [v.name for v in md.modelVariables]
-        # FMI 2 alone declares the plant's Model Exchange derivatives (locals, last)
+        assert list(two) == list(three) == [v.name for v in md.modelVariables]
+        # the plant's Model Exchange derivatives (locals, last)
         ders = [n for n in two if two[n].causality == "local"]
         assert ders == ([f"der({n})" for n in _STATE] if model == "plant" else [])
-        assert [n for n in two if n not in ders] == list(three)
         for v in md.modelVariables:
-            if v.name in ders:
-                continue
             items = (
                 {i.name: int(i.value) for i in v.declaredType.items}
                 if v.type == "Enumeration"

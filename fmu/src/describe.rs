@@ -347,11 +347,19 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         header(kind),
         table.token
     ));
+    if kind == ModelKind::Plant {
+        out.push_str(&format!(
+            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
+            kind.model_identifier()
+        ));
+    }
     out.push_str(&format!(
         "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
         kind.model_identifier()
     ));
-    units_xml(table, &[], &mut out);
+    let derivatives = crate::me::derivatives(kind);
+    let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
+    units_xml(table, &extra, &mut out);
     types_xml(kind, true, &mut out);
     categories_xml(&mut out);
     out.push_str(default_experiment(kind));
@@ -389,6 +397,16 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         }
         out.push_str("/>\n");
     }
+    for d in &derivatives {
+        out.push_str(&format!(
+            "    <Float64 name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\" unit=\"{}\" derivative=\"{}\"/>\n",
+            xml_escape(&d.name),
+            d.vr,
+            xml_escape(&d.description),
+            xml_escape(&d.unit),
+            d.state_vr
+        ));
+    }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     for v in outputs(table) {
         out.push_str(&format!(
@@ -397,11 +415,25 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
             join(&deps(table, v.group.out_deps))
         ));
     }
+    for d in &derivatives {
+        out.push_str(&format!(
+            "    <ContinuousStateDerivative valueReference=\"{}\" dependencies=\"{}\"/>\n",
+            d.vr,
+            join(&d.dependencies)
+        ));
+    }
     for v in outputs(table) {
         out.push_str(&format!(
             "    <InitialUnknown valueReference=\"{}\" dependencies=\"{}\"/>\n",
             v.vr,
             join(&deps(table, v.group.init_deps))
+        ));
+    }
+    // (on every known, as in FMI 2)
+    for d in &derivatives {
+        out.push_str(&format!(
+            "    <InitialUnknown valueReference=\"{}\"/>\n",
+            d.vr
         ));
     }
     out.push_str("  </ModelStructure>\n</fmiModelDescription>\n");

@@ -1,5 +1,6 @@
 //! FMI 3.0 entry points (every function of `fmi3Functions.h`). Co-Simulation without
-//! Event Mode is implemented; Model Exchange, Scheduled Execution, clocks,
+//! Event Mode for every model and Model Exchange for the plant (the bodies in
+//! [`crate::me`]) are implemented; Scheduled Execution, clocks,
 //! configuration mode, derivatives and the types the models do not use log why and
 //! return `fmi3Error`.
 //!
@@ -11,7 +12,7 @@ use std::ffi::{c_char, c_int, c_void};
 
 use crate::common::no_such_type;
 use crate::entry::{shared_entry_points, unsupported_entry_points};
-use crate::ffi::{c_str, guard};
+use crate::ffi::{c_str, guard, slice, slice_mut};
 use crate::instance::{Fmi3Logger, Instance, Logger, Phase, Status, ANY};
 use crate::vars::{Causality, Kind, ModelKind};
 
@@ -24,9 +25,10 @@ const GET: &[Phase] = &[
     StepFailed,
     Terminated,
     Error,
+    Event,
+    Continuous,
 ];
-const SET: &[Phase] = &[Instantiated, Initialization, Step];
-const ME: &str = "this FMU implements Co-Simulation only (no Model Exchange)";
+const SET: &[Phase] = &[Instantiated, Initialization, Step, Event, Continuous];
 const SE: &str = "this FMU implements Co-Simulation only (no Scheduled Execution)";
 const CLOCKS: &str = "the model has no clocks";
 
@@ -44,18 +46,55 @@ fn early_log(logger: Option<Fmi3Logger>, env: *mut c_void, msg: &str) {
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateModelExchange(
-    _instance_name: *const c_char,
-    _token: *const c_char,
+    instance_name: *const c_char,
+    token: *const c_char,
     _resource_path: *const c_char,
     _visible: u8,
-    _logging_on: u8,
+    logging_on: u8,
     env: *mut c_void,
     log: Option<Fmi3Logger>,
 ) -> *mut c_void {
-    let _ = std::panic::catch_unwind(|| {
-        early_log(log, env, &format!("fmi3InstantiateModelExchange: {ME}"))
+    let result = std::panic::catch_unwind(|| {
+        let fname = "fmi3InstantiateModelExchange";
+        // SAFETY: `instance_name` is NULL (reported) or a NUL-terminated string the host
+        // keeps alive for this call; `c_str` copies it.
+        let Some(name) = (unsafe { c_str(instance_name) }) else {
+            early_log(
+                log,
+                env,
+                &format!("{fname}: instanceName is NULL or not UTF-8"),
+            );
+            return std::ptr::null_mut();
+        };
+        // SAFETY: NULL or a NUL-terminated string alive for this call; `c_str` copies it.
+        let token = unsafe { c_str(token) }.unwrap_or_default();
+        let plant = ModelKind::Plant;
+        if token != plant.table().token {
+            let other = ModelKind::ALL
+                .into_iter()
+                .find(|k| k.table().token == token);
+            let msg = match other {
+                Some(k) => format!(
+                    "{fname}: {} is Co-Simulation only (Model Exchange: uamkit_plant)",
+                    k.model_identifier()
+                ),
+                None => format!(
+                    "{fname}: wrong instantiationToken \"{token}\" (Model Exchange: uamkit_plant {})",
+                    plant.table().token
+                ),
+            };
+            early_log(log, env, &msg);
+            return std::ptr::null_mut();
+        }
+        let mut inst = Instance::new(true, plant, &name, Logger::Fmi3(log, env), logging_on != 0);
+        inst.me = true;
+        inst.log(
+            Status::Ok,
+            &format!("{fname}: uamkit_plant instance \"{name}\""),
+        );
+        Box::into_raw(Box::new(inst)) as *mut c_void
     });
-    std::ptr::null_mut()
+    result.unwrap_or(std::ptr::null_mut())
 }
 
 #[no_mangle]
@@ -233,8 +272,15 @@ pub unsafe extern "C" fn fmi3SetBinary(
     unsafe { no_such_type(c, "fmi3SetBinary", SET, "Binary", vr, nvr) }
 }
 
-/// The output scalars that `vr` depends on, or an error message when `vr` is no output.
+/// The scalars that the output or state derivative `vr` depends on, or an error message
+/// when `vr` is neither.
 fn dependencies(inst: &Instance, vr: u32) -> Result<Vec<u32>, String> {
+    if let Some(d) = crate::me::derivatives(inst.kind)
+        .into_iter()
+        .find(|d| d.vr == vr)
+    {
+        return Ok(d.dependencies);
+    }
     let table = inst.table();
     match table.get(vr) {
         Some(v) if v.group.causality == Causality::Output => Ok(table.vrs_of(v.group.out_deps)),
@@ -408,7 +454,6 @@ shared_entry_points! {
 }
 
 unsupported_entry_points! {
-    fmi3EnterEventMode() => "hasEventMode=\"false\"";
     fmi3GetClock(_vr: *const u32, _nvr: usize, _values: *mut u8) => CLOCKS;
     fmi3SetClock(_vr: *const u32, _nvr: usize, _values: *const u8) => CLOCKS;
     fmi3GetDirectionalDerivative(_unknowns: *const u32, _n_unknowns: usize, _knowns: *const u32, _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64, _n_sensitivity: usize) => NO_DERIVATIVES;
@@ -424,17 +469,230 @@ unsupported_entry_points! {
     fmi3SetShiftDecimal(_vr: *const u32, _nvr: usize, _shifts: *const f64) => CLOCKS;
     fmi3SetShiftFraction(_vr: *const u32, _nvr: usize, _counters: *const u64, _resolutions: *const u64) => CLOCKS;
     fmi3EvaluateDiscreteStates() => "providesEvaluateDiscreteStates=\"false\"";
-    fmi3UpdateDiscreteStates(_discrete_states_need_update: *mut u8, _terminate: *mut u8, _nominals_changed: *mut u8, _values_changed: *mut u8, _next_event_time_defined: *mut u8, _next_event_time: *mut f64) => "hasEventMode=\"false\"";
-    fmi3EnterContinuousTimeMode() => ME;
-    fmi3CompletedIntegratorStep(_no_set: u8, _enter_event_mode: *mut u8, _terminate: *mut u8) => ME;
-    fmi3SetTime(_time: f64) => ME;
-    fmi3SetContinuousStates(_x: *const f64, _n: usize) => ME;
-    fmi3GetContinuousStateDerivatives(_dx: *mut f64, _n: usize) => ME;
-    fmi3GetEventIndicators(_z: *mut f64, _n: usize) => ME;
-    fmi3GetContinuousStates(_x: *mut f64, _n: usize) => ME;
-    fmi3GetNominalsOfContinuousStates(_x: *mut f64, _n: usize) => ME;
-    fmi3GetNumberOfEventIndicators(_n: *mut usize) => ME;
-    fmi3GetNumberOfContinuousStates(_n: *mut usize) => ME;
     fmi3GetOutputDerivatives(_vr: *const u32, _nvr: usize, _orders: *const i32, _values: *mut f64, _n: usize) => "maxOutputDerivativeOrder=\"0\"";
     fmi3ActivateModelPartition(_clock: u32, _time: f64) => SE;
 }
+
+/// Runs `f` on a Model Exchange instance in one of `allowed`; a Co-Simulation instance
+/// gets the Co-Simulation reason (`hasEventMode="false"`: no Event Mode, no continuous
+/// time) without a phase check.
+///
+/// # Safety
+/// `c` NULL or a live instance of ours.
+unsafe fn me_call(
+    c: *mut c_void,
+    fname: &str,
+    allowed: &[Phase],
+    f: impl FnOnce(&mut Instance) -> Status,
+) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances (this function's contract); `guard`
+    // checks NULL, alignment and the magic.
+    unsafe {
+        guard(c, fname, ANY, |inst| {
+            if !inst.me {
+                return inst.error(&format!(
+                    "{fname}: this is a Co-Simulation instance (hasEventMode=\"false\"); \
+                     Model Exchange needs fmi3InstantiateModelExchange (uamkit_plant)"
+                ));
+            }
+            if let Err(s) = inst.check(fname, allowed) {
+                return s;
+            }
+            f(inst)
+        })
+    }
+}
+
+/// Writes `v` to a host flag pointer (checked for NULL by the caller).
+unsafe fn put<T>(p: *mut T, v: T) {
+    // SAFETY: the caller checked `p` for NULL; it is the host's writable out-argument.
+    unsafe { *p = v }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterEventMode(c: *mut c_void) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances.
+    unsafe {
+        me_call(c, "fmi3EnterEventMode", &[Continuous], |inst| {
+            inst.me_enter_event_mode("fmi3EnterEventMode")
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+    c: *mut c_void,
+    discrete_states_need_update: *mut u8,
+    terminate: *mut u8,
+    nominals_changed: *mut u8,
+    values_changed: *mut u8,
+    next_event_time_defined: *mut u8,
+    next_event_time: *mut f64,
+) -> c_int {
+    let fname = "fmi3UpdateDiscreteStates";
+    // SAFETY: `c` is NULL or one of our instances; the out-pointers are NULL (reported)
+    // or writable, written only after the NULL checks.
+    unsafe {
+        me_call(c, fname, &[Event], |inst| {
+            let flags = [
+                discrete_states_need_update,
+                terminate,
+                nominals_changed,
+                values_changed,
+                next_event_time_defined,
+            ];
+            if flags.iter().any(|p| p.is_null()) || next_event_time.is_null() {
+                return inst.error(&format!("{fname}: an output argument is NULL"));
+            }
+            match inst.me_new_discrete_states(fname) {
+                Ok(e) => {
+                    put(discrete_states_need_update, 0);
+                    put(terminate, u8::from(e.terminate));
+                    put(nominals_changed, 0);
+                    put(values_changed, 0);
+                    put(next_event_time_defined, u8::from(e.next_event.is_some()));
+                    put(next_event_time, e.next_event.unwrap_or(0.0));
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: *mut c_void) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances.
+    unsafe {
+        me_call(c, "fmi3EnterContinuousTimeMode", &[Event], |inst| {
+            inst.me_enter_continuous("fmi3EnterContinuousTimeMode")
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
+    c: *mut c_void,
+    _no_set_fmu_state_prior: u8,
+    enter_event_mode: *mut u8,
+    terminate: *mut u8,
+) -> c_int {
+    let fname = "fmi3CompletedIntegratorStep";
+    // SAFETY: `c` is NULL or one of our instances; the two out-pointers are NULL
+    // (reported) or writable, written only after the NULL checks.
+    unsafe {
+        me_call(c, fname, &[Continuous], |inst| {
+            if enter_event_mode.is_null() || terminate.is_null() {
+                return inst.error(&format!(
+                    "{fname}: enterEventMode or terminateSimulation is NULL"
+                ));
+            }
+            match inst.me_completed_step(fname) {
+                Ok(stop) => {
+                    put(enter_event_mode, 0);
+                    put(terminate, u8::from(stop));
+                    Status::Ok
+                }
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetTime(c: *mut c_void, time: f64) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances.
+    unsafe {
+        me_call(c, "fmi3SetTime", &[Event, Continuous], |inst| {
+            inst.me_set_time("fmi3SetTime", time)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetContinuousStates(
+    c: *mut c_void,
+    x: *const f64,
+    nx: usize,
+) -> c_int {
+    let fname = "fmi3SetContinuousStates";
+    // SAFETY: `c` is NULL or one of our instances; `x` is NULL (reported when `nx > 0`)
+    // or `nx` readable values (`slice` checks NULL and alignment).
+    unsafe {
+        me_call(c, fname, &[Continuous], |inst| {
+            match slice(inst, fname, "x", x, nx) {
+                Ok(x) => inst.me_set_states(fname, x),
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+/// Generates the FMI 3 ME getters of an array of `n` reals.
+macro_rules! me_getter3 {
+    ($name:ident, $what:literal, $method:ident) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: *mut c_void, x: *mut f64, n: usize) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `x` is NULL (reported when
+            // `n > 0`) or `n` writable values (`slice_mut` checks NULL and alignment).
+            unsafe {
+                me_call(c, stringify!($name), ME_GET, |inst| {
+                    match slice_mut(inst, stringify!($name), $what, x, n) {
+                        Ok(x) => inst.$method(stringify!($name), x),
+                        Err(s) => s,
+                    }
+                })
+            }
+        }
+    };
+}
+
+/// The phases in which FMI 3 reads states, derivatives and nominals.
+const ME_GET: &[Phase] = &[Initialization, Event, Continuous, Terminated, Error];
+
+me_getter3!(fmi3GetContinuousStates, "continuousStates", me_get_states);
+me_getter3!(
+    fmi3GetContinuousStateDerivatives,
+    "derivatives",
+    me_get_derivatives
+);
+me_getter3!(
+    fmi3GetNominalsOfContinuousStates,
+    "nominals",
+    me_get_nominals
+);
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetEventIndicators(c: *mut c_void, _z: *mut f64, ni: usize) -> c_int {
+    // SAFETY: `c` is NULL or one of our instances; `z` is never read or written (the
+    // model has no event indicators, `ni` must be 0).
+    unsafe {
+        me_call(c, "fmi3GetEventIndicators", ME_GET, |inst| {
+            inst.me_get_event_indicators("fmi3GetEventIndicators", ni)
+        })
+    }
+}
+
+/// Generates `fmi3GetNumberOf...`: writes `$n` to the host's counter.
+macro_rules! me_count3 {
+    ($name:ident, $n:expr) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: *mut c_void, n: *mut usize) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances; `n` is NULL (reported) or
+            // writable, written after the NULL check.
+            unsafe {
+                me_call(c, stringify!($name), ANY, |inst| {
+                    if n.is_null() {
+                        return inst
+                            .error(concat!(stringify!($name), ": the count pointer is NULL"));
+                    }
+                    put(n, $n);
+                    Status::Ok
+                })
+            }
+        }
+    };
+}
+
+me_count3!(fmi3GetNumberOfContinuousStates, crate::me::NX);
+me_count3!(fmi3GetNumberOfEventIndicators, 0);

@@ -2,7 +2,7 @@
 //!
 //! The uamkit plant and controllers as FMI 2.0 and FMI 3.0 Co-Simulation FMUs: one
 //! `cdylib` (`libuamkit_fmu.so`) exports every function of `fmi2Functions.h` and of
-//! `fmi3Functions.h`; the plant also offers FMI 2.0 Model Exchange ([`me`]). The same
+//! `fmi3Functions.h`; the plant also offers Model Exchange ([`me`]). The same
 //! binary serves every model — the plant
 //! (`uamkit_plant`), the controllers (`uamkit_controller`) and a trivial first-order
 //! model (`uamkit_trivial`, the benchmark's reference for the per-step host overhead)

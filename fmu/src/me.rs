@@ -1,5 +1,7 @@
-//! Model Exchange (FMI 2.0) of the plant: the version-independent operations on an
-//! [`Instance`] behind `fmi2SetTime`, `fmi2GetDerivatives`, `fmi2NewDiscreteStates`, ….
+//! Model Exchange (FMI 2.0 and 3.0) of the plant: the version-independent operations on
+//! an [`Instance`] behind `fmi2SetTime` / `fmi3SetTime`, `fmi2GetDerivatives` /
+//! `fmi3GetContinuousStateDerivatives`, `fmi2NewDiscreteStates` /
+//! `fmi3UpdateDiscreteStates`, ….
 //! The 13 continuous states are the core's [`State`](uamkit_core::plant::State) vector
 //! (X, V in m, m/s, W; q = (w, x, y, z); Ω in rad/s, B), their derivatives the core's
 //! plant derivative (see [`crate::model::PlantRun::me_derivative`]); the time events are
@@ -17,7 +19,8 @@ pub const NX: usize = 13;
 pub const NOMINALS: [f64; NX] = [1.0; NX];
 
 /// The phases in which the continuous states, derivatives and nominals can be read
-/// (FMI 2.0 §3.2.3; in Initialization Mode they are those of the start values).
+/// (FMI 2.0 §3.2.3, FMI 3.0 §3.2; in Initialization Mode they are those of the start
+/// values).
 pub const GET_STATES: &[Phase] = &[
     Phase::Initialization,
     Phase::Event,
@@ -26,7 +29,7 @@ pub const GET_STATES: &[Phase] = &[
     Phase::Error,
 ];
 
-/// The FMI 2 event information `fmi2NewDiscreteStates` reports.
+/// The event information `fmi2NewDiscreteStates` / `fmi3UpdateDiscreteStates` report.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EventInfo {
     /// The next time event, s (None: none).

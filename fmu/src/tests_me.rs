@@ -446,3 +446,117 @@ fn a_co_simulation_instance_reads_the_derivatives_without_changing_anything() {
     };
     assert_eq!(run(true), run(false));
 }
+
+/// An FMI 3 Model Exchange instance of the model with `token` (NULL when refused).
+fn instantiate3(token: &str) -> *mut c_void {
+    use crate::fmi3::fmi3InstantiateModelExchange;
+    let name = CString::new("me3").unwrap();
+    let token = CString::new(token).unwrap();
+    // SAFETY: valid arguments, no logger.
+    unsafe {
+        fmi3InstantiateModelExchange(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            0,
+            0,
+            std::ptr::null_mut(),
+            None,
+        )
+    }
+}
+
+#[test]
+fn fmi3_model_exchange_gives_the_fmi2_derivatives_and_events() {
+    use crate::fmi3::*;
+    for kind in [
+        ModelKind::Controller,
+        ModelKind::Trivial,
+        ModelKind::Reference,
+    ] {
+        assert!(instantiate3(&kind.table().token).is_null(), "{kind:?}");
+    }
+    assert!(instantiate3("{bogus}").is_null());
+    let c = instantiate3(&ModelKind::Plant.table().token);
+    assert!(!c.is_null());
+    let y = state_vector();
+    let mut dx = [0.0; NX];
+    let mut x = [0.0; NX];
+    let (mut a, mut b, mut cc, mut d, mut defined, mut next) = (9u8, 9u8, 9u8, 9u8, 9u8, -1.0);
+    let mut n = 0usize;
+    // SAFETY: live instance (freed below), arrays and out-pointers of the sizes passed.
+    unsafe {
+        assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
+        assert_eq!(n, NX);
+        assert_eq!(fmi3GetNumberOfEventIndicators(c, &mut n), OK);
+        assert_eq!(n, 0);
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        for (name, v) in params() {
+            let r = [vr(name)];
+            assert_eq!(fmi3SetFloat64(c, r.as_ptr(), 1, &v, 1), OK, "{name}");
+        }
+        assert_eq!(fmi3ExitInitializationMode(c), OK);
+        // Event Mode: no continuous states set there
+        assert_eq!(fmi3SetContinuousStates(c, y.as_ptr(), NX), ERROR);
+        let mut update = || {
+            assert_eq!(
+                fmi3UpdateDiscreteStates(
+                    c,
+                    &mut a,
+                    &mut b,
+                    &mut cc,
+                    &mut d,
+                    &mut defined,
+                    &mut next
+                ),
+                OK
+            );
+            assert_eq!((a, b, cc, d), (0, 0, 0, 0));
+            (defined != 0).then_some(next)
+        };
+        assert_eq!(update(), Some(STEP_TIME));
+        assert_eq!(fmi3EnterContinuousTimeMode(c), OK);
+        assert_eq!(fmi3SetContinuousStates(c, y.as_ptr(), NX), OK);
+        assert_eq!(fmi3GetContinuousStates(c, x.as_mut_ptr(), NX), OK);
+        assert_eq!(x, y);
+        assert_eq!(fmi3SetTime(c, 0.7), OK);
+        // (the inputs at their start values: hover thrust, no torque)
+        let u = [vr("f")];
+        let mut f = 0.0;
+        assert_eq!(fmi3GetFloat64(c, u.as_ptr(), 1, &mut f, 1), OK);
+        assert_eq!(
+            fmi3GetContinuousStateDerivatives(c, dx.as_mut_ptr(), NX),
+            OK
+        );
+        assert_eq!(&dx[..3], &y[3..6]);
+        let ders: Vec<u32> = derivatives(ModelKind::Plant).iter().map(|d| d.vr).collect();
+        let mut via_get = [0.0; NX];
+        assert_eq!(
+            fmi3GetFloat64(c, ders.as_ptr(), NX, via_get.as_mut_ptr(), NX),
+            OK
+        );
+        assert_eq!(via_get, dx);
+        assert_eq!(fmi3EnterEventMode(c), OK);
+        assert_eq!(fmi3SetTime(c, STEP_TIME), OK);
+        assert_eq!(update(), Some(T_GRASP));
+        assert_eq!(fmi3EnterContinuousTimeMode(c), OK);
+        let (mut e, mut t) = (9u8, 9u8);
+        assert_eq!(fmi3CompletedIntegratorStep(c, 1, &mut e, &mut t), OK);
+        assert_eq!((e, t), (0, 0));
+        assert_eq!(fmi3GetContinuousStates(c, x.as_mut_ptr(), NX), OK);
+        let norm: f64 = x[6..10].iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-15);
+        assert_eq!(fmi3GetEventIndicators(c, std::ptr::null_mut(), 0), OK);
+        assert_eq!(
+            fmi3GetContinuousStateDerivatives(c, dx.as_mut_ptr(), 3),
+            ERROR
+        );
+        let mut early = 0u8;
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 0.001, 0, &mut e, &mut t, &mut early, &mut f),
+            ERROR
+        );
+        assert_eq!(fmi3Terminate(c), OK);
+        fmi3FreeInstance(c);
+    }
+}

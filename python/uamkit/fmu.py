@@ -224,8 +224,8 @@ def build_fmu(
 ) -> Path:
     """Builds ``uamkit_<model>_fmi<version>.fmu`` in ``out_dir`` and returns its path.
 
-    ``fmi_version``: 2 or 3 (Co-Simulation; the FMI 2 plant also declares Model
-    Exchange under the same model identifier, docs/fmu.md). ``model``: ``"plant"``,
+    ``fmi_version``: 2 or 3 (Co-Simulation; the plant also declares Model Exchange
+    under the same model identifier, docs/fmu.md). ``model``: ``"plant"``,
     ``"controller"``, ``"trivial"`` or ``"reference"``. ``library``: a specific
     ``uamkit-fmu`` shared library (default: see :func:`fmu_library`). The FMU holds
     ``modelDescription.xml``, the library at :func:`binary_path` (the platform folder
