@@ -63,15 +63,15 @@ impl Instance {
         }
     }
 
-    /// Calls `f` on the plant run: the running one, or in Initialization Mode one built
-    /// from the current parameters (the start state).
+    /// Calls `f` on the plant run: the running one, or before the end of initialization
+    /// one built from the current parameters (the start state).
     fn with_plant<T>(
         &mut self,
         fname: &str,
         f: impl FnOnce(&mut crate::model::PlantRun, f64, &mut [f64]) -> Result<T, String>,
     ) -> Result<T, Status> {
         let mut built;
-        let (run, time) = if self.phase == Phase::Initialization {
+        let (run, time) = if matches!(self.phase, Phase::Instantiated | Phase::Initialization) {
             built = match self.build_run() {
                 Ok(r) => r,
                 Err(e) => return Err(self.error(&format!("{fname}: {e}"))),

@@ -486,6 +486,18 @@ fn fmi3_model_exchange_gives_the_fmi2_derivatives_and_events() {
     let mut n = 0usize;
     // SAFETY: live instance (freed below), arrays and out-pointers of the sizes passed.
     unsafe {
+        // before initialization the derivatives are those of the start state (FMI 3
+        // allows gets in Instantiated)
+        let ders: Vec<u32> = derivatives(ModelKind::Plant).iter().map(|d| d.vr).collect();
+        assert_eq!(
+            fmi3GetFloat64(c, ders.as_ptr(), NX, dx.as_mut_ptr(), NX),
+            OK
+        );
+        assert_eq!(&dx[..3], &[0.0; 3][..], "at rest");
+        assert!(
+            dx[3..6].iter().all(|a| a.abs() < 1e-3),
+            "about trimmed: {dx:?}"
+        );
         assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
         assert_eq!(n, NX);
         assert_eq!(fmi3GetNumberOfEventIndicators(c, &mut n), OK);
