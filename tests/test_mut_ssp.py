@@ -605,6 +605,15 @@ def test_only_the_controller_has_direct_feedthrough(unpacked: dict[str, str]) ->
         assert (c.name, c.feedthrough, c.live, c.fmi3) == (model, want, False, False)
 
 
+#: The plant's continuous states (their derivatives are Model Exchange variables).
+_STATE = [
+    *(f"X[{i}]" for i in (1, 2, 3)),
+    *(f"V[{i}]" for i in (1, 2, 3)),
+    *(f"q[{i}]" for i in (1, 2, 3, 4)),
+    *(f"omega[{i}]" for i in (1, 2, 3)),
+]
+
+
 def test_variables_agree_with_fmpy_for_both_fmi_versions(
     library: Path, fmi2_models: dict[str, Any]
 ) -> None:
@@ -612,6 +621,9 @@ def test_variables_agree_with_fmpy_for_both_fmi_versions(
         two = ssp._variables(2, model, library)
         three = ssp._variables(3, model, library)
         assert list(two) == list(three) == [v.name for v in md.modelVariables]
+        # the plant's Model Exchange derivatives (locals, last)
+        ders = [n for n in two if two[n].causality == "local"]
+        assert ders == ([f"der({n})" for n in _STATE] if model == "plant" else [])
         for v in md.modelVariables:
             items = (
                 {i.name: int(i.value) for i in v.declaredType.items}
