@@ -3,6 +3,7 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
+use uamkit_core::clock::prev_float;
 use uamkit_core::disturbance::{
     Disturbance, DisturbanceConfig, DrydenConfig, GustConfig, Profile, WindConfig,
 };
@@ -427,17 +428,6 @@ pub struct PlantRun {
 /// `|t| < 1` s) after an event is at the event (hosts compute event times in floating
 /// point).
 pub const ME_EVENT_TOL: f64 = 1e-9;
-
-/// The largest float below `t`.
-fn prev_float(t: f64) -> f64 {
-    if t > 0.0 {
-        f64::from_bits(t.to_bits() - 1)
-    } else if t == 0.0 {
-        -f64::MIN_POSITIVE
-    } else {
-        f64::from_bits(t.to_bits() + 1)
-    }
-}
 
 impl PlantRun {
     /// Builds the plant from the parameters in `values` (validating them) for a run from

@@ -8,6 +8,18 @@
 
 pub mod schedule;
 
+/// The largest float below `t` (s): where a model is evaluated "just before" an event at
+/// `t` (the state before the event's jump; the stepper and the Model Exchange FMU).
+pub fn prev_float(t: f64) -> f64 {
+    if t > 0.0 {
+        f64::from_bits(t.to_bits() - 1)
+    } else if t == 0.0 {
+        -f64::MIN_POSITIVE
+    } else {
+        f64::from_bits(t.to_bits() + 1)
+    }
+}
+
 /// The one tolerance of the time grid, in units of the step `h`: two times closer than
 /// `GRID_TOL·h` are the same grid point (a grid time that close to an event is the event;
 /// a remainder that short at the end of an interval is no sub-step of its own). Large

@@ -13,7 +13,7 @@
 
 use nalgebra::UnitQuaternion;
 
-use super::clock::{Events, SubSteps};
+use super::clock::{prev_float, Events, SubSteps};
 use crate::math::{quat_from_euler, Vec3};
 use crate::plant::{Input, Loads, Plant, State, StateBounds};
 use crate::{Error, Result};
@@ -34,17 +34,6 @@ impl<L: Loads + ?Sized> Loads for LeftLimit<'_, L> {
             t
         };
         self.inner.loads(t, x)
-    }
-}
-
-/// The largest float below `t`.
-fn prev_float(t: f64) -> f64 {
-    if t > 0.0 {
-        f64::from_bits(t.to_bits() - 1)
-    } else if t == 0.0 {
-        -f64::MIN_POSITIVE
-    } else {
-        f64::from_bits(t.to_bits() + 1)
     }
 }
 
