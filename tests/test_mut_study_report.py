@@ -174,6 +174,7 @@ def test_report_header(res: dict[str, Any]) -> None:
         "paired",
         "worst",
         "sensitivity",
+        "ranking",
     ]
     assert res["campaign"] == "rep" and res["reference"] == "proposed"
     assert res["primary_metric"] == "thrust_rms"

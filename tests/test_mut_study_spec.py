@@ -327,10 +327,10 @@ TOP = (
         (
             "report",
             doc(report={"metric": ["thrust_rms"]}),
-            "unknown field `report.metric` (known: metrics, reference, bootstrap, worst)",
+            "unknown field `report.metric` (known: metrics, primary, reference, bootstrap, worst)",
             "report.metric",
             "metric",
-            "metrics, reference, bootstrap, worst",
+            "metrics, primary, reference, bootstrap, worst",
         ),
     ],
 )
@@ -447,6 +447,7 @@ def test_the_defaults() -> None:
         vary=(Distribution("payload.mass", "uniform", low=0.0, high=0.5),),
         samples=3,
         metrics=("position_max",),
+        primary="position_max",
         reference="se3",
     )
     assert (c.description, c.settings, c.seed, c.method, c.chunk_size) == ("", (), 0, "lhs", 25)
@@ -517,6 +518,7 @@ def test_every_section_is_parsed() -> None:
     assert c.success == (Criterion("position_max", 0.5),)
     assert c.metrics == ("thrust_rms", "position_max_z")
     assert (c.reference, c.bootstrap, c.worst) == ("soft", 150, 2)
+    assert c.primary == "position_max"  # the criterion's metric
     # the manifest form, every key
     assert c.to_doc() == {
         "name": "t",
@@ -539,6 +541,7 @@ def test_every_section_is_parsed() -> None:
         "success": [{"metric": "position_max", "max": 0.5}],
         "report": {
             "metrics": ["thrust_rms", "position_max_z"],
+            "primary": "position_max",
             "reference": "soft",
             "bootstrap": 150,
             "worst": 2,

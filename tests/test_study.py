@@ -320,9 +320,13 @@ def test_report_numbers_match_an_independent_computation(
     assert paired["pairs"] == 12 and paired["mean"] == pytest.approx(d.mean(), rel=1e-12)
     assert paired["ci"][0] <= d.mean() <= paired["ci"][1]
     sens = {(s["field"], s["controller"]): s for s in res["sensitivity"]}
+    # the primary metric: the first criterion's is an own-reference attitude metric,
+    # which ranks nothing, so the first report metric that is not one (its largest axis)
+    assert res["primary_metric"] == "position_rmse"
+    primary = df[["position_rmse_x", "position_rmse_y", "position_rmse_z"]].max(axis=1)
     g = df[df["controller"] == "pid"]
     for key in doc["vary"]:
-        rho = sps.spearmanr(g[key], g["attitude_rmse_phi"]).statistic
+        rho = sps.spearmanr(g[key], primary[g.index]).statistic
         assert sens[(key, "pid")]["rho_metric"] == pytest.approx(rho, abs=1e-12)
         fail = ~g["ok"]
         if 0 < fail.sum() < len(g):
@@ -331,8 +335,10 @@ def test_report_numbers_match_an_independent_computation(
             diff = g[key][fail].mean() - g[key][~fail].mean()
             assert sens[(key, "pid")]["mean_difference"]["mean"] == pytest.approx(diff)
     assert 0 < res["controllers"]["pid"]["successes"] < 12  # both branches above ran
-    # the roll torque drives the roll error of both controllers
-    assert sens[("disturbance.torque.value[0]", "pid")]["rho_metric"] > 0.8
+    # the roll torque drives the failures (the roll-error criterion)
+    assert sens[("disturbance.torque.value[0]", "pid")]["rho_failure"] > 0.8
+    # over 2 s the payload mass (the start-up's sag) orders the position error
+    assert abs(sens[("payload.mass", "pid")]["rho_metric"]) > 0.9
     assert sum(res["controllers"][c]["successes"] for c in ("pid", "proposed")) < 24
     assert (out / "report" / "metrics-box.png").stat().st_size > 0
     assert (out / "report" / "metrics-ecdf.png").stat().st_size > 0
@@ -342,7 +348,7 @@ def test_report_numbers_match_an_independent_computation(
     )
 
 
-@pytest.mark.parametrize("name", ["", ".spec", ".sampling", ".metrics", ".stats"])
+@pytest.mark.parametrize("name", ["", ".spec", ".sampling", ".metrics", ".stats", ".ranking"])
 def test_docstring_examples(name: str) -> None:
     import doctest
     import importlib

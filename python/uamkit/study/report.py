@@ -7,14 +7,19 @@ What it holds, per controller (label):
 - the **success rate** with its 95 % **Wilson** score interval; a run succeeds when it
   finished (no divergence, no controller failure) and meets every success criterion
   (``metric <= max``; a metric that is NaN, e.g. never settled, fails);
+- the **ranking** of the controllers by the campaign's primary metric
+  (``report.primary``, :mod:`uamkit.study.ranking`): the mean over the samples on which
+  every controller finished, lowest first, each controller's paired difference to the
+  first with a seeded 95 % bootstrap interval, and the own-reference attitude metrics
+  beside it, with a footnote saying why they do not rank;
 - the **distribution** of each report metric over the samples that finished: median,
   95th percentile, maximum; box plots over violins (``metrics-box.png``) and the ECDFs
   (``metrics-ecdf.png``);
 - **paired differences** against the reference controller: per sample, controller minus
   reference, over the samples where both finished; the mean with a seeded 95 %
   percentile bootstrap interval; and the same for success (1/0 per sample);
-- the **worst samples**: failures first, then the largest value of the primary metric
-  (the first success criterion's, else the first report metric), with their parameters
+- the **worst samples**: failures first, then the largest value of the primary metric,
+  with their parameters
   and the ``uamkit run`` command that re-runs each exactly;
 - a **sensitivity table**, per varied field and controller: Spearman's rank correlation
   of the field with failure (1 failed, 0 succeeded) and with the primary metric, and the
@@ -43,6 +48,7 @@ from uamkit import style
 from uamkit.output import staged_folder
 from uamkit.study.execution import rerun_command, sample_scenario, shell_command
 from uamkit.study.metrics import metric_unit, metric_values
+from uamkit.study.ranking import own_reference, rank
 from uamkit.study.spec import Campaign, parse
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference, spearman, wilson
 from uamkit.study.storage import REPORT, read_rows
@@ -62,10 +68,6 @@ def success_mask(campaign: Campaign, cols: Mapping[str, NDArray[Any]]) -> NDArra
     return ok
 
 
-def _primary(campaign: Campaign) -> str:
-    return campaign.success[0].metric if campaign.success else campaign.metrics[0]
-
-
 def _by_sample(
     cols: Mapping[str, NDArray[Any]], label: str, values: NDArray[Any]
 ) -> dict[int, Any]:
@@ -82,7 +84,7 @@ def analyse(campaign: Campaign, cols: Mapping[str, NDArray[Any]]) -> dict[str, A
     labels = campaign.labels
     success = success_mask(campaign, cols)
     failed = np.array([e is not None for e in cols["error_type"]], dtype=bool)
-    primary = _primary(campaign)
+    primary = campaign.primary
     out: dict[str, Any] = {
         "campaign": campaign.name,
         "reference": campaign.reference,
@@ -94,6 +96,7 @@ def analyse(campaign: Campaign, cols: Mapping[str, NDArray[Any]]) -> dict[str, A
         "paired": {},
         "worst": [],
         "sensitivity": [],
+        "ranking": rank(campaign, cols),
     }
     for label in labels:
         mask = cols["controller"] == label
@@ -300,6 +303,7 @@ def _markdown(
             f"| {label} | {c['runs']} | {c['failed']} | {c['successes']} | "
             f"{_g(c['success_rate'])} | [{_g(lo)}, {_g(hi)}] |"
         )
+    lines += _ranking_markdown(res["ranking"])
     lines += ["", "## Metric distributions", "", "Over the runs that finished.", ""]
     lines += [
         "| controller | metric | finite | median | p95 | max |",
@@ -326,10 +330,13 @@ def _markdown(
     ]
     for label, entry in res["paired"].items():
         for m, d in entry.items():
+            mark = "¹" if own_reference(m) else ""
             lines.append(
-                f"| {label} | {m} | {d['pairs']} | {_g(d['mean'])} | "
+                f"| {label} | {m}{mark} | {d['pairs']} | {_g(d['mean'])} | "
                 f"[{_g(d['ci'][0])}, {_g(d['ci'][1])}] |"
             )
+    if any(own_reference(m) for m in campaign.metrics) and res["paired"]:
+        lines += ["", f"¹ {res['ranking']['note']}."]
     primary = res["primary_metric"]
     lines += [
         "",
@@ -378,6 +385,40 @@ def _markdown(
                 f"[{_g(md['ci'][0])}, {_g(md['ci'][1])}] |"
             )
     return "\n".join(lines) + "\n"
+
+
+def _ranking_markdown(ranking: Mapping[str, Any]) -> list[str]:
+    """The section "Ranking" (``ranking`` from :func:`uamkit.study.ranking.rank`)."""
+    m, unit = ranking["metric"], ranking["unit"]
+    shown = f"`{m}` ({unit})" if unit else f"`{m}`"
+    lines = [
+        "",
+        f"## Ranking by `{m}`",
+        "",
+        f"The primary metric {shown}, lower is better: its mean over the "
+        f"{ranking['samples']} samples on which every controller finished (the same samples "
+        "for all), and each controller's paired difference to the first with a 95 % "
+        "bootstrap interval. Failures count in the success rate above.",
+        "",
+    ]
+    head = "| rank | controller | mean | median | difference to first | 95 % CI |"
+    rule = "|---:|---|---:|---:|---:|---|"
+    for b in ranking["beside"]:
+        head += f" {b} ({metric_unit(b)})¹ |"
+        rule += "---:|"
+    lines += [head, rule]
+    for r in ranking["rows"]:
+        d = r["difference"]
+        diff = "—" if d is None else f"{_g(d['mean'])} | [{_g(d['ci'][0])}, {_g(d['ci'][1])}]"
+        if d is None:
+            diff += " | —"
+        cells = "".join(f" {_g(r['beside'][b])} |" for b in ranking["beside"])
+        lines.append(
+            f"| {r['rank']} | {r['controller']} | {_g(r['mean'])} | {_g(r['median'])} | "
+            f"{diff} |{cells}"
+        )
+    lines += ["", f"¹ {ranking['note']}."]
+    return lines
 
 
 def _dist(d: Any) -> str:

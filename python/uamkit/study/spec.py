@@ -40,6 +40,7 @@ else:  # pragma: no cover - Python 3.10
 import uamkit
 from uamkit import _core, limits
 from uamkit.study.metrics import known_metrics
+from uamkit.study.ranking import WHY, default_primary, own_reference
 
 __all__ = [
     "METHODS",
@@ -79,7 +80,7 @@ _DIST_FIELDS = {
     "log-uniform": ("distribution", "low", "high"),
     "choice": ("distribution", "values"),
 }
-_REPORT = ("metrics", "reference", "bootstrap", "worst")
+_REPORT = ("metrics", "primary", "reference", "bootstrap", "worst")
 
 
 class CampaignError(uamkit.ScenarioError):
@@ -225,6 +226,10 @@ class Campaign:
     chunk_size: int = 25
     success: tuple[Criterion, ...] = ()
     metrics: tuple[str, ...] = ()
+    #: The metric the report ranks the controllers by (never an own-reference attitude
+    #: metric, :mod:`uamkit.study.ranking`); it orders the worst samples and is the
+    #: sensitivity table's metric, too.
+    primary: str = "position_rmse"
     reference: str = ""
     bootstrap: int = 2000
     worst: int = 5
@@ -266,6 +271,7 @@ class Campaign:
             "success": [{"metric": c.metric, "max": c.max} for c in self.success],
             "report": {
                 "metrics": list(self.metrics),
+                "primary": self.primary,
                 "reference": self.reference,
                 "bootstrap": self.bootstrap,
                 "worst": self.worst,
@@ -430,6 +436,19 @@ def _criterion(i: int, raw: Any) -> Criterion:
     return Criterion(str(metric), _number(f"{where}.max", spec["max"]))
 
 
+def _primary(rep: Mapping[str, Any], candidates: Sequence[str]) -> str:
+    """``report.primary``: a known metric that is not an own-reference attitude metric
+    (:mod:`uamkit.study.ranking`); by default the first such of ``candidates``."""
+    if "primary" not in rep:
+        return default_primary(candidates)
+    primary = rep["primary"]
+    if primary not in known_metrics():
+        raise _bad("report.primary", primary, f"one of {', '.join(known_metrics())}")
+    if own_reference(primary):
+        raise _bad("report.primary", primary, WHY)
+    return str(primary)
+
+
 def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None) -> Campaign:
     """Validates a campaign dict (the TOML file's tables and keys) into a
     :class:`Campaign`. ``base``: the folder a relative ``scenario`` path is resolved
@@ -496,6 +515,7 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
     for j, m in enumerate(metrics_raw):
         if m not in known_metrics():
             raise _bad(f"report.metrics[{j}]", m, f"one of {', '.join(known_metrics())}")
+    primary = _primary(rep, [*(c.metric for c in success), *(str(m) for m in metrics_raw)])
     reference = rep.get("reference", labels[0])
     if reference not in labels:
         raise _bad("report.reference", reference, f"one of {', '.join(labels)}")
@@ -514,6 +534,7 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
         chunk_size=chunk_size,
         success=success,
         metrics=tuple(str(m) for m in metrics_raw),
+        primary=primary,
         reference=str(reference),
         bootstrap=bootstrap,
         worst=worst,
