@@ -31,7 +31,7 @@
 #   MUTMUT_SEED      the seed of that shuffle (default 17)
 #   MUTMUT_RESET=1   Python: start from scratch (delete mutmut's work folder and results)
 #   MUTMUT_TESTS     Python: the test files or node ids mutmut may run, instead of all of
-#                    tests/ (e.g. `tests/test_cli.py tests/test_mut_cli.py`): a module's
+#                    tests/ (e.g. `tests/cli`): a module's
 #                    mutants against its own tests, minutes instead of an hour. The
 #                    package score uses the default.
 #   MUTANTS_ARGS     further cargo-mutants options, e.g. `--re rest_to_rest` (only the
@@ -169,7 +169,7 @@ run_mutmut() {
   done
   if [ -n "${MUTMUT_TESTS:-}" ]; then
     # The same configuration with the test selection narrowed to MUTMUT_TESTS (the
-    # deselections stay: they name tests, not files).
+    # marker expression stays).
     rm -f "$stage/pyproject.toml"
     MUTMUT_TESTS=$MUTMUT_TESTS "$py" - "$repo/pyproject.toml" "$stage/pyproject.toml" <<'PY' || return 1
 import json, os, sys

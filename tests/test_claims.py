@@ -1,4 +1,8 @@
-"""The robustness check of the paper's claims (``uamkit.claims``)."""
+"""The robustness check of the paper's claims (``uamkit.claims``).
+
+``uamkit.claims``: the variants' runs, verdicts, margins and the report section, exactly
+(found by mutation testing, TESTING.md).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,8 @@ import numpy as np
 import pytest
 
 import uamkit
-from uamkit import claims
+from uamkit import _core, claims
+from uamkit.runs import batch
 
 
 def _variant(key: str) -> claims.Variant:
@@ -95,3 +100,276 @@ def test_document_margins_and_verdicts_from_given_numbers() -> None:
     assert "the claim holds in 6 of 8 variants" in text
     assert "- τ_d × 2: proposed diverged: diverged at t = 4 s" in text
     assert "| exact plant (thrust at O) | +50.0 % | -100.0 % | +75.0 % | ✗ (θ) |" in text
+
+
+KEYS = [v.key for v in claims.VARIANTS]
+
+
+def test_variants_are_specs_first_then_the_seven_variations() -> None:
+    assert KEYS == [
+        "spec",
+        "exact-plant",
+        "tau-d-half",
+        "tau-d-double",
+        "inner-step-half",
+        "advance-first",
+        "initial-error-low",
+        "initial-error-high",
+    ]
+    assert claims.VARIANTS[0].overrides == {} and claims.VARIANTS[0].initial_error == 1.0
+    assert [v.initial_error for v in claims.VARIANTS[-2:]] == [0.8, 1.2]
+
+
+def test_variant_scenario_scales_the_initial_error_from_the_reference() -> None:
+    # a start away from the reference in all three axes
+    sc = uamkit.load_scenario("paper-attitude-s1").with_override("initial.position", "[1, -2, 3]")
+    xd0 = np.asarray(uamkit.reference(sc, 0.0).pos, dtype=float)
+    assert not np.allclose(xd0, 0.0)
+    low = claims.Variant("k", "l", "w", initial_error=0.25)
+    got = claims.variant_scenario(low, sc, "proposed").to_dict()  # type: ignore[arg-type]
+    want = xd0 + 0.25 * (np.array([1.0, -2.0, 3.0]) - xd0)
+    assert got["initial"]["position"] == pytest.approx(list(want), abs=1e-15)
+    assert got["controller"]["type"] == "proposed"
+    # the spec variant: the scenario itself, with the controller's own type
+    same = claims.variant_scenario(claims.VARIANTS[0], "paper-attitude-s1", "baseline")
+    base = uamkit.load_scenario("paper-attitude-s1").with_controller("baseline")
+    assert same.to_dict() == base.to_dict()
+    # overrides and the initial error together
+    both = claims.Variant("k", "l", "w", {"controller.tau_d": 0.07}, initial_error=2.0)
+    d = claims.variant_scenario(both, "paper-attitude-s1", "proposed").to_dict()
+    assert d["controller"]["tau_d"] == 0.07
+    s1 = uamkit.load_scenario("paper-attitude-s1")
+    x0 = np.asarray(s1.to_dict()["initial"]["position"], dtype=float)
+    xd = np.asarray(uamkit.reference(s1, 0.0).pos, dtype=float)
+    assert d["initial"]["position"] == pytest.approx(list(xd + 2.0 * (x0 - xd)), abs=1e-15)
+    assert both.overrides == {"controller.tau_d": 0.07}  # not changed by the call
+
+
+def test_run_variants_runs_what_is_not_given_in_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[list[Any], Any, Any, Any]] = []
+
+    def fake_batch(
+        scs: list[uamkit.Scenario], workers: int | None, errors: bool, summary: bool
+    ) -> list[Any]:
+        calls.append(([sc.name for sc in scs], workers, errors, summary))
+        out: list[Any] = []
+        for sc in scs:
+            d = sc.to_dict()
+            if d["controller"]["type"] == "baseline" and d["controller"]["tau_d"] == 0.1:
+                out.append(
+                    uamkit.DivergenceError(
+                        "scenario #3: simulation diverged\n  at t = 2 s:   omega[0] = 1e3"
+                    )
+                )
+            else:
+                tau = float(d["controller"]["tau_d"])
+                out.append(
+                    {"summary": {"attitude_rmse": [tau, 1.0, 2.0], "position_rmse": [3, 4, 5]}}
+                )
+        return out
+
+    class SpecRun:
+        def rmse(self) -> dict[str, Any]:
+            return {"attitude": np.array([7.0, 8.0, 9.0]), "position": np.zeros(3)}
+
+    monkeypatch.setattr(_core, "run_batch", fake_batch)
+    ticks: list[int] = []
+    out = claims.run_variants(
+        [("paper-attitude-s1", "attitude"), ("paper-position", "position")],
+        ["proposed", "baseline"],
+        workers=1,
+        tick=ticks.append,
+        skip={("paper-attitude-s1", "proposed"): SpecRun()},  # type: ignore[dict-item]
+    )
+    # 8 variants x 2 experiments x 2 controllers, one of them given
+    assert len(out) == 32 and sum(len(c[0]) for c in calls) == 31
+    assert [len(c[0]) for c in calls] == [4] * 7 + [3]  # 4 per worker
+    assert ticks == [4] * 7 + [3]
+    assert {c[1:] for c in calls} == {(1, True, True)}
+    assert set(out) == {
+        (v, s, c)
+        for v in KEYS
+        for s in ("paper-attitude-s1", "paper-position")
+        for c in ("proposed", "baseline")
+    }
+    assert out[("spec", "paper-attitude-s1", "proposed")] == {"rmse": [7.0, 8.0, 9.0]}
+    assert out[("spec", "paper-attitude-s1", "baseline")] == {"rmse": [0.05, 1.0, 2.0]}
+    assert out[("tau-d-half", "paper-attitude-s1", "proposed")] == {"rmse": [0.025, 1.0, 2.0]}
+    assert out[("spec", "paper-position", "proposed")] == {"rmse": [3.0, 4.0, 5.0]}
+    assert all(type(x) is float for x in out[("spec", "paper-position", "proposed")]["rmse"])
+    assert out[("tau-d-double", "paper-attitude-s1", "baseline")] == {
+        "error": "simulation diverged at t = 2 s: omega[0] = 1e3"
+    }
+    # the spec runs not given are run as any other, first
+    assert calls[0][0][:3] == ["paper-attitude-s1", "paper-position", "paper-position"]
+
+    # default: 4 per core; no core count: 4 at a time; no tick needed
+    calls.clear()
+    monkeypatch.setattr(batch.os, "cpu_count", lambda: 2)
+    claims.run_variants([("paper-position", "position")], ["proposed", "baseline"])
+    assert [len(c[0]) for c in calls] == [8, 8] and calls[0][1] is None
+    calls.clear()
+    monkeypatch.setattr(batch.os, "cpu_count", lambda: None)
+    claims.run_variants([("paper-position", "position")], ["proposed"], workers=None)
+    assert [len(c[0]) for c in calls] == [4, 4]
+
+
+def test_run_variants_equal_the_variant_scenarios_run_one_by_one() -> None:
+    out = claims.run_variants([("hover", "position")], ["proposed"], workers=1)
+    assert list(out) == [(k, "hover", "proposed") for k in KEYS]
+    for v in claims.VARIANTS:
+        want = uamkit.simulate(claims.variant_scenario(v, "hover", "proposed")).rmse()["position"]
+        assert out[(v.key, "hover", "proposed")] == {"rmse": [float(x) for x in want]}
+
+
+def test_verdict_of_two_runs() -> None:
+    axes = ("a", "b", "c")
+    ok = {"rmse": [1.0, 2.0, 3.0]}
+    assert claims._verdict(ok, {"rmse": [2.0, 2.0, 2.0]}, axes) == {
+        "margin": [0.5, 0.0, -0.5],
+        "holds": False,
+        "failing_axes": ["b", "c"],
+    }
+    assert claims._verdict(ok, {"rmse": [4.0, 4.0, 4.0]}, axes) == {
+        "margin": [0.75, 0.5, 0.25],
+        "holds": True,
+        "failing_axes": [],
+    }
+    err = {"error": "diverged"}
+    assert claims._verdict(ok, err, axes) == {
+        "margin": [None, None, None],
+        "holds": True,
+        "failing_axes": [],
+    }
+    assert claims._verdict(err, ok, axes) == {
+        "margin": [None, None, None],
+        "holds": False,
+        "failing_axes": ["a", "b", "c"],
+    }
+    assert claims._verdict(err, err, ("x",)) == {
+        "margin": [None],
+        "holds": False,
+        "failing_axes": ["x"],
+    }
+
+
+def _outcomes(table_margin: dict[str, Any] | None = None) -> dict[Any, Any]:
+    out: dict[Any, Any] = {}
+    for v in claims.VARIANTS:
+        out[(v.key, "s", "proposed")] = {"rmse": [1.0, 1.0]}
+        out[(v.key, "s", "baseline")] = {"rmse": [2.0, 4.0]}
+    out[("exact-plant", "s", "proposed")] = {"rmse": [3.0, 1.0]}  # fails on a: -50 %
+    out[("tau-d-half", "s", "baseline")] = {"error": "boom at 1 s"}
+    out[("advance-first", "s", "proposed")] = {"error": "p diverged"}
+    out[("advance-first", "s", "baseline")] = {"error": "b diverged"}
+    return out
+
+
+def test_robustness_document() -> None:
+    doc = claims.robustness_document(_outcomes(), [(9, "s", ("a", "b"))])
+    assert doc["claim"] == "proposed < baseline on every axis"
+    assert doc["variants"][1] == {
+        "key": "exact-plant",
+        "label": "exact plant (thrust at O)",
+        "why": "SPEC §3b instead of the paper's model §3a",
+        "overrides": {"plant.thrust_line": "at-body-origin"},
+        "initial_error": 1.0,
+    }
+    assert [v["key"] for v in doc["variants"]] == KEYS
+    assert doc["variants"][-1]["initial_error"] == 1.2 and doc["variants"][-1]["overrides"] == {}
+    (t,) = doc["tables"]
+    assert (t["table"], t["scenario"], t["axes"], t["of"]) == (9, "s", ["a", "b"], 8)
+    assert t["holds_in"] == 6  # not exact-plant (a fails), not advance-first (p diverged)
+    rows = {r["variant"]: r for r in t["variants"]}
+    assert list(rows) == KEYS
+    assert rows["spec"] == {
+        "variant": "spec",
+        "label": "SPEC (as reproduced)",
+        "proposed": {"rmse": [1.0, 1.0]},
+        "baseline": {"rmse": [2.0, 4.0]},
+        "margin": [0.5, 0.75],
+        "holds": True,
+        "failing_axes": [],
+    }
+    assert rows["exact-plant"]["margin"] == [-0.5, 0.75]
+    assert rows["tau-d-half"]["holds"] is True and rows["tau-d-half"]["margin"] == [None, None]
+    # the smallest known margin per axis (runs that diverged have none)
+    assert t["min_margin"] == [-0.5, 0.75]
+    every_error = {k: {"error": "x"} for k in _outcomes()}
+    (t,) = claims.robustness_document(every_error, [(1, "s", ("a",))])["tables"]
+    assert (t["min_margin"], t["holds_in"]) == ([None], 0)
+
+
+def test_pct_and_diverged_notes() -> None:
+    assert claims._pct(None) == "—"
+    assert claims._pct(0.5) == "+50.0 %"
+    assert claims._pct(-0.12345) == "-12.3 %"
+    assert claims._pct(0.0) == "+0.0 %"
+    row = {"proposed": {"error": "p at 1 s"}, "baseline": {"error": "b at 2 s"}}
+    assert claims._diverged(row) == "proposed diverged: p at 1 s; baseline diverged: b at 2 s"
+    assert claims._diverged({"proposed": {"rmse": []}, "baseline": {"error": "e"}}) == (
+        "baseline diverged: e"
+    )
+    assert claims._diverged({"proposed": {"rmse": []}, "baseline": {"rmse": []}}) == ""
+
+
+def test_robustness_section_text() -> None:
+    doc = claims.robustness_document(_outcomes(), [(9, "s", ("a", "b"))])
+    lines = claims.robustness_section(doc)
+    assert lines[:4] == [
+        "## How robust are the claims?",
+        "",
+        "Each experiment re-run with both controllers under choices the paper makes by "
+        "approximation or leaves open (module `uamkit.claims`). The cells give the margin "
+        "`1 − proposed/baseline` of the RMSE per axis: positive = the proposed controller "
+        'is better. ✗ marks a variant in which the claim "proposed < baseline on every '
+        'axis" fails. Baseline = our reconstruction of [23] (SPEC §5b).',
+        "",
+    ]
+    assert lines[4:14] == [
+        "| variant | what changes |",
+        "|---|---|",
+        "| SPEC (as reproduced) | the scenario as SPEC §4/§6 defines it |",
+        "| exact plant (thrust at O) | SPEC §3b instead of the paper's model §3a |",
+        "| τ_d × 0.5 | τ_d = 0.025 s |",
+        "| τ_d × 2 | τ_d = 0.1 s |",
+        "| inner step halved | attitude loop and plant at 2 kHz |",
+        "| dirty derivative: advance, then output | the other order of the filter step |",
+        "| initial error × 0.8 | start 20 % closer to X_d(0) |",
+        "| initial error × 1.2 | start 20 % farther from X_d(0) |",
+    ]
+    assert lines[14:] == [
+        "",
+        "### Table 9 (`s`): the claim holds in 6 of 8 variants",
+        "",
+        "| variant | margin a | margin b | claim |",
+        "|---|---:|---:|:---:|",
+        "| SPEC (as reproduced) | +50.0 % | +75.0 % | ✓ |",
+        "| exact plant (thrust at O) | -50.0 % | +75.0 % | ✗ (a) |",
+        "| τ_d × 0.5 | — | — | ✓ ⚠ |",
+        "| τ_d × 2 | +50.0 % | +75.0 % | ✓ |",
+        "| inner step halved | +50.0 % | +75.0 % | ✓ |",
+        "| dirty derivative: advance, then output | — | — | ✗ (a, b) ⚠ |",
+        "| initial error × 0.8 | +50.0 % | +75.0 % | ✓ |",
+        "| initial error × 1.2 | +50.0 % | +75.0 % | ✓ |",
+        "",
+        "⚠ runs that diverged (no RMSE):",
+        "- τ_d × 0.5: baseline diverged: boom at 1 s",
+        "- dirty derivative: advance, then output: proposed diverged: p diverged; "
+        "baseline diverged: b diverged",
+        "",
+        "Smallest margin over all variants — a: -50.0 %, b: +75.0 %.",
+        "",
+    ]
+    # no divergence: no notes; two tables: two sections
+    clean = {k: v for k, v in _outcomes().items()}
+    for k in clean:
+        clean[k] = {"rmse": [1.0, 1.0] if k[2] == "proposed" else [2.0, 2.0]}
+    doc = claims.robustness_document(clean, [(2, "s", ("a", "b")), (3, "s", ("a", "b"))])
+    lines = claims.robustness_section(doc)
+    assert "⚠ runs that diverged (no RMSE):" not in lines
+    assert [ln for ln in lines if ln.startswith("### ")] == [
+        "### Table 2 (`s`): the claim holds in 8 of 8 variants",
+        "### Table 3 (`s`): the claim holds in 8 of 8 variants",
+    ]
+    assert lines[-3:] == ["", "Smallest margin over all variants — a: +50.0 %, b: +50.0 %.", ""]

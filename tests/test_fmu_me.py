@@ -16,6 +16,8 @@ import uamkit
 from uamkit.fmu import build_fmu
 from uamkit.ssp import system_parameters
 
+pytestmark = pytest.mark.fmu
+
 STATE = [
     *(f"X[{i}]" for i in (1, 2, 3)),
     *(f"V[{i}]" for i in (1, 2, 3)),

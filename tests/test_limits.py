@@ -9,8 +9,8 @@ from typing import Any
 import pytest
 
 import uamkit
+from tests.helpers import run_cli
 from uamkit import claims, limits, study
-from uamkit.cli import main
 from uamkit.study.spec import CampaignError, parse
 from uamkit.sweep import sweep
 
@@ -26,15 +26,7 @@ WORKERS_HI = "an integer <= 1024, the most threads uamkit starts"
 SAMPLES_HI = "an integer <= 10000000, the most samples of one run"
 
 
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 # --- the check itself -----------------------------------------------------------------
-
-
 @pytest.mark.parametrize(
     ("value", "shown", "expected"),
     [

@@ -10,15 +10,14 @@ from __future__ import annotations
 
 import importlib.util
 import sys
-from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
 
 import uamkit
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 TOL = 1e-6
 
 

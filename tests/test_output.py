@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers import _names
 from uamkit.output import (
     MANIFEST,
     OutputFolderError,
@@ -18,10 +19,6 @@ from uamkit.output import (
     staged_folder,
     write_atomic,
 )
-
-
-def _names(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.iterdir())
 
 
 def test_write_atomic_replaces_and_leaves_no_temporary(tmp_path: Path) -> None:

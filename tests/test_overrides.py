@@ -3,6 +3,13 @@
 The controller type is chosen first (a name, a native controller object or a
 ``controller.type`` override), then every override applies to it, then the scenario is
 validated once; the same rule in ``simulate``, ``sweep``, ``run_batch`` and the CLI.
+
+Reliability (issue 11), in-process: no aborts, no silent drops, exact messages.
+
+The property-based tests run in this interpreter on purpose: an abort or a segfault in
+the extension kills the pytest process (pytest's faulthandler prints the stack), so the
+whole test run fails. Budget: the ``ci`` profile (default, a few seconds);
+``UAMKIT_HYPOTHESIS_PROFILE=thorough`` runs 50x more examples by hand.
 """
 
 from __future__ import annotations
@@ -13,10 +20,15 @@ from typing import Any
 import numpy as np
 import pytest
 import tomllib
+from hypothesis import given
+from hypothesis import strategies as st
 
 import uamkit
+from tests.helpers import _floats
 from uamkit import cli
 from uamkit.cli import scenario_args
+from uamkit.cli.common import CliError
+from uamkit.cli.scenario_args import apply_settings
 from uamkit.sweep import sweep
 
 
@@ -213,3 +225,53 @@ def test_extra_elements_in_a_file_are_an_error(tmp_path: Path) -> None:
     path.write_text('name = "x"\nduration = 1.0\n[initial]\nomega = [0, 0, 0, 1]\n', "utf-8")
     with pytest.raises(uamkit.ScenarioError, match=r"`initial.omega`: \[0, 0, 0, 1\]"):
         uamkit.load_scenario(path)
+
+
+# --- property-based: nothing crashes, every failure is a uamkit error -----------------
+_KEYS = [
+    "duration",
+    "plant.body_mass",
+    "plant.body_inertia",
+    "plant.gravity",
+    "rates.inner_dt",
+    "rates.outer_dt",
+    "rates.log_dt",
+    "initial.position",
+    "initial.omega",
+    "initial.euler",
+    "payload.mass",
+    "payload.t_grasp",
+    "controller.beta",
+    "controller.k_rate",
+    "controller.type",
+    "trajectory.type",
+    "disturbance.force.value",
+    "no.such.key",
+    "arm.dh[1].a",
+    "plant.body_inertia[5]",
+]
+
+
+_scalars = (
+    _floats.map(repr)
+    | st.integers(-(10**20), 10**20).map(str)
+    | st.sampled_from(["true", "'proposed'", "pid", "[", "]", '"\\u0000"', "{}", "nan", "-inf"])
+    | st.text(max_size=12)
+)
+_values = _scalars | st.lists(_floats.map(repr), max_size=5).map(lambda xs: f"[{', '.join(xs)}]")
+
+
+@given(pairs=st.lists(st.tuples(st.sampled_from(_KEYS), _values), max_size=4))
+def test_overrides_never_crash(pairs: list[tuple[str, str]]) -> None:
+    base = uamkit.load_scenario("hover")
+    items = [f"{k}={v}" for k, v in pairs]
+    try:
+        sc = apply_settings(base, items)
+    except CliError as exc:
+        assert str(exc).startswith("--set")
+        assert "\n" not in str(exc)
+        return
+    try:
+        uamkit.simulate(sc, duration=2 * float(sc.to_dict()["rates"]["log_dt"]))
+    except uamkit.UamkitError:
+        pass

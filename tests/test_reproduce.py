@@ -1,17 +1,32 @@
-"""``uamkit.reproduce``: figures, results.json and a report computed from the runs."""
+"""``uamkit.reproduce``: figures, results.json and a report computed from the runs.
+
+``uamkit.reproduce`` piece by piece: the report, tables, results.json and claims built
+from given runs, without the figures, the animation and the robustness re-runs of a whole
+reproduction (found by mutation testing, TESTING.md).
+
+The paper runs themselves are cheap (six 50 s runs in about a second); what makes
+``reproduce()`` slow is drawing. The tests here run the six SPEC runs once and feed them
+(or synthetic runs where a branch needs numbers the SPEC runs do not have) to the
+functions that build the outputs, and check every number against a computation of its own.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from types import SimpleNamespace
+from typing import Any, cast
 
 import numpy as np
 import pytest
 
 import uamkit
+from uamkit import claims
+from uamkit import reproduce as R
 from uamkit.plots import quat_to_rot
 from uamkit.reproduce import (
     ANIMATION,
@@ -227,3 +242,1223 @@ def test_robustness_check_is_in_the_report_and_agrees_with_direct_runs(
         assert table["holds_in"] == sum(r["holds"] for r in rows.values())
         assert f"### Table {exp.table} (`{exp.scenario}`): the claim holds in " in report
     assert "## How robust are the claims?" in report
+
+
+ResultMap = dict[tuple[str, str], uamkit.Result]
+S1, S2, POS = "paper-attitude-s1", "paper-attitude-s2", "paper-position"
+
+
+@pytest.fixture(scope="module")
+def results() -> ResultMap:
+    return R.run_experiments()
+
+
+@pytest.fixture(scope="module")
+def sensed() -> R.SensedMap:
+    return R.run_sensing()
+
+
+@pytest.fixture(scope="module")
+def doc_reproduce(results: ResultMap) -> dict[str, Any]:
+    return R.results_document(results)
+
+
+# --- synthetic runs -----------------------------------------------------------------
+
+
+@dataclass
+class FakeRun:
+    """What ``estimate_rows`` reads of a :class:`uamkit.Result`."""
+
+    controller: str
+    t: np.ndarray
+    tau_ext: np.ndarray
+    f_hat: np.ndarray
+    delta_hat: np.ndarray
+    mass: np.ndarray
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        return dict(self.metrics)
+
+
+def fake_run(
+    controller: str,
+    tau1: np.ndarray,
+    f1: np.ndarray,
+    settling: float | None,
+    *,
+    d1: float = 0.0,
+    mass: float = 2.0,
+) -> FakeRun:
+    n = len(tau1)
+    t = np.arange(n, dtype=float)  # 1 s per row
+    zeros = np.zeros((n, 3))
+    tau = zeros.copy()
+    tau[:, 0] = tau1
+    f = zeros.copy()
+    f[:, 0] = f1
+    delta = zeros.copy()
+    delta[:, 0] = d1
+    return FakeRun(
+        controller,
+        t,
+        tau,
+        f,
+        delta,
+        np.full(n, mass),
+        {"estimate_settling": settling, "estimate_rmse": [0.5, 0.25, 0.125]},
+    )
+
+
+# --- running ------------------------------------------------------------------------
+
+
+def test_run_experiments_runs_every_pair_in_chunks_of_workers(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls: list[tuple[list[tuple[str, str]], int | None]] = []
+
+    def fake_batch(items: list[tuple[uamkit.Scenario, str]], workers: int | None) -> list[Any]:
+        calls.append(([(sc.name, c) for sc, c in items], workers))
+        return [f"{sc.name}/{c}" for sc, c in items]
+
+    monkeypatch.setattr(uamkit, "run_batch", fake_batch)
+    pairs = [(e.scenario, c) for e in R.EXPERIMENTS for c in R.CONTROLLERS]
+    assert pairs[:2] == [(POS, "proposed"), (POS, "baseline")] and len(pairs) == 6
+
+    ticks: list[int] = []
+    got = R.run_experiments(workers=4, tick=ticks.append)
+    assert [c for c, _ in calls] == [pairs[:4], pairs[4:]]
+    assert [w for _, w in calls] == [4, 4]
+    assert ticks == [4, 2]
+    assert list(got) == pairs
+    assert all(got[(s, c)] == f"{s}/{c}" for s, c in pairs)
+
+    # default chunk: one per core; no core count: one pair at a time; no tick needed
+    calls.clear()
+    monkeypatch.setattr(R.os, "cpu_count", lambda: 5)
+    R.run_experiments()
+    assert [len(c) for c, _ in calls] == [5, 1] and [w for _, w in calls] == [None, None]
+    calls.clear()
+    monkeypatch.setattr(R.os, "cpu_count", lambda: None)
+    ticks.clear()
+    R.run_experiments(tick=ticks.append)
+    assert [len(c) for c, _ in calls] == [1] * 6 and ticks == [1] * 6
+    calls.clear()
+    R.run_experiments(workers=0)  # 0 means "default" too, never a chunk of 0
+    assert [len(c) for c, _ in calls] == [1] * 6
+
+
+def test_run_experiments_are_the_spec_runs(results: ResultMap) -> None:
+    assert list(results) == [(e.scenario, c) for e in R.EXPERIMENTS for c in R.CONTROLLERS]
+    for (s, c), r in results.items():
+        assert (r.scenario.name, r.controller, len(r.t)) == (s, c, 5001)
+    again = uamkit.simulate(S2, "baseline")
+    assert np.array_equal(results[(S2, "baseline")].euler, again.euler)
+
+
+def test_run_sensing_keeps_a_divergence_as_its_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[str, str]] = []
+    err = uamkit.DivergenceError("diverged at t = 2 s", time=2.0)
+
+    def fake_simulate(scen: str, c: str) -> Any:
+        calls.append((scen, c))
+        if (scen, c) == ("paper-attitude-s1-gnss", "baseline"):
+            raise err
+        return f"{scen}/{c}"
+
+    monkeypatch.setattr(uamkit, "simulate", fake_simulate)
+    out = R.run_sensing()
+    want = [(s, c) for s, _ in R.SENSING for c in R.CONTROLLERS]
+    assert calls == want and list(out) == want
+    assert out[("paper-attitude-s1-gnss", "baseline")] is err
+    assert out[("paper-attitude-s1-mocap", "proposed")] == "paper-attitude-s1-mocap/proposed"
+
+
+# --- numbers ------------------------------------------------------------------------
+
+
+def test_row_ratio() -> None:
+    assert R.Row("x", "proposed", 0.3, 0.2).ratio == pytest.approx(1.5)
+    assert R.Row("x", "proposed", 0.3, 0.0).ratio == math.inf
+
+
+def test_table_rows_are_axis_major_with_the_runs_rmse(results: ResultMap) -> None:
+    for exp in R.EXPERIMENTS:
+        rows = R.table_rows(exp, results)
+        want = [
+            R.Row(
+                a,
+                c,
+                float(results[(exp.scenario, c)].rmse()[exp.metric][i]),
+                exp.paper[c][i],
+            )
+            for i, a in enumerate(exp.axes)
+            for c in R.CONTROLLERS
+        ]
+        assert rows == want
+
+
+def test_claim_check_is_strict_per_axis() -> None:
+    got = R.claim_check({"proposed": [1.0, 2.0, 3.0], "baseline": [2.0, 2.0, 1.0]}, "abc")
+    assert got == {
+        "holds": False,
+        "failing_axes": ["b", "c"],
+        "comparisons": [
+            {"axis": "a", "proposed": 1.0, "baseline": 2.0, "holds": True},
+            {"axis": "b", "proposed": 2.0, "baseline": 2.0, "holds": False},
+            {"axis": "c", "proposed": 3.0, "baseline": 1.0, "holds": False},
+        ],
+    }
+    ok = R.claim_check({"proposed": [0.1, 0.2], "baseline": [0.3, 0.4]}, ("x", "y"))
+    assert ok["holds"] is True and ok["failing_axes"] == []
+    assert [c["holds"] for c in ok["comparisons"]] == [True, True]
+
+
+def test_step_time_is_the_largest_jump_above_the_tolerance() -> None:
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    tau = np.array([0.0, 0.25, 0.25, 0.75, 0.75])  # jumps 0.25 at 0.5 s, 0.5 at 1.5 s
+    assert R._step_time(t, tau, 0.3) == 1.5
+    assert R._step_time(t, tau, 0.49) == 1.5
+    assert R._step_time(t, tau, 0.5) is None  # not larger than the tolerance
+    assert R._step_time(t, -tau, 0.3) == 1.5  # a step down is a step
+    assert R._step_time(t[:1], tau[:1], 0.0) is None
+    assert R._step_time(t[:2], tau[:2], 0.05) == 0.5
+
+
+def test_tail_mean_covers_the_last_window_seconds() -> None:
+    t = np.arange(21, dtype=float)  # 0..20 s
+    err = t.copy()
+    assert R._tail_mean(t, err) == pytest.approx(15.0)  # mean of 10..20, both included
+    assert R._tail_mean(t, err, window=4.0) == pytest.approx(18.0)  # 16..20
+    assert R._tail_mean(t, err, window=0.0) == 20.0
+
+
+def test_estimate_rows_from_the_spec_runs(results: ResultMap) -> None:
+    rows = R.estimate_rows(results)
+    assert [(r["scenario"], r["controller"]) for r in rows] == [
+        (S1, "proposed"),
+        (S1, "baseline"),
+        (S2, "proposed"),
+        (S2, "baseline"),
+    ]
+    for row in rows:
+        r = results[(row["scenario"], row["controller"])]
+        tau1 = r.tau_ext[:, 0]
+        tol = max(0.1 * float(np.mean(np.abs(tau1))), 0.01)
+        tail = r.t >= r.t[-1] - 10.0
+        assert row["figure"] == ("5a" if row["scenario"] == S1 else "5b")
+        assert row["tolerance"] == pytest.approx(tol, rel=1e-12)
+        assert row["settling"] == r.summary()["estimate_settling"]
+        assert row["estimate_rmse_1"] == float(r.summary()["estimate_rmse"][0])
+        bias = float(np.mean((r.f_hat[:, 0] - tau1)[tail]))
+        assert row["bias_last_10s"] == pytest.approx(bias, rel=1e-12)
+        if row["controller"] == "proposed":
+            total = r.f_hat[:, 0] - r.mass * r.delta_hat[:, 0] - tau1
+            want = float(np.mean(total[tail]))
+            assert row["compensation_bias_last_10s"] == pytest.approx(want, rel=1e-12)
+            assert abs(want - bias) > 1e-3  # m Δ̂ matters: not the same number
+        else:
+            assert row["compensation_bias_last_10s"] is None
+        assert row["paper"] == R.PAPER_ESTIMATE[row["scenario"]][row["controller"]]
+    # scenario 1: a constant torque (no step); scenario 2: the step of 0.15 N·m at 30 s
+    assert [r["step_time"] for r in rows] == [None, None, 30.0, 30.0]
+    assert rows[0]["tolerance"] == pytest.approx(0.025)
+
+
+def test_estimate_rows_settling_step_and_recovery_from_given_logs() -> None:
+    # 0.1 N·m for 20 rows, 0.3 N·m after (a step at t = 20 s); mean |τ| = 0.2 → tol 0.02
+    tau1 = np.r_[np.full(20, 0.1), np.full(20, 0.3)]
+    runs: dict[tuple[str, str], Any] = {
+        (S1, "proposed"): fake_run("proposed", tau1, tau1 + 0.5, 25.0, d1=0.25, mass=2.0),
+        (S1, "baseline"): fake_run("baseline", tau1, tau1 - 0.2, 15.0),
+        (S2, "proposed"): fake_run("proposed", np.full(40, 0.001), np.zeros(40), None),
+        (S2, "baseline"): fake_run("baseline", np.full(40, 0.001), np.zeros(40), 20.0),
+    }
+    rows = R.estimate_rows(cast(ResultMap, runs))
+    p1, b1, p2, b2 = rows
+    assert (p1["tolerance"], p1["step_time"], p1["settling"]) == (
+        pytest.approx(0.02),
+        20.0,
+        25.0,
+    )
+    assert p1["recovery"] == 5.0
+    assert b1["step_time"] == 20.0 and b1["recovery"] is None  # settled before the step
+    assert p1["bias_last_10s"] == pytest.approx(0.5)
+    assert p1["compensation_bias_last_10s"] == pytest.approx(0.5 - 2.0 * 0.25)
+    assert b1["bias_last_10s"] == pytest.approx(-0.2)
+    assert p1["estimate_rmse_1"] == 0.5 and isinstance(p1["estimate_rmse_1"], float)
+    # a tiny torque: the floor of the tolerance, no step, never settled
+    assert p2["tolerance"] == 0.01 and p2["step_time"] is None
+    assert (p2["settling"], p2["recovery"]) == (None, None)
+    assert (b2["settling"], b2["recovery"]) == (20.0, None)
+    assert isinstance(b2["settling"], float)
+    # the step exactly at the settling time: recovery 0
+    runs[(S1, "proposed")] = fake_run("proposed", tau1, tau1, 20.0)
+    assert R.estimate_rows(cast(ResultMap, runs))[0]["recovery"] == 0.0
+
+
+def test_estimate_claims_cover_every_case() -> None:
+    def claim(p: float | None, b: float | None) -> Any:
+        rows = [
+            {"scenario": "s", "controller": "proposed", "settling": p},
+            {"scenario": "s", "controller": "baseline", "settling": b},
+        ]
+        return R._estimate_claims(rows)["s"]
+
+    assert claim(None, None) == {"holds": None, "proposed": None, "baseline": None}
+    assert claim(5.0, None) == {"holds": True, "proposed": 5.0, "baseline": None}
+    assert claim(None, 5.0)["holds"] is False
+    assert claim(5.0, 6.0)["holds"] is True
+    assert claim(6.0, 5.0)["holds"] is False
+    assert claim(5.0, 5.0)["holds"] is False  # "before": strictly
+    rows = [
+        {"scenario": "b", "controller": "proposed", "settling": 1.0},
+        {"scenario": "a", "controller": "proposed", "settling": None},
+        {"scenario": "b", "controller": "baseline", "settling": 2.0},
+    ]
+    got = R._estimate_claims(rows)
+    assert list(got) == ["b", "a"]
+    assert got["b"] == {"holds": True, "proposed": 1.0, "baseline": 2.0}
+    assert got["a"] == {"holds": None, "proposed": None, "baseline": None}
+
+
+def test_jsonable_turns_numpy_into_plain_json() -> None:
+    value = {
+        1: np.array([1.5, np.nan]),
+        "b": (np.float64(2.5), np.int64(3), True, None, "s"),
+        "c": [math.inf, -math.inf, 7],
+        "d": {"e": np.bool_(True), "f": np.float32(0.5)},
+    }
+    got = R.jsonable(value)
+    assert got == {
+        "1": [1.5, None],
+        "b": [2.5, 3, True, None, "s"],
+        "c": [None, None, 7],
+        "d": {"e": True, "f": 0.5},
+    }
+    assert type(got["b"][1]) is int and type(got["b"][2]) is bool and type(got["c"][2]) is int
+    assert type(got["b"][0]) is float and type(got["d"]["e"]) is bool
+    assert R.jsonable(True) is True and R.jsonable(2) == 2 and R.jsonable(None) is None
+    json.dumps(got, allow_nan=False)
+
+
+def test_robustness_reuses_the_spec_runs_and_builds_the_document(
+    monkeypatch: pytest.MonkeyPatch, results: ResultMap
+) -> None:
+    seen: dict[str, Any] = {}
+    outcomes = {
+        (v.key, e.scenario, c): {"rmse": [1.0, 2.0, 3.0] if c == "proposed" else [2.0, 3.0, 4.0]}
+        for v in claims.VARIANTS
+        for e in R.EXPERIMENTS
+        for c in R.CONTROLLERS
+    }
+
+    def fake_run_variants(experiments: Any, controllers: Any, **kw: Any) -> Any:
+        seen.update(experiments=experiments, controllers=controllers, **kw)
+        return outcomes
+
+    monkeypatch.setattr(claims, "run_variants", fake_run_variants)
+    tick = [].append
+    doc = R.robustness(results, workers=3, tick=tick)
+    assert seen == {
+        "experiments": [(POS, "position"), (S1, "attitude"), (S2, "attitude")],
+        "controllers": R.CONTROLLERS,
+        "workers": 3,
+        "tick": tick,
+        "skip": results,
+    }
+    assert doc == claims.robustness_document(
+        outcomes,
+        [(2, POS, ("x", "y", "z")), (3, S1, ("φ", "θ", "ψ")), (4, S2, ("φ", "θ", "ψ"))],
+    )
+    assert [t["table"] for t in doc["tables"]] == [2, 3, 4]
+
+
+# --- results.json -------------------------------------------------------------------
+
+
+def test_results_document_tables(results: ResultMap) -> None:
+    doc = R.results_document(results)
+    assert [t["table"] for t in doc["tables"]] == [2, 3, 4]
+    for exp, t in zip(R.EXPERIMENTS, doc["tables"], strict=True):
+        assert {k: t[k] for k in ("table", "figure", "scenario", "metric", "unit", "title")} == {
+            "table": exp.table,
+            "figure": exp.figure,
+            "scenario": exp.scenario,
+            "metric": exp.metric,
+            "unit": exp.unit,
+            "title": exp.title,
+        }
+        assert t["claim"] == "proposed < baseline on every axis"
+        ours = {c: results[(exp.scenario, c)].rmse()[exp.metric] for c in R.CONTROLLERS}
+        assert t["rows"] == [
+            {
+                "axis": a,
+                "controller": c,
+                "ours": float(ours[c][i]),
+                "paper": exp.paper[c][i],
+                "ratio": float(ours[c][i]) / exp.paper[c][i],
+            }
+            for i, a in enumerate(exp.axes)
+            for c in R.CONTROLLERS
+        ]
+        assert t["claim_ours"] == R.claim_check(
+            {c: [float(v) for v in ours[c]] for c in R.CONTROLLERS}, exp.axes
+        )
+        assert t["claim_paper"] == R.claim_check(exp.paper, exp.axes)
+    # the paper's own Table 2: z equal for both controllers, so not strictly smaller
+    assert doc["tables"][0]["claim_paper"]["failing_axes"] == ["z"]
+    assert doc["tables"][1]["claim_paper"]["holds"] is True
+
+
+def test_results_document_runs_estimates_and_keys(results: ResultMap) -> None:
+    doc = R.results_document(results)  # not the fixture: mutmut maps calls to the test
+    assert list(doc) == [
+        "uamkit_version",
+        "baseline_note",
+        "tables",
+        "estimates",
+        "estimate_claims",
+        "runs",
+        "figures",
+    ]
+    assert doc["uamkit_version"] == uamkit.__version__
+    assert doc["baseline_note"] == (
+        "The baseline [23] is our reconstruction (SPEC §5b); the paper gives no equations for it."
+    )
+    assert doc["estimates"] == R.jsonable(R.estimate_rows(results))
+    assert doc["estimate_claims"] == {
+        S1: {"holds": None, "proposed": None, "baseline": None},
+        S2: {"holds": None, "proposed": None, "baseline": None},
+    }
+    assert doc["figures"] == {
+        "fig2": "fig2_position.png",
+        "fig3": "fig3_attitude_s1.png",
+        "fig4": "fig4_attitude_s2.png",
+        "fig5": "fig5_estimates.png",
+        "path3d": "path3d.png",
+    }
+    assert [(r["scenario"], r["controller"]) for r in doc["runs"]] == list(results)
+    for run in doc["runs"]:
+        r = results[(run["scenario"], run["controller"])]
+        assert (run["rows"], run["duration"]) == (5001, 50.0)
+        assert run["rmse"] == {k: [float(x) for x in v] for k, v in r.rmse().items()}
+        assert run["summary"] == R.jsonable(r.summary())
+    json.dumps(doc, allow_nan=False)
+
+
+def test_results_document_with_robustness(results: ResultMap) -> None:
+    rob = {"claim": "c", "tables": [{"x": np.float64(0.5)}]}
+    got = R.results_document(results, rob)
+    assert list(got)[-1] == "robustness"
+    assert got["robustness"] == {"claim": "c", "tables": [{"x": 0.5}]}
+    assert "robustness" not in R.results_document(results, None)
+
+
+# --- report text --------------------------------------------------------------------
+
+
+def test_number_formats() -> None:
+    assert R.fmt(None) == "—"
+    assert R.fmt(0.123456) == "0.1235"
+    assert R.fmt(12345.6) == "1.235e+04"
+    assert R.fmt(0.0) == "0"
+    assert R._fmt_time(None) == "never"
+    assert R._fmt_time(12.345678) == "12.35 s"
+    assert R._fmt_paper(6.1043e-4) == "0.00061043"
+    assert R._fmt_paper(0.123456789) == "0.12346"
+
+
+def section(report: str, heading: str) -> list[str]:
+    """The lines of the section that starts with ``heading`` (up to the next '## ')."""
+    lines = report.splitlines()
+    start = lines.index(heading)
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+    return lines[start:end]
+
+
+def test_claim_line_states_the_verdicts_and_every_comparison() -> None:
+    table = {
+        "table": 7,
+        "claim_ours": R.claim_check({"proposed": [1.0, 3.0], "baseline": [2.0, 3.0]}, "ab"),
+        "claim_paper": R.claim_check({"proposed": [1.0, 4.0], "baseline": [2.0, 3.0]}, "ab"),
+    }
+    assert R._claim_line(table) == (
+        '**Claim "proposed < baseline on every axis" (Table 7): does not hold (fails on b) '
+        "in our run** (a: 1 < 2; b: 3 ≥ 3). In the paper's own numbers it does not hold "
+        "strictly (fails on b)."
+    )
+    table["claim_ours"] = R.claim_check({"proposed": [1.0, 2.0], "baseline": [2.0, 3.0]}, "ab")
+    table["claim_paper"] = table["claim_ours"]
+    assert R._claim_line(table) == (
+        '**Claim "proposed < baseline on every axis" (Table 7): holds in our run** '
+        "(a: 1 < 2; b: 2 < 3). In the paper's own numbers it holds."
+    )
+    table["claim_ours"] = R.claim_check({"proposed": [3.0, 4.0], "baseline": [2.0, 3.0]}, "ab")
+    assert "does not hold (fails on a, b) in our run** (a: 3 ≥ 2; b: 4 ≥ 3)" in R._claim_line(table)
+
+
+def test_report_tables_state_our_numbers_and_the_papers(
+    doc_reproduce: dict[str, Any], results: ResultMap
+) -> None:
+    report = R.render_report(doc_reproduce, results)
+    texts = {
+        "position": "Scenario `paper-position`; RMSE over all rows of `x − x_d` (world frame, m).",
+        "attitude": "Scenario `{}`; RMSE over all rows of `Φ − Φ_ref` (ZYX Euler angles, rad), "
+        "each controller against its own reference (Φ_r proposed, Φ_0 baseline).",
+    }
+    for exp, t in zip(R.EXPERIMENTS, doc_reproduce["tables"], strict=True):
+        lines = section(report, f"## Table {exp.table} — {exp.title}")
+        u = exp.unit
+        ours = {c: results[(exp.scenario, c)].rmse()[exp.metric] for c in R.CONTROLLERS}
+        rows = [
+            f"| {a} | {c} | {float(ours[c][i]):.4g} | {exp.paper[c][i]:.5g} | "
+            f"{float(ours[c][i]) / exp.paper[c][i]:.3g} |"
+            for i, a in enumerate(exp.axes)
+            for c in R.CONTROLLERS
+        ]
+        assert lines == [
+            f"## Table {exp.table} — {exp.title}",
+            "",
+            texts[exp.metric].format(exp.scenario),
+            "Baseline = our reconstruction of [23] (SPEC §5b).",
+            "",
+            f"| axis | controller | ours ({u}) | paper ({u}) | ours / paper |",
+            "|---|---|---|---|---|",
+            *rows,
+            "",
+            R._claim_line(t),
+            "",
+            f"![Fig. {exp.figure}]({R.FIGURES[f'fig{exp.figure}']})",
+            "",
+        ]
+        # the verdict, recomputed: our runs hold the claim on every axis
+        holds = all(ours["proposed"] < ours["baseline"])
+        assert (f"(Table {exp.table}): holds in our run**" in lines[-4]) is holds
+    table2 = section(report, f"## Table 2 — {R.EXPERIMENTS[0].title}")
+    assert table2[-4].endswith("In the paper's own numbers it does not hold strictly (fails on z).")
+
+
+def test_report_head_and_the_reconstruction_notice(
+    doc_reproduce: dict[str, Any], results: ResultMap
+) -> None:
+    report = R.render_report(doc_reproduce, results)
+    lines = report.splitlines()
+    assert lines[:3] == ["# Reproduction of the paper's §IV (Tables 2–4, Figs. 2–5)", "", lines[2]]
+    assert lines[2] == (
+        f"Generated by `uamkit reproduce` (uamkit {uamkit.__version__}). Every number "
+        "labelled *ours* is computed by this run (also in `results.json`); the paper's "
+        "numbers are quoted from its Tables 2–4 and text. The paper's scenario details are "
+        "unknown; ours are fixed by SPEC §4/§6 (below), so the claims, not the exact "
+        "numbers, are what can be compared."
+    )
+    assert lines[3:7] == [
+        "",
+        f"> {R.BASELINE_STATEMENT}",
+        "",
+        f"## Table 2 — {R.EXPERIMENTS[0].title}",
+    ]
+    assert "SPEC §5b" in R.BASELINE_STATEMENT and "our reconstruction" in R.BASELINE_STATEMENT
+    assert report.endswith("</details>\n") and not report.endswith("\n\n")
+    # no sensing and no robustness in the document: neither section
+    assert "## With sensing (SPEC §10)" not in lines
+    assert "## How robust are the claims?" not in lines
+
+
+def test_report_path_and_animation_sections(
+    doc_reproduce: dict[str, Any], results: ResultMap
+) -> None:
+    report = R.render_report(doc_reproduce, results)
+    assert section(report, "## 3-D path") == [
+        "## 3-D path",
+        "",
+        "Reference and flown paths of both controllers in the first attitude scenario, "
+        "with the body and the arm (frame origins o0–o4 from `uamkit.arm_points`) drawn "
+        "at a few instants. Baseline = our reconstruction of [23] (SPEC §5b).",
+        "",
+        "![3-D path](path3d.png)",
+        "",
+    ]
+    assert section(report, "## Animation") == [
+        "## Animation",
+        "",
+        "[`flight_s1.gif`](flight_s1.gif): the first attitude scenario flown by the proposed "
+        "controller, 5x real time at 5 frames/s, drawn from the logged run: body and "
+        "rotors, arm and payload (from `uamkit.arm_points`), reference and flown path, "
+        "disturbance arrows, position and attitude errors.",
+        "",
+        "![flight, scenario 1](flight_s1.gif)",
+        "",
+    ]
+    # the order of the sections
+    heads = [ln for ln in report.splitlines() if ln.startswith("## ")]
+    assert heads == [f"## Table {e.table} — {e.title}" for e in R.EXPERIMENTS] + [
+        "## Fig. 5 — estimate of f_da,1 and its convergence",
+        "## 3-D path",
+        "## Animation",
+        "## Scenario definitions used",
+    ]
+
+
+def test_report_scenario_definitions(results: ResultMap) -> None:
+    lines = R._scenario_section(results)
+    assert lines[:4] == ["## Scenario definitions used", "", R.SCENARIO_TEXT, ""]
+    rest = "\n".join(lines[4:])
+    blocks = re.findall(
+        r"<details><summary><code>(.*?)</code>: (.*?) \((\d+) rows\)</summary>", rest
+    )
+    assert [b[0] for b in blocks] == [POS, S1, S2]  # each scenario once, in run order
+    for name, desc, rows in blocks:
+        r = results[(name, "proposed")]
+        assert (desc, int(rows)) == (r.scenario.description, len(r.t))
+    first = results[(POS, "proposed")]
+    assert lines[4:12] == [
+        f"<details><summary><code>{POS}</code>: {first.scenario.description} (5001 rows)</summary>",
+        "",
+        "```toml",
+        first.scenario.to_toml().rstrip(),
+        "```",
+        "",
+        "</details>",
+        "",
+    ]
+    assert len(lines) == 4 + 3 * 8
+
+
+def test_report_estimate_section(doc_reproduce: dict[str, Any]) -> None:
+    d = dict(doc_reproduce)
+    d["estimates"] = [
+        {
+            "figure": "5a",
+            "scenario": S1,
+            "controller": "proposed",
+            "settling": 12.3456,
+            "tolerance": 0.025,
+            "step_time": None,
+            "recovery": None,
+            "estimate_rmse_1": 0.123456,
+            "bias_last_10s": -0.0144,
+            "compensation_bias_last_10s": 0.00512345,
+            "paper": "≈ 10 s",
+        },
+        {
+            "figure": "5b",
+            "scenario": S2,
+            "controller": "baseline",
+            "settling": 40.0,
+            "tolerance": 0.014,
+            "step_time": 30.0,
+            "recovery": 10.0,
+            "estimate_rmse_1": 0.2,
+            "bias_last_10s": 0.3,
+            "compensation_bias_last_10s": None,
+            "paper": "slower (no number)",
+        },
+    ]
+    d["estimate_claims"] = {
+        S1: {"holds": True, "proposed": 12.3456, "baseline": None},
+        S2: {"holds": False, "proposed": None, "baseline": 40.0},
+        "s3": {"holds": None, "proposed": None, "baseline": None},
+    }
+    assert R._estimate_section(d) == [
+        "## Fig. 5 — estimate of f_da,1 and its convergence",
+        "",
+        "`settling`: the time after which |f̂_1 − τ_ext,1| stays within the tolerance "
+        "max(0.1 · mean|τ_ext,1|, 0.01) N·m (our `estimate_settling`; — = never settled). "
+        "`recovery`: settling minus the time of the step of τ_ext,1 found in the log. "
+        "f̂ is the DOB output for the proposed controller and the adaptive lumped-moment "
+        "estimate for the baseline (our reconstruction of [23], SPEC §5b).",
+        "",
+        "| figure | scenario | controller | settling (s) | tolerance (N·m) | step at (s) | "
+        "recovery (s) | RMSE of f̂_1 − τ_ext,1 (N·m) | mean of f̂_1 − τ_ext,1 over the last "
+        "10 s (N·m) | paper |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| 5a | {S1} | proposed | 12.35 | 0.025 | — | — | 0.1235 | -0.0144 | ≈ 10 s |",
+        f"| 5b | {S2} | baseline | 40 | 0.014 | 30 | 10 | 0.2 | 0.3 | slower (no number) |",
+        "",
+        "The proposed controller's *total* moment compensation f̂_1 − m Δ̂_1 (its torque "
+        "holds + m Δ̂ − f̂) misses τ_ext,1 by 0.005123 N·m on average over the last 10 s of "
+        f"{S1} (f̂_1 alone: -0.0144 N·m); the rest of the moment the loop rejects is the "
+        "arm's internal moment and feedback.",
+        "",
+        '**Claim "the proposed estimate settles before the baseline\'s" '
+        f"({S1}): holds in our run** (proposed settles: 12.35 s, baseline: never).",
+        "",
+        '**Claim "the proposed estimate settles before the baseline\'s" '
+        f"({S2}): does not hold in our run** (proposed settles: never, baseline: 40 s).",
+        "",
+        '**Claim "the proposed estimate settles before the baseline\'s" '
+        "(s3): undecided in our run: neither estimate settles** (proposed settles: never, "
+        "baseline: never).",
+        "",
+        "![Fig. 5](fig5_estimates.png)",
+        "",
+    ]
+
+
+def test_report_estimate_section_of_the_spec_runs(
+    doc_reproduce: dict[str, Any], results: ResultMap
+) -> None:
+    report = R.render_report(doc_reproduce, results)
+    lines = section(report, "## Fig. 5 — estimate of f_da,1 and its convergence")
+    rows = [ln for ln in lines if ln.startswith("| 5")]
+    assert len(rows) == 4
+    for ln, est in zip(rows, R.estimate_rows(results), strict=True):
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        assert cells[:3] == [est["figure"], est["scenario"], est["controller"]]
+        assert float(cells[4]) == pytest.approx(est["tolerance"], rel=1e-3)
+        assert float(cells[7]) == pytest.approx(est["estimate_rmse_1"], rel=1e-3)
+        assert float(cells[8]) == pytest.approx(est["bias_last_10s"], rel=1e-3)
+        assert cells[9] == est["paper"]
+    comp = [ln for ln in lines if ln.startswith("The proposed controller's *total*")]
+    assert [S1 in comp[0], S2 in comp[1], len(comp)] == [True, True, 2]
+    verdicts = [ln for ln in lines if ln.startswith('**Claim "the proposed estimate')]
+    assert [v.split("): ")[1].split("**")[0] for v in verdicts] == [
+        "undecided in our run: neither estimate settles"
+    ] * 2
+
+
+def test_report_with_sensing_and_robustness_sections(
+    doc_reproduce: dict[str, Any], results: ResultMap, sensed: R.SensedMap
+) -> None:
+    d = dict(doc_reproduce)
+    d["sensing"] = R.sensing_rows(sensed, results)
+    outcomes = {
+        (v.key, e.scenario, c): {"rmse": [1.0, 1.0, 1.0] if c == "proposed" else [2.0, 2.0, 2.0]}
+        for v in claims.VARIANTS
+        for e in R.EXPERIMENTS
+        for c in R.CONTROLLERS
+    }
+    d["robustness"] = claims.robustness_document(
+        outcomes, [(e.table, e.scenario, e.axes) for e in R.EXPERIMENTS]
+    )
+    report = R.render_report(d, results)
+    sens = R.sensing_section(d["sensing"])
+    rob = claims.robustness_section(d["robustness"])
+    est = R._estimate_section(d)
+    text = "\n".join(sens + est + rob)
+    assert text in report
+    heads = [ln for ln in report.splitlines() if ln.startswith("## ")]
+    assert heads[3:6] == [
+        "## With sensing (SPEC §10)",
+        "## Fig. 5 — estimate of f_da,1 and its convergence",
+        "## How robust are the claims?",
+    ]
+    # an empty sensing list: no section
+    d["sensing"] = []
+    assert "## With sensing" not in R.render_report(d, results)
+
+
+# --- with sensing -------------------------------------------------------------------
+
+
+def test_sensing_rows_beside_the_ideal_twins(sensed: R.SensedMap, results: ResultMap) -> None:
+    runs = dict(sensed)
+    err = uamkit.DivergenceError("diverged at t = 3.5 s: omega[0] = 1e9", time=3.5)
+    runs[("paper-attitude-s2-mocap", "baseline")] = err
+    rows = R.sensing_rows(runs, results)
+    assert [(r["scenario"], r["controller"]) for r in rows] == [
+        (s, c) for s, _ in R.SENSING for c in R.CONTROLLERS
+    ]
+    profiles = {"paper-attitude-s1-mocap": "mocap-lab", "paper-attitude-s2-mocap": "mocap-lab"}
+    for row in rows:
+        twin = dict(R.SENSING)[row["scenario"]]
+        assert row["ideal_scenario"] == twin
+        assert row["profile"] == profiles.get(row["scenario"], "gnss-imu")
+        ideal = results[(twin, row["controller"])].rmse()
+        assert row["attitude_rmse_ideal"] == [float(x) for x in ideal["attitude"]]
+        assert row["position_rmse_ideal"] == [float(x) for x in ideal["position"]]
+        r = runs[(row["scenario"], row["controller"])]
+        if isinstance(r, uamkit.Result):
+            assert row["attitude_rmse"] == [float(x) for x in r.rmse()["attitude"]]
+            assert row["position_rmse"] == [float(x) for x in r.rmse()["position"]]
+            assert (row["diverged_at"], row["diverged"]) == (None, None)
+        else:
+            assert (row["attitude_rmse"], row["position_rmse"]) == (None, None)
+            assert (row["diverged_at"], row["diverged"]) == (r.time, str(r))
+    assert rows[3]["diverged_at"] == 3.5
+    assert rows[3]["diverged"] == "diverged at t = 3.5 s: omega[0] = 1e9"
+    # with GNSS both runs diverge (a finding of the reproduction, SPEC §10)
+    assert [r["diverged_at"] is not None for r in rows] == [False] * 3 + [True] * 3
+    assert set(rows[0]) == {
+        "scenario",
+        "ideal_scenario",
+        "profile",
+        "controller",
+        "diverged_at",
+        "diverged",
+        "attitude_rmse",
+        "position_rmse",
+        "attitude_rmse_ideal",
+        "position_rmse_ideal",
+    }
+    json.dumps(rows, allow_nan=False)
+
+
+def _sensing_row(scen: str, c: str, att: list[float] | None, t_div: float | None = None) -> Any:
+    return {
+        "scenario": scen,
+        "profile": "mocap-lab",
+        "controller": c,
+        "diverged_at": t_div,
+        "attitude_rmse": att,
+        "attitude_rmse_ideal": [0.01, 0.02, 0.03],
+        "position_rmse": None if att is None else [0.1, 0.2, 0.3],
+        "position_rmse_ideal": [0.11, 0.21, 0.31],
+    }
+
+
+def test_sensing_section_table_and_verdicts() -> None:
+    a, b, g = (s for s, _ in R.SENSING)
+    rows = [
+        _sensing_row(a, "proposed", [0.1, 0.2, 0.3]),
+        _sensing_row(a, "baseline", [0.2, 0.3, 0.4]),
+        _sensing_row(b, "proposed", [0.1, 0.5, 0.3]),
+        _sensing_row(b, "baseline", [0.2, 0.3, 0.3]),
+        _sensing_row(g, "proposed", None, 12.25),
+        _sensing_row(g, "baseline", [0.2, 0.3, 0.4]),
+    ]
+    lines = R.sensing_section(rows)
+    assert lines[0] == "## With sensing (SPEC §10)"
+    assert lines[2] == (
+        "The controllers see measurements instead of the true state: a MEMS IMU "
+        "(ICM-42688-P class) at 1 kHz, a Mahony attitude estimate, and motion capture "
+        "(`mocap-lab`: 1 mm, 100 Hz, 5 ms) or GNSS (`gnss-imu`: 0.3 m, 10 Hz, 100 ms) for "
+        "position and velocity (profiles and sources in docs/model.md, Sensing). The RMSE "
+        "is against the true state, as in Tables 2–4; *ideal* is the same controller on "
+        "the scenario without `[sensors]`. Baseline = our reconstruction of [23] "
+        "(SPEC §5b)."
+    )
+    assert lines[4:6] == [
+        "| scenario | profile | controller | attitude φ / θ / ψ (rad) | ideal sensing (rad) "
+        "| position x / y / z (m) | ideal sensing (m) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    assert lines[6] == (
+        f"| {a} | mocap-lab | proposed | 0.1 / 0.2 / 0.3 | 0.01 / 0.02 / 0.03 | "
+        "0.1 / 0.2 / 0.3 | 0.11 / 0.21 / 0.31 |"
+    )
+    assert lines[10] == (
+        f"| {g} | mocap-lab | proposed | diverged at t = 12.25 s | 0.01 / 0.02 / 0.03 | "
+        "diverged at t = 12.25 s | 0.11 / 0.21 / 0.31 |"
+    )
+    claim = 'Claim "proposed < baseline on every axis" on the attitude with sensing'
+    assert lines[12:] == [
+        "",
+        f"**{claim} ({a}): holds.**",
+        "",
+        f"**{claim} ({b}): does not hold (fails on θ, ψ).**",
+        "",
+        f"**{claim} ({g}): undecided: proposed diverged.**",
+        "",
+    ]
+    rows[5] = _sensing_row(g, "baseline", None, 3.0)
+    assert f"**{claim} ({g}): undecided: proposed and baseline diverged.**" in R.sensing_section(
+        rows
+    )
+
+
+# --- figures and the whole run ------------------------------------------------------
+
+
+def test_figure_builders_draw_the_right_runs_with_their_titles(
+    monkeypatch: pytest.MonkeyPatch, results: ResultMap
+) -> None:
+    calls: list[tuple[str, Any, dict[str, Any]]] = []
+
+    def recorder(name: str) -> Callable[..., str]:
+        def build(arg: Any, **kw: Any) -> str:
+            calls.append((name, arg, kw))
+            return name
+
+        return build
+
+    for name in ("position_figure", "attitude_figure", "estimate_figure", "path3d_figure"):
+        monkeypatch.setattr(R.plots, name, recorder(name))
+    builders = R._figures(results)
+    assert list(builders) == list(R.FIGURES)
+    assert calls == []  # lazily: nothing drawn before it is asked for
+    made = {k: b() for k, b in builders.items()}
+    assert made == {
+        "fig2": "position_figure",
+        "fig3": "attitude_figure",
+        "fig4": "attitude_figure",
+        "fig5": "estimate_figure",
+        "path3d": "path3d_figure",
+    }
+
+    def pair(s: str) -> list[uamkit.Result]:
+        return [results[(s, "proposed")], results[(s, "baseline")]]
+
+    assert calls[0] == (
+        "position_figure",
+        pair(POS),
+        {"title": "Fig. 2 — position tracking (ideal attitude)"},
+    )
+    assert calls[1] == (
+        "attitude_figure",
+        pair(S1),
+        {"title": "Fig. 3 — attitude tracking, first scenario"},
+    )
+    assert calls[2] == (
+        "attitude_figure",
+        pair(S2),
+        {"title": "Fig. 4 — attitude tracking, second scenario"},
+    )
+    assert calls[3] == (
+        "estimate_figure",
+        {
+            "(a) first scenario (constant τ_ext)": pair(S1),
+            "(b) second scenario (time-varying τ_ext, step at 30 s)": pair(S2),
+        },
+        {"title": "Fig. 5 — estimate of f_da,1 by two controllers in two scenarios"},
+    )
+    assert calls[4] == (
+        "path3d_figure",
+        pair(S1),
+        {"title": "3-D path and arm — first attitude scenario"},
+    )
+
+
+def _fake_pipeline(
+    monkeypatch: pytest.MonkeyPatch, results: ResultMap, sensed: R.SensedMap
+) -> dict[str, Any]:
+    """``reproduce()`` with the given runs, a synthetic robustness check, no drawing."""
+    seen: dict[str, Any] = {"saved": [], "tuned": []}
+    outcomes = {
+        (v.key, e.scenario, c): {"rmse": [1.0, 1.0, 1.0] if c == "proposed" else [2.0, 2.0, 2.0]}
+        for v in claims.VARIANTS
+        for e in R.EXPERIMENTS
+        for c in R.CONTROLLERS
+    }
+    checked = claims.robustness_document(
+        outcomes, [(e.table, e.scenario, e.axes) for e in R.EXPERIMENTS]
+    )
+    seen["checked"] = checked
+
+    def fake_experiments(workers: int | None = None, tick: Any = None) -> ResultMap:
+        seen["workers"] = workers
+        tick(len(results))
+        return results
+
+    def fake_robustness(res: ResultMap, workers: int | None = None, tick: Any = None) -> Any:
+        assert res is results
+        seen["rob_workers"] = workers
+        tick(len(R.EXPERIMENTS) * len(R.CONTROLLERS) * (len(claims.VARIANTS) - 1))
+        return checked
+
+    def fake_save(fig: Any, path: Path) -> Path:
+        seen["saved"].append((fig, path.name))
+        path.write_bytes(b"png")
+        return path
+
+    def fake_render(result: uamkit.Result, path: Path, opts: Any) -> Path:
+        seen["render"] = (result, path.name, opts)
+        path.write_bytes(b"gif")
+        return path
+
+    def fake_tuned(out: Path, workers: int | None = None, **kw: Any) -> None:
+        seen["tuned"].append((out, workers, kw))
+        (out / "tuned.json").write_text("{}")
+
+    monkeypatch.setattr(R, "run_experiments", fake_experiments)
+    monkeypatch.setattr(R, "robustness", fake_robustness)
+    monkeypatch.setattr(R, "run_sensing", lambda: sensed)
+    monkeypatch.setattr(R, "_figures", lambda res: {k: (lambda k=k: f"fig:{k}") for k in R.FIGURES})
+    monkeypatch.setattr(R.plots, "save", fake_save)
+    monkeypatch.setattr(R, "tuned_section", fake_tuned)
+    import uamkit.animate
+
+    monkeypatch.setattr(uamkit.animate, "render", fake_render)
+    return seen
+
+
+def test_reproduce_writes_the_document_and_report_of_its_runs(
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    results: ResultMap,
+    sensed: R.SensedMap,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    seen = _fake_pipeline(monkeypatch, results, sensed)
+    out = R.reproduce(str(tmp_path / "out"), workers=2)
+    assert out == tmp_path / "out" and isinstance(out, Path)
+    assert (seen["workers"], seen["rob_workers"]) == (2, 2)
+    assert seen["saved"] == [(f"fig:{k}", name) for k, name in R.FIGURES.items()]
+    run, gif, opts = seen["render"]
+    assert run is results[(S1, "proposed")] and gif == "flight_s1.gif"
+    assert (opts.fps, opts.speed, opts.size, opts.camera) == (5, 5.0, (480, 270), "fixed")
+    assert seen["tuned"] == []
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["kind"] == "reproduce" and manifest["status"] == "complete"
+    assert manifest["files"] == sorted(
+        [*R.FIGURES.values(), "flight_s1.gif", "results.json", "report.md"]
+    )
+    text = (out / "results.json").read_text(encoding="utf-8")
+    assert text.endswith("}\n") and text.startswith('{\n  "uamkit_version"')
+    doc = json.loads(text)
+    want = R.results_document(results, seen["checked"])
+    want["sensing"] = R.sensing_rows(sensed, results)
+    assert doc == json.loads(json.dumps(want))
+    assert (out / "report.md").read_text(encoding="utf-8") == R.render_report(doc, results)
+    assert capsys.readouterr().err == ""  # no progress bar unless asked
+
+
+def test_reproduce_progress_counts_every_step_and_tuned_goes_into_the_folder(
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    results: ResultMap,
+    sensed: R.SensedMap,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    seen = _fake_pipeline(monkeypatch, results, sensed)
+    out = R.reproduce(tmp_path / "out", progress=True, tuned={"trials": 3, "seed": 1})
+    err = capsys.readouterr().err
+    # 6 SPEC runs, 42 variant runs, 6 sensed runs, 5 figures, the gif, the two files
+    n = 6 + 42 + 6 + 5 + 1 + 2
+    assert "reproduce: 100%" in err and f"{n}/{n}" in err
+    # what it is doing, in order, on the bar (unit: steps)
+    doing = ["simulating", "robustness of the claims", "with sensing", *R.FIGURES.values()]
+    where = [err.index(d) for d in doing]
+    assert where == sorted(where), err
+    assert re.search(r"(step/s|s/step), flight_s1\.gif\]$", err.rstrip()), err[-200:]
+    ((stage, workers, kw),) = seen["tuned"]
+    assert stage.parent == tmp_path and stage != out and workers is None
+    assert kw == {"trials": 3, "seed": 1}
+    assert json.loads((out / "tuned.json").read_text()) == {}
+    assert "tuned.json" in json.loads((out / "manifest.json").read_text())["files"]
+
+
+# --- the tuned section --------------------------------------------------------------
+
+
+def test_tuned_section_tunes_both_and_reruns_with_the_tuned_gains(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from uamkit import tune
+
+    calls: list[tuple[str, dict[str, Any]]] = []
+    gains = {"proposed": {"tau_d": 0.06}, "baseline": {"tau_d": 0.04}}
+
+    def fake_tune(controller: str, **kw: Any) -> Any:
+        calls.append((controller, kw))
+        report = Path(kw["out"])
+        report.mkdir(parents=True)
+        (report / "best.toml").write_text(f'[controller]\ntype = "{controller}"\n\n')
+        v = {"proposed": 0.1, "baseline": 0.2}[controller]
+        return SimpleNamespace(
+            best_gains=gains[controller],
+            defaults=SimpleNamespace(value=v),
+            best=SimpleNamespace(value=v / 2),
+            validation_defaults=SimpleNamespace(value=v + 0.01),
+            validation_best=SimpleNamespace(value=v / 2 + 0.01),
+            report=report,
+        )
+
+    batches: list[list[Any]] = []
+    real_batch = uamkit.run_batch
+
+    def spy_batch(items: list[Any], workers: int | None = None) -> list[uamkit.Result]:
+        batches.append([(sc.name, c, o) for sc, c, o in items] + [workers])
+        return real_batch(items, workers=workers)
+
+    monkeypatch.setattr(tune, "tune", fake_tune)
+    monkeypatch.setattr(uamkit, "run_batch", spy_batch)
+    doc = R.tuned_section(tmp_path, trials=7, samples=3, validate=2, seed=5, workers=2)
+
+    assert [c for c, _ in calls] == ["proposed", "baseline"]
+    for c, kw in calls:
+        assert kw == {
+            "campaign": R.TUNED_CAMPAIGN,
+            "objective": R.TUNED_OBJECTIVE,
+            "out": tmp_path / f"tuned-{c}",
+            "trials": 7,
+            "samples": 3,
+            "validate": 2,
+            "seed": 5,
+            "workers": 2,
+            "resume": True,
+        }
+    assert batches == [
+        [
+            (e.scenario, c, {"controller.tau_d": gains[c]["tau_d"]})
+            for e in R.EXPERIMENTS
+            for c in R.CONTROLLERS
+        ]
+        + [2]
+    ]
+    assert doc["budget"] == {"trials": 7, "samples": 3, "validate": 2, "seed": 5}
+    assert doc["campaign"] == "paper-s1-tuning" and doc["objective"] == R.TUNED_OBJECTIVE
+    assert doc["controllers"]["proposed"] == {
+        "tuning": {"defaults": 0.1, "best": 0.05},
+        "validation": {"defaults": pytest.approx(0.11), "best": pytest.approx(0.06)},
+        "best_toml": '[controller]\ntype = "proposed"\n\n',
+    }
+    assert doc["controllers"]["baseline"]["tuning"] == {"defaults": 0.2, "best": 0.1}
+    for exp, t in zip(R.EXPERIMENTS, doc["tables"], strict=True):
+        assert (t["scenario"], t["metric"], t["axes"]) == (exp.scenario, exp.metric, list(exp.axes))
+        want = {
+            c: [
+                float(x)
+                for x in uamkit.simulate(
+                    exp.scenario, c, controller__tau_d=gains[c]["tau_d"]
+                ).rmse()[exp.metric]
+            ]
+            for c in R.CONTROLLERS
+        }
+        assert t["tuned"] == want
+        assert t["claim"] == R.claim_check(want, exp.axes)
+    saved = json.loads((tmp_path / "tuned.json").read_text(encoding="utf-8"))
+    assert saved == json.loads(json.dumps(R.jsonable(doc)))
+    assert (tmp_path / "tuned.json").read_text().endswith("}\n")
+    # no report before: the section alone; with one: appended after a blank line
+    assert (tmp_path / "report.md").read_text() == "\n\n" + R.render_tuned_section(doc)
+
+
+def test_tuned_section_appends_to_the_report(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from uamkit import tune
+
+    def fake_tune(controller: str, **kw: Any) -> Any:
+        score = SimpleNamespace(value=0.1)
+        report = Path(kw["out"])
+        report.mkdir(parents=True)
+        (report / "best.toml").write_text("x = 1\n")
+        return SimpleNamespace(
+            best_gains={},
+            defaults=score,
+            best=score,
+            validation_defaults=score,
+            validation_best=score,
+            report=report,
+        )
+
+    monkeypatch.setattr(tune, "tune", fake_tune)
+    (tmp_path / "report.md").write_text("# old report\n\n\n")
+    doc = R.tuned_section(tmp_path, trials=1, samples=1, validate=1)
+    assert doc["budget"] == {"trials": 1, "samples": 1, "validate": 1, "seed": 0}
+    text = (tmp_path / "report.md").read_text()
+    assert text == "# old report\n\n" + R.render_tuned_section(doc)
+
+
+def test_tuned_defaults_of_the_budget(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import inspect
+
+    sig = inspect.signature(R.tuned_section)
+    assert {k: p.default for k, p in sig.parameters.items() if k != "out_dir"} == {
+        "trials": 50,
+        "samples": 16,
+        "validate": 16,
+        "seed": 0,
+        "workers": None,
+    }
+
+
+def test_render_tuned_section_text() -> None:
+    doc = {
+        "budget": {"trials": 50, "samples": 16, "validate": 8, "seed": 3},
+        "campaign": "paper-s1-tuning",
+        "objective": {"metric": "attitude_rmse", "statistic": "mean"},
+        "controllers": {
+            "proposed": {
+                "tuning": {"defaults": 0.0123456, "best": 0.01},
+                "validation": {"defaults": 0.02, "best": 0.015},
+                "best_toml": "[controller]\nbeta = 2.0\n\n",
+            },
+            "baseline": {
+                "tuning": {"defaults": 0.03, "best": 0.025},
+                "validation": {"defaults": 0.04, "best": 0.035},
+                "best_toml": "[controller]\nxi = 0.5\n",
+            },
+        },
+        "tables": [
+            {
+                "scenario": S1,
+                "metric": "attitude",
+                "axes": ["φ", "θ", "ψ"],
+                "tuned": {"proposed": [0.1, 0.2, 0.3], "baseline": [0.2, 0.1, 0.4]},
+                "claim": R.claim_check(
+                    {"proposed": [0.1, 0.2, 0.3], "baseline": [0.2, 0.1, 0.4]}, "φθψ"
+                ),
+            },
+            {
+                "scenario": POS,
+                "metric": "position",
+                "axes": ["x", "y", "z"],
+                "tuned": {"proposed": [0.1, 0.1, 0.1], "baseline": [0.2, 0.2, 0.2]},
+                "claim": {"holds": True, "failing_axes": []},
+            },
+        ],
+    }
+    lines = R.render_tuned_section(doc).split("\n")
+    assert lines[:8] == [
+        "## Tuned comparison (`uamkit reproduce --tuned`)",
+        "",
+        "Both controllers tuned with the same budget: 50 TPE trials (seed 3, trial 0 = the "
+        "paper's gains) on the same 16 samples of `paper-s1-tuning` (scenario 1, payload "
+        "0–1.5 kg, roll/pitch torque 0–0.4 N·m), objective: mean of the largest attitude "
+        "RMSE axis (rad); validated on 8 fresh samples. Baseline = our reconstruction of "
+        "[23] (SPEC §5b).",
+        "",
+        "| controller | tuning: paper gains | tuning: tuned | validation: paper gains | "
+        "validation: tuned |",
+        "|---|---|---|---|---|",
+        "| proposed | 0.01235 | 0.01 | 0.02 | 0.015 |",
+        "| baseline | 0.03 | 0.025 | 0.04 | 0.035 |",
+    ]
+    claim = 'claim "proposed < baseline on every axis"'
+    assert lines[8:] == [
+        "",
+        "The paper's experiments re-run with the tuned gains (RMSE):",
+        "",
+        f"`{S1}` (attitude): {claim} does not hold (fails on θ).",
+        "",
+        "| axis | proposed (tuned) | baseline (tuned) |",
+        "|---|---|---|",
+        "| φ | 0.1 | 0.2 |",
+        "| θ | 0.2 | 0.1 |",
+        "| ψ | 0.3 | 0.4 |",
+        "",
+        f"`{POS}` (position): {claim} holds.",
+        "",
+        "| axis | proposed (tuned) | baseline (tuned) |",
+        "|---|---|---|",
+        "| x | 0.1 | 0.2 |",
+        "| y | 0.1 | 0.2 |",
+        "| z | 0.1 | 0.2 |",
+        "",
+        "Tuned gains of proposed:",
+        "",
+        "```toml",
+        "[controller]",
+        "beta = 2.0",
+        "```",
+        "",
+        "Tuned gains of baseline:",
+        "",
+        "```toml",
+        "[controller]",
+        "xi = 0.5",
+        "```",
+        "",
+    ]
+
+
+def test_chunks() -> None:
+    assert list(R._chunks([1, 2, 3, 4, 5], 2)) == [[1, 2], [3, 4], [5]]
+    assert list(R._chunks([1, 2], 5)) == [[1, 2]]
+    assert list(R._chunks([], 3)) == []
+
+
+def test_by_controller() -> None:
+    rows = [
+        R.Row("x", "proposed", 1, 2),
+        R.Row("x", "baseline", 3, 4),
+        R.Row("y", "proposed", 5, 6),
+    ]
+    assert R._by_controller(rows, "ours") == {"proposed": [1.0, 5.0], "baseline": [3.0]}
+    assert R._by_controller(rows, "paper") == {"proposed": [2.0, 6.0], "baseline": [4.0]}
+    assert R._by_controller([], "ours") == {"proposed": [], "baseline": []}

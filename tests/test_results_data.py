@@ -136,6 +136,7 @@ def test_sweep_and_cli_name_axes_the_same_way(tmp_path: Path) -> None:
     assert float(line.split()[-1]) == pytest.approx(r.rmse()["position"][1], rel=1e-5)
 
 
+@pytest.mark.subprocess
 def test_run_summary_json_is_unchanged_and_cli_prints_named_axes(tmp_path: Path) -> None:
     exe = [sys.executable, "-m", "uamkit.cli"]
     out = subprocess.run(

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import re
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +16,7 @@ import pytest
 import tomllib
 
 import uamkit
+from tests.helpers import DOC
 from uamkit import Scenario, cli
 from uamkit.schema_docs import REGENERATE, render
 
@@ -238,11 +238,6 @@ def test_uamkit_schema_prints_the_schema(capsys: pytest.CaptureFixture[str]) -> 
     assert json.loads(capsys.readouterr().out) == uamkit.scenario_schema()
     assert cli.main(["schema", "--markdown"]) == 0
     assert capsys.readouterr().out == render()
-
-
-# ---------------------------------------------------------------- docs/scenarios.md
-
-DOC = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
 
 
 def test_docs_scenarios_md_is_generated_from_the_schema() -> None:

@@ -76,6 +76,8 @@ print("the run ended without the signal", flush=True)
 SLOW_MODULE = """
 import sys, time
 
+pytestmark = pytest.mark.subprocess
+
 class Slow:
     tunable = {"k": (0.5, 2.0, "linear")}
 

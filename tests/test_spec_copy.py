@@ -1,10 +1,9 @@
 """docs/SPEC.md is an exact copy of the project's specification (shared/SPEC.md)."""
 
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.helpers import ROOT
+
 SHARED = ROOT.parent / "shared" / "SPEC.md"
 
 

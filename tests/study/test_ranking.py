@@ -15,6 +15,7 @@ import pytest
 from numpy.typing import NDArray
 
 import uamkit
+from tests.helpers import NAN
 from uamkit import study
 from uamkit.cli import main
 from uamkit.runs.metrics import all_columns, metric_columns
@@ -24,7 +25,6 @@ from uamkit.study.spec import CampaignError, parse
 from uamkit.study.stats import bootstrap_mean
 from uamkit.study.storage import read_rows
 
-NAN = math.nan
 WHY = (
     "a metric that is not an own-reference attitude metric: attitude errors are measured "
     "against each controller's own reference Φ_r, which differs between controllers, so "

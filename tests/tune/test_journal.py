@@ -16,16 +16,11 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers import run_cli
 from uamkit.cli import main
 from uamkit.tune.journal import Journal, JournalError, open_journal
 
 ARGS = ["tune", "se3", "--scenario", "hover", "--gains", "k_x"]
-
-
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def finished(journal: Path) -> int:

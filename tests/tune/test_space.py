@@ -1,6 +1,14 @@
 """Search ranges (uamkit.tune.space): a range must lie inside what the controller
 accepts (its own gain rules), a gain gets one --range, and a range that excludes a
-default keeps trial 0 at the defaults without optuna's warning."""
+default keeps trial 0 at the defaults without optuna's warning.
+
+``uamkit.tune`` in detail: every input message (space, ranges, objective, tune's own
+arguments, folders, sample sets), the objective recomputed by hand, the trial loop on an
+in-memory study, the report files, and :func:`uamkit.tune.tune`'s plumbing with a
+stand-in for the trial evaluation whose scores are known in closed form (so the best
+trial, the header line, ``result.json``, ``trials.csv`` and the options reaching the
+evaluation are checked against numbers computed here). ``test_tune`` runs real studies.
+"""
 
 from __future__ import annotations
 
@@ -10,14 +18,9 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers import run_cli
 from uamkit import tune
-from uamkit.cli import main
-
-
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+from uamkit.tune import space as tspace
 
 
 @pytest.mark.parametrize(
@@ -115,3 +118,17 @@ def test_a_range_excluding_the_default_runs_the_defaults_without_warnings(
     values = [float(r.split(",")[3]) for r in rows]
     assert values[0] == doc["default_gains"]["k_x"]
     assert all(50.0 <= v <= 100.0 for v in values[1:])
+
+
+def test_ranges_markdown_rows() -> None:
+    text = tspace.ranges_markdown()
+    assert text.startswith(
+        "**proposed**\n\n| gain | unit | kind | default range | scale | tuned by default |\n"
+        "|---|---|---|---|---|---|\n"
+    )
+    assert "\n**se3**\n\n" in text and text.endswith("\n")
+    lines = text.splitlines()
+    assert "| `k_x` | N/m | float | 2 – 200 | log | yes |" in lines
+    assert "| `derivative_form` | — | choice | `output-first` / `advance-first` | — | no |" in lines
+    assert "| `rate_feedforward` | — | switch | false / true | — | no |" in lines
+    assert "| `k_r` | N·m/rad | vector3 | 2 – 300 | log | yes |" in lines

@@ -7,16 +7,14 @@ no numeric bounds)."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import pytest
 
 import uamkit
+from tests.helpers import DOC
 from uamkit import _core
 from uamkit.schema_docs import REGENERATE, _clean, _Renderer, _value, render
-
-DOC = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
 
 DEFS: dict[str, Any] = {
     "Mode": {

@@ -1,9 +1,13 @@
-"""``uamkit.tune`` in detail: every input message (space, ranges, objective, tune's own
+"""uamkit.tune: gain metadata, search space and objective errors, determinism, divergence
+scored, the TOML fragment, a Python controller class, interruption and resume.
+
+``uamkit.tune`` in detail: every input message (space, ranges, objective, tune's own
 arguments, folders, sample sets), the objective recomputed by hand, the trial loop on an
 in-memory study, the report files, and :func:`uamkit.tune.tune`'s plumbing with a
 stand-in for the trial evaluation whose scores are known in closed form (so the best
 trial, the header line, ``result.json``, ``trials.csv`` and the options reaching the
-evaluation are checked against numbers computed here). ``test_tune`` runs real studies."""
+evaluation are checked against numbers computed here). ``test_tune`` runs real studies.
+"""
 
 from __future__ import annotations
 
@@ -11,9 +15,11 @@ import contextlib
 import hashlib
 import json
 import math
+import os
 import signal
+import subprocess
 import sys
-import threading
+import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -23,27 +29,326 @@ import pytest
 import tomllib
 
 import uamkit
+from tests.tune.helpers import CAMPAIGN, CAMPAIGN_TUNE, _cols, _tiny, optuna, tune_module
 from uamkit import _core, tune
 from uamkit.runs.metrics import all_columns, known_metrics
 from uamkit.tune import folder as tfolder
 from uamkit.tune import report as treport
 from uamkit.tune import search as tsearch
-from uamkit.tune import space as tspace
 from uamkit.tune.evaluate import evaluate
 from uamkit.tune.objective import Objective, Score, parse_objective
 from uamkit.tune.samples import SampleSet, base_campaign, rows_equal, sample_set
 
-optuna = pytest.importorskip("optuna")
-tune_module: Any = sys.modules["uamkit.tune"]
 
-CAMPAIGN: dict[str, Any] = {
-    "name": "tiny",
-    "scenario": "hover",
-    "controllers": ["se3"],
-    "samples": 1,
-    "set": {"duration": 0.2},
-    "vary": {"payload.mass": {"distribution": "uniform", "low": 0.0, "high": 0.8}},
-}
+@pytest.mark.parametrize("controller", ["proposed", "baseline", "se3", "pid"])
+def test_metadata_lists_exactly_the_gains_of_the_scenario_table(controller: str) -> None:
+    table = tomllib.loads(uamkit.NativeController(controller).config_toml())["controller"]
+    names = [d["name"] for d in _core.gain_metadata(controller)]
+    assert sorted(names) == sorted(k for k in table if k != "type")
+    for d in _core.gain_metadata(controller):
+        if d["kind"] == "choice":
+            assert table[d["name"]] in d["choices"] and not d["tuned"]
+            continue
+        values = np.atleast_1d(np.asarray(table[d["name"]], dtype=float))
+        assert d["kind"] == {1: "float", 3: "vector3"}.get(len(values), "?") or (
+            d["kind"] == "switch" and isinstance(table[d["name"]], bool)
+        )
+        assert np.all((d["low"] <= values) & (values <= d["high"])), d["name"]
+
+
+def test_unknown_controller_and_gain_are_named() -> None:
+    with pytest.raises(ValueError, match=r"^unknown controller 'lqr' \(known: proposed, "):
+        _core.gain_metadata("lqr")
+    with pytest.raises(tune.TuneError) as e:
+        tune.search_space("se3", ["k_x", "k_q"])
+    assert str(e.value) == (
+        "unknown gain `k_q` of controller se3 (known: k_x, k_v, k_r, k_omega, tau_d, "
+        "derivative_form, rate_feedforward)"
+    )
+    space = tune.search_space("se3", ["k_x", "derivative_form"])
+    assert space[1].choices == ("output-first", "advance-first")
+
+
+@pytest.mark.parametrize(
+    ("ranges", "message"),
+    [
+        ({"k_x": (5.0, 1.0)}, "invalid range for gain `k_x`: 5.0:1.0:log (expected finite "
+         "numbers, low < high)"),
+        ({"k_x": (0.0, 10.0)}, "invalid range for gain `k_x`: 0.0:10.0:log (expected 0 < "
+         "low < high for a log scale)"),
+        ({"k_x": (1.0, 10.0, "cubic")}, "invalid range for gain `k_x`: 1.0:10.0:cubic "
+         "(expected scale log or linear)"),
+        ({"rate_feedforward": (0, 1)}, "invalid range for gain `rate_feedforward`: (0, 1) "
+         "(a switch is searched over false/true; give no range)"),
+    ],
+)  # fmt: skip
+def test_bad_ranges_are_refused_exactly(ranges: dict[str, Any], message: str) -> None:
+    with pytest.raises(tune.TuneError) as e:
+        tune.search_space("se3", ranges=ranges)
+    assert str(e.value) == message
+
+
+def test_space_per_axis_and_overrides() -> None:
+    space = tune.search_space("se3", ["k_r"], {"k_x": (1.0, 50.0, "linear")})
+    assert [(p.name, p.low, p.high, p.scale) for p in space] == [
+        ("k_x", 1.0, 50.0, "linear"),
+        ("k_r[0]", 2.0, 300.0, "log"),
+        ("k_r[1]", 2.0, 300.0, "log"),
+        ("k_r[2]", 2.0, 300.0, "log"),
+    ]
+    assert tune.parse_range("k_x=1:50:log") == ("k_x", (1.0, 50.0, "log"))
+
+
+@pytest.mark.parametrize(
+    ("doc", "message"),
+    [
+        ({"weight": 1}, "unknown field `tune.weight` (known: metric, statistic, divergence, "
+         "effort, effort_thrust, saturation, torque_limit)"),
+        ({"statistic": "p99"}, "invalid value for `tune.statistic`: 'p99' (expected one of "
+         "mean, median, p95, max)"),
+        ({"effort": -1.0}, "invalid value for `tune.effort`: -1.0 (expected a finite number "
+         ">= 0)"),
+    ],
+)  # fmt: skip
+def test_bad_objective_fields_are_refused_exactly(doc: dict[str, Any], message: str) -> None:
+    with pytest.raises(tune.TuneError) as e:
+        tune.parse_objective(doc)
+    assert str(e.value) == message
+
+
+@pytest.mark.filterwarnings("ignore:Fixed parameter k_x:UserWarning")  # defaults outside
+def test_a_diverging_trial_is_scored_not_fatal(tmp_path: Path) -> None:
+    base = base_campaign(CAMPAIGN, None)
+    samples = sample_set(base, 2, 0, "se3")
+    # a position gain far beyond what the 100 Hz outer loop can integrate: it diverges
+    bad = {"k_x": 1e5, "k_v": 1e4}
+    cols = evaluate(samples, "se3", [{}, bad])
+    obj = Objective(divergence=9.0)
+    good, diverged = obj.evaluate(cols[0]), obj.evaluate(cols[1])
+    assert good.failed == 0 and good.value == pytest.approx(good.metric_mean) and good.value < 9
+    assert diverged.failed == 2 and diverged.value == 9.0
+    assert set(cols[1]["error_type"]) == {"DivergenceError"}
+    # inside a study: every trial but the defaults diverges, all are scored
+    r = tune.tune(
+        "se3", campaign=CAMPAIGN, out=tmp_path / "d", trials=3, samples=2, validate=2,
+        ranges={"k_x": (1e5, 1e6)}, gains=[], objective={"divergence": 9.0},
+    )  # fmt: skip
+    values = [v for v, _ in _trials(tmp_path / "d")]
+    assert values[1:] == [9.0, 9.0] and values[0] == r.defaults.value < 9.0
+    assert r.best == r.defaults
+
+
+def _trials(folder: Path) -> list[tuple[float, dict[str, Any]]]:
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    storage = JournalStorage(JournalFileBackend(str(folder / "journal.log")))
+    study = optuna.load_study(study_name="uamkit-tune", storage=storage)
+    return [(t.value, t.params) for t in study.trials if t.state.name == "COMPLETE"]
+
+
+def test_same_seed_same_trials_and_best_never_worse_than_defaults(tmp_path: Path) -> None:
+    a = _tiny(tmp_path / "a", seed=3)
+    b = _tiny(tmp_path / "b", seed=3)
+    _tiny(tmp_path / "c", seed=4)
+    assert _trials(tmp_path / "a") == _trials(tmp_path / "b")
+    assert a.best_gains == b.best_gains and a.best == b.best
+    assert _trials(tmp_path / "a") != _trials(tmp_path / "c")
+    assert a.trials == 5 and a.best.value <= a.defaults.value
+    # trial 0 is the defaults: the scenario's own se3 gains
+    defaults = tomllib.loads(uamkit.NativeController("se3").config_toml())["controller"]
+    assert _trials(tmp_path / "a")[0][1] == {"k_x": defaults["k_x"], "k_v": defaults["k_v"]}
+    # the validation runs other samples than the tuning: the defaults score differently
+    assert a.validation_defaults.value != a.defaults.value
+    report = a.report
+    for name in ("best.toml", "convergence.png", "importance.csv", "report.md", "result.json"):
+        assert (report / name).is_file()
+    doc = json.loads((report / "result.json").read_text())
+    assert doc["tuning"]["best"]["value"] == a.best.value
+    assert doc["validation"]["best"]["value"] == a.validation_best.value
+
+
+class WrappedSe3:
+    """A Python controller (runs in the Python path): SE(3) with a tunable k_x."""
+
+    tunable = {"k_x": (5.0, 60.0, "log")}
+
+    def __init__(self, scenario: uamkit.Scenario, k_x: float = 26.1) -> None:
+        self._c = uamkit.Se3(scenario, k_x=k_x)
+
+    def outer(self, t: float, state: Any, ref: Any, dt: float) -> Any:
+        return self._c.outer(t, state, ref, dt)
+
+    def inner(self, t: float, state: Any, dt: float) -> Any:
+        return self._c.inner(t, state, dt)
+
+
+def test_a_python_class_is_tuned_and_agrees_with_the_native_path(tmp_path: Path) -> None:
+    campaign = {**CAMPAIGN, "scenario": "hover"}
+    base = base_campaign(campaign, None)
+    samples = sample_set(base, 2, 0, "se3")
+    native = evaluate(samples, "se3", [{"k_x": 12.0}])[0]
+    python = evaluate(samples, WrappedSe3, [{"k_x": 12.0}])[0]
+    np.testing.assert_allclose(
+        native["position_rmse_z"], python["position_rmse_z"], rtol=1e-9, atol=1e-12
+    )
+    r = tune.tune(WrappedSe3, campaign=campaign, out=tmp_path / "py", trials=3, samples=2)
+    assert r.trials == 3 and r.best.value <= r.defaults.value
+    assert "[gains]" in (r.report / "best.toml").read_text()
+    with pytest.raises(tune.TuneError, match=r"^unknown gain `k_v` of controller WrappedSe3"):
+        tune.search_space(WrappedSe3, ["k_v"])
+
+
+def test_a_folder_holding_a_study_needs_resume(tmp_path: Path) -> None:
+    _tiny(tmp_path / "t", trials=2)
+    with pytest.raises(tune.TuneError, match=r"already holds a tuning study \(continue it"):
+        _tiny(tmp_path / "t", trials=3)
+    with pytest.raises(tune.TuneError, match=r"its `seed` differs"):
+        _tiny(tmp_path / "t", trials=3, seed=9, resume=True)
+    r = _tiny(tmp_path / "t", trials=3, resume=True)
+    assert (r.trials, r.ran) == (3, 1)
+
+
+def _finished_in_journal(path: Path) -> int:
+    """Finished trials, counted in the journal's text (no optuna lock taken while the
+    tuner writes it)."""
+    if not path.exists():
+        return 0
+    n = 0
+    for line in path.read_text().splitlines():
+        with contextlib.suppress(json.JSONDecodeError):
+            n += json.loads(line).get("state") == optuna.trial.TrialState.COMPLETE.value
+    return n
+
+
+@pytest.mark.subprocess
+def test_sigint_keeps_finished_trials_and_resume_adds_up(tmp_path: Path) -> None:
+    campaign = tmp_path / "c.toml"
+    campaign.write_text(
+        'name = "tiny"\nscenario = "hover"\ncontrollers = ["se3"]\nsamples = 1\n'
+        '[set]\nduration = 0.6\n[vary."payload.mass"]\ndistribution = "uniform"\n'
+        'low = 0.0\nhigh = 0.8\n[tune]\nstatistic = "p95"\n'
+    )
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "uamkit.cli", "tune", "se3", "--campaign", str(campaign),
+            "--trials", "500", "--samples", "2", "--validate", "2", "--gains", "k_x,k_v",
+            "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if _finished_in_journal(out / "journal.log") >= 3:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    kept = len(_trials(out))
+    assert kept >= 3
+    assert not (out / "report").exists()
+    env = dict(os.environ)
+    res = subprocess.run(
+        [*argv[:8], str(kept + 2), *argv[9:], "--resume"],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert f"{kept + 2} trials (2 now)" in res.stdout
+    assert len(_trials(out)) == kept + 2
+    assert json.loads((out / "report" / "result.json").read_text())["objective"]["statistic"] == (
+        "p95"
+    )
+
+
+def test_the_ranges_table_of_the_docs_is_the_metadata() -> None:
+    from uamkit.tune.space import ranges_markdown
+
+    text = (Path(__file__).parents[2] / "docs" / "tuning.md").read_text(encoding="utf-8")
+    begin = "<!-- ranges:begin (generated by uamkit.tune.space.ranges_markdown) -->\n"
+    inside = text[text.index(begin) + len(begin) : text.index("<!-- ranges:end -->")]
+    assert inside == ranges_markdown(), "regenerate the ranges section of docs/tuning.md"
+
+
+def test_reproduce_tuned_section_tunes_both_with_the_same_budget(tmp_path: Path) -> None:
+    from uamkit.cli import main
+    from uamkit.reproduce import EXPERIMENTS, tuned_section
+
+    (tmp_path / "report.md").write_text("# report\n")
+    doc = tuned_section(tmp_path, trials=2, samples=2, validate=2)
+    assert set(doc["controllers"]) == {"proposed", "baseline"}
+    for c, v in doc["controllers"].items():
+        assert v["tuning"]["best"] <= v["tuning"]["defaults"]
+        study = json.loads((tmp_path / f"tuned-{c}" / "tune.json").read_text())
+        assert (study["samples"], study["seed"]) == (2, 0)  # the same budget for both
+    # the re-run tables are the tuned gains' own runs (an independent run per scenario)
+    fragment = tomllib.loads(doc["controllers"]["baseline"]["best_toml"])["controller"]
+    items = {f"controller.{k}": v for k, v in fragment.items() if k != "type"}
+    exp = EXPERIMENTS[1]
+    res = uamkit.simulate(
+        exp.scenario, "baseline", **{k.replace(".", "__"): v for k, v in items.items()}
+    )
+    table = next(t for t in doc["tables"] if t["scenario"] == exp.scenario)
+    assert table["tuned"]["baseline"] == [float(x) for x in res.rmse()[exp.metric]]
+    text = (tmp_path / "report.md").read_text()
+    assert text.startswith("# report\n") and "## Tuned comparison" in text
+    assert main(["reproduce", "--tuned", "--tuned-trials", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_the_docstring_example_runs() -> None:
+    import doctest
+
+    import uamkit.tune
+
+    result = doctest.testmod(uamkit.tune, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 3 and result.failed == 0
+
+
+def test_cli_errors_exit_2_with_one_line_and_the_module_is_callable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uamkit.cli import main
+
+    argv = ["tune", "se3", "--scenario", "hover", "--trials", "2", "--out", str(tmp_path / "o")]
+    assert main([*argv, "--gains", "k_x,k_q"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "uamkit: error: unknown gain `k_q` of controller se3 (known: k_x, k_v, k_r, k_omega, "
+        "tau_d, derivative_form, rate_feedforward)\n"
+    )
+    assert main([*argv, "--range", "k_x=1:2:cubic"]) == 2
+    assert "expected scale log or linear" in capsys.readouterr().err
+    assert main([*argv, "--samples", "3"]) == 2
+    assert "a scenario without varied fields is one sample" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()  # nothing written for bad input
+    r = uamkit.tune(  # type: ignore[operator]
+        "se3", scenario="hover", out=tmp_path / "ok", trials=2, gains=["k_x"]
+    )
+    assert r.trials == 2
+
+
+def test_cmaes_is_seeded_too(tmp_path: Path) -> None:
+    a = _tiny(tmp_path / "a", sampler="cmaes", trials=4)
+    b = _tiny(tmp_path / "b", sampler="cmaes", trials=4)
+    assert _trials(tmp_path / "a") == _trials(tmp_path / "b")
+    assert a.best_gains == b.best_gains and a.best.value <= a.defaults.value
+    with pytest.raises(tune.TuneError, match=r"^invalid value for `sampler`: 'grid' \(expected"):
+        _tiny(tmp_path / "c", sampler="grid")
+
+
+def test_a_result_folder_with_a_listed_subfolder_is_replaceable(tmp_path: Path) -> None:
+    """reproduce --tuned keeps its studies in subfolders of the result folder."""
+    from uamkit.output import OutputFolderError, staged_folder
+
+    out = tmp_path / "r"
+    for _ in range(2):  # the second write replaces the first, subfolder and all
+        with staged_folder(out, kind="reproduce") as tmp:
+            (tmp / "tuned-se3" / "report").mkdir(parents=True)
+            (tmp / "tuned-se3" / "report" / "best.toml").write_text("[controller]\n")
+    (out / "tuned-se3" / "mine.txt").write_text("not uamkit's")
+    with pytest.raises(OutputFolderError, match=r"holds files uamkit did not write \(tuned-se3\)"):
+        with staged_folder(out, kind="reproduce"):
+            pass
+    assert (out / "tuned-se3" / "mine.txt").exists()
+
+
 _SE3 = tomllib.loads(uamkit.NativeController("se3").config_toml())["controller"]
 SE3_DEFAULTS = {"k_x": _SE3["k_x"], "k_v": _SE3["k_v"]}
 
@@ -188,80 +493,6 @@ def test_parse_range() -> None:
         )
 
 
-def test_ranges_markdown_rows() -> None:
-    text = tspace.ranges_markdown()
-    assert text.startswith(
-        "**proposed**\n\n| gain | unit | kind | default range | scale | tuned by default |\n"
-        "|---|---|---|---|---|---|\n"
-    )
-    assert "\n**se3**\n\n" in text and text.endswith("\n")
-    lines = text.splitlines()
-    assert "| `k_x` | N/m | float | 2 – 200 | log | yes |" in lines
-    assert "| `derivative_form` | — | choice | `output-first` / `advance-first` | — | no |" in lines
-    assert "| `rate_feedforward` | — | switch | false / true | — | no |" in lines
-    assert "| `k_r` | N·m/rad | vector3 | 2 – 300 | log | yes |" in lines
-
-
-# --- objective ------------------------------------------------------------------------
-
-
-def _cols(rmse: Any, **extra: Any) -> dict[str, Any]:
-    n = len(rmse)
-    cols: dict[str, Any] = {"error_type": extra.pop("error_type", [None] * n)}
-    cols["position_rmse_x"] = np.asarray(rmse, dtype=float)
-    cols["position_rmse_y"] = np.zeros(n)
-    cols["position_rmse_z"] = np.zeros(n)
-    torque = np.asarray(extra.pop("torque", np.zeros(n)), dtype=float)
-    for ax in "xyz":
-        cols[f"torque_rms_{ax}"] = torque if ax == "y" else np.zeros(n)
-    cols["thrust_rms"] = np.asarray(extra.pop("thrust", np.full(n, 20.0)), dtype=float)
-    cols.update(extra)
-    return cols
-
-
-def test_objective_terms_one_at_a_time() -> None:
-    cols = _cols([0.1, 0.2, 0.4], torque=[0.5, 2.0, 3.0], thrust=[10.0, 20.0, 30.0])
-    rmse = np.array([0.1, 0.2, 0.4])
-    torque = np.array([0.5, 2.0, 3.0])
-    thrust = np.array([10.0, 20.0, 30.0])
-    for obj, expected in (
-        (Objective(), rmse),
-        (Objective(effort=0.5), rmse + 0.5 * torque),
-        (Objective(effort_thrust=0.01), rmse + 0.01 * thrust),
-        (Objective(saturation=3.0), rmse + 3.0 * np.maximum(0, torque - 1.0)),
-        (Objective(saturation=3.0, torque_limit=2.5), rmse + 3.0 * np.array([0, 0, 0.5])),
-    ):
-        scores, failed = obj.scores(cols)
-        np.testing.assert_allclose(scores, expected, rtol=1e-12)
-        assert failed == 0
-    s = np.array([3.0, 1.0, 2.0, 10.0])
-    assert Objective(statistic="mean").statistic_of(s) == 4.0
-    assert Objective(statistic="median").statistic_of(s) == 2.5
-    assert Objective(statistic="max").statistic_of(s) == 10.0
-    assert Objective(statistic="p95").statistic_of(s) == pytest.approx(10.0 - 0.15 * 7.0)
-
-
-def test_objective_failures_and_score() -> None:
-    cols = _cols(
-        [0.1, math.nan, 0.3, 0.2],
-        error_type=[None, None, "ControllerError", None],
-        torque=[0.0, 0.0, 0.0, math.nan],
-    )
-    obj = Objective(divergence=5.0, effort=1.0)
-    scores, failed = obj.scores(cols)
-    # NaN metric and an error count as failed; a NaN penalty only scores the divergence
-    np.testing.assert_array_equal(scores, [0.1, 5.0, 5.0, 5.0])
-    assert failed == 2
-    s = obj.evaluate(cols)
-    assert s == Score(value=float(np.mean([0.1, 5.0, 5.0, 5.0])), failed=2, samples=4,
-                      metric_mean=float(np.mean([0.1, 0.3, 0.2])))  # fmt: skip
-    none = Objective(divergence=2.0).evaluate(_cols([math.nan, math.nan]))
-    assert none.value == 2.0 and none.failed == 2 and none.samples == 2
-    assert math.isnan(none.metric_mean)
-    scalar = Objective(metric="thrust_rms").evaluate(_cols([0.1, 0.2], thrust=[10.0, 14.0]))
-    assert scalar == Score(12.0, 0, 2, 12.0)
-
-
 def test_parse_objective() -> None:
     assert parse_objective(None) == Objective()
     custom = Objective("attitude_rmse", "max", 3.0, 0.1, 0.2, 0.3, 0.4)
@@ -297,7 +528,7 @@ def test_parse_objective() -> None:
 
 
 def test_base_campaign_and_sample_sets(tmp_path: Path) -> None:
-    for campaign, scenario in ((None, None), (CAMPAIGN, "hover")):
+    for campaign, scenario in ((None, None), (CAMPAIGN_TUNE, "hover")):
         with pytest.raises(tune.TuneError) as e:
             base_campaign(campaign, scenario)
         assert err(e) == "give exactly one of a campaign and a scenario to tune on"
@@ -325,7 +556,7 @@ def test_base_campaign_and_sample_sets(tmp_path: Path) -> None:
     )
     one = sample_set(base_campaign(None, "hover"), 1, 0, "se3")
     assert one.params == {} and one.samples == 1 and one.seed == 0
-    c = base_campaign(CAMPAIGN, None)
+    c = base_campaign(CAMPAIGN_TUNE, None)
     a, a2, other = (
         sample_set(c, 4, 3, "se3"),
         sample_set(c, 4, 3, "se3"),
@@ -339,7 +570,7 @@ def test_base_campaign_and_sample_sets(tmp_path: Path) -> None:
 
 
 def test_evaluate_native_rows_in_sample_order_over_chunks() -> None:
-    c = base_campaign(CAMPAIGN, None)
+    c = base_campaign(CAMPAIGN_TUNE, None)
     samples = sample_set(c, 3, 0, "se3")
     cols = evaluate(samples, "se3", [{"k_x": 5.0}, {"k_x": 50.0, "rate_feedforward": True}],
                     chunk_size=1, workers=1)  # fmt: skip
@@ -405,7 +636,7 @@ def test_evaluate_options_reach_the_chunks(monkeypatch: pytest.MonkeyPatch) -> N
 
     monkeypatch.setattr(tevaluate, "chunk_tasks", tasks)
     monkeypatch.setattr(tevaluate, "run_chunks", run)
-    samples = sample_set(base_campaign(CAMPAIGN, None), 2, 0, "se3")
+    samples = sample_set(base_campaign(CAMPAIGN_TUNE, None), 2, 0, "se3")
     evaluate(samples, "se3", [{"k_x": 5.0, "rate_feedforward": True}], workers=1, tag="abc")
     assert (seen["workers"], seen["client"], seen["tag"], seen["tasks"]) == (1, None, "abc", 1)
     spec = seen["spec"]
@@ -419,7 +650,7 @@ def test_evaluate_options_reach_the_chunks(monkeypatch: pytest.MonkeyPatch) -> N
 
 
 def test_evaluate_python_class_rows() -> None:
-    samples = sample_set(base_campaign(CAMPAIGN, None), 2, 0, "se3")
+    samples = sample_set(base_campaign(CAMPAIGN_TUNE, None), 2, 0, "se3")
     (cols,) = evaluate(samples, Failing, [{"gain": 0.5}])
     assert list(cols) == ["sample", "error_type", "error", *all_columns()]
     assert cols["sample"] == [0, 1] and cols["error_type"] == ["ControllerError"] * 2
@@ -483,105 +714,6 @@ def test_open_folder_rules(tmp_path: Path) -> None:
     assert not (orphan / "tune.json").exists()
 
 
-# --- search ---------------------------------------------------------------------------
-
-
-SPACE = [
-    tune.Param("k_x", "k_x", 1.0, 100.0, "log"),
-    tune.Param("k_r[1]", "k_r", 0.5, 2.0, "linear"),
-    tune.Param("rate_feedforward", "rate_feedforward", 0.0, 1.0, "linear", True),
-    tune.Param("mode", "mode", 0.0, 1.0, "linear", False, ("a", "b", "c")),
-]
-DEFAULTS = {"k_x": 10.0, "k_r[1]": 1.0, "rate_feedforward": False, "mode": "b"}
-
-
-def _study(seed: int = 0) -> Any:
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    return optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed))
-
-
-def _value(g: Mapping[str, Any]) -> float:
-    return float(math.log(g["k_x"]) ** 2 + g["k_r[1]"] + (g["mode"] == "a"))
-
-
-def test_run_trials_batches_defaults_and_attributes() -> None:
-    study = _study()
-    batches: list[int] = []
-    progress: list[int] = []
-
-    def ev(gain_sets: Sequence[Mapping[str, Any]]) -> list[tuple[float, dict[str, Any]]]:
-        batches.append(len(gain_sets))
-        out = []
-        for g in gain_sets:
-            v = math.nan if g["k_x"] > 90.0 else _value(g)
-            out.append((v, {"failed": 0, "tag": g["mode"]}))
-        return out
-
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 5, 2, ev, progress.append) == 5
-    assert batches == progress == [2, 2, 1]
-    done = tsearch.complete_trials(study)
-    assert [t.number for t in done] == [0, 1, 2, 3, 4]
-    assert done[0].params == DEFAULTS and done[0].user_attrs["defaults"] is True
-    assert done[0].value == _value(DEFAULTS)
-    assert [t.user_attrs["defaults"] for t in done[1:]] == [False] * 4
-    for t in done:
-        p = t.params
-        assert 1.0 <= p["k_x"] <= 100.0 and 0.5 <= p["k_r[1]"] <= 2.0
-        assert isinstance(p["rate_feedforward"], bool) and p["mode"] in ("a", "b", "c")
-        assert t.user_attrs["tag"] == p["mode"] and t.user_attrs["failed"] == 0
-        assert t.value == (math.inf if p["k_x"] > 90.0 else _value(p))
-        dist: Any = t.distributions
-        assert dist["k_x"].log and not dist["k_r[1]"].log
-    assert tsearch.gains_of(done[0].params, SPACE[:2]) == {"k_x": 10.0, "k_r[1]": 1.0}
-    # enough trials: nothing runs; more: no second defaults trial
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 5, 2, ev, progress.append) == 0
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 7, 5, ev) == 2
-    assert batches[-1] == 2 and progress == [2, 2, 1]
-    assert sum(t.user_attrs["defaults"] for t in tsearch.complete_trials(study)) == 1
-
-
-def test_only_the_first_trial_with_the_defaults_gains_is_the_defaults_trial() -> None:
-    study = _study()
-
-    def ev(gain_sets: Sequence[Mapping[str, Any]]) -> list[tuple[float, dict[str, Any]]]:
-        return [(_value(g), {}) for g in gain_sets]
-
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 1, 1, ev) == 1
-    study.enqueue_trial(DEFAULTS)  # the same gains asked again (a user's enqueue, a sampler)
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 2, 1, ev) == 1
-    done = tsearch.complete_trials(study)
-    assert [t.params for t in done] == [DEFAULTS, DEFAULTS]
-    assert [t.user_attrs["defaults"] for t in done] == [True, False]
-
-
-def test_run_trials_fails_running_trials_and_keeps_a_waiting_defaults_trial() -> None:
-    study = _study()
-    study.enqueue_trial(DEFAULTS)
-    seen: list[dict[str, Any]] = []
-
-    def ev(gain_sets: Sequence[Mapping[str, Any]]) -> list[tuple[float, dict[str, Any]]]:
-        seen.extend(dict(g) for g in gain_sets)
-        return [(_value(g), {}) for g in gain_sets]
-
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 2, 1, ev) == 2
-    assert seen[0] == DEFAULTS and seen[1] != DEFAULTS
-    states = [t.state for t in study.trials]
-    assert states == [optuna.trial.TrialState.COMPLETE] * 2
-    killed = study.ask()  # left running by an interruption
-    assert tsearch.run_trials(study, SPACE, DEFAULTS, 3, 1, ev) == 1
-    assert study.trials[killed.number].state == optuna.trial.TrialState.FAIL
-    assert len(tsearch.complete_trials(study)) == 3
-    # a study without a defaults trial gets one first (the trial with the defaults' gains)
-    fresh = _study()
-    fresh.enqueue_trial(DEFAULTS)
-    fresh.optimize(lambda t: _value(tsearch._suggest(t, SPACE)), n_trials=1)
-    seen.clear()
-    tsearch.run_trials(fresh, SPACE, DEFAULTS, 2, 1, ev)
-    assert seen == [DEFAULTS]  # enqueued again: no finished trial is marked as the defaults
-    marked = [t.user_attrs.get("defaults") for t in tsearch.complete_trials(fresh)]
-    assert marked == [None, True]
-
-
 def test_samplers_and_study_storage(tmp_path: Path) -> None:
     assert isinstance(tsearch._sampler("tpe", 1), optuna.samplers.TPESampler)
     assert isinstance(tsearch._sampler("cmaes", 1), optuna.samplers.CmaEsSampler)
@@ -614,35 +746,7 @@ def test_samplers_and_study_storage(tmp_path: Path) -> None:
     assert [t.params for t in sa.trials] == [t.params for t in sb.trials]
 
 
-def test_storage_write_defers_ctrl_c() -> None:
-    before = signal.getsignal(signal.SIGINT)
-    reached = []
-    with pytest.raises(KeyboardInterrupt):
-        with tsearch._storage_write():
-            signal.raise_signal(signal.SIGINT)
-            reached.append(True)  # still running: the interrupt waits
-    assert reached == [True]
-    assert signal.getsignal(signal.SIGINT) is before
-    with tsearch._storage_write():
-        pass  # no signal: no interrupt
-    errors: list[BaseException] = []
-
-    def in_thread() -> None:
-        try:
-            with tsearch._storage_write():
-                reached.append(False)
-        except BaseException as exc:  # noqa: BLE001 - reported below
-            errors.append(exc)
-
-    th = threading.Thread(target=in_thread)
-    th.start()
-    th.join()
-    assert errors == [] and reached == [True, False]
-
-
 # --- report ---------------------------------------------------------------------------
-
-
 def test_grouped_and_best_toml() -> None:
     space = tune.search_space("se3", ["k_x", "k_r", "rate_feedforward"])
     gains = {"k_x": 12.5, "k_r[0]": 1.0, "k_r[1]": 2.0, "k_r[2]": 3.5, "rate_feedforward": True}
@@ -659,158 +763,7 @@ def test_grouped_and_best_toml() -> None:
     )
 
 
-def _doc(**over: Any) -> dict[str, Any]:
-    doc: dict[str, Any] = {
-        "controller": "se3", "campaign": "tiny", "sampler": "tpe", "seed": 3, "trials": 4,
-        "objective": Objective(effort=0.5).to_doc(), "best_trial": 2,
-        "best_toml": "# h\n[controller]\ntype = \"se3\"\nk_x = 2.0\n",
-        "tuning": {"samples": 2, "seed": 3, "defaults": {"value": 0.25, "failed": 0},
-                   "best": {"value": 0.125, "failed": 1}},
-        "validation": {"samples": 5, "seed": 4, "defaults": {"value": None, "failed": 5},
-                       "best": {"value": 1.23456789, "failed": 0}},
-        "importance": {"k_x": 0.75, "k_v": 0.25},
-    }  # fmt: skip
-    doc.update(over)
-    return doc
-
-
-def test_render_markdown_states_the_results() -> None:
-    text = treport.render_markdown(_doc())
-    assert text.endswith("\n\n![convergence](convergence.png)\n")
-    lines = text.splitlines()
-    assert lines[0] == "# Tuning se3"
-    blank = [i for i, line in enumerate(lines) if not line]
-    assert blank == [1, 3, 8, 10, 17, 19, 24]
-    assert lines[2] == (
-        "4 trials (tpe, seed 3) on 2 samples of `tiny`; objective: mean of `position_rmse` "
-        "(failed run scores 1.0; effort 0.5·torque_rms + 0.0·thrust_rms; saturation "
-        "0.0·max(0, torque_rms − 1.0))."
-    )
-    assert lines[4] == (
-        "| gains | tuning objective (2 samples, seed 3) | failed | validation objective "
-        "(5 fresh samples, seed 4) | failed |"
-    )
-    assert lines[6:8] == ["| defaults | 0.25 | 0 | — | 5 |", "| best | 0.125 | 1 | 1.23457 | 0 |"]
-    assert lines[9] == "Best trial: #2. Gains (`best.toml`):"
-    i = lines.index("```toml")
-    assert lines[i + 1 : i + 6] == ["# h", "[controller]", 'type = "se3"', "k_x = 2.0", "```"]
-    j = lines.index("## Parameter importance (fANOVA)")
-    assert lines[j + 2 : j + 6] == [
-        "| parameter | importance |", "|---|---|", "| `k_x` | 0.750 |", "| `k_v` | 0.250 |",
-    ]  # fmt: skip
-    assert lines[-1] == "![convergence](convergence.png)"
-    text = treport.render_markdown(_doc(importance="needs at least 2 finished trials"))
-    assert "\nNot available: needs at least 2 finished trials.\n" in text
-    assert treport._fmt(None) == "—" and treport._fmt(math.inf) == "—"
-    assert treport._fmt(math.nan) == "—" and treport._fmt(1.0 / 3.0) == "0.333333"
-
-
-def test_write_report_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import matplotlib.pyplot as plt
-
-    figures: list[Any] = []
-    close = plt.close
-
-    def record(fig: Any) -> None:
-        figures.append(fig)
-        close(fig)
-
-    monkeypatch.setattr(plt, "close", record)
-    rows = [
-        {"trial": 0, "value": repr(0.5), "failed": 0, "k_x": repr(10.0)},
-        {"trial": 1, "value": repr(math.inf), "failed": 2, "k_x": repr(90.0)},
-        {"trial": 2, "value": repr(0.25), "failed": 0, "k_x": repr(12.0)},
-        {"trial": 3, "value": repr(0.375), "failed": 0, "k_x": repr(11.0)},
-    ]
-    out = treport.write_report(tmp_path, _doc(), rows)
-    assert out == tmp_path / "report"
-    names = {"best.toml", "convergence.png", "importance.csv", "report.md", "result.json",
-             "trials.csv"}  # fmt: skip
-    assert {p.name for p in out.iterdir()} >= names
-    assert (out / "best.toml").read_text() == _doc()["best_toml"]
-    assert json.loads((out / "result.json").read_text()) == _doc()
-    assert (out / "report.md").read_text() == treport.render_markdown(_doc())
-    assert (out / "importance.csv").read_text() == "parameter,importance\nk_x,0.75\nk_v,0.25\n"
-    assert (out / "trials.csv").read_text() == (
-        "trial,value,failed,k_x\n0,0.5,0,10.0\n1,inf,2,90.0\n2,0.25,0,12.0\n3,0.375,0,11.0\n"
-    )
-    with Image_open(out / "convergence.png") as im:
-        assert im.size == (640, 360)
-    (fig,) = figures
-    (ax,) = fig.axes
-    trial_line, best_line, default_line = ax.get_lines()
-    np.testing.assert_array_equal(trial_line.get_xdata(), [0, 1, 2, 3])
-    np.testing.assert_array_equal(trial_line.get_ydata(), [0.5, np.nan, 0.25, 0.375])
-    np.testing.assert_array_equal(best_line.get_ydata(), [0.5, 0.5, 0.25, 0.25])
-    assert best_line.get_drawstyle() == "steps-post"  # the best so far holds until beaten
-    assert list(default_line.get_ydata()) == [0.25, 0.25]
-    assert ax.get_xlabel() == "trial" and ax.get_ylabel() == "objective"
-    assert ax.get_yscale() == "log"
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
-        "trial", "best so far", "defaults (trial 0)",
-    ]  # fmt: skip
-    # a non-positive objective: linear axis; no defaults value: no line; no importance
-    figures.clear()
-    rows2 = [{"trial": 0, "value": repr(0.0), "failed": 0}]
-    doc = _doc(importance="needs at least 2 finished trials")
-    doc["tuning"]["defaults"]["value"] = None
-    treport.write_report(tmp_path, doc, rows2)
-    (fig,) = figures
-    assert fig.axes[0].get_yscale() == "linear" and len(fig.axes[0].get_lines()) == 2
-    assert (out / "importance.csv").read_text() == "parameter,importance\n"
-    assert (out / "trials.csv").read_text() == "trial,value,failed\n0,0.0,0\n"
-    figures.clear()
-    treport.write_report(tmp_path, doc, [])
-    assert (out / "trials.csv").read_text() == "trial\n"
-
-
-def Image_open(path: Path) -> Any:  # noqa: N802 - PIL's name
-    from PIL import Image
-
-    return Image.open(path)
-
-
-def test_importances() -> None:
-    study = _study()
-    assert treport.importances(study, 0) == "needs at least 2 finished trials"
-    study.optimize(lambda t: t.suggest_float("a", 0.0, 1.0), n_trials=1)
-    study.enqueue_trial({"a": 0.5})
-    study.optimize(lambda t: math.inf if t.suggest_float("a", 0.0, 1.0) else 0.0, n_trials=1)
-    assert treport.importances(study, 0) == "needs at least 2 finished trials"
-    study = _study()
-    study.optimize(
-        lambda t: t.suggest_float("a", 0.0, 1.0) + 0.01 * t.suggest_float("b", 0.0, 1.0),
-        n_trials=8,
-    )
-    imp = treport.importances(study, 0)
-    assert isinstance(imp, dict) and set(imp) == {"a", "b"}
-    assert sum(imp.values()) == pytest.approx(1.0) and imp["a"] > imp["b"]
-    assert all(type(v) is float for v in imp.values())
-    assert treport.importances(study, 0) == imp  # seeded
-    # an objective of exactly 0 is a finished, finite trial (it was once taken for none)
-    zero = _study()
-    for a in (0.0, 1.0):
-        zero.enqueue_trial({"a": a})
-    zero.optimize(lambda t: t.suggest_float("a", 0.0, 1.0), n_trials=2)
-    assert [t.value for t in zero.trials] == [0.0, 1.0]
-    assert treport.importances(zero, 0) == {"a": 1.0}
-
-
-def test_importances_failure_is_a_reason(monkeypatch: pytest.MonkeyPatch) -> None:
-    import optuna.importance
-
-    def boom(*args: Any, **kwargs: Any) -> Any:
-        raise RuntimeError("no   forest\n here")
-
-    monkeypatch.setattr(optuna.importance, "get_param_importances", boom)
-    study = _study()
-    study.optimize(lambda t: t.suggest_float("a", 0.0, 1.0), n_trials=2)
-    assert treport.importances(study, 0) == "no forest here"
-
-
 # --- tune(): argument checks --------------------------------------------------------------
-
-
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -827,14 +780,14 @@ def test_importances_failure_is_a_reason(monkeypatch: pytest.MonkeyPatch) -> Non
         ({"backend": "ray"}, "invalid value for `backend`: 'ray' (expected local or dask)"),
         ({"scheduler": "tcp://h:1"}, "a scheduler or a client needs backend 'dask'"),
         ({"client": object()}, "a scheduler or a client needs backend 'dask'"),
-        ({"campaign": {**CAMPAIGN, "tune": 3}}, "invalid value for `tune`: 3 (expected a table)"),
-        ({"campaign": {**CAMPAIGN, "tune": {"metric": "x"}}}, "invalid value for `tune.metric`: "
+        ({"campaign": {**CAMPAIGN_TUNE, "tune": 3}}, "invalid value for `tune`: 3 (expected a table)"),  # noqa: E501
+        ({"campaign": {**CAMPAIGN_TUNE, "tune": {"metric": "x"}}}, "invalid value for `tune.metric`: "  # noqa: E501
          "'x' (expected a metric: " + ", ".join(known_metrics()) + ")"),
         ({"campaign": None}, "give exactly one of a campaign and a scenario to tune on"),
     ],
 )  # fmt: skip
 def test_tune_argument_messages(tmp_path: Path, kwargs: dict[str, Any], message: str) -> None:
-    args: dict[str, Any] = {"campaign": CAMPAIGN, "out": tmp_path / "o", "trials": 2}
+    args: dict[str, Any] = {"campaign": CAMPAIGN_TUNE, "out": tmp_path / "o", "trials": 2}
     args.update(kwargs)
     with pytest.raises(tune.TuneError) as e:
         tune.tune("se3", **args)
@@ -842,39 +795,8 @@ def test_tune_argument_messages(tmp_path: Path, kwargs: dict[str, Any], message:
     assert not (tmp_path / "o").exists()
 
 
-def test_campaign_tune_table_and_strip(tmp_path: Path) -> None:
-    path = tmp_path / "c.toml"
-    path.write_text(
-        'name = "file"\nscenario = "hover"\ncontrollers = ["se3"]\nsamples = 1\n'
-        '[vary."payload.mass"]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.5\n'
-        '[tune]\nstatistic = "max"\n',
-        encoding="utf-8",
-    )
-    assert tune_module._campaign_tune_table(path) == {"statistic": "max"}
-    assert tune_module._campaign_tune_table(str(path)) == {"statistic": "max"}
-    assert tune_module._campaign_tune_table({**CAMPAIGN, "tune": {"effort": 1}}) == {"effort": 1}
-    assert tune_module._campaign_tune_table(CAMPAIGN) is None
-    assert tune_module._campaign_tune_table("paper-attitude") is None
-    stripped = tune_module._strip_tune(path)
-    assert stripped.name == "file" and stripped.vary[0].key == "payload.mass"
-    assert tune_module._strip_tune({**CAMPAIGN, "tune": {}}) == CAMPAIGN
-    assert tune_module._strip_tune(CAMPAIGN) is CAMPAIGN
-    # a relative scenario path is the campaign file's neighbour, wherever the cwd is
-    sub = tmp_path / "sub"
-    sub.mkdir()
-    (sub / "s.toml").write_text(uamkit.load_scenario("hover").to_toml(), encoding="utf-8")
-    text = path.read_text(encoding="utf-8").replace('scenario = "hover"', 'scenario = "s.toml"')
-    (sub / "c.toml").write_text(text, encoding="utf-8")
-    assert tune_module._strip_tune(sub / "c.toml").scenario == str((sub / "s.toml").resolve())
-    (tmp_path / "plain.toml").write_text('name = "p"\n', encoding="utf-8")
-    assert tune_module._strip_tune(tmp_path / "plain.toml") == tmp_path / "plain.toml"
-    obj = Objective(statistic="median")
-    assert tune_module._objective_doc({"statistic": "max"}, obj) == obj
-    assert tune_module._objective_doc({"statistic": "max"}, None) == Objective(statistic="max")
-
-
 def test_default_gains() -> None:
-    base = base_campaign({**CAMPAIGN, "set": {"duration": 0.2, "controller.k_x": 7.5}}, None)
+    base = base_campaign({**CAMPAIGN_TUNE, "set": {"duration": 0.2, "controller.k_x": 7.5}}, None)
     space = tune.search_space("se3", ["k_x", "k_r", "tau_d"])
     se3 = _SE3
     assert tune.default_gains("se3", base, space) == {
@@ -945,7 +867,7 @@ def test_tune_plumbing(
 ) -> None:
     out = tmp_path / "t"
     r = tune.tune(
-        "se3", campaign=CAMPAIGN, out=out, trials=6, samples=3, validate=2, seed=2,
+        "se3", campaign=CAMPAIGN_TUNE, out=out, trials=6, samples=3, validate=2, seed=2,
         gains=["k_x", "k_v"], ranges={"k_x": (5.0, 200.0)}, parallel=2, workers=1,
         chunk_size=2, objective={"divergence": 4.0}, progress=True,
     )  # fmt: skip
@@ -975,7 +897,7 @@ def test_tune_plumbing(
     obj = Objective(divergence=4.0)
 
     def score(seed: int, k: int, gains: Mapping[str, Any]) -> Score:
-        sset = SampleSet(base_campaign(CAMPAIGN, None), k, seed, {})
+        sset = SampleSet(base_campaign(CAMPAIGN_TUNE, None), k, seed, {})
         m = _closed_form(sset, gains)
         bad = gains["k_x"] > 150.0
         return obj.evaluate(_cols(m, error_type=["DivergenceError" if bad else None] * k))
@@ -1030,7 +952,7 @@ def test_tune_plumbing(
     # resume: more trials, the same study; the defaults are not run again
     calls.clear()
     r2 = tune.tune(
-        "se3", campaign=CAMPAIGN, out=out, trials=7, samples=3, validate=2, seed=2,
+        "se3", campaign=CAMPAIGN_TUNE, out=out, trials=7, samples=3, validate=2, seed=2,
         gains=["k_x", "k_v"], ranges={"k_x": (5.0, 200.0)}, parallel=2, workers=1,
         chunk_size=2, objective={"divergence": 4.0}, resume=True, progress=True,
     )  # fmt: skip
@@ -1043,7 +965,7 @@ def test_tune_plumbing(
 def test_tune_failed_trials_and_score_doc(tmp_path: Path, fake_evaluate: FakeEvaluate) -> None:
     # every trial but the defaults diverges (k_x > 150)
     r = tune.tune(
-        "se3", campaign=CAMPAIGN, out=tmp_path / "f", trials=3, samples=2, gains=[],
+        "se3", campaign=CAMPAIGN_TUNE, out=tmp_path / "f", trials=3, samples=2, gains=[],
         ranges={"k_x": (160.0, 190.0)}, objective={"divergence": 7.0, "statistic": "max"},
         sampler="cmaes",
     )  # fmt: skip
@@ -1077,12 +999,12 @@ def test_tune_campaign_identity(tmp_path: Path, fake_evaluate: FakeEvaluate) -> 
                   gains=["k_x"])  # fmt: skip
         return str(json.loads((tmp_path / name / "tune.json").read_text())["campaign"])
 
-    a = campaign_hash("a", CAMPAIGN)
-    renamed = {**CAMPAIGN, "name": "other", "description": "d", "samples": 9,
+    a = campaign_hash("a", CAMPAIGN_TUNE)
+    renamed = {**CAMPAIGN_TUNE, "name": "other", "description": "d", "samples": 9,
                "controllers": ["pid"], "chunk_size": 3}  # fmt: skip
     assert campaign_hash("b", renamed) == a
-    assert campaign_hash("c", {**CAMPAIGN, "set": {"duration": 0.3}}) != a
-    doc = base_campaign(CAMPAIGN, None).to_doc()
+    assert campaign_hash("c", {**CAMPAIGN_TUNE, "set": {"duration": 0.3}}) != a
+    doc = base_campaign(CAMPAIGN_TUNE, None).to_doc()
     for key in ("controllers", "samples", "chunk_size", "name", "description", "success",
                 "report"):  # fmt: skip
         doc.pop(key, None)
@@ -1105,19 +1027,19 @@ def test_tune_dask_backend_reaches_the_evaluation(
         opened.append(("closed",))
 
     monkeypatch.setattr(tune_module, "dask_client", dask_client)
-    tune.tune("se3", campaign=CAMPAIGN, out=tmp_path / "d", trials=1, samples=1, gains=["k_x"],
+    tune.tune("se3", campaign=CAMPAIGN_TUNE, out=tmp_path / "d", trials=1, samples=1, gains=["k_x"],
               backend="dask", scheduler="tcp://h:1", workers=3)  # fmt: skip
     assert opened == [("tcp://h:1", None, 3), ("closed",)]
     assert [(c["client"], c["workers"]) for c in fake_evaluate.calls] == [("CLIENT", 1)] * 2
     fake_evaluate.calls.clear()
-    tune.tune("se3", campaign=CAMPAIGN, out=tmp_path / "l", trials=1, samples=1, gains=["k_x"],
+    tune.tune("se3", campaign=CAMPAIGN_TUNE, out=tmp_path / "l", trials=1, samples=1, gains=["k_x"],
               backend="dask", client="MINE", workers=2)  # fmt: skip
     assert opened[2:] == [(None, "MINE", 2), ("closed",)]
     assert [(c["client"], c["workers"]) for c in fake_evaluate.calls] == [("CLIENT", 1)] * 2
 
 
 def test_the_module_is_callable(tmp_path: Path, fake_evaluate: FakeEvaluate) -> None:
-    r = tune_module("se3", campaign=CAMPAIGN, out=tmp_path / "m", trials=1, gains=["k_x"])
+    r = tune_module("se3", campaign=CAMPAIGN_TUNE, out=tmp_path / "m", trials=1, gains=["k_x"])
     assert isinstance(r, tune.TuneResult) and r.trials == 1
     assert isinstance(tune_module, type(sys))
     # a campaign's default: 16 samples, validated on as many

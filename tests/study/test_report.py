@@ -16,13 +16,12 @@ import pytest
 from numpy.typing import NDArray
 from scipy import stats as sps
 
+from tests.helpers import NAN
 from uamkit.runs.metrics import all_columns
 from uamkit.study import report as rep
 from uamkit.study.spec import Campaign, parse
 from uamkit.study.stats import bootstrap_mean, bootstrap_mean_difference
 from uamkit.study.storage import CampaignFolder, read_rows
-
-NAN = math.nan
 
 
 def campaign(**changes: Any) -> Campaign:

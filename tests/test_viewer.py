@@ -17,10 +17,9 @@ import numpy as np
 import pytest
 
 import uamkit
+from tests.helpers import ARM_LENGTH
 from uamkit import geometry, viewer
 from uamkit.animate import AnimationError
-
-ARM_LENGTH = 0.3
 
 
 class Arche:

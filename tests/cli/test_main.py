@@ -1,11 +1,34 @@
-"""The CLI's helpers, ``run``, the parser and ``main``'s exit handling, in-process
-(mutation testing, TESTING.md): exact messages, exit statuses, result lines and files."""
+"""The ``uamkit`` command line (``uamkit.cli.main``), in-process plus one console-script run.
+
+The CLI's helpers, ``run``, the parser and ``main``'s exit handling, in-process
+(mutation testing, TESTING.md): exact messages, exit statuses, result lines and files.
+
+Every CLI subcommand in-process (mutation testing, TESTING.md): that each option
+reaches the function doing the work (the fakes record what they are called with), the
+exact result lines, the files written and every refusal with its exit status.
+
+Reliability (issue 11) of the ``uamkit`` command in a child process: SIGINT and SIGTERM
+during ``run``, ``sweep`` and ``reproduce`` (exit status, time to exit, the output
+folder), a full disk for every command that writes, exit statuses and one-line errors.
+
+The full disk is a file-size limit in the child (``RLIMIT_FSIZE`` with ``SIGXFSZ``
+ignored): writes past it fail with ``EFBIG`` as writes on a full disk fail with
+``ENOSPC``, through the same code paths.
+
+Reliability (issue 11), in-process: no aborts, no silent drops, exact messages.
+
+The property-based tests run in this interpreter on purpose: an abort or a segfault in
+the extension kills the pytest process (pytest's faulthandler prints the stack), so the
+whole test run fails. Budget: the ``ci`` profile (default, a few seconds);
+``UAMKIT_HYPOTHESIS_PROFILE=thorough`` runs 50x more examples by hand.
+"""
 
 from __future__ import annotations
 
 import errno
-import json
+import shutil
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -15,20 +38,99 @@ from typing import Any
 import pytest
 
 import uamkit
+from tests.cli.helpers import (
+    Recorder,
+    _cli,
+    _copy,
+    _interrupt,
+    _one_error_line,
+    _small_files,
+    assert_one_line_error,
+    run_cli,
+    study_summary,
+)
+from tests.helpers import _names, run_cli_cli_commands, run_cli_cli_core
 from uamkit import cli
 from uamkit.cli import common, main, scenario_args
-from uamkit.cli import run as cli_run
 from uamkit.cli import scenarios as cli_scenarios
 from uamkit.cli.common import CliError
-from uamkit.output import OutputFolderError, read_manifest
+from uamkit.cli.scenario_args import split_setting
+from uamkit.output import OutputFolderError
 
-PUSH = 'disturbance.force={type = "constant", value = [1e4, 0.0, 0.0]}'
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--help"],
+        ["run", "--help"],
+        ["reproduce", "--help"],
+        ["scenarios", "--help"],
+        ["fmu", "--help"],
+        ["fmu", "build", "--help"],
+    ],
+)
+def test_help_exits_0(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 0 and err == ""
+    assert out.startswith("usage: uamkit")
 
 
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli(capsys, "--version")
+    assert code == 0
+    assert out.strip() == f"uamkit {uamkit.__version__}"
+
+
+@pytest.mark.parametrize(
+    "argv", [[], ["frobnicate"], ["run"], ["fmu"], ["fmu", "build", "--fmi", "4"]]
+)
+def test_bad_usage_is_one_line_and_exit_2(
+    capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 2 and out == ""
+    assert_one_line_error(err)
+
+
+@pytest.mark.parametrize("command", ["run", "reproduce"])
+@pytest.mark.parametrize("under", ["", "sub"])
+def test_unusable_out_dir_exits_2_before_running(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    no_simulation: None,
+    command: str,
+    under: str,
+) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n", encoding="utf-8")
+    target = blocker / under if under else blocker
+    argv = ["run", "hover"] if command == "run" else ["reproduce"]
+    code, out, err = run_cli(capsys, *argv, "--out", str(target))
+    assert code == 2 and out == ""
+    assert_one_line_error(err, str(target))
+    assert blocker.read_text(encoding="utf-8") == "not a folder\n"
+
+
+# --- the installed console script --------------------------------------------------
+@pytest.mark.subprocess
+def test_console_script(tmp_path: Path) -> None:
+    exe = shutil.which("uamkit", path=str(Path(sys.executable).parent))
+    assert exe is not None, f"no `uamkit` console script next to {sys.executable}"
+    ok = subprocess.run(
+        [exe, "run", "hover", "--set", "duration=1", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stderr == "" and "101 rows" in ok.stdout
+    assert (tmp_path / "o" / "log.csv").is_file()
+    bad = subprocess.run(
+        [exe, "run", "no-such-scenario"], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert_one_line_error(bad.stderr, "no-such-scenario")
 
 
 def error_of(fn: Any, *args: Any, **kwargs: Any) -> CliError:
@@ -244,236 +346,7 @@ def test_apply_settings_error_names_flag_and_key() -> None:
     assert done.duration == 0.5 and done.to_dict()["controller"]["type"] == "baseline"
 
 
-def test_empty_controller_name(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run_cli(capsys, "run", "hover", "--controller", "  ")
-    known = ", ".join(uamkit.controllers())
-    assert (code, out) == (2, "")
-    assert err == f"uamkit: error: --controller: the name is empty (known: {known})\n"
-
-
-# --- the summary table -------------------------------------------------------------------
-
-
-def test_format_summary_exact() -> None:
-    summary = {
-        "position_rmse": [1.0, 0.5, 1234567.0],
-        "position_settling": None,
-        "thrust_rms": 35.599595,
-        "n": 3,
-        "ok": True,
-        "label": "x",
-        "pair": [1.0, 2.0],
-        "position_max": 2.0,
-    }
-    text = cli_run.format_summary(summary, title="T")
-    width = len("position_settling (s)")
-    rows = [
-        ("position_rmse_x (m)", "1"),
-        ("position_rmse_y (m)", "0.5"),
-        ("position_rmse_z (m)", "1.23457e+06"),
-        ("position_settling (s)", "—"),
-        ("thrust_rms (N)", "35.5996"),
-        ("n", "3"),
-        ("ok", "True"),
-        ("label", "x"),
-        ("pair_0", "1"),
-        ("pair_1", "2"),
-        ("position_max (m)", "2"),
-    ]
-    expected = ["T", f"{'metric':<{width}}  {'value':>12}"]
-    expected += [f"{name:<{width}}  {cell:>12}" for name, cell in rows]
-    assert text.split("\n") == expected
-    # no title: no title line; the width is at least that of "metric"
-    assert cli_run.format_summary({"a": 1.0}).split("\n") == [
-        f"{'metric':<6}  {'value':>12}",
-        f"{'a':<6}  {'1':>12}",
-    ]
-
-
-# --- run -----------------------------------------------------------------------------------
-
-
-def fake_figures(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, Path]]:
-    """Replaces the figure set (tested in test_cli.py) by one small file, recording calls."""
-    from uamkit import plots
-
-    calls: list[tuple[Any, Path]] = []
-
-    def run_figures(result: Any, out: Path) -> list[Path]:
-        calls.append((result, Path(out)))
-        path = Path(out) / "fig.png"
-        path.write_bytes(b"png")
-        return [path]
-
-    monkeypatch.setattr(plots, "run_figures", run_figures)
-    return calls
-
-
-def test_run_prints_exact_lines_and_writes_the_run(
-    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    calls = fake_figures(monkeypatch)
-    out_dir = tmp_path / "res"
-    code, out, err = run_cli(
-        capsys,
-        "run",
-        "hover",
-        "--set",
-        "duration=0.3",
-        "--controller",
-        "se3",
-        "--out",
-        str(out_dir),
-    )
-    assert (code, err) == (0, "")
-    expected = uamkit.simulate("hover", "se3", duration=0.3)
-    title = f"scenario hover, controller se3, {len(expected.t)} rows, 0.3 s"
-    table = cli_run.format_summary(expected.summary(), title=title)
-    names = ["log.csv", "summary.json", "scenario.toml", "fig.png"]
-    [(result, stage)] = calls
-    assert result.controller == "se3" and len(result.t) == len(expected.t)
-    assert stage.parent == tmp_path and stage != out_dir  # the staging folder
-    assert out == f"{table}\nwrote {', '.join(names)} into {out_dir}\n"
-    text = (out_dir / "summary.json").read_text(encoding="utf-8")
-    doc = json.loads(text)
-    assert text == json.dumps(doc, indent=2) + "\n"
-    assert doc == {
-        "scenario": "hover",
-        "controller": "se3",
-        "status": "complete",
-        "error": None,
-        "settings": ["duration=0.3"],
-        "rows": len(expected.t),
-        "summary": doc["summary"],
-        "rmse": doc["rmse"],
-    }
-    assert doc["summary"]["thrust_rms"] == pytest.approx(expected.summary()["thrust_rms"])
-    assert doc["rmse"]["position"] == pytest.approx(list(expected.rmse()["position"]))
-    manifest = read_manifest(out_dir)
-    assert manifest is not None
-    assert manifest["kind"] == "run" and manifest["status"] == "complete"
-    assert manifest["scenario"] == "hover" and manifest["controller"] == "se3"
-    assert sorted(manifest["files"]) == sorted(names)
-    assert uamkit.load_scenario(str(out_dir / "scenario.toml")).duration == 0.3
-
-
-def test_run_without_out_prints_only_the_table(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run_cli(capsys, "run", "hover", "--set", "duration=0.1", "--no-progress")
-    expected = uamkit.simulate("hover", duration=0.1)
-    title = f"scenario hover, controller {expected.controller}, 11 rows, 0.1 s"
-    assert (code, err) == (0, "")
-    assert out == cli_run.format_summary(expected.summary(), title=title) + "\n"
-
-
-class FakeBar:
-    """Records what ``_cmd_run`` asks of its progress bar."""
-
-    made: list[FakeBar] = []
-
-    def __init__(self, **kwargs: Any) -> None:
-        self.kwargs = kwargs
-        self.updates = 0
-        FakeBar.made.append(self)
-
-    def __enter__(self) -> FakeBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        pass
-
-    def update(self, n: int = 1) -> None:
-        self.updates += n
-
-
-@pytest.mark.parametrize(("extra", "total"), [([], 1), (["--out", "o"], 4)])
-@pytest.mark.parametrize(("flag", "disable"), [("--progress", False), ("--no-progress", True)])
-def test_run_progress_bar_counts_its_stages(
-    capsys: pytest.CaptureFixture[str],
-    tmp_path: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    extra: list[str],
-    total: int,
-    flag: str,
-    disable: bool,
-) -> None:
-    monkeypatch.chdir(tmp_path)
-    fake_figures(monkeypatch)
-    monkeypatch.setattr(cli_run, "tqdm", FakeBar)
-    FakeBar.made = []
-    code, _, _ = run_cli(capsys, "run", "hover", "--set", "duration=0.1", flag, *extra)
-    assert code == 0
-    [bar] = FakeBar.made
-    assert bar.kwargs == {
-        "total": total,
-        "desc": "run hover",
-        "unit": "step",
-        "file": sys.stderr,
-        "disable": disable,
-        "leave": False,
-    }
-    assert bar.updates == total
-
-
-def test_run_diverged_writes_the_partial_log(
-    capsys: pytest.CaptureFixture[str], tmp_path: Path
-) -> None:
-    out_dir = tmp_path / "res"
-    code, out, err = run_cli(capsys, "run", "hover", "--set", PUSH, "--out", str(out_dir))
-    assert code == 1
-    line = err.removesuffix("\n")
-    assert line.startswith("uamkit: error: simulation failed: simulation diverged")
-    assert "\n" not in line
-    summary = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
-    rows = summary["rows"]
-    assert rows == len((out_dir / "log.csv").read_text().splitlines()) - 1 > 2
-    assert out == (
-        f"wrote the partial log ({rows} rows up to the divergence): log.csv, summary.json, "
-        f"scenario.toml into {out_dir} (marked diverged)\n"
-    )
-    error = line.removeprefix("uamkit: error: ")
-    assert summary["status"] == "diverged" and summary["error"] == error
-    assert summary["settings"] == [PUSH]
-    manifest = read_manifest(out_dir)
-    assert manifest is not None
-    assert (manifest["status"], manifest["error"]) == ("diverged", error)
-    assert sorted(manifest["files"]) == ["log.csv", "scenario.toml", "summary.json"]
-    # without --out: the same error, nothing written
-    code, out, err2 = run_cli(capsys, "run", "hover", "--set", PUSH)
-    assert (code, out, err2) == (1, "", err)
-
-
-@pytest.mark.parametrize(
-    ("exc", "message", "status"),
-    [
-        (uamkit.DivergenceError("went\n away"), "simulation failed: went away", 1),
-        (uamkit.ControllerError("gain bad"), "simulation failed: gain bad", 1),
-        (uamkit.ScenarioError("bad field"), "bad field", 2),
-        (uamkit.UamkitError("other"), "simulation failed: other", 1),
-    ],
-)
-@pytest.mark.parametrize("with_out", [False, True])
-def test_simulation_errors_map_to_statuses(
-    capsys: pytest.CaptureFixture[str],
-    monkeypatch: pytest.MonkeyPatch,
-    tmp_path: Path,
-    exc: Exception,
-    message: str,
-    status: int,
-    with_out: bool,
-) -> None:
-    def fail(*args: Any, **kwargs: Any) -> Any:
-        raise exc
-
-    monkeypatch.setattr(uamkit, "simulate", fail)
-    extra = ["--out", str(tmp_path / "o")] if with_out else []
-    code, out, err = run_cli(capsys, "run", "hover", *extra)
-    assert (code, out, err) == (status, "", f"uamkit: error: {message}\n")
-    assert not (tmp_path / "o").exists()
-
-
 # --- the parser ----------------------------------------------------------------------------
-
-
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
@@ -506,7 +379,7 @@ def test_simulation_errors_map_to_statuses(
 def test_usage_errors_are_one_exact_line(
     capsys: pytest.CaptureFixture[str], argv: list[str], message: str
 ) -> None:
-    code, out, err = run_cli(capsys, *argv)
+    code, out, err = run_cli_cli_core(capsys, *argv)
     assert (code, out, err) == (2, "", f"uamkit: error: {message}\n")
 
 
@@ -558,7 +431,7 @@ def test_usage_synopsis(
 ) -> None:
     """Each command's synopsis: its options, their metavars and choices."""
     monkeypatch.setenv("COLUMNS", "1000")
-    code, out, err = run_cli(capsys, *command, "--help")
+    code, out, err = run_cli_cli_core(capsys, *command, "--help")
     assert (code, err) == (0, "")
     assert out.splitlines()[0] == USAGES[command]
 
@@ -567,37 +440,7 @@ def test_version_line(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.Mo
     assert common._version() == uamkit.__version__
     monkeypatch.delattr(uamkit, "__version__")
     assert common._version() == "unknown"
-    assert run_cli(capsys, "--version") == (0, "uamkit unknown\n", "")
-
-
-# --- main: statuses, signals ----------------------------------------------------------------
-
-
-def _handler_raising(exc: BaseException) -> Any:
-    def handler(args: Any) -> int:
-        raise exc
-
-    return handler
-
-
-@pytest.mark.parametrize(
-    ("exc", "status", "err"),
-    [
-        (KeyboardInterrupt(), 130, "uamkit: interrupted\n"),
-        (common.Terminated(), 143, "uamkit: terminated\n"),
-        (CliError("two\n lines"), 2, "uamkit: error: two lines\n"),
-        (CliError("bad", 1), 1, "uamkit: error: bad\n"),
-    ],
-)
-def test_main_maps_exceptions_to_statuses(
-    capsys: pytest.CaptureFixture[str],
-    monkeypatch: pytest.MonkeyPatch,
-    exc: BaseException,
-    status: int,
-    err: str,
-) -> None:
-    monkeypatch.setattr(cli_scenarios, "_cmd_scenarios", _handler_raising(exc))
-    assert run_cli(capsys, "scenarios") == (status, "", err)
+    assert run_cli_cli_core(capsys, "--version") == (0, "uamkit unknown\n", "")
 
 
 def test_constants() -> None:
@@ -605,25 +448,6 @@ def test_constants() -> None:
     assert (common.EXIT_INTERRUPTED, common.EXIT_TERMINATED) == (128 + 2, 128 + 15)
     assert CliError("x").status == 2
     assert issubclass(common.Terminated, KeyboardInterrupt)
-
-
-def test_sigterm_raises_terminated_while_a_command_runs(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    before = signal.getsignal(signal.SIGTERM)
-    seen: list[Any] = []
-
-    def handler(args: Any) -> int:
-        installed = signal.getsignal(signal.SIGTERM)
-        seen.append(installed)
-        assert callable(installed)
-        installed(signal.SIGTERM, None)
-        return 0
-
-    monkeypatch.setattr(cli_scenarios, "_cmd_scenarios", handler)
-    assert run_cli(capsys, "scenarios") == (143, "", "uamkit: terminated\n")
-    assert seen == [common._raise_terminated]
-    assert signal.getsignal(signal.SIGTERM) == before  # restored
 
 
 def test_sigterm_handler_off_the_main_thread(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -651,15 +475,6 @@ def test_main_reads_sys_argv(
     assert capsys.readouterr().out == f"uamkit {uamkit.__version__}\n"
 
 
-def test_jsonable_is_the_reproduce_one() -> None:
-    import numpy as np
-
-    assert common.jsonable({"a": np.array([1.0, 2.0]), "b": (1, None)}) == {
-        "a": [1.0, 2.0],
-        "b": [1, None],
-    }
-
-
 def test_one_line() -> None:
     assert common._one_line("a\n  b\tc ") == "a b c"
     assert common._one_line(ValueError("x\ny")) == "x y"
@@ -672,3 +487,128 @@ def test_the_parser_itself_exits_2_with_one_line(capsys: pytest.CaptureFixture[s
     err = capsys.readouterr().err
     assert err.startswith("uamkit: error: argument COMMAND: invalid choice: 'frobnicate'")
     assert err.endswith(" (see 'uamkit --help')\n") and err.count("\n") == 1
+
+
+def test_progress_defaults_to_whether_stderr_is_a_terminal(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from uamkit import study
+
+    rec = Recorder(study_summary())
+    monkeypatch.setattr(study, "run", rec)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert run_cli_cli_commands(capsys, "study", "run", "g", "--out", "o")[0] == 0
+    assert run_cli_cli_commands(capsys, "study", "run", "g", "--out", "o", "--no-progress")[0] == 0
+    assert [kwargs["progress"] for _, kwargs in rec.calls] == [True, False]
+
+
+def test_parsed_command_names() -> None:
+    parser = cli.build_parser()
+    ns = parser.parse_args(["study", "list"])
+    assert (ns.command, ns.study_command) == ("study", "list")
+    ns = parser.parse_args(["fmu", "system", "hover"])
+    assert (ns.command, ns.fmu_command, ns.scenario) == ("fmu", "system", "hover")
+    ns = parser.parse_args(["run", "hover"])
+    assert (ns.command, ns.scenario, ns.set, ns.controller, ns.out) == (
+        "run",
+        "hover",
+        [],
+        None,
+        None,
+    )
+
+
+# Long native runs with a small log: 20000 s of hover at 1 kHz, one row per second.
+LONG_RUN = ["--set", "duration=20000.0", "--set", "rates.log_dt=1.0"]
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize(
+    ("sig", "status", "line"),
+    [(signal.SIGINT, 130, "uamkit: interrupted"), (signal.SIGTERM, 143, "uamkit: terminated")],
+)
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "hover", *LONG_RUN],
+        ["sweep", "hover", "--vary", "payload.mass=0:0.5", "--samples", "4", *LONG_RUN],
+    ],
+    ids=["run", "sweep"],
+)
+def test_a_signal_stops_a_native_run_at_once_and_keeps_the_old_result(
+    tmp_path: Path, old_run: Path, command: list[str], sig: int, status: int, line: str
+) -> None:
+    out = _copy(old_run, tmp_path / "res", kind=command[0])
+    before = _snapshot(out)
+    code, err, took = _interrupt([*command, "--out", str(out)], sig, after=1.0)
+    assert (code, err.strip()) == (status, line)
+    assert took < 3.0, f"took {took:.2f} s to exit"
+    assert _snapshot(out) == before  # the previous result, byte for byte
+    assert _names(tmp_path) == ["res"]  # no staging folder, no temporary file
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "hover", "--set", "duration=1.0"],
+        [
+            "sweep",
+            "hover",
+            "--vary",
+            "payload.mass=0:0.5",
+            "--samples",
+            "40",
+            "--set",
+            "duration=0.1",
+        ],
+        ["reproduce"],
+    ],
+    ids=["run", "sweep", "reproduce"],
+)
+def test_a_full_disk_is_one_line_exit_1_and_keeps_the_old_result(
+    tmp_path: Path, old_run: Path, command: list[str]
+) -> None:
+    out = _copy(old_run, tmp_path / "res", kind=command[0])  # a result of the same kind
+    before = _snapshot(out)
+    proc = _cli(*command, "--out", str(out), preexec=_small_files())
+    assert proc.returncode == 1, proc.stderr
+    assert _one_error_line(proc.stderr) == (
+        f"uamkit: error: writing '{out}' failed: File too large; nothing was written and "
+        "any previous result there is intact"
+    )
+    assert _snapshot(out) == before
+    assert _names(tmp_path) == ["res"]
+
+
+# --- exit statuses and messages ----------------------------------------------------------
+@pytest.mark.subprocess
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["reproduce", "--workers", "0"], "argument --workers: expected an integer >= 1, got 0"),
+        (["sweep", "hover", "--vary", "payload.mass=0:1", "--workers", "-1"], "got -1"),
+        (["sweep", "hover", "--vary", "payload.mass=0:1", "--samples", "0"], "--samples"),
+        (["run", "hover", "--controller", ""], "--controller: the name is empty (known: "),
+        (["run", "hover", "--set", "duration=2\nrates.log_dt=1"], "holds a line break"),
+        (["run", "hover", "--set", "duration=1000000"], "UAMKIT_MAX_LOG_BYTES"),
+        (["run", "hover", "--set", "initial.position=[0, 0, 1e5]"], "divergence bound"),
+        (["run", "hover", "--set", "controller.beta=1e300"], "controller.beta"),
+    ],
+)
+def test_bad_input_is_exit_2_with_one_line(argv: list[str], needle: str) -> None:
+    proc = _cli(*argv)
+    assert proc.returncode == 2, proc.stderr
+    assert needle in _one_error_line(proc.stderr)
+
+
+def test_a_set_value_with_a_line_break_is_an_error() -> None:
+    with pytest.raises(CliError) as info:
+        split_setting("plant.body_mass=2.0\nduration=5")
+    assert str(info.value) == (
+        "--set plant.body_mass=2.0...: the setting holds a line break; give one KEY=VALUE per --set"
+    )
