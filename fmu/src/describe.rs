@@ -2,26 +2,7 @@
 //! the Markdown variable table of `docs/fmu.md`, all generated from the tables in
 //! [`crate::vars`].
 
-use crate::vars::{Causality, Kind, ModelKind, Table, Var, UNITS};
-
-/// Log categories declared in the XML and accepted by `SetDebugLogging`.
-pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    (
-        "logEvents",
-        "Life-cycle events: instantiation, initialization, reset, termination",
-    ),
-    ("logStatusWarning", "Warnings"),
-    (
-        "logStatusDiscard",
-        "Early termination (divergence, non-finite inputs)",
-    ),
-    (
-        "logStatusError",
-        "Errors: illegal call sequences, bad arguments, invalid parameters",
-    ),
-    ("logStatusFatal", "Internal failures"),
-    ("logAll", "Everything"),
-];
+use crate::vars::{Causality, Kind, ModelKind, Table, Var, LOG_CATEGORIES, UNITS};
 
 /// XML-escapes text for attributes.
 pub fn xml_escape(s: &str) -> String {

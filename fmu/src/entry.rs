@@ -60,7 +60,7 @@ macro_rules! shared_entry_points {
             // for NULL by `set_debug_logging_call`.
             unsafe {
                 $crate::ffi::guard(c, stringify!($debug), $crate::instance::ANY, |inst| {
-                    $crate::instance::set_debug_logging_call(
+                    $crate::ffi::set_debug_logging_call(
                         inst,
                         stringify!($debug),
                         logging_on != 0,

@@ -162,3 +162,32 @@ pub unsafe fn slice_mut<'a, T>(
     // argument during the call.
     Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
+
+/// The body of `fmi2SetDebugLogging` / `fmi3SetDebugLogging`: reads the category
+/// names, then switches logging.
+///
+/// # Safety
+/// For `n > 0`, `categories` must point to `n` pointers, each NULL or a C string.
+pub unsafe fn set_debug_logging_call(
+    inst: &mut Instance,
+    fname: &str,
+    on: bool,
+    n: usize,
+    categories: *const *const c_char,
+) -> Status {
+    // SAFETY: by this function's contract `categories` is NULL or `n` readable
+    // pointers; `slice` checks NULL and alignment.
+    let cats = match unsafe { slice(inst, fname, "categories", categories, n) } {
+        Ok(c) => c,
+        Err(s) => return s,
+    };
+    let mut names = Vec::with_capacity(cats.len());
+    for p in cats {
+        // SAFETY: each entry is NULL or a C string (caller's contract).
+        match unsafe { c_str(*p) } {
+            Some(s) => names.push(s),
+            None => return inst.error(&format!("{fname}: a category is NULL or not UTF-8")),
+        }
+    }
+    inst.set_debug_logging(on, &names)
+}

@@ -5,9 +5,7 @@
 
 use std::ffi::{c_char, c_int, c_void, CString};
 
-use crate::ffi::{c_str, slice};
 use crate::model::{CtrlRun, PlantRun, ReferenceRun, Stop, TrivialRun};
-use crate::snapshot;
 use crate::vars::{Causality, Kind, ModelKind, Table};
 use uamkit_core::disturbance::DEFAULT_HORIZON;
 
@@ -132,7 +130,7 @@ impl Phase {
         })
     }
 
-    fn name(self, fmi3: bool) -> &'static str {
+    pub(crate) fn name(self, fmi3: bool) -> &'static str {
         match (self, fmi3) {
             (Phase::Instantiated, _) => "Instantiated",
             (Phase::Initialization, _) => "Initialization Mode",
@@ -212,7 +210,7 @@ pub struct Instance {
     logger: Logger,
     /// Debug logging on (SetDebugLogging / instantiate).
     pub logging_on: bool,
-    /// Enabled debug categories (indices into [`crate::describe::LOG_CATEGORIES`]).
+    /// Enabled debug categories (indices into [`crate::vars::LOG_CATEGORIES`]).
     pub categories: Vec<bool>,
     /// Life-cycle state.
     pub phase: Phase,
@@ -249,7 +247,7 @@ impl Instance {
             name: c_message(name, false),
             logger,
             logging_on,
-            categories: vec![true; crate::describe::LOG_CATEGORIES.len()],
+            categories: vec![true; crate::vars::LOG_CATEGORIES.len()],
             phase: Phase::Instantiated,
             values: kind.table().start_values(),
             time: 0.0,
@@ -283,7 +281,7 @@ impl Instance {
     pub fn log(&self, status: Status, msg: &str) {
         let category = status.category();
         if status < Status::Warning {
-            let idx = crate::describe::LOG_CATEGORIES
+            let idx = crate::vars::LOG_CATEGORIES
                 .iter()
                 .position(|(c, _)| *c == category);
             let enabled = idx.map(|i| self.categories[i]).unwrap_or(false);
@@ -339,7 +337,7 @@ impl Instance {
 
     /// `SetDebugLogging`: categories must be declared ones.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
-        let cats = crate::describe::LOG_CATEGORIES;
+        let cats = crate::vars::LOG_CATEGORIES;
         let mut wanted = vec![categories.is_empty(); cats.len()];
         for c in categories {
             match cats.iter().position(|(n, _)| n == c) {
@@ -512,7 +510,7 @@ impl Instance {
     pub fn get(&mut self, fname: &str, vrs: &[u32], kind: Kind, out: &mut [f64]) -> Status {
         if vrs
             .iter()
-            .any(|vr| crate::me::is_derivative(self.kind, *vr))
+            .any(|vr| crate::vars::is_derivative(self.kind, *vr))
         {
             return self.me_get_with_derivatives(fname, vrs, kind, out);
         }
@@ -711,93 +709,6 @@ impl Instance {
         }
     }
 
-    /// Serializes the whole instance state.
-    pub fn serialize(&self) -> Vec<u8> {
-        snapshot::write(self)
-    }
-
-    /// Restores a serialized state (checked completely before anything changes).
-    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let s = snapshot::read(self.kind, bytes)?;
-        let mut run = match s.run {
-            snapshot::RunState::None => Run::None,
-            _ => {
-                let saved = std::mem::replace(&mut self.values, s.values.clone());
-                let start = std::mem::replace(&mut self.start_time, s.start_time);
-                let stop = std::mem::replace(&mut self.stop_time, s.stop_time);
-                let built = self.build_run();
-                self.values = saved;
-                self.start_time = start;
-                self.stop_time = stop;
-                built.map_err(|e| format!("the state's parameters are invalid: {e}"))?
-            }
-        };
-        if let Run::Plant(p) = &run {
-            if p.sensing() {
-                return Err(format!(
-                    "the state's parameters have sensing on: {SENSING_STATE}"
-                ));
-            }
-        }
-        match (&mut run, &s.run) {
-            (Run::None, snapshot::RunState::None) => {}
-            (Run::Plant(p), snapshot::RunState::Plant(y)) => {
-                p.set_state_vector(y);
-                p.set_reading(s.time, &s.values);
-            }
-            (Run::Trivial(m), snapshot::RunState::Trivial(y)) => m.y = *y,
-            // Stateless: the saved outputs are those at the saved time.
-            (Run::Reference(_), snapshot::RunState::Reference) => {}
-            (
-                Run::Ctrl(c),
-                snapshot::RunState::Ctrl {
-                    kind,
-                    next_tick,
-                    out,
-                    ctrl,
-                },
-            ) => {
-                if *kind != c.core.ctrl.code() {
-                    return Err("the controller state does not fit the controller type".into());
-                }
-                c.core
-                    .ctrl
-                    .set_internal_state(ctrl)
-                    .map_err(|e| format!("the controller state does not fit: {e}"))?;
-                c.core.next_tick = *next_tick;
-                c.core.out = *out;
-            }
-            _ => return Err("the model state does not fit the model".into()),
-        }
-        let me_phase = matches!(s.phase, Phase::Event | Phase::Continuous);
-        let cs_phase = matches!(s.phase, Phase::Step | Phase::StepFailed);
-        if (self.me && cs_phase) || (!self.me && me_phase) {
-            return Err(format!(
-                "the state was saved by an instance of the other interface (it is in state {}; \
-                 this instance is {})",
-                s.phase.name(self.fmi3),
-                if self.me {
-                    "Model Exchange"
-                } else {
-                    "Co-Simulation"
-                }
-            ));
-        }
-        if let Run::Plant(p) = &mut run {
-            p.me_sync(s.time);
-        }
-        self.phase = s.phase;
-        self.time = s.time;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
-        self.terminated_early = s.terminated_early;
-        self.last_ok = s.last_ok;
-        self.last_step = s.last_step;
-        self.values = s.values;
-        self.run = run;
-        Ok(())
-    }
-
     /// Stores a new FMU state (or overwrites `existing`, one of ours) and returns its handle.
     pub fn save_state(&mut self, existing: *mut c_void) -> Result<*mut c_void, Status> {
         if let Run::Plant(p) = &self.run {
@@ -855,42 +766,11 @@ impl Instance {
         }
     }
 
-    /// A new FMU state from serialized bytes (validated first).
-    pub fn import_state(&mut self, fname: &str, bytes: &[u8]) -> Result<*mut c_void, Status> {
-        if let Err(e) = snapshot::read(self.kind, bytes) {
-            return Err(self.error(&format!("{fname}: rejected: {e}")));
-        }
+    /// Keeps serialized state bytes as a new FMU state of this instance and returns its
+    /// handle; the bytes must have been validated ([`Instance::import_state`]).
+    pub(crate) fn store_state(&mut self, bytes: &[u8]) -> *mut c_void {
         self.states.push(Box::new(bytes.to_vec()));
         let last = self.states.last().expect("just pushed");
-        Ok(&**last as *const Vec<u8> as *mut c_void)
+        &**last as *const Vec<u8> as *mut c_void
     }
-}
-
-/// The body of `fmi2SetDebugLogging` / `fmi3SetDebugLogging`: reads the category
-/// names, then switches logging.
-///
-/// # Safety
-/// For `n > 0`, `categories` must point to `n` pointers, each NULL or a C string.
-pub unsafe fn set_debug_logging_call(
-    inst: &mut Instance,
-    fname: &str,
-    on: bool,
-    n: usize,
-    categories: *const *const c_char,
-) -> Status {
-    // SAFETY: by this function's contract `categories` is NULL or `n` readable
-    // pointers; `slice` checks NULL and alignment.
-    let cats = match unsafe { slice(inst, fname, "categories", categories, n) } {
-        Ok(c) => c,
-        Err(s) => return s,
-    };
-    let mut names = Vec::with_capacity(cats.len());
-    for p in cats {
-        // SAFETY: each entry is NULL or a C string (caller's contract).
-        match unsafe { c_str(*p) } {
-            Some(s) => names.push(s),
-            None => return inst.error(&format!("{fname}: a category is NULL or not UTF-8")),
-        }
-    }
-    inst.set_debug_logging(on, &names)
 }

@@ -9,9 +9,7 @@
 //! sample knots). No event indicators: the prescribed arm has no state events.
 
 use crate::instance::{Instance, Phase, Run, Status};
-
-/// Number of continuous states of the plant.
-pub const NX: usize = 13;
+pub use crate::vars::{is_derivative, NX};
 
 /// Nominal values of the continuous states (all 1: positions of metres, velocities of
 /// m/s, a unit quaternion and rates of rad/s; the paper's flights stay within a few of
@@ -312,12 +310,6 @@ pub fn derivatives(kind: crate::vars::ModelKind) -> Vec<Derivative> {
         }
     }
     out
-}
-
-/// Whether `vr` is a derivative variable of `kind` (see [`derivatives`]).
-pub fn is_derivative(kind: crate::vars::ModelKind, vr: u32) -> bool {
-    let n = kind.table().vars.len();
-    kind == crate::vars::ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX
 }
 
 impl Instance {

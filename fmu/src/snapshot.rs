@@ -16,7 +16,9 @@
 //! ```
 //! A state is rejected with a clear message when any part does not fit.
 
-use crate::instance::{Instance, Phase, Run, Status};
+use std::ffi::c_void;
+
+use crate::instance::{Instance, Phase, Run, Status, SENSING_STATE};
 use crate::model::{CTRL_OUTPUTS, TRIVIAL_OUTPUTS};
 use crate::vars::{fnv1a, ModelKind};
 
@@ -298,4 +300,103 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
         values,
         run,
     })
+}
+
+/// Saving and restoring an instance's state (the FMI `Get/SetFMUstate` and serialization
+/// calls): the instance knows nothing of the byte format.
+impl Instance {
+    /// Serializes the whole instance state.
+    pub fn serialize(&self) -> Vec<u8> {
+        write(self)
+    }
+
+    /// Restores a serialized state (checked completely before anything changes).
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let s = read(self.kind, bytes)?;
+        let mut run = match s.run {
+            RunState::None => Run::None,
+            _ => {
+                let saved = std::mem::replace(&mut self.values, s.values.clone());
+                let start = std::mem::replace(&mut self.start_time, s.start_time);
+                let stop = std::mem::replace(&mut self.stop_time, s.stop_time);
+                let built = self.build_run();
+                self.values = saved;
+                self.start_time = start;
+                self.stop_time = stop;
+                built.map_err(|e| format!("the state's parameters are invalid: {e}"))?
+            }
+        };
+        if let Run::Plant(p) = &run {
+            if p.sensing() {
+                return Err(format!(
+                    "the state's parameters have sensing on: {SENSING_STATE}"
+                ));
+            }
+        }
+        match (&mut run, &s.run) {
+            (Run::None, RunState::None) => {}
+            (Run::Plant(p), RunState::Plant(y)) => {
+                p.set_state_vector(y);
+                p.set_reading(s.time, &s.values);
+            }
+            (Run::Trivial(m), RunState::Trivial(y)) => m.y = *y,
+            // Stateless: the saved outputs are those at the saved time.
+            (Run::Reference(_), RunState::Reference) => {}
+            (
+                Run::Ctrl(c),
+                RunState::Ctrl {
+                    kind,
+                    next_tick,
+                    out,
+                    ctrl,
+                },
+            ) => {
+                if *kind != c.core.ctrl.code() {
+                    return Err("the controller state does not fit the controller type".into());
+                }
+                c.core
+                    .ctrl
+                    .set_internal_state(ctrl)
+                    .map_err(|e| format!("the controller state does not fit: {e}"))?;
+                c.core.next_tick = *next_tick;
+                c.core.out = *out;
+            }
+            _ => return Err("the model state does not fit the model".into()),
+        }
+        let me_phase = matches!(s.phase, Phase::Event | Phase::Continuous);
+        let cs_phase = matches!(s.phase, Phase::Step | Phase::StepFailed);
+        if (self.me && cs_phase) || (!self.me && me_phase) {
+            return Err(format!(
+                "the state was saved by an instance of the other interface (it is in state {}; \
+                 this instance is {})",
+                s.phase.name(self.fmi3),
+                if self.me {
+                    "Model Exchange"
+                } else {
+                    "Co-Simulation"
+                }
+            ));
+        }
+        if let Run::Plant(p) = &mut run {
+            p.me_sync(s.time);
+        }
+        self.phase = s.phase;
+        self.time = s.time;
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.terminated_early = s.terminated_early;
+        self.last_ok = s.last_ok;
+        self.last_step = s.last_step;
+        self.values = s.values;
+        self.run = run;
+        Ok(())
+    }
+
+    /// A new FMU state from serialized bytes (validated first).
+    pub fn import_state(&mut self, fname: &str, bytes: &[u8]) -> Result<*mut c_void, Status> {
+        if let Err(e) = read(self.kind, bytes) {
+            return Err(self.error(&format!("{fname}: rejected: {e}")));
+        }
+        Ok(self.store_state(bytes))
+    }
 }

@@ -1009,6 +1009,34 @@ impl Table {
     }
 }
 
+/// Log categories declared in the XML and accepted by `SetDebugLogging`.
+pub const LOG_CATEGORIES: &[(&str, &str)] = &[
+    (
+        "logEvents",
+        "Life-cycle events: instantiation, initialization, reset, termination",
+    ),
+    ("logStatusWarning", "Warnings"),
+    (
+        "logStatusDiscard",
+        "Early termination (divergence, non-finite inputs)",
+    ),
+    (
+        "logStatusError",
+        "Errors: illegal call sequences, bad arguments, invalid parameters",
+    ),
+    ("logStatusFatal", "Internal failures"),
+    ("logAll", "Everything"),
+];
+
+/// Number of continuous states of the plant.
+pub const NX: usize = 13;
+
+/// Whether `vr` is a derivative variable of `kind` (see [`crate::me::derivatives`]).
+pub fn is_derivative(kind: ModelKind, vr: u32) -> bool {
+    let n = kind.table().vars.len();
+    kind == ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
