@@ -23,6 +23,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.subprocess
+
 # The child: runs ``MODE`` with a callback that blocks once the run has begun; prints
 # ``caught <exception class>`` and exits 42 when an interrupt comes out of the run.
 CHILD = r"""
@@ -75,8 +77,6 @@ print("the run ended without the signal", flush=True)
 # A Python controller class for ``uamkit tune MODULE:Class``: its ``inner`` sleeps.
 SLOW_MODULE = """
 import sys, time
-
-pytestmark = pytest.mark.subprocess
 
 class Slow:
     tunable = {"k": (0.5, 2.0, "linear")}
