@@ -60,6 +60,8 @@ def test_check_names_the_field_the_value_and_the_range(
         (limits.TRIALS, 1, 100_000),
         (limits.PARALLEL, 1, 1024),
         (limits.FRAMES, 1, 100_000),
+        (limits.BOOTSTRAP, 100, 1_000_000),
+        (limits.WORST, 0, 1000),
     ],
 )
 def test_bounds_accept_their_ends_and_refuse_beyond(bound: limits.Bound, lo: int, hi: int) -> None:
@@ -111,6 +113,24 @@ def test_a_campaign_bounds_samples_and_chunk_size(samples: int) -> None:
         parse({**CAMPAIGN, "chunk_size": samples})
     assert str(e.value) == f"invalid value for `chunk_size`: {samples} (expected {SAMPLES_HI})"
     assert parse({**CAMPAIGN, "samples": 10_000_000}).samples == 10_000_000
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "expected"),
+    [
+        ("bootstrap", 10**9, "an integer <= 1000000, the most resamples of one report"),
+        ("bootstrap", 99, "an integer >= 100"),
+        ("worst", 10**6, "an integer <= 1000, the most samples one report lists"),
+        ("worst", -1, "an integer >= 0"),
+    ],
+)
+def test_a_campaign_bounds_its_report_counts(field: str, value: int, expected: str) -> None:
+    with pytest.raises(CampaignError) as e:
+        parse({**CAMPAIGN, "report": {field: value}})
+    assert str(e.value) == f"invalid value for `report.{field}`: {value} (expected {expected})"
+    assert e.value.field == f"report.{field}"
+    ok = 1_000_000 if field == "bootstrap" else 1000
+    assert getattr(parse({**CAMPAIGN, "report": {field: ok}}), field) == ok
 
 
 def test_claims_bound_workers() -> None:

@@ -82,6 +82,10 @@ CHUNK_SIZE = Bound("chunk_size", 1, 10_000_000, "the most samples of one run")
 TRIALS = Bound("trials", 1, 100_000, "the most trials of one study")
 #: Trials per batch of a tuning study (each one controller of the batch's campaign).
 PARALLEL = Bound("parallel", 1, 1024, "the most trials of one batch")
+#: Bootstrap resamples of a campaign report's intervals (``report.bootstrap``).
+BOOTSTRAP = Bound("bootstrap", 100, 1_000_000, "the most resamples of one report")
+#: Worst samples a campaign report lists (``report.worst``).
+WORST = Bound("worst", 0, 1000, "the most samples one report lists")
 #: Frames of one animation (duration × fps / speed + 1).
 FRAMES = Bound("frames", 1, 100_000, "the most frames of one animation")
 

@@ -496,8 +496,8 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
     reference = rep.get("reference", labels[0])
     if reference not in labels:
         raise _bad("report.reference", reference, f"one of {', '.join(labels)}")
-    bootstrap = _integer("report.bootstrap", rep.get("bootstrap", 2000), 100)
-    worst = _integer("report.worst", rep.get("worst", 5), 0)
+    bootstrap = _count("report.bootstrap", rep.get("bootstrap", 2000), limits.BOOTSTRAP)
+    worst = _count("report.worst", rep.get("worst", 5), limits.WORST)
     return Campaign(
         name=name,
         description=description,
