@@ -84,6 +84,11 @@ def _agg_figure(size: tuple[float, float]) -> Figure:
     return fig
 
 
+def _reference_line(ax: Axes, t: np.ndarray, y: np.ndarray, label: str) -> None:
+    """A reference or true-value trace: black, dashed, in the reference style."""
+    ax.plot(t, y, "k--", **style.REFERENCE, label=label)
+
+
 def _new_figure(
     n_rows: int,
     *,
@@ -176,13 +181,7 @@ def position_figure(
     fig, axes = _new_figure(3)
     ref = results[0]
     for i, ax in enumerate(axes):
-        ax.plot(
-            ref.t,
-            ref.x_ref[:, i],
-            "k--",
-            **style.REFERENCE,
-            label="reference X_d",
-        )
+        _reference_line(ax, ref.t, ref.x_ref[:, i], "reference X_d")
         for j, r in enumerate(results):
             ax.plot(
                 r.t,
@@ -275,13 +274,7 @@ def estimate_figure(
     for ax, (panel_title, results) in zip(axes, panels.items(), strict=True):
         if results:
             first = results[0]
-            ax.plot(
-                first.t,
-                first.tau_ext[:, axis],
-                "k--",
-                **style.REFERENCE,
-                label=f"true τ_ext,{k}",
-            )
+            _reference_line(ax, first.t, first.tau_ext[:, axis], f"true τ_ext,{k}")
         for j, r in enumerate(results):
             c = _colour(r.controller, j)
             ax.plot(
@@ -318,13 +311,7 @@ def estimate_axes_figure(result: Result, *, title: str | None = None) -> Figure:
     fig, axes = _new_figure(3)
     label = controller_label(result.controller)
     for i, ax in enumerate(axes):
-        ax.plot(
-            result.t,
-            result.tau_ext[:, i],
-            "k--",
-            **style.REFERENCE,
-            label="true τ_ext",
-        )
+        _reference_line(ax, result.t, result.tau_ext[:, i], "true τ_ext")
         ax.plot(
             result.t,
             result.f_hat[:, i],

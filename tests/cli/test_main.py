@@ -404,8 +404,8 @@ USAGES = {
     "[--model {plant,controller,trivial,reference}] [--out DIR]",
     ("fmu", "system"): "usage: uamkit fmu system [-h] [--controller {proposed,baseline,se3,pid}] "
     "[--fmi {2,3}] [--out DIR] [--enumerations {integer,enumeration}] [--run] SCENARIO",
-    ("sweep",): "usage: uamkit sweep [-h] [--vary KEY=LOW:HIGH] [--samples N] [--seed S] "
-    "[--controller NAME] [--set KEY=VALUE] [--workers N] [--out DIR] "
+    ("sweep",): "usage: uamkit sweep [-h] [--controller NAME] [--set KEY=VALUE] "
+    "[--vary KEY=LOW:HIGH] [--samples N] [--seed S] [--workers N] [--out DIR] "
     "[--progress | --no-progress] SCENARIO",
     ("study", "run"): "usage: uamkit study run [-h] --out DIR [--backend {local,dask}] "
     "[--scheduler ADDR] [--connect-timeout S] [--workers N] [--threads N] "

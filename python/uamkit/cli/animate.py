@@ -23,6 +23,7 @@ from uamkit.cli.scenario_args import (
     _known_scenarios,
     _looks_like_path,
     _simulate,
+    add_scenario_arguments,
     scenario_from_args,
 )
 
@@ -51,9 +52,7 @@ TEXTS = Texts(
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("animate", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("target", metavar="RUN_DIR|SCENARIO", help=TEXTS["target"])
-    p.add_argument("--controller", metavar="NAME", help=TEXTS["--controller"])
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=TEXTS["--set"])
+    add_scenario_arguments(p, TEXTS, target="target", metavar="RUN_DIR|SCENARIO")
     p.add_argument("--out", metavar="FILE", type=Path, help=TEXTS["--out"])
     p.add_argument("--fps", metavar="N", type=int, default=10, help=TEXTS["--fps"])
     p.add_argument("--speed", metavar="X", type=float, default=1.0, help=TEXTS["--speed"])

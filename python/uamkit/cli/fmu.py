@@ -78,11 +78,16 @@ def add_parser(sub: Any) -> None:
     y.set_defaults(handler=_cmd_fmu_system)
 
 
-def _cmd_fmu_build(args: argparse.Namespace) -> int:
+def _optional_module(name: str, what: str) -> Any:
+    """The module ``name``, imported only when a command asks for it (exit 1 if missing)."""
     try:
-        fmu = importlib.import_module("uamkit.fmu")  # imported only when asked for
+        return importlib.import_module(name)
     except ImportError as exc:
-        raise CliError(f"FMU support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+        raise CliError(f"{what} support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+
+
+def _cmd_fmu_build(args: argparse.Namespace) -> int:
+    fmu = _optional_module("uamkit.fmu", "FMU")
     out = prepare_out_dir(args.out)
     try:
         built = fmu.build_fmu(args.fmi, args.model, out)
@@ -100,10 +105,7 @@ def _relative(x: float, y: float) -> float:
 
 
 def _cmd_fmu_system(args: argparse.Namespace) -> int:
-    try:
-        ssp = importlib.import_module("uamkit.ssp")  # imported only when asked for
-    except ImportError as exc:
-        raise CliError(f"SSP support is not available: {_one_line(exc)}", EXIT_FAILURE) from exc
+    ssp = _optional_module("uamkit.ssp", "SSP")
     out = prepare_out_dir(args.out)
     try:
         path = ssp.write_system(

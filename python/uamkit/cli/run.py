@@ -26,7 +26,12 @@ from uamkit.cli.common import (
     jsonable,
     prepare_result_dir,
 )
-from uamkit.cli.scenario_args import _simulate, _simulate_or_partial, scenario_from_args
+from uamkit.cli.scenario_args import (
+    _simulate,
+    _simulate_or_partial,
+    add_scenario_arguments,
+    scenario_from_args,
+)
 from uamkit.output import staged_folder, write_atomic
 from uamkit.runs.metrics import METRIC_UNITS
 
@@ -49,9 +54,7 @@ _UNITS: dict[str, str] = METRIC_UNITS
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("run", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("scenario", metavar="SCENARIO", help=TEXTS["scenario"])
-    p.add_argument("--controller", metavar="NAME", help=TEXTS["--controller"])
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=TEXTS["--set"])
+    add_scenario_arguments(p, TEXTS)
     p.add_argument("--out", metavar="DIR", type=Path, help=TEXTS["--out"])
     _progress_option(p)
     p.set_defaults(handler=_cmd_run)

@@ -9,7 +9,17 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import uamkit
-from uamkit.cli.common import EXIT_FAILURE, CliError, _one_line
+from uamkit.cli.common import EXIT_FAILURE, CliError, Texts, _one_line
+
+
+def add_scenario_arguments(
+    p: argparse.ArgumentParser, texts: Texts, *, target: str = "scenario", metavar: str = "SCENARIO"
+) -> None:
+    """The options that name a scenario: the positional ``target``, ``--controller NAME`` and
+    the repeatable ``--set KEY=VALUE`` (help from ``texts``)."""
+    p.add_argument(target, metavar=metavar, help=texts[target])
+    p.add_argument("--controller", metavar="NAME", help=texts["--controller"])
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=texts["--set"])
 
 
 def _known_scenarios() -> list[str]:

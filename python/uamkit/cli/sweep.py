@@ -22,7 +22,7 @@ from uamkit.cli.common import (
     jsonable,
     prepare_result_dir,
 )
-from uamkit.cli.scenario_args import scenario_from_args
+from uamkit.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from uamkit.output import staged_folder, write_atomic
 
 TEXTS = Texts(
@@ -46,7 +46,7 @@ TEXTS = Texts(
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("sweep", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("scenario", metavar="SCENARIO", help=TEXTS["scenario"])
+    add_scenario_arguments(p, TEXTS)
     p.add_argument(
         "--vary", metavar="KEY=LOW:HIGH", action="append", default=[], help=TEXTS["--vary"]
     )
@@ -54,8 +54,6 @@ def add_parser(sub: Any) -> None:
         "--samples", metavar="N", type=_count("SAMPLES"), default=100, help=TEXTS["--samples"]
     )
     p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument("--controller", metavar="NAME", help=TEXTS["--controller"])
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=TEXTS["--set"])
     p.add_argument(
         "--workers", metavar="N", type=_count("WORKERS"), default=None, help=TEXTS["--workers"]
     )
