@@ -47,6 +47,15 @@ pub enum Error {
         /// The value (NaN or ±inf).
         value: f64,
     },
+    /// An arm controller was given a joint count outside `1..=max`
+    /// ([`crate::arm::ArmController::update`]: `max` is the smaller of
+    /// [`crate::arm::MAX_ARM_JOINTS`] and the torque buffer's length).
+    JointCount {
+        /// The joint count that was given ([`crate::arm::JointModel::n`]).
+        n: usize,
+        /// The largest joint count accepted.
+        max: usize,
+    },
     /// A user-supplied controller failed; the caller that raised this keeps the details
     /// (e.g. the Python exception of a controller written in Python).
     External,
@@ -111,6 +120,9 @@ impl fmt::Display for Error {
                     write!(f, "[{i}]")?;
                 }
                 write!(f, ": {value}")
+            }
+            Error::JointCount { n, max } => {
+                write!(f, "arm model has {n} joints, expected 1 to {max}")
             }
             Error::External => f.write_str("the user-supplied controller failed"),
         }

@@ -51,6 +51,8 @@ pub mod math;
 pub mod catalogue;
 pub mod registry;
 
+pub mod arm;
+
 mod baseline;
 mod error;
 mod filter;

@@ -76,7 +76,9 @@ pub struct ControllerKind {
     pub gains: &'static [GainSpec],
 }
 
-macro_rules! kinds_table {
+/// The entries of a `for_each_*controller!` list as a `&'static [ControllerKind]`
+/// expression (the callback both registries build their `KINDS` with).
+macro_rules! kinds_array {
     ($(
         $(#[doc = $doc:literal])*
         $variant:ident {
@@ -87,10 +89,9 @@ macro_rules! kinds_table {
             controller: $ctrl:path $(,)?
         },
     )*) => {
-        /// Every controller kind, in registry order.
-        pub const KINDS: &[ControllerKind] = &[
+        &[
             $(
-                ControllerKind {
+                $crate::registry::ControllerKind {
                     name: $name,
                     code: $code,
                     label: $label,
@@ -98,20 +99,32 @@ macro_rules! kinds_table {
                     gains: <$gains as $crate::catalogue::Gains>::GAINS,
                 },
             )*
-        ];
+        ]
     };
 }
+pub(crate) use kinds_array;
 
-for_each_controller!(kinds_table);
+/// Every controller kind, in registry order.
+pub const KINDS: &[ControllerKind] = for_each_controller!(kinds_array);
+
+/// The kind called `name` in `kinds` (a registry's `KINDS`), if any.
+pub fn find(kinds: &'static [ControllerKind], name: &str) -> Option<&'static ControllerKind> {
+    kinds.iter().find(|k| k.name == name)
+}
+
+/// The kind with the code `code` in `kinds`, if any.
+pub fn find_code(kinds: &'static [ControllerKind], code: u8) -> Option<&'static ControllerKind> {
+    kinds.iter().find(|k| k.code == code)
+}
 
 /// The controller kind called `name`, if any.
 pub fn kind(name: &str) -> Option<&'static ControllerKind> {
-    KINDS.iter().find(|k| k.name == name)
+    find(KINDS, name)
 }
 
 /// The controller kind with the FMU code `code`, if any.
 pub fn by_code(code: u8) -> Option<&'static ControllerKind> {
-    KINDS.iter().find(|k| k.code == code)
+    find_code(KINDS, code)
 }
 
 #[cfg(test)]

@@ -26,10 +26,20 @@ pub const SE3: &[GainSpec] = crate::Se3Gains::GAINS;
 /// [`crate::PidGains`]: the loop gains are tuned; the vehicle limits are not by default.
 pub const PID: &[GainSpec] = crate::PidGains::GAINS;
 
-/// The table of a native controller by its scenario name (`"proposed"`, `"baseline"`,
-/// `"se3"`, `"pid"`: the registry's, [`crate::registry`]), `None` for an unknown name.
+/// [`crate::arm::JointPdGains`]: a decade either side of the defaults.
+pub const JOINT_PD: &[GainSpec] = crate::arm::JointPdGains::GAINS;
+
+/// [`crate::arm::ComputedTorqueGains`]: `ω_n` a decade either side, `ζ` 0.3–2.
+pub const COMPUTED_TORQUE: &[GainSpec] = crate::arm::ComputedTorqueGains::GAINS;
+
+/// The table of a native controller by its scenario name: a flight controller's
+/// (`"proposed"`, `"baseline"`, `"se3"`, `"pid"`: [`crate::registry`]) or an arm
+/// controller's (`"joint-pd"`, `"computed-torque"`: [`crate::arm::KINDS`]; the two lists
+/// share no name), `None` for an unknown name.
 pub fn gain_table(controller: &str) -> Option<&'static [GainSpec]> {
-    crate::registry::kind(controller).map(|k| k.gains)
+    crate::registry::kind(controller)
+        .or_else(|| crate::arm::kind(controller))
+        .map(|k| k.gains)
 }
 
 #[cfg(test)]
