@@ -153,9 +153,10 @@ mod tests {
     #[test]
     fn a_gain_shared_by_two_controllers_is_declared_alike() {
         // The FMU has one variable per gain name: its unit, kind, default and rule must
-        // not depend on the controller.
-        for a in KINDS {
-            for b in KINDS {
+        // not depend on the controller (within each list: flight and arm gains are
+        // separate variables).
+        for kinds in [KINDS, crate::arm::KINDS] {
+            for (a, b) in kinds.iter().flat_map(|a| kinds.iter().map(move |b| (a, b))) {
                 for ga in a.gains {
                     if let Some(gb) = b.gains.iter().find(|g| g.name == ga.name) {
                         assert_eq!(
@@ -174,7 +175,7 @@ mod tests {
 
     #[test]
     fn every_default_has_its_kind_and_validates() {
-        for k in KINDS {
+        for k in KINDS.iter().chain(crate::arm::KINDS) {
             for g in k.gains {
                 assert_eq!(g.default.kind(), g.kind, "{}.{}", k.name, g.name);
                 g.check(&g.default)

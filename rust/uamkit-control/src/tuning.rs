@@ -45,6 +45,7 @@ pub fn gain_table(controller: &str) -> Option<&'static [GainSpec]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arm::{ComputedTorqueGains, JointPdGains};
     use crate::catalogue::{Choice, Gains, Value};
     use crate::registry::KINDS;
     use crate::{BaselineGains, DerivativeForm, PidGains, ProposedGains, Se3Gains};
@@ -97,6 +98,8 @@ mod tests {
         check::<BaselineGains>(BASELINE);
         check::<Se3Gains>(SE3);
         check::<PidGains>(PID);
+        check::<JointPdGains>(JOINT_PD);
+        check::<ComputedTorqueGains>(COMPUTED_TORQUE);
     }
 
     #[test]
@@ -107,9 +110,11 @@ mod tests {
         assert_eq!(gain_table("pid").map(<[GainSpec]>::len), Some(20));
         assert_eq!(gain_table("lqr"), None);
         assert_ne!(PROPOSED, BASELINE);
-        for k in KINDS {
+        for k in KINDS.iter().chain(crate::arm::KINDS) {
             assert_eq!(gain_table(k.name), Some(k.gains));
         }
+        assert_eq!(gain_table("joint-pd"), Some(JOINT_PD));
+        assert_eq!(gain_table("computed-torque"), Some(COMPUTED_TORQUE));
     }
 
     #[test]

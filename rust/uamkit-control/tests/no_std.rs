@@ -119,3 +119,46 @@ fn builds_for_a_bare_metal_target_when_installed() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn the_arm_controllers_run_on_stack_buffers_in_the_no_std_build() {
+    // An integration test links the library built without `cfg(test)`: under
+    // `cargo test -p uamkit-control` (no `std` feature) that is the `#![no_std]` build.
+    // The arm interface works there on fixed-size data alone: every registered kind, by
+    // `&mut dyn`, writes `n` torques into a stack array.
+    use uamkit_control::arm::{
+        self, ArmController, ComputedTorque, ComputedTorqueGains, JointMeasured, JointModel,
+        JointPd, JointPdGains, JointReference, ModelTerms, MAX_ARM_JOINTS,
+    };
+    let mut pd = JointPd::new(JointPdGains::default());
+    let mut ct = ComputedTorque::new(ComputedTorqueGains::default());
+    let controllers: [&mut dyn ArmController; 2] = [&mut pd, &mut ct];
+    assert_eq!(arm::KINDS.len(), controllers.len());
+    let mut model = JointModel::zeros(MAX_ARM_JOINTS);
+    for j in 0..MAX_ARM_JOINTS {
+        model.inertia[j][j] = 0.01;
+        model.gravity[j] = 0.1 * j as f64;
+    }
+    let mut reference = JointReference::default();
+    reference.theta[0] = 0.1;
+    for (c, terms) in controllers
+        .into_iter()
+        .zip([ModelTerms::Gravity, ModelTerms::Full])
+    {
+        assert_eq!(c.model_terms(), terms);
+        let mut tau = [f64::NAN; MAX_ARM_JOINTS];
+        c.update(
+            &JointMeasured::default(),
+            &reference,
+            &model,
+            1e-3,
+            &mut tau,
+        )
+        .unwrap();
+        assert!(tau[0] > 0.0);
+        assert_eq!(tau[1..], model.gravity[1..]);
+        assert_eq!(c.state_len(), 0);
+        c.save_state(&mut []);
+        c.restore_state(&[]).unwrap();
+    }
+}
