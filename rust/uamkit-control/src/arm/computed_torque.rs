@@ -2,11 +2,10 @@
 //! `τ_cmd = M̂_aa(θ_m) (θ̈_r + K_p e + K_d ė) + n̂(θ_m, θ̇_m) + ĝ`, `e = θ_r − θ_m`.
 
 use super::{
-    check_torques, joint_count, ArmController, JointMeasured, JointModel, JointReference,
-    ModelTerms, MAX_ARM_JOINTS,
+    command, ArmController, JointMeasured, JointModel, JointReference, ModelTerms, MAX_ARM_JOINTS,
 };
 use crate::catalogue::{Rule, Tune};
-use crate::{check_state, Result};
+use crate::Result;
 
 crate::gains! {
     /// Gains of [`ComputedTorque`], scalars applied to every joint: with the true model
@@ -70,30 +69,23 @@ impl ArmController for ComputedTorque {
         _dt: f64,
         tau_cmd: &mut [f64],
     ) -> Result<()> {
-        let n = joint_count(model, tau_cmd)?;
         let (k_p, k_d) = (self.k_p(), self.k_d());
-        // The commanded joint acceleration `a = θ̈_r + K_p e + K_d ė`, rad/s².
-        let mut a = [0.0; MAX_ARM_JOINTS];
-        for (j, a) in a[..n].iter_mut().enumerate() {
-            *a = reference.theta_ddot[j]
-                + k_p * (reference.theta[j] - meas.theta[j])
-                + k_d * (reference.theta_dot[j] - meas.theta_dot[j]);
-        }
-        for (i, tau) in tau_cmd[..n].iter_mut().enumerate() {
-            let row = &model.inertia[i][..n];
-            let m_a: f64 = row.iter().zip(&a[..n]).map(|(m, a)| m * a).sum();
-            *tau = m_a + model.velocity[i] + model.gravity[i];
-        }
-        check_torques(&tau_cmd[..n])
-    }
-
-    fn state_len(&self) -> usize {
-        0
-    }
-
-    fn save_state(&self, _out: &mut [f64]) {}
-
-    fn restore_state(&mut self, state: &[f64]) -> Result<()> {
-        check_state(state, 0)
+        command(model, tau_cmd, |n, tau_cmd| {
+            // The commanded joint acceleration `a = θ̈_r + K_p e + K_d ė`, rad/s².
+            let mut a = [0.0; MAX_ARM_JOINTS];
+            for (j, a) in a[..n].iter_mut().enumerate() {
+                *a = reference.theta_ddot[j]
+                    + k_p * (reference.theta[j] - meas.theta[j])
+                    + k_d * (reference.theta_dot[j] - meas.theta_dot[j]);
+            }
+            for (i, tau) in tau_cmd.iter_mut().enumerate() {
+                let m_a: f64 = model.inertia[i][..n]
+                    .iter()
+                    .zip(&a[..n])
+                    .map(|(m, a)| m * a)
+                    .sum();
+                *tau = m_a + model.velocity[i] + model.gravity[i];
+            }
+        })
     }
 }

@@ -1,12 +1,9 @@
 //! `joint-pd` (SPEC §11, the default arm controller): joint PD with gravity compensation,
 //! `τ_cmd = K_p (θ_r − θ_m) + K_d (θ̇_r − θ̇_m) + ĝ(θ_m, q_m)`.
 
-use super::{
-    check_torques, joint_count, ArmController, JointMeasured, JointModel, JointReference,
-    ModelTerms,
-};
+use super::{command, ArmController, JointMeasured, JointModel, JointReference, ModelTerms};
 use crate::catalogue::{Rule, Tune};
-use crate::{check_state, Result};
+use crate::Result;
 
 /// The largest joint-space inertia of the paper arm, kg·m²: joint 1 (about `z1`) with
 /// links 2–3 stretched out along `x1` and the paper's 1 kg payload at `o4`
@@ -83,27 +80,17 @@ impl ArmController for JointPd {
         _dt: f64,
         tau_cmd: &mut [f64],
     ) -> Result<()> {
-        let n = joint_count(model, tau_cmd)?;
         let g = &self.gains;
-        for (j, tau) in tau_cmd[..n].iter_mut().enumerate() {
-            let pd = g.k_p * (reference.theta[j] - meas.theta[j])
-                + g.k_d * (reference.theta_dot[j] - meas.theta_dot[j]);
-            *tau = if g.gravity_compensation {
-                pd + model.gravity[j]
-            } else {
-                pd
-            };
-        }
-        check_torques(&tau_cmd[..n])
-    }
-
-    fn state_len(&self) -> usize {
-        0
-    }
-
-    fn save_state(&self, _out: &mut [f64]) {}
-
-    fn restore_state(&mut self, state: &[f64]) -> Result<()> {
-        check_state(state, 0)
+        command(model, tau_cmd, |_, tau_cmd| {
+            for (j, tau) in tau_cmd.iter_mut().enumerate() {
+                let pd = g.k_p * (reference.theta[j] - meas.theta[j])
+                    + g.k_d * (reference.theta_dot[j] - meas.theta_dot[j]);
+                *tau = if g.gravity_compensation {
+                    pd + model.gravity[j]
+                } else {
+                    pd
+                };
+            }
+        })
     }
 }

@@ -128,13 +128,20 @@ pub trait ArmController: Send {
         dt: f64,
         tau_cmd: &mut [f64],
     ) -> Result<()>;
-    /// Length of the internal state vector (0 for a stateless law).
-    fn state_len(&self) -> usize;
-    /// Writes the internal state into `out[..state_len()]`.
-    fn save_state(&self, out: &mut [f64]);
+    /// Length of the internal state vector (0 for a stateless law, the default).
+    fn state_len(&self) -> usize {
+        0
+    }
+    /// Writes the internal state into `out[..state_len()]` (nothing by default).
+    fn save_state(&self, out: &mut [f64]) {
+        let _ = out;
+    }
     /// Restores a state written by `save_state`; errors on a wrong length
-    /// ([`Error::StateLength`]) or a non-finite value ([`Error::NonFinite`]).
-    fn restore_state(&mut self, state: &[f64]) -> Result<()>;
+    /// ([`Error::StateLength`]) or a non-finite value ([`Error::NonFinite`]) (by default:
+    /// checks them, for an empty state).
+    fn restore_state(&mut self, state: &[f64]) -> Result<()> {
+        crate::check_state(state, self.state_len())
+    }
 }
 
 impl<C: ArmController + ?Sized> ArmController for &mut C {
@@ -165,17 +172,22 @@ impl<C: ArmController + ?Sized> ArmController for &mut C {
     }
 }
 
-/// The joint count `model.n` if it is in `1..=MAX_ARM_JOINTS` and fits `tau_cmd`.
-pub(crate) fn joint_count(model: &JointModel, tau_cmd: &[f64]) -> Result<usize> {
+/// The frame of every [`ArmController::update`]: checks the joint count `model.n` (in
+/// `1..=MAX_ARM_JOINTS`, fitting `tau_cmd`: [`Error::JointCount`]), lets `law` write the
+/// torques `tau_cmd[..n]`, then checks they are finite (the first bad one is an
+/// [`Error::NonFinite`]).
+pub(crate) fn command(
+    model: &JointModel,
+    tau_cmd: &mut [f64],
+    law: impl FnOnce(usize, &mut [f64]),
+) -> Result<()> {
     let max = MAX_ARM_JOINTS.min(tau_cmd.len());
-    if model.n == 0 || model.n > max {
-        return Err(Error::JointCount { n: model.n, max });
+    let n = model.n;
+    if n == 0 || n > max {
+        return Err(Error::JointCount { n, max });
     }
-    Ok(model.n)
-}
-
-/// Checks the commanded torques `tau[..n]` are finite (the first bad one is the error).
-pub(crate) fn check_torques(tau: &[f64]) -> Result<()> {
+    let tau = &mut tau_cmd[..n];
+    law(n, tau);
     match tau.iter().position(|v| !v.is_finite()) {
         Some(j) => Err(Error::NonFinite {
             what: "arm joint torque command",
