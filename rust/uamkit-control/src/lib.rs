@@ -52,6 +52,7 @@ pub mod catalogue;
 pub mod registry;
 
 pub mod arm;
+pub mod markdown;
 
 mod baseline;
 mod error;
