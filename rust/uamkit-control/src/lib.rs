@@ -3,7 +3,9 @@
 //! The controllers of uamkit as a small `#![no_std]` crate without `alloc`, for embedded
 //! targets and flight stacks: the paper's proposed controller ([`Proposed`], SPEC §5a),
 //! its reconstructed baseline ([`Baseline`], §5b), geometric tracking control on SE(3)
-//! ([`Se3`], §5c) and a PX4-style cascaded P/PID ([`Pid`], §5c). Dependencies: `nalgebra`
+//! ([`Se3`], §5c) and a PX4-style cascaded P/PID ([`Pid`], §5c); and the arm controllers of
+//! the actuated arm ([`arm`], SPEC §11: joint PD with gravity compensation and computed
+//! torque, joint torques from joint references and encoders). Dependencies: `nalgebra`
 //! (no default features, `libm`) and `libm`; the optional `serde` feature derives
 //! `Serialize`/`Deserialize` on the gains.
 //!

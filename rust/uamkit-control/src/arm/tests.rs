@@ -576,3 +576,88 @@ fn the_arm_registry_lists_each_controller_once() {
     assert_eq!(by_code(0), None);
     assert_eq!(by_code(3), None);
 }
+
+/// A stateful arm controller of the tests: counts its updates and commands the count.
+struct Counter(f64);
+
+impl ArmController for Counter {
+    fn reset(&mut self) {
+        self.0 = 0.0;
+    }
+    fn model_terms(&self) -> ModelTerms {
+        ModelTerms::None
+    }
+    fn update(
+        &mut self,
+        _: &JointMeasured,
+        _: &JointReference,
+        model: &JointModel,
+        _: f64,
+        tau_cmd: &mut [f64],
+    ) -> Result<()> {
+        self.0 += 1.0;
+        let k = self.0;
+        command(model, tau_cmd, |_, tau| tau.fill(k))
+    }
+    fn state_len(&self) -> usize {
+        1
+    }
+    fn save_state(&self, out: &mut [f64]) {
+        out[0] = self.0;
+    }
+    fn restore_state(&mut self, state: &[f64]) -> Result<()> {
+        crate::check_state(state, 1)?;
+        self.0 = state[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn a_borrowed_controller_forwards_every_method() {
+    fn drive(mut c: impl ArmController) -> [f64; 6] {
+        let (m, r, model) = (
+            JointMeasured::default(),
+            JointReference::default(),
+            JointModel::zeros(1),
+        );
+        let mut tau = [0.0];
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        let mut snap = [0.0];
+        c.save_state(&mut snap);
+        c.reset();
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        let after_reset = tau[0];
+        c.restore_state(&snap).unwrap();
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        let len = c.state_len() as f64;
+        let bad = c.restore_state(&[f64::NAN]).is_err() as u8 as f64;
+        [
+            snap[0],
+            after_reset,
+            tau[0],
+            len,
+            bad,
+            (c.model_terms() == ModelTerms::None) as u8 as f64,
+        ]
+    }
+    let mut c = Counter(0.0);
+    assert_eq!(drive(&mut c), [2.0, 1.0, 3.0, 1.0, 1.0, 1.0]);
+    assert_eq!(c.0, 3.0);
+    assert_eq!(drive(Counter(0.0)), drive(&mut Counter(0.0)));
+}
+
+#[test]
+fn the_controllers_keep_their_gains() {
+    let g = JointPdGains {
+        k_p: 3.0,
+        k_d: 0.5,
+        gravity_compensation: false,
+    };
+    assert_eq!(JointPd::new(g.clone()).gains(), &g);
+    let g = ComputedTorqueGains {
+        omega_n: 5.0,
+        zeta: 0.7,
+    };
+    assert_eq!(ComputedTorque::new(g.clone()).gains(), &g);
+}
