@@ -27,8 +27,10 @@ crate::gains! {
     /// `K_p = I ω²`, `K_d = 2 ζ ω I` for the paper arm's largest joint inertia
     /// `I` = [`PAPER_JOINT_INERTIA`] ≈ 0.0319 kg·m², bandwidth `ω` = [`PD_BANDWIDTH`] =
     /// 20 rad/s and damping `ζ` = [`PD_DAMPING`] = 1, rounded: 12.8 N·m/rad and
-    /// 1.28 N·m·s/rad. Joints of smaller inertia are then faster and over-damped. Tuning
-    /// ranges: a decade either side (log).
+    /// 1.28 N·m·s/rad. Joints of smaller inertia are then faster and over-damped; a servo's
+    /// armature `I_a` (not in `I`) lowers the bandwidth by `√(I/(I + I_a))`. Held over the
+    /// update period `dt`, the damping needs `K_d dt / I_jj < 2` on every joint (armature
+    /// included): `I_jj > 6.4e-4 kg·m²` at 1 kHz. Tuning ranges: a decade either side (log).
     pub struct JointPdGains {
         /// `K_p`: joint stiffness, N·m/rad (torque per rad of `θ_r − θ_m`).
         k_p: float = 12.8, "N·m/rad", Rule::Positive, Tune::log(1.28, 128.0);

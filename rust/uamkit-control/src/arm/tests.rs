@@ -661,3 +661,37 @@ fn the_controllers_keep_their_gains() {
     };
     assert_eq!(ComputedTorque::new(g.clone()).gains(), &g);
 }
+
+/// The largest `|θ|` over the last 100 of 4000 updates at 1 kHz of the default joint-pd
+/// on a free inertia `inertia` (kg·m²) started 0.1 rad off, the torque held over each
+/// period (the exact solution of `I θ̈ = τ` under a zero-order hold); `inf` once the law
+/// refuses a non-finite command.
+fn held_pd_amplitude(inertia: f64) -> f64 {
+    let mut c = JointPd::new(JointPdGains::default());
+    let (dt, model, r) = (1e-3, JointModel::zeros(1), JointReference::default());
+    let (mut th, mut w) = (0.1_f64, 0.0_f64);
+    let mut last = 0.0_f64;
+    for k in 0..4000 {
+        let mut tau = [0.0];
+        let meas = measured(&[th, 0.0], &[w, 0.0]);
+        if c.update(&meas, &r, &model, dt, &mut tau).is_err() {
+            return f64::INFINITY;
+        }
+        let a = tau[0] / inertia;
+        th += w * dt + 0.5 * a * dt * dt;
+        w += a * dt;
+        if k >= 3900 {
+            last = last.max(th.abs());
+        }
+    }
+    last
+}
+
+#[test]
+fn held_joint_pd_needs_the_inertia_the_docs_state() {
+    // K_d dt / I < 2: stable (and settled) at I = 1e-3 kg·m² (1.28), divergent at
+    // I = 5e-4 kg·m² (2.56); the default armature 0.012 kg·m² is far inside.
+    assert!(held_pd_amplitude(1e-3) < 1e-9);
+    assert!(held_pd_amplitude(0.012 + PAPER_JOINT_INERTIA) < 1e-9);
+    assert!(held_pd_amplitude(5e-4) > 1.0);
+}
