@@ -41,9 +41,15 @@ def _initial_of(scenario: uamkit.Scenario) -> FloatArray:
 
 
 class Episodes:
-    """``num_envs`` vehicles of ``task`` (a :class:`~uamkit.envs.Task`) and their resets."""
+    """``num_envs`` vehicles of ``task`` (a :class:`~uamkit.envs.Task`) and their resets.
 
-    def __init__(self, task: Task, num_envs: int) -> None:
+    ``scenario``: the vehicles' scenario as it is (default: the task's ``scenario`` with
+    its ``overrides`` and its ``vary`` campaign's ``set`` table) — a policy run as a
+    controller observes and acts through the fleet of the scenario it flies."""
+
+    def __init__(
+        self, task: Task, num_envs: int, *, scenario: uamkit.Scenario | None = None
+    ) -> None:
         task.validate()
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
             raise bad("num_envs", num_envs, "an integer >= 1")
@@ -59,8 +65,11 @@ class Episodes:
             campaign = spec.load(task.vary)
             items += list(campaign.settings)
             self.vary = campaign.vary
-        base = uamkit.load_scenario(task.scenario)
-        self.base = base.with_overrides(None, items) if items else base
+        if scenario is not None:
+            self.base = scenario
+        else:
+            base = uamkit.load_scenario(task.scenario)
+            self.base = base.with_overrides(None, items) if items else base
         target = task.target
         if task.reference == "point" and target is None:
             p = self.base.to_dict()["initial"]["position"]

@@ -8,10 +8,13 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use uamkit_core::control::Measured;
+use uamkit_core::math::Vec3;
+use uamkit_core::nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::plant::StateBounds;
-use uamkit_core::sim::fleet::{ActionKind, Fleet, FleetSpec, Weights, ACTION_DIM};
+use uamkit_core::sim::fleet::{ActionKind, Command, Fleet, FleetSpec, Weights, ACTION_DIM};
 
-use crate::convert::{state_array, state_of};
+use crate::convert::{state_array, state_of, vec3_arg};
 use crate::errors::to_py;
 use crate::scenario::PyScenario;
 
@@ -31,6 +34,21 @@ fn slice_mut<'a, T: numpy::Element>(
 ) -> PyResult<&'a mut [T]> {
     a.as_slice_mut()
         .map_err(|_| PyValueError::new_err(format!("{name} must be a C-contiguous numpy array")))
+}
+
+/// The measurement at time `t` (s) of the closed loop's 13-vector `[X, V, q(w,x,y,z), Ω]`
+/// as the controllers see it (`q` taken as it is, not normalised again: the loop's own
+/// unit quaternion), or an error naming `state`.
+fn measured_of(t: f64, v: &[f64]) -> PyResult<Measured> {
+    state_of(v)?;
+    let q = UnitQuaternion::new_unchecked(Quaternion::new(v[6], v[7], v[8], v[9]));
+    Ok(Measured::new(
+        t,
+        Vec3::new(v[0], v[1], v[2]),
+        Vec3::new(v[3], v[4], v[5]),
+        q,
+        Vec3::new(v[10], v[11], v[12]),
+    ))
 }
 
 #[pymethods]
@@ -147,6 +165,48 @@ impl PyFleet {
         self.fleet
             .reset(i, scenario.map(|s| &s.inner), initial, seed, out)
             .map_err(to_py)
+    }
+
+    /// Writes the observation of vehicle `i` for the measured state `state` (13,) at
+    /// time `t` (s) into `obs` (obs_dim,): the rule of `step`, for a policy run as a
+    /// controller.
+    fn observe(
+        &self,
+        i: usize,
+        t: f64,
+        state: Vec<f64>,
+        mut obs: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<()> {
+        if !t.is_finite() {
+            return Err(PyValueError::new_err(format!("t must be finite, got {t}")));
+        }
+        let m = measured_of(t, &state)?;
+        let out = slice_mut("obs", &mut obs)?;
+        self.fleet.observe(i, &m, out).map_err(to_py)
+    }
+
+    /// What `action` (4 finite values, clipped to [-1, 1]) commands vehicle `i`:
+    /// `("input", thrust N, torque (3,) N·m B)` or `("rates", thrust N, set points (3,)
+    /// rad/s B)` (the rule of `step`).
+    fn command(&self, i: usize, action: Vec<f64>) -> PyResult<(&'static str, f64, [f64; 3])> {
+        Ok(match self.fleet.command(i, &action).map_err(to_py)? {
+            Command::Input(u) => ("input", u.thrust, u.torque.into()),
+            Command::Rates { thrust, rates } => ("rates", thrust, rates.into()),
+        })
+    }
+
+    /// One inner step of vehicle `i`'s rate loop (the `rates` action's): the torque
+    /// (3,) N·m, B, for the set points `rates` and the measured body rates `omega`
+    /// (rad/s, B).
+    fn rate_torque(
+        &mut self,
+        i: usize,
+        rates: &Bound<'_, PyAny>,
+        omega: &Bound<'_, PyAny>,
+    ) -> PyResult<[f64; 3]> {
+        let sp = vec3_arg("rates", rates)?;
+        let w = vec3_arg("omega", omega)?;
+        Ok(self.fleet.rate_torque(i, &sp, &w).map_err(to_py)?.into())
     }
 
     /// One control step of every running vehicle: `actions` (num_envs, 4) float64; the

@@ -69,6 +69,22 @@ impl ActionKind {
     }
 }
 
+/// What one action commands over a control step ([`Fleet::command`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Collective thrust (N) and body torques (N·m, B), held over the step (`wrench`,
+    /// and `rotors` as the wrench of the rotor thrusts).
+    Input(Input),
+    /// Collective thrust (N) and body-rate set points (rad/s, B), tracked at every inner
+    /// step by the cascaded PID's rate loop on the measured rates (`rates`).
+    Rates {
+        /// Collective thrust, N.
+        thrust: f64,
+        /// Body-rate set points, rad/s (B).
+        rates: Vec3,
+    },
+}
+
 /// Reward weights: `r = alive - position‖e_X‖ - velocity‖e_V‖ - tilt·θ - rate‖Ω‖ -
 /// action‖a‖²` per control step, on the true state (`e_X = X - X_d` in m, `e_V = V - Ẋ_d`
 /// in m/s, `θ` the angle between `z_B` and `z_W` in rad, `Ω` in rad/s, `a` the clipped
@@ -278,6 +294,11 @@ struct Vehicle {
     done: bool,
 }
 
+/// Action `a` (any real numbers, at least [`ACTION_DIM`] of them) clipped to `[-1, 1]`.
+fn clip(a: &[f64]) -> [f64; ACTION_DIM] {
+    std::array::from_fn(|i| a[i].clamp(-1.0, 1.0))
+}
+
 /// SplitMix64's output function: a second seed from `seed` (for the turbulence).
 fn mix(seed: u64) -> u64 {
     let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -414,9 +435,13 @@ impl Vehicle {
 
     /// Writes the observation (module docs of [`FleetSpec`]) into `out`.
     fn observe(&self, spec: &FleetSpec, out: &mut [f64]) {
-        let t = self.time(spec);
+        self.observe_measured(spec, self.time(spec), &self.measured, out);
+    }
+
+    /// Writes the observation of the measurement `m` at time `t` (s) into `out`: the
+    /// one observation rule, for the env's steps and for a policy run as a controller.
+    fn observe_measured(&self, spec: &FleetSpec, t: f64, m: &Measured, out: &mut [f64]) {
         let r = self.reference(spec, t);
-        let m = &self.measured;
         let q = m.q.quaternion();
         let sign = if q.w < 0.0 { -1.0 } else { 1.0 };
         let ex = m.x - r.pos;
@@ -444,23 +469,32 @@ impl Vehicle {
         out[STATE_OBS + n..].copy_from_slice(&js.qd[..n]);
     }
 
-    /// One control step with action `a` (any real numbers; clipped to `[-1, 1]`).
-    fn step(&mut self, spec: &FleetSpec, a: &[f64]) -> Result<Outcome> {
-        let a: [f64; ACTION_DIM] = std::array::from_fn(|i| a[i].clamp(-1.0, 1.0));
+    /// What the clipped action `a` ([`clip`]) commands: the one
+    /// action rule (module docs), for the env's steps and for a policy run as a
+    /// controller.
+    fn command(&self, spec: &FleetSpec, a: &[f64; ACTION_DIM]) -> Command {
         let thrust = (1.0 + a[0]) * self.hover;
         let (lo, hi) = self.rotor_range;
-        let command = match spec.action {
-            ActionKind::Wrench => Some(Input {
+        match spec.action {
+            ActionKind::Wrench => Command::Input(Input {
                 thrust,
                 torque: Vec3::from_fn(|i, _| a[i + 1] * spec.torque_max[i]),
             }),
             ActionKind::Rotors => {
                 let t = a.map(|x| lo + 0.5 * (x + 1.0) * (hi - lo));
-                Some(self.actuators.wrench_of(&t))
+                Command::Input(self.actuators.wrench_of(&t))
             }
-            ActionKind::Rates => None,
-        };
-        let omega_sp = Vec3::from_fn(|i, _| a[i + 1] * spec.rate_max[i]);
+            ActionKind::Rates => Command::Rates {
+                thrust,
+                rates: Vec3::from_fn(|i, _| a[i + 1] * spec.rate_max[i]),
+            },
+        }
+    }
+
+    /// One control step with action `a` (any real numbers; clipped to `[-1, 1]`).
+    fn step(&mut self, spec: &FleetSpec, a: &[f64]) -> Result<Outcome> {
+        let a = clip(a);
+        let command = self.command(spec, &a);
         let t_k = self.time(spec);
         let t_next = self
             .stepper
@@ -473,12 +507,12 @@ impl Vehicle {
                 self.measured = self.measure(t_a)?;
             }
             let cmd = match (command, self.rates.as_mut()) {
-                (Some(c), _) => c,
-                (None, Some(pid)) => Input {
+                (Command::Input(c), _) => c,
+                (Command::Rates { thrust, rates }, Some(pid)) => Input {
                     thrust,
-                    torque: pid.rate_torque(&omega_sp, &self.measured.omega, self.h),
+                    torque: pid.rate_torque(&rates, &self.measured.omega, self.h),
                 },
-                (None, None) => Input::default(),
+                (Command::Rates { .. }, None) => Input::default(),
             };
             let u = self.actuators.apply(&cmd, self.h);
             self.last_input = u;
@@ -597,6 +631,53 @@ impl Fleet {
     /// Whether vehicle `i` ended its episode (or never started one).
     pub fn done(&self, i: usize) -> Result<bool> {
         Ok(self.vehicle(i)?.done)
+    }
+
+    /// What `action` ([`ACTION_DIM`] finite values, clipped to `[-1, 1]`) commands
+    /// vehicle `i` (the rule of its steps, for a policy run as a controller).
+    pub fn command(&self, i: usize, action: &[f64]) -> Result<Command> {
+        let v = self.vehicle(i)?;
+        if action.len() != ACTION_DIM {
+            return Err(Error::invalid(
+                "action",
+                format!("{} values", action.len()),
+                format!("{ACTION_DIM} values"),
+            ));
+        }
+        if let Some(k) = action.iter().position(|a| !a.is_finite()) {
+            return Err(Error::invalid(
+                format!("action[{k}]"),
+                action[k],
+                "a finite number (clipped to [-1, 1])",
+            ));
+        }
+        Ok(v.command(&self.spec, &clip(action)))
+    }
+
+    /// Writes the observation of measurement `m` (at `m.t`, s) of vehicle `i` into `obs`
+    /// ([`Fleet::obs_dim`] values): the rule of its steps, for a policy run as a
+    /// controller on the closed loop's measurements.
+    pub fn observe(&self, i: usize, m: &Measured, obs: &mut [f64]) -> Result<()> {
+        let v = self.vehicle(i)?;
+        self.check_obs_len(obs.len(), 1)?;
+        v.observe_measured(&self.spec, m.t, m, obs);
+        Ok(())
+    }
+
+    /// The torque (N·m, B) of vehicle `i`'s rate loop (the `rates` action's) for the
+    /// set points `rates` (rad/s, B) and the measured rates `omega` (rad/s, B), one inner
+    /// step of the scenario's `rates.inner_dt` (the loop's state advances).
+    pub fn rate_torque(&mut self, i: usize, rates: &Vec3, omega: &Vec3) -> Result<Vec3> {
+        self.vehicle(i)?;
+        let v = &mut self.vehicles[i];
+        match v.rates.as_mut() {
+            Some(pid) => Ok(pid.rate_torque(rates, omega, v.h)),
+            None => Err(Error::invalid(
+                "task.action",
+                format!("{:?}", self.spec.action),
+                "\"rates\" for a rate loop",
+            )),
+        }
     }
 
     fn vehicle(&self, i: usize) -> Result<&Vehicle> {
@@ -902,6 +983,47 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn observe_and_command_are_the_rules_of_the_steps() {
+        let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+        let mut f = Fleet::new(&sc, spec(ActionKind::Wrench), 1).unwrap();
+        let obs = run(&mut f, 7, &[0.1, -0.2, 0.3, 0.05]);
+        // The observation of the vehicle's own (true: no sensors) state at its time.
+        let m = f.state(0).unwrap().measured(f.time(0).unwrap());
+        let mut again = vec![0.0; f.obs_dim()];
+        f.observe(0, &m, &mut again).unwrap();
+        assert_eq!(again, obs);
+        let hover = f.hover_thrust(0).unwrap();
+        let c = f.command(0, &[0.5, 2.0, -0.5, -3.0]).unwrap();
+        let want = Input {
+            thrust: 1.5 * hover,
+            torque: Vec3::new(1.0, -0.5, -0.5),
+        };
+        assert_eq!(c, Command::Input(want));
+        let e = f.command(0, &[0.0, f64::NAN, 0.0, 0.0]).unwrap_err();
+        assert!(e.to_string().contains("`action[1]`"), "{e}");
+        let e = f.command(0, &[0.0; 3]).unwrap_err();
+        assert!(e.to_string().contains("expected 4 values"), "{e}");
+        let e = f
+            .rate_torque(0, &Vec3::zeros(), &Vec3::zeros())
+            .unwrap_err();
+        assert!(e.to_string().contains("task.action"), "{e}");
+        let mut r = Fleet::new(&sc, spec(ActionKind::Rates), 1).unwrap();
+        let c = r.command(0, &[0.0, 0.5, 0.0, -1.0]).unwrap();
+        assert_eq!(
+            c,
+            Command::Rates {
+                thrust: hover,
+                rates: Vec3::new(1.5, 0.0, -2.0)
+            }
+        );
+        assert!(
+            r.rate_torque(0, &Vec3::new(1.5, 0.0, -2.0), &Vec3::zeros())
+                .unwrap()[0]
+                > 0.0
+        );
     }
 
     #[test]
