@@ -66,7 +66,7 @@ CAMPAIGN: dict[str, Any] = {
 """The paired campaign of the comparison (docs/study.md's format)."""
 
 
-class Sb3VecEnv(VecEnv):  # type: ignore[misc]
+class Sb3VecEnv(VecEnv):
     """A :class:`uamkit.envs.UamVecEnv` behind stable-baselines3's ``VecEnv`` interface:
     one ``UamVecEnv.step`` per ``step_wait`` (SAME_STEP autoreset: an ended sub-env's last
     observation is ``infos[i]["terminal_observation"]``, a time limit
@@ -114,7 +114,7 @@ class Sb3VecEnv(VecEnv):  # type: ignore[misc]
         return [False] * len(self._get_indices(indices))
 
 
-class Budget(BaseCallback):  # type: ignore[misc]
+class Budget(BaseCallback):
     """Stops training after ``seconds`` of wall clock; keeps the mean episode return and
     length of each rollout (VecMonitor's episodes)."""
 

@@ -1,6 +1,7 @@
 """uamkit.envs.UamVecEnv: a vector step equals num_envs single steps bit for bit (also
 against gymnasium's own SyncVectorEnv of UamEnvs, in both autoreset modes), seeding,
-the autoreset modes, buffers, gymnasium's vector wrappers, bad arguments."""
+the autoreset modes, buffers, gymnasium's vector conventions and wrappers, bad
+arguments."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector.utils import batch_space
 
 import uamkit
 from uamkit.envs import Spread, Task, UamEnv, UamVecEnv
@@ -234,3 +237,55 @@ def test_too_many_turbulent_vehicles_for_the_memory_limit_is_an_error(
     assert str(e.value).startswith(
         "invalid value for `num_envs`: 10 (expected at most 9 vehicles: each holds 0.2 MB"
     )
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_gymnasiums_vector_conventions(mode: AutoresetMode) -> None:
+    # What gymnasium's vector envs promise (gymnasium ships no vector checker: these are
+    # the rules its SyncVectorEnv keeps): batched spaces, data in them, the dtypes and
+    # shapes of a step, the declared autoreset mode, seeded determinism, no reuse.
+    n = 3
+    env = UamVecEnv(NOISY, n, autoreset_mode=mode)
+    assert env.metadata["autoreset_mode"] is mode
+    assert env.observation_space == batch_space(env.single_observation_space, n)
+    assert env.action_space == batch_space(env.single_action_space, n)
+    env.action_space.seed(4)
+    obs, info = env.reset(seed=9)
+    assert isinstance(info, dict) and env.observation_space.contains(obs)
+    steps = []
+    for _ in range(40):
+        step = env.step(env.action_space.sample())
+        o, r, te, tr, info = step
+        assert env.observation_space.contains(o)
+        assert r.shape == te.shape == tr.shape == (n,)
+        assert r.dtype == np.float64 and te.dtype == tr.dtype == np.bool_
+        assert isinstance(info, dict)
+        steps.append(step)
+    assert any(s[2].any() or s[3].any() for s in steps)  # sub-envs ended and restarted
+    # The returned data is never modified by a later step.
+    assert not np.shares_memory(steps[0][0], steps[1][0])
+    again = UamVecEnv(NOISY, n, autoreset_mode=mode)
+    again.action_space.seed(4)
+    assert data_equivalence(again.reset(seed=9), (obs, {}), exact=True)
+    for s in steps:
+        assert data_equivalence(again.step(again.action_space.sample()), s, exact=True)
+
+
+def test_gymnasiums_info_and_normalising_wrappers_run_on_it() -> None:
+    env = gym.wrappers.vector.DictInfoToList(
+        UamVecEnv(NOISY, 2, autoreset_mode=AutoresetMode.SAME_STEP)
+    )
+    env.reset(seed=0)
+    finals = 0
+    for a in actions(2, 40):
+        _, _, te, tr, infos = env.step(a)
+        assert isinstance(infos, list) and len(infos) == 2
+        for i in np.flatnonzero(te | tr):
+            assert infos[i]["final_obs"].shape == (20,)
+            finals += 1
+    assert finals >= 2
+    env2 = gym.wrappers.vector.NormalizeObservation(UamVecEnv(NOISY, 4))
+    env2.reset(seed=0)
+    for a in actions(4, 20):
+        o = env2.step(a)[0]
+    assert np.isfinite(o).all() and np.abs(o).max() < 10
