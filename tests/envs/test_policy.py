@@ -6,6 +6,8 @@ error per bad input."""
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,6 +17,7 @@ from gymnasium.utils import seeding
 import uamkit
 from uamkit.envs import PolicyController, Task, UamEnv, as_policy
 
+ROOT = Path(__file__).resolve().parents[2]
 ROTORS = (("plant.actuators.type", '"rotors"'),)
 FREE = {"max_distance": math.inf, "max_tilt": math.inf}
 
@@ -223,3 +226,28 @@ def test_another_scenario_s_rates_are_refused_while_running() -> None:
         r"the scenario the controller was built for\)",
     ):
         uamkit.simulate(slow, ctrl, duration=0.1)
+
+
+@pytest.mark.fmu
+def test_the_fmu_example_flies_the_plant_fmu_as_simulate_does(tmp_path: Path) -> None:
+    from uamkit.fmu import build_fmu
+
+    sys.path.insert(0, str(ROOT / "examples" / "fmu"))
+    try:
+        import policy_controller
+    finally:
+        sys.path.pop(0)
+    calls: list[np.ndarray] = []
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        calls.append(obs)
+        return policy_controller.linear(obs)
+
+    err = policy_controller.run(build_fmu(2, "plant", tmp_path), duration=1.0, policy=policy)
+    assert err < 1e-9
+    # 101 outer updates (t = 0, 0.01, ..., 1 s) in the co-simulation and 101 in the
+    # native run; the joint states of the moving arm observed.
+    assert len(calls) == 202
+    for a, b in zip(calls[:101], calls[101:], strict=True):
+        assert np.allclose(a, b, rtol=0, atol=1e-9)
+    assert not np.array_equal(calls[0][14:17], calls[100][14:17])
