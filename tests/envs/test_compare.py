@@ -4,6 +4,7 @@ report covers every label, and bad labels are one clear error."""
 
 from __future__ import annotations
 
+import doctest
 import math
 from pathlib import Path
 from typing import Any
@@ -108,3 +109,8 @@ def test_a_label_the_campaign_has_or_an_empty_one_is_refused(label: str) -> None
         "campaign has se3, pid)"
     )
     assert info.value.field == "controllers"
+
+
+def test_the_module_docstring_example_runs() -> None:
+    result = doctest.testmod(compare, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 3 and result.failed == 0
