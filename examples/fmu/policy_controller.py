@@ -34,15 +34,17 @@ TASK = "hold-arm"
 
 def linear(obs: np.ndarray) -> np.ndarray:
     """A hand-written policy on the env's observation (docs/envs.md): thrust on the
-    height error, a small tilt towards the target, the attitude held by PD."""
+    height error, a tilt towards the target, the attitude and heading held by PD. It has
+    no integral action, so the scenario's constant loads leave an offset of about 8 cm
+    after 5 s."""
     ex, ev, q, w, yaw = obs[0:3], obs[3:6], obs[6:10], obs[10:13], obs[13]
-    ax, ay = -1.0 * ex[0] - 1.0 * ev[0], -1.0 * ex[1] - 1.0 * ev[1]
+    ax, ay = -4.0 * ex[0] - 4.0 * ev[0], -4.0 * ex[1] - 4.0 * ev[1]
     return np.array(
         [
-            -0.3 * ex[2] - 0.2 * ev[2],
-            0.3 * (-ay / 9.81 - 2.0 * q[1]) - 0.05 * w[0],
-            0.3 * (ax / 9.81 - 2.0 * q[2]) - 0.05 * w[1],
-            -0.05 * yaw - 0.01 * w[2],
+            -3.0 * ex[2] - 1.5 * ev[2],
+            15.0 * (-ay / 9.81 - 2.0 * q[1]) - 1.0 * w[0],
+            15.0 * (ax / 9.81 - 2.0 * q[2]) - 1.0 * w[1],
+            -15.0 * yaw - 1.0 * w[2],
         ]
     )
 

@@ -67,7 +67,7 @@ class PolicyController:
     path or dict); default: the task's scenario with its ``overrides`` (and its ``vary``
     campaign's ``set`` table), as :attr:`scenario`. Its hover thrust (``a₀ = 0``), arm
     and reference are the ones observed and commanded, so build one controller per
-    scenario flown (a campaign's sample: :func:`uamkit.envs.compare.policy_rows`). Run it
+    scenario flown (a campaign's sample: :func:`uamkit.envs.compare.paired_rows`). Run it
     with ``uamkit.simulate(ctrl.scenario, ctrl)``.
 
     Errors (:class:`uamkit.ScenarioError` naming the field): a policy that is not
