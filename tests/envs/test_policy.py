@@ -123,6 +123,19 @@ def test_the_hand_written_policy_hovers_at_the_target() -> None:
     assert res.controller == "PolicyController"
 
 
+def test_run_batch_flies_it_as_simulate_does() -> None:
+    ctrl = PolicyController(linear, CASES["hover-rates"])
+    one = uamkit.simulate(ctrl.scenario, ctrl, duration=1.0)
+    native, again = uamkit.run_batch(
+        [(ctrl.scenario, "se3", {"duration": 1.0}), (ctrl.scenario, ctrl, {"duration": 1.0})]
+    )
+    assert again.controller == "PolicyController" and native.controller == "se3"
+    # The run's start resets the rate loop: the second run repeats the first exactly.
+    for name in ("x", "v", "q", "omega"):
+        assert np.array_equal(getattr(again, name), getattr(one, name)), name
+    assert not np.array_equal(native.x, one.x)
+
+
 def test_a_stable_baselines3_style_model_is_asked_deterministically() -> None:
     class Model:
         def __init__(self) -> None:
