@@ -4,10 +4,9 @@ gym-pybullet-drones (issue 26 item 5), at the same control and physics rates:
     RAYON_NUM_THREADS=1 python benchmarks/envs.py --threads 1
     python benchmarks/envs.py --threads 2
 
-- **uamkit**: ``UamVecEnv("hover", N)`` (or ``--task``; control 100 Hz, physics 1 kHz:
-  10 RK4 steps of the arm-carrying vehicle per env step), zero actions, ``copy=True``,
-  without the distance and tilt terminations (episodes of 10⁴ s for ``hover``, 20 s
-  otherwise, reset as they end);
+- **uamkit**: ``UamVecEnv("hover", N)`` (control 100 Hz, physics 1 kHz: 10 RK4 steps of
+  the arm-carrying vehicle per env step), zero actions (the exact hover: no episode ends
+  while timed), ``copy=True``;
 - **RotorPy** (``rotorpy.learning.quadrotor_environments.QuadrotorEnv``, its batched
   torch vehicle, CPU): ``sim_rate = 1000`` Hz (one RK4 step per ``step``) with the action
   held over 10 calls, so one control step at 100 Hz is 10 physics steps, as for uamkit;
@@ -26,7 +25,6 @@ at its first use) for a per-core figure. Prints a Markdown table.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import platform
 import statistics
@@ -57,17 +55,12 @@ def timed(step: Callable[[], None], per_call: int, seconds: float, repeats: int)
     return statistics.median(rates)
 
 
-TASK = ["hover"]
-"""The uamkit task timed (``--task``)."""
-
-
 def uamkit_env(n: int) -> tuple[Callable[[], None], int]:
     from uamkit.envs import UamVecEnv
 
-    # hover never ends (zero actions hold it exactly); the others' Dryden series grow
-    # with the episode: 20-s episodes, reset when they end (NEXT_STEP)
-    duration = 1e4 if TASK[0] == "hover" else 20.0
-    env = UamVecEnv(TASK[0], n, duration=duration, max_distance=math.inf, max_tilt=math.inf)
+    # zero actions hold the hover exactly: no episode ends while timed (an ended
+    # vehicle would be skipped, not stepped, and inflate the count)
+    env = UamVecEnv("hover", n, duration=1e4)
     env.reset(seed=0)
     zeros = np.zeros((n, 4))
     return lambda: env.step(zeros) and None, n
@@ -140,9 +133,7 @@ def main() -> None:
     ap.add_argument("--num-envs", type=int, nargs="+", default=[1, 64, 1024])
     ap.add_argument("--only", nargs="+", choices=list(SIMULATORS), default=list(SIMULATORS))
     ap.add_argument("--max-pybullet", type=int, default=1024)
-    ap.add_argument("--task", default="hover", help="the uamkit task (hover, track, hold-arm)")
     a = ap.parse_args()
-    TASK[0] = a.task
     try:
         import torch
 
