@@ -66,6 +66,21 @@ def test_a_chatter_objective_scores_the_largest_axis() -> None:
     assert score.value == pytest.approx(55.0 / 3.0) and score.metric_mean == 2.5
 
 
+def test_the_chatter_penalty_adds_the_largest_axis_of_torque_variation() -> None:
+    cols: dict[str, Any] = {c: np.full(3, 0.0) for c in all_columns()}
+    cols["position_rmse_z"] = np.array([0.02, 0.03, 0.01])
+    cols["torque_variation_x"] = np.array([100.0, 20.0, 5.0])
+    cols["torque_variation_y"] = np.array([300.0, 10.0, NAN])
+    cols["error_type"] = np.array([None, None, None], dtype=object)
+    obj = parse_objective({"chatter": 1e-4, "divergence": 9.0})
+    scores, failed = obj.scores(cols)
+    # 0.02 + 1e-4 * 300, 0.03 + 1e-4 * 20; a NaN penalty scores the divergence
+    np.testing.assert_allclose(scores, [0.05, 0.032, 9.0], rtol=1e-12)
+    assert failed == 0
+    assert obj.to_doc()["chatter"] == 1e-4 and "chatter" not in Objective().to_doc()
+    assert parse_objective(obj.to_doc()) == obj
+
+
 def _campaign(window: bool) -> dict[str, Any]:
     settings: dict[str, Any] = {"duration": 1.0}
     if window:

@@ -103,7 +103,7 @@ def test_space_per_axis_and_overrides() -> None:
     ("doc", "message"),
     [
         ({"weight": 1}, "unknown field `tune.weight` (known: metric, statistic, divergence, "
-         "effort, effort_thrust, saturation, torque_limit)"),
+         "effort, effort_thrust, saturation, chatter, torque_limit)"),
         ({"statistic": "p99"}, "invalid value for `tune.statistic`: 'p99' (expected one of "
          "mean, median, p95, max)"),
         ({"effort": -1.0}, "invalid value for `tune.effort`: -1.0 (expected a finite number "
@@ -510,7 +510,8 @@ def test_parse_objective() -> None:
     assert err(e) == (
         f"invalid value for `tune.metric`: 'rmse' (expected a metric: {', '.join(known_metrics())})"
     )
-    for field in ("divergence", "effort", "effort_thrust", "saturation", "torque_limit"):
+    fields = ("divergence", "effort", "effort_thrust", "saturation", "torque_limit", "chatter")
+    for field in fields:
         for bad in (-0.5, math.inf, math.nan, True, "1"):
             with pytest.raises(tune.TuneError) as e:
                 parse_objective({field: bad})

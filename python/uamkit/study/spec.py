@@ -50,6 +50,7 @@ __all__ = [
     "ControllerSpec",
     "Criterion",
     "builtin_campaigns",
+    "campaign_file",
     "difference",
     "load",
     "parse",
@@ -536,6 +537,17 @@ def builtin_campaigns() -> list[str]:
     return sorted(p.stem for p in _CAMPAIGNS.glob("*.toml"))
 
 
+def campaign_file(source: str | os.PathLike[str]) -> Path:
+    """The file of a campaign given by name or path: a shipped campaign's file for its
+    name (unless a file of that name is here), else the path itself (which may not
+    exist)."""
+    text = os.fspath(source)
+    path = Path(text)
+    if text in builtin_campaigns() and not path.is_file():
+        return _CAMPAIGNS / f"{text}.toml"
+    return path
+
+
 def load(source: str | os.PathLike[str] | Mapping[str, Any] | Campaign) -> Campaign:
     """A campaign: a shipped name, a TOML path, a dict or a :class:`Campaign`."""
     if isinstance(source, Campaign):
@@ -543,9 +555,7 @@ def load(source: str | os.PathLike[str] | Mapping[str, Any] | Campaign) -> Campa
     if isinstance(source, Mapping):
         return parse(source)
     text = os.fspath(source)
-    path = Path(text)
-    if text in builtin_campaigns() and not path.is_file():
-        path = _CAMPAIGNS / f"{text}.toml"
+    path = campaign_file(text)
     if not path.is_file():
         known = ", ".join(builtin_campaigns())
         raise CampaignError(

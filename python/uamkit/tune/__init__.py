@@ -52,6 +52,7 @@ from uamkit import limits
 from uamkit.output import writer_lock
 from uamkit.runs.backends import backend_problem, dask_client
 from uamkit.study import Campaign
+from uamkit.study.spec import campaign_file
 from uamkit.tune.errors import TuneError
 from uamkit.tune.evaluate import evaluate
 from uamkit.tune.folder import open_folder, record_finished
@@ -146,8 +147,9 @@ def _campaign_tune_table(campaign: Any) -> Mapping[str, Any] | None:
     table: Any = None
     if isinstance(campaign, Mapping):
         table = campaign.get("tune")
-    elif isinstance(campaign, str | os.PathLike) and Path(campaign).is_file():
-        table = tomllib.loads(Path(campaign).read_text(encoding="utf-8")).get("tune")
+    elif isinstance(campaign, str | os.PathLike) and campaign_file(campaign).is_file():
+        text = campaign_file(campaign).read_text(encoding="utf-8")
+        table = tomllib.loads(text).get("tune")  # a shipped campaign's, too
     if table is not None and not isinstance(table, Mapping):
         raise TuneError(f"invalid value for `tune`: {table!r} (expected a table)")
     return table
@@ -156,12 +158,13 @@ def _campaign_tune_table(campaign: Any) -> Mapping[str, Any] | None:
 def _strip_tune(campaign: Any) -> Any:
     if isinstance(campaign, Mapping) and "tune" in campaign:
         return {k: v for k, v in campaign.items() if k != "tune"}
-    if isinstance(campaign, str | os.PathLike) and Path(campaign).is_file():
-        doc = tomllib.loads(Path(campaign).read_text(encoding="utf-8"))
+    if isinstance(campaign, str | os.PathLike) and campaign_file(campaign).is_file():
+        path = campaign_file(campaign)
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
         if "tune" in doc:
             from uamkit.study import parse
 
-            return parse({k: v for k, v in doc.items() if k != "tune"}, base=Path(campaign).parent)
+            return parse({k: v for k, v in doc.items() if k != "tune"}, base=path.parent)
     return campaign
 
 

@@ -10,8 +10,11 @@ the scores; smaller is better.
 - effort: ``effort × torque_rms`` (the largest axis, N·m) ``+ effort_thrust ×
   thrust_rms`` (N);
 - saturation: ``saturation × max(0, torque_rms − torque_limit)`` (N·m): a soft limit on
-  the RMS torque (the rows of a campaign keep summaries, not the saturation flags of the
-  inner loop).
+  the RMS torque;
+- chatter: ``chatter × torque_variation`` (the largest axis of the commanded torque's
+  total variation per second over the window, N·m/s, SPEC §6b): a penalty on torque
+  chatter, which the RMS torque does not see (a fast sign-switching torque can have a
+  small RMS).
 
 The ``[tune]`` table of a campaign file (or the ``objective=`` argument) sets any of
 these fields; every value is checked (exact errors naming the field, the value and the
@@ -47,9 +50,15 @@ class Objective:
     effort_thrust: float = 0.0
     saturation: float = 0.0
     torque_limit: float = 1.0
+    chatter: float = 0.0
 
     def to_doc(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields as a dict (what a tuning folder's identity records); ``chatter`` only
+        when it is not 0, so that a study written before the term existed resumes."""
+        doc = asdict(self)
+        if not self.chatter:
+            del doc["chatter"]
+        return doc
 
     def scores(self, columns: Mapping[str, Any]) -> tuple[NDArray[np.float64], int]:
         """Per-row scores of a table of rows (campaign columns: ``error_type`` and the
@@ -66,6 +75,8 @@ class Objective:
             score += self.effort_thrust * thrust
         if self.saturation:
             score += self.saturation * np.maximum(0.0, torque - self.torque_limit)
+        if self.chatter:
+            score += self.chatter * metric_values(columns, "torque_variation")
         score[failed | ~np.isfinite(score)] = self.divergence
         return score, int(failed.sum())
 
@@ -103,7 +114,15 @@ class Score:
     metric_mean: float
 
 
-_FIELDS = ("metric", "statistic", "divergence", "effort", "effort_thrust", "saturation")
+_FIELDS = (
+    "metric",
+    "statistic",
+    "divergence",
+    "effort",
+    "effort_thrust",
+    "saturation",
+    "chatter",
+)
 
 
 def _nonneg(name: str, value: Any) -> float:
@@ -139,6 +158,6 @@ def parse_objective(doc: Mapping[str, Any] | Objective | None) -> Objective:
         )
     numbers = {
         k: _nonneg(k, doc.get(k, getattr(Objective, k)))
-        for k in ("divergence", "effort", "effort_thrust", "saturation", "torque_limit")
+        for k in ("divergence", "effort", "effort_thrust", "saturation", "torque_limit", "chatter")
     }
     return Objective(metric=str(metric), statistic=str(statistic), **numbers)
