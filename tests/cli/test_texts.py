@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from uamkit.cli import animate as cli_animate
-from uamkit.cli import build_parser, fmu, reproduce, run, scenarios, schema, study, sweep, tune
+from uamkit.cli import ablation, build_parser, compare, fmu, reproduce, run, scenarios, schema, study, sweep, tune
 from uamkit.cli.common import PROGRESS_HELP, Texts
 
 #: Each table and the command path of the parser it describes.
@@ -26,6 +26,8 @@ TABLES: list[tuple[tuple[str, ...], Texts]] = [
     (("study", "run"), study.RUN_TEXTS),
     (("study", "report"), study.REPORT_TEXTS),
     (("study", "list"), study.LIST_TEXTS),
+    (("study", "compare-tuned"), compare.TEXTS),
+    (("study", "ablation"), ablation.TEXTS),
     (("tune",), tune.TEXTS),
     (("animate",), cli_animate.TEXTS),
 ]

@@ -1,6 +1,7 @@
 """``uamkit study run CAMPAIGN --out DIR [--backend local|dask] [--resume]``,
-``uamkit study report DIR [--animate-worst]``, ``uamkit study list`` and ``uamkit study
-compare-tuned`` (:mod:`uamkit.cli.compare`): campaigns
+``uamkit study report DIR [--animate-worst]``, ``uamkit study list``, ``uamkit study
+compare-tuned`` (:mod:`uamkit.cli.compare`) and ``uamkit study ablation``
+(:mod:`uamkit.cli.ablation`): campaigns
 (docs/study.md) run into a resumable folder, their report, the shipped campaigns."""
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
-from uamkit.cli import compare
+from uamkit.cli import ablation, compare
 from uamkit.cli.common import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -106,6 +107,7 @@ def add_parser(sub: Any) -> None:
     ls = ssub.add_parser("list", help=LIST_TEXTS.help, description=LIST_TEXTS.description)
     ls.set_defaults(handler=_cmd_study_list)
     compare.add_parser(ssub)
+    ablation.add_parser(ssub)
 
 
 def _cmd_study_run(args: argparse.Namespace) -> int:

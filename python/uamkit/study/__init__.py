@@ -19,7 +19,9 @@ layer :mod:`uamkit.runs` (sampling: Monte Carlo, Latin hypercube, Sobol, the sam
 for every controller; the Rust batch; metric columns; backends ``local`` and ``dask``),
 :mod:`~uamkit.study.storage` (the
 Parquet dataset and its manifest, resume), :mod:`~uamkit.study.report` (success rates,
-distributions, paired differences, worst samples, sensitivity).
+distributions, paired differences, worst samples, sensitivity),
+:mod:`~uamkit.study.compare` (every controller tuned with the same budget, then the
+paired campaign with the tuned gains: ``uamkit study compare-tuned``).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from tqdm import tqdm
 from uamkit import limits
 from uamkit.runs.backends import BACKENDS, StudyRunError, backend_problem, dask_client
 from uamkit.runs.sampling import draw
+from uamkit.study.compare import CompareResult, compare_tuned
 from uamkit.study.execution import (
     ChunkTask,
     chunk_tasks,
@@ -62,12 +65,14 @@ __all__ = [
     "BACKENDS",
     "Campaign",
     "CampaignError",
+    "CompareResult",
     "ChunkTask",
     "ControllerSpec",
     "RunSummary",
     "StudyRunError",
     "builtin_campaigns",
     "chunk_tasks",
+    "compare_tuned",
     "load",
     "parse",
     "read_rows",
@@ -197,3 +202,4 @@ def run(
         failed=counts["failed"],
         status=str(folder.manifest["status"]),
     )
+

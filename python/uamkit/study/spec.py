@@ -74,6 +74,7 @@ _TOP = (
     "success",
     "report",
     "tune",
+    "ablation",
 )
 _DIST_FIELDS = {
     "uniform": ("distribution", "low", "high"),
@@ -437,6 +438,7 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
         if req not in doc:
             raise CampaignError(f"missing field `{req}`", field=req)
     _table("tune", doc.get("tune", {}))  # the objective of `uamkit tune` (docs/tuning.md)
+    _table("ablation", doc.get("ablation", {}))  # `uamkit study ablation` (study.ablation)
     name = _one_line("name", doc["name"])
     description = doc.get("description", "")
     if not isinstance(description, str):

@@ -1,0 +1,109 @@
+"""``uamkit study ablation CAMPAIGN --out DIR [--samples N] [--resume]``: a campaign run
+once per configuration of its ``[ablation]`` table, and which sensor component drives
+the chatter (docs/study.md)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import uamkit
+from uamkit.cli.common import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    CliError,
+    Texts,
+    _check_counts,
+    _check_scheduler,
+    _one_line,
+    _progress_enabled,
+    _progress_option,
+    _study_error,
+)
+from uamkit.output import OutputFolderError
+
+TEXTS = Texts(
+    help="run a campaign once per sensor configuration and find what drives the chatter",
+    description="A sensor ablation (docs/study.md): CAMPAIGN run once per configuration "
+    "of its [ablation] table (no sensor component, each alone, all together, all but "
+    "one; the shipped sensor-ablation has noise, latency, rate and estimator) on the same "
+    "samples, into DIR/NAME/, and a report (DIR/report.md) of the campaign's primary "
+    "metric per configuration with bootstrap intervals and the component that drives it. "
+    "--resume continues an interrupted ablation without redoing a finished chunk.",
+    args={
+        "campaign": "a shipped campaign name (sensor-ablation) or a .toml path with an "
+        "[ablation] table",
+        "--out": "ablation folder",
+        "--samples": "samples per configuration (default: the campaign's)",
+        "--resume": "continue the ablation in DIR",
+        "--backend": "local: this process (default); dask: a dask.distributed cluster",
+        "--scheduler": "Dask scheduler address (tcp://host:8786); default: a LocalCluster",
+        "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
+        "--workers": "local: rayon threads; dask LocalCluster: worker processes",
+    },
+)
+
+
+def add_parser(ssub: Any) -> None:
+    """Adds ``ablation`` to the subcommands of ``uamkit study``."""
+    p = ssub.add_parser("ablation", help=TEXTS.help, description=TEXTS.description)
+    p.add_argument("campaign", metavar="CAMPAIGN", help=TEXTS["campaign"])
+    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
+    p.add_argument("--samples", metavar="N", type=int, default=None, help=TEXTS["--samples"])
+    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
+    p.add_argument(
+        "--backend", choices=("local", "dask"), default="local", help=TEXTS["--backend"]
+    )
+    p.add_argument("--scheduler", metavar="ADDR", help=TEXTS["--scheduler"])
+    p.add_argument(
+        "--connect-timeout",
+        metavar="S",
+        type=float,
+        default=10.0,
+        help=TEXTS["--connect-timeout"],
+    )
+    p.add_argument("--workers", metavar="N", type=int, help=TEXTS["--workers"])
+    _progress_option(p)
+    p.set_defaults(handler=_cmd_ablation)
+
+
+def _cmd_ablation(args: argparse.Namespace) -> int:
+    from uamkit import study
+    from uamkit.study import ablation
+
+    _check_scheduler(args)
+    if not args.connect_timeout > 0:
+        raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+    _check_counts(args, ("samples", "workers"))
+    try:
+        result = ablation.run_ablation(
+            args.campaign,
+            args.out,
+            samples=args.samples,
+            resume=args.resume,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            timeout=args.connect_timeout,
+            progress=_progress_enabled(args.progress),
+        )
+    except (study.CampaignError, study.StudyRunError, OutputFolderError) as exc:
+        raise _study_error(exc) from exc
+    except uamkit.ScenarioError as exc:
+        raise CliError(_one_line(exc)) from exc
+    except OSError as exc:  # a full disk: every finished chunk is kept
+        raise CliError(
+            f"writing the ablation failed: {exc.strerror or _one_line(exc)}; the finished "
+            f"chunks are kept in '{args.out}' (continue with --resume)",
+            EXIT_FAILURE,
+        ) from exc
+    d = result.doc["drivers"]
+    print(
+        f"ablation {args.campaign}: {len(result.doc['table'])} configurations, "
+        f"{result.chunks_run} chunks run, {result.chunks_skipped} finished before; "
+        f"{result.doc['metric']} of {result.doc['reference']}: largest alone "
+        f"{d['drives_alone'] or '—'}, lowest when left out {d['drives_without'] or '—'}; "
+        f"report in {result.report}"
+    )
+    return EXIT_OK
