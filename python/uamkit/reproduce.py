@@ -591,6 +591,10 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
         lines += _table_section(table)
     if doc.get("sensing"):
         lines += sensing_section(doc["sensing"])
+    if doc.get("fair"):
+        from uamkit.study.fair import fair_section
+
+        lines += fair_section(doc["fair"])
     lines += _estimate_section(doc)
     if "robustness" in doc:
         lines += claims.robustness_section(doc["robustness"])
@@ -777,7 +781,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
     n_runs = len(EXPERIMENTS) * len(CONTROLLERS) * len(claims.VARIANTS)
     n_runs += len(SENSING) * len(CONTROLLERS)
     with tqdm(
-        total=n_runs + len(FIGURES) + 3,
+        total=n_runs + len(FIGURES) + 4,
         desc="reproduce",
         unit="step",
         file=sys.stderr,
@@ -790,6 +794,11 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         bar.set_postfix_str("with sensing")
         sensed = run_sensing()
         bar.update(len(sensed))
+        bar.set_postfix_str("fairly tuned, with sensing")
+        from uamkit.study.fair import fair_document
+
+        fair = fair_document(workers)
+        bar.update()
         for key, build in _figures(results).items():
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
@@ -802,6 +811,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         bar.update()
         doc = results_document(results, checked)
         doc["sensing"] = sensing_rows(sensed, results)
+        doc["fair"] = jsonable(fair)
         write_atomic(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
         bar.update()
         write_atomic(out / "report.md", render_report(doc, results))

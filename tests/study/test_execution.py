@@ -577,3 +577,18 @@ def test_backend_problem_is_the_one_rule() -> None:
         assert backends.backend_problem("local", scheduler, client) == (
             "a scheduler or a client needs backend 'dask'"
         )
+
+
+def test_campaign_rows_in_memory_are_the_rows_of_a_campaign_folder(tmp_path: Path) -> None:
+    doc = {
+        "name": "mem", "scenario": "hover", "controllers": ["se3", "pid"], "samples": 3,
+        "chunk_size": 2, "set": {"duration": 0.3},
+        "vary": {"payload.mass": {"distribution": "uniform", "low": 0.0, "high": 0.5}},
+    }  # fmt: skip
+    spec = study.load(doc)
+    got = ex.campaign_rows(spec)
+    study.run(spec, tmp_path / "c")
+    _, stored = study.read_rows(tmp_path / "c")
+    assert set(got) == set(stored)
+    for k in stored:  # bit for bit, NaN where the folder has NaN
+        np.testing.assert_array_equal(got[k], stored[k], err_msg=k)

@@ -310,7 +310,7 @@ BAD: list[tuple[dict[str, Any], str]] = [
     (
         {"nme": "x"},
         "unknown field `nme` (known: name, description, scenario, set, controllers, samples, "
-        "seed, method, chunk_size, vary, success, report, tune)",
+        "seed, method, chunk_size, vary, success, report, tune, ablation)",
     ),
     ({"samples": "ten"}, 'invalid value for `samples`: "ten" (expected an integer >= 1)'),
     ({"samples": 0}, "invalid value for `samples`: 0 (expected an integer >= 1)"),

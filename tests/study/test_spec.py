@@ -381,7 +381,7 @@ def test_the_first_missing_field_is_named_first() -> None:
 
 TOP = (
     "name, description, scenario, set, controllers, samples, seed, method, chunk_size, vary, "
-    "success, report, tune"
+    "success, report, tune, ablation"
 )
 
 
@@ -745,7 +745,9 @@ def test_identity_covers_the_rows_only(tmp_path: Path) -> None:
 
 
 def test_builtin_campaigns_and_load(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    assert builtin_campaigns() == ["gusty-wind", "paper-s1-payload"]
+    assert builtin_campaigns() == [
+        "gusty-wind", "paper-s1-payload", "sensed-fair", "sensed-fair-s2", "sensor-ablation",
+    ]  # fmt: skip
     c = parse(doc_study_spec())
     assert load(c) is c
     assert load(doc_study_spec()) == c
@@ -770,7 +772,7 @@ def test_builtin_campaigns_and_load(tmp_path: Path, monkeypatch: pytest.MonkeyPa
 
 
 def test_load_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    known = "gusty-wind, paper-s1-payload"
+    known = "gusty-wind, paper-s1-payload, sensed-fair, sensed-fair-s2, sensor-ablation"
     with pytest.raises(CampaignError) as e:
         load("nope")
     check(

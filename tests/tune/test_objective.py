@@ -210,3 +210,12 @@ def test_campaign_tune_table_and_strip(tmp_path: Path) -> None:
     obj = Objective(statistic="median")
     assert tune_module._objective_doc({"statistic": "max"}, obj) == obj
     assert tune_module._objective_doc({"statistic": "max"}, None) == Objective(statistic="max")
+
+
+def test_the_objective_in_words_names_every_penalty() -> None:
+    assert Objective().describe() == "mean of position_rmse"
+    obj = Objective(statistic="p95", effort=0.5, chatter=1e-5, saturation=2.0, torque_limit=3.0)
+    assert obj.describe() == (
+        "p95 of position_rmse + 0.5 × torque_rms + 1e-05 × torque_variation "
+        "+ 2 × max(0, torque_rms − 3)"
+    )

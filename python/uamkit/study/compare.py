@@ -495,20 +495,11 @@ def _f(x: float | None) -> str:
     return "—" if x is None else f"{x:.4g}"
 
 
-def objective_text(obj: Mapping[str, Any]) -> str:
-    """The objective in words (``position_rmse (largest axis) + 1e-05 × torque_variation``)."""
-    text = f"{obj['statistic']} over the samples of `{obj['metric']}`"
-    terms = [
-        (obj.get("effort", 0.0), "torque_rms"),
-        (obj.get("effort_thrust", 0.0), "thrust_rms"),
-        (obj.get("chatter", 0.0), "torque_variation"),
-    ]
-    for w, name in terms:
-        if w:
-            text += f" + {w:g} × `{name}`"
-    if obj.get("saturation", 0.0):
-        text += f" + {obj['saturation']:g} × max(0, `torque_rms` − {obj['torque_limit']:g})"
-    return text + f" (a failed run scores {obj['divergence']:g})"
+def _objective_words(doc: Mapping[str, Any]) -> str:
+    from uamkit.tune import parse_objective
+
+    obj = parse_objective(doc)
+    return f"{obj.describe()} (a failed run scores {obj.divergence:g})"
 
 
 def render_report(doc: Mapping[str, Any]) -> str:
@@ -522,7 +513,7 @@ def render_report(doc: Mapping[str, Any]) -> str:
         "",
         f"Every controller tuned with the same budget: {b['trials']} {b['sampler']} trials "
         f"(seed {b['seed']}, trial 0 = its default gains) on the same {b['samples']} samples "
-        f"(seed {b['seed']}), objective: {objective_text(doc['objective'])}; validated on "
+        f"(seed {b['seed']}), objective: {_objective_words(doc['objective'])}; validated on "
         f"{b['validate']} fresh samples (seed {b['seed'] + 1}); then the paired campaign of "
         f"{doc['campaign_samples']} samples (seed {doc['campaign_seed']}) with the tuned "
         f"gains. Metric window: "

@@ -35,6 +35,7 @@ from uamkit.study.spec import Campaign, CampaignError, ControllerSpec
 
 __all__ = [
     "ChunkTask",
+    "campaign_rows",
     "chunk_tasks",
     "override_items",
     "rerun_command",
@@ -195,3 +196,27 @@ def run_chunks(
     the Dask cluster of ``client`` (:func:`uamkit.runs.backends.dask_client`), as they
     complete, otherwise (:func:`uamkit.runs.backends.run_chunks`)."""
     backends.run_chunks(tasks, run_chunk, done, client=client, tag=tag)
+
+
+def campaign_rows(campaign: Campaign, threads: int | None = None) -> dict[str, NDArray[Any]]:
+    """Every row of ``campaign`` run here, in memory (no folder: for a short campaign
+    inside another command, e.g. ``uamkit reproduce``), as numpy columns in sample order
+    (the columns of :func:`run_chunk`; the rows a folder of ``uamkit study run`` holds)."""
+    import numpy as np
+
+    from uamkit.runs.sampling import draw
+
+    params = draw(campaign.vary, campaign.samples, seed=campaign.seed, method=campaign.method)
+    validate_samples(campaign, params)
+    got: dict[str, list[Any]] = {}
+
+    def done(task: ChunkTask, cols: dict[str, list[Any]]) -> None:
+        for k, v in cols.items():
+            got.setdefault(k, []).extend(v)
+
+    run_chunks(chunk_tasks(campaign, params, threads), done)
+    return {
+        k: np.array(v, dtype=object) if k in ("controller", "error_type", "error") else np.array(v)
+        for k, v in got.items()
+    }
+

@@ -300,7 +300,7 @@ def tune(
 
         header = (
             f"uamkit tune {config['controller']}: trial #{best_trial.number} of {len(done)}, "
-            f"{obj.statistic} of {obj.metric} = {best_trial.value:.6g} on {k} samples "
+            f"{obj.describe()} = {best_trial.value:.6g} on {k} samples "
             f"(defaults {default_trial.value:.6g}); validation on {k_val} fresh samples: "
             f"{validated[1].value:.6g} (defaults {validated[0].value:.6g})"
         )

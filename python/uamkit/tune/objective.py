@@ -80,6 +80,21 @@ class Objective:
         score[failed | ~np.isfinite(score)] = self.divergence
         return score, int(failed.sum())
 
+    def describe(self) -> str:
+        """The objective in words: ``mean of position_rmse + 1e-05 × torque_variation``
+        (the statistic, the metric and every penalty with its weight)."""
+        text = f"{self.statistic} of {self.metric}"
+        for weight, name in (
+            (self.effort, "torque_rms"),
+            (self.effort_thrust, "thrust_rms"),
+            (self.chatter, "torque_variation"),
+        ):
+            if weight:
+                text += f" + {weight:g} × {name}"
+        if self.saturation:
+            text += f" + {self.saturation:g} × max(0, torque_rms − {self.torque_limit:g})"
+        return text
+
     def statistic_of(self, scores: NDArray[np.float64]) -> float:
         """The objective's statistic of ``scores``."""
         if self.statistic == "mean":
