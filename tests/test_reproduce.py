@@ -1169,6 +1169,13 @@ def _fake_pipeline(
     monkeypatch.setattr(R, "_figures", lambda res: {k: (lambda k=k: f"fig:{k}") for k in R.FIGURES})
     monkeypatch.setattr(R.plots, "save", fake_save)
     monkeypatch.setattr(R, "tuned_section", fake_tuned)
+    import uamkit.study.fair
+
+    def fake_fair(workers: int | None = None) -> dict[str, Any]:
+        seen["fair_workers"] = workers
+        return {}  # no section: the real one is checked on the session's reproduction
+
+    monkeypatch.setattr(uamkit.study.fair, "fair_document", fake_fair)
     import uamkit.animate
 
     monkeypatch.setattr(uamkit.animate, "render", fake_render)
@@ -1185,7 +1192,7 @@ def test_reproduce_writes_the_document_and_report_of_its_runs(
     seen = _fake_pipeline(monkeypatch, results, sensed)
     out = R.reproduce(str(tmp_path / "out"), workers=2)
     assert out == tmp_path / "out" and isinstance(out, Path)
-    assert (seen["workers"], seen["rob_workers"]) == (2, 2)
+    assert (seen["workers"], seen["rob_workers"], seen["fair_workers"]) == (2, 2, 2)
     assert seen["saved"] == [(f"fig:{k}", name) for k, name in R.FIGURES.items()]
     run, gif, opts = seen["render"]
     assert run is results[(S1, "proposed")] and gif == "flight_s1.gif"
@@ -1201,6 +1208,7 @@ def test_reproduce_writes_the_document_and_report_of_its_runs(
     doc = json.loads(text)
     want = R.results_document(results, seen["checked"])
     want["sensing"] = R.sensing_rows(sensed, results)
+    want["fair"] = {}
     assert doc == json.loads(json.dumps(want))
     assert (out / "report.md").read_text(encoding="utf-8") == R.render_report(doc, results)
     assert capsys.readouterr().err == ""  # no progress bar unless asked
@@ -1216,11 +1224,13 @@ def test_reproduce_progress_counts_every_step_and_tuned_goes_into_the_folder(
     seen = _fake_pipeline(monkeypatch, results, sensed)
     out = R.reproduce(tmp_path / "out", progress=True, tuned={"trials": 3, "seed": 1})
     err = capsys.readouterr().err
-    # 6 SPEC runs, 42 variant runs, 6 sensed runs, 5 figures, the gif, the two files
-    n = 6 + 42 + 6 + 5 + 1 + 2
+    # 6 SPEC runs, 42 variant runs, 6 sensed runs, the fair section, 5 figures, the gif,
+    # the two files
+    n = 6 + 42 + 6 + 1 + 5 + 1 + 2
     assert "reproduce: 100%" in err and f"{n}/{n}" in err
     # what it is doing, in order, on the bar (unit: steps)
-    doing = ["simulating", "robustness of the claims", "with sensing", *R.FIGURES.values()]
+    doing = ["simulating", "robustness of the claims", "with sensing",
+             "fairly tuned, with sensing", *R.FIGURES.values()]  # fmt: skip
     where = [err.index(d) for d in doing]
     assert where == sorted(where), err
     assert re.search(r"(step/s|s/step), flight_s1\.gif\]$", err.rstrip()), err[-200:]
@@ -1462,3 +1472,45 @@ def test_by_controller() -> None:
     assert R._by_controller(rows, "ours") == {"proposed": [1.0, 5.0], "baseline": [3.0]}
     assert R._by_controller(rows, "paper") == {"proposed": [2.0, 6.0], "baseline": [4.0]}
     assert R._by_controller([], "ours") == {"proposed": [], "baseline": []}
+
+
+# --- fairly tuned, with sensing ----------------------------------------------------
+
+
+def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, Any]) -> None:
+    from uamkit.study import compare
+    from uamkit.study.ablation import drivers_sentence
+    from uamkit.study.fair import FAIR_SAMPLES, fair_section
+
+    fair = doc["fair"]
+    match = re.search(r"^## Fairly tuned, with sensing\n.*?(?=^## |\Z)", report, re.M | re.S)
+    assert match, "no section 'Fairly tuned, with sensing'"
+    section = match.group(0)
+    assert section.rstrip() == "\n".join(fair_section(fair)).rstrip()
+    assert "Baseline = our reconstruction of [23] (SPEC §5b)." in section
+    assert fair["samples"] == FAIR_SAMPLES and fair["ranking"]["samples"] == FAIR_SAMPLES
+    rows = table_rows(section)
+    assert [r[1] for r in rows] == [r["controller"] for r in fair["ranking"]["rows"]]
+    assert sorted(r[1] for r in rows) == ["baseline", "pid", "proposed", "se3"]
+    means = [r["mean"] for r in fair["ranking"]["rows"]]
+    assert means == sorted(means)
+    for cells, r in zip(rows, fair["ranking"]["rows"], strict=True):
+        assert cells[2] == f"{r['mean']:.4g}"
+    # the claim's sentence follows the measured difference
+    c = fair["claim"]
+    lo, hi = c["ci"]
+    assert lo <= c["difference"] <= hi
+    assert c["verdict"] == ("holds" if hi < 0 else "reversed" if lo > 0 else "undecided")
+    assert f"**{compare.claim_sentence(c)}**" in section
+    # the shipped gains and the command that made them
+    for label, lines in fair["gains"].items():
+        assert lines[0].startswith("made by: uamkit study compare-tuned sensed-fair --trials "), label
+    a = fair["ablation"]
+    assert list(a["table"])[:6] == ["none", "noise", "latency", "rate", "estimator", "all"]
+    assert drivers_sentence(a["drivers"], a["metric"], a["unit"], a["reference"]) in section
+    proposed = {n: per["proposed"]["mean"] for n, per in a["table"].items()}
+    assert a["drivers"]["drives_alone"] == max(
+        (n for n in proposed if n not in ("none", "all") and not n.startswith("without-")),
+        key=lambda n: proposed[n],
+    )
+
