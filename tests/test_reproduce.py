@@ -1504,7 +1504,9 @@ def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, 
     assert f"**{compare.claim_sentence(c)}**" in section
     # the shipped gains and the command that made them
     for label, lines in fair["gains"].items():
-        assert lines[0].startswith("made by: uamkit study compare-tuned sensed-fair --trials "), label
+        assert lines[0].startswith("made by: uamkit study compare-tuned sensed-fair --trials "), (
+            label
+        )
     a = fair["ablation"]
     assert list(a["table"])[:6] == ["none", "noise", "latency", "rate", "estimator", "all"]
     assert drivers_sentence(a["drivers"], a["metric"], a["unit"], a["reference"]) in section
@@ -1513,4 +1515,3 @@ def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, 
         (n for n in proposed if n not in ("none", "all") and not n.startswith("without-")),
         key=lambda n: proposed[n],
     )
-

@@ -51,14 +51,14 @@ def test_options_reach_the_comparison_and_the_line(
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--trials", "0"], "uamkit: error: --trials must be an integer >= 1, got 0"),
-        (["--trials", "1", "--samples", "0"], "uamkit: error: --samples must be an integer >= 1, got 0"),
+        (["--trials", "0"], "--trials must be an integer >= 1, got 0"),
+        (["--trials", "1", "--samples", "0"], "--samples must be an integer >= 1, got 0"),
         (["--trials", "1", "--campaign-samples", "0"],
-         "uamkit: error: --campaign-samples must be an integer >= 1, got 0"),
-        (["--trials", "1", "--seed", "-2"], "uamkit: error: --seed must be an integer >= 0, got -2"),
-        (["--trials", "1", "--scheduler", "tcp://x:1"], "uamkit: error: --scheduler needs --backend dask"),
+         "--campaign-samples must be an integer >= 1, got 0"),
+        (["--trials", "1", "--seed", "-2"], "--seed must be an integer >= 0, got -2"),
+        (["--trials", "1", "--scheduler", "tcp://x:1"], "--scheduler needs --backend dask"),
         (["--trials", "1", "--backend", "dask", "--connect-timeout", "0"],
-         "uamkit: error: --connect-timeout must be > 0 s, got 0"),
+         "--connect-timeout must be > 0 s, got 0"),
     ],
 )  # fmt: skip
 def test_bad_options_exit_2_with_one_line(
@@ -68,7 +68,7 @@ def test_bad_options_exit_2_with_one_line(
         capsys, "study", "compare-tuned", "sensed-fair", "--out", str(tmp_path / "o"), *argv
     )
     assert (code, out) == (2, "")
-    assert assert_one_line_error(err) == message
+    assert assert_one_line_error(err) == f"uamkit: error: {message}"
     assert not (tmp_path / "o").exists()
 
 
@@ -76,8 +76,11 @@ def test_a_bad_campaign_and_a_full_disk(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     bad = tmp_path / "c.toml"
-    bad.write_text('name = "c"\nscenario = "hover"\ncontrollers = [{type = "se3", gains = {k_x = 2.0}}]\n'
-                   'samples = 2\n[vary."payload.mass"]\ndistribution = "uniform"\nlow = 0.0\nhigh = 1.0\n')  # fmt: skip
+    bad.write_text(
+        'name = "c"\nscenario = "hover"\ncontrollers = [{type = "se3", gains = {k_x = 2.0}}]\n'
+        'samples = 2\n[vary."payload.mass"]\ndistribution = "uniform"\nlow = 0.0\n'
+        "high = 1.0\n"
+    )
     code, out, err = run_cli(capsys, "study", "compare-tuned", str(bad), "--trials", "1",
                              "--out", str(tmp_path / "o"))  # fmt: skip
     assert (code, out) == (2, "")

@@ -8,8 +8,20 @@ from typing import Any
 
 import pytest
 
+from uamkit.cli import (
+    ablation,
+    build_parser,
+    compare,
+    fmu,
+    reproduce,
+    run,
+    scenarios,
+    schema,
+    study,
+    sweep,
+    tune,
+)
 from uamkit.cli import animate as cli_animate
-from uamkit.cli import ablation, build_parser, compare, fmu, reproduce, run, scenarios, schema, study, sweep, tune
 from uamkit.cli.common import PROGRESS_HELP, Texts
 
 #: Each table and the command path of the parser it describes.

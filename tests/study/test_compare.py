@@ -5,12 +5,12 @@ finished tuning; the claim sentence follows the sign of the measured difference.
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import tomllib
 
 from uamkit import study, tune
 from uamkit.output import OutputFolderError, read_manifest
@@ -82,7 +82,13 @@ def test_compare_tuned_end_to_end_and_resume_after_an_interruption(
         table = tomllib.loads(fragment)["controller"]
         assert table["type"] == label
     report = json.loads((out / "report.json").read_text(encoding="utf-8"))
-    assert report["budget"] == {"trials": 2, "samples": 2, "validate": 2, "seed": 0, "sampler": "tpe"}
+    assert report["budget"] == {
+        "trials": 2,
+        "samples": 2,
+        "validate": 2,
+        "seed": 0,
+        "sampler": "tpe",
+    }
     assert report["objective"] == {**tune.Objective().to_doc(), "chatter": 1e-5}
     assert (out / "campaign" / "report" / "report.md").is_file()
     text = (out / "report.md").read_text(encoding="utf-8")
@@ -122,7 +128,8 @@ def test_a_resumed_comparison_must_ask_the_same(tmp_path: Path) -> None:
         ({}, {"campaign_samples": 0},
          "invalid value for `campaign_samples`: 0 (expected an integer >= 1)"),
         ({}, {"seed": -1}, "invalid value for `seed`: -1 (expected an integer >= 0)"),
-        ({}, {"sampler": "grid"}, 'invalid value for `sampler`: "grid" (expected one of tpe, cmaes)'),
+        ({}, {"sampler": "grid"},
+         'invalid value for `sampler`: "grid" (expected one of tpe, cmaes)'),
     ],
 )  # fmt: skip
 def test_bad_input_is_refused_before_anything_is_written(
@@ -178,7 +185,9 @@ def test_the_claim_sentence_follows_the_measured_sign() -> None:
     assert mixed is not None and mixed["verdict"] == "undecided"
     assert "contains 0" in claim_sentence(mixed)
 
-    assert claim({**_cols([0.1], [0.2]), "controller": np.array(["a", "b"])}, "position_rmse") is None
+    assert (
+        claim({**_cols([0.1], [0.2]), "controller": np.array(["a", "b"])}, "position_rmse") is None
+    )
     assert claim_sentence(None).endswith("the campaign does not compare both.")
 
 

@@ -5,9 +5,9 @@ and that is true: their validation objective, re-run here, is the one their head
 from __future__ import annotations
 
 import re
-import tomllib
 
 import pytest
+import tomllib
 
 from uamkit import study, tune
 from uamkit.study import compare

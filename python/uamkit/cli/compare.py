@@ -64,9 +64,7 @@ def add_parser(ssub: Any) -> None:
     )
     p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
     p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    p.add_argument(
-        "--backend", choices=("local", "dask"), default="local", help=TEXTS["--backend"]
-    )
+    p.add_argument("--backend", choices=("local", "dask"), default="local", help=TEXTS["--backend"])
     p.add_argument("--scheduler", metavar="ADDR", help=TEXTS["--scheduler"])
     p.add_argument(
         "--connect-timeout",

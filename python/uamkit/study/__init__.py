@@ -202,4 +202,3 @@ def run(
         failed=counts["failed"],
         status=str(folder.manifest["status"]),
     )
-

@@ -131,8 +131,7 @@ def configurations(
             )
         if not isinstance(overrides, Mapping):
             raise CampaignError(
-                f"invalid value for `{where}`: {overrides!r} (expected a table of `set` "
-                "overrides)",
+                f"invalid value for `{where}`: {overrides!r} (expected a table of `set` overrides)",
                 field=where,
                 expected="a table",
             )
@@ -154,7 +153,9 @@ def _open(out: Path, config: Mapping[str, Any], resume: bool) -> dict[str, Any]:
     the stored one on resume (refused when ``config`` differs)."""
     if out.exists() and not out.is_dir():
         raise OutputFolderError(f"output folder '{out}' exists and is not a folder", path=str(out))
-    names = sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    names = (
+        sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    )
     if names:
         if folder_kind(out) != KIND:
             check_kind(out, KIND)
@@ -247,9 +248,7 @@ def run_ablation(
             skipped += summary.chunks_skipped
         rows = {name: study.read_rows(root / name)[1] for name, _ in configs}
         report_doc = analyse(spec, configs, rows)
-        write_atomic(
-            root / "report.json", json.dumps(report_doc, indent=2, allow_nan=False) + "\n"
-        )
+        write_atomic(root / "report.json", json.dumps(report_doc, indent=2, allow_nan=False) + "\n")
         write_atomic(root / "report.md", render_report(report_doc))
         doc["status"] = "complete"
         doc["files"] = ["report.json", "report.md"]
@@ -386,7 +385,9 @@ def render_report(doc: Mapping[str, Any]) -> str:
         f"({doc['unit']}, the largest axis) over the runs that finished, with its 95 % BCa "
         "bootstrap interval; the position RMSE (m) beside it.",
         "",
-        "| configuration | " + " | ".join(f"{c}: {doc['metric']} [95 % CI] | {c}: position_rmse" for c in labels) + " |",
+        "| configuration | "
+        + " | ".join(f"{c}: {doc['metric']} [95 % CI] | {c}: position_rmse" for c in labels)
+        + " |",
         "|---|" + "---|---|" * len(labels),
     ]
     for name, per in doc["table"].items():

@@ -35,10 +35,16 @@ import json
 import math
 import os
 import shlex
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 import numpy as np
 
@@ -151,7 +157,9 @@ def _open(out: Path, config: Mapping[str, Any], resume: bool) -> dict[str, Any]:
     the stored one on resume (refused when ``config`` differs); see the module doc."""
     if out.exists() and not out.is_dir():
         raise OutputFolderError(f"output folder '{out}' exists and is not a folder", path=str(out))
-    names = sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    names = (
+        sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    )
     if names:
         if folder_kind(out) != KIND:
             check_kind(out, KIND)  # another kind: names both; no kind: names the files
@@ -338,9 +346,7 @@ def compare_tuned(
         study.write_report(root / "campaign")
         _, cols = study.read_rows(root / "campaign")
         report_doc = analyse(tuned, cols, objective, doc, command)
-        write_atomic(
-            root / "report.json", json.dumps(report_doc, indent=2, allow_nan=False) + "\n"
-        )
+        write_atomic(root / "report.json", json.dumps(report_doc, indent=2, allow_nan=False) + "\n")
         write_atomic(root / "report.md", render_report(report_doc))
         doc["status"] = "complete"
         doc["files"] = sorted({*doc["files"], "report.md", "report.json"})
@@ -384,7 +390,9 @@ def claim(
     per: dict[str, dict[int, float]] = {}
     for label in (CLAIM_BETTER, CLAIM_THAN):
         mask = np.asarray(cols["controller"]) == label
-        per[label] = dict(zip(np.asarray(cols["sample"])[mask].tolist(), values[mask].tolist(), strict=True))
+        per[label] = dict(
+            zip(np.asarray(cols["sample"])[mask].tolist(), values[mask].tolist(), strict=True)
+        )
     common = sorted(
         s for s in per[CLAIM_BETTER] if s in per[CLAIM_THAN]
         and math.isfinite(per[CLAIM_BETTER][s]) and math.isfinite(per[CLAIM_THAN][s])
@@ -431,7 +439,10 @@ def claim_sentence(c: Mapping[str, Any] | None) -> str:
         )
     base = c["baseline_mean"]
     pct = f" ({100.0 * abs(d) / base:.1f} % of the baseline's mean)" if base else ""
-    interval = f"{d:+.4g} {unit} [{lo:+.4g}, {hi:+.4g}] (paired, 95 % BCa bootstrap, {c['samples']} samples)"
+    interval = (
+        f"{d:+.4g} {unit} [{lo:+.4g}, {hi:+.4g}] (paired, 95 % BCa bootstrap, "
+        f"{c['samples']} samples)"
+    )
     if c["verdict"] == "holds":
         return (
             f"The paper's claim survives fair tuning under realistic sensing: the proposed "
@@ -577,8 +588,6 @@ def render_report(doc: Mapping[str, Any]) -> str:
 def shipped_gains(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The gains of a ``best.toml`` (its ``[controller]`` table without ``type``), as
     campaign controller gains (``lambda = [..]``)."""
-    import tomllib
-
     table = tomllib.loads(Path(path).read_text(encoding="utf-8"))["controller"]
     return {k: v for k, v in table.items() if k != "type"}
 

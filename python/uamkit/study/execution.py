@@ -219,4 +219,3 @@ def campaign_rows(campaign: Campaign, threads: int | None = None) -> dict[str, N
         k: np.array(v, dtype=object) if k in ("controller", "error_type", "error") else np.array(v)
         for k, v in got.items()
     }
-

@@ -97,7 +97,11 @@ def fair_section(doc: Mapping[str, Any]) -> list[str]:
     """The report's section "Fairly tuned, with sensing" (``doc`` from
     :func:`fair_document`)."""
     r = doc["ranking"]
-    made = doc["gains"]["proposed"] if "proposed" in doc["gains"] else next(iter(doc["gains"].values()))
+    made = (
+        doc["gains"]["proposed"]
+        if "proposed" in doc["gains"]
+        else next(iter(doc["gains"].values()))
+    )
     lines = [
         "## Fairly tuned, with sensing",
         "",
@@ -151,4 +155,3 @@ def fair_section(doc: Mapping[str, Any]) -> list[str]:
         "",
     ]
     return lines
-
