@@ -343,7 +343,8 @@ def compare_tuned(
             progress=progress,
             notice=notice,
         )
-        study.write_report(root / "campaign")
+        if summary.chunks_run or not (root / "campaign" / "report" / MANIFEST).is_file():
+            study.write_report(root / "campaign")  # else: written before, from these rows
         _, cols = study.read_rows(root / "campaign")
         report_doc = analyse(tuned, cols, objective, doc, command)
         write_atomic(root / "report.json", json.dumps(report_doc, indent=2, allow_nan=False) + "\n")
