@@ -1489,7 +1489,7 @@ def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, 
     assert section.rstrip() == "\n".join(fair_section(fair)).rstrip()
     assert "Baseline = our reconstruction of [23] (SPEC §5b)." in section
     assert fair["samples"] == FAIR_SAMPLES and fair["ranking"]["samples"] == FAIR_SAMPLES
-    rows = table_rows(section)
+    rows = table_rows(section.split("\n### ")[0])
     assert [r[1] for r in rows] == [r["controller"] for r in fair["ranking"]["rows"]]
     assert sorted(r[1] for r in rows) == ["baseline", "pid", "proposed", "se3"]
     means = [r["mean"] for r in fair["ranking"]["rows"]]
@@ -1508,6 +1508,8 @@ def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, 
             label
         )
     a = fair["ablation"]
+    ablation_rows = table_rows(section.split("\n### ")[1])
+    assert [r[0] for r in ablation_rows] == list(a["table"])
     assert list(a["table"])[:6] == ["none", "noise", "latency", "rate", "estimator", "all"]
     assert drivers_sentence(a["drivers"], a["metric"], a["unit"], a["reference"]) in section
     proposed = {n: per["proposed"]["mean"] for n, per in a["table"].items()}

@@ -7,7 +7,7 @@ The gains are ``uamkit/study/tuned/sensed-fair/CONTROLLER/best.toml``, made by
 the first comment lines of each file give the exact command, seeds and budget, so
 anyone can make them again). The campaign here runs :data:`FAIR_SAMPLES` of its samples
 (its seed, its window), in memory; the ablation :data:`ABLATION_SAMPLES` per
-configuration of ``sensor-ablation``.
+configuration of ``sensor-ablation``, for its reference controller (the proposed one).
 """
 
 from __future__ import annotations
@@ -38,8 +38,9 @@ __all__ = [
 
 #: The campaign of the section and the samples of it run by ``uamkit reproduce``.
 FAIR_CAMPAIGN = "sensed-fair"
-FAIR_SAMPLES = 16
-#: The ablation campaign and its samples per configuration in ``uamkit reproduce``.
+FAIR_SAMPLES = 12
+#: The ablation campaign and its samples per configuration in ``uamkit reproduce`` (the
+#: campaign's reference controller only: the question is its chatter).
 ABLATION_CAMPAIGN = "sensor-ablation"
 ABLATION_SAMPLES = 4
 #: The shipped tuned gains: ``GAINS / CAMPAIGN / CONTROLLER / "best.toml"``.
@@ -73,7 +74,11 @@ def fair_document(workers: int | None = None) -> dict[str, Any]:
         v = v[np.isfinite(v)]
         per[label] = float(np.mean(v)) if v.size else None
     base, configs = ablation.configurations(ABLATION_CAMPAIGN)
-    configs = [(n, dataclasses.replace(c, samples=ABLATION_SAMPLES)) for n, c in configs]
+    only = tuple(c for c in base.controllers if c.label == base.reference)
+    base = dataclasses.replace(base, controllers=only)
+    configs = [
+        (n, dataclasses.replace(c, samples=ABLATION_SAMPLES, controllers=only)) for n, c in configs
+    ]
     rows = {n: campaign_rows(c, workers) for n, c in configs}
     return {
         "campaign": spec.name,
