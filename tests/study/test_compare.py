@@ -207,3 +207,43 @@ def test_the_shipped_sensed_fair_campaigns() -> None:
         assert c.scenario.endswith("-mocap") and "sensors.seed" in c.keys
         obj = compare._objective(name)  # the [tune] table of a shipped campaign is read
         assert obj.metric == "position_rmse" and obj.chatter == 1e-5
+
+
+def test_the_dask_backend_runs_every_part_on_one_client(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import contextlib
+    from collections.abc import Iterator
+
+    made: list[tuple[Any, ...]] = []
+    sentinel = object()
+
+    @contextlib.contextmanager
+    def dask_client(*args: Any) -> Iterator[Any]:
+        made.append(args)
+        assert not (tmp_path / "c").exists()  # reached before the folder is touched
+        yield sentinel
+
+    seen: list[tuple[str, Any, Any, Any]] = []
+    real_tune, real_run = tune.tune, study.run
+
+    def fake_tune(controller: str, **kw: Any) -> Any:  # the real part, run locally
+        seen.append(("tune", kw.pop("backend"), kw.pop("client"), kw["workers"]))
+        return real_tune(controller, **kw)
+
+    def fake_run(campaign: Any, out: Any, **kw: Any) -> Any:
+        seen.append(("run", kw.pop("backend"), kw.pop("client"), kw["workers"]))
+        return real_run(campaign, out, **kw)
+
+    monkeypatch.setattr(compare, "dask_client", dask_client)
+    monkeypatch.setattr(tune, "tune", fake_tune)
+    monkeypatch.setattr(study, "run", fake_run)
+    r = compare_tuned(TINY, tmp_path / "c", trials=1, samples=1, backend="dask",
+                      scheduler="tcp://h:1", workers=3, timeout=2.5)  # fmt: skip
+    assert made == [("tcp://h:1", None, 3, True, 2.5)]
+    assert seen == [("tune", "dask", sentinel, None)] * 2 + [("run", "dask", sentinel, None)]
+    assert r.doc["claim"] is not None
+    with pytest.raises(study.StudyRunError) as e:
+        compare_tuned(TINY, tmp_path / "x", trials=1, samples=1, scheduler="tcp://h:1")
+    assert str(e.value) == "a scheduler or a client needs backend 'dask'"
+    assert not (tmp_path / "x").exists()
