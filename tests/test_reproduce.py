@@ -1169,13 +1169,13 @@ def _fake_pipeline(
     monkeypatch.setattr(R, "_figures", lambda res: {k: (lambda k=k: f"fig:{k}") for k in R.FIGURES})
     monkeypatch.setattr(R.plots, "save", fake_save)
     monkeypatch.setattr(R, "tuned_section", fake_tuned)
-    import uamkit.study.fair
+    import uamkit.tune.fair
 
     def fake_fair(workers: int | None = None) -> dict[str, Any]:
         seen["fair_workers"] = workers
         return {}  # no section: the real one is checked on the session's reproduction
 
-    monkeypatch.setattr(uamkit.study.fair, "fair_document", fake_fair)
+    monkeypatch.setattr(uamkit.tune.fair, "fair_document", fake_fair)
     import uamkit.animate
 
     monkeypatch.setattr(uamkit.animate, "render", fake_render)
@@ -1478,9 +1478,9 @@ def test_by_controller() -> None:
 
 
 def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, Any]) -> None:
-    from uamkit.study import compare
     from uamkit.study.ablation import drivers_sentence
-    from uamkit.study.fair import FAIR_SAMPLES, fair_section
+    from uamkit.tune import compare
+    from uamkit.tune.fair import FAIR_SAMPLES, fair_section
 
     fair = doc["fair"]
     match = re.search(r"^## Fairly tuned, with sensing\n.*?(?=^## |\Z)", report, re.M | re.S)

@@ -592,7 +592,7 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     if doc.get("sensing"):
         lines += sensing_section(doc["sensing"])
     if doc.get("fair"):
-        from uamkit.study.fair import fair_section
+        from uamkit.tune.fair import fair_section
 
         lines += fair_section(doc["fair"])
     lines += _estimate_section(doc)
@@ -795,7 +795,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         sensed = run_sensing()
         bar.update(len(sensed))
         bar.set_postfix_str("fairly tuned, with sensing")
-        from uamkit.study.fair import fair_document
+        from uamkit.tune.fair import fair_document
 
         fair = fair_document(workers)
         bar.update()

@@ -10,7 +10,8 @@ from typing import Any
 import pytest
 
 from tests.cli.helpers import Recorder, assert_one_line_error, raiser, run_cli
-from uamkit.study import CompareResult, compare
+from uamkit.tune import compare
+from uamkit.tune.compare import CompareResult
 
 
 def _fake(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Recorder:

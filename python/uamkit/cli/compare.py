@@ -80,7 +80,7 @@ def add_parser(ssub: Any) -> None:
 
 def _cmd_compare_tuned(args: argparse.Namespace) -> int:
     from uamkit import study, tune
-    from uamkit.study.compare import compare_tuned
+    from uamkit.tune.compare import compare_tuned
 
     _check_scheduler(args)
     if not args.connect_timeout > 0:

@@ -20,8 +20,9 @@ for every controller; the Rust batch; metric columns; backends ``local`` and ``d
 :mod:`~uamkit.study.storage` (the
 Parquet dataset and its manifest, resume), :mod:`~uamkit.study.report` (success rates,
 distributions, paired differences, worst samples, sensitivity),
-:mod:`~uamkit.study.compare` (every controller tuned with the same budget, then the
-paired campaign with the tuned gains: ``uamkit study compare-tuned``).
+:mod:`~uamkit.study.ablation` (a campaign once per sensor configuration:
+``uamkit study ablation``). Tuning every controller of a campaign before comparing them
+(``uamkit study compare-tuned``) is :mod:`uamkit.tune.compare`, which builds on both.
 """
 
 from __future__ import annotations
@@ -40,7 +41,6 @@ from tqdm import tqdm
 from uamkit import limits
 from uamkit.runs.backends import BACKENDS, StudyRunError, backend_problem, dask_client
 from uamkit.runs.sampling import draw
-from uamkit.study.compare import CompareResult, compare_tuned
 from uamkit.study.execution import (
     ChunkTask,
     chunk_tasks,
@@ -65,14 +65,12 @@ __all__ = [
     "BACKENDS",
     "Campaign",
     "CampaignError",
-    "CompareResult",
     "ChunkTask",
     "ControllerSpec",
     "RunSummary",
     "StudyRunError",
     "builtin_campaigns",
     "chunk_tasks",
-    "compare_tuned",
     "load",
     "parse",
     "read_rows",

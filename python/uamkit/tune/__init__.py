@@ -22,7 +22,9 @@ The pieces: :mod:`~uamkit.tune.space` (gain metadata, search ranges),
 (the fixed sample sets), :mod:`~uamkit.tune.evaluate` (trials through the campaign
 execution), :mod:`~uamkit.tune.search` (the optuna study), :mod:`~uamkit.tune.folder`
 (the output folder, resume), :mod:`~uamkit.tune.report` (best gains, plot, importance,
-validation).
+validation). Built on them: :mod:`~uamkit.tune.compare` (every controller of a campaign
+tuned alike, then compared: ``uamkit study compare-tuned``) and :mod:`~uamkit.tune.fair`
+(the section "Fairly tuned, with sensing" of ``uamkit reproduce``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``uamkit.study.fair``: the gains shipped for ``sensed-fair`` say how they were made,
+"""``uamkit.tune.fair``: the gains shipped for ``sensed-fair`` say how they were made,
 and that is true: their validation objective, re-run here, is the one their header states.
 (The section itself is checked on the session's reproduction, ``tests/test_reproduce.py``.)"""
 
@@ -10,9 +10,9 @@ import pytest
 import tomllib
 
 from uamkit import study, tune
-from uamkit.study import compare
-from uamkit.study.fair import FAIR_CAMPAIGN, GAINS, provenance
+from uamkit.tune import compare
 from uamkit.tune.evaluate import evaluate
+from uamkit.tune.fair import FAIR_CAMPAIGN, GAINS, provenance
 from uamkit.tune.samples import sample_set
 
 CONTROLLERS = ("proposed", "baseline", "se3", "pid")

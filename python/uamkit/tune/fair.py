@@ -20,10 +20,11 @@ from typing import Any
 import numpy as np
 
 from uamkit.runs.metrics import metric_values
-from uamkit.study import ablation, compare
+from uamkit.study import ablation
 from uamkit.study.execution import campaign_rows
 from uamkit.study.ranking import rank
 from uamkit.study.spec import load
+from uamkit.tune import compare
 
 __all__ = [
     "ABLATION_CAMPAIGN",
@@ -43,8 +44,9 @@ FAIR_SAMPLES = 12
 #: campaign's reference controller only: the question is its chatter).
 ABLATION_CAMPAIGN = "sensor-ablation"
 ABLATION_SAMPLES = 4
-#: The shipped tuned gains: ``GAINS / CAMPAIGN / CONTROLLER / "best.toml"``.
-GAINS = Path(__file__).with_name("tuned")
+#: The shipped tuned gains, beside the campaigns they were tuned on:
+#: ``GAINS / CAMPAIGN / CONTROLLER / "best.toml"``.
+GAINS = Path(__file__).parents[1] / "study" / "tuned"
 
 
 def provenance(path: Path) -> list[str]:

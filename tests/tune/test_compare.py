@@ -1,4 +1,4 @@
-"""``uamkit.study.compare``: every controller tuned with the same budget and objective,
+"""``uamkit.tune.compare``: every controller tuned with the same budget and objective,
 then the paired campaign with the tuned gains; resume after an interruption reuses the
 finished tuning; the claim sentence follows the sign of the measured difference."""
 
@@ -14,8 +14,8 @@ import tomllib
 
 from uamkit import study, tune
 from uamkit.output import OutputFolderError, read_manifest
-from uamkit.study import compare
-from uamkit.study.compare import claim, claim_sentence, compare_tuned, verdict
+from uamkit.tune import compare
+from uamkit.tune.compare import claim, claim_sentence, compare_tuned, verdict
 
 #: Two controllers, 1 s sensed runs, a window from 0.5 s: a comparison in about 2 s.
 TINY: dict[str, Any] = {
