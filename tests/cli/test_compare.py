@@ -86,7 +86,7 @@ def test_a_bad_campaign_and_a_full_disk(
                              "--out", str(tmp_path / "o"))  # fmt: skip
     assert (code, out) == (2, "")
     assert assert_one_line_error(err) == (
-        'uamkit: error: invalid value for `controllers[0].gains`: "se3" (expected no gains: '
+        'uamkit: error: invalid value for `controllers[0].gains`: {"k_x": 2.0} (expected no gains: '
         "compare-tuned tunes every controller from its defaults)"
     )
     full = OSError(28, "No space left on device")

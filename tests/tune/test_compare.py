@@ -118,7 +118,7 @@ def test_a_resumed_comparison_must_ask_the_same(tmp_path: Path) -> None:
     ("change", "kwargs", "message"),
     [
         ({"controllers": [{"type": "se3", "gains": {"k_x": 2.0}}]}, {},
-         'invalid value for `controllers[0].gains`: "se3" (expected no gains: compare-tuned '
+         'invalid value for `controllers[0].gains`: {"k_x": 2.0} (expected no gains: compare-tuned '
          "tunes every controller from its defaults)"),
         ({"controllers": ["se3", {"type": "se3", "label": "b"}]}, {},
          'invalid value for `controllers[1].type`: "se3" (expected a type no other controller '

@@ -104,7 +104,7 @@ class CompareResult:
 
 
 def _bad(field: str, value: Any, expected: str) -> CampaignError:
-    shown = json.dumps(value) if isinstance(value, str) else str(value)
+    shown = json.dumps(value) if isinstance(value, str | dict) else str(value)
     return CampaignError(
         f"invalid value for `{field}`: {shown} (expected {expected})",
         field=field,
@@ -120,7 +120,7 @@ def _check_controllers(spec: Campaign) -> None:
         if c.gains:
             raise _bad(
                 f"controllers[{i}].gains",
-                c.label,
+                dict(c.gains),
                 "no gains: compare-tuned tunes every controller from its defaults",
             )
         if c.type in seen:
