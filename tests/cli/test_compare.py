@@ -4,6 +4,7 @@ bad input exits 2 with one line, a failure while writing exits 1; one real tiny 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -131,3 +132,57 @@ def test_a_tiny_comparison_runs_from_the_command_line(
         f"uamkit: error: output folder '{out}' holds a comparison (complete); pass "
         "--resume to continue it, or choose a new folder"
     )
+
+
+@pytest.mark.slow
+@pytest.mark.subprocess
+def test_a_comparison_killed_while_tuning_resumes_and_keeps_the_finished_tuning(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """SIGKILL as soon as the first controller's tuning is recorded (the second takes
+    10 trials more, a second or more on any machine; the manifest is polled every 10 ms):
+    the resumed comparison tunes only the other, and the first one's journal is
+    untouched."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from tests.cli.helpers import CLI
+    from uamkit.output import read_manifest
+
+    campaign = tmp_path / "three.toml"
+    campaign.write_text(
+        'name = "three"\nscenario = "hover"\ncontrollers = ["se3", "pid"]\n'
+        "samples = 2\n[set]\nduration = 0.5\n"
+        '[vary."payload.mass"]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.5\n',
+        encoding="utf-8",
+    )
+    out = tmp_path / "o"
+    argv = [str(campaign), "--trials", "10", "--samples", "1", "--out", str(out)]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    proc = subprocess.Popen(
+        [*CLI, "study", "compare-tuned", *argv], env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    doc: dict[str, Any] | None = None
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            doc = read_manifest(out)
+        except ValueError:  # a manifest being replaced: read it again
+            doc = None
+        if doc is not None and doc.get("tuned"):
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert doc is not None and list(doc["tuned"]) == ["se3"], doc
+    journal = (out / "tune-se3" / "journal.log").read_bytes()
+    code, text, err = run_cli(capsys, "study", "compare-tuned", *argv, "--resume")
+    assert (code, err) == (0, "")
+    assert "1 controllers tuned now (1 tuned before)" in text
+    assert (out / "tune-se3" / "journal.log").read_bytes() == journal
+    final = read_manifest(out)
+    assert final is not None and final["status"] == "complete"
+    assert final["tuned"]["se3"] == doc["tuned"]["se3"]
