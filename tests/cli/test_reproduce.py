@@ -249,6 +249,13 @@ def test_claims_text_without_robustness() -> None:
         'The baseline "[23]" is our reconstruction (SPEC §5b).',
     ]
     assert cli_reproduce._verdict(True) == "holds" and cli_reproduce._secs(0.0) == "0 s"
+    claim = {"metric": "position_rmse", "samples": 12, "difference": 0.0063, "ci": [0.0038, 0.0084],
+             "verdict": "reversed"}  # fmt: skip
+    fair = {**doc, "fair": {"campaign": "sensed-fair", "claim": claim}}
+    assert cli_reproduce._claims_text(fair).split("\n")[-2] == (
+        "Fairly tuned, with sensing (sensed-fair, 12 samples): proposed better than baseline in "
+        "position_rmse: reversed (proposed − baseline +0.0063 [+0.0038, +0.0084])"
+    )
 
 
 @pytest.mark.subprocess

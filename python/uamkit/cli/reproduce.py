@@ -122,5 +122,14 @@ def _claims_text(doc: Mapping[str, Any]) -> str:
             f"{_verdict(c['holds'])} (settling: proposed {_secs(c['proposed'])}, "
             f"baseline {_secs(c['baseline'])})"
         )
+    claim = (doc.get("fair") or {}).get("claim")
+    if claim is not None:
+        d, (lo, hi) = claim["difference"], claim["ci"]
+        numbers = "" if d is None else f" (proposed − baseline {d:+.4g} [{lo:+.4g}, {hi:+.4g}])"
+        lines.append(
+            f"Fairly tuned, with sensing ({doc['fair']['campaign']}, {claim['samples']} "
+            f"samples): proposed better than baseline in {claim['metric']}: "
+            f"{claim['verdict']}{numbers}"
+        )
     lines.append('The baseline "[23]" is our reconstruction (SPEC §5b).')
     return "\n".join(lines)
