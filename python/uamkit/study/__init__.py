@@ -19,7 +19,10 @@ layer :mod:`uamkit.runs` (sampling: Monte Carlo, Latin hypercube, Sobol, the sam
 for every controller; the Rust batch; metric columns; backends ``local`` and ``dask``),
 :mod:`~uamkit.study.storage` (the
 Parquet dataset and its manifest, resume), :mod:`~uamkit.study.report` (success rates,
-distributions, paired differences, worst samples, sensitivity).
+distributions, paired differences, worst samples, sensitivity),
+:mod:`~uamkit.study.ablation` (a campaign once per sensor configuration:
+``uamkit study ablation``). Tuning every controller of a campaign before comparing them
+(``uamkit study compare-tuned``) is :mod:`uamkit.tune.compare`, which builds on both.
 """
 
 from __future__ import annotations
