@@ -107,7 +107,13 @@ def test_the_model_description_declares_both_interfaces(plant: str) -> None:
     assert validate_fmu(plant) == []
     md = read_model_description(plant, validate=True)
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "uamkit_plant"
-    assert md.numberOfEventIndicators == 0
+    # the rotor saturation switches: per rotor rotor[i] - min and max - rotor[i]
+    assert md.numberOfEventIndicators == 8
+    names = [f"rotor_margin_{b}[{i}]" for i in (1, 2, 3, 4) for b in ("min", "max")]
+    if md.fmiVersion.startswith("3"):
+        assert [u.variable.name for u in md.eventIndicators] == names
+    else:
+        assert {*names} <= {v.name for v in md.modelVariables}
     assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in STATE]
     assert [d.variable.derivative.name for d in md.derivatives] == STATE
     # der(X) depends on V alone, der(q) on q and omega; der(V) on the inputs too
@@ -150,3 +156,32 @@ def test_euler_converges_at_first_order(plant: str) -> None:
     e1, e2 = errors
     print(f"Euler: max |X - native| {e1:.3e} (1 ms), {e2:.3e} (0.5 ms), ratio {ratio:.3f}")
     assert 1.8 < ratio < 2.2
+
+
+def test_rotor_saturation_applies_at_the_events(plant: str) -> None:
+    """Rotor mode, level and at rest with the arm fixed: 5 N per rotor, then from 0.5 s
+    12 N per rotor, clamped to rotor_thrust_max = 10 N at the event. The vertical flight
+    is the analytic one of the clamped thrust (a = T/M - g, piecewise constant), the
+    accelerometer reads the clamped thrust, the indicator max - rotor is negative."""
+    rotors = [f"rotor[{i}]" for i in (1, 2, 3, 4)]
+    rows = np.zeros(4, dtype=[("time", np.float64)] + [(k, np.float64) for k in rotors])
+    rows["time"] = [0.0, 0.5, 0.5, 1.0]
+    for k in rotors:
+        rows[k] = [5.0, 5.0, 12.0, 12.0]
+    out = simulate_fmu(
+        plant,
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=1e-10,
+        stop_time=1.0,
+        start_values={"actuators": 2, "joint_trajectory": 2, "rotor_thrust_max": 10.0},
+        input=rows,
+        output=["X[3]", "acc_m[3]", "mass", "rotor_margin_max[1]"],
+        output_interval=0.01,
+    )
+    m, g = out["mass"][0], 9.81
+    a1, a2 = 4 * 5.0 / m - g, 4 * 10.0 / m - g
+    z = 0.5 * a1 * 0.5**2 + a1 * 0.5 * 0.5 + 0.5 * a2 * 0.5**2
+    assert out["X[3]"][-1] == pytest.approx(z, abs=1e-7)
+    assert out["acc_m[3]"][-1] == pytest.approx(40.0 / m, rel=1e-12)
+    assert out["rotor_margin_max[1]"][-1] == -2.0

@@ -201,9 +201,10 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
     let table = kind.table();
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     out.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  {}\n  guid=\"{}\"\n  numberOfEventIndicators=\"0\">\n",
+        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  {}\n  guid=\"{}\"\n  numberOfEventIndicators=\"{}\">\n",
         header(kind),
-        table.token
+        table.token,
+        crate::me::indicators(kind).len()
     ));
     if kind == ModelKind::Plant {
         out.push_str(&format!(
@@ -271,6 +272,15 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         out.push_str(&format!(
             " derivative=\"{}\"/>\n    </ScalarVariable>\n",
             d.state_vr + 1
+        ));
+    }
+    for z in crate::me::indicators(kind) {
+        out.push_str(&format!(
+            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real unit=\"N\"/>\n    </ScalarVariable>\n",
+            z.vr + 1,
+            xml_escape(&z.name),
+            z.vr,
+            xml_escape(&z.description),
         ));
     }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
@@ -388,6 +398,14 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
             d.state_vr
         ));
     }
+    for z in crate::me::indicators(kind) {
+        out.push_str(&format!(
+            "    <Float64 name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\" unit=\"N\"/>\n",
+            xml_escape(&z.name),
+            z.vr,
+            xml_escape(&z.description),
+        ));
+    }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     for v in outputs(table) {
         out.push_str(&format!(
@@ -415,6 +433,13 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         out.push_str(&format!(
             "    <InitialUnknown valueReference=\"{}\"/>\n",
             d.vr
+        ));
+    }
+    for z in crate::me::indicators(kind) {
+        out.push_str(&format!(
+            "    <EventIndicator valueReference=\"{}\" dependencies=\"{}\"/>\n",
+            z.vr,
+            join(&z.dependencies)
         ));
     }
     out.push_str("  </ModelStructure>\n</fmiModelDescription>\n");

@@ -560,13 +560,8 @@ me_getter!(
     me_get_nominals
 );
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetEventIndicators(c: *mut c_void, _z: *mut f64, ni: usize) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `z` is not
-    // read or written (the model has no event indicators, `ni` must be 0).
-    unsafe {
-        guard(c, "fmi2GetEventIndicators", GET_STATES, |inst| {
-            inst.me_get_event_indicators("fmi2GetEventIndicators", ni)
-        })
-    }
-}
+me_getter!(
+    fmi2GetEventIndicators,
+    "eventIndicators",
+    me_get_event_indicators
+);

@@ -662,16 +662,11 @@ me_getter3!(
     me_get_nominals
 );
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetEventIndicators(c: *mut c_void, _z: *mut f64, ni: usize) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances; `z` is never read or written (the
-    // model has no event indicators, `ni` must be 0).
-    unsafe {
-        me_call(c, "fmi3GetEventIndicators", ME_GET, |inst| {
-            inst.me_get_event_indicators("fmi3GetEventIndicators", ni)
-        })
-    }
-}
+me_getter3!(
+    fmi3GetEventIndicators,
+    "eventIndicators",
+    me_get_event_indicators
+);
 
 /// Generates `fmi3GetNumberOf...`: writes `$n` to the host's counter.
 macro_rules! me_count3 {
@@ -695,4 +690,4 @@ macro_rules! me_count3 {
 }
 
 me_count3!(fmi3GetNumberOfContinuousStates, crate::me::NX);
-me_count3!(fmi3GetNumberOfEventIndicators, 0);
+me_count3!(fmi3GetNumberOfEventIndicators, crate::me::NZ);

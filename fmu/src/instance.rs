@@ -510,7 +510,7 @@ impl Instance {
     pub fn get(&mut self, fname: &str, vrs: &[u32], kind: Kind, out: &mut [f64]) -> Status {
         if vrs
             .iter()
-            .any(|vr| crate::vars::is_derivative(self.kind, *vr))
+            .any(|vr| crate::vars::is_me_variable(self.kind, *vr))
         {
             return self.me_get_with_derivatives(fname, vrs, kind, out);
         }

@@ -6,10 +6,13 @@
 //! (X, V in m, m/s, W; q = (w, x, y, z); Ω in rad/s, B), their derivatives the core's
 //! plant derivative (see [`crate::model::PlantRun::me_derivative`]); the time events are
 //! the events the Co-Simulation grid splits at (payload grasp, disturbance steps and
-//! sample knots). No event indicators: the prescribed arm has no state events.
+//! sample knots); the state events are the rotor saturation switches of the rotor mode
+//! (8 event indicators, see [`crate::model::PlantRun::me_indicators`]). The prescribed
+//! arm has no joint-limit contact (that arrives with the actuated arm of SPEC §11, not
+//! in the FMU yet).
 
 use crate::instance::{Instance, Phase, Run, Status};
-pub use crate::vars::{is_derivative, NX};
+pub use crate::vars::{is_derivative, is_me_variable, NX, NZ};
 
 /// Nominal values of the continuous states (all 1: positions of metres, velocities of
 /// m/s, a unit quaternion and rates of rad/s; the paper's flights stay within a few of
@@ -56,7 +59,8 @@ impl Instance {
         } else {
             Err(self.error(&format!(
                 "{fname}: {what} = {n}, but this model has {expected} (the plant's {NX} \
-                 continuous states X, V, q, omega; no event indicators)"
+                 continuous states X, V, q, omega; {NZ} event indicators, the rotor \
+                 saturation switches)"
             )))
         }
     }
@@ -171,13 +175,20 @@ impl Instance {
         Status::Ok
     }
 
-    /// `GetEventIndicators`: the plant has none (`ni` must be 0).
-    pub fn me_get_event_indicators(&mut self, fname: &str, ni: usize) -> Status {
-        match self
+    /// `GetEventIndicators` into `z` (8 values, see
+    /// [`crate::model::PlantRun::me_indicators`]).
+    pub fn me_get_event_indicators(&mut self, fname: &str, z: &mut [f64]) -> Status {
+        if let Err(s) = self
             .me_only(fname)
-            .and_then(|_| self.me_count(fname, "ni", ni, 0))
+            .and_then(|_| self.me_count(fname, "ni", z.len(), NZ))
         {
-            Ok(()) => Status::Ok,
+            return s;
+        }
+        match self.with_plant(fname, |p, _, values| p.me_indicators(values)) {
+            Ok(y) => {
+                z.copy_from_slice(&y);
+                Status::Ok
+            }
             Err(s) => s,
         }
     }
@@ -191,12 +202,12 @@ impl Instance {
         Status::Ok
     }
 
-    /// `NewDiscreteStates` (Event Mode): handles the events at the current time and
-    /// reports the next one.
+    /// `NewDiscreteStates` (Event Mode): handles the time events at the current time,
+    /// chooses the rotor saturation from the inputs and reports the next time event.
     pub fn me_new_discrete_states(&mut self, fname: &str) -> Result<EventInfo, Status> {
         self.me_only(fname)?;
         let t = self.time;
-        let next = self.with_plant(fname, |p, _, _| Ok(p.me_event_update(t)))?;
+        let next = self.with_plant(fname, |p, _, values| Ok(p.me_event_update(t, values)))?;
         self.log(
             Status::Ok,
             &format!("{fname}: event at t = {t} s; next time event: {next:?}"),
@@ -312,9 +323,55 @@ pub fn derivatives(kind: crate::vars::ModelKind) -> Vec<Derivative> {
     out
 }
 
+/// One event indicator variable of the model description (`rotor_margin_min[1]`, …):
+/// like the derivatives not in the variable table, its value reference after theirs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Indicator {
+    /// `rotor_margin_min[i]` (`rotor[i] - rotor_thrust_min`) or `rotor_margin_max[i]`
+    /// (`rotor_thrust_max - rotor[i]`).
+    pub name: String,
+    /// Its value reference.
+    pub vr: u32,
+    /// Description.
+    pub description: String,
+    /// The value references it depends on (the rotor input).
+    pub dependencies: Vec<u32>,
+}
+
+/// The event indicator variables of `kind` (empty unless the plant), in the order of
+/// [`crate::model::PlantRun::me_indicators`].
+pub fn indicators(kind: crate::vars::ModelKind) -> Vec<Indicator> {
+    if kind != crate::vars::ModelKind::Plant {
+        return Vec::new();
+    }
+    let table = kind.table();
+    let base = (table.vars.len() + NX) as u32;
+    let rotors = table.vrs_of(&["rotor"]);
+    let mut out = Vec::with_capacity(NZ);
+    for (i, rotor) in rotors.iter().enumerate() {
+        for (bound, what) in [
+            ("min", "rotor[{i}] - rotor_thrust_min"),
+            ("max", "rotor_thrust_max - rotor[{i}]"),
+        ] {
+            let what = what.replace("{i}", &(i + 1).to_string());
+            out.push(Indicator {
+                name: format!("rotor_margin_{bound}[{}]", i + 1),
+                vr: base + out.len() as u32,
+                description: format!(
+                    "Event indicator (Model Exchange): {what}, N; its sign changes where the \
+                     rotor saturation switches (rotor mode; 1 with ideal actuators)"
+                ),
+                dependencies: vec![*rotor],
+            });
+        }
+    }
+    out
+}
+
 impl Instance {
-    /// `GetReal` of value references among which are derivative variables: those from
-    /// the derivative at the current time, the others as every get.
+    /// `GetReal` of value references among which are derivative or event indicator
+    /// variables: those from the derivative (the indicators) at the current time, the
+    /// others as every get.
     pub fn me_get_with_derivatives(
         &mut self,
         fname: &str,
@@ -323,14 +380,25 @@ impl Instance {
         out: &mut [f64],
     ) -> Status {
         if kind != crate::vars::Kind::Real {
-            let vr = vrs.iter().find(|vr| is_derivative(self.kind, **vr));
+            let vr = vrs.iter().find(|vr| is_me_variable(self.kind, **vr));
             return self.error(&format!(
-                "{fname}: value reference {} is a derivative, a Real variable, not a {kind:?} one",
+                "{fname}: value reference {} is a derivative or an event indicator, a Real \
+                 variable, not a {kind:?} one",
                 vr.copied().unwrap_or_default()
             ));
         }
+        let n = self.table().vars.len();
+        let mut z = [0.0; NZ];
+        if vrs.iter().any(|vr| *vr as usize >= n + NX) {
+            match self.with_plant(fname, |p, _, values| p.me_indicators(values)) {
+                Ok(y) => z = y,
+                Err(s) => return s,
+            }
+        }
         let mut dx = [0.0; NX];
-        if self.me {
+        if !vrs.iter().any(|vr| is_derivative(self.kind, *vr)) {
+            // only indicators
+        } else if self.me {
             let s = self.me_get_derivatives(fname, &mut dx);
             if s != Status::Ok {
                 return s;
@@ -342,10 +410,11 @@ impl Instance {
                 Err(s) => return s,
             }
         }
-        let n = self.table().vars.len();
         for (o, vr) in out.iter_mut().zip(vrs) {
             if is_derivative(self.kind, *vr) {
                 *o = dx[*vr as usize - n];
+            } else if is_me_variable(self.kind, *vr) {
+                *o = z[*vr as usize - n - NX];
             } else {
                 let s = self.get(fname, &[*vr], kind, std::slice::from_mut(o));
                 if s != Status::Ok {

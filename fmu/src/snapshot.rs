@@ -379,6 +379,9 @@ impl Instance {
         }
         if let Run::Plant(p) = &mut run {
             p.me_sync(s.time);
+            if self.me {
+                p.me_choose_saturation(&s.values);
+            }
         }
         self.phase = s.phase;
         self.time = s.time;

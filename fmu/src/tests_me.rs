@@ -7,7 +7,7 @@ use uamkit_core::math::Vec3;
 use uamkit_core::plant::{Input, Payload, Plant, PlantConfig, State};
 
 use crate::fmi2::*;
-use crate::me::{derivatives, NX};
+use crate::me::{derivatives, indicators, NX, NZ};
 use crate::vars::ModelKind;
 
 const OK: c_int = 0;
@@ -57,7 +57,8 @@ struct Me {
 }
 
 impl Me {
-    /// Instantiated, `reals` set, initialized: in Event Mode at t = 0.
+    /// Instantiated, `reals` set (`actuators` as its integer), initialized: in Event
+    /// Mode at t = 0.
     fn new(reals: &[(&str, f64)]) -> Me {
         let c = instantiate(ModelKind::Plant, 0);
         assert!(!c.is_null());
@@ -68,7 +69,14 @@ impl Me {
             assert_eq!(fmi2EnterInitializationMode(c), OK);
         }
         for (n, x) in reals {
-            assert_eq!(me.set(n, *x), OK, "{n}");
+            let st = if *n == "actuators" {
+                let (r, i) = ([vr(n)], [*x as c_int]);
+                // SAFETY: arrays of length 1.
+                unsafe { fmi2SetInteger(c, r.as_ptr(), 1, i.as_ptr()) }
+            } else {
+                me.set(n, *x)
+            };
+            assert_eq!(st, OK, "{n}");
         }
         // SAFETY: live instance.
         assert_eq!(unsafe { fmi2ExitInitializationMode(c) }, OK);
@@ -129,6 +137,16 @@ impl Me {
             OK
         );
         x
+    }
+
+    fn indicators(&self) -> [f64; NZ] {
+        let mut z = [0.0; NZ];
+        // SAFETY: 8 writable values.
+        assert_eq!(
+            unsafe { fmi2GetEventIndicators(self.c, z.as_mut_ptr(), NZ) },
+            OK
+        );
+        z
     }
 
     fn set_states(&self, x: &[f64; NX]) -> c_int {
@@ -323,10 +341,73 @@ fn states_round_trip_and_completed_steps_renormalise_the_quaternion() {
     // SAFETY: 13 writable values.
     let st = unsafe { fmi2GetNominalsOfContinuousStates(me.c, nominal.as_mut_ptr(), NX) };
     assert_eq!((st, nominal), (OK, [1.0; NX]));
-    // SAFETY: no indicator is written with ni = 0.
+    // ideal actuators: the indicators never change sign
+    assert_eq!(me.indicators(), [1.0; NZ]);
+}
+
+#[test]
+fn rotor_saturation_switches_at_the_state_events_the_indicators_locate() {
+    // rotor mode, thrust limits [1, 9] N
+    let me = Me::new(&[
+        ("actuators", 2.0),
+        ("rotor_thrust_min", 1.0),
+        ("rotor_thrust_max", 9.0),
+    ]);
+    let rotors = |r: [f64; 4]| {
+        for (i, x) in r.iter().enumerate() {
+            assert_eq!(me.set(&format!("rotor[{}]", i + 1), *x), OK);
+        }
+    };
+    // V̇_z of the hovering vehicle at rest for a total thrust (level: V̇_z = T/m - g).
+    let vz_dot = |me: &Me| me.derivatives()[5];
+    rotors([5.0, 5.0, 5.0, 5.0]);
+    me.event_update();
+    me.continuous();
+    let free = vz_dot(&me);
+    assert_eq!(me.indicators(), [4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0]);
+    // In Continuous-Time Mode rotor 1 passes its maximum: the indicator changes sign,
+    // the thrust still follows the free mode (smooth for the integrator) ...
+    rotors([10.0, 5.0, 5.0, 0.5]);
+    let z = me.indicators();
+    assert_eq!(z, [9.0, -1.0, 4.0, 4.0, 4.0, 4.0, -0.5, 8.5]);
+    let unclamped = vz_dot(&me);
+    // ... and switches at the event: rotor 1 held at 9 N, rotor 4 at 1 N
+    me.event_mode();
+    me.event_update();
+    me.continuous();
+    let clamped = vz_dot(&me);
+    // total thrust: free 20 N, unclamped 20.5 N, clamped 9 + 5 + 5 + 1 = 20 N
+    let per_newton = (unclamped - free) / 0.5;
+    assert!(per_newton > 0.0);
+    assert!((clamped - free).abs() < 1e-12, "{clamped} vs {free}");
+    // the indicators keep their sign while saturated; back inside, free again at the
+    // next event
+    assert_eq!(me.indicators(), z);
+    rotors([7.0, 5.0, 5.0, 3.0]);
+    assert!(
+        (vz_dot(&me) - free).abs() < 1e-12,
+        "still saturated: 9 + 5 + 5 + 1"
+    );
+    me.event_mode();
+    me.event_update();
+    me.continuous();
+    assert!((vz_dot(&me) - free).abs() < 1e-12, "7 + 5 + 5 + 3 = 20 N");
+    rotors([7.5, 5.0, 5.0, 3.0]);
+    assert!((vz_dot(&me) - free - per_newton * 0.5).abs() < 1e-9);
+    // the indicators are gettable by value reference too
+    let vrs: Vec<u32> = indicators(ModelKind::Plant).iter().map(|z| z.vr).collect();
+    assert_eq!(me.get_vrs(&vrs), me.indicators().to_vec());
     assert_eq!(
-        unsafe { fmi2GetEventIndicators(me.c, std::ptr::null_mut(), 0) },
-        OK
+        indicators(ModelKind::Plant)
+            .iter()
+            .map(|z| z.name.as_str())
+            .take(3)
+            .collect::<Vec<_>>(),
+        [
+            "rotor_margin_min[1]",
+            "rotor_margin_max[1]",
+            "rotor_margin_min[2]"
+        ]
     );
 }
 
@@ -501,7 +582,7 @@ fn fmi3_model_exchange_gives_the_fmi2_derivatives_and_events() {
         assert_eq!(fmi3GetNumberOfContinuousStates(c, &mut n), OK);
         assert_eq!(n, NX);
         assert_eq!(fmi3GetNumberOfEventIndicators(c, &mut n), OK);
-        assert_eq!(n, 0);
+        assert_eq!(n, NZ);
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
         for (name, v) in params() {
             let r = [vr(name)];
@@ -558,7 +639,10 @@ fn fmi3_model_exchange_gives_the_fmi2_derivatives_and_events() {
         assert_eq!(fmi3GetContinuousStates(c, x.as_mut_ptr(), NX), OK);
         let norm: f64 = x[6..10].iter().map(|v| v * v).sum::<f64>().sqrt();
         assert!((norm - 1.0).abs() < 1e-15);
-        assert_eq!(fmi3GetEventIndicators(c, std::ptr::null_mut(), 0), OK);
+        let mut z = [0.0; NZ];
+        assert_eq!(fmi3GetEventIndicators(c, z.as_mut_ptr(), NZ), OK);
+        assert_eq!(z, [1.0; NZ]);
+        assert_eq!(fmi3GetEventIndicators(c, z.as_mut_ptr(), 0), ERROR);
         assert_eq!(
             fmi3GetContinuousStateDerivatives(c, dx.as_mut_ptr(), 3),
             ERROR

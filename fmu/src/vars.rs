@@ -1031,10 +1031,20 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 /// Number of continuous states of the plant.
 pub const NX: usize = 13;
 
+/// Number of event indicators of the plant (see [`crate::model::plant::NZ`]).
+pub const NZ: usize = crate::model::plant::NZ;
+
 /// Whether `vr` is a derivative variable of `kind` (see [`crate::me::derivatives`]).
 pub fn is_derivative(kind: ModelKind, vr: u32) -> bool {
     let n = kind.table().vars.len();
     kind == ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX
+}
+
+/// Whether `vr` is a Model Exchange variable of `kind` beyond the table: a derivative
+/// or an event indicator (see [`crate::me::derivatives`], [`crate::me::indicators`]).
+pub fn is_me_variable(kind: ModelKind, vr: u32) -> bool {
+    let n = kind.table().vars.len();
+    kind == ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX + NZ
 }
 
 #[cfg(test)]

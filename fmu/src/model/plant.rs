@@ -422,7 +422,17 @@ pub struct PlantRun {
     /// Model Exchange: the index of the first event (of the stepper's) not yet handled
     /// in Event Mode.
     me_event: usize,
+    /// Model Exchange, rotor mode: the saturation of each rotor chosen at the last event
+    /// (-1 at `rotor_thrust_min`, +1 at `rotor_thrust_max`, 0 free). Between events the
+    /// thrust follows this mode, not the clamp, so that the derivative is smooth in
+    /// Continuous-Time Mode and the switch happens at the state event the indicators
+    /// locate. None (before the first event, and in Co-Simulation): the clamp.
+    me_saturation: Option<[i8; 4]>,
 }
+
+/// Number of event indicators of the plant: per rotor `rotor[i] - rotor_thrust_min` and
+/// `rotor_thrust_max - rotor[i]` (N), the saturation switches of the rotor mode.
+pub const NZ: usize = 8;
 
 /// Model Exchange: a time within this tolerance (relative, at least absolute for
 /// `|t| < 1` s) after an event is at the event (hosts compute event times in floating
@@ -570,6 +580,7 @@ impl PlantRun {
                 accel: Vec3::zeros(),
             },
             me_event: 0,
+            me_saturation: None,
         };
         run.me_sync(start);
         let held = HeldLoads {
@@ -680,7 +691,13 @@ impl PlantRun {
                 check("rotor", l.rotor, 4)?;
                 let mut t = [0.0; 4];
                 for i in 0..4 {
-                    t[i] = values[l.rotor + i].clamp(*lo, *hi);
+                    let r = values[l.rotor + i];
+                    t[i] = match self.me_saturation.map(|m| m[i]) {
+                        None => r.clamp(*lo, *hi),
+                        Some(-1) => *lo,
+                        Some(1) => *hi,
+                        Some(_) => r,
+                    };
                 }
                 mixer.wrench_of(&t)
             }
@@ -851,17 +868,58 @@ impl PlantRun {
         Ok(())
     }
 
-    /// Model Exchange, Event Mode at the host's time `t` (s): every event at or before
-    /// `t` (within [`ME_EVENT_TOL`]) is handled from now on; returns the next time event
-    /// (the payload grasp, a disturbance step or sample knot: the events the
-    /// Co-Simulation grid splits at), None when there is none.
-    pub fn me_event_update(&mut self, t: f64) -> Option<f64> {
+    /// Model Exchange, Event Mode at the host's time `t` (s) with the inputs in `values`:
+    /// every time event at or before `t` (within [`ME_EVENT_TOL`]) is handled from now
+    /// on, and the rotor saturation is chosen anew from the inputs (the state events of
+    /// [`PlantRun::me_indicators`]); returns the next time event (the payload grasp, a
+    /// disturbance step or sample knot: the events the Co-Simulation grid splits at),
+    /// None when there is none.
+    pub fn me_event_update(&mut self, t: f64, values: &[f64]) -> Option<f64> {
         let times = self.stepper.events().times();
         let tol = ME_EVENT_TOL * t.abs().max(1.0);
         while times.get(self.me_event).is_some_and(|e| *e <= t + tol) {
             self.me_event += 1;
         }
-        times.get(self.me_event).copied()
+        let next = times.get(self.me_event).copied();
+        self.me_choose_saturation(values);
+        next
+    }
+
+    /// Model Exchange: the rotor saturation the rotor inputs in `values` select (at an
+    /// event; for a restored FMU state of a Model Exchange instance).
+    pub fn me_choose_saturation(&mut self, values: &[f64]) {
+        if let Some((_, lo, hi)) = &self.rotors {
+            let r = &values[self.lay.rotor..self.lay.rotor + 4];
+            self.me_saturation = Some(std::array::from_fn(|i| {
+                if r[i] < *lo {
+                    -1
+                } else if r[i] > *hi {
+                    1
+                } else {
+                    0
+                }
+            }));
+        }
+    }
+
+    /// Model Exchange: the [`NZ`] event indicators for the inputs in `values`: per rotor
+    /// `rotor[i] - rotor_thrust_min` and `rotor_thrust_max - rotor[i]` (N; a sign change
+    /// is a saturation switch). With ideal actuators (`actuators = ideal`) the model
+    /// never switches: all 1.
+    pub fn me_indicators(&self, values: &[f64]) -> Result<[f64; NZ], String> {
+        let Some((_, lo, hi)) = &self.rotors else {
+            return Ok([1.0; NZ]);
+        };
+        let mut z = [0.0; NZ];
+        for i in 0..4 {
+            let r = values[self.lay.rotor + i];
+            if !r.is_finite() {
+                return Err(format!("input `rotor[{}]` is not finite ({r})", i + 1));
+            }
+            z[2 * i] = r - lo;
+            z[2 * i + 1] = hi - r;
+        }
+        Ok(z)
     }
 
     /// Model Exchange: forgets which events were handled and handles those strictly
