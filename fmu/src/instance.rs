@@ -234,6 +234,22 @@ pub struct Instance {
     /// Boxed: the box addresses are the handles and must not move.
     #[allow(clippy::vec_box)]
     states: Vec<Box<Vec<u8>>>,
+    /// How current the plant's outputs in `values` are: a Co-Simulation step leaves them
+    /// [`Fresh::Stale`] and a get writes those it needs (the measured outputs cost one
+    /// more plant derivative with sensing off); every other change keeps them current.
+    pub fresh: Fresh,
+}
+
+/// How current the Co-Simulation plant's outputs in [`Instance::values`] are (ordered:
+/// each level includes the one before).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Fresh {
+    /// None written since the last step.
+    Stale,
+    /// Those of the true state (`X` … `mass`), not the measured ones.
+    True,
+    /// All.
+    All,
 }
 
 impl Instance {
@@ -258,6 +274,7 @@ impl Instance {
             last_ok: 0.0,
             last_step: Status::Ok,
             states: Vec::new(),
+            fresh: Fresh::All,
         }
     }
 
@@ -441,6 +458,7 @@ impl Instance {
             return self.error(&format!("{fname}: {e}"));
         }
         self.run = run;
+        self.fresh = Fresh::All;
         self.last_ok = self.time;
         self.phase = if self.me { Phase::Event } else { Phase::Step };
         self.log(
@@ -461,12 +479,40 @@ impl Instance {
         self.terminated_early = false;
         self.last_ok = 0.0;
         self.last_step = Status::Ok;
+        self.fresh = Fresh::All;
         Status::Ok
     }
 
-    /// Makes outputs current before a get (initial values in Instantiated and
-    /// Initialization Mode; the lazy controller evaluation in step mode).
-    fn fresh_outputs(&mut self, fname: &str) -> Result<(), Status> {
+    /// Makes the Co-Simulation plant's outputs current to `need` (written after a step
+    /// only when read).
+    pub(crate) fn settle_outputs(&mut self, need: Fresh) {
+        if self.fresh >= need || self.me {
+            return;
+        }
+        if let Run::Plant(p) = &mut self.run {
+            match need {
+                Fresh::All => p.write_outputs(self.time, &mut self.values),
+                _ => p.write_true_outputs(self.time, &mut self.values),
+            }
+        }
+        self.fresh = need;
+    }
+
+    /// Makes the outputs among `vrs` current before a get (initial values in
+    /// Instantiated and Initialization Mode; the lazy controller evaluation in step
+    /// mode; the plant's outputs of the last step).
+    fn fresh_outputs(&mut self, fname: &str, vrs: &[u32]) -> Result<(), Status> {
+        if let (Run::Plant(p), false) = (&self.run, self.me) {
+            if !matches!(self.phase, Phase::Instantiated | Phase::Initialization) {
+                let need = if vrs.iter().any(|vr| p.is_measured(*vr)) {
+                    Fresh::All
+                } else {
+                    Fresh::True
+                };
+                self.settle_outputs(need);
+                return Ok(());
+            }
+        }
         let result = match self.phase {
             Phase::Instantiated | Phase::Initialization => match self.build_run() {
                 Ok(mut run) => Self::refresh(&mut run, self.start_time, &mut self.values),
@@ -522,7 +568,7 @@ impl Instance {
             .iter()
             .any(|vr| table.vars[*vr as usize].group.causality == Causality::Output)
         {
-            if let Err(s) = self.fresh_outputs(fname) {
+            if let Err(s) = self.fresh_outputs(fname, vrs) {
                 return s;
             }
         }
@@ -684,9 +730,8 @@ impl Instance {
         match result {
             Ok(()) => {
                 self.time = t + h;
-                if let Run::Plant(p) = &mut self.run {
-                    p.write_outputs(self.time, &mut self.values);
-                }
+                // (the plant's outputs: written when read)
+                self.fresh = Fresh::Stale;
                 self.last_ok = self.time;
                 self.last_step = Status::Ok;
                 Status::Ok
@@ -696,6 +741,7 @@ impl Instance {
                 if let Run::Plant(p) = &mut self.run {
                     p.write_outputs(self.time, &mut self.values);
                 }
+                self.fresh = Fresh::All;
                 self.last_ok = t_ok;
                 self.last_step = Status::Discard;
                 self.terminated_early = true;
@@ -716,6 +762,7 @@ impl Instance {
                 return Err(self.error(SENSING_STATE));
             }
         }
+        self.settle_outputs(Fresh::All);
         let bytes = self.serialize();
         if existing.is_null() {
             self.states.push(Box::new(bytes));

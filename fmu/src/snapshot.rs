@@ -392,6 +392,7 @@ impl Instance {
         self.last_step = s.last_step;
         self.values = s.values;
         self.run = run;
+        self.fresh = crate::instance::Fresh::All;
         Ok(())
     }
 

@@ -419,6 +419,12 @@ pub struct PlantRun {
     /// The last reading (the measured outputs): the sensors' at the last sub-step's end,
     /// or without sensors the true state and specific force there.
     reading: Reading,
+    /// Without sensors: the reading at the end of the last step not taken yet — its time
+    /// and the input and loads of its last sub-step. The true reading needs one more
+    /// plant derivative (the specific force), so it is taken only when a measured output
+    /// is read ([`PlantRun::settle_reading`]); the state has not moved since, so the
+    /// numbers are those of reading it at once.
+    pending: Option<(f64, Input, HeldLoads)>,
     /// Model Exchange: the index of the first event (of the stepper's) not yet handled
     /// in Event Mode.
     me_event: usize,
@@ -581,6 +587,7 @@ impl PlantRun {
             },
             me_event: 0,
             me_saturation: None,
+            pending: None,
         };
         run.me_sync(start);
         let held = HeldLoads {
@@ -643,8 +650,42 @@ impl PlantRun {
         self.h
     }
 
-    /// Writes the outputs for time `t` into `values`.
+    /// Takes the pending reading (sensing off: the truth at the end of the last step).
+    /// Infallible: without sensors the reading is the plant derivative, which never
+    /// fails.
+    pub fn settle_reading(&mut self) {
+        if let Some((t, u, held)) = self.pending.take() {
+            let r = self.sense(t, &u, held);
+            debug_assert!(r.is_ok(), "the true reading cannot fail: {r:?}");
+        }
+    }
+
+    /// Whether `vr` is a measured output (`X_m`, `V_m`, `q_m`, `omega_m`, `acc_m`: the
+    /// reading).
+    pub fn is_measured(&self, vr: u32) -> bool {
+        let l = self.lay;
+        let vr = vr as usize;
+        [
+            (l.x_m, 3),
+            (l.v_m, 3),
+            (l.q_m, 4),
+            (l.omega_m, 3),
+            (l.acc_m, 3),
+        ]
+        .iter()
+        .any(|(at, n)| (*at..at + n).contains(&vr))
+    }
+
+    /// Writes the outputs for time `t` into `values` (the reading taken first).
     pub fn write_outputs(&mut self, t: f64, values: &mut [f64]) {
+        self.settle_reading();
+        self.write_true_outputs(t, values);
+        self.write_reading(values);
+    }
+
+    /// Writes the outputs of the true state for time `t` into `values` (`X`, `V`, `q`,
+    /// `euler`, `omega`, `cog`, `mass`).
+    pub fn write_true_outputs(&mut self, t: f64, values: &mut [f64]) {
         let l = self.lay;
         let s = *self.stepper.state();
         put3(values, l.x, &s.x);
@@ -658,6 +699,11 @@ impl PlantRun {
         let mp = plant.mass_properties(t, held);
         put3(values, l.cog, &mp.cog);
         values[l.mass] = mp.mass;
+    }
+
+    /// Writes the measured outputs of the last reading into `values`.
+    fn write_reading(&self, values: &mut [f64]) {
+        let l = self.lay;
         let m = &self.reading.measured;
         put3(values, l.x_m, &m.x);
         put3(values, l.v_m, &m.v);
@@ -762,9 +808,10 @@ impl PlantRun {
             };
             if stepped.is_err() && self.sensors.is_none() && j > 0 {
                 // Without sensors the reading is the truth at the state kept (`t`, the
-                // end of the last good sub-step, with its input); should that fail too,
-                // the reading of the last communication point stays.
-                let _ = self.sense(t, &u, loads);
+                // end of the last good sub-step, with its input); the plant derivative
+                // behind it cannot fail. (At j = 0 the state kept is the communication
+                // point's and so is the pending reading.)
+                self.pending = Some((t, u, loads));
             }
             match stepped {
                 Ok(()) => {}
@@ -790,11 +837,13 @@ impl PlantRun {
                     })
                 }
             }
-            if self.sensors.is_some() || j + 1 == grid.count() {
+            if self.sensors.is_some() {
                 self.sense(next, &u, loads).map_err(|e| Stop {
                     t_ok: next,
                     reason: format!("the sensor reading at t = {next} s failed: {e}"),
                 })?;
+            } else if j + 1 == grid.count() {
+                self.pending = Some((next, u, loads));
             }
         }
         Ok(())
@@ -955,6 +1004,7 @@ impl PlantRun {
     /// in `values` (of a saved state), so that the outputs after an early stop in the next step's first
     /// sub-step are the saved ones.
     pub fn set_reading(&mut self, t: f64, values: &[f64]) {
+        self.pending = None;
         let l = self.lay;
         let q = &values[l.q_m..l.q_m + 4];
         let s = State {
