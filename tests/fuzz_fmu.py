@@ -12,7 +12,13 @@ tracks the FMI state machine from the returned statuses and checks that
 - a call not allowed in the current state returns Error and logs "illegal call sequence",
 - unsupported functions return Error and log why,
 - every Error is explained through the host's logger,
-- a successful doStep advances ``time`` by the step.
+- a successful doStep advances ``time`` by the step,
+- Model Exchange (the plant, FMI 2 and 3): the Event / Continuous-Time Mode machine
+  (``EnterEventMode`` only from Continuous-Time Mode, ``NewDiscreteStates`` /
+  ``UpdateDiscreteStates`` only in Event Mode, states set only in Continuous-Time Mode,
+  no ``doStep``), wrong array lengths and NULL arrays refused with a message, a
+  refused ``SetContinuousStates`` changes nothing, reported next event times in the
+  future.
 
 A crash kills the process (the CI test runs this in a subprocess). By hand::
 
@@ -37,7 +43,9 @@ from pathlib import Path
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 MODELS = ("plant", "controller", "trivial", "reference")
 INST, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
-ANY = {INST, N, S, F, T}
+E, CT = "Event", "Continuous"
+ANY = {INST, N, S, F, T, E, CT}
+NX, NZ = 13, 8  # the plant's continuous states and event indicators
 
 NASTY = [0.0, -0.0, 1.0, -1.0, 2.0, 1e-300, -1e-300, 1e300, -1e300, math.nan, math.inf, -math.inf]
 STEPS = [0.001, 0.001, 0.01, 0.0037, 0.0105, 0.25, 0.0, -0.001, math.nan, math.inf, 1e12, 1e-12]
@@ -194,14 +202,46 @@ class Fuzzer:
             "fmi3Reset",
             "fmi3EnterStepMode",
             "fmi3EnterEventMode",
+            "fmi3EnterContinuousTimeMode",
             "fmi3EnterConfigurationMode",
             "fmi3ExitConfigurationMode",
             "fmi3EvaluateDiscreteStates",
         ):
             sig[name] = ([vp], i)
         sig["fmi2SetTime"] = ([vp, d], i)
-        sig["fmi2GetDerivatives"] = ([vp, vp, sz], i)
+        sig["fmi3SetTime"] = ([vp, d], i)
+        sig["fmi3InstantiateModelExchange"] = ([cp, cp, cp, b, b, vp, LOGGER3], vp)
+        sig["fmi2NewDiscreteStates"] = ([vp, vp], i)
+        pb = C.POINTER(C.c_uint8)
+        sig["fmi3UpdateDiscreteStates"] = ([vp, pb, pb, pb, pb, pb, C.POINTER(d)], i)
+        sig["fmi2CompletedIntegratorStep"] = ([vp, i, C.POINTER(i), C.POINTER(i)], i)
+        sig["fmi3CompletedIntegratorStep"] = ([vp, b, pb, pb], i)
+        for pre, names in (
+            (
+                "fmi2",
+                (
+                    "GetDerivatives",
+                    "GetEventIndicators",
+                    "GetContinuousStates",
+                    "SetContinuousStates",
+                    "GetNominalsOfContinuousStates",
+                ),
+            ),
+            (
+                "fmi3",
+                (
+                    "GetContinuousStateDerivatives",
+                    "GetEventIndicators",
+                    "GetContinuousStates",
+                    "SetContinuousStates",
+                    "GetNominalsOfContinuousStates",
+                ),
+            ),
+        ):
+            for n in names:
+                sig[pre + n] = ([vp, vp, sz], i)
         sig["fmi3GetNumberOfContinuousStates"] = ([vp, vp], i)
+        sig["fmi3GetNumberOfEventIndicators"] = ([vp, vp], i)
         for name, (args, res) in sig.items():
             f = getattr(L, name)
             f.argtypes = args
@@ -277,7 +317,10 @@ class Fuzzer:
 
     def sequence(self) -> None:
         self.trace = []
-        if self.rng.random() < 0.5:
+        r = self.rng.random()
+        if r < 0.2:
+            self.sequence_me(self.rng.random() < 0.5)
+        elif r < 0.6:
             self.sequence2()
         else:
             self.sequence3()
@@ -428,7 +471,6 @@ class Fuzzer:
         f = getattr(self.lib, name)
         f.restype = C.c_int
         if name == "fmi2SetTime":
-            f.argtypes = [C.c_void_p, C.c_double]
             st = self.call(name, c, 0.0)
         elif name == "fmi2GetDerivatives":
             st = self.call(name, c, None, C.c_size_t(0))
@@ -495,7 +537,7 @@ class Fuzzer:
             rng.random() < 0.5,
         )
         if fmu_type == 0 and c and valid and name is not None:
-            # Model Exchange (the plant only; its sequences are not fuzzed here)
+            # Model Exchange (the plant only; its sequences in `sequence_me`)
             if model.name != "plant":
                 raise Oracle(f"fmi2Instantiate gave {model.name} a Model Exchange instance")
             L.fmi2FreeInstance(c)
@@ -713,6 +755,219 @@ class Fuzzer:
                 if phase is None:
                     stop = None
         L.fmi3FreeInstance(c)
+
+    # ---- Model Exchange (the plant) -----------------------------------------------
+
+    def _me_instantiate(self, v3: bool) -> int | None:
+        """A plant instance for Model Exchange (or a refused one: wrong token, another
+        model): None when refused (checked to be refused with a message)."""
+        rng = self.rng
+        model, token, valid = self.pick_model()
+        mark = self.log.mark()
+        if v3:
+            c = self.call(
+                "fmi3InstantiateModelExchange",
+                b"fuzzme",
+                token,
+                None,
+                False,
+                rng.random() < 0.5,
+                None,
+                self.logger3,
+            )
+        else:
+            cb = Callbacks2(self.logger2, None, None, None, None)
+            self._me_cb = cb
+            c = self.call(
+                "fmi2Instantiate", b"fuzzme", 0, token, None, C.byref(cb), 0, rng.random() < 0.5
+            )
+        expected = valid and model.name == "plant"
+        if bool(c) != expected:
+            raise Oracle(
+                f"Model Exchange instantiation of {model.name} (token valid: {valid}) gave {c}"
+            )
+        if not c:
+            if not self.log.since(mark):
+                raise Oracle("Model Exchange instantiation refused silently")
+            return None
+        return c
+
+    def _me_array(self, n_ok: int) -> tuple[object, int, bool]:
+        """A host array for a getter/setter of `n_ok` values: (array or None, n, good)."""
+        rng = self.rng
+        r = rng.random()
+        if r < 0.8:
+            n = n_ok
+        elif r < 0.9:
+            n = rng.choice([0, 1, n_ok - 1, n_ok + 1, 1000])
+        else:
+            return None, n_ok, False
+        m = max(n, n_ok, 1)
+        if rng.random() < 0.7:  # a plausible state (a unit quaternion at 6..9)
+            vals = [rng.gauss(0, 0.5) for _ in range(m)]
+            vals[6:10] = [1.0, 0.0, 0.0, 0.0][: max(0, min(4, m - 6))]
+        else:
+            vals = [rng.choice(NASTY + [rng.gauss(0, 0.5)]) for _ in range(m)]
+        arr = (C.c_double * m)(*vals)
+        return arr, n, n == n_ok
+
+    def sequence_me(self, v3: bool) -> None:
+        """A random Model Exchange call sequence on the plant (FMI 2 or 3)."""
+        rng = self.rng
+        c = self._me_instantiate(v3)
+        if c is None:
+            return
+        c = C.c_void_p(c)
+        pre = "fmi3" if v3 else "fmi2"
+        get_in = {N, E, CT, T}
+        phase = INST
+        t_now = 0.0
+        names_deriv = "GetContinuousStateDerivatives" if v3 else "GetDerivatives"
+        # half of the calls are legal in the current state (the branches below start at
+        # these values of r), so that the sequences reach Continuous-Time Mode
+        legal = {
+            INST: [0.0, 0.89, 0.91],
+            N: [0.1, 0.62, 0.91],
+            E: [0.26, 0.34, 0.42, 0.62, 0.85],
+            CT: [0.18, 0.42, 0.52, 0.62, 0.76, 0.91],
+            T: [0.62, 0.89],
+        }
+        for _ in range(rng.randrange(1, 60)):
+            mark = self.log.mark()
+            r = rng.random()
+            if rng.random() < 0.5:
+                r = rng.choice(legal[phase]) + 0.001
+            if r < 0.1:
+                start = rng.choice([0.0, 0.0, 0.0, 1.0, math.nan])
+                if v3:
+                    fn = "fmi3EnterInitializationMode"
+                    st = self.call(fn, c, False, 0.0, start, False, 0.0)
+                else:
+                    fn = "fmi2SetupExperiment"
+                    st = self.call(fn, c, 0, 0.0, start, 0, 0.0)
+                    if st == OK:
+                        mark = self.log.mark()
+                        fn = "fmi2EnterInitializationMode"
+                        st = self.call(fn, c)
+                good = math.isfinite(start)
+                self.expect(fn, st, {INST}, phase, {OK} if good else {ERROR}, mark)
+                if st == OK:
+                    phase, t_now = N, start
+            elif r < 0.18:
+                fn = f"{pre}ExitInitializationMode"
+                st = self.call(fn, c)
+                self.expect(fn, st, {N}, phase, {OK, ERROR}, mark)
+                if st == OK:
+                    phase = E
+            elif r < 0.26:
+                fn = f"{pre}EnterEventMode"
+                st = self.call(fn, c)
+                self.expect(fn, st, {CT}, phase, {OK}, mark)
+                if st == OK:
+                    phase = E
+            elif r < 0.34:
+                null = rng.random() < 0.05
+                nxt = C.c_double(-1.0)
+                if v3:
+                    fl = [C.c_uint8(9) for _ in range(5)]
+                    ptrs = [C.byref(x) for x in fl]
+                    if null:
+                        ptrs[rng.randrange(5)] = None
+                    fn = "fmi3UpdateDiscreteStates"
+                    st = self.call(fn, c, *ptrs, C.byref(nxt))
+                    defined = fl[4].value
+                else:
+                    info = (C.c_int * 6)()
+                    fn = "fmi2NewDiscreteStates"
+                    st = self.call(fn, c, None if null else info)
+                    defined = info[4]
+                    nxt = C.c_double(C.cast(C.byref(info, 16), C.POINTER(C.c_double))[0])
+                self.expect(fn, st, {E}, phase, {ERROR} if null else {OK}, mark)
+                if st == OK and defined and not nxt.value > t_now - 1e-9 * max(1.0, abs(t_now)):
+                    raise Oracle(f"{fn}: next event time {nxt.value} before the time {t_now}")
+            elif r < 0.42:
+                fn = f"{pre}EnterContinuousTimeMode"
+                st = self.call(fn, c)
+                self.expect(fn, st, {E}, phase, {OK}, mark)
+                if st == OK:
+                    phase = CT
+            elif r < 0.52:
+                t = rng.choice(
+                    [t_now + rng.random() * 0.01, t_now, math.nan, math.inf, t_now + 3.0]
+                )
+                fn = f"{pre}SetTime"
+                st = self.call(fn, c, t)
+                self.expect(fn, st, {E, CT}, phase, {OK} if math.isfinite(t) else {ERROR}, mark)
+                if st == OK:
+                    t_now = t
+            elif r < 0.62:
+                arr, n, good = self._me_array(NX)
+                before = (C.c_double * NX)()
+                readable = phase in get_in
+                if readable:
+                    self.call(f"{pre}GetContinuousStates", c, before, NX)
+                mark = self.log.mark()
+                fn = f"{pre}SetContinuousStates"
+                st = self.call(fn, c, arr, n)
+                finite = arr is not None and all(math.isfinite(arr[i]) for i in range(n))
+                self.expect(fn, st, {CT}, phase, {OK} if good and finite else {ERROR}, mark)
+                if st == ERROR and readable:
+                    after = (C.c_double * NX)()
+                    self.call(f"{pre}GetContinuousStates", c, after, NX)
+                    if list(after) != list(before):
+                        raise Oracle(f"a refused {fn} changed the states")
+            elif r < 0.76:
+                what, n_ok = rng.choice(
+                    [
+                        ("GetContinuousStates", NX),
+                        (names_deriv, NX),
+                        ("GetNominalsOfContinuousStates", NX),
+                        ("GetEventIndicators", NZ),
+                    ]
+                )
+                arr, n, good = self._me_array(n_ok)
+                fn = pre + what
+                st = self.call(fn, c, arr, n)
+                # (with start values that a random set made invalid the model cannot be
+                # built before the end of initialization: Error with a message)
+                self.expect(fn, st, get_in, phase, {OK, ERROR} if good else {ERROR}, mark)
+            elif r < 0.82:
+                e, term = (C.c_uint8(9), C.c_uint8(9)) if v3 else (C.c_int(9), C.c_int(9))
+                fn = f"{pre}CompletedIntegratorStep"
+                null = rng.random() < 0.05
+                st = self.call(fn, c, True, None if null else C.byref(e), C.byref(term))
+                self.expect(fn, st, {CT}, phase, {ERROR} if null else {OK}, mark)
+                if st == OK and e.value != 0:
+                    raise Oracle(f"{fn} asked for an event (the plant has no step events)")
+            elif r < 0.85:
+                if v3:
+                    ptrs = [C.byref(C.c_bool()) for _ in range(3)] + [C.byref(C.c_double())]
+                    st = self.call("fmi3DoStep", c, t_now, 0.001, False, *ptrs)
+                else:
+                    st = self.call("fmi2DoStep", c, t_now, 0.001, 1)
+                if st != ERROR or not self.log.since(mark):
+                    raise Oracle("doStep on a Model Exchange instance did not give Error")
+            elif r < 0.89:
+                fn = f"{pre}Terminate"
+                st = self.call(fn, c)
+                self.expect(fn, st, {S, F, E, CT}, phase, {OK}, mark)
+                if st == OK:
+                    phase = T
+            elif r < 0.91:
+                fn = f"{pre}Reset"
+                st = self.call(fn, c)
+                self.expect(fn, st, ANY, phase, {OK}, mark)
+                phase, t_now = INST, 0.0
+            else:  # inputs and parameters, as every interface
+                vrs = vr_array(rng, self.models["plant"], "Float64", {"input", "parameter"})
+                n = len(vrs)
+                vr_arr = (C.c_uint32 * max(n, 1))(*vrs)
+                vals = self.values(n, "real")
+                fn = f"{pre}SetFloat64" if v3 else "fmi2SetReal"
+                args = (c, vr_arr, n, vals, n) if v3 else (c, vr_arr, n, vals)
+                st = self.call(fn, c, *args[1:])
+                self.expect(fn, st, {INST, N, E, CT}, phase, {OK, ERROR}, mark)
+        getattr(self.lib, f"{pre}FreeInstance")(c)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,8 +9,9 @@
  * Build and run by hand (not in CI), see BENCHMARKS.md:
  *   cc -O2 -o /tmp/fmu_harness benchmarks/fmu_c/harness.c -ldl
  *   /tmp/fmu_harness target/release/libuamkit_fmu.so [rounds] [steps] [plant]
- * With the fourth argument `plant`, only the plant runs (for callgrind:
- *   valgrind --tool=callgrind --toggle-collect=round_ns /tmp/fmu_harness LIB 1 5000 plant).
+ * With a fourth argument `plant` or `trivial`, only that model runs (for callgrind:
+ *   valgrind --tool=callgrind --toggle-collect=round_ns /tmp/fmu_harness LIB 1 5000 plant
+ * then the inclusive Ir of fmi2DoStep, fmi2SetReal and fmi2GetReal over their calls).
  */
 #define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
@@ -119,7 +120,9 @@ int main(int argc, char **argv) {
     if (argc < 2) die("usage: fmu_harness path/to/libuamkit_fmu.so [rounds] [steps]");
     int rounds = argc > 2 ? atoi(argv[2]) : 21;
     int steps = argc > 3 ? atoi(argv[3]) : 2000;
-    int plant_only = argc > 4 && strcmp(argv[4], "plant") == 0;
+    const char *only = argc > 4 ? argv[4] : "";
+    if (*only && strcmp(only, "plant") && strcmp(only, "trivial"))
+        die("the fourth argument is `plant` or `trivial`");
     if (rounds < 1 || steps < 1) die("rounds and steps must be positive integers");
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) die(dlerror());
@@ -147,8 +150,8 @@ int main(int argc, char **argv) {
         double tp = 0.0, tt = 0.0;
         double *p = malloc(rounds * sizeof *p), *q = malloc(rounds * sizeof *q);
         for (int r = 0; r < rounds; r++) {
-            p[r] = round_ns(&plant, &tp, steps, closed, hover);
-            q[r] = plant_only ? 1.0 : round_ns(&triv, &tt, steps, closed, lag);
+            p[r] = strcmp(only, "trivial") ? round_ns(&plant, &tp, steps, closed, hover) : 1.0;
+            q[r] = strcmp(only, "plant") ? round_ns(&triv, &tt, steps, closed, lag) : 1.0;
         }
         qsort(p, rounds, sizeof *p, cmp);
         qsort(q, rounds, sizeof *q, cmp);
