@@ -4,7 +4,8 @@
  *   - doStep of 1 ms alone, and
  *   - set 4 inputs + doStep + get 12 outputs (the closed-loop pattern),
  * alternating plant and trivial rounds; prints the median over rounds of the mean per
- * step, in ns, and the ratio plant / trivial.
+ * step, in ns, and the ratio plant / trivial. The inputs set are the start values
+ * (the plant's: the default vehicle's hover, arm on the paper trajectory).
  *
  * Build and run by hand (not in CI), see BENCHMARKS.md:
  *   cc -O2 -o /tmp/fmu_harness benchmarks/fmu_c/harness.c -ldl
@@ -70,6 +71,7 @@ static unsigned vr_of(const char *xml, const char *name) {
 typedef struct {
     void *c;
     unsigned in[4], out[12];
+    double u0[4]; /* the inputs' start values, set back at every step */
 } model_t;
 
 static model_t open_model(void *lib, const char *model, const char **ins, const char **outs) {
@@ -89,6 +91,7 @@ static model_t open_model(void *lib, const char *model, const char **ins, const 
     m.c = inst_(model, 1, guid, "", &cb, 0, 0);
     if (!m.c) die("instantiate");
     if (setup_(m.c, 0, 0.0, 0.0, 0, 0.0) || enter_(m.c) || exit_(m.c)) die("initialize");
+    if (get_(m.c, m.in, 4, m.u0)) die("get the start inputs");
     return m;
 }
 
@@ -99,7 +102,8 @@ static double now(void) {
 }
 
 /* Mean ns per step of `steps` steps from *t (advanced). */
-static double round_ns(model_t *m, double *t, int steps, int closed, const double *u) {
+static double round_ns(model_t *m, double *t, int steps, int closed) {
+    const double *u = m->u0;
     double y[12];
     double t0 = now();
     for (int k = 0; k < steps; k++) {
@@ -144,14 +148,11 @@ int main(int argc, char **argv) {
     for (int closed = 0; closed < 2; closed++) {
         model_t plant = open_model(lib, "uamkit_plant", pin, pout);
         model_t triv = open_model(lib, "uamkit_trivial", tin, tout);
-        /* the default vehicle's hover: M g = 2.9 kg * 9.81 m/s2 */
-        const double hover[4] = {28.449, 0.0, 0.0, 0.0};
-        const double lag[4] = {1.0, 2.0, 3.0, 4.0};
         double tp = 0.0, tt = 0.0;
         double *p = malloc(rounds * sizeof *p), *q = malloc(rounds * sizeof *q);
         for (int r = 0; r < rounds; r++) {
-            p[r] = strcmp(only, "trivial") ? round_ns(&plant, &tp, steps, closed, hover) : 1.0;
-            q[r] = strcmp(only, "plant") ? round_ns(&triv, &tt, steps, closed, lag) : 1.0;
+            p[r] = strcmp(only, "trivial") ? round_ns(&plant, &tp, steps, closed) : 1.0;
+            q[r] = strcmp(only, "plant") ? round_ns(&triv, &tt, steps, closed) : 1.0;
         }
         qsort(p, rounds, sizeof *p, cmp);
         qsort(q, rounds, sizeof *q, cmp);
