@@ -7,6 +7,27 @@ use crate::ffi::{guard, slice, slice_mut};
 use crate::instance::{Instance, Phase, Status, ANY};
 use crate::vars::Kind;
 
+/// The host's value-reference array of a get or set (`nvr` long; `n_values` must equal
+/// it: every variable is a scalar).
+///
+/// # Safety
+/// `vr` NULL or `nvr` readable value references.
+unsafe fn value_references<'a>(
+    inst: &Instance,
+    fname: &str,
+    vr: *const u32,
+    nvr: usize,
+    n_values: usize,
+) -> Result<&'a [u32], Status> {
+    if n_values != nvr {
+        return Err(inst.error(&format!(
+            "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
+        )));
+    }
+    // SAFETY: this function's contract; `slice` checks NULL and alignment.
+    unsafe { slice(inst, fname, "the value-reference array", vr, nvr) }
+}
+
 /// Reads `nvr` values of type `kind` into the host array `value` (`n_values` long).
 ///
 /// # Safety
@@ -29,12 +50,7 @@ pub unsafe fn get_values<T>(
     // checked for NULL before they are written.
     unsafe {
         guard(c, fname, allowed, |inst| {
-            if n_values != nvr {
-                return inst.error(&format!(
-                    "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
-                ));
-            }
-            let vrs = match slice(inst, fname, "the value-reference array", vr, nvr) {
+            let vrs = match value_references(inst, fname, vr, nvr, n_values) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -76,12 +92,7 @@ pub unsafe fn set_values<T: Copy>(
     // checked for NULL before they are written.
     unsafe {
         guard(c, fname, allowed, |inst| {
-            if n_values != nvr {
-                return inst.error(&format!(
-                    "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
-                ));
-            }
-            let vrs = match slice(inst, fname, "the value-reference array", vr, nvr) {
+            let vrs = match value_references(inst, fname, vr, nvr, n_values) {
                 Ok(v) => v,
                 Err(s) => return s,
             };

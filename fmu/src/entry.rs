@@ -275,5 +275,112 @@ macro_rules! unsupported_entry_points {
     };
 }
 
+/// Generates the Model Exchange entry points that FMI 2 and FMI 3 share but for their
+/// names, the flag type (`fmi2Boolean` = `c_int`, `fmi3Boolean` = `u8`) and the guard
+/// (`call`: `guard`, or FMI 3's `me_call`, which first refuses a Co-Simulation instance):
+/// the mode changes, `CompletedIntegratorStep`, `SetTime`, `SetContinuousStates` and the
+/// getters of real arrays (the host's array checked, then filled by the `Instance`
+/// method). The bodies are in [`crate::me`].
+macro_rules! me_entry_points {
+    (
+        call: $call:ident,
+        flag: $flag:ty,
+        get_in: $get_in:expr,
+        EnterEventMode: $enter_event:ident,
+        EnterContinuousTimeMode: $enter_ct:ident,
+        CompletedIntegratorStep: $completed:ident,
+        SetTime: $set_time:ident,
+        SetContinuousStates: $set_states:ident,
+        $($getter:ident($what:literal) => $method:ident,)*
+    ) => {
+        me_entry_points!(@enter $call, $enter_event, Continuous, Event);
+        me_entry_points!(@enter $call, $enter_ct, Event, Continuous);
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $completed(
+            c: *mut c_void,
+            _no_set_fmu_state_prior: $flag,
+            enter_event_mode: *mut $flag,
+            terminate_simulation: *mut $flag,
+        ) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by the guard);
+            // the two out-pointers are NULL (reported) or writable, written only after
+            // the NULL checks.
+            unsafe {
+                $call(c, stringify!($completed), &[Phase::Continuous], |inst| {
+                    if enter_event_mode.is_null() || terminate_simulation.is_null() {
+                        return inst.error(concat!(
+                            stringify!($completed),
+                            ": enterEventMode or terminateSimulation is NULL"
+                        ));
+                    }
+                    match inst.me_completed_step(stringify!($completed)) {
+                        Ok(stop) => {
+                            *enter_event_mode = <$flag>::from(false);
+                            *terminate_simulation = <$flag>::from(stop);
+                            Status::Ok
+                        }
+                        Err(s) => s,
+                    }
+                })
+            }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $set_time(c: *mut c_void, time: f64) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by the guard).
+            unsafe {
+                $call(c, stringify!($set_time), &[Phase::Event, Phase::Continuous], |inst| {
+                    inst.me_set_time(stringify!($set_time), time)
+                })
+            }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $set_states(c: *mut c_void, x: *const f64, nx: usize) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by the guard);
+            // `x` is NULL (reported when `nx > 0`) or `nx` readable values (`slice`
+            // checks NULL and alignment).
+            unsafe {
+                $call(c, stringify!($set_states), &[Phase::Continuous], |inst| {
+                    match $crate::ffi::slice(inst, stringify!($set_states), "x", x, nx) {
+                        Ok(x) => inst.me_set_states(stringify!($set_states), x),
+                        Err(s) => s,
+                    }
+                })
+            }
+        }
+
+        $(
+            #[no_mangle]
+            pub unsafe extern "C" fn $getter(c: *mut c_void, x: *mut f64, n: usize) -> c_int {
+                // SAFETY: `c` is NULL or one of our instances (magic-checked by the
+                // guard); `x` is NULL (reported when `n > 0`) or `n` writable values
+                // (`slice_mut` checks NULL and alignment).
+                unsafe {
+                    $call(c, stringify!($getter), $get_in, |inst| {
+                        match $crate::ffi::slice_mut(inst, stringify!($getter), $what, x, n) {
+                            Ok(x) => inst.$method(stringify!($getter), x),
+                            Err(s) => s,
+                        }
+                    })
+                }
+            }
+        )*
+    };
+    (@enter $call:ident, $name:ident, $from:ident, $to:ident) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: *mut c_void) -> c_int {
+            // SAFETY: `c` is NULL or one of our instances (magic-checked by the guard).
+            unsafe {
+                $call(c, stringify!($name), &[Phase::$from], |inst| {
+                    inst.me_enter(stringify!($name), Phase::$to)
+                })
+            }
+        }
+    };
+}
+
+pub(crate) use me_entry_points;
 pub(crate) use shared_entry_points;
 pub(crate) use unsupported_entry_points;

@@ -10,26 +10,19 @@
 use std::ffi::{c_char, c_int, c_void};
 
 use crate::common::no_such_type;
-use crate::entry::{shared_entry_points, unsupported_entry_points};
-use crate::ffi::{c_str, guard, slice, slice_mut};
+use crate::entry::{me_entry_points, shared_entry_points, unsupported_entry_points};
+use crate::ffi::{c_str, guard};
 use crate::instance::{Fmi2Logger, Instance, Logger, Phase, Status, ANY};
 use crate::me::GET_STATES;
 use crate::vars::{Kind, ModelKind};
 
 use Phase::*;
 
-const GET: &[Phase] = &[
-    Initialization,
-    Step,
-    StepFailed,
-    Terminated,
-    Error,
-    Event,
-    Continuous,
-];
+/// Every state but Instantiated (FMI 2 allows no get before initialization; `ANY`
+/// starts with Instantiated).
+const GET: &[Phase] = ANY.split_at(1).1;
 const SET_REAL: &[Phase] = &[Instantiated, Initialization, Step, Event, Continuous];
 const STATUS: &[Phase] = &[Step, StepFailed, Terminated];
-const SET_TIME: &[Phase] = &[Event, Continuous];
 
 /// `fmi2CallbackFunctions`.
 #[repr(C)]
@@ -267,108 +260,52 @@ pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> c_int {
     }
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, kind: c_int, value: *mut c_int) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    // Out-pointers are checked for NULL before they are written.
-    unsafe {
-        guard(c, "fmi2GetStatus", STATUS, |inst| {
-            if value.is_null() {
-                return inst.error("fmi2GetStatus: value is NULL");
+/// Generates the `fmi2Get*Status` functions: the one status kind each offers (`Some`:
+/// its number, the value read from the instance and the message's list of what is
+/// available), or none (`None`: always an Error saying why).
+macro_rules! status_getters {
+    ($($name:ident($ty:ty) => $offer:tt;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: *mut c_void, kind: c_int, value: *mut $ty) -> c_int {
+            // SAFETY: `c` is NULL or a pointer this library returned from instantiate and
+            // the host has not freed; `guard` checks NULL, alignment and the magic before
+            // use. `value` is checked for NULL before it is written.
+            unsafe {
+                guard(c, stringify!($name), STATUS, |inst| {
+                    status_getters!(@body $name, inst, kind, value, $offer)
+                })
             }
-            match kind {
-                0 => {
-                    *value = inst.last_step.code();
-                    Status::Ok
-                }
-                _ => inst.error(&format!(
-                    "fmi2GetStatus: status kind {kind} is not available (only fmi2DoStepStatus; steps are synchronous)"
-                )),
-            }
-        })
-    }
+        }
+    )*};
+    (@body $name:ident, $inst:ident, $kind:ident, $value:ident, ($k:literal, $read:expr, $only:literal)) => {{
+        if $value.is_null() {
+            return $inst.error(concat!(stringify!($name), ": value is NULL"));
+        }
+        if $kind == $k {
+            *$value = $read($inst);
+            Status::Ok
+        } else {
+            $inst.error(&format!(
+                concat!(stringify!($name), ": status kind {} is not available (", $only, ")"),
+                $kind
+            ))
+        }
+    }};
+    (@body $name:ident, $inst:ident, $kind:ident, $value:ident, ($why:literal)) => {{
+        let _ = $value;
+        $inst.error(&format!(
+            concat!(stringify!($name), ": status kind {} is not available (", $why, ")"),
+            $kind
+        ))
+    }};
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(c: *mut c_void, kind: c_int, value: *mut f64) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    // Out-pointers are checked for NULL before they are written.
-    unsafe {
-        guard(c, "fmi2GetRealStatus", STATUS, |inst| {
-            if value.is_null() {
-                return inst.error("fmi2GetRealStatus: value is NULL");
-            }
-            match kind {
-                2 => {
-                    *value = inst.last_ok;
-                    Status::Ok
-                }
-                _ => inst.error(&format!(
-                    "fmi2GetRealStatus: status kind {kind} is not available (only fmi2LastSuccessfulTime)"
-                )),
-            }
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
-    c: *mut c_void,
-    kind: c_int,
-    _value: *mut c_int,
-) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2GetIntegerStatus", STATUS, |inst| {
-            inst.error(&format!("fmi2GetIntegerStatus: status kind {kind} is not available (the standard defines no Integer status)"))
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
-    c: *mut c_void,
-    kind: c_int,
-    value: *mut c_int,
-) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    // Out-pointers are checked for NULL before they are written.
-    unsafe {
-        guard(c, "fmi2GetBooleanStatus", STATUS, |inst| {
-            if value.is_null() {
-                return inst.error("fmi2GetBooleanStatus: value is NULL");
-            }
-            match kind {
-                3 => {
-                    *value = c_int::from(inst.terminated_early);
-                    Status::Ok
-                }
-                _ => inst.error(&format!(
-                    "fmi2GetBooleanStatus: status kind {kind} is not available (only fmi2Terminated)"
-                )),
-            }
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStringStatus(
-    c: *mut c_void,
-    kind: c_int,
-    _value: *mut *const c_char,
-) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    // Out-pointers are checked for NULL before they are written.
-    unsafe {
-        guard(c, "fmi2GetStringStatus", STATUS, |inst| {
-            inst.error(&format!("fmi2GetStringStatus: status kind {kind} is not available (fmi2PendingStatus needs an asynchronous step)"))
-        })
-    }
+status_getters! {
+    fmi2GetStatus(c_int) => (0, |i: &mut Instance| i.last_step.code(), "only fmi2DoStepStatus; steps are synchronous");
+    fmi2GetRealStatus(f64) => (2, |i: &mut Instance| i.last_ok, "only fmi2LastSuccessfulTime");
+    fmi2GetBooleanStatus(c_int) => (3, |i: &mut Instance| c_int::from(i.terminated_early), "only fmi2Terminated");
+    fmi2GetIntegerStatus(c_int) => ("the standard defines no Integer status");
+    fmi2GetStringStatus(*const c_char) => ("fmi2PendingStatus needs an asynchronous step");
 }
 
 shared_entry_points! {
@@ -422,17 +359,6 @@ pub struct Fmi2EventInfo {
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2EnterEventMode(c: *mut c_void) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2EnterEventMode", &[Continuous], |inst| {
-            inst.me_enter_event_mode("fmi2EnterEventMode")
-        })
-    }
-}
-
-#[no_mangle]
 pub unsafe extern "C" fn fmi2NewDiscreteStates(c: *mut c_void, info: *mut Fmi2EventInfo) -> c_int {
     // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `info` is
     // NULL (reported) or the host's writable fmi2EventInfo, written only after the
@@ -460,108 +386,17 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(c: *mut c_void, info: *mut Fmi2Ev
     }
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: *mut c_void) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2EnterContinuousTimeMode", &[Event], |inst| {
-            inst.me_enter_continuous("fmi2EnterContinuousTimeMode")
-        })
-    }
+me_entry_points! {
+    call: guard,
+    flag: c_int,
+    get_in: GET_STATES,
+    EnterEventMode: fmi2EnterEventMode,
+    EnterContinuousTimeMode: fmi2EnterContinuousTimeMode,
+    CompletedIntegratorStep: fmi2CompletedIntegratorStep,
+    SetTime: fmi2SetTime,
+    SetContinuousStates: fmi2SetContinuousStates,
+    fmi2GetContinuousStates("x") => me_get_states,
+    fmi2GetDerivatives("derivatives") => me_get_derivatives,
+    fmi2GetNominalsOfContinuousStates("x_nominal") => me_get_nominals,
+    fmi2GetEventIndicators("eventIndicators") => me_get_event_indicators,
 }
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
-    c: *mut c_void,
-    _no_set_fmu_state_prior: c_int,
-    enter_event_mode: *mut c_int,
-    terminate_simulation: *mut c_int,
-) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); the two
-    // out-pointers are NULL (reported) or writable, written only after the NULL checks.
-    unsafe {
-        guard(c, "fmi2CompletedIntegratorStep", &[Continuous], |inst| {
-            if enter_event_mode.is_null() || terminate_simulation.is_null() {
-                return inst.error(
-                    "fmi2CompletedIntegratorStep: enterEventMode or terminateSimulation is NULL",
-                );
-            }
-            match inst.me_completed_step("fmi2CompletedIntegratorStep") {
-                Ok(stop) => {
-                    *enter_event_mode = 0;
-                    *terminate_simulation = c_int::from(stop);
-                    Status::Ok
-                }
-                Err(s) => s,
-            }
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetTime(c: *mut c_void, time: f64) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2SetTime", SET_TIME, |inst| {
-            inst.me_set_time("fmi2SetTime", time)
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetContinuousStates(
-    c: *mut c_void,
-    x: *const f64,
-    nx: usize,
-) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `x` is NULL
-    // (reported when `nx > 0`) or `nx` readable values (`slice` checks NULL and alignment).
-    unsafe {
-        guard(
-            c,
-            "fmi2SetContinuousStates",
-            &[Continuous],
-            |inst| match slice(inst, "fmi2SetContinuousStates", "x", x, nx) {
-                Ok(x) => inst.me_set_states("fmi2SetContinuousStates", x),
-                Err(s) => s,
-            },
-        )
-    }
-}
-
-/// Generates the ME getters of an array of `n` reals: the host's array is checked, then
-/// filled by the named `Instance` method.
-macro_rules! me_getter {
-    ($name:ident, $what:literal, $method:ident) => {
-        #[no_mangle]
-        pub unsafe extern "C" fn $name(c: *mut c_void, x: *mut f64, n: usize) -> c_int {
-            // SAFETY: `c` is NULL or one of our instances (magic-checked by `guard`); `x`
-            // is NULL (reported when `n > 0`) or `n` writable values (`slice_mut` checks
-            // NULL and alignment).
-            unsafe {
-                guard(c, stringify!($name), GET_STATES, |inst| {
-                    match slice_mut(inst, stringify!($name), $what, x, n) {
-                        Ok(x) => inst.$method(stringify!($name), x),
-                        Err(s) => s,
-                    }
-                })
-            }
-        }
-    };
-}
-
-me_getter!(fmi2GetContinuousStates, "x", me_get_states);
-me_getter!(fmi2GetDerivatives, "derivatives", me_get_derivatives);
-me_getter!(
-    fmi2GetNominalsOfContinuousStates,
-    "x_nominal",
-    me_get_nominals
-);
-
-me_getter!(
-    fmi2GetEventIndicators,
-    "eventIndicators",
-    me_get_event_indicators
-);

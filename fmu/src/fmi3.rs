@@ -11,23 +11,15 @@
 use std::ffi::{c_char, c_int, c_void};
 
 use crate::common::no_such_type;
-use crate::entry::{shared_entry_points, unsupported_entry_points};
-use crate::ffi::{c_str, guard, slice, slice_mut};
+use crate::entry::{me_entry_points, shared_entry_points, unsupported_entry_points};
+use crate::ffi::{c_str, guard};
 use crate::instance::{Fmi3Logger, Instance, Logger, Phase, Status, ANY};
 use crate::vars::{Causality, Kind, ModelKind};
 
 use Phase::*;
 
-const GET: &[Phase] = &[
-    Instantiated,
-    Initialization,
-    Step,
-    StepFailed,
-    Terminated,
-    Error,
-    Event,
-    Continuous,
-];
+/// FMI 3 allows gets in every state (Instantiated: the start values).
+const GET: &[Phase] = ANY;
 const SET: &[Phase] = &[Instantiated, Initialization, Step, Event, Continuous];
 const SE: &str = "this FMU implements Co-Simulation only (no Scheduled Execution)";
 const CLOCKS: &str = "the model has no clocks";
@@ -510,16 +502,6 @@ unsafe fn put<T>(p: *mut T, v: T) {
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3EnterEventMode(c: *mut c_void) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances.
-    unsafe {
-        me_call(c, "fmi3EnterEventMode", &[Continuous], |inst| {
-            inst.me_enter_event_mode("fmi3EnterEventMode")
-        })
-    }
-}
-
-#[no_mangle]
 pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     c: *mut c_void,
     discrete_states_need_update: *mut u8,
@@ -560,113 +542,23 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     }
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: *mut c_void) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances.
-    unsafe {
-        me_call(c, "fmi3EnterContinuousTimeMode", &[Event], |inst| {
-            inst.me_enter_continuous("fmi3EnterContinuousTimeMode")
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
-    c: *mut c_void,
-    _no_set_fmu_state_prior: u8,
-    enter_event_mode: *mut u8,
-    terminate: *mut u8,
-) -> c_int {
-    let fname = "fmi3CompletedIntegratorStep";
-    // SAFETY: `c` is NULL or one of our instances; the two out-pointers are NULL
-    // (reported) or writable, written only after the NULL checks.
-    unsafe {
-        me_call(c, fname, &[Continuous], |inst| {
-            if enter_event_mode.is_null() || terminate.is_null() {
-                return inst.error(&format!(
-                    "{fname}: enterEventMode or terminateSimulation is NULL"
-                ));
-            }
-            match inst.me_completed_step(fname) {
-                Ok(stop) => {
-                    put(enter_event_mode, 0);
-                    put(terminate, u8::from(stop));
-                    Status::Ok
-                }
-                Err(s) => s,
-            }
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetTime(c: *mut c_void, time: f64) -> c_int {
-    // SAFETY: `c` is NULL or one of our instances.
-    unsafe {
-        me_call(c, "fmi3SetTime", &[Event, Continuous], |inst| {
-            inst.me_set_time("fmi3SetTime", time)
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetContinuousStates(
-    c: *mut c_void,
-    x: *const f64,
-    nx: usize,
-) -> c_int {
-    let fname = "fmi3SetContinuousStates";
-    // SAFETY: `c` is NULL or one of our instances; `x` is NULL (reported when `nx > 0`)
-    // or `nx` readable values (`slice` checks NULL and alignment).
-    unsafe {
-        me_call(c, fname, &[Continuous], |inst| {
-            match slice(inst, fname, "x", x, nx) {
-                Ok(x) => inst.me_set_states(fname, x),
-                Err(s) => s,
-            }
-        })
-    }
-}
-
-/// Generates the FMI 3 ME getters of an array of `n` reals.
-macro_rules! me_getter3 {
-    ($name:ident, $what:literal, $method:ident) => {
-        #[no_mangle]
-        pub unsafe extern "C" fn $name(c: *mut c_void, x: *mut f64, n: usize) -> c_int {
-            // SAFETY: `c` is NULL or one of our instances; `x` is NULL (reported when
-            // `n > 0`) or `n` writable values (`slice_mut` checks NULL and alignment).
-            unsafe {
-                me_call(c, stringify!($name), ME_GET, |inst| {
-                    match slice_mut(inst, stringify!($name), $what, x, n) {
-                        Ok(x) => inst.$method(stringify!($name), x),
-                        Err(s) => s,
-                    }
-                })
-            }
-        }
-    };
-}
-
-/// The phases in which FMI 3 reads states, derivatives and nominals.
+/// The phases in which FMI 3 reads states, derivatives, nominals and indicators.
 const ME_GET: &[Phase] = &[Initialization, Event, Continuous, Terminated, Error];
 
-me_getter3!(fmi3GetContinuousStates, "continuousStates", me_get_states);
-me_getter3!(
-    fmi3GetContinuousStateDerivatives,
-    "derivatives",
-    me_get_derivatives
-);
-me_getter3!(
-    fmi3GetNominalsOfContinuousStates,
-    "nominals",
-    me_get_nominals
-);
-
-me_getter3!(
-    fmi3GetEventIndicators,
-    "eventIndicators",
-    me_get_event_indicators
-);
+me_entry_points! {
+    call: me_call,
+    flag: u8,
+    get_in: ME_GET,
+    EnterEventMode: fmi3EnterEventMode,
+    EnterContinuousTimeMode: fmi3EnterContinuousTimeMode,
+    CompletedIntegratorStep: fmi3CompletedIntegratorStep,
+    SetTime: fmi3SetTime,
+    SetContinuousStates: fmi3SetContinuousStates,
+    fmi3GetContinuousStates("continuousStates") => me_get_states,
+    fmi3GetContinuousStateDerivatives("derivatives") => me_get_derivatives,
+    fmi3GetNominalsOfContinuousStates("nominals") => me_get_nominals,
+    fmi3GetEventIndicators("eventIndicators") => me_get_event_indicators,
+}
 
 /// Generates `fmi3GetNumberOf...`: writes `$n` to the host's counter.
 macro_rules! me_count3 {

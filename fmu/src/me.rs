@@ -193,12 +193,14 @@ impl Instance {
         }
     }
 
-    /// `EnterEventMode` (from Continuous-Time Mode).
-    pub fn me_enter_event_mode(&mut self, fname: &str) -> Status {
+    /// `EnterEventMode` (`phase` Event, from Continuous-Time Mode) and
+    /// `EnterContinuousTimeMode` (`phase` Continuous, from Event Mode); the entry points
+    /// check the state they come from.
+    pub fn me_enter(&mut self, fname: &str, phase: Phase) -> Status {
         if let Err(s) = self.me_only(fname) {
             return s;
         }
-        self.phase = Phase::Event;
+        self.phase = phase;
         Status::Ok
     }
 
@@ -216,15 +218,6 @@ impl Instance {
             next_event: next,
             terminate: false,
         })
-    }
-
-    /// `EnterContinuousTimeMode` (from Event Mode).
-    pub fn me_enter_continuous(&mut self, fname: &str) -> Status {
-        if let Err(s) = self.me_only(fname) {
-            return s;
-        }
-        self.phase = Phase::Continuous;
-        Status::Ok
     }
 
     /// `CompletedIntegratorStep`: renormalises the quaternion and checks the divergence

@@ -127,40 +127,27 @@ const fn group(
     }
 }
 
-const fn param(
-    base: &'static str,
-    len: usize,
-    unit: &'static str,
-    start: &'static [f64],
-    description: &'static str,
-) -> Group {
-    group(
-        base,
-        len,
-        Kind::Real,
-        Causality::Parameter,
-        unit,
-        start,
-        description,
-    )
+/// Generates the constructors of real groups of one causality (`param`, `input`).
+macro_rules! real_groups {
+    ($($(#[$doc:meta])* $name:ident => $causality:ident;)*) => {$(
+        $(#[$doc])*
+        const fn $name(
+            base: &'static str,
+            len: usize,
+            unit: &'static str,
+            start: &'static [f64],
+            description: &'static str,
+        ) -> Group {
+            group(base, len, Kind::Real, Causality::$causality, unit, start, description)
+        }
+    )*};
 }
 
-const fn input(
-    base: &'static str,
-    len: usize,
-    unit: &'static str,
-    start: &'static [f64],
-    description: &'static str,
-) -> Group {
-    group(
-        base,
-        len,
-        Kind::Real,
-        Causality::Input,
-        unit,
-        start,
-        description,
-    )
+real_groups! {
+    /// A real parameter.
+    param => Parameter;
+    /// A real input.
+    input => Input;
 }
 
 const fn choice(

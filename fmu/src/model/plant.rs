@@ -385,19 +385,39 @@ fn sensor_message(core: &str) -> String {
         .replace("inner step", "internal step")
 }
 
-/// The loads of an RK4 stage: the built-in disturbance at the stage's time and state
-/// plus the inputs `F_ext`, `tau_ext` held over the step.
+/// The loads of an RK4 stage: the built-in disturbance (if any) at the stage's time and
+/// state plus the inputs `F_ext`, `tau_ext` held over the step.
 struct StageLoads<'a> {
-    disturbance: &'a Disturbance,
+    disturbance: Option<&'a Disturbance>,
     held: HeldLoads,
 }
 
 impl Loads for StageLoads<'_> {
     fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
-        (
-            self.disturbance.force(t, &x.v) + self.held.force,
-            self.disturbance.torque(t) + self.held.torque,
-        )
+        match self.disturbance {
+            None => (self.held.force, self.held.torque),
+            Some(d) => (
+                d.force(t, &x.v) + self.held.force,
+                d.torque(t) + self.held.torque,
+            ),
+        }
+    }
+}
+
+/// `<variable> = <value> (bound <bound>)` of a divergence error of the core (the
+/// variable as the FMU names it), None for another error.
+fn divergence(e: &Error) -> Option<String> {
+    match e {
+        Error::Divergence {
+            variable,
+            value,
+            bound,
+            ..
+        } => Some(format!(
+            "{} = {value:e} (bound {bound:e})",
+            fmu_state_name(variable)
+        )),
+        _ => None,
     }
 }
 
@@ -549,21 +569,13 @@ impl PlantRun {
             .as_ref()
             .map(Disturbance::breakpoints)
             .unwrap_or_default();
-        let stepper = match Stepper::new(plant, state, events, 0.0, f64::INFINITY, bounds) {
-            Ok(s) => s,
-            Err(Error::Divergence {
-                variable,
-                value,
-                bound,
-                ..
-            }) => {
-                let name = fmu_state_name(&variable);
-                return Err(format!(
-                    "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
-                ));
-            }
-            Err(e) => return Err(e.to_string()),
-        };
+        let stepper =
+            Stepper::new(plant, state, events, 0.0, f64::INFINITY, bounds).map_err(|e| {
+                match divergence(&e) {
+                    Some(d) => format!("the initial state is outside the divergence bounds: {d}"),
+                    None => e.to_string(),
+                }
+            })?;
         let sensors = match sensor_spec(values) {
             Some(spec) => Some(
                 Sensors::new(&spec, h, start, val(l.gravity))
@@ -613,18 +625,12 @@ impl PlantRun {
 
     /// The reading at the tick `t` (s) of the current state, with the input `u` held over
     /// the sub-step that ends at `t` and the loads at `t` (the native loop's rule).
-    fn sense(&mut self, t: f64, u: &Input, mut held: HeldLoads) -> Result<(), Error> {
-        let xdd = match &self.disturbance {
-            None => self.stepper.acceleration(t, u, &mut held)?,
-            Some(d) => self.stepper.acceleration(
-                t,
-                u,
-                &mut StageLoads {
-                    disturbance: d,
-                    held,
-                },
-            )?,
+    fn sense(&mut self, t: f64, u: &Input, held: HeldLoads) -> Result<(), Error> {
+        let mut loads = StageLoads {
+            disturbance: self.disturbance.as_ref(),
+            held,
         };
+        let xdd = self.stepper.acceleration(t, u, &mut loads)?;
         let s = *self.stepper.state();
         self.reading = match self.sensors.as_mut() {
             Some(se) => se.measure(t, &s, &xdd)?,
@@ -772,7 +778,7 @@ impl PlantRun {
     /// the state is the last good one, the reading the one there, and `Stop::t_ok` its
     /// time.
     pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
-        let (u, mut loads) = self
+        let (u, loads) = self
             .input(values)
             .map_err(|reason| Stop { t_ok: t0, reason })?;
         let grid = SubSteps::new(t0, t0 + step, self.h);
@@ -794,18 +800,11 @@ impl PlantRun {
         }
         for j in 0..grid.count() {
             let (t, next) = self.stepper.substep(&grid, j);
-            let stepped = match &self.disturbance {
-                None => self.stepper.step(t, next, &u, &mut loads),
-                Some(d) => self.stepper.step(
-                    t,
-                    next,
-                    &u,
-                    &mut StageLoads {
-                        disturbance: d,
-                        held: loads,
-                    },
-                ),
+            let mut stage = StageLoads {
+                disturbance: self.disturbance.as_ref(),
+                held: loads,
             };
+            let stepped = self.stepper.step(t, next, &u, &mut stage);
             if stepped.is_err() && self.sensors.is_none() && j > 0 {
                 // Without sensors the reading is the truth at the state kept (`t`, the
                 // end of the last good sub-step, with its input); the plant derivative
@@ -813,29 +812,15 @@ impl PlantRun {
                 // point's and so is the pending reading.)
                 self.pending = Some((t, u, loads));
             }
-            match stepped {
-                Ok(()) => {}
-                Err(Error::Divergence {
-                    variable,
-                    value,
-                    bound,
-                    ..
-                }) => {
-                    let name = fmu_state_name(&variable);
-                    return Err(Stop {
-                        t_ok: t,
-                        reason: format!(
-                            "the state diverged in the sub-step from t = {t} s to {next} s: \
-                             {name} = {value:e} (bound {bound:e}); stopped at t = {t} s"
-                        ),
-                    });
-                }
-                Err(e) => {
-                    return Err(Stop {
-                        t_ok: t,
-                        reason: format!("the plant step from t = {t} s failed: {e}"),
-                    })
-                }
+            if let Err(e) = stepped {
+                let reason = match divergence(&e) {
+                    Some(d) => format!(
+                        "the state diverged in the sub-step from t = {t} s to {next} s: {d}; \
+                         stopped at t = {t} s"
+                    ),
+                    None => format!("the plant step from t = {t} s failed: {e}"),
+                };
+                return Err(Stop { t_ok: t, reason });
             }
             if self.sensors.is_some() {
                 self.sense(next, &u, loads).map_err(|e| Stop {
@@ -892,10 +877,11 @@ impl PlantRun {
         let t = te;
         let (u, held) = self.input(values)?;
         let s = *self.stepper.state();
-        let (f_ext, tau_ext) = match &self.disturbance {
-            None => (held.force, held.torque),
-            Some(d) => (d.force(te, &s.v) + held.force, d.torque(te) + held.torque),
-        };
+        let (f_ext, tau_ext) = StageLoads {
+            disturbance: self.disturbance.as_ref(),
+            held,
+        }
+        .loads(te, &s);
         let d = self
             .stepper
             .plant_mut()
