@@ -381,6 +381,51 @@ macro_rules! me_entry_points {
     };
 }
 
+/// Generates the get/set pairs of the value types no model has (FMI 2 `String`; FMI 3
+/// `Float32`, the small integers, `String`, `Binary`): checked like every get/set, then
+/// an Error naming the type (`no_such_type`). After the value-reference array each
+/// function takes its own value arguments, never read.
+macro_rules! no_type_entry_points {
+    (
+        get_in: $get_in:expr,
+        set_in: $set_in:expr,
+        $($get:ident($($ga:ident: $gt:ty),*) / $set:ident($($sa:ident: $st:ty),*) => $name:literal;)*
+    ) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $get(c: *mut c_void, vr: *const u32, nvr: usize, $($ga: $gt),*) -> c_int {
+            $(let _ = $ga;)*
+            // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`);
+            // `vr` is NULL (reported when `nvr > 0`) or `nvr` readable value references.
+            unsafe { $crate::common::no_such_type(c, stringify!($get), $get_in, $name, vr, nvr) }
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(c: *mut c_void, vr: *const u32, nvr: usize, $($sa: $st),*) -> c_int {
+            $(let _ = $sa;)*
+            // SAFETY: as for the get.
+            unsafe { $crate::common::no_such_type(c, stringify!($set), $set_in, $name, vr, nvr) }
+        }
+    )*};
+}
+
+/// Generates entry points whose whole body runs on the instance under `guard` (the
+/// handle checked, the call refused with "illegal call sequence" outside `allowed`):
+/// `name(arguments) in allowed => |inst| body;`. A body writes an out-pointer only after
+/// checking it for NULL.
+macro_rules! guarded_entry_points {
+    ($($name:ident($($arg:ident: $t:ty),* $(,)?) in $allowed:expr => |$inst:ident| $body:expr;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $t),*) -> c_int {
+            // SAFETY: `c` is NULL or a pointer this library returned from instantiate and
+            // the host has not freed; `guard` checks NULL, alignment and the magic before
+            // use. Out-pointers are checked for NULL before they are written.
+            unsafe { $crate::ffi::guard(c, stringify!($name), $allowed, |$inst| $body) }
+        }
+    )*};
+}
+
+pub(crate) use guarded_entry_points;
 pub(crate) use me_entry_points;
+pub(crate) use no_type_entry_points;
 pub(crate) use shared_entry_points;
 pub(crate) use unsupported_entry_points;

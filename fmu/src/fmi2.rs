@@ -9,8 +9,10 @@
 
 use std::ffi::{c_char, c_int, c_void};
 
-use crate::common::no_such_type;
-use crate::entry::{me_entry_points, shared_entry_points, unsupported_entry_points};
+use crate::entry::{
+    guarded_entry_points, me_entry_points, no_type_entry_points, shared_entry_points,
+    unsupported_entry_points,
+};
 use crate::ffi::{c_str, guard};
 use crate::instance::{Fmi2Logger, Instance, Logger, Phase, Status, ANY};
 use crate::me::GET_STATES;
@@ -84,36 +86,25 @@ pub unsafe extern "C" fn fmi2Instantiate(
         };
         // SAFETY: NULL or a NUL-terminated string alive for this call; `c_str` copies it.
         let name = unsafe { c_str(instance_name) };
+        // A refused instantiation: logged through the host's logger, NULL.
+        let refuse = |who: &str, msg: &str| -> *mut c_void {
+            // SAFETY: `logger` and `env` are the host's own callback and environment,
+            // copied from its callback struct; the callback is valid for the whole call.
+            unsafe { early_log(logger, env, who, msg) };
+            std::ptr::null_mut()
+        };
         let Some(name) = name else {
-            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
-            // from its callback struct; the callback is valid for the whole call.
-            unsafe {
-                early_log(
-                    logger,
-                    env,
-                    "?",
-                    "fmi2Instantiate: instanceName is NULL or not UTF-8",
-                )
-            };
-            return std::ptr::null_mut();
+            return refuse("?", "fmi2Instantiate: instanceName is NULL or not UTF-8");
         };
         if functions.is_null() {
             return std::ptr::null_mut();
         }
         if fmu_type != 0 && fmu_type != 1 {
-            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
-            // from its callback struct; the callback is valid for the whole call.
-            unsafe {
-                early_log(
-                    logger,
-                    env,
-                    &name,
-                    &format!(
-                        "fmi2Instantiate: fmuType = {fmu_type} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)"
-                    ),
-                )
-            };
-            return std::ptr::null_mut();
+            let msg = format!(
+                "fmi2Instantiate: fmuType = {fmu_type} is neither fmi2ModelExchange (0) nor \
+                 fmi2CoSimulation (1)"
+            );
+            return refuse(&name, &msg);
         }
         // SAFETY: NULL or a NUL-terminated string alive for this call; `c_str` copies it.
         let guid = unsafe { c_str(guid) }.unwrap_or_default();
@@ -122,36 +113,21 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 .iter()
                 .map(|k| format!("{} {}", k.model_identifier(), k.table().token))
                 .collect();
-            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
-            // from its callback struct; the callback is valid for the whole call.
-            unsafe {
-                early_log(
-                    logger,
-                    env,
-                    &name,
-                    &format!(
-                        "fmi2Instantiate: wrong GUID \"{guid}\" (this binary serves: {})",
-                        known.join(", ")
-                    ),
-                )
-            };
-            return std::ptr::null_mut();
+            return refuse(
+                &name,
+                &format!(
+                    "fmi2Instantiate: wrong GUID \"{guid}\" (this binary serves: {})",
+                    known.join(", ")
+                ),
+            );
         };
         if fmu_type == 0 && kind != ModelKind::Plant {
-            // SAFETY: `logger` and `env` are the host's own callback and environment, copied
-            // from its callback struct; the callback is valid for the whole call.
-            unsafe {
-                early_log(
-                    logger,
-                    env,
-                    &name,
-                    &format!(
-                        "fmi2Instantiate: fmuType = fmi2ModelExchange: {} is Co-Simulation only (Model Exchange: uamkit_plant)",
-                        kind.model_identifier()
-                    ),
-                )
-            };
-            return std::ptr::null_mut();
+            let msg = format!(
+                "fmi2Instantiate: fmuType = fmi2ModelExchange: {} is Co-Simulation only (Model \
+                 Exchange: uamkit_plant)",
+                kind.model_identifier()
+            );
+            return refuse(&name, &msg);
         }
         let mut inst = Instance::new(
             false,
@@ -161,103 +137,36 @@ pub unsafe extern "C" fn fmi2Instantiate(
             logging_on != 0,
         );
         inst.me = fmu_type == 0;
-        inst.log(
-            Status::Ok,
-            &format!(
-                "fmi2Instantiate: {} instance \"{name}\"",
-                kind.model_identifier()
-            ),
-        );
-        Box::into_raw(Box::new(inst)) as *mut c_void
+        inst.into_handle("fmi2Instantiate")
     });
     result.unwrap_or(std::ptr::null_mut())
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetupExperiment(
-    c: *mut c_void,
-    _tolerance_defined: c_int,
-    _tolerance: f64,
-    start_time: f64,
-    stop_time_defined: c_int,
-    stop_time: f64,
-) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2SetupExperiment", &[Instantiated], |inst| {
-            let stop = (stop_time_defined != 0).then_some(stop_time);
-            inst.setup("fmi2SetupExperiment", start_time, stop)
-        })
-    }
+guarded_entry_points! {
+    // (the tolerance is the host's business: the plant integrates on its own grid)
+    fmi2SetupExperiment(_tol_defined: c_int, _tol: f64, start: f64, stop_defined: c_int, stop: f64)
+        in &[Instantiated] => |inst| {
+        inst.setup("fmi2SetupExperiment", start, (stop_defined != 0).then_some(stop))
+    };
+    fmi2EnterInitializationMode() in &[Instantiated] => |inst| {
+        inst.phase = Initialization;
+        Status::Ok
+    };
+    fmi2DoStep(t: f64, h: f64, _no_set_fmu_state_prior: c_int) in &[Step] => |inst| {
+        inst.do_step("fmi2DoStep", t, h)
+    };
+    fmi2CancelStep() in ANY => |inst| {
+        inst.error(
+            "fmi2CancelStep: illegal call sequence: doStep is synchronous, no step is in \
+             progress",
+        )
+    };
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2EnterInitializationMode", &[Instantiated], |inst| {
-            inst.phase = Initialization;
-            Status::Ok
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    _value: *mut *const c_char,
-) -> c_int {
-    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
-    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
-    unsafe { no_such_type(c, "fmi2GetString", GET, "String", vr, nvr) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    _value: *const *const c_char,
-) -> c_int {
-    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
-    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
-    unsafe { no_such_type(c, "fmi2SetString", SET_REAL, "String", vr, nvr) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2DoStep(
-    c: *mut c_void,
-    current_communication_point: f64,
-    communication_step_size: f64,
-    _no_set_fmu_state_prior: c_int,
-) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi2DoStep", &[Step], |inst| {
-            inst.do_step(
-                "fmi2DoStep",
-                current_communication_point,
-                communication_step_size,
-            )
-        })
-    }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    // Out-pointers are checked for NULL before they are written.
-    unsafe {
-        guard(c, "fmi2CancelStep", ANY, |inst| {
-            inst.error("fmi2CancelStep: illegal call sequence: doStep is synchronous, no step is in progress")
-        })
-    }
+no_type_entry_points! {
+    get_in: GET,
+    set_in: SET_REAL,
+    fmi2GetString(value: *mut *const c_char) / fmi2SetString(value: *const *const c_char) => "String";
 }
 
 /// Generates the `fmi2Get*Status` functions: the one status kind each offers (`Some`:

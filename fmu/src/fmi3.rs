@@ -10,8 +10,10 @@
 
 use std::ffi::{c_char, c_int, c_void};
 
-use crate::common::no_such_type;
-use crate::entry::{me_entry_points, shared_entry_points, unsupported_entry_points};
+use crate::entry::{
+    guarded_entry_points, me_entry_points, no_type_entry_points, shared_entry_points,
+    unsupported_entry_points,
+};
 use crate::ffi::{c_str, guard};
 use crate::instance::{Fmi3Logger, Instance, Logger, Phase, Status, ANY};
 use crate::vars::{Causality, Kind, ModelKind};
@@ -80,11 +82,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
         }
         let mut inst = Instance::new(true, plant, &name, Logger::Fmi3(log, env), logging_on != 0);
         inst.me = true;
-        inst.log(
-            Status::Ok,
-            &format!("{fname}: uamkit_plant instance \"{name}\""),
-        );
-        Box::into_raw(Box::new(inst)) as *mut c_void
+        inst.into_handle(fname)
     });
     result.unwrap_or(std::ptr::null_mut())
 }
@@ -139,14 +137,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
         if n_required_intermediate > 0 {
             inst.log(Status::Warning, "fmi3InstantiateCoSimulation: requiredIntermediateVariables ignored: the FMU provides no intermediate update");
         }
-        inst.log(
-            Status::Ok,
-            &format!(
-                "fmi3InstantiateCoSimulation: {} instance \"{name}\"",
-                kind.model_identifier()
-            ),
-        );
-        Box::into_raw(Box::new(inst)) as *mut c_void
+        inst.into_handle("fmi3InstantiateCoSimulation")
     });
     result.unwrap_or(std::ptr::null_mut())
 }
@@ -174,94 +165,32 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     std::ptr::null_mut()
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterInitializationMode(
-    c: *mut c_void,
-    _tolerance_defined: u8,
-    _tolerance: f64,
-    start_time: f64,
-    stop_time_defined: u8,
-    stop_time: f64,
-) -> c_int {
-    // SAFETY: `c` is NULL or a pointer this library returned from instantiate and the
-    // host has not freed; `guard` checks NULL, alignment and the magic before use.
-    unsafe {
-        guard(c, "fmi3EnterInitializationMode", &[Instantiated], |inst| {
-            let stop = (stop_time_defined != 0).then_some(stop_time);
-            let st = inst.setup("fmi3EnterInitializationMode", start_time, stop);
-            if st == Status::Ok {
-                inst.phase = Initialization;
-            }
-            st
-        })
-    }
-}
-
-macro_rules! no_type {
-    ($get:ident, $set:ident, $t:ty, $name:literal) => {
-        #[no_mangle]
-        pub unsafe extern "C" fn $get(
-            c: *mut c_void,
-            vr: *const u32,
-            nvr: usize,
-            _values: *mut $t,
-            _n: usize,
-        ) -> c_int {
-            // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
-            // NULL (reported when `nvr > 0`) or `nvr` readable value references.
-            unsafe { no_such_type(c, stringify!($get), GET, $name, vr, nvr) }
+guarded_entry_points! {
+    // (the tolerance is the host's business: the plant integrates on its own grid)
+    fmi3EnterInitializationMode(_tol_defined: u8, _tol: f64, start: f64, stop_defined: u8, stop: f64)
+        in &[Instantiated] => |inst| {
+        let st = inst.setup("fmi3EnterInitializationMode", start, (stop_defined != 0).then_some(stop));
+        if st == Status::Ok {
+            inst.phase = Initialization;
         }
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            c: *mut c_void,
-            vr: *const u32,
-            nvr: usize,
-            _values: *const $t,
-            _n: usize,
-        ) -> c_int {
-            // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
-            // NULL (reported when `nvr > 0`) or `nvr` readable value references.
-            unsafe { no_such_type(c, stringify!($set), SET, $name, vr, nvr) }
-        }
+        st
     };
 }
 
-no_type!(fmi3GetFloat32, fmi3SetFloat32, f32, "Float32");
-no_type!(fmi3GetInt8, fmi3SetInt8, i8, "Int8");
-no_type!(fmi3GetUInt8, fmi3SetUInt8, u8, "UInt8");
-no_type!(fmi3GetInt16, fmi3SetInt16, i16, "Int16");
-no_type!(fmi3GetUInt16, fmi3SetUInt16, u16, "UInt16");
-no_type!(fmi3GetUInt32, fmi3SetUInt32, u32, "UInt32");
-no_type!(fmi3GetInt32, fmi3SetInt32, i32, "Int32");
-no_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
-no_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetBinary(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    _sizes: *mut usize,
-    _values: *mut *const u8,
-    _n: usize,
-) -> c_int {
-    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
-    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
-    unsafe { no_such_type(c, "fmi3GetBinary", GET, "Binary", vr, nvr) }
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetBinary(
-    c: *mut c_void,
-    vr: *const u32,
-    nvr: usize,
-    _sizes: *const usize,
-    _values: *const *const u8,
-    _n: usize,
-) -> c_int {
-    // SAFETY: `c` is NULL or a live instance of ours (magic-checked by `guard`); `vr` is
-    // NULL (reported when `nvr > 0`) or `nvr` readable value references.
-    unsafe { no_such_type(c, "fmi3SetBinary", SET, "Binary", vr, nvr) }
+no_type_entry_points! {
+    get_in: GET,
+    set_in: SET,
+    fmi3GetFloat32(values: *mut f32, n: usize) / fmi3SetFloat32(values: *const f32, n: usize) => "Float32";
+    fmi3GetInt8(values: *mut i8, n: usize) / fmi3SetInt8(values: *const i8, n: usize) => "Int8";
+    fmi3GetUInt8(values: *mut u8, n: usize) / fmi3SetUInt8(values: *const u8, n: usize) => "UInt8";
+    fmi3GetInt16(values: *mut i16, n: usize) / fmi3SetInt16(values: *const i16, n: usize) => "Int16";
+    fmi3GetUInt16(values: *mut u16, n: usize) / fmi3SetUInt16(values: *const u16, n: usize) => "UInt16";
+    fmi3GetUInt32(values: *mut u32, n: usize) / fmi3SetUInt32(values: *const u32, n: usize) => "UInt32";
+    fmi3GetInt32(values: *mut i32, n: usize) / fmi3SetInt32(values: *const i32, n: usize) => "Int32";
+    fmi3GetUInt64(values: *mut u64, n: usize) / fmi3SetUInt64(values: *const u64, n: usize) => "UInt64";
+    fmi3GetString(values: *mut *const c_char, n: usize) / fmi3SetString(values: *const *const c_char, n: usize) => "String";
+    fmi3GetBinary(sizes: *mut usize, values: *mut *const u8, n: usize)
+        / fmi3SetBinary(sizes: *const usize, values: *const *const u8, n: usize) => "Binary";
 }
 
 /// The scalars that the output or state derivative `vr` depends on, or an error message
@@ -333,23 +262,20 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
                     deps.len()
                 ));
             }
+            // the four host arrays of `n` elements
+            macro_rules! out {
+                ($what:literal, $p:expr) => {
+                    crate::ffi::slice_mut(inst, fname, $what, $p, n)
+                };
+            }
             let outs = (
-                crate::ffi::slice_mut(
-                    inst,
-                    fname,
-                    "elementIndicesOfDependent",
-                    element_indices_of_dependent,
-                    n,
-                ),
-                crate::ffi::slice_mut(inst, fname, "independents", independents, n),
-                crate::ffi::slice_mut(
-                    inst,
-                    fname,
+                out!("elementIndicesOfDependent", element_indices_of_dependent),
+                out!("independents", independents),
+                out!(
                     "elementIndicesOfIndependents",
-                    element_indices_of_independents,
-                    n,
+                    element_indices_of_independents
                 ),
-                crate::ffi::slice_mut(inst, fname, "dependencyKinds", kinds, n),
+                out!("dependencyKinds", kinds),
             );
             let (Ok(a), Ok(b), Ok(d), Ok(k)) = outs else {
                 return Status::Error;

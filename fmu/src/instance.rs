@@ -338,6 +338,20 @@ impl Instance {
         Status::Error
     }
 
+    /// The host's handle of this new instance (logged as instantiated by `fname`); freed
+    /// by `FreeInstance`.
+    pub fn into_handle(self, fname: &str) -> *mut c_void {
+        self.log(
+            Status::Ok,
+            &format!(
+                "{fname}: {} instance \"{}\"",
+                self.kind.model_identifier(),
+                self.name.to_string_lossy()
+            ),
+        );
+        Box::into_raw(Box::new(self)) as *mut c_void
+    }
+
     /// Checks that the instance is in one of `allowed`, else logs "illegal call sequence".
     pub fn check(&self, fname: &str, allowed: &[Phase]) -> Result<(), Status> {
         if allowed.contains(&self.phase) {

@@ -103,30 +103,42 @@ impl Instance {
         Status::Ok
     }
 
-    /// `GetContinuousStates` into `x` (13 values).
-    pub fn me_get_states(&mut self, fname: &str, x: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
-        {
+    /// Errors unless this is a Model Exchange instance and `n` is the expected count.
+    fn me_check(&self, fname: &str, what: &str, n: usize, expected: usize) -> Result<(), Status> {
+        self.me_only(fname)
+            .and_then(|_| self.me_count(fname, what, n, expected))
+    }
+
+    /// Fills the host's array `out` (its count `what` must be `N`) with what `f` computes
+    /// on the plant run (see [`Instance::with_plant`]).
+    fn me_fill<const N: usize>(
+        &mut self,
+        fname: &str,
+        what: &str,
+        out: &mut [f64],
+        f: impl FnOnce(&mut crate::model::PlantRun, f64, &mut [f64]) -> Result<[f64; N], String>,
+    ) -> Status {
+        if let Err(s) = self.me_check(fname, what, out.len(), N) {
             return s;
         }
-        match self.with_plant(fname, |p, _, _| Ok(p.state_vector())) {
+        match self.with_plant(fname, f) {
             Ok(y) => {
-                x.copy_from_slice(&y);
+                out.copy_from_slice(&y);
                 Status::Ok
             }
             Err(s) => s,
         }
     }
 
+    /// `GetContinuousStates` into `x` (13 values).
+    pub fn me_get_states(&mut self, fname: &str, x: &mut [f64]) -> Status {
+        self.me_fill(fname, "nx", x, |p, _, _| Ok(p.state_vector()))
+    }
+
     /// `SetContinuousStates` from `x` (13 finite values), bit for bit (the quaternion is
     /// renormalised only at completed integrator steps).
     pub fn me_set_states(&mut self, fname: &str, x: &[f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
-        {
+        if let Err(s) = self.me_check(fname, "nx", x.len(), NX) {
             return s;
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
@@ -148,27 +160,12 @@ impl Instance {
 
     /// `GetDerivatives` into `dx` (13 values) at the current time, state and inputs.
     pub fn me_get_derivatives(&mut self, fname: &str, dx: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", dx.len(), NX))
-        {
-            return s;
-        }
-        match self.with_plant(fname, |p, t, values| p.me_derivative(t, values)) {
-            Ok(d) => {
-                dx.copy_from_slice(&d);
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        self.me_fill(fname, "nx", dx, |p, t, values| p.me_derivative(t, values))
     }
 
     /// `GetNominalsOfContinuousStates` into `x` (13 values).
     pub fn me_get_nominals(&mut self, fname: &str, x: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
-        {
+        if let Err(s) = self.me_check(fname, "nx", x.len(), NX) {
             return s;
         }
         x.copy_from_slice(&NOMINALS);
@@ -178,19 +175,7 @@ impl Instance {
     /// `GetEventIndicators` into `z` (8 values, see
     /// [`crate::model::PlantRun::me_indicators`]).
     pub fn me_get_event_indicators(&mut self, fname: &str, z: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "ni", z.len(), NZ))
-        {
-            return s;
-        }
-        match self.with_plant(fname, |p, _, values| p.me_indicators(values)) {
-            Ok(y) => {
-                z.copy_from_slice(&y);
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        self.me_fill(fname, "ni", z, |p, _, values| p.me_indicators(values))
     }
 
     /// `EnterEventMode` (`phase` Event, from Continuous-Time Mode) and

@@ -256,13 +256,20 @@ fn core_derivative(t: f64, y: &[f64; NX]) -> Vec<f64> {
     d.as_slice().to_vec()
 }
 
-#[test]
-fn derivatives_are_the_core_plant_derivative_bit_for_bit() {
+/// A plant with [`params`] past its initial event update (which announces the first
+/// event, the torque step) in Continuous-Time Mode, the inputs of [`set_inputs`] set,
+/// and the state of [`state_vector`] (not set yet).
+fn continuous_with_inputs() -> (Me, [f64; NX]) {
     let me = Me::new(&params());
     assert_eq!(me.event_update(), Some(STEP_TIME));
     me.continuous();
     set_inputs(&me);
-    let y = state_vector();
+    (me, state_vector())
+}
+
+#[test]
+fn derivatives_are_the_core_plant_derivative_bit_for_bit() {
+    let (me, y) = continuous_with_inputs();
     // (before the first event: the model sees no later time until the event is handled)
     for t in [0.0, 0.7, 1.2] {
         me.set_time(t);
@@ -279,12 +286,7 @@ fn derivatives_are_the_core_plant_derivative_bit_for_bit() {
 
 #[test]
 fn time_events_are_announced_and_switch_the_model_exactly_there() {
-    let me = Me::new(&params());
-    // The initial event update announces the first event: the torque step.
-    assert_eq!(me.event_update(), Some(STEP_TIME));
-    me.continuous();
-    set_inputs(&me);
-    let y = state_vector();
+    let (me, y) = continuous_with_inputs();
     assert_eq!(me.set_states(&y), OK);
     // Reaching the event in continuous time: the left limit (no step yet).
     me.set_time(STEP_TIME);

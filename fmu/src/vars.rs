@@ -143,6 +143,19 @@ macro_rules! real_groups {
     )*};
 }
 
+/// A scalar integer parameter (no unit).
+const fn int_param(base: &'static str, start: &'static [f64], description: &'static str) -> Group {
+    group(
+        base,
+        0,
+        Kind::Integer,
+        Causality::Parameter,
+        "",
+        start,
+        description,
+    )
+}
+
 real_groups! {
     /// A real parameter.
     param => Parameter;
@@ -156,15 +169,7 @@ const fn choice(
     items: &'static [&'static str],
     description: &'static str,
 ) -> Group {
-    let mut g = group(
-        base,
-        0,
-        Kind::Integer,
-        Causality::Parameter,
-        "",
-        start,
-        description,
-    );
+    let mut g = int_param(base, start, description);
     g.min = Some(1.0);
     g.max = Some(items.len() as f64);
     g.items = items;
@@ -178,16 +183,7 @@ const fn integer(
     max: f64,
     description: &'static str,
 ) -> Group {
-    group(
-        base,
-        0,
-        Kind::Integer,
-        Causality::Parameter,
-        "",
-        start,
-        description,
-    )
-    .within(min, max)
+    int_param(base, start, description).within(min, max)
 }
 
 /// A Boolean parameter that starts false.

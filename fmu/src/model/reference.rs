@@ -65,29 +65,30 @@ pub fn trajectory_config(values: &[f64]) -> Result<TrajectoryConfig, String> {
     let l = ReferenceLayout::new();
     let c3 = |at: usize| [values[at], values[at + 1], values[at + 2]];
     let yaw = values[l.yaw];
+    let (center, radius, omega) = (c3(l.center), values[l.radius], values[l.omega]);
     Ok(match values[l.trajectory] {
         1.0 => TrajectoryConfig::Paper,
         2.0 => TrajectoryConfig::Hover {
-            position: c3(l.center),
+            position: center,
             yaw,
         },
         3.0 => TrajectoryConfig::Circle {
-            center: c3(l.center),
-            radius: values[l.radius],
-            omega: values[l.omega],
+            center,
+            radius,
+            omega,
             yaw,
         },
         4.0 => TrajectoryConfig::Helix {
-            center: c3(l.center),
-            radius: values[l.radius],
-            omega: values[l.omega],
             climb_rate: values[l.climb_rate],
+            center,
+            radius,
+            omega,
             yaw,
         },
         5.0 => TrajectoryConfig::FigureEight {
-            center: c3(l.center),
             a: values[l.a],
-            omega: values[l.omega],
+            center,
+            omega,
             yaw,
         },
         6.0 => {
