@@ -7,53 +7,71 @@ use crate::ffi::{guard, slice, slice_mut};
 use crate::instance::{Instance, Phase, Status, ANY};
 use crate::vars::Kind;
 
-/// The host's value-reference array of a get or set (`nvr` long; `n_values` must equal
-/// it: every variable is a scalar).
-///
-/// # Safety
-/// `vr` NULL or `nvr` readable value references.
-unsafe fn value_references<'a>(
-    inst: &Instance,
-    fname: &str,
-    vr: *const u32,
-    nvr: usize,
-    n_values: usize,
-) -> Result<&'a [u32], Status> {
-    if n_values != nvr {
-        return Err(inst.error(&format!(
-            "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
-        )));
-    }
-    // SAFETY: this function's contract; `slice` checks NULL and alignment.
-    unsafe { slice(inst, fname, "the value-reference array", vr, nvr) }
+/// The arguments a typed get or set shares: the instance handle, the call's name, the
+/// states it is allowed in, the variables' type and the host's value-reference array
+/// (`nvr` long) with the value count (`n_values`; FMI 2 has none: `nvr`).
+#[derive(Debug)]
+pub struct Access<'a> {
+    /// The instance handle from the host.
+    pub c: *mut c_void,
+    /// The entry point's name (for messages).
+    pub fname: &'a str,
+    /// The states the call is allowed in.
+    pub allowed: &'a [Phase],
+    /// The type of every variable addressed.
+    pub kind: Kind,
+    /// The value-reference array.
+    pub vr: *const u32,
+    /// Its length.
+    pub nvr: usize,
+    /// The value array's length (must equal `nvr`: every variable is a scalar).
+    pub n_values: usize,
 }
 
-/// Reads `nvr` values of type `kind` into the host array `value` (`n_values` long).
+impl Access<'_> {
+    /// Runs `f` on the instance (under `guard`) with the checked value references.
+    ///
+    /// # Safety
+    /// FMI contract: `c` NULL or an instance of ours, `vr` NULL or `nvr` readable
+    /// value references.
+    unsafe fn run(self, f: impl FnOnce(&mut Instance, &[u32]) -> Status) -> c_int {
+        let Access {
+            c,
+            fname,
+            allowed,
+            vr,
+            nvr,
+            n_values,
+            ..
+        } = self;
+        // SAFETY: this function's contract is what `guard` and `slice` need; they check
+        // NULL, alignment and the instance magic.
+        unsafe {
+            guard(c, fname, allowed, |inst| {
+                if n_values != nvr {
+                    return inst.error(&format!(
+                        "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
+                    ));
+                }
+                match slice(inst, fname, "the value-reference array", vr, nvr) {
+                    Ok(vrs) => f(inst, vrs),
+                    Err(s) => s,
+                }
+            })
+        }
+    }
+}
+
+/// Reads the values of `a` into the host array `value` (`a.n_values` long).
 ///
 /// # Safety
-/// FMI contract: `c` an instance of ours, `vr`/`value` arrays of the given lengths.
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn get_values<T>(
-    c: *mut c_void,
-    fname: &str,
-    allowed: &[Phase],
-    kind: Kind,
-    vr: *const u32,
-    nvr: usize,
-    value: *mut T,
-    n_values: usize,
-    conv: impl Fn(f64) -> T,
-) -> c_int {
-    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
-    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
-    // they check NULL, alignment and the instance magic, and the out-pointers are
-    // checked for NULL before they are written.
+/// FMI contract: as for [`Access::run`], and `value` NULL or `n_values` writable
+/// elements.
+pub unsafe fn get_values<T>(a: Access<'_>, value: *mut T, conv: impl Fn(f64) -> T) -> c_int {
+    let (fname, kind, nvr) = (a.fname, a.kind, a.nvr);
+    // SAFETY: this function's contract; `slice_mut` checks NULL and alignment.
     unsafe {
-        guard(c, fname, allowed, |inst| {
-            let vrs = match value_references(inst, fname, vr, nvr, n_values) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
+        a.run(|inst, vrs| {
             let out = match slice_mut(inst, fname, "the value array", value, nvr) {
                 Ok(v) => v,
                 Err(s) => return s,
@@ -70,32 +88,19 @@ pub unsafe fn get_values<T>(
     }
 }
 
-/// Writes `nvr` values of type `kind` from the host array `value`.
+/// Writes the values of `a` from the host array `value` (`a.n_values` long).
 ///
 /// # Safety
-/// As for [`get_values`].
-#[allow(clippy::too_many_arguments)]
+/// As for [`get_values`], `value` readable.
 pub unsafe fn set_values<T: Copy>(
-    c: *mut c_void,
-    fname: &str,
-    allowed: &[Phase],
-    kind: Kind,
-    vr: *const u32,
-    nvr: usize,
+    a: Access<'_>,
     value: *const T,
-    n_values: usize,
     conv: impl Fn(T) -> f64,
 ) -> c_int {
-    // SAFETY: this function's contract (`c` NULL or a live instance of ours, every host
-    // array NULL or of the given length) is what `guard`, `slice` and `slice_mut` need;
-    // they check NULL, alignment and the instance magic, and the out-pointers are
-    // checked for NULL before they are written.
+    let (fname, kind, nvr) = (a.fname, a.kind, a.nvr);
+    // SAFETY: this function's contract; `slice` checks NULL and alignment.
     unsafe {
-        guard(c, fname, allowed, |inst| {
-            let vrs = match value_references(inst, fname, vr, nvr, n_values) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
+        a.run(|inst, vrs| {
             let vals = match slice(inst, fname, "the value array", value, nvr) {
                 Ok(v) => v,
                 Err(s) => return s,

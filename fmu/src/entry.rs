@@ -113,12 +113,12 @@ macro_rules! shared_entry_points {
             }
         }
 
-        shared_entry_points!(@get $nv, $get_real, $get_in, Real, f64, |x| x);
-        shared_entry_points!(@get $nv, $get_int, $get_in, Integer, $int, |x| x as $int);
-        shared_entry_points!(@get $nv, $get_bool, $get_in, Boolean, $bool, |x| <$bool>::from(x != 0.0));
-        shared_entry_points!(@set $nv, $set_real, $set_in, Real, f64, |x| x);
-        shared_entry_points!(@set $nv, $set_int, $set_in, Integer, $int, |x| x as f64);
-        shared_entry_points!(@set $nv, $set_bool, $set_in, Boolean, $bool, |x| f64::from(u8::from(x != 0)));
+        shared_entry_points!(@access $nv, $get_real, get_values, mut, $get_in, Real, f64, |x| x);
+        shared_entry_points!(@access $nv, $get_int, get_values, mut, $get_in, Integer, $int, |x| x as $int);
+        shared_entry_points!(@access $nv, $get_bool, get_values, mut, $get_in, Boolean, $bool, |x| <$bool>::from(x != 0.0));
+        shared_entry_points!(@access $nv, $set_real, set_values, const, $set_in, Real, f64, |x| x);
+        shared_entry_points!(@access $nv, $set_int, set_values, const, $set_in, Integer, $int, |x| x as f64);
+        shared_entry_points!(@access $nv, $set_bool, set_values, const, $set_in, Boolean, $bool, |x| f64::from(u8::from(x != 0)));
 
         #[no_mangle]
         pub unsafe extern "C" fn $get_state(c: *mut c_void, state: *mut *mut c_void) -> c_int {
@@ -186,76 +186,46 @@ macro_rules! shared_entry_points {
             }
         }
     };
-    (@get fmi2, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
+    // A typed get (`get_values`, `*mut`) or set (`set_values`, `*const`): FMI 2 without,
+    // FMI 3 with the value count.
+    (@access fmi2, $name:ident, $fn:ident, $m:tt, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
         #[no_mangle]
-        pub unsafe extern "C" fn $name(
-            c: *mut c_void,
-            vr: *const u32,
-            nvr: usize,
-            value: *mut $t,
-        ) -> c_int {
+        pub unsafe extern "C" fn $name(c: *mut c_void, vr: *const u32, nvr: usize, value: *$m $t) -> c_int {
             // SAFETY: `c` is NULL or one of our instances; `vr` and `value` are NULL
             // (reported when `nvr > 0`) or arrays of `nvr` elements (FMI 2 has no
             // separate value count).
-            unsafe {
-                $crate::common::get_values(
-                    c, stringify!($name), $in, Kind::$kind, vr, nvr, value, nvr, $conv,
-                )
-            }
+            unsafe { shared_entry_points!(@call $fn, $name, $in, $kind, c, vr, nvr, nvr, value, $conv) }
         }
     };
-    (@get fmi3, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
+    (@access fmi3, $name:ident, $fn:ident, $m:tt, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
         #[no_mangle]
         pub unsafe extern "C" fn $name(
             c: *mut c_void,
             vr: *const u32,
             nvr: usize,
-            values: *mut $t,
+            values: *$m $t,
             n_values: usize,
         ) -> c_int {
             // SAFETY: `c` is NULL or one of our instances; `vr` is NULL (reported) or
             // `nvr` elements and `values` NULL or `n_values` elements; `nValues` must
             // equal `nvr` (checked before either array is read).
-            unsafe {
-                $crate::common::get_values(
-                    c, stringify!($name), $in, Kind::$kind, vr, nvr, values, n_values, $conv,
-                )
-            }
+            unsafe { shared_entry_points!(@call $fn, $name, $in, $kind, c, vr, nvr, n_values, values, $conv) }
         }
     };
-    (@set fmi2, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
-        #[no_mangle]
-        pub unsafe extern "C" fn $name(
-            c: *mut c_void,
-            vr: *const u32,
-            nvr: usize,
-            value: *const $t,
-        ) -> c_int {
-            // SAFETY: as for the getters: NULL (reported) or arrays of `nvr` elements.
-            unsafe {
-                $crate::common::set_values(
-                    c, stringify!($name), $in, Kind::$kind, vr, nvr, value, nvr, $conv,
-                )
-            }
-        }
-    };
-    (@set fmi3, $name:ident, $in:expr, $kind:ident, $t:ty, $conv:expr) => {
-        #[no_mangle]
-        pub unsafe extern "C" fn $name(
-            c: *mut c_void,
-            vr: *const u32,
-            nvr: usize,
-            values: *const $t,
-            n_values: usize,
-        ) -> c_int {
-            // SAFETY: as for the getters: `vr` of `nvr`, `values` of `n_values` elements
-            // (equal lengths checked first), NULL reported.
-            unsafe {
-                $crate::common::set_values(
-                    c, stringify!($name), $in, Kind::$kind, vr, nvr, values, n_values, $conv,
-                )
-            }
-        }
+    (@call $fn:ident, $name:ident, $in:expr, $kind:ident, $c:ident, $vr:ident, $nvr:ident, $n:ident, $value:ident, $conv:expr) => {
+        $crate::common::$fn(
+            $crate::common::Access {
+                c: $c,
+                fname: stringify!($name),
+                allowed: $in,
+                kind: Kind::$kind,
+                vr: $vr,
+                nvr: $nvr,
+                n_values: $n,
+            },
+            $value,
+            $conv,
+        )
     };
 }
 
