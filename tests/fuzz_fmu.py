@@ -69,6 +69,17 @@ class Callbacks2(C.Structure):
     ]
 
 
+class EventInfo2(C.Structure):
+    _fields_ = [
+        ("newDiscreteStatesNeeded", C.c_int),
+        ("terminateSimulation", C.c_int),
+        ("nominalsOfContinuousStatesChanged", C.c_int),
+        ("valuesOfContinuousStatesChanged", C.c_int),
+        ("nextEventTimeDefined", C.c_int),
+        ("nextEventTime", C.c_double),
+    ]
+
+
 def describe(lib: C.CDLL, fmi: int, model: str) -> str:
     f = lib.uamkit_fmu_describe
     f.argtypes = [C.c_int, C.c_int, C.c_char_p, C.c_char_p, C.c_size_t]
@@ -877,11 +888,11 @@ class Fuzzer:
                     st = self.call(fn, c, *ptrs, C.byref(nxt))
                     defined = fl[4].value
                 else:
-                    info = (C.c_int * 6)()
+                    info = EventInfo2()
                     fn = "fmi2NewDiscreteStates"
-                    st = self.call(fn, c, None if null else info)
-                    defined = info[4]
-                    nxt = C.c_double(C.cast(C.byref(info, 16), C.POINTER(C.c_double))[0])
+                    st = self.call(fn, c, None if null else C.byref(info))
+                    defined = info.nextEventTimeDefined
+                    nxt = C.c_double(info.nextEventTime)
                 self.expect(fn, st, {E}, phase, {ERROR} if null else {OK}, mark)
                 if st == OK and defined and not nxt.value > t_now - 1e-9 * max(1.0, abs(t_now)):
                     raise Oracle(f"{fn}: next event time {nxt.value} before the time {t_now}")
