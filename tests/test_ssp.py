@@ -1146,9 +1146,11 @@ def test_variables_agree_with_fmpy_for_both_fmi_versions(
         two = ssp._variables(2, model, library_ssp)
         three = ssp._variables(3, model, library_ssp)
         assert list(two) == list(three) == [v.name for v in md.modelVariables]
-        # the plant's Model Exchange derivatives (locals, last)
+        # the plant's Model Exchange derivatives and event indicators (locals, last)
         ders = [n for n in two if two[n].causality == "local"]
-        assert ders == ([f"der({n})" for n in _STATE] if model == "plant" else [])
+        indicators = [f"rotor_margin_{b}[{i}]" for i in (1, 2, 3, 4) for b in ("min", "max")]
+        me = [f"der({n})" for n in _STATE] + indicators
+        assert ders == (me if model == "plant" else [])
         for v in md.modelVariables:
             items = (
                 {i.name: int(i.value) for i in v.declaredType.items}
