@@ -2028,3 +2028,61 @@ fn controller_gain_variables_are_the_catalogue() {
     assert_eq!(t.vars.len(), 125);
     assert_eq!(names.last(), Some(&"derivative_form"));
 }
+
+/// Every output of the Co-Simulation plant, in table order.
+fn plant_outputs() -> Vec<&'static str> {
+    ModelKind::Plant
+        .table()
+        .vars
+        .iter()
+        .filter(|v| v.group.causality == crate::vars::Causality::Output)
+        .map(|v| v.name.as_str())
+        .collect()
+}
+
+#[test]
+fn outputs_written_when_read_are_those_of_every_step() {
+    // The outputs after a doStep are written only when a get reads them (the measured
+    // ones, with the true reading's extra derivative, only when one of them is read):
+    // whatever is read when, and an FMU state saved with no get since the step, the
+    // numbers are those of reading everything after every step.
+    let inputs = ["f", "tau[1]", "tau[2]", "F_ext[3]"];
+    let u = |k: usize| [30.0 + k as f64 * 0.1, 0.01, -0.02 * k as f64, 0.3];
+    let all = plant_outputs();
+    let (eager, lazy) = (Fmu2::new(ModelKind::Plant), Fmu2::new(ModelKind::Plant));
+    eager.init(0.0);
+    lazy.init(0.0);
+    let mut saved = std::ptr::null_mut();
+    let mut at_save = Vec::new();
+    for k in 0..6 {
+        let t = k as f64 * 0.01;
+        assert_eq!(eager.set(&inputs, &u(k)), OK);
+        assert_eq!(lazy.set(&inputs, &u(k)), OK);
+        assert_eq!(eager.step(t, 0.01), OK);
+        assert_eq!(lazy.step(t, 0.01), OK);
+        let want = eager.get(&all);
+        match k {
+            // only true outputs, then a measured one: both as the eager reading
+            1 => {
+                let at = |n: &str| want[all.iter().position(|a| *a == n).unwrap()];
+                assert_eq!(
+                    lazy.get(&["X[3]", "euler[1]"]),
+                    [at("X[3]"), at("euler[1]")]
+                );
+                assert_eq!(lazy.get(&["acc_m[3]"]), [at("acc_m[3]")]);
+                assert_eq!(lazy.get(&["mass", "V_m[2]"]), [at("mass"), at("V_m[2]")]);
+            }
+            // an FMU state saved with no get since the step
+            2 => {
+                saved = lazy.save();
+                at_save = want.clone();
+            }
+            // nothing read at all
+            3 | 4 => {}
+            _ => assert_eq!(lazy.get(&all), want),
+        }
+    }
+    lazy.restore(saved);
+    assert_eq!(lazy.get(&all), at_save, "the outputs of the saved state");
+    assert!(at_save.iter().all(|x| x.is_finite()));
+}
