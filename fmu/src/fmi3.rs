@@ -193,14 +193,20 @@ no_type_entry_points! {
         / fmi3SetBinary(sizes: *const usize, values: *const *const u8, n: usize) => "Binary";
 }
 
-/// The scalars that the output or state derivative `vr` depends on, or an error message
-/// when `vr` is neither.
+/// The scalars that the output, state derivative or event indicator `vr` depends on (as
+/// its ModelStructure element declares), or an error message when `vr` is none of them.
 fn dependencies(inst: &Instance, vr: u32) -> Result<Vec<u32>, String> {
     if let Some(d) = crate::me::derivatives(inst.kind)
         .into_iter()
         .find(|d| d.vr == vr)
     {
         return Ok(d.dependencies);
+    }
+    if let Some(z) = crate::me::indicators(inst.kind)
+        .into_iter()
+        .find(|z| z.vr == vr)
+    {
+        return Ok(z.dependencies);
     }
     let table = inst.table();
     match table.get(vr) {

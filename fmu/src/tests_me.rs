@@ -585,6 +585,10 @@ fn fmi3_model_exchange_gives_the_fmi2_derivatives_and_events() {
         assert_eq!(n, NX);
         assert_eq!(fmi3GetNumberOfEventIndicators(c, &mut n), OK);
         assert_eq!(n, NZ);
+        // an event indicator depends on its rotor input alone
+        let z1 = indicators(ModelKind::Plant)[1].vr;
+        assert_eq!(fmi3GetNumberOfVariableDependencies(c, z1, &mut n), OK);
+        assert_eq!(n, 1);
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), OK);
         for (name, v) in params() {
             let r = [vr(name)];
