@@ -459,6 +459,7 @@ def test_examples_run(
 ) -> None:
     sys.path.insert(0, str(ROOT / "examples" / "fmu"))
     try:
+        import me_plant_controller
         import python_controller
         import two_fmus
     finally:
@@ -467,6 +468,10 @@ def test_examples_run(
     assert err < 1e-9
     err = two_fmus.run(fmus[(2, "plant")], fmus[(2, "controller")], duration=2.0)
     assert err < 1e-9
+    # the Model Exchange plant integrated by the host (RK4 at 1 ms) with the controller
+    # FMU: the native run to rounding (4e-14 m over 2 s)
+    err = me_plant_controller.run(fmus[(2, "plant")], fmus[(2, "controller")], duration=2.0)
+    assert err < 1e-11
 
 
 # --- the trivial FMU ----------------------------------------------------------------
