@@ -4,10 +4,12 @@
 //! filter, and with an adaptive lumped-moment estimate instead of the DOB.
 
 use crate::catalogue::{Rule, Tune};
+use crate::filter::AttitudeReference;
 use crate::math::{sin_cos, Vec3};
+use crate::proposed::sliding_surface;
 use crate::{
-    check_state, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
-    OuterCommand, RefPoint, Result, StateIn, StateOut,
+    check_state, Controller, DerivativeForm, Estimates, Measured, Nominal, OuterCommand, RefPoint,
+    Result, StateIn, StateOut,
 };
 
 crate::gains! {
@@ -39,9 +41,8 @@ crate::gains! {
 pub struct Baseline {
     gains: BaselineGains,
     nominal: Nominal,
-    deriv: DirtyDerivative,
-    att_ref: Vec3,
-    att_ref_rate: Vec3,
+    /// `Φ_0` and `Φ̇_0` of the last outer update.
+    reference: AttitudeReference,
     /// Lumped position-disturbance estimate `d̂`, m/s² (W).
     d_hat: Vec3,
     /// Lumped moment estimate `τ̂`, N·m (B).
@@ -51,13 +52,11 @@ pub struct Baseline {
 impl Baseline {
     /// A controller with the given gains for the nominal model.
     pub fn new(gains: BaselineGains, nominal: Nominal) -> Self {
-        let deriv = DirtyDerivative::with_form(gains.tau_d, gains.derivative_form);
+        let reference = AttitudeReference::new(gains.tau_d, gains.derivative_form);
         Baseline {
             gains,
             nominal,
-            deriv,
-            att_ref: Vec3::zeros(),
-            att_ref_rate: Vec3::zeros(),
+            reference,
             d_hat: Vec3::zeros(),
             tau_hat: Vec3::zeros(),
         }
@@ -81,9 +80,7 @@ impl Controller for Baseline {
     }
 
     fn reset(&mut self) {
-        self.deriv.reset();
-        self.att_ref = Vec3::zeros();
-        self.att_ref_rate = Vec3::zeros();
+        self.reference.reset();
         self.d_hat = Vec3::zeros();
         self.tau_hat = Vec3::zeros();
     }
@@ -92,11 +89,8 @@ impl Controller for Baseline {
         let g = &self.gains;
         let m = self.nominal.mass;
         let grav = self.nominal.gravity;
-        let lambda = Vec3::from(g.lambda);
-        let delta = meas.x - r.pos;
-        let delta_dot = meas.v - r.vel;
-        let s = delta_dot + lambda.component_mul(&delta);
-        let a0 = r.acc - lambda.component_mul(&delta_dot) - (g.rho1 * g.rho1 / g.epsilon) * s;
+        let (s, lambda_delta_dot) = sliding_surface(&g.lambda, meas, r);
+        let a0 = r.acc - lambda_delta_dot - (g.rho1 * g.rho1 / g.epsilon) * s;
         let thrust = m * (a0 - self.d_hat + Vec3::new(0.0, 0.0, grav)).norm();
         let (sp, cp) = sin_cos(r.yaw);
         let att = Vec3::new(
@@ -104,15 +98,8 @@ impl Controller for Baseline {
             (a0.x * cp + a0.y * sp) / grav,
             r.yaw,
         );
-        let rate = self.deriv.update(&att, dt);
         self.d_hat += dt * g.xi * m * s;
-        self.att_ref = att;
-        self.att_ref_rate = rate;
-        Ok(OuterCommand {
-            thrust,
-            attitude: att,
-            attitude_rate: rate,
-        })
+        Ok(self.reference.command(thrust, att, dt))
     }
 
     fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
@@ -121,8 +108,8 @@ impl Controller for Baseline {
         let j = self.nominal.inertia;
         let lam = Vec3::from(g.lambda_att);
         let k = Vec3::from(g.k_att);
-        let e = meas.euler - self.att_ref;
-        let e_dot = meas.omega - self.att_ref_rate;
+        let e = meas.euler - self.reference.att;
+        let e_dot = meas.omega - self.reference.rate;
         let s_att = e_dot + lam.component_mul(&e);
         let jw = j.component_mul(&meas.omega);
         let tau = j.component_mul(&(-lam.component_mul(&e_dot))) + meas.omega.cross(&jw)
@@ -145,9 +132,8 @@ impl Controller for Baseline {
 
     fn save_state(&self, out: &mut [f64]) {
         let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        w.option(self.deriv.state())
-            .vec3(&self.att_ref)
-            .vec3(&self.att_ref_rate)
+        self.reference
+            .save(&mut w)
             .vec3(&self.d_hat)
             .vec3(&self.tau_hat);
         debug_assert_eq!(w.len(), Self::STATE_LEN);
@@ -156,9 +142,7 @@ impl Controller for Baseline {
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
         let mut r = StateIn::new(s);
-        self.deriv.set_state(r.option());
-        self.att_ref = r.vec3();
-        self.att_ref_rate = r.vec3();
+        self.reference.restore(&mut r);
         self.d_hat = r.vec3();
         self.tau_hat = r.vec3();
         debug_assert_eq!(r.len(), Self::STATE_LEN);
@@ -169,24 +153,13 @@ impl Controller for Baseline {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::quat_from_euler;
+    use crate::tests::{measured, nominal};
 
     #[test]
     fn level_hover_and_adaptation_sign() {
-        let nominal = Nominal {
-            mass: 2.9,
-            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
-            gravity: 9.81,
-        };
+        let nominal = nominal();
         let mut c = Baseline::new(BaselineGains::default(), nominal);
-        let mut meas = Measured {
-            t: 0.0,
-            x: Vec3::zeros(),
-            v: Vec3::zeros(),
-            q: quat_from_euler(&Vec3::zeros()),
-            euler: Vec3::zeros(),
-            omega: Vec3::zeros(),
-        };
+        let mut meas = measured(Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
         let out = c
             .outer(&meas, &RefPoint::fixed(Vec3::zeros(), 0.0), 0.01)
             .unwrap();

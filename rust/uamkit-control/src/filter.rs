@@ -1,6 +1,7 @@
 //! The dirty derivative of the attitude reference (SPEC §5a, §9.8).
 
 use crate::math::Vec3;
+use crate::{OuterCommand, StateIn, StateOut};
 
 /// The order of output and state update in a [`DirtyDerivative`] step.
 ///
@@ -82,6 +83,64 @@ impl DirtyDerivative {
             DerivativeForm::OutputFirst => (x - z) / self.tau,
             DerivativeForm::AdvanceFirst => (x - next) / self.tau,
         }
+    }
+}
+
+/// The attitude reference `Φ_r` (rad) of the last outer update and its dirty derivative
+/// `Φ̇_r` (rad/s), kept for the inner loop by the cascades that track Euler angles
+/// (baseline, proposed, PID).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AttitudeReference {
+    /// The `Φ̇_r` filter.
+    pub(crate) deriv: DirtyDerivative,
+    /// `Φ_r` of the last outer update, rad (zero before the first).
+    pub(crate) att: Vec3,
+    /// `Φ̇_r` of the last outer update, rad/s (zero before the first).
+    pub(crate) rate: Vec3,
+}
+
+impl AttitudeReference {
+    /// A reference whose rate is a dirty derivative with time constant `tau` (s).
+    pub(crate) fn new(tau: f64, form: DerivativeForm) -> Self {
+        AttitudeReference {
+            deriv: DirtyDerivative::with_form(tau, form),
+            att: Vec3::zeros(),
+            rate: Vec3::zeros(),
+        }
+    }
+
+    /// Back to the state of [`AttitudeReference::new`].
+    pub(crate) fn reset(&mut self) {
+        self.deriv.reset();
+        self.att = Vec3::zeros();
+        self.rate = Vec3::zeros();
+    }
+
+    /// Feeds the new reference `att` (sampled every `dt` s), keeps it with its rate and
+    /// returns the outer command with the collective `thrust` (N).
+    pub(crate) fn command(&mut self, thrust: f64, att: Vec3, dt: f64) -> OuterCommand {
+        let rate = self.deriv.update(&att, dt);
+        self.att = att;
+        self.rate = rate;
+        OuterCommand {
+            thrust,
+            attitude: att,
+            attitude_rate: rate,
+        }
+    }
+
+    /// Writes `[z set, z(3), Φ_r(3), Φ̇_r(3)]`.
+    pub(crate) fn save<'w, 'a>(&self, w: &'w mut StateOut<'a>) -> &'w mut StateOut<'a> {
+        w.option(self.deriv.state())
+            .vec3(&self.att)
+            .vec3(&self.rate)
+    }
+
+    /// Reads what [`AttitudeReference::save`] wrote.
+    pub(crate) fn restore(&mut self, r: &mut StateIn) {
+        self.deriv.set_state(r.option());
+        self.att = r.vec3();
+        self.rate = r.vec3();
     }
 }
 

@@ -26,67 +26,37 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
     (libm::sin(a), libm::cos(a))
 }
 
-/// Four-quadrant arctangent of `y / x`, rad in `[-π, π]`.
-#[inline]
-pub fn atan2(y: f64, x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return y.atan2(x);
-    #[cfg(not(feature = "std"))]
-    libm::atan2(y, x)
+/// Defines scalar functions of `f64` arguments: with `std` the platform's method on
+/// the first argument (`y.atan2(x)`), without it the `libm` function of the same
+/// arguments (`libm::atan2(y, x)`).
+macro_rules! platform_fns {
+    ($($(#[$attr:meta])* fn $name:ident($first:ident $(, $arg:ident)*) = $method:ident | libm::$libm:ident;)*) => {$(
+        $(#[$attr])*
+        #[inline]
+        pub fn $name($first: f64 $(, $arg: f64)*) -> f64 {
+            #[cfg(feature = "std")]
+            return $first.$method($($arg),*);
+            #[cfg(not(feature = "std"))]
+            libm::$libm($first $(, $arg)*)
+        }
+    )*};
 }
 
-/// Arcsine, rad in `[-π/2, π/2]` (NaN outside `[-1, 1]`).
-#[inline]
-pub fn asin(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return x.asin();
-    #[cfg(not(feature = "std"))]
-    libm::asin(x)
-}
-
-/// Tangent of an angle in rad.
-#[inline]
-pub fn tan(a: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return a.tan();
-    #[cfg(not(feature = "std"))]
-    libm::tan(a)
-}
-
-/// `e^x`.
-#[inline]
-pub fn exp(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return x.exp();
-    #[cfg(not(feature = "std"))]
-    libm::exp(x)
-}
-
-/// Square root (NaN for negative input).
-#[inline]
-pub fn sqrt(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return x.sqrt();
-    #[cfg(not(feature = "std"))]
-    libm::sqrt(x)
-}
-
-/// `sqrt(x² + y²)` without undue overflow.
-#[inline]
-pub fn hypot(x: f64, y: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return x.hypot(y);
-    #[cfg(not(feature = "std"))]
-    libm::hypot(x, y)
-}
-
-/// `|x|`.
-#[inline]
-pub fn abs(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    return x.abs();
-    #[cfg(not(feature = "std"))]
-    libm::fabs(x)
+platform_fns! {
+    /// Four-quadrant arctangent of `y / x`, rad in `[-π, π]`.
+    fn atan2(y, x) = atan2 | libm::atan2;
+    /// Arcsine, rad in `[-π/2, π/2]` (NaN outside `[-1, 1]`).
+    fn asin(x) = asin | libm::asin;
+    /// Tangent of an angle in rad.
+    fn tan(a) = tan | libm::tan;
+    /// `e^x`.
+    fn exp(x) = exp | libm::exp;
+    /// Square root (NaN for negative input).
+    fn sqrt(x) = sqrt | libm::sqrt;
+    /// `sqrt(x² + y²)` without undue overflow.
+    fn hypot(x, y) = hypot | libm::hypot;
+    /// `|x|`.
+    fn abs(x) = abs | libm::fabs;
 }
 
 /// The least non-negative remainder of `a / b` for `b > 0` (as `f64::rem_euclid`).
@@ -153,6 +123,22 @@ pub fn euler_from_matrix(r: &Mat3) -> Vec3 {
 pub(crate) fn psi_matrix(psi: f64) -> Mat3 {
     let (s, c) = sin_cos(psi);
     Mat3::new(c, s, 0.0, s, -c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// Attitude decoupling (SPEC §5a): the magnitude `|a|` of the commanded specific force
+/// `a` (m/s², W, gravity included) and the Euler angles `Φ_r = [φ_r, θ_r, ψ]` (rad) that
+/// turn the thrust axis `R(Φ_r) e3` along `a` at the heading `ψ` (rad):
+/// `Θ = Ψ(ψ) a / |a|`, `φ_r = asin(Θ_y)` (clamped), `θ_r = atan2(Θ_x, Θ_z)`.
+#[inline]
+pub(crate) fn decoupled_attitude(a: &Vec3, yaw: f64) -> (f64, Vec3) {
+    let norm = a.norm();
+    let theta_r = psi_matrix(yaw) * a / norm;
+    let att = Vec3::new(
+        asin(theta_r.y.clamp(-1.0, 1.0)),
+        atan2(theta_r.x, theta_r.z),
+        yaw,
+    );
+    (norm, att)
 }
 
 /// Body rates `Ω` (rad/s, B) of a frame whose ZYX Euler angles `Φ = [φ, θ, ψ]` (rad)

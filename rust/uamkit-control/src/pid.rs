@@ -45,9 +45,8 @@
 //! `rate_i_max` to ≈ 2.5 N·m to absorb it).
 
 use crate::catalogue::{Rule, Tune};
-use crate::math::{
-    asin, atan2, euler_rate_to_body, hypot, psi_matrix, sqrt, tan, wrap_angle, Vec3,
-};
+use crate::filter::AttitudeReference;
+use crate::math::{decoupled_attitude, euler_rate_to_body, hypot, sqrt, tan, wrap_angle, Vec3};
 use crate::{
     check_state, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
     OuterCommand, RefPoint, Result, StateIn, StateOut,
@@ -127,14 +126,12 @@ crate::gains! {
 pub struct Pid {
     gains: PidGains,
     nominal: Nominal,
-    /// `Φ̇_r` filter.
-    deriv: DirtyDerivative,
+    /// `Φ_r`, `Φ̇_r` and the `Φ̇_r` filter.
+    reference: AttitudeReference,
     /// Measured-acceleration filter (velocity D term).
     vel_deriv: DirtyDerivative,
     /// Measured angular-acceleration filter (rate D term).
     rate_deriv: DirtyDerivative,
-    att_ref: Vec3,
-    att_ref_rate: Vec3,
     /// Velocity integrator term `I_v`, m/s² (W).
     vel_int: Vec3,
     /// Rate integrator term `I_r`, N·m (B).
@@ -145,13 +142,11 @@ impl Pid {
     /// A controller with the given gains and limits for the nominal model.
     pub fn new(gains: PidGains, nominal: Nominal) -> Self {
         Pid {
-            deriv: DirtyDerivative::with_form(gains.tau_d, gains.derivative_form),
+            reference: AttitudeReference::new(gains.tau_d, gains.derivative_form),
             vel_deriv: DirtyDerivative::new(gains.vel_d_tau),
             rate_deriv: DirtyDerivative::new(gains.rate_d_tau),
             gains,
             nominal,
-            att_ref: Vec3::zeros(),
-            att_ref_rate: Vec3::zeros(),
             vel_int: Vec3::zeros(),
             rate_int: Vec3::zeros(),
         }
@@ -229,11 +224,9 @@ impl Controller for Pid {
     }
 
     fn reset(&mut self) {
-        self.deriv.reset();
+        self.reference.reset();
         self.vel_deriv.reset();
         self.rate_deriv.reset();
-        self.att_ref = Vec3::zeros();
-        self.att_ref_rate = Vec3::zeros();
         self.vel_int = Vec3::zeros();
         self.rate_int = Vec3::zeros();
     }
@@ -250,35 +243,21 @@ impl Controller for Pid {
         let a_sp = r.acc + Vec3::from(g.vel_p).component_mul(&e_v) + self.vel_int
             - Vec3::from(g.vel_d).component_mul(&(acc_meas - r.acc));
         let a = self.limit_thrust_vector(a_sp + Vec3::new(0.0, 0.0, self.nominal.gravity));
-        let norm = a.norm();
-        let thrust = self.nominal.mass * norm;
-        let theta_r = psi_matrix(r.yaw) * a / norm;
-        let att = Vec3::new(
-            asin(theta_r.y.clamp(-1.0, 1.0)),
-            atan2(theta_r.x, theta_r.z),
-            r.yaw,
-        );
-        let rate = self.deriv.update(&att, dt);
+        let (norm, att) = decoupled_attitude(&a, r.yaw);
         // Advance the integrator after the output, then clamp it (anti-windup).
         let g = &self.gains;
         self.vel_int = clamp3(
             self.vel_int + dt * Vec3::from(g.vel_i).component_mul(&e_v),
             &g.vel_i_max,
         );
-        self.att_ref = att;
-        self.att_ref_rate = rate;
-        Ok(OuterCommand {
-            thrust,
-            attitude: att,
-            attitude_rate: rate,
-        })
+        Ok(self.reference.command(self.nominal.mass * norm, att, dt))
     }
 
     fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
         let g = &self.gains;
-        let mut e_att = self.att_ref - meas.euler;
+        let mut e_att = self.reference.att - meas.euler;
         e_att.z = wrap_angle(e_att.z);
-        let euler_rate_sp = self.att_ref_rate + Vec3::from(g.att_p).component_mul(&e_att);
+        let euler_rate_sp = self.reference.rate + Vec3::from(g.att_p).component_mul(&e_att);
         let omega_sp = clamp3(euler_rate_to_body(&meas.euler, &euler_rate_sp), &g.rate_max);
         Ok(self.rate_torque(&omega_sp, &meas.omega, dt))
     }
@@ -299,11 +278,11 @@ impl Controller for Pid {
 
     fn save_state(&self, out: &mut [f64]) {
         let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        w.option(self.deriv.state())
+        w.option(self.reference.deriv.state())
             .option(self.vel_deriv.state())
             .option(self.rate_deriv.state())
-            .vec3(&self.att_ref)
-            .vec3(&self.att_ref_rate)
+            .vec3(&self.reference.att)
+            .vec3(&self.reference.rate)
             .vec3(&self.vel_int)
             .vec3(&self.rate_int);
         debug_assert_eq!(w.len(), Self::STATE_LEN);
@@ -312,11 +291,11 @@ impl Controller for Pid {
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
         let mut r = StateIn::new(s);
-        self.deriv.set_state(r.option());
+        self.reference.deriv.set_state(r.option());
         self.vel_deriv.set_state(r.option());
         self.rate_deriv.set_state(r.option());
-        self.att_ref = r.vec3();
-        self.att_ref_rate = r.vec3();
+        self.reference.att = r.vec3();
+        self.reference.rate = r.vec3();
         self.vel_int = r.vec3();
         self.rate_int = r.vec3();
         debug_assert_eq!(r.len(), Self::STATE_LEN);
@@ -328,31 +307,13 @@ impl Controller for Pid {
 mod tests {
     use super::*;
     use crate::math::quat_from_euler;
-
-    fn nominal() -> Nominal {
-        Nominal {
-            mass: 2.9,
-            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
-            gravity: 9.81,
-        }
-    }
-
-    fn meas_at(x: Vec3, v: Vec3, euler: Vec3, omega: Vec3) -> Measured {
-        Measured {
-            t: 0.0,
-            x,
-            v,
-            q: quat_from_euler(&euler),
-            euler,
-            omega,
-        }
-    }
+    use crate::tests::{measured, nominal};
 
     #[test]
     fn hover_at_reference_needs_weight_and_level_attitude() {
         let mut c = Pid::new(PidGains::default(), nominal());
         let p = Vec3::new(1.0, 2.0, 3.0);
-        let m = meas_at(p, Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
+        let m = measured(p, Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
         let out = c.outer(&m, &RefPoint::fixed(p, 0.0), 0.01).unwrap();
         assert!((out.thrust - 2.9 * 9.81).abs() < 1e-12);
         assert!(out.attitude.norm() < 1e-15);
@@ -364,7 +325,7 @@ mod tests {
     fn thrust_vector_reproduces_commanded_acceleration_within_limits() {
         // f R(Φ_r) e3 = m (a_sp + g e3) when no limit is active, for nonzero yaw.
         let mut c = Pid::new(PidGains::default(), nominal());
-        let m = meas_at(
+        let m = measured(
             Vec3::new(0.1, -0.2, 0.05),
             Vec3::new(0.05, 0.0, -0.02),
             Vec3::zeros(),
@@ -431,7 +392,7 @@ mod tests {
         // A constant altitude error (level attitude reference) and a constant attitude
         // error wind the integrators up to their clamps.
         let mut c = Pid::new(PidGains::default(), nominal());
-        let m = meas_at(
+        let m = measured(
             Vec3::new(0.0, 0.0, -0.5),
             Vec3::zeros(),
             Vec3::new(0.3, -0.3, 0.0),
@@ -457,7 +418,7 @@ mod tests {
     fn rate_loop_signs_and_yaw_wrap() {
         let mut c = Pid::new(PidGains::default(), nominal());
         let r = RefPoint::fixed(Vec3::zeros(), 3.1);
-        let m0 = meas_at(
+        let m0 = measured(
             Vec3::zeros(),
             Vec3::zeros(),
             Vec3::new(0.0, 0.0, -3.1),
@@ -470,7 +431,7 @@ mod tests {
             tau.z < 0.0 && tau.z > -0.0366 * 40.0 * 10.0 * 0.1,
             "{tau:?}"
         );
-        let m1 = meas_at(
+        let m1 = measured(
             Vec3::zeros(),
             Vec3::zeros(),
             Vec3::new(0.02, -0.03, 3.1),
@@ -491,7 +452,7 @@ mod tests {
         let run = |c: &mut Pid| {
             let mut out = Vec::new();
             for k in 0..5 {
-                let m = meas_at(
+                let m = measured(
                     Vec3::new(0.01 * k as f64, 0.0, 0.9),
                     Vec3::new(0.0, 0.02 * k as f64, 0.0),
                     Vec3::new(0.01, 0.002 * k as f64, 0.0),

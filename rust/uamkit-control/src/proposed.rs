@@ -3,10 +3,11 @@
 //! loop with a disturbance observer (DOB).
 
 use crate::catalogue::{Rule, Tune};
-use crate::math::{asin, atan2, exp, psi_matrix, Vec3};
+use crate::filter::AttitudeReference;
+use crate::math::{decoupled_attitude, exp, Vec3};
 use crate::{
-    check_state, sgn, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
-    OuterCommand, RefPoint, Result, StateIn, StateOut,
+    check_state, sgn, Controller, DerivativeForm, Estimates, Measured, Nominal, OuterCommand,
+    RefPoint, Result, StateIn, StateOut,
 };
 
 crate::gains! {
@@ -54,10 +55,8 @@ crate::gains! {
 pub struct Proposed {
     gains: ProposedGains,
     nominal: Nominal,
-    deriv: DirtyDerivative,
     /// Last attitude reference and its rate (from the outer update).
-    att_ref: Vec3,
-    att_ref_rate: Vec3,
+    reference: AttitudeReference,
     /// Command-filter states `ω_r` (None before the first inner update).
     omega_r: Option<Vec3>,
     /// Adaptive estimates `Δ̂_c`.
@@ -69,13 +68,11 @@ pub struct Proposed {
 impl Proposed {
     /// A controller with the given gains for the nominal model.
     pub fn new(gains: ProposedGains, nominal: Nominal) -> Self {
-        let deriv = DirtyDerivative::with_form(gains.tau_d, gains.derivative_form);
+        let reference = AttitudeReference::new(gains.tau_d, gains.derivative_form);
         Proposed {
             gains,
             nominal,
-            deriv,
-            att_ref: Vec3::zeros(),
-            att_ref_rate: Vec3::zeros(),
+            reference,
             omega_r: None,
             delta_hat: Vec3::zeros(),
             f_hat: Vec3::zeros(),
@@ -93,15 +90,24 @@ impl Proposed {
     pub const STATE_LEN: usize = 20;
 }
 
+/// The sliding surface of the position loop (SPEC §5a) for the gains `Λ` (1/s, per
+/// world axis): `s = δ̇ + Λ δ` (m/s, W) with `δ = x − x_r`, `δ̇ = v − v_r`, and the term
+/// `Λ δ̇` (m/s², W) the reaching acceleration subtracts; the baseline's too (SPEC §5b).
+pub(crate) fn sliding_surface(lambda: &[f64; 3], meas: &Measured, r: &RefPoint) -> (Vec3, Vec3) {
+    let lambda = Vec3::from(*lambda);
+    let delta = meas.x - r.pos;
+    let delta_dot = meas.v - r.vel;
+    let s = delta_dot + lambda.component_mul(&delta);
+    (s, lambda.component_mul(&delta_dot))
+}
+
 impl Controller for Proposed {
     fn name(&self) -> &str {
         "proposed"
     }
 
     fn reset(&mut self) {
-        self.deriv.reset();
-        self.att_ref = Vec3::zeros();
-        self.att_ref_rate = Vec3::zeros();
+        self.reference.reset();
         self.omega_r = None;
         self.delta_hat = Vec3::zeros();
         self.f_hat = Vec3::zeros();
@@ -109,32 +115,12 @@ impl Controller for Proposed {
 
     fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
         let g = &self.gains;
-        let lambda = Vec3::from(g.lambda);
-        let delta = meas.x - r.pos;
-        let delta_dot = meas.v - r.vel;
-        let s = delta_dot + lambda.component_mul(&delta);
+        let (s, lambda_delta_dot) = sliding_surface(&g.lambda, meas, r);
         let sat = (s * (g.rho1 / g.epsilon)).map(|x| x.clamp(-1.0, 1.0));
-        let eta = r.acc
-            - lambda.component_mul(&delta_dot)
-            - g.beta * sat
-            - (g.rho1 * g.rho1 / g.epsilon) * s;
+        let eta = r.acc - lambda_delta_dot - g.beta * sat - (g.rho1 * g.rho1 / g.epsilon) * s;
         let a = eta + Vec3::new(0.0, 0.0, self.nominal.gravity);
-        let norm = a.norm();
-        let thrust = self.nominal.mass * norm;
-        let theta_r = psi_matrix(r.yaw) * a / norm;
-        let att = Vec3::new(
-            asin(theta_r.y.clamp(-1.0, 1.0)),
-            atan2(theta_r.x, theta_r.z),
-            r.yaw,
-        );
-        let rate = self.deriv.update(&att, dt);
-        self.att_ref = att;
-        self.att_ref_rate = rate;
-        Ok(OuterCommand {
-            thrust,
-            attitude: att,
-            attitude_rate: rate,
-        })
+        let (norm, att) = decoupled_attitude(&a, r.yaw);
+        Ok(self.reference.command(self.nominal.mass * norm, att, dt))
     }
 
     fn inner(&mut self, meas: &Measured, dt: f64) -> Result<Vec3> {
@@ -142,9 +128,10 @@ impl Controller for Proposed {
         let m = self.nominal.mass;
         let j = self.nominal.inertia;
         let w = meas.omega;
-        let e = meas.euler - self.att_ref;
-        let omega_rf =
-            Vec3::from_fn(|i, _| -g.k_angle[i] * e[i] - g.rho_l * sgn(e[i]) + self.att_ref_rate[i]);
+        let e = meas.euler - self.reference.att;
+        let omega_rf = Vec3::from_fn(|i, _| {
+            -g.k_angle[i] * e[i] - g.rho_l * sgn(e[i]) + self.reference.rate[i]
+        });
         let (omega_r, omega_r_dot) = if g.filter {
             let wr = *self.omega_r.get_or_insert(omega_rf);
             (wr, (omega_rf - wr) / g.alpha)
@@ -191,9 +178,8 @@ impl Controller for Proposed {
 
     fn save_state(&self, out: &mut [f64]) {
         let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        w.option(self.deriv.state())
-            .vec3(&self.att_ref)
-            .vec3(&self.att_ref_rate)
+        self.reference
+            .save(&mut w)
             .option(self.omega_r)
             .vec3(&self.delta_hat)
             .vec3(&self.f_hat);
@@ -203,9 +189,7 @@ impl Controller for Proposed {
     fn restore_state(&mut self, s: &[f64]) -> Result<()> {
         check_state(s, Self::STATE_LEN)?;
         let mut r = StateIn::new(s);
-        self.deriv.set_state(r.option());
-        self.att_ref = r.vec3();
-        self.att_ref_rate = r.vec3();
+        self.reference.restore(&mut r);
         self.omega_r = r.option();
         self.delta_hat = r.vec3();
         self.f_hat = r.vec3();
@@ -218,24 +202,11 @@ impl Controller for Proposed {
 mod tests {
     use super::*;
     use crate::math::quat_from_euler;
+    use crate::tests::{measured, nominal};
 
-    fn nominal() -> Nominal {
-        Nominal {
-            mass: 2.9,
-            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
-            gravity: 9.81,
-        }
-    }
-
+    /// Level and at rest at `x` (m, W).
     fn at_rest(x: Vec3) -> Measured {
-        Measured {
-            t: 0.0,
-            x,
-            v: Vec3::zeros(),
-            q: quat_from_euler(&Vec3::zeros()),
-            euler: Vec3::zeros(),
-            omega: Vec3::zeros(),
-        }
+        measured(x, Vec3::zeros(), Vec3::zeros(), Vec3::zeros())
     }
 
     #[test]

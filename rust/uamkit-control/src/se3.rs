@@ -284,6 +284,7 @@ fn kept_second_axis(prev: &Mat3, b3d: &Vec3) -> Vec3 {
 mod tests {
     use super::*;
     use crate::math::{quat_from_euler, skew};
+    use crate::tests::{measured, nominal};
     use nalgebra::Rotation3;
 
     #[test]
@@ -303,23 +304,9 @@ mod tests {
         assert_eq!(other.tau_d, 0.05);
     }
 
-    fn nominal() -> Nominal {
-        Nominal {
-            mass: 2.9,
-            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
-            gravity: 9.81,
-        }
-    }
-
+    /// A measurement at rest in velocity (the shared fixture with `v = 0`).
     fn meas_at(x: Vec3, euler: Vec3, omega: Vec3) -> Measured {
-        Measured {
-            t: 0.0,
-            x,
-            v: Vec3::zeros(),
-            q: quat_from_euler(&euler),
-            euler,
-            omega,
-        }
+        measured(x, Vec3::zeros(), euler, omega)
     }
 
     #[test]

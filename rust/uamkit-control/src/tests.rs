@@ -3,11 +3,26 @@
 use super::*;
 use crate::math::quat_from_euler;
 
-fn nominal() -> Nominal {
+/// The nominal model the controllers' unit tests share: 2.9 kg, the paper's inertia
+/// (kg·m²), 9.81 m/s².
+pub(crate) fn nominal() -> Nominal {
     Nominal {
         mass: 2.9,
         inertia: Vec3::new(0.0211, 0.0219, 0.0366),
         gravity: 9.81,
+    }
+}
+
+/// A measurement at `t = 0` of position `x` (m, W), velocity `v` (m/s, W), Euler angles
+/// `euler` (rad; the quaternion made from them) and body rates `omega` (rad/s, B).
+pub(crate) fn measured(x: Vec3, v: Vec3, euler: Vec3, omega: Vec3) -> Measured {
+    Measured {
+        t: 0.0,
+        x,
+        v,
+        q: quat_from_euler(&euler),
+        euler,
+        omega,
     }
 }
 
