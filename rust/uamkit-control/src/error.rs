@@ -72,47 +72,56 @@ impl Error {
 /// The dotted prefix of gain names in messages (the scenario's `[controller]` table).
 pub const FIELD_PREFIX: &str = "controller";
 
+/// Writes `name`, then `[i]` when `index` is an element index.
+fn write_indexed(
+    f: &mut fmt::Formatter<'_>,
+    name: fmt::Arguments,
+    index: Option<impl fmt::Display>,
+) -> fmt::Result {
+    f.write_fmt(name)?;
+    if let Some(i) = index {
+        write!(f, "[{i}]")?;
+    }
+    Ok(())
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
+        let (field, index, value) = match *self {
+            Error::StateLength { expected, got } => {
+                return write!(f, "controller state has {got} values, expected {expected}")
+            }
+            Error::NonFinite { what, index, value } => {
+                write_indexed(f, format_args!("non-finite {what}"), index)?;
+                return write!(f, ": {value}");
+            }
+            Error::External => return f.write_str("the user-supplied controller failed"),
             Error::InvalidGain {
                 field,
                 index,
                 value,
-                expected,
-            } => {
-                write!(f, "invalid value for `{FIELD_PREFIX}.{field}")?;
-                if let Some(i) = index {
-                    write!(f, "[{i}]")?;
-                }
-                write!(f, "`: {value} (expected {expected})")
+                ..
             }
-            Error::GainTooLarge {
+            | Error::GainTooLarge {
                 field,
                 index,
                 value,
-            } => {
-                write!(f, "invalid value for `{FIELD_PREFIX}.{field}")?;
-                if let Some(i) = index {
-                    write!(f, "[{i}]")?;
-                }
-                write!(
-                    f,
-                    "`: {value:e} (expected {})",
-                    crate::catalogue::MAX_GAIN_TEXT
-                )
-            }
-            Error::StateLength { expected, got } => {
-                write!(f, "controller state has {got} values, expected {expected}")
-            }
-            Error::NonFinite { what, index, value } => {
-                write!(f, "non-finite {what}")?;
-                if let Some(i) = index {
-                    write!(f, "[{i}]")?;
-                }
-                write!(f, ": {value}")
-            }
-            Error::External => f.write_str("the user-supplied controller failed"),
+                ..
+            } => (field, index, value),
+        };
+        // A gain: the scenario's message.
+        write_indexed(
+            f,
+            format_args!("invalid value for `{FIELD_PREFIX}.{field}"),
+            index,
+        )?;
+        match *self {
+            Error::InvalidGain { expected, .. } => write!(f, "`: {value} (expected {expected})"),
+            _ => write!(
+                f,
+                "`: {value:e} (expected {})",
+                crate::catalogue::MAX_GAIN_TEXT
+            ),
         }
     }
 }

@@ -3,13 +3,25 @@
 //! resolved dependency graph (`cargo tree`, normal edges only, no dev-dependencies), and,
 //! where a bare-metal target is installed, by building for it.
 
+use std::ffi::OsStr;
 use std::path::Path;
 use std::process::Command;
 
-fn cargo() -> Command {
-    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")));
-    c
+/// Runs `cargo <args> -p uamkit-control --offline` from the crate's folder and returns
+/// its standard output; fails the test with cargo's standard error if cargo fails.
+fn cargo(args: &[&OsStr]) -> String {
+    let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")))
+        .args(args)
+        .args(["-p", "uamkit-control", "--offline"])
+        .output()
+        .expect("run cargo");
+    assert!(
+        out.status.success(),
+        "cargo {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
 }
 
 /// Crates that require std (or an allocator) whatever their features.
@@ -40,23 +52,7 @@ pub fn violations(tree: &str) -> Vec<String> {
 
 #[test]
 fn dependency_tree_has_no_std() {
-    let out = cargo()
-        .args([
-            "tree",
-            "-p",
-            "uamkit-control",
-            "-e",
-            "features,normal",
-            "--offline",
-        ])
-        .output()
-        .expect("run cargo tree");
-    assert!(
-        out.status.success(),
-        "cargo tree failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let tree = String::from_utf8(out.stdout).unwrap();
+    let tree = cargo(&["tree".as_ref(), "-e".as_ref(), "features,normal".as_ref()]);
     assert!(tree.contains("nalgebra feature \"libm\""), "{tree}");
     let bad = violations(&tree);
     assert!(
@@ -100,22 +96,11 @@ fn builds_for_a_bare_metal_target_when_installed() {
         return;
     };
     let dir = std::env::temp_dir().join(format!("uamkit-control-{target}"));
-    let out = cargo()
-        .args([
-            "build",
-            "-p",
-            "uamkit-control",
-            "--offline",
-            "--target",
-            target,
-        ])
-        .arg("--target-dir")
-        .arg(&dir)
-        .output()
-        .expect("run cargo build");
-    assert!(
-        out.status.success(),
-        "cargo build --target {target} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    cargo(&[
+        "build".as_ref(),
+        "--target".as_ref(),
+        target.as_ref(),
+        "--target-dir".as_ref(),
+        dir.as_os_str(),
+    ]);
 }

@@ -88,6 +88,19 @@ fn to_py_with_message(e: Error, message: String) -> PyErr {
     })
 }
 
+/// Sets the `field`, `value` and `expected` attributes of a `ScenarioError`.
+fn scenario_error<'py>(
+    kwargs: &Bound<'py, PyDict>,
+    field: impl IntoPyObject<'py>,
+    value: impl IntoPyObject<'py>,
+    expected: impl IntoPyObject<'py>,
+) -> PyResult<&'static str> {
+    kwargs.set_item("field", field)?;
+    kwargs.set_item("value", value)?;
+    kwargs.set_item("expected", expected)?;
+    Ok("ScenarioError")
+}
+
 /// Fills `kwargs` with the attributes of `e` and returns the exception class name.
 fn attributes(py: Python<'_>, e: Error, kwargs: &Bound<'_, PyDict>) -> PyResult<&'static str> {
     Ok(match e {
@@ -95,18 +108,8 @@ fn attributes(py: Python<'_>, e: Error, kwargs: &Bound<'_, PyDict>) -> PyResult<
             field,
             value,
             expected,
-        } => {
-            kwargs.set_item("field", field)?;
-            kwargs.set_item("value", value)?;
-            kwargs.set_item("expected", expected)?;
-            "ScenarioError"
-        }
-        Error::Unknown { kind, name, known } => {
-            kwargs.set_item("field", kind)?;
-            kwargs.set_item("value", name)?;
-            kwargs.set_item("expected", known)?;
-            "ScenarioError"
-        }
+        } => scenario_error(kwargs, field, value, expected)?,
+        Error::Unknown { kind, name, known } => scenario_error(kwargs, kind, name, known)?,
         Error::Io { path, .. } => {
             kwargs.set_item("value", path)?;
             "ScenarioError"

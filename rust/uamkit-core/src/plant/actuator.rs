@@ -58,40 +58,44 @@ impl ActuatorConfig {
         let ActuatorConfig::Rotors(r) = self else {
             return Ok(());
         };
-        if !(r.arm_length.is_finite() && r.arm_length > 0.0) {
-            return Err(Error::invalid(
-                format!("{field}.arm_length"),
+        let thrust_max = format!("a finite thrust > thrust_min = {} N", r.thrust_min);
+        // (name, value, rule besides finiteness, the accepted range in words)
+        let checks: [(&str, f64, bool, &str); 5] = [
+            (
+                "arm_length",
                 r.arm_length,
+                r.arm_length > 0.0,
                 "a finite length > 0 m",
-            ));
-        }
-        if !(r.thrust_min.is_finite() && r.thrust_min >= 0.0) {
-            return Err(Error::invalid(
-                format!("{field}.thrust_min"),
+            ),
+            (
+                "thrust_min",
                 r.thrust_min,
+                r.thrust_min >= 0.0,
                 "a finite thrust >= 0 N",
-            ));
-        }
-        if !(r.thrust_max.is_finite() && r.thrust_max > r.thrust_min) {
-            return Err(Error::invalid(
-                format!("{field}.thrust_max"),
+            ),
+            (
+                "thrust_max",
                 r.thrust_max,
-                format!("a finite thrust > thrust_min = {} N", r.thrust_min),
-            ));
-        }
-        if !(r.yaw_coefficient.is_finite() && r.yaw_coefficient > 0.0) {
-            return Err(Error::invalid(
-                format!("{field}.yaw_coefficient"),
+                r.thrust_max > r.thrust_min,
+                &thrust_max,
+            ),
+            (
+                "yaw_coefficient",
                 r.yaw_coefficient,
+                r.yaw_coefficient > 0.0,
                 "a finite number > 0 m",
-            ));
-        }
-        if !(r.time_constant.is_finite() && r.time_constant >= 0.0) {
-            return Err(Error::invalid(
-                format!("{field}.time_constant"),
+            ),
+            (
+                "time_constant",
                 r.time_constant,
+                r.time_constant >= 0.0,
                 "a finite time >= 0 s",
-            ));
+            ),
+        ];
+        for (name, v, ok, expected) in checks {
+            if !(v.is_finite() && ok) {
+                return Err(Error::invalid(format!("{field}.{name}"), v, expected));
+            }
         }
         Ok(())
     }
