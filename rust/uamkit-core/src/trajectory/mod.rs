@@ -118,40 +118,17 @@ impl TrajectoryConfig {
                 check_finite3(&f("position"), position)?;
                 check_finite(&f("yaw"), *yaw)
             }
-            TrajectoryConfig::Circle {
-                center,
-                radius,
-                omega,
-                yaw,
-            } => {
-                check_finite3(&f("center"), center)?;
-                check_length(&f("radius"), *radius)?;
-                check_finite(&f("omega"), *omega)?;
-                check_finite(&f("yaw"), *yaw)
-            }
-            TrajectoryConfig::Helix {
-                center,
-                radius,
-                omega,
-                climb_rate,
-                yaw,
-            } => {
-                check_finite3(&f("center"), center)?;
-                check_length(&f("radius"), *radius)?;
-                check_finite(&f("omega"), *omega)?;
-                check_finite(&f("climb_rate"), *climb_rate)?;
-                check_finite(&f("yaw"), *yaw)
-            }
-            TrajectoryConfig::FigureEight {
-                center,
-                a,
-                omega,
-                yaw,
-            } => {
-                check_finite3(&f("center"), center)?;
-                check_length(&f("a"), *a)?;
-                check_finite(&f("omega"), *omega)?;
-                check_finite(&f("yaw"), *yaw)
+            TrajectoryConfig::Circle { .. }
+            | TrajectoryConfig::Helix { .. }
+            | TrajectoryConfig::FigureEight { .. } => {
+                let (size, climbs, o) = self.orbit().expect("a periodic curve");
+                check_finite3(&f("center"), &o.center.into())?;
+                check_length(&f(size), o.size)?;
+                check_finite(&f("omega"), o.omega)?;
+                if climbs {
+                    check_finite(&f("climb_rate"), o.climb_rate)?;
+                }
+                check_finite(&f("yaw"), o.yaw)
             }
             TrajectoryConfig::Waypoints { points, times, yaw } => {
                 if points.len() < 2 {
@@ -184,42 +161,12 @@ impl TrajectoryConfig {
             TrajectoryConfig::Hover { position, yaw } => {
                 Kind::Fixed(RefPoint::fixed(Vec3::from(*position), *yaw))
             }
-            TrajectoryConfig::Circle {
-                center,
-                radius,
-                omega,
-                yaw,
-            } => Kind::Circle {
-                center: Vec3::from(*center),
-                radius: *radius,
-                omega: *omega,
-                climb_rate: 0.0,
-                yaw: *yaw,
-            },
-            TrajectoryConfig::Helix {
-                center,
-                radius,
-                omega,
-                climb_rate,
-                yaw,
-            } => Kind::Circle {
-                center: Vec3::from(*center),
-                radius: *radius,
-                omega: *omega,
-                climb_rate: *climb_rate,
-                yaw: *yaw,
-            },
-            TrajectoryConfig::FigureEight {
-                center,
-                a,
-                omega,
-                yaw,
-            } => Kind::FigureEight {
-                center: Vec3::from(*center),
-                a: *a,
-                omega: *omega,
-                yaw: *yaw,
-            },
+            TrajectoryConfig::Circle { .. } | TrajectoryConfig::Helix { .. } => {
+                Kind::Circle(self.orbit().expect("a periodic curve").2)
+            }
+            TrajectoryConfig::FigureEight { .. } => {
+                Kind::FigureEight(self.orbit().expect("a periodic curve").2)
+            }
             TrajectoryConfig::Waypoints { points, times, yaw } => Kind::Spline {
                 curve: Piecewise::min_jerk(times, &flat(points), 3),
                 yaw: *yaw,
@@ -231,6 +178,93 @@ impl TrajectoryConfig {
         };
         Ok(Trajectory { kind })
     }
+
+    /// The circle, helix and figure eight as one [`Orbit`] (a circle climbs at 0 m/s),
+    /// with the name of their size field and whether they have a climb rate; `None` for
+    /// the other trajectories.
+    fn orbit(&self) -> Option<(&'static str, bool, Orbit)> {
+        let (size_name, center, size, omega, climb_rate, yaw) = match *self {
+            TrajectoryConfig::Circle {
+                center,
+                radius,
+                omega,
+                yaw,
+            } => ("radius", center, radius, omega, None, yaw),
+            TrajectoryConfig::Helix {
+                center,
+                radius,
+                omega,
+                climb_rate,
+                yaw,
+            } => ("radius", center, radius, omega, Some(climb_rate), yaw),
+            TrajectoryConfig::FigureEight {
+                center,
+                a,
+                omega,
+                yaw,
+            } => ("a", center, a, omega, None, yaw),
+            _ => return None,
+        };
+        let orbit = Orbit {
+            center: Vec3::from(center),
+            size,
+            omega,
+            climb_rate: climb_rate.unwrap_or(0.0),
+            yaw,
+        };
+        Some((size_name, climb_rate.is_some(), orbit))
+    }
+}
+
+/// A periodic curve about a center: a circle (or helix) of radius `size` or a figure
+/// eight of half-width `size`, at the angular rate `omega`.
+#[derive(Debug, Clone, Copy)]
+struct Orbit {
+    /// Center, m (W).
+    center: Vec3,
+    /// Radius or half-width, m.
+    size: f64,
+    /// Angular rate, rad/s.
+    omega: f64,
+    /// Vertical speed, m/s (0 but for a helix).
+    climb_rate: f64,
+    /// Yaw, rad.
+    yaw: f64,
+}
+
+impl Orbit {
+    /// The circle (helix) at time `t` (s).
+    fn circle(&self, t: f64) -> RefPoint {
+        let Orbit {
+            center,
+            size: radius,
+            omega,
+            climb_rate,
+            yaw,
+        } = *self;
+        let (s, c) = (omega * t).sin_cos();
+        let (rw, rw2) = (radius * omega, radius * omega * omega);
+        RefPoint {
+            pos: center + Vec3::new(radius * c, radius * s, climb_rate * t),
+            vel: Vec3::new(-rw * s, rw * c, climb_rate),
+            acc: Vec3::new(-rw2 * c, -rw2 * s, 0.0),
+            yaw,
+        }
+    }
+
+    /// The figure eight `(a sin ωt, (a/2) sin 2ωt, 0)` about the center at time `t` (s).
+    fn figure_eight(&self, t: f64) -> RefPoint {
+        let (a, omega) = (self.size, self.omega);
+        let (s1, c1) = (omega * t).sin_cos();
+        let (s2, c2) = (2.0 * omega * t).sin_cos();
+        let (aw, aw2) = (a * omega, a * omega * omega);
+        RefPoint {
+            pos: self.center + Vec3::new(a * s1, 0.5 * a * s2, 0.0),
+            vel: Vec3::new(aw * c1, aw * c2, 0.0),
+            acc: Vec3::new(-aw2 * s1, -2.0 * aw2 * s2, 0.0),
+            yaw: self.yaw,
+        }
+    }
 }
 
 /// What [`Trajectory::eval`] evaluates, precomputed by [`TrajectoryConfig::build`].
@@ -239,19 +273,8 @@ enum Kind {
     Paper,
     Fixed(RefPoint),
     /// Circle (climb rate 0) or helix.
-    Circle {
-        center: Vec3,
-        radius: f64,
-        omega: f64,
-        climb_rate: f64,
-        yaw: f64,
-    },
-    FigureEight {
-        center: Vec3,
-        a: f64,
-        omega: f64,
-        yaw: f64,
-    },
+    Circle(Orbit),
+    FigureEight(Orbit),
     /// Waypoints (minimum jerk) or samples (natural cubic spline), 3 channels.
     Spline {
         curve: Piecewise,
@@ -271,38 +294,8 @@ impl Trajectory {
         match &self.kind {
             Kind::Paper => paper(t),
             Kind::Fixed(p) => *p,
-            Kind::Circle {
-                center,
-                radius,
-                omega,
-                climb_rate,
-                yaw,
-            } => {
-                let (s, c) = (omega * t).sin_cos();
-                let (rw, rw2) = (radius * omega, radius * omega * omega);
-                RefPoint {
-                    pos: center + Vec3::new(radius * c, radius * s, climb_rate * t),
-                    vel: Vec3::new(-rw * s, rw * c, *climb_rate),
-                    acc: Vec3::new(-rw2 * c, -rw2 * s, 0.0),
-                    yaw: *yaw,
-                }
-            }
-            Kind::FigureEight {
-                center,
-                a,
-                omega,
-                yaw,
-            } => {
-                let (s1, c1) = (omega * t).sin_cos();
-                let (s2, c2) = (2.0 * omega * t).sin_cos();
-                let (aw, aw2) = (a * omega, a * omega * omega);
-                RefPoint {
-                    pos: center + Vec3::new(a * s1, 0.5 * a * s2, 0.0),
-                    vel: Vec3::new(aw * c1, aw * c2, 0.0),
-                    acc: Vec3::new(-aw2 * s1, -2.0 * aw2 * s2, 0.0),
-                    yaw: *yaw,
-                }
-            }
+            Kind::Circle(o) => o.circle(t),
+            Kind::FigureEight(o) => o.figure_eight(t),
             Kind::Spline { curve, yaw } => {
                 let (mut p, mut v, mut a) = ([0.0; 3], [0.0; 3], [0.0; 3]);
                 curve.eval(t, &mut p, &mut v, &mut a);
