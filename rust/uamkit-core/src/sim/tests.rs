@@ -10,19 +10,37 @@ fn short(name: &str, duration: f64) -> Scenario {
     sc
 }
 
+/// The closed loop of `sc`'s own parts and controller through the generic path.
+fn fly<R: Reference, L: LoadModel>(parts: Parts<R, L>, sc: &Scenario) -> Log {
+    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
+    parts
+        .run(
+            ctrl.as_mut(),
+            &sc.rates,
+            sc.duration,
+            &SimOptions::default(),
+        )
+        .unwrap()
+}
+
 #[test]
-fn hover_holds_with_both_controllers() {
-    for ctrl in ["proposed", "baseline"] {
+fn hover_holds_with_every_controller() {
+    // Starts 1 m below the hover point. (controller, final position error, final tilt,
+    // largest error after 5 s; m, rad, m): the standard controllers settle within 5 s.
+    for (ctrl, pos, level, settled) in [
+        ("proposed", 0.02, 0.01, f64::INFINITY),
+        ("baseline", 0.02, 0.01, f64::INFINITY),
+        ("se3", 1e-3, 1e-3, 0.02),
+        ("pid", 1e-3, 1e-3, 0.02),
+    ] {
         let sc = short("hover", 10.0).with_controller(ctrl).unwrap();
         let log = simulate(&sc).unwrap();
         assert_eq!(log.len(), 1001);
+        assert!(max_error_after(&log, 5.0) < settled, "{ctrl}");
         let k = log.len() - 1;
         let x = Log::vec3(&log.x, k);
-        assert!(
-            (x - Vec3::new(0.0, 0.0, 1.0)).norm() < 0.02,
-            "{ctrl}: {x:?}"
-        );
-        assert!(Log::vec3(&log.euler, k).norm() < 0.01, "{ctrl}");
+        assert!((x - Vec3::new(0.0, 0.0, 1.0)).norm() < pos, "{ctrl}: {x:?}");
+        assert!(Log::vec3(&log.euler, k).norm() < level, "{ctrl}");
     }
 }
 
@@ -107,23 +125,6 @@ fn max_error_after(log: &Log, t0: f64) -> f64 {
         .filter(|&k| log.t[k] >= t0)
         .map(|k| (Log::vec3(&log.x, k) - Log::vec3(&log.x_ref, k)).norm())
         .fold(0.0, f64::max)
-}
-
-#[test]
-fn hover_holds_with_the_standard_controllers() {
-    for ctrl in ["se3", "pid"] {
-        let sc = short("hover", 10.0).with_controller(ctrl).unwrap();
-        let log = simulate(&sc).unwrap();
-        assert_eq!(log.len(), 1001);
-        // Starts 1 m below the hover point; settled within 5 s, level at the end.
-        assert!(max_error_after(&log, 5.0) < 0.02, "{ctrl}");
-        let k = log.len() - 1;
-        assert!(
-            (Log::vec3(&log.x, k) - Vec3::new(0.0, 0.0, 1.0)).norm() < 1e-3,
-            "{ctrl}"
-        );
-        assert!(Log::vec3(&log.euler, k).norm() < 1e-3, "{ctrl}");
-    }
 }
 
 #[test]
@@ -292,16 +293,7 @@ fn custom_reference_and_loads_plug_into_the_loop() {
     // The scenario's own parts through the generic path reproduce simulate bit for bit ...
     let sc = short("paper-attitude-s1", 1.0);
     let direct = simulate(&sc).unwrap();
-    let parts = Parts::from_scenario(&sc).unwrap();
-    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
-    let generic = parts
-        .run(
-            ctrl.as_mut(),
-            &sc.rates,
-            sc.duration,
-            &SimOptions::default(),
-        )
-        .unwrap();
+    let generic = fly(Parts::from_scenario(&sc).unwrap(), &sc);
     assert_eq!(direct, generic);
     // ... and a closure reference with loads of our own is flown: hover at 2 m against a
     // constant 1 N push along x.
@@ -313,15 +305,7 @@ fn custom_reference_and_loads_plug_into_the_loop() {
             |_t: f64, _s: &State| (Vec3::new(1.0, 0.0, 0.0), Vec3::zeros()),
             vec![],
         ));
-    let mut ctrl = sc.controller.build(&parts.nominal).unwrap();
-    let log = parts
-        .run(
-            ctrl.as_mut(),
-            &sc.rates,
-            sc.duration,
-            &SimOptions::default(),
-        )
-        .unwrap();
+    let log = fly(parts, &sc);
     let k = log.len() - 1;
     assert!((Log::vec3(&log.x, k) - Vec3::new(0.0, 0.0, 2.0)).norm() < 0.05);
     assert_eq!(Log::vec3(&log.f_ext, k), Vec3::new(1.0, 0.0, 0.0));
