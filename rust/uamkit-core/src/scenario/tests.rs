@@ -1,6 +1,16 @@
 //! Scenario tests: the shipped files, validation errors (property tests), round trips.
 use super::*;
 
+/// The message of the error `result` must hold, checked to contain every one of `parts`.
+#[track_caller]
+pub(super) fn assert_error<T: std::fmt::Debug>(result: Result<T>, parts: &[&str]) -> String {
+    let e = result.unwrap_err().to_string();
+    for part in parts {
+        assert!(e.contains(part), "{part:?} not in: {e}");
+    }
+    e
+}
+
 #[test]
 fn builtins_parse_and_round_trip() {
     for name in Scenario::builtin_names() {
@@ -39,32 +49,25 @@ fn paper_scenarios_match_spec() {
 
 #[test]
 fn unknown_names_and_keys() {
-    let e = Scenario::builtin("nope").unwrap_err().to_string();
-    assert!(e.contains("paper-position"), "{e}");
+    assert_error(Scenario::builtin("nope"), &["paper-position"]);
     let sc = Scenario::builtin("hover").unwrap();
-    let e = sc
-        .with_override("plant.bogus", "1")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("plant.bogus") && e.contains("body_mass"), "{e}");
-    let e = sc.with_controller("pidx").unwrap_err().to_string();
-    assert!(e.contains("proposed"), "{e}");
-    let e = Scenario::from_toml("name = 'x'\nduration = 1.0\n[controller]\ntype = 'magic'\n")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("magic"), "{e}");
+    assert_error(
+        sc.with_override("plant.bogus", "1"),
+        &["plant.bogus", "body_mass"],
+    );
+    assert_error(sc.with_controller("pidx"), &["proposed"]);
+    assert_error(
+        Scenario::from_toml("name = 'x'\nduration = 1.0\n[controller]\ntype = 'magic'\n"),
+        &["magic"],
+    );
 }
 
 #[test]
 fn outer_rate_must_be_a_multiple() {
     let sc = Scenario::builtin("hover").unwrap();
-    let e = sc
-        .with_override("rates.outer_dt", "0.0105")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("rates.outer_dt") && e.contains("multiple"),
-        "{e}"
+    assert_error(
+        sc.with_override("rates.outer_dt", "0.0105"),
+        &["rates.outer_dt", "multiple"],
     );
 }
 
@@ -124,11 +127,10 @@ fn new_builtins_use_the_new_features() {
         .unwrap();
     let d7 = other.disturbance.build_for(other.duration).unwrap();
     assert_ne!(d7.wind_velocity(1.0), d.wind_velocity(1.0));
-    let e = gc
-        .with_override("disturbance.wind.dryden.seed", "-1")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("disturbance.wind.dryden.seed"), "{e}");
+    assert_error(
+        gc.with_override("disturbance.wind.dryden.seed", "-1"),
+        &["disturbance.wind.dryden.seed"],
+    );
 
     let tr = wg.trajectory.build().unwrap();
     assert_eq!(tr.eval(3.0).pos, Vec3::new(0.0, 0.0, 1.0));
@@ -198,6 +200,17 @@ mod props {
         expect_invalid(Scenario::from_toml(&sc.to_toml()), field, value)
     }
 
+    /// [`check`] of the base scenario changed by `edit`.
+    fn check_edit(
+        edit: impl FnOnce(&mut Scenario),
+        field: &str,
+        value: &str,
+    ) -> std::result::Result<(), TestCaseError> {
+        let mut sc = base();
+        edit(&mut sc);
+        check(sc, field, value)
+    }
+
     /// Zero, negative or non-finite.
     fn not_positive() -> impl Strategy<Value = f64> {
         prop_oneof![
@@ -229,43 +242,30 @@ mod props {
 
         #[test]
         fn bad_masses(v in not_positive(), w in negative_or_non_finite(), i in 0..3usize) {
-            let mut sc = base();
-            sc.plant.body_mass = v;
-            check(sc, "plant.body_mass", &v.to_string())?;
-            let mut sc = base();
-            sc.payload.mass = w;
-            check(sc, "payload.mass", &w.to_string())?;
-            let mut sc = base();
-            sc.arm.link_masses[i] = w;
-            check(sc, &format!("arm.link_masses[{i}]"), &w.to_string())?;
+            check_edit(|sc| sc.plant.body_mass = v, "plant.body_mass", &v.to_string())?;
+            check_edit(|sc| sc.payload.mass = w, "payload.mass", &w.to_string())?;
+            let field = format!("arm.link_masses[{i}]");
+            check_edit(|sc| sc.arm.link_masses[i] = w, &field, &w.to_string())?;
         }
 
         #[test]
         fn bad_inertia(v in not_positive(), i in 0..3usize, a in 0.01..0.05f64,
                        b in 0.01..0.05f64, extra in 1e-6..1.0f64, at in 0..3usize) {
-            let mut sc = base();
-            sc.plant.body_inertia[i] = v;
-            check(sc, &format!("plant.body_inertia[{i}]"), &v.to_string())?;
+            let field = format!("plant.body_inertia[{i}]");
+            check_edit(|sc| sc.plant.body_inertia[i] = v, &field, &v.to_string())?;
             // One moment larger than the sum of the other two.
             let mut inertia = [a, b, a + b + extra];
             inertia.rotate_right(at);
-            let mut sc = base();
-            sc.plant.body_inertia = inertia;
-            check(sc, "plant.body_inertia", &format!("{inertia:?}"))?;
+            let value = format!("{inertia:?}");
+            check_edit(|sc| sc.plant.body_inertia = inertia, "plant.body_inertia", &value)?;
         }
 
         #[test]
         fn bad_gravity_and_times(g in negative_or_non_finite(), t in negative_or_non_finite(),
                                  d in not_positive()) {
-            let mut sc = base();
-            sc.plant.gravity = g;
-            check(sc, "plant.gravity", &g.to_string())?;
-            let mut sc = base();
-            sc.payload.t_grasp = t;
-            check(sc, "payload.t_grasp", &t.to_string())?;
-            let mut sc = base();
-            sc.duration = d;
-            check(sc, "duration", &d.to_string())?;
+            check_edit(|sc| sc.plant.gravity = g, "plant.gravity", &g.to_string())?;
+            check_edit(|sc| sc.payload.t_grasp = t, "payload.t_grasp", &t.to_string())?;
+            check_edit(|sc| sc.duration = d, "duration", &d.to_string())?;
         }
 
         #[test]
@@ -279,12 +279,8 @@ mod props {
         #[test]
         fn bad_steps(v in not_positive(), big in 0.1000001..1e3f64,
                      inner_k in 1..20u32, k in 1..50u32, frac in 0.05..0.95f64) {
-            let mut sc = base();
-            sc.rates.inner_dt = v;
-            check(sc, "rates.inner_dt", &v.to_string())?;
-            let mut sc = base();
-            sc.rates.inner_dt = big;
-            check(sc, "rates.inner_dt", &big.to_string())?;
+            check_edit(|sc| sc.rates.inner_dt = v, "rates.inner_dt", &v.to_string())?;
+            check_edit(|sc| sc.rates.inner_dt = big, "rates.inner_dt", &big.to_string())?;
             // outer_dt not an integer multiple of inner_dt.
             let inner = 0.0005 * inner_k as f64;
             let outer = inner * (k as f64 + frac);
@@ -301,9 +297,7 @@ mod props {
             let dur = sc.rates.log_dt * (k as f64 + frac);
             sc.duration = dur;
             check(sc, "duration", &dur.to_string())?;
-            let mut sc = base();
-            sc.rates.outer_dt = v;
-            check(sc, "rates.outer_dt", &v.to_string())?;
+            check_edit(|sc| sc.rates.outer_dt = v, "rates.outer_dt", &v.to_string())?;
         }
 
         #[test]
@@ -348,12 +342,11 @@ mod props {
         #[test]
         fn bad_trajectories(v in not_positive(), x in non_finite(), i in 1..5usize,
                             back in 0.0..2.0f64, n in 0..6usize) {
-            let mut sc = base();
-            sc.trajectory = TrajectoryConfig::Circle { center: [0.0, 0.0, 1.0], radius: v, omega: 0.5, yaw: 0.0 };
-            check(sc, "trajectory.radius", &v.to_string())?;
-            let mut sc = base();
-            sc.trajectory = TrajectoryConfig::FigureEight { center: [0.0, 0.0, 1.0], a: 1.0, omega: x, yaw: 0.0 };
-            check(sc, "trajectory.omega", &x.to_string())?;
+            let center = [0.0, 0.0, 1.0];
+            let circle = TrajectoryConfig::Circle { center, radius: v, omega: 0.5, yaw: 0.0 };
+            check_edit(|sc| sc.trajectory = circle, "trajectory.radius", &v.to_string())?;
+            let eight = TrajectoryConfig::FigureEight { center, a: 1.0, omega: x, yaw: 0.0 };
+            check_edit(|sc| sc.trajectory = eight, "trajectory.omega", &x.to_string())?;
             // Times not strictly increasing at index i.
             let mut times: Vec<f64> = (0..6).map(|k| 2.0 * k as f64).collect();
             times[i] = times[i - 1] - back;
@@ -719,29 +712,16 @@ fn overrides_address_array_elements() {
     let b = sc.with_override("arm.dh[2].a", "0.1").unwrap();
     assert_eq!(b.arm.dh[2].a, 0.1);
     assert_eq!(b.arm.dh[1].a, 0.06);
-    let e = sc
-        .with_override("disturbance.torque.value[3]", "0.4")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("disturbance.torque.value") && e.contains("length 3"),
-        "{e}"
+    assert_error(
+        sc.with_override("disturbance.torque.value[3]", "0.4"),
+        &["disturbance.torque.value", "length 3"],
     );
-    let e = sc
-        .with_override("plant.body_mass[0]", "1")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("not an array"), "{e}");
-    let e = sc
-        .with_override("arm.dh[x].a", "1")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("indices"), "{e}");
-    let e = sc
-        .with_override("payload.mass[1", "1")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("indices"), "{e}");
+    assert_error(
+        sc.with_override("plant.body_mass[0]", "1"),
+        &["not an array"],
+    );
+    assert_error(sc.with_override("arm.dh[x].a", "1"), &["indices"]);
+    assert_error(sc.with_override("payload.mass[1", "1"), &["indices"]);
 }
 
 // ------------------------------------------------- the override rule (issue 9, item 1)
@@ -757,18 +737,14 @@ fn override_rule_type_first_then_gains() {
     let b = sc
         .with_overrides(Some("baseline"), &[("controller.rho1", "5.0")])
         .unwrap();
-    match &b.controller {
-        ControllerConfig::Baseline(g) => assert_eq!(g.rho1, 5.0),
-        other => panic!("{other:?}"),
-    }
+    let kept = matches!(&b.controller, ControllerConfig::Baseline(g) if g.rho1 == 5.0);
+    assert!(kept, "{:?}", b.controller);
     // A gain that exists only in the named type (se3's k_x) is accepted; integer to float.
     let s = sc
         .with_overrides(Some("se3"), &[("controller.k_x", "5")])
         .unwrap();
-    match &s.controller {
-        ControllerConfig::Se3(g) => assert_eq!(g.k_x, 5.0),
-        other => panic!("{other:?}"),
-    }
+    let accepted = matches!(&s.controller, ControllerConfig::Se3(g) if g.k_x == 5.0);
+    assert!(accepted, "{:?}", s.controller);
     // `controller.type` as an override switches the type, in any position of the list.
     for ov in [
         [("controller.type", "se3"), ("controller.k_x", "5")],
@@ -777,11 +753,10 @@ fn override_rule_type_first_then_gains() {
         assert_eq!(sc.with_overrides(None, &ov).unwrap(), s);
     }
     // Both ways of choosing must agree.
-    let e = sc
-        .with_overrides(Some("pid"), &[("controller.type", "se3")])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("controller.type") && e.contains("pid"), "{e}");
+    assert_error(
+        sc.with_overrides(Some("pid"), &[("controller.type", "se3")]),
+        &["controller.type", "pid"],
+    );
     let e = sc
         .with_overrides::<&str, &str>(Some("magic"), &[])
         .unwrap_err();
@@ -797,11 +772,10 @@ fn override_rule_type_first_then_gains() {
         "unknown controller.type `magic` (known: proposed, baseline, se3, pid)"
     );
     // A key given twice is an error, not "last one wins".
-    let e = sc
-        .with_overrides(None, &[("duration", "2"), ("duration", "3")])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("duration") && e.contains("once"), "{e}");
+    assert_error(
+        sc.with_overrides(None, &[("duration", "2"), ("duration", "3")]),
+        &["duration", "once"],
+    );
 }
 
 #[test]
@@ -837,18 +811,13 @@ fn override_order_never_matters_and_validation_is_once() {
     assert_eq!(ra, rb);
     assert_eq!((ra.rates.outer_dt, ra.rates.log_dt), (0.02, 0.04));
     // The final scenario is still validated; a wrong type is reported on its own key.
-    let e = sc
-        .with_overrides(None, &[("duration", "2"), ("plant.body_mass", "\"heavy\"")])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("plant.body_mass") && e.contains("heavy"), "{e}");
-    let e = sc
-        .with_overrides(None, &[("rates.outer_dt", "0.0105"), ("duration", "2")])
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("rates.outer_dt") && e.contains("multiple"),
-        "{e}"
+    assert_error(
+        sc.with_overrides(None, &[("duration", "2"), ("plant.body_mass", "\"heavy\"")]),
+        &["plant.body_mass", "heavy"],
+    );
+    assert_error(
+        sc.with_overrides(None, &[("rates.outer_dt", "0.0105"), ("duration", "2")]),
+        &["rates.outer_dt", "multiple"],
     );
 }
 
@@ -952,17 +921,15 @@ fn overrides_reject_extra_elements_naming_the_key() {
         );
         sc.with_override(key, "[0.1, 0.1, 0.1]").unwrap();
         // Too short is an error naming the key too.
-        let e = sc.with_override(key, "[0.1, 0.1]").unwrap_err().to_string();
-        assert!(e.contains(key) && e.contains('3'), "{e}");
+        assert_error(sc.with_override(key, "[0.1, 0.1]"), &[key, "3"]);
     }
     // Inside a tagged table (a trajectory) serde checks the length itself; the error
     // gives the line of the table.
     let text = "name = 'x'\nduration = 1.0\n[trajectory]\ntype = 'waypoints'\n\
                 points = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0, 7.0]]\ntimes = [0.0, 1.0]\n";
-    let msg = Scenario::from_toml(text).unwrap_err().to_string();
-    assert!(
-        msg.contains("[trajectory]") && msg.contains("invalid length 4, expected 3"),
-        "{msg}"
+    assert_error(
+        Scenario::from_toml(text),
+        &["[trajectory]", "invalid length 4, expected 3"],
     );
 }
 
@@ -1075,10 +1042,10 @@ fn parse_errors_quote_a_bounded_excerpt_of_the_line() {
     );
     assert!(msg.contains("…`)"), "{msg}");
     // A short line is quoted whole.
-    let msg = Scenario::from_toml("name = 'x'\nduration = 'long'\n")
-        .unwrap_err()
-        .to_string();
-    assert!(msg.contains("(`duration = 'long'`)"), "{msg}");
+    assert_error(
+        Scenario::from_toml("name = 'x'\nduration = 'long'\n"),
+        &["(`duration = 'long'`)"],
+    );
 }
 
 #[test]
@@ -1263,8 +1230,8 @@ fn data_errors_name_the_field_not_a_line() {
     // A missing field names itself.
     let mut missing = toml::Table::new();
     missing.insert("name".into(), toml::Value::String("m".into()));
-    let e = Scenario::from_data(toml::Value::Table(missing))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("missing field `duration`"), "{e}");
+    assert_error(
+        Scenario::from_data(toml::Value::Table(missing)),
+        &["missing field `duration`"],
+    );
 }
