@@ -124,17 +124,7 @@ pub(crate) fn quat_of(
     obj: &Bound<'_, PyAny>,
 ) -> PyResult<uamkit_core::nalgebra::UnitQuaternion<f64>> {
     let q = floats(name, obj)?;
-    if q.len() != 4 {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have 4 entries [w, x, y, z], got {}",
-            q.len()
-        )));
-    }
-    if !q.iter().all(|x| x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "{name} must be finite, got {q:?}"
-        )));
-    }
+    check_entries(name, &q, 4, " [w, x, y, z]")?;
     let raw = uamkit_core::nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
     if raw.norm() <= 1e-9 {
         return Err(PyValueError::new_err(format!(
@@ -144,28 +134,36 @@ pub(crate) fn quat_of(
     Ok(uamkit_core::nalgebra::UnitQuaternion::from_quaternion(raw))
 }
 
-pub(crate) fn vec3_of(name: &str, v: &[f64]) -> PyResult<Vec3> {
-    if v.len() != 3 {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have 3 entries, got {}",
-            v.len()
-        )));
-    }
+/// Checks that the argument `name` has `n` entries (`layout` lists them, e.g.
+/// ` [w, x, y, z]`, or is empty), all finite.
+fn check_entries(name: &str, v: &[f64], n: usize, layout: &str) -> PyResult<()> {
+    check_len(name, v, n, layout)?;
     if !v.iter().all(|x| x.is_finite()) {
         return Err(PyValueError::new_err(format!(
             "{name} must be finite, got {v:?}"
         )));
     }
+    Ok(())
+}
+
+/// Checks that the argument `name` has `n` entries (`layout` as for [`check_entries`]).
+fn check_len(name: &str, v: &[f64], n: usize, layout: &str) -> PyResult<()> {
+    if v.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have {n} entries{layout}, got {}",
+            v.len()
+        )));
+    }
+    Ok(())
+}
+
+pub(crate) fn vec3_of(name: &str, v: &[f64]) -> PyResult<Vec3> {
+    check_entries(name, v, 3, "")?;
     Ok(Vec3::new(v[0], v[1], v[2]))
 }
 
 pub(crate) fn state_of(v: &[f64]) -> PyResult<State> {
-    if v.len() != 13 {
-        return Err(PyValueError::new_err(format!(
-            "state must have 13 entries [X(3), V(3), q(w,x,y,z), omega(3)], got {}",
-            v.len()
-        )));
-    }
+    check_len("state", v, 13, " [X(3), V(3), q(w,x,y,z), omega(3)]")?;
     if !v.iter().all(|x| x.is_finite()) {
         return Err(PyValueError::new_err("state must be finite"));
     }
@@ -201,17 +199,7 @@ pub(crate) fn check_dt(dt: f64) -> PyResult<()> {
 /// The input `u = [f, tau_x, tau_y, tau_z]` (N, N·m, body): 4 finite real numbers.
 pub(crate) fn input_of(u: &Bound<'_, PyAny>) -> PyResult<Input> {
     let u = floats("u", u)?;
-    if u.len() != 4 {
-        return Err(PyValueError::new_err(format!(
-            "u must have 4 entries [f, tau_x, tau_y, tau_z], got {}",
-            u.len()
-        )));
-    }
-    if !u.iter().all(|x| x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "u must be finite, got {u:?}"
-        )));
-    }
+    check_entries("u", &u, 4, " [f, tau_x, tau_y, tau_z]")?;
     Ok(Input {
         thrust: u[0],
         torque: Vec3::new(u[1], u[2], u[3]),

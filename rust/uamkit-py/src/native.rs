@@ -5,7 +5,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use uamkit_core::control::{Controller, ControllerConfig, Nominal};
+use uamkit_core::control::{Controller, ControllerConfig, Measured, Nominal};
 use uamkit_core::scenario::Scenario;
 use uamkit_core::sim;
 use uamkit_core::Error;
@@ -113,10 +113,7 @@ impl PyNativeController {
         reference: &PyRefPoint,
         dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<OuterOut<'py>> {
-        let (t, dt) = (real("t", t)?, real_or_default("dt", dt, 0.01)?);
-        check_dt(dt)?;
-        let t = finite("t", t, "time in s")?;
-        let m = state_of(&floats("state", state)?)?.measured(t);
+        let (t, dt, m) = update_args(t, state, dt, 0.01)?;
         let out = self
             .ctrl()
             .outer(&m, &reference.inner, dt)
@@ -140,10 +137,7 @@ impl PyNativeController {
         state: &Bound<'py, PyAny>,
         dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (t, dt) = (real("t", t)?, real_or_default("dt", dt, 0.001)?);
-        check_dt(dt)?;
-        let t = finite("t", t, "time in s")?;
-        let m = state_of(&floats("state", state)?)?.measured(t);
+        let (t, dt, m) = update_args(t, state, dt, 0.001)?;
         let tau = self
             .ctrl()
             .inner(&m, dt)
@@ -169,4 +163,20 @@ impl PyNativeController {
         );
         toml::to_string(&t).expect("serialisable")
     }
+}
+
+/// The arguments of an update, checked in order: the time `t` (s, finite), the period
+/// `dt` (s, `default` when omitted) and the state `[X, V, q(w,x,y,z), Ω]` (13,), which
+/// becomes the measurement at `t`. Returns `(t, dt, measurement)`.
+fn update_args(
+    t: &Bound<'_, PyAny>,
+    state: &Bound<'_, PyAny>,
+    dt: Option<&Bound<'_, PyAny>>,
+    default: f64,
+) -> PyResult<(f64, f64, Measured)> {
+    let (t, dt) = (real("t", t)?, real_or_default("dt", dt, default)?);
+    check_dt(dt)?;
+    let t = finite("t", t, "time in s")?;
+    let m = state_of(&floats("state", state)?)?.measured(t);
+    Ok((t, dt, m))
 }
