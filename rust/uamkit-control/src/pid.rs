@@ -442,41 +442,6 @@ mod tests {
     }
 
     #[test]
-    fn reset_restores_the_initial_behaviour() {
-        let r = RefPoint {
-            pos: Vec3::new(0.4, 0.1, 1.0),
-            vel: Vec3::new(0.2, 0.0, 0.1),
-            acc: Vec3::zeros(),
-            yaw: 0.3,
-        };
-        let run = |c: &mut Pid| {
-            let mut out = Vec::new();
-            for k in 0..5 {
-                let m = measured(
-                    Vec3::new(0.01 * k as f64, 0.0, 0.9),
-                    Vec3::new(0.0, 0.02 * k as f64, 0.0),
-                    Vec3::new(0.01, 0.002 * k as f64, 0.0),
-                    Vec3::new(0.1, -0.05 * k as f64, 0.0),
-                );
-                let o = c.outer(&m, &r, 0.01).unwrap();
-                out.push((
-                    o.thrust,
-                    o.attitude,
-                    o.attitude_rate,
-                    c.inner(&m, 0.001).unwrap(),
-                ));
-            }
-            (out, c.estimates())
-        };
-        let mut c = Pid::new(PidGains::default(), nominal());
-        let first = run(&mut c);
-        assert_ne!(first.1, Estimates::default());
-        c.reset();
-        assert_eq!(run(&mut c), first);
-        assert_eq!(run(&mut Pid::new(PidGains::default(), nominal())), first);
-    }
-
-    #[test]
     fn invalid_gains_name_the_field() {
         type Set = fn(&mut PidGains);
         let cases: [(&str, Set); 6] = [

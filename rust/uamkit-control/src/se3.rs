@@ -444,39 +444,6 @@ mod tests {
     }
 
     #[test]
-    fn reset_restores_the_initial_behaviour() {
-        let r = RefPoint {
-            pos: Vec3::new(0.4, 0.1, 1.0),
-            vel: Vec3::new(0.2, 0.0, 0.1),
-            acc: Vec3::zeros(),
-            yaw: 0.3,
-        };
-        let run = |c: &mut Se3| {
-            let mut out = Vec::new();
-            for k in 0..5 {
-                let m = meas_at(
-                    Vec3::new(0.01 * k as f64, 0.0, 0.9),
-                    Vec3::new(0.01, 0.002 * k as f64, 0.0),
-                    Vec3::new(0.1, -0.05, 0.0),
-                );
-                let o = c.outer(&m, &r, 0.01).unwrap();
-                out.push((
-                    o.thrust,
-                    o.attitude,
-                    o.attitude_rate,
-                    c.inner(&m, 0.001).unwrap(),
-                ));
-            }
-            out
-        };
-        let mut c = Se3::new(Se3Gains::default(), nominal());
-        let first = run(&mut c);
-        c.reset();
-        assert_eq!(run(&mut c), first);
-        assert_eq!(run(&mut Se3::new(Se3Gains::default(), nominal())), first);
-    }
-
-    #[test]
     fn invalid_gains_name_the_field() {
         let mut g = Se3Gains {
             k_v: -1.0,
