@@ -8,8 +8,7 @@ use crate::filter::AttitudeReference;
 use crate::math::{sin_cos, Vec3};
 use crate::proposed::sliding_surface;
 use crate::{
-    check_state, Controller, DerivativeForm, Estimates, Measured, Nominal, OuterCommand, RefPoint,
-    Result, StateIn, StateOut,
+    Controller, DerivativeForm, Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 crate::gains! {
@@ -126,28 +125,7 @@ impl Controller for Baseline {
         }
     }
 
-    fn state_len(&self) -> usize {
-        Self::STATE_LEN
-    }
-
-    fn save_state(&self, out: &mut [f64]) {
-        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        self.reference
-            .save(&mut w)
-            .vec3(&self.d_hat)
-            .vec3(&self.tau_hat);
-        debug_assert_eq!(w.len(), Self::STATE_LEN);
-    }
-
-    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
-        check_state(s, Self::STATE_LEN)?;
-        let mut r = StateIn::new(s);
-        self.reference.restore(&mut r);
-        self.d_hat = r.vec3();
-        self.tau_hat = r.vec3();
-        debug_assert_eq!(r.len(), Self::STATE_LEN);
-        Ok(())
-    }
+    crate::filter::snapshot_methods!(Self::STATE_LEN; reference, d_hat, tau_hat);
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
-//! The dirty derivative of the attitude reference (SPEC §5a, §9.8).
+//! The dirty derivative of the attitude reference (SPEC §5a, §9.8), the reference it
+//! filters, and the snapshot of such internal states ([`Snapshot`], [`snapshot_methods`]).
 
-use crate::math::Vec3;
+use crate::math::{Mat3, Vec3};
 use crate::{OuterCommand, StateIn, StateOut};
 
 /// The order of output and state update in a [`DirtyDerivative`] step.
@@ -128,21 +129,96 @@ impl AttitudeReference {
             attitude_rate: rate,
         }
     }
+}
 
-    /// Writes `[z set, z(3), Φ_r(3), Φ̇_r(3)]`.
-    pub(crate) fn save<'w, 'a>(&self, w: &'w mut StateOut<'a>) -> &'w mut StateOut<'a> {
-        w.option(self.deriv.state())
-            .vec3(&self.att)
-            .vec3(&self.rate)
+/// A part of a controller's internal state, written to and read from a snapshot by the
+/// cursors [`StateOut`] and [`StateIn`] (the same values in the same order).
+pub(crate) trait Snapshot {
+    /// Writes the values.
+    fn save(&self, w: &mut StateOut);
+    /// Reads what [`Snapshot::save`] wrote.
+    fn restore(&mut self, r: &mut StateIn);
+}
+
+/// 3 values.
+impl Snapshot for Vec3 {
+    fn save(&self, w: &mut StateOut) {
+        w.vec3(self);
     }
-
-    /// Reads what [`AttitudeReference::save`] wrote.
-    pub(crate) fn restore(&mut self, r: &mut StateIn) {
-        self.deriv.set_state(r.option());
-        self.att = r.vec3();
-        self.rate = r.vec3();
+    fn restore(&mut self, r: &mut StateIn) {
+        *self = r.vec3();
     }
 }
+
+/// `[set, x, y, z]` (all zero when absent).
+impl Snapshot for Option<Vec3> {
+    fn save(&self, w: &mut StateOut) {
+        w.option(*self);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        *self = r.option();
+    }
+}
+
+/// 9 values, column-major.
+impl Snapshot for Mat3 {
+    fn save(&self, w: &mut StateOut) {
+        w.slice(self.as_slice());
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        *self = Mat3::from_column_slice(r.slice(9));
+    }
+}
+
+/// The filter state: `[z set, z(3)]`.
+impl Snapshot for DirtyDerivative {
+    fn save(&self, w: &mut StateOut) {
+        self.state().save(w);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        self.set_state(r.option());
+    }
+}
+
+/// `[z set, z(3), Φ_r(3), Φ̇_r(3)]`.
+impl Snapshot for AttitudeReference {
+    fn save(&self, w: &mut StateOut) {
+        self.deriv.save(w);
+        self.att.save(w);
+        self.rate.save(w);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        self.deriv.restore(r);
+        self.att.restore(r);
+        self.rate.restore(r);
+    }
+}
+
+/// The snapshot methods of a [`Controller`](crate::Controller) impl (`state_len`,
+/// `save_state`, `restore_state`) for an internal state of `$len` values made of the
+/// listed [`Snapshot`] fields of `self`, in order: saved and restored from one list.
+macro_rules! snapshot_methods {
+    ($len:expr; $($($field:ident).+),+ $(,)?) => {
+        fn state_len(&self) -> usize {
+            $len
+        }
+
+        fn save_state(&self, out: &mut [f64]) {
+            let mut w = $crate::StateOut::new(&mut out[..$len]);
+            $($crate::filter::Snapshot::save(&self.$($field).+, &mut w);)+
+            debug_assert_eq!(w.len(), $len);
+        }
+
+        fn restore_state(&mut self, s: &[f64]) -> $crate::Result<()> {
+            $crate::check_state(s, $len)?;
+            let mut r = $crate::StateIn::new(s);
+            $($crate::filter::Snapshot::restore(&mut self.$($field).+, &mut r);)+
+            debug_assert_eq!(r.len(), $len);
+            Ok(())
+        }
+    };
+}
+pub(crate) use snapshot_methods;
 
 #[cfg(test)]
 mod tests {

@@ -48,8 +48,8 @@ use crate::catalogue::{Rule, Tune};
 use crate::filter::AttitudeReference;
 use crate::math::{decoupled_attitude, euler_rate_to_body, hypot, sqrt, tan, wrap_angle, Vec3};
 use crate::{
-    check_state, Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal,
-    OuterCommand, RefPoint, Result, StateIn, StateOut,
+    Controller, DerivativeForm, DirtyDerivative, Estimates, Measured, Nominal, OuterCommand,
+    RefPoint, Result,
 };
 
 crate::gains! {
@@ -272,42 +272,13 @@ impl Controller for Pid {
         }
     }
 
-    fn state_len(&self) -> usize {
-        Self::STATE_LEN
-    }
-
-    fn save_state(&self, out: &mut [f64]) {
-        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        w.option(self.reference.deriv.state())
-            .option(self.vel_deriv.state())
-            .option(self.rate_deriv.state())
-            .vec3(&self.reference.att)
-            .vec3(&self.reference.rate)
-            .vec3(&self.vel_int)
-            .vec3(&self.rate_int);
-        debug_assert_eq!(w.len(), Self::STATE_LEN);
-    }
-
-    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
-        check_state(s, Self::STATE_LEN)?;
-        let mut r = StateIn::new(s);
-        self.reference.deriv.set_state(r.option());
-        self.vel_deriv.set_state(r.option());
-        self.rate_deriv.set_state(r.option());
-        self.reference.att = r.vec3();
-        self.reference.rate = r.vec3();
-        self.vel_int = r.vec3();
-        self.rate_int = r.vec3();
-        debug_assert_eq!(r.len(), Self::STATE_LEN);
-        Ok(())
-    }
+    crate::filter::snapshot_methods!(Self::STATE_LEN; reference.deriv, vel_deriv, rate_deriv, reference.att, reference.rate, vel_int, rate_int);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::quat_from_euler;
-    use crate::tests::{measured, nominal};
+    use crate::tests::{assert_thrust_vector, measured, nominal, passing_origin};
 
     #[test]
     fn hover_at_reference_needs_weight_and_level_attitude() {
@@ -331,12 +302,7 @@ mod tests {
             Vec3::zeros(),
             Vec3::zeros(),
         );
-        let r = RefPoint {
-            pos: Vec3::zeros(),
-            vel: Vec3::new(0.1, 0.0, 0.0),
-            acc: Vec3::new(0.3, -0.2, 0.1),
-            yaw: 0.6,
-        };
+        let r = passing_origin(Vec3::new(0.1, 0.0, 0.0), Vec3::new(0.3, -0.2, 0.1), 0.6);
         let out = c.outer(&m, &r, 0.01).unwrap();
         let g = PidGains::default();
         let v_sp = r.vel + Vec3::from(g.pos_p).component_mul(&(r.pos - m.x));
@@ -344,9 +310,7 @@ mod tests {
         let a_sp = r.acc
             + Vec3::from(g.vel_p).component_mul(&(v_sp - m.v))
             + Vec3::from(g.vel_d).component_mul(&r.acc);
-        let want = 2.9 * (a_sp + Vec3::new(0.0, 0.0, 9.81));
-        let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
-        assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
+        assert_thrust_vector(&out, 2.9 * (a_sp + Vec3::new(0.0, 0.0, 9.81)));
     }
 
     #[test]

@@ -6,8 +6,7 @@ use crate::catalogue::{Rule, Tune};
 use crate::filter::AttitudeReference;
 use crate::math::{decoupled_attitude, exp, Vec3};
 use crate::{
-    check_state, sgn, Controller, DerivativeForm, Estimates, Measured, Nominal, OuterCommand,
-    RefPoint, Result, StateIn, StateOut,
+    sgn, Controller, DerivativeForm, Estimates, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 crate::gains! {
@@ -172,37 +171,13 @@ impl Controller for Proposed {
         }
     }
 
-    fn state_len(&self) -> usize {
-        Self::STATE_LEN
-    }
-
-    fn save_state(&self, out: &mut [f64]) {
-        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        self.reference
-            .save(&mut w)
-            .option(self.omega_r)
-            .vec3(&self.delta_hat)
-            .vec3(&self.f_hat);
-        debug_assert_eq!(w.len(), Self::STATE_LEN);
-    }
-
-    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
-        check_state(s, Self::STATE_LEN)?;
-        let mut r = StateIn::new(s);
-        self.reference.restore(&mut r);
-        self.omega_r = r.option();
-        self.delta_hat = r.vec3();
-        self.f_hat = r.vec3();
-        debug_assert_eq!(r.len(), Self::STATE_LEN);
-        Ok(())
-    }
+    crate::filter::snapshot_methods!(Self::STATE_LEN; reference, omega_r, delta_hat, f_hat);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::quat_from_euler;
-    use crate::tests::{measured, nominal};
+    use crate::tests::{assert_thrust_vector, measured, nominal, passing_origin};
 
     /// Level and at rest at `x` (m, W).
     fn at_rest(x: Vec3) -> Measured {
@@ -230,12 +205,7 @@ mod tests {
         // R(Φ_r) e3 f/m must equal η + g e3 (attitude decoupling), for nonzero yaw too.
         let mut c = Proposed::new(ProposedGains::default(), nominal());
         let meas = at_rest(Vec3::new(0.3, -0.2, 0.1));
-        let r = RefPoint {
-            pos: Vec3::zeros(),
-            vel: Vec3::new(0.1, 0.2, 0.0),
-            acc: Vec3::new(0.5, -0.3, 0.2),
-            yaw: 0.7,
-        };
+        let r = passing_origin(Vec3::new(0.1, 0.2, 0.0), Vec3::new(0.5, -0.3, 0.2), 0.7);
         let out = c.outer(&meas, &r, 0.01).unwrap();
         let g = ProposedGains::default();
         let lam = Vec3::from(g.lambda);
@@ -244,9 +214,7 @@ mod tests {
         let s = dd + lam.component_mul(&delta);
         let sat = (s * (g.rho1 / g.epsilon)).map(|x| x.clamp(-1.0, 1.0));
         let eta = r.acc - lam.component_mul(&dd) - g.beta * sat - (g.rho1 * g.rho1 / g.epsilon) * s;
-        let want = (eta + Vec3::new(0.0, 0.0, 9.81)) * 2.9;
-        let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
-        assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
+        assert_thrust_vector(&out, (eta + Vec3::new(0.0, 0.0, 9.81)) * 2.9);
     }
 
     #[test]

@@ -47,8 +47,7 @@
 use crate::catalogue::{Rule, Tune};
 use crate::math::{euler_from_matrix, euler_rate_to_body, sin_cos, Mat3, Vec3};
 use crate::{
-    check_state, Controller, DerivativeForm, DirtyDerivative, Measured, Nominal, OuterCommand,
-    RefPoint, Result, StateIn, StateOut,
+    Controller, DerivativeForm, DirtyDerivative, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Nominal total mass the default gains are scaled to, kg (1.9 kg UAM + 1 kg payload).
@@ -241,27 +240,7 @@ impl Controller for Se3 {
         Ok(-k_r.component_mul(&e_r) - k_w.component_mul(&e_w) + w.cross(&j.component_mul(&w)))
     }
 
-    fn state_len(&self) -> usize {
-        Self::STATE_LEN
-    }
-
-    fn save_state(&self, out: &mut [f64]) {
-        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        w.option(self.deriv.state())
-            .slice(self.r_d.as_slice())
-            .vec3(&self.omega_d);
-        debug_assert_eq!(w.len(), Self::STATE_LEN);
-    }
-
-    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
-        check_state(s, Self::STATE_LEN)?;
-        let mut r = StateIn::new(s);
-        self.deriv.set_state(r.option());
-        self.r_d = Mat3::from_column_slice(r.slice(9));
-        self.omega_d = r.vec3();
-        debug_assert_eq!(r.len(), Self::STATE_LEN);
-        Ok(())
-    }
+    crate::filter::snapshot_methods!(Self::STATE_LEN; deriv, r_d, omega_d);
 }
 
 /// The second axis of the desired frame when `b3d ∥ b1d` (90° tilt towards the heading):

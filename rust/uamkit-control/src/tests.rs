@@ -26,6 +26,24 @@ pub(crate) fn measured(x: Vec3, v: Vec3, euler: Vec3, omega: Vec3) -> Measured {
     }
 }
 
+/// A reference passing the origin at velocity `vel` (m/s, W) with acceleration `acc`
+/// (m/s², W) and heading `yaw` (rad).
+pub(crate) fn passing_origin(vel: Vec3, acc: Vec3, yaw: f64) -> RefPoint {
+    RefPoint {
+        pos: Vec3::zeros(),
+        vel,
+        acc,
+        yaw,
+    }
+}
+
+/// Asserts that the thrust vector `f R(Φ_r) e3` of `out` is `want` (N, W) within 1e-9 N.
+#[track_caller]
+pub(crate) fn assert_thrust_vector(out: &OuterCommand, want: Vec3) {
+    let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
+    assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
+}
+
 /// A deterministic, varying measurement at outer tick `k` (not a closed loop: the point
 /// is that every internal state is exercised).
 fn meas(k: usize, j: usize) -> Measured {
