@@ -1017,83 +1017,45 @@ macro_rules! scalar {
     };
 }
 
+/// The cases of [`check_limits`] for the gains `$g`: every element of the listed vector
+/// gains, then the listed scalar gains, each with its range (`P` or `N`).
+macro_rules! limits {
+    ($g:ty; vectors: $($v:ident $vr:ident),*; scalars: $($s:ident $sr:ident),* $(;)?) => {{
+        #[allow(unused_imports)] // (a list may use one of the two)
+        use Range::{NonNegative as N, Positive as P};
+        let cases: Vec<(&'static str, Option<u8>, Range, Setter<$g>)> =
+            [$(&axes!($g, $v, $vr)[..],)* $(&scalar!($g, $s, $sr)[..],)*].concat();
+        cases
+    }};
+}
+
 #[test]
 fn proposed_gain_limits() {
-    use Range::{NonNegative as N, Positive as P};
-    type G = ProposedGains;
-    let cases: Vec<_> = [
-        &axes!(G, lambda, P)[..],
-        &axes!(G, k_angle, P),
-        &axes!(G, k_rate, P),
-        &scalar!(G, beta, N),
-        &scalar!(G, rho1, P),
-        &scalar!(G, epsilon, P),
-        &scalar!(G, xi, N),
-        &scalar!(G, nu, P),
-        &scalar!(G, rho_l, N),
-        &scalar!(G, rho_a, N),
-        &scalar!(G, alpha, P),
-        &scalar!(G, tau_d, P),
-    ]
-    .concat();
-    check_limits(G::validate, &cases);
+    let cases = limits!(ProposedGains; vectors: lambda P, k_angle P, k_rate P;
+        scalars: beta N, rho1 P, epsilon P, xi N, nu P, rho_l N, rho_a N, alpha P, tau_d P);
+    check_limits(ProposedGains::validate, &cases);
 }
 
 #[test]
 fn baseline_gain_limits() {
-    use Range::{NonNegative as N, Positive as P};
-    type G = BaselineGains;
-    let cases: Vec<_> = [
-        &axes!(G, lambda, P)[..],
-        &axes!(G, lambda_att, P),
-        &axes!(G, k_att, P),
-        &scalar!(G, rho1, P),
-        &scalar!(G, epsilon, P),
-        &scalar!(G, xi, N),
-        &scalar!(G, tau_d, P),
-    ]
-    .concat();
-    check_limits(G::validate, &cases);
+    let cases = limits!(BaselineGains; vectors: lambda P, lambda_att P, k_att P;
+        scalars: rho1 P, epsilon P, xi N, tau_d P);
+    check_limits(BaselineGains::validate, &cases);
 }
 
 #[test]
 fn se3_gain_limits() {
-    use Range::Positive as P;
-    type G = Se3Gains;
-    let cases: Vec<_> = [
-        &scalar!(G, k_x, P)[..],
-        &scalar!(G, k_v, P),
-        &axes!(G, k_r, P),
-        &axes!(G, k_omega, P),
-        &scalar!(G, tau_d, P),
-    ]
-    .concat();
-    check_limits(G::validate, &cases);
+    let cases = limits!(Se3Gains; vectors: k_r P, k_omega P; scalars: k_x P, k_v P, tau_d P);
+    check_limits(Se3Gains::validate, &cases);
 }
 
 #[test]
 fn pid_gain_limits() {
-    use Range::{NonNegative as N, Positive as P};
     type G = PidGains;
-    let cases: Vec<_> = [
-        &axes!(G, pos_p, P)[..],
-        &axes!(G, vel_p, P),
-        &axes!(G, vel_i, N),
-        &axes!(G, vel_d, N),
-        &axes!(G, vel_i_max, N),
-        &axes!(G, att_p, P),
-        &axes!(G, rate_max, P),
-        &axes!(G, rate_p, P),
-        &axes!(G, rate_i, N),
-        &axes!(G, rate_d, N),
-        &axes!(G, rate_i_max, N),
-        &scalar!(G, vel_d_tau, P),
-        &scalar!(G, vel_max_xy, P),
-        &scalar!(G, vel_max_z, P),
-        &scalar!(G, rate_d_tau, P),
-        &scalar!(G, tau_d, P),
-    ]
-    .concat();
+    let cases = limits!(G;
+        vectors: pos_p P, vel_p P, vel_i N, vel_d N, vel_i_max N, att_p P, rate_max P, rate_p P,
+            rate_i N, rate_d N, rate_i_max N;
+        scalars: vel_d_tau P, vel_max_xy P, vel_max_z P, rate_d_tau P, tau_d P);
     check_limits(G::validate, &cases);
     // The limits with their own ranges: tilt in (0, π/2), T_min in (0, 1), T_max > 1.
     let tilt = "a tilt in (0, π/2) rad";
