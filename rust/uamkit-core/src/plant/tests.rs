@@ -25,6 +25,12 @@ fn plant(line: ThrustLine, gravity: f64, joints: JointTrajectoryConfig, payload:
     .unwrap()
 }
 
+/// The default plant and arm with a payload of `mass` kg grasped at t = 2 s.
+fn grasping_at_2s(mass: f64) -> Plant {
+    let payload = Payload { mass, t_grasp: 2.0 };
+    Plant::new(&PlantConfig::default(), &ArmConfig::default(), &payload).unwrap()
+}
+
 fn fixed() -> JointTrajectoryConfig {
     JointTrajectoryConfig::Fixed {
         angles: vec![0.3, -0.5, 0.8],
@@ -195,16 +201,7 @@ fn rigid_body_without_arm_is_euler_and_newton() {
 
 #[test]
 fn grasp_steps_the_mass_and_keeps_o_continuous() {
-    let cfg = PlantConfig::default();
-    let mut p = Plant::new(
-        &cfg,
-        &ArmConfig::default(),
-        &Payload {
-            mass: 1.0,
-            t_grasp: 2.0,
-        },
-    )
-    .unwrap();
+    let mut p = grasping_at_2s(1.0);
     assert!(!p.payload_held(1.999) && p.payload_held(2.0));
     let before = p.mass_properties(2.0, false).mass;
     let after = p.mass_properties(2.0, true).mass;
@@ -482,16 +479,7 @@ fn step_to_rejects_an_empty_reversed_or_infinite_interval() {
 fn momentum_equals_the_mass_terms_cog_velocity_and_angular_momentum() {
     // p = M (V + R (Ω×r + ṙ)) and L = R (J_c Ω + h) about the CoG: the mass terms (sums
     // about O) against the point-by-point momentum, before and after the grasp.
-    let cfg = PlantConfig::default();
-    let mut p = Plant::new(
-        &cfg,
-        &ArmConfig::default(),
-        &Payload {
-            mass: 0.4,
-            t_grasp: 2.0,
-        },
-    )
-    .unwrap();
+    let mut p = grasping_at_2s(0.4);
     let s = State {
         x: Vec3::new(0.5, -1.0, 2.0),
         v: Vec3::new(0.3, 0.2, -0.4),
