@@ -74,15 +74,7 @@ impl Baseline {
 }
 
 impl Controller for Baseline {
-    fn name(&self) -> &str {
-        "baseline"
-    }
-
-    fn reset(&mut self) {
-        self.reference.reset();
-        self.d_hat = Vec3::zeros();
-        self.tau_hat = Vec3::zeros();
-    }
+    crate::filter::controller_methods!("baseline"; Self::STATE_LEN; reference, d_hat, tau_hat);
 
     fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
         let g = &self.gains;
@@ -124,8 +116,6 @@ impl Controller for Baseline {
             internal: self.d_hat,
         }
     }
-
-    crate::filter::snapshot_methods!(Self::STATE_LEN; reference, d_hat, tau_hat);
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
-//! The dirty derivative of the attitude reference (SPEC §5a, §9.8), the reference it
-//! filters, and the snapshot of such internal states ([`Snapshot`], [`snapshot_methods`]).
+//! The controllers' internal state: the dirty derivative of the attitude reference (SPEC
+//! §5a, §9.8), the reference it filters, and the bookkeeping methods every controller
+//! shares (name, reset, snapshot: [`Snapshot`], [`controller_methods`]).
 
 use crate::math::{Mat3, Vec3};
 use crate::{OuterCommand, StateIn, StateOut};
@@ -110,13 +111,6 @@ impl AttitudeReference {
         }
     }
 
-    /// Back to the state of [`AttitudeReference::new`].
-    pub(crate) fn reset(&mut self) {
-        self.deriv.reset();
-        self.att = Vec3::zeros();
-        self.rate = Vec3::zeros();
-    }
-
     /// Feeds the new reference `att` (sampled every `dt` s), keeps it with its rate and
     /// returns the outer command with the collective `thrust` (N).
     pub(crate) fn command(&mut self, thrust: f64, att: Vec3, dt: f64) -> OuterCommand {
@@ -194,11 +188,22 @@ impl Snapshot for AttitudeReference {
     }
 }
 
-/// The snapshot methods of a [`Controller`](crate::Controller) impl (`state_len`,
-/// `save_state`, `restore_state`) for an internal state of `$len` values made of the
-/// listed [`Snapshot`] fields of `self`, in order: saved and restored from one list.
-macro_rules! snapshot_methods {
-    ($len:expr; $($($field:ident).+),+ $(,)?) => {
+/// The bookkeeping methods of a [`Controller`](crate::Controller) impl for a controller
+/// built by `Self::new(gains, nominal)` from its fields `gains` and `nominal`: `name`
+/// (`$name`), `reset` (back to the state of a new controller with the same gains and
+/// model), and the snapshot (`state_len`, `save_state`, `restore_state`) of an internal
+/// state of `$len` values made of the listed [`Snapshot`] fields of `self`, in order:
+/// saved and restored from one list.
+macro_rules! controller_methods {
+    ($name:literal; $len:expr; $($($field:ident).+),+ $(,)?) => {
+        fn name(&self) -> &str {
+            $name
+        }
+
+        fn reset(&mut self) {
+            *self = Self::new(self.gains.clone(), self.nominal);
+        }
+
         fn state_len(&self) -> usize {
             $len
         }
@@ -218,7 +223,7 @@ macro_rules! snapshot_methods {
         }
     };
 }
-pub(crate) use snapshot_methods;
+pub(crate) use controller_methods;
 
 #[cfg(test)]
 mod tests {

@@ -30,7 +30,10 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
 /// the first argument (`y.atan2(x)`), without it the `libm` function of the same
 /// arguments (`libm::atan2(y, x)`).
 macro_rules! platform_fns {
-    ($($(#[$attr:meta])* fn $name:ident($first:ident $(, $arg:ident)*) = $method:ident | libm::$libm:ident;)*) => {$(
+    ($(
+        $(#[$attr:meta])*
+        fn $name:ident($first:ident $(, $arg:ident)*) = $method:ident | libm::$libm:ident;
+    )*) => {$(
         $(#[$attr])*
         #[inline]
         pub fn $name($first: f64 $(, $arg: f64)*) -> f64 {

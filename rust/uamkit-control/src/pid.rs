@@ -219,17 +219,8 @@ fn clamp3(v: Vec3, lim: &[f64; 3]) -> Vec3 {
 }
 
 impl Controller for Pid {
-    fn name(&self) -> &str {
-        "pid"
-    }
-
-    fn reset(&mut self) {
-        self.reference.reset();
-        self.vel_deriv.reset();
-        self.rate_deriv.reset();
-        self.vel_int = Vec3::zeros();
-        self.rate_int = Vec3::zeros();
-    }
+    crate::filter::controller_methods!("pid"; Self::STATE_LEN;
+        reference.deriv, vel_deriv, rate_deriv, reference.att, reference.rate, vel_int, rate_int);
 
     fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
         let g = &self.gains;
@@ -271,8 +262,6 @@ impl Controller for Pid {
             internal: -self.vel_int,
         }
     }
-
-    crate::filter::snapshot_methods!(Self::STATE_LEN; reference.deriv, vel_deriv, rate_deriv, reference.att, reference.rate, vel_int, rate_int);
 }
 
 #[cfg(test)]

@@ -101,16 +101,8 @@ pub(crate) fn sliding_surface(lambda: &[f64; 3], meas: &Measured, r: &RefPoint) 
 }
 
 impl Controller for Proposed {
-    fn name(&self) -> &str {
-        "proposed"
-    }
-
-    fn reset(&mut self) {
-        self.reference.reset();
-        self.omega_r = None;
-        self.delta_hat = Vec3::zeros();
-        self.f_hat = Vec3::zeros();
-    }
+    crate::filter::controller_methods!("proposed"; Self::STATE_LEN;
+        reference, omega_r, delta_hat, f_hat);
 
     fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
         let g = &self.gains;
@@ -170,8 +162,6 @@ impl Controller for Proposed {
             internal: self.delta_hat,
         }
     }
-
-    crate::filter::snapshot_methods!(Self::STATE_LEN; reference, omega_r, delta_hat, f_hat);
 }
 
 #[cfg(test)]

@@ -177,15 +177,7 @@ impl Se3 {
 }
 
 impl Controller for Se3 {
-    fn name(&self) -> &str {
-        "se3"
-    }
-
-    fn reset(&mut self) {
-        self.deriv.reset();
-        self.r_d = Mat3::identity();
-        self.omega_d = Vec3::zeros();
-    }
+    crate::filter::controller_methods!("se3"; Self::STATE_LEN; deriv, r_d, omega_d);
 
     fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
         let g = &self.gains;
@@ -239,8 +231,6 @@ impl Controller for Se3 {
         let k_w = Vec3::from(g.k_omega);
         Ok(-k_r.component_mul(&e_r) - k_w.component_mul(&e_w) + w.cross(&j.component_mul(&w)))
     }
-
-    crate::filter::snapshot_methods!(Self::STATE_LEN; deriv, r_d, omega_d);
 }
 
 /// The second axis of the desired frame when `b3d ∥ b1d` (90° tilt towards the heading):
