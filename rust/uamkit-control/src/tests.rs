@@ -138,6 +138,10 @@ fn snapshot_restore_is_bit_identical_for_every_controller() {
         let from_reset = run(c.as_mut(), 37, 25);
         assert_ne!(bits(&from_reset), bits(&first), "{}", c.name());
         c.restore_state(&snap).unwrap();
+        // Every value is restored, also those the outputs seldom show (SE(3)'s R_d).
+        let mut back = std::vec![f64::NAN; len];
+        c.save_state(&mut back);
+        assert_eq!(back, snap, "{}", c.name());
         assert_eq!(bits(&run(c.as_mut(), 37, 25)), bits(&first), "{}", c.name());
     }
 }
