@@ -183,27 +183,31 @@ impl TrajectoryConfig {
     /// with the name of their size field and whether they have a climb rate; `None` for
     /// the other trajectories.
     fn orbit(&self) -> Option<(&'static str, bool, Orbit)> {
-        let (size_name, center, size, omega, climb_rate, yaw) = match *self {
+        let (size_name, center, size, omega, yaw) = match *self {
             TrajectoryConfig::Circle {
                 center,
                 radius,
                 omega,
                 yaw,
-            } => ("radius", center, radius, omega, None, yaw),
-            TrajectoryConfig::Helix {
+            }
+            | TrajectoryConfig::Helix {
                 center,
                 radius,
                 omega,
-                climb_rate,
                 yaw,
-            } => ("radius", center, radius, omega, Some(climb_rate), yaw),
+                ..
+            } => ("radius", center, radius, omega, yaw),
             TrajectoryConfig::FigureEight {
                 center,
                 a,
                 omega,
                 yaw,
-            } => ("a", center, a, omega, None, yaw),
+            } => ("a", center, a, omega, yaw),
             _ => return None,
+        };
+        let climb_rate = match *self {
+            TrajectoryConfig::Helix { climb_rate, .. } => Some(climb_rate),
+            _ => None,
         };
         let orbit = Orbit {
             center: Vec3::from(center),
