@@ -1,6 +1,9 @@
-//! The dirty derivative of the attitude reference (SPEC §5a, §9.8).
+//! The controllers' internal state: the dirty derivative of the attitude reference (SPEC
+//! §5a, §9.8), the reference it filters, and the bookkeeping methods every controller
+//! shares (name, reset, snapshot: [`Snapshot`], [`controller_methods`]).
 
-use crate::math::Vec3;
+use crate::math::{Mat3, Vec3};
+use crate::{OuterCommand, StateIn, StateOut};
 
 /// The order of output and state update in a [`DirtyDerivative`] step.
 ///
@@ -84,6 +87,143 @@ impl DirtyDerivative {
         }
     }
 }
+
+/// The attitude reference `Φ_r` (rad) of the last outer update and its dirty derivative
+/// `Φ̇_r` (rad/s), kept for the inner loop by the cascades that track Euler angles
+/// (baseline, proposed, PID).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AttitudeReference {
+    /// The `Φ̇_r` filter.
+    pub(crate) deriv: DirtyDerivative,
+    /// `Φ_r` of the last outer update, rad (zero before the first).
+    pub(crate) att: Vec3,
+    /// `Φ̇_r` of the last outer update, rad/s (zero before the first).
+    pub(crate) rate: Vec3,
+}
+
+impl AttitudeReference {
+    /// A reference whose rate is a dirty derivative with time constant `tau` (s).
+    pub(crate) fn new(tau: f64, form: DerivativeForm) -> Self {
+        AttitudeReference {
+            deriv: DirtyDerivative::with_form(tau, form),
+            att: Vec3::zeros(),
+            rate: Vec3::zeros(),
+        }
+    }
+
+    /// Feeds the new reference `att` (sampled every `dt` s), keeps it with its rate and
+    /// returns the outer command with the collective `thrust` (N).
+    pub(crate) fn command(&mut self, thrust: f64, att: Vec3, dt: f64) -> OuterCommand {
+        let rate = self.deriv.update(&att, dt);
+        self.att = att;
+        self.rate = rate;
+        OuterCommand {
+            thrust,
+            attitude: att,
+            attitude_rate: rate,
+        }
+    }
+}
+
+/// A part of a controller's internal state, written to and read from a snapshot by the
+/// cursors [`StateOut`] and [`StateIn`] (the same values in the same order).
+pub(crate) trait Snapshot {
+    /// Writes the values.
+    fn save(&self, w: &mut StateOut);
+    /// Reads what [`Snapshot::save`] wrote.
+    fn restore(&mut self, r: &mut StateIn);
+}
+
+/// 3 values.
+impl Snapshot for Vec3 {
+    fn save(&self, w: &mut StateOut) {
+        w.vec3(self);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        *self = r.vec3();
+    }
+}
+
+/// `[set, x, y, z]` (all zero when absent).
+impl Snapshot for Option<Vec3> {
+    fn save(&self, w: &mut StateOut) {
+        w.option(*self);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        *self = r.option();
+    }
+}
+
+/// 9 values, column-major.
+impl Snapshot for Mat3 {
+    fn save(&self, w: &mut StateOut) {
+        w.slice(self.as_slice());
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        *self = Mat3::from_column_slice(r.slice(9));
+    }
+}
+
+/// The filter state: `[z set, z(3)]`.
+impl Snapshot for DirtyDerivative {
+    fn save(&self, w: &mut StateOut) {
+        self.state().save(w);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        self.set_state(r.option());
+    }
+}
+
+/// `[z set, z(3), Φ_r(3), Φ̇_r(3)]`.
+impl Snapshot for AttitudeReference {
+    fn save(&self, w: &mut StateOut) {
+        self.deriv.save(w);
+        self.att.save(w);
+        self.rate.save(w);
+    }
+    fn restore(&mut self, r: &mut StateIn) {
+        self.deriv.restore(r);
+        self.att.restore(r);
+        self.rate.restore(r);
+    }
+}
+
+/// The bookkeeping methods of a [`Controller`](crate::Controller) impl for a controller
+/// built by `Self::new(gains, nominal)` from its fields `gains` and `nominal`: `name`
+/// (`$name`), `reset` (back to the state of a new controller with the same gains and
+/// model), and the snapshot (`state_len`, `save_state`, `restore_state`) of an internal
+/// state of `$len` values made of the listed [`Snapshot`] fields of `self`, in order:
+/// saved and restored from one list.
+macro_rules! controller_methods {
+    ($name:literal; $len:expr; $($($field:ident).+),+ $(,)?) => {
+        fn name(&self) -> &str {
+            $name
+        }
+
+        fn reset(&mut self) {
+            *self = Self::new(self.gains.clone(), self.nominal);
+        }
+
+        fn state_len(&self) -> usize {
+            $len
+        }
+
+        fn save_state(&self, out: &mut [f64]) {
+            let mut w = $crate::StateOut::new(&mut out[..$len]);
+            $($crate::filter::Snapshot::save(&self.$($field).+, &mut w);)+
+            debug_assert_eq!(w.len(), $len);
+        }
+
+        fn restore_state(&mut self, s: &[f64]) -> $crate::Result<()> {
+            $crate::check_state(s, $len)?;
+            let mut r = $crate::StateIn::new(s);
+            $($crate::filter::Snapshot::restore(&mut self.$($field).+, &mut r);)+
+            debug_assert_eq!(r.len(), $len);
+            Ok(())
+        }
+    };
+}
+pub(crate) use controller_methods;
 
 #[cfg(test)]
 mod tests {

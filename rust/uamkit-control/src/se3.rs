@@ -47,8 +47,7 @@
 use crate::catalogue::{Rule, Tune};
 use crate::math::{euler_from_matrix, euler_rate_to_body, sin_cos, Mat3, Vec3};
 use crate::{
-    check_state, Controller, DerivativeForm, DirtyDerivative, Measured, Nominal, OuterCommand,
-    RefPoint, Result, StateIn, StateOut,
+    Controller, DerivativeForm, DirtyDerivative, Measured, Nominal, OuterCommand, RefPoint, Result,
 };
 
 /// Nominal total mass the default gains are scaled to, kg (1.9 kg UAM + 1 kg payload).
@@ -178,15 +177,7 @@ impl Se3 {
 }
 
 impl Controller for Se3 {
-    fn name(&self) -> &str {
-        "se3"
-    }
-
-    fn reset(&mut self) {
-        self.deriv.reset();
-        self.r_d = Mat3::identity();
-        self.omega_d = Vec3::zeros();
-    }
+    crate::filter::controller_methods!("se3"; Self::STATE_LEN; deriv, r_d, omega_d);
 
     fn outer(&mut self, meas: &Measured, r: &RefPoint, dt: f64) -> Result<OuterCommand> {
         let g = &self.gains;
@@ -240,28 +231,6 @@ impl Controller for Se3 {
         let k_w = Vec3::from(g.k_omega);
         Ok(-k_r.component_mul(&e_r) - k_w.component_mul(&e_w) + w.cross(&j.component_mul(&w)))
     }
-
-    fn state_len(&self) -> usize {
-        Self::STATE_LEN
-    }
-
-    fn save_state(&self, out: &mut [f64]) {
-        let mut w = StateOut::new(&mut out[..Self::STATE_LEN]);
-        w.option(self.deriv.state())
-            .slice(self.r_d.as_slice())
-            .vec3(&self.omega_d);
-        debug_assert_eq!(w.len(), Self::STATE_LEN);
-    }
-
-    fn restore_state(&mut self, s: &[f64]) -> Result<()> {
-        check_state(s, Self::STATE_LEN)?;
-        let mut r = StateIn::new(s);
-        self.deriv.set_state(r.option());
-        self.r_d = Mat3::from_column_slice(r.slice(9));
-        self.omega_d = r.vec3();
-        debug_assert_eq!(r.len(), Self::STATE_LEN);
-        Ok(())
-    }
 }
 
 /// The second axis of the desired frame when `b3d ∥ b1d` (90° tilt towards the heading):
@@ -284,6 +253,7 @@ fn kept_second_axis(prev: &Mat3, b3d: &Vec3) -> Vec3 {
 mod tests {
     use super::*;
     use crate::math::{quat_from_euler, skew};
+    use crate::tests::{measured, nominal};
     use nalgebra::Rotation3;
 
     #[test]
@@ -303,23 +273,9 @@ mod tests {
         assert_eq!(other.tau_d, 0.05);
     }
 
-    fn nominal() -> Nominal {
-        Nominal {
-            mass: 2.9,
-            inertia: Vec3::new(0.0211, 0.0219, 0.0366),
-            gravity: 9.81,
-        }
-    }
-
+    /// A measurement at rest in velocity (the shared fixture with `v = 0`).
     fn meas_at(x: Vec3, euler: Vec3, omega: Vec3) -> Measured {
-        Measured {
-            t: 0.0,
-            x,
-            v: Vec3::zeros(),
-            q: quat_from_euler(&euler),
-            euler,
-            omega,
-        }
+        measured(x, Vec3::zeros(), euler, omega)
     }
 
     #[test]
@@ -454,39 +410,6 @@ mod tests {
             (tau.z + Se3Gains::default().k_omega[2] * 0.5).abs() < 1e-12,
             "{tau:?}"
         );
-    }
-
-    #[test]
-    fn reset_restores_the_initial_behaviour() {
-        let r = RefPoint {
-            pos: Vec3::new(0.4, 0.1, 1.0),
-            vel: Vec3::new(0.2, 0.0, 0.1),
-            acc: Vec3::zeros(),
-            yaw: 0.3,
-        };
-        let run = |c: &mut Se3| {
-            let mut out = Vec::new();
-            for k in 0..5 {
-                let m = meas_at(
-                    Vec3::new(0.01 * k as f64, 0.0, 0.9),
-                    Vec3::new(0.01, 0.002 * k as f64, 0.0),
-                    Vec3::new(0.1, -0.05, 0.0),
-                );
-                let o = c.outer(&m, &r, 0.01).unwrap();
-                out.push((
-                    o.thrust,
-                    o.attitude,
-                    o.attitude_rate,
-                    c.inner(&m, 0.001).unwrap(),
-                ));
-            }
-            out
-        };
-        let mut c = Se3::new(Se3Gains::default(), nominal());
-        let first = run(&mut c);
-        c.reset();
-        assert_eq!(run(&mut c), first);
-        assert_eq!(run(&mut Se3::new(Se3Gains::default(), nominal())), first);
     }
 
     #[test]

@@ -3,12 +3,45 @@
 use super::*;
 use crate::math::quat_from_euler;
 
-fn nominal() -> Nominal {
+/// The nominal model the controllers' unit tests share: 2.9 kg, the paper's inertia
+/// (kg·m²), 9.81 m/s².
+pub(crate) fn nominal() -> Nominal {
     Nominal {
         mass: 2.9,
         inertia: Vec3::new(0.0211, 0.0219, 0.0366),
         gravity: 9.81,
     }
+}
+
+/// A measurement at `t = 0` of position `x` (m, W), velocity `v` (m/s, W), Euler angles
+/// `euler` (rad; the quaternion made from them) and body rates `omega` (rad/s, B).
+pub(crate) fn measured(x: Vec3, v: Vec3, euler: Vec3, omega: Vec3) -> Measured {
+    Measured {
+        t: 0.0,
+        x,
+        v,
+        q: quat_from_euler(&euler),
+        euler,
+        omega,
+    }
+}
+
+/// A reference passing the origin at velocity `vel` (m/s, W) with acceleration `acc`
+/// (m/s², W) and heading `yaw` (rad).
+pub(crate) fn passing_origin(vel: Vec3, acc: Vec3, yaw: f64) -> RefPoint {
+    RefPoint {
+        pos: Vec3::zeros(),
+        vel,
+        acc,
+        yaw,
+    }
+}
+
+/// Asserts that the thrust vector `f R(Φ_r) e3` of `out` is `want` (N, W) within 1e-9 N.
+#[track_caller]
+pub(crate) fn assert_thrust_vector(out: &OuterCommand, want: Vec3) {
+    let got = quat_from_euler(&out.attitude) * Vec3::z() * out.thrust;
+    assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
 }
 
 /// A deterministic, varying measurement at outer tick `k` (not a closed loop: the point
@@ -105,6 +138,10 @@ fn snapshot_restore_is_bit_identical_for_every_controller() {
         let from_reset = run(c.as_mut(), 37, 25);
         assert_ne!(bits(&from_reset), bits(&first), "{}", c.name());
         c.restore_state(&snap).unwrap();
+        // Every value is restored, also those the outputs seldom show (SE(3)'s R_d).
+        let mut back = std::vec![f64::NAN; len];
+        c.save_state(&mut back);
+        assert_eq!(back, snap, "{}", c.name());
         assert_eq!(bits(&run(c.as_mut(), 37, 25)), bits(&first), "{}", c.name());
     }
 }
