@@ -485,6 +485,7 @@ impl PlantRun {
             },
             link_masses: a3(values, l.link_mass).to_vec(),
             joints,
+            ..ArmConfig::default()
         };
         let payload = Payload {
             mass: val(l.payload_mass),

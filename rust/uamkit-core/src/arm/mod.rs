@@ -9,12 +9,15 @@ use crate::math::{rot_x, Mat3, Vec3};
 use crate::trajectory::check_finite;
 use crate::{Error, Result};
 
+pub mod actuation;
+pub mod drive;
 pub mod frames;
 mod joints;
 #[cfg(test)]
 pub(crate) mod reference_tests;
 mod trig;
 
+pub use actuation::{Actuation, DriveConfig, PerJoint};
 pub use joints::{Interpolation, JointState, JointTrajectory, JointTrajectoryConfig};
 
 /// Largest number of DH rows (frames) supported (static sizes, no allocation per step).
@@ -80,6 +83,28 @@ pub struct ArmConfig {
     /// Joint trajectory.
     #[cfg_attr(feature = "serde", serde(default))]
     pub joints: JointTrajectoryConfig,
+    /// How the joints move (SPEC §11): `"prescribed"` (default: they follow `joints`
+    /// exactly, SPEC §2) or `"torque"` (servos driven by the arm controller, with `joints`
+    /// as its reference).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Actuation::is_prescribed")
+    )]
+    pub actuation: Actuation,
+    /// Rotational inertia of each link mass (SPEC §11): one `[Ixx, Iyy, Izz]` per link
+    /// mass, kg·m², diagonal in the link's DH frame (entry `i` in frame `i`), about the
+    /// point mass; empty (the default): none. Used with `actuation = "torque"`.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub link_inertias: Vec<[f64; 3]>,
+    /// The joint drives (SPEC §11), used with `actuation = "torque"`.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "DriveConfig::is_default")
+    )]
+    pub drive: DriveConfig,
 }
 
 impl Default for ArmConfig {
@@ -89,6 +114,9 @@ impl Default for ArmConfig {
             mount: Self::paper_mount(),
             link_masses: Self::paper_masses(),
             joints: JointTrajectoryConfig::Paper,
+            actuation: Actuation::Prescribed,
+            link_inertias: Vec::new(),
+            drive: DriveConfig::default(),
         }
     }
 }
@@ -173,7 +201,15 @@ impl ArmConfig {
             }
         }
         self.joints
-            .validate(&format!("{field}.joints"), self.joint_count())
+            .validate(&format!("{field}.joints"), self.joint_count())?;
+        actuation::check_link_inertias(
+            &format!("{field}.link_inertias"),
+            &self.link_inertias,
+            segments,
+        )?;
+        self.drive
+            .drives(&format!("{field}.drive"), self.joint_count())?;
+        Ok(())
     }
 }
 

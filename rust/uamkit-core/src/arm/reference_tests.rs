@@ -203,6 +203,7 @@ pub(crate) fn arm_and_state() -> impl Strategy<Value = (ArmConfig, JointState)> 
                 },
                 dh,
                 mount,
+                ..Default::default()
             };
             let mut js = JointState {
                 n: joints,
@@ -294,6 +295,7 @@ fn general_rows_by_hand() {
         },
         link_masses: vec![1.0],
         joints: JointTrajectoryConfig::Fixed { angles: vec![0.0] },
+        ..Default::default()
     };
     let arm = ArmModel::new(&cfg).unwrap();
     let mut js = JointState {
@@ -343,6 +345,7 @@ fn arm_with(n: usize) -> ArmConfig {
         joints: JointTrajectoryConfig::Fixed {
             angles: vec![0.2; n],
         },
+        ..Default::default()
     }
 }
 

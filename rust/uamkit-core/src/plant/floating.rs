@@ -37,9 +37,11 @@
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion};
 
-use super::{compose_derivative, Payload, PlantConfig, State, ThrustLine};
+use super::{compose_derivative, Loads, Payload, PlantConfig, State, ThrustLine};
+pub use crate::arm::drive::{JointDrive, JointLimits, COULOMB_RATE};
 use crate::arm::frames::ArmFrames;
 use crate::arm::{ArmConfig, ArmModel, JointState, MAX_JOINTS, MAX_MASSES};
+use crate::integrate::{rk4_step_to, Dynamics};
 use crate::math::{skew, Mat3, Vec3};
 use crate::{Error, Result};
 
@@ -47,150 +49,6 @@ use crate::{Error, Result};
 pub const MAX_DOF: usize = 6 + MAX_JOINTS;
 /// Largest state dimension `13 + 2 n`.
 pub const MAX_STATE: usize = 13 + 2 * MAX_JOINTS;
-/// Rate scale `ω_c` of the smoothed Coulomb friction `τ_c tanh(θ̇ / ω_c)`, rad/s (SPEC §11).
-pub const COULOMB_RATE: f64 = 0.01;
-
-/// A joint's soft limits: beyond `[lower, upper]` a spring–damper pushes the joint back.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointLimits {
-    /// Lower limit, rad.
-    pub lower: f64,
-    /// Upper limit, rad.
-    pub upper: f64,
-    /// Spring stiffness `k_lim` beyond a limit, N·m/rad.
-    pub stiffness: f64,
-    /// Damping `c_lim` beyond a limit, N·m·s/rad.
-    pub damping: f64,
-}
-
-/// One joint's drive (SPEC §11): torque limit, armature, friction and optional limits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointDrive {
-    /// `τ_max`, N·m: applied torque `clamp(τ_cmd, ±τ_max)` (`inf` for no limit).
-    pub torque_max: f64,
-    /// Armature `I_a` (reflected rotor inertia), kg·m², added to the joint's diagonal of `M`.
-    pub armature: f64,
-    /// Viscous friction `b`, N·m·s/rad.
-    pub viscous: f64,
-    /// Coulomb friction `τ_c`, N·m (smoothed by `tanh(θ̇ / ω_c)`, [`COULOMB_RATE`]).
-    pub coulomb: f64,
-    /// Soft joint limits, if any.
-    pub limits: Option<JointLimits>,
-}
-
-impl Default for JointDrive {
-    /// An ideal drive: no torque limit, no armature, no friction, no limits.
-    fn default() -> Self {
-        JointDrive {
-            torque_max: f64::INFINITY,
-            armature: 0.0,
-            viscous: 0.0,
-            coulomb: 0.0,
-            limits: None,
-        }
-    }
-}
-
-impl JointDrive {
-    /// Applied drive torque for the command `command` (N·m): `clamp(command, ±τ_max)`.
-    #[inline]
-    pub fn apply(&self, command: f64) -> f64 {
-        command.clamp(-self.torque_max, self.torque_max)
-    }
-
-    /// Whether the command (N·m) exceeds the torque limit (the drive saturates).
-    #[inline]
-    pub fn saturates(&self, command: f64) -> bool {
-        command.abs() > self.torque_max
-    }
-
-    /// Friction torque at the joint rate `theta_dot` (rad/s), N·m:
-    /// `-b θ̇ - τ_c tanh(θ̇ / ω_c)`.
-    #[inline]
-    pub fn friction(&self, theta_dot: f64) -> f64 {
-        let mut t = -self.viscous * theta_dot;
-        if self.coulomb != 0.0 {
-            t -= self.coulomb * (theta_dot / COULOMB_RATE).tanh();
-        }
-        t
-    }
-
-    /// Joint-limit torque at `theta` (rad), `theta_dot` (rad/s), N·m: zero within the
-    /// limits; beyond one, the spring–damper `-k (θ - limit) - c θ̇`, which only pushes
-    /// back (it never pulls the joint further out: the stop cannot stick).
-    #[inline]
-    pub fn limit_torque(&self, theta: f64, theta_dot: f64) -> f64 {
-        match &self.limits {
-            Some(l) if theta > l.upper => {
-                (-l.stiffness * (theta - l.upper) - l.damping * theta_dot).min(0.0)
-            }
-            Some(l) if theta < l.lower => {
-                (-l.stiffness * (theta - l.lower) - l.damping * theta_dot).max(0.0)
-            }
-            _ => 0.0,
-        }
-    }
-
-    /// Whether `theta` (rad) is beyond a limit (the limit is in contact).
-    #[inline]
-    pub fn at_limit(&self, theta: f64) -> bool {
-        matches!(&self.limits, Some(l) if theta > l.upper || theta < l.lower)
-    }
-
-    /// The joint's generalized force for the applied drive torque `applied` (N·m) at
-    /// `theta` (rad), `theta_dot` (rad/s): drive plus friction plus limit torque, N·m.
-    #[inline]
-    pub fn internal_torque(&self, applied: f64, theta: f64, theta_dot: f64) -> f64 {
-        applied + self.friction(theta_dot) + self.limit_torque(theta, theta_dot)
-    }
-
-    /// Checks every field; `field` is the dotted prefix (e.g. `arm.drive`), `j` the joint.
-    pub fn validate(&self, field: &str, j: usize) -> Result<()> {
-        if self.torque_max.is_nan() || self.torque_max <= 0.0 {
-            return Err(Error::invalid(
-                format!("{field}.torque_max[{j}]"),
-                self.torque_max,
-                "a torque > 0 N·m (inf for no limit)",
-            ));
-        }
-        for (name, v, unit) in [
-            ("armature", self.armature, "kg·m²"),
-            ("viscous", self.viscous, "N·m·s/rad"),
-            ("coulomb", self.coulomb, "N·m"),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    format!("{field}.{name}[{j}]"),
-                    v,
-                    format!("a finite number >= 0 {unit}"),
-                ));
-            }
-        }
-        if let Some(l) = &self.limits {
-            if !(l.lower.is_finite() && l.upper.is_finite() && l.lower < l.upper) {
-                return Err(Error::invalid(
-                    format!("{field}.limits[{j}]"),
-                    format!("[{}, {}]", l.lower, l.upper),
-                    "finite [lower, upper] with lower < upper, rad",
-                ));
-            }
-            for (name, v, unit) in [
-                ("limit_stiffness", l.stiffness, "N·m/rad"),
-                ("limit_damping", l.damping, "N·m·s/rad"),
-            ] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(Error::invalid(
-                        format!("{field}.{name}[{j}]"),
-                        v,
-                        format!("a finite number >= 0 {unit}"),
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
 /// The `13 + 2n` state of the actuated plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FloatingState {
@@ -529,6 +387,29 @@ impl FloatingSystem {
     }
 }
 
+/// Refuses the plant idealisations that have no joint reactions (SPEC §11):
+/// `plant.thrust_line = "through-cog"` and `plant.ideal_attitude`, with
+/// `arm.actuation = "torque"`.
+pub fn check_plant_for_torque(plant: &PlantConfig) -> Result<()> {
+    if plant.thrust_line != ThrustLine::AtBodyOrigin {
+        return Err(Error::invalid(
+            "plant.thrust_line",
+            "\"through-cog\"",
+            "\"at-body-origin\" with arm.actuation = \"torque\" (a thrust line through \
+             the moving CoG has no joint reactions)",
+        ));
+    }
+    if plant.ideal_attitude {
+        return Err(Error::invalid(
+            "plant.ideal_attitude",
+            true,
+            "false with arm.actuation = \"torque\" (a frozen attitude takes no joint \
+             reactions)",
+        ));
+    }
+    Ok(())
+}
+
 /// The actuated UAM (SPEC §11): body, arm with link masses and inertias, joint drives and
 /// payload. Thrust acts at O (SPEC §3b's rigid rotor frame).
 #[derive(Debug, Clone)]
@@ -561,53 +442,14 @@ impl FloatingBase {
         payload: &Payload,
     ) -> Result<Self> {
         plant.validate("plant")?;
-        if plant.thrust_line != ThrustLine::AtBodyOrigin {
-            return Err(Error::invalid(
-                "plant.thrust_line",
-                "\"through-cog\"",
-                "\"at-body-origin\" with arm.actuation = \"torque\" (a thrust line through \
-                 the moving CoG has no joint reactions)",
-            ));
-        }
-        if plant.ideal_attitude {
-            return Err(Error::invalid(
-                "plant.ideal_attitude",
-                true,
-                "false with arm.actuation = \"torque\" (a frozen attitude takes no joint \
-                 reactions)",
-            ));
-        }
+        check_plant_for_torque(plant)?;
         payload.validate()?;
         let model = ArmModel::new(arm)?;
         let n = model.joint_count();
         let segments = arm.link_masses.len();
-        if !link_inertias.is_empty() && link_inertias.len() != segments {
-            return Err(Error::invalid(
-                "arm.link_inertias",
-                format!("{} inertias", link_inertias.len()),
-                format!("{segments} inertias, one per link mass (or none)"),
-            ));
-        }
+        crate::arm::actuation::check_link_inertias("arm.link_inertias", link_inertias, segments)?;
         let mut inertias = [Vec3::zeros(); MAX_MASSES];
         for (i, d) in link_inertias.iter().enumerate() {
-            for (k, v) in d.iter().enumerate() {
-                if !(v.is_finite() && *v >= 0.0) {
-                    return Err(Error::invalid(
-                        format!("arm.link_inertias[{i}][{k}]"),
-                        v,
-                        "a finite inertia >= 0 kg·m²",
-                    ));
-                }
-            }
-            let [a, b, c] = *d;
-            if a + b < c || a + c < b || b + c < a {
-                return Err(Error::invalid(
-                    format!("arm.link_inertias[{i}]"),
-                    format!("{d:?}"),
-                    "principal moments satisfying the triangle inequality (each <= sum of \
-                     the others)",
-                ));
-            }
             inertias[i] = Vec3::from(*d);
         }
         if !drives.is_empty() && drives.len() != n {
@@ -910,6 +752,38 @@ impl FloatingBase {
         d
     }
 
+    /// One RK4 step from `t0` to `t1` (s) of the state `s` with the thrust, base torque
+    /// and applied joint torques of `u` held and the external loads of `loads` evaluated
+    /// at the stage times on the base state (the last stage exactly at `t1`); the
+    /// quaternion is renormalised after the step. The payload is held over the whole step
+    /// iff it is held at `t0` (callers split steps at `t_grasp`); `sys` is scratch space.
+    pub fn step_to<L: Loads + ?Sized>(
+        &self,
+        t0: f64,
+        t1: f64,
+        s: &FloatingState,
+        u: &FloatingInput,
+        loads: &mut L,
+        sys: &mut FloatingSystem,
+    ) -> Result<FloatingState> {
+        if t1.is_nan() || t1 <= t0 || !t1.is_finite() {
+            return Err(Error::invalid(
+                "step",
+                format!("[{t0}, {t1}]"),
+                "an interval with t1 > t0, finite",
+            ));
+        }
+        let mut rhs = FloatingRhs {
+            model: self,
+            sys,
+            u: *u,
+            loads,
+            held: self.payload_held(t0),
+        };
+        let y = rk4_step_to(&mut rhs, t0, t1, &s.to_vector());
+        Ok(FloatingState::from_vector(&y, self.n))
+    }
+
     /// Kinetic energy `T`, J, summed body by body (independently of `M`): translation and
     /// rotation of the base, of every point mass, the rotation of every link inertia, and
     /// the armature's `½ I_a θ̇²`.
@@ -978,6 +852,27 @@ impl FloatingBase {
             angular: l,
             cog: mx / total,
         }
+    }
+}
+
+/// The actuated plant as a [`Dynamics`] system for one step (inputs held, payload phase
+/// fixed); the loads are evaluated at each stage on its base state.
+struct FloatingRhs<'a, L: Loads + ?Sized> {
+    model: &'a FloatingBase,
+    sys: &'a mut FloatingSystem,
+    u: FloatingInput,
+    loads: &'a mut L,
+    held: bool,
+}
+
+impl<L: Loads + ?Sized> Dynamics<MAX_STATE> for FloatingRhs<'_, L> {
+    fn rhs(&mut self, t: f64, y: &SVector<f64, MAX_STATE>) -> SVector<f64, MAX_STATE> {
+        // Stage states are not renormalised (standard RK4, as the prescribed plant).
+        let s = FloatingState::from_stage_vector(y, self.model.n);
+        let (f_ext, tau_ext) = self.loads.loads(t, &s.base());
+        self.u.force = f_ext;
+        self.u.ext_torque = tau_ext;
+        self.model.derivative(&s, &self.u, self.held, self.sys)
     }
 }
 

@@ -12,7 +12,7 @@ use nalgebra::{Quaternion, SVector, UnitQuaternion};
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
-use crate::arm::{ArmConfig, ArmKinematics, ArmModel};
+use crate::arm::{Actuation, ArmConfig, ArmKinematics, ArmModel};
 use crate::control::Measured;
 use crate::integrate::Dynamics;
 use crate::integrate::{rk4_step_to, DormandPrince, Stats};
@@ -345,6 +345,8 @@ pub struct Plant {
     arm_config: ArmConfig,
     /// Time points at which the arm's kinematics were computed (not taken from a table).
     arm_evaluations: u64,
+    /// The floating-base model with `arm.actuation = "torque"` (SPEC §11), else `None`.
+    floating: Option<Box<floating::FloatingBase>>,
 }
 
 impl Plant {
@@ -352,6 +354,19 @@ impl Plant {
     pub fn new(config: &PlantConfig, arm: &ArmConfig, payload: &Payload) -> Result<Self> {
         config.validate("plant")?;
         payload.validate()?;
+        let floating = match arm.actuation {
+            Actuation::Prescribed => None,
+            Actuation::Torque => {
+                let drives = arm.drive.drives("arm.drive", arm.joint_count())?;
+                Some(Box::new(floating::FloatingBase::new(
+                    config,
+                    arm,
+                    &arm.link_inertias,
+                    &drives,
+                    payload,
+                )?))
+            }
+        };
         Ok(Plant {
             config: config.clone(),
             arm: ArmModel::new(arm)?,
@@ -368,7 +383,36 @@ impl Plant {
             recorder: None,
             arm_config: arm.clone(),
             arm_evaluations: 0,
+            floating,
         })
+    }
+
+    /// The floating-base model of the torque-actuated arm (SPEC §11), `None` with
+    /// `arm.actuation = "prescribed"`.
+    pub fn floating(&self) -> Option<&floating::FloatingBase> {
+        self.floating.as_deref()
+    }
+
+    /// Whether the arm is torque-actuated (`arm.actuation = "torque"`): its joints are
+    /// then states of the [`crate::sim::Stepper`], and this plant's 13-state methods
+    /// ([`Plant::step_to`], [`Plant::derivative`]) refuse.
+    pub fn actuated(&self) -> bool {
+        self.floating.is_some()
+    }
+
+    /// The error of a 13-state method called on a torque-actuated plant.
+    fn refuse_actuated(&self, what: &str) -> Result<()> {
+        if self.floating.is_some() {
+            return Err(Error::invalid(
+                "arm.actuation",
+                "\"torque\"",
+                format!(
+                    "\"prescribed\" for {what} (the torque-actuated arm has the 13 + 2n \
+                     state of sim::Stepper)"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The plant parameters.
@@ -551,6 +595,7 @@ impl Plant {
         f_ext: &Vec3,
         tau_ext: &Vec3,
     ) -> Result<SVector<f64, 13>> {
+        self.refuse_actuated("Plant::derivative")?;
         let payload = self.payload_held(t);
         let mt = self.mass_terms(t, payload);
         let (xdd, wd) = self.accelerations(&mt, s, u, f_ext, tau_ext);
@@ -607,6 +652,7 @@ impl Plant {
                 "an interval with t1 > t0, finite",
             ));
         }
+        self.refuse_actuated("Plant::step_to")?;
         let payload = self.payload_held(t0);
         let mut rhs = PlantRhs {
             plant: self,

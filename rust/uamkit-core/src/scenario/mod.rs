@@ -190,6 +190,9 @@ impl Scenario {
         self.rates.validate(Some(self.duration))?;
         self.plant.validate("plant")?;
         self.arm.validate("arm")?;
+        if self.arm.actuation == crate::arm::Actuation::Torque {
+            crate::plant::floating::check_plant_for_torque(&self.plant)?;
+        }
         if !(self.payload.mass.is_finite() && self.payload.mass >= 0.0) {
             return Err(Error::invalid(
                 "payload.mass",

@@ -170,6 +170,16 @@ fn parse_value(value: &str) -> toml::Value {
 /// keys an override may still name.
 const OPTIONAL_TABLES: &[&str] = &["sensors", "metrics"];
 
+/// The `[arm]` keys of the actuated arm (SPEC §11), left out of a written scenario at their
+/// defaults: like the optional tables, a missing one (or a key below it) is created.
+const OPTIONAL_ARM_KEYS: &[&str] = &["actuation", "link_inertias", "drive", "controller"];
+
+/// Whether the key `parts[..=depth]` may be created when missing.
+fn optional(parts: &[&str], depth: usize) -> bool {
+    OPTIONAL_TABLES.contains(&parts[0])
+        || (parts[0] == "arm" && depth >= 1 && OPTIONAL_ARM_KEYS.contains(&parts[1]))
+}
+
 /// Sets the dotted `key` of `root` to the TOML `value`; returns what the field held, in
 /// words (for errors). The key must exist.
 fn set_key(root: &mut toml::Value, key: &str, value: &toml::Value) -> Result<&'static str> {
@@ -191,7 +201,7 @@ fn set_key(root: &mut toml::Value, key: &str, value: &toml::Value) -> Result<&'s
         let table = node
             .as_table_mut()
             .ok_or_else(|| Error::invalid(&path, "(not a table)", "a key of a table"))?;
-        if !table.contains_key(name) && OPTIONAL_TABLES.contains(&parts[0]) {
+        if !table.contains_key(name) && optional(&parts, depth) {
             // The `[sensors]` table and its sub-tables are optional, their fields default
             // to the profile's, and so is `[metrics]`: a missing one is created
             // (deserialisation then rejects unknown names against the key).

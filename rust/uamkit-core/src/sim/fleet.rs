@@ -308,6 +308,14 @@ impl Vehicle {
             (ActuatorConfig::Ideal, _) => (0.0, 0.0),
         };
         let setup = Setup::new(sc)?;
+        if setup.plant.actuated() {
+            return Err(Error::invalid(
+                "arm.actuation",
+                "\"torque\"",
+                "\"prescribed\" in the vector environment (it has no joint-torque action \
+                 yet)",
+            ));
+        }
         let h = sc.rates.inner_dt;
         let rates = (spec.action == ActionKind::Rates).then(|| {
             let gains = match &sc.controller {

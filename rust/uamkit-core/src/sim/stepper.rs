@@ -10,11 +10,20 @@
 //!   `Ω = 0` and stays frozen inside the RK4 stages and across the step;
 //! - after each step the state is checked against the divergence bounds; a diverged
 //!   step is not committed (the state stays the last good one).
+//!
+//! With a torque-actuated arm (`arm.actuation = "torque"`, SPEC §11) the stepper also
+//! owns the joint angles and rates (the `13 + 2n` state of [`FloatingState`]) and the
+//! joint torque command, held over each step like `(f, τ)`; the same rules apply, with
+//! the joint rates also checked against the rate bound.
 
-use nalgebra::UnitQuaternion;
+use nalgebra::{SVector, UnitQuaternion};
 
 use super::clock::{prev_float, Events, SubSteps};
+use crate::arm::MAX_JOINTS;
 use crate::math::{quat_from_euler, Vec3};
+use crate::plant::floating::{
+    FloatingInput, FloatingMomentum, FloatingState, FloatingSystem, MAX_DOF, MAX_STATE,
+};
 use crate::plant::{Input, Loads, Plant, State, StateBounds};
 use crate::{Error, Result};
 
@@ -50,6 +59,46 @@ pub fn check_divergence(t: f64, s: &State, bounds: &StateBounds) -> Result<()> {
     }
 }
 
+/// The divergence error for the joints of `s` at time `t` (s): a joint angle beyond the
+/// position bound or a joint rate beyond the rate bound (either not finite).
+fn check_joint_divergence(t: f64, s: &FloatingState, bounds: &StateBounds) -> Result<()> {
+    for j in 0..s.n {
+        for (name, v, bound) in [
+            ("theta", s.theta[j], bounds.position),
+            ("theta_dot", s.theta_dot[j], bounds.rate),
+        ] {
+            if !v.is_finite() || v.abs() > bound {
+                let y = s.base().to_vector();
+                let mut state = [0.0; 13];
+                state.copy_from_slice(y.as_slice());
+                return Err(Error::divergence(
+                    t,
+                    format!("{name}[{j}]"),
+                    v,
+                    bound,
+                    state,
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The joints of a torque-actuated arm: the full state, the held command and scratch.
+#[derive(Debug, Clone)]
+struct Joints {
+    /// The `13 + 2n` state (its base part mirrored in [`Stepper::state`]).
+    state: FloatingState,
+    /// The initial joint state (rad, rad/s), restored by [`Stepper::reset`].
+    initial: FloatingState,
+    /// Commanded joint torques `τ_cmd`, N·m.
+    command: [f64; MAX_JOINTS],
+    /// Applied joint torques `clamp(τ_cmd, ±τ_max)`, N·m.
+    applied: [f64; MAX_JOINTS],
+    /// Scratch space of the floating-base equations.
+    sys: FloatingSystem,
+}
+
 /// The plant, its state and the stepping rules (see the module docs).
 #[derive(Debug, Clone)]
 pub struct Stepper {
@@ -59,6 +108,8 @@ pub struct Stepper {
     bounds: StateBounds,
     /// The attitude held in ideal-attitude mode (`None` until the first reference).
     held: Option<UnitQuaternion<f64>>,
+    /// The joints with `arm.actuation = "torque"`.
+    joints: Option<Box<Joints>>,
 }
 
 impl Stepper {
@@ -79,24 +130,210 @@ impl Stepper {
             times.push(p.t_grasp);
         }
         check_divergence(t0, &initial, &bounds)?;
+        let joints = match plant.floating() {
+            None => None,
+            Some(fb) => {
+                let r = fb.arm().joint_trajectory().eval(t0);
+                let n = fb.joint_count();
+                let s = FloatingState::new(&initial, &r.q[..n], &r.qd[..n])?;
+                check_joint_divergence(t0, &s, &bounds)?;
+                Some(Box::new(Joints {
+                    state: s,
+                    initial: s,
+                    command: [0.0; MAX_JOINTS],
+                    applied: [0.0; MAX_JOINTS],
+                    sys: FloatingSystem::default(),
+                }))
+            }
+        };
         Ok(Stepper {
             plant,
             state: initial,
             events: Events::new(times, t0, t_stop),
             bounds,
             held: None,
+            joints,
         })
     }
 
-    /// The current state.
+    /// The current state (the base part of [`Stepper::full_state`] with a
+    /// torque-actuated arm).
     pub fn state(&self) -> &State {
         &self.state
     }
 
-    /// Starts over from `s`: replaces the state and forgets any held attitude.
+    /// Starts over from `s`: replaces the state and forgets any held attitude; a
+    /// torque-actuated arm restarts from its initial joint state (the reference at the
+    /// start time) with zero joint torques.
     pub fn reset(&mut self, s: State) {
         self.state = s;
         self.held = None;
+        if let Some(j) = self.joints.as_deref_mut() {
+            let init = j.initial;
+            j.state = FloatingState {
+                x: s.x,
+                v: s.v,
+                q: s.q,
+                omega: s.omega,
+                ..init
+            };
+            j.command = [0.0; MAX_JOINTS];
+            j.applied = [0.0; MAX_JOINTS];
+        }
+    }
+
+    /// Number of torque-actuated joints `n` (0 with a prescribed arm).
+    pub fn joint_count(&self) -> usize {
+        self.joints.as_ref().map_or(0, |j| j.state.n)
+    }
+
+    /// Whether the arm is torque-actuated (the state is `13 + 2n`).
+    pub fn actuated(&self) -> bool {
+        self.joints.is_some()
+    }
+
+    /// The `13 + 2n` state of a torque-actuated arm (`None` with a prescribed arm).
+    pub fn full_state(&self) -> Option<&FloatingState> {
+        self.joints.as_ref().map(|j| &j.state)
+    }
+
+    /// Replaces the `13 + 2n` state of a torque-actuated arm (bit for bit) and forgets
+    /// any held attitude. Errors with a prescribed arm, a different joint count, or a
+    /// state out of the divergence bounds (reported at `t`, s).
+    pub fn set_full_state(&mut self, s: FloatingState, t: f64) -> Result<()> {
+        let n = self.joint_count();
+        let Some(j) = self.joints.as_deref_mut() else {
+            return Err(prescribed_error("a 13 + 2n state"));
+        };
+        if s.n != n {
+            return Err(Error::invalid(
+                "state",
+                format!("{} entries", s.dimension()),
+                format!("{} entries (13 + 2n with n = {n} joints)", 13 + 2 * n),
+            ));
+        }
+        check_divergence(t, &s.base(), &self.bounds)?;
+        check_joint_divergence(t, &s, &self.bounds)?;
+        j.state = s;
+        self.state = s.base();
+        self.held = None;
+        Ok(())
+    }
+
+    /// Sets the joint torque command `τ_cmd` (N·m, one per joint), held over the next
+    /// steps until the next call; the drives apply `clamp(τ_cmd, ±τ_max)`. Errors with a
+    /// prescribed arm, a wrong length or a non-finite torque (the command is then
+    /// unchanged).
+    pub fn set_joint_command(&mut self, tau_cmd: &[f64]) -> Result<()> {
+        let n = self.joint_count();
+        let (Some(j), Some(fb)) = (self.joints.as_deref_mut(), self.plant.floating()) else {
+            return Err(prescribed_error("joint torques"));
+        };
+        if tau_cmd.len() != n {
+            return Err(Error::invalid(
+                "tau_joint",
+                format!("{} torques", tau_cmd.len()),
+                format!("{n} torques, one per joint"),
+            ));
+        }
+        if let Some((k, v)) = tau_cmd.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::invalid(
+                format!("tau_joint[{k}]"),
+                v,
+                "a finite torque, N·m",
+            ));
+        }
+        for (k, &c) in tau_cmd.iter().enumerate() {
+            j.command[k] = c;
+            j.applied[k] = fb.drive(k).apply(c);
+        }
+        Ok(())
+    }
+
+    /// The held joint torque command `τ_cmd`, N·m (empty with a prescribed arm).
+    pub fn joint_command(&self) -> &[f64] {
+        self.joints
+            .as_ref()
+            .map_or(&[], |j| &j.command[..j.state.n])
+    }
+
+    /// The applied joint torques `clamp(τ_cmd, ±τ_max)`, N·m (empty with a prescribed
+    /// arm).
+    pub fn joint_torque(&self) -> &[f64] {
+        self.joints
+            .as_ref()
+            .map_or(&[], |j| &j.applied[..j.state.n])
+    }
+
+    /// Whether joint `j`'s drive saturates under the held command.
+    pub fn joint_saturated(&self, j: usize) -> bool {
+        match (self.joints.as_deref(), self.plant.floating()) {
+            (Some(js), Some(fb)) if j < js.state.n => fb.drive(j).saturates(js.command[j]),
+            _ => false,
+        }
+    }
+
+    /// Whether joint `j` is beyond one of its soft limits.
+    pub fn joint_at_limit(&self, j: usize) -> bool {
+        match (self.joints.as_deref(), self.plant.floating()) {
+            (Some(js), Some(fb)) if j < js.state.n => fb.drive(j).at_limit(js.state.theta[j]),
+            _ => false,
+        }
+    }
+
+    /// The actuated plant's input for the base input `u` with the held joint torques.
+    fn floating_input(&self, u: &Input) -> FloatingInput {
+        let mut fi = FloatingInput {
+            thrust: u.thrust,
+            torque: u.torque,
+            ..FloatingInput::default()
+        };
+        if let Some(j) = self.joints.as_deref() {
+            fi.joint_torque = j.applied;
+        }
+        fi
+    }
+
+    /// The `13 + 2n` derivative `[V, V̇, q̇, Ω̇, θ̇, θ̈]` of a torque-actuated arm (zero
+    /// beyond `13 + 2n`) at time `t` (s) for the current state, the input `u` and the held
+    /// joint torques, with `loads` evaluated at `t`. Errors with a prescribed arm.
+    pub fn full_derivative<L: Loads + ?Sized>(
+        &mut self,
+        t: f64,
+        u: &Input,
+        loads: &mut L,
+    ) -> Result<SVector<f64, MAX_STATE>> {
+        let mut fi = self.floating_input(u);
+        let (Some(j), Some(fb)) = (self.joints.as_deref_mut(), self.plant.floating()) else {
+            return Err(prescribed_error("the 13 + 2n derivative"));
+        };
+        let (f_ext, tau_ext) = loads.loads(t, &j.state.base());
+        fi.force = f_ext;
+        fi.ext_torque = tau_ext;
+        let held = fb.payload_held(t);
+        Ok(fb.derivative(&j.state, &fi, held, &mut j.sys))
+    }
+
+    /// Momentum of the whole vehicle at time `t` (s) with a torque-actuated arm (the
+    /// payload held from `t_grasp`). Errors with a prescribed arm.
+    pub fn full_momentum(&self, t: f64) -> Result<FloatingMomentum> {
+        match (self.joints.as_deref(), self.plant.floating()) {
+            (Some(j), Some(fb)) => Ok(fb.momentum(&j.state, fb.payload_held(t))),
+            _ => Err(prescribed_error("the momentum of the 13 + 2n state")),
+        }
+    }
+
+    /// The `(6+n) × (6+n)` mass matrix `M` (for `ν = (V (W), Ω (B), θ̇)`, armature
+    /// included; the first `6 + n` rows and columns) at time `t` (s) with a
+    /// torque-actuated arm. Errors with a prescribed arm.
+    pub fn mass_matrix(&mut self, t: f64) -> Result<[[f64; MAX_DOF]; MAX_DOF]> {
+        match (self.joints.as_deref_mut(), self.plant.floating()) {
+            (Some(j), Some(fb)) => {
+                fb.assemble(&j.state, fb.payload_held(t), &mut j.sys);
+                Ok(j.sys.mass_matrix())
+            }
+            _ => Err(prescribed_error("the mass matrix")),
+        }
     }
 
     /// Replaces the state (e.g. restoring a snapshot), bit for bit.
@@ -156,6 +393,10 @@ impl Stepper {
         u: &Input,
         loads: &mut L,
     ) -> Result<Vec3> {
+        if self.joints.is_some() {
+            let d = self.full_derivative(t, u, loads)?;
+            return Ok(Vec3::new(d[3], d[4], d[5]));
+        }
         let s = self.state;
         let (f_ext, tau_ext) = loads.loads(t, &s);
         let d = self.plant.derivative(t, &s, u, &f_ext, &tau_ext)?;
@@ -182,6 +423,9 @@ impl Stepper {
         u: &Input,
         loads: &mut L,
     ) -> Result<()> {
+        if self.joints.is_some() {
+            return self.step_actuated(t0, t1, u, loads);
+        }
         let mut s = self.state;
         let mut a = t0;
         for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
@@ -197,6 +441,45 @@ impl Stepper {
         self.state = s;
         Ok(())
     }
+
+    /// [`Stepper::step`] of the `13 + 2n` state of a torque-actuated arm, the joint
+    /// torques held (no ideal attitude: the plant refuses it).
+    fn step_actuated<L: Loads + ?Sized>(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        u: &Input,
+        loads: &mut L,
+    ) -> Result<()> {
+        let fi = self.floating_input(u);
+        let (Some(j), Some(fb)) = (self.joints.as_deref_mut(), self.plant.floating()) else {
+            return Err(prescribed_error("an actuated step"));
+        };
+        let mut s = j.state;
+        let mut a = t0;
+        for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
+            let mut ll = LeftLimit {
+                inner: &mut *loads,
+                t_end: b,
+            };
+            s = fb.step_to(a, b, &s, &fi, &mut ll, &mut j.sys)?;
+            a = b;
+        }
+        check_divergence(t1, &s.base(), &self.bounds)?;
+        check_joint_divergence(t1, &s, &self.bounds)?;
+        j.state = s;
+        self.state = s.base();
+        Ok(())
+    }
+}
+
+/// The error of an actuated-arm method on a stepper with a prescribed arm.
+fn prescribed_error(what: &str) -> Error {
+    Error::invalid(
+        "arm.actuation",
+        "\"prescribed\"",
+        format!("\"torque\" for {what}"),
+    )
 }
 
 #[cfg(all(test, feature = "scenario"))]
@@ -368,3 +651,6 @@ mod tests {
         assert!(st.state().v.xy().norm() > 0.0);
     }
 }
+
+#[cfg(all(test, feature = "scenario"))]
+mod actuated_tests;

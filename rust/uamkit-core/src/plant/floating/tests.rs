@@ -701,6 +701,7 @@ fn a_coaxial_link_by_hand() {
         },
         link_masses: vec![0.2],
         joints: JointTrajectoryConfig::Fixed { angles: vec![0.4] },
+        ..Default::default()
     };
     let (iz, ia, jz) = (3e-3, 1e-3, 0.0366);
     let drive = JointDrive {
