@@ -26,15 +26,26 @@ pub const SE3: &[GainSpec] = crate::Se3Gains::GAINS;
 /// [`crate::PidGains`]: the loop gains are tuned; the vehicle limits are not by default.
 pub const PID: &[GainSpec] = crate::PidGains::GAINS;
 
-/// The table of a native controller by its scenario name (`"proposed"`, `"baseline"`,
-/// `"se3"`, `"pid"`: the registry's, [`crate::registry`]), `None` for an unknown name.
+/// [`crate::arm::JointPdGains`]: a decade either side of the defaults.
+pub const JOINT_PD: &[GainSpec] = crate::arm::JointPdGains::GAINS;
+
+/// [`crate::arm::ComputedTorqueGains`]: `ω_n` a decade either side, `ζ` 0.3–2.
+pub const COMPUTED_TORQUE: &[GainSpec] = crate::arm::ComputedTorqueGains::GAINS;
+
+/// The table of a native controller by its scenario name: a flight controller's
+/// (`"proposed"`, `"baseline"`, `"se3"`, `"pid"`: [`crate::registry`]) or an arm
+/// controller's (`"joint-pd"`, `"computed-torque"`: [`crate::arm::KINDS`]; the two lists
+/// share no name), `None` for an unknown name.
 pub fn gain_table(controller: &str) -> Option<&'static [GainSpec]> {
-    crate::registry::kind(controller).map(|k| k.gains)
+    crate::registry::kind(controller)
+        .or_else(|| crate::arm::kind(controller))
+        .map(|k| k.gains)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arm::{ComputedTorqueGains, JointPdGains};
     use crate::catalogue::{Choice, Gains, Value};
     use crate::registry::KINDS;
     use crate::{BaselineGains, DerivativeForm, PidGains, ProposedGains, Se3Gains};
@@ -87,6 +98,8 @@ mod tests {
         check::<BaselineGains>(BASELINE);
         check::<Se3Gains>(SE3);
         check::<PidGains>(PID);
+        check::<JointPdGains>(JOINT_PD);
+        check::<ComputedTorqueGains>(COMPUTED_TORQUE);
     }
 
     #[test]
@@ -97,9 +110,11 @@ mod tests {
         assert_eq!(gain_table("pid").map(<[GainSpec]>::len), Some(20));
         assert_eq!(gain_table("lqr"), None);
         assert_ne!(PROPOSED, BASELINE);
-        for k in KINDS {
+        for k in KINDS.iter().chain(crate::arm::KINDS) {
             assert_eq!(gain_table(k.name), Some(k.gains));
         }
+        assert_eq!(gain_table("joint-pd"), Some(JOINT_PD));
+        assert_eq!(gain_table("computed-torque"), Some(COMPUTED_TORQUE));
     }
 
     #[test]
