@@ -5,6 +5,7 @@
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
+use crate::control::ArmControllerConfig;
 use crate::math::{rot_x, Mat3, Vec3};
 use crate::trajectory::check_finite;
 use crate::{Error, Result};
@@ -105,6 +106,13 @@ pub struct ArmConfig {
         serde(default, skip_serializing_if = "DriveConfig::is_default")
     )]
     pub drive: DriveConfig,
+    /// The arm controller and its gains (SPEC §11), used with `actuation = "torque"`:
+    /// `joint-pd` (default) or `computed-torque`.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "ArmControllerConfig::is_default")
+    )]
+    pub controller: ArmControllerConfig,
 }
 
 impl Default for ArmConfig {
@@ -117,6 +125,7 @@ impl Default for ArmConfig {
             actuation: Actuation::Prescribed,
             link_inertias: Vec::new(),
             drive: DriveConfig::default(),
+            controller: ArmControllerConfig::default(),
         }
     }
 }
@@ -209,7 +218,7 @@ impl ArmConfig {
         )?;
         self.drive
             .drives(&format!("{field}.drive"), self.joint_count())?;
-        Ok(())
+        self.controller.validate(&format!("{field}.controller"))
     }
 }
 

@@ -8,6 +8,9 @@
 //! and snapshot/restore ([`Controller::save_state`], [`Controller::restore_state`]); no
 //! update allocates.
 
+pub mod arm;
+
+pub use arm::ArmControllerConfig;
 pub use uamkit_control::catalogue::MAX_GAIN_TEXT;
 pub use uamkit_control::*;
 

@@ -6,7 +6,7 @@
 //! [`Scenario::with_override_values`], so the rule and its errors are one.
 
 use super::Scenario;
-use crate::control::ControllerConfig;
+use crate::control::{ArmControllerConfig, ControllerConfig};
 use crate::{Error, Result};
 
 /// One override's value: the TOML value and how errors show it (the text as given, or
@@ -114,6 +114,31 @@ impl Scenario {
                     ));
                 }
                 ty = Some(name);
+            } else if k == "arm.controller.type" {
+                // Another arm controller starts from its defaults, as `controller.type`.
+                let name = match &v.value {
+                    toml::Value::String(s) => s.clone(),
+                    _ => return Err(Error::invalid(k, &v.text, "an arm controller name")),
+                };
+                if name != self.arm.controller.name() {
+                    let fresh = ArmControllerConfig::from_name(&name).map_err(|e| match e {
+                        Error::Unknown { name, known, .. } => Error::Unknown {
+                            kind: "arm.controller.type".into(),
+                            name,
+                            known,
+                        },
+                        other => other,
+                    })?;
+                    let arm = root
+                        .as_table_mut()
+                        .and_then(|t| t.get_mut("arm"))
+                        .and_then(|a| a.as_table_mut())
+                        .expect("a scenario has an [arm] table");
+                    arm.insert(
+                        "controller".into(),
+                        toml::Value::try_from(&fresh).map_err(|e| Error::Parse(e.to_string()))?,
+                    );
+                }
             } else {
                 rest.push((k, v));
             }
