@@ -273,3 +273,105 @@ def test_prescribed_base_rows_equal_the_reference_under_the_prescribed_motion(se
         a = np.linalg.solve(m_bb, q_b - bias)
         v_dot = rot @ (a[:3] + np.cross(velocity[3:6], velocity[:3]))
         _assert_close(np.concatenate([got[3:6], got[10:13]]), np.concatenate([v_dot, a[3:]]), "§3b")
+
+
+#: SPEC §11: the smoothing rate of the Coulomb friction, rad/s.
+COULOMB_RATE = 0.01
+
+
+def actuated_scenario(
+    case: Case, rng: np.random.Generator
+) -> tuple[uamkit.Scenario, dict[str, _F]]:
+    """``case`` with ``arm.actuation = "torque"``, its link inertias and random drives
+    (torque limit, armature, viscous and Coulomb friction); returns the drives too."""
+    n = case.joints
+    drive = {
+        "torque_max": rng.uniform(0.5, 3.0, n),
+        "armature": np.asarray(case.armature),
+        "viscous": rng.uniform(0.0, 0.05, n),
+        "coulomb": rng.uniform(0.0, 0.05, n),
+    }
+    sc = scenario(
+        case,
+        actuation="torque",
+        link_inertias=case.link_inertias,
+        drive={k: [float(x) for x in v] for k, v in drive.items()},
+        joints={"type": "fixed", "angles": [0.0] * n},
+    )
+    return sc, drive
+
+
+def random_joint_state(rng: np.random.Generator, n: int) -> tuple[_F, _F]:
+    return rng.uniform(-math.pi, math.pi, n), rng.uniform(-3.0, 3.0, n)
+
+
+def joint_forces(drive: dict[str, _F], tau_cmd: _F, theta_dot: _F) -> _F:
+    """SPEC §11: ``clamp(τ_cmd, ±τ_max) - b θ̇ - τ_c tanh(θ̇ / ω_c)`` per joint."""
+    applied = np.clip(tau_cmd, -drive["torque_max"], drive["torque_max"])
+    return (
+        applied
+        - drive["viscous"] * theta_dot
+        - drive["coulomb"] * np.tanh(theta_dot / COULOMB_RATE)
+    )
+
+
+@pytest.mark.parametrize("seed", range(100))
+def test_forward_dynamics_equal_the_reference(seed: int) -> None:
+    """SPEC §11c: ``uamkit.Plant.derivative`` of the actuated plant equals Pinocchio's ABA
+    to 1e-10 relative (100 random UAMs × 3 states and inputs = 300: 1–8 DH rows, any α,
+    ``d ≠ 0``, fixed rows, rotated mounts, link inertias, armature, friction, torque
+    limits, payload held or none), and the kinematic rows are ``(V, q̇, θ̇)``."""
+    rng = np.random.default_rng(seed)
+    case = random_case(rng)
+    n = case.joints
+    sc, drive = actuated_scenario(case, rng)
+    plant = uamkit.Plant(sc)
+    model = pinocchio_model(case)
+    for _ in range(3):
+        theta, theta_dot = random_joint_state(rng, n)
+        y = np.concatenate([random_base_state(rng), theta, theta_dot])
+        plant.reset(y, 0.0)
+        u = np.concatenate([[rng.uniform(0.0, 40.0)], rng.uniform(-2, 2, 3)])
+        f_ext, tau_ext = rng.uniform(-3, 3, 3), rng.uniform(-1, 1, 3)
+        tau = rng.uniform(-4.0, 4.0, n)  # beyond τ_max for some joints
+        got = plant.derivative(u, tau_joint=tau, f_ext=f_ext, tau_ext=tau_ext)
+        assert got.shape == (13 + 2 * n,)
+        rot = _quat_matrix(y[6:10])
+        q_gen = np.concatenate(
+            [u[0] * rot[:, 2] + f_ext, u[1:] + tau_ext, joint_forces(drive, tau, theta_dot)]
+        )
+        want = reference_accelerations(model, y, n, q_gen)
+        _assert_close(np.concatenate([got[3:6], got[10:13], got[13 + n :]]), want, "ν̇")
+        w, x, yq, z = y[6:10]
+        p, q, r = y[10:13]
+        q_dot = 0.5 * np.array(
+            [
+                -x * p - yq * q - z * r,
+                w * p + yq * r - z * q,
+                w * q + z * p - x * r,
+                w * r + x * q - yq * p,
+            ]
+        )
+        np.testing.assert_array_equal(got[0:3], y[3:6])
+        np.testing.assert_allclose(got[6:10], q_dot, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(got[13 : 13 + n], theta_dot)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_mass_matrix_equals_the_reference(seed: int) -> None:
+    """``uamkit.Plant.mass_matrix()`` is Pinocchio's CRBA mass matrix in uamkit's
+    velocities, ``Pᵀ M_pin P`` (armature on the joint diagonal), to 1e-12 relative."""
+    rng = np.random.default_rng(500 + seed)
+    case = random_case(rng)
+    n = case.joints
+    sc, _ = actuated_scenario(case, rng)
+    plant = uamkit.Plant(sc)
+    model = pinocchio_model(case)
+    theta, theta_dot = random_joint_state(rng, n)
+    y = np.concatenate([random_base_state(rng), theta, theta_dot])
+    plant.reset(y, 0.0)
+    got = plant.mass_matrix()
+    want = reference_mass_matrix(model, y, n)
+    assert got.shape == (6 + n, 6 + n)
+    assert float(np.max(np.abs(got - want))) <= 1e-12 * float(np.max(np.abs(want)))
+    np.testing.assert_array_equal(got, got.T)

@@ -208,7 +208,8 @@ impl PySensors {
 
     /// The reading of `plant` (a `uamkit.Plant`) at its current time and state; `u`
     /// (`[f, τx, τy, τz]`, N, N·m) and the loads `f_ext` (N, world) / `tau_ext` (N·m,
-    /// body) are the ones held over the step that just ended (for the accelerometer).
+    /// body) are the ones held over the step that just ended (for the accelerometer; the
+    /// joint torques of an actuated plant are its held command).
     #[pyo3(signature = (plant, u, f_ext = None, tau_ext = None))]
     fn measure<'py>(
         &mut self,
@@ -219,7 +220,10 @@ impl PySensors {
         tau_ext: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let t = plant.getattr("t")?;
-        let state = plant.getattr("state")?;
+        // The base state `[X, V, q, Ω]` (an actuated plant's state goes on with the joints).
+        let state = plant
+            .getattr("state")?
+            .get_item(pyo3::types::PySlice::new(py, 0, 13, 1))?;
         let d = plant.call_method1("derivative", (u, f_ext, tau_ext))?;
         let d = d.cast_into::<PyArray1<f64>>()?.to_vec()?;
         let xdd = Vec3::new(d[3], d[4], d[5]);
