@@ -5,8 +5,12 @@ body (``m_b`` at O, ``J_b``), the arm's mount, one hinge about ``z_j`` per actua
 modified-DH row (``T = RotX(α) TransX(a) TransZ(d) RotZ(θ)``; fixed rows are bodies
 without a joint, welded to their parent), the link point masses at the segment midpoints
 with their rotational inertias (link frame axes), the payload at the last frame's origin,
-the joint armature and viscous friction. Inputs: four site actuators at O (thrust along
-``z_B``, the three body torques, all in the body frame) and one motor per joint.
+the joint armature and viscous friction (``[arm.drive]``, defaults from the scenario
+schema). Inputs: four site actuators at O (thrust along ``z_B``, the three body torques,
+all in the body frame) and one motor per joint. Not modelled here: the torque limit (the
+motors are unlimited; the benchmark's torques stay below it) and the smoothed Coulomb
+friction (MuJoCo's ``frictionloss`` is a constraint; the agreement check adds uamkit's
+``τ_c tanh(θ̇ / ω_c)`` to the motor input instead).
 
 MuJoCo needs a positive mass and rotational inertia on every body that moves: a point
 mass gets the rotational inertia :data:`TINY_INERTIA` (kg·m², about ``1e-4`` of the
@@ -23,6 +27,8 @@ from typing import Any
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+
+import uamkit
 
 #: Rotational inertia given to MuJoCo's point masses, kg·m² (MuJoCo refuses zero).
 TINY_INERTIA = 1e-8
@@ -58,8 +64,16 @@ def _vec(v: Any) -> str:
     return " ".join(repr(float(x)) for x in v)
 
 
-def _per_joint(drive: dict[str, Any], key: str, n: int) -> list[float]:
-    v = drive.get(key, 0.0)
+def drive_defaults() -> dict[str, Any]:
+    """The defaults of ``[arm.drive]``, from the scenario's JSON Schema (the one place
+    they are declared: the Rust types); a written scenario leaves default fields out."""
+    props = uamkit.scenario_schema()["$defs"]["DriveConfig"]["properties"]
+    return {k: v["default"] for k, v in props.items() if "default" in v}
+
+
+def per_joint(drive: dict[str, Any], key: str, n: int) -> list[float]:
+    """``[arm.drive]`` field ``key`` for each of ``n`` joints (one number or a list)."""
+    v = {**drive_defaults(), **drive}[key]
     return [float(v)] * n if isinstance(v, (int, float)) else [float(x) for x in v]
 
 
@@ -69,8 +83,8 @@ def mjcf(scenario: dict[str, Any], dt: float) -> str:
     dh: list[dict[str, Any]] = arm["dh"]
     n = sum(1 for r in dh if r["joint"])
     drive = arm.get("drive", {}) or {}
-    armature = _per_joint(drive, "armature", n)
-    viscous = _per_joint(drive, "viscous", n)
+    armature = per_joint(drive, "armature", n)
+    viscous = per_joint(drive, "viscous", n)
     inertias: list[list[float]] = arm.get("link_inertias") or []
     payload = float(scenario.get("payload", {}).get("mass", 0.0))
     g = float(plant["gravity"])
