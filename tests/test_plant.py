@@ -178,3 +178,40 @@ def test_a_prescribed_plant_refuses_the_joint_inputs() -> None:
     )
     assert plant.state.shape == (13,)
     assert plant.derivative([20.0, 0, 0, 0]).shape == (13,)
+
+
+def test_base_rows_under_the_prescribed_motion_are_spec_3b() -> None:
+    """SPEC §11c: with the joint torques that make ``θ̈`` the prescribed trajectory's
+    (Eq. 48: ``θ̈ = 0``), the actuated plant's base rows are SPEC §3b's (the prescribed
+    plant with thrust at O) to 1e-12 relative; random states, times and inputs."""
+    prescribed = uamkit.Scenario.builtin("paper-attitude-s1").with_override_values(
+        overrides=[("plant.thrust_line", "at-body-origin")]
+    )
+    torque = prescribed.with_override_values(
+        overrides=[
+            ("arm.actuation", "torque"),
+            ("arm.drive.viscous", 0.0),
+            ("arm.drive.coulomb", 0.0),
+            ("arm.drive.torque_max", float("inf")),
+        ]
+    )
+    pp, pa = uamkit.Plant(prescribed), uamkit.Plant(torque)
+    rng = np.random.default_rng(5)
+    c = 0.01 * np.pi
+    for _ in range(100):
+        t = float(rng.uniform(0.0, 50.0))
+        y = full_state(rng)
+        y[13:] = [c * t, c * (25 - t), c * (1.2 * t - 60), c, -c, 1.2 * c]
+        u = np.r_[rng.uniform(0.0, 40.0), rng.uniform(-1, 1, 3)]
+        f_ext, tau_ext = rng.normal(size=3), rng.normal(size=3)
+        pp.reset(y[:13], t)
+        want = pp.derivative(u, f_ext, tau_ext)
+        pa.reset(y, t)
+        free = pa.derivative(u, f_ext, tau_ext, tau_joint=np.zeros(3))
+        # ν̇ is affine in the joint torques with slope M⁻¹ on the joint columns
+        m_inv = np.linalg.inv(pa.mass_matrix())
+        tau = np.linalg.solve(m_inv[6:, 6:], -free[16:])
+        got = pa.derivative(u, f_ext, tau_ext, tau_joint=tau)
+        assert np.max(np.abs(got[16:])) < 1e-12
+        a, b = np.r_[got[3:6], got[10:13]], np.r_[want[3:6], want[10:13]]
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
