@@ -325,6 +325,9 @@ def test_metric_columns_and_units() -> None:
         "estimate_settling",
         "saturation_fraction",
         "saturation_longest",
+        "joint_rmse",
+        "joint_torque_peak",
+        "joint_saturation_fraction",
     ]
     assert metrics.all_columns() == expected
     assert metrics.known_metrics() == [*metrics.VECTOR_METRICS, *expected]

@@ -64,6 +64,9 @@ SCALAR_METRICS = (
     "estimate_settling",
     "saturation_fraction",
     "saturation_longest",
+    "joint_rmse",
+    "joint_torque_peak",
+    "joint_saturation_fraction",
 )
 #: The log column whose axes a vector metric has (its components' names).
 METRIC_AXES = {
@@ -91,6 +94,9 @@ METRIC_UNITS = {
     "torque_diff_rms": "N·m",
     "saturation_fraction": "-",
     "saturation_longest": "s",
+    "joint_rmse": "rad",
+    "joint_torque_peak": "N·m",
+    "joint_saturation_fraction": "-",
 }
 #: What each metric is (docs/results.md's metric table). "Window": the rows (inner
 #: steps) with ``t ≥ [metrics] from``, every row without the table.
@@ -127,6 +133,18 @@ METRIC_DOCS = {
         " thrust) was active"
     ),
     "saturation_longest": "longest run of consecutive saturated inner steps in the window",
+    "joint_rmse": (
+        "torque-actuated arm (SPEC §11): RMS of θ - θ_r over every joint and row of the"
+        " window (NaN with a prescribed arm)"
+    ),
+    "joint_torque_peak": (
+        "torque-actuated arm: largest applied joint torque |τ_j| over the inner steps of"
+        " the window (NaN with a prescribed arm)"
+    ),
+    "joint_saturation_fraction": (
+        "torque-actuated arm: fraction of the inner steps of the window with a joint drive"
+        " saturated, |τ_cmd| > τ_max (NaN with a prescribed arm)"
+    ),
 }
 
 

@@ -56,6 +56,12 @@ pub(crate) fn summary_dict<'py>(
     s.set_item("torque_diff_rms", summary.torque_diff_rms.to_vec())?;
     s.set_item("saturation_fraction", summary.saturation_fraction)?;
     s.set_item("saturation_longest", summary.saturation_longest)?;
+    s.set_item("joint_rmse", summary.joint_rmse)?;
+    s.set_item("joint_torque_peak", summary.joint_torque_peak)?;
+    s.set_item(
+        "joint_saturation_fraction",
+        summary.joint_saturation_fraction,
+    )?;
     Ok(s)
 }
 
@@ -333,7 +339,9 @@ pub(crate) fn run_batch<'py>(
 #[pyfunction]
 pub(crate) fn columns(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
-    for c in sim::COLUMNS {
+    // The per-joint columns of a torque-actuated arm (SPEC §11, `Column::per_joint`) have
+    // a run-dependent width; they are not in this fixed list.
+    for c in sim::COLUMNS.iter().filter(|c| !c.per_joint) {
         let d = PyDict::new(py);
         d.set_item("name", c.name)?;
         d.set_item("width", c.width)?;

@@ -143,7 +143,7 @@ impl Schedule {
 }
 
 /// Error of a controller at time `t` (s): a controller error takes the time.
-fn at_time(e: impl Into<Error>, t: f64) -> Error {
+pub(crate) fn at_time(e: impl Into<Error>, t: f64) -> Error {
     match e.into() {
         Error::Controller { message, .. } => Error::Controller { t, message },
         other => other,

@@ -111,7 +111,9 @@ mod tests {
             assert!(!c.gains().is_empty());
             c.build().unwrap();
         }
-        let e = ArmControllerConfig::from_name("pd").unwrap_err().to_string();
+        let e = ArmControllerConfig::from_name("pd")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("joint-pd, computed-torque"), "{e}");
         assert_eq!(ArmControllerConfig::default().name(), "joint-pd");
     }

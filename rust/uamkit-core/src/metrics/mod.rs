@@ -100,6 +100,15 @@ pub struct Summary {
     pub saturation_fraction: f64,
     /// Longest interval of consecutive saturated inner steps, s.
     pub saturation_longest: f64,
+    /// Joint tracking RMSE of a torque-actuated arm (SPEC §11): RMS of `θ - θ_r` over
+    /// every joint and logged row of the window, rad; `None` with a prescribed arm.
+    pub joint_rmse: Option<f64>,
+    /// Largest applied joint torque `|τ_j|` over the window's inner steps, N·m; `None`
+    /// with a prescribed arm.
+    pub joint_torque_peak: Option<f64>,
+    /// Fraction of the window's inner steps with a joint drive saturated
+    /// (`|τ_cmd| > τ_max`), in [0, 1]; `None` with a prescribed arm.
+    pub joint_saturation_fraction: Option<f64>,
 }
 
 impl Summary {
@@ -141,8 +150,29 @@ impl Summary {
             torque_diff_rms: inner.torque_diff_rms(),
             saturation_fraction: inner.saturation_fraction(),
             saturation_longest: inner.saturation_longest(),
+            joint_rmse: joint_rmse(log, k0),
+            joint_torque_peak: inner.joint_torque_peak(),
+            joint_saturation_fraction: inner.joint_saturation_fraction(),
         }
     }
+}
+
+/// RMS of `θ - θ_r` over every joint of the rows from `k0` on, rad; `None` without
+/// joints (a prescribed arm) or rows.
+fn joint_rmse(log: &Log, k0: usize) -> Option<f64> {
+    let n = log.joints;
+    if n == 0 {
+        return None;
+    }
+    let (a, r) = (
+        rows_from(&log.theta, n, k0),
+        rows_from(&log.theta_ref, n, k0),
+    );
+    if a.is_empty() {
+        return None;
+    }
+    let sq: f64 = a.iter().zip(r).map(|(x, y)| (x - y) * (x - y)).sum();
+    Some((sq / a.len() as f64).sqrt())
 }
 
 #[cfg(test)]

@@ -387,6 +387,12 @@ impl Plant {
         })
     }
 
+    /// The arm as configured (`[arm]`: DH rows, masses, joints, actuation, drives, arm
+    /// controller).
+    pub fn arm_config(&self) -> &ArmConfig {
+        &self.arm_config
+    }
+
     /// The floating-base model of the torque-actuated arm (SPEC §11), `None` with
     /// `arm.actuation = "prescribed"`.
     pub fn floating(&self) -> Option<&floating::FloatingBase> {

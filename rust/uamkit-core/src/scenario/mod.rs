@@ -126,6 +126,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "waypoints-grasp",
         include_str!("../../scenarios/waypoints-grasp.toml"),
     ),
+    (
+        "paper-attitude-s1-actuated",
+        include_str!("../../scenarios/paper-attitude-s1-actuated.toml"),
+    ),
+    (
+        "hover-reach",
+        include_str!("../../scenarios/hover-reach.toml"),
+    ),
 ];
 
 impl Scenario {

@@ -6,7 +6,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::profiles::Profile;
-use super::spec::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
+use super::spec::{
+    AttitudeMode, AttitudeSpec, EncoderSpec, InertialSpec, PositionSpec, SensorSpec,
+};
 use crate::clock::schedule::ratio;
 use crate::{Error, Result};
 
@@ -95,6 +97,32 @@ pub struct AttitudeConfig {
     pub jitter: Option<u32>,
 }
 
+/// Overrides of the joint encoders' profile values (SPEC §11; used with a
+/// torque-actuated arm).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct EncoderConfig {
+    /// Quantisation step, rad, in [0, 1]; 0 = none (default 2π/4096, ideal profile 0).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub quantization: Option<f64>,
+    /// Latency, s: a multiple of `rates.inner_dt` in [0, 1] (default 0.001, ideal 0).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub latency: Option<f64>,
+    /// Cut-off of the servo's dirty derivative giving `θ̇_m`, Hz, up to the inner
+    /// Nyquist rate; 0 = the true rate (default 100, ideal 0).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub rate_cutoff: Option<f64>,
+}
+
+impl EncoderConfig {
+    /// Whether no field is set (the table is then left out of a written scenario).
+    pub fn is_default(&self) -> bool {
+        *self == EncoderConfig::default()
+    }
+}
+
 /// The `[sensors]` table: a profile, a seed and overrides of the profile's values.
 /// Present, the controllers see measurements; absent, they see the true state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -114,6 +142,12 @@ pub struct SensorsConfig {
     pub position: PositionConfig,
     /// Attitude source and estimator.
     pub attitude: AttitudeConfig,
+    /// Joint encoders of a torque-actuated arm (SPEC §11).
+    #[cfg_attr(
+        feature = "serde",
+        serde(skip_serializing_if = "EncoderConfig::is_default")
+    )]
+    pub encoders: EncoderConfig,
 }
 
 fn pick<T: Copy>(o: Option<T>, d: T) -> T {
@@ -159,6 +193,11 @@ impl SensorsConfig {
                 k_i: pick(ao.k_i, p.attitude.k_i),
                 latency: pick(ao.latency, p.attitude.latency),
                 jitter: pick(ao.jitter, p.attitude.jitter),
+            },
+            encoders: EncoderSpec {
+                quantization: pick(self.encoders.quantization, p.encoders.quantization),
+                latency: pick(self.encoders.latency, p.encoders.latency),
+                rate_cutoff: pick(self.encoders.rate_cutoff, p.encoders.rate_cutoff),
             },
         }
     }
@@ -323,6 +362,7 @@ impl SensorSpec {
         in_range(&format!("{f}.k_p"), a.k_p, 1000.0, "1/s")?;
         in_range(&format!("{f}.k_i"), a.k_i, 1000.0, "1/s²")?;
         latency_steps(&format!("{f}.latency"), a.latency, h)?;
-        check_jitter(&format!("{f}.jitter"), a.jitter)
+        check_jitter(&format!("{f}.jitter"), a.jitter)?;
+        self.encoders.validate(&format!("{field}.encoders"), h)
     }
 }

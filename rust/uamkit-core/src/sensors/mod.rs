@@ -34,6 +34,7 @@
 
 mod config;
 mod delay;
+pub mod encoders;
 mod estimator;
 mod noise;
 mod profiles;
@@ -41,13 +42,13 @@ mod set;
 mod spec;
 
 pub use config::{
-    latency_steps, period_steps, AttitudeConfig, InertialConfig, PositionConfig, SensorsConfig,
-    MAX_JITTER, MAX_LATENCY,
+    latency_steps, period_steps, AttitudeConfig, EncoderConfig, InertialConfig, PositionConfig,
+    SensorsConfig, MAX_JITTER, MAX_LATENCY,
 };
 pub use estimator::{AttitudeEstimate, AttitudeEstimator, Mahony};
 pub use profiles::Profile;
 pub use set::{Reading, Sensors};
-pub use spec::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
+pub use spec::{AttitudeMode, AttitudeSpec, EncoderSpec, InertialSpec, PositionSpec, SensorSpec};
 
 #[cfg(all(test, feature = "scenario"))]
 mod tests;

@@ -24,7 +24,9 @@
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
-use super::spec::{AttitudeMode, AttitudeSpec, InertialSpec, PositionSpec, SensorSpec};
+use super::spec::{
+    AttitudeMode, AttitudeSpec, EncoderSpec, InertialSpec, PositionSpec, SensorSpec,
+};
 
 /// A named preset of every sensor value (see the module docs for the sources).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -101,6 +103,7 @@ impl Profile {
                     latency: 0.0,
                     jitter: 0,
                 },
+                encoders: EncoderSpec::EXACT,
             },
             Profile::MocapLab => SensorSpec {
                 seed: 0,
@@ -123,6 +126,7 @@ impl Profile {
                     latency: 0.005,
                     jitter: 0,
                 },
+                encoders: EncoderSpec::SERVO,
             },
             Profile::GnssImu => SensorSpec {
                 seed: 0,
@@ -145,6 +149,7 @@ impl Profile {
                     latency: 0.0,
                     jitter: 0,
                 },
+                encoders: EncoderSpec::SERVO,
             },
         }
     }

@@ -6,6 +6,8 @@
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
+pub use super::encoders::EncoderSpec;
+
 /// How the controllers' attitude is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
@@ -91,4 +93,6 @@ pub struct SensorSpec {
     pub position: PositionSpec,
     /// Attitude source and estimator.
     pub attitude: AttitudeSpec,
+    /// Joint encoders of a torque-actuated arm (SPEC §11).
+    pub encoders: EncoderSpec,
 }

@@ -41,6 +41,12 @@ pub struct InnerStats {
     run: f64,
     /// Longest saturated run so far, s.
     longest: f64,
+    /// Inner steps of a torque-actuated arm in the window (SPEC §11).
+    joint_steps: u64,
+    /// Largest applied joint torque `|τ_j|` in the window, N·m.
+    joint_peak: f64,
+    /// Inner steps with a joint drive saturated.
+    joint_saturated: u64,
 }
 
 impl InnerStats {
@@ -83,6 +89,32 @@ impl InnerStats {
         } else {
             self.run = 0.0;
         }
+    }
+
+    /// Adds the joints of a torque-actuated arm over the inner step starting at `t_a`
+    /// (s): the largest applied joint torque `peak` (N·m) and whether a joint drive
+    /// saturated. A step starting before the window start is ignored.
+    pub fn push_joints(&mut self, t_a: f64, peak: f64, saturated: bool) {
+        if !in_window(t_a, self.from) {
+            return;
+        }
+        self.joint_steps += 1;
+        self.joint_peak = self.joint_peak.max(peak);
+        if saturated {
+            self.joint_saturated += 1;
+        }
+    }
+
+    /// Largest applied joint torque over the window's inner steps, N·m; `None` without
+    /// a torque-actuated arm (or an empty window).
+    pub fn joint_torque_peak(&self) -> Option<f64> {
+        (self.joint_steps > 0).then_some(self.joint_peak)
+    }
+
+    /// Fraction of the window's inner steps with a joint drive saturated, in [0, 1];
+    /// `None` without a torque-actuated arm (or an empty window).
+    pub fn joint_saturation_fraction(&self) -> Option<f64> {
+        (self.joint_steps > 0).then(|| self.joint_saturated as f64 / self.joint_steps as f64)
     }
 
     /// Inner steps in the window.

@@ -6,7 +6,8 @@
 //! reference in the docs are all made from it.
 
 use super::inner_stats::InnerStats;
-use super::sample::Sample;
+use super::sample::{JointSample, Sample};
+use crate::arm::MAX_JOINTS;
 use crate::math::Vec3;
 use crate::plant::Input;
 
@@ -60,6 +61,27 @@ pub struct Log {
     pub omega_m: Vec<f64>,
     /// Accelerometer specific force, m/s² (B).
     pub acc_m: Vec<f64>,
+    /// Joint angles `θ` of a torque-actuated arm, rad (`rows × joints`).
+    pub theta: Vec<f64>,
+    /// Joint rates `θ̇`, rad/s.
+    pub theta_dot: Vec<f64>,
+    /// Joint reference `θ_r` (`arm.joints`), rad.
+    pub theta_ref: Vec<f64>,
+    /// Encoder angles `θ_m` the arm controller saw, rad.
+    pub theta_m: Vec<f64>,
+    /// Joint rates `θ̇_m` the arm controller saw, rad/s.
+    pub theta_dot_m: Vec<f64>,
+    /// Commanded joint torques `τ_cmd`, N·m.
+    pub tau_joint_cmd: Vec<f64>,
+    /// Applied joint torques `clamp(τ_cmd, ±τ_max)`, N·m.
+    pub tau_joint: Vec<f64>,
+    /// 1.0 where a joint drive saturates.
+    pub joint_saturated: Vec<f64>,
+    /// 1.0 where a joint is beyond a soft limit.
+    pub joint_limit: Vec<f64>,
+    /// Number of torque-actuated joints `n`: the width of the per-joint columns (0 with a
+    /// prescribed arm: the log then has none of them).
+    pub joints: usize,
     /// Inner-rate record (with `SimOptions::record_inputs`): step start times, s.
     pub inner_t: Vec<f64>,
     /// Inner-rate record: `[f, τx, τy, τz]` applied over each step (N, N·m).
@@ -74,9 +96,18 @@ pub struct Log {
 impl Log {
     /// An empty log with room for `rows` rows and `inner` inner records.
     pub fn with_capacity(rows: usize, inner: usize) -> Self {
-        let mut log = Log::default();
+        Self::with_capacity_joints(rows, inner, 0)
+    }
+
+    /// An empty log of `joints` torque-actuated joints (0: a prescribed arm) with room for
+    /// `rows` rows and `inner` inner records.
+    pub fn with_capacity_joints(rows: usize, inner: usize, joints: usize) -> Self {
+        let mut log = Log {
+            joints,
+            ..Log::default()
+        };
         for c in COLUMNS {
-            (c.data_mut)(&mut log).reserve_exact(rows * c.width);
+            (c.data_mut)(&mut log).reserve_exact(rows * c.width_for(joints));
         }
         log.inner_t.reserve_exact(inner);
         log.inner_input.reserve_exact(inner * 4);
@@ -113,21 +144,31 @@ impl Log {
         Vec3::new(col[3 * k], col[3 * k + 1], col[3 * k + 2])
     }
 
-    /// Every per-row column as `(name, width, data)`, in the order of [`COLUMNS`].
+    /// Every per-row column as `(name, width, data)`, in the order of [`COLUMNS`]; the
+    /// per-joint columns only with a torque-actuated arm, `joints` wide.
     pub fn columns(&self) -> Vec<(&'static str, usize, &[f64])> {
-        COLUMNS
-            .iter()
-            .map(|c| (c.name, c.width, (c.data)(self).as_slice()))
+        self.present()
+            .map(|c| (c.name, c.width_for(self.joints), (c.data)(self).as_slice()))
             .collect()
+    }
+
+    /// The columns of [`COLUMNS`] this log has (the per-joint ones only with joints).
+    fn present(&self) -> impl Iterator<Item = &'static Column> {
+        let joints = self.joints;
+        COLUMNS.iter().filter(move |c| !c.per_joint || joints > 0)
     }
 
     /// The log taken apart without copying: every per-row column of [`COLUMNS`] with its
     /// data, then the inner-rate record as `inner_t` (1), `inner_input` (4) and
     /// `inner_saturated` (1).
     pub fn into_columns(mut self) -> Vec<(&'static str, usize, Vec<f64>)> {
-        let mut out: Vec<_> = COLUMNS
-            .iter()
-            .map(|c| (c.name, c.width, std::mem::take((c.data_mut)(&mut self))))
+        let joints = self.joints;
+        let mut out: Vec<_> = self
+            .present()
+            .map(|c| {
+                let w = c.width_for(joints);
+                (c.name, w, std::mem::take((c.data_mut)(&mut self)))
+            })
             .collect();
         out.push(("inner_t", 1, self.inner_t));
         out.push(("inner_input", 4, self.inner_input));
@@ -142,7 +183,10 @@ impl Log {
         let cols = self.columns();
         let mut out = String::new();
         // Component names from the column table (`x_x, …, q_w, …, euler_phi, …`).
-        let header: Vec<String> = COLUMNS.iter().flat_map(|c| c.component_names()).collect();
+        let header: Vec<String> = self
+            .present()
+            .flat_map(|c| c.component_names_for(self.joints))
+            .collect();
         out.push_str(&header.join(","));
         out.push('\n');
         for k in 0..self.len() {
@@ -179,6 +223,10 @@ pub struct Column {
     /// vector, `w, x, y, z` for the quaternion (scalar first), `phi, theta, psi` for ZYX
     /// Euler angles. See [`Column::component_names`].
     pub components: &'static [&'static str],
+    /// A per-joint column of the torque-actuated arm (SPEC §11): one component per joint
+    /// (`theta_1, …, theta_n`, see [`JOINTS`]); `width` is 0 and a log's width is its
+    /// joint count [`Log::joints`], so a prescribed run (`n = 0`) has none of it.
+    pub per_joint: bool,
     /// Appends the column's components of a sample to `out`.
     pub(crate) push: fn(&Sample, &mut Vec<f64>),
     /// The column's data in a [`Log`] (`rows × width`, row-major).
@@ -192,13 +240,43 @@ pub const XYZ: &[&str] = &["x", "y", "z"];
 pub const WXYZ: &[&str] = &["w", "x", "y", "z"];
 /// Components of ZYX Euler angles `[φ, θ, ψ]`.
 pub const EULER: &[&str] = &["phi", "theta", "psi"];
+/// Components of a per-joint column, 1-based as the joints' names in the docs and the
+/// FMU (`theta_1` is the first actuated joint); a log of `n` joints has the first `n`.
+pub const JOINTS: &[&str] = &["1", "2", "3", "4", "5", "6", "7", "8"];
 
 impl Column {
     /// The one naming of a column's components, used by the CSV and Parquet files, the
     /// sweep tables and the CLI: the column name for a scalar, else `{name}_{component}`
     /// (`x_x, x_y, x_z`; `q_w, q_x, q_y, q_z`; `euler_phi, euler_theta, euler_psi`).
+    ///
+    /// A per-joint column names every possible joint ([`JOINTS`]); a log of `n` joints
+    /// has the first `n` ([`Column::component_names_for`]).
     pub fn component_names(&self) -> Vec<String> {
         component_names(self.name, self.components)
+    }
+
+    /// The component names of this column in a log of `joints` joints: those of
+    /// [`Column::component_names`], for a per-joint column the first `joints` (none
+    /// for a prescribed arm).
+    pub fn component_names_for(&self, joints: usize) -> Vec<String> {
+        if self.per_joint {
+            let n = joints.min(self.components.len());
+            self.components[..n]
+                .iter()
+                .map(|c| format!("{}_{c}", self.name))
+                .collect()
+        } else {
+            self.component_names()
+        }
+    }
+
+    /// The width of this column in a log of `joints` joints.
+    pub fn width_for(&self, joints: usize) -> usize {
+        if self.per_joint {
+            joints
+        } else {
+            self.width
+        }
     }
 }
 
@@ -215,6 +293,14 @@ fn v3(out: &mut Vec<f64>, v: &Vec3) {
     out.extend_from_slice(v.as_slice());
 }
 
+/// Appends the first `n` entries of a per-joint field of the sample's joints (nothing
+/// with a prescribed arm).
+fn joints(out: &mut Vec<f64>, s: &Sample, field: fn(&JointSample) -> &[f64; MAX_JOINTS]) {
+    if let Some(j) = &s.joints {
+        out.extend_from_slice(&field(j)[..j.n]);
+    }
+}
+
 /// The per-row columns of the log, in order.
 pub const COLUMNS: &[Column] = &[
     Column {
@@ -226,6 +312,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "s",
         frame: "-",
         doc: "time",
+        per_joint: false,
         push: |s, o| o.push(s.t),
     },
     Column {
@@ -237,6 +324,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m",
         frame: "W",
         doc: "position X of the body origin O",
+        per_joint: false,
         push: |s, o| v3(o, &s.state.x),
     },
     Column {
@@ -248,6 +336,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m",
         frame: "W",
         doc: "position reference X_d",
+        per_joint: false,
         push: |s, o| v3(o, &s.reference.pos),
     },
     Column {
@@ -259,6 +348,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m/s",
         frame: "W",
         doc: "velocity V of O",
+        per_joint: false,
         push: |s, o| v3(o, &s.state.v),
     },
     Column {
@@ -270,6 +360,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m/s",
         frame: "W",
         doc: "velocity reference V_d",
+        per_joint: false,
         push: |s, o| v3(o, &s.reference.vel),
     },
     Column {
@@ -281,6 +372,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "-",
         frame: "B→W",
         doc: "attitude quaternion, scalar first [w, x, y, z]",
+        per_joint: false,
         push: |s, o| {
             let q = s.state.q.quaternion();
             o.extend_from_slice(&[q.w, q.i, q.j, q.k]);
@@ -295,6 +387,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "rad",
         frame: "-",
         doc: "ZYX Euler angles [φ, θ, ψ] of q",
+        per_joint: false,
         push: |s, o| v3(o, &s.euler),
     },
     Column {
@@ -306,6 +399,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "rad",
         frame: "-",
         doc: "the controller's attitude reference Φ_r",
+        per_joint: false,
         push: |s, o| v3(o, &s.attitude_ref),
     },
     Column {
@@ -317,6 +411,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "rad/s",
         frame: "B",
         doc: "body rates Ω",
+        per_joint: false,
         push: |s, o| v3(o, &s.state.omega),
     },
     Column {
@@ -328,6 +423,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "N",
         frame: "B",
         doc: "total thrust f (along +z_B) applied over the next inner step",
+        per_joint: false,
         push: |s, o| o.push(s.input.thrust),
     },
     Column {
@@ -339,6 +435,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "N·m",
         frame: "B",
         doc: "control torques τ applied over the next inner step",
+        per_joint: false,
         push: |s, o| v3(o, &s.input.torque),
     },
     Column {
@@ -350,6 +447,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "N",
         frame: "W",
         doc: "external force on O (profile + wind drag)",
+        per_joint: false,
         push: |s, o| v3(o, &s.f_ext),
     },
     Column {
@@ -361,6 +459,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "N·m",
         frame: "B",
         doc: "external pure moment",
+        per_joint: false,
         push: |s, o| v3(o, &s.tau_ext),
     },
     Column {
@@ -372,6 +471,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "N·m",
         frame: "B",
         doc: "the controller's external-moment estimate (DOB f̂ / baseline τ̂)",
+        per_joint: false,
         push: |s, o| v3(o, &s.estimates.moment),
     },
     Column {
@@ -383,6 +483,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m/s²",
         frame: "-",
         doc: "the controller's internal-disturbance estimate (Δ̂ / baseline d̂)",
+        per_joint: false,
         push: |s, o| v3(o, &s.estimates.internal),
     },
     Column {
@@ -394,6 +495,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m",
         frame: "B",
         doc: "CoG offset r from O",
+        per_joint: false,
         push: |s, o| v3(o, &s.mass.cog),
     },
     Column {
@@ -405,6 +507,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "kg",
         frame: "-",
         doc: "total mass M",
+        per_joint: false,
         push: |s, o| o.push(s.mass.mass),
     },
     Column {
@@ -416,6 +519,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m",
         frame: "W",
         doc: "measured position X_m the controllers see (= x without [sensors])",
+        per_joint: false,
         push: |s, o| v3(o, &s.sensed.measured.x),
     },
     Column {
@@ -427,6 +531,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "m/s",
         frame: "W",
         doc: "measured velocity V_m the controllers see (= v without [sensors])",
+        per_joint: false,
         push: |s, o| v3(o, &s.sensed.measured.v),
     },
     Column {
@@ -438,6 +543,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "-",
         frame: "B→W",
         doc: "measured or estimated attitude the controllers see, [w, x, y, z] (= q without [sensors])",
+        per_joint: false,
         push: |s, o| {
             let q = s.sensed.measured.q.quaternion();
             o.extend_from_slice(&[q.w, q.i, q.j, q.k]);
@@ -452,6 +558,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "rad",
         frame: "-",
         doc: "ZYX Euler angles of q_m (= euler without [sensors])",
+        per_joint: false,
         push: |s, o| v3(o, &s.sensed.measured.euler),
     },
     Column {
@@ -463,6 +570,7 @@ pub const COLUMNS: &[Column] = &[
         unit: "rad/s",
         frame: "B",
         doc: "measured body rates the controllers see: gyro, less the estimator's bias in `estimated` mode (= omega without [sensors])",
+        per_joint: false,
         push: |s, o| v3(o, &s.sensed.measured.omega),
     },
     Column {
@@ -474,7 +582,116 @@ pub const COLUMNS: &[Column] = &[
         unit: "m/s²",
         frame: "B",
         doc: "accelerometer: specific force Rᵀ(Ẍ + g e3) at O, delivered now (without [sensors]: the true one)",
+        per_joint: false,
         push: |s, o| v3(o, &s.sensed.accel),
+    },
+    Column {
+        name: "theta",
+        data: |l| &l.theta,
+        data_mut: |l| &mut l.theta,
+        width: 0,
+        components: JOINTS,
+        unit: "rad",
+        frame: "-",
+        doc: "joint angles θ of the torque-actuated arm (SPEC §11; absent with a prescribed arm)",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.theta),
+    },
+    Column {
+        name: "theta_dot",
+        data: |l| &l.theta_dot,
+        data_mut: |l| &mut l.theta_dot,
+        width: 0,
+        components: JOINTS,
+        unit: "rad/s",
+        frame: "-",
+        doc: "joint rates θ̇",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.theta_dot),
+    },
+    Column {
+        name: "theta_ref",
+        data: |l| &l.theta_ref,
+        data_mut: |l| &mut l.theta_ref,
+        width: 0,
+        components: JOINTS,
+        unit: "rad",
+        frame: "-",
+        doc: "joint reference θ_r (arm.joints)",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.theta_ref),
+    },
+    Column {
+        name: "theta_m",
+        data: |l| &l.theta_m,
+        data_mut: |l| &mut l.theta_m,
+        width: 0,
+        components: JOINTS,
+        unit: "rad",
+        frame: "-",
+        doc: "encoder angles θ_m the arm controller saw (= theta without [sensors])",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.theta_m),
+    },
+    Column {
+        name: "theta_dot_m",
+        data: |l| &l.theta_dot_m,
+        data_mut: |l| &mut l.theta_dot_m,
+        width: 0,
+        components: JOINTS,
+        unit: "rad/s",
+        frame: "-",
+        doc: "joint rates θ̇_m the arm controller saw (= theta_dot without [sensors])",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.theta_dot_m),
+    },
+    Column {
+        name: "tau_joint_cmd",
+        data: |l| &l.tau_joint_cmd,
+        data_mut: |l| &mut l.tau_joint_cmd,
+        width: 0,
+        components: JOINTS,
+        unit: "N·m",
+        frame: "-",
+        doc: "commanded joint torques τ_cmd, held over the next inner step",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.tau_cmd),
+    },
+    Column {
+        name: "tau_joint",
+        data: |l| &l.tau_joint,
+        data_mut: |l| &mut l.tau_joint,
+        width: 0,
+        components: JOINTS,
+        unit: "N·m",
+        frame: "-",
+        doc: "applied joint torques clamp(τ_cmd, ±τ_max)",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.tau),
+    },
+    Column {
+        name: "joint_saturated",
+        data: |l| &l.joint_saturated,
+        data_mut: |l| &mut l.joint_saturated,
+        width: 0,
+        components: JOINTS,
+        unit: "-",
+        frame: "-",
+        doc: "1 where the joint drive saturates (|τ_cmd| > τ_max), else 0",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.saturated),
+    },
+    Column {
+        name: "joint_limit",
+        data: |l| &l.joint_limit,
+        data_mut: |l| &mut l.joint_limit,
+        width: 0,
+        components: JOINTS,
+        unit: "-",
+        frame: "-",
+        doc: "1 where the joint is beyond a soft limit (arm.drive.limits), else 0",
+        per_joint: true,
+        push: |s, o| joints(o, s, |j| &j.at_limit),
     },
 ];
 
@@ -486,7 +703,15 @@ pub fn columns_markdown() -> String {
     for c in COLUMNS {
         out.push_str(&format!(
             "| `{}` | {} | {} | {} | {} |\n",
-            c.name, c.width, c.unit, c.frame, c.doc
+            c.name,
+            if c.per_joint {
+                "n".to_string()
+            } else {
+                c.width.to_string()
+            },
+            c.unit,
+            c.frame,
+            c.doc
         ));
     }
     out
@@ -501,6 +726,20 @@ mod component_tests {
         let mut seen = std::collections::HashSet::new();
         for c in COLUMNS {
             let names = c.component_names();
+            if c.per_joint {
+                assert_eq!(
+                    (c.width, names.len()),
+                    (0, crate::arm::MAX_JOINTS),
+                    "{}",
+                    c.name
+                );
+                assert_eq!(
+                    c.component_names_for(2),
+                    [format!("{}_1", c.name), format!("{}_2", c.name)]
+                );
+                assert!(c.component_names_for(0).is_empty());
+                continue;
+            }
             assert_eq!(names.len(), c.width, "{}", c.name);
             assert_eq!(c.components.len(), if c.width == 1 { 0 } else { c.width });
             for n in names {

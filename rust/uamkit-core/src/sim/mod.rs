@@ -28,15 +28,19 @@
 //! # }
 //! ```
 
+use crate::control::arm::ArmController;
 use crate::control::{Controller, Nominal};
 use crate::math::Vec3;
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
+use crate::sensors::encoders::Encoders;
 use crate::Result;
 #[cfg(feature = "scenario")]
 use crate::{
     disturbance::Disturbance, math::quat_from_euler, scenario::Scenario, trajectory::Trajectory,
 };
+use arm_loop::ArmLoop;
 
+mod arm_loop;
 #[cfg(feature = "parallel")]
 pub mod batch;
 pub mod budget;
@@ -56,13 +60,14 @@ pub use crate::clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 /// The sensor models (moved to [`crate::sensors`]).
 pub use crate::sensors;
 pub use crate::sensors::{Reading, SensorSpec, Sensors};
+pub use arm_loop::joint_model;
 #[cfg(feature = "parallel")]
 pub use batch::{run_batch, run_batch_cancellable};
 pub use cancel::Cancel;
 pub use inner_stats::{in_window, InnerStats, WINDOW_TOL};
 pub use log::{columns_markdown, Column, Log, COLUMNS};
 pub use parts::{FnLoads, LoadModel, Reference};
-pub use sample::Sample;
+pub use sample::{JointSample, Sample};
 pub use stepper::{check_divergence, Stepper};
 
 /// Options of a run beyond the scenario.
@@ -229,10 +234,26 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
     }
 
     /// Runs the closed loop into `log`; on an error `log` holds every row logged before
-    /// it (e.g. up to a divergence).
+    /// it (e.g. up to a divergence). A torque-actuated arm runs the scenario's arm
+    /// controller (`arm.controller`, [`Parts::run_into_arm`] for another).
     pub fn run_into(
         self,
         ctrl: &mut dyn Controller,
+        rates: &Rates,
+        duration: f64,
+        opts: &SimOptions,
+        log: &mut Log,
+    ) -> Result<()> {
+        self.run_into_arm(ctrl, None, rates, duration, opts, log)
+    }
+
+    /// [`Parts::run_into`] with the arm controller `arm` of a torque-actuated arm (SPEC
+    /// §11; `None`: the one of the plant's `arm.controller`). With a prescribed arm `arm`
+    /// is not used.
+    pub fn run_into_arm(
+        self,
+        ctrl: &mut dyn Controller,
+        arm: Option<&mut dyn ArmController>,
         rates: &Rates,
         duration: f64,
         opts: &SimOptions,
@@ -254,12 +275,22 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             None => None,
         };
         let mut stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
+        let mut own;
+        let arm: Option<&mut dyn ArmController> = match (arm, stepper.plant().floating()) {
+            (_, None) => None,
+            (Some(a), Some(_)) => Some(a),
+            (None, Some(_)) => {
+                own = stepper.plant().arm_config().controller.build()?;
+                Some(own.as_mut())
+            }
+        };
         run_loop(
             &mut stepper,
             &mut actuators,
             &mut reference,
             &mut loads,
             ctrl,
+            arm,
             &schedule,
             opts,
             sensors.as_mut(),
@@ -301,6 +332,19 @@ pub fn simulate_into(
     opts: &SimOptions,
     log: &mut Log,
 ) -> Result<()> {
+    simulate_into_arm(sc, ctrl, None, opts, log)
+}
+
+#[cfg(feature = "scenario")]
+/// [`simulate_into`] with the arm controller `arm` of a torque-actuated arm (`None`: the
+/// scenario's `arm.controller`; not used with a prescribed arm).
+pub fn simulate_into_arm(
+    sc: &Scenario,
+    ctrl: Option<&mut dyn Controller>,
+    arm: Option<&mut dyn ArmController>,
+    opts: &SimOptions,
+    log: &mut Log,
+) -> Result<()> {
     let parts = Parts::from_scenario(sc)?;
     let mut own;
     let ctrl = match ctrl {
@@ -310,7 +354,14 @@ pub fn simulate_into(
             own.as_mut()
         }
     };
-    parts.run_into(ctrl, &sc.rates, sc.duration, &opts.for_scenario(sc), log)
+    parts.run_into_arm(
+        ctrl,
+        arm,
+        &sc.rates,
+        sc.duration,
+        &opts.for_scenario(sc),
+        log,
+    )
 }
 
 /// The reading at tick `t` (s): the sensors' (sampled now, delivered by their latency)
@@ -353,6 +404,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     reference: &mut R,
     loads: &mut L,
     ctrl: &mut dyn Controller,
+    arm: Option<&mut dyn ArmController>,
     schedule: &Schedule,
     opts: &SimOptions,
     mut sensors: Option<&mut Sensors>,
@@ -360,6 +412,23 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
 ) -> Result<()> {
     ctrl.reset();
     actuators.reset();
+    let mut arm = match arm {
+        Some(a) if stepper.actuated() => {
+            let encoders = match sensors.as_deref() {
+                Some(se) => Encoders::new(&se.spec().encoders, schedule.rates.inner_dt, 0.0)?,
+                None => Encoders::exact(),
+            };
+            ArmLoop::new(a, stepper, encoders)
+        }
+        _ => None,
+    };
+    if stepper.actuated() && arm.is_none() {
+        return Err(crate::Error::invalid(
+            "arm.controller",
+            "none",
+            "an arm controller for the torque-actuated arm (arm.actuation = \"torque\")",
+        ));
+    }
     let h = schedule.rates.inner_dt;
     let dt_outer = schedule.rates.outer_dt;
     let n_outer = schedule.outer_steps;
@@ -371,7 +440,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     };
     if log.is_empty() {
         budget::check(schedule, opts.record_inputs)?;
-        *log = Log::with_capacity(rows, inner);
+        *log = Log::with_capacity_joints(rows, inner, stepper.joint_count());
         log.inner_stats = InnerStats::new(opts.metrics_from);
     }
     let mut last_input = Input::default();
@@ -413,7 +482,8 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
                       loads: &mut L,
                       ctrl: &dyn Controller,
                       u: &Input,
-                      sensed: Reading| {
+                      sensed: Reading,
+                      joints: Option<JointSample>| {
             let s = *stepper.state();
             let (f_ext, tau_ext) = loads.loads(t_k, &s);
             let plant = stepper.plant_mut();
@@ -430,11 +500,19 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
                 estimates: ctrl.estimates(),
                 mass: plant.mass_properties(t_k, held),
                 sensed,
+                joints,
             }
         };
         if k == n_outer {
             if let Some(rd) = reading.filter(|_| log_row) {
-                log.record(&sample(stepper, loads, &*ctrl, &last_input, rd));
+                let joints = match arm.as_mut() {
+                    Some(al) => {
+                        al.observe(t_k, stepper);
+                        Some(al.sample(stepper))
+                    }
+                    None => None,
+                };
+                log.record(&sample(stepper, loads, &*ctrl, &last_input, rd, joints));
             }
             break;
         }
@@ -459,9 +537,13 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
                 h,
             );
             last_input = u;
+            if let Some(al) = arm.as_mut() {
+                al.update(t_a, h, &meas.q, stepper)?;
+            }
             if j == 0 {
                 if let Some(rd) = reading.filter(|_| log_row) {
-                    log.record(&sample(stepper, loads, &*ctrl, &u, rd));
+                    let joints = arm.as_ref().map(|al| al.sample(stepper));
+                    log.record(&sample(stepper, loads, &*ctrl, &u, rd, joints));
                 }
             }
             if opts.record_inputs {
@@ -470,6 +552,10 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
             stepper.step(t_a, t_b, &u, loads)?;
             log.inner_stats
                 .push(t_a, t_b, torque.into(), actuators.saturated());
+            if let Some(al) = arm.as_ref() {
+                let (peak, saturated) = al.step_stats(stepper);
+                log.inner_stats.push_joints(t_a, peak, saturated);
+            }
         }
     }
     Ok(())
@@ -480,3 +566,6 @@ mod tests;
 
 #[cfg(all(test, feature = "scenario", feature = "parallel"))]
 mod metrics_tests;
+
+#[cfg(all(test, feature = "scenario"))]
+mod arm_tests;

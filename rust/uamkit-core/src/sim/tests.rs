@@ -277,13 +277,16 @@ fn the_docs_list_the_logged_columns() {
 fn log_columns_follow_the_table() {
     let log = simulate(&short("hover", 0.05)).unwrap();
     let cols = log.columns();
-    assert_eq!(cols.len(), COLUMNS.len());
-    for ((name, width, data), c) in cols.iter().zip(COLUMNS) {
+    // A prescribed arm: every column but the per-joint ones (SPEC §11).
+    let table: Vec<_> = COLUMNS.iter().filter(|c| !c.per_joint).collect();
+    assert!(table.len() < COLUMNS.len());
+    assert_eq!(cols.len(), table.len());
+    for ((name, width, data), c) in cols.iter().zip(&table) {
         assert_eq!((*name, *width), (c.name, c.width));
         assert_eq!(data.len(), log.len() * c.width, "{name}");
     }
     let header = log.to_csv().lines().next().unwrap().to_string();
-    let n: usize = COLUMNS.iter().map(|c| c.width).sum();
+    let n: usize = table.iter().map(|c| c.width).sum();
     assert_eq!(header.split(',').count(), n);
 }
 
@@ -378,7 +381,11 @@ fn the_log_is_allocated_once_with_exactly_its_rows_and_taken_apart_without_loss(
     // The CSV holds every value of every row, bit for bit, under the component names.
     let csv = log.to_csv();
     let mut lines = csv.lines();
-    let header: Vec<String> = COLUMNS.iter().flat_map(|c| c.component_names()).collect();
+    let header: Vec<String> = COLUMNS
+        .iter()
+        .filter(|c| !c.per_joint)
+        .flat_map(|c| c.component_names())
+        .collect();
     assert_eq!(lines.next().unwrap(), header.join(","));
     for k in 0..log.len() {
         let row: Vec<f64> = lines
