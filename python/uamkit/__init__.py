@@ -31,6 +31,7 @@ from uamkit._core import (
     reference,
 )
 from uamkit.api import (
+    ArmControllerProtocol,
     Baseline,
     ControllerProtocol,
     Pid,
@@ -59,6 +60,7 @@ from uamkit.result import Result, columns, component_names
 __version__: str = _core.__version__
 
 __all__ = [
+    "ArmControllerProtocol",
     "Baseline",
     "ControllerError",
     "ControllerProtocol",

@@ -182,6 +182,7 @@ def simulate(
     record_inputs: bool = False,
     reference: Callable[[float], RefPoint] | None = None,
     disturbance: Callable[[float, _F], tuple[_Vec, _Vec]] | None = None,
+    arm_controller: Any = None,
 ) -> dict[str, Any]: ...
 def run_batch(
     scenarios: Sequence[Scenario],

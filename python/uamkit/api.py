@@ -22,6 +22,7 @@ from uamkit.runs.batch import logs
 from uamkit.runs.overrides import with_overrides
 
 __all__ = [
+    "ArmControllerProtocol",
     "Baseline",
     "BatchController",
     "BatchItem",
@@ -52,6 +53,29 @@ class ControllerProtocol(Protocol):
     def outer(self, t: float, state: FloatArray, ref: RefPoint, dt: float) -> Any: ...
 
     def inner(self, t: float, state: FloatArray, dt: float) -> Any: ...
+
+
+class ArmControllerProtocol(Protocol):
+    """What a Python arm controller must provide to run inside the Rust loop (SPEC §11,
+    a torque-actuated arm: ``arm.actuation = "torque"``).
+
+    ``update`` runs at the inner rate (1 kHz) and returns the ``n`` commanded joint
+    torques ``τ_cmd`` (N·m; the drives clamp them to ``±τ_max``). ``measured``: dict
+    ``theta`` (rad), ``theta_dot`` (rad/s), the encoders; ``reference``: dict ``theta``,
+    ``theta_dot``, ``theta_ddot`` (rad, rad/s, rad/s², from ``arm.joints``); ``model``: the
+    nominal model terms at the measured state, ``gravity`` (``ĝ``, N·m), ``inertia``
+    (``M̂_aa``, kg·m², ``(n, n)``) and ``velocity`` (``n̂``, N·m); ``dt``: the period, s.
+    Optional: ``reset()``, and ``model_terms``: ``"none"``, ``"gravity"`` or ``"full"``
+    (default), the terms ``model`` holds (the caller computes no more).
+    """
+
+    def update(
+        self,
+        measured: dict[str, FloatArray],
+        reference: dict[str, FloatArray],
+        model: dict[str, FloatArray],
+        dt: float,
+    ) -> Any: ...
 
 
 class Proposed(NativeController):
@@ -149,6 +173,7 @@ def simulate(
     record_inputs: bool = False,
     reference: Callable[[float], RefPoint] | None = None,
     disturbance: Callable[[float, NDArray[np.float64]], tuple[Any, Any]] | None = None,
+    arm_controller: ArmControllerProtocol | None = None,
     **overrides: Any,
 ) -> Result:
     """Runs a scenario in Rust and returns its :class:`Result`.
@@ -167,6 +192,12 @@ def simulate(
     be continuous in ``t``; the scenario's own profiles declare their jumps). An exception
     raised by either ends the run and propagates as itself.
 
+    ``arm_controller``: with a torque-actuated arm (``arm.actuation = "torque"``), any
+    object with an ``update`` method (see :class:`ArmControllerProtocol`) in place of the
+    scenario's ``arm.controller``, run inside the Rust loop at the inner rate; its
+    failures raise :class:`ControllerError` with the exception as the cause, as a Python
+    flight controller's do.
+
     Python callbacks run on the calling thread: Ctrl-C (or a SIGTERM handler) stops the run
     at once while a callback sleeps or spins in Python code, otherwise within one callback
     return; ``KeyboardInterrupt`` and ``SystemExit`` always propagate as themselves.
@@ -182,7 +213,7 @@ def simulate(
         obj = controller
     name = sc.controller if obj is None else _controller_name(obj)
     try:
-        data = _core.simulate(sc, obj, record_inputs, reference, disturbance)
+        data = _core.simulate(sc, obj, record_inputs, reference, disturbance, arm_controller)
     except DivergenceError as e:
         if isinstance(e.result, dict):
             e.result = Result(e.result, sc, name)

@@ -7,11 +7,13 @@
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, arm geometry) and
 //! [`scenario_methods`] (its Python methods), [`refpoint`] (`RefPoint`), [`plant`]
-//! (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python controllers), [`native`]
+//! (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python controllers),
+//! [`arm_controllers`] (Python arm controllers), [`native`]
 //! (`NativeController`), [`simulate`] (`simulate`, `run_batch`, log → dict), [`interrupt`] (how
 //! runs answer signals), [`tuning`] (gain metadata) and [`math`] (Euler/quaternion
 //! helpers).
 
+mod arm_controllers;
 mod controllers;
 mod convert;
 mod envs;

@@ -10,7 +10,9 @@ use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::{self, Cancel, Log, SimOptions};
 
 use uamkit_core::control::Controller;
+use uamkit_core::uamkit_control::arm::ArmController;
 
+use crate::arm_controllers::PyArmController;
 use crate::controllers::{python_failure, PyController};
 use crate::errors::{controller_error, to_py, to_py_prefixed};
 use crate::interrupt::{interruptible, is_control_flow, on_calling_thread, Signals};
@@ -69,10 +71,12 @@ pub(crate) fn summary_dict<'py>(
 /// (its configuration runs natively), or any object with `outer`/`inner` methods.
 /// `reference`: None (the scenario's trajectory) or a callable `t -> RefPoint`;
 /// `disturbance`: None (the scenario's) or a callable `(t, state) -> (f_ext, tau_ext)`
-/// (N in W, N·m in B), evaluated at the RK4 stage times. Returns a dict of numpy columns
+/// (N in W, N·m in B), evaluated at the RK4 stage times; `arm_controller`: None (the
+/// scenario's `arm.controller`) or an object with an `update` method
+/// ([`crate::arm_controllers`]) for a torque-actuated arm. Returns a dict of numpy columns
 /// plus `summary`.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller = None, record_inputs = false, reference = None, disturbance = None))]
+#[pyo3(signature = (scenario, controller = None, record_inputs = false, reference = None, disturbance = None, arm_controller = None))]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
@@ -80,6 +84,7 @@ pub(crate) fn simulate<'py>(
     record_inputs: bool,
     reference: Option<&Bound<'py, PyAny>>,
     disturbance: Option<&Bound<'py, PyAny>>,
+    arm_controller: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut sc = scenario.inner.clone();
     let opts = SimOptions {
@@ -109,6 +114,17 @@ pub(crate) fn simulate<'py>(
             pc = Some(PyController::new(obj, signals.clone())?);
         }
     }
+    let mut arm_pc = match arm_controller {
+        None => None,
+        Some(_) if sc.arm.actuation.is_prescribed() => {
+            return Err(PyValueError::new_err(
+                "arm_controller drives a torque-actuated arm; this scenario has \
+                 arm.actuation = \"prescribed\" (set arm.actuation = \"torque\" or pass \
+                 arm_controller=None)",
+            ))
+        }
+        Some(obj) => Some(PyArmController::new(obj, signals.clone())?),
+    };
     for (name, f) in [("reference", reference), ("disturbance", disturbance)] {
         if let Some(f) = f {
             if !f.is_callable() {
@@ -152,7 +168,8 @@ pub(crate) fn simulate<'py>(
         nominal,
         sensors,
     };
-    let calls_python = pc.is_some() || reference.is_some() || disturbance.is_some();
+    let calls_python =
+        pc.is_some() || arm_pc.is_some() || reference.is_some() || disturbance.is_some();
     let mut own;
     let ctrl: &mut dyn Controller = match pc.as_mut() {
         Some(c) => c,
@@ -163,7 +180,8 @@ pub(crate) fn simulate<'py>(
     };
     let mut log = Log::default();
     let cancel = opts.cancel.clone();
-    let run = || parts.run_into(ctrl, &sc.rates, sc.duration, &opts, &mut log);
+    let arm = arm_pc.as_mut().map(|a| a as &mut dyn ArmController);
+    let run = || parts.run_into_arm(ctrl, arm, &sc.rates, sc.duration, &opts, &mut log);
     // Python callbacks run on this thread, where signal handlers can act while they block
     // (see `crate::interrupt`); native work runs beside a polling thread.
     let r = if calls_python {
@@ -176,6 +194,14 @@ pub(crate) fn simulate<'py>(
     if let Some(c) = take(&slot) {
         return Err(c);
     }
+    // The arm controller's `reset()` may have failed with no update after it.
+    let r = match (r, arm_pc.as_ref()) {
+        (Ok(()), Some(a)) if a.error.is_some() => Err(uamkit_core::Error::Controller {
+            t: 0.0,
+            message: String::new(),
+        }),
+        (r, _) => r,
+    };
     // The last row's `estimates()` may have failed after the last update.
     let r = match (r, pc.as_mut()) {
         (Ok(()), Some(c)) => match c.take_error() {
@@ -196,7 +222,10 @@ pub(crate) fn simulate<'py>(
             // A failed Python part (controller, reference, disturbance): its exception
             // (kept by the binding) is raised as the cause, with its message; a
             // KeyboardInterrupt or SystemExit raised inside it propagates as itself.
-            let cause = pc.as_mut().and_then(|c| c.take_error());
+            let cause = pc
+                .as_mut()
+                .and_then(|c| c.take_error())
+                .or_else(|| arm_pc.as_mut().and_then(|a| a.error.take()));
             if let Some(c) = &cause {
                 if is_control_flow(py, c) {
                     return Err(c.clone_ref(py));
