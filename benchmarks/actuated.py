@@ -54,6 +54,7 @@ class Actuated:
     mujoco_version: str
     agreement: float
     agreement_samples: int
+    tiny_inertia: float
 
     @property
     def ratio(self) -> float:
@@ -153,6 +154,7 @@ def bench_uamkit(sc: uamkit.Scenario, duration: float, repeats: int) -> list[flo
 def bench_actuated(duration: float, repeats: int, name: str = SCENARIO) -> Actuated:
     """Section (i): uamkit and MuJoCo in the same run, on the same UAM."""
     import mujoco
+    import mujoco_uam
 
     steps = round(duration / DT)
     sc = uamkit.Scenario.builtin(name)
@@ -169,6 +171,7 @@ def bench_actuated(duration: float, repeats: int, name: str = SCENARIO) -> Actua
         mujoco_version=mujoco.__version__,
         agreement=agreement(sc, n_agree),
         agreement_samples=n_agree,
+        tiny_inertia=mujoco_uam.TINY_INERTIA,
     )
 
 

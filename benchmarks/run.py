@@ -21,7 +21,11 @@ Measures, in one run and on one machine:
     the disturbance, as one ``run_batch`` (2 workers) against the same 1 000 scenarios run
     one by one with ``uamkit.simulate`` in this process;
 (h) the Python-controller hook: a do-nothing Python controller in the Rust loop against the
-    native controller, per inner step; and the log's memory per simulated second.
+    native controller, per inner step; and the log's memory per simulated second;
+(i) the torque-actuated arm (SPEC §11, ``benchmarks/actuated.py``): one whole inner step of
+    ``uamkit.simulate`` of an actuated scenario against the same UAM in MuJoCo (free joint,
+    hinges, point-mass links, RK4 at 1 kHz, physics only, the ``mujoco`` package's own C
+    loop; ``pip install '.[bench]'``; skipped with the reason otherwise).
 
 It prints a table and writes ``BENCHMARKS.md`` at the repository root: figures, ratios
 against the baselines measured in the same run, the issue's targets with
@@ -76,6 +80,7 @@ TARGET_FMU_RATIO = 1.2
 TARGET_BATCH_SPEEDUP = 1.8
 TARGET_FLOOR_RATIO = 2.0
 TARGET_CAMPAIGN_SPEEDUP = 5.0
+TARGET_MUJOCO_RATIO = 0.2
 CAMPAIGN_DURATION = 5.0
 
 ANCHORS = (
@@ -164,7 +169,7 @@ def machine_info() -> dict[str, str]:
         "NumPy": np.__version__,
         "uamkit": uamkit.__version__,
     }
-    for mod, label in (("scipy", "SciPy"), ("fmpy", "fmpy")):
+    for mod, label in (("scipy", "SciPy"), ("fmpy", "fmpy"), ("mujoco", "MuJoCo")):
         try:
             info[label] = str(importlib.import_module(mod).__version__)
         except ImportError:
@@ -845,6 +850,18 @@ def _busy_warning() -> str:
     )
 
 
+def bench_actuated_or_reason(duration: float, repeats: int) -> Any:
+    """Section (i) (``benchmarks/actuated.py``), or why it cannot run here."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError as e:
+        return f"MuJoCo is not installed ({e}; `pip install '.[bench]'`)"
+    sys.path.insert(0, str(HERE))
+    import actuated
+
+    return actuated.bench_actuated(duration, repeats)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats, shorter runs")
@@ -889,6 +906,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("(h) Python-controller hook and log memory ...")
     hook = bench_python_hook(1.0 if quick else 2.0, 3 if quick else 7)
     log_bytes, log_width = log_memory(10.0)
+    print("(i) the actuated arm: uamkit against MuJoCo ...")
+    act = bench_actuated_or_reason(5.0 if quick else 20.0, 3 if quick else 9)
+    if isinstance(act, str):
+        print(f"actuated benchmark skipped: {act}")
 
     np_ratio = np_fig.per_step_us / s1.per_step_us
     ivp_ratio = ivp_fig.per_step_us / s1.per_step_us
@@ -1010,6 +1031,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     )
 
+    if not isinstance(act, str):
+        rows.append(
+            (
+                f"uamkit.simulate {act.scenario} (torque-actuated arm)",
+                "—",
+                _fmt_us(act.uamkit_us),
+                f"whole inner step (physics, both flight loops, the arm controller, the log); "
+                f"{act.steps:,} inner steps, fastest {_fmt_us(min(act.uamkit_samples))}; "
+                f"{act.uamkit_us / s1.per_step_us:.2f}× the prescribed paper-attitude-s1 step",
+            )
+        )
+        rows.append(
+            (
+                "MuJoCo RK4 of the same UAM, physics only (rollout, C loop)",
+                "—",
+                _fmt_us(act.mujoco_rollout_us),
+                f"MuJoCo {act.mujoco_version}, 1 kHz, controls held; uamkit's whole step = "
+                f"{act.ratio:.3f}× this; `mj_step` from a Python loop "
+                f"{_fmt_us(act.mujoco_python_us)}",
+            )
+        )
+
     targets: list[tuple[str, str, str]] = []
     if floor_ratio is not None and floor_ratio_fastest is not None and isinstance(floor, Floor):
         targets.append(
@@ -1095,6 +1138,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                     _status(None),
                 )
             )
+    name = (
+        f"actuated inner step (physics, both loops, arm controller, log) ≤ "
+        f"{TARGET_MUJOCO_RATIO:g}× MuJoCo's physics-only RK4 step"
+    )
+    if isinstance(act, str):
+        targets.append((name, f"skipped: {act}", _status(None)))
+    else:
+        targets.append(
+            (
+                name,
+                f"{act.ratio:.3f}× ({_fmt_us(act.uamkit_us)} vs {_fmt_us(act.mujoco_rollout_us)})",
+                _status(act.ratio <= TARGET_MUJOCO_RATIO),
+            )
+        )
     targets.append(
         (
             f"run_batch with 2 workers ≥ {TARGET_BATCH_SPEEDUP:g}× faster than 1 worker",
@@ -1160,6 +1217,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 )
     else:
         md.append(f"\nFMU benchmark skipped: {fmu}.")
+    if isinstance(act, str):
+        md.append(f"\nActuated-arm benchmark skipped: {act}.")
+    else:
+        md.append(
+            f"MuJoCo's model against `uamkit.Plant.derivative` ({act.scenario}, "
+            f"{act.agreement_samples} random states, joint torques and inputs): largest "
+            f"relative difference of the accelerations {act.agreement:.1e} (MuJoCo's "
+            f"{act.tiny_inertia:g} kg·m² on each point mass)."
+        )
     md.append("")
     md.append("## Targets (from the issue)\n")
     md.append("| target | measured | status |\n|---|---|---|")
@@ -1220,7 +1286,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         "inner step is what the hook costs (one `inner` call per step, one `outer` per "
         "ten).\n"
         "- *log memory*: the bytes of every NumPy column of a 10 s paper-attitude-s1 result "
-        "divided by 10 s."
+        "divided by 10 s.\n"
+        "- *actuated arm*: `uamkit.simulate` of the actuated scenario (its arm controller, "
+        "both flight loops, the `13 + 2n` RK4 plant, the log), median of the repeats "
+        "after a warm-up, per inner step; against `benchmarks/mujoco_uam.py`, the same "
+        "UAM built for MuJoCo from the scenario's data (free joint at O, one hinge per "
+        "actuated DH row, the link point masses at the segment midpoints with the link "
+        "inertias, the payload, armature and viscous damping; MuJoCo needs a positive "
+        "inertia on moving bodies, so each point mass gets `TINY_INERTIA`; contacts and "
+        'constraints off; no torque limit or Coulomb friction), `integrator="RK4"` at '
+        "1 ms, hover thrust held, stepped by `mujoco.rollout.rollout` (MuJoCo's own C loop, "
+        "the state written out each step), median of the repeats after a warm-up. MuJoCo "
+        "does physics only; uamkit's figure is the whole closed-loop step."
     )
     analysis = HERE / "ANALYSIS.md"
     if analysis.exists():
