@@ -1,6 +1,7 @@
 """Ctrl-C and SIGTERM while a Python callback blocks (issue 28, finding 3), in child
 processes: a controller whose ``inner`` sleeps or spins, a sleeping ``reference=``
-callable, ``run_batch`` with such a controller, and ``uamkit tune`` with a Python
+callable, a sleeping arm controller (``arm_controller=``), ``run_batch`` with such a
+controller, and ``uamkit tune`` with a Python
 controller class. The run is stopped by the signal within seconds (the callbacks run on
 the main thread, where the handlers act at once while a callback sleeps or spins in
 Python code) and the signal's exception comes out as itself: ``KeyboardInterrupt`` on
@@ -61,11 +62,23 @@ def reference(t):
         block()
     return uamkit.RefPoint([0.0, 0.0, 1.0])
 
+class BlockingArm:
+    model_terms = "none"
+    calls = 0
+
+    def update(self, measured, reference, model, dt):
+        self.calls += 1
+        if self.calls > 50:
+            block()
+        return [0.0, 0.0, 0.0]
+
 try:
     if mode in ("sleep", "spin"):
         uamkit.simulate("hover", Blocking(), duration=5.0)
     elif mode == "reference":
         uamkit.simulate("hover", reference=reference, duration=5.0)
+    elif mode == "arm":
+        uamkit.simulate("paper-attitude-s1-actuated", arm_controller=BlockingArm(), duration=5.0)
     elif mode == "batch":
         uamkit.run_batch([("hover", None, {"duration": 1.0}), ("hover", Blocking())], workers=2)
 except KeyboardInterrupt as exc:
@@ -137,7 +150,7 @@ def _signal_when_blocking(
     return proc.returncode, out.decode(), (seen + err).decode(errors="replace"), took
 
 
-@pytest.mark.parametrize("mode", ["sleep", "spin", "reference", "batch"])
+@pytest.mark.parametrize("mode", ["sleep", "spin", "reference", "arm", "batch"])
 @pytest.mark.parametrize(
     ("sig", "exception"),
     [(signal.SIGINT, "KeyboardInterrupt"), (signal.SIGTERM, "Terminated")],
