@@ -15,7 +15,7 @@ uamkit's ``ν = (V (W), Ω (B), θ̇)``, Pinocchio's free-flyer velocity is the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -198,8 +198,13 @@ def random_case(rng: np.random.Generator, joints: int | None = None) -> Case:
     )
 
 
+#: The grasp time of the scenarios here, s (before it the payload is not held).
+T_GRASP = 1.0
+
+
 def scenario(case: Case, **arm: Any) -> uamkit.Scenario:
-    """A scenario with ``case``'s vehicle (thrust at O), the payload held from t = 0."""
+    """A scenario with ``case``'s vehicle (thrust at O), the payload held from
+    :data:`T_GRASP` on."""
     d = uamkit.Scenario.builtin("paper-attitude-s1").to_dict()
     d["plant"].update(
         body_mass=case.body_mass,
@@ -213,7 +218,7 @@ def scenario(case: Case, **arm: Any) -> uamkit.Scenario:
         link_masses=case.link_masses,
         **arm,
     )
-    d["payload"] = {"mass": case.payload, "t_grasp": 0.0}
+    d["payload"] = {"mass": case.payload, "t_grasp": T_GRASP}
     return uamkit.Scenario.from_dict(d)
 
 
@@ -253,9 +258,10 @@ def test_prescribed_base_rows_equal_the_reference_under_the_prescribed_motion(se
     case = random_case(rng, joints=3)
     case.link_inertias, case.armature = [], []  # SPEC §3b: point masses only
     plant = uamkit.Plant(scenario(case))
-    model = pinocchio_model(case)
-    for _ in range(5):
-        t = float(rng.uniform(0.0, 50.0))
+    held, before = pinocchio_model(case), pinocchio_model(replace(case, payload=0.0))
+    for k in range(5):
+        t = 0.5 * T_GRASP if k == 0 else float(rng.uniform(T_GRASP, 50.0))
+        model = held if t >= T_GRASP else before
         base = random_base_state(rng)
         plant.reset(base, t)
         u = rng.uniform(-5, 5, 4)
@@ -320,17 +326,21 @@ def test_forward_dynamics_equal_the_reference(seed: int) -> None:
     """SPEC §11c: ``uamkit.Plant.derivative`` of the actuated plant equals Pinocchio's ABA
     to 1e-10 relative (100 random UAMs × 3 states and inputs = 300: 1–8 DH rows, any α,
     ``d ≠ 0``, fixed rows, rotated mounts, link inertias, armature, friction, torque
-    limits, payload held or none), and the kinematic rows are ``(V, q̇, θ̇)``."""
+    limits, payload held, not yet held or none), and the kinematic rows are
+    ``(V, q̇, θ̇)``."""
     rng = np.random.default_rng(seed)
     case = random_case(rng)
     n = case.joints
     sc, drive = actuated_scenario(case, rng)
     plant = uamkit.Plant(sc)
-    model = pinocchio_model(case)
+    held = pinocchio_model(case)
+    before = pinocchio_model(replace(case, payload=0.0))
     for _ in range(3):
         theta, theta_dot = random_joint_state(rng, n)
         y = np.concatenate([random_base_state(rng), theta, theta_dot])
-        plant.reset(y, 0.0)
+        t = float(rng.choice([0.5 * T_GRASP, T_GRASP, 2.0 * T_GRASP]))
+        model = held if t >= T_GRASP else before
+        plant.reset(y, t)
         u = np.concatenate([[rng.uniform(0.0, 40.0)], rng.uniform(-2, 2, 3)])
         f_ext, tau_ext = rng.uniform(-3, 3, 3), rng.uniform(-1, 1, 3)
         tau = rng.uniform(-4.0, 4.0, n)  # beyond τ_max for some joints
@@ -369,7 +379,7 @@ def test_mass_matrix_equals_the_reference(seed: int) -> None:
     model = pinocchio_model(case)
     theta, theta_dot = random_joint_state(rng, n)
     y = np.concatenate([random_base_state(rng), theta, theta_dot])
-    plant.reset(y, 0.0)
+    plant.reset(y, 2.0 * T_GRASP)
     got = plant.mass_matrix()
     want = reference_mass_matrix(model, y, n)
     assert got.shape == (6 + n, 6 + n)
