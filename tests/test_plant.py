@@ -215,3 +215,21 @@ def test_base_rows_under_the_prescribed_motion_are_spec_3b() -> None:
         assert np.max(np.abs(got[16:])) < 1e-12
         a, b = np.r_[got[3:6], got[10:13]], np.r_[want[3:6], want[10:13]]
         assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+def test_sensors_read_an_actuated_plant_with_its_held_joint_torques() -> None:
+    """``Sensors.measure(plant, u)`` reads the base state of the ``13 + 2n`` state, and its
+    accelerometer the acceleration under the held joint torques."""
+    sc = actuated(**{"sensors.profile": "ideal"})
+    plant, sensors = uamkit.Plant(sc), uamkit.Sensors(sc)
+    u = [28.0, 0.0, 0.0, 0.0]
+    sensors.measure(plant, u)
+    tau = [0.5, -0.3, 0.2]
+    plant.step(u, 0.001, tau_joint=tau)
+    m = sensors.measure(plant, u)
+    np.testing.assert_array_equal(m["state"], plant.state[:13])
+    g = 9.81 * np.array([0.0, 0.0, 1.0])
+    specific = plant.derivative(u)[3:6] + g  # the held command
+    assert abs(np.linalg.norm(m["acc"]) - np.linalg.norm(specific)) < 1e-12 * np.linalg.norm(g)
+    unforced = plant.derivative(u, tau_joint=[0.0, 0.0, 0.0])[3:6] + g
+    assert abs(np.linalg.norm(unforced) - np.linalg.norm(specific)) > 1e-3
