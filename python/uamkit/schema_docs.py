@@ -112,6 +112,20 @@ class _Renderer:
             const = prop["enum"][0]
         return const if isinstance(const, str) else None
 
+    def plain_union(self, node: Node, path: str) -> str | None:
+        """The type in words of an untagged choice of plain values (``4.1`` or
+        ``[4.1, 4.1]``: a number or an array of numbers), or ``None``."""
+        options = self.variants(node)
+        if options is None:
+            return None
+        words = []
+        for o in options:
+            r, _ = self.resolve(o)
+            if r.get("type") in (None, "object", "null") or "properties" in r:
+                return None
+            words.append(self.type_text(r, path))
+        return " or ".join(words)
+
     def string_choices(self, node: Node) -> list[tuple[str, str]] | None:
         """``(value, meaning)`` of a string enum, or ``None``."""
         if isinstance(node.get("enum"), list) and node.get("type") == "string":
@@ -162,8 +176,11 @@ class _Renderer:
         node, optional = self.nullable(node)
         node, _ = self.resolve(node)
         choices = self.string_choices(node)
+        union = self.plain_union(node, path)
         if choices is not None:
             text = "string: " + " \\| ".join(f'`"{v}"`' for v, _ in choices)
+        elif union is not None:
+            text = union
         elif self.variants(node) is not None or node.get("type") == "object":
             text = f"table (`{path}`)"
         else:
@@ -230,8 +247,10 @@ class _Renderer:
                 element = inner["items"]
                 inner, _ = self.resolve(element)
                 inner_path += "[i]"
-            if self.string_choices(inner) is None and (
-                inner.get("type") == "object" or self.variants(inner) is not None
+            if (
+                self.string_choices(inner) is None
+                and self.plain_union(inner, inner_path) is None
+                and (inner.get("type") == "object" or self.variants(inner) is not None)
             ):
                 nested.append((inner_path, element))
         self.sections.append("\n".join(rows))
