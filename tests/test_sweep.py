@@ -225,6 +225,8 @@ def summary(scale: float, settled: float | None = 1.0) -> dict[str, Any]:
     }
     s.update({"position_settling": settled, "thrust_rms": 10 * scale, "estimate_settling": 2.0})
     s.update({"saturation_fraction": 0.25 * scale, "saturation_longest": 0.5 * scale})
+    s.update({"joint_rmse": 0.01 * scale, "joint_torque_peak": scale})
+    s.update({"joint_saturation_fraction": 0.1 * scale})
     return s
 
 

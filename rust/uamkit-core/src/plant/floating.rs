@@ -127,6 +127,34 @@ impl FloatingState {
         y
     }
 
+    /// From the `13 + 2n` numbers `[X, V, q(w,x,y,z), Ω, θ (n), θ̇ (n)]` of a plant with
+    /// `n` joints (e.g. from Python); the quaternion is renormalised. Errors on another
+    /// length, a non-finite entry or a zero quaternion, naming the entry.
+    pub fn from_slice(y: &[f64], n: usize) -> Result<Self> {
+        let want = 13 + 2 * n;
+        if n > MAX_JOINTS || y.len() != want {
+            return Err(Error::invalid(
+                "state",
+                format!("{} entries", y.len()),
+                format!("{want} entries [X, V, q, Ω, θ, θ̇] (13 + 2n with n = {n} joints)"),
+            ));
+        }
+        if let Some((i, v)) = y.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::invalid(format!("state[{i}]"), v, "a finite number"));
+        }
+        let norm = y[6..10].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            return Err(Error::invalid(
+                "state[6..10]",
+                "[0, 0, 0, 0]",
+                "a non-zero quaternion [w, x, y, z]",
+            ));
+        }
+        let mut v = SVector::<f64, MAX_STATE>::zeros();
+        v.as_mut_slice()[..want].copy_from_slice(y);
+        Ok(Self::from_vector(&v, n))
+    }
+
     /// From a flat vector with `n` joints (see [`FloatingState::to_vector`]); the
     /// quaternion is renormalised.
     pub fn from_vector(y: &SVector<f64, MAX_STATE>, n: usize) -> Self {

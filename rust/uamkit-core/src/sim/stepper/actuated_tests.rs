@@ -269,3 +269,31 @@ fn a_diverging_joint_is_reported_and_not_committed() {
     );
     assert!(st.full_state().unwrap().theta_dot[2].abs() <= 1e3);
 }
+
+#[test]
+fn a_full_state_from_numbers_is_checked_and_round_trips() {
+    let st = free_floating();
+    let s = *st.full_state().unwrap();
+    let y = s.to_vector();
+    let back = FloatingState::from_slice(&y.as_slice()[..19], 3).unwrap();
+    assert_eq!(back.theta, s.theta);
+    assert_eq!(back.theta_dot, s.theta_dot);
+    assert_eq!(back.v, s.v);
+    let e = FloatingState::from_slice(&y.as_slice()[..13], 3)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("13 entries") && e.contains("19 entries"), "{e}");
+    let mut bad = y.as_slice()[..19].to_vec();
+    bad[14] = f64::NAN;
+    let e = FloatingState::from_slice(&bad, 3).unwrap_err().to_string();
+    assert!(e.contains("state[14]"), "{e}");
+    bad[14] = 0.0;
+    bad[6..10].fill(0.0);
+    let e = FloatingState::from_slice(&bad, 3).unwrap_err().to_string();
+    assert!(e.contains("quaternion"), "{e}");
+    // A state of another joint count is refused by the stepper.
+    let mut st = free_floating();
+    let two = FloatingState::new(&s.base(), &[0.1, 0.2], &[0.0, 0.0]).unwrap();
+    let e = st.set_full_state(two, 0.0).unwrap_err().to_string();
+    assert!(e.contains("19 entries"), "{e}");
+}
