@@ -576,3 +576,122 @@ fn the_arm_registry_lists_each_controller_once() {
     assert_eq!(by_code(0), None);
     assert_eq!(by_code(3), None);
 }
+
+/// A stateful arm controller of the tests: counts its updates and commands the count.
+struct Counter(f64);
+
+impl ArmController for Counter {
+    fn reset(&mut self) {
+        self.0 = 0.0;
+    }
+    fn model_terms(&self) -> ModelTerms {
+        ModelTerms::None
+    }
+    fn update(
+        &mut self,
+        _: &JointMeasured,
+        _: &JointReference,
+        model: &JointModel,
+        _: f64,
+        tau_cmd: &mut [f64],
+    ) -> Result<()> {
+        self.0 += 1.0;
+        let k = self.0;
+        command(model, tau_cmd, |_, tau| tau.fill(k))
+    }
+    fn state_len(&self) -> usize {
+        1
+    }
+    fn save_state(&self, out: &mut [f64]) {
+        out[0] = self.0;
+    }
+    fn restore_state(&mut self, state: &[f64]) -> Result<()> {
+        crate::check_state(state, 1)?;
+        self.0 = state[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn a_borrowed_controller_forwards_every_method() {
+    fn drive(mut c: impl ArmController) -> [f64; 6] {
+        let (m, r, model) = (
+            JointMeasured::default(),
+            JointReference::default(),
+            JointModel::zeros(1),
+        );
+        let mut tau = [0.0];
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        let mut snap = [0.0];
+        c.save_state(&mut snap);
+        c.reset();
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        let after_reset = tau[0];
+        c.restore_state(&snap).unwrap();
+        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        let len = c.state_len() as f64;
+        let bad = c.restore_state(&[f64::NAN]).is_err() as u8 as f64;
+        [
+            snap[0],
+            after_reset,
+            tau[0],
+            len,
+            bad,
+            (c.model_terms() == ModelTerms::None) as u8 as f64,
+        ]
+    }
+    let mut c = Counter(0.0);
+    assert_eq!(drive(&mut c), [2.0, 1.0, 3.0, 1.0, 1.0, 1.0]);
+    assert_eq!(c.0, 3.0);
+    assert_eq!(drive(Counter(0.0)), drive(&mut Counter(0.0)));
+}
+
+#[test]
+fn the_controllers_keep_their_gains() {
+    let g = JointPdGains {
+        k_p: 3.0,
+        k_d: 0.5,
+        gravity_compensation: false,
+    };
+    assert_eq!(JointPd::new(g.clone()).gains(), &g);
+    let g = ComputedTorqueGains {
+        omega_n: 5.0,
+        zeta: 0.7,
+    };
+    assert_eq!(ComputedTorque::new(g.clone()).gains(), &g);
+}
+
+/// The largest `|θ|` over the last 100 of 4000 updates at 1 kHz of the default joint-pd
+/// on a free inertia `inertia` (kg·m²) started 0.1 rad off, the torque held over each
+/// period (the exact solution of `I θ̈ = τ` under a zero-order hold); `inf` once the law
+/// refuses a non-finite command.
+fn held_pd_amplitude(inertia: f64) -> f64 {
+    let mut c = JointPd::new(JointPdGains::default());
+    let (dt, model, r) = (1e-3, JointModel::zeros(1), JointReference::default());
+    let (mut th, mut w) = (0.1_f64, 0.0_f64);
+    let mut last = 0.0_f64;
+    for k in 0..4000 {
+        let mut tau = [0.0];
+        let meas = measured(&[th, 0.0], &[w, 0.0]);
+        if c.update(&meas, &r, &model, dt, &mut tau).is_err() {
+            return f64::INFINITY;
+        }
+        let a = tau[0] / inertia;
+        th += w * dt + 0.5 * a * dt * dt;
+        w += a * dt;
+        if k >= 3900 {
+            last = last.max(th.abs());
+        }
+    }
+    last
+}
+
+#[test]
+fn held_joint_pd_needs_the_inertia_the_docs_state() {
+    // K_d dt / I < 2: stable (and settled) at I = 1e-3 kg·m² (1.28), divergent at
+    // I = 5e-4 kg·m² (2.56); the default armature 0.012 kg·m² is far inside.
+    assert!(held_pd_amplitude(1e-3) < 1e-9);
+    assert!(held_pd_amplitude(0.012 + PAPER_JOINT_INERTIA) < 1e-9);
+    assert!(held_pd_amplitude(5e-4) > 1.0);
+}
