@@ -6,10 +6,13 @@
 //! (X, V in m, m/s, W; q = (w, x, y, z); Ω in rad/s, B), their derivatives the core's
 //! plant derivative (see [`crate::model::PlantRun::me_derivative`]); the time events are
 //! the events the Co-Simulation grid splits at (payload grasp, disturbance steps and
-//! sample knots). No event indicators: the prescribed arm has no state events.
+//! sample knots); the state events are the rotor saturation switches of the rotor mode
+//! (8 event indicators, see [`crate::model::PlantRun::me_indicators`]). The prescribed
+//! arm has no joint-limit contact (that arrives with the actuated arm of SPEC §11, not
+//! in the FMU yet).
 
 use crate::instance::{Instance, Phase, Run, Status};
-pub use crate::vars::{is_derivative, NX};
+pub use crate::vars::{is_derivative, is_me_variable, NX, NZ};
 
 /// Nominal values of the continuous states (all 1: positions of metres, velocities of
 /// m/s, a unit quaternion and rates of rad/s; the paper's flights stay within a few of
@@ -56,7 +59,8 @@ impl Instance {
         } else {
             Err(self.error(&format!(
                 "{fname}: {what} = {n}, but this model has {expected} (the plant's {NX} \
-                 continuous states X, V, q, omega; no event indicators)"
+                 continuous states X, V, q, omega; {NZ} event indicators, the rotor \
+                 saturation switches)"
             )))
         }
     }
@@ -99,30 +103,42 @@ impl Instance {
         Status::Ok
     }
 
-    /// `GetContinuousStates` into `x` (13 values).
-    pub fn me_get_states(&mut self, fname: &str, x: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
-        {
+    /// Errors unless this is a Model Exchange instance and `n` is the expected count.
+    fn me_check(&self, fname: &str, what: &str, n: usize, expected: usize) -> Result<(), Status> {
+        self.me_only(fname)
+            .and_then(|_| self.me_count(fname, what, n, expected))
+    }
+
+    /// Fills the host's array `out` (its count `what` must be `N`) with what `f` computes
+    /// on the plant run (see [`Instance::with_plant`]).
+    fn me_fill<const N: usize>(
+        &mut self,
+        fname: &str,
+        what: &str,
+        out: &mut [f64],
+        f: impl FnOnce(&mut crate::model::PlantRun, f64, &mut [f64]) -> Result<[f64; N], String>,
+    ) -> Status {
+        if let Err(s) = self.me_check(fname, what, out.len(), N) {
             return s;
         }
-        match self.with_plant(fname, |p, _, _| Ok(p.state_vector())) {
+        match self.with_plant(fname, f) {
             Ok(y) => {
-                x.copy_from_slice(&y);
+                out.copy_from_slice(&y);
                 Status::Ok
             }
             Err(s) => s,
         }
     }
 
+    /// `GetContinuousStates` into `x` (13 values).
+    pub fn me_get_states(&mut self, fname: &str, x: &mut [f64]) -> Status {
+        self.me_fill(fname, "nx", x, |p, _, _| Ok(p.state_vector()))
+    }
+
     /// `SetContinuousStates` from `x` (13 finite values), bit for bit (the quaternion is
     /// renormalised only at completed integrator steps).
     pub fn me_set_states(&mut self, fname: &str, x: &[f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
-        {
+        if let Err(s) = self.me_check(fname, "nx", x.len(), NX) {
             return s;
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
@@ -144,59 +160,41 @@ impl Instance {
 
     /// `GetDerivatives` into `dx` (13 values) at the current time, state and inputs.
     pub fn me_get_derivatives(&mut self, fname: &str, dx: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", dx.len(), NX))
-        {
-            return s;
-        }
-        match self.with_plant(fname, |p, t, values| p.me_derivative(t, values)) {
-            Ok(d) => {
-                dx.copy_from_slice(&d);
-                Status::Ok
-            }
-            Err(s) => s,
-        }
+        self.me_fill(fname, "nx", dx, |p, t, values| p.me_derivative(t, values))
     }
 
     /// `GetNominalsOfContinuousStates` into `x` (13 values).
     pub fn me_get_nominals(&mut self, fname: &str, x: &mut [f64]) -> Status {
-        if let Err(s) = self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "nx", x.len(), NX))
-        {
+        if let Err(s) = self.me_check(fname, "nx", x.len(), NX) {
             return s;
         }
         x.copy_from_slice(&NOMINALS);
         Status::Ok
     }
 
-    /// `GetEventIndicators`: the plant has none (`ni` must be 0).
-    pub fn me_get_event_indicators(&mut self, fname: &str, ni: usize) -> Status {
-        match self
-            .me_only(fname)
-            .and_then(|_| self.me_count(fname, "ni", ni, 0))
-        {
-            Ok(()) => Status::Ok,
-            Err(s) => s,
-        }
+    /// `GetEventIndicators` into `z` (8 values, see
+    /// [`crate::model::PlantRun::me_indicators`]).
+    pub fn me_get_event_indicators(&mut self, fname: &str, z: &mut [f64]) -> Status {
+        self.me_fill(fname, "ni", z, |p, _, values| p.me_indicators(values))
     }
 
-    /// `EnterEventMode` (from Continuous-Time Mode).
-    pub fn me_enter_event_mode(&mut self, fname: &str) -> Status {
+    /// `EnterEventMode` (`phase` Event, from Continuous-Time Mode) and
+    /// `EnterContinuousTimeMode` (`phase` Continuous, from Event Mode); the entry points
+    /// check the state they come from.
+    pub fn me_enter(&mut self, fname: &str, phase: Phase) -> Status {
         if let Err(s) = self.me_only(fname) {
             return s;
         }
-        self.phase = Phase::Event;
+        self.phase = phase;
         Status::Ok
     }
 
-    /// `NewDiscreteStates` (Event Mode): handles the events at the current time and
-    /// reports the next one.
+    /// `NewDiscreteStates` (Event Mode): handles the time events at the current time,
+    /// chooses the rotor saturation from the inputs and reports the next time event.
     pub fn me_new_discrete_states(&mut self, fname: &str) -> Result<EventInfo, Status> {
         self.me_only(fname)?;
         let t = self.time;
-        let next = self.with_plant(fname, |p, _, _| Ok(p.me_event_update(t)))?;
+        let next = self.with_plant(fname, |p, _, values| Ok(p.me_event_update(t, values)))?;
         self.log(
             Status::Ok,
             &format!("{fname}: event at t = {t} s; next time event: {next:?}"),
@@ -205,15 +203,6 @@ impl Instance {
             next_event: next,
             terminate: false,
         })
-    }
-
-    /// `EnterContinuousTimeMode` (from Event Mode).
-    pub fn me_enter_continuous(&mut self, fname: &str) -> Status {
-        if let Err(s) = self.me_only(fname) {
-            return s;
-        }
-        self.phase = Phase::Continuous;
-        Status::Ok
     }
 
     /// `CompletedIntegratorStep`: renormalises the quaternion and checks the divergence
@@ -312,9 +301,55 @@ pub fn derivatives(kind: crate::vars::ModelKind) -> Vec<Derivative> {
     out
 }
 
+/// One event indicator variable of the model description (`rotor_margin_min[1]`, …):
+/// like the derivatives not in the variable table, its value reference after theirs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Indicator {
+    /// `rotor_margin_min[i]` (`rotor[i] - rotor_thrust_min`) or `rotor_margin_max[i]`
+    /// (`rotor_thrust_max - rotor[i]`).
+    pub name: String,
+    /// Its value reference.
+    pub vr: u32,
+    /// Description.
+    pub description: String,
+    /// The value references it depends on (the rotor input).
+    pub dependencies: Vec<u32>,
+}
+
+/// The event indicator variables of `kind` (empty unless the plant), in the order of
+/// [`crate::model::PlantRun::me_indicators`].
+pub fn indicators(kind: crate::vars::ModelKind) -> Vec<Indicator> {
+    if kind != crate::vars::ModelKind::Plant {
+        return Vec::new();
+    }
+    let table = kind.table();
+    let base = (table.vars.len() + NX) as u32;
+    let rotors = table.vrs_of(&["rotor"]);
+    let mut out = Vec::with_capacity(NZ);
+    for (i, rotor) in rotors.iter().enumerate() {
+        for (bound, what) in [
+            ("min", "rotor[{i}] - rotor_thrust_min"),
+            ("max", "rotor_thrust_max - rotor[{i}]"),
+        ] {
+            let what = what.replace("{i}", &(i + 1).to_string());
+            out.push(Indicator {
+                name: format!("rotor_margin_{bound}[{}]", i + 1),
+                vr: base + out.len() as u32,
+                description: format!(
+                    "Event indicator (Model Exchange): {what}, N; its sign changes where the \
+                     rotor saturation switches (rotor mode; 1 with ideal actuators)"
+                ),
+                dependencies: vec![*rotor],
+            });
+        }
+    }
+    out
+}
+
 impl Instance {
-    /// `GetReal` of value references among which are derivative variables: those from
-    /// the derivative at the current time, the others as every get.
+    /// `GetReal` of value references among which are derivative or event indicator
+    /// variables: those from the derivative (the indicators) at the current time, the
+    /// others as every get.
     pub fn me_get_with_derivatives(
         &mut self,
         fname: &str,
@@ -323,14 +358,25 @@ impl Instance {
         out: &mut [f64],
     ) -> Status {
         if kind != crate::vars::Kind::Real {
-            let vr = vrs.iter().find(|vr| is_derivative(self.kind, **vr));
+            let vr = vrs.iter().find(|vr| is_me_variable(self.kind, **vr));
             return self.error(&format!(
-                "{fname}: value reference {} is a derivative, a Real variable, not a {kind:?} one",
+                "{fname}: value reference {} is a derivative or an event indicator, a Real \
+                 variable, not a {kind:?} one",
                 vr.copied().unwrap_or_default()
             ));
         }
+        let n = self.table().vars.len();
+        let mut z = [0.0; NZ];
+        if vrs.iter().any(|vr| *vr as usize >= n + NX) {
+            match self.with_plant(fname, |p, _, values| p.me_indicators(values)) {
+                Ok(y) => z = y,
+                Err(s) => return s,
+            }
+        }
         let mut dx = [0.0; NX];
-        if self.me {
+        if !vrs.iter().any(|vr| is_derivative(self.kind, *vr)) {
+            // only indicators
+        } else if self.me {
             let s = self.me_get_derivatives(fname, &mut dx);
             if s != Status::Ok {
                 return s;
@@ -342,10 +388,11 @@ impl Instance {
                 Err(s) => return s,
             }
         }
-        let n = self.table().vars.len();
         for (o, vr) in out.iter_mut().zip(vrs) {
             if is_derivative(self.kind, *vr) {
                 *o = dx[*vr as usize - n];
+            } else if is_me_variable(self.kind, *vr) {
+                *o = z[*vr as usize - n - NX];
             } else {
                 let s = self.get(fname, &[*vr], kind, std::slice::from_mut(o));
                 if s != Status::Ok {

@@ -127,40 +127,40 @@ const fn group(
     }
 }
 
-const fn param(
-    base: &'static str,
-    len: usize,
-    unit: &'static str,
-    start: &'static [f64],
-    description: &'static str,
-) -> Group {
+/// Generates the constructors of real groups of one causality (`param`, `input`).
+macro_rules! real_groups {
+    ($($(#[$doc:meta])* $name:ident => $causality:ident;)*) => {$(
+        $(#[$doc])*
+        const fn $name(
+            base: &'static str,
+            len: usize,
+            unit: &'static str,
+            start: &'static [f64],
+            description: &'static str,
+        ) -> Group {
+            group(base, len, Kind::Real, Causality::$causality, unit, start, description)
+        }
+    )*};
+}
+
+/// A scalar integer parameter (no unit).
+const fn int_param(base: &'static str, start: &'static [f64], description: &'static str) -> Group {
     group(
         base,
-        len,
-        Kind::Real,
+        0,
+        Kind::Integer,
         Causality::Parameter,
-        unit,
+        "",
         start,
         description,
     )
 }
 
-const fn input(
-    base: &'static str,
-    len: usize,
-    unit: &'static str,
-    start: &'static [f64],
-    description: &'static str,
-) -> Group {
-    group(
-        base,
-        len,
-        Kind::Real,
-        Causality::Input,
-        unit,
-        start,
-        description,
-    )
+real_groups! {
+    /// A real parameter.
+    param => Parameter;
+    /// A real input.
+    input => Input;
 }
 
 const fn choice(
@@ -169,15 +169,7 @@ const fn choice(
     items: &'static [&'static str],
     description: &'static str,
 ) -> Group {
-    let mut g = group(
-        base,
-        0,
-        Kind::Integer,
-        Causality::Parameter,
-        "",
-        start,
-        description,
-    );
+    let mut g = int_param(base, start, description);
     g.min = Some(1.0);
     g.max = Some(items.len() as f64);
     g.items = items;
@@ -191,16 +183,7 @@ const fn integer(
     max: f64,
     description: &'static str,
 ) -> Group {
-    group(
-        base,
-        0,
-        Kind::Integer,
-        Causality::Parameter,
-        "",
-        start,
-        description,
-    )
-    .within(min, max)
+    int_param(base, start, description).within(min, max)
 }
 
 /// A Boolean parameter that starts false.
@@ -1031,10 +1014,20 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 /// Number of continuous states of the plant.
 pub const NX: usize = 13;
 
+/// Number of event indicators of the plant (see [`crate::model::plant::NZ`]).
+pub const NZ: usize = crate::model::plant::NZ;
+
 /// Whether `vr` is a derivative variable of `kind` (see [`crate::me::derivatives`]).
 pub fn is_derivative(kind: ModelKind, vr: u32) -> bool {
     let n = kind.table().vars.len();
     kind == ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX
+}
+
+/// Whether `vr` is a Model Exchange variable of `kind` beyond the table: a derivative
+/// or an event indicator (see [`crate::me::derivatives`], [`crate::me::indicators`]).
+pub fn is_me_variable(kind: ModelKind, vr: u32) -> bool {
+    let n = kind.table().vars.len();
+    kind == ModelKind::Plant && (vr as usize) >= n && (vr as usize) < n + NX + NZ
 }
 
 #[cfg(test)]

@@ -50,6 +50,7 @@ __all__ = [
     "ControllerSpec",
     "Criterion",
     "builtin_campaigns",
+    "campaign_file",
     "difference",
     "load",
     "parse",
@@ -73,6 +74,7 @@ _TOP = (
     "success",
     "report",
     "tune",
+    "ablation",
 )
 _DIST_FIELDS = {
     "uniform": ("distribution", "low", "high"),
@@ -436,6 +438,7 @@ def parse(doc: Mapping[str, Any], *, base: str | os.PathLike[str] | None = None)
         if req not in doc:
             raise CampaignError(f"missing field `{req}`", field=req)
     _table("tune", doc.get("tune", {}))  # the objective of `uamkit tune` (docs/tuning.md)
+    _table("ablation", doc.get("ablation", {}))  # `uamkit study ablation` (study.ablation)
     name = _one_line("name", doc["name"])
     description = doc.get("description", "")
     if not isinstance(description, str):
@@ -536,6 +539,17 @@ def builtin_campaigns() -> list[str]:
     return sorted(p.stem for p in _CAMPAIGNS.glob("*.toml"))
 
 
+def campaign_file(source: str | os.PathLike[str]) -> Path:
+    """The file of a campaign given by name or path: a shipped campaign's file for its
+    name (unless a file of that name is here), else the path itself (which may not
+    exist)."""
+    text = os.fspath(source)
+    path = Path(text)
+    if text in builtin_campaigns() and not path.is_file():
+        return _CAMPAIGNS / f"{text}.toml"
+    return path
+
+
 def load(source: str | os.PathLike[str] | Mapping[str, Any] | Campaign) -> Campaign:
     """A campaign: a shipped name, a TOML path, a dict or a :class:`Campaign`."""
     if isinstance(source, Campaign):
@@ -543,9 +557,7 @@ def load(source: str | os.PathLike[str] | Mapping[str, Any] | Campaign) -> Campa
     if isinstance(source, Mapping):
         return parse(source)
     text = os.fspath(source)
-    path = Path(text)
-    if text in builtin_campaigns() and not path.is_file():
-        path = _CAMPAIGNS / f"{text}.toml"
+    path = campaign_file(text)
     if not path.is_file():
         known = ", ".join(builtin_campaigns())
         raise CampaignError(
