@@ -385,19 +385,39 @@ fn sensor_message(core: &str) -> String {
         .replace("inner step", "internal step")
 }
 
-/// The loads of an RK4 stage: the built-in disturbance at the stage's time and state
-/// plus the inputs `F_ext`, `tau_ext` held over the step.
+/// The loads of an RK4 stage: the built-in disturbance (if any) at the stage's time and
+/// state plus the inputs `F_ext`, `tau_ext` held over the step.
 struct StageLoads<'a> {
-    disturbance: &'a Disturbance,
+    disturbance: Option<&'a Disturbance>,
     held: HeldLoads,
 }
 
 impl Loads for StageLoads<'_> {
     fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
-        (
-            self.disturbance.force(t, &x.v) + self.held.force,
-            self.disturbance.torque(t) + self.held.torque,
-        )
+        match self.disturbance {
+            None => (self.held.force, self.held.torque),
+            Some(d) => (
+                d.force(t, &x.v) + self.held.force,
+                d.torque(t) + self.held.torque,
+            ),
+        }
+    }
+}
+
+/// `<variable> = <value> (bound <bound>)` of a divergence error of the core (the
+/// variable as the FMU names it), None for another error.
+fn divergence(e: &Error) -> Option<String> {
+    match e {
+        Error::Divergence {
+            variable,
+            value,
+            bound,
+            ..
+        } => Some(format!(
+            "{} = {value:e} (bound {bound:e})",
+            fmu_state_name(variable)
+        )),
+        _ => None,
     }
 }
 
@@ -419,10 +439,26 @@ pub struct PlantRun {
     /// The last reading (the measured outputs): the sensors' at the last sub-step's end,
     /// or without sensors the true state and specific force there.
     reading: Reading,
+    /// Without sensors: the reading at the end of the last step not taken yet — its time
+    /// and the input and loads of its last sub-step. The true reading needs one more
+    /// plant derivative (the specific force), so it is taken only when a measured output
+    /// is read ([`PlantRun::settle_reading`]); the state has not moved since, so the
+    /// numbers are those of reading it at once.
+    pending: Option<(f64, Input, HeldLoads)>,
     /// Model Exchange: the index of the first event (of the stepper's) not yet handled
     /// in Event Mode.
     me_event: usize,
+    /// Model Exchange, rotor mode: the saturation of each rotor chosen at the last event
+    /// (-1 at `rotor_thrust_min`, +1 at `rotor_thrust_max`, 0 free). Between events the
+    /// thrust follows this mode, not the clamp, so that the derivative is smooth in
+    /// Continuous-Time Mode and the switch happens at the state event the indicators
+    /// locate. None (before the first event, and in Co-Simulation): the clamp.
+    me_saturation: Option<[i8; 4]>,
 }
+
+/// Number of event indicators of the plant: per rotor `rotor[i] - rotor_thrust_min` and
+/// `rotor_thrust_max - rotor[i]` (N), the saturation switches of the rotor mode.
+pub const NZ: usize = 8;
 
 /// Model Exchange: a time within this tolerance (relative, at least absolute for
 /// `|t| < 1` s) after an event is at the event (hosts compute event times in floating
@@ -534,21 +570,13 @@ impl PlantRun {
             .as_ref()
             .map(Disturbance::breakpoints)
             .unwrap_or_default();
-        let stepper = match Stepper::new(plant, state, events, 0.0, f64::INFINITY, bounds) {
-            Ok(s) => s,
-            Err(Error::Divergence {
-                variable,
-                value,
-                bound,
-                ..
-            }) => {
-                let name = fmu_state_name(&variable);
-                return Err(format!(
-                    "the initial state is outside the divergence bounds: {name} = {value:e} (bound {bound:e})"
-                ));
-            }
-            Err(e) => return Err(e.to_string()),
-        };
+        let stepper =
+            Stepper::new(plant, state, events, 0.0, f64::INFINITY, bounds).map_err(|e| {
+                match divergence(&e) {
+                    Some(d) => format!("the initial state is outside the divergence bounds: {d}"),
+                    None => e.to_string(),
+                }
+            })?;
         let sensors = match sensor_spec(values) {
             Some(spec) => Some(
                 Sensors::new(&spec, h, start, val(l.gravity))
@@ -571,6 +599,8 @@ impl PlantRun {
                 accel: Vec3::zeros(),
             },
             me_event: 0,
+            me_saturation: None,
+            pending: None,
         };
         run.me_sync(start);
         let held = HeldLoads {
@@ -596,18 +626,12 @@ impl PlantRun {
 
     /// The reading at the tick `t` (s) of the current state, with the input `u` held over
     /// the sub-step that ends at `t` and the loads at `t` (the native loop's rule).
-    fn sense(&mut self, t: f64, u: &Input, mut held: HeldLoads) -> Result<(), Error> {
-        let xdd = match &self.disturbance {
-            None => self.stepper.acceleration(t, u, &mut held)?,
-            Some(d) => self.stepper.acceleration(
-                t,
-                u,
-                &mut StageLoads {
-                    disturbance: d,
-                    held,
-                },
-            )?,
+    fn sense(&mut self, t: f64, u: &Input, held: HeldLoads) -> Result<(), Error> {
+        let mut loads = StageLoads {
+            disturbance: self.disturbance.as_ref(),
+            held,
         };
+        let xdd = self.stepper.acceleration(t, u, &mut loads)?;
         let s = *self.stepper.state();
         self.reading = match self.sensors.as_mut() {
             Some(se) => se.measure(t, &s, &xdd)?,
@@ -633,8 +657,42 @@ impl PlantRun {
         self.h
     }
 
-    /// Writes the outputs for time `t` into `values`.
+    /// Takes the pending reading (sensing off: the truth at the end of the last step).
+    /// Infallible: without sensors the reading is the plant derivative, which never
+    /// fails.
+    pub fn settle_reading(&mut self) {
+        if let Some((t, u, held)) = self.pending.take() {
+            let r = self.sense(t, &u, held);
+            debug_assert!(r.is_ok(), "the true reading cannot fail: {r:?}");
+        }
+    }
+
+    /// Whether `vr` is a measured output (`X_m`, `V_m`, `q_m`, `omega_m`, `acc_m`: the
+    /// reading).
+    pub fn is_measured(&self, vr: u32) -> bool {
+        let l = self.lay;
+        let vr = vr as usize;
+        [
+            (l.x_m, 3),
+            (l.v_m, 3),
+            (l.q_m, 4),
+            (l.omega_m, 3),
+            (l.acc_m, 3),
+        ]
+        .iter()
+        .any(|(at, n)| (*at..at + n).contains(&vr))
+    }
+
+    /// Writes the outputs for time `t` into `values` (the reading taken first).
     pub fn write_outputs(&mut self, t: f64, values: &mut [f64]) {
+        self.settle_reading();
+        self.write_true_outputs(t, values);
+        self.write_reading(values);
+    }
+
+    /// Writes the outputs of the true state for time `t` into `values` (`X`, `V`, `q`,
+    /// `euler`, `omega`, `cog`, `mass`).
+    pub fn write_true_outputs(&mut self, t: f64, values: &mut [f64]) {
         let l = self.lay;
         let s = *self.stepper.state();
         put3(values, l.x, &s.x);
@@ -648,6 +706,11 @@ impl PlantRun {
         let mp = plant.mass_properties(t, held);
         put3(values, l.cog, &mp.cog);
         values[l.mass] = mp.mass;
+    }
+
+    /// Writes the measured outputs of the last reading into `values`.
+    fn write_reading(&self, values: &mut [f64]) {
+        let l = self.lay;
         let m = &self.reading.measured;
         put3(values, l.x_m, &m.x);
         put3(values, l.v_m, &m.v);
@@ -681,7 +744,13 @@ impl PlantRun {
                 check("rotor", l.rotor, 4)?;
                 let mut t = [0.0; 4];
                 for i in 0..4 {
-                    t[i] = values[l.rotor + i].clamp(*lo, *hi);
+                    let r = values[l.rotor + i];
+                    t[i] = match self.me_saturation.map(|m| m[i]) {
+                        None => r.clamp(*lo, *hi),
+                        Some(-1) => *lo,
+                        Some(1) => *hi,
+                        Some(_) => r,
+                    };
                 }
                 mixer.wrench_of(&t)
             }
@@ -710,7 +779,7 @@ impl PlantRun {
     /// the state is the last good one, the reading the one there, and `Stop::t_ok` its
     /// time.
     pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
-        let (u, mut loads) = self
+        let (u, loads) = self
             .input(values)
             .map_err(|reason| Stop { t_ok: t0, reason })?;
         let grid = SubSteps::new(t0, t0 + step, self.h);
@@ -732,53 +801,35 @@ impl PlantRun {
         }
         for j in 0..grid.count() {
             let (t, next) = self.stepper.substep(&grid, j);
-            let stepped = match &self.disturbance {
-                None => self.stepper.step(t, next, &u, &mut loads),
-                Some(d) => self.stepper.step(
-                    t,
-                    next,
-                    &u,
-                    &mut StageLoads {
-                        disturbance: d,
-                        held: loads,
-                    },
-                ),
+            let mut stage = StageLoads {
+                disturbance: self.disturbance.as_ref(),
+                held: loads,
             };
+            let stepped = self.stepper.step(t, next, &u, &mut stage);
             if stepped.is_err() && self.sensors.is_none() && j > 0 {
                 // Without sensors the reading is the truth at the state kept (`t`, the
-                // end of the last good sub-step, with its input); should that fail too,
-                // the reading of the last communication point stays.
-                let _ = self.sense(t, &u, loads);
+                // end of the last good sub-step, with its input); the plant derivative
+                // behind it cannot fail. (At j = 0 the state kept is the communication
+                // point's and so is the pending reading.)
+                self.pending = Some((t, u, loads));
             }
-            match stepped {
-                Ok(()) => {}
-                Err(Error::Divergence {
-                    variable,
-                    value,
-                    bound,
-                    ..
-                }) => {
-                    let name = fmu_state_name(&variable);
-                    return Err(Stop {
-                        t_ok: t,
-                        reason: format!(
-                            "the state diverged in the sub-step from t = {t} s to {next} s: \
-                             {name} = {value:e} (bound {bound:e}); stopped at t = {t} s"
-                        ),
-                    });
-                }
-                Err(e) => {
-                    return Err(Stop {
-                        t_ok: t,
-                        reason: format!("the plant step from t = {t} s failed: {e}"),
-                    })
-                }
+            if let Err(e) = stepped {
+                let reason = match divergence(&e) {
+                    Some(d) => format!(
+                        "the state diverged in the sub-step from t = {t} s to {next} s: {d}; \
+                         stopped at t = {t} s"
+                    ),
+                    None => format!("the plant step from t = {t} s failed: {e}"),
+                };
+                return Err(Stop { t_ok: t, reason });
             }
-            if self.sensors.is_some() || j + 1 == grid.count() {
+            if self.sensors.is_some() {
                 self.sense(next, &u, loads).map_err(|e| Stop {
                     t_ok: next,
                     reason: format!("the sensor reading at t = {next} s failed: {e}"),
                 })?;
+            } else if j + 1 == grid.count() {
+                self.pending = Some((next, u, loads));
             }
         }
         Ok(())
@@ -827,10 +878,11 @@ impl PlantRun {
         let t = te;
         let (u, held) = self.input(values)?;
         let s = *self.stepper.state();
-        let (f_ext, tau_ext) = match &self.disturbance {
-            None => (held.force, held.torque),
-            Some(d) => (d.force(te, &s.v) + held.force, d.torque(te) + held.torque),
-        };
+        let (f_ext, tau_ext) = StageLoads {
+            disturbance: self.disturbance.as_ref(),
+            held,
+        }
+        .loads(te, &s);
         let d = self
             .stepper
             .plant_mut()
@@ -852,17 +904,58 @@ impl PlantRun {
         Ok(())
     }
 
-    /// Model Exchange, Event Mode at the host's time `t` (s): every event at or before
-    /// `t` (within [`ME_EVENT_TOL`]) is handled from now on; returns the next time event
-    /// (the payload grasp, a disturbance step or sample knot: the events the
-    /// Co-Simulation grid splits at), None when there is none.
-    pub fn me_event_update(&mut self, t: f64) -> Option<f64> {
+    /// Model Exchange, Event Mode at the host's time `t` (s) with the inputs in `values`:
+    /// every time event at or before `t` (within [`ME_EVENT_TOL`]) is handled from now
+    /// on, and the rotor saturation is chosen anew from the inputs (the state events of
+    /// [`PlantRun::me_indicators`]); returns the next time event (the payload grasp, a
+    /// disturbance step or sample knot: the events the Co-Simulation grid splits at),
+    /// None when there is none.
+    pub fn me_event_update(&mut self, t: f64, values: &[f64]) -> Option<f64> {
         let times = self.stepper.events().times();
         let tol = ME_EVENT_TOL * t.abs().max(1.0);
         while times.get(self.me_event).is_some_and(|e| *e <= t + tol) {
             self.me_event += 1;
         }
-        times.get(self.me_event).copied()
+        let next = times.get(self.me_event).copied();
+        self.me_choose_saturation(values);
+        next
+    }
+
+    /// Model Exchange: the rotor saturation the rotor inputs in `values` select (at an
+    /// event; for a restored FMU state of a Model Exchange instance).
+    pub fn me_choose_saturation(&mut self, values: &[f64]) {
+        if let Some((_, lo, hi)) = &self.rotors {
+            let r = &values[self.lay.rotor..self.lay.rotor + 4];
+            self.me_saturation = Some(std::array::from_fn(|i| {
+                if r[i] < *lo {
+                    -1
+                } else if r[i] > *hi {
+                    1
+                } else {
+                    0
+                }
+            }));
+        }
+    }
+
+    /// Model Exchange: the [`NZ`] event indicators for the inputs in `values`: per rotor
+    /// `rotor[i] - rotor_thrust_min` and `rotor_thrust_max - rotor[i]` (N; a sign change
+    /// is a saturation switch). With ideal actuators (`actuators = ideal`) the model
+    /// never switches: all 1.
+    pub fn me_indicators(&self, values: &[f64]) -> Result<[f64; NZ], String> {
+        let Some((_, lo, hi)) = &self.rotors else {
+            return Ok([1.0; NZ]);
+        };
+        let mut z = [0.0; NZ];
+        for i in 0..4 {
+            let r = values[self.lay.rotor + i];
+            if !r.is_finite() {
+                return Err(format!("input `rotor[{}]` is not finite ({r})", i + 1));
+            }
+            z[2 * i] = r - lo;
+            z[2 * i + 1] = hi - r;
+        }
+        Ok(z)
     }
 
     /// Model Exchange: forgets which events were handled and handles those strictly
@@ -898,6 +991,7 @@ impl PlantRun {
     /// in `values` (of a saved state), so that the outputs after an early stop in the next step's first
     /// sub-step are the saved ones.
     pub fn set_reading(&mut self, t: f64, values: &[f64]) {
+        self.pending = None;
         let l = self.lay;
         let q = &values[l.q_m..l.q_m + 4];
         let s = State {
