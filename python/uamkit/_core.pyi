@@ -121,10 +121,21 @@ class Plant:
         f_ext: _Vec | None = None,
         tau_ext: _Vec | None = None,
         attitude: _Vec | None = None,
+        tau_joint: _Vec | None = None,
     ) -> _F: ...
-    def derivative(self, u: _Vec, f_ext: _Vec | None = None, tau_ext: _Vec | None = None) -> _F: ...
+    def derivative(
+        self,
+        u: _Vec,
+        f_ext: _Vec | None = None,
+        tau_ext: _Vec | None = None,
+        tau_joint: _Vec | None = None,
+    ) -> _F: ...
     @property
     def state(self) -> _F: ...
+    @property
+    def joints(self) -> int: ...
+    def joint_torques(self) -> tuple[_F, _F]: ...
+    def mass_matrix(self) -> _F: ...
     @property
     def t(self) -> float: ...
     @property
@@ -171,6 +182,7 @@ def simulate(
     record_inputs: bool = False,
     reference: Callable[[float], RefPoint] | None = None,
     disturbance: Callable[[float, _F], tuple[_Vec, _Vec]] | None = None,
+    arm_controller: Any = None,
 ) -> dict[str, Any]: ...
 def run_batch(
     scenarios: Sequence[Scenario],

@@ -126,6 +126,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "waypoints-grasp",
         include_str!("../../scenarios/waypoints-grasp.toml"),
     ),
+    (
+        "paper-attitude-s1-actuated",
+        include_str!("../../scenarios/paper-attitude-s1-actuated.toml"),
+    ),
+    (
+        "hover-reach",
+        include_str!("../../scenarios/hover-reach.toml"),
+    ),
 ];
 
 impl Scenario {
@@ -190,6 +198,9 @@ impl Scenario {
         self.rates.validate(Some(self.duration))?;
         self.plant.validate("plant")?;
         self.arm.validate("arm")?;
+        if self.arm.actuation == crate::arm::Actuation::Torque {
+            crate::plant::floating::check_plant_for_torque(&self.plant)?;
+        }
         if !(self.payload.mass.is_finite() && self.payload.mass >= 0.0) {
             return Err(Error::invalid(
                 "payload.mass",
