@@ -89,6 +89,25 @@ def test_the_naming_rule_lists_the_new_metrics() -> None:
     assert all(math.isnan(metrics.summary_row(old)[c]) for c in NEW_COLUMNS)
 
 
+JOINT_METRICS = ("joint_rmse", "joint_torque_peak", "joint_saturation_fraction")
+
+
+def test_the_joint_metrics_are_the_actuated_arms_and_nan_without_one() -> None:
+    # SPEC §11: a torque-actuated arm's summary carries them (from the core's summary).
+    s = uamkit.simulate("hover-reach", duration=2.0).summary()
+    assert set(JOINT_METRICS) <= set(s)
+    assert 0.0 < s["joint_rmse"] < 0.1
+    assert s["joint_torque_peak"] == 4.1  # the default servo's limit: it saturates
+    assert 0.0 < s["joint_saturation_fraction"] < 1.0
+    row = metrics.summary_row(s)
+    assert row["joint_torque_peak"] == 4.1
+    assert metrics.metric_unit("joint_rmse") == "rad"
+    # A prescribed arm: None in the summary, NaN in a table.
+    p = uamkit.simulate("hover", duration=0.2).summary()
+    assert all(p[name] is None for name in JOINT_METRICS)
+    assert all(math.isnan(metrics.summary_row(p)[name]) for name in JOINT_METRICS)
+
+
 def test_campaign_rows_and_sweeps_carry_the_new_columns(tmp_path: Path) -> None:
     doc = {
         "name": "chatter-small",

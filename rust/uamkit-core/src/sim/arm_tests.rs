@@ -205,3 +205,33 @@ fn the_shipped_actuated_scenarios_run_and_hover_reach_saturates() {
     assert!(s.joint_rmse.unwrap() < 0.01, "{s:?}");
     assert_eq!(s.joint_saturation_fraction, Some(0.0));
 }
+
+#[test]
+fn a_joint_beyond_its_soft_limit_is_pushed_back_and_logged() {
+    // Joint 2 asked for 0.4 rad with a stop at 0.2 rad: it rests against the stop.
+    let sc = actuated(
+        "hover",
+        &[
+            ("duration", "2.0"),
+            ("arm.joints.angles", "[0.0, 0.4, 0.0]"),
+            (
+                "arm.drive.limits",
+                "[[-3.0, 3.0], [-0.2, 0.2], [-3.0, 3.0]]",
+            ),
+            ("arm.drive.limit_stiffness", "200.0"),
+        ],
+    );
+    let log = simulate(&sc).unwrap();
+    let last = log.len() - 1;
+    let th = log.theta[3 * last + 1];
+    assert!(th > 0.2 && th < 0.3, "{th}");
+    assert_eq!(log.joint_limit[3 * last + 1], 1.0);
+    assert_eq!(log.joint_limit[3 * last], 0.0);
+    // Without the stop it reaches its reference.
+    let free = simulate(
+        &sc.with_override("arm.drive.limit_stiffness", "0.0")
+            .unwrap(),
+    )
+    .unwrap();
+    assert!((free.theta[3 * last + 1] - 0.4).abs() < 0.01);
+}

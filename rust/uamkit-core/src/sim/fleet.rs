@@ -1196,5 +1196,14 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("num_envs"), "{e}");
+        // A torque-actuated arm has no action here yet: refused, naming the field.
+        let sc = Scenario::builtin("hover-reach").unwrap();
+        let e = Fleet::new(&sc, spec(ActionKind::Wrench), 1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("arm.actuation") && e.contains("vector environment"),
+            "{e}"
+        );
     }
 }
