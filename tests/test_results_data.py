@@ -26,10 +26,10 @@ def result() -> uamkit.Result:
     return uamkit.simulate("paper-attitude-s1", duration=0.5)
 
 
-def expected_header() -> list[str]:
+def expected_header(joints: int = 0) -> list[str]:
     header: list[str] = []
     for c in uamkit.columns():
-        header.extend(c["components"])
+        header.extend(c["components"][:joints] if c["per_joint"] else c["components"])
     return header
 
 
@@ -45,7 +45,16 @@ def test_component_names_follow_the_column_table() -> None:
         "euler_ref_psi",
     ]
     for name, c in cols.items():
-        assert len(c["components"]) == c["width"], name
+        if c["per_joint"]:  # one component per joint, up to 8; width 0
+            assert c["width"] == 0, name
+            assert c["components"] == [f"{name}_{j}" for j in range(1, 9)], name
+        else:
+            assert len(c["components"]) == c["width"], name
+    assert uamkit.component_names("tau_joint", 3) == ["tau_joint_1", "tau_joint_2", "tau_joint_3"]
+    assert uamkit.component_names("theta", 0) == []
+    assert uamkit.component_names("x", 3) == ["x_x", "x_y", "x_z"]  # not per joint
+    with pytest.raises(ValueError, match=r"^joints: 9 \(expected 0 to 8\)$"):
+        uamkit.component_names("theta", 9)
     assert (cols["omega"]["unit"], cols["omega"]["frame"]) == ("rad/s", "B")
     assert "[w, x, y, z]" in cols["q"]["doc"]
     with pytest.raises(ValueError, match="unknown column 'nope'.*euler"):
@@ -175,7 +184,10 @@ def results_table() -> str:
         "|---|---|---|---|---|---|",
     ]
     for c in uamkit.columns():
-        comps = ", ".join(f"`{n}`" for n in c["components"])
+        if c["per_joint"]:
+            comps = f"`{c['name']}_1`…`{c['name']}_n` (n joints; none when prescribed)"
+        else:
+            comps = ", ".join(f"`{n}`" for n in c["components"])
         fmu = FMU_NAMES.get(c["name"])
         if fmu is None:
             fmu_cell = "—"
@@ -187,6 +199,46 @@ def results_table() -> str:
             f"| `{c['name']}` | {comps} | {c['unit']} | {c['frame']} | {fmu_cell} | {c['doc']} |"
         )
     return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def actuated() -> uamkit.Result:
+    return uamkit.simulate("hover-reach", duration=0.5)
+
+
+def test_an_actuated_log_carries_one_column_per_joint(
+    actuated: uamkit.Result, result: uamkit.Result, tmp_path: Path
+) -> None:
+    assert (actuated.joints, result.joints) == (3, 0)
+    assert actuated.tau_joint.shape == (len(actuated), 3)
+    assert result.theta.shape == (len(result), 0)
+    path = actuated.to_csv(tmp_path / "log.csv")
+    with path.open(encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == expected_header(3)
+    assert rows[0][-3:] == ["joint_limit_1", "joint_limit_2", "joint_limit_3"]
+    k = rows[0].index("tau_joint_2")
+    np.testing.assert_array_equal([float(r[k]) for r in rows[1:]], actuated.tau_joint[:, 1])
+    # The drive clamps the command: the applied torque never exceeds it in magnitude.
+    assert np.all(np.abs(actuated.tau_joint) <= np.abs(actuated.tau_joint_cmd))
+    units = actuated.units()
+    assert (units["theta_dot_3"]["unit"], units["theta_dot_3"]["column"]) == ("rad/s", "theta_dot")
+    assert "theta_1" not in result.units()
+    table = pq.read_table(actuated.to_parquet(tmp_path / "log.parquet"))
+    assert table.column_names == expected_header(3)
+    np.testing.assert_array_equal(table.column("theta_ref_1").to_numpy(), actuated.theta_ref[:, 0])
+
+
+def test_a_run_folder_of_an_actuated_run_loads_back(tmp_path: Path) -> None:
+    from uamkit.animate import load_run
+
+    code = cli.main(["run", "hover-reach", "--set", "duration=0.3", "--out", str(tmp_path / "r")])
+    assert code == 0
+    back = load_run(tmp_path / "r")
+    again = uamkit.simulate("hover-reach", duration=0.3)
+    assert back.joints == 3
+    for name in ("theta", "tau_joint_cmd", "joint_saturated"):
+        np.testing.assert_allclose(getattr(back, name), getattr(again, name), rtol=1e-12)
 
 
 def test_docs_results_table_is_in_sync() -> None:

@@ -61,6 +61,7 @@ from uamkit.geometry import (
 )
 from uamkit.output import atomic_path
 from uamkit.plots import controller_label, quat_to_rot
+from uamkit.result import is_per_joint
 
 if TYPE_CHECKING:
     from matplotlib.lines import Line2D
@@ -263,13 +264,21 @@ def load_run(run_dir: str | os.PathLike[str]) -> uamkit.Result:
         )
     index = {name: i for i, name in enumerate(header)}
     data: dict[str, Any] = {}
+    # The joint count of a torque-actuated arm: the theta_j columns present (0: prescribed).
+    joints = sum(n in index for n in uamkit.component_names("theta"))
     for name in uamkit.Result.COLUMNS:
-        names = uamkit.component_names(name)  # the CSV's header: t, x_x, …, q_w, …
+        # the CSV's header: t, x_x, …, q_w, …, theta_1, …
+        names = uamkit.component_names(name, joints)
         missing = [n for n in names if n not in index]
         if missing:
             raise AnimationError(f"'{log}': column '{missing[0]}' missing")
         cols = [index[n] for n in names]
-        data[name] = np.ascontiguousarray(table[:, cols[0]] if len(cols) == 1 else table[:, cols])
+        if is_per_joint(name):
+            data[name] = np.ascontiguousarray(table[:, cols].reshape(len(table), joints))
+        else:
+            data[name] = np.ascontiguousarray(
+                table[:, cols[0]] if len(cols) == 1 else table[:, cols]
+            )
     summary_path = folder / "summary.json"
     doc: dict[str, Any] = {}
     if summary_path.is_file():

@@ -24,22 +24,38 @@ FloatArray = NDArray[np.float64]
 def columns() -> list[dict[str, Any]]:
     """The logged columns, from the core's one table (``uamkit_core::sim::COLUMNS``): a
     dict per column with ``name``, ``width``, ``unit`` (SI), ``frame`` (``W``, ``B``,
-    ``B→W`` or ``-``), ``doc`` and ``components`` (see :func:`component_names`)."""
+    ``B→W`` or ``-``), ``doc``, ``components`` (see :func:`component_names`) and
+    ``per_joint``: a column of the torque-actuated arm (SPEC §11) with one component per
+    joint (``width`` 0; a log of ``n`` joints has the first ``n`` components, a
+    prescribed arm none)."""
     return [dict(c) for c in _core.columns()]
 
 
 _COMPONENTS: dict[str, list[str]] = {c["name"]: list(c["components"]) for c in _core.columns()}
+_PER_JOINT: frozenset[str] = frozenset(c["name"] for c in _core.columns() if c["per_joint"])
 
 
-def component_names(column: str) -> list[str]:
+def component_names(column: str, joints: int | None = None) -> list[str]:
     """The one naming of a column's components, in CSV and Parquet files, sweep tables and
     the CLI: the name itself for a scalar (``t``), else ``{column}_{axis}``: ``x_x, x_y,
     x_z`` for vectors, ``q_w, q_x, q_y, q_z`` for the quaternion (scalar first, body to
-    world) and ``euler_phi, euler_theta, euler_psi`` for ZYX Euler angles."""
+    world) and ``euler_phi, euler_theta, euler_psi`` for ZYX Euler angles; a per-joint
+    column (``theta``, ``tau_joint``, …) ``{column}_{j}`` for joints ``j = 1 … joints``
+    (every possible joint when ``joints`` is None; none for a prescribed arm)."""
     try:
-        return list(_COMPONENTS[column])
+        names = list(_COMPONENTS[column])
     except KeyError:
         raise ValueError(f"unknown column {column!r} (known: {', '.join(_COMPONENTS)})") from None
+    if column in _PER_JOINT and joints is not None:
+        if not 0 <= joints <= len(names):
+            raise ValueError(f"joints: {joints} (expected 0 to {len(names)})")
+        return names[:joints]
+    return names
+
+
+def is_per_joint(column: str) -> bool:
+    """Whether ``column`` is a per-joint column of the torque-actuated arm (SPEC §11)."""
+    return column in _PER_JOINT
 
 
 class Result:
@@ -55,34 +71,16 @@ class Result:
     truth without ``[sensors]``): ``x_m`` (m, world), ``v_m`` (m/s, world), ``q_m``,
     ``euler_m`` (rad), ``omega_m`` (rad/s, body) and the accelerometer's specific force
     ``acc_m`` (m/s², body). With ``record_inputs=True`` also ``inner_t`` and
-    ``inner_input`` (m, 4) ``[f, tau_x, tau_y, tau_z]`` at the inner rate.
+    ``inner_input`` (m, 4) ``[f, tau_x, tau_y, tau_z]`` at the inner rate. With a
+    torque-actuated arm (SPEC §11) the per-joint columns (rows, ``n``): ``theta``,
+    ``theta_dot``, ``theta_ref`` (rad, rad/s), what the arm controller saw ``theta_m``,
+    ``theta_dot_m``, the torques ``tau_joint_cmd`` and ``tau_joint`` (N·m), and the flags
+    ``joint_saturated`` and ``joint_limit`` (1 or 0); with a prescribed arm they have no
+    component (``n = 0``, :attr:`joints`).
     """
 
-    COLUMNS = (
-        "t",
-        "x",
-        "x_ref",
-        "v",
-        "v_ref",
-        "q",
-        "euler",
-        "euler_ref",
-        "omega",
-        "thrust",
-        "torque",
-        "f_ext",
-        "tau_ext",
-        "f_hat",
-        "delta_hat",
-        "cog",
-        "mass",
-        "x_m",
-        "v_m",
-        "q_m",
-        "euler_m",
-        "omega_m",
-        "acc_m",
-    )
+    #: Every logged column, in log order (the core's one table).
+    COLUMNS: tuple[str, ...] = tuple(c["name"] for c in _core.columns())
 
     t: FloatArray
     x: FloatArray
@@ -107,6 +105,15 @@ class Result:
     euler_m: FloatArray
     omega_m: FloatArray
     acc_m: FloatArray
+    theta: FloatArray
+    theta_dot: FloatArray
+    theta_ref: FloatArray
+    theta_m: FloatArray
+    theta_dot_m: FloatArray
+    tau_joint_cmd: FloatArray
+    tau_joint: FloatArray
+    joint_saturated: FloatArray
+    joint_limit: FloatArray
     inner_t: FloatArray
     inner_input: FloatArray
     inner_saturated: FloatArray
@@ -120,6 +127,11 @@ class Result:
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+    @property
+    def joints(self) -> int:
+        """Number of actuated joints in the per-joint columns (0 for a prescribed arm)."""
+        return int(np.shape(self.theta)[1]) if np.ndim(self.theta) == 2 else 0
 
     def __repr__(self) -> str:
         return (
@@ -145,7 +157,7 @@ class Result:
         cols: list[FloatArray] = []
         for name in self.COLUMNS:
             col = np.asarray(getattr(self, name), dtype=np.float64)
-            header.extend(component_names(name))
+            header.extend(component_names(name, self.joints))
             cols.append(col[:, None] if col.ndim == 1 else col)
         return header, np.hstack(cols)
 
@@ -164,7 +176,7 @@ class Result:
         column), from the core's column table."""
         out: dict[str, dict[str, str]] = {}
         for c in _core.columns():
-            for comp in c["components"]:
+            for comp in component_names(c["name"], self.joints):
                 out[comp] = {
                     "unit": c["unit"],
                     "frame": c["frame"],

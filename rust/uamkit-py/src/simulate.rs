@@ -35,6 +35,14 @@ pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py,
             d.set_item(name, arr.reshape([rows, width])?)?;
         }
     }
+    // A prescribed arm logs no per-joint column: each is there with no component
+    // (`rows × 0`), so every log has every column of the table.
+    for c in sim::COLUMNS.iter().filter(|c| c.per_joint) {
+        if !d.contains(c.name)? {
+            let empty = numpy::PyArray2::<f64>::zeros(py, [n, 0], false);
+            d.set_item(c.name, empty)?;
+        }
+    }
     d.set_item("summary", summary_dict(py, &summary)?)?;
     d.set_item("rows", n)?;
     Ok(d)
@@ -364,13 +372,14 @@ pub(crate) fn run_batch<'py>(
 /// order: dicts of `name`, `width`, `unit` (SI), `frame` (`W`, `B`, `B→W` or `-`), `doc`
 /// and `components`, the names of the components in files and tables: `[name]` for a
 /// scalar, `x_x, x_y, x_z` for a vector, `q_w, q_x, q_y, q_z` for the scalar-first
-/// quaternion, `euler_phi, euler_theta, euler_psi` for ZYX Euler angles.
+/// quaternion, `euler_phi, euler_theta, euler_psi` for ZYX Euler angles; and `per_joint`:
+/// a column of the torque-actuated arm (SPEC §11) with one component per joint (`width`
+/// 0, `components` those of every possible joint, `theta_1` … `theta_8`; a log of `n`
+/// joints has the first `n`, a prescribed arm none).
 #[pyfunction]
 pub(crate) fn columns(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
-    // The per-joint columns of a torque-actuated arm (SPEC §11, `Column::per_joint`) have
-    // a run-dependent width; they are not in this fixed list.
-    for c in sim::COLUMNS.iter().filter(|c| !c.per_joint) {
+    for c in sim::COLUMNS {
         let d = PyDict::new(py);
         d.set_item("name", c.name)?;
         d.set_item("width", c.width)?;
@@ -378,6 +387,7 @@ pub(crate) fn columns(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
         d.set_item("frame", c.frame)?;
         d.set_item("doc", c.doc)?;
         d.set_item("components", c.component_names())?;
+        d.set_item("per_joint", c.per_joint)?;
         out.append(d)?;
     }
     Ok(out)
