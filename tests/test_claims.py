@@ -31,7 +31,7 @@ def test_each_variant_changes_exactly_its_field() -> None:
         "initial-error-low": (("initial", "position"), [0.0, 0.0, 0.1]),
         "initial-error-high": (("initial", "position"), [0.0, 0.0, -0.1]),
     }
-    assert {v.key for v in claims.VARIANTS} == set(want) | {"spec"}
+    assert {v.key for v in claims.VARIANTS} == set(want) | {"spec", "actuated-arm"}
     for key, ((table, name), value) in want.items():
         got = claims.variant_scenario(_variant(key), "paper-attitude-s1", "baseline").to_dict()
         assert got["controller"]["type"] == "baseline"
@@ -86,7 +86,8 @@ def test_cli_prints_in_how_many_variants_each_claim_holds() -> None:
 def test_document_margins_and_verdicts_from_given_numbers() -> None:
     doc = _synthetic()
     (table,) = doc["tables"]
-    assert (table["holds_in"], table["of"]) == (len(claims.VARIANTS) - 2, len(claims.VARIANTS))
+    # every variant but the actuated arm's, which applies to paper-attitude-s1 only
+    assert (table["holds_in"], table["of"]) == (len(claims.VARIANTS) - 3, len(claims.VARIANTS) - 1)
     rows = {r["variant"]: r for r in table["variants"]}
     assert rows["spec"]["margin"] == pytest.approx([0.5, 0.1, 0.75])
     assert (rows["spec"]["holds"], rows["spec"]["failing_axes"]) == (True, [])
@@ -103,12 +104,15 @@ def test_document_margins_and_verdicts_from_given_numbers() -> None:
 
 
 KEYS = [v.key for v in claims.VARIANTS]
+#: The variants of an experiment other than paper-attitude-s1 (all but the actuated arm).
+EVERY = [k for k in KEYS if k != "actuated-arm"]
 
 
 def test_variants_are_specs_first_then_the_seven_variations() -> None:
     assert KEYS == [
         "spec",
         "exact-plant",
+        "actuated-arm",
         "tau-d-half",
         "tau-d-double",
         "inner-step-half",
@@ -181,16 +185,18 @@ def test_run_variants_runs_what_is_not_given_in_chunks(monkeypatch: pytest.Monke
         tick=ticks.append,
         skip={("paper-attitude-s1", "proposed"): SpecRun()},  # type: ignore[dict-item]
     )
-    # 8 variants x 2 experiments x 2 controllers, one of them given
-    assert len(out) == 32 and sum(len(c[0]) for c in calls) == 31
-    assert [len(c[0]) for c in calls] == [4] * 7 + [3]  # 4 per worker
-    assert ticks == [4] * 7 + [3]
+    # 9 variants x s1 + 8 x paper-position (the actuated arm: s1 only), x 2 controllers,
+    # one of them given
+    assert len(out) == 34 and sum(len(c[0]) for c in calls) == 33
+    assert [len(c[0]) for c in calls] == [4] * 8 + [1]  # 4 per worker
+    assert ticks == [4] * 8 + [1]
     assert {c[1:] for c in calls} == {(1, True, True)}
     assert set(out) == {
         (v, s, c)
         for v in KEYS
         for s in ("paper-attitude-s1", "paper-position")
         for c in ("proposed", "baseline")
+        if v != "actuated-arm" or s == "paper-attitude-s1"
     }
     assert out[("spec", "paper-attitude-s1", "proposed")] == {"rmse": [7.0, 8.0, 9.0]}
     assert out[("spec", "paper-attitude-s1", "baseline")] == {"rmse": [0.05, 1.0, 2.0]}
@@ -216,8 +222,8 @@ def test_run_variants_runs_what_is_not_given_in_chunks(monkeypatch: pytest.Monke
 
 def test_run_variants_equal_the_variant_scenarios_run_one_by_one() -> None:
     out = claims.run_variants([("hover", "position")], ["proposed"], workers=1)
-    assert list(out) == [(k, "hover", "proposed") for k in KEYS]
-    for v in claims.VARIANTS:
+    assert list(out) == [(k, "hover", "proposed") for k in EVERY]
+    for v in (v for v in claims.VARIANTS if v.key in EVERY):
         want = uamkit.simulate(claims.variant_scenario(v, "hover", "proposed")).rmse()["position"]
         assert out[(v.key, "hover", "proposed")] == {"rmse": [float(x) for x in want]}
 
@@ -274,14 +280,16 @@ def test_robustness_document() -> None:
         "why": "SPEC §3b instead of the paper's model §3a",
         "overrides": {"plant.thrust_line": "at-body-origin"},
         "initial_error": 1.0,
+        "scenarios": {},
     }
+    assert doc["variants"][2]["scenarios"] == {"paper-attitude-s1": "paper-attitude-s1-actuated"}
     assert [v["key"] for v in doc["variants"]] == KEYS
     assert doc["variants"][-1]["initial_error"] == 1.2 and doc["variants"][-1]["overrides"] == {}
     (t,) = doc["tables"]
     assert (t["table"], t["scenario"], t["axes"], t["of"]) == (9, "s", ["a", "b"], 8)
     assert t["holds_in"] == 6  # not exact-plant (a fails), not advance-first (p diverged)
     rows = {r["variant"]: r for r in t["variants"]}
-    assert list(rows) == KEYS
+    assert list(rows) == EVERY  # the actuated arm's variant is not for "s"
     assert rows["spec"] == {
         "variant": "spec",
         "label": "SPEC (as reproduced)",
@@ -326,11 +334,13 @@ def test_robustness_section_text() -> None:
         'axis" fails. Baseline = our reconstruction of [23] (SPEC §5b).',
         "",
     ]
-    assert lines[4:14] == [
+    assert lines[4:15] == [
         "| variant | what changes |",
         "|---|---|",
         "| SPEC (as reproduced) | the scenario as SPEC §4/§6 defines it |",
         "| exact plant (thrust at O) | SPEC §3b instead of the paper's model §3a |",
+        "| actuated arm (default servos) | s1 only: `paper-attitude-s1-actuated`, the joints "
+        "driven by the default servos (joint-PD, τ_max 4.1 N·m; SPEC §11), thrust at O |",
         "| τ_d × 0.5 | τ_d = 0.025 s |",
         "| τ_d × 2 | τ_d = 0.1 s |",
         "| inner step halved | attitude loop and plant at 2 kHz |",
@@ -338,7 +348,7 @@ def test_robustness_section_text() -> None:
         "| initial error × 0.8 | start 20 % closer to X_d(0) |",
         "| initial error × 1.2 | start 20 % farther from X_d(0) |",
     ]
-    assert lines[14:] == [
+    assert lines[15:] == [
         "",
         "### Table 9 (`s`): the claim holds in 6 of 8 variants",
         "",
@@ -373,3 +383,45 @@ def test_robustness_section_text() -> None:
         "### Table 3 (`s`): the claim holds in 8 of 8 variants",
     ]
     assert lines[-3:] == ["", "Smallest margin over all variants — a: +50.0 %, b: +50.0 %.", ""]
+
+
+def test_the_actuated_arm_variant_runs_the_actuated_s1_and_only_for_s1(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    v = _variant("actuated-arm")
+    assert (v.label, v.overrides, v.initial_error) == ("actuated arm (default servos)", {}, 1.0)
+    assert v.applies("paper-attitude-s1")
+    assert not v.applies("paper-attitude-s2") and not v.applies("paper-position")
+    assert all(w.applies("paper-position") for w in claims.VARIANTS if w is not v)
+    sc = claims.variant_scenario(v, "paper-attitude-s1", "baseline")
+    want = uamkit.load_scenario("paper-attitude-s1-actuated").with_controller("baseline")
+    assert sc.to_dict() == want.to_dict()
+    assert sc.to_dict()["arm"]["actuation"] == "torque"
+    # its numbers are the actuated run's, not its prescribed twin's (the exact plant)
+    monkeypatch.setattr(claims, "VARIANTS", (_variant("exact-plant"), v))
+    out = claims.run_variants(
+        [("paper-attitude-s1", "attitude"), ("paper-position", "position")],
+        ["proposed"],
+        workers=1,
+    )
+    assert set(out) == {
+        ("exact-plant", "paper-attitude-s1", "proposed"),
+        ("exact-plant", "paper-position", "proposed"),
+        ("actuated-arm", "paper-attitude-s1", "proposed"),
+    }
+    actuated = uamkit.simulate("paper-attitude-s1-actuated", "proposed").rmse()["attitude"]
+    got = out[("actuated-arm", "paper-attitude-s1", "proposed")]["rmse"]
+    assert got == [float(x) for x in actuated]
+    twin = out[("exact-plant", "paper-attitude-s1", "proposed")]["rmse"]
+    assert not np.allclose(got, twin, rtol=1e-6, atol=0.0)
+    # and in the document it is a row of the s1 table only
+    doc = claims.robustness_document(
+        {**out, ("exact-plant", "paper-position", "baseline"): {"rmse": [1.0] * 3}}
+        | {(k, s, "baseline"): {"rmse": [1.0] * 3} for k, s, _ in out},
+        [(3, "paper-attitude-s1", ("φ", "θ", "ψ")), (2, "paper-position", ("x", "y", "z"))],
+    )
+    s1, pos = doc["tables"]
+    assert [r["variant"] for r in s1["variants"]] == ["exact-plant", "actuated-arm"]
+    assert [r["variant"] for r in pos["variants"]] == ["exact-plant"]
+    assert (s1["of"], pos["of"]) == (2, 1)
+    assert s1["variants"][1]["proposed"] == {"rmse": got}

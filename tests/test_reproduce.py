@@ -229,7 +229,8 @@ def test_robustness_check_is_in_the_report_and_agrees_with_direct_runs(
     assert [t["table"] for t in rob["tables"]] == [e.table for e in EXPERIMENTS]
     for exp, table in zip(EXPERIMENTS, rob["tables"], strict=True):
         rows = {r["variant"]: r for r in table["variants"]}
-        assert list(rows) == [v.key for v in claims.VARIANTS]
+        assert list(rows) == [v.key for v in claims.VARIANTS if v.applies(exp.scenario)]
+        assert ("actuated-arm" in rows) is (exp.scenario == "paper-attitude-s1")
         # the SPEC variant is the reproduction itself
         for c in CONTROLLERS:
             want = direct[(exp.scenario, c)].rmse()[exp.metric]

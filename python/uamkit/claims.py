@@ -15,14 +15,19 @@ controllers under:
 - the other dirty-derivative form: advance the filter, then output (SPEC §5a: output,
   then advance; the paper does not say);
 - the initial position error × 0.8 and × 1.2 (start at ``X_d(0) + s·(X(0) − X_d(0))``:
-  the paper's start is at rest at the origin, 0.5 m below ``X_d(0)``).
+  the paper's start is at rest at the origin, 0.5 m below ``X_d(0)``);
+- the **actuated arm** (SPEC §11): Table 3's claim on ``paper-attitude-s1-actuated``,
+  the paper's s1 with the joints driven by the default torque-limited servos under the
+  joint-PD controller (Eq. 48 its reference) instead of following Eq. 48 exactly. Its
+  plant has thrust at O, so its prescribed twin is the exact-plant variant. A variant
+  that names other scenarios (``scenarios``) applies only to the experiments it names.
 
 For each table the claim "proposed < baseline on every axis" is checked in every variant,
 with the margin ``1 − proposed/baseline`` of every axis (how much better the proposed
 controller is; negative: worse). The baseline "[23]" is our reconstruction (SPEC §5b).
 
 >>> [v.key for v in VARIANTS][:3]
-['spec', 'exact-plant', 'tau-d-half']
+['spec', 'exact-plant', 'actuated-arm']
 """
 
 from __future__ import annotations
@@ -50,14 +55,22 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Variant:
-    """One variation of every experiment: scenario overrides, or a scale of the initial
-    position error (``initial_error``, dimensionless; 1 = the scenario's own start)."""
+    """One variation of the experiments: scenario overrides, a scale of the initial
+    position error (``initial_error``, dimensionless; 1 = the scenario's own start), or
+    another scenario in place of an experiment's (``scenarios``: experiment scenario →
+    the one run instead). With ``scenarios`` the variant applies only to the
+    experiments it names; without, to every experiment."""
 
     key: str
     label: str
     why: str
     overrides: Mapping[str, Any] = field(default_factory=dict)
     initial_error: float = 1.0
+    scenarios: Mapping[str, str] = field(default_factory=dict)
+
+    def applies(self, scenario: str) -> bool:
+        """Whether the experiment on ``scenario`` is re-run under this variant."""
+        return not self.scenarios or scenario in self.scenarios
 
 
 #: The variations, the first being SPEC's scenario itself (the reproduction's numbers).
@@ -68,6 +81,13 @@ VARIANTS: tuple[Variant, ...] = (
         "exact plant (thrust at O)",
         "SPEC §3b instead of the paper's model §3a",
         {"plant.thrust_line": "at-body-origin"},
+    ),
+    Variant(
+        "actuated-arm",
+        "actuated arm (default servos)",
+        "s1 only: `paper-attitude-s1-actuated`, the joints driven by the default servos "
+        "(joint-PD, τ_max 4.1 N·m; SPEC §11), thrust at O",
+        scenarios={"paper-attitude-s1": "paper-attitude-s1-actuated"},
     ),
     Variant("tau-d-half", "τ_d × 0.5", "τ_d = 0.025 s", {"controller.tau_d": 0.025}),
     Variant("tau-d-double", "τ_d × 2", "τ_d = 0.1 s", {"controller.tau_d": 0.1}),
@@ -102,8 +122,10 @@ Outcome = dict[str, Any]  # {"rmse": [x, y, z]} or {"error": message}
 
 
 def variant_scenario(variant: Variant, scenario: str, controller: str) -> uamkit.Scenario:
-    """The scenario ``scenario`` run by ``controller`` under ``variant``."""
-    sc = uamkit.load_scenario(scenario)
+    """The scenario ``scenario`` run by ``controller`` under ``variant`` (the variant's
+    replacement of ``scenario`` if it names one)."""
+    name = variant.scenarios.get(scenario, scenario) if isinstance(scenario, str) else scenario
+    sc = uamkit.load_scenario(name)
     overrides: dict[str, Any] = dict(variant.overrides)
     if variant.initial_error != 1.0:
         x0 = np.asarray(sc.to_dict()["initial"]["position"], dtype=float)
@@ -125,7 +147,8 @@ def run_variants(
     ``(scenario, metric)`` pairs (``metric``: ``"position"`` or ``"attitude"``).
 
     ``skip`` holds runs already made (keyed ``(scenario, controller)``) that stand for
-    the ``"spec"`` variant. Returns ``{(variant, scenario, controller): outcome}`` with
+    the ``"spec"`` variant. A variant runs only the experiments it applies to
+    (:meth:`Variant.applies`). Returns ``{(variant, scenario, controller): outcome}`` with
     ``outcome = {"rmse": [x, y, z]}``, or ``{"error": message}`` for a run that fails
     (a divergence is a finding of the check, not a failure of it).
     """
@@ -137,6 +160,8 @@ def run_variants(
     metric_of = dict(experiments)
     for v in VARIANTS:
         for scenario, metric in experiments:
+            if not v.applies(scenario):
+                continue
             for c in controllers:
                 key = (v.key, scenario, c)
                 if v.key == "spec" and (scenario, c) in skip:
@@ -187,7 +212,7 @@ def robustness_document(
     tables = []
     for table, scenario, axes in experiments:
         rows = []
-        for v in VARIANTS:
+        for v in (v for v in VARIANTS if v.applies(scenario)):
             p = outcomes[(v.key, scenario, "proposed")]
             b = outcomes[(v.key, scenario, "baseline")]
             rows.append(
@@ -222,6 +247,7 @@ def robustness_document(
                 "why": v.why,
                 "overrides": dict(v.overrides),
                 "initial_error": v.initial_error,
+                "scenarios": dict(v.scenarios),
             }
             for v in VARIANTS
         ],

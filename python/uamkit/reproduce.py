@@ -778,7 +778,9 @@ def reproduce(
 
 def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
     """The body of :func:`reproduce`, writing into the (staging) folder ``out``."""
-    n_runs = len(EXPERIMENTS) * len(CONTROLLERS) * len(claims.VARIANTS)
+    n_runs = len(CONTROLLERS) * sum(
+        v.applies(e.scenario) for v in claims.VARIANTS for e in EXPERIMENTS
+    )
     n_runs += len(SENSING) * len(CONTROLLERS)
     with tqdm(
         total=n_runs + len(FIGURES) + 4,
