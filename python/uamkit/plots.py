@@ -40,6 +40,7 @@ __all__ = [
     "controller_label",
     "estimate_axes_figure",
     "estimate_figure",
+    "joint_torque_figure",
     "path3d_figure",
     "position_figure",
     "quat_to_rot",
@@ -242,6 +243,41 @@ def attitude_figure(
             loc="left",
         )
     return _finish(fig, axes, title or f"Attitude tracking — {results[0].scenario.name}", results)
+
+
+def joint_torque_figure(
+    result: Result, torque_max: Sequence[float], *, title: str | None = None
+) -> Figure:
+    """Joint torques of a torque-actuated arm (SPEC §11), one panel per joint: the arm
+    controller's command ``tau_joint_cmd`` and the torque the drive applied
+    ``tau_joint`` (N·m), with the drive's band ``±torque_max[j]`` (N·m, one per joint).
+
+    Where the command leaves the band the drive saturates and the applied torque stays
+    on its edge.
+    """
+    n = int(result.tau_joint.shape[1])
+    if n == 0:
+        raise ValueError("joint_torque_figure needs a torque-actuated run (no joint columns)")
+    if len(torque_max) != n:
+        raise ValueError(f"torque_max has {len(torque_max)} values, the run has {n} joints")
+    fig, axes = _new_figure(n)
+    colour = _colour(result.controller, 0)
+    for j, ax in enumerate(axes):
+        band = float(torque_max[j])
+        for sign in (1.0, -1.0):
+            _reference_line(ax, result.t, np.full_like(result.t, sign * band), "±τ_max")
+        ax.plot(
+            result.t,
+            result.tau_joint_cmd[:, j],
+            color="tab:red",
+            **style.ATTITUDE_REFERENCE,
+            label="command τ_cmd",
+        )
+        ax.plot(result.t, result.tau_joint[:, j], color=colour, **style.TRACE, label="applied τ")
+        ax.set_ylabel(f"τ_{j + 1} (N·m)")
+        ax.set_title(f"({'abcdefgh'[j]}) joint {j + 1}", **style.PANEL_TITLE, loc="left")
+    name = result.scenario.name
+    return _finish(fig, axes, title or f"Joint torques — {name}", [result])
 
 
 def _settling_line(ax: Axes, r: Result, colour: str) -> None:

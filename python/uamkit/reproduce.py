@@ -26,22 +26,29 @@ from tqdm import tqdm
 import uamkit
 from uamkit import claims, plots
 from uamkit.output import staged_folder, write_atomic
+from uamkit.runs.overrides import with_overrides
 
 __all__ = [
     "ANIMATION",
     "ANIMATION_OPTIONS",
+    "ARM_CASES",
+    "ARM_FIGURE",
     "CLAIM",
     "CONTROLLERS",
     "EXPERIMENTS",
     "SENSING",
+    "ArmCase",
     "Experiment",
     "Row",
+    "arm_rows",
+    "arm_section",
     "claim_check",
     "estimate_rows",
     "render_report",
     "reproduce",
     "results_document",
     "render_tuned_section",
+    "run_arm",
     "run_experiments",
     "run_sensing",
     "sensing_rows",
@@ -598,6 +605,8 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
     lines += _estimate_section(doc)
     if "robustness" in doc:
         lines += claims.robustness_section(doc["robustness"])
+    if doc.get("arm"):
+        lines += arm_section(doc["arm"])
     lines += [
         "## 3-D path",
         "",
@@ -719,6 +728,177 @@ def sensing_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return lines
 
 
+# --- prescribed vs actuated arm (SPEC §11) ------------------------------------------
+
+
+@dataclass(frozen=True)
+class ArmCase:
+    """A torque-actuated scenario and its prescribed twin: the same flight with the
+    joints following their reference exactly (``twin`` with ``twin_overrides``)."""
+
+    key: str
+    actuated: str
+    twin: str
+    twin_overrides: Mapping[str, Any]
+
+
+#: The runs of the section "Prescribed vs actuated arm". The actuated plant has thrust
+#: at O (through-cog is refused with a torque-actuated arm), so s1's twin is
+#: ``paper-attitude-s1`` with thrust at O (the claims' exact-plant variant), not
+#: Table 3's run.
+ARM_CASES: tuple[ArmCase, ...] = (
+    ArmCase(
+        "s1",
+        "paper-attitude-s1-actuated",
+        "paper-attitude-s1",
+        {"plant.thrust_line": "at-body-origin"},
+    ),
+    ArmCase("hover-reach", "hover-reach", "hover-reach", {"arm.actuation": "prescribed"}),
+)
+
+#: The section's figure: joint torques of ``hover-reach`` (proposed controller).
+ARM_FIGURE = "arm_hover_reach.png"
+
+#: The two arms compared, in table order.
+ARMS: tuple[str, str] = ("prescribed", "actuated")
+
+ArmMap = dict[tuple[str, str, str], uamkit.Result]  # (case, arm, controller)
+
+
+def _arm_scenario(case: ArmCase, arm: str, controller: str) -> uamkit.Scenario:
+    if arm == "actuated":
+        return uamkit.load_scenario(case.actuated).with_controller(controller)
+    return with_overrides(uamkit.load_scenario(case.twin), case.twin_overrides, controller)
+
+
+def run_arm(workers: int | None = None) -> ArmMap:
+    """Runs every (case, arm, controller) of :data:`ARM_CASES` in one ``run_batch``."""
+    keys = [(case.key, arm, c) for case in ARM_CASES for arm in ARMS for c in CONTROLLERS]
+    cases = {case.key: case for case in ARM_CASES}
+    scs = [_arm_scenario(cases[k], arm, c) for k, arm, c in keys]
+    return dict(zip(keys, uamkit.run_batch(scs, workers=workers), strict=True))
+
+
+def arm_rows(arm: ArmMap) -> list[dict[str, Any]]:
+    """One row per run of :func:`run_arm`, every number from its summary: attitude and
+    position RMSE (rad, m), the largest position error per axis (m), joint RMSE (rad),
+    peak applied joint torque (N·m), the fractions of inner steps with a joint drive and
+    with a rotor saturated (``None`` for the joint metrics of a prescribed arm)."""
+    rows = []
+    for (key, which, c), r in arm.items():
+        sm = r.summary()
+        rows.append(
+            {
+                "case": key,
+                "scenario": r.scenario.name,
+                "arm": which,
+                "controller": c,
+                "attitude_rmse": sm["attitude_rmse"],
+                "position_rmse": sm["position_rmse"],
+                "position_max": sm["position_max"],
+                "joint_rmse": sm["joint_rmse"],
+                "joint_torque_peak": sm["joint_torque_peak"],
+                "joint_saturation_fraction": sm["joint_saturation_fraction"],
+                "saturation_fraction": sm["saturation_fraction"],
+            }
+        )
+    return cast(list[dict[str, Any]], jsonable(rows))
+
+
+def _triple(v: Sequence[float]) -> str:
+    return " / ".join(fmt(x) for x in v)
+
+
+def _fraction(v: float | None) -> str:
+    return "—" if v is None else f"{100.0 * v:.2f} %"
+
+
+def arm_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The report's section "Prescribed vs actuated arm" (Markdown lines)."""
+    lines = [
+        "## Prescribed vs actuated arm (SPEC §11)",
+        "",
+        "*Prescribed*: the joints follow their reference exactly, as if the servos were "
+        "infinitely strong (the paper's idealisation, SPEC §2). *Actuated*: the joints are "
+        "driven by the default servos (τ_max = 4.1 N·m per joint, armature and friction "
+        "per docs/model.md) under the joint-PD arm controller with gravity compensation, "
+        "the same joint motion as its reference. Both with thrust at O, the actuated "
+        "plant's thrust line, so the s1 twin is `paper-attitude-s1` with "
+        '`plant.thrust_line = "at-body-origin"`, not Table 3\'s run. — = not defined '
+        "for a prescribed arm. Baseline = our reconstruction of [23] (SPEC §5b): how it "
+        "copes with the servos is a finding about that reconstruction, not about [23].",
+        "",
+        "### `paper-attitude-s1-actuated` beside its prescribed twin",
+        "",
+        "| controller | arm | attitude RMSE φ / θ / ψ (rad) | position RMSE x / y / z (m) "
+        "| joint RMSE (rad) | peak joint torque (N·m) | joint saturation |",
+        "|---|---|---|---|---:|---:|---:|",
+    ]
+    s1 = [r for r in rows if r["case"] == "s1"]
+    for r in s1:
+        lines.append(
+            f"| {r['controller']} | {r['arm']} | {_triple(r['attitude_rmse'])} | "
+            f"{_triple(r['position_rmse'])} | {fmt(r['joint_rmse'])} | "
+            f"{fmt(r['joint_torque_peak'])} | {_fraction(r['joint_saturation_fraction'])} |"
+        )
+    lines.append("")
+    for which in ARMS:
+        values = {r["controller"]: r["attitude_rmse"] for r in s1 if r["arm"] == which}
+        check = claim_check(values, ("φ", "θ", "ψ"))
+        verdict = (
+            "holds"
+            if check["holds"]
+            else f"does not hold (fails on {', '.join(check['failing_axes'])})"
+        )
+        lines += [f'**Claim "{CLAIM}" on the attitude, {which} arm: {verdict}.**', ""]
+    lines += [
+        "### `hover-reach`: the arm reaches out with the 1 kg payload and back in 0.15 s",
+        "",
+        "| controller | arm | largest position error x / y / z (m) | joint RMSE (rad) "
+        "| peak joint torque (N·m) | joint saturation | rotor saturation |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for r in (r for r in rows if r["case"] == "hover-reach"):
+        lines.append(
+            f"| {r['controller']} | {r['arm']} | {_triple(r['position_max'])} | "
+            f"{fmt(r['joint_rmse'])} | {fmt(r['joint_torque_peak'])} | "
+            f"{_fraction(r['joint_saturation_fraction'])} | "
+            f"{_fraction(r['saturation_fraction'])} |"
+        )
+    lines += [
+        "",
+        "Saturation: the fraction of the inner steps with a joint drive (|τ_cmd| > τ_max) "
+        "or a rotor at its thrust limit. The figure shows the proposed controller's "
+        "actuated run: the arm controller's command against the applied torque and the "
+        "±τ_max band.",
+        "",
+        f"![joint torques, hover-reach]({ARM_FIGURE})",
+        "",
+    ]
+    return lines
+
+
+def _joint_torque_max(sc: uamkit.Scenario) -> list[float]:
+    """τ_max (N·m) per joint of ``sc``: its ``arm.drive.torque_max`` or the schema's
+    default (one number for every joint, or one per joint)."""
+    d = sc.to_dict()["arm"]
+    n = sum(bool(row["joint"]) for row in d["dh"])
+    value = d.get("drive", {}).get("torque_max")
+    if value is None:
+        schema = uamkit.scenario_schema()
+        value = schema["$defs"]["DriveConfig"]["properties"]["torque_max"]["default"]
+    return [float(v) for v in value] if isinstance(value, list) else [float(value)] * n
+
+
+def _arm_figure(arm: ArmMap) -> Any:
+    r = arm[("hover-reach", "actuated", "proposed")]
+    return plots.joint_torque_figure(
+        r,
+        _joint_torque_max(r.scenario),
+        title="Joint torques of hover-reach (proposed controller): command, applied, ±τ_max",
+    )
+
+
 # --- figures and the whole run -----------------------------------------------------
 
 
@@ -782,8 +962,9 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         v.applies(e.scenario) for v in claims.VARIANTS for e in EXPERIMENTS
     )
     n_runs += len(SENSING) * len(CONTROLLERS)
+    n_runs += len(ARM_CASES) * len(ARMS) * len(CONTROLLERS)
     with tqdm(
-        total=n_runs + len(FIGURES) + 4,
+        total=n_runs + len(FIGURES) + 5,
         desc="reproduce",
         unit="step",
         file=sys.stderr,
@@ -796,6 +977,9 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         bar.set_postfix_str("with sensing")
         sensed = run_sensing()
         bar.update(len(sensed))
+        bar.set_postfix_str("prescribed vs actuated arm")
+        arm = run_arm(workers)
+        bar.update(len(arm))
         bar.set_postfix_str("fairly tuned, with sensing")
         from uamkit.tune.fair import fair_document
 
@@ -805,6 +989,9 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
             bar.set_postfix_str(FIGURES[key])
             plots.save(build(), out / FIGURES[key])
             bar.update()
+        bar.set_postfix_str(ARM_FIGURE)
+        plots.save(_arm_figure(arm), out / ARM_FIGURE)
+        bar.update()
         from uamkit.animate import Options, render
 
         bar.set_postfix_str(ANIMATION)
@@ -813,6 +1000,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         bar.update()
         doc = results_document(results, checked)
         doc["sensing"] = sensing_rows(sensed, results)
+        doc["arm"] = arm_rows(arm)
         doc["fair"] = jsonable(fair)
         write_atomic(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
         bar.update()
