@@ -464,3 +464,25 @@ def test_unique_legend_entries_keep_the_first_of_each_label() -> None:
     assert leg._ncols == 2  # type: ignore[attr-defined]
     plots._legend_below(a1, handles[:1], labs[:1], ncols=3)
     assert a1.get_legend()._ncols == 1  # type: ignore[union-attr]
+
+
+def test_joint_torque_figure_command_applied_and_band() -> None:
+    r = uamkit.simulate("hover-reach", "proposed")
+    fig = plots.joint_torque_figure(r, [4.1, 3.0, 2.0])
+    assert len(fig.axes) == 3
+    for j, (ax, band) in enumerate(zip(fig.axes, (4.1, 3.0, 2.0), strict=True)):
+        assert labels(ax) == ["±τ_max", "±τ_max", "command τ_cmd", "applied τ"]
+        assert np.array_equal(xy(ax, 0), curve(r.t, np.full_like(r.t, band)))
+        assert np.array_equal(xy(ax, 1), curve(r.t, np.full_like(r.t, -band)))
+        assert np.array_equal(xy(ax, 2), curve(r.t, r.tau_joint_cmd[:, j]))
+        assert np.array_equal(xy(ax, 3), curve(r.t, r.tau_joint[:, j]))
+        assert ax.lines[3].get_color() == BLUE
+        assert ax.get_ylabel() == f"τ_{j + 1} (N·m)"
+        assert ax.get_title(loc="left") == f"({'abc'[j]}) joint {j + 1}"
+    assert suptitle(fig) == "Joint torques — hover-reach" and footnote(fig) is None
+    assert legend_texts(fig.axes[2]) == ["±τ_max", "command τ_cmd", "applied τ"]
+    with pytest.raises(ValueError, match="torque_max has 2 values, the run has 3 joints"):
+        plots.joint_torque_figure(r, [1.0, 2.0])
+    prescribed = uamkit.simulate("hover", "proposed")
+    with pytest.raises(ValueError, match="needs a torque-actuated run"):
+        plots.joint_torque_figure(prescribed, [])

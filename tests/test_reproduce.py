@@ -260,6 +260,11 @@ def sensed() -> R.SensedMap:
 
 
 @pytest.fixture(scope="module")
+def arm() -> R.ArmMap:
+    return R.run_arm()
+
+
+@pytest.fixture(scope="module")
 def doc_reproduce(results: ResultMap) -> dict[str, Any]:
     return R.results_document(results)
 
@@ -1124,7 +1129,7 @@ def test_figure_builders_draw_the_right_runs_with_their_titles(
 
 
 def _fake_pipeline(
-    monkeypatch: pytest.MonkeyPatch, results: ResultMap, sensed: R.SensedMap
+    monkeypatch: pytest.MonkeyPatch, results: ResultMap, sensed: R.SensedMap, arm: R.ArmMap
 ) -> dict[str, Any]:
     """``reproduce()`` with the given runs, a synthetic robustness check, no drawing."""
     seen: dict[str, Any] = {"saved": [], "tuned": []}
@@ -1147,8 +1152,13 @@ def _fake_pipeline(
     def fake_robustness(res: ResultMap, workers: int | None = None, tick: Any = None) -> Any:
         assert res is results
         seen["rob_workers"] = workers
-        tick(len(R.EXPERIMENTS) * len(R.CONTROLLERS) * (len(claims.VARIANTS) - 1))
+        applicable = sum(v.applies(e.scenario) for v in claims.VARIANTS for e in R.EXPERIMENTS)
+        tick(len(R.CONTROLLERS) * applicable - len(results))
         return checked
+
+    def fake_arm(workers: int | None = None) -> R.ArmMap:
+        seen["arm_workers"] = workers
+        return arm
 
     def fake_save(fig: Any, path: Path) -> Path:
         seen["saved"].append((fig, path.name))
@@ -1167,6 +1177,8 @@ def _fake_pipeline(
     monkeypatch.setattr(R, "run_experiments", fake_experiments)
     monkeypatch.setattr(R, "robustness", fake_robustness)
     monkeypatch.setattr(R, "run_sensing", lambda: sensed)
+    monkeypatch.setattr(R, "run_arm", fake_arm)
+    monkeypatch.setattr(R, "_arm_figure", lambda runs: "fig:arm" if runs is arm else "wrong")
     monkeypatch.setattr(R, "_figures", lambda res: {k: (lambda k=k: f"fig:{k}") for k in R.FIGURES})
     monkeypatch.setattr(R.plots, "save", fake_save)
     monkeypatch.setattr(R, "tuned_section", fake_tuned)
@@ -1188,13 +1200,18 @@ def test_reproduce_writes_the_document_and_report_of_its_runs(
     tmp_path: Path,
     results: ResultMap,
     sensed: R.SensedMap,
+    arm: R.ArmMap,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    seen = _fake_pipeline(monkeypatch, results, sensed)
+    seen = _fake_pipeline(monkeypatch, results, sensed, arm)
     out = R.reproduce(str(tmp_path / "out"), workers=2)
     assert out == tmp_path / "out" and isinstance(out, Path)
     assert (seen["workers"], seen["rob_workers"], seen["fair_workers"]) == (2, 2, 2)
-    assert seen["saved"] == [(f"fig:{k}", name) for k, name in R.FIGURES.items()]
+    assert seen["arm_workers"] == 2
+    assert seen["saved"] == [
+        *((f"fig:{k}", name) for k, name in R.FIGURES.items()),
+        ("fig:arm", R.ARM_FIGURE),
+    ]
     run, gif, opts = seen["render"]
     assert run is results[(S1, "proposed")] and gif == "flight_s1.gif"
     assert (opts.fps, opts.speed, opts.size, opts.camera) == (5, 5.0, (480, 270), "fixed")
@@ -1202,13 +1219,14 @@ def test_reproduce_writes_the_document_and_report_of_its_runs(
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["kind"] == "reproduce" and manifest["status"] == "complete"
     assert manifest["files"] == sorted(
-        [*R.FIGURES.values(), "flight_s1.gif", "results.json", "report.md"]
+        [*R.FIGURES.values(), R.ARM_FIGURE, "flight_s1.gif", "results.json", "report.md"]
     )
     text = (out / "results.json").read_text(encoding="utf-8")
     assert text.endswith("}\n") and text.startswith('{\n  "uamkit_version"')
     doc = json.loads(text)
     want = R.results_document(results, seen["checked"])
     want["sensing"] = R.sensing_rows(sensed, results)
+    want["arm"] = R.arm_rows(arm)
     want["fair"] = {}
     assert doc == json.loads(json.dumps(want))
     assert (out / "report.md").read_text(encoding="utf-8") == R.render_report(doc, results)
@@ -1220,18 +1238,22 @@ def test_reproduce_progress_counts_every_step_and_tuned_goes_into_the_folder(
     tmp_path: Path,
     results: ResultMap,
     sensed: R.SensedMap,
+    arm: R.ArmMap,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    seen = _fake_pipeline(monkeypatch, results, sensed)
+    seen = _fake_pipeline(monkeypatch, results, sensed, arm)
     out = R.reproduce(tmp_path / "out", progress=True, tuned={"trials": 3, "seed": 1})
     err = capsys.readouterr().err
-    # 6 SPEC runs, 42 variant runs, 6 sensed runs, the fair section, 5 figures, the gif,
-    # the two files
-    n = 6 + 42 + 6 + 1 + 5 + 1 + 2
+    # 6 SPEC runs, 44 variant runs (8 variants x 3 experiments + the actuated arm's on s1,
+    # x 2 controllers, less the 6 SPEC runs), 6 sensed runs, 8 arm runs (2 cases x 2
+    # arms x 2 controllers), the fair section, 5 figures, the arm figure, the gif, the
+    # two files
+    n = 6 + 44 + 6 + 8 + 1 + 5 + 1 + 1 + 2
     assert "reproduce: 100%" in err and f"{n}/{n}" in err
     # what it is doing, in order, on the bar (unit: steps)
     doing = ["simulating", "robustness of the claims", "with sensing",
-             "fairly tuned, with sensing", *R.FIGURES.values()]  # fmt: skip
+             "prescribed vs actuated arm", "fairly tuned, with sensing",
+             *R.FIGURES.values(), R.ARM_FIGURE]  # fmt: skip
     where = [err.index(d) for d in doing]
     assert where == sorted(where), err
     assert re.search(r"(step/s|s/step), flight_s1\.gif\]$", err.rstrip()), err[-200:]
@@ -1518,3 +1540,121 @@ def test_the_fair_section_is_computed_from_its_runs(report: str, doc: dict[str, 
         (n for n in proposed if n not in ("none", "all") and not n.startswith("without-")),
         key=lambda n: proposed[n],
     )
+
+
+# --- prescribed vs actuated arm (SPEC §11) ------------------------------------------
+
+
+def test_arm_runs_are_the_actuated_scenarios_and_their_prescribed_twins(arm: R.ArmMap) -> None:
+    assert list(arm) == [
+        (k, a, c) for k in ("s1", "hover-reach") for a in R.ARMS for c in R.CONTROLLERS
+    ]
+    for (_, which, c), r in arm.items():
+        d = r.scenario.to_dict()
+        assert d["controller"]["type"] == c
+        assert d["arm"].get("actuation", "prescribed") == (
+            "torque" if which == "actuated" else "prescribed"
+        )
+        assert d["plant"]["thrust_line"] == "at-body-origin"
+    s1 = arm[("s1", "actuated", "proposed")]
+    direct = uamkit.simulate("paper-attitude-s1-actuated", "proposed")
+    assert np.array_equal(s1.euler, direct.euler) and np.array_equal(s1.tau_joint, direct.tau_joint)
+    twin = uamkit.simulate(
+        uamkit.load_scenario(S1).with_override("plant.thrust_line", '"at-body-origin"'), "proposed"
+    )
+    assert np.array_equal(arm[("s1", "prescribed", "proposed")].euler, twin.euler)
+    assert not np.array_equal(s1.euler, twin.euler)  # the servos change the flight
+
+
+def test_arm_rows_are_the_runs_summaries(arm: R.ArmMap) -> None:
+    rows = R.arm_rows(arm)
+    assert [(r["case"], r["arm"], r["controller"]) for r in rows] == list(arm)
+    for r, run in zip(rows, arm.values(), strict=True):
+        sm = run.summary()
+        assert r["scenario"] == run.scenario.name
+        for name in ("attitude_rmse", "position_rmse", "position_max", "saturation_fraction"):
+            assert np.array_equal(np.asarray(r[name]), np.asarray(sm[name])), name
+        for name in ("joint_rmse", "joint_torque_peak", "joint_saturation_fraction"):
+            if r["arm"] == "prescribed":
+                assert r[name] is None and sm[name] is None, name
+            else:
+                assert r[name] == sm[name] and r[name] is not None, name
+    reach = {(r["arm"], r["controller"]): r for r in rows if r["case"] == "hover-reach"}
+    # hover-reach is made to saturate the default servos; the s1 motion is not
+    assert reach[("actuated", "proposed")]["joint_saturation_fraction"] > 0.0
+    assert reach[("actuated", "proposed")]["joint_torque_peak"] == pytest.approx(4.1)
+    json.dumps(rows, allow_nan=False)
+
+
+def _arm_row(case: str, which: str, c: str, att: list[float]) -> dict[str, Any]:
+    joint = None if which == "prescribed" else 0.5
+    return {
+        "case": case, "scenario": "sc", "arm": which, "controller": c,
+        "attitude_rmse": att, "position_rmse": [0.1, 0.2, 0.3], "position_max": [1, 2, 3],
+        "joint_rmse": joint, "joint_torque_peak": joint, "joint_saturation_fraction": joint,
+        "saturation_fraction": 0.25,
+    }  # fmt: skip
+
+
+def test_arm_section_text_and_verdicts() -> None:
+    rows = [
+        _arm_row("s1", "prescribed", "proposed", [0.1, 0.1, 0.1]),
+        _arm_row("s1", "prescribed", "baseline", [0.2, 0.2, 0.2]),
+        _arm_row("s1", "actuated", "proposed", [0.1, 0.3, 0.1]),
+        _arm_row("s1", "actuated", "baseline", [0.2, 0.2, 0.2]),
+        _arm_row("hover-reach", "actuated", "proposed", [0.0, 0.0, 0.0]),
+    ]
+    lines = R.arm_section(rows)
+    text = "\n".join(lines)
+    assert lines[0] == "## Prescribed vs actuated arm (SPEC §11)"
+    assert "our reconstruction of [23] (SPEC §5b)" in text
+    assert '`plant.thrust_line = "at-body-origin"`' in text
+    assert "| proposed | prescribed | 0.1 / 0.1 / 0.1 | 0.1 / 0.2 / 0.3 | — | — | — |" in lines
+    assert "| proposed | actuated | 0.1 / 0.3 / 0.1 | 0.1 / 0.2 / 0.3 | 0.5 | 0.5 | 50.00 % |" in (
+        lines
+    )
+    assert (
+        '**Claim "proposed < baseline on every axis" on the attitude, prescribed arm: holds.**'
+        in lines
+    )
+    assert (
+        '**Claim "proposed < baseline on every axis" on the attitude, actuated arm: does not '
+        "hold (fails on θ).**"
+    ) in lines
+    assert "| proposed | actuated | 1 / 2 / 3 | 0.5 | 0.5 | 50.00 % | 25.00 % |" in lines
+    assert f"![joint torques, hover-reach]({R.ARM_FIGURE})" in lines
+    assert R._fraction(None) == "—" and R._fraction(0.011666) == "1.17 %"
+
+
+def test_joint_torque_max_from_the_scenario_or_the_schema_default() -> None:
+    sc = uamkit.load_scenario("hover-reach")
+    assert "drive" not in sc.to_dict()["arm"]
+    assert R._joint_torque_max(sc) == [4.1, 4.1, 4.1]
+    assert R._joint_torque_max(sc.with_override("arm.drive.torque_max", "2.5")) == [2.5] * 3
+    per = sc.with_override("arm.drive.torque_max", "[1.0, 2.0, 3.0]")
+    assert R._joint_torque_max(per) == [1.0, 2.0, 3.0]
+
+
+def test_the_reproduction_has_the_arm_section_figure_and_variant(
+    out_dir: Path, report: str, doc: dict[str, Any]
+) -> None:
+    data = (out_dir / R.ARM_FIGURE).read_bytes()
+    assert data[:8] == PNG_MAGIC and len(data) > 10_000
+    rows = doc["arm"]
+    want = {
+        ("s1", "actuated", c): uamkit.simulate("paper-attitude-s1-actuated", c).summary()
+        for c in CONTROLLERS
+    }
+    for r in rows:
+        if (r["case"], r["arm"], r["controller"]) in want:
+            sm = want[(r["case"], r["arm"], r["controller"])]
+            assert r["attitude_rmse"] == list(sm["attitude_rmse"])
+            assert r["joint_torque_peak"] == sm["joint_torque_peak"]
+    lines = section(report, "## Prescribed vs actuated arm (SPEC §11)")
+    assert lines == R.arm_section(rows)
+    # the claims' variant on the actuated s1: the actuated runs' numbers, in Table 3 only
+    (t3,) = [t for t in doc["robustness"]["tables"] if t["table"] == 3]
+    v = {r["variant"]: r for r in t3["variants"]}["actuated-arm"]
+    for c in CONTROLLERS:
+        assert v[c]["rmse"] == list(want[("s1", "actuated", c)]["attitude_rmse"])
+    assert "| actuated arm (default servos) |" in report
