@@ -820,8 +820,8 @@ def arm_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         "",
         "*Prescribed*: the joints follow their reference exactly, as if the servos were "
         "infinitely strong (the paper's idealisation, SPEC §2). *Actuated*: the joints are "
-        "driven by the default servos (τ_max = 4.1 N·m per joint, armature and friction "
-        "per docs/model.md) under the joint-PD arm controller with gravity compensation, "
+        "driven by the default servos (torque limit τ_max, armature and friction per "
+        "docs/model.md) under the joint-PD arm controller with gravity compensation, "
         "the same joint motion as its reference. Both with thrust at O, the actuated "
         "plant's thrust line, so the s1 twin is `paper-attitude-s1` with "
         '`plant.thrust_line = "at-body-origin"`, not Table 3\'s run. — = not defined '
