@@ -440,7 +440,7 @@ def test_columns_are_fresh_copies_of_the_core_table() -> None:
     cols = uamkit.columns()
     assert cols == [dict(c) for c in _core.columns()]
     assert [c["name"] for c in cols] == list(uamkit.Result.COLUMNS)
-    assert set(cols[0]) == {"name", "width", "unit", "frame", "doc", "components"}
+    assert set(cols[0]) == {"name", "width", "unit", "frame", "doc", "components", "per_joint"}
     cols[0]["name"] = "changed"
     assert uamkit.columns()[0]["name"] == "t"
     names = uamkit.component_names("x")
@@ -481,7 +481,8 @@ def test_result_len_repr_rmse_summary(run: uamkit.Result) -> None:
 
 def test_result_table_csv_and_units(run: uamkit.Result, tmp_path: Path) -> None:
     header, table = run._table()
-    want = [n for c in uamkit.Result.COLUMNS for n in uamkit.component_names(c)]
+    want = [n for c in uamkit.Result.COLUMNS for n in uamkit.component_names(c, run.joints)]
+    assert run.joints == 0 and not any(n.startswith("theta") for n in want)  # prescribed
     assert header == want
     assert table.shape == (21, len(want)) and table.dtype == np.float64
     assert np.array_equal(table[:, header.index("t")], run.t)
@@ -1314,7 +1315,8 @@ def test_python_controller_outputs_never_crash(outer: Any, inner: Any, estimates
 
 def test_core_columns_cover_the_row_bytes() -> None:
     """The Python column table and the core's agree on the width (the budget's basis)."""
-    assert ROW_BYTES == 8 * sum(len(c["components"]) or 1 for c in _core.columns())
+    fixed = [c for c in _core.columns() if not c["per_joint"]]  # a prescribed arm's row
+    assert ROW_BYTES == 8 * sum(len(c["components"]) or 1 for c in fixed)
 
 
 # --- 2. a signal during a native run ----------------------------------------------------
