@@ -9,7 +9,6 @@
 //! (`origins[i]` lies on frame `i`'s own joint axis, `origins[i + 1]` is offset from it by
 //! constants of row `i + 1`), and the payload slot lies on the last frame's axis.
 
-use super::trig;
 use super::{ArmKinematics, ArmModel, JointState, MAX_FRAMES, MAX_JOINTS, MAX_MASSES};
 use crate::math::{Mat3, Vec3};
 
@@ -83,6 +82,24 @@ impl ArmFrames {
     }
 }
 
+/// One frame as [`ArmModel::kinematics_walk`] passes it (B axes, relative to B).
+pub(crate) struct FrameVisit {
+    /// Frame index (DH row).
+    pub frame: usize,
+    /// The joint this row actuates, if any.
+    pub joint: Option<usize>,
+    /// Number of joints among rows `0..=frame`.
+    pub moved_by: usize,
+    /// The frame's x, y, z axes.
+    pub columns: [Vec3; 3],
+    /// Angular velocity relative to B, rad/s.
+    pub omega: Vec3,
+    /// Angular acceleration relative to B, rad/s² (at the joint state's `θ̈`).
+    pub omega_dot: Vec3,
+    /// The frame's origin, m.
+    pub origin: Vec3,
+}
+
 impl ArmModel {
     /// Number of DH rows (frames).
     pub fn frame_count(&self) -> usize {
@@ -106,42 +123,24 @@ impl ArmModel {
     /// The point-mass kinematics come from [`ArmModel::kinematics_into`]; the rotations
     /// follow the same column recursion `R_j = R_{j-1} RotX(α) RotZ(θ_j)` from the mount.
     pub fn frames_into(&self, js: &JointState, f: &mut ArmFrames) {
-        self.kinematics_into(js, &mut f.kin);
-        let n = self.dh.len();
-        f.frames = n;
-        let (mut cx, mut cy, mut cz) = (
-            self.mount_r.column(0).into_owned(),
-            self.mount_r.column(1).into_owned(),
-            self.mount_r.column(2).into_owned(),
-        );
-        let mut w = Vec3::zeros();
-        let mut wd = Vec3::zeros();
         let mut ji = 0;
-        for (j, (row, c)) in self.dh.iter().zip(&self.rows).enumerate() {
-            if let Some((ca, sa)) = c.alpha_cs {
-                (cy, cz) = (ca * cy + sa * cz, ca * cz - sa * cy);
+        let (rot, omega, omega_dot, moved_by) =
+            (&mut f.rot, &mut f.omega, &mut f.omega_dot, &mut f.moved_by);
+        let (joint_row, axis, axis_point) = (&mut f.joint_row, &mut f.axis, &mut f.axis_point);
+        self.kinematics_walk(js, &mut f.kin, |v| {
+            let j = v.frame;
+            if let Some(k) = v.joint {
+                joint_row[k] = j;
+                axis[k] = v.columns[2];
+                axis_point[k] = v.origin;
             }
-            let ((st, ct), thd, thdd) = match c.fixed_theta {
-                Some(cs) => (cs, 0.0, 0.0),
-                None => {
-                    let out = (trig::sin_cos(row.theta + js.q[ji]), js.qd[ji], js.qdd[ji]);
-                    f.joint_row[ji] = j;
-                    f.axis[ji] = cz;
-                    f.axis_point[ji] = f.kin.origins[j];
-                    ji += 1;
-                    out
-                }
-            };
-            (cx, cy) = (ct * cx + st * cy, ct * cy - st * cx);
-            let z = cz;
-            let w_new = w + thd * z;
-            wd = wd + thdd * z + w.cross(&(thd * z));
-            w = w_new;
-            f.rot[j] = Mat3::from_columns(&[cx, cy, cz]);
-            f.omega[j] = w;
-            f.omega_dot[j] = wd;
-            f.moved_by[j] = ji;
-        }
+            rot[j] = Mat3::from_columns(&v.columns);
+            omega[j] = v.omega;
+            omega_dot[j] = v.omega_dot;
+            moved_by[j] = v.moved_by;
+            ji = v.moved_by;
+        });
+        f.frames = self.dh.len();
         f.joints = ji;
         for i in 0..f.kin.masses {
             for k in 0..f.moved_by[i] {

@@ -340,6 +340,19 @@ impl ArmModel {
 
     /// Kinematics for a joint state written into `k` (see [`ArmModel::kinematics_at`]).
     pub fn kinematics_into(&self, js: &JointState, k: &mut ArmKinematics) {
+        self.kinematics_walk(js, k, |_| {});
+    }
+
+    /// [`ArmModel::kinematics_into`], calling `visit` with each frame's rotation and
+    /// rates as the recursion passes it (how [`ArmModel::frames_into`] gets them without
+    /// a second recursion).
+    #[inline(always)]
+    pub(crate) fn kinematics_walk<F: FnMut(&frames::FrameVisit)>(
+        &self,
+        js: &JointState,
+        k: &mut ArmKinematics,
+        mut visit: F,
+    ) {
         let n = self.dh.len();
         k.frames = n;
         k.masses = n;
@@ -372,6 +385,7 @@ impl ArmModel {
             if let Some((ca, sa)) = c.alpha_cs {
                 (cy, cz) = (ca * cy + sa * cz, ca * cz - sa * cy);
             }
+            let joint = c.fixed_theta.is_none().then_some(ji);
             let ((st, ct), thd, thdd) = match c.fixed_theta {
                 Some(cs) => (cs, 0.0, 0.0),
                 None => {
@@ -391,6 +405,15 @@ impl ArmModel {
             k.origins[j] = o;
             k.rho_dot[j] = v;
             k.rho_ddot[j] = a;
+            visit(&frames::FrameVisit {
+                frame: j,
+                joint,
+                moved_by: ji,
+                columns: [cx, cy, cz],
+                omega: w,
+                omega_dot: wd,
+                origin: o,
+            });
         }
         // Ascending, so that entry i + 1 still holds the frame value when entry i is set.
         for i in 0..n - 1 {

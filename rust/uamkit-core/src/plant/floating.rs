@@ -347,16 +347,18 @@ impl FloatingSystem {
     fn factor_reduced(&mut self, d: usize) -> bool {
         let d = d.min(MAX_REDUCED);
         let inv_m = 1.0 / self.total;
+        // Row i is built in place (only its first i + 1 entries are ever read).
+        let mut t = [0.0; MAX_REDUCED];
         for i in 0..d {
             let xi = self.coupling[i];
-            let mut row = [0.0; MAX_REDUCED];
+            let (done, rest) = self.factor.split_at_mut(i);
+            let row = &mut rest[0];
             for (j, v) in row.iter_mut().enumerate().take(i + 1) {
                 *v = self.inertia[i][j] - xi.dot(&self.coupling[j]) * inv_m;
             }
-            // t_j = L_ij D_j, then L_ij = t_j / D_j.
-            let mut t = [0.0; MAX_REDUCED];
+            // t_j = L_ij D_j, then L_ij = t_j / D_j (t's first j entries are row i's).
             for j in 0..i {
-                let tj = row[j] - dot(&t[..j], &self.factor[j][..j]);
+                let tj = row[j] - dot(&t[..j], &done[j][..j]);
                 t[j] = tj;
                 row[j] = tj * self.inv_d[j];
             }
@@ -365,7 +367,6 @@ impl FloatingSystem {
                 return false;
             }
             self.inv_d[i] = 1.0 / di;
-            self.factor[i] = row;
         }
         true
     }
@@ -570,10 +571,14 @@ impl FloatingBase {
         sys.rot = rot;
         let f = &sys.frames;
         let (c, cr, x) = (&mut sys.inertia, &mut sys.bias_r, &mut sys.coupling);
-        for row in c.iter_mut().take(r) {
-            row[..r].fill(0.0);
+        // Only the joint block's upper triangle and the joint rows of `c` accumulate; every
+        // other entry up to `r` is written below.
+        for k in 0..n {
+            for row in c[3..=3 + k].iter_mut() {
+                row[3 + k] = 0.0;
+            }
+            cr[3 + k] = 0.0;
         }
-        cr[..r].fill(0.0);
         // g Rᵀ e3: gravity's "upward" acceleration in B (the third row of R).
         let g_up: Vec3 = self.gravity * rot.row(2).transpose();
         let w = s.omega;
@@ -661,8 +666,18 @@ impl FloatingBase {
     /// Generalized forces `Q` (without gravity, which is in `c`): `f R e3 + F_ext` (N, W),
     /// `τ + τ_ext` (N·m, B) and each joint's internal torque (N·m).
     pub fn generalized_forces(&self, s: &FloatingState, u: &FloatingInput) -> [f64; MAX_DOF] {
+        self.generalized_forces_at(&s.q.to_rotation_matrix().into_inner(), s, u)
+    }
+
+    /// [`FloatingBase::generalized_forces`] with the attitude's rotation `rot` (body to
+    /// world) already at hand.
+    fn generalized_forces_at(
+        &self,
+        rot: &Mat3,
+        s: &FloatingState,
+        u: &FloatingInput,
+    ) -> [f64; MAX_DOF] {
         let mut q = [0.0; MAX_DOF];
-        let rot = s.q.to_rotation_matrix().into_inner();
         let fv = u.thrust * rot.column(2).into_owned() + u.force;
         let tw = u.torque + u.ext_torque;
         for r in 0..3 {
@@ -684,7 +699,7 @@ impl FloatingBase {
         u: &FloatingInput,
         sys: &FloatingSystem,
     ) -> (Vec3, [f64; MAX_REDUCED]) {
-        let q = self.generalized_forces(s, u);
+        let q = self.generalized_forces_at(&sys.rot, s, u);
         let beta_a = sys.rot.transpose() * Vec3::new(q[0], q[1], q[2]) - sys.bias_a;
         let mut beta_r = [0.0; MAX_REDUCED];
         for i in 0..3 + self.n {
