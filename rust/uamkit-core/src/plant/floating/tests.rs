@@ -299,6 +299,38 @@ proptest! {
         }
     }
 
+    /// A scratch system left by another model and state (any size) gives a fresh one's
+    /// `M`, `c`, frames-derived accelerations and prescribed-motion results bit for bit:
+    /// the assembly and the factorisation read nothing they did not write.
+    #[test]
+    fn a_used_scratch_system_gives_a_fresh_ones_results(
+        (cfg, js, base, u, inertias, armature, pm) in scene(),
+        (ocfg, ojs, obase, ou, oinertias, oarmature, opm) in scene(),
+        held in any::<bool>(),
+    ) {
+        let pcfg = plant_config(9.81);
+        let build = |cfg: &ArmConfig, n, inertias: &[[f64; 3]], armature, pm| {
+            FloatingBase::new(&pcfg, cfg, inertias, &drives_with(armature, n), &payload(pm))
+                .unwrap()
+        };
+        let model = build(&cfg, js.n, &inertias, &armature, pm);
+        let other = build(&ocfg, ojs.n, &oinertias, &oarmature, opm);
+        let s = floating_state(&base, &js);
+        let mut used = FloatingSystem::default();
+        let os = floating_state(&obase, &ojs);
+        other.accelerations(&os, &ou, !held, &mut used);
+        let mut fresh = FloatingSystem::default();
+        let a_fresh = model.accelerations(&s, &u, held, &mut fresh);
+        let a_used = model.accelerations(&s, &u, held, &mut used);
+        prop_assert_eq!(a_used, a_fresh);
+        prop_assert_eq!(used.mass_matrix(), fresh.mass_matrix());
+        prop_assert_eq!(used.bias(), fresh.bias());
+        other.prescribed_joint_motion(&os, &ou, !held, &ojs.qdd, &mut used);
+        let p_fresh = model.prescribed_joint_motion(&s, &u, held, &js.qdd, &mut fresh);
+        let p_used = model.prescribed_joint_motion(&s, &u, held, &js.qdd, &mut used);
+        prop_assert_eq!(p_used, p_fresh);
+    }
+
     /// With `θ̈` prescribed, the base rows give SPEC §3b's accelerations — today's
     /// prescribed-arm plant's, from its own mass terms — to 1e-12; and the joint torques
     /// of that motion (friction included), fed back as drive torques, reproduce `θ̈` and
