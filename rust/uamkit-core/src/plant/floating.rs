@@ -663,6 +663,41 @@ impl FloatingBase {
         sys.bias_a = c_a;
     }
 
+    /// The joint rows of the bias `c` with the base at rest and the joints still
+    /// (`V = Ω = 0`, `θ̇ = 0`) at attitude `q` and joint angles `theta` (rad): the gravity
+    /// torques `ĝ` (N·m), the first `n` entries. The same numbers as those rows of
+    /// [`FloatingSystem::bias`] after [`FloatingBase::assemble`] at that state, without
+    /// the rest of the assembly (at rest the inertia terms vanish); `frames` is scratch.
+    pub fn joint_gravity(
+        &self,
+        q: &UnitQuaternion<f64>,
+        theta: &[f64; MAX_JOINTS],
+        held: bool,
+        frames: &mut ArmFrames,
+    ) -> [f64; MAX_JOINTS] {
+        let js = JointState {
+            n: self.n,
+            q: *theta,
+            qd: [0.0; MAX_JOINTS],
+            qdd: [0.0; MAX_JOINTS],
+        };
+        self.arm.frames_into(&js, frames);
+        let rot = q.to_rotation_matrix().into_inner();
+        let g_up: Vec3 = self.gravity * rot.row(2).transpose();
+        let mut g = [0.0; MAX_JOINTS];
+        for i in 0..frames.kin.masses {
+            let mi = self.mass(i, frames.frames, held);
+            if mi == 0.0 {
+                continue;
+            }
+            let fi = mi * g_up;
+            for (gk, jk) in g.iter_mut().zip(&frames.jac[i][..frames.moved_by[i]]) {
+                *gk += jk.dot(&fi);
+            }
+        }
+        g
+    }
+
     /// Generalized forces `Q` (without gravity, which is in `c`): `f R e3 + F_ext` (N, W),
     /// `τ + τ_ext` (N·m, B) and each joint's internal torque (N·m).
     pub fn generalized_forces(&self, s: &FloatingState, u: &FloatingInput) -> [f64; MAX_DOF] {

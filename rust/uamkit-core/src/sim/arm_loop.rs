@@ -34,19 +34,19 @@ pub fn joint_model(
     if terms == ModelTerms::None {
         return out;
     }
-    let mut s = FloatingState {
-        x: Vec3::zeros(),
-        v: Vec3::zeros(),
-        q: *q_m,
-        omega: Vec3::zeros(),
-        n,
-        theta: meas.theta,
-        theta_dot: [0.0; MAX_JOINTS],
-    };
-    model.assemble(&s, held, sys);
-    let c = sys.bias();
-    out.gravity[..n].copy_from_slice(&c[6..6 + n]);
+    let g = model.joint_gravity(q_m, &meas.theta, held, &mut sys.frames);
+    out.gravity[..n].copy_from_slice(&g[..n]);
     if terms == ModelTerms::Full {
+        let mut s = FloatingState {
+            x: Vec3::zeros(),
+            v: Vec3::zeros(),
+            q: *q_m,
+            omega: Vec3::zeros(),
+            n,
+            theta: meas.theta,
+            theta_dot: [0.0; MAX_JOINTS],
+        };
+        model.assemble(&s, held, sys);
         let m = sys.mass_matrix();
         for i in 0..n {
             out.inertia[i][..n].copy_from_slice(&m[6 + i][6..6 + n]);

@@ -331,6 +331,36 @@ proptest! {
         prop_assert_eq!(p_used, p_fresh);
     }
 
+    /// `joint_gravity` is the joint rows of the full assembly's bias at rest (`V = Ω =
+    /// θ̇ = 0`), exactly (as numbers: a zero may differ in sign), with link inertias, a payload held or not and any attitude;
+    /// and those rows are the gradient of the potential energy in `θ` (by differences).
+    #[test]
+    fn joint_gravity_is_the_assembled_bias_at_rest(
+        (cfg, js, base, _u, inertias, armature, pm) in scene(),
+        held in any::<bool>(),
+    ) {
+        let model = FloatingBase::new(
+            &plant_config(9.81), &cfg, &inertias, &drives_with(&armature, js.n), &payload(pm),
+        ).unwrap();
+        let still = [0.0; MAX_JOINTS];
+        let mut s = floating_state(&base, &js);
+        (s.v, s.omega, s.theta_dot) = (Vec3::zeros(), Vec3::zeros(), still);
+        let mut sys = FloatingSystem::default();
+        model.assemble(&s, held, &mut sys);
+        let c = sys.bias();
+        let mut frames = ArmFrames::zeroed();
+        let g = model.joint_gravity(&s.q, &s.theta, held, &mut frames);
+        for k in 0..js.n {
+            prop_assert_eq!(g[k], c[6 + k], "joint {}", k);
+            let dv = d5(|e| {
+                let mut se = s;
+                se.theta[k] += e;
+                model.potential_energy(&se, held)
+            }, 1e-4);
+            prop_assert!((dv - g[k]).abs() <= 1e-8 * (1.0 + dv.abs()), "∂V/∂θ_{} {} vs {}", k, dv, g[k]);
+        }
+    }
+
     /// With `θ̈` prescribed, the base rows give SPEC §3b's accelerations — today's
     /// prescribed-arm plant's, from its own mass terms — to 1e-12; and the joint torques
     /// of that motion (friction included), fed back as drive torques, reproduce `θ̈` and
