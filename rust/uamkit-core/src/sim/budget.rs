@@ -3,19 +3,21 @@
 //! The log is allocated up front (one row per `log_dt`, plus one inner record per inner
 //! step with `SimOptions::record_inputs`). A long run at a fine step can ask for tens of
 //! GB, and a failed allocation aborts the process. [`LogBudget::of`] estimates the bytes
-//! from the schedule and the one column table [`COLUMNS`] (so it stays right when columns
-//! are added); [`LogBudget::check`] compares them with the limit ([`limit`]: the
+//! from the schedule, the joint count of a torque-actuated arm (its per-joint columns,
+//! SPEC §11, are `n` wide) and the one column table [`COLUMNS`] (so it stays right when
+//! columns are added); [`LogBudget::check`] compares them with the limit ([`limit`]: the
 //! environment variable [`LIMIT_ENV`] in bytes, else [`DEFAULT_LIMIT`] = 4 GiB) and
 //! returns [`Error::Invalid`] on `duration`, naming the duration, the rates and the size.
 //!
 //! ```
 //! use uamkit_core::sim::{budget::LogBudget, Rates, Schedule};
 //! let s = Schedule::new(&Rates::default(), 50.0).unwrap();
-//! let b = LogBudget::of(&s, false);
+//! let b = LogBudget::of(&s, false, 0);
 //! assert_eq!(b.rows, 5001);
+//! assert!(LogBudget::of(&s, false, 6).bytes > b.bytes);
 //! assert!(b.check(1 << 30).is_ok());
 //! let long = Schedule::new(&Rates::default(), 1e6).unwrap();
-//! let e = LogBudget::of(&long, false).check(1 << 30).unwrap_err().to_string();
+//! let e = LogBudget::of(&long, false, 0).check(1 << 30).unwrap_err().to_string();
 //! assert!(e.starts_with("invalid value for `duration`: 1000000 (expected a run"), "{e}");
 //! ```
 
@@ -31,9 +33,14 @@ pub const LIMIT_ENV: &str = "UAMKIT_MAX_LOG_BYTES";
 /// `f64` values per inner record: time, `[f, τx, τy, τz]`, the saturation flag.
 const INNER_WIDTH: u64 = 6;
 
-/// The bytes one log row takes: the total width of [`COLUMNS`] × 8.
-pub fn row_bytes() -> u64 {
-    COLUMNS.iter().map(|c| c.width as u64).sum::<u64>() * 8
+/// The bytes one log row takes with `joints` joints (0: a prescribed arm): the total
+/// width of [`COLUMNS`] (a per-joint column `joints` wide, [`super::Column::width_for`]) × 8.
+pub fn row_bytes(joints: usize) -> u64 {
+    COLUMNS
+        .iter()
+        .map(|c| c.width_for(joints) as u64)
+        .sum::<u64>()
+        * 8
 }
 
 /// The limit in bytes: [`LIMIT_ENV`] if set, else [`DEFAULT_LIMIT`]. A value that is not
@@ -61,6 +68,8 @@ pub struct LogBudget {
     pub inner: u64,
     /// Total bytes of the log's columns.
     pub bytes: u64,
+    /// Joints of a torque-actuated arm (0: prescribed), the width of a per-joint column.
+    pub joints: usize,
     /// Duration of the run, s (for the message).
     duration: f64,
     /// The step sizes (for the message).
@@ -80,8 +89,9 @@ fn size_words(n: u64) -> String {
 }
 
 impl LogBudget {
-    /// The estimate for `schedule`, with the inner record when `record_inputs`.
-    pub fn of(schedule: &Schedule, record_inputs: bool) -> Self {
+    /// The estimate for `schedule`, with the inner record when `record_inputs`, for an
+    /// arm of `joints` torque-actuated joints (0: prescribed, no per-joint columns).
+    pub fn of(schedule: &Schedule, record_inputs: bool, joints: usize) -> Self {
         let outer = schedule.outer_steps as u64;
         let rows = outer / schedule.outer_per_log as u64 + 1;
         let inner = if record_inputs {
@@ -90,12 +100,13 @@ impl LogBudget {
             0
         };
         let bytes = rows
-            .saturating_mul(row_bytes())
+            .saturating_mul(row_bytes(joints))
             .saturating_add(inner.saturating_mul(INNER_WIDTH * 8));
         LogBudget {
             rows,
             inner,
             bytes,
+            joints,
             duration: schedule.outer_steps as f64 * schedule.rates.outer_dt,
             schedule: *schedule,
         }
@@ -128,16 +139,17 @@ impl LogBudget {
                 size_words(limit),
                 self.rows,
                 r.log_dt,
-                row_bytes(),
+                row_bytes(self.joints),
                 size_words(self.bytes),
             ),
         ))
     }
 }
 
-/// Checks the log of a run with `schedule` against [`limit`] (see the module docs).
-pub fn check(schedule: &Schedule, record_inputs: bool) -> Result<()> {
-    LogBudget::of(schedule, record_inputs).check(limit()?)
+/// Checks the log of a run with `schedule` and `joints` torque-actuated joints against
+/// [`limit`] (see the module docs).
+pub fn check(schedule: &Schedule, record_inputs: bool, joints: usize) -> Result<()> {
+    LogBudget::of(schedule, record_inputs, joints).check(limit()?)
 }
 
 #[cfg(test)]
@@ -153,15 +165,15 @@ mod tests {
         let log = crate::sim::simulate(&sc).unwrap();
         assert_eq!(log.len(), 6);
         let values: usize = log.columns().iter().map(|(_, _, d)| d.len()).sum();
-        assert_eq!(row_bytes() * 6, values as u64 * 8);
+        assert_eq!(row_bytes(0) * 6, values as u64 * 8);
     }
 
     #[test]
     fn estimate_counts_rows_and_inner_records() {
         let s = Schedule::new(&Rates::default(), 2.0).unwrap();
-        let b = LogBudget::of(&s, true);
+        let b = LogBudget::of(&s, true, 0);
         assert_eq!((b.rows, b.inner), (201, 2000));
-        assert_eq!(b.bytes, 201 * row_bytes() + 2000 * 48);
+        assert_eq!(b.bytes, 201 * row_bytes(0) + 2000 * 48);
         assert!(b.check(b.bytes).is_ok());
         let e = b.check(b.bytes - 1).unwrap_err();
         let Error::Invalid {
@@ -204,7 +216,7 @@ mod tests {
         };
         sc.duration = 0.12;
         let s = sc.schedule().unwrap();
-        let b = LogBudget::of(&s, true);
+        let b = LogBudget::of(&s, true, 0);
         assert_eq!((b.rows, b.inner), (5, 60));
         let opts = crate::sim::SimOptions {
             record_inputs: true,
@@ -213,9 +225,9 @@ mod tests {
         let log = crate::sim::simulate_opts(&sc, &opts).unwrap();
         assert_eq!(log.len() as u64, b.rows);
         assert_eq!(log.inner_t.len() as u64, b.inner);
-        assert_eq!(b.bytes, 5 * row_bytes() + 60 * 48);
-        assert_eq!(LogBudget::of(&s, false).bytes, 5 * row_bytes());
-        assert_eq!(LogBudget::of(&s, false).inner, 0);
+        assert_eq!(b.bytes, 5 * row_bytes(0) + 60 * 48);
+        assert_eq!(LogBudget::of(&s, false, 0).bytes, 5 * row_bytes(0));
+        assert_eq!(LogBudget::of(&s, false, 0).inner, 0);
         // At the limit it fits; one byte less is the error, word for word.
         assert_eq!(b.check(b.bytes), Ok(()));
         assert_eq!(
@@ -226,11 +238,11 @@ mod tests {
                  0.03 s × {} B + 60 inner records at rates.inner_dt = 0.002 s × 48 B = {} B; \
                  shorten the run or raise rates.log_dt)",
                 b.bytes - 1,
-                row_bytes(),
+                row_bytes(0),
                 b.bytes
             )
         );
-        let plain = LogBudget::of(&s, false);
+        let plain = LogBudget::of(&s, false, 0);
         assert_eq!(
             plain.check(plain.bytes - 1).unwrap_err().to_string(),
             format!(
@@ -238,7 +250,7 @@ mod tests {
                  (set UAMKIT_MAX_LOG_BYTES in bytes to raise it): 5 rows at rates.log_dt = \
                  0.03 s × {} B = {} B; shorten the run or raise rates.log_dt)",
                 plain.bytes - 1,
-                row_bytes(),
+                row_bytes(0),
                 plain.bytes
             )
         );
@@ -250,7 +262,11 @@ mod tests {
     #[ignore = "run by the_limit_comes_from_the_environment in a child process"]
     fn limit_in_a_child_process() {
         let s = Schedule::new(&Rates::default(), 2.0).unwrap();
-        println!("LIMIT={:?} CHECK={:?}", limit(), check(&s, false).is_ok());
+        println!(
+            "LIMIT={:?} CHECK={:?}",
+            limit(),
+            check(&s, false, 0).is_ok()
+        );
     }
 
     #[test]
@@ -276,7 +292,7 @@ mod tests {
                 .unwrap_or_else(|| panic!("no LIMIT line in {text}"))
                 .to_string()
         };
-        let bytes = LogBudget::of(&Schedule::new(&Rates::default(), 2.0).unwrap(), false).bytes;
+        let bytes = LogBudget::of(&Schedule::new(&Rates::default(), 2.0).unwrap(), false, 0).bytes;
         assert_eq!(DEFAULT_LIMIT, 4 * 1024 * 1024 * 1024);
         assert_eq!(child(None), format!("Ok({DEFAULT_LIMIT}) CHECK=true"));
         assert_eq!(child(Some("1")), "Ok(1) CHECK=false");
@@ -296,6 +312,85 @@ mod tests {
             );
             assert_eq!(child(Some(bad)), format!("Err({e:?}) CHECK=false"));
         }
+    }
+
+    /// The shipped torque-actuated scenario, `duration` s long.
+    fn actuated(duration: f64) -> crate::scenario::Scenario {
+        let mut sc = crate::scenario::Scenario::builtin("hover-reach").unwrap();
+        sc.duration = duration;
+        sc
+    }
+
+    #[test]
+    fn an_actuated_row_counts_its_per_joint_columns() {
+        // Independent path: the f64s per row a torque-actuated run's log holds.
+        let log = crate::sim::simulate(&actuated(0.05)).unwrap();
+        let n = log.joints;
+        assert!(n > 0);
+        assert_eq!(log.len(), 6);
+        let values: usize = log.columns().iter().map(|(_, _, d)| d.len()).sum();
+        assert_eq!(row_bytes(n) * 6, values as u64 * 8);
+        let per_joint = COLUMNS.iter().filter(|c| c.per_joint).count() as u64;
+        assert!(per_joint > 0);
+        assert_eq!(row_bytes(n), row_bytes(0) + per_joint * n as u64 * 8);
+        let s = Schedule::new(&Rates::default(), 0.05).unwrap();
+        assert_eq!(LogBudget::of(&s, false, n).bytes, row_bytes(n) * 6);
+    }
+
+    /// Run in a child process by `an_actuated_run_just_over_the_limit_is_refused`.
+    #[test]
+    #[ignore = "run by an_actuated_run_just_over_the_limit_is_refused in a child process"]
+    fn actuated_run_in_a_child_process() {
+        match crate::sim::simulate(&actuated(0.2)) {
+            Ok(log) => println!("RUN=Ok({} rows)", log.len()),
+            Err(e) => println!("RUN=Err({e})"),
+        }
+    }
+
+    #[test]
+    fn an_actuated_run_just_over_the_limit_is_refused() {
+        let sc = actuated(0.2);
+        let n = crate::sim::Setup::new(&sc)
+            .unwrap()
+            .plant
+            .floating()
+            .unwrap()
+            .joint_count();
+        let b = LogBudget::of(&sc.schedule().unwrap(), false, n);
+        assert_eq!(b.rows, 21);
+        // Without the per-joint columns the estimate would fit under a limit it exceeds.
+        assert!(LogBudget::of(&sc.schedule().unwrap(), false, 0).bytes < b.bytes - 1);
+        let child = |limit: u64| {
+            let out = std::process::Command::new(std::env::current_exe().unwrap())
+                .args([
+                    "--exact",
+                    "sim::budget::tests::actuated_run_in_a_child_process",
+                    "--ignored",
+                    "--nocapture",
+                    "--test-threads=1",
+                ])
+                .env(LIMIT_ENV, limit.to_string())
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{out:?}");
+            let text = String::from_utf8(out.stdout).unwrap();
+            text.lines()
+                .find_map(|l| l.split_once("RUN=").map(|(_, r)| r))
+                .unwrap_or_else(|| panic!("no RUN line in {text}"))
+                .to_string()
+        };
+        assert_eq!(child(b.bytes), "Ok(21 rows)");
+        assert_eq!(
+            child(b.bytes - 1),
+            format!(
+                "Err(invalid value for `duration`: 0.2 (expected a run whose log fits in {} B \
+                 (set UAMKIT_MAX_LOG_BYTES in bytes to raise it): 21 rows at rates.log_dt = \
+                 0.01 s × {} B = {} B; shorten the run or raise rates.log_dt))",
+                b.bytes - 1,
+                row_bytes(n),
+                b.bytes
+            )
+        );
     }
 
     #[test]

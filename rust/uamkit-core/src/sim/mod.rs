@@ -439,7 +439,7 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
         0
     };
     if log.is_empty() {
-        budget::check(schedule, opts.record_inputs)?;
+        budget::check(schedule, opts.record_inputs, stepper.joint_count())?;
         *log = Log::with_capacity_joints(rows, inner, stepper.joint_count());
         log.inner_stats = InnerStats::new(opts.metrics_from);
     }
