@@ -37,6 +37,7 @@
 //! ```
 
 pub mod arm;
+mod checks;
 pub mod clock;
 pub mod control;
 pub mod disturbance;

@@ -143,6 +143,8 @@ pub(crate) fn simulate<'py>(
             }
         }
     }
+    // Validated once for the run: the parts, the controller and the loop trust it.
+    let v = sc.validated().map_err(to_py)?;
     let sim::Parts {
         plant,
         actuators,
@@ -151,7 +153,7 @@ pub(crate) fn simulate<'py>(
         loads: dist,
         nominal,
         sensors,
-    } = sim::Parts::from_scenario(&sc).map_err(to_py)?;
+    } = sim::Parts::from_validated(&v).map_err(to_py)?;
     let slot = ErrorSlot::default();
     let parts = sim::Parts {
         plant,
@@ -182,14 +184,14 @@ pub(crate) fn simulate<'py>(
     let ctrl: &mut dyn Controller = match pc.as_mut() {
         Some(c) => c,
         None => {
-            own = sc.controller.build(&nominal).map_err(to_py)?;
+            own = v.controller(&nominal);
             own.as_mut()
         }
     };
     let mut log = Log::default();
     let cancel = opts.cancel.clone();
     let arm = arm_pc.as_mut().map(|a| a as &mut dyn ArmController);
-    let run = || parts.run_into_arm(ctrl, arm, &sc.rates, sc.duration, &opts, &mut log);
+    let run = || parts.run_validated(ctrl, arm, &v, &opts, &mut log);
     // Python callbacks run on this thread, where signal handlers can act while they block
     // (see `crate::interrupt`); native work runs beside a polling thread.
     let r = if calls_python {

@@ -168,6 +168,7 @@ impl ArmConfig {
 
     /// Checks every field; `field` is the dotted prefix used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
+        crate::checks::note("arm");
         if self.dh.is_empty() || self.dh.len() > MAX_FRAMES {
             return Err(Error::invalid(
                 format!("{field}.dh"),
@@ -270,6 +271,12 @@ impl ArmModel {
     /// Builds the arm from its configuration (validates first).
     pub fn new(cfg: &ArmConfig) -> Result<Self> {
         cfg.validate("arm")?;
+        Self::from_validated(cfg)
+    }
+
+    /// [`ArmModel::new`] of a configuration already validated (a run validates its
+    /// scenario once).
+    pub(crate) fn from_validated(cfg: &ArmConfig) -> Result<Self> {
         let [r, p, y] = cfg.mount.rpy;
         let mount_r = crate::math::quat_from_euler(&Vec3::new(r, p, y))
             .to_rotation_matrix()

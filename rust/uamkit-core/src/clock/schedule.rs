@@ -50,6 +50,7 @@ impl Rates {
     /// Checks the step sizes and, with `duration` (s), the run length; errors name the
     /// field (`rates.inner_dt`, …, `duration`), the value and the accepted range.
     pub fn validate(&self, duration: Option<f64>) -> Result<()> {
+        crate::checks::note("rates");
         let r = self;
         if !(r.inner_dt.is_finite() && r.inner_dt > 0.0 && r.inner_dt <= 0.1) {
             return Err(Error::invalid(

@@ -74,9 +74,15 @@ macro_rules! arm_controller_config {
             /// Builds the arm controller (validates first).
             pub fn build(&self) -> crate::Result<Box<dyn ArmController>> {
                 self.validate(FIELD_PREFIX)?;
-                Ok(match self {
+                Ok(self.build_validated())
+            }
+
+            /// [`ArmControllerConfig::build`] of gains already validated (the arm
+            /// controller of a validated scenario).
+            pub(crate) fn build_validated(&self) -> Box<dyn ArmController> {
+                match self {
                     $( ArmControllerConfig::$variant(g) => Box::new(<$ctrl>::new(g.clone())), )*
-                })
+                }
             }
         }
     };

@@ -72,6 +72,7 @@ macro_rules! controller_config {
             /// ([`MAX_GAIN`]); `field` is the dotted prefix used in error messages (the
             /// scenario's `controller`).
             pub fn validate(&self, field: &str) -> crate::Result<()> {
+                crate::checks::note("controller");
                 let r = match self {
                     $( ControllerConfig::$variant(g) => Gains::check(g), )*
                 };
@@ -83,6 +84,7 @@ macro_rules! controller_config {
             /// other fields).
             #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
             pub(crate) fn validate_rules(&self, field: &str) -> crate::Result<()> {
+                crate::checks::note("controller");
                 let r = match self {
                     $( ControllerConfig::$variant(g) => Gains::validate(g), )*
                 };
@@ -101,9 +103,16 @@ macro_rules! controller_config {
             /// Builds the controller for the given nominal model (validates first).
             pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
                 self.validate(uamkit_control::FIELD_PREFIX)?;
-                Ok(match self {
+                Ok(self.build_validated(nominal))
+            }
+
+            /// [`ControllerConfig::build`] of gains already validated (a run validates
+            /// its scenario once).
+            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
+            pub(crate) fn build_validated(&self, nominal: &Nominal) -> Box<dyn Controller> {
+                match self {
                     $( ControllerConfig::$variant(g) => Box::new(<$ctrl>::new(g.clone(), *nominal)), )*
-                })
+                }
             }
         }
     };

@@ -181,6 +181,7 @@ pub struct DisturbanceConfig {
 impl DisturbanceConfig {
     /// Checks every field; `field` is the dotted prefix used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
+        crate::checks::note("disturbance");
         self.force.validate(&format!("{field}.force"))?;
         self.torque.validate(&format!("{field}.torque"))?;
         if let Some(w) = &self.wind {
@@ -199,8 +200,14 @@ impl DisturbanceConfig {
     /// Dryden turbulence is generated over `[0, duration]` (and held after it).
     pub fn build_for(&self, duration: f64) -> Result<Disturbance> {
         self.validate("disturbance")?;
+        self.build_validated(duration)
+    }
+
+    /// [`DisturbanceConfig::build_for`] of a configuration already validated (a run
+    /// validates its scenario once).
+    pub(crate) fn build_validated(&self, duration: f64) -> Result<Disturbance> {
         let wind = match &self.wind {
-            Some(w) => Some(w.build_for("disturbance.wind", duration)?),
+            Some(w) => Some(w.build_validated("disturbance.wind", duration)?),
             None => None,
         };
         Ok(Disturbance {

@@ -97,6 +97,11 @@ impl WindConfig {
     /// `field` names this configuration in error messages).
     pub fn build_for(&self, field: &str, duration: f64) -> Result<Wind> {
         self.validate(field)?;
+        self.build_validated(field, duration)
+    }
+
+    /// [`WindConfig::build_for`] of a configuration already validated.
+    pub(crate) fn build_validated(&self, field: &str, duration: f64) -> Result<Wind> {
         let mean = Vec3::from(self.mean);
         let turbulence = match &self.dryden {
             Some(d) => Some(Turbulence::generate(

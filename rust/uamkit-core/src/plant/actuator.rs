@@ -55,6 +55,7 @@ pub enum ActuatorConfig {
 impl ActuatorConfig {
     /// Checks every field; `field` is the dotted prefix used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
+        crate::checks::note("actuators");
         let ActuatorConfig::Rotors(r) = self else {
             return Ok(());
         };
@@ -115,6 +116,12 @@ impl Actuators {
     /// Builds the actuators (validates first).
     pub fn new(config: &ActuatorConfig) -> Result<Self> {
         config.validate("plant.actuators")?;
+        Self::from_validated(config)
+    }
+
+    /// [`Actuators::new`] of a configuration already validated (by
+    /// [`crate::scenario::Scenario::validate`]: a run validates it once).
+    pub(crate) fn from_validated(config: &ActuatorConfig) -> Result<Self> {
         let (mix, unmix) = match config {
             ActuatorConfig::Ideal => (Matrix4::identity(), Matrix4::identity()),
             ActuatorConfig::Rotors(r) => {

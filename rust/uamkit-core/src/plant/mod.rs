@@ -58,6 +58,7 @@ impl Payload {
     /// Checks the mass (finite, >= 0 kg) and the grasp time (finite, >= 0 s); errors name
     /// `payload.mass` / `payload.t_grasp`, the value and the range.
     pub fn validate(&self) -> Result<()> {
+        crate::checks::note("payload");
         if !(self.mass.is_finite() && self.mass >= 0.0) {
             return Err(Error::invalid(
                 "payload.mass",
@@ -137,6 +138,7 @@ impl PlantConfig {
 
     /// Checks every field; `field` is the dotted prefix used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
+        crate::checks::note("plant");
         if !(self.body_mass.is_finite() && self.body_mass > 0.0) {
             return Err(Error::invalid(
                 format!("{field}.body_mass"),
@@ -354,6 +356,28 @@ impl Plant {
     pub fn new(config: &PlantConfig, arm: &ArmConfig, payload: &Payload) -> Result<Self> {
         config.validate("plant")?;
         payload.validate()?;
+        Self::build(config, arm, payload, true)
+    }
+
+    /// [`Plant::new`] of a plant, arm and payload already validated (by
+    /// [`crate::scenario::Scenario::validate`]: a run validates its scenario once). The
+    /// floating base of a torque-actuated arm still checks its own inputs.
+    pub(crate) fn from_validated(
+        config: &PlantConfig,
+        arm: &ArmConfig,
+        payload: &Payload,
+    ) -> Result<Self> {
+        Self::build(config, arm, payload, false)
+    }
+
+    /// The plant, validating the arm first when `check_arm` (the plant and payload are
+    /// checked by the caller).
+    fn build(
+        config: &PlantConfig,
+        arm: &ArmConfig,
+        payload: &Payload,
+        check_arm: bool,
+    ) -> Result<Self> {
         let floating = match arm.actuation {
             Actuation::Prescribed => None,
             Actuation::Torque => {
@@ -367,9 +391,15 @@ impl Plant {
                 )?))
             }
         };
+        let model = if check_arm {
+            ArmModel::new(arm)?
+        } else {
+            ArmModel::from_validated(arm)?
+        };
+        let scratch = model.kinematics(0.0);
         Ok(Plant {
             config: config.clone(),
-            arm: ArmModel::new(arm)?,
+            arm: model,
             payload: *payload,
             j_b: Mat3::from_diagonal(&Vec3::from(config.body_inertia)),
             cache: [
@@ -377,7 +407,7 @@ impl Plant {
                 (0, false, false, MassTerms::zeroed()),
             ],
             cache_next: 0,
-            scratch: ArmModel::new(arm)?.kinematics(0.0),
+            scratch,
             table: None,
             table_hint: 0,
             recorder: None,

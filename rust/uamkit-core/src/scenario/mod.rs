@@ -194,27 +194,21 @@ impl Scenario {
     }
 
     /// Checks every field; errors name the field, the value and the accepted range.
+    /// [`Scenario::validated`] also keeps the result for the run.
     pub fn validate(&self) -> Result<()> {
-        self.rates.validate(Some(self.duration))?;
+        self.check().map(|_| ())
+    }
+
+    /// [`Scenario::validate`], returning the run's schedule (the rates and the duration
+    /// are checked first, by [`crate::clock::schedule::Schedule::new`]).
+    fn check(&self) -> Result<crate::clock::schedule::Schedule> {
+        let schedule = self.schedule()?;
         self.plant.validate("plant")?;
         self.arm.validate("arm")?;
         if self.arm.actuation == crate::arm::Actuation::Torque {
             crate::plant::floating::check_plant_for_torque(&self.plant)?;
         }
-        if !(self.payload.mass.is_finite() && self.payload.mass >= 0.0) {
-            return Err(Error::invalid(
-                "payload.mass",
-                self.payload.mass,
-                "a finite mass >= 0 kg",
-            ));
-        }
-        if !(self.payload.t_grasp.is_finite() && self.payload.t_grasp >= 0.0) {
-            return Err(Error::invalid(
-                "payload.t_grasp",
-                self.payload.t_grasp,
-                "a finite time >= 0 s",
-            ));
-        }
+        self.payload.validate()?;
         self.disturbance.validate("disturbance")?;
         self.trajectory.validate("trajectory")?;
         self.controller.validate_rules("controller")?;
@@ -232,7 +226,8 @@ impl Scenario {
             s.validate("sensors", self.rates.inner_dt)?;
         }
         self.metrics.validate("metrics", self.duration)?;
-        self.controller.check_magnitudes("controller")
+        self.controller.check_magnitudes("controller")?;
+        Ok(schedule)
     }
 
     /// A copy running the controller `name` (`proposed`, `baseline`, …), by the override
@@ -360,7 +355,9 @@ fn parse_message(text: &str, e: &toml::de::Error) -> String {
 
 mod data;
 mod overrides;
+mod validated;
 pub use overrides::{literal, OverrideValue};
+pub use validated::Validated;
 
 #[cfg(test)]
 mod tests;

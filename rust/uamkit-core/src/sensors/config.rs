@@ -332,6 +332,7 @@ impl InertialSpec {
 impl SensorSpec {
     /// Checks every value against its range and the inner step `h` (s).
     pub fn validate(&self, field: &str, h: f64) -> Result<()> {
+        crate::checks::note("sensors");
         self.gyro
             .validate(&format!("{field}.gyro"), h, "rad/s", 10.0)?;
         self.accel

@@ -93,6 +93,12 @@ impl Encoders {
     /// Encoders of `spec` sampled every inner step `h` (s) from `t0` (s); validates.
     pub fn new(spec: &EncoderSpec, h: f64, t0: f64) -> Result<Self> {
         spec.validate("sensors.encoders", h)?;
+        Self::from_validated(spec, h, t0)
+    }
+
+    /// [`Encoders::new`] of a spec already validated against `h` (the encoders of a
+    /// [`super::Sensors`], whose spec was validated when it was made).
+    pub(crate) fn from_validated(spec: &EncoderSpec, h: f64, t0: f64) -> Result<Self> {
         let steps = super::latency_steps("sensors.encoders.latency", spec.latency, h)?;
         let a = if spec.rate_cutoff > 0.0 {
             let tau = 1.0 / (std::f64::consts::TAU * spec.rate_cutoff);

@@ -78,6 +78,12 @@ impl Sensors {
     /// `estimated` mode the estimator is a [`Mahony`] filter with the spec's gains.
     pub fn new(spec: &SensorSpec, h: f64, t0: f64, gravity: f64) -> Result<Self> {
         spec.validate("sensors", h)?;
+        Self::from_validated(spec, h, t0, gravity)
+    }
+
+    /// [`Sensors::new`] of a spec already validated against `h` (a run validates its
+    /// scenario once).
+    pub(crate) fn from_validated(spec: &SensorSpec, h: f64, t0: f64, gravity: f64) -> Result<Self> {
         let pos_period = period_steps("sensors.position.rate", spec.position.rate, h)?;
         let att_period = period_steps("sensors.attitude.rate", spec.attitude.rate, h)?;
         let mut seeds = Seeds::new(spec.seed);

@@ -39,20 +39,19 @@ enum Share<'a> {
 /// carries the batch's cancel flag, checked before the run and once per outer period.
 fn run_one(sc: &Scenario, share: Share<'_>, opts: &SimOptions) -> Result<Log> {
     opts.cancel.check(0.0)?;
-    let mut parts = Parts::from_scenario(sc)?;
+    let v = sc.validated()?;
+    let mut parts = Parts::from_validated(&v)?;
     let mut recorder = None;
     match share {
         Share::No => {}
         Share::Record(_) => recorder = Some(parts.plant.record_arm_sums()),
         Share::Use(table) => parts.plant.share_arm_table(Arc::clone(table))?,
     }
-    let mut ctrl = sc.controller.build(&parts.nominal)?;
-    let out = parts.run(
-        ctrl.as_mut(),
-        &sc.rates,
-        sc.duration,
-        &opts.for_scenario(sc),
-    );
+    let mut ctrl = v.controller(&parts.nominal);
+    let mut log = Log::default();
+    let out = parts
+        .run_validated(ctrl.as_mut(), None, &v, &opts.for_scenario(sc), &mut log)
+        .map(|()| log);
     if let (Share::Record(slot), Some(r)) = (share, recorder) {
         *slot = Some(Arc::new(r.table()));
     }
@@ -144,6 +143,26 @@ mod tests {
     use crate::plant::{HeldLoads, Input, Plant, StateBounds};
     use crate::sim::{simulate, Setup, Stepper};
     use crate::Error;
+
+    #[test]
+    fn one_run_of_a_batch_validates_its_scenario_once() {
+        // run_one on this thread (the counter is per thread; rayon's workers are others).
+        let sc = s1(0.1, &[]);
+        crate::checks::take();
+        run_one(&sc, Share::No, &SimOptions::default()).unwrap();
+        let seen = crate::checks::take();
+        for part in [
+            "rates",
+            "plant",
+            "arm",
+            "payload",
+            "trajectory",
+            "controller",
+        ] {
+            let n = seen.iter().filter(|s| **s == part).count();
+            assert_eq!(n, 1, "{part} validated {n} times: {seen:?}");
+        }
+    }
 
     fn s1(duration: f64, overrides: &[(&str, String)]) -> Scenario {
         let mut sc = Scenario::builtin("paper-attitude-s1")

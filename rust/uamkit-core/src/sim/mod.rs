@@ -36,7 +36,10 @@ use crate::sensors::encoders::Encoders;
 use crate::Result;
 #[cfg(feature = "scenario")]
 use crate::{
-    disturbance::Disturbance, math::quat_from_euler, scenario::Scenario, trajectory::Trajectory,
+    disturbance::Disturbance,
+    math::quat_from_euler,
+    scenario::{Scenario, Validated},
+    trajectory::Trajectory,
 };
 use arm_loop::ArmLoop;
 
@@ -120,8 +123,13 @@ pub struct Setup {
 impl Setup {
     /// Builds every part of the scenario (validating it).
     pub fn new(sc: &Scenario) -> Result<Setup> {
-        sc.validate()?;
-        let plant = Plant::new(&sc.plant, &sc.arm, &sc.payload)?;
+        Setup::from_validated(&sc.validated()?)
+    }
+
+    /// Builds every part of a validated scenario, without checking its fields again.
+    pub fn from_validated(v: &Validated<'_>) -> Result<Setup> {
+        let sc = v.scenario();
+        let plant = Plant::from_validated(&sc.plant, &sc.arm, &sc.payload)?;
         let nominal = Nominal {
             mass: plant.total_mass(),
             inertia: Vec3::from(sc.plant.body_inertia),
@@ -134,20 +142,43 @@ impl Setup {
             q: quat_from_euler(&Vec3::from(i.euler)),
             omega: Vec3::from(i.omega),
         };
-        let sensors = match &sc.sensors {
-            Some(c) => Some(c.validate("sensors", sc.rates.inner_dt)?),
-            None => None,
-        };
         Ok(Setup {
-            sensors,
-            actuators: Actuators::new(&sc.plant.actuators)?,
-            disturbance: sc.disturbance.build_for(sc.duration)?,
-            trajectory: sc.trajectory.build()?,
+            sensors: sc.sensors.as_ref().map(|c| c.resolve()),
+            actuators: Actuators::from_validated(&sc.plant.actuators)?,
+            disturbance: sc.disturbance.build_validated(sc.duration)?,
+            trajectory: sc.trajectory.build_validated(),
             plant,
             nominal,
             initial,
         })
     }
+}
+
+/// A validated scenario a run's parts may come from (none without the `scenario`
+/// feature).
+#[cfg(feature = "scenario")]
+type Trusted<'a> = Validated<'a>;
+#[cfg(not(feature = "scenario"))]
+type Trusted<'a> = std::convert::Infallible;
+
+/// Whether `spec` is the validated sensors' spec of `v`.
+#[cfg(feature = "scenario")]
+fn vouches_for_sensors(v: &Trusted<'_>, spec: &SensorSpec) -> bool {
+    v.vouches_for(spec)
+}
+#[cfg(not(feature = "scenario"))]
+fn vouches_for_sensors(v: &Trusted<'_>, _: &SensorSpec) -> bool {
+    match *v {}
+}
+
+/// Whether `arm` is the validated arm of `v`.
+#[cfg(feature = "scenario")]
+fn vouches_for_arm(v: &Trusted<'_>, arm: &crate::arm::ArmConfig) -> bool {
+    v.scenario().arm == *arm
+}
+#[cfg(not(feature = "scenario"))]
+fn vouches_for_arm(v: &Trusted<'_>, _: &crate::arm::ArmConfig) -> bool {
+    match *v {}
 }
 
 /// The parts of a closed loop: a plant with its actuators and initial state, a reference
@@ -175,6 +206,11 @@ impl Parts<Trajectory, Disturbance> {
     /// The scenario's parts (validates the scenario).
     pub fn from_scenario(sc: &Scenario) -> Result<Self> {
         Ok(Setup::new(sc)?.into())
+    }
+
+    /// The parts of a validated scenario (its fields not checked again).
+    pub fn from_validated(v: &Validated<'_>) -> Result<Self> {
+        Ok(Setup::from_validated(v)?.into())
     }
 }
 
@@ -260,6 +296,39 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
         log: &mut Log,
     ) -> Result<()> {
         let schedule = Schedule::new(rates, duration)?;
+        self.run_scheduled(ctrl, arm, &schedule, duration, opts, log, None)
+    }
+
+    /// [`Parts::run_into_arm`] for the rates and duration of the validated scenario `v`
+    /// (its schedule). Sensors equal to `v`'s and the arm controller of an arm equal to
+    /// `v`'s are not validated again; other ones (parts changed by the caller) are.
+    #[cfg(feature = "scenario")]
+    pub fn run_validated(
+        self,
+        ctrl: &mut dyn Controller,
+        arm: Option<&mut dyn ArmController>,
+        v: &Validated<'_>,
+        opts: &SimOptions,
+        log: &mut Log,
+    ) -> Result<()> {
+        let duration = v.scenario().duration;
+        self.run_scheduled(ctrl, arm, v.schedule(), duration, opts, log, Some(v))
+    }
+
+    /// The run on `schedule` (of `duration` s); `trusted`: the validated scenario these
+    /// parts may come from (what it vouches for is not checked again).
+    #[allow(clippy::too_many_arguments)]
+    fn run_scheduled(
+        self,
+        ctrl: &mut dyn Controller,
+        arm: Option<&mut dyn ArmController>,
+        schedule: &Schedule,
+        duration: f64,
+        opts: &SimOptions,
+        log: &mut Log,
+        trusted: Option<&Trusted<'_>>,
+    ) -> Result<()> {
+        let rates = &schedule.rates;
         let Parts {
             plant,
             mut actuators,
@@ -271,6 +340,9 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
         } = self;
         let gravity = plant.config().gravity;
         let mut sensors = match sensors {
+            Some(spec) if trusted.is_some_and(|v| vouches_for_sensors(v, &spec)) => Some(
+                Sensors::from_validated(&spec, rates.inner_dt, 0.0, gravity)?,
+            ),
             Some(spec) => Some(Sensors::new(&spec, rates.inner_dt, 0.0, gravity)?),
             None => None,
         };
@@ -280,7 +352,12 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             (_, None) => None,
             (Some(a), Some(_)) => Some(a),
             (None, Some(_)) => {
-                own = stepper.plant().arm_config().controller.build()?;
+                let config = stepper.plant().arm_config();
+                own = if trusted.is_some_and(|v| vouches_for_arm(v, config)) {
+                    config.controller.build_validated()
+                } else {
+                    config.controller.build()?
+                };
                 Some(own.as_mut())
             }
         };
@@ -345,23 +422,17 @@ pub fn simulate_into_arm(
     opts: &SimOptions,
     log: &mut Log,
 ) -> Result<()> {
-    let parts = Parts::from_scenario(sc)?;
+    let v = sc.validated()?;
+    let parts = Parts::from_validated(&v)?;
     let mut own;
     let ctrl = match ctrl {
         Some(c) => c,
         None => {
-            own = sc.controller.build(&parts.nominal)?;
+            own = v.controller(&parts.nominal);
             own.as_mut()
         }
     };
-    parts.run_into_arm(
-        ctrl,
-        arm,
-        &sc.rates,
-        sc.duration,
-        &opts.for_scenario(sc),
-        log,
-    )
+    parts.run_validated(ctrl, arm, &v, &opts.for_scenario(sc), log)
 }
 
 /// The reading at tick `t` (s): the sensors' (sampled now, delivered by their latency)
@@ -415,6 +486,10 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     let mut arm = match arm {
         Some(a) if stepper.actuated() => {
             let encoders = match sensors.as_deref() {
+                // Validated with the sensors' spec when they were made, for their step.
+                Some(se) if se.step() == schedule.rates.inner_dt => {
+                    Encoders::from_validated(&se.spec().encoders, se.step(), 0.0)?
+                }
                 Some(se) => Encoders::new(&se.spec().encoders, schedule.rates.inner_dt, 0.0)?,
                 None => Encoders::exact(),
             };

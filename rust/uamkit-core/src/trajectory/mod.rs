@@ -111,6 +111,7 @@ pub enum TrajectoryConfig {
 impl TrajectoryConfig {
     /// Checks every field; `field` is the dotted prefix used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
+        crate::checks::note("trajectory");
         let f = |name: &str| format!("{field}.{name}");
         match self {
             TrajectoryConfig::Paper => Ok(()),
@@ -155,6 +156,12 @@ impl TrajectoryConfig {
     /// Builds the evaluable trajectory (validates first).
     pub fn build(&self) -> Result<Trajectory> {
         self.validate("trajectory")?;
+        Ok(self.build_validated())
+    }
+
+    /// [`TrajectoryConfig::build`] of a configuration already validated (a run validates
+    /// its scenario once).
+    pub(crate) fn build_validated(&self) -> Trajectory {
         let flat = |pts: &[[f64; 3]]| pts.iter().flatten().copied().collect::<Vec<f64>>();
         let kind = match self {
             TrajectoryConfig::Paper => Kind::Paper,
@@ -176,7 +183,7 @@ impl TrajectoryConfig {
                 yaw: *yaw,
             },
         };
-        Ok(Trajectory { kind })
+        Trajectory { kind }
     }
 
     /// The circle, helix and figure eight as one [`Orbit`] (a circle climbs at 0 m/s),
