@@ -362,6 +362,7 @@ impl Plant {
     /// [`Plant::new`] of a plant, arm and payload already validated (by
     /// [`crate::scenario::Scenario::validate`]: a run validates its scenario once). The
     /// floating base of a torque-actuated arm still checks its own inputs.
+    #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
     pub(crate) fn from_validated(
         config: &PlantConfig,
         arm: &ArmConfig,

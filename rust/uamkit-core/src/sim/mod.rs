@@ -368,7 +368,7 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
             &mut loads,
             ctrl,
             arm,
-            &schedule,
+            schedule,
             opts,
             sensors.as_mut(),
             log,
