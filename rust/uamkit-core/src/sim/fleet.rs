@@ -28,7 +28,7 @@ use crate::control::{ControllerConfig, Measured, Pid, PidGains, RefPoint};
 use crate::disturbance::{Disturbance, DisturbanceConfig};
 use crate::math::{wrap_angle, Vec3};
 use crate::plant::{ActuatorConfig, Actuators, Input, State, StateBounds};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Validated};
 use crate::sensors::{SensorSpec, Sensors};
 use crate::trajectory::Trajectory;
 use crate::{Error, Result};
@@ -308,8 +308,10 @@ fn mix(seed: u64) -> u64 {
 }
 
 impl Vehicle {
-    /// A vehicle of scenario `sc` for `spec` (validated by the caller), not yet started.
-    fn new(sc: &Scenario, spec: &FleetSpec) -> Result<Self> {
+    /// A vehicle of scenario `sc` for `spec` (validated by the caller), not yet started;
+    /// `validated`: `sc` as validated by the caller (`None`: validated here, after the
+    /// vehicle's own checks).
+    fn new(sc: &Scenario, validated: Option<&Validated<'_>>, spec: &FleetSpec) -> Result<Self> {
         if sc.plant.ideal_attitude {
             return Err(Error::invalid(
                 "plant.ideal_attitude",
@@ -328,7 +330,10 @@ impl Vehicle {
             }
             (ActuatorConfig::Ideal, _) => (0.0, 0.0),
         };
-        let setup = Setup::new(sc)?;
+        let setup = match validated {
+            Some(v) => Setup::from_validated(v)?,
+            None => Setup::new(sc)?,
+        };
         if setup.plant.actuated() {
             return Err(Error::invalid(
                 "arm.actuation",
@@ -583,9 +588,9 @@ impl Fleet {
         if n == 0 {
             return Err(Error::invalid("num_envs", n, "an integer >= 1"));
         }
-        sc.validate()?;
+        let v = sc.validated()?;
         spec.validate(sc.rates.inner_dt)?;
-        let template = Vehicle::new(sc, &spec)?;
+        let template = Vehicle::new(sc, Some(&v), &spec)?;
         check_memory(&sc.disturbance, &spec, n, super::budget::limit()?)?;
         let vehicles = (0..n).map(|_| template.clone_fresh()).collect();
         Ok(Fleet {
@@ -727,7 +732,7 @@ impl Fleet {
                         ),
                     ));
                 }
-                Vehicle::new(sc, &self.spec)?
+                Vehicle::new(sc, None, &self.spec)?
             }
         };
         v.start(&self.spec, initial, seed)?;
@@ -922,6 +927,18 @@ mod tests {
                 rate: 0.01,
                 action: 0.01,
             },
+        }
+    }
+
+    #[test]
+    fn a_fleet_validates_its_scenario_once() {
+        let sc = Scenario::builtin("paper-attitude-s1-mocap").unwrap();
+        crate::checks::take();
+        Fleet::new(&sc, spec(ActionKind::Wrench), 4).unwrap();
+        let seen = crate::checks::take();
+        for part in ["rates", "plant", "arm", "payload", "trajectory", "controller"] {
+            let n = seen.iter().filter(|s| **s == part).count();
+            assert_eq!(n, 1, "{part} validated {n} times: {seen:?}");
         }
     }
 
