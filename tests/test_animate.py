@@ -1179,3 +1179,77 @@ def test_render_run_checks_before_loading(
     assert "render run.gif" in capsys.readouterr().err
     with Image.open(out) as im:
         assert im.n_frames == 2 and im.size == (64, 64)
+
+
+# --- a torque-actuated arm (SPEC §11) ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def reach() -> uamkit.Result:
+    """hover-reach with weak servos: the reach (from 1 s) saturates a drive."""
+    return uamkit.simulate("hover-reach", duration=1.3, arm__drive__torque_max=1.5)
+
+
+def test_an_actuated_arm_shows_its_joint_torques_and_saturation(reach: uamkit.Result) -> None:
+    from matplotlib.colors import same_color
+
+    from uamkit import style
+
+    anim = FlightAnimation(reach, Options(fps=20, size=(160, 90)))
+    n = reach.joints
+    assert n == 3 and len(anim.joint_lines) == len(anim.joint_cmd_lines) == n
+    labels = [t.get_text() for t in anim.figure.legends[0].texts]
+    assert labels[:4] == ["reference", "flown", "arm", "servo saturated"]
+    torque_ax: Any = anim.joint_lines[0].axes
+    assert torque_ax.get_title() == "joint torque (N·m; -- commanded)"
+    assert [t.get_text() for t in torque_ax.get_legend().get_texts()] == ["τ1", "τ2", "τ3"]
+    pos_ax: Any = anim.pos_lines[0].axes
+    assert tuple(pos_ax.get_position().bounds) == pytest.approx(style.ANIM_ACTUATED_PANELS[0])
+    m = 1.1 * float(np.max(np.abs(np.hstack([reach.tau_joint, reach.tau_joint_cmd]))))
+    assert torque_ax.get_ylim() == pytest.approx((-m, m), rel=1e-12)
+    # Saturated frames: a drive saturated in a log row since the previous frame's.
+    sat = np.any(reach.joint_saturated > 0, axis=1)
+    rows = anim.rows
+    by_hand = [bool(sat[rows[0]])] + [
+        bool(np.any(sat[rows[i - 1] + 1 : rows[i] + 1])) for i in range(1, len(rows))
+    ]
+    assert anim.frame_saturated.tolist() == by_hand
+    assert any(by_hand) and not all(by_hand)
+    for i in range(len(anim)):
+        anim.draw_frame(i)
+        k = int(rows[i])
+        colour = "tab:orange" if by_hand[i] else "tab:red"
+        assert same_color(anim.arm_line.get_color(), colour), i
+        for j in range(n):
+            t, applied = (np.asarray(a) for a in anim.joint_lines[j].get_data())
+            _, cmd = (np.asarray(a) for a in anim.joint_cmd_lines[j].get_data())
+            np.testing.assert_array_equal(t, reach.t[: k + 1])
+            np.testing.assert_array_equal(applied, reach.tau_joint[: k + 1, j])
+            np.testing.assert_array_equal(cmd, reach.tau_joint_cmd[: k + 1, j])
+    # The links are the logged angles, not the reference: during the reach they differ.
+    i = int(np.flatnonzero(anim.frame_saturated)[0])
+    k = int(rows[i])
+    rot = Rotation.from_quat(reach.q[k][[1, 2, 3, 0]]).as_matrix()
+    logged = reach.x[k] + uamkit.arm_points(reach.scenario, reach.t[k], reach.theta[k]) @ rot.T
+    reference = reach.x[k] + uamkit.arm_points(reach.scenario, reach.t[k]) @ rot.T
+    np.testing.assert_allclose(anim.arm_world(k), logged, atol=1e-12)
+    assert np.max(np.abs(logged - reference)) > 1e-3
+    assert anim.frame_rgb(i).shape == (90, 160, 3)
+    assert all(a.get_animated() for a in (*anim.joint_lines, *anim.joint_cmd_lines))
+
+
+def test_a_prescribed_arm_has_no_joint_panel(hover: uamkit.Result) -> None:
+    anim = FlightAnimation(hover, Options(size=(64, 64)))
+    assert anim.joint_lines == [] and anim.joint_cmd_lines == []
+    assert not anim.frame_saturated.any() and len(anim.figure.axes) == 3  # scene + 2 panels
+    assert "servo saturated" not in [t.get_text() for t in anim.figure.legends[0].texts]
+
+
+def test_arm_points_at_given_angles_and_their_errors() -> None:
+    reach = uamkit.load_scenario("hover-reach")
+    stowed = uamkit.arm_points(reach, 0.0)  # the trajectory at t = 0: [0, -1.4, 1.4]
+    np.testing.assert_allclose(uamkit.arm_points(reach, 5.0, [0.0, -1.4, 1.4]), stowed)
+    with pytest.raises(ValueError, match=r"^theta must have one angle per joint \(3\), got 2$"):
+        uamkit.arm_points(reach, 0.0, [0.0, 1.0])
+    with pytest.raises(ValueError, match=r"theta\[1\]"):
+        uamkit.arm_points(reach, 0.0, [0.0, math.nan, 0.0])

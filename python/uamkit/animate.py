@@ -20,11 +20,18 @@ What a frame shows (SPEC §1 frames; positions in m):
   error ``x - x_ref`` (m) and the attitude error ``euler - euler_ref`` (rad, wrapped to
   ``[-π, π)``) up to the frame's time.
 
+With a torque-actuated arm (SPEC §11, ``arm.actuation = "torque"``) a third panel shows
+each joint's torque, applied ``tau_joint`` (solid) and commanded ``tau_joint_cmd``
+(dashed, same colour; N·m): where they part, the drive saturates. The arm links are drawn
+orange and thicker in every frame with a joint drive saturated (``joint_saturated``) in
+a log row since the previous frame's. A prescribed arm's frames are as before (two panels).
+
 Frames are drawn from logged data only: frame ``i`` shows log row ``k(i)``, the row
 nearest to ``t_0 + i · speed / fps``. The arm points come from the core's forward
-kinematics (:func:`uamkit.arm_points`, body frame) at the logged time ``t[k]`` — the joints
-are prescribed functions of time, so this is not a re-simulation — and are moved to W with
-the logged pose: ``p_W = x[k] + R(q[k]) p_B``.
+kinematics (:func:`uamkit.arm_points`, body frame) at the logged time ``t[k]`` — a
+prescribed arm's joints are functions of time, a torque-actuated arm's are the logged
+angles ``theta[k]``, so this is not a re-simulation — and are moved to W with the logged
+pose: ``p_W = x[k] + R(q[k]) p_B``.
 
 >>> n_frames(duration=50.0, fps=10, speed=1.0)
 501
@@ -115,6 +122,10 @@ _C_BODY = "0.2"
 _C_ROTOR = "tab:gray"
 _C_FORCE = "tab:orange"
 _C_TORQUE = "tab:green"
+#: The arm links while a joint drive saturates (a colour of the GIF palette already).
+_C_SATURATED = "tab:orange"
+#: One colour per joint in the joint torque panel (cycled beyond six joints).
+_JOINT_COLOURS = (*_AXIS_COLOURS, _C_PAYLOAD, _C_ROTOR, _C_SATURATED)
 
 
 class AnimationError(ValueError):
@@ -307,7 +318,10 @@ class FlightAnimation:
     :meth:`draw_frame`): ``arm_line`` (o0 … on), ``ref_line``, ``payload_marker``,
     ``trail``, ``body_lines``, ``rotor_lines``, ``arrows`` (and the world-frame segments
     last drawn, ``arrow_segments``: shaft from the body origin, then two barbs),
-    ``time_text``, ``pos_lines``, ``att_lines``.
+    ``time_text``, ``pos_lines``, ``att_lines``; with a torque-actuated arm
+    ``joint_lines`` (applied torque per joint) and ``joint_cmd_lines`` (commanded), both
+    empty for a prescribed arm, and ``frame_saturated`` (per frame: a joint drive
+    saturated in a log row since the previous frame's; all false when prescribed).
     """
 
     def __init__(self, result: uamkit.Result, options: Options | None = None) -> None:
@@ -341,6 +355,19 @@ class FlightAnimation:
         mass = np.asarray(result.mass, dtype=np.float64)
         self._held = mass > base_mass(result.scenario) + 1e-9
         self._t = t
+        # A torque-actuated arm: its logged angles (rad) and the rows with a drive saturated.
+        self._joints = result.joints
+        self._theta = np.asarray(result.theta, dtype=np.float64)
+        saturated = np.asarray(result.joint_saturated, dtype=np.float64)
+        rows_saturated = (
+            np.any(saturated > 0.0, axis=1) if self._joints else np.zeros(len(t), dtype=bool)
+        )
+        # Frame i is saturated if any log row since the previous frame's is: a short
+        # saturation between two frames still shows.
+        since = np.concatenate([self.rows[:1], self.rows[:-1] + 1])
+        since = np.minimum(since, self.rows)
+        counts = np.concatenate([[0], np.cumsum(rows_saturated)])
+        self.frame_saturated = counts[self.rows + 1] - counts[since] > 0
         self._build_figure()
 
     def __len__(self) -> int:
@@ -404,6 +431,15 @@ class FlightAnimation:
             **style.ANIM_ARM,
             label="arm",
         )
+        if self._joints:  # the legend entry of the saturated links
+            ax.plot(
+                [],
+                [],
+                [],
+                color=_C_SATURATED,
+                **{**style.ANIM_ARM, **style.ANIM_ARM_SATURATED},
+                label="servo saturated",
+            )
         (self.payload_marker,) = ax.plot(
             [],
             [],
@@ -471,20 +507,46 @@ class FlightAnimation:
             fontsize=fs,
             **style.ANIM_TIME_TEXT,
         )
+        rects = (
+            style.ANIM_ACTUATED_PANELS
+            if self._joints
+            else (style.ANIM_POSITION_PANEL, style.ANIM_ATTITUDE_PANEL)
+        )
         self.pos_lines = self._panel(
-            style.ANIM_POSITION_PANEL,
+            rects[0],
             np.asarray(r.x - r.x_ref, dtype=np.float64),
             _POS_AXES,
             "position error (m)",
         )
         self._att_err = wrap(np.asarray(r.euler - r.euler_ref, dtype=np.float64))
         self.att_lines = self._panel(
-            style.ANIM_ATTITUDE_PANEL,
+            rects[1],
             self._att_err,
             _ATT_AXES,
             "attitude error (rad)",
         )
         self._pos_err = np.asarray(r.x - r.x_ref, dtype=np.float64)
+        self.joint_lines: list[Line2D] = []
+        self.joint_cmd_lines: list[Line2D] = []
+        if self._joints:
+            self._joint_panel(style.ANIM_ACTUATED_PANELS[2])
+
+    def _joint_panel(self, rect: tuple[float, float, float, float]) -> None:
+        """The joint torque panel: applied (solid, labelled ``τ1 … τn``) and commanded
+        (dashed) torque of every joint, N·m, its limits those of both over the window."""
+        r = self.result
+        self._tau = np.asarray(r.tau_joint, dtype=np.float64)
+        self._tau_cmd = np.asarray(r.tau_joint_cmd, dtype=np.float64)
+        ax = self._panel_axes(
+            rect, np.hstack([self._tau, self._tau_cmd]), "joint torque (N·m; -- commanded)"
+        )
+        for j in range(self._joints):
+            colour = _JOINT_COLOURS[j % len(_JOINT_COLOURS)]
+            trace = ax.plot([], [], color=colour, **style.ANIM_PANEL_TRACE, label=f"τ{j + 1}")
+            self.joint_lines.append(trace[0])
+            cmd = ax.plot([], [], color=colour, **style.ANIM_JOINT_COMMAND, label="_cmd")
+            self.joint_cmd_lines.append(cmd[0])
+        ax.legend(fontsize=self._font["panel_legend"], **style.ANIM_PANEL_LEGEND)
 
     def _panel(
         self,
@@ -493,6 +555,19 @@ class FlightAnimation:
         names: Sequence[str],
         title: str,
     ) -> list[Line2D]:
+        ax = self._panel_axes(rect, err, title)
+        lines = [
+            ax.plot([], [], color=c, **style.ANIM_PANEL_TRACE, label=n)[0]
+            for c, n in zip(_AXIS_COLOURS, names, strict=True)
+        ]
+        ax.legend(fontsize=self._font["panel_legend"], **style.ANIM_PANEL_LEGEND)
+        return lines
+
+    def _panel_axes(
+        self, rect: tuple[float, float, float, float], err: FloatArray, title: str
+    ) -> Any:
+        """A time panel's axes: the frames' time span, a symmetric range 10 % above the
+        largest ``|err|`` over the window's rows (±1e-3 when all zero), title and grid."""
         fig, fs, font = self.figure, self._fs, self._font
         ax = fig.add_axes(rect)
         lo = float(self.times[0])
@@ -506,12 +581,7 @@ class FlightAnimation:
         ax.set_xlabel("t (s)", fontsize=font["panel_xlabel"], **style.ANIM_PANEL_XLABEL)
         ax.tick_params(labelsize=font["panel_ticks"])
         ax.grid(**style.ANIM_PANEL_GRID)
-        lines = [
-            ax.plot([], [], color=c, **style.ANIM_PANEL_TRACE, label=n)[0]
-            for c, n in zip(_AXIS_COLOURS, names, strict=True)
-        ]
-        ax.legend(fontsize=font["panel_legend"], **style.ANIM_PANEL_LEGEND)
-        return lines
+        return ax
 
     def _setup_limits(self, x_ref: FloatArray) -> None:
         opts = self.options
@@ -537,8 +607,10 @@ class FlightAnimation:
 
     def arm_world(self, k: int) -> FloatArray:
         """World positions (m) of the mount o0 and the DH frame origins o1 … on at log
-        row ``k``: the core's :func:`uamkit.arm_points` at ``t[k]``, moved by the pose."""
-        p_body = np.asarray(uamkit.arm_points(self.result.scenario, float(self._t[k])))
+        row ``k``: the core's :func:`uamkit.arm_points` at ``t[k]`` (at the logged angles
+        ``theta[k]`` for a torque-actuated arm), moved by the pose."""
+        theta = self._theta[k] if self._joints else None
+        p_body = np.asarray(uamkit.arm_points(self.result.scenario, float(self._t[k]), theta))
         return cast(FloatArray, self._x[k] + p_body @ self._rot[k].T)
 
     def draw_frame(self, i: int) -> None:
@@ -567,6 +639,11 @@ class FlightAnimation:
             line.set_data_3d(*(x - o + (c + circle) @ rot.T).T)
         arm = self.arm_world(k) - o
         self.arm_line.set_data_3d(*arm.T)
+        if self._joints:
+            saturated = bool(self.frame_saturated[i])
+            self.arm_line.set_color(_C_SATURATED if saturated else _C_ARM)
+            look = style.ANIM_ARM_SATURATED if saturated else style.ANIM_ARM
+            self.arm_line.set_linewidth(look["lw"])
         if self._held[k]:
             self.payload_marker.set_data_3d([arm[-1, 0]], [arm[-1, 1]], [arm[-1, 2]])
         else:
@@ -590,6 +667,11 @@ class FlightAnimation:
             line.set_data(self._t[rows], self._pos_err[rows, j])
         for j, line in enumerate(self.att_lines):
             line.set_data(self._t[rows], self._att_err[rows, j])
+        for j, (applied, cmd) in enumerate(
+            zip(self.joint_lines, self.joint_cmd_lines, strict=True)
+        ):
+            applied.set_data(self._t[rows], self._tau[rows, j])
+            cmd.set_data(self._t[rows], self._tau_cmd[rows, j])
 
     def _inside(self, pts: FloatArray) -> FloatArray:
         """The points of the polyline ``pts`` inside the view cube, a NaN row (a break in
@@ -612,7 +694,8 @@ class FlightAnimation:
             self.payload_marker,
             *self.arrows.values(),
         ]
-        return scene, [self.time_text, *self.pos_lines, *self.att_lines]
+        joints = [*self.joint_lines, *self.joint_cmd_lines]
+        return scene, [self.time_text, *self.pos_lines, *self.att_lines, *joints]
 
     def _prepare(self) -> None:
         """Draws the static background once (blitting): the panels' axes, ticks and
@@ -654,6 +737,7 @@ def _palette_image() -> PILImage.Image:
     from PIL import Image
 
     bases = [_C_TRAIL, _C_ARM, _C_PAYLOAD, _C_FORCE, _C_TORQUE, *_AXIS_COLOURS, _C_ROTOR]
+    bases += [_C_SATURATED, *_JOINT_COLOURS]  # already among them: the palette is unchanged
     colours: list[tuple[int, int, int]] = []
     for g in np.linspace(0.0, 1.0, 40):
         v = round(255 * float(g))

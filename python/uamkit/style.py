@@ -108,6 +108,18 @@ ANIM_SCENE_RECT: Final = (0.0, 0.09, 0.6, 0.91)
 ANIM_POSITION_PANEL: Final = (0.68, 0.64, 0.30, 0.28)
 #: The attitude-error panel's rectangle in the frame.
 ANIM_ATTITUDE_PANEL: Final = (0.68, 0.20, 0.30, 0.28)
+#: With a torque-actuated arm (SPEC §11): the position-error, attitude-error and joint
+#: torque panels' rectangles in the frame, top to bottom.
+ANIM_ACTUATED_PANELS: Final = (
+    (0.68, 0.76, 0.30, 0.16),
+    (0.68, 0.47, 0.30, 0.16),
+    (0.68, 0.18, 0.30, 0.16),
+)
+#: A joint's commanded torque in the joint torque panel (its applied torque is a
+#: ``ANIM_PANEL_TRACE`` in the same colour).
+ANIM_JOINT_COMMAND: Final[Style] = MappingProxyType({"lw": 0.8, "ls": "--"})
+#: The arm links while a joint drive saturates (their colour: ``animate``'s).
+ANIM_ARM_SATURATED: Final[Style] = MappingProxyType({"lw": 3.0})
 #: The reference path.
 ANIM_REFERENCE: Final[Style] = MappingProxyType({"color": "k", "ls": "--", "lw": 0.8})
 #: The flown trail.

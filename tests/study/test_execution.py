@@ -592,3 +592,51 @@ def test_campaign_rows_in_memory_are_the_rows_of_a_campaign_folder(tmp_path: Pat
     assert set(got) == set(stored)
     for k in stored:  # bit for bit, NaN where the folder has NaN
         np.testing.assert_array_equal(got[k], stored[k], err_msg=k)
+
+
+def test_an_actuated_campaign_varies_a_drive_field_and_an_arm_gain() -> None:
+    # hover-reach leaves [arm.drive] and [arm.controller] at their defaults: varying a
+    # drive field and a gain overrides them; each row's joint metrics are those of the
+    # same run by hand, the applied joint torque never exceeds the sampled limit, and a
+    # prescribed campaign's rows have NaN joint metrics.
+    campaign = parse(
+        {
+            "name": "reach",
+            "scenario": "hover-reach",
+            "controllers": ["proposed"],
+            "samples": 3,
+            "seed": 5,
+            "set": {"duration": 1.25},
+            "vary": {
+                "arm.drive.torque_max": {"distribution": "uniform", "low": 0.8, "high": 4.0},
+                "arm.controller.k_p": {"distribution": "uniform", "low": 5.0, "high": 40.0},
+            },
+        }
+    )
+    rows = ex.campaign_rows(campaign, threads=1)
+    assert list(rows["error_type"]) == [None] * 3
+    limits_, gains = rows["arm.drive.torque_max"], rows["arm.controller.k_p"]
+    assert len(set(gains.tolist())) == 3
+    for i in range(3):
+        by_hand = uamkit.simulate(
+            "hover-reach",
+            duration=1.25,
+            arm__drive__torque_max=float(limits_[i]),
+            arm__controller__k_p=float(gains[i]),
+        ).summary()
+        for name in ("joint_rmse", "joint_torque_peak", "joint_saturation_fraction"):
+            assert rows[name][i] == by_hand[name], name
+        assert 0.0 < rows["joint_torque_peak"][i] <= limits_[i] + 1e-12
+    assert np.all(np.isfinite(rows["joint_rmse"]))
+    # The weakest servo saturates during the reach, the strongest less (or not at all).
+    weak, strong = int(np.argmin(limits_)), int(np.argmax(limits_))
+    assert rows["joint_saturation_fraction"][weak] > rows["joint_saturation_fraction"][strong]
+    prescribed = ex.campaign_rows(parse(doc(samples=2, controllers=["proposed"])), threads=1)
+    assert np.all(np.isnan(prescribed["joint_rmse"]))
+    assert np.all(np.isnan(prescribed["joint_saturation_fraction"]))
+
+
+def test_an_arm_gain_of_a_controller_is_its_own_key() -> None:
+    spec = ControllerSpec("stiff", "proposed", (("k_x", 2.0), ("arm.controller.k_p", 30.0)))
+    items = ex.override_items(spec, [], [], [])
+    assert items == [("controller.k_x", "2.0"), ("arm.controller.k_p", "30.0")]

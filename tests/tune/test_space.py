@@ -132,3 +132,124 @@ def test_ranges_markdown_rows() -> None:
     assert "| `derivative_form` | — | choice | `output-first` / `advance-first` | — | no |" in lines
     assert "| `rate_feedforward` | — | switch | false / true | — | no |" in lines
     assert "| `k_r` | N·m/rad | vector3 | 2 – 300 | log | yes |" in lines
+
+
+# --- arm gains (a torque-actuated arm, SPEC §11) ------------------------------------------
+def _arm_meta(kind: str) -> dict[str, dict[str, object]]:
+    from uamkit import _core
+
+    return {f"arm.controller.{d['name']}": d for d in _core.gain_metadata(kind)}
+
+
+def test_arm_gains_are_searched_only_when_named_with_the_catalogue_ranges() -> None:
+    meta = _arm_meta("joint-pd")
+    assert tspace.search_space("proposed", None, None, "joint-pd") == tspace.search_space(
+        "proposed"
+    )
+    k_p, k_d = meta["arm.controller.k_p"], meta["arm.controller.k_d"]
+    assert tspace.search_space(
+        "proposed", ["arm.controller.k_d", "lambda", "arm.controller.k_p"], None, "joint-pd"
+    ) == [
+        *tspace.search_space("proposed", ["lambda"]),  # the flight gains first
+        tune.Param("arm.controller.k_p", "arm.controller.k_p", k_p["low"], k_p["high"], "log"),
+        tune.Param("arm.controller.k_d", "arm.controller.k_d", k_d["low"], k_d["high"], "log"),
+    ]
+    # A range alone names the gain; a switch is searched over false/true.
+    assert tspace.search_space(
+        "se3",
+        ["arm.controller.gravity_compensation"],
+        {"arm.controller.k_p": (5.0, 50.0)},
+        "joint-pd",
+    ) == [
+        tune.Param("arm.controller.k_p", "arm.controller.k_p", 5.0, 50.0, "log"),
+        tune.Param(
+            "arm.controller.gravity_compensation",
+            "arm.controller.gravity_compensation",
+            0.0,
+            1.0,
+            "linear",
+            True,
+        ),
+    ]
+    assert tspace.search_space(
+        "se3", [], {"arm.controller.omega_n": (5.0, 50.0)}, "computed-torque"
+    ) == [tune.Param("arm.controller.omega_n", "arm.controller.omega_n", 5.0, 50.0, "log")]
+
+
+@pytest.mark.parametrize(
+    ("gains", "ranges", "arm", "message"),
+    [
+        (
+            ["arm.controller.k_p"],
+            {"arm.controller.k_p": (0.0, 5.0, "linear")},
+            "joint-pd",
+            "invalid range for gain `arm.controller.k_p`: 0.0:5.0:linear (expected values the "
+            "controller accepts: a finite number > 0)",
+        ),
+        (
+            [],
+            {"arm.controller.zeta": (-1.0, 1.0)},
+            "computed-torque",
+            "invalid range for gain `arm.controller.zeta`: -1.0:1.0:linear (expected values "
+            "the controller accepts: a finite number >= 0)",
+        ),
+        (
+            [],
+            {"arm.controller.k_d": (1.0, 1e9)},
+            "joint-pd",
+            "invalid range for gain `arm.controller.k_d`: 1.0:1000000000.0:log (expected "
+            "values the controller accepts: a gain of magnitude <= 1e6 (larger gains overflow the "
+            "commands))",
+        ),
+        (
+            ["arm.controller.k_q"],
+            None,
+            "joint-pd",
+            "unknown gain `arm.controller.k_q` of arm controller joint-pd (known: "
+            "arm.controller.k_p, arm.controller.k_d, arm.controller.gravity_compensation)",
+        ),
+        (
+            ["arm.controller.k_p"],
+            None,
+            "computed-torque",
+            "unknown gain `arm.controller.k_p` of arm controller computed-torque (known: "
+            "arm.controller.omega_n, arm.controller.zeta)",
+        ),
+        (
+            ["lambda", "arm.controller.k_p"],
+            None,
+            None,
+            "gain `arm.controller.k_p` is an arm controller's gain (expected a scenario with a "
+            'torque-actuated arm, arm.actuation = "torque")',
+        ),
+    ],
+)
+def test_bad_arm_gains_are_refused_exactly(
+    gains: list[str], ranges: dict[str, tuple[float, ...]] | None, arm: str | None, message: str
+) -> None:
+    with pytest.raises(tune.TuneError) as e:
+        tspace.search_space("proposed", gains, ranges, arm)
+    assert str(e.value) == message
+
+
+def test_the_arm_controller_and_its_gains_in_force() -> None:
+    import uamkit
+
+    reach = uamkit.load_scenario("hover-reach")
+    assert tspace.arm_controller(uamkit.load_scenario("hover")) is None
+    assert tspace.arm_gains(uamkit.load_scenario("hover")) == {}
+    assert tspace.arm_controller(reach) == tspace.DEFAULT_ARM_CONTROLLER
+    meta = _arm_meta("joint-pd")
+    assert tspace.arm_gains(reach) == {k: d["default"] for k, d in meta.items()}
+    # The core's default arm controller is DEFAULT_ARM_CONTROLLER: a changed gain writes it.
+    stiff = reach.with_overrides(None, [("arm.controller.k_p", "20.0")])
+    assert stiff.to_dict()["arm"]["controller"]["type"] == tspace.DEFAULT_ARM_CONTROLLER
+    assert tspace.arm_gains(stiff)["arm.controller.k_p"] == 20.0
+    ct = reach.with_overrides(
+        None, [("arm.controller.type", '"computed-torque"'), ("arm.controller.zeta", "0.7")]
+    )
+    assert tspace.arm_controller(ct) == "computed-torque"
+    assert tspace.arm_gains(ct) == {
+        "arm.controller.omega_n": _arm_meta("computed-torque")["arm.controller.omega_n"]["default"],
+        "arm.controller.zeta": 0.7,
+    }

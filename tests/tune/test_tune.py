@@ -1046,3 +1046,57 @@ def test_the_module_is_callable(tmp_path: Path, fake_evaluate: FakeEvaluate) -> 
     # a campaign's default: 16 samples, validated on as many
     assert [(c["seed"], c["samples"]) for c in fake_evaluate.calls] == [(0, 16), (1, 16)]
     assert r.best.samples == 16 and r.validation_best.samples == 16
+
+
+def test_arm_gains_in_the_best_toml_are_an_arm_controller_table() -> None:
+    space = tune.search_space("proposed", ["lambda", "arm.controller.k_p"], None, "joint-pd")
+    gains = {"lambda[0]": 1.0, "lambda[1]": 2.0, "lambda[2]": 3.0, "arm.controller.k_p": 25.0}
+    assert treport.best_toml("proposed", gains, space, "h", "joint-pd") == (
+        '# h\n[controller]\ntype = "proposed"\nlambda = [1.0, 2.0, 3.0]\n\n'
+        '[arm.controller]\ntype = "joint-pd"\nk_p = 25.0\n'
+    )
+    arm_only = tune.search_space("proposed", ["arm.controller.k_p"], None, "joint-pd")
+    fragment = treport.best_toml(
+        "proposed", {"arm.controller.k_p": 25.0}, arm_only, "h", "joint-pd"
+    )
+    assert fragment == '# h\n[arm.controller]\ntype = "joint-pd"\nk_p = 25.0\n'
+
+
+def test_a_tiny_arm_gain_tuning_on_hover_reach_runs_end_to_end(tmp_path: Path) -> None:
+    # Two trials of the joint-PD gains on the servo arm's reach, on joint tracking: trial 0
+    # is the defaults and its score is the plain run's joint RMSE; the best's score is the
+    # run with its gains, and its best.toml applied to the scenario reproduces it.
+    result = tune.tune(
+        "proposed",
+        scenario="hover-reach",
+        trials=2,
+        out=tmp_path / "t",
+        gains=["arm.controller.k_p", "arm.controller.k_d"],
+        ranges={"arm.controller.k_p": (5.0, 60.0)},
+        objective={"metric": "joint_rmse"},
+        workers=1,
+    )
+    assert result.trials == 2 and result.best.failed == 0
+    plain = uamkit.simulate("hover-reach").summary()["joint_rmse"]
+    assert result.defaults.value == plain
+    assert set(result.best_gains) == {"arm.controller.k_p", "arm.controller.k_d"}
+    assert 5.0 <= result.best_gains["arm.controller.k_p"] <= 60.0
+    assert result.best.value <= result.defaults.value
+    tuned = uamkit.simulate(
+        "hover-reach", **{k.replace(".", "__"): v for k, v in result.best_gains.items()}
+    ).summary()["joint_rmse"]
+    assert result.best.value == tuned
+    doc = json.loads((result.report / "result.json").read_text())
+    meta = {d["name"]: d["default"] for d in _core.gain_metadata("joint-pd")}
+    assert doc["default_gains"] == {
+        "arm.controller.k_p": meta["k_p"],
+        "arm.controller.k_d": meta["k_d"],
+    }
+    fragment = tomllib.loads((result.report / "best.toml").read_text())
+    assert fragment["arm"]["controller"]["type"] == "joint-pd"
+    scenario = uamkit.load_scenario("hover-reach").with_overrides(
+        None,
+        [(f"arm.controller.{k}", _core.to_toml_literal(v))
+         for k, v in fragment["arm"]["controller"].items()],
+    )  # fmt: skip
+    assert uamkit.simulate(scenario).summary()["joint_rmse"] == tuned

@@ -18,7 +18,12 @@ import numpy as np
 from uamkit import _core
 from uamkit._core import NativeController, Scenario
 
-__all__ = ["plain", "sample_items", "with_overrides"]
+__all__ = ["ARM_GAIN_PREFIX", "gain_key", "plain", "sample_items", "with_overrides"]
+
+#: The prefix of an arm controller's gain (SPEC §11) among a controller's gains: the gain
+#: ``arm.controller.k_p`` is its own scenario key; every other gain ``NAME`` is
+#: ``controller.NAME``.
+ARM_GAIN_PREFIX = "arm.controller."
 
 
 def with_overrides(
@@ -33,6 +38,17 @@ def with_overrides(
     ``overrides`` never matters. Raises :class:`uamkit.ScenarioError` naming the field."""
     items = [(key.replace("__", "."), v) for key, v in overrides.items()]
     return scenario.with_override_values(controller, items)
+
+
+def gain_key(name: str) -> str:
+    """The scenario key of a gain: ``controller.NAME`` for a flight controller's gain
+    (``k_x``, ``lambda[0]``), the name itself for an arm controller's
+    (``arm.controller.k_p``).
+
+    >>> gain_key("lambda[0]"), gain_key("arm.controller.k_p")
+    ('controller.lambda[0]', 'arm.controller.k_p')
+    """
+    return name if name.startswith(ARM_GAIN_PREFIX) else f"controller.{name}"
 
 
 def plain(value: Any) -> Any:

@@ -30,7 +30,7 @@ import uamkit
 from uamkit.runs import backends
 from uamkit.runs.batch import summaries
 from uamkit.runs.metrics import all_columns, summary_row
-from uamkit.runs.overrides import plain, sample_items
+from uamkit.runs.overrides import gain_key, plain, sample_items
 from uamkit.study.spec import Campaign, CampaignError, ControllerSpec
 
 __all__ = [
@@ -53,10 +53,11 @@ def override_items(
     values: Sequence[Any],
 ) -> list[tuple[str, str]]:
     """The overrides of one sample (dotted key, TOML literal): the fixed settings, the
-    controller's gains (``controller.NAME``), then the sampled values."""
+    controller's gains (``controller.NAME``, an arm gain ``arm.controller.NAME`` as
+    itself: :func:`uamkit.runs.overrides.gain_key`), then the sampled values."""
     items = list(settings)
     items += sample_items(
-        [f"controller.{k}" for k, _ in controller.gains], [v for _, v in controller.gains]
+        [gain_key(k) for k, _ in controller.gains], [v for _, v in controller.gains]
     )
     return items + sample_items(keys, values)
 

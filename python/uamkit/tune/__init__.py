@@ -53,6 +53,7 @@ import uamkit
 from uamkit import limits
 from uamkit.output import writer_lock
 from uamkit.runs.backends import backend_problem, dask_client
+from uamkit.runs.overrides import ARM_GAIN_PREFIX
 from uamkit.study import Campaign
 from uamkit.study.spec import campaign_file
 from uamkit.tune.errors import TuneError
@@ -65,6 +66,8 @@ from uamkit.tune.search import SAMPLERS, complete_trials, gains_of, open_study, 
 from uamkit.tune.space import (
     GainInfo,
     Param,
+    arm_controller,
+    arm_gains,
     gain_info,
     parse_range,
     parse_ranges,
@@ -113,18 +116,25 @@ def default_gains(
     a native controller; the constructor's keyword defaults for a Python class (the
     range's middle — geometric for a log scale — where it has none)."""
     out: dict[str, Any] = {}
-    if isinstance(controller, str):
+    arm: dict[str, Any] = {}
+    if isinstance(controller, str) or any(p.gain.startswith(ARM_GAIN_PREFIX) for p in space):
+        # The arm gains in force (``arm.controller.*``): the scenario's, with ``set``.
         scenario = uamkit.load_scenario(campaign.scenario).with_overrides(
-            controller, list(campaign.settings)
+            controller if isinstance(controller, str) else None, list(campaign.settings)
         )
+        arm = arm_gains(scenario)
+    if isinstance(controller, str):
         table = tomllib.loads(uamkit.NativeController(controller, scenario).config_toml())
-        gains = table["controller"]
+        gains = {**table["controller"], **arm}
         for p in space:
             value = gains[p.gain]
             out[p.name] = value[int(p.name[-2])] if p.name != p.gain else value
         return out
     params = inspect.signature(controller).parameters
     for p in space:
+        if p.gain in arm:
+            out[p.name] = arm[p.gain]
+            continue
         d: Any = params[p.name].default if p.name in params else inspect.Parameter.empty
         if d is inspect.Parameter.empty:
             d = math.sqrt(p.low * p.high) if p.scale == "log" else 0.5 * (p.low + p.high)
@@ -234,7 +244,10 @@ def tune(
         raise TuneError(problem)
     obj = _objective_doc(_campaign_tune_table(campaign), objective)
     base = base_campaign(_strip_tune(campaign) if campaign is not None else None, scenario)
-    space = search_space(controller, gains, ranges)
+    arm = arm_controller(
+        uamkit.load_scenario(base.scenario).with_overrides(None, list(base.settings))
+    )
+    space = search_space(controller, gains, ranges, arm)
     ctype = controller if isinstance(controller, str) else base_scenario_type(base)
     k = samples if samples is not None else (16 if base.vary else 1)
     k_val = validate if validate is not None else k
@@ -306,7 +319,7 @@ def tune(
             f"(defaults {default_trial.value:.6g}); validation on {k_val} fresh samples: "
             f"{validated[1].value:.6g} (defaults {validated[0].value:.6g})"
         )
-        fragment = best_toml(controller, best, space, header)
+        fragment = best_toml(controller, best, space, header, arm)
         doc = {
             "controller": config["controller"],
             "campaign": str(base.name),

@@ -19,6 +19,7 @@ from typing import Any
 
 import uamkit
 from uamkit.runs.metrics import all_columns, summary_row
+from uamkit.runs.overrides import ARM_GAIN_PREFIX
 from uamkit.study import ChunkTask, ControllerSpec, chunk_tasks, run_chunks, sample_scenario
 from uamkit.tune.samples import SampleSet
 
@@ -75,7 +76,10 @@ def _evaluate_python(samples: SampleSet, cls: type, gains: Mapping[str, Any]) ->
     campaign = samples.campaign
     base = uamkit.load_scenario(campaign.scenario)
     keys = campaign.keys
-    native = ControllerSpec(base.controller, base.controller)
+    # Arm gains (``arm.controller.*``) are scenario overrides; the rest keyword arguments.
+    arm = tuple((k, v) for k, v in gains.items() if k.startswith(ARM_GAIN_PREFIX))
+    gains = {k: v for k, v in gains.items() if not k.startswith(ARM_GAIN_PREFIX)}
+    native = ControllerSpec(base.controller, base.controller, arm)
     takes_scenario = "scenario" in inspect.signature(cls).parameters
     cols: Columns = {"sample": [], "error_type": [], "error": []}
     for name in all_columns():

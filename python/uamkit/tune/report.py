@@ -24,6 +24,7 @@ import optuna
 
 from uamkit import _core, style
 from uamkit.output import staged_folder
+from uamkit.runs.overrides import ARM_GAIN_PREFIX
 from uamkit.tune.space import Param
 
 __all__ = ["best_toml", "importances", "write_report"]
@@ -45,17 +46,32 @@ def grouped(gains: Mapping[str, Any], space: Sequence[Param]) -> dict[str, Any]:
 
 
 def best_toml(
-    controller: str | type, gains: Mapping[str, Any], space: Sequence[Param], header: str
+    controller: str | type,
+    gains: Mapping[str, Any],
+    space: Sequence[Param],
+    header: str,
+    arm: str | None = None,
 ) -> str:
     """The TOML fragment of ``gains``: a ``[controller]`` table (``type`` and the tuned
-    gains) for a native controller, a ``[gains]`` table for a Python class."""
+    gains) for a native controller, a ``[gains]`` table for a Python class; the tuned
+    arm gains (``arm.controller.*``) as an ``[arm.controller]`` table with the arm
+    controller ``arm``'s type."""
     lines = [f"# {line}" for line in header.splitlines()]
-    if isinstance(controller, str):
-        lines += ["[controller]", f"type = {_literal(controller)}"]
-    else:
-        lines += ["[gains]"]
-    for name, value in grouped(gains, space).items():
-        lines.append(f"{name} = {_literal(value)}")
+    values = grouped(gains, space)
+    flight = {k: v for k, v in values.items() if not k.startswith(ARM_GAIN_PREFIX)}
+    if flight:
+        if isinstance(controller, str):
+            lines += ["[controller]", f"type = {_literal(controller)}"]
+        else:
+            lines += ["[gains]"]
+        lines += [f"{name} = {_literal(value)}" for name, value in flight.items()]
+    arm_values = {k: v for k, v in values.items() if k.startswith(ARM_GAIN_PREFIX)}
+    if arm_values:
+        if flight:
+            lines.append("")
+        lines += ["[arm.controller]", f"type = {_literal(arm)}"]
+        for name, value in arm_values.items():
+            lines.append(f"{name[len(ARM_GAIN_PREFIX) :]} = {_literal(value)}")
     return "\n".join(lines) + "\n"
 
 

@@ -7,6 +7,13 @@ is tuned by default. A per-axis vector is searched per axis: ``lambda[0]``,
 ``lambda[1]``, ``lambda[2]`` (each a scenario key ``controller.lambda[0]``). A Python
 controller class declares ``tunable = {"kp": (0.1, 10.0, "log"), ...}`` (floats only;
 its constructor takes them as keyword arguments).
+
+With a torque-actuated arm (SPEC §11, ``arm.actuation = "torque"``) the arm controller's
+gains are tunable too, named by their scenario key: ``arm.controller.k_p``,
+``arm.controller.k_d`` (``joint-pd``), ``arm.controller.omega_n``,
+``arm.controller.zeta`` (``computed-torque``). Their metadata is the arm controller's
+entry of the same catalogue; they are searched only when named (``gains`` or
+``ranges``), beside the flight controller's gains or alone.
 """
 
 from __future__ import annotations
@@ -18,11 +25,15 @@ from typing import Any
 
 import uamkit
 from uamkit import _core
+from uamkit.runs.overrides import ARM_GAIN_PREFIX, gain_key
 from uamkit.tune.errors import TuneError
 
 __all__ = [
+    "DEFAULT_ARM_CONTROLLER",
     "GainInfo",
     "Param",
+    "arm_controller",
+    "arm_gains",
     "gain_info",
     "parse_range",
     "parse_ranges",
@@ -31,13 +42,20 @@ __all__ = [
 ]
 
 SCALES = ("log", "linear")
+#: The arm controller of a torque-actuated arm whose scenario names none (the core's
+#: default ``[arm.controller]``; a test checks it against the core).
+DEFAULT_ARM_CONTROLLER = "joint-pd"
+#: A built-in scenario with a torque-actuated arm: the carrier on which an arm gain's
+#: range is checked against the arm controller's gain rules.
+_ARM_CARRIER = "hover-reach"
 
 
 @dataclass(frozen=True)
 class GainInfo:
     """One gain's metadata: ``kind`` is ``"float"``, ``"vector3"``, ``"switch"`` or
     ``"choice"``; ``low``/``high`` the default range (per axis), ``scale`` ``"log"`` or
-    ``"linear"``; ``choices`` the options of a choice."""
+    ``"linear"``; ``choices`` the options of a choice; ``default`` the gains struct's
+    default (``None`` for a Python class's parameter)."""
 
     name: str
     unit: str
@@ -47,6 +65,7 @@ class GainInfo:
     scale: str
     tuned: bool
     choices: tuple[str, ...] = ()
+    default: Any = None
 
 
 @dataclass(frozen=True)
@@ -84,10 +103,7 @@ def gain_info(controller: str | type) -> list[GainInfo]:
                 f"(known: {', '.join(_core.controller_names())}, or a Python class with "
                 "`tunable`)"
             )
-        return [
-            GainInfo(**{**d, "choices": tuple(d["choices"])})
-            for d in _core.gain_metadata(controller)
-        ]
+        return _native_info(controller)
     tunable = getattr(controller, "tunable", None)
     if not isinstance(tunable, Mapping) or not tunable:
         raise TuneError(
@@ -99,6 +115,39 @@ def gain_info(controller: str | type) -> list[GainInfo]:
         low, high, scale = _range_tuple(f"{controller.__name__}.tunable", name, spec)
         out.append(GainInfo(str(name), "", "float", low, high, scale, True))
     return out
+
+
+def _native_info(controller: str, prefix: str = "") -> list[GainInfo]:
+    return [
+        GainInfo(**{**d, "name": prefix + d["name"], "choices": tuple(d["choices"])})
+        for d in _core.gain_metadata(controller)
+    ]
+
+
+def arm_controller(scenario: uamkit.Scenario) -> str | None:
+    """The arm controller type of ``scenario``'s torque-actuated arm (``joint-pd``,
+    ``computed-torque``), ``None`` for a prescribed arm (no arm gains)."""
+    arm = scenario.to_dict()["arm"]
+    if arm.get("actuation", "prescribed") != "torque":
+        return None
+    return str(arm.get("controller", {}).get("type", DEFAULT_ARM_CONTROLLER))
+
+
+def arm_gains(scenario: uamkit.Scenario) -> dict[str, Any]:
+    """The arm controller gains in force in ``scenario``, by scenario key
+    (``{"arm.controller.k_p": 12.8, ...}``; the defaults where the scenario names none);
+    empty for a prescribed arm."""
+    kind = arm_controller(scenario)
+    if kind is None:
+        return {}
+    table = scenario.to_dict()["arm"].get("controller", {})
+    return {i.name: table.get(i.name[len(ARM_GAIN_PREFIX) :], i.default) for i in arm_info(kind)}
+
+
+def arm_info(kind: str) -> list[GainInfo]:
+    """The tuning metadata of arm controller ``kind``, named by scenario key
+    (``arm.controller.k_p``)."""
+    return _native_info(kind, ARM_GAIN_PREFIX)
 
 
 def _range_tuple(where: str, name: str, spec: Any) -> tuple[float, float, str]:
@@ -140,25 +189,45 @@ def search_space(
     controller: str | type,
     gains: Iterable[str] | None = None,
     ranges: Mapping[str, Any] | None = None,
+    arm: str | None = None,
 ) -> list[Param]:
     """The parameters searched for ``controller``: ``gains`` (names; default: every gain
     tuned by default; a switch only when named) with the default ranges, replaced by
     ``ranges`` (``{"k_x": (1.0, 50.0)}`` keeps the default scale, ``(1.0, 50.0, "log")``
-    sets it; a gain in ``ranges`` is tuned). Unknown names and bad ranges raise
+    sets it; a gain in ``ranges`` is tuned). ``arm``: the scenario's arm controller
+    (:func:`arm_controller`), whose gains ``arm.controller.NAME`` may be named too (after
+    the flight gains; never by default). Unknown names and bad ranges raise
     :class:`TuneError`."""
     infos = gain_info(controller)
-    by_name = {i.name: i for i in infos}
+    names = [] if gains is None else list(gains)
     ranges = dict(ranges or {})
-    chosen = [i.name for i in infos if i.tuned] if gains is None else list(gains)
+    arm_named = [n for n in [*names, *ranges] if n.startswith(ARM_GAIN_PREFIX)]
+    arm_infos: list[GainInfo] = []
+    if arm_named:
+        if arm is None:
+            raise TuneError(
+                f"gain `{arm_named[0]}` is an arm controller's gain (expected a scenario "
+                'with a torque-actuated arm, arm.actuation = "torque")'
+            )
+        arm_infos = arm_info(arm)
+    by_name = {i.name: i for i in [*infos, *arm_infos]}
+    if gains is None:
+        chosen = [i.name for i in infos if i.tuned]
+    else:
+        chosen = names
     for name in [*chosen, *ranges]:
         if name not in by_name:
+            if name.startswith(ARM_GAIN_PREFIX):
+                raise TuneError(
+                    f"unknown gain `{name}` of arm controller {arm} (known: {_known(arm_infos)})"
+                )
             label = controller if isinstance(controller, str) else controller.__name__
             raise TuneError(f"unknown gain `{name}` of controller {label} (known: {_known(infos)})")
     chosen += [n for n in ranges if n not in chosen]
     if not chosen:
         raise TuneError("no gain to tune (expected at least one gain name)")
     params: list[Param] = []
-    for info in infos:  # the struct's order, whatever the order given
+    for info in [*infos, *arm_infos]:  # the structs' order, whatever the order given
         if info.name not in chosen:
             continue
         if info.kind in ("switch", "choice"):
@@ -182,10 +251,12 @@ def search_space(
                 low, high, scale = _check_range(info.name, spec[0], spec[1], None, info.scale)
             else:
                 low, high, scale = _range_tuple("ranges", info.name, spec)
-            if isinstance(controller, str):
+            if info.name.startswith(ARM_GAIN_PREFIX) and arm is not None:
+                _check_accepted(arm, info, low, high, scale, arm=True)
+            elif isinstance(controller, str):
                 _check_accepted(controller, info, low, high, scale)
-        names = [f"{info.name}[{k}]" for k in range(3)] if info.kind == "vector3" else [info.name]
-        params += [Param(n, info.name, low, high, scale) for n in names]
+        names_ = [f"{info.name}[{k}]" for k in range(3)] if info.kind == "vector3" else [info.name]
+        params += [Param(n, info.name, low, high, scale) for n in names_]
     return params
 
 
@@ -220,16 +291,23 @@ def parse_ranges(texts: Iterable[str]) -> dict[str, tuple[Any, ...]]:
     return out
 
 
-def _check_accepted(controller: str, info: GainInfo, low: float, high: float, scale: str) -> None:
+def _check_accepted(
+    controller: str, info: GainInfo, low: float, high: float, scale: str, arm: bool = False
+) -> None:
     """Both ends of a native gain's range pass the controller's own gain rules (the
-    validation of a scenario's ``[controller]`` table, as ``--set controller.K=V``):
-    a trial never stops at a gain the controller refuses."""
+    validation of a scenario's ``[controller]`` table, as ``--set controller.K=V``; of
+    its ``[arm.controller]`` table for an arm gain, ``controller`` then the arm
+    controller): a trial never stops at a gain the controller refuses."""
     keys = [f"{info.name}[{k}]" for k in range(3)] if info.kind == "vector3" else [info.name]
-    carrier = uamkit.load_scenario("hover")
+    carrier = uamkit.load_scenario(_ARM_CARRIER if arm else "hover")
+    kind: list[tuple[str, str]] = []
+    if arm:
+        kind = [("arm.controller.type", _core.to_toml_literal(controller))]
     for value in (low, high):
         try:
             carrier.with_overrides(
-                controller, [(f"controller.{k}", _core.to_toml_literal(value)) for k in keys]
+                None if arm else controller,
+                kind + [(gain_key(k), _core.to_toml_literal(value)) for k in keys],
             )
         except uamkit.ScenarioError as exc:
             raise TuneError(

@@ -1,12 +1,13 @@
 //! `Scenario`, its reference (`RefPoint`, `reference`) and the arm geometry.
 
 use numpy::{IntoPyArray, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use uamkit_core::control::ControllerConfig;
 use uamkit_core::scenario::Scenario;
 
-use crate::convert::{finite, real};
+use crate::convert::{finite, floats, real};
 use crate::errors::to_py;
 use crate::refpoint::PyRefPoint;
 
@@ -47,16 +48,40 @@ pub(crate) fn reference(scenario: &PyScenario, t: &Bound<'_, PyAny>) -> PyResult
     Ok(PyRefPoint { inner: tr.eval(t) })
 }
 
-/// Body-frame positions (m) of the arm's mount point and frame origins at time `t` (s).
+/// Body-frame positions (m) of the arm's mount point and frame origins at time `t` (s):
+/// the joints at their trajectory's value at `t`, or at `theta` (rad, one per joint) if
+/// given — the logged angles of a torque-actuated arm (SPEC §11).
 #[pyfunction]
+#[pyo3(signature = (scenario, t, theta=None))]
 pub(crate) fn arm_points<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     t: &Bound<'py, PyAny>,
+    theta: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let t = finite("t", real("t", t)?, "time in s")?;
     let arm = uamkit_core::arm::ArmModel::new(&scenario.inner.arm).map_err(to_py)?;
-    let k = arm.kinematics(t);
+    let k = match theta {
+        None => arm.kinematics(t),
+        Some(theta) => {
+            let angles = floats("theta", theta)?;
+            let n = scenario.inner.arm.joint_count();
+            if angles.len() != n {
+                return Err(PyValueError::new_err(format!(
+                    "theta must have one angle per joint ({n}), got {}",
+                    angles.len()
+                )));
+            }
+            let mut js = uamkit_core::arm::JointState {
+                n,
+                ..Default::default()
+            };
+            for (j, a) in angles.iter().enumerate() {
+                js.q[j] = finite(&format!("theta[{j}]"), *a, "an angle in rad")?;
+            }
+            arm.kinematics_at(&js)
+        }
+    };
     let mut flat = arm.mount_point().as_slice().to_vec();
     for o in &k.origins[..k.frames] {
         flat.extend_from_slice(o.as_slice());

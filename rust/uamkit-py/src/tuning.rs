@@ -3,13 +3,15 @@
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use uamkit_core::control::catalogue::Value;
 use uamkit_core::control::tuning::{gain_table, GainKind};
 
 /// The tuning metadata of a native controller's gains, in the gains struct's field
 /// order: one dict per gain with `name`, `unit`, `kind` (`"float"`, `"vector3"`,
 /// `"switch"`, `"choice"`), `low`, `high` (the default search range, per axis for a
 /// vector), `scale` (`"log"` or `"linear"`), `tuned` (searched by default) and
-/// `choices` (the options of a choice, else empty). An unknown
+/// `choices` (the options of a choice, else empty) and `default` (the gains struct's
+/// default: a float, a list of three, a bool or the choice's name). An unknown
 /// controller raises `ValueError` naming the known ones.
 #[pyfunction]
 pub fn gain_metadata<'py>(py: Python<'py>, controller: &str) -> PyResult<Vec<Bound<'py, PyDict>>> {
@@ -30,6 +32,12 @@ pub fn gain_metadata<'py>(py: Python<'py>, controller: &str) -> PyResult<Vec<Bou
             d.set_item("scale", s.scale.name())?;
             d.set_item("tuned", s.tuned)?;
             d.set_item("choices", s.choices.to_vec())?;
+            match s.default {
+                Value::Float(v) => d.set_item("default", v)?,
+                Value::Vector3(v) => d.set_item("default", v.to_vec())?,
+                Value::Switch(v) => d.set_item("default", v)?,
+                Value::Choice(i) => d.set_item("default", s.choices[i])?,
+            }
             Ok(d)
         })
         .collect()

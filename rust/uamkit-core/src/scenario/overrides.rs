@@ -94,6 +94,7 @@ impl Scenario {
         overrides: &[(K, OverrideValue)],
     ) -> Result<Scenario> {
         let mut root = toml::Value::try_from(self).map_err(|e| Error::Parse(e.to_string()))?;
+        write_arm_defaults(self, &mut root)?;
         let mut ty: Option<String> = controller.map(str::to_string);
         let mut rest: Vec<(&str, &OverrideValue)> = Vec::with_capacity(overrides.len());
         for (i, (k, v)) in overrides.iter().enumerate() {
@@ -181,6 +182,29 @@ impl Scenario {
             other => other,
         }
     }
+}
+
+/// Writes the scenario's `[arm.drive]` and `[arm.controller]` into `root` when its TOML
+/// left them out (at their defaults), so an override of one of their keys
+/// (`arm.controller.k_p`, `arm.drive.torque_max`) starts from the values in force — the
+/// default controller's `type` and gains, the default drives — as `controller.*` does.
+fn write_arm_defaults(scenario: &Scenario, root: &mut toml::Value) -> Result<()> {
+    let arm = root
+        .as_table_mut()
+        .and_then(|t| t.get_mut("arm"))
+        .and_then(|a| a.as_table_mut())
+        .expect("a scenario has an [arm] table");
+    if !arm.contains_key("drive") {
+        let drive =
+            toml::Value::try_from(&scenario.arm.drive).map_err(|e| Error::Parse(e.to_string()))?;
+        arm.insert("drive".into(), drive);
+    }
+    if !arm.contains_key("controller") {
+        let controller = toml::Value::try_from(&scenario.arm.controller)
+            .map_err(|e| Error::Parse(e.to_string()))?;
+        arm.insert("controller".into(), controller);
+    }
+    Ok(())
 }
 
 /// `value` as TOML (`1.5`, `[1, 2]`, `true`, `"s"`); a bare word is a string.

@@ -1235,3 +1235,38 @@ fn data_errors_name_the_field_not_a_line() {
         &["missing field `duration`"],
     );
 }
+
+#[test]
+fn an_arm_gain_or_drive_override_starts_from_the_defaults_in_force() {
+    // hover-reach leaves `[arm.controller]` and `[arm.drive]` out (defaults): a gain or a
+    // drive field overrides the default joint-pd controller and drives, keeping the rest.
+    let sc = Scenario::builtin("hover-reach").unwrap();
+    let got = sc
+        .with_overrides(
+            None,
+            &[
+                ("arm.controller.k_p", "20.0"),
+                ("arm.drive.torque_max", "2.5"),
+            ],
+        )
+        .unwrap();
+    let mut want = toml::Value::try_from(&sc).unwrap();
+    let arm = want["arm"].as_table_mut().unwrap();
+    let mut controller = toml::Value::try_from(&sc.arm.controller).unwrap();
+    controller["k_p"] = toml::Value::Float(20.0);
+    arm.insert("controller".into(), controller);
+    let mut drive = toml::Value::try_from(&sc.arm.drive).unwrap();
+    drive["torque_max"] = toml::Value::Float(2.5);
+    arm.insert("drive".into(), drive);
+    assert_eq!(got, Scenario::from_data(want).unwrap());
+    assert_ne!(got.arm.controller, sc.arm.controller);
+    // A prescribed scenario overridden elsewhere writes the same TOML as before.
+    let hover = Scenario::builtin("hover").unwrap();
+    let moved = hover.with_override("duration", "2.0").unwrap();
+    assert_eq!(
+        toml::to_string(&moved).unwrap(),
+        toml::to_string(&hover)
+            .unwrap()
+            .replace("duration = 10.0", "duration = 2.0")
+    );
+}
