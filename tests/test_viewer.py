@@ -372,3 +372,32 @@ def test_info_text_and_arrow_scales(rich: uamkit.Result) -> None:
     assert viewer._arrow_scales(zero, zero) == (0.0, 0.0)
     f3 = np.array([[0.0, 0, 0], [0, 2.0, 0], [3.0, 4.0, 0]])
     assert viewer._arrow_scales(f3, f3[:2]) == (0.1, 0.25)
+
+
+def test_a_torque_actuated_arm_is_drawn_at_its_logged_angles_with_joint_series(
+    tmp_path: Path, fake_rr: list[Stream]
+) -> None:
+    reach = uamkit.simulate("hover-reach", duration=1.2, arm__drive__torque_max=1.5)
+    viewer.log_run(reach, tmp_path / "reach.rrd")
+    (stream,) = fake_rr
+    t = np.asarray(reach.t)
+    arm = _logged(stream, "world/uam/arm")
+    assert arm
+    moved = False
+    for e in arm:
+        k = int(np.flatnonzero(t == e[4])[0])
+        logged = np.asarray(uamkit.arm_points(reach.scenario, float(t[k]), reach.theta[k]))
+        np.testing.assert_array_equal(e[2].args[0][0], logged)
+        reference = np.asarray(uamkit.arm_points(reach.scenario, float(t[k])))
+        moved |= bool(np.max(np.abs(logged - reference)) > 1e-3)
+    assert moved  # during the reach the links lag their reference
+    for path, values in (
+        ("joints/tau", reach.tau_joint),
+        ("joints/tau_cmd", reach.tau_joint_cmd),
+        ("joints/saturated", reach.joint_saturated),
+    ):
+        for j in range(reach.joints):
+            idx, cols = _columns(stream, f"{path}/{j + 1}")
+            _check_times(idx, t)
+            np.testing.assert_array_equal(cols.kwargs["scalars"], values[:, j])
+    assert np.any(reach.joint_saturated > 0)

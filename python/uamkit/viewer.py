@@ -11,14 +11,17 @@ Entities (timeline ``t``, simulated seconds; positions in m, SPEC §1 frames):
   ``q``: body B to world W); everything under it is in B;
 * ``world/uam/frame``: the X-frame and four rotor discs (static, B);
 * ``world/uam/arm``: the arm through the mount and the DH frame origins, from the core's
-  :func:`uamkit.arm_points` at each logged time (B), and ``world/uam/payload`` at the
-  last origin while the payload is held;
+  :func:`uamkit.arm_points` at each logged time (B; at the logged angles ``theta`` for a
+  torque-actuated arm, SPEC §11), and ``world/uam/payload`` at the last origin while the
+  payload is held;
 * ``world/uam/tau_ext``: the external torque (N·m, B) as an arrow; ``world/f_ext``:
   the external force (N, W) as an arrow from the body origin;
 * ``world/trail``: the flown path up to ``t`` (W);
 * time series ``errors/position/{x,y,z}`` (m), ``errors/attitude/{phi,theta,psi}``
   (rad), ``inputs/thrust`` (N), ``disturbance/f_ext/{x,y,z}`` (N),
-  ``disturbance/tau_ext/{x,y,z}`` (N·m).
+  ``disturbance/tau_ext/{x,y,z}`` (N·m); with a torque-actuated arm also
+  ``joints/tau/{1..n}`` (applied joint torque, N·m), ``joints/tau_cmd/{1..n}``
+  (commanded, N·m) and ``joints/saturated/{1..n}`` (1 while the drive saturates).
 
 Arrows are scaled so that the run's largest force (torque) is 0.5 m long; the scales
 (m/N, m/(N·m)) are logged as text in ``info``.
@@ -168,7 +171,8 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
     held = np.asarray(result.mass, dtype=np.float64) > base_mass(sc) + 1e-9
     for k in _decimate(t, _ARM_RATE):
         rec.set_time("t", duration=float(t[k]))
-        pts = np.asarray(uamkit.arm_points(sc, float(t[k])), dtype=np.float64)
+        theta = np.asarray(result.theta[k], dtype=np.float64) if result.joints else None
+        pts = np.asarray(uamkit.arm_points(sc, float(t[k]), theta), dtype=np.float64)
         rec.log(
             "world/uam/arm",
             rr.LineStrips3D(
@@ -194,7 +198,7 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
             ),
         )
 
-    series = {
+    series: dict[str, tuple[FloatArray, tuple[str, ...]]] = {
         "errors/position": (x - np.asarray(result.x_ref), ("x", "y", "z")),
         "errors/attitude": (
             wrap(np.asarray(result.euler - result.euler_ref, dtype=np.float64)),
@@ -203,6 +207,14 @@ def log_run(result: uamkit.Result, dest: str | os.PathLike[str], *, name: str = 
         "disturbance/f_ext": (f_ext, ("x", "y", "z")),
         "disturbance/tau_ext": (tau_ext, ("x", "y", "z")),
     }
+    if result.joints:  # a torque-actuated arm (SPEC §11)
+        numbers = tuple(str(j + 1) for j in range(result.joints))
+        series["joints/tau"] = (np.asarray(result.tau_joint, dtype=np.float64), numbers)
+        series["joints/tau_cmd"] = (np.asarray(result.tau_joint_cmd, dtype=np.float64), numbers)
+        series["joints/saturated"] = (
+            np.asarray(result.joint_saturated, dtype=np.float64),
+            numbers,
+        )
     for path, (values, names) in series.items():
         for j, axis in enumerate(names):
             rec.send_columns(
