@@ -86,3 +86,31 @@ def test_chunk_size_is_four_runs_per_thread() -> None:
 def test_error_text_drops_only_the_batch_numbering() -> None:
     assert batch._error_text(ValueError("scenario #12: a:  b\n c")) == "a: b c"
     assert batch._error_text(ValueError("not numbered: x")) == "not numbered: x"
+
+
+def test_a_torque_actuated_batch_carries_the_joint_columns_and_metrics() -> None:
+    # hover-reach leaves [arm.drive] and [arm.controller] out: a drive field and an arm
+    # gain override the defaults in force; every run equals its own simulate() bit for bit.
+    reach = uamkit.load_scenario("hover-reach")
+    overrides = [
+        {"duration": 1.2, "arm__drive__torque_max": 1.5},
+        {"duration": 1.2, "arm__controller__k_p": 30.0},
+        {"duration": 1.2},
+    ]
+    scs = [with_overrides(reach, o) for o in overrides]
+    assert scs[1].to_dict()["arm"]["controller"]["k_p"] == 30.0
+    rows = summaries(scs, workers=2)
+    results = uamkit.run_batch([(reach, None, o) for o in overrides], workers=2)
+    for sc, row, res in zip(scs, rows, results, strict=True):
+        alone = uamkit.simulate(sc)
+        assert res.joints == 3
+        for column in ("theta", "tau_joint", "tau_joint_cmd", "joint_saturated"):
+            np.testing.assert_array_equal(getattr(res, column), getattr(alone, column))
+        assert row.summary is not None
+        for name in ("joint_rmse", "joint_torque_peak", "joint_saturation_fraction"):
+            assert row.summary[name] == alone.summary()[name] == res.summary()[name]
+    weak, stiff, default = (r.summary for r in rows)
+    assert weak is not None and stiff is not None and default is not None
+    assert weak["joint_torque_peak"] <= 1.5 < default["joint_torque_peak"]
+    assert weak["joint_saturation_fraction"] > default["joint_saturation_fraction"]
+    assert stiff["joint_rmse"] != default["joint_rmse"]
