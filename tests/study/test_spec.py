@@ -747,6 +747,7 @@ def test_identity_covers_the_rows_only(tmp_path: Path) -> None:
 def test_builtin_campaigns_and_load(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert builtin_campaigns() == [
         "gusty-wind", "paper-s1-payload", "sensed-fair", "sensed-fair-s2", "sensor-ablation",
+        "servo-sizing",
     ]  # fmt: skip
     c = parse(doc_study_spec())
     assert load(c) is c
@@ -772,7 +773,9 @@ def test_builtin_campaigns_and_load(tmp_path: Path, monkeypatch: pytest.MonkeyPa
 
 
 def test_load_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    known = "gusty-wind, paper-s1-payload, sensed-fair, sensed-fair-s2, sensor-ablation"
+    known = (
+        "gusty-wind, paper-s1-payload, sensed-fair, sensed-fair-s2, sensor-ablation, servo-sizing"
+    )
     with pytest.raises(CampaignError) as e:
         load("nope")
     check(
@@ -808,3 +811,11 @@ def test_load_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         str(e.value) == f"cannot read campaign file '{bad}': [Errno 13] Permission denied: '{bad}'"
     )
     assert (e.value.field, e.value.value, e.value.expected) == (None, str(bad), None)
+
+
+def test_the_servo_sizing_campaign_varies_the_actuated_arm() -> None:
+    c = load("servo-sizing")
+    assert uamkit.load_scenario(c.scenario).to_dict()["arm"]["actuation"] == "torque"
+    assert c.keys == ["arm.drive.torque_max", "arm.controller.k_p"]
+    assert [cr.metric for cr in c.success] == ["joint_rmse", "joint_saturation_fraction"]
+    assert c.metrics[:3] == ("joint_rmse", "joint_saturation_fraction", "joint_torque_peak")
