@@ -640,3 +640,20 @@ def test_an_arm_gain_of_a_controller_is_its_own_key() -> None:
     spec = ControllerSpec("stiff", "proposed", (("k_x", 2.0), ("arm.controller.k_p", 30.0)))
     items = ex.override_items(spec, [], [], [])
     assert items == [("controller.k_x", "2.0"), ("arm.controller.k_p", "30.0")]
+
+
+def test_a_controller_entry_with_an_arm_gain_runs_with_it() -> None:
+    c = parse(
+        {
+            "name": "stiff",
+            "scenario": "hover-reach",
+            "samples": 1,
+            "controllers": [
+                {"type": "proposed", "label": "stiff-arm", "gains": {"arm.controller.k_p": 30.0}}
+            ],
+            "vary": {"payload.mass": {"distribution": "uniform", "low": 0.5, "high": 1.0}},
+        }
+    )
+    sc = ex.sample_scenario(uamkit.load_scenario("hover-reach"), c.controllers[0], [], [], [])
+    table = sc.to_dict()["arm"]["controller"]
+    assert (table["type"], table["k_p"]) == ("joint-pd", 30.0)

@@ -816,6 +816,6 @@ def test_load_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 def test_the_servo_sizing_campaign_varies_the_actuated_arm() -> None:
     c = load("servo-sizing")
     assert uamkit.load_scenario(c.scenario).to_dict()["arm"]["actuation"] == "torque"
-    assert c.keys == ["arm.drive.torque_max", "arm.controller.k_p"]
+    assert c.keys == ["arm.drive.torque_max", "payload.mass"]
     assert [cr.metric for cr in c.success] == ["joint_rmse", "joint_saturation_fraction"]
     assert c.metrics[:3] == ("joint_rmse", "joint_saturation_fraction", "joint_torque_peak")

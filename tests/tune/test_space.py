@@ -253,3 +253,16 @@ def test_the_arm_controller_and_its_gains_in_force() -> None:
         "arm.controller.omega_n": _arm_meta("computed-torque")["arm.controller.omega_n"]["default"],
         "arm.controller.zeta": 0.7,
     }
+
+
+def test_the_arm_controllers_are_the_cores() -> None:
+    import uamkit
+
+    reach = uamkit.load_scenario("hover-reach")
+    with pytest.raises(uamkit.ScenarioError) as e:
+        reach.with_overrides(None, [("arm.controller.type", '"lqr"')])
+    assert str(e.value).endswith(f"(known: {', '.join(tspace.ARM_CONTROLLERS)})")
+    for kind in tspace.ARM_CONTROLLERS:
+        chosen = reach.with_overrides(None, [("arm.controller.type", f'"{kind}"')])
+        assert tspace.arm_controller(chosen) == kind
+        assert [i.name for i in tspace.arm_info(kind)] == list(_arm_meta(kind))

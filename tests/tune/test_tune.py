@@ -1100,3 +1100,20 @@ def test_a_tiny_arm_gain_tuning_on_hover_reach_runs_end_to_end(tmp_path: Path) -
          for k, v in fragment["arm"]["controller"].items()],
     )  # fmt: skip
     assert uamkit.simulate(scenario).summary()["joint_rmse"] == tuned
+
+
+def test_a_gain_the_campaign_varies_is_not_tuned(tmp_path: Path) -> None:
+    campaign = {
+        "name": "servo", "scenario": "hover-reach", "controllers": ["proposed"], "samples": 2,
+        "vary": {"arm.controller.k_p": {"distribution": "uniform", "low": 5.0, "high": 50.0}},
+    }  # fmt: skip
+    with pytest.raises(tune.TuneError) as e:
+        tune.tune("proposed", campaign=campaign, trials=2, out=tmp_path / "o",
+                  gains=["arm.controller.k_p"])  # fmt: skip
+    assert err(e) == (
+        "gain `arm.controller.k_p` is varied by the campaign (vary.arm.controller.k_p): "
+        "tune it or vary it, not both"
+    )
+    assert not (tmp_path / "o").exists()
+    # The shipped servo-sizing campaign tunes the arm gains on joint tracking.
+    assert tune_module._campaign_tune_table("servo-sizing") == {"metric": "joint_rmse"}

@@ -53,7 +53,7 @@ import uamkit
 from uamkit import limits
 from uamkit.output import writer_lock
 from uamkit.runs.backends import backend_problem, dask_client
-from uamkit.runs.overrides import ARM_GAIN_PREFIX
+from uamkit.runs.overrides import ARM_GAIN_PREFIX, gain_key
 from uamkit.study import Campaign
 from uamkit.study.spec import campaign_file
 from uamkit.tune.errors import TuneError
@@ -248,6 +248,7 @@ def tune(
         uamkit.load_scenario(base.scenario).with_overrides(None, list(base.settings))
     )
     space = search_space(controller, gains, ranges, arm)
+    _check_not_varied(space, base)
     ctype = controller if isinstance(controller, str) else base_scenario_type(base)
     k = samples if samples is not None else (16 if base.vary else 1)
     k_val = validate if validate is not None else k
@@ -363,6 +364,17 @@ def tune(
         validation_defaults=validated[0],
         report=report,
     )
+
+
+def _check_not_varied(space: Sequence[Param], campaign: Campaign) -> None:
+    """A tuned gain is not a field the campaign varies (its scenario key,
+    ``controller.NAME`` or ``arm.controller.NAME``): each trial sets it."""
+    for p in space:
+        if gain_key(p.name) in campaign.keys:
+            raise TuneError(
+                f"gain `{p.name}` is varied by the campaign (vary.{gain_key(p.name)}): "
+                "tune it or vary it, not both"
+            )
 
 
 def _score_doc(s: Score) -> dict[str, Any]:

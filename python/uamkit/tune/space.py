@@ -29,6 +29,7 @@ from uamkit.runs.overrides import ARM_GAIN_PREFIX, gain_key
 from uamkit.tune.errors import TuneError
 
 __all__ = [
+    "ARM_CONTROLLERS",
     "DEFAULT_ARM_CONTROLLER",
     "GainInfo",
     "Param",
@@ -45,6 +46,9 @@ SCALES = ("log", "linear")
 #: The arm controller of a torque-actuated arm whose scenario names none (the core's
 #: default ``[arm.controller]``; a test checks it against the core).
 DEFAULT_ARM_CONTROLLER = "joint-pd"
+#: The arm controllers of the catalogue (``[arm.controller] type``), whose gains are
+#: tunable with a torque-actuated arm.
+ARM_CONTROLLERS = ("joint-pd", "computed-torque")
 #: A built-in scenario with a torque-actuated arm: the carrier on which an arm gain's
 #: range is checked against the arm controller's gain rules.
 _ARM_CARRIER = "hover-reach"
@@ -321,17 +325,20 @@ def _one_line(message: object) -> str:
 
 
 def ranges_markdown() -> str:
-    """The default ranges of every native controller as Markdown tables (the ranges
-    section of ``docs/tuning.md`` is this text; a test keeps them in sync)."""
+    """The default ranges of every native controller, then of every arm controller (its
+    gains by scenario key), as Markdown tables (the ranges section of ``docs/tuning.md``
+    is this text; a test keeps them in sync)."""
     lines: list[str] = []
-    for controller in _core.controller_names():
+    tables = [(f"**{c}**", gain_info(c)) for c in _core.controller_names()]
+    tables += [(f"**arm: {c}**", arm_info(c)) for c in ARM_CONTROLLERS]
+    for heading, infos in tables:
         lines += [
-            f"**{controller}**",
+            heading,
             "",
             "| gain | unit | kind | default range | scale | tuned by default |",
             "|---|---|---|---|---|---|",
         ]
-        for i in gain_info(controller):
+        for i in infos:
             rng = f"{i.low:g} – {i.high:g}"
             if i.kind == "switch":
                 rng = "false / true"
@@ -339,7 +346,9 @@ def ranges_markdown() -> str:
                 rng = " / ".join(f"`{c}`" for c in i.choices)
             scale = i.scale if i.kind in ("float", "vector3") else "—"
             unit = i.unit if i.unit else "—"
-            tuned = "yes" if i.tuned else "no"
+            # An arm gain is searched only when named (search_space).
+            arm = i.name.startswith(ARM_GAIN_PREFIX)
+            tuned = "yes" if i.tuned and not arm else "no"
             lines.append(f"| `{i.name}` | {unit} | {i.kind} | {rng} | {scale} | {tuned} |")
         lines.append("")
     return "\n".join(lines)
