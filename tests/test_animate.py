@@ -1253,3 +1253,21 @@ def test_arm_points_at_given_angles_and_their_errors() -> None:
         uamkit.arm_points(reach, 0.0, [0.0, 1.0])
     with pytest.raises(ValueError, match=r"theta\[1\]"):
         uamkit.arm_points(reach, 0.0, [0.0, math.nan, 0.0])
+
+
+@pytest.mark.subprocess
+def test_an_actuated_run_folder_animates_with_its_joint_panel(
+    reach: uamkit.Result, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "reach"
+    argv = ["run", "hover-reach", "--set", "duration=1.3", "--set", "arm.drive.torque_max=1.5"]
+    assert main([*argv, "--out", str(out)]) == 0
+    capsys.readouterr()
+    loaded = load_run(out)
+    anim = FlightAnimation(loaded, Options(fps=20, size=(64, 64)))
+    direct = FlightAnimation(reach, Options(fps=20, size=(64, 64)))
+    assert loaded.joints == 3 and len(anim.joint_lines) == 3
+    np.testing.assert_array_equal(anim.frame_saturated, direct.frame_saturated)
+    assert main(["animate", str(out), "--out", str(tmp_path / "r.gif"), "--size", "64x64"]) == 0
+    with Image.open(tmp_path / "r.gif") as gif:
+        assert gif.n_frames == n_frames(1.3, 10, 1.0)
