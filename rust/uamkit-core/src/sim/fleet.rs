@@ -936,7 +936,14 @@ mod tests {
         crate::checks::take();
         Fleet::new(&sc, spec(ActionKind::Wrench), 4).unwrap();
         let seen = crate::checks::take();
-        for part in ["rates", "plant", "arm", "payload", "trajectory", "controller"] {
+        for part in [
+            "rates",
+            "plant",
+            "arm",
+            "payload",
+            "trajectory",
+            "controller",
+        ] {
             let n = seen.iter().filter(|s| **s == part).count();
             assert_eq!(n, 1, "{part} validated {n} times: {seen:?}");
         }
