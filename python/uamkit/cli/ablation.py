@@ -10,16 +10,18 @@ from typing import Any
 
 import uamkit
 from uamkit.cli.common import (
+    BACKEND_TEXTS,
     EXIT_FAILURE,
     EXIT_OK,
     CliError,
     Texts,
     _check_counts,
-    _check_scheduler,
     _one_line,
     _progress_enabled,
     _progress_option,
     _study_error,
+    add_backend_options,
+    check_backend_args,
 )
 from uamkit.output import OutputFolderError
 
@@ -37,9 +39,7 @@ TEXTS = Texts(
         "--out": "ablation folder",
         "--samples": "samples per configuration (default: the campaign's)",
         "--resume": "continue the ablation in DIR",
-        "--backend": "local: this process (default); dask: a dask.distributed cluster",
-        "--scheduler": "Dask scheduler address (tcp://host:8786); default: a LocalCluster",
-        "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
+        **BACKEND_TEXTS,
         "--workers": "local: rayon threads; dask LocalCluster: worker processes",
     },
 )
@@ -52,16 +52,7 @@ def add_parser(ssub: Any) -> None:
     p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
     p.add_argument("--samples", metavar="N", type=int, default=None, help=TEXTS["--samples"])
     p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    p.add_argument("--backend", choices=("local", "dask"), default="local", help=TEXTS["--backend"])
-    p.add_argument("--scheduler", metavar="ADDR", help=TEXTS["--scheduler"])
-    p.add_argument(
-        "--connect-timeout",
-        metavar="S",
-        type=float,
-        default=10.0,
-        help=TEXTS["--connect-timeout"],
-    )
-    p.add_argument("--workers", metavar="N", type=int, help=TEXTS["--workers"])
+    add_backend_options(p, TEXTS)
     _progress_option(p)
     p.set_defaults(handler=_cmd_ablation)
 
@@ -70,9 +61,7 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     from uamkit import study
     from uamkit.study import ablation
 
-    _check_scheduler(args)
-    if not args.connect_timeout > 0:
-        raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+    check_backend_args(args)
     _check_counts(args, ("samples", "workers"))
     try:
         result = ablation.run_ablation(

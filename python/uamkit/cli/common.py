@@ -229,6 +229,33 @@ def _check_counts(args: argparse.Namespace, flags: Sequence[str]) -> None:
             raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
 
 
+#: Help of the execution options every campaign-running command shares (``study run``,
+#: ``study compare-tuned``, ``study ablation``; ``--workers`` is each command's own).
+BACKEND_TEXTS: dict[str, str] = {
+    "--backend": "local: this process, rayon threads (default); dask: a dask.distributed cluster",
+    "--scheduler": "Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
+    "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
+}
+
+
+def add_backend_options(p: argparse.ArgumentParser, texts: Texts) -> None:
+    """``--backend {local,dask}``, ``--scheduler ADDR``, ``--connect-timeout S`` and
+    ``--workers N`` of a command that runs a campaign (help from ``texts``)."""
+    p.add_argument("--backend", choices=("local", "dask"), default="local", help=texts["--backend"])
+    p.add_argument("--scheduler", metavar="ADDR", help=texts["--scheduler"])
+    p.add_argument(
+        "--connect-timeout", metavar="S", type=float, default=10.0, help=texts["--connect-timeout"]
+    )
+    p.add_argument("--workers", metavar="N", type=int, help=texts["--workers"])
+
+
+def check_backend_args(args: argparse.Namespace) -> None:
+    """The options of :func:`add_backend_options` that argparse cannot check (exit 2)."""
+    _check_scheduler(args)
+    if not args.connect_timeout > 0:
+        raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+
+
 def _check_scheduler(args: argparse.Namespace) -> None:
     """``--scheduler`` only with ``--backend dask`` (``study run``, ``tune``)."""
     if args.scheduler is not None and args.backend != "dask":

@@ -15,16 +15,18 @@ from typing import Any
 import uamkit
 from uamkit.cli import ablation, compare
 from uamkit.cli.common import (
+    BACKEND_TEXTS,
     EXIT_FAILURE,
     EXIT_OK,
     EXIT_USAGE,
     CliError,
     Texts,
     _check_counts,
-    _check_scheduler,
     _progress_enabled,
     _progress_option,
     _study_error,
+    add_backend_options,
+    check_backend_args,
 )
 from uamkit.output import OutputFolderError
 
@@ -44,10 +46,7 @@ RUN_TEXTS = Texts(
     args={
         "campaign": "a shipped campaign name or a .toml path",
         "--out": "campaign folder",
-        "--backend": "local: this process, rayon threads (default); dask: a dask.distributed "
-        "cluster",
-        "--scheduler": "Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
-        "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
+        **BACKEND_TEXTS,
         "--workers": "local: threads per chunk (default all cores); dask LocalCluster: "
         "worker processes (default 2)",
         "--threads": "dask: rayon threads per chunk on a worker (default 1: one chunk per "
@@ -82,18 +81,7 @@ def add_parser(sub: Any) -> None:
     r = ssub.add_parser("run", help=RUN_TEXTS.help, description=RUN_TEXTS.description)
     r.add_argument("campaign", metavar="CAMPAIGN", help=RUN_TEXTS["campaign"])
     r.add_argument("--out", metavar="DIR", type=Path, required=True, help=RUN_TEXTS["--out"])
-    r.add_argument(
-        "--backend", choices=("local", "dask"), default="local", help=RUN_TEXTS["--backend"]
-    )
-    r.add_argument("--scheduler", metavar="ADDR", help=RUN_TEXTS["--scheduler"])
-    r.add_argument(
-        "--connect-timeout",
-        metavar="S",
-        type=float,
-        default=10.0,
-        help=RUN_TEXTS["--connect-timeout"],
-    )
-    r.add_argument("--workers", metavar="N", type=int, help=RUN_TEXTS["--workers"])
+    add_backend_options(r, RUN_TEXTS)
     r.add_argument("--threads", metavar="N", type=int, help=RUN_TEXTS["--threads"])
     r.add_argument("--chunk-size", metavar="N", type=int, help=RUN_TEXTS["--chunk-size"])
     r.add_argument("--samples", metavar="N", type=int, help=RUN_TEXTS["--samples"])
@@ -113,9 +101,7 @@ def add_parser(sub: Any) -> None:
 def _cmd_study_run(args: argparse.Namespace) -> int:
     from uamkit import study
 
-    _check_scheduler(args)
-    if not args.connect_timeout > 0:
-        raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+    check_backend_args(args)
     _check_counts(args, ("workers", "threads", "chunk_size", "samples"))
     try:
         summary = study.run(
