@@ -206,7 +206,9 @@ def test_folder_kind_reads_the_manifest_or_tune_json(tmp_path: Path) -> None:
     from uamkit.output import KINDS, folder_kind
 
     assert set(KINDS) == {"run", "sweep", "reproduce", "study", "study-report", "tune"} | {
-        "tune-report"
+        "tune-report",
+        "compare-tuned",
+        "study-ablation",
     }
     assert folder_kind(tmp_path / "absent") is None
     assert folder_kind(_result(tmp_path / "s", "sweep")) == "sweep"
@@ -221,7 +223,9 @@ def test_folder_kind_reads_the_manifest_or_tune_json(tmp_path: Path) -> None:
         assert folder_kind(odd) is None, text
 
 
-@pytest.mark.parametrize("old", ["study", "sweep", "tune", "reproduce"])
+@pytest.mark.parametrize(
+    "old", ["study", "sweep", "tune", "reproduce", "compare-tuned", "study-ablation"]
+)
 def test_a_folder_of_another_kind_is_never_replaced(tmp_path: Path, old: str) -> None:
     from uamkit.output import check_replaceable
 
@@ -237,6 +241,8 @@ def test_a_folder_of_another_kind_is_never_replaced(tmp_path: Path, old: str) ->
         "sweep": "a sweep result ('uamkit sweep')",
         "tune": "a tuning study ('uamkit tune')",
         "reproduce": "a reproduction ('uamkit reproduce')",
+        "compare-tuned": "a fair comparison ('uamkit study compare-tuned')",
+        "study-ablation": "a sensor ablation ('uamkit study ablation')",
     }[old]
     expected = (
         f"output folder '{out}' holds {what}, not a run result ('uamkit run'): a folder of "

@@ -304,6 +304,17 @@ def test_quat_to_rot_against_axis_angle() -> None:
     assert np.array_equal(got32, plots.quat_to_rot(q32.astype(np.float64)))
 
 
+def test_an_actuated_arm_is_drawn_at_its_logged_angles() -> None:
+    r = uamkit.simulate("hover-reach")  # the reach saturates the servos: the arm lags
+    k = int(np.argmax(np.abs(r.theta - r.theta_ref).max(axis=1)))  # the largest lag
+    assert np.abs(r.theta[k] - r.theta_ref[k]).max() > 1e-3
+    rot = _rodrigues_from_q(r.q[k])
+    logged = np.asarray(uamkit.arm_points(r.scenario, float(r.t[k]), r.theta[k]))
+    prescribed = np.asarray(uamkit.arm_points(r.scenario, float(r.t[k])))
+    assert np.allclose(plots._arm_world(r, k), r.x[k] + (rot @ logged.T).T, atol=1e-12)
+    assert not np.allclose(plots._arm_world(r, k), r.x[k] + (rot @ prescribed.T).T, atol=1e-6)
+
+
 def test_arm_and_body_in_the_world_frame(s1: list[uamkit.Result]) -> None:
     r = s1[1]
     k = 321

@@ -97,6 +97,8 @@ KINDS: dict[str, str] = {
     "study-report": "a campaign report ('uamkit study report')",
     "tune": "a tuning study ('uamkit tune')",
     "tune-report": "a tuning report ('uamkit tune')",
+    "compare-tuned": "a fair comparison ('uamkit study compare-tuned')",
+    "study-ablation": "a sensor ablation ('uamkit study ablation')",
 }
 #: The file that records the kind of a tuning folder (it has no ``manifest.json``).
 _TUNE_CONFIG = "tune.json"

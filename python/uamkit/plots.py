@@ -377,8 +377,12 @@ def quat_to_rot(q: FloatArray) -> FloatArray:
 
 
 def _arm_world(result: Result, k: int) -> FloatArray:
-    """World positions (m, W) of the arm's frame origins o0..o4 at log row ``k``."""
-    p_body = np.asarray(uamkit.arm_points(result.scenario, float(result.t[k])), dtype=np.float64)
+    """World positions (m, W) of the arm's frame origins o0..o4 at log row ``k`` (at the
+    logged joint angles ``theta[k]`` for a torque-actuated arm, else the prescribed ones)."""
+    theta = result.theta[k] if result.joints else None
+    p_body = np.asarray(
+        uamkit.arm_points(result.scenario, float(result.t[k]), theta), dtype=np.float64
+    )
     rot = quat_to_rot(result.q[k])
     return cast(FloatArray, result.x[k] + p_body @ rot.T)
 
