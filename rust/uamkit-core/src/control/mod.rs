@@ -131,70 +131,9 @@ impl Default for ControllerConfig {
 /// the magnitude cap), tuning range and scale, and doc
 /// (`cargo run -p uamkit-core --example catalogue` prints it).
 pub fn catalogue_markdown() -> String {
-    use uamkit_control::catalogue::{Bound, GainKind, Value};
-    let num = |x: f64| {
-        if x == MAX_GAIN {
-            "1e6".to_string()
-        } else {
-            format!("{x}")
-        }
-    };
-    let range = |lo: Option<Bound>, hi: Option<Bound>| match (lo, hi) {
-        (Some(a), Some(b)) => format!(
-            "{}{}, {}{}",
-            if a.exclusive { "(" } else { "[" },
-            num(a.value),
-            num(b.value),
-            if b.exclusive { ")" } else { "]" }
-        ),
-        _ => "any".to_string(),
-    };
     let mut out = String::new();
-    for k in uamkit_control::registry::KINDS {
-        out.push_str(&format!(
-            "### `{}` (code {}, {})\n\n{}\n\n",
-            k.name, k.code, k.label, k.title
-        ));
-        out.push_str("| gain | kind | default | unit | accepted | tuning | meaning |\n");
-        out.push_str("|---|---|---|---|---|---|---|\n");
-        for g in k.gains {
-            let default = match g.default {
-                Value::Float(x) => format!("{x}"),
-                Value::Vector3(a) => format!("[{}, {}, {}]", a[0], a[1], a[2]),
-                Value::Switch(b) => format!("{b}"),
-                Value::Choice(i) => format!("\"{}\"", g.choices[i]),
-            };
-            let accepted = match g.kind {
-                GainKind::Choice => g
-                    .choices
-                    .iter()
-                    .map(|c| format!("\"{c}\""))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                GainKind::Switch => "true, false".to_string(),
-                _ => range(g.rule.min(), g.rule.max()),
-            };
-            let tuning = if matches!(g.kind, GainKind::Float | GainKind::Vector3) {
-                format!(
-                    "{} {}–{}{}",
-                    g.scale.name(),
-                    g.low,
-                    g.high,
-                    if g.tuned { "" } else { " (not by default)" }
-                )
-            } else {
-                "not tuned".to_string()
-            };
-            out.push_str(&format!(
-                "| `{}` | {} | `{default}` | {} | {accepted} | {tuning} | {} |\n",
-                g.name,
-                g.kind.name(),
-                g.unit,
-                g.doc.replace('|', "\\|")
-            ));
-        }
-        out.push('\n');
-    }
+    uamkit_control::markdown::write_catalogue(&mut out, uamkit_control::registry::KINDS)
+        .expect("writing to a String cannot fail");
     out
 }
 
