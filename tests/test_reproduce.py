@@ -833,6 +833,18 @@ def test_report_scenario_definitions(results: ResultMap) -> None:
     assert len(lines) == 4 + 3 * 8
 
 
+def test_report_scenario_definitions_list_the_other_sections_runs(
+    results: ResultMap, arm: R.ArmMap
+) -> None:
+    lines = R._scenario_section(results, arm.values())
+    names = re.findall(r"<summary><code>(.*?)</code>", "\n".join(lines))
+    # the actuated cases after the experiments, each name once (the s1 twin is S1)
+    assert names == [POS, S1, S2, "paper-attitude-s1-actuated", "hover-reach"]
+    r = arm[("s1", "actuated", "proposed")]
+    assert r.scenario.to_toml().rstrip() in "\n".join(lines)
+    assert 'actuation = "torque"' in r.scenario.to_toml()
+
+
 def test_report_estimate_section(doc_reproduce: dict[str, Any]) -> None:
     d = dict(doc_reproduce)
     d["estimates"] = [
@@ -1229,7 +1241,9 @@ def test_reproduce_writes_the_document_and_report_of_its_runs(
     want["arm"] = R.arm_rows(arm)
     want["fair"] = {}
     assert doc == json.loads(json.dumps(want))
-    assert (out / "report.md").read_text(encoding="utf-8") == R.render_report(doc, results)
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert report == R.render_report(doc, results, arm.values())
+    assert "<code>hover-reach</code>" in report
     assert capsys.readouterr().err == ""  # no progress bar unless asked
 
 

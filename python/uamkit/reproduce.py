@@ -559,10 +559,15 @@ def _estimate_section(doc: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def _scenario_section(results: ResultMap) -> list[str]:
+def _scenario_section(results: ResultMap, more: Iterable[uamkit.Result] = ()) -> list[str]:
+    """Each scenario the report ran, once by name, in run order: the experiments'
+    (``results``), then those of the other sections (``more``, e.g. the actuated arm's;
+    a run of a name already listed is the same scenario with the overrides its section
+    states)."""
     lines = ["## Scenario definitions used", "", SCENARIO_TEXT, ""]
     seen: set[str] = set()
-    for (name, _), r in results.items():
+    for r in [*results.values(), *more]:
+        name = r.scenario.name
         if name in seen:
             continue
         seen.add(name)
@@ -580,8 +585,11 @@ def _scenario_section(results: ResultMap) -> list[str]:
     return lines
 
 
-def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
-    """The Markdown report of a reproduction (``doc`` from :func:`results_document`)."""
+def render_report(
+    doc: Mapping[str, Any], results: ResultMap, more: Iterable[uamkit.Result] = ()
+) -> str:
+    """The Markdown report of a reproduction (``doc`` from :func:`results_document`);
+    ``more``: the runs of the other sections, whose scenarios the report lists too."""
     lines = [
         "# Reproduction of the paper's §IV (Tables 2–4, Figs. 2–5)",
         "",
@@ -627,7 +635,7 @@ def render_report(doc: Mapping[str, Any], results: ResultMap) -> str:
         f"![flight, scenario 1]({ANIMATION})",
         "",
     ]
-    lines += _scenario_section(results)
+    lines += _scenario_section(results, more)
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -1004,7 +1012,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
         doc["fair"] = jsonable(fair)
         write_atomic(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
         bar.update()
-        write_atomic(out / "report.md", render_report(doc, results))
+        write_atomic(out / "report.md", render_report(doc, results, arm.values()))
         bar.update()
 
 
