@@ -609,12 +609,15 @@ def test_batch_item_errors_are_exact() -> None:
     with pytest.raises(TypeError) as e:
         api._batch_item(("hover",))
     assert str(e.value) == (
-        "expected a scenario, (scenario, controller) or (scenario, controller, overrides), "
-        "got a tuple of 1"
+        "expected a scenario, (scenario, controller), (scenario, controller, overrides) "
+        "or (scenario, controller, overrides, arm_controller), got a tuple of 1"
     )
     with pytest.raises(TypeError) as e:
+        api._batch_item(("hover", None, {}, None, 4))
+    assert str(e.value).endswith("got a tuple of 5")
+    with pytest.raises(TypeError) as e:
         api._batch_item(("hover", None, {}, 4))
-    assert str(e.value).endswith("got a tuple of 4")
+    assert str(e.value) == "arm controller 4 is not an object with an `update` method"
     with pytest.raises(TypeError) as e:
         api._batch_item(("hover", "pid", [("duration", 1.0)]))
     assert str(e.value) == "overrides must be a mapping, got list"
@@ -644,17 +647,27 @@ def test_batch_item_errors_are_exact() -> None:
 
 
 def test_batch_items_of_every_form() -> None:
-    sc, obj = api._batch_item("hover")
-    assert (sc.name, obj) == ("hover", None)
-    sc, obj = api._batch_item(("hover", None))
+    sc, obj, arm = api._batch_item("hover")
+    assert (sc.name, obj, arm) == ("hover", None, None)
+    sc, obj, arm = api._batch_item(("hover", None))
     assert sc.controller == uamkit.load_scenario("hover").controller and obj is None
-    sc, obj = api._batch_item(("hover", "se3", {"duration": 2.0}))
-    assert (sc.controller, sc.duration, obj) == ("se3", 2.0, None)
-    sc, obj = api._batch_item(("hover", uamkit.Pid()))
+    sc, obj, arm = api._batch_item(("hover", "se3", {"duration": 2.0}))
+    assert (sc.controller, sc.duration, obj, arm) == ("se3", 2.0, None, None)
+    sc, obj, arm = api._batch_item(("hover", uamkit.Pid()))
     assert sc.controller == "pid" and obj is None
     hold = Hold()
-    sc, obj = api._batch_item(("hover", hold, {"duration": 1.5}))
-    assert obj is hold and sc.duration == 1.5
+    p = api._batch_item(("hover", hold, {"duration": 1.5}))
+    assert p.controller is hold and p.scenario.duration == 1.5 and not p.native
+
+    class Servo:
+        def update(self, *args: Any) -> list[float]:
+            return [0.0, 0.0, 0.0]
+
+    servo = Servo()
+    p = api._batch_item(("hover", "pid", {}, servo))
+    assert p.arm_controller is servo and p.controller is None and not p.native
+    assert p.scenario.controller == "pid"
+    assert api._batch_item(("hover", None, {}, None)).native
 
 
 def test_run_batch_refuses_a_single_scenario() -> None:

@@ -108,6 +108,24 @@ def test_a_python_joint_pd_gives_the_native_log_bit_for_bit() -> None:
     assert not np.array_equal(other.x, native["x"])
 
 
+def test_run_batch_runs_python_arm_controllers_in_place_beside_native_items() -> None:
+    gains = {"type": "joint-pd", "k_p": 9.5, "k_d": 0.75, "gravity_compensation": True}
+    sc = actuated(**{"arm.controller": gains})
+    pd, soft = JointPd(k_p=9.5, k_d=0.75), JointPd(k_p=6.4, k_d=0.75)
+    batch = uamkit.run_batch(
+        [(sc, None, {}, pd), sc, (sc, "pid", {"duration": 0.25}, soft)], workers=2
+    )
+    assert pd.calls == round(DURATION / 0.001) and soft.calls == 250
+    native = uamkit.simulate(sc)
+    np.testing.assert_array_equal(batch[0].x, native.x)  # the Python law = the native one
+    np.testing.assert_array_equal(batch[1].x, native.x)
+    np.testing.assert_array_equal(batch[0].tau_joint, native.tau_joint)
+    alone = uamkit.simulate(sc, "pid", duration=0.25, arm_controller=JointPd(k_p=6.4, k_d=0.75))
+    assert batch[2].controller == "pid" and len(batch[2]) == len(alone)
+    np.testing.assert_array_equal(batch[2].x, alone.x)
+    assert not np.array_equal(batch[2].x, native.x[: len(alone)])
+
+
 def test_a_python_computed_torque_gives_the_native_log() -> None:
     sc = actuated(**{"arm.controller": {"type": "computed-torque", "omega_n": 20.0, "zeta": 1.0}})
     native = run(sc)

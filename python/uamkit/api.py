@@ -9,7 +9,7 @@ import json
 import os
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -226,31 +226,49 @@ BatchItem = (
     ScenarioLike
     | tuple[ScenarioLike, BatchController]
     | tuple[ScenarioLike, BatchController, Mapping[str, Any]]
+    | tuple[ScenarioLike, BatchController, Mapping[str, Any], ArmControllerProtocol | None]
 )
 
 
-def _batch_item(item: Any) -> tuple[Scenario, Any]:
-    """One batch item → (scenario with the rule applied, Python controller object or None)."""
+class _Prepared(NamedTuple):
+    """One batch item made ready: the scenario with the override rule applied, and the
+    Python objects that run inside the Rust loop (``None``: the scenario's own)."""
+
+    scenario: Scenario
+    controller: Any
+    arm_controller: Any
+
+    @property
+    def native(self) -> bool:
+        """True when nothing of the run calls Python (it may run in parallel)."""
+        return self.controller is None and self.arm_controller is None
+
+
+def _batch_item(item: Any) -> _Prepared:
+    """One batch item → :class:`_Prepared`."""
     if not isinstance(item, tuple):
-        return load_scenario(item), None
-    if len(item) not in (2, 3):
+        return _Prepared(load_scenario(item), None, None)
+    if len(item) not in (2, 3, 4):
         raise TypeError(
-            "expected a scenario, (scenario, controller) or (scenario, controller, overrides), "
-            f"got a tuple of {len(item)}"
+            "expected a scenario, (scenario, controller), (scenario, controller, overrides) "
+            f"or (scenario, controller, overrides, arm_controller), got a tuple of {len(item)}"
         )
     controller = item[1]
-    overrides: Mapping[str, Any] = item[2] if len(item) == 3 else {}
+    overrides: Mapping[str, Any] = item[2] if len(item) >= 3 else {}
+    arm = item[3] if len(item) == 4 else None
     if not isinstance(overrides, Mapping):
         raise TypeError(f"overrides must be a mapping, got {type(overrides).__name__}")
+    if arm is not None and not callable(getattr(arm, "update", None)):
+        raise TypeError(f"arm controller {arm!r} is not an object with an `update` method")
     if controller is None or isinstance(controller, str | NativeController):
-        return with_overrides(load_scenario(item[0]), overrides, controller), None
+        return _Prepared(with_overrides(load_scenario(item[0]), overrides, controller), None, arm)
     for method in ("outer", "inner"):
         if not callable(getattr(controller, method, None)):
             raise TypeError(
                 f"controller {controller!r} is neither a name, a NativeController nor an "
                 f"object with outer/inner methods (no `{method}`)"
             )
-    return with_overrides(load_scenario(item[0]), overrides), controller
+    return _Prepared(with_overrides(load_scenario(item[0]), overrides), controller, arm)
 
 
 def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[Result]:
@@ -261,7 +279,9 @@ def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[
     object with its gains (``Se3(k_x=5.0)``), a Python controller object (these items run
     one after another, holding the GIL) or ``None``; ``overrides`` a mapping as the
     keyword arguments of :func:`simulate` (``{"controller.k_x": 5.0}`` or
-    ``{"controller__k_x": 5.0}``), applied by the same rule. ``workers``: number of threads,
+    ``{"controller__k_x": 5.0}``), applied by the same rule; a fourth element, a Python
+    arm controller (see ``arm_controller`` of :func:`simulate`), runs that item with it
+    (one after another, holding the GIL). ``workers``: number of threads,
     1 to 1024 (default ``None``: all cores). Results come in input order and equal sequential
     :func:`simulate` results exactly. A bad item's error names its index
     (``scenario #3: ...``).
@@ -271,26 +291,32 @@ def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[
             "run_batch takes an iterable of scenarios (e.g. a list), got a single "
             f"{type(configs).__name__} {configs!r:.60}; write run_batch([...])"
         )
-    prepared: list[tuple[Scenario, Any]] = []
+    prepared: list[_Prepared] = []
     for i, item in enumerate(configs):
         try:
             prepared.append(_batch_item(item))
         except (UamkitError, TypeError, ValueError) as exc:
             exc.args = (f"scenario #{i}: {exc}",)
             raise
-    native = [i for i, (_, obj) in enumerate(prepared) if obj is None]
+    native = [i for i, p in enumerate(prepared) if p.native]
     datas: list[Any] = [None] * len(prepared)
-    outs = logs([prepared[i][0] for i in native], workers, native)
+    outs = logs([prepared[i].scenario for i in native], workers, native)
     for i, d in zip(native, outs, strict=True):
         datas[i] = d
-    for i, (sc, obj) in enumerate(prepared):
-        if obj is not None:
+    for i, p in enumerate(prepared):
+        if not p.native:
             try:
-                datas[i] = _core.simulate(sc, obj)
+                datas[i] = _core.simulate(
+                    p.scenario, p.controller, False, None, None, p.arm_controller
+                )
             except UamkitError as exc:
                 exc.args = (f"scenario #{i}: {exc}",)
                 raise
     return [
-        Result(d, sc, sc.controller if obj is None else _controller_name(obj))
-        for d, (sc, obj) in zip(datas, prepared, strict=True)
+        Result(
+            d,
+            p.scenario,
+            p.scenario.controller if p.controller is None else _controller_name(p.controller),
+        )
+        for d, p in zip(datas, prepared, strict=True)
     ]
