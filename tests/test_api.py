@@ -1402,3 +1402,44 @@ def test_a_signal_handler_stops_a_native_run_within_milliseconds(
     assert 0.3 <= took < 0.8, f"{took:.3f} s"
     # The next run is not cancelled (a fresh flag per call).
     assert len(uamkit.simulate("hover", duration=0.1)) == 11
+
+
+def test_replay_of_a_runs_inner_inputs_is_the_run_and_dopri5_its_flow() -> None:
+    r = uamkit.simulate("paper-attitude-s1", duration=1.5, record_inputs=True)
+    rk4 = uamkit.replay(r.scenario, r.inner_t, r.inner_input)
+    assert rk4.state.shape == (len(r.inner_t) + 1, 13) and rk4.evaluations == 0
+    assert rk4.t[-1] == 1.5 and np.array_equal(rk4.t[:-1], r.inner_t)
+    logged = np.hstack([r.x, r.v, r.q, r.omega])
+    np.testing.assert_array_equal(rk4.state[::10], logged)  # 10 inner steps per row
+    dp = uamkit.replay(r.scenario, r.inner_t, r.inner_input, method="dopri5", rtol=1e-12)
+    assert dp.evaluations >= 6 * len(r.inner_t)
+    gap = np.abs(dp.state[::10, :3] - r.x).max()
+    assert 0.0 < gap < 1e-9  # RK4's own error at 1 ms, m
+    # the inputs matter: another thrust history gives another flight
+    other = uamkit.replay(r.scenario, r.inner_t, r.inner_input * [1.01, 1.0, 1.0, 1.0])
+    assert other.state[-1, 2] > rk4.state[-1, 2] + 1e-3
+
+
+def test_replay_refuses_bad_histories_by_name() -> None:
+    t, u = [0.0, 0.5], np.zeros((2, 4))
+    with pytest.raises(uamkit.ScenarioError) as e:
+        uamkit.replay("hover", [0.0, 0.0], u, t_end=1.0)
+    assert str(e.value) == ("invalid value for `t[1]`: 0 (expected a finite time after t[0] = 0)")
+    with pytest.raises(uamkit.ScenarioError) as e:
+        uamkit.replay("hover", t, u, t_end=0.25)
+    assert str(e.value) == (
+        "invalid value for `t_end`: 0.25 (expected a finite time after the last input time 0.5)"
+    )
+    with pytest.raises(uamkit.ScenarioError) as e:
+        uamkit.replay("hover", t, u, method="dopri5", rtol=-1.0)
+    assert str(e.value) == "invalid value for `rtol`: -1 (expected a finite tolerance > 0)"
+    with pytest.raises(ValueError) as v:
+        uamkit.replay("hover", t, u, method="euler")
+    assert str(v.value) == 'method = \'euler\'; expected "rk4" or "dopri5"'
+    with pytest.raises(ValueError) as v:
+        uamkit.replay("hover", t, np.zeros((2, 3)))
+    assert str(v.value) == "t and u have shapes (2,) and (2, 3); expected (n,) and (n, 4)"
+    ideal = uamkit.load_scenario("paper-attitude-s1").to_dict()
+    ideal["plant"]["ideal_attitude"] = True
+    with pytest.raises(uamkit.ScenarioError, match=r"^invalid value for `plant.ideal_attitude`"):
+        uamkit.replay(ideal, t, u)

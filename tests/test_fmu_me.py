@@ -185,3 +185,20 @@ def test_rotor_saturation_applies_at_the_events(plant: str) -> None:
     assert out["X[3]"][-1] == pytest.approx(z, abs=1e-7)
     assert out["acc_m[3]"][-1] == pytest.approx(40.0 / m, rel=1e-12)
     assert out["rotor_margin_max[1]"][-1] == -2.0
+
+
+@pytest.mark.parametrize("name", ["hover", "paper-attitude-s1"])
+def test_cvode_agrees_with_the_native_adaptive_dormand_prince_flow(plant: str, name: str) -> None:
+    """CVode against the native adaptive Dormand–Prince 5(4) replay of the same inputs
+    (`uamkit.replay`, rtol 1e-12): both integrate the same flow through the grasp and
+    the torque step, so they agree to the integrators' own errors (SPEC §7: 1e-6)."""
+    d = _case(name)
+    res = uamkit.simulate(d, record_inputs=True)
+    y, _ = _me(plant, d, "CVode", relative_tolerance=1e-12, output_interval=0.01)
+    flow = uamkit.replay(d, res.inner_t, res.inner_input, method="dopri5", rtol=1e-12)
+    ref = flow.state[::10]  # at the log's 10 ms rows
+    e_x = np.max(np.abs(y[:, :3] - ref[:, :3]))
+    e_q = np.max(np.abs(y[:, 6:10] - ref[:, 6:10]))
+    print(f"{name}: CVode vs native Dormand–Prince: |X| {e_x:.2e} m, |q| {e_q:.2e}")
+    assert e_x <= 1e-6
+    assert e_q <= 1e-7

@@ -35,6 +35,7 @@ __all__ = [
     "Sensors",
     "to_toml_literal",
     "columns",
+    "replay",
     "run_batch",
     "simulate",
     "gain_metadata",
@@ -192,6 +193,14 @@ def run_batch(
     indices: list[int] | None = None,
 ) -> list[Any]: ...
 def columns() -> list[dict[str, Any]]: ...
+def replay(
+    scenario: Scenario,
+    t: _Vec,
+    u: _Vec,
+    t_end: float,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> tuple[_F, int]: ...
 def euler_from_quat(q: _Vec) -> _F: ...
 def quat_from_euler(euler: _Vec) -> _F: ...
 

@@ -320,3 +320,51 @@ def run_batch(configs: Iterable[BatchItem], workers: int | None = None) -> list[
         )
         for d, p in zip(datas, prepared, strict=True)
     ]
+
+
+class Replay(NamedTuple):
+    """The states of an open-loop replay (:func:`replay`)."""
+
+    #: The input times and the end time, s (``len(t) + 1``,).
+    t: FloatArray
+    #: ``[X, V, q(w,x,y,z), Ω]`` at each of those times (``len(t) + 1``, 13).
+    state: FloatArray
+    #: Right-hand-side evaluations of the adaptive integrator (0 for RK4).
+    evaluations: int
+
+
+def replay(
+    scenario: ScenarioLike,
+    t: Any,
+    u: Any,
+    *,
+    t_end: float | None = None,
+    method: str = "rk4",
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> Replay:
+    """Drives the plant of ``scenario`` (with its disturbances, from its initial state)
+    open loop by recorded plant inputs: ``u[k] = [f, τx, τy, τz]`` (N, N·m, after the
+    actuators; e.g. :attr:`Result.inner_input` of a run with ``record_inputs=True``) held
+    from ``t[k]`` (s, e.g. :attr:`Result.inner_t`) to ``t[k+1]``, the last to ``t_end``
+    (default: the scenario's duration). ``method``: ``"rk4"``, one RK4 step per interval
+    split at the events (the closed loop's own steps: replaying a run's inner inputs gives
+    its states bit for bit), or ``"dopri5"``, the adaptive Dormand–Prince 5(4) integrator
+    at ``rtol``/``atol`` (a reference flow, e.g. for a Model Exchange master's integrator).
+    A prescribed arm and no ideal attitude only (their inputs are not in ``u``).
+
+    Raises :class:`ScenarioError` naming the bad field (``t[k]``, ``t_end``, ``rtol``, ...).
+    """
+    if method not in ("rk4", "dopri5"):
+        raise ValueError(f'method = {method!r}; expected "rk4" or "dopri5"')
+    sc = load_scenario(scenario)
+    times = np.ascontiguousarray(t, dtype=np.float64)
+    inputs = np.ascontiguousarray(u, dtype=np.float64)
+    if times.ndim != 1 or inputs.shape != (len(times), 4):
+        raise ValueError(
+            f"t and u have shapes {times.shape} and {inputs.shape}; expected (n,) and (n, 4)"
+        )
+    end = sc.duration if t_end is None else float(t_end)
+    tol: tuple[float | None, float | None] = (rtol, atol) if method == "dopri5" else (None, None)
+    states, evaluations = _core.replay(sc, times, inputs.reshape(-1), end, *tol)
+    return Replay(np.append(times, end), states, evaluations)

@@ -6,7 +6,7 @@
 //!
 //! Layout: [`errors`] (core error → the `uamkit.errors` exceptions), [`convert`] (vectors,
 //! states, inputs, TOML literals), [`scenario`] (`Scenario`, arm geometry) and
-//! [`scenario_methods`] (its Python methods), [`refpoint`] (`RefPoint`), [`plant`]
+//! [`scenario_methods`] (its Python methods), [`refpoint`] (`RefPoint`), [`replay`] (open-loop input replay), [`plant`]
 //! (`Plant`), [`sensors`] (`Sensors`), [`controllers`] (Python controllers),
 //! [`arm_controllers`] (Python arm controllers), [`native`]
 //! (`NativeController`), [`simulate`] (`simulate`, `run_batch`, log → dict), [`interrupt`] (how
@@ -24,6 +24,7 @@ mod native;
 mod parts;
 mod plant;
 mod refpoint;
+mod replay;
 mod scenario;
 mod scenario_methods;
 mod sensors;
@@ -61,6 +62,9 @@ mod _core {
 
     #[pymodule_export]
     use crate::simulate::{columns, run_batch, simulate};
+
+    #[pymodule_export]
+    use crate::replay::replay;
 
     #[pymodule_export]
     use crate::tuning::gain_metadata;

@@ -53,6 +53,8 @@ pub mod fleet;
 mod inner_stats;
 mod log;
 mod parts;
+#[cfg(feature = "scenario")]
+pub mod replay;
 mod sample;
 mod stepper;
 

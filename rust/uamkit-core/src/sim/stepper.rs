@@ -20,6 +20,7 @@ use nalgebra::{SVector, UnitQuaternion};
 
 use super::clock::{prev_float, Events, SubSteps};
 use crate::arm::MAX_JOINTS;
+use crate::integrate::{DormandPrince, Stats};
 use crate::math::{quat_from_euler, Vec3};
 use crate::plant::floating::{
     FloatingInput, FloatingMomentum, FloatingState, FloatingSystem, MAX_DOF, MAX_STATE,
@@ -440,6 +441,43 @@ impl Stepper {
         check_divergence(t1, &s, &self.bounds)?;
         self.state = s;
         Ok(())
+    }
+
+    /// [`Stepper::step`] with the adaptive Dormand–Prince 5(4) integrator `dp` in place of
+    /// RK4 (for accuracy studies: the same splits at the events, left limits of the loads,
+    /// ideal-attitude hold and divergence check). Returns the integrator's counters.
+    /// Refused with a torque-actuated arm.
+    pub fn step_adaptive<L: Loads + ?Sized>(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        u: &Input,
+        loads: &mut L,
+        dp: &DormandPrince,
+    ) -> Result<Stats> {
+        if self.joints.is_some() {
+            return Err(Error::invalid(
+                "arm.actuation",
+                "\"torque\"",
+                "\"prescribed\" for an adaptive step",
+            ));
+        }
+        let (mut s, mut a, mut stats) = (self.state, t0, Stats::default());
+        for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
+            let mut ll = LeftLimit {
+                inner: &mut *loads,
+                t_end: b,
+            };
+            let (next, st) = self.plant.integrate_adaptive(a, b, &s, u, &mut ll, dp)?;
+            stats.accepted += st.accepted;
+            stats.rejected += st.rejected;
+            stats.evaluations += st.evaluations;
+            (s, a) = (next, b);
+        }
+        let s = self.with_hold(s);
+        check_divergence(t1, &s, &self.bounds)?;
+        self.state = s;
+        Ok(stats)
     }
 
     /// [`Stepper::step`] of the `13 + 2n` state of a torque-actuated arm, the joint
