@@ -5,9 +5,8 @@ use numpy::{IntoPyArray, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 
 use uamkit_core::integrate::DormandPrince;
-use uamkit_core::math::Vec3;
-use uamkit_core::plant::{Input, StateBounds};
-use uamkit_core::sim::replay::{replay as run_replay, Integration};
+use uamkit_core::plant::StateBounds;
+use uamkit_core::sim::replay::{history, replay as run_replay, Integration};
 
 use crate::convert::floats;
 use crate::errors::to_py;
@@ -32,27 +31,7 @@ pub(crate) fn replay<'py>(
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, usize)> {
     let t = floats("t", t)?;
     let u = floats("u", u)?;
-    if u.len() != 4 * t.len() {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "u has {} entries; expected 4 per time ({} times: [f, tau_x, tau_y, tau_z] each)",
-            u.len(),
-            t.len()
-        )));
-    }
-    let inputs: Vec<(f64, Input)> = t
-        .iter()
-        .zip(u.chunks_exact(4))
-        .map(|(t, u)| {
-            let torque = Vec3::new(u[1], u[2], u[3]);
-            (
-                *t,
-                Input {
-                    thrust: u[0],
-                    torque,
-                },
-            )
-        })
-        .collect();
+    let inputs = history(&t, &u).map_err(to_py)?;
     let how = match (rtol, atol) {
         (None, None) => Integration::Rk4,
         (rtol, atol) => {

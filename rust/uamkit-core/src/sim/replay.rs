@@ -6,6 +6,7 @@
 
 use super::{Setup, Stepper};
 use crate::integrate::{DormandPrince, Stats};
+use crate::math::Vec3;
 use crate::plant::{Input, State, StateBounds};
 use crate::scenario::Validated;
 use crate::{Error, Result};
@@ -18,6 +19,30 @@ pub enum Integration {
     /// Adaptive Dormand–Prince 5(4) per interval, split at the events
     /// ([`Stepper::step_adaptive`]).
     Adaptive(DormandPrince),
+}
+
+/// The input history of times `t` (s) and flat inputs `u` (`[f, τx, τy, τz]` per time, N
+/// and N·m, e.g. a log's `inner_t` and `inner_input`). Errors unless `u` has 4 entries
+/// per time.
+pub fn history(t: &[f64], u: &[f64]) -> Result<Vec<(f64, Input)>> {
+    if u.len() != 4 * t.len() {
+        return Err(Error::invalid(
+            "u",
+            format!("{} entries", u.len()),
+            format!(
+                "4 per time ({} times: [f, tau_x, tau_y, tau_z] each)",
+                t.len()
+            ),
+        ));
+    }
+    let input = |u: &[f64]| Input {
+        thrust: u[0],
+        torque: Vec3::new(u[1], u[2], u[3]),
+    };
+    Ok(t.iter()
+        .zip(u.chunks_exact(4))
+        .map(|(t, u)| (*t, input(u)))
+        .collect())
 }
 
 /// Replays `inputs` through the plant of `v` from its initial state: `inputs[k] =
@@ -242,5 +267,9 @@ mod tests {
             .unwrap_err()
             .to_string()
             .starts_with("invalid value for `plant.ideal_attitude`: true"));
+        let e = history(&[0.0, 1.0], &[0.0; 7]).unwrap_err().to_string();
+        let message = "invalid value for `u`: 7 entries (expected 4 per time (2 times: \
+                       [f, tau_x, tau_y, tau_z] each))";
+        assert_eq!(e, message);
     }
 }
