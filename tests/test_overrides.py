@@ -178,7 +178,8 @@ def test_batches_of_anything_equal_simulate() -> None:
         (("hover", None, {"plant.body_mass": -1}), uamkit.ScenarioError, "plant.body_mass"),
         (("hover", 3.0), TypeError, r"^scenario #1: .*neither a name"),
         (("hover", None, [1]), TypeError, r"^scenario #1: overrides must be a mapping"),
-        (("hover", None, {}, 1), TypeError, r"^scenario #1: .*tuple of 4"),
+        (("hover", None, {}, 1), TypeError, r"^scenario #1: arm controller 1 is not an object"),
+        (("hover", None, {}, None, 1), TypeError, r"^scenario #1: .*tuple of 5"),
         ("no-such-scenario", uamkit.ScenarioError, r"^scenario #1: .*hover"),
     ],
 )
