@@ -639,7 +639,13 @@ impl Instance {
                 // (also the exclusive bounds the declared `min`/`max` cannot state).
                 let index = (g.len > 0).then_some(v.element as u8);
                 if let Err(e) = spec.rule.check(spec.name, index, *x) {
-                    return self.error(&format!("{fname}: {e}"));
+                    let msg = if g.arm_gain {
+                        use uamkit_core::control::{arm::FIELD_PREFIX, from_control};
+                        from_control(e, FIELD_PREFIX).to_string()
+                    } else {
+                        e.to_string()
+                    };
+                    return self.error(&format!("{fname}: {msg}"));
                 }
             } else if g.causality == Causality::Parameter {
                 let outside = g.min.is_some_and(|m| *x < m) || g.max.is_some_and(|m| *x > m);

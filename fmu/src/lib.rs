@@ -47,6 +47,8 @@ pub mod vars;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_arm;
+#[cfg(test)]
 mod tests_me;
 
 use std::ffi::{c_char, c_int};

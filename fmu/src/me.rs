@@ -2,14 +2,16 @@
 //! an [`Instance`] behind `fmi2SetTime` / `fmi3SetTime`, `fmi2GetDerivatives` /
 //! `fmi3GetContinuousStateDerivatives`, `fmi2NewDiscreteStates` /
 //! `fmi3UpdateDiscreteStates`, ….
-//! The 13 continuous states are the core's [`State`](uamkit_core::plant::State) vector
-//! (X, V in m, m/s, W; q = (w, x, y, z); Ω in rad/s, B), their derivatives the core's
-//! plant derivative (see [`crate::model::PlantRun::me_derivative`]); the time events are
-//! the events the Co-Simulation grid splits at (payload grasp, disturbance steps and
-//! sample knots); the state events are the rotor saturation switches of the rotor mode
-//! (8 event indicators, see [`crate::model::PlantRun::me_indicators`]). The prescribed
-//! arm has no joint-limit contact (that arrives with the actuated arm of SPEC §11, not
-//! in the FMU yet).
+//! The [`NX`] = 19 continuous states are the core's [`State`](uamkit_core::plant::State)
+//! vector (X, V in m, m/s, W; q = (w, x, y, z); Ω in rad/s, B) and the joint angles and
+//! rates θ, θ̇ (rad, rad/s) of the torque-actuated arm (`13 + 2n`, SPEC §11; inert, with
+//! derivative 0, when `arm_actuation = prescribed`: that arm follows its trajectory
+//! exactly), their derivatives the core's plant derivative (see
+//! [`crate::model::PlantRun::me_derivative`]); the time events are the events the
+//! Co-Simulation grid splits at (payload grasp, disturbance steps and sample knots); the
+//! state events are the rotor saturation switches of the rotor mode and the joint-limit
+//! contact switches of the actuated arm ([`NZ`] = 14 event indicators, see
+//! [`crate::model::PlantRun::me_indicators`]).
 
 use crate::instance::{Instance, Phase, Run, Status};
 pub use crate::vars::{is_derivative, is_me_variable, NX, NZ};
@@ -59,8 +61,8 @@ impl Instance {
         } else {
             Err(self.error(&format!(
                 "{fname}: {what} = {n}, but this model has {expected} (the plant's {NX} \
-                 continuous states X, V, q, omega; {NZ} event indicators, the rotor \
-                 saturation switches)"
+                 continuous states X, V, q, omega, theta, theta_dot; {NZ} event \
+                 indicators, the rotor saturation and joint-limit switches)"
             )))
         }
     }
@@ -149,10 +151,7 @@ impl Instance {
         }
         let mut y = [0.0; NX];
         y.copy_from_slice(x);
-        match self.with_plant(fname, |p, _, _| {
-            p.set_state_vector(&y);
-            Ok(())
-        }) {
+        match self.with_plant(fname, |p, t, _| p.set_state_vector(&y, t)) {
             Ok(()) => Status::Ok,
             Err(s) => s,
         }
@@ -251,15 +250,17 @@ pub struct Derivative {
 
 /// The state groups of the plant in the order of the state vector, with the unit of
 /// their derivatives.
-const STATES: [(&str, &str); 4] = [
+const STATES: [(&str, &str); 6] = [
     ("X", "m/s"),
     ("V", "m/s2"),
     ("q", "1/s"),
     ("omega", "rad/s2"),
+    ("theta", "rad/s"),
+    ("theta_dot", "rad/s2"),
 ];
 
 /// The inputs of the plant (every derivative of V and Ω depends on them).
-const INPUTS: [&str; 5] = ["f", "tau", "rotor", "F_ext", "tau_ext"];
+const INPUTS: [&str; 6] = ["f", "tau", "rotor", "F_ext", "tau_ext", "tau_joint"];
 
 /// The derivative variables of `kind` (empty unless the plant), in state-vector order.
 pub fn derivatives(kind: crate::vars::ModelKind) -> Vec<Derivative> {
@@ -276,6 +277,7 @@ pub fn derivatives(kind: crate::vars::ModelKind) -> Vec<Derivative> {
             let dependencies = match group {
                 // Ẋ = V
                 "X" => vec![table.vrs_of(&["V"])[i]],
+                "theta" => vec![table.vrs_of(&["theta_dot"])[i]],
                 // q̇ = q ⊗ (0, Ω) / 2
                 "q" => table.vrs_of(&["q", "omega"]),
                 // V̇, Ω̇: the whole state (the loads depend on V, the dynamics on q, Ω) and
@@ -340,6 +342,24 @@ pub fn indicators(kind: crate::vars::ModelKind) -> Vec<Indicator> {
                      rotor saturation switches (rotor mode; 1 with ideal actuators)"
                 ),
                 dependencies: vec![*rotor],
+            });
+        }
+    }
+    for (j, theta) in table.vrs_of(&["theta"]).iter().enumerate() {
+        for (bound, what) in [
+            ("lower", "theta[{j}] - limit_lower[{j}]"),
+            ("upper", "limit_upper[{j}] - theta[{j}]"),
+        ] {
+            let what = what.replace("{j}", &(j + 1).to_string());
+            out.push(Indicator {
+                name: format!("joint_margin_{bound}[{}]", j + 1),
+                vr: base + out.len() as u32,
+                description: format!(
+                    "Event indicator (Model Exchange): {what}, rad; its sign changes where \
+                     the joint-limit spring-damper starts or stops acting (arm_actuation = \
+                     torque with joint_limits on; 1 otherwise)"
+                ),
+                dependencies: vec![*theta],
             });
         }
     }

@@ -8,9 +8,10 @@
 //! length   u64      number of body bytes
 //! body              phase u8, time f64, start f64, stop flag u8, stop f64,
 //!                   terminated u8, last_ok f64, last_step u8, n u64, n × value f64,
-//!                   run tag u8 (0 none, 1 plant: 13 × f64, 2 controller: kind u8
+//!                   run tag u8 (0 none, 1 plant: NX = 19 × f64 (X, V, q, Ω, θ, θ̇), 2 controller: kind u8
 //!                   (1 proposed, 2 baseline, 3 se3, 4 pid),
-//!                   next_tick u64, 16 × f64 outputs, m u64, m × f64 state,
+//!                   next_tick u64, CTRL_OUTPUTS = 19 × f64 outputs, m u64, m × f64 state,
+//!                   k u64, k × f64 arm-controller state,
 //!                   3 trivial: 12 × f64, 4 reference: nothing)
 //! checksum u64      FNV-1a of everything before it
 //! ```
@@ -20,12 +21,12 @@ use std::ffi::c_void;
 
 use crate::instance::{Instance, Phase, Run, Status, SENSING_STATE};
 use crate::model::{CTRL_OUTPUTS, TRIVIAL_OUTPUTS};
-use crate::vars::{fnv1a, ModelKind};
+use crate::vars::{fnv1a, ModelKind, NX};
 
 /// Magic bytes at the start of every serialized state.
 pub const MAGIC: &[u8; 8] = b"UAMKFMUS";
 /// Version of the byte format.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 4 + 8 + 8;
 const SEED: u64 = 0xcbf2_9ce4_8422_2325;
 
@@ -35,7 +36,7 @@ pub enum RunState {
     /// Not initialized.
     None,
     /// Plant state vector.
-    Plant([f64; 13]),
+    Plant([f64; NX]),
     /// Controller cursor, outputs and internal state.
     Ctrl {
         /// Controller kind (the `controller` parameter: 1 proposed, 2 baseline, 3 se3,
@@ -47,6 +48,8 @@ pub enum RunState {
         out: [f64; CTRL_OUTPUTS],
         /// Internal state.
         ctrl: Vec<f64>,
+        /// The arm controller's internal state (empty without one).
+        arm: Vec<f64>,
     },
     /// Trivial-model state (= outputs).
     Trivial([f64; TRIVIAL_OUTPUTS]),
@@ -117,6 +120,11 @@ pub fn write(inst: &Instance) -> Vec<u8> {
             let st = c.core.ctrl.internal_state();
             put_u64(&mut body, st.len() as u64);
             for v in st {
+                put_f64(&mut body, v);
+            }
+            let arm = c.core.arm_state();
+            put_u64(&mut body, arm.len() as u64);
+            for v in arm {
                 put_f64(&mut body, v);
             }
         }
@@ -238,7 +246,7 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
     let run = match r.u8()? {
         0 => RunState::None,
         1 if kind == ModelKind::Plant => {
-            let mut y = [0.0; 13];
+            let mut y = [0.0; NX];
             for v in &mut y {
                 *v = r.f64()?;
             }
@@ -259,11 +267,20 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
             for _ in 0..m {
                 ctrl.push(r.f64()?);
             }
+            let k = r.u64()? as usize;
+            if k > 64 {
+                return Err(format!("implausible arm-controller state length {k}"));
+            }
+            let mut arm = Vec::with_capacity(k);
+            for _ in 0..k {
+                arm.push(r.f64()?);
+            }
             RunState::Ctrl {
                 kind,
                 next_tick,
                 out,
                 ctrl,
+                arm,
             }
         }
         3 if kind == ModelKind::Trivial => {
@@ -336,7 +353,8 @@ impl Instance {
         match (&mut run, &s.run) {
             (Run::None, RunState::None) => {}
             (Run::Plant(p), RunState::Plant(y)) => {
-                p.set_state_vector(y);
+                p.set_state_vector(y, s.time)
+                    .map_err(|e| format!("the saved state does not fit: {e}"))?;
                 p.set_reading(s.time, &s.values);
             }
             (Run::Trivial(m), RunState::Trivial(y)) => m.y = *y,
@@ -349,6 +367,7 @@ impl Instance {
                     next_tick,
                     out,
                     ctrl,
+                    arm,
                 },
             ) => {
                 if *kind != c.core.ctrl.code() {
@@ -358,6 +377,9 @@ impl Instance {
                     .ctrl
                     .set_internal_state(ctrl)
                     .map_err(|e| format!("the controller state does not fit: {e}"))?;
+                c.core
+                    .set_arm_state(arm)
+                    .map_err(|e| format!("the arm-controller state does not fit: {e}"))?;
                 c.core.next_tick = *next_tick;
                 c.core.out = *out;
             }

@@ -12,11 +12,11 @@ use crate::fmi2::*;
 use crate::fmi3::*;
 use crate::vars::ModelKind;
 
-const OK: c_int = 0;
+pub(crate) const OK: c_int = 0;
 const DISCARD: c_int = 2;
 const ERROR: c_int = 3;
 
-fn vr(kind: ModelKind, name: &str) -> u32 {
+pub(crate) fn vr(kind: ModelKind, name: &str) -> u32 {
     kind.table()
         .vars
         .iter()
@@ -25,18 +25,18 @@ fn vr(kind: ModelKind, name: &str) -> u32 {
         .vr
 }
 
-fn vrs(kind: ModelKind, names: &[&str]) -> Vec<u32> {
+pub(crate) fn vrs(kind: ModelKind, names: &[&str]) -> Vec<u32> {
     names.iter().map(|n| vr(kind, n)).collect()
 }
 
 /// An FMI 2 instance driven through the C functions.
-struct Fmu2 {
-    c: *mut c_void,
-    kind: ModelKind,
+pub(crate) struct Fmu2 {
+    pub(crate) c: *mut c_void,
+    pub(crate) kind: ModelKind,
 }
 
 impl Fmu2 {
-    fn new(kind: ModelKind) -> Fmu2 {
+    pub(crate) fn new(kind: ModelKind) -> Fmu2 {
         let name = CString::new("test").unwrap();
         let guid = CString::new(kind.table().token.clone()).unwrap();
         let cb = Fmi2CallbackFunctions {
@@ -54,7 +54,7 @@ impl Fmu2 {
         Fmu2 { c, kind }
     }
 
-    fn init(&self, start: f64) {
+    pub(crate) fn init(&self, start: f64) {
         // SAFETY: live instance.
         unsafe {
             assert_eq!(fmi2SetupExperiment(self.c, 0, 0.0, start, 0, 0.0), OK);
@@ -63,13 +63,13 @@ impl Fmu2 {
         }
     }
 
-    fn set(&self, names: &[&str], vals: &[f64]) -> c_int {
+    pub(crate) fn set(&self, names: &[&str], vals: &[f64]) -> c_int {
         let r = vrs(self.kind, names);
         // SAFETY: arrays of the right length.
         unsafe { fmi2SetReal(self.c, r.as_ptr(), r.len(), vals.as_ptr()) }
     }
 
-    fn get(&self, names: &[&str]) -> Vec<f64> {
+    pub(crate) fn get(&self, names: &[&str]) -> Vec<f64> {
         let r = vrs(self.kind, names);
         let mut out = vec![0.0; r.len()];
         // SAFETY: arrays of the right length.
@@ -78,19 +78,19 @@ impl Fmu2 {
         out
     }
 
-    fn step(&self, t: f64, h: f64) -> c_int {
+    pub(crate) fn step(&self, t: f64, h: f64) -> c_int {
         // SAFETY: live instance.
         unsafe { fmi2DoStep(self.c, t, h, 1) }
     }
 
-    fn save(&self) -> *mut c_void {
+    pub(crate) fn save(&self) -> *mut c_void {
         let mut s = std::ptr::null_mut();
         // SAFETY: live instance, writable pointer.
         assert_eq!(unsafe { fmi2GetFMUstate(self.c, &mut s) }, OK);
         s
     }
 
-    fn restore(&self, s: *mut c_void) {
+    pub(crate) fn restore(&self, s: *mut c_void) {
         // SAFETY: live instance and state.
         assert_eq!(unsafe { fmi2SetFMUstate(self.c, s) }, OK);
     }
@@ -103,7 +103,7 @@ impl Drop for Fmu2 {
     }
 }
 
-const STATE: [&str; 13] = [
+pub(crate) const STATE: [&str; 13] = [
     "X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]", "omega[1]",
     "omega[2]", "omega[3]",
 ];
@@ -1632,7 +1632,7 @@ const S1_LOADS: ([&str; 6], [f64; 6]) = (
 
 impl Fmu2 {
     /// Sets integer values (FMI 2: enumerations too).
-    fn set_int(&self, names: &[&str], vals: &[c_int]) -> c_int {
+    pub(crate) fn set_int(&self, names: &[&str], vals: &[c_int]) -> c_int {
         let r = vrs(self.kind, names);
         // SAFETY: arrays of the right length.
         unsafe { fmi2SetInteger(self.c, r.as_ptr(), r.len(), vals.as_ptr()) }
@@ -2017,7 +2017,7 @@ fn controller_gain_variables_are_the_catalogue() {
     let after: Vec<&str> = ModelKind::Controller
         .groups()
         .iter()
-        .filter(|g| g.gain.is_some())
+        .filter(|g| g.gain.is_some() && !g.arm_gain)
         .map(|g| g.base)
         .collect();
     assert_eq!(after, names);
@@ -2025,7 +2025,9 @@ fn controller_gain_variables_are_the_catalogue() {
         (first, t.vr("rho1"), t.vr("k_x"), t.vr("derivative_form")),
         (48, 52, 75, 124)
     );
-    assert_eq!(t.vars.len(), 125);
+    // The arm controller's variables follow (the flight controller's value references
+    // are those of the model without them).
+    assert_eq!(t.vr("theta"), 125);
     assert_eq!(names.last(), Some(&"derivative_form"));
 }
 

@@ -187,8 +187,10 @@ impl Drop for Me {
 /// the unit sphere (as an integrator's stage state is).
 fn state_vector() -> [f64; NX] {
     let q = [0.98, 0.1, -0.15, 0.05];
+    // The joint entries are inert with the default prescribed arm.
     [
-        0.3, -0.2, 1.1, 0.4, -0.7, 0.2, q[0], q[1], q[2], q[3], 0.3, -0.4, 0.25,
+        0.3, -0.2, 1.1, 0.4, -0.7, 0.2, q[0], q[1], q[2], q[3], 0.3, -0.4, 0.25, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0,
     ]
 }
 
@@ -253,7 +255,10 @@ fn core_derivative(t: f64, y: &[f64; NX]) -> Vec<f64> {
     let f = Vec3::new(0.5, 0.0, -0.2);
     let tau = Vec3::new(0.0, 0.03, 0.0) + step;
     let d = plant.derivative(t, &core_state(y), &u, &f, &tau).unwrap();
-    d.as_slice().to_vec()
+    // The joint states of the prescribed arm are inert.
+    let mut out = d.as_slice().to_vec();
+    out.extend([0.0; NX - 13]);
+    out
 }
 
 /// A plant with [`params`] past its initial event update (which announces the first
@@ -366,12 +371,17 @@ fn rotor_saturation_switches_at_the_state_events_the_indicators_locate() {
     me.event_update();
     me.continuous();
     let free = vz_dot(&me);
-    assert_eq!(me.indicators(), [4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0]);
+    assert_eq!(
+        me.indicators()[..8],
+        [4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    );
+    // No joint limits (a prescribed arm): those indicators never change sign.
+    assert_eq!(me.indicators()[8..], [1.0; 6]);
     // In Continuous-Time Mode rotor 1 passes its maximum: the indicator changes sign,
     // the thrust still follows the free mode (smooth for the integrator) ...
     rotors([10.0, 5.0, 5.0, 0.5]);
     let z = me.indicators();
-    assert_eq!(z, [9.0, -1.0, 4.0, 4.0, 4.0, 4.0, -0.5, 8.5]);
+    assert_eq!(z[..8], [9.0, -1.0, 4.0, 4.0, 4.0, 4.0, -0.5, 8.5]);
     let unclamped = vz_dot(&me);
     // ... and switches at the event: rotor 1 held at 9 N, rotor 4 at 1 N
     me.event_mode();

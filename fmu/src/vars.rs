@@ -82,6 +82,9 @@ pub struct Group {
     /// The controller model's gains: the catalogue entry, whose rule (with the bounds
     /// FMI's inclusive `min`/`max` cannot state: `> 0`, `< π/2`) every set checks.
     pub gain: Option<&'static GainSpec>,
+    /// Whether [`Group::gain`] is an arm-controller gain (variable `arm_<name>`, messages
+    /// under the scenario's `arm.controller`), not a flight controller's.
+    pub arm_gain: bool,
 }
 
 impl Group {
@@ -124,6 +127,7 @@ const fn group(
         out_deps: &[],
         init_deps: &[],
         gain: None,
+        arm_gain: false,
     }
 }
 
@@ -341,8 +345,99 @@ const GRAVITY: f64 = 9.81;
 pub const HOVER_THRUST: f64 =
     (BODY_MASS + LINK_MASSES[0] + LINK_MASSES[1] + LINK_MASSES[2] + PAYLOAD_MASS) * GRAVITY;
 
-/// The plant model (SPEC §2–4, §7).
-pub const PLANT: &[Group] = &[
+/// Arm parameter shared by the plant and the controller model (its nominal arm).
+const LINK_MASS: Group = param(
+    "link_mass",
+    3,
+    "kg",
+    &LINK_MASSES,
+    "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4",
+)
+.at_least(0.0);
+const DH_ALPHA: Group = param(
+    "dh_alpha",
+    4,
+    "rad",
+    &[0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0],
+    "Modified DH alpha_{j-1} of row j",
+);
+const DH_A: Group = param(
+    "dh_a",
+    4,
+    "m",
+    &[0.03, 0.06, 0.08, 0.03],
+    "Modified DH a_{j-1} of row j",
+);
+const DH_D: Group = param("dh_d", 4, "m", &[0.0], "Modified DH d_j of row j");
+const DH_THETA: Group = param(
+    "dh_theta",
+    4,
+    "rad",
+    &[0.0],
+    "Constant offset added to theta_j of row j (the whole theta_4)",
+);
+const MOUNT_TRANSLATION: Group = param(
+    "mount_translation",
+    3,
+    "m",
+    &[0.0, 0.0, -0.05],
+    "Position of the arm's base frame 0 in B",
+);
+const MOUNT_RPY: Group = param(
+    "mount_rpy",
+    3,
+    "rad",
+    &[std::f64::consts::PI, 0.0, 0.0],
+    "Rotation of frame 0 in B as ZYX Euler angles [roll, pitch, yaw]",
+);
+const JOINT_TRAJECTORY: Group = choice("joint_trajectory", &[1.0], &["paper", "fixed", "samples"], "Joint motion (the arm's motion with arm_actuation = prescribed, the arm controller's reference with torque): 1 = paper Eq. 48, 2 = fixed angles joint_angle, 3 = the samples joint_sample_* interpolated per joint from rest to rest");
+const JOINT_ANGLE: Group = param(
+    "joint_angle",
+    3,
+    "rad",
+    &[0.0],
+    "Fixed joint angles (joint_trajectory = 2)",
+);
+const PAYLOAD_MASS_PARAM: Group = param(
+    "payload_mass",
+    0,
+    "kg",
+    &[PAYLOAD_MASS],
+    "Payload point mass at o4",
+)
+.at_least(0.0);
+const T_GRASP: Group = param(
+    "t_grasp",
+    0,
+    "s",
+    &[0.0],
+    "Time at which the payload is attached (step change of mass)",
+)
+.at_least(0.0);
+
+/// Largest number of joint samples of `joint_trajectory = samples`.
+pub const MAX_JOINT_SAMPLES: usize = 16;
+
+/// The parameters of the torque-actuated arm's model that the plant and the controller
+/// model share (SPEC §11): link inertias, armature and the joint samples.
+const ARM_SHARED: &[Group] = &[
+    param("link_inertia_xx", 3, "kg.m2", &[0.0], "Rotational inertia of link mass i about its point mass, Ixx in the axes of DH frame i (arm_actuation = torque)").at_least(0.0),
+    param("link_inertia_yy", 3, "kg.m2", &[0.0], "Link inertia Iyy in the axes of DH frame i (arm_actuation = torque)").at_least(0.0),
+    param("link_inertia_zz", 3, "kg.m2", &[0.0], "Link inertia Izz in the axes of DH frame i (arm_actuation = torque)").at_least(0.0),
+    param("armature", 3, "kg.m2", &[DRIVE_ARMATURE], "Joint drive armature I_a (reflected rotor inertia), added to the joint's diagonal of the mass matrix (arm_actuation = torque)").at_least(0.0),
+    integer("joint_sample_count", &[2.0], 2.0, MAX_JOINT_SAMPLES as f64, "Joint samples (joint_trajectory = 3): how many of the samples below are used (the first ones)"),
+    param("joint_sample_t", MAX_JOINT_SAMPLES, "s", &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0], "Joint samples: sample times, strictly increasing over the samples used"),
+    param("joint_sample_angle_1", MAX_JOINT_SAMPLES, "rad", &[0.0], "Joint samples: joint 1's angle at each sample time"),
+    param("joint_sample_angle_2", MAX_JOINT_SAMPLES, "rad", &[0.0], "Joint samples: joint 2's angle at each sample time"),
+    param("joint_sample_angle_3", MAX_JOINT_SAMPLES, "rad", &[0.0], "Joint samples: joint 3's angle at each sample time"),
+    choice("joint_interpolation", &[1.0], &["cubic", "quintic"], "Joint samples: interpolation per joint, 1 = cubic, 2 = quintic"),
+];
+
+/// Default drive armature, kg·m² (the core's `[arm.drive]` default).
+const DRIVE_ARMATURE: f64 = uamkit_core::arm::actuation::DriveConfig::ARMATURE;
+
+/// The plant model without the actuated arm (SPEC §2–4, §7).
+const PLANT_BASE: &[Group] = &[
     TIME,
     // Inputs.
     input("f", 0, "N", &[HOVER_THRUST], "Total thrust along +z_B (ideal actuators; actuators = 1); starts at the hover thrust of the default vehicle, M g"),
@@ -363,18 +458,18 @@ pub const PLANT: &[Group] = &[
     param("J_b", 3, "kg.m2", &[0.0211, 0.0219, 0.0366], "Diagonal of the body inertia about O (B frame)").at_least(0.0),
     param("gravity", 0, "m/s2", &[GRAVITY], "Gravitational acceleration").at_least(0.0),
     // Arm (paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed tool frame).
-    param("link_mass", 3, "kg", &LINK_MASSES, "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4").at_least(0.0),
-    param("dh_alpha", 4, "rad", &[0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0], "Modified DH alpha_{j-1} of row j"),
-    param("dh_a", 4, "m", &[0.03, 0.06, 0.08, 0.03], "Modified DH a_{j-1} of row j"),
-    param("dh_d", 4, "m", &[0.0], "Modified DH d_j of row j"),
-    param("dh_theta", 4, "rad", &[0.0], "Constant offset added to theta_j of row j (the whole theta_4)"),
-    param("mount_translation", 3, "m", &[0.0, 0.0, -0.05], "Position of the arm's base frame 0 in B"),
-    param("mount_rpy", 3, "rad", &[std::f64::consts::PI, 0.0, 0.0], "Rotation of frame 0 in B as ZYX Euler angles [roll, pitch, yaw]"),
-    choice("joint_trajectory", &[1.0], &["paper", "fixed"], "Joint motion: 1 = paper Eq. 48, 2 = fixed angles joint_angle"),
-    param("joint_angle", 3, "rad", &[0.0], "Fixed joint angles (joint_trajectory = 2)"),
+    LINK_MASS,
+    DH_ALPHA,
+    DH_A,
+    DH_D,
+    DH_THETA,
+    MOUNT_TRANSLATION,
+    MOUNT_RPY,
+    JOINT_TRAJECTORY,
+    JOINT_ANGLE,
     // Payload.
-    param("payload_mass", 0, "kg", &[PAYLOAD_MASS], "Payload point mass at o4").at_least(0.0),
-    param("t_grasp", 0, "s", &[0.0], "Time at which the payload is attached (step change of mass)").at_least(0.0),
+    PAYLOAD_MASS_PARAM,
+    T_GRASP,
     // Model choices.
     choice("thrust_line", &[1.0], &["through_cog", "at_body_origin"], "Thrust line: 1 = through the CoG (paper, SPEC 3a), 2 = at the body origin (SPEC 3b)"),
     choice("actuators", &[1.0], &["ideal", "rotors"], "Actuators: 1 = ideal (inputs f, tau), 2 = X-quad rotors (inputs rotor)"),
@@ -442,6 +537,67 @@ pub const PLANT: &[Group] = &[
     output("omega_m", 3, "rad/s", "Measured body rates (B frame): the delivered gyro, less the estimator's bias estimate in estimated mode; = omega with sensor_profile = off", &[], SENSE_DEPS),
     output("acc_m", 3, "m/s2", "Accelerometer: specific force R^T (X'' + g e3) at O (B frame), X'' the plant's derivative with the input of the last sub-step (zero input at the start); the true one with sensor_profile = off", &[], SENSE_ALL_DEPS),
 ];
+
+/// Parameters the joint reference `θ_r(t)` depends on (the prescribed motion; the
+/// actuated arm's initial joint state).
+const JOINT_DEPS: &[&str] = &[
+    "joint_trajectory",
+    "joint_angle",
+    "joint_sample_count",
+    "joint_sample_t",
+    "joint_sample_angle_1",
+    "joint_sample_angle_2",
+    "joint_sample_angle_3",
+    "joint_interpolation",
+];
+/// The sensing parameters and the joint reference's (the initial encoder reading).
+const SENSE_JOINT_DEPS: &[&str] =
+    &join::<{ SENSE_DEPS.len() + JOINT_DEPS.len() }>(SENSE_DEPS, JOINT_DEPS);
+
+/// The plant's torque-actuated arm (SPEC §11), after the other variables (their value
+/// references are those of the FMU without it).
+const PLANT_ARM_HEAD: &[Group] = &[
+    choice("arm_actuation", &[1.0], &["prescribed", "torque"], "Joint motion: 1 = prescribed (the joints follow joint_trajectory exactly, SPEC 2; tau_joint is ignored), 2 = torque (the joints are states driven by the joint torques tau_joint through the drives below, SPEC 11; needs thrust_line = at_body_origin)"),
+    input("tau_joint", 3, "N.m", &[0.0], "Joint torque commands about each joint axis z_j, positive in the sense of increasing theta_j (arm_actuation = torque), held over the step; applied clamped to [-torque_max, torque_max]"),
+    output("theta", 3, "rad", "Joint angles theta_j (the DH variable without the offset dh_theta): the prescribed motion, or the states of the torque-actuated arm", &[], JOINT_DEPS),
+    output("theta_dot", 3, "rad/s", "Joint rates", &[], JOINT_DEPS),
+    output("theta_m", 3, "rad", "Joint encoders: measured joint angles (quantised and delayed with sensing on, the core's encoders); = theta with sensor_profile = off", &[], SENSE_JOINT_DEPS),
+    output("theta_dot_m", 3, "rad/s", "Joint encoders: measured joint rates (the servo's dirty derivative of theta_m with sensing on); = theta_dot with sensor_profile = off", &[], SENSE_JOINT_DEPS),
+];
+
+/// The plant's joint drives (SPEC §11, `[arm.drive]`; defaults: docs/model.md).
+const PLANT_DRIVES: &[Group] = &[
+    param("torque_max", 3, "N.m", &[uamkit_core::arm::actuation::DriveConfig::TORQUE_MAX], "Joint drive torque limit tau_max (> 0)").at_least(0.0),
+    param("viscous", 3, "N.m.s/rad", &[uamkit_core::arm::actuation::DriveConfig::VISCOUS], "Joint drive viscous friction b").at_least(0.0),
+    param("coulomb", 3, "N.m", &[uamkit_core::arm::actuation::DriveConfig::COULOMB], "Joint drive Coulomb friction tau_c, smoothed by tanh(theta_dot / 0.01 rad/s)").at_least(0.0),
+    flag_off("joint_limits", "Soft joint limits on: beyond [limit_lower, limit_upper] a spring-damper pushes the joint back"),
+    param("limit_lower", 3, "rad", &[-std::f64::consts::PI], "Soft joint limits: lower limit (< limit_upper)"),
+    param("limit_upper", 3, "rad", &[std::f64::consts::PI], "Soft joint limits: upper limit"),
+    param("limit_stiffness", 3, "N.m/rad", &[uamkit_core::arm::actuation::DriveConfig::LIMIT_STIFFNESS], "Soft joint limits: spring stiffness k_lim beyond a limit").at_least(0.0),
+    param("limit_damping", 3, "N.m.s/rad", &[uamkit_core::arm::actuation::DriveConfig::LIMIT_DAMPING], "Soft joint limits: damping c_lim beyond a limit").at_least(0.0),
+];
+
+/// The concatenation of `parts` (`N` = their total length).
+const fn concat<const N: usize>(parts: &[&[Group]]) -> [Group; N] {
+    let mut out = [TIME; N];
+    let mut k = 0;
+    let mut p = 0;
+    while p < parts.len() {
+        let mut i = 0;
+        while i < parts[p].len() {
+            out[k] = parts[p][i];
+            k += 1;
+            i += 1;
+        }
+        p += 1;
+    }
+    out
+}
+
+/// The plant model (SPEC §2–4, §7, §11).
+pub const PLANT: &[Group] = &concat::<
+    { PLANT_BASE.len() + PLANT_ARM_HEAD.len() + ARM_SHARED.len() + PLANT_DRIVES.len() },
+>(&[PLANT_BASE, PLANT_ARM_HEAD, ARM_SHARED, PLANT_DRIVES]);
 
 /// Every input of the controller model (the direct feedthrough of its outputs).
 const CTRL_INPUTS: &[&str] = &["X", "V", "q", "omega", "X_d", "V_d", "A_d", "yaw_d"];
@@ -553,9 +709,23 @@ const CONTROLLER_HEAD: &[Group] = &[
 /// the controllers that read it (a gain shared by two controllers is declared alike by
 /// both, a test of `uamkit_control::registry`).
 pub fn controller_gains() -> Vec<(&'static GainSpec, Vec<&'static ControllerKind>)> {
+    gains_of(registry::KINDS)
+}
+
+/// The gains of the arm controllers (SPEC §11), as [`controller_gains`] lists the flight
+/// controllers': every gain name of [`uamkit_core::control::arm::KINDS`] once, each with
+/// the arm controllers that read it; the FMU variable of gain `k_p` is `arm_k_p`.
+pub fn arm_controller_gains() -> Vec<(&'static GainSpec, Vec<&'static ControllerKind>)> {
+    gains_of(uamkit_core::control::arm::KINDS)
+}
+
+/// Every gain name of `kinds` once, in registry and field order, the choices last.
+fn gains_of(
+    kinds: &'static [ControllerKind],
+) -> Vec<(&'static GainSpec, Vec<&'static ControllerKind>)> {
     let mut out: Vec<(&'static GainSpec, Vec<&'static ControllerKind>)> = Vec::new();
     for choices in [false, true] {
-        for k in registry::KINDS {
+        for k in kinds {
             for g in k.gains {
                 if (g.kind == GainKind::Choice) != choices {
                     continue;
@@ -581,9 +751,9 @@ pub fn fmi_unit(unit: &str) -> String {
 
 /// The FMU description of a gain: the controllers that read it, then its doc comment
 /// (without Markdown code marks).
-fn gain_description(spec: &GainSpec, users: &[&ControllerKind]) -> String {
-    let who = if users.len() == registry::KINDS.len() {
-        "Every controller".to_string()
+fn gain_description(spec: &GainSpec, users: &[&ControllerKind], of: usize, every: &str) -> String {
+    let who = if users.len() == of {
+        every.to_string()
     } else {
         let labels: Vec<&str> = users.iter().map(|k| k.label).collect();
         match labels.split_last() {
@@ -625,7 +795,22 @@ fn controller_groups() -> Vec<Group> {
             .map(|g| g.base),
     );
     params.extend(gains.iter().map(|(s, _)| s.name));
-    let all: &'static [&'static str] = leak(params);
+    let all: &'static [&'static str] = leak(params.clone());
+    // The arm controller's command: every input and parameter.
+    params.extend(CTRL_ARM_INPUTS.iter().filter(|n| !CTRL_INPUTS.contains(n)));
+    params.extend(
+        controller_arm_params()
+            .iter()
+            .filter(|g| g.causality == Causality::Parameter)
+            .map(|g| g.base),
+    );
+    let arm_gains = arm_controller_gains();
+    let arm_names: Vec<&'static str> = arm_gains
+        .iter()
+        .map(|(s, _)| leak_str(format!("arm_{}", s.name)))
+        .collect();
+    params.extend(arm_names);
+    let all_arm: &'static [&'static str] = leak(params);
     let names: Vec<&'static str> = registry::KINDS.iter().map(|k| k.name).collect();
     let codes: Vec<String> = registry::KINDS
         .iter()
@@ -648,14 +833,53 @@ fn controller_groups() -> Vec<Group> {
             g
         })
         .collect();
-    for (spec, users) in &gains {
-        let description = leak_str(gain_description(spec, users));
+    out.extend(gain_groups(&gains, false));
+    for g in controller_arm_params() {
+        let mut g = *g;
+        if g.causality == Causality::Output {
+            g.init_deps = all_arm;
+        }
+        out.push(g);
+    }
+    out.extend(gain_groups(&arm_gains, true));
+    out
+}
+
+/// One parameter group per gain of `gains` (arm gains as `arm_<name>`), generated from
+/// the catalogue: kind, unit, default, bounds and description.
+fn gain_groups(
+    gains: &[(&'static GainSpec, Vec<&'static ControllerKind>)],
+    arm: bool,
+) -> Vec<Group> {
+    let mut out = Vec::new();
+    let (of, every) = if arm {
+        (
+            uamkit_core::control::arm::KINDS.len(),
+            "Every arm controller",
+        )
+    } else {
+        (registry::KINDS.len(), "Every controller")
+    };
+    for (spec, users) in gains {
+        let mut description = gain_description(spec, users, of, every);
+        if arm {
+            description = format!(
+                "Arm controller gain arm.controller.{} (arm_actuation = torque). {description}",
+                spec.name
+            );
+        }
+        let description = leak_str(description);
         let unit = leak_str(fmi_unit(spec.unit));
+        let name = if arm {
+            leak_str(format!("arm_{}", spec.name))
+        } else {
+            spec.name
+        };
         let mut g = match spec.default {
-            Value::Float(x) => param(spec.name, 0, unit, leak(vec![x]), description),
-            Value::Vector3(a) => param(spec.name, 3, unit, leak(a.to_vec()), description),
+            Value::Float(x) => param(name, 0, unit, leak(vec![x]), description),
+            Value::Vector3(a) => param(name, 3, unit, leak(a.to_vec()), description),
             Value::Switch(b) => {
-                let mut g = flag(spec.name, description);
+                let mut g = flag(name, description);
                 g.start = leak(vec![f64::from(u8::from(b))]);
                 g
             }
@@ -665,12 +889,7 @@ fn controller_groups() -> Vec<Group> {
                     .iter()
                     .map(|c| leak_str(c.replace('-', "_")))
                     .collect();
-                choice(
-                    spec.name,
-                    leak(vec![(i + 1) as f64]),
-                    leak(items),
-                    description,
-                )
+                choice(name, leak(vec![(i + 1) as f64]), leak(items), description)
             }
         };
         if g.kind == Kind::Real {
@@ -678,9 +897,56 @@ fn controller_groups() -> Vec<Group> {
             g.max = spec.rule.max().map(|b| b.value);
         }
         g.gain = Some(spec);
+        g.arm_gain = arm;
         out.push(g);
     }
     out
+}
+
+/// The inputs of the controller model's arm controller (the direct feedthrough of
+/// `tau_joint`, with the attitude `q`).
+const CTRL_ARM_INPUTS: &[&str] = &["q", "theta", "theta_dot"];
+
+/// The controller model's arm controller (SPEC §11): its inputs, output, the choice of
+/// the law and the nominal arm it evaluates `M̂_aa`, `n̂`, `ĝ` on (the plant's arm
+/// parameters, the same names); the gains follow ([`arm_controller_gains`]).
+fn controller_arm_params() -> &'static [Group] {
+    static GROUPS: LazyLock<Vec<Group>> = LazyLock::new(|| {
+        let names: Vec<&'static str> = uamkit_core::control::arm::KINDS
+            .iter()
+            .map(|k| leak_str(k.name.replace('-', "_")))
+            .collect();
+        let codes: Vec<String> = uamkit_core::control::arm::KINDS
+            .iter()
+            .map(|k| format!("{} = {}", k.code, k.name))
+            .collect();
+        let mut arm_ctrl = choice("arm_controller", &[1.0], leak(names), "");
+        arm_ctrl.description = leak_str(format!(
+            "Arm controller (arm_actuation = torque): {} (docs/controllers.md)",
+            codes.join(", ")
+        ));
+        let mut out = vec![
+            input("theta", 3, "rad", &[0.0], "Measured joint angles (the plant's theta_m; arm_actuation = torque)"),
+            input("theta_dot", 3, "rad/s", &[0.0], "Measured joint rates (the plant's theta_dot_m; arm_actuation = torque)"),
+            output("tau_joint", 3, "N.m", "Joint torque commands of the last inner update (arm_actuation = torque; 0 with prescribed)", CTRL_ARM_INPUTS, &[]),
+            choice("arm_actuation", &[1.0], &["prescribed", "torque"], "The arm: 1 = prescribed (no arm controller; tau_joint = 0), 2 = torque (the arm controller runs at every inner update after the flight controller's)"),
+            arm_ctrl,
+            PAYLOAD_MASS_PARAM,
+            T_GRASP,
+            LINK_MASS,
+            DH_ALPHA,
+            DH_A,
+            DH_D,
+            DH_THETA,
+            MOUNT_TRANSLATION,
+            MOUNT_RPY,
+            JOINT_TRAJECTORY,
+            JOINT_ANGLE,
+        ];
+        out.extend_from_slice(ARM_SHARED);
+        out
+    });
+    &GROUPS
 }
 
 /// The trivial model: 12 first-order lags of 4 inputs, the floor of the per-step cost
@@ -1011,8 +1277,9 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logAll", "Everything"),
 ];
 
-/// Number of continuous states of the plant.
-pub const NX: usize = 13;
+/// Number of continuous states of the plant: X, V, q, Ω (13), then θ, θ̇ of the
+/// torque-actuated arm (`13 + 2n`, n = 3 joints; inert with `arm_actuation = prescribed`).
+pub const NX: usize = 13 + 2 * crate::model::arm::JOINTS;
 
 /// Number of event indicators of the plant (see [`crate::model::plant::NZ`]).
 pub const NZ: usize = crate::model::plant::NZ;

@@ -12,6 +12,14 @@ use uamkit_core::trajectory::RefPoint;
 
 use super::{a3, positive, v3, Stop};
 use crate::vars::ModelKind;
+use uamkit_core::arm::actuation::Actuation;
+use uamkit_core::arm::DriveConfig;
+use uamkit_core::control::arm::{
+    ArmController, JointMeasured, JointReference, ModelTerms, FIELD_PREFIX as ARM_FIELD_PREFIX,
+};
+use uamkit_core::control::from_control;
+use uamkit_core::plant::floating::{FloatingBase, FloatingSystem};
+use uamkit_core::plant::{ActuatorConfig, Payload, PlantConfig, ThrustLine};
 
 /// Value layout of the controller model: the inputs, outputs and shared parameters
 /// (the gains are read by name from the catalogue, [`read_gains`]).
@@ -37,6 +45,11 @@ pub struct CtrlLayout {
     gravity: usize,
     outer_period: usize,
     inner_period: usize,
+    theta: usize,
+    theta_dot: usize,
+    tau_joint: usize,
+    arm_actuation: usize,
+    arm_controller: usize,
 }
 
 impl CtrlLayout {
@@ -64,6 +77,11 @@ impl CtrlLayout {
             gravity: t.vr("gravity"),
             outer_period: t.vr("outer_period"),
             inner_period: t.vr("inner_period"),
+            theta: t.vr("theta"),
+            theta_dot: t.vr("theta_dot"),
+            tau_joint: t.vr("tau_joint"),
+            arm_actuation: t.vr("arm_actuation"),
+            arm_controller: t.vr("arm_controller"),
         }
     }
 }
@@ -71,10 +89,16 @@ impl CtrlLayout {
 /// The gains `G` from the FMU parameters in `values` (each catalogue entry from the
 /// variable of its name), checked with the catalogue's rules and magnitude cap.
 pub fn read_gains<G: Gains>(values: &[f64]) -> Result<G, String> {
+    read_gains_as(values, "").map_err(|e| e.to_string())
+}
+
+/// [`read_gains`] of the gains whose variables are `<prefix><name>` (the arm
+/// controller's `arm_k_p`); the control crate's error.
+fn read_gains_as<G: Gains>(values: &[f64], prefix: &str) -> Result<G, uamkit_core::control::Error> {
     let t = ModelKind::Controller.table();
     let mut g = G::default();
     for (i, spec) in G::GAINS.iter().enumerate() {
-        let at = t.vr(spec.name);
+        let at = t.vr(&format!("{prefix}{}", spec.name));
         let value = match spec.kind {
             GainKind::Float => Value::Float(values[at]),
             GainKind::Vector3 => Value::Vector3(a3(values, at)),
@@ -82,10 +106,157 @@ pub fn read_gains<G: Gains>(values: &[f64]) -> Result<G, String> {
             // The enumeration's items are 1-based (checked at the set).
             GainKind::Choice => Value::Choice((values[at] as usize).saturating_sub(1)),
         };
-        g.set(i, value).map_err(|e| e.to_string())?;
+        g.set(i, value)?;
     }
-    g.check().map_err(|e| e.to_string())?;
+    g.check()?;
     Ok(g)
+}
+
+macro_rules! arm_ctrl_enum {
+    ($(
+        $(#[doc = $doc:literal])*
+        $variant:ident {
+            name: $name:literal,
+            code: $code:literal,
+            label: $label:literal,
+            gains: $gains:path,
+            controller: $ctrl:path $(,)?
+        },
+    )*) => {
+        /// One of the arm controllers of the arm registry (concrete, so that it can be
+        /// cloned); the `arm_controller` parameter is its registry code.
+        #[derive(Debug, Clone)]
+        pub enum ArmCtrl {
+            $( $(#[doc = $doc])* $variant($ctrl), )*
+        }
+
+        impl ArmCtrl {
+            /// The arm controller through its interface.
+            pub fn as_dyn(&self) -> &dyn ArmController {
+                match self {
+                    $( ArmCtrl::$variant(c) => c, )*
+                }
+            }
+
+            /// The arm controller through its interface, mutably.
+            pub fn as_dyn_mut(&mut self) -> &mut dyn ArmController {
+                match self {
+                    $( ArmCtrl::$variant(c) => c, )*
+                }
+            }
+
+            /// The value of the `arm_controller` parameter that selects it.
+            pub fn code(&self) -> u8 {
+                match self {
+                    $( ArmCtrl::$variant(_) => $code, )*
+                }
+            }
+
+            /// The arm controller selected by `arm_controller` (`code`), its gains read
+            /// from the `arm_<gain>` parameters in `values` (messages under the
+            /// scenario's `arm.controller`).
+            pub fn build(code: f64, values: &[f64]) -> Result<ArmCtrl, String> {
+                $(
+                    if code == f64::from($code) {
+                        let g: $gains = read_gains_as(values, "arm_")
+                            .map_err(|e| from_control(e, ARM_FIELD_PREFIX).to_string())?;
+                        return Ok(ArmCtrl::$variant(<$ctrl>::new(g)));
+                    }
+                )*
+                let known: Vec<String> = uamkit_core::control::arm::KINDS
+                    .iter()
+                    .map(|k| format!("{} = {}", k.code, k.name))
+                    .collect();
+                Err(format!(
+                    "invalid value for `arm_controller`: {code} (expected {})",
+                    known.join(" or ")
+                ))
+            }
+        }
+    };
+}
+
+uamkit_core::control::for_each_arm_controller!(arm_ctrl_enum);
+
+/// The arm controller of the controller model (SPEC §11) and the nominal arm its model
+/// terms are evaluated on (the core's [`sim::joint_model`], as the native loop does).
+#[derive(Debug, Clone)]
+pub struct ArmPart {
+    /// The nominal floating-base model (the arm parameters of this model).
+    nominal: FloatingBase,
+    /// The terms the controller reads.
+    terms: ModelTerms,
+}
+
+impl ArmPart {
+    /// The nominal arm from the parameters in `values` (with the nominal body `mass`,
+    /// `J` and `gravity`, which the joint-space terms do not depend on).
+    fn new(values: &[f64], nominal: &Nominal, ctrl: &ArmCtrl) -> Result<ArmPart, String> {
+        let t = ModelKind::Controller.table();
+        let arm = super::arm::arm_config(t, values, Actuation::Torque, DriveConfig::default());
+        let message = |e: uamkit_core::Error| {
+            let m = e.to_string();
+            match m.split('`').nth(1).and_then(|k| {
+                super::arm::arm_variable(k).or_else(|| super::plant::plant_variable(k))
+            }) {
+                Some(name) => m.replacen(m.split('`').nth(1).unwrap_or_default(), &name, 1),
+                None => m,
+            }
+        };
+        let drives = arm
+            .drive
+            .drives("arm.drive", super::arm::JOINTS)
+            .map_err(message)?;
+        let plant = PlantConfig {
+            body_mass: nominal.mass,
+            body_inertia: nominal.inertia.into(),
+            gravity: nominal.gravity,
+            thrust_line: ThrustLine::AtBodyOrigin,
+            ideal_attitude: false,
+            actuators: ActuatorConfig::Ideal,
+        };
+        let payload = Payload {
+            mass: values[t.vr("payload_mass")],
+            t_grasp: values[t.vr("t_grasp")],
+        };
+        let fb = FloatingBase::new(&plant, &arm, &arm.link_inertias, &drives, &payload)
+            .map_err(message)?;
+        Ok(ArmPart {
+            nominal: fb,
+            terms: ctrl.as_dyn().model_terms(),
+        })
+    }
+
+    /// The arm controller's update at the tick `(t, h)` (time and period, s), the measured
+    /// joints `meas` and attitude `q`: the joint reference at `t`, the model terms, the
+    /// law; the command into `tau` (N·m).
+    fn update(
+        &self,
+        ctrl: &mut ArmCtrl,
+        (t, h): (f64, f64),
+        meas: &JointMeasured,
+        q: &UnitQuaternion<f64>,
+        sys: &mut FloatingSystem,
+        tau: &mut [f64; 3],
+    ) -> Result<(), String> {
+        let n = self.nominal.joint_count();
+        let js = self.nominal.arm().joint_trajectory().eval(t);
+        let mut r = JointReference::default();
+        r.theta[..n].copy_from_slice(&js.q[..n]);
+        r.theta_dot[..n].copy_from_slice(&js.qd[..n]);
+        r.theta_ddot[..n].copy_from_slice(&js.qdd[..n]);
+        let held = self.nominal.payload_held(t);
+        let model = sim::joint_model(&self.nominal, meas, q, held, self.terms, sys);
+        ctrl.as_dyn_mut()
+            .update(meas, &r, &model, h, &mut tau[..n])
+            .map_err(|e| {
+                uamkit_core::Error::Controller {
+                    t,
+                    message: format!("arm controller: {e}"),
+                }
+                .to_string()
+            })
+    }
 }
 
 impl Default for CtrlLayout {
@@ -181,7 +352,7 @@ impl Ctrl {
 }
 
 /// Number of output values of the controller model.
-pub const CTRL_OUTPUTS: usize = 16;
+pub const CTRL_OUTPUTS: usize = 19;
 
 /// The controller, its tick cursor and its last outputs.
 #[derive(Debug, Clone)]
@@ -190,8 +361,34 @@ pub struct CtrlCore {
     pub ctrl: Ctrl,
     /// Index of the next inner tick to run (tick n is at time n·inner_period).
     pub next_tick: u64,
-    /// Last outputs `[f, τ(3), Φ_r(3), Φ̇_r(3), f̂(3), Δ̂(3)]`.
+    /// Last outputs `[f, τ(3), Φ_r(3), Φ̇_r(3), f̂(3), Δ̂(3), τ_joint(3)]`.
     pub out: [f64; CTRL_OUTPUTS],
+    /// The arm controller (`arm_actuation = torque`), None with a prescribed arm.
+    pub arm: Option<ArmCtrl>,
+}
+
+impl CtrlCore {
+    /// The arm controller's internal state (empty without one).
+    pub fn arm_state(&self) -> Vec<f64> {
+        match &self.arm {
+            Some(a) => {
+                let c = a.as_dyn();
+                let mut s = vec![0.0; c.state_len()];
+                c.save_state(&mut s);
+                s
+            }
+            None => Vec::new(),
+        }
+    }
+
+    /// Restores [`CtrlCore::arm_state`] (exact length, finite values).
+    pub fn set_arm_state(&mut self, s: &[f64]) -> Result<(), String> {
+        match &mut self.arm {
+            Some(a) => a.as_dyn_mut().restore_state(s).map_err(|e| e.to_string()),
+            None if s.is_empty() => Ok(()),
+            None => Err(format!("{} values for no arm controller", s.len())),
+        }
+    }
 }
 
 /// The controller model while stepping.
@@ -205,6 +402,8 @@ pub struct CtrlRun {
     pub core: CtrlCore,
     /// The evaluation at the current time with the current inputs (lazily computed).
     pending: Option<CtrlCore>,
+    /// The arm controller's nominal arm (`arm_actuation = torque`).
+    arm: Option<Box<ArmPart>>,
 }
 
 impl CtrlRun {
@@ -230,6 +429,14 @@ impl CtrlRun {
             gravity: positive("gravity", val(l.gravity))?,
         };
         let ctrl = Ctrl::build(val(l.controller), values, nominal)?;
+        let (arm_ctrl, arm) = if val(l.arm_actuation) == 2.0 {
+            let mut a = ArmCtrl::build(val(l.arm_controller), values)?;
+            a.as_dyn_mut().reset();
+            let part = ArmPart::new(values, &nominal, &a)?;
+            (Some(a), Some(Box::new(part)))
+        } else {
+            (None, None)
+        };
         let first = Ticks { h: inner_dt }.first_at_or_after(t0);
         let mut run = CtrlRun {
             lay: l,
@@ -240,8 +447,10 @@ impl CtrlRun {
                 ctrl,
                 next_tick: first,
                 out: [0.0; CTRL_OUTPUTS],
+                arm: arm_ctrl,
             },
             pending: None,
+            arm,
         };
         run.core.ctrl.as_dyn_mut().reset();
         Ok(run)
@@ -286,6 +495,12 @@ impl CtrlRun {
             ("V_d", l.v_d, 3),
             ("A_d", l.a_d, 3),
             ("yaw_d", l.yaw_d, 1),
+            ("theta", l.theta, if self.arm.is_some() { 3 } else { 0 }),
+            (
+                "theta_dot",
+                l.theta_dot,
+                if self.arm.is_some() { 3 } else { 0 },
+            ),
         ] {
             for i in 0..n {
                 let val = values[at + i];
@@ -321,6 +536,10 @@ impl CtrlRun {
         // The internal state after each tick: it must stay finite, or a saved FMU state
         // could not be restored (the core's `restore_state` accepts finite values only).
         let mut internal = vec![0.0; core.ctrl.as_dyn().state_len()];
+        let mut joints = JointMeasured::default();
+        joints.theta[..3].copy_from_slice(&values[l.theta..l.theta + 3]);
+        joints.theta_dot[..3].copy_from_slice(&values[l.theta_dot..l.theta_dot + 3]);
+        let mut sys = self.arm.as_ref().map(|_| FloatingSystem::default());
         for n in core.next_tick..=last {
             let meas = Measured {
                 t: meas_t(n),
@@ -344,6 +563,18 @@ impl CtrlRun {
             let est = c.estimates();
             core.out[10..13].copy_from_slice(est.moment.as_slice());
             core.out[13..16].copy_from_slice(est.internal.as_slice());
+            // The arm controller after the flight controller's inner update, with the
+            // same measured attitude (the native loop's order).
+            if let (Some(part), Some(a), Some(sys)) =
+                (self.arm.as_deref(), core.arm.as_mut(), sys.as_mut())
+            {
+                let mut tau = [0.0; 3];
+                // The native loop's inner grid, anchored on the outer ticks: its joint
+                // reference is evaluated at `t_k + j h`.
+                let t_arm = (n / per_outer) as f64 * outer_dt + (n % per_outer) as f64 * inner_dt;
+                part.update(a, (t_arm, inner_dt), &joints, &q, sys, &mut tau)?;
+                core.out[16..19].copy_from_slice(&tau);
+            }
             c.save_state(&mut internal);
             if let Some(i) = internal.iter().position(|x| !x.is_finite()) {
                 return Err(format!(
@@ -378,6 +609,7 @@ impl CtrlRun {
         values[l.att_ref_rate..l.att_ref_rate + 3].copy_from_slice(&out[7..10]);
         values[l.f_hat..l.f_hat + 3].copy_from_slice(&out[10..13]);
         values[l.delta_hat..l.delta_hat + 3].copy_from_slice(&out[13..16]);
+        values[l.tau_joint..l.tau_joint + 3].copy_from_slice(&out[16..19]);
     }
 
     /// One communication step from `t0` over `step` s: commits the evaluation at `t0`,

@@ -6,6 +6,7 @@
 //! reads its parameters and inputs from, and writes its outputs to, the
 //! instance's value array laid out by [`crate::vars`].
 
+pub mod arm;
 pub mod controller;
 pub mod plant;
 pub mod reference;

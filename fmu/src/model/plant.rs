@@ -2,8 +2,10 @@
 //! core's [`SubSteps`] grid of each communication step, inputs held.
 
 use nalgebra::{Quaternion, UnitQuaternion};
-use uamkit_core::arm::{ArmConfig, DhRow, JointTrajectoryConfig, Mount};
+use uamkit_core::arm::actuation::Actuation;
+use uamkit_core::arm::DriveConfig;
 use uamkit_core::clock::prev_float;
+use uamkit_core::control::arm::JointMeasured;
 use uamkit_core::disturbance::{
     Disturbance, DisturbanceConfig, DrydenConfig, GustConfig, Profile, WindConfig,
 };
@@ -12,12 +14,14 @@ use uamkit_core::plant::{
     ActuatorConfig, Actuators, HeldLoads, Input, Loads, Payload, Plant, PlantConfig, RotorConfig,
     State, StateBounds, ThrustLine,
 };
+use uamkit_core::sensors::encoders::Encoders;
 use uamkit_core::sim::sensors::{Profile as SensorProfile, Reading, SensorSpec, Sensors};
 use uamkit_core::sim::{Stepper, SubSteps, GRID_TOL};
 use uamkit_core::Error;
 
 use super::{a3, finite, fmu_state_name, positive, put3, v3, Stop};
-use crate::vars::ModelKind;
+use crate::vars::{ModelKind, NX};
+use uamkit_core::plant::floating::FloatingState;
 
 /// Value layout of the plant model (first value reference of each group).
 #[derive(Debug, Clone, Copy)]
@@ -42,15 +46,6 @@ pub struct PlantLayout {
     body_mass: usize,
     j_b: usize,
     gravity: usize,
-    link_mass: usize,
-    dh_alpha: usize,
-    dh_a: usize,
-    dh_d: usize,
-    dh_theta: usize,
-    mount_translation: usize,
-    mount_rpy: usize,
-    joint_trajectory: usize,
-    joint_angle: usize,
     payload_mass: usize,
     t_grasp: usize,
     thrust_line: usize,
@@ -96,6 +91,12 @@ pub struct PlantLayout {
     sigma_velocity: usize,
     position_rate: usize,
     position_latency: usize,
+    arm_actuation: usize,
+    tau_joint: usize,
+    theta: usize,
+    theta_dot: usize,
+    theta_m: usize,
+    theta_dot_m: usize,
 }
 
 impl PlantLayout {
@@ -130,15 +131,6 @@ impl PlantLayout {
             body_mass: t.vr("body_mass"),
             j_b: t.vr("J_b"),
             gravity: t.vr("gravity"),
-            link_mass: t.vr("link_mass"),
-            dh_alpha: t.vr("dh_alpha"),
-            dh_a: t.vr("dh_a"),
-            dh_d: t.vr("dh_d"),
-            dh_theta: t.vr("dh_theta"),
-            mount_translation: t.vr("mount_translation"),
-            mount_rpy: t.vr("mount_rpy"),
-            joint_trajectory: t.vr("joint_trajectory"),
-            joint_angle: t.vr("joint_angle"),
             payload_mass: t.vr("payload_mass"),
             t_grasp: t.vr("t_grasp"),
             thrust_line: t.vr("thrust_line"),
@@ -184,6 +176,12 @@ impl PlantLayout {
             sigma_velocity: t.vr("sigma_velocity"),
             position_rate: t.vr("position_rate"),
             position_latency: t.vr("position_latency"),
+            arm_actuation: t.vr("arm_actuation"),
+            tau_joint: t.vr("tau_joint"),
+            theta: t.vr("theta"),
+            theta_dot: t.vr("theta_dot"),
+            theta_m: t.vr("theta_m"),
+            theta_dot_m: t.vr("theta_dot_m"),
         }
     }
 }
@@ -287,7 +285,7 @@ fn fmu_message(core: &str) -> String {
         .replace("`disturbance.wind.", "`")
         .replace("`disturbance.", "`");
     match msg.split('`').nth(1) {
-        Some(key) => match plant_variable(key) {
+        Some(key) => match plant_variable(key).or_else(|| super::arm::arm_variable(key)) {
             Some(name) => msg.replacen(&format!("`{key}`"), &format!("`{name}`"), 1),
             None => msg,
         },
@@ -296,7 +294,7 @@ fn fmu_message(core: &str) -> String {
 }
 
 /// The FMU variable of a scenario key of the plant, arm or payload (`None`: not one).
-fn plant_variable(key: &str) -> Option<String> {
+pub(crate) fn plant_variable(key: &str) -> Option<String> {
     const NAMES: [(&str, &str); 8] = [
         ("plant.body_mass", "body_mass"),
         ("plant.body_inertia", "J_b"),
@@ -454,11 +452,18 @@ pub struct PlantRun {
     /// Continuous-Time Mode and the switch happens at the state event the indicators
     /// locate. None (before the first event, and in Co-Simulation): the clamp.
     me_saturation: Option<[i8; 4]>,
+    /// The joint encoders of a torque-actuated arm (exact with `sensor_profile = off`),
+    /// read with the other sensors.
+    encoders: Encoders,
+    /// Their last reading (zero with a prescribed arm).
+    joints_m: JointMeasured,
 }
 
 /// Number of event indicators of the plant: per rotor `rotor[i] - rotor_thrust_min` and
-/// `rotor_thrust_max - rotor[i]` (N), the saturation switches of the rotor mode.
-pub const NZ: usize = 8;
+/// `rotor_thrust_max - rotor[i]` (N), the saturation switches of the rotor mode; per joint
+/// `theta[j] - limit_lower[j]` and `limit_upper[j] - theta[j]` (rad), the joint-limit
+/// contact switches of the torque-actuated arm.
+pub const NZ: usize = 8 + 2 * super::arm::JOINTS;
 
 /// Model Exchange: a time within this tolerance (relative, at least absolute for
 /// `|t| < 1` s) after an event is at the event (hosts compute event times in floating
@@ -497,32 +502,36 @@ impl PlantRun {
             ideal_attitude: false,
             actuators,
         };
-        let dh = (0..4)
-            .map(|j| DhRow {
-                alpha: val(l.dh_alpha + j),
-                a: val(l.dh_a + j),
-                d: val(l.dh_d + j),
-                theta: val(l.dh_theta + j),
-                joint: j < 3,
-            })
-            .collect();
-        let joints = if val(l.joint_trajectory) == 2.0 {
-            JointTrajectoryConfig::Fixed {
-                angles: a3(values, l.joint_angle).to_vec(),
-            }
+        let torque = val(l.arm_actuation) == 2.0;
+        if torque && config.thrust_line != ThrustLine::AtBodyOrigin {
+            return Err(
+                "invalid value for `thrust_line`: 1 = through_cog (expected 2 = at_body_origin \
+                 with arm_actuation = torque: a thrust line through the moving CoG has no \
+                 joint reactions)"
+                    .to_string(),
+            );
+        }
+        let t = ModelKind::Plant.table();
+        let drive = DriveConfig {
+            torque_max: super::arm::per_joint(t, values, "torque_max"),
+            viscous: super::arm::per_joint(t, values, "viscous"),
+            coulomb: super::arm::per_joint(t, values, "coulomb"),
+            limits: (values[t.vr("joint_limits")] != 0.0).then(|| {
+                let (lo, hi) = (t.vr("limit_lower"), t.vr("limit_upper"));
+                (0..super::arm::JOINTS)
+                    .map(|j| [values[lo + j], values[hi + j]])
+                    .collect()
+            }),
+            limit_stiffness: super::arm::per_joint(t, values, "limit_stiffness"),
+            limit_damping: super::arm::per_joint(t, values, "limit_damping"),
+            ..DriveConfig::default()
+        };
+        let actuation = if torque {
+            Actuation::Torque
         } else {
-            JointTrajectoryConfig::Paper
+            Actuation::Prescribed
         };
-        let arm = ArmConfig {
-            dh,
-            mount: Mount {
-                translation: a3(values, l.mount_translation),
-                rpy: a3(values, l.mount_rpy),
-            },
-            link_masses: a3(values, l.link_mass).to_vec(),
-            joints,
-            ..ArmConfig::default()
-        };
+        let arm = super::arm::arm_config(t, values, actuation, drive);
         let payload = Payload {
             mass: val(l.payload_mass),
             t_grasp: val(l.t_grasp),
@@ -585,6 +594,11 @@ impl PlantRun {
             None => None,
         };
         let s = *stepper.state();
+        let encoders = match (sensor_spec(values), stepper.actuated()) {
+            (Some(spec), true) => Encoders::new(&spec.encoders, h, start)
+                .map_err(|e| sensor_message(&e.to_string()))?,
+            _ => Encoders::exact(),
+        };
         let mut run = PlantRun {
             lay: l,
             stepper,
@@ -601,6 +615,8 @@ impl PlantRun {
             me_event: 0,
             me_saturation: None,
             pending: None,
+            encoders,
+            joints_m: JointMeasured::default(),
         };
         run.me_sync(start);
         let held = HeldLoads {
@@ -633,6 +649,9 @@ impl PlantRun {
         };
         let xdd = self.stepper.acceleration(t, u, &mut loads)?;
         let s = *self.stepper.state();
+        if let Some(fs) = self.stepper.full_state() {
+            self.joints_m = self.encoders.measure(t, fs);
+        }
         self.reading = match self.sensors.as_mut() {
             Some(se) => se.measure(t, &s, &xdd)?,
             None => {
@@ -668,16 +687,20 @@ impl PlantRun {
     }
 
     /// Whether `vr` is a measured output (`X_m`, `V_m`, `q_m`, `omega_m`, `acc_m`: the
-    /// reading).
+    /// reading; `theta_m`, `theta_dot_m` with sensing on, the encoders' reading — without
+    /// sensing they are the true joints, written with the true outputs).
     pub fn is_measured(&self, vr: u32) -> bool {
         let l = self.lay;
         let vr = vr as usize;
+        let encoders = if self.sensing() { 3 } else { 0 };
         [
             (l.x_m, 3),
             (l.v_m, 3),
             (l.q_m, 4),
             (l.omega_m, 3),
             (l.acc_m, 3),
+            (l.theta_m, encoders),
+            (l.theta_dot_m, encoders),
         ]
         .iter()
         .any(|(at, n)| (*at..at + n).contains(&vr))
@@ -706,6 +729,33 @@ impl PlantRun {
         let mp = plant.mass_properties(t, held);
         put3(values, l.cog, &mp.cog);
         values[l.mass] = mp.mass;
+        let (theta, theta_dot) = self.joints(t);
+        values[l.theta..l.theta + 3].copy_from_slice(&theta);
+        values[l.theta_dot..l.theta_dot + 3].copy_from_slice(&theta_dot);
+        if !self.sensing() || !self.stepper.actuated() {
+            // Exact encoders (sensing off; the prescribed motion): the truth.
+            values[l.theta_m..l.theta_m + 3].copy_from_slice(&theta);
+            values[l.theta_dot_m..l.theta_dot_m + 3].copy_from_slice(&theta_dot);
+        }
+    }
+
+    /// The joint angles and rates at time `t` (s): the states of a torque-actuated arm,
+    /// or the prescribed motion (`joint_trajectory` at `t`).
+    pub fn joints(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let mut theta = [0.0; 3];
+        let mut theta_dot = [0.0; 3];
+        match self.stepper.full_state() {
+            Some(fs) => {
+                theta.copy_from_slice(&fs.theta[..3]);
+                theta_dot.copy_from_slice(&fs.theta_dot[..3]);
+            }
+            None => {
+                let r = self.stepper.plant().arm().joint_trajectory().eval(t);
+                theta.copy_from_slice(&r.q[..3]);
+                theta_dot.copy_from_slice(&r.qd[..3]);
+            }
+        }
+        (theta, theta_dot)
     }
 
     /// Writes the measured outputs of the last reading into `values`.
@@ -718,6 +768,32 @@ impl PlantRun {
         values[l.q_m..l.q_m + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
         put3(values, l.omega_m, &m.omega);
         put3(values, l.acc_m, &self.reading.accel);
+        if self.sensing() && self.stepper.actuated() {
+            let m = &self.joints_m;
+            values[l.theta_m..l.theta_m + 3].copy_from_slice(&m.theta[..3]);
+            values[l.theta_dot_m..l.theta_dot_m + 3].copy_from_slice(&m.theta_dot[..3]);
+        }
+    }
+
+    /// A torque-actuated arm: the joint torque commands `tau_joint` in `values`, held by
+    /// the core's stepper (through the drive clamp) until the next call. Nothing with a
+    /// prescribed arm.
+    pub fn hold_joint_command(&mut self, values: &[f64]) -> Result<(), String> {
+        if !self.stepper.actuated() {
+            return Ok(());
+        }
+        let at = self.lay.tau_joint;
+        let tau = &values[at..at + 3];
+        if let Some(i) = tau.iter().position(|x| !x.is_finite()) {
+            return Err(format!(
+                "input `tau_joint[{}]` is not finite ({})",
+                i + 1,
+                tau[i]
+            ));
+        }
+        self.stepper
+            .set_joint_command(tau)
+            .map_err(|e| fmu_message(&e.to_string()))
     }
 
     /// The input held over the step, from the input values.
@@ -781,6 +857,8 @@ impl PlantRun {
     pub fn do_step(&mut self, t0: f64, step: f64, values: &[f64]) -> Result<(), Stop> {
         let (u, loads) = self
             .input(values)
+            .map_err(|reason| Stop { t_ok: t0, reason })?;
+        self.hold_joint_command(values)
             .map_err(|reason| Stop { t_ok: t0, reason })?;
         let grid = SubSteps::new(t0, t0 + step, self.h);
         if self.sensors.is_some() {
@@ -852,13 +930,16 @@ impl PlantRun {
         }
     }
 
-    /// Model Exchange: the derivative of the 13 continuous states (X, V, q, Ω: the
-    /// layout of [`State::to_vector`]) at the host's time `t` (s) with the inputs in
-    /// `values`: the core's [`Plant::derivative`] (the function every RK4 stage of the
-    /// Co-Simulation calls) with the built-in disturbance at `t` and the inputs `F_ext`,
-    /// `tau_ext`. Also refreshes the reading (the measured outputs: the truth at `t`,
-    /// the specific force from this derivative).
-    pub fn me_derivative(&mut self, t: f64, values: &[f64]) -> Result<[f64; 13], String> {
+    /// Model Exchange: the derivative of the [`NX`] continuous states (X, V, q, Ω: the
+    /// layout of [`State::to_vector`], then θ, θ̇ of the torque-actuated arm) at the
+    /// host's time `t` (s) with the inputs in `values`: the core's [`Plant::derivative`]
+    /// or, with `arm_actuation = torque`, [`Stepper::full_derivative`] (the functions every
+    /// RK4 stage of the Co-Simulation calls) with the built-in disturbance at `t` and the
+    /// inputs `F_ext`, `tau_ext`, `tau_joint`. With a prescribed arm the joint states are
+    /// inert (derivative 0): the arm follows `joint_trajectory` exactly. Also refreshes
+    /// the reading (the measured outputs: the truth at `t`, the specific force from this
+    /// derivative).
+    pub fn me_derivative(&mut self, t: f64, values: &[f64]) -> Result<[f64; NX], String> {
         let te = self.me_time(t);
         let (d, accel) = self.derivative_at(te, values)?;
         let s = *self.stepper.state();
@@ -867,6 +948,9 @@ impl PlantRun {
             gyro: s.omega,
             accel,
         };
+        if let Some(fs) = self.stepper.full_state() {
+            self.joints_m = self.encoders.measure(t, fs);
+        }
         Ok(d)
     }
 
@@ -874,10 +958,26 @@ impl PlantRun {
     /// it) for the current state and the inputs in `values`, and the specific force
     /// there (m/s², B); nothing changes (a Co-Simulation get of `der(...)` reads it at
     /// the communication point).
-    pub fn derivative_at(&mut self, te: f64, values: &[f64]) -> Result<([f64; 13], Vec3), String> {
+    pub fn derivative_at(&mut self, te: f64, values: &[f64]) -> Result<([f64; NX], Vec3), String> {
         let t = te;
         let (u, held) = self.input(values)?;
         let s = *self.stepper.state();
+        let g = self.stepper.plant().config().gravity;
+        if self.stepper.actuated() {
+            self.hold_joint_command(values)?;
+            let mut loads = StageLoads {
+                disturbance: self.disturbance.as_ref(),
+                held,
+            };
+            let d = self
+                .stepper
+                .full_derivative(te, &u, &mut loads)
+                .map_err(|e| format!("the plant derivative at t = {t} s failed: {e}"))?;
+            let xdd = Vec3::new(d[3], d[4], d[5]);
+            let mut out = [0.0; NX];
+            out.copy_from_slice(&d.as_slice()[..NX]);
+            return Ok((out, s.q.inverse_transform_vector(&(xdd + g * Vec3::z()))));
+        }
         let (f_ext, tau_ext) = StageLoads {
             disturbance: self.disturbance.as_ref(),
             held,
@@ -888,10 +988,9 @@ impl PlantRun {
             .plant_mut()
             .derivative(te, &s, &u, &f_ext, &tau_ext)
             .map_err(|e| format!("the plant derivative at t = {t} s failed: {e}"))?;
-        let g = self.stepper.plant().config().gravity;
         let xdd = Vec3::new(d[3], d[4], d[5]);
-        let mut out = [0.0; 13];
-        out.copy_from_slice(d.as_slice());
+        let mut out = [0.0; NX];
+        out[..13].copy_from_slice(d.as_slice());
         Ok((out, s.q.inverse_transform_vector(&(xdd + g * Vec3::z()))))
     }
 
@@ -938,22 +1037,32 @@ impl PlantRun {
         }
     }
 
-    /// Model Exchange: the [`NZ`] event indicators for the inputs in `values`: per rotor
-    /// `rotor[i] - rotor_thrust_min` and `rotor_thrust_max - rotor[i]` (N; a sign change
-    /// is a saturation switch). With ideal actuators (`actuators = ideal`) the model
-    /// never switches: all 1.
+    /// Model Exchange: the [`NZ`] event indicators for the state and the inputs in
+    /// `values`: per rotor `rotor[i] - rotor_thrust_min` and `rotor_thrust_max - rotor[i]`
+    /// (N; a sign change is a saturation switch), then per joint `theta[j] -
+    /// limit_lower[j]` and `limit_upper[j] - theta[j]` (rad; a sign change is a
+    /// joint-limit contact switch, where the limit spring-damper starts or stops
+    /// acting). An indicator of a switch the model does not have (ideal actuators; a
+    /// prescribed arm or `joint_limits` off) is 1.
     pub fn me_indicators(&self, values: &[f64]) -> Result<[f64; NZ], String> {
-        let Some((_, lo, hi)) = &self.rotors else {
-            return Ok([1.0; NZ]);
-        };
-        let mut z = [0.0; NZ];
-        for i in 0..4 {
-            let r = values[self.lay.rotor + i];
-            if !r.is_finite() {
-                return Err(format!("input `rotor[{}]` is not finite ({r})", i + 1));
+        let mut z = [1.0; NZ];
+        if let Some((_, lo, hi)) = &self.rotors {
+            for i in 0..4 {
+                let r = values[self.lay.rotor + i];
+                if !r.is_finite() {
+                    return Err(format!("input `rotor[{}]` is not finite ({r})", i + 1));
+                }
+                z[2 * i] = r - lo;
+                z[2 * i + 1] = hi - r;
             }
-            z[2 * i] = r - lo;
-            z[2 * i + 1] = hi - r;
+        }
+        if let (Some(fs), Some(fb)) = (self.stepper.full_state(), self.stepper.plant().floating()) {
+            for j in 0..fs.n.min(3) {
+                if let Some(l) = fb.drive(j).limits {
+                    z[8 + 2 * j] = fs.theta[j] - l.lower;
+                    z[9 + 2 * j] = l.upper - fs.theta[j];
+                }
+            }
         }
         Ok(z)
     }
@@ -968,6 +1077,16 @@ impl PlantRun {
     /// Co-Simulation RK4 step does) and checks the divergence bounds; the error names the
     /// variable, its value and its bound.
     pub fn me_completed_step(&mut self, t: f64) -> Result<(), String> {
+        if let Some(fs) = self.stepper.full_state() {
+            let fs = FloatingState::from_vector(&fs.to_vector(), fs.n);
+            return self
+                .stepper
+                .set_full_state(fs, t)
+                .map_err(|e| match divergence(&e) {
+                    Some(d) => format!("the state diverged at t = {t} s: {d}"),
+                    None => e.to_string(),
+                });
+        }
         let s = State::from_vector(&self.stepper.state().to_vector());
         self.stepper.set_state(s);
         match s.check(self.stepper.bounds()) {
@@ -979,11 +1098,14 @@ impl PlantRun {
         }
     }
 
-    /// The plant state as 13 numbers (for snapshots).
-    pub fn state_vector(&self) -> [f64; 13] {
-        let y = self.stepper.state().to_vector();
-        let mut out = [0.0; 13];
-        out.copy_from_slice(y.as_slice());
+    /// The plant state as [`NX`] numbers (the continuous states; for snapshots): the
+    /// base's 13, then θ, θ̇ of a torque-actuated arm (0 with a prescribed arm).
+    pub fn state_vector(&self) -> [f64; NX] {
+        let mut out = [0.0; NX];
+        match self.stepper.full_state() {
+            Some(fs) => out.copy_from_slice(&fs.to_vector().as_slice()[..NX]),
+            None => out[..13].copy_from_slice(self.stepper.state().to_vector().as_slice()),
+        }
         out
     }
 
@@ -1005,17 +1127,37 @@ impl PlantRun {
             gyro: s.omega,
             accel: v3(values, l.acc_m),
         };
+        if self.stepper.actuated() {
+            self.joints_m.theta[..3].copy_from_slice(&values[l.theta_m..l.theta_m + 3]);
+            self.joints_m.theta_dot[..3].copy_from_slice(&values[l.theta_dot_m..l.theta_dot_m + 3]);
+        }
     }
 
     /// Restores a state from [`PlantRun::state_vector`] (bit-exact: the quaternion is
-    /// not renormalised).
-    pub fn set_state_vector(&mut self, y: &[f64; 13]) {
-        self.stepper.set_state(State {
+    /// not renormalised; the joint entries are ignored with a prescribed arm). With a
+    /// torque-actuated arm a state outside the divergence bounds is refused (at time `t`,
+    /// s), the state unchanged.
+    pub fn set_state_vector(&mut self, y: &[f64; NX], t: f64) -> Result<(), String> {
+        let base = State {
             x: Vec3::new(y[0], y[1], y[2]),
             v: Vec3::new(y[3], y[4], y[5]),
             q: UnitQuaternion::new_unchecked(Quaternion::new(y[6], y[7], y[8], y[9])),
             omega: Vec3::new(y[10], y[11], y[12]),
-        });
+        };
+        if !self.stepper.actuated() {
+            self.stepper.set_state(base);
+            return Ok(());
+        }
+        let (theta, theta_dot) = y[13..].split_at(3);
+        let fs = FloatingState::new(&base, theta, theta_dot).map_err(|e| e.to_string())?;
+        self.stepper
+            .set_full_state(fs, t)
+            .map_err(|e| match divergence(&e) {
+                Some(d) => format!("the state at t = {t} s is outside the divergence bounds: {d}"),
+                None => e.to_string(),
+            })?;
+        self.joints_m = self.encoders.measure(t, &fs);
+        Ok(())
     }
 }
 

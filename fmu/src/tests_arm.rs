@@ -1,0 +1,215 @@
+//! The torque-actuated arm (SPEC §11) through the C entry points: plant FMU + controller
+//! FMU against the native closed loop of the actuated scenarios, bit for bit; the
+//! parameters' refusals; the FMU state and Model Exchange of the `13 + 2n` state.
+
+use std::ffi::c_int;
+
+use uamkit_core::arm::JointTrajectoryConfig;
+use uamkit_core::scenario::Scenario;
+use uamkit_core::sim::Reference;
+use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
+
+use crate::tests::{Fmu2, OK, STATE};
+use crate::vars::ModelKind;
+
+/// The joint outputs of the plant.
+const JOINTS: [&str; 6] = [
+    "theta[1]",
+    "theta[2]",
+    "theta[3]",
+    "theta_dot[1]",
+    "theta_dot[2]",
+    "theta_dot[3]",
+];
+const JOINTS_M: [&str; 6] = [
+    "theta_m[1]",
+    "theta_m[2]",
+    "theta_m[3]",
+    "theta_dot_m[1]",
+    "theta_dot_m[2]",
+    "theta_dot_m[3]",
+];
+const TAU_JOINT: [&str; 3] = ["tau_joint[1]", "tau_joint[2]", "tau_joint[3]"];
+
+/// Named values of one type.
+type Named<T> = Vec<(String, T)>;
+
+/// The parameters both FMUs take for the arm of `sc` (real and integer ones).
+fn arm_params(sc: &Scenario) -> (Named<f64>, Named<c_int>) {
+    let mut reals = vec![];
+    let mut ints = vec![("arm_actuation".to_string(), 2)];
+    match &sc.arm.joints {
+        JointTrajectoryConfig::Paper => ints.push(("joint_trajectory".into(), 1)),
+        JointTrajectoryConfig::Fixed { angles } => {
+            ints.push(("joint_trajectory".into(), 2));
+            for (j, a) in angles.iter().enumerate() {
+                reals.push((format!("joint_angle[{}]", j + 1), *a));
+            }
+        }
+        JointTrajectoryConfig::Samples {
+            t,
+            angles,
+            interpolation,
+        } => {
+            ints.push(("joint_trajectory".into(), 3));
+            ints.push(("joint_sample_count".into(), t.len() as c_int));
+            let quintic = *interpolation == uamkit_core::arm::Interpolation::Quintic;
+            ints.push(("joint_interpolation".into(), if quintic { 2 } else { 1 }));
+            for (i, ti) in t.iter().enumerate() {
+                reals.push((format!("joint_sample_t[{}]", i + 1), *ti));
+                for j in 0..3 {
+                    reals.push((
+                        format!("joint_sample_angle_{}[{}]", j + 1, i + 1),
+                        angles[i][j],
+                    ));
+                }
+            }
+        }
+    }
+    reals.push(("payload_mass".into(), sc.payload.mass));
+    reals.push(("t_grasp".into(), sc.payload.t_grasp));
+    (reals, ints)
+}
+
+fn set_all(f: &Fmu2, reals: &[(String, f64)], ints: &[(String, c_int)]) {
+    for (n, v) in reals {
+        assert_eq!(f.set(&[n.as_str()], &[*v]), OK, "{n}");
+    }
+    for (n, v) in ints {
+        assert_eq!(f.set_int(&[n.as_str()], &[*v]), OK, "{n}");
+    }
+}
+
+/// The plant and controller FMUs of the actuated scenario `sc` (ideal actuators, the
+/// disturbance as constant inputs `F_ext`, `tau_ext`, thrust at O), initialized at 0.
+fn actuated_pair(sc: &Scenario) -> (Fmu2, Fmu2) {
+    let (reals, ints) = arm_params(sc);
+    let plant = Fmu2::new(ModelKind::Plant);
+    set_all(&plant, &reals, &ints);
+    assert_eq!(plant.set_int(&["thrust_line"], &[2]), OK);
+    let p0 = sc.initial.position;
+    assert_eq!(plant.set(&["X0[1]", "X0[2]", "X0[3]"], &p0), OK);
+    plant.init(0.0);
+    let ctrl = Fmu2::new(ModelKind::Controller);
+    set_all(&ctrl, &reals, &ints);
+    ctrl.init(0.0);
+    (plant, ctrl)
+}
+
+/// The native run of `sc` over `duration` s.
+fn native(mut sc: Scenario, duration: f64) -> Log {
+    sc.duration = duration;
+    simulate_opts(&sc, &SimOptions::default()).unwrap()
+}
+
+/// Plant FMU + controller FMU over the inner steps `0..steps` of 1 ms (Gauss–Seidel as
+/// the native loop: plant outputs → controller → plant inputs, then both step), with
+/// the constant loads `loads` (F_ext, tau_ext) and the reference of `sc`; per log row
+/// (every 10 steps) the plant's state and joints and the controller's joint torques.
+fn actuated_loop(sc: &Scenario, loads: [f64; 6], steps: usize) -> Vec<Vec<f64>> {
+    let (plant, ctrl) = actuated_pair(sc);
+    let load_names = [
+        "F_ext[1]",
+        "F_ext[2]",
+        "F_ext[3]",
+        "tau_ext[1]",
+        "tau_ext[2]",
+        "tau_ext[3]",
+    ];
+    assert_eq!(plant.set(&load_names, &loads), OK);
+    let mut reference = Setup::new(sc).unwrap().trajectory;
+    let mut rows = Vec::new();
+    let mut plant_out: Vec<&str> = STATE.to_vec();
+    plant_out.extend(JOINTS_M);
+    let mut ctrl_in: Vec<&str> = STATE.to_vec();
+    ctrl_in.extend(["theta[1]", "theta[2]", "theta[3]"]);
+    ctrl_in.extend(["theta_dot[1]", "theta_dot[2]", "theta_dot[3]"]);
+    ctrl_in.extend([
+        "X_d[1]", "X_d[2]", "X_d[3]", "V_d[1]", "V_d[2]", "V_d[3]", "A_d[1]", "A_d[2]", "A_d[3]",
+        "yaw_d",
+    ]);
+    let mut cmd_names = vec!["f", "tau[1]", "tau[2]", "tau[3]"];
+    cmd_names.extend(TAU_JOINT);
+    // The native inner grid: t_k + j h, anchored on the outer ticks t_k = k 0.01 s.
+    let grid = |n: usize| (n / 10) as f64 * 0.01 + (n % 10) as f64 * 0.001;
+    for n in 0..steps {
+        let (t, t_b) = (grid(n), grid(n + 1));
+        let y = plant.get(&plant_out);
+        let r = reference.at(t);
+        let mut inputs = y.clone();
+        inputs.extend_from_slice(r.pos.as_slice());
+        inputs.extend_from_slice(r.vel.as_slice());
+        inputs.extend_from_slice(r.acc.as_slice());
+        inputs.push(r.yaw);
+        assert_eq!(ctrl.set(&ctrl_in, &inputs), OK);
+        let u = ctrl.get(&cmd_names);
+        if n % 10 == 0 {
+            let mut row = plant.get(&STATE);
+            row.extend(plant.get(&JOINTS));
+            row.extend_from_slice(&u[4..7]);
+            rows.push(row);
+        }
+        assert_eq!(plant.set(&cmd_names, &u), OK);
+        assert_eq!(plant.step(t, t_b - t), OK, "plant at t = {t}");
+        assert_eq!(ctrl.step(t, t_b - t), OK, "controller at t = {t}");
+    }
+    rows
+}
+
+/// The log row `k` in the layout of [`actuated_loop`]'s rows.
+fn log_row(log: &Log, k: usize) -> Vec<f64> {
+    let mut row = Vec::new();
+    row.extend_from_slice(&log.x[3 * k..3 * k + 3]);
+    row.extend_from_slice(&log.v[3 * k..3 * k + 3]);
+    row.extend_from_slice(&log.q[4 * k..4 * k + 4]);
+    row.extend_from_slice(&log.omega[3 * k..3 * k + 3]);
+    row.extend_from_slice(&log.theta[3 * k..3 * k + 3]);
+    row.extend_from_slice(&log.theta_dot[3 * k..3 * k + 3]);
+    row.extend_from_slice(&log.tau_joint_cmd[3 * k..3 * k + 3]);
+    row
+}
+
+/// Plant + controller FMUs equal the native run of `name` over `duration` s bit for bit
+/// (every log row: X, V, q, Ω, θ, θ̇, τ_joint,cmd).
+fn assert_bit_for_bit(name: &str, loads: [f64; 6], duration: f64) {
+    let sc = Scenario::builtin(name).unwrap();
+    let log = native(sc.clone(), duration);
+    let steps = (duration * 1000.0).round() as usize;
+    let rows = actuated_loop(&sc, loads, steps);
+    assert_eq!(rows.len(), steps / 10);
+    for (k, row) in rows.iter().enumerate() {
+        let want = log_row(&log, k);
+        let worst = row
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            row == &want,
+            "{name}: row {k} (t = {} s) differs by {worst:e}:\n FMU    {row:?}\n native {want:?}",
+            log.t[k]
+        );
+    }
+}
+
+#[test]
+fn actuated_paper_s1_fmus_equal_the_native_run_bit_for_bit() {
+    assert_bit_for_bit(
+        "paper-attitude-s1-actuated",
+        [0.5, 0.3, -0.2, 0.25, 0.25, 0.10],
+        1.0,
+    );
+}
+
+#[test]
+fn hover_reach_fmus_equal_the_native_run_bit_for_bit_through_the_saturation() {
+    // The reach starts at 1 s and saturates the default servos.
+    let duration = 1.3;
+    assert_bit_for_bit("hover-reach", [0.0; 6], duration);
+    let sc = Scenario::builtin("hover-reach").unwrap();
+    let log = native(sc, duration);
+    assert!(
+        log.joint_saturated.iter().any(|s| *s != 0.0),
+        "the run must cover the saturation"
+    );
+}
