@@ -45,7 +45,9 @@ MODELS = ("plant", "controller", "trivial", "reference")
 INST, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
 E, CT = "Event", "Continuous"
 ANY = {INST, N, S, F, T, E, CT}
-NX, NZ = 13, 8  # the plant's continuous states and event indicators
+# The plant's continuous states (13 + 2n, n = 3 joints) and event indicators (rotor
+# saturation, joint limits); checked against its model description at start-up.
+NX, NZ = 19, 14
 
 NASTY = [0.0, -0.0, 1.0, -1.0, 2.0, 1e-300, -1e-300, 1e300, -1e300, math.nan, math.inf, -math.inf]
 STEPS = [0.001, 0.001, 0.01, 0.0037, 0.0105, 0.25, 0.0, -0.001, math.nan, math.inf, 1e12, 1e-12]
@@ -109,6 +111,9 @@ class Model:
                 )
             )
         self.n = len(self.vars)
+        structure = root.find("ModelStructure")
+        self.nx = 0 if structure is None else len(structure.findall("ContinuousStateDerivative"))
+        self.nz = 0 if structure is None else len(structure.findall("EventIndicator"))
 
     def of(self, tag: str) -> list[tuple[int, str, str, str]]:
         return [v for v in self.vars if v[1] == tag]
@@ -145,6 +150,9 @@ class Fuzzer:
         self.lib = C.CDLL(lib_path)
         self.rng = random.Random(seed)
         self.models = {m: Model(self.lib, m) for m in MODELS}
+        plant = self.models["plant"]
+        if (plant.nx, plant.nz) != (NX, NZ):
+            raise Oracle(f"the plant declares {plant.nx} states, {plant.nz} indicators")
         self.log = Log()
         self.logger2 = LOGGER2(self._log2)
         self.logger3 = LOGGER3(self._log3)

@@ -625,7 +625,11 @@ def test_choices_are_enumerations_ranges_and_degrees_are_declared(
     import xml.etree.ElementTree as ET
 
     want_items = {
-        ("plant", "joint_trajectory"): ["paper", "fixed"],
+        ("plant", "joint_trajectory"): ["paper", "fixed", "samples"],
+        ("plant", "arm_actuation"): ["prescribed", "torque"],
+        ("plant", "joint_interpolation"): ["cubic", "quintic"],
+        ("controller", "arm_actuation"): ["prescribed", "torque"],
+        ("controller", "arm_controller"): ["joint_pd", "computed_torque"],
         ("plant", "thrust_line"): ["through_cog", "at_body_origin"],
         ("plant", "actuators"): ["ideal", "rotors"],
         ("controller", "controller"): ["proposed", "baseline", "se3", "pid"],

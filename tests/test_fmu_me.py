@@ -24,6 +24,12 @@ STATE = [
     *(f"q[{i}]" for i in (1, 2, 3, 4)),
     *(f"omega[{i}]" for i in (1, 2, 3)),
 ]
+#: The continuous states: the base's, then the joints of the torque-actuated arm (13 + 2n).
+ME_STATE = [
+    *STATE,
+    *(f"theta[{j}]" for j in (1, 2, 3)),
+    *(f"theta_dot[{j}]" for j in (1, 2, 3)),
+]
 INPUTS = ["f", "tau[1]", "tau[2]", "tau[3]"]
 T_GRASP = 2.5
 T_STEP = 1.2345
@@ -107,20 +113,24 @@ def test_the_model_description_declares_both_interfaces(plant: str) -> None:
     assert validate_fmu(plant) == []
     md = read_model_description(plant, validate=True)
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "uamkit_plant"
-    # the rotor saturation switches: per rotor rotor[i] - min and max - rotor[i]
-    assert md.numberOfEventIndicators == 8
+    # the rotor saturation switches: per rotor rotor[i] - min and max - rotor[i]; the
+    # joint-limit contact switches: per joint theta[j] - lower and upper - theta[j]
+    assert md.numberOfEventIndicators == 14
     names = [f"rotor_margin_{b}[{i}]" for i in (1, 2, 3, 4) for b in ("min", "max")]
+    names += [f"joint_margin_{b}[{j}]" for j in (1, 2, 3) for b in ("lower", "upper")]
     if md.fmiVersion.startswith("3"):
         assert [u.variable.name for u in md.eventIndicators] == names
     else:
         assert {*names} <= {v.name for v in md.modelVariables}
-    assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in STATE]
-    assert [d.variable.derivative.name for d in md.derivatives] == STATE
+    assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in ME_STATE]
+    assert [d.variable.derivative.name for d in md.derivatives] == ME_STATE
     # der(X) depends on V alone, der(q) on q and omega; der(V) on the inputs too
     deps = {d.variable.name: {v.name for v in d.dependencies} for d in md.derivatives}
     assert deps["der(X[2])"] == {"V[2]"}
     assert deps["der(q[1])"] == {*STATE[6:]}
-    assert {*INPUTS, "F_ext[1]", *STATE} <= deps["der(V[3])"]
+    assert {*INPUTS, "F_ext[1]", "tau_joint[2]", *ME_STATE} <= deps["der(V[3])"]
+    assert deps["der(theta[2])"] == {"theta_dot[2]"}
+    assert {"tau_joint[3]", *ME_STATE} <= deps["der(theta_dot[1])"]
     # the other models stay Co-Simulation only
     fmi = 3 if md.fmiVersion.startswith("3") else 2
     ctrl = build_fmu(fmi, "controller", Path(plant).parent)

@@ -527,8 +527,8 @@ def test_the_archive_is_schema_valid_and_carries_the_scenario(
 def test_scenarios_the_fmus_cannot_represent_are_refused_by_field(library: Path) -> None:
     with pytest.raises(ValueError, match=r"`plant.ideal_attitude` = True"):
         system_parameters("paper-position")
-    with pytest.raises(ValueError, match=r"`arm.joints.type` = 'samples'"):
-        system_parameters("waypoints-grasp")
+    # Joint samples are representable (up to 16).
+    assert system_parameters("waypoints-grasp")["plant"]["joint_trajectory"] == "samples"
     # Wind, Dryden turbulence and a circle are representable.
     p = system_parameters("gusty-circle")
     assert p["plant"]["wind"] is True and p["plant"]["dryden"] is True
@@ -1149,7 +1149,9 @@ def test_variables_agree_with_fmpy_for_both_fmi_versions(
         # the plant's Model Exchange derivatives and event indicators (locals, last)
         ders = [n for n in two if two[n].causality == "local"]
         indicators = [f"rotor_margin_{b}[{i}]" for i in (1, 2, 3, 4) for b in ("min", "max")]
-        me = [f"der({n})" for n in _STATE] + indicators
+        indicators += [f"joint_margin_{b}[{j}]" for j in (1, 2, 3) for b in ("lower", "upper")]
+        states = [*_STATE, *(f"{b}[{j}]" for b in ("theta", "theta_dot") for j in (1, 2, 3))]
+        me = [f"der({n})" for n in states] + indicators
         assert ders == (me if model == "plant" else [])
         for v in md.modelVariables:
             items = (
@@ -1567,9 +1569,15 @@ def test_plant_refusals_name_the_field_value_and_reason() -> None:
     ):
         ssp._plant(d)
     d = _hover()
-    d["arm"]["joints"] = {"type": "samples", "t": [0.0]}
-    why = "the plant FMU has the paper and fixed joints"
-    with pytest.raises(ValueError, match=_refused("arm.joints.type", "samples", why)):
+    d["arm"]["joints"] = {"type": "spline", "t": [0.0]}
+    why = "the FMUs have the paper, fixed and samples joints"
+    with pytest.raises(ValueError, match=_refused("arm.joints.type", "spline", why)):
+        ssp._plant(d)
+    d["arm"]["joints"] = {"type": "samples", "t": [0.1 * i for i in range(17)]}
+    d["arm"]["joints"]["angles"] = [[0.0, 0.0, 0.0]] * 17
+    with pytest.raises(
+        ValueError, match=_refused("arm.joints.t", "17 samples", "the FMUs take 16")
+    ):
         ssp._plant(d)
     for dh in (HOVER["arm"]["dh"][:3], [*HOVER["arm"]["dh"], HOVER["arm"]["dh"][3]]):
         d = _hover()
@@ -1857,3 +1865,86 @@ def test_variables_of_every_fmi3_type(monkeypatch: pytest.MonkeyPatch, tmp_path:
         "mode": (5, "Enumeration", "parameter"),
     }
     assert got["mode"].items == {"a": 1, "b": 2} and got["x"].items == {}
+
+
+# ------------------------------------------------------------ the actuated arm (SPEC §11)
+
+_JOINT_WIRES = [
+    *(("plant", f"theta_m[{i}]", "controller", f"theta[{i}]") for i in (1, 2, 3)),
+    *(("plant", f"theta_dot_m[{i}]", "controller", f"theta_dot[{i}]") for i in (1, 2, 3)),
+    *(("controller", f"tau_joint[{i}]", "plant", f"tau_joint[{i}]") for i in (1, 2, 3)),
+]
+
+
+def test_an_actuated_system_wires_the_joints_and_a_prescribed_one_does_not() -> None:
+    assert connections(actuated=True) == connections() + _JOINT_WIRES
+    assert not {w[1] for w in connections()} & {"theta_m[1]", "tau_joint[1]"}
+
+
+def test_the_actuated_parameters_of_both_fmus() -> None:
+    d = uamkit.load_scenario("hover-reach").to_dict()
+    d["arm"]["drive"] = {"torque_max": [3.0, 4.0, 5.0], "viscous": 0.1, "limits": [[-1, 1]] * 3}
+    d["arm"]["link_inertias"] = [[1e-4, 2e-4, 3e-4]] * 3
+    d["arm"]["controller"] = {"type": "computed-torque", "omega_n": 30.0}
+    p = system_parameters(uamkit.Scenario.from_dict(d))
+    plant, ctrl = p["plant"], p["controller"]
+    assert plant["arm_actuation"] == ctrl["arm_actuation"] == "torque"
+    assert [plant[f"torque_max[{j}]"] for j in (1, 2, 3)] == [3.0, 4.0, 5.0]
+    assert [plant[f"viscous[{j}]"] for j in (1, 2, 3)] == [0.1] * 3
+    assert plant["joint_limits"] is True
+    assert (plant["limit_lower[2]"], plant["limit_upper[2]"]) == (-1.0, 1.0)
+    assert "torque_max[1]" not in ctrl  # the drives are the plant's
+    for comp in (plant, ctrl):
+        assert comp["link_inertia_zz[3]"] == 3e-4
+        assert comp["joint_trajectory"] == "samples"
+        assert comp["joint_sample_count"] == 10
+        assert comp["joint_interpolation"] == "quintic"
+        assert comp["joint_sample_t[4]"] == 1.15
+        assert comp["joint_sample_angle_2[1]"] == -1.4
+    assert ctrl["arm_controller"] == "computed_torque"
+    assert ctrl["arm_omega_n"] == 30.0
+    assert ctrl["payload_mass"] == 1.0 and ctrl["dh_alpha[2]"] == -math.pi / 2
+    # A prescribed scenario writes none of them (its SSV is as before).
+    prescribed = system_parameters("paper-attitude-s1")
+    assert "arm_actuation" not in prescribed["plant"]
+    assert "arm_actuation" not in prescribed["controller"]
+
+
+def test_actuated_refusals_name_the_field() -> None:
+    d = uamkit.load_scenario("hover-reach").to_dict()
+    d["arm"]["drive"] = {"torque_max": math.inf}
+    why = "the FMUs take 3 finite values, one per joint"
+    with pytest.raises(ValueError, match=_refused("arm.drive.torque_max", math.inf, why)):
+        system_parameters(uamkit.Scenario.from_dict(d))
+    d = uamkit.load_scenario("hover-reach").to_dict()
+    d["arm"]["joints"]["t"] = [0.01 * i for i in range(17)]
+    d["arm"]["joints"]["angles"] = [[0.0, -1.4, 1.4]] * 17
+    with pytest.raises(
+        ValueError, match=_refused("arm.joints.t", "17 samples", "the FMUs take 16")
+    ):
+        system_parameters(uamkit.Scenario.from_dict(d))
+
+
+@pytest.mark.parametrize(
+    ("name", "duration"), [("paper-attitude-s1-actuated", 0.6), ("hover-reach", 1.25)]
+)
+def test_actuated_systems_cosimulate_exactly_as_the_native_run(
+    tmp_path: Path, name: str, duration: float
+) -> None:
+    d = uamkit.load_scenario(name).to_dict()
+    d["duration"] = duration
+    sc = uamkit.Scenario.from_dict(d)
+    native = uamkit.simulate(sc)
+    res = simulate_system(write_system(sc, tmp_path))
+    _assert_equals_native(res, native)
+    for i in (1, 2, 3):
+        assert np.array_equal(res[f"plant.theta_m[{i}]"], native.theta[:, i - 1]), i
+        assert np.array_equal(res[f"plant.theta_dot_m[{i}]"], native.theta_dot[:, i - 1]), i
+        # The command up to the last row (there the native log repeats the last one).
+        got = res[f"controller.tau_joint[{i}]"][:-1]
+        assert np.array_equal(got, native.tau_joint_cmd[:-1, i - 1]), i
+    # The joints move under the servos (not the prescribed motion); hover-reach's reach
+    # saturates them.
+    assert not np.array_equal(native.theta, native.theta_ref)
+    if name == "hover-reach":
+        assert native.joint_saturated.max() == 1.0

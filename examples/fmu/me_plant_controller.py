@@ -49,7 +49,9 @@ class MePlant:
         self.fmu.exitInitializationMode()  # now in Event Mode
         self.next_event = self._event_update()
         # host buffers and the pointers fmpy's ctypes calls take
-        self.x, self.dx = np.zeros(13), np.zeros(13)
+        # X, V, q, omega, then theta, theta_dot (inert with the default prescribed arm)
+        self.nx = len(md.derivatives)
+        self.x, self.dx = np.zeros(self.nx), np.zeros(self.nx)
         self._px = self.x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._pdx = self.dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
@@ -63,17 +65,17 @@ class MePlant:
                 return t_next if defined else np.inf
 
     def state(self) -> list[float]:
-        self.fmu.getContinuousStates(self._px, 13)
+        self.fmu.getContinuousStates(self._px, self.nx)
         return list(self.x)
 
     def set_state(self, x: np.ndarray) -> None:
         self.x[:] = x
-        self.fmu.setContinuousStates(self._px, 13)
+        self.fmu.setContinuousStates(self._px, self.nx)
 
     def f(self, t: float, x: np.ndarray) -> np.ndarray:
         self.fmu.setTime(t)
         self.set_state(x)
-        self.fmu.getDerivatives(self._pdx, 13)
+        self.fmu.getDerivatives(self._pdx, self.nx)
         return self.dx.copy()
 
     def tick(self, t0: float, t1: float, u: list[float]) -> None:
@@ -120,7 +122,7 @@ def run(plant_fmu: str | Path, controller_fmu: str | Path, duration: float = 50.
     n_steps = round(duration / H)
     for n in range(n_steps + 1):
         t = (n // 10) * 0.01 if n % 10 == 0 else n * H
-        y = plant.state()
+        y = plant.state()[: len(STATE)]  # the base's states (the arm is prescribed)
         if n % 10 == 0:
             rows.append(y)
         if n == n_steps:

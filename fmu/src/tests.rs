@@ -685,14 +685,14 @@ fn divergence_terminates_early_with_discard() {
     assert_eq!(g.step(0.0, 0.01), DISCARD);
 }
 
-static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
+pub(crate) static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
 /// An FMI 3 Co-Simulation instance (no event mode) logging into [`LOG`]; NULL when the
 /// token is refused.
 ///
 /// # Safety
 /// The instance returned must be freed once with `fmi3FreeInstance` and not used after.
-unsafe fn fmi3_capturing(name: &CStr, token: &CStr) -> *mut c_void {
+pub(crate) unsafe fn fmi3_capturing(name: &CStr, token: &CStr) -> *mut c_void {
     // SAFETY: valid C strings; NULL where the standard allows it; `capture` logs.
     unsafe {
         fmi3InstantiateCoSimulation(

@@ -2,14 +2,17 @@
 //! FMU against the native closed loop of the actuated scenarios, bit for bit; the
 //! parameters' refusals; the FMU state and Model Exchange of the `13 + 2n` state.
 
-use std::ffi::c_int;
+use std::ffi::{c_int, CString};
 
 use uamkit_core::arm::JointTrajectoryConfig;
 use uamkit_core::scenario::Scenario;
 use uamkit_core::sim::Reference;
 use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
 
-use crate::tests::{Fmu2, OK, STATE};
+use crate::fmi3::*;
+use crate::tests::{fmi3_capturing, vr, Fmu2, LOG, OK, STATE};
+
+const ERROR: c_int = 3;
 use crate::vars::ModelKind;
 
 /// The joint outputs of the plant.
@@ -212,4 +215,186 @@ fn hover_reach_fmus_equal_the_native_run_bit_for_bit_through_the_saturation() {
         log.joint_saturated.iter().any(|s| *s != 0.0),
         "the run must cover the saturation"
     );
+}
+
+/// An FMI 3 instance of `kind` in Initialization Mode logging into [`LOG`], with the
+/// integer (enumeration) parameters `ints` set.
+///
+/// # Safety
+/// The caller frees the instance.
+unsafe fn initializing(kind: ModelKind, ints: &[(&str, i64)]) -> *mut std::ffi::c_void {
+    let token = CString::new(kind.table().token.clone()).unwrap();
+    let name = CString::new("arm").unwrap();
+    // SAFETY: valid arguments (the caller frees the instance).
+    unsafe {
+        let c = fmi3_capturing(&name, &token);
+        assert!(!c.is_null());
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
+        for (n, v) in ints {
+            let r = vr(kind, n);
+            assert_eq!(fmi3SetInt64(c, &r, 1, v, 1), OK, "{n}");
+        }
+        c
+    }
+}
+
+fn logged(needle: &str) -> bool {
+    LOG.lock().unwrap().iter().any(|m| m.contains(needle))
+}
+
+#[test]
+fn arm_gains_are_refused_at_the_set_with_the_scenario_message() {
+    // The scenario path's messages, under `arm.controller`.
+    let sc = Scenario::builtin("hover-reach").unwrap();
+    let scenario_error =
+        |key: &str, value: &str| sc.with_override(key, value).unwrap_err().to_string();
+    let cases = [
+        ("arm_k_p", 0.0, scenario_error("arm.controller.k_p", "0.0")),
+        (
+            "arm_k_d",
+            -1.0,
+            scenario_error("arm.controller.k_d", "-1.0"),
+        ),
+        ("arm_k_p", 2e6, scenario_error("arm.controller.k_p", "2e6")),
+    ];
+    assert_eq!(
+        cases[0].2,
+        "invalid value for `arm.controller.k_p`: 0 (expected a finite number > 0)"
+    );
+    // SAFETY: a live instance, one value per call; freed at the end.
+    unsafe {
+        let c = initializing(ModelKind::Controller, &[]);
+        for (var, value, message) in &cases {
+            let r = vr(ModelKind::Controller, var);
+            assert_eq!(fmi3SetFloat64(c, &r, 1, value, 1), ERROR, "{var} = {value}");
+            assert!(logged(&format!("fmi3SetFloat64: {message}")), "{message}");
+        }
+        // A valid gain is taken.
+        let r = vr(ModelKind::Controller, "arm_k_p");
+        assert_eq!(fmi3SetFloat64(c, &r, 1, &20.0, 1), OK);
+        fmi3FreeInstance(c);
+    }
+}
+
+#[test]
+fn arm_gain_variables_are_the_arm_catalogue() {
+    let t = ModelKind::Controller.table();
+    for k in uamkit_core::control::arm::KINDS {
+        for spec in k.gains {
+            let g = t.vars[t.vr(&format!("arm_{}", spec.name))].group;
+            assert!(g.arm_gain, "{}", spec.name);
+            assert_eq!(g.gain.map(|s| s.name), Some(spec.name));
+            assert_eq!(g.unit, crate::vars::fmi_unit(spec.unit), "{}", spec.name);
+            assert!(
+                g.description
+                    .contains(&format!("arm.controller.{}", spec.name)),
+                "{}",
+                g.description
+            );
+        }
+    }
+    // The arm controller choice: the arm registry's codes and names.
+    let g = t.vars[t.vr("arm_controller")].group;
+    assert_eq!(g.items, ["joint_pd", "computed_torque"]);
+    assert!(g.description.contains("1 = joint-pd, 2 = computed-torque"));
+}
+
+#[test]
+fn actuated_plant_parameters_are_checked_with_fmu_names() {
+    // SAFETY: live instances, one value per call; each freed.
+    unsafe {
+        // Torque actuation needs thrust at O.
+        let c = initializing(ModelKind::Plant, &[("arm_actuation", 2)]);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(logged(
+            "invalid value for `thrust_line`: 1 = through_cog (expected 2"
+        ));
+        fmi3FreeInstance(c);
+        // A drive value the core refuses, named as the FMU's variable.
+        let c = initializing(
+            ModelKind::Plant,
+            &[("arm_actuation", 2), ("thrust_line", 2)],
+        );
+        let r = vr(ModelKind::Plant, "torque_max[2]");
+        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.0, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(logged(
+            "invalid value for `torque_max[2]`: 0 (expected a torque > 0"
+        ));
+        fmi3FreeInstance(c);
+        // Joint samples that are not increasing.
+        let c = initializing(
+            ModelKind::Plant,
+            &[("joint_trajectory", 3), ("joint_sample_count", 3)],
+        );
+        let r = vr(ModelKind::Plant, "joint_sample_t[3]");
+        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.5, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(
+            logged("`joint_sample_t"),
+            "{:?}",
+            LOG.lock().unwrap().last()
+        );
+        fmi3FreeInstance(c);
+        // The controller's nominal arm is checked too (link inertias).
+        let c = initializing(ModelKind::Controller, &[("arm_actuation", 2)]);
+        let r = vr(ModelKind::Controller, "link_inertia_zz[1]");
+        assert_eq!(fmi3SetFloat64(c, &r, 1, &1.0, 1), OK);
+        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
+        assert!(
+            logged("`link_inertia_xx[1]`"),
+            "{:?}",
+            LOG.lock().unwrap().last()
+        );
+        fmi3FreeInstance(c);
+    }
+}
+
+#[test]
+fn actuated_state_save_restore_repeats_the_run_exactly() {
+    // The 13 + 2n state and the held joint command survive an FMU state round trip.
+    let sc = Scenario::builtin("hover-reach").unwrap();
+    let (plant, _) = actuated_pair(&sc);
+    let tau = [0.3, -4.5, 2.0];
+    assert_eq!(plant.set(&TAU_JOINT, &tau), OK);
+    let step = |from: usize, to: usize| {
+        for n in from..to {
+            assert_eq!(plant.step(n as f64 * 0.001, 0.001), OK);
+        }
+        let mut y = plant.get(&STATE);
+        y.extend(plant.get(&JOINTS));
+        y
+    };
+    let initial = step(0, 0);
+    step(0, 100);
+    let saved = plant.save();
+    let first = step(100, 300);
+    plant.restore(saved);
+    assert_eq!(plant.get(&JOINTS)[..3], step(100, 100)[13..16]);
+    assert_eq!(step(100, 300), first);
+    // The joints moved under the torques (saturated at 4.1 N·m on joint 2).
+    assert!(first[13..19]
+        .iter()
+        .zip(&initial[13..19])
+        .all(|(a, b)| a != b));
+}
+
+#[test]
+fn prescribed_joint_outputs_are_the_trajectory() {
+    // With the default prescribed arm theta, theta_dot (and the encoders) follow the
+    // paper's Eq. 48, and tau_joint is ignored.
+    let plant = Fmu2::new(ModelKind::Plant);
+    plant.init(0.0);
+    assert_eq!(plant.set(&TAU_JOINT, &[5.0, 5.0, 5.0]), OK);
+    for n in 0..20 {
+        assert_eq!(plant.step(n as f64 * 0.05, 0.05), OK);
+    }
+    let js = uamkit_core::arm::JointTrajectoryConfig::Paper
+        .build()
+        .unwrap()
+        .eval(1.0);
+    let got = plant.get(&JOINTS);
+    assert_eq!(got[..3], js.q[..3]);
+    assert_eq!(got[3..], js.qd[..3]);
+    assert_eq!(plant.get(&JOINTS_M), got);
 }

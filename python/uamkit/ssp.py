@@ -115,10 +115,13 @@ def ssv_path(component: str) -> str:
     return f"resources/{component}.ssv"
 
 
-def connections() -> list[tuple[str, str, str, str]]:
+def connections(actuated: bool = False) -> list[tuple[str, str, str, str]]:
     """The wiring as ``(start element, start connector, end element, end connector)``:
     reference ``X_d``, ``V_d``, ``A_d``, ``yaw_d`` → controller; plant ``X``, ``V``,
-    ``q``, ``omega`` → controller; controller ``f``, ``tau`` → plant."""
+    ``q``, ``omega`` → controller; controller ``f``, ``tau`` → plant. With a
+    torque-actuated arm (``actuated``, SPEC §11) also the joint encoders, plant
+    ``theta_m`` → controller ``theta`` and ``theta_dot_m`` → ``theta_dot``, and the
+    arm controller's command, controller ``tau_joint`` → plant ``tau_joint``."""
     out: list[tuple[str, str, str, str]] = []
     for base in ("X_d", "V_d", "A_d", "yaw_d"):
         out += [("reference", n, "controller", n) for n in _names(base)]
@@ -126,7 +129,16 @@ def connections() -> list[tuple[str, str, str, str]]:
         out += [("plant", n, "controller", n) for n in _names(base)]
     for base in ("f", "tau"):
         out += [("controller", n, "plant", n) for n in _names(base)]
+    if actuated:
+        for src, dst in (("theta_m", "theta"), ("theta_dot_m", "theta_dot")):
+            out += [("plant", f"{src}[{i}]", "controller", f"{dst}[{i}]") for i in (1, 2, 3)]
+        out += [("controller", f"tau_joint[{i}]", "plant", f"tau_joint[{i}]") for i in (1, 2, 3)]
     return out
+
+
+def _actuated(d: Mapping[str, Any]) -> bool:
+    """Whether the scenario's arm is torque-actuated (SPEC §11)."""
+    return bool(d["arm"].get("actuation", "prescribed") == "torque")
 
 
 def _unsupported(field_name: str, value: object, why: str) -> ValueError:
@@ -222,16 +234,10 @@ def _plant(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
     out.update(_vec("mount_translation", arm["mount"]["translation"]))
     out.update(_vec("mount_rpy", arm["mount"]["rpy"]))
     out.update(_vec("link_mass", arm["link_masses"]))
-    joints = arm["joints"]
-    if joints["type"] == "paper":
-        out["joint_trajectory"] = "paper"
-    elif joints["type"] == "fixed":
-        out["joint_trajectory"] = "fixed"
-        out.update(_vec("joint_angle", joints["angles"]))
-    else:
-        raise _unsupported(
-            "arm.joints.type", joints["type"], "the plant FMU has the paper and fixed joints"
-        )
+    out.update(_joints(arm))
+    if _actuated(d):
+        out.update(_arm_model(d))
+        out.update(_drives(arm.get("drive", {})))
     out.update(_vec("X0", init["position"]))
     out.update(_vec("V0", init["velocity"]))
     out.update(_vec("euler0", init["euler"]))
@@ -263,6 +269,108 @@ def _plant(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
             out["gust_t0"] = float(g["t0"])
             out["gust_duration"] = float(g["duration"])
             out.update(_vec("gust_amplitude", g["amplitude"]))
+    return out
+
+
+#: Largest number of joint samples of the FMUs (``joint_sample_*``).
+_MAX_JOINT_SAMPLES = 16
+
+
+def _joints(arm: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
+    """The joint trajectory ``arm.joints`` as the FMUs' ``joint_trajectory`` and its
+    parameters (the plant's motion, or with a torque-actuated arm the arm controller's
+    reference)."""
+    joints = arm["joints"]
+    out: dict[str, float | int | bool | str] = {}
+    if joints["type"] == "paper":
+        out["joint_trajectory"] = "paper"
+    elif joints["type"] == "fixed":
+        out["joint_trajectory"] = "fixed"
+        out.update(_vec("joint_angle", joints["angles"]))
+    elif joints["type"] == "samples":
+        t, angles = joints["t"], joints["angles"]
+        if len(t) > _MAX_JOINT_SAMPLES:
+            raise _unsupported(
+                "arm.joints.t", f"{len(t)} samples", f"the FMUs take {_MAX_JOINT_SAMPLES}"
+            )
+        out["joint_trajectory"] = "samples"
+        out["joint_sample_count"] = len(t)
+        out["joint_interpolation"] = str(joints.get("interpolation", "cubic"))
+        out.update(_vec("joint_sample_t", t))
+        for j in range(3):
+            out.update(_vec(f"joint_sample_angle_{j + 1}", [row[j] for row in angles]))
+    else:
+        raise _unsupported(
+            "arm.joints.type", joints["type"], "the FMUs have the paper, fixed and samples joints"
+        )
+    return out
+
+
+def _per_joint(field_name: str, value: float | Sequence[float]) -> list[float]:
+    """A per-joint drive field (one number for every joint or a list of 3) as 3 finite
+    numbers."""
+    values = [float(value)] * 3 if isinstance(value, int | float) else [float(v) for v in value]
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise _unsupported(field_name, value, "the FMUs take 3 finite values, one per joint")
+    return values
+
+
+def _arm_model(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
+    """The torque-actuated arm's model both FMUs share (SPEC §11): ``arm_actuation``,
+    link inertias and the drives' armature (the plant's physics, the arm controller's
+    nominal model)."""
+    arm = d["arm"]
+    out: dict[str, float | int | bool | str] = {"arm_actuation": "torque"}
+    for i, diag in enumerate(arm.get("link_inertias", []), start=1):
+        for axis, v in zip(("xx", "yy", "zz"), diag, strict=True):
+            out[f"link_inertia_{axis}[{i}]"] = float(v)
+    drive = arm.get("drive", {})
+    if "armature" in drive:
+        out.update(_vec("armature", _per_joint("arm.drive.armature", drive["armature"])))
+    return out
+
+
+def _drives(drive: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
+    """The plant's joint drives ``[arm.drive]`` (the fields the scenario sets; the FMU's
+    defaults are the scenario's)."""
+    out: dict[str, float | int | bool | str] = {}
+    for key in ("torque_max", "viscous", "coulomb", "limit_stiffness", "limit_damping"):
+        if key in drive:
+            out.update(_vec(key, _per_joint(f"arm.drive.{key}", drive[key])))
+    limits = drive.get("limits")
+    if limits is not None:
+        out["joint_limits"] = True
+        out.update(_vec("limit_lower", [float(lo) for lo, _ in limits]))
+        out.update(_vec("limit_upper", [float(hi) for _, hi in limits]))
+    return out
+
+
+def _arm_controller(
+    d: Mapping[str, Any], ctrl_vars: Mapping[str, _Var]
+) -> dict[str, float | int | bool | str]:
+    """The controller FMU's arm controller (SPEC §11): its type and gains
+    (``arm.controller``, as ``arm_controller`` and ``arm_<gain>``), and the nominal arm
+    it evaluates its model terms on: the plant's arm, joints and payload."""
+    arm, payload = d["arm"], d["payload"]
+    c = arm.get("controller", {"type": "joint-pd"})
+    out = _arm_model(d)
+    out["arm_controller"] = str(c["type"]).replace("-", "_")
+    for j, row in enumerate(arm["dh"], start=1):
+        for key in ("alpha", "a", "d", "theta"):
+            out[f"dh_{key}[{j}]"] = float(row[key])
+    out.update(_vec("mount_translation", arm["mount"]["translation"]))
+    out.update(_vec("mount_rpy", arm["mount"]["rpy"]))
+    out.update(_vec("link_mass", arm["link_masses"]))
+    out.update(_joints(arm))
+    out["payload_mass"] = float(payload["mass"])
+    out["t_grasp"] = float(payload["t_grasp"])
+    for key, value in c.items():
+        if key == "type":
+            continue
+        name = f"arm_{key}"
+        if name not in ctrl_vars:
+            raise _unsupported(f"arm.controller.{key}", value, "no such controller FMU parameter")
+        out[name] = value if isinstance(value, bool) else float(value)
     return out
 
 
@@ -300,6 +408,8 @@ def _controller(
             out[key] = value if isinstance(value, bool) else float(value)
         else:
             raise _unsupported(f"controller.{key}", value, "no such controller FMU parameter")
+    if _actuated(d):
+        out.update(_arm_controller(d, ctrl_vars))
     return out
 
 
@@ -499,9 +609,10 @@ def _ssd(
     step: float,
     macro: float,
     log: float,
+    actuated: bool = False,
 ) -> str:
     wired: dict[str, set[str]] = {c: set() for c in COMPONENTS}
-    for a, ca, b, cb in connections():
+    for a, ca, b, cb in connections(actuated):
         wired[a].add(ca)
         wired[b].add(cb)
     used: dict[str, dict[str, str]] = {}
@@ -536,7 +647,7 @@ def _ssd(
         parts.append("      </ssd:Component>")
     parts.append("    </ssd:Elements>")
     parts.append("    <ssd:Connections>")
-    for a, ca, b, cb in connections():
+    for a, ca, b, cb in connections(actuated):
         parts.append(
             f'      <ssd:Connection startElement="{a}" startConnector="{escape(ca)}" '
             f'endElement="{b}" endConnector="{escape(cb)}"/>'
@@ -600,7 +711,9 @@ def write_system(
     rates = d["rates"]
     step, macro, log = float(rates["inner_dt"]), float(rates["outer_dt"]), float(rates["log_dt"])
     name = sc.name + (f"-{controller}" if controller is not None else "")
-    ssd = _ssd(name, sc.description, variables, 0.0, float(sc.duration), step, macro, log)
+    ssd = _ssd(
+        name, sc.description, variables, 0.0, float(sc.duration), step, macro, log, _actuated(d)
+    )
     ssvs = {
         c: _ssv(name, c, params[c], variables[c], enumerations=enumerations) for c in COMPONENTS
     }

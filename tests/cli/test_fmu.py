@@ -266,3 +266,17 @@ def test_fmu_system_failures(
         "uamkit: error: SSP support is not available: import of uamkit.ssp halted; "
         "None in sys.modules\n"
     )
+
+
+def test_fmu_system_of_the_actuated_hover_reach_runs_as_the_native_run(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # The real archive (joints wired, SPEC §11) co-simulated over the whole 6 s: the
+    # reach saturates the servos, and the RMSE equals the native run's exactly.
+    code, out, err = run_cli_cli_commands(
+        capsys, "fmu", "system", "hover-reach", "--out", str(tmp_path), "--run"
+    )
+    assert (code, err) == (0, "")
+    lines = out.splitlines()
+    assert lines[0] == f"wrote {tmp_path / 'hover-reach.ssp'}"
+    assert lines[-1] == "largest relative difference: 0.000e+00"
