@@ -195,3 +195,159 @@ def test_rotor_saturation_applies_at_the_events(plant: str) -> None:
     assert out["X[3]"][-1] == pytest.approx(z, abs=1e-7)
     assert out["acc_m[3]"][-1] == pytest.approx(40.0 / m, rel=1e-12)
     assert out["rotor_margin_max[1]"][-1] == -2.0
+
+
+# ------------------------------------------------ the torque-actuated arm (SPEC §11)
+
+JOINT_INPUTS = ["tau_joint[1]", "tau_joint[2]", "tau_joint[3]"]
+
+
+class _RecordingJointPd:
+    """The default joint-PD law (gains of the arm catalogue) in Python, recording every
+    command it returns: the joint torques of the native run, one per inner step."""
+
+    model_terms = "gravity"
+
+    def __init__(self) -> None:
+        self.commands: list[np.ndarray] = []
+
+    def update(
+        self,
+        measured: dict[str, np.ndarray],
+        reference: dict[str, np.ndarray],
+        model: dict[str, np.ndarray],
+        dt: float,
+    ) -> np.ndarray:
+        e = reference["theta"] - measured["theta"]
+        e_dot = reference["theta_dot"] - measured["theta_dot"]
+        tau = 12.8 * e + 1.28 * e_dot + model["gravity"]
+        self.commands.append(np.array(tau, dtype=np.float64))
+        return tau
+
+
+def _actuated_run(d: dict[str, Any]) -> tuple[uamkit.Result, np.ndarray]:
+    """The native closed loop of the actuated scenario `d` with its inner inputs and
+    joint torques recorded, and those as an fmpy input signal (piecewise constant)."""
+    arm = _RecordingJointPd()
+    res = uamkit.simulate(uamkit.Scenario.from_dict(d), record_inputs=True, arm_controller=arm)
+    t = np.asarray(res.inner_t)
+    u = np.hstack([np.asarray(res.inner_input), np.array(arm.commands)])
+    assert u.shape == (len(t), 7)
+    names = INPUTS + JOINT_INPUTS
+    rows = np.zeros(2 * len(t), dtype=[("time", np.float64)] + [(k, np.float64) for k in names])
+    rows["time"][0::2] = t
+    rows["time"][1::2] = np.append(t[1:], d["duration"])
+    for i, k in enumerate(names):
+        rows[k][0::2] = u[:, i]
+        rows[k][1::2] = u[:, i]
+    return res, rows
+
+
+def _replay(
+    path: str, d: dict[str, Any], rows: np.ndarray, times: np.ndarray, **kw: Any
+) -> np.ndarray:
+    """The plant FMU driven by the recorded inputs `rows` (``ModelExchange`` with
+    ``solver``, or ``CoSimulation``), its 19 states at `times`."""
+    out = simulate_fmu(
+        path,
+        stop_time=d["duration"],
+        start_values={**_start_values(path, d), **kw.pop("start_values", {})},
+        input=rows,
+        output=ME_STATE,
+        **kw,
+    )
+    r = _at(out, times)
+    return np.column_stack([r[k] for k in ME_STATE])
+
+
+def _native_full(res: uamkit.Result) -> np.ndarray:
+    return np.hstack([res.x, res.v, res.q, res.omega, res.theta, res.theta_dot])
+
+
+def test_cvode_of_the_actuated_plant_is_the_limit_of_the_native_rk4(plant: str) -> None:
+    """CVode on the 13 + 2n states of paper-attitude-s1-actuated (1 s, the recorded
+    thrust, torques and joint torques replayed open loop) against the native run (RK4 at
+    1 ms). Open loop the joints integrate the recorded torques freely, and the native
+    RK4's own error shows (measured: |X| 1.5e-4 m, |theta| 2.5e-4 rad over 1 s); that it
+    is the RK4's error, not a different model, shows the Co-Simulation plant (the native
+    stepper, bit for bit) with ever finer internal steps converging onto CVode at third
+    to fourth order (|theta| 2.5e-4, 3.8e-5, 4.4e-6, 3.3e-7 rad at 1, 1/2, 1/4, 1/8 ms)."""
+    d = uamkit.load_scenario("paper-attitude-s1-actuated").to_dict()
+    d["duration"] = 1.0
+    res, rows = _actuated_run(d)
+    times = np.asarray(res.t)
+    native = _native_full(res)
+    me = _replay(
+        plant,
+        d,
+        rows,
+        times,
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=1e-12,
+        output_interval=0.01,
+    )
+    e_x = np.max(np.abs(me[:, :3] - native[:, :3]))
+    e_theta = np.max(np.abs(me[:, 13:16] - native[:, 13:16]))
+    print(f"CVode vs native: |X| {e_x:.2e} m, |theta| {e_theta:.2e} rad")
+    assert e_x <= 2e-3 and e_theta <= 2e-3
+    errors = []
+    for h in (1e-3, 5e-4, 2.5e-4, 1.25e-4):
+        cs = _replay(
+            plant,
+            d,
+            rows,
+            times,
+            fmi_type="CoSimulation",
+            step_size=1e-3,
+            output_interval=1e-3,
+            start_values={"internal_step": h},
+        )
+        if h == 1e-3:  # the Co-Simulation plant is the native run
+            np.testing.assert_allclose(cs, native, rtol=0, atol=1e-13)
+        errors.append(np.max(np.abs(cs[:, 13:16] - me[:, 13:16])))
+    print("RK4 vs CVode, |theta|:", " ".join(f"{e:.2e}" for e in errors))
+    assert all(a > 5 * b for a, b in zip(errors, errors[1:], strict=False))
+    assert errors[-1] <= 2e-6
+
+
+def test_joint_limit_contact_is_a_state_event(plant: str) -> None:
+    """hover-reach with soft limits on joint 2, [-1.5, -0.5] rad: the reach drives the
+    joint into its upper limit (the indicator limit_upper - theta changes sign) while
+    the servos saturate; CVode, stopping at the contact, agrees with the finest RK4 of
+    the Co-Simulation plant (measured: |theta| 8.6e-5 rad over 1.3 s: the limit's
+    spring-damper is not smooth where it stops pulling, which RK4 steps over)."""
+    d = uamkit.load_scenario("hover-reach").to_dict()
+    d["duration"] = 1.3
+    d["arm"]["drive"] = {"limits": [[-3.0, 3.0], [-1.5, -0.5], [-3.0, 3.0]]}
+    res, rows = _actuated_run(d)
+    assert res.joint_limit.max() == 1.0 and res.joint_saturated.max() == 1.0
+    times = np.asarray(res.t)
+    out = simulate_fmu(
+        plant,
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=1e-12,
+        stop_time=d["duration"],
+        start_values=_start_values(plant, d),
+        input=rows,
+        output=[*ME_STATE, "joint_margin_upper[2]", "joint_margin_lower[2]"],
+        output_interval=0.01,
+    )
+    margin = out["joint_margin_upper[2]"]
+    assert margin[0] > 0 and margin.min() < -0.1
+    r = _at(out, times)
+    me = np.column_stack([r[k] for k in ME_STATE])
+    fine = _replay(
+        plant,
+        d,
+        rows,
+        times,
+        fmi_type="CoSimulation",
+        step_size=1e-3,
+        output_interval=1e-3,
+        start_values={"internal_step": 1.25e-4},
+    )
+    e_theta = np.max(np.abs(fine[:, 13:16] - me[:, 13:16]))
+    print(f"CVode vs RK4 at 1/8 ms: |theta| {e_theta:.2e} rad")
+    assert e_theta <= 2e-4

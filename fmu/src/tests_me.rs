@@ -69,12 +69,17 @@ impl Me {
             assert_eq!(fmi2EnterInitializationMode(c), OK);
         }
         for (n, x) in reals {
-            let st = if *n == "actuators" {
-                let (r, i) = ([vr(n)], [*x as c_int]);
+            let (r, i) = ([vr(n)], [*x as c_int]);
+            let st = match ModelKind::Plant.table().vars[r[0] as usize].group.kind {
                 // SAFETY: arrays of length 1.
-                unsafe { fmi2SetInteger(c, r.as_ptr(), 1, i.as_ptr()) }
-            } else {
-                me.set(n, *x)
+                crate::vars::Kind::Integer => unsafe {
+                    fmi2SetInteger(c, r.as_ptr(), 1, i.as_ptr())
+                },
+                // SAFETY: arrays of length 1.
+                crate::vars::Kind::Boolean => unsafe {
+                    fmi2SetBoolean(c, r.as_ptr(), 1, i.as_ptr())
+                },
+                crate::vars::Kind::Real => me.set(n, *x),
             };
             assert_eq!(st, OK, "{n}");
         }
@@ -671,4 +676,101 @@ fn fmi3_model_exchange_gives_the_fmi2_derivatives_and_events() {
         assert_eq!(fmi3Terminate(c), OK);
         fmi3FreeInstance(c);
     }
+}
+
+/// The torque-actuated plant's 19 states away from rest: the base of [`state_vector`]
+/// and moving joints.
+fn actuated_state() -> [f64; NX] {
+    let mut y = state_vector();
+    y[13..].copy_from_slice(&[0.2, -1.1, 0.9, 0.3, -0.4, 0.7]);
+    y
+}
+
+#[test]
+fn actuated_derivatives_are_the_core_full_derivative_bit_for_bit() {
+    use uamkit_core::arm::actuation::Actuation;
+    use uamkit_core::plant::floating::FloatingState;
+    use uamkit_core::plant::{HeldLoads, StateBounds, ThrustLine};
+    use uamkit_core::sim::Stepper;
+    let me = Me::new(&[("arm_actuation", 2.0), ("thrust_line", 2.0)]);
+    me.event_update();
+    me.continuous();
+    let u = [31.0, 0.02, -0.01, 0.005];
+    for (n, x) in ["f", "tau[1]", "tau[2]", "tau[3]"].iter().zip(u) {
+        assert_eq!(me.set(n, x), OK);
+    }
+    // Joint 2's command beyond the drive limit (4.1 N·m): clamped.
+    let tau_joint = [0.3, -6.0, 1.2];
+    for (j, x) in tau_joint.iter().enumerate() {
+        assert_eq!(me.set(&format!("tau_joint[{}]", j + 1), *x), OK);
+    }
+    let f_ext = Vec3::new(0.5, 0.0, -0.2);
+    assert_eq!(me.set("F_ext[1]", f_ext.x), OK);
+    assert_eq!(me.set("F_ext[3]", f_ext.z), OK);
+    let y = actuated_state();
+    me.set_time(0.4);
+    assert_eq!(me.set_states(&y), OK);
+    assert_eq!(me.states(), y);
+    let got = me.derivatives();
+    // The core: the same plant, state and inputs through the one stepper.
+    let config = PlantConfig {
+        thrust_line: ThrustLine::AtBodyOrigin,
+        ..PlantConfig::default()
+    };
+    let arm = ArmConfig {
+        actuation: Actuation::Torque,
+        ..ArmConfig::default()
+    };
+    let payload = Payload {
+        mass: 1.0,
+        t_grasp: 0.0,
+    };
+    let plant = Plant::new(&config, &arm, &payload).unwrap();
+    let base = core_state(&y);
+    let mut st = Stepper::new(plant, base, vec![], 0.0, 1.0, StateBounds::default()).unwrap();
+    let fs = FloatingState::new(&base, &y[13..16], &y[16..19]).unwrap();
+    st.set_full_state(fs, 0.4).unwrap();
+    st.set_joint_command(&tau_joint).unwrap();
+    let input = Input {
+        thrust: u[0],
+        torque: Vec3::new(u[1], u[2], u[3]),
+    };
+    let mut loads = HeldLoads {
+        force: f_ext,
+        torque: Vec3::zeros(),
+    };
+    let want = st.full_derivative(0.4, &input, &mut loads).unwrap();
+    assert_eq!(got[..], want.as_slice()[..NX]);
+    assert_eq!(&got[13..16], &y[16..19], "der(theta) = theta_dot");
+    // A completed step renormalises the quaternion and keeps the joints.
+    assert_eq!(me.completed(), (0, 0));
+    let x = me.states();
+    let norm = x[6..10].iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!((norm - 1.0).abs() < 1e-15, "{norm}");
+    assert_eq!(x[13..], y[13..]);
+}
+
+#[test]
+fn joint_limit_indicators_change_sign_at_the_limits() {
+    let me = Me::new(&[
+        ("arm_actuation", 2.0),
+        ("thrust_line", 2.0),
+        ("joint_limits", 1.0),
+        ("limit_lower[2]", -1.0),
+        ("limit_upper[2]", 0.5),
+    ]);
+    me.event_update();
+    me.continuous();
+    let mut y = actuated_state();
+    assert_eq!(me.set_states(&y), OK);
+    let z = me.indicators();
+    // Joint 2 at -1.1 rad: 0.1 rad beyond its lower limit; joints 1 and 3 within +-pi.
+    assert!((z[10] - (-1.1 + 1.0)).abs() < 1e-15, "{z:?}");
+    assert_eq!(z[11], 0.5 + 1.1);
+    assert_eq!(z[8], 0.2 + std::f64::consts::PI);
+    // Inside the limits: every indicator positive; the rotor ones are 1 (ideal).
+    y[14] = 0.0;
+    assert_eq!(me.set_states(&y), OK);
+    assert!(me.indicators().iter().all(|v| *v > 0.0));
+    assert_eq!(me.indicators()[..8], [1.0; 8]);
 }
