@@ -312,6 +312,36 @@ class Fuzzer:
         st = self.call("fmi2GetInteger", c, vr, 1, out32)
         return st == OK and out32[0] != 1
 
+    def maybe_actuate(self, c: int, model: Model, v3: bool) -> None:
+        """With probability 0.4, makes a fresh plant or controller instance a
+        torque-actuated one (SPEC §11): ``arm_actuation = torque`` and, for the plant,
+        thrust at O (the actuated plant refuses the thrust line through the CoG) and half
+        of the time soft joint limits; the random calls then run its 13 + 2n states,
+        joint torques, encoders and joint-limit indicators."""
+        rng = self.rng
+        if model.name not in ("plant", "controller") or rng.random() >= 0.4:
+            return
+        ints = {"arm_actuation": 2}
+        if model.name == "plant":
+            ints["thrust_line"] = 2
+        names = {v[3]: v[0] for v in model.vars}
+        for name, value in ints.items():
+            vr = (C.c_uint32 * 1)(names[name])
+            if v3:
+                st = self.call("fmi3SetInt64", c, vr, 1, (C.c_int64 * 1)(value), 1)
+            else:
+                st = self.call("fmi2SetInteger", c, vr, 1, (C.c_int * 1)(value))
+            if st != OK:
+                raise Oracle(f"setting {name} = {value} on a fresh instance returned {st}")
+        if model.name == "plant" and rng.random() < 0.5:
+            vr = (C.c_uint32 * 1)(names["joint_limits"])
+            fn = "fmi3SetBoolean" if v3 else "fmi2SetBoolean"
+            args = (c, vr, 1, (C.c_bool * 1)(True), 1) if v3 else (c, vr, 1, (C.c_int * 1)(1))
+            if self.call(fn, *args) != OK:
+                raise Oracle(f"{fn}(joint_limits) on a fresh instance failed")
+        key = f"actuated {model.name}"
+        self.stats[key] = self.stats.get(key, 0) + 1
+
     def values(self, n: int, kind: str):
         rng = self.rng
         if kind == "real":
@@ -574,6 +604,7 @@ class Fuzzer:
         t_now = [0.0]
         stop = None
         c = C.c_void_p(c)
+        self.maybe_actuate(c, model, False)
         for _ in range(rng.randrange(1, 40)):
             if phase is None:
                 phase = self.infer_phase(c, False)
@@ -695,6 +726,7 @@ class Fuzzer:
         t_now = [0.0]
         stop = None
         c = C.c_void_p(c)
+        self.maybe_actuate(c, model, True)
         for _ in range(rng.randrange(1, 40)):
             if phase is None:
                 phase = self.infer_phase(c, True)
@@ -837,6 +869,7 @@ class Fuzzer:
         if c is None:
             return
         c = C.c_void_p(c)
+        self.maybe_actuate(c, self.models["plant"], v3)
         pre = "fmi3" if v3 else "fmi2"
         get_in = {N, E, CT, T}
         phase = INST
