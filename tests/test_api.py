@@ -609,12 +609,15 @@ def test_batch_item_errors_are_exact() -> None:
     with pytest.raises(TypeError) as e:
         api._batch_item(("hover",))
     assert str(e.value) == (
-        "expected a scenario, (scenario, controller) or (scenario, controller, overrides), "
-        "got a tuple of 1"
+        "expected a scenario, (scenario, controller), (scenario, controller, overrides) "
+        "or (scenario, controller, overrides, arm_controller), got a tuple of 1"
     )
     with pytest.raises(TypeError) as e:
+        api._batch_item(("hover", None, {}, None, 4))
+    assert str(e.value).endswith("got a tuple of 5")
+    with pytest.raises(TypeError) as e:
         api._batch_item(("hover", None, {}, 4))
-    assert str(e.value).endswith("got a tuple of 4")
+    assert str(e.value) == "arm controller 4 is not an object with an `update` method"
     with pytest.raises(TypeError) as e:
         api._batch_item(("hover", "pid", [("duration", 1.0)]))
     assert str(e.value) == "overrides must be a mapping, got list"
@@ -644,17 +647,27 @@ def test_batch_item_errors_are_exact() -> None:
 
 
 def test_batch_items_of_every_form() -> None:
-    sc, obj = api._batch_item("hover")
-    assert (sc.name, obj) == ("hover", None)
-    sc, obj = api._batch_item(("hover", None))
+    sc, obj, arm = api._batch_item("hover")
+    assert (sc.name, obj, arm) == ("hover", None, None)
+    sc, obj, arm = api._batch_item(("hover", None))
     assert sc.controller == uamkit.load_scenario("hover").controller and obj is None
-    sc, obj = api._batch_item(("hover", "se3", {"duration": 2.0}))
-    assert (sc.controller, sc.duration, obj) == ("se3", 2.0, None)
-    sc, obj = api._batch_item(("hover", uamkit.Pid()))
+    sc, obj, arm = api._batch_item(("hover", "se3", {"duration": 2.0}))
+    assert (sc.controller, sc.duration, obj, arm) == ("se3", 2.0, None, None)
+    sc, obj, arm = api._batch_item(("hover", uamkit.Pid()))
     assert sc.controller == "pid" and obj is None
     hold = Hold()
-    sc, obj = api._batch_item(("hover", hold, {"duration": 1.5}))
-    assert obj is hold and sc.duration == 1.5
+    p = api._batch_item(("hover", hold, {"duration": 1.5}))
+    assert p.controller is hold and p.scenario.duration == 1.5 and not p.native
+
+    class Servo:
+        def update(self, *args: Any) -> list[float]:
+            return [0.0, 0.0, 0.0]
+
+    servo = Servo()
+    p = api._batch_item(("hover", "pid", {}, servo))
+    assert p.arm_controller is servo and p.controller is None and not p.native
+    assert p.scenario.controller == "pid"
+    assert api._batch_item(("hover", None, {}, None)).native
 
 
 def test_run_batch_refuses_a_single_scenario() -> None:
@@ -1389,3 +1402,44 @@ def test_a_signal_handler_stops_a_native_run_within_milliseconds(
     assert 0.3 <= took < 0.8, f"{took:.3f} s"
     # The next run is not cancelled (a fresh flag per call).
     assert len(uamkit.simulate("hover", duration=0.1)) == 11
+
+
+def test_replay_of_a_runs_inner_inputs_is_the_run_and_dopri5_its_flow() -> None:
+    r = uamkit.simulate("paper-attitude-s1", duration=1.5, record_inputs=True)
+    rk4 = uamkit.replay(r.scenario, r.inner_t, r.inner_input)
+    assert rk4.state.shape == (len(r.inner_t) + 1, 13) and rk4.evaluations == 0
+    assert rk4.t[-1] == 1.5 and np.array_equal(rk4.t[:-1], r.inner_t)
+    logged = np.hstack([r.x, r.v, r.q, r.omega])
+    np.testing.assert_array_equal(rk4.state[::10], logged)  # 10 inner steps per row
+    dp = uamkit.replay(r.scenario, r.inner_t, r.inner_input, method="dopri5", rtol=1e-12)
+    assert dp.evaluations >= 6 * len(r.inner_t)
+    gap = np.abs(dp.state[::10, :3] - r.x).max()
+    assert 0.0 < gap < 1e-9  # RK4's own error at 1 ms, m
+    # the inputs matter: another thrust history gives another flight
+    other = uamkit.replay(r.scenario, r.inner_t, r.inner_input * [1.01, 1.0, 1.0, 1.0])
+    assert other.state[-1, 2] > rk4.state[-1, 2] + 1e-3
+
+
+def test_replay_refuses_bad_histories_by_name() -> None:
+    t, u = [0.0, 0.5], np.zeros((2, 4))
+    with pytest.raises(uamkit.ScenarioError) as e:
+        uamkit.replay("hover", [0.0, 0.0], u, t_end=1.0)
+    assert str(e.value) == ("invalid value for `t[1]`: 0 (expected a finite time after t[0] = 0)")
+    with pytest.raises(uamkit.ScenarioError) as e:
+        uamkit.replay("hover", t, u, t_end=0.25)
+    assert str(e.value) == (
+        "invalid value for `t_end`: 0.25 (expected a finite time after the last input time 0.5)"
+    )
+    with pytest.raises(uamkit.ScenarioError) as e:
+        uamkit.replay("hover", t, u, method="dopri5", rtol=-1.0)
+    assert str(e.value) == "invalid value for `rtol`: -1 (expected a finite tolerance > 0)"
+    with pytest.raises(ValueError) as v:
+        uamkit.replay("hover", t, u, method="euler")
+    assert str(v.value) == 'method = \'euler\'; expected "rk4" or "dopri5"'
+    with pytest.raises(ValueError) as v:
+        uamkit.replay("hover", t, np.zeros((2, 3)))
+    assert str(v.value) == "t and u have shapes (2,) and (2, 3); expected (n,) and (n, 4)"
+    ideal = uamkit.load_scenario("paper-attitude-s1").to_dict()
+    ideal["plant"]["ideal_attitude"] = True
+    with pytest.raises(uamkit.ScenarioError, match=r"^invalid value for `plant.ideal_attitude`"):
+        uamkit.replay(ideal, t, u)

@@ -1926,16 +1926,17 @@ def test_actuated_refusals_name_the_field() -> None:
 
 
 @pytest.mark.parametrize(
-    ("name", "duration"), [("paper-attitude-s1-actuated", 0.6), ("hover-reach", 1.25)]
+    ("name", "duration", "fmi"),
+    [("paper-attitude-s1-actuated", 0.6, 2), ("hover-reach", 1.25, 3)],
 )
 def test_actuated_systems_cosimulate_exactly_as_the_native_run(
-    tmp_path: Path, name: str, duration: float
+    tmp_path: Path, name: str, duration: float, fmi: int
 ) -> None:
     d = uamkit.load_scenario(name).to_dict()
     d["duration"] = duration
     sc = uamkit.Scenario.from_dict(d)
     native = uamkit.simulate(sc)
-    res = simulate_system(write_system(sc, tmp_path))
+    res = simulate_system(write_system(sc, tmp_path, fmi_version=fmi))
     _assert_equals_native(res, native)
     for i in (1, 2, 3):
         assert np.array_equal(res[f"plant.theta_m[{i}]"], native.theta[:, i - 1]), i
