@@ -398,3 +398,37 @@ fn prescribed_joint_outputs_are_the_trajectory() {
     assert_eq!(got[3..], js.qd[..3]);
     assert_eq!(plant.get(&JOINTS_M), got);
 }
+
+#[test]
+fn with_sensing_the_encoders_quantise_and_delay_the_joints() {
+    // sensor_profile = mocap_lab: the core's servo encoders (2π/4096 rad, one inner step
+    // of latency, a 100 Hz dirty derivative) read after every sub-step.
+    let sc = Scenario::builtin("hover-reach").unwrap();
+    let (reals, mut ints) = arm_params(&sc);
+    ints.push(("thrust_line".into(), 2));
+    ints.push(("sensor_profile".into(), 3));
+    let plant = Fmu2::new(ModelKind::Plant);
+    set_all(&plant, &reals, &ints);
+    plant.init(0.0);
+    assert_eq!(plant.set(&TAU_JOINT, &[0.2, -3.0, 1.0]), OK);
+    let q = std::f64::consts::TAU / 4096.0;
+    let mut previous = plant.get(&JOINTS);
+    for n in 0..200 {
+        assert_eq!(plant.step(n as f64 * 0.001, 0.001), OK);
+        let truth = plant.get(&JOINTS);
+        let measured = plant.get(&JOINTS_M);
+        for j in 0..3 {
+            // The angle of one inner step ago, on the encoder's grid.
+            assert_eq!(
+                measured[j],
+                q * (previous[j] / q).round(),
+                "step {n}, joint {j}"
+            );
+        }
+        // The rate is the servo's estimate, not the truth.
+        if n > 10 {
+            assert_ne!(measured[3..], truth[3..]);
+        }
+        previous = truth;
+    }
+}
