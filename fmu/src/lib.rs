@@ -18,8 +18,9 @@
 //!   value array and FMU-state snapshots; every entry point runs under `catch_unwind`.
 //! - [`model`]: one file per model, each a thin shell over the core: `model/plant.rs`
 //!   (the core's `Stepper` over the core's `SubSteps` grid, early termination on
-//!   divergence), `model/controller.rs` (the core's controllers on the core's `Ticks`
-//!   grid) and `model/trivial.rs` (exact first-order lags).
+//!   divergence; the torque-actuated arm of SPEC §11), `model/controller.rs` (the core's
+//!   controllers and arm controllers on the core's `Ticks` grid), `model/arm.rs` (the
+//!   arm both describe) and `model/trivial.rs` (exact first-order lags).
 //! - [`snapshot`]: the versioned serialized FMU-state format.
 //! - [`ffi`]: the only place host pointers become references (NULL, alignment, length
 //!   and magic checks; each `unsafe` block states the invariant it relies on).

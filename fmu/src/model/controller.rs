@@ -1,6 +1,8 @@
-//! The controller FMU (`uamkit_controller`, SPEC §5): the core's controllers, their
+//! The controller FMU (`uamkit_controller`, SPEC §5, §11): the core's controllers, their
 //! outer and inner updates ([`sim::outer_update`], [`sim::inner_update`]) run on the
-//! core's tick grid ([`Ticks`]) with the core's period ratio rule.
+//! core's tick grid ([`Ticks`]) with the core's period ratio rule; with `arm_actuation =
+//! torque` the arm controller of the arm registry after every inner update, on the model
+//! terms of the core's [`sim::joint_model`] (the native arm loop's order and terms).
 
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::control::catalogue::{GainKind, Gains, Value};

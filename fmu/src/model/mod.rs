@@ -1,8 +1,10 @@
 //! The models behind the FMI functions, one file each, every one a thin shell over the
 //! core: [`plant`] (the core's [`uamkit_core::sim::Stepper`] over the sub-step grid of a
-//! communication step), [`controller`] (the core's controllers on the core's tick grid,
-//! [`uamkit_core::sim::Ticks`]) and [`trivial`] (exact first-order lags, the per-step cost
-//! floor) and [`reference`] (the core's trajectories evaluated at the FMU's time). Each
+//! communication step, the torque-actuated arm of SPEC §11 included), [`controller`] (the
+//! core's controllers and arm controllers on the core's tick grid,
+//! [`uamkit_core::sim::Ticks`]), [`arm`] (the arm both describe with the same
+//! parameters), [`trivial`] (exact first-order lags, the per-step cost floor) and
+//! [`reference`] (the core's trajectories evaluated at the FMU's time). Each
 //! reads its parameters and inputs from, and writes its outputs to, the
 //! instance's value array laid out by [`crate::vars`].
 

@@ -1,5 +1,7 @@
-//! The plant FMU (`uamkit_plant`, SPEC §2–4): the core's [`Stepper`] advanced over the
-//! core's [`SubSteps`] grid of each communication step, inputs held.
+//! The plant FMU (`uamkit_plant`, SPEC §2–4, §11): the core's [`Stepper`] advanced over
+//! the core's [`SubSteps`] grid of each communication step, inputs held — with
+//! `arm_actuation = torque` the stepper's `13 + 2n` state and the joint torques
+//! `tau_joint` (held like `f`, `tau`), the encoders read with the other sensors.
 
 use nalgebra::{Quaternion, UnitQuaternion};
 use uamkit_core::arm::actuation::Actuation;
