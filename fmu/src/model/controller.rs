@@ -196,15 +196,8 @@ impl ArmPart {
     fn new(values: &[f64], nominal: &Nominal, ctrl: &ArmCtrl) -> Result<ArmPart, String> {
         let t = ModelKind::Controller.table();
         let arm = super::arm::arm_config(t, values, Actuation::Torque, DriveConfig::default());
-        let message = |e: uamkit_core::Error| {
-            let m = e.to_string();
-            match m.split('`').nth(1).and_then(|k| {
-                super::arm::arm_variable(k).or_else(|| super::plant::plant_variable(k))
-            }) {
-                Some(name) => m.replacen(m.split('`').nth(1).unwrap_or_default(), &name, 1),
-                None => m,
-            }
-        };
+        // The core's messages with the FMU's variable names (the plant's rule).
+        let message = |e: uamkit_core::Error| super::plant::fmu_message(&e.to_string());
         let drives = arm
             .drive
             .drives("arm.drive", super::arm::JOINTS)

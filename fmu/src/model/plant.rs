@@ -279,7 +279,7 @@ pub fn disturbance_config(values: &[f64]) -> Option<DisturbanceConfig> {
 /// The core's error message with its field names turned into the FMU's parameter names
 /// (`disturbance.wind.dryden.altitude` -> `dryden_altitude`, `plant.body_inertia[0]` ->
 /// `J_b[1]`: scenario indices count from 0, FMU array elements from 1).
-fn fmu_message(core: &str) -> String {
+pub(crate) fn fmu_message(core: &str) -> String {
     let msg = core
         .replace("`disturbance.wind.dryden.", "`dryden_")
         .replace("`disturbance.wind.gust.", "`gust_")
@@ -296,7 +296,7 @@ fn fmu_message(core: &str) -> String {
 }
 
 /// The FMU variable of a scenario key of the plant, arm or payload (`None`: not one).
-pub(crate) fn plant_variable(key: &str) -> Option<String> {
+fn plant_variable(key: &str) -> Option<String> {
     const NAMES: [(&str, &str); 8] = [
         ("plant.body_mass", "body_mass"),
         ("plant.body_inertia", "J_b"),
