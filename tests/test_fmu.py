@@ -459,11 +459,15 @@ def test_examples_run(
 ) -> None:
     sys.path.insert(0, str(ROOT / "examples" / "fmu"))
     try:
+        import actuated_arm
         import me_plant_controller
         import python_controller
         import two_fmus
     finally:
         sys.path.pop(0)
+    # the torque-actuated arm (hover-reach through the servo saturation): bit for bit
+    err = actuated_arm.run(fmus[(2, "plant")], fmus[(2, "controller")], duration=1.3)
+    assert err == 0.0
     err = python_controller.run(fmus[(2, "plant")], duration=2.0)
     assert err < 1e-9
     err = two_fmus.run(fmus[(2, "plant")], fmus[(2, "controller")], duration=2.0)
