@@ -45,7 +45,9 @@ MODELS = ("plant", "controller", "trivial", "reference")
 INST, N, S, F, T = "Instantiated", "Initialization", "Step", "StepFailed", "Terminated"
 E, CT = "Event", "Continuous"
 ANY = {INST, N, S, F, T, E, CT}
-NX, NZ = 13, 8  # the plant's continuous states and event indicators
+# The plant's continuous states (13 + 2n, n = 3 joints) and event indicators (rotor
+# saturation, joint limits); checked against its model description at start-up.
+NX, NZ = 19, 14
 
 NASTY = [0.0, -0.0, 1.0, -1.0, 2.0, 1e-300, -1e-300, 1e300, -1e300, math.nan, math.inf, -math.inf]
 STEPS = [0.001, 0.001, 0.01, 0.0037, 0.0105, 0.25, 0.0, -0.001, math.nan, math.inf, 1e12, 1e-12]
@@ -109,6 +111,9 @@ class Model:
                 )
             )
         self.n = len(self.vars)
+        structure = root.find("ModelStructure")
+        self.nx = 0 if structure is None else len(structure.findall("ContinuousStateDerivative"))
+        self.nz = 0 if structure is None else len(structure.findall("EventIndicator"))
 
     def of(self, tag: str) -> list[tuple[int, str, str, str]]:
         return [v for v in self.vars if v[1] == tag]
@@ -145,6 +150,9 @@ class Fuzzer:
         self.lib = C.CDLL(lib_path)
         self.rng = random.Random(seed)
         self.models = {m: Model(self.lib, m) for m in MODELS}
+        plant = self.models["plant"]
+        if (plant.nx, plant.nz) != (NX, NZ):
+            raise Oracle(f"the plant declares {plant.nx} states, {plant.nz} indicators")
         self.log = Log()
         self.logger2 = LOGGER2(self._log2)
         self.logger3 = LOGGER3(self._log3)
@@ -303,6 +311,36 @@ class Fuzzer:
         out32 = (C.c_int32 * 1)(0)
         st = self.call("fmi2GetInteger", c, vr, 1, out32)
         return st == OK and out32[0] != 1
+
+    def maybe_actuate(self, c: int, model: Model, v3: bool) -> None:
+        """With probability 0.4, makes a fresh plant or controller instance a
+        torque-actuated one (SPEC §11): ``arm_actuation = torque`` and, for the plant,
+        thrust at O (the actuated plant refuses the thrust line through the CoG) and half
+        of the time soft joint limits; the random calls then run its 13 + 2n states,
+        joint torques, encoders and joint-limit indicators."""
+        rng = self.rng
+        if model.name not in ("plant", "controller") or rng.random() >= 0.4:
+            return
+        ints = {"arm_actuation": 2}
+        if model.name == "plant":
+            ints["thrust_line"] = 2
+        names = {v[3]: v[0] for v in model.vars}
+        for name, value in ints.items():
+            vr = (C.c_uint32 * 1)(names[name])
+            if v3:
+                st = self.call("fmi3SetInt64", c, vr, 1, (C.c_int64 * 1)(value), 1)
+            else:
+                st = self.call("fmi2SetInteger", c, vr, 1, (C.c_int * 1)(value))
+            if st != OK:
+                raise Oracle(f"setting {name} = {value} on a fresh instance returned {st}")
+        if model.name == "plant" and rng.random() < 0.5:
+            vr = (C.c_uint32 * 1)(names["joint_limits"])
+            fn = "fmi3SetBoolean" if v3 else "fmi2SetBoolean"
+            args = (c, vr, 1, (C.c_bool * 1)(True), 1) if v3 else (c, vr, 1, (C.c_int * 1)(1))
+            if self.call(fn, *args) != OK:
+                raise Oracle(f"{fn}(joint_limits) on a fresh instance failed")
+        key = f"actuated {model.name}"
+        self.stats[key] = self.stats.get(key, 0) + 1
 
     def values(self, n: int, kind: str):
         rng = self.rng
@@ -566,6 +604,7 @@ class Fuzzer:
         t_now = [0.0]
         stop = None
         c = C.c_void_p(c)
+        self.maybe_actuate(c, model, False)
         for _ in range(rng.randrange(1, 40)):
             if phase is None:
                 phase = self.infer_phase(c, False)
@@ -687,6 +726,7 @@ class Fuzzer:
         t_now = [0.0]
         stop = None
         c = C.c_void_p(c)
+        self.maybe_actuate(c, model, True)
         for _ in range(rng.randrange(1, 40)):
             if phase is None:
                 phase = self.infer_phase(c, True)
@@ -829,6 +869,7 @@ class Fuzzer:
         if c is None:
             return
         c = C.c_void_p(c)
+        self.maybe_actuate(c, self.models["plant"], v3)
         pre = "fmi3" if v3 else "fmi2"
         get_in = {N, E, CT, T}
         phase = INST
