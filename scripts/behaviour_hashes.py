@@ -64,8 +64,9 @@ def fmus() -> None:
             for model in ("plant", "controller", "reference"):
                 path = build_fmu(fmi_version=fmi, model=model, out_dir=d)
                 res = simulate_fmu(str(path), stop_time=2.0, output_interval=0.01)
-                cols = {n: res[n] for n in res.dtype.names}
-                print(f"fmu {model} fmi{fmi} outputs {_digest(_arrays(cols))}")
+                # one hash per output: a change that adds outputs keeps the old lines
+                for n in sorted(res.dtype.names):
+                    print(f"fmu {model} fmi{fmi} output {n} {_digest(_arrays({n: res[n]}))}")
 
 
 def ssp() -> None:
