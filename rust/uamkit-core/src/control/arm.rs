@@ -8,82 +8,18 @@ use super::from_control;
 pub use uamkit_control::arm::*;
 use uamkit_control::{GainSpec, Gains};
 
+/// [`config_enum!`] for the arm registry.
 macro_rules! arm_controller_config {
-    ($(
-        $(#[doc = $doc:literal])*
-        $variant:ident {
-            name: $name:literal,
-            code: $code:literal,
-            label: $label:literal,
-            gains: $gains:path,
-            controller: $ctrl:path $(,)?
-        },
-    )*) => {
-        /// An arm controller and its gains, as data (TOML `[arm.controller] type = "..."`).
-        #[derive(Debug, Clone, PartialEq)]
-        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-        #[cfg_attr(feature = "serde", serde(tag = "type"))]
-        pub enum ArmControllerConfig {
-            $(
-                $(#[doc = $doc])*
-                #[cfg_attr(feature = "serde", serde(rename = $name))]
-                $variant($gains),
-            )*
-        }
-
-        impl ArmControllerConfig {
-            /// The accepted `type` names (the arm registry's).
-            pub const NAMES: &'static [&'static str] = &[$($name),*];
-
-            /// Default configuration of the arm controller called `name`.
-            pub fn from_name(name: &str) -> crate::Result<Self> {
-                match name {
-                    $( $name => Ok(ArmControllerConfig::$variant(<$gains>::default())), )*
-                    _ => Err(crate::Error::Unknown {
-                        kind: "arm controller".into(),
-                        name: name.into(),
-                        known: Self::NAMES.join(", "),
-                    }),
-                }
+    ($($entries:tt)*) => {
+        config_enum! {
+            /// An arm controller and its gains, as data (TOML `[arm.controller] type = "..."`).
+            enum ArmControllerConfig {
+                kind: "arm controller",
+                builds: ArmController,
+                field: FIELD_PREFIX,
+                build() => new(),
             }
-
-            /// The `type` name.
-            pub fn name(&self) -> &'static str {
-                match self {
-                    $( ArmControllerConfig::$variant(_) => $name, )*
-                }
-            }
-
-            /// The catalogue of the gains of this arm-controller type, in field order.
-            pub fn gains(&self) -> &'static [GainSpec] {
-                match self {
-                    $( ArmControllerConfig::$variant(_) => <$gains>::GAINS, )*
-                }
-            }
-
-            /// Checks every gain with the catalogue's rules and the magnitude cap; `field`
-            /// is the dotted prefix of the messages (`arm.controller`).
-            pub fn validate(&self, field: &str) -> crate::Result<()> {
-                let r = match self {
-                    $( ArmControllerConfig::$variant(g) => Gains::check(g), )*
-                };
-                r.map_err(|e| from_control(e, field))
-            }
-
-            /// Builds the arm controller (validates first).
-            pub fn build(&self) -> crate::Result<Box<dyn ArmController>> {
-                self.validate(FIELD_PREFIX)?;
-                Ok(self.build_validated())
-            }
-
-            /// [`ArmControllerConfig::build`] of gains already validated (the arm
-            /// controller of a validated scenario).
-            pub(crate) fn build_validated(&self) -> Box<dyn ArmController> {
-                match self {
-                    $( ArmControllerConfig::$variant(g) => Box::new(<$ctrl>::new(g.clone())), )*
-                }
-            }
+            $($entries)*
         }
     };
 }

@@ -8,112 +8,27 @@
 //! and snapshot/restore ([`Controller::save_state`], [`Controller::restore_state`]); no
 //! update allocates.
 
+#[macro_use]
+mod config_enum;
 pub mod arm;
 
 pub use arm::ArmControllerConfig;
 pub use uamkit_control::catalogue::MAX_GAIN_TEXT;
 pub use uamkit_control::*;
 
+/// [`config_enum!`] for the flight registry.
 macro_rules! controller_config {
-    ($(
-        $(#[doc = $doc:literal])*
-        $variant:ident {
-            name: $name:literal,
-            code: $code:literal,
-            label: $label:literal,
-            gains: $gains:path,
-            controller: $ctrl:path $(,)?
-        },
-    )*) => {
-        /// A controller and its gains, as data (TOML `[controller] type = "..."`).
-        #[derive(Debug, Clone, PartialEq)]
-        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-        #[cfg_attr(feature = "serde", serde(tag = "type"))]
-        pub enum ControllerConfig {
-            $(
-                $(#[doc = $doc])*
-                #[cfg_attr(feature = "serde", serde(rename = $name))]
-                $variant($gains),
-            )*
-        }
-
-        impl ControllerConfig {
-            /// The accepted `type` names (the registry's, [`uamkit_control::registry`]).
-            pub const NAMES: &'static [&'static str] = &[$($name),*];
-
-            /// Default configuration of the controller called `name`.
-            pub fn from_name(name: &str) -> crate::Result<Self> {
-                match name {
-                    $( $name => Ok(ControllerConfig::$variant(<$gains>::default())), )*
-                    _ => Err(crate::Error::Unknown {
-                        kind: "controller".into(),
-                        name: name.into(),
-                        known: Self::NAMES.join(", "),
-                    }),
-                }
+    ($($entries:tt)*) => {
+        config_enum! {
+            /// A controller and its gains, as data (TOML `[controller] type = "..."`).
+            enum ControllerConfig {
+                kind: "controller",
+                builds: Controller,
+                field: uamkit_control::FIELD_PREFIX,
+                part: "controller",
+                build(nominal: &Nominal) => new(*nominal),
             }
-
-            /// The `type` name.
-            pub fn name(&self) -> &'static str {
-                match self {
-                    $( ControllerConfig::$variant(_) => $name, )*
-                }
-            }
-
-            /// The catalogue of the gains of this controller type, in field order.
-            pub fn gains(&self) -> &'static [GainSpec] {
-                match self {
-                    $( ControllerConfig::$variant(_) => <$gains>::GAINS, )*
-                }
-            }
-
-            /// Checks every gain with the catalogue's rules, then the magnitude cap
-            /// ([`MAX_GAIN`]); `field` is the dotted prefix used in error messages (the
-            /// scenario's `controller`).
-            pub fn validate(&self, field: &str) -> crate::Result<()> {
-                crate::checks::note("controller");
-                let r = match self {
-                    $( ControllerConfig::$variant(g) => Gains::check(g), )*
-                };
-                r.map_err(|e| from_control(e, field))
-            }
-
-            /// [`ControllerConfig::validate`] in two parts, the rules of every gain then
-            /// the magnitude cap of every gain (a scenario checks the cap after its
-            /// other fields).
-            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
-            pub(crate) fn validate_rules(&self, field: &str) -> crate::Result<()> {
-                crate::checks::note("controller");
-                let r = match self {
-                    $( ControllerConfig::$variant(g) => Gains::validate(g), )*
-                };
-                r.map_err(|e| from_control(e, field))
-            }
-
-            /// The magnitude cap part of [`ControllerConfig::validate`].
-            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
-            pub(crate) fn check_magnitudes(&self, field: &str) -> crate::Result<()> {
-                let r = match self {
-                    $( ControllerConfig::$variant(g) => Gains::check_magnitudes(g), )*
-                };
-                r.map_err(|e| from_control(e, field))
-            }
-
-            /// Builds the controller for the given nominal model (validates first).
-            pub fn build(&self, nominal: &Nominal) -> crate::Result<Box<dyn Controller>> {
-                self.validate(uamkit_control::FIELD_PREFIX)?;
-                Ok(self.build_validated(nominal))
-            }
-
-            /// [`ControllerConfig::build`] of gains already validated (a run validates
-            /// its scenario once).
-            #[cfg_attr(not(feature = "scenario"), allow(dead_code))]
-            pub(crate) fn build_validated(&self, nominal: &Nominal) -> Box<dyn Controller> {
-                match self {
-                    $( ControllerConfig::$variant(g) => Box::new(<$ctrl>::new(g.clone(), *nominal)), )*
-                }
-            }
+            $($entries)*
         }
     };
 }
