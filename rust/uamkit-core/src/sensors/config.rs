@@ -12,108 +12,114 @@ use super::spec::{
 use crate::clock::schedule::ratio;
 use crate::{Error, Result};
 
-/// Overrides of an inertial sensor's profile values (absent = the profile's).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct InertialConfig {
-    /// White-noise density σ: rad/s/√Hz (gyro), m/s²/√Hz (accelerometer); >= 0.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub noise_density: Option<f64>,
-    /// Bias random-walk density σ_b: rad/s/√s (gyro), m/s²/√s (accelerometer); >= 0.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub bias_walk: Option<f64>,
-    /// Initial bias b₀ (B): rad/s (gyro), m/s² (accelerometer).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub bias0: Option<[f64; 3]>,
-    /// Quantisation step (units of the sensor); 0 = none.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub quantization: Option<f64>,
-    /// Saturation limit per axis (units of the sensor); 0 = none.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub saturation: Option<f64>,
-    /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub latency: Option<f64>,
-    /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub jitter: Option<u32>,
+/// Declares the overrides struct `$name` of the resolved parameters `$spec` (one rule for
+/// every sensor's table): each field an `Option` of the spec's field of the same name
+/// (absent = the profile's value, left out of a written scenario), and `$name::over`.
+macro_rules! overrides {
+    (
+        $(#[doc = $doc:literal])*
+        pub struct $name:ident over $spec:ident {
+            $(
+                $(#[doc = $field_doc:literal])*
+                $field:ident: $ty:ty,
+            )*
+        }
+    ) => {
+        $(#[doc = $doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        #[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+        #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+        pub struct $name {
+            $(
+                $(#[doc = $field_doc])*
+                #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+                pub $field: Option<$ty>,
+            )*
+        }
+
+        impl $name {
+            /// The profile's values `p` with the fields given here in their place.
+            fn over(&self, p: &$spec) -> $spec {
+                $spec {
+                    $( $field: self.$field.unwrap_or(p.$field), )*
+                }
+            }
+        }
+    };
 }
 
-/// Overrides of the position/velocity source's profile values.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct PositionConfig {
-    /// Sample rate, Hz (its period a multiple of `rates.inner_dt`); 0 = every inner step.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub rate: Option<f64>,
-    /// Position noise σ_p per axis, m (W).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub sigma_position: Option<f64>,
-    /// Velocity noise σ_v per axis, m/s (W).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub sigma_velocity: Option<f64>,
-    /// Probability that a sample is lost (the last one is held), in [0, 1).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub dropout: Option<f64>,
-    /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub latency: Option<f64>,
-    /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub jitter: Option<u32>,
+overrides! {
+    /// Overrides of an inertial sensor's profile values (absent = the profile's).
+    pub struct InertialConfig over InertialSpec {
+        /// White-noise density σ: rad/s/√Hz (gyro), m/s²/√Hz (accelerometer); >= 0.
+        noise_density: f64,
+        /// Bias random-walk density σ_b: rad/s/√s (gyro), m/s²/√s (accelerometer); >= 0.
+        bias_walk: f64,
+        /// Initial bias b₀ (B): rad/s (gyro), m/s² (accelerometer).
+        bias0: [f64; 3],
+        /// Quantisation step (units of the sensor); 0 = none.
+        quantization: f64,
+        /// Saturation limit per axis (units of the sensor); 0 = none.
+        saturation: f64,
+        /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
+        latency: f64,
+        /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
+        jitter: u32,
+    }
 }
 
-/// Overrides of the attitude source's and estimator's profile values.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct AttitudeConfig {
-    /// `"truth+noise"` (the attitude source) or `"estimated"` (Mahony filter).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub mode: Option<AttitudeMode>,
-    /// Rate of the attitude source, Hz (its period a multiple of `rates.inner_dt`);
-    /// 0 = every inner step.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub rate: Option<f64>,
-    /// Attitude-source noise σ_R per axis, rad (B).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub sigma: Option<f64>,
-    /// Mahony proportional gain k_p, 1/s.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub k_p: Option<f64>,
-    /// Mahony integral (gyro-bias) gain k_i, 1/s².
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub k_i: Option<f64>,
-    /// Latency of the attitude source, s: a multiple of `rates.inner_dt` in [0, 1].
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub latency: Option<f64>,
-    /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub jitter: Option<u32>,
+overrides! {
+    /// Overrides of the position/velocity source's profile values.
+    pub struct PositionConfig over PositionSpec {
+        /// Sample rate, Hz (its period a multiple of `rates.inner_dt`); 0 = every inner step.
+        rate: f64,
+        /// Position noise σ_p per axis, m (W).
+        sigma_position: f64,
+        /// Velocity noise σ_v per axis, m/s (W).
+        sigma_velocity: f64,
+        /// Probability that a sample is lost (the last one is held), in [0, 1).
+        dropout: f64,
+        /// Latency, s: a multiple of `rates.inner_dt` in [0, 1].
+        latency: f64,
+        /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
+        jitter: u32,
+    }
 }
 
-/// Overrides of the joint encoders' profile values (SPEC §11; used with a
-/// torque-actuated arm).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
-pub struct EncoderConfig {
-    /// Quantisation step, rad, in [0, 1]; 0 = none (default 2π/4096, ideal profile 0).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub quantization: Option<f64>,
-    /// Latency, s: a multiple of `rates.inner_dt` in [0, 1] (default 0.001, ideal 0).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub latency: Option<f64>,
-    /// Cut-off of the servo's dirty derivative giving `θ̇_m`, Hz, up to the inner
-    /// Nyquist rate; 0 = the true rate (default 100, ideal 0).
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub rate_cutoff: Option<f64>,
+overrides! {
+    /// Overrides of the attitude source's and estimator's profile values.
+    pub struct AttitudeConfig over AttitudeSpec {
+        /// `"truth+noise"` (the attitude source) or `"estimated"` (Mahony filter).
+        mode: AttitudeMode,
+        /// Rate of the attitude source, Hz (its period a multiple of `rates.inner_dt`);
+        /// 0 = every inner step.
+        rate: f64,
+        /// Attitude-source noise σ_R per axis, rad (B).
+        sigma: f64,
+        /// Mahony proportional gain k_p, 1/s.
+        k_p: f64,
+        /// Mahony integral (gyro-bias) gain k_i, 1/s².
+        k_i: f64,
+        /// Latency of the attitude source, s: a multiple of `rates.inner_dt` in [0, 1].
+        latency: f64,
+        /// Jitter: extra latency, uniform in 0..=jitter inner steps (never reordering).
+        jitter: u32,
+    }
+}
+
+overrides! {
+    /// Overrides of the joint encoders' profile values (SPEC §11; used with a
+    /// torque-actuated arm).
+    pub struct EncoderConfig over EncoderSpec {
+        /// Quantisation step, rad, in [0, 1]; 0 = none (default 2π/4096, ideal profile 0).
+        quantization: f64,
+        /// Latency, s: a multiple of `rates.inner_dt` in [0, 1] (default 0.001, ideal 0).
+        latency: f64,
+        /// Cut-off of the servo's dirty derivative giving `θ̇_m`, Hz, up to the inner
+        /// Nyquist rate; 0 = the true rate (default 100, ideal 0).
+        rate_cutoff: f64,
+    }
 }
 
 impl EncoderConfig {
@@ -150,55 +156,17 @@ pub struct SensorsConfig {
     pub encoders: EncoderConfig,
 }
 
-fn pick<T: Copy>(o: Option<T>, d: T) -> T {
-    o.unwrap_or(d)
-}
-
-impl InertialConfig {
-    fn over(&self, p: &InertialSpec) -> InertialSpec {
-        InertialSpec {
-            noise_density: pick(self.noise_density, p.noise_density),
-            bias_walk: pick(self.bias_walk, p.bias_walk),
-            bias0: pick(self.bias0, p.bias0),
-            quantization: pick(self.quantization, p.quantization),
-            saturation: pick(self.saturation, p.saturation),
-            latency: pick(self.latency, p.latency),
-            jitter: pick(self.jitter, p.jitter),
-        }
-    }
-}
-
 impl SensorsConfig {
     /// The profile's values with the given fields in their place (not validated).
     pub fn resolve(&self) -> SensorSpec {
         let p = self.profile.spec();
-        let (po, ao) = (&self.position, &self.attitude);
         SensorSpec {
             seed: self.seed,
             gyro: self.gyro.over(&p.gyro),
             accel: self.accel.over(&p.accel),
-            position: PositionSpec {
-                rate: pick(po.rate, p.position.rate),
-                sigma_position: pick(po.sigma_position, p.position.sigma_position),
-                sigma_velocity: pick(po.sigma_velocity, p.position.sigma_velocity),
-                dropout: pick(po.dropout, p.position.dropout),
-                latency: pick(po.latency, p.position.latency),
-                jitter: pick(po.jitter, p.position.jitter),
-            },
-            attitude: AttitudeSpec {
-                mode: pick(ao.mode, p.attitude.mode),
-                rate: pick(ao.rate, p.attitude.rate),
-                sigma: pick(ao.sigma, p.attitude.sigma),
-                k_p: pick(ao.k_p, p.attitude.k_p),
-                k_i: pick(ao.k_i, p.attitude.k_i),
-                latency: pick(ao.latency, p.attitude.latency),
-                jitter: pick(ao.jitter, p.attitude.jitter),
-            },
-            encoders: EncoderSpec {
-                quantization: pick(self.encoders.quantization, p.encoders.quantization),
-                latency: pick(self.encoders.latency, p.encoders.latency),
-                rate_cutoff: pick(self.encoders.rate_cutoff, p.encoders.rate_cutoff),
-            },
+            position: self.position.over(&p.position),
+            attitude: self.attitude.over(&p.attitude),
+            encoders: self.encoders.over(&p.encoders),
         }
     }
 
@@ -288,6 +256,13 @@ fn check_jitter(field: &str, j: u32) -> Result<()> {
     }
 }
 
+/// The timing of a stream `field`: its latency (s, see [`latency_steps`]) and jitter
+/// (inner steps, at most [`MAX_JITTER`]).
+fn check_timing(field: &str, latency: f64, jitter: u32, h: f64) -> Result<()> {
+    latency_steps(&format!("{field}.latency"), latency, h)?;
+    check_jitter(&format!("{field}.jitter"), jitter)
+}
+
 impl InertialSpec {
     fn validate(&self, field: &str, h: f64, unit: &str, max: f64) -> Result<()> {
         in_range(
@@ -324,8 +299,7 @@ impl InertialSpec {
                 format!("0 (none) or a finite limit > 0 {unit}"),
             ));
         }
-        latency_steps(&format!("{field}.latency"), self.latency, h)?;
-        check_jitter(&format!("{field}.jitter"), self.jitter)
+        check_timing(field, self.latency, self.jitter, h)
     }
 }
 
@@ -354,16 +328,14 @@ impl SensorSpec {
                 "a probability in [0, 1)",
             ));
         }
-        latency_steps(&format!("{f}.latency"), p.latency, h)?;
-        check_jitter(&format!("{f}.jitter"), p.jitter)?;
+        check_timing(&f, p.latency, p.jitter, h)?;
         let a = &self.attitude;
         let f = format!("{field}.attitude");
         period_steps(&format!("{f}.rate"), a.rate, h)?;
         in_range(&format!("{f}.sigma"), a.sigma, 1.0, "rad")?;
         in_range(&format!("{f}.k_p"), a.k_p, 1000.0, "1/s")?;
         in_range(&format!("{f}.k_i"), a.k_i, 1000.0, "1/s²")?;
-        latency_steps(&format!("{f}.latency"), a.latency, h)?;
-        check_jitter(&format!("{f}.jitter"), a.jitter)?;
+        check_timing(&f, a.latency, a.jitter, h)?;
         self.encoders.validate(&format!("{field}.encoders"), h)
     }
 }
