@@ -63,28 +63,29 @@ pub fn from_control(e: uamkit_control::Error, field: &str) -> crate::Error {
             index,
             value,
             expected,
-        } => {
-            let path = match index {
-                Some(i) => format!("{field}.{name}[{i}]"),
-                None => format!("{field}.{name}"),
-            };
-            crate::Error::invalid(path, value, expected)
-        }
+        } => crate::Error::invalid(gain_path(field, name, index), value, expected),
         uamkit_control::Error::GainTooLarge {
             field: name,
             index,
             value,
-        } => {
-            let path = match index {
-                Some(i) => format!("{field}.{name}[{i}]"),
-                None => format!("{field}.{name}"),
-            };
-            crate::Error::invalid(path, format!("{value:e}"), MAX_GAIN_TEXT)
-        }
+        } => crate::Error::invalid(
+            gain_path(field, name, index),
+            format!("{value:e}"),
+            MAX_GAIN_TEXT,
+        ),
         other => crate::Error::Controller {
             t: f64::NAN,
             message: other.to_string(),
         },
+    }
+}
+
+/// The dotted path of a gain in error messages: `field.name`, `field.name[i]` for the
+/// entry `i` of a vector gain.
+fn gain_path(field: &str, name: &str, index: Option<u8>) -> String {
+    match index {
+        Some(i) => format!("{field}.{name}[{i}]"),
+        None => format!("{field}.{name}"),
     }
 }
 
