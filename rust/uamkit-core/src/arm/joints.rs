@@ -3,6 +3,7 @@
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
+use crate::trajectory::spline::solve_tridiagonal;
 use crate::trajectory::{check_count, check_finite, check_knots, Piecewise};
 use crate::{Error, Result};
 
@@ -197,8 +198,8 @@ pub(crate) fn rest_to_rest_cubic(t: &[f64], values: &[f64], dim: usize) -> Piece
     let (mut cp, mut dp) = (vec![0.0; n], vec![0.0; n]);
     for c in 0..dim {
         let d = |i: usize| (values[(i + 1) * dim + c] - values[i * dim + c]) / h[i];
-        // Forward sweep over the unknowns M_1 … M_{n-2} (cp, dp indexed by knot).
-        for i in 1..n - 1 {
+        // The unknowns M_1 … M_{n-2} (a[(n-1)·dim + c] = M_{n-1} = 0 stays zero).
+        let row = |i: usize| {
             let first = i == 1;
             let last = i == n - 2;
             let lower = if first { 0.0 } else { h[i - 1] };
@@ -207,14 +208,9 @@ pub(crate) fn rest_to_rest_cubic(t: &[f64], values: &[f64], dim: usize) -> Piece
             let upper = if last { 0.0 } else { h[i] };
             let rhs = 6.0
                 * (if last { 2.0 } else { 1.0 } * d(i) - if first { 2.0 } else { 1.0 } * d(i - 1));
-            let denom = diag - lower * cp[i - 1];
-            cp[i] = upper / denom;
-            dp[i] = (rhs - lower * dp[i - 1]) / denom;
-        }
-        // Back substitution (a[(n-1)·dim + c] = M_{n-1} = 0 stays zero).
-        for i in (1..n - 1).rev() {
-            a[i * dim + c] = dp[i] - cp[i] * a[(i + 1) * dim + c];
-        }
+            (lower, diag, upper, rhs)
+        };
+        solve_tridiagonal(row, &mut a, dim, c, &mut cp, &mut dp);
         // Rates at the interior knots, from the segment to their right.
         for i in 1..n - 1 {
             let (mi, hi) = (a[i * dim + c], h[i]);

@@ -88,6 +88,34 @@ pub fn quintic_coefficients(
     ]
 }
 
+/// Solves by the Thomas algorithm the tridiagonal system of the knot values `x_1 …
+/// x_{n-2}` of channel `c` (`x[i * dim + c]`, `n` = `cp.len()` knots; `x_0 = x_{n-1} = 0`
+/// as `x` holds them) whose row `i` is `row(i) = (lower, diag, upper, rhs)`:
+/// `lower x_{i-1} + diag x_i + upper x_{i+1} = rhs`. The system must be strictly
+/// diagonally dominant (no pivoting); `cp` and `dp` are scratch of length `n`, their
+/// entry 0 zero.
+pub(crate) fn solve_tridiagonal(
+    row: impl Fn(usize) -> (f64, f64, f64, f64),
+    x: &mut [f64],
+    dim: usize,
+    c: usize,
+    cp: &mut [f64],
+    dp: &mut [f64],
+) {
+    let n = cp.len();
+    // Forward sweep over the unknowns x_1 … x_{n-2} (cp, dp indexed by knot).
+    for i in 1..n - 1 {
+        let (lower, diag, upper, rhs) = row(i);
+        let denom = diag - lower * cp[i - 1];
+        cp[i] = upper / denom;
+        dp[i] = (rhs - lower * dp[i - 1]) / denom;
+    }
+    // Back substitution (x_{n-1} stays as it is).
+    for i in (1..n - 1).rev() {
+        x[i * dim + c] = dp[i] - cp[i] * x[(i + 1) * dim + c];
+    }
+}
+
 impl Piecewise {
     fn assert_shape(knots: &[f64], values: &[f64], dim: usize) {
         assert!(dim >= 1, "at least one channel");
@@ -116,16 +144,11 @@ impl Piecewise {
         let mut dp = vec![0.0; n];
         for c in 0..dim {
             let y = |i: usize| values[i * dim + c];
-            for i in 1..n - 1 {
+            let row = |i: usize| {
                 let rhs = 6.0 * ((y(i + 1) - y(i)) / h[i] - (y(i) - y(i - 1)) / h[i - 1]);
-                let (a, b, cc) = (h[i - 1], 2.0 * (h[i - 1] + h[i]), h[i]);
-                let denom = b - a * cp[i - 1];
-                cp[i] = cc / denom;
-                dp[i] = (rhs - a * dp[i - 1]) / denom;
-            }
-            for i in (1..n - 1).rev() {
-                m[i * dim + c] = dp[i] - cp[i] * m[(i + 1) * dim + c];
-            }
+                (h[i - 1], 2.0 * (h[i - 1] + h[i]), h[i], rhs)
+            };
+            solve_tridiagonal(row, &mut m, dim, c, &mut cp, &mut dp);
         }
         for i in 0..n - 1 {
             for c in 0..dim {
