@@ -48,6 +48,25 @@ impl Default for JointDrive {
     }
 }
 
+/// Each `(name, value, unit)` of joint `j` finite and `>= 0`, else the error naming
+/// `{field}.{name}[{j}]`.
+fn check_non_negative<const N: usize>(
+    field: &str,
+    j: usize,
+    values: [(&str, f64, &str); N],
+) -> Result<()> {
+    for (name, v, unit) in values {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::invalid(
+                format!("{field}.{name}[{j}]"),
+                v,
+                format!("a finite number >= 0 {unit}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl JointDrive {
     /// Applied drive torque for the command `command` (N·m): `clamp(command, ±τ_max)`.
     #[inline]
@@ -110,19 +129,15 @@ impl JointDrive {
                 "a torque > 0 N·m (inf for no limit)",
             ));
         }
-        for (name, v, unit) in [
-            ("armature", self.armature, "kg·m²"),
-            ("viscous", self.viscous, "N·m·s/rad"),
-            ("coulomb", self.coulomb, "N·m"),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    format!("{field}.{name}[{j}]"),
-                    v,
-                    format!("a finite number >= 0 {unit}"),
-                ));
-            }
-        }
+        check_non_negative(
+            field,
+            j,
+            [
+                ("armature", self.armature, "kg·m²"),
+                ("viscous", self.viscous, "N·m·s/rad"),
+                ("coulomb", self.coulomb, "N·m"),
+            ],
+        )?;
         if let Some(l) = &self.limits {
             if !(l.lower.is_finite() && l.upper.is_finite() && l.lower < l.upper) {
                 return Err(Error::invalid(
@@ -131,18 +146,14 @@ impl JointDrive {
                     "finite [lower, upper] with lower < upper, rad",
                 ));
             }
-            for (name, v, unit) in [
-                ("limit_stiffness", l.stiffness, "N·m/rad"),
-                ("limit_damping", l.damping, "N·m·s/rad"),
-            ] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(Error::invalid(
-                        format!("{field}.{name}[{j}]"),
-                        v,
-                        format!("a finite number >= 0 {unit}"),
-                    ));
-                }
-            }
+            check_non_negative(
+                field,
+                j,
+                [
+                    ("limit_stiffness", l.stiffness, "N·m/rad"),
+                    ("limit_damping", l.damping, "N·m·s/rad"),
+                ],
+            )?;
         }
         Ok(())
     }

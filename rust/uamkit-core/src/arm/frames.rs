@@ -52,14 +52,7 @@ impl ArmFrames {
         ArmFrames {
             frames: 0,
             joints: 0,
-            kin: ArmKinematics {
-                frames: 0,
-                origins: [Vec3::zeros(); MAX_FRAMES],
-                masses: 0,
-                rho: [Vec3::zeros(); MAX_MASSES],
-                rho_dot: [Vec3::zeros(); MAX_MASSES],
-                rho_ddot: [Vec3::zeros(); MAX_MASSES],
-            },
+            kin: ArmKinematics::zeroed(),
             rot: [Mat3::zeros(); MAX_FRAMES],
             omega: [Vec3::zeros(); MAX_FRAMES],
             omega_dot: [Vec3::zeros(); MAX_FRAMES],

@@ -241,6 +241,22 @@ pub struct ArmKinematics {
     pub rho_ddot: [Vec3; MAX_MASSES],
 }
 
+impl ArmKinematics {
+    /// No frame and no mass, every vector zero (a buffer for
+    /// [`ArmModel::kinematics_into`]).
+    #[inline]
+    pub fn zeroed() -> Self {
+        ArmKinematics {
+            frames: 0,
+            origins: [Vec3::zeros(); MAX_FRAMES],
+            masses: 0,
+            rho: [Vec3::zeros(); MAX_MASSES],
+            rho_dot: [Vec3::zeros(); MAX_MASSES],
+            rho_ddot: [Vec3::zeros(); MAX_MASSES],
+        }
+    }
+}
+
 /// Per-row constants of the recursion.
 #[derive(Debug, Clone, Copy)]
 struct RowConst {
@@ -327,14 +343,7 @@ impl ArmModel {
 
     /// Kinematics for a given joint state (forward recursion, SPEC §2).
     pub fn kinematics_at(&self, js: &JointState) -> ArmKinematics {
-        let mut k = ArmKinematics {
-            frames: 0,
-            origins: [Vec3::zeros(); MAX_FRAMES],
-            masses: 0,
-            rho: [Vec3::zeros(); MAX_MASSES],
-            rho_dot: [Vec3::zeros(); MAX_MASSES],
-            rho_ddot: [Vec3::zeros(); MAX_MASSES],
-        };
+        let mut k = ArmKinematics::zeroed();
         self.kinematics_into(js, &mut k);
         k
     }
