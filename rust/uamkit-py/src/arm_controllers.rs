@@ -27,6 +27,7 @@ use uamkit_core::uamkit_control::arm::{
 };
 use uamkit_core::uamkit_control::{Error, Result};
 
+use crate::controllers::call_reset;
 use crate::convert::floats;
 use crate::errors::controller_error;
 use crate::interrupt::Signals;
@@ -148,14 +149,7 @@ impl PyArmController {
 
 impl ArmController for PyArmController {
     fn reset(&mut self) {
-        let r = Python::attach(|py| -> PyResult<()> {
-            let o = self.obj.bind(py);
-            if o.hasattr("reset")? {
-                o.call_method0("reset")?;
-            }
-            Ok(())
-        });
-        if let Err(e) = r {
+        if let Err(e) = call_reset(&self.obj) {
             self.fail(e);
         }
     }

@@ -159,6 +159,17 @@ pub(crate) fn native_failure(e: uamkit_core::control::Error, t: f64) -> PyErr {
     })
 }
 
+/// Calls `obj.reset()` if the Python controller (flight or arm) has that optional method.
+pub(crate) fn call_reset(obj: &Py<PyAny>) -> PyResult<()> {
+    Python::attach(|py| {
+        let o = obj.bind(py);
+        if o.hasattr("reset")? {
+            o.call_method0("reset")?;
+        }
+        Ok(())
+    })
+}
+
 pub(crate) fn measured_args<'py>(py: Python<'py>, m: &Measured) -> Bound<'py, PyArray1<f64>> {
     let s = State {
         x: m.x,
@@ -175,14 +186,7 @@ impl Controller for PyController {
     }
 
     fn reset(&mut self) {
-        let r = Python::attach(|py| -> PyResult<()> {
-            let o = self.obj.bind(py);
-            if o.hasattr("reset")? {
-                o.call_method0("reset")?;
-            }
-            Ok(())
-        });
-        if let Err(e) = r {
+        if let Err(e) = call_reset(&self.obj) {
             self.error = Some(e);
         }
     }
