@@ -25,20 +25,15 @@ import hashlib
 import json
 import math
 import os
-import sys
 import unicodedata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
 import uamkit
 from uamkit import _core, limits
+from uamkit._toml import tomllib
 from uamkit.runs.metrics import known_metrics
 from uamkit.runs.sampling import Distribution
 from uamkit.study.ranking import WHY, default_primary, own_reference

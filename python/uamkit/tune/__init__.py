@@ -42,15 +42,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
 from tqdm import tqdm
 
 import uamkit
 from uamkit import limits
+from uamkit._toml import tomllib
 from uamkit.output import writer_lock
 from uamkit.runs.backends import backend_problem, dask_client
 from uamkit.runs.overrides import ARM_GAIN_PREFIX, gain_key

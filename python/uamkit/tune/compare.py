@@ -35,20 +35,15 @@ import json
 import math
 import os
 import shlex
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
 import numpy as np
 
 from uamkit import limits
+from uamkit._toml import tomllib
 from uamkit.output import (
     MANIFEST,
     OutputFolderError,
