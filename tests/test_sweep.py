@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 
 import uamkit
+from uamkit import progress
 from uamkit import sweep as sw
 from uamkit.cli import main
 from uamkit.runs.metrics import SCALAR_METRICS, VECTOR_METRICS, all_columns
@@ -385,10 +387,18 @@ class Bar:
 
 def test_the_progress_bar_counts_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     Bar.made, Bar.updates = [], []
-    monkeypatch.setattr(sw, "tqdm", Bar)
+    monkeypatch.setattr(progress, "tqdm", Bar)
     sw.sweep("hover", {"payload.mass": (0.0, 0.2)}, samples=6, workers=1, duration=0.2)
     assert Bar.made == [
-        {"total": 6, "desc": "sweep", "unit": "run", "disable": True, "leave": False}
+        {
+            "total": 6,
+            "initial": 0,
+            "desc": "sweep",
+            "unit": "run",
+            "file": sys.stderr,
+            "disable": True,
+            "leave": False,
+        }
     ]
     assert Bar.updates == [4, 2]  # chunks of 4 runs per worker
     sw.sweep("hover", {"payload.mass": (0.0, 0.2)}, samples=1, duration=0.2, progress=True)

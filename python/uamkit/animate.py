@@ -43,7 +43,6 @@ import io
 import json
 import math
 import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,7 +53,6 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
-from tqdm import tqdm
 
 import uamkit
 from uamkit import limits, style
@@ -68,6 +66,7 @@ from uamkit.geometry import (
 )
 from uamkit.output import atomic_path
 from uamkit.plots import controller_label, quat_to_rot
+from uamkit.progress import progress_bar
 from uamkit.result import is_per_joint
 
 if TYPE_CHECKING:
@@ -856,14 +855,7 @@ def render(
         sink: _GifSink | _Mp4Sink = (
             _GifSink(tmp, opts.fps) if ext == ".gif" else _Mp4Sink(tmp, opts.fps, opts.size)
         )
-        with tqdm(
-            total=len(anim),
-            desc=f"render {path.name}",
-            unit="frame",
-            file=sys.stderr,
-            disable=not progress,
-            leave=False,
-        ) as bar:
+        with progress_bar(len(anim), f"render {path.name}", "frame", progress) as bar:
             try:
                 for i in range(len(anim)):
                     sink.add(anim.frame_rgb(i))

@@ -14,18 +14,17 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-from tqdm import tqdm
 
 import uamkit
 from uamkit import claims, plots
 from uamkit.output import staged_folder, write_atomic
+from uamkit.progress import progress_bar
 from uamkit.runs.overrides import with_overrides
 
 __all__ = [
@@ -963,13 +962,7 @@ def _reproduce_into(out: Path, progress: bool, workers: int | None) -> None:
     )
     n_runs += len(SENSING) * len(CONTROLLERS)
     n_runs += len(ARM_CASES) * len(ARMS) * len(CONTROLLERS)
-    with tqdm(
-        total=n_runs + len(FIGURES) + 5,
-        desc="reproduce",
-        unit="step",
-        file=sys.stderr,
-        disable=not progress,
-    ) as bar:
+    with progress_bar(n_runs + len(FIGURES) + 5, "reproduce", "step", progress, leave=True) as bar:
         bar.set_postfix_str("simulating")
         results = run_experiments(workers=workers, tick=bar.update)
         bar.set_postfix_str("robustness of the claims")

@@ -37,11 +37,11 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from tqdm import tqdm
 
 import uamkit
 from uamkit import limits
 from uamkit.output import write_atomic
+from uamkit.progress import progress_bar
 from uamkit.runs.batch import chunk_size, summaries
 from uamkit.runs.metrics import SCALAR_METRICS, VECTOR_METRICS, metric_columns
 from uamkit.runs.overrides import sample_items, with_overrides
@@ -245,7 +245,7 @@ def sweep(
                 f"sample {i}: {exc}", field=exc.field, value=exc.value, expected=exc.expected
             ) from exc
         scs.append(sc)
-    with tqdm(total=samples, desc="sweep", unit="run", disable=not progress, leave=False) as bar:
+    with progress_bar(samples, "sweep", "run", progress) as bar:
         rows = summaries(scs, workers, chunk=chunk_size(workers), tick=bar.update)
     # the batch numbers nothing; the error names the sample
     errors = [

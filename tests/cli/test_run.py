@@ -25,6 +25,7 @@ import pytest
 import uamkit
 from tests.cli.helpers import _cli, _copy, _one_error_line, assert_one_line_error, run_cli
 from tests.helpers import _names, run_cli_cli_core
+from uamkit import progress
 from uamkit.cli import run as cli_run
 from uamkit.output import MANIFEST, read_manifest
 
@@ -321,13 +322,14 @@ def test_run_progress_bar_counts_its_stages(
 ) -> None:
     monkeypatch.chdir(tmp_path)
     fake_figures(monkeypatch)
-    monkeypatch.setattr(cli_run, "tqdm", FakeBar)
+    monkeypatch.setattr(progress, "tqdm", FakeBar)
     FakeBar.made = []
     code, _, _ = run_cli_cli_core(capsys, "run", "hover", "--set", "duration=0.1", flag, *extra)
     assert code == 0
     [bar] = FakeBar.made
     assert bar.kwargs == {
         "total": total,
+        "initial": 0,
         "desc": "run hover",
         "unit": "step",
         "file": sys.stderr,

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import uamkit
-from uamkit import study
+from uamkit import progress, study
 from uamkit.output import OutputFolderError, read_manifest
 from uamkit.runs import backends, batch, overrides
 from uamkit.runs.metrics import all_columns, summary_row
@@ -543,7 +543,7 @@ def test_run_progress_bar(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
         def update(self, n: int = 1) -> None:
             updates.append(n)
 
-    monkeypatch.setattr(study, "tqdm", Bar)
+    monkeypatch.setattr(progress, "tqdm", Bar)
     study.run(doc(), tmp_path / "o", progress=True)
     assert made == [
         {

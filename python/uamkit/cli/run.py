@@ -7,12 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
-
-from tqdm import tqdm
 
 import uamkit
 from uamkit.cli.common import (
@@ -33,6 +30,7 @@ from uamkit.cli.scenario_args import (
     scenario_from_args,
 )
 from uamkit.output import staged_folder, write_atomic
+from uamkit.progress import progress_bar
 from uamkit.runs.metrics import METRIC_UNITS
 
 TEXTS = Texts(
@@ -101,13 +99,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = prepare_result_dir(args.out, "run") if args.out is not None else None
     stages = 1 + (3 if out is not None else 0)
     failure: str | None = None
-    with tqdm(
-        total=stages,
-        desc=f"run {scenario.name}",
-        unit="step",
-        file=sys.stderr,
-        disable=not _progress_enabled(args.progress),
-        leave=False,
+    with progress_bar(
+        stages, f"run {scenario.name}", "step", _progress_enabled(args.progress)
     ) as bar:
         if out is None:
             result = _simulate(scenario)

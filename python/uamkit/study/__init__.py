@@ -36,9 +36,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from uamkit import limits
+from uamkit.progress import progress_bar
 from uamkit.runs.backends import BACKENDS, StudyRunError, backend_problem, dask_client
 from uamkit.runs.sampling import draw
 from uamkit.study.execution import (
@@ -175,14 +174,12 @@ def run(
         per_chunk = (threads or 1) if backend == "dask" else workers
         todo = [t for t in chunk_tasks(spec, params, per_chunk) if t.index not in finished]
         counts = {"failed": 0}
-        with tqdm(
-            total=folder.manifest["n_chunks"],
+        with progress_bar(
+            folder.manifest["n_chunks"],
+            f"campaign {spec.name}",
+            "chunk",
+            progress,
             initial=len(finished),
-            desc=f"campaign {spec.name}",
-            unit="chunk",
-            file=sys.stderr,
-            disable=not progress,
-            leave=False,
         ) as bar:
 
             def done(task: ChunkTask, cols: dict[str, list[Any]]) -> None:

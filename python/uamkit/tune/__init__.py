@@ -42,12 +42,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 import uamkit
 from uamkit import limits
 from uamkit._toml import tomllib
 from uamkit.output import writer_lock
+from uamkit.progress import progress_bar
 from uamkit.runs.backends import backend_problem, dask_client
 from uamkit.runs.overrides import ARM_GAIN_PREFIX, gain_key
 from uamkit.study import Campaign
@@ -291,10 +290,9 @@ def tune(
             ]
 
         before = len(complete_trials(study))
-        with tqdm(
-            total=trials, initial=min(before, trials), desc=f"tune {config['controller']}",
-            unit="trial", file=sys.stderr, disable=not progress, leave=False,
-        ) as bar:  # fmt: skip
+        with progress_bar(
+            trials, f"tune {config['controller']}", "trial", progress, initial=min(before, trials)
+        ) as bar:
 
             def told(batch: int) -> None:  # the batch is in the journal: record it
                 record_finished(folder, len(complete_trials(study)))
