@@ -8,22 +8,17 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-import uamkit
 from uamkit.cli.common import (
     BACKEND_TEXTS,
-    EXIT_FAILURE,
     EXIT_OK,
-    CliError,
     Texts,
     _check_counts,
-    _one_line,
-    _progress_enabled,
     _progress_option,
-    _study_error,
     add_backend_options,
     check_backend_args,
+    execution_kwargs,
+    resumable_errors,
 )
-from uamkit.output import OutputFolderError
 
 TEXTS = Texts(
     help="run a campaign once per sensor configuration and find what drives the chatter",
@@ -58,33 +53,18 @@ def add_parser(ssub: Any) -> None:
 
 
 def _cmd_ablation(args: argparse.Namespace) -> int:
-    from uamkit import study
     from uamkit.study import ablation
 
     check_backend_args(args)
     _check_counts(args, ("samples", "workers"))
-    try:
+    with resumable_errors("the ablation", "chunks", args.out, name_file=False):
         result = ablation.run_ablation(
             args.campaign,
             args.out,
             samples=args.samples,
             resume=args.resume,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            workers=args.workers,
-            timeout=args.connect_timeout,
-            progress=_progress_enabled(args.progress),
+            **execution_kwargs(args),
         )
-    except (study.CampaignError, study.StudyRunError, OutputFolderError) as exc:
-        raise _study_error(exc) from exc
-    except uamkit.ScenarioError as exc:
-        raise CliError(_one_line(exc)) from exc
-    except OSError as exc:  # a full disk: every finished chunk is kept
-        raise CliError(
-            f"writing the ablation failed: {exc.strerror or _one_line(exc)}; the finished "
-            f"chunks are kept in '{args.out}' (continue with --resume)",
-            EXIT_FAILURE,
-        ) from exc
     d = result.doc["drivers"]
     print(
         f"ablation {args.campaign}: {len(result.doc['table'])} configurations, "

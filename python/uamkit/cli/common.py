@@ -256,6 +256,51 @@ def check_backend_args(args: argparse.Namespace) -> None:
         raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
 
 
+def execution_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """The options of :func:`add_backend_options` and ``--progress`` as the keyword
+    arguments of the campaign runners (``backend``, ``scheduler``, ``workers``,
+    ``timeout``, ``progress``)."""
+    return {
+        "backend": args.backend,
+        "scheduler": args.scheduler,
+        "workers": args.workers,
+        "timeout": args.connect_timeout,
+        "progress": _progress_enabled(args.progress),
+    }
+
+
+@contextlib.contextmanager
+def resumable_errors(
+    what: str,
+    kept: str,
+    out: str | Path,
+    bad_input: tuple[type[Exception], ...] = (),
+    *,
+    name_file: bool = True,
+) -> Iterator[None]:
+    """The errors of a command that runs into a resumable folder ``out`` (``study
+    compare-tuned``, ``study ablation``) as CLI errors: a campaign or output-folder
+    error as :func:`_study_error` says, a scenario error or one of ``bad_input`` one
+    line (exit 2), and a failed write (``writing WHAT ['FILE'] failed: REASON; the
+    finished KEPT are kept in 'OUT' (continue with --resume)``) exit 1."""
+    from uamkit.study import CampaignError, StudyRunError
+
+    one_line: tuple[type[Exception], ...] = (*bad_input, uamkit.ScenarioError)
+    try:
+        yield
+    except (CampaignError, StudyRunError, OutputFolderError) as exc:
+        raise _study_error(exc) from exc
+    except one_line as exc:
+        raise CliError(_one_line(exc)) from exc
+    except OSError as exc:  # a full disk: every finished part is kept
+        where = f" '{exc.filename}'" if name_file and exc.filename else ""
+        raise CliError(
+            f"writing {what}{where} failed: {exc.strerror or _one_line(exc)}; the "
+            f"finished {kept} are kept in '{out}' (continue with --resume)",
+            EXIT_FAILURE,
+        ) from exc
+
+
 def _check_scheduler(args: argparse.Namespace) -> None:
     """``--scheduler`` only with ``--backend dask`` (``study run``, ``tune``)."""
     if args.scheduler is not None and args.backend != "dask":

@@ -8,22 +8,18 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-import uamkit
 from uamkit.cli.common import (
     BACKEND_TEXTS,
-    EXIT_FAILURE,
     EXIT_OK,
     CliError,
     Texts,
     _check_counts,
-    _one_line,
-    _progress_enabled,
     _progress_option,
-    _study_error,
     add_backend_options,
     check_backend_args,
+    execution_kwargs,
+    resumable_errors,
 )
-from uamkit.output import OutputFolderError
 
 TEXTS = Texts(
     help="tune every controller with the same budget, then compare them on the campaign",
@@ -70,7 +66,7 @@ def add_parser(ssub: Any) -> None:
 
 
 def _cmd_compare_tuned(args: argparse.Namespace) -> int:
-    from uamkit import study, tune
+    from uamkit import tune
     from uamkit.tune.compare import compare_tuned
 
     check_backend_args(args)
@@ -79,7 +75,7 @@ def _cmd_compare_tuned(args: argparse.Namespace) -> int:
         raise CliError(f"--campaign-samples must be an integer >= 1, got {args.campaign_samples}")
     if args.seed < 0:
         raise CliError(f"--seed must be an integer >= 0, got {args.seed}")
-    try:
+    with resumable_errors("the comparison", "parts", args.out, (tune.TuneError,)):
         result = compare_tuned(
             args.campaign,
             args.out,
@@ -90,23 +86,8 @@ def _cmd_compare_tuned(args: argparse.Namespace) -> int:
             sampler=args.sampler,
             campaign_samples=args.campaign_samples,
             resume=args.resume,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            workers=args.workers,
-            timeout=args.connect_timeout,
-            progress=_progress_enabled(args.progress),
+            **execution_kwargs(args),
         )
-    except (study.CampaignError, study.StudyRunError, OutputFolderError) as exc:
-        raise _study_error(exc) from exc
-    except (tune.TuneError, uamkit.ScenarioError) as exc:
-        raise CliError(_one_line(exc)) from exc
-    except OSError as exc:  # a full disk: every finished part is kept
-        where = f" '{exc.filename}'" if exc.filename else ""
-        raise CliError(
-            f"writing the comparison{where} failed: {exc.strerror or _one_line(exc)}; the "
-            f"finished parts are kept in '{args.out}' (continue with --resume)",
-            EXIT_FAILURE,
-        ) from exc
     ranking = result.doc["ranking"]
     order = ", ".join(
         f"{r['controller']} {r['mean']:.4g}" if r["mean"] is not None else r["controller"]

@@ -22,11 +22,11 @@ from uamkit.cli.common import (
     CliError,
     Texts,
     _check_counts,
-    _progress_enabled,
     _progress_option,
     _study_error,
     add_backend_options,
     check_backend_args,
+    execution_kwargs,
 )
 from uamkit.output import OutputFolderError
 
@@ -107,15 +107,11 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
         summary = study.run(
             args.campaign,
             args.out,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            workers=args.workers,
             threads=args.threads,
             chunk_size=args.chunk_size,
             samples=args.samples,
             resume=args.resume,
-            timeout=args.connect_timeout,
-            progress=_progress_enabled(args.progress),
+            **execution_kwargs(args),
         )
     except (study.CampaignError, study.StudyRunError, OutputFolderError, OSError) as exc:
         raise _study_error(exc) from exc
