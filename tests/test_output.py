@@ -15,6 +15,7 @@ from uamkit.output import (
     MANIFEST,
     OutputFolderError,
     atomic_path,
+    open_resumable,
     read_manifest,
     staged_folder,
     write_atomic,
@@ -370,3 +371,30 @@ def test_a_lock_held_by_another_process(tmp_path: Path) -> None:
     assert child.returncode == 0
     _result(out, "run")  # released when the holder exits
     assert _names(tmp_path) == ["res"]
+
+
+def test_open_resumable_refuses_what_it_cannot_continue(tmp_path: Path) -> None:
+    def ours(name: str) -> bool:
+        return name in (MANIFEST, "report.md")
+
+    out = tmp_path / "abl"
+    assert open_resumable(out, "study-ablation", "an ablation", ours, False) is None
+    out.mkdir()
+    (out / ".hidden").write_text("", encoding="utf-8")  # hidden names are not looked at
+    assert open_resumable(out, "study-ablation", "an ablation", ours, False) is None
+    doc = {"uamkit_manifest": 1, "kind": "study-ablation", "status": "incomplete"}
+    (out / MANIFEST).write_text(json.dumps(doc), encoding="utf-8")
+    with pytest.raises(OutputFolderError) as e:
+        open_resumable(out, "study-ablation", "an ablation", ours, False)
+    assert str(e.value) == (
+        f"output folder '{out}' holds an ablation (incomplete); pass --resume to continue "
+        "it, or choose a new folder"
+    )
+    assert open_resumable(out, "study-ablation", "an ablation", ours, True) == doc
+    (out / "notes.txt").write_text("", encoding="utf-8")
+    with pytest.raises(OutputFolderError, match=r"did not write \(notes.txt\)"):
+        open_resumable(out, "study-ablation", "an ablation", ours, True)
+    with pytest.raises(OutputFolderError, match="study-ablation"):
+        open_resumable(out, "compare-tuned", "a comparison", ours, True)
+    with pytest.raises(OutputFolderError, match="exists and is not a folder"):
+        open_resumable(out / "notes.txt", "study-ablation", "an ablation", ours, True)

@@ -56,7 +56,7 @@ import json
 import os
 import secrets
 import shutil
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +70,7 @@ __all__ = [
     "check_kind",
     "check_replaceable",
     "folder_kind",
+    "open_resumable",
     "read_manifest",
     "remove_stale_parts",
     "staged_folder",
@@ -350,6 +351,41 @@ def check_replaceable(final: str | os.PathLike[str], kind: str) -> Path:
     if foreign:
         raise _foreign(out, foreign, str(out))
     return out
+
+
+def open_resumable(
+    out: Path, kind: str, what: str, ours: Callable[[str], bool], resume: bool
+) -> dict[str, Any] | None:
+    """The manifest stored in ``out``, a resumable folder of ``kind`` (a sensor
+    ablation, a fair comparison), or ``None`` when ``out`` is absent or empty (nothing is
+    created). Refuses (:class:`OutputFolderError`) a file, a folder of another kind, one
+    holding files uamkit did not write (the visible names for which ``ours`` is false)
+    and, without ``resume``, a folder that holds ``what`` (``"a comparison"``, named
+    with its status). The caller checks that the stored configuration is its own."""
+    if out.exists() and not out.is_dir():
+        raise OutputFolderError(f"output folder '{out}' exists and is not a folder", path=str(out))
+    names = (
+        sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    )
+    if not names:
+        return None
+    if folder_kind(out) != kind:
+        check_kind(out, kind)  # another kind: names both; no kind: names the files
+    foreign = [n for n in names if not ours(n)]
+    if foreign:
+        raise OutputFolderError(
+            f"output folder '{out}' holds files uamkit did not write "
+            f"({', '.join(foreign[:5])}); choose a new or empty folder, or remove them",
+            path=str(out),
+        )
+    doc = read_manifest(out) or {}
+    if not resume:
+        raise OutputFolderError(
+            f"output folder '{out}' holds {what} ({doc.get('status')}); pass "
+            "--resume to continue it, or choose a new folder",
+            path=str(out),
+        )
+    return doc
 
 
 def _lock_holder(fd: int) -> str:

@@ -40,9 +40,7 @@ from uamkit._toml import tomllib
 from uamkit.output import (
     MANIFEST,
     OutputFolderError,
-    check_kind,
-    folder_kind,
-    read_manifest,
+    open_resumable,
     write_atomic,
     writer_lock,
 )
@@ -146,29 +144,9 @@ def configurations(
 def _open(out: Path, config: Mapping[str, Any], resume: bool) -> dict[str, Any]:
     """The manifest of ``out`` (see the module doc): new for an absent or empty folder,
     the stored one on resume (refused when ``config`` differs)."""
-    if out.exists() and not out.is_dir():
-        raise OutputFolderError(f"output folder '{out}' exists and is not a folder", path=str(out))
-    names = (
-        sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
-    )
-    if names:
-        if folder_kind(out) != KIND:
-            check_kind(out, KIND)
-        ours = {MANIFEST, "report.md", "report.json", *config["configurations"]}
-        foreign = [n for n in names if n not in ours]
-        if foreign:
-            raise OutputFolderError(
-                f"output folder '{out}' holds files uamkit did not write "
-                f"({', '.join(foreign[:5])}); choose a new or empty folder, or remove them",
-                path=str(out),
-            )
-        doc = read_manifest(out) or {}
-        if not resume:
-            raise OutputFolderError(
-                f"output folder '{out}' holds a sensor ablation ({doc.get('status')}); pass "
-                "--resume to continue it, or choose a new folder",
-                path=str(out),
-            )
+    ours = {MANIFEST, "report.md", "report.json", *config["configurations"]}
+    doc = open_resumable(out, KIND, "a sensor ablation", lambda n: n in ours, resume)
+    if doc is not None:
         if doc.get("config") != dict(config):
             raise OutputFolderError(
                 f"cannot resume the ablation in '{out}': it holds another campaign or other "

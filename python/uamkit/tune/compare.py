@@ -47,9 +47,7 @@ from uamkit._toml import tomllib
 from uamkit.output import (
     MANIFEST,
     OutputFolderError,
-    check_kind,
-    folder_kind,
-    read_manifest,
+    open_resumable,
     write_atomic,
     writer_lock,
 )
@@ -150,28 +148,10 @@ def _command(source: Any, config: Mapping[str, Any]) -> str:
 def _open(out: Path, config: Mapping[str, Any], resume: bool) -> dict[str, Any]:
     """The manifest of ``out`` for ``config``: a new one for an absent or empty folder,
     the stored one on resume (refused when ``config`` differs); see the module doc."""
-    if out.exists() and not out.is_dir():
-        raise OutputFolderError(f"output folder '{out}' exists and is not a folder", path=str(out))
-    names = (
-        sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    doc = open_resumable(
+        out, KIND, "a comparison", lambda n: n in _OURS or n.startswith("tune-"), resume
     )
-    if names:
-        if folder_kind(out) != KIND:
-            check_kind(out, KIND)  # another kind: names both; no kind: names the files
-        foreign = [n for n in names if n not in _OURS and not n.startswith("tune-")]
-        if foreign:
-            raise OutputFolderError(
-                f"output folder '{out}' holds files uamkit did not write "
-                f"({', '.join(foreign[:5])}); choose a new or empty folder, or remove them",
-                path=str(out),
-            )
-        doc = read_manifest(out) or {}
-        if not resume:
-            raise OutputFolderError(
-                f"output folder '{out}' holds a comparison ({doc.get('status')}); pass "
-                "--resume to continue it, or choose a new folder",
-                path=str(out),
-            )
+    if doc is not None:
         stored = doc.get("config")
         if not isinstance(stored, dict) or not isinstance(doc.get("tuned"), dict):
             raise OutputFolderError(
