@@ -407,20 +407,23 @@ fn non_finite_dh_and_mount_entries() {
                     )
                 );
             }
-            let mut cfg = arm_with(3);
-            cfg.mount.translation[j] = bad;
-            assert_eq!(
-                message(&cfg),
-                format!(
-                    "invalid value for `arm.mount.translation[{j}]`: {bad} (expected a finite number)"
-                )
-            );
-            let mut cfg = arm_with(3);
-            cfg.mount.rpy[j] = bad;
-            assert_eq!(
-                message(&cfg),
-                format!("invalid value for `arm.mount.rpy[{j}]`: {bad} (expected a finite number)")
-            );
+            for (name, entry) in [
+                (
+                    "translation",
+                    (|c: &mut ArmConfig| &mut c.mount.translation)
+                        as fn(&mut ArmConfig) -> &mut [f64; 3],
+                ),
+                ("rpy", |c| &mut c.mount.rpy),
+            ] {
+                let mut cfg = arm_with(3);
+                entry(&mut cfg)[j] = bad;
+                assert_eq!(
+                    message(&cfg),
+                    format!(
+                        "invalid value for `arm.mount.{name}[{j}]`: {bad} (expected a finite number)"
+                    )
+                );
+            }
         }
     }
     // Large but finite values are accepted.
