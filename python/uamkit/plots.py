@@ -157,6 +157,12 @@ def _finish(
     return fig
 
 
+def _label_panel(ax: Axes, ylabel: str, title: str) -> None:
+    """A time panel's y-axis label and its title, at the left in the panel-title style."""
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, **style.PANEL_TITLE, loc="left")
+
+
 def _overlay(ax: Axes, r: Result, column: str, i: int, colour: str) -> None:
     """The measured stream ``column`` (SPEC §10: what the controller saw) as thin dots."""
     ax.plot(
@@ -193,11 +199,8 @@ def position_figure(
             )
             if measured:
                 _overlay(ax, r, "x_m", i, _colour(r.controller, j))
-        ax.set_ylabel(f"{_POS_AXES[i]} (m)")
-        ax.set_title(
-            f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis",
-            **style.PANEL_TITLE,
-            loc="left",
+        _label_panel(
+            ax, f"{_POS_AXES[i]} (m)", f"({'abc'[i]}) position tracking on the {_POS_AXES[i]} axis"
         )
     return _finish(fig, axes, title or f"Position tracking — {ref.scenario.name}", results)
 
@@ -236,11 +239,8 @@ def attitude_figure(
             )
             if measured:
                 _overlay(ax, r, "euler_m", i, c)
-        ax.set_ylabel(f"{_ATT_AXES[i]} (rad)")
-        ax.set_title(
-            f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}",
-            **style.PANEL_TITLE,
-            loc="left",
+        _label_panel(
+            ax, f"{_ATT_AXES[i]} (rad)", f"({'abc'[i]}) tracking of the angle {_ATT_AXES[i]}"
         )
     return _finish(fig, axes, title or f"Attitude tracking — {results[0].scenario.name}", results)
 
@@ -274,8 +274,7 @@ def joint_torque_figure(
             label="command τ_cmd",
         )
         ax.plot(result.t, result.tau_joint[:, j], color=colour, **style.TRACE, label="applied τ")
-        ax.set_ylabel(f"τ_{j + 1} (N·m)")
-        ax.set_title(f"({'abcdefgh'[j]}) joint {j + 1}", **style.PANEL_TITLE, loc="left")
+        _label_panel(ax, f"τ_{j + 1} (N·m)", f"({'abcdefgh'[j]}) joint {j + 1}")
     name = result.scenario.name
     return _finish(fig, axes, title or f"Joint torques — {name}", [result])
 
@@ -331,12 +330,7 @@ def estimate_figure(
                     label=f"{controller_label(r.controller)}: total compensation f̂_{k} − m Δ̂_{k}",
                 )
             _settling_line(ax, r, c)
-        ax.set_ylabel(f"f_da,{k} (N·m)")
-        ax.set_title(
-            panel_title,
-            **style.PANEL_TITLE,
-            loc="left",
-        )
+        _label_panel(ax, f"f_da,{k} (N·m)", panel_title)
     return _finish(
         fig, axes, title or f"Estimate of f_da,{k} (body frame)", everything, shared_legend=False
     )
