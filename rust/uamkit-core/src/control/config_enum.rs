@@ -9,10 +9,9 @@
 /// parts `validate_rules` and `check_magnitudes`), `build` and `build_validated`.
 ///
 /// The header names the enum with its doc, the `kind` word of an unknown-name error, the
-/// controller trait `build` returns,
-/// the dotted `field` prefix of `build`'s errors, the `part` counted by
-/// `crate::checks::note` (if any) and the parameters of `build` with the arguments they
-/// add to `Controller::new(gains, ...)`; then come the registry's entries.
+/// controller trait `build` returns, the dotted `field` prefix of `build`'s errors, the
+/// `part` counted by `crate::checks::note` (if any) and the parameters of `build` with the
+/// arguments they add to `Controller::new(gains, ...)`; then come the registry's entries.
 macro_rules! config_enum {
     // `Controller::new(gains, args...)` of one entry.
     (@new $ctrl:path, $gains:expr, ($($arg:expr),*)) => {
