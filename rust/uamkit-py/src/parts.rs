@@ -25,120 +25,110 @@ fn failed(slot: &ErrorSlot) -> bool {
     slot.lock().map(|e| e.is_some()).unwrap_or(true)
 }
 
-/// A Python reference callable `f(t) -> RefPoint`.
-pub(crate) struct PyReference {
-    pub(crate) f: Py<PyAny>,
-    pub(crate) error: ErrorSlot,
-    pub(crate) signals: Signals,
+/// A Python callable of the loop (a reference or loads) in a run: its first failure is
+/// kept in `error`, and each call first runs the pending signal handlers.
+pub(crate) struct PyPart {
+    f: Py<PyAny>,
+    error: ErrorSlot,
+    signals: Signals,
 }
 
-impl PyReference {
-    /// `None`: a signal handler raised (kept by [`Signals`]).
-    fn call(&self, t: f64) -> Option<PyResult<RefPoint>> {
-        Python::attach(|py| {
+impl PyPart {
+    /// The callable `f` of a run whose failures go to `error` and whose signal state is
+    /// `signals`.
+    pub(crate) fn new(f: &Bound<'_, PyAny>, error: &ErrorSlot, signals: &Signals) -> Self {
+        PyPart {
+            f: f.clone().unbind(),
+            error: error.clone(),
+            signals: signals.clone(),
+        }
+    }
+
+    /// `eval(py, f)`, or `failure()` when the callable raised (the exception is kept),
+    /// had raised before, or a signal handler raised (kept by [`Signals`]): after a
+    /// failure the callable is not called again.
+    fn value<T>(
+        &self,
+        eval: impl FnOnce(Python<'_>, &Bound<'_, PyAny>) -> PyResult<T>,
+        failure: impl Fn() -> T,
+    ) -> T {
+        if failed(&self.error) {
+            return failure();
+        }
+        let out = Python::attach(|py| {
             if !self.signals.check(py) {
                 return None;
             }
-            Some(self.eval(py, t))
-        })
-    }
-
-    fn eval(&self, py: Python<'_>, t: f64) -> PyResult<RefPoint> {
-        let r = self.f.bind(py).call1((t,))?;
-        match r.cast::<PyRefPoint>() {
-            Ok(p) => Ok(p.get().inner),
-            Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                "reference({t}) must return a uamkit.RefPoint, got {}",
-                r.get_type().name()?
-            ))),
+            Some(eval(py, self.f.bind(py)))
+        });
+        match out {
+            Some(Ok(v)) => v,
+            Some(Err(e)) => {
+                keep(&self.error, e);
+                failure()
+            }
+            None => failure(),
         }
+    }
+}
+
+/// What a Python reference callable `f(t) -> RefPoint` returns.
+fn reference_at(f: &Bound<'_, PyAny>, t: f64) -> PyResult<RefPoint> {
+    let r = f.call1((t,))?;
+    match r.cast::<PyRefPoint>() {
+        Ok(p) => Ok(p.get().inner),
+        Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "reference({t}) must return a uamkit.RefPoint, got {}",
+            r.get_type().name()?
+        ))),
     }
 }
 
 /// The scenario's trajectory or a Python callable.
 pub(crate) enum AnyReference {
     Builtin(Trajectory),
-    Python(PyReference),
+    Python(PyPart),
 }
 
 impl Reference for AnyReference {
     fn at(&mut self, t: f64) -> RefPoint {
         match self {
             AnyReference::Builtin(tr) => tr.eval(t),
-            AnyReference::Python(p) => {
-                if failed(&p.error) {
-                    return RefPoint::fixed(nan3(), f64::NAN);
-                }
-                match p.call(t) {
-                    Some(Ok(r)) => r,
-                    Some(Err(e)) => {
-                        keep(&p.error, e);
-                        RefPoint::fixed(nan3(), f64::NAN)
-                    }
-                    None => RefPoint::fixed(nan3(), f64::NAN),
-                }
-            }
+            AnyReference::Python(p) => p.value(
+                |_, f| reference_at(f, t),
+                || RefPoint::fixed(nan3(), f64::NAN),
+            ),
         }
     }
 }
 
-/// A Python loads callable `f(t, state) -> (f_ext[3] in W, N; tau_ext[3] in B, N·m)`.
-pub(crate) struct PyLoads {
-    pub(crate) f: Py<PyAny>,
-    pub(crate) error: ErrorSlot,
-    pub(crate) signals: Signals,
-}
-
-impl PyLoads {
-    /// `None`: a signal handler raised (kept by [`Signals`]).
-    fn call(&self, t: f64, x: &State) -> Option<PyResult<(Vec3, Vec3)>> {
-        Python::attach(|py| {
-            if !self.signals.check(py) {
-                return None;
-            }
-            Some(self.eval(py, t, x))
-        })
-    }
-
-    /// The loads the callable returns, read by [`vec3_arg`] (real, finite, 3 entries).
-    fn eval(&self, py: Python<'_>, t: f64, x: &State) -> PyResult<(Vec3, Vec3)> {
-        let r = self.f.bind(py).call1((t, state_array(py, x)))?;
-        let (f, tau): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
-            pyo3::exceptions::PyTypeError::new_err(format!(
-                "disturbance({t}, state) must return (f_ext[3], tau_ext[3])"
-            ))
-        })?;
-        Ok((
-            vec3_arg("disturbance() f_ext", &f)?,
-            vec3_arg("disturbance() tau_ext", &tau)?,
+/// What a Python loads callable `f(t, state) -> (f_ext[3] in W, N; tau_ext[3] in B, N·m)`
+/// returns, read by [`vec3_arg`] (real, finite, 3 entries).
+fn loads_at(py: Python<'_>, f: &Bound<'_, PyAny>, t: f64, x: &State) -> PyResult<(Vec3, Vec3)> {
+    let r = f.call1((t, state_array(py, x)))?;
+    let (f, tau): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(format!(
+            "disturbance({t}, state) must return (f_ext[3], tau_ext[3])"
         ))
-    }
+    })?;
+    Ok((
+        vec3_arg("disturbance() f_ext", &f)?,
+        vec3_arg("disturbance() tau_ext", &tau)?,
+    ))
 }
 
 /// The scenario's disturbance or a Python callable.
 #[allow(clippy::large_enum_variant)] // one per run, on the stack of the caller
 pub(crate) enum AnyLoads {
     Builtin(Disturbance),
-    Python(PyLoads),
+    Python(PyPart),
 }
 
 impl Loads for AnyLoads {
     fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
         match self {
             AnyLoads::Builtin(d) => d.loads(t, x),
-            AnyLoads::Python(p) => {
-                if failed(&p.error) {
-                    return (nan3(), nan3());
-                }
-                match p.call(t, x) {
-                    Some(Ok(l)) => l,
-                    Some(Err(e)) => {
-                        keep(&p.error, e);
-                        (nan3(), nan3())
-                    }
-                    None => (nan3(), nan3()),
-                }
-            }
+            AnyLoads::Python(p) => p.value(|py, f| loads_at(py, f, t, x), || (nan3(), nan3())),
         }
     }
 }

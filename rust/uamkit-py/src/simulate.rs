@@ -18,7 +18,7 @@ use crate::errors::{controller_error, to_py, to_py_prefixed};
 use crate::interrupt::{interruptible, is_control_flow, on_calling_thread, Signals};
 use crate::interrupt::{take, ErrorSlot};
 use crate::native::PyNativeController;
-use crate::parts::{AnyLoads, AnyReference, PyLoads, PyReference};
+use crate::parts::{AnyLoads, AnyReference, PyPart};
 use crate::scenario::PyScenario;
 
 pub(crate) fn log_to_dict<'py>(py: Python<'py>, log: Log) -> PyResult<Bound<'py, PyDict>> {
@@ -161,19 +161,11 @@ pub(crate) fn simulate<'py>(
         initial,
         reference: match reference {
             None => AnyReference::Builtin(trajectory),
-            Some(f) => AnyReference::Python(PyReference {
-                f: f.clone().unbind(),
-                error: slot.clone(),
-                signals: signals.clone(),
-            }),
+            Some(f) => AnyReference::Python(PyPart::new(f, &slot, &signals)),
         },
         loads: match disturbance {
             None => AnyLoads::Builtin(dist),
-            Some(f) => AnyLoads::Python(PyLoads {
-                f: f.clone().unbind(),
-                error: slot.clone(),
-                signals: signals.clone(),
-            }),
+            Some(f) => AnyLoads::Python(PyPart::new(f, &slot, &signals)),
         },
         nominal,
         sensors,
