@@ -169,21 +169,14 @@ mod tests {
             for g in k.gains {
                 let p = &props[g.name];
                 let p = if p["type"] == "array" { &p["items"] } else { p };
-                if let Some(b) = g.rule.min() {
-                    let key = if b.exclusive {
-                        "exclusiveMinimum"
-                    } else {
-                        "minimum"
-                    };
-                    assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
-                }
-                if let Some(b) = g.rule.max() {
-                    let key = if b.exclusive {
-                        "exclusiveMaximum"
-                    } else {
-                        "maximum"
-                    };
-                    assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
+                for (bound, inclusive, exclusive) in [
+                    (g.rule.min(), "minimum", "exclusiveMinimum"),
+                    (g.rule.max(), "maximum", "exclusiveMaximum"),
+                ] {
+                    if let Some(b) = bound {
+                        let key = if b.exclusive { exclusive } else { inclusive };
+                        assert_eq!(p[key].as_f64(), Some(b.value), "{}.{}", k.name, g.name);
+                    }
                 }
             }
         }
