@@ -43,6 +43,7 @@ pub mod control;
 pub mod disturbance;
 pub mod error;
 pub mod integrate;
+pub mod lanes;
 pub mod math;
 pub mod metrics;
 pub mod plant;

@@ -3,19 +3,21 @@
 
 use nalgebra::SVector;
 
+use crate::lanes::Real;
 use crate::{Error, Result};
 
-/// A first-order system `ẏ = f(t, y)` of dimension `N`.
+/// A first-order system `ẏ = f(t, y)` of dimension `N` over the number type `T` (`f64`,
+/// or [`Lanes`](crate::lanes::Lanes) for several systems at once, one per lane).
 ///
 /// `&mut self` lets an implementation cache work shared by stages at the same time
 /// (the plant caches arm kinematics per time point).
-pub trait Dynamics<const N: usize> {
+pub trait Dynamics<const N: usize, T: Real = f64> {
     /// The derivative `f(t, y)`.
-    fn rhs(&mut self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+    fn rhs(&mut self, t: T, y: &SVector<T, N>) -> SVector<T, N>;
 }
 
-impl<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>> Dynamics<N> for F {
-    fn rhs(&mut self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+impl<const N: usize, T: Real, F: FnMut(T, &SVector<T, N>) -> SVector<T, N>> Dynamics<N, T> for F {
+    fn rhs(&mut self, t: T, y: &SVector<T, N>) -> SVector<T, N> {
         self(t, y)
     }
 }
@@ -31,35 +33,51 @@ impl<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>> Dynamic
 /// assert!((y[0] - (-0.1f64).exp()).abs() < 1e-6);
 /// ```
 #[inline]
-pub fn rk4_step<const N: usize, D: Dynamics<N> + ?Sized>(
+pub fn rk4_step<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
     sys: &mut D,
-    t: f64,
-    y: &SVector<f64, N>,
-    h: f64,
-) -> SVector<f64, N> {
+    t: T,
+    y: &SVector<T, N>,
+    h: T,
+) -> SVector<T, N> {
+    let half = T::splat(0.5) * h;
     let k1 = sys.rhs(t, y);
-    let k2 = sys.rhs(t + 0.5 * h, &(y + k1 * (0.5 * h)));
-    let k3 = sys.rhs(t + 0.5 * h, &(y + k2 * (0.5 * h)));
+    let k2 = sys.rhs(t + half, &(y + k1 * half));
+    let k3 = sys.rhs(t + half, &(y + k2 * half));
     let k4 = sys.rhs(t + h, &(y + k3 * h));
-    y + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    combine(y, &k1, &k2, &k3, &k4, h)
+}
+
+/// The RK4 combination `y + (k1 + 2 k2 + 2 k3 + k4) h/6`, in this order.
+#[inline(always)]
+fn combine<const N: usize, T: Real>(
+    y: &SVector<T, N>,
+    k1: &SVector<T, N>,
+    k2: &SVector<T, N>,
+    k3: &SVector<T, N>,
+    k4: &SVector<T, N>,
+    h: T,
+) -> SVector<T, N> {
+    let two = T::splat(2.0);
+    y + (k1 + k2 * two + k3 * two + k4) * (h / T::splat(6.0))
 }
 
 /// One classical RK4 step from `(t0, y)` to `t1`: like [`rk4_step`] with `h = t1 - t0`,
 /// but the last stage is evaluated exactly at `t1` (so consecutive steps share the time
 /// point bit for bit, and events at `t1` are hit exactly).
 #[inline]
-pub fn rk4_step_to<const N: usize, D: Dynamics<N> + ?Sized>(
+pub fn rk4_step_to<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
     sys: &mut D,
-    t0: f64,
-    t1: f64,
-    y: &SVector<f64, N>,
-) -> SVector<f64, N> {
+    t0: T,
+    t1: T,
+    y: &SVector<T, N>,
+) -> SVector<T, N> {
     let h = t1 - t0;
+    let half = T::splat(0.5) * h;
     let k1 = sys.rhs(t0, y);
-    let k2 = sys.rhs(t0 + 0.5 * h, &(y + k1 * (0.5 * h)));
-    let k3 = sys.rhs(t0 + 0.5 * h, &(y + k2 * (0.5 * h)));
+    let k2 = sys.rhs(t0 + half, &(y + k1 * half));
+    let k3 = sys.rhs(t0 + half, &(y + k2 * half));
     let k4 = sys.rhs(t1, &(y + k3 * h));
-    y + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    combine(y, &k1, &k2, &k3, &k4, h)
 }
 
 /// Settings of the adaptive Dormand–Prince 5(4) integrator.

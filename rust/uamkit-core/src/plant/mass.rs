@@ -3,6 +3,9 @@
 //! per time point and shared by the RK4 stages.
 
 use crate::arm::ArmKinematics;
+use nalgebra::{Matrix3, Vector3};
+
+use crate::lanes::Lanes;
 use crate::math::{Mat3, Vec3};
 
 /// Mass properties of the whole vehicle at one instant (B axes, relative to O).
@@ -27,31 +30,31 @@ pub struct MassProperties {
 ///   `ḣ = Σ m_i ρ_i×ρ̈_i - M r×r̈` — the sums over every mass relative to the CoG of
 ///   SPEC §3a, rewritten about O.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MassTerms {
+pub struct MassTerms<T = f64> {
     /// Total mass `M`, kg.
-    pub mass: f64,
+    pub mass: T,
     /// CoG offset `r`, m.
-    pub cog: Vec3,
+    pub cog: Vector3<T>,
     /// `ṙ`, m/s.
-    pub cog_dot: Vec3,
+    pub cog_dot: Vector3<T>,
     /// `r̈`, m/s².
-    pub cog_ddot: Vec3,
+    pub cog_ddot: Vector3<T>,
     /// `J_c`, kg·m².
-    pub jc: Mat3,
+    pub jc: Matrix3<T>,
     /// `J_c⁻¹`.
-    pub jc_inv: Mat3,
+    pub jc_inv: Matrix3<T>,
     /// `J̇_c`, kg·m²/s.
-    pub jc_dot: Mat3,
+    pub jc_dot: Matrix3<T>,
     /// `h`, kg·m²/s.
-    pub h: Vec3,
+    pub h: Vector3<T>,
     /// `ḣ`, N·m.
-    pub h_dot: Vec3,
+    pub h_dot: Vector3<T>,
     /// `J_arm` about O, kg·m².
-    pub j_arm: Mat3,
+    pub j_arm: Matrix3<T>,
     /// `K`, kg·m²/s.
-    pub k_arm: Mat3,
+    pub k_arm: Matrix3<T>,
     /// `Σ m_i ρ_i × ρ̈_i`, N·m.
-    pub rho_x_rhoddot: Vec3,
+    pub rho_x_rhoddot: Vector3<T>,
 }
 
 /// Point-mass moments about O (B axes) of a set of masses `m_i` at `ρ_i` moving with
@@ -150,7 +153,7 @@ impl ArmSums {
     }
 }
 
-impl MassTerms {
+impl MassTerms<f64> {
     /// Terms for the kinematics `kin`, link masses, payload mass at the last slot (0 when
     /// not held), body mass and body inertia `J_b`.
     pub fn new(
@@ -306,6 +309,54 @@ impl MassTerms {
             cog_dot: self.cog_dot,
             cog_ddot: self.cog_ddot,
         }
+    }
+}
+
+impl<const N: usize> MassTerms<Lanes<N>> {
+    /// All terms zero in every lane.
+    pub fn zeroed_lanes() -> Self {
+        let z = Lanes([0.0; N]);
+        MassTerms {
+            mass: z,
+            cog: Vector3::from_element(z),
+            cog_dot: Vector3::from_element(z),
+            cog_ddot: Vector3::from_element(z),
+            jc: Matrix3::from_element(z),
+            jc_inv: Matrix3::from_element(z),
+            jc_dot: Matrix3::from_element(z),
+            h: Vector3::from_element(z),
+            h_dot: Vector3::from_element(z),
+            j_arm: Matrix3::from_element(z),
+            k_arm: Matrix3::from_element(z),
+            rho_x_rhoddot: Vector3::from_element(z),
+        }
+    }
+
+    /// Writes the scalar terms `mt` into lane `l`.
+    #[inline]
+    pub fn set_lane(&mut self, l: usize, mt: &MassTerms) {
+        fn v3<const N: usize>(d: &mut Vector3<Lanes<N>>, s: &Vec3, l: usize) {
+            for i in 0..3 {
+                d[i].0[l] = s[i];
+            }
+        }
+        fn m3<const N: usize>(d: &mut Matrix3<Lanes<N>>, s: &Mat3, l: usize) {
+            for i in 0..9 {
+                d[i].0[l] = s[i];
+            }
+        }
+        self.mass.0[l] = mt.mass;
+        v3(&mut self.cog, &mt.cog, l);
+        v3(&mut self.cog_dot, &mt.cog_dot, l);
+        v3(&mut self.cog_ddot, &mt.cog_ddot, l);
+        m3(&mut self.jc, &mt.jc, l);
+        m3(&mut self.jc_inv, &mt.jc_inv, l);
+        m3(&mut self.jc_dot, &mt.jc_dot, l);
+        v3(&mut self.h, &mt.h, l);
+        v3(&mut self.h_dot, &mt.h_dot, l);
+        m3(&mut self.j_arm, &mt.j_arm, l);
+        m3(&mut self.k_arm, &mt.k_arm, l);
+        v3(&mut self.rho_x_rhoddot, &mt.rho_x_rhoddot, l);
     }
 }
 

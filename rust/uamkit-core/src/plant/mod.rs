@@ -22,11 +22,15 @@ use crate::{Error, Result};
 mod actuator;
 pub mod floating;
 mod mass;
+pub(crate) mod rhs;
 mod table;
 
 pub use actuator::{ActuatorConfig, Actuators, RotorConfig};
 pub use mass::{ArmSums, MassProperties, MassTerms, Moments};
+pub use rhs::Structure;
 pub use table::{ArmRecorder, ArmTable};
+
+use rhs::Rigid;
 
 /// Where the rotor thrust resultant acts (SPEC §3a/§3b).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -580,47 +584,44 @@ impl Plant {
         f_ext: &Vec3,
         tau_ext: &Vec3,
     ) -> (Vec3, Vec3) {
-        let big_m = mt.mass;
-        // One division per evaluation; the rest multiplies by 1/M.
-        let inv_m = 1.0 / big_m;
-        let g = self.config.gravity;
-        let rot = s.q.to_rotation_matrix().into_inner();
-        let e3 = Vec3::z();
-        // The thrust direction +z_B in W (R e3).
-        let z_b: Vec3 = rot.column(2).into_owned();
-        let w = s.omega;
-        let (r, rd, rdd) = (mt.cog, mt.cog_dot, mt.cog_ddot);
-        if self.config.ideal_attitude {
-            // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
-            let xdd = (u.thrust * inv_m) * z_b - g * e3 + f_ext * inv_m - rot * rdd;
-            return (xdd, Vec3::zeros());
+        rhs::accelerations(
+            self.structure(),
+            self.body(),
+            mt,
+            &Rigid::of(s),
+            u.thrust,
+            &u.torque,
+            f_ext,
+            tau_ext,
+        )
+    }
+
+    /// What the equations branch on (the thrust-line model, ideal attitude).
+    pub fn structure(&self) -> Structure {
+        Structure {
+            thrust_line: self.config.thrust_line,
+            ideal_attitude: self.config.ideal_attitude,
         }
-        match self.config.thrust_line {
-            ThrustLine::ThroughCog => {
-                let rhs =
-                    u.torque + tau_ext - mt.jc_dot * w - mt.h_dot - w.cross(&(mt.jc * w + mt.h));
-                let wd = mt.jc_inv * rhs;
-                let wr = w.cross(&r);
-                let xdd = (u.thrust * inv_m) * z_b - g * e3 + f_ext * inv_m
-                    - rot * (wd.cross(&r) + w.cross(&wr) + 2.0 * w.cross(&rd) + rdd);
-                (xdd, wd)
-            }
-            ThrustLine::AtBodyOrigin => {
-                // Σ m_i b_i and Σ m_i ρ_i × b_i with b_i = Ω×(Ω×ρ_i) + 2Ω×ρ̇_i + ρ̈_i.
-                let sum_mb = big_m * (w.cross(&w.cross(&r)) + 2.0 * w.cross(&rd) + rdd);
-                let sum_rho_mb = w.cross(&(mt.j_arm * w)) + 2.0 * (mt.k_arm * w) + mt.rho_x_rhoddot;
-                let top = u.thrust * z_b - big_m * g * e3 + f_ext - rot * sum_mb;
-                // Rᵀ e3: the third row of R.
-                let up_b: Vec3 = rot.row(2).transpose();
-                let bottom = u.torque + tau_ext
-                    - w.cross(&(self.j_b * w))
-                    - sum_rho_mb
-                    - big_m * r.cross(&(g * up_b));
-                let wd = mt.jc_inv * (bottom - r.cross(&(rot.transpose() * top)));
-                let xdd = top * inv_m + rot * r.cross(&wd);
-                (xdd, wd)
-            }
+    }
+
+    /// Gravity and `J_b` for the generic equations.
+    fn body(&self) -> rhs::Body<'_, f64> {
+        rhs::Body {
+            gravity: self.config.gravity,
+            j_b: &self.j_b,
         }
+    }
+
+    /// `J_b`, kg·m² (B).
+    pub(crate) fn j_b(&self) -> &Mat3 {
+        &self.j_b
+    }
+
+    /// The arm's mass terms at `(t, payload)` from the two-slot cache (filled if needed),
+    /// by reference: what the RK4 stages at `t` use.
+    pub(crate) fn mass_terms_ref(&mut self, t: f64, payload: bool) -> &MassTerms {
+        let i = self.mass_terms_slot(t, payload);
+        &self.cache[i].3
     }
 
     /// State derivative `[V, Ẍ, q̇, Ω̇]` at time `t` with held input and loads.
@@ -739,19 +740,20 @@ impl Plant {
 
 /// Builds the 13-vector derivative from the accelerations.
 fn compose_derivative(s: &State, xdd: &Vec3, wd: &Vec3, ideal_attitude: bool) -> SVector<f64, 13> {
-    let mut d = SVector::<f64, 13>::zeros();
-    d.fixed_rows_mut::<3>(0).copy_from(&s.v);
-    d.fixed_rows_mut::<3>(3).copy_from(xdd);
-    if !ideal_attitude {
+    rhs::compose(&Rigid::of(s), xdd, wd, ideal_attitude)
+}
+
+impl Rigid<f64> {
+    /// The generic equations' view of `s`.
+    #[inline(always)]
+    fn of(s: &State) -> Self {
         let q = s.q.quaternion();
-        let qd = q * Quaternion::from_imag(s.omega) * 0.5;
-        d[6] = qd.w;
-        d[7] = qd.i;
-        d[8] = qd.j;
-        d[9] = qd.k;
-        d.fixed_rows_mut::<3>(10).copy_from(wd);
+        Rigid {
+            v: s.v,
+            q: [q.w, q.i, q.j, q.k],
+            omega: s.omega,
+        }
     }
-    d
 }
 
 /// The plant as a [`Dynamics`] system for one step (input held, payload phase fixed).

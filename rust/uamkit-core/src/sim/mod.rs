@@ -32,7 +32,6 @@ use crate::control::arm::ArmController;
 use crate::control::{Controller, Nominal};
 use crate::math::Vec3;
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
-use crate::sensors::encoders::Encoders;
 use crate::Result;
 #[cfg(feature = "scenario")]
 use crate::{
@@ -41,7 +40,7 @@ use crate::{
     scenario::{Scenario, Validated},
     trajectory::Trajectory,
 };
-use arm_loop::ArmLoop;
+use run::Run;
 
 mod arm_loop;
 #[cfg(feature = "parallel")]
@@ -53,6 +52,7 @@ pub mod fleet;
 mod inner_stats;
 mod log;
 mod parts;
+mod run;
 mod sample;
 mod stepper;
 
@@ -71,7 +71,7 @@ pub use inner_stats::{in_window, InnerStats, WINDOW_TOL};
 pub use log::{columns_markdown, Column, Log, COLUMNS};
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::{JointSample, Sample};
-pub use stepper::{check_divergence, Stepper};
+pub use stepper::{check_divergence, step_lanes, LaneJob, Stepper};
 
 /// Options of a run beyond the scenario.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -478,160 +478,15 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     arm: Option<&mut dyn ArmController>,
     schedule: &Schedule,
     opts: &SimOptions,
-    mut sensors: Option<&mut Sensors>,
+    sensors: Option<&mut Sensors>,
     log: &mut Log,
 ) -> Result<()> {
-    ctrl.reset();
-    actuators.reset();
-    let mut arm = match arm {
-        Some(a) if stepper.actuated() => {
-            let encoders = match sensors.as_deref() {
-                // Validated with the sensors' spec when they were made, for their step.
-                Some(se) if se.step() == schedule.rates.inner_dt => {
-                    Encoders::from_validated(&se.spec().encoders, se.step(), 0.0)?
-                }
-                Some(se) => Encoders::new(&se.spec().encoders, schedule.rates.inner_dt, 0.0)?,
-                None => Encoders::exact(),
-            };
-            ArmLoop::new(a, stepper, encoders)
-        }
-        _ => None,
-    };
-    if stepper.actuated() && arm.is_none() {
-        return Err(crate::Error::invalid(
-            "arm.controller",
-            "none",
-            "an arm controller for the torque-actuated arm (arm.actuation = \"torque\")",
-        ));
-    }
-    let h = schedule.rates.inner_dt;
-    let dt_outer = schedule.rates.outer_dt;
-    let n_outer = schedule.outer_steps;
-    let rows = n_outer / schedule.outer_per_log + 1;
-    let inner = if opts.record_inputs {
-        n_outer * schedule.inner_per_outer
-    } else {
-        0
-    };
-    if log.is_empty() {
-        budget::check(schedule, opts.record_inputs, stepper.joint_count())?;
-        *log = Log::with_capacity_joints(rows, inner, stepper.joint_count());
-        log.inner_stats = InnerStats::new(opts.metrics_from);
-    }
-    let mut last_input = Input::default();
-    for k in 0..=n_outer {
-        let t_k = stepper.snap(schedule.outer_time(k), h);
-        opts.cancel.check(t_k)?;
-        let r = reference.at(t_k);
-        let log_row = schedule.logs(k);
-        // The tick's reading: needed by the controllers with sensors, by the log without.
-        let mut reading = if sensors.is_some() || log_row {
-            Some(sense(
-                sensors.as_deref_mut(),
-                stepper,
-                loads,
-                t_k,
-                &last_input,
-            )?)
-        } else {
-            None
-        };
-        let outer_meas = match (&sensors, &reading) {
-            (Some(_), Some(rd)) => rd.measured,
-            _ => stepper.state().measured(t_k),
-        };
-        let cmd = outer_update(ctrl, &outer_meas, &r, dt_outer)?;
-        stepper.hold_attitude(&cmd.attitude);
-        if let Some(rd) = reading.as_mut().filter(|_| stepper.ideal_attitude()) {
-            let held = stepper.state();
-            let m = rd.measured;
-            rd.measured = State {
-                x: m.x,
-                v: m.v,
-                q: held.q,
-                omega: held.omega,
-            }
-            .measured(t_k);
-        }
-        let sample = |stepper: &mut Stepper,
-                      loads: &mut L,
-                      ctrl: &dyn Controller,
-                      u: &Input,
-                      sensed: Reading,
-                      joints: Option<JointSample>| {
-            let s = *stepper.state();
-            let (f_ext, tau_ext) = loads.loads(t_k, &s);
-            let plant = stepper.plant_mut();
-            let held = plant.payload_held(t_k);
-            Sample {
-                t: t_k,
-                state: s,
-                euler: s.euler(),
-                reference: r,
-                attitude_ref: cmd.attitude,
-                input: *u,
-                f_ext,
-                tau_ext,
-                estimates: ctrl.estimates(),
-                mass: plant.mass_properties(t_k, held),
-                sensed,
-                joints,
-            }
-        };
-        if k == n_outer {
-            if let Some(rd) = reading.filter(|_| log_row) {
-                let joints = match arm.as_mut() {
-                    Some(al) => {
-                        al.observe(t_k, stepper);
-                        Some(al.sample(stepper))
-                    }
-                    None => None,
-                };
-                log.record(&sample(stepper, loads, &*ctrl, &last_input, rd, joints));
-            }
-            break;
-        }
-        // Inner grid anchored on the outer ticks: t_k + j h, ending exactly at t_{k+1}.
-        let t_next = stepper.snap(schedule.outer_time(k + 1), h);
-        let grid = SubSteps::new(t_k, t_next, h);
-        for j in 0..grid.count() {
-            let (t_a, t_b) = stepper.substep(&grid, j);
-            let meas = match sensors.as_deref_mut() {
-                None => stepper.state().measured(t_a),
-                Some(_) if j == 0 => {
-                    reading.map_or_else(|| stepper.state().measured(t_a), |r| r.measured)
-                }
-                Some(se) => sense(Some(se), stepper, loads, t_a, &last_input)?.measured,
-            };
-            let torque = inner_update(ctrl, &meas, h)?;
-            let u = actuators.apply(
-                &Input {
-                    thrust: cmd.thrust,
-                    torque,
-                },
-                h,
-            );
-            last_input = u;
-            if let Some(al) = arm.as_mut() {
-                al.update(t_a, h, &meas.q, stepper)?;
-            }
-            if j == 0 {
-                if let Some(rd) = reading.filter(|_| log_row) {
-                    let joints = arm.as_ref().map(|al| al.sample(stepper));
-                    log.record(&sample(stepper, loads, &*ctrl, &u, rd, joints));
-                }
-            }
-            if opts.record_inputs {
-                log.push_inner(t_a, &u, actuators.saturated());
-            }
-            stepper.step(t_a, t_b, &u, loads)?;
-            log.inner_stats
-                .push(t_a, t_b, torque.into(), actuators.saturated());
-            if let Some(al) = arm.as_ref() {
-                let (peak, saturated) = al.step_stats(stepper);
-                log.inner_stats.push_joints(t_a, peak, saturated);
-            }
-        }
+    let mut run = Run::start(
+        stepper, actuators, reference, loads, ctrl, arm, schedule, opts, sensors, log,
+    )?;
+    while let Some(p) = run.next_step()? {
+        let result = run.stepper.step(p.t_a, p.t_b, &p.u, &mut *run.loads);
+        run.after_step(&p, result)?;
     }
     Ok(())
 }

@@ -654,3 +654,6 @@ mod tests {
 
 #[cfg(all(test, feature = "scenario"))]
 mod actuated_tests;
+
+mod lanes;
+pub use lanes::{step_lanes, LaneJob};

@@ -1,0 +1,211 @@
+//! SIMD lanes: the number type the plant's arithmetic is generic over.
+//!
+//! [`Real`] is what the rigid-body derivative and RK4 ([`crate::plant`],
+//! [`crate::integrate`]) need from a number: `+ - * /`, negation, `0`, `1`, constants.
+//! It is implemented by `f64` (the scalar path) and by [`Lanes<N>`], `N` independent
+//! `f64` values operated on element by element. The same generic code instantiated for
+//! both makes the same IEEE operations in the same order on every lane (Rust never fuses
+//! `a * b + c` unless `mul_add` is written, and `+ - * /` are correctly rounded on every
+//! instruction set), so lane `i` of a lane computation equals the scalar computation on
+//! the inputs of lane `i` bit for bit. What does not vectorise (transcendentals, the
+//! loads, the arm's kinematics, the controllers) stays scalar per lane.
+//!
+//! The element-wise operations are plain loops over `[f64; N]`: compiled inside a
+//! function with `#[target_feature(enable = "avx2")]` (resp. `"avx512f"`) LLVM turns
+//! them into 256-bit (512-bit) vector instructions; elsewhere into SSE2 (x86-64) or NEON
+//! (aarch64) pairs. [`Width::detect`] picks the widest the CPU runs, at run time, so one
+//! binary serves every x86-64 and aarch64 machine (`sim::lanes` dispatches on it).
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
+
+use nalgebra::Scalar;
+use num_traits::{One, Zero};
+
+/// A real number type the plant arithmetic is generic over: `f64` or [`Lanes<N>`].
+pub trait Real:
+    Scalar
+    + Copy
+    + Debug
+    + Zero
+    + One
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+    + DivAssign
+{
+    /// The constant `v` in every lane.
+    fn splat(v: f64) -> Self;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+}
+
+/// `N` independent `f64` values, operated on element by element.
+#[derive(Clone, Copy, PartialEq, Debug)]
+#[repr(transparent)]
+pub struct Lanes<const N: usize>(pub [f64; N]);
+
+impl<const N: usize> Lanes<N> {
+    /// Lane `i`'s value of `f(i)` for every lane.
+    #[inline(always)]
+    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Lanes(std::array::from_fn(f))
+    }
+
+    /// The value of lane `i`.
+    #[inline(always)]
+    pub fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+}
+
+macro_rules! binary {
+    ($tr:ident, $f:ident, $atr:ident, $af:ident, $op:tt) => {
+        impl<const N: usize> $tr for Lanes<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, rhs: Self) -> Self {
+                let (a, b) = (self.0, rhs.0);
+                Lanes(std::array::from_fn(|i| a[i] $op b[i]))
+            }
+        }
+        impl<const N: usize> $atr for Lanes<N> {
+            #[inline(always)]
+            fn $af(&mut self, rhs: Self) {
+                *self = *self $op rhs;
+            }
+        }
+    };
+}
+
+binary!(Add, add, AddAssign, add_assign, +);
+binary!(Sub, sub, SubAssign, sub_assign, -);
+binary!(Mul, mul, MulAssign, mul_assign, *);
+binary!(Div, div, DivAssign, div_assign, /);
+
+impl<const N: usize> Neg for Lanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Lanes(self.0.map(|v| -v))
+    }
+}
+
+impl<const N: usize> Zero for Lanes<N> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Lanes([0.0; N])
+    }
+    fn is_zero(&self) -> bool {
+        self.0.iter().all(|v| *v == 0.0)
+    }
+}
+
+impl<const N: usize> One for Lanes<N> {
+    #[inline(always)]
+    fn one() -> Self {
+        Lanes([1.0; N])
+    }
+}
+
+impl<const N: usize> Real for Lanes<N> {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Lanes([v; N])
+    }
+}
+
+/// How many vehicles a lane step advances at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Width {
+    /// One at a time: the scalar path.
+    Scalar,
+    /// 2 lanes (SSE2 on x86-64, NEON on aarch64).
+    X2,
+    /// 4 lanes (AVX2's 256-bit registers; two 128-bit halves elsewhere).
+    X4,
+    /// 8 lanes (AVX-512's 512-bit registers).
+    X8,
+}
+
+impl Width {
+    /// Lanes per group.
+    pub fn lanes(self) -> usize {
+        match self {
+            Width::Scalar => 1,
+            Width::X2 => 2,
+            Width::X4 => 4,
+            Width::X8 => 8,
+        }
+    }
+
+    /// The widest lanes this CPU runs natively: 8 with AVX-512F, 4 with AVX2, else 2
+    /// (SSE2 on x86-64, NEON on aarch64; two `f64` per register). Detected once.
+    pub fn detect() -> Width {
+        static DETECTED: std::sync::OnceLock<Width> = std::sync::OnceLock::new();
+        *DETECTED.get_or_init(|| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    return Width::X8;
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    return Width::X4;
+                }
+            }
+            Width::X2
+        })
+    }
+
+    /// Whether this CPU runs `self` (every width runs everywhere; only the speed
+    /// differs — the wider ones are emulated by narrower registers where missing).
+    pub fn native(self) -> bool {
+        self.lanes() <= Width::detect().lanes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_operations_are_the_scalar_ones_lane_by_lane() {
+        let a = Lanes([1.5, -0.0, 3.0e-300, f64::MAX]);
+        let b = Lanes([0.1, 0.0, 7.0, 2.0]);
+        for i in 0..4 {
+            let (x, y) = (a.lane(i), b.lane(i));
+            assert_eq!((a + b).lane(i).to_bits(), (x + y).to_bits());
+            assert_eq!((a - b).lane(i).to_bits(), (x - y).to_bits());
+            assert_eq!((a * b).lane(i).to_bits(), (x * y).to_bits());
+            assert_eq!((a / b).lane(i).to_bits(), (x / y).to_bits());
+            assert_eq!((-a).lane(i).to_bits(), (-x).to_bits());
+        }
+        let mut c = a;
+        c += b;
+        c *= b;
+        c -= a;
+        c /= b;
+        assert_eq!(c.lane(0), ((1.5 + 0.1) * 0.1 - 1.5) / 0.1);
+        assert!(!Lanes([0.0, 1.0]).is_zero());
+        assert!(Lanes::<3>::zero().is_zero());
+        assert_eq!(Lanes::<2>::one(), Lanes::splat(1.0));
+    }
+
+    #[test]
+    fn the_detected_width_is_native_and_the_narrower_ones_too() {
+        let w = Width::detect();
+        assert!(w.native());
+        assert!(Width::X2.native() && Width::Scalar.native());
+        assert!(w.lanes() >= 2);
+    }
+}

@@ -1,0 +1,216 @@
+//! The prescribed-arm right-hand side (SPEC §3a/§3b), generic over the number type
+//! ([`Real`]): one implementation, instantiated for `f64` by [`super::Plant`] and for
+//! [`Lanes`](crate::lanes::Lanes) by the lane stepper (`sim::lanes`), so that every lane
+//! makes the scalar path's operations in the scalar path's order.
+//!
+//! Written against nalgebra's generic vector and matrix arithmetic (which makes the same
+//! operations for every scalar type); the two formulas nalgebra has only for real
+//! fields — the rotation matrix of a quaternion and the quaternion product of `q̇` — are
+//! written out here in nalgebra's order (tests check them against nalgebra bit for bit).
+
+use nalgebra::{Matrix3, SVector, Vector3};
+
+use super::{MassTerms, ThrustLine};
+use crate::lanes::Real;
+
+/// What the equations branch on; equal for every lane of a lane group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Structure {
+    /// Thrust-line model.
+    pub thrust_line: ThrustLine,
+    /// Ideal-attitude mode (rotation frozen in the stages).
+    pub ideal_attitude: bool,
+}
+
+/// The body data of the equations: gravity (m/s²) and `J_b` (kg·m², B).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Body<'a, T> {
+    pub gravity: T,
+    pub j_b: &'a Matrix3<T>,
+}
+
+/// The parts `[V, q, Ω]` of a (stage) state the equations read, `q = [w, x, y, z]` as
+/// given (not renormalised).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Rigid<T> {
+    pub v: Vector3<T>,
+    pub q: [T; 4],
+    pub omega: Vector3<T>,
+}
+
+impl<T: Real> Rigid<T> {
+    /// The parts of the flat vector `[X, V, q(w,x,y,z), Ω]`.
+    #[inline(always)]
+    pub fn from_vector(y: &SVector<T, 13>) -> Self {
+        Rigid {
+            v: Vector3::new(y[3], y[4], y[5]),
+            q: [y[6], y[7], y[8], y[9]],
+            omega: Vector3::new(y[10], y[11], y[12]),
+        }
+    }
+}
+
+/// The rotation matrix of `q = [w, x, y, z]` (body to world), nalgebra's formula
+/// (`Quaternion::to_rotation_matrix`) in its order.
+#[inline(always)]
+pub(crate) fn rotation<T: Real>(q: &[T; 4]) -> Matrix3<T> {
+    let [w, i, j, k] = *q;
+    let two = T::splat(2.0);
+    let ww = w * w;
+    let ii = i * i;
+    let jj = j * j;
+    let kk = k * k;
+    let ij = i * j * two;
+    let wk = w * k * two;
+    let wj = w * j * two;
+    let ik = i * k * two;
+    let jk = j * k * two;
+    let wi = w * i * two;
+    Matrix3::new(
+        ww + ii - jj - kk,
+        ij - wk,
+        wj + ik,
+        wk + ij,
+        ww - ii + jj - kk,
+        jk - wi,
+        ik - wj,
+        wi + jk,
+        ww - ii - jj + kk,
+    )
+}
+
+/// Accelerations `(Ẍ in W, Ω̇ in B)` for the state `s`, thrust `f` (N), torque `τ`
+/// (N·m, B), loads and the arm's mass terms `mt` (see [`super::Plant::accelerations`]).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn accelerations<T: Real>(
+    st: Structure,
+    body: Body<'_, T>,
+    mt: &MassTerms<T>,
+    s: &Rigid<T>,
+    thrust: T,
+    torque: &Vector3<T>,
+    f_ext: &Vector3<T>,
+    tau_ext: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
+    let big_m = mt.mass;
+    // One division per evaluation; the rest multiplies by 1/M.
+    let inv_m = T::one() / big_m;
+    let g = body.gravity;
+    let rot = rotation(&s.q);
+    let (zero, one, two) = (T::zero(), T::one(), T::splat(2.0));
+    let e3 = Vector3::new(zero, zero, one);
+    // The thrust direction +z_B in W (R e3).
+    let z_b: Vector3<T> = rot.column(2).into_owned();
+    let w = s.omega;
+    let (r, rd, rdd) = (mt.cog, mt.cog_dot, mt.cog_ddot);
+    if st.ideal_attitude {
+        // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
+        let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m - rot * rdd;
+        return (xdd, Vector3::new(zero, zero, zero));
+    }
+    match st.thrust_line {
+        ThrustLine::ThroughCog => {
+            let rhs = torque + tau_ext - mt.jc_dot * w - mt.h_dot - w.cross(&(mt.jc * w + mt.h));
+            let wd = mt.jc_inv * rhs;
+            let wr = w.cross(&r);
+            let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m
+                - rot * (wd.cross(&r) + w.cross(&wr) + w.cross(&rd) * two + rdd);
+            (xdd, wd)
+        }
+        ThrustLine::AtBodyOrigin => {
+            // Σ m_i b_i and Σ m_i ρ_i × b_i with b_i = Ω×(Ω×ρ_i) + 2Ω×ρ̇_i + ρ̈_i.
+            let sum_mb = (w.cross(&w.cross(&r)) + w.cross(&rd) * two + rdd) * big_m;
+            let sum_rho_mb = w.cross(&(mt.j_arm * w)) + (mt.k_arm * w) * two + mt.rho_x_rhoddot;
+            let top = z_b * thrust - e3 * (big_m * g) + f_ext - rot * sum_mb;
+            // Rᵀ e3: the third row of R.
+            let up_b: Vector3<T> = rot.row(2).transpose();
+            let bottom = torque + tau_ext
+                - w.cross(&(body.j_b * w))
+                - sum_rho_mb
+                - r.cross(&(up_b * g)) * big_m;
+            let wd = mt.jc_inv * (bottom - r.cross(&(rot.transpose() * top)));
+            let xdd = top * inv_m + rot * r.cross(&wd);
+            (xdd, wd)
+        }
+    }
+}
+
+/// The 13-vector derivative `[V, Ẍ, q̇, Ω̇]` from the accelerations; `q̇ = q ⊗ (0, Ω) / 2`
+/// as nalgebra's quaternion product in its order (zero rotational rows in ideal-attitude
+/// mode).
+#[inline(always)]
+pub(crate) fn compose<T: Real>(
+    s: &Rigid<T>,
+    xdd: &Vector3<T>,
+    wd: &Vector3<T>,
+    ideal_attitude: bool,
+) -> SVector<T, 13> {
+    let mut d = SVector::<T, 13>::zeros();
+    d.fixed_rows_mut::<3>(0).copy_from(&s.v);
+    d.fixed_rows_mut::<3>(3).copy_from(xdd);
+    if !ideal_attitude {
+        let [qw, qi, qj, qk] = s.q;
+        let (ox, oy, oz, ow) = (s.omega.x, s.omega.y, s.omega.z, T::zero());
+        let half = T::splat(0.5);
+        d[6] = (qw * ow - qi * ox - qj * oy - qk * oz) * half;
+        d[7] = (qw * ox + qi * ow + qj * oz - qk * oy) * half;
+        d[8] = (qw * oy - qi * oz + qj * ow + qk * ox) * half;
+        d[9] = (qw * oz + qi * oy - qj * ox + qk * ow) * half;
+        d.fixed_rows_mut::<3>(10).copy_from(wd);
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Quaternion, UnitQuaternion};
+
+    /// Quaternions of every sign pattern, some far from unit length.
+    fn quaternions() -> Vec<[f64; 4]> {
+        let mut out = Vec::new();
+        let mut x = 0.123_456_789f64;
+        for _ in 0..200 {
+            let mut q = [0.0; 4];
+            for c in &mut q {
+                x = (x * 3.987_654_321 + 0.314_159).fract();
+                *c = 2.0 * x - 1.0;
+            }
+            out.push(q);
+        }
+        out.push([1.0, 0.0, 0.0, 0.0]);
+        out.push([0.0, -0.0, 0.0, -1.0]);
+        out
+    }
+
+    #[test]
+    fn the_rotation_is_nalgebras_bit_for_bit() {
+        for q in quaternions() {
+            let nq = UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3]));
+            let want = nq.to_rotation_matrix().into_inner();
+            let got = rotation(&q);
+            for i in 0..9 {
+                assert_eq!(got[i].to_bits(), want[i].to_bits(), "{q:?} entry {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_quaternion_rate_is_nalgebras_product_bit_for_bit() {
+        for (n, q) in quaternions().into_iter().enumerate() {
+            let omega = Vector3::new(q[1] * 3.0, -q[3] * 0.5, (n as f64) - 7.0);
+            let nq = Quaternion::new(q[0], q[1], q[2], q[3]);
+            let want = nq * Quaternion::from_imag(omega) * 0.5;
+            let s = Rigid {
+                v: Vector3::zeros(),
+                q,
+                omega,
+            };
+            let d = compose(&s, &Vector3::zeros(), &Vector3::zeros(), false);
+            for (i, w) in [want.w, want.i, want.j, want.k].into_iter().enumerate() {
+                assert_eq!(d[6 + i].to_bits(), w.to_bits(), "{q:?} {omega:?} q̇[{i}]");
+            }
+        }
+    }
+}

@@ -1,0 +1,185 @@
+use super::*;
+use crate::disturbance::Disturbance;
+use crate::math::Vec3;
+use crate::plant::StateBounds;
+use crate::scenario::Scenario;
+use crate::sim::Setup;
+use crate::Error;
+
+/// A stepper and the disturbance of scenario `sc`, its initial state nudged by `k`.
+fn vehicle(sc: &Scenario, k: usize) -> (Stepper, Disturbance) {
+    let setup = Setup::new(sc).unwrap();
+    let mut initial = setup.initial;
+    initial.x.x += 0.01 * k as f64;
+    initial.v.y -= 0.003 * k as f64;
+    initial.omega.z += 0.02 * k as f64;
+    let st = Stepper::new(
+        setup.plant,
+        initial,
+        setup.disturbance.breakpoints(),
+        0.0,
+        sc.duration,
+        StateBounds::default(),
+    )
+    .unwrap();
+    (st, setup.disturbance)
+}
+
+/// The input of vehicle `k` at step `j`: near hover, different per vehicle and step.
+fn input(st: &Stepper, k: usize, j: usize) -> Input {
+    let m = st.plant().total_mass() * st.plant().config().gravity;
+    let a = (0.37 * j as f64 + 1.3 * k as f64).sin();
+    Input {
+        thrust: m * (1.0 + 0.05 * a),
+        torque: Vec3::new(0.01 * a, -0.02 * a * a, 0.003 * (k as f64 - 2.0)),
+    }
+}
+
+/// `steps` steps of 1 ms (with a shorter one at the start for vehicle `k % 3 == 1`, so
+/// the lanes' times differ) of each vehicle alone and of all together in lanes of
+/// `width`; the states after every step and the results must be equal bit for bit.
+fn compare(scenarios: &[Scenario], steps: usize, width: Width) {
+    let mut alone: Vec<(Stepper, Disturbance)> = scenarios
+        .iter()
+        .enumerate()
+        .map(|(k, sc)| vehicle(sc, k))
+        .collect();
+    let mut lanes = alone.clone();
+    let t = |k: usize, j: usize| {
+        let off = if k % 3 == 1 { 4e-4 } else { 0.0 };
+        if j == 0 {
+            0.0
+        } else {
+            off + j as f64 * 1e-3
+        }
+    };
+    for j in 0..steps {
+        let mut want = Vec::new();
+        for (k, (st, d)) in alone.iter_mut().enumerate() {
+            let u = input(st, k, j);
+            want.push(st.step(t(k, j), t(k, j + 1), &u, d));
+        }
+        let inputs: Vec<Input> = lanes
+            .iter()
+            .enumerate()
+            .map(|(k, (st, _))| input(st, k, j))
+            .collect();
+        let mut jobs: Vec<LaneJob<'_>> = lanes
+            .iter_mut()
+            .enumerate()
+            .map(|(k, (st, d))| LaneJob::new(st, t(k, j), t(k, j + 1), inputs[k], d))
+            .collect();
+        step_lanes(&mut jobs, width);
+        for (k, (job, w)) in jobs.iter().zip(&want).enumerate() {
+            assert_eq!(
+                format!("{:?}", job.result),
+                format!("{w:?}"),
+                "vehicle {k} step {j}"
+            );
+        }
+        drop(jobs);
+        for (k, ((a, _), (b, _))) in alone.iter().zip(&lanes).enumerate() {
+            let (ya, yb) = (a.state().to_vector(), b.state().to_vector());
+            for i in 0..13 {
+                assert_eq!(
+                    ya[i].to_bits(),
+                    yb[i].to_bits(),
+                    "{width:?}: vehicle {k} ({}) step {j} state {i}",
+                    scenarios[k].name
+                );
+            }
+            if let (Some(fa), Some(fb)) = (a.full_state(), b.full_state()) {
+                assert_eq!(fa, fb);
+            }
+        }
+    }
+}
+
+fn shipped() -> Vec<Scenario> {
+    Scenario::builtin_names()
+        .into_iter()
+        .map(|n| Scenario::builtin(n).unwrap())
+        .collect()
+}
+
+#[test]
+fn every_shipped_scenario_steps_in_lanes_as_alone() {
+    // Each scenario as a group of 7 (a remainder at every width), in every width.
+    for sc in shipped() {
+        let group = vec![sc; 7];
+        for width in [Width::X2, Width::X4, Width::X8] {
+            compare(&group, 40, width);
+        }
+    }
+}
+
+#[test]
+fn mixed_structures_share_lanes_only_with_their_own() {
+    // Through-CoG, at-body-origin, ideal attitude and a torque-actuated arm interleaved:
+    // each structure is its own lane group, the actuated arm steps alone.
+    let mut all = shipped();
+    let mut ideal = Scenario::builtin("hover").unwrap();
+    ideal.plant.ideal_attitude = true;
+    all.push(ideal.clone());
+    all.push(ideal);
+    let mut grasp = Scenario::builtin("waypoints-grasp").unwrap();
+    grasp.payload.t_grasp = 0.0105;
+    grasp.payload.mass = 0.3;
+    all.push(grasp);
+    compare(&all, 30, Width::X8);
+    compare(&all, 30, Width::X4);
+}
+
+#[test]
+fn a_step_with_an_event_inside_is_split_and_other_lanes_go_on() {
+    // The grasp at 10.5 ms falls inside the 11th step of one vehicle only.
+    let base = Scenario::builtin("paper-attitude-s1").unwrap();
+    let mut grasp = base.clone();
+    grasp.payload.mass = 0.4;
+    grasp.payload.t_grasp = 0.0105;
+    let group = vec![base.clone(), grasp, base.clone(), base];
+    compare(&group, 20, Width::X4);
+}
+
+#[test]
+fn a_diverging_lane_is_reported_and_not_committed_alone() {
+    let sc = Scenario::builtin("hover").unwrap();
+    let mut a = vehicle(&sc, 0);
+    let mut b = vehicle(&sc, 1);
+    let before = (*a.0.state(), *b.0.state());
+    let huge = Input {
+        thrust: 1e7,
+        torque: Vec3::zeros(),
+    };
+    let fine = input(&b.0, 1, 0);
+    let mut jobs = vec![
+        LaneJob::new(&mut a.0, 0.0, 0.01, huge, &mut a.1),
+        LaneJob::new(&mut b.0, 0.0, 0.01, fine, &mut b.1),
+    ];
+    step_lanes(&mut jobs, Width::X2);
+    assert!(
+        matches!(&jobs[0].result, Err(Error::Divergence { variable, .. }) if variable == "V[2]"),
+        "{:?}",
+        jobs[0].result
+    );
+    assert!(jobs[1].result.is_ok());
+    drop(jobs);
+    assert_eq!(a.0.state(), &before.0);
+    assert_ne!(b.0.state(), &before.1);
+}
+
+#[test]
+fn an_invalid_interval_is_the_scalar_error() {
+    let sc = Scenario::builtin("hover").unwrap();
+    let mut a = vehicle(&sc, 0);
+    let mut b = vehicle(&sc, 1);
+    let u = input(&a.0, 0, 0);
+    let mut jobs = vec![
+        LaneJob::new(&mut a.0, 0.01, 0.01, u, &mut a.1),
+        LaneJob::new(&mut b.0, 0.0, 0.01, u, &mut b.1),
+    ];
+    step_lanes(&mut jobs, Width::X2);
+    let e = jobs[0].result.as_ref().unwrap_err().to_string();
+    assert!(e.contains("t1 > t0"), "{e}");
+    assert!(jobs[1].result.is_ok());
+}
