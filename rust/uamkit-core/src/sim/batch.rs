@@ -17,45 +17,154 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::{Cancel, Log, Parts, SimOptions};
+use super::lockstep::run_lockstep;
+use super::run::Run;
+use super::{Cancel, Log, Parts, Prepared, SimOptions};
+use crate::control::arm::ArmController;
+use crate::control::Controller;
+use crate::disturbance::Disturbance;
+use crate::lanes::Width;
 use crate::plant::ArmTable;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Validated};
+use crate::trajectory::Trajectory;
 use crate::Result;
 
 /// Smallest group of scenarios that shares a table.
 pub const MIN_SHARED: usize = 8;
 
-/// How a run of a batch uses the arm table of its group.
-enum Share<'a> {
-    /// Compute everything.
-    No,
-    /// Compute everything and record the arm's sums into the table slot.
-    Record(&'a mut Option<Arc<ArmTable>>),
-    /// Use the group's table.
-    Use(&'a Arc<ArmTable>),
-}
-
-/// One run of a scenario with its own controller (as [`super::simulate`]); `opts`
-/// carries the batch's cancel flag, checked before the run and once per outer period.
-fn run_one(sc: &Scenario, share: Share<'_>, opts: &SimOptions) -> Result<Log> {
+/// One run of a scenario with its own controller (as [`super::simulate`]), recording
+/// the arm's sums into `record` if given (the lead run of a group); `opts` carries the
+/// batch's cancel flag, checked before the run and once per outer period.
+fn run_one(
+    sc: &Scenario,
+    record: Option<&mut Option<Arc<ArmTable>>>,
+    opts: &SimOptions,
+) -> Result<Log> {
     opts.cancel.check(0.0)?;
     let v = sc.validated()?;
     let mut parts = Parts::from_validated(&v)?;
-    let mut recorder = None;
-    match share {
-        Share::No => {}
-        Share::Record(_) => recorder = Some(parts.plant.record_arm_sums()),
-        Share::Use(table) => parts.plant.share_arm_table(Arc::clone(table))?,
-    }
+    let recorder = record.is_some().then(|| parts.plant.record_arm_sums());
     let mut ctrl = v.controller(&parts.nominal);
     let mut log = Log::default();
     let out = parts
         .run_validated(ctrl.as_mut(), None, &v, &opts.for_scenario(sc), &mut log)
         .map(|()| log);
-    if let (Share::Record(slot), Some(r)) = (share, recorder) {
+    if let (Some(slot), Some(r)) = (record, recorder) {
         *slot = Some(Arc::new(r.table()));
     }
     out
+}
+
+/// One sample of a lane chunk: everything its run borrows.
+struct Item<'s> {
+    v: Validated<'s>,
+    prepared: Prepared<Trajectory, Disturbance>,
+    ctrl: Box<dyn Controller>,
+    opts: SimOptions,
+    log: Log,
+    /// Index in the chunk.
+    slot: usize,
+}
+
+/// The sample `sc` of a chunk ready to run (as [`run_one`] prepares it), reading
+/// `table` if given.
+fn prepare<'s>(
+    sc: &'s Scenario,
+    table: Option<&Arc<ArmTable>>,
+    opts: &SimOptions,
+    slot: usize,
+) -> Result<Item<'s>> {
+    opts.cancel.check(0.0)?;
+    let v = sc.validated()?;
+    let mut parts = Parts::from_validated(&v)?;
+    if let Some(t) = table {
+        parts.plant.share_arm_table(Arc::clone(t))?;
+    }
+    let ctrl = v.controller(&parts.nominal);
+    let opts = opts.for_scenario(sc);
+    let prepared = parts.prepare(v.schedule(), sc.duration, &opts, Some(&v))?;
+    Ok(Item {
+        v,
+        prepared,
+        ctrl,
+        opts,
+        log: Log::default(),
+        slot,
+    })
+}
+
+/// The scenarios `chunk` (indices into `scenarios`) run together, their plant steps in
+/// lanes of `width` ([`run_lockstep`]), reading `table` if given; each result equal to
+/// [`run_one`]'s bit for bit, in `chunk`'s order.
+fn run_chunk(
+    scenarios: &[Scenario],
+    chunk: &[usize],
+    table: Option<&Arc<ArmTable>>,
+    opts: &SimOptions,
+    width: Width,
+) -> Vec<Result<Log>> {
+    let mut out: Vec<Option<Result<Log>>> = chunk.iter().map(|_| None).collect();
+    let mut items = Vec::with_capacity(chunk.len());
+    for (slot, &i) in chunk.iter().enumerate() {
+        match prepare(&scenarios[i], table, opts, slot) {
+            Ok(it) => items.push(it),
+            Err(e) => out[slot] = Some(Err(e)),
+        }
+    }
+    let mut runs = Vec::with_capacity(items.len());
+    let mut slots = Vec::with_capacity(items.len());
+    for (k, it) in items.iter_mut().enumerate() {
+        let p = &mut it.prepared;
+        let arm = p
+            .own_arm
+            .as_mut()
+            .map(|a| &mut **a as &mut dyn ArmController);
+        match Run::start(
+            &mut p.stepper,
+            &mut p.actuators,
+            &mut p.reference,
+            &mut p.loads,
+            it.ctrl.as_mut(),
+            arm,
+            it.v.schedule(),
+            &it.opts,
+            p.sensors.as_mut(),
+            &mut it.log,
+        ) {
+            Ok(run) => {
+                runs.push(run);
+                slots.push(k);
+            }
+            Err(e) => out[it.slot] = Some(Err(e)),
+        }
+    }
+    let results = run_lockstep(&mut runs, width);
+    drop(runs);
+    for (k, r) in slots.into_iter().zip(results) {
+        let it = &mut items[k];
+        out[it.slot] = Some(r.map(|()| std::mem::take(&mut it.log)));
+    }
+    out.into_iter()
+        .map(|r| r.expect("every sample ran"))
+        .collect()
+}
+
+/// `chunks` run in parallel (rayon), each by [`run_chunk`]; the results in order.
+fn run_chunks(
+    scenarios: &[Scenario],
+    indices: &[usize],
+    table: Option<&Arc<ArmTable>>,
+    opts: &SimOptions,
+    width: Width,
+) -> Vec<Result<Log>> {
+    let lanes = width.lanes().max(1);
+    indices
+        .par_chunks(lanes)
+        .map(|c| run_chunk(scenarios, c, table, opts, width))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect()
 }
 
 /// Indices of the scenarios grouped by equal `[arm]` and `[rates]`, in first-seen order.
@@ -85,6 +194,12 @@ pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
 /// [`run_batch`] that stops when `cancel` is set: every sample not finished by then is
 /// `Err(Error::Interrupted)` (checked before each sample and once per outer period).
 pub fn run_batch_cancellable(scenarios: &[Scenario], cancel: &Cancel) -> Vec<Result<Log>> {
+    run_batch_with(scenarios, cancel, Width::detect())
+}
+
+/// [`run_batch_cancellable`] with plant steps in lanes of `width` ([`Width::Scalar`]:
+/// every sample by itself, as before the lanes); the results do not depend on it.
+pub fn run_batch_with(scenarios: &[Scenario], cancel: &Cancel, width: Width) -> Vec<Result<Log>> {
     let opts = SimOptions {
         cancel: cancel.clone(),
         ..SimOptions::default()
@@ -111,23 +226,14 @@ pub fn run_batch_cancellable(scenarios: &[Scenario], cancel: &Cancel) -> Vec<Res
             })
             .expect("non-empty group");
         let mut table = None;
-        out[lead] = Some(run_one(&scenarios[lead], Share::Record(&mut table), opts));
+        out[lead] = Some(run_one(&scenarios[lead], Some(&mut table), opts));
         let others: Vec<usize> = g.into_iter().filter(|&i| i != lead).collect();
-        let logs: Vec<Result<Log>> = others
-            .par_iter()
-            .map(|&i| match &table {
-                Some(t) => run_one(&scenarios[i], Share::Use(t), opts),
-                None => run_one(&scenarios[i], Share::No, opts),
-            })
-            .collect();
+        let logs = run_chunks(scenarios, &others, table.as_ref(), opts, width);
         for (i, log) in others.into_iter().zip(logs) {
             out[i] = Some(log);
         }
     }
-    let logs: Vec<Result<Log>> = rest
-        .par_iter()
-        .map(|&i| run_one(&scenarios[i], Share::No, opts))
-        .collect();
+    let logs = run_chunks(scenarios, &rest, None, opts, width);
     for (i, log) in rest.into_iter().zip(logs) {
         out[i] = Some(log);
     }
@@ -149,7 +255,7 @@ mod tests {
         // run_one on this thread (the counter is per thread; rayon's workers are others).
         let sc = s1(0.1, &[]);
         crate::checks::take();
-        run_one(&sc, Share::No, &SimOptions::default()).unwrap();
+        run_one(&sc, None, &SimOptions::default()).unwrap();
         let seen = crate::checks::take();
         for part in [
             "rates",
@@ -294,5 +400,75 @@ mod tests {
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].len(), 13);
         assert_eq!(g[1], vec![12]);
+    }
+
+    /// Every shipped scenario with every controller it accepts, 0.6 s each, with the
+    /// grasp and a gust moved inside the run (events inside a step).
+    fn every_scenario_and_controller() -> Vec<Scenario> {
+        let mut out = Vec::new();
+        for name in Scenario::builtin_names() {
+            for ctrl in crate::control::ControllerConfig::NAMES {
+                let Ok(mut sc) = Scenario::builtin(name).unwrap().with_controller(ctrl) else {
+                    continue;
+                };
+                sc.duration = 0.6;
+                if sc.payload.mass > 0.0 && sc.payload.t_grasp > 0.0 {
+                    sc.payload.t_grasp = 0.3005;
+                }
+                if let Some(g) = sc.disturbance.wind.as_mut().and_then(|w| w.gust.as_mut()) {
+                    g.t0 = 0.2;
+                    g.duration = 0.25;
+                }
+                out.push(sc);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn lane_batches_of_every_scenario_and_controller_equal_single_runs() {
+        let scs = every_scenario_and_controller();
+        assert!(scs.len() >= 40, "{} samples", scs.len());
+        let single: Vec<Result<Log>> = scs.iter().map(simulate).collect();
+        // Lanes that do not divide the batch, mixed structures in one chunk, the
+        // actuated arm stepping alone, the scalar batch.
+        for width in [Width::X8, Width::X4, Width::X2, Width::Scalar] {
+            let batch = run_batch_with(&scs, &Cancel::never(), width);
+            assert_eq!(batch.len(), scs.len());
+            for (i, (r, want)) in batch.iter().zip(&single).enumerate() {
+                let what = format!("{width:?}: {} / {}", scs[i].name, scs[i].controller.name());
+                match (r, want) {
+                    (Ok(a), Ok(b)) => assert!(a == b, "{what}: logs differ"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what}"),
+                    (a, b) => panic!("{what}: batch {a:?} vs single {b:?}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_lane_batch_of_one_group_shares_the_table_and_equals_single_runs() {
+        // 19 samples of one arm and rates (a table, remainder lanes), payloads and loads
+        // differing per sample, one diverging.
+        let mut scs: Vec<Scenario> = (0..18)
+            .map(|i| {
+                s1(
+                    0.25,
+                    &[
+                        ("payload.mass", format!("{}", 0.1 + 0.05 * f64::from(i))),
+                        ("disturbance.force.value[1]", format!("{}", 0.03 * f64::from(i))),
+                    ],
+                )
+            })
+            .collect();
+        scs.push(s1(0.25, &[("plant.body_mass", "0.2".into())]));
+        let batch = run_batch_with(&scs, &Cancel::never(), Width::X8);
+        for (i, (sc, r)) in scs.iter().zip(batch).enumerate() {
+            match (r, simulate(sc)) {
+                (Ok(a), Ok(b)) => assert!(a == b, "scenario {i}"),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "scenario {i}"),
+                (a, b) => panic!("scenario {i}: batch {a:?} vs single {b:?}"),
+            }
+        }
     }
 }

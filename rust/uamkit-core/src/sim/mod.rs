@@ -50,6 +50,8 @@ mod cancel;
 #[cfg(feature = "scenario")]
 pub mod fleet;
 mod inner_stats;
+#[cfg(feature = "parallel")]
+mod lockstep;
 mod log;
 mod parts;
 mod run;
@@ -65,7 +67,7 @@ pub use crate::sensors;
 pub use crate::sensors::{Reading, SensorSpec, Sensors};
 pub use arm_loop::joint_model;
 #[cfg(feature = "parallel")]
-pub use batch::{run_batch, run_batch_cancellable};
+pub use batch::{run_batch, run_batch_cancellable, run_batch_with};
 pub use cancel::Cancel;
 pub use inner_stats::{in_window, InnerStats, WINDOW_TOL};
 pub use log::{columns_markdown, Column, Log, COLUMNS};
@@ -328,52 +330,87 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
         log: &mut Log,
         trusted: Option<&Trusted<'_>>,
     ) -> Result<()> {
+        let mut p = self.prepare(schedule, duration, opts, trusted)?;
+        let actuated = p.stepper.plant().floating().is_some();
+        let arm: Option<&mut dyn ArmController> = match (arm, actuated) {
+            (_, false) => None,
+            (Some(a), true) => Some(a),
+            (None, true) => p.own_arm.as_mut().map(|a| &mut **a as &mut dyn ArmController),
+        };
+        run_loop(
+            &mut p.stepper,
+            &mut p.actuators,
+            &mut p.reference,
+            &mut p.loads,
+            ctrl,
+            arm,
+            schedule,
+            opts,
+            p.sensors.as_mut(),
+            log,
+        )
+    }
+
+    /// What a run on `schedule` (of `duration` s) owns besides its controller: the
+    /// stepper, the sensors and (for a torque-actuated arm) the arm controller of the
+    /// plant's `arm.controller`; `trusted` as in [`Parts::run_scheduled`].
+    fn prepare(
+        self,
+        schedule: &Schedule,
+        duration: f64,
+        opts: &SimOptions,
+        trusted: Option<&Trusted<'_>>,
+    ) -> Result<Prepared<R, L>> {
         let rates = &schedule.rates;
         let Parts {
             plant,
-            mut actuators,
+            actuators,
             initial,
-            mut reference,
-            mut loads,
+            reference,
+            loads,
             sensors,
             ..
         } = self;
         let gravity = plant.config().gravity;
-        let mut sensors = match sensors {
+        let sensors = match sensors {
             Some(spec) if trusted.is_some_and(|v| vouches_for_sensors(v, &spec)) => Some(
                 Sensors::from_validated(&spec, rates.inner_dt, 0.0, gravity)?,
             ),
             Some(spec) => Some(Sensors::new(&spec, rates.inner_dt, 0.0, gravity)?),
             None => None,
         };
-        let mut stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
-        let mut own;
-        let arm: Option<&mut dyn ArmController> = match (arm, stepper.plant().floating()) {
-            (_, None) => None,
-            (Some(a), Some(_)) => Some(a),
-            (None, Some(_)) => {
+        let stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
+        let own_arm = match stepper.plant().floating() {
+            None => None,
+            Some(_) => {
                 let config = stepper.plant().arm_config();
-                own = if trusted.is_some_and(|v| vouches_for_arm(v, config)) {
+                Some(if trusted.is_some_and(|v| vouches_for_arm(v, config)) {
                     config.controller.build_validated()
                 } else {
                     config.controller.build()?
-                };
-                Some(own.as_mut())
+                })
             }
         };
-        run_loop(
-            &mut stepper,
-            &mut actuators,
-            &mut reference,
-            &mut loads,
-            ctrl,
-            arm,
-            schedule,
-            opts,
-            sensors.as_mut(),
-            log,
-        )
+        Ok(Prepared {
+            stepper,
+            actuators,
+            reference,
+            loads,
+            sensors,
+            own_arm,
+        })
     }
+}
+
+/// The owned pieces of a run besides its controller ([`Parts::prepare`]).
+pub(crate) struct Prepared<R, L> {
+    pub stepper: Stepper,
+    pub actuators: Actuators,
+    pub reference: R,
+    pub loads: L,
+    pub sensors: Option<Sensors>,
+    /// The arm controller of a torque-actuated arm's `arm.controller`.
+    pub own_arm: Option<Box<dyn ArmController>>,
 }
 
 #[cfg(feature = "scenario")]
