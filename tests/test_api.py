@@ -247,6 +247,35 @@ def test_run_batch_equals_sequential() -> None:
         uamkit.run_batch(short, workers=0)
 
 
+def test_run_batch_logs_equal_one_by_one_simulate_byte_for_byte() -> None:
+    """Every logged column and the summary of each ``run_batch`` result equal the one-by-one
+    ``simulate`` run's, byte for byte: a group of ten that shares the arm table (and runs
+    in lock step), beside scenarios of other structures (torque-actuated arm, sensors,
+    turbulence, a grasp)."""
+    base = uamkit.load_scenario("paper-attitude-s1").with_override("duration", "1.0")
+    items = [
+        base.with_overrides(
+            None,
+            [
+                ("payload.mass", repr(0.3 + 0.1 * i)),
+                ("disturbance.force.value[0]", repr(0.05 * i)),
+            ],
+        )
+        for i in range(10)
+    ]
+    for name in ("hover-reach", "gusty-circle", "waypoints-grasp", "paper-attitude-s1-gnss"):
+        items.append(uamkit.load_scenario(name).with_override("duration", "1.0"))
+    batch = uamkit.run_batch(items, workers=2)
+    names = (*uamkit.Result.COLUMNS, "inner_t", "inner_input", "inner_saturated")
+    for sc, res in zip(items, batch, strict=True):
+        one = uamkit.simulate(sc)
+        for name in names:
+            a, b = np.asarray(getattr(res, name)), np.asarray(getattr(one, name))
+            assert (a.dtype, a.shape) == (b.dtype, b.shape), (sc.name, name)
+            assert a.tobytes() == b.tobytes(), (sc.name, name)
+        assert repr(res.summary()) == repr(one.summary()), sc.name
+
+
 def test_momentum_conserved_through_python_plant() -> None:
     sc = uamkit.load_scenario("paper-attitude-s1").with_override("plant.gravity", "0.0")
     plant = uamkit.Plant(sc)

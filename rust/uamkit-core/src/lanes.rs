@@ -41,12 +41,25 @@ pub trait Real:
 {
     /// The constant `v` in every lane.
     fn splat(v: f64) -> Self;
+
+    /// `self`, but NaN in the lanes where `det` is zero or not finite (a singular
+    /// matrix's inverse).
+    fn nan_where_singular(self, det: Self) -> Self;
 }
 
 impl Real for f64 {
     #[inline(always)]
     fn splat(v: f64) -> Self {
         v
+    }
+
+    #[inline(always)]
+    fn nan_where_singular(self, det: Self) -> Self {
+        if det == 0.0 || !det.is_finite() {
+            f64::NAN
+        } else {
+            self
+        }
     }
 }
 
@@ -123,6 +136,11 @@ impl<const N: usize> Real for Lanes<N> {
     fn splat(v: f64) -> Self {
         Lanes([v; N])
     }
+
+    #[inline(always)]
+    fn nan_where_singular(self, det: Self) -> Self {
+        Lanes::from_fn(|i| self.0[i].nan_where_singular(det.0[i]))
+    }
 }
 
 /// How many vehicles a lane step advances at once.
@@ -165,6 +183,15 @@ impl Width {
             }
             Width::X2
         })
+    }
+
+    /// The width `sim::run_batch` and the fleet (`sim::fleet::Fleet`) step with unless
+    /// told otherwise: [`Width::Scalar`]. The lane path equals the scalar one bit for bit
+    /// but was measured slower on this code (0.6–1.0× the scalar physics steps per
+    /// second, `benchmarks/ANALYSIS.md`, "Lane-parallel stepping"), so the batch front
+    /// ends keep scalar steps and `sim::run_batch_with` / `Fleet::set_width` opt in.
+    pub fn batch_default() -> Width {
+        Width::Scalar
     }
 
     /// Whether this CPU runs `self` (every width runs everywhere; only the speed

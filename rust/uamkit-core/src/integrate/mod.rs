@@ -71,6 +71,18 @@ pub fn rk4_step_to<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
     t1: T,
     y: &SVector<T, N>,
 ) -> SVector<T, N> {
+    rk4_step_to_inlined(sys, t0, t1, y)
+}
+
+/// [`rk4_step_to`] always inlined: for the lane code, which must be compiled inside its
+/// caller's `#[target_feature]` function to use the wide registers.
+#[inline(always)]
+pub fn rk4_step_to_inlined<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
+    sys: &mut D,
+    t0: T,
+    t1: T,
+    y: &SVector<T, N>,
+) -> SVector<T, N> {
     let h = t1 - t0;
     let half = T::splat(0.5) * h;
     let k1 = sys.rhs(t0, y);

@@ -5,7 +5,8 @@
 use crate::arm::ArmKinematics;
 use nalgebra::{Matrix3, Vector3};
 
-use crate::lanes::Lanes;
+use super::rhs::{mat_add, mat_sub};
+use crate::lanes::{Lanes, Real};
 use crate::math::{Mat3, Vec3};
 
 /// Mass properties of the whole vehicle at one instant (B axes, relative to O).
@@ -60,24 +61,24 @@ pub struct MassTerms<T = f64> {
 /// Point-mass moments about O (B axes) of a set of masses `m_i` at `ρ_i` moving with
 /// `ρ̇_i`, `ρ̈_i` relative to B.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Moments {
+pub struct Moments<T = f64> {
     /// `Σ m_i ρ_i`, kg·m.
-    pub s0: Vec3,
+    pub s0: Vector3<T>,
     /// `Σ m_i ρ̇_i`, kg·m/s.
-    pub s1: Vec3,
+    pub s1: Vector3<T>,
     /// `Σ m_i ρ̈_i`, kg·m/s².
-    pub s2: Vec3,
+    pub s2: Vector3<T>,
     /// `S_pp = Σ m_i ρ_i ρ_iᵀ` as `[xx, yy, zz, xy, xz, yz]`, kg·m².
-    pub spp: [f64; 6],
+    pub spp: [T; 6],
     /// `S_dp[r][c] = Σ m_i ρ̇_{i,r} ρ_{i,c}`, kg·m²/s.
-    pub sdp: [[f64; 3]; 3],
+    pub sdp: [[T; 3]; 3],
     /// `Σ m_i ρ_i × ρ̇_i`, kg·m²/s.
-    pub hv: Vec3,
+    pub hv: Vector3<T>,
     /// `Σ m_i ρ_i × ρ̈_i`, N·m.
-    pub hd: Vec3,
+    pub hd: Vector3<T>,
 }
 
-impl Moments {
+impl Moments<f64> {
     /// No mass.
     pub fn zero() -> Self {
         Moments {
@@ -98,11 +99,19 @@ impl Moments {
         if m == 0.0 {
             return;
         }
-        let mp = m * p;
-        let mpd = m * pd;
+        self.accumulate(m, p, pd, pdd);
+    }
+}
+
+impl<T: Real> Moments<T> {
+    /// [`Moments::add`] without the test for `m = 0`, for any number type.
+    #[inline(always)]
+    fn accumulate(&mut self, m: T, p: &Vector3<T>, pd: &Vector3<T>, pdd: &Vector3<T>) {
+        let mp = p * m;
+        let mpd = pd * m;
         self.s0 += mp;
         self.s1 += mpd;
-        self.s2 += m * pdd;
+        self.s2 += pdd * m;
         self.spp[0] += mp.x * p.x;
         self.spp[1] += mp.y * p.y;
         self.spp[2] += mp.z * p.z;
@@ -223,82 +232,7 @@ impl MassTerms<f64> {
                 mo.add(payload, p, pd, pdd);
             }
         }
-        let Moments {
-            s0,
-            s1,
-            s2,
-            spp,
-            sdp,
-            hv,
-            hd,
-        } = mo;
-        let tr_pp = spp[0] + spp[1] + spp[2];
-        let j_arm = sym(
-            tr_pp - spp[0],
-            tr_pp - spp[1],
-            tr_pp - spp[2],
-            -spp[3],
-            -spp[4],
-            -spp[5],
-        );
-        let tr_dp = sdp[0][0] + sdp[1][1] + sdp[2][2];
-        // J̇_arm = 2 tr(S_dp) I - S_dp - S_dpᵀ (symmetric), K = tr(S_dp) I - S_dp.
-        let j_arm_dot = sym(
-            2.0 * (tr_dp - sdp[0][0]),
-            2.0 * (tr_dp - sdp[1][1]),
-            2.0 * (tr_dp - sdp[2][2]),
-            -(sdp[0][1] + sdp[1][0]),
-            -(sdp[0][2] + sdp[2][0]),
-            -(sdp[1][2] + sdp[2][1]),
-        );
-        let k_arm = Mat3::new(
-            tr_dp - sdp[0][0],
-            -sdp[0][1],
-            -sdp[0][2],
-            -sdp[1][0],
-            tr_dp - sdp[1][1],
-            -sdp[1][2],
-            -sdp[2][0],
-            -sdp[2][1],
-            tr_dp - sdp[2][2],
-        );
-        // One division; the CoG and its rates by the reciprocal.
-        let inv_total = 1.0 / total;
-        let (r, rd, rdd) = (s0 * inv_total, s1 * inv_total, s2 * inv_total);
-        // Parallel axes: J_c = J_b + J_arm - M(|r|² I - r rᵀ), and its rate.
-        let rr = r.norm_squared();
-        let jc = j_b + j_arm
-            - sym(
-                total * (rr - r.x * r.x),
-                total * (rr - r.y * r.y),
-                total * (rr - r.z * r.z),
-                -total * r.x * r.y,
-                -total * r.x * r.z,
-                -total * r.y * r.z,
-            );
-        let rrd = 2.0 * r.dot(&rd);
-        let jc_dot = j_arm_dot
-            - sym(
-                total * (rrd - 2.0 * rd.x * r.x),
-                total * (rrd - 2.0 * rd.y * r.y),
-                total * (rrd - 2.0 * rd.z * r.z),
-                -total * (rd.x * r.y + r.x * rd.y),
-                -total * (rd.x * r.z + r.x * rd.z),
-                -total * (rd.y * r.z + r.y * rd.z),
-            );
-        // J_c ≥ J_b about any axis (point masses only add inertia), so it is invertible.
-        self.jc_inv = sym_inverse(&jc);
-        self.mass = total;
-        self.cog = r;
-        self.cog_dot = rd;
-        self.cog_ddot = rdd;
-        self.jc = jc;
-        self.jc_dot = jc_dot;
-        self.h = hv - total * r.cross(&rd);
-        self.h_dot = hd - total * r.cross(&rdd);
-        self.j_arm = j_arm;
-        self.k_arm = k_arm;
-        self.rho_x_rhoddot = hd;
+        finish(self, &mo, total, j_b);
     }
 
     /// Mass, CoG and its derivatives.
@@ -360,15 +294,184 @@ impl<const N: usize> MassTerms<Lanes<N>> {
     }
 }
 
+impl<const N: usize> MassTerms<Lanes<N>> {
+    /// [`MassTerms::set_from_sums`] of `N` plants at one time point whose arms have the
+    /// same sums `sums` (and link masses `links`, kg): lane `l` with payload mass
+    /// `payload[l]` (kg, 0 when not held), body mass `body_mass[l]` (kg) and lane `l` of
+    /// `j_b`; equal lane by lane to the scalar terms bit for bit.
+    #[inline(always)]
+    pub fn set_from_shared_sums(
+        &mut self,
+        sums: &ArmSums,
+        links: &[f64],
+        payload: [f64; N],
+        body_mass: [f64; N],
+        j_b: &Matrix3<Lanes<N>>,
+    ) {
+        // Masses summed in the order body, links, payload (as the scalar terms).
+        let total = Lanes::from_fn(|l| {
+            let mut total = body_mass[l];
+            for &m in links {
+                if m != 0.0 {
+                    total += m;
+                }
+            }
+            if sums.payload.is_some() && payload[l] != 0.0 {
+                total += payload[l];
+            }
+            total
+        });
+        let mut mo = Moments::splat(&sums.links);
+        if let Some([p, pd, pdd]) = &sums.payload {
+            if payload.iter().any(|m| *m != 0.0) {
+                let v = |x: &Vec3| {
+                    Vector3::new(Lanes::splat(x.x), Lanes::splat(x.y), Lanes::splat(x.z))
+                };
+                let mut with = mo;
+                with.accumulate(Lanes(payload), &v(p), &v(pd), &v(pdd));
+                // The lanes without a payload keep the links' moments (no `0 · ρ` added).
+                mo.take_lanes(&with, &payload.map(|m| m != 0.0));
+            }
+        }
+        finish(self, &mo, total, j_b);
+    }
+}
+
+impl<const N: usize> Moments<Lanes<N>> {
+    /// The scalar moments `m` in every lane.
+    fn splat(m: &Moments) -> Self {
+        let v = |x: &Vec3| Vector3::new(Lanes::splat(x.x), Lanes::splat(x.y), Lanes::splat(x.z));
+        Moments {
+            s0: v(&m.s0),
+            s1: v(&m.s1),
+            s2: v(&m.s2),
+            spp: m.spp.map(Lanes::splat),
+            sdp: m.sdp.map(|r| r.map(Lanes::splat)),
+            hv: v(&m.hv),
+            hd: v(&m.hd),
+        }
+    }
+
+    /// Takes lane `l` of every moment from `other` where `mask[l]`.
+    #[inline(always)]
+    fn take_lanes(&mut self, other: &Self, mask: &[bool; N]) {
+        let pick = |a: &mut Lanes<N>, b: &Lanes<N>| {
+            *a = Lanes::from_fn(|l| if mask[l] { b.0[l] } else { a.0[l] });
+        };
+        for i in 0..3 {
+            pick(&mut self.s0[i], &other.s0[i]);
+            pick(&mut self.s1[i], &other.s1[i]);
+            pick(&mut self.s2[i], &other.s2[i]);
+            pick(&mut self.hv[i], &other.hv[i]);
+            pick(&mut self.hd[i], &other.hd[i]);
+            for c in 0..3 {
+                pick(&mut self.sdp[i][c], &other.sdp[i][c]);
+            }
+        }
+        for i in 0..6 {
+            pick(&mut self.spp[i], &other.spp[i]);
+        }
+    }
+}
+
+/// The terms about the CoG from the moments `mo` about O, the total mass `total` (kg)
+/// and `J_b` (kg·m², B), written into `out`: the rest of [`MassTerms::set_from_sums`],
+/// for any number type.
+#[inline(always)]
+fn finish<T: Real>(out: &mut MassTerms<T>, mo: &Moments<T>, total: T, j_b: &Matrix3<T>) {
+    let Moments {
+        s0,
+        s1,
+        s2,
+        spp,
+        sdp,
+        hv,
+        hd,
+    } = *mo;
+    let two = T::splat(2.0);
+    let tr_pp = spp[0] + spp[1] + spp[2];
+    let j_arm = sym(
+        tr_pp - spp[0],
+        tr_pp - spp[1],
+        tr_pp - spp[2],
+        -spp[3],
+        -spp[4],
+        -spp[5],
+    );
+    let tr_dp = sdp[0][0] + sdp[1][1] + sdp[2][2];
+    // J̇_arm = 2 tr(S_dp) I - S_dp - S_dpᵀ (symmetric), K = tr(S_dp) I - S_dp.
+    let j_arm_dot = sym(
+        two * (tr_dp - sdp[0][0]),
+        two * (tr_dp - sdp[1][1]),
+        two * (tr_dp - sdp[2][2]),
+        -(sdp[0][1] + sdp[1][0]),
+        -(sdp[0][2] + sdp[2][0]),
+        -(sdp[1][2] + sdp[2][1]),
+    );
+    let k_arm = Matrix3::new(
+        tr_dp - sdp[0][0],
+        -sdp[0][1],
+        -sdp[0][2],
+        -sdp[1][0],
+        tr_dp - sdp[1][1],
+        -sdp[1][2],
+        -sdp[2][0],
+        -sdp[2][1],
+        tr_dp - sdp[2][2],
+    );
+    // One division; the CoG and its rates by the reciprocal.
+    let inv_total = T::one() / total;
+    let (r, rd, rdd) = (s0 * inv_total, s1 * inv_total, s2 * inv_total);
+    // Parallel axes: J_c = J_b + J_arm - M(|r|² I - r rᵀ), and its rate.
+    // (`0 + r·r` is nalgebra's `norm_squared`, bit for bit.)
+    let rr = T::zero() + r.dot(&r);
+    let jc = mat_sub(
+        &mat_add(j_b, &j_arm),
+        &sym(
+            total * (rr - r.x * r.x),
+            total * (rr - r.y * r.y),
+            total * (rr - r.z * r.z),
+            -total * r.x * r.y,
+            -total * r.x * r.z,
+            -total * r.y * r.z,
+        ),
+    );
+    let rrd = two * r.dot(&rd);
+    let jc_dot = mat_sub(
+        &j_arm_dot,
+        &sym(
+            total * (rrd - two * rd.x * r.x),
+            total * (rrd - two * rd.y * r.y),
+            total * (rrd - two * rd.z * r.z),
+            -total * (rd.x * r.y + r.x * rd.y),
+            -total * (rd.x * r.z + r.x * rd.z),
+            -total * (rd.y * r.z + r.y * rd.z),
+        ),
+    );
+    // J_c ≥ J_b about any axis (point masses only add inertia), so it is invertible.
+    out.jc_inv = sym_inverse(&jc);
+    out.mass = total;
+    out.cog = r;
+    out.cog_dot = rd;
+    out.cog_ddot = rdd;
+    out.jc = jc;
+    out.jc_dot = jc_dot;
+    out.h = hv - r.cross(&rd) * total;
+    out.h_dot = hd - r.cross(&rdd) * total;
+    out.j_arm = j_arm;
+    out.k_arm = k_arm;
+    out.rho_x_rhoddot = hd;
+}
+
 /// The symmetric matrix with diagonal `(xx, yy, zz)` and off-diagonal `xy, xz, yz`.
-#[inline]
-fn sym(xx: f64, yy: f64, zz: f64, xy: f64, xz: f64, yz: f64) -> Mat3 {
-    Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+#[inline(always)]
+fn sym<T: Real>(xx: T, yy: T, zz: T, xy: T, xz: T, yz: T) -> Matrix3<T> {
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
 }
 
 /// Inverse of a symmetric 3×3 matrix by its adjugate (NaN if singular).
-#[inline]
-fn sym_inverse(m: &Mat3) -> Mat3 {
+#[inline(always)]
+fn sym_inverse<T: Real>(m: &Matrix3<T>) -> Matrix3<T> {
     let (a, b, c) = (m[(0, 0)], m[(1, 1)], m[(2, 2)]);
     let (d, e, f) = (m[(0, 1)], m[(0, 2)], m[(1, 2)]);
     let c00 = b * c - f * f;
@@ -378,19 +481,10 @@ fn sym_inverse(m: &Mat3) -> Mat3 {
     let c02 = d * f - b * e;
     let c12 = d * e - a * f;
     let det = a * c00 + d * c01 + e * c02;
-    if det == 0.0 || !det.is_finite() {
-        return Mat3::from_element(f64::NAN);
-    }
     // One division, six products (a division costs several products' time).
-    let inv = 1.0 / det;
-    sym(
-        c00 * inv,
-        c11 * inv,
-        c22 * inv,
-        c01 * inv,
-        c02 * inv,
-        c12 * inv,
-    )
+    let inv = T::one() / det;
+    let s = |v: T| (v * inv).nan_where_singular(det);
+    sym(s(c00), s(c11), s(c22), s(c01), s(c02), s(c12))
 }
 
 #[cfg(test)]

@@ -612,6 +612,11 @@ impl Plant {
         }
     }
 
+    /// The shared arm table this plant reads ([`Plant::share_arm_table`]), if any.
+    pub(crate) fn shared_table(&self) -> Option<&Arc<ArmTable>> {
+        self.table.as_ref()
+    }
+
     /// `J_b`, kg·m² (B).
     pub(crate) fn j_b(&self) -> &Mat3 {
         &self.j_b

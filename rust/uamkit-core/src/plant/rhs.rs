@@ -79,6 +79,41 @@ pub(crate) fn rotation<T: Real>(q: &[T; 4]) -> Matrix3<T> {
     )
 }
 
+/// `m v`, nalgebra's `Matrix3 * Vector3` (its `gemv`: `(m₀ v₀ + m₁ v₁) + m₂ v₂` per row)
+/// written out, so that it is inlined into the lane code.
+#[inline(always)]
+pub(crate) fn mat_vec<T: Real>(m: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    let row = |i: usize| m[(i, 0)] * v[0] + m[(i, 1)] * v[1] + m[(i, 2)] * v[2];
+    Vector3::new(row(0), row(1), row(2))
+}
+
+/// `mᵀ v`, as `m.transpose() * v`.
+#[inline(always)]
+pub(crate) fn mat_t_vec<T: Real>(m: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    let row = |i: usize| m[(0, i)] * v[0] + m[(1, i)] * v[1] + m[(2, i)] * v[2];
+    Vector3::new(row(0), row(1), row(2))
+}
+
+/// `a + b` element by element (inlined).
+#[inline(always)]
+pub(crate) fn mat_add<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
+    let mut out = *a;
+    for i in 0..9 {
+        out[i] = a[i] + b[i];
+    }
+    out
+}
+
+/// `a - b` element by element (inlined).
+#[inline(always)]
+pub(crate) fn mat_sub<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
+    let mut out = *a;
+    for i in 0..9 {
+        out[i] = a[i] - b[i];
+    }
+    out
+}
+
 /// Accelerations `(Ẍ in W, Ω̇ in B)` for the state `s`, thrust `f` (N), torque `τ`
 /// (N·m, B), loads and the arm's mass terms `mt` (see [`super::Plant::accelerations`]).
 #[allow(clippy::too_many_arguments)]
@@ -106,31 +141,38 @@ pub(crate) fn accelerations<T: Real>(
     let (r, rd, rdd) = (mt.cog, mt.cog_dot, mt.cog_ddot);
     if st.ideal_attitude {
         // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
-        let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m - rot * rdd;
+        let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m - mat_vec(&rot, &rdd);
         return (xdd, Vector3::new(zero, zero, zero));
     }
     match st.thrust_line {
         ThrustLine::ThroughCog => {
-            let rhs = torque + tau_ext - mt.jc_dot * w - mt.h_dot - w.cross(&(mt.jc * w + mt.h));
-            let wd = mt.jc_inv * rhs;
+            let rhs = torque + tau_ext
+                - mat_vec(&mt.jc_dot, &w)
+                - mt.h_dot
+                - w.cross(&(mat_vec(&mt.jc, &w) + mt.h));
+            let wd = mat_vec(&mt.jc_inv, &rhs);
             let wr = w.cross(&r);
             let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m
-                - rot * (wd.cross(&r) + w.cross(&wr) + w.cross(&rd) * two + rdd);
+                - mat_vec(
+                    &rot,
+                    &(wd.cross(&r) + w.cross(&wr) + w.cross(&rd) * two + rdd),
+                );
             (xdd, wd)
         }
         ThrustLine::AtBodyOrigin => {
             // Σ m_i b_i and Σ m_i ρ_i × b_i with b_i = Ω×(Ω×ρ_i) + 2Ω×ρ̇_i + ρ̈_i.
             let sum_mb = (w.cross(&w.cross(&r)) + w.cross(&rd) * two + rdd) * big_m;
-            let sum_rho_mb = w.cross(&(mt.j_arm * w)) + (mt.k_arm * w) * two + mt.rho_x_rhoddot;
-            let top = z_b * thrust - e3 * (big_m * g) + f_ext - rot * sum_mb;
+            let sum_rho_mb =
+                w.cross(&mat_vec(&mt.j_arm, &w)) + mat_vec(&mt.k_arm, &w) * two + mt.rho_x_rhoddot;
+            let top = z_b * thrust - e3 * (big_m * g) + f_ext - mat_vec(&rot, &sum_mb);
             // Rᵀ e3: the third row of R.
             let up_b: Vector3<T> = rot.row(2).transpose();
             let bottom = torque + tau_ext
-                - w.cross(&(body.j_b * w))
+                - w.cross(&mat_vec(body.j_b, &w))
                 - sum_rho_mb
                 - r.cross(&(up_b * g)) * big_m;
-            let wd = mt.jc_inv * (bottom - r.cross(&(rot.transpose() * top)));
-            let xdd = top * inv_m + rot * r.cross(&wd);
+            let wd = mat_vec(&mt.jc_inv, &(bottom - r.cross(&mat_t_vec(&rot, &top))));
+            let xdd = top * inv_m + mat_vec(&rot, &r.cross(&wd));
             (xdd, wd)
         }
     }
@@ -182,6 +224,21 @@ mod tests {
         out.push([1.0, 0.0, 0.0, 0.0]);
         out.push([0.0, -0.0, 0.0, -1.0]);
         out
+    }
+
+    #[test]
+    fn the_products_are_nalgebras_bit_for_bit() {
+        let qs = quaternions();
+        for w in qs.windows(4) {
+            let m = Matrix3::from_fn(|r, c| w[r % 4][c] * 1e3 + w[(r + 1) % 4][(c + 1) % 4]);
+            let n = Matrix3::from_fn(|r, c| w[(r + 2) % 4][c] - 0.3);
+            let v = Vector3::new(w[3][0], w[3][1] * 1e-7, w[3][2] * 1e9);
+            let bits = |x: &Vector3<f64>| x.map(f64::to_bits);
+            assert_eq!(bits(&mat_vec(&m, &v)), bits(&(m * v)));
+            assert_eq!(bits(&mat_t_vec(&m, &v)), bits(&(m.transpose() * v)));
+            assert_eq!(mat_add(&m, &n).map(f64::to_bits), (m + n).map(f64::to_bits));
+            assert_eq!(mat_sub(&m, &n).map(f64::to_bits), (m - n).map(f64::to_bits));
+        }
     }
 
     #[test]

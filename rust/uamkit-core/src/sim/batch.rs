@@ -12,6 +12,12 @@
 //! without the table every result is the same bit for bit as [`simulate`]'s.
 //! Tables live only while their group runs (one at a time), so the extra memory is one
 //! table (about 33 MB for 50 s at 1 kHz), not one per sample.
+//!
+//! With lanes ([`run_batch_with`] and a [`Width`] other than [`Width::Scalar`]) each
+//! rayon task runs a chunk of `width` samples in lock step (`sim::lockstep`): every
+//! sample's loop up to its next plant step, then those steps together in SIMD lanes
+//! ([`step_lanes`](super::step_lanes); the arm's terms made in lanes from the group's
+//! table), with the same logs. [`run_batch`] uses [`Width::batch_default`].
 
 use std::sync::Arc;
 
@@ -194,7 +200,7 @@ pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Log>> {
 /// [`run_batch`] that stops when `cancel` is set: every sample not finished by then is
 /// `Err(Error::Interrupted)` (checked before each sample and once per outer period).
 pub fn run_batch_cancellable(scenarios: &[Scenario], cancel: &Cancel) -> Vec<Result<Log>> {
-    run_batch_with(scenarios, cancel, Width::detect())
+    run_batch_with(scenarios, cancel, Width::batch_default())
 }
 
 /// [`run_batch_cancellable`] with plant steps in lanes of `width` ([`Width::Scalar`]:
@@ -456,7 +462,10 @@ mod tests {
                     0.25,
                     &[
                         ("payload.mass", format!("{}", 0.1 + 0.05 * f64::from(i))),
-                        ("disturbance.force.value[1]", format!("{}", 0.03 * f64::from(i))),
+                        (
+                            "disturbance.force.value[1]",
+                            format!("{}", 0.03 * f64::from(i)),
+                        ),
                     ],
                 )
             })

@@ -21,11 +21,12 @@
 //! independent, so stepping `N` of them equals stepping each alone, bit for bit, in any
 //! order and on any number of threads.
 
-use super::{check_divergence, Setup, Stepper};
+use super::{check_divergence, step_lanes, LaneJob, Setup, Stepper};
 use crate::clock::schedule::ratio;
 use crate::clock::SubSteps;
 use crate::control::{ControllerConfig, Measured, Pid, PidGains, RefPoint};
 use crate::disturbance::{Disturbance, DisturbanceConfig};
+use crate::lanes::Width;
 use crate::math::{wrap_angle, Vec3};
 use crate::plant::{ActuatorConfig, Actuators, Input, State, StateBounds};
 use crate::scenario::{Scenario, Validated};
@@ -294,6 +295,20 @@ struct Vehicle {
     done: bool,
 }
 
+/// A control step of one vehicle in progress.
+#[derive(Debug, Clone, Copy)]
+struct Control {
+    /// The clipped action.
+    a: [f64; ACTION_DIM],
+    command: Command,
+    /// End of the control step, s.
+    t_next: f64,
+    grid: SubSteps,
+    /// The next inner step.
+    j: u64,
+    diverged: bool,
+}
+
 /// Action `a` (any real numbers, at least [`ACTION_DIM`] of them) clipped to `[-1, 1]`.
 fn clip(a: &[f64]) -> [f64; ACTION_DIM] {
     std::array::from_fn(|i| a[i].clamp(-1.0, 1.0))
@@ -504,40 +519,83 @@ impl Vehicle {
         }
     }
 
-    /// One control step with action `a` (any real numbers; clipped to `[-1, 1]`).
-    fn step(&mut self, spec: &FleetSpec, a: &[f64]) -> Result<Outcome> {
+    /// Starts a control step with action `a` (any real numbers; clipped to `[-1, 1]`).
+    fn begin(&self, spec: &FleetSpec, a: &[f64]) -> Control {
         let a = clip(a);
         let command = self.command(spec, &a);
         let t_k = self.time(spec);
         let t_next = self
             .stepper
             .snap((self.k + 1) as f64 * spec.control_dt, self.h);
-        let grid = SubSteps::new(t_k, t_next, self.h);
-        let mut diverged = false;
-        for j in 0..grid.count() {
-            let (t_a, t_b) = self.stepper.substep(&grid, j);
-            if j > 0 && (self.sensors.is_some() || self.rates.is_some()) {
-                self.measured = self.measure(t_a)?;
-            }
-            let cmd = match (command, self.rates.as_mut()) {
-                (Command::Input(c), _) => c,
-                (Command::Rates { thrust, rates }, Some(pid)) => Input {
-                    thrust,
-                    torque: pid.rate_torque(&rates, &self.measured.omega, self.h),
-                },
-                (Command::Rates { .. }, None) => Input::default(),
-            };
-            let u = self.actuators.apply(&cmd, self.h);
-            self.last_input = u;
-            match self.stepper.step(t_a, t_b, &u, &mut self.disturbance) {
-                Ok(()) => {}
-                Err(Error::Divergence { .. }) => {
-                    diverged = true;
-                    break;
-                }
-                Err(e) => return Err(e),
-            }
+        Control {
+            a,
+            command,
+            t_next,
+            grid: SubSteps::new(t_k, t_next, self.h),
+            j: 0,
+            diverged: false,
         }
+    }
+
+    /// The next inner step of the control step `c`: its interval (s) and input, after
+    /// the sensors' reading and the rate loop; `None` when the step is done.
+    fn next_input(&mut self, c: &Control) -> Result<Option<(f64, f64, Input)>> {
+        if c.diverged || c.j >= c.grid.count() {
+            return Ok(None);
+        }
+        let j = c.j;
+        let (t_a, t_b) = self.stepper.substep(&c.grid, j);
+        if j > 0 && (self.sensors.is_some() || self.rates.is_some()) {
+            self.measured = self.measure(t_a)?;
+        }
+        let cmd = match (c.command, self.rates.as_mut()) {
+            (Command::Input(c), _) => c,
+            (Command::Rates { thrust, rates }, Some(pid)) => Input {
+                thrust,
+                torque: pid.rate_torque(&rates, &self.measured.omega, self.h),
+            },
+            (Command::Rates { .. }, None) => Input::default(),
+        };
+        let u = self.actuators.apply(&cmd, self.h);
+        self.last_input = u;
+        Ok(Some((t_a, t_b, u)))
+    }
+
+    /// Takes the result of the inner step of `c` (a divergence ends the control step).
+    fn took(c: &mut Control, r: Result<()>) -> Result<()> {
+        match r {
+            Ok(()) => c.j += 1,
+            Err(Error::Divergence { .. }) => c.diverged = true,
+            Err(e) => return Err(e),
+        }
+        Ok(())
+    }
+
+    /// [`Vehicle::finish`] of `c`, written into row `i` (of `d` observations) of the
+    /// step's outputs.
+    #[allow(clippy::too_many_arguments)]
+    fn conclude(
+        &mut self,
+        spec: &FleetSpec,
+        c: &Control,
+        i: usize,
+        d: usize,
+        obs: &mut [f64],
+        reward: &mut [f64],
+        terminated: &mut [bool],
+        truncated: &mut [bool],
+    ) -> Result<()> {
+        let out = self.finish(spec, c)?;
+        self.observe(spec, &mut obs[i * d..(i + 1) * d]);
+        reward[i] = out.reward;
+        terminated[i] = out.terminated;
+        truncated[i] = out.truncated;
+        Ok(())
+    }
+
+    /// Ends the control step `c`: the reading at its end, the reward and the flags.
+    fn finish(&mut self, spec: &FleetSpec, c: &Control) -> Result<Outcome> {
+        let (a, t_next, diverged) = (c.a, c.t_next, c.diverged);
         self.k += 1;
         // The tick's reading, shared with the first inner step of the next control step;
         // after a divergence the sensors' tick sequence is broken: the true state.
@@ -579,6 +637,8 @@ pub struct Fleet {
     structure: Structure,
     template: Vehicle,
     vehicles: Vec<Vehicle>,
+    /// Lanes of the plant steps ([`Fleet::set_width`]).
+    width: Width,
 }
 
 impl Fleet {
@@ -598,6 +658,7 @@ impl Fleet {
             spec,
             template,
             vehicles,
+            width: Width::batch_default(),
         })
     }
 
@@ -798,41 +859,124 @@ impl Fleet {
         }
         let d = self.obs_dim();
         let spec = &self.spec;
-        let one = |(((((v, a), o), r), te), tr): Slot<'_>| -> Result<()> {
-            if v.done {
-                return Ok(());
-            }
-            let out = v.step(spec, a)?;
-            v.observe(spec, o);
-            *r = out.reward;
-            *te = out.terminated;
-            *tr = out.truncated;
-            Ok(())
-        };
+        let width = self.width;
         #[cfg(feature = "parallel")]
         if n >= PARALLEL_MIN {
             use rayon::prelude::*;
             let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(8);
             return self
                 .vehicles
-                .par_iter_mut()
-                .zip(actions.par_chunks(ACTION_DIM))
-                .zip(obs.par_chunks_mut(d))
-                .zip(reward.par_iter_mut())
-                .zip(terminated.par_iter_mut())
-                .zip(truncated.par_iter_mut())
-                .with_min_len(chunk)
-                .try_for_each(one);
+                .par_chunks_mut(chunk)
+                .zip(actions.par_chunks(ACTION_DIM * chunk))
+                .zip(obs.par_chunks_mut(d * chunk))
+                .zip(reward.par_chunks_mut(chunk))
+                .zip(terminated.par_chunks_mut(chunk))
+                .zip(truncated.par_chunks_mut(chunk))
+                .try_for_each(|(((((v, a), o), r), te), tr)| {
+                    step_chunk(spec, width, v, a, o, r, te, tr)
+                });
         }
-        self.vehicles
-            .iter_mut()
-            .zip(actions.chunks(ACTION_DIM))
-            .zip(obs.chunks_mut(d))
-            .zip(reward.iter_mut())
-            .zip(terminated.iter_mut())
-            .zip(truncated.iter_mut())
-            .try_for_each(one)
+        step_chunk(
+            spec,
+            width,
+            &mut self.vehicles,
+            actions,
+            obs,
+            reward,
+            terminated,
+            truncated,
+        )
     }
+
+    /// Steps the plants of later [`Fleet::step`]s in lanes of `width` (default:
+    /// [`Width::batch_default`]; [`Width::Scalar`]: one vehicle after another); the
+    /// results do not depend on it.
+    pub fn set_width(&mut self, width: Width) {
+        self.width = width;
+    }
+}
+
+/// [`Fleet::step`] of the vehicles `vs` (with their rows of the arguments) in lock step:
+/// each running vehicle's inner steps taken together in lanes of `width`
+/// ([`step_lanes`]), equal bit for bit to each vehicle stepped alone.
+#[allow(clippy::too_many_arguments)]
+fn step_chunk(
+    spec: &FleetSpec,
+    width: Width,
+    vs: &mut [Vehicle],
+    actions: &[f64],
+    obs: &mut [f64],
+    reward: &mut [f64],
+    terminated: &mut [bool],
+    truncated: &mut [bool],
+) -> Result<()> {
+    let d = if vs.is_empty() {
+        0
+    } else {
+        obs.len() / vs.len()
+    };
+    if width == Width::Scalar {
+        // One vehicle after another: nothing to share lanes with.
+        for (i, (v, a)) in vs.iter_mut().zip(actions.chunks(ACTION_DIM)).enumerate() {
+            if v.done {
+                continue;
+            }
+            let mut c = v.begin(spec, a);
+            while let Some((t_a, t_b, u)) = v.next_input(&c)? {
+                let r = v.stepper.step(t_a, t_b, &u, &mut v.disturbance);
+                Vehicle::took(&mut c, r)?;
+            }
+            v.conclude(spec, &c, i, d, obs, reward, terminated, truncated)?;
+        }
+        return Ok(());
+    }
+    let mut controls: Vec<Option<Control>> = vs
+        .iter()
+        .zip(actions.chunks(ACTION_DIM))
+        .map(|(v, a)| (!v.done).then(|| v.begin(spec, a)))
+        .collect();
+    let mut pending: Vec<Option<(f64, f64, Input)>> = vec![None; vs.len()];
+    let mut results: Vec<Result<()>> = Vec::with_capacity(vs.len());
+    loop {
+        for ((v, c), p) in vs.iter_mut().zip(&controls).zip(&mut pending) {
+            *p = match c {
+                Some(c) => v.next_input(c)?,
+                None => None,
+            };
+        }
+        if pending.iter().all(Option::is_none) {
+            break;
+        }
+        {
+            let mut jobs: Vec<LaneJob<'_>> = vs
+                .iter_mut()
+                .zip(&pending)
+                .filter_map(|(v, p)| {
+                    p.map(|(t_a, t_b, u)| {
+                        LaneJob::new(&mut v.stepper, t_a, t_b, u, &mut v.disturbance)
+                    })
+                })
+                .collect();
+            step_lanes(&mut jobs, width);
+            results.clear();
+            results.extend(
+                jobs.iter_mut()
+                    .map(|j| std::mem::replace(&mut j.result, Ok(()))),
+            );
+        }
+        let mut outcomes = results.drain(..);
+        for (c, p) in controls.iter_mut().zip(&pending) {
+            if let (Some(c), Some(_)) = (c.as_mut(), p) {
+                Vehicle::took(c, outcomes.next().expect("one result per job"))?;
+            }
+        }
+    }
+    for (i, (v, c)) in vs.iter_mut().zip(&controls).enumerate() {
+        if let Some(c) = c {
+            v.conclude(spec, c, i, d, obs, reward, terminated, truncated)?;
+        }
+    }
+    Ok(())
 }
 
 /// Bytes of the Dryden series one vehicle holds over an episode of `duration` s (three
@@ -865,16 +1009,6 @@ fn check_memory(cfg: &DisturbanceConfig, spec: &FleetSpec, n: usize, limit: u64)
         ),
     ))
 }
-
-/// One vehicle's share of a step: the vehicle, its action, its observation row, reward
-/// and flags.
-type Slot<'a> = (
-    (
-        (((&'a mut Vehicle, &'a [f64]), &'a mut [f64]), &'a mut f64),
-        &'a mut bool,
-    ),
-    &'a mut bool,
-);
 
 /// Fewer vehicles than this are stepped on the calling thread.
 #[cfg(feature = "parallel")]
@@ -980,6 +1114,31 @@ mod tests {
         assert!(obs[..3].iter().all(|e| e.abs() < 1e-9), "{obs:?}");
         assert_eq!(f.time(0).unwrap(), 1.0);
         assert!(f.done(0).unwrap());
+    }
+
+    #[test]
+    fn the_lane_width_changes_no_bit() {
+        // 13 vehicles (remainder lanes at every width), sensors, turbulence and a gust.
+        for name in ["gusty-circle", "paper-attitude-s1-mocap", "hover"] {
+            let sc = Scenario::builtin(name).unwrap();
+            for kind in [ActionKind::Wrench, ActionKind::Rates] {
+                let n = 13;
+                let actions: Vec<f64> = (0..n * 4)
+                    .map(|k| ((k * 29) % 13) as f64 / 26.0 - 0.25)
+                    .collect();
+                let mut want = None;
+                for width in [Width::Scalar, Width::X2, Width::X4, Width::X8] {
+                    let mut f = Fleet::new(&sc, spec(kind), n).unwrap();
+                    f.set_width(width);
+                    let obs = run(&mut f, 25, &actions);
+                    let bits: Vec<u64> = obs.iter().map(|v| v.to_bits()).collect();
+                    match &want {
+                        None => want = Some(bits),
+                        Some(w) => assert!(w == &bits, "{name} {kind:?} {width:?}"),
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -10,6 +10,15 @@ use super::{step_lanes, LaneJob, LoadModel, Reference};
 use crate::lanes::Width;
 use crate::Result;
 
+/// `run` to its end by itself (the loop of [`super::run_loop`]).
+fn run_alone<R: Reference + ?Sized, L: LoadModel>(run: &mut Run<'_, '_, '_, R, L>) -> Result<()> {
+    while let Some(p) = run.next_step()? {
+        let result = run.stepper.step(p.t_a, p.t_b, &p.u, &mut *run.loads);
+        run.after_step(&p, result)?;
+    }
+    Ok(())
+}
+
 /// Runs every run of `runs` to its end in lock step with plant steps in lanes of
 /// `width`; the result of each (as [`super::run_loop`]'s) in input order.
 pub(crate) fn run_lockstep<R: Reference + ?Sized, L: LoadModel>(
@@ -17,6 +26,10 @@ pub(crate) fn run_lockstep<R: Reference + ?Sized, L: LoadModel>(
     width: Width,
 ) -> Vec<Result<()>> {
     let n = runs.len();
+    if width == Width::Scalar || n == 1 {
+        // One run after another, as `run_loop`: nothing to share lanes with.
+        return runs.iter_mut().map(run_alone).collect();
+    }
     let mut results: Vec<Option<Result<()>>> = (0..n).map(|_| None).collect();
     let mut pending: Vec<Option<Pending>> = vec![None; n];
     let mut step_results: Vec<Result<()>> = Vec::with_capacity(n);
@@ -44,7 +57,10 @@ pub(crate) fn run_lockstep<R: Reference + ?Sized, L: LoadModel>(
                 .collect();
             step_lanes(&mut jobs, width);
             step_results.clear();
-            step_results.extend(jobs.iter_mut().map(|j| std::mem::replace(&mut j.result, Ok(()))));
+            step_results.extend(
+                jobs.iter_mut()
+                    .map(|j| std::mem::replace(&mut j.result, Ok(()))),
+            );
         }
         let mut outcomes = step_results.drain(..);
         for (i, run) in runs.iter_mut().enumerate() {

@@ -335,7 +335,10 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
         let arm: Option<&mut dyn ArmController> = match (arm, actuated) {
             (_, false) => None,
             (Some(a), true) => Some(a),
-            (None, true) => p.own_arm.as_mut().map(|a| &mut **a as &mut dyn ArmController),
+            (None, true) => p
+                .own_arm
+                .as_mut()
+                .map(|a| &mut **a as &mut dyn ArmController),
         };
         run_loop(
             &mut p.stepper,

@@ -7,8 +7,8 @@
 
 use super::arm_loop::ArmLoop;
 use super::{
-    budget, inner_update, outer_update, sense, InnerStats, JointSample, LoadModel, Log,
-    Reference, Sample, Schedule, SimOptions, Stepper, SubSteps,
+    budget, inner_update, outer_update, sense, InnerStats, JointSample, LoadModel, Log, Reference,
+    Sample, Schedule, SimOptions, Stepper, SubSteps,
 };
 use crate::control::arm::ArmController;
 use crate::control::{Controller, OuterCommand};
@@ -133,15 +133,19 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
     #[inline]
     pub fn next_step(&mut self) -> Result<Option<Pending>> {
         let h = self.schedule.rates.inner_dt;
-        let mut p = loop {
-            match self.period {
-                Some(p) if p.j < p.grid.count() => break p,
-                _ => match self.begin_period()? {
-                    Some(p) => self.period = Some(p),
-                    None => return Ok(None),
-                },
+        loop {
+            if let Some(p) = &self.period {
+                if p.j < p.grid.count() {
+                    break;
+                }
             }
-        };
+            match self.begin_period()? {
+                Some(p) => self.period = Some(p),
+                None => return Ok(None),
+            }
+        }
+        // The period in place (no copy of it per step), beside the other fields.
+        let p = self.period.as_mut().expect("a period with steps left");
         let j = p.j;
         let (t_a, t_b) = self.stepper.substep(&p.grid, j);
         let meas = match self.sensors.as_deref_mut() {
@@ -163,17 +167,30 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
         if let Some(al) = self.arm.as_mut() {
             al.update(t_a, h, &meas.q, self.stepper)?;
         }
-        if j == 0 {
-            if let Some(rd) = p.reading.filter(|_| p.log_row) {
+        if j == 0 && p.log_row {
+            if let Some(rd) = p.reading {
                 let joints = self.arm.as_ref().map(|al| al.sample(self.stepper));
-                self.record(&p, &u, rd, joints);
+                let row = Row {
+                    t_k: p.t_k,
+                    r: p.r,
+                    attitude_ref: p.cmd.attitude,
+                };
+                record(
+                    self.log,
+                    self.stepper,
+                    self.loads,
+                    &*self.ctrl,
+                    &row,
+                    &u,
+                    rd,
+                    joints,
+                );
             }
         }
         if self.opts.record_inputs {
             self.log.push_inner(t_a, &u, self.actuators.saturated());
         }
         p.torque = torque;
-        self.period = Some(p);
         Ok(Some(Pending { t_a, t_b, u }))
     }
 
@@ -183,9 +200,12 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
         result?;
         let p = self.period.as_mut().expect("a pending step");
         p.j += 1;
-        self.log
-            .inner_stats
-            .push(step.t_a, step.t_b, p.torque.into(), self.actuators.saturated());
+        self.log.inner_stats.push(
+            step.t_a,
+            step.t_b,
+            p.torque.into(),
+            self.actuators.saturated(),
+        );
         if let Some(al) = self.arm.as_ref() {
             let (peak, saturated) = al.step_stats(self.stepper);
             self.log.inner_stats.push_joints(step.t_a, peak, saturated);
@@ -257,8 +277,22 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
                     }
                     None => None,
                 };
+                let row = Row {
+                    t_k,
+                    r,
+                    attitude_ref: cmd.attitude,
+                };
                 let u = self.last_input;
-                self.record(&p, &u, rd, joints);
+                record(
+                    self.log,
+                    self.stepper,
+                    self.loads,
+                    &*self.ctrl,
+                    &row,
+                    &u,
+                    rd,
+                    joints,
+                );
             }
             self.k = n_outer + 1;
             self.period = None;
@@ -269,27 +303,44 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
         p.grid = SubSteps::new(t_k, t_next, h);
         Ok(Some(p))
     }
+}
 
-    /// Logs the row of the period `p`'s tick with the input `u` and the reading `sensed`.
-    fn record(&mut self, p: &Period, u: &Input, sensed: Reading, joints: Option<JointSample>) {
-        let t_k = p.t_k;
-        let s = *self.stepper.state();
-        let (f_ext, tau_ext) = self.loads.loads(t_k, &s);
-        let plant = self.stepper.plant_mut();
-        let held = plant.payload_held(t_k);
-        self.log.record(&Sample {
-            t: t_k,
-            state: s,
-            euler: s.euler(),
-            reference: p.r,
-            attitude_ref: p.cmd.attitude,
-            input: *u,
-            f_ext,
-            tau_ext,
-            estimates: self.ctrl.estimates(),
-            mass: plant.mass_properties(t_k, held),
-            sensed,
-            joints,
-        });
-    }
+/// What a logged row takes from its outer period.
+struct Row {
+    t_k: f64,
+    r: RefPoint,
+    attitude_ref: crate::math::Vec3,
+}
+
+/// Logs the row of the tick `row.t_k` with the input `u` and the reading `sensed`.
+#[allow(clippy::too_many_arguments)]
+fn record<L: LoadModel + ?Sized>(
+    log: &mut Log,
+    stepper: &mut Stepper,
+    loads: &mut L,
+    ctrl: &dyn Controller,
+    row: &Row,
+    u: &Input,
+    sensed: Reading,
+    joints: Option<JointSample>,
+) {
+    let t_k = row.t_k;
+    let s = *stepper.state();
+    let (f_ext, tau_ext) = loads.loads(t_k, &s);
+    let plant = stepper.plant_mut();
+    let held = plant.payload_held(t_k);
+    log.record(&Sample {
+        t: t_k,
+        state: s,
+        euler: s.euler(),
+        reference: row.r,
+        attitude_ref: row.attitude_ref,
+        input: *u,
+        f_ext,
+        tau_ext,
+        estimates: ctrl.estimates(),
+        mass: plant.mass_properties(t_k, held),
+        sensed,
+        joints,
+    });
 }

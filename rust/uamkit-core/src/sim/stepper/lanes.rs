@@ -16,14 +16,17 @@
 //! compiled three times, plain and inside `#[target_feature(enable = "avx2")]` /
 //! `"avx512f"` functions, and the widest the CPU has is called.
 
+use std::sync::Arc;
+
 use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
 
 use super::{check_divergence, Stepper};
+use crate::arm::MAX_MASSES;
 use crate::clock::prev_float;
-use crate::integrate::{rk4_step_to, Dynamics};
+use crate::integrate::{rk4_step_to_inlined, Dynamics};
 use crate::lanes::{Lanes, Width};
 use crate::plant::rhs::{self, Body, Rigid};
-use crate::plant::{Input, Loads, MassTerms, State, Structure};
+use crate::plant::{ArmTable, Input, Loads, MassTerms, State, Structure};
 use crate::Result;
 
 /// One plant step of a batch: what [`Stepper::step`] takes, and where its result goes.
@@ -186,6 +189,29 @@ fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
     let y0 = SVector::<Lanes<N>, 13>::from_fn(|i, _| Lanes(std::array::from_fn(|l| states[l][i])));
     let payload: [bool; N] =
         std::array::from_fn(|l| group[l].stepper.plant.payload_held(group[l].t0));
+    // One arm table shared by every lane: the terms are made in lanes from its sums.
+    let table = group[0].stepper.plant.shared_table().cloned().filter(|t| {
+        group.iter().all(|j| {
+            j.stepper
+                .plant
+                .shared_table()
+                .is_some_and(|u| Arc::ptr_eq(t, u))
+        })
+    });
+    let plant0 = &group[0].stepper.plant;
+    let link_masses = plant0.arm().link_masses();
+    let mut links = [0.0; MAX_MASSES];
+    links[..link_masses.len()].copy_from_slice(link_masses);
+    let n_links = link_masses.len();
+    let payload_mass: [f64; N] = std::array::from_fn(|l| {
+        let p = &group[l].stepper.plant;
+        if payload[l] {
+            p.payload().mass
+        } else {
+            0.0
+        }
+    });
+    let body_mass: [f64; N] = std::array::from_fn(|l| group[l].stepper.plant.config().body_mass);
     let y = {
         let mut sys = LaneRhs {
             group: &mut group,
@@ -197,8 +223,14 @@ fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
             payload,
             terms: MassTerms::zeroed_lanes(),
             keys: [None; N],
+            table,
+            hint: 0,
+            links,
+            n_links,
+            payload_mass,
+            body_mass,
         };
-        rk4_step_to(&mut sys, t0, t1, &y0)
+        rk4_step_to_inlined(&mut sys, t0, t1, &y0)
     };
     for (l, job) in group.into_iter().enumerate() {
         let yl = SVector::<f64, 13>::from_fn(|i, _| y[i].0[l]);
@@ -223,6 +255,64 @@ struct LaneRhs<'g, 's, 'x, const N: usize> {
     terms: MassTerms<Lanes<N>>,
     /// The time (bits) whose terms each lane of `terms` holds.
     keys: [Option<u64>; N],
+    /// The arm table every lane's plant reads, and where to look in it next.
+    table: Option<Arc<ArmTable>>,
+    hint: usize,
+    /// The link masses (kg; the first `n_links`), the same for every lane of a table.
+    links: [f64; MAX_MASSES],
+    n_links: usize,
+    /// Payload mass held over the step (kg, 0 when not held) and body mass, per lane.
+    payload_mass: [f64; N],
+    body_mass: [f64; N],
+}
+
+impl<const N: usize> LaneRhs<'_, '_, '_, N> {
+    /// Each lane's terms at its time from its own plant (cache, table or kinematics, as
+    /// the scalar path), copied into its lane.
+    #[inline(always)]
+    fn gather_terms(&mut self, t: &Lanes<N>) {
+        for l in 0..N {
+            let tl = t.0[l];
+            let key = tl.to_bits();
+            if self.keys[l] != Some(key) {
+                let mt = self.group[l]
+                    .stepper
+                    .plant
+                    .mass_terms_ref(tl, self.payload[l]);
+                self.terms.set_lane(l, mt);
+                self.keys[l] = Some(key);
+            }
+        }
+    }
+
+    /// The terms of every lane at the common time `t` made in lanes from the shared
+    /// table's sums; `false` (nothing done) when the lanes' times differ or the table
+    /// does not hold `t`.
+    #[inline(always)]
+    fn shared_terms(&mut self, t: &Lanes<N>) -> bool {
+        let key = t.0[0].to_bits();
+        if t.0.iter().any(|x| x.to_bits() != key) {
+            return false;
+        }
+        if self.keys.iter().all(|k| *k == Some(key)) {
+            return true;
+        }
+        let Some(table) = &self.table else {
+            return false;
+        };
+        let Some(sums) = table.get(t.0[0], &mut self.hint) else {
+            return false;
+        };
+        self.terms.set_from_shared_sums(
+            sums,
+            &self.links[..self.n_links],
+            self.payload_mass,
+            self.body_mass,
+            self.j_b,
+        );
+        self.keys = [Some(key); N];
+        true
+    }
 }
 
 impl<const N: usize> Dynamics<13, Lanes<N>> for LaneRhs<'_, '_, '_, N> {
@@ -249,12 +339,9 @@ impl<const N: usize> Dynamics<13, Lanes<N>> for LaneRhs<'_, '_, '_, N> {
                 f_ext[i].0[l] = f[i];
                 tau_ext[i].0[l] = tau[i];
             }
-            let key = tl.to_bits();
-            if self.keys[l] != Some(key) {
-                let mt = job.stepper.plant.mass_terms_ref(tl, self.payload[l]);
-                self.terms.set_lane(l, mt);
-                self.keys[l] = Some(key);
-            }
+        }
+        if !self.shared_terms(&t) {
+            self.gather_terms(&t);
         }
         let s = Rigid::from_vector(y);
         let body = Body {

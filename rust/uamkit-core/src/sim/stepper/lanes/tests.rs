@@ -39,10 +39,28 @@ fn input(st: &Stepper, k: usize, j: usize) -> Input {
 /// the lanes' times differ) of each vehicle alone and of all together in lanes of
 /// `width`; the states after every step and the results must be equal bit for bit.
 fn compare(scenarios: &[Scenario], steps: usize, width: Width) {
+    compare_with(scenarios, steps, width, None);
+}
+
+/// [`compare`] with every plant reading `table` (if given).
+fn compare_with(
+    scenarios: &[Scenario],
+    steps: usize,
+    width: Width,
+    table: Option<&std::sync::Arc<crate::plant::ArmTable>>,
+) {
     let mut alone: Vec<(Stepper, Disturbance)> = scenarios
         .iter()
         .enumerate()
-        .map(|(k, sc)| vehicle(sc, k))
+        .map(|(k, sc)| {
+            let mut v = vehicle(sc, k);
+            if let Some(t) = table {
+                v.0.plant_mut()
+                    .share_arm_table(std::sync::Arc::clone(t))
+                    .unwrap();
+            }
+            v
+        })
         .collect();
     let mut lanes = alone.clone();
     let t = |k: usize, j: usize| {
@@ -110,6 +128,35 @@ fn every_shipped_scenario_steps_in_lanes_as_alone() {
         for width in [Width::X2, Width::X4, Width::X8] {
             compare(&group, 40, width);
         }
+    }
+}
+
+#[test]
+fn lanes_reading_one_arm_table_make_their_terms_in_lanes_as_alone() {
+    // Payloads held and not (a grasp inside the run), bodies differing; vehicles
+    // 1, 4, 7 at other times (their terms gathered per lane); the table ends before the
+    // run does (the last steps computed by each plant).
+    let base = Scenario::builtin("paper-attitude-s1").unwrap();
+    let mut rec = vehicle(&base, 0).0;
+    let recorder = rec.plant_mut().record_arm_sums();
+    let mut loads = crate::plant::HeldLoads::default();
+    for j in 0..30 {
+        let u = input(&rec, 0, j);
+        rec.step(j as f64 * 1e-3, (j + 1) as f64 * 1e-3, &u, &mut loads)
+            .unwrap();
+    }
+    let table = std::sync::Arc::new(recorder.table());
+    let group: Vec<Scenario> = (0..9)
+        .map(|i| {
+            let mut sc = base.clone();
+            sc.payload.mass = 0.2 * i as f64;
+            sc.payload.t_grasp = if i % 2 == 0 { 0.0 } else { 0.0155 };
+            sc.plant.body_mass = 1.5 + 0.05 * i as f64;
+            sc
+        })
+        .collect();
+    for width in [Width::X2, Width::X4, Width::X8] {
+        compare_with(&group, 40, width, Some(&table));
     }
 }
 
