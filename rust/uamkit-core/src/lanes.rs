@@ -88,8 +88,11 @@ macro_rules! binary {
             type Output = Self;
             #[inline(always)]
             fn $f(self, rhs: Self) -> Self {
-                let (a, b) = (self.0, rhs.0);
-                Lanes(std::array::from_fn(|i| a[i] $op b[i]))
+                let mut out = self.0;
+                for i in 0..N {
+                    out[i] = self.0[i] $op rhs.0[i];
+                }
+                Lanes(out)
             }
         }
         impl<const N: usize> $atr for Lanes<N> {
