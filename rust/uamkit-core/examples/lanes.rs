@@ -141,27 +141,29 @@ fn physics(rounds: usize) {
     );
     println!("| arm terms | width | physics steps/s (best of {rounds}) | vs scalar |");
     println!("|---|---|---:|---:|");
+    let widths = [Width::Scalar, Width::X2, Width::X4, Width::X8];
     for (what, shared) in [("own", None), ("shared table", Some(&table))] {
-        let mut finals: Vec<Vec<[u64; 13]>> = Vec::new();
-        let mut scalar = 0.0;
-        for width in [Width::Scalar, Width::X2, Width::X4, Width::X8] {
-            let mut best: f64 = 0.0;
-            let mut last = Vec::new();
-            for _ in 0..rounds {
+        // Rounds interleave the widths, so that the machine's other load hits all alike.
+        let mut best = [0.0f64; 4];
+        let mut finals: Vec<Vec<[u64; 13]>> = vec![Vec::new(); 4];
+        for _ in 0..rounds {
+            for (w, &width) in widths.iter().enumerate() {
                 let mut vs = fleet(&scs, shared);
-                best = best.max(run(&mut vs, steps, width));
-                last = vs
+                best[w] = best[w].max(run(&mut vs, steps, width));
+                finals[w] = vs
                     .iter()
                     .map(|v| v.stepper.state().to_vector().map(f64::to_bits).into())
                     .collect();
             }
-            finals.push(last);
-            if width == Width::Scalar {
-                scalar = best;
-            }
-            println!("| {what} | {width:?} | {best:.0} | {:.2}x |", best / scalar);
         }
         assert!(finals.iter().all(|f| f == &finals[0]), "lane states differ");
+        for (w, width) in widths.iter().enumerate() {
+            println!(
+                "| {what} | {width:?} | {:.0} | {:.2}x |",
+                best[w],
+                best[w] / best[0]
+            );
+        }
     }
 }
 
@@ -188,17 +190,17 @@ fn campaign_bench(n: usize, rounds: usize) {
         "scalar batch differs from single runs"
     );
     let time = |f: &dyn Fn()| {
-        (0..rounds)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min)
+        let t = Instant::now();
+        f();
+        t.elapsed().as_secs_f64()
     };
-    let t1 = time(&|| drop(single()));
-    let ts = time(&|| drop(batch(Width::Scalar)));
-    let tl = time(&|| drop(batch(Width::detect())));
+    // Rounds interleave the three, so that the machine's other load hits all alike.
+    let (mut t1, mut ts, mut tl) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..rounds {
+        t1 = t1.min(time(&|| drop(single())));
+        ts = ts.min(time(&|| drop(batch(Width::Scalar))));
+        tl = tl.min(time(&|| drop(batch(Width::detect()))));
+    }
     let steps = (n * 5000) as f64;
     println!("campaign: {n} samples x 5 s (5,000 inner steps each); best of {rounds}");
     println!("| run | wall s | inner steps/s | vs one by one |");
@@ -225,7 +227,7 @@ fn main() {
     let what = args.next().unwrap_or_else(|| "all".into());
     let n: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(200);
     if what == "physics" || what == "all" {
-        physics(3);
+        physics(5);
     }
     if let Some(w) = what.strip_prefix("profile-") {
         // One width on the shared table, for callgrind.
