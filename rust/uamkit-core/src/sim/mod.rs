@@ -32,7 +32,6 @@ use crate::control::arm::ArmController;
 use crate::control::{Controller, Nominal};
 use crate::math::Vec3;
 use crate::plant::{Actuators, Input, Plant, State, StateBounds};
-use crate::sensors::encoders::Encoders;
 use crate::Result;
 #[cfg(feature = "scenario")]
 use crate::{
@@ -41,7 +40,7 @@ use crate::{
     scenario::{Scenario, Validated},
     trajectory::Trajectory,
 };
-use arm_loop::ArmLoop;
+use run::Run;
 
 mod arm_loop;
 #[cfg(feature = "parallel")]
@@ -51,10 +50,13 @@ mod cancel;
 #[cfg(feature = "scenario")]
 pub mod fleet;
 mod inner_stats;
+#[cfg(feature = "parallel")]
+mod lockstep;
 mod log;
 mod parts;
 #[cfg(feature = "scenario")]
 pub mod replay;
+mod run;
 mod sample;
 mod stepper;
 
@@ -67,13 +69,13 @@ pub use crate::sensors;
 pub use crate::sensors::{Reading, SensorSpec, Sensors};
 pub use arm_loop::joint_model;
 #[cfg(feature = "parallel")]
-pub use batch::{run_batch, run_batch_cancellable};
+pub use batch::{run_batch, run_batch_cancellable, run_batch_with};
 pub use cancel::Cancel;
 pub use inner_stats::{in_window, InnerStats, WINDOW_TOL};
 pub use log::{columns_markdown, Column, Log, COLUMNS};
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::{JointSample, Sample};
-pub use stepper::{check_divergence, Stepper};
+pub use stepper::{check_divergence, step_lanes, LaneJob, Stepper};
 
 /// Options of a run beyond the scenario.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -330,52 +332,90 @@ impl<R: Reference, L: LoadModel> Parts<R, L> {
         log: &mut Log,
         trusted: Option<&Trusted<'_>>,
     ) -> Result<()> {
+        let mut p = self.prepare(schedule, duration, opts, trusted)?;
+        let actuated = p.stepper.plant().floating().is_some();
+        let arm: Option<&mut dyn ArmController> = match (arm, actuated) {
+            (_, false) => None,
+            (Some(a), true) => Some(a),
+            (None, true) => p
+                .own_arm
+                .as_mut()
+                .map(|a| &mut **a as &mut dyn ArmController),
+        };
+        run_loop(
+            &mut p.stepper,
+            &mut p.actuators,
+            &mut p.reference,
+            &mut p.loads,
+            ctrl,
+            arm,
+            schedule,
+            opts,
+            p.sensors.as_mut(),
+            log,
+        )
+    }
+
+    /// What a run on `schedule` (of `duration` s) owns besides its controller: the
+    /// stepper, the sensors and (for a torque-actuated arm) the arm controller of the
+    /// plant's `arm.controller`; `trusted` as in [`Parts::run_scheduled`].
+    fn prepare(
+        self,
+        schedule: &Schedule,
+        duration: f64,
+        opts: &SimOptions,
+        trusted: Option<&Trusted<'_>>,
+    ) -> Result<Prepared<R, L>> {
         let rates = &schedule.rates;
         let Parts {
             plant,
-            mut actuators,
+            actuators,
             initial,
-            mut reference,
-            mut loads,
+            reference,
+            loads,
             sensors,
             ..
         } = self;
         let gravity = plant.config().gravity;
-        let mut sensors = match sensors {
+        let sensors = match sensors {
             Some(spec) if trusted.is_some_and(|v| vouches_for_sensors(v, &spec)) => Some(
                 Sensors::from_validated(&spec, rates.inner_dt, 0.0, gravity)?,
             ),
             Some(spec) => Some(Sensors::new(&spec, rates.inner_dt, 0.0, gravity)?),
             None => None,
         };
-        let mut stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
-        let mut own;
-        let arm: Option<&mut dyn ArmController> = match (arm, stepper.plant().floating()) {
-            (_, None) => None,
-            (Some(a), Some(_)) => Some(a),
-            (None, Some(_)) => {
+        let stepper = Stepper::new(plant, initial, loads.events(), 0.0, duration, opts.bounds)?;
+        let own_arm = match stepper.plant().floating() {
+            None => None,
+            Some(_) => {
                 let config = stepper.plant().arm_config();
-                own = if trusted.is_some_and(|v| vouches_for_arm(v, config)) {
+                Some(if trusted.is_some_and(|v| vouches_for_arm(v, config)) {
                     config.controller.build_validated()
                 } else {
                     config.controller.build()?
-                };
-                Some(own.as_mut())
+                })
             }
         };
-        run_loop(
-            &mut stepper,
-            &mut actuators,
-            &mut reference,
-            &mut loads,
-            ctrl,
-            arm,
-            schedule,
-            opts,
-            sensors.as_mut(),
-            log,
-        )
+        Ok(Prepared {
+            stepper,
+            actuators,
+            reference,
+            loads,
+            sensors,
+            own_arm,
+        })
     }
+}
+
+/// The owned pieces of a run besides its controller ([`Parts::prepare`]).
+pub(crate) struct Prepared<R, L> {
+    pub stepper: Stepper,
+    pub actuators: Actuators,
+    pub reference: R,
+    pub loads: L,
+    pub sensors: Option<Sensors>,
+    /// The arm controller of a torque-actuated arm's `arm.controller`.
+    pub own_arm: Option<Box<dyn ArmController>>,
 }
 
 #[cfg(feature = "scenario")]
@@ -480,160 +520,15 @@ pub fn run_loop<R: Reference + ?Sized, L: LoadModel + ?Sized>(
     arm: Option<&mut dyn ArmController>,
     schedule: &Schedule,
     opts: &SimOptions,
-    mut sensors: Option<&mut Sensors>,
+    sensors: Option<&mut Sensors>,
     log: &mut Log,
 ) -> Result<()> {
-    ctrl.reset();
-    actuators.reset();
-    let mut arm = match arm {
-        Some(a) if stepper.actuated() => {
-            let encoders = match sensors.as_deref() {
-                // Validated with the sensors' spec when they were made, for their step.
-                Some(se) if se.step() == schedule.rates.inner_dt => {
-                    Encoders::from_validated(&se.spec().encoders, se.step(), 0.0)?
-                }
-                Some(se) => Encoders::new(&se.spec().encoders, schedule.rates.inner_dt, 0.0)?,
-                None => Encoders::exact(),
-            };
-            ArmLoop::new(a, stepper, encoders)
-        }
-        _ => None,
-    };
-    if stepper.actuated() && arm.is_none() {
-        return Err(crate::Error::invalid(
-            "arm.controller",
-            "none",
-            "an arm controller for the torque-actuated arm (arm.actuation = \"torque\")",
-        ));
-    }
-    let h = schedule.rates.inner_dt;
-    let dt_outer = schedule.rates.outer_dt;
-    let n_outer = schedule.outer_steps;
-    let rows = n_outer / schedule.outer_per_log + 1;
-    let inner = if opts.record_inputs {
-        n_outer * schedule.inner_per_outer
-    } else {
-        0
-    };
-    if log.is_empty() {
-        budget::check(schedule, opts.record_inputs, stepper.joint_count())?;
-        *log = Log::with_capacity_joints(rows, inner, stepper.joint_count());
-        log.inner_stats = InnerStats::new(opts.metrics_from);
-    }
-    let mut last_input = Input::default();
-    for k in 0..=n_outer {
-        let t_k = stepper.snap(schedule.outer_time(k), h);
-        opts.cancel.check(t_k)?;
-        let r = reference.at(t_k);
-        let log_row = schedule.logs(k);
-        // The tick's reading: needed by the controllers with sensors, by the log without.
-        let mut reading = if sensors.is_some() || log_row {
-            Some(sense(
-                sensors.as_deref_mut(),
-                stepper,
-                loads,
-                t_k,
-                &last_input,
-            )?)
-        } else {
-            None
-        };
-        let outer_meas = match (&sensors, &reading) {
-            (Some(_), Some(rd)) => rd.measured,
-            _ => stepper.state().measured(t_k),
-        };
-        let cmd = outer_update(ctrl, &outer_meas, &r, dt_outer)?;
-        stepper.hold_attitude(&cmd.attitude);
-        if let Some(rd) = reading.as_mut().filter(|_| stepper.ideal_attitude()) {
-            let held = stepper.state();
-            let m = rd.measured;
-            rd.measured = State {
-                x: m.x,
-                v: m.v,
-                q: held.q,
-                omega: held.omega,
-            }
-            .measured(t_k);
-        }
-        let sample = |stepper: &mut Stepper,
-                      loads: &mut L,
-                      ctrl: &dyn Controller,
-                      u: &Input,
-                      sensed: Reading,
-                      joints: Option<JointSample>| {
-            let s = *stepper.state();
-            let (f_ext, tau_ext) = loads.loads(t_k, &s);
-            let plant = stepper.plant_mut();
-            let held = plant.payload_held(t_k);
-            Sample {
-                t: t_k,
-                state: s,
-                euler: s.euler(),
-                reference: r,
-                attitude_ref: cmd.attitude,
-                input: *u,
-                f_ext,
-                tau_ext,
-                estimates: ctrl.estimates(),
-                mass: plant.mass_properties(t_k, held),
-                sensed,
-                joints,
-            }
-        };
-        if k == n_outer {
-            if let Some(rd) = reading.filter(|_| log_row) {
-                let joints = match arm.as_mut() {
-                    Some(al) => {
-                        al.observe(t_k, stepper);
-                        Some(al.sample(stepper))
-                    }
-                    None => None,
-                };
-                log.record(&sample(stepper, loads, &*ctrl, &last_input, rd, joints));
-            }
-            break;
-        }
-        // Inner grid anchored on the outer ticks: t_k + j h, ending exactly at t_{k+1}.
-        let t_next = stepper.snap(schedule.outer_time(k + 1), h);
-        let grid = SubSteps::new(t_k, t_next, h);
-        for j in 0..grid.count() {
-            let (t_a, t_b) = stepper.substep(&grid, j);
-            let meas = match sensors.as_deref_mut() {
-                None => stepper.state().measured(t_a),
-                Some(_) if j == 0 => {
-                    reading.map_or_else(|| stepper.state().measured(t_a), |r| r.measured)
-                }
-                Some(se) => sense(Some(se), stepper, loads, t_a, &last_input)?.measured,
-            };
-            let torque = inner_update(ctrl, &meas, h)?;
-            let u = actuators.apply(
-                &Input {
-                    thrust: cmd.thrust,
-                    torque,
-                },
-                h,
-            );
-            last_input = u;
-            if let Some(al) = arm.as_mut() {
-                al.update(t_a, h, &meas.q, stepper)?;
-            }
-            if j == 0 {
-                if let Some(rd) = reading.filter(|_| log_row) {
-                    let joints = arm.as_ref().map(|al| al.sample(stepper));
-                    log.record(&sample(stepper, loads, &*ctrl, &u, rd, joints));
-                }
-            }
-            if opts.record_inputs {
-                log.push_inner(t_a, &u, actuators.saturated());
-            }
-            stepper.step(t_a, t_b, &u, loads)?;
-            log.inner_stats
-                .push(t_a, t_b, torque.into(), actuators.saturated());
-            if let Some(al) = arm.as_ref() {
-                let (peak, saturated) = al.step_stats(stepper);
-                log.inner_stats.push_joints(t_a, peak, saturated);
-            }
-        }
+    let mut run = Run::start(
+        stepper, actuators, reference, loads, ctrl, arm, schedule, opts, sensors, log,
+    )?;
+    while let Some(p) = run.next_step()? {
+        let result = run.stepper.step(p.t_a, p.t_b, &p.u, &mut *run.loads);
+        run.after_step(&p, result)?;
     }
     Ok(())
 }
