@@ -1270,3 +1270,23 @@ fn an_arm_gain_or_drive_override_starts_from_the_defaults_in_force() {
             .replace("duration = 10.0", "duration = 2.0")
     );
 }
+
+#[test]
+fn the_arm_tables_are_written_only_when_they_differ_from_the_defaults() {
+    // The TOML of a scenario leaves out `[arm.controller]` and `[arm.drive]` at their
+    // defaults (every prescribed scenario's text stays as it was) and writes them when set.
+    let sc = Scenario::builtin("hover-reach").unwrap();
+    let text = sc.to_toml();
+    assert!(!text.contains("[arm.controller]") && !text.contains("[arm.drive]"));
+    let tuned = sc
+        .with_overrides(None, &[("arm.controller.k_p", "20.0")])
+        .unwrap();
+    let text = tuned.to_toml();
+    assert!(text.contains("[arm.controller]") && !text.contains("[arm.drive]"));
+    let driven = sc
+        .with_overrides(None, &[("arm.drive.torque_max", "2.5")])
+        .unwrap();
+    let text = driven.to_toml();
+    assert!(!text.contains("[arm.controller]") && text.contains("[arm.drive]"));
+    assert_eq!(Scenario::from_toml(&text).unwrap(), driven);
+}
