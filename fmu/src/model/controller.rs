@@ -114,66 +114,27 @@ fn read_gains_as<G: Gains>(values: &[f64], prefix: &str) -> Result<G, uamkit_cor
     Ok(g)
 }
 
+/// [`read_gains`] of the arm controller's gains (the `arm_<gain>` parameters), the
+/// messages under the scenario's `arm.controller`.
+fn read_arm_gains<G: Gains>(values: &[f64]) -> Result<G, String> {
+    read_gains_as(values, "arm_").map_err(|e| from_control(e, ARM_FIELD_PREFIX).to_string())
+}
+
+/// [`kind_enum!`] for the arm registry.
 macro_rules! arm_ctrl_enum {
-    ($(
-        $(#[doc = $doc:literal])*
-        $variant:ident {
-            name: $name:literal,
-            code: $code:literal,
-            label: $label:literal,
-            gains: $gains:path,
-            controller: $ctrl:path $(,)?
-        },
-    )*) => {
-        /// One of the arm controllers of the arm registry (concrete, so that it can be
-        /// cloned); the `arm_controller` parameter is its registry code.
-        #[derive(Debug, Clone)]
-        pub enum ArmCtrl {
-            $( $(#[doc = $doc])* $variant($ctrl), )*
-        }
-
-        impl ArmCtrl {
-            /// The arm controller through its interface.
-            pub fn as_dyn(&self) -> &dyn ArmController {
-                match self {
-                    $( ArmCtrl::$variant(c) => c, )*
-                }
+    ($($entries:tt)*) => {
+        kind_enum! {
+            /// One of the arm controllers of the arm registry (concrete, so that it can be
+            /// cloned); the `arm_controller` parameter is its registry code.
+            enum ArmCtrl {
+                kind: "arm controller",
+                trait: ArmController,
+                param: "arm_controller",
+                kinds: uamkit_core::control::arm::KINDS,
+                read: read_arm_gains,
+                build() => new(),
             }
-
-            /// The arm controller through its interface, mutably.
-            pub fn as_dyn_mut(&mut self) -> &mut dyn ArmController {
-                match self {
-                    $( ArmCtrl::$variant(c) => c, )*
-                }
-            }
-
-            /// The value of the `arm_controller` parameter that selects it.
-            pub fn code(&self) -> u8 {
-                match self {
-                    $( ArmCtrl::$variant(_) => $code, )*
-                }
-            }
-
-            /// The arm controller selected by `arm_controller` (`code`), its gains read
-            /// from the `arm_<gain>` parameters in `values` (messages under the
-            /// scenario's `arm.controller`).
-            pub fn build(code: f64, values: &[f64]) -> Result<ArmCtrl, String> {
-                $(
-                    if code == f64::from($code) {
-                        let g: $gains = read_gains_as(values, "arm_")
-                            .map_err(|e| from_control(e, ARM_FIELD_PREFIX).to_string())?;
-                        return Ok(ArmCtrl::$variant(<$ctrl>::new(g)));
-                    }
-                )*
-                let known: Vec<String> = uamkit_core::control::arm::KINDS
-                    .iter()
-                    .map(|k| format!("{} = {}", k.code, k.name))
-                    .collect();
-                Err(format!(
-                    "invalid value for `arm_controller`: {code} (expected {})",
-                    known.join(" or ")
-                ))
-            }
+            $($entries)*
         }
     };
 }
@@ -260,91 +221,29 @@ impl Default for CtrlLayout {
     }
 }
 
+/// [`kind_enum!`] for the flight registry.
 macro_rules! ctrl_enum {
-    ($(
-        $(#[doc = $doc:literal])*
-        $variant:ident {
-            name: $name:literal,
-            code: $code:literal,
-            label: $label:literal,
-            gains: $gains:path,
-            controller: $ctrl:path $(,)?
-        },
-    )*) => {
-        /// One of the controllers of the registry (concrete, so that it can be cloned
-        /// and snapshotted); the `controller` parameter is its registry code.
-        // One per instance (inside a boxed run): the variants' size difference does not
-        // matter.
-        #[allow(clippy::large_enum_variant)]
-        #[derive(Debug, Clone)]
-        pub enum Ctrl {
-            $( $(#[doc = $doc])* $variant($ctrl), )*
-        }
-
-        impl Ctrl {
-            /// The controller through its interface.
-            pub fn as_dyn(&self) -> &dyn Controller {
-                match self {
-                    $( Ctrl::$variant(c) => c, )*
-                }
+    ($($entries:tt)*) => {
+        kind_enum! {
+            /// One of the controllers of the registry (concrete, so that it can be cloned
+            /// and snapshotted); the `controller` parameter is its registry code.
+            // One per instance (inside a boxed run): the variants' size difference does not
+            // matter.
+            #[allow(clippy::large_enum_variant)]
+            enum Ctrl {
+                kind: "controller",
+                trait: Controller,
+                param: "controller",
+                kinds: registry::KINDS,
+                read: read_gains,
+                build(nominal: Nominal) => new(nominal),
             }
-
-            /// The controller through its interface, mutably.
-            pub fn as_dyn_mut(&mut self) -> &mut dyn Controller {
-                match self {
-                    $( Ctrl::$variant(c) => c, )*
-                }
-            }
-
-            /// The value of the `controller` parameter that selects this controller.
-            pub fn code(&self) -> u8 {
-                match self {
-                    $( Ctrl::$variant(_) => $code, )*
-                }
-            }
-
-            /// The controller selected by the `controller` parameter (`code`), with its
-            /// gains read from `values`.
-            pub fn build(code: f64, values: &[f64], nominal: Nominal) -> Result<Ctrl, String> {
-                $(
-                    if code == f64::from($code) {
-                        let g: $gains = read_gains(values)?;
-                        return Ok(Ctrl::$variant(<$ctrl>::new(g, nominal)));
-                    }
-                )*
-                let known: Vec<String> = registry::KINDS
-                    .iter()
-                    .map(|k| format!("{} = {}", k.code, k.name))
-                    .collect();
-                let (last, rest) = known.split_last().expect("a controller");
-                Err(format!(
-                    "invalid value for `controller`: {code} (expected {} or {last})",
-                    rest.join(", ")
-                ))
-            }
+            $($entries)*
         }
     };
 }
 
 uamkit_core::control::for_each_controller!(ctrl_enum);
-
-impl Ctrl {
-    /// The internal state ([`Controller::save_state`]).
-    pub fn internal_state(&self) -> Vec<f64> {
-        let c = self.as_dyn();
-        let mut s = vec![0.0; c.state_len()];
-        c.save_state(&mut s);
-        s
-    }
-
-    /// Restores [`Ctrl::internal_state`] ([`Controller::restore_state`]: exact length,
-    /// finite values).
-    pub fn set_internal_state(&mut self, s: &[f64]) -> Result<(), String> {
-        self.as_dyn_mut()
-            .restore_state(s)
-            .map_err(|e| e.to_string())
-    }
-}
 
 /// Number of output values of the controller model.
 pub const CTRL_OUTPUTS: usize = 19;
@@ -365,21 +264,15 @@ pub struct CtrlCore {
 impl CtrlCore {
     /// The arm controller's internal state (empty without one).
     pub fn arm_state(&self) -> Vec<f64> {
-        match &self.arm {
-            Some(a) => {
-                let c = a.as_dyn();
-                let mut s = vec![0.0; c.state_len()];
-                c.save_state(&mut s);
-                s
-            }
-            None => Vec::new(),
-        }
+        self.arm
+            .as_ref()
+            .map_or_else(Vec::new, ArmCtrl::internal_state)
     }
 
     /// Restores [`CtrlCore::arm_state`] (exact length, finite values).
     pub fn set_arm_state(&mut self, s: &[f64]) -> Result<(), String> {
         match &mut self.arm {
-            Some(a) => a.as_dyn_mut().restore_state(s).map_err(|e| e.to_string()),
+            Some(a) => a.set_internal_state(s),
             None if s.is_empty() => Ok(()),
             None => Err(format!("{} values for no arm controller", s.len())),
         }

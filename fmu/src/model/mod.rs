@@ -9,6 +9,8 @@
 //! instance's value array laid out by [`crate::vars`].
 
 pub mod arm;
+#[macro_use]
+mod kind_enum;
 pub mod controller;
 pub mod plant;
 pub mod reference;
