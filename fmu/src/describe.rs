@@ -196,6 +196,85 @@ fn default_experiment(kind: ModelKind) -> &'static str {
     }
 }
 
+/// The capability attributes of a version's `<ModelExchange>` and `<CoSimulation>`
+/// elements (after `modelIdentifier`) and whether its types take FMI 3's names.
+struct Version {
+    me: &'static str,
+    cs: &'static str,
+    fmi3: bool,
+}
+
+/// FMI 2.0's [`Version`].
+const FMI2: Version = Version {
+    me: "    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
+    cs: "    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
+    fmi3: false,
+};
+
+/// FMI 3.0's [`Version`].
+const FMI3: Version = Version {
+    me: "    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
+    cs: "    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
+    fmi3: true,
+};
+
+/// The elements of `modelDescription.xml` from the interfaces to the opening of
+/// `<ModelVariables>`, the same in both versions but for `version`'s attributes and type
+/// names: `<ModelExchange>` (the plant only), `<CoSimulation>`, the units (with the
+/// derivatives' units), the types, the log categories and the default experiment.
+/// Returns the Model Exchange derivatives.
+fn interfaces_to_variables(
+    kind: ModelKind,
+    version: Version,
+    out: &mut String,
+) -> Vec<crate::me::Derivative> {
+    let id = kind.model_identifier();
+    if kind == ModelKind::Plant {
+        out.push_str(&format!(
+            "  <ModelExchange\n    modelIdentifier=\"{id}\"\n{}",
+            version.me
+        ));
+    }
+    out.push_str(&format!(
+        "  <CoSimulation\n    modelIdentifier=\"{id}\"\n{}",
+        version.cs
+    ));
+    let table = kind.table();
+    let derivatives = crate::me::derivatives(kind);
+    let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
+    units_xml(table, &extra, out);
+    types_xml(kind, version.fmi3, out);
+    categories_xml(out);
+    out.push_str(default_experiment(kind));
+    out.push_str("  <ModelVariables>\n");
+    derivatives
+}
+
+/// The `initial` attribute of a variable of `causality` (none for an input or a local).
+fn initial_attr(causality: Causality) -> &'static str {
+    match causality {
+        Causality::Parameter => " initial=\"exact\"",
+        Causality::Output => " initial=\"calculated\"",
+        _ => "",
+    }
+}
+
+/// The value attributes of `v`'s type element, the same in both versions:
+/// `declaredType` (an enumeration), `unit`, the range and `start`.
+fn value_attrs(v: &Var, out: &mut String) {
+    let g = v.group;
+    if !g.items.is_empty() {
+        out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
+    }
+    if !g.unit.is_empty() {
+        out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
+    }
+    out.push_str(&range_attrs(v));
+    if !g.start.is_empty() {
+        out.push_str(&format!(" start=\"{}\"", start_text(v)));
+    }
+}
+
 /// `modelDescription.xml` for FMI 2.0 Co-Simulation.
 pub fn model_description_fmi2(kind: ModelKind) -> String {
     let table = kind.table();
@@ -206,23 +285,7 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         table.token,
         crate::me::indicators(kind).len()
     ));
-    if kind == ModelKind::Plant {
-        out.push_str(&format!(
-            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
-            kind.model_identifier()
-        ));
-    }
-    out.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
-        kind.model_identifier()
-    ));
-    let derivatives = crate::me::derivatives(kind);
-    let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
-    units_xml(table, &extra, &mut out);
-    types_xml(kind, false, &mut out);
-    categories_xml(&mut out);
-    out.push_str(default_experiment(kind));
-    out.push_str("  <ModelVariables>\n");
+    let derivatives = interfaces_to_variables(kind, FMI2, &mut out);
     for v in &table.vars {
         let g = v.group;
         out.push_str(&format!(
@@ -234,11 +297,7 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
             g.causality.as_str(),
             variability(v)
         ));
-        match g.causality {
-            Causality::Parameter => out.push_str(" initial=\"exact\""),
-            Causality::Output => out.push_str(" initial=\"calculated\""),
-            _ => {}
-        }
+        out.push_str(initial_attr(g.causality));
         out.push_str(">\n      <");
         out.push_str(match g.kind {
             Kind::Real => "Real",
@@ -246,16 +305,7 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
             Kind::Integer => "Integer",
             Kind::Boolean => "Boolean",
         });
-        if !g.items.is_empty() {
-            out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
-        }
-        if !g.unit.is_empty() {
-            out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
-        }
-        out.push_str(&range_attrs(v));
-        if !g.start.is_empty() {
-            out.push_str(&format!(" start=\"{}\"", start_text(v)));
-        }
+        value_attrs(v, &mut out);
         out.push_str("/>\n    </ScalarVariable>\n");
     }
     for d in &derivatives {
@@ -338,23 +388,7 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         header(kind),
         table.token
     ));
-    if kind == ModelKind::Plant {
-        out.push_str(&format!(
-            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
-            kind.model_identifier()
-        ));
-    }
-    out.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
-        kind.model_identifier()
-    ));
-    let derivatives = crate::me::derivatives(kind);
-    let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
-    units_xml(table, &extra, &mut out);
-    types_xml(kind, true, &mut out);
-    categories_xml(&mut out);
-    out.push_str(default_experiment(kind));
-    out.push_str("  <ModelVariables>\n");
+    let derivatives = interfaces_to_variables(kind, FMI3, &mut out);
     for v in &table.vars {
         let g = v.group;
         let tag = match g.kind {
@@ -371,21 +405,8 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
             g.causality.as_str(),
             variability(v)
         ));
-        match g.causality {
-            Causality::Parameter => out.push_str(" initial=\"exact\""),
-            Causality::Output => out.push_str(" initial=\"calculated\""),
-            _ => {}
-        }
-        if !g.items.is_empty() {
-            out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
-        }
-        if !g.unit.is_empty() {
-            out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
-        }
-        out.push_str(&range_attrs(v));
-        if !g.start.is_empty() {
-            out.push_str(&format!(" start=\"{}\"", start_text(v)));
-        }
+        out.push_str(initial_attr(g.causality));
+        value_attrs(v, &mut out);
         out.push_str("/>\n");
     }
     for d in &derivatives {
