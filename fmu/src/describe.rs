@@ -337,31 +337,22 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
     // FMI 2 refers to variables by their 1-based index in ModelVariables (= vr + 1).
     let index = |vrs: Vec<u32>| -> Vec<u32> { vrs.into_iter().map(|x| x + 1).collect() };
     for v in outputs(table) {
-        out.push_str(&format!(
-            "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr + 1,
-            join(&index(deps(table, v.group.out_deps)))
-        ));
+        let d = index(deps(table, v.group.out_deps));
+        structure_entry(&mut out, "      <Unknown index", v.vr + 1, &d);
     }
     out.push_str("    </Outputs>\n");
     if !derivatives.is_empty() {
         out.push_str("    <Derivatives>\n");
         for d in &derivatives {
-            out.push_str(&format!(
-                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-                d.vr + 1,
-                join(&index(d.dependencies.clone()))
-            ));
+            let deps = index(d.dependencies.clone());
+            structure_entry(&mut out, "      <Unknown index", d.vr + 1, &deps);
         }
         out.push_str("    </Derivatives>\n");
     }
     out.push_str("    <InitialUnknowns>\n");
     for v in outputs(table) {
-        out.push_str(&format!(
-            "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr + 1,
-            join(&index(deps(table, v.group.init_deps)))
-        ));
+        let d = index(deps(table, v.group.init_deps));
+        structure_entry(&mut out, "      <Unknown index", v.vr + 1, &d);
     }
     // The derivatives' initial values depend on the start state, the inputs and most
     // parameters: no `dependencies` attribute (= on every known).
@@ -370,6 +361,15 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
     }
     out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     out
+}
+
+/// One entry of `<ModelStructure>`: `element` (the tag and the attribute that names the
+/// variable, `    <Output valueReference`) `= reference`, and its `dependencies`.
+fn structure_entry(out: &mut String, element: &str, reference: u32, dependencies: &[u32]) {
+    out.push_str(&format!(
+        "{element}=\"{reference}\" dependencies=\"{}\"/>\n",
+        join(dependencies)
+    ));
 }
 
 fn outputs(table: &Table) -> impl Iterator<Item = &Var> {
@@ -429,25 +429,16 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
     }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     for v in outputs(table) {
-        out.push_str(&format!(
-            "    <Output valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr,
-            join(&deps(table, v.group.out_deps))
-        ));
+        let d = deps(table, v.group.out_deps);
+        structure_entry(&mut out, "    <Output valueReference", v.vr, &d);
     }
     for d in &derivatives {
-        out.push_str(&format!(
-            "    <ContinuousStateDerivative valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            d.vr,
-            join(&d.dependencies)
-        ));
+        let element = "    <ContinuousStateDerivative valueReference";
+        structure_entry(&mut out, element, d.vr, &d.dependencies);
     }
     for v in outputs(table) {
-        out.push_str(&format!(
-            "    <InitialUnknown valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr,
-            join(&deps(table, v.group.init_deps))
-        ));
+        let d = deps(table, v.group.init_deps);
+        structure_entry(&mut out, "    <InitialUnknown valueReference", v.vr, &d);
     }
     // (on every known, as in FMI 2)
     for d in &derivatives {
@@ -457,11 +448,8 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         ));
     }
     for z in crate::me::indicators(kind) {
-        out.push_str(&format!(
-            "    <EventIndicator valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            z.vr,
-            join(&z.dependencies)
-        ));
+        let element = "    <EventIndicator valueReference";
+        structure_entry(&mut out, element, z.vr, &z.dependencies);
     }
     out.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
     out
