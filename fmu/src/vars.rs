@@ -436,8 +436,9 @@ const ARM_SHARED: &[Group] = &[
 /// Default drive armature, kg·m² (the core's `[arm.drive]` default).
 const DRIVE_ARMATURE: f64 = uamkit_core::arm::actuation::DriveConfig::ARMATURE;
 
-/// The plant model without the actuated arm (SPEC §2–4, §7).
-const PLANT_BASE: &[Group] = &[
+/// The plant model without the actuated arm (SPEC §2–4, §7): the head, the arm geometry
+/// ([`ARM_GEOMETRY`]), the rest.
+const PLANT_HEAD: &[Group] = &[
     TIME,
     // Inputs.
     input("f", 0, "N", &[HOVER_THRUST], "Total thrust along +z_B (ideal actuators; actuators = 1); starts at the hover thrust of the default vehicle, M g"),
@@ -457,7 +458,11 @@ const PLANT_BASE: &[Group] = &[
     param("body_mass", 0, "kg", &[BODY_MASS], "Body mass m_b").at_least(0.0),
     param("J_b", 3, "kg.m2", &[0.0211, 0.0219, 0.0366], "Diagonal of the body inertia about O (B frame)").at_least(0.0),
     param("gravity", 0, "m/s2", &[GRAVITY], "Gravitational acceleration").at_least(0.0),
-    // Arm (paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed tool frame).
+];
+
+/// The prescribed arm's geometry and joint motion, in the plant and the controller model
+/// (paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed tool frame).
+const ARM_GEOMETRY: &[Group] = &[
     LINK_MASS,
     DH_ALPHA,
     DH_A,
@@ -467,6 +472,11 @@ const PLANT_BASE: &[Group] = &[
     MOUNT_RPY,
     JOINT_TRAJECTORY,
     JOINT_ANGLE,
+];
+
+/// The rest of the plant model without the actuated arm (after [`ARM_GEOMETRY`]):
+/// payload, model choices, integration, initial state, disturbances.
+const PLANT_REST: &[Group] = &[
     // Payload.
     PAYLOAD_MASS_PARAM,
     T_GRASP,
@@ -596,8 +606,22 @@ const fn concat<const N: usize>(parts: &[&[Group]]) -> [Group; N] {
 
 /// The plant model (SPEC §2–4, §7, §11).
 pub const PLANT: &[Group] = &concat::<
-    { PLANT_BASE.len() + PLANT_ARM_HEAD.len() + ARM_SHARED.len() + PLANT_DRIVES.len() },
->(&[PLANT_BASE, PLANT_ARM_HEAD, ARM_SHARED, PLANT_DRIVES]);
+    {
+        PLANT_HEAD.len()
+            + ARM_GEOMETRY.len()
+            + PLANT_REST.len()
+            + PLANT_ARM_HEAD.len()
+            + ARM_SHARED.len()
+            + PLANT_DRIVES.len()
+    },
+>(&[
+    PLANT_HEAD,
+    ARM_GEOMETRY,
+    PLANT_REST,
+    PLANT_ARM_HEAD,
+    ARM_SHARED,
+    PLANT_DRIVES,
+]);
 
 /// Every input of the controller model (the direct feedthrough of its outputs).
 const CTRL_INPUTS: &[&str] = &["X", "V", "q", "omega", "X_d", "V_d", "A_d", "yaw_d"];
@@ -933,16 +957,8 @@ fn controller_arm_params() -> &'static [Group] {
             arm_ctrl,
             PAYLOAD_MASS_PARAM,
             T_GRASP,
-            LINK_MASS,
-            DH_ALPHA,
-            DH_A,
-            DH_D,
-            DH_THETA,
-            MOUNT_TRANSLATION,
-            MOUNT_RPY,
-            JOINT_TRAJECTORY,
-            JOINT_ANGLE,
         ];
+        out.extend_from_slice(ARM_GEOMETRY);
         out.extend_from_slice(ARM_SHARED);
         out
     });
