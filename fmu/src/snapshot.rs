@@ -86,6 +86,13 @@ fn put_f64(out: &mut Vec<u8>, x: f64) {
 fn put_u64(out: &mut Vec<u8>, x: u64) {
     out.extend_from_slice(&x.to_le_bytes());
 }
+/// A length-prefixed internal state (read back by [`Reader::state`]).
+fn put_state(out: &mut Vec<u8>, s: &[f64]) {
+    put_u64(out, s.len() as u64);
+    for v in s {
+        put_f64(out, *v);
+    }
+}
 
 /// Serializes the instance.
 pub fn write(inst: &Instance) -> Vec<u8> {
@@ -117,16 +124,8 @@ pub fn write(inst: &Instance) -> Vec<u8> {
             for v in c.core.out {
                 put_f64(&mut body, v);
             }
-            let st = c.core.ctrl.internal_state();
-            put_u64(&mut body, st.len() as u64);
-            for v in st {
-                put_f64(&mut body, v);
-            }
-            let arm = c.core.arm_state();
-            put_u64(&mut body, arm.len() as u64);
-            for v in arm {
-                put_f64(&mut body, v);
-            }
+            put_state(&mut body, &c.core.ctrl.internal_state());
+            put_state(&mut body, &c.core.arm_state());
         }
         Run::Trivial(m) => {
             body.push(3);
@@ -170,6 +169,17 @@ impl Reader<'_> {
     }
     fn f64(&mut self) -> Result<f64, String> {
         Ok(f64::from_bits(self.u64()?))
+    }
+    fn f64s(&mut self, n: usize) -> Result<Vec<f64>, String> {
+        (0..n).map(|_| self.f64()).collect()
+    }
+    /// A [`put_state`] of at most 64 values; `what` names it in the error.
+    fn state(&mut self, what: &str) -> Result<Vec<f64>, String> {
+        let n = self.u64()? as usize;
+        if n > 64 {
+            return Err(format!("implausible {what} state length {n}"));
+        }
+        self.f64s(n)
     }
 }
 
@@ -239,10 +249,7 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
             kind.table().vars.len()
         ));
     }
-    let mut values = Vec::with_capacity(n);
-    for _ in 0..n {
-        values.push(r.f64()?);
-    }
+    let values = r.f64s(n)?;
     let run = match r.u8()? {
         0 => RunState::None,
         1 if kind == ModelKind::Plant => {
@@ -259,22 +266,8 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
             for v in &mut out {
                 *v = r.f64()?;
             }
-            let m = r.u64()? as usize;
-            if m > 64 {
-                return Err(format!("implausible controller state length {m}"));
-            }
-            let mut ctrl = Vec::with_capacity(m);
-            for _ in 0..m {
-                ctrl.push(r.f64()?);
-            }
-            let k = r.u64()? as usize;
-            if k > 64 {
-                return Err(format!("implausible arm-controller state length {k}"));
-            }
-            let mut arm = Vec::with_capacity(k);
-            for _ in 0..k {
-                arm.push(r.f64()?);
-            }
+            let ctrl = r.state("controller")?;
+            let arm = r.state("arm-controller")?;
             RunState::Ctrl {
                 kind,
                 next_tick,
