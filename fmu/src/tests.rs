@@ -687,6 +687,31 @@ fn divergence_terminates_early_with_discard() {
 
 pub(crate) static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
+/// Checks that setting each `(variable, value, message)` of `cases` on the controller
+/// instance `c` (logging into [`LOG`]) is refused with `fmi3SetFloat64: <message>` logged
+/// at the end of a line.
+///
+/// # Safety
+/// `c` must be a live FMI 3 controller instance.
+pub(crate) unsafe fn assert_refused_at_the_set(c: *mut c_void, cases: &[(&str, f64, String)]) {
+    for (var, value, message) in cases {
+        let r = vr(ModelKind::Controller, var);
+        // SAFETY: a live instance (the caller's contract), one value.
+        let status = unsafe { fmi3SetFloat64(c, &r, 1, value, 1) };
+        assert_eq!(status, ERROR, "{var} = {value}");
+        let want = format!("fmi3SetFloat64: {message}");
+        assert!(
+            LOG.lock().unwrap().iter().any(|m| m.ends_with(&want)),
+            "{want} not logged"
+        );
+    }
+}
+
+/// Whether a message containing `needle` was logged into [`LOG`].
+pub(crate) fn logged(needle: &str) -> bool {
+    LOG.lock().unwrap().iter().any(|m| m.contains(needle))
+}
+
 /// An FMI 3 Co-Simulation instance (no event mode) logging into [`LOG`]; NULL when the
 /// token is refused.
 ///
@@ -738,11 +763,7 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
             fmi3DoStep(c, 0.0, 0.01, 0, &mut a, &mut b, &mut d, &mut e),
             ERROR
         );
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3DoStep: illegal call sequence")));
+        assert!(logged("fmi3DoStep: illegal call sequence"));
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
         // An output cannot be set; a wrong type and unknown references are rejected.
         let x = vr(ModelKind::Plant, "X[1]");
@@ -751,14 +772,10 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         assert_eq!(fmi3SetFloat64(c, &tl, 1, &1.0, 1), ERROR);
         // The choices are enumerations, set through Int64 (FMI 3); Int32 has no variables.
         assert_eq!(fmi3SetInt32(c, &tl, 1, &1, 1), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3SetInt32: this model has no Int32 variables")));
+        assert!(logged("fmi3SetInt32: this model has no Int32 variables"));
         assert_eq!(fmi3SetInt64(c, &tl, 1, &7, 1), ERROR);
-        assert!(LOG.lock().unwrap().iter().any(
-            |m| m.contains("invalid value 7 for `thrust_line` (expected an integer in [1, 2])")
+        assert!(logged(
+            "invalid value 7 for `thrust_line` (expected an integer in [1, 2])"
         ));
         assert_eq!(fmi3SetInt64(c, &tl, 1, &1, 1), OK);
         let mut got = 0i64;
@@ -773,26 +790,19 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         let bm = vr(ModelKind::Plant, "body_mass");
         // Below the declared min: rejected at the set, naming the bound.
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &-1.0, 1), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m
-                .contains("invalid value -1 for `body_mass` (expected a finite number >= 0.0)")));
+        assert!(logged(
+            "invalid value -1 for `body_mass` (expected a finite number >= 0.0)"
+        ));
         let step = vr(ModelKind::Plant, "internal_step");
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.5, 1), ERROR);
-        assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
+        assert!(logged(
             "invalid value 0.5 for `internal_step` (expected a finite number in [0.0, 0.1])"
-        )));
+        ));
         // Within the declared range but rejected by the core: reported at exit, by the
         // FMU's variable name (not the scenario key `plant.body_mass`).
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &0.0, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("invalid value for `body_mass`: 0")));
+        assert!(logged("invalid value for `body_mass`: 0"));
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &1.68, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         // Parameters are fixed after initialization; steps past the stop time fail.
@@ -819,42 +829,17 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         );
         assert!(b == 0 && e == 0.5);
         assert_eq!(fmi3GetFloat64(c, &x, 1, &mut out, 1), OK);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("past the stop time")));
+        assert!(logged("past the stop time"));
         // Unsupported functions log why.
         assert_eq!(fmi3EnterEventMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("hasEventMode")));
+        assert!(logged("hasEventMode"));
         fmi3FreeInstance(c);
         // NULL instances and wrong tokens.
         assert_eq!(fmi3Terminate(std::ptr::null_mut()), ERROR);
         let wrong = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
-        let none = fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            wrong.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            Some(capture),
-            std::ptr::null_mut(),
-        );
+        let none = fmi3_capturing(&name, &wrong);
         assert!(none.is_null());
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("wrong instantiationToken")));
+        assert!(logged("wrong instantiationToken"));
     }
 }
 
@@ -1837,10 +1822,10 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.002, 1), OK);
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
+        assert!(logged(
             "invalid value for `sensor_profile` field `gyro.latency`: 0.001 (expected a multiple \
              of internal_step = 0.002 s"
-        )));
+        ));
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.001, 1), OK);
         // A negative value other than -1 is the core's error, named by the FMU variable.
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
@@ -1856,11 +1841,7 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
         // A step off the internal grid is refused (the sensors tick on it).
         let mut st = std::ptr::null_mut();
         assert_eq!(fmi3GetFMUState(c, &mut st), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("not supported with sensing on")));
+        assert!(logged("not supported with sensing on"));
         let (mut ev, mut term, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
         assert_eq!(
             fmi3DoStep(c, 0.0, 0.0015, 1, &mut ev, &mut term, &mut early, &mut last),
@@ -1931,15 +1912,7 @@ fn controller_gains_are_refused_at_the_set_with_the_scenario_message() {
         let c = fmi3_capturing(&name, &token);
         assert!(!c.is_null());
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
-        for (var, value, message) in &cases {
-            let r = vr(ModelKind::Controller, var);
-            assert_eq!(fmi3SetFloat64(c, &r, 1, value, 1), ERROR, "{var} = {value}");
-            let want = format!("fmi3SetFloat64: {message}");
-            assert!(
-                LOG.lock().unwrap().iter().any(|m| m.ends_with(&want)),
-                "{want} not logged"
-            );
-        }
+        assert_refused_at_the_set(c, &cases);
         // Within the rule: accepted (1e6 itself is allowed, as in a scenario).
         let r = vr(ModelKind::Controller, "rho1");
         assert_eq!(fmi3SetFloat64(c, &r, 1, &1e6, 1), OK);

@@ -10,7 +10,7 @@ use uamkit_core::sim::Reference;
 use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
 
 use crate::fmi3::*;
-use crate::tests::{fmi3_capturing, vr, Fmu2, LOG, OK, STATE};
+use crate::tests::{assert_refused_at_the_set, fmi3_capturing, logged, vr, Fmu2, LOG, OK, STATE};
 
 const ERROR: c_int = 3;
 use crate::vars::ModelKind;
@@ -238,10 +238,6 @@ unsafe fn initializing(kind: ModelKind, ints: &[(&str, i64)]) -> *mut std::ffi::
     }
 }
 
-fn logged(needle: &str) -> bool {
-    LOG.lock().unwrap().iter().any(|m| m.contains(needle))
-}
-
 #[test]
 fn arm_gains_are_refused_at_the_set_with_the_scenario_message() {
     // The scenario path's messages, under `arm.controller`.
@@ -264,11 +260,7 @@ fn arm_gains_are_refused_at_the_set_with_the_scenario_message() {
     // SAFETY: a live instance, one value per call; freed at the end.
     unsafe {
         let c = initializing(ModelKind::Controller, &[]);
-        for (var, value, message) in &cases {
-            let r = vr(ModelKind::Controller, var);
-            assert_eq!(fmi3SetFloat64(c, &r, 1, value, 1), ERROR, "{var} = {value}");
-            assert!(logged(&format!("fmi3SetFloat64: {message}")), "{message}");
-        }
+        assert_refused_at_the_set(c, &cases);
         // A valid gain is taken.
         let r = vr(ModelKind::Controller, "arm_k_p");
         assert_eq!(fmi3SetFloat64(c, &r, 1, &20.0, 1), OK);
