@@ -94,6 +94,32 @@ impl Fmu2 {
         // SAFETY: live instance and state.
         assert_eq!(unsafe { fmi2SetFMUstate(self.c, s) }, OK);
     }
+
+    /// The bytes of the state `s` of this instance (`fmi2SerializeFMUstate`).
+    pub(crate) fn serialize(&self, s: *mut c_void) -> Vec<u8> {
+        let mut size = 0usize;
+        // SAFETY: live instance and state; the buffer has `size` bytes.
+        unsafe {
+            assert_eq!(fmi2SerializedFMUstateSize(self.c, s, &mut size), OK);
+            let mut buf = vec![0u8; size];
+            assert_eq!(
+                fmi2SerializeFMUstate(self.c, s, buf.as_mut_ptr() as *mut c_char, size),
+                OK
+            );
+            buf
+        }
+    }
+
+    /// The status of `fmi2DeSerializeFMUstate` of `bytes` into this instance and the
+    /// state it made (null when refused).
+    pub(crate) fn deserialize(&self, bytes: &[u8]) -> (c_int, *mut c_void) {
+        let mut s = std::ptr::null_mut();
+        // SAFETY: live instance; the buffer has `bytes.len()` bytes.
+        let st = unsafe {
+            fmi2DeSerializeFMUstate(self.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s)
+        };
+        (st, s)
+    }
 }
 
 impl Drop for Fmu2 {
@@ -274,33 +300,14 @@ fn state_save_restore_and_serialization_repeat_runs_exactly() {
     assert_eq!(end1, plant.get(&STATE));
 
     // Serialize both states, load them into fresh instances, continue: identical.
-    let ser = |f: &Fmu2, s: *mut c_void| -> Vec<u8> {
-        let mut size = 0usize;
-        // SAFETY: live instance and state.
-        unsafe {
-            assert_eq!(fmi2SerializedFMUstateSize(f.c, s, &mut size), OK);
-            let mut buf = vec![0u8; size];
-            assert_eq!(
-                fmi2SerializeFMUstate(f.c, s, buf.as_mut_ptr() as *mut c_char, size),
-                OK
-            );
-            buf
-        }
-    };
-    let (bp, bc) = (ser(&plant, sp), ser(&ctrl, sc));
+    let (bp, bc) = (plant.serialize(sp), ctrl.serialize(sc));
     let (p2, c2) = (
         Fmu2::new(ModelKind::Plant),
         Fmu2::new(ModelKind::Controller),
     );
     for (f, b) in [(&p2, &bp), (&c2, &bc)] {
-        let mut s = std::ptr::null_mut();
-        // SAFETY: valid buffer.
-        unsafe {
-            assert_eq!(
-                fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut s),
-                OK
-            );
-        }
+        let (st, s) = f.deserialize(b);
+        assert_eq!(st, OK);
         f.restore(s);
     }
     assert_eq!(closed_loop(&p2, &c2, 2000, 5000), first);
@@ -532,26 +539,10 @@ fn controller_fmu_state_save_restore_for_every_controller() {
         ctrl.restore(s);
         assert_eq!(ctrl_run(&ctrl, 137, 400), first, "controller {code}");
         // Serialized into a fresh instance: the same continuation.
-        let mut size = 0usize;
-        // SAFETY: live instance and state; the buffer has `size` bytes.
-        let buf = unsafe {
-            assert_eq!(fmi2SerializedFMUstateSize(ctrl.c, s, &mut size), OK);
-            let mut buf = vec![0u8; size];
-            assert_eq!(
-                fmi2SerializeFMUstate(ctrl.c, s, buf.as_mut_ptr() as *mut c_char, size),
-                OK
-            );
-            buf
-        };
+        let buf = ctrl.serialize(s);
         let fresh = Fmu2::new(ModelKind::Controller);
-        let mut s2 = std::ptr::null_mut();
-        // SAFETY: valid buffer.
-        unsafe {
-            assert_eq!(
-                fmi2DeSerializeFMUstate(fresh.c, buf.as_ptr() as *const c_char, buf.len(), &mut s2),
-                OK
-            );
-        }
+        let (st, s2) = fresh.deserialize(&buf);
+        assert_eq!(st, OK);
         fresh.restore(s2);
         assert_eq!(ctrl_run(&fresh, 137, 400), first, "controller {code}");
         // A state whose controller kind byte is changed does not fit (checksum fixed up).
@@ -1047,26 +1038,10 @@ fn trivial_model_has_the_common_infrastructure() {
     assert_eq!(run(&fmu, 500, 1500), first);
 
     // Serialized into a fresh instance: identical continuation.
-    let mut size = 0usize;
-    // SAFETY: live instance and state; buffers of the stated sizes.
-    let bytes = unsafe {
-        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut size), OK);
-        let mut buf = vec![0u8; size];
-        assert_eq!(
-            fmi2SerializeFMUstate(fmu.c, s, buf.as_mut_ptr() as *mut c_char, size),
-            OK
-        );
-        buf
-    };
+    let bytes = fmu.serialize(s);
     let other = Fmu2::new(kind);
-    let mut h = std::ptr::null_mut();
-    // SAFETY: valid buffer.
-    unsafe {
-        assert_eq!(
-            fmi2DeSerializeFMUstate(other.c, bytes.as_ptr() as *const c_char, size, &mut h),
-            OK
-        );
-    }
+    let (st, h) = other.deserialize(&bytes);
+    assert_eq!(st, OK);
     other.restore(h);
     assert_eq!(run(&other, 500, 1500), first);
 
@@ -1074,22 +1049,9 @@ fn trivial_model_has_the_common_infrastructure() {
     let plant = Fmu2::new(ModelKind::Plant);
     plant.init(0.0);
     let ps = plant.save();
-    let mut psize = 0usize;
-    // SAFETY: as above.
-    let pbytes = unsafe {
-        assert_eq!(fmi2SerializedFMUstateSize(plant.c, ps, &mut psize), OK);
-        let mut buf = vec![0u8; psize];
-        assert_eq!(
-            fmi2SerializeFMUstate(plant.c, ps, buf.as_mut_ptr() as *mut c_char, psize),
-            OK
-        );
-        buf
-    };
+    let pbytes = plant.serialize(ps);
     for (f, b) in [(&other, &pbytes), (&plant, &bytes)] {
-        let mut h = std::ptr::null_mut();
-        // SAFETY: valid buffer.
-        let st =
-            unsafe { fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut h) };
+        let (st, h) = f.deserialize(b);
         assert_eq!(st, ERROR);
         assert!(h.is_null());
     }
@@ -1512,24 +1474,11 @@ fn plant_disturbance_survives_state_save_restore_and_serialization() {
     assert_eq!(run(&a, 40, 120), first);
     // Serialized into a fresh instance (its own parameters at their defaults): the
     // state's parameters and stop time rebuild the same disturbance and turbulence.
-    let mut size = 0usize;
-    // SAFETY: live instance and state, buffers of the reported size.
-    let bytes = unsafe {
-        assert_eq!(fmi2SerializedFMUstateSize(a.c, s, &mut size), OK);
-        let mut buf = vec![0 as c_char; size];
-        assert_eq!(fmi2SerializeFMUstate(a.c, s, buf.as_mut_ptr(), size), OK);
-        buf
-    };
+    let bytes = a.serialize(s);
     let b = Fmu2::new(ModelKind::Plant);
-    let mut t = std::ptr::null_mut();
-    // SAFETY: live instance, buffer of `size` bytes.
-    unsafe {
-        assert_eq!(
-            fmi2DeSerializeFMUstate(b.c, bytes.as_ptr(), size, &mut t),
-            OK
-        );
-        assert_eq!(fmi2SetFMUstate(b.c, t), OK);
-    }
+    let (st, t) = b.deserialize(&bytes);
+    assert_eq!(st, OK);
+    b.restore(t);
     assert_eq!(run(&b, 40, 120), first);
     // Different from the same run without the disturbance.
     let bare = Fmu2::new(ModelKind::Plant);
