@@ -129,6 +129,19 @@ impl Drop for Fmu2 {
     }
 }
 
+/// The plant's external-load inputs: F_ext (N, W frame), then tau_ext (N·m, B frame).
+pub(crate) const LOAD_INPUTS: [&str; 6] = [
+    "F_ext[1]",
+    "F_ext[2]",
+    "F_ext[3]",
+    "tau_ext[1]",
+    "tau_ext[2]",
+    "tau_ext[3]",
+];
+
+/// The paper-s1 constant disturbance: force (N), then moment (N·m), as [`LOAD_INPUTS`].
+pub(crate) const S1_DISTURBANCE: [f64; 6] = [0.5, 0.3, -0.2, 0.25, 0.25, 0.10];
+
 pub(crate) const STATE: [&str; 13] = [
     "X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]", "omega[1]",
     "omega[2]", "omega[3]",
@@ -170,20 +183,7 @@ fn replaying_recorded_inputs_reproduces_the_native_run() {
     let log = native(&sc);
     let fmu = Fmu2::new(ModelKind::Plant);
     fmu.init(0.0);
-    assert_eq!(
-        fmu.set(
-            &[
-                "F_ext[1]",
-                "F_ext[2]",
-                "F_ext[3]",
-                "tau_ext[1]",
-                "tau_ext[2]",
-                "tau_ext[3]"
-            ],
-            &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]
-        ),
-        OK
-    );
+    assert_eq!(fmu.set(&LOAD_INPUTS, &S1_DISTURBANCE), OK);
     let n = log.inner_t.len();
     let mut worst: f64 = row_error(&log, 0, &fmu.get(&STATE));
     for j in 0..n {
@@ -247,20 +247,7 @@ fn loop_pair(controller: f64) -> (Fmu2, Fmu2) {
     // SAFETY: one value.
     assert_eq!(unsafe { fmi2SetInteger(ctrl.c, &ci, 1, &cv) }, OK);
     ctrl.init(0.0);
-    assert_eq!(
-        plant.set(
-            &[
-                "F_ext[1]",
-                "F_ext[2]",
-                "F_ext[3]",
-                "tau_ext[1]",
-                "tau_ext[2]",
-                "tau_ext[3]"
-            ],
-            &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]
-        ),
-        OK
-    );
+    assert_eq!(plant.set(&LOAD_INPUTS, &S1_DISTURBANCE), OK);
     (plant, ctrl)
 }
 
@@ -1505,15 +1492,7 @@ fn controller_derivative_form_matches_the_native_choice() {
         assert_eq!(fmi2ExitInitializationMode(ctrl.c), OK);
     }
     plant.init(0.0);
-    let ext = [
-        "F_ext[1]",
-        "F_ext[2]",
-        "F_ext[3]",
-        "tau_ext[1]",
-        "tau_ext[2]",
-        "tau_ext[3]",
-    ];
-    assert_eq!(plant.set(&ext, &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]), OK);
+    assert_eq!(plant.set(&LOAD_INPUTS, &S1_DISTURBANCE), OK);
     let rows = closed_loop(&plant, &ctrl, 0, 1000);
     let worst = rows
         .iter()
@@ -1561,7 +1540,7 @@ const S1_LOADS: ([&str; 6], [f64; 6]) = (
         "torque_constant[2]",
         "torque_constant[3]",
     ],
-    [0.5, 0.3, -0.2, 0.25, 0.25, 0.10],
+    S1_DISTURBANCE,
 );
 
 impl Fmu2 {

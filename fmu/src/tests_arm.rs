@@ -10,7 +10,10 @@ use uamkit_core::sim::Reference;
 use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
 
 use crate::fmi3::*;
-use crate::tests::{assert_refused_at_the_set, fmi3_capturing, logged, vr, Fmu2, LOG, OK, STATE};
+use crate::tests::{
+    assert_refused_at_the_set, fmi3_capturing, logged, vr, Fmu2, LOAD_INPUTS, LOG, OK,
+    S1_DISTURBANCE, STATE,
+};
 
 const ERROR: c_int = 3;
 use crate::vars::ModelKind;
@@ -111,15 +114,7 @@ fn native(mut sc: Scenario, duration: f64) -> Log {
 /// (every 10 steps) the plant's state and joints and the controller's joint torques.
 fn actuated_loop(sc: &Scenario, loads: [f64; 6], steps: usize) -> Vec<Vec<f64>> {
     let (plant, ctrl) = actuated_pair(sc);
-    let load_names = [
-        "F_ext[1]",
-        "F_ext[2]",
-        "F_ext[3]",
-        "tau_ext[1]",
-        "tau_ext[2]",
-        "tau_ext[3]",
-    ];
-    assert_eq!(plant.set(&load_names, &loads), OK);
+    assert_eq!(plant.set(&LOAD_INPUTS, &loads), OK);
     let mut reference = Setup::new(sc).unwrap().trajectory;
     let mut rows = Vec::new();
     let mut plant_out: Vec<&str> = STATE.to_vec();
@@ -197,11 +192,7 @@ fn assert_bit_for_bit(name: &str, loads: [f64; 6], duration: f64) {
 
 #[test]
 fn actuated_paper_s1_fmus_equal_the_native_run_bit_for_bit() {
-    assert_bit_for_bit(
-        "paper-attitude-s1-actuated",
-        [0.5, 0.3, -0.2, 0.25, 0.25, 0.10],
-        1.0,
-    );
+    assert_bit_for_bit("paper-attitude-s1-actuated", S1_DISTURBANCE, 1.0);
 }
 
 #[test]
