@@ -250,13 +250,24 @@ fn interfaces_to_variables(
     derivatives
 }
 
-/// The `initial` attribute of a variable of `causality` (none for an input or a local).
-fn initial_attr(causality: Causality) -> &'static str {
-    match causality {
+/// The attributes of `v`'s variable element, the same in both versions: `name`,
+/// `valueReference`, `description`, `causality`, `variability` and `initial` (none for
+/// an input or a local).
+fn variable_attrs(v: &Var, out: &mut String) {
+    let g = v.group;
+    out.push_str(&format!(
+        " name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
+        xml_escape(&v.name),
+        v.vr,
+        xml_escape(g.description),
+        g.causality.as_str(),
+        variability(v)
+    ));
+    out.push_str(match g.causality {
         Causality::Parameter => " initial=\"exact\"",
         Causality::Output => " initial=\"calculated\"",
         _ => "",
-    }
+    });
 }
 
 /// The value attributes of `v`'s type element, the same in both versions:
@@ -289,15 +300,10 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
     for v in &table.vars {
         let g = v.group;
         out.push_str(&format!(
-            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
-            v.vr + 1,
-            xml_escape(&v.name),
-            v.vr,
-            xml_escape(g.description),
-            g.causality.as_str(),
-            variability(v)
+            "    <!-- index {} -->\n    <ScalarVariable",
+            v.vr + 1
         ));
-        out.push_str(initial_attr(g.causality));
+        variable_attrs(v, &mut out);
         out.push_str(">\n      <");
         out.push_str(match g.kind {
             Kind::Real => "Real",
@@ -397,15 +403,8 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
             Kind::Integer => "Int64",
             Kind::Boolean => "Boolean",
         };
-        out.push_str(&format!(
-            "    <{tag} name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
-            xml_escape(&v.name),
-            v.vr,
-            xml_escape(g.description),
-            g.causality.as_str(),
-            variability(v)
-        ));
-        out.push_str(initial_attr(g.causality));
+        out.push_str(&format!("    <{tag}"));
+        variable_attrs(v, &mut out);
         value_attrs(v, &mut out);
         out.push_str("/>\n");
     }

@@ -284,52 +284,59 @@ fn arm_gain_variables_are_the_arm_catalogue() {
 
 #[test]
 fn actuated_plant_parameters_are_checked_with_fmu_names() {
-    // SAFETY: live instances, one value per call; each freed.
-    unsafe {
+    /// The model, the choices set, a real value set, what the message at exit contains.
+    type Case = (
+        ModelKind,
+        &'static [(&'static str, i64)],
+        Option<(&'static str, f64)>,
+        &'static str,
+    );
+    let cases: [Case; 4] = [
         // Torque actuation needs thrust at O.
-        let c = initializing(ModelKind::Plant, &[("arm_actuation", 2)]);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(logged(
-            "invalid value for `thrust_line`: 1 = through_cog (expected 2"
-        ));
-        fmi3FreeInstance(c);
+        (
+            ModelKind::Plant,
+            &[("arm_actuation", 2)],
+            None,
+            "invalid value for `thrust_line`: 1 = through_cog (expected 2",
+        ),
         // A drive value the core refuses, named as the FMU's variable.
-        let c = initializing(
+        (
             ModelKind::Plant,
             &[("arm_actuation", 2), ("thrust_line", 2)],
-        );
-        let r = vr(ModelKind::Plant, "torque_max[2]");
-        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.0, 1), OK);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(logged(
-            "invalid value for `torque_max[2]`: 0 (expected a torque > 0"
-        ));
-        fmi3FreeInstance(c);
+            Some(("torque_max[2]", 0.0)),
+            "invalid value for `torque_max[2]`: 0 (expected a torque > 0",
+        ),
         // Joint samples that are not increasing.
-        let c = initializing(
+        (
             ModelKind::Plant,
             &[("joint_trajectory", 3), ("joint_sample_count", 3)],
-        );
-        let r = vr(ModelKind::Plant, "joint_sample_t[3]");
-        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.5, 1), OK);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(
-            logged("`joint_sample_t"),
-            "{:?}",
-            LOG.lock().unwrap().last()
-        );
-        fmi3FreeInstance(c);
+            Some(("joint_sample_t[3]", 0.5)),
+            "`joint_sample_t",
+        ),
         // The controller's nominal arm is checked too (link inertias).
-        let c = initializing(ModelKind::Controller, &[("arm_actuation", 2)]);
-        let r = vr(ModelKind::Controller, "link_inertia_zz[1]");
-        assert_eq!(fmi3SetFloat64(c, &r, 1, &1.0, 1), OK);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(
-            logged("`link_inertia_xx[1]`"),
-            "{:?}",
-            LOG.lock().unwrap().last()
-        );
-        fmi3FreeInstance(c);
+        (
+            ModelKind::Controller,
+            &[("arm_actuation", 2)],
+            Some(("link_inertia_zz[1]", 1.0)),
+            "`link_inertia_xx[1]`",
+        ),
+    ];
+    for (kind, ints, real, message) in cases {
+        // SAFETY: a live instance, one value per call; freed at the end.
+        unsafe {
+            let c = initializing(kind, ints);
+            if let Some((name, value)) = real {
+                let r = vr(kind, name);
+                assert_eq!(fmi3SetFloat64(c, &r, 1, &value, 1), OK, "{name}");
+            }
+            assert_eq!(fmi3ExitInitializationMode(c), ERROR, "{message}");
+            assert!(
+                logged(message),
+                "{message}: {:?}",
+                LOG.lock().unwrap().last()
+            );
+            fmi3FreeInstance(c);
+        }
     }
 }
 
