@@ -196,9 +196,11 @@ fn default_experiment(kind: ModelKind) -> &'static str {
     }
 }
 
-/// The capability attributes of a version's `<ModelExchange>` and `<CoSimulation>`
-/// elements (after `modelIdentifier`) and whether its types take FMI 3's names.
+/// The `fmiVersion` of a version, the capability attributes of its `<ModelExchange>` and
+/// `<CoSimulation>` elements (after `modelIdentifier`) and whether its types take FMI 3's
+/// names.
 struct Version {
+    number: &'static str,
     me: &'static str,
     cs: &'static str,
     fmi3: bool,
@@ -206,6 +208,7 @@ struct Version {
 
 /// FMI 2.0's [`Version`].
 const FMI2: Version = Version {
+    number: "2.0",
     me: "    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
     cs: "    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
     fmi3: false,
@@ -213,21 +216,28 @@ const FMI2: Version = Version {
 
 /// FMI 3.0's [`Version`].
 const FMI3: Version = Version {
+    number: "3.0",
     me: "    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
     cs: "    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
     fmi3: true,
 };
 
-/// The elements of `modelDescription.xml` from the interfaces to the opening of
-/// `<ModelVariables>`, the same in both versions but for `version`'s attributes and type
-/// names: `<ModelExchange>` (the plant only), `<CoSimulation>`, the units (with the
-/// derivatives' units), the types, the log categories and the default experiment.
-/// Returns the Model Exchange derivatives.
-fn interfaces_to_variables(
+/// `modelDescription.xml` up to the opening of `<ModelVariables>`, the same in both
+/// versions but for `version`'s attributes and type names and the root's `identity`
+/// attributes (the token): the root element, `<ModelExchange>` (the plant only),
+/// `<CoSimulation>`, the units (with the derivatives' units), the types, the log
+/// categories and the default experiment. Returns it with the Model Exchange derivatives.
+fn head_to_variables(
     kind: ModelKind,
     version: Version,
-    out: &mut String,
-) -> Vec<crate::me::Derivative> {
+    identity: &str,
+) -> (String, Vec<crate::me::Derivative>) {
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    out.push_str(&format!(
+        "<fmiModelDescription\n  fmiVersion=\"{}\"\n  {}\n  {identity}>\n",
+        version.number,
+        header(kind)
+    ));
     let id = kind.model_identifier();
     if kind == ModelKind::Plant {
         out.push_str(&format!(
@@ -242,12 +252,12 @@ fn interfaces_to_variables(
     let table = kind.table();
     let derivatives = crate::me::derivatives(kind);
     let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
-    units_xml(table, &extra, out);
-    types_xml(kind, version.fmi3, out);
-    categories_xml(out);
+    units_xml(table, &extra, &mut out);
+    types_xml(kind, version.fmi3, &mut out);
+    categories_xml(&mut out);
     out.push_str(default_experiment(kind));
     out.push_str("  <ModelVariables>\n");
-    derivatives
+    (out, derivatives)
 }
 
 /// The attributes of `v`'s variable element, the same in both versions: `name`,
@@ -289,14 +299,12 @@ fn value_attrs(v: &Var, out: &mut String) {
 /// `modelDescription.xml` for FMI 2.0 Co-Simulation.
 pub fn model_description_fmi2(kind: ModelKind) -> String {
     let table = kind.table();
-    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    out.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  {}\n  guid=\"{}\"\n  numberOfEventIndicators=\"{}\">\n",
-        header(kind),
+    let identity = format!(
+        "guid=\"{}\"\n  numberOfEventIndicators=\"{}\"",
         table.token,
         crate::me::indicators(kind).len()
-    ));
-    let derivatives = interfaces_to_variables(kind, FMI2, &mut out);
+    );
+    let (mut out, derivatives) = head_to_variables(kind, FMI2, &identity);
     for v in &table.vars {
         let g = v.group;
         out.push_str(&format!(
@@ -388,13 +396,8 @@ fn outputs(table: &Table) -> impl Iterator<Item = &Var> {
 /// `modelDescription.xml` for FMI 3.0 Co-Simulation.
 pub fn model_description_fmi3(kind: ModelKind) -> String {
     let table = kind.table();
-    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    out.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  {}\n  instantiationToken=\"{}\">\n",
-        header(kind),
-        table.token
-    ));
-    let derivatives = interfaces_to_variables(kind, FMI3, &mut out);
+    let identity = format!("instantiationToken=\"{}\"", table.token);
+    let (mut out, derivatives) = head_to_variables(kind, FMI3, &identity);
     for v in &table.vars {
         let g = v.group;
         let tag = match g.kind {
