@@ -296,6 +296,17 @@ fn value_attrs(v: &Var, out: &mut String) {
     }
 }
 
+/// The opening of an FMI 2 computed local `Real` (a derivative or an event indicator of
+/// Model Exchange) up to its `<Real` element's attributes.
+fn open_local_real_fmi2(vr: u32, name: &str, description: &str, out: &mut String) {
+    out.push_str(&format!(
+        "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real",
+        vr + 1,
+        xml_escape(name),
+        xml_escape(description),
+    ));
+}
+
 /// `modelDescription.xml` for FMI 2.0 Co-Simulation.
 pub fn model_description_fmi2(kind: ModelKind) -> String {
     let table = kind.table();
@@ -323,13 +334,7 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         out.push_str("/>\n    </ScalarVariable>\n");
     }
     for d in &derivatives {
-        out.push_str(&format!(
-            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real",
-            d.vr + 1,
-            xml_escape(&d.name),
-            d.vr,
-            xml_escape(&d.description),
-        ));
+        open_local_real_fmi2(d.vr, &d.name, &d.description, &mut out);
         if !d.unit.is_empty() {
             out.push_str(&format!(" unit=\"{}\"", xml_escape(&d.unit)));
         }
@@ -339,13 +344,8 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         ));
     }
     for z in crate::me::indicators(kind) {
-        out.push_str(&format!(
-            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real unit=\"N\"/>\n    </ScalarVariable>\n",
-            z.vr + 1,
-            xml_escape(&z.name),
-            z.vr,
-            xml_escape(&z.description),
-        ));
+        open_local_real_fmi2(z.vr, &z.name, &z.description, &mut out);
+        out.push_str(" unit=\"N\"/>\n    </ScalarVariable>\n");
     }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
     // FMI 2 refers to variables by their 1-based index in ModelVariables (= vr + 1).
