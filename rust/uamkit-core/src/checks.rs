@@ -21,3 +21,26 @@ pub(crate) fn note(part: &'static str) {
 pub(crate) fn take() -> Vec<&'static str> {
     SEEN.with(|s| std::mem::take(&mut *s.borrow_mut()))
 }
+
+/// The parts that every run validates, whatever its scenario holds (the optional
+/// actuators, disturbance and sensors aside).
+#[cfg(test)]
+pub(crate) const RUN_PARTS: &[&str] = &[
+    "rates",
+    "plant",
+    "arm",
+    "payload",
+    "trajectory",
+    "controller",
+];
+
+/// Asserts that each of `parts` was validated exactly once on this thread since the
+/// last [`take`], and forgets the record.
+#[cfg(test)]
+pub(crate) fn assert_each_once(parts: &[&str]) {
+    let seen = take();
+    for part in parts {
+        let n = seen.iter().filter(|s| *s == part).count();
+        assert_eq!(n, 1, "{part} validated {n} times: {seen:?}");
+    }
+}

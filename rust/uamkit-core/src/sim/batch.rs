@@ -262,18 +262,7 @@ mod tests {
         let sc = s1(0.1, &[]);
         crate::checks::take();
         run_one(&sc, None, &SimOptions::default()).unwrap();
-        let seen = crate::checks::take();
-        for part in [
-            "rates",
-            "plant",
-            "arm",
-            "payload",
-            "trajectory",
-            "controller",
-        ] {
-            let n = seen.iter().filter(|s| **s == part).count();
-            assert_eq!(n, 1, "{part} validated {n} times: {seen:?}");
-        }
+        crate::checks::assert_each_once(crate::checks::RUN_PARTS);
     }
 
     fn s1(duration: f64, overrides: &[(&str, String)]) -> Scenario {

@@ -1069,18 +1069,7 @@ mod tests {
         let sc = Scenario::builtin("paper-attitude-s1-mocap").unwrap();
         crate::checks::take();
         Fleet::new(&sc, spec(ActionKind::Wrench), 4).unwrap();
-        let seen = crate::checks::take();
-        for part in [
-            "rates",
-            "plant",
-            "arm",
-            "payload",
-            "trajectory",
-            "controller",
-        ] {
-            let n = seen.iter().filter(|s| **s == part).count();
-            assert_eq!(n, 1, "{part} validated {n} times: {seen:?}");
-        }
+        crate::checks::assert_each_once(crate::checks::RUN_PARTS);
     }
 
     fn run(fleet: &mut Fleet, steps: usize, action: &[f64]) -> Vec<f64> {
