@@ -132,46 +132,48 @@ mod tests {
                 s.tuned,
             )
         };
-        assert_eq!(
-            row(&PROPOSED[0]),
-            ("lambda", "1/s", "vector3", 0.3, 30.0, "log", true)
-        );
-        assert_eq!(
-            row(&PROPOSED[9]),
-            ("rho_a", "N·m", "float", 0.0, 1.0, "linear", true)
-        );
-        assert_eq!(
-            row(&PROPOSED[12]),
-            ("derivative_form", "", "choice", 0.0, 1.0, "linear", false)
-        );
-        assert_eq!(
-            row(&PROPOSED[15]),
-            ("adaptive", "", "switch", 0.0, 1.0, "linear", false)
-        );
-        assert_eq!(
-            row(&SE3[2]),
-            ("k_r", "N·m/rad", "vector3", 2.0, 300.0, "log", true)
-        );
-        assert_eq!(
-            row(&PID[3]),
-            ("vel_d", "1", "vector3", 0.01, 1.0, "log", true)
-        );
-        assert_eq!(
-            row(&PID[4]),
-            ("vel_i_max", "m/s²", "vector3", 0.2, 20.0, "log", false)
-        );
-        assert_eq!(
-            row(&PID[8]),
-            ("tilt_max", "rad", "float", 0.1, 1.5, "linear", false)
-        );
-        assert_eq!(
-            row(&PID[10]),
-            ("thrust_max", "1", "float", 1.1, 4.0, "linear", false)
-        );
-        assert_eq!(
-            row(&BASELINE[4]),
-            ("k_att", "N·m·s/rad", "vector3", 0.6, 60.0, "log", true)
-        );
+        let published = [
+            (
+                &PROPOSED[0],
+                ("lambda", "1/s", "vector3", 0.3, 30.0, "log", true),
+            ),
+            (
+                &PROPOSED[9],
+                ("rho_a", "N·m", "float", 0.0, 1.0, "linear", true),
+            ),
+            (
+                &PROPOSED[12],
+                ("derivative_form", "", "choice", 0.0, 1.0, "linear", false),
+            ),
+            (
+                &PROPOSED[15],
+                ("adaptive", "", "switch", 0.0, 1.0, "linear", false),
+            ),
+            (
+                &SE3[2],
+                ("k_r", "N·m/rad", "vector3", 2.0, 300.0, "log", true),
+            ),
+            (&PID[3], ("vel_d", "1", "vector3", 0.01, 1.0, "log", true)),
+            (
+                &PID[4],
+                ("vel_i_max", "m/s²", "vector3", 0.2, 20.0, "log", false),
+            ),
+            (
+                &PID[8],
+                ("tilt_max", "rad", "float", 0.1, 1.5, "linear", false),
+            ),
+            (
+                &PID[10],
+                ("thrust_max", "1", "float", 1.1, 4.0, "linear", false),
+            ),
+            (
+                &BASELINE[4],
+                ("k_att", "N·m·s/rad", "vector3", 0.6, 60.0, "log", true),
+            ),
+        ];
+        for (spec, want) in published {
+            assert_eq!(row(spec), want, "{}", spec.name);
+        }
         let tuned: usize = [PROPOSED, BASELINE, SE3, PID]
             .iter()
             .map(|t| t.iter().filter(|s| s.tuned).count())
