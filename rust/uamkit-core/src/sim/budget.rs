@@ -256,6 +256,32 @@ mod tests {
         );
     }
 
+    /// Runs the ignored test `sim::budget::tests::<test>` in a child process of this test
+    /// binary with [`LIMIT_ENV`] set to `limit` (unset with None: the variable is
+    /// process-wide) and returns what follows `marker` on the line of its output that
+    /// holds it.
+    fn in_a_child(test: &str, limit: Option<&str>, marker: &str) -> String {
+        let mut cmd = std::process::Command::new(std::env::current_exe().unwrap());
+        cmd.args([
+            "--exact",
+            &format!("sim::budget::tests::{test}"),
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ]);
+        match limit {
+            Some(v) => cmd.env(LIMIT_ENV, v),
+            None => cmd.env_remove(LIMIT_ENV),
+        };
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{out:?}");
+        let text = String::from_utf8(out.stdout).unwrap();
+        text.lines()
+            .find_map(|l| l.split_once(marker).map(|(_, r)| r))
+            .unwrap_or_else(|| panic!("no {marker} line in {text}"))
+            .to_string()
+    }
+
     /// Run in a child process by `the_limit_comes_from_the_environment` (the variable is
     /// process-wide: setting it here would race with the other tests' runs).
     #[test]
@@ -271,27 +297,7 @@ mod tests {
 
     #[test]
     fn the_limit_comes_from_the_environment() {
-        let child = |value: Option<&str>| {
-            let mut cmd = std::process::Command::new(std::env::current_exe().unwrap());
-            cmd.args([
-                "--exact",
-                "sim::budget::tests::limit_in_a_child_process",
-                "--ignored",
-                "--nocapture",
-                "--test-threads=1",
-            ]);
-            match value {
-                Some(v) => cmd.env(LIMIT_ENV, v),
-                None => cmd.env_remove(LIMIT_ENV),
-            };
-            let out = cmd.output().unwrap();
-            assert!(out.status.success(), "{out:?}");
-            let text = String::from_utf8(out.stdout).unwrap();
-            text.lines()
-                .find_map(|l| l.split_once("LIMIT=").map(|(_, r)| r))
-                .unwrap_or_else(|| panic!("no LIMIT line in {text}"))
-                .to_string()
-        };
+        let child = |value: Option<&str>| in_a_child("limit_in_a_child_process", value, "LIMIT=");
         let bytes = LogBudget::of(&Schedule::new(&Rates::default(), 2.0).unwrap(), false, 0).bytes;
         assert_eq!(DEFAULT_LIMIT, 4 * 1024 * 1024 * 1024);
         assert_eq!(child(None), format!("Ok({DEFAULT_LIMIT}) CHECK=true"));
@@ -361,23 +367,8 @@ mod tests {
         // Without the per-joint columns the estimate would fit under a limit it exceeds.
         assert!(LogBudget::of(&sc.schedule().unwrap(), false, 0).bytes < b.bytes - 1);
         let child = |limit: u64| {
-            let out = std::process::Command::new(std::env::current_exe().unwrap())
-                .args([
-                    "--exact",
-                    "sim::budget::tests::actuated_run_in_a_child_process",
-                    "--ignored",
-                    "--nocapture",
-                    "--test-threads=1",
-                ])
-                .env(LIMIT_ENV, limit.to_string())
-                .output()
-                .unwrap();
-            assert!(out.status.success(), "{out:?}");
-            let text = String::from_utf8(out.stdout).unwrap();
-            text.lines()
-                .find_map(|l| l.split_once("RUN=").map(|(_, r)| r))
-                .unwrap_or_else(|| panic!("no RUN line in {text}"))
-                .to_string()
+            let limit = limit.to_string();
+            in_a_child("actuated_run_in_a_child_process", Some(&limit), "RUN=")
         };
         assert_eq!(child(b.bytes), "Ok(21 rows)");
         assert_eq!(
