@@ -309,6 +309,30 @@ struct Control {
     diverged: bool,
 }
 
+/// Checks the `field` argument `actions`: `len` values (described by `expected()` in
+/// the error), each finite (value `k` named `name(k)` in the error; the values are
+/// clipped to `[-1, 1]` afterwards).
+fn check_actions(
+    field: &str,
+    actions: &[f64],
+    len: usize,
+    expected: impl Fn() -> String,
+    name: impl Fn(usize) -> String,
+) -> Result<()> {
+    if actions.len() != len {
+        let got = format!("{} values", actions.len());
+        return Err(Error::invalid(field, got, expected()));
+    }
+    if let Some(k) = actions.iter().position(|a| !a.is_finite()) {
+        return Err(Error::invalid(
+            name(k),
+            actions[k],
+            "a finite number (clipped to [-1, 1])",
+        ));
+    }
+    Ok(())
+}
+
 /// Action `a` (any real numbers, at least [`ACTION_DIM`] of them) clipped to `[-1, 1]`.
 fn clip(a: &[f64]) -> [f64; ACTION_DIM] {
     std::array::from_fn(|i| a[i].clamp(-1.0, 1.0))
@@ -711,20 +735,10 @@ impl Fleet {
     /// vehicle `i` (the rule of its steps, for a policy run as a controller).
     pub fn command(&self, i: usize, action: &[f64]) -> Result<Command> {
         let v = self.vehicle(i)?;
-        if action.len() != ACTION_DIM {
-            return Err(Error::invalid(
-                "action",
-                format!("{} values", action.len()),
-                format!("{ACTION_DIM} values"),
-            ));
-        }
-        if let Some(k) = action.iter().position(|a| !a.is_finite()) {
-            return Err(Error::invalid(
-                format!("action[{k}]"),
-                action[k],
-                "a finite number (clipped to [-1, 1])",
-            ));
-        }
+        let want = || format!("{ACTION_DIM} values");
+        check_actions("action", action, ACTION_DIM, want, |k| {
+            format!("action[{k}]")
+        })?;
         Ok(v.command(&self.spec, &clip(action)))
     }
 
@@ -829,20 +843,10 @@ impl Fleet {
         truncated: &mut [bool],
     ) -> Result<()> {
         let n = self.vehicles.len();
-        if actions.len() != n * ACTION_DIM {
-            return Err(Error::invalid(
-                "actions",
-                format!("{} values", actions.len()),
-                format!("{n} × {ACTION_DIM} values"),
-            ));
-        }
-        if let Some(k) = actions.iter().position(|a| !a.is_finite()) {
-            return Err(Error::invalid(
-                format!("actions[{}, {}]", k / ACTION_DIM, k % ACTION_DIM),
-                actions[k],
-                "a finite number (clipped to [-1, 1])",
-            ));
-        }
+        let want = || format!("{n} × {ACTION_DIM} values");
+        check_actions("actions", actions, n * ACTION_DIM, want, |k| {
+            format!("actions[{}, {}]", k / ACTION_DIM, k % ACTION_DIM)
+        })?;
         self.check_obs_len(obs.len(), n)?;
         for (name, len) in [
             ("reward", reward.len()),
@@ -1183,9 +1187,15 @@ mod tests {
         };
         assert_eq!(c, Command::Input(want));
         let e = f.command(0, &[0.0, f64::NAN, 0.0, 0.0]).unwrap_err();
-        assert!(e.to_string().contains("`action[1]`"), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `action[1]`: NaN (expected a finite number (clipped to [-1, 1]))"
+        );
         let e = f.command(0, &[0.0; 3]).unwrap_err();
-        assert!(e.to_string().contains("expected 4 values"), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `action`: 3 values (expected 4 values)"
+        );
         let e = f
             .rate_torque(0, &Vec3::zeros(), &Vec3::zeros())
             .unwrap_err();
@@ -1314,6 +1324,13 @@ mod tests {
         a[6] = f64::NAN;
         let e = f.step(&a, &mut obs, &mut r, &mut te, &mut tr).unwrap_err();
         assert!(e.to_string().contains("actions[1, 2]"), "{e}");
+        let e = f
+            .step(&a[..7], &mut obs, &mut r, &mut te, &mut tr)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `actions`: 7 values (expected 2 × 4 values)"
+        );
     }
 
     #[test]
