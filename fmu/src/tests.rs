@@ -665,6 +665,11 @@ fn divergence_terminates_early_with_discard() {
 
 pub(crate) static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
+/// The message with which the scenario path refuses the override `key = value` of `sc`.
+pub(crate) fn override_error(sc: &Scenario, key: &str, value: &str) -> String {
+    sc.with_override(key, value).unwrap_err().to_string()
+}
+
 /// Checks that setting each `(variable, value, message)` of `cases` on the controller
 /// instance `c` (logging into [`LOG`]) is refused with `fmi3SetFloat64: <message>` logged
 /// at the end of a line.
@@ -1813,15 +1818,13 @@ fn controller_gains_are_refused_at_the_set_with_the_scenario_message() {
     // FMI's inclusive `min` cannot state); the FMU refuses both at the set, with the same
     // message, and keeps the old value.
     let sc = Scenario::builtin("paper-attitude-s1").unwrap();
-    let scenario_error =
-        |key: &str, value: &str| sc.with_override(key, value).unwrap_err().to_string();
     let cases = [
-        ("rho1", 2e6, scenario_error("controller.rho1", "2e6")),
-        ("rho1", 0.0, scenario_error("controller.rho1", "0.0")),
+        ("rho1", 2e6, override_error(&sc, "controller.rho1", "2e6")),
+        ("rho1", 0.0, override_error(&sc, "controller.rho1", "0.0")),
         (
             "lambda[2]",
             -1.0,
-            scenario_error("controller.lambda[1]", "-1.0"),
+            override_error(&sc, "controller.lambda[1]", "-1.0"),
         ),
     ];
     assert_eq!(

@@ -11,8 +11,8 @@ use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
 
 use crate::fmi3::*;
 use crate::tests::{
-    assert_refused_at_the_set, fmi3_capturing, logged, vr, Fmu2, LOAD_INPUTS, LOG, OK,
-    S1_DISTURBANCE, STATE,
+    assert_refused_at_the_set, fmi3_capturing, logged, override_error, vr, Fmu2, LOAD_INPUTS, LOG,
+    OK, S1_DISTURBANCE, STATE,
 };
 
 const ERROR: c_int = 3;
@@ -233,16 +233,22 @@ unsafe fn initializing(kind: ModelKind, ints: &[(&str, i64)]) -> *mut std::ffi::
 fn arm_gains_are_refused_at_the_set_with_the_scenario_message() {
     // The scenario path's messages, under `arm.controller`.
     let sc = Scenario::builtin("hover-reach").unwrap();
-    let scenario_error =
-        |key: &str, value: &str| sc.with_override(key, value).unwrap_err().to_string();
     let cases = [
-        ("arm_k_p", 0.0, scenario_error("arm.controller.k_p", "0.0")),
+        (
+            "arm_k_p",
+            0.0,
+            override_error(&sc, "arm.controller.k_p", "0.0"),
+        ),
         (
             "arm_k_d",
             -1.0,
-            scenario_error("arm.controller.k_d", "-1.0"),
+            override_error(&sc, "arm.controller.k_d", "-1.0"),
         ),
-        ("arm_k_p", 2e6, scenario_error("arm.controller.k_p", "2e6")),
+        (
+            "arm_k_p",
+            2e6,
+            override_error(&sc, "arm.controller.k_p", "2e6"),
+        ),
     ];
     assert_eq!(
         cases[0].2,
