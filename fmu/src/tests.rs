@@ -122,6 +122,32 @@ impl Fmu2 {
     }
 }
 
+/// Runs `run` on `f` over the steps `0..at`, saves the state and checks that the run
+/// over `at..end` repeats exactly after restoring it, and continues identically in a
+/// fresh instance of the same model from the serialized state; returns that run and the
+/// state's bytes.
+pub(crate) fn assert_state_round_trips<R>(
+    f: &Fmu2,
+    run: R,
+    (at, end): (usize, usize),
+) -> (Vec<Vec<f64>>, Vec<u8>)
+where
+    R: Fn(&Fmu2, usize, usize) -> Vec<Vec<f64>>,
+{
+    run(f, 0, at);
+    let s = f.save();
+    let first = run(f, at, end);
+    f.restore(s);
+    assert_eq!(run(f, at, end), first, "after fmi2SetFMUstate");
+    let bytes = f.serialize(s);
+    let fresh = Fmu2::new(f.kind);
+    let (st, restored) = fresh.deserialize(&bytes);
+    assert_eq!(st, OK);
+    fresh.restore(restored);
+    assert_eq!(run(&fresh, at, end), first, "in a fresh instance");
+    (first, bytes)
+}
+
 impl Drop for Fmu2 {
     fn drop(&mut self) {
         // SAFETY: instantiated by us.
@@ -1023,19 +1049,9 @@ fn trivial_model_has_the_common_infrastructure() {
     };
     let fmu = Fmu2::new(kind);
     fmu.init(0.0);
-    run(&fmu, 0, 500);
-    let s = fmu.save();
-    let first = run(&fmu, 500, 1500);
-    fmu.restore(s);
-    assert_eq!(run(&fmu, 500, 1500), first);
-
-    // Serialized into a fresh instance: identical continuation.
-    let bytes = fmu.serialize(s);
+    // Restored and serialized into a fresh instance: identical continuation.
+    let (_, bytes) = assert_state_round_trips(&fmu, run, (500, 1500));
     let other = Fmu2::new(kind);
-    let (st, h) = other.deserialize(&bytes);
-    assert_eq!(st, OK);
-    other.restore(h);
-    assert_eq!(run(&other, 500, 1500), first);
 
     // States of the other models are rejected, and a trivial state by them.
     let plant = Fmu2::new(ModelKind::Plant);
@@ -1459,19 +1475,10 @@ fn plant_disturbance_survives_state_save_restore_and_serialization() {
             .collect()
     };
     let a = make();
-    run(&a, 0, 40);
-    let s = a.save();
-    let first = run(&a, 40, 120);
-    a.restore(s);
-    assert_eq!(run(&a, 40, 120), first);
-    // Serialized into a fresh instance (its own parameters at their defaults): the
-    // state's parameters and stop time rebuild the same disturbance and turbulence.
-    let bytes = a.serialize(s);
-    let b = Fmu2::new(ModelKind::Plant);
-    let (st, t) = b.deserialize(&bytes);
-    assert_eq!(st, OK);
-    b.restore(t);
-    assert_eq!(run(&b, 40, 120), first);
+    // Restored, and serialized into a fresh instance (its own parameters at their
+    // defaults): the state's parameters and stop time rebuild the same disturbance and
+    // turbulence.
+    let (first, _) = assert_state_round_trips(&a, run, (40, 120));
     // Different from the same run without the disturbance.
     let bare = Fmu2::new(ModelKind::Plant);
     bare.init(0.0);
