@@ -718,7 +718,15 @@ pub(crate) unsafe fn assert_refused_at_the_set(c: *mut c_void, cases: &[(&str, f
 
 /// Whether a message containing `needle` was logged into [`LOG`].
 pub(crate) fn logged(needle: &str) -> bool {
-    LOG.lock().unwrap().iter().any(|m| m.contains(needle))
+    logged_all(&[needle])
+}
+
+/// Whether one message logged into [`LOG`] contains every one of `needles`.
+pub(crate) fn logged_all(needles: &[&str]) -> bool {
+    LOG.lock()
+        .unwrap()
+        .iter()
+        .any(|m| needles.iter().all(|n| m.contains(n)))
 }
 
 /// An FMI 3 Co-Simulation instance (no event mode) logging into [`LOG`]; NULL when the
@@ -1430,11 +1438,10 @@ fn plant_disturbance_parameters_are_checked_by_the_core_with_fmu_names() {
         );
         assert_eq!(fmi3SetFloat64(c, &dur, 1, &0.0, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3ExitInitializationMode") && m.contains("`gust_duration`")));
+        assert!(logged_all(&[
+            "fmi3ExitInitializationMode",
+            "`gust_duration`"
+        ]));
         assert_eq!(fmi3SetFloat64(c, &dur, 1, &0.5, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         fmi3FreeInstance(c);
@@ -1748,15 +1755,11 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
         // In range but not a multiple of internal_step: refused by the core's validation.
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.0025, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3ExitInitializationMode")
-                && m.contains(
-                    "invalid value for `position_latency`: 0.0025 (expected a multiple of \
+        assert!(logged_all(&[
+            "fmi3ExitInitializationMode",
+            "invalid value for `position_latency`: 0.0025 (expected a multiple of \
                      internal_step = 0.001 s in [0, 1] s)"
-                )));
+        ]));
         // A profile field the FMU does not expose is named as the profile's.
         let step = vr(ModelKind::Plant, "internal_step");
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.002, 1), OK);
@@ -1771,11 +1774,7 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
         assert_eq!(fmi3SetFloat64(c, &sigma, 1, &-0.5, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("`sigma_position`") && m.contains("-0.5")));
+        assert!(logged_all(&["`sigma_position`", "-0.5"]));
         assert_eq!(fmi3SetFloat64(c, &sigma, 1, &0.001, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         // A step off the internal grid is refused (the sensors tick on it).
@@ -1787,11 +1786,10 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
             fmi3DoStep(c, 0.0, 0.0015, 1, &mut ev, &mut term, &mut early, &mut last),
             DISCARD
         );
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("with sensing on") && m.contains("multiples of internal_step")));
+        assert!(logged_all(&[
+            "with sensing on",
+            "multiples of internal_step"
+        ]));
         fmi3FreeInstance(c);
     }
 }
