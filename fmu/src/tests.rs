@@ -188,6 +188,17 @@ fn native(sc: &Scenario) -> Log {
     .unwrap()
 }
 
+/// Largest [`row_error`] of the [`closed_loop`] `rows` from the start (one per log row)
+/// and of the plant's 13-state `end` at the log row after them.
+fn loop_error(log: &Log, rows: &[Vec<f64>], end: &[f64]) -> f64 {
+    let worst = rows
+        .iter()
+        .enumerate()
+        .map(|(k, y)| row_error(log, k, y))
+        .fold(0.0, f64::max);
+    worst.max(row_error(log, rows.len(), end))
+}
+
 /// Largest difference of X, V, q between the log row `k` and a 13-state.
 fn row_error(log: &Log, k: usize, y: &[f64]) -> f64 {
     let mut e: f64 = 0.0;
@@ -290,11 +301,7 @@ fn plant_and_controller_fmus_reproduce_the_native_closed_loop() {
         let log = native(&sc);
         let (plant, ctrl) = loop_pair(code);
         let rows = closed_loop(&plant, &ctrl, 0, 5000);
-        let mut worst: f64 = 0.0;
-        for (k, y) in rows.iter().enumerate() {
-            worst = worst.max(row_error(&log, k, y));
-        }
-        worst = worst.max(row_error(&log, 500, &plant.get(&STATE)));
+        let worst = loop_error(&log, &rows, &plant.get(&STATE));
         assert!(worst < 1e-9, "{name}: max |FMU - native| = {worst:e}");
     }
 }
@@ -1406,11 +1413,7 @@ fn plant_disturbance_parameters_reproduce_the_native_scenario_without_inputs() {
     assert_eq!(unsafe { fmi2ExitInitializationMode(plant.c) }, OK);
     // No F_ext / tau_ext inputs: the plant evaluates the disturbance itself.
     let rows = closed_loop(&plant, &ctrl, 0, 2500);
-    let mut worst: f64 = 0.0;
-    for (k, y) in rows.iter().enumerate() {
-        worst = worst.max(row_error(&log, k, y));
-    }
-    worst = worst.max(row_error(&log, 250, &plant.get(&STATE)));
+    let worst = loop_error(&log, &rows, &plant.get(&STATE));
     assert!(worst < 1e-9, "max |FMU - native| = {worst:e}");
     // The disturbance matters: without it the run is far from the native one.
     let bare = Fmu2::new(ModelKind::Plant);
