@@ -196,49 +196,133 @@ fn default_experiment(kind: ModelKind) -> &'static str {
     }
 }
 
-/// `modelDescription.xml` for FMI 2.0 Co-Simulation.
-pub fn model_description_fmi2(kind: ModelKind) -> String {
-    let table = kind.table();
+/// The `fmiVersion` of a version, the capability attributes of its `<ModelExchange>` and
+/// `<CoSimulation>` elements (after `modelIdentifier`) and whether its types take FMI 3's
+/// names.
+struct Version {
+    number: &'static str,
+    me: &'static str,
+    cs: &'static str,
+    fmi3: bool,
+}
+
+/// FMI 2.0's [`Version`].
+const FMI2: Version = Version {
+    number: "2.0",
+    me: "    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
+    cs: "    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
+    fmi3: false,
+};
+
+/// FMI 3.0's [`Version`].
+const FMI3: Version = Version {
+    number: "3.0",
+    me: "    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
+    cs: "    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
+    fmi3: true,
+};
+
+/// `modelDescription.xml` up to the opening of `<ModelVariables>`, the same in both
+/// versions but for `version`'s attributes and type names and the root's `identity`
+/// attributes (the token): the root element, `<ModelExchange>` (the plant only),
+/// `<CoSimulation>`, the units (with the derivatives' units), the types, the log
+/// categories and the default experiment. Returns it with the Model Exchange derivatives.
+fn head_to_variables(
+    kind: ModelKind,
+    version: Version,
+    identity: &str,
+) -> (String, Vec<crate::me::Derivative>) {
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     out.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  {}\n  guid=\"{}\"\n  numberOfEventIndicators=\"{}\">\n",
-        header(kind),
-        table.token,
-        crate::me::indicators(kind).len()
+        "<fmiModelDescription\n  fmiVersion=\"{}\"\n  {}\n  {identity}>\n",
+        version.number,
+        header(kind)
     ));
+    let id = kind.model_identifier();
     if kind == ModelKind::Plant {
         out.push_str(&format!(
-            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
-            kind.model_identifier()
+            "  <ModelExchange\n    modelIdentifier=\"{id}\"\n{}",
+            version.me
         ));
     }
     out.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
-        kind.model_identifier()
+        "  <CoSimulation\n    modelIdentifier=\"{id}\"\n{}",
+        version.cs
     ));
+    let table = kind.table();
     let derivatives = crate::me::derivatives(kind);
     let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
     units_xml(table, &extra, &mut out);
-    types_xml(kind, false, &mut out);
+    types_xml(kind, version.fmi3, &mut out);
     categories_xml(&mut out);
     out.push_str(default_experiment(kind));
     out.push_str("  <ModelVariables>\n");
+    (out, derivatives)
+}
+
+/// The attributes of `v`'s variable element, the same in both versions: `name`,
+/// `valueReference`, `description`, `causality`, `variability` and `initial` (none for
+/// an input or a local).
+fn variable_attrs(v: &Var, out: &mut String) {
+    let g = v.group;
+    out.push_str(&format!(
+        " name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
+        xml_escape(&v.name),
+        v.vr,
+        xml_escape(g.description),
+        g.causality.as_str(),
+        variability(v)
+    ));
+    out.push_str(match g.causality {
+        Causality::Parameter => " initial=\"exact\"",
+        Causality::Output => " initial=\"calculated\"",
+        _ => "",
+    });
+}
+
+/// The value attributes of `v`'s type element, the same in both versions:
+/// `declaredType` (an enumeration), `unit`, the range and `start`.
+fn value_attrs(v: &Var, out: &mut String) {
+    let g = v.group;
+    if !g.items.is_empty() {
+        out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
+    }
+    if !g.unit.is_empty() {
+        out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
+    }
+    out.push_str(&range_attrs(v));
+    if !g.start.is_empty() {
+        out.push_str(&format!(" start=\"{}\"", start_text(v)));
+    }
+}
+
+/// The opening of an FMI 2 computed local `Real` (a derivative or an event indicator of
+/// Model Exchange) up to its `<Real` element's attributes.
+fn open_local_real_fmi2(vr: u32, name: &str, description: &str, out: &mut String) {
+    out.push_str(&format!(
+        "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real",
+        vr + 1,
+        xml_escape(name),
+        xml_escape(description),
+    ));
+}
+
+/// `modelDescription.xml` for FMI 2.0 Co-Simulation.
+pub fn model_description_fmi2(kind: ModelKind) -> String {
+    let table = kind.table();
+    let identity = format!(
+        "guid=\"{}\"\n  numberOfEventIndicators=\"{}\"",
+        table.token,
+        crate::me::indicators(kind).len()
+    );
+    let (mut out, derivatives) = head_to_variables(kind, FMI2, &identity);
     for v in &table.vars {
         let g = v.group;
         out.push_str(&format!(
-            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
-            v.vr + 1,
-            xml_escape(&v.name),
-            v.vr,
-            xml_escape(g.description),
-            g.causality.as_str(),
-            variability(v)
+            "    <!-- index {} -->\n    <ScalarVariable",
+            v.vr + 1
         ));
-        match g.causality {
-            Causality::Parameter => out.push_str(" initial=\"exact\""),
-            Causality::Output => out.push_str(" initial=\"calculated\""),
-            _ => {}
-        }
+        variable_attrs(v, &mut out);
         out.push_str(">\n      <");
         out.push_str(match g.kind {
             Kind::Real => "Real",
@@ -246,26 +330,11 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
             Kind::Integer => "Integer",
             Kind::Boolean => "Boolean",
         });
-        if !g.items.is_empty() {
-            out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
-        }
-        if !g.unit.is_empty() {
-            out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
-        }
-        out.push_str(&range_attrs(v));
-        if !g.start.is_empty() {
-            out.push_str(&format!(" start=\"{}\"", start_text(v)));
-        }
+        value_attrs(v, &mut out);
         out.push_str("/>\n    </ScalarVariable>\n");
     }
     for d in &derivatives {
-        out.push_str(&format!(
-            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real",
-            d.vr + 1,
-            xml_escape(&d.name),
-            d.vr,
-            xml_escape(&d.description),
-        ));
+        open_local_real_fmi2(d.vr, &d.name, &d.description, &mut out);
         if !d.unit.is_empty() {
             out.push_str(&format!(" unit=\"{}\"", xml_escape(&d.unit)));
         }
@@ -275,43 +344,29 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
         ));
     }
     for z in crate::me::indicators(kind) {
-        out.push_str(&format!(
-            "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"local\" variability=\"continuous\" initial=\"calculated\">\n      <Real unit=\"N\"/>\n    </ScalarVariable>\n",
-            z.vr + 1,
-            xml_escape(&z.name),
-            z.vr,
-            xml_escape(&z.description),
-        ));
+        open_local_real_fmi2(z.vr, &z.name, &z.description, &mut out);
+        out.push_str(" unit=\"N\"/>\n    </ScalarVariable>\n");
     }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
     // FMI 2 refers to variables by their 1-based index in ModelVariables (= vr + 1).
     let index = |vrs: Vec<u32>| -> Vec<u32> { vrs.into_iter().map(|x| x + 1).collect() };
     for v in outputs(table) {
-        out.push_str(&format!(
-            "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr + 1,
-            join(&index(deps(table, v.group.out_deps)))
-        ));
+        let d = index(deps(table, v.group.out_deps));
+        structure_entry(&mut out, "      <Unknown index", v.vr + 1, &d);
     }
     out.push_str("    </Outputs>\n");
     if !derivatives.is_empty() {
         out.push_str("    <Derivatives>\n");
         for d in &derivatives {
-            out.push_str(&format!(
-                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-                d.vr + 1,
-                join(&index(d.dependencies.clone()))
-            ));
+            let deps = index(d.dependencies.clone());
+            structure_entry(&mut out, "      <Unknown index", d.vr + 1, &deps);
         }
         out.push_str("    </Derivatives>\n");
     }
     out.push_str("    <InitialUnknowns>\n");
     for v in outputs(table) {
-        out.push_str(&format!(
-            "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr + 1,
-            join(&index(deps(table, v.group.init_deps)))
-        ));
+        let d = index(deps(table, v.group.init_deps));
+        structure_entry(&mut out, "      <Unknown index", v.vr + 1, &d);
     }
     // The derivatives' initial values depend on the start state, the inputs and most
     // parameters: no `dependencies` attribute (= on every known).
@@ -320,6 +375,15 @@ pub fn model_description_fmi2(kind: ModelKind) -> String {
     }
     out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     out
+}
+
+/// One entry of `<ModelStructure>`: `element` (the tag and the attribute that names the
+/// variable, `    <Output valueReference`) `= reference`, and its `dependencies`.
+fn structure_entry(out: &mut String, element: &str, reference: u32, dependencies: &[u32]) {
+    out.push_str(&format!(
+        "{element}=\"{reference}\" dependencies=\"{}\"/>\n",
+        join(dependencies)
+    ));
 }
 
 fn outputs(table: &Table) -> impl Iterator<Item = &Var> {
@@ -332,29 +396,8 @@ fn outputs(table: &Table) -> impl Iterator<Item = &Var> {
 /// `modelDescription.xml` for FMI 3.0 Co-Simulation.
 pub fn model_description_fmi3(kind: ModelKind) -> String {
     let table = kind.table();
-    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    out.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  {}\n  instantiationToken=\"{}\">\n",
-        header(kind),
-        table.token
-    ));
-    if kind == ModelKind::Plant {
-        out.push_str(&format!(
-            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
-            kind.model_identifier()
-        ));
-    }
-    out.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    providesAdjointDerivatives=\"false\"\n    providesPerElementDependencies=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    providesEvaluateDiscreteStates=\"false\"/>\n",
-        kind.model_identifier()
-    ));
-    let derivatives = crate::me::derivatives(kind);
-    let extra: Vec<&str> = derivatives.iter().map(|d| d.unit.as_str()).collect();
-    units_xml(table, &extra, &mut out);
-    types_xml(kind, true, &mut out);
-    categories_xml(&mut out);
-    out.push_str(default_experiment(kind));
-    out.push_str("  <ModelVariables>\n");
+    let identity = format!("instantiationToken=\"{}\"", table.token);
+    let (mut out, derivatives) = head_to_variables(kind, FMI3, &identity);
     for v in &table.vars {
         let g = v.group;
         let tag = match g.kind {
@@ -363,29 +406,9 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
             Kind::Integer => "Int64",
             Kind::Boolean => "Boolean",
         };
-        out.push_str(&format!(
-            "    <{tag} name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
-            xml_escape(&v.name),
-            v.vr,
-            xml_escape(g.description),
-            g.causality.as_str(),
-            variability(v)
-        ));
-        match g.causality {
-            Causality::Parameter => out.push_str(" initial=\"exact\""),
-            Causality::Output => out.push_str(" initial=\"calculated\""),
-            _ => {}
-        }
-        if !g.items.is_empty() {
-            out.push_str(&format!(" declaredType=\"{}\"", type_name(g.base)));
-        }
-        if !g.unit.is_empty() {
-            out.push_str(&format!(" unit=\"{}\"", xml_escape(g.unit)));
-        }
-        out.push_str(&range_attrs(v));
-        if !g.start.is_empty() {
-            out.push_str(&format!(" start=\"{}\"", start_text(v)));
-        }
+        out.push_str(&format!("    <{tag}"));
+        variable_attrs(v, &mut out);
+        value_attrs(v, &mut out);
         out.push_str("/>\n");
     }
     for d in &derivatives {
@@ -408,25 +431,16 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
     }
     out.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     for v in outputs(table) {
-        out.push_str(&format!(
-            "    <Output valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr,
-            join(&deps(table, v.group.out_deps))
-        ));
+        let d = deps(table, v.group.out_deps);
+        structure_entry(&mut out, "    <Output valueReference", v.vr, &d);
     }
     for d in &derivatives {
-        out.push_str(&format!(
-            "    <ContinuousStateDerivative valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            d.vr,
-            join(&d.dependencies)
-        ));
+        let element = "    <ContinuousStateDerivative valueReference";
+        structure_entry(&mut out, element, d.vr, &d.dependencies);
     }
     for v in outputs(table) {
-        out.push_str(&format!(
-            "    <InitialUnknown valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            v.vr,
-            join(&deps(table, v.group.init_deps))
-        ));
+        let d = deps(table, v.group.init_deps);
+        structure_entry(&mut out, "    <InitialUnknown valueReference", v.vr, &d);
     }
     // (on every known, as in FMI 2)
     for d in &derivatives {
@@ -436,11 +450,8 @@ pub fn model_description_fmi3(kind: ModelKind) -> String {
         ));
     }
     for z in crate::me::indicators(kind) {
-        out.push_str(&format!(
-            "    <EventIndicator valueReference=\"{}\" dependencies=\"{}\"/>\n",
-            z.vr,
-            join(&z.dependencies)
-        ));
+        let element = "    <EventIndicator valueReference";
+        structure_entry(&mut out, element, z.vr, &z.dependencies);
     }
     out.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
     out

@@ -94,6 +94,58 @@ impl Fmu2 {
         // SAFETY: live instance and state.
         assert_eq!(unsafe { fmi2SetFMUstate(self.c, s) }, OK);
     }
+
+    /// The bytes of the state `s` of this instance (`fmi2SerializeFMUstate`).
+    pub(crate) fn serialize(&self, s: *mut c_void) -> Vec<u8> {
+        let mut size = 0usize;
+        // SAFETY: live instance and state; the buffer has `size` bytes.
+        unsafe {
+            assert_eq!(fmi2SerializedFMUstateSize(self.c, s, &mut size), OK);
+            let mut buf = vec![0u8; size];
+            assert_eq!(
+                fmi2SerializeFMUstate(self.c, s, buf.as_mut_ptr() as *mut c_char, size),
+                OK
+            );
+            buf
+        }
+    }
+
+    /// The status of `fmi2DeSerializeFMUstate` of `bytes` into this instance and the
+    /// state it made (null when refused).
+    pub(crate) fn deserialize(&self, bytes: &[u8]) -> (c_int, *mut c_void) {
+        let mut s = std::ptr::null_mut();
+        // SAFETY: live instance; the buffer has `bytes.len()` bytes.
+        let st = unsafe {
+            fmi2DeSerializeFMUstate(self.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s)
+        };
+        (st, s)
+    }
+}
+
+/// Runs `run` on `f` over the steps `0..at`, saves the state and checks that the run
+/// over `at..end` repeats exactly after restoring it, and continues identically in a
+/// fresh instance of the same model from the serialized state; returns that run and the
+/// state's bytes.
+pub(crate) fn assert_state_round_trips<R>(
+    f: &Fmu2,
+    run: R,
+    (at, end): (usize, usize),
+) -> (Vec<Vec<f64>>, Vec<u8>)
+where
+    R: Fn(&Fmu2, usize, usize) -> Vec<Vec<f64>>,
+{
+    run(f, 0, at);
+    let s = f.save();
+    let first = run(f, at, end);
+    f.restore(s);
+    assert_eq!(run(f, at, end), first, "after fmi2SetFMUstate");
+    let bytes = f.serialize(s);
+    let fresh = Fmu2::new(f.kind);
+    let (st, restored) = fresh.deserialize(&bytes);
+    assert_eq!(st, OK);
+    fresh.restore(restored);
+    assert_eq!(run(&fresh, at, end), first, "in a fresh instance");
+    (first, bytes)
 }
 
 impl Drop for Fmu2 {
@@ -102,6 +154,19 @@ impl Drop for Fmu2 {
         unsafe { fmi2FreeInstance(self.c) }
     }
 }
+
+/// The plant's external-load inputs: F_ext (N, W frame), then tau_ext (N·m, B frame).
+pub(crate) const LOAD_INPUTS: [&str; 6] = [
+    "F_ext[1]",
+    "F_ext[2]",
+    "F_ext[3]",
+    "tau_ext[1]",
+    "tau_ext[2]",
+    "tau_ext[3]",
+];
+
+/// The paper-s1 constant disturbance: force (N), then moment (N·m), as [`LOAD_INPUTS`].
+pub(crate) const S1_DISTURBANCE: [f64; 6] = [0.5, 0.3, -0.2, 0.25, 0.25, 0.10];
 
 pub(crate) const STATE: [&str; 13] = [
     "X[1]", "X[2]", "X[3]", "V[1]", "V[2]", "V[3]", "q[1]", "q[2]", "q[3]", "q[4]", "omega[1]",
@@ -121,6 +186,17 @@ fn native(sc: &Scenario) -> Log {
         },
     )
     .unwrap()
+}
+
+/// Largest [`row_error`] of the [`closed_loop`] `rows` from the start (one per log row)
+/// and of the plant's 13-state `end` at the log row after them.
+fn loop_error(log: &Log, rows: &[Vec<f64>], end: &[f64]) -> f64 {
+    let worst = rows
+        .iter()
+        .enumerate()
+        .map(|(k, y)| row_error(log, k, y))
+        .fold(0.0, f64::max);
+    worst.max(row_error(log, rows.len(), end))
 }
 
 /// Largest difference of X, V, q between the log row `k` and a 13-state.
@@ -144,20 +220,7 @@ fn replaying_recorded_inputs_reproduces_the_native_run() {
     let log = native(&sc);
     let fmu = Fmu2::new(ModelKind::Plant);
     fmu.init(0.0);
-    assert_eq!(
-        fmu.set(
-            &[
-                "F_ext[1]",
-                "F_ext[2]",
-                "F_ext[3]",
-                "tau_ext[1]",
-                "tau_ext[2]",
-                "tau_ext[3]"
-            ],
-            &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]
-        ),
-        OK
-    );
+    assert_eq!(fmu.set(&LOAD_INPUTS, &S1_DISTURBANCE), OK);
     let n = log.inner_t.len();
     let mut worst: f64 = row_error(&log, 0, &fmu.get(&STATE));
     for j in 0..n {
@@ -221,20 +284,7 @@ fn loop_pair(controller: f64) -> (Fmu2, Fmu2) {
     // SAFETY: one value.
     assert_eq!(unsafe { fmi2SetInteger(ctrl.c, &ci, 1, &cv) }, OK);
     ctrl.init(0.0);
-    assert_eq!(
-        plant.set(
-            &[
-                "F_ext[1]",
-                "F_ext[2]",
-                "F_ext[3]",
-                "tau_ext[1]",
-                "tau_ext[2]",
-                "tau_ext[3]"
-            ],
-            &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]
-        ),
-        OK
-    );
+    assert_eq!(plant.set(&LOAD_INPUTS, &S1_DISTURBANCE), OK);
     (plant, ctrl)
 }
 
@@ -251,11 +301,7 @@ fn plant_and_controller_fmus_reproduce_the_native_closed_loop() {
         let log = native(&sc);
         let (plant, ctrl) = loop_pair(code);
         let rows = closed_loop(&plant, &ctrl, 0, 5000);
-        let mut worst: f64 = 0.0;
-        for (k, y) in rows.iter().enumerate() {
-            worst = worst.max(row_error(&log, k, y));
-        }
-        worst = worst.max(row_error(&log, 500, &plant.get(&STATE)));
+        let worst = loop_error(&log, &rows, &plant.get(&STATE));
         assert!(worst < 1e-9, "{name}: max |FMU - native| = {worst:e}");
     }
 }
@@ -274,33 +320,14 @@ fn state_save_restore_and_serialization_repeat_runs_exactly() {
     assert_eq!(end1, plant.get(&STATE));
 
     // Serialize both states, load them into fresh instances, continue: identical.
-    let ser = |f: &Fmu2, s: *mut c_void| -> Vec<u8> {
-        let mut size = 0usize;
-        // SAFETY: live instance and state.
-        unsafe {
-            assert_eq!(fmi2SerializedFMUstateSize(f.c, s, &mut size), OK);
-            let mut buf = vec![0u8; size];
-            assert_eq!(
-                fmi2SerializeFMUstate(f.c, s, buf.as_mut_ptr() as *mut c_char, size),
-                OK
-            );
-            buf
-        }
-    };
-    let (bp, bc) = (ser(&plant, sp), ser(&ctrl, sc));
+    let (bp, bc) = (plant.serialize(sp), ctrl.serialize(sc));
     let (p2, c2) = (
         Fmu2::new(ModelKind::Plant),
         Fmu2::new(ModelKind::Controller),
     );
     for (f, b) in [(&p2, &bp), (&c2, &bc)] {
-        let mut s = std::ptr::null_mut();
-        // SAFETY: valid buffer.
-        unsafe {
-            assert_eq!(
-                fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut s),
-                OK
-            );
-        }
+        let (st, s) = f.deserialize(b);
+        assert_eq!(st, OK);
         f.restore(s);
     }
     assert_eq!(closed_loop(&p2, &c2, 2000, 5000), first);
@@ -532,26 +559,10 @@ fn controller_fmu_state_save_restore_for_every_controller() {
         ctrl.restore(s);
         assert_eq!(ctrl_run(&ctrl, 137, 400), first, "controller {code}");
         // Serialized into a fresh instance: the same continuation.
-        let mut size = 0usize;
-        // SAFETY: live instance and state; the buffer has `size` bytes.
-        let buf = unsafe {
-            assert_eq!(fmi2SerializedFMUstateSize(ctrl.c, s, &mut size), OK);
-            let mut buf = vec![0u8; size];
-            assert_eq!(
-                fmi2SerializeFMUstate(ctrl.c, s, buf.as_mut_ptr() as *mut c_char, size),
-                OK
-            );
-            buf
-        };
+        let buf = ctrl.serialize(s);
         let fresh = Fmu2::new(ModelKind::Controller);
-        let mut s2 = std::ptr::null_mut();
-        // SAFETY: valid buffer.
-        unsafe {
-            assert_eq!(
-                fmi2DeSerializeFMUstate(fresh.c, buf.as_ptr() as *const c_char, buf.len(), &mut s2),
-                OK
-            );
-        }
+        let (st, s2) = fresh.deserialize(&buf);
+        assert_eq!(st, OK);
         fresh.restore(s2);
         assert_eq!(ctrl_run(&fresh, 137, 400), first, "controller {code}");
         // A state whose controller kind byte is changed does not fit (checksum fixed up).
@@ -687,6 +698,44 @@ fn divergence_terminates_early_with_discard() {
 
 pub(crate) static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
+/// The message with which the scenario path refuses the override `key = value` of `sc`.
+pub(crate) fn override_error(sc: &Scenario, key: &str, value: &str) -> String {
+    sc.with_override(key, value).unwrap_err().to_string()
+}
+
+/// Checks that setting each `(variable, value, message)` of `cases` on the controller
+/// instance `c` (logging into [`LOG`]) is refused with `fmi3SetFloat64: <message>` logged
+/// at the end of a line.
+///
+/// # Safety
+/// `c` must be a live FMI 3 controller instance.
+pub(crate) unsafe fn assert_refused_at_the_set(c: *mut c_void, cases: &[(&str, f64, String)]) {
+    for (var, value, message) in cases {
+        let r = vr(ModelKind::Controller, var);
+        // SAFETY: a live instance (the caller's contract), one value.
+        let status = unsafe { fmi3SetFloat64(c, &r, 1, value, 1) };
+        assert_eq!(status, ERROR, "{var} = {value}");
+        let want = format!("fmi3SetFloat64: {message}");
+        assert!(
+            LOG.lock().unwrap().iter().any(|m| m.ends_with(&want)),
+            "{want} not logged"
+        );
+    }
+}
+
+/// Whether a message containing `needle` was logged into [`LOG`].
+pub(crate) fn logged(needle: &str) -> bool {
+    logged_all(&[needle])
+}
+
+/// Whether one message logged into [`LOG`] contains every one of `needles`.
+pub(crate) fn logged_all(needles: &[&str]) -> bool {
+    LOG.lock()
+        .unwrap()
+        .iter()
+        .any(|m| needles.iter().all(|n| m.contains(n)))
+}
+
 /// An FMI 3 Co-Simulation instance (no event mode) logging into [`LOG`]; NULL when the
 /// token is refused.
 ///
@@ -738,11 +787,7 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
             fmi3DoStep(c, 0.0, 0.01, 0, &mut a, &mut b, &mut d, &mut e),
             ERROR
         );
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3DoStep: illegal call sequence")));
+        assert!(logged("fmi3DoStep: illegal call sequence"));
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
         // An output cannot be set; a wrong type and unknown references are rejected.
         let x = vr(ModelKind::Plant, "X[1]");
@@ -751,14 +796,10 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         assert_eq!(fmi3SetFloat64(c, &tl, 1, &1.0, 1), ERROR);
         // The choices are enumerations, set through Int64 (FMI 3); Int32 has no variables.
         assert_eq!(fmi3SetInt32(c, &tl, 1, &1, 1), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3SetInt32: this model has no Int32 variables")));
+        assert!(logged("fmi3SetInt32: this model has no Int32 variables"));
         assert_eq!(fmi3SetInt64(c, &tl, 1, &7, 1), ERROR);
-        assert!(LOG.lock().unwrap().iter().any(
-            |m| m.contains("invalid value 7 for `thrust_line` (expected an integer in [1, 2])")
+        assert!(logged(
+            "invalid value 7 for `thrust_line` (expected an integer in [1, 2])"
         ));
         assert_eq!(fmi3SetInt64(c, &tl, 1, &1, 1), OK);
         let mut got = 0i64;
@@ -773,26 +814,19 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         let bm = vr(ModelKind::Plant, "body_mass");
         // Below the declared min: rejected at the set, naming the bound.
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &-1.0, 1), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m
-                .contains("invalid value -1 for `body_mass` (expected a finite number >= 0.0)")));
+        assert!(logged(
+            "invalid value -1 for `body_mass` (expected a finite number >= 0.0)"
+        ));
         let step = vr(ModelKind::Plant, "internal_step");
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.5, 1), ERROR);
-        assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
+        assert!(logged(
             "invalid value 0.5 for `internal_step` (expected a finite number in [0.0, 0.1])"
-        )));
+        ));
         // Within the declared range but rejected by the core: reported at exit, by the
         // FMU's variable name (not the scenario key `plant.body_mass`).
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &0.0, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("invalid value for `body_mass`: 0")));
+        assert!(logged("invalid value for `body_mass`: 0"));
         assert_eq!(fmi3SetFloat64(c, &bm, 1, &1.68, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         // Parameters are fixed after initialization; steps past the stop time fail.
@@ -819,42 +853,17 @@ fn illegal_sequences_and_bad_arguments_are_logged_errors() {
         );
         assert!(b == 0 && e == 0.5);
         assert_eq!(fmi3GetFloat64(c, &x, 1, &mut out, 1), OK);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("past the stop time")));
+        assert!(logged("past the stop time"));
         // Unsupported functions log why.
         assert_eq!(fmi3EnterEventMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("hasEventMode")));
+        assert!(logged("hasEventMode"));
         fmi3FreeInstance(c);
         // NULL instances and wrong tokens.
         assert_eq!(fmi3Terminate(std::ptr::null_mut()), ERROR);
         let wrong = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
-        let none = fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            wrong.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            Some(capture),
-            std::ptr::null_mut(),
-        );
+        let none = fmi3_capturing(&name, &wrong);
         assert!(none.is_null());
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("wrong instantiationToken")));
+        assert!(logged("wrong instantiationToken"));
     }
 }
 
@@ -1055,56 +1064,17 @@ fn trivial_model_has_the_common_infrastructure() {
     };
     let fmu = Fmu2::new(kind);
     fmu.init(0.0);
-    run(&fmu, 0, 500);
-    let s = fmu.save();
-    let first = run(&fmu, 500, 1500);
-    fmu.restore(s);
-    assert_eq!(run(&fmu, 500, 1500), first);
-
-    // Serialized into a fresh instance: identical continuation.
-    let mut size = 0usize;
-    // SAFETY: live instance and state; buffers of the stated sizes.
-    let bytes = unsafe {
-        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut size), OK);
-        let mut buf = vec![0u8; size];
-        assert_eq!(
-            fmi2SerializeFMUstate(fmu.c, s, buf.as_mut_ptr() as *mut c_char, size),
-            OK
-        );
-        buf
-    };
+    // Restored and serialized into a fresh instance: identical continuation.
+    let (_, bytes) = assert_state_round_trips(&fmu, run, (500, 1500));
     let other = Fmu2::new(kind);
-    let mut h = std::ptr::null_mut();
-    // SAFETY: valid buffer.
-    unsafe {
-        assert_eq!(
-            fmi2DeSerializeFMUstate(other.c, bytes.as_ptr() as *const c_char, size, &mut h),
-            OK
-        );
-    }
-    other.restore(h);
-    assert_eq!(run(&other, 500, 1500), first);
 
     // States of the other models are rejected, and a trivial state by them.
     let plant = Fmu2::new(ModelKind::Plant);
     plant.init(0.0);
     let ps = plant.save();
-    let mut psize = 0usize;
-    // SAFETY: as above.
-    let pbytes = unsafe {
-        assert_eq!(fmi2SerializedFMUstateSize(plant.c, ps, &mut psize), OK);
-        let mut buf = vec![0u8; psize];
-        assert_eq!(
-            fmi2SerializeFMUstate(plant.c, ps, buf.as_mut_ptr() as *mut c_char, psize),
-            OK
-        );
-        buf
-    };
+    let pbytes = plant.serialize(ps);
     for (f, b) in [(&other, &pbytes), (&plant, &bytes)] {
-        let mut h = std::ptr::null_mut();
-        // SAFETY: valid buffer.
-        let st =
-            unsafe { fmi2DeSerializeFMUstate(f.c, b.as_ptr() as *const c_char, b.len(), &mut h) };
+        let (st, h) = f.deserialize(b);
         assert_eq!(st, ERROR);
         assert!(h.is_null());
     }
@@ -1443,11 +1413,7 @@ fn plant_disturbance_parameters_reproduce_the_native_scenario_without_inputs() {
     assert_eq!(unsafe { fmi2ExitInitializationMode(plant.c) }, OK);
     // No F_ext / tau_ext inputs: the plant evaluates the disturbance itself.
     let rows = closed_loop(&plant, &ctrl, 0, 2500);
-    let mut worst: f64 = 0.0;
-    for (k, y) in rows.iter().enumerate() {
-        worst = worst.max(row_error(&log, k, y));
-    }
-    worst = worst.max(row_error(&log, 250, &plant.get(&STATE)));
+    let worst = loop_error(&log, &rows, &plant.get(&STATE));
     assert!(worst < 1e-9, "max |FMU - native| = {worst:e}");
     // The disturbance matters: without it the run is far from the native one.
     let bare = Fmu2::new(ModelKind::Plant);
@@ -1475,11 +1441,10 @@ fn plant_disturbance_parameters_are_checked_by_the_core_with_fmu_names() {
         );
         assert_eq!(fmi3SetFloat64(c, &dur, 1, &0.0, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3ExitInitializationMode") && m.contains("`gust_duration`")));
+        assert!(logged_all(&[
+            "fmi3ExitInitializationMode",
+            "`gust_duration`"
+        ]));
         assert_eq!(fmi3SetFloat64(c, &dur, 1, &0.5, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         fmi3FreeInstance(c);
@@ -1520,32 +1485,10 @@ fn plant_disturbance_survives_state_save_restore_and_serialization() {
             .collect()
     };
     let a = make();
-    run(&a, 0, 40);
-    let s = a.save();
-    let first = run(&a, 40, 120);
-    a.restore(s);
-    assert_eq!(run(&a, 40, 120), first);
-    // Serialized into a fresh instance (its own parameters at their defaults): the
-    // state's parameters and stop time rebuild the same disturbance and turbulence.
-    let mut size = 0usize;
-    // SAFETY: live instance and state, buffers of the reported size.
-    let bytes = unsafe {
-        assert_eq!(fmi2SerializedFMUstateSize(a.c, s, &mut size), OK);
-        let mut buf = vec![0 as c_char; size];
-        assert_eq!(fmi2SerializeFMUstate(a.c, s, buf.as_mut_ptr(), size), OK);
-        buf
-    };
-    let b = Fmu2::new(ModelKind::Plant);
-    let mut t = std::ptr::null_mut();
-    // SAFETY: live instance, buffer of `size` bytes.
-    unsafe {
-        assert_eq!(
-            fmi2DeSerializeFMUstate(b.c, bytes.as_ptr(), size, &mut t),
-            OK
-        );
-        assert_eq!(fmi2SetFMUstate(b.c, t), OK);
-    }
-    assert_eq!(run(&b, 40, 120), first);
+    // Restored, and serialized into a fresh instance (its own parameters at their
+    // defaults): the state's parameters and stop time rebuild the same disturbance and
+    // turbulence.
+    let (first, _) = assert_state_round_trips(&a, run, (40, 120));
     // Different from the same run without the disturbance.
     let bare = Fmu2::new(ModelKind::Plant);
     bare.init(0.0);
@@ -1571,15 +1514,7 @@ fn controller_derivative_form_matches_the_native_choice() {
         assert_eq!(fmi2ExitInitializationMode(ctrl.c), OK);
     }
     plant.init(0.0);
-    let ext = [
-        "F_ext[1]",
-        "F_ext[2]",
-        "F_ext[3]",
-        "tau_ext[1]",
-        "tau_ext[2]",
-        "tau_ext[3]",
-    ];
-    assert_eq!(plant.set(&ext, &[0.5, 0.3, -0.2, 0.25, 0.25, 0.10]), OK);
+    assert_eq!(plant.set(&LOAD_INPUTS, &S1_DISTURBANCE), OK);
     let rows = closed_loop(&plant, &ctrl, 0, 1000);
     let worst = rows
         .iter()
@@ -1627,7 +1562,7 @@ const S1_LOADS: ([&str; 6], [f64; 6]) = (
         "torque_constant[2]",
         "torque_constant[3]",
     ],
-    [0.5, 0.3, -0.2, 0.25, 0.25, 0.10],
+    S1_DISTURBANCE,
 );
 
 impl Fmu2 {
@@ -1823,54 +1758,41 @@ fn sensing_parameters_are_checked_by_the_core_with_fmu_names() {
         // In range but not a multiple of internal_step: refused by the core's validation.
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.0025, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("fmi3ExitInitializationMode")
-                && m.contains(
-                    "invalid value for `position_latency`: 0.0025 (expected a multiple of \
+        assert!(logged_all(&[
+            "fmi3ExitInitializationMode",
+            "invalid value for `position_latency`: 0.0025 (expected a multiple of \
                      internal_step = 0.001 s in [0, 1] s)"
-                )));
+        ]));
         // A profile field the FMU does not expose is named as the profile's.
         let step = vr(ModelKind::Plant, "internal_step");
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.002, 1), OK);
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG.lock().unwrap().iter().any(|m| m.contains(
+        assert!(logged(
             "invalid value for `sensor_profile` field `gyro.latency`: 0.001 (expected a multiple \
              of internal_step = 0.002 s"
-        )));
+        ));
         assert_eq!(fmi3SetFloat64(c, &step, 1, &0.001, 1), OK);
         // A negative value other than -1 is the core's error, named by the FMU variable.
         assert_eq!(fmi3SetFloat64(c, &latency, 1, &0.002, 1), OK);
         assert_eq!(fmi3SetFloat64(c, &sigma, 1, &-0.5, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("`sigma_position`") && m.contains("-0.5")));
+        assert!(logged_all(&["`sigma_position`", "-0.5"]));
         assert_eq!(fmi3SetFloat64(c, &sigma, 1, &0.001, 1), OK);
         assert_eq!(fmi3ExitInitializationMode(c), OK);
         // A step off the internal grid is refused (the sensors tick on it).
         let mut st = std::ptr::null_mut();
         assert_eq!(fmi3GetFMUState(c, &mut st), ERROR);
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("not supported with sensing on")));
+        assert!(logged("not supported with sensing on"));
         let (mut ev, mut term, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
         assert_eq!(
             fmi3DoStep(c, 0.0, 0.0015, 1, &mut ev, &mut term, &mut early, &mut last),
             DISCARD
         );
-        assert!(LOG
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.contains("with sensing on") && m.contains("multiples of internal_step")));
+        assert!(logged_all(&[
+            "with sensing on",
+            "multiples of internal_step"
+        ]));
         fmi3FreeInstance(c);
     }
 }
@@ -1904,15 +1826,13 @@ fn controller_gains_are_refused_at_the_set_with_the_scenario_message() {
     // FMI's inclusive `min` cannot state); the FMU refuses both at the set, with the same
     // message, and keeps the old value.
     let sc = Scenario::builtin("paper-attitude-s1").unwrap();
-    let scenario_error =
-        |key: &str, value: &str| sc.with_override(key, value).unwrap_err().to_string();
     let cases = [
-        ("rho1", 2e6, scenario_error("controller.rho1", "2e6")),
-        ("rho1", 0.0, scenario_error("controller.rho1", "0.0")),
+        ("rho1", 2e6, override_error(&sc, "controller.rho1", "2e6")),
+        ("rho1", 0.0, override_error(&sc, "controller.rho1", "0.0")),
         (
             "lambda[2]",
             -1.0,
-            scenario_error("controller.lambda[1]", "-1.0"),
+            override_error(&sc, "controller.lambda[1]", "-1.0"),
         ),
     ];
     assert_eq!(
@@ -1931,15 +1851,7 @@ fn controller_gains_are_refused_at_the_set_with_the_scenario_message() {
         let c = fmi3_capturing(&name, &token);
         assert!(!c.is_null());
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 1.0), OK);
-        for (var, value, message) in &cases {
-            let r = vr(ModelKind::Controller, var);
-            assert_eq!(fmi3SetFloat64(c, &r, 1, value, 1), ERROR, "{var} = {value}");
-            let want = format!("fmi3SetFloat64: {message}");
-            assert!(
-                LOG.lock().unwrap().iter().any(|m| m.ends_with(&want)),
-                "{want} not logged"
-            );
-        }
+        assert_refused_at_the_set(c, &cases);
         // Within the rule: accepted (1e6 itself is allowed, as in a scenario).
         let r = vr(ModelKind::Controller, "rho1");
         assert_eq!(fmi3SetFloat64(c, &r, 1, &1e6, 1), OK);

@@ -10,7 +10,10 @@ use uamkit_core::sim::Reference;
 use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
 
 use crate::fmi3::*;
-use crate::tests::{fmi3_capturing, vr, Fmu2, LOG, OK, STATE};
+use crate::tests::{
+    assert_refused_at_the_set, fmi3_capturing, logged, override_error, vr, Fmu2, LOAD_INPUTS, LOG,
+    OK, S1_DISTURBANCE, STATE,
+};
 
 const ERROR: c_int = 3;
 use crate::vars::ModelKind;
@@ -111,15 +114,7 @@ fn native(mut sc: Scenario, duration: f64) -> Log {
 /// (every 10 steps) the plant's state and joints and the controller's joint torques.
 fn actuated_loop(sc: &Scenario, loads: [f64; 6], steps: usize) -> Vec<Vec<f64>> {
     let (plant, ctrl) = actuated_pair(sc);
-    let load_names = [
-        "F_ext[1]",
-        "F_ext[2]",
-        "F_ext[3]",
-        "tau_ext[1]",
-        "tau_ext[2]",
-        "tau_ext[3]",
-    ];
-    assert_eq!(plant.set(&load_names, &loads), OK);
+    assert_eq!(plant.set(&LOAD_INPUTS, &loads), OK);
     let mut reference = Setup::new(sc).unwrap().trajectory;
     let mut rows = Vec::new();
     let mut plant_out: Vec<&str> = STATE.to_vec();
@@ -197,11 +192,7 @@ fn assert_bit_for_bit(name: &str, loads: [f64; 6], duration: f64) {
 
 #[test]
 fn actuated_paper_s1_fmus_equal_the_native_run_bit_for_bit() {
-    assert_bit_for_bit(
-        "paper-attitude-s1-actuated",
-        [0.5, 0.3, -0.2, 0.25, 0.25, 0.10],
-        1.0,
-    );
+    assert_bit_for_bit("paper-attitude-s1-actuated", S1_DISTURBANCE, 1.0);
 }
 
 #[test]
@@ -238,24 +229,26 @@ unsafe fn initializing(kind: ModelKind, ints: &[(&str, i64)]) -> *mut std::ffi::
     }
 }
 
-fn logged(needle: &str) -> bool {
-    LOG.lock().unwrap().iter().any(|m| m.contains(needle))
-}
-
 #[test]
 fn arm_gains_are_refused_at_the_set_with_the_scenario_message() {
     // The scenario path's messages, under `arm.controller`.
     let sc = Scenario::builtin("hover-reach").unwrap();
-    let scenario_error =
-        |key: &str, value: &str| sc.with_override(key, value).unwrap_err().to_string();
     let cases = [
-        ("arm_k_p", 0.0, scenario_error("arm.controller.k_p", "0.0")),
+        (
+            "arm_k_p",
+            0.0,
+            override_error(&sc, "arm.controller.k_p", "0.0"),
+        ),
         (
             "arm_k_d",
             -1.0,
-            scenario_error("arm.controller.k_d", "-1.0"),
+            override_error(&sc, "arm.controller.k_d", "-1.0"),
         ),
-        ("arm_k_p", 2e6, scenario_error("arm.controller.k_p", "2e6")),
+        (
+            "arm_k_p",
+            2e6,
+            override_error(&sc, "arm.controller.k_p", "2e6"),
+        ),
     ];
     assert_eq!(
         cases[0].2,
@@ -264,11 +257,7 @@ fn arm_gains_are_refused_at_the_set_with_the_scenario_message() {
     // SAFETY: a live instance, one value per call; freed at the end.
     unsafe {
         let c = initializing(ModelKind::Controller, &[]);
-        for (var, value, message) in &cases {
-            let r = vr(ModelKind::Controller, var);
-            assert_eq!(fmi3SetFloat64(c, &r, 1, value, 1), ERROR, "{var} = {value}");
-            assert!(logged(&format!("fmi3SetFloat64: {message}")), "{message}");
-        }
+        assert_refused_at_the_set(c, &cases);
         // A valid gain is taken.
         let r = vr(ModelKind::Controller, "arm_k_p");
         assert_eq!(fmi3SetFloat64(c, &r, 1, &20.0, 1), OK);
@@ -301,52 +290,59 @@ fn arm_gain_variables_are_the_arm_catalogue() {
 
 #[test]
 fn actuated_plant_parameters_are_checked_with_fmu_names() {
-    // SAFETY: live instances, one value per call; each freed.
-    unsafe {
+    /// The model, the choices set, a real value set, what the message at exit contains.
+    type Case = (
+        ModelKind,
+        &'static [(&'static str, i64)],
+        Option<(&'static str, f64)>,
+        &'static str,
+    );
+    let cases: [Case; 4] = [
         // Torque actuation needs thrust at O.
-        let c = initializing(ModelKind::Plant, &[("arm_actuation", 2)]);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(logged(
-            "invalid value for `thrust_line`: 1 = through_cog (expected 2"
-        ));
-        fmi3FreeInstance(c);
+        (
+            ModelKind::Plant,
+            &[("arm_actuation", 2)],
+            None,
+            "invalid value for `thrust_line`: 1 = through_cog (expected 2",
+        ),
         // A drive value the core refuses, named as the FMU's variable.
-        let c = initializing(
+        (
             ModelKind::Plant,
             &[("arm_actuation", 2), ("thrust_line", 2)],
-        );
-        let r = vr(ModelKind::Plant, "torque_max[2]");
-        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.0, 1), OK);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(logged(
-            "invalid value for `torque_max[2]`: 0 (expected a torque > 0"
-        ));
-        fmi3FreeInstance(c);
+            Some(("torque_max[2]", 0.0)),
+            "invalid value for `torque_max[2]`: 0 (expected a torque > 0",
+        ),
         // Joint samples that are not increasing.
-        let c = initializing(
+        (
             ModelKind::Plant,
             &[("joint_trajectory", 3), ("joint_sample_count", 3)],
-        );
-        let r = vr(ModelKind::Plant, "joint_sample_t[3]");
-        assert_eq!(fmi3SetFloat64(c, &r, 1, &0.5, 1), OK);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(
-            logged("`joint_sample_t"),
-            "{:?}",
-            LOG.lock().unwrap().last()
-        );
-        fmi3FreeInstance(c);
+            Some(("joint_sample_t[3]", 0.5)),
+            "`joint_sample_t",
+        ),
         // The controller's nominal arm is checked too (link inertias).
-        let c = initializing(ModelKind::Controller, &[("arm_actuation", 2)]);
-        let r = vr(ModelKind::Controller, "link_inertia_zz[1]");
-        assert_eq!(fmi3SetFloat64(c, &r, 1, &1.0, 1), OK);
-        assert_eq!(fmi3ExitInitializationMode(c), ERROR);
-        assert!(
-            logged("`link_inertia_xx[1]`"),
-            "{:?}",
-            LOG.lock().unwrap().last()
-        );
-        fmi3FreeInstance(c);
+        (
+            ModelKind::Controller,
+            &[("arm_actuation", 2)],
+            Some(("link_inertia_zz[1]", 1.0)),
+            "`link_inertia_xx[1]`",
+        ),
+    ];
+    for (kind, ints, real, message) in cases {
+        // SAFETY: a live instance, one value per call; freed at the end.
+        unsafe {
+            let c = initializing(kind, ints);
+            if let Some((name, value)) = real {
+                let r = vr(kind, name);
+                assert_eq!(fmi3SetFloat64(c, &r, 1, &value, 1), OK, "{name}");
+            }
+            assert_eq!(fmi3ExitInitializationMode(c), ERROR, "{message}");
+            assert!(
+                logged(message),
+                "{message}: {:?}",
+                LOG.lock().unwrap().last()
+            );
+            fmi3FreeInstance(c);
+        }
     }
 }
 
