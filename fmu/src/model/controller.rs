@@ -17,7 +17,7 @@ use crate::vars::ModelKind;
 use uamkit_core::arm::actuation::Actuation;
 use uamkit_core::arm::DriveConfig;
 use uamkit_core::control::arm::{
-    ArmController, JointMeasured, JointReference, ModelTerms, FIELD_PREFIX as ARM_FIELD_PREFIX,
+    ArmController, JointMeasured, ModelTerms, FIELD_PREFIX as ARM_FIELD_PREFIX,
 };
 use uamkit_core::control::from_control;
 use uamkit_core::plant::floating::{FloatingBase, FloatingSystem};
@@ -196,15 +196,9 @@ impl ArmPart {
         tau: &mut [f64; 3],
     ) -> Result<(), String> {
         let n = self.nominal.joint_count();
-        let js = self.nominal.arm().joint_trajectory().eval(t);
-        let mut r = JointReference::default();
-        r.theta[..n].copy_from_slice(&js.q[..n]);
-        r.theta_dot[..n].copy_from_slice(&js.qd[..n]);
-        r.theta_ddot[..n].copy_from_slice(&js.qdd[..n]);
-        let held = self.nominal.payload_held(t);
-        let model = sim::joint_model(&self.nominal, meas, q, held, self.terms, sys);
+        let input = sim::joint_input(&self.nominal, t, *meas, q, self.terms, sys);
         ctrl.as_dyn_mut()
-            .update(meas, &r, &model, h, &mut tau[..n])
+            .update(&input, h, &mut tau[..n])
             .map_err(|e| {
                 uamkit_core::Error::Controller {
                     t,

@@ -112,8 +112,8 @@ fn the_arm_controllers_run_on_stack_buffers_in_the_no_std_build() {
     // The arm interface works there on fixed-size data alone: every registered kind, by
     // `&mut dyn`, writes `n` torques into a stack array.
     use uamkit_control::arm::{
-        self, ArmController, ComputedTorque, ComputedTorqueGains, JointMeasured, JointModel,
-        JointPd, JointPdGains, JointReference, ModelTerms, MAX_ARM_JOINTS,
+        self, ArmController, ComputedTorque, ComputedTorqueGains, JointInput, JointMeasured,
+        JointModel, JointPd, JointPdGains, JointReference, ModelTerms, MAX_ARM_JOINTS,
     };
     let mut pd = JointPd::new(JointPdGains::default());
     let mut ct = ComputedTorque::new(ComputedTorqueGains::default());
@@ -133,9 +133,7 @@ fn the_arm_controllers_run_on_stack_buffers_in_the_no_std_build() {
         assert_eq!(c.model_terms(), terms);
         let mut tau = [f64::NAN; MAX_ARM_JOINTS];
         c.update(
-            &JointMeasured::default(),
-            &reference,
-            &model,
+            &JointInput::new(JointMeasured::default(), reference, model),
             1e-3,
             &mut tau,
         )

@@ -22,9 +22,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use uamkit_core::uamkit_control::arm::{
-    ArmController, JointMeasured, JointModel, JointReference, ModelTerms, MAX_ARM_JOINTS,
-};
+use uamkit_core::uamkit_control::arm::{ArmController, JointInput, ModelTerms, MAX_ARM_JOINTS};
 use uamkit_core::uamkit_control::{Error, Result};
 
 use crate::controllers::call_reset;
@@ -97,14 +95,12 @@ impl PyArmController {
     }
 
     /// `update(...)` of the Python object, its result checked: `n` real numbers.
-    fn call_update(
-        &self,
-        py: Python<'_>,
-        meas: &JointMeasured,
-        reference: &JointReference,
-        model: &JointModel,
-        dt: f64,
-    ) -> PyResult<Vec<f64>> {
+    fn call_update(&self, py: Python<'_>, input: &JointInput, dt: f64) -> PyResult<Vec<f64>> {
+        let JointInput {
+            meas,
+            reference,
+            model,
+        } = input;
         let n = model.n;
         let vec = |v: &[f64; MAX_ARM_JOINTS]| v[..n].to_vec().into_pyarray(py);
         let m = PyDict::new(py);
@@ -158,26 +154,20 @@ impl ArmController for PyArmController {
         self.terms
     }
 
-    fn update(
-        &mut self,
-        meas: &JointMeasured,
-        reference: &JointReference,
-        model: &JointModel,
-        dt: f64,
-        tau_cmd: &mut [f64],
-    ) -> Result<()> {
+    fn update(&mut self, input: &JointInput, dt: f64, tau_cmd: &mut [f64]) -> Result<()> {
+        let n = input.model.n;
         if self.error.is_some() {
             return Err(Error::External);
         }
         let max = MAX_ARM_JOINTS.min(tau_cmd.len());
-        if model.n == 0 || model.n > max {
-            return Err(Error::JointCount { n: model.n, max });
+        if n == 0 || n > max {
+            return Err(Error::JointCount { n, max });
         }
         let out = Python::attach(|py| -> Option<PyResult<Vec<f64>>> {
             if !self.signals.check(py) {
                 return None;
             }
-            Some(self.call_update(py, meas, reference, model, dt))
+            Some(self.call_update(py, input, dt))
         });
         let tau = match out {
             Some(Ok(tau)) => tau,
@@ -191,7 +181,7 @@ impl ArmController for PyArmController {
                 value: tau[j],
             });
         }
-        tau_cmd[..model.n].copy_from_slice(&tau);
+        tau_cmd[..n].copy_from_slice(&tau);
         Ok(())
     }
 

@@ -1,9 +1,7 @@
 //! `computed-torque` (SPEC §11): inverse dynamics on the nominal joint-space model,
 //! `τ_cmd = M̂_aa(θ_m) (θ̈_r + K_p e + K_d ė) + n̂(θ_m, θ̇_m) + ĝ`, `e = θ_r − θ_m`.
 
-use super::{
-    command, ArmController, JointMeasured, JointModel, JointReference, ModelTerms, MAX_ARM_JOINTS,
-};
+use super::{command, ArmController, JointInput, ModelTerms, MAX_ARM_JOINTS};
 use crate::catalogue::{Rule, Tune};
 use crate::Result;
 
@@ -61,14 +59,8 @@ impl ArmController for ComputedTorque {
         ModelTerms::Full
     }
 
-    fn update(
-        &mut self,
-        meas: &JointMeasured,
-        reference: &JointReference,
-        model: &JointModel,
-        _dt: f64,
-        tau_cmd: &mut [f64],
-    ) -> Result<()> {
+    fn update(&mut self, input: &JointInput, _dt: f64, tau_cmd: &mut [f64]) -> Result<()> {
+        let (meas, reference, model) = (&input.meas, &input.reference, &input.model);
         let (k_p, k_d) = (self.k_p(), self.k_d());
         command(model, tau_cmd, |n, tau_cmd| {
             // The commanded joint acceleration `a = θ̈_r + K_p e + K_d ė`, rad/s².

@@ -1,7 +1,7 @@
 //! `joint-pd` (SPEC §11, the default arm controller): joint PD with gravity compensation,
 //! `τ_cmd = K_p (θ_r − θ_m) + K_d (θ̇_r − θ̇_m) + ĝ(θ_m, q_m)`.
 
-use super::{command, ArmController, JointMeasured, JointModel, JointReference, ModelTerms};
+use super::{command, ArmController, JointInput, ModelTerms};
 use crate::catalogue::{Rule, Tune};
 use crate::Result;
 
@@ -74,14 +74,8 @@ impl ArmController for JointPd {
         }
     }
 
-    fn update(
-        &mut self,
-        meas: &JointMeasured,
-        reference: &JointReference,
-        model: &JointModel,
-        _dt: f64,
-        tau_cmd: &mut [f64],
-    ) -> Result<()> {
+    fn update(&mut self, input: &JointInput, _dt: f64, tau_cmd: &mut [f64]) -> Result<()> {
+        let (meas, reference, model) = (&input.meas, &input.reference, &input.model);
         let g = &self.gains;
         command(model, tau_cmd, |_, tau_cmd| {
             for (j, tau) in tau_cmd.iter_mut().enumerate() {

@@ -1,11 +1,12 @@
 //! Arm controllers (SPEC §11): discrete joint-torque laws for the actuated arm, updated at
 //! the inner rate (1 kHz in uamkit's scenarios), no allocation.
 //!
-//! An [`ArmController`] turns the measured joints ([`JointMeasured`], the encoders: `θ_m`,
-//! `θ̇_m`), the joint reference ([`JointReference`]: `θ_r`, `θ̇_r`, `θ̈_r`, from the
-//! scenario's `arm.joints`) and the joint-space model terms the caller evaluated on its
-//! nominal model ([`JointModel`]: `M̂_aa`, `n̂`, `ĝ`) into commanded joint torques
-//! `τ_cmd` (N·m, about each joint axis `z_j`, positive in the sense of increasing `θ_j`).
+//! An [`ArmController`] turns its [`JointInput`] — the measured joints ([`JointMeasured`],
+//! the encoders: `θ_m`, `θ̇_m`), the joint reference ([`JointReference`]: `θ_r`, `θ̇_r`,
+//! `θ̈_r`, from the scenario's `arm.joints`) and the joint-space model terms the caller
+//! evaluated on its nominal model ([`JointModel`]: `M̂_aa`, `n̂`, `ĝ`) — into commanded
+//! joint torques `τ_cmd` (N·m, about each joint axis `z_j`, positive in the sense of
+//! increasing `θ_j`).
 //! Each controller says which model terms it reads ([`ArmController::model_terms`]) so the
 //! caller computes no more.
 //!
@@ -19,16 +20,14 @@
 //!
 //! ```
 //! use uamkit_control::arm::{
-//!     ArmController, JointMeasured, JointModel, JointPd, JointPdGains, JointReference,
+//!     ArmController, JointInput, JointPd, JointPdGains,
 //! };
 //!
 //! let mut c = JointPd::new(JointPdGains::default());
-//! let mut model = JointModel::zeros(2);
-//! model.gravity[..2].copy_from_slice(&[0.3, -0.1]);
-//! let meas = JointMeasured::default();
-//! let reference = JointReference::default();
+//! let mut input = JointInput::zeros(2); // 2 joints, on the reference, at rest
+//! input.model.gravity[..2].copy_from_slice(&[0.3, -0.1]);
 //! let mut tau = [0.0; 2];
-//! c.update(&meas, &reference, &model, 0.001, &mut tau).unwrap();
+//! c.update(&input, 0.001, &mut tau).unwrap();
 //! assert_eq!(tau, [0.3, -0.1]); // on the reference: gravity compensation only
 //! ```
 
@@ -110,24 +109,57 @@ pub struct JointMeasured {
     pub theta_dot: [f64; MAX_ARM_JOINTS],
 }
 
+/// What an arm controller reads at one update: the encoders, the joint reference at the
+/// update time and the nominal model terms at the measured state ([`JointModel::n`] is
+/// the joint count of all three).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointInput {
+    /// The measured joints `θ_m`, `θ̇_m`.
+    pub meas: JointMeasured,
+    /// The reference `θ_r`, `θ̇_r`, `θ̈_r`.
+    pub reference: JointReference,
+    /// The model terms ([`ArmController::model_terms`] says which are filled).
+    pub model: JointModel,
+}
+
+impl JointInput {
+    /// The input of `meas`, `reference` and `model`.
+    pub const fn new(meas: JointMeasured, reference: JointReference, model: JointModel) -> Self {
+        JointInput {
+            meas,
+            reference,
+            model,
+        }
+    }
+
+    /// `n` joints: measured and reference zero, every model term zero.
+    pub const fn zeros(n: usize) -> Self {
+        JointInput {
+            meas: JointMeasured {
+                theta: [0.0; MAX_ARM_JOINTS],
+                theta_dot: [0.0; MAX_ARM_JOINTS],
+            },
+            reference: JointReference {
+                theta: [0.0; MAX_ARM_JOINTS],
+                theta_dot: [0.0; MAX_ARM_JOINTS],
+                theta_ddot: [0.0; MAX_ARM_JOINTS],
+            },
+            model: JointModel::zeros(n),
+        }
+    }
+}
+
 /// A discrete-time arm controller, updated at the inner rate.
 pub trait ArmController: Send {
     /// Back to the initial internal state.
     fn reset(&mut self);
     /// The model terms `update` reads.
     fn model_terms(&self) -> ModelTerms;
-    /// One update: the commanded joint torques `τ_cmd` (N·m) into `tau_cmd[..model.n]`.
-    /// `dt` is the update period, s. Errors (never panics) on a joint count outside
-    /// `1..=MAX_ARM_JOINTS` or above `tau_cmd.len()` ([`Error::JointCount`]) and on a
-    /// non-finite output ([`Error::NonFinite`]).
-    fn update(
-        &mut self,
-        meas: &JointMeasured,
-        reference: &JointReference,
-        model: &JointModel,
-        dt: f64,
-        tau_cmd: &mut [f64],
-    ) -> Result<()>;
+    /// One update: the commanded joint torques `τ_cmd` (N·m) into
+    /// `tau_cmd[..input.model.n]`. `dt` is the update period, s. Errors (never panics) on a
+    /// joint count outside `1..=MAX_ARM_JOINTS` or above `tau_cmd.len()`
+    /// ([`Error::JointCount`]) and on a non-finite output ([`Error::NonFinite`]).
+    fn update(&mut self, input: &JointInput, dt: f64, tau_cmd: &mut [f64]) -> Result<()>;
     /// Length of the internal state vector (0 for a stateless law, the default).
     fn state_len(&self) -> usize {
         0
@@ -151,15 +183,8 @@ impl<C: ArmController + ?Sized> ArmController for &mut C {
     fn model_terms(&self) -> ModelTerms {
         (**self).model_terms()
     }
-    fn update(
-        &mut self,
-        meas: &JointMeasured,
-        reference: &JointReference,
-        model: &JointModel,
-        dt: f64,
-        tau_cmd: &mut [f64],
-    ) -> Result<()> {
-        (**self).update(meas, reference, model, dt, tau_cmd)
+    fn update(&mut self, input: &JointInput, dt: f64, tau_cmd: &mut [f64]) -> Result<()> {
+        (**self).update(input, dt, tau_cmd)
     }
     fn state_len(&self) -> usize {
         (**self).state_len()

@@ -117,9 +117,11 @@ fn closed_loop(
         let (th, w) = ([x[0], x[1]], [x[2], x[3]]);
         let mut tau = [0.0; 2];
         c.update(
-            &measured(&th, &w),
-            &reference(t),
-            &ARM.model(&th, &w, inertia_scale),
+            &JointInput::new(
+                measured(&th, &w),
+                reference(t),
+                ARM.model(&th, &w, inertia_scale),
+            ),
             h,
             &mut tau,
         )
@@ -203,9 +205,7 @@ fn computed_torque_commands_the_reference_acceleration_plus_the_feedback() {
         let r = reference_at(0.13 * s);
         let mut tau = [0.0; 2];
         c.update(
-            &measured(&th, &w),
-            &r,
-            &ARM.model(&th, &w, 1.0),
+            &JointInput::new(measured(&th, &w), r, ARM.model(&th, &w, 1.0)),
             1e-3,
             &mut tau,
         )
@@ -244,7 +244,8 @@ fn computed_torque_is_the_inertia_row_times_the_acceleration_plus_n_and_g() {
     r.theta[2] = f64::NAN;
     let meas = measured(&[0.5, 0.25], &[1.0, 1.0]);
     let mut tau = [7.0; 3];
-    c.update(&meas, &r, &model, 1e-3, &mut tau).unwrap();
+    c.update(&JointInput::new(meas, r, model), 1e-3, &mut tau)
+        .unwrap();
     // a = θ̈_r + 4 e + ė = [0.5 + 2 - 1, -1 - 1 + 1] = [1.5, -1].
     assert_eq!(
         tau,
@@ -277,7 +278,8 @@ fn joint_pd_on_the_reference_returns_exactly_the_gravity_torques() {
             theta_dot: r.theta_dot,
         };
         let mut tau = [f64::NAN; MAX_ARM_JOINTS];
-        c.update(&meas, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&JointInput::new(meas, r, model), 1e-3, &mut tau)
+            .unwrap();
         let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&tau), bits(&model.gravity), "{k}");
     }
@@ -298,7 +300,8 @@ fn joint_pd_is_linear_in_its_gains_with_positive_signs() {
         r.theta_dot[..3].copy_from_slice(&[0.0, 1.5, 0.25]);
         let meas = measured(&[0.25, 0.0], &[0.0, 0.5]); // joint 3 at rest at 0
         let mut tau = [0.0; 3];
-        c.update(&meas, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&JointInput::new(meas, r, model), 1e-3, &mut tau)
+            .unwrap();
         tau
     };
     // e = [0.5, 0, -0.5], ė = [0, 1, 0.25]: each term alone, then both, then doubled.
@@ -314,9 +317,7 @@ fn joint_pd_is_linear_in_its_gains_with_positive_signs() {
         r.theta_dot[0] = theta_dot;
         let mut tau = [0.0];
         c.update(
-            &JointMeasured::default(),
-            &r,
-            &JointModel::zeros(1),
+            &JointInput::new(JointMeasured::default(), r, JointModel::zeros(1)),
             1e-3,
             &mut tau,
         )
@@ -349,7 +350,8 @@ fn pendulum_settles_at(gravity_compensation: bool) -> f64 {
         model.gravity[0] = gravity * th.cos();
         let mut tau = [0.0];
         let meas = measured(&[th, 0.0], &[w, 0.0]);
-        c.update(&meas, &r, &model, h, &mut tau).unwrap();
+        c.update(&JointInput::new(meas, r, model), h, &mut tau)
+            .unwrap();
         // Semi-implicit Euler is enough for a settling value.
         w += h * (tau[0] - gravity * th.cos()) / inertia;
         th += h * w;
@@ -453,7 +455,9 @@ fn non_finite_commands_and_bad_joint_counts_are_errors() {
     model.gravity[1] = f64::NAN;
     let mut tau = [0.0; 3];
     for c in [&mut pd as &mut dyn ArmController, &mut ct] {
-        let e = c.update(&meas, &r, &model, 1e-3, &mut tau).unwrap_err();
+        let e = c
+            .update(&JointInput::new(meas, r, model), 1e-3, &mut tau)
+            .unwrap_err();
         assert!(
             matches!(e, Error::NonFinite { index: Some(1), .. }),
             "{e:?}"
@@ -465,7 +469,11 @@ fn non_finite_commands_and_bad_joint_counts_are_errors() {
     big.theta[0] = 1e308;
     let mut tau1 = [0.0];
     let e = pd
-        .update(&meas, &big, &JointModel::zeros(1), 1e-3, &mut tau1)
+        .update(
+            &JointInput::new(meas, big, JointModel::zeros(1)),
+            1e-3,
+            &mut tau1,
+        )
         .unwrap_err();
     assert_eq!(e.to_string(), "non-finite arm joint torque command[0]: inf");
     // Joint counts: 0, above the maximum, above the buffer.
@@ -474,7 +482,7 @@ fn non_finite_commands_and_bad_joint_counts_are_errors() {
         let mut tau = [0.0; 9];
         for c in [&mut pd as &mut dyn ArmController, &mut ct] {
             let e = c
-                .update(&meas, &r, &model, 1e-3, &mut tau[..len])
+                .update(&JointInput::new(meas, r, model), 1e-3, &mut tau[..len])
                 .unwrap_err();
             assert_eq!(e, Error::JointCount { n, max });
             assert_eq!(
@@ -513,13 +521,15 @@ fn snapshot_restore_round_trips_and_checks_the_length() {
         let n = c.state_len();
         assert_eq!(n, 0, "{name}: stateless");
         let mut first = [0.0; 2];
-        c.update(&meas, &r, &model, 1e-3, &mut first).unwrap();
+        c.update(&JointInput::new(meas, r, model), 1e-3, &mut first)
+            .unwrap();
         let mut snap = std::vec![0.0; n];
         c.save_state(&mut snap);
         c.reset();
         c.restore_state(&snap).unwrap();
         let mut again = [0.0; 2];
-        c.update(&meas, &r, &model, 1e-3, &mut again).unwrap();
+        c.update(&JointInput::new(meas, r, model), 1e-3, &mut again)
+            .unwrap();
         assert_eq!(first.map(f64::to_bits), again.map(f64::to_bits), "{name}");
         assert_ne!(first, [0.0; 2], "{name}");
         let e = c.restore_state(&[0.0]).unwrap_err();
@@ -542,8 +552,12 @@ fn snapshot_restore_round_trips_and_checks_the_length() {
             let mut tau = [0.0];
             let model = JointModel::zeros(1);
             let r = JointReference::default();
-            c.update(&JointMeasured::default(), &r, &model, 1e-3, &mut tau)
-                .unwrap();
+            c.update(
+                &JointInput::new(JointMeasured::default(), r, model),
+                1e-3,
+                &mut tau,
+            )
+            .unwrap();
             assert_eq!(tau, [0.0]);
         }
         let want = c.model_terms();
@@ -587,17 +601,10 @@ impl ArmController for Counter {
     fn model_terms(&self) -> ModelTerms {
         ModelTerms::None
     }
-    fn update(
-        &mut self,
-        _: &JointMeasured,
-        _: &JointReference,
-        model: &JointModel,
-        _: f64,
-        tau_cmd: &mut [f64],
-    ) -> Result<()> {
+    fn update(&mut self, input: &JointInput, _: f64, tau_cmd: &mut [f64]) -> Result<()> {
         self.0 += 1.0;
         let k = self.0;
-        command(model, tau_cmd, |_, tau| tau.fill(k))
+        command(&input.model, tau_cmd, |_, tau| tau.fill(k))
     }
     fn state_len(&self) -> usize {
         1
@@ -621,15 +628,19 @@ fn a_borrowed_controller_forwards_every_method() {
             JointModel::zeros(1),
         );
         let mut tau = [0.0];
-        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
-        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&JointInput::new(m, r, model), 1e-3, &mut tau)
+            .unwrap();
+        c.update(&JointInput::new(m, r, model), 1e-3, &mut tau)
+            .unwrap();
         let mut snap = [0.0];
         c.save_state(&mut snap);
         c.reset();
-        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&JointInput::new(m, r, model), 1e-3, &mut tau)
+            .unwrap();
         let after_reset = tau[0];
         c.restore_state(&snap).unwrap();
-        c.update(&m, &r, &model, 1e-3, &mut tau).unwrap();
+        c.update(&JointInput::new(m, r, model), 1e-3, &mut tau)
+            .unwrap();
         let len = c.state_len() as f64;
         let bad = c.restore_state(&[f64::NAN]).is_err() as u8 as f64;
         [
@@ -674,7 +685,9 @@ fn held_pd_amplitude(inertia: f64) -> f64 {
     for k in 0..4000 {
         let mut tau = [0.0];
         let meas = measured(&[th, 0.0], &[w, 0.0]);
-        if c.update(&meas, &r, &model, dt, &mut tau).is_err() {
+        if c.update(&JointInput::new(meas, r, model), dt, &mut tau)
+            .is_err()
+        {
             return f64::INFINITY;
         }
         let a = tau[0] / inertia;

@@ -9,7 +9,9 @@ use super::sample::JointSample;
 use super::Stepper;
 use crate::arm::MAX_JOINTS;
 use crate::clock::schedule::at_time;
-use crate::control::arm::{ArmController, JointMeasured, JointModel, JointReference, ModelTerms};
+use crate::control::arm::{
+    ArmController, JointInput, JointMeasured, JointModel, JointReference, ModelTerms,
+};
 use crate::math::Vec3;
 use crate::plant::floating::{FloatingBase, FloatingState, FloatingSystem};
 use crate::sensors::encoders::Encoders;
@@ -61,6 +63,37 @@ pub fn joint_model(
     out
 }
 
+/// The joint reference `θ_r`, `θ̇_r`, `θ̈_r` of `model`'s `arm.joints` at time `t` (s).
+pub fn joint_reference(model: &FloatingBase, t: f64) -> JointReference {
+    let js = model.arm().joint_trajectory().eval(t);
+    let n = model.joint_count();
+    let mut r = JointReference::default();
+    r.theta[..n].copy_from_slice(&js.q[..n]);
+    r.theta_dot[..n].copy_from_slice(&js.qd[..n]);
+    r.theta_ddot[..n].copy_from_slice(&js.qdd[..n]);
+    r
+}
+
+/// What an arm controller reads at the tick `t` (s) (SPEC §11): the measured joints
+/// `meas`, the reference of `model`'s `arm.joints` at `t` ([`joint_reference`]) and the
+/// model terms `terms` at `meas` and the measured attitude `q_m`, with the payload held
+/// as at `t` ([`joint_model`]); `sys` is scratch space.
+pub fn joint_input(
+    model: &FloatingBase,
+    t: f64,
+    meas: JointMeasured,
+    q_m: &UnitQuaternion<f64>,
+    terms: ModelTerms,
+    sys: &mut FloatingSystem,
+) -> JointInput {
+    let held = model.payload_held(t);
+    JointInput {
+        meas,
+        reference: joint_reference(model, t),
+        model: joint_model(model, &meas, q_m, held, terms, sys),
+    }
+}
+
 /// The arm controller and what it needs between updates.
 pub(crate) struct ArmLoop<'a> {
     ctrl: &'a mut dyn ArmController,
@@ -71,9 +104,8 @@ pub(crate) struct ArmLoop<'a> {
     n: usize,
     /// The encoders (exact without `[sensors]`).
     encoders: Encoders,
-    /// The last update's reference, measurement and command.
-    reference: JointReference,
-    meas: JointMeasured,
+    /// The last update's measurement, reference and model terms, and its command.
+    input: JointInput,
     tau_cmd: [f64; MAX_JOINTS],
 }
 
@@ -94,31 +126,24 @@ impl<'a> ArmLoop<'a> {
             nominal,
             sys: FloatingSystem::default(),
             encoders,
-            reference: JointReference::default(),
-            meas: JointMeasured::default(),
+            input: JointInput::zeros(0),
             tau_cmd: [0.0; MAX_JOINTS],
         })
     }
 
-    /// The joint reference `θ_r`, `θ̇_r`, `θ̈_r` at time `t` (s): `arm.joints`.
-    fn reference_at(&self, t: f64) -> JointReference {
-        let js = self.nominal.arm().joint_trajectory().eval(t);
-        let mut r = JointReference::default();
-        let n = self.n;
-        r.theta[..n].copy_from_slice(&js.q[..n]);
-        r.theta_dot[..n].copy_from_slice(&js.qd[..n]);
-        r.theta_ddot[..n].copy_from_slice(&js.qdd[..n]);
-        r
+    /// The encoders at the tick `t` (s).
+    fn measure(&mut self, t: f64, stepper: &Stepper) -> JointMeasured {
+        let fs = stepper
+            .full_state()
+            .expect("an arm loop runs on an actuated stepper");
+        self.encoders.measure(t, fs)
     }
 
     /// Reads the encoders and the reference at the tick `t` (s) without updating the
     /// controller (the last row of a run).
     pub(crate) fn observe(&mut self, t: f64, stepper: &Stepper) {
-        let fs = stepper
-            .full_state()
-            .expect("an arm loop runs on an actuated stepper");
-        self.meas = self.encoders.measure(t, fs);
-        self.reference = self.reference_at(t);
+        self.input.meas = self.measure(t, stepper);
+        self.input.reference = joint_reference(&self.nominal, t);
     }
 
     /// One update at the inner tick `t` (s) with period `h` (s): encoders, reference, the
@@ -131,25 +156,11 @@ impl<'a> ArmLoop<'a> {
         q_m: &UnitQuaternion<f64>,
         stepper: &mut Stepper,
     ) -> Result<()> {
-        self.observe(t, stepper);
-        let held = self.nominal.payload_held(t);
-        let model = joint_model(
-            &self.nominal,
-            &self.meas,
-            q_m,
-            held,
-            self.terms,
-            &mut self.sys,
-        );
+        let meas = self.measure(t, stepper);
+        self.input = joint_input(&self.nominal, t, meas, q_m, self.terms, &mut self.sys);
         let n = self.n;
         self.ctrl
-            .update(
-                &self.meas,
-                &self.reference,
-                &model,
-                h,
-                &mut self.tau_cmd[..n],
-            )
+            .update(&self.input, h, &mut self.tau_cmd[..n])
             .map_err(|e| at_time(e, t))?;
         stepper.set_joint_command(&self.tau_cmd[..n])
     }
@@ -164,9 +175,9 @@ impl<'a> ArmLoop<'a> {
             n,
             theta: fs.theta,
             theta_dot: fs.theta_dot,
-            theta_ref: self.reference.theta,
-            theta_m: self.meas.theta,
-            theta_dot_m: self.meas.theta_dot,
+            theta_ref: self.input.reference.theta,
+            theta_m: self.input.meas.theta,
+            theta_dot_m: self.input.meas.theta_dot,
             ..JointSample::default()
         };
         j.tau_cmd[..n].copy_from_slice(stepper.joint_command());

@@ -67,7 +67,7 @@ pub use crate::clock::{Clock, Events, SubSteps, Ticks, GRID_TOL, RATIO_TOL};
 /// The sensor models (moved to [`crate::sensors`]).
 pub use crate::sensors;
 pub use crate::sensors::{Reading, SensorSpec, Sensors};
-pub use arm_loop::joint_model;
+pub use arm_loop::{joint_input, joint_model, joint_reference};
 #[cfg(feature = "parallel")]
 pub use batch::{run_batch, run_batch_cancellable, run_batch_with};
 pub use cancel::Cancel;
