@@ -31,13 +31,8 @@ macro_rules! kind_enum {
         }
         $(
             $(#[doc = $doc:literal])*
-            $variant:ident {
-                name: $name:literal,
-                code: $code:literal,
-                label: $label:literal,
-                gains: $gains:path,
-                controller: $ctrl:path $(,)?
-            },
+            $variant:ident { name: $name:literal, code: $code:literal, label: $label:literal,
+                gains: $gains:path, controller: $ctrl:path $(,)? },
         )*
     ) => {
         $(#[$enum_meta])*

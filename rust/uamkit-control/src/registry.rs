@@ -81,13 +81,8 @@ pub struct ControllerKind {
 macro_rules! kinds_array {
     ($(
         $(#[doc = $doc:literal])*
-        $variant:ident {
-            name: $name:literal,
-            code: $code:literal,
-            label: $label:literal,
-            gains: $gains:path,
-            controller: $ctrl:path $(,)?
-        },
+        $variant:ident { name: $name:literal, code: $code:literal, label: $label:literal,
+            gains: $gains:path, controller: $ctrl:path $(,)? },
     )*) => {
         &[
             $(

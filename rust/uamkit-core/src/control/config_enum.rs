@@ -28,13 +28,8 @@ macro_rules! config_enum {
         }
         $(
             $(#[doc = $doc:literal])*
-            $variant:ident {
-                name: $name:literal,
-                code: $code:literal,
-                label: $label:literal,
-                gains: $gains:path,
-                controller: $ctrl:path $(,)?
-            },
+            $variant:ident { name: $name:literal, code: $code:literal, label: $label:literal,
+                gains: $gains:path, controller: $ctrl:path $(,)? },
         )*
     ) => {
         $(#[doc = $enum_doc])*
