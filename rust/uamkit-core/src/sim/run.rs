@@ -167,30 +167,24 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
         if let Some(al) = self.arm.as_mut() {
             al.update(t_a, h, &meas.q, self.stepper)?;
         }
-        if j == 0 && p.log_row {
-            if let Some(rd) = p.reading {
-                let joints = self.arm.as_ref().map(|al| al.sample(self.stepper));
-                let row = Row {
-                    t_k: p.t_k,
-                    r: p.r,
-                    attitude_ref: p.cmd.attitude,
-                };
-                record(
-                    self.log,
-                    self.stepper,
-                    self.loads,
-                    &*self.ctrl,
-                    &row,
-                    &u,
-                    rd,
-                    joints,
-                );
-            }
+        p.torque = torque;
+        let row = match p.reading.filter(|_| j == 0 && p.log_row) {
+            Some(sensed) => Some(Row {
+                t_k: p.t_k,
+                r: p.r,
+                attitude_ref: p.cmd.attitude,
+                u,
+                sensed,
+                joints: self.arm.as_ref().map(|al| al.sample(self.stepper)),
+            }),
+            None => None,
+        };
+        if let Some(row) = row {
+            self.record(&row);
         }
         if self.opts.record_inputs {
             self.log.push_inner(t_a, &u, self.actuators.saturated());
         }
-        p.torque = torque;
         Ok(Some(Pending { t_a, t_b, u }))
     }
 
@@ -211,6 +205,30 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
             self.log.inner_stats.push_joints(step.t_a, peak, saturated);
         }
         Ok(())
+    }
+
+    /// Logs `row`: the state, the loads and the mass properties at its tick, the
+    /// controller's estimates.
+    fn record(&mut self, row: &Row) {
+        let t_k = row.t_k;
+        let s = *self.stepper.state();
+        let (f_ext, tau_ext) = self.loads.loads(t_k, &s);
+        let plant = self.stepper.plant_mut();
+        let held = plant.payload_held(t_k);
+        self.log.record(&Sample {
+            t: t_k,
+            state: s,
+            euler: s.euler(),
+            reference: row.r,
+            attitude_ref: row.attitude_ref,
+            input: row.u,
+            f_ext,
+            tau_ext,
+            estimates: self.ctrl.estimates(),
+            mass: plant.mass_properties(t_k, held),
+            sensed: row.sensed,
+            joints: row.joints,
+        });
     }
 
     /// The outer part of the next outer index: reading, outer update, hold, the last row
@@ -248,13 +266,12 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
         let cmd = outer_update(self.ctrl, &outer_meas, &r, dt_outer)?;
         self.stepper.hold_attitude(&cmd.attitude);
         if let Some(rd) = reading.as_mut().filter(|_| self.stepper.ideal_attitude()) {
-            let held = self.stepper.state();
+            // The measured position and velocity with the held attitude and Ω = 0.
             let m = rd.measured;
             rd.measured = State {
                 x: m.x,
                 v: m.v,
-                q: held.q,
-                omega: held.omega,
+                ..*self.stepper.state()
             }
             .measured(t_k);
         }
@@ -269,7 +286,7 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
             torque: crate::math::Vec3::zeros(),
         };
         if k == n_outer {
-            if let Some(rd) = reading.filter(|_| log_row) {
+            if let Some(sensed) = reading.filter(|_| log_row) {
                 let joints = match self.arm.as_mut() {
                     Some(al) => {
                         al.observe(t_k, self.stepper);
@@ -277,22 +294,14 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
                     }
                     None => None,
                 };
-                let row = Row {
+                self.record(&Row {
                     t_k,
                     r,
                     attitude_ref: cmd.attitude,
-                };
-                let u = self.last_input;
-                record(
-                    self.log,
-                    self.stepper,
-                    self.loads,
-                    &*self.ctrl,
-                    &row,
-                    &u,
-                    rd,
+                    u: self.last_input,
+                    sensed,
                     joints,
-                );
+                });
             }
             self.k = n_outer + 1;
             self.period = None;
@@ -305,42 +314,13 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
     }
 }
 
-/// What a logged row takes from its outer period.
+/// A logged row: the tick `t_k`, what it takes from its outer period, the input `u`
+/// applied over the next inner step, the reading `sensed` and the joints.
 struct Row {
     t_k: f64,
     r: RefPoint,
     attitude_ref: crate::math::Vec3,
-}
-
-/// Logs the row of the tick `row.t_k` with the input `u` and the reading `sensed`.
-#[allow(clippy::too_many_arguments)]
-fn record<L: LoadModel + ?Sized>(
-    log: &mut Log,
-    stepper: &mut Stepper,
-    loads: &mut L,
-    ctrl: &dyn Controller,
-    row: &Row,
-    u: &Input,
+    u: Input,
     sensed: Reading,
     joints: Option<JointSample>,
-) {
-    let t_k = row.t_k;
-    let s = *stepper.state();
-    let (f_ext, tau_ext) = loads.loads(t_k, &s);
-    let plant = stepper.plant_mut();
-    let held = plant.payload_held(t_k);
-    log.record(&Sample {
-        t: t_k,
-        state: s,
-        euler: s.euler(),
-        reference: row.r,
-        attitude_ref: row.attitude_ref,
-        input: *u,
-        f_ext,
-        tau_ext,
-        estimates: ctrl.estimates(),
-        mass: plant.mass_properties(t_k, held),
-        sensed,
-        joints,
-    });
 }
