@@ -844,13 +844,7 @@ impl FloatingBase {
         loads: &mut L,
         sys: &mut FloatingSystem,
     ) -> Result<FloatingState> {
-        if t1.is_nan() || t1 <= t0 || !t1.is_finite() {
-            return Err(Error::invalid(
-                "step",
-                format!("[{t0}, {t1}]"),
-                "an interval with t1 > t0, finite",
-            ));
-        }
+        super::check_step(t0, t1)?;
         let mut rhs = FloatingRhs {
             model: self,
             sys,

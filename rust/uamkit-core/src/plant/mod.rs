@@ -179,6 +179,19 @@ impl PlantConfig {
     }
 }
 
+/// Checks the interval of one plant step, `[t0, t1]` (s): `t1 > t0` and finite; the
+/// error names the field `step`.
+pub(crate) fn check_step(t0: f64, t1: f64) -> Result<()> {
+    if t0.is_nan() || t1.is_nan() || t1 <= t0 || !t1.is_finite() {
+        return Err(Error::invalid(
+            "step",
+            format!("[{t0}, {t1}]"),
+            "an interval with t1 > t0, finite",
+        ));
+    }
+    Ok(())
+}
+
 /// The 13-component plant state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct State {
@@ -688,13 +701,7 @@ impl Plant {
         u: &Input,
         loads: &mut L,
     ) -> Result<State> {
-        if t1.is_nan() || t1 <= t0 || !t1.is_finite() {
-            return Err(Error::invalid(
-                "step",
-                format!("[{t0}, {t1}]"),
-                "an interval with t1 > t0, finite",
-            ));
-        }
+        check_step(t0, t1)?;
         self.refuse_actuated("Plant::step_to")?;
         let payload = self.payload_held(t0);
         let mut rhs = PlantRhs {

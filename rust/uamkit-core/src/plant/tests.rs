@@ -756,3 +756,36 @@ fn adaptive_and_fixed_step_integration_of_the_plant_agree() {
     // ... and the motion is not trivial.
     assert!((a.x - s0.x).norm() > 0.1 && (a.omega - s0.omega).norm() > 1e-3);
 }
+
+#[test]
+fn a_step_needs_an_interval_with_t1_after_t0_finite() {
+    let ok = [(0.0, 1e-3), (-1.0, -0.5), (f64::NEG_INFINITY, 0.0)];
+    for (t0, t1) in ok {
+        assert_eq!(check_step(t0, t1), Ok(()), "[{t0}, {t1}]");
+    }
+    let bad = [
+        (0.0, 0.0),
+        (0.0, -1e-3),
+        (0.0, f64::NAN),
+        (0.0, f64::INFINITY),
+        (f64::NAN, 1.0),
+    ];
+    for (t0, t1) in bad {
+        let want = Error::Invalid {
+            field: "step".into(),
+            value: format!("[{t0}, {t1}]"),
+            expected: "an interval with t1 > t0, finite".into(),
+        };
+        assert_eq!(check_step(t0, t1), Err(want.clone()), "[{t0}, {t1}]");
+        // Both plants' steps refuse it with this error, before any work.
+        let mut p = plant(ThrustLine::ThroughCog, 9.81, JointTrajectoryConfig::Paper, 0.0);
+        let got = p.step_to(
+            t0,
+            t1,
+            &State::default(),
+            &Input::default(),
+            &mut HeldLoads::default(),
+        );
+        assert_eq!(got, Err(want.clone()));
+    }
+}

@@ -13,7 +13,7 @@ use crate::arm::reference_tests::arm_and_state;
 use crate::arm::{DhRow, JointTrajectoryConfig, Mount};
 use crate::integrate::rk4_step;
 use crate::math::quat_from_euler;
-use crate::plant::{Input, MassTerms, Plant};
+use crate::plant::{HeldLoads, Input, MassTerms, Plant};
 
 fn plant_config(gravity: f64) -> PlantConfig {
     PlantConfig {
@@ -1105,4 +1105,34 @@ fn accessors() {
     assert!(!model.payload_held(1.9) && model.payload_held(2.0));
     assert!((model.total_mass(false) - 1.9).abs() < 1e-14);
     assert!((model.total_mass(true) - 2.4).abs() < 1e-14);
+}
+
+#[test]
+fn a_step_refuses_an_empty_or_non_finite_interval() {
+    let model = FloatingBase::new(
+        &plant_config(9.81),
+        &ArmConfig::default(),
+        &[],
+        &[],
+        &payload(0.0),
+    )
+    .unwrap();
+    let s = general_state();
+    let mut sys = FloatingSystem::default();
+    for (t0, t1) in [(0.0, 0.0), (0.0, f64::NAN), (1.0, f64::INFINITY)] {
+        let r = model.step_to(
+            t0,
+            t1,
+            &s,
+            &FloatingInput::default(),
+            &mut HeldLoads::default(),
+            &mut sys,
+        );
+        assert_eq!(
+            r.map(|_| ()),
+            crate::plant::check_step(t0, t1),
+            "[{t0}, {t1}]"
+        );
+        assert!(crate::plant::check_step(t0, t1).is_err());
+    }
 }
