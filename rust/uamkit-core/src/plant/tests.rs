@@ -778,7 +778,12 @@ fn a_step_needs_an_interval_with_t1_after_t0_finite() {
         };
         assert_eq!(check_step(t0, t1), Err(want.clone()), "[{t0}, {t1}]");
         // Both plants' steps refuse it with this error, before any work.
-        let mut p = plant(ThrustLine::ThroughCog, 9.81, JointTrajectoryConfig::Paper, 0.0);
+        let mut p = plant(
+            ThrustLine::ThroughCog,
+            9.81,
+            JointTrajectoryConfig::Paper,
+            0.0,
+        );
         let got = p.step_to(
             t0,
             t1,

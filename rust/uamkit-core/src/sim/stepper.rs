@@ -541,6 +541,25 @@ mod tests {
         .unwrap()
     }
 
+    /// The input of [`stepped_whole_and_split`]'s steps.
+    pub(super) const GRASP_INPUT: Input = Input {
+        thrust: 25.0,
+        torque: Vec3::new(0.01, -0.02, 0.0),
+    };
+
+    /// Two steppers from `make`: one stepped over [0, 0.021] s in one call, one over
+    /// [0, 0.0105] and [0.0105, 0.021] (a grasp at 0.0105 s), both with [`GRASP_INPUT`].
+    pub(super) fn stepped_whole_and_split(make: impl Fn() -> Stepper) -> (Stepper, Stepper) {
+        let u = GRASP_INPUT;
+        let mut one = make();
+        one.step(0.0, 0.021, &u, &mut HeldLoads::default()).unwrap();
+        let mut two = make();
+        for (t0, t1) in [(0.0, 0.0105), (0.0105, 0.021)] {
+            two.step(t0, t1, &u, &mut HeldLoads::default()).unwrap();
+        }
+        (one, two)
+    }
+
     #[test]
     fn a_step_across_the_grasp_is_split_there() {
         // Stepping [0, 2 t_g] in one call equals stepping [0, t_g] and [t_g, 2 t_g].
@@ -559,22 +578,18 @@ mod tests {
             )
             .unwrap()
         };
-        let u = Input {
-            thrust: 25.0,
-            torque: Vec3::new(0.01, -0.02, 0.0),
-        };
-        let mut one = make();
-        one.step(0.0, 0.021, &u, &mut HeldLoads::default()).unwrap();
-        let mut two = make();
-        two.step(0.0, 0.0105, &u, &mut HeldLoads::default())
-            .unwrap();
-        two.step(0.0105, 0.021, &u, &mut HeldLoads::default())
-            .unwrap();
+        let (one, two) = stepped_whole_and_split(make);
         assert_eq!(one.state(), two.state());
         // Not split, the step would hold the payload over none of it: a different state.
         let mut plant = setup.plant.clone();
         let unsplit = plant
-            .step_to(0.0, 0.021, &setup.initial, &u, &mut HeldLoads::default())
+            .step_to(
+                0.0,
+                0.021,
+                &setup.initial,
+                &GRASP_INPUT,
+                &mut HeldLoads::default(),
+            )
             .unwrap();
         assert_ne!(&unsplit, one.state());
     }

@@ -188,17 +188,8 @@ fn an_actuated_step_across_the_grasp_is_split_there() {
         st.set_joint_command(&[0.1, 0.2, -0.1]).unwrap();
         st
     };
-    let u = Input {
-        thrust: 25.0,
-        torque: Vec3::new(0.01, -0.02, 0.0),
-    };
-    let mut one = make();
-    one.step(0.0, 0.021, &u, &mut HeldLoads::default()).unwrap();
-    let mut two = make();
-    two.step(0.0, 0.0105, &u, &mut HeldLoads::default())
-        .unwrap();
-    two.step(0.0105, 0.021, &u, &mut HeldLoads::default())
-        .unwrap();
+    let (one, two) = super::tests::stepped_whole_and_split(make);
+    let u = super::tests::GRASP_INPUT;
     assert_eq!(one.full_state(), two.full_state());
     assert_eq!(one.state(), &one.full_state().unwrap().base());
     // The 13-state methods of the plant refuse: the joints are the stepper's.
