@@ -7,7 +7,9 @@ use pyo3::types::PyDict;
 
 use uamkit_core::math::Vec3;
 use uamkit_core::nalgebra::{Quaternion, UnitQuaternion};
-use uamkit_core::sim::sensors::{AttitudeEstimate, AttitudeEstimator, AttitudeMode};
+use uamkit_core::sim::sensors::{
+    AttitudeEstimate, AttitudeEstimator, AttitudeMode, EstimatorInput,
+};
 use uamkit_core::sim::{Reading, Sensors};
 
 use crate::convert::{arr3, floats, real, state_array, state_of, vec3_arg, vec3_of};
@@ -38,21 +40,15 @@ impl PyEstimator {
         }
     }
 
-    fn call(
-        &self,
-        dt: f64,
-        gyro: &Vec3,
-        accel: &Vec3,
-        reference: Option<&UnitQuaternion<f64>>,
-    ) -> PyResult<AttitudeEstimate> {
+    fn call(&self, dt: f64, input: &EstimatorInput) -> PyResult<AttitudeEstimate> {
         Python::attach(|py| {
             let out = self.obj.bind(py).call_method1(
                 "update",
                 (
                     dt,
-                    gyro.as_slice().to_vec(),
-                    accel.as_slice().to_vec(),
-                    reference.map(quat_list),
+                    input.gyro.as_slice().to_vec(),
+                    input.accel.as_slice().to_vec(),
+                    input.attitude.as_ref().map(quat_list),
                 ),
             )?;
             let (q, w): (Vec<f64>, Vec<f64>) = out.extract().map_err(|_| {
@@ -89,14 +85,8 @@ impl AttitudeEstimator for PyEstimator {
         }
     }
 
-    fn update(
-        &mut self,
-        dt: f64,
-        gyro: &Vec3,
-        accel: &Vec3,
-        reference: Option<&UnitQuaternion<f64>>,
-    ) -> AttitudeEstimate {
-        match self.call(dt, gyro, accel, reference) {
+    fn update(&mut self, dt: f64, input: &EstimatorInput) -> AttitudeEstimate {
+        match self.call(dt, input) {
             Ok(e) => self.last = e,
             Err(e) => self.keep(e),
         }

@@ -23,17 +23,33 @@ pub trait AttitudeEstimator: std::fmt::Debug + Send + Sync {
     /// Starts over at attitude `q0` (B to W) with no bias estimate.
     fn reset(&mut self, q0: UnitQuaternion<f64>);
 
-    /// One update over `dt` s with the gyro `gyro` (rad/s, B), the accelerometer's
-    /// specific force `accel` (m/s², B) and, when a new one was delivered this step, an
-    /// attitude sample `reference` (B to W) of the attitude source (the Mahony filter
-    /// takes only its yaw). Returns the estimate after the update.
-    fn update(
-        &mut self,
-        dt: f64,
-        gyro: &Vec3,
-        accel: &Vec3,
-        reference: Option<&UnitQuaternion<f64>>,
-    ) -> AttitudeEstimate;
+    /// One update over `dt` s with the samples delivered this step. Returns the estimate
+    /// after the update.
+    fn update(&mut self, dt: f64, input: &EstimatorInput) -> AttitudeEstimate;
+}
+
+/// What an [`AttitudeEstimator`] reads at one update: the samples delivered this step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorInput {
+    /// The gyro, rad/s (B).
+    pub gyro: Vec3,
+    /// The accelerometer's specific force, m/s² (B).
+    pub accel: Vec3,
+    /// An attitude sample of the attitude source (B to W), when a new one was delivered
+    /// this step (the Mahony filter takes only its yaw).
+    pub attitude: Option<UnitQuaternion<f64>>,
+}
+
+impl EstimatorInput {
+    /// The input of the gyro `gyro` (rad/s, B), the specific force `accel` (m/s², B) and
+    /// the attitude sample `attitude` (if any).
+    pub const fn new(gyro: Vec3, accel: Vec3, attitude: Option<UnitQuaternion<f64>>) -> Self {
+        EstimatorInput {
+            gyro,
+            accel,
+            attitude,
+        }
+    }
 }
 
 /// The Mahony filter: with `v = a/|a|` the measured and `v̂ = R̂ᵀ e3` the estimated
@@ -94,14 +110,9 @@ impl AttitudeEstimator for Mahony {
         self.yaw_ref = None;
     }
 
-    fn update(
-        &mut self,
-        dt: f64,
-        gyro: &Vec3,
-        accel: &Vec3,
-        reference: Option<&UnitQuaternion<f64>>,
-    ) -> AttitudeEstimate {
-        if let Some(r) = reference {
+    fn update(&mut self, dt: f64, input: &EstimatorInput) -> AttitudeEstimate {
+        let (gyro, accel) = (&input.gyro, &input.accel);
+        if let Some(r) = &input.attitude {
             self.yaw_ref = Some(euler_from_quat(r.quaternion()).z);
         }
         let up_b = self.q.inverse_transform_vector(&Vec3::z());
@@ -153,7 +164,7 @@ mod tests {
             let gap = |q: &UnitQuaternion<f64>| wrap(to - euler_from_quat(q.quaternion()).z);
             let mut prev = gap(&UnitQuaternion::from_euler_angles(0.0, 0.0, from));
             for _ in 0..100 {
-                let e = m.update(0.001, &Vec3::zeros(), &g, Some(&src));
+                let e = m.update(0.001, &EstimatorInput::new(Vec3::zeros(), g, Some(src)));
                 let now = gap(&e.q);
                 assert!(now.abs() < prev.abs() && now * prev > 0.0, "{from} -> {to}");
                 prev = now;
@@ -176,7 +187,7 @@ mod tests {
         let mut m = Mahony::new(0.0, 1.0, UnitQuaternion::identity());
         let mut first = None;
         for _ in 0..200 {
-            let e = m.update(0.001, &b, &g, None);
+            let e = m.update(0.001, &EstimatorInput::new(b, g, None));
             first.get_or_insert(e.omega);
         }
         // The first step had no error yet: ω̂ = ω_m.

@@ -45,7 +45,7 @@ pub use config::{
     latency_steps, period_steps, AttitudeConfig, EncoderConfig, InertialConfig, PositionConfig,
     SensorsConfig, MAX_JITTER, MAX_LATENCY,
 };
-pub use estimator::{AttitudeEstimate, AttitudeEstimator, Mahony};
+pub use estimator::{AttitudeEstimate, AttitudeEstimator, EstimatorInput, Mahony};
 pub use profiles::Profile;
 pub use set::{Reading, Sensors};
 pub use spec::{AttitudeMode, AttitudeSpec, EncoderSpec, InertialSpec, PositionSpec, SensorSpec};

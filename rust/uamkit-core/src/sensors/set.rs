@@ -6,7 +6,7 @@ use nalgebra::UnitQuaternion;
 
 use super::config::{latency_steps, period_steps};
 use super::delay::DelayLine;
-use super::estimator::{AttitudeEstimator, Mahony};
+use super::estimator::{AttitudeEstimator, EstimatorInput, Mahony};
 use super::noise::{Gauss3, Inertial, Seeds, Uniform};
 use super::spec::{AttitudeMode, SensorSpec};
 use crate::control::Measured;
@@ -225,7 +225,12 @@ impl Sensors {
                 (s.q, gyro)
             }
             Some(est) => {
-                let e = est.update(self.h, &gyro, &accel, fresh.then_some(&att));
+                let input = EstimatorInput {
+                    gyro,
+                    accel,
+                    attitude: fresh.then_some(att),
+                };
+                let e = est.update(self.h, &input);
                 (e.q, e.omega)
             }
         };

@@ -245,7 +245,7 @@ fn mahony_converges_to_the_true_attitude_in_noiseless_hover() {
     let up = truth.inverse_transform_vector(&(G * Vec3::z()));
     let mut prev = f64::INFINITY;
     for k in 1..=10_000 {
-        let e = m.update(H, &Vec3::zeros(), &up, Some(&truth));
+        let e = m.update(H, &EstimatorInput::new(Vec3::zeros(), up, Some(truth)));
         if k % 1000 == 0 {
             let err = (truth.inverse() * e.q).angle();
             assert!(err < prev, "not decreasing at {k}: {err}");
@@ -262,7 +262,7 @@ fn mahony_learns_a_constant_gyro_bias() {
     let mut m = Mahony::new(2.0, 1.0, truth);
     let bias = Vec3::new(0.01, -0.02, 0.005);
     for _ in 0..30_000 {
-        m.update(H, &bias, &(G * Vec3::z()), Some(&truth));
+        m.update(H, &EstimatorInput::new(bias, G * Vec3::z(), Some(truth)));
     }
     assert!((m.bias() - bias).norm() < 1e-6, "{:?}", m.bias());
 }
@@ -440,18 +440,12 @@ fn a_user_estimator_replaces_mahony() {
         fn reset(&mut self, q0: UnitQuaternion<f64>) {
             self.q = q0;
         }
-        fn update(
-            &mut self,
-            dt: f64,
-            gyro: &Vec3,
-            _accel: &Vec3,
-            _reference: Option<&UnitQuaternion<f64>>,
-        ) -> AttitudeEstimate {
+        fn update(&mut self, dt: f64, input: &EstimatorInput) -> AttitudeEstimate {
             self.updates += 1;
-            self.q *= UnitQuaternion::from_scaled_axis(gyro * dt);
+            self.q *= UnitQuaternion::from_scaled_axis(input.gyro * dt);
             AttitudeEstimate {
                 q: self.q,
-                omega: *gyro,
+                omega: input.gyro,
             }
         }
     }
