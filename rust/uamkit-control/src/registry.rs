@@ -79,11 +79,8 @@ pub struct ControllerKind {
 /// The entries of a `for_each_*controller!` list as a `&'static [ControllerKind]`
 /// expression (the callback both registries build their `KINDS` with).
 macro_rules! kinds_array {
-    ($(
-        $(#[doc = $doc:literal])*
-        $variant:ident { name: $name:literal, code: $code:literal, label: $label:literal,
-            gains: $gains:path, controller: $ctrl:path $(,)? },
-    )*) => {
+    ($($(#[doc = $doc:literal])* $variant:ident { name: $name:literal, code: $code:literal,
+        label: $label:literal, gains: $gains:path, controller: $ctrl:path $(,)? },)*) => {
         &[
             $(
                 $crate::registry::ControllerKind {

@@ -494,11 +494,8 @@ fn non_finite_commands_and_bad_joint_counts_are_errors() {
 }
 
 macro_rules! build_all {
-    ($(
-        $(#[doc = $doc:literal])*
-        $variant:ident { name: $name:literal, code: $code:literal, label: $label:literal,
-            gains: $gains:path, controller: $ctrl:path $(,)? },
-    )*) => {
+    ($($(#[doc = $doc:literal])* $variant:ident { name: $name:literal, code: $code:literal,
+        label: $label:literal, gains: $gains:path, controller: $ctrl:path $(,)? },)*) => {
         /// Every registered arm controller with its default gains, by name.
         fn all() -> Vec<(&'static str, Box<dyn ArmController>)> {
             std::vec![$(($name, Box::new(<$ctrl>::new(<$gains>::default())) as Box<dyn ArmController>),)*]
