@@ -133,6 +133,15 @@ pub struct Stats {
     pub evaluations: usize,
 }
 
+/// The counters of two integrations in a row: each the sum.
+impl core::ops::AddAssign for Stats {
+    fn add_assign(&mut self, other: Stats) {
+        self.accepted += other.accepted;
+        self.rejected += other.rejected;
+        self.evaluations += other.evaluations;
+    }
+}
+
 impl DormandPrince {
     /// Integrates from `(t0, y0)` to `t1 > t0`, returning `y(t1)` and counters.
     pub fn integrate<const N: usize, D: Dynamics<N> + ?Sized>(
@@ -254,6 +263,28 @@ impl DormandPrince {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stats_add_field_by_field() {
+        let mut s = Stats {
+            accepted: 3,
+            rejected: 2,
+            evaluations: 19,
+        };
+        s += Stats {
+            accepted: 5,
+            rejected: 7,
+            evaluations: 31,
+        };
+        assert_eq!(
+            s,
+            Stats {
+                accepted: 8,
+                rejected: 9,
+                evaluations: 50,
+            }
+        );
+    }
     use nalgebra::Vector2;
 
     /// The default settings with a step budget far above what the problems here need

@@ -123,10 +123,7 @@ pub fn replay(
         match &how {
             Integration::Rk4 => stepper.step(*t, t1, u, &mut disturbance)?,
             Integration::Adaptive(dp) => {
-                let st = stepper.step_adaptive(*t, t1, u, &mut disturbance, dp)?;
-                stats.accepted += st.accepted;
-                stats.rejected += st.rejected;
-                stats.evaluations += st.evaluations;
+                stats += stepper.step_adaptive(*t, t1, u, &mut disturbance, dp)?;
             }
         }
         states.push(*stepper.state());

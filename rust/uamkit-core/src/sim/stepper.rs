@@ -469,9 +469,7 @@ impl Stepper {
                 t_end: b,
             };
             let (next, st) = self.plant.integrate_adaptive(a, b, &s, u, &mut ll, dp)?;
-            stats.accepted += st.accepted;
-            stats.rejected += st.rejected;
-            stats.evaluations += st.evaluations;
+            stats += st;
             (s, a) = (next, b);
         }
         let s = self.with_hold(s);
