@@ -326,41 +326,42 @@ pub fn indicators(kind: crate::vars::ModelKind) -> Vec<Indicator> {
     }
     let table = kind.table();
     let base = (table.vars.len() + NX) as u32;
-    let rotors = table.vrs_of(&["rotor"]);
+    // (name prefix, the variable, its two margins with `#` for the index, unit, when the
+    // sign changes)
+    let families = [
+        (
+            "rotor_margin",
+            "rotor",
+            [
+                ("min", "rotor[#] - rotor_thrust_min"),
+                ("max", "rotor_thrust_max - rotor[#]"),
+            ],
+            "N; its sign changes where the rotor saturation switches (rotor mode; 1 with \
+             ideal actuators)",
+        ),
+        (
+            "joint_margin",
+            "theta",
+            [
+                ("lower", "theta[#] - limit_lower[#]"),
+                ("upper", "limit_upper[#] - theta[#]"),
+            ],
+            "rad; its sign changes where the joint-limit spring-damper starts or stops acting \
+             (arm_actuation = torque with joint_limits on; 1 otherwise)",
+        ),
+    ];
     let mut out = Vec::with_capacity(NZ);
-    for (i, rotor) in rotors.iter().enumerate() {
-        for (bound, what) in [
-            ("min", "rotor[{i}] - rotor_thrust_min"),
-            ("max", "rotor_thrust_max - rotor[{i}]"),
-        ] {
-            let what = what.replace("{i}", &(i + 1).to_string());
-            out.push(Indicator {
-                name: format!("rotor_margin_{bound}[{}]", i + 1),
-                vr: base + out.len() as u32,
-                description: format!(
-                    "Event indicator (Model Exchange): {what}, N; its sign changes where the \
-                     rotor saturation switches (rotor mode; 1 with ideal actuators)"
-                ),
-                dependencies: vec![*rotor],
-            });
-        }
-    }
-    for (j, theta) in table.vrs_of(&["theta"]).iter().enumerate() {
-        for (bound, what) in [
-            ("lower", "theta[{j}] - limit_lower[{j}]"),
-            ("upper", "limit_upper[{j}] - theta[{j}]"),
-        ] {
-            let what = what.replace("{j}", &(j + 1).to_string());
-            out.push(Indicator {
-                name: format!("joint_margin_{bound}[{}]", j + 1),
-                vr: base + out.len() as u32,
-                description: format!(
-                    "Event indicator (Model Exchange): {what}, rad; its sign changes where \
-                     the joint-limit spring-damper starts or stops acting (arm_actuation = \
-                     torque with joint_limits on; 1 otherwise)"
-                ),
-                dependencies: vec![*theta],
-            });
+    for (prefix, var, margins, note) in families {
+        for (i, vr) in table.vrs_of(&[var]).iter().enumerate() {
+            for (bound, what) in margins {
+                let what = what.replace('#', &(i + 1).to_string());
+                out.push(Indicator {
+                    name: format!("{prefix}_{bound}[{}]", i + 1),
+                    vr: base + out.len() as u32,
+                    description: format!("Event indicator (Model Exchange): {what}, {note}"),
+                    dependencies: vec![*vr],
+                });
+            }
         }
     }
     out
