@@ -26,37 +26,17 @@ macro_rules! for_each_controller {
     ($callback:ident) => {
         $callback! {
             /// The paper's proposed controller (SPEC §5a).
-            Proposed {
-                name: "proposed",
-                code: 1,
-                label: "Proposed",
-                gains: $crate::ProposedGains,
-                controller: $crate::Proposed,
-            },
+            Proposed { name: "proposed", code: 1, label: "Proposed",
+                       gains: $crate::ProposedGains, controller: $crate::Proposed },
             /// The reconstructed baseline "\[23\]" (SPEC §5b).
-            Baseline {
-                name: "baseline",
-                code: 2,
-                label: "Baseline",
-                gains: $crate::BaselineGains,
-                controller: $crate::Baseline,
-            },
+            Baseline { name: "baseline", code: 2, label: "Baseline",
+                       gains: $crate::BaselineGains, controller: $crate::Baseline },
             /// Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010; SPEC §5c).
-            Se3 {
-                name: "se3",
-                code: 3,
-                label: "SE(3)",
-                gains: $crate::Se3Gains,
-                controller: $crate::Se3,
-            },
+            Se3 { name: "se3", code: 3, label: "SE(3)",
+                  gains: $crate::Se3Gains, controller: $crate::Se3 },
             /// PX4-style cascaded P/PID (SPEC §5c).
-            Pid {
-                name: "pid",
-                code: 4,
-                label: "PID",
-                gains: $crate::PidGains,
-                controller: $crate::Pid,
-            },
+            Pid { name: "pid", code: 4, label: "PID",
+                  gains: $crate::PidGains, controller: $crate::Pid },
         }
     };
 }

@@ -240,21 +240,12 @@ macro_rules! for_each_arm_controller {
     ($callback:ident) => {
         $callback! {
             /// Joint PD with gravity compensation (SPEC §11, the default).
-            JointPd {
-                name: "joint-pd",
-                code: 1,
-                label: "joint PD",
-                gains: $crate::arm::JointPdGains,
-                controller: $crate::arm::JointPd,
-            },
+            JointPd { name: "joint-pd", code: 1, label: "joint PD",
+                      gains: $crate::arm::JointPdGains, controller: $crate::arm::JointPd },
             /// Computed torque on the nominal joint-space model (SPEC §11).
-            ComputedTorque {
-                name: "computed-torque",
-                code: 2,
-                label: "computed torque",
-                gains: $crate::arm::ComputedTorqueGains,
-                controller: $crate::arm::ComputedTorque,
-            },
+            ComputedTorque { name: "computed-torque", code: 2, label: "computed torque",
+                             gains: $crate::arm::ComputedTorqueGains,
+                             controller: $crate::arm::ComputedTorque },
         }
     };
 }
