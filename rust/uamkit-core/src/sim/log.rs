@@ -5,6 +5,8 @@
 //! column from a sample): the Rust log, its CSV, the Python arrays and the column
 //! reference in the docs are all made from it.
 
+use nalgebra::UnitQuaternion;
+
 use super::inner_stats::InnerStats;
 use super::sample::{JointSample, Sample};
 use crate::arm::MAX_JOINTS;
@@ -293,6 +295,12 @@ fn v3(out: &mut Vec<f64>, v: &Vec3) {
     out.extend_from_slice(v.as_slice());
 }
 
+/// Appends a quaternion scalar first: `w, x, y, z`.
+fn quat(out: &mut Vec<f64>, q: &UnitQuaternion<f64>) {
+    let q = q.quaternion();
+    out.extend_from_slice(&[q.w, q.i, q.j, q.k]);
+}
+
 /// Appends the first `n` entries of a per-joint field of the sample's joints (nothing
 /// with a prescribed arm).
 fn joints(out: &mut Vec<f64>, s: &Sample, field: fn(&JointSample) -> &[f64; MAX_JOINTS]) {
@@ -301,399 +309,133 @@ fn joints(out: &mut Vec<f64>, s: &Sample, field: fn(&JointSample) -> &[f64; MAX_
     }
 }
 
-/// The per-row columns of the log, in order.
-pub const COLUMNS: &[Column] = &[
-    Column {
-        name: "t",
-        data: |l| &l.t,
-        data_mut: |l| &mut l.t,
-        width: 1,
-        components: &[],
-        unit: "s",
-        frame: "-",
-        doc: "time",
-        per_joint: false,
-        push: |s, o| o.push(s.t),
-    },
-    Column {
-        name: "x",
-        data: |l| &l.x,
-        data_mut: |l| &mut l.x,
-        width: 3,
-        components: XYZ,
-        unit: "m",
-        frame: "W",
-        doc: "position X of the body origin O",
-        per_joint: false,
-        push: |s, o| v3(o, &s.state.x),
-    },
-    Column {
-        name: "x_ref",
-        data: |l| &l.x_ref,
-        data_mut: |l| &mut l.x_ref,
-        width: 3,
-        components: XYZ,
-        unit: "m",
-        frame: "W",
-        doc: "position reference X_d",
-        per_joint: false,
-        push: |s, o| v3(o, &s.reference.pos),
-    },
-    Column {
-        name: "v",
-        data: |l| &l.v,
-        data_mut: |l| &mut l.v,
-        width: 3,
-        components: XYZ,
-        unit: "m/s",
-        frame: "W",
-        doc: "velocity V of O",
-        per_joint: false,
-        push: |s, o| v3(o, &s.state.v),
-    },
-    Column {
-        name: "v_ref",
-        data: |l| &l.v_ref,
-        data_mut: |l| &mut l.v_ref,
-        width: 3,
-        components: XYZ,
-        unit: "m/s",
-        frame: "W",
-        doc: "velocity reference V_d",
-        per_joint: false,
-        push: |s, o| v3(o, &s.reference.vel),
-    },
-    Column {
-        name: "q",
-        data: |l| &l.q,
-        data_mut: |l| &mut l.q,
-        width: 4,
-        components: WXYZ,
-        unit: "-",
-        frame: "B→W",
-        doc: "attitude quaternion, scalar first [w, x, y, z]",
-        per_joint: false,
-        push: |s, o| {
-            let q = s.state.q.quaternion();
-            o.extend_from_slice(&[q.w, q.i, q.j, q.k]);
-        },
-    },
-    Column {
-        name: "euler",
-        data: |l| &l.euler,
-        data_mut: |l| &mut l.euler,
-        width: 3,
-        components: EULER,
-        unit: "rad",
-        frame: "-",
-        doc: "ZYX Euler angles [φ, θ, ψ] of q",
-        per_joint: false,
-        push: |s, o| v3(o, &s.euler),
-    },
-    Column {
-        name: "euler_ref",
-        data: |l| &l.euler_ref,
-        data_mut: |l| &mut l.euler_ref,
-        width: 3,
-        components: EULER,
-        unit: "rad",
-        frame: "-",
-        doc: "the controller's attitude reference Φ_r",
-        per_joint: false,
-        push: |s, o| v3(o, &s.attitude_ref),
-    },
-    Column {
-        name: "omega",
-        data: |l| &l.omega,
-        data_mut: |l| &mut l.omega,
-        width: 3,
-        components: XYZ,
-        unit: "rad/s",
-        frame: "B",
-        doc: "body rates Ω",
-        per_joint: false,
-        push: |s, o| v3(o, &s.state.omega),
-    },
-    Column {
-        name: "thrust",
-        data: |l| &l.thrust,
-        data_mut: |l| &mut l.thrust,
-        width: 1,
-        components: &[],
-        unit: "N",
-        frame: "B",
-        doc: "total thrust f (along +z_B) applied over the next inner step",
-        per_joint: false,
-        push: |s, o| o.push(s.input.thrust),
-    },
-    Column {
-        name: "torque",
-        data: |l| &l.torque,
-        data_mut: |l| &mut l.torque,
-        width: 3,
-        components: XYZ,
-        unit: "N·m",
-        frame: "B",
-        doc: "control torques τ applied over the next inner step",
-        per_joint: false,
-        push: |s, o| v3(o, &s.input.torque),
-    },
-    Column {
-        name: "f_ext",
-        data: |l| &l.f_ext,
-        data_mut: |l| &mut l.f_ext,
-        width: 3,
-        components: XYZ,
-        unit: "N",
-        frame: "W",
-        doc: "external force on O (profile + wind drag)",
-        per_joint: false,
-        push: |s, o| v3(o, &s.f_ext),
-    },
-    Column {
-        name: "tau_ext",
-        data: |l| &l.tau_ext,
-        data_mut: |l| &mut l.tau_ext,
-        width: 3,
-        components: XYZ,
-        unit: "N·m",
-        frame: "B",
-        doc: "external pure moment",
-        per_joint: false,
-        push: |s, o| v3(o, &s.tau_ext),
-    },
-    Column {
-        name: "f_hat",
-        data: |l| &l.f_hat,
-        data_mut: |l| &mut l.f_hat,
-        width: 3,
-        components: XYZ,
-        unit: "N·m",
-        frame: "B",
-        doc: "the controller's external-moment estimate (DOB f̂ / baseline τ̂)",
-        per_joint: false,
-        push: |s, o| v3(o, &s.estimates.moment),
-    },
-    Column {
-        name: "delta_hat",
-        data: |l| &l.delta_hat,
-        data_mut: |l| &mut l.delta_hat,
-        width: 3,
-        components: XYZ,
-        unit: "m/s²",
-        frame: "-",
-        doc: "the controller's internal-disturbance estimate (Δ̂ / baseline d̂)",
-        per_joint: false,
-        push: |s, o| v3(o, &s.estimates.internal),
-    },
-    Column {
-        name: "cog",
-        data: |l| &l.cog,
-        data_mut: |l| &mut l.cog,
-        width: 3,
-        components: XYZ,
-        unit: "m",
-        frame: "B",
-        doc: "CoG offset r from O",
-        per_joint: false,
-        push: |s, o| v3(o, &s.mass.cog),
-    },
-    Column {
-        name: "mass",
-        data: |l| &l.mass,
-        data_mut: |l| &mut l.mass,
-        width: 1,
-        components: &[],
-        unit: "kg",
-        frame: "-",
-        doc: "total mass M",
-        per_joint: false,
-        push: |s, o| o.push(s.mass.mass),
-    },
-    Column {
-        name: "x_m",
-        data: |l| &l.x_m,
-        data_mut: |l| &mut l.x_m,
-        width: 3,
-        components: XYZ,
-        unit: "m",
-        frame: "W",
-        doc: "measured position X_m the controllers see (= x without [sensors])",
-        per_joint: false,
-        push: |s, o| v3(o, &s.sensed.measured.x),
-    },
-    Column {
-        name: "v_m",
-        data: |l| &l.v_m,
-        data_mut: |l| &mut l.v_m,
-        width: 3,
-        components: XYZ,
-        unit: "m/s",
-        frame: "W",
-        doc: "measured velocity V_m the controllers see (= v without [sensors])",
-        per_joint: false,
-        push: |s, o| v3(o, &s.sensed.measured.v),
-    },
-    Column {
-        name: "q_m",
-        data: |l| &l.q_m,
-        data_mut: |l| &mut l.q_m,
-        width: 4,
-        components: WXYZ,
-        unit: "-",
-        frame: "B→W",
-        doc: "measured or estimated attitude the controllers see, [w, x, y, z] (= q without [sensors])",
-        per_joint: false,
-        push: |s, o| {
-            let q = s.sensed.measured.q.quaternion();
-            o.extend_from_slice(&[q.w, q.i, q.j, q.k]);
-        },
-    },
-    Column {
-        name: "euler_m",
-        data: |l| &l.euler_m,
-        data_mut: |l| &mut l.euler_m,
-        width: 3,
-        components: EULER,
-        unit: "rad",
-        frame: "-",
-        doc: "ZYX Euler angles of q_m (= euler without [sensors])",
-        per_joint: false,
-        push: |s, o| v3(o, &s.sensed.measured.euler),
-    },
-    Column {
-        name: "omega_m",
-        data: |l| &l.omega_m,
-        data_mut: |l| &mut l.omega_m,
-        width: 3,
-        components: XYZ,
-        unit: "rad/s",
-        frame: "B",
-        doc: "measured body rates the controllers see: gyro, less the estimator's bias in `estimated` mode (= omega without [sensors])",
-        per_joint: false,
-        push: |s, o| v3(o, &s.sensed.measured.omega),
-    },
-    Column {
-        name: "acc_m",
-        data: |l| &l.acc_m,
-        data_mut: |l| &mut l.acc_m,
-        width: 3,
-        components: XYZ,
-        unit: "m/s²",
-        frame: "B",
-        doc: "accelerometer: specific force Rᵀ(Ẍ + g e3) at O, delivered now (without [sensors]: the true one)",
-        per_joint: false,
-        push: |s, o| v3(o, &s.sensed.accel),
-    },
-    Column {
-        name: "theta",
-        data: |l| &l.theta,
-        data_mut: |l| &mut l.theta,
-        width: 0,
-        components: JOINTS,
-        unit: "rad",
-        frame: "-",
-        doc: "joint angles θ of the torque-actuated arm (SPEC §11; absent with a prescribed arm)",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.theta),
-    },
-    Column {
-        name: "theta_dot",
-        data: |l| &l.theta_dot,
-        data_mut: |l| &mut l.theta_dot,
-        width: 0,
-        components: JOINTS,
-        unit: "rad/s",
-        frame: "-",
-        doc: "joint rates θ̇",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.theta_dot),
-    },
-    Column {
-        name: "theta_ref",
-        data: |l| &l.theta_ref,
-        data_mut: |l| &mut l.theta_ref,
-        width: 0,
-        components: JOINTS,
-        unit: "rad",
-        frame: "-",
-        doc: "joint reference θ_r (arm.joints)",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.theta_ref),
-    },
-    Column {
-        name: "theta_m",
-        data: |l| &l.theta_m,
-        data_mut: |l| &mut l.theta_m,
-        width: 0,
-        components: JOINTS,
-        unit: "rad",
-        frame: "-",
-        doc: "encoder angles θ_m the arm controller saw (= theta without [sensors])",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.theta_m),
-    },
-    Column {
-        name: "theta_dot_m",
-        data: |l| &l.theta_dot_m,
-        data_mut: |l| &mut l.theta_dot_m,
-        width: 0,
-        components: JOINTS,
-        unit: "rad/s",
-        frame: "-",
-        doc: "joint rates θ̇_m the arm controller saw (= theta_dot without [sensors])",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.theta_dot_m),
-    },
-    Column {
-        name: "tau_joint_cmd",
-        data: |l| &l.tau_joint_cmd,
-        data_mut: |l| &mut l.tau_joint_cmd,
-        width: 0,
-        components: JOINTS,
-        unit: "N·m",
-        frame: "-",
-        doc: "commanded joint torques τ_cmd, held over the next inner step",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.tau_cmd),
-    },
-    Column {
-        name: "tau_joint",
-        data: |l| &l.tau_joint,
-        data_mut: |l| &mut l.tau_joint,
-        width: 0,
-        components: JOINTS,
-        unit: "N·m",
-        frame: "-",
-        doc: "applied joint torques clamp(τ_cmd, ±τ_max)",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.tau),
-    },
-    Column {
-        name: "joint_saturated",
-        data: |l| &l.joint_saturated,
-        data_mut: |l| &mut l.joint_saturated,
-        width: 0,
-        components: JOINTS,
-        unit: "-",
-        frame: "-",
-        doc: "1 where the joint drive saturates (|τ_cmd| > τ_max), else 0",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.saturated),
-    },
-    Column {
-        name: "joint_limit",
-        data: |l| &l.joint_limit,
-        data_mut: |l| &mut l.joint_limit,
-        width: 0,
-        components: JOINTS,
-        unit: "-",
-        frame: "-",
-        doc: "1 where the joint is beyond a soft limit (arm.drive.limits), else 0",
-        per_joint: true,
-        push: |s, o| joints(o, s, |j| &j.at_limit),
-    },
-];
+/// The [`COLUMNS`] table: one [`Column`] per `name [components] unit frame: doc => push;`,
+/// its data the [`Log`] field `name`, its width the number of components (1 for a scalar,
+/// `[]`); the components [`JOINTS`] make a per-joint column (width 0).
+macro_rules! columns {
+    (@width []) => { 1 };
+    (@width JOINTS) => { 0 };
+    (@width $components:ident) => { $components.len() };
+    (@per_joint JOINTS) => { true };
+    (@per_joint $components:tt) => { false };
+    (@components []) => { &[] };
+    (@components $components:ident) => { $components };
+    ($($name:ident $components:tt $unit:literal $frame:literal: $doc:literal => $push:expr;)*) => {
+        [$(Column {
+            name: stringify!($name),
+            data: |l| &l.$name,
+            data_mut: |l| &mut l.$name,
+            width: columns!(@width $components),
+            components: columns!(@components $components),
+            unit: $unit,
+            frame: $frame,
+            doc: $doc,
+            per_joint: columns!(@per_joint $components),
+            push: $push,
+        },)*]
+    };
+}
+
+/// The per-row columns of the log, in order ([`columns!`]: `name [components] unit
+/// frame: doc => push`).
+pub const COLUMNS: &[Column] = &columns! {
+    t [] "s" "-":
+        "time"
+        => |s, o| o.push(s.t);
+    x XYZ "m" "W":
+        "position X of the body origin O"
+        => |s, o| v3(o, &s.state.x);
+    x_ref XYZ "m" "W":
+        "position reference X_d"
+        => |s, o| v3(o, &s.reference.pos);
+    v XYZ "m/s" "W":
+        "velocity V of O"
+        => |s, o| v3(o, &s.state.v);
+    v_ref XYZ "m/s" "W":
+        "velocity reference V_d"
+        => |s, o| v3(o, &s.reference.vel);
+    q WXYZ "-" "B→W":
+        "attitude quaternion, scalar first [w, x, y, z]"
+        => |s, o| quat(o, &s.state.q);
+    euler EULER "rad" "-":
+        "ZYX Euler angles [φ, θ, ψ] of q"
+        => |s, o| v3(o, &s.euler);
+    euler_ref EULER "rad" "-":
+        "the controller's attitude reference Φ_r"
+        => |s, o| v3(o, &s.attitude_ref);
+    omega XYZ "rad/s" "B":
+        "body rates Ω"
+        => |s, o| v3(o, &s.state.omega);
+    thrust [] "N" "B":
+        "total thrust f (along +z_B) applied over the next inner step"
+        => |s, o| o.push(s.input.thrust);
+    torque XYZ "N·m" "B":
+        "control torques τ applied over the next inner step"
+        => |s, o| v3(o, &s.input.torque);
+    f_ext XYZ "N" "W":
+        "external force on O (profile + wind drag)"
+        => |s, o| v3(o, &s.f_ext);
+    tau_ext XYZ "N·m" "B":
+        "external pure moment"
+        => |s, o| v3(o, &s.tau_ext);
+    f_hat XYZ "N·m" "B":
+        "the controller's external-moment estimate (DOB f̂ / baseline τ̂)"
+        => |s, o| v3(o, &s.estimates.moment);
+    delta_hat XYZ "m/s²" "-":
+        "the controller's internal-disturbance estimate (Δ̂ / baseline d̂)"
+        => |s, o| v3(o, &s.estimates.internal);
+    cog XYZ "m" "B":
+        "CoG offset r from O"
+        => |s, o| v3(o, &s.mass.cog);
+    mass [] "kg" "-":
+        "total mass M"
+        => |s, o| o.push(s.mass.mass);
+    x_m XYZ "m" "W":
+        "measured position X_m the controllers see (= x without [sensors])"
+        => |s, o| v3(o, &s.sensed.measured.x);
+    v_m XYZ "m/s" "W":
+        "measured velocity V_m the controllers see (= v without [sensors])"
+        => |s, o| v3(o, &s.sensed.measured.v);
+    q_m WXYZ "-" "B→W":
+        "measured or estimated attitude the controllers see, [w, x, y, z] (= q without [sensors])"
+        => |s, o| quat(o, &s.sensed.measured.q);
+    euler_m EULER "rad" "-":
+        "ZYX Euler angles of q_m (= euler without [sensors])"
+        => |s, o| v3(o, &s.sensed.measured.euler);
+    omega_m XYZ "rad/s" "B":
+        "measured body rates the controllers see: gyro, less the estimator's bias in `estimated` mode (= omega without [sensors])"
+        => |s, o| v3(o, &s.sensed.measured.omega);
+    acc_m XYZ "m/s²" "B":
+        "accelerometer: specific force Rᵀ(Ẍ + g e3) at O, delivered now (without [sensors]: the true one)"
+        => |s, o| v3(o, &s.sensed.accel);
+    theta JOINTS "rad" "-":
+        "joint angles θ of the torque-actuated arm (SPEC §11; absent with a prescribed arm)"
+        => |s, o| joints(o, s, |j| &j.theta);
+    theta_dot JOINTS "rad/s" "-":
+        "joint rates θ̇"
+        => |s, o| joints(o, s, |j| &j.theta_dot);
+    theta_ref JOINTS "rad" "-":
+        "joint reference θ_r (arm.joints)"
+        => |s, o| joints(o, s, |j| &j.theta_ref);
+    theta_m JOINTS "rad" "-":
+        "encoder angles θ_m the arm controller saw (= theta without [sensors])"
+        => |s, o| joints(o, s, |j| &j.theta_m);
+    theta_dot_m JOINTS "rad/s" "-":
+        "joint rates θ̇_m the arm controller saw (= theta_dot without [sensors])"
+        => |s, o| joints(o, s, |j| &j.theta_dot_m);
+    tau_joint_cmd JOINTS "N·m" "-":
+        "commanded joint torques τ_cmd, held over the next inner step"
+        => |s, o| joints(o, s, |j| &j.tau_cmd);
+    tau_joint JOINTS "N·m" "-":
+        "applied joint torques clamp(τ_cmd, ±τ_max)"
+        => |s, o| joints(o, s, |j| &j.tau);
+    joint_saturated JOINTS "-" "-":
+        "1 where the joint drive saturates (|τ_cmd| > τ_max), else 0"
+        => |s, o| joints(o, s, |j| &j.saturated);
+    joint_limit JOINTS "-" "-":
+        "1 where the joint is beyond a soft limit (arm.drive.limits), else 0"
+        => |s, o| joints(o, s, |j| &j.at_limit);
+};
 
 /// The column reference as a Markdown table (for the docs; a test keeps
 /// `docs/model.md` in step with it).
