@@ -182,7 +182,7 @@ impl PlantConfig {
 /// Checks the interval of one plant step, `[t0, t1]` (s): `t1 > t0` and finite; the
 /// error names the field `step`.
 pub(crate) fn check_step(t0: f64, t1: f64) -> Result<()> {
-    if t0.is_nan() || t1.is_nan() || t1 <= t0 || !t1.is_finite() {
+    if t0.is_nan() || t1 <= t0 || !t1.is_finite() {
         return Err(Error::invalid(
             "step",
             format!("[{t0}, {t1}]"),

@@ -267,11 +267,12 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
         self.stepper.hold_attitude(&cmd.attitude);
         if let Some(rd) = reading.as_mut().filter(|_| self.stepper.ideal_attitude()) {
             // The measured position and velocity with the held attitude and Ω = 0.
-            let m = rd.measured;
+            let (m, held) = (rd.measured, self.stepper.state());
             rd.measured = State {
                 x: m.x,
                 v: m.v,
-                ..*self.stepper.state()
+                q: held.q,
+                omega: held.omega,
             }
             .measured(t_k);
         }

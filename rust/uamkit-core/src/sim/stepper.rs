@@ -539,21 +539,17 @@ mod tests {
         .unwrap()
     }
 
-    /// The input of [`stepped_whole_and_split`]'s steps.
-    pub(super) const GRASP_INPUT: Input = Input {
-        thrust: 25.0,
-        torque: Vec3::new(0.01, -0.02, 0.0),
-    };
-
     /// Two steppers from `make`: one stepped over [0, 0.021] s in one call, one over
-    /// [0, 0.0105] and [0.0105, 0.021] (a grasp at 0.0105 s), both with [`GRASP_INPUT`].
-    pub(super) fn stepped_whole_and_split(make: impl Fn() -> Stepper) -> (Stepper, Stepper) {
-        let u = GRASP_INPUT;
+    /// [0, 0.0105] and [0.0105, 0.021] (a grasp at 0.0105 s), both with the input `u`.
+    pub(super) fn stepped_whole_and_split(
+        make: impl Fn() -> Stepper,
+        u: &Input,
+    ) -> (Stepper, Stepper) {
         let mut one = make();
-        one.step(0.0, 0.021, &u, &mut HeldLoads::default()).unwrap();
+        one.step(0.0, 0.021, u, &mut HeldLoads::default()).unwrap();
         let mut two = make();
         for (t0, t1) in [(0.0, 0.0105), (0.0105, 0.021)] {
-            two.step(t0, t1, &u, &mut HeldLoads::default()).unwrap();
+            two.step(t0, t1, u, &mut HeldLoads::default()).unwrap();
         }
         (one, two)
     }
@@ -576,18 +572,16 @@ mod tests {
             )
             .unwrap()
         };
-        let (one, two) = stepped_whole_and_split(make);
+        let u = Input {
+            thrust: 25.0,
+            torque: Vec3::new(0.01, -0.02, 0.0),
+        };
+        let (one, two) = stepped_whole_and_split(make, &u);
         assert_eq!(one.state(), two.state());
         // Not split, the step would hold the payload over none of it: a different state.
         let mut plant = setup.plant.clone();
         let unsplit = plant
-            .step_to(
-                0.0,
-                0.021,
-                &setup.initial,
-                &GRASP_INPUT,
-                &mut HeldLoads::default(),
-            )
+            .step_to(0.0, 0.021, &setup.initial, &u, &mut HeldLoads::default())
             .unwrap();
         assert_ne!(&unsplit, one.state());
     }

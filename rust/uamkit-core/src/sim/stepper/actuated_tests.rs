@@ -188,8 +188,11 @@ fn an_actuated_step_across_the_grasp_is_split_there() {
         st.set_joint_command(&[0.1, 0.2, -0.1]).unwrap();
         st
     };
-    let (one, two) = super::tests::stepped_whole_and_split(make);
-    let u = super::tests::GRASP_INPUT;
+    let u = Input {
+        thrust: 25.0,
+        torque: Vec3::new(0.01, -0.02, 0.0),
+    };
+    let (one, two) = super::tests::stepped_whole_and_split(make, &u);
     assert_eq!(one.full_state(), two.full_state());
     assert_eq!(one.state(), &one.full_state().unwrap().base());
     // The 13-state methods of the plant refuse: the joints are the stepper's.
