@@ -5,16 +5,20 @@ the chatter (docs/study.md)."""
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from uamkit.cli.common import (
+    BACKEND_ARGS,
     BACKEND_TEXTS,
+    CAMPAIGN,
     EXIT_OK,
+    OUT_FOLDER,
+    PROGRESS,
+    RESUME,
+    SAMPLES,
     Texts,
     _check_counts,
-    _progress_option,
-    add_backend_options,
+    add_command,
     check_backend_args,
     execution_kwargs,
     resumable_errors,
@@ -42,14 +46,8 @@ TEXTS = Texts(
 
 def add_parser(ssub: Any) -> None:
     """Adds ``ablation`` to the subcommands of ``uamkit study``."""
-    p = ssub.add_parser("ablation", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("campaign", metavar="CAMPAIGN", help=TEXTS["campaign"])
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
-    p.add_argument("--samples", metavar="N", type=int, default=None, help=TEXTS["--samples"])
-    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    add_backend_options(p, TEXTS)
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_ablation)
+    arguments = (CAMPAIGN, OUT_FOLDER, SAMPLES, RESUME, *BACKEND_ARGS, PROGRESS)
+    add_command(ssub, "ablation", TEXTS, arguments, _cmd_ablation)
 
 
 def _cmd_ablation(args: argparse.Namespace) -> int:

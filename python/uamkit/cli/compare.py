@@ -5,19 +5,28 @@ samples, then compared on the paired campaign with the tuned gains (docs/study.m
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from uamkit.cli.common import (
+    BACKEND_ARGS,
     BACKEND_TEXTS,
+    CAMPAIGN,
     EXIT_OK,
+    OUT_FOLDER,
+    PROGRESS,
+    RESUME,
+    SAMPLER,
+    SEED,
+    TRIALS,
+    VALIDATE,
     CliError,
     Texts,
     _check_counts,
-    _progress_option,
-    add_backend_options,
+    add_command,
+    arg,
     check_backend_args,
     execution_kwargs,
+    forwarded,
     resumable_errors,
 )
 
@@ -46,23 +55,25 @@ TEXTS = Texts(
 )
 
 
+#: The arguments of ``uamkit study compare-tuned``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    CAMPAIGN,
+    TRIALS,
+    arg("--samples", metavar="K", type=int, default=8),
+    VALIDATE,
+    SEED,
+    SAMPLER,
+    arg("--campaign-samples", metavar="N", type=int, default=None),
+    OUT_FOLDER,
+    RESUME,
+    *BACKEND_ARGS,
+    PROGRESS,
+)
+
+
 def add_parser(ssub: Any) -> None:
     """Adds ``compare-tuned`` to the subcommands of ``uamkit study``."""
-    p = ssub.add_parser("compare-tuned", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("campaign", metavar="CAMPAIGN", help=TEXTS["campaign"])
-    p.add_argument("--trials", metavar="N", type=int, required=True, help=TEXTS["--trials"])
-    p.add_argument("--samples", metavar="K", type=int, default=8, help=TEXTS["--samples"])
-    p.add_argument("--validate", metavar="K2", type=int, default=None, help=TEXTS["--validate"])
-    p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help=TEXTS["--sampler"])
-    p.add_argument(
-        "--campaign-samples", metavar="N", type=int, default=None, help=TEXTS["--campaign-samples"]
-    )
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
-    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    add_backend_options(p, TEXTS)
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_compare_tuned)
+    add_command(ssub, "compare-tuned", TEXTS, ARGUMENTS, _cmd_compare_tuned)
 
 
 def _cmd_compare_tuned(args: argparse.Namespace) -> int:
@@ -76,14 +87,11 @@ def _cmd_compare_tuned(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise CliError(f"--seed must be an integer >= 0, got {args.seed}")
     with resumable_errors("the comparison", "parts", args.out, (tune.TuneError,)):
+        tuning = forwarded(args, "trials", "samples", "validate", "seed", "sampler")
         result = compare_tuned(
             args.campaign,
             args.out,
-            trials=args.trials,
-            samples=args.samples,
-            validate=args.validate,
-            seed=args.seed,
-            sampler=args.sampler,
+            **tuning,
             campaign_samples=args.campaign_samples,
             resume=args.resume,
             **execution_kwargs(args),

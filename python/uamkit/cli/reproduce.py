@@ -13,14 +13,16 @@ import uamkit
 from uamkit.cli.common import (
     EXIT_FAILURE,
     EXIT_OK,
+    PROGRESS,
+    WORKERS,
     CliError,
     Texts,
     _check_counts,
-    _count,
     _one_line,
     _progress_enabled,
-    _progress_option,
     _writing,
+    add_command,
+    arg,
     prepare_result_dir,
 )
 
@@ -39,21 +41,19 @@ TEXTS = Texts(
 )
 
 
+#: The arguments of ``uamkit reproduce``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    arg("--out", metavar="DIR", type=Path, default=Path("out")),
+    WORKERS,
+    arg("--tuned", action="store_true"),
+    arg("--tuned-trials", metavar="N", type=int, default=50),
+    arg("--tuned-samples", metavar="K", type=int, default=16),
+    PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("reproduce", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("--out", metavar="DIR", type=Path, default=Path("out"), help=TEXTS["--out"])
-    p.add_argument(
-        "--workers", metavar="N", type=_count("WORKERS"), default=None, help=TEXTS["--workers"]
-    )
-    p.add_argument("--tuned", action="store_true", help=TEXTS["--tuned"])
-    p.add_argument(
-        "--tuned-trials", metavar="N", type=int, default=50, help=TEXTS["--tuned-trials"]
-    )
-    p.add_argument(
-        "--tuned-samples", metavar="K", type=int, default=16, help=TEXTS["--tuned-samples"]
-    )
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_reproduce)
+    add_command(sub, "reproduce", TEXTS, ARGUMENTS, _cmd_reproduce)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

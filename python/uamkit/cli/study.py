@@ -15,18 +15,25 @@ from typing import Any
 import uamkit
 from uamkit.cli import ablation, compare
 from uamkit.cli.common import (
+    BACKEND_ARGS,
     BACKEND_TEXTS,
+    CAMPAIGN,
     EXIT_FAILURE,
     EXIT_OK,
     EXIT_USAGE,
+    OUT_FOLDER,
+    PROGRESS,
+    RESUME,
+    SAMPLES,
     CliError,
     Texts,
     _check_counts,
-    _progress_option,
     _study_error,
-    add_backend_options,
+    add_command,
+    arg,
     check_backend_args,
     execution_kwargs,
+    forwarded,
 )
 from uamkit.output import OutputFolderError
 
@@ -75,25 +82,28 @@ LIST_TEXTS = Texts(
 )
 
 
+#: The arguments of ``uamkit study run``, in the order ``--help`` lists them.
+RUN_ARGUMENTS = (
+    CAMPAIGN,
+    OUT_FOLDER,
+    *BACKEND_ARGS,
+    arg("--threads", metavar="N", type=int),
+    arg("--chunk-size", metavar="N", type=int),
+    SAMPLES,
+    RESUME,
+    PROGRESS,
+)
+
+#: The arguments of ``uamkit study report``.
+REPORT_ARGUMENTS = (arg("folder", metavar="DIR"), arg("--animate-worst", action="store_true"))
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("study", help=TEXTS.help, description=TEXTS.description)
     ssub = p.add_subparsers(dest="study_command", metavar="COMMAND", required=True)
-    r = ssub.add_parser("run", help=RUN_TEXTS.help, description=RUN_TEXTS.description)
-    r.add_argument("campaign", metavar="CAMPAIGN", help=RUN_TEXTS["campaign"])
-    r.add_argument("--out", metavar="DIR", type=Path, required=True, help=RUN_TEXTS["--out"])
-    add_backend_options(r, RUN_TEXTS)
-    r.add_argument("--threads", metavar="N", type=int, help=RUN_TEXTS["--threads"])
-    r.add_argument("--chunk-size", metavar="N", type=int, help=RUN_TEXTS["--chunk-size"])
-    r.add_argument("--samples", metavar="N", type=int, help=RUN_TEXTS["--samples"])
-    r.add_argument("--resume", action="store_true", help=RUN_TEXTS["--resume"])
-    _progress_option(r)
-    r.set_defaults(handler=_cmd_study_run)
-    rep = ssub.add_parser("report", help=REPORT_TEXTS.help, description=REPORT_TEXTS.description)
-    rep.add_argument("folder", metavar="DIR", help=REPORT_TEXTS["folder"])
-    rep.add_argument("--animate-worst", action="store_true", help=REPORT_TEXTS["--animate-worst"])
-    rep.set_defaults(handler=_cmd_study_report)
-    ls = ssub.add_parser("list", help=LIST_TEXTS.help, description=LIST_TEXTS.description)
-    ls.set_defaults(handler=_cmd_study_list)
+    add_command(ssub, "run", RUN_TEXTS, RUN_ARGUMENTS, _cmd_study_run)
+    add_command(ssub, "report", REPORT_TEXTS, REPORT_ARGUMENTS, _cmd_study_report)
+    add_command(ssub, "list", LIST_TEXTS, (), _cmd_study_list)
     compare.add_parser(ssub)
     ablation.add_parser(ssub)
 
@@ -107,10 +117,7 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
         summary = study.run(
             args.campaign,
             args.out,
-            threads=args.threads,
-            chunk_size=args.chunk_size,
-            samples=args.samples,
-            resume=args.resume,
+            **forwarded(args, "threads", "chunk_size", "samples", "resume"),
             **execution_kwargs(args),
         )
     except (study.CampaignError, study.StudyRunError, OutputFolderError, OSError) as exc:

@@ -12,13 +12,18 @@ from typing import Any
 import uamkit
 from uamkit.cli.common import (
     EXIT_OK,
+    PROGRESS,
+    SEED,
+    WORKERS,
     CliError,
     Texts,
     _count,
     _one_line,
     _progress_enabled,
-    _progress_option,
     _writing,
+    add_arguments,
+    add_command,
+    arg,
     jsonable,
     prepare_result_dir,
 )
@@ -44,22 +49,21 @@ TEXTS = Texts(
 )
 
 
+#: The options of ``uamkit sweep`` after the scenario's, in the order ``--help`` lists them.
+ARGUMENTS = (
+    arg("--vary", metavar="KEY=LOW:HIGH", action="append", default=[]),
+    arg("--samples", metavar="N", type=_count("SAMPLES"), default=100),
+    SEED,
+    WORKERS,
+    arg("--out", metavar="DIR", type=Path),
+    PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("sweep", help=TEXTS.help, description=TEXTS.description)
+    p = add_command(sub, "sweep", TEXTS, (), _cmd_sweep)
     add_scenario_arguments(p, TEXTS)
-    p.add_argument(
-        "--vary", metavar="KEY=LOW:HIGH", action="append", default=[], help=TEXTS["--vary"]
-    )
-    p.add_argument(
-        "--samples", metavar="N", type=_count("SAMPLES"), default=100, help=TEXTS["--samples"]
-    )
-    p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument(
-        "--workers", metavar="N", type=_count("WORKERS"), default=None, help=TEXTS["--workers"]
-    )
-    p.add_argument("--out", metavar="DIR", type=Path, help=TEXTS["--out"])
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_sweep)
+    add_arguments(p, TEXTS, ARGUMENTS)
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -6,21 +6,32 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from pathlib import Path
 from typing import Any
 
 import uamkit
 from uamkit.cli.common import (
+    BACKEND,
     EXIT_FAILURE,
     EXIT_OK,
+    OUT_FOLDER,
+    PROGRESS,
+    RESUME,
+    SAMPLER,
+    SCHEDULER,
+    SEED,
+    TRIALS,
+    VALIDATE,
     CliError,
     Texts,
     _check_counts,
     _check_scheduler,
     _one_line,
     _progress_enabled,
-    _progress_option,
     _study_error,
+    add_arguments,
+    add_command,
+    arg,
+    forwarded,
 )
 
 TEXTS = Texts(
@@ -49,33 +60,32 @@ TEXTS = Texts(
 )
 
 
+#: Where the tuning samples come from (exactly one of them).
+SOURCE = (arg("--campaign", metavar="FILE|NAME"), arg("--scenario", metavar="SCENARIO"))
+
+#: The options of ``uamkit tune`` after CONTROLLER and :data:`SOURCE`, in ``--help`` order.
+ARGUMENTS = (
+    TRIALS,
+    arg("--samples", metavar="K", type=int, default=None),
+    VALIDATE,
+    OUT_FOLDER,
+    RESUME,
+    SAMPLER,
+    SEED,
+    arg("--gains", metavar="A,B", default=None),
+    arg("--range", metavar="NAME=LOW:HIGH[:SCALE]", action="append", default=[]),
+    arg("--parallel", metavar="N", type=int, default=1),
+    BACKEND.but(help=None),
+    SCHEDULER,
+    arg("--workers", metavar="N", type=int, default=None),
+    PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("tune", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("controller", metavar="CONTROLLER", help=TEXTS["controller"])
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--campaign", metavar="FILE|NAME", help=TEXTS["--campaign"])
-    src.add_argument("--scenario", metavar="SCENARIO", help=TEXTS["--scenario"])
-    p.add_argument("--trials", metavar="N", type=int, required=True, help=TEXTS["--trials"])
-    p.add_argument("--samples", metavar="K", type=int, default=None, help=TEXTS["--samples"])
-    p.add_argument("--validate", metavar="K2", type=int, default=None, help=TEXTS["--validate"])
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
-    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help=TEXTS["--sampler"])
-    p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument("--gains", metavar="A,B", default=None, help=TEXTS["--gains"])
-    p.add_argument(
-        "--range",
-        metavar="NAME=LOW:HIGH[:SCALE]",
-        action="append",
-        default=[],
-        help=TEXTS["--range"],
-    )
-    p.add_argument("--parallel", metavar="N", type=int, default=1, help=TEXTS["--parallel"])
-    p.add_argument("--backend", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDR", default=None, help=TEXTS["--scheduler"])
-    p.add_argument("--workers", metavar="N", type=int, default=None, help=TEXTS["--workers"])
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_tune)
+    p = add_command(sub, "tune", TEXTS, (arg("controller", metavar="CONTROLLER"),), _cmd_tune)
+    add_arguments(p.add_mutually_exclusive_group(required=True), TEXTS, SOURCE)
+    add_arguments(p, TEXTS, ARGUMENTS)
 
 
 def _tune_controller(text: str) -> str | type:
@@ -103,21 +113,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         gains = None if args.gains is None else [g for g in args.gains.split(",") if g]
         result = tune.tune(
             _tune_controller(args.controller),
-            out=args.out,
-            campaign=args.campaign,
-            scenario=args.scenario,
-            trials=args.trials,
-            samples=args.samples,
-            validate=args.validate,
-            seed=args.seed,
-            sampler=args.sampler,
+            **forwarded(args, "out", "campaign", "scenario"),
+            **forwarded(args, "trials", "samples", "validate", "seed", "sampler"),
             gains=gains,
             ranges=ranges,
-            parallel=args.parallel,
-            resume=args.resume,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            workers=args.workers,
+            **forwarded(args, "parallel", "resume", "backend", "scheduler", "workers"),
             progress=_progress_enabled(args.progress),
         )
     except (tune.TuneError, OutputFolderError, uamkit.ScenarioError) as exc:
