@@ -1949,3 +1949,29 @@ def test_actuated_systems_cosimulate_exactly_as_the_native_run(
     assert not np.array_equal(native.theta, native.theta_ref)
     if name == "hover-reach":
         assert native.joint_saturated.max() == 1.0
+
+
+def test_arm_geometry_is_the_arm_both_fmus_take() -> None:
+    arm = {
+        "dh": [
+            {"alpha": 0.5, "a": 0.03, "d": 0.01, "theta": 0.2, "joint": True},
+            {"alpha": -1.5, "a": 0.06, "d": 0.0, "theta": 0.0, "joint": False},
+        ],
+        "mount": {"translation": [0.1, 0.2, -0.05], "rpy": [3.0, 0.0, 0.25]},
+        "link_masses": [0.05, 0.08],
+        "joints": {"type": "fixed", "angles": [0.3, -0.4]},
+    }
+    assert ssp._arm_geometry(arm) == {
+        "dh_alpha[1]": 0.5, "dh_a[1]": 0.03, "dh_d[1]": 0.01, "dh_theta[1]": 0.2,
+        "dh_alpha[2]": -1.5, "dh_a[2]": 0.06, "dh_d[2]": 0.0, "dh_theta[2]": 0.0,
+        "mount_translation[1]": 0.1, "mount_translation[2]": 0.2,
+        "mount_translation[3]": -0.05,
+        "mount_rpy[1]": 3.0, "mount_rpy[2]": 0.0, "mount_rpy[3]": 0.25,
+        "link_mass[1]": 0.05, "link_mass[2]": 0.08,
+        "joint_trajectory": "fixed", "joint_angle[1]": 0.3, "joint_angle[2]": -0.4,
+    }  # fmt: skip
+    # the plant FMU's parameters hold the scenario's arm
+    plant = ssp.system_parameters("paper-attitude-s1")["plant"]
+    geometry = ssp._arm_geometry(uamkit.load_scenario("paper-attitude-s1").to_dict()["arm"])
+    assert len(geometry) == 16 + 3 + 3 + 3 + 1  # 4 DH rows, mount, masses, "paper"
+    assert {k: plant[k] for k in geometry} == geometry

@@ -228,13 +228,7 @@ def _plant(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
     dh = arm["dh"]
     if len(dh) != 4 or [bool(r["joint"]) for r in dh] != [True, True, True, False]:
         raise _unsupported("arm.dh", dh, "the plant FMU has 3 joints and a fixed tool row")
-    for j, row in enumerate(dh, start=1):
-        for key in ("alpha", "a", "d", "theta"):
-            out[f"dh_{key}[{j}]"] = float(row[key])
-    out.update(_vec("mount_translation", arm["mount"]["translation"]))
-    out.update(_vec("mount_rpy", arm["mount"]["rpy"]))
-    out.update(_vec("link_mass", arm["link_masses"]))
-    out.update(_joints(arm))
+    out.update(_arm_geometry(arm))
     if _actuated(d):
         out.update(_arm_model(d))
         out.update(_drives(arm.get("drive", {})))
@@ -274,6 +268,22 @@ def _plant(d: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
 
 #: Largest number of joint samples of the FMUs (``joint_sample_*``).
 _MAX_JOINT_SAMPLES = 16
+
+
+def _arm_geometry(arm: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
+    """The arm as both FMUs take it: its DH rows (``dh_alpha[j]``, ``dh_a[j]``,
+    ``dh_d[j]``, ``dh_theta[j]``, rad and m, j from 1), its mount on the body
+    (``mount_translation`` m, ``mount_rpy`` rad), its link masses (kg) and its joint
+    trajectory (:func:`_joints`)."""
+    out: dict[str, float | int | bool | str] = {}
+    for j, row in enumerate(arm["dh"], start=1):
+        for key in ("alpha", "a", "d", "theta"):
+            out[f"dh_{key}[{j}]"] = float(row[key])
+    out.update(_vec("mount_translation", arm["mount"]["translation"]))
+    out.update(_vec("mount_rpy", arm["mount"]["rpy"]))
+    out.update(_vec("link_mass", arm["link_masses"]))
+    out.update(_joints(arm))
+    return out
 
 
 def _joints(arm: Mapping[str, Any]) -> dict[str, float | int | bool | str]:
@@ -355,13 +365,7 @@ def _arm_controller(
     c = arm.get("controller", {"type": "joint-pd"})
     out = _arm_model(d)
     out["arm_controller"] = str(c["type"]).replace("-", "_")
-    for j, row in enumerate(arm["dh"], start=1):
-        for key in ("alpha", "a", "d", "theta"):
-            out[f"dh_{key}[{j}]"] = float(row[key])
-    out.update(_vec("mount_translation", arm["mount"]["translation"]))
-    out.update(_vec("mount_rpy", arm["mount"]["rpy"]))
-    out.update(_vec("link_mass", arm["link_masses"]))
-    out.update(_joints(arm))
+    out.update(_arm_geometry(arm))
     out["payload_mass"] = float(payload["mass"])
     out["t_grasp"] = float(payload["t_grasp"])
     for key, value in c.items():
