@@ -261,3 +261,34 @@ def test_docstring_examples() -> None:
 
     result = doctest.testmod(limits, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 2 and result.failed == 0
+
+
+def test_outside_names_the_first_count_outside_its_bound() -> None:
+    assert limits.outside({}) is None
+    assert limits.outside({"samples": None, "workers": 1024, "trials": 100_000}) is None
+    assert limits.outside({"workers": 1025, "trials": 0}) == (
+        "workers",
+        1025,
+        "an integer <= 1024, the most threads uamkit starts",
+    )
+    assert limits.outside({"chunk_size": None, "validate": 2.5, "parallel": 0}) == (
+        "validate",
+        2.5,
+        "an integer >= 1",
+    )
+    assert limits.outside({"campaign_samples": True}) == (
+        "campaign_samples",
+        True,
+        "an integer >= 1",
+    )
+    with pytest.raises(KeyError):
+        limits.outside({"frames": 3})
+
+
+def test_counts_are_the_bounds_of_each_count_argument() -> None:
+    assert dict(limits.COUNTS) == {
+        "workers": limits.WORKERS, "threads": limits.THREADS, "chunk_size": limits.CHUNK_SIZE,
+        "samples": limits.SAMPLES, "validate": limits.SAMPLES,
+        "campaign_samples": limits.SAMPLES, "tuned_samples": limits.SAMPLES,
+        "trials": limits.TRIALS, "tuned_trials": limits.TRIALS, "parallel": limits.PARALLEL,
+    }  # fmt: skip

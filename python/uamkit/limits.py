@@ -24,6 +24,7 @@ an hour of video at 25 frames per second.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,6 +32,7 @@ from uamkit.errors import ScenarioError
 
 __all__ = [
     "CHUNK_SIZE",
+    "COUNTS",
     "FRAMES",
     "PARALLEL",
     "SAMPLES",
@@ -40,6 +42,7 @@ __all__ = [
     "Bound",
     "LimitError",
     "check",
+    "outside",
 ]
 
 
@@ -88,6 +91,33 @@ BOOTSTRAP = Bound("bootstrap", 100, 1_000_000, "the most resamples of one report
 WORST = Bound("worst", 0, 1000, "the most samples one report lists")
 #: Frames of one animation (duration × fps / speed + 1).
 FRAMES = Bound("frames", 1, 100_000, "the most frames of one animation")
+
+
+#: The bound of each count by the name the Python functions give the argument and the
+#: command line its option (``chunk_size``, ``--chunk-size``).
+COUNTS: Mapping[str, Bound] = {
+    "workers": WORKERS, "threads": THREADS, "chunk_size": CHUNK_SIZE,
+    "samples": SAMPLES, "validate": SAMPLES, "campaign_samples": SAMPLES,
+    "tuned_samples": SAMPLES, "trials": TRIALS, "tuned_trials": TRIALS,
+    "parallel": PARALLEL,
+}  # fmt: skip
+
+
+def outside(counts: Mapping[str, Any]) -> tuple[str, Any, str] | None:
+    """The first of ``counts`` (values by their name in :data:`COUNTS`, ``None`` where
+    not given) outside its bound, as ``(name, value, what is expected in words)``;
+    ``None`` when every one lies inside. Each caller words the refusal its own way.
+
+    >>> outside({"samples": None, "workers": 8, "trials": 0, "parallel": 0})
+    ('trials', 0, 'an integer >= 1')
+    >>> outside({"workers": 8}) is None
+    True
+    """
+    for name, value in counts.items():
+        expected = None if value is None else COUNTS[name].expected(value)
+        if expected is not None:
+            return name, value, expected
+    return None
 
 
 def check(field: str, value: Any, bound: Bound) -> int:

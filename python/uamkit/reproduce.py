@@ -1047,6 +1047,13 @@ def tuned_section(
     from uamkit import tune
 
     out = Path(out_dir)
+    # The same for both controllers (recorded in tuned.json).
+    budget: dict[str, Any] = {
+        "trials": trials,
+        "samples": samples,
+        "validate": validate,
+        "seed": seed,
+    }
     tuned: dict[str, tune.TuneResult] = {}
     for c in CONTROLLERS:
         tuned[c] = tune.tune(
@@ -1054,10 +1061,7 @@ def tuned_section(
             campaign=TUNED_CAMPAIGN,
             objective=TUNED_OBJECTIVE,
             out=out / f"tuned-{c}",
-            trials=trials,
-            samples=samples,
-            validate=validate,
-            seed=seed,
+            **budget,
             workers=workers,
             resume=True,
         )
@@ -1077,7 +1081,7 @@ def tuned_section(
              "tuned": values, "claim": claim_check(values, exp.axes)}
         )  # fmt: skip
     doc: dict[str, Any] = {
-        "budget": {"trials": trials, "samples": samples, "validate": validate, "seed": seed},
+        "budget": budget,
         "campaign": TUNED_CAMPAIGN["name"],
         "objective": TUNED_OBJECTIVE,
         "controllers": {

@@ -261,17 +261,10 @@ def _check_counts(args: argparse.Namespace, flags: Sequence[str]) -> None:
     :mod:`uamkit.limits`, before anything is created or started (exit 2)."""
     from uamkit import limits
 
-    bounds = {
-        "workers": limits.WORKERS, "threads": limits.THREADS, "chunk_size": limits.CHUNK_SIZE,
-        "samples": limits.SAMPLES, "validate": limits.SAMPLES, "trials": limits.TRIALS,
-        "parallel": limits.PARALLEL, "tuned_trials": limits.TRIALS,
-        "tuned_samples": limits.SAMPLES,
-    }  # fmt: skip
-    for flag in flags:
-        value = getattr(args, flag)
-        expected = None if value is None else bounds[flag].expected(value)
-        if expected is not None:
-            raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
+    bad = limits.outside({flag: getattr(args, flag) for flag in flags})
+    if bad is not None:
+        flag, value, expected = bad
+        raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
 
 
 # The arguments several commands declare alike; each command gives their help.

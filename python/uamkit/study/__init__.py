@@ -140,23 +140,17 @@ def run(
         :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
-    checked = (
-        ("chunk_size", chunk_size, limits.CHUNK_SIZE),
-        ("samples", samples, limits.SAMPLES),
-        ("workers", workers, limits.WORKERS),
-        ("threads", threads, limits.THREADS),
-    )
-    for name, value, bound in checked:  # before anything is drawn or started
-        if value is not None and bound.expected(value) is not None:
-            try:
-                limits.check(name, value, bound)
-            except limits.LimitError as exc:
-                raise CampaignError(
-                    str(exc), field=exc.field, value=exc.value, expected=exc.expected
-                ) from None
-    changes: dict[str, Any] = {
-        k: v for k, v in (("chunk_size", chunk_size), ("samples", samples)) if v is not None
-    }
+    sizes = {"chunk_size": chunk_size, "samples": samples}  # the campaign's, if given
+    bad = limits.outside({**sizes, "workers": workers, "threads": threads})
+    if bad is not None:  # before anything is drawn or started
+        name, value, _ = bad
+        try:
+            limits.check(name, value, limits.COUNTS[name])
+        except limits.LimitError as exc:
+            raise CampaignError(
+                str(exc), field=exc.field, value=exc.value, expected=exc.expected
+            ) from None
+    changes: dict[str, Any] = {k: v for k, v in sizes.items() if v is not None}
     problem = backend_problem(backend, scheduler, client)
     if problem is not None:
         raise StudyRunError(problem, usage=True)

@@ -175,14 +175,6 @@ def _strip_tune(campaign: Any) -> Any:
     return campaign
 
 
-def _count(name: str, value: int | None, bound: limits.Bound) -> None:
-    """A count inside its bound (:mod:`uamkit.limits`), checked before anything is
-    drawn, created or started; ``None`` is the default."""
-    expected = None if value is None else bound.expected(value)
-    if expected is not None:
-        raise TuneError(f"invalid value for `{name}`: {value!r} (expected {expected})")
-
-
 def tune(
     controller: str | type,
     *,
@@ -221,15 +213,19 @@ def tune(
     ``scheduler`` or a ``LocalCluster``), ``chunk_size`` samples per task; ``resume``
     continues the study in ``out``. Raises :class:`TuneError` (bad input).
     """
-    for name, value, bound in (
-        ("trials", trials, limits.TRIALS),
-        ("parallel", parallel, limits.PARALLEL),
-        ("samples", samples, limits.SAMPLES),
-        ("validate", validate, limits.SAMPLES),
-        ("workers", workers, limits.WORKERS),
-        ("chunk_size", chunk_size, limits.CHUNK_SIZE),
-    ):
-        _count(name, value, bound)
+    bad = limits.outside(
+        {
+            "trials": trials,
+            "parallel": parallel,
+            "samples": samples,
+            "validate": validate,
+            "workers": workers,
+            "chunk_size": chunk_size,
+        }
+    )
+    if bad is not None:  # before anything is drawn, created or started
+        name, value, expected = bad
+        raise TuneError(f"invalid value for `{name}`: {value!r} (expected {expected})")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise TuneError(f"invalid value for `seed`: {seed!r} (expected an integer >= 0)")
     if sampler not in SAMPLERS:

@@ -225,15 +225,17 @@ def compare_tuned(
     from uamkit import study, tune
 
     spec = load(campaign)
-    for name, value, bound in (
-        ("trials", trials, limits.TRIALS),
-        ("samples", samples, limits.SAMPLES),
-        ("validate", validate, limits.SAMPLES),
-        ("campaign_samples", campaign_samples, limits.SAMPLES),
-        ("workers", workers, limits.WORKERS),
-    ):
-        if value is not None and bound.expected(value) is not None:
-            raise _bad(name, value, str(bound.expected(value)))
+    bad = limits.outside(
+        {
+            "trials": trials,
+            "samples": samples,
+            "validate": validate,
+            "campaign_samples": campaign_samples,
+            "workers": workers,
+        }
+    )
+    if bad is not None:
+        raise _bad(*bad)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise _bad("seed", seed, "an integer >= 0")
     if sampler not in tune.SAMPLERS:
@@ -244,14 +246,13 @@ def compare_tuned(
         raise study.StudyRunError(problem, usage=True)
     objective = _objective(campaign)
     k_val = validate if validate is not None else samples
+    # The same for every controller (recorded in the manifest's `config`).
+    budget: dict[str, Any] = {"trials": trials, "samples": samples, "validate": k_val, "seed": seed}
     config: dict[str, Any] = {
         "campaign": spec.identity(),
         "campaign_name": spec.name,
         "objective": objective.to_doc(),
-        "trials": trials,
-        "samples": samples,
-        "validate": k_val,
-        "seed": seed,
+        **budget,
         "sampler": sampler,
         "campaign_samples": campaign_samples,
     }
@@ -273,10 +274,7 @@ def compare_tuned(
                 out=root / f"tune-{c.label}",
                 campaign=base,
                 objective=objective,
-                trials=trials,
-                samples=samples,
-                validate=k_val,
-                seed=seed,
+                **budget,
                 sampler=sampler,
                 resume=True,  # the folder is ours (checked above): continue its journal
                 backend=backend,
