@@ -19,7 +19,19 @@ from uamkit.output import (
     read_manifest,
     staged_folder,
     write_atomic,
+    write_manifest,
 )
+
+
+def test_write_manifest_is_what_read_manifest_reads(tmp_path: Path) -> None:
+    doc = {"uamkit_manifest": 1, "kind": "sweep", "files": ["a", "b"], "mean": 0.5}
+    assert write_manifest(tmp_path, doc) == tmp_path / MANIFEST
+    assert (tmp_path / MANIFEST).read_text(encoding="utf-8") == (
+        '{\n  "uamkit_manifest": 1,\n  "kind": "sweep",\n  "files": [\n    "a",\n    "b"\n'
+        '  ],\n  "mean": 0.5\n}\n'
+    )
+    assert read_manifest(tmp_path) == doc
+    assert _names(tmp_path) == [MANIFEST]
 
 
 def test_write_atomic_replaces_and_leaves_no_temporary(tmp_path: Path) -> None:

@@ -75,6 +75,7 @@ __all__ = [
     "remove_stale_parts",
     "staged_folder",
     "write_atomic",
+    "write_manifest",
     "writer_lock",
 ]
 
@@ -181,6 +182,12 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
     with atomic_path(target) as tmp, open(tmp, "xb") as fh:
         fh.write(payload)
     return target
+
+
+def write_manifest(folder: str | Path, doc: Mapping[str, Any]) -> Path:
+    """Writes ``doc`` as the manifest of ``folder`` (JSON, indented by 2, a final line
+    break; :func:`write_atomic`); returns its path. :func:`read_manifest` reads it."""
+    return write_atomic(Path(folder) / MANIFEST, json.dumps(doc, indent=2) + "\n")
 
 
 def read_manifest(folder: str | Path) -> dict[str, Any] | None:
@@ -490,7 +497,7 @@ def staged_folder(
                 "files": files,
             }
             doc.update(info or {})
-            write_atomic(stage / MANIFEST, json.dumps(doc, indent=2) + "\n")
+            write_manifest(stage, doc)
             _swap_in(stage, out)
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)

@@ -579,6 +579,19 @@ def test_backend_problem_is_the_one_rule() -> None:
         )
 
 
+def test_check_backend_raises_the_problem_as_a_usage_error() -> None:
+    backends.check_backend("local", None, None)
+    backends.check_backend("dask", "tcp://h:1", None)
+    with pytest.raises(backends.StudyRunError) as info:
+        backends.check_backend("local", None, object())
+    assert (str(info.value), info.value.usage) == (
+        "a scheduler or a client needs backend 'dask'",
+        True,
+    )
+    with pytest.raises(backends.StudyRunError, match=r"^invalid value for `backend`: 'x' "):
+        backends.check_backend("x", None, None)
+
+
 def test_campaign_rows_in_memory_are_the_rows_of_a_campaign_folder(tmp_path: Path) -> None:
     doc = {
         "name": "mem", "scenario": "hover", "controllers": ["se3", "pid"], "samples": 3,

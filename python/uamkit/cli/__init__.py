@@ -21,11 +21,13 @@ only when stderr is a terminal, unless ``--progress`` or ``--no-progress`` says 
 
 One module per subcommand (:mod:`uamkit.cli.run`, ``reproduce``, ``scenarios``,
 ``schema``, ``fmu``, ``sweep``, ``study``, ``tune``, ``animate``), each with its
-``add_parser(subparsers)``, its ``_cmd_*`` handler and its parser texts as data
+``add_parser(subparsers)``, its ``_cmd_*`` handler, its arguments as data
+(``ARGUMENTS``, :class:`uamkit.cli.options.Arg`) and its parser texts as data
 (``TEXTS``, :class:`uamkit.cli.common.Texts`); what they share is in
 :mod:`uamkit.cli.common` (errors, exit statuses, SIGTERM, output folders, progress and
-count options) and :mod:`uamkit.cli.scenario_args` (SCENARIO, ``--controller``,
-``--set``). This module assembles the parser and runs a command.
+count checks), :mod:`uamkit.cli.options` (the arguments several commands declare alike)
+and :mod:`uamkit.cli.scenario_args` (SCENARIO, ``--controller``, ``--set``). This
+module assembles the parser and runs a command.
 """
 
 from __future__ import annotations

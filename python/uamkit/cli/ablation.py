@@ -7,18 +7,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from uamkit.cli import options
 from uamkit.cli.common import (
-    BACKEND_ARGS,
-    BACKEND_TEXTS,
-    CAMPAIGN,
     EXIT_OK,
-    OUT_FOLDER,
-    PROGRESS,
-    RESUME,
-    SAMPLES,
     Texts,
     _check_counts,
-    add_command,
     check_backend_args,
     execution_kwargs,
     resumable_errors,
@@ -38,16 +31,26 @@ TEXTS = Texts(
         "--out": "ablation folder",
         "--samples": "samples per configuration (default: the campaign's)",
         "--resume": "continue the ablation in DIR",
-        **BACKEND_TEXTS,
+        **options.BACKEND_TEXTS,
         "--workers": "local: rayon threads; dask LocalCluster: worker processes",
     },
 )
 
 
+#: The arguments of ``uamkit study ablation``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    options.CAMPAIGN,
+    options.OUT_FOLDER,
+    options.SAMPLES,
+    options.RESUME,
+    *options.BACKEND_ARGS,
+    options.PROGRESS,
+)
+
+
 def add_parser(ssub: Any) -> None:
     """Adds ``ablation`` to the subcommands of ``uamkit study``."""
-    arguments = (CAMPAIGN, OUT_FOLDER, SAMPLES, RESUME, *BACKEND_ARGS, PROGRESS)
-    add_command(ssub, "ablation", TEXTS, arguments, _cmd_ablation)
+    options.add_command(ssub, "ablation", TEXTS, ARGUMENTS, _cmd_ablation)
 
 
 def _cmd_ablation(args: argparse.Namespace) -> int:

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -16,14 +17,13 @@ from uamkit.cli.common import (
     Texts,
     _one_line,
     _progress_enabled,
-    _progress_option,
     prepare_out_dir,
 )
 from uamkit.cli.scenario_args import (
     _known_scenarios,
     _looks_like_path,
     _simulate,
-    add_scenario_arguments,
+    scenario_arguments,
     scenario_from_args,
 )
 
@@ -50,18 +50,22 @@ TEXTS = Texts(
 )
 
 
+#: The arguments of ``uamkit animate``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    *scenario_arguments(target="target", metavar="RUN_DIR|SCENARIO"),
+    options.arg("--out", metavar="FILE", type=Path),
+    options.arg("--fps", metavar="N", type=int, default=10),
+    options.arg("--speed", metavar="X", type=float, default=1.0),
+    options.arg("--size", metavar="WxH", default="800x450"),
+    options.arg("--camera", choices=("follow", "fixed"), default="fixed"),
+    options.arg("--span", metavar="M", type=float, default=0.75),
+    options.arg("--rerun", metavar="FILE.rrd|viewer|URL"),
+    options.PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("animate", help=TEXTS.help, description=TEXTS.description)
-    add_scenario_arguments(p, TEXTS, target="target", metavar="RUN_DIR|SCENARIO")
-    p.add_argument("--out", metavar="FILE", type=Path, help=TEXTS["--out"])
-    p.add_argument("--fps", metavar="N", type=int, default=10, help=TEXTS["--fps"])
-    p.add_argument("--speed", metavar="X", type=float, default=1.0, help=TEXTS["--speed"])
-    p.add_argument("--size", metavar="WxH", default="800x450", help=TEXTS["--size"])
-    p.add_argument("--camera", choices=("follow", "fixed"), default="fixed", help=TEXTS["--camera"])
-    p.add_argument("--span", metavar="M", type=float, default=0.75, help=TEXTS["--span"])
-    p.add_argument("--rerun", metavar="FILE.rrd|viewer|URL", help=TEXTS["--rerun"])
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_animate)
+    options.add_command(sub, "animate", TEXTS, ARGUMENTS, _cmd_animate)
 
 
 def _parse_size(text: str) -> tuple[int, int]:

@@ -64,50 +64,6 @@ class Texts:
 PROGRESS_HELP = "show progress bars on stderr (default: only when stderr is a terminal)"
 
 
-@dataclass(frozen=True)
-class Arg:
-    """One argument of a parser as data: its ``name`` as given to ``add_argument``
-    (``"--out"``, ``"campaign"``) and the keyword arguments of that call (``metavar``,
-    ``type``, ``default``, …). Its help is the command's :class:`Texts` entry for
-    ``name``, unless ``options`` has its own ``help`` (``--progress``: one text for
-    every command; ``None``: no help shown)."""
-
-    name: str
-    options: Mapping[str, Any] = field(default_factory=dict)
-
-    def but(self, **options: Any) -> Arg:
-        """The same argument with ``options`` changed (``BACKEND.but(help=None)``)."""
-        return Arg(self.name, {**self.options, **options})
-
-
-def arg(name: str, **options: Any) -> Arg:
-    """``Arg(name, options)``, spelt as the ``add_argument`` call it stands for."""
-    return Arg(name, options)
-
-
-def add_arguments(p: argparse._ActionsContainer, texts: Texts, arguments: Sequence[Arg]) -> None:
-    """Adds ``arguments`` to ``p`` (a parser or a group of one) in their order, which is
-    the order ``--help`` lists them in, each with its help from ``texts`` unless it has
-    its own."""
-    for a in arguments:
-        own = "help" in a.options
-        p.add_argument(a.name, **{"help": None if own else texts[a.name], **a.options})
-
-
-def add_command(
-    sub: Any, name: str, texts: Texts, arguments: Sequence[Arg], handler: Callable[..., int]
-) -> argparse.ArgumentParser:
-    """Adds the subcommand ``name`` to the subparsers ``sub``: listed with
-    ``texts.help``, its ``--help`` paragraph ``texts.description``, its ``arguments``
-    (:func:`add_arguments`), run by ``handler(args)``. Returns its parser."""
-    p: argparse.ArgumentParser = sub.add_parser(
-        name, help=texts.help, description=texts.description
-    )
-    add_arguments(p, texts, arguments)
-    p.set_defaults(handler=handler)
-    return p
-
-
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line, ``uamkit: error: …``, exit 2."""
 
@@ -208,16 +164,6 @@ def _progress_enabled(flag: bool | None) -> bool:
     return sys.stderr.isatty()
 
 
-#: ``--progress/--no-progress`` (:func:`_progress_enabled` reads it).
-PROGRESS = arg(
-    "--progress", action=argparse.BooleanOptionalAction, default=None, help=PROGRESS_HELP
-)
-
-
-def _progress_option(p: argparse.ArgumentParser) -> None:
-    add_arguments(p, Texts(), (PROGRESS,))
-
-
 def _at_least(low: int) -> Callable[[str], int]:
     """An argparse ``type``: an integer >= ``low`` (else one ``uamkit: error:`` line,
     exit 2, naming the option and the value)."""
@@ -267,65 +213,16 @@ def _check_counts(args: argparse.Namespace, flags: Sequence[str]) -> None:
         raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
 
 
-# The arguments several commands declare alike; each command gives their help.
-
-#: ``CAMPAIGN``: a shipped campaign name or a .toml path.
-CAMPAIGN = arg("campaign", metavar="CAMPAIGN")
-#: ``--out DIR``: the (resumable) folder a campaign-running command writes.
-OUT_FOLDER = arg("--out", metavar="DIR", type=Path, required=True)
-#: ``--resume``: continue the work already in that folder.
-RESUME = arg("--resume", action="store_true")
-#: ``--samples N``: how many samples of the campaign (default: the campaign's).
-SAMPLES = arg("--samples", metavar="N", type=int, default=None)
-#: ``--trials N``: finished tuning trials.
-TRIALS = arg("--trials", metavar="N", type=int, required=True)
-#: ``--validate K2``: fresh validation samples of a tuning.
-VALIDATE = arg("--validate", metavar="K2", type=int, default=None)
-#: ``--seed S``: the seed of the sampling (and of a tuning's sampler).
-SEED = arg("--seed", metavar="S", type=int, default=0)
-#: ``--sampler {tpe,cmaes}``: optuna's sampler of a tuning.
-SAMPLER = arg("--sampler", choices=("tpe", "cmaes"), default="tpe")
-#: ``--workers N`` of a command that runs in this process (checked when parsed).
-WORKERS = arg("--workers", metavar="N", type=_count("WORKERS"), default=None)
-#: ``--backend {local,dask}`` and ``--scheduler ADDR``: where a campaign's runs go.
-BACKEND = arg("--backend", choices=("local", "dask"), default="local")
-SCHEDULER = arg("--scheduler", metavar="ADDR", default=None)
-
-#: The execution options of a command that runs a campaign (``study run``, ``study
-#: compare-tuned``, ``study ablation``): ``--backend``, ``--scheduler``,
-#: ``--connect-timeout S`` and ``--workers N`` (help: :data:`BACKEND_TEXTS` and the
-#: command's own ``--workers``).
-BACKEND_ARGS = (
-    BACKEND,
-    SCHEDULER,
-    arg("--connect-timeout", metavar="S", type=float, default=10.0),
-    arg("--workers", metavar="N", type=int),
-)
-
-#: Help of the execution options every campaign-running command shares (``study run``,
-#: ``study compare-tuned``, ``study ablation``; ``--workers`` is each command's own).
-BACKEND_TEXTS: dict[str, str] = {
-    "--backend": "local: this process, rayon threads (default); dask: a dask.distributed cluster",
-    "--scheduler": "Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
-    "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
-}
-
-
 def check_backend_args(args: argparse.Namespace) -> None:
-    """The options of :data:`BACKEND_ARGS` that argparse cannot check (exit 2)."""
+    """The options of :data:`uamkit.cli.options.BACKEND_ARGS` that argparse cannot
+    check (exit 2)."""
     _check_scheduler(args)
     if not args.connect_timeout > 0:
         raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
 
 
-def forwarded(args: argparse.Namespace, *names: str) -> dict[str, Any]:
-    """The parsed options ``names`` (by their ``dest``: ``"campaign_samples"``) as the
-    keyword arguments of the same names of the function a command calls."""
-    return {name: getattr(args, name) for name in names}
-
-
 def execution_kwargs(args: argparse.Namespace) -> dict[str, Any]:
-    """The options of :data:`BACKEND_ARGS` and ``--progress`` as the keyword
+    """The options of :data:`uamkit.cli.options.BACKEND_ARGS` and ``--progress`` as the keyword
     arguments of the campaign runners (``backend``, ``scheduler``, ``workers``,
     ``timeout``, ``progress``)."""
     return {

@@ -7,26 +7,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from uamkit.cli import options
 from uamkit.cli.common import (
-    BACKEND_ARGS,
-    BACKEND_TEXTS,
-    CAMPAIGN,
     EXIT_OK,
-    OUT_FOLDER,
-    PROGRESS,
-    RESUME,
-    SAMPLER,
-    SEED,
-    TRIALS,
-    VALIDATE,
     CliError,
     Texts,
     _check_counts,
-    add_command,
-    arg,
     check_backend_args,
     execution_kwargs,
-    forwarded,
     resumable_errors,
 )
 
@@ -49,7 +37,7 @@ TEXTS = Texts(
         "--campaign-samples": "samples of the paired campaign (default: the campaign's)",
         "--out": "comparison folder",
         "--resume": "continue the comparison in DIR",
-        **BACKEND_TEXTS,
+        **options.BACKEND_TEXTS,
         "--workers": "local: rayon threads; dask LocalCluster: worker processes",
     },
 )
@@ -57,23 +45,23 @@ TEXTS = Texts(
 
 #: The arguments of ``uamkit study compare-tuned``, in the order ``--help`` lists them.
 ARGUMENTS = (
-    CAMPAIGN,
-    TRIALS,
-    arg("--samples", metavar="K", type=int, default=8),
-    VALIDATE,
-    SEED,
-    SAMPLER,
-    arg("--campaign-samples", metavar="N", type=int, default=None),
-    OUT_FOLDER,
-    RESUME,
-    *BACKEND_ARGS,
-    PROGRESS,
+    options.CAMPAIGN,
+    options.TRIALS,
+    options.arg("--samples", metavar="K", type=int, default=8),
+    options.VALIDATE,
+    options.SEED,
+    options.SAMPLER,
+    options.arg("--campaign-samples", metavar="N", type=int, default=None),
+    options.OUT_FOLDER,
+    options.RESUME,
+    *options.BACKEND_ARGS,
+    options.PROGRESS,
 )
 
 
 def add_parser(ssub: Any) -> None:
     """Adds ``compare-tuned`` to the subcommands of ``uamkit study``."""
-    add_command(ssub, "compare-tuned", TEXTS, ARGUMENTS, _cmd_compare_tuned)
+    options.add_command(ssub, "compare-tuned", TEXTS, ARGUMENTS, _cmd_compare_tuned)
 
 
 def _cmd_compare_tuned(args: argparse.Namespace) -> int:
@@ -87,7 +75,7 @@ def _cmd_compare_tuned(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise CliError(f"--seed must be an integer >= 0, got {args.seed}")
     with resumable_errors("the comparison", "parts", args.out, (tune.TuneError,)):
-        tuning = forwarded(args, "trials", "samples", "validate", "seed", "sampler")
+        tuning = options.forwarded(args, "trials", "samples", "validate", "seed", "sampler")
         result = compare_tuned(
             args.campaign,
             args.out,

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import EXIT_FAILURE, EXIT_OK, CliError, Texts, _one_line, prepare_out_dir
 
 TEXTS = Texts(help="FMU tools", description="FMU tools (SPEC §7).")
@@ -45,37 +46,34 @@ SYSTEM_TEXTS = Texts(
 )
 
 
+#: ``--fmi 2|3`` and ``--out DIR`` (default: the current folder) of both subcommands.
+FMI = options.arg("--fmi", type=int, choices=(2, 3), default=2)
+OUT = options.arg("--out", metavar="DIR", type=Path, default=Path("."))
+
+#: The arguments of ``uamkit fmu build``, in the order ``--help`` lists them.
+BUILD_ARGUMENTS = (
+    FMI,
+    options.arg(
+        "--model", choices=("plant", "controller", "trivial", "reference"), default="plant"
+    ),
+    OUT,
+)
+
+#: The arguments of ``uamkit fmu system``, in the order ``--help`` lists them.
+SYSTEM_ARGUMENTS = (
+    options.arg("scenario", metavar="SCENARIO"),
+    options.arg("--controller", choices=("proposed", "baseline", "se3", "pid"), default=None),
+    FMI,
+    OUT,
+    options.arg("--enumerations", choices=("integer", "enumeration"), default="integer"),
+    options.arg("--run", action="store_true"),
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("fmu", help=TEXTS.help, description=TEXTS.description)
-    fsub = p.add_subparsers(dest="fmu_command", metavar="COMMAND", required=True)
-    b = fsub.add_parser("build", help=BUILD_TEXTS.help, description=BUILD_TEXTS.description)
-    b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help=BUILD_TEXTS["--fmi"])
-    b.add_argument(
-        "--model",
-        choices=("plant", "controller", "trivial", "reference"),
-        default="plant",
-        help=BUILD_TEXTS["--model"],
-    )
-    b.add_argument("--out", metavar="DIR", type=Path, default=Path("."), help=BUILD_TEXTS["--out"])
-    b.set_defaults(handler=_cmd_fmu_build)
-    y = fsub.add_parser("system", help=SYSTEM_TEXTS.help, description=SYSTEM_TEXTS.description)
-    y.add_argument("scenario", metavar="SCENARIO", help=SYSTEM_TEXTS["scenario"])
-    y.add_argument(
-        "--controller",
-        choices=("proposed", "baseline", "se3", "pid"),
-        default=None,
-        help=SYSTEM_TEXTS["--controller"],
-    )
-    y.add_argument("--fmi", type=int, choices=(2, 3), default=2, help=SYSTEM_TEXTS["--fmi"])
-    y.add_argument("--out", metavar="DIR", type=Path, default=Path("."), help=SYSTEM_TEXTS["--out"])
-    y.add_argument(
-        "--enumerations",
-        choices=("integer", "enumeration"),
-        default="integer",
-        help=SYSTEM_TEXTS["--enumerations"],
-    )
-    y.add_argument("--run", action="store_true", help=SYSTEM_TEXTS["--run"])
-    y.set_defaults(handler=_cmd_fmu_system)
+    fsub = options.add_group(sub, "fmu", TEXTS, "fmu_command")
+    options.add_command(fsub, "build", BUILD_TEXTS, BUILD_ARGUMENTS, _cmd_fmu_build)
+    options.add_command(fsub, "system", SYSTEM_TEXTS, SYSTEM_ARGUMENTS, _cmd_fmu_system)
 
 
 def _optional_module(name: str, what: str) -> Any:

@@ -10,19 +10,16 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_FAILURE,
     EXIT_OK,
-    PROGRESS,
-    WORKERS,
     CliError,
     Texts,
     _check_counts,
     _one_line,
     _progress_enabled,
     _writing,
-    add_command,
-    arg,
     prepare_result_dir,
 )
 
@@ -43,17 +40,17 @@ TEXTS = Texts(
 
 #: The arguments of ``uamkit reproduce``, in the order ``--help`` lists them.
 ARGUMENTS = (
-    arg("--out", metavar="DIR", type=Path, default=Path("out")),
-    WORKERS,
-    arg("--tuned", action="store_true"),
-    arg("--tuned-trials", metavar="N", type=int, default=50),
-    arg("--tuned-samples", metavar="K", type=int, default=16),
-    PROGRESS,
+    options.arg("--out", metavar="DIR", type=Path, default=Path("out")),
+    options.WORKERS,
+    options.arg("--tuned", action="store_true"),
+    options.arg("--tuned-trials", metavar="N", type=int, default=50),
+    options.arg("--tuned-samples", metavar="K", type=int, default=16),
+    options.PROGRESS,
 )
 
 
 def add_parser(sub: Any) -> None:
-    add_command(sub, "reproduce", TEXTS, ARGUMENTS, _cmd_reproduce)
+    options.add_command(sub, "reproduce", TEXTS, ARGUMENTS, _cmd_reproduce)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

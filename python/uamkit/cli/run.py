@@ -12,13 +12,13 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_FAILURE,
     EXIT_OK,
     CliError,
     Texts,
     _progress_enabled,
-    _progress_option,
     _writing,
     jsonable,
     prepare_result_dir,
@@ -26,7 +26,7 @@ from uamkit.cli.common import (
 from uamkit.cli.scenario_args import (
     _simulate,
     _simulate_or_partial,
-    add_scenario_arguments,
+    scenario_arguments,
     scenario_from_args,
 )
 from uamkit.output import staged_folder, write_atomic
@@ -50,12 +50,16 @@ TEXTS = Texts(
 _UNITS: dict[str, str] = METRIC_UNITS
 
 
+#: The arguments of ``uamkit run``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    *scenario_arguments(),
+    options.arg("--out", metavar="DIR", type=Path),
+    options.PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("run", help=TEXTS.help, description=TEXTS.description)
-    add_scenario_arguments(p, TEXTS)
-    p.add_argument("--out", metavar="DIR", type=Path, help=TEXTS["--out"])
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_run)
+    options.add_command(sub, "run", TEXTS, ARGUMENTS, _cmd_run)
 
 
 def _cells(value: Any) -> list[str]:

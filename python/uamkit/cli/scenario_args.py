@@ -9,17 +9,18 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import uamkit
-from uamkit.cli.common import EXIT_FAILURE, CliError, Texts, _one_line
+from uamkit.cli.common import EXIT_FAILURE, CliError, _one_line
+from uamkit.cli.options import Arg, arg
 
 
-def add_scenario_arguments(
-    p: argparse.ArgumentParser, texts: Texts, *, target: str = "scenario", metavar: str = "SCENARIO"
-) -> None:
-    """The options that name a scenario: the positional ``target``, ``--controller NAME`` and
-    the repeatable ``--set KEY=VALUE`` (help from ``texts``)."""
-    p.add_argument(target, metavar=metavar, help=texts[target])
-    p.add_argument("--controller", metavar="NAME", help=texts["--controller"])
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=texts["--set"])
+def scenario_arguments(target: str = "scenario", metavar: str = "SCENARIO") -> tuple[Arg, ...]:
+    """The arguments that name a scenario: the positional ``target``, ``--controller NAME``
+    and the repeatable ``--set KEY=VALUE`` (their help: each command's texts)."""
+    return (
+        arg(target, metavar=metavar),
+        arg("--controller", metavar="NAME"),
+        arg("--set", metavar="KEY=VALUE", action="append", default=[]),
+    )
 
 
 def _known_scenarios() -> list[str]:

@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import EXIT_OK, Texts
 from uamkit.cli.scenario_args import _known_scenarios
 
@@ -16,8 +17,7 @@ TEXTS = Texts(
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("scenarios", help=TEXTS.help, description=TEXTS.description)
-    p.set_defaults(handler=_cmd_scenarios)
+    options.add_command(sub, "scenarios", TEXTS, (), _cmd_scenarios)
 
 
 def _describe(name: str) -> str:

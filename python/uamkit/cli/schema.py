@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import EXIT_OK, Texts
 from uamkit.schema_docs import render as render_scenario_docs
 
@@ -20,9 +21,8 @@ TEXTS = Texts(
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("schema", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("--markdown", action="store_true", help=TEXTS["--markdown"])
-    p.set_defaults(handler=_cmd_schema)
+    markdown = options.arg("--markdown", action="store_true")
+    options.add_command(sub, "schema", TEXTS, (markdown,), _cmd_schema)
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:

@@ -13,27 +13,17 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
-from uamkit.cli import ablation, compare
+from uamkit.cli import ablation, compare, options
 from uamkit.cli.common import (
-    BACKEND_ARGS,
-    BACKEND_TEXTS,
-    CAMPAIGN,
     EXIT_FAILURE,
     EXIT_OK,
     EXIT_USAGE,
-    OUT_FOLDER,
-    PROGRESS,
-    RESUME,
-    SAMPLES,
     CliError,
     Texts,
     _check_counts,
     _study_error,
-    add_command,
-    arg,
     check_backend_args,
     execution_kwargs,
-    forwarded,
 )
 from uamkit.output import OutputFolderError
 
@@ -53,7 +43,7 @@ RUN_TEXTS = Texts(
     args={
         "campaign": "a shipped campaign name or a .toml path",
         "--out": "campaign folder",
-        **BACKEND_TEXTS,
+        **options.BACKEND_TEXTS,
         "--workers": "local: threads per chunk (default all cores); dask LocalCluster: "
         "worker processes (default 2)",
         "--threads": "dask: rayon threads per chunk on a worker (default 1: one chunk per "
@@ -84,26 +74,28 @@ LIST_TEXTS = Texts(
 
 #: The arguments of ``uamkit study run``, in the order ``--help`` lists them.
 RUN_ARGUMENTS = (
-    CAMPAIGN,
-    OUT_FOLDER,
-    *BACKEND_ARGS,
-    arg("--threads", metavar="N", type=int),
-    arg("--chunk-size", metavar="N", type=int),
-    SAMPLES,
-    RESUME,
-    PROGRESS,
+    options.CAMPAIGN,
+    options.OUT_FOLDER,
+    *options.BACKEND_ARGS,
+    options.arg("--threads", metavar="N", type=int),
+    options.arg("--chunk-size", metavar="N", type=int),
+    options.SAMPLES,
+    options.RESUME,
+    options.PROGRESS,
 )
 
 #: The arguments of ``uamkit study report``.
-REPORT_ARGUMENTS = (arg("folder", metavar="DIR"), arg("--animate-worst", action="store_true"))
+REPORT_ARGUMENTS = (
+    options.arg("folder", metavar="DIR"),
+    options.arg("--animate-worst", action="store_true"),
+)
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("study", help=TEXTS.help, description=TEXTS.description)
-    ssub = p.add_subparsers(dest="study_command", metavar="COMMAND", required=True)
-    add_command(ssub, "run", RUN_TEXTS, RUN_ARGUMENTS, _cmd_study_run)
-    add_command(ssub, "report", REPORT_TEXTS, REPORT_ARGUMENTS, _cmd_study_report)
-    add_command(ssub, "list", LIST_TEXTS, (), _cmd_study_list)
+    ssub = options.add_group(sub, "study", TEXTS, "study_command")
+    options.add_command(ssub, "run", RUN_TEXTS, RUN_ARGUMENTS, _cmd_study_run)
+    options.add_command(ssub, "report", REPORT_TEXTS, REPORT_ARGUMENTS, _cmd_study_report)
+    options.add_command(ssub, "list", LIST_TEXTS, (), _cmd_study_list)
     compare.add_parser(ssub)
     ablation.add_parser(ssub)
 
@@ -117,7 +109,7 @@ def _cmd_study_run(args: argparse.Namespace) -> int:
         summary = study.run(
             args.campaign,
             args.out,
-            **forwarded(args, "threads", "chunk_size", "samples", "resume"),
+            **options.forwarded(args, "threads", "chunk_size", "samples", "resume"),
             **execution_kwargs(args),
         )
     except (study.CampaignError, study.StudyRunError, OutputFolderError, OSError) as exc:

@@ -10,24 +10,19 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_OK,
-    PROGRESS,
-    SEED,
-    WORKERS,
     CliError,
     Texts,
     _count,
     _one_line,
     _progress_enabled,
     _writing,
-    add_arguments,
-    add_command,
-    arg,
     jsonable,
     prepare_result_dir,
 )
-from uamkit.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from uamkit.cli.scenario_args import scenario_arguments, scenario_from_args
 from uamkit.output import staged_folder, write_atomic
 
 TEXTS = Texts(
@@ -49,21 +44,20 @@ TEXTS = Texts(
 )
 
 
-#: The options of ``uamkit sweep`` after the scenario's, in the order ``--help`` lists them.
+#: The arguments of ``uamkit sweep``, in the order ``--help`` lists them.
 ARGUMENTS = (
-    arg("--vary", metavar="KEY=LOW:HIGH", action="append", default=[]),
-    arg("--samples", metavar="N", type=_count("SAMPLES"), default=100),
-    SEED,
-    WORKERS,
-    arg("--out", metavar="DIR", type=Path),
-    PROGRESS,
+    *scenario_arguments(),
+    options.arg("--vary", metavar="KEY=LOW:HIGH", action="append", default=[]),
+    options.arg("--samples", metavar="N", type=_count("SAMPLES"), default=100),
+    options.SEED,
+    options.WORKERS,
+    options.arg("--out", metavar="DIR", type=Path),
+    options.PROGRESS,
 )
 
 
 def add_parser(sub: Any) -> None:
-    p = add_command(sub, "sweep", TEXTS, (), _cmd_sweep)
-    add_scenario_arguments(p, TEXTS)
-    add_arguments(p, TEXTS, ARGUMENTS)
+    options.add_command(sub, "sweep", TEXTS, ARGUMENTS, _cmd_sweep)
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -9,18 +9,10 @@ import importlib
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
-    BACKEND,
     EXIT_FAILURE,
     EXIT_OK,
-    OUT_FOLDER,
-    PROGRESS,
-    RESUME,
-    SAMPLER,
-    SCHEDULER,
-    SEED,
-    TRIALS,
-    VALIDATE,
     CliError,
     Texts,
     _check_counts,
@@ -28,10 +20,6 @@ from uamkit.cli.common import (
     _one_line,
     _progress_enabled,
     _study_error,
-    add_arguments,
-    add_command,
-    arg,
-    forwarded,
 )
 
 TEXTS = Texts(
@@ -61,31 +49,35 @@ TEXTS = Texts(
 
 
 #: Where the tuning samples come from (exactly one of them).
-SOURCE = (arg("--campaign", metavar="FILE|NAME"), arg("--scenario", metavar="SCENARIO"))
+SOURCE = (
+    options.arg("--campaign", metavar="FILE|NAME"),
+    options.arg("--scenario", metavar="SCENARIO"),
+)
 
 #: The options of ``uamkit tune`` after CONTROLLER and :data:`SOURCE`, in ``--help`` order.
 ARGUMENTS = (
-    TRIALS,
-    arg("--samples", metavar="K", type=int, default=None),
-    VALIDATE,
-    OUT_FOLDER,
-    RESUME,
-    SAMPLER,
-    SEED,
-    arg("--gains", metavar="A,B", default=None),
-    arg("--range", metavar="NAME=LOW:HIGH[:SCALE]", action="append", default=[]),
-    arg("--parallel", metavar="N", type=int, default=1),
-    BACKEND.but(help=None),
-    SCHEDULER,
-    arg("--workers", metavar="N", type=int, default=None),
-    PROGRESS,
+    options.TRIALS,
+    options.arg("--samples", metavar="K", type=int, default=None),
+    options.VALIDATE,
+    options.OUT_FOLDER,
+    options.RESUME,
+    options.SAMPLER,
+    options.SEED,
+    options.arg("--gains", metavar="A,B", default=None),
+    options.arg("--range", metavar="NAME=LOW:HIGH[:SCALE]", action="append", default=[]),
+    options.arg("--parallel", metavar="N", type=int, default=1),
+    options.BACKEND.but(help=None),
+    options.SCHEDULER,
+    options.arg("--workers", metavar="N", type=int, default=None),
+    options.PROGRESS,
 )
 
 
 def add_parser(sub: Any) -> None:
-    p = add_command(sub, "tune", TEXTS, (arg("controller", metavar="CONTROLLER"),), _cmd_tune)
-    add_arguments(p.add_mutually_exclusive_group(required=True), TEXTS, SOURCE)
-    add_arguments(p, TEXTS, ARGUMENTS)
+    controller = options.arg("controller", metavar="CONTROLLER")
+    p = options.add_command(sub, "tune", TEXTS, (controller,), _cmd_tune)
+    options.add_arguments(p.add_mutually_exclusive_group(required=True), TEXTS, SOURCE)
+    options.add_arguments(p, TEXTS, ARGUMENTS)
 
 
 def _tune_controller(text: str) -> str | type:
@@ -113,11 +105,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         gains = None if args.gains is None else [g for g in args.gains.split(",") if g]
         result = tune.tune(
             _tune_controller(args.controller),
-            **forwarded(args, "out", "campaign", "scenario"),
-            **forwarded(args, "trials", "samples", "validate", "seed", "sampler"),
+            **options.forwarded(args, "out", "campaign", "scenario"),
+            **options.forwarded(args, "trials", "samples", "validate", "seed", "sampler"),
             gains=gains,
             ranges=ranges,
-            **forwarded(args, "parallel", "resume", "backend", "scheduler", "workers"),
+            **options.forwarded(args, "parallel", "resume", "backend", "scheduler", "workers"),
             progress=_progress_enabled(args.progress),
         )
     except (tune.TuneError, OutputFolderError, uamkit.ScenarioError) as exc:

@@ -27,6 +27,7 @@ __all__ = [
     "Chunk",
     "StudyRunError",
     "backend_problem",
+    "check_backend",
     "dask_client",
     "run_chunks",
 ]
@@ -69,6 +70,15 @@ class StudyRunError(UamkitError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (StudyRunError, (str(self),), {"usage": self.usage})
+
+
+def check_backend(backend: str, scheduler: str | None, client: Any) -> None:
+    """Raises :func:`backend_problem`'s answer as a :class:`StudyRunError` with
+    ``usage=True`` (the caller's input: the CLI exits 2); nothing when the choice is
+    sound."""
+    problem = backend_problem(backend, scheduler, client)
+    if problem is not None:
+        raise StudyRunError(problem, usage=True)
 
 
 @contextlib.contextmanager

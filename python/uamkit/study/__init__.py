@@ -38,7 +38,7 @@ from typing import Any
 
 from uamkit import limits
 from uamkit.progress import progress_bar
-from uamkit.runs.backends import BACKENDS, StudyRunError, backend_problem, dask_client
+from uamkit.runs.backends import BACKENDS, StudyRunError, check_backend, dask_client
 from uamkit.runs.sampling import draw
 from uamkit.study.execution import (
     ChunkTask,
@@ -151,9 +151,7 @@ def run(
                 str(exc), field=exc.field, value=exc.value, expected=exc.expected
             ) from None
     changes: dict[str, Any] = {k: v for k, v in sizes.items() if v is not None}
-    problem = backend_problem(backend, scheduler, client)
-    if problem is not None:
-        raise StudyRunError(problem, usage=True)
+    check_backend(backend, scheduler, client)
     spec = dataclasses.replace(spec, **changes)
     params = draw(spec.vary, spec.samples, seed=spec.seed, method=spec.method)
     validate_samples(spec, params)  # every sampled scenario is valid before anything runs

@@ -42,9 +42,10 @@ from uamkit.output import (
     OutputFolderError,
     open_resumable,
     write_atomic,
+    write_manifest,
     writer_lock,
 )
-from uamkit.runs.backends import backend_problem, dask_client
+from uamkit.runs.backends import check_backend, dask_client
 from uamkit.runs.metrics import metric_unit, metric_values
 from uamkit.study.spec import Campaign, CampaignError, campaign_file, load, parse
 from uamkit.study.stats import bootstrap_mean
@@ -156,7 +157,7 @@ def _open(out: Path, config: Mapping[str, Any], resume: bool) -> dict[str, Any]:
         return dict(doc)
     out.mkdir(parents=True, exist_ok=True)
     doc = {"uamkit_manifest": 1, "kind": KIND, "status": "incomplete", "config": dict(config)}
-    write_atomic(out / MANIFEST, json.dumps(doc, indent=2) + "\n")
+    write_manifest(out, doc)
     return doc
 
 
@@ -187,9 +188,7 @@ def run_ablation(
             f"invalid value for `samples`: {samples} (expected {limits.SAMPLES.expected(samples)})",
             field="samples",
         )
-    problem = backend_problem(backend, scheduler, client)
-    if problem is not None:
-        raise study.StudyRunError(problem, usage=True)
+    check_backend(backend, scheduler, client)
     spec, configs = configurations(campaign)
     if samples is not None:
         import dataclasses
@@ -225,7 +224,7 @@ def run_ablation(
         write_atomic(root / "report.md", render_report(report_doc))
         doc["status"] = "complete"
         doc["files"] = ["report.json", "report.md"]
-        write_atomic(root / MANIFEST, json.dumps(doc, indent=2) + "\n")
+        write_manifest(root, doc)
     return AblationResult(root, ran, skipped, root / "report.md", report_doc)
 
 

@@ -51,6 +51,7 @@ from uamkit.output import (
     read_manifest,
     remove_stale_parts,
     write_atomic,
+    write_manifest,
     writer_lock,
 )
 from uamkit.runs.metrics import all_columns
@@ -475,7 +476,7 @@ class CampaignFolder:
 
     def _write_manifest(self) -> None:
         self.manifest["written"] = _now()
-        write_atomic(self.path / MANIFEST, json.dumps(self.manifest, indent=2) + "\n")
+        write_manifest(self.path, self.manifest)
 
     def write_chunk(self, index: int, start: int, cols: Mapping[str, list[Any]]) -> None:
         """Writes chunk ``index`` (first sample ``start``), then the manifest listing it

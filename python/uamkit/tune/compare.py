@@ -51,7 +51,7 @@ from uamkit.output import (
     write_atomic,
     writer_lock,
 )
-from uamkit.runs.backends import backend_problem, dask_client
+from uamkit.runs.backends import check_backend, dask_client
 from uamkit.runs.metrics import metric_unit, metric_values
 from uamkit.study.ranking import rank
 from uamkit.study.spec import Campaign, CampaignError, ControllerSpec, load
@@ -241,9 +241,7 @@ def compare_tuned(
     if sampler not in tune.SAMPLERS:
         raise _bad("sampler", sampler, "one of tpe, cmaes")
     _check_controllers(spec)
-    problem = backend_problem(backend, scheduler, client)
-    if problem is not None:
-        raise study.StudyRunError(problem, usage=True)
+    check_backend(backend, scheduler, client)
     objective = _objective(campaign)
     k_val = validate if validate is not None else samples
     # The same for every controller (recorded in the manifest's `config`).

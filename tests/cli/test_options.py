@@ -1,5 +1,5 @@
-"""The argument declarations as data (:mod:`uamkit.cli.common`: :class:`Arg`,
-:func:`add_arguments`, :func:`add_command`) and :func:`forwarded`."""
+"""The arguments as data (:mod:`uamkit.cli.options`: :class:`Arg`, :func:`add_arguments`,
+:func:`add_command`, the arguments several commands share) and :func:`forwarded`."""
 
 from __future__ import annotations
 
@@ -9,24 +9,31 @@ from typing import Any
 
 import pytest
 
-from uamkit.cli.common import (
+from uamkit.cli.common import PROGRESS_HELP, Texts
+from uamkit.cli.options import (
     BACKEND,
+    BACKEND_ARGS,
     OUT_FOLDER,
     PROGRESS,
-    PROGRESS_HELP,
     Arg,
-    Texts,
     add_arguments,
     add_command,
+    add_group,
     arg,
     forwarded,
 )
+from uamkit.cli.scenario_args import scenario_arguments
 
 TEXTS = Texts(
     help="one line",
     description="the paragraph",
     args={"campaign": "the campaign", "--out": "the folder", "--backend": "where"},
 )
+
+
+def _wide(prog: str) -> argparse.HelpFormatter:
+    """A formatter whose lines do not depend on the terminal's width (``COLUMNS``)."""
+    return argparse.HelpFormatter(prog, width=200)
 
 
 def _help_of(parser: argparse.ArgumentParser) -> dict[str, str | None]:
@@ -66,7 +73,7 @@ def test_add_arguments_refuses_an_argument_without_text() -> None:
 
 
 def test_add_arguments_into_a_group() -> None:
-    p = argparse.ArgumentParser(prog="x")
+    p = argparse.ArgumentParser(prog="x", formatter_class=_wide)
     group = p.add_mutually_exclusive_group(required=True)
     add_arguments(group, TEXTS, (arg("--out"), BACKEND))
     assert p.format_usage() == "usage: x [-h] (--out OUT | --backend {local,dask})\n"
@@ -92,3 +99,45 @@ def test_forwarded_names_the_options_as_keyword_arguments() -> None:
     assert forwarded(args) == {}
     with pytest.raises(AttributeError, match="sampler"):
         forwarded(args, "sampler")
+
+
+def test_the_execution_options_of_a_campaign() -> None:
+    p = argparse.ArgumentParser(prog="x", formatter_class=_wide)
+    texts = Texts(
+        args={"--backend": "b", "--scheduler": "s", "--connect-timeout": "t", "--workers": "w"}
+    )
+    add_arguments(p, texts, BACKEND_ARGS)
+    assert p.format_usage() == (
+        "usage: x [-h] [--backend {local,dask}] [--scheduler ADDR] [--connect-timeout S] "
+        "[--workers N]\n"
+    )
+    assert vars(p.parse_args([])) == {
+        "backend": "local", "scheduler": None, "connect_timeout": 10.0, "workers": None
+    }  # fmt: skip
+
+
+def test_scenario_arguments_name_a_scenario() -> None:
+    p = argparse.ArgumentParser(prog="x", formatter_class=_wide)
+    texts = Texts(args={"target": "t", "--controller": "c", "--set": "s"})
+    add_arguments(p, texts, scenario_arguments(target="target", metavar="RUN"))
+    assert p.format_usage() == "usage: x [-h] [--controller NAME] [--set KEY=VALUE] RUN\n"
+    args = p.parse_args(["r", "--set", "a=1", "--set", "b=2"])
+    assert vars(args) == {"target": "r", "controller": None, "set": ["a=1", "b=2"]}
+    assert vars(p.parse_args(["r"]))["set"] == []
+
+
+def test_add_group_needs_one_of_its_subcommands(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = argparse.ArgumentParser(prog="x", formatter_class=_wide)
+    top = parser.add_subparsers(dest="command")
+    group = add_group(top, "g", TEXTS, "g_command")
+    add_command(group, "one", Texts(help="the first"), (), lambda args: 1)
+    (listed,) = top._choices_actions
+    assert (listed.dest, listed.help, top.choices["g"].description) == (
+        "g",
+        "one line",
+        "the paragraph",
+    )
+    assert vars(parser.parse_args(["g", "one"]))["g_command"] == "one"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["g"])
+    assert "the following arguments are required: COMMAND" in capsys.readouterr().err
