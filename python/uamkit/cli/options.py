@@ -1,6 +1,7 @@
 """The arguments of the ``uamkit`` subcommands as data: :class:`Arg` (one
 ``add_argument`` call, its help left to the command's :class:`~uamkit.cli.common.Texts`),
-:func:`add_command` (a subcommand from its texts, its arguments and its handler) and the
+:func:`add_command` (a subcommand from its texts, its arguments and its handler),
+:func:`add_group` (a command of subcommands: ``fmu``, ``study``) and the
 arguments several commands declare alike (``CAMPAIGN``, ``--out DIR``, ``--resume``,
 ``--trials``, the execution options of a campaign, ``--progress``, ...), so that each is
 declared once; and :func:`forwarded`, parsed options passed on by name."""
@@ -47,7 +48,11 @@ def add_arguments(p: argparse._ActionsContainer, texts: Texts, arguments: Sequen
 
 
 def add_command(
-    sub: Any, name: str, texts: Texts, arguments: Sequence[Arg], handler: Callable[..., int]
+    sub: Any,
+    name: str,
+    texts: Texts,
+    arguments: Sequence[Arg],
+    handler: Callable[[argparse.Namespace], int],
 ) -> argparse.ArgumentParser:
     """Adds the subcommand ``name`` to the subparsers ``sub``: listed with
     ``texts.help``, its ``--help`` paragraph ``texts.description``, its ``arguments``
@@ -68,7 +73,7 @@ def add_group(sub: Any, name: str, texts: Texts, dest: str) -> Any:
     return p.add_subparsers(dest=dest, metavar="COMMAND", required=True)
 
 
-#: ``--progress/--no-progress`` (:func:`_progress_enabled` reads it).
+#: ``--progress/--no-progress`` (:func:`uamkit.cli.common._progress_enabled` reads it).
 PROGRESS = arg(
     "--progress", action=argparse.BooleanOptionalAction, default=None, help=PROGRESS_HELP
 )
