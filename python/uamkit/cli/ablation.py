@@ -5,16 +5,13 @@ the chatter (docs/study.md)."""
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
+from uamkit.cli import options
 from uamkit.cli.common import (
-    BACKEND_TEXTS,
     EXIT_OK,
     Texts,
     _check_counts,
-    _progress_option,
-    add_backend_options,
     check_backend_args,
     execution_kwargs,
     resumable_errors,
@@ -34,22 +31,26 @@ TEXTS = Texts(
         "--out": "ablation folder",
         "--samples": "samples per configuration (default: the campaign's)",
         "--resume": "continue the ablation in DIR",
-        **BACKEND_TEXTS,
+        **options.BACKEND_TEXTS,
         "--workers": "local: rayon threads; dask LocalCluster: worker processes",
     },
 )
 
 
+#: The arguments of ``uamkit study ablation``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    options.CAMPAIGN,
+    options.OUT_FOLDER,
+    options.SAMPLES,
+    options.RESUME,
+    *options.BACKEND_ARGS,
+    options.PROGRESS,
+)
+
+
 def add_parser(ssub: Any) -> None:
     """Adds ``ablation`` to the subcommands of ``uamkit study``."""
-    p = ssub.add_parser("ablation", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("campaign", metavar="CAMPAIGN", help=TEXTS["campaign"])
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
-    p.add_argument("--samples", metavar="N", type=int, default=None, help=TEXTS["--samples"])
-    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    add_backend_options(p, TEXTS)
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_ablation)
+    options.add_command(ssub, "ablation", TEXTS, ARGUMENTS, _cmd_ablation)
 
 
 def _cmd_ablation(args: argparse.Namespace) -> int:

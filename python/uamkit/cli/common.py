@@ -164,15 +164,6 @@ def _progress_enabled(flag: bool | None) -> bool:
     return sys.stderr.isatty()
 
 
-def _progress_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help=PROGRESS_HELP,
-    )
-
-
 def _at_least(low: int) -> Callable[[str], int]:
     """An argparse ``type``: an integer >= ``low`` (else one ``uamkit: error:`` line,
     exit 2, naming the option and the value)."""
@@ -216,48 +207,22 @@ def _check_counts(args: argparse.Namespace, flags: Sequence[str]) -> None:
     :mod:`uamkit.limits`, before anything is created or started (exit 2)."""
     from uamkit import limits
 
-    bounds = {
-        "workers": limits.WORKERS, "threads": limits.THREADS, "chunk_size": limits.CHUNK_SIZE,
-        "samples": limits.SAMPLES, "validate": limits.SAMPLES, "trials": limits.TRIALS,
-        "parallel": limits.PARALLEL, "tuned_trials": limits.TRIALS,
-        "tuned_samples": limits.SAMPLES,
-    }  # fmt: skip
-    for flag in flags:
-        value = getattr(args, flag)
-        expected = None if value is None else bounds[flag].expected(value)
-        if expected is not None:
-            raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
-
-
-#: Help of the execution options every campaign-running command shares (``study run``,
-#: ``study compare-tuned``, ``study ablation``; ``--workers`` is each command's own).
-BACKEND_TEXTS: dict[str, str] = {
-    "--backend": "local: this process, rayon threads (default); dask: a dask.distributed cluster",
-    "--scheduler": "Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
-    "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
-}
-
-
-def add_backend_options(p: argparse.ArgumentParser, texts: Texts) -> None:
-    """``--backend {local,dask}``, ``--scheduler ADDR``, ``--connect-timeout S`` and
-    ``--workers N`` of a command that runs a campaign (help from ``texts``)."""
-    p.add_argument("--backend", choices=("local", "dask"), default="local", help=texts["--backend"])
-    p.add_argument("--scheduler", metavar="ADDR", help=texts["--scheduler"])
-    p.add_argument(
-        "--connect-timeout", metavar="S", type=float, default=10.0, help=texts["--connect-timeout"]
-    )
-    p.add_argument("--workers", metavar="N", type=int, help=texts["--workers"])
+    bad = limits.outside({flag: getattr(args, flag) for flag in flags})
+    if bad is not None:
+        flag, value, expected = bad
+        raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
 
 
 def check_backend_args(args: argparse.Namespace) -> None:
-    """The options of :func:`add_backend_options` that argparse cannot check (exit 2)."""
+    """The options of :data:`uamkit.cli.options.BACKEND_ARGS` that argparse cannot
+    check (exit 2)."""
     _check_scheduler(args)
     if not args.connect_timeout > 0:
         raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
 
 
 def execution_kwargs(args: argparse.Namespace) -> dict[str, Any]:
-    """The options of :func:`add_backend_options` and ``--progress`` as the keyword
+    """The options of :data:`uamkit.cli.options.BACKEND_ARGS` and ``--progress`` as the keyword
     arguments of the campaign runners (``backend``, ``scheduler``, ``workers``,
     ``timeout``, ``progress``)."""
     return {

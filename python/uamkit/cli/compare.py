@@ -5,17 +5,14 @@ samples, then compared on the paired campaign with the tuned gains (docs/study.m
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
+from uamkit.cli import options
 from uamkit.cli.common import (
-    BACKEND_TEXTS,
     EXIT_OK,
     CliError,
     Texts,
     _check_counts,
-    _progress_option,
-    add_backend_options,
     check_backend_args,
     execution_kwargs,
     resumable_errors,
@@ -40,29 +37,31 @@ TEXTS = Texts(
         "--campaign-samples": "samples of the paired campaign (default: the campaign's)",
         "--out": "comparison folder",
         "--resume": "continue the comparison in DIR",
-        **BACKEND_TEXTS,
+        **options.BACKEND_TEXTS,
         "--workers": "local: rayon threads; dask LocalCluster: worker processes",
     },
 )
 
 
+#: The arguments of ``uamkit study compare-tuned``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    options.CAMPAIGN,
+    options.TRIALS,
+    options.arg("--samples", metavar="K", type=int, default=8),
+    options.VALIDATE,
+    options.SEED,
+    options.SAMPLER,
+    options.arg("--campaign-samples", metavar="N", type=int, default=None),
+    options.OUT_FOLDER,
+    options.RESUME,
+    *options.BACKEND_ARGS,
+    options.PROGRESS,
+)
+
+
 def add_parser(ssub: Any) -> None:
     """Adds ``compare-tuned`` to the subcommands of ``uamkit study``."""
-    p = ssub.add_parser("compare-tuned", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("campaign", metavar="CAMPAIGN", help=TEXTS["campaign"])
-    p.add_argument("--trials", metavar="N", type=int, required=True, help=TEXTS["--trials"])
-    p.add_argument("--samples", metavar="K", type=int, default=8, help=TEXTS["--samples"])
-    p.add_argument("--validate", metavar="K2", type=int, default=None, help=TEXTS["--validate"])
-    p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help=TEXTS["--sampler"])
-    p.add_argument(
-        "--campaign-samples", metavar="N", type=int, default=None, help=TEXTS["--campaign-samples"]
-    )
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
-    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    add_backend_options(p, TEXTS)
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_compare_tuned)
+    options.add_command(ssub, "compare-tuned", TEXTS, ARGUMENTS, _cmd_compare_tuned)
 
 
 def _cmd_compare_tuned(args: argparse.Namespace) -> int:
@@ -76,14 +75,11 @@ def _cmd_compare_tuned(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise CliError(f"--seed must be an integer >= 0, got {args.seed}")
     with resumable_errors("the comparison", "parts", args.out, (tune.TuneError,)):
+        tuning = options.forwarded(args, "trials", "samples", "validate", "seed", "sampler")
         result = compare_tuned(
             args.campaign,
             args.out,
-            trials=args.trials,
-            samples=args.samples,
-            validate=args.validate,
-            seed=args.seed,
-            sampler=args.sampler,
+            **tuning,
             campaign_samples=args.campaign_samples,
             resume=args.resume,
             **execution_kwargs(args),

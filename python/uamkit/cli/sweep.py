@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_OK,
     CliError,
@@ -17,12 +18,11 @@ from uamkit.cli.common import (
     _count,
     _one_line,
     _progress_enabled,
-    _progress_option,
     _writing,
     jsonable,
     prepare_result_dir,
 )
-from uamkit.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from uamkit.cli.scenario_args import scenario_arguments, scenario_from_args
 from uamkit.output import staged_folder, write_atomic
 
 TEXTS = Texts(
@@ -44,22 +44,20 @@ TEXTS = Texts(
 )
 
 
+#: The arguments of ``uamkit sweep``, in the order ``--help`` lists them.
+ARGUMENTS = (
+    *scenario_arguments(),
+    options.arg("--vary", metavar="KEY=LOW:HIGH", action="append", default=[]),
+    options.arg("--samples", metavar="N", type=_count("SAMPLES"), default=100),
+    options.SEED,
+    options.WORKERS,
+    options.arg("--out", metavar="DIR", type=Path),
+    options.PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("sweep", help=TEXTS.help, description=TEXTS.description)
-    add_scenario_arguments(p, TEXTS)
-    p.add_argument(
-        "--vary", metavar="KEY=LOW:HIGH", action="append", default=[], help=TEXTS["--vary"]
-    )
-    p.add_argument(
-        "--samples", metavar="N", type=_count("SAMPLES"), default=100, help=TEXTS["--samples"]
-    )
-    p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument(
-        "--workers", metavar="N", type=_count("WORKERS"), default=None, help=TEXTS["--workers"]
-    )
-    p.add_argument("--out", metavar="DIR", type=Path, help=TEXTS["--out"])
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_sweep)
+    options.add_command(sub, "sweep", TEXTS, ARGUMENTS, _cmd_sweep)
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from pathlib import Path
 from typing import Any
 
 import uamkit
+from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -19,7 +19,6 @@ from uamkit.cli.common import (
     _check_scheduler,
     _one_line,
     _progress_enabled,
-    _progress_option,
     _study_error,
 )
 
@@ -49,33 +48,36 @@ TEXTS = Texts(
 )
 
 
+#: Where the tuning samples come from (exactly one of them).
+SOURCE = (
+    options.arg("--campaign", metavar="FILE|NAME"),
+    options.arg("--scenario", metavar="SCENARIO"),
+)
+
+#: The options of ``uamkit tune`` after CONTROLLER and :data:`SOURCE`, in ``--help`` order.
+ARGUMENTS = (
+    options.TRIALS,
+    options.arg("--samples", metavar="K", type=int, default=None),
+    options.VALIDATE,
+    options.OUT_FOLDER,
+    options.RESUME,
+    options.SAMPLER,
+    options.SEED,
+    options.arg("--gains", metavar="A,B", default=None),
+    options.arg("--range", metavar="NAME=LOW:HIGH[:SCALE]", action="append", default=[]),
+    options.arg("--parallel", metavar="N", type=int, default=1),
+    options.BACKEND.but(help=None),
+    options.SCHEDULER,
+    options.arg("--workers", metavar="N", type=int, default=None),
+    options.PROGRESS,
+)
+
+
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("tune", help=TEXTS.help, description=TEXTS.description)
-    p.add_argument("controller", metavar="CONTROLLER", help=TEXTS["controller"])
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--campaign", metavar="FILE|NAME", help=TEXTS["--campaign"])
-    src.add_argument("--scenario", metavar="SCENARIO", help=TEXTS["--scenario"])
-    p.add_argument("--trials", metavar="N", type=int, required=True, help=TEXTS["--trials"])
-    p.add_argument("--samples", metavar="K", type=int, default=None, help=TEXTS["--samples"])
-    p.add_argument("--validate", metavar="K2", type=int, default=None, help=TEXTS["--validate"])
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help=TEXTS["--out"])
-    p.add_argument("--resume", action="store_true", help=TEXTS["--resume"])
-    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help=TEXTS["--sampler"])
-    p.add_argument("--seed", metavar="S", type=int, default=0, help=TEXTS["--seed"])
-    p.add_argument("--gains", metavar="A,B", default=None, help=TEXTS["--gains"])
-    p.add_argument(
-        "--range",
-        metavar="NAME=LOW:HIGH[:SCALE]",
-        action="append",
-        default=[],
-        help=TEXTS["--range"],
-    )
-    p.add_argument("--parallel", metavar="N", type=int, default=1, help=TEXTS["--parallel"])
-    p.add_argument("--backend", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDR", default=None, help=TEXTS["--scheduler"])
-    p.add_argument("--workers", metavar="N", type=int, default=None, help=TEXTS["--workers"])
-    _progress_option(p)
-    p.set_defaults(handler=_cmd_tune)
+    controller = options.arg("controller", metavar="CONTROLLER")
+    p = options.add_command(sub, "tune", TEXTS, (controller,), _cmd_tune)
+    options.add_arguments(p.add_mutually_exclusive_group(required=True), TEXTS, SOURCE)
+    options.add_arguments(p, TEXTS, ARGUMENTS)
 
 
 def _tune_controller(text: str) -> str | type:
@@ -103,21 +105,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         gains = None if args.gains is None else [g for g in args.gains.split(",") if g]
         result = tune.tune(
             _tune_controller(args.controller),
-            out=args.out,
-            campaign=args.campaign,
-            scenario=args.scenario,
-            trials=args.trials,
-            samples=args.samples,
-            validate=args.validate,
-            seed=args.seed,
-            sampler=args.sampler,
+            **options.forwarded(args, "out", "campaign", "scenario"),
+            **options.forwarded(args, "trials", "samples", "validate", "seed", "sampler"),
             gains=gains,
             ranges=ranges,
-            parallel=args.parallel,
-            resume=args.resume,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            workers=args.workers,
+            **options.forwarded(args, "parallel", "resume", "backend", "scheduler", "workers"),
             progress=_progress_enabled(args.progress),
         )
     except (tune.TuneError, OutputFolderError, uamkit.ScenarioError) as exc:

@@ -38,7 +38,7 @@ from typing import Any
 
 from uamkit import limits
 from uamkit.progress import progress_bar
-from uamkit.runs.backends import BACKENDS, StudyRunError, backend_problem, dask_client
+from uamkit.runs.backends import BACKENDS, StudyRunError, check_backend, dask_client
 from uamkit.runs.sampling import draw
 from uamkit.study.execution import (
     ChunkTask,
@@ -140,26 +140,18 @@ def run(
         :class:`uamkit.output.OutputFolderError` or :class:`StudyRunError`.
     """
     spec = load(campaign)
-    checked = (
-        ("chunk_size", chunk_size, limits.CHUNK_SIZE),
-        ("samples", samples, limits.SAMPLES),
-        ("workers", workers, limits.WORKERS),
-        ("threads", threads, limits.THREADS),
-    )
-    for name, value, bound in checked:  # before anything is drawn or started
-        if value is not None and bound.expected(value) is not None:
-            try:
-                limits.check(name, value, bound)
-            except limits.LimitError as exc:
-                raise CampaignError(
-                    str(exc), field=exc.field, value=exc.value, expected=exc.expected
-                ) from None
-    changes: dict[str, Any] = {
-        k: v for k, v in (("chunk_size", chunk_size), ("samples", samples)) if v is not None
-    }
-    problem = backend_problem(backend, scheduler, client)
-    if problem is not None:
-        raise StudyRunError(problem, usage=True)
+    sizes = {"chunk_size": chunk_size, "samples": samples}  # the campaign's, if given
+    bad = limits.outside({**sizes, "workers": workers, "threads": threads})
+    if bad is not None:  # before anything is drawn or started
+        name, value, _ = bad
+        try:
+            limits.check(name, value, limits.COUNTS[name])
+        except limits.LimitError as exc:
+            raise CampaignError(
+                str(exc), field=exc.field, value=exc.value, expected=exc.expected
+            ) from None
+    changes: dict[str, Any] = {k: v for k, v in sizes.items() if v is not None}
+    check_backend(backend, scheduler, client)
     spec = dataclasses.replace(spec, **changes)
     params = draw(spec.vary, spec.samples, seed=spec.seed, method=spec.method)
     validate_samples(spec, params)  # every sampled scenario is valid before anything runs

@@ -51,7 +51,7 @@ from uamkit.output import (
     write_atomic,
     writer_lock,
 )
-from uamkit.runs.backends import backend_problem, dask_client
+from uamkit.runs.backends import check_backend, dask_client
 from uamkit.runs.metrics import metric_unit, metric_values
 from uamkit.study.ranking import rank
 from uamkit.study.spec import Campaign, CampaignError, ControllerSpec, load
@@ -225,33 +225,32 @@ def compare_tuned(
     from uamkit import study, tune
 
     spec = load(campaign)
-    for name, value, bound in (
-        ("trials", trials, limits.TRIALS),
-        ("samples", samples, limits.SAMPLES),
-        ("validate", validate, limits.SAMPLES),
-        ("campaign_samples", campaign_samples, limits.SAMPLES),
-        ("workers", workers, limits.WORKERS),
-    ):
-        if value is not None and bound.expected(value) is not None:
-            raise _bad(name, value, str(bound.expected(value)))
+    bad = limits.outside(
+        {
+            "trials": trials,
+            "samples": samples,
+            "validate": validate,
+            "campaign_samples": campaign_samples,
+            "workers": workers,
+        }
+    )
+    if bad is not None:
+        raise _bad(*bad)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise _bad("seed", seed, "an integer >= 0")
     if sampler not in tune.SAMPLERS:
         raise _bad("sampler", sampler, "one of tpe, cmaes")
     _check_controllers(spec)
-    problem = backend_problem(backend, scheduler, client)
-    if problem is not None:
-        raise study.StudyRunError(problem, usage=True)
+    check_backend(backend, scheduler, client)
     objective = _objective(campaign)
     k_val = validate if validate is not None else samples
+    # The same for every controller (recorded in the manifest's `config`).
+    budget: dict[str, Any] = {"trials": trials, "samples": samples, "validate": k_val, "seed": seed}
     config: dict[str, Any] = {
         "campaign": spec.identity(),
         "campaign_name": spec.name,
         "objective": objective.to_doc(),
-        "trials": trials,
-        "samples": samples,
-        "validate": k_val,
-        "seed": seed,
+        **budget,
         "sampler": sampler,
         "campaign_samples": campaign_samples,
     }
@@ -273,10 +272,7 @@ def compare_tuned(
                 out=root / f"tune-{c.label}",
                 campaign=base,
                 objective=objective,
-                trials=trials,
-                samples=samples,
-                validate=k_val,
-                seed=seed,
+                **budget,
                 sampler=sampler,
                 resume=True,  # the folder is ours (checked above): continue its journal
                 backend=backend,
