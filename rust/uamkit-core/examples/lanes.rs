@@ -230,20 +230,20 @@ fn main() {
         physics(5);
     }
     if let Some(w) = what.strip_prefix("profile-") {
-        // One width on the shared table, for callgrind.
+        // One width on the shared table, `N` steps (default 200), for callgrind or perf.
         let width = match w {
             "x2" => Width::X2,
             "x4" => Width::X4,
             "x8" => Width::X8,
             _ => Width::Scalar,
         };
-        let scs = campaign(64, 0.21);
+        let scs = campaign(64, n as f64 * 1e-3 + 0.01);
         let mut rec = fleet(&scs[..1], None);
         let recorder = rec[0].stepper.plant_mut().record_arm_sums();
-        run(&mut rec, 200, Width::Scalar);
+        run(&mut rec, n, Width::Scalar);
         let table = Arc::new(recorder.table());
         let mut vs = fleet(&scs, Some(&table));
-        println!("{:.0} steps/s", run(&mut vs, 200, width));
+        println!("{:.0} steps/s", run(&mut vs, n, width));
     }
     if what == "campaign" || what == "all" {
         campaign_bench(n, 3);

@@ -146,6 +146,217 @@ impl<const N: usize> Real for Lanes<N> {
     }
 }
 
+/// A lane vector: `N` `f64` lanes with [`Real`]'s element-wise arithmetic, to and from
+/// an array (lane `i` is element `i`). [`Lanes<N>`] is the portable one; on x86-64
+/// `x86::F64x2` / `F64x4` / `F64x8` hold the lanes in one SSE2 / AVX / AVX-512 register
+/// value, which LLVM keeps in registers (an array of `f64` it splits into scalars and
+/// shuffles back together).
+pub trait LaneVec<const N: usize>: Real {
+    /// The lanes `a`.
+    fn from_array(a: [f64; N]) -> Self;
+    /// The lanes as an array.
+    fn to_array(self) -> [f64; N];
+}
+
+impl<const N: usize> LaneVec<N> for Lanes<N> {
+    #[inline(always)]
+    fn from_array(a: [f64; N]) -> Self {
+        Lanes(a)
+    }
+
+    #[inline(always)]
+    fn to_array(self) -> [f64; N] {
+        self.0
+    }
+}
+
+/// `self`, but NaN in the lanes where `det` is zero or not finite, lane by lane as
+/// [`Real::nan_where_singular`] of `f64`.
+#[inline(always)]
+fn nan_where_singular_lanes<const N: usize, V: LaneVec<N>>(v: V, det: V) -> V {
+    let (v, det) = (v.to_array(), det.to_array());
+    V::from_array(std::array::from_fn(|i| v[i].nan_where_singular(det[i])))
+}
+
+/// Lane vectors in x86-64 registers.
+///
+/// Safety invariant: the arithmetic of [`F64x4`] needs AVX and that of [`F64x8`]
+/// AVX-512F; they are only used inside `#[target_feature]` functions entered after
+/// [`Width::detect`] found the feature (`sim::step_lanes`). [`F64x2`] needs SSE2, which
+/// every x86-64 CPU has. Building and reading the values (arrays) needs nothing.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod x86 {
+    use super::{nan_where_singular_lanes, LaneVec, Real};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
+
+    macro_rules! simd_lanes {
+        ($(#[$m:meta])* $name:ident, $n:literal, $v:ty,
+         $add:ident, $sub:ident, $mul:ident, $div:ident, |$x:ident| $neg:expr) => {
+            $(#[$m])*
+            #[derive(Clone, Copy, Debug)]
+            #[repr(transparent)]
+            pub(crate) struct $name($v);
+
+            impl PartialEq for $name {
+                fn eq(&self, other: &Self) -> bool {
+                    self.to_array() == other.to_array()
+                }
+            }
+
+            impl LaneVec<$n> for $name {
+                #[inline(always)]
+                fn from_array(a: [f64; $n]) -> Self {
+                    // SAFETY: the same size, and every bit pattern is valid for both.
+                    $name(unsafe { std::mem::transmute::<[f64; $n], $v>(a) })
+                }
+
+                #[inline(always)]
+                fn to_array(self) -> [f64; $n] {
+                    // SAFETY: as in `from_array`.
+                    unsafe { std::mem::transmute::<$v, [f64; $n]>(self.0) }
+                }
+            }
+
+            impl Add for $name {
+                type Output = Self;
+                #[inline(always)]
+                fn add(self, rhs: Self) -> Self {
+                    // SAFETY: the module's invariant (the CPU has the feature).
+                    $name(unsafe { $add(self.0, rhs.0) })
+                }
+            }
+
+            impl Sub for $name {
+                type Output = Self;
+                #[inline(always)]
+                fn sub(self, rhs: Self) -> Self {
+                    // SAFETY: the module's invariant.
+                    $name(unsafe { $sub(self.0, rhs.0) })
+                }
+            }
+
+            impl Mul for $name {
+                type Output = Self;
+                #[inline(always)]
+                fn mul(self, rhs: Self) -> Self {
+                    // SAFETY: the module's invariant.
+                    $name(unsafe { $mul(self.0, rhs.0) })
+                }
+            }
+
+            impl Div for $name {
+                type Output = Self;
+                #[inline(always)]
+                fn div(self, rhs: Self) -> Self {
+                    // SAFETY: the module's invariant.
+                    $name(unsafe { $div(self.0, rhs.0) })
+                }
+            }
+
+            impl Neg for $name {
+                type Output = Self;
+                /// The sign bit flipped, as `-x` of `f64` (not `0 - x`).
+                #[inline(always)]
+                fn neg(self) -> Self {
+                    let $x = self.0;
+                    // SAFETY: the module's invariant.
+                    $name(unsafe { $neg })
+                }
+            }
+
+            impl AddAssign for $name {
+                #[inline(always)]
+                fn add_assign(&mut self, rhs: Self) {
+                    *self = *self + rhs;
+                }
+            }
+
+            impl SubAssign for $name {
+                #[inline(always)]
+                fn sub_assign(&mut self, rhs: Self) {
+                    *self = *self - rhs;
+                }
+            }
+
+            impl MulAssign for $name {
+                #[inline(always)]
+                fn mul_assign(&mut self, rhs: Self) {
+                    *self = *self * rhs;
+                }
+            }
+
+            impl DivAssign for $name {
+                #[inline(always)]
+                fn div_assign(&mut self, rhs: Self) {
+                    *self = *self / rhs;
+                }
+            }
+
+            impl num_traits::Zero for $name {
+                #[inline(always)]
+                fn zero() -> Self {
+                    Self::from_array([0.0; $n])
+                }
+                fn is_zero(&self) -> bool {
+                    self.to_array().iter().all(|v| *v == 0.0)
+                }
+            }
+
+            impl num_traits::One for $name {
+                #[inline(always)]
+                fn one() -> Self {
+                    Self::from_array([1.0; $n])
+                }
+            }
+
+            impl Real for $name {
+                #[inline(always)]
+                fn splat(v: f64) -> Self {
+                    Self::from_array([v; $n])
+                }
+
+                #[inline(always)]
+                fn nan_where_singular(self, det: Self) -> Self {
+                    nan_where_singular_lanes::<$n, Self>(self, det)
+                }
+            }
+        };
+    }
+
+    simd_lanes!(
+        /// 2 lanes in an SSE2 register.
+        F64x2, 2, __m128d, _mm_add_pd, _mm_sub_pd, _mm_mul_pd, _mm_div_pd,
+        |x| _mm_xor_pd(x, _mm_set1_pd(-0.0))
+    );
+
+    simd_lanes!(
+        /// 4 lanes in an AVX register (arithmetic needs AVX).
+        F64x4, 4, __m256d, _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd,
+        |x| _mm256_xor_pd(x, _mm256_set1_pd(-0.0))
+    );
+
+    /// AVX-512 (compilers from 1.89, `cfg(uamkit_avx512)` from `build.rs`; the MSRV
+    /// compiler builds without it).
+    #[cfg(uamkit_avx512)]
+    #[allow(clippy::incompatible_msrv)]
+    mod avx512 {
+        use super::*;
+
+        simd_lanes!(
+            /// 8 lanes in an AVX-512 register (arithmetic needs AVX-512F).
+            F64x8, 8, __m512d, _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd,
+            |x| _mm512_castsi512_pd(_mm512_xor_si512(
+                _mm512_castpd_si512(x),
+                _mm512_set1_epi64(i64::MIN)
+            ))
+        );
+    }
+
+    #[cfg(uamkit_avx512)]
+    pub(crate) use avx512::F64x8;
+}
+
 /// How many vehicles a lane step advances at once.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Width {

@@ -41,10 +41,21 @@ pub fn rk4_step<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
 ) -> SVector<T, N> {
     let half = T::splat(0.5) * h;
     let k1 = sys.rhs(t, y);
-    let k2 = sys.rhs(t + half, &(y + k1 * half));
-    let k3 = sys.rhs(t + half, &(y + k2 * half));
-    let k4 = sys.rhs(t + h, &(y + k3 * h));
+    let k2 = sys.rhs(t + half, &stage(y, &k1, half));
+    let k3 = sys.rhs(t + half, &stage(y, &k2, half));
+    let k4 = sys.rhs(t + h, &stage(y, &k3, h));
     combine(y, &k1, &k2, &k3, &k4, h)
+}
+
+/// The stage state `y + k a`, element by element (nalgebra's `y + k * a`, always
+/// inlined: out of line the lane code would lose its `#[target_feature]`).
+#[inline(always)]
+fn stage<const N: usize, T: Real>(y: &SVector<T, N>, k: &SVector<T, N>, a: T) -> SVector<T, N> {
+    let mut out = *y;
+    for i in 0..N {
+        out[i] = y[i] + k[i] * a;
+    }
+    out
 }
 
 /// The RK4 combination `y + (k1 + 2 k2 + 2 k3 + k4) h/6`, in this order.
@@ -58,7 +69,12 @@ fn combine<const N: usize, T: Real>(
     h: T,
 ) -> SVector<T, N> {
     let two = T::splat(2.0);
-    y + (k1 + k2 * two + k3 * two + k4) * (h / T::splat(6.0))
+    let sixth = h / T::splat(6.0);
+    let mut out = *y;
+    for i in 0..N {
+        out[i] = y[i] + (k1[i] + k2[i] * two + k3[i] * two + k4[i]) * sixth;
+    }
+    out
 }
 
 /// One classical RK4 step from `(t0, y)` to `t1`: like [`rk4_step`] with `h = t1 - t0`,
@@ -86,9 +102,9 @@ pub fn rk4_step_to_inlined<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
     let h = t1 - t0;
     let half = T::splat(0.5) * h;
     let k1 = sys.rhs(t0, y);
-    let k2 = sys.rhs(t0 + half, &(y + k1 * half));
-    let k3 = sys.rhs(t0 + half, &(y + k2 * half));
-    let k4 = sys.rhs(t1, &(y + k3 * h));
+    let k2 = sys.rhs(t0 + half, &stage(y, &k1, half));
+    let k3 = sys.rhs(t0 + half, &stage(y, &k2, half));
+    let k4 = sys.rhs(t1, &stage(y, &k3, h));
     combine(y, &k1, &k2, &k3, &k4, h)
 }
 

@@ -5,8 +5,8 @@
 use crate::arm::ArmKinematics;
 use nalgebra::{Matrix3, Vector3};
 
-use super::rhs::{mat_add, mat_sub};
-use crate::lanes::{Lanes, Real};
+use super::rhs::{add, cross, dot, mat_add, mat_sub, scale, sub};
+use crate::lanes::{LaneVec, Real};
 use crate::math::{Mat3, Vec3};
 
 /// Mass properties of the whole vehicle at one instant (B axes, relative to O).
@@ -107,24 +107,24 @@ impl<T: Real> Moments<T> {
     /// [`Moments::add`] without the test for `m = 0`, for any number type.
     #[inline(always)]
     fn accumulate(&mut self, m: T, p: &Vector3<T>, pd: &Vector3<T>, pdd: &Vector3<T>) {
-        let mp = p * m;
-        let mpd = pd * m;
-        self.s0 += mp;
-        self.s1 += mpd;
-        self.s2 += pdd * m;
-        self.spp[0] += mp.x * p.x;
-        self.spp[1] += mp.y * p.y;
-        self.spp[2] += mp.z * p.z;
-        self.spp[3] += mp.x * p.y;
-        self.spp[4] += mp.x * p.z;
-        self.spp[5] += mp.y * p.z;
+        let mp = scale(p, m);
+        let mpd = scale(pd, m);
+        self.s0 = add(&self.s0, &mp);
+        self.s1 = add(&self.s1, &mpd);
+        self.s2 = add(&self.s2, &scale(pdd, m));
+        self.spp[0] += mp[0] * p[0];
+        self.spp[1] += mp[1] * p[1];
+        self.spp[2] += mp[2] * p[2];
+        self.spp[3] += mp[0] * p[1];
+        self.spp[4] += mp[0] * p[2];
+        self.spp[5] += mp[1] * p[2];
         for (r, row) in self.sdp.iter_mut().enumerate() {
             for (c, v) in row.iter_mut().enumerate() {
                 *v += mpd[r] * p[c];
             }
         }
-        self.hv += mp.cross(pd);
-        self.hd += mp.cross(pdd);
+        self.hv = add(&self.hv, &cross(&mp, pd));
+        self.hd = add(&self.hd, &cross(&mp, pdd));
     }
 }
 
@@ -246,70 +246,77 @@ impl MassTerms<f64> {
     }
 }
 
-impl<const N: usize> MassTerms<Lanes<N>> {
-    /// All terms zero in every lane.
-    pub fn zeroed_lanes() -> Self {
-        let z = Lanes([0.0; N]);
-        MassTerms {
-            mass: z,
-            cog: Vector3::from_element(z),
-            cog_dot: Vector3::from_element(z),
-            cog_ddot: Vector3::from_element(z),
-            jc: Matrix3::from_element(z),
-            jc_inv: Matrix3::from_element(z),
-            jc_dot: Matrix3::from_element(z),
-            h: Vector3::from_element(z),
-            h_dot: Vector3::from_element(z),
-            j_arm: Matrix3::from_element(z),
-            k_arm: Matrix3::from_element(z),
-            rho_x_rhoddot: Vector3::from_element(z),
-        }
-    }
+impl MassTerms<f64> {
+    /// How many `f64` values the terms hold (the lane stepper's flat layout).
+    pub(crate) const FLAT: usize = 64;
 
-    /// Writes the scalar terms `mt` into lane `l`.
-    #[inline]
-    pub fn set_lane(&mut self, l: usize, mt: &MassTerms) {
-        fn v3<const N: usize>(d: &mut Vector3<Lanes<N>>, s: &Vec3, l: usize) {
-            for i in 0..3 {
-                d[i].0[l] = s[i];
-            }
-        }
-        fn m3<const N: usize>(d: &mut Matrix3<Lanes<N>>, s: &Mat3, l: usize) {
-            for i in 0..9 {
-                d[i].0[l] = s[i];
-            }
-        }
-        self.mass.0[l] = mt.mass;
-        v3(&mut self.cog, &mt.cog, l);
-        v3(&mut self.cog_dot, &mt.cog_dot, l);
-        v3(&mut self.cog_ddot, &mt.cog_ddot, l);
-        m3(&mut self.jc, &mt.jc, l);
-        m3(&mut self.jc_inv, &mt.jc_inv, l);
-        m3(&mut self.jc_dot, &mt.jc_dot, l);
-        v3(&mut self.h, &mt.h, l);
-        v3(&mut self.h_dot, &mt.h_dot, l);
-        m3(&mut self.j_arm, &mt.j_arm, l);
-        m3(&mut self.k_arm, &mt.k_arm, l);
-        v3(&mut self.rho_x_rhoddot, &mt.rho_x_rhoddot, l);
+    /// The terms as `TERMS` values, in the order of the fields (matrices column-major).
+    #[inline(always)]
+    pub(crate) fn flat(&self) -> [f64; Self::FLAT] {
+        let mut out = [0.0; Self::FLAT];
+        let mut k = 0;
+        let mut put = |s: &[f64]| {
+            out[k..k + s.len()].copy_from_slice(s);
+            k += s.len();
+        };
+        put(&[self.mass]);
+        put(self.cog.as_slice());
+        put(self.cog_dot.as_slice());
+        put(self.cog_ddot.as_slice());
+        put(self.jc.as_slice());
+        put(self.jc_inv.as_slice());
+        put(self.jc_dot.as_slice());
+        put(self.h.as_slice());
+        put(self.h_dot.as_slice());
+        put(self.j_arm.as_slice());
+        put(self.k_arm.as_slice());
+        put(self.rho_x_rhoddot.as_slice());
+        out
     }
 }
 
-impl<const N: usize> MassTerms<Lanes<N>> {
-    /// [`MassTerms::set_from_sums`] of `N` plants at one time point whose arms have the
-    /// same sums `sums` (and link masses `links`, kg): lane `l` with payload mass
-    /// `payload[l]` (kg, 0 when not held), body mass `body_mass[l]` (kg) and lane `l` of
-    /// `j_b`; equal lane by lane to the scalar terms bit for bit.
+impl<T: Real> MassTerms<T> {
+    /// The terms whose value `k` ([`MassTerms::flat`]'s order) is `f(k)`.
     #[inline(always)]
-    pub fn set_from_shared_sums(
+    pub(crate) fn from_flat(mut f: impl FnMut(usize) -> T) -> Self {
+        let v = |f: &mut dyn FnMut(usize) -> T, k: usize| Vector3::new(f(k), f(k + 1), f(k + 2));
+        let m = |f: &mut dyn FnMut(usize) -> T, k: usize| Matrix3::from_fn(|r, c| f(k + 3 * c + r));
+        MassTerms {
+            mass: f(0),
+            cog: v(&mut f, 1),
+            cog_dot: v(&mut f, 4),
+            cog_ddot: v(&mut f, 7),
+            jc: m(&mut f, 10),
+            jc_inv: m(&mut f, 19),
+            jc_dot: m(&mut f, 28),
+            h: v(&mut f, 37),
+            h_dot: v(&mut f, 40),
+            j_arm: m(&mut f, 43),
+            k_arm: m(&mut f, 52),
+            rho_x_rhoddot: v(&mut f, 61),
+        }
+    }
+}
+
+impl<T: Real> MassTerms<T> {
+    /// [`MassTerms::set_from_sums`] of `N` plants at one time point whose arms have the
+    /// same sums `sums` (and link masses `links`, kg), in the lanes of `T`: lane `l` with
+    /// payload mass `payload[l]` (kg, 0 when not held), body mass `body_mass[l]` (kg) and
+    /// lane `l` of `j_b`; equal lane by lane to the scalar terms bit for bit.
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    pub(crate) fn set_from_shared_sums<const N: usize>(
         &mut self,
         sums: &ArmSums,
         links: &[f64],
         payload: [f64; N],
         body_mass: [f64; N],
-        j_b: &Matrix3<Lanes<N>>,
-    ) {
+        j_b: &Matrix3<T>,
+    ) where
+        T: LaneVec<N>,
+    {
         // Masses summed in the order body, links, payload (as the scalar terms).
-        let total = Lanes::from_fn(|l| {
+        let total = T::from_array(std::array::from_fn(|l| {
             let mut total = body_mass[l];
             for &m in links {
                 if m != 0.0 {
@@ -320,33 +327,38 @@ impl<const N: usize> MassTerms<Lanes<N>> {
                 total += payload[l];
             }
             total
-        });
+        }));
         let mut mo = Moments::splat(&sums.links);
         if let Some([p, pd, pdd]) = &sums.payload {
             if payload.iter().any(|m| *m != 0.0) {
-                let v = |x: &Vec3| {
-                    Vector3::new(Lanes::splat(x.x), Lanes::splat(x.y), Lanes::splat(x.z))
-                };
+                let v = |x: &Vec3| Vector3::new(T::splat(x.x), T::splat(x.y), T::splat(x.z));
                 let mut with = mo;
-                with.accumulate(Lanes(payload), &v(p), &v(pd), &v(pdd));
-                // The lanes without a payload keep the links' moments (no `0 · ρ` added).
-                mo.take_lanes(&with, &payload.map(|m| m != 0.0));
+                with.accumulate(T::from_array(payload), &v(p), &v(pd), &v(pdd));
+                let held = payload.map(|m| m != 0.0);
+                if held.iter().all(|h| *h) {
+                    mo = with;
+                } else {
+                    // The lanes without a payload keep the links' moments (no `0 · ρ`
+                    // added).
+                    mo.take_lanes(&with, &held);
+                }
             }
         }
         finish(self, &mo, total, j_b);
     }
 }
 
-impl<const N: usize> Moments<Lanes<N>> {
+impl<T: Real> Moments<T> {
     /// The scalar moments `m` in every lane.
+    #[inline(always)]
     fn splat(m: &Moments) -> Self {
-        let v = |x: &Vec3| Vector3::new(Lanes::splat(x.x), Lanes::splat(x.y), Lanes::splat(x.z));
+        let v = |x: &Vec3| Vector3::new(T::splat(x.x), T::splat(x.y), T::splat(x.z));
         Moments {
             s0: v(&m.s0),
             s1: v(&m.s1),
             s2: v(&m.s2),
-            spp: m.spp.map(Lanes::splat),
-            sdp: m.sdp.map(|r| r.map(Lanes::splat)),
+            spp: m.spp.map(T::splat),
+            sdp: m.sdp.map(|r| r.map(T::splat)),
             hv: v(&m.hv),
             hd: v(&m.hd),
         }
@@ -354,9 +366,13 @@ impl<const N: usize> Moments<Lanes<N>> {
 
     /// Takes lane `l` of every moment from `other` where `mask[l]`.
     #[inline(always)]
-    fn take_lanes(&mut self, other: &Self, mask: &[bool; N]) {
-        let pick = |a: &mut Lanes<N>, b: &Lanes<N>| {
-            *a = Lanes::from_fn(|l| if mask[l] { b.0[l] } else { a.0[l] });
+    fn take_lanes<const N: usize>(&mut self, other: &Self, mask: &[bool; N])
+    where
+        T: LaneVec<N>,
+    {
+        let pick = |a: &mut T, b: &T| {
+            let (x, y) = (a.to_array(), b.to_array());
+            *a = T::from_array(std::array::from_fn(|l| if mask[l] { y[l] } else { x[l] }));
         };
         for i in 0..3 {
             pick(&mut self.s0[i], &other.s0[i]);
@@ -377,7 +393,8 @@ impl<const N: usize> Moments<Lanes<N>> {
 /// The terms about the CoG from the moments `mo` about O, the total mass `total` (kg)
 /// and `J_b` (kg·m², B), written into `out`: the rest of [`MassTerms::set_from_sums`],
 /// for any number type.
-#[inline(always)]
+#[cfg_attr(debug_assertions, inline(never))]
+#[cfg_attr(not(debug_assertions), inline(always))]
 fn finish<T: Real>(out: &mut MassTerms<T>, mo: &Moments<T>, total: T, j_b: &Matrix3<T>) {
     let Moments {
         s0,
@@ -421,10 +438,14 @@ fn finish<T: Real>(out: &mut MassTerms<T>, mo: &Moments<T>, total: T, j_b: &Matr
     );
     // One division; the CoG and its rates by the reciprocal.
     let inv_total = T::one() / total;
-    let (r, rd, rdd) = (s0 * inv_total, s1 * inv_total, s2 * inv_total);
+    let (r, rd, rdd) = (
+        scale(&s0, inv_total),
+        scale(&s1, inv_total),
+        scale(&s2, inv_total),
+    );
     // Parallel axes: J_c = J_b + J_arm - M(|r|² I - r rᵀ), and its rate.
     // (`0 + r·r` is nalgebra's `norm_squared`, bit for bit.)
-    let rr = T::zero() + r.dot(&r);
+    let rr = T::zero() + dot(&r, &r);
     let jc = mat_sub(
         &mat_add(j_b, &j_arm),
         &sym(
@@ -436,7 +457,7 @@ fn finish<T: Real>(out: &mut MassTerms<T>, mo: &Moments<T>, total: T, j_b: &Matr
             -total * r.y * r.z,
         ),
     );
-    let rrd = two * r.dot(&rd);
+    let rrd = two * dot(&r, &rd);
     let jc_dot = mat_sub(
         &j_arm_dot,
         &sym(
@@ -456,8 +477,8 @@ fn finish<T: Real>(out: &mut MassTerms<T>, mo: &Moments<T>, total: T, j_b: &Matr
     out.cog_ddot = rdd;
     out.jc = jc;
     out.jc_dot = jc_dot;
-    out.h = hv - r.cross(&rd) * total;
-    out.h_dot = hd - r.cross(&rdd) * total;
+    out.h = sub(&hv, &scale(&cross(&r, &rd), total));
+    out.h_dot = sub(&hd, &scale(&cross(&r, &rdd), total));
     out.j_arm = j_arm;
     out.k_arm = k_arm;
     out.rho_x_rhoddot = hd;

@@ -617,6 +617,12 @@ impl Plant {
         self.table.as_ref()
     }
 
+    /// Where this plant looks next in its shared table (the hint of [`ArmTable::get`]);
+    /// the lane stepper reads the table with it too, so that it keeps up with the run.
+    pub(crate) fn table_hint_mut(&mut self) -> &mut usize {
+        &mut self.table_hint
+    }
+
     /// `J_b`, kg·m² (B).
     pub(crate) fn j_b(&self) -> &Mat3 {
         &self.j_b

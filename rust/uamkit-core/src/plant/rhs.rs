@@ -114,10 +114,50 @@ pub(crate) fn mat_sub<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
     out
 }
 
+// 3-vector arithmetic as nalgebra's (`a + b`, `a - b`, `a * s`, `a.cross(b)`,
+// `a.dot(b)`), the same operations in the same order, always inlined: nalgebra's
+// generic ones are not always inlined, and out of line they would lose the lanes'
+// `#[target_feature]` (every lane operation a call).
+
+/// `a + b`.
+#[inline(always)]
+pub(crate) fn add<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(a[0] + b[0], a[1] + b[1], a[2] + b[2])
+}
+
+/// `a - b`.
+#[inline(always)]
+pub(crate) fn sub<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(a[0] - b[0], a[1] - b[1], a[2] - b[2])
+}
+
+/// `a * s`.
+#[inline(always)]
+pub(crate) fn scale<T: Real>(a: &Vector3<T>, s: T) -> Vector3<T> {
+    Vector3::new(a[0] * s, a[1] * s, a[2] * s)
+}
+
+/// `a × b`.
+#[inline(always)]
+pub(crate) fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    )
+}
+
+/// `a · b` (`(a₀b₀ + a₁b₁) + a₂b₂`).
+#[inline(always)]
+pub(crate) fn dot<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
 /// Accelerations `(Ẍ in W, Ω̇ in B)` for the state `s`, thrust `f` (N), torque `τ`
 /// (N·m, B), loads and the arm's mass terms `mt` (see [`super::Plant::accelerations`]).
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
+#[cfg_attr(debug_assertions, inline(never))]
+#[cfg_attr(not(debug_assertions), inline(always))]
 pub(crate) fn accelerations<T: Real>(
     st: Structure,
     body: Body<'_, T>,
@@ -134,45 +174,89 @@ pub(crate) fn accelerations<T: Real>(
     let g = body.gravity;
     let rot = rotation(&s.q);
     let (zero, one, two) = (T::zero(), T::one(), T::splat(2.0));
-    let e3 = Vector3::new(zero, zero, one);
+    // `e3 * a` for e3 = (0, 0, 1), multiplied out as nalgebra does.
+    let e3 = |a: T| Vector3::new(zero * a, zero * a, one * a);
     // The thrust direction +z_B in W (R e3).
-    let z_b: Vector3<T> = rot.column(2).into_owned();
+    let z_b = Vector3::new(rot[(0, 2)], rot[(1, 2)], rot[(2, 2)]);
     let w = s.omega;
     let (r, rd, rdd) = (mt.cog, mt.cog_dot, mt.cog_ddot);
     if st.ideal_attitude {
         // Rotation frozen: Ω = 0, Ω̇ = 0 within the step; only translation evolves.
-        let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m - mat_vec(&rot, &rdd);
+        // Ẍ = z_B f/M - e3 g + F/M - R r̈.
+        let xdd = sub(
+            &add(
+                &sub(&scale(&z_b, thrust * inv_m), &e3(g)),
+                &scale(f_ext, inv_m),
+            ),
+            &mat_vec(&rot, &rdd),
+        );
         return (xdd, Vector3::new(zero, zero, zero));
     }
     match st.thrust_line {
         ThrustLine::ThroughCog => {
-            let rhs = torque + tau_ext
-                - mat_vec(&mt.jc_dot, &w)
-                - mt.h_dot
-                - w.cross(&(mat_vec(&mt.jc, &w) + mt.h));
+            // Ω̇ = J_c⁻¹ (τ + τ_ext - J̇_c Ω - ḣ - Ω × (J_c Ω + h)).
+            let rhs = sub(
+                &sub(
+                    &sub(&add(torque, tau_ext), &mat_vec(&mt.jc_dot, &w)),
+                    &mt.h_dot,
+                ),
+                &cross(&w, &add(&mat_vec(&mt.jc, &w), &mt.h)),
+            );
             let wd = mat_vec(&mt.jc_inv, &rhs);
-            let wr = w.cross(&r);
-            let xdd = z_b * (thrust * inv_m) - e3 * g + f_ext * inv_m
-                - mat_vec(
-                    &rot,
-                    &(wd.cross(&r) + w.cross(&wr) + w.cross(&rd) * two + rdd),
-                );
+            let wr = cross(&w, &r);
+            // Ẍ = z_B f/M - e3 g + F/M - R (Ω̇×r + Ω×(Ω×r) + 2 Ω×ṙ + r̈).
+            let inner = add(
+                &add(
+                    &add(&cross(&wd, &r), &cross(&w, &wr)),
+                    &scale(&cross(&w, &rd), two),
+                ),
+                &rdd,
+            );
+            let xdd = sub(
+                &add(
+                    &sub(&scale(&z_b, thrust * inv_m), &e3(g)),
+                    &scale(f_ext, inv_m),
+                ),
+                &mat_vec(&rot, &inner),
+            );
             (xdd, wd)
         }
         ThrustLine::AtBodyOrigin => {
             // Σ m_i b_i and Σ m_i ρ_i × b_i with b_i = Ω×(Ω×ρ_i) + 2Ω×ρ̇_i + ρ̈_i.
-            let sum_mb = (w.cross(&w.cross(&r)) + w.cross(&rd) * two + rdd) * big_m;
-            let sum_rho_mb =
-                w.cross(&mat_vec(&mt.j_arm, &w)) + mat_vec(&mt.k_arm, &w) * two + mt.rho_x_rhoddot;
-            let top = z_b * thrust - e3 * (big_m * g) + f_ext - mat_vec(&rot, &sum_mb);
+            let sum_mb = scale(
+                &add(
+                    &add(&cross(&w, &cross(&w, &r)), &scale(&cross(&w, &rd), two)),
+                    &rdd,
+                ),
+                big_m,
+            );
+            let sum_rho_mb = add(
+                &add(
+                    &cross(&w, &mat_vec(&mt.j_arm, &w)),
+                    &scale(&mat_vec(&mt.k_arm, &w), two),
+                ),
+                &mt.rho_x_rhoddot,
+            );
+            // z_B f - e3 M g + F - R Σ m b.
+            let top = sub(
+                &add(&sub(&scale(&z_b, thrust), &e3(big_m * g)), f_ext),
+                &mat_vec(&rot, &sum_mb),
+            );
             // Rᵀ e3: the third row of R.
-            let up_b: Vector3<T> = rot.row(2).transpose();
-            let bottom = torque + tau_ext
-                - w.cross(&mat_vec(body.j_b, &w))
-                - sum_rho_mb
-                - r.cross(&(up_b * g)) * big_m;
-            let wd = mat_vec(&mt.jc_inv, &(bottom - r.cross(&mat_t_vec(&rot, &top))));
-            let xdd = top * inv_m + mat_vec(&rot, &r.cross(&wd));
+            let up_b = Vector3::new(rot[(2, 0)], rot[(2, 1)], rot[(2, 2)]);
+            // τ + τ_ext - Ω × J_b Ω - Σ m ρ×b - M r × (Rᵀe3 g).
+            let bottom = sub(
+                &sub(
+                    &sub(&add(torque, tau_ext), &cross(&w, &mat_vec(body.j_b, &w))),
+                    &sum_rho_mb,
+                ),
+                &scale(&cross(&r, &scale(&up_b, g)), big_m),
+            );
+            let wd = mat_vec(
+                &mt.jc_inv,
+                &sub(&bottom, &cross(&r, &mat_t_vec(&rot, &top))),
+            );
+            let xdd = add(&scale(&top, inv_m), &mat_vec(&rot, &cross(&r, &wd)));
             (xdd, wd)
         }
     }
@@ -181,27 +265,29 @@ pub(crate) fn accelerations<T: Real>(
 /// The 13-vector derivative `[V, Ẍ, q̇, Ω̇]` from the accelerations; `q̇ = q ⊗ (0, Ω) / 2`
 /// as nalgebra's quaternion product in its order (zero rotational rows in ideal-attitude
 /// mode).
-#[inline(always)]
+#[cfg_attr(debug_assertions, inline(never))]
+#[cfg_attr(not(debug_assertions), inline(always))]
 pub(crate) fn compose<T: Real>(
     s: &Rigid<T>,
     xdd: &Vector3<T>,
     wd: &Vector3<T>,
     ideal_attitude: bool,
 ) -> SVector<T, 13> {
-    let mut d = SVector::<T, 13>::zeros();
-    d.fixed_rows_mut::<3>(0).copy_from(&s.v);
-    d.fixed_rows_mut::<3>(3).copy_from(xdd);
+    let zero = T::zero();
+    let mut d = [zero; 13];
+    d[..3].copy_from_slice(s.v.as_slice());
+    d[3..6].copy_from_slice(xdd.as_slice());
     if !ideal_attitude {
         let [qw, qi, qj, qk] = s.q;
-        let (ox, oy, oz, ow) = (s.omega.x, s.omega.y, s.omega.z, T::zero());
+        let (ox, oy, oz, ow) = (s.omega[0], s.omega[1], s.omega[2], zero);
         let half = T::splat(0.5);
         d[6] = (qw * ow - qi * ox - qj * oy - qk * oz) * half;
         d[7] = (qw * ox + qi * ow + qj * oz - qk * oy) * half;
         d[8] = (qw * oy - qi * oz + qj * ow + qk * ox) * half;
         d[9] = (qw * oz + qi * oy - qj * ox + qk * ow) * half;
-        d.fixed_rows_mut::<3>(10).copy_from(wd);
+        d[10..].copy_from_slice(wd.as_slice());
     }
-    d
+    SVector::from(d)
 }
 
 #[cfg(test)]

@@ -24,7 +24,9 @@ use super::{check_divergence, Stepper};
 use crate::arm::MAX_MASSES;
 use crate::clock::prev_float;
 use crate::integrate::{rk4_step_to_inlined, Dynamics};
-use crate::lanes::{Lanes, Width};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::x86;
+use crate::lanes::{LaneVec, Lanes, Width};
 use crate::plant::rhs::{self, Body, Rigid};
 use crate::plant::{ArmTable, Input, Loads, MassTerms, State, Structure};
 use crate::Result;
@@ -129,7 +131,8 @@ fn step_alone(job: &mut LaneJob<'_>) {
 }
 
 /// Runs the group `members` (indices into `jobs`, `N` of them) with the widest code the
-/// CPU runs.
+/// CPU runs: on x86-64 the lanes in one register value (`lanes::x86`) inside a function
+/// compiled for the feature, elsewhere (and 8 lanes without AVX-512) [`Lanes<N>`].
 fn dispatch<const N: usize>(st: Structure, jobs: &mut [LaneJob<'_>], members: &[usize]) {
     // `members` ascend: pick them in one pass over their range.
     let (first, last) = (members[0], members[members.len() - 1]);
@@ -138,55 +141,79 @@ fn dispatch<const N: usize>(st: Structure, jobs: &mut [LaneJob<'_>], members: &[
         .enumerate()
         .filter(|(i, _)| members.contains(&(first + i)))
         .map(|(_, j)| j);
-    let group: [&mut LaneJob<'_>; N] =
+    let mut group: [&mut LaneJob<'_>; N] =
         std::array::from_fn(|_| picked.next().expect("N distinct members"));
     #[cfg(target_arch = "x86_64")]
     {
-        #[cfg(uamkit_avx512)]
-        if N == 8 && Width::detect() == Width::X8 {
-            // SAFETY: the CPU has AVX-512F (detected at run time).
-            unsafe { step_group_avx512::<N>(st, group) };
-            return;
-        }
-        if N >= 4 && Width::detect().lanes() >= 4 {
-            // SAFETY: the CPU has AVX2 (detected at run time).
-            unsafe { step_group_avx2::<N>(st, group) };
+        let detected = Width::detect();
+        if let Ok(g) = <&mut [&mut LaneJob<'_>; 8]>::try_from(&mut group[..]) {
+            #[cfg(uamkit_avx512)]
+            if detected == Width::X8 {
+                // SAFETY: the CPU has AVX-512F (detected at run time).
+                unsafe { step_group_avx512(st, g) };
+                return;
+            }
+            if detected.lanes() >= 4 {
+                // SAFETY: the CPU has AVX2 (detected at run time).
+                unsafe { step_group_avx2::<8, Lanes<8>>(st, g) };
+                return;
+            }
+        } else if let Ok(g) = <&mut [&mut LaneJob<'_>; 4]>::try_from(&mut group[..]) {
+            if detected.lanes() >= 4 {
+                // SAFETY: the CPU has AVX2 (detected at run time).
+                unsafe { step_group_avx2::<4, x86::F64x4>(st, g) };
+                return;
+            }
+        } else if let Ok(g) = <&mut [&mut LaneJob<'_>; 2]>::try_from(&mut group[..]) {
+            step_group::<2, x86::F64x2>(st, g);
             return;
         }
     }
-    step_group::<N>(st, group);
+    step_group::<N, Lanes<N>>(st, &mut group);
 }
 
-/// [`step_group`] compiled for AVX2.
+/// [`step_group`] compiled for AVX2 (`V`: [`x86::F64x4`], or [`Lanes`] that LLVM
+/// vectorises).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn step_group_avx2<const N: usize>(st: Structure, group: [&mut LaneJob<'_>; N]) {
-    step_group::<N>(st, group);
+unsafe fn step_group_avx2<const N: usize, V: LaneVec<N>>(
+    st: Structure,
+    group: &mut [&mut LaneJob<'_>; N],
+) {
+    step_group::<N, V>(st, group);
 }
 
-/// [`step_group`] compiled for AVX-512F.
+/// [`step_group`] of 8 lanes in AVX-512 registers.
 #[cfg(all(target_arch = "x86_64", uamkit_avx512))]
 #[target_feature(enable = "avx512f")]
-unsafe fn step_group_avx512<const N: usize>(st: Structure, group: [&mut LaneJob<'_>; N]) {
-    step_group::<N>(st, group);
+unsafe fn step_group_avx512(st: Structure, group: &mut [&mut LaneJob<'_>; 8]) {
+    step_group::<8, x86::F64x8>(st, group);
 }
 
 /// One RK4 step of the `N` jobs of `group` (all of structure `st`, each able to run in
-/// lanes) in `Lanes<N>`, then each lane's renormalisation, hold and divergence check as
+/// lanes) in lanes `V`, then each lane's renormalisation, hold and divergence check as
 /// in [`Stepper::step`].
-#[inline(always)]
-fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
-    let lanes = |f: &dyn Fn(&LaneJob<'_>) -> f64| -> Lanes<N> {
-        Lanes(std::array::from_fn(|l| f(&*group[l])))
-    };
+///
+/// Always inlined in optimised builds, with everything it calls (the lane code must be
+/// compiled inside the caller's `#[target_feature]` function); not inlined in debug
+/// builds, where one unoptimised frame of the whole inlined step (a stack slot per
+/// temporary) would overflow a worker thread's stack — so are the other large pieces
+/// (`accelerations`, `compose`, the mass terms' finish).
+#[cfg_attr(debug_assertions, inline(never))]
+#[cfg_attr(not(debug_assertions), inline(always))]
+fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut LaneJob<'_>; N]) {
+    let arr =
+        |f: &dyn Fn(&LaneJob<'_>) -> f64| -> [f64; N] { std::array::from_fn(|l| f(&*group[l])) };
+    let lanes = |f: &dyn Fn(&LaneJob<'_>) -> f64| V::from_array(arr(f));
     let t0 = lanes(&|j| j.t0);
     let t1 = lanes(&|j| j.t1);
+    let t_end = arr(&|j| j.t1);
     let thrust = lanes(&|j| j.input.thrust);
     let torque = Vector3::from_fn(|i, _| lanes(&|j| j.input.torque[i]));
     let gravity = lanes(&|j| j.stepper.plant.config().gravity);
     let j_b = Matrix3::from_fn(|r, c| lanes(&|j| j.stepper.plant.j_b()[(r, c)]));
     let states: [SVector<f64, 13>; N] = std::array::from_fn(|l| group[l].stepper.state.to_vector());
-    let y0 = SVector::<Lanes<N>, 13>::from_fn(|i, _| Lanes(std::array::from_fn(|l| states[l][i])));
+    let y0 = SVector::<V, 13>::from_fn(|i, _| V::from_array(std::array::from_fn(|l| states[l][i])));
     let payload: [bool; N] =
         std::array::from_fn(|l| group[l].stepper.plant.payload_held(group[l].t0));
     // One arm table shared by every lane: the terms are made in lanes from its sums.
@@ -212,28 +239,32 @@ fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
         }
     });
     let body_mass: [f64; N] = std::array::from_fn(|l| group[l].stepper.plant.config().body_mass);
-    let y = {
+    let hint = *group[0].stepper.plant.table_hint_mut();
+    let (y, hint) = {
         let mut sys = LaneRhs {
-            group: &mut group,
+            group: &mut *group,
             st,
             gravity,
             j_b: &j_b,
             thrust,
             torque,
+            t_end,
             payload,
-            terms: MassTerms::zeroed_lanes(),
+            terms: MassTerms::from_flat(|_| V::zero()),
             keys: [None; N],
             table,
-            hint: 0,
+            hint,
             links,
             n_links,
             payload_mass,
             body_mass,
         };
-        rk4_step_to_inlined(&mut sys, t0, t1, &y0)
+        (rk4_step_to_inlined(&mut sys, t0, t1, &y0), sys.hint)
     };
-    for (l, job) in group.into_iter().enumerate() {
-        let yl = SVector::<f64, 13>::from_fn(|i, _| y[i].0[l]);
+    *group[0].stepper.plant.table_hint_mut() = hint;
+    let y = by_lane(&y);
+    for (l, job) in group.iter_mut().enumerate() {
+        let yl = SVector::<f64, 13>::from(y[l]);
         let s = job.stepper.with_hold(State::from_vector(&yl));
         job.result = check_divergence(job.t1, &s, &job.stepper.bounds);
         if job.result.is_ok() {
@@ -242,17 +273,32 @@ fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
     }
 }
 
+/// The lanes of `y` as one 13-vector per lane (lane `l`'s state is `out[l]`).
+#[inline(always)]
+fn by_lane<const N: usize, V: LaneVec<N>>(y: &SVector<V, 13>) -> [[f64; 13]; N] {
+    let mut out = [[0.0; 13]; N];
+    for i in 0..13 {
+        let a = y[i].to_array();
+        for l in 0..N {
+            out[l][i] = a[l];
+        }
+    }
+    out
+}
+
 /// The lanes' plant as a [`Dynamics`] system for one step (inputs held, payload phases
 /// fixed); the mass terms of each lane gathered when its stage time changes.
-struct LaneRhs<'g, 's, 'x, const N: usize> {
+struct LaneRhs<'g, 's, 'x, const N: usize, V> {
     group: &'g mut [&'s mut LaneJob<'x>; N],
     st: Structure,
-    gravity: Lanes<N>,
-    j_b: &'g Matrix3<Lanes<N>>,
-    thrust: Lanes<N>,
-    torque: Vector3<Lanes<N>>,
+    gravity: V,
+    j_b: &'g Matrix3<V>,
+    thrust: V,
+    torque: Vector3<V>,
+    /// Each lane's end of the step, s.
+    t_end: [f64; N],
     payload: [bool; N],
-    terms: MassTerms<Lanes<N>>,
+    terms: MassTerms<V>,
     /// The time (bits) whose terms each lane of `terms` holds.
     keys: [Option<u64>; N],
     /// The arm table every lane's plant reads, and where to look in it next.
@@ -266,32 +312,34 @@ struct LaneRhs<'g, 's, 'x, const N: usize> {
     body_mass: [f64; N],
 }
 
-impl<const N: usize> LaneRhs<'_, '_, '_, N> {
-    /// Each lane's terms at its time from its own plant (cache, table or kinematics, as
-    /// the scalar path), copied into its lane.
-    #[inline(always)]
-    fn gather_terms(&mut self, t: &Lanes<N>) {
-        for l in 0..N {
-            let tl = t.0[l];
-            let key = tl.to_bits();
-            if self.keys[l] != Some(key) {
-                let mt = self.group[l]
-                    .stepper
-                    .plant
-                    .mass_terms_ref(tl, self.payload[l]);
-                self.terms.set_lane(l, mt);
-                self.keys[l] = Some(key);
-            }
+impl<const N: usize, V: LaneVec<N>> LaneRhs<'_, '_, '_, N, V> {
+    /// Each lane's terms at its time `t[l]` from its own plant (cache, table or
+    /// kinematics, as the scalar path), put into the lanes when a lane's time changed.
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn gather_terms(&mut self, t: &[f64; N]) {
+        if (0..N).all(|l| self.keys[l] == Some(t[l].to_bits())) {
+            return;
         }
+        let flat: [[f64; MassTerms::FLAT]; N] = std::array::from_fn(|l| {
+            self.group[l]
+                .stepper
+                .plant
+                .mass_terms_ref(t[l], self.payload[l])
+                .flat()
+        });
+        self.terms = MassTerms::from_flat(|k| V::from_array(std::array::from_fn(|l| flat[l][k])));
+        self.keys = t.map(|x| Some(x.to_bits()));
     }
 
     /// The terms of every lane at the common time `t` made in lanes from the shared
     /// table's sums; `false` (nothing done) when the lanes' times differ or the table
     /// does not hold `t`.
-    #[inline(always)]
-    fn shared_terms(&mut self, t: &Lanes<N>) -> bool {
-        let key = t.0[0].to_bits();
-        if t.0.iter().any(|x| x.to_bits() != key) {
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn shared_terms(&mut self, t: &[f64; N]) -> bool {
+        let key = t[0].to_bits();
+        if t.iter().any(|x| x.to_bits() != key) {
             return false;
         }
         if self.keys.iter().all(|k| *k == Some(key)) {
@@ -300,7 +348,12 @@ impl<const N: usize> LaneRhs<'_, '_, '_, N> {
         let Some(table) = &self.table else {
             return false;
         };
-        let Some(sums) = table.get(t.0[0], &mut self.hint) else {
+        // The first time of a step is its start, the previous step's end: the entry
+        // just before the hint (`ArmTable::get` tries the hint and the one after it).
+        if self.keys[0].is_none() {
+            self.hint = self.hint.saturating_sub(1);
+        }
+        let Some(sums) = table.get(t[0], &mut self.hint) else {
             return false;
         };
         self.terms.set_from_shared_sums(
@@ -315,31 +368,37 @@ impl<const N: usize> LaneRhs<'_, '_, '_, N> {
     }
 }
 
-impl<const N: usize> Dynamics<13, Lanes<N>> for LaneRhs<'_, '_, '_, N> {
-    #[inline(always)]
-    fn rhs(&mut self, t: Lanes<N>, y: &SVector<Lanes<N>, 13>) -> SVector<Lanes<N>, 13> {
-        let zero = Lanes([0.0; N]);
-        let mut f_ext = Vector3::from_element(zero);
-        let mut tau_ext = Vector3::from_element(zero);
+impl<const N: usize, V: LaneVec<N>> Dynamics<13, V> for LaneRhs<'_, '_, '_, N, V> {
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn rhs(&mut self, t: V, y: &SVector<V, 13>) -> SVector<V, 13> {
+        let t = t.to_array();
+        let ya = by_lane(y);
+        let mut loads = [[0.0; N]; 6];
         for l in 0..N {
-            let job = &mut *self.group[l];
             // The stage state as the scalar path builds it (not renormalised).
-            let v = |i: usize| y[i].0[l];
+            let v = |i: usize| ya[l][i];
             let s = State {
                 x: Vector3::new(v(0), v(1), v(2)),
                 v: Vector3::new(v(3), v(4), v(5)),
                 q: UnitQuaternion::new_unchecked(Quaternion::new(v(6), v(7), v(8), v(9))),
                 omega: Vector3::new(v(10), v(11), v(12)),
             };
-            let tl = t.0[l];
             // The left limit at the end of the step (`LeftLimit` of the scalar step).
-            let tq = if tl >= job.t1 { prev_float(job.t1) } else { tl };
-            let (f, tau) = job.loads.loads(tq, &s);
+            let tl = t[l];
+            let tq = if tl >= self.t_end[l] {
+                prev_float(self.t_end[l])
+            } else {
+                tl
+            };
+            let (f, tau) = self.group[l].loads.loads(tq, &s);
             for i in 0..3 {
-                f_ext[i].0[l] = f[i];
-                tau_ext[i].0[l] = tau[i];
+                loads[i][l] = f[i];
+                loads[3 + i][l] = tau[i];
             }
         }
+        let f_ext = Vector3::from_fn(|i, _| V::from_array(loads[i]));
+        let tau_ext = Vector3::from_fn(|i, _| V::from_array(loads[3 + i]));
         if !self.shared_terms(&t) {
             self.gather_terms(&t);
         }
