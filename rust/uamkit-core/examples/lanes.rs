@@ -12,6 +12,10 @@
 //!   and constant `F_ext`, `τ_ext` varied) as 200 `simulate` calls one by one and as one
 //!   `run_batch` on 2 threads, scalar (`Width::Scalar`) and in lanes (`Width::detect()`);
 //!   `N` replaces 200. The logs are checked equal.
+//! - `profile-scalar|x2|x4|x8 [N]`: the physics of 64 vehicles on the shared table, `N`
+//!   steps (default 200), one width only (for callgrind or perf).
+//! - `batch-scalar|lanes [N]`: the campaign's `run_batch` alone, 3 times on 2 threads
+//!   (for perf).
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -244,6 +248,25 @@ fn main() {
         let table = Arc::new(recorder.table());
         let mut vs = fleet(&scs, Some(&table));
         println!("{:.0} steps/s", run(&mut vs, n, width));
+    }
+    if let Some(w) = what.strip_prefix("batch-") {
+        // `run_batch_with` of the campaign alone, 3 times on 2 threads, for perf.
+        let width = if w == "lanes" {
+            Width::detect()
+        } else {
+            Width::Scalar
+        };
+        let scs = campaign(n, 5.0);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        for _ in 0..3 {
+            let t = Instant::now();
+            let logs = pool.install(|| sim::run_batch_with(&scs, &Cancel::never(), width));
+            assert!(logs.iter().all(Result::is_ok));
+            println!("{width:?}: {:.3} s", t.elapsed().as_secs_f64());
+        }
     }
     if what == "campaign" || what == "all" {
         campaign_bench(n, 3);

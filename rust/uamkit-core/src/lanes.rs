@@ -442,6 +442,87 @@ mod tests {
         assert_eq!(Lanes::<2>::one(), Lanes::splat(1.0));
     }
 
+    /// Every operation of the lane vector `V` equals the scalar one lane by lane, bit
+    /// for bit (signed zeros, NaN, infinities, subnormals), and its array view is exact.
+    fn check_lane_vector<const N: usize, V: LaneVec<N>>() {
+        let pool = [
+            1.5,
+            -0.0,
+            0.0,
+            3.0e-300,
+            f64::MAX,
+            -7.25,
+            f64::NAN,
+            f64::INFINITY,
+            5e-324,
+            0.1,
+            -2.0,
+            1e300,
+        ];
+        for shift in 0..pool.len() {
+            let a: [f64; N] = std::array::from_fn(|i| pool[(i + shift) % pool.len()]);
+            let b: [f64; N] = std::array::from_fn(|i| pool[(3 * i + shift + 1) % pool.len()]);
+            let (va, vb) = (V::from_array(a), V::from_array(b));
+            assert_eq!(va.to_array().map(f64::to_bits), a.map(f64::to_bits));
+            type Op = fn(f64, f64) -> f64;
+            let ops: [(&str, V, Op); 5] = [
+                ("+", va + vb, |x, y| x + y),
+                ("-", va - vb, |x, y| x - y),
+                ("*", va * vb, |x, y| x * y),
+                ("/", va / vb, |x, y| x / y),
+                ("neg", -va, |x, _| -x),
+            ];
+            for (name, got, f) in ops {
+                let got = got.to_array();
+                for i in 0..N {
+                    assert_eq!(got[i].to_bits(), f(a[i], b[i]).to_bits(), "{name} lane {i}");
+                }
+            }
+            let mut c = va;
+            c += vb;
+            c *= vb;
+            c -= va;
+            c /= vb;
+            let c = c.to_array();
+            for i in 0..N {
+                let want = ((a[i] + b[i]) * b[i] - a[i]) / b[i];
+                assert_eq!(c[i].to_bits(), want.to_bits(), "assign ops lane {i}");
+            }
+            let s = va.nan_where_singular(vb).to_array();
+            for i in 0..N {
+                let want = a[i].nan_where_singular(b[i]);
+                assert_eq!(s[i].to_bits(), want.to_bits(), "singular lane {i}");
+            }
+        }
+        assert_eq!(V::splat(2.5).to_array(), [2.5; N]);
+        assert_eq!(V::zero().to_array().map(f64::to_bits), [0u64; N]);
+        assert_eq!(V::one().to_array(), [1.0; N]);
+        assert!(V::zero().is_zero() && !V::one().is_zero());
+        let mut one_lane = [0.0; N];
+        one_lane[N - 1] = 1.0;
+        assert!(!V::from_array(one_lane).is_zero());
+        assert!(V::from_array(one_lane) == V::from_array(one_lane));
+        assert!(V::from_array(one_lane) != V::zero());
+    }
+
+    #[test]
+    fn every_lane_vector_is_the_scalar_arithmetic_lane_by_lane() {
+        check_lane_vector::<2, Lanes<2>>();
+        check_lane_vector::<4, Lanes<4>>();
+        check_lane_vector::<8, Lanes<8>>();
+        #[cfg(target_arch = "x86_64")]
+        {
+            check_lane_vector::<2, x86::F64x2>();
+            if std::arch::is_x86_feature_detected!("avx") {
+                check_lane_vector::<4, x86::F64x4>();
+            }
+            #[cfg(uamkit_avx512)]
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                check_lane_vector::<8, x86::F64x8>();
+            }
+        }
+    }
+
     #[test]
     fn the_detected_width_is_native_and_the_narrower_ones_too() {
         let w = Width::detect();

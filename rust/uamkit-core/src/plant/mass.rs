@@ -650,6 +650,37 @@ mod tests {
     }
 
     #[test]
+    fn the_flat_layout_holds_every_term_once_in_field_order() {
+        let mut k = 0.0;
+        let mut next = || {
+            k += 1.0;
+            k
+        };
+        let v = |f: &mut dyn FnMut() -> f64| Vec3::new(f(), f(), f());
+        let m = |f: &mut dyn FnMut() -> f64| Mat3::from_fn(|_, _| f());
+        let mt = MassTerms {
+            mass: next(),
+            cog: v(&mut next),
+            cog_dot: v(&mut next),
+            cog_ddot: v(&mut next),
+            jc: m(&mut next),
+            jc_inv: m(&mut next),
+            jc_dot: m(&mut next),
+            h: v(&mut next),
+            h_dot: v(&mut next),
+            j_arm: m(&mut next),
+            k_arm: m(&mut next),
+            rho_x_rhoddot: v(&mut next),
+        };
+        let flat = mt.flat();
+        // Numbered in field order, matrices column by column (`from_fn` fills columns
+        // first): the flat view is 1, 2, …, 64.
+        let want: [f64; MassTerms::FLAT] = std::array::from_fn(|i| (i + 1) as f64);
+        assert_eq!(flat, want);
+        assert_eq!(MassTerms::from_flat(|i| flat[i]), mt);
+    }
+
+    #[test]
     fn symmetric_inverse_matches_general() {
         let m = sym(0.05, 0.06, 0.04, 0.003, -0.002, 0.001);
         let inv = sym_inverse(&m);

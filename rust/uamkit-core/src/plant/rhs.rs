@@ -323,6 +323,12 @@ mod tests {
             assert_eq!(bits(&mat_vec(&m, &v)), bits(&(m * v)));
             assert_eq!(bits(&mat_t_vec(&m, &v)), bits(&(m.transpose() * v)));
             assert_eq!(mat_add(&m, &n).map(f64::to_bits), (m + n).map(f64::to_bits));
+            let u = Vector3::new(w[0][1] * 1e5, -w[1][2], w[2][3] * 1e-4);
+            assert_eq!(bits(&add(&u, &v)), bits(&(u + v)));
+            assert_eq!(bits(&sub(&u, &v)), bits(&(u - v)));
+            assert_eq!(bits(&scale(&u, w[3][3])), bits(&(u * w[3][3])));
+            assert_eq!(bits(&cross(&u, &v)), bits(&u.cross(&v)));
+            assert_eq!(dot(&u, &v).to_bits(), u.dot(&v).to_bits());
             assert_eq!(mat_sub(&m, &n).map(f64::to_bits), (m - n).map(f64::to_bits));
         }
     }

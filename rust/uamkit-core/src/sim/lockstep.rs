@@ -48,13 +48,11 @@ pub(crate) fn run_lockstep<R: Reference + ?Sized, L: LoadModel>(
             break;
         }
         {
-            let mut jobs: Vec<LaneJob<'_>> = runs
-                .iter_mut()
-                .zip(&pending)
-                .filter_map(|(run, p)| {
-                    p.map(|p| LaneJob::new(&mut *run.stepper, p.t_a, p.t_b, p.u, &mut *run.loads))
-                })
-                .collect();
+            // Sized once: `collect` of a filter would grow it step by step.
+            let mut jobs: Vec<LaneJob<'_>> = Vec::with_capacity(n);
+            jobs.extend(runs.iter_mut().zip(&pending).filter_map(|(run, p)| {
+                p.map(|p| LaneJob::new(&mut *run.stepper, p.t_a, p.t_b, p.u, &mut *run.loads))
+            }));
             step_lanes(&mut jobs, width);
             step_results.clear();
             step_results.extend(

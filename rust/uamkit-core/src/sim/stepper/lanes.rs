@@ -93,34 +93,88 @@ impl Stepper {
 /// `width` lanes (the remainder in narrower groups). Each job's `result` is set; a failed
 /// step leaves its stepper unchanged, as [`Stepper::step`] does.
 pub fn step_lanes(jobs: &mut [LaneJob<'_>], width: Width) {
+    if width == Width::Scalar {
+        jobs.iter_mut().for_each(step_alone);
+        return;
+    }
+    // The common case, every job of one structure: consecutive groups, no index lists.
+    let first = jobs
+        .first()
+        .and_then(|j| j.stepper.lane_structure(j.t0, j.t1));
+    if let Some(st) = first {
+        if jobs[1..]
+            .iter()
+            .all(|j| j.stepper.lane_structure(j.t0, j.t1) == Some(st))
+        {
+            let mut rest = jobs;
+            while !rest.is_empty() {
+                let n = group_size(width, rest.len());
+                let (now, later) = std::mem::take(&mut rest).split_at_mut(n);
+                match now.len() {
+                    8 => run_group::<8>(st, pick_all(now)),
+                    4 => run_group::<4>(st, pick_all(now)),
+                    2 => run_group::<2>(st, pick_all(now)),
+                    _ => step_alone(&mut now[0]),
+                }
+                rest = later;
+            }
+            return;
+        }
+    }
     // Groups by structure, in first-seen order; the others step alone.
     let mut groups: Vec<(Structure, Vec<usize>)> = Vec::new();
     for (i, job) in jobs.iter_mut().enumerate() {
         match job.stepper.lane_structure(job.t0, job.t1) {
-            Some(st) if width != Width::Scalar => match groups.iter_mut().find(|g| g.0 == st) {
+            Some(st) => match groups.iter_mut().find(|g| g.0 == st) {
                 Some(g) => g.1.push(i),
                 None => groups.push((st, vec![i])),
             },
-            _ => step_alone(job),
+            None => step_alone(job),
         }
     }
     for (st, members) in groups {
         let mut rest = &members[..];
         while !rest.is_empty() {
-            let n = [8, 4, 2, 1]
-                .into_iter()
-                .find(|&n| n <= width.lanes() && n <= rest.len())
-                .unwrap_or(1);
-            let (now, later) = rest.split_at(n);
-            match n {
-                8 => dispatch::<8>(st, jobs, now),
-                4 => dispatch::<4>(st, jobs, now),
-                2 => dispatch::<2>(st, jobs, now),
+            let (now, later) = rest.split_at(group_size(width, rest.len()));
+            match now.len() {
+                8 => run_group::<8>(st, pick(jobs, now)),
+                4 => run_group::<4>(st, pick(jobs, now)),
+                2 => run_group::<2>(st, pick(jobs, now)),
                 _ => step_alone(&mut jobs[now[0]]),
             }
             rest = later;
         }
     }
+}
+
+/// The size of the next lane group of `width` from `left` jobs: the widest of 8, 4, 2
+/// that fits both, else 1 (a job alone).
+fn group_size(width: Width, left: usize) -> usize {
+    [8, 4, 2]
+        .into_iter()
+        .find(|&n| n <= width.lanes() && n <= left)
+        .unwrap_or(1)
+}
+
+/// The `N` jobs of `now` (`now.len() == N`) as a group.
+fn pick_all<'j, 'a, const N: usize>(now: &'j mut [LaneJob<'a>]) -> [&'j mut LaneJob<'a>; N] {
+    let mut it = now.iter_mut();
+    std::array::from_fn(|_| it.next().expect("N jobs"))
+}
+
+/// The jobs `members` (ascending indices into `jobs`, `N` of them) as a group.
+fn pick<'j, 'a, const N: usize>(
+    jobs: &'j mut [LaneJob<'a>],
+    members: &[usize],
+) -> [&'j mut LaneJob<'a>; N] {
+    // One pass over their range.
+    let (first, last) = (members[0], members[members.len() - 1]);
+    let mut picked = jobs[first..=last]
+        .iter_mut()
+        .enumerate()
+        .filter(|(i, _)| members.contains(&(first + i)))
+        .map(|(_, j)| j);
+    std::array::from_fn(|_| picked.next().expect("N distinct members"))
 }
 
 /// The scalar step of one job.
@@ -130,19 +184,10 @@ fn step_alone(job: &mut LaneJob<'_>) {
         .step(job.t0, job.t1, &job.input, &mut *job.loads);
 }
 
-/// Runs the group `members` (indices into `jobs`, `N` of them) with the widest code the
-/// CPU runs: on x86-64 the lanes in one register value (`lanes::x86`) inside a function
-/// compiled for the feature, elsewhere (and 8 lanes without AVX-512) [`Lanes<N>`].
-fn dispatch<const N: usize>(st: Structure, jobs: &mut [LaneJob<'_>], members: &[usize]) {
-    // `members` ascend: pick them in one pass over their range.
-    let (first, last) = (members[0], members[members.len() - 1]);
-    let mut picked = jobs[first..=last]
-        .iter_mut()
-        .enumerate()
-        .filter(|(i, _)| members.contains(&(first + i)))
-        .map(|(_, j)| j);
-    let mut group: [&mut LaneJob<'_>; N] =
-        std::array::from_fn(|_| picked.next().expect("N distinct members"));
+/// Runs `group` with the widest code the CPU runs: on x86-64 the lanes in one register
+/// value (`lanes::x86`) inside a function compiled for the feature, elsewhere (and 8
+/// lanes without AVX-512) [`Lanes<N>`].
+fn run_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
     #[cfg(target_arch = "x86_64")]
     {
         let detected = Width::detect();
@@ -202,6 +247,8 @@ unsafe fn step_group_avx512(st: Structure, group: &mut [&mut LaneJob<'_>; 8]) {
 #[cfg_attr(debug_assertions, inline(never))]
 #[cfg_attr(not(debug_assertions), inline(always))]
 fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut LaneJob<'_>; N]) {
+    #[cfg(test)]
+    tests::GROUPS.with(|g| g.borrow_mut().push(N));
     let arr =
         |f: &dyn Fn(&LaneJob<'_>) -> f64| -> [f64; N] { std::array::from_fn(|l| f(&*group[l])) };
     let lanes = |f: &dyn Fn(&LaneJob<'_>) -> f64| V::from_array(arr(f));

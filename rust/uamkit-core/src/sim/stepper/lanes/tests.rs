@@ -230,3 +230,127 @@ fn an_invalid_interval_is_the_scalar_error() {
     assert!(e.contains("t1 > t0"), "{e}");
     assert!(jobs[1].result.is_ok());
 }
+
+thread_local! {
+    /// The sizes of the lane groups `step_group` ran on this thread, in order.
+    pub(super) static GROUPS: std::cell::RefCell<Vec<usize>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The lane groups one `step_lanes` of `scenarios` (each vehicle `k` of its own) at
+/// `width` runs, in order; every job's step must succeed.
+fn group_sizes(scenarios: &[Scenario], width: Width) -> Vec<usize> {
+    let mut vs: Vec<(Stepper, Disturbance)> = scenarios
+        .iter()
+        .enumerate()
+        .map(|(k, sc)| vehicle(sc, k))
+        .collect();
+    let inputs: Vec<Input> = vs
+        .iter()
+        .enumerate()
+        .map(|(k, (st, _))| input(st, k, 0))
+        .collect();
+    let mut jobs: Vec<LaneJob<'_>> = vs
+        .iter_mut()
+        .zip(&inputs)
+        .map(|((st, d), u)| LaneJob::new(st, 0.0, 1e-3, *u, d))
+        .collect();
+    GROUPS.with(|g| g.borrow_mut().clear());
+    step_lanes(&mut jobs, width);
+    assert!(jobs.iter().all(|j| j.result.is_ok()));
+    GROUPS.with(|g| g.take())
+}
+
+#[test]
+fn jobs_go_in_the_widest_groups_that_fit_and_the_last_one_alone() {
+    let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+    let n = |k: usize| vec![sc.clone(); k];
+    assert_eq!(group_sizes(&n(8), Width::X8), [8]);
+    assert_eq!(group_sizes(&n(9), Width::X8), [8]);
+    assert_eq!(group_sizes(&n(7), Width::X8), [4, 2]);
+    assert_eq!(group_sizes(&n(15), Width::X8), [8, 4, 2]);
+    assert_eq!(group_sizes(&n(7), Width::X4), [4, 2]);
+    assert_eq!(group_sizes(&n(7), Width::X2), [2, 2, 2]);
+    assert_eq!(group_sizes(&n(3), Width::X2), [2]);
+    assert!(group_sizes(&n(1), Width::X8).is_empty());
+    assert!(group_sizes(&n(7), Width::Scalar).is_empty());
+    // Mixed structures: each its own groups, in first-seen order; a structure with one
+    // job steps alone.
+    let mut ideal = Scenario::builtin("hover").unwrap();
+    ideal.plant.ideal_attitude = true;
+    let mixed = vec![
+        sc.clone(),
+        ideal.clone(),
+        sc.clone(),
+        ideal.clone(),
+        sc.clone(),
+        ideal,
+        sc.clone(),
+        sc.clone(),
+    ];
+    // 5 of one structure (4 + 1 alone), 3 of the other (2 + 1 alone).
+    assert_eq!(group_sizes(&mixed, Width::X8), [4, 2]);
+}
+
+/// Loads that read every component of the state they are given (and the time), so
+/// that a lane handed a wrong stage state gets other loads.
+struct StateLoads;
+
+impl Loads for StateLoads {
+    fn loads(&mut self, t: f64, x: &State) -> (Vec3, Vec3) {
+        let q = x.q.quaternion();
+        let f = Vec3::new(
+            0.1 * x.x.x - 0.2 * x.v.z + 0.05 * q.w,
+            0.1 * x.x.y + 0.3 * x.omega.x - 0.05 * q.i + t,
+            0.1 * x.x.z - 0.1 * x.v.x + 0.07 * q.j,
+        );
+        let tau = Vec3::new(
+            0.01 * x.omega.y - 0.02 * q.k,
+            0.01 * x.omega.z + 0.002 * x.v.y,
+            -0.01 * x.omega.x,
+        );
+        (f, tau)
+    }
+}
+
+#[test]
+fn every_lane_sees_its_own_stage_state_and_time() {
+    // Loads of the whole state, lanes at different times and states, every width.
+    let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+    for width in [Width::X2, Width::X4, Width::X8] {
+        let mut alone: Vec<Stepper> = (0..width.lanes()).map(|k| vehicle(&sc, k).0).collect();
+        let mut lanes = alone.clone();
+        for j in 0..5 {
+            let t = |k: usize| (j as f64 + 0.1 * k as f64) * 1e-3;
+            let mut want = Vec::new();
+            for (k, st) in alone.iter_mut().enumerate() {
+                let u = input(st, k, j);
+                st.step(t(k), t(k) + 1e-3, &u, &mut StateLoads).unwrap();
+                want.push(st.state().to_vector().map(f64::to_bits));
+            }
+            let inputs: Vec<Input> = lanes
+                .iter()
+                .enumerate()
+                .map(|(k, st)| input(st, k, j))
+                .collect();
+            let mut loads: Vec<StateLoads> = (0..lanes.len()).map(|_| StateLoads).collect();
+            let mut jobs: Vec<LaneJob<'_>> = lanes
+                .iter_mut()
+                .zip(loads.iter_mut())
+                .enumerate()
+                .map(|(k, (st, l))| LaneJob::new(st, t(k), t(k) + 1e-3, inputs[k], l))
+                .collect();
+            GROUPS.with(|g| g.borrow_mut().clear());
+            step_lanes(&mut jobs, width);
+            assert_eq!(GROUPS.with(|g| g.take()), [width.lanes()]);
+            drop(jobs);
+            for (k, st) in lanes.iter().enumerate() {
+                assert_eq!(
+                    st.state().to_vector().map(f64::to_bits),
+                    want[k],
+                    "{width:?} lane {k} step {j}"
+                );
+            }
+        }
+    }
+}
