@@ -249,20 +249,38 @@ unsafe fn step_group_avx512(st: Structure, group: &mut [&mut LaneJob<'_>; 8]) {
 fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut LaneJob<'_>; N]) {
     #[cfg(test)]
     tests::GROUPS.with(|g| g.borrow_mut().push(N));
-    let arr =
-        |f: &dyn Fn(&LaneJob<'_>) -> f64| -> [f64; N] { std::array::from_fn(|l| f(&*group[l])) };
-    let lanes = |f: &dyn Fn(&LaneJob<'_>) -> f64| V::from_array(arr(f));
-    let t0 = lanes(&|j| j.t0);
-    let t1 = lanes(&|j| j.t1);
-    let t_end = arr(&|j| j.t1);
-    let thrust = lanes(&|j| j.input.thrust);
-    let torque = Vector3::from_fn(|i, _| lanes(&|j| j.input.torque[i]));
-    let gravity = lanes(&|j| j.stepper.plant.config().gravity);
-    let j_b = Matrix3::from_fn(|r, c| lanes(&|j| j.stepper.plant.j_b()[(r, c)]));
-    let states: [SVector<f64, 13>; N] = std::array::from_fn(|l| group[l].stepper.state.to_vector());
-    let y0 = SVector::<V, 13>::from_fn(|i, _| V::from_array(std::array::from_fn(|l| states[l][i])));
-    let payload: [bool; N] =
-        std::array::from_fn(|l| group[l].stepper.plant.payload_held(group[l].t0));
+    // Each lane's numbers in one pass over the jobs (`HEAD` per lane: t0, t1, thrust,
+    // torque, gravity, J_b column by column, payload and body mass; then the state),
+    // then into lanes.
+    const HEAD: usize = 18;
+    let mut per_lane = [[0.0; HEAD + 13]; N];
+    let mut payload = [false; N];
+    for (l, j) in group.iter().enumerate() {
+        let p = &j.stepper.plant;
+        payload[l] = p.payload_held(j.t0);
+        let row = &mut per_lane[l];
+        row[..6].copy_from_slice(&[
+            j.t0,
+            j.t1,
+            j.input.thrust,
+            j.input.torque[0],
+            j.input.torque[1],
+            j.input.torque[2],
+        ]);
+        row[6] = p.config().gravity;
+        row[7..16].copy_from_slice(p.j_b().as_slice());
+        row[16] = if payload[l] { p.payload().mass } else { 0.0 };
+        row[17] = p.config().body_mass;
+        row[HEAD..].copy_from_slice(j.stepper.state.to_vector().as_slice());
+    }
+    let col = |k: usize| -> [f64; N] { std::array::from_fn(|l| per_lane[l][k]) };
+    let lanes = |k: usize| V::from_array(col(k));
+    let (t0, t1, t_end, thrust) = (lanes(0), lanes(1), col(1), lanes(2));
+    let torque = Vector3::new(lanes(3), lanes(4), lanes(5));
+    let gravity = lanes(6);
+    let j_b = Matrix3::from_fn(|r, c| lanes(7 + 3 * c + r));
+    let (payload_mass, body_mass) = (col(16), col(17));
+    let y0 = SVector::<V, 13>::from_fn(|i, _| lanes(HEAD + i));
     // One arm table shared by every lane: the terms are made in lanes from its sums.
     let table = group[0].stepper.plant.shared_table().cloned().filter(|t| {
         group.iter().all(|j| {
@@ -272,20 +290,10 @@ fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut La
                 .is_some_and(|u| Arc::ptr_eq(t, u))
         })
     });
-    let plant0 = &group[0].stepper.plant;
-    let link_masses = plant0.arm().link_masses();
+    let link_masses = group[0].stepper.plant.arm().link_masses();
     let mut links = [0.0; MAX_MASSES];
     links[..link_masses.len()].copy_from_slice(link_masses);
     let n_links = link_masses.len();
-    let payload_mass: [f64; N] = std::array::from_fn(|l| {
-        let p = &group[l].stepper.plant;
-        if payload[l] {
-            p.payload().mass
-        } else {
-            0.0
-        }
-    });
-    let body_mass: [f64; N] = std::array::from_fn(|l| group[l].stepper.plant.config().body_mass);
     let hint = *group[0].stepper.plant.table_hint_mut();
     let (y, hint) = {
         let mut sys = LaneRhs {
