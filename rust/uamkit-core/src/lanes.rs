@@ -399,12 +399,25 @@ impl Width {
         })
     }
 
-    /// The width `sim::run_batch` and the fleet (`sim::fleet::Fleet`) step with unless
-    /// told otherwise: [`Width::Scalar`]. The lane path equals the scalar one bit for bit
-    /// but was measured slower on this code (0.6–1.0× the scalar physics steps per
-    /// second, `benchmarks/ANALYSIS.md`, "Lane-parallel stepping"), so the batch front
-    /// ends keep scalar steps and `sim::run_batch_with` / `Fleet::set_width` opt in.
+    /// The width `sim::run_batch` (and so every campaign) steps with unless told
+    /// otherwise: the widest this CPU runs ([`Width::detect`]) if that is 4 or 8 lanes,
+    /// else scalar steps. A batch's samples of one arm and rates read one shared arm
+    /// table, and there 4 and 8 lanes were measured faster than scalar steps, 2 lanes not
+    /// (`benchmarks/ANALYSIS.md`, "Lane-parallel stepping"); the results are the same bit
+    /// for bit at every width.
     pub fn batch_default() -> Width {
+        match Width::detect() {
+            Width::X2 | Width::Scalar => Width::Scalar,
+            wide => wide,
+        }
+    }
+
+    /// The width the fleet (`sim::fleet::Fleet`) steps with unless told otherwise:
+    /// [`Width::Scalar`]. Its vehicles compute their arm terms each by itself (no shared
+    /// table), and there moving the terms into lanes costs about what the lanes save
+    /// (0.9–1.0× the scalar physics steps per second, same section); `Fleet::set_width`
+    /// opts in.
+    pub fn fleet_default() -> Width {
         Width::Scalar
     }
 
@@ -521,6 +534,14 @@ mod tests {
                 check_lane_vector::<8, x86::F64x8>();
             }
         }
+    }
+
+    #[test]
+    fn batches_default_to_the_widest_lanes_and_the_fleet_to_scalar_steps() {
+        let wide = Width::detect().lanes() >= 4;
+        let want = if wide { Width::detect() } else { Width::Scalar };
+        assert_eq!(Width::batch_default(), want);
+        assert_eq!(Width::fleet_default(), Width::Scalar);
     }
 
     #[test]

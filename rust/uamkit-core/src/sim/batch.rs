@@ -17,7 +17,8 @@
 //! rayon task runs a chunk of `width` samples in lock step (`sim::lockstep`): every
 //! sample's loop up to its next plant step, then those steps together in SIMD lanes
 //! ([`step_lanes`](super::step_lanes); the arm's terms made in lanes from the group's
-//! table), with the same logs. [`run_batch`] uses [`Width::batch_default`].
+//! table), with the same logs. [`run_batch`] uses [`Width::batch_default`] (lanes of 4 or
+//! 8 where the CPU has them).
 
 use std::sync::Arc;
 

@@ -682,7 +682,7 @@ impl Fleet {
             spec,
             template,
             vehicles,
-            width: Width::batch_default(),
+            width: Width::fleet_default(),
         })
     }
 
@@ -893,7 +893,7 @@ impl Fleet {
     }
 
     /// Steps the plants of later [`Fleet::step`]s in lanes of `width` (default:
-    /// [`Width::batch_default`]; [`Width::Scalar`]: one vehicle after another); the
+    /// [`Width::fleet_default`]; [`Width::Scalar`]: one vehicle after another); the
     /// results do not depend on it.
     pub fn set_width(&mut self, width: Width) {
         self.width = width;
