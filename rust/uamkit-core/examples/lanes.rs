@@ -10,7 +10,8 @@
 //!   do). The final states are checked equal bit for bit.
 //! - `campaign`: the 200-sample paper campaign (paper-attitude-s1 cut to 5 s, payload mass
 //!   and constant `F_ext`, `τ_ext` varied) as 200 `simulate` calls one by one and as one
-//!   `run_batch` on 2 threads, scalar (`Width::Scalar`) and in lanes (`Width::detect()`);
+//!   `run_batch` on 1 and on 2 threads, scalar (`Width::Scalar`) and in lanes
+//!   (`Width::detect()`);
 //!   `N` replaces 200. The logs are checked equal.
 //! - `profile-scalar|x2|x4|x8 [N]`: the physics of 64 vehicles on the shared table, `N`
 //!   steps (default 200), one width only (for callgrind or perf).
@@ -178,12 +179,17 @@ fn campaign_bench(n: usize, rounds: usize) {
         .build()
         .unwrap();
     let single = || -> Vec<sim::Log> { scs.iter().map(|sc| sim::simulate(sc).unwrap()).collect() };
-    let batch = |w: Width| -> Vec<sim::Log> {
-        pool.install(|| sim::run_batch_with(&scs, &Cancel::never(), w))
+    let pool1 = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let batch_on = |p: &rayon::ThreadPool, w: Width| -> Vec<sim::Log> {
+        p.install(|| sim::run_batch_with(&scs, &Cancel::never(), w))
             .into_iter()
             .map(Result::unwrap)
             .collect()
     };
+    let batch = |w: Width| batch_on(&pool, w);
     let want = single();
     assert!(
         batch(Width::detect()) == want,
@@ -198,12 +204,15 @@ fn campaign_bench(n: usize, rounds: usize) {
         f();
         t.elapsed().as_secs_f64()
     };
-    // Rounds interleave the three, so that the machine's other load hits all alike.
+    // Rounds interleave the five, so that the machine's other load hits all alike.
     let (mut t1, mut ts, mut tl) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let (mut ts1, mut tl1) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..rounds {
         t1 = t1.min(time(&|| drop(single())));
         ts = ts.min(time(&|| drop(batch(Width::Scalar))));
         tl = tl.min(time(&|| drop(batch(Width::detect()))));
+        ts1 = ts1.min(time(&|| drop(batch_on(&pool1, Width::Scalar))));
+        tl1 = tl1.min(time(&|| drop(batch_on(&pool1, Width::detect()))));
     }
     let steps = (n * 5000) as f64;
     println!("campaign: {n} samples x 5 s (5,000 inner steps each); best of {rounds}");
@@ -212,6 +221,17 @@ fn campaign_bench(n: usize, rounds: usize) {
     println!(
         "| one by one (simulate), 1 thread | {t1:.3} | {:.0} | 1.00x |",
         steps / t1
+    );
+    println!(
+        "| run_batch, 1 thread, scalar | {ts1:.3} | {:.0} | {:.2}x |",
+        steps / ts1,
+        t1 / ts1
+    );
+    println!(
+        "| run_batch, 1 thread, lanes {:?} | {tl1:.3} | {:.0} | {:.2}x |",
+        Width::detect(),
+        steps / tl1,
+        t1 / tl1
     );
     println!(
         "| run_batch, 2 threads, scalar | {ts:.3} | {:.0} | {:.2}x |",
