@@ -249,6 +249,8 @@ unsafe fn step_group_avx512(st: Structure, group: &mut [&mut LaneJob<'_>; 8]) {
 fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut LaneJob<'_>; N]) {
     #[cfg(test)]
     tests::GROUPS.with(|g| g.borrow_mut().push(N));
+    #[cfg(test)]
+    tests::KERNELS.with(|g| g.borrow_mut().push(std::any::type_name::<V>()));
     // Each lane's numbers in one pass over the jobs (`HEAD` per lane: t0, t1, thrust,
     // torque, gravity, J_b column by column, payload and body mass; then the state),
     // then into lanes.

@@ -235,6 +235,9 @@ thread_local! {
     /// The sizes of the lane groups `step_group` ran on this thread, in order.
     pub(super) static GROUPS: std::cell::RefCell<Vec<usize>> =
         const { std::cell::RefCell::new(Vec::new()) };
+    /// The lane vector type of each of those groups.
+    pub(super) static KERNELS: std::cell::RefCell<Vec<&'static str>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The lane groups one `step_lanes` of `scenarios` (each vehicle `k` of its own) at
@@ -256,9 +259,34 @@ fn group_sizes(scenarios: &[Scenario], width: Width) -> Vec<usize> {
         .map(|((st, d), u)| LaneJob::new(st, 0.0, 1e-3, *u, d))
         .collect();
     GROUPS.with(|g| g.borrow_mut().clear());
+    KERNELS.with(|g| g.borrow_mut().clear());
     step_lanes(&mut jobs, width);
     assert!(jobs.iter().all(|j| j.result.is_ok()));
     GROUPS.with(|g| g.take())
+}
+
+#[test]
+fn each_group_runs_the_widest_register_lanes_the_cpu_has() {
+    let sc = Scenario::builtin("paper-attitude-s1").unwrap();
+    let sizes = group_sizes(&vec![sc; 15], Width::X8);
+    assert_eq!(sizes, [8, 4, 2]);
+    let kernels = KERNELS.with(|g| g.take());
+    let name = |k: &str| k.rsplit("::").next().unwrap().to_string();
+    let got: Vec<String> = kernels.iter().map(|k| name(k)).collect();
+    #[cfg(target_arch = "x86_64")]
+    {
+        let wide = Width::detect().lanes();
+        // 8 lanes without AVX-512: the portable lanes (in AVX2 code where it exists).
+        let eight = if cfg!(uamkit_avx512) && wide == 8 {
+            "F64x8"
+        } else {
+            "Lanes<8>"
+        };
+        let four = if wide >= 4 { "F64x4" } else { "Lanes<4>" };
+        assert_eq!(got, [eight, four, "F64x2"], "{kernels:?}");
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    assert_eq!(got, ["Lanes<8>", "Lanes<4>", "Lanes<2>"], "{kernels:?}");
 }
 
 #[test]
