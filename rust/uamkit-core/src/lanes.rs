@@ -142,7 +142,7 @@ impl<const N: usize> Real for Lanes<N> {
 
     #[inline(always)]
     fn nan_where_singular(self, det: Self) -> Self {
-        Lanes::from_fn(|i| self.0[i].nan_where_singular(det.0[i]))
+        nan_where_singular_lanes::<N, Self>(self, det)
     }
 }
 
