@@ -382,3 +382,43 @@ fn every_lane_sees_its_own_stage_state_and_time() {
         }
     }
 }
+
+#[test]
+fn lanes_on_a_shared_table_leave_the_first_plant_s_hint_past_the_step_end() {
+    let base = Scenario::builtin("paper-attitude-s1").unwrap();
+    let mut rec = vehicle(&base, 0).0;
+    let recorder = rec.plant_mut().record_arm_sums();
+    let mut held = crate::plant::HeldLoads::default();
+    for j in 0..10 {
+        let u = input(&rec, 0, j);
+        rec.step(j as f64 * 1e-3, (j + 1) as f64 * 1e-3, &u, &mut held)
+            .unwrap();
+    }
+    let table = std::sync::Arc::new(recorder.table());
+    let mut vs: Vec<(Stepper, Disturbance)> = (0..4).map(|k| vehicle(&base, k)).collect();
+    for (st, _) in &mut vs {
+        st.plant_mut()
+            .share_arm_table(std::sync::Arc::clone(&table))
+            .unwrap();
+    }
+    for j in 0..3 {
+        let (a, b) = (j as f64 * 1e-3, (j + 1) as f64 * 1e-3);
+        let inputs: Vec<Input> = vs
+            .iter()
+            .enumerate()
+            .map(|(k, (st, _))| input(st, k, j))
+            .collect();
+        let mut jobs: Vec<LaneJob<'_>> = vs
+            .iter_mut()
+            .zip(&inputs)
+            .map(|((st, d), u)| LaneJob::new(st, a, b, *u, d))
+            .collect();
+        step_lanes(&mut jobs, Width::X4);
+        assert!(jobs.iter().all(|j| j.result.is_ok()));
+        drop(jobs);
+        // Past this step's end, where the next step starts (as a scalar plant's hint).
+        let mut want = 0;
+        assert!(table.get(b, &mut want).is_some());
+        assert_eq!(*vs[0].0.plant_mut().table_hint_mut(), want, "step {j}");
+    }
+}
