@@ -24,7 +24,9 @@ use super::{check_divergence, Stepper};
 use crate::arm::MAX_MASSES;
 use crate::clock::prev_float;
 use crate::integrate::{rk4_step_to_inlined, Dynamics};
-use crate::lanes::{Lanes, Width};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::x86;
+use crate::lanes::{LaneVec, Lanes, Width};
 use crate::plant::rhs::{self, Body, Rigid};
 use crate::plant::{ArmTable, Input, Loads, MassTerms, State, Structure};
 use crate::Result;
@@ -91,34 +93,88 @@ impl Stepper {
 /// `width` lanes (the remainder in narrower groups). Each job's `result` is set; a failed
 /// step leaves its stepper unchanged, as [`Stepper::step`] does.
 pub fn step_lanes(jobs: &mut [LaneJob<'_>], width: Width) {
+    if width == Width::Scalar {
+        jobs.iter_mut().for_each(step_alone);
+        return;
+    }
+    // The common case, every job of one structure: consecutive groups, no index lists.
+    let first = jobs
+        .first()
+        .and_then(|j| j.stepper.lane_structure(j.t0, j.t1));
+    if let Some(st) = first {
+        if jobs[1..]
+            .iter()
+            .all(|j| j.stepper.lane_structure(j.t0, j.t1) == Some(st))
+        {
+            let mut rest = jobs;
+            while !rest.is_empty() {
+                let n = group_size(width, rest.len());
+                let (now, later) = std::mem::take(&mut rest).split_at_mut(n);
+                match now.len() {
+                    8 => run_group::<8>(st, pick_all(now)),
+                    4 => run_group::<4>(st, pick_all(now)),
+                    2 => run_group::<2>(st, pick_all(now)),
+                    _ => step_alone(&mut now[0]),
+                }
+                rest = later;
+            }
+            return;
+        }
+    }
     // Groups by structure, in first-seen order; the others step alone.
     let mut groups: Vec<(Structure, Vec<usize>)> = Vec::new();
     for (i, job) in jobs.iter_mut().enumerate() {
         match job.stepper.lane_structure(job.t0, job.t1) {
-            Some(st) if width != Width::Scalar => match groups.iter_mut().find(|g| g.0 == st) {
+            Some(st) => match groups.iter_mut().find(|g| g.0 == st) {
                 Some(g) => g.1.push(i),
                 None => groups.push((st, vec![i])),
             },
-            _ => step_alone(job),
+            None => step_alone(job),
         }
     }
     for (st, members) in groups {
         let mut rest = &members[..];
         while !rest.is_empty() {
-            let n = [8, 4, 2, 1]
-                .into_iter()
-                .find(|&n| n <= width.lanes() && n <= rest.len())
-                .unwrap_or(1);
-            let (now, later) = rest.split_at(n);
-            match n {
-                8 => dispatch::<8>(st, jobs, now),
-                4 => dispatch::<4>(st, jobs, now),
-                2 => dispatch::<2>(st, jobs, now),
+            let (now, later) = rest.split_at(group_size(width, rest.len()));
+            match now.len() {
+                8 => run_group::<8>(st, pick(jobs, now)),
+                4 => run_group::<4>(st, pick(jobs, now)),
+                2 => run_group::<2>(st, pick(jobs, now)),
                 _ => step_alone(&mut jobs[now[0]]),
             }
             rest = later;
         }
     }
+}
+
+/// The size of the next lane group of `width` from `left` jobs: the widest of 8, 4, 2
+/// that fits both, else 1 (a job alone).
+fn group_size(width: Width, left: usize) -> usize {
+    [8, 4, 2]
+        .into_iter()
+        .find(|&n| n <= width.lanes() && n <= left)
+        .unwrap_or(1)
+}
+
+/// The `N` jobs of `now` (`now.len() == N`) as a group.
+fn pick_all<'j, 'a, const N: usize>(now: &'j mut [LaneJob<'a>]) -> [&'j mut LaneJob<'a>; N] {
+    let mut it = now.iter_mut();
+    std::array::from_fn(|_| it.next().expect("N jobs"))
+}
+
+/// The jobs `members` (ascending indices into `jobs`, `N` of them) as a group.
+fn pick<'j, 'a, const N: usize>(
+    jobs: &'j mut [LaneJob<'a>],
+    members: &[usize],
+) -> [&'j mut LaneJob<'a>; N] {
+    // One pass over their range.
+    let (first, last) = (members[0], members[members.len() - 1]);
+    let mut picked = jobs[first..=last]
+        .iter_mut()
+        .enumerate()
+        .filter(|(i, _)| members.contains(&(first + i)))
+        .map(|(_, j)| j);
+    std::array::from_fn(|_| picked.next().expect("N distinct members"))
 }
 
 /// The scalar step of one job.
@@ -128,67 +184,105 @@ fn step_alone(job: &mut LaneJob<'_>) {
         .step(job.t0, job.t1, &job.input, &mut *job.loads);
 }
 
-/// Runs the group `members` (indices into `jobs`, `N` of them) with the widest code the
-/// CPU runs.
-fn dispatch<const N: usize>(st: Structure, jobs: &mut [LaneJob<'_>], members: &[usize]) {
-    // `members` ascend: pick them in one pass over their range.
-    let (first, last) = (members[0], members[members.len() - 1]);
-    let mut picked = jobs[first..=last]
-        .iter_mut()
-        .enumerate()
-        .filter(|(i, _)| members.contains(&(first + i)))
-        .map(|(_, j)| j);
-    let group: [&mut LaneJob<'_>; N] =
-        std::array::from_fn(|_| picked.next().expect("N distinct members"));
+/// Runs `group` with the widest code the CPU runs: on x86-64 the lanes in one register
+/// value (`lanes::x86`) inside a function compiled for the feature, elsewhere (and 8
+/// lanes without AVX-512) [`Lanes<N>`].
+fn run_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
     #[cfg(target_arch = "x86_64")]
     {
-        #[cfg(uamkit_avx512)]
-        if N == 8 && Width::detect() == Width::X8 {
-            // SAFETY: the CPU has AVX-512F (detected at run time).
-            unsafe { step_group_avx512::<N>(st, group) };
-            return;
-        }
-        if N >= 4 && Width::detect().lanes() >= 4 {
-            // SAFETY: the CPU has AVX2 (detected at run time).
-            unsafe { step_group_avx2::<N>(st, group) };
+        let detected = Width::detect();
+        if let Ok(g) = <&mut [&mut LaneJob<'_>; 8]>::try_from(&mut group[..]) {
+            #[cfg(uamkit_avx512)]
+            if detected == Width::X8 {
+                // SAFETY: the CPU has AVX-512F (detected at run time).
+                unsafe { step_group_avx512(st, g) };
+                return;
+            }
+            if detected.lanes() >= 4 {
+                // SAFETY: the CPU has AVX2 (detected at run time).
+                unsafe { step_group_avx2::<8, Lanes<8>>(st, g) };
+                return;
+            }
+        } else if let Ok(g) = <&mut [&mut LaneJob<'_>; 4]>::try_from(&mut group[..]) {
+            if detected.lanes() >= 4 {
+                // SAFETY: the CPU has AVX2 (detected at run time).
+                unsafe { step_group_avx2::<4, x86::F64x4>(st, g) };
+                return;
+            }
+        } else if let Ok(g) = <&mut [&mut LaneJob<'_>; 2]>::try_from(&mut group[..]) {
+            step_group::<2, x86::F64x2>(st, g);
             return;
         }
     }
-    step_group::<N>(st, group);
+    step_group::<N, Lanes<N>>(st, &mut group);
 }
 
-/// [`step_group`] compiled for AVX2.
+/// [`step_group`] compiled for AVX2 (`V`: [`x86::F64x4`], or [`Lanes`] that LLVM
+/// vectorises).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn step_group_avx2<const N: usize>(st: Structure, group: [&mut LaneJob<'_>; N]) {
-    step_group::<N>(st, group);
+unsafe fn step_group_avx2<const N: usize, V: LaneVec<N>>(
+    st: Structure,
+    group: &mut [&mut LaneJob<'_>; N],
+) {
+    step_group::<N, V>(st, group);
 }
 
-/// [`step_group`] compiled for AVX-512F.
+/// [`step_group`] of 8 lanes in AVX-512 registers.
 #[cfg(all(target_arch = "x86_64", uamkit_avx512))]
 #[target_feature(enable = "avx512f")]
-unsafe fn step_group_avx512<const N: usize>(st: Structure, group: [&mut LaneJob<'_>; N]) {
-    step_group::<N>(st, group);
+unsafe fn step_group_avx512(st: Structure, group: &mut [&mut LaneJob<'_>; 8]) {
+    step_group::<8, x86::F64x8>(st, group);
 }
 
 /// One RK4 step of the `N` jobs of `group` (all of structure `st`, each able to run in
-/// lanes) in `Lanes<N>`, then each lane's renormalisation, hold and divergence check as
+/// lanes) in lanes `V`, then each lane's renormalisation, hold and divergence check as
 /// in [`Stepper::step`].
-#[inline(always)]
-fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
-    let lanes = |f: &dyn Fn(&LaneJob<'_>) -> f64| -> Lanes<N> {
-        Lanes(std::array::from_fn(|l| f(&*group[l])))
-    };
-    let t0 = lanes(&|j| j.t0);
-    let t1 = lanes(&|j| j.t1);
-    let thrust = lanes(&|j| j.input.thrust);
-    let torque = Vector3::from_fn(|i, _| lanes(&|j| j.input.torque[i]));
-    let gravity = lanes(&|j| j.stepper.plant.config().gravity);
-    let j_b = Matrix3::from_fn(|r, c| lanes(&|j| j.stepper.plant.j_b()[(r, c)]));
-    let states: [SVector<f64, 13>; N] = std::array::from_fn(|l| group[l].stepper.state.to_vector());
-    let y0 = SVector::<Lanes<N>, 13>::from_fn(|i, _| Lanes(std::array::from_fn(|l| states[l][i])));
-    let payload: [bool; N] =
-        std::array::from_fn(|l| group[l].stepper.plant.payload_held(group[l].t0));
+///
+/// Always inlined in optimised builds, with everything it calls (the lane code must be
+/// compiled inside the caller's `#[target_feature]` function); not inlined in debug
+/// builds, where one unoptimised frame of the whole inlined step (a stack slot per
+/// temporary) would overflow a worker thread's stack — so are the other large pieces
+/// (`accelerations`, `compose`, the mass terms' finish).
+#[cfg_attr(debug_assertions, inline(never))]
+#[cfg_attr(not(debug_assertions), inline(always))]
+fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut LaneJob<'_>; N]) {
+    #[cfg(test)]
+    tests::GROUPS.with(|g| g.borrow_mut().push(N));
+    #[cfg(test)]
+    tests::KERNELS.with(|g| g.borrow_mut().push(std::any::type_name::<V>()));
+    // Each lane's numbers in one pass over the jobs (`HEAD` per lane: t0, t1, thrust,
+    // torque, gravity, J_b column by column, payload and body mass; then the state),
+    // then into lanes.
+    const HEAD: usize = 18;
+    let mut per_lane = [[0.0; HEAD + 13]; N];
+    let mut payload = [false; N];
+    for (l, j) in group.iter().enumerate() {
+        let p = &j.stepper.plant;
+        payload[l] = p.payload_held(j.t0);
+        let row = &mut per_lane[l];
+        row[..6].copy_from_slice(&[
+            j.t0,
+            j.t1,
+            j.input.thrust,
+            j.input.torque[0],
+            j.input.torque[1],
+            j.input.torque[2],
+        ]);
+        row[6] = p.config().gravity;
+        row[7..16].copy_from_slice(p.j_b().as_slice());
+        row[16] = if payload[l] { p.payload().mass } else { 0.0 };
+        row[17] = p.config().body_mass;
+        row[HEAD..].copy_from_slice(j.stepper.state.to_vector().as_slice());
+    }
+    let col = |k: usize| -> [f64; N] { std::array::from_fn(|l| per_lane[l][k]) };
+    let lanes = |k: usize| V::from_array(col(k));
+    let (t0, t1, t_end, thrust) = (lanes(0), lanes(1), col(1), lanes(2));
+    let torque = Vector3::new(lanes(3), lanes(4), lanes(5));
+    let gravity = lanes(6);
+    let j_b = Matrix3::from_fn(|r, c| lanes(7 + 3 * c + r));
+    let (payload_mass, body_mass) = (col(16), col(17));
+    let y0 = SVector::<V, 13>::from_fn(|i, _| lanes(HEAD + i));
     // One arm table shared by every lane: the terms are made in lanes from its sums.
     let table = group[0].stepper.plant.shared_table().cloned().filter(|t| {
         group.iter().all(|j| {
@@ -198,42 +292,36 @@ fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
                 .is_some_and(|u| Arc::ptr_eq(t, u))
         })
     });
-    let plant0 = &group[0].stepper.plant;
-    let link_masses = plant0.arm().link_masses();
+    let link_masses = group[0].stepper.plant.arm().link_masses();
     let mut links = [0.0; MAX_MASSES];
     links[..link_masses.len()].copy_from_slice(link_masses);
     let n_links = link_masses.len();
-    let payload_mass: [f64; N] = std::array::from_fn(|l| {
-        let p = &group[l].stepper.plant;
-        if payload[l] {
-            p.payload().mass
-        } else {
-            0.0
-        }
-    });
-    let body_mass: [f64; N] = std::array::from_fn(|l| group[l].stepper.plant.config().body_mass);
-    let y = {
+    let hint = *group[0].stepper.plant.table_hint_mut();
+    let (y, hint) = {
         let mut sys = LaneRhs {
-            group: &mut group,
+            group: &mut *group,
             st,
             gravity,
             j_b: &j_b,
             thrust,
             torque,
+            t_end,
             payload,
-            terms: MassTerms::zeroed_lanes(),
+            terms: MassTerms::from_flat(|_| V::zero()),
             keys: [None; N],
             table,
-            hint: 0,
+            hint,
             links,
             n_links,
             payload_mass,
             body_mass,
         };
-        rk4_step_to_inlined(&mut sys, t0, t1, &y0)
+        (rk4_step_to_inlined(&mut sys, t0, t1, &y0), sys.hint)
     };
-    for (l, job) in group.into_iter().enumerate() {
-        let yl = SVector::<f64, 13>::from_fn(|i, _| y[i].0[l]);
+    *group[0].stepper.plant.table_hint_mut() = hint;
+    let y = by_lane(&y);
+    for (l, job) in group.iter_mut().enumerate() {
+        let yl = SVector::<f64, 13>::from(y[l]);
         let s = job.stepper.with_hold(State::from_vector(&yl));
         job.result = check_divergence(job.t1, &s, &job.stepper.bounds);
         if job.result.is_ok() {
@@ -242,17 +330,32 @@ fn step_group<const N: usize>(st: Structure, mut group: [&mut LaneJob<'_>; N]) {
     }
 }
 
+/// The lanes of `y` as one 13-vector per lane (lane `l`'s state is `out[l]`).
+#[inline(always)]
+fn by_lane<const N: usize, V: LaneVec<N>>(y: &SVector<V, 13>) -> [[f64; 13]; N] {
+    let mut out = [[0.0; 13]; N];
+    for i in 0..13 {
+        let a = y[i].to_array();
+        for l in 0..N {
+            out[l][i] = a[l];
+        }
+    }
+    out
+}
+
 /// The lanes' plant as a [`Dynamics`] system for one step (inputs held, payload phases
 /// fixed); the mass terms of each lane gathered when its stage time changes.
-struct LaneRhs<'g, 's, 'x, const N: usize> {
+struct LaneRhs<'g, 's, 'x, const N: usize, V> {
     group: &'g mut [&'s mut LaneJob<'x>; N],
     st: Structure,
-    gravity: Lanes<N>,
-    j_b: &'g Matrix3<Lanes<N>>,
-    thrust: Lanes<N>,
-    torque: Vector3<Lanes<N>>,
+    gravity: V,
+    j_b: &'g Matrix3<V>,
+    thrust: V,
+    torque: Vector3<V>,
+    /// Each lane's end of the step, s.
+    t_end: [f64; N],
     payload: [bool; N],
-    terms: MassTerms<Lanes<N>>,
+    terms: MassTerms<V>,
     /// The time (bits) whose terms each lane of `terms` holds.
     keys: [Option<u64>; N],
     /// The arm table every lane's plant reads, and where to look in it next.
@@ -266,32 +369,34 @@ struct LaneRhs<'g, 's, 'x, const N: usize> {
     body_mass: [f64; N],
 }
 
-impl<const N: usize> LaneRhs<'_, '_, '_, N> {
-    /// Each lane's terms at its time from its own plant (cache, table or kinematics, as
-    /// the scalar path), copied into its lane.
-    #[inline(always)]
-    fn gather_terms(&mut self, t: &Lanes<N>) {
-        for l in 0..N {
-            let tl = t.0[l];
-            let key = tl.to_bits();
-            if self.keys[l] != Some(key) {
-                let mt = self.group[l]
-                    .stepper
-                    .plant
-                    .mass_terms_ref(tl, self.payload[l]);
-                self.terms.set_lane(l, mt);
-                self.keys[l] = Some(key);
-            }
+impl<const N: usize, V: LaneVec<N>> LaneRhs<'_, '_, '_, N, V> {
+    /// Each lane's terms at its time `t[l]` from its own plant (cache, table or
+    /// kinematics, as the scalar path), put into the lanes when a lane's time changed.
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn gather_terms(&mut self, t: &[f64; N]) {
+        if (0..N).all(|l| self.keys[l] == Some(t[l].to_bits())) {
+            return;
         }
+        let flat: [[f64; MassTerms::FLAT]; N] = std::array::from_fn(|l| {
+            self.group[l]
+                .stepper
+                .plant
+                .mass_terms_ref(t[l], self.payload[l])
+                .flat()
+        });
+        self.terms = MassTerms::from_flat(|k| V::from_array(std::array::from_fn(|l| flat[l][k])));
+        self.keys = t.map(|x| Some(x.to_bits()));
     }
 
     /// The terms of every lane at the common time `t` made in lanes from the shared
     /// table's sums; `false` (nothing done) when the lanes' times differ or the table
     /// does not hold `t`.
-    #[inline(always)]
-    fn shared_terms(&mut self, t: &Lanes<N>) -> bool {
-        let key = t.0[0].to_bits();
-        if t.0.iter().any(|x| x.to_bits() != key) {
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn shared_terms(&mut self, t: &[f64; N]) -> bool {
+        let key = t[0].to_bits();
+        if t.iter().any(|x| x.to_bits() != key) {
             return false;
         }
         if self.keys.iter().all(|k| *k == Some(key)) {
@@ -300,7 +405,12 @@ impl<const N: usize> LaneRhs<'_, '_, '_, N> {
         let Some(table) = &self.table else {
             return false;
         };
-        let Some(sums) = table.get(t.0[0], &mut self.hint) else {
+        // The first time of a step is its start, the previous step's end: the entry
+        // just before the hint (`ArmTable::get` tries the hint and the one after it).
+        if self.keys[0].is_none() {
+            self.hint = self.hint.saturating_sub(1);
+        }
+        let Some(sums) = table.get(t[0], &mut self.hint) else {
             return false;
         };
         self.terms.set_from_shared_sums(
@@ -315,31 +425,37 @@ impl<const N: usize> LaneRhs<'_, '_, '_, N> {
     }
 }
 
-impl<const N: usize> Dynamics<13, Lanes<N>> for LaneRhs<'_, '_, '_, N> {
-    #[inline(always)]
-    fn rhs(&mut self, t: Lanes<N>, y: &SVector<Lanes<N>, 13>) -> SVector<Lanes<N>, 13> {
-        let zero = Lanes([0.0; N]);
-        let mut f_ext = Vector3::from_element(zero);
-        let mut tau_ext = Vector3::from_element(zero);
+impl<const N: usize, V: LaneVec<N>> Dynamics<13, V> for LaneRhs<'_, '_, '_, N, V> {
+    #[cfg_attr(debug_assertions, inline(never))]
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn rhs(&mut self, t: V, y: &SVector<V, 13>) -> SVector<V, 13> {
+        let t = t.to_array();
+        let ya = by_lane(y);
+        let mut loads = [[0.0; N]; 6];
         for l in 0..N {
-            let job = &mut *self.group[l];
             // The stage state as the scalar path builds it (not renormalised).
-            let v = |i: usize| y[i].0[l];
+            let v = |i: usize| ya[l][i];
             let s = State {
                 x: Vector3::new(v(0), v(1), v(2)),
                 v: Vector3::new(v(3), v(4), v(5)),
                 q: UnitQuaternion::new_unchecked(Quaternion::new(v(6), v(7), v(8), v(9))),
                 omega: Vector3::new(v(10), v(11), v(12)),
             };
-            let tl = t.0[l];
             // The left limit at the end of the step (`LeftLimit` of the scalar step).
-            let tq = if tl >= job.t1 { prev_float(job.t1) } else { tl };
-            let (f, tau) = job.loads.loads(tq, &s);
+            let tl = t[l];
+            let tq = if tl >= self.t_end[l] {
+                prev_float(self.t_end[l])
+            } else {
+                tl
+            };
+            let (f, tau) = self.group[l].loads.loads(tq, &s);
             for i in 0..3 {
-                f_ext[i].0[l] = f[i];
-                tau_ext[i].0[l] = tau[i];
+                loads[i][l] = f[i];
+                loads[3 + i][l] = tau[i];
             }
         }
+        let f_ext = Vector3::from_fn(|i, _| V::from_array(loads[i]));
+        let tau_ext = Vector3::from_fn(|i, _| V::from_array(loads[3 + i]));
         if !self.shared_terms(&t) {
             self.gather_terms(&t);
         }
