@@ -190,6 +190,27 @@ pub(crate) mod x86 {
     use std::arch::x86_64::*;
     use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
+    /// `$tr` (and `$atr`) of the register lane type `$name` by the intrinsic `$f`.
+    macro_rules! simd_binary {
+        ($name:ident, $tr:ident, $m:ident, $atr:ident, $am:ident, $f:ident) => {
+            impl $tr for $name {
+                type Output = Self;
+                #[inline(always)]
+                fn $m(self, rhs: Self) -> Self {
+                    // SAFETY: the module's invariant (the CPU has the feature).
+                    $name(unsafe { $f(self.0, rhs.0) })
+                }
+            }
+
+            impl $atr for $name {
+                #[inline(always)]
+                fn $am(&mut self, rhs: Self) {
+                    *self = $tr::$m(*self, rhs);
+                }
+            }
+        };
+    }
+
     macro_rules! simd_lanes {
         ($(#[$m:meta])* $name:ident, $n:literal, $v:ty,
          $add:ident, $sub:ident, $mul:ident, $div:ident, |$x:ident| $neg:expr) => {
@@ -218,41 +239,10 @@ pub(crate) mod x86 {
                 }
             }
 
-            impl Add for $name {
-                type Output = Self;
-                #[inline(always)]
-                fn add(self, rhs: Self) -> Self {
-                    // SAFETY: the module's invariant (the CPU has the feature).
-                    $name(unsafe { $add(self.0, rhs.0) })
-                }
-            }
-
-            impl Sub for $name {
-                type Output = Self;
-                #[inline(always)]
-                fn sub(self, rhs: Self) -> Self {
-                    // SAFETY: the module's invariant.
-                    $name(unsafe { $sub(self.0, rhs.0) })
-                }
-            }
-
-            impl Mul for $name {
-                type Output = Self;
-                #[inline(always)]
-                fn mul(self, rhs: Self) -> Self {
-                    // SAFETY: the module's invariant.
-                    $name(unsafe { $mul(self.0, rhs.0) })
-                }
-            }
-
-            impl Div for $name {
-                type Output = Self;
-                #[inline(always)]
-                fn div(self, rhs: Self) -> Self {
-                    // SAFETY: the module's invariant.
-                    $name(unsafe { $div(self.0, rhs.0) })
-                }
-            }
+            simd_binary!($name, Add, add, AddAssign, add_assign, $add);
+            simd_binary!($name, Sub, sub, SubAssign, sub_assign, $sub);
+            simd_binary!($name, Mul, mul, MulAssign, mul_assign, $mul);
+            simd_binary!($name, Div, div, DivAssign, div_assign, $div);
 
             impl Neg for $name {
                 type Output = Self;
@@ -262,34 +252,6 @@ pub(crate) mod x86 {
                     let $x = self.0;
                     // SAFETY: the module's invariant.
                     $name(unsafe { $neg })
-                }
-            }
-
-            impl AddAssign for $name {
-                #[inline(always)]
-                fn add_assign(&mut self, rhs: Self) {
-                    *self = *self + rhs;
-                }
-            }
-
-            impl SubAssign for $name {
-                #[inline(always)]
-                fn sub_assign(&mut self, rhs: Self) {
-                    *self = *self - rhs;
-                }
-            }
-
-            impl MulAssign for $name {
-                #[inline(always)]
-                fn mul_assign(&mut self, rhs: Self) {
-                    *self = *self * rhs;
-                }
-            }
-
-            impl DivAssign for $name {
-                #[inline(always)]
-                fn div_assign(&mut self, rhs: Self) {
-                    *self = *self / rhs;
                 }
             }
 
