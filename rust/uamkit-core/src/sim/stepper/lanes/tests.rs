@@ -318,6 +318,19 @@ fn jobs_go_in_the_widest_groups_that_fit_and_the_last_one_alone() {
     ];
     // 5 of one structure (4 + 1 alone), 3 of the other (2 + 1 alone).
     assert_eq!(group_sizes(&mixed, Width::X8), [4, 2]);
+    // Every job of a structure of its own: no group at all (the one-structure shortcut
+    // is not taken when the others all differ from the first), and each steps as alone.
+    let distinct = [sc.clone(), ideal_of(&sc)];
+    assert!(group_sizes(&distinct, Width::X8).is_empty());
+    assert!(group_sizes(&distinct, Width::X2).is_empty());
+    compare(&distinct, 5, Width::X2);
+}
+
+/// `sc` with the ideal attitude loop: a lane structure other than `sc`'s.
+fn ideal_of(sc: &Scenario) -> Scenario {
+    let mut s = sc.clone();
+    s.plant.ideal_attitude = true;
+    s
 }
 
 /// Loads that read every component of the state they are given (and the time), so
