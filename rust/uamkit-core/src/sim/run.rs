@@ -168,18 +168,15 @@ impl<'p, 'c, 'a, R: Reference + ?Sized, L: LoadModel + ?Sized> Run<'p, 'c, 'a, R
             al.update(t_a, h, &meas.q, self.stepper)?;
         }
         p.torque = torque;
-        let row = match p.reading.filter(|_| j == 0 && p.log_row) {
-            Some(sensed) => Some(Row {
+        if let Some(sensed) = p.reading.filter(|_| j == 0 && p.log_row) {
+            let row = Row {
                 t_k: p.t_k,
                 r: p.r,
                 attitude_ref: p.cmd.attitude,
                 u,
                 sensed,
                 joints: self.arm.as_ref().map(|al| al.sample(self.stepper)),
-            }),
-            None => None,
-        };
-        if let Some(row) = row {
+            };
             self.record(&row);
         }
         if self.opts.record_inputs {
