@@ -76,15 +76,7 @@ fn fleet(scs: &[Scenario], table: Option<&Arc<ArmTable>>) -> Vec<Vehicle> {
                 setup.plant.share_arm_table(Arc::clone(t)).unwrap();
             }
             let hover = setup.nominal.mass * setup.nominal.gravity;
-            let stepper = Stepper::new(
-                setup.plant,
-                setup.initial,
-                setup.disturbance.breakpoints(),
-                0.0,
-                sc.duration,
-                StateBounds::default(),
-            )
-            .unwrap();
+            let stepper = setup.stepper(sc.duration, StateBounds::default()).unwrap();
             Vehicle {
                 stepper,
                 loads: setup.disturbance,

@@ -36,6 +36,9 @@
 //! # }
 //! ```
 
+#[macro_use]
+mod tagged;
+
 pub mod arm;
 mod checks;
 pub mod clock;

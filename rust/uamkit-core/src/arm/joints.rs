@@ -48,36 +48,32 @@ pub enum Interpolation {
     Quintic,
 }
 
-/// A joint trajectory, as data (TOML `[arm.joints] type = "..."`).
-#[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(
-    feature = "serde",
-    serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
-)]
-pub enum JointTrajectoryConfig {
-    /// Paper Eq. 48: `θ1 = 0.01π t`, `θ2 = 0.01π(25 - t)`, `θ3 = 0.01π(1.2 t - 60)` (3 joints).
-    #[default]
-    Paper,
-    /// Fixed angles, rad.
-    Fixed {
-        /// One angle per joint, rad.
-        angles: Vec<f64>,
-    },
-    /// User samples: `angles[i][j]` (rad) is joint `j` at time `t[i]` (s), interpolated per
-    /// joint ([`Interpolation`]) from rest at `t[0]` to rest at `t[last]`; outside
-    /// `[t[0], t[last]]` the end angles are held with zero rate and acceleration, which
-    /// the interpolant joins continuously (C2).
-    Samples {
-        /// Sample times, s; at least 2, strictly increasing.
-        t: Vec<f64>,
-        /// One row of joint angles (rad) per sample time, each as long as the arm has joints.
-        angles: Vec<Vec<f64>>,
-        /// `"cubic"` (default) or `"quintic"`.
-        #[cfg_attr(feature = "serde", serde(default))]
-        interpolation: Interpolation,
-    },
+tagged_config! {
+    /// A joint trajectory, as data (TOML `[arm.joints] type = "..."`).
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub enum JointTrajectoryConfig {
+        /// Paper Eq. 48: `θ1 = 0.01π t`, `θ2 = 0.01π(25 - t)`, `θ3 = 0.01π(1.2 t - 60)` (3 joints).
+        #[default]
+        Paper,
+        /// Fixed angles, rad.
+        Fixed {
+            /// One angle per joint, rad.
+            angles: Vec<f64>,
+        },
+        /// User samples: `angles[i][j]` (rad) is joint `j` at time `t[i]` (s), interpolated per
+        /// joint ([`Interpolation`]) from rest at `t[0]` to rest at `t[last]`; outside
+        /// `[t[0], t[last]]` the end angles are held with zero rate and acceleration, which
+        /// the interpolant joins continuously (C2).
+        Samples {
+            /// Sample times, s; at least 2, strictly increasing.
+            t: Vec<f64>,
+            /// One row of joint angles (rad) per sample time, each as long as the arm has joints.
+            angles: Vec<Vec<f64>>,
+            /// `"cubic"` (default) or `"quintic"`.
+            #[cfg_attr(feature = "serde", serde(default))]
+            interpolation: Interpolation,
+        },
+    }
 }
 
 impl JointTrajectoryConfig {

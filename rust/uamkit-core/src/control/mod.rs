@@ -44,7 +44,7 @@ impl Default for ControllerConfig {
 /// The catalogue table of `docs/controllers.md`: one section per controller of the
 /// registry, one row per gain with its kind, default, unit, accepted range (the rule and
 /// the magnitude cap), tuning range and scale, and doc
-/// (`cargo run -p uamkit-core --example catalogue` prints it).
+/// (`cargo run -p uamkit-control --example catalogue` prints it).
 pub fn catalogue_markdown() -> String {
     let mut out = String::new();
     uamkit_control::markdown::write_catalogue(&mut out, uamkit_control::registry::KINDS)
@@ -111,7 +111,7 @@ mod tests {
             &doc[a..b],
             catalogue_markdown(),
             "docs/controllers.md is out of date: regenerate the catalogue table with \
-             `cargo run -p uamkit-core --example catalogue`"
+             `cargo run -p uamkit-control --example catalogue`"
         );
         // Every gain of every controller is a row of its section.
         for k in uamkit_control::registry::KINDS {

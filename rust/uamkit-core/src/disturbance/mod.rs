@@ -22,53 +22,49 @@ pub(crate) use wind::{Normal, SplitMix64};
 /// holds its last value).
 pub const DEFAULT_HORIZON: f64 = 100.0;
 
-/// A vector-valued function of time (units those of the quantity it drives).
-#[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(
-    feature = "serde",
-    serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
-)]
-pub enum Profile {
-    /// Always zero.
-    #[default]
-    Zero,
-    /// A constant `value`.
-    Constant {
-        /// The value.
-        value: [f64; 3],
-    },
-    /// Zero before `t0` (s), `value` from `t0` on.
-    Step {
-        /// Switching time, s.
-        t0: f64,
-        /// The value after `t0`.
-        value: [f64; 3],
-    },
-    /// `amplitude_i sin(omega_i t + phase_i)` per axis.
-    Sinusoid {
-        /// Amplitude per axis.
-        amplitude: [f64; 3],
-        /// Angular frequency per axis, rad/s.
-        omega: [f64; 3],
-        /// Phase per axis, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        phase: [f64; 3],
-    },
-    /// The sum of the terms.
-    Sum {
-        /// The summed profiles.
-        terms: Vec<Profile>,
-    },
-    /// User samples `values[i]` at times `t[i]` (s), linearly interpolated (continuous);
-    /// the first/last value is held before/after the samples.
-    Samples {
-        /// Sample times, s; at least 2, strictly increasing.
-        t: Vec<f64>,
-        /// One value per sample time.
-        values: Vec<[f64; 3]>,
-    },
+tagged_config! {
+    /// A vector-valued function of time (units those of the quantity it drives).
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub enum Profile {
+        /// Always zero.
+        #[default]
+        Zero,
+        /// A constant `value`.
+        Constant {
+            /// The value.
+            value: [f64; 3],
+        },
+        /// Zero before `t0` (s), `value` from `t0` on.
+        Step {
+            /// Switching time, s.
+            t0: f64,
+            /// The value after `t0`.
+            value: [f64; 3],
+        },
+        /// `amplitude_i sin(omega_i t + phase_i)` per axis.
+        Sinusoid {
+            /// Amplitude per axis.
+            amplitude: [f64; 3],
+            /// Angular frequency per axis, rad/s.
+            omega: [f64; 3],
+            /// Phase per axis, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            phase: [f64; 3],
+        },
+        /// The sum of the terms.
+        Sum {
+            /// The summed profiles.
+            terms: Vec<Profile>,
+        },
+        /// User samples `values[i]` at times `t[i]` (s), linearly interpolated (continuous);
+        /// the first/last value is held before/after the samples.
+        Samples {
+            /// Sample times, s; at least 2, strictly increasing.
+            t: Vec<f64>,
+            /// One value per sample time.
+            values: Vec<[f64; 3]>,
+        },
+    }
 }
 
 impl Profile {

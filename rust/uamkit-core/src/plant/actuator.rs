@@ -39,17 +39,16 @@ impl Default for RotorConfig {
     }
 }
 
-/// Actuator model, as data (TOML `[plant.actuators] type = "ideal" | "rotors"`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(feature = "serde", serde(tag = "type", rename_all = "kebab-case"))]
-pub enum ActuatorConfig {
-    /// The commanded thrust and torques act exactly (paper).
-    #[default]
-    Ideal,
-    /// X-quad rotors: mixer, limits, motor lag.
-    Rotors(RotorConfig),
+tagged_config! {
+    /// Actuator model, as data (TOML `[plant.actuators] type = "ideal" | "rotors"`).
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    pub enum ActuatorConfig {
+        /// The commanded thrust and torques act exactly (paper).
+        #[default]
+        Ideal,
+        /// X-quad rotors: mixer, limits, motor lag.
+        Rotors(RotorConfig),
+    }
 }
 
 impl ActuatorConfig {

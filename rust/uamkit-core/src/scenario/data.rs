@@ -6,7 +6,7 @@
 use serde::Deserialize;
 
 use super::overrides::literal;
-use super::{check_lengths, unknown_key_at, Scenario};
+use super::{check_kept, unknown_key_at, Scenario};
 use crate::{Error, Result};
 
 impl Scenario {
@@ -18,7 +18,7 @@ impl Scenario {
         let sc = match Scenario::deserialize(root.clone()) {
             Ok(sc) => sc,
             // A fixed-length array given too many elements: the reader of a text drops
-            // them and `check_lengths` names the field; a value tree is refused by serde
+            // them and `check_kept` names the field; a value tree is refused by serde
             // itself, so that error is the text's (a rare error path, the one message).
             Err(e) if e.message().contains("expected fewer elements") => {
                 let text = toml::to_string(&root).map_err(|e| Error::Parse(e.to_string()))?;
@@ -27,7 +27,7 @@ impl Scenario {
             Err(e) => return Err(Error::Parse(e.message().trim().replace('\n', " "))),
         };
         let kept = toml::Value::try_from(&sc).map_err(|e| Error::Parse(e.to_string()))?;
-        check_lengths(&root, &kept, "")?;
+        check_kept(&root, &kept, "")?;
         sc.validate()?;
         Ok(sc)
     }

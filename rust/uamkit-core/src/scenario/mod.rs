@@ -168,7 +168,7 @@ impl Scenario {
         let given: toml::Value =
             toml::from_str(text).map_err(|e| Error::Parse(parse_message(text, &e)))?;
         let kept = toml::Value::try_from(&sc).map_err(|e| Error::Parse(e.to_string()))?;
-        check_lengths(&given, &kept, "")?;
+        check_kept(&given, &kept, "")?;
         sc.validate()?;
         Ok(sc)
     }
@@ -261,20 +261,34 @@ fn check_within(field: &str, v: &[f64; 3], bound: f64, unit: &str) -> Result<()>
     Ok(())
 }
 
-/// Errors on the first array of `given` (the text as written) whose length differs from
-/// the same array in `kept` (the parsed scenario written back): a fixed-length field that
-/// was given too many elements. `path` is the dotted path of `given`.
-fn check_lengths(given: &toml::Value, kept: &toml::Value, path: &str) -> Result<()> {
+/// Errors on what serde drops without a word, comparing `given` (the text as written)
+/// with `kept` (the parsed scenario written back); `path` is the dotted path of `given`:
+/// - an array whose length differs: a fixed-length field given too many elements;
+/// - a key besides `type` in a tagged table whose kind has no fields (`[trajectory]
+///   type = "paper"`, kept as `type` alone): serde ignores those keys (serde issue
+///   2123), every other unknown key it refuses itself.
+fn check_kept(given: &toml::Value, kept: &toml::Value, path: &str) -> Result<()> {
+    let join = |key: &str| {
+        if path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        }
+    };
     match (given, kept) {
         (toml::Value::Table(g), toml::Value::Table(k)) => {
+            if k.len() == 1 && k.contains_key("type") {
+                if let Some(key) = g.keys().find(|key| *key != "type") {
+                    return Err(Error::Unknown {
+                        kind: "scenario key".into(),
+                        name: join(key),
+                        known: "type".into(),
+                    });
+                }
+            }
             for (key, gv) in g {
                 if let Some(kv) = k.get(key) {
-                    let sub = if path.is_empty() {
-                        key.clone()
-                    } else {
-                        format!("{path}.{key}")
-                    };
-                    check_lengths(gv, kv, &sub)?;
+                    check_kept(gv, kv, &join(key))?;
                 }
             }
             Ok(())
@@ -288,7 +302,7 @@ fn check_lengths(given: &toml::Value, kept: &toml::Value, path: &str) -> Result<
                 ));
             }
             for (i, (gv, kv)) in g.iter().zip(k).enumerate() {
-                check_lengths(gv, kv, &format!("{path}[{i}]"))?;
+                check_kept(gv, kv, &format!("{path}[{i}]"))?;
             }
             Ok(())
         }

@@ -1009,6 +1009,41 @@ fn huge_gains_are_invalid_input_naming_the_gain() {
 }
 
 #[test]
+fn every_tagged_table_refuses_an_unknown_field() {
+    // `type` names the kind; a field no kind of that table has is refused. Serde refuses
+    // it for a kind with fields (at its line); for a kind without fields it ignores it,
+    // so the kept-versus-given check names it (it once was dropped silently).
+    let at_line = "cannot parse scenario: line 5, column 1 (`bogus = 1`): unknown field `bogus`";
+    for (table, kind, with_fields) in [
+        ("plant.actuators", "ideal", false),
+        ("plant.actuators", "rotors", true),
+        ("trajectory", "paper", false),
+        ("trajectory", "hover", true),
+        ("arm.joints", "paper", false),
+        ("disturbance.force", "zero", false),
+        ("disturbance.torque", "zero", false),
+    ] {
+        let text = format!("name = 'x'\nduration = 1.0\n[{table}]\ntype = '{kind}'\nbogus = 1\n");
+        let msg = Scenario::from_toml(&text).unwrap_err().to_string();
+        let named = format!("unknown scenario key `{table}.bogus` (known: type)");
+        if with_fields {
+            assert!(msg.starts_with(at_line), "{table}: {msg}");
+        } else {
+            assert_eq!(msg, named, "{table}");
+        }
+        let data: toml::Value = toml::from_str(&text).unwrap();
+        let e = Scenario::from_data(data).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("unknown scenario key `{table}.bogus`")),
+            "{e}"
+        );
+        // Without the stray key the table is accepted.
+        let text = text.replace("bogus = 1\n", "");
+        assert!(Scenario::from_toml(&text).is_ok(), "{table} {kind}");
+    }
+}
+
+#[test]
 fn a_typo_in_a_gain_is_reported_at_its_own_line() {
     let text = "name = 'x'\nduration = 1.0\n[controller]\ntype = 'proposed'\nbeta = 1.0\n\
                   \u{20}\u{20}betta = 2.0\n";

@@ -21,7 +21,7 @@
 //! independent, so stepping `N` of them equals stepping each alone, bit for bit, in any
 //! order and on any number of threads.
 
-use super::{check_divergence, step_lanes, LaneJob, Setup, Stepper};
+use super::{check_divergence, step_lanes_into, LaneJob, Setup, Stepper};
 use crate::clock::schedule::ratio;
 use crate::clock::SubSteps;
 use crate::control::{ControllerConfig, Measured, Pid, PidGains, RefPoint};
@@ -595,25 +595,20 @@ impl Vehicle {
         Ok(())
     }
 
-    /// [`Vehicle::finish`] of `c`, written into row `i` (of `d` observations) of the
-    /// step's outputs.
-    #[allow(clippy::too_many_arguments)]
+    /// [`Vehicle::finish`] of `c`, written into row `i` of the step's outputs `out`.
     fn conclude(
         &mut self,
         spec: &FleetSpec,
         c: &Control,
         i: usize,
-        d: usize,
-        obs: &mut [f64],
-        reward: &mut [f64],
-        terminated: &mut [bool],
-        truncated: &mut [bool],
+        out: &mut Outputs<'_>,
     ) -> Result<()> {
-        let out = self.finish(spec, c)?;
-        self.observe(spec, &mut obs[i * d..(i + 1) * d]);
-        reward[i] = out.reward;
-        terminated[i] = out.terminated;
-        truncated[i] = out.truncated;
+        let done = self.finish(spec, c)?;
+        let d = out.obs_dim;
+        self.observe(spec, &mut out.obs[i * d..(i + 1) * d]);
+        out.reward[i] = done.reward;
+        out.terminated[i] = done.terminated;
+        out.truncated[i] = done.truncated;
         Ok(())
     }
 
@@ -861,7 +856,13 @@ impl Fleet {
                 ));
             }
         }
-        let d = self.obs_dim();
+        let out = Outputs {
+            obs_dim: self.obs_dim(),
+            obs,
+            reward,
+            terminated,
+            truncated,
+        };
         let spec = &self.spec;
         let width = self.width;
         #[cfg(feature = "parallel")]
@@ -872,24 +873,10 @@ impl Fleet {
                 .vehicles
                 .par_chunks_mut(chunk)
                 .zip(actions.par_chunks(ACTION_DIM * chunk))
-                .zip(obs.par_chunks_mut(d * chunk))
-                .zip(reward.par_chunks_mut(chunk))
-                .zip(terminated.par_chunks_mut(chunk))
-                .zip(truncated.par_chunks_mut(chunk))
-                .try_for_each(|(((((v, a), o), r), te), tr)| {
-                    step_chunk(spec, width, v, a, o, r, te, tr)
-                });
+                .zip(out.chunks(chunk))
+                .try_for_each(|((v, a), o)| step_chunk(spec, width, v, a, o));
         }
-        step_chunk(
-            spec,
-            width,
-            &mut self.vehicles,
-            actions,
-            obs,
-            reward,
-            terminated,
-            truncated,
-        )
+        step_chunk(spec, width, &mut self.vehicles, actions, out)
     }
 
     /// Steps the plants of later [`Fleet::step`]s in lanes of `width` (default:
@@ -900,25 +887,47 @@ impl Fleet {
     }
 }
 
-/// [`Fleet::step`] of the vehicles `vs` (with their rows of the arguments) in lock step:
-/// each running vehicle's inner steps taken together in lanes of `width`
-/// ([`step_lanes`]), equal bit for bit to each vehicle stepped alone.
-#[allow(clippy::too_many_arguments)]
+/// The outputs of a [`Fleet::step`] (or of a chunk of its vehicles), one row per vehicle:
+/// `obs` `N × obs_dim`, the others `N`.
+struct Outputs<'a> {
+    obs_dim: usize,
+    obs: &'a mut [f64],
+    reward: &'a mut [f64],
+    terminated: &'a mut [bool],
+    truncated: &'a mut [bool],
+}
+
+impl<'a> Outputs<'a> {
+    /// The rows in chunks of `chunk` vehicles (the last one shorter), for the threads.
+    #[cfg(feature = "parallel")]
+    fn chunks(self, chunk: usize) -> Vec<Outputs<'a>> {
+        let d = self.obs_dim;
+        self.obs
+            .chunks_mut(d * chunk)
+            .zip(self.reward.chunks_mut(chunk))
+            .zip(self.terminated.chunks_mut(chunk))
+            .zip(self.truncated.chunks_mut(chunk))
+            .map(|(((obs, reward), terminated), truncated)| Outputs {
+                obs_dim: d,
+                obs,
+                reward,
+                terminated,
+                truncated,
+            })
+            .collect()
+    }
+}
+
+/// [`Fleet::step`] of the vehicles `vs` (with their rows of the actions and of `out`) in
+/// lock step: each running vehicle's inner steps taken together in lanes of `width`
+/// ([`step_lanes`](super::step_lanes)), equal bit for bit to each vehicle stepped alone.
 fn step_chunk(
     spec: &FleetSpec,
     width: Width,
     vs: &mut [Vehicle],
     actions: &[f64],
-    obs: &mut [f64],
-    reward: &mut [f64],
-    terminated: &mut [bool],
-    truncated: &mut [bool],
+    mut out: Outputs<'_>,
 ) -> Result<()> {
-    let d = if vs.is_empty() {
-        0
-    } else {
-        obs.len() / vs.len()
-    };
     if width == Width::Scalar {
         // One vehicle after another: nothing to share lanes with.
         for (i, (v, a)) in vs.iter_mut().zip(actions.chunks(ACTION_DIM)).enumerate() {
@@ -930,7 +939,7 @@ fn step_chunk(
                 let r = v.stepper.step(t_a, t_b, &u, &mut v.disturbance);
                 Vehicle::took(&mut c, r)?;
             }
-            v.conclude(spec, &c, i, d, obs, reward, terminated, truncated)?;
+            v.conclude(spec, &c, i, &mut out)?;
         }
         return Ok(());
     }
@@ -961,12 +970,7 @@ fn step_chunk(
                     })
                 })
                 .collect();
-            step_lanes(&mut jobs, width);
-            results.clear();
-            results.extend(
-                jobs.iter_mut()
-                    .map(|j| std::mem::replace(&mut j.result, Ok(()))),
-            );
+            step_lanes_into(&mut jobs, width, &mut results);
         }
         let mut outcomes = results.drain(..);
         for (c, p) in controls.iter_mut().zip(&pending) {
@@ -977,7 +981,7 @@ fn step_chunk(
     }
     for (i, (v, c)) in vs.iter_mut().zip(&controls).enumerate() {
         if let Some(c) = c {
-            v.conclude(spec, c, i, d, obs, reward, terminated, truncated)?;
+            v.conclude(spec, c, i, &mut out)?;
         }
     }
     Ok(())

@@ -1,12 +1,13 @@
 //! Many closed-loop runs in lock step: each run's loop ([`Run`]) up to its next plant
-//! step, then all those steps together in SIMD lanes ([`step_lanes`]), then each run
-//! on. Controllers, sensors, references, loads and logs stay scalar per run; the logs
-//! equal each run's alone bit for bit (the same loop, and lane steps equal to scalar
-//! ones). Runs may differ in anything — rates, durations, events, structure: steps that
-//! cannot share lanes are taken alone ([`step_lanes`]'s rules), finished runs drop out.
+//! step, then all those steps together in SIMD lanes
+//! ([`step_lanes`](super::step_lanes)), then each run on. Controllers, sensors,
+//! references, loads and logs stay scalar per run; the logs equal each run's alone bit
+//! for bit (the same loop, and lane steps equal to scalar ones). Runs may differ in
+//! anything — rates, durations, events, structure: steps that cannot share lanes are
+//! taken alone (`step_lanes`'s rules), finished runs drop out.
 
 use super::run::{Pending, Run};
-use super::{step_lanes, LaneJob, LoadModel, Reference};
+use super::{step_lanes_into, LaneJob, LoadModel, Reference};
 use crate::lanes::Width;
 use crate::Result;
 
@@ -53,12 +54,7 @@ pub(crate) fn run_lockstep<R: Reference + ?Sized, L: LoadModel>(
             jobs.extend(runs.iter_mut().zip(&pending).filter_map(|(run, p)| {
                 p.map(|p| LaneJob::new(&mut *run.stepper, p.t_a, p.t_b, p.u, &mut *run.loads))
             }));
-            step_lanes(&mut jobs, width);
-            step_results.clear();
-            step_results.extend(
-                jobs.iter_mut()
-                    .map(|j| std::mem::replace(&mut j.result, Ok(()))),
-            );
+            step_lanes_into(&mut jobs, width, &mut step_results);
         }
         let mut outcomes = step_results.drain(..);
         for (i, run) in runs.iter_mut().enumerate() {

@@ -75,7 +75,7 @@ pub use inner_stats::{in_window, InnerStats, WINDOW_TOL};
 pub use log::{columns_markdown, Column, Log, COLUMNS};
 pub use parts::{FnLoads, LoadModel, Reference};
 pub use sample::{JointSample, Sample};
-pub use stepper::{check_divergence, step_lanes, LaneJob, Stepper};
+pub use stepper::{check_divergence, step_lanes, step_lanes_into, LaneJob, Stepper};
 
 /// Options of a run beyond the scenario.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -155,6 +155,23 @@ impl Setup {
             nominal,
             initial,
         })
+    }
+}
+
+impl Setup {
+    /// A [`Stepper`] of this set-up's plant (a clone) from its initial state over
+    /// `[0, t_end]` s, split at the disturbance's breakpoints and checked against
+    /// `bounds`: the plant of the run without its controllers (step it with
+    /// [`Setup::disturbance`] as the loads). Errors: those of [`Stepper::new`].
+    pub fn stepper(&self, t_end: f64, bounds: StateBounds) -> Result<Stepper> {
+        Stepper::new(
+            self.plant.clone(),
+            self.initial,
+            self.disturbance.breakpoints(),
+            0.0,
+            t_end,
+            bounds,
+        )
     }
 }
 

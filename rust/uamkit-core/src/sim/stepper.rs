@@ -47,6 +47,29 @@ impl<L: Loads + ?Sized> Loads for LeftLimit<'_, L> {
     }
 }
 
+/// Advances `s` from `t0` to `t1` (s) in pieces that end at each event inside and at
+/// `t1` (SPEC §3: no RK4 stage sees a discontinuity): `piece(a, b, &s, loads)` steps from
+/// `a` to `b` with the loads' left limit at `b`. Where a step splits is decided here only.
+fn split_at_events<S, L: Loads + ?Sized>(
+    events: &Events,
+    t0: f64,
+    t1: f64,
+    mut s: S,
+    loads: &mut L,
+    mut piece: impl FnMut(f64, f64, &S, &mut LeftLimit<'_, L>) -> Result<S>,
+) -> Result<S> {
+    let mut a = t0;
+    for &b in events.inside(t0, t1).iter().chain([&t1]) {
+        let mut ll = LeftLimit {
+            inner: &mut *loads,
+            t_end: b,
+        };
+        s = piece(a, b, &s, &mut ll)?;
+        a = b;
+    }
+    Ok(s)
+}
+
 /// The divergence error for state `s` at time `t` (s), if it is out of `bounds`.
 pub fn check_divergence(t: f64, s: &State, bounds: &StateBounds) -> Result<()> {
     match s.check(bounds) {
@@ -427,16 +450,9 @@ impl Stepper {
         if self.joints.is_some() {
             return self.step_actuated(t0, t1, u, loads);
         }
-        let mut s = self.state;
-        let mut a = t0;
-        for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
-            let mut ll = LeftLimit {
-                inner: &mut *loads,
-                t_end: b,
-            };
-            s = self.plant.step_to(a, b, &s, u, &mut ll)?;
-            a = b;
-        }
+        let s = split_at_events(&self.events, t0, t1, self.state, loads, |a, b, s, ll| {
+            self.plant.step_to(a, b, s, u, ll)
+        })?;
         let s = self.with_hold(s);
         check_divergence(t1, &s, &self.bounds)?;
         self.state = s;
@@ -462,16 +478,12 @@ impl Stepper {
                 "\"prescribed\" for an adaptive step",
             ));
         }
-        let (mut s, mut a, mut stats) = (self.state, t0, Stats::default());
-        for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
-            let mut ll = LeftLimit {
-                inner: &mut *loads,
-                t_end: b,
-            };
-            let (next, st) = self.plant.integrate_adaptive(a, b, &s, u, &mut ll, dp)?;
+        let mut stats = Stats::default();
+        let s = split_at_events(&self.events, t0, t1, self.state, loads, |a, b, s, ll| {
+            let (next, st) = self.plant.integrate_adaptive(a, b, s, u, ll, dp)?;
             stats += st;
-            (s, a) = (next, b);
-        }
+            Ok(next)
+        })?;
         let s = self.with_hold(s);
         check_divergence(t1, &s, &self.bounds)?;
         self.state = s;
@@ -491,16 +503,9 @@ impl Stepper {
         let (Some(j), Some(fb)) = (self.joints.as_deref_mut(), self.plant.floating()) else {
             return Err(prescribed_error("an actuated step"));
         };
-        let mut s = j.state;
-        let mut a = t0;
-        for &b in self.events.inside(t0, t1).iter().chain([&t1]) {
-            let mut ll = LeftLimit {
-                inner: &mut *loads,
-                t_end: b,
-            };
-            s = fb.step_to(a, b, &s, &fi, &mut ll, &mut j.sys)?;
-            a = b;
-        }
+        let s = split_at_events(&self.events, t0, t1, j.state, loads, |a, b, s, ll| {
+            fb.step_to(a, b, s, &fi, ll, &mut j.sys)
+        })?;
         check_divergence(t1, &s.base(), &self.bounds)?;
         check_joint_divergence(t1, &s, &self.bounds)?;
         j.state = s;
@@ -528,15 +533,7 @@ mod tests {
     fn stepper(name: &str) -> Stepper {
         let sc = Scenario::builtin(name).unwrap();
         let setup = Setup::new(&sc).unwrap();
-        Stepper::new(
-            setup.plant,
-            setup.initial,
-            setup.disturbance.breakpoints(),
-            0.0,
-            sc.duration,
-            StateBounds::default(),
-        )
-        .unwrap()
+        setup.stepper(sc.duration, StateBounds::default()).unwrap()
     }
 
     /// Two steppers from `make`: one stepped over [0, 0.021] s in one call, one over
@@ -701,4 +698,4 @@ mod tests {
 mod actuated_tests;
 
 mod lanes;
-pub use lanes::{step_lanes, LaneJob};
+pub use lanes::{step_lanes, step_lanes_into, LaneJob};

@@ -3,9 +3,6 @@
 //! All positions are in the world frame W (ENU, m); velocities in m/s, accelerations
 //! in m/s²; yaw `ψ_d` in rad.
 
-#[cfg(feature = "serde")]
-use serde::{Deserialize, Serialize};
-
 use crate::math::Vec3;
 use crate::{Error, Result};
 
@@ -17,95 +14,91 @@ pub use spline::{check_knots, Piecewise};
 /// [`uamkit_control`], where the controllers take it).
 pub use uamkit_control::RefPoint;
 
-/// A reference trajectory, as data (TOML: `[trajectory] type = "..."`).
-///
-/// Every variant has analytic first and second derivatives. Positions are in the world
-/// frame W (ENU, z up), m; times in s; yaw `ψ_d` in rad (held constant).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[cfg_attr(
-    feature = "serde",
-    serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)
-)]
-pub enum TrajectoryConfig {
-    /// The paper reference `X_d = (2 sin 0.2t, 2(1 - cos 0.2t), 1.5 - cos 0.1t)`, `ψ_d = 0`.
-    Paper,
-    /// Hold a fixed position (m, W) and yaw (rad).
-    Hover {
-        /// Position, m (W).
-        #[cfg_attr(feature = "serde", serde(default))]
-        position: [f64; 3],
-        /// Yaw, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        yaw: f64,
-    },
-    /// A horizontal circle `X_d = center + radius (cos ωt, sin ωt, 0)`: at
-    /// `center + (radius, 0, 0)` at t = 0, counter-clockwise seen from above for `ω > 0`.
-    Circle {
-        /// Centre, m (W).
-        center: [f64; 3],
-        /// Radius, m (> 0).
-        radius: f64,
-        /// Angular rate `ω`, rad/s (sign = direction).
-        omega: f64,
-        /// Yaw, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        yaw: f64,
-    },
-    /// A helix: the [`TrajectoryConfig::Circle`] plus a vertical climb,
-    /// `X_d = center + (radius cos ωt, radius sin ωt, climb_rate t)`.
-    Helix {
-        /// Centre at t = 0, m (W).
-        center: [f64; 3],
-        /// Radius, m (> 0).
-        radius: f64,
-        /// Angular rate `ω`, rad/s.
-        omega: f64,
-        /// Vertical rate, m/s (W, + up).
-        climb_rate: f64,
-        /// Yaw, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        yaw: f64,
-    },
-    /// A figure eight (the 1:2 Lissajous curve, lemniscate of Gerono) in the horizontal
-    /// plane: `X_d = center + (a sin ωt, (a/2) sin 2ωt, 0)`; it passes `center` at t = 0
-    /// heading +x, spans `±a` in x and `±a/2` in y, period `2π/ω`.
-    FigureEight {
-        /// Centre, m (W).
-        center: [f64; 3],
-        /// Half-width along x, m (> 0).
-        a: f64,
-        /// Angular rate `ω`, rad/s.
-        omega: f64,
-        /// Yaw, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        yaw: f64,
-    },
-    /// Waypoints `points[i]` (m, W) reached at `times[i]` (s), joined by minimum-jerk
-    /// quintic segments with zero velocity and acceleration at every waypoint; the first
-    /// point is held before `times[0]` and the last one after the last time.
-    Waypoints {
-        /// Waypoints, m (W); at least 2.
-        points: Vec<[f64; 3]>,
-        /// Arrival times, s; strictly increasing, one per point.
-        times: Vec<f64>,
-        /// Yaw, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        yaw: f64,
-    },
-    /// User samples `pos[i]` (m, W) at `t[i]` (s), interpolated by a natural cubic spline
-    /// per axis (C2; zero acceleration at both ends); the end samples are held outside
-    /// `[t[0], t[last]]` (velocity and acceleration zero there).
-    Samples {
-        /// Sample times, s; at least 2, strictly increasing.
-        t: Vec<f64>,
-        /// Positions, m (W); one per time.
-        pos: Vec<[f64; 3]>,
-        /// Yaw, rad.
-        #[cfg_attr(feature = "serde", serde(default))]
-        yaw: f64,
-    },
+tagged_config! {
+    /// A reference trajectory, as data (TOML: `[trajectory] type = "..."`).
+    ///
+    /// Every variant has analytic first and second derivatives. Positions are in the world
+    /// frame W (ENU, z up), m; times in s; yaw `ψ_d` in rad (held constant).
+    #[derive(Debug, Clone, PartialEq)]
+    pub enum TrajectoryConfig {
+        /// The paper reference `X_d = (2 sin 0.2t, 2(1 - cos 0.2t), 1.5 - cos 0.1t)`, `ψ_d = 0`.
+        Paper,
+        /// Hold a fixed position (m, W) and yaw (rad).
+        Hover {
+            /// Position, m (W).
+            #[cfg_attr(feature = "serde", serde(default))]
+            position: [f64; 3],
+            /// Yaw, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            yaw: f64,
+        },
+        /// A horizontal circle `X_d = center + radius (cos ωt, sin ωt, 0)`: at
+        /// `center + (radius, 0, 0)` at t = 0, counter-clockwise seen from above for `ω > 0`.
+        Circle {
+            /// Centre, m (W).
+            center: [f64; 3],
+            /// Radius, m (> 0).
+            radius: f64,
+            /// Angular rate `ω`, rad/s (sign = direction).
+            omega: f64,
+            /// Yaw, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            yaw: f64,
+        },
+        /// A helix: the [`TrajectoryConfig::Circle`] plus a vertical climb,
+        /// `X_d = center + (radius cos ωt, radius sin ωt, climb_rate t)`.
+        Helix {
+            /// Centre at t = 0, m (W).
+            center: [f64; 3],
+            /// Radius, m (> 0).
+            radius: f64,
+            /// Angular rate `ω`, rad/s.
+            omega: f64,
+            /// Vertical rate, m/s (W, + up).
+            climb_rate: f64,
+            /// Yaw, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            yaw: f64,
+        },
+        /// A figure eight (the 1:2 Lissajous curve, lemniscate of Gerono) in the horizontal
+        /// plane: `X_d = center + (a sin ωt, (a/2) sin 2ωt, 0)`; it passes `center` at t = 0
+        /// heading +x, spans `±a` in x and `±a/2` in y, period `2π/ω`.
+        FigureEight {
+            /// Centre, m (W).
+            center: [f64; 3],
+            /// Half-width along x, m (> 0).
+            a: f64,
+            /// Angular rate `ω`, rad/s.
+            omega: f64,
+            /// Yaw, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            yaw: f64,
+        },
+        /// Waypoints `points[i]` (m, W) reached at `times[i]` (s), joined by minimum-jerk
+        /// quintic segments with zero velocity and acceleration at every waypoint; the first
+        /// point is held before `times[0]` and the last one after the last time.
+        Waypoints {
+            /// Waypoints, m (W); at least 2.
+            points: Vec<[f64; 3]>,
+            /// Arrival times, s; strictly increasing, one per point.
+            times: Vec<f64>,
+            /// Yaw, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            yaw: f64,
+        },
+        /// User samples `pos[i]` (m, W) at `t[i]` (s), interpolated by a natural cubic spline
+        /// per axis (C2; zero acceleration at both ends); the end samples are held outside
+        /// `[t[0], t[last]]` (velocity and acceleration zero there).
+        Samples {
+            /// Sample times, s; at least 2, strictly increasing.
+            t: Vec<f64>,
+            /// Positions, m (W); one per time.
+            pos: Vec<[f64; 3]>,
+            /// Yaw, rad.
+            #[cfg_attr(feature = "serde", serde(default))]
+            yaw: f64,
+        },
+    }
 }
 
 impl TrajectoryConfig {

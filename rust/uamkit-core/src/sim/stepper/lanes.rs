@@ -147,6 +147,18 @@ pub fn step_lanes(jobs: &mut [LaneJob<'_>], width: Width) {
     }
 }
 
+/// [`step_lanes`], then each job's result moved, in the jobs' order, into `results`
+/// (cleared first; the jobs' own left `Ok`): for drivers that keep the results after the
+/// jobs (and their borrows) are gone.
+pub fn step_lanes_into(jobs: &mut [LaneJob<'_>], width: Width, results: &mut Vec<Result<()>>) {
+    step_lanes(jobs, width);
+    results.clear();
+    results.extend(
+        jobs.iter_mut()
+            .map(|j| std::mem::replace(&mut j.result, Ok(()))),
+    );
+}
+
 /// The size of the next lane group of `width` from `left` jobs: the widest of 8, 4, 2
 /// that fits both, else 1 (a job alone).
 fn group_size(width: Width, left: usize) -> usize {
