@@ -100,78 +100,81 @@ fn prepare<'s>(
     })
 }
 
-/// The scenarios `chunk` (indices into `scenarios`) run together, their plant steps in
-/// lanes of `width` ([`run_lockstep`]), reading `table` if given; each result equal to
-/// [`run_one`]'s bit for bit, in `chunk`'s order.
-fn run_chunk(
-    scenarios: &[Scenario],
-    chunk: &[usize],
-    table: Option<&Arc<ArmTable>>,
-    opts: &SimOptions,
+/// What the chunks of one batch share: its scenarios, the options of every run and the
+/// lane width of the plant steps.
+struct Batch<'a> {
+    scenarios: &'a [Scenario],
+    opts: &'a SimOptions,
     width: Width,
-) -> Vec<Result<Log>> {
-    let mut out: Vec<Option<Result<Log>>> = chunk.iter().map(|_| None).collect();
-    let mut items = Vec::with_capacity(chunk.len());
-    for (slot, &i) in chunk.iter().enumerate() {
-        match prepare(&scenarios[i], table, opts, slot) {
-            Ok(it) => items.push(it),
-            Err(e) => out[slot] = Some(Err(e)),
-        }
-    }
-    let mut runs = Vec::with_capacity(items.len());
-    let mut slots = Vec::with_capacity(items.len());
-    for (k, it) in items.iter_mut().enumerate() {
-        let p = &mut it.prepared;
-        let arm = p
-            .own_arm
-            .as_mut()
-            .map(|a| &mut **a as &mut dyn ArmController);
-        match Run::start(
-            &mut p.stepper,
-            &mut p.actuators,
-            &mut p.reference,
-            &mut p.loads,
-            it.ctrl.as_mut(),
-            arm,
-            it.v.schedule(),
-            &it.opts,
-            p.sensors.as_mut(),
-            &mut it.log,
-        ) {
-            Ok(run) => {
-                runs.push(run);
-                slots.push(k);
-            }
-            Err(e) => out[it.slot] = Some(Err(e)),
-        }
-    }
-    let results = run_lockstep(&mut runs, width);
-    drop(runs);
-    for (k, r) in slots.into_iter().zip(results) {
-        let it = &mut items[k];
-        out[it.slot] = Some(r.map(|()| std::mem::take(&mut it.log)));
-    }
-    out.into_iter()
-        .map(|r| r.expect("every sample ran"))
-        .collect()
 }
 
-/// `chunks` run in parallel (rayon), each by [`run_chunk`]; the results in order.
-fn run_chunks(
-    scenarios: &[Scenario],
-    indices: &[usize],
-    table: Option<&Arc<ArmTable>>,
-    opts: &SimOptions,
-    width: Width,
-) -> Vec<Result<Log>> {
-    let lanes = width.lanes().max(1);
-    indices
-        .par_chunks(lanes)
-        .map(|c| run_chunk(scenarios, c, table, opts, width))
-        .collect::<Vec<_>>()
-        .into_iter()
-        .flatten()
-        .collect()
+impl Batch<'_> {
+    /// The scenarios `chunk` (indices into the batch's) run together, their plant steps
+    /// in lanes ([`run_lockstep`]), reading `table` if given; each result equal to
+    /// [`run_one`]'s bit for bit, in `chunk`'s order.
+    fn run_chunk(&self, chunk: &[usize], table: Option<&Arc<ArmTable>>) -> Vec<Result<Log>> {
+        let Batch {
+            scenarios,
+            opts,
+            width,
+        } = *self;
+        let mut out: Vec<Option<Result<Log>>> = chunk.iter().map(|_| None).collect();
+        let mut items = Vec::with_capacity(chunk.len());
+        for (slot, &i) in chunk.iter().enumerate() {
+            match prepare(&scenarios[i], table, opts, slot) {
+                Ok(it) => items.push(it),
+                Err(e) => out[slot] = Some(Err(e)),
+            }
+        }
+        let mut runs = Vec::with_capacity(items.len());
+        let mut slots = Vec::with_capacity(items.len());
+        for (k, it) in items.iter_mut().enumerate() {
+            let p = &mut it.prepared;
+            let arm = p
+                .own_arm
+                .as_mut()
+                .map(|a| &mut **a as &mut dyn ArmController);
+            match Run::start(
+                &mut p.stepper,
+                &mut p.actuators,
+                &mut p.reference,
+                &mut p.loads,
+                it.ctrl.as_mut(),
+                arm,
+                it.v.schedule(),
+                &it.opts,
+                p.sensors.as_mut(),
+                &mut it.log,
+            ) {
+                Ok(run) => {
+                    runs.push(run);
+                    slots.push(k);
+                }
+                Err(e) => out[it.slot] = Some(Err(e)),
+            }
+        }
+        let results = run_lockstep(&mut runs, width);
+        drop(runs);
+        for (k, r) in slots.into_iter().zip(results) {
+            let it = &mut items[k];
+            out[it.slot] = Some(r.map(|()| std::mem::take(&mut it.log)));
+        }
+        out.into_iter()
+            .map(|r| r.expect("every sample ran"))
+            .collect()
+    }
+
+    /// The scenarios `indices` in chunks of one lane group, run in parallel (rayon),
+    /// each by [`Batch::run_chunk`]; the results in order.
+    fn run_chunks(&self, indices: &[usize], table: Option<&Arc<ArmTable>>) -> Vec<Result<Log>> {
+        indices
+            .par_chunks(self.width.lanes().max(1))
+            .map(|c| self.run_chunk(c, table))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .flatten()
+            .collect()
+    }
 }
 
 /// Indices of the scenarios grouped by equal `[arm]` and `[rates]`, in first-seen order.
@@ -212,6 +215,11 @@ pub fn run_batch_with(scenarios: &[Scenario], cancel: &Cancel, width: Width) -> 
         ..SimOptions::default()
     };
     let opts = &opts;
+    let batch = Batch {
+        scenarios,
+        opts,
+        width,
+    };
     let mut out: Vec<Option<Result<Log>>> = scenarios.iter().map(|_| None).collect();
     let big = MIN_SHARED.max(4 * rayon::current_num_threads());
     let mut rest = Vec::new();
@@ -235,12 +243,12 @@ pub fn run_batch_with(scenarios: &[Scenario], cancel: &Cancel, width: Width) -> 
         let mut table = None;
         out[lead] = Some(run_one(&scenarios[lead], Some(&mut table), opts));
         let others: Vec<usize> = g.into_iter().filter(|&i| i != lead).collect();
-        let logs = run_chunks(scenarios, &others, table.as_ref(), opts, width);
+        let logs = batch.run_chunks(&others, table.as_ref());
         for (i, log) in others.into_iter().zip(logs) {
             out[i] = Some(log);
         }
     }
-    let logs = run_chunks(scenarios, &rest, None, opts, width);
+    let logs = batch.run_chunks(&rest, None);
     for (i, log) in rest.into_iter().zip(logs) {
         out[i] = Some(log);
     }
