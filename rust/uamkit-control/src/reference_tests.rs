@@ -77,9 +77,18 @@ fn random_nominal(r: &mut Rng) -> Nominal {
     }
 }
 
+/// Random ZYX Euler angles `(φ, θ, ψ)`, each uniform in `[-max_i, max_i)` (rad).
+fn random_euler(r: &mut Rng, max: [f64; 3]) -> Vec3 {
+    Vec3::new(
+        r.range(-max[0], max[0]),
+        r.range(-max[1], max[1]),
+        r.range(-max[2], max[2]),
+    )
+}
+
 /// A random measurement: near-level attitude (tilt up to ~0.4 rad), any yaw.
 fn random_meas(r: &mut Rng, t: f64) -> Measured {
-    let e = Vec3::new(r.range(-0.4, 0.4), r.range(-0.4, 0.4), r.range(-PI, PI));
+    let e = random_euler(r, [0.4, 0.4, PI]);
     Measured::new(t, r.vec(1.0), r.vec(1.0), quat_from_euler(&e), r.vec(1.0))
 }
 
@@ -176,6 +185,25 @@ struct Outputs {
     torques: Vec<[f64; 3]>,
     moment: [f64; 3],
     internal: [f64; 3],
+}
+
+impl Outputs {
+    /// The outer update's `(thrust, attitude, attitude rate)`, the inner updates' torques
+    /// and the estimates `(moment, internal)` after them.
+    fn new(
+        (thrust, att, att_rate): (f64, [f64; 3], [f64; 3]),
+        torques: Vec<[f64; 3]>,
+        (moment, internal): ([f64; 3], [f64; 3]),
+    ) -> Self {
+        Outputs {
+            thrust,
+            att,
+            att_rate,
+            torques,
+            moment,
+            internal,
+        }
+    }
 }
 
 /// A reference implementation: one outer update at `(meas, ref, dt_o)`, then one inner
@@ -330,14 +358,7 @@ fn proposed_matches_spec_5a() {
                 }
                 torques.push(tau);
             }
-            Outputs {
-                thrust,
-                att,
-                att_rate: rate,
-                torques,
-                moment: fhat,
-                internal: dhat,
-            }
+            Outputs::new((thrust, att, rate), torques, (fhat, dhat))
         };
         compare(
             &mut rng,
@@ -349,20 +370,24 @@ fn proposed_matches_spec_5a() {
     }
 }
 
+fn random_baseline_gains(r: &mut Rng) -> BaselineGains {
+    BaselineGains {
+        lambda: r.arr(0.5, 10.0),
+        rho1: r.log(0.1, 2.0),
+        epsilon: r.log(0.05, 1.0),
+        lambda_att: r.arr(1.0, 20.0),
+        k_att: r.arr(1.0, 20.0),
+        xi: r.log(0.005, 0.5),
+        tau_d: r.log(0.01, 0.2),
+        derivative_form: form(r),
+    }
+}
+
 #[test]
 fn baseline_matches_spec_5b() {
     let mut rng = Rng(2);
     for case in 0..32 {
-        let g = BaselineGains {
-            lambda: rng.arr(0.5, 10.0),
-            rho1: rng.log(0.1, 2.0),
-            epsilon: rng.log(0.05, 1.0),
-            lambda_att: rng.arr(1.0, 20.0),
-            k_att: rng.arr(1.0, 20.0),
-            xi: rng.log(0.005, 0.5),
-            tau_d: rng.log(0.01, 0.2),
-            derivative_form: form(&mut rng),
-        };
+        let g = random_baseline_gains(&mut rng);
         let nom = random_nominal(&mut rng);
         let mut c = Baseline::new(g.clone(), nom);
         let mut dirty = RefDirty::new(g.tau_d, g.derivative_form);
@@ -414,14 +439,7 @@ fn baseline_matches_spec_5b() {
                     }
                     torques.push(tau);
                 }
-                Outputs {
-                    thrust,
-                    att,
-                    att_rate: rate,
-                    torques,
-                    moment: tauhat,
-                    internal: dhat,
-                }
+                Outputs::new((thrust, att, rate), torques, (tauhat, dhat))
             };
         compare(
             &mut rng,
@@ -455,19 +473,24 @@ fn euler_rates_to_body(e: &[f64; 3], d: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// Random SE(3) gains, with or without the rate feedforward.
+fn random_se3_gains(r: &mut Rng, rate_feedforward: bool) -> Se3Gains {
+    Se3Gains {
+        k_x: r.log(2.0, 100.0),
+        k_v: r.log(1.5, 50.0),
+        k_r: r.arr(2.0, 50.0),
+        k_omega: r.arr(0.1, 5.0),
+        tau_d: r.log(0.01, 0.2),
+        derivative_form: form(r),
+        rate_feedforward,
+    }
+}
+
 #[test]
 fn se3_matches_its_module_docs() {
     let mut rng = Rng(3);
     for case in 0..32 {
-        let g = Se3Gains {
-            k_x: rng.log(2.0, 100.0),
-            k_v: rng.log(1.5, 50.0),
-            k_r: rng.arr(2.0, 50.0),
-            k_omega: rng.arr(0.1, 5.0),
-            tau_d: rng.log(0.01, 0.2),
-            derivative_form: form(&mut rng),
-            rate_feedforward: case % 2 == 0,
-        };
+        let g = random_se3_gains(&mut rng, case % 2 == 0);
         let nom = random_nominal(&mut rng);
         let mut c = Se3::new(g.clone(), nom);
         let mut dirty = RefDirty::new(g.tau_d, g.derivative_form);
@@ -516,14 +539,7 @@ fn se3_matches_its_module_docs() {
                     }
                     torques.push(tau);
                 }
-                Outputs {
-                    thrust,
-                    att,
-                    att_rate: rate,
-                    torques,
-                    moment: [0.0; 3],
-                    internal: [0.0; 3],
-                }
+                Outputs::new((thrust, att, rate), torques, ([0.0; 3], [0.0; 3]))
             };
         compare(&mut rng, &mut c, &mut reference, 6, &format!("se3 {case}"));
         // The desired attitude is a rotation whose third axis is the force direction.
@@ -641,14 +657,11 @@ fn pid_matches_its_module_docs() {
                     }
                     torques.push(tau);
                 }
-                Outputs {
-                    thrust,
-                    att,
-                    att_rate: rate,
+                Outputs::new(
+                    (thrust, att, rate),
                     torques,
-                    moment: [-ir[0], -ir[1], -ir[2]],
-                    internal: [-iv[0], -iv[1], -iv[2]],
-                }
+                    ([-ir[0], -ir[1], -ir[2]], [-iv[0], -iv[1], -iv[2]]),
+                )
             };
         compare(&mut rng, &mut c, &mut reference, 8, &format!("pid {case}"));
     }
@@ -769,11 +782,7 @@ fn scalar_functions_agree_with_std() {
 fn euler_angles_round_trip_away_from_gimbal_lock() {
     let mut rng = Rng(7);
     for _ in 0..300 {
-        let e = Vec3::new(
-            rng.range(-3.1, 3.1),
-            rng.range(-1.5, 1.5),
-            rng.range(-3.1, 3.1),
-        );
+        let e = random_euler(&mut rng, [3.1, 1.5, 3.1]);
         let q = quat_from_euler(&e);
         // R = Rz(ψ) Ry(θ) Rx(φ) from axis-angle rotations, and RᵀR = I.
         let want = Rotation3::from_axis_angle(&Vec3::z_axis(), e.z)
@@ -842,11 +851,7 @@ fn euler_rate_map_matches_finite_differences_everywhere() {
     // points (the crate's own test looks at one).
     let mut rng = Rng(9);
     for _ in 0..50 {
-        let e0 = Vec3::new(
-            rng.range(-3.0, 3.0),
-            rng.range(-1.4, 1.4),
-            rng.range(-3.0, 3.0),
-        );
+        let e0 = random_euler(&mut rng, [3.0, 1.4, 3.0]);
         let de = rng.vec(2.0);
         let h = 1e-6;
         let r = |t: f64| {
@@ -1215,34 +1220,58 @@ fn se3_with_the_force_along_the_heading_keeps_the_second_axis() {
 // ---------------------------------------------------------------------------------------
 // Construction: names, gains, the SE(3) gain rule.
 
+/// The controller `new` builds from `g` on `nom` keeps `g` (read by `gains`) and is
+/// called `name`.
+fn assert_keeps<G: PartialEq + core::fmt::Debug + Clone, C: Controller>(
+    new: fn(G, Nominal) -> C,
+    gains: fn(&C) -> &G,
+    g: G,
+    nom: Nominal,
+    name: &str,
+) {
+    let c = new(g.clone(), nom);
+    assert_eq!((gains(&c), c.name()), (&g, name));
+}
+
 #[test]
 fn controllers_keep_their_gains_and_names() {
     let mut rng = Rng(11);
     let nom = random_nominal(&mut rng);
     let g = random_proposed_gains(&mut rng);
-    let c = Proposed::new(g.clone(), nom);
-    assert_eq!((c.gains(), c.name()), (&g, "proposed"));
-    let g = BaselineGains {
-        lambda: rng.arr(0.5, 10.0),
-        xi: 0.3,
-        ..Default::default()
-    };
-    let c = Baseline::new(g.clone(), nom);
-    assert_eq!((c.gains(), c.name()), (&g, "baseline"));
-    let g = Se3Gains {
-        k_r: rng.arr(2.0, 50.0),
-        rate_feedforward: false,
-        ..Default::default()
-    };
-    let c = Se3::new(g.clone(), nom);
-    assert_eq!((c.gains(), c.name()), (&g, "se3"));
-    let g = PidGains {
-        rate_p: rng.arr(10.0, 80.0),
-        tilt_max: 0.3,
-        ..Default::default()
-    };
-    let c = Pid::new(g.clone(), nom);
-    assert_eq!((c.gains(), c.name()), (&g, "pid"));
+    assert_keeps(Proposed::new, Proposed::gains, g, nom, "proposed");
+    assert_keeps(
+        Baseline::new,
+        Baseline::gains,
+        BaselineGains {
+            lambda: rng.arr(0.5, 10.0),
+            xi: 0.3,
+            ..Default::default()
+        },
+        nom,
+        "baseline",
+    );
+    assert_keeps(
+        Se3::new,
+        Se3::gains,
+        Se3Gains {
+            k_r: rng.arr(2.0, 50.0),
+            rate_feedforward: false,
+            ..Default::default()
+        },
+        nom,
+        "se3",
+    );
+    assert_keeps(
+        Pid::new,
+        Pid::gains,
+        PidGains {
+            rate_p: rng.arr(10.0, 80.0),
+            tilt_max: 0.3,
+            ..Default::default()
+        },
+        nom,
+        "pid",
+    );
 }
 
 #[test]

@@ -151,7 +151,7 @@ mod tests {
     use proptest::prelude::*;
 
     use super::*;
-    use crate::arm::reference_tests::{arm_and_state, joint_path, points};
+    use crate::arm::reference_tests::{joint_path, model_and_state, points};
     use crate::arm::{ArmConfig, DhRow};
     use crate::math::{quat_from_euler, rot_x, rot_z};
 
@@ -187,8 +187,7 @@ mod tests {
         /// (`Ṙ Rᵀ = S(ω)`, by differences); the point-mass kinematics are
         /// [`ArmModel::kinematics_into`]'s, bit for bit.
         #[test]
-        fn frames_match_the_references((cfg, js) in arm_and_state()) {
-            let arm = ArmModel::new(&cfg).unwrap();
+        fn frames_match_the_references((cfg, arm, js) in model_and_state()) {
             let f = arm.frames(&js);
             prop_assert_eq!(f.kin, arm.kinematics_at(&js));
             prop_assert_eq!((f.frames, f.joints), (cfg.dh.len(), js.n));

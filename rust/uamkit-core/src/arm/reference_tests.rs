@@ -216,14 +216,23 @@ pub(crate) fn arm_and_state() -> impl Strategy<Value = (ArmConfig, JointState)> 
         })
 }
 
+/// [`arm_and_state`] with the arm's model.
+pub(crate) fn model_and_state() -> impl Strategy<Value = (ArmConfig, ArmModel, JointState)> {
+    arm_and_state().prop_map(|(cfg, js)| {
+        let arm = ArmModel::new(&cfg).unwrap();
+        (cfg, arm, js)
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// Origins, `ρ`, `ρ̇` and `ρ̈` of the forward recursion equal the transform products
     /// and their finite differences.
     #[test]
-    fn kinematics_match_the_homogeneous_transform_reference((cfg, js) in arm_and_state()) {
-        let arm = ArmModel::new(&cfg).unwrap();
+    fn kinematics_match_the_homogeneous_transform_reference(
+        (cfg, arm, js) in model_and_state()
+    ) {
         let k = arm.kinematics_at(&js);
         let n = cfg.dh.len();
         prop_assert_eq!((k.frames, k.masses), (n, n));
@@ -255,10 +264,9 @@ proptest! {
     /// Writing into a reused buffer gives the same kinematics as a fresh one (the
     /// in-place midpoint pass must not read entries it has already overwritten).
     #[test]
-    fn kinematics_into_a_used_buffer((cfg, js) in arm_and_state(),
-                                     (other, ojs) in arm_and_state()) {
-        let arm = ArmModel::new(&cfg).unwrap();
-        let mut k = ArmModel::new(&other).unwrap().kinematics_at(&ojs);
+    fn kinematics_into_a_used_buffer((_, arm, js) in model_and_state(),
+                                     (_, other, ojs) in model_and_state()) {
+        let mut k = other.kinematics_at(&ojs);
         arm.kinematics_into(&js, &mut k);
         let fresh = arm.kinematics_at(&js);
         let n = fresh.frames;

@@ -513,7 +513,7 @@ mod tests {
     use proptest::prelude::*;
 
     use super::*;
-    use crate::arm::reference_tests::{arm_and_state, fd5, joint_path, points, reference_points};
+    use crate::arm::reference_tests::{fd5, joint_path, model_and_state, points, reference_points};
     use crate::arm::{ArmConfig, ArmModel, JointState};
 
     /// Every point mass (the body at O first), by SPEC §3a's definitions relative to the
@@ -556,12 +556,11 @@ mod tests {
         /// body masses and inertias.
         #[test]
         fn mass_terms_match_point_mass_sums(
-            (cfg, js) in arm_and_state(),
+            (cfg, arm, js) in model_and_state(),
             payload in prop_oneof![Just(0.0), 0.0..2.0f64],
             body in 0.5..3.0f64,
             jb in prop::array::uniform3(0.01..0.1f64),
         ) {
-            let arm = ArmModel::new(&cfg).unwrap();
             let kin = arm.kinematics_at(&js);
             let j_b = Mat3::from_diagonal(&Vec3::from(jb));
             let mt = MassTerms::new(&kin, arm.link_masses(), payload, body, &j_b);

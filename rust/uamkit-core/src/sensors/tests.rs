@@ -16,6 +16,16 @@ fn ideal() -> SensorSpec {
     Profile::Ideal.spec()
 }
 
+/// [`ideal`] with `seed` and white noise of densities `gyro` (rad/s/√Hz) and `accel`
+/// (m/s²/√Hz) on the inertial sensors.
+fn noisy(seed: u64, gyro: f64, accel: f64) -> SensorSpec {
+    let mut spec = ideal();
+    spec.seed = seed;
+    spec.gyro.noise_density = gyro;
+    spec.accel.noise_density = accel;
+    spec
+}
+
 /// A slowly moving, turning state at time `t` (s), and its `Ẍ` (W).
 fn moving(t: f64) -> (State, Vec3) {
     let s = State {
@@ -100,10 +110,7 @@ fn check_white(what: &str, e: &[Vec3], sigma: f64) {
 #[test]
 fn noise_statistics_match_the_configuration() {
     let n = 20_000;
-    let mut spec = ideal();
-    spec.seed = 7;
-    spec.gyro.noise_density = 2e-4;
-    spec.accel.noise_density = 3e-3;
+    let mut spec = noisy(7, 2e-4, 3e-3);
     spec.position.sigma_position = 0.01;
     spec.position.sigma_velocity = 0.02;
     spec.attitude.sigma = 0.005;
@@ -152,10 +159,7 @@ fn the_bias_random_walk_variance_grows_linearly() {
 
 #[test]
 fn a_delayed_stream_is_the_undelayed_one_shifted_exactly() {
-    let mut fast = ideal();
-    fast.seed = 3;
-    fast.gyro.noise_density = 1e-3;
-    fast.accel.noise_density = 1e-2;
+    let mut fast = noisy(3, 1e-3, 1e-2);
     fast.position.sigma_position = 0.01;
     fast.position.rate = 100.0;
     fast.attitude.sigma = 0.01;
@@ -271,10 +275,7 @@ fn mahony_learns_a_constant_gyro_bias() {
 fn mahony_error_with_noise_matches_the_gain_bound() {
     // Stationary tilt-error variance per axis: σ_g²/(2 k_p) + k_p σ_a²/(2 g²).
     let (k_p, sg, sa) = (5.0, 1e-3, 2e-3);
-    let mut spec = ideal();
-    spec.seed = 11;
-    spec.gyro.noise_density = sg;
-    spec.accel.noise_density = sa;
+    let mut spec = noisy(11, sg, sa);
     spec.attitude.mode = AttitudeMode::Estimated;
     spec.attitude.k_p = k_p;
     spec.attitude.k_i = 0.0;

@@ -275,6 +275,41 @@ mod tests {
         sc
     }
 
+    /// `n` samples [`s1`] of `duration`, sample `i` with the overrides `values(i)` (each
+    /// value written as `{}` formats it).
+    fn s1_samples<I: IntoIterator<Item = (&'static str, f64)>>(
+        n: u32,
+        duration: f64,
+        values: impl Fn(f64) -> I,
+    ) -> Vec<Scenario> {
+        (0..n)
+            .map(|i| {
+                let overrides: Vec<(&str, String)> = values(f64::from(i))
+                    .into_iter()
+                    .map(|(path, v)| (path, format!("{v}")))
+                    .collect();
+                s1(duration, &overrides)
+            })
+            .collect()
+    }
+
+    /// Each of `batch` is the single run at its index (the same log, or an error with the
+    /// same message); `what(i)` names sample `i` in a failure.
+    fn assert_single_runs(
+        batch: &[Result<Log>],
+        single: &[Result<Log>],
+        what: impl Fn(usize) -> String,
+    ) {
+        assert_eq!(batch.len(), single.len());
+        for (i, (r, want)) in batch.iter().zip(single).enumerate() {
+            match (r, want) {
+                (Ok(a), Ok(b)) => assert!(a == b, "{}: logs differ", what(i)),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{}", what(i)),
+                (a, b) => panic!("{}: batch {a:?} vs single {b:?}", what(i)),
+            }
+        }
+    }
+
     /// `steps` inner steps of 1 ms from 0 with a fixed input; the stepper at the end.
     fn stepped(plant: Plant, sc: &Scenario, steps: u32) -> Stepper {
         let setup = Setup::new(sc).unwrap();
@@ -361,37 +396,19 @@ mod tests {
     fn batches_that_share_tables_equal_single_runs() {
         // One group of 12 (payloads, disturbances, a grasp inside a step, a longer
         // run that records), one sample with another arm, one that diverges.
-        let mut scs: Vec<Scenario> = (0..10)
-            .map(|i| {
-                s1(
-                    0.3,
-                    &[
-                        ("payload.mass", format!("{}", 0.2 + 0.1 * f64::from(i))),
-                        (
-                            "disturbance.force.value[0]",
-                            format!("{}", 0.05 * f64::from(i)),
-                        ),
-                        (
-                            "disturbance.torque.value[2]",
-                            format!("{}", -0.02 * f64::from(i)),
-                        ),
-                    ],
-                )
-            })
-            .collect();
+        let mut scs = s1_samples(10, 0.3, |i| {
+            [
+                ("payload.mass", 0.2 + 0.1 * i),
+                ("disturbance.force.value[0]", 0.05 * i),
+                ("disturbance.torque.value[2]", -0.02 * i),
+            ]
+        });
         scs.push(s1(0.3, &[("payload.t_grasp", "0.1005".into())]));
         scs.push(s1(0.45, &[]));
         scs.push(s1(0.3, &[("arm.dh[2].a", "0.1".into())]));
         scs.push(s1(0.3, &[("plant.body_mass", "0.2".into())]));
-        let batch = run_batch(&scs);
-        assert_eq!(batch.len(), scs.len());
-        for (i, (sc, r)) in scs.iter().zip(batch).enumerate() {
-            match (r, simulate(sc)) {
-                (Ok(a), Ok(b)) => assert_eq!(a, b, "scenario {i}"),
-                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "scenario {i}"),
-                (a, b) => panic!("scenario {i}: batch {a:?} vs single {b:?}"),
-            }
-        }
+        let single: Vec<Result<Log>> = scs.iter().map(simulate).collect();
+        assert_single_runs(&run_batch(&scs), &single, |i| format!("scenario {i}"));
         let g = groups(&scs);
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].len(), 13);
@@ -430,15 +447,9 @@ mod tests {
         // actuated arm stepping alone, the scalar batch.
         for width in [Width::X8, Width::X4, Width::X2, Width::Scalar] {
             let batch = run_batch_with(&scs, &Cancel::never(), width);
-            assert_eq!(batch.len(), scs.len());
-            for (i, (r, want)) in batch.iter().zip(&single).enumerate() {
-                let what = format!("{width:?}: {} / {}", scs[i].name, scs[i].controller.name());
-                match (r, want) {
-                    (Ok(a), Ok(b)) => assert!(a == b, "{what}: logs differ"),
-                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what}"),
-                    (a, b) => panic!("{what}: batch {a:?} vs single {b:?}"),
-                }
-            }
+            assert_single_runs(&batch, &single, |i| {
+                format!("{width:?}: {} / {}", scs[i].name, scs[i].controller.name())
+            });
         }
     }
 
@@ -446,28 +457,15 @@ mod tests {
     fn a_lane_batch_of_one_group_shares_the_table_and_equals_single_runs() {
         // 19 samples of one arm and rates (a table, remainder lanes), payloads and loads
         // differing per sample, one diverging.
-        let mut scs: Vec<Scenario> = (0..18)
-            .map(|i| {
-                s1(
-                    0.25,
-                    &[
-                        ("payload.mass", format!("{}", 0.1 + 0.05 * f64::from(i))),
-                        (
-                            "disturbance.force.value[1]",
-                            format!("{}", 0.03 * f64::from(i)),
-                        ),
-                    ],
-                )
-            })
-            .collect();
+        let mut scs = s1_samples(18, 0.25, |i| {
+            [
+                ("payload.mass", 0.1 + 0.05 * i),
+                ("disturbance.force.value[1]", 0.03 * i),
+            ]
+        });
         scs.push(s1(0.25, &[("plant.body_mass", "0.2".into())]));
+        let single: Vec<Result<Log>> = scs.iter().map(simulate).collect();
         let batch = run_batch_with(&scs, &Cancel::never(), Width::X8);
-        for (i, (sc, r)) in scs.iter().zip(batch).enumerate() {
-            match (r, simulate(sc)) {
-                (Ok(a), Ok(b)) => assert!(a == b, "scenario {i}"),
-                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "scenario {i}"),
-                (a, b) => panic!("scenario {i}: batch {a:?} vs single {b:?}"),
-            }
-        }
+        assert_single_runs(&batch, &single, |i| format!("scenario {i}"));
     }
 }

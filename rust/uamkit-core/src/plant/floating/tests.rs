@@ -58,6 +58,19 @@ fn general_drives(armature: f64) -> Vec<JointDrive> {
         .collect()
 }
 
+/// The model of [`general_arm`] with [`general_inertias`] and [`general_drives`] of
+/// `armature` (kg m²) under `gravity` (m/s²), carrying `payload`.
+fn general_model(gravity: f64, armature: f64, payload: &Payload) -> FloatingBase {
+    FloatingBase::new(
+        &plant_config(gravity),
+        &general_arm(),
+        &general_inertias(),
+        &general_drives(armature),
+        payload,
+    )
+    .unwrap()
+}
+
 fn general_state() -> FloatingState {
     let base = State {
         x: Vec3::new(0.3, -0.2, 1.0),
@@ -201,6 +214,25 @@ fn drives_with(armature: &[f64; MAX_JOINTS], n: usize) -> Vec<JointDrive> {
         .collect()
 }
 
+/// The model of a [`scene`]'s arm `cfg` (`n` joints), link inertias, armatures and payload
+/// mass `pm` (kg) under standard gravity.
+fn scene_model(
+    cfg: &ArmConfig,
+    n: usize,
+    inertias: &[[f64; 3]],
+    armature: &[f64; MAX_JOINTS],
+    pm: f64,
+) -> FloatingBase {
+    FloatingBase::new(
+        &plant_config(9.81),
+        cfg,
+        inertias,
+        &drives_with(armature, n),
+        &payload(pm),
+    )
+    .unwrap()
+}
+
 fn floating_state(base: &State, js: &JointState) -> FloatingState {
     FloatingState::new(base, &js.q[..js.n], &js.qd[..js.n]).unwrap()
 }
@@ -260,9 +292,7 @@ proptest! {
     fn the_mass_matrix_is_the_kinetic_energy_hessian(
         (cfg, js, base, _u, inertias, armature, pm) in scene()
     ) {
-        let model = FloatingBase::new(
-            &plant_config(9.81), &cfg, &inertias, &drives_with(&armature, js.n), &payload(pm),
-        ).unwrap();
+        let model = scene_model(&cfg, js.n, &inertias, &armature, pm);
         let s = floating_state(&base, &js);
         let mut sys = FloatingSystem::default();
         model.assemble(&s, true, &mut sys);
@@ -308,13 +338,8 @@ proptest! {
         (ocfg, ojs, obase, ou, oinertias, oarmature, opm) in scene(),
         held in any::<bool>(),
     ) {
-        let pcfg = plant_config(9.81);
-        let build = |cfg: &ArmConfig, n, inertias: &[[f64; 3]], armature, pm| {
-            FloatingBase::new(&pcfg, cfg, inertias, &drives_with(armature, n), &payload(pm))
-                .unwrap()
-        };
-        let model = build(&cfg, js.n, &inertias, &armature, pm);
-        let other = build(&ocfg, ojs.n, &oinertias, &oarmature, opm);
+        let model = scene_model(&cfg, js.n, &inertias, &armature, pm);
+        let other = scene_model(&ocfg, ojs.n, &oinertias, &oarmature, opm);
         let s = floating_state(&base, &js);
         let mut used = FloatingSystem::default();
         let os = floating_state(&obase, &ojs);
@@ -339,9 +364,7 @@ proptest! {
         (cfg, js, base, _u, inertias, armature, pm) in scene(),
         held in any::<bool>(),
     ) {
-        let model = FloatingBase::new(
-            &plant_config(9.81), &cfg, &inertias, &drives_with(&armature, js.n), &payload(pm),
-        ).unwrap();
+        let model = scene_model(&cfg, js.n, &inertias, &armature, pm);
         let still = [0.0; MAX_JOINTS];
         let mut s = floating_state(&base, &js);
         (s.v, s.omega, s.theta_dot) = (Vec3::zeros(), Vec3::zeros(), still);
@@ -426,9 +449,7 @@ proptest! {
     fn joint_rows_satisfy_lagrange_equations(
         (cfg, js, base, u, inertias, armature, pm) in scene()
     ) {
-        let model = FloatingBase::new(
-            &plant_config(9.81), &cfg, &inertias, &drives_with(&armature, js.n), &payload(pm),
-        ).unwrap();
+        let model = scene_model(&cfg, js.n, &inertias, &armature, pm);
         let s = floating_state(&base, &js);
         let (n, d) = (s.n, model.dof());
         let mut sys = FloatingSystem::default();
@@ -581,14 +602,7 @@ fn no_joints_is_the_rigid_body_of_the_prescribed_plant() {
 /// link inertias, armature and the payload.
 #[test]
 fn free_flight_conserves_momentum_and_energy() {
-    let model = FloatingBase::new(
-        &plant_config(0.0),
-        &general_arm(),
-        &general_inertias(),
-        &general_drives(2e-4),
-        &payload(0.3),
-    )
-    .unwrap();
+    let model = general_model(0.0, 2e-4, &payload(0.3));
     let mut sys = FloatingSystem::default();
     for torques in [
         [0.0; MAX_JOINTS],
@@ -1086,17 +1100,14 @@ fn an_unassembled_system_is_all_zero() {
 
 #[test]
 fn accessors() {
-    let model = FloatingBase::new(
-        &plant_config(9.81),
-        &general_arm(),
-        &general_inertias(),
-        &general_drives(1e-3),
+    let model = general_model(
+        9.81,
+        1e-3,
         &Payload {
             mass: 0.5,
             t_grasp: 2.0,
         },
-    )
-    .unwrap();
+    );
     assert_eq!((model.joint_count(), model.dof()), (3, 9));
     assert_eq!(model.arm().joint_count(), 3);
     assert_eq!(model.arm().frame_count(), 4);

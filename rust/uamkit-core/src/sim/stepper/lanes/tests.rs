@@ -35,6 +35,29 @@ fn input(st: &Stepper, k: usize, j: usize) -> Input {
     }
 }
 
+/// The [`input`]s of `vehicles` (vehicle `k` at index `k`) at step `j`.
+fn inputs_at(vehicles: &[(Stepper, Disturbance)], j: usize) -> Vec<Input> {
+    vehicles
+        .iter()
+        .enumerate()
+        .map(|(k, (st, _))| input(st, k, j))
+        .collect()
+}
+
+/// The arm table recorded by vehicle 0 of `sc` over its first `steps` steps of 1 ms from 0
+/// (its [`input`]s, no loads held).
+fn recorded_table(sc: &Scenario, steps: usize) -> std::sync::Arc<crate::plant::ArmTable> {
+    let mut rec = vehicle(sc, 0).0;
+    let recorder = rec.plant_mut().record_arm_sums();
+    let mut loads = crate::plant::HeldLoads::default();
+    for j in 0..steps {
+        let u = input(&rec, 0, j);
+        rec.step(j as f64 * 1e-3, (j + 1) as f64 * 1e-3, &u, &mut loads)
+            .unwrap();
+    }
+    std::sync::Arc::new(recorder.table())
+}
+
 /// `steps` steps of 1 ms (with a shorter one at the start for vehicle `k % 3 == 1`, so
 /// the lanes' times differ) of each vehicle alone and of all together in lanes of
 /// `width`; the states after every step and the results must be equal bit for bit.
@@ -77,11 +100,7 @@ fn compare_with(
             let u = input(st, k, j);
             want.push(st.step(t(k, j), t(k, j + 1), &u, d));
         }
-        let inputs: Vec<Input> = lanes
-            .iter()
-            .enumerate()
-            .map(|(k, (st, _))| input(st, k, j))
-            .collect();
+        let inputs = inputs_at(&lanes, j);
         let mut jobs: Vec<LaneJob<'_>> = lanes
             .iter_mut()
             .enumerate()
@@ -137,15 +156,7 @@ fn lanes_reading_one_arm_table_make_their_terms_in_lanes_as_alone() {
     // 1, 4, 7 at other times (their terms gathered per lane); the table ends before the
     // run does (the last steps computed by each plant).
     let base = Scenario::builtin("paper-attitude-s1").unwrap();
-    let mut rec = vehicle(&base, 0).0;
-    let recorder = rec.plant_mut().record_arm_sums();
-    let mut loads = crate::plant::HeldLoads::default();
-    for j in 0..30 {
-        let u = input(&rec, 0, j);
-        rec.step(j as f64 * 1e-3, (j + 1) as f64 * 1e-3, &u, &mut loads)
-            .unwrap();
-    }
-    let table = std::sync::Arc::new(recorder.table());
+    let table = recorded_table(&base, 30);
     let group: Vec<Scenario> = (0..9)
         .map(|i| {
             let mut sc = base.clone();
@@ -399,15 +410,7 @@ fn every_lane_sees_its_own_stage_state_and_time() {
 #[test]
 fn lanes_on_a_shared_table_leave_the_first_plant_s_hint_past_the_step_end() {
     let base = Scenario::builtin("paper-attitude-s1").unwrap();
-    let mut rec = vehicle(&base, 0).0;
-    let recorder = rec.plant_mut().record_arm_sums();
-    let mut held = crate::plant::HeldLoads::default();
-    for j in 0..10 {
-        let u = input(&rec, 0, j);
-        rec.step(j as f64 * 1e-3, (j + 1) as f64 * 1e-3, &u, &mut held)
-            .unwrap();
-    }
-    let table = std::sync::Arc::new(recorder.table());
+    let table = recorded_table(&base, 10);
     let mut vs: Vec<(Stepper, Disturbance)> = (0..4).map(|k| vehicle(&base, k)).collect();
     for (st, _) in &mut vs {
         st.plant_mut()
@@ -416,11 +419,7 @@ fn lanes_on_a_shared_table_leave_the_first_plant_s_hint_past_the_step_end() {
     }
     for j in 0..3 {
         let (a, b) = (j as f64 * 1e-3, (j + 1) as f64 * 1e-3);
-        let inputs: Vec<Input> = vs
-            .iter()
-            .enumerate()
-            .map(|(k, (st, _))| input(st, k, j))
-            .collect();
+        let inputs = inputs_at(&vs, j);
         let mut jobs: Vec<LaneJob<'_>> = vs
             .iter_mut()
             .zip(&inputs)
