@@ -279,21 +279,34 @@ const SENSE_DEPS: &[&str] = &[
     "position_rate",
     "position_latency",
 ];
-/// The concatenation of `a` and `b` (`N = a.len() + b.len()`), for dependency lists.
-const fn join<const N: usize>(a: &[&'static str], b: &[&'static str]) -> [&'static str; N] {
-    let mut out = [""; N];
-    let mut i = 0;
-    while i < a.len() {
-        out[i] = a[i];
-        i += 1;
+/// The concatenation of `parts`, an array of their total length `N` (checked where the
+/// constant is evaluated; the first part must not be empty). The variable tables and the
+/// dependency lists are built from parts with it, through [`concat_slices!`], which
+/// counts `N`.
+const fn concat_slices<T: Copy, const N: usize>(parts: &[&[T]]) -> [T; N] {
+    let mut out = [parts[0][0]; N];
+    let mut k = 0;
+    let mut p = 0;
+    while p < parts.len() {
+        let mut i = 0;
+        while i < parts[p].len() {
+            out[k] = parts[p][i];
+            k += 1;
+            i += 1;
+        }
+        p += 1;
     }
-    let mut j = 0;
-    while j < b.len() {
-        out[i + j] = b[j];
-        j += 1;
-    }
+    assert!(k == N, "N is the parts' total length");
     out
 }
+
+/// The concatenation of the slices given, in order, as an array (compile time).
+macro_rules! concat_slices {
+    ($($part:expr),+ $(,)?) => {
+        concat_slices::<_, { 0 $(+ $part.len())+ }>(&[$($part),+])
+    };
+}
+
 /// The loads in the initial accelerometer reading (the plant's derivative at the start,
 /// with zero input): the inputs and the disturbance parameters, and the body's.
 const LOAD_DEPS: &[&str] = &[
@@ -325,12 +338,9 @@ const LOAD_DEPS: &[&str] = &[
     "gust_duration",
     "gust_amplitude",
 ];
-/// The sensing parameters and the loads.
-const SENSE_LOAD_DEPS: &[&str] =
-    &join::<{ SENSE_DEPS.len() + LOAD_DEPS.len() }>(SENSE_DEPS, LOAD_DEPS);
-/// Every parameter and input the initial accelerometer reading depends on.
-const SENSE_ALL_DEPS: &[&str] =
-    &join::<{ ARM_DEPS.len() + SENSE_LOAD_DEPS.len() }>(ARM_DEPS, SENSE_LOAD_DEPS);
+/// Every parameter and input the initial accelerometer reading depends on: the arm's,
+/// the sensing parameters and the loads.
+const SENSE_ALL_DEPS: &[&str] = &concat_slices!(ARM_DEPS, SENSE_DEPS, LOAD_DEPS);
 
 /// Default body mass m_b, kg (paper Table 1).
 const BODY_MASS: f64 = 1.68;
@@ -344,76 +354,6 @@ const GRAVITY: f64 = 9.81;
 /// t = 0), N: the start value of `f`, so that the default experiment hovers.
 pub const HOVER_THRUST: f64 =
     (BODY_MASS + LINK_MASSES[0] + LINK_MASSES[1] + LINK_MASSES[2] + PAYLOAD_MASS) * GRAVITY;
-
-/// Arm parameter shared by the plant and the controller model (its nominal arm).
-const LINK_MASS: Group = param(
-    "link_mass",
-    3,
-    "kg",
-    &LINK_MASSES,
-    "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4",
-)
-.at_least(0.0);
-const DH_ALPHA: Group = param(
-    "dh_alpha",
-    4,
-    "rad",
-    &[0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0],
-    "Modified DH alpha_{j-1} of row j",
-);
-const DH_A: Group = param(
-    "dh_a",
-    4,
-    "m",
-    &[0.03, 0.06, 0.08, 0.03],
-    "Modified DH a_{j-1} of row j",
-);
-const DH_D: Group = param("dh_d", 4, "m", &[0.0], "Modified DH d_j of row j");
-const DH_THETA: Group = param(
-    "dh_theta",
-    4,
-    "rad",
-    &[0.0],
-    "Constant offset added to theta_j of row j (the whole theta_4)",
-);
-const MOUNT_TRANSLATION: Group = param(
-    "mount_translation",
-    3,
-    "m",
-    &[0.0, 0.0, -0.05],
-    "Position of the arm's base frame 0 in B",
-);
-const MOUNT_RPY: Group = param(
-    "mount_rpy",
-    3,
-    "rad",
-    &[std::f64::consts::PI, 0.0, 0.0],
-    "Rotation of frame 0 in B as ZYX Euler angles [roll, pitch, yaw]",
-);
-const JOINT_TRAJECTORY: Group = choice("joint_trajectory", &[1.0], &["paper", "fixed", "samples"], "Joint motion (the arm's motion with arm_actuation = prescribed, the arm controller's reference with torque): 1 = paper Eq. 48, 2 = fixed angles joint_angle, 3 = the samples joint_sample_* interpolated per joint from rest to rest");
-const JOINT_ANGLE: Group = param(
-    "joint_angle",
-    3,
-    "rad",
-    &[0.0],
-    "Fixed joint angles (joint_trajectory = 2)",
-);
-const PAYLOAD_MASS_PARAM: Group = param(
-    "payload_mass",
-    0,
-    "kg",
-    &[PAYLOAD_MASS],
-    "Payload point mass at o4",
-)
-.at_least(0.0);
-const T_GRASP: Group = param(
-    "t_grasp",
-    0,
-    "s",
-    &[0.0],
-    "Time at which the payload is attached (step change of mass)",
-)
-.at_least(0.0);
 
 /// Largest number of joint samples of `joint_trajectory = samples`.
 pub const MAX_JOINT_SAMPLES: usize = 16;
@@ -437,7 +377,7 @@ const ARM_SHARED: &[Group] = &[
 const DRIVE_ARMATURE: f64 = uamkit_core::arm::actuation::DriveConfig::ARMATURE;
 
 /// The plant model without the actuated arm (SPEC §2–4, §7): the head, the arm geometry
-/// ([`ARM_GEOMETRY`]), the rest.
+/// ([`ARM_GEOMETRY`]), the payload ([`PAYLOAD`]), the rest.
 const PLANT_HEAD: &[Group] = &[
     TIME,
     // Inputs.
@@ -461,25 +401,44 @@ const PLANT_HEAD: &[Group] = &[
 ];
 
 /// The prescribed arm's geometry and joint motion, in the plant and the controller model
-/// (paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed tool frame).
+/// (their nominal arm; paper Table 1; modified DH rows 1-3 are joints, row 4 is the fixed
+/// tool frame).
 const ARM_GEOMETRY: &[Group] = &[
-    LINK_MASS,
-    DH_ALPHA,
-    DH_A,
-    DH_D,
-    DH_THETA,
-    MOUNT_TRANSLATION,
-    MOUNT_RPY,
-    JOINT_TRAJECTORY,
-    JOINT_ANGLE,
+    param("link_mass", 3, "kg", &LINK_MASSES, "Point masses at the midpoints of the segments o1-o2, o2-o3, o3-o4").at_least(0.0),
+    param("dh_alpha", 4, "rad", &[0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0], "Modified DH alpha_{j-1} of row j"),
+    param("dh_a", 4, "m", &[0.03, 0.06, 0.08, 0.03], "Modified DH a_{j-1} of row j"),
+    param("dh_d", 4, "m", &[0.0], "Modified DH d_j of row j"),
+    param("dh_theta", 4, "rad", &[0.0], "Constant offset added to theta_j of row j (the whole theta_4)"),
+    param("mount_translation", 3, "m", &[0.0, 0.0, -0.05], "Position of the arm's base frame 0 in B"),
+    param("mount_rpy", 3, "rad", &[std::f64::consts::PI, 0.0, 0.0], "Rotation of frame 0 in B as ZYX Euler angles [roll, pitch, yaw]"),
+    choice("joint_trajectory", &[1.0], &["paper", "fixed", "samples"], "Joint motion (the arm's motion with arm_actuation = prescribed, the arm controller's reference with torque): 1 = paper Eq. 48, 2 = fixed angles joint_angle, 3 = the samples joint_sample_* interpolated per joint from rest to rest"),
+    param("joint_angle", 3, "rad", &[0.0], "Fixed joint angles (joint_trajectory = 2)"),
 ];
 
-/// The rest of the plant model without the actuated arm (after [`ARM_GEOMETRY`]):
-/// payload, model choices, integration, initial state, disturbances.
+/// The payload, in the plant and the controller model (after [`ARM_GEOMETRY`] in the
+/// plant's table).
+const PAYLOAD: &[Group] = &[
+    param(
+        "payload_mass",
+        0,
+        "kg",
+        &[PAYLOAD_MASS],
+        "Payload point mass at o4",
+    )
+    .at_least(0.0),
+    param(
+        "t_grasp",
+        0,
+        "s",
+        &[0.0],
+        "Time at which the payload is attached (step change of mass)",
+    )
+    .at_least(0.0),
+];
+
+/// The rest of the plant model without the actuated arm (after [`PAYLOAD`]): model
+/// choices, integration, initial state, disturbances.
 const PLANT_REST: &[Group] = &[
-    // Payload.
-    PAYLOAD_MASS_PARAM,
-    T_GRASP,
     // Model choices.
     choice("thrust_line", &[1.0], &["through_cog", "at_body_origin"], "Thrust line: 1 = through the CoG (paper, SPEC 3a), 2 = at the body origin (SPEC 3b)"),
     choice("actuators", &[1.0], &["ideal", "rotors"], "Actuators: 1 = ideal (inputs f, tau), 2 = X-quad rotors (inputs rotor)"),
@@ -561,8 +520,7 @@ const JOINT_DEPS: &[&str] = &[
     "joint_interpolation",
 ];
 /// The sensing parameters and the joint reference's (the initial encoder reading).
-const SENSE_JOINT_DEPS: &[&str] =
-    &join::<{ SENSE_DEPS.len() + JOINT_DEPS.len() }>(SENSE_DEPS, JOINT_DEPS);
+const SENSE_JOINT_DEPS: &[&str] = &concat_slices!(SENSE_DEPS, JOINT_DEPS);
 
 /// The plant's torque-actuated arm (SPEC §11), after the other variables (their value
 /// references are those of the FMU without it).
@@ -587,41 +545,16 @@ const PLANT_DRIVES: &[Group] = &[
     param("limit_damping", 3, "N.m.s/rad", &[uamkit_core::arm::actuation::DriveConfig::LIMIT_DAMPING], "Soft joint limits: damping c_lim beyond a limit").at_least(0.0),
 ];
 
-/// The concatenation of `parts` (`N` = their total length).
-const fn concat<const N: usize>(parts: &[&[Group]]) -> [Group; N] {
-    let mut out = [TIME; N];
-    let mut k = 0;
-    let mut p = 0;
-    while p < parts.len() {
-        let mut i = 0;
-        while i < parts[p].len() {
-            out[k] = parts[p][i];
-            k += 1;
-            i += 1;
-        }
-        p += 1;
-    }
-    out
-}
-
 /// The plant model (SPEC §2–4, §7, §11).
-pub const PLANT: &[Group] = &concat::<
-    {
-        PLANT_HEAD.len()
-            + ARM_GEOMETRY.len()
-            + PLANT_REST.len()
-            + PLANT_ARM_HEAD.len()
-            + ARM_SHARED.len()
-            + PLANT_DRIVES.len()
-    },
->(&[
+pub const PLANT: &[Group] = &concat_slices!(
     PLANT_HEAD,
     ARM_GEOMETRY,
+    PAYLOAD,
     PLANT_REST,
     PLANT_ARM_HEAD,
     ARM_SHARED,
     PLANT_DRIVES,
-]);
+);
 
 /// Every input of the controller model (the direct feedthrough of its outputs).
 const CTRL_INPUTS: &[&str] = &["X", "V", "q", "omega", "X_d", "V_d", "A_d", "yaw_d"];
@@ -955,9 +888,8 @@ fn controller_arm_params() -> &'static [Group] {
             output("tau_joint", 3, "N.m", "Joint torque commands of the last inner update (arm_actuation = torque; 0 with prescribed)", CTRL_ARM_INPUTS, &[]),
             choice("arm_actuation", &[1.0], &["prescribed", "torque"], "The arm: 1 = prescribed (no arm controller; tau_joint = 0), 2 = torque (the arm controller runs at every inner update after the flight controller's)"),
             arm_ctrl,
-            PAYLOAD_MASS_PARAM,
-            T_GRASP,
         ];
+        out.extend_from_slice(PAYLOAD);
         out.extend_from_slice(ARM_GEOMETRY);
         out.extend_from_slice(ARM_SHARED);
         out
