@@ -38,23 +38,27 @@ pub enum RunState {
     /// Plant state vector.
     Plant([f64; NX]),
     /// Controller cursor, outputs and internal state.
-    Ctrl {
-        /// Controller kind (the `controller` parameter: 1 proposed, 2 baseline, 3 se3,
-        /// 4 pid).
-        kind: u8,
-        /// Next inner tick.
-        next_tick: u64,
-        /// Outputs.
-        out: [f64; CTRL_OUTPUTS],
-        /// Internal state.
-        ctrl: Vec<f64>,
-        /// The arm controller's internal state (empty without one).
-        arm: Vec<f64>,
-    },
+    Ctrl(CtrlState),
     /// Trivial-model state (= outputs).
     Trivial([f64; TRIVIAL_OUTPUTS]),
     /// The reference model (stateless: its outputs are a function of time).
     Reference,
+}
+
+/// The controller model's part of a state, in the order of the byte format.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CtrlState {
+    /// Controller kind (the `controller` parameter: 1 proposed, 2 baseline, 3 se3,
+    /// 4 pid).
+    pub kind: u8,
+    /// Next inner tick.
+    pub next_tick: u64,
+    /// Outputs.
+    pub out: [f64; CTRL_OUTPUTS],
+    /// Internal state.
+    pub ctrl: Vec<f64>,
+    /// The arm controller's internal state (empty without one).
+    pub arm: Vec<f64>,
 }
 
 /// A decoded state.
@@ -86,12 +90,17 @@ fn put_f64(out: &mut Vec<u8>, x: f64) {
 fn put_u64(out: &mut Vec<u8>, x: u64) {
     out.extend_from_slice(&x.to_le_bytes());
 }
+/// Values in order, without their count (read back by [`Reader::f64s`] and
+/// [`Reader::f64_array`]).
+fn put_f64s(out: &mut Vec<u8>, xs: &[f64]) {
+    for x in xs {
+        put_f64(out, *x);
+    }
+}
 /// A length-prefixed internal state (read back by [`Reader::state`]).
 fn put_state(out: &mut Vec<u8>, s: &[f64]) {
     put_u64(out, s.len() as u64);
-    for v in s {
-        put_f64(out, *v);
-    }
+    put_f64s(out, s);
 }
 
 /// Serializes the instance.
@@ -106,32 +115,24 @@ pub fn write(inst: &Instance) -> Vec<u8> {
     put_f64(&mut body, inst.last_ok);
     body.push(inst.last_step as u8);
     put_u64(&mut body, inst.values.len() as u64);
-    for v in &inst.values {
-        put_f64(&mut body, *v);
-    }
+    put_f64s(&mut body, &inst.values);
     match &inst.run {
         Run::None => body.push(0),
         Run::Plant(p) => {
             body.push(1);
-            for v in p.state_vector() {
-                put_f64(&mut body, v);
-            }
+            put_f64s(&mut body, &p.state_vector());
         }
         Run::Ctrl(c) => {
             body.push(2);
             body.push(c.core.ctrl.code());
             put_u64(&mut body, c.core.next_tick);
-            for v in c.core.out {
-                put_f64(&mut body, v);
-            }
+            put_f64s(&mut body, &c.core.out);
             put_state(&mut body, &c.core.ctrl.internal_state());
             put_state(&mut body, &c.core.arm_state());
         }
         Run::Trivial(m) => {
             body.push(3);
-            for v in m.y {
-                put_f64(&mut body, v);
-            }
+            put_f64s(&mut body, &m.y);
         }
         Run::Reference(_) => body.push(4),
     }
@@ -172,6 +173,14 @@ impl Reader<'_> {
     }
     fn f64s(&mut self, n: usize) -> Result<Vec<f64>, String> {
         (0..n).map(|_| self.f64()).collect()
+    }
+    /// `N` values (a fixed-size part of the format).
+    fn f64_array<const N: usize>(&mut self) -> Result<[f64; N], String> {
+        let mut out = [0.0; N];
+        for v in &mut out {
+            *v = self.f64()?;
+        }
+        Ok(out)
     }
     /// A [`put_state`] of at most 64 values; `what` names it in the error.
     fn state(&mut self, what: &str) -> Result<Vec<f64>, String> {
@@ -252,37 +261,16 @@ pub fn read(kind: ModelKind, bytes: &[u8]) -> Result<Decoded, String> {
     let values = r.f64s(n)?;
     let run = match r.u8()? {
         0 => RunState::None,
-        1 if kind == ModelKind::Plant => {
-            let mut y = [0.0; NX];
-            for v in &mut y {
-                *v = r.f64()?;
-            }
-            RunState::Plant(y)
-        }
-        2 if kind == ModelKind::Controller => {
-            let kind = r.u8()?;
-            let next_tick = r.u64()?;
-            let mut out = [0.0; CTRL_OUTPUTS];
-            for v in &mut out {
-                *v = r.f64()?;
-            }
-            let ctrl = r.state("controller")?;
-            let arm = r.state("arm-controller")?;
-            RunState::Ctrl {
-                kind,
-                next_tick,
-                out,
-                ctrl,
-                arm,
-            }
-        }
-        3 if kind == ModelKind::Trivial => {
-            let mut y = [0.0; TRIVIAL_OUTPUTS];
-            for v in &mut y {
-                *v = r.f64()?;
-            }
-            RunState::Trivial(y)
-        }
+        1 if kind == ModelKind::Plant => RunState::Plant(r.f64_array()?),
+        // The fields are read in the order written.
+        2 if kind == ModelKind::Controller => RunState::Ctrl(CtrlState {
+            kind: r.u8()?,
+            next_tick: r.u64()?,
+            out: r.f64_array()?,
+            ctrl: r.state("controller")?,
+            arm: r.state("arm-controller")?,
+        }),
+        3 if kind == ModelKind::Trivial => RunState::Trivial(r.f64_array()?),
         4 if kind == ModelKind::Reference => RunState::Reference,
         t => return Err(format!("unknown model-state tag {t}")),
     };
@@ -353,28 +341,19 @@ impl Instance {
             (Run::Trivial(m), RunState::Trivial(y)) => m.y = *y,
             // Stateless: the saved outputs are those at the saved time.
             (Run::Reference(_), RunState::Reference) => {}
-            (
-                Run::Ctrl(c),
-                RunState::Ctrl {
-                    kind,
-                    next_tick,
-                    out,
-                    ctrl,
-                    arm,
-                },
-            ) => {
-                if *kind != c.core.ctrl.code() {
+            (Run::Ctrl(c), RunState::Ctrl(saved)) => {
+                if saved.kind != c.core.ctrl.code() {
                     return Err("the controller state does not fit the controller type".into());
                 }
                 c.core
                     .ctrl
-                    .set_internal_state(ctrl)
+                    .set_internal_state(&saved.ctrl)
                     .map_err(|e| format!("the controller state does not fit: {e}"))?;
                 c.core
-                    .set_arm_state(arm)
+                    .set_arm_state(&saved.arm)
                     .map_err(|e| format!("the arm-controller state does not fit: {e}"))?;
-                c.core.next_tick = *next_tick;
-                c.core.out = *out;
+                c.core.next_tick = saved.next_tick;
+                c.core.out = saved.out;
             }
             _ => return Err("the model state does not fit the model".into()),
         }
