@@ -29,12 +29,13 @@ pub struct Access<'a> {
 }
 
 impl Access<'_> {
-    /// Runs `f` on the instance (under `guard`) with the checked value references.
+    /// Runs `f` on the instance (under `guard`) with the checked value references; `f`
+    /// returns the call's status, `Err` when a check failed (already logged).
     ///
     /// # Safety
     /// FMI contract: `c` NULL or an instance of ours, `vr` NULL or `nvr` readable
     /// value references.
-    unsafe fn run(self, f: impl FnOnce(&mut Instance, &[u32]) -> Status) -> c_int {
+    unsafe fn run(self, f: impl FnOnce(&mut Instance, &[u32]) -> Result<Status, Status>) -> c_int {
         let Access {
             c,
             fname,
@@ -53,10 +54,9 @@ impl Access<'_> {
                         "{fname}: nValues = {n_values} differs from nValueReferences = {nvr} (every variable is a scalar)"
                     ));
                 }
-                match slice(inst, fname, "the value-reference array", vr, nvr) {
-                    Ok(vrs) => f(inst, vrs),
-                    Err(s) => s,
-                }
+                slice(inst, fname, "the value-reference array", vr, nvr)
+                    .and_then(|vrs| f(inst, vrs))
+                    .unwrap_or_else(|s| s)
             })
         }
     }
@@ -72,10 +72,7 @@ pub unsafe fn get_values<T>(a: Access<'_>, value: *mut T, conv: impl Fn(f64) -> 
     // SAFETY: this function's contract; `slice_mut` checks NULL and alignment.
     unsafe {
         a.run(|inst, vrs| {
-            let out = match slice_mut(inst, fname, "the value array", value, nvr) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
+            let out = slice_mut(inst, fname, "the value array", value, nvr)?;
             let mut tmp = vec![0.0; nvr];
             let st = inst.get(fname, vrs, kind, &mut tmp);
             if st == Status::Ok {
@@ -83,7 +80,7 @@ pub unsafe fn get_values<T>(a: Access<'_>, value: *mut T, conv: impl Fn(f64) -> 
                     *o = conv(x);
                 }
             }
-            st
+            Ok(st)
         })
     }
 }
@@ -101,12 +98,9 @@ pub unsafe fn set_values<T: Copy>(
     // SAFETY: this function's contract; `slice` checks NULL and alignment.
     unsafe {
         a.run(|inst, vrs| {
-            let vals = match slice(inst, fname, "the value array", value, nvr) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
+            let vals = slice(inst, fname, "the value array", value, nvr)?;
             let vals: Vec<f64> = vals.iter().map(|x| conv(*x)).collect();
-            inst.set(fname, vrs, kind, &vals)
+            Ok(inst.set(fname, vrs, kind, &vals))
         })
     }
 }
