@@ -10,11 +10,12 @@ use uamkit_core::sim::{simulate_opts, Log, SimOptions};
 
 use crate::fmi2::*;
 use crate::fmi3::*;
+use crate::instance::Fmi3Logger;
 use crate::vars::ModelKind;
 
 pub(crate) const OK: c_int = 0;
 const DISCARD: c_int = 2;
-const ERROR: c_int = 3;
+pub(crate) const ERROR: c_int = 3;
 
 pub(crate) fn vr(kind: ModelKind, name: &str) -> u32 {
     kind.table()
@@ -35,21 +36,35 @@ pub(crate) struct Fmu2 {
     pub(crate) kind: ModelKind,
 }
 
+/// An FMI 2 instance of `kind` named `name`, for `fmu_type` (0 Model Exchange, 1
+/// Co-Simulation), without a logger; NULL when refused.
+pub(crate) fn fmi2_instance(kind: ModelKind, name: &str, fmu_type: c_int) -> *mut c_void {
+    let name = CString::new(name).unwrap();
+    let guid = CString::new(kind.table().token.clone()).unwrap();
+    let cb = Fmi2CallbackFunctions {
+        logger: None,
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: std::ptr::null_mut(),
+    };
+    // SAFETY: valid arguments.
+    unsafe {
+        fmi2Instantiate(
+            name.as_ptr(),
+            fmu_type,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &cb,
+            0,
+            0,
+        )
+    }
+}
+
 impl Fmu2 {
     pub(crate) fn new(kind: ModelKind) -> Fmu2 {
-        let name = CString::new("test").unwrap();
-        let guid = CString::new(kind.table().token.clone()).unwrap();
-        let cb = Fmi2CallbackFunctions {
-            logger: None,
-            allocate_memory: None,
-            free_memory: None,
-            step_finished: None,
-            component_environment: std::ptr::null_mut(),
-        };
-        // SAFETY: valid arguments.
-        let c = unsafe {
-            fmi2Instantiate(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &cb, 0, 0)
-        };
+        let c = fmi2_instance(kind, "test", 1);
         assert!(!c.is_null());
         Fmu2 { c, kind }
     }
@@ -736,29 +751,60 @@ pub(crate) fn logged_all(needles: &[&str]) -> bool {
         .any(|m| needles.iter().all(|n| m.contains(n)))
 }
 
-/// An FMI 3 Co-Simulation instance (no event mode) logging into [`LOG`]; NULL when the
-/// token is refused.
+/// The interface of an FMI 3 test instance ([`fmi3_instance`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Fmi3Interface {
+    /// Model Exchange.
+    ModelExchange,
+    /// Co-Simulation without event mode.
+    CoSimulation,
+}
+
+/// An FMI 3 instance named `name` of the model with `token` through `interface`, logging
+/// through `log`; NULL when refused (the token or the interface).
 ///
 /// # Safety
 /// The instance returned must be freed once with `fmi3FreeInstance` and not used after.
-pub(crate) unsafe fn fmi3_capturing(name: &CStr, token: &CStr) -> *mut c_void {
-    // SAFETY: valid C strings; NULL where the standard allows it; `capture` logs.
+pub(crate) unsafe fn fmi3_instance(
+    interface: Fmi3Interface,
+    name: &CStr,
+    token: &CStr,
+    log: Option<Fmi3Logger>,
+) -> *mut c_void {
+    let (name, token) = (name.as_ptr(), token.as_ptr());
+    // No resources, not visible, logging off, no instance environment.
+    let (resources, visible, logging_on, env) = (std::ptr::null(), 0, 0, std::ptr::null_mut());
+    // SAFETY: valid C strings; NULL where the standard allows it.
     unsafe {
-        fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            Some(capture),
-            std::ptr::null_mut(),
-        )
+        match interface {
+            Fmi3Interface::ModelExchange => {
+                fmi3InstantiateModelExchange(name, token, resources, visible, logging_on, env, log)
+            }
+            Fmi3Interface::CoSimulation => fmi3InstantiateCoSimulation(
+                name,
+                token,
+                resources,
+                visible,
+                logging_on,
+                0,                // eventModeUsed
+                0,                // earlyReturnAllowed
+                std::ptr::null(), // no required intermediate variables
+                0,
+                env,
+                log,
+                std::ptr::null_mut(), // no intermediateUpdate
+            ),
+        }
     }
+}
+
+/// An FMI 3 Co-Simulation instance ([`fmi3_instance`]) logging into [`LOG`].
+///
+/// # Safety
+/// As for [`fmi3_instance`].
+pub(crate) unsafe fn fmi3_capturing(name: &CStr, token: &CStr) -> *mut c_void {
+    // SAFETY: this function's contract; `capture` logs.
+    unsafe { fmi3_instance(Fmi3Interface::CoSimulation, name, token, Some(capture)) }
 }
 
 unsafe extern "C" fn capture(
@@ -975,20 +1021,7 @@ fn trivial_piecewise_constant_inputs_follow_the_exact_discretisation() {
     let tau_vr = vr(kind, "tau");
     // SAFETY: valid arguments throughout.
     unsafe {
-        let c = fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            None,
-            std::ptr::null_mut(),
-        );
+        let c = fmi3_instance(Fmi3Interface::CoSimulation, &name, &token, None);
         assert!(!c.is_null());
         assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 1, 13.5), OK);
         assert_eq!(fmi3SetFloat64(c, &tau_vr, 1, &tau, 1), OK);

@@ -11,11 +11,9 @@ use uamkit_core::sim::{simulate_opts, Log, Setup, SimOptions};
 
 use crate::fmi3::*;
 use crate::tests::{
-    assert_refused_at_the_set, fmi3_capturing, logged, override_error, vr, Fmu2, LOAD_INPUTS, LOG,
-    OK, S1_DISTURBANCE, STATE,
+    assert_refused_at_the_set, fmi3_capturing, logged, override_error, vr, Fmu2, ERROR,
+    LOAD_INPUTS, LOG, OK, S1_DISTURBANCE, STATE,
 };
-
-const ERROR: c_int = 3;
 use crate::vars::ModelKind;
 
 /// The joint outputs of the plant.

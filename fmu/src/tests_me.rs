@@ -8,47 +8,15 @@ use uamkit_core::plant::{Input, Payload, Plant, PlantConfig, State};
 
 use crate::fmi2::*;
 use crate::me::{derivatives, indicators, NX, NZ};
+use crate::tests::{self, ERROR, OK};
 use crate::vars::ModelKind;
 
-const OK: c_int = 0;
-const ERROR: c_int = 3;
-
 fn vr(name: &str) -> u32 {
-    ModelKind::Plant
-        .table()
-        .vars
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name}"))
-        .vr
-}
-
-fn callbacks() -> Fmi2CallbackFunctions {
-    Fmi2CallbackFunctions {
-        logger: None,
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: std::ptr::null_mut(),
-    }
+    tests::vr(ModelKind::Plant, name)
 }
 
 fn instantiate(kind: ModelKind, fmu_type: c_int) -> *mut c_void {
-    let name = CString::new("me").unwrap();
-    let guid = CString::new(kind.table().token.clone()).unwrap();
-    let cb = callbacks();
-    // SAFETY: valid arguments.
-    unsafe {
-        fmi2Instantiate(
-            name.as_ptr(),
-            fmu_type,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &cb,
-            0,
-            0,
-        )
-    }
+    tests::fmi2_instance(kind, "me", fmu_type)
 }
 
 /// A plant instance for Model Exchange, driven through the C functions.
@@ -547,21 +515,10 @@ fn a_co_simulation_instance_reads_the_derivatives_without_changing_anything() {
 
 /// An FMI 3 Model Exchange instance of the model with `token` (NULL when refused).
 fn instantiate3(token: &str) -> *mut c_void {
-    use crate::fmi3::fmi3InstantiateModelExchange;
     let name = CString::new("me3").unwrap();
     let token = CString::new(token).unwrap();
     // SAFETY: valid arguments, no logger.
-    unsafe {
-        fmi3InstantiateModelExchange(
-            name.as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            std::ptr::null_mut(),
-            None,
-        )
-    }
+    unsafe { tests::fmi3_instance(tests::Fmi3Interface::ModelExchange, &name, &token, None) }
 }
 
 #[test]
