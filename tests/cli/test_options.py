@@ -14,6 +14,8 @@ from uamkit.cli.options import (
     BACKEND,
     BACKEND_ARGS,
     OUT_FOLDER,
+    PARTS_ARGS,
+    PARTS_TEXTS,
     PROGRESS,
     Arg,
     add_arguments,
@@ -114,6 +116,17 @@ def test_the_execution_options_of_a_campaign() -> None:
     assert vars(p.parse_args([])) == {
         "backend": "local", "scheduler": None, "connect_timeout": 10.0, "workers": None
     }  # fmt: skip
+
+
+def test_the_options_of_a_command_of_parts() -> None:
+    p = argparse.ArgumentParser(prog="x", formatter_class=_wide)
+    add_arguments(p, Texts(args={"--resume": "r", **PARTS_TEXTS}), PARTS_ARGS)
+    assert p.format_usage() == (
+        "usage: x [-h] [--resume] [--backend {local,dask}] [--scheduler ADDR] "
+        "[--connect-timeout S] [--workers N] [--progress | --no-progress]\n"
+    )
+    assert PARTS_TEXTS["--workers"] == "local: rayon threads; dask LocalCluster: worker processes"
+    assert {a.name for a in BACKEND_ARGS} == set(PARTS_TEXTS)
 
 
 def test_scenario_arguments_name_a_scenario() -> None:

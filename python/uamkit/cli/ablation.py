@@ -5,14 +5,12 @@ the chatter (docs/study.md)."""
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
 from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_OK,
     Texts,
-    _check_counts,
-    check_backend_args,
+    check_run_args,
     execution_kwargs,
     resumable_errors,
 )
@@ -31,8 +29,7 @@ TEXTS = Texts(
         "--out": "ablation folder",
         "--samples": "samples per configuration (default: the campaign's)",
         "--resume": "continue the ablation in DIR",
-        **options.BACKEND_TEXTS,
-        "--workers": "local: rayon threads; dask LocalCluster: worker processes",
+        **options.PARTS_TEXTS,
     },
 )
 
@@ -42,22 +39,15 @@ ARGUMENTS = (
     options.CAMPAIGN,
     options.OUT_FOLDER,
     options.SAMPLES,
-    options.RESUME,
-    *options.BACKEND_ARGS,
-    options.PROGRESS,
+    *options.PARTS_ARGS,
 )
 
 
-def add_parser(ssub: Any) -> None:
-    """Adds ``ablation`` to the subcommands of ``uamkit study``."""
-    options.add_command(ssub, "ablation", TEXTS, ARGUMENTS, _cmd_ablation)
-
-
-def _cmd_ablation(args: argparse.Namespace) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Runs the command (:mod:`uamkit.cli.study` adds it with its texts and arguments)."""
     from uamkit.study import ablation
 
-    check_backend_args(args)
-    _check_counts(args, ("samples", "workers"))
+    check_run_args(args, ("samples", "workers"))
     with resumable_errors("the ablation", "chunks", args.out, name_file=False):
         result = ablation.run_ablation(
             args.campaign,

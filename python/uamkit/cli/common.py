@@ -213,12 +213,16 @@ def _check_counts(args: argparse.Namespace, flags: Sequence[str]) -> None:
         raise CliError(f"--{flag.replace('_', '-')} must be {expected}, got {value}")
 
 
-def check_backend_args(args: argparse.Namespace) -> None:
-    """The options of :data:`uamkit.cli.options.BACKEND_ARGS` that argparse cannot
-    check (exit 2)."""
+def check_run_args(args: argparse.Namespace, counts: Sequence[str]) -> None:
+    """What argparse cannot check of a command that runs a campaign (``study run``,
+    ``study compare-tuned``, ``study ablation``), before anything is created or started
+    (exit 2): the options of :data:`uamkit.cli.options.BACKEND_ARGS` (``--scheduler``
+    only with ``--backend dask``, ``--connect-timeout`` > 0), then the command's
+    ``counts`` (:func:`_check_counts`; ``--workers`` among them) in their order."""
     _check_scheduler(args)
     if not args.connect_timeout > 0:
         raise CliError(f"--connect-timeout must be > 0 s, got {args.connect_timeout:g}")
+    _check_counts(args, counts)
 
 
 def execution_kwargs(args: argparse.Namespace) -> dict[str, Any]:

@@ -5,15 +5,13 @@ samples, then compared on the paired campaign with the tuned gains (docs/study.m
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
 from uamkit.cli import options
 from uamkit.cli.common import (
     EXIT_OK,
     CliError,
     Texts,
-    _check_counts,
-    check_backend_args,
+    check_run_args,
     execution_kwargs,
     resumable_errors,
 )
@@ -37,8 +35,7 @@ TEXTS = Texts(
         "--campaign-samples": "samples of the paired campaign (default: the campaign's)",
         "--out": "comparison folder",
         "--resume": "continue the comparison in DIR",
-        **options.BACKEND_TEXTS,
-        "--workers": "local: rayon threads; dask LocalCluster: worker processes",
+        **options.PARTS_TEXTS,
     },
 )
 
@@ -53,23 +50,16 @@ ARGUMENTS = (
     options.SAMPLER,
     options.arg("--campaign-samples", metavar="N", type=int, default=None),
     options.OUT_FOLDER,
-    options.RESUME,
-    *options.BACKEND_ARGS,
-    options.PROGRESS,
+    *options.PARTS_ARGS,
 )
 
 
-def add_parser(ssub: Any) -> None:
-    """Adds ``compare-tuned`` to the subcommands of ``uamkit study``."""
-    options.add_command(ssub, "compare-tuned", TEXTS, ARGUMENTS, _cmd_compare_tuned)
-
-
-def _cmd_compare_tuned(args: argparse.Namespace) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Runs the command (:mod:`uamkit.cli.study` adds it with its texts and arguments)."""
     from uamkit import tune
     from uamkit.tune.compare import compare_tuned
 
-    check_backend_args(args)
-    _check_counts(args, ("trials", "samples", "validate", "workers"))
+    check_run_args(args, ("trials", "samples", "validate", "workers"))
     if args.campaign_samples is not None and args.campaign_samples < 1:
         raise CliError(f"--campaign-samples must be an integer >= 1, got {args.campaign_samples}")
     if args.seed < 0:

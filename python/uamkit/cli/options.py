@@ -115,11 +115,24 @@ BACKEND_ARGS = (
 )
 
 #: Help of the execution options every campaign-running command shares (``study run``,
-#: ``study compare-tuned``, ``study ablation``; ``--workers`` is each command's own).
+#: ``study compare-tuned``, ``study ablation``; ``--workers`` is each command's own, or
+#: that of :data:`PARTS_TEXTS`).
 BACKEND_TEXTS: dict[str, str] = {
     "--backend": "local: this process, rayon threads (default); dask: a dask.distributed cluster",
     "--scheduler": "Dask scheduler address (tcp://host:8786); default: start a LocalCluster",
     "--connect-timeout": "how long to wait for the Dask scheduler, s (default 10)",
+}
+
+#: The closing options of a command that runs several parts (campaigns, tunings) into
+#: one resumable folder on one cluster (``study compare-tuned``, ``study ablation``):
+#: ``--resume``, the execution options (help: :data:`PARTS_TEXTS`) and ``--progress``.
+PARTS_ARGS = (RESUME, *BACKEND_ARGS, PROGRESS)
+
+#: Help of the execution options of such a command: a part runs with ``--workers``
+#: rayon threads here, or on the one ``LocalCluster`` of that many worker processes.
+PARTS_TEXTS: dict[str, str] = {
+    **BACKEND_TEXTS,
+    "--workers": "local: rayon threads; dask LocalCluster: worker processes",
 }
 
 

@@ -20,9 +20,8 @@ from uamkit.cli.common import (
     EXIT_USAGE,
     CliError,
     Texts,
-    _check_counts,
     _study_error,
-    check_backend_args,
+    check_run_args,
     execution_kwargs,
 )
 from uamkit.output import OutputFolderError
@@ -96,15 +95,14 @@ def add_parser(sub: Any) -> None:
     options.add_command(ssub, "run", RUN_TEXTS, RUN_ARGUMENTS, _cmd_study_run)
     options.add_command(ssub, "report", REPORT_TEXTS, REPORT_ARGUMENTS, _cmd_study_report)
     options.add_command(ssub, "list", LIST_TEXTS, (), _cmd_study_list)
-    compare.add_parser(ssub)
-    ablation.add_parser(ssub)
+    options.add_command(ssub, "compare-tuned", compare.TEXTS, compare.ARGUMENTS, compare.handle)
+    options.add_command(ssub, "ablation", ablation.TEXTS, ablation.ARGUMENTS, ablation.handle)
 
 
 def _cmd_study_run(args: argparse.Namespace) -> int:
     from uamkit import study
 
-    check_backend_args(args)
-    _check_counts(args, ("workers", "threads", "chunk_size", "samples"))
+    check_run_args(args, ("workers", "threads", "chunk_size", "samples"))
     try:
         summary = study.run(
             args.campaign,
