@@ -14,6 +14,7 @@ import tomllib
 
 from uamkit import study, tune
 from uamkit.output import OutputFolderError, read_manifest
+from uamkit.study import parts
 from uamkit.tune import compare
 from uamkit.tune.compare import claim, claim_sentence, compare_tuned, verdict
 
@@ -235,7 +236,7 @@ def test_the_dask_backend_runs_every_part_on_one_client(
         seen.append(("run", kw.pop("backend"), kw.pop("client"), kw["workers"]))
         return real_run(campaign, out, **kw)
 
-    monkeypatch.setattr(compare, "dask_client", dask_client)
+    monkeypatch.setattr(parts, "dask_client", dask_client)
     monkeypatch.setattr(tune, "tune", fake_tune)
     monkeypatch.setattr(study, "run", fake_run)
     r = compare_tuned(TINY, tmp_path / "c", trials=1, samples=1, backend="dask",

@@ -22,7 +22,9 @@ Parquet dataset and its manifest, resume), :mod:`~uamkit.study.report` (success 
 distributions, paired differences, worst samples, sensitivity),
 :mod:`~uamkit.study.ablation` (a campaign once per sensor configuration:
 ``uamkit study ablation``). Tuning every controller of a campaign before comparing them
-(``uamkit study compare-tuned``) is :mod:`uamkit.tune.compare`, which builds on both.
+(``uamkit study compare-tuned``) is :mod:`uamkit.tune.compare`, which builds on both;
+the two run their parts on one execution (one cluster, one writer of the folder:
+:mod:`~uamkit.study.parts`).
 """
 
 from __future__ import annotations

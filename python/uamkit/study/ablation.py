@@ -24,7 +24,6 @@ the configurations are paired, too. The folder ``OUT``::
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -43,10 +42,10 @@ from uamkit.output import (
     open_resumable,
     write_atomic,
     write_manifest,
-    writer_lock,
 )
-from uamkit.runs.backends import check_backend, dask_client
+from uamkit.runs.backends import check_backend
 from uamkit.runs.metrics import metric_unit, metric_values
+from uamkit.study.parts import Parts
 from uamkit.study.spec import Campaign, CampaignError, campaign_file, load, parse
 from uamkit.study.stats import bootstrap_mean
 
@@ -200,22 +199,10 @@ def run_ablation(
     }
     root = Path(out)
     ran = skipped = 0
-    with contextlib.ExitStack() as stack:
-        if backend == "dask":
-            client = stack.enter_context(dask_client(scheduler, client, workers, True, timeout))
-        stack.enter_context(writer_lock(root))
+    with Parts(backend, scheduler, client, workers, timeout, progress, notice).into(root) as parts:
         doc = _open(Path(os.path.abspath(root)), config, resume)
         for name, c in configs:
-            summary = study.run(
-                c,
-                root / name,
-                backend=backend,
-                client=client,
-                workers=None if backend == "dask" else workers,
-                resume=(root / name).is_dir(),
-                progress=progress,
-                notice=notice,
-            )
+            summary = parts.campaign(c, root / name)
             ran += summary.chunks_run
             skipped += summary.chunks_skipped
         rows = {name: study.read_rows(root / name)[1] for name, _ in configs}

@@ -29,7 +29,6 @@ RMSE over the campaign's metric window (``[metrics] from`` in its ``set``), m, p
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
@@ -49,10 +48,10 @@ from uamkit.output import (
     OutputFolderError,
     open_resumable,
     write_atomic,
-    writer_lock,
 )
-from uamkit.runs.backends import check_backend, dask_client
+from uamkit.runs.backends import check_backend
 from uamkit.runs.metrics import metric_unit, metric_values
+from uamkit.study.parts import Parts
 from uamkit.study.ranking import rank
 from uamkit.study.spec import Campaign, CampaignError, ControllerSpec, load
 from uamkit.study.stats import bootstrap_mean
@@ -257,10 +256,7 @@ def compare_tuned(
     command = _command(campaign, config)
     base = dataclasses.replace(spec, controllers=())
     root = Path(out)
-    with contextlib.ExitStack() as stack:
-        if backend == "dask":  # one cluster for every part, reached before the folder
-            client = stack.enter_context(dask_client(scheduler, client, workers, True, timeout))
-        stack.enter_context(writer_lock(root))
+    with Parts(backend, scheduler, client, workers, timeout, progress, notice).into(root) as parts:
         doc = _open(Path(os.path.abspath(root)), config, resume)
         now: list[str] = []
         before = [c.label for c in spec.controllers if c.label in doc["tuned"]]
@@ -275,10 +271,10 @@ def compare_tuned(
                 **budget,
                 sampler=sampler,
                 resume=True,  # the folder is ours (checked above): continue its journal
-                backend=backend,
-                client=client,
-                workers=None if backend == "dask" else workers,
-                progress=progress,
+                backend=parts.backend,
+                client=parts.client,
+                workers=parts.part_workers,
+                progress=parts.progress,
             )
             toml = (r.report / "best.toml").read_text(encoding="utf-8")
             gains_file = root / "gains" / f"{c.label}.toml"
@@ -304,16 +300,7 @@ def compare_tuned(
         doc["status"] = "campaign"
         _save(root, doc)
         tuned = tuned_campaign(spec, doc["tuned"], campaign_samples)
-        summary = study.run(
-            tuned,
-            root / "campaign",
-            backend=backend,
-            client=client,
-            workers=None if backend == "dask" else workers,
-            resume=(root / "campaign").is_dir(),
-            progress=progress,
-            notice=notice,
-        )
+        summary = parts.campaign(tuned, root / "campaign")
         if summary.chunks_run or not (root / "campaign" / "report" / MANIFEST).is_file():
             study.write_report(root / "campaign")  # else: written before, from these rows
         _, cols = study.read_rows(root / "campaign")
