@@ -255,6 +255,14 @@ def claim_check(values: Mapping[str, Sequence[float]], axes: Sequence[str]) -> d
     return {"holds": not failing, "failing_axes": failing, "comparisons": comps}
 
 
+def _verdict(check: Mapping[str, Any]) -> str:
+    """:func:`claim_check`'s answer in words: ``holds`` or ``does not hold (fails on φ,
+    ψ)``."""
+    if check["holds"]:
+        return "holds"
+    return f"does not hold (fails on {', '.join(check['failing_axes'])})"
+
+
 def _by_controller(rows: Sequence[Row], field: str) -> dict[str, list[float]]:
     out: dict[str, list[float]] = {c: [] for c in CONTROLLERS}
     for r in rows:
@@ -466,8 +474,7 @@ def _fmt_paper(value: float) -> str:
 
 def _claim_line(table: Mapping[str, Any]) -> str:
     ours, paper = table["claim_ours"], table["claim_paper"]
-    failing = ", ".join(ours["failing_axes"])
-    verdict = "holds" if ours["holds"] else f"does not hold (fails on {failing})"
+    verdict = _verdict(ours)
     comps = "; ".join(
         f"{c['axis']}: {fmt(c['proposed'])} {'<' if c['holds'] else '≥'} {fmt(c['baseline'])}"
         for c in ours["comparisons"]
@@ -724,12 +731,7 @@ def sensing_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             verdict = f"undecided: {' and '.join(diverged)} diverged"
         else:
             values = {r["controller"]: r["attitude_rmse"] for r in mine}
-            check = claim_check(values, ("φ", "θ", "ψ"))
-            verdict = (
-                "holds"
-                if check["holds"]
-                else f"does not hold (fails on {', '.join(check['failing_axes'])})"
-            )
+            verdict = _verdict(claim_check(values, ("φ", "θ", "ψ")))
         lines.append(f'**Claim "{CLAIM}" on the attitude with sensing ({scen}): {verdict}.**')
         lines.append("")
     return lines
@@ -851,12 +853,7 @@ def arm_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     lines.append("")
     for which in ARMS:
         values = {r["controller"]: r["attitude_rmse"] for r in s1 if r["arm"] == which}
-        check = claim_check(values, ("φ", "θ", "ψ"))
-        verdict = (
-            "holds"
-            if check["holds"]
-            else f"does not hold (fails on {', '.join(check['failing_axes'])})"
-        )
+        verdict = _verdict(claim_check(values, ("φ", "θ", "ψ")))
         lines += [f'**Claim "{CLAIM}" on the attitude, {which} arm: {verdict}.**', ""]
     lines += [
         "### `hover-reach`: the arm reaches out with the 1 kg payload and back in 0.15 s",
@@ -1128,12 +1125,7 @@ def render_tuned_section(doc: Mapping[str, Any]) -> str:
         )
     lines += ["", "The paper's experiments re-run with the tuned gains (RMSE):", ""]
     for t in doc["tables"]:
-        claim = t["claim"]
-        verdict = (
-            "holds"
-            if claim["holds"]
-            else f"does not hold (fails on {', '.join(claim['failing_axes'])})"
-        )
+        verdict = _verdict(t["claim"])
         lines += [f'`{t["scenario"]}` ({t["metric"]}): claim "{CLAIM}" {verdict}.', ""]
         lines += ["| axis | proposed (tuned) | baseline (tuned) |", "|---|---|---|"]
         for i, axis in enumerate(t["axes"]):
