@@ -79,21 +79,11 @@ fn combine<const N: usize, T: Real>(
 
 /// One classical RK4 step from `(t0, y)` to `t1`: like [`rk4_step`] with `h = t1 - t0`,
 /// but the last stage is evaluated exactly at `t1` (so consecutive steps share the time
-/// point bit for bit, and events at `t1` are hit exactly).
-#[inline]
-pub fn rk4_step_to<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
-    sys: &mut D,
-    t0: T,
-    t1: T,
-    y: &SVector<T, N>,
-) -> SVector<T, N> {
-    rk4_step_to_inlined(sys, t0, t1, y)
-}
-
-/// [`rk4_step_to`] always inlined: for the lane code, which must be compiled inside its
-/// caller's `#[target_feature]` function to use the wide registers.
+/// point bit for bit, and events at `t1` are hit exactly). Always inlined: the lane code
+/// must compile it inside its caller's `#[target_feature]` function to use the wide
+/// registers (and each plant calls it from one place).
 #[inline(always)]
-pub fn rk4_step_to_inlined<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
+pub fn rk4_step_to<const N: usize, T: Real, D: Dynamics<N, T> + ?Sized>(
     sys: &mut D,
     t0: T,
     t1: T,

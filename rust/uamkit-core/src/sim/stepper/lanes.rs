@@ -23,7 +23,7 @@ use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
 use super::{check_divergence, Stepper};
 use crate::arm::MAX_MASSES;
 use crate::clock::prev_float;
-use crate::integrate::{rk4_step_to_inlined, Dynamics};
+use crate::integrate::{rk4_step_to, Dynamics};
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::x86;
 use crate::lanes::{LaneVec, Lanes, Width};
@@ -328,7 +328,7 @@ fn step_group<const N: usize, V: LaneVec<N>>(st: Structure, group: &mut [&mut La
             payload_mass,
             body_mass,
         };
-        (rk4_step_to_inlined(&mut sys, t0, t1, &y0), sys.hint)
+        (rk4_step_to(&mut sys, t0, t1, &y0), sys.hint)
     };
     *group[0].stepper.plant.table_hint_mut() = hint;
     let y = by_lane(&y);
