@@ -1225,12 +1225,19 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logAll", "Everything"),
 ];
 
+/// Number of joints of the FMU's arm (DH rows 1–3; row 4 is the fixed tool frame): the
+/// variables of the per-joint groups, the continuous states and the event indicators.
+pub const JOINTS: usize = 3;
+
 /// Number of continuous states of the plant: X, V, q, Ω (13), then θ, θ̇ of the
 /// torque-actuated arm (`13 + 2n`, n = 3 joints; inert with `arm_actuation = prescribed`).
-pub const NX: usize = 13 + 2 * crate::model::arm::JOINTS;
+pub const NX: usize = 13 + 2 * JOINTS;
 
-/// Number of event indicators of the plant (see [`crate::model::plant::NZ`]).
-pub const NZ: usize = crate::model::plant::NZ;
+/// Number of event indicators of the plant: per rotor `rotor[i] - rotor_thrust_min` and
+/// `rotor_thrust_max - rotor[i]` (N), the saturation switches of the rotor mode; per joint
+/// `theta[j] - limit_lower[j]` and `limit_upper[j] - theta[j]` (rad), the joint-limit
+/// contact switches of the torque-actuated arm.
+pub const NZ: usize = 8 + 2 * JOINTS;
 
 /// Whether `vr` is a derivative variable of `kind` (see [`crate::me::derivatives`]).
 pub fn is_derivative(kind: ModelKind, vr: u32) -> bool {

@@ -11,8 +11,7 @@ use uamkit_core::arm::{
 use super::a3;
 use crate::vars::Table;
 
-/// Number of joints of the FMU's arm (DH rows 1–3; row 4 is the fixed tool frame).
-pub const JOINTS: usize = 3;
+pub use crate::vars::JOINTS;
 
 /// The three values of the per-joint group `base` as the core's [`PerJoint`].
 pub fn per_joint(t: &Table, values: &[f64], base: &str) -> PerJoint {

@@ -22,7 +22,7 @@ use uamkit_core::sim::{Stepper, SubSteps, GRID_TOL};
 use uamkit_core::Error;
 
 use super::{a3, finite, fmu_state_name, positive, put3, v3, Stop};
-use crate::vars::{ModelKind, NX};
+use crate::vars::{ModelKind, NX, NZ};
 use uamkit_core::plant::floating::FloatingState;
 
 /// Value layout of the plant model (first value reference of each group).
@@ -460,12 +460,6 @@ pub struct PlantRun {
     /// Their last reading (zero with a prescribed arm).
     joints_m: JointMeasured,
 }
-
-/// Number of event indicators of the plant: per rotor `rotor[i] - rotor_thrust_min` and
-/// `rotor_thrust_max - rotor[i]` (N), the saturation switches of the rotor mode; per joint
-/// `theta[j] - limit_lower[j]` and `limit_upper[j] - theta[j]` (rad), the joint-limit
-/// contact switches of the torque-actuated arm.
-pub const NZ: usize = 8 + 2 * super::arm::JOINTS;
 
 /// Model Exchange: a time within this tolerance (relative, at least absolute for
 /// `|t| < 1` s) after an event is at the event (hosts compute event times in floating
