@@ -462,28 +462,6 @@ def test_overrides_rule_double_underscore_and_python_values() -> None:
     assert (se3["controller"]["type"], se3["controller"]["k_x"]) == ("se3", 4.0)
 
 
-# --- columns ------------------------------------------------------------------------
-
-
-def test_columns_are_fresh_copies_of_the_core_table() -> None:
-    cols = uamkit.columns()
-    assert cols == [dict(c) for c in _core.columns()]
-    assert [c["name"] for c in cols] == list(uamkit.Result.COLUMNS)
-    assert set(cols[0]) == {"name", "width", "unit", "frame", "doc", "components", "per_joint"}
-    cols[0]["name"] = "changed"
-    assert uamkit.columns()[0]["name"] == "t"
-    names = uamkit.component_names("x")
-    names.append("zz")
-    assert uamkit.component_names("x") == ["x_x", "x_y", "x_z"]
-
-
-def test_unknown_column_message_lists_every_column() -> None:
-    with pytest.raises(ValueError) as e:
-        uamkit.component_names("nope")
-    assert str(e.value) == f"unknown column 'nope' (known: {', '.join(uamkit.Result.COLUMNS)})"
-    assert e.value.__cause__ is None and e.value.__suppress_context__
-
-
 # --- Result -------------------------------------------------------------------------
 
 

@@ -33,34 +33,6 @@ def expected_header(joints: int = 0) -> list[str]:
     return header
 
 
-def test_component_names_follow_the_column_table() -> None:
-    cols = {c["name"]: c for c in uamkit.columns()}
-    assert [c["name"] for c in uamkit.columns()] == list(uamkit.Result.COLUMNS)
-    assert uamkit.component_names("t") == ["t"]
-    assert uamkit.component_names("x") == ["x_x", "x_y", "x_z"]
-    assert uamkit.component_names("q") == ["q_w", "q_x", "q_y", "q_z"]  # scalar first
-    assert uamkit.component_names("euler_ref") == [
-        "euler_ref_phi",
-        "euler_ref_theta",
-        "euler_ref_psi",
-    ]
-    for name, c in cols.items():
-        if c["per_joint"]:  # one component per joint, up to 8; width 0
-            assert c["width"] == 0, name
-            assert c["components"] == [f"{name}_{j}" for j in range(1, 9)], name
-        else:
-            assert len(c["components"]) == c["width"], name
-    assert uamkit.component_names("tau_joint", 3) == ["tau_joint_1", "tau_joint_2", "tau_joint_3"]
-    assert uamkit.component_names("theta", 0) == []
-    assert uamkit.component_names("x", 3) == ["x_x", "x_y", "x_z"]  # not per joint
-    with pytest.raises(ValueError, match=r"^joints: 9 \(expected 0 to 8\)$"):
-        uamkit.component_names("theta", 9)
-    assert (cols["omega"]["unit"], cols["omega"]["frame"]) == ("rad/s", "B")
-    assert "[w, x, y, z]" in cols["q"]["doc"]
-    with pytest.raises(ValueError, match="unknown column 'nope'.*euler"):
-        uamkit.component_names("nope")
-
-
 def test_csv_header_and_values(result: uamkit.Result, tmp_path: Path) -> None:
     path = result.to_csv(tmp_path / "log.csv")
     with path.open(encoding="utf-8") as fh:

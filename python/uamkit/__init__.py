@@ -56,8 +56,9 @@ from uamkit.errors import (
     ScenarioError,
     UamkitError,
 )
+from uamkit.log_columns import columns, component_names
 from uamkit.result import FloatArray as FloatArray
-from uamkit.result import Result, columns, component_names
+from uamkit.result import Result
 
 __version__: str = _core.__version__
 

@@ -64,10 +64,10 @@ from uamkit.geometry import (
     rotor_circle,
     wrap,
 )
+from uamkit.log_columns import is_per_joint
 from uamkit.output import atomic_path
 from uamkit.plots import controller_label, quat_to_rot
 from uamkit.progress import progress_bar
-from uamkit.result import is_per_joint
 
 if TYPE_CHECKING:
     from matplotlib.lines import Line2D

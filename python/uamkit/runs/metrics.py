@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uamkit.result import component_names
+from uamkit.log_columns import component_names
 
 __all__ = [
     "METRIC_AXES",
