@@ -136,6 +136,24 @@ def test_unknown_keys_wrong_types_and_lengths_name_the_field() -> None:
     assert "exactly 3 entries (got 4)" in str(too_long.value)
 
 
+def test_a_key_beside_a_kind_without_fields_is_refused() -> None:
+    # Serde ignores such keys (the kind has no fields); the core's kept-versus-given check
+    # names them, for a dict as for a file.
+    d = Scenario.builtin("hover").to_dict()
+    for table in ({"type": "paper", "radius": 2.0}, {"type": "hover", "radius": 2.0}):
+        with pytest.raises(uamkit.ScenarioError) as e:
+            Scenario.from_dict(dict(d, trajectory=table))
+        assert str(e.value).startswith("unknown scenario key `trajectory.radius` (known: ")
+    with pytest.raises(uamkit.ScenarioError) as e:
+        Scenario.from_dict(dict(d, plant=dict(d["plant"], actuators={"type": "ideal", "tau": 0.1})))
+    assert str(e.value) == "unknown scenario key `plant.actuators.tau` (known: type)"
+    text = "name = 'x'\nduration = 1.0\n[arm.joints]\ntype = 'paper'\nrate = 1.0\n"
+    with pytest.raises(uamkit.ScenarioError) as e:
+        Scenario.from_toml(text)
+    assert str(e.value) == "unknown scenario key `arm.joints.rate` (known: type)"
+    Scenario.from_toml(text.replace("rate = 1.0\n", ""))
+
+
 def test_values_toml_cannot_hold_name_their_path() -> None:
     d = Scenario.builtin("waypoints-grasp").to_dict()
     d["payload"]["mass"] = None
