@@ -158,6 +158,7 @@ impl Setup {
     }
 }
 
+#[cfg(feature = "scenario")]
 impl Setup {
     /// A [`Stepper`] of this set-up's plant (a clone) from its initial state over
     /// `[0, t_end]` s, split at the disturbance's breakpoints and checked against
