@@ -108,6 +108,7 @@ fn record_inputs_has_one_row_per_inner_step() {
 }
 
 #[test]
+#[cfg(feature = "parallel")] // `run_batch` runs on rayon
 fn batch_equals_sequential() {
     let scs: Vec<Scenario> = ["paper-attitude-s1", "paper-attitude-s2", "hover"]
         .iter()
@@ -495,6 +496,7 @@ fn a_cancelled_run_stops_at_the_next_outer_period_with_the_rows_before() {
 }
 
 #[test]
+#[cfg(feature = "parallel")] // `run_batch` runs on rayon
 fn a_cancelled_batch_returns_interrupted_for_every_sample() {
     let scs: Vec<Scenario> = ["hover", "paper-attitude-s1"]
         .iter()
