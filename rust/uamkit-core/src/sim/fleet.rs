@@ -873,7 +873,7 @@ impl Fleet {
                 .vehicles
                 .par_chunks_mut(chunk)
                 .zip(actions.par_chunks(ACTION_DIM * chunk))
-                .zip(out.chunks(chunk))
+                .zip(out.par_chunks(chunk))
                 .try_for_each(|((v, a), o)| step_chunk(spec, width, v, a, o));
         }
         step_chunk(spec, width, &mut self.vehicles, actions, out)
@@ -900,21 +900,24 @@ struct Outputs<'a> {
 impl<'a> Outputs<'a> {
     /// The rows in chunks of `chunk` vehicles (the last one shorter), for the threads.
     #[cfg(feature = "parallel")]
-    fn chunks(self, chunk: usize) -> Vec<Outputs<'a>> {
+    fn par_chunks(
+        self,
+        chunk: usize,
+    ) -> impl rayon::iter::IndexedParallelIterator<Item = Outputs<'a>> {
+        use rayon::prelude::*;
         let d = self.obs_dim;
         self.obs
-            .chunks_mut(d * chunk)
-            .zip(self.reward.chunks_mut(chunk))
-            .zip(self.terminated.chunks_mut(chunk))
-            .zip(self.truncated.chunks_mut(chunk))
-            .map(|(((obs, reward), terminated), truncated)| Outputs {
+            .par_chunks_mut(d * chunk)
+            .zip(self.reward.par_chunks_mut(chunk))
+            .zip(self.terminated.par_chunks_mut(chunk))
+            .zip(self.truncated.par_chunks_mut(chunk))
+            .map(move |(((obs, reward), terminated), truncated)| Outputs {
                 obs_dim: d,
                 obs,
                 reward,
                 terminated,
                 truncated,
             })
-            .collect()
     }
 }
 
